@@ -1,0 +1,55 @@
+"""The one compile decorator of the workbench's compute layer.
+
+Every compiled function is decorated with :func:`jit`: ``numba.njit(cache=True)``.
+Numba's on-disk cache does not notice when a function that a cached function
+*calls* changes in another file, so a stale simulator could silently run old
+plant equations. The cache therefore lives in a directory keyed by a digest of
+every compiled package's source: any edit to ``nonlinear/`` or ``lpv/`` gives a
+fresh cache, and old ones are pruned.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+from pathlib import Path
+
+import numba
+
+_ROOT = Path(__file__).resolve().parent.parent
+_COMPILED_PACKAGES = ("nonlinear", "lpv")
+
+
+def _source_digest() -> str:
+    digest = hashlib.sha256(numba.__version__.encode())
+    for package in _COMPILED_PACKAGES:
+        for path in sorted((_ROOT / package).rglob("*.py")):
+            digest.update(str(path.relative_to(_ROOT)).encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _cache_dir() -> Path:
+    base = Path(os.environ.get("HMV_CACHE_DIR", Path.home() / ".cache" / "hmv-workbench"))
+    here = base / "numba" / _source_digest()
+    if base.joinpath("numba").is_dir():
+        for old in base.joinpath("numba").iterdir():
+            if old != here and old.is_dir():
+                shutil.rmtree(old, ignore_errors=True)
+    here.mkdir(parents=True, exist_ok=True)
+    return here
+
+
+numba.config.CACHE_DIR = str(_cache_dir())
+
+
+def jit(function=None, **options):
+    """Compile ``function`` with ``numba.njit(cache=True, **options)``.
+
+    Usable bare (``@jit``) or with options (``@jit(inline="always")``).
+    """
+    options.setdefault("cache", True)
+    if function is None:
+        return lambda f: numba.njit(**options)(f)
+    return numba.njit(**options)(function)

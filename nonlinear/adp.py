@@ -1,0 +1,214 @@
+"""Actor-critic adaptive dynamic programming for a control-affine system (CONTROLLER.md, eq. 34-45).
+
+The component serves any system dx/dt = f(x) + B M with an input bounded by |M_i| < l and the
+cost integral of x^T Q x + L(M), with any basis: the caller evaluates the basis sigma(x) [N]
+and its gradient grad_sigma = d sigma / d x [N x n] and passes the model's drift f(x) [n].
+The vehicle controller uses it with x = S and the paper's 15-function basis
+(:func:`paper_basis`), drift U_s + Lambda.
+
+Notation (the paper's): critic J_hat = W_c^T sigma, actor
+M = -l tanh(R^-1 B^T grad_sigma^T W_a / (2 l)), R diagonal (``r`` holds its diagonal: the
+non-quadratic cost L(M) of eq. 35 is a path-independent integral only for diagonal R).
+Update laws, with A1, A2 diagonal (``A1``, ``A2`` hold the diagonals)::
+
+    theta     = grad_sigma (B M + f),      theta_bar = theta / (theta^T theta + 1)^2
+    delta_HJB = x^T Q x + L(M) + theta^T W_c
+    Psi       = tanh(y) - tanh(y / tau),   y = R^-1 B^T grad_sigma^T W_a / (2 l)
+    H_grad    = -l grad_sigma B Psi (theta_bar^T W_c),      L_syn = W_c - W_a
+    dW_a/dt   = -A1 ( (p_a/p_c) H_grad - p_a L_syn + (p_a w_a / p_c) W_a )
+    dW_c/dt   = -A2 ( theta_bar delta_HJB + p_c L_syn + w_c W_c )
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from nonlinear._jit import jit
+
+#: Number of basis functions of :func:`paper_basis` (5 per channel, 3 channels).
+N_PAPER_BASIS = 15
+
+
+@jit
+def paper_basis(S):
+    """The paper's basis (eq. 47) and its gradient.
+
+    Parameters
+    ----------
+    S : float64[3]
+        Sliding variables.
+
+    Returns
+    -------
+    sigma : float64[15]
+        [S_i, S_i^2, S_i^3, tanh S_i, S_i tanh S_i] for i = 1, 2, 3.
+    grad : float64[15, 3]
+        d sigma / d S, block-diagonal by channel.
+    """
+    sigma = np.empty(15)
+    grad = np.zeros((15, 3))
+    for i in range(3):
+        s = S[i]
+        t = math.tanh(s)
+        sech2 = 1.0 - t * t
+        j = 5 * i
+        sigma[j] = s
+        sigma[j + 1] = s * s
+        sigma[j + 2] = s * s * s
+        sigma[j + 3] = t
+        sigma[j + 4] = s * t
+        grad[j, i] = 1.0
+        grad[j + 1, i] = 2.0 * s
+        grad[j + 2, i] = 3.0 * s * s
+        grad[j + 3, i] = sech2
+        grad[j + 4, i] = t + s * sech2
+    return sigma, grad
+
+
+@jit
+def _half_entropy(x):
+    """f(x) = x artanh(x) + ln(1 - x^2) / 2 = [(1+x) ln(1+x) + (1-x) ln(1-x)] / 2, |x| <= 1.
+
+    Series x^2/2 + x^4/12 + ... below |x| = 0.1 (no cancellation), f(+-1) = ln 2.
+    """
+    a = abs(x)
+    if a < 0.1:
+        x2 = x * x
+        acc = 0.0
+        p = x2
+        for n in range(1, 10):
+            acc += p / (2.0 * n * (2.0 * n - 1.0))
+            p *= x2
+        return acc
+    if a >= 1.0:
+        return math.log(2.0) if a == 1.0 else math.nan
+    return 0.5 * ((1.0 + a) * math.log1p(a) + (1.0 - a) * math.log1p(-a))
+
+
+@jit
+def input_cost(M, l, r):
+    """Non-quadratic input cost L(M) of eq. 35 in closed form [cost units].
+
+    L(M) = sum_i 2 l r_i [ M_i artanh(M_i / l) + (l/2) ln(1 - M_i^2 / l^2) ]
+         = sum_i 2 l^2 r_i f(M_i / l),
+    which is r_i M_i^2 for |M_i| << l and 2 l^2 r_i ln 2 at |M_i| = l.
+
+    Parameters
+    ----------
+    M : float64[n_u]
+        Input, |M_i| <= l.
+    l : float
+        Input bound (> 0).
+    r : float64[n_u]
+        Diagonal of R (> 0).
+    """
+    acc = 0.0
+    for i in range(M.shape[0]):
+        acc += 2.0 * l * l * r[i] * _half_entropy(M[i] / l)
+    return acc
+
+
+@jit
+def actor_argument(grad_sigma, B, r, l, W_a):
+    """y = R^-1 B^T grad_sigma^T W_a / (2 l) [1], the argument of the actor's tanh."""
+    n = grad_sigma.shape[1]
+    n_u = B.shape[1]
+    gW = np.zeros(n)  # grad_sigma^T W_a = gradient of the actor's value estimate
+    for j in range(grad_sigma.shape[0]):
+        w = W_a[j]
+        if w != 0.0:
+            for i in range(n):
+                gW[i] += grad_sigma[j, i] * w
+    y = np.zeros(n_u)
+    for a in range(n_u):
+        acc = 0.0
+        for i in range(n):
+            acc += B[i, a] * gW[i]
+        y[a] = acc / (2.0 * l * r[a])
+    return y
+
+
+@jit
+def actor(grad_sigma, B, r, l, W_a):
+    """Actor output M = -l tanh(R^-1 B^T grad_sigma^T W_a / (2 l)), |M_i| < l (eq. 41)."""
+    y = actor_argument(grad_sigma, B, r, l, W_a)
+    return -l * np.tanh(y)
+
+
+@jit
+def weight_rates(x, grad_sigma, B, drift, Q, r, l, W_a, W_c,
+                 A1, A2, p_a, p_c, tau, w_a, w_c):
+    """Actor output and the weight update laws (eq. 41-45).
+
+    Parameters
+    ----------
+    x : float64[n]
+        State of the cost x^T Q x (the paper's S).
+    grad_sigma : float64[N, n]
+        Gradient of the basis at x.
+    B : float64[n, n_u]
+        Input matrix.
+    drift : float64[n]
+        f(x), the part of dx/dt not due to M (the paper's U_s + Lambda).
+    Q : float64[n, n]
+        State weight (symmetric positive definite).
+    r : float64[n_u]
+        Diagonal of R (> 0).
+    l : float
+        Input bound (> 0).
+    W_a, W_c : float64[N]
+        Actor and critic weights.
+    A1, A2 : float64[N]
+        Diagonals of the actor and critic learning rates.
+    p_a, p_c, tau, w_a, w_c : float
+        Synchronisation gains, sign-approximation width, leakages.
+
+    Returns
+    -------
+    M : float64[n_u]
+        Actor output.
+    dW_a, dW_c : float64[N]
+        Weight rates.
+    delta_hjb : float
+        Bellman (HJB) residual delta_HJB.
+    """
+    N = grad_sigma.shape[0]
+    n = grad_sigma.shape[1]
+    n_u = B.shape[1]
+    y = actor_argument(grad_sigma, B, r, l, W_a)
+    M = np.empty(n_u)
+    for a in range(n_u):
+        M[a] = -l * math.tanh(y[a])
+    xdot = drift.copy()  # model dx/dt under the actor: B M + f
+    for i in range(n):
+        for a in range(n_u):
+            xdot[i] += B[i, a] * M[a]
+    theta = grad_sigma @ xdot
+    tt = 0.0
+    tW = 0.0
+    for j in range(N):
+        tt += theta[j] * theta[j]
+        tW += theta[j] * W_c[j]
+    xQx = 0.0
+    for i in range(n):
+        for jj in range(n):
+            xQx += x[i] * Q[i, jj] * x[jj]
+    delta = xQx + input_cost(M, l, r) + tW
+    norm2 = (tt + 1.0) * (tt + 1.0)
+    tbW = tW / norm2  # theta_bar^T W_c
+    BPsi = np.zeros(n)
+    for a in range(n_u):
+        psi = math.tanh(y[a]) - math.tanh(y[a] / tau)
+        for i in range(n):
+            BPsi[i] += B[i, a] * psi
+    H = grad_sigma @ BPsi
+    dW_a = np.empty(N)
+    dW_c = np.empty(N)
+    for j in range(N):
+        syn = W_c[j] - W_a[j]
+        H_grad = -l * H[j] * tbW
+        dW_a[j] = -A1[j] * ((p_a / p_c) * H_grad - p_a * syn + (p_a * w_a / p_c) * W_a[j])
+        dW_c[j] = -A2[j] * (theta[j] / norm2 * delta + p_c * syn + w_c * W_c[j])
+    return M, dW_a, dW_c, delta

@@ -1,0 +1,100 @@
+"""Simulation results: named signals with units, metadata, save/load, pandas."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+
+class SimResult:
+    """A simulated run.
+
+    Parameters
+    ----------
+    t : ndarray
+        Logged times [s].
+    signals : dict of str to ndarray
+        Signal arrays, each the length of ``t``.
+    units : dict of str to str
+        Unit of every signal.
+    meta : dict
+        JSON-serialisable metadata: scenario, controller and its options, versions,
+        wall time.
+
+    Examples
+    --------
+    >>> r = SimResult(np.arange(3.0), {"phi": np.zeros(3)}, {"phi": "rad"}, {})
+    >>> r["phi"].shape
+    (3,)
+    """
+
+    def __init__(self, t, signals: dict, units: dict, meta: dict):
+        self.t = np.asarray(t, dtype=float)
+        self.signals = {k: np.asarray(v) for k, v in signals.items()}
+        missing = set(self.signals) - set(units)
+        if missing:
+            raise ValueError(f"signals without units: {sorted(missing)}")
+        for k, v in self.signals.items():
+            if v.shape[0] != self.t.shape[0]:
+                raise ValueError(f"signal {k!r} has {v.shape[0]} samples, t has {self.t.shape[0]}")
+        self.units = dict(units)
+        self.meta = dict(meta)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self.signals[name]
+        except KeyError:
+            from workbench.errors import unknown_name
+            raise unknown_name("signal", name, self.signals) from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.signals
+
+    @property
+    def names(self) -> list[str]:
+        """Signal names, in logging order."""
+        return list(self.signals)
+
+    def vector(self, *names: str) -> np.ndarray:
+        """Signals stacked as columns, shape (len(t), len(names))."""
+        return np.column_stack([self[n] for n in names])
+
+    def to_pandas(self):
+        """A DataFrame indexed by time [s], one column per signal."""
+        import pandas as pd
+        frame = pd.DataFrame(self.signals, index=pd.Index(self.t, name="t"))
+        frame.attrs["units"] = self.units
+        frame.attrs["meta"] = self.meta
+        return frame
+
+    def save(self, path) -> Path:
+        """Write a compressed ``.npz`` (atomically: temporary file, then rename)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        header = json.dumps({"units": self.units, "meta": self.meta, "names": self.names})
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez_compressed(fh, __t__=self.t, __header__=np.array(header),
+                                    **{f"s_{i}": self.signals[n] for i, n in enumerate(self.names)})
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path) -> "SimResult":
+        """Read a result written by :meth:`save`."""
+        with np.load(Path(path), allow_pickle=False) as data:
+            header = json.loads(str(data["__header__"]))
+            signals = {n: data[f"s_{i}"] for i, n in enumerate(header["names"])}
+            return cls(data["__t__"], signals, header["units"], header["meta"])
+
+    def __repr__(self) -> str:
+        return (f"SimResult({len(self.t)} samples, t = {self.t[0]:.3g}..{self.t[-1]:.3g} s, "
+                f"{len(self.signals)} signals)")

@@ -1,0 +1,105 @@
+"""A scenario: nominal vehicle, plant mismatch, commands, initial state, integration settings.
+
+Scenarios are validated configuration (:mod:`workbench.config` reads them from
+TOML); the named ones of MODEL.md are in :data:`SCENARIOS`. Other studies
+(sinusoidal tracking, large initial errors, reverse sweep, Monte Carlo) are
+configurations of the same simulator, not new code paths.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from nonlinear import layout as L
+from nonlinear.reference import Reference
+from nonlinear.vehicle import DEG, Mismatch, VehicleModel
+
+
+class Scenario(BaseModel):
+    """One simulated flight.
+
+    The controllers are told ``vehicle`` (their nominal model); the plant is
+    ``vehicle`` with ``mismatch`` applied.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    name: str = Field("custom", description="label used in results and reports")
+    duration_s: float = Field(20.0, gt=0.0, le=3600.0, description="simulated time [s]")
+    dt_s: float = Field(1e-3, gt=0.0, le=0.01, description="RK4 step [s] (actuator pole 157 rad/s needs dt << 10 ms)")
+    vehicle: VehicleModel = Field(default_factory=VehicleModel, description="nominal vehicle model")
+    mismatch: Mismatch = Field(default_factory=Mismatch.paper, description="plant-versus-nominal factors")
+    reference: Reference = Field(default_factory=Reference)
+    initial_attitude_deg: tuple[float, float, float] = Field((0.0, 10.15, 0.0), description="Omega(0) [deg]")
+    initial_rates_deg_s: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="omega(0) [deg/s]")
+    initial_sweep_deg: float = Field(10.0, ge=0.0, le=60.0, description="delta_1(0) [deg]")
+
+    @model_validator(mode="after")
+    def _check(self):
+        limit = self.vehicle.pitch_limit_deg
+        if abs(self.initial_attitude_deg[1]) >= limit:
+            raise ValueError(f"initial_attitude_deg: |pitch| must be < vehicle.pitch_limit_deg = {limit} deg "
+                             f"(got {self.initial_attitude_deg[1]})")
+        if abs(self.reference.attitude_deg[1]) + abs(self.reference.amplitude_deg[1]) >= limit:
+            raise ValueError(f"reference: commanded |pitch| must stay < vehicle.pitch_limit_deg = {limit} deg")
+        if self.dt_s > self.duration_s:
+            raise ValueError(f"dt_s: must be <= duration_s = {self.duration_s} s (got {self.dt_s})")
+        return self
+
+    @property
+    def plant(self) -> VehicleModel:
+        """The true vehicle: the nominal model with the mismatch applied."""
+        return self.vehicle.with_mismatch(self.mismatch)
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.duration_s / self.dt_s))
+
+    def initial_state(self) -> np.ndarray:
+        """Plant state x(0): attitude, rates, sweep at rest, surfaces at rest."""
+        x = np.zeros(L.NX)
+        x[L.OM:L.OM + 3] = np.asarray(self.initial_attitude_deg) * DEG
+        x[L.W:L.W + 3] = np.asarray(self.initial_rates_deg_s) * DEG
+        x[L.D1] = self.initial_sweep_deg * DEG
+        return x
+
+    def replace(self, **fields) -> "Scenario":
+        """A validated copy with some (possibly nested, as dicts) fields changed."""
+        data = self.model_dump()
+        for key, value in fields.items():
+            if isinstance(value, BaseModel):
+                value = value.model_dump()
+            if isinstance(value, dict) and isinstance(data.get(key), dict):
+                value = {**data[key], **value}
+            data[key] = value
+        return type(self).model_validate(data)
+
+
+def paper() -> Scenario:
+    """MODEL.md's paper scenario: 20 s, command (5, 8.15, -4) deg, sweep 10 -> 20 deg over 0-10 s."""
+    return Scenario(name="paper")
+
+
+def large_error() -> Scenario:
+    """Large initial errors: command (30, 20.15, -30) deg from (0, 10.15, 0) deg, paper sweep."""
+    return Scenario(name="large_error", reference=Reference(attitude_deg=(30.0, 20.15, -30.0)))
+
+
+def sinusoid() -> Scenario:
+    """Sinusoidal tracking about the initial attitude (zero initial error), paper sweep."""
+    return Scenario(name="sinusoid", reference=Reference(
+        attitude_deg=(0.0, 10.15, 0.0), amplitude_deg=(3.0, 2.0, 3.0),
+        frequency_rad_s=(0.8, 1.0, 0.6)))
+
+
+def reverse_sweep() -> Scenario:
+    """The paper's commands with the sweep manoeuvre reversed (20 -> 10 deg)."""
+    return Scenario(name="reverse_sweep", initial_sweep_deg=20.0,
+                    reference=Reference(sweep_start_deg=20.0, sweep_end_deg=10.0))
+
+
+SCENARIOS = {"paper": paper, "large_error": large_error, "sinusoid": sinusoid,
+             "reverse_sweep": reverse_sweep}

@@ -1,0 +1,245 @@
+"""Non-singular prescribed-time sliding surface and reaching law (CONTROLLER.md, paper eq. 26-32).
+
+Notation, per attitude channel (the paper's, defined once here):
+
+* ``e`` = e_1i, the attitude error Omega_i - Omega_c,i [rad]; ``e2`` = e_2i its rate [rad/s];
+* ``k`` the sliding gain (the paper's k = 1.4 pi / T_c, a pure number applied to e in rad);
+* ``q`` the exponent of alpha: ``m = 1 - pi / (2 k T_c)`` (corrected, the default of every
+  caller) or ``1 - m = pi / (2 k T_c)`` (as printed in eq. 26, kept only to demonstrate that it
+  makes chi singular at e = 0);
+* ``eps`` the tanh width of the surface [1].
+
+Surface::
+
+    alpha(e) = [ (2/pi) arctan(k e^2 / 2) ]^q
+    h(e)     = alpha(e) ( tanh(alpha/eps) / e + e/2 + k^2 e^3 / 4 ),   h(0) = 0
+    S        = e2 + e/2 + h(e)                          [rad/s]
+    chi      = (1/2 + h'(e)) e2,   so that dS/dt = d(e2)/dt + chi      [rad/s^2]
+
+Numerics. Every quotient that is 0/0 at e = 0 is evaluated as a power of |e|: with
+z = k e^2 / 2, g(z) = arctan(z) / z and c = k / pi,
+
+    alpha = c^q g^q |e|^(2q),     alpha / e = sign(e) c^q g^q |e|^(2q - 1),
+    alpha' = 2 q (alpha / e) / (g (1 + z^2)),
+    h  = T(x) (alpha/e)^2 e / eps + alpha (e/2 + k^2 e^3/4),      x = alpha / eps, T(x) = tanh(x)/x
+    h' = (alpha/e)^2 / eps [ 2 q (T + sech^2 x) / (g (1 + z^2)) - T ]
+         + alpha [ 2 q (1/2 + k^2 e^2 / 4) / (g (1 + z^2)) + 1/2 + 3 k^2 e^2 / 4 ]
+
+so no intermediate over- or underflows for |e| down to the smallest double, and the values at
+e = 0 are the exact limits: h(0) = 0 for q > 1/4; h'(0) = 0 for q > 1/2 (corrected exponent,
+(alpha/e)^2 ~ |e|^(4m - 2)) and h'(0) = +inf for q < 1/2 (printed exponent).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from nonlinear._jit import jit
+
+#: Lemma 2's constant: 0 <= |x| - x tanh(x / eps) <= K_P * eps for every real x.
+K_P = 0.2785
+
+
+def exponent_m(k: float, T_c: float) -> float:
+    """The corrected exponent m = 1 - pi / (2 k T_c) [1]; m > 1/2 exactly when k > pi / T_c."""
+    return 1.0 - math.pi / (2.0 * k * T_c)
+
+
+def reaching_time(V0, k: float, T_c: float):
+    """Lemma 1's exact reaching time T(V0) = T_c s0^(1 - m), s0 = (2/pi) arctan(k V0) [s].
+
+    It is the time at which the solution of the equality case
+    dV/dt = -(1 + k^2 V^2) [(2/pi) arctan(k V)]^m reaches V = 0 from V(0) = V0 >= 0; it is
+    below T_c for every finite V0 (the prescribed-time property).
+
+    Parameters
+    ----------
+    V0 : float or array_like
+        Initial value of the Lyapunov function (>= 0).
+    k : float
+        Gain, k > pi / T_c.
+    T_c : float
+        Prescribed time [s], > 0.
+    """
+    s0 = (2.0 / np.pi) * np.arctan(k * np.asarray(V0, dtype=float))
+    return T_c * s0 ** (1.0 - exponent_m(k, T_c))
+
+
+# --- scalar helpers ------------------------------------------------------------------------
+
+@jit
+def _arctan_ratio(z):
+    """g(z) = arctan(z) / z for z >= 0, with g(0) = 1."""
+    if z < 1e-8:
+        return 1.0 - z * z / 3.0
+    return math.atan(z) / z
+
+
+@jit
+def _tanh_ratio(x):
+    """T(x) = tanh(x) / x for x >= 0, with T(0) = 1."""
+    if x < 1e-8:
+        return 1.0 - x * x / 3.0
+    return math.tanh(x) / x
+
+
+@jit
+def _sech2(x):
+    """sech^2(x) for x >= 0, without overflow of cosh."""
+    w = math.exp(-2.0 * x)
+    return 4.0 * w / ((1.0 + w) * (1.0 + w))
+
+
+@jit
+def _alpha_parts(e, k, q):
+    """(alpha, alpha/e, g(z), z) at error e; alpha/e taken as its limit 0 at e = 0 when 2q > 1."""
+    r = abs(e)
+    z = 0.5 * k * e * e
+    g = _arctan_ratio(z)
+    cg = (k / math.pi * g) ** q
+    alpha = cg * r ** (2.0 * q)
+    if e == 0.0:
+        if 2.0 * q > 1.0:
+            return alpha, 0.0, g, z
+        return alpha, math.nan, g, z
+    return alpha, math.copysign(cg * r ** (2.0 * q - 1.0), e), g, z
+
+
+# --- the surface -----------------------------------------------------------------------------
+
+@jit
+def alpha(e, k, q):
+    """alpha(e) = [(2/pi) arctan(k e^2 / 2)]^q [1]."""
+    return _alpha_parts(e, k, q)[0]
+
+
+@jit
+def alpha_prime(e, k, q):
+    """d alpha / d e [1/rad]; 0 at e = 0 for q > 1/2, undefined (nan) there for q <= 1/2."""
+    a, a_e, g, z = _alpha_parts(e, k, q)
+    return 2.0 * q * a_e / (g * (1.0 + z * z))
+
+
+@jit
+def _alpha_sq_over_e_sq(e, k, q, g):
+    """(alpha / e)^2 = c^(2q) g^(2q) |e|^(4q - 2) (+inf at e = 0 when 4q < 2)."""
+    r = abs(e)
+    p = 4.0 * q - 2.0
+    if r == 0.0:
+        if p > 0.0:
+            return 0.0
+        if p == 0.0:
+            return (k / math.pi * g) ** (2.0 * q)
+        return math.inf
+    return (k / math.pi * g) ** (2.0 * q) * r ** p
+
+
+@jit
+def h(e, k, q, eps):
+    """h(e) = alpha(e) (tanh(alpha/eps)/e + e/2 + k^2 e^3/4) [rad/s]; h(0) = 0 for q > 1/4.
+
+    The tanh term is T(x) (alpha/e)^2 e / eps = T(x) c^(2q) g^(2q) sign(e) |e|^(4q-1) / eps.
+    """
+    a, a_e, g, z = _alpha_parts(e, k, q)
+    x = a / eps
+    first = _tanh_ratio(x) * (k / math.pi * g) ** (2.0 * q) * math.copysign(abs(e) ** (4.0 * q - 1.0), e) / eps
+    return first + a * (0.5 * e + 0.25 * k * k * e * e * e)
+
+
+@jit
+def h_prime(e, k, q, eps):
+    """dh/de [1]; exact limit 0 at e = 0 for q > 1/2, +inf for q < 1/2 (the printed exponent)."""
+    a, a_e, g, z = _alpha_parts(e, k, q)
+    x = a / eps
+    T = _tanh_ratio(x)
+    den = g * (1.0 + z * z)
+    a2 = _alpha_sq_over_e_sq(e, k, q, g)
+    k2e2 = k * k * e * e
+    singular = a2 / eps * (2.0 * q * (T + _sech2(x)) / den - T)
+    regular = a * (2.0 * q * (0.5 + 0.25 * k2e2) / den + 0.5 + 0.75 * k2e2)
+    return singular + regular
+
+
+@jit
+def surface(e1, e2, k, q, eps):
+    """Sliding variables S and the known part chi of their derivative, per channel.
+
+    Parameters
+    ----------
+    e1 : float64[n]
+        Attitude errors Omega - Omega_c [rad].
+    e2 : float64[n]
+        Error rates d Omega/dt - d Omega_c/dt [rad/s].
+    k, q, eps : float
+        Gain, exponent of alpha (m or the printed 1 - m) and tanh width.
+
+    Returns
+    -------
+    S : float64[n]
+        S_i = e2_i + e1_i / 2 + h(e1_i) [rad/s].
+    chi : float64[n]
+        chi_i = (1/2 + h'(e1_i)) e2_i [rad/s^2], dS/dt = d(e2)/dt + chi.
+    """
+    n = e1.shape[0]
+    S = np.empty(n)
+    chi = np.empty(n)
+    for i in range(n):
+        S[i] = e2[i] + 0.5 * e1[i] + h(e1[i], k, q, eps)
+        hp = h_prime(e1[i], k, q, eps)
+        chi[i] = 0.0 if e2[i] == 0.0 else (0.5 + hp) * e2[i]  # no inf * 0 for the printed q
+    return S, chi
+
+
+# --- the reaching law --------------------------------------------------------------------------
+
+@jit
+def norm(S):
+    """Euclidean norm without under- or overflow of the squares."""
+    big = 0.0
+    for i in range(S.shape[0]):
+        big = max(big, abs(S[i]))
+    if big == 0.0 or not math.isfinite(big):
+        return big
+    acc = 0.0
+    for i in range(S.shape[0]):
+        acc += (S[i] / big) ** 2
+    return big * math.sqrt(acc)
+
+
+@jit
+def upsilon(S, k, m):
+    """Upsilon(S) = [(2/pi) arctan(k ||S||^2 / 2)]^m [1] (eq. 32; exponent m as printed)."""
+    return alpha(norm(S), k, m)
+
+
+@jit
+def reaching_term(S, k, m):
+    """The prescribed-time part of U_s and Upsilon(S) (eq. 31).
+
+    Returns ``(r, Upsilon)`` with ``r = -Upsilon(S) (S/||S||^2 + S/2 + k^2 ||S||^2 S / 4)``
+    [rad/s^2]; Upsilon S / ||S||^2 ~ ||S||^(2m - 1) is evaluated as a power of ||S|| and
+    is 0 at S = 0 (its limit for m > 1/2).
+    """
+    n = norm(S)
+    r = np.zeros(S.shape[0])
+    if n == 0.0:
+        return r, 0.0
+    ups, ups_over_n, g, z = _alpha_parts(n, k, m)
+    lin = ups * (0.5 + 0.25 * k * k * n * n)
+    for i in range(S.shape[0]):
+        r[i] = -ups_over_n * (S[i] / n) - lin * S[i]
+    return r, ups
+
+
+@jit
+def switch(S, width):
+    """sign(S) (width = 0, the paper's) or the boundary layer sat(S / width) (width > 0)."""
+    out = np.empty(S.shape[0])
+    for i in range(S.shape[0]):
+        if width > 0.0:
+            out[i] = min(1.0, max(-1.0, S[i] / width))
+        else:
+            out[i] = 0.0 if S[i] == 0.0 else math.copysign(1.0, S[i])
+    return out

@@ -1,0 +1,62 @@
+"""Workbench error types: every rejected input or failed run raises one of these.
+
+The command line prints ``str(error)`` on one line to stderr and exits with
+status 2; no traceback unless ``--debug`` is given.
+"""
+
+from __future__ import annotations
+
+import difflib
+
+
+class WorkbenchError(Exception):
+    """Base class of every error the workbench raises on purpose."""
+
+
+class ConfigError(WorkbenchError, ValueError):
+    """A configuration value, argument or file is invalid.
+
+    Parameters
+    ----------
+    field : str
+        Dotted name of the offending field (``"ptadp.k"``, ``"vehicle.J0"``).
+    message : str
+        What is wrong and the allowed range or form.
+    value : object, optional
+        The rejected value, shown in the message.
+    """
+
+    def __init__(self, field: str, message: str, value: object = ...):
+        self.field = field
+        self.value = value
+        shown = "" if value is ... else f" (got {value!r})"
+        super().__init__(f"{field}: {message}{shown}")
+
+
+class DivergenceError(WorkbenchError, RuntimeError):
+    """A simulation left the valid state space (non-finite value or gimbal lock).
+
+    Attributes
+    ----------
+    time_s : float
+        Simulation time of the failure [s].
+    signal : str
+        Name of the offending signal (``"phi"``, ``"controller.W_c[3]"``, ...).
+    last_state : dict
+        The last finite plant state, by signal name.
+    """
+
+    def __init__(self, time_s: float, signal: str, reason: str, last_state: dict):
+        self.time_s = time_s
+        self.signal = signal
+        self.last_state = last_state
+        shown = ", ".join(f"{k}={v:.6g}" for k, v in last_state.items())
+        super().__init__(f"simulation stopped at t = {time_s:.4f} s: {signal} {reason}; last finite state: {shown}")
+
+
+def unknown_name(field: str, name: str, known) -> ConfigError:
+    """A ConfigError for an unknown name, with a close-match suggestion."""
+    known = sorted(known)
+    close = difflib.get_close_matches(str(name), known, n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
+    return ConfigError(field, f"unknown name {name!r}, expected one of {known}{hint}")
