@@ -5,7 +5,7 @@ Numba's on-disk cache does not notice when a function that a cached function
 *calls* changes in another file, so a stale simulator could silently run old
 plant equations. The cache therefore lives in a directory keyed by a digest of
 every compiled package's source: any edit to ``nonlinear/`` or ``lpv/`` gives a
-fresh cache, and old ones are pruned.
+fresh cache, and caches unused for a day are pruned.
 """
 
 from __future__ import annotations
@@ -13,12 +13,14 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
+import time
 from pathlib import Path
 
 import numba
 
 _ROOT = Path(__file__).resolve().parent.parent
 _COMPILED_PACKAGES = ("nonlinear", "lpv")
+_PRUNE_AFTER_S = 86_400.0
 
 
 def _source_digest() -> str:
@@ -34,8 +36,10 @@ def _cache_dir() -> Path:
     base = Path(os.environ.get("HMV_CACHE_DIR", Path.home() / ".cache" / "hmv-workbench"))
     here = base / "numba" / _source_digest()
     if base.joinpath("numba").is_dir():
+        # other digests may belong to a process still running on other sources: prune only
+        # caches unused for a day
         for old in base.joinpath("numba").iterdir():
-            if old != here and old.is_dir():
+            if old != here and old.is_dir() and time.time() - old.stat().st_mtime > _PRUNE_AFTER_S:
                 shutil.rmtree(old, ignore_errors=True)
     here.mkdir(parents=True, exist_ok=True)
     return here

@@ -1,0 +1,108 @@
+"""Command line: ``python -m workbench <command> ...``.
+
+Commands
+--------
+simulate    one scenario with one controller; ``--json`` prints its metrics
+lpv         LMI design and margins (``lpv design``, ``lpv margins``)
+study       Monte Carlo and parameter sweeps
+
+Every rejected input prints one line ``error: <field>: <message>`` to stderr
+and exits with status 2 (``--debug`` shows the traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from importlib import import_module
+from pathlib import Path
+
+from workbench.errors import ConfigError, WorkbenchError
+
+#: optional sub-command modules: each exposes add_parser(subparsers) and run(args) -> int
+_PLUGINS = ("workbench.cli_lpv", "workbench.cli_study")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports bad arguments as a one-line error with status 2."""
+
+    def error(self, message):
+        self.exit(2, f"error: {self.prog}: {message}\n")
+
+
+def _add_simulate(sub) -> None:
+    from nonlinear.scenario import SCENARIOS
+    p = sub.add_parser("simulate", help="simulate one scenario with one controller")
+    p.add_argument("--scenario", default="paper", help=f"named scenario: {', '.join(SCENARIOS)}")
+    p.add_argument("--controller", default="pd", help="registered controller name")
+    p.add_argument("--config", type=Path, help="TOML file: [scenario] and [controllers.<name>] tables")
+    p.add_argument("--out", type=Path, help="save the run (.npz)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing --out file")
+    p.add_argument("--json", action="store_true", help="print the run's metrics as JSON on stdout")
+    p.set_defaults(run=_run_simulate)
+
+
+def _run_simulate(args) -> int:
+    from analysis.metrics import method_metrics
+    from nonlinear.controllers import make_controller
+    from nonlinear.simulator import simulate
+    from workbench.config import controller_params, read_toml, scenario_from_config
+
+    data = read_toml(args.config) if args.config else {}
+    scenario = scenario_from_config(data, default=args.scenario)
+    if args.out is not None and args.out.exists() and not args.force:
+        raise ConfigError("--out", "file exists; use --force to overwrite", str(args.out))
+    controller = make_controller(args.controller, scenario.vehicle, **controller_params(data, args.controller))
+    result = simulate(scenario, controller)
+    if args.out is not None:
+        result.save(args.out)
+    summary = {"scenario": scenario.name, "controller": controller.name,
+               "options": controller.options(), "wall_time_s": result.meta["wall_time_s"],
+               "metrics": method_metrics(result)}
+    if args.json:
+        json.dump(summary, sys.stdout, indent=2, default=float)
+        sys.stdout.write("\n")
+    else:
+        m = summary["metrics"]["channels"]
+        print(f"{scenario.name} / {controller.name}: {result.meta['wall_time_s']:.3f} s wall")
+        for ch, v in m.items():
+            ts = v["settling_time_s"]
+            print(f"  {ch:5s} t_s(0.1 deg) = {ts['0.1']}  t_s(0.01 deg) = {ts['0.01']}  "
+                  f"steady = {v['steady_accuracy_deg']:.4g} deg  peak = {v['peak_moment_Nm']:.4g} N m")
+        if args.out is not None:
+            print(f"  saved {args.out}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="python -m workbench", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    _add_simulate(sub)
+    for name in _PLUGINS:
+        try:
+            module = import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name != name:
+                raise
+            continue
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Entry point; returns the exit status."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    debug = "--debug" in argv
+    try:
+        args = build_parser().parse_args(argv)
+        return int(args.run(args) or 0)
+    except WorkbenchError as exc:
+        if debug:
+            raise
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
