@@ -84,6 +84,15 @@ def solve3(A, b):
 
 
 @jit
+def matvec(A, x):
+    """3x3 matrix times 3-vector (explicit: numba's ``@`` calls BLAS, slow at this size)."""
+    y = np.empty(3)
+    for i in range(3):
+        y[i] = A[i, 0] * x[0] + A[i, 1] * x[1] + A[i, 2] * x[2]
+    return y
+
+
+@jit
 def cross(a, b):
     """Vector product a x b."""
     c = np.empty(3)
@@ -94,6 +103,8 @@ def cross(a, b):
 
 
 # --- mass properties ------------------------------------------------------------
+# The scalar cores (leading underscore) return tuples, which numba keeps off the
+# heap; the public functions wrap them in arrays for controllers and tests.
 @jit
 def _wing_terms(delta1, p):
     s, c = math.sin(delta1), math.cos(delta1)
@@ -103,60 +114,77 @@ def _wing_terms(delta1, p):
 
 
 @jit
-def inertia(delta1, p):
-    """Total inertia J(delta_1) = J_f + J_w(delta_1) about O [kg m^2]."""
+def _wing_diagonal(delta1, p):
+    """Both wings' inertia diagonal 2 (J1x, J1y, J1x + J1y) and its sweep derivative."""
     s, c, s1x, s1y = _wing_terms(delta1, p)
-    m1, irod = p[L.P_M1], p[L.P_IROD]
+    m1, irod, lw = p[L.P_M1], p[L.P_IROD], p[L.P_LW]
     j1x = m1 * s1y * s1y + irod * c * c
     j1y = m1 * s1x * s1x + irod * s * s
+    dj1x = 2.0 * m1 * s1y * (-lw * s) - 2.0 * irod * c * s
+    dj1y = 2.0 * m1 * s1x * (-lw * c) + 2.0 * irod * s * c
+    return 2.0 * j1x, 2.0 * j1y, 2.0 * (j1x + j1y), 2.0 * dj1x, 2.0 * dj1y, 2.0 * (dj1x + dj1y)
+
+
+@jit
+def inertia(delta1, p):
+    """Total inertia J(delta_1) = J_f + J_w(delta_1) about O [kg m^2]."""
+    jx, jy, jz, _, _, _ = _wing_diagonal(delta1, p)
     J = p[L.P_JF:L.P_JF + 9].copy().reshape((3, 3))
-    J[0, 0] += 2.0 * j1x
-    J[1, 1] += 2.0 * j1y
-    J[2, 2] += 2.0 * (j1x + j1y)
+    J[0, 0] += jx
+    J[1, 1] += jy
+    J[2, 2] += jz
     return J
 
 
 @jit
 def inertia_derivative(delta1, p):
     """Analytic dJ/d delta_1 [kg m^2/rad]; Jdot = dJ/d delta_1 * d delta_1/dt."""
-    s, c, s1x, s1y = _wing_terms(delta1, p)
-    m1, irod, lw = p[L.P_M1], p[L.P_IROD], p[L.P_LW]
-    dj1x = 2.0 * m1 * s1y * (-lw * s) - 2.0 * irod * c * s
-    dj1y = 2.0 * m1 * s1x * (-lw * c) + 2.0 * irod * s * c
+    _, _, _, dx, dy, dz = _wing_diagonal(delta1, p)
     dJ = np.zeros((3, 3))
-    dJ[0, 0] = 2.0 * dj1x
-    dJ[1, 1] = 2.0 * dj1y
-    dJ[2, 2] = 2.0 * (dj1x + dj1y)
+    dJ[0, 0], dJ[1, 1], dJ[2, 2] = dx, dy, dz
     return dJ
+
+
+@jit
+def _gravity_moment(g_roll, g_pitch, delta1, p):
+    _, _, s1x, _ = _wing_terms(delta1, p)
+    mrx = p[L.P_S0X] * p[L.P_M0] + 2.0 * s1x * p[L.P_M1]
+    mrz = p[L.P_S0Z] * p[L.P_M0]
+    g = p[L.P_GRAV]
+    cp = math.cos(g_pitch)
+    gx, gy, gz = -g * math.sin(g_pitch), g * cp * math.sin(g_roll), g * cp * math.cos(g_roll)
+    return -mrz * gy, mrz * gx - mrx * gz, mrx * gy
 
 
 @jit
 def gravity_moment(Om, delta1, p):
     """Centre-of-mass-shift moment M_SG = (m r_c) x g_b (eq. 6) [N m]."""
-    _, _, s1x, _ = _wing_terms(delta1, p)
-    mrx = p[L.P_S0X] * p[L.P_M0] + 2.0 * s1x * p[L.P_M1]
-    mrz = p[L.P_S0Z] * p[L.P_M0]
-    g = p[L.P_GRAV]
-    cp = math.cos(Om[1])
-    gx, gy, gz = -g * math.sin(Om[1]), g * cp * math.sin(Om[0]), g * cp * math.cos(Om[0])
-    M = np.empty(3)
-    M[0] = -mrz * gy
-    M[1] = mrz * gx - mrx * gz
-    M[2] = mrx * gy
-    return M
+    return np.array(_gravity_moment(Om[0], Om[1], delta1, p))
 
 
 # --- aerodynamics -----------------------------------------------------------------
 @jit
-def aero_angles(Om, p):
-    """Angle of attack and sideslip [rad] from attitude, constant inertial velocity."""
-    vb = body_from_inertial(Om) @ p[L.P_HEAD:L.P_HEAD + 3]
-    return math.atan2(vb[2], vb[0]), math.asin(min(1.0, max(-1.0, vb[1])))
+def _aero_angles(roll, pitch, yaw, p):
+    sg, cg = math.sin(roll), math.cos(roll)
+    sp, cp = math.sin(pitch), math.cos(pitch)
+    ss, cs = math.sin(yaw), math.cos(yaw)
+    h0, h1, h2 = p[L.P_HEAD], p[L.P_HEAD + 1], p[L.P_HEAD + 2]
+    u = cp * cs * h0 + cp * ss * h1 - sp * h2
+    v = (sg * sp * cs - cg * ss) * h0 + (sg * sp * ss + cg * cs) * h1 + sg * cp * h2
+    w = (cg * sp * cs + sg * ss) * h0 + (cg * sp * ss - sg * cs) * h1 + cg * cp * h2
+    return math.atan2(w, u), math.asin(min(1.0, max(-1.0, v)))
 
 
 @jit
-def _poly5(c, x):
-    return c[0] + x * (c[1] + x * (c[2] + x * (c[3] + x * (c[4] + x * c[5]))))
+def aero_angles(Om, p):
+    """Angle of attack and sideslip [rad] from attitude, constant inertial velocity
+    (body velocity C_bn(Omega) V_n, :func:`body_from_inertial`)."""
+    return _aero_angles(Om[0], Om[1], Om[2], p)
+
+
+@jit
+def _poly5(p, off, x):
+    return p[off] + x * (p[off + 1] + x * (p[off + 2] + x * (p[off + 3] + x * (p[off + 4] + x * p[off + 5]))))
 
 
 @jit
@@ -166,30 +194,36 @@ def sweep_variable(delta1, p):
 
 
 @jit
-def airframe_moment(Om, omega, delta1, p):
-    """Airframe aerodynamic moment M_b = qbar S [b C_l, c C_m, b C_n] (eq. 7) [N m]."""
-    alpha, beta = aero_angles(Om, p)
+def _airframe_moment(roll, pitch, yaw, wp, wq, wr, delta1, p):
+    alpha, beta = _aero_angles(roll, pitch, yaw, p)
     a = alpha * (180.0 / math.pi)
     s = sweep_variable(delta1, p)
     v2 = 2.0 * p[L.P_VEL]
     b, c = p[L.P_BREF], p[L.P_CREF]
-    ph, qh, rh = omega[0] * b / v2, omega[1] * c / v2, omega[2] * b / v2
-    cl = (_poly5(p[L.P_CLB:L.P_CLB + 6], a) * beta + _poly5(p[L.P_CLP:L.P_CLP + 6], a) * ph
-          + _poly5(p[L.P_CLR:L.P_CLR + 6], a) * rh)
+    ph, qh, rh = wp * b / v2, wq * c / v2, wr * b / v2
+    cl = _poly5(p, L.P_CLB, a) * beta + _poly5(p, L.P_CLP, a) * ph + _poly5(p, L.P_CLR, a) * rh
     km = 1.0 + p[L.P_KM_SLOPE] * s
-    cm = km * _poly5(p[L.P_CM0:L.P_CM0 + 6], a) + _poly5(p[L.P_CMQ:L.P_CMQ + 6], a) * qh + p[L.P_DCM0_SLOPE] * s
-    cn = (_poly5(p[L.P_CNB:L.P_CNB + 6], a) * beta + _poly5(p[L.P_CNP:L.P_CNP + 6], a) * ph
-          + _poly5(p[L.P_CNR:L.P_CNR + 6], a) * rh)
+    cm = km * _poly5(p, L.P_CM0, a) + _poly5(p, L.P_CMQ, a) * qh + p[L.P_DCM0_SLOPE] * s
+    cn = _poly5(p, L.P_CNB, a) * beta + _poly5(p, L.P_CNP, a) * ph + _poly5(p, L.P_CNR, a) * rh
     qs = p[L.P_QBAR] * p[L.P_SREF] * p[L.P_ON_AERO]
-    M = np.empty(3)
-    M[0], M[1], M[2] = qs * b * cl, qs * c * cm, qs * b * cn
-    return M
+    return qs * b * cl, qs * c * cm, qs * b * cn
+
+
+@jit
+def airframe_moment(Om, omega, delta1, p):
+    """Airframe aerodynamic moment M_b = qbar S [b C_l, c C_m, b C_n] (eq. 7) [N m]."""
+    return np.array(_airframe_moment(Om[0], Om[1], Om[2], omega[0], omega[1], omega[2], delta1, p))
+
+
+@jit
+def _gain_factor(delta1, p):
+    return 1.0 + p[L.P_GEFF_SLOPE] * sweep_variable(delta1, p)
 
 
 @jit
 def surface_gain(delta1, p):
     """Diagonal of g: surface moment per deflection [N m/rad] at sweep ``delta1``."""
-    return p[L.P_G0:L.P_G0 + 3] * (1.0 + p[L.P_GEFF_SLOPE] * sweep_variable(delta1, p))
+    return p[L.P_G0:L.P_G0 + 3] * _gain_factor(delta1, p)
 
 
 @jit
@@ -199,8 +233,19 @@ def allocate(y, u, p):
     ``u`` is the commanded total aerodynamic moment [N m]; M_b is this model's
     airframe moment at the measured state; g is inverted at the commanded sweep.
     """
-    Mb = airframe_moment(y[L.Y_OM:L.Y_OM + 3], y[L.Y_W:L.Y_W + 3], y[L.Y_D1], p)
-    return (u - Mb) / surface_gain(y[L.Y_D1C], p)
+    mb = _airframe_moment(y[L.Y_OM], y[L.Y_OM + 1], y[L.Y_OM + 2], y[L.Y_W], y[L.Y_W + 1],
+                          y[L.Y_W + 2], y[L.Y_D1], p)
+    k = _gain_factor(y[L.Y_D1C], p)
+    d2c = np.empty(3)
+    for i in range(3):
+        d2c[i] = (u[i] - mb[i]) / (p[L.P_G0 + i] * k)
+    return d2c
+
+
+@jit
+def _disturbance(t, delta1d, p, i):
+    return p[L.P_ON_DIST] * (p[L.P_DAMP + i] * math.sin(p[L.P_DFREQ + i] * t + p[L.P_DPHASE + i])
+                             + p[L.P_KUS] * delta1d * p[L.P_DUS + i])
 
 
 @jit
@@ -208,19 +253,26 @@ def disturbance(t, x, p):
     """d = d_ext(t) + K_us d delta_1/dt [direction] (reconstruction) [N m]."""
     d = np.empty(3)
     for i in range(3):
-        d[i] = (p[L.P_DAMP + i] * math.sin(p[L.P_DFREQ + i] * t + p[L.P_DPHASE + i])
-                + p[L.P_KUS] * x[L.D1D] * p[L.P_DUS + i])
-    return d * p[L.P_ON_DIST]
+        d[i] = _disturbance(t, x[L.D1D], p, i)
+    return d
+
+
+@jit
+def _deflection(x, delta2c, p, i):
+    if p[L.P_ON_ACT] == 0.0:
+        return delta2c[i]
+    lim = p[L.P_D2MAX]
+    return min(max(x[L.D2 + i], -lim), lim)
 
 
 @jit
 def surface_deflection(x, delta2c, p):
     """Deflections that act on the airframe [rad]: the actuator states (clipped at the
     limit), or with ideal actuators (``ON_ACT`` = 0) the command itself."""
-    if p[L.P_ON_ACT] == 0.0:
-        return delta2c.copy()
-    lim = p[L.P_D2MAX]
-    return np.minimum(np.maximum(x[L.D2:L.D2 + 3], -lim), lim)
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = _deflection(x, delta2c, p, i)
+    return out
 
 
 @jit
@@ -249,15 +301,39 @@ def plant_rhs(t, x, delta2c, delta1c, p):
         Sweep command [rad].
     p : float64[NP]
         Packed model parameters.
+
+    Notes
+    -----
+    Written on the scalar cores (no temporary arrays): it runs four times per step.
     """
-    Om, omega, delta1, delta1d = x[L.OM:L.OM + 3], x[L.W:L.W + 3], x[L.D1], x[L.D1D]
-    Mb, Mg, Msg, d = moments(t, x, delta2c, p)
-    J = inertia(delta1, p)
-    Jdot = inertia_derivative(delta1, p) * delta1d
-    rhs = -cross(omega, J @ omega) - Jdot @ omega + Mb + Mg + Msg + d
+    roll, pitch, yaw = x[L.OM], x[L.OM + 1], x[L.OM + 2]
+    wp, wq, wr = x[L.W], x[L.W + 1], x[L.W + 2]
+    delta1, delta1d = x[L.D1], x[L.D1D]
+    mb = _airframe_moment(roll, pitch, yaw, wp, wq, wr, delta1, p)
+    on_grav = p[L.P_ON_GRAV]
+    msg = _gravity_moment(roll, pitch, delta1, p)
+    k = _gain_factor(delta1, p)
+    jx, jy, jz, djx, djy, djz = _wing_diagonal(delta1, p)
+    jf = p[L.P_JF:L.P_JF + 9]
+    J = ((jf[0] + jx, jf[1], jf[2]), (jf[3], jf[4] + jy, jf[5]), (jf[6], jf[7], jf[8] + jz))
+    w = (wp, wq, wr)
+    Jw = (J[0][0] * wp + J[0][1] * wq + J[0][2] * wr,
+          J[1][0] * wp + J[1][1] * wq + J[1][2] * wr,
+          J[2][0] * wp + J[2][1] * wq + J[2][2] * wr)
+    gyro = (wq * Jw[2] - wr * Jw[1], wr * Jw[0] - wp * Jw[2], wp * Jw[1] - wq * Jw[0])
+    jdot_w = (djx * delta1d * wp, djy * delta1d * wq, djz * delta1d * wr)
+    rhs = np.empty(3)
+    for i in range(3):
+        mg = p[L.P_G0 + i] * k * _deflection(x, delta2c, p, i)
+        rhs[i] = -gyro[i] - jdot_w[i] + mb[i] + mg + on_grav * msg[i] + _disturbance(t, delta1d, p, i)
+    wdot = solve3(np.array(J), rhs)
+    sg, cg = math.sin(roll), math.cos(roll)
+    tp, cp = math.tan(pitch), math.cos(pitch)
     dx = np.empty(L.NX)
-    dx[L.OM:L.OM + 3] = R_matrix(Om) @ omega
-    dx[L.W:L.W + 3] = solve3(J, rhs)
+    dx[L.OM] = wp + sg * tp * wq + cg * tp * wr
+    dx[L.OM + 1] = cg * wq - sg * wr
+    dx[L.OM + 2] = (sg * wq + cg * wr) / cp
+    dx[L.W:L.W + 3] = wdot
     w1, z1 = p[L.P_W1], p[L.P_Z1]
     dx[L.D1] = delta1d
     dx[L.D1D] = w1 * w1 * (delta1c - delta1) - 2.0 * z1 * w1 * delta1d

@@ -34,6 +34,20 @@ from workbench.errors import ConfigError, DivergenceError
 OK, NONFINITE_STATE, GIMBAL_LOCK, NONFINITE_COMMAND = 0, 1, 2, 3
 
 
+@jit
+def _axpy(x, h, k, out):
+    """out = x + h k (in place)."""
+    for i in range(x.size):
+        out[i] = x[i] + h * k[i]
+
+
+@jit
+def _rk4_combine(x, dt, k1, k2, k3, k4, out):
+    """out = x + dt/6 (k1 + 2 k2 + 2 k3 + k4) (in place)."""
+    for i in range(x.size):
+        out[i] = x[i] + (dt / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
 def _loop(x0, xc0, p, pn, pc, r, dt, n_steps, log_every, hold, n_sig,
           log_x, log_xc, log_u, log_sig, log_aux, log_y):
     x = x0.copy()
@@ -43,6 +57,8 @@ def _loop(x0, xc0, p, pn, pc, r, dt, n_steps, log_every, hold, n_sig,
     ys = np.empty(L.NY)
     sig = np.zeros(n_sig)
     scratch = np.zeros(n_sig)
+    xs, x_new = np.empty(nx), np.empty(nx)
+    xcs, xc_new = np.empty(nxc), np.empty(nxc)
     h2 = 0.5 * dt
     n_log = 0
     for k in range(n_steps + 1):
@@ -67,37 +83,35 @@ def _loop(x0, xc0, p, pn, pc, r, dt, n_steps, log_every, hold, n_sig,
         k1x = plant_rhs(t, x, d2c, y[L.Y_D1C], p)
         k1c = ctrl_derivative(t, y, xc, u, pc, pn)
         # stage 2
-        x2 = x + h2 * k1x
-        xc2 = xc + h2 * k1c
-        measure(t + h2, x2, r, ys)
-        u2, d2c2 = u, d2c
+        _axpy(x, h2, k1x, xs)
+        _axpy(xc, h2, k1c, xcs)
+        measure(t + h2, xs, r, ys)
+        us, d2cs = u, d2c
         if not hold:
-            u2 = ctrl_output(t + h2, ys, xc2, pc, pn, scratch)
-            d2c2 = allocate(ys, u2, pn)
-        k2x = plant_rhs(t + h2, x2, d2c2, ys[L.Y_D1C], p)
-        k2c = ctrl_derivative(t + h2, ys, xc2, u2, pc, pn)
+            us = ctrl_output(t + h2, ys, xcs, pc, pn, scratch)
+            d2cs = allocate(ys, us, pn)
+        k2x = plant_rhs(t + h2, xs, d2cs, ys[L.Y_D1C], p)
+        k2c = ctrl_derivative(t + h2, ys, xcs, us, pc, pn)
         # stage 3
-        x3 = x + h2 * k2x
-        xc3 = xc + h2 * k2c
-        measure(t + h2, x3, r, ys)
-        u3, d2c3 = u, d2c
+        _axpy(x, h2, k2x, xs)
+        _axpy(xc, h2, k2c, xcs)
+        measure(t + h2, xs, r, ys)
         if not hold:
-            u3 = ctrl_output(t + h2, ys, xc3, pc, pn, scratch)
-            d2c3 = allocate(ys, u3, pn)
-        k3x = plant_rhs(t + h2, x3, d2c3, ys[L.Y_D1C], p)
-        k3c = ctrl_derivative(t + h2, ys, xc3, u3, pc, pn)
+            us = ctrl_output(t + h2, ys, xcs, pc, pn, scratch)
+            d2cs = allocate(ys, us, pn)
+        k3x = plant_rhs(t + h2, xs, d2cs, ys[L.Y_D1C], p)
+        k3c = ctrl_derivative(t + h2, ys, xcs, us, pc, pn)
         # stage 4
-        x4 = x + dt * k3x
-        xc4 = xc + dt * k3c
-        measure(t + dt, x4, r, ys)
-        u4, d2c4 = u, d2c
+        _axpy(x, dt, k3x, xs)
+        _axpy(xc, dt, k3c, xcs)
+        measure(t + dt, xs, r, ys)
         if not hold:
-            u4 = ctrl_output(t + dt, ys, xc4, pc, pn, scratch)
-            d2c4 = allocate(ys, u4, pn)
-        k4x = plant_rhs(t + dt, x4, d2c4, ys[L.Y_D1C], p)
-        k4c = ctrl_derivative(t + dt, ys, xc4, u4, pc, pn)
-        x_new = x + (dt / 6.0) * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
-        xc_new = xc + (dt / 6.0) * (k1c + 2.0 * k2c + 2.0 * k3c + k4c)
+            us = ctrl_output(t + dt, ys, xcs, pc, pn, scratch)
+            d2cs = allocate(ys, us, pn)
+        k4x = plant_rhs(t + dt, xs, d2cs, ys[L.Y_D1C], p)
+        k4c = ctrl_derivative(t + dt, ys, xcs, us, pc, pn)
+        _rk4_combine(x, dt, k1x, k2x, k3x, k4x, x_new)
+        _rk4_combine(xc, dt, k1c, k2c, k3c, k4c, xc_new)
         for i in range(nx):
             if not math.isfinite(x_new[i]):
                 return NONFINITE_STATE, k + 1, i, n_log, x, xc
@@ -106,8 +120,8 @@ def _loop(x0, xc0, p, pn, pc, r, dt, n_steps, log_every, hold, n_sig,
                 return NONFINITE_STATE, k + 1, nx + i, n_log, x, xc
         if abs(x_new[L.OM + 1]) > p[L.P_PHI_MAX]:
             return GIMBAL_LOCK, k + 1, L.OM + 1, n_log, x, xc
-        x = x_new
-        xc = xc_new
+        x, x_new = x_new, x
+        xc, xc_new = xc_new, xc
     return OK, n_steps, -1, n_log, x, xc
 
 
@@ -158,11 +172,13 @@ def simulate(scenario, controller, *, log_every: int = 1, hold: bool = True) -> 
     n_steps = scenario.n_steps
     n_log = n_steps // log_every + 1
     x0 = scenario.initial_state()
-    xc0 = np.asarray(controller.initial_state(), dtype=float)
     p = scenario.plant.pack()
     pn = controller.nominal.pack()
     pc = np.asarray(controller.pack(), dtype=float)
     r = scenario.reference.pack()
+    y0 = np.empty(L.NY)
+    measure(0.0, x0, r, y0)
+    xc0 = np.asarray(controller.initial_state_at(y0), dtype=float)
     nxc, nsig = xc0.size, controller.n_signals
     logs = (np.empty((n_log, L.NX)), np.empty((n_log, nxc)), np.empty((n_log, 3)),
             np.empty((n_log, nsig)), np.empty((n_log, L.NAUX)), np.empty((n_log, L.NY)))

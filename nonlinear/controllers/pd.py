@@ -17,7 +17,7 @@ import numpy as np
 from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.controllers.base import Controller, check_positive
-from nonlinear.plant import R_dot, R_matrix, cross, gravity_moment, inertia, inertia_derivative, solve3
+from nonlinear.plant import R_dot, R_matrix, cross, gravity_moment, inertia, inertia_derivative, matvec, solve3
 
 
 @jit
@@ -25,17 +25,17 @@ def _output(t, y, xc, pc, pn, sig):
     Om, omega, d1 = y[L.Y_OM:L.Y_OM + 3], y[L.Y_W:L.Y_W + 3], y[L.Y_D1]
     R = R_matrix(Om)
     e1 = Om - y[L.Y_OMC:L.Y_OMC + 3]
-    dOm = R @ omega
+    dOm = matvec(R, omega)
     e2 = dOm - y[L.Y_DOMC:L.Y_DOMC + 3]
     a = -pc[0] * e1 - pc[1] * e2
     J = inertia(d1, pn)
     fl = pc[2]
     if fl != 0.0:
-        a = a + y[L.Y_DDOMC:L.Y_DDOMC + 3] - R_dot(Om, dOm) @ omega
-    u = J @ solve3(R, a)
+        a = a + y[L.Y_DDOMC:L.Y_DDOMC + 3] - matvec(R_dot(Om, dOm), omega)
+    u = matvec(J, solve3(R, a))
     if fl != 0.0:
         Jdot = inertia_derivative(d1, pn) * y[L.Y_D1D]
-        u = u + cross(omega, J @ omega) + Jdot @ omega - gravity_moment(Om, d1, pn) * pn[L.P_ON_GRAV]
+        u = u + cross(omega, matvec(J, omega)) + matvec(Jdot, omega) - gravity_moment(Om, d1, pn) * pn[L.P_ON_GRAV]
     sig[0:3] = e1
     return u
 
