@@ -350,20 +350,24 @@ def plant_rhs(t, x, delta2c, delta1c, p):
 
 
 @jit
-def plant_aux(t, x, delta2c, p):
-    """Logged plant outputs (layout.AUX_NAMES): alpha, beta, moments, commands, flags."""
-    aux = np.empty(L.NAUX)
-    alpha, beta = aero_angles(x[L.OM:L.OM + 3], p)
-    Mb, Mg, Msg, d = moments(t, x, delta2c, p)
+def plant_aux(t, x, delta2c, p, aux):
+    """Fill the logged plant outputs ``aux`` (layout.AUX_NAMES): alpha, beta, moments,
+    surface commands, saturation and validity flags."""
+    roll, pitch, yaw, delta1 = x[L.OM], x[L.OM + 1], x[L.OM + 2], x[L.D1]
+    alpha, beta = _aero_angles(roll, pitch, yaw, p)
+    mb = _airframe_moment(roll, pitch, yaw, x[L.W], x[L.W + 1], x[L.W + 2], delta1, p)
+    msg = _gravity_moment(roll, pitch, delta1, p)
+    k = _gain_factor(delta1, p)
+    lim, on_act, on_grav = p[L.P_D2MAX], p[L.P_ON_ACT], p[L.P_ON_GRAV]
     aux[L.A_ALPHA], aux[L.A_BETA] = alpha, beta
-    aux[L.A_MB:L.A_MB + 3] = Mb
-    aux[L.A_MG:L.A_MG + 3] = Mg
-    aux[L.A_MSG:L.A_MSG + 3] = Msg
-    aux[L.A_D:L.A_D + 3] = d
-    aux[L.A_M:L.A_M + 3] = Mb + Mg + Msg + d
-    aux[L.A_D2C:L.A_D2C + 3] = delta2c
-    lim = p[L.P_D2MAX]
     for i in range(3):
-        aux[L.A_SAT + i] = 1.0 if (p[L.P_ON_ACT] != 0.0 and abs(delta2c[i]) >= lim) else 0.0
+        mg = p[L.P_G0 + i] * k * _deflection(x, delta2c, p, i)
+        d = _disturbance(t, x[L.D1D], p, i)
+        aux[L.A_MB + i] = mb[i]
+        aux[L.A_MG + i] = mg
+        aux[L.A_MSG + i] = on_grav * msg[i]
+        aux[L.A_D + i] = d
+        aux[L.A_M + i] = mb[i] + mg + on_grav * msg[i] + d
+        aux[L.A_D2C + i] = delta2c[i]
+        aux[L.A_SAT + i] = 1.0 if (on_act != 0.0 and abs(delta2c[i]) >= lim) else 0.0
     aux[L.A_VALID] = 1.0 if p[L.P_ALPHA_MIN] <= alpha <= p[L.P_ALPHA_MAX] else 0.0
-    return aux

@@ -74,7 +74,7 @@ def _loop(x0, xc0, p, pn, pc, r, dt, n_steps, log_every, hold, n_sig,
             log_xc[n_log] = xc
             log_u[n_log] = u
             log_sig[n_log] = sig
-            log_aux[n_log] = plant_aux(t, x, d2c, p)
+            plant_aux(t, x, d2c, p, log_aux[n_log])
             log_y[n_log] = y
             n_log += 1
         if k == n_steps:
