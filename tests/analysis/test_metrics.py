@@ -253,3 +253,25 @@ def test_method_metrics_rejects_bad_options():
     assert metrics.method_metrics(synthetic_result(t), steady_window_s=1.0)["channels"]
     with pytest.raises(ConfigError, match="thresholds_deg"):
         metrics.method_metrics(synthetic_result(t), thresholds_deg=(0.1, -1.0), steady_window_s=1.0)
+
+
+def test_method_metrics_reads_a_real_ptadp_run():
+    """The signal names of metrics.PTADP_PEAKS and the weight states are those the
+    PT-ADP controller logs; the weight norms agree with the controller's own."""
+    from nonlinear.controllers import make_controller
+    from nonlinear.scenario import Scenario
+    from nonlinear.simulator import simulate
+
+    scenario = Scenario(duration_s=2.0)
+    controller = make_controller("ptadp", scenario.vehicle)
+    run = simulate(scenario, controller, log_every=5)
+    out = metrics.method_metrics(run, steady_window_s=1.0)
+    extra = out["ptadp"]
+    assert set(extra) == {"peak_M_RL_Nm", "peak_U_RL_Nm", "W_a_norm_max", "W_a_norm_final",
+                          "W_c_norm_max", "W_c_norm_final"}
+    assert extra["W_a_norm_max"] == pytest.approx(run["sig.W_a_norm"].max(), rel=1e-12)
+    assert extra["W_c_norm_final"] == pytest.approx(run["sig.W_c_norm"][-1], rel=1e-12)
+    assert 0.0 <= extra["peak_M_RL_Nm"] < 250.0  # the actor is bounded by l
+    for channel in out["channels"].values():
+        assert channel["peak_moment_Nm"] > 0.0
+        assert channel["rms_moment_Nm"] <= channel["peak_moment_Nm"]
