@@ -31,7 +31,7 @@ import matplotlib.style
 import numpy as np
 from matplotlib.figure import Figure
 
-from workbench.errors import ConfigError
+from workbench.errors import ConfigError, unknown_name
 
 #: Display label and colour of the known methods; others get the next free colours.
 METHOD_STYLE = {
@@ -85,7 +85,6 @@ def _check_results(results) -> dict:
 
 def _check_channel(channel: str) -> tuple:
     if channel not in _CHANNELS:
-        from workbench.errors import unknown_name
         raise unknown_name("channel", channel, _CHANNELS)
     return _CHANNELS[channel]
 
