@@ -75,6 +75,14 @@ class Controller:
         """Initial controller states ``xc(0)`` (float64, ``len(state_names)``)."""
         return np.zeros(len(self.state_names))
 
+    def initial_state_at(self, y0: np.ndarray) -> np.ndarray:
+        """Initial controller states given the first measurement ``y0`` (float64[NY]).
+
+        The simulator calls this. The default ignores ``y0`` and returns
+        :meth:`initial_state`; observers override it to start at the measurement.
+        """
+        return self.initial_state()
+
     def options(self) -> dict:
         """The option values of this instance, for results and reports."""
         return {}
