@@ -1,8 +1,9 @@
 """Building blocks of the ref [13] baseline: fal, sig, tracking differentiator, ESO.
 
 Han's active-disturbance-rejection family, as read in BASELINES.md ("Ref [13]").
-All functions are compiled, pure and work per channel; the vector forms loop
-over the channels of their array arguments (three attitude channels in use).
+All functions are compiled, pure and scalar: one channel each, so that a
+controller looping over its three channels allocates nothing per call (an
+array-returning form measured 1.8x the ref [13] controller's compute time).
 
 Notation (documented once):
 
@@ -43,8 +44,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from nonlinear._jit import jit
 
 
@@ -79,13 +78,13 @@ def sig(x, eta):
 
 @jit
 def td_rhs(y1, y2, v, r, kappa1, kappa2, tau):
-    """Right-hand side of the finite-time tracking differentiator, per channel.
+    """Right-hand side of the finite-time tracking differentiator, one channel.
 
     Parameters
     ----------
-    y1, y2 : float64[n]
+    y1, y2 : float
         Differentiator states: the tracked signal and its derivative estimate.
-    v : float64[n]
+    v : float
         The signal to track (its units; ``y2`` in its units per second).
     r : float
         Gain (inverse time scale) [1/s], ``> 0``.
@@ -96,33 +95,27 @@ def td_rhs(y1, y2, v, r, kappa1, kappa2, tau):
 
     Returns
     -------
-    dy1, dy2 : float64[n]
+    dy1, dy2 : float
         Time derivatives of ``y1`` and ``y2``.
     """
-    n = y1.shape[0]
-    dy1 = np.empty(n)
-    dy2 = np.empty(n)
-    tau2 = 2.0 * tau / (1.0 + tau)
-    for i in range(n):
-        dy1[i] = y2[i]
-        dy2[i] = -r * r * (kappa1 * sig(y1[i] - v[i], tau) + kappa2 * sig(y2[i] / r, tau2))
-    return dy1, dy2
+    dy2 = -r * r * (kappa1 * sig(y1 - v, tau) + kappa2 * sig(y2 / r, 2.0 * tau / (1.0 + tau)))
+    return y2, dy2
 
 
 @jit
 def eso_rhs(z1, z2, x, b, beta1, beta2, theta, delta):
-    """Right-hand side of the second-order fal-based ESO, per channel.
+    """Right-hand side of the second-order fal-based ESO, one channel.
 
     Parameters
     ----------
-    z1, z2 : float64[n]
+    z1, z2 : float
         Observer states: estimate of ``x`` and of the total disturbance ``f``.
-    x : float64[n]
+    x : float
         Measured state.
-    b : float64[n]
+    b : float
         Known part of ``x'`` (the observer's input).
-    beta1, beta2 : float64[n]
-        Observer gains per channel, ``>= 0``.
+    beta1, beta2 : float
+        Observer gains, ``>= 0``.
     theta : float
         fal exponent, ``0 < theta <= 1``.
     delta : float
@@ -130,14 +123,8 @@ def eso_rhs(z1, z2, x, b, beta1, beta2, theta, delta):
 
     Returns
     -------
-    dz1, dz2 : float64[n]
+    dz1, dz2 : float
         Time derivatives of ``z1`` and ``z2``.
     """
-    n = z1.shape[0]
-    dz1 = np.empty(n)
-    dz2 = np.empty(n)
-    for i in range(n):
-        f = fal(z1[i] - x[i], theta, delta)
-        dz1[i] = z2[i] + b[i] - beta1[i] * f
-        dz2[i] = -beta2[i] * f
-    return dz1, dz2
+    f = fal(z1 - x, theta, delta)
+    return z2 + b - beta1 * f, -beta2 * f

@@ -11,6 +11,7 @@ from workbench.errors import ConfigError, unknown_name
 
 REGISTRY = {
     "pd": "nonlinear.controllers.pd:PD",
+    "esoft": "nonlinear.controllers.esoft:ESOFT",
 }
 
 

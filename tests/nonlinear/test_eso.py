@@ -97,18 +97,12 @@ def _plant_f(t, d0, amp, freq):
 @jit
 def _eso_closed_rhs(t, s, b_gain, u_amp, d0, amp, freq, beta1, beta2, theta, delta):
     """State s = [x(3), z1(3), z2(3)]; plant x' = b u(t) + f(t), ESO input b u."""
-    n = 3
     u = u_amp * np.sin(0.7 * t)
-    x = s[0:n]
-    ds = np.empty(3 * n)
-    b = np.empty(n)
-    for i in range(n):
-        f = _plant_f(t, d0[i], amp[i], freq[i])
-        b[i] = b_gain[i] * u
-        ds[i] = b[i] + f
-    dz1, dz2 = eso_rhs(s[n:2 * n], s[2 * n:3 * n], x, b, beta1, beta2, theta, delta)
-    ds[n:2 * n] = dz1
-    ds[2 * n:3 * n] = dz2
+    ds = np.empty(9)
+    for i in range(3):
+        b = b_gain[i] * u
+        ds[i] = b + _plant_f(t, d0[i], amp[i], freq[i])
+        ds[3 + i], ds[6 + i] = eso_rhs(s[3 + i], s[6 + i], s[i], b, beta1[i], beta2[i], theta, delta)
     return ds
 
 
@@ -125,9 +119,8 @@ def _run_eso(T, dt, b_gain, u_amp, d0, amp, freq, beta1, beta2, theta, delta):
     for k in range(steps + 1):
         t_log[k] = t
         for i in range(3):
-            f = _plant_f(t, d0[i], amp[i], freq[i])
             e1[k, i] = s[3 + i] - s[i]
-            e2[k, i] = s[6 + i] - f
+            e2[k, i] = s[6 + i] - _plant_f(t, d0[i], amp[i], freq[i])
         if k == steps:
             break
         args = (b_gain, u_amp, d0, amp, freq, beta1, beta2, theta, delta)
@@ -144,24 +137,21 @@ def _run_eso(T, dt, b_gain, u_amp, d0, amp, freq, beta1, beta2, theta, delta):
 def _run_td(T, dt, amp, freq, r, kappa1, kappa2, tau):
     """RK4 run of the TD on v = amp sin(freq t) from rest; returns t, y1, y2."""
     steps = int(round(T / dt))
-    y1 = np.zeros(1)
-    y2 = np.zeros(1)
+    y1 = 0.0
+    y2 = 0.0
     t_log = np.empty(steps + 1)
     out1 = np.empty(steps + 1)
     out2 = np.empty(steps + 1)
-    v = np.empty(1)
-    vh = np.empty(1)
-    ve = np.empty(1)
     t = 0.0
     for k in range(steps + 1):
         t_log[k] = t
-        out1[k] = y1[0]
-        out2[k] = y2[0]
+        out1[k] = y1
+        out2[k] = y2
         if k == steps:
             break
-        v[0] = amp * np.sin(freq * t)
-        vh[0] = amp * np.sin(freq * (t + dt / 2))
-        ve[0] = amp * np.sin(freq * (t + dt))
+        v = amp * np.sin(freq * t)
+        vh = amp * np.sin(freq * (t + dt / 2))
+        ve = amp * np.sin(freq * (t + dt))
         a1, a2 = td_rhs(y1, y2, v, r, kappa1, kappa2, tau)
         b1, b2 = td_rhs(y1 + dt / 2 * a1, y2 + dt / 2 * a2, vh, r, kappa1, kappa2, tau)
         c1, c2 = td_rhs(y1 + dt / 2 * b1, y2 + dt / 2 * b2, vh, r, kappa1, kappa2, tau)
