@@ -1,0 +1,142 @@
+"""Studies of the paper's claims that need closed-loop runs (REPORT.md).
+
+Each study is a function of a base scenario and its grid; it runs the
+simulator and returns plain rows (JSON-ready dicts) plus, where a figure needs
+them, the results. A run that diverges is a row with ``status = "diverged"``
+and the simulator's message, never an exception: a failing configuration is a
+finding.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from analysis.metrics import method_metrics
+from nonlinear.controllers import make_controller
+from nonlinear.simulator import simulate
+from workbench.errors import DivergenceError
+
+CHANNELS = ("roll", "pitch", "yaw")
+
+
+def run(scenario, method: str, params: dict | None = None, *, log_every: int = 1):
+    """One run: ``(result or None, metrics or None, status, message)``."""
+    controller = make_controller(method, scenario.vehicle, **(params or {}))
+    try:
+        result = simulate(scenario, controller, log_every=log_every)
+    except DivergenceError as exc:
+        return None, None, "diverged", str(exc)
+    return result, method_metrics(result), "ok", ""
+
+
+def worst_settling(metrics: dict | None, threshold: str = "0.1") -> float:
+    """Worst channel settling time [s]; inf when a channel never settles or the run diverged."""
+    if metrics is None:
+        return math.inf
+    times = [metrics["channels"][c]["settling_time_s"][threshold] for c in CHANNELS]
+    return math.inf if any(t is None for t in times) else float(max(times))
+
+
+def theorem_setting(scenario):
+    """Theorem 3's setting: exact model (no mismatch), no disturbance, ideal actuators."""
+    return scenario.replace(mismatch={"inertia": 1.0, "Cm_alpha": 1.0, "effectiveness": 1.0},
+                            vehicle={"disturbance": False, "actuators": False})
+
+
+def with_initial_error(scenario, error_deg: float, direction=(-1.0, 1.0, 1.0)):
+    """The scenario with the command moved so that e1(0) = error_deg * direction [deg]."""
+    att = np.asarray(scenario.initial_attitude_deg)
+    command = att - error_deg * np.asarray(direction, dtype=float)
+    return scenario.replace(reference={"attitude_deg": tuple(command.tolist())})
+
+
+def prescribed_time_study(scenario, T_c_values, params: dict | None = None) -> list[dict]:
+    """PT-ADP actual convergence time against the prescribed time T_c (k = 1.4 pi / T_c).
+
+    Each T_c runs on the scenario as given and in the theorem's setting.
+    """
+    rows = []
+    ideal = theorem_setting(scenario)
+    for T_c in T_c_values:
+        p = {**(params or {}), "T_c": float(T_c)}
+        p.pop("k", None)
+        row = {"T_c_s": float(T_c)}
+        for label, sc in (("scenario", scenario), ("theorem", ideal)):
+            _, metrics, status, _ = run(sc, "ptadp", p, log_every=5)
+            row[f"t_s_0.1_{label}_s"] = worst_settling(metrics)
+            row[f"t_s_0.01_{label}_s"] = worst_settling(metrics, "0.01")
+            row[f"status_{label}"] = status
+        rows.append(row)
+    return rows
+
+
+def initial_error_study(scenario, errors_deg, methods, params: dict | None = None) -> list[dict]:
+    """Worst-channel settling time against the initial error magnitude, per method.
+
+    ``params`` maps a method name to its keyword parameters. The PT-ADP also
+    runs in the theorem's setting (column ``ptadp_theorem``).
+    """
+    params = params or {}
+    rows = []
+    for err in errors_deg:
+        sc = with_initial_error(scenario, float(err))
+        row = {"initial_error_deg": float(err)}
+        for method in methods:
+            result, metrics, status, _ = run(sc, method, params.get(method), log_every=5)
+            row[f"{method}_t_s_0.1_s"] = worst_settling(metrics)
+            row[f"{method}_status"] = status
+            if metrics is not None:
+                row[f"{method}_saturation_fraction"] = metrics["saturation_fraction"]
+                row[f"{method}_alpha_valid_fraction"] = float(np.mean(result["alpha_valid"]))
+        if "ptadp" in methods:
+            _, metrics, status, _ = run(theorem_setting(sc), "ptadp", params.get("ptadp"), log_every=5)
+            row["ptadp_theorem_t_s_0.1_s"] = worst_settling(metrics)
+            row["ptadp_theorem_status"] = status
+        rows.append(row)
+    return rows
+
+
+def _summary(metrics: dict | None, status: str, message: str) -> dict:
+    if metrics is None:
+        return {"status": status, "message": message}
+    ch = metrics["channels"]
+    out = {"status": status,
+           "t_s_0.1_s": worst_settling(metrics), "t_s_0.01_s": worst_settling(metrics, "0.01"),
+           "steady_accuracy_deg": max(ch[c]["steady_accuracy_deg"] for c in CHANNELS),
+           "peak_moment_Nm": max(ch[c]["peak_moment_Nm"] for c in CHANNELS),
+           "energy_N2m2s": sum(ch[c]["energy_N2m2s"] for c in CHANNELS),
+           "saturation_fraction": metrics["saturation_fraction"]}
+    out.update(metrics.get("ptadp", {}))
+    return out
+
+
+def exponent_study(scenario, params: dict | None = None) -> dict:
+    """PT-ADP with the printed and with the corrected sliding-surface exponent.
+
+    Returns ``{"printed": summary, "corrected": summary, "results": {...}}``;
+    a diverged run has no result.
+    """
+    out, results = {}, {}
+    for exponent in ("printed", "corrected"):
+        result, metrics, status, message = run(scenario, "ptadp", {**(params or {}), "exponent": exponent})
+        out[exponent] = _summary(metrics, status, message)
+        if result is not None:
+            results[exponent] = result
+    out["results"] = results
+    return out
+
+
+def adp_study(scenario, params: dict | None = None, scalings=("none", "degrees", "normalized")) -> dict:
+    """The ADP contribution: PT-ADP without the ADP term, and with it under each scaling."""
+    out, results = {}, {}
+    variants = {"adp_off": {"adp": False}}
+    variants.update({f"adp_{s}": {"adp": True, "adp_scaling": s} for s in scalings})
+    for label, extra in variants.items():
+        result, metrics, status, message = run(scenario, "ptadp", {**(params or {}), **extra})
+        out[label] = _summary(metrics, status, message)
+        if result is not None:
+            results[label] = result
+    out["results"] = results
+    return out

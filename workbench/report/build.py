@@ -1,0 +1,167 @@
+"""Assemble the paper report: run everything, then write the folder atomically."""
+
+from __future__ import annotations
+
+import platform
+import subprocess
+import sys
+import time
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+from pydantic import ValidationError
+from tqdm import tqdm
+
+from analysis import figures, paper_studies as studies
+from analysis.lemma1 import lemma1_study
+from nonlinear.controllers import make_controller
+from workbench.config import controller_params, scenario_from_config, validation_error
+from workbench.errors import ConfigError
+from workbench.report import paper
+from workbench.report.document import Section, to_html, to_markdown
+from workbench.report.output import atomic_folder, write_csv, write_json, write_toml
+from workbench.report.settings import ReportSettings
+
+TITLE = "Adaptive prescribed-time agile control for hypersonic morphing vehicles: reproduction report"
+_PACKAGES = ("hmv-workbench", "numpy", "scipy", "control", "cvxpy", "clarabel", "numba", "matplotlib")
+
+
+def _versions() -> dict:
+    out = {"python": platform.python_version()}
+    for name in _PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    try:
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                             cwd=Path(__file__).resolve().parent, timeout=5)
+        out["git_revision"] = rev.stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        out["git_revision"] = None
+    return out
+
+
+def load_settings(data: dict, quick: bool) -> ReportSettings:
+    try:
+        settings = ReportSettings.model_validate(data.get("report", {}))
+    except ValidationError as exc:
+        raise validation_error(exc, "report", ReportSettings) from None
+    return settings.quick() if quick else settings
+
+
+class _Progress:
+    """tqdm on a terminal, silent otherwise."""
+
+    def __init__(self, total: int, enabled: bool):
+        self.bar = tqdm(total=total, disable=not enabled, unit="step", leave=False, file=sys.stderr)
+
+    def __call__(self, label: str) -> None:
+        self.bar.set_description_str(label[:40])
+        self.bar.update(1)
+
+    def close(self):
+        self.bar.close()
+
+
+def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: bool = False,
+                       progress: bool | None = None) -> dict:
+    """Regenerate the paper report into ``out``; returns the ``metrics.json`` content.
+
+    Parameters
+    ----------
+    out : Path
+        Report folder (replaced atomically).
+    data : dict
+        Configuration (``[scenario]``, ``[controllers.*]``, ``[report]`` tables).
+    quick : bool
+        Coarse study grids (for tests).
+    force : bool
+        Replace ``out`` even if it is not a report folder.
+    progress : bool, optional
+        Progress bar; default: when stderr is a terminal.
+    """
+    settings = load_settings(data, quick)
+    scenario = scenario_from_config(data, default="paper")
+    methods = list(dict.fromkeys(settings.methods + settings.study_methods))
+    params = {m: controller_params(data, m) for m in methods}
+    for m in methods:  # validate every controller's parameters before any run
+        make_controller(m, scenario.vehicle, **params[m])
+    T_c = float(make_controller("ptadp", scenario.vehicle, **params.get("ptadp", {})).T_c)
+    enabled = sys.stderr.isatty() if progress is None else progress
+    bar = _Progress(total=len(methods) + 8, enabled=enabled)
+    started = time.perf_counter()
+    try:
+        with atomic_folder(Path(out), force=force) as tmp:
+            results, failures = paper.paper_runs(scenario, methods, params, bar)
+            metrics = paper.metrics_of(results)
+            shown = {m: results[m] for m in settings.methods if m in results}
+            limit = float(np.min(scenario.vehicle.surface_moment_max))
+            files = figures.paper_figures(shown, tmp, prescribed_time_s=T_c, moment_limit_Nm=limit)
+            fig_files = [(number, f.name) for (number, _, _), f in zip(figures.PAPER_FIGURES, files)]
+            bar("figures 3-14")
+            lemma_rows = lemma1_study(settings.lemma1_T_c_s, np.logspace(
+                settings.lemma1_V0_min_exp, settings.lemma1_V0_max_exp, settings.lemma1_points))
+            bar("Lemma 1")
+            tc_rows = studies.prescribed_time_study(scenario, settings.T_c_grid_s, params.get("ptadp"))
+            bar("T_c study")
+            c4_methods = [m for m in settings.methods if m in results]
+            c4_rows = studies.initial_error_study(scenario, settings.initial_errors_deg, c4_methods, params)
+            bar("initial-error study")
+            exp_study = studies.exponent_study(scenario, params.get("ptadp"))
+            bar("exponent study")
+            adp_study = studies.adp_study(scenario, params.get("ptadp"))
+            bar("ADP study")
+            claim_rows = paper.claims(metrics, T_c, c4_rows, None)
+            sections = [
+                paper.claims_section(claim_rows),
+                paper.comparison_section(results, failures, metrics, T_c, fig_files),
+                paper.lemma1_section(lemma_rows, settings.lemma1_T_c_s, tmp),
+                paper.prescribed_time_section(tc_rows, tmp),
+                paper.initial_error_section(c4_rows, c4_methods, T_c, tmp),
+                paper.exponent_section(exp_study, T_c, tmp),
+                paper.adp_section(adp_study, T_c, tmp),
+            ]
+            options = {m: make_controller(m, scenario.vehicle, **params[m]).options() for m in methods}
+            sections.append(paper.options_section(options, scenario))
+            versions = _versions()
+            config = {"scenario": {"base": scenario.name, **scenario.model_dump(mode="json")},
+                      "controllers": {m: p for m, p in params.items() if p},
+                      "report": settings.model_dump(mode="json")}
+            wall = time.perf_counter() - started
+            sections.insert(0, _header(scenario, settings, versions, quick, wall))
+            result = {
+                "workbench_version": versions["hmv-workbench"], "versions": versions, "config": config,
+                "methods": metrics, "failures": failures, "options": options, "claims": claim_rows,
+                "studies": {
+                    "lemma1": lemma_rows, "prescribed_time": tc_rows, "initial_error": c4_rows,
+                    "exponent": {k: v for k, v in exp_study.items() if k != "results"},
+                    "adp": {k: v for k, v in adp_study.items() if k != "results"},
+                },
+                "wall_time_s": wall,
+            }
+            bar("writing")
+            (tmp / "report.md").write_text(to_markdown(TITLE, sections), encoding="utf-8")
+            (tmp / "report.html").write_text(to_html(TITLE, sections, tmp), encoding="utf-8")
+            write_json(tmp / "metrics.json", result)
+            write_csv(tmp / "metrics.csv", result)
+            write_toml(tmp / "config.toml", config)
+    finally:
+        bar.close()
+    return result
+
+
+def _header(scenario, settings, versions, quick, wall) -> Section:
+    s = Section("About this report")
+    s.text("Generated by `python -m workbench.report paper`"
+           + (" with `--quick` (coarse study grids)" if quick else "")
+           + f" in {wall:.1f} s. `config.toml` beside this file reproduces it; `metrics.json` and "
+           "`metrics.csv` hold every number shown.")
+    s.text(f"Scenario `{scenario.name}`: {scenario.duration_s:g} s at dt = {scenario.dt_s * 1e3:g} ms (RK4), "
+           f"initial attitude {scenario.initial_attitude_deg} deg, command {scenario.reference.attitude_deg} deg, "
+           f"sweep {scenario.reference.sweep_start_deg:g} -> {scenario.reference.sweep_end_deg:g} deg over "
+           f"{scenario.reference.sweep_t0_s:g}-{scenario.reference.sweep_t0_s + scenario.reference.sweep_duration_s:g} s; "
+           f"plant mismatch {scenario.mismatch.model_dump()}.")
+    s.table(["package", "version"], [[k, v] for k, v in versions.items()])
+    return s

@@ -1,0 +1,87 @@
+"""Writing a report folder atomically, and the files in it besides figures."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import shutil
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+import tomli_w
+
+from workbench.errors import ConfigError
+from workbench.report.document import flatten, unit_of
+
+#: a folder holding this file is a report folder and may be regenerated in place
+MARKER = "metrics.json"
+
+
+def _clean(value):
+    """JSON/TOML-safe value: inf and NaN become None (null), numpy scalars plain floats."""
+    if isinstance(value, dict):
+        return {str(k): _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def write_json(path: Path, data) -> None:
+    path.write_text(json.dumps(_clean(data), indent=2, allow_nan=False) + "\n", encoding="utf-8")
+
+
+def write_csv(path: Path, data) -> None:
+    """Every leaf number of ``data`` as a row ``key, value, unit``."""
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["key", "value", "unit"])
+        for key, value in flatten(_clean(data)):
+            if isinstance(value, bool) or value is None or isinstance(value, (int, float)):
+                w.writerow([key, "" if value is None else value, unit_of(key)])
+
+
+def _drop_none(value):
+    if isinstance(value, dict):
+        return {k: _drop_none(v) for k, v in value.items() if v is not None}
+    if isinstance(value, list):
+        return [_drop_none(v) for v in value if v is not None]
+    return value
+
+
+def write_toml(path: Path, data: dict) -> None:
+    """TOML of a configuration (None values, which TOML cannot hold, are left out)."""
+    path.write_text(tomli_w.dumps(_drop_none(_clean(data))), encoding="utf-8")
+
+
+@contextmanager
+def atomic_folder(target: Path, *, force: bool = False):
+    """Build a folder under a temporary name, then swap it in place of ``target``.
+
+    An interrupted build leaves ``target`` untouched. An existing ``target`` is
+    replaced only if it is a report folder (holds :data:`MARKER`) or ``force``.
+    """
+    target = Path(target)
+    if target.exists() and not (target / MARKER).is_file() and not force:
+        if not target.is_dir() or any(target.iterdir()):
+            raise ConfigError("--out", "exists and is not a report folder; use --force to replace it", str(target))
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    old = None
+    if target.exists():
+        old = target.parent / f".{target.name}.old-{os.getpid()}"
+        os.replace(target, old)
+    os.replace(tmp, target)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)

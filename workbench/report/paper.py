@@ -1,0 +1,276 @@
+"""The paper report: runs, studies, claims, and the sections that present them.
+
+Data flow: settings + scenario -> runs and studies (analysis/) -> metrics ->
+claims -> sections -> files (:mod:`workbench.report.output`). Nothing here
+reaches into a controller's internals except through a result's named signals.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from analysis import figures, paper_studies as studies
+from analysis.lemma1 import lemma1_study
+from analysis.metrics import method_metrics
+from nonlinear.controllers import make_controller
+from nonlinear.simulator import simulate
+from workbench.errors import DivergenceError
+from workbench.report.document import Section, fmt
+
+CHANNELS = ("roll", "pitch", "yaw")
+
+DEVIATIONS = [
+    "Sliding-surface exponent: alpha(e) = [(2/pi) arctan(k e^2/2)]^m with m = 1 - pi/(2 k T_c); the paper "
+    "prints pi/(2 k T_c) = 1 - m, which makes chi singular at e1 = 0 (section *Printed versus corrected exponent*).",
+    "Lemma 1's reaching time is T_c s0^(1-m); the statement prints the exponent 1 - m, its proof uses m.",
+    "The error dynamics' F includes Rdot omega and ddOmega_c, and R J^-1 d where the paper writes R d.",
+    "The switching gains adapt as d lambda_i/dt = c_i |S_i| from lambda_i(0) = 0.05 (the paper prints "
+    "lambda_i(t) = c_i |S_i| beside an initial value).",
+    "A1 = 5 I and A2 = 10 I (the paper prints A_1 twice).",
+    "Eq. 5's garbled M_SD is read as the wing terms of the total inertia J(delta_1) = J_f + J_w(delta_1), "
+    "moved to the left-hand side (Jdot omega term).",
+]
+RECONSTRUCTIONS = [
+    "Vehicle: wing geometry and masses, fuselage mass, reference dimensions (S = 0.17 m^2, c = 1 m, b = 0.75 m), "
+    "sweep dependence of C_m and of control effectiveness, sweep-mechanism dynamics (0.5 Hz, 0.7), "
+    "disturbances and model mismatch (plant C_m_alpha +20 %, effectiveness -10 %, J +5 %) are ours; "
+    "the aerodynamic moment fits are the NASA winged-cone's (published).",
+    "Commands: the paper gives none; ours are (5, 8.15, -4) deg with the sweep 10 -> 20 deg over 0-10 s.",
+    "Ref. [9] and ref. [13] are reconstructions from the printed parameter lists only (their papers are not "
+    "available here); where a printed value could not stabilise the scenario, the value used is stated with it.",
+]
+
+
+def paper_runs(scenario, methods, params: dict, progress) -> dict:
+    """The paper scenario with every method: ``{method: SimResult}`` (diverged: absent)."""
+    results, failures = {}, {}
+    for method in methods:
+        controller = make_controller(method, scenario.vehicle, **params.get(method, {}))
+        try:
+            results[method] = simulate(scenario, controller)
+        except DivergenceError as exc:
+            failures[method] = str(exc)
+        progress(f"paper run {method}")
+    return results, failures
+
+
+def _channel_rows(metrics: dict) -> list:
+    rows = []
+    for method, m in metrics.items():
+        for ch in CHANNELS:
+            c = m["channels"][ch]
+            rows.append([method, ch, c["settling_time_s"]["0.1"], c["settling_time_s"]["0.01"],
+                         c["steady_accuracy_deg"], c["peak_moment_Nm"], c["rms_moment_Nm"],
+                         c["effort_Nms"], c["energy_N2m2s"], c["chattering_Nm_per_s"]])
+    return rows
+
+
+METRIC_HEADERS = ["method", "channel", "t_s(0.1 deg) [s]", "t_s(0.01 deg) [s]", "steady accuracy [deg]",
+                  "peak |M| [N m]", "RMS M [N m]", "effort [N m s]", "energy [N^2 m^2 s]",
+                  "chattering [N m/s]"]
+
+
+# --- claims -----------------------------------------------------------------------------
+def claims(metrics: dict, T_c: float, c4_rows: list | None, c5: dict | None) -> list[dict]:
+    """Claims C1-C5 of REPORT.md, computed from the runs and studies."""
+    out = []
+    m = metrics.get("ptadp")
+    baselines = [b for b in ("lpv_ref9", "esoft") if b in metrics]
+
+    def add(cid, text, measured, holds):
+        out.append({"id": cid, "text": text, "measured": measured, "holds": bool(holds)})
+
+    if m is None:
+        for cid in ("C1", "C2", "C3"):
+            add(cid, "PT-ADP claim", "the PT-ADP run diverged", False)
+    else:
+        ts = [m["channels"][c]["settling_time_s"]["0.1"] for c in CHANNELS]
+        worst = math.inf if None in ts else max(ts)
+        add("C1", f"The proposed method's error converges within T_c = {T_c:g} s (t_s at 0.1 deg, all channels).",
+            f"worst t_s(0.1 deg) = {fmt(worst)} s (roll {fmt(ts[0])}, pitch {fmt(ts[1])}, yaw {fmt(ts[2])})",
+            worst <= T_c)
+        acc = max(m["channels"][c]["steady_accuracy_deg"] for c in CHANNELS)
+        add("C2", "Its accuracy after convergence is within 0.01 deg (max |e1| over the last 5 s).",
+            f"max steady |e1| = {fmt(acc)} deg", acc <= 0.01)
+        parts, holds = [], bool(baselines)
+        for ch in CHANNELS:
+            mine = m["channels"][ch]
+            for key, label in (("peak_moment_Nm", "peak"), ("energy_N2m2s", "energy")):
+                others = {b: metrics[b]["channels"][ch][key] for b in baselines}
+                best = min(others.values()) if others else math.nan
+                ratio = mine[key] / best if best else math.inf
+                holds &= mine[key] < best
+                parts.append(f"{ch} {label} {fmt(ratio, 3)}x")
+        add("C3", "Its moments are smaller than both baselines' (peak and energy, every channel).",
+            "PT-ADP / smaller baseline: " + ", ".join(parts) if baselines else "no baseline run", holds)
+    if c4_rows is not None:
+        worst = max(r["ptadp_t_s_0.1_s"] for r in c4_rows)
+        lo, hi = c4_rows[0]["initial_error_deg"], c4_rows[-1]["initial_error_deg"]
+        add("C4", f"Convergence time is independent of the initial error: worst t_s over initial errors "
+                  f"{lo:g}-{hi:g} deg stays below 2 T_c = {2 * T_c:g} s (Theorem 3).",
+            f"worst t_s(0.1 deg) = {fmt(worst)} s (theorem's setting: "
+            f"{fmt(max(r['ptadp_theorem_t_s_0.1_s'] for r in c4_rows))} s)", worst < 2 * T_c)
+    if c5 is not None:
+        add("C5", c5["text"], c5["measured"], c5["holds"])
+    return out
+
+
+# --- sections ---------------------------------------------------------------------------
+def comparison_section(results, failures, metrics, T_c, fig_files) -> Section:
+    s = Section("Paper comparison: figures 3-14")
+    s.text("The paper scenario (MODEL.md section 6) with the three methods overlaid: attitude angles "
+           "(figures 3-5), body rates (6-8), attitude errors (9-11) and the surface moments actually produced "
+           f"(12-14). The dotted line marks T_c = {T_c:g} s, the grey band the sweep manoeuvre.")
+    for method, message in failures.items():
+        s.text(f"**{method} diverged:** {message}")
+    for number, path in fig_files:
+        s.figure(path, f"Figure {number}: {path[6:-4].replace('_', ' ')}")
+    s.table(METRIC_HEADERS, _channel_rows(metrics), "Metrics per method and channel ('never': not settled by the end).")
+    sat = [[mth, m["saturation_fraction"]] for mth, m in metrics.items()]
+    s.table(["method", "saturated fraction of time"], sat)
+    if "ptadp" in metrics and "ptadp" in metrics["ptadp"]:
+        p = metrics["ptadp"]["ptadp"]
+        s.text("Size of the ADP terms in the PT-ADP run (CONTROLLER.md, *Units matter*): "
+               f"peak |M_RL| = {fmt(p.get('peak_M_RL_Nm'))} N m, peak |U_RL| as moment = "
+               f"{fmt(p.get('peak_U_RL_Nm'))} N m, against moments of order "
+               f"{fmt(max(metrics['ptadp']['channels'][c]['peak_moment_Nm'] for c in CHANNELS))} N m.")
+    return s
+
+
+def claims_section(claim_rows) -> Section:
+    s = Section("Claims")
+    s.text("Each claim of the paper, the figure measured on our reconstruction, and whether it holds. "
+           "A failing claim is a finding about this reconstruction, stated as measured.")
+    s.table(["id", "claim", "measured", "holds"],
+            [[c["id"], c["text"], c["measured"], "holds" if c["holds"] else "**fails**"] for c in claim_rows])
+    return s
+
+
+def lemma1_section(rows, T_c_values, out_dir) -> Section:
+    s = Section("Lemma 1: reaching time")
+    s.text("The equality case dV/dt = -(1 + k^2 V^2) [(2/pi) arctan(k V)]^m integrated numerically "
+           "(DOP853, rtol 1e-10) against the closed form T_c s0^(1-m), s0 = (2/pi) arctan(k V0), "
+           "k = 1.4 pi / T_c.")
+    curves = []
+    for T_c in T_c_values:
+        sub = [r for r in rows if r["T_c_s"] == T_c]
+        v0 = [r["V0"] for r in sub]
+        curves.append(figures.Curve(v0, [r["exact_s"] for r in sub], f"exact, T_c = {T_c:g} s"))
+        curves.append(figures.Curve(v0, [r["simulated_s"] for r in sub], f"simulated, T_c = {T_c:g} s", "scatter"))
+    fig = figures.line_figure(curves, xlabel="V0 = e0^2 / 2 [rad^2]", ylabel="reaching time [s]",
+                              title="Lemma 1: reaching time against initial value", logx=True)
+    figures.save_figure(fig, out_dir / "study_lemma1.png")
+    s.figure("study_lemma1.png", "Lemma 1: exact and simulated reaching times")
+    worst = max(r["rel_error"] for r in rows)
+    below = all(r["simulated_s"] < r["T_c_s"] for r in rows)
+    s.text(f"Largest relative difference {fmt(worst)}; every simulated time below its T_c: {fmt(below)}.")
+    return s
+
+
+def prescribed_time_section(rows, out_dir) -> Section:
+    s = Section("Prescribed versus actual convergence time")
+    s.text("PT-ADP with k = 1.4 pi / T_c on the paper scenario (mismatch, disturbances, real actuators) "
+           "and in Theorem 3's setting (exact model, no disturbance, ideal actuators): worst-channel "
+           "settling time at 0.1 deg. The paper names the gap between prescribed and actual time as its "
+           "limitation.")
+    tc = [r["T_c_s"] for r in rows]
+    curves = [figures.Curve(tc, [min(r["t_s_0.1_scenario_s"], 1e3) for r in rows], "paper scenario", "line+marker"),
+              figures.Curve(tc, [min(r["t_s_0.1_theorem_s"], 1e3) for r in rows], "theorem setting", "line+marker"),
+              figures.Curve(tc, tc, "t = T_c"), figures.Curve(tc, [2 * t for t in tc], "t = 2 T_c")]
+    fig = figures.line_figure(curves, xlabel="prescribed time T_c [s]", ylabel="t_s(0.1 deg) [s]",
+                              title="Actual against prescribed convergence time")
+    figures.save_figure(fig, out_dir / "study_prescribed_time.png")
+    s.figure("study_prescribed_time.png", "Actual convergence time against T_c")
+    s.table(["T_c [s]", "t_s(0.1) scenario [s]", "t_s(0.01) scenario [s]", "t_s(0.1) theorem [s]",
+             "t_s(0.01) theorem [s]", "status"],
+            [[r["T_c_s"], r["t_s_0.1_scenario_s"], r["t_s_0.01_scenario_s"], r["t_s_0.1_theorem_s"],
+              r["t_s_0.01_theorem_s"], f"{r['status_scenario']}/{r['status_theorem']}"] for r in rows])
+    return s
+
+
+def initial_error_section(rows, methods, T_c, out_dir) -> Section:
+    s = Section("Convergence time against initial error (claim C4)")
+    s.text("The paper scenario with the command moved so that the initial error is E (-1, +1, +1) deg; "
+           "worst-channel settling time at 0.1 deg. With real actuators large errors saturate the surfaces; "
+           "the theorem's setting removes the lag and the limit. Large pitch errors take alpha outside the "
+           "0-12 deg validity of the aerodynamic fits (fraction of time inside given).")
+    err = [r["initial_error_deg"] for r in rows]
+    curves = [figures.Curve(err, [min(r[f"{m}_t_s_0.1_s"], 1e3) for r in rows], m, "line+marker") for m in methods]
+    curves.append(figures.Curve(err, [min(r["ptadp_theorem_t_s_0.1_s"], 1e3) for r in rows],
+                                "ptadp, theorem setting", "line+marker"))
+    fig = figures.line_figure(curves, xlabel="initial error E [deg]", ylabel="t_s(0.1 deg) [s]",
+                              title="Settling time against initial error", logx=True,
+                              hlines=[(2 * T_c, "2 T_c")])
+    figures.save_figure(fig, out_dir / "study_initial_error.png")
+    s.figure("study_initial_error.png", "Settling time against initial error")
+    headers = ["E [deg]"] + [f"{m} t_s [s]" for m in methods] + ["ptadp theorem t_s [s]", "ptadp saturated",
+                                                                 "ptadp alpha valid"]
+    s.table(headers, [[r["initial_error_deg"]] + [r[f"{m}_t_s_0.1_s"] for m in methods]
+                      + [r["ptadp_theorem_t_s_0.1_s"], r.get("ptadp_saturation_fraction"),
+                         r.get("ptadp_alpha_valid_fraction")] for r in rows])
+    return s
+
+
+def _summary_rows(summaries: dict) -> list:
+    rows = []
+    for label, v in summaries.items():
+        if v["status"] != "ok":
+            rows.append([label, v["status"], None, None, None, None, None, None, None])
+            continue
+        rows.append([label, "ok", v["t_s_0.1_s"], v["t_s_0.01_s"], v["steady_accuracy_deg"], v["peak_moment_Nm"],
+                     v["energy_N2m2s"], v["saturation_fraction"], v.get("peak_M_RL_Nm")])
+    return rows
+
+
+SUMMARY_HEADERS = ["variant", "status", "worst t_s(0.1) [s]", "worst t_s(0.01) [s]", "steady accuracy [deg]",
+                   "peak |M| [N m]", "energy (sum) [N^2 m^2 s]", "saturated fraction", "peak |M_RL| [N m]"]
+
+
+def exponent_section(study, T_c, out_dir) -> Section:
+    s = Section("Printed versus corrected exponent")
+    s.text("The same PT-ADP run with the sliding-surface exponent as printed, pi/(2 k T_c), and as corrected, "
+           "m = 1 - pi/(2 k T_c) (CONTROLLER.md).")
+    for label in ("printed", "corrected"):
+        if study[label]["status"] != "ok":
+            s.text(f"**{label}:** {study[label]['message']}")
+    s.table(SUMMARY_HEADERS, _summary_rows({k: study[k] for k in ("printed", "corrected")}))
+    if study["results"]:
+        res = {f"ptadp ({k})": v for k, v in study["results"].items()}
+        fig = figures.angle_error_figure(res, "pitch", prescribed_time_s=T_c)
+        figures.save_figure(fig, out_dir / "study_exponent.png")
+        s.figure("study_exponent.png", "Pitch error with the printed and with the corrected exponent")
+    return s
+
+
+def adp_section(study, T_c, out_dir) -> Section:
+    s = Section("ADP contribution and scaling")
+    s.text("PT-ADP without the ADP term and with it, in SI units as the paper (scaling 'none') and with the "
+           "documented scalings of the ADP's inputs/outputs (CONTROLLER.md, *Units matter*).")
+    labels = [k for k in study if k != "results"]
+    s.table(SUMMARY_HEADERS, _summary_rows({k: study[k] for k in labels}))
+    if study["results"]:
+        fig = figures.moment_figure(study["results"], "pitch", prescribed_time_s=T_c)
+        figures.save_figure(fig, out_dir / "study_adp.png")
+        s.figure("study_adp.png", "Pitch moment with and without the ADP term")
+    return s
+
+
+def options_section(options: dict, scenario) -> Section:
+    s = Section("Reconstructions, deviations and options")
+    s.text("Deviations from the printed paper (typesetting errors fixed, CONTROLLER.md):")
+    s.text("\n".join(f"- {d}" for d in DEVIATIONS))
+    s.text("Reconstructions (MODEL.md, BASELINES.md):")
+    s.text("\n".join(f"- {d}" for d in RECONSTRUCTIONS))
+    rows = []
+    for method, opts in options.items():
+        for k, v in opts.items():
+            rows.append([method, k, v if isinstance(v, (int, float, bool)) or v is None else str(v)])
+    s.table(["method", "option", "value"], rows, "Option values of every run (controller defaults unless configured).")
+    return s
+
+
+def metrics_of(results: dict) -> dict:
+    """``metrics.json`` ``methods`` entries of the runs."""
+    return {m: method_metrics(r) for m, r in results.items()}

@@ -1,0 +1,51 @@
+"""Settings of the paper report (the ``[report]`` table of a configuration file)."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from nonlinear.controllers import REGISTRY
+
+
+class ReportSettings(BaseModel):
+    """What the paper report runs. Defaults: the full report; :meth:`quick` a short one for tests."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    methods: tuple[str, ...] = Field(("ptadp", "lpv_ref9", "esoft"), description="methods overlaid in figures 3-14")
+    study_methods: tuple[str, ...] = Field(("ptadp", "lpv_ref9", "esoft", "lqr"), description="methods of the study pages")
+    T_c_grid_s: tuple[float, ...] = Field((0.5, 1.0, 1.5, 2.0, 2.5, 3.0), description="prescribed times of the T_c study [s]")
+    initial_errors_deg: tuple[float, ...] = Field((0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 30.0), description="initial error magnitudes of claim C4 [deg]")
+    lemma1_T_c_s: tuple[float, ...] = Field((0.5, 1.5, 3.0), description="prescribed times of the Lemma 1 check [s]")
+    lemma1_V0_min_exp: float = Field(-6.0, ge=-10.0, le=0.0, description="smallest V0 = 10^x of the Lemma 1 check")
+    lemma1_V0_max_exp: float = Field(4.0, ge=0.0, le=8.0, description="largest V0 = 10^x of the Lemma 1 check")
+    lemma1_points: int = Field(21, ge=2, le=500, description="V0 values per T_c")
+    bandwidth_sweeps_deg: tuple[float, ...] = Field((5.0, 10.0, 15.0, 20.0, 25.0), description="frozen sweeps of the bandwidth study [deg]")
+    bandwidth_ratio_max: float = Field(0.2, gt=0.0, le=1.0, description="claim C5: maximum closed-loop / actuator bandwidth ratio")
+    bandwidth_variation_max: float = Field(0.1, gt=0.0, le=1.0, description="claim C5: maximum relative variation over the sweep grid")
+    montecarlo_runs: int = Field(20, ge=0, le=100_000, description="Monte Carlo runs per method (0: skip)")
+    seed: int = Field(2026, ge=0, description="seed of the Monte Carlo study")
+    workers: int | None = Field(None, ge=1, le=256, description="processes of the Monte Carlo study (default: all cores)")
+
+    @field_validator("methods", "study_methods")
+    @classmethod
+    def _known(cls, names):
+        for name in names:
+            if name not in REGISTRY:
+                raise ValueError(f"unknown controller {name!r}, expected one of {sorted(REGISTRY)}")
+        if len(set(names)) != len(names):
+            raise ValueError("methods must not repeat")
+        return names
+
+    @field_validator("T_c_grid_s", "lemma1_T_c_s", "initial_errors_deg", "bandwidth_sweeps_deg")
+    @classmethod
+    def _positive(cls, values):
+        if not values or min(values) <= 0.0:
+            raise ValueError("must be a non-empty list of positive numbers")
+        return values
+
+    def quick(self) -> "ReportSettings":
+        """A short configuration for tests (same code paths, coarse grids)."""
+        return self.model_copy(update={
+            "T_c_grid_s": (1.0, 2.0), "initial_errors_deg": (1.0, 10.0), "lemma1_T_c_s": (1.5,),
+            "lemma1_points": 5, "bandwidth_sweeps_deg": (10.0, 20.0), "montecarlo_runs": min(self.montecarlo_runs, 4)})
