@@ -1,0 +1,88 @@
+"""SimResult: named signals with units, save/load round trip, pandas conversion."""
+
+import numpy as np
+import pytest
+
+from nonlinear.controllers import make_controller
+from nonlinear.result import SimResult
+from nonlinear.simulator import simulate
+from workbench.config import build_scenario
+from workbench.errors import ConfigError
+
+
+@pytest.fixture(scope="module")
+def run():
+    scenario = build_scenario("paper", duration_s=0.5)
+    return simulate(scenario, make_controller("pd", scenario.vehicle), log_every=5)
+
+
+def assert_same(a: SimResult, b: SimResult):
+    assert a.names == b.names
+    np.testing.assert_array_equal(a.t, b.t)
+    for name in a.names:
+        assert a[name].dtype == b[name].dtype, name
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    assert a.units == b.units
+    assert a.meta == b.meta
+
+
+def test_save_and_load_round_trip_every_signal_unit_and_meta(run, tmp_path):
+    path = run.save(tmp_path / "nested" / "run.npz")
+    assert path.is_file()
+    back = SimResult.load(path)
+    assert_same(run, back)
+    assert back.meta["scenario"]["duration_s"] == 0.5
+    assert back.meta["controller_options"] == {"k_p": 4.0, "k_d": 4.0, "feedback_linearisation": True}
+    assert list(tmp_path.joinpath("nested").iterdir()) == [path]  # no temporary file left
+
+
+def test_save_overwrites_atomically(run, tmp_path):
+    path = tmp_path / "run.npz"
+    SimResult(np.arange(2.0), {"x": np.ones(2)}, {"x": "m"}, {"first": True}).save(path)
+    run.save(path)
+    assert_same(run, SimResult.load(path))
+
+
+def test_round_trip_of_a_hand_built_result_with_odd_names_and_types(tmp_path):
+    t = np.linspace(0.0, 1.0, 4)
+    signals = {"sig.W_a[3]": np.array([1.0, -2.0, np.inf, 4.0]), "sat": np.array([0, 1, 1, 0], dtype=np.int8),
+               "zeta with spaces": np.arange(4.0) ** 2}
+    units = {"sig.W_a[3]": "1", "sat": "1", "zeta with spaces": "N m"}
+    meta = {"seed": 7, "nested": {"list": [1, 2.5, "x"], "none": None}, "unicode": "δ₁ °"}
+    original = SimResult(t, signals, units, meta)
+    assert_same(original, SimResult.load(original.save(tmp_path / "r.npz")))
+
+
+def test_to_pandas_has_one_column_per_signal_indexed_by_time(run):
+    frame = run.to_pandas()
+    assert list(frame.columns) == run.names
+    assert frame.index.name == "t"
+    np.testing.assert_array_equal(frame.index.to_numpy(), run.t)
+    for name in ("phi", "u_y", "Mg_x", "sat_e", "sig.e1_psi"):
+        np.testing.assert_array_equal(frame[name].to_numpy(), run[name])
+    assert frame.attrs["units"] == run.units
+    assert frame.attrs["meta"]["controller"] == "pd"
+
+
+def test_time_step_of_the_log(run):
+    np.testing.assert_allclose(np.diff(run.t), 5e-3, rtol=1e-9)
+    assert run.t[0] == 0.0 and run.t[-1] == pytest.approx(0.5)
+
+
+def test_vector_stacks_signals_as_columns(run):
+    v = run.vector("gamma", "phi", "psi")
+    assert v.shape == (run.t.size, 3)
+    np.testing.assert_array_equal(v[:, 1], run["phi"])
+
+
+def test_unknown_signal_is_a_config_error_with_a_suggestion(run):
+    with pytest.raises(ConfigError, match="did you mean 'phi'"):
+        run["phii"]
+    assert "phi" in run and "phii" not in run
+
+
+def test_signals_need_units_and_the_length_of_t():
+    with pytest.raises(ValueError, match="without units"):
+        SimResult(np.arange(3.0), {"x": np.zeros(3)}, {}, {})
+    with pytest.raises(ValueError, match="'x' has 2 samples"):
+        SimResult(np.arange(3.0), {"x": np.zeros(2)}, {"x": "m"}, {})
