@@ -1,0 +1,101 @@
+"""``python -m workbench simulate`` as a user runs it (subprocess): JSON metrics, saved runs,
+and one-line errors with exit status 2 for bad input."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from analysis.metrics import method_metrics
+from nonlinear.controllers import make_controller
+from nonlinear.result import SimResult
+from nonlinear.simulator import simulate
+from workbench.config import build_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def cli(*args, cwd=ROOT):
+    return subprocess.run([sys.executable, "-m", "workbench", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def paper_json():
+    proc = cli("simulate", "--scenario", "paper", "--controller", "pd", "--json")
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout)
+
+
+def test_json_summary_holds_the_runs_metrics(paper_json):
+    assert paper_json["scenario"] == "paper" and paper_json["controller"] == "pd"
+    assert paper_json["options"] == {"k_p": 4.0, "k_d": 4.0, "feedback_linearisation": True}
+    assert paper_json["wall_time_s"] > 0.0
+    channels = paper_json["metrics"]["channels"]
+    assert set(channels) == {"roll", "pitch", "yaw"}
+    for values in channels.values():
+        assert set(values["settling_time_s"]) == {"0.1", "0.01"}
+        assert values["peak_moment_Nm"] >= values["rms_moment_Nm"] > 0.0
+        assert 0.0 <= values["saturation_fraction"] <= 1.0
+
+
+def test_json_metrics_equal_the_library_run(paper_json):
+    scenario = build_scenario("paper")
+    expected = method_metrics(simulate(scenario, make_controller("pd", scenario.vehicle)))
+    assert paper_json["metrics"] == json.loads(json.dumps(expected, default=float))
+
+
+def test_config_file_and_out_file(tmp_path):
+    config = tmp_path / "short.toml"
+    config.write_text('[scenario]\nbase = "sinusoid"\nduration_s = 6.0\n[controllers.pd]\nk_p = 9.0\nk_d = 6.0\n')
+    out = tmp_path / "run.npz"
+    proc = cli("simulate", "--config", config, "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    assert "sinusoid / pd" in proc.stdout and f"saved {out}" in proc.stdout
+    res = SimResult.load(out)
+    assert res.t[-1] == pytest.approx(6.0) and res.meta["scenario"]["name"] == "sinusoid"
+    assert res.meta["controller_options"]["k_p"] == 9.0
+    scenario = build_scenario("sinusoid", duration_s=6.0)
+    again = simulate(scenario, make_controller("pd", scenario.vehicle, k_p=9.0, k_d=6.0))
+    np.testing.assert_array_equal(res["phi"], again["phi"])
+    # an existing --out is not overwritten without --force
+    refused = cli("simulate", "--config", config, "--out", out)
+    assert refused.returncode == 2 and "--force" in refused.stderr
+    assert cli("simulate", "--config", config, "--out", out, "--force").returncode == 0
+
+
+def test_run_shorter_than_the_steady_accuracy_window_still_reports_metrics(tmp_path):
+    # REPORT.md's steady accuracy is over the last 5 s; a valid 2 s scenario must not make
+    # the command fail on a metric option ("window") the user never set
+    config = tmp_path / "short.toml"
+    config.write_text("[scenario]\nduration_s = 2.0\n")
+    proc = cli("simulate", "--config", config, "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["metrics"]["channels"]["pitch"]["steady_accuracy_deg"] >= 0.0
+
+
+@pytest.mark.parametrize("args, config, expected", [
+    (["--scenario", "papr"], None, "did you mean 'paper'"),
+    (["--controller", "pdd"], None, "did you mean 'pd'"),
+    (["--config", "missing.toml"], None, "file not found"),
+    (["--config", "{cfg}"], "[scenario]\ndt_s = 0.0\n", "scenario.dt_s: must be greater than 0"),
+    (["--config", "{cfg}"], "[scenario]\ndt_s = 1e-3\nduraton_s = 3\n", "did you mean 'duration_s'"),
+    (["--config", "{cfg}"], "[scenario.vehicle]\nmach = nan\n", "scenario.vehicle.mach"),
+    (["--config", "{cfg}"], "[controllers.pd]\nk_p = -4.0\n", "pd.k_p: must be >= 0"),
+    (["--config", "{cfg}"], "[scenario\n", "not valid TOML"),
+    (["--bogus"], None, "unrecognized arguments: --bogus"),
+])
+def test_bad_input_exits_2_with_one_line_and_no_traceback(tmp_path, args, config, expected):
+    if config is not None:
+        (tmp_path / "bad.toml").write_text(config)
+    args = [a.replace("{cfg}", str(tmp_path / "bad.toml")) for a in args]
+    proc = cli("simulate", *args, cwd=tmp_path)
+    assert proc.returncode == 2
+    assert proc.stdout == ""
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ")
+    assert expected in lines[0]
+    assert "Traceback" not in proc.stderr
