@@ -1,0 +1,339 @@
+"""Trim and linearisation of the nonlinear vehicle at frozen sweep (BASELINES.md ref [9], step 1).
+
+Everything here evaluates :func:`nonlinear.plant.plant_rhs` and
+:func:`nonlinear.plant.allocate` - the compiled functions the simulator
+integrates - so the linear and the nonlinear worlds cannot drift apart.
+
+Operating point at frozen sweep ``sigma``: sweep state ``delta_1 = sigma``,
+``d delta_1/dt = 0``, sweep command ``delta_1c = sigma``; attitude
+``Omega*`` (a design choice, default the paper's flight condition
+(0, 10.15, 0) deg, alpha = 10.15 deg), ``omega* = 0``. The input is the
+commanded total moment ``u`` [N m], turned into surface commands by the
+model's own ``g^-1`` exactly as in the simulator, and the disturbance ``d``
+[N m] is the model's own disturbance term (set to a constant through its
+parameters: zero frequency, phase pi/2, amplitude d), so ``B_w`` too comes from
+``plant_rhs``.
+
+Two plants:
+
+* the *rigid-body* plant (``actuators=False``): the surfaces follow their
+  command (the model's ideal-actuator switch), states ``[Omega, omega]``;
+* the *full* plant (``actuators=True``): with the 25 Hz surface actuators,
+  states ``[Omega, omega, delta_2, d delta_2/dt]`` (for margins and bandwidth).
+
+Trim: ``u_trim`` with ``d omega/dt = 0`` at the operating point, by Newton's
+method on ``u`` (numerical Jacobian). Jacobians: central differences with step
+``h_j = eps^(1/3) max(|x_j|, s_j)`` (``s_j`` a typical size: 1 rad, 1 rad/s,
+100 N m): truncation error ``O(h^2)`` and rounding ``O(eps/h)`` balance at
+``h ~ eps^(1/3)``, relative error about ``eps^(2/3) ~ 4e-11``.
+
+Design model (ref [9] reading): state ``x = [e1; e2; xi]`` with
+``e1 = Omega - Omega_c``, ``e2 = R(Omega) omega - dOmega_c``,
+``xi = integral of e1`` (for zero steady error against the morphing
+moments), input ``u - u_trim``, disturbance ``d``, performance output
+``z = [W_e e1; W_u (u - u_trim)]``. About ``omega* = 0`` with a constant command,
+``[e1; e2] = T [dOmega; domega]`` with ``T = diag(I, R(Omega*))``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from nonlinear import layout as L
+from nonlinear.plant import R_matrix, allocate, plant_rhs
+from nonlinear.reference import Reference
+from nonlinear.vehicle import DEG, VehicleModel
+from workbench.errors import ConfigError
+
+__all__ = ["SWEEP_LIMITS_DEG", "DEFAULT_ATTITUDE_DEG", "DESIGN_STATES", "Trim", "Weights", "DesignPoint",
+           "trim", "jacobians", "plant_ss", "design_point", "as_nlsys", "operating_state"]
+
+RIGID_STATES = L.STATE_NAMES[:6]
+FULL_STATES = RIGID_STATES + L.STATE_NAMES[8:14]
+INPUTS = ("u_x", "u_y", "u_z", "d_x", "d_y", "d_z")
+_CH = ("gamma", "phi", "psi")
+DESIGN_STATES = tuple(f"e1_{c}" for c in _CH) + tuple(f"e2_{c}" for c in _CH) + tuple(f"xi_{c}" for c in _CH)
+DESIGN_OUTPUTS = tuple(f"z_e_{c}" for c in _CH) + ("z_u_x", "z_u_y", "z_u_z")
+DEFAULT_ATTITUDE_DEG = (0.0, 10.15, 0.0)
+
+
+def _field_range(model, name):
+    lo = hi = None
+    for m in model.model_fields[name].metadata:
+        lo = getattr(m, "ge", lo)
+        hi = getattr(m, "le", hi)
+    return float(lo), float(hi)
+
+
+#: Sweep angles the vehicle model accepts as commands [deg] (the Reference field range).
+SWEEP_LIMITS_DEG = _field_range(Reference, "sweep_start_deg")
+
+_EPS13 = np.finfo(float).eps ** (1.0 / 3.0)
+
+
+def _params(nominal, *, actuators: bool) -> np.ndarray:
+    """Packed model with the disturbance term ready to carry a constant d."""
+    if isinstance(nominal, VehicleModel):
+        p = nominal.pack()
+    else:
+        p = np.array(nominal, dtype=float)
+        if p.shape != (L.NP,):
+            raise ConfigError("nominal", f"must be a VehicleModel or a packed array of {L.NP} values", p.shape)
+    p[L.P_ON_ACT] = 1.0 if actuators else 0.0
+    p[L.P_ON_DIST] = 1.0
+    p[L.P_DFREQ:L.P_DFREQ + 3] = 0.0
+    p[L.P_DPHASE:L.P_DPHASE + 3] = 0.5 * math.pi
+    p[L.P_KUS] = 0.0
+    return p
+
+
+def _check_sweep(sigma_rad: float) -> float:
+    try:
+        s = float(sigma_rad)
+    except (TypeError, ValueError):
+        raise ConfigError("sigma", "must be a real number [rad]", sigma_rad) from None
+    lo, hi = SWEEP_LIMITS_DEG
+    if not (lo * DEG - 1e-12 <= s <= hi * DEG + 1e-12):
+        raise ConfigError("sigma", f"sweep must lie in the model's range [{lo:g}, {hi:g}] deg", s / DEG)
+    return s
+
+
+def _check_attitude(attitude_rad, p) -> np.ndarray:
+    att = np.asarray(attitude_rad, dtype=float).reshape(-1)
+    if att.shape != (3,) or not np.all(np.isfinite(att)):
+        raise ConfigError("attitude", "must be 3 finite angles [rad]", attitude_rad)
+    if abs(att[1]) >= p[L.P_PHI_MAX]:
+        raise ConfigError("attitude", "|pitch| must be below the gimbal-lock guard", att[1] / DEG)
+    return att
+
+
+def operating_state(sigma_rad: float, attitude_rad, *, actuators: bool, surfaces=None) -> np.ndarray:
+    """Plant state ``x`` (layout) of the operating point: omega = 0, sweep frozen at sigma."""
+    x = np.zeros(L.NX)
+    x[L.OM:L.OM + 3] = attitude_rad
+    x[L.D1] = sigma_rad
+    if actuators and surfaces is not None:
+        x[L.D2:L.D2 + 3] = surfaces
+    return x
+
+
+def _rhs(xr, v, sigma, p, actuators):
+    """Reduced right-hand side: state ``xr`` (rigid or full), input ``v = [u; d]``."""
+    x = np.zeros(L.NX)
+    x[:6] = xr[:6]
+    if actuators:
+        x[L.D2:L.D2 + 6] = xr[6:12]
+    x[L.D1] = sigma
+    y = np.zeros(L.NY)
+    y[:L.Y_OMC] = x[:L.Y_OMC]
+    y[L.Y_D1C] = sigma
+    p = p.copy()
+    p[L.P_DAMP:L.P_DAMP + 3] = v[3:6]
+    d2c = allocate(y, np.ascontiguousarray(v[:3]), p)
+    dx = plant_rhs(0.0, x, d2c, sigma, p)
+    out = dx[:6] if not actuators else np.concatenate([dx[:6], dx[L.D2:L.D2 + 6]])
+    return out, d2c
+
+
+@dataclass(frozen=True)
+class Trim:
+    """Trim at frozen sweep.
+
+    Attributes
+    ----------
+    sigma : float
+        Sweep angle [rad].
+    attitude : ndarray
+        Omega* [rad].
+    u : ndarray
+        Trim moment command u_trim [N m].
+    surfaces : ndarray
+        Surface deflections at trim [rad].
+    residual : float
+        max |d omega/dt| at the trim [rad/s^2].
+    within_limits : bool
+        Every trim deflection inside the deflection limit.
+    """
+
+    sigma: float
+    attitude: np.ndarray
+    u: np.ndarray
+    surfaces: np.ndarray
+    residual: float
+    within_limits: bool
+
+
+def trim(nominal, sigma_rad: float, attitude_rad=None, *, tol: float = 1e-12, max_iterations: int = 20) -> Trim:
+    """Trim moment at frozen sweep by Newton's method on ``u`` (numerical Jacobian).
+
+    Parameters
+    ----------
+    nominal : VehicleModel or ndarray
+        The model (a controller's nominal one), or its packed parameters.
+    sigma_rad : float
+        Frozen sweep angle [rad], inside :data:`SWEEP_LIMITS_DEG`.
+    attitude_rad : array_like, optional
+        Omega* [rad] (default :data:`DEFAULT_ATTITUDE_DEG`).
+    """
+    p = _params(nominal, actuators=False)
+    sigma = _check_sweep(sigma_rad)
+    att = _check_attitude(np.asarray(DEFAULT_ATTITUDE_DEG) * DEG if attitude_rad is None else attitude_rad, p)
+    xr = np.concatenate([att, np.zeros(3)])
+    u = np.zeros(3)
+    for _ in range(max_iterations):
+        v = np.concatenate([u, np.zeros(3)])
+        f, _ = _rhs(xr, v, sigma, p, False)
+        if np.max(np.abs(f[3:])) <= tol:
+            break
+        J = np.empty((3, 3))
+        for j in range(3):
+            h = _EPS13 * max(abs(u[j]), 100.0)
+            vp, vm = v.copy(), v.copy()
+            vp[j] += h
+            vm[j] -= h
+            J[:, j] = (_rhs(xr, vp, sigma, p, False)[0][3:] - _rhs(xr, vm, sigma, p, False)[0][3:]) / (2 * h)
+        u = u - np.linalg.solve(J, f[3:])
+    f, d2c = _rhs(xr, np.concatenate([u, np.zeros(3)]), sigma, p, False)
+    return Trim(sigma, att, u, d2c, float(np.max(np.abs(f[3:]))), bool(np.all(np.abs(d2c) <= p[L.P_D2MAX])))
+
+
+def jacobians(nominal, tr: Trim, *, actuators: bool = False):
+    """Central-difference Jacobians ``(A, B_uv)`` of the reduced plant at a trim.
+
+    Returns
+    -------
+    A : ndarray
+        d f / d x, shape (6, 6) rigid or (12, 12) with actuators.
+    Bv : ndarray
+        d f / d [u; d], shape (n, 6).
+    """
+    p = _params(nominal, actuators=actuators)
+    x0 = np.concatenate([tr.attitude, np.zeros(3)] + ([tr.surfaces, np.zeros(3)] if actuators else []))
+    v0 = np.concatenate([tr.u, np.zeros(3)])
+    n = x0.size
+    typical_x = np.ones(n)
+    A = np.empty((n, n))
+    for j in range(n):
+        h = _EPS13 * max(abs(x0[j]), typical_x[j])
+        xp, xm = x0.copy(), x0.copy()
+        xp[j] += h
+        xm[j] -= h
+        A[:, j] = (_rhs(xp, v0, tr.sigma, p, actuators)[0] - _rhs(xm, v0, tr.sigma, p, actuators)[0]) / (2 * h)
+    Bv = np.empty((n, 6))
+    for j in range(6):
+        h = _EPS13 * max(abs(v0[j]), 100.0)
+        vp, vm = v0.copy(), v0.copy()
+        vp[j] += h
+        vm[j] -= h
+        Bv[:, j] = (_rhs(x0, vp, tr.sigma, p, actuators)[0] - _rhs(x0, vm, tr.sigma, p, actuators)[0]) / (2 * h)
+    return A, Bv
+
+
+def plant_ss(nominal, tr: Trim, *, actuators: bool = False) -> control.StateSpace:
+    """The linearised plant as a named StateSpace: inputs ``u_*, d_*``, outputs = states."""
+    A, Bv = jacobians(nominal, tr, actuators=actuators)
+    states = list(FULL_STATES if actuators else RIGID_STATES)
+    return control.ss(A, Bv, np.eye(A.shape[0]), np.zeros((A.shape[0], 6)), states=states,
+                      inputs=list(INPUTS), outputs=states,
+                      name=f"vehicle_sigma_{tr.sigma / DEG:.4g}deg".replace(".", "p"))
+
+
+def as_nlsys(nominal, sigma_rad: float, *, actuators: bool = False) -> control.NonlinearIOSystem:
+    """The frozen-sweep plant as a python-control ``nlsys`` (for cross-checks with ``linearize``)."""
+    p = _params(nominal, actuators=actuators)
+    sigma = _check_sweep(sigma_rad)
+    states = list(FULL_STATES if actuators else RIGID_STATES)
+
+    def update(t, x, v, params):
+        return _rhs(np.asarray(x, dtype=float), np.asarray(v, dtype=float), sigma, p, actuators)[0]
+
+    return control.nlsys(update, None, states=states, inputs=list(INPUTS), outputs=states,
+                         name=f"vehicle_nl_sigma_{sigma / DEG:.4g}deg".replace(".", "p"))
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Performance weights of ``z = [W_e e1; W_u (u - u_trim)]`` (diagonals).
+
+    Attributes
+    ----------
+    W_e : tuple of 3 float
+        Attitude-error weight [N m/rad]: with d in N m, ``gamma`` is then a
+        ratio of moments (1 rad of error "costs" W_e N m).
+    W_u : tuple of 3 float
+        Moment weight [-].
+    """
+
+    W_e: tuple[float, float, float] = (2000.0, 2000.0, 2000.0)
+    W_u: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+    def __post_init__(self):
+        for name in ("W_e", "W_u"):
+            v = np.broadcast_to(np.asarray(getattr(self, name), dtype=float), (3,))
+            if not np.all(np.isfinite(v)) or np.any(v <= 0):
+                raise ConfigError(f"weights.{name}", "must be 3 finite values > 0", getattr(self, name))
+            object.__setattr__(self, name, tuple(float(a) for a in v))
+
+
+@dataclass(frozen=True)
+class DesignPoint:
+    """The ref [9] design model at one frozen sweep.
+
+    ``x' = A x + B (u - u_trim) + Bw d``, ``z = C x + D (u - u_trim)``, states
+    :data:`DESIGN_STATES`.
+
+    Attributes
+    ----------
+    trim : Trim
+    A, B, Bw, C, D : ndarray
+        Shapes (9, 9), (9, 3), (9, 3), (6, 9), (6, 3).
+    A_plant, B_plant : ndarray
+        The rigid-body Jacobians in ``[Omega, omega]`` with inputs ``[u; d]``.
+    """
+
+    trim: Trim
+    A: np.ndarray
+    B: np.ndarray
+    Bw: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    A_plant: np.ndarray
+    B_plant: np.ndarray
+
+    @property
+    def sigma_deg(self) -> float:
+        return self.trim.sigma / DEG
+
+    def ss(self) -> control.StateSpace:
+        """Named StateSpace with inputs ``u_*`` (deviation from trim) and ``d_*``, outputs z."""
+        return control.ss(self.A, np.hstack([self.B, self.Bw]), self.C,
+                          np.hstack([self.D, np.zeros((6, 3))]), states=list(DESIGN_STATES),
+                          inputs=list(INPUTS), outputs=list(DESIGN_OUTPUTS),
+                          name=f"design_sigma_{self.sigma_deg:.4g}deg".replace(".", "p"))
+
+
+def design_point(nominal, sigma_rad: float, *, weights: Weights | None = None, attitude_rad=None) -> DesignPoint:
+    """Trim, linearise and transform to the error coordinates of the ref [9] design model."""
+    weights = Weights() if weights is None else weights
+    tr = trim(nominal, sigma_rad, attitude_rad)
+    Ap, Bv = jacobians(nominal, tr, actuators=False)
+    T = np.eye(6)
+    T[3:, 3:] = R_matrix(tr.attitude)
+    Ti = np.linalg.inv(T)
+    Ae = T @ Ap @ Ti
+    A = np.zeros((9, 9))
+    A[:6, :6] = Ae
+    A[6:, :3] = np.eye(3)
+    B = np.zeros((9, 3))
+    B[:6] = T @ Bv[:, :3]
+    Bw = np.zeros((9, 3))
+    Bw[:6] = T @ Bv[:, 3:]
+    C = np.zeros((6, 9))
+    C[:3, :3] = np.diag(weights.W_e)
+    D = np.zeros((6, 3))
+    D[3:] = np.diag(weights.W_u)
+    return DesignPoint(tr, A, B, Bw, C, D, Ap, Bv)
