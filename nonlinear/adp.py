@@ -4,7 +4,7 @@ The component serves any system dx/dt = f(x) + B M with an input bounded by |M_i
 cost integral of x^T Q x + L(M), with any basis: the caller evaluates the basis sigma(x) [N]
 and its gradient grad_sigma = d sigma / d x [N x n] and passes the model's drift f(x) [n].
 The vehicle controller uses it with x = S and the paper's 15-function basis
-(:func:`paper_basis`), drift U_s + Lambda.
+(:func:`paper_basis`, :func:`paper_basis_gradient`), drift U_s + Lambda.
 
 Notation (the paper's): critic J_hat = W_c^T sigma, actor
 M = -l tanh(R^-1 B^T grad_sigma^T W_a / (2 l)), R diagonal (``r`` holds its diagonal: the
@@ -33,38 +33,30 @@ N_PAPER_BASIS = 15
 
 @jit
 def paper_basis(S):
-    """The paper's basis (eq. 47) and its gradient.
-
-    Parameters
-    ----------
-    S : float64[3]
-        Sliding variables.
-
-    Returns
-    -------
-    sigma : float64[15]
-        [S_i, S_i^2, S_i^3, tanh S_i, S_i tanh S_i] for i = 1, 2, 3.
-    grad : float64[15, 3]
-        d sigma / d S, block-diagonal by channel.
-    """
+    """The paper's basis sigma(S) (eq. 47) [15]: [S_i, S_i^2, S_i^3, tanh S_i, S_i tanh S_i], i = 1..3."""
     sigma = np.empty(15)
+    for i in range(3):
+        s = S[i]
+        t = math.tanh(s)
+        sigma[5 * i:5 * i + 5] = (s, s * s, s * s * s, t, s * t)
+    return sigma
+
+
+@jit
+def paper_basis_gradient(S):
+    """d sigma / d S of :func:`paper_basis` [15 x 3], block-diagonal by channel."""
     grad = np.zeros((15, 3))
     for i in range(3):
         s = S[i]
         t = math.tanh(s)
         sech2 = 1.0 - t * t
         j = 5 * i
-        sigma[j] = s
-        sigma[j + 1] = s * s
-        sigma[j + 2] = s * s * s
-        sigma[j + 3] = t
-        sigma[j + 4] = s * t
         grad[j, i] = 1.0
         grad[j + 1, i] = 2.0 * s
         grad[j + 2, i] = 3.0 * s * s
         grad[j + 3, i] = sech2
         grad[j + 4, i] = t + s * sech2
-    return sigma, grad
+    return grad
 
 
 @jit
@@ -185,10 +177,12 @@ def weight_rates(x, grad_sigma, B, drift, Q, r, l, W_a, W_c,
     for i in range(n):
         for a in range(n_u):
             xdot[i] += B[i, a] * M[a]
-    theta = grad_sigma @ xdot
+    theta = np.zeros(N)  # grad_sigma (B M + f): the model's d sigma / dt
     tt = 0.0
     tW = 0.0
     for j in range(N):
+        for i in range(n):
+            theta[j] += grad_sigma[j, i] * xdot[i]
         tt += theta[j] * theta[j]
         tW += theta[j] * W_c[j]
     xQx = 0.0
@@ -200,15 +194,17 @@ def weight_rates(x, grad_sigma, B, drift, Q, r, l, W_a, W_c,
     tbW = tW / norm2  # theta_bar^T W_c
     BPsi = np.zeros(n)
     for a in range(n_u):
-        psi = math.tanh(y[a]) - math.tanh(y[a] / tau)
+        psi = -M[a] / l - math.tanh(y[a] / tau)  # tanh(y) - tanh(y / tau)
         for i in range(n):
             BPsi[i] += B[i, a] * psi
-    H = grad_sigma @ BPsi
     dW_a = np.empty(N)
     dW_c = np.empty(N)
     for j in range(N):
+        H_j = 0.0  # (grad_sigma B Psi)_j
+        for i in range(n):
+            H_j += grad_sigma[j, i] * BPsi[i]
         syn = W_c[j] - W_a[j]
-        H_grad = -l * H[j] * tbW
+        H_grad = -l * H_j * tbW
         dW_a[j] = -A1[j] * ((p_a / p_c) * H_grad - p_a * syn + (p_a * w_a / p_c) * W_a[j])
         dW_c[j] = -A2[j] * (theta[j] / norm2 * delta + p_c * syn + w_c * W_c[j])
     return M, dW_a, dW_c, delta

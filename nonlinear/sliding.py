@@ -9,6 +9,9 @@ Notation, per attitude channel (the paper's, defined once here):
   makes chi singular at e = 0);
 * ``eps`` the tanh width of the surface [1].
 
+Units: the paper adds e1 [rad] to e2 [rad/s] with unit coefficients, i.e. its constants carry
+1/s; S and h are given in rad/s, chi in rad/s^2, as the controller uses them.
+
 Surface::
 
     alpha(e) = [ (2/pi) arctan(k e^2 / 2) ]^q
@@ -25,7 +28,8 @@ z = k e^2 / 2, g(z) = arctan(z) / z and c = k / pi,
     h' = (alpha/e)^2 / eps [ 2 q (T + sech^2 x) / (g (1 + z^2)) - T ]
          + alpha [ 2 q (1/2 + k^2 e^2 / 4) / (g (1 + z^2)) + 1/2 + 3 k^2 e^2 / 4 ]
 
-so no intermediate over- or underflows for |e| down to the smallest double, and the values at
+(below |e| = 1e-100, where e^2 would underflow, the powers are taken through logarithms), so no
+intermediate over- or underflows for |e| down to the smallest double, and the values at
 e = 0 are the exact limits: h(0) = 0 for q > 1/4; h'(0) = 0 for q > 1/2 (corrected exponent,
 (alpha/e)^2 ~ |e|^(4m - 2)) and h'(0) = +inf for q < 1/2 (printed exponent).
 """
@@ -78,18 +82,13 @@ def _arctan_ratio(z):
 
 
 @jit
-def _tanh_ratio(x):
-    """T(x) = tanh(x) / x for x >= 0, with T(0) = 1."""
+def _tanh_parts(x):
+    """(tanh(x) / x, sech^2(x)) for x >= 0, from one expm1 (accurate for every x; T(0) = 1)."""
+    em = math.expm1(-2.0 * x)  # exp(-2x) - 1
+    sech2 = 4.0 * (1.0 + em) / ((2.0 + em) * (2.0 + em))
     if x < 1e-8:
-        return 1.0 - x * x / 3.0
-    return math.tanh(x) / x
-
-
-@jit
-def _sech2(x):
-    """sech^2(x) for x >= 0, without overflow of cosh."""
-    w = math.exp(-2.0 * x)
-    return 4.0 * w / ((1.0 + w) * (1.0 + w))
+        return 1.0 - x * x / 3.0, sech2
+    return -em / ((2.0 + em) * x), sech2
 
 
 @jit
@@ -123,43 +122,53 @@ def alpha_prime(e, k, q):
 
 
 @jit
-def _alpha_sq_over_e_sq(e, k, q, g):
-    """(alpha / e)^2 = c^(2q) g^(2q) |e|^(4q - 2) (+inf at e = 0 when 4q < 2)."""
-    r = abs(e)
-    p = 4.0 * q - 2.0
-    if r == 0.0:
+def h_and_prime(e, k, q, eps):
+    """(h(e), h'(e)) in one evaluation (the forms of the module docstring, via logarithms).
+
+    h(e) = alpha(e) (tanh(alpha/eps)/e + e/2 + k^2 e^3/4) [rad/s], 0 at e = 0 for q > 1/4;
+    h'(e) [1/s], exact limit at e = 0: 0 for q > 1/2, (k/pi)/eps for q = 1/2, +inf for q < 1/2
+    (the printed exponent).
+    """
+    if e == 0.0:
+        p = 4.0 * q - 2.0
         if p > 0.0:
-            return 0.0
+            return 0.0, 0.0
         if p == 0.0:
-            return (k / math.pi * g) ** (2.0 * q)
-        return math.inf
-    return (k / math.pi * g) ** (2.0 * q) * r ** p
+            return 0.0, (k / math.pi) ** (2.0 * q) * (4.0 * q - 1.0) / eps
+        return 0.0, math.inf
+    z = 0.5 * k * e * e
+    g = _arctan_ratio(z)
+    r = abs(e)
+    if r > 1e-100:     # e^2 and every power below are normal numbers
+        a = (k / math.pi * g * r * r) ** q                  # alpha
+        a2 = (a / r) ** 2                                   # (alpha / e)^2
+        a2e = a2 * r                                        # (alpha / e)^2 |e|
+    else:              # the same through logarithms (no underflow of e^2)
+        lcg = math.log(k / math.pi * g)
+        lr = math.log(r)
+        a = math.exp(q * (lcg + 2.0 * lr))
+        a2 = math.exp(2.0 * q * lcg + (4.0 * q - 2.0) * lr)
+        a2e = math.exp(2.0 * q * lcg + (4.0 * q - 1.0) * lr)
+    x = a / eps
+    T, sech2 = _tanh_parts(x)
+    den = g * (1.0 + z * z)
+    k2e2 = k * k * e * e
+    hv = T * math.copysign(a2e, e) / eps + a * e * (0.5 + 0.25 * k2e2)
+    hp = (a2 / eps * (2.0 * q * (T + sech2) / den - T)
+          + a * (2.0 * q * (0.5 + 0.25 * k2e2) / den + 0.5 + 0.75 * k2e2))
+    return hv, hp
 
 
 @jit
 def h(e, k, q, eps):
-    """h(e) = alpha(e) (tanh(alpha/eps)/e + e/2 + k^2 e^3/4) [rad/s]; h(0) = 0 for q > 1/4.
-
-    The tanh term is T(x) (alpha/e)^2 e / eps = T(x) c^(2q) g^(2q) sign(e) |e|^(4q-1) / eps.
-    """
-    a, a_e, g, z = _alpha_parts(e, k, q)
-    x = a / eps
-    first = _tanh_ratio(x) * (k / math.pi * g) ** (2.0 * q) * math.copysign(abs(e) ** (4.0 * q - 1.0), e) / eps
-    return first + a * (0.5 * e + 0.25 * k * k * e * e * e)
+    """h(e) = alpha(e) (tanh(alpha/eps)/e + e/2 + k^2 e^3/4) [rad/s]; h(0) = 0 (see :func:`h_and_prime`)."""
+    return h_and_prime(e, k, q, eps)[0]
 
 
 @jit
 def h_prime(e, k, q, eps):
-    """dh/de [1]; exact limit 0 at e = 0 for q > 1/2, +inf for q < 1/2 (the printed exponent)."""
-    a, a_e, g, z = _alpha_parts(e, k, q)
-    x = a / eps
-    T = _tanh_ratio(x)
-    den = g * (1.0 + z * z)
-    a2 = _alpha_sq_over_e_sq(e, k, q, g)
-    k2e2 = k * k * e * e
-    singular = a2 / eps * (2.0 * q * (T + _sech2(x)) / den - T)
-    regular = a * (2.0 * q * (0.5 + 0.25 * k2e2) / den + 0.5 + 0.75 * k2e2)
-    return singular + regular
+    """dh/de [1/s] (see :func:`h_and_prime`)."""
+    return h_and_prime(e, k, q, eps)[1]
 
 
 @jit
@@ -186,8 +195,8 @@ def surface(e1, e2, k, q, eps):
     S = np.empty(n)
     chi = np.empty(n)
     for i in range(n):
-        S[i] = e2[i] + 0.5 * e1[i] + h(e1[i], k, q, eps)
-        hp = h_prime(e1[i], k, q, eps)
+        hv, hp = h_and_prime(e1[i], k, q, eps)
+        S[i] = e2[i] + 0.5 * e1[i] + hv
         chi[i] = 0.0 if e2[i] == 0.0 else (0.5 + hp) * e2[i]  # no inf * 0 for the printed q
     return S, chi
 
@@ -215,31 +224,32 @@ def upsilon(S, k, m):
 
 
 @jit
+def reaching_gain(n, k, m):
+    """(G, Upsilon) at ||S|| = n >= 0, with G = Upsilon (1/n^2 + 1/2 + k^2 n^2 / 4) [1/s].
+
+    The prescribed-time part of U_s is -G S; G S has magnitude Upsilon/n + ... ~ n^(2m - 1),
+    evaluated as a power of n, and G = 0 at n = 0 (the limit of G S for m > 1/2).
+    """
+    if n == 0.0:
+        return 0.0, 0.0
+    ups, ups_over_n, g, z = _alpha_parts(n, k, m)
+    return ups_over_n / n + ups * (0.5 + 0.25 * k * k * n * n), ups
+
+
+@jit
 def reaching_term(S, k, m):
     """The prescribed-time part of U_s and Upsilon(S) (eq. 31).
 
     Returns ``(r, Upsilon)`` with ``r = -Upsilon(S) (S/||S||^2 + S/2 + k^2 ||S||^2 S / 4)``
-    [rad/s^2]; Upsilon S / ||S||^2 ~ ||S||^(2m - 1) is evaluated as a power of ||S|| and
-    is 0 at S = 0 (its limit for m > 1/2).
+    [rad/s^2], 0 at S = 0 (see :func:`reaching_gain`).
     """
-    n = norm(S)
-    r = np.zeros(S.shape[0])
-    if n == 0.0:
-        return r, 0.0
-    ups, ups_over_n, g, z = _alpha_parts(n, k, m)
-    lin = ups * (0.5 + 0.25 * k * k * n * n)
-    for i in range(S.shape[0]):
-        r[i] = -ups_over_n * (S[i] / n) - lin * S[i]
-    return r, ups
+    G, ups = reaching_gain(norm(S), k, m)
+    return -G * S, ups
 
 
 @jit
-def switch(S, width):
-    """sign(S) (width = 0, the paper's) or the boundary layer sat(S / width) (width > 0)."""
-    out = np.empty(S.shape[0])
-    for i in range(S.shape[0]):
-        if width > 0.0:
-            out[i] = min(1.0, max(-1.0, S[i] / width))
-        else:
-            out[i] = 0.0 if S[i] == 0.0 else math.copysign(1.0, S[i])
-    return out
+def switch(s, width):
+    """sign(s) (width = 0, the paper's) or the boundary layer sat(s / width) (width > 0)."""
+    if width > 0.0:
+        return min(1.0, max(-1.0, s / width))
+    return 0.0 if s == 0.0 else math.copysign(1.0, s)
