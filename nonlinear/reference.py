@@ -15,18 +15,17 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
+from nonlinear.description import Description
 
 DEG = math.pi / 180.0
 
 
-class Reference(BaseModel):
+class Reference(Description):
     """Attitude and sweep commands (angles in deg, times in s, frequencies in rad/s)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     attitude_deg: tuple[float, float, float] = Field((5.0, 8.15, -4.0), description="constant part of Omega_c [deg]")
     amplitude_deg: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="sinusoid amplitudes [deg]")

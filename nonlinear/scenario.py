@@ -8,24 +8,21 @@ configurations of the same simulator, not new code paths.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, Field, model_validator
 
 from nonlinear import layout as L
+from nonlinear.description import Description
 from nonlinear.reference import Reference
 from nonlinear.vehicle import DEG, Mismatch, VehicleModel
 
 
-class Scenario(BaseModel):
+class Scenario(Description):
     """One simulated flight.
 
     The controllers are told ``vehicle`` (their nominal model); the plant is
     ``vehicle`` with ``mismatch`` applied.
     """
-
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     name: str = Field("custom", description="label used in results and reports")
     duration_s: float = Field(20.0, gt=0.0, le=3600.0, description="simulated time [s]")
@@ -67,7 +64,10 @@ class Scenario(BaseModel):
         return x
 
     def replace(self, **fields) -> "Scenario":
-        """A validated copy with some (possibly nested, as dicts) fields changed."""
+        """A validated copy with some (possibly nested, as dicts) fields changed.
+
+        A bad value is a :class:`~workbench.errors.ConfigError` on ``scenario.<field>``.
+        """
         data = self.model_dump()
         for key, value in fields.items():
             if isinstance(value, BaseModel):
@@ -75,7 +75,7 @@ class Scenario(BaseModel):
             if isinstance(value, dict) and isinstance(data.get(key), dict):
                 value = {**data[key], **value}
             data[key] = value
-        return type(self).model_validate(data)
+        return self._validated(data, "scenario")
 
 
 def paper() -> Scenario:

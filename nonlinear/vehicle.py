@@ -16,19 +16,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from nonlinear import aero, layout as L
 from nonlinear.atmosphere import G0, standard_atmosphere
+from nonlinear.description import Description
 
 DEG = math.pi / 180.0
 
 
-class _Frozen(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-
-class Mismatch(_Frozen):
+class Mismatch(Description):
     """Plant-versus-nominal factors (1.0: the plant is the nominal model).
 
     ``Cm_alpha`` scales the slope of ``C_m0(alpha)`` about the initial angle
@@ -55,7 +52,7 @@ class Mismatch(_Frozen):
         return cls(inertia=1.05, Cm_alpha=1.2, effectiveness=0.9)
 
 
-class VehicleModel(_Frozen):
+class VehicleModel(Description):
     """Variable-sweep hypersonic vehicle (MODEL.md), SI units unless the name says ``_deg``.
 
     Mass properties: total inertia ``J0`` at the initial sweep ``sweep0_deg``
@@ -150,8 +147,8 @@ class VehicleModel(_Frozen):
         return factor * total - self.wing_inertia(self.sweep0_deg * DEG)
 
     def replace(self, **fields) -> "VehicleModel":
-        """A validated copy with some fields changed."""
-        return type(self).model_validate({**self.model_dump(), **fields})
+        """A validated copy with some fields changed (a bad value is a ConfigError on ``vehicle.<field>``)."""
+        return self._validated({**self.model_dump(), **fields}, "vehicle")
 
     def with_mismatch(self, mismatch: Mismatch) -> "VehicleModel":
         """The plant that differs from this nominal model by ``mismatch``."""

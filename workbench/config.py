@@ -20,47 +20,15 @@ close-match suggestion.
 
 from __future__ import annotations
 
-import difflib
+import inspect
 import tomllib
 from pathlib import Path
 
-from pydantic import BaseModel, ValidationError
-
+from nonlinear.description import validation_error  # noqa: F401  (part of this module's API)
 from nonlinear.scenario import SCENARIOS, Scenario
 from workbench.errors import ConfigError, unknown_name
 
 TOP_LEVEL_TABLES = ("scenario", "controllers", "report", "study")
-
-
-def _fields_at(model: type[BaseModel], loc: tuple) -> list[str]:
-    """Field names of the (nested) model at ``loc``, for suggestions."""
-    for key in loc[:-1]:
-        field = model.model_fields.get(str(key))
-        annotation = getattr(field, "annotation", None)
-        if not (isinstance(annotation, type) and issubclass(annotation, BaseModel)):
-            return []
-        model = annotation
-    return list(model.model_fields)
-
-
-def validation_error(exc: ValidationError, prefix: str, model: type[BaseModel]) -> ConfigError:
-    """Turn the first pydantic error into a ConfigError with a dotted field name."""
-    err = exc.errors(include_url=False)[0]
-    loc = tuple(err["loc"])
-    field = ".".join([prefix, *map(str, loc)]) if loc else prefix
-    if err["type"] == "extra_forbidden":
-        close = difflib.get_close_matches(str(loc[-1]), _fields_at(model, loc), n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        return ConfigError(field, f"unknown key{hint}")
-    message = err["msg"]
-    if message.startswith("Value error, "):
-        message = message[len("Value error, "):]
-    value = err.get("input", ...)
-    if err["type"] == "missing":
-        value = ...
-    if isinstance(value, dict):
-        value = ...
-    return ConfigError(field, message.replace("Input should be", "must be"), value)
 
 
 def build_scenario(base: str | Scenario = "paper", **fields) -> Scenario:
@@ -77,18 +45,22 @@ def build_scenario(base: str | Scenario = "paper", **fields) -> Scenario:
         if base not in SCENARIOS:
             raise unknown_name("scenario", base, SCENARIOS)
         base = SCENARIOS[base]()
-    try:
-        return base.replace(**fields)
-    except ValidationError as exc:
-        raise validation_error(exc, "scenario", Scenario) from None
+    elif not isinstance(base, Scenario):
+        raise ConfigError("scenario", f"must be a scenario name ({', '.join(SCENARIOS)}) or a Scenario", base)
+    return base.replace(**fields)
 
 
 def read_toml(path) -> dict:
     """Read a TOML configuration file; malformed or empty files are ConfigErrors."""
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise ConfigError("config", "file not found", str(path))
-    text = path.read_text(encoding="utf-8", errors="replace")
+    if not path.is_file():
+        raise ConfigError("config", "must be a TOML file, not a directory", str(path))
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except OSError as exc:
+        raise ConfigError("config", f"cannot read the file: {exc.strerror}", str(path)) from None
     if not text.strip():
         raise ConfigError("config", f"file {path} is empty; expected TOML tables such as [scenario]")
     try:
@@ -112,13 +84,30 @@ def scenario_from_config(data: dict, default: str = "paper") -> Scenario:
     return build_scenario(base, **table)
 
 
+def _keyword_parameters(name: str) -> list[str]:
+    """The keyword parameters controller ``name`` accepts (as make_controller checks them)."""
+    from nonlinear.controllers import controller_class
+    init = inspect.signature(controller_class(name).__init__)
+    return [p for p, v in init.parameters.items() if v.kind is inspect.Parameter.KEYWORD_ONLY]
+
+
 def controller_params(data: dict, name: str) -> dict:
-    """Keyword parameters of controller ``name`` from ``[controllers.<name>]``."""
-    tables = data.get("controllers", {})
+    """Keyword parameters of controller ``name`` from ``[controllers.<name>]``.
+
+    Every ``[controllers.*]`` table is checked, not only ``name``'s: an unknown
+    controller or parameter anywhere in the file is an error (with a
+    close-match suggestion), so a typo is never silently ignored.
+    """
     from nonlinear.controllers import REGISTRY
-    for key in tables:
+    tables = data.get("controllers", {})
+    for key, table in tables.items():
         if key not in REGISTRY:
             raise unknown_name("controllers", key, REGISTRY)
-        if not isinstance(tables[key], dict):
-            raise ConfigError(f"controllers.{key}", "must be a table of parameters", tables[key])
+        if not isinstance(table, dict):
+            raise ConfigError(f"controllers.{key}", "must be a table of parameters", table)
+        known = _keyword_parameters(key)
+        for param in table:
+            if param not in known:
+                error = unknown_name(f"controllers.{key}", param, known)
+                raise ConfigError(f"controllers.{key}.{param}", str(error).split(": ", 1)[1])
     return dict(tables.get(name, {}))

@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import Field, field_validator
 
 from nonlinear.controllers import REGISTRY
+from nonlinear.description import Description
 
 
-class ReportSettings(BaseModel):
+class ReportSettings(Description):
     """What the paper report runs. Defaults: the full report; :meth:`quick` a short one for tests."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     methods: tuple[str, ...] = Field(("ptadp", "lpv_ref9", "esoft"), description="methods overlaid in figures 3-14")
     study_methods: tuple[str, ...] = Field(("ptadp", "lpv_ref9", "esoft", "lqr"), description="methods of the study pages")

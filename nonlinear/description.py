@@ -1,0 +1,117 @@
+"""Base of the validated description models (vehicle, mismatch, reference, guards, scenario).
+
+Every description model is frozen, forbids unknown keys and non-finite
+numbers, and accepts a number only as a number: ``true`` or ``"20"`` given for
+a numeric field is rejected (pydantic would otherwise read them as 1.0 and
+20.0). :func:`validation_error` turns a pydantic error into the one-line
+:class:`~workbench.errors.ConfigError` every boundary raises.
+"""
+
+from __future__ import annotations
+
+import difflib
+import types
+import typing
+
+from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
+
+from workbench.errors import ConfigError
+
+_NUMBERS = (int, float)
+
+
+def _numeric_shape(annotation) -> str | None:
+    """``"scalar"`` for int/float fields (optionally None), ``"vector"`` for tuples of numbers."""
+    origin, args = typing.get_origin(annotation), typing.get_args(annotation)
+    if annotation in _NUMBERS:
+        return "scalar"
+    if origin in (typing.Union, types.UnionType):
+        inner = [a for a in args if a is not type(None)]
+        return "scalar" if inner and all(a in _NUMBERS for a in inner) else None
+    if origin is tuple and args and all(a in _NUMBERS or a is Ellipsis for a in args):
+        return "vector"
+    return None
+
+
+def _not_a_number(value) -> bool:
+    return isinstance(value, (bool, str, bytes))
+
+
+class Description(BaseModel):
+    """A frozen, validated description; unknown keys, NaN, inf and non-numbers are errors."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _numbers_are_numbers(cls, value, info):
+        shape = _numeric_shape(cls.model_fields[info.field_name].annotation)
+        if shape == "scalar" and _not_a_number(value):
+            raise ValueError(f"must be a number, not a {type(value).__name__}")
+        if shape == "vector" and isinstance(value, (list, tuple)) and any(map(_not_a_number, value)):
+            raise ValueError("every entry must be a number")
+        return value
+
+    def _validated(self, data: dict, prefix: str):
+        """``type(self)`` validated from ``data``; errors as ConfigError under ``prefix``."""
+        try:
+            return type(self).model_validate(data)
+        except ValidationError as exc:
+            raise validation_error(exc, prefix, type(self)) from None
+
+
+def _model_at(model: type[BaseModel], loc: tuple) -> type[BaseModel] | None:
+    """The (nested) model class that holds the last key of ``loc``."""
+    for key in loc[:-1]:
+        field = model.model_fields.get(str(key))
+        annotation = getattr(field, "annotation", None)
+        if not (isinstance(annotation, type) and issubclass(annotation, BaseModel)):
+            return None
+        model = annotation
+    return model
+
+
+def _tuple_size(model: type[BaseModel], loc: tuple) -> int | None:
+    """Length of the fixed-length tuple field at ``loc``, else None."""
+    holder = _model_at(model, loc)
+    field = holder.model_fields.get(str(loc[-1])) if holder is not None else None
+    if field is None or typing.get_origin(field.annotation) is not tuple:
+        return None
+    args = typing.get_args(field.annotation)
+    return None if Ellipsis in args else len(args)
+
+
+def validation_error(exc: ValidationError, prefix: str, model: type[BaseModel]) -> ConfigError:
+    """The first error of a pydantic ``ValidationError`` as a ConfigError.
+
+    The field is the dotted path under ``prefix`` (``scenario.reference.sweep_end_deg``);
+    unknown keys get a close-match suggestion; a model-level rule whose message
+    starts with ``"<field>: "`` is reported on that field; a tuple of the wrong
+    length says how many entries it needs.
+    """
+    err = exc.errors(include_url=False)[0]
+    loc = tuple(err["loc"])
+    kind, message, value = err["type"], err["msg"], err.get("input", ...)
+    if kind == "extra_forbidden":
+        holder = _model_at(model, loc)
+        known = list(holder.model_fields) if holder is not None else []
+        close = difflib.get_close_matches(str(loc[-1]), known, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else f"; expected one of {sorted(known)}" if known else ""
+        return ConfigError(".".join([prefix, *map(str, loc)]), f"unknown key{hint}")
+    tuple_loc = loc[:-1] if kind == "missing" and loc and isinstance(loc[-1], int) else \
+        loc if kind == "too_long" else ()
+    size = _tuple_size(model, tuple_loc) if tuple_loc else None
+    if size and kind == "missing":
+        return ConfigError(".".join([prefix, *map(str, loc)]), f"entry required: must be a list of {size} numbers", value)
+    if size:
+        return ConfigError(".".join([prefix, *map(str, tuple_loc)]), f"must be a list of {size} numbers", value)
+    if message.startswith("Value error, "):
+        message = message[len("Value error, "):]
+        holder = _model_at(model, (*loc, "")) if loc else model
+        name, sep, rest = message.partition(": ")
+        if sep and holder is not None and name in holder.model_fields:
+            loc, message, value = (*loc, name), rest, ...
+    if kind == "missing" or isinstance(value, dict):
+        value = ...
+    field = ".".join([prefix, *map(str, loc)]) if loc else prefix
+    return ConfigError(field, message.replace("Input should be", "must be"), value)
