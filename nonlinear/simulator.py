@@ -26,9 +26,12 @@ import numpy as np
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
+from nonlinear.controllers.base import Controller
 from nonlinear.plant import allocate, plant_aux, plant_rhs
 from nonlinear.reference import measure
 from nonlinear.result import SimResult
+from nonlinear.scenario import Scenario
+from nonlinear.vehicle import VehicleModel
 from workbench.errors import ConfigError, DivergenceError
 
 OK, NONFINITE_STATE, GIMBAL_LOCK, NONFINITE_COMMAND = 0, 1, 2, 3
@@ -164,11 +167,12 @@ def simulate(scenario, controller, *, log_every: int = 1, hold: bool = True) -> 
 
     Raises
     ------
+    ConfigError
+        For arguments of the wrong kind (not a Scenario, not a Controller, ...).
     DivergenceError
         On non-finite states or commands, or when |phi| exceeds the guard.
     """
-    if not isinstance(log_every, (int, np.integer)) or log_every < 1:
-        raise ConfigError("log_every", "must be an integer >= 1", log_every)
+    _check_arguments(scenario, controller, log_every, hold)
     n_steps = scenario.n_steps
     n_log = n_steps // log_every + 1
     x0 = scenario.initial_state()
@@ -193,6 +197,23 @@ def simulate(scenario, controller, *, log_every: int = 1, hold: bool = True) -> 
             "controller_options": controller.options(), "dt_s": scenario.dt_s,
             "hold": bool(hold), "log_every": int(log_every), "wall_time_s": wall}
     return _build_result(scenario, controller, logs, count, log_every, meta)
+
+
+def _check_arguments(scenario, controller, log_every, hold) -> None:
+    """ConfigErrors for arguments of the wrong kind (before anything is compiled or run)."""
+    if not isinstance(scenario, Scenario):
+        raise ConfigError("scenario", "must be a nonlinear.scenario.Scenario (see workbench.config.build_scenario)",
+                          type(scenario).__name__)
+    if not isinstance(controller, Controller):
+        raise ConfigError("controller", "must be a Controller (see nonlinear.controllers.make_controller)",
+                          type(controller).__name__)
+    if not isinstance(controller.nominal, VehicleModel):
+        raise ConfigError(f"{controller.name}.nominal", "must be a nonlinear.vehicle.VehicleModel",
+                          type(controller.nominal).__name__)
+    if isinstance(log_every, bool) or not isinstance(log_every, (int, np.integer)) or log_every < 1:
+        raise ConfigError("log_every", "must be an integer >= 1", log_every)
+    if not isinstance(hold, (bool, np.bool_)):
+        raise ConfigError("hold", "must be True (zero-order hold) or False", hold)
 
 
 def _raise_divergence(status, t, index, x, xc, controller):
