@@ -12,6 +12,7 @@ from workbench.errors import ConfigError, unknown_name
 REGISTRY = {
     "pd": "nonlinear.controllers.pd:PD",
     "esoft": "nonlinear.controllers.esoft:ESOFT",
+    "ptadp": "nonlinear.controllers.ptadp:PTADP",
 }
 
 

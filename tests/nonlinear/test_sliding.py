@@ -159,6 +159,7 @@ def test_reaching_term_is_continuous_at_zero_and_equals_the_formula():
         S = scale * rng.standard_normal(3)
         n = np.linalg.norm(S) if scale > 1e-100 else sl.norm(S)
         r, ups = sl.reaching_term(S, K, M)
+        assert sl.upsilon(S, K, M) == ups
         if n > 1e-100:
             assert ups == pytest.approx(alpha_literal(n, M), rel=1e-12)
         else:
