@@ -203,7 +203,7 @@ def _time_to_reach(V_end, V0, k, T_c):
     def event(t, V):
         return V[0] - V_end
     event.terminal, event.direction = True, -1
-    sol = solve_ivp(rhs, (0.0, 2 * T_c), [V0], method="DOP853", rtol=1e-12, atol=1e-15, events=event)
+    sol = solve_ivp(rhs, (0.0, 2 * T_c), [V0], method="DOP853", rtol=1e-12, atol=1e-22, events=event)
     assert sol.status == 1, "V did not reach V_end within 2 T_c"
     return sol.t_events[0][0]
 
@@ -216,7 +216,7 @@ def test_lemma1_equality_case_reaches_zero_at_the_exact_time(log_V0, T_c, k_fact
     V0 = 10.0**log_V0
     t_hit = _time_to_reach(1e-9, V0, k, T_c)
     exact = sl.reaching_time(V0, k, T_c) - sl.reaching_time(1e-9, k, T_c)
-    assert t_hit == pytest.approx(exact, abs=1e-6 * T_c)
+    assert t_hit == pytest.approx(exact, abs=1e-8 * T_c)
     assert sl.reaching_time(V0, k, T_c) < T_c
 
 
