@@ -8,13 +8,48 @@ configurations of the same simulator, not new code paths.
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 from pydantic import BaseModel, Field, model_validator
 
-from nonlinear import layout as L
+from nonlinear import aero, layout as L
 from nonlinear.description import Description
 from nonlinear.reference import Reference
 from nonlinear.vehicle import DEG, Mismatch, VehicleModel
+
+#: what a guard does when its limit is crossed
+GuardAction = Literal["off", "warn", "stop"]
+GUARD_ACTIONS = {"off": 0.0, "warn": 1.0, "stop": 2.0}
+#: indices of the packed guard array read by the simulator
+G_ALPHA, G_RATES, G_RATES_MAX, G_ATTITUDE, G_ATTITUDE_MAX = 0, 1, 2, 3, 4
+NG = 5
+
+
+class Guards(Description):
+    """Physical-limit guards, checked on the plant state at every step.
+
+    Each guard's action is ``"off"``, ``"warn"`` (the run goes on; the
+    simulator issues a :class:`~workbench.errors.GuardWarning` and records the
+    first crossing and the worst value in ``result.meta["guards"]``) or
+    ``"stop"`` (a :class:`~workbench.errors.DivergenceError` at the first
+    crossing). The gimbal-lock stop at ``vehicle.pitch_limit_deg`` is separate
+    and always on.
+    """
+
+    alpha: GuardAction = Field("warn", description="angle of attack outside the validity range of the "
+                               f"aerodynamic fits, {aero.ALPHA_VALID_DEG} deg")
+    rates: GuardAction = Field("off", description="a body rate |p|, |q| or |r| above rates_limit_deg_s")
+    rates_limit_deg_s: float = Field(200.0, gt=0.0, le=1e4, description="body-rate limit [deg/s]")
+    attitude: GuardAction = Field("off", description="an attitude angle |gamma|, |phi| or |psi| above attitude_limit_deg")
+    attitude_limit_deg: float = Field(90.0, gt=0.0, le=180.0, description="attitude limit [deg]")
+
+    def pack(self) -> np.ndarray:
+        """Flat guard parameters (``G_*``): action codes 0 off, 1 warn, 2 stop; limits in rad, rad/s."""
+        g = np.zeros(NG)
+        g[G_ALPHA], g[G_RATES], g[G_ATTITUDE] = (GUARD_ACTIONS[a] for a in (self.alpha, self.rates, self.attitude))
+        g[G_RATES_MAX], g[G_ATTITUDE_MAX] = self.rates_limit_deg_s * DEG, self.attitude_limit_deg * DEG
+        return g
 
 
 class Scenario(Description):
@@ -33,6 +68,7 @@ class Scenario(Description):
     initial_attitude_deg: tuple[float, float, float] = Field((0.0, 10.15, 0.0), description="Omega(0) [deg]")
     initial_rates_deg_s: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="omega(0) [deg/s]")
     initial_sweep_deg: float = Field(10.0, ge=0.0, le=60.0, description="delta_1(0) [deg]")
+    guards: Guards = Field(default_factory=Guards, description="physical-limit guards (warn or stop)")
 
     @model_validator(mode="after")
     def _check(self):

@@ -13,7 +13,11 @@ continuous closed loop, for convergence checks); ``u`` is allocated to surface
 commands by the nominal model's ``g^-1``; plant and controller states advance
 together by one RK4 step. Every step is checked: non-finite values or
 ``|phi|`` beyond the gimbal-lock guard stop the run with a
-:class:`~workbench.errors.DivergenceError`.
+:class:`~workbench.errors.DivergenceError`; the scenario's physical-limit
+guards (:class:`~nonlinear.scenario.Guards`: angle of attack outside the
+aerodynamic fits, body rates, attitude) are checked on the state at every
+step and warn (:class:`~workbench.errors.GuardWarning`, recorded in
+``result.meta["guards"]``) or stop as configured.
 """
 
 from __future__ import annotations
@@ -21,20 +25,25 @@ from __future__ import annotations
 import math
 import time
 import types
+import warnings
 
 import numpy as np
 
-from nonlinear import layout as L
+from nonlinear import aero, layout as L
 from nonlinear._jit import jit
 from nonlinear.controllers.base import Controller
-from nonlinear.plant import allocate, plant_aux, plant_rhs
+from nonlinear.plant import aero_angles, allocate, plant_aux, plant_rhs
 from nonlinear.reference import measure
 from nonlinear.result import SimResult
-from nonlinear.scenario import Scenario
-from nonlinear.vehicle import VehicleModel
-from workbench.errors import ConfigError, DivergenceError
+from nonlinear.scenario import G_ALPHA, G_ATTITUDE, G_ATTITUDE_MAX, G_RATES, G_RATES_MAX, Scenario
+from nonlinear.vehicle import DEG, VehicleModel
+from workbench.errors import ConfigError, DivergenceError, GuardWarning
 
-OK, NONFINITE_STATE, GIMBAL_LOCK, NONFINITE_COMMAND = 0, 1, 2, 3
+OK, NONFINITE_STATE, GIMBAL_LOCK, NONFINITE_COMMAND, GUARD_STOP = 0, 1, 2, 3, 4
+#: the guards, in the order of the rows of the guard log
+GUARD_NAMES = ("alpha", "rates", "attitude")
+#: columns of a guard-log row
+GL_FIRST_STEP, GL_FIRST_VALUE, GL_WORST_VALUE, GL_WORST_EXCESS, GL_STEPS = 0, 1, 2, 3, 4
 
 
 @jit
@@ -51,8 +60,47 @@ def _rk4_combine(x, dt, k1, k2, k3, k4, out):
         out[i] = x[i] + (dt / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-def _loop(x0, xc0, p, pn, pc, r, dt, n_steps, log_every, hold, n_sig,
-          log_x, log_xc, log_u, log_sig, log_aux, log_y):
+@jit
+def _record(guard_log, row, k, value, excess):
+    """Note a guard crossing at step k (value in the guard's unit, excess beyond the limit)."""
+    if guard_log[row, GL_STEPS] == 0.0:
+        guard_log[row, GL_FIRST_STEP] = k
+        guard_log[row, GL_FIRST_VALUE] = value
+    if excess > guard_log[row, GL_WORST_EXCESS]:
+        guard_log[row, GL_WORST_EXCESS] = excess
+        guard_log[row, GL_WORST_VALUE] = value
+    guard_log[row, GL_STEPS] += 1.0
+
+
+@jit
+def check_guards(k, x, alpha, p, g, guard_log):
+    """Check the physical-limit guards on the state x at step k; the row of a "stop" guard
+    that is crossed (0 alpha, 1 rates, 2 attitude), else -1. Crossings are recorded in
+    ``guard_log`` (rows by guard, columns ``GL_*``)."""
+    stop = -1
+    if g[G_ALPHA] != 0.0:
+        lo, hi = p[L.P_ALPHA_MIN], p[L.P_ALPHA_MAX]
+        if alpha < lo or alpha > hi:
+            _record(guard_log, 0, k, alpha, lo - alpha if alpha < lo else alpha - hi)
+            if g[G_ALPHA] == 2.0:
+                stop = 0
+    if g[G_RATES] != 0.0:
+        rate = max(abs(x[L.W]), abs(x[L.W + 1]), abs(x[L.W + 2]))
+        if rate > g[G_RATES_MAX]:
+            _record(guard_log, 1, k, rate, rate - g[G_RATES_MAX])
+            if g[G_RATES] == 2.0 and stop < 0:
+                stop = 1
+    if g[G_ATTITUDE] != 0.0:
+        angle = max(abs(x[L.OM]), abs(x[L.OM + 1]), abs(x[L.OM + 2]))
+        if angle > g[G_ATTITUDE_MAX]:
+            _record(guard_log, 2, k, angle, angle - g[G_ATTITUDE_MAX])
+            if g[G_ATTITUDE] == 2.0 and stop < 0:
+                stop = 2
+    return stop
+
+
+def _loop(x0, xc0, p, pn, pc, r, g, dt, n_steps, log_every, hold, n_sig,
+          log_x, log_xc, log_u, log_sig, log_aux, log_y, guard_log):
     x = x0.copy()
     xc = xc0.copy()
     nx, nxc = x.size, xc.size
@@ -64,6 +112,7 @@ def _loop(x0, xc0, p, pn, pc, r, dt, n_steps, log_every, hold, n_sig,
     xcs, xc_new = np.empty(nxc), np.empty(nxc)
     h2 = 0.5 * dt
     n_log = 0
+    guarded = g[G_ALPHA] != 0.0 or g[G_RATES] != 0.0 or g[G_ATTITUDE] != 0.0
     for k in range(n_steps + 1):
         t = k * dt
         measure(t, x, r, y)
@@ -72,7 +121,8 @@ def _loop(x0, xc0, p, pn, pc, r, dt, n_steps, log_every, hold, n_sig,
             if not math.isfinite(u[i]):
                 return NONFINITE_COMMAND, k, i, n_log, x, xc
         d2c = allocate(y, u, pn)
-        if k % log_every == 0:
+        logged = k % log_every == 0
+        if logged:
             log_x[n_log] = x
             log_xc[n_log] = xc
             log_u[n_log] = u
@@ -80,6 +130,16 @@ def _loop(x0, xc0, p, pn, pc, r, dt, n_steps, log_every, hold, n_sig,
             plant_aux(t, x, d2c, p, log_aux[n_log])
             log_y[n_log] = y
             n_log += 1
+        if guarded:
+            if logged:
+                alpha = log_aux[n_log - 1, L.A_ALPHA]
+            elif g[G_ALPHA] != 0.0:
+                alpha = aero_angles(x[L.OM:L.OM + 3], p)[0]
+            else:
+                alpha = 0.0
+            stop = check_guards(k, x, alpha, p, g, guard_log)
+            if stop >= 0:
+                return GUARD_STOP, k, stop, n_log, x, xc
         if k == n_steps:
             break
         # RK4 stage 1
@@ -170,7 +230,14 @@ def simulate(scenario, controller, *, log_every: int = 1, hold: bool = True) -> 
     ConfigError
         For arguments of the wrong kind (not a Scenario, not a Controller, ...).
     DivergenceError
-        On non-finite states or commands, or when |phi| exceeds the guard.
+        On non-finite states or commands, when |phi| exceeds the gimbal-lock
+        guard, or when a guard of ``scenario.guards`` set to ``"stop"`` is crossed.
+
+    Warns
+    -----
+    GuardWarning
+        Once per guard set to ``"warn"`` that was crossed (first time, first and
+        worst value); the same information is in ``result.meta["guards"]``.
     """
     _check_arguments(scenario, controller, log_every, hold)
     n_steps = scenario.n_steps
@@ -180,22 +247,30 @@ def simulate(scenario, controller, *, log_every: int = 1, hold: bool = True) -> 
     pn = controller.nominal.pack()
     pc = np.asarray(controller.pack(), dtype=float)
     r = scenario.reference.pack()
+    g = scenario.guards.pack()
     y0 = np.empty(L.NY)
     measure(0.0, x0, r, y0)
     xc0 = np.asarray(controller.initial_state_at(y0), dtype=float)
     nxc, nsig = xc0.size, controller.n_signals
     logs = (np.empty((n_log, L.NX)), np.empty((n_log, nxc)), np.empty((n_log, 3)),
             np.empty((n_log, nsig)), np.empty((n_log, L.NAUX)), np.empty((n_log, L.NY)))
+    guard_log = np.zeros((len(GUARD_NAMES), 5))
     loop = compiled_loop(type(controller))
     start = time.perf_counter()
     status, k, index, count, x_last, xc_last = loop(
-        x0, xc0, p, pn, pc, r, float(scenario.dt_s), n_steps, int(log_every), bool(hold), nsig, *logs)
+        x0, xc0, p, pn, pc, r, g, float(scenario.dt_s), n_steps, int(log_every), bool(hold), nsig,
+        *logs, guard_log)
     wall = time.perf_counter() - start
+    if status == GUARD_STOP:
+        _raise_guard_stop(scenario, GUARD_NAMES[index], guard_log[index], k * scenario.dt_s, x_last)
     if status != OK:
         _raise_divergence(status, k * scenario.dt_s, index, x_last, xc_last, controller)
+    crossed = guard_report(scenario, guard_log)
+    for name, info in crossed.items():
+        warnings.warn(GuardWarning(name, _guard_message(scenario, name, info)), stacklevel=2)
     meta = {"scenario": scenario.model_dump(mode="json"), "controller": controller.name,
             "controller_options": controller.options(), "dt_s": scenario.dt_s,
-            "hold": bool(hold), "log_every": int(log_every), "wall_time_s": wall}
+            "hold": bool(hold), "log_every": int(log_every), "wall_time_s": wall, "guards": crossed}
     return _build_result(scenario, controller, logs, count, log_every, meta)
 
 
@@ -214,6 +289,59 @@ def _check_arguments(scenario, controller, log_every, hold) -> None:
         raise ConfigError("log_every", "must be an integer >= 1", log_every)
     if not isinstance(hold, (bool, np.bool_)):
         raise ConfigError("hold", "must be True (zero-order hold) or False", hold)
+
+
+#: unit and scale (from the compiled log's rad or rad/s) of each guard's values
+_GUARD_UNITS = {"alpha": ("deg", 1.0 / DEG), "rates": ("deg/s", 1.0 / DEG), "attitude": ("deg", 1.0 / DEG)}
+
+
+def guard_report(scenario, guard_log) -> dict:
+    """The guard crossings of a run: ``{guard: {first_time_s, first_value, worst_value, unit,
+    duration_s, limit}}`` for every guard that was crossed (values in deg or deg/s)."""
+    out = {}
+    for row, name in enumerate(GUARD_NAMES):
+        steps = guard_log[row, GL_STEPS]
+        if steps == 0.0:
+            continue
+        unit, scale = _GUARD_UNITS[name]
+        out[name] = {"first_time_s": float(guard_log[row, GL_FIRST_STEP] * scenario.dt_s),
+                     "first_value": float(guard_log[row, GL_FIRST_VALUE] * scale),
+                     "worst_value": float(guard_log[row, GL_WORST_VALUE] * scale), "unit": unit,
+                     "duration_s": float(steps * scenario.dt_s), "limit": _guard_limit(scenario, name)}
+    return out
+
+
+def _guard_limit(scenario, name: str) -> str:
+    """What crossing guard ``name`` means, as the end of a sentence."""
+    guards = scenario.guards
+    if name == "alpha":
+        lo, hi = aero.ALPHA_VALID_DEG
+        return f"left the aerodynamic fits' validity range [{lo:g}, {hi:g}] deg"
+    if name == "rates":
+        return f"exceeded scenario.guards.rates_limit_deg_s = {guards.rates_limit_deg_s:g} deg/s"
+    return f"exceeded scenario.guards.attitude_limit_deg = {guards.attitude_limit_deg:g} deg"
+
+
+_GUARD_SUBJECTS = {"alpha": "alpha", "rates": "a body rate", "attitude": "an attitude angle"}
+
+
+def _guard_message(scenario, name: str, info: dict) -> str:
+    u = info["unit"]
+    return (f"{_GUARD_SUBJECTS[name]} {_guard_limit(scenario, name)} at t = {info['first_time_s']:.4f} s "
+            f"({info['first_value']:.6g} {u}; worst {info['worst_value']:.6g} {u}; outside for "
+            f"{info['duration_s']:.4g} s in all); scenario.guards.{name} = 'warn' ('off' silences it, "
+            f"'stop' stops the run)")
+
+
+def _raise_guard_stop(scenario, name, row, t, x):
+    unit, scale = _GUARD_UNITS[name]
+    signal = name
+    if name != "alpha":  # name the state component that crossed the limit
+        first = L.W if name == "rates" else L.OM
+        signal = L.STATE_NAMES[first + int(np.argmax(np.abs(x[first:first + 3])))]
+    reason = (f"= {row[GL_FIRST_VALUE] * scale:.6g} {unit} {_guard_limit(scenario, name)} "
+              f"(scenario.guards.{name} = 'stop')")
+    raise DivergenceError(t, signal, reason, {n: float(v) for n, v in zip(L.STATE_NAMES, x)})
 
 
 def _raise_divergence(status, t, index, x, xc, controller):

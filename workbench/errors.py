@@ -54,6 +54,24 @@ class DivergenceError(WorkbenchError, RuntimeError):
         super().__init__(f"simulation stopped at t = {time_s:.4f} s: {signal} {reason}; last finite state: {shown}")
 
 
+class WorkbenchWarning(UserWarning):
+    """Base class of the workbench's warnings (the command line prints them on one line)."""
+
+
+class GuardWarning(WorkbenchWarning):
+    """A physical-limit guard set to ``"warn"`` was crossed during a run.
+
+    Attributes
+    ----------
+    guard : str
+        ``"alpha"``, ``"rates"`` or ``"attitude"`` (:class:`nonlinear.scenario.Guards`).
+    """
+
+    def __init__(self, guard: str, message: str):
+        self.guard = guard
+        super().__init__(message)
+
+
 def unknown_name(field: str, name: str, known) -> ConfigError:
     """A ConfigError for an unknown name, with a close-match suggestion."""
     known = sorted(known)
