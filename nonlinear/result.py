@@ -74,9 +74,12 @@ class SimResult:
     def save(self, path) -> Path:
         """Write a compressed ``.npz`` (atomically: temporary file, then rename)."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         header = json.dumps({"units": self.units, "meta": self.meta, "names": self.names})
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        except OSError as exc:
+            raise OSError(exc.errno, f"cannot write {path}: {exc.strerror}") from None
         try:
             with os.fdopen(fd, "wb") as fh:
                 np.savez_compressed(fh, __t__=self.t, __header__=np.array(header),
