@@ -6,8 +6,10 @@ simulate    one scenario with one controller; ``--json`` prints its metrics
 lpv         LMI design and margins (``lpv design``, ``lpv margins``)
 study       Monte Carlo and parameter sweeps
 
-Every rejected input prints one line ``error: <field>: <message>`` to stderr
-and exits with status 2 (``--debug`` shows the traceback).
+Every rejected input (and a run that diverges, or a file that cannot be
+written) prints one line ``error: <field>: <message>`` to stderr and exits
+with status 2 (``--debug`` shows the traceback); warnings (a guard crossed)
+print one line ``warning: <message>`` each; Ctrl-C exits with status 130.
 """
 
 from __future__ import annotations
@@ -15,20 +17,62 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
+from contextlib import contextmanager
 from importlib import import_module
 from pathlib import Path
 
-from workbench.errors import ConfigError, WorkbenchError
+from workbench.errors import ConfigError, WorkbenchError, WorkbenchWarning
 
 #: optional sub-command modules: each exposes add_parser(subparsers) and run(args) -> int
 _PLUGINS = ("workbench.cli_lpv", "workbench.cli_study")
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse that reports bad arguments as a one-line error with status 2."""
+    """argparse whose bad arguments are a ConfigError (one line, status 2, from :func:`run_command`)."""
 
     def error(self, message):
-        self.exit(2, f"error: {self.prog}: {message}\n")
+        raise ConfigError(self.prog, message)
+
+
+@contextmanager
+def _one_line_warnings():
+    """Workbench warnings as one line ``warning: <message>`` on stderr."""
+    with warnings.catch_warnings():
+        shown = warnings.showwarning
+
+        def show(message, category, filename, lineno, file=None, line=None):
+            if issubclass(category, WorkbenchWarning):
+                print(f"warning: {message}", file=sys.stderr)
+            else:
+                shown(message, category, filename, lineno, file, line)
+
+        warnings.showwarning = show
+        yield
+
+
+def run_command(command, argv, debug: bool) -> int:
+    """Run ``command()`` as a command-line program: its status, or 2 with one error line.
+
+    Workbench errors and file-system errors print ``error: ...`` (one line) to
+    stderr and give status 2, Ctrl-C gives 130; ``debug`` re-raises instead.
+    """
+    try:
+        with _one_line_warnings():
+            return int(command() or 0)
+    except (WorkbenchError, OSError) as exc:
+        if debug:
+            raise
+        if isinstance(exc, OSError):
+            where = f": {exc.filename}" if exc.filename else ""
+            exc = f"{exc.strerror or exc}{where}"
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        if debug:
+            raise
+        print("error: interrupted", file=sys.stderr)
+        return 130
 
 
 def _add_simulate(sub) -> None:
@@ -44,22 +88,26 @@ def _add_simulate(sub) -> None:
 
 
 def _run_simulate(args) -> int:
-    from analysis.metrics import method_metrics
+    from analysis.metrics import STEADY_WINDOW_S, method_metrics
     from nonlinear.controllers import make_controller
     from nonlinear.simulator import simulate
     from workbench.config import controller_params, read_toml, scenario_from_config
 
     data = read_toml(args.config) if args.config else {}
     scenario = scenario_from_config(data, default=args.scenario)
+    if args.out is not None and args.out.is_dir():
+        raise ConfigError("--out", "is a directory; give a file name such as run.npz", str(args.out))
     if args.out is not None and args.out.exists() and not args.force:
         raise ConfigError("--out", "file exists; use --force to overwrite", str(args.out))
     controller = make_controller(args.controller, scenario.vehicle, **controller_params(data, args.controller))
     result = simulate(scenario, controller)
     if args.out is not None:
         result.save(args.out)
+    # a run shorter than the steady-state window is judged over its whole length
+    window = min(STEADY_WINDOW_S, float(result.t[-1] - result.t[0]))
     summary = {"scenario": scenario.name, "controller": controller.name,
                "options": controller.options(), "wall_time_s": result.meta["wall_time_s"],
-               "metrics": method_metrics(result)}
+               "metrics": method_metrics(result, steady_window_s=window)}
     if args.json:
         json.dump(summary, sys.stdout, indent=2, default=float)
         sys.stdout.write("\n")
@@ -92,17 +140,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    """Entry point; returns the exit status."""
+    """Entry point; returns the exit status (0 ok, 2 bad input or failed run, 130 interrupted)."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    debug = "--debug" in argv
-    try:
+
+    def command():
         args = build_parser().parse_args(argv)
-        return int(args.run(args) or 0)
-    except WorkbenchError as exc:
-        if debug:
-            raise
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("error: interrupted", file=sys.stderr)
-        return 130
+        return args.run(args)
+
+    return run_command(command, argv, debug="--debug" in argv)
