@@ -1,0 +1,257 @@
+"""Probability laws of uncertain study parameters, and parameter grids.
+
+A law is written as a short text spec (command line, TOML) and parsed into a
+frozen object with one job: draw a float from a :class:`numpy.random.Generator`
+(at most one uniform number per draw; :mod:`analysis.study` gives every
+parameter of every run its own generator) and state its support, which the
+study checks against the parameter's valid range before any run.
+
+Specs
+-----
+``V`` or ``fixed:V``
+    Always ``V``.
+``uniform:LO:HI``
+    Uniform on ``[LO, HI]`` (``LO <= HI``).
+``normal:MEAN:STD`` or ``normal:MEAN:STD:LO:HI``
+    Gaussian (``STD >= 0``), optionally truncated to ``[LO, HI]`` (drawn by
+    inverse CDF, so exactly one uniform draw per sample).
+``bernoulli:P``
+    1.0 with probability ``P`` in [0, 1], else 0.0 (a switch on or off).
+``choice:V1,V2,...`` or ``choice:V1,V2,...@P1,P2,...``
+    One of the values, equally likely or with probabilities ``P_i`` in
+    [0, 1] summing to 1.
+
+A grid (parameter sweep) is ``LO:HI:N`` (``N`` points from ``LO`` to ``HI``
+inclusive, as :func:`numpy.linspace`) or a list ``V1,V2,...``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import ndtr, ndtri
+
+from workbench.errors import ConfigError
+
+
+def _number(field: str, text: str, what: str) -> float:
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise ConfigError(field, f"{what} must be a number", text) from None
+    if not math.isfinite(value):
+        raise ConfigError(field, f"{what} must be finite", text)
+    return value
+
+
+@dataclass(frozen=True)
+class Fixed:
+    """A constant (a parameter held at one value)."""
+
+    value: float
+
+    def sample(self, rng: np.random.Generator) -> float:
+        """``value``; consumes no random numbers."""
+        return self.value
+
+    @property
+    def support(self) -> tuple[float, float]:
+        return (self.value, self.value)
+
+    def __str__(self) -> str:
+        return f"fixed:{self.value!r}"
+
+
+@dataclass(frozen=True)
+class Uniform:
+    """Uniform law on ``[lo, hi]``."""
+
+    lo: float
+    hi: float
+
+    def sample(self, rng: np.random.Generator) -> float:
+        return float(self.lo + (self.hi - self.lo) * rng.random())
+
+    @property
+    def support(self) -> tuple[float, float]:
+        return (self.lo, self.hi)
+
+    def __str__(self) -> str:
+        return f"uniform:{self.lo!r}:{self.hi!r}"
+
+
+@dataclass(frozen=True)
+class Normal:
+    """Gaussian law ``N(mean, std^2)``, optionally truncated to ``[lo, hi]``."""
+
+    mean: float
+    std: float
+    lo: float = -math.inf
+    hi: float = math.inf
+
+    def sample(self, rng: np.random.Generator) -> float:
+        if self.std == 0.0:
+            return float(min(max(self.mean, self.lo), self.hi))
+        a, b = ndtr((self.lo - self.mean) / self.std), ndtr((self.hi - self.mean) / self.std)
+        z = ndtri(a + (b - a) * rng.random())
+        return float(min(max(self.mean + self.std * z, self.lo), self.hi))
+
+    @property
+    def support(self) -> tuple[float, float]:
+        if self.std == 0.0:
+            value = min(max(self.mean, self.lo), self.hi)
+            return (value, value)
+        return (self.lo, self.hi)
+
+    def __str__(self) -> str:
+        tail = "" if math.isinf(self.lo) and math.isinf(self.hi) else f":{self.lo!r}:{self.hi!r}"
+        return f"normal:{self.mean!r}:{self.std!r}{tail}"
+
+
+@dataclass(frozen=True)
+class Choice:
+    """One of finitely many values, with given probabilities."""
+
+    values: tuple[float, ...]
+    probabilities: tuple[float, ...]
+
+    def sample(self, rng: np.random.Generator) -> float:
+        u = rng.random()
+        cumulative = np.cumsum(self.probabilities)
+        k = int(np.searchsorted(cumulative, u * cumulative[-1], side="right"))
+        return self.values[min(k, len(self.values) - 1)]
+
+    @property
+    def support(self) -> tuple[float, float]:
+        kept = [v for v, p in zip(self.values, self.probabilities) if p > 0.0]
+        return (min(kept), max(kept))
+
+    def __str__(self) -> str:
+        values = ",".join(repr(v) for v in self.values)
+        return f"choice:{values}@" + ",".join(repr(p) for p in self.probabilities)
+
+
+Distribution = Fixed | Uniform | Normal | Choice
+
+
+def _probability(field: str, text: str) -> float:
+    p = _number(field, text, "a probability")
+    if not 0.0 <= p <= 1.0:
+        raise ConfigError(field, "a probability must lie in [0, 1]", p)
+    return p
+
+
+def parse_distribution(field: str, spec) -> Distribution:
+    """Parse a law spec (module docstring) for parameter ``field``.
+
+    Parameters
+    ----------
+    field : str
+        The parameter's name, used in every error message.
+    spec : str or float
+        The spec, or a number (a fixed value).
+
+    Returns
+    -------
+    Fixed, Uniform, Normal or Choice
+
+    Raises
+    ------
+    ConfigError
+        Unknown law, wrong number of arguments, ``lo > hi``, negative standard
+        deviation, or a probability outside [0, 1] (or not summing to 1).
+
+    Examples
+    --------
+    >>> parse_distribution("mismatch.inertia", "uniform:0.9:1.1")
+    Uniform(lo=0.9, hi=1.1)
+    """
+    if isinstance(spec, (int, float)) and not isinstance(spec, bool):
+        return Fixed(_number(field, spec, "a fixed value"))
+    if not isinstance(spec, str) or not spec.strip():
+        raise ConfigError(field, "must be a distribution spec such as 'uniform:0.9:1.1'", spec)
+    kind, _, rest = spec.strip().partition(":")
+    args = rest.split(":") if rest else []
+    kind = kind.lower()
+    if not rest and kind not in LAWS:
+        return Fixed(_number(field, kind, "a fixed value"))
+    if kind not in LAWS:
+        raise ConfigError(field, f"unknown distribution {kind!r}; expected one of {sorted(LAWS)}", spec)
+    arity = {"fixed": (1,), "uniform": (2,), "normal": (2, 4), "bernoulli": (1,), "choice": (1,)}[kind]
+    if len(args) not in arity:
+        raise ConfigError(field, f"{LAWS[kind]} takes {' or '.join(map(str, arity))} ':'-separated "
+                                 f"arguments", spec)
+    if kind == "fixed":
+        return Fixed(_number(field, args[0], "the value"))
+    if kind == "uniform":
+        lo, hi = (_number(field, a, w) for a, w in zip(args, ("LO", "HI")))
+        if lo > hi:
+            raise ConfigError(field, f"uniform: LO must be <= HI (LO = {lo!r}, HI = {hi!r})", spec)
+        return Uniform(lo, hi)
+    if kind == "normal":
+        mean, std = _number(field, args[0], "MEAN"), _number(field, args[1], "STD")
+        if std < 0.0:
+            raise ConfigError(field, "normal: STD must be >= 0", spec)
+        if len(args) == 2:
+            return Normal(mean, std)
+        lo, hi = _number(field, args[2], "LO"), _number(field, args[3], "HI")
+        if lo > hi:
+            raise ConfigError(field, f"normal: LO must be <= HI (LO = {lo!r}, HI = {hi!r})", spec)
+        return Normal(mean, std, lo, hi)
+    if kind == "bernoulli":
+        p = _probability(field, args[0])
+        return Choice((0.0, 1.0), (1.0 - p, p))
+    values_text, at, probs_text = args[0].partition("@")
+    values = tuple(_number(field, v, "a choice value") for v in values_text.split(","))
+    if at:
+        probs = tuple(_probability(field, p) for p in probs_text.split(","))
+        if len(probs) != len(values):
+            raise ConfigError(field, f"choice: {len(values)} values but {len(probs)} probabilities", spec)
+        if not math.isclose(sum(probs), 1.0, rel_tol=0.0, abs_tol=1e-9):
+            raise ConfigError(field, "choice: probabilities must sum to 1", sum(probs))
+    else:
+        probs = (1.0 / len(values),) * len(values)
+    return Choice(values, probs)
+
+
+#: Law name -> its spec form, for error messages.
+LAWS = {"fixed": "fixed:V", "uniform": "uniform:LO:HI", "normal": "normal:MEAN:STD[:LO:HI]",
+        "bernoulli": "bernoulli:P", "choice": "choice:V1,V2,...[@P1,P2,...]"}
+
+
+def parse_grid(field: str, spec) -> tuple[float, ...]:
+    """Parse a grid spec ``LO:HI:N`` or ``V1,V2,...`` (or a list of numbers).
+
+    Raises
+    ------
+    ConfigError
+        Non-numbers, ``N`` not an integer >= 1, ``LO > HI``, or an empty list.
+
+    Examples
+    --------
+    >>> parse_grid("ptadp.T_c", "0.5:3:6")
+    (0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
+    """
+    if isinstance(spec, (list, tuple)):
+        values = tuple(_number(field, v, "a grid value") for v in spec)
+    elif isinstance(spec, str) and spec.count(":") == 2:
+        lo_text, hi_text, n_text = spec.split(":")
+        lo, hi = _number(field, lo_text, "LO"), _number(field, hi_text, "HI")
+        try:
+            n = int(n_text)
+        except ValueError:
+            raise ConfigError(field, "grid LO:HI:N: N must be an integer >= 1", spec) from None
+        if n < 1:
+            raise ConfigError(field, "grid LO:HI:N: N must be an integer >= 1", spec)
+        if lo > hi:
+            raise ConfigError(field, f"grid LO:HI:N: LO must be <= HI (LO = {lo!r}, HI = {hi!r})", spec)
+        values = tuple(float(v) for v in np.linspace(lo, hi, n))
+    elif isinstance(spec, str) and ":" not in spec:
+        values = tuple(_number(field, v, "a grid value") for v in spec.split(","))
+    else:
+        raise ConfigError(field, "must be a grid 'LO:HI:N' or a list 'V1,V2,...'", spec)
+    if not values:
+        raise ConfigError(field, "a grid needs at least one value", spec)
+    return values

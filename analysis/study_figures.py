@@ -1,0 +1,131 @@
+"""Summary figures of a study table (:mod:`analysis.study`).
+
+* :func:`distribution_figures` - Monte Carlo: per controller, the
+  distribution of the worst-channel settling time t_s(0.1 deg), steady
+  accuracy and peak surface moment (runs that diverged or never settled are
+  counted in the labels, not drawn).
+* :func:`sweep_figure` - a metric against one swept parameter, per
+  controller (median over replicates, with the range of the replicates); for
+  a prescribed time ``<controller>.T_c`` the line ``t_s = T_c`` is drawn.
+
+Figures are drawn and saved with :mod:`analysis.figures` (Agg, no pyplot,
+PNG without ``Software`` metadata: the same table gives the same bytes).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from analysis import figures
+from analysis.study import SUMMARY_METRICS, worst_channel
+from workbench.errors import ConfigError
+
+#: File name of each Monte Carlo figure, by worst-channel metric.
+DISTRIBUTION_FILES = {"settling_time_s.0.1": "mc_settling_time.png", "steady_accuracy_deg": "mc_accuracy.png",
+                      "peak_moment_Nm": "mc_peak_moment.png"}
+
+
+def _controllers(table) -> list[str]:
+    if table is None or len(table) == 0:
+        raise ConfigError("table", "is empty: no runs to draw")
+    return list(dict.fromkeys(table["controller"]))
+
+
+def distribution_figure(table, metric: str, *, kind: str = "box"):
+    """Distribution of one worst-channel metric per controller (a Figure).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A study table.
+    metric : str
+        Per-channel metric name without the channel, e.g. ``"peak_moment_Nm"``.
+    kind : {"box", "hist"}
+    """
+    samples = {}
+    for name in _controllers(table):
+        rows = table[table["controller"] == name]
+        samples[name] = worst_channel(rows, metric).to_numpy()
+    label = SUMMARY_METRICS.get(metric, metric)
+    n = max(len(v) for v in samples.values())
+    return figures.distribution_figure(samples, ylabel=f"worst channel {label}",
+                                       title=f"Monte Carlo, {n} runs: worst channel {label.split(' [')[0]}",
+                                       kind=kind)
+
+
+def distribution_figures(table, out_dir) -> list[Path]:
+    """Save the Monte Carlo figures of :data:`DISTRIBUTION_FILES` present in ``table``."""
+    out_dir = Path(out_dir)
+    paths = []
+    for metric, file_name in DISTRIBUTION_FILES.items():
+        if f"roll.{metric}" in table.columns:
+            paths.append(figures.save_figure(distribution_figure(table, metric), out_dir / file_name))
+    return paths
+
+
+def sweep_figure(table, param: str, metric: str = "settling_time_s.0.1"):
+    """A worst-channel metric against a swept parameter, per controller (a Figure).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A study table with the column ``param.<param>``.
+    param : str
+        The swept study parameter (``"ptadp.T_c"``).
+    metric : str
+        Per-channel metric name without the channel.
+    """
+    column = f"param.{param}"
+    if column not in table.columns:
+        swept = [c[len("param."):] for c in table.columns if c.startswith("param.")]
+        raise ConfigError("param", f"is not a parameter of this table; parameters are {swept}", param)
+    curves = []
+    unsettled = 0
+    for name in _controllers(table):
+        rows = table[(table["controller"] == name) & (table["status"] == "ok")]
+        values = worst_channel(rows, metric)
+        xs, med, lo, hi = [], [], [], []
+        for x, group in values.groupby(rows[column], sort=True):
+            finite = group.to_numpy()[np.isfinite(group.to_numpy())]
+            unsettled += group.size - finite.size
+            if finite.size:
+                xs.append(x)
+                med.append(np.median(finite))
+                lo.append(finite.min())
+                hi.append(finite.max())
+        if xs:
+            label, colour = figures.METHOD_STYLE.get(name, (name, None))
+            curves.append(figures.Curve(xs, med, f"{label} (median)", "line+marker", colour))
+            if np.any(np.asarray(hi) > np.asarray(lo)):
+                curves.append(figures.Curve(xs, lo, f"{label} (min, max over replicates)", "scatter", colour))
+                curves.append(figures.Curve(xs, hi, "_nolegend_", "scatter", colour))
+    if param.endswith(".T_c") and metric.startswith("settling_time_s"):
+        grid = np.unique(table[column].to_numpy(dtype=float))
+        curves.append(figures.Curve(grid, grid, "prescribed: t_s = T_c", "line", "0.3"))
+    if not curves:
+        raise ConfigError("table", f"has no finite {metric} to draw (every run diverged or never settled)")
+    label = SUMMARY_METRICS.get(metric, metric)
+    note = f" ({unsettled} runs never settled/not drawn)" if unsettled else ""
+    return figures.line_figure(curves, xlabel=_axis_label(param), ylabel=f"worst channel {label}",
+                               title=f"{label.split(' [')[0]} against {param}{note}")
+
+
+def _axis_label(param: str) -> str:
+    if param.endswith("T_c"):
+        return f"{param} [s]"
+    for suffix, unit in (("_deg", "deg"), ("_s", "s"), ("_Nm", "N m"), ("_rad", "rad")):
+        if param.split("[")[0].endswith(suffix):
+            return f"{param} [{unit}]"
+    return f"{param} [-]"
+
+
+def sweep_figures(table, params, out_dir, metric: str = "settling_time_s.0.1") -> list[Path]:
+    """Save :func:`sweep_figure` for each swept parameter as ``sweep_<param>.png``."""
+    out_dir = Path(out_dir)
+    paths = []
+    for param in params:
+        safe = "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in param)
+        paths.append(figures.save_figure(sweep_figure(table, param, metric), out_dir / f"sweep_{safe}.png"))
+    return paths

@@ -1,0 +1,165 @@
+"""``python -m workbench study montecarlo|sweep``: robustness studies from the command line.
+
+Examples
+--------
+``python -m workbench study montecarlo --runs 1000 --controllers ptadp,esoft,lpv_ref9 --seed 1``
+    1000 seeded runs over :data:`analysis.study.DEFAULT_UNCERTAINTY` (or the
+    ``--dist`` laws), on all cores; ``--scheduler tcp://HOST:PORT`` runs the
+    same study on a Dask cluster.
+``python -m workbench study sweep --param ptadp.T_c=0.5:3:11``
+    Convergence time against the prescribed time T_c.
+
+A configuration file (``--config``) may hold ``[scenario]``,
+``[controllers.<name>]`` and a ``[study]`` table with the keys ``runs``,
+``seed``, ``controllers``, ``metrics``, ``log_every``, ``steady_window_s``
+and the sub-tables ``[study.distributions]`` and ``[study.grid]``
+(``"mismatch.inertia" = "uniform:0.9:1.2"``); command-line options win.
+
+The output folder (``--out``) receives ``study.json``, ``results.parquet``,
+``results.csv`` and the summary figures; running the same command again
+resumes an interrupted study (finished runs are kept) and a different study
+needs ``--force``.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from workbench.errors import ConfigError, unknown_name
+
+#: The paper's three methods: the default controllers (those registered).
+PAPER_METHODS = ("ptadp", "esoft", "lpv_ref9")
+_STUDY_KEYS = ("runs", "seed", "controllers", "metrics", "log_every", "steady_window_s", "distributions", "grid")
+
+
+def add_parser(subparsers) -> None:
+    """Add the ``study`` command and its ``montecarlo`` and ``sweep`` sub-commands."""
+    from analysis.backends import BACKENDS
+    from nonlinear.scenario import SCENARIOS
+    study = subparsers.add_parser("study", help="Monte Carlo and parameter sweeps")
+    kinds = study.add_subparsers(dest="study_kind", required=True)
+    for kind, text in (("montecarlo", "seeded Monte Carlo over uncertain parameters"),
+                       ("sweep", "parameter sweep over a grid")):
+        p = kinds.add_parser(kind, help=text, description=text)
+        if kind == "sweep":
+            p.add_argument("--param", action="append", default=[], metavar="NAME=GRID",
+                           help="swept parameter and grid LO:HI:N or V1,V2,... (e.g. ptadp.T_c=0.5:3:11); "
+                                "repeat for a Cartesian product")
+        p.add_argument("--runs", type=int, help="runs (Monte Carlo; default 100) or replicates per grid "
+                                                "point (sweep; default 1)")
+        p.add_argument("--controllers", help="comma-separated registered controllers (default: the paper's "
+                                             "methods that are registered; sweep: those swept)")
+        p.add_argument("--dist", action="append", default=[], metavar="NAME=SPEC",
+                       help="uncertain parameter and law, e.g. mismatch.inertia=uniform:0.9:1.2 (repeatable; "
+                            "Monte Carlo default: analysis.study.DEFAULT_UNCERTAINTY)")
+        p.add_argument("--seed", type=int, help="root seed (default 0)")
+        p.add_argument("--scenario", default="paper", help=f"base scenario: {', '.join(SCENARIOS)}")
+        p.add_argument("--config", type=Path, help="TOML file: [scenario], [controllers.<name>], [study]")
+        p.add_argument("--duration", type=float, help="override the scenario duration [s]")
+        p.add_argument("--metrics", help="comma-separated metric name patterns to keep (default: all)")
+        p.add_argument("--log-every", type=int, help="log every n-th step (default 1: exact metrics)")
+        p.add_argument("--backend", choices=BACKENDS, default="processes",
+                       help="serial, local processes (default) or dask")
+        p.add_argument("--workers", type=int, help="worker processes (default: all cores)")
+        p.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address tcp://HOST:PORT")
+        p.add_argument("--chunk-size", type=int, help="runs per task and per part file")
+        p.add_argument("--out", type=Path, default=Path("studies") / kind, help=f"output folder (default studies/{kind})")
+        p.add_argument("--force", action="store_true", help="replace results of another study in --out")
+        p.add_argument("--no-figures", action="store_true", help="skip the summary figures")
+        if kind == "sweep":
+            p.add_argument("--figure-metric", default="settling_time_s.0.1",
+                           help="per-channel metric drawn against the swept parameter (worst channel; "
+                                "default settling_time_s.0.1)")
+        p.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
+        p.set_defaults(run=run)
+
+
+def _pairs(option: str, items) -> dict:
+    out = {}
+    for item in items:
+        name, sep, spec = item.partition("=")
+        if not sep or not name.strip() or not spec.strip():
+            raise ConfigError(option, "must be NAME=VALUE", item)
+        out[name.strip()] = spec.strip()
+    return out
+
+
+def _study_table(data: dict) -> dict:
+    table = dict(data.get("study", {}))
+    for key in table:
+        if key not in _STUDY_KEYS:
+            raise unknown_name("study", key, _STUDY_KEYS)
+    for key in ("distributions", "grid"):
+        if not isinstance(table.get(key, {}), dict):
+            raise ConfigError(f"study.{key}", "must be a table of NAME = SPEC", table[key])
+    return table
+
+
+def build_study(args):
+    """The :class:`analysis.study.Study` of parsed ``study`` arguments."""
+    from analysis.study import DEFAULT_UNCERTAINTY, make_study
+    from nonlinear.controllers import REGISTRY
+    from workbench.config import controller_params, read_toml, scenario_from_config
+
+    data = read_toml(args.config) if args.config else {}
+    table = _study_table(data)
+    base = scenario_from_config(data, default=args.scenario)
+    if args.duration is not None:
+        from workbench.config import build_scenario
+        base = build_scenario(base, duration_s=args.duration)
+    grid = {**table.get("grid", {}), **_pairs("--param", getattr(args, "param", []))}
+    if args.study_kind == "sweep" and not grid:
+        raise ConfigError("--param", "a sweep needs at least one --param NAME=GRID (or [study.grid])")
+    distributions = {**table.get("distributions", {}), **_pairs("--dist", args.dist)}
+    if args.study_kind == "montecarlo" and not distributions:
+        distributions = dict(DEFAULT_UNCERTAINTY)
+    controllers = args.controllers or table.get("controllers")
+    if controllers is None:
+        swept = [name.split(".")[0] for name in grid if name.split(".")[0] in REGISTRY]
+        controllers = list(dict.fromkeys(swept)) or [c for c in PAPER_METHODS if c in REGISTRY]
+    if isinstance(controllers, str):
+        controllers = [c.strip() for c in controllers.split(",") if c.strip()]
+    metrics = args.metrics.split(",") if args.metrics else table.get("metrics", ("*",))
+    runs = args.runs if args.runs is not None else table.get("runs", 100 if args.study_kind == "montecarlo" else 1)
+    params = {c: controller_params(data, c) for c in controllers if c in REGISTRY}
+    return make_study(base, controllers, distributions=distributions, grid=grid, runs=runs,
+                      seed=args.seed if args.seed is not None else table.get("seed", 0),
+                      controller_params={c: p for c, p in params.items() if p}, metrics=metrics,
+                      log_every=args.log_every if args.log_every is not None else table.get("log_every", 1),
+                      steady_window_s=table.get("steady_window_s"),
+                      name=f"{args.study_kind}-{base.name}")
+
+
+def run(args) -> int:
+    """Run a ``study`` command: the table, figures and a summary on stdout."""
+    from analysis.study import run_study, summary
+
+    study = build_study(args)
+    print(f"{study.name}: {study.n_runs} runs x {len(study.controllers)} controllers "
+          f"({', '.join(study.controllers)}), seed {study.seed}, digest {study.digest}, out {args.out}")
+    executed = []
+    start = time.perf_counter()
+    table = run_study(study, backend=args.backend, workers=args.workers, out=args.out,
+                      progress=False if args.no_progress else None, scheduler=args.scheduler,
+                      chunk_size=args.chunk_size, force=args.force,
+                      on_chunk=lambda done, total, new: executed.append(new))
+    wall = time.perf_counter() - start
+    resumed = study.n_runs - sum(executed)
+    print(f"{sum(executed)} runs in {wall:.1f} s ({sum(executed) / wall:.2f} runs/s)"
+          + (f"; {resumed} runs read back from {args.out}" if resumed else ""))
+    print(summary(table, study.controllers).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    print(f"  table: {args.out / 'results.parquet'}, {args.out / 'results.csv'}")
+    if not args.no_figures:
+        from analysis import study_figures
+        try:
+            if study.grid:
+                paths = study_figures.sweep_figures(table, list(study.grid), args.out, args.figure_metric)
+            else:
+                paths = study_figures.distribution_figures(table, args.out)
+        except ConfigError as exc:
+            print(f"  no figure: {exc}")
+            paths = []
+        for path in paths:
+            print(f"  figure: {path}")
+    return 0
