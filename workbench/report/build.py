@@ -20,7 +20,7 @@ from workbench.config import controller_params, scenario_from_config, validation
 from workbench.errors import ConfigError
 from workbench.report import paper
 from workbench.report.document import Section, to_html, to_markdown
-from workbench.report.output import atomic_folder, write_csv, write_json, write_toml
+from workbench.report.output import atomic_folder, check_target, write_csv, write_json, write_toml
 from workbench.report.settings import ReportSettings
 
 TITLE = "Adaptive prescribed-time agile control for hypersonic morphing vehicles: reproduction report"
@@ -82,6 +82,7 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
     progress : bool, optional
         Progress bar; default: when stderr is a terminal.
     """
+    check_target(out, force=force)  # before minutes of runs, not after
     settings = load_settings(data, quick)
     scenario = scenario_from_config(data, default="paper")
     methods = list(dict.fromkeys(settings.methods + settings.study_methods))

@@ -60,6 +60,20 @@ def write_toml(path: Path, data: dict) -> None:
     path.write_text(tomli_w.dumps(_drop_none(_clean(data))), encoding="utf-8")
 
 
+def check_target(target, *, force: bool = False) -> Path:
+    """``target`` as a Path if a report may be written there, else a ConfigError on ``--out``.
+
+    Allowed: a missing path, an empty folder, a report folder (holds
+    :data:`MARKER`), or anything but a file with ``force``.
+    """
+    target = Path(target)
+    if target.is_file() or (target.exists() and not target.is_dir()):
+        raise ConfigError("--out", "is a file; a report is a folder", str(target))
+    if target.is_dir() and not (target / MARKER).is_file() and not force and any(target.iterdir()):
+        raise ConfigError("--out", "exists and is not a report folder; use --force to replace it", str(target))
+    return target
+
+
 @contextmanager
 def atomic_folder(target: Path, *, force: bool = False):
     """Build a folder under a temporary name, then swap it in place of ``target``.
@@ -67,10 +81,7 @@ def atomic_folder(target: Path, *, force: bool = False):
     An interrupted build leaves ``target`` untouched. An existing ``target`` is
     replaced only if it is a report folder (holds :data:`MARKER`) or ``force``.
     """
-    target = Path(target)
-    if target.exists() and not (target / MARKER).is_file() and not force:
-        if not target.is_dir() or any(target.iterdir()):
-            raise ConfigError("--out", "exists and is not a report folder; use --force to replace it", str(target))
+    target = check_target(target, force=force)
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
     try:
@@ -78,10 +89,14 @@ def atomic_folder(target: Path, *, force: bool = False):
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    old = None
-    if target.exists():
-        old = target.parent / f".{target.name}.old-{os.getpid()}"
-        os.replace(target, old)
-    os.replace(tmp, target)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+    old = target.parent / f".{target.name}.old-{os.getpid()}"
+    try:
+        if target.exists():
+            os.replace(target, old)
+        os.replace(tmp, target)
+    except BaseException:  # interrupted between the two renames: put the previous folder back
+        if old.exists() and not target.exists():
+            os.replace(old, target)
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
