@@ -93,7 +93,8 @@ NSIG = 22
 W_S, W_CHI, W_LAM, W_US = 0, 3, 6, 9   # S, chi, Lambda, U_s (3 each)
 W_B, W_BINV = 12, 21                   # B = R J^-1 and B^-1 = J R^-1, row-major (9 each)
 W_UPS = 30                             # Upsilon(S)
-NW = 31
+W_X, W_DRIFT, W_BT = 31, 34, 37        # the ADP's frame: s_S S, s_S (U_s + Lambda), s_S s_M B (3, 3, 9)
+NW = 46
 
 
 @jit
@@ -128,7 +129,9 @@ def _sliding_mode(y, xc, pc, pn):
     """One evaluation of the sliding-mode part at measurement y, nominal model pn.
 
     Returns the work array (layout ``W_*``): S, chi, Lambda = chi + F, U_s, B = R J^-1,
-    B^-1 = J R^-1, Upsilon(S). Few temporaries: this runs five times per RK4 step.
+    B^-1 = J R^-1, Upsilon(S), and the actor-critic's view of them under the ``adp_scaling``
+    option: x~ = s_S S, drift~ = s_S (U_s + Lambda), B~ = s_S B s_M. Few temporaries: this runs
+    five times per RK4 step.
     """
     w = np.empty(NW)
     Om, omega, d1 = y[L.Y_OM:L.Y_OM + 3], y[L.Y_W:L.Y_W + 3], y[L.Y_D1]
@@ -176,6 +179,12 @@ def _sliding_mode(y, xc, pc, pn):
         S_i = w[W_S + i]
         w[W_US + i] = -G * S_i - w[W_LAM + i] - xc[X_LAM + i] * switch(S_i, width)
     w[W_UPS] = ups
+    sS, sM = pc[C_SS], pc[C_SM]
+    for i in range(3):
+        w[W_X + i] = sS * w[W_S + i]
+        w[W_DRIFT + i] = sS * (w[W_US + i] + w[W_LAM + i])
+    for j in range(9):
+        w[W_BT + j] = sS * sM * w[W_B + j]
     return w
 
 
@@ -186,21 +195,13 @@ def _adp(w, xc, pc):
     The ADP sees x~ = s_S S, B~ = s_S B s_M, drift~ = s_S (U_s + Lambda), bound l~ = l / s_M;
     returns (M_RL = s_M M~ [N m], dW_a, dW_c, delta_HJB).
     """
-    sS, sM = pc[C_SS], pc[C_SM]
-    x = np.empty(3)
-    drift = np.empty(3)
-    Bt = np.empty((3, 3))
-    for i in range(3):
-        x[i] = sS * w[W_S + i]
-        drift[i] = sS * (w[W_US + i] + w[W_LAM + i])
-        for j in range(3):
-            Bt[i, j] = sS * sM * w[W_B + 3 * i + j]
-    grad = paper_basis_gradient(x)
+    x = w[W_X:W_X + 3]
     Mt, dWa, dWc, delta = weight_rates(
-        x, grad, Bt, drift, pc[C_QW:C_QW + 9].reshape((3, 3)), pc[C_R:C_R + 3], pc[C_L] / sM,
+        x, paper_basis_gradient(x), w[W_BT:W_BT + 9].reshape((3, 3)), w[W_DRIFT:W_DRIFT + 3],
+        pc[C_QW:C_QW + 9].reshape((3, 3)), pc[C_R:C_R + 3], pc[C_L] / pc[C_SM],
         xc[X_WA:X_WA + NB], xc[X_WC:X_WC + NB], pc[C_A1:C_A1 + NB], pc[C_A2:C_A2 + NB],
         pc[C_PA], pc[C_PC], pc[C_TAU], pc[C_WA], pc[C_WC])
-    return sM * Mt, dWa, dWc, delta
+    return pc[C_SM] * Mt, dWa, dWc, delta
 
 
 @jit
