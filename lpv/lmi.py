@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import cvxpy as cp
@@ -339,7 +340,10 @@ class _Problem:
         """Solve; return the cvxpy status, or ``solver_error``."""
         start = time.perf_counter()
         try:
-            self.problem.solve(solver=self.spec.solver)
+            with warnings.catch_warnings():
+                # cvxpy warns on inaccurate solutions; the status is reported instead
+                warnings.simplefilter("ignore", UserWarning)
+                self.problem.solve(solver=self.spec.solver)
         except cp.error.SolverError:
             self.solve_time += time.perf_counter() - start
             return "solver_error"

@@ -13,6 +13,8 @@ REGISTRY = {
     "pd": "nonlinear.controllers.pd:PD",
     "esoft": "nonlinear.controllers.esoft:ESOFT",
     "ptadp": "nonlinear.controllers.ptadp:PTADP",
+    "lpv_ref9": "lpv.controllers:LpvRef9",
+    "lqr": "lpv.controllers:Lqr",
 }
 
 

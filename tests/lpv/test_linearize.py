@@ -18,15 +18,10 @@ import pytest
 from lpv.linearize import (DESIGN_STATES, SWEEP_LIMITS_DEG, _params, _rhs, as_nlsys, design_point,
                            jacobians, plant_ss, trim)
 from nonlinear.plant import R_matrix, gravity_moment, inertia
-from nonlinear.vehicle import DEG, VehicleModel
+from nonlinear.vehicle import DEG
 from workbench.errors import ConfigError
 
 SWEEPS_DEG = (5.0, 12.5, 25.0)
-
-
-@pytest.fixture(scope="module")
-def vehicle():
-    return VehicleModel()
 
 
 @pytest.mark.parametrize("sigma_deg", SWEEPS_DEG)

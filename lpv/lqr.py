@@ -1,0 +1,128 @@
+"""Gain-scheduled LQR on the ref [9] linearisations and switching (BASELINES.md, plain baseline).
+
+The same regions, overlap bands and design models as :mod:`lpv.regional`;
+in each region one LQR gain (python-control ``lqr``) for the design model at
+the region's middle sweep, with Bryson's rule weights::
+
+    Q = diag(1/e1_max^2 I3, 1/e2_max^2 I3, 1/xi_max^2 I3),   R = I3 / u_max^2
+
+(defaults: 5 deg - the largest initial error of the paper scenario - 10 deg/s,
+5 deg s, and the 250 N m actuator capability). Scheduling, trim feed-forward
+and blending are those of ref [9] (:mod:`lpv.schedule`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+
+from lpv.linearize import SWEEP_LIMITS_DEG, DesignPoint, design_point
+from lpv.regional import RegionalSpec
+from lpv.schedule import pack_schedule
+from nonlinear.vehicle import DEG
+from workbench.errors import ConfigError
+
+__all__ = ["LqrSpec", "LqrRegion", "LqrDesign", "design_lqr"]
+
+
+@dataclass(frozen=True)
+class LqrSpec:
+    """Bryson maxima and the region layout (only its regions, overlap and attitude are used)."""
+
+    e1_max_deg: float = 5.0
+    e2_max_deg_s: float = 10.0
+    xi_max_deg_s: float = 5.0
+    u_max: float = 250.0
+    layout: RegionalSpec = field(default_factory=RegionalSpec)
+
+    def __post_init__(self):
+        for name in ("e1_max_deg", "e2_max_deg_s", "xi_max_deg_s", "u_max"):
+            v = getattr(self, name)
+            try:
+                ok = math.isfinite(float(v)) and float(v) > 0
+            except (TypeError, ValueError):
+                ok = False
+            if not ok:
+                raise ConfigError(f"lqr.{name}", "must be finite and > 0", v)
+        if not isinstance(self.layout, RegionalSpec):
+            raise ConfigError("lqr.layout", "must be a RegionalSpec", type(self.layout).__name__)
+
+    def weights(self) -> tuple[np.ndarray, np.ndarray]:
+        """(Q, R) of Bryson's rule (design state in rad, rad/s, rad s; moment in N m)."""
+        q = [1 / (self.e1_max_deg * DEG) ** 2] * 3 + [1 / (self.e2_max_deg_s * DEG) ** 2] * 3
+        q += [1 / (self.xi_max_deg_s * DEG) ** 2] * 3
+        return np.diag(q), np.eye(3) / self.u_max**2
+
+    def as_dict(self) -> dict:
+        return {"e1_max_deg": self.e1_max_deg, "e2_max_deg_s": self.e2_max_deg_s,
+                "xi_max_deg_s": self.xi_max_deg_s, "u_max": self.u_max, "layout": self.layout.as_dict()}
+
+
+@dataclass(frozen=True)
+class LqrRegion:
+    """One region's LQR: the design point it used, its gain and closed-loop poles."""
+
+    index: int
+    limits_deg: tuple[float, float]
+    point: DesignPoint
+    K: np.ndarray
+    poles: np.ndarray
+
+    def as_dict(self) -> dict:
+        dp = self.point
+        return {"index": self.index, "limits_deg": list(self.limits_deg), "sigma_deg": dp.sigma_deg,
+                "A": dp.A.tolist(), "B": dp.B.tolist(), "K": self.K.tolist(),
+                "poles": [[float(p.real), float(p.imag)] for p in self.poles]}
+
+
+@dataclass(frozen=True)
+class LqrDesign:
+    """A scheduled LQR design (same interface as :class:`lpv.regional.RegionalDesign` for scheduling)."""
+
+    spec: LqrSpec
+    regions: tuple[LqrRegion, ...]
+    trim_sigma_deg: np.ndarray
+    trim_u: np.ndarray
+    design_time_s: float
+
+    @property
+    def gains(self) -> list[np.ndarray]:
+        return [r.K for r in self.regions]
+
+    def schedule_table(self) -> np.ndarray:
+        lay = self.spec.layout
+        return pack_schedule(lay.boundaries_deg * DEG, lay.overlap_deg * DEG, self.gains,
+                             self.trim_sigma_deg * DEG, self.trim_u)
+
+    def as_dict(self) -> dict:
+        return {"spec": self.spec.as_dict(), "design_time_s": self.design_time_s,
+                "regions": [r.as_dict() for r in self.regions],
+                "trim_table": {"sigma_deg": self.trim_sigma_deg.tolist(), "u_trim": self.trim_u.tolist()}}
+
+
+def design_lqr(nominal, spec: LqrSpec | None = None) -> LqrDesign:
+    """One LQR gain per region at the region's middle sweep; trim table on the region ends and middles."""
+    spec = LqrSpec() if spec is None else spec
+    lay = spec.layout
+    lo, hi = lay.sweep_range_deg
+    if lo < SWEEP_LIMITS_DEG[0] or hi > SWEEP_LIMITS_DEG[1]:
+        raise ConfigError("lqr.sweep_range_deg", f"must lie in the model's range {list(SWEEP_LIMITS_DEG)} deg",
+                          lay.sweep_range_deg)
+    start = time.perf_counter()
+    att = np.asarray(lay.attitude_deg) * DEG
+    Q, R = spec.weights()
+    regions, table = [], {}
+    for j in range(lay.n_regions):
+        a, b = lay.region_limits_deg(j)
+        for s in (a, b):
+            table[round(s, 9)] = design_point(nominal, s * DEG, weights=lay.weights, attitude_rad=att).trim.u
+        dp = design_point(nominal, 0.5 * (a + b) * DEG, weights=lay.weights, attitude_rad=att)
+        table[round(dp.sigma_deg, 9)] = dp.trim.u
+        K_lqr, _, poles = control.lqr(dp.A, dp.B, Q, R)
+        regions.append(LqrRegion(j, (a, b), dp, -np.asarray(K_lqr), np.asarray(poles)))
+    sig = np.array(sorted(table))
+    return LqrDesign(spec, tuple(regions), sig, np.array([table[s] for s in sig]), time.perf_counter() - start)

@@ -1,0 +1,401 @@
+"""Stability margins and closed-loop bandwidth of the scheduled linear controllers, and the
+small-signal bandwidth of any controller from simulated sinusoidal sweeps.
+
+Linear study (:func:`linear_margins`), at each frozen sweep of a grid, on the
+*full* linearisation (25 Hz surface actuators included, :mod:`lpv.linearize`)
+with the scheduled gain ``u = u_trim + K(sigma) [e1; e2; xi]``:
+
+* per channel, the loop broken at the plant input (the moment command of that
+  axis) with the other two loops closed: ``L_i(s) = -K_i (sI - A_i)^-1 b_i``;
+  python-control ``stability_margins`` gives the gain margin (and its phase
+  crossover), the phase margin at the gain crossover ``w_c``, and the delay
+  margin ``PM / w_c``;
+* MIMO disk margin (balanced, skew 0) of the loop broken at all three inputs at
+  once, python-control ``disk_margins`` (needs slycot; skipped with a note
+  without it);
+* closed-loop bandwidth: the -3 dB frequency of the command-to-attitude
+  response ``Omega_c,i -> Omega_i`` (the command enters as the controller sees
+  it: through e1, through e2 as ``dOmega_c = s Omega_c``, and through xi), and
+  its ratio to the actuator bandwidth (25 Hz = 157 rad/s).
+
+Simulated study (:func:`simulated_bandwidth`), for any controller: the same
+command-to-attitude gain measured on the nonlinear model by sinusoidal
+commands of small amplitude about the operating attitude (frozen sweep,
+nominal plant, disturbances off), least-squares fitted over whole periods
+after a settling time; the -3 dB frequency is interpolated in log frequency.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+
+from lpv.linearize import jacobians, trim
+from lpv.schedule import scheduled_gain
+from nonlinear import layout as L
+from nonlinear.plant import R_matrix
+from nonlinear.vehicle import DEG
+from workbench.errors import ConfigError
+
+__all__ = ["ChannelMargins", "PointMargins", "MarginStudy", "loop_matrices", "linear_margins",
+           "simulated_bandwidth", "SimulatedBandwidth", "CHANNELS"]
+
+CHANNELS = ("roll", "pitch", "yaw")
+
+
+def _finite(v) -> float | None:
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+@dataclass(frozen=True)
+class ChannelMargins:
+    """Margins of one loop broken at the plant input (None: no such crossover, the margin is infinite).
+
+    Attributes
+    ----------
+    channel : str
+    gain_margin_db : float or None
+        Smallest gain increase that destabilises [dB] (> 0).
+    gain_reduction_margin_db : float or None
+        Largest gain decrease that destabilises [dB] (< 0): the integral action
+        and the double-integrator plant make the loop conditionally stable.
+    phase_margin_deg : float or None
+        Smallest phase margin over the gain crossovers [deg].
+    delay_margin_s : float or None
+        Smallest phase margin / crossover frequency [s].
+    crossover_rad_s : float or None
+        Highest gain crossover frequency [rad/s].
+    phase_crossover_rad_s : float or None
+        Frequency of the gain margin [rad/s].
+    bandwidth_rad_s : float or None
+        -3 dB bandwidth of Omega_c,i -> Omega_i [rad/s].
+    bandwidth_ratio : float or None
+        bandwidth / actuator bandwidth (2 pi 25 Hz).
+    """
+
+    channel: str
+    gain_margin_db: float | None
+    gain_reduction_margin_db: float | None
+    phase_margin_deg: float | None
+    delay_margin_s: float | None
+    crossover_rad_s: float | None
+    phase_crossover_rad_s: float | None
+    bandwidth_rad_s: float | None
+    bandwidth_ratio: float | None
+
+
+@dataclass(frozen=True)
+class PointMargins:
+    """All margins at one frozen sweep.
+
+    ``disk_margin`` is the balanced disk margin alpha of the loop broken at
+    all inputs at once; ``disk_gain_margin_db`` = 20 log10((1 + alpha/2) / (1 - alpha/2))
+    (python-control returns it in dB) and ``disk_phase_margin_deg`` = 2 atan(alpha/2):
+    simultaneous gain and phase changes in all three channels that the loop tolerates.
+    """
+
+    sigma_deg: float
+    stable: bool
+    channels: tuple[ChannelMargins, ...]
+    disk_margin: float | None
+    disk_gain_margin_db: float | None
+    disk_phase_margin_deg: float | None
+
+
+@dataclass(frozen=True)
+class MarginStudy:
+    """Margins of one controller over a sweep grid.
+
+    Attributes
+    ----------
+    controller : str
+    points : tuple of PointMargins
+    actuator_bandwidth_rad_s : float
+    notes : tuple of str
+        What was skipped and why (e.g. no slycot for disk margins).
+    time_s : float
+    """
+
+    controller: str
+    points: tuple[PointMargins, ...]
+    actuator_bandwidth_rad_s: float
+    notes: tuple[str, ...] = ()
+    time_s: float = 0.0
+
+    def worst(self) -> dict:
+        """Per channel the smallest margins and the largest bandwidth ratio over the grid."""
+        out = {}
+        for i, ch in enumerate(CHANNELS):
+            rows = [p.channels[i] for p in self.points]
+
+            def lo(attr):
+                vals = [getattr(r, attr) for r in rows if getattr(r, attr) is not None]
+                return min(vals) if vals else None
+
+            def hi(attr):
+                vals = [getattr(r, attr) for r in rows if getattr(r, attr) is not None]
+                return max(vals) if vals else None
+
+            out[ch] = {"gain_margin_db": lo("gain_margin_db"),
+                       "gain_reduction_margin_db": hi("gain_reduction_margin_db"),
+                       "phase_margin_deg": lo("phase_margin_deg"),
+                       "delay_margin_s": lo("delay_margin_s"), "crossover_rad_s": hi("crossover_rad_s"),
+                       "bandwidth_rad_s": hi("bandwidth_rad_s"), "bandwidth_ratio": hi("bandwidth_ratio")}
+        dms = [p.disk_margin for p in self.points if p.disk_margin is not None]
+        out["disk_margin"] = min(dms) if dms else None
+        return out
+
+    def as_dict(self) -> dict:
+        return {"controller": self.controller, "actuator_bandwidth_rad_s": self.actuator_bandwidth_rad_s,
+                "notes": list(self.notes), "time_s": self.time_s, "worst": self.worst(),
+                "points": [{"sigma_deg": p.sigma_deg, "stable": p.stable, "disk_margin": p.disk_margin,
+                            "disk_gain_margin_db": p.disk_gain_margin_db,
+                            "disk_phase_margin_deg": p.disk_phase_margin_deg,
+                            "channels": [c.__dict__ for c in p.channels]} for p in self.points]}
+
+
+def loop_matrices(nominal, sigma_rad: float, attitude_rad=None):
+    """Open-loop plant from the moment command to the design state, actuators included.
+
+    Returns
+    -------
+    A, B, C : ndarray
+        States ``[Omega, omega, delta_2, d delta_2/dt, xi]`` (15), input u (3),
+        output ``[e1; e2; xi]`` (9) about the trim (constant command).
+    """
+    tr = trim(nominal, sigma_rad, attitude_rad)
+    Ap, Bv = jacobians(nominal, tr, actuators=True)
+    A = np.zeros((15, 15))
+    A[:12, :12] = Ap
+    A[12:, :3] = np.eye(3)
+    B = np.zeros((15, 3))
+    B[:12] = Bv[:, :3]
+    C = np.zeros((9, 15))
+    C[:3, :3] = np.eye(3)
+    C[3:6, 3:6] = R_matrix(tr.attitude)
+    C[6:, 12:] = np.eye(3)
+    return A, B, C
+
+
+def _command_response(A, B, C, K) -> control.StateSpace:
+    """Closed loop Omega_c -> Omega: the command enters e1 (-I), e2 (-s I) and xi (-I)."""
+    Acl = A + B @ K @ C
+    B0 = -B @ K[:, :3]
+    B0 = B0.copy()
+    B0[12:] -= np.eye(3)
+    B1 = -B @ K[:, 3:6]
+    Cq = np.zeros((3, 15))
+    Cq[:, :3] = np.eye(3)
+    # s * Cq (sI - Acl)^-1 B1 = Cq Acl (sI - Acl)^-1 B1 + Cq B1
+    return control.parallel(control.ss(Acl, B0, Cq, 0), control.ss(Acl, B1, Cq @ Acl, Cq @ B1))
+
+
+def _channel(A, B, C, K, i, T, actuator_bw) -> ChannelMargins:
+    others = [j for j in range(3) if j != i]
+    Ai = A + B[:, others] @ K[others, :] @ C
+    L = control.ss(Ai, B[:, [i]], -K[[i], :] @ C, 0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        gm, pm, _, wpc, wgc, _ = (np.atleast_1d(np.asarray(v, dtype=float))
+                                  for v in control.stability_margins(L, returnall=True))
+        bw = _finite(np.squeeze(control.bandwidth(T[i, i])))
+    up = [(g, w) for g, w in zip(gm, wpc) if np.isfinite(g) and g > 1.0]
+    down = [(g, w) for g, w in zip(gm, wpc) if np.isfinite(g) and 0.0 < g < 1.0]
+    g_up = min(up) if up else None
+    g_down = max(down) if down else None
+    crossings = [(p, w) for p, w in zip(pm, wgc) if np.isfinite(p) and np.isfinite(w) and w > 0]
+    pm_min = min(crossings) if crossings else None
+    delays = [p * DEG / w for p, w in crossings if p > 0]
+    return ChannelMargins(
+        CHANNELS[i],
+        gain_margin_db=20 * math.log10(g_up[0]) if g_up else None,
+        gain_reduction_margin_db=20 * math.log10(g_down[0]) if g_down else None,
+        phase_margin_deg=float(pm_min[0]) if pm_min else None,
+        delay_margin_s=float(min(delays)) if delays else None,
+        crossover_rad_s=float(max(w for _, w in crossings)) if crossings else None,
+        phase_crossover_rad_s=float(g_up[1]) if g_up else None,
+        bandwidth_rad_s=bw, bandwidth_ratio=bw / actuator_bw if bw is not None else None)
+
+
+def _slycot_available() -> bool:
+    try:
+        import slycot  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def linear_margins(nominal, table: np.ndarray, sigmas_deg, *, attitude_deg=(0.0, 10.15, 0.0),
+                   controller: str = "", omega=None) -> MarginStudy:
+    """Margins and bandwidth of a scheduled gain table on a sweep grid (actuators in the loop).
+
+    Parameters
+    ----------
+    nominal : VehicleModel
+        The model linearised (the controller's nominal one).
+    table : ndarray
+        Packed schedule (:func:`lpv.schedule.pack_schedule`).
+    sigmas_deg : sequence of float
+        Frozen sweeps [deg].
+    attitude_deg : sequence of 3
+        Operating attitude [deg].
+    controller : str
+        Name for the report.
+    omega : array_like, optional
+        Frequency grid of the disk margins [rad/s] (default 1e-2..1e3, 600 points).
+    """
+    start = time.perf_counter()
+    sig = np.atleast_1d(np.asarray(sigmas_deg, dtype=float))
+    if sig.size == 0 or not np.all(np.isfinite(sig)):
+        raise ConfigError("sweep_grid", "needs at least one finite sweep [deg]", sigmas_deg)
+    p = nominal.pack()
+    actuator_bw = float(p[L.P_W2])
+    omega = np.logspace(-2, 3, 600) if omega is None else np.asarray(omega, dtype=float)
+    disk = _slycot_available()
+    notes = [] if disk else ["MIMO disk margins skipped: slycot is not installed"]
+    att = np.asarray(attitude_deg, dtype=float) * DEG
+    points = []
+    for s in sig:
+        A, B, C = loop_matrices(nominal, s * DEG, att)
+        K = scheduled_gain(s * DEG, table)
+        stable = bool(np.max(np.linalg.eigvals(A + B @ K @ C).real) < 0)
+        T = _command_response(A, B, C, K)
+        chans = tuple(_channel(A, B, C, K, i, T, actuator_bw) for i in range(3))
+        dm = dgm = dpm = None
+        if disk:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                dm, dgm, dpm = control.disk_margins(control.ss(A, B, -K @ C, 0), omega, skew=0.0)
+            dm, dgm, dpm = (_finite(np.squeeze(v)) for v in (dm, dgm, dpm))
+        points.append(PointMargins(float(s), stable, chans, dm, dgm, dpm))
+    return MarginStudy(controller, tuple(points), actuator_bw, tuple(notes), time.perf_counter() - start)
+
+
+@dataclass(frozen=True)
+class SimulatedBandwidth:
+    """Small-signal command-to-attitude gain from simulated sinusoidal sweeps.
+
+    Attributes
+    ----------
+    controller : str
+    sigma_deg : float
+    frequencies_rad_s : ndarray
+    gain : ndarray
+        Shape (3, n_freq): |Omega_i| / |Omega_c,i| per channel and frequency.
+    bandwidth_rad_s : tuple of (float or None)
+        -3 dB frequency per channel (None: not crossed in the tested range).
+    saturated : ndarray of bool
+        Shape (3, n_freq): any surface clipped during the run (the run was not small-signal).
+    amplitude_deg : float
+    """
+
+    controller: str
+    sigma_deg: float
+    frequencies_rad_s: np.ndarray
+    gain: np.ndarray
+    bandwidth_rad_s: tuple
+    saturated: np.ndarray
+    amplitude_deg: float
+    actuator_bandwidth_rad_s: float
+    time_s: float = 0.0
+    notes: tuple[str, ...] = field(default=())
+
+    def as_dict(self) -> dict:
+        return {"controller": self.controller, "sigma_deg": self.sigma_deg,
+                "frequencies_rad_s": self.frequencies_rad_s.tolist(), "gain": self.gain.tolist(),
+                "bandwidth_rad_s": dict(zip(CHANNELS, self.bandwidth_rad_s)),
+                "bandwidth_ratio": {c: (b / self.actuator_bandwidth_rad_s if b is not None else None)
+                                    for c, b in zip(CHANNELS, self.bandwidth_rad_s)},
+                "saturated": self.saturated.tolist(), "amplitude_deg": self.amplitude_deg,
+                "notes": list(self.notes), "time_s": self.time_s}
+
+
+def _minus_3db(freqs, gain):
+    """First frequency where the gain falls 3 dB below its low-frequency value (log interpolation).
+
+    3 dB is the factor 10^(-3/20), as in python-control's ``bandwidth``.
+    """
+    level = gain[0] * 10.0 ** (-3.0 / 20.0)
+    for k in range(1, len(freqs)):
+        if gain[k] < level <= gain[k - 1]:
+            lf0, lf1 = math.log(freqs[k - 1]), math.log(freqs[k])
+            f = (gain[k - 1] - level) / (gain[k - 1] - gain[k])
+            return math.exp(lf0 + f * (lf1 - lf0))
+    return None
+
+
+def simulated_bandwidth(controller, vehicle, *, sigma_deg: float = 15.0, frequencies_rad_s=None,
+                        amplitude_deg: float = 0.2, attitude_deg=(0.0, 10.15, 0.0), settle_s: float = 6.0,
+                        periods: int = 3, dt_s: float = 2e-3, channels=(0, 1, 2)) -> SimulatedBandwidth:
+    """Measure the small-signal closed-loop bandwidth of any controller on the nonlinear model.
+
+    Parameters
+    ----------
+    controller : nonlinear.controllers.base.Controller
+        Built on ``vehicle`` (its nominal model).
+    vehicle : VehicleModel
+        Nominal model; the plant is this model (no mismatch) without disturbances.
+    sigma_deg : float
+        Frozen sweep [deg].
+    frequencies_rad_s : array_like, optional
+        Command frequencies (default 9 points, 0.3 to 20 rad/s, log spaced); the
+        lowest is the reference gain of the -3 dB test.
+    amplitude_deg : float
+        Command amplitude [deg] (small: a linear response).
+    settle_s, periods : float, int
+        Transient discarded, then whole periods fitted.
+    dt_s : float
+        RK4 step [s].
+    channels : sequence of int
+        Channels to sweep (0 roll, 1 pitch, 2 yaw); the others report None.
+    """
+    from nonlinear.reference import Reference
+    from nonlinear.scenario import Scenario
+    from nonlinear.simulator import simulate
+    from nonlinear.vehicle import Mismatch
+
+    start = time.perf_counter()
+    freqs = (np.logspace(math.log10(0.3), math.log10(20.0), 9) if frequencies_rad_s is None
+             else np.asarray(frequencies_rad_s, dtype=float))
+    if freqs.size < 2 or np.any(freqs <= 0) or np.any(np.diff(freqs) <= 0) or not np.all(np.isfinite(freqs)):
+        raise ConfigError("frequencies_rad_s", "must be at least 2 increasing positive frequencies", freqs)
+    if not (0 < amplitude_deg <= 5.0):
+        raise ConfigError("amplitude_deg", "must be in (0, 5] deg (small signal)", amplitude_deg)
+    plant = vehicle.replace(disturbance=False)
+    gain = np.full((3, freqs.size), np.nan)
+    sat = np.zeros((3, freqs.size), dtype=bool)
+    att = tuple(float(a) for a in attitude_deg)
+    for i in channels:
+        for k, w in enumerate(freqs):
+            amp = [0.0, 0.0, 0.0]
+            amp[i] = amplitude_deg
+            fr = [0.0, 0.0, 0.0]
+            fr[i] = float(w)
+            period = 2 * math.pi / w
+            duration = settle_s + periods * period
+            sc = Scenario(name="bandwidth", duration_s=duration, dt_s=dt_s, vehicle=plant, mismatch=Mismatch(),
+                          reference=Reference(attitude_deg=att, amplitude_deg=tuple(amp), frequency_rad_s=tuple(fr),
+                                              sweep_start_deg=sigma_deg, sweep_end_deg=sigma_deg),
+                          initial_attitude_deg=att, initial_sweep_deg=sigma_deg)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                res = simulate(sc, controller)
+            t = res.t
+            sel = t >= duration - periods * period
+            name = ("gamma", "phi", "psi")[i]
+            y = res[name][sel] - att[i] * DEG
+            M = np.column_stack([np.sin(w * t[sel]), np.cos(w * t[sel]), np.ones(sel.sum())])
+            coef, *_ = np.linalg.lstsq(M, y, rcond=None)
+            gain[i, k] = math.hypot(coef[0], coef[1]) / (amplitude_deg * DEG)
+            sat[i, k] = bool(any(np.any(res[f"sat_{a}"] > 0) for a in "aer"))
+    bw = tuple(_minus_3db(freqs, gain[i]) if i in channels else None for i in range(3))
+    notes = ("plant: nominal model, disturbances off; a saturated run is not small-signal",)
+    return SimulatedBandwidth(getattr(controller, "name", type(controller).__name__), float(sigma_deg), freqs, gain,
+                              bw, sat, float(amplitude_deg), 2 * math.pi * vehicle.actuator_freq_hz,
+                              time.perf_counter() - start, notes)

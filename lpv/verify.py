@@ -1,0 +1,183 @@
+"""Independent verification of a scheduled linear design on a fine frozen-sweep grid.
+
+At every sweep of the fine grid the design model is re-linearised
+(:func:`lpv.linearize.design_point`), the gain is taken from the *compiled*
+schedule the controller flies (:func:`lpv.schedule.scheduled_gain`, blends
+included), and the closed loop is checked without any LMI:
+
+* decay rate ``-max Re eig(A + B K)`` of the design model;
+* H-infinity norm of ``d -> z`` by the Hamiltonian method (:func:`lpv.hinf.hinf_norm`);
+* decay rate of the loop with the 25 Hz surface actuators in it (the full
+  linearisation, :func:`lpv.linearize.plant_ss` with actuators) - information,
+  since the design model neglects them.
+
+Flags. ``certificate_mismatch``: a sweep that a certificate covers (a design
+grid point, with the gain of a certified region, or a blend in strict mode)
+where the recomputed figures break the certified ``lambda`` or ``gamma``
+beyond ``rtol`` - the certificate and the verification disagree.
+``violations``: every fine-grid sweep (covered or not) that breaks them.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from lpv.hinf import hinf_norm
+from lpv.linearize import Weights, design_point, jacobians
+from lpv.schedule import scheduled_gain
+from nonlinear.plant import R_matrix
+from nonlinear.vehicle import DEG
+from workbench.errors import ConfigError
+
+__all__ = ["Verification", "verify_schedule", "verify_design", "closed_loop_with_actuators"]
+
+
+@dataclass(frozen=True)
+class Verification:
+    """Fine-grid check of a schedule.
+
+    Attributes
+    ----------
+    sigma_deg, decay, hinf, decay_with_actuators : ndarray
+        Per fine-grid sweep [deg]; decay rates [1/s]; H-infinity norms of d -> z.
+    covered : ndarray of bool
+        Sweeps a certificate covers.
+    decay_required, gamma_required : float or None
+        The certified figures checked against (None: only reported).
+    certificate_mismatch : tuple of float
+        Covered sweeps [deg] where the certificate and the recomputation disagree.
+    violations : tuple of float
+        Fine-grid sweeps [deg] that break ``decay_required`` or ``gamma_required``.
+    time_s : float
+        Wall time of the verification [s].
+    """
+
+    sigma_deg: np.ndarray
+    decay: np.ndarray
+    hinf: np.ndarray
+    decay_with_actuators: np.ndarray
+    covered: np.ndarray
+    decay_required: float | None
+    gamma_required: float | None
+    certificate_mismatch: tuple[float, ...]
+    violations: tuple[float, ...]
+    time_s: float
+
+    @property
+    def agrees(self) -> bool:
+        """No covered sweep contradicts its certificate."""
+        return not self.certificate_mismatch
+
+    @property
+    def min_decay(self) -> float:
+        return float(np.min(self.decay))
+
+    @property
+    def max_hinf(self) -> float:
+        return float(np.max(self.hinf))
+
+    def as_dict(self) -> dict:
+        return {"sigma_deg": self.sigma_deg.tolist(), "decay": self.decay.tolist(), "hinf": self.hinf.tolist(),
+                "decay_with_actuators": self.decay_with_actuators.tolist(), "covered": self.covered.tolist(),
+                "decay_required": self.decay_required, "gamma_required": self.gamma_required,
+                "min_decay": self.min_decay, "max_hinf": self.max_hinf,
+                "min_decay_with_actuators": float(np.min(self.decay_with_actuators)),
+                "certificate_mismatch": list(self.certificate_mismatch), "violations": list(self.violations),
+                "agrees": self.agrees, "time_s": self.time_s}
+
+
+def closed_loop_with_actuators(nominal, dp, K) -> np.ndarray:
+    """Closed-loop matrix of the full linearisation (actuators in) with ``u = u_trim + K [e1; e2; xi]``.
+
+    States ``[Omega, omega, delta_2, d delta_2/dt, xi]`` (15); ``e1 = dOmega``,
+    ``e2 = R(Omega*) domega`` about the trim.
+    """
+    A, Bv = jacobians(nominal, dp.trim, actuators=True)
+    Bu = Bv[:, :3]
+    T = np.zeros((6, 12))
+    T[:3, :3] = np.eye(3)
+    T[3:, 3:6] = R_matrix(dp.trim.attitude)
+    Acl = np.zeros((15, 15))
+    Acl[:12, :12] = A + Bu @ K[:, :6] @ T
+    Acl[:12, 12:] = Bu @ K[:, 6:]
+    Acl[12:, :3] = np.eye(3)
+    return Acl
+
+
+def verify_schedule(nominal, table: np.ndarray, sweep_range_deg, *, weights: Weights | None = None,
+                    attitude_deg=(0.0, 10.15, 0.0), step_deg: float = 0.25, decay: float | None = None,
+                    gamma: float | None = None, covered_deg=(), rtol: float = 1e-3) -> Verification:
+    """Verify a packed schedule (:func:`lpv.schedule.pack_schedule`) on a fine sweep grid.
+
+    Parameters
+    ----------
+    nominal : VehicleModel
+        The model the design was made for.
+    table : ndarray
+        Packed schedule (gains, bands, trim table).
+    sweep_range_deg : (float, float)
+        Range to check [deg]; the grid includes both ends and every ``covered_deg``.
+    weights, attitude_deg
+        As in the design (the performance output and the operating attitude).
+    step_deg : float
+        Fine-grid spacing [deg] (> 0).
+    decay, gamma : float, optional
+        Certified figures to check against.
+    covered_deg : sequence of float
+        Sweeps a certificate covers (design grid points) [deg].
+    rtol : float
+        Relative tolerance of the certificate comparison.
+    """
+    start = time.perf_counter()
+    if not (np.isfinite(step_deg) and step_deg > 0):
+        raise ConfigError("verify.step_deg", "must be finite and > 0 [deg]", step_deg)
+    lo, hi = (float(v) for v in sweep_range_deg)
+    n = max(2, int(round((hi - lo) / step_deg)) + 1)
+    covered_deg = np.asarray(covered_deg, dtype=float).ravel()
+    sig = np.unique(np.round(np.concatenate([np.linspace(lo, hi, n), covered_deg]), 9))
+    att = np.asarray(attitude_deg, dtype=float) * DEG
+    dec, hin, dact = (np.empty(sig.size) for _ in range(3))
+    cov = np.isin(sig, np.round(covered_deg, 9))
+    for k, s in enumerate(sig):
+        dp = design_point(nominal, s * DEG, weights=weights, attitude_rad=att)
+        K = scheduled_gain(s * DEG, table)
+        Acl = dp.A + dp.B @ K
+        dec[k] = -np.max(np.linalg.eigvals(Acl).real)
+        hin[k] = hinf_norm(Acl, dp.Bw, dp.C + dp.D @ K).value
+        dact[k] = -np.max(np.linalg.eigvals(closed_loop_with_actuators(nominal, dp, K)).real)
+    bad = np.zeros(sig.size, dtype=bool)
+    if decay is not None:
+        bad |= dec < decay * (1.0 - rtol) - 1e-9
+    if gamma is not None:
+        bad |= hin > gamma * (1.0 + rtol)
+    return Verification(sig, dec, hin, dact, cov, decay, gamma, tuple(sig[bad & cov].tolist()),
+                        tuple(sig[bad].tolist()), time.perf_counter() - start)
+
+
+def verify_design(nominal, design, *, step_deg: float = 0.25, rtol: float = 1e-3) -> Verification:
+    """Verify a :class:`lpv.regional.RegionalDesign` against its own certificates.
+
+    Covered sweeps: the grid points of certified regions; in strict mode with
+    every region certified, the overlap-band grid points too (blends there
+    are certified by the shared X). In non-strict mode a band sweep is covered
+    only where the blend weight puts the whole gain on one region.
+    """
+    spec = design.spec
+    table = design.schedule_table()
+    covered = []
+    bands = [(b - spec.overlap_deg, b + spec.overlap_deg) for b in spec.boundaries_deg]
+    for r in design.regions:
+        if not r.certified:
+            continue
+        for s in r.grid_deg:
+            in_band = any(a < s < b for a, b in bands)
+            if not in_band or (spec.strict and design.certified):
+                covered.append(s)
+    gammas = [r.synthesis.gamma for r in design.regions if r.certified]
+    gamma = spec.lmi.gamma if spec.lmi.gamma is not None else (max(gammas) if gammas else None)
+    return verify_schedule(nominal, table, spec.sweep_range_deg, weights=spec.weights,
+                           attitude_deg=spec.attitude_deg, step_deg=step_deg, decay=spec.lmi.decay,
+                           gamma=gamma, covered_deg=covered, rtol=rtol)

@@ -1,0 +1,71 @@
+"""Tests of ``python -m workbench lpv design|margins`` (run in-process through workbench.cli.main).
+
+The design JSON must let anyone check a design without the package: from the
+printed A, B and K of every grid point the closed-loop decay rate is
+recomputed here with NumPy and must meet the requested lambda.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from workbench.cli import main
+
+
+def _run(capsys, *argv):
+    status = main(list(argv))
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def test_design_json_is_checkable_without_the_package(capsys, tmp_path):
+    out_file = tmp_path / "design.json"
+    status, out, err = _run(capsys, "lpv", "design", "--regions", "2", "--sweep-range", "10", "20", "--gamma",
+                            "3.5", "--decay", "0.5", "--eps", "1e-4", "--overlap", "1", "--json", "--out",
+                            str(out_file))
+    assert status == 0, err
+    report = json.loads(out)
+    assert json.loads(out_file.read_text()) == report
+    assert report["certified"] and report["verification"]["agrees"]
+    assert [r["synthesis"]["status"] for r in report["regions"]] == ["optimal", "optimal"]
+    for region in report["regions"]:
+        assert region["synthesis"]["solve_time_s"] > 0 and region["synthesis"]["compile_time_s"] > 0
+        for point in region["grid_points"]:
+            A, B, K = (np.array(point[k]) for k in ("A", "B", "K"))
+            assert A.shape == (9, 9) and B.shape == (9, 3) and K.shape == (3, 9)
+            assert -np.max(np.linalg.eigvals(A + B @ K).real) >= 0.5
+
+
+def test_design_text_report_and_uncertified_status(capsys):
+    status, out, _ = _run(capsys, "lpv", "design", "--regions", "1", "--sweep-range", "10", "15", "--points", "2")
+    assert status == 0 and "region 1 [10, 15] deg" in out and "agrees with the certificates" in out
+    status, out, _ = _run(capsys, "lpv", "design", "--regions", "1", "--sweep-range", "55", "65")
+    assert status == 1 and "outside_model_range" in out
+
+
+@pytest.mark.parametrize("argv, field", [
+    (["lpv", "design", "--decay", "-1"], "lmi.decay"),
+    (["lpv", "design", "--gamma", "abc"], "--gamma"),
+    (["lpv", "design", "--regions", "0"], "lpv.n_regions"),
+    (["lpv", "margins", "--controller", "lqrr"], "--controller"),
+    (["lpv", "margins", "--sweep-grid", "0"], "--sweep-grid"),
+])
+def test_bad_arguments_exit_2_with_one_line(capsys, argv, field):
+    status, out, err = _run(capsys, *argv)
+    assert status == 2 and out == ""
+    assert err.startswith(f"error: {field}") and err.count("\n") == 1
+
+
+def test_margins_json(capsys):
+    status, out, err = _run(capsys, "lpv", "margins", "--controller", "lqr", "--sweep-grid", "2", "--json")
+    assert status == 0, err
+    report = json.loads(out)
+    points = report["linear"]["points"]
+    assert [p["sigma_deg"] for p in points] == [5.0, 25.0]
+    for p in points:
+        assert p["stable"] and p["disk_margin"] > 0
+        assert [c["channel"] for c in p["channels"]] == ["roll", "pitch", "yaw"]
+        assert all(0 < c["bandwidth_ratio"] < 1 and c["phase_margin_deg"] > 30 for c in p["channels"])

@@ -1,0 +1,206 @@
+"""``python -m workbench lpv design|margins``: the interactive LPV/LMI design tool.
+
+Examples
+--------
+``python -m workbench lpv design --regions 4 --sweep-range 5 25 --gamma 3.5 --decay 0.5 --eps 1e-4 --overlap 1``
+    The ref [9] design with the printed parameters, verified on a fine grid;
+    ``--gamma min`` minimises the level per region (give ``--gain-bound``),
+    ``--pole-disk R`` adds the closed-loop pole disk |s| < R [rad/s],
+    ``--strict`` shares one certificate over all regions. ``--json`` prints the
+    whole design: per region and grid point the linearised A, B and the gains,
+    certificates, solver statuses and times, and the verification.
+``python -m workbench lpv margins --controller lpv_ref9 --sweep-grid 9``
+    Per-channel gain, phase and delay margins, crossover, closed-loop
+    bandwidth and its ratio to the 25 Hz actuator bandwidth, MIMO disk margins,
+    for ``lpv_ref9`` or ``lqr``; ``--simulated`` (and, for a nonlinear controller
+    such as ``ptadp``, always) measures the small-signal bandwidth from simulated
+    sinusoidal commands.
+
+A design that is not certified exits with status 1 (the report says which
+region failed, with which solver status and constraint family); bad arguments
+exit with status 2.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from workbench.errors import ConfigError
+
+LINEAR_CONTROLLERS = ("lpv_ref9", "lqr")
+
+
+def add_parser(subparsers) -> None:
+    """Add the ``lpv`` command with its ``design`` and ``margins`` sub-commands."""
+    lpv = subparsers.add_parser("lpv", help="LMI design and margins (lpv design, lpv margins)")
+    kinds = lpv.add_subparsers(dest="lpv_kind", required=True)
+    d = kinds.add_parser("design", help="regional LPV state-feedback design by LMIs (ref [9])",
+                         description="regional LPV state-feedback design by LMIs (ref [9])")
+    d.add_argument("--regions", type=int, default=4, help="number of regions n_c (default 4)")
+    d.add_argument("--sweep-range", type=float, nargs=2, default=(5.0, 25.0), metavar=("LO", "HI"),
+                   help="designed sweep range [deg] (default 5 25)")
+    d.add_argument("--gamma", default="3.5", help="H-infinity level, or 'min' to minimise it (default 3.5)")
+    d.add_argument("--decay", type=float, default=0.5, help="decay rate lambda [1/s] (default 0.5)")
+    d.add_argument("--eps", type=float, default=1e-4, help="LMI strictness margin epsilon (default 1e-4)")
+    d.add_argument("--overlap", type=float, default=1.0, help="overlap band half-width [deg] (default 1)")
+    d.add_argument("--pole-disk", type=float, metavar="R", help="closed-loop poles in |s| < R [rad/s]")
+    d.add_argument("--strict", action="store_true", help="one certificate shared by all regions")
+    d.add_argument("--gain-bound", type=float, help="bound on the scaled gain norm (see lpv.lmi)")
+    d.add_argument("--W-e", type=float, default=2000.0, dest="W_e", help="attitude-error weight [N m/rad]")
+    d.add_argument("--W-u", type=float, default=1.0, dest="W_u", help="moment weight [-]")
+    d.add_argument("--points", type=int, default=3, help="equally spaced design points per region (default 3)")
+    d.add_argument("--solver", default="CLARABEL", help="CLARABEL (default) or SCS")
+    d.add_argument("--verify-step", type=float, default=0.25, help="fine verification grid step [deg]")
+    d.add_argument("--json", action="store_true", help="print the whole design as JSON on stdout")
+    d.add_argument("--out", type=Path, help="also write the JSON to this file")
+    d.set_defaults(run=run)
+    m = kinds.add_parser("margins", help="margins and bandwidth of a controller on a sweep grid",
+                         description="margins and bandwidth of a controller on a sweep grid")
+    m.add_argument("--controller", default="lpv_ref9", help="registered controller (lpv_ref9, lqr, or any "
+                                                             "for --simulated)")
+    m.add_argument("--sweep-grid", type=int, default=5, help="number of sweeps over the controller's range")
+    m.add_argument("--config", type=Path, help="TOML file with [controllers.<name>] parameters")
+    m.add_argument("--simulated", action="store_true", help="also measure the bandwidth by simulation")
+    m.add_argument("--sigma", type=float, default=15.0, help="frozen sweep of the simulated sweep [deg]")
+    m.add_argument("--json", action="store_true", help="print the study as JSON on stdout")
+    m.set_defaults(run=run)
+
+
+def run(args) -> int:
+    """Run ``lpv design`` or ``lpv margins``; 0 on success, 1 for an uncertified design."""
+    return _design(args) if args.lpv_kind == "design" else _margins(args)
+
+
+def _gamma(text: str):
+    if str(text).strip().lower() in ("min", "none", "minimise", "minimize"):
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise ConfigError("--gamma", "must be a number > 0 or 'min'", text) from None
+
+
+def _design(args) -> int:
+    from lpv.linearize import Weights
+    from lpv.lmi import LmiSpec
+    from lpv.regional import DEFAULT_INPUT_SCALE, DEFAULT_STATE_SCALE, RegionalSpec, design_regional
+    from lpv.verify import verify_design
+    from nonlinear.vehicle import VehicleModel
+
+    lmi = LmiSpec(decay=args.decay, gamma=_gamma(args.gamma), epsilon=args.eps, pole_disk=args.pole_disk,
+                  gain_bound=args.gain_bound, state_scale=DEFAULT_STATE_SCALE, input_scale=DEFAULT_INPUT_SCALE,
+                  solver=args.solver)
+    spec = RegionalSpec(sweep_range_deg=tuple(args.sweep_range), n_regions=args.regions, overlap_deg=args.overlap,
+                        points_per_region=args.points, lmi=lmi, weights=Weights(W_e=args.W_e, W_u=args.W_u),
+                        strict=args.strict)
+    if args.out is not None and args.out.is_dir():
+        raise ConfigError("--out", "is a directory; give a file name such as design.json", str(args.out))
+    nominal = VehicleModel()
+    design = design_regional(nominal, spec)
+    gains_ok = all(r.synthesis.K is not None for r in design.regions)
+    verification = verify_design(nominal, design, step_deg=args.verify_step) if gains_ok else None
+    report = design.as_dict()
+    report["verification"] = verification.as_dict() if verification is not None else None
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(report, default=float))
+    if args.json:
+        json.dump(report, sys.stdout, default=float)
+        sys.stdout.write("\n")
+    else:
+        _print_design(design, verification)
+    return 0 if design.certified and (verification is None or verification.agrees) else 1
+
+
+def _print_design(design, verification) -> None:
+    spec = design.spec
+    g = spec.lmi.gamma
+    print(f"lpv design: {spec.n_regions} regions of {spec.width_deg:g} deg over {spec.sweep_range_deg[0]:g}.."
+          f"{spec.sweep_range_deg[1]:g} deg, overlap +-{spec.overlap_deg:g} deg, gamma "
+          f"{'min' if g is None else f'{g:g}'}, decay {spec.lmi.decay:g}, eps {spec.lmi.epsilon:g}"
+          f"{', strict' if spec.strict else ''} ({design.design_time_s:.2f} s)")
+    for r in design.regions:
+        s = r.synthesis
+        line = (f"  region {r.index + 1} [{r.limits_deg[0]:g}, {r.limits_deg[1]:g}] deg, {len(r.grid_deg)} points: "
+                f"{s.status}")
+        if s.certified:
+            dec = min(p.decay for p in s.points)
+            hin = max(p.hinf for p in s.points)
+            line += (f", gamma {s.gamma:.4g}, |K| {np.linalg.norm(s.K, 2):.4g} N m/rad, decay {dec:.3f}, "
+                     f"H-inf {hin:.3f}; compile {s.compile_time_s:.3f} s, solve {s.solve_time_s:.3f} s")
+        else:
+            line += f" ({s.family}): {s.message}"
+        print(line)
+    if verification is not None:
+        v = verification
+        print(f"  verification on {v.sigma_deg.size} sweeps: min decay {v.min_decay:.3f} 1/s "
+              f"(with actuators {np.min(v.decay_with_actuators):.3f}), max H-inf {v.max_hinf:.3f}; "
+              f"{'agrees with the certificates' if v.agrees else 'DISAGREES at ' + str(list(v.certificate_mismatch))}"
+              f"{'' if not v.violations else '; spec missed between grid points at ' + str(list(v.violations))}")
+
+
+def _margins(args) -> int:
+    from lpv.margins import linear_margins, simulated_bandwidth
+    from nonlinear.controllers import REGISTRY, make_controller
+    from nonlinear.vehicle import VehicleModel
+    from workbench.config import controller_params, read_toml
+    from workbench.errors import unknown_name
+
+    if args.controller not in REGISTRY:
+        raise unknown_name("--controller", args.controller, REGISTRY)
+    if not 1 <= args.sweep_grid <= 200:
+        raise ConfigError("--sweep-grid", "must be an integer in [1, 200]", args.sweep_grid)
+    linear = args.controller in LINEAR_CONTROLLERS
+    data = read_toml(args.config) if args.config else {}
+    nominal = VehicleModel()
+    controller = make_controller(args.controller, nominal, **controller_params(data, args.controller))
+    report = {"controller": args.controller}
+    if linear:
+        lo, hi = controller.options()["sweep_range_deg"]
+        grid = np.linspace(lo, hi, args.sweep_grid) if args.sweep_grid > 1 else np.array([0.5 * (lo + hi)])
+        study = linear_margins(nominal, controller.pack(), grid, attitude_deg=controller.options()["attitude_deg"],
+                               controller=args.controller)
+        report["linear"] = study.as_dict()
+    if args.simulated or not linear:
+        sim = simulated_bandwidth(controller, nominal, sigma_deg=args.sigma)
+        report["simulated"] = sim.as_dict()
+    if args.json:
+        json.dump(report, sys.stdout, default=float)
+        sys.stdout.write("\n")
+    else:
+        _print_margins(report)
+    return 0
+
+
+def _fmt(v, spec=".3g"):
+    return "inf" if v is None else format(v, spec)
+
+
+def _print_margins(report) -> None:
+    print(f"lpv margins: {report['controller']}")
+    lin = report.get("linear")
+    if lin:
+        print(f"  loop broken at the plant input, actuators in the loop ({lin['time_s']:.2f} s); "
+              f"actuator bandwidth {lin['actuator_bandwidth_rad_s']:.4g} rad/s")
+        for p in lin["points"]:
+            print(f"  sigma {p['sigma_deg']:g} deg: {'stable' if p['stable'] else 'UNSTABLE'}, disk margin "
+                  f"{_fmt(p['disk_margin'])} (gain +-{_fmt(p['disk_gain_margin_db'])} dB, "
+                  f"phase {_fmt(p['disk_phase_margin_deg'])} deg)")
+            for c in p["channels"]:
+                print(f"    {c['channel']:5s} GM {_fmt(c['gain_margin_db'])} dB / {_fmt(c['gain_reduction_margin_db'])}"
+                      f" dB, PM {_fmt(c['phase_margin_deg'])} deg, DM {_fmt(c['delay_margin_s'])} s, "
+                      f"w_c {_fmt(c['crossover_rad_s'])} rad/s, bandwidth {_fmt(c['bandwidth_rad_s'])} rad/s "
+                      f"({_fmt(c['bandwidth_ratio'])} of the actuator's)")
+        for note in lin["notes"]:
+            print(f"  note: {note}")
+    sim = report.get("simulated")
+    if sim:
+        bws = ", ".join(f"{c} {_fmt(b)}" for c, b in sim["bandwidth_rad_s"].items())
+        print(f"  simulated small-signal bandwidth at sigma {sim['sigma_deg']:g} deg ({sim['amplitude_deg']:g} deg "
+              f"commands, {sim['time_s']:.1f} s): {bws} rad/s")
+        if any(any(row) for row in sim["saturated"]):
+            print("  note: some runs saturated a surface (not small-signal)")
