@@ -52,7 +52,10 @@ Table
 Columns: ``run``, ``grid_point``, ``replicate``, ``controller``, ``status``
 (``"ok"`` or ``"diverged"``), ``message`` (the divergence, else empty),
 ``diverged_at_s`` (NaN when ok), ``seed``, ``spawn_key``, one ``param.<name>``
-column per study parameter, then the kept metrics of
+column per study parameter, the time each physical-limit guard of the
+scenario (:class:`nonlinear.scenario.Guards`) was crossed, ``guard.alpha_s``,
+``guard.rates_s``, ``guard.attitude_s`` [s] (0 when never; the runs' guard
+warnings are recorded there instead of being printed), then the kept metrics of
 :func:`analysis.metrics.method_metrics` flattened with dots
 (``roll.settling_time_s.0.1``, ``pitch.peak_moment_Nm``,
 ``saturation_fraction``, ``ptadp.peak_M_RL_Nm``): a settling time never
@@ -80,6 +83,7 @@ import math
 import os
 import re
 import sys
+import warnings
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -92,14 +96,17 @@ from analysis.distributions import Distribution, parse_distribution, parse_grid
 from nonlinear.controllers import REGISTRY, make_controller
 from nonlinear.reference import Reference
 from nonlinear.scenario import Scenario
+from nonlinear.simulator import GUARD_NAMES
 from nonlinear.vehicle import Mismatch, VehicleModel
 from workbench.config import build_scenario, validation_error
-from workbench.errors import ConfigError, DivergenceError, unknown_name
+from workbench.errors import ConfigError, DivergenceError, GuardWarning, unknown_name
 
 #: Columns every table starts with, and their dtypes.
 FIXED_COLUMNS = {"run": "int64", "grid_point": "int64", "replicate": "int64", "controller": "str",
                  "status": "str", "message": "str", "diverged_at_s": "float64", "seed": "str",
                  "spawn_key": "str"}
+#: Time outside each guard's limit [s], by guard name.
+GUARD_COLUMNS = {name: f"guard.{name}_s" for name in GUARD_NAMES}
 #: The default uncertainty of ``study montecarlo`` (no ``--dist``): the plant spread
 #: around the nominal model (mismatch factors), disturbances from zero to twice
 #: MODEL.md's amplitudes with random phases, initial errors up to 5 deg, and the
@@ -115,12 +122,16 @@ DEFAULT_UNCERTAINTY = {
     "reference.sweep_end_deg": "uniform:15:25",
     "reference.sweep_duration_s": "uniform:5:15",
 }
-#: How far metrics with ``log_every = 10`` may be from ``log_every = 1`` (dt = 1 ms):
-#: settling times within ``log_every`` steps [s]; relative tolerance of accuracy and
-#: integrals; peaks and chattering are bounded above by the full log's value and
-#: within the stated relative distance below it.
-SPARSE_LOGGING_TOLERANCE = {"settling_time_s": 0.01, "steady_accuracy_deg": 0.05, "integrals": 0.01,
-                            "peak_moment_Nm": 0.05, "chattering_Nm_per_s": 0.2}
+#: How far metrics with ``log_every = 10`` may be from ``log_every = 1`` (dt = 1 ms), by
+#: metric family: settling times [s, absolute]; steady accuracy, the integrals (RMS,
+#: effort, energy) and the PT-ADP peaks [relative]; peak moment and chattering
+#: [relative, below the full log's value only]; saturation fraction [absolute].
+#: Measured on 12 paper-scenario Monte Carlo runs of pd, esoft, ptadp, lpv_ref9 and lqr:
+#: at most 0.042 s (ptadp's t_s(0.01 deg), its error hovering at the band; t_s(0.1 deg)
+#: 3e-4 s), 0.006, 0.005, 0.031, 0.16 (ptadp's chattering) and 2e-4.
+SPARSE_LOGGING_TOLERANCE = {"settling_time_s": 0.05, "steady_accuracy_deg": 0.01, "integrals": 0.01,
+                            "ptadp": 0.05, "peak_moment_Nm": 0.05, "chattering_Nm_per_s": 0.2,
+                            "saturation_fraction": 0.005}
 
 _PATH = re.compile(r"^(?P<path>[A-Za-z_][A-Za-z0-9_.]*?)(?:\[(?P<index>\d+)\])?$")
 _SCENARIO_SECTIONS = {"mismatch": Mismatch, "plant": VehicleModel, "vehicle": VehicleModel,
@@ -568,10 +579,15 @@ def run_rows(study: Study, runs) -> list[dict]:
         for name in study.controllers:
             row = {**head, "controller": name, "status": "ok", "message": "", "diverged_at_s": math.nan}
             try:
-                result = _simulate(study, setup, name, study.log_every)
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", GuardWarning)   # recorded in the row
+                    result = _simulate(study, setup, name, study.log_every)
             except DivergenceError as exc:
                 row.update(status="diverged", message=str(exc), diverged_at_s=float(exc.time_s))
             else:
+                crossed = result.meta.get("guards", {})
+                row.update({column: float(crossed[guard]["duration_s"]) if guard in crossed else 0.0
+                            for guard, column in GUARD_COLUMNS.items()})
                 flat = flatten_metrics(method_metrics(result, steady_window_s=study.steady_window_s))
                 row.update({k: v for k, v in flat.items() if _keep(study, k)})
             rows.append(row)
@@ -585,7 +601,8 @@ def assemble(study: Study, rows, metric_names=()) -> pd.DataFrame:
     runs diverged) and any other metric, dtypes fixed (module docstring)."""
     frames = [r if isinstance(r, pd.DataFrame) else pd.DataFrame(r) for r in rows]
     frames = [f for f in frames if len(f)]
-    columns = [*FIXED_COLUMNS, *(f"param.{p}" for p in study.parameters), *metric_names]
+    columns = [*FIXED_COLUMNS, *(f"param.{p}" for p in study.parameters), *GUARD_COLUMNS.values(),
+               *metric_names]
     if not frames:
         return pd.DataFrame({c: pd.Series(dtype=FIXED_COLUMNS.get(c, "float64")) for c in columns})
     table = pd.concat(frames, ignore_index=True)
@@ -623,7 +640,9 @@ def warm_up(study: Study) -> list[str]:
     for name in study.controllers:
         ctrl = _controller(name, study.base.vehicle, kwargs[name])
         try:
-            result = simulate(short, ctrl, log_every=1)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", GuardWarning)
+                result = simulate(short, ctrl, log_every=1)
         except DivergenceError:
             continue
         for key in flatten_metrics(method_metrics(result, steady_window_s=short.duration_s)):

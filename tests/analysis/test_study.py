@@ -4,6 +4,7 @@ across backends and across a resume, replay of single runs, sparse logging, CLI.
 from __future__ import annotations
 
 import math
+import warnings
 import zlib
 
 import numpy as np
@@ -19,7 +20,7 @@ from analysis.study import (SPARSE_LOGGING_TOLERANCE, flatten_metrics, load_stud
                             run_setup, run_study, run_values, simulate_run, summary, worst_channel)
 from nonlinear.scenario import paper
 from workbench.cli import main
-from workbench.errors import ConfigError
+from workbench.errors import ConfigError, GuardWarning
 
 SHORT = paper().replace(duration_s=2.0)
 
@@ -261,7 +262,7 @@ def test_grid_study_with_divergence_rows_and_replay():
     assert (diverged["param.initial_rates_deg_s[1]"] == 10000).all() and len(diverged) == 4
     assert diverged["message"].str.contains("phi").all()
     assert diverged["diverged_at_s"].between(0.0, SHORT.duration_s).all()
-    assert diverged["pitch.peak_moment_Nm"].isna().all()
+    assert diverged["pitch.peak_moment_Nm"].isna().all() and diverged["guard.alpha_s"].isna().all()
     assert table.columns[-1] == "yaw.peak_moment_Nm" and "roll.rms_moment_Nm" not in table
     for i in (5, 6):
         pdt.assert_frame_equal(replay(study, i), table[table["run"] == i].reset_index(drop=True))
@@ -270,24 +271,44 @@ def test_grid_study_with_divergence_rows_and_replay():
 
 
 # --- sparse logging -------------------------------------------------------------------------------
+def check_sparse_logging(study, controllers):
+    """Metrics of log_every = 10 against log_every = 1, within SPARSE_LOGGING_TOLERANCE."""
+    tol = SPARSE_LOGGING_TOLERANCE
+    for name in controllers:
+        for run in range(study.n_runs):
+            full, sparse = (flatten_metrics(method_metrics(simulate_run(study, run, name, log_every=n),
+                                                           steady_window_s=study.steady_window_s))
+                            for n in (1, 10))
+            assert set(full) == set(sparse)
+            for key, a in full.items():
+                b, family = sparse[key], key.split(".")[1] if "." in key else key
+                where = (name, run, key)
+                if family == "settling_time_s":
+                    assert (a == b == math.inf) or abs(a - b) <= tol["settling_time_s"], where
+                elif family in ("peak_moment_Nm", "chattering_Nm_per_s"):
+                    # decimation can only miss extremes and variation
+                    assert a * (1 - tol[family]) <= b <= a * (1 + 1e-12), where
+                elif family == "saturation_fraction":
+                    assert abs(a - b) <= tol[family], where
+                elif key.startswith("ptadp."):
+                    assert b == pytest.approx(a, rel=tol["ptadp"]), where
+                else:
+                    assert b == pytest.approx(a, rel=tol["steady_accuracy_deg" if "accuracy" in key
+                                                      else "integrals"]), where
+
+
 def test_sparse_logging_metrics_within_the_stated_tolerance():
-    study = small_study(runs=3)
-    for run in range(3):
-        full = flatten_metrics(method_metrics(simulate_run(study, run, "pd", log_every=1),
-                                              steady_window_s=study.steady_window_s))
-        sparse = flatten_metrics(method_metrics(simulate_run(study, run, "pd", log_every=10),
-                                                steady_window_s=study.steady_window_s))
-        for key, a in full.items():
-            b, family = sparse[key], key.split(".")[1] if "." in key else key
-            if family == "settling_time_s":
-                assert (a == b == math.inf) or abs(a - b) <= SPARSE_LOGGING_TOLERANCE["settling_time_s"], key
-            elif family in ("peak_moment_Nm", "chattering_Nm_per_s"):
-                # decimation can only miss extremes and variation
-                assert a * (1 - SPARSE_LOGGING_TOLERANCE[family]) <= b <= a * (1 + 1e-12), key
-            elif family == "steady_accuracy_deg":
-                assert b == pytest.approx(a, rel=SPARSE_LOGGING_TOLERANCE[family]), key
-            elif family != "saturation_fraction":
-                assert b == pytest.approx(a, rel=SPARSE_LOGGING_TOLERANCE["integrals"]), key
+    check_sparse_logging(small_study(runs=3), ["pd"])
+
+
+@pytest.mark.slow
+def test_sparse_logging_tolerance_on_the_paper_scenario():
+    from nonlinear.controllers import REGISTRY
+    controllers = [c for c in ("pd", "esoft", "ptadp", "lpv_ref9", "lqr") if c in REGISTRY]
+    study = make_study("paper", controllers, distributions=study_mod.DEFAULT_UNCERTAINTY, runs=4, seed=5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GuardWarning)
+        check_sparse_logging(study, controllers)
 
 
 # --- summaries ----------------------------------------------------------------------------------
@@ -349,3 +370,17 @@ def test_switches_drawn_as_bernoulli():
         scenario, nominal, _, values = run_setup(study, i)
         assert scenario.vehicle.disturbance == (values["plant.disturbance"] == 1.0)
         assert nominal.disturbance                          # the nominal model keeps its own
+
+
+def test_guard_crossings_are_columns_not_warnings():
+    # a 1000 deg/s initial pitch rate swings alpha far outside the fits' validity (guard "warn")
+    study = make_study(SHORT, ["pd"], grid={"initial_rates_deg_s[1]": "0,1000"})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", GuardWarning)
+        table = run_study(study, backend="serial")
+    assert list(table["status"]) == ["ok", "ok"]
+    assert table.loc[0, "guard.alpha_s"] == 0.0 and table.loc[0, "guard.rates_s"] == 0.0
+    with pytest.warns(GuardWarning) as record:
+        result = simulate_run(study, 1, "pd")
+    assert table.loc[1, "guard.alpha_s"] == result.meta["guards"]["alpha"]["duration_s"] > 0.1
+    assert record[0].message.guard == "alpha"
