@@ -228,7 +228,10 @@ def simulate(scenario, controller, *, log_every: int = 1, hold: bool = True) -> 
     Raises
     ------
     ConfigError
-        For arguments of the wrong kind (not a Scenario, not a Controller, ...).
+        For arguments of the wrong kind (not a Scenario, not a Controller, ...),
+        or a scenario the controller's ``check_scenario(scenario)`` (optional
+        method: a controller designed for a range of sweeps or attitudes
+        rejects commands outside it) refuses.
     DivergenceError
         On non-finite states or commands, when |phi| exceeds the gimbal-lock
         guard, or when a guard of ``scenario.guards`` set to ``"stop"`` is crossed.
@@ -289,6 +292,9 @@ def _check_arguments(scenario, controller, log_every, hold) -> None:
         raise ConfigError("log_every", "must be an integer >= 1", log_every)
     if not isinstance(hold, (bool, np.bool_)):
         raise ConfigError("hold", "must be True (zero-order hold) or False", hold)
+    check = getattr(controller, "check_scenario", None)
+    if check is not None:  # a controller designed for a range (sweep, attitude) rejects what lies outside
+        check(scenario)
 
 
 #: unit and scale (from the compiled log's rad or rad/s) of each guard's values
