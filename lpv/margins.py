@@ -1,5 +1,5 @@
-"""Stability margins and closed-loop bandwidth of the scheduled linear controllers, and the
-small-signal bandwidth of any controller from simulated sinusoidal sweeps.
+"""Stability margins and closed-loop bandwidths of the scheduled linear controllers, and the
+small-signal bandwidths of any controller from simulated sinusoidal sweeps.
 
 Linear study (:func:`linear_margins`), at each frozen sweep of a grid, on the
 *full* linearisation (25 Hz surface actuators included, :mod:`lpv.linearize`)
@@ -7,22 +7,29 @@ with the scheduled gain ``u = u_trim + K(sigma) [e1; e2; xi]``:
 
 * per channel, the loop broken at the plant input (the moment command of that
   axis) with the other two loops closed: ``L_i(s) = -K_i (sI - A_i)^-1 b_i``;
-  python-control ``stability_margins`` gives the gain margin (and its phase
-  crossover), the phase margin at the gain crossover ``w_c``, and the delay
-  margin ``PM / w_c``;
+  python-control ``stability_margins`` (all crossings) gives the gain margins
+  upwards and downwards, the phase margin at the gain crossover ``w_c`` and
+  the delay margin ``PM / w_c``;
 * MIMO disk margin (balanced, skew 0) of the loop broken at all three inputs at
   once, python-control ``disk_margins`` (needs slycot; skipped with a note
   without it);
-* closed-loop bandwidth: the -3 dB frequency of the command-to-attitude
-  response ``Omega_c,i -> Omega_i`` (the command enters as the controller sees
-  it: through e1, through e2 as ``dOmega_c = s Omega_c``, and through xi), and
-  its ratio to the actuator bandwidth (25 Hz = 157 rad/s).
+* two closed-loop bandwidths (-3 dB, python-control ``bandwidth``), each with
+  its ratio to the actuator bandwidth (25 Hz = 157 rad/s):
+  the *loop* bandwidth of ``d_i -> -u_i`` (a moment disturbance at the plant
+  input against the moment command: the input complementary sensitivity, which
+  does not depend on command feed-forward and is what the actuator must follow),
+  and the *command* bandwidth of ``Omega_c,i -> Omega_i`` (the command enters as
+  the controller sees it: through e1, through e2 as ``dOmega_c = s Omega_c``,
+  and through xi).
 
 Simulated study (:func:`simulated_bandwidth`), for any controller: the same
-command-to-attitude gain measured on the nonlinear model by sinusoidal
-commands of small amplitude about the operating attitude (frozen sweep,
-nominal plant, disturbances off), least-squares fitted over whole periods
+two gains measured on the nonlinear model (frozen sweep, nominal plant, the
+model's sinusoidal disturbance term as the input of the loop mode, otherwise
+no disturbance) by small sinusoids, least-squares fitted over whole periods
 after a settling time; the -3 dB frequency is interpolated in log frequency.
+A controller with full command feed-forward (computed torque, the prescribed-
+time ADP) tracks commands far above its loop bandwidth, so only the loop mode
+measures its feedback bandwidth.
 """
 
 from __future__ import annotations
@@ -73,10 +80,10 @@ class ChannelMargins:
         Highest gain crossover frequency [rad/s].
     phase_crossover_rad_s : float or None
         Frequency of the gain margin [rad/s].
-    bandwidth_rad_s : float or None
-        -3 dB bandwidth of Omega_c,i -> Omega_i [rad/s].
-    bandwidth_ratio : float or None
-        bandwidth / actuator bandwidth (2 pi 25 Hz).
+    loop_bandwidth_rad_s, loop_bandwidth_ratio : float or None
+        -3 dB bandwidth of d_i -> -u_i [rad/s], and its ratio to the actuator bandwidth.
+    command_bandwidth_rad_s, command_bandwidth_ratio : float or None
+        -3 dB bandwidth of Omega_c,i -> Omega_i [rad/s], and its ratio to the actuator bandwidth.
     """
 
     channel: str
@@ -86,8 +93,10 @@ class ChannelMargins:
     delay_margin_s: float | None
     crossover_rad_s: float | None
     phase_crossover_rad_s: float | None
-    bandwidth_rad_s: float | None
-    bandwidth_ratio: float | None
+    loop_bandwidth_rad_s: float | None
+    loop_bandwidth_ratio: float | None
+    command_bandwidth_rad_s: float | None
+    command_bandwidth_ratio: float | None
 
 
 @dataclass(frozen=True)
@@ -146,7 +155,10 @@ class MarginStudy:
                        "gain_reduction_margin_db": hi("gain_reduction_margin_db"),
                        "phase_margin_deg": lo("phase_margin_deg"),
                        "delay_margin_s": lo("delay_margin_s"), "crossover_rad_s": hi("crossover_rad_s"),
-                       "bandwidth_rad_s": hi("bandwidth_rad_s"), "bandwidth_ratio": hi("bandwidth_ratio")}
+                       "loop_bandwidth_rad_s": hi("loop_bandwidth_rad_s"),
+                       "loop_bandwidth_ratio": hi("loop_bandwidth_ratio"),
+                       "command_bandwidth_rad_s": hi("command_bandwidth_rad_s"),
+                       "command_bandwidth_ratio": hi("command_bandwidth_ratio")}
         dms = [p.disk_margin for p in self.points if p.disk_margin is not None]
         out["disk_margin"] = min(dms) if dms else None
         return out
@@ -165,9 +177,10 @@ def loop_matrices(nominal, sigma_rad: float, attitude_rad=None):
 
     Returns
     -------
-    A, B, C : ndarray
+    A, B, C, Bd : ndarray
         States ``[Omega, omega, delta_2, d delta_2/dt, xi]`` (15), input u (3),
-        output ``[e1; e2; xi]`` (9) about the trim (constant command).
+        output ``[e1; e2; xi]`` (9) about the trim (constant command), and the
+        input matrix of the moment disturbance d (which, unlike u, bypasses the actuators).
     """
     tr = trim(nominal, sigma_rad, attitude_rad)
     Ap, Bv = jacobians(nominal, tr, actuators=True)
@@ -180,7 +193,15 @@ def loop_matrices(nominal, sigma_rad: float, attitude_rad=None):
     C[:3, :3] = np.eye(3)
     C[3:6, 3:6] = R_matrix(tr.attitude)
     C[6:, 12:] = np.eye(3)
-    return A, B, C
+    Bd = np.zeros((15, 3))
+    Bd[:12] = Bv[:, 3:]
+    return A, B, C, Bd
+
+
+def _loop_response(A, B, C, Bd, K) -> control.StateSpace:
+    """Closed loop d -> -u (input complementary sensitivity, all loops closed)."""
+    Acl = A + B @ K @ C
+    return control.ss(Acl, Bd, -K @ C, 0)
 
 
 def _command_response(A, B, C, K) -> control.StateSpace:
@@ -196,7 +217,7 @@ def _command_response(A, B, C, K) -> control.StateSpace:
     return control.parallel(control.ss(Acl, B0, Cq, 0), control.ss(Acl, B1, Cq @ Acl, Cq @ B1))
 
 
-def _channel(A, B, C, K, i, T, actuator_bw) -> ChannelMargins:
+def _channel(A, B, C, K, i, T, Tu, actuator_bw) -> ChannelMargins:
     others = [j for j in range(3) if j != i]
     Ai = A + B[:, others] @ K[others, :] @ C
     L = control.ss(Ai, B[:, [i]], -K[[i], :] @ C, 0)
@@ -205,6 +226,7 @@ def _channel(A, B, C, K, i, T, actuator_bw) -> ChannelMargins:
         gm, pm, _, wpc, wgc, _ = (np.atleast_1d(np.asarray(v, dtype=float))
                                   for v in control.stability_margins(L, returnall=True))
         bw = _finite(np.squeeze(control.bandwidth(T[i, i])))
+        bw_loop = _finite(np.squeeze(control.bandwidth(Tu[i, i])))
     up = [(g, w) for g, w in zip(gm, wpc) if np.isfinite(g) and g > 1.0]
     down = [(g, w) for g, w in zip(gm, wpc) if np.isfinite(g) and 0.0 < g < 1.0]
     g_up = min(up) if up else None
@@ -220,7 +242,9 @@ def _channel(A, B, C, K, i, T, actuator_bw) -> ChannelMargins:
         delay_margin_s=float(min(delays)) if delays else None,
         crossover_rad_s=float(max(w for _, w in crossings)) if crossings else None,
         phase_crossover_rad_s=float(g_up[1]) if g_up else None,
-        bandwidth_rad_s=bw, bandwidth_ratio=bw / actuator_bw if bw is not None else None)
+        loop_bandwidth_rad_s=bw_loop,
+        loop_bandwidth_ratio=bw_loop / actuator_bw if bw_loop is not None else None,
+        command_bandwidth_rad_s=bw, command_bandwidth_ratio=bw / actuator_bw if bw is not None else None)
 
 
 def _slycot_available() -> bool:
@@ -262,11 +286,11 @@ def linear_margins(nominal, table: np.ndarray, sigmas_deg, *, attitude_deg=(0.0,
     att = np.asarray(attitude_deg, dtype=float) * DEG
     points = []
     for s in sig:
-        A, B, C = loop_matrices(nominal, s * DEG, att)
+        A, B, C, Bd = loop_matrices(nominal, s * DEG, att)
         K = scheduled_gain(s * DEG, table)
         stable = bool(np.max(np.linalg.eigvals(A + B @ K @ C).real) < 0)
-        T = _command_response(A, B, C, K)
-        chans = tuple(_channel(A, B, C, K, i, T, actuator_bw) for i in range(3))
+        T, Tu = _command_response(A, B, C, K), _loop_response(A, B, C, Bd, K)
+        chans = tuple(_channel(A, B, C, K, i, T, Tu, actuator_bw) for i in range(3))
         dm = dgm = dpm = None
         if disk:
             with warnings.catch_warnings():
@@ -279,40 +303,47 @@ def linear_margins(nominal, table: np.ndarray, sigmas_deg, *, attitude_deg=(0.0,
 
 @dataclass(frozen=True)
 class SimulatedBandwidth:
-    """Small-signal command-to-attitude gain from simulated sinusoidal sweeps.
+    """Small-signal closed-loop gains from simulated sinusoids (one mode).
 
     Attributes
     ----------
     controller : str
+    mode : str
+        ``"loop"``: |u_i| / |d_i| for a moment disturbance d_i at the plant input;
+        ``"command"``: |Omega_i| / |Omega_c,i| for an attitude command.
     sigma_deg : float
     frequencies_rad_s : ndarray
     gain : ndarray
-        Shape (3, n_freq): |Omega_i| / |Omega_c,i| per channel and frequency.
+        Shape (3, n_freq) (NaN for channels not swept).
     bandwidth_rad_s : tuple of (float or None)
-        -3 dB frequency per channel (None: not crossed in the tested range).
+        -3 dB frequency per channel (None: not crossed below the highest frequency tried).
     saturated : ndarray of bool
-        Shape (3, n_freq): any surface clipped during the run (the run was not small-signal).
-    amplitude_deg : float
+        Shape (3, n_freq): a surface clipped during the run (then it was not small-signal).
+    amplitude : float
+        Input amplitude [deg for commands, N m for disturbances].
     """
 
     controller: str
+    mode: str
     sigma_deg: float
     frequencies_rad_s: np.ndarray
     gain: np.ndarray
     bandwidth_rad_s: tuple
     saturated: np.ndarray
-    amplitude_deg: float
+    amplitude: float
     actuator_bandwidth_rad_s: float
     time_s: float = 0.0
     notes: tuple[str, ...] = field(default=())
 
     def as_dict(self) -> dict:
-        return {"controller": self.controller, "sigma_deg": self.sigma_deg,
-                "frequencies_rad_s": self.frequencies_rad_s.tolist(), "gain": self.gain.tolist(),
+        return {"controller": self.controller, "mode": self.mode, "sigma_deg": self.sigma_deg,
+                "frequencies_rad_s": self.frequencies_rad_s.tolist(),
+                "gain": [[None if not np.isfinite(g) else float(g) for g in row] for row in self.gain],
                 "bandwidth_rad_s": dict(zip(CHANNELS, self.bandwidth_rad_s)),
                 "bandwidth_ratio": {c: (b / self.actuator_bandwidth_rad_s if b is not None else None)
                                     for c, b in zip(CHANNELS, self.bandwidth_rad_s)},
-                "saturated": self.saturated.tolist(), "amplitude_deg": self.amplitude_deg,
+                "saturated": self.saturated.tolist(), "amplitude": self.amplitude,
+                "amplitude_unit": "deg" if self.mode == "command" else "N m",
                 "notes": list(self.notes), "time_s": self.time_s}
 
 
@@ -330,72 +361,97 @@ def _minus_3db(freqs, gain):
     return None
 
 
-def simulated_bandwidth(controller, vehicle, *, sigma_deg: float = 15.0, frequencies_rad_s=None,
-                        amplitude_deg: float = 0.2, attitude_deg=(0.0, 10.15, 0.0), settle_s: float = 6.0,
-                        periods: int = 3, dt_s: float = 2e-3, channels=(0, 1, 2)) -> SimulatedBandwidth:
-    """Measure the small-signal closed-loop bandwidth of any controller on the nonlinear model.
+MODES = ("loop", "command")
+_DEFAULT_AMPLITUDE = {"loop": 5.0, "command": 0.2}
+
+
+def simulated_bandwidth(controller, vehicle, *, mode: str = "loop", sigma_deg: float = 15.0,
+                        frequencies_rad_s=None, amplitude: float | None = None, attitude_deg=(0.0, 10.15, 0.0),
+                        settle_s: float = 6.0, periods: int = 3, dt_s: float = 1e-3,
+                        channels=(0, 1, 2)) -> SimulatedBandwidth:
+    """Measure a small-signal closed-loop bandwidth of any controller on the nonlinear model.
 
     Parameters
     ----------
     controller : nonlinear.controllers.base.Controller
         Built on ``vehicle`` (its nominal model).
     vehicle : VehicleModel
-        Nominal model; the plant is this model (no mismatch) without disturbances.
+        Nominal model; the plant is this model without mismatch.
+    mode : {"loop", "command"}
+        ``"loop"``: a sinusoidal moment disturbance on one axis (the model's own
+        disturbance term), gain |u_i| / |d_i|; ``"command"``: a sinusoidal attitude
+        command on one channel, gain |Omega_i| / |Omega_c,i|.
     sigma_deg : float
         Frozen sweep [deg].
     frequencies_rad_s : array_like, optional
-        Command frequencies (default 9 points, 0.3 to 20 rad/s, log spaced); the
-        lowest is the reference gain of the -3 dB test.
-    amplitude_deg : float
-        Command amplitude [deg] (small: a linear response).
+        Input frequencies (default 11 points, 0.3 to 100 rad/s, log spaced, below the
+        157 rad/s actuator); the lowest is the reference of the -3 dB test.
+    amplitude : float, optional
+        Input amplitude: N m in loop mode (default 5, 2 % of the 250 N m
+        capability), deg in command mode (default 0.2).
+    attitude_deg : sequence of 3
+        Operating attitude [deg] (also the constant command).
     settle_s, periods : float, int
         Transient discarded, then whole periods fitted.
     dt_s : float
-        RK4 step [s].
+        RK4 step [s] (default 1 ms, the simulator's).
     channels : sequence of int
-        Channels to sweep (0 roll, 1 pitch, 2 yaw); the others report None.
+        Channels swept (0 roll, 1 pitch, 2 yaw); the others report NaN / None.
     """
     from nonlinear.reference import Reference
     from nonlinear.scenario import Scenario
     from nonlinear.simulator import simulate
     from nonlinear.vehicle import Mismatch
 
+    if mode not in MODES:
+        raise ConfigError("mode", f"must be one of {list(MODES)}", mode)
     start = time.perf_counter()
-    freqs = (np.logspace(math.log10(0.3), math.log10(20.0), 9) if frequencies_rad_s is None
+    freqs = (np.logspace(math.log10(0.3), 2.0, 11) if frequencies_rad_s is None
              else np.asarray(frequencies_rad_s, dtype=float))
     if freqs.size < 2 or np.any(freqs <= 0) or np.any(np.diff(freqs) <= 0) or not np.all(np.isfinite(freqs)):
         raise ConfigError("frequencies_rad_s", "must be at least 2 increasing positive frequencies", freqs)
-    if not (0 < amplitude_deg <= 5.0):
-        raise ConfigError("amplitude_deg", "must be in (0, 5] deg (small signal)", amplitude_deg)
-    plant = vehicle.replace(disturbance=False)
+    amp = _DEFAULT_AMPLITUDE[mode] if amplitude is None else float(amplitude)
+    limit = 5.0 if mode == "command" else 50.0
+    if not (0 < amp <= limit):
+        raise ConfigError("amplitude", f"must be in (0, {limit:g}] {'deg' if mode == 'command' else 'N m'} "
+                                       "(small signal)", amplitude)
     gain = np.full((3, freqs.size), np.nan)
     sat = np.zeros((3, freqs.size), dtype=bool)
     att = tuple(float(a) for a in attitude_deg)
+    name = ("gamma", "phi", "psi")
     for i in channels:
         for k, w in enumerate(freqs):
-            amp = [0.0, 0.0, 0.0]
-            amp[i] = amplitude_deg
+            vec = [0.0, 0.0, 0.0]
+            vec[i] = amp
             fr = [0.0, 0.0, 0.0]
             fr[i] = float(w)
             period = 2 * math.pi / w
             duration = settle_s + periods * period
+            if mode == "command":
+                plant = vehicle.replace(disturbance=False)
+                ref = Reference(attitude_deg=att, amplitude_deg=tuple(vec), frequency_rad_s=tuple(fr),
+                                sweep_start_deg=sigma_deg, sweep_end_deg=sigma_deg)
+            else:
+                plant = vehicle.replace(disturbance=True, d_amplitude=tuple(vec), d_freq=tuple(fr),
+                                        d_phase=(0.0, 0.0, 0.0), K_us=0.0)
+                ref = Reference(attitude_deg=att, sweep_start_deg=sigma_deg, sweep_end_deg=sigma_deg)
             sc = Scenario(name="bandwidth", duration_s=duration, dt_s=dt_s, vehicle=plant, mismatch=Mismatch(),
-                          reference=Reference(attitude_deg=att, amplitude_deg=tuple(amp), frequency_rad_s=tuple(fr),
-                                              sweep_start_deg=sigma_deg, sweep_end_deg=sigma_deg),
-                          initial_attitude_deg=att, initial_sweep_deg=sigma_deg)
+                          reference=ref, initial_attitude_deg=att, initial_sweep_deg=sigma_deg)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 res = simulate(sc, controller)
             t = res.t
             sel = t >= duration - periods * period
-            name = ("gamma", "phi", "psi")[i]
-            y = res[name][sel] - att[i] * DEG
+            if mode == "command":
+                y, scale = res[name[i]][sel], amp * DEG
+            else:
+                y, scale = res[f"u_{'xyz'[i]}"][sel], amp
             M = np.column_stack([np.sin(w * t[sel]), np.cos(w * t[sel]), np.ones(sel.sum())])
             coef, *_ = np.linalg.lstsq(M, y, rcond=None)
-            gain[i, k] = math.hypot(coef[0], coef[1]) / (amplitude_deg * DEG)
+            gain[i, k] = math.hypot(coef[0], coef[1]) / scale
             sat[i, k] = bool(any(np.any(res[f"sat_{a}"] > 0) for a in "aer"))
     bw = tuple(_minus_3db(freqs, gain[i]) if i in channels else None for i in range(3))
-    notes = ("plant: nominal model, disturbances off; a saturated run is not small-signal",)
-    return SimulatedBandwidth(getattr(controller, "name", type(controller).__name__), float(sigma_deg), freqs, gain,
-                              bw, sat, float(amplitude_deg), 2 * math.pi * vehicle.actuator_freq_hz,
+    notes = ("plant: the nominal model at frozen sweep; a saturated run is not small-signal",)
+    return SimulatedBandwidth(getattr(controller, "name", type(controller).__name__), mode, float(sigma_deg), freqs,
+                              gain, bw, sat, amp, 2 * math.pi * vehicle.actuator_freq_hz,
                               time.perf_counter() - start, notes)

@@ -13,8 +13,8 @@ Examples
     Per-channel gain, phase and delay margins, crossover, closed-loop
     bandwidth and its ratio to the 25 Hz actuator bandwidth, MIMO disk margins,
     for ``lpv_ref9`` or ``lqr``; ``--simulated`` (and, for a nonlinear controller
-    such as ``ptadp``, always) measures the small-signal bandwidth from simulated
-    sinusoidal commands.
+    such as ``ptadp``, always) measures the small-signal loop (d -> u) and command
+    (Omega_c -> Omega) bandwidths from simulated sinusoids.
 
 A design that is not certified exits with status 1 (the report says which
 region failed, with which solver status and constraint family); bad arguments
@@ -166,8 +166,8 @@ def _margins(args) -> int:
                                controller=args.controller)
         report["linear"] = study.as_dict()
     if args.simulated or not linear:
-        sim = simulated_bandwidth(controller, nominal, sigma_deg=args.sigma)
-        report["simulated"] = sim.as_dict()
+        report["simulated"] = {mode: simulated_bandwidth(controller, nominal, mode=mode, sigma_deg=args.sigma).as_dict()
+                               for mode in ("loop", "command")}
     if args.json:
         json.dump(report, sys.stdout, default=float)
         sys.stdout.write("\n")
@@ -193,14 +193,17 @@ def _print_margins(report) -> None:
             for c in p["channels"]:
                 print(f"    {c['channel']:5s} GM {_fmt(c['gain_margin_db'])} dB / {_fmt(c['gain_reduction_margin_db'])}"
                       f" dB, PM {_fmt(c['phase_margin_deg'])} deg, DM {_fmt(c['delay_margin_s'])} s, "
-                      f"w_c {_fmt(c['crossover_rad_s'])} rad/s, bandwidth {_fmt(c['bandwidth_rad_s'])} rad/s "
-                      f"({_fmt(c['bandwidth_ratio'])} of the actuator's)")
+                      f"w_c {_fmt(c['crossover_rad_s'])} rad/s, bandwidth loop {_fmt(c['loop_bandwidth_rad_s'])} "
+                      f"rad/s ({_fmt(c['loop_bandwidth_ratio'])} of the actuator's), command "
+                      f"{_fmt(c['command_bandwidth_rad_s'])} rad/s")
         for note in lin["notes"]:
             print(f"  note: {note}")
-    sim = report.get("simulated")
-    if sim:
-        bws = ", ".join(f"{c} {_fmt(b)}" for c, b in sim["bandwidth_rad_s"].items())
-        print(f"  simulated small-signal bandwidth at sigma {sim['sigma_deg']:g} deg ({sim['amplitude_deg']:g} deg "
-              f"commands, {sim['time_s']:.1f} s): {bws} rad/s")
+    for mode, sim in report.get("simulated", {}).items():
+        top = max(sim["frequencies_rad_s"])
+        bws = ", ".join(f"{c} {'> ' + format(top, 'g') if b is None else format(b, '.3g')}"
+                        for c, b in sim["bandwidth_rad_s"].items())
+        what = "d -> u" if mode == "loop" else "Omega_c -> Omega"
+        print(f"  simulated small-signal {mode} bandwidth ({what}, {sim['amplitude']:g} {sim['amplitude_unit']}) at "
+              f"sigma {sim['sigma_deg']:g} deg ({sim['time_s']:.1f} s): {bws} rad/s")
         if any(any(row) for row in sim["saturated"]):
-            print("  note: some runs saturated a surface (not small-signal)")
+            print(f"  note: some {mode} runs saturated a surface (not small-signal)")

@@ -68,4 +68,4 @@ def test_margins_json(capsys):
     for p in points:
         assert p["stable"] and p["disk_margin"] > 0
         assert [c["channel"] for c in p["channels"]] == ["roll", "pitch", "yaw"]
-        assert all(0 < c["bandwidth_ratio"] < 1 and c["phase_margin_deg"] > 30 for c in p["channels"])
+        assert all(0 < c["loop_bandwidth_ratio"] < 1 and c["phase_margin_deg"] > 30 for c in p["channels"])

@@ -6,9 +6,9 @@
 * Disk margins (all loops at once) can only be smaller than loop-at-a-time
   ones: the disk gain margin is below every channel's gain margin and the
   disk phase margin below every channel's phase margin.
-* The command-to-attitude gain measured by simulating sinusoidal commands on
-  the nonlinear model (nominal plant, no disturbance) equals the linear
-  closed-loop |T_ii(j w)| at the same sweep.
+* The loop (d -> u) and command (Omega_c -> Omega) gains measured by simulating
+  sinusoids on the nonlinear model (nominal plant, frozen sweep) equal the
+  linear closed-loop gains at the same sweep.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import control
 import numpy as np
 import pytest
 
-from lpv.margins import _command_response, linear_margins, loop_matrices, simulated_bandwidth
+from lpv.margins import _command_response, _loop_response, linear_margins, loop_matrices, simulated_bandwidth
 from lpv.schedule import scheduled_gain
 from nonlinear.vehicle import DEG
 
@@ -34,7 +34,7 @@ def test_margins_match_their_definitions(vehicle, controllers, lqr_margins):
     table = controllers["lqr"].pack()
     for p in lqr_margins.points:
         assert p.stable
-        A, B, C = loop_matrices(vehicle, p.sigma_deg * DEG)
+        A, B, C, _ = loop_matrices(vehicle, p.sigma_deg * DEG)
         K = scheduled_gain(p.sigma_deg * DEG, table)
         for i, ch in enumerate(p.channels):
             others = [j for j in range(3) if j != i]
@@ -50,7 +50,7 @@ def test_margins_match_their_definitions(vehicle, controllers, lqr_margins):
             tau = ch.delay_margin_s
             assert abs(1 + L(wc) * cmath.exp(-1j * wc * tau)) < 1e-5   # the delay margin reaches -1
             assert ch.gain_margin_db > 0 and ch.gain_reduction_margin_db < 0
-            assert 0 < ch.bandwidth_ratio < 1
+            assert 0 < ch.loop_bandwidth_ratio < 1 and 0 < ch.command_bandwidth_ratio < 1
 
 
 def test_disk_margins_are_below_loop_at_a_time_margins(lqr_margins):
@@ -65,26 +65,34 @@ def test_disk_margins_are_below_loop_at_a_time_margins(lqr_margins):
             assert p.disk_phase_margin_deg <= ch.phase_margin_deg + 1e-6
 
 
-def test_simulated_gain_equals_the_linear_closed_loop(vehicle, controllers):
+@pytest.mark.parametrize("mode", ["loop", "command"])
+def test_simulated_gain_equals_the_linear_closed_loop(vehicle, controllers, mode):
     c = controllers["lqr"]
     freqs = np.array([1.0, 8.0, 16.0])
-    sim = simulated_bandwidth(c, vehicle, sigma_deg=15.0, frequencies_rad_s=freqs, channels=(1,), dt_s=1e-3)
-    A, B, C = loop_matrices(vehicle, 15.0 * DEG)
-    T = _command_response(A, B, C, scheduled_gain(15.0 * DEG, c.pack()))
+    sim = simulated_bandwidth(c, vehicle, mode=mode, sigma_deg=15.0, frequencies_rad_s=freqs, channels=(1,),
+                              dt_s=1e-3)
+    A, B, C, Bd = loop_matrices(vehicle, 15.0 * DEG)
+    K = scheduled_gain(15.0 * DEG, c.pack())
+    T = _command_response(A, B, C, K) if mode == "command" else _loop_response(A, B, C, Bd, K)
     linear = np.abs(np.squeeze(T[1, 1](1j * freqs)))
     assert np.allclose(sim.gain[1], linear, rtol=0.02)
     assert not sim.saturated.any()
     assert np.isnan(sim.gain[0]).all() and sim.bandwidth_rad_s[0] is None
 
 
-def test_bandwidth_is_the_minus_3_db_point(vehicle, controllers, lqr_margins):
+def test_bandwidths_are_the_minus_3_db_points(vehicle, controllers, lqr_margins):
     table = controllers["lqr"].pack()
     p = lqr_margins.points[0]
-    A, B, C = loop_matrices(vehicle, p.sigma_deg * DEG)
-    T = _command_response(A, B, C, scheduled_gain(p.sigma_deg * DEG, table))
-    for i, ch in enumerate(p.channels):
-        dc = abs(complex(np.squeeze(T[i, i](0.0))))
-        assert dc == pytest.approx(1.0, rel=1e-6)   # integral action: exact tracking of a constant command
-        # python-control: the first frequency where the gain is 3 dB (a factor 10^(-3/20)) below DC
-        assert abs(complex(np.squeeze(T[i, i](1j * ch.bandwidth_rad_s)))) == pytest.approx(dc * 10 ** (-3 / 20), rel=1e-6)
-        assert control.bandwidth(T[i, i]) == pytest.approx(ch.bandwidth_rad_s)
+    A, B, C, Bd = loop_matrices(vehicle, p.sigma_deg * DEG)
+    K = scheduled_gain(p.sigma_deg * DEG, table)
+    for T, attr in ((_command_response(A, B, C, K), "command_bandwidth_rad_s"),
+                    (_loop_response(A, B, C, Bd, K), "loop_bandwidth_rad_s")):
+        for i, ch in enumerate(p.channels):
+            dc = abs(complex(np.squeeze(T[i, i](0.0))))
+            # integral action: exact tracking of a constant command, full rejection of a constant d
+            assert dc == pytest.approx(1.0, rel=1e-6)
+            bw = getattr(ch, attr)
+            # python-control: the first frequency where the gain is 3 dB (a factor 10^(-3/20)) below DC
+            assert abs(complex(np.squeeze(T[i, i](1j * bw)))) == pytest.approx(dc * 10 ** (-3 / 20), rel=1e-6)
+            w = np.linspace(0.0, bw, 200)[:-1]
+            assert np.all(np.abs(np.squeeze(T[i, i](1j * w))) > dc * 10 ** (-3 / 20))
