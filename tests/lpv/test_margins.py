@@ -16,7 +16,6 @@ from __future__ import annotations
 import cmath
 import math
 
-import control
 import numpy as np
 import pytest
 
