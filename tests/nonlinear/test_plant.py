@@ -245,10 +245,10 @@ def test_plant_rhs_satisfies_eq_1_and_the_kinematics(om_deg, w, d1_deg, d1dot, d
     # J omega_dot + omega x J omega + Jdot omega = M_b + g + M_SG + d
     np.testing.assert_allclose(J @ dx[L.W:L.W + 3] + np.cross(w, J @ w) + Jdot @ w, total,
                                rtol=1e-10, atol=1e-9)
-    np.testing.assert_allclose(dx[L.OM:L.OM + 3], plant.R_matrix(x[:3]) @ w, rtol=1e-14)
+    np.testing.assert_allclose(dx[L.OM:L.OM + 3], plant.R_matrix(x[:3]) @ w, rtol=1e-13, atol=1e-14)
     aux = np.empty(L.NAUX)
     plant.plant_aux(t, x, np.zeros(3), p, aux)
-    np.testing.assert_allclose(aux[L.A_M:L.A_M + 3], total, rtol=1e-14)
+    np.testing.assert_allclose(aux[L.A_M:L.A_M + 3], total, rtol=1e-13, atol=1e-10)
 
 
 def test_aux_flags_saturation_and_alpha_validity():

@@ -23,6 +23,7 @@ from workbench.config import build_scenario
 from workbench.errors import ConfigError, DivergenceError
 
 QUIET = {"aerodynamics": False, "gravity_moment": False, "disturbance": False}
+NO_ALPHA_GUARD = {"alpha": "off"}  # the fits' validity range: irrelevant without aerodynamics
 
 
 def no_control(scenario):
@@ -57,7 +58,7 @@ def angular_momentum_and_energy(res, p):
 
 
 def torque_free(sweep_end_deg):
-    return build_scenario("paper", vehicle=QUIET, initial_rates_deg_s=(20.0, 2.0, 3.0),
+    return build_scenario("paper", vehicle=QUIET, initial_rates_deg_s=(20.0, 2.0, 3.0), guards=NO_ALPHA_GUARD,
                           reference={"sweep_end_deg": sweep_end_deg, "sweep_duration_s": 10.0})
 
 
@@ -103,7 +104,9 @@ def convergence_ratio(hold, dts=(1e-3, 5e-4, 2.5e-4), duration=2.0):
     """max |x_h - x_h/2| / max |x_h/2 - x_h/4| over Omega and omega on the coarse grid."""
     runs = []
     for dt in dts:
-        scenario = build_scenario("sinusoid", duration_s=duration, dt_s=dt)
+        # the pitch transient peaks near 13 deg, outside the fits' 0-12 deg: the extrapolated
+        # polynomials are just as smooth, which is all this check needs
+        scenario = build_scenario("sinusoid", duration_s=duration, dt_s=dt, guards=NO_ALPHA_GUARD)
         res = simulate(scenario, pd(scenario), hold=hold, log_every=int(round(dts[0] / dt)))
         assert res.vector("sat_a", "sat_e", "sat_r").max() == 0.0  # no clipping: a smooth run
         runs.append(np.hstack([attitude(res), rates(res)]))
@@ -215,7 +218,7 @@ def test_pitch_run_into_gimbal_lock_stops_with_phi_and_the_time():
     # a pure pitch rate about a principal axis is constant: phi = 10.15 deg + 150 deg/s t
     # reaches the 85 deg guard at t = 74.85 / 150 = 0.499 s
     scenario = build_scenario("paper", vehicle=QUIET, initial_rates_deg_s=(0.0, 150.0, 0.0),
-                              reference={"sweep_end_deg": 10.0})
+                              reference={"sweep_end_deg": 10.0}, guards=NO_ALPHA_GUARD)
     with pytest.raises(DivergenceError) as info:
         simulate(scenario, no_control(scenario))
     err = info.value
@@ -230,7 +233,7 @@ def test_large_pitch_command_with_a_strong_underdamped_pd_overshoots_into_gimbal
     # without the (strongly stabilising, extrapolated) airframe moment: an 80 deg pitch command,
     # k_p = 25, k_d = 2 (damping 0.2) and surfaces saturated at 250 N m overshoot past 85 deg
     scenario = build_scenario("paper", duration_s=5.0, vehicle={"aerodynamics": False},
-                              reference={"attitude_deg": (0.0, 80.0, 0.0)})
+                              reference={"attitude_deg": (0.0, 80.0, 0.0)}, guards=NO_ALPHA_GUARD)
     with pytest.raises(DivergenceError, match="phi") as info:
         simulate(scenario, pd(scenario, k_p=25.0, k_d=2.0))
     # from rest it needs at least the time to turn 74.85 deg at the largest pitch acceleration:

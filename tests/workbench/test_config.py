@@ -72,21 +72,24 @@ def test_bad_value_names_the_field_and_the_allowed_range(fields, field, rule):
     assert "\n" not in str(info.value)
 
 
-@pytest.mark.parametrize("fields, named, rule", [
-    ({"initial_attitude_deg": (0.0, 89.0, 0.0)}, "initial_attitude_deg", "pitch_limit_deg = 85.0 deg"),
-    ({"initial_attitude_deg": (0.0, -85.0, 0.0)}, "initial_attitude_deg", "pitch_limit_deg = 85.0 deg"),
-    ({"reference": {"attitude_deg": (0.0, 80.0, 0.0), "amplitude_deg": (0.0, 6.0, 0.0)}}, "reference",
+@pytest.mark.parametrize("fields, field, rule", [
+    ({"initial_attitude_deg": (0.0, 89.0, 0.0)}, "scenario.initial_attitude_deg", "pitch_limit_deg = 85.0 deg"),
+    ({"initial_attitude_deg": (0.0, -85.0, 0.0)}, "scenario.initial_attitude_deg", "pitch_limit_deg = 85.0 deg"),
+    ({"reference": {"attitude_deg": (0.0, 80.0, 0.0), "amplitude_deg": (0.0, 6.0, 0.0)}}, "scenario.reference",
      "commanded |pitch| must stay < vehicle.pitch_limit_deg"),
-    ({"duration_s": 1e-3, "dt_s": 2e-3}, "dt_s", "<= duration_s"),
-    ({"vehicle": {"J0": (10.0, 200.0, 200.0)}}, "J0", "fuselage inertia would not be positive definite"),
-    ({"vehicle": {"J0": (10.0, 50.0, 200.0)}}, "J0", "triangle inequality"),
-    ({"vehicle": {"pitch_limit_deg": 90.0}}, "pitch_limit_deg", "less than 90"),
+    ({"duration_s": 1e-3, "dt_s": 2e-3}, "scenario.dt_s", "<= duration_s"),
+    ({"vehicle": {"J0": (10.0, 200.0, 200.0)}}, "scenario.vehicle.J0", "fuselage inertia would not be positive definite"),
+    ({"vehicle": {"J0": (10.0, 50.0, 200.0)}}, "scenario.vehicle.J0", "triangle inequality"),
+    ({"vehicle": {"pitch_limit_deg": 90.0}}, "scenario.vehicle.pitch_limit_deg", "less than 90"),
+    ({"dt_s": True}, "scenario.dt_s", "must be a number"),
+    ({"duration_s": "20"}, "scenario.duration_s", "must be a number"),
+    ({"guards": {"alpha": "loud"}}, "scenario.guards.alpha", "'off', 'warn' or 'stop'"),
 ])
-def test_rules_across_fields_name_the_field_in_the_message(fields, named, rule):
+def test_rules_across_fields_and_types_land_on_the_field(fields, field, rule):
     with pytest.raises(ConfigError) as info:
         build_scenario("paper", **fields)
-    assert info.value.field.startswith("scenario")
-    assert named in str(info.value) and rule in str(info.value)
+    assert info.value.field == field
+    assert rule in str(info.value)
 
 
 @pytest.mark.parametrize("fields, field, suggestion", [
