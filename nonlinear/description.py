@@ -99,7 +99,7 @@ def validation_error(exc: ValidationError, prefix: str, model: type[BaseModel]) 
         hint = f"; did you mean {close[0]!r}?" if close else f"; expected one of {sorted(known)}" if known else ""
         return ConfigError(".".join([prefix, *map(str, loc)]), f"unknown key{hint}")
     tuple_loc = loc[:-1] if kind == "missing" and loc and isinstance(loc[-1], int) else \
-        loc if kind == "too_long" else ()
+        loc if kind in ("too_long", "tuple_type") else ()
     size = _tuple_size(model, tuple_loc) if tuple_loc else None
     if size and kind == "missing":
         return ConfigError(".".join([prefix, *map(str, loc)]), f"entry required: must be a list of {size} numbers", value)

@@ -17,6 +17,7 @@ from nonlinear import aero, layout as L
 from nonlinear.description import Description
 from nonlinear.reference import Reference
 from nonlinear.vehicle import DEG, Mismatch, VehicleModel
+from workbench.errors import ConfigError
 
 #: what a guard does when its limit is crossed
 GuardAction = Literal["off", "warn", "stop"]
@@ -80,6 +81,10 @@ class Scenario(Description):
             raise ValueError(f"reference: commanded |pitch| must stay < vehicle.pitch_limit_deg = {limit} deg")
         if self.dt_s > self.duration_s:
             raise ValueError(f"dt_s: must be <= duration_s = {self.duration_s} s (got {self.dt_s})")
+        try:
+            self.plant
+        except ConfigError as exc:
+            raise ValueError(f"mismatch: gives an invalid plant (the vehicle with this mismatch): {exc}") from None
         return self
 
     @property
