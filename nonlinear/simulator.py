@@ -255,6 +255,7 @@ def simulate(scenario, controller, *, log_every: int = 1, hold: bool = True) -> 
     measure(0.0, x0, r, y0)
     xc0 = np.asarray(controller.initial_state_at(y0), dtype=float)
     nxc, nsig = xc0.size, controller.n_signals
+    _check_log_size(n_log, L.NX + nxc + 3 + nsig + L.NAUX + L.NY, log_every)
     logs = (np.empty((n_log, L.NX)), np.empty((n_log, nxc)), np.empty((n_log, 3)),
             np.empty((n_log, nsig)), np.empty((n_log, L.NAUX)), np.empty((n_log, L.NY)))
     guard_log = np.zeros((len(GUARD_NAMES), 5))
@@ -295,6 +296,19 @@ def _check_arguments(scenario, controller, log_every, hold) -> None:
     check = getattr(controller, "check_scenario", None)
     if check is not None:  # a controller designed for a range (sweep, attitude) rejects what lies outside
         check(scenario)
+
+
+#: largest log a run may allocate [bytes]
+MAX_LOG_BYTES = 4 * 2**30
+
+
+def _check_log_size(n_log: int, row: int, log_every: int) -> None:
+    """A ConfigError, before allocating, for a log that would not fit (a tiny dt_s, a long run)."""
+    size = 8.0 * n_log * row
+    if size > MAX_LOG_BYTES:
+        raise ConfigError("log_every", f"the log of {n_log:.4g} samples would take {size / 2**30:.4g} GiB "
+                          f"(limit {MAX_LOG_BYTES / 2**30:g} GiB): log every n-th step, a larger dt_s or a "
+                          "shorter duration_s", log_every)
 
 
 #: unit and scale (from the compiled log's rad or rad/s) of each guard's values
