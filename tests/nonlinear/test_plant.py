@@ -29,14 +29,14 @@ def dcm(om):
 
 
 # --- kinematics (eq. 4) --------------------------------------------------------
-@settings(deadline=None)
+@settings(deadline=None)  # first calls load compiled code
 @given(angles)
 def test_body_from_inertial_is_the_321_rotation(om_deg):
     om = np.array(om_deg) * DEG
     np.testing.assert_allclose(plant.body_from_inertial(om), dcm(om), atol=1e-14)
 
 
-@settings(deadline=None)
+@settings(deadline=None)  # first calls load compiled code
 @given(angles, rates)
 def test_euler_rates_reproduce_the_attitude_kinematics(om_deg, w):
     # d C_bn / dt = -[omega x] C_bn with dOmega/dt = R(Omega) omega
@@ -47,7 +47,7 @@ def test_euler_rates_reproduce_the_attitude_kinematics(om_deg, w):
     np.testing.assert_allclose(dC, -skew(w) @ dcm(om), atol=1e-7 * (1 + np.abs(dom).max()))
 
 
-@settings(deadline=None)
+@settings(deadline=None)  # first calls load compiled code
 @given(angles, rates)
 def test_R_dot_is_the_derivative_of_R_along_the_motion(om_deg, dom):
     om, dom = np.array(om_deg) * DEG, np.array(dom)
@@ -56,7 +56,7 @@ def test_R_dot_is_the_derivative_of_R_along_the_motion(om_deg, dom):
     np.testing.assert_allclose(plant.R_dot(om, dom), fd, atol=1e-6 * (1 + np.abs(dom).max()))
 
 
-@settings(deadline=None)
+@settings(deadline=None)  # first calls load compiled code
 @given(st.lists(st.floats(-1e3, 1e3), min_size=3, max_size=3), st.floats(0.0, 60.0))
 def test_solve3_solves_the_inertia_system(b, sweep_deg):
     J = plant.inertia(sweep_deg * DEG, NOMINAL.replace(J_xz=8.0).pack())
@@ -189,7 +189,7 @@ def measurement(om, w, d1, d1c):
     return y
 
 
-@settings(deadline=None)
+@settings(deadline=None)  # first calls load compiled code
 @given(angles, rates, st.floats(0.0, 60.0), st.floats(0.0, 60.0),
        st.lists(st.floats(-400.0, 400.0), min_size=3, max_size=3))
 def test_allocation_is_the_exact_inverse_of_the_surface_moment(om_deg, w, d1_deg, d1c_deg, u):
@@ -206,7 +206,7 @@ def test_allocation_is_the_exact_inverse_of_the_surface_moment(om_deg, w, d1_deg
 
 
 # --- disturbance ------------------------------------------------------------------
-@settings(deadline=None)
+@settings(deadline=None)  # first calls load compiled code
 @given(st.floats(0.0, 20.0), st.floats(-0.1, 0.1))
 def test_disturbance_is_external_sinusoids_plus_morphing_rate_term(t, d1dot):
     x = at_rest()
@@ -229,7 +229,7 @@ P_XZ = NOMINAL.replace(J_xz=6.0).pack()
 
 
 # --- rigid-body equation --------------------------------------------------------------
-@settings(deadline=None)
+@settings(deadline=None)  # first calls load compiled code
 @given(angles, rates, st.floats(0.0, 60.0), st.floats(-0.5, 0.5),
        st.lists(st.floats(-0.3, 0.3), min_size=3, max_size=3), st.floats(0.0, 20.0))
 def test_plant_rhs_satisfies_eq_1_and_the_kinematics(om_deg, w, d1_deg, d1dot, d2, t):

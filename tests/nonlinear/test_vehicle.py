@@ -61,6 +61,7 @@ def test_product_of_inertia_parameter_enters_the_total():
     np.testing.assert_allclose(J, [[90.0, 0.0, -5.0], [0.0, 200.0, 0.0], [-5.0, 0.0, 200.0]], atol=1e-9)
 
 
+@settings(deadline=None)  # first calls load compiled code
 @given(sweeps_deg)
 def test_inertia_change_equals_two_rods_by_quadrature(sweep_deg):
     # the fuselage is rigid: J(delta_1) - J(delta_1(0)) is the wings' change alone
@@ -69,6 +70,7 @@ def test_inertia_change_equals_two_rods_by_quadrature(sweep_deg):
     np.testing.assert_allclose(plant.inertia(d1, P), expected, rtol=0, atol=1e-10)
 
 
+@settings(deadline=None)  # first calls load compiled code
 @given(sweeps_deg)
 def test_inertia_derivative_matches_central_differences(sweep_deg):
     d1, h = sweep_deg * DEG, 1e-5
@@ -105,12 +107,14 @@ def design_gravity_moment(vehicle, om, sweep):
     return np.cross(m_rc, dcm_body_from_inertial(om) @ np.array([0.0, 0.0, G0]))
 
 
+@settings(deadline=None)  # first calls load compiled code
 @given(st.floats(-60, 60), st.floats(-80, 80), st.floats(-180, 180))
 def test_gravity_moment_is_zero_at_initial_sweep_for_any_attitude(g, ph, ps):
     om = np.array([g, ph, ps]) * DEG
     np.testing.assert_allclose(plant.gravity_moment(om, SWEEP0, P), 0.0, atol=1e-12)
 
 
+@settings(deadline=None)  # first calls load compiled code
 @given(st.floats(-60, 60), st.floats(-80, 80), st.floats(-180, 180), sweeps_deg)
 def test_gravity_moment_matches_the_design_formula(g, ph, ps, sweep_deg):
     om = np.array([g, ph, ps]) * DEG
@@ -160,6 +164,7 @@ def test_initial_attitude_gives_papers_angle_of_attack_and_no_sideslip():
     assert beta == pytest.approx(0.0, abs=1e-14)
 
 
+@settings(deadline=None)  # first calls load compiled code
 @given(st.floats(-60, 60), st.floats(-80, 80), st.floats(-180, 180), st.floats(-180, 180))
 def test_aero_angles_from_the_inertially_fixed_velocity(g, ph, ps, heading):
     om = np.array([g, ph, ps]) * DEG
@@ -195,6 +200,7 @@ def test_pitch_stiffness_at_the_trim_point_is_model_md():
     assert slope_per_deg / DEG == pytest.approx(-0.0222, abs=5e-5)
 
 
+@settings(deadline=None)  # first calls load compiled code
 @given(st.sampled_from(aero.COEFFICIENTS), st.floats(-5.0, 20.0), st.floats(4.0, 12.0))
 def test_alpha_polynomial_at_fixed_mach_equals_the_full_fit(name, alpha_deg, mach):
     poly = aero.alpha_polynomial(name, mach)
