@@ -65,6 +65,20 @@ class _Scheduled(Controller):
     def pack(self) -> np.ndarray:
         return self._table
 
+    def check_scenario(self, scenario) -> None:
+        """Reject a scenario whose sweep leaves the design range (the gains would be extrapolated).
+
+        Called by :func:`nonlinear.simulator.simulate` before the run.
+        """
+        lo, hi = self._sweep_range_deg
+        checks = (("scenario.initial_sweep_deg", scenario.initial_sweep_deg),
+                  ("scenario.reference.sweep_start_deg", scenario.reference.sweep_start_deg),
+                  ("scenario.reference.sweep_end_deg", scenario.reference.sweep_end_deg))
+        for field, value in checks:
+            if not lo <= value <= hi:
+                raise ConfigError(field, f"must lie in the {self.name} design range [{lo:g}, {hi:g}] deg "
+                                         f"(set {self.name}.sweep_range_deg to fly beyond it)", value)
+
 
 def _layout(name, n_regions, sweep_range_deg, overlap_deg, points_per_region, attitude_deg, **extra):
     try:
@@ -127,6 +141,7 @@ class LpvRef9(_Scheduled):
         spec = _layout("lpv_ref9", n_regions, sweep_range_deg, overlap_deg, points_per_region, attitude_deg,
                        lmi=lmi, weights=weights, strict=bool(strict))
         self.spec = spec
+        self._sweep_range_deg = spec.sweep_range_deg
         self.design = design_regional(nominal, spec)
         if not self.design.certified:
             reasons = "; ".join(r.synthesis.message for r in self.design.regions if not r.certified)
@@ -166,6 +181,7 @@ class Lqr(_Scheduled):
         layout = _layout("lqr", n_regions, sweep_range_deg, overlap_deg, points_per_region, attitude_deg)
         self.spec = LqrSpec(e1_max_deg=e1_max_deg, e2_max_deg_s=e2_max_deg_s, xi_max_deg_s=xi_max_deg_s,
                             u_max=u_max, layout=layout)
+        self._sweep_range_deg = layout.sweep_range_deg
         self.design = design_lqr(nominal, self.spec)
         self._table = self.design.schedule_table()
         self.verification = (verify_schedule(nominal, self._table, layout.sweep_range_deg, weights=layout.weights,

@@ -71,6 +71,16 @@ def test_construction_rejects_bad_or_unknown_parameters(vehicle):
                         points_per_region=2)
 
 
+@pytest.mark.parametrize("name", ["lpv_ref9", "lqr"])
+def test_sweeps_outside_the_design_range_are_rejected_before_the_run(controllers, name):
+    sc = paper().replace(reference={"sweep_end_deg": 30.0})
+    with pytest.raises(ConfigError) as err:
+        simulate(sc, controllers[name])
+    assert err.value.field == "scenario.reference.sweep_end_deg" and "[5, 25]" in str(err.value)
+    with pytest.raises(ConfigError, match="initial_sweep_deg"):
+        simulate(paper().replace(initial_sweep_deg=2.0), controllers[name])
+
+
 def _predicted_band(controller, vehicle, sigma_deg):
     """sum_k |T_(e1, d_k)(j w_k)| A_k per channel [deg] (design model, steady state)."""
     dp = design_point(vehicle, sigma_deg * DEG)

@@ -247,9 +247,6 @@ def test_bad_input_is_one_error_naming_the_field(case, tmp_path, places, capsys,
     assert after == before
 
 
-@pytest.mark.xfail(strict=True, raises=pytest.fail.Exception,
-                   reason="lpv/controllers.py: lpv_ref9, designed for sweeps in [5, 25] deg, flies a 10 -> 30 deg "
-                          "sweep command silently on its end-region gains; it should define check_scenario()")
 def test_lpv_controller_rejects_a_sweep_command_outside_its_design_range():
     scenario = build_scenario("paper", duration_s=0.05, reference={"sweep_end_deg": 30.0})
     controller = make_controller("lpv_ref9", scenario.vehicle)
