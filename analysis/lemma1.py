@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from scipy.integrate import solve_ivp
 
 from nonlinear.sliding import exponent_m, reaching_time

@@ -9,23 +9,43 @@ finding.
 
 from __future__ import annotations
 
+import json
 import math
+import warnings
 
 import numpy as np
 
 from analysis.metrics import method_metrics
 from nonlinear.controllers import make_controller
 from nonlinear.simulator import simulate
-from workbench.errors import DivergenceError
+from workbench.errors import DivergenceError, GuardWarning
 
 CHANNELS = ("roll", "pitch", "yaw")
 
 
+_CONTROLLERS: dict = {}
+
+
+def controller(method: str, nominal, params: dict | None = None):
+    """The controller ``method`` on ``nominal`` with ``params``, built once per study session.
+
+    Construction can be expensive (``lpv_ref9`` solves its LMIs and verifies the
+    design); controllers are not changed by a simulation, so one instance serves
+    every run with the same nominal model and parameters.
+    """
+    key = (method, nominal.model_dump_json(), json.dumps(params or {}, sort_keys=True, default=str))
+    if key not in _CONTROLLERS:
+        _CONTROLLERS[key] = make_controller(method, nominal, **(params or {}))
+    return _CONTROLLERS[key]
+
+
 def run(scenario, method: str, params: dict | None = None, *, log_every: int = 1):
     """One run: ``(result or None, metrics or None, status, message)``."""
-    controller = make_controller(method, scenario.vehicle, **(params or {}))
+    controller_ = controller(method, scenario.vehicle, params)
     try:
-        result = simulate(scenario, controller, log_every=log_every)
+        with warnings.catch_warnings():  # guard crossings are in the result (alpha_valid), not printed
+            warnings.simplefilter("ignore", GuardWarning)
+            result = simulate(scenario, controller_, log_every=log_every)
     except DivergenceError as exc:
         return None, None, "diverged", str(exc)
     return result, method_metrics(result), "ok", ""
@@ -140,3 +160,55 @@ def adp_study(scenario, params: dict | None = None, scalings=("none", "degrees",
             results[label] = result
     out["results"] = results
     return out
+
+
+def bandwidth_study(nominal, sweeps_deg, methods, params: dict | None = None) -> dict:
+    """Bandwidth and margins across the sweep, per method (REPORT.md).
+
+    Linear controllers (``lpv_ref9``, ``lqr``): margins and loop bandwidth of
+    the linearised loop (:func:`lpv.margins.linear_margins`, actuators in the
+    loop). Nonlinear ones: the small-signal loop bandwidth (moment disturbance
+    at the plant input to the moment command) measured from simulated
+    sinusoids at each frozen sweep (:func:`lpv.margins.simulated_bandwidth`).
+    """
+    from lpv.margins import linear_margins, simulated_bandwidth
+
+    params = params or {}
+    out = {}
+    for method in methods:
+        c = controller(method, nominal, params.get(method))
+        if method in ("lpv_ref9", "lqr"):
+            study = linear_margins(nominal, c.pack(), list(sweeps_deg), attitude_deg=c.options()["attitude_deg"],
+                                   controller=method)
+            out[method] = {"kind": "linear", **study.as_dict()}
+        else:
+            points = [simulated_bandwidth(c, nominal, mode="loop", sigma_deg=float(s)).as_dict() for s in sweeps_deg]
+            out[method] = {"kind": "simulated", "points": points}
+    return out
+
+
+def bandwidth_ratios(entry: dict) -> dict:
+    """Loop bandwidth / actuator bandwidth per channel over the sweep grid: ``{channel: [ratio]}``."""
+    if entry["kind"] == "linear":
+        return {ch: [p["channels"][i]["loop_bandwidth_ratio"] for p in entry["points"]]
+                for i, ch in enumerate(CHANNELS)}
+    return {ch: [p["bandwidth_ratio"][ch] for p in entry["points"]] for ch in CHANNELS}
+
+
+def bandwidth_claim(entry: dict, sweeps_deg, ratio_max: float, variation_max: float) -> dict:
+    """Claim C5 from the PT-ADP bandwidth entry: variation < ``variation_max``, ratio < ``ratio_max``."""
+    ratios = bandwidth_ratios(entry)
+    parts, holds = [], True
+    for ch, values in ratios.items():
+        if any(v is None for v in values):
+            parts.append(f"{ch}: no -3 dB crossing below the highest frequency tried")
+            holds = False
+            continue
+        lo, hi = min(values), max(values)
+        variation = (hi - lo) / (0.5 * (hi + lo))
+        holds &= variation < variation_max and hi < ratio_max
+        parts.append(f"{ch} {lo:.4g}-{hi:.4g} (variation {100 * variation:.1f} %)")
+    text = (f"The ratio of the proposed controller's small-signal closed-loop bandwidth to the actuator bandwidth "
+            f"stays at its design value through the sweep ({min(sweeps_deg):g}-{max(sweeps_deg):g} deg): it varies by "
+            f"less than {100 * variation_max:g} % and stays below {ratio_max:g}.")
+    return {"text": text, "measured": "loop-bandwidth ratio " + "; ".join(parts), "holds": holds}

@@ -15,9 +15,7 @@ from tqdm import tqdm
 
 from analysis import figures, paper_studies as studies
 from analysis.lemma1 import lemma1_study
-from nonlinear.controllers import make_controller
 from workbench.config import controller_params, scenario_from_config, validation_error
-from workbench.errors import ConfigError
 from workbench.report import paper
 from workbench.report.document import Section, to_html, to_markdown
 from workbench.report.output import atomic_folder, check_target, write_csv, write_json, write_toml
@@ -56,8 +54,13 @@ class _Progress:
 
     def __init__(self, total: int, enabled: bool):
         self.bar = tqdm(total=total, disable=not enabled, unit="step", leave=False, file=sys.stderr)
+        self.timings: dict[str, float] = {}
+        self._last = time.perf_counter()
 
     def __call__(self, label: str) -> None:
+        now = time.perf_counter()
+        self.timings[label] = round(now - self._last, 3)
+        self._last = now
         self.bar.set_description_str(label[:40])
         self.bar.update(1)
 
@@ -87,9 +90,8 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
     scenario = scenario_from_config(data, default="paper")
     methods = list(dict.fromkeys(settings.methods + settings.study_methods))
     params = {m: controller_params(data, m) for m in methods}
-    for m in methods:  # validate every controller's parameters before any run
-        make_controller(m, scenario.vehicle, **params[m])
-    T_c = float(make_controller("ptadp", scenario.vehicle, **params.get("ptadp", {})).T_c)
+    built = {m: studies.controller(m, scenario.vehicle, params[m]) for m in methods}  # validates all first
+    T_c = float(studies.controller("ptadp", scenario.vehicle, params.get("ptadp")).T_c)
     enabled = sys.stderr.isatty() if progress is None else progress
     bar = _Progress(total=len(methods) + 8, enabled=enabled)
     started = time.perf_counter()
@@ -114,7 +116,15 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
             bar("exponent study")
             adp_study = studies.adp_study(scenario, params.get("ptadp"))
             bar("ADP study")
-            claim_rows = paper.claims(metrics, T_c, c4_rows, None)
+            bw_methods = [m for m in settings.study_methods if m != "pd"]
+            bw_study = studies.bandwidth_study(scenario.vehicle, settings.bandwidth_sweeps_deg, bw_methods, params)
+            bar("bandwidth study")
+            c5 = (studies.bandwidth_claim(bw_study["ptadp"], settings.bandwidth_sweeps_deg,
+                                          settings.bandwidth_ratio_max, settings.bandwidth_variation_max)
+                  if "ptadp" in bw_study else None)
+            mc = _montecarlo(scenario, settings, params)
+            bar("Monte Carlo")
+            claim_rows = paper.claims(metrics, T_c, c4_rows, c5)
             sections = [
                 paper.claims_section(claim_rows),
                 paper.comparison_section(results, failures, metrics, T_c, fig_files),
@@ -123,8 +133,11 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
                 paper.initial_error_section(c4_rows, c4_methods, T_c, tmp),
                 paper.exponent_section(exp_study, T_c, tmp),
                 paper.adp_section(adp_study, T_c, tmp),
+                paper.bandwidth_section(bw_study, settings.bandwidth_sweeps_deg, tmp),
             ]
-            options = {m: make_controller(m, scenario.vehicle, **params[m]).options() for m in methods}
+            if mc is not None:
+                sections.append(paper.montecarlo_section(mc["table"], mc["summary"], settings, tmp))
+            options = {m: c.options() for m, c in built.items()}
             sections.append(paper.options_section(options, scenario))
             versions = _versions()
             config = {"scenario": {"base": scenario.name, **scenario.model_dump(mode="json")},
@@ -139,8 +152,12 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
                     "lemma1": lemma_rows, "prescribed_time": tc_rows, "initial_error": c4_rows,
                     "exponent": {k: v for k, v in exp_study.items() if k != "results"},
                     "adp": {k: v for k, v in adp_study.items() if k != "results"},
+                    "bandwidth": bw_study,
+                    "montecarlo": None if mc is None else {
+                        "distributions": MONTECARLO_DISTRIBUTIONS, "runs": settings.montecarlo_runs,
+                        "seed": settings.seed, "summary": mc["summary"].to_dict(orient="records")},
                 },
-                "wall_time_s": wall,
+                "wall_time_s": wall, "timings_s": bar.timings,
             }
             bar("writing")
             (tmp / "report.md").write_text(to_markdown(TITLE, sections), encoding="utf-8")
@@ -151,6 +168,33 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
     finally:
         bar.close()
     return result
+
+
+#: uncertain plant of the report's Monte Carlo study (analysis.distributions specs)
+MONTECARLO_DISTRIBUTIONS = {
+    "mismatch.inertia": "uniform:0.9:1.15", "mismatch.Cm_alpha": "uniform:0.8:1.4",
+    "mismatch.effectiveness": "uniform:0.8:1.05", "mismatch.Cm_q": "uniform:0.7:1.3",
+    "mismatch.Cl_beta": "uniform:0.7:1.3", "mismatch.Cl_p": "uniform:0.7:1.3",
+    "mismatch.Cn_beta": "uniform:0.5:1.5", "mismatch.Cn_r": "uniform:0.7:1.3",
+    "plant.d_amplitude[0]": "uniform:0:20", "plant.d_amplitude[1]": "uniform:0:40",
+    "plant.d_amplitude[2]": "uniform:0:30", "plant.d_phase[0]": "uniform:0:6.283185",
+    "plant.d_phase[1]": "uniform:0:6.283185", "plant.d_phase[2]": "uniform:0:6.283185",
+}
+
+
+def _montecarlo(scenario, settings, params):
+    """The seeded Monte Carlo study (``None`` when ``montecarlo_runs`` is 0)."""
+    if settings.montecarlo_runs == 0:
+        return None
+    from analysis.study import make_study, run_study, summary
+
+    methods = [m for m in settings.study_methods if m != "pd"]
+    study = make_study(scenario, methods, distributions=MONTECARLO_DISTRIBUTIONS, runs=settings.montecarlo_runs,
+                       seed=settings.seed, controller_params={m: params[m] for m in methods if params.get(m)},
+                       name="report-montecarlo")
+    backend = "serial" if settings.workers == 1 else "processes"
+    table = run_study(study, backend=backend, workers=settings.workers, progress=False)
+    return {"table": table, "summary": summary(table, methods)}
 
 
 def _header(scenario, settings, versions, quick, wall) -> Section:

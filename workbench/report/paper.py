@@ -8,15 +8,13 @@ reaches into a controller's internals except through a result's named signals.
 from __future__ import annotations
 
 import math
+import warnings
 
-import numpy as np
 
 from analysis import figures, paper_studies as studies
-from analysis.lemma1 import lemma1_study
 from analysis.metrics import method_metrics
-from nonlinear.controllers import make_controller
 from nonlinear.simulator import simulate
-from workbench.errors import DivergenceError
+from workbench.errors import DivergenceError, GuardWarning
 from workbench.report.document import Section, fmt
 
 CHANNELS = ("roll", "pitch", "yaw")
@@ -47,9 +45,11 @@ def paper_runs(scenario, methods, params: dict, progress) -> dict:
     """The paper scenario with every method: ``{method: SimResult}`` (diverged: absent)."""
     results, failures = {}, {}
     for method in methods:
-        controller = make_controller(method, scenario.vehicle, **params.get(method, {}))
+        controller = studies.controller(method, scenario.vehicle, params.get(method))
         try:
-            results[method] = simulate(scenario, controller)
+            with warnings.catch_warnings():  # guard crossings are logged signals (alpha_valid)
+                warnings.simplefilter("ignore", GuardWarning)
+                results[method] = simulate(scenario, controller)
         except DivergenceError as exc:
             failures[method] = str(exc)
         progress(f"paper run {method}")
@@ -274,3 +274,60 @@ def options_section(options: dict, scenario) -> Section:
 def metrics_of(results: dict) -> dict:
     """``metrics.json`` ``methods`` entries of the runs."""
     return {m: method_metrics(r) for m, r in results.items()}
+
+
+def bandwidth_section(study: dict, sweeps, out_dir) -> Section:
+    s = Section("Bandwidth ratio and margins across the sweep")
+    s.text("Loop bandwidth: the -3 dB frequency of a moment disturbance at the plant input to the moment command "
+           "(the input complementary sensitivity, what the 25 Hz = 157 rad/s actuator must follow), divided by "
+           "the actuator bandwidth. Linear controllers: from the linearised loop with the actuators "
+           "(python-control); nonlinear controllers: measured from simulated sinusoids of 5 N m at each frozen "
+           "sweep on the nominal plant.")
+    curves = []
+    for method, entry in study.items():
+        ratios = studies.bandwidth_ratios(entry)
+        for ch, values in ratios.items():
+            curves.append(figures.Curve(list(sweeps), [math.nan if v is None else v for v in values],
+                                        f"{method} {ch}", "line+marker"))
+    fig = figures.line_figure(curves, xlabel="sweep angle [deg]", ylabel="loop bandwidth / actuator bandwidth [-]",
+                              title="Bandwidth ratio across the sweep")
+    figures.save_figure(fig, out_dir / "study_bandwidth.png")
+    s.figure("study_bandwidth.png", "Loop bandwidth ratio against sweep angle")
+    rows = []
+    for method, entry in study.items():
+        ratios = studies.bandwidth_ratios(entry)
+        for k, sweep in enumerate(sweeps):
+            rows.append([method, sweep] + [ratios[ch][k] for ch in CHANNELS])
+    s.table(["method", "sweep [deg]", "roll ratio", "pitch ratio", "yaw ratio"], rows)
+    margin_rows = []
+    for method, entry in study.items():
+        if entry["kind"] != "linear":
+            continue
+        for p in entry["points"]:
+            for c in p["channels"]:
+                margin_rows.append([method, p["sigma_deg"], c["channel"], c["gain_margin_db"],
+                                    c["gain_reduction_margin_db"], c["phase_margin_deg"], c["delay_margin_s"],
+                                    c["crossover_rad_s"], p["disk_margin"]])
+        for note in entry.get("notes", []):
+            s.text(f"{method}: {note}")
+    if margin_rows:
+        s.table(["method", "sweep [deg]", "channel", "GM up [dB]", "GM down [dB]", "PM [deg]", "delay margin [s]",
+                 "crossover [rad/s]", "disk margin"], margin_rows,
+                "Loop broken at the plant input of one channel, the others closed ('never': no such crossing).")
+    return s
+
+
+def montecarlo_section(table, summary, settings, out_dir) -> Section:
+    from analysis.study_figures import distribution_figures
+
+    s = Section("Robustness: Monte Carlo")
+    s.text(f"{settings.montecarlo_runs} seeded runs (seed {settings.seed}) per method of the paper scenario with "
+           "uncertain plant (inertia, C_m alpha-slope, control effectiveness, each aerodynamic damping and "
+           "stability derivative) and disturbance amplitudes and phases (distributions in metrics.json). Every "
+           "method sees the same plants (common random numbers); each row of the table can be replayed alone.")
+    for path in distribution_figures(table, out_dir):
+        s.figure(path.name, path.stem.replace("_", " "))
+    headers = list(summary.columns)
+    s.table(headers, summary.values.tolist(), "Per method: runs, diverged, never settled at 0.1 deg, median and "
+            "95th percentile of the worst-channel metrics.")
+    return s

@@ -1,0 +1,151 @@
+"""The paper report: regenerated (quick) and checked against freshly computed runs."""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+import shutil
+import subprocess
+import tomllib
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pytest
+
+from analysis.metrics import method_metrics
+from nonlinear.controllers import make_controller
+from nonlinear.simulator import simulate
+from workbench.config import controller_params, scenario_from_config
+from workbench.report.build import build_paper_report
+from workbench.report.output import _clean
+
+PNG = b"\x89PNG\r\n\x1a\n"
+PAPER_FIGURES = [f"fig{n:02d}_{ch}_{what}.png" for n, (ch, what) in enumerate(
+    [(c, w) for w in ("angle", "rate", "angle_error", "moment") for c in ("roll", "pitch", "yaw")], start=3)]
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report") / "paper"
+    result = build_paper_report(out, {}, quick=True, progress=False)
+    return out, result
+
+
+def test_every_file_is_written(report):
+    out, _ = report
+    names = {p.name for p in out.iterdir()}
+    for name in ["report.md", "report.html", "metrics.json", "metrics.csv", "config.toml", *PAPER_FIGURES]:
+        assert name in names, name
+    for fig in PAPER_FIGURES:
+        assert (out / fig).read_bytes().startswith(PNG)
+
+
+def test_metrics_schema(report):
+    out, _ = report
+    data = json.loads((out / "metrics.json").read_text())
+    for key in ("workbench_version", "config", "methods", "claims", "studies"):
+        assert key in data
+    for method in ("ptadp", "lpv_ref9", "esoft", "lqr"):
+        entry = data["methods"][method]
+        assert 0.0 <= entry["saturation_fraction"] <= 1.0
+        for ch in ("roll", "pitch", "yaw"):
+            c = entry["channels"][ch]
+            assert set(c["settling_time_s"]) == {"0.1", "0.01"}
+            for key in ("steady_accuracy_deg", "peak_moment_Nm", "rms_moment_Nm", "effort_Nms",
+                        "energy_N2m2s", "chattering_Nm_per_s"):
+                assert isinstance(c[key], float) and c[key] >= 0.0
+    assert [c["id"] for c in data["claims"]] == ["C1", "C2", "C3", "C4", "C5"]
+    for c in data["claims"]:
+        assert isinstance(c["holds"], bool) and c["text"] and c["measured"]
+
+
+def test_metrics_equal_a_fresh_run_from_config_toml(report):
+    """The committed numbers are what the configuration produces (not typed in)."""
+    out, _ = report
+    config = tomllib.loads((out / "config.toml").read_text())
+    data = json.loads((out / "metrics.json").read_text())
+    scenario = scenario_from_config(config)
+    for method in ("ptadp", "esoft"):
+        controller = make_controller(method, scenario.vehicle, **controller_params(config, method))
+        fresh = _clean(method_metrics(simulate(scenario, controller)))
+        assert fresh == data["methods"][method], method
+
+
+def test_claim_c1_follows_from_the_metrics(report):
+    out, _ = report
+    data = json.loads((out / "metrics.json").read_text())
+    T_c = data["options"]["ptadp"]["T_c"]
+    ts = [data["methods"]["ptadp"]["channels"][c]["settling_time_s"]["0.1"] for c in ("roll", "pitch", "yaw")]
+    c1 = next(c for c in data["claims"] if c["id"] == "C1")
+    assert c1["holds"] == (None not in ts and max(ts) <= T_c)
+
+
+def test_csv_holds_the_json_numbers(report):
+    out, _ = report
+    rows = (out / "metrics.csv").read_text().splitlines()
+    assert rows[0] == "key,value,unit"
+    data = json.loads((out / "metrics.json").read_text())
+    peak = data["methods"]["ptadp"]["channels"]["pitch"]["peak_moment_Nm"]
+    assert f"methods.ptadp.channels.pitch.peak_moment_Nm,{peak!r},N m" in rows
+
+
+class _Images(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.images, self.external = [], []
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if tag == "img":
+            self.images.append(attrs)
+        for key in ("src", "href"):
+            value = attrs.get(key)
+            if value and not value.startswith(("data:", "#")):
+                self.external.append(value)
+
+
+def test_html_is_self_contained_with_every_figure(report):
+    out, _ = report
+    parser = _Images()
+    parser.feed((out / "report.html").read_text())
+    assert parser.external == []
+    md = (out / "report.md").read_text()
+    files = [img["data-file"] for img in parser.images]
+    for fig in PAPER_FIGURES:
+        assert fig in files and f"]({fig})" in md
+    for img in parser.images:
+        assert img["src"].startswith("data:image/png;base64,")
+        assert base64.b64decode(img["src"].split(",", 1)[1]) == (out / img["data-file"]).read_bytes()
+
+
+_PROBE = """<script>window.addEventListener('load', function () {
+  var imgs = document.images, ok = 0;
+  for (var i = 0; i < imgs.length; i++) { if (imgs[i].complete && imgs[i].naturalWidth > 0) ok++; }
+  document.body.setAttribute('data-loaded', ok + '/' + imgs.length);
+});</script></body>"""
+
+
+@pytest.mark.skipif(shutil.which("chromium") is None, reason="Chromium not installed (.ci/run installs it); "
+                    "the HTML-parser check above still runs")
+def test_html_loads_in_headless_chromium(report, tmp_path):
+    out, _ = report
+    page = tmp_path / "probe.html"
+    page.write_text((out / "report.html").read_text().replace("</body>", _PROBE))
+    dom = subprocess.run(
+        ["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+         "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={tmp_path / 'u'}",
+         "--virtual-time-budget=10000", "--dump-dom", page.as_uri()],
+        capture_output=True, text=True, timeout=120).stdout
+    n = sum(1 for _ in (out).glob("*.png"))
+    assert f'data-loaded="{n}/{n}"' in dom
+
+
+def test_claims_are_printed_plainly(report):
+    out, result = report
+    md = (out / "report.md").read_text()
+    for c in result["claims"]:
+        assert c["id"] in md
+        if not c["holds"]:
+            assert "**fails**" in md
+    assert not any(isinstance(v, float) and math.isnan(v) for v in [result["wall_time_s"]])
