@@ -27,6 +27,7 @@ import time
 import types
 import warnings
 
+import numba
 import numpy as np
 
 from nonlinear import aero, layout as L
@@ -260,10 +261,12 @@ def simulate(scenario, controller, *, log_every: int = 1, hold: bool = True) -> 
             np.empty((n_log, nsig)), np.empty((n_log, L.NAUX)), np.empty((n_log, L.NY)))
     guard_log = np.zeros((len(GUARD_NAMES), 5))
     loop = compiled_loop(type(controller))
+    args = (x0, xc0, p, pn, pc, r, g, float(scenario.dt_s), n_steps, int(log_every), bool(hold), nsig,
+            *logs, guard_log)
+    if not loop.signatures:  # compile (or load from the cache) outside the timed run
+        loop.compile(tuple(numba.typeof(a) for a in args))
     start = time.perf_counter()
-    status, k, index, count, x_last, xc_last = loop(
-        x0, xc0, p, pn, pc, r, g, float(scenario.dt_s), n_steps, int(log_every), bool(hold), nsig,
-        *logs, guard_log)
+    status, k, index, count, x_last, xc_last = loop(*args)
     wall = time.perf_counter() - start
     if status == GUARD_STOP:
         _raise_guard_stop(scenario, GUARD_NAMES[index], guard_log[index], k * scenario.dt_s, x_last)
