@@ -50,15 +50,17 @@ def test_json_metrics_equal_the_library_run(paper_json):
 
 def test_config_file_and_out_file(tmp_path):
     config = tmp_path / "short.toml"
-    config.write_text('[scenario]\nbase = "sinusoid"\nduration_s = 6.0\n[controllers.pd]\nk_p = 9.0\nk_d = 6.0\n')
+    config.write_text('[scenario]\nbase = "sinusoid"\nduration_s = 6.0\n[scenario.guards]\nalpha = "off"\n'
+                      '[controllers.pd]\nk_p = 9.0\nk_d = 6.0\n')
     out = tmp_path / "run.npz"
     proc = cli("simulate", "--config", config, "--out", out)
     assert proc.returncode == 0, proc.stderr
     assert "sinusoid / pd" in proc.stdout and f"saved {out}" in proc.stdout
+    assert proc.stderr == ""  # guards.alpha = "off" from the file: no warning line
     res = SimResult.load(out)
     assert res.t[-1] == pytest.approx(6.0) and res.meta["scenario"]["name"] == "sinusoid"
     assert res.meta["controller_options"]["k_p"] == 9.0
-    scenario = build_scenario("sinusoid", duration_s=6.0)
+    scenario = build_scenario("sinusoid", duration_s=6.0, guards={"alpha": "off"})
     again = simulate(scenario, make_controller("pd", scenario.vehicle, k_p=9.0, k_d=6.0))
     np.testing.assert_array_equal(res["phi"], again["phi"])
     # an existing --out is not overwritten without --force
