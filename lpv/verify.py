@@ -8,8 +8,10 @@ included), and the closed loop is checked without any LMI:
 * decay rate ``-max Re eig(A + B K)`` of the design model;
 * H-infinity norm of ``d -> z`` by the Hamiltonian method (:func:`lpv.hinf.hinf_norm`);
 * decay rate of the loop with the 25 Hz surface actuators in it (the full
-  linearisation, :func:`lpv.linearize.plant_ss` with actuators) - information,
-  since the design model neglects them.
+  linearisation, :func:`lpv.linearize.plant_ss` with actuators): not part of
+  any certificate, since the design model neglects the actuators, but a
+  high-gain design (``gamma`` minimised with a loose gain bound) can be
+  certified on the design model and unstable with them (``stable_with_actuators``).
 
 Flags. ``certificate_mismatch``: a sweep that a certificate covers (a design
 grid point, with the gain of a certified region, or a blend in strict mode)
@@ -72,6 +74,11 @@ class Verification:
         return not self.certificate_mismatch
 
     @property
+    def stable_with_actuators(self) -> bool:
+        """Every frozen closed loop stable with the 25 Hz actuators in it (not certified by the LMIs)."""
+        return bool(np.min(self.decay_with_actuators) > 0.0)
+
+    @property
     def min_decay(self) -> float:
         return float(np.min(self.decay))
 
@@ -85,6 +92,7 @@ class Verification:
                 "decay_required": self.decay_required, "gamma_required": self.gamma_required,
                 "min_decay": self.min_decay, "max_hinf": self.max_hinf,
                 "min_decay_with_actuators": float(np.min(self.decay_with_actuators)),
+                "stable_with_actuators": self.stable_with_actuators,
                 "certificate_mismatch": list(self.certificate_mismatch), "violations": list(self.violations),
                 "agrees": self.agrees, "time_s": self.time_s}
 

@@ -16,9 +16,9 @@ Examples
     such as ``ptadp``, always) measures the small-signal loop (d -> u) and command
     (Omega_c -> Omega) bandwidths from simulated sinusoids.
 
-A design that is not certified exits with status 1 (the report says which
-region failed, with which solver status and constraint family); bad arguments
-exit with status 2.
+A design that is not certified, or whose closed loop is unstable once the 25 Hz
+actuators are in it, exits with status 1 (the report says which region failed,
+with which solver status and constraint family); bad arguments exit with status 2.
 """
 
 from __future__ import annotations
@@ -113,7 +113,8 @@ def _design(args) -> int:
         sys.stdout.write("\n")
     else:
         _print_design(design, verification)
-    return 0 if design.certified and (verification is None or verification.agrees) else 1
+    usable = verification is not None and verification.agrees and verification.stable_with_actuators
+    return 0 if design.certified and usable else 1
 
 
 def _print_design(design, verification) -> None:
@@ -141,6 +142,10 @@ def _print_design(design, verification) -> None:
               f"(with actuators {np.min(v.decay_with_actuators):.3f}), max H-inf {v.max_hinf:.3f}; "
               f"{'agrees with the certificates' if v.agrees else 'DISAGREES at ' + str(list(v.certificate_mismatch))}"
               f"{'' if not v.violations else '; spec missed between grid points at ' + str(list(v.violations))}")
+        if not v.stable_with_actuators:
+            bad = v.sigma_deg[v.decay_with_actuators <= 0]
+            print(f"  UNSTABLE with the 25 Hz actuators in the loop at {bad.size} sweeps ({bad[0]:g}..{bad[-1]:g} deg): "
+                  "the design model neglects them; bound the gain harder or add --pole-disk")
 
 
 def _margins(args) -> int:
