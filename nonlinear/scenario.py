@@ -130,9 +130,11 @@ def large_error() -> Scenario:
 
 
 def sinusoid() -> Scenario:
-    """Sinusoidal tracking about the initial attitude (zero initial error), paper sweep."""
+    """Sinusoidal tracking about the initial attitude (zero initial error), paper sweep.
+
+    The pitch amplitude keeps alpha inside the fits' 0-12 deg validity."""
     return Scenario(name="sinusoid", reference=Reference(
-        attitude_deg=(0.0, 10.15, 0.0), amplitude_deg=(3.0, 2.0, 3.0),
+        attitude_deg=(0.0, 10.15, 0.0), amplitude_deg=(3.0, 1.5, 3.0),
         frequency_rad_s=(0.8, 1.0, 0.6)))
 
 

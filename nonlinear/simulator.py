@@ -22,6 +22,8 @@ step and warn (:class:`~workbench.errors.GuardWarning`, recorded in
 
 from __future__ import annotations
 
+import hashlib
+import inspect
 import math
 import time
 import types
@@ -196,7 +198,10 @@ def compiled_loop(controller_class):
     """The compiled simulation loop specialised for ``controller_class`` (cached)."""
     loop = _LOOPS.get(controller_class)
     if loop is None:
-        name = f"_loop_{controller_class.__module__.replace('.', '_')}_{controller_class.__name__}"
+        # the cache entry is stamped with this file only: name it after the controller's source
+        # too, so that an edited controller outside nonlinear/ and lpv/ is never served stale
+        digest = hashlib.sha256(inspect.getsource(inspect.getmodule(controller_class)).encode()).hexdigest()[:12]
+        name = f"_loop_{controller_class.__module__.replace('.', '_')}_{controller_class.__name__}_{digest}"
         env = dict(_loop.__globals__)
         env["ctrl_output"] = controller_class.output
         env["ctrl_derivative"] = controller_class.derivative
