@@ -22,6 +22,8 @@ Parameters (study parameter names)
 ``reference.<field>[i]``
     A command field of :class:`~nonlinear.reference.Reference` (sweep profile
     ``reference.sweep_end_deg``, ``reference.sweep_duration_s`` ...).
+``guards.<field>``
+    A numeric guard limit of :class:`~nonlinear.scenario.Guards`.
 ``initial_error_deg[i]``
     The initial attitude error ``Omega_i(0) - Omega_c,i(0)`` [deg]: sets the
     initial attitude from the run's command.
@@ -95,7 +97,7 @@ from pydantic import ValidationError
 from analysis.distributions import Distribution, parse_distribution, parse_grid
 from nonlinear.controllers import REGISTRY, make_controller
 from nonlinear.reference import Reference
-from nonlinear.scenario import Scenario
+from nonlinear.scenario import Guards, Scenario
 from nonlinear.simulator import GUARD_NAMES
 from nonlinear.vehicle import Mismatch, VehicleModel
 from workbench.config import build_scenario, validation_error
@@ -134,8 +136,9 @@ SPARSE_LOGGING_TOLERANCE = {"settling_time_s": 0.05, "steady_accuracy_deg": 0.01
                             "saturation_fraction": 0.005}
 
 _PATH = re.compile(r"^(?P<path>[A-Za-z_][A-Za-z0-9_.]*?)(?:\[(?P<index>\d+)\])?$")
-_SCENARIO_SECTIONS = {"mismatch": Mismatch, "plant": VehicleModel, "vehicle": VehicleModel,
-                      "reference": Reference}
+#: Nested models of a scenario a parameter can address (``plant`` and ``vehicle``: module docstring).
+_SCENARIO_SECTIONS = {"mismatch": Mismatch, "reference": Reference, "guards": Guards, "plant": VehicleModel,
+                      "vehicle": VehicleModel}
 
 
 # --- parameters ------------------------------------------------------------------------
@@ -452,9 +455,9 @@ def _scenario(study: Study, values: dict) -> tuple[Scenario, VehicleModel]:
     for name, value in values.items():
         t = parse_target(name)
         by_section.setdefault(t.section, []).append((t, value))
-    for section, key in (("mismatch", "mismatch"), ("reference", "reference")):
+    for section in ("mismatch", "reference", "guards"):
         for t, value in by_section.get(section, []):
-            _assign(data[key], t.field, t.index, value)
+            _assign(data[section], t.field, t.index, value)
     for t, value in by_section.get("scenario", []):
         _assign(data, t.field, t.index, value)
     nominal = data["vehicle"]

@@ -106,6 +106,8 @@ def test_grids():
     ("plant.d_amplitude", "uniform:0:1", "give one as"),
     ("mismatch.inertai", "uniform:0.9:1.1", "did you mean 'inertia'"),
     ("reference.sweep_end_deg", "uniform:10:70", "outside the valid range"),
+    ("guards.rates_limit_deg_s", "uniform:-1:100", "outside the valid range"),
+    ("guards", "uniform:0:1", "must be 'guards.<field>'"),
 ])
 def test_invalid_parameters_fail_before_any_run(name, spec, rule):
     with pytest.raises(ConfigError, match=rule) as info:
@@ -169,6 +171,8 @@ def test_parameters_reach_the_plant_not_the_nominal_model():
     assert scenario.plant.d_amplitude[1] == values["plant.d_amplitude[1]"]
     assert nominal == SHORT.vehicle                     # the controllers' model is the base one
     assert scenario.reference.sweep_end_deg == values["reference.sweep_end_deg"]
+    guarded = make_study(SHORT, ["pd"], grid={"guards.rates_limit_deg_s": "50,100"})
+    assert run_setup(guarded, 1)[0].guards.rates_limit_deg_s == 100.0
     e0 = scenario.initial_attitude_deg[0] - scenario.reference.attitude_deg[0]
     assert e0 == pytest.approx(values["initial_error_deg[0]"], abs=1e-12)
 
