@@ -11,7 +11,10 @@ from __future__ import annotations
 
 import json
 import math
+import multiprocessing
 import warnings
+from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 
 import numpy as np
 
@@ -21,6 +24,8 @@ from nonlinear.simulator import simulate
 from workbench.errors import DivergenceError, GuardWarning
 
 CHANNELS = ("roll", "pitch", "yaw")
+#: scheduled linear controllers: margins from their linearised loop
+LINEAR = ("lpv_ref9", "lqr")
 
 
 _CONTROLLERS: dict = {}
@@ -72,50 +77,64 @@ def with_initial_error(scenario, error_deg: float, direction=(-1.0, 1.0, 1.0)):
     return scenario.replace(reference={"attitude_deg": tuple(command.tolist())})
 
 
-def prescribed_time_study(scenario, T_c_values, params: dict | None = None) -> list[dict]:
-    """PT-ADP actual convergence time against the prescribed time T_c (k = 1.4 pi / T_c).
+def parallel_map(function, items, workers: int | None = None) -> list:
+    """``[function(item) for item in items]``, over ``workers`` forked processes when > 1.
 
-    Each T_c runs on the scenario as given and in the theorem's setting.
+    Each item is an independent deterministic run, so the result is the same for
+    any number of workers. Forked workers inherit the controllers built so far.
     """
-    rows = []
-    ideal = theorem_setting(scenario)
-    for T_c in T_c_values:
-        p = {**(params or {}), "T_c": float(T_c)}
-        p.pop("k", None)
-        row = {"T_c_s": float(T_c)}
-        for label, sc in (("scenario", scenario), ("theorem", ideal)):
-            _, metrics, status, _ = run(sc, "ptadp", p, log_every=5)
-            row[f"t_s_0.1_{label}_s"] = worst_settling(metrics)
-            row[f"t_s_0.01_{label}_s"] = worst_settling(metrics, "0.01")
-            row[f"status_{label}"] = status
-        rows.append(row)
-    return rows
+    items = list(items)
+    workers = min(workers or 1, len(items))
+    if workers <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+        return [function(item) for item in items]
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork")) as pool:
+        return list(pool.map(function, items))
 
 
-def initial_error_study(scenario, errors_deg, methods, params: dict | None = None) -> list[dict]:
-    """Worst-channel settling time against the initial error magnitude, per method.
+def prescribed_time_point(T_c: float, scenario, params: dict | None = None) -> dict:
+    """PT-ADP at one prescribed time (k = 1.4 pi / T_c), on the scenario and in the theorem's setting."""
+    p = {**(params or {}), "T_c": float(T_c)}
+    p.pop("k", None)
+    row = {"T_c_s": float(T_c)}
+    for label, sc in (("scenario", scenario), ("theorem", theorem_setting(scenario))):
+        _, metrics, status, _ = run(sc, "ptadp", p, log_every=5)
+        row[f"t_s_0.1_{label}_s"] = worst_settling(metrics)
+        row[f"t_s_0.01_{label}_s"] = worst_settling(metrics, "0.01")
+        row[f"status_{label}"] = status
+    return row
 
-    ``params`` maps a method name to its keyword parameters. The PT-ADP also
-    runs in the theorem's setting (column ``ptadp_theorem``).
-    """
+
+def prescribed_time_study(scenario, T_c_values, params: dict | None = None, workers: int | None = None) -> list[dict]:
+    """PT-ADP actual convergence time against the prescribed time T_c, one row per T_c."""
+    return parallel_map(partial(prescribed_time_point, scenario=scenario, params=params), T_c_values, workers)
+
+
+def initial_error_point(error_deg: float, scenario, methods, params: dict | None = None) -> dict:
+    """Worst-channel settling time of each method at one initial error magnitude [deg];
+    the PT-ADP also in the theorem's setting (columns ``ptadp_theorem_*``)."""
     params = params or {}
-    rows = []
-    for err in errors_deg:
-        sc = with_initial_error(scenario, float(err))
-        row = {"initial_error_deg": float(err)}
-        for method in methods:
-            result, metrics, status, _ = run(sc, method, params.get(method), log_every=5)
-            row[f"{method}_t_s_0.1_s"] = worst_settling(metrics)
-            row[f"{method}_status"] = status
-            if metrics is not None:
-                row[f"{method}_saturation_fraction"] = metrics["saturation_fraction"]
-                row[f"{method}_alpha_valid_fraction"] = float(np.mean(result["alpha_valid"]))
-        if "ptadp" in methods:
-            _, metrics, status, _ = run(theorem_setting(sc), "ptadp", params.get("ptadp"), log_every=5)
-            row["ptadp_theorem_t_s_0.1_s"] = worst_settling(metrics)
-            row["ptadp_theorem_status"] = status
-        rows.append(row)
-    return rows
+    sc = with_initial_error(scenario, float(error_deg))
+    row = {"initial_error_deg": float(error_deg)}
+    for method in methods:
+        result, metrics, status, _ = run(sc, method, params.get(method), log_every=5)
+        row[f"{method}_t_s_0.1_s"] = worst_settling(metrics)
+        row[f"{method}_status"] = status
+        if metrics is not None:
+            row[f"{method}_saturation_fraction"] = metrics["saturation_fraction"]
+            row[f"{method}_alpha_valid_fraction"] = float(np.mean(result["alpha_valid"]))
+    if "ptadp" in methods:
+        _, metrics, status, _ = run(theorem_setting(sc), "ptadp", params.get("ptadp"), log_every=5)
+        row["ptadp_theorem_t_s_0.1_s"] = worst_settling(metrics)
+        row["ptadp_theorem_status"] = status
+    return row
+
+
+def initial_error_study(scenario, errors_deg, methods, params: dict | None = None,
+                        workers: int | None = None) -> list[dict]:
+    """Settling time against the initial error magnitude, one row per magnitude (``params``:
+    keyword parameters by method)."""
+    return parallel_map(partial(initial_error_point, scenario=scenario, methods=list(methods), params=params),
+                        errors_deg, workers)
 
 
 def _summary(metrics: dict | None, status: str, message: str) -> dict:
@@ -162,7 +181,21 @@ def adp_study(scenario, params: dict | None = None, scalings=("none", "degrees",
     return out
 
 
-def bandwidth_study(nominal, sweeps_deg, methods, params: dict | None = None) -> dict:
+#: input frequencies of the simulated bandwidth measurement [rad/s]: up to 2.5 times the 157 rad/s
+#: actuator bandwidth, so that a loop faster than the actuator is still bracketed
+BANDWIDTH_FREQUENCIES = tuple(np.logspace(0.0, math.log10(400.0), 8).tolist())
+
+
+def _simulated_bandwidth_point(job, nominal, params):
+    from lpv.margins import simulated_bandwidth
+
+    method, sweep = job
+    c = controller(method, nominal, params.get(method))
+    return simulated_bandwidth(c, nominal, mode="loop", sigma_deg=float(sweep), frequencies_rad_s=BANDWIDTH_FREQUENCIES,
+                               settle_s=2.0, periods=2, dt_s=1e-3).as_dict()
+
+
+def bandwidth_study(nominal, sweeps_deg, methods, params: dict | None = None, workers: int | None = None) -> dict:
     """Bandwidth and margins across the sweep, per method (REPORT.md).
 
     Linear controllers (``lpv_ref9``, ``lqr``): margins and loop bandwidth of
@@ -171,19 +204,21 @@ def bandwidth_study(nominal, sweeps_deg, methods, params: dict | None = None) ->
     at the plant input to the moment command) measured from simulated
     sinusoids at each frozen sweep (:func:`lpv.margins.simulated_bandwidth`).
     """
-    from lpv.margins import linear_margins, simulated_bandwidth
+    from lpv.margins import linear_margins
 
     params = params or {}
     out = {}
+    nonlinear = [m for m in methods if m not in LINEAR]
+    jobs = [(m, s) for m in nonlinear for s in sweeps_deg]
+    points = parallel_map(partial(_simulated_bandwidth_point, nominal=nominal, params=params), jobs, workers)
     for method in methods:
-        c = controller(method, nominal, params.get(method))
-        if method in ("lpv_ref9", "lqr"):
+        if method in LINEAR:
+            c = controller(method, nominal, params.get(method))
             study = linear_margins(nominal, c.pack(), list(sweeps_deg), attitude_deg=c.options()["attitude_deg"],
                                    controller=method)
             out[method] = {"kind": "linear", **study.as_dict()}
         else:
-            points = [simulated_bandwidth(c, nominal, mode="loop", sigma_deg=float(s)).as_dict() for s in sweeps_deg]
-            out[method] = {"kind": "simulated", "points": points}
+            out[method] = {"kind": "simulated", "points": [p for (m, _), p in zip(jobs, points) if m == method]}
     return out
 
 
@@ -195,13 +230,20 @@ def bandwidth_ratios(entry: dict) -> dict:
     return {ch: [p["bandwidth_ratio"][ch] for p in entry["points"]] for ch in CHANNELS}
 
 
+def _actuator_bandwidth(entry: dict) -> float:
+    return entry["actuator_bandwidth_rad_s"] if entry["kind"] == "linear" else entry["points"][0]["actuator_bandwidth_rad_s"]
+
+
 def bandwidth_claim(entry: dict, sweeps_deg, ratio_max: float, variation_max: float) -> dict:
     """Claim C5 from the PT-ADP bandwidth entry: variation < ``variation_max``, ratio < ``ratio_max``."""
     ratios = bandwidth_ratios(entry)
     parts, holds = [], True
     for ch, values in ratios.items():
         if any(v is None for v in values):
-            parts.append(f"{ch}: no -3 dB crossing below the highest frequency tried")
+            top = entry["points"][0]["frequencies_rad_s"][-1] / _actuator_bandwidth(entry)
+            n = sum(v is None for v in values)
+            parts.append(f"{ch}: the loop gain has not fallen 3 dB at {entry['points'][0]['frequencies_rad_s'][-1]:.4g} "
+                         f"rad/s at {n} of {len(values)} sweeps (ratio > {top:.3g})")
             holds = False
             continue
         lo, hi = min(values), max(values)

@@ -343,6 +343,7 @@ class SimulatedBandwidth:
                 "bandwidth_ratio": {c: (b / self.actuator_bandwidth_rad_s if b is not None else None)
                                     for c, b in zip(CHANNELS, self.bandwidth_rad_s)},
                 "saturated": self.saturated.tolist(), "amplitude": self.amplitude,
+                "actuator_bandwidth_rad_s": self.actuator_bandwidth_rad_s,
                 "amplitude_unit": "deg" if self.mode == "command" else "N m",
                 "notes": list(self.notes), "time_s": self.time_s}
 

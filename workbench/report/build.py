@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import platform
 import subprocess
 import sys
@@ -86,15 +87,16 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
         Progress bar; default: when stderr is a terminal.
     """
     check_target(out, force=force)  # before minutes of runs, not after
+    started = time.perf_counter()
     settings = load_settings(data, quick)
     scenario = scenario_from_config(data, default="paper")
     methods = list(dict.fromkeys(settings.methods + settings.study_methods))
     params = {m: controller_params(data, m) for m in methods}
     built = {m: studies.controller(m, scenario.vehicle, params[m]) for m in methods}  # validates all first
     T_c = float(studies.controller("ptadp", scenario.vehicle, params.get("ptadp")).T_c)
+    workers = settings.workers or os.cpu_count() or 1
     enabled = sys.stderr.isatty() if progress is None else progress
     bar = _Progress(total=len(methods) + 8, enabled=enabled)
-    started = time.perf_counter()
     try:
         with atomic_folder(Path(out), force=force) as tmp:
             results, failures = paper.paper_runs(scenario, methods, params, bar)
@@ -107,17 +109,18 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
             lemma_rows = lemma1_study(settings.lemma1_T_c_s, np.logspace(
                 settings.lemma1_V0_min_exp, settings.lemma1_V0_max_exp, settings.lemma1_points))
             bar("Lemma 1")
-            tc_rows = studies.prescribed_time_study(scenario, settings.T_c_grid_s, params.get("ptadp"))
+            tc_rows = studies.prescribed_time_study(scenario, settings.T_c_grid_s, params.get("ptadp"), workers)
             bar("T_c study")
             c4_methods = [m for m in settings.methods if m in results]
-            c4_rows = studies.initial_error_study(scenario, settings.initial_errors_deg, c4_methods, params)
+            c4_rows = studies.initial_error_study(scenario, settings.initial_errors_deg, c4_methods, params, workers)
             bar("initial-error study")
             exp_study = studies.exponent_study(scenario, params.get("ptadp"))
             bar("exponent study")
             adp_study = studies.adp_study(scenario, params.get("ptadp"))
             bar("ADP study")
             bw_methods = [m for m in settings.study_methods if m != "pd"]
-            bw_study = studies.bandwidth_study(scenario.vehicle, settings.bandwidth_sweeps_deg, bw_methods, params)
+            bw_study = studies.bandwidth_study(scenario.vehicle, settings.bandwidth_sweeps_deg, bw_methods, params,
+                                              workers)
             bar("bandwidth study")
             c5 = (studies.bandwidth_claim(bw_study["ptadp"], settings.bandwidth_sweeps_deg,
                                           settings.bandwidth_ratio_max, settings.bandwidth_variation_max)
@@ -183,12 +186,12 @@ MONTECARLO_DISTRIBUTIONS = {
 
 
 def _montecarlo(scenario, settings, params):
-    """The seeded Monte Carlo study (``None`` when ``montecarlo_runs`` is 0)."""
-    if settings.montecarlo_runs == 0:
+    """The seeded Monte Carlo study (``None`` when ``montecarlo_runs`` is 0 or only ``pd`` is studied)."""
+    methods = [m for m in settings.study_methods if m != "pd"]
+    if settings.montecarlo_runs == 0 or not methods:
         return None
     from analysis.study import make_study, run_study, summary
 
-    methods = [m for m in settings.study_methods if m != "pd"]
     study = make_study(scenario, methods, distributions=MONTECARLO_DISTRIBUTIONS, runs=settings.montecarlo_runs,
                        seed=settings.seed, controller_params={m: params[m] for m in methods if params.get(m)},
                        name="report-montecarlo")
