@@ -34,6 +34,8 @@ class ReportSettings(Description):
                 raise ValueError(f"unknown controller {name!r}, expected one of {sorted(REGISTRY)}")
         if len(set(names)) != len(names):
             raise ValueError("methods must not repeat")
+        if "ptadp" not in names:  # every claim and study compares with the paper's method
+            raise ValueError("must include 'ptadp', the paper's method")
         return names
 
     @field_validator("T_c_grid_s", "lemma1_T_c_s", "initial_errors_deg", "bandwidth_sweeps_deg")
