@@ -90,8 +90,8 @@ def test_lpv_ref9_runs_are_bitwise_identical():
     assert_identical(simulate(SCENARIO, controller), simulate(SCENARIO, make_controller("lpv_ref9", SCENARIO.vehicle)))
 
 
-#: metrics.json entries that record the build, not its results
-BUILD_KEYS = ("wall_time_s", "versions", "workbench_version")
+#: metrics.json entries that record the build (versions, git revision, compute times), not its results
+BUILD_KEYS = ("wall_time_s", "versions", "workbench_version", "timings_s", "time_s")
 
 
 def _results_only(value):
