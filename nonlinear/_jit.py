@@ -4,7 +4,7 @@ Every compiled function is decorated with :func:`jit`: ``numba.njit(cache=True)`
 Numba's on-disk cache does not notice when a function that a cached function
 *calls* changes in another file, so a stale simulator could silently run old
 plant equations. The cache therefore lives in a directory keyed by a digest of
-every compiled package's source: any edit to ``nonlinear/`` or ``lpv/`` gives a
+compiled sources (:func:`_compiled_sources`): any edit to them gives a
 fresh cache, and caches unused for a day are pruned.
 """
 
@@ -23,12 +23,21 @@ _COMPILED_PACKAGES = ("nonlinear", "lpv")
 _PRUNE_AFTER_S = 86_400.0
 
 
-def _source_digest() -> str:
-    digest = hashlib.sha256(numba.__version__.encode())
+def _compiled_sources():
+    """Files whose edits can change compiled code: every module of ``nonlinear/`` (its
+    layout constants are baked into compiled functions), and the modules of other
+    packages that define compiled functions."""
     for package in _COMPILED_PACKAGES:
         for path in sorted((_ROOT / package).rglob("*.py")):
-            digest.update(str(path.relative_to(_ROOT)).encode())
-            digest.update(path.read_bytes())
+            if package == "nonlinear" or "nonlinear._jit import" in path.read_text(encoding="utf-8"):
+                yield path
+
+
+def _source_digest() -> str:
+    digest = hashlib.sha256(numba.__version__.encode())
+    for path in _compiled_sources():
+        digest.update(str(path.relative_to(_ROOT)).encode())
+        digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
 
 
