@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 
 from nonlinear.controllers import make_controller
 from nonlinear.controllers.pd import PD
@@ -34,6 +35,20 @@ from workbench.report import __main__ as report_cli
 ROOT = Path(__file__).resolve().parents[2]
 NOMINAL = VehicleModel()
 SHORT = build_scenario("paper", duration_s=0.2)
+
+
+def load_edited_study(**base_changes):
+    """load_study on a study.json whose base scenario was edited by hand."""
+    import json
+    import tempfile
+
+    from analysis.study import load_study, make_study
+    study = make_study(SHORT, ["pd"], runs=1, seed=1)
+    data = {"digest": study.digest, "study": study.to_dict()}
+    data["study"]["base"].update(base_changes)
+    folder = Path(tempfile.mkdtemp())
+    (folder / "study.json").write_text(json.dumps(data))
+    return load_study(folder)
 
 
 @dataclass(frozen=True)
@@ -62,9 +77,10 @@ def report_cfg(text, field, rule):
     return Bad("report", ["paper", "--quick", "--out", "{new}", "--config", "{cfg}"], field, rule, text)
 
 
-def owner(reason):
-    """A case that the owner of another file must fix (see the final report)."""
-    return pytest.mark.xfail(strict=True, raises=(AssertionError, pytest.fail.Exception), reason=reason)
+def owner(reason, raises=()):
+    """A case that the owner of another file must fix: it fails today as stated (``raises``: the
+    wrong exception that escapes, besides an accepted bad value)."""
+    return pytest.mark.xfail(strict=True, raises=(AssertionError, pytest.fail.Exception, *raises), reason=reason)
 
 
 CASES = [
@@ -150,6 +166,8 @@ CASES = [
                  id="report-bool-for-number"),
     pytest.param(report_cfg("[report]\nT_c_grid_s = []\n", "report.T_c_grid_s", "non-empty"), id="report-empty-grid"),
     pytest.param(report_cfg("[report]\nseeds = 3\n", "report.seeds", "did you mean 'seed'"), id="report-unknown-key"),
+    pytest.param(report_cfg("[report]\nmethods = ['esoft']\n", "report.methods", "must include 'ptadp'"),
+                 id="report-without-the-papers-method"),
     pytest.param(Bad("report", ["paper", "--out", "{dir}"], "--out", "not a report folder"),
                  id="report-out-not-a-report"),
     pytest.param(Bad("report", ["paper", "--out", "{file}", "--force"], "--out", "is a file"), id="report-out-file"),
@@ -191,6 +209,11 @@ CASES = [
                      "pd.feedback_linearisation", "True or False"),
                  marks=owner("nonlinear/controllers/pd.py: bool('no') is True, so the string 'no' "
                              "switches feedback linearisation ON silently"), id="api-pd-switch-string"),
+    pytest.param(Bad("api", lambda: load_edited_study(duration_s=-1.0), "study.base.duration_s", "greater than 0"),
+                 marks=owner("analysis/study.py: Study.from_dict (load_study) validates the saved base scenario "
+                             "with Scenario.model_validate and lets pydantic's ValidationError out",
+                             raises=(ValidationError,)),
+                 id="api-load-study-edited-by-hand"),
     pytest.param(Bad("api", lambda: make_controller("pd", None), "pd.nominal", "VehicleModel"),
                  marks=owner("nonlinear/controllers/__init__.py: make_controller accepts any nominal; "
                              "simulate() rejects it only later"), id="api-nominal-not-a-vehicle"),
@@ -252,7 +275,7 @@ def test_lpv_controller_rejects_a_sweep_command_outside_its_design_range():
     controller = make_controller("lpv_ref9", scenario.vehicle)
     with pytest.raises(ConfigError) as info:
         simulate(scenario, controller)
-    assert "sweep" in info.value.field
+    assert info.value.field == "scenario.reference.sweep_end_deg" and "[5, 25] deg" in str(info.value)
 
 
 # --- divergence: non-finite values and the gimbal-lock guard, through the CLI ------------------
