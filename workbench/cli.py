@@ -142,9 +142,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Entry point; returns the exit status (0 ok, 2 bad input or failed run, 130 interrupted)."""
     argv = sys.argv[1:] if argv is None else list(argv)
+    debug = "--debug" in argv  # anywhere on the line, before or after the command
 
     def command():
-        args = build_parser().parse_args(argv)
+        args = build_parser().parse_args([a for a in argv if a != "--debug"])
         return args.run(args)
 
-    return run_command(command, argv, debug="--debug" in argv)
+    return run_command(command, argv, debug=debug)

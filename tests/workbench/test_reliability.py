@@ -430,7 +430,9 @@ def test_subprocess_bad_config_and_report_target_are_one_line(tmp_path):
     assert (tmp_path / "a_file").read_text() == "x"
 
 
-def test_subprocess_debug_shows_the_traceback(tmp_path):
-    proc = run("-m", "workbench", "--debug", "simulate", "--controller", "pdd", cwd=tmp_path)
+@pytest.mark.parametrize("argv", [["--debug", "simulate", "--controller", "pdd"],
+                                  ["simulate", "--controller", "pdd", "--debug"]], ids=["before", "after"])
+def test_subprocess_debug_shows_the_traceback(argv, tmp_path):
+    proc = run("-m", "workbench", *argv, cwd=tmp_path)
     assert proc.returncode != 0 and "Traceback" in proc.stderr and "ConfigError" in proc.stderr
     assert "did you mean 'pd'" in proc.stderr
