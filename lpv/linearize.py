@@ -27,6 +27,10 @@ method on ``u`` (numerical Jacobian). Jacobians: central differences with step
 100 N m): truncation error ``O(h^2)`` and rounding ``O(eps/h)`` balance at
 ``h ~ eps^(1/3)``, relative error about ``eps^(2/3) ~ 4e-11``.
 
+python-control (2-3 s to import) is imported only by the functions that
+return its systems, so that a controller read from the design cache
+(:mod:`lpv.cache`) does not pay for it.
+
 Design model (ref [9] reading): state ``x = [e1; e2; xi]`` with
 ``e1 = Omega - Omega_c``, ``e2 = R(Omega) omega - dOmega_c``,
 ``xi = integral of e1`` (for zero steady error against the morphing
@@ -39,8 +43,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from nonlinear import layout as L
@@ -48,6 +52,9 @@ from nonlinear.plant import R_matrix, allocate, plant_rhs
 from nonlinear.reference import Reference
 from nonlinear.vehicle import DEG, VehicleModel
 from workbench.errors import ConfigError
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = ["SWEEP_LIMITS_DEG", "DEFAULT_ATTITUDE_DEG", "DESIGN_STATES", "Trim", "Weights", "DesignPoint",
            "trim", "jacobians", "plant_ss", "design_point", "as_nlsys", "operating_state"]
@@ -235,6 +242,7 @@ def jacobians(nominal, tr: Trim, *, actuators: bool = False):
 
 def plant_ss(nominal, tr: Trim, *, actuators: bool = False) -> control.StateSpace:
     """The linearised plant as a named StateSpace: inputs ``u_*, d_*``, outputs = states."""
+    import control
     A, Bv = jacobians(nominal, tr, actuators=actuators)
     states = list(FULL_STATES if actuators else RIGID_STATES)
     return control.ss(A, Bv, np.eye(A.shape[0]), np.zeros((A.shape[0], 6)), states=states,
@@ -244,6 +252,7 @@ def plant_ss(nominal, tr: Trim, *, actuators: bool = False) -> control.StateSpac
 
 def as_nlsys(nominal, sigma_rad: float, *, actuators: bool = False) -> control.NonlinearIOSystem:
     """The frozen-sweep plant as a python-control ``nlsys`` (for cross-checks with ``linearize``)."""
+    import control
     p = _params(nominal, actuators=actuators)
     sigma = _check_sweep(sigma_rad)
     states = list(FULL_STATES if actuators else RIGID_STATES)
@@ -310,6 +319,7 @@ class DesignPoint:
 
     def ss(self) -> control.StateSpace:
         """Named StateSpace with inputs ``u_*`` (deviation from trim) and ``d_*``, outputs z."""
+        import control
         return control.ss(self.A, np.hstack([self.B, self.Bw]), self.C,
                           np.hstack([self.D, np.zeros((6, 3))]), states=list(DESIGN_STATES),
                           inputs=list(INPUTS), outputs=list(DESIGN_OUTPUTS),

@@ -48,7 +48,6 @@ import time
 import warnings
 from dataclasses import dataclass, field
 
-import cvxpy as cp
 import numpy as np
 
 from lpv.hinf import hinf_norm
@@ -291,6 +290,8 @@ class _Problem:
     """The cvxpy problem of some groups of scaled plants with some constraint families."""
 
     def __init__(self, groups, spec: LmiSpec, families, shared: bool):
+        import cvxpy as cp  # here, not at module level: a cached design (lpv.cache) need not import it
+
         self.spec = spec
         first = groups[0][0]
         n, m, q, p = first.A.shape[0], first.B.shape[1], first.Bw.shape[1], first.C.shape[0]
@@ -338,6 +339,8 @@ class _Problem:
 
     def solve(self) -> str:
         """Solve; return the cvxpy status, or ``solver_error``."""
+        import cvxpy as cp
+
         start = time.perf_counter()
         try:
             with warnings.catch_warnings():
