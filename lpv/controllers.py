@@ -9,13 +9,16 @@ with ``K(sigma)`` the regional gains blended in the overlap bands and
 ``u_trim`` the trim moment table (:mod:`lpv.schedule`, compiled, read inside
 the compiled output). The surface command follows from ``u`` by the nominal
 ``g^-1`` in the simulator, as for every controller. The gains are designed
-once, at construction, on the controller's nominal model.
+once, at construction, on the controller's nominal model, and kept in the
+persistent design cache (:mod:`lpv.cache`; ``cache=False`` for a fresh solve):
+``self.cache_info`` says whether this construction was served from it.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from lpv.cache import cached_build
 from lpv.linearize import Weights
 from lpv.lmi import LmiSpec
 from lpv.lqr import LqrSpec, design_lqr
@@ -121,6 +124,8 @@ class LpvRef9(_Scheduled):
         Equally spaced design points per region (3).
     verify : bool
         Verify the design on a fine grid at construction (``self.verification``).
+    cache : bool
+        Read and write the persistent design cache (:mod:`lpv.cache`); False solves afresh.
     """
 
     name = "lpv_ref9"
@@ -129,7 +134,7 @@ class LpvRef9(_Scheduled):
                  n_regions: int = 4, sweep_range_deg=(5.0, 25.0), overlap_deg: float = 1.0,
                  pole_disk: float | None = None, strict: bool = False, gain_bound: float | None = None,
                  W_e=2000.0, W_u=1.0, attitude_deg=(0.0, 10.15, 0.0), points_per_region: int = 3,
-                 verify: bool = True):
+                 verify: bool = True, cache: bool = True):
         super().__init__(nominal)
         try:
             lmi = LmiSpec(decay=decay, gamma=gamma, epsilon=epsilon, pole_disk=pole_disk, gain_bound=gain_bound,
@@ -142,12 +147,14 @@ class LpvRef9(_Scheduled):
                        lmi=lmi, weights=weights, strict=bool(strict))
         self.spec = spec
         self._sweep_range_deg = spec.sweep_range_deg
-        self.design = design_regional(nominal, spec)
+        built = cached_build("regional", nominal, spec, design=lambda: design_regional(nominal, spec),
+                             verify=(lambda d: verify_design(nominal, d) if d.certified else None) if verify else None,
+                             keep=lambda d: d.certified, cache=cache)
+        self.design, self.verification, self.cache_info = built.design, built.verification, built.info
         if not self.design.certified:
             reasons = "; ".join(r.synthesis.message for r in self.design.regions if not r.certified)
             raise ConfigError("lpv_ref9", f"the LMI design is not certified: {reasons}")
         self._table = self.design.schedule_table()
-        self.verification = verify_design(nominal, self.design) if verify else None
 
     def options(self) -> dict:
         d = self.spec.as_dict()
@@ -169,6 +176,8 @@ class Lqr(_Scheduled):
         The region layout, as for ``lpv_ref9``.
     verify : bool
         Verify the closed loops on a fine grid at construction (``self.verification``).
+    cache : bool
+        Read and write the persistent design cache (:mod:`lpv.cache`); False designs afresh.
     """
 
     name = "lqr"
@@ -176,16 +185,21 @@ class Lqr(_Scheduled):
     def __init__(self, nominal, *, e1_max_deg: float = 5.0, e2_max_deg_s: float = 10.0,
                  xi_max_deg_s: float = 5.0, u_max: float = 250.0, n_regions: int = 4,
                  sweep_range_deg=(5.0, 25.0), overlap_deg: float = 1.0, attitude_deg=(0.0, 10.15, 0.0),
-                 points_per_region: int = 3, verify: bool = True):
+                 points_per_region: int = 3, verify: bool = True, cache: bool = True):
         super().__init__(nominal)
         layout = _layout("lqr", n_regions, sweep_range_deg, overlap_deg, points_per_region, attitude_deg)
-        self.spec = LqrSpec(e1_max_deg=e1_max_deg, e2_max_deg_s=e2_max_deg_s, xi_max_deg_s=xi_max_deg_s,
-                            u_max=u_max, layout=layout)
+        spec = self.spec = LqrSpec(e1_max_deg=e1_max_deg, e2_max_deg_s=e2_max_deg_s, xi_max_deg_s=xi_max_deg_s,
+                                   u_max=u_max, layout=layout)
         self._sweep_range_deg = layout.sweep_range_deg
-        self.design = design_lqr(nominal, self.spec)
+
+        def check(design):
+            return verify_schedule(nominal, design.schedule_table(), layout.sweep_range_deg,
+                                   weights=layout.weights, attitude_deg=layout.attitude_deg)
+
+        built = cached_build("lqr", nominal, spec, design=lambda: design_lqr(nominal, spec),
+                             verify=check if verify else None, cache=cache)
+        self.design, self.verification, self.cache_info = built.design, built.verification, built.info
         self._table = self.design.schedule_table()
-        self.verification = (verify_schedule(nominal, self._table, layout.sweep_range_deg, weights=layout.weights,
-                                             attitude_deg=layout.attitude_deg) if verify else None)
 
     def options(self) -> dict:
         lay = self.spec.layout

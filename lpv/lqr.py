@@ -17,7 +17,6 @@ import math
 import time
 from dataclasses import dataclass, field
 
-import control
 import numpy as np
 
 from lpv.linearize import SWEEP_LIMITS_DEG, DesignPoint, design_point
@@ -81,13 +80,17 @@ class LqrRegion:
 
 @dataclass(frozen=True)
 class LqrDesign:
-    """A scheduled LQR design (same interface as :class:`lpv.regional.RegionalDesign` for scheduling)."""
+    """A scheduled LQR design (same interface as :class:`lpv.regional.RegionalDesign` for scheduling).
+
+    ``from_cache``: read from the design cache (:mod:`lpv.cache`); ``design_time_s`` is then the original.
+    """
 
     spec: LqrSpec
     regions: tuple[LqrRegion, ...]
     trim_sigma_deg: np.ndarray
     trim_u: np.ndarray
     design_time_s: float
+    from_cache: bool = False
 
     @property
     def gains(self) -> list[np.ndarray]:
@@ -99,13 +102,15 @@ class LqrDesign:
                              self.trim_sigma_deg * DEG, self.trim_u)
 
     def as_dict(self) -> dict:
-        return {"spec": self.spec.as_dict(), "design_time_s": self.design_time_s,
+        return {"spec": self.spec.as_dict(), "design_time_s": self.design_time_s, "from_cache": self.from_cache,
                 "regions": [r.as_dict() for r in self.regions],
                 "trim_table": {"sigma_deg": self.trim_sigma_deg.tolist(), "u_trim": self.trim_u.tolist()}}
 
 
 def design_lqr(nominal, spec: LqrSpec | None = None) -> LqrDesign:
     """One LQR gain per region at the region's middle sweep; trim table on the region ends and middles."""
+    import control  # here, not at module level: a cached controller need not import it (lpv.cache)
+
     spec = LqrSpec() if spec is None else spec
     lay = spec.layout
     lo, hi = lay.sweep_range_deg

@@ -194,7 +194,9 @@ class RegionalDesign:
     trim_sigma_deg, trim_u : ndarray
         Trim table for the feed-forward u_trim(sigma) (every grid point of every region).
     design_time_s : float
-        Wall time of linearisation plus synthesis [s].
+        Wall time of linearisation plus synthesis [s] (of the original solve when cached).
+    from_cache : bool
+        Read from the design cache (:mod:`lpv.cache`) instead of solved.
     """
 
     spec: RegionalSpec
@@ -202,6 +204,7 @@ class RegionalDesign:
     trim_sigma_deg: np.ndarray
     trim_u: np.ndarray
     design_time_s: float
+    from_cache: bool = False
 
     @property
     def certified(self) -> bool:
@@ -223,6 +226,7 @@ class RegionalDesign:
 
     def as_dict(self) -> dict:
         return {"spec": self.spec.as_dict(), "certified": self.certified, "design_time_s": self.design_time_s,
+                "from_cache": self.from_cache,
                 "boundaries_deg": self.spec.boundaries_deg.tolist(),
                 "regions": [r.as_dict() for r in self.regions],
                 "trim_table": {"sigma_deg": self.trim_sigma_deg.tolist(), "u_trim": self.trim_u.tolist()}}

@@ -1,11 +1,15 @@
-"""Shared, expensive objects of the lpv tests (each built once per session)."""
+"""Shared, expensive objects of the lpv tests (each built once per session, through the design cache).
+
+The designs come from :mod:`lpv.cache` (bit-identical to a fresh solve, see
+``test_cache.py``), so a session on unchanged sources solves no LMI.
+"""
 
 from __future__ import annotations
 
 import pytest
 
+from lpv.cache import cached_build
 from lpv.regional import RegionalSpec, design_regional
-from lpv.verify import verify_design
 from nonlinear.vehicle import VehicleModel
 
 
@@ -15,22 +19,26 @@ def vehicle():
 
 
 @pytest.fixture(scope="session")
-def ref9_design(vehicle):
-    """The default ref [9] design with the printed parameters."""
-    return design_regional(vehicle, RegionalSpec())
+def controllers(vehicle):
+    from nonlinear.controllers import make_controller
+    return {name: make_controller(name, vehicle) for name in ("lpv_ref9", "lqr")}
 
 
 @pytest.fixture(scope="session")
-def ref9_verification(vehicle, ref9_design):
-    return verify_design(vehicle, ref9_design)
+def ref9_design(controllers):
+    """The default ref [9] design with the printed parameters (the ``lpv_ref9`` default)."""
+    design = controllers["lpv_ref9"].design
+    assert design.spec == RegionalSpec()
+    return design
+
+
+@pytest.fixture(scope="session")
+def ref9_verification(controllers):
+    return controllers["lpv_ref9"].verification
 
 
 @pytest.fixture(scope="session")
 def strict_design(vehicle):
-    return design_regional(vehicle, RegionalSpec(strict=True))
-
-
-@pytest.fixture(scope="session")
-def controllers(vehicle):
-    from nonlinear.controllers import make_controller
-    return {name: make_controller(name, vehicle) for name in ("lpv_ref9", "lqr")}
+    spec = RegionalSpec(strict=True)
+    return cached_build("regional", vehicle, spec, design=lambda: design_regional(vehicle, spec),
+                        keep=lambda d: d.certified).design

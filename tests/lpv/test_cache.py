@@ -1,0 +1,235 @@
+"""Tests of the persistent design cache (lpv.cache).
+
+* A second construction is a hit that rebuilds the *same* design: every array
+  bit for bit (gains, certificates, linearisations, verification), every status,
+  message and original time; it builds no LMI (cvxpy is not called) and is much
+  faster.
+* Any change of a design parameter, of the nominal model, of the sources or of
+  a package version changes the key (a miss).
+* A corrupt, truncated or foreign entry is ignored and rebuilt; an unusable
+  cache directory only means nothing is stored.
+* ``cache=False`` and ``HMV_LPV_CACHE=0`` solve afresh and touch no file.
+* Concurrent constructions of one key design it once (the others wait on the lock).
+
+Every test runs in its own ``HMV_CACHE_DIR`` on a small one-region design.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import shutil
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import lpv.cache
+import lpv.lmi
+from lpv.cache import cached_build, design_key
+from lpv.lqr import LqrSpec, design_lqr
+from lpv.regional import RegionalSpec
+from nonlinear.controllers import make_controller
+from nonlinear.vehicle import VehicleModel
+
+SMALL = {"n_regions": 1, "sweep_range_deg": (10.0, 15.0), "points_per_region": 2}
+
+
+@pytest.fixture
+def cache_dir(tmp_path, monkeypatch):
+    monkeypatch.setenv("HMV_CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv(lpv.cache.ENV_SWITCH, raising=False)
+    return tmp_path / "lpv"
+
+
+@pytest.fixture
+def lmi_count(monkeypatch):
+    """Number of LMI problems built (each one is a cvxpy problem)."""
+    count = [0]
+    original = lpv.lmi._Problem.__init__
+
+    def counting(self, *args, **kwargs):
+        count[0] += 1
+        original(self, *args, **kwargs)
+
+    monkeypatch.setattr(lpv.lmi._Problem, "__init__", counting)
+    return count
+
+
+def same(a, b, path="design") -> None:
+    """Assert ``a`` and ``b`` are identical: arrays bit for bit (dtype too), fields recursively."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        assert isinstance(a, np.ndarray) and isinstance(b, np.ndarray), path
+        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes(), path
+    elif dataclasses.is_dataclass(a):
+        assert type(a) is type(b), path
+        for f in dataclasses.fields(a):
+            if f.name != "from_cache":
+                same(getattr(a, f.name), getattr(b, f.name), f"{path}.{f.name}")
+    elif isinstance(a, (tuple, list)):
+        assert type(a) is type(b) and len(a) == len(b), path
+        for k, (x, y) in enumerate(zip(a, b)):
+            same(x, y, f"{path}[{k}]")
+    elif isinstance(a, float) and np.isnan(a):
+        assert isinstance(b, float) and np.isnan(b), path
+    else:
+        assert type(a) is type(b) and a == b, path
+
+
+def test_second_construction_is_an_identical_hit_without_lmis(vehicle, cache_dir, lmi_count):
+    first = make_controller("lpv_ref9", vehicle, **SMALL)
+    solves = lmi_count[0]
+    assert solves >= 1 and not first.cache_info.hit and first.cache_info.stored and not first.design.from_cache
+    assert Path(first.cache_info.path).parent == cache_dir and not list(cache_dir.glob("*.tmp"))
+    second = make_controller("lpv_ref9", vehicle, **SMALL)
+    info = second.cache_info
+    assert info.hit and second.design.from_cache and info.key == first.cache_info.key
+    assert lmi_count[0] == solves   # no LMI built on a hit
+    assert second.pack().tobytes() == first.pack().tobytes()
+    same(first.design, second.design)
+    same(first.verification, second.verification, "verification")
+    syn = [r.synthesis for r in first.design.regions]
+    assert info.design_time_s == first.design.design_time_s and info.verify_time_s == first.verification.time_s
+    assert info.solve_time_s == sum(s.solve_time_s for s in syn) > 0
+    assert info.compile_time_s == sum(s.compile_time_s for s in syn) > 0
+    assert info.time_s < 0.2 * first.cache_info.time_s
+    assert second.design.as_dict()["from_cache"] and not first.design.as_dict()["from_cache"]
+
+
+def test_lqr_hit_keeps_dtypes_and_needs_no_python_control(vehicle, cache_dir, monkeypatch):
+    first = make_controller("lqr", vehicle, **SMALL)
+    import control
+    monkeypatch.setattr(control, "lqr", lambda *a, **k: pytest.fail("control.lqr called on a hit"))
+    second = make_controller("lqr", vehicle, **SMALL)
+    assert second.cache_info.hit and not first.cache_info.hit
+    same(first.design, second.design)
+    same(first.verification, second.verification, "verification")
+    assert second.design.regions[0].poles.dtype == first.design.regions[0].poles.dtype
+
+
+def test_changed_parameter_or_nominal_model_is_a_miss(vehicle, cache_dir):
+    base = make_controller("lpv_ref9", vehicle, verify=False, **SMALL)
+    keys = {base.cache_info.key}
+    for name, nominal, params in (("decay", vehicle, dict(SMALL, decay=0.4)),
+                                  ("epsilon", vehicle, dict(SMALL, epsilon=2e-4)),
+                                  ("nominal", VehicleModel(m1=21.0), SMALL)):
+        c = make_controller("lpv_ref9", nominal, verify=False, **params)
+        assert not c.cache_info.hit and c.cache_info.stored, name
+        keys.add(c.cache_info.key)
+        if name == "nominal":   # a different model: a different design, not the cached one
+            assert not np.array_equal(c.pack(), base.pack())
+    assert len(keys) == 4 and len(list(cache_dir.glob("*.npz"))) == 4
+
+
+def test_key_covers_specification_sources_and_versions(vehicle, monkeypatch):
+    spec = RegionalSpec(**SMALL)
+    key = design_key("regional", vehicle, spec)
+    assert design_key("regional", VehicleModel(), RegionalSpec(**SMALL)) == key   # equal inputs, equal key
+    assert design_key("lqr", vehicle, spec) != key
+    assert design_key("regional", vehicle, spec.replace(strict=True)) != key
+    assert design_key("regional", vehicle, spec.replace(lmi=dataclasses.replace(spec.lmi, solver="SCS"))) != key
+    env = lpv.cache._environment()
+    for change in ({"sources": "0" * 16}, {"packages": dict(env["packages"], cvxpy="0.0")}):
+        monkeypatch.setattr(lpv.cache, "_environment", lambda change=change: dict(env, **change))
+        assert design_key("regional", vehicle, spec) != key
+    assert design_key("regional", vehicle.pack(), spec) is None   # no model description: no caching
+
+
+def test_corrupt_or_foreign_entries_are_rebuilt(vehicle, cache_dir):
+    first = make_controller("lpv_ref9", vehicle, verify=False, **SMALL)
+    path = Path(first.cache_info.path)
+    good = path.read_bytes()
+    flipped = bytearray(good)
+    flipped[len(good) // 2] ^= 0xFF
+    other = make_controller("lpv_ref9", vehicle, verify=False, **dict(SMALL, decay=0.4))
+    foreign = Path(other.cache_info.path).read_bytes()
+    for label, data, why in (("garbage", b"not an npz file", "unreadable"), ("truncated", good[:len(good) // 2],
+                             "unreadable"), ("flipped byte", bytes(flipped), "Bad CRC"), ("other key", foreign, "another key")):
+        path.write_bytes(data)
+        c = make_controller("lpv_ref9", vehicle, verify=False, **SMALL)
+        assert not c.cache_info.hit and c.cache_info.stored, label
+        assert why in c.cache_info.reason, (label, c.cache_info.reason)
+        assert c.pack().tobytes() == first.pack().tobytes(), label
+        assert make_controller("lpv_ref9", vehicle, verify=False, **SMALL).cache_info.hit, label
+
+
+def test_cache_off_solves_afresh_and_writes_nothing(vehicle, cache_dir, lmi_count, monkeypatch):
+    c = make_controller("lpv_ref9", vehicle, verify=False, cache=False, **SMALL)
+    assert not c.cache_info.hit and c.cache_info.path is None and "cache=False" in c.cache_info.reason
+    assert not cache_dir.exists() and lmi_count[0] >= 1
+    make_controller("lpv_ref9", vehicle, verify=False, **SMALL)   # stored
+    n = lmi_count[0]
+    monkeypatch.setenv(lpv.cache.ENV_SWITCH, "0")
+    c = make_controller("lpv_ref9", vehicle, verify=False, **SMALL)
+    assert not c.cache_info.hit and lmi_count[0] > n and "HMV_LPV_CACHE=0" in c.cache_info.reason
+
+
+def test_a_verification_is_added_to_a_stored_design_without_solving(vehicle, cache_dir, lmi_count):
+    make_controller("lpv_ref9", vehicle, verify=False, **SMALL)
+    n = lmi_count[0]
+    c = make_controller("lpv_ref9", vehicle, **SMALL)
+    assert c.verification is not None and c.verification.agrees and lmi_count[0] == n
+    assert c.cache_info.stored and "verified now" in c.cache_info.reason
+    again = make_controller("lpv_ref9", vehicle, **SMALL)
+    assert again.cache_info.hit
+    same(c.verification, again.verification, "verification")
+
+
+def test_uncertified_designs_and_unusable_directories_are_not_stored(vehicle, tmp_path, monkeypatch):
+    monkeypatch.setenv("HMV_CACHE_DIR", str(tmp_path))
+    spec = LqrSpec(layout=RegionalSpec(**SMALL))
+    built = cached_build("lqr", vehicle, spec, design=lambda: design_lqr(vehicle, spec), keep=lambda d: False)
+    assert not built.info.stored and "not certified" in built.info.reason
+    shutil.rmtree(tmp_path / "lpv")
+    (tmp_path / "lpv").write_text("a file where the cache directory should be")
+    built = cached_build("lqr", vehicle, spec, design=lambda: design_lqr(vehicle, spec))
+    assert not built.info.stored and "not stored" in built.info.reason and built.design.regions
+
+
+def test_concurrent_builds_of_one_key_design_once(vehicle, cache_dir):
+    spec = LqrSpec(layout=RegionalSpec(**SMALL))
+    calls, results = [], []
+
+    def slow_design():
+        calls.append(1)
+        threading.Event().wait(0.3)   # hold the lock while the other thread arrives
+        return design_lqr(vehicle, spec)
+
+    def build():
+        results.append(cached_build("lqr", vehicle, spec, design=slow_design))
+
+    threads = [threading.Thread(target=build) for _ in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(calls) == 1 and sorted(r.info.hit for r in results) == [False, True, True]
+    for r in results[1:]:
+        same(results[0].design, r.design)
+
+
+_CHILD = """
+import sys
+from nonlinear.controllers import make_controller
+from nonlinear.vehicle import VehicleModel
+c = make_controller("lpv_ref9", VehicleModel(), n_regions=1, sweep_range_deg=(10.0, 15.0), points_per_region=2)
+sys.stdout.write(f"{int(c.cache_info.hit)} {c.pack().tobytes().hex()}")
+"""
+
+
+@pytest.mark.slow
+def test_concurrent_processes_share_one_design(tmp_path):
+    import numba
+    # keep the compiled-code cache (under the same base directory) instead of recompiling
+    (tmp_path / "numba").symlink_to(Path(numba.config.CACHE_DIR).parent)
+    env = {**os.environ, "HMV_CACHE_DIR": str(tmp_path)}
+    env.pop(lpv.cache.ENV_SWITCH, None)
+    root = Path(__file__).resolve().parents[2]
+    procs = [subprocess.Popen([sys.executable, "-c", _CHILD], cwd=root, env=env, stdout=subprocess.PIPE, text=True)
+             for _ in range(3)]
+    outs = [p.communicate(timeout=300)[0].split() for p in procs]
+    assert all(p.returncode == 0 for p in procs)
+    assert sorted(int(o[0]) for o in outs) == [0, 1, 1] and len({o[1] for o in outs}) == 1
