@@ -72,10 +72,13 @@ def is_hurwitz(A, margin: float = 0.0) -> bool:
     return bool(np.max(np.linalg.eigvals(A).real) < -margin)
 
 
-def _sigma_max(A, B, C, D, w):
+def _sigma_max(A, B, C, D, w) -> np.ndarray:
+    """``sigma_max(G(j w))`` at every frequency of ``w`` (one batched solve and SVD)."""
+    w = np.asarray(w, dtype=float).ravel()
     n = A.shape[0]
-    G = C @ np.linalg.solve(1j * w * np.eye(n) - A, B) + D
-    return float(np.linalg.svd(G, compute_uv=False)[0])
+    M = 1j * w[:, None, None] * np.eye(n) - A
+    G = C @ np.linalg.solve(M, np.broadcast_to(B, (w.size,) + B.shape)) + D
+    return np.linalg.svd(G, compute_uv=False)[:, 0]
 
 
 def _imaginary_eigenvalues(A, B, C, D, gamma, tol):
@@ -121,9 +124,9 @@ def hinf_norm(A, B, C, D=None, *, rtol: float = 1e-8, max_iterations: int = 60) 
     # initial lower bound: DC, infinite frequency, and the natural frequencies of the poles
     poles = np.linalg.eigvals(A)
     candidates = np.unique(np.concatenate([[0.0], np.abs(poles), np.abs(poles.imag)]))
-    values = [_sigma_max(A, B, C, D, w) for w in candidates]
+    values = _sigma_max(A, B, C, D, candidates)
     k = int(np.argmax(values))
-    lower, w_peak = values[k], float(candidates[k])
+    lower, w_peak = float(values[k]), float(candidates[k])
     d_norm = float(np.linalg.svd(D, compute_uv=False)[0]) if D.size else 0.0
     if d_norm > lower:
         lower, w_peak = d_norm, np.inf
@@ -136,12 +139,12 @@ def hinf_norm(A, B, C, D=None, *, rtol: float = 1e-8, max_iterations: int = 60) 
             return HinfNorm(gamma, lower, w_peak, it)
         mids = np.sqrt(w[:-1] * w[1:]) if w.size > 1 else w
         mids = np.concatenate([mids, 0.5 * (w[:-1] + w[1:])]) if w.size > 1 else mids
-        values = [_sigma_max(A, B, C, D, x) for x in mids]
+        values = _sigma_max(A, B, C, D, mids)
         k = int(np.argmax(values))
         if values[k] <= lower * (1.0 + rtol):
             # the eigenvalues found are numerical, not a higher peak: gamma bounds the norm
             return HinfNorm(gamma, lower, w_peak, it)
-        lower, w_peak = values[k], float(mids[k])
+        lower, w_peak = float(values[k]), float(mids[k])
     return HinfNorm((1.0 + 2.0 * rtol) * lower, lower, w_peak, max_iterations)
 
 

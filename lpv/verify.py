@@ -31,7 +31,7 @@ from lpv.hinf import hinf_norm
 from lpv.linearize import Weights, design_point, jacobians
 from lpv.schedule import scheduled_gain
 from nonlinear.plant import R_matrix
-from nonlinear.vehicle import DEG
+from nonlinear.vehicle import DEG, VehicleModel
 from workbench.errors import ConfigError
 
 __all__ = ["Verification", "verify_schedule", "verify_design", "closed_loop_with_actuators"]
@@ -149,13 +149,14 @@ def verify_schedule(nominal, table: np.ndarray, sweep_range_deg, *, weights: Wei
     att = np.asarray(attitude_deg, dtype=float) * DEG
     dec, hin, dact = (np.empty(sig.size) for _ in range(3))
     cov = np.isin(sig, np.round(covered_deg, 9))
+    packed = nominal.pack() if isinstance(nominal, VehicleModel) else nominal   # pack once, not per sweep
     for k, s in enumerate(sig):
-        dp = design_point(nominal, s * DEG, weights=weights, attitude_rad=att)
+        dp = design_point(packed, s * DEG, weights=weights, attitude_rad=att)
         K = scheduled_gain(s * DEG, table)
         Acl = dp.A + dp.B @ K
         dec[k] = -np.max(np.linalg.eigvals(Acl).real)
         hin[k] = hinf_norm(Acl, dp.Bw, dp.C + dp.D @ K).value
-        dact[k] = -np.max(np.linalg.eigvals(closed_loop_with_actuators(nominal, dp, K)).real)
+        dact[k] = -np.max(np.linalg.eigvals(closed_loop_with_actuators(packed, dp, K)).real)
     bad = np.zeros(sig.size, dtype=bool)
     if decay is not None:
         bad |= dec < decay * (1.0 - rtol) - 1e-9
