@@ -8,7 +8,10 @@ Examples
     ``--pole-disk R`` adds the closed-loop pole disk |s| < R [rad/s],
     ``--strict`` shares one certificate over all regions. ``--json`` prints the
     whole design: per region and grid point the linearised A, B and the gains,
-    certificates, solver statuses and times, and the verification.
+    certificates, solver statuses and times, and the verification. A
+    certified design is kept in the design cache (:mod:`lpv.cache`) and read
+    back by the next identical call (``"cache"`` in the JSON says so, with the
+    original times); ``--no-cache`` solves afresh.
 ``python -m workbench lpv margins --controller lpv_ref9 --sweep-grid 9``
     Per-channel gain, phase and delay margins, crossover, closed-loop
     bandwidth and its ratio to the 25 Hz actuator bandwidth, MIMO disk margins,
@@ -32,6 +35,8 @@ import numpy as np
 from workbench.errors import ConfigError
 
 LINEAR_CONTROLLERS = ("lpv_ref9", "lqr")
+#: Default fine-grid step of ``lpv design`` [deg] (that of :func:`lpv.verify.verify_design`).
+VERIFY_STEP_DEG = 0.25
 
 
 def add_parser(subparsers) -> None:
@@ -54,7 +59,9 @@ def add_parser(subparsers) -> None:
     d.add_argument("--W-u", type=float, default=1.0, dest="W_u", help="moment weight [-]")
     d.add_argument("--points", type=int, default=3, help="equally spaced design points per region (default 3)")
     d.add_argument("--solver", default="CLARABEL", help="CLARABEL (default) or SCS")
-    d.add_argument("--verify-step", type=float, default=0.25, help="fine verification grid step [deg]")
+    d.add_argument("--verify-step", type=float, default=VERIFY_STEP_DEG, help="fine verification grid step [deg]")
+    d.add_argument("--no-cache", action="store_true", help="solve afresh: neither read nor write the design cache "
+                                                           "(lpv.cache)")
     d.add_argument("--json", action="store_true", help="print the whole design as JSON on stdout")
     d.add_argument("--out", type=Path, help="also write the JSON to this file")
     d.set_defaults(run=run)
@@ -88,6 +95,7 @@ def _design(args) -> int:
     from lpv.linearize import Weights
     from lpv.lmi import LmiSpec
     from lpv.regional import DEFAULT_INPUT_SCALE, DEFAULT_STATE_SCALE, RegionalSpec, design_regional
+    from lpv.cache import cached_build
     from lpv.verify import verify_design
     from nonlinear.vehicle import VehicleModel
 
@@ -100,11 +108,21 @@ def _design(args) -> int:
     if args.out is not None and args.out.is_dir():
         raise ConfigError("--out", "is a directory; give a file name such as design.json", str(args.out))
     nominal = VehicleModel()
-    design = design_regional(nominal, spec)
-    gains_ok = all(r.synthesis.K is not None for r in design.regions)
-    verification = verify_design(nominal, design, step_deg=args.verify_step) if gains_ok else None
+
+    def verify(design, step=args.verify_step):
+        gains_ok = all(r.synthesis.K is not None for r in design.regions)
+        return verify_design(nominal, design, step_deg=step) if gains_ok else None
+
+    # the cache stores the default verification only; another step is verified here
+    default_step = args.verify_step == VERIFY_STEP_DEG
+    built = cached_build("regional", nominal, spec, design=lambda: design_regional(nominal, spec),
+                         verify=verify if default_step else None, keep=lambda d: d.certified,
+                         cache=not args.no_cache)
+    design = built.design
+    verification = built.verification if default_step else verify(design)
     report = design.as_dict()
     report["verification"] = verification.as_dict() if verification is not None else None
+    report["cache"] = built.info.as_dict()
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(report, default=float))
@@ -123,7 +141,8 @@ def _print_design(design, verification) -> None:
     print(f"lpv design: {spec.n_regions} regions of {spec.width_deg:g} deg over {spec.sweep_range_deg[0]:g}.."
           f"{spec.sweep_range_deg[1]:g} deg, overlap +-{spec.overlap_deg:g} deg, gamma "
           f"{'min' if g is None else f'{g:g}'}, decay {spec.lmi.decay:g}, eps {spec.lmi.epsilon:g}"
-          f"{', strict' if spec.strict else ''} ({design.design_time_s:.2f} s)")
+          f"{', strict' if spec.strict else ''} "
+          f"({'from the design cache; solved in ' if design.from_cache else ''}{design.design_time_s:.2f} s)")
     for r in design.regions:
         s = r.synthesis
         line = (f"  region {r.index + 1} [{r.limits_deg[0]:g}, {r.limits_deg[1]:g}] deg, {len(r.grid_deg)} points: "

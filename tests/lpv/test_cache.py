@@ -17,6 +17,7 @@ Every test runs in its own ``HMV_CACHE_DIR`` on a small one-region design.
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import shutil
 import subprocess
@@ -233,3 +234,20 @@ def test_concurrent_processes_share_one_design(tmp_path):
     outs = [p.communicate(timeout=300)[0].split() for p in procs]
     assert all(p.returncode == 0 for p in procs)
     assert sorted(int(o[0]) for o in outs) == [0, 1, 1] and len({o[1] for o in outs}) == 1
+
+
+def test_cli_design_reads_the_cache_unless_told_not_to(cache_dir, capsys):
+    from workbench.cli import main
+    argv = ["lpv", "design", "--regions", "1", "--sweep-range", "10", "15", "--points", "2", "--json"]
+    reports = []
+    for extra in ([], [], ["--no-cache"], ["--verify-step", "0.5"]):
+        assert main(argv + extra) == 0
+        reports.append(json.loads(capsys.readouterr().out))
+    fresh, cached, uncached, coarse = reports
+    assert not fresh["cache"]["hit"] and cached["cache"]["hit"] and cached["from_cache"]
+    assert not uncached["cache"]["hit"] and uncached["cache"]["path"] is None and not uncached["from_cache"]
+    for report in (fresh, cached):
+        report.pop("cache"), report.pop("from_cache")
+    assert cached == fresh   # the whole design and verification, original times included
+    assert coarse["cache"]["hit"] and coarse["verification"]["sigma_deg"] == [10.0 + 0.5 * k for k in range(11)]
+    assert main(argv[:-1]) == 0 and "from the design cache" in capsys.readouterr().out
