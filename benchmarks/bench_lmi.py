@@ -10,7 +10,11 @@ Measured in one process (after a warm-up that loads the compiled plant functions
    (``problem.compilation_time``), the solver's own time (``solver_stats.solve_time``), status,
    objective, and whether the solution passes the numerical re-check that certifies a design
    (:mod:`lpv.lmi`: LMI residuals and recomputed decay rate and H-infinity norm of ``K = Y X^-1``);
-3. the strict (shared-certificate) design as one joint problem, with both solvers.
+3. the strict (shared-certificate) design as one joint problem, with both solvers;
+4. the design cache (:mod:`lpv.cache`): ``make_controller(name, VehicleModel())`` for ``lpv_ref9``
+   and ``lqr`` with ``cache=False`` (design + verification, every time) against a cache hit in the
+   same process, and a fresh Python process that imports the package and builds the controller
+   from the cache (what a CLI call or a Monte Carlo worker pays).
 
 Run ``python benchmarks/bench_lmi.py [--repeats 3] [--json FILE]``.
 """
@@ -19,8 +23,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
+import subprocess
+import sys
 import time
 from dataclasses import replace
 
@@ -29,7 +36,18 @@ import numpy as np
 from lpv.lmi import _Problem, _scaled_groups, synthesize
 from lpv.regional import RegionalSpec, _plant, design_regional
 from lpv.verify import verify_design
+from nonlinear.controllers import make_controller
 from nonlinear.vehicle import VehicleModel
+
+_CHILD = """
+import time
+start = time.perf_counter()
+from nonlinear.controllers import make_controller
+from nonlinear.vehicle import VehicleModel
+imported = time.perf_counter()
+c = make_controller({name!r}, VehicleModel())
+print(imported - start, time.perf_counter() - imported, int(c.cache_info.hit))
+"""
 
 
 def _solver_run(groups, spec, solver, shared):
@@ -57,6 +75,28 @@ def _gain_gap(a, b):
         return None
     a, b = np.asarray(a), np.asarray(b)
     return float(np.linalg.norm(a - b, 2) / np.linalg.norm(a, 2))
+
+
+def _cache_runs(name, repeats):
+    """Construction times of ``name``: fresh (cache=False), cache hits in-process, a fresh process."""
+    vehicle = VehicleModel()
+    fresh = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        c = make_controller(name, vehicle, cache=False)
+        fresh.append({"total_s": time.perf_counter() - t0, "design_s": c.design.design_time_s,
+                      "verify_s": c.verification.time_s})
+    make_controller(name, vehicle)   # store (or find) the entry
+    hits = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        c = make_controller(name, vehicle)
+        hits.append(time.perf_counter() - t0)
+        assert c.cache_info.hit
+    out = subprocess.run([sys.executable, "-c", _CHILD.format(name=name)], capture_output=True, text=True,
+                         check=True).stdout.split()
+    return {"fresh": fresh, "hit_s": hits, "process_import_s": float(out[0]), "process_build_s": float(out[1]),
+            "process_hit": bool(int(out[2])), "entry_bytes": os.path.getsize(c.cache_info.path)}
 
 
 def main(argv=None) -> int:
@@ -114,13 +154,23 @@ def main(argv=None) -> int:
         print(f"strict (one X, {sum(len(g) for g in groups)} points) {solver:8s}: {r['status']:18s} "
               f"build {r['build_s']:.3f} s compile {r['compile_s']:.3f} s solve {r['solve_s']:.3f} s "
               f"({r['iterations']} it) certified {r['certified']}")
+    cache = {}
+    print("design cache (make_controller(name, VehicleModel())):")
+    for name in ("lpv_ref9", "lqr"):
+        r = cache[name] = _cache_runs(name, args.repeats)
+        best = min(r["fresh"], key=lambda x: x["total_s"])
+        print(f"  {name:8s}: cache=False best {best['total_s']:.3f} s (design {best['design_s']:.3f} s, verification "
+              f"{best['verify_s']:.3f} s), median {statistics.median(x['total_s'] for x in r['fresh']):.3f} s; "
+              f"cache hit best {min(r['hit_s']) * 1e3:.1f} ms, median {statistics.median(r['hit_s']) * 1e3:.1f} ms; "
+              f"fresh process: import {r['process_import_s']:.2f} s + build {r['process_build_s'] * 1e3:.0f} ms "
+              f"(hit {r['process_hit']}); entry {r['entry_bytes'] / 1024:.0f} KiB")
     if args.json:
         import clarabel
         import cvxpy
         import scs
         out = {"machine": platform.platform(), "python": platform.python_version(), "cvxpy": cvxpy.__version__,
                "clarabel": clarabel.__version__, "scs": scs.__version__, "cold_s": cold, "runs": runs,
-               "per_region": per_region, "strict": strict}
+               "per_region": per_region, "strict": strict, "cache": cache}
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=1, default=float)
     return 0

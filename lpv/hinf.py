@@ -24,7 +24,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 
 from workbench.errors import ConfigError
 
@@ -190,7 +189,9 @@ def riccati_gain(A, B, Bw, C, D, gamma: float):
     ev = np.linalg.eigvals(H)
     if np.min(np.abs(ev.real)) <= 1e-9 * max(1.0, np.max(np.abs(ev))):
         return None
-    T, Z, sdim = sla.schur(H, output="real", sort="lhp")
+    import scipy.linalg  # here: the other functions need only NumPy (0.3 s of import saved per process)
+
+    T, Z, sdim = scipy.linalg.schur(H, output="real", sort="lhp")
     if sdim != n:
         return None
     U1, U2 = Z[:n, :n], Z[n:, :n]
