@@ -388,3 +388,25 @@ def test_guard_crossings_are_columns_not_warnings():
         result = simulate_run(study, 1, "pd")
     assert table.loc[1, "guard.alpha_s"] == result.meta["guards"]["alpha"]["duration_s"] > 0.1
     assert record[0].message.guard == "alpha"
+
+
+def test_cli_reads_a_study_table_from_the_config(tmp_path, capsys):
+    config = tmp_path / "study.toml"
+    config.write_text('[scenario]\nduration_s = 2.0\n\n[controllers.pd]\nk_d = 3.0\n\n'
+                      '[study]\nruns = 2\nseed = 9\ncontrollers = ["pd"]\nmetrics = ["*.peak_moment_Nm"]\n\n'
+                      '[study.distributions]\n"mismatch.inertia" = "uniform:0.9:1.1"\n\n'
+                      '[study.grid]\n"pd.k_p" = [2.0, 3.0]\n')
+    out = tmp_path / "out"
+    assert main(["study", "sweep", "--config", str(config), "--backend", "serial", "--out", str(out),
+                 "--figure-metric", "peak_moment_Nm"]) == 0
+    study = load_study(out)
+    assert (study.runs, study.seed, study.controllers) == (2, 9, ("pd",))
+    assert study.controller_params == {"pd": {"k_d": 3.0}} and study.grid == {"pd.k_p": (2.0, 3.0)}
+    table = pd.read_parquet(out / "results.parquet")
+    pdt.assert_frame_equal(table, run_study(study, backend="serial"))
+    assert [c for c in table.columns if c.endswith("_Nm")] == ["roll.peak_moment_Nm", "pitch.peak_moment_Nm",
+                                                                "yaw.peak_moment_Nm"]
+    assert (out / "sweep_pd.k_p.png").is_file()
+    config.write_text("[study]\nrunz = 2\n")
+    assert main(["study", "montecarlo", "--config", str(config), "--out", str(tmp_path / "x")]) == 2
+    assert "did you mean 'runs'" in capsys.readouterr().err
