@@ -22,6 +22,7 @@ backend: each run depends only on the study and its index.
 from __future__ import annotations
 
 import multiprocessing
+import signal
 import sys
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
@@ -82,6 +83,11 @@ class _FutureBackend:
                 future.cancel()
 
 
+def _ignore_interrupts() -> None:
+    """Workers leave Ctrl-C to the parent, which saves the finished chunks and stops them."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class ProcessBackend(_FutureBackend):
     """A local process pool of ``workers`` processes (default: all cores)."""
 
@@ -92,7 +98,8 @@ class ProcessBackend(_FutureBackend):
 
     def __enter__(self):
         context = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
+        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context,
+                                         initializer=_ignore_interrupts)
         return self
 
     def __exit__(self, *exc):
