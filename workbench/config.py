@@ -5,8 +5,12 @@ A configuration file (TOML) has at most these tables::
     [scenario]             # base = a named scenario, then any Scenario field
     base = "paper"
     duration_s = 20.0
-    [scenario.reference]   # nested models as sub-tables: vehicle, mismatch, reference
+    [scenario.reference]   # nested models as sub-tables: vehicle, mismatch, reference, guards
     attitude_deg = [5.0, 8.15, -4.0]
+    [scenario.guards]      # physical limits: "off", "warn" (default for alpha) or "stop"
+    alpha = "stop"         # alpha outside the aerodynamic fits' range
+    rates = "warn"         # |p|, |q| or |r| above rates_limit_deg_s
+    rates_limit_deg_s = 100.0
 
     [controllers.ptadp]    # keyword parameters of each controller, by registry name
     T_c = 1.5
