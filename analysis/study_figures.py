@@ -5,7 +5,8 @@
   accuracy and peak surface moment (runs that diverged or never settled are
   counted in the labels, not drawn).
 * :func:`sweep_figure` - a metric against one swept parameter, per
-  controller (median over replicates, with the range of the replicates); for
+  controller (median over the runs at each value - replicates and other
+  grid parameters - with their minimum and maximum); for
   a prescribed time ``<controller>.T_c`` the line ``t_s = T_c`` is drawn.
 
 Figures are drawn and saved with :mod:`analysis.figures` (Agg, no pyplot,
@@ -99,7 +100,7 @@ def sweep_figure(table, param: str, metric: str = "settling_time_s.0.1"):
             label, colour = figures.METHOD_STYLE.get(name, (name, None))
             curves.append(figures.Curve(xs, med, f"{label} (median)", "line+marker", colour))
             if np.any(np.asarray(hi) > np.asarray(lo)):
-                curves.append(figures.Curve(xs, lo, f"{label} (min, max over replicates)", "scatter", colour))
+                curves.append(figures.Curve(xs, lo, f"{label} (min, max over its runs)", "scatter", colour))
                 curves.append(figures.Curve(xs, hi, "_nolegend_", "scatter", colour))
     if param.endswith(".T_c") and metric.startswith("settling_time_s"):
         grid = np.unique(table[column].to_numpy(dtype=float))
