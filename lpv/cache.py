@@ -18,12 +18,13 @@ cannot be read, belongs to another key or rebuilds a different schedule
 table is ignored and replaced. Writes go to a temporary file renamed into
 place (readers see a whole old or a whole new file); on POSIX one process
 designs a given key while the others wait on a lock file and then read its
-result. Entries unused for :data:`PRUNE_AFTER_DAYS` days are removed.
+result. Entries unused for :data:`PRUNE_AFTER_DAYS` days are removed, and the
+least recently used beyond :data:`MAX_BYTES`.
 
 Disable with ``cache=False`` on the controllers, ``--no-cache`` on the CLI,
 or the environment variable ``HMV_LPV_CACHE=0``.
 
-Storage format: one ``.npz`` (loaded with ``allow_pickle=False``) holding a
+Storage format: one compressed ``.npz`` (loaded with ``allow_pickle=False``) holding a
 JSON description ``meta`` of the object tree - whitelisted dataclasses by
 name, tuples, scalars - whose arrays and NumPy scalars are the members
 ``a0, a1, ...``.
@@ -54,12 +55,16 @@ from lpv.regional import RegionalDesign, RegionalSpec, RegionDesign
 from lpv.verify import Verification
 from nonlinear._jit import _source_digest
 
-__all__ = ["CacheInfo", "Built", "cached_build", "cache_dir", "design_key", "ENV_SWITCH", "PRUNE_AFTER_DAYS"]
+__all__ = ["CacheInfo", "Built", "cached_build", "cache_dir", "design_key", "enabled", "ENV_SWITCH",
+           "PRUNE_AFTER_DAYS", "MAX_BYTES"]
 
 #: Environment variable that turns the cache off when set to 0, off, false or no.
 ENV_SWITCH = "HMV_LPV_CACHE"
 #: Entries (and lock files) not used for this many days are removed when a new entry is written.
 PRUNE_AFTER_DAYS = 30.0
+#: Beyond this many bytes of entries the least recently used go (a study drawing nominal models
+#: or design parameters per run writes one entry, about 60 KiB for lpv_ref9, per run).
+MAX_BYTES = 100 * 2**20
 #: Bumped when the storage format changes.
 FORMAT = 1
 _PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "scs", "control", "numba")
@@ -186,7 +191,7 @@ def _write(path: Path, key: str, design, verification) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem + ".", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, meta=np.array(meta), **{f"a{i}": a for i, a in enumerate(arrays)})
+            np.savez_compressed(fh, meta=np.array(meta), **{f"a{i}": a for i, a in enumerate(arrays)})
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -216,13 +221,28 @@ def _read(path: Path, key: str):
 
 
 def _prune(directory: Path) -> None:
+    """Remove entries unused for PRUNE_AFTER_DAYS, stale temporary files, and the least recently used
+    entries beyond MAX_BYTES (down to 80 % of it)."""
     now = time.time()
+    kept = []
     for entry in directory.iterdir():
-        age = now - entry.stat().st_mtime
-        if (entry.suffix in (".npz", ".lock") and age > PRUNE_AFTER_DAYS * 86_400.0) or \
-                (entry.suffix == ".tmp" and age > 3600.0):
+        with contextlib.suppress(OSError):
+            st = entry.stat()
+            age = now - st.st_mtime
+            if (entry.suffix in (".npz", ".lock") and age > PRUNE_AFTER_DAYS * 86_400.0) or \
+                    (entry.suffix == ".tmp" and age > 3600.0):
+                entry.unlink()
+            elif entry.suffix == ".npz":
+                kept.append((st.st_mtime, st.st_size, entry))
+    total = sum(size for _, size, _ in kept)
+    if total > MAX_BYTES:
+        for _, size, entry in sorted(kept):
+            if total <= 0.8 * MAX_BYTES:
+                break
             with contextlib.suppress(OSError):
                 entry.unlink()
+                entry.with_suffix(".lock").unlink()
+            total -= size
 
 
 @contextlib.contextmanager

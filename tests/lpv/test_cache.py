@@ -23,6 +23,8 @@ import shutil
 import subprocess
 import sys
 import threading
+import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -143,8 +145,11 @@ def test_corrupt_or_foreign_entries_are_rebuilt(vehicle, cache_dir):
     first = make_controller("lpv_ref9", vehicle, verify=False, **SMALL)
     path = Path(first.cache_info.path)
     good = path.read_bytes()
+    with zipfile.ZipFile(path) as z:   # one flipped bit in the middle of the stored description
+        member = z.getinfo("meta.npy")
+    start = member.header_offset + 30 + len(member.filename.encode()) + len(member.extra)
     flipped = bytearray(good)
-    flipped[len(good) // 2] ^= 0xFF
+    flipped[start + member.compress_size // 2] ^= 0x01
     other = make_controller("lpv_ref9", vehicle, verify=False, **dict(SMALL, decay=0.4))
     foreign = Path(other.cache_info.path).read_bytes()
     for label, data, why in (("garbage", b"not an npz file", "unreadable"), ("truncated", good[:len(good) // 2],
@@ -188,6 +193,22 @@ def test_uncertified_designs_and_unusable_directories_are_not_stored(vehicle, tm
     (tmp_path / "lpv").write_text("a file where the cache directory should be")
     built = cached_build("lqr", vehicle, spec, design=lambda: design_lqr(vehicle, spec))
     assert not built.info.stored and "not stored" in built.info.reason and built.design.regions
+
+
+def test_least_recently_used_entries_go_beyond_the_size_cap(vehicle, cache_dir, monkeypatch):
+    def build(u_max):
+        spec = LqrSpec(u_max=u_max, layout=RegionalSpec(**SMALL))
+        return cached_build("lqr", vehicle, spec, design=lambda: design_lqr(vehicle, spec))
+
+    a, b = build(200.0), build(250.0)
+    size = Path(a.info.path).stat().st_size
+    monkeypatch.setattr(lpv.cache, "MAX_BYTES", int(2.7 * size))
+    now = time.time()
+    os.utime(a.info.path, (now - 200, now - 200))
+    os.utime(b.info.path, (now - 100, now - 100))
+    assert build(200.0).info.hit   # a hit marks a as recently used
+    c = build(300.0)               # three entries exceed the cap: the least recently used (b) goes
+    assert [Path(r.info.path).exists() for r in (a, b, c)] == [True, False, True]
 
 
 def test_concurrent_builds_of_one_key_design_once(vehicle, cache_dir):
