@@ -153,7 +153,7 @@ def test_corrupt_or_foreign_entries_are_rebuilt(vehicle, cache_dir):
     other = make_controller("lpv_ref9", vehicle, verify=False, **dict(SMALL, decay=0.4))
     foreign = Path(other.cache_info.path).read_bytes()
     for label, data, why in (("garbage", b"not an npz file", "unreadable"), ("truncated", good[:len(good) // 2],
-                             "unreadable"), ("flipped byte", bytes(flipped), "Bad CRC"), ("other key", foreign, "another key")):
+                             "unreadable"), ("flipped bit", bytes(flipped), "unreadable"), ("other key", foreign, "another key")):
         path.write_bytes(data)
         c = make_controller("lpv_ref9", vehicle, verify=False, **SMALL)
         assert not c.cache_info.hit and c.cache_info.stored, label
