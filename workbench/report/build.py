@@ -139,7 +139,7 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
                 paper.bandwidth_section(bw_study, settings.bandwidth_sweeps_deg, tmp),
             ]
             if mc is not None:
-                sections.append(paper.montecarlo_section(mc["table"], mc["summary"], settings, tmp))
+                sections.append(paper.montecarlo_section(mc, settings, tmp))
             options = {m: c.options() for m, c in built.items()}
             sections.append(paper.options_section(options, scenario))
             versions = _versions()
@@ -157,7 +157,7 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
                     "adp": {k: v for k, v in adp_study.items() if k != "results"},
                     "bandwidth": bw_study,
                     "montecarlo": None if mc is None else {
-                        "distributions": MONTECARLO_DISTRIBUTIONS, "runs": settings.montecarlo_runs,
+                        "distributions": mc["distributions"], "runs": settings.montecarlo_runs,
                         "seed": settings.seed, "summary": mc["summary"].to_dict(orient="records")},
                 },
                 "wall_time_s": wall, "timings_s": bar.timings,
@@ -173,31 +173,19 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
     return result
 
 
-#: uncertain plant of the report's Monte Carlo study (analysis.distributions specs)
-MONTECARLO_DISTRIBUTIONS = {
-    "mismatch.inertia": "uniform:0.9:1.15", "mismatch.Cm_alpha": "uniform:0.8:1.4",
-    "mismatch.effectiveness": "uniform:0.8:1.05", "mismatch.Cm_q": "uniform:0.7:1.3",
-    "mismatch.Cl_beta": "uniform:0.7:1.3", "mismatch.Cl_p": "uniform:0.7:1.3",
-    "mismatch.Cn_beta": "uniform:0.5:1.5", "mismatch.Cn_r": "uniform:0.7:1.3",
-    "plant.d_amplitude[0]": "uniform:0:20", "plant.d_amplitude[1]": "uniform:0:40",
-    "plant.d_amplitude[2]": "uniform:0:30", "plant.d_phase[0]": "uniform:0:6.283185",
-    "plant.d_phase[1]": "uniform:0:6.283185", "plant.d_phase[2]": "uniform:0:6.283185",
-}
-
-
 def _montecarlo(scenario, settings, params):
     """The seeded Monte Carlo study (``None`` when ``montecarlo_runs`` is 0 or only ``pd`` is studied)."""
     methods = [m for m in settings.study_methods if m != "pd"]
     if settings.montecarlo_runs == 0 or not methods:
         return None
-    from analysis.study import make_study, run_study, summary
+    from analysis.study import DEFAULT_UNCERTAINTY, make_study, run_study, summary
 
-    study = make_study(scenario, methods, distributions=MONTECARLO_DISTRIBUTIONS, runs=settings.montecarlo_runs,
+    study = make_study(scenario, methods, distributions=DEFAULT_UNCERTAINTY, runs=settings.montecarlo_runs,
                        seed=settings.seed, controller_params={m: params[m] for m in methods if params.get(m)},
                        name="report-montecarlo")
     backend = "serial" if settings.workers == 1 else "processes"
     table = run_study(study, backend=backend, workers=settings.workers, progress=False)
-    return {"table": table, "summary": summary(table, methods)}
+    return {"table": table, "summary": summary(table, methods), "distributions": DEFAULT_UNCERTAINTY}
 
 
 def _header(scenario, settings, versions, quick, wall) -> Section:

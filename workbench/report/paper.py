@@ -317,17 +317,17 @@ def bandwidth_section(study: dict, sweeps, out_dir) -> Section:
     return s
 
 
-def montecarlo_section(table, summary, settings, out_dir) -> Section:
+def montecarlo_section(mc: dict, settings, out_dir) -> Section:
     from analysis.study_figures import distribution_figures
 
     s = Section("Robustness: Monte Carlo")
-    s.text(f"{settings.montecarlo_runs} seeded runs (seed {settings.seed}) per method of the paper scenario with "
-           "uncertain plant (inertia, C_m alpha-slope, control effectiveness, each aerodynamic damping and "
-           "stability derivative) and disturbance amplitudes and phases (distributions in metrics.json). Every "
-           "method sees the same plants (common random numbers); each row of the table can be replayed alone.")
-    for path in distribution_figures(table, out_dir):
+    s.text(f"{settings.montecarlo_runs} seeded runs (seed {settings.seed}) per method of the paper scenario with the "
+           "uncertain parameters below (analysis.study.DEFAULT_UNCERTAINTY). Every method sees the same plants "
+           "(common random numbers); each row of the study table can be replayed alone.")
+    s.table(["parameter", "law"], [[k, v] for k, v in mc["distributions"].items()])
+    for path in distribution_figures(mc["table"], out_dir):
         s.figure(path.name, path.stem.replace("_", " "))
-    headers = list(summary.columns)
-    s.table(headers, summary.values.tolist(), "Per method: runs, diverged, never settled at 0.1 deg, median and "
-            "95th percentile of the worst-channel metrics.")
+    summary = mc["summary"]
+    s.table(list(summary.columns), summary.values.tolist(), "Per method: runs, diverged, never settled at 0.1 deg, "
+            "median and 95th percentile of the worst-channel metrics.")
     return s
