@@ -215,7 +215,7 @@ def _read(path: Path, key: str):
         verification = _decode(meta["verification"], arrays)
         if not np.array_equal(design.schedule_table(), _decode(meta["table"], arrays)):
             return None, "entry rebuilds a different schedule table; ignored"
-    except Exception as err:  # any unreadable file is a miss, never a failure
+    except Exception as err:  # noqa: BLE001 - any unreadable file is a miss, never a failure
         return None, f"unreadable entry ignored ({type(err).__name__}: {err})"
     return (design, verification), ""
 
@@ -254,7 +254,7 @@ def _lock(path: Path):
         yield
         return
     try:
-        fh = open(path, "a")
+        fh = open(path, "a")  # noqa: SIM115 - closed by the with below; no lock if it cannot be opened
     except OSError:
         yield
         return

@@ -92,10 +92,10 @@ def _gamma(text: str):
 
 
 def _design(args) -> int:
+    from lpv.cache import cached_build
     from lpv.linearize import Weights
     from lpv.lmi import LmiSpec
     from lpv.regional import DEFAULT_INPUT_SCALE, DEFAULT_STATE_SCALE, RegionalSpec, design_regional
-    from lpv.cache import cached_build
     from lpv.verify import verify_design
     from nonlinear.vehicle import VehicleModel
 

@@ -152,8 +152,9 @@ def test_corrupt_or_foreign_entries_are_rebuilt(vehicle, cache_dir):
     flipped[start + member.compress_size // 2] ^= 0x01
     other = make_controller("lpv_ref9", vehicle, verify=False, **dict(SMALL, decay=0.4))
     foreign = Path(other.cache_info.path).read_bytes()
-    for label, data, why in (("garbage", b"not an npz file", "unreadable"), ("truncated", good[:len(good) // 2],
-                             "unreadable"), ("flipped bit", bytes(flipped), "unreadable"), ("other key", foreign, "another key")):
+    cases = (("garbage", b"not an npz file", "unreadable"), ("truncated", good[:len(good) // 2], "unreadable"),
+             ("flipped bit", bytes(flipped), "unreadable"), ("other key", foreign, "another key"))
+    for label, data, why in cases:
         path.write_bytes(data)
         c = make_controller("lpv_ref9", vehicle, verify=False, **SMALL)
         assert not c.cache_info.hit and c.cache_info.stored, label
