@@ -8,7 +8,7 @@ the result depends on: the design kind, the nominal model
 (``model_dump_json()``), every field of the design specification, the
 versions of Python and of the numerical packages (numpy, scipy, cvxpy,
 clarabel, scs, control, numba), the machine type, and the digest of the
-``lpv/`` and ``nonlinear/`` sources (:func:`nonlinear._jit._source_digest`),
+``lpv/`` and ``nonlinear/`` sources (:func:`nonlinear._jit.source_digest`),
 so that an edit to the code never serves a stale design.
 
 On a hit the stored objects are rebuilt exactly (every array bit for bit,
@@ -53,7 +53,7 @@ from lpv.lmi import LmiSpec, PointResult, Synthesis
 from lpv.lqr import LqrDesign, LqrRegion, LqrSpec
 from lpv.regional import RegionalDesign, RegionalSpec, RegionDesign
 from lpv.verify import Verification
-from nonlinear._jit import _source_digest
+from nonlinear._jit import cache_base, source_digest
 
 __all__ = ["CacheInfo", "Built", "cached_build", "cache_dir", "design_key", "enabled", "ENV_SWITCH",
            "PRUNE_AFTER_DAYS", "MAX_BYTES"]
@@ -123,7 +123,7 @@ class Built:
 
 def cache_dir() -> Path:
     """``$HMV_CACHE_DIR/lpv`` (default ``~/.cache/hmv-workbench/lpv``)."""
-    return Path(os.environ.get("HMV_CACHE_DIR", Path.home() / ".cache" / "hmv-workbench")) / "lpv"
+    return cache_base() / "lpv"
 
 
 @lru_cache(maxsize=1)
@@ -135,7 +135,7 @@ def _environment() -> dict:
         except metadata.PackageNotFoundError:
             versions[name] = None
     return {"python": sys.version, "machine": platform.machine(), "packages": versions,
-            "sources": _source_digest()}
+            "sources": source_digest()}
 
 
 def design_key(kind: str, nominal, spec) -> str | None:

@@ -29,11 +29,12 @@ def _compiled_sources():
     packages that define compiled functions."""
     for package in _COMPILED_PACKAGES:
         for path in sorted((_ROOT / package).rglob("*.py")):
-            if package == "nonlinear" or "nonlinear._jit import" in path.read_text(encoding="utf-8"):
+            if package == "nonlinear" or "from nonlinear._jit import jit" in path.read_text(encoding="utf-8"):
                 yield path
 
 
-def _source_digest() -> str:
+def source_digest() -> str:
+    """Digest of the compiled sources and the numba version (16 hex digits)."""
     digest = hashlib.sha256(numba.__version__.encode())
     for path in _compiled_sources():
         digest.update(str(path.relative_to(_ROOT)).encode())
@@ -41,9 +42,14 @@ def _source_digest() -> str:
     return digest.hexdigest()[:16]
 
 
+def cache_base() -> Path:
+    """The workbench's cache folder: ``$HMV_CACHE_DIR``, default ``~/.cache/hmv-workbench``."""
+    return Path(os.environ.get("HMV_CACHE_DIR", Path.home() / ".cache" / "hmv-workbench"))
+
+
 def _cache_dir() -> Path:
-    base = Path(os.environ.get("HMV_CACHE_DIR", Path.home() / ".cache" / "hmv-workbench"))
-    here = base / "numba" / _source_digest()
+    base = cache_base()
+    here = base / "numba" / source_digest()
     if base.joinpath("numba").is_dir():
         # other digests may belong to a process still running on other sources: prune only
         # caches unused for a day
