@@ -226,16 +226,25 @@ def closed_loop_nlsys(scenario, controller):
     import control
 
     p, pn, pc, r = scenario.plant.pack(), controller.nominal.pack(), controller.pack(), scenario.reference.pack()
-    output, xc, sig, y = controller.output, np.zeros(0), np.zeros(controller.n_signals), np.empty(L.NY)
+    output, derivative = controller.output, controller.derivative
+    sig, y = np.zeros(controller.n_signals), np.empty(L.NY)
     calls = [0]
 
-    def update(t, x, u, params):
+    def update(t, z, u, params):
         calls[0] += 1
+        x, xc = z[:L.NX], z[L.NX:]
         measure(t, x, r, y)
-        return plant_rhs(t, x, allocate(y, output(t, y, xc, pc, pn, sig), pn), y[L.Y_D1C], p)
+        moment = output(t, y, xc, pc, pn, sig)
+        dx = plant_rhs(t, x, allocate(y, moment, pn), y[L.Y_D1C], p)
+        return np.concatenate((dx, derivative(t, y, xc, moment, pc, pn)))
 
-    update(0.0, scenario.initial_state(), None, None)  # compile outside the timing
-    return control.nlsys(update, None, inputs=0, states=L.NX, outputs=L.NX, name="closed_loop"), calls
+    x0 = scenario.initial_state()
+    y0 = np.empty(L.NY)
+    measure(0.0, x0, r, y0)
+    z0 = np.concatenate((x0, controller.initial_state_at(y0)))
+    update(0.0, z0, None, None)  # compile outside the timing
+    system = control.nlsys(update, None, inputs=0, states=z0.size, outputs=z0.size, name="closed_loop")
+    return system, calls, z0
 
 
 def best_of(repeats, fn):
@@ -253,15 +262,17 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=5, help="timed repetitions (best is reported)")
     parser.add_argument("--pc-horizon", type=float, default=20.0,
                         help="python-control horizon [s]; below 20 s its time is scaled to 20 s")
+    parser.add_argument("--controller", default="pd",
+                        help="registered controller (the scalar-loop comparison exists for pd only)")
     parser.add_argument("--pc-fixed-horizon", type=float, default=2.0,
                         help="horizon [s] of the extra python-control run with max_step = dt, scaled to 20 s")
     args = parser.parse_args(argv)
     import control
 
     scenario = build_scenario("paper")
-    controller = make_controller("pd", scenario.vehicle)
+    controller = make_controller(args.controller, scenario.vehicle)
     dt, n = scenario.dt_s, scenario.n_steps
-    print(f"paper scenario, PD, {scenario.duration_s:g} s at dt = {dt * 1e3:g} ms ({n} steps); "
+    print(f"paper scenario, {args.controller}, {scenario.duration_s:g} s at dt = {dt * 1e3:g} ms ({n} steps); "
           f"numpy {np.__version__}, control {control.__version__}")
 
     # 1. ours
@@ -277,21 +288,23 @@ def main(argv=None) -> int:
     print(f"ours (simulate, warm, logs {len(res.names)} signals every step): {t_ours * 1e3:8.1f} ms "
           f"(compiled loop alone {loop_only * 1e3:.1f} ms, {loop_only / n * 1e6:.2f} us/step)")
 
-    # 3. scalar loop, checked against ours
-    x0, p, pn, r = scenario.initial_state(), scenario.plant.pack(), scenario.vehicle.pack(), scenario.reference.pack()
-    log_x, log_u = np.empty((n + 1, L.NX)), np.empty((n + 1, 3))
-    kp, kd = controller.k_p, controller.k_d
-    scalar_loop(x0, p, pn, r, kp, kd, dt, n, log_x, log_u)
-    t_scalar, done = best_of(args.repeats, lambda: scalar_loop(x0, p, pn, r, kp, kd, dt, n, log_x, log_u))
-    ours_x = np.column_stack([res[name] for name in L.STATE_NAMES])
-    diff_x = np.abs(log_x - ours_x).max()
-    diff_u = np.abs(log_u - res.vector("u_x", "u_y", "u_z")).max()
-    print(f"fully compiled scalar loop (logs x and u):          {t_scalar * 1e3:8.1f} ms "
-          f"({t_scalar / n * 1e6:.2f} us/step); {done} steps, max |x - x_ours| = {diff_x:.1e}, "
-          f"max |u - u_ours| = {diff_u:.1e} N m")
+    # 3. scalar loop (PD only), checked against ours
+    t_scalar = None
+    if args.controller == "pd":
+        x0, p, pn, r = scenario.initial_state(), scenario.plant.pack(), scenario.vehicle.pack(), scenario.reference.pack()
+        log_x, log_u = np.empty((n + 1, L.NX)), np.empty((n + 1, 3))
+        kp, kd = controller.k_p, controller.k_d
+        scalar_loop(x0, p, pn, r, kp, kd, dt, n, log_x, log_u)
+        t_scalar, done = best_of(args.repeats, lambda: scalar_loop(x0, p, pn, r, kp, kd, dt, n, log_x, log_u))
+        ours_x = np.column_stack([res[name] for name in L.STATE_NAMES])
+        diff_x = np.abs(log_x - ours_x).max()
+        diff_u = np.abs(log_u - res.vector("u_x", "u_y", "u_z")).max()
+        print(f"fully compiled scalar loop (logs x and u):          {t_scalar * 1e3:8.1f} ms "
+              f"({t_scalar / n * 1e6:.2f} us/step); {done} steps, max |x - x_ours| = {diff_x:.1e}, "
+              f"max |u - u_ours| = {diff_u:.1e} N m")
 
     # 2. python-control
-    system, calls = closed_loop_nlsys(scenario, controller)
+    system, calls, x0 = closed_loop_nlsys(scenario, controller)
     horizon = min(args.pc_horizon, scenario.duration_s)
     timepts = np.arange(int(round(horizon / dt)) + 1) * dt
     calls[0] = 0
@@ -316,8 +329,9 @@ def main(argv=None) -> int:
 
     print(f"ratio python-control / ours:  {t_pc * scale / t_ours:6.1f}x  (target >= 50x; "
           f"{t_fixed / t_ours:.0f}x at max_step = dt)")
-    print(f"ratio ours / scalar loop:     {t_ours / t_scalar:6.1f}x  (target <= 4x)"
-          f"  [compiled loop alone: {loop_only / t_scalar:.1f}x]")
+    if t_scalar is not None:
+        print(f"ratio ours / scalar loop:     {t_ours / t_scalar:6.1f}x  (target <= 4x)"
+              f"  [compiled loop alone: {loop_only / t_scalar:.1f}x]")
     return 0
 
 
