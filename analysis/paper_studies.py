@@ -65,9 +65,16 @@ def worst_settling(metrics: dict | None, threshold: str = "0.1") -> float:
 
 
 def theorem_setting(scenario):
-    """Theorem 3's setting: exact model (no mismatch), no disturbance, ideal actuators."""
+    """Theorem 3's setting: exact model (no mismatch), no disturbance, ideal actuators.
+
+    The airframe moment is switched off too: with an exact model the controller
+    cancels it exactly, and off it cannot be extrapolated far outside the
+    fits' 0-12 deg of alpha, where large initial errors take the vehicle (the
+    extrapolated fits reach 1e4 N m there, and a 1 % allocation lag during the
+    sweep - g^-1 is taken at the commanded sweep - then dominates the run).
+    """
     return scenario.replace(mismatch={"inertia": 1.0, "Cm_alpha": 1.0, "effectiveness": 1.0},
-                            vehicle={"disturbance": False, "actuators": False})
+                            vehicle={"disturbance": False, "actuators": False, "aerodynamics": False})
 
 
 def with_initial_error(scenario, error_deg: float, direction=(-1.0, 1.0, 1.0)):

@@ -172,7 +172,7 @@ def lemma1_section(rows, T_c_values, out_dir) -> Section:
 def prescribed_time_section(rows, out_dir) -> Section:
     s = Section("Prescribed versus actual convergence time")
     s.text("PT-ADP with k = 1.4 pi / T_c on the paper scenario (mismatch, disturbances, real actuators) "
-           "and in Theorem 3's setting (exact model, no disturbance, ideal actuators): worst-channel "
+           "and in Theorem 3's setting (exact model, no disturbance, ideal actuators, airframe moment off): worst-channel "
            "settling time at 0.1 deg. The paper names the gap between prescribed and actual time as its "
            "limitation.")
     tc = [r["T_c_s"] for r in rows]
@@ -194,8 +194,9 @@ def initial_error_section(rows, methods, T_c, out_dir) -> Section:
     s = Section("Convergence time against initial error (claim C4)")
     s.text("The paper scenario with the command moved so that the initial error is E (-1, +1, +1) deg; "
            "worst-channel settling time at 0.1 deg. With real actuators large errors saturate the surfaces; "
-           "the theorem's setting removes the lag and the limit. Large pitch errors take alpha outside the "
-           "0-12 deg validity of the aerodynamic fits (fraction of time inside given).")
+           "the theorem's setting (exact model, no disturbance, ideal actuators, airframe moment off) removes "
+           "the lag, the limit and the extrapolated aerodynamics. Large errors take alpha outside the 0-12 deg "
+           "validity of the aerodynamic fits (fraction of time inside given).")
     err = [r["initial_error_deg"] for r in rows]
     curves = [figures.Curve(err, [min(r[f"{m}_t_s_0.1_s"], 1e3) for r in rows], m, "line+marker") for m in methods]
     curves.append(figures.Curve(err, [min(r["ptadp_theorem_t_s_0.1_s"], 1e3) for r in rows],
