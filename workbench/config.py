@@ -24,7 +24,6 @@ close-match suggestion.
 
 from __future__ import annotations
 
-import inspect
 import tomllib
 from pathlib import Path
 
@@ -88,13 +87,6 @@ def scenario_from_config(data: dict, default: str = "paper") -> Scenario:
     return build_scenario(base, **table)
 
 
-def _keyword_parameters(name: str) -> list[str]:
-    """The keyword parameters controller ``name`` accepts (as make_controller checks them)."""
-    from nonlinear.controllers import controller_class
-    init = inspect.signature(controller_class(name).__init__)
-    return [p for p, v in init.parameters.items() if v.kind is inspect.Parameter.KEYWORD_ONLY]
-
-
 def controller_params(data: dict, name: str) -> dict:
     """Keyword parameters of controller ``name`` from ``[controllers.<name>]``.
 
@@ -102,14 +94,14 @@ def controller_params(data: dict, name: str) -> dict:
     controller or parameter anywhere in the file is an error (with a
     close-match suggestion), so a typo is never silently ignored.
     """
-    from nonlinear.controllers import REGISTRY
+    from nonlinear.controllers import REGISTRY, controller_parameters
     tables = data.get("controllers", {})
     for key, table in tables.items():
         if key not in REGISTRY:
             raise unknown_name("controllers", key, REGISTRY)
         if not isinstance(table, dict):
             raise ConfigError(f"controllers.{key}", "must be a table of parameters", table)
-        known = _keyword_parameters(key)
+        known = controller_parameters(key)
         for param in table:
             if param not in known:
                 error = unknown_name(f"controllers.{key}", param, known)

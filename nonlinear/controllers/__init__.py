@@ -26,17 +26,22 @@ def controller_class(name: str):
     return getattr(import_module(module), cls)
 
 
+def controller_parameters(name: str) -> list[str]:
+    """The keyword parameters controller ``name`` accepts."""
+    import inspect
+
+    init = inspect.signature(controller_class(name).__init__)
+    return [p for p, v in init.parameters.items() if v.kind is inspect.Parameter.KEYWORD_ONLY]
+
+
 def make_controller(name: str, nominal, **params):
     """Build the controller ``name`` on its nominal vehicle model.
 
     Unknown keyword parameters are a :class:`~workbench.errors.ConfigError`
     naming the parameter, with a close-match suggestion.
     """
-    import inspect
-
     cls = controller_class(name)
-    accepted = [p for p, v in inspect.signature(cls.__init__).parameters.items()
-                if v.kind is inspect.Parameter.KEYWORD_ONLY]
+    accepted = controller_parameters(name)
     for key in params:
         if key not in accepted:
             error = unknown_name(f"{name} parameter", key, accepted)

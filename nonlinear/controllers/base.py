@@ -64,6 +64,12 @@ class Controller:
     signal_units: tuple[str, ...] = ()
 
     def __init__(self, nominal):
+        from nonlinear.vehicle import VehicleModel
+
+        if not isinstance(nominal, VehicleModel):
+            raise ConfigError(f"{self.name or type(self).__name__}.nominal",
+                              "must be a nonlinear.vehicle.VehicleModel (the controller's nominal model)",
+                              type(nominal).__name__)
         self.nominal = nominal
 
     # --- to implement -----------------------------------------------------
@@ -126,3 +132,10 @@ def check_vector(field: str, value, size: int, *, positive: bool = False,
     if positive and (np.any(v < 0) or (not allow_zero and np.any(v == 0))):
         raise ConfigError(field, "every entry must be > 0" if not allow_zero else "every entry must be >= 0", value)
     return v
+
+
+def check_bool(field: str, value) -> bool:
+    """Validate a switch: only True or False (a string such as ``"no"`` is not read as True)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ConfigError(field, "must be True or False", value)
+    return bool(value)

@@ -16,7 +16,7 @@ import numpy as np
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear.controllers.base import Controller, check_positive
+from nonlinear.controllers.base import Controller, check_bool, check_positive
 from nonlinear.plant import R_dot, R_matrix, cross, gravity_moment, inertia, inertia_derivative, matvec, solve3
 
 
@@ -59,7 +59,7 @@ class PD(Controller):
         super().__init__(nominal)
         self.k_p = check_positive("pd.k_p", k_p, allow_zero=True)
         self.k_d = check_positive("pd.k_d", k_d, allow_zero=True)
-        self.feedback_linearisation = bool(feedback_linearisation)
+        self.feedback_linearisation = check_bool("pd.feedback_linearisation", feedback_linearisation)
 
     def pack(self) -> np.ndarray:
         return np.array([self.k_p, self.k_d, float(self.feedback_linearisation)])

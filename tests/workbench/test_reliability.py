@@ -20,7 +20,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from pydantic import ValidationError
 
 from nonlinear.controllers import make_controller
 from nonlinear.controllers.pd import PD
@@ -206,17 +205,11 @@ CASES = [
                  id="api-hold-not-bool"),
     pytest.param(Bad("api", lambda: read_toml(ROOT), "config", "not a directory"), id="api-read-folder"),
     pytest.param(Bad("api", lambda: make_controller("pd", NOMINAL, feedback_linearisation="no"),
-                     "pd.feedback_linearisation", "True or False"),
-                 marks=owner("nonlinear/controllers/pd.py: bool('no') is True, so the string 'no' "
-                             "switches feedback linearisation ON silently"), id="api-pd-switch-string"),
+                     "pd.feedback_linearisation", "True or False"), id="api-pd-switch-string"),
     pytest.param(Bad("api", lambda: load_edited_study(duration_s=-1.0), "study.base.duration_s", "greater than 0"),
-                 marks=owner("analysis/study.py: Study.from_dict (load_study) validates the saved base scenario "
-                             "with Scenario.model_validate and lets pydantic's ValidationError out",
-                             raises=(ValidationError,)),
                  id="api-load-study-edited-by-hand"),
     pytest.param(Bad("api", lambda: make_controller("pd", None), "pd.nominal", "VehicleModel"),
-                 marks=owner("nonlinear/controllers/__init__.py: make_controller accepts any nominal; "
-                             "simulate() rejects it only later"), id="api-nominal-not-a-vehicle"),
+                 id="api-nominal-not-a-vehicle"),
 ]
 
 
