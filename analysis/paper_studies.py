@@ -193,16 +193,17 @@ def adp_study(scenario, params: dict | None = None, scalings=("none", "degrees",
 BANDWIDTH_FREQUENCIES = tuple(np.logspace(0.0, math.log10(400.0), 8).tolist())
 
 
-def _simulated_bandwidth_point(job, nominal, params):
+def _simulated_bandwidth_point(job, nominal, params, frequencies):
     from lpv.margins import simulated_bandwidth
 
     method, sweep = job
     c = controller(method, nominal, params.get(method))
-    return simulated_bandwidth(c, nominal, mode="loop", sigma_deg=float(sweep), frequencies_rad_s=BANDWIDTH_FREQUENCIES,
+    return simulated_bandwidth(c, nominal, mode="loop", sigma_deg=float(sweep), frequencies_rad_s=frequencies,
                                settle_s=2.0, periods=2, dt_s=1e-3).as_dict()
 
 
-def bandwidth_study(nominal, sweeps_deg, methods, params: dict | None = None, workers: int | None = None) -> dict:
+def bandwidth_study(nominal, sweeps_deg, methods, params: dict | None = None, workers: int | None = None,
+                    frequencies=BANDWIDTH_FREQUENCIES) -> dict:
     """Bandwidth and margins across the sweep, per method (REPORT.md).
 
     Linear controllers (``lpv_ref9``, ``lqr``): margins and loop bandwidth of
@@ -217,7 +218,8 @@ def bandwidth_study(nominal, sweeps_deg, methods, params: dict | None = None, wo
     out = {}
     nonlinear = [m for m in methods if m not in LINEAR]
     jobs = [(m, s) for m in nonlinear for s in sweeps_deg]
-    points = parallel_map(partial(_simulated_bandwidth_point, nominal=nominal, params=params), jobs, workers)
+    points = parallel_map(partial(_simulated_bandwidth_point, nominal=nominal, params=params,
+                                  frequencies=tuple(frequencies)), jobs, workers)
     for method in methods:
         if method in LINEAR:
             c = controller(method, nominal, params.get(method))

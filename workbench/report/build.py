@@ -120,7 +120,7 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
             bar("ADP study")
             bw_methods = [m for m in settings.study_methods if m != "pd"]
             bw_study = studies.bandwidth_study(scenario.vehicle, settings.bandwidth_sweeps_deg, bw_methods, params,
-                                              workers)
+                                               workers, np.logspace(0.0, np.log10(400.0), settings.bandwidth_points))
             bar("bandwidth study")
             c5 = (studies.bandwidth_claim(bw_study["ptadp"], settings.bandwidth_sweeps_deg,
                                           settings.bandwidth_ratio_max, settings.bandwidth_variation_max)

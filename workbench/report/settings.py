@@ -20,6 +20,7 @@ class ReportSettings(Description):
     lemma1_V0_max_exp: float = Field(4.0, ge=0.0, le=8.0, description="largest V0 = 10^x of the Lemma 1 check")
     lemma1_points: int = Field(21, ge=2, le=500, description="V0 values per T_c")
     bandwidth_sweeps_deg: tuple[float, ...] = Field((5.0, 10.0, 15.0, 20.0, 25.0), description="frozen sweeps of the bandwidth study [deg]")
+    bandwidth_points: int = Field(8, ge=3, le=40, description="input frequencies of the simulated bandwidth, 1 to 400 rad/s log-spaced")
     bandwidth_ratio_max: float = Field(0.2, gt=0.0, le=1.0, description="claim C5: maximum closed-loop / actuator bandwidth ratio")
     bandwidth_variation_max: float = Field(0.1, gt=0.0, le=1.0, description="claim C5: maximum relative variation over the sweep grid")
     montecarlo_runs: int = Field(20, ge=0, le=100_000, description="Monte Carlo runs per method (0: skip)")
@@ -49,4 +50,4 @@ class ReportSettings(Description):
         """A short configuration for tests (same code paths, coarse grids)."""
         return self.model_copy(update={
             "T_c_grid_s": (1.0, 2.0), "initial_errors_deg": (1.0, 10.0), "lemma1_T_c_s": (1.5,),
-            "lemma1_points": 5, "bandwidth_sweeps_deg": (10.0, 20.0), "montecarlo_runs": min(self.montecarlo_runs, 4)})
+            "lemma1_points": 5, "bandwidth_sweeps_deg": (10.0, 20.0), "bandwidth_points": 4, "montecarlo_runs": min(self.montecarlo_runs, 4)})
