@@ -106,11 +106,22 @@ def _paragraph_html(text: str) -> str:
     return f"<p>{_inline(' '.join(lines))}</p>"
 
 
+def _cell(value) -> str:
+    numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
+    return f"<td class='n'>{fmt(value)}</td>" if numeric else f"<td>{_inline(fmt(value))}</td>"
+
+
+def seconds(value) -> str:
+    """A time for prose: ``1.11 s``, or ``never`` (not settled)."""
+    text = fmt(value)
+    return text if text == "never" else f"{text} s"
+
+
 def to_html(title: str, sections: list[Section], folder: Path) -> str:
     """A self-contained HTML page: figures embedded as base64 PNG, no external resources."""
     css = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;line-height:1.45;color:#222}"
            "table{border-collapse:collapse;margin:.5em 0 1.2em}td,th{border:1px solid #bbb;padding:3px 8px;"
-           "text-align:right}th{background:#eee}img{max-width:100%}figure{margin:1em 0}"
+           "text-align:left;vertical-align:top}td.n{text-align:right}th{background:#eee}img{max-width:100%}figure{margin:1em 0}"
            "figcaption{font-style:italic;color:#444}code{background:#f3f3f3;padding:0 3px}")
     out = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
            f"<style>{css}</style></head><body><h1>{html.escape(title)}</h1>"]
@@ -122,7 +133,7 @@ def to_html(title: str, sections: list[Section], folder: Path) -> str:
             elif isinstance(b, Table):
                 cap = f"<caption>{_inline(b.caption)}</caption>" if b.caption else ""
                 head = "".join(f"<th>{_inline(str(h))}</th>" for h in b.headers)
-                body = "".join("<tr>" + "".join(f"<td>{_inline(fmt(c))}</td>" for c in r) + "</tr>" for r in b.rows)
+                body = "".join("<tr>" + "".join(_cell(c) for c in r) + "</tr>" for r in b.rows)
                 out.append(f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>")
             elif isinstance(b, Figure):
                 data = base64.b64encode((folder / b.file).read_bytes()).decode("ascii")

@@ -15,7 +15,7 @@ from analysis import figures, paper_studies as studies
 from analysis.metrics import method_metrics
 from nonlinear.simulator import simulate
 from workbench.errors import DivergenceError, GuardWarning
-from workbench.report.document import Section, fmt
+from workbench.report.document import Section, fmt, seconds
 
 CHANNELS = ("roll", "pitch", "yaw")
 
@@ -89,7 +89,7 @@ def claims(metrics: dict, T_c: float, c4_rows: list | None, c5: dict | None) -> 
         ts = [m["channels"][c]["settling_time_s"]["0.1"] for c in CHANNELS]
         worst = math.inf if None in ts else max(ts)
         add("C1", f"The proposed method's error converges within T_c = {T_c:g} s (t_s at 0.1 deg, all channels).",
-            f"worst t_s(0.1 deg) = {fmt(worst)} s (roll {fmt(ts[0])}, pitch {fmt(ts[1])}, yaw {fmt(ts[2])})",
+            f"worst t_s(0.1 deg) = {seconds(worst)} (roll {seconds(ts[0])}, pitch {seconds(ts[1])}, yaw {seconds(ts[2])})",
             worst <= T_c)
         acc = max(m["channels"][c]["steady_accuracy_deg"] for c in CHANNELS)
         add("C2", "Its accuracy after convergence is within 0.01 deg (max |e1| over the last 5 s).",
@@ -110,8 +110,8 @@ def claims(metrics: dict, T_c: float, c4_rows: list | None, c5: dict | None) -> 
         lo, hi = c4_rows[0]["initial_error_deg"], c4_rows[-1]["initial_error_deg"]
         add("C4", f"Convergence time is independent of the initial error: worst t_s over initial errors "
                   f"{lo:g}-{hi:g} deg stays below 2 T_c = {2 * T_c:g} s (Theorem 3).",
-            f"worst t_s(0.1 deg) = {fmt(worst)} s (theorem's setting: "
-            f"{fmt(max(r['ptadp_theorem_t_s_0.1_s'] for r in c4_rows))} s)", worst < 2 * T_c)
+            f"worst t_s(0.1 deg) = {seconds(worst)}; in the theorem's setting "
+            f"{seconds(max(r['ptadp_theorem_t_s_0.1_s'] for r in c4_rows))}", worst < 2 * T_c)
     if c5 is not None:
         add("C5", c5["text"], c5["measured"], c5["holds"])
     return out
