@@ -699,7 +699,9 @@ def run_study(study: Study, backend="processes", workers: int | None = None, out
         Runs per task (and per part file); default keeps about eight tasks per
         worker, at most 16 runs each.
     force : bool
-        Discard results in ``out`` from an earlier (possibly different) study.
+        Replace results in ``out`` from an earlier (possibly different) study;
+        they stay in place until this study has finished (an interrupted
+        forced run leaves them intact).
     on_chunk : callable, optional
         ``on_chunk(done_runs, total_runs, chunk_runs)`` after each chunk is
         saved (runs finished in total, in the study, in this chunk).
@@ -719,47 +721,62 @@ def run_study(study: Study, backend="processes", workers: int | None = None, out
     from analysis.study_store import StudyStore
     check_runs(study)
     metric_names = warm_up(study)
-    store = StudyStore(out, study, force=force) if out is not None else None
-    parts = [store.read()] if store else []
-    done = set(parts[0]["run"].tolist()) if store else set()
-    todo = [r for r in range(study.n_runs) if r not in done]
-    if todo:
-        engine = backends.make_backend(backend, workers=workers, scheduler=scheduler)
-        if chunk_size is None:
-            chunk_size = max(1, min(16, math.ceil(len(todo) / (8 * engine.workers))))
-        if not isinstance(chunk_size, (int, np.integer)) or isinstance(chunk_size, bool) or chunk_size < 1:
-            raise ConfigError("chunk_size", "must be an integer >= 1", chunk_size)
-        bar = _progress_bar(study, len(todo), progress)
-        finished = len(done)
-
-        def keep(rows):
-            frame = pd.DataFrame(rows)
-            if store:
-                store.write_part(frame)
-            parts.append(frame)
-            n = len(rows) // len(study.controllers)
-            bar.update(n)
-            return n
-
-        try:
-            with engine:
-                try:
-                    for rows in engine.map_unordered(run_rows, study, _chunks(todo, int(chunk_size))):
-                        n = keep(rows)
-                        finished += n
-                        if on_chunk is not None:
-                            on_chunk(finished, study.n_runs, n)
-                except BaseException:
-                    # interrupted: keep the chunks that finished meanwhile, then stop
-                    for rows in engine.salvage():
-                        keep(rows)
-                    raise
-        finally:
-            bar.close()
-    table = assemble(study, parts, metric_names)
-    if store:
+    engine = backends.make_backend(backend, workers=workers, scheduler=scheduler)   # starts nothing yet
+    if out is None:
+        return assemble(study, _execute(study, engine, [], chunk_size, progress, on_chunk), metric_names)
+    store = StudyStore(out, study, force=force)
+    try:
+        saved = store.read()
+        parts = [saved, *_execute(study, engine, set(saved["run"].tolist()), chunk_size, progress, on_chunk,
+                                  store.write_part)]
+        table = assemble(study, parts, metric_names)
         store.finish(table)
+    except BaseException:
+        store.abandon()
+        raise
     return table
+
+
+def _execute(study: Study, engine, done, chunk_size, progress, on_chunk, save=None) -> list[pd.DataFrame]:
+    """Run the runs not in ``done`` on ``engine``; each finished chunk's rows as a frame,
+    passed to ``save`` as it arrives (and, after an interruption, those that finished
+    meanwhile)."""
+    todo = [r for r in range(study.n_runs) if r not in done]
+    if not todo:
+        return []
+    if chunk_size is None:
+        chunk_size = max(1, min(16, math.ceil(len(todo) / (8 * engine.workers))))
+    if not isinstance(chunk_size, (int, np.integer)) or isinstance(chunk_size, bool) or chunk_size < 1:
+        raise ConfigError("chunk_size", "must be an integer >= 1", chunk_size)
+    bar = _progress_bar(study, len(todo), progress)
+    finished = len(done)
+    frames = []
+
+    def keep(rows):
+        frame = pd.DataFrame(rows)
+        if save is not None:
+            save(frame)
+        frames.append(frame)
+        n = len(rows) // len(study.controllers)
+        bar.update(n)
+        return n
+
+    try:
+        with engine:
+            try:
+                for rows in engine.map_unordered(run_rows, study, _chunks(todo, int(chunk_size))):
+                    n = keep(rows)
+                    finished += n
+                    if on_chunk is not None:
+                        on_chunk(finished, study.n_runs, n)
+            except BaseException:
+                # interrupted: keep the chunks that finished meanwhile, then stop
+                for rows in engine.salvage():
+                    keep(rows)
+                raise
+    finally:
+        bar.close()
+    return frames
 
 
 def _progress_bar(study: Study, total: int, progress):

@@ -12,6 +12,11 @@ Every file is written to a temporary name and renamed, so an interruption at
 any moment leaves only complete files: a later run of the same study reads
 them back and runs only what is missing. One study writes to a folder at a
 time.
+
+A forced run (``force=True``) into a folder holding a study builds the new
+one in ``.force/`` inside the folder and swaps its files in only at
+:meth:`StudyStore.finish`: an interrupted forced run leaves the previous
+study and its results as they were (and removes ``.force/``).
 """
 
 from __future__ import annotations
@@ -48,39 +53,52 @@ class StudyStore:
         Folder (created if missing).
     study : analysis.study.Study
     force : bool
-        Discard whatever the folder holds; otherwise a folder holding another
-        study (different digest) is a ConfigError.
+        Replace whatever study the folder holds, once this one has finished;
+        otherwise a folder holding another study (different digest) is a
+        ConfigError.
     """
 
+    #: The files of a study in its folder (other files are left alone).
+    FILES = ("study.json", "results.parquet", "results.csv", "parts")
+    #: Where a forced run builds the new study (module docstring).
+    STAGE = ".force"
+
     def __init__(self, out, study, *, force: bool = False):
+        self.check(out, study, force=force)
         self.root = Path(out)
-        if self.root.exists() and not self.root.is_dir():
-            raise ConfigError("out", "must be a folder", str(self.root))
-        self.parts = self.root / "parts"
-        meta = self.root / "study.json"
+        self._staged = force and any((self.root / name).exists() for name in self.FILES)
+        self._swapping = False
+        self.folder = self.root / self.STAGE if self._staged else self.root
+        if self._staged:
+            shutil.rmtree(self.folder, ignore_errors=True)   # left by a killed forced run
+        self.parts = self.folder / "parts"
+        self.parts.mkdir(parents=True, exist_ok=True)
+        text = json.dumps({"digest": study.digest, "study": study.to_dict()}, indent=2, sort_keys=True, default=repr)
+        _atomic(self.folder / "study.json", lambda tmp: Path(tmp).write_text(text + "\n"))
+        numbers = [int(p.stem.split("-")[1]) for p in self.parts.glob("part-*.parquet")]
+        self._next = max(numbers, default=0) + 1
+
+    @staticmethod
+    def check(out, study, *, force: bool = False) -> None:
+        """Raise the ConfigError :class:`StudyStore` would raise for ``out``, writing nothing."""
+        root = Path(out)
+        if root.exists() and not root.is_dir():
+            raise ConfigError("out", "must be a folder", str(root))
+        meta = root / "study.json"
         if meta.is_file() and not force:
             try:
                 saved = json.loads(meta.read_text()).get("digest")
             except (json.JSONDecodeError, AttributeError):
                 saved = None
             if saved != study.digest:
-                raise ConfigError("out", f"{self.root} holds results of a different study (digest {saved}, "
+                raise ConfigError("out", f"{root} holds results of a different study (digest {saved}, "
                                          f"this one {study.digest}); use --force to replace them or "
                                          f"choose another folder")
-        if force:
-            shutil.rmtree(self.parts, ignore_errors=True)
-            for name in ("results.parquet", "results.csv"):
-                (self.root / name).unlink(missing_ok=True)
-        self.parts.mkdir(parents=True, exist_ok=True)
-        text = json.dumps({"digest": study.digest, "study": study.to_dict()}, indent=2, sort_keys=True, default=repr)
-        _atomic(meta, lambda tmp: Path(tmp).write_text(text + "\n"))
-        numbers = [int(p.stem.split("-")[1]) for p in self.parts.glob("part-*.parquet")]
-        self._next = max(numbers, default=0) + 1
 
     def read(self) -> pd.DataFrame:
         """Every row saved so far (merged table and parts; duplicates possible)."""
         files = sorted(self.parts.glob("part-*.parquet"))
-        merged = self.root / "results.parquet"
+        merged = self.folder / "results.parquet"
         if merged.is_file():
             files.insert(0, merged)
         frames = [pd.read_parquet(f) for f in files]
@@ -97,8 +115,34 @@ class StudyStore:
         return path
 
     def finish(self, table: pd.DataFrame) -> None:
-        """Write the merged table (Parquet and CSV), then drop the parts it holds."""
-        _atomic(self.root / "results.parquet", lambda tmp: table.to_parquet(tmp, index=False))
-        _atomic(self.root / "results.csv", lambda tmp: table.to_csv(tmp, index=False))
+        """Write the merged table (Parquet and CSV), drop the parts it holds, and (forced
+        run) swap the new study in for the previous one."""
+        _atomic(self.folder / "results.parquet", lambda tmp: table.to_parquet(tmp, index=False))
+        _atomic(self.folder / "results.csv", lambda tmp: table.to_csv(tmp, index=False))
         for part in self.parts.glob("part-*.parquet"):
             part.unlink()
+        if self._staged:
+            self._swap()
+
+    def _swap(self) -> None:
+        """Move the previous study's files into the stage, then the new ones out of it.
+
+        The previous ``study.json`` goes last and the new one first, so a folder whose
+        ``study.json`` names a study never holds another study's rows.
+        """
+        self._swapping = True
+        old = self.folder / "previous"
+        old.mkdir()
+        for name in reversed(self.FILES):
+            if (self.root / name).exists():
+                os.replace(self.root / name, old / name)
+        for name in self.FILES:
+            os.replace(self.folder / name, self.root / name)
+        shutil.rmtree(self.folder)
+
+    def abandon(self) -> None:
+        """After an interruption: drop a forced run's stage (the previous study stays);
+        an ordinary run keeps its parts, to resume. A swap already begun is left as it
+        is (its stage holds whatever files have not moved yet)."""
+        if self._staged and not self._swapping:
+            shutil.rmtree(self.folder, ignore_errors=True)

@@ -241,8 +241,24 @@ def test_an_output_folder_holds_one_study(reference_table, tmp_path):
     other = small_study(seed=12)
     with pytest.raises(ConfigError, match="different study"):
         run_study(other, backend="serial", out=tmp_path)
+    (tmp_path / "notes.txt").write_text("kept\n")
+    # a forced run interrupted after its first chunk leaves the previous study as it was
+    with pytest.raises(Stop):
+        run_study(other, backend="serial", out=tmp_path, force=True, chunk_size=1, on_chunk=stop_after(1))
+    assert load_study(tmp_path).digest == study.digest
+    pdt.assert_frame_equal(pd.read_parquet(tmp_path / "results.parquet"), expected)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt", "parts", "results.csv",
+                                                          "results.parquet", "study.json"]
+    # finished, it replaces the previous study's files, and only them
     table = run_study(other, backend="serial", out=tmp_path, force=True)
     assert not table.equals(expected)
+    assert load_study(tmp_path).digest == other.digest
+    pdt.assert_frame_equal(pd.read_parquet(tmp_path / "results.parquet"), table)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt", "parts", "results.csv",
+                                                          "results.parquet", "study.json"]
+    assert not list((tmp_path / "parts").iterdir())
+    pdt.assert_frame_equal(run_study(other, backend="serial", out=tmp_path,
+                                     on_chunk=lambda *a: pytest.fail("re-ran a run")), table)
 
 
 def test_replay_reproduces_rows_exactly(reference_table):

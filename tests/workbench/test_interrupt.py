@@ -211,10 +211,6 @@ def test_interrupted_study_keeps_its_finished_parts_and_resumes(finished_study, 
     pdt.assert_frame_equal(study_mod.run_study(study, backend="serial", out=out, chunk_size=1), expected)
 
 
-@pytest.mark.xfail(strict=True, reason="analysis/study_store.py: StudyStore(force=True) deletes results.parquet, "
-                                       "results.csv and parts/ before the new study runs, so an interrupted "
-                                       "--force run loses the previous results; build into a temporary folder "
-                                       "(or move the old files aside) and swap at finish()")
 def test_interrupted_forced_study_keeps_the_previous_results(finished_study, tmp_path, monkeypatch):
     study_mod, study, out, expected = finished_study
     before = snapshot(out)
