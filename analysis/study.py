@@ -288,9 +288,18 @@ class Study:
 
     @classmethod
     def from_dict(cls, data: dict) -> "Study":
-        """The study of :meth:`to_dict` (validated again)."""
+        """The study of :meth:`to_dict` (validated again).
+
+        Raises
+        ------
+        ConfigError
+            A bad field, named ``study.base.<field>`` for the base scenario.
+        """
         data = dict(data)
-        base = Scenario.model_validate(data.pop("base"))
+        try:
+            base = Scenario.model_validate(data.pop("base"))
+        except ValidationError as exc:
+            raise validation_error(exc, "study.base", Scenario) from None
         return make_study(base, **data)
 
     @property
@@ -714,14 +723,21 @@ def run_study(study: Study, backend="processes", workers: int | None = None, out
     Raises
     ------
     ConfigError
-        Invalid runs (checked before any run), or ``out`` holding another
-        study without ``force``.
+        A bad backend, ``workers``, ``scheduler`` or ``chunk_size``, ``out``
+        holding another study without ``force`` (all checked before the
+        warm-up), or invalid runs (checked before any run).
     """
     from analysis import backends
     from analysis.study_store import StudyStore
+    # the cheap checks first, so that a bad argument is rejected before the warm-up compiles
+    engine = backends.make_backend(backend, workers=workers, scheduler=scheduler)   # starts nothing yet
+    if chunk_size is not None and (not isinstance(chunk_size, (int, np.integer)) or isinstance(chunk_size, bool)
+                                   or chunk_size < 1):
+        raise ConfigError("chunk_size", "must be an integer >= 1", chunk_size)
+    if out is not None:
+        StudyStore.check(out, study, force=force)
     check_runs(study)
     metric_names = warm_up(study)
-    engine = backends.make_backend(backend, workers=workers, scheduler=scheduler)   # starts nothing yet
     if out is None:
         return assemble(study, _execute(study, engine, [], chunk_size, progress, on_chunk), metric_names)
     store = StudyStore(out, study, force=force)
@@ -746,8 +762,6 @@ def _execute(study: Study, engine, done, chunk_size, progress, on_chunk, save=No
         return []
     if chunk_size is None:
         chunk_size = max(1, min(16, math.ceil(len(todo) / (8 * engine.workers))))
-    if not isinstance(chunk_size, (int, np.integer)) or isinstance(chunk_size, bool) or chunk_size < 1:
-        raise ConfigError("chunk_size", "must be an integer >= 1", chunk_size)
     bar = _progress_bar(study, len(todo), progress)
     finished = len(done)
     frames = []

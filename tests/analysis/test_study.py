@@ -261,6 +261,19 @@ def test_an_output_folder_holds_one_study(reference_table, tmp_path):
                                      on_chunk=lambda *a: pytest.fail("re-ran a run")), table)
 
 
+@pytest.mark.parametrize("kwargs, field", [
+    ({"workers": 0}, "workers"), ({"backend": "threads"}, "backend"), ({"chunk_size": 0}, "chunk_size"),
+    ({"backend": "serial", "scheduler": "tcp://localhost:1"}, "scheduler"), ({"out": "a_file"}, "out"),
+])
+def test_bad_arguments_are_rejected_before_the_warm_up(kwargs, field, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "a_file").write_text("x")
+    monkeypatch.setattr(study_mod, "warm_up", lambda study: pytest.fail("warmed up"))
+    with pytest.raises(ConfigError) as info:
+        run_study(small_study(runs=1), **kwargs)
+    assert info.value.field == field
+
+
 def test_replay_reproduces_rows_exactly(reference_table):
     study, table = reference_table
     for i in (0, 4):
