@@ -11,7 +11,8 @@ Examples
     certificates, solver statuses and times, and the verification. A
     certified design is kept in the design cache (:mod:`lpv.cache`) and read
     back by the next identical call (``"cache"`` in the JSON says so, with the
-    original times); ``--no-cache`` solves afresh.
+    original times); ``--no-cache`` solves afresh. ``--out FILE`` also writes
+    the JSON to a file (replacing an existing one only with ``--force``).
 ``python -m workbench lpv margins --controller lpv_ref9 --sweep-grid 9``
     Per-channel gain, phase and delay margins, crossover, closed-loop
     bandwidth and its ratio to the 25 Hz actuator bandwidth, MIMO disk margins,
@@ -27,7 +28,9 @@ with which solver status and constraint family); bad arguments exit with status 
 from __future__ import annotations
 
 import json
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -64,6 +67,7 @@ def add_parser(subparsers) -> None:
                                                            "(lpv.cache)")
     d.add_argument("--json", action="store_true", help="print the whole design as JSON on stdout")
     d.add_argument("--out", type=Path, help="also write the JSON to this file")
+    d.add_argument("--force", action="store_true", help="overwrite an existing --out file")
     d.set_defaults(run=run)
     m = kinds.add_parser("margins", help="margins and bandwidth of a controller on a sweep grid",
                          description="margins and bandwidth of a controller on a sweep grid")
@@ -107,6 +111,8 @@ def _design(args) -> int:
                         strict=args.strict)
     if args.out is not None and args.out.is_dir():
         raise ConfigError("--out", "is a directory; give a file name such as design.json", str(args.out))
+    if args.out is not None and args.out.exists() and not args.force:
+        raise ConfigError("--out", "file exists; use --force to overwrite", str(args.out))
     nominal = VehicleModel()
 
     def verify(design, step=args.verify_step):
@@ -124,8 +130,7 @@ def _design(args) -> int:
     report["verification"] = verification.as_dict() if verification is not None else None
     report["cache"] = built.info.as_dict()
     if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(report, default=float))
+        _write_atomic(args.out, json.dumps(report, default=float))
     if args.json:
         json.dump(report, sys.stdout, default=float)
         sys.stdout.write("\n")
@@ -133,6 +138,20 @@ def _design(args) -> int:
         _print_design(design, verification)
     usable = verification is not None and verification.agrees and verification.stable_with_actuators
     return 0 if design.certified and usable else 1
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to a temporary file beside ``path``, then rename it to ``path``: an
+    interruption leaves the previous file (or none), never a partial one."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            handle.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def _print_design(design, verification) -> None:

@@ -8,6 +8,7 @@ recomputed here with NumPy and must meet the requested lambda.
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -70,6 +71,35 @@ def test_bad_arguments_exit_2_with_one_line(capsys, argv, field):
     status, out, err = _run(capsys, *argv)
     assert status == 2 and out == ""
     assert err.startswith(f"error: {field}") and err.count("\n") == 1
+
+
+def test_design_out_replaces_a_file_only_with_force_and_never_partly(capsys, tmp_path, monkeypatch):
+    target = tmp_path / "design.json"
+    target.write_text("previous design\n")
+    argv = ["lpv", "design", "--regions", "1", "--sweep-range", "10", "15", "--points", "2", "--json",
+            "--out", str(target)]
+    status, out, err = _run(capsys, *argv)
+    assert status == 2 and out == "" and err.count("\n") == 1
+    assert err.startswith("error: --out") and "--force" in err
+    assert target.read_text() == "previous design\n"
+    # interrupted while the new file is put in place: the previous file stays, no temporary is left
+    real = os.replace
+
+    def interrupted(src, dst):
+        if str(dst) == str(target):
+            raise KeyboardInterrupt
+        real(src, dst)
+
+    monkeypatch.setattr(os, "replace", interrupted)
+    status, _, err = _run(capsys, *argv, "--force")
+    monkeypatch.undo()
+    assert status == 130 and err == "error: interrupted\n"
+    assert target.read_text() == "previous design\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["design.json"]
+    status, out, err = _run(capsys, *argv, "--force")
+    assert status == 0, err
+    assert json.loads(target.read_text()) == json.loads(out)
+    assert [p.name for p in tmp_path.iterdir()] == ["design.json"]
 
 
 def test_margins_json(capsys):
