@@ -23,6 +23,8 @@ twelve figures at a few seconds.
 from __future__ import annotations
 
 import math
+import os
+import secrets
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -350,6 +352,10 @@ def paper_figures(results: dict, out_dir, *, prescribed_time_s: float,
 def save_figure(fig: Figure, path) -> Path:
     """Save a figure as PNG with reproducible bytes (no ``Software`` metadata).
 
+    The PNG is written to a temporary file in the target's folder and renamed
+    to ``path``: an interruption leaves the previous file (or none), never a
+    partial one.
+
     Parameters
     ----------
     fig : matplotlib.figure.Figure
@@ -360,8 +366,17 @@ def save_figure(fig: Figure, path) -> Path:
     if path.suffix.lower() != ".png":
         raise ConfigError("path", "must end in .png", str(path))
     path.parent.mkdir(parents=True, exist_ok=True)
-    with mpl.style.context(["default", _RC]):
-        fig.savefig(path, format="png", metadata={"Software": None})
+    tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
+    # a new file, permissions from the umask as for a direct write; opened before the try,
+    # so that a failed open never removes a file of another writer
+    handle = open(tmp, "xb")  # noqa: SIM115
+    try:
+        with handle, mpl.style.context(["default", _RC]):
+            fig.savefig(handle, format="png", metadata={"Software": None})
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     return path
 
 

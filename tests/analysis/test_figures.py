@@ -155,6 +155,28 @@ def test_bad_inputs_are_config_errors(results):
         figures.save_figure(figures.angle_figure(results, "roll", prescribed_time_s=TC), "fig.jpg")
 
 
+def test_an_interrupted_save_leaves_the_previous_file_and_no_temporary(tmp_path, monkeypatch):
+    curves = [figures.Curve([0.0, 1.0, 2.0], [0.0, 1.0, 4.0], "a")]
+    fig = figures.line_figure(curves, xlabel="x [s]", ylabel="y [m]", title="t")
+    target = figures.save_figure(fig, tmp_path / "fig.png")
+    before = target.read_bytes()
+    real = type(fig).savefig
+
+    def interrupted(self, fname, **kwargs):
+        real(self, fname, **kwargs)     # the new PNG is written out, then the run is stopped
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(type(fig), "savefig", interrupted)
+    other = figures.line_figure(curves, xlabel="x [s]", ylabel="z [m]", title="t")
+    with pytest.raises(KeyboardInterrupt):
+        figures.save_figure(other, target)
+    assert target.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["fig.png"]
+    monkeypatch.undo()
+    assert figures.save_figure(other, target).read_bytes() != before
+    assert [p.name for p in tmp_path.iterdir()] == ["fig.png"]
+
+
 def test_library_never_loads_pyplot():
     code = ("import sys, numpy as np; from analysis import figures; "
             "figures.line_figure([figures.Curve([0, 1], [0, 1], 'a')], xlabel='x [s]', ylabel='y [m]', title='t'); "
