@@ -23,8 +23,8 @@ from __future__ import annotations
 
 import json
 import os
+import secrets
 import shutil
-import tempfile
 from pathlib import Path
 
 import pandas as pd
@@ -33,14 +33,18 @@ from workbench.errors import ConfigError
 
 
 def _atomic(path: Path, write) -> None:
-    """Call ``write(tmp_path)`` then rename the temporary file to ``path``."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    os.close(fd)
+    """Call ``write(tmp_path)`` then rename the temporary file to ``path``.
+
+    The temporary file is created first with the umask's permissions (those of
+    a direct write), so that the renamed file keeps them.
+    """
+    tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
+    open(tmp, "x").close()   # before the try: a failed creation never removes another file
     try:
         write(tmp)
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
 
 

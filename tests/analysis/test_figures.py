@@ -175,6 +175,9 @@ def test_an_interrupted_save_leaves_the_previous_file_and_no_temporary(tmp_path,
     monkeypatch.undo()
     assert figures.save_figure(other, target).read_bytes() != before
     assert [p.name for p in tmp_path.iterdir()] == ["fig.png"]
+    plain = tmp_path.parent / f"{tmp_path.name}-plain"
+    plain.write_bytes(b"x")    # the permissions of a direct write
+    assert target.stat().st_mode == plain.stat().st_mode
 
 
 def test_library_never_loads_pyplot():

@@ -100,6 +100,9 @@ def test_design_out_replaces_a_file_only_with_force_and_never_partly(capsys, tmp
     assert status == 0, err
     assert json.loads(target.read_text()) == json.loads(out)
     assert [p.name for p in tmp_path.iterdir()] == ["design.json"]
+    plain = tmp_path.parent / f"{tmp_path.name}-plain"
+    plain.write_text("x")    # the permissions of a direct write
+    assert target.stat().st_mode == plain.stat().st_mode
 
 
 def test_margins_json(capsys):
