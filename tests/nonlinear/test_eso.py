@@ -56,6 +56,7 @@ def test_fal_is_odd(x, theta, delta):
 
 
 @given(theta=thetas, delta=deltas)
+@settings(deadline=None)  # the first example includes compilation
 def test_fal_branches_meet_at_delta(theta, delta):
     inner = fal(delta, theta, delta)  # linear branch, |x| = delta
     outer = fal(np.nextafter(delta, np.inf), theta, delta)  # power branch
@@ -65,6 +66,7 @@ def test_fal_branches_meet_at_delta(theta, delta):
 
 
 @given(x=reals, y=reals, theta=thetas, delta=deltas)
+@settings(deadline=None)  # the first example includes compilation
 def test_fal_is_lipschitz_with_the_core_slope(x, y, theta, delta):
     # slope delta**(theta-1) in the core, theta |x|**(theta-1) < that outside
     bound = delta ** (theta - 1.0) * abs(x - y)
@@ -80,6 +82,7 @@ def test_sig_is_odd_and_its_magnitude_is_the_power(x, eta):
 
 
 @given(x=reals, y=reals, eta=st.floats(0.05, 1.0))
+@settings(deadline=None)  # the first example includes compilation
 def test_sig_is_holder_continuous(x, y, eta):
     # |sig(x) - sig(y)| <= 2**(1-eta) |x - y|**eta (worst case y = -x): continuous at 0 too
     lhs = abs(sig(x, eta) - sig(y, eta))
