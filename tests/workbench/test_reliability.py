@@ -76,12 +76,6 @@ def report_cfg(text, field, rule):
     return Bad("report", ["paper", "--quick", "--out", "{new}", "--config", "{cfg}"], field, rule, text)
 
 
-def owner(reason, raises=()):
-    """A case that the owner of another file must fix: it fails today as stated (``raises``: the
-    wrong exception that escapes, besides an accepted bad value)."""
-    return pytest.mark.xfail(strict=True, raises=(AssertionError, pytest.fail.Exception, *raises), reason=reason)
-
-
 CASES = [
     # --- configuration files: form ---------------------------------------------------------
     pytest.param(cfg("", "config", "empty"), id="file-empty"),
