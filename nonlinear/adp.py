@@ -4,7 +4,8 @@ The component serves any system dx/dt = f(x) + B M with an input bounded by |M_i
 cost integral of x^T Q x + L(M), with any basis: the caller evaluates the basis sigma(x) [N]
 and its gradient grad_sigma = d sigma / d x [N x n] and passes the model's drift f(x) [n].
 The vehicle controller uses it with x = S and the paper's 15-function basis
-(:func:`paper_basis`, :func:`paper_basis_gradient`), drift U_s + Lambda.
+(:func:`paper_basis`, :func:`paper_basis_gradient`), drift U_s + Lambda, through the allocation-free
+specialisation :func:`paper_weight_rates`.
 
 Notation (the paper's): critic J_hat = W_c^T sigma, actor
 M = -l tanh(R^-1 B^T grad_sigma^T W_a / (2 l)), R diagonal (``r`` holds its diagonal: the
@@ -43,19 +44,22 @@ def paper_basis(S):
 
 
 @jit
+def _paper_slopes(s):
+    """The 5 non-zero entries of channel i's column of d sigma / d S at S_i = s (eq. 47):
+    d/dS_i [S_i, S_i^2, S_i^3, tanh S_i, S_i tanh S_i]."""
+    t = math.tanh(s)
+    sech2 = 1.0 - t * t
+    return 1.0, 2.0 * s, 3.0 * s * s, sech2, t + s * sech2
+
+
+@jit
 def paper_basis_gradient(S):
     """d sigma / d S of :func:`paper_basis` [15 x 3], block-diagonal by channel."""
     grad = np.zeros((15, 3))
     for i in range(3):
-        s = S[i]
-        t = math.tanh(s)
-        sech2 = 1.0 - t * t
-        j = 5 * i
-        grad[j, i] = 1.0
-        grad[j + 1, i] = 2.0 * s
-        grad[j + 2, i] = 3.0 * s * s
-        grad[j + 3, i] = sech2
-        grad[j + 4, i] = t + s * sech2
+        g = _paper_slopes(S[i])
+        for q in range(5):
+            grad[5 * i + q, i] = g[q]
     return grad
 
 
@@ -98,8 +102,14 @@ def input_cost(M, l, r):
     """
     acc = 0.0
     for i in range(M.shape[0]):
-        acc += 2.0 * l * l * r[i] * _half_entropy(M[i] / l)
+        acc += _input_cost_term(M[i], l, r[i])
     return acc
+
+
+@jit
+def _input_cost_term(M_i, l, r_i):
+    """One channel's term 2 l^2 r_i f(M_i / l) of :func:`input_cost`."""
+    return 2.0 * l * l * r_i * _half_entropy(M_i / l)
 
 
 @jit
@@ -208,3 +218,83 @@ def weight_rates(x, grad_sigma, B, drift, Q, r, l, W_a, W_c,
         dW_a[j] = -A1[j] * ((p_a / p_c) * H_grad - p_a * syn + (p_a * w_a / p_c) * W_a[j])
         dW_c[j] = -A2[j] * (theta[j] / norm2 * delta + p_c * syn + w_c * W_c[j])
     return M, dW_a, dW_c, delta
+
+
+@jit
+def _block_dot(g, W, start):
+    """sum_q g[q] W[start + q] over one channel's 5 basis functions; as :func:`actor_argument`,
+    a zero weight contributes nothing (not even inf * 0)."""
+    acc = 0.0
+    for q in range(5):
+        w = W[start + q]
+        if w != 0.0:
+            acc += g[q] * w
+    return acc
+
+
+@jit(inline="always")
+def paper_weight_rates(x, B, drift, Q, r, l, W_a, W_c, A1, A2, p_a, p_c, tau, w_a, w_c, dW_a, dW_c):
+    """:func:`weight_rates` for the paper's basis on 3 channels with 3 inputs, allocation-free.
+
+    The same laws, arguments and operation order (the results are the same to the last bit for
+    finite inputs), but grad_sigma is not formed: the basis gradient is block-diagonal by
+    channel (:func:`paper_basis_gradient`), row j = 5 i + q holding the slope g_j = d sigma_j /
+    d S_i only, so every product with it is one multiplication. The controller calls this five
+    times per RK4 step.
+
+    Parameters
+    ----------
+    x, drift, r : 3 floats (tuple or array)
+        As for :func:`weight_rates` (n = n_u = 3), grad_sigma = ``paper_basis_gradient(x)``.
+    B, Q : 9 floats (tuple or array)
+        As for :func:`weight_rates`, row-major (``B.ravel()``).
+    l, W_a, W_c, A1, A2, p_a, p_c, tau, w_a, w_c
+        As for :func:`weight_rates` (N = 15).
+    dW_a, dW_c : float64[15]
+        Filled with the weight rates (their contents on entry are not read).
+
+    Returns
+    -------
+    M : tuple of 3 floats
+        Actor output M = -l tanh(y).
+    delta_hjb : float
+        Bellman (HJB) residual delta_HJB.
+    """
+    g = (_paper_slopes(x[0]), _paper_slopes(x[1]), _paper_slopes(x[2]))
+    # actor: gW = grad_sigma^T W_a (channel i: its block only), y = R^-1 B^T gW / (2 l)
+    gW = (_block_dot(g[0], W_a, 0), _block_dot(g[1], W_a, 5), _block_dot(g[2], W_a, 10))
+    y0 = (B[0] * gW[0] + B[3] * gW[1] + B[6] * gW[2]) / (2.0 * l * r[0])
+    y1 = (B[1] * gW[0] + B[4] * gW[1] + B[7] * gW[2]) / (2.0 * l * r[1])
+    y2 = (B[2] * gW[0] + B[5] * gW[1] + B[8] * gW[2]) / (2.0 * l * r[2])
+    M = (-l * math.tanh(y0), -l * math.tanh(y1), -l * math.tanh(y2))
+    # theta = grad_sigma (B M + f): theta_j = g_j (B M + f)_i
+    xdot = (drift[0] + B[0] * M[0] + B[1] * M[1] + B[2] * M[2],
+            drift[1] + B[3] * M[0] + B[4] * M[1] + B[5] * M[2],
+            drift[2] + B[6] * M[0] + B[7] * M[1] + B[8] * M[2])
+    tt = 0.0
+    tW = 0.0
+    for j in range(15):
+        theta = g[j // 5][j % 5] * xdot[j // 5]
+        tt += theta * theta
+        tW += theta * W_c[j]
+    xQx = 0.0
+    for i in range(3):
+        for k in range(3):
+            xQx += x[i] * Q[3 * i + k] * x[k]
+    cost = (_input_cost_term(M[0], l, r[0]) + _input_cost_term(M[1], l, r[1])
+            + _input_cost_term(M[2], l, r[2]))
+    delta = xQx + cost + tW
+    norm2 = (tt + 1.0) * (tt + 1.0)
+    tbW = tW / norm2  # theta_bar^T W_c
+    # B Psi, Psi = tanh(y) - tanh(y / tau)
+    psi = (-M[0] / l - math.tanh(y0 / tau), -M[1] / l - math.tanh(y1 / tau), -M[2] / l - math.tanh(y2 / tau))
+    BPsi = (B[0] * psi[0] + B[1] * psi[1] + B[2] * psi[2],
+            B[3] * psi[0] + B[4] * psi[1] + B[5] * psi[2],
+            B[6] * psi[0] + B[7] * psi[1] + B[8] * psi[2])
+    for j in range(15):
+        i, gj = j // 5, g[j // 5][j % 5]
+        syn = W_c[j] - W_a[j]
+        H_grad = -l * (gj * BPsi[i]) * tbW
+        dW_a[j] = -A1[j] * ((p_a / p_c) * H_grad - p_a * syn + (p_a * w_a / p_c) * W_a[j])
+        dW_c[j] = -A2[j] * (gj * xdot[i] / norm2 * delta + p_c * syn + w_c * W_c[j])
+    return M, delta

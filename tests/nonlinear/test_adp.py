@@ -116,6 +116,37 @@ def test_weight_rates_equal_the_literal_laws():
             np.testing.assert_allclose(g, w, rtol=1e-9, atol=1e-12 * np.max(np.abs(w)))
 
 
+
+@pytest.mark.parametrize("as_tuples", [False, True])
+def test_paper_weight_rates_equal_weight_rates_to_the_last_bit(as_tuples):
+    """The controller's allocation-free specialisation (block-diagonal basis gradient, B and Q
+    row-major) is the same computation in the same order as weight_rates with the paper's basis:
+    equal to the last bit, zero weights (skipped by the actor) included, S over 7 decades."""
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        x = rng.normal(0, 0.3, 3) * 10.0 ** rng.uniform(-6, 1)
+        B = np.diag(rng.uniform(0.004, 0.02, 3)) + 1e-3 * rng.normal(size=(3, 3))
+        f = rng.normal(0, 1, 3)
+        Q = np.diag(rng.uniform(0.5, 3, 3))
+        Q[0, 2] = Q[2, 0] = 0.1
+        r = rng.uniform(0.5, 2, 3)
+        l = rng.uniform(1, 300)
+        Wa, Wc = rng.normal(0, 50, 15), rng.normal(0, 50, 15)
+        Wa[rng.uniform(size=15) < 0.3] = 0.0
+        A1, A2 = rng.uniform(1, 10, 15), rng.uniform(1, 10, 15)
+        gains = (0.15, 0.05, 0.005, 0.01, 0.02)
+        M, dWa, dWc, delta = adp.weight_rates(x, adp.paper_basis_gradient(x), B, f, Q, r, l, Wa, Wc, A1, A2, *gains)
+        small = (x, B.ravel(), f, Q.ravel(), r)
+        if as_tuples:
+            small = tuple(tuple(float(v) for v in a) for a in small)
+        got_a, got_c = np.full(15, np.nan), np.full(15, np.nan)
+        M2, delta2 = adp.paper_weight_rates(*small[:4], small[4], l, Wa, Wc, A1, A2, *gains, got_a, got_c)
+        np.testing.assert_array_equal(M2, M)
+        assert delta2 == delta
+        np.testing.assert_array_equal(got_a, dWa)
+        np.testing.assert_array_equal(got_c, dWc)
+
+
 # --- linear-quadratic problems --------------------------------------------------------------
 @jit
 def _quadratic_basis_gradient(x):
