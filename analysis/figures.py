@@ -23,8 +23,6 @@ twelve figures at a few seconds.
 from __future__ import annotations
 
 import math
-import os
-import secrets
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,6 +32,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from workbench.errors import ConfigError, unknown_name
+from workbench.files import atomic_open
 
 #: Display label and colour of the known methods; others get the next free colours.
 METHOD_STYLE = {
@@ -261,7 +260,7 @@ def angle_error_figure(results: dict, channel: str, *, prescribed_time_s: float,
             _mark_time(a, results, tc, twice=True)
         ax_log.legend(loc="upper right")
         return _finish(fig, [ax, ax_log], _title(number, f"{label.capitalize()} angle error"),
-                       [f"{label} error e$_{{1}}$ [deg]", f"|e$_{{1}}$| [deg]"])
+                       [f"{label} error e$_{{1}}$ [deg]", "|e$_{1}$| [deg]"])
     return _draw(build)
 
 
@@ -365,18 +364,8 @@ def save_figure(fig: Figure, path) -> Path:
     path = Path(path)
     if path.suffix.lower() != ".png":
         raise ConfigError("path", "must end in .png", str(path))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
-    # a new file, permissions from the umask as for a direct write; opened before the try,
-    # so that a failed open never removes a file of another writer
-    handle = open(tmp, "xb")  # noqa: SIM115
-    try:
-        with handle, mpl.style.context(["default", _RC]):
-            fig.savefig(handle, format="png", metadata={"Software": None})
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    with atomic_open(path) as handle, mpl.style.context(["default", _RC]):
+        fig.savefig(handle, format="png", metadata={"Software": None})
     return path
 
 

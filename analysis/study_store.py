@@ -23,29 +23,19 @@ from __future__ import annotations
 
 import json
 import os
-import secrets
 import shutil
 from pathlib import Path
 
 import pandas as pd
 
 from workbench.errors import ConfigError
+from workbench.files import atomic_open
 
 
 def _atomic(path: Path, write) -> None:
-    """Call ``write(tmp_path)`` then rename the temporary file to ``path``.
-
-    The temporary file is created first with the umask's permissions (those of
-    a direct write), so that the renamed file keeps them.
-    """
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
-    open(tmp, "x").close()   # before the try: a failed creation never removes another file
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    """Call ``write(handle)`` on a temporary file, then rename it to ``path``."""
+    with atomic_open(path, "wb") as handle:
+        write(handle)
 
 
 class StudyStore:
@@ -78,7 +68,7 @@ class StudyStore:
         self.parts = self.folder / "parts"
         self.parts.mkdir(parents=True, exist_ok=True)
         text = json.dumps({"digest": study.digest, "study": study.to_dict()}, indent=2, sort_keys=True, default=repr)
-        _atomic(self.folder / "study.json", lambda tmp: Path(tmp).write_text(text + "\n"))
+        _atomic(self.folder / "study.json", lambda fh: fh.write((text + "\n").encode()))
         numbers = [int(p.stem.split("-")[1]) for p in self.parts.glob("part-*.parquet")]
         self._next = max(numbers, default=0) + 1
 
@@ -115,14 +105,14 @@ class StudyStore:
         """Save one finished chunk's rows as the next part file."""
         path = self.parts / f"part-{self._next:06d}.parquet"
         self._next += 1
-        _atomic(path, lambda tmp: frame.to_parquet(tmp, index=False))
+        _atomic(path, lambda fh: frame.to_parquet(fh, index=False))
         return path
 
     def finish(self, table: pd.DataFrame) -> None:
         """Write the merged table (Parquet and CSV), drop the parts it holds, and (forced
         run) swap the new study in for the previous one."""
-        _atomic(self.folder / "results.parquet", lambda tmp: table.to_parquet(tmp, index=False))
-        _atomic(self.folder / "results.csv", lambda tmp: table.to_csv(tmp, index=False))
+        _atomic(self.folder / "results.parquet", lambda fh: table.to_parquet(fh, index=False))
+        _atomic(self.folder / "results.csv", lambda fh: table.to_csv(fh, index=False))
         for part in self.parts.glob("part-*.parquet"):
             part.unlink()
         if self._staged:

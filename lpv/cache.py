@@ -39,7 +39,6 @@ import json
 import os
 import platform
 import sys
-import tempfile
 import time
 from dataclasses import dataclass
 from functools import lru_cache
@@ -54,6 +53,7 @@ from lpv.lqr import LqrDesign, LqrRegion, LqrSpec
 from lpv.regional import RegionalDesign, RegionalSpec, RegionDesign
 from lpv.verify import Verification
 from nonlinear._jit import cache_base, source_digest
+from workbench.files import atomic_open
 
 __all__ = ["CacheInfo", "Built", "cached_build", "cache_dir", "design_key", "enabled", "ENV_SWITCH",
            "PRUNE_AFTER_DAYS", "MAX_BYTES"]
@@ -188,17 +188,8 @@ def _write(path: Path, key: str, design, verification) -> None:
     meta = json.dumps({"format": FORMAT, "key": key, "design": _encode(design, arrays),
                        "verification": _encode(verification, arrays),
                        "table": _encode(design.schedule_table(), arrays)})
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez_compressed(fh, meta=np.array(meta), **{f"a{i}": a for i, a in enumerate(arrays)})
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    with atomic_open(path, fsync=True) as fh:
+        np.savez_compressed(fh, meta=np.array(meta), **{f"a{i}": a for i, a in enumerate(arrays)})
 
 
 def _read(path: Path, key: str):

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from workbench.files import atomic_open
 
 
 class SimResult:
@@ -76,18 +76,11 @@ class SimResult:
         path = Path(path)
         header = json.dumps({"units": self.units, "meta": self.meta, "names": self.names})
         try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        except OSError as exc:
-            raise OSError(exc.errno, f"cannot write {path}: {exc.strerror}") from None
-        try:
-            with os.fdopen(fd, "wb") as fh:
+            with atomic_open(path) as fh:
                 np.savez_compressed(fh, __t__=self.t, __header__=np.array(header),
                                     **{f"s_{i}": self.signals[n] for i, n in enumerate(self.names)})
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        except OSError as exc:
+            raise OSError(exc.errno, f"cannot write {path}: {exc.strerror}") from None
         return path
 
     @classmethod

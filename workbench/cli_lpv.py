@@ -28,14 +28,13 @@ with which solver status and constraint family); bad arguments exit with status 
 from __future__ import annotations
 
 import json
-import os
-import secrets
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from workbench.errors import ConfigError
+from workbench.files import atomic_open
 
 LINEAR_CONTROLLERS = ("lpv_ref9", "lqr")
 #: Default fine-grid step of ``lpv design`` [deg] (that of :func:`lpv.verify.verify_design`).
@@ -141,20 +140,9 @@ def _design(args) -> int:
 
 
 def _write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to a temporary file beside ``path``, then rename it to ``path``: an
-    interruption leaves the previous file (or none), never a partial one."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
-    # a new file, permissions from the umask as for a direct write; opened before the try,
-    # so that a failed open never removes a file of another writer
-    handle = open(tmp, "x", encoding="utf-8")  # noqa: SIM115
-    try:
-        with handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    """Write ``text`` to ``path`` atomically (:func:`workbench.files.atomic_open`)."""
+    with atomic_open(path, "w", encoding="utf-8") as handle:
+        handle.write(text)
 
 
 def _print_design(design, verification) -> None:

@@ -14,6 +14,7 @@ from pathlib import Path
 import tomli_w
 
 from workbench.errors import ConfigError
+from workbench.files import atomic_open
 from workbench.report.document import flatten, unit_of
 
 #: a folder holding this file is a report folder and may be regenerated in place
@@ -34,12 +35,13 @@ def _clean(value):
 
 
 def write_json(path: Path, data) -> None:
-    path.write_text(json.dumps(_clean(data), indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    with atomic_open(path, "w", encoding="utf-8") as fh:
+        fh.write(json.dumps(_clean(data), indent=2, allow_nan=False) + "\n")
 
 
 def write_csv(path: Path, data) -> None:
     """Every leaf number of ``data`` as a row ``key, value, unit``."""
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with atomic_open(path, "w", encoding="utf-8", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["key", "value", "unit"])
         for key, value in flatten(_clean(data)):
@@ -57,7 +59,8 @@ def _drop_none(value):
 
 def write_toml(path: Path, data: dict) -> None:
     """TOML of a configuration (None values, which TOML cannot hold, are left out)."""
-    path.write_text(tomli_w.dumps(_drop_none(_clean(data))), encoding="utf-8")
+    with atomic_open(path, "w", encoding="utf-8") as fh:
+        fh.write(tomli_w.dumps(_drop_none(_clean(data))))
 
 
 def check_target(target, *, force: bool = False) -> Path:
