@@ -205,14 +205,14 @@ def surface(e1, e2, k, q, eps):
 
 @jit
 def norm(S):
-    """Euclidean norm without under- or overflow of the squares."""
+    """Euclidean norm of S (array or tuple) without under- or overflow of the squares."""
     big = 0.0
-    for i in range(S.shape[0]):
+    for i in range(len(S)):
         big = max(big, abs(S[i]))
     if big == 0.0 or not math.isfinite(big):
         return big
     acc = 0.0
-    for i in range(S.shape[0]):
+    for i in range(len(S)):
         acc += (S[i] / big) ** 2
     return big * math.sqrt(acc)
 

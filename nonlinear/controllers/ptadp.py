@@ -52,14 +52,15 @@ Logged signals (``sig.<name>``): S, chi, v, M_RL, U_RL and U_s expressed as mome
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear.adp import N_PAPER_BASIS, paper_basis_gradient, weight_rates
+from nonlinear.adp import N_PAPER_BASIS, paper_weight_rates
 from nonlinear.controllers.base import Controller, check_positive, check_vector
-from nonlinear.plant import R_dot, R_matrix, gravity_moment, inertia, inertia_derivative
+from nonlinear.plant import _gravity_moment, _wing_diagonal
 from nonlinear.sliding import exponent_m, h_and_prime, norm, reaching_gain, switch
 from workbench.errors import ConfigError, unknown_name
 
@@ -89,144 +90,165 @@ S_UPS, S_HJB, S_NWA, S_NWC = 18, 19, 20, 21
 NSIG = 22
 
 
-# --- work array of one evaluation (:func:`_sliding_mode`) -----------------------------------------
-W_S, W_CHI, W_LAM, W_US = 0, 3, 6, 9   # S, chi, Lambda, U_s (3 each)
-W_B, W_BINV = 12, 21                   # B = R J^-1 and B^-1 = J R^-1, row-major (9 each)
-W_UPS = 30                             # Upsilon(S)
-W_X, W_DRIFT, W_BT = 31, 34, 37        # the ADP's frame: s_S S, s_S (U_s + Lambda), s_S s_M B (3, 3, 9)
-NW = 46
+# --- one evaluation, held in tuples (numba keeps tuples off the heap; arrays cost an allocation,
+# and every array view or array argument of a call an atomic reference-count pair, which on
+# this machine costs more than the arithmetic) ----------------------------------------------------
+#: The sliding-mode part at one measurement (:func:`_sliding_mode`): S, chi, Lambda = chi + F and
+#: U_s per channel (3-tuples), B = R J^-1 and B^-1 = J R^-1 (row-major 9-tuples), Upsilon(S).
+SlidingMode = namedtuple("SlidingMode", ("S", "chi", "Lam", "U_s", "B", "B_inv", "ups"))
 
 
 @jit
-def _inverse3_into(A, out):
-    """out = A^-1 for a 3x3 A (cofactors)."""
-    c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
-    c01 = A[1, 2] * A[2, 0] - A[1, 0] * A[2, 2]
-    c02 = A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]
-    inv_det = 1.0 / (A[0, 0] * c00 + A[0, 1] * c01 + A[0, 2] * c02)
-    out[0, 0] = c00 * inv_det
-    out[1, 0] = c01 * inv_det
-    out[2, 0] = c02 * inv_det
-    out[0, 1] = (A[0, 2] * A[2, 1] - A[0, 1] * A[2, 2]) * inv_det
-    out[1, 1] = (A[0, 0] * A[2, 2] - A[0, 2] * A[2, 0]) * inv_det
-    out[2, 1] = (A[0, 1] * A[2, 0] - A[0, 0] * A[2, 1]) * inv_det
-    out[0, 2] = (A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1]) * inv_det
-    out[1, 2] = (A[0, 2] * A[1, 0] - A[0, 0] * A[1, 2]) * inv_det
-    out[2, 2] = (A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]) * inv_det
+def _inverse3(A):
+    """A^-1 of a 3x3 matrix (cofactors)."""
+    c00 = A[4] * A[8] - A[5] * A[7]
+    c01 = A[5] * A[6] - A[3] * A[8]
+    c02 = A[3] * A[7] - A[4] * A[6]
+    inv_det = 1.0 / (A[0] * c00 + A[1] * c01 + A[2] * c02)
+    return (c00 * inv_det, (A[2] * A[7] - A[1] * A[8]) * inv_det, (A[1] * A[5] - A[2] * A[4]) * inv_det,
+            c01 * inv_det, (A[0] * A[8] - A[2] * A[6]) * inv_det, (A[2] * A[3] - A[0] * A[5]) * inv_det,
+            c02 * inv_det, (A[1] * A[6] - A[0] * A[7]) * inv_det, (A[0] * A[4] - A[1] * A[3]) * inv_det)
 
 
 @jit
-def _mv(A, x):
-    """A x for a 3x3 A (explicit: no BLAS call for 3x3)."""
-    out = np.empty(3)
-    for i in range(3):
-        out[i] = A[i, 0] * x[0] + A[i, 1] * x[1] + A[i, 2] * x[2]
-    return out
+def _row_dot(A, i, x0, x1, x2):
+    """Row i of the 3x3 A (row-major, 9 entries) times the vector (x0, x1, x2)."""
+    return A[3 * i] * x0 + A[3 * i + 1] * x1 + A[3 * i + 2] * x2
 
 
 @jit
-def _sliding_mode(y, xc, pc, pn):
-    """One evaluation of the sliding-mode part at measurement y, nominal model pn.
+def _product(A, B):
+    """A B for 3x3 matrices (row-major 9-tuples)."""
+    return (_row_dot(A, 0, B[0], B[3], B[6]), _row_dot(A, 0, B[1], B[4], B[7]), _row_dot(A, 0, B[2], B[5], B[8]),
+            _row_dot(A, 1, B[0], B[3], B[6]), _row_dot(A, 1, B[1], B[4], B[7]), _row_dot(A, 1, B[2], B[5], B[8]),
+            _row_dot(A, 2, B[0], B[3], B[6]), _row_dot(A, 2, B[1], B[4], B[7]), _row_dot(A, 2, B[2], B[5], B[8]))
 
-    Returns the work array (layout ``W_*``): S, chi, Lambda = chi + F, U_s, B = R J^-1,
-    B^-1 = J R^-1, Upsilon(S), and the actor-critic's view of them under the ``adp_scaling``
-    option: x~ = s_S S, drift~ = s_S (U_s + Lambda), B~ = s_S B s_M. Few temporaries: this runs
-    five times per RK4 step.
+
+@jit
+def _euler_kinematics(roll, pitch, w0, w1, w2):
+    """R(Omega) of eq. 4 (dOmega/dt = R omega), dOmega/dt and Rdot omega.
+
+    The formulas of :func:`nonlinear.plant.R_matrix` and :func:`nonlinear.plant.R_dot` (which
+    uses sin/cos where R_matrix uses tan), on scalars: R is a row-major 9-tuple, the vectors
+    3-tuples.
     """
-    w = np.empty(NW)
-    Om, omega, d1 = y[L.Y_OM:L.Y_OM + 3], y[L.Y_W:L.Y_W + 3], y[L.Y_D1]
-    R = R_matrix(Om)
-    J = inertia(d1, pn)
-    B = w[W_B:W_B + 9].reshape((3, 3))
-    Binv = w[W_BINV:W_BINV + 9].reshape((3, 3))
-    _inverse3_into(J, Binv)            # J^-1 for now
-    for i in range(3):
-        for j in range(3):
-            B[i, j] = R[i, 0] * Binv[0, j] + R[i, 1] * Binv[1, j] + R[i, 2] * Binv[2, j]
-    Rinv = np.empty((3, 3))
-    _inverse3_into(R, Rinv)
-    for i in range(3):
-        for j in range(3):
-            Binv[i, j] = J[i, 0] * Rinv[0, j] + J[i, 1] * Rinv[1, j] + J[i, 2] * Rinv[2, j]
-    dOm = _mv(R, omega)
-    Rdw = _mv(R_dot(Om, dOm), omega)
-    dJ = inertia_derivative(d1, pn)
-    Msg = gravity_moment(Om, d1, pn)
-    on_grav, d1d = pn[L.P_ON_GRAV], y[L.Y_D1D]
-    Jw0 = J[0, 0] * omega[0] + J[0, 1] * omega[1] + J[0, 2] * omega[2]
-    Jw1 = J[1, 0] * omega[0] + J[1, 1] * omega[1] + J[1, 2] * omega[2]
-    Jw2 = J[2, 0] * omega[0] + J[2, 1] * omega[1] + J[2, 2] * omega[2]
-    # rhs = -omega x J omega - Jdot omega + M_SG
-    rhs0 = -(omega[1] * Jw2 - omega[2] * Jw1) + on_grav * Msg[0]
-    rhs1 = -(omega[2] * Jw0 - omega[0] * Jw2) + on_grav * Msg[1]
-    rhs2 = -(omega[0] * Jw1 - omega[1] * Jw0) + on_grav * Msg[2]
-    rhs0 -= d1d * (dJ[0, 0] * omega[0] + dJ[0, 1] * omega[1] + dJ[0, 2] * omega[2])
-    rhs1 -= d1d * (dJ[1, 0] * omega[0] + dJ[1, 1] * omega[1] + dJ[1, 2] * omega[2])
-    rhs2 -= d1d * (dJ[2, 0] * omega[0] + dJ[2, 1] * omega[1] + dJ[2, 2] * omega[2])
-    k, q, eps = pc[C_K], pc[C_Q_ALPHA], pc[C_EPS]
-    for i in range(3):
-        e1 = Om[i] - y[L.Y_OMC + i]
-        e2 = dOm[i] - y[L.Y_DOMC + i]
-        hv, hp = h_and_prime(e1, k, q, eps)
-        F = Rdw[i] + B[i, 0] * rhs0 + B[i, 1] * rhs1 + B[i, 2] * rhs2 - y[L.Y_DDOMC + i]
-        chi = 0.0 if e2 == 0.0 else (0.5 + hp) * e2  # no inf * 0 for the printed exponent
-        w[W_S + i] = e2 + 0.5 * e1 + hv
-        w[W_CHI + i] = chi
-        w[W_LAM + i] = chi + F
-    G, ups = reaching_gain(norm(w[W_S:W_S + 3]), k, pc[C_M])
-    width = pc[C_WIDTH]
-    for i in range(3):
-        S_i = w[W_S + i]
-        w[W_US + i] = -G * S_i - w[W_LAM + i] - xc[X_LAM + i] * switch(S_i, width)
-    w[W_UPS] = ups
-    sS, sM = pc[C_SS], pc[C_SM]
-    for i in range(3):
-        w[W_X + i] = sS * w[W_S + i]
-        w[W_DRIFT + i] = sS * (w[W_US + i] + w[W_LAM + i])
-    for j in range(9):
-        w[W_BT + j] = sS * sM * w[W_B + j]
-    return w
+    sg, cg = math.sin(roll), math.cos(roll)
+    tp, cp = math.tan(pitch), math.cos(pitch)
+    R = (1.0, sg * tp, cg * tp, 0.0, cg, -sg, 0.0, sg / cp, cg / cp)
+    dOm = (_row_dot(R, 0, w0, w1, w2), _row_dot(R, 1, w0, w1, w2), _row_dot(R, 2, w0, w1, w2))
+    sp = math.sin(pitch)
+    tp, sec2 = sp / cp, 1.0 / (cp * cp)
+    dg, dp = dOm[0], dOm[1]
+    Rd = (0.0, cg * dg * tp + sg * sec2 * dp, -sg * dg * tp + cg * sec2 * dp,
+          0.0, -sg * dg, -cg * dg,
+          0.0, (cg * dg * cp + sg * sp * dp) * sec2, (-sg * dg * cp + cg * sp * dp) * sec2)
+    Rdw = (_row_dot(Rd, 0, w0, w1, w2), _row_dot(Rd, 1, w0, w1, w2), _row_dot(Rd, 2, w0, w1, w2))
+    return R, dOm, Rdw
 
 
 @jit
-def _adp(w, xc, pc):
-    """The actor-critic on the loop, in the frame of the ``adp_scaling`` option.
+def _surface_channel(y, i, dOm_i, F_i, k, q, eps):
+    """(S_i, chi_i, Lambda_i = chi_i + F_i) of channel i (eq. 26-30, :mod:`nonlinear.sliding`)."""
+    e1 = y[L.Y_OM + i] - y[L.Y_OMC + i]
+    e2 = dOm_i - y[L.Y_DOMC + i]
+    hv, hp = h_and_prime(e1, k, q, eps)
+    chi = 0.0 if e2 == 0.0 else (0.5 + hp) * e2  # no inf * 0 for the printed exponent
+    return e2 + 0.5 * e1 + hv, chi, chi + F_i
+
+
+@jit(inline="always")
+def _sliding_mode(y, xc, pc, pn):
+    """The sliding-mode part at measurement y with nominal model pn, as a :data:`SlidingMode`.
+
+    Error system (eq. 16): B = R J^-1, F = Rdot omega + B (-omega x J omega - Jdot omega + M_SG)
+    - ddOmega_c; surface, Lambda = chi + F and U_s (eq. 26-32). Scalars and tuples only: this
+    runs five times per RK4 step (inlined into output and derivative: no call with arrays).
+    """
+    roll, pitch, d1, d1d = y[L.Y_OM], y[L.Y_OM + 1], y[L.Y_D1], y[L.Y_D1D]
+    w0, w1, w2 = y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2]
+    R, dOm, Rdw = _euler_kinematics(roll, pitch, w0, w1, w2)
+    # nominal J(delta_1) and dJ/d delta_1 (diagonal), as nonlinear.plant.inertia / inertia_derivative
+    jx, jy, jz, djx, djy, djz = _wing_diagonal(d1, pn)
+    f = L.P_JF
+    J = (pn[f] + jx, pn[f + 1], pn[f + 2], pn[f + 3], pn[f + 4] + jy, pn[f + 5], pn[f + 6], pn[f + 7], pn[f + 8] + jz)
+    B = _product(R, _inverse3(J))
+    Msg = _gravity_moment(roll, pitch, d1, pn)
+    on_grav = pn[L.P_ON_GRAV]
+    Jw0, Jw1, Jw2 = _row_dot(J, 0, w0, w1, w2), _row_dot(J, 1, w0, w1, w2), _row_dot(J, 2, w0, w1, w2)
+    # rhs = -omega x J omega - Jdot omega + M_SG
+    rhs0 = -(w1 * Jw2 - w2 * Jw1) + on_grav * Msg[0] - d1d * (djx * w0)
+    rhs1 = -(w2 * Jw0 - w0 * Jw2) + on_grav * Msg[1] - d1d * (djy * w1)
+    rhs2 = -(w0 * Jw1 - w1 * Jw0) + on_grav * Msg[2] - d1d * (djz * w2)
+    k, q, eps = pc[C_K], pc[C_Q_ALPHA], pc[C_EPS]
+    ch0 = _surface_channel(y, 0, dOm[0], Rdw[0] + B[0] * rhs0 + B[1] * rhs1 + B[2] * rhs2 - y[L.Y_DDOMC], k, q, eps)
+    ch1 = _surface_channel(y, 1, dOm[1], Rdw[1] + B[3] * rhs0 + B[4] * rhs1 + B[5] * rhs2 - y[L.Y_DDOMC + 1],
+                           k, q, eps)
+    ch2 = _surface_channel(y, 2, dOm[2], Rdw[2] + B[6] * rhs0 + B[7] * rhs1 + B[8] * rhs2 - y[L.Y_DDOMC + 2],
+                           k, q, eps)
+    S = (ch0[0], ch1[0], ch2[0])
+    Lam = (ch0[2], ch1[2], ch2[2])
+    # U_s = -G S - Lambda - diag(lambda) sign(S), G S the prescribed-time reaching term
+    G, ups = reaching_gain(norm(S), k, pc[C_M])
+    width = pc[C_WIDTH]
+    U_s = (-G * S[0] - Lam[0] - xc[X_LAM] * switch(S[0], width),
+           -G * S[1] - Lam[1] - xc[X_LAM + 1] * switch(S[1], width),
+           -G * S[2] - Lam[2] - xc[X_LAM + 2] * switch(S[2], width))
+    return SlidingMode(S, (ch0[1], ch1[1], ch2[1]), Lam, U_s, B, _product(J, _inverse3(R)), ups)
+
+
+@jit(inline="always")
+def _adp(sm, xc, pc, dW_a, dW_c):
+    """The actor-critic on the loop (eq. 41-45), in the frame of the ``adp_scaling`` option.
 
     The ADP sees x~ = s_S S, B~ = s_S B s_M, drift~ = s_S (U_s + Lambda), bound l~ = l / s_M;
-    returns (M_RL = s_M M~ [N m], dW_a, dW_c, delta_HJB).
+    fills the weight rates dW_a, dW_c and returns (M_RL = s_M M~ [N m] as 3 floats, delta_HJB).
     """
-    x = w[W_X:W_X + 3]
-    Mt, dWa, dWc, delta = weight_rates(
-        x, paper_basis_gradient(x), w[W_BT:W_BT + 9].reshape((3, 3)), w[W_DRIFT:W_DRIFT + 3],
-        pc[C_QW:C_QW + 9].reshape((3, 3)), pc[C_R:C_R + 3], pc[C_L] / pc[C_SM],
+    sS, sM = pc[C_SS], pc[C_SM]
+    S, U_s, Lam, B = sm.S, sm.U_s, sm.Lam, sm.B
+    sSM = sS * sM
+    Bt = (sSM * B[0], sSM * B[1], sSM * B[2], sSM * B[3], sSM * B[4], sSM * B[5], sSM * B[6], sSM * B[7], sSM * B[8])
+    q = C_QW
+    Q = (pc[q], pc[q + 1], pc[q + 2], pc[q + 3], pc[q + 4], pc[q + 5], pc[q + 6], pc[q + 7], pc[q + 8])
+    Mt, delta = paper_weight_rates(
+        (sS * S[0], sS * S[1], sS * S[2]), Bt,
+        (sS * (U_s[0] + Lam[0]), sS * (U_s[1] + Lam[1]), sS * (U_s[2] + Lam[2])),
+        Q, (pc[C_R], pc[C_R + 1], pc[C_R + 2]), pc[C_L] / sM,
         xc[X_WA:X_WA + NB], xc[X_WC:X_WC + NB], pc[C_A1:C_A1 + NB], pc[C_A2:C_A2 + NB],
-        pc[C_PA], pc[C_PC], pc[C_TAU], pc[C_WA], pc[C_WC])
-    return pc[C_SM] * Mt, dWa, dWc, delta
+        pc[C_PA], pc[C_PC], pc[C_TAU], pc[C_WA], pc[C_WC], dW_a, dW_c)
+    return (sM * Mt[0], sM * Mt[1], sM * Mt[2]), delta
+
+
+@jit
+def _gain_projection(ups, S_i, rho_i, xi):
+    """(v_i, U_RL,i): v_i = max{0, -rho_i a / (a^2 + xi)}, U_RL,i = -v_i a, a = Upsilon S_i / 2."""
+    a = 0.5 * ups * S_i
+    v = max(0.0, -rho_i * a / (a * a + xi))
+    return v, -v * a
 
 
 @jit
 def _output(t, y, xc, pc, pn, sig):
-    w = _sliding_mode(y, xc, pc, pn)
-    M_rl = np.zeros(3)
+    sm = _sliding_mode(y, xc, pc, pn)
+    M_rl = (0.0, 0.0, 0.0)
     delta = 0.0
     if pc[C_ADP] != 0.0:
-        M_rl, dWa, dWc, delta = _adp(w, xc, pc)
-    ups = w[W_UPS]
-    U_rl = np.empty(3)
-    total = np.empty(3)
+        rates = np.empty(2 * NB)  # not needed here: the derivative integrates them
+        M_rl, delta = _adp(sm, xc, pc, rates[:NB], rates[NB:])
+    ups, xi, S, B, Binv = sm.ups, pc[C_XI], sm.S, sm.B, sm.B_inv
+    # U_RL = -Upsilon diag(v) S / 2 with rho = B M_RL (eq. 46)
+    v0, U_rl0 = _gain_projection(ups, S[0], _row_dot(B, 0, M_rl[0], M_rl[1], M_rl[2]), xi)
+    v1, U_rl1 = _gain_projection(ups, S[1], _row_dot(B, 1, M_rl[0], M_rl[1], M_rl[2]), xi)
+    v2, U_rl2 = _gain_projection(ups, S[2], _row_dot(B, 2, M_rl[0], M_rl[1], M_rl[2]), xi)
+    U_s0, U_s1, U_s2 = sm.U_s
+    u = np.empty(3)
     for i in range(3):
-        rho = w[W_B + 3 * i] * M_rl[0] + w[W_B + 3 * i + 1] * M_rl[1] + w[W_B + 3 * i + 2] * M_rl[2]
-        a = 0.5 * ups * w[W_S + i]
-        v = max(0.0, -rho * a / (a * a + pc[C_XI]))
-        U_rl[i] = -v * a
-        total[i] = w[W_US + i] + U_rl[i]
-        sig[S_S + i] = w[W_S + i]
-        sig[S_CHI + i] = w[W_CHI + i]
-        sig[S_V + i] = v
+        u[i] = _row_dot(Binv, i, U_s0 + U_rl0, U_s1 + U_rl1, U_s2 + U_rl2)  # u = B^-1 (U_s + U_RL)
+        sig[S_S + i] = S[i]
+        sig[S_CHI + i] = sm.chi[i]
         sig[S_MRL + i] = M_rl[i]
-    Binv = w[W_BINV:W_BINV + 9].reshape((3, 3))
-    sig[S_URL:S_URL + 3] = _mv(Binv, U_rl)
-    sig[S_US:S_US + 3] = _mv(Binv, w[W_US:W_US + 3])
+        sig[S_URL + i] = _row_dot(Binv, i, U_rl0, U_rl1, U_rl2)
+        sig[S_US + i] = _row_dot(Binv, i, U_s0, U_s1, U_s2)
+    sig[S_V], sig[S_V + 1], sig[S_V + 2] = v0, v1, v2
     sig[S_UPS] = ups
     sig[S_HJB] = delta
     na = 0.0
@@ -236,19 +258,17 @@ def _output(t, y, xc, pc, pn, sig):
         nc += xc[X_WC + j] ** 2
     sig[S_NWA] = math.sqrt(na)
     sig[S_NWC] = math.sqrt(nc)
-    return _mv(Binv, total)
+    return u
 
 
 @jit
 def _derivative(t, y, xc, u, pc, pn):
-    w = _sliding_mode(y, xc, pc, pn)
-    dxc = np.zeros(NXC)
+    sm = _sliding_mode(y, xc, pc, pn)
+    dxc = np.zeros(NXC)  # weights frozen without the ADP
     for i in range(3):
-        dxc[X_LAM + i] = pc[C_C + i] * abs(w[W_S + i])
+        dxc[X_LAM + i] = pc[C_C + i] * abs(sm.S[i])  # d lambda_i / dt = c_i |S_i|
     if pc[C_ADP] != 0.0:
-        M_rl, dWa, dWc, delta = _adp(w, xc, pc)
-        dxc[X_WA:X_WA + NB] = dWa
-        dxc[X_WC:X_WC + NB] = dWc
+        _adp(sm, xc, pc, dxc[X_WA:X_WA + NB], dxc[X_WC:X_WC + NB])
     return dxc
 
 

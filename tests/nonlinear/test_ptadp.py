@@ -17,8 +17,8 @@ from analysis.metrics import method_metrics, settling_time
 from nonlinear import layout as L
 from nonlinear import sliding as sl
 from nonlinear.controllers import make_controller
-from nonlinear.controllers.ptadp import PTADP
-from nonlinear.plant import R_dot, R_matrix, allocate, inertia, plant_rhs
+from nonlinear.controllers.ptadp import PTADP, _euler_kinematics
+from nonlinear.plant import R_dot, R_matrix, allocate, inertia, matvec, plant_rhs
 from nonlinear.reference import measure
 from nonlinear.simulator import simulate
 from nonlinear.vehicle import Mismatch
@@ -185,6 +185,21 @@ def test_closed_loop_surface_dynamics_with_exact_model(adp):
         np.testing.assert_allclose(B @ np.array([sig_of[f"U_RL_{a}"] for a in "xyz"]), U_rl, rtol=1e-9, atol=1e-15)
         if adp:
             assert np.all(v >= 0.0)
+
+
+
+def test_scalar_kinematics_are_the_plants_to_the_last_bit():
+    """The controller's tuple form of R, R omega and Rdot omega is nonlinear.plant's R_matrix and
+    R_dot (one definition of the kinematics of eq. 4, checked exactly)."""
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        Om = rng.uniform(-1.4, 1.4, 3)
+        omega = rng.normal(0, 0.5, 3)
+        R9, dOm, Rdw = _euler_kinematics(Om[0], Om[1], *omega)
+        R = R_matrix(Om)
+        np.testing.assert_array_equal(np.reshape(R9, (3, 3)), R)
+        np.testing.assert_array_equal(dOm, matvec(R, omega))
+        np.testing.assert_array_equal(Rdw, matvec(R_dot(Om, matvec(R, omega)), omega))
 
 
 def test_signals_and_states_are_named_for_the_metrics(paper_run):
