@@ -133,9 +133,11 @@ def build_study(args):
 
 def run(args) -> int:
     """Run a ``study`` command: the table, figures and a summary on stdout."""
+    from analysis import backends
     from analysis.study import run_study, summary
 
     study = build_study(args)
+    backends.make_backend(args.backend, workers=args.workers, scheduler=args.scheduler)  # rejects bad ones now
     print(f"{study.name}: {study.n_runs} runs x {len(study.controllers)} controllers "
           f"({', '.join(study.controllers)}), seed {study.seed}, digest {study.digest}, out {args.out}")
     executed = []
