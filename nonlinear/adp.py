@@ -273,10 +273,12 @@ def paper_weight_rates(x, B, drift, Q, r, l, W_a, W_c, A1, A2, p_a, p_c, tau, w_
             drift[2] + B[6] * M[0] + B[7] * M[1] + B[8] * M[2])
     tt = 0.0
     tW = 0.0
-    for j in range(15):
-        theta = g[j // 5][j % 5] * xdot[j // 5]
-        tt += theta * theta
-        tW += theta * W_c[j]
+    for i in range(3):  # channel i, its block of rows j = 5 i + q
+        g_i, xdot_i = g[i], xdot[i]
+        for q in range(5):
+            theta = g_i[q] * xdot_i
+            tt += theta * theta
+            tW += theta * W_c[5 * i + q]
     xQx = 0.0
     for i in range(3):
         for k in range(3):
@@ -291,10 +293,12 @@ def paper_weight_rates(x, B, drift, Q, r, l, W_a, W_c, A1, A2, p_a, p_c, tau, w_
     BPsi = (B[0] * psi[0] + B[1] * psi[1] + B[2] * psi[2],
             B[3] * psi[0] + B[4] * psi[1] + B[5] * psi[2],
             B[6] * psi[0] + B[7] * psi[1] + B[8] * psi[2])
-    for j in range(15):
-        i, gj = j // 5, g[j // 5][j % 5]
-        syn = W_c[j] - W_a[j]
-        H_grad = -l * (gj * BPsi[i]) * tbW
-        dW_a[j] = -A1[j] * ((p_a / p_c) * H_grad - p_a * syn + (p_a * w_a / p_c) * W_a[j])
-        dW_c[j] = -A2[j] * (gj * xdot[i] / norm2 * delta + p_c * syn + w_c * W_c[j])
+    for i in range(3):
+        g_i, BPsi_i, xdot_i = g[i], BPsi[i], xdot[i]
+        for q in range(5):
+            j = 5 * i + q
+            syn = W_c[j] - W_a[j]
+            H_grad = -l * (g_i[q] * BPsi_i) * tbW  # (grad_sigma B Psi)_j = g_j (B Psi)_i
+            dW_a[j] = -A1[j] * ((p_a / p_c) * H_grad - p_a * syn + (p_a * w_a / p_c) * W_a[j])
+            dW_c[j] = -A2[j] * (g_i[q] * xdot_i / norm2 * delta + p_c * syn + w_c * W_c[j])
     return M, delta
