@@ -90,9 +90,10 @@ S_UPS, S_HJB, S_NWA, S_NWC = 18, 19, 20, 21
 NSIG = 22
 
 
-# --- one evaluation, held in tuples (numba keeps tuples off the heap; arrays cost an allocation,
-# and every array view or array argument of a call an atomic reference-count pair, which on
-# this machine costs more than the arithmetic) ----------------------------------------------------
+# --- one evaluation, held in scalars and tuples ---------------------------------------------------
+# Numba keeps tuples off the heap. A small array costs an allocation (~20 ns), and every array
+# view, or array argument of a call that is not inlined, an atomic reference-count pair (~5 ns
+# per operation here): before this layout those cost more than the arithmetic.
 #: The sliding-mode part at one measurement (:func:`_sliding_mode`): S, chi, Lambda = chi + F and
 #: U_s per channel (3-tuples), B = R J^-1 and B^-1 = J R^-1 (row-major 9-tuples), Upsilon(S).
 SlidingMode = namedtuple("SlidingMode", ("S", "chi", "Lam", "U_s", "B", "B_inv", "ups"))
