@@ -64,22 +64,28 @@ def body_from_inertial(Om):
 
 
 @jit
+def cramer3(a00, a01, a02, a10, a11, a12, a20, a21, a22, b0, b1, b2):
+    """Solve the 3x3 system A x = b by Cramer's rule on scalars; returns (x0, x1, x2)."""
+    c00 = a11 * a22 - a12 * a21
+    c01 = a12 * a20 - a10 * a22
+    c02 = a10 * a21 - a11 * a20
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    c10 = a02 * a21 - a01 * a22
+    c11 = a00 * a22 - a02 * a20
+    c12 = a01 * a20 - a00 * a21
+    c20 = a01 * a12 - a02 * a11
+    c21 = a02 * a10 - a00 * a12
+    c22 = a00 * a11 - a01 * a10
+    return ((c00 * b0 + c10 * b1 + c20 * b2) / det, (c01 * b0 + c11 * b1 + c21 * b2) / det,
+            (c02 * b0 + c12 * b1 + c22 * b2) / det)
+
+
+@jit
 def solve3(A, b):
     """Solve the 3x3 system A x = b (Cramer's rule; A symmetric positive definite here)."""
-    c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
-    c01 = A[1, 2] * A[2, 0] - A[1, 0] * A[2, 2]
-    c02 = A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]
-    det = A[0, 0] * c00 + A[0, 1] * c01 + A[0, 2] * c02
-    c10 = A[0, 2] * A[2, 1] - A[0, 1] * A[2, 2]
-    c11 = A[0, 0] * A[2, 2] - A[0, 2] * A[2, 0]
-    c12 = A[0, 1] * A[2, 0] - A[0, 0] * A[2, 1]
-    c20 = A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1]
-    c21 = A[0, 2] * A[1, 0] - A[0, 0] * A[1, 2]
-    c22 = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
     x = np.empty(3)
-    x[0] = (c00 * b[0] + c10 * b[1] + c20 * b[2]) / det
-    x[1] = (c01 * b[0] + c11 * b[1] + c21 * b[2]) / det
-    x[2] = (c02 * b[0] + c12 * b[1] + c22 * b[2]) / det
+    x[0], x[1], x[2] = cramer3(A[0, 0], A[0, 1], A[0, 2], A[1, 0], A[1, 1], A[1, 2], A[2, 0], A[2, 1], A[2, 2],
+                               b[0], b[1], b[2])
     return x
 
 
@@ -114,8 +120,9 @@ def _wing_terms(delta1, p):
 
 
 @jit
-def _wing_diagonal(delta1, p):
-    """Both wings' inertia diagonal 2 (J1x, J1y, J1x + J1y) and its sweep derivative."""
+def wing_inertia_terms(delta1, p):
+    """Both wings' inertia diagonal 2 (J1x, J1y, J1x + J1y) and its sweep derivative, as a
+    tuple of six scalars [kg m^2, kg m^2/rad] (the scalar core of :func:`inertia`)."""
     s, c, s1x, s1y = _wing_terms(delta1, p)
     m1, irod, lw = p[L.P_M1], p[L.P_IROD], p[L.P_LW]
     j1x = m1 * s1y * s1y + irod * c * c
@@ -128,7 +135,7 @@ def _wing_diagonal(delta1, p):
 @jit
 def inertia(delta1, p):
     """Total inertia J(delta_1) = J_f + J_w(delta_1) about O [kg m^2]."""
-    jx, jy, jz, _, _, _ = _wing_diagonal(delta1, p)
+    jx, jy, jz, _, _, _ = wing_inertia_terms(delta1, p)
     J = p[L.P_JF:L.P_JF + 9].copy().reshape((3, 3))
     J[0, 0] += jx
     J[1, 1] += jy
@@ -139,14 +146,15 @@ def inertia(delta1, p):
 @jit
 def inertia_derivative(delta1, p):
     """Analytic dJ/d delta_1 [kg m^2/rad]; Jdot = dJ/d delta_1 * d delta_1/dt."""
-    _, _, _, dx, dy, dz = _wing_diagonal(delta1, p)
+    _, _, _, dx, dy, dz = wing_inertia_terms(delta1, p)
     dJ = np.zeros((3, 3))
     dJ[0, 0], dJ[1, 1], dJ[2, 2] = dx, dy, dz
     return dJ
 
 
 @jit
-def _gravity_moment(g_roll, g_pitch, delta1, p):
+def gravity_moment_terms(g_roll, g_pitch, delta1, p):
+    """M_SG components as a tuple [N m] (the scalar core of :func:`gravity_moment`)."""
     _, _, s1x, _ = _wing_terms(delta1, p)
     mrx = p[L.P_S0X] * p[L.P_M0] + 2.0 * s1x * p[L.P_M1]
     mrz = p[L.P_S0Z] * p[L.P_M0]
@@ -159,7 +167,7 @@ def _gravity_moment(g_roll, g_pitch, delta1, p):
 @jit
 def gravity_moment(Om, delta1, p):
     """Centre-of-mass-shift moment M_SG = (m r_c) x g_b (eq. 6) [N m]."""
-    return np.array(_gravity_moment(Om[0], Om[1], delta1, p))
+    return np.array(gravity_moment_terms(Om[0], Om[1], delta1, p))
 
 
 # --- aerodynamics -----------------------------------------------------------------
@@ -286,6 +294,12 @@ def moments(t, x, delta2c, p):
 
 
 @jit
+def _rhs_axis(t, x, delta2c, p, i, k, head, msg_i):
+    """Axis i of J domega/dt: ``head`` (-omega x J omega - Jdot omega + M_b) + g + M_SG + d [N m]."""
+    return head + p[L.P_G0 + i] * k * _deflection(x, delta2c, p, i) + msg_i + _disturbance(t, x[L.D1D], p, i)
+
+
+@jit
 def plant_rhs(t, x, delta2c, delta1c, p):
     """Right-hand side dx/dt of the whole plant (MODEL.md).
 
@@ -311,29 +325,27 @@ def plant_rhs(t, x, delta2c, delta1c, p):
     delta1, delta1d = x[L.D1], x[L.D1D]
     mb = _airframe_moment(roll, pitch, yaw, wp, wq, wr, delta1, p)
     on_grav = p[L.P_ON_GRAV]
-    msg = _gravity_moment(roll, pitch, delta1, p)
+    msg = gravity_moment_terms(roll, pitch, delta1, p)
     k = _gain_factor(delta1, p)
-    jx, jy, jz, djx, djy, djz = _wing_diagonal(delta1, p)
-    jf = p[L.P_JF:L.P_JF + 9]
-    J = ((jf[0] + jx, jf[1], jf[2]), (jf[3], jf[4] + jy, jf[5]), (jf[6], jf[7], jf[8] + jz))
-    w = (wp, wq, wr)
+    jx, jy, jz, djx, djy, djz = wing_inertia_terms(delta1, p)
+    f = L.P_JF
+    J = ((p[f] + jx, p[f + 1], p[f + 2]), (p[f + 3], p[f + 4] + jy, p[f + 5]), (p[f + 6], p[f + 7], p[f + 8] + jz))
     Jw = (J[0][0] * wp + J[0][1] * wq + J[0][2] * wr,
           J[1][0] * wp + J[1][1] * wq + J[1][2] * wr,
           J[2][0] * wp + J[2][1] * wq + J[2][2] * wr)
     gyro = (wq * Jw[2] - wr * Jw[1], wr * Jw[0] - wp * Jw[2], wp * Jw[1] - wq * Jw[0])
     jdot_w = (djx * delta1d * wp, djy * delta1d * wq, djz * delta1d * wr)
-    rhs = np.empty(3)
-    for i in range(3):
-        mg = p[L.P_G0 + i] * k * _deflection(x, delta2c, p, i)
-        rhs[i] = -gyro[i] - jdot_w[i] + mb[i] + mg + on_grav * msg[i] + _disturbance(t, delta1d, p, i)
-    wdot = solve3(np.array(J), rhs)
+    r0 = _rhs_axis(t, x, delta2c, p, 0, k, -gyro[0] - jdot_w[0] + mb[0], on_grav * msg[0])
+    r1 = _rhs_axis(t, x, delta2c, p, 1, k, -gyro[1] - jdot_w[1] + mb[1], on_grav * msg[1])
+    r2 = _rhs_axis(t, x, delta2c, p, 2, k, -gyro[2] - jdot_w[2] + mb[2], on_grav * msg[2])
+    wdot = cramer3(J[0][0], J[0][1], J[0][2], J[1][0], J[1][1], J[1][2], J[2][0], J[2][1], J[2][2], r0, r1, r2)
     sg, cg = math.sin(roll), math.cos(roll)
     tp, cp = math.tan(pitch), math.cos(pitch)
     dx = np.empty(L.NX)
     dx[L.OM] = wp + sg * tp * wq + cg * tp * wr
     dx[L.OM + 1] = cg * wq - sg * wr
     dx[L.OM + 2] = (sg * wq + cg * wr) / cp
-    dx[L.W:L.W + 3] = wdot
+    dx[L.W], dx[L.W + 1], dx[L.W + 2] = wdot
     w1, z1 = p[L.P_W1], p[L.P_Z1]
     dx[L.D1] = delta1d
     dx[L.D1D] = w1 * w1 * (delta1c - delta1) - 2.0 * z1 * w1 * delta1d
@@ -356,7 +368,7 @@ def plant_aux(t, x, delta2c, p, aux):
     roll, pitch, yaw, delta1 = x[L.OM], x[L.OM + 1], x[L.OM + 2], x[L.D1]
     alpha, beta = _aero_angles(roll, pitch, yaw, p)
     mb = _airframe_moment(roll, pitch, yaw, x[L.W], x[L.W + 1], x[L.W + 2], delta1, p)
-    msg = _gravity_moment(roll, pitch, delta1, p)
+    msg = gravity_moment_terms(roll, pitch, delta1, p)
     k = _gain_factor(delta1, p)
     lim, on_act, on_grav = p[L.P_D2MAX], p[L.P_ON_ACT], p[L.P_ON_GRAV]
     aux[L.A_ALPHA], aux[L.A_BETA] = alpha, beta

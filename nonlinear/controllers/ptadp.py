@@ -60,7 +60,7 @@ from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.adp import N_PAPER_BASIS, paper_weight_rates
 from nonlinear.controllers.base import Controller, check_positive, check_vector
-from nonlinear.plant import _gravity_moment, _wing_diagonal
+from nonlinear.plant import gravity_moment_terms, wing_inertia_terms
 from nonlinear.sliding import exponent_m, h_and_prime, norm, reaching_gain, switch
 from workbench.errors import ConfigError, unknown_name
 
@@ -169,11 +169,11 @@ def _sliding_mode(y, xc, pc, pn):
     w0, w1, w2 = y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2]
     R, dOm, Rdw = _euler_kinematics(roll, pitch, w0, w1, w2)
     # nominal J(delta_1) and dJ/d delta_1 (diagonal), as nonlinear.plant.inertia / inertia_derivative
-    jx, jy, jz, djx, djy, djz = _wing_diagonal(d1, pn)
+    jx, jy, jz, djx, djy, djz = wing_inertia_terms(d1, pn)
     f = L.P_JF
     J = (pn[f] + jx, pn[f + 1], pn[f + 2], pn[f + 3], pn[f + 4] + jy, pn[f + 5], pn[f + 6], pn[f + 7], pn[f + 8] + jz)
     B = _product(R, _inverse3(J))
-    Msg = _gravity_moment(roll, pitch, d1, pn)
+    Msg = gravity_moment_terms(roll, pitch, d1, pn)
     on_grav = pn[L.P_ON_GRAV]
     Jw0, Jw1, Jw2 = _row_dot(J, 0, w0, w1, w2), _row_dot(J, 1, w0, w1, w2), _row_dot(J, 2, w0, w1, w2)
     # rhs = -omega x J omega - Jdot omega + M_SG
