@@ -243,13 +243,20 @@ def _actuator_bandwidth(entry: dict) -> float:
     return entry["actuator_bandwidth_rad_s"] if entry["kind"] == "linear" else entry["points"][0]["actuator_bandwidth_rad_s"]
 
 
+def highest_measurable_ratio(entry: dict) -> float:
+    """The largest bandwidth ratio the entry's method could have found (its top frequency / actuator's)."""
+    if entry["kind"] == "linear":
+        return math.inf
+    return entry["points"][0]["frequencies_rad_s"][-1] / _actuator_bandwidth(entry)
+
+
 def bandwidth_claim(entry: dict, sweeps_deg, ratio_max: float, variation_max: float) -> dict:
     """Claim C5 from the PT-ADP bandwidth entry: variation < ``variation_max``, ratio < ``ratio_max``."""
     ratios = bandwidth_ratios(entry)
     parts, holds = [], True
     for ch, values in ratios.items():
         if any(v is None for v in values):
-            top = entry["points"][0]["frequencies_rad_s"][-1] / _actuator_bandwidth(entry)
+            top = highest_measurable_ratio(entry)
             n = sum(v is None for v in values)
             parts.append(f"{ch}: the loop gain has not fallen 3 dB at {entry['points'][0]['frequencies_rad_s'][-1]:.4g} "
                          f"rad/s at {n} of {len(values)} sweeps (ratio > {top:.3g})")

@@ -297,9 +297,11 @@ def bandwidth_section(study: dict, sweeps, out_dir) -> Section:
     rows = []
     for method, entry in study.items():
         ratios = studies.bandwidth_ratios(entry)
+        above = f"> {studies.highest_measurable_ratio(entry):.3g}"
         for k, sweep in enumerate(sweeps):
-            rows.append([method, sweep] + [ratios[ch][k] for ch in CHANNELS])
-    s.table(["method", "sweep [deg]", "roll ratio", "pitch ratio", "yaw ratio"], rows)
+            rows.append([method, sweep] + [above if ratios[ch][k] is None else ratios[ch][k] for ch in CHANNELS])
+    s.table(["method", "sweep [deg]", "roll ratio", "pitch ratio", "yaw ratio"], rows,
+            "'> x': the gain had not fallen 3 dB at the highest frequency tried.")
     margin_rows = []
     for method, entry in study.items():
         if entry["kind"] != "linear":
