@@ -43,6 +43,8 @@ from nonlinear.vehicle import DEG, VehicleModel
 from workbench.errors import ConfigError, DivergenceError, GuardWarning
 
 OK, NONFINITE_STATE, GIMBAL_LOCK, NONFINITE_COMMAND, GUARD_STOP = 0, 1, 2, 3, 4
+#: the controller's compiled functions in :func:`_loop`, bound per controller class by :func:`compiled_loop`
+ctrl_output = ctrl_derivative = None
 #: the guards, in the order of the rows of the guard log
 GUARD_NAMES = ("alpha", "rates", "attitude")
 #: columns of a guard-log row

@@ -14,7 +14,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import analysis.study as study_mod
-from analysis.distributions import Choice, Normal, Uniform, parse_distribution, parse_grid
+from analysis.distributions import Normal, Uniform, parse_distribution, parse_grid
 from analysis.metrics import method_metrics
 from analysis.study import (SPARSE_LOGGING_TOLERANCE, flatten_metrics, load_study, make_study, replay,
                             run_setup, run_study, run_values, simulate_run, summary, worst_channel)

@@ -22,7 +22,6 @@ import numpy as np
 import pytest
 
 from nonlinear.controllers import make_controller
-from nonlinear.controllers.pd import PD
 from nonlinear.result import SimResult
 from nonlinear.simulator import simulate
 from nonlinear.vehicle import DEG, VehicleModel
