@@ -527,14 +527,35 @@ _CONTROLLER_CACHE: dict = {}
 _CACHE_SIZE = 64
 
 
-def _controller(name: str, nominal: VehicleModel, kwargs: dict):
-    """A controller built once per process for each (name, nominal model, parameters)."""
-    key = (name, nominal.model_dump_json(), json.dumps(kwargs, sort_keys=True, default=repr))
+def cached_controller(name: str, nominal: VehicleModel, params: dict):
+    """A controller built once per process for each (name, nominal model, parameters).
+
+    A study builds the same few controllers for every run; this returns the instance
+    already built in this process when one matches, so each is built once.
+
+    Parameters
+    ----------
+    name : str
+        Registry name of the controller (``nonlinear.controllers.REGISTRY``).
+    nominal : VehicleModel
+        The nominal model the controller is designed on; compared by its JSON dump.
+    params : dict
+        Keyword parameters of the controller (as for
+        :func:`~nonlinear.controllers.make_controller`); compared by their sorted JSON
+        dump (non-JSON values by ``repr``).
+
+    Returns
+    -------
+    Controller
+        The shared instance (do not mutate it). The cache holds at most 64 entries and
+        is emptied when full.
+    """
+    key = (name, nominal.model_dump_json(), json.dumps(params, sort_keys=True, default=repr))
     ctrl = _CONTROLLER_CACHE.get(key)
     if ctrl is None:
         if len(_CONTROLLER_CACHE) >= _CACHE_SIZE:
             _CONTROLLER_CACHE.clear()
-        ctrl = _CONTROLLER_CACHE[key] = make_controller(name, nominal, **kwargs)
+        ctrl = _CONTROLLER_CACHE[key] = make_controller(name, nominal, **params)
     return ctrl
 
 
@@ -564,7 +585,7 @@ def _keep(study: Study, name: str) -> bool:
 def _simulate(study: Study, setup, controller: str, log_every: int):
     from nonlinear.simulator import simulate
     scenario, nominal, kwargs, _ = setup
-    return simulate(scenario, _controller(controller, nominal, kwargs[controller]), log_every=log_every)
+    return simulate(scenario, cached_controller(controller, nominal, kwargs[controller]), log_every=log_every)
 
 
 def simulate_run(study: Study, run: int, controller: str, *, log_every: int | None = None):
@@ -650,7 +671,7 @@ def warm_up(study: Study) -> list[str]:
     kwargs = _controller_kwargs(study, run_values(study, 0))
     names = []
     for name in study.controllers:
-        ctrl = _controller(name, study.base.vehicle, kwargs[name])
+        ctrl = cached_controller(name, study.base.vehicle, kwargs[name])
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", GuardWarning)
