@@ -67,9 +67,6 @@ class _FutureBackend:
     def __init__(self):
         self._pending = []
 
-    def _submit(self, fn, study, chunk):  # pragma: no cover - overridden
-        raise NotImplementedError
-
     def _finished_ok(self, future) -> bool:  # pragma: no cover - overridden
         raise NotImplementedError
 
