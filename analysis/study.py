@@ -855,9 +855,7 @@ def worst_channel(table: pd.DataFrame, metric: str) -> pd.Series:
     missing = [c for c in columns if c not in table.columns]
     if missing:
         raise ConfigError("metric", f"the table has no columns {missing} (kept metrics: study.metrics)", metric)
-    values = table[columns].to_numpy(dtype=float)
-    out = np.max(values, axis=1)
-    out[np.any(np.isnan(values), axis=1)] = np.nan
+    out = np.max(table[columns].to_numpy(dtype=float), axis=1)   # NaN in any channel propagates
     return pd.Series(out, index=table.index, name=f"worst.{metric}")
 
 

@@ -353,6 +353,8 @@ def test_worst_channel_and_summary():
     })
     worst = worst_channel(table, "settling_time_s.0.1")
     assert worst.iloc[0] == 3.0 and math.isinf(worst.iloc[1]) and math.isnan(worst.iloc[2]) and worst.iloc[3] == 0.7
+    one_missing = table.iloc[[0]].assign(**{"pitch.settling_time_s.0.1": np.nan})
+    assert math.isnan(worst_channel(one_missing, "settling_time_s.0.1").iloc[0])   # not the other channels' max
     s = summary(table).set_index("controller")
     assert s.loc["a", "runs"] == 3 and s.loc["a", "diverged"] == 1 and s.loc["a", "never_settled"] == 1
     assert s.loc["b", "median.settling_time_s.0.1"] == 0.7
