@@ -57,7 +57,7 @@ if TYPE_CHECKING:
     import control
 
 __all__ = ["SWEEP_LIMITS_DEG", "DEFAULT_ATTITUDE_DEG", "DESIGN_STATES", "Trim", "Weights", "DesignPoint",
-           "trim", "jacobians", "plant_ss", "design_point", "as_nlsys", "operating_state"]
+           "trim", "jacobians", "plant_ss", "design_point", "as_nlsys"]
 
 RIGID_STATES = L.STATE_NAMES[:6]
 FULL_STATES = RIGID_STATES + L.STATE_NAMES[8:14]
@@ -116,16 +116,6 @@ def _check_attitude(attitude_rad, p) -> np.ndarray:
     if abs(att[1]) >= p[L.P_PHI_MAX]:
         raise ConfigError("attitude", "|pitch| must be below the gimbal-lock guard", att[1] / DEG)
     return att
-
-
-def operating_state(sigma_rad: float, attitude_rad, *, actuators: bool, surfaces=None) -> np.ndarray:
-    """Plant state ``x`` (layout) of the operating point: omega = 0, sweep frozen at sigma."""
-    x = np.zeros(L.NX)
-    x[L.OM:L.OM + 3] = attitude_rad
-    x[L.D1] = sigma_rad
-    if actuators and surfaces is not None:
-        x[L.D2:L.D2 + 3] = surfaces
-    return x
 
 
 def _rhs(xr, v, sigma, p, actuators):
@@ -222,10 +212,9 @@ def jacobians(nominal, tr: Trim, *, actuators: bool = False):
     x0 = np.concatenate([tr.attitude, np.zeros(3)] + ([tr.surfaces, np.zeros(3)] if actuators else []))
     v0 = np.concatenate([tr.u, np.zeros(3)])
     n = x0.size
-    typical_x = np.ones(n)
     A = np.empty((n, n))
     for j in range(n):
-        h = _EPS13 * max(abs(x0[j]), typical_x[j])
+        h = _EPS13 * max(abs(x0[j]), 1.0)
         xp, xm = x0.copy(), x0.copy()
         xp[j] += h
         xm[j] -= h
