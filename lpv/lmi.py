@@ -43,7 +43,6 @@ every plant without LMIs (an ill-conditioned X can satisfy the LMIs while
 
 from __future__ import annotations
 
-import math
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -51,6 +50,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lpv.hinf import hinf_norm
+from nonlinear.controllers.base import check_positive
 from workbench.errors import ConfigError
 
 __all__ = ["LinearPlant", "LmiSpec", "PointResult", "Synthesis", "synthesize", "FAMILIES"]
@@ -134,15 +134,7 @@ class LmiSpec:
 
     def __post_init__(self):
         def positive(name, value, *, allow_zero=False, optional=False):
-            if value is None and optional:
-                return None
-            try:
-                v = float(value)
-            except (TypeError, ValueError):
-                raise ConfigError(f"lmi.{name}", "must be a real number", value) from None
-            if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-                raise ConfigError(f"lmi.{name}", "must be finite and " + (">= 0" if allow_zero else "> 0"), value)
-            return v
+            return None if value is None and optional else check_positive(f"lmi.{name}", value, allow_zero=allow_zero)
 
         object.__setattr__(self, "decay", positive("decay", self.decay, allow_zero=True))
         object.__setattr__(self, "gamma", positive("gamma", self.gamma, optional=True))

@@ -13,7 +13,6 @@ and blending are those of ref [9] (:mod:`lpv.schedule`).
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -22,6 +21,7 @@ import numpy as np
 from lpv.linearize import SWEEP_LIMITS_DEG, DesignPoint, design_point
 from lpv.regional import RegionalSpec
 from lpv.schedule import pack_schedule
+from nonlinear.controllers.base import check_positive
 from nonlinear.vehicle import DEG
 from workbench.errors import ConfigError
 
@@ -40,13 +40,7 @@ class LqrSpec:
 
     def __post_init__(self):
         for name in ("e1_max_deg", "e2_max_deg_s", "xi_max_deg_s", "u_max"):
-            v = getattr(self, name)
-            try:
-                ok = math.isfinite(float(v)) and float(v) > 0
-            except (TypeError, ValueError):
-                ok = False
-            if not ok:
-                raise ConfigError(f"lqr.{name}", "must be finite and > 0", v)
+            check_positive(f"lqr.{name}", getattr(self, name))
         if not isinstance(self.layout, RegionalSpec):
             raise ConfigError("lqr.layout", "must be a RegionalSpec", type(self.layout).__name__)
 
