@@ -185,20 +185,9 @@ def angle_figure(results: dict, channel: str, *, prescribed_time_s: float, numbe
     """
     results = _check_results(results)
     label, angle, _, _ = _check_channel(channel)
-    tc = _positive(prescribed_time_s, "prescribed_time_s")
-
-    def build():
-        fig, (ax,) = _new_figure()
-        colours = _colours(list(results))
-        for name, res in results.items():
-            ax.plot(*envelope(res.t, _signal(res, angle, "deg")), color=colours[name], label=method_label(name))
-        first = next(iter(results.values()))
-        ax.plot(*envelope(first.t, _signal(first, f"{angle}_c", "deg")), "k--", linewidth=1.0,
-                label=f"command {_GREEK[angle]}$_c$")
-        _mark_time(ax, results, tc)
-        return _finish(fig, [ax], _title(number, f"{label.capitalize()} angle"),
-                       [f"{label} angle {_GREEK[angle]} [deg]"])
-    return _draw(build)
+    return _tracking_figure(results, angle, "deg", f"{angle}_c", f"command {_GREEK[angle]}$_c$",
+                            prescribed_time_s, _title(number, f"{label.capitalize()} angle"),
+                            f"{label} angle {_GREEK[angle]} [deg]")
 
 
 def rate_figure(results: dict, channel: str, *, prescribed_time_s: float, number: int | None = None) -> Figure:
@@ -210,19 +199,26 @@ def rate_figure(results: dict, channel: str, *, prescribed_time_s: float, number
     """
     results = _check_results(results)
     label, angle, rate, _ = _check_channel(channel)
+    return _tracking_figure(results, rate, "deg/s", f"{angle}_c_dot",
+                            f"command d{_GREEK[angle]}$_c$/dt (Euler rate)", prescribed_time_s,
+                            _title(number, f"{label.capitalize()} rate"), f"{label} rate {rate} [deg/s]")
+
+
+def _tracking_figure(results: dict, signal: str, unit: str, command: str, command_label: str,
+                     prescribed_time_s: float, title: str, ylabel: str) -> Figure:
+    """One signal per method (in ``unit``) with the first run's command dashed black:
+    the body of :func:`angle_figure` and :func:`rate_figure` (``results`` checked there)."""
     tc = _positive(prescribed_time_s, "prescribed_time_s")
 
     def build():
         fig, (ax,) = _new_figure()
         colours = _colours(list(results))
         for name, res in results.items():
-            ax.plot(*envelope(res.t, _signal(res, rate, "deg/s")), color=colours[name], label=method_label(name))
+            ax.plot(*envelope(res.t, _signal(res, signal, unit)), color=colours[name], label=method_label(name))
         first = next(iter(results.values()))
-        ax.plot(*envelope(first.t, _signal(first, f"{angle}_c_dot", "deg/s")), "k--", linewidth=1.0,
-                label=f"command d{_GREEK[angle]}$_c$/dt (Euler rate)")
+        ax.plot(*envelope(first.t, _signal(first, command, unit)), "k--", linewidth=1.0, label=command_label)
         _mark_time(ax, results, tc)
-        return _finish(fig, [ax], _title(number, f"{label.capitalize()} rate"),
-                       [f"{label} rate {rate} [deg/s]"])
+        return _finish(fig, [ax], title, [ylabel])
     return _draw(build)
 
 
