@@ -75,23 +75,25 @@ def blend_weight(sigma, boundary, overlap):
 
 @jit
 def scheduled_gain(sigma, pc):
-    """The 3 x 9 gain K(sigma) at the measured sweep ``sigma`` [rad]."""
+    """The 3 x 9 gain K(sigma) at the measured sweep ``sigma`` [rad].
+
+    One pass over the boundaries: inside a band (bands do not meet) the blend
+    of its two regions, else the gain of the region ``sigma`` lies in.
+    """
     n = int(pc[0])
     dov = pc[1]
     g0 = 3 + n - 1
     j = 0
-    for k in range(n - 1):
-        if sigma >= pc[3 + k]:
-            j = k + 1
-    K = pc[g0 + 27 * j:g0 + 27 * (j + 1)].copy().reshape((NU, NXD))
     for k in range(n - 1):
         b = pc[3 + k]
         if abs(sigma - b) < dov:
             w = blend_weight(sigma, b, dov)
             lower = pc[g0 + 27 * k:g0 + 27 * (k + 1)].reshape((NU, NXD))
             upper = pc[g0 + 27 * (k + 1):g0 + 27 * (k + 2)].reshape((NU, NXD))
-            K = w * lower + (1.0 - w) * upper
-    return K
+            return w * lower + (1.0 - w) * upper
+        if sigma >= b:
+            j = k + 1
+    return pc[g0 + 27 * j:g0 + 27 * (j + 1)].copy().reshape((NU, NXD))
 
 
 @jit
