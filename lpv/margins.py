@@ -208,7 +208,6 @@ def _command_response(A, B, C, K) -> control.StateSpace:
     """Closed loop Omega_c -> Omega: the command enters e1 (-I), e2 (-s I) and xi (-I)."""
     Acl = A + B @ K @ C
     B0 = -B @ K[:, :3]
-    B0 = B0.copy()
     B0[12:] -= np.eye(3)
     B1 = -B @ K[:, 3:6]
     Cq = np.zeros((3, 15))
@@ -286,7 +285,7 @@ def linear_margins(nominal, table: np.ndarray, sigmas_deg, *, attitude_deg=(0.0,
     att = np.asarray(attitude_deg, dtype=float) * DEG
     points = []
     for s in sig:
-        A, B, C, Bd = loop_matrices(nominal, s * DEG, att)
+        A, B, C, Bd = loop_matrices(p, s * DEG, att)   # the packed model: packed once, not per sweep
         K = scheduled_gain(s * DEG, table)
         stable = bool(np.max(np.linalg.eigvals(A + B @ K @ C).real) < 0)
         T, Tu = _command_response(A, B, C, K), _loop_response(A, B, C, Bd, K)
