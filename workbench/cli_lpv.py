@@ -194,9 +194,10 @@ def _margins(args) -> int:
     controller = make_controller(args.controller, nominal, **controller_params(data, args.controller))
     report = {"controller": args.controller}
     if linear:
-        lo, hi = controller.options()["sweep_range_deg"]
+        options = controller.options()
+        lo, hi = options["sweep_range_deg"]
         grid = np.linspace(lo, hi, args.sweep_grid) if args.sweep_grid > 1 else np.array([0.5 * (lo + hi)])
-        study = linear_margins(nominal, controller.pack(), grid, attitude_deg=controller.options()["attitude_deg"],
+        study = linear_margins(nominal, controller.pack(), grid, attitude_deg=options["attitude_deg"],
                                controller=args.controller)
         report["linear"] = study.as_dict()
     if args.simulated or not linear:
