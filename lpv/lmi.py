@@ -263,19 +263,9 @@ def _sym(M):
     return (M + M.T) / 2
 
 
-@dataclass
-class _Scaled:
-    A: np.ndarray
-    B: np.ndarray
-    Bw: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    label: str
-
-
-def _scale(plant: LinearPlant, tx: np.ndarray, tu: np.ndarray) -> _Scaled:
-    return _Scaled(plant.A * (1.0 / tx)[:, None] * tx[None, :], plant.B * (1.0 / tx)[:, None] * tu[None, :],
-                   plant.Bw / tx[:, None], plant.C * tx[None, :], plant.D * tu[None, :], plant.label)
+def _scale(plant: LinearPlant, tx: np.ndarray, tu: np.ndarray) -> LinearPlant:
+    return LinearPlant(plant.A * (1.0 / tx)[:, None] * tx[None, :], plant.B * (1.0 / tx)[:, None] * tu[None, :],
+                       plant.Bw / tx[:, None], plant.C * tx[None, :], plant.D * tu[None, :], plant.label)
 
 
 class _Problem:
@@ -285,8 +275,7 @@ class _Problem:
         import cvxpy as cp  # here, not at module level: a cached design (lpv.cache) need not import it
 
         self.spec = spec
-        first = groups[0][0]
-        n, m, q, p = first.A.shape[0], first.B.shape[1], first.Bw.shape[1], first.C.shape[0]
+        n, m, q, p = groups[0][0].dims
         eps = spec.epsilon
         In, Im = np.eye(n), np.eye(m)
         n_cert = 1 if shared else len(groups)
