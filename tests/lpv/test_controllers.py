@@ -28,6 +28,17 @@ from nonlinear.vehicle import DEG, Mismatch
 from workbench.errors import ConfigError
 
 
+def _documented_gain(controller, sigma_deg):
+    """K(sigma) from the region gains: the region's own, blended linearly in the bands (lpv.schedule)."""
+    lay = controller.spec if controller.name == "lpv_ref9" else controller.spec.layout
+    K, ov = controller.design.gains, lay.overlap_deg
+    for k, b in enumerate(lay.boundaries_deg):
+        if abs(sigma_deg - b) < ov:
+            w = (b + ov - sigma_deg) / (2 * ov)
+            return w * K[k] + (1 - w) * K[k + 1]
+    return K[int(np.searchsorted(lay.boundaries_deg, sigma_deg, side="right"))]
+
+
 @pytest.mark.parametrize("name", ["lpv_ref9", "lqr"])
 def test_output_is_the_documented_law(controllers, name):
     c = controllers[name]
@@ -45,7 +56,8 @@ def test_output_is_the_documented_law(controllers, name):
         e1 = y[L.Y_OM:L.Y_OM + 3] - y[L.Y_OMC:L.Y_OMC + 3]
         e2 = R_matrix(y[L.Y_OM:L.Y_OM + 3]) @ y[L.Y_W:L.Y_W + 3] - y[L.Y_DOMC:L.Y_DOMC + 3]
         u_trim = np.array([np.interp(sigma_deg, c.design.trim_sigma_deg, c.design.trim_u[:, i]) for i in range(3)])
-        K = scheduled_gain(sigma_deg * DEG, c.pack())
+        K = _documented_gain(c, sigma_deg)
+        assert np.allclose(scheduled_gain(sigma_deg * DEG, c.pack()), K, rtol=1e-12, atol=1e-12)
         assert np.allclose(u, u_trim + K @ np.concatenate([e1, e2, xc]), rtol=1e-12, atol=1e-9)
         assert np.allclose(c.derivative(0.0, y, xc, u, c.pack(), c.nominal.pack()), e1)
 
