@@ -9,7 +9,6 @@ finding.
 
 from __future__ import annotations
 
-import json
 import math
 import multiprocessing
 import warnings
@@ -19,7 +18,7 @@ from functools import partial
 import numpy as np
 
 from analysis.metrics import method_metrics
-from nonlinear.controllers import make_controller
+from analysis.study import cached_controller
 from nonlinear.simulator import simulate
 from workbench.errors import DivergenceError, GuardWarning
 
@@ -28,20 +27,11 @@ CHANNELS = ("roll", "pitch", "yaw")
 LINEAR = ("lpv_ref9", "lqr")
 
 
-_CONTROLLERS: dict = {}
-
-
 def controller(method: str, nominal, params: dict | None = None):
-    """The controller ``method`` on ``nominal`` with ``params``, built once per study session.
-
-    Construction can be expensive (``lpv_ref9`` solves its LMIs and verifies the
-    design); controllers are not changed by a simulation, so one instance serves
-    every run with the same nominal model and parameters.
-    """
-    key = (method, nominal.model_dump_json(), json.dumps(params or {}, sort_keys=True, default=str))
-    if key not in _CONTROLLERS:
-        _CONTROLLERS[key] = make_controller(method, nominal, **(params or {}))
-    return _CONTROLLERS[key]
+    """The controller ``method`` on ``nominal`` with ``params``, built once per process
+    (:func:`analysis.study.cached_controller`: ``lpv_ref9`` solves its LMIs at construction;
+    a simulation does not change a controller, so one instance serves every run)."""
+    return cached_controller(method, nominal, params or {})
 
 
 def run(scenario, method: str, params: dict | None = None, *, log_every: int = 1):

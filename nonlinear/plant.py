@@ -20,47 +20,71 @@ from nonlinear._jit import jit
 
 
 # --- kinematics -----------------------------------------------------------------
+# Scalar cores return row-major 3x3 matrices as 9-tuples (kept off the heap by numba);
+# the public array functions wrap them, so controllers, tests and the plant share one
+# set of formulas.
+@jit
+def row_dot(A, i, x0, x1, x2):
+    """Row i of the 3x3 A (row-major 9-tuple or array) times the vector (x0, x1, x2)."""
+    return A[3 * i] * x0 + A[3 * i + 1] * x1 + A[3 * i + 2] * x2
+
+
+@jit
+def _as_matrix(entries):
+    """A row-major 9-tuple as a 3x3 array."""
+    M = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            M[i, j] = entries[3 * i + j]
+    return M
+
+
+@jit
+def euler_rate_terms(roll, pitch):
+    """R(Omega) of eq. 4 (dOmega/dt = R omega, 3-2-1 angles) as a row-major 9-tuple."""
+    sg, cg = math.sin(roll), math.cos(roll)
+    tp, cp = math.tan(pitch), math.cos(pitch)
+    return (1.0, sg * tp, cg * tp, 0.0, cg, -sg, 0.0, sg / cp, cg / cp)
+
+
+@jit
+def euler_rate_dot_terms(roll, pitch, droll, dpitch):
+    """dR/dt along (droll, dpitch) = first two entries of dOmega/dt, as a row-major 9-tuple."""
+    sg, cg = math.sin(roll), math.cos(roll)
+    sp, cp = math.sin(pitch), math.cos(pitch)
+    tp, sec2 = sp / cp, 1.0 / (cp * cp)
+    return (0.0, cg * droll * tp + sg * sec2 * dpitch, -sg * droll * tp + cg * sec2 * dpitch,
+            0.0, -sg * droll, -cg * droll,
+            0.0, (cg * droll * cp + sg * sp * dpitch) * sec2, (-sg * droll * cp + cg * sp * dpitch) * sec2)
+
+
+@jit
+def dcm_terms(roll, pitch, yaw):
+    """C_bn (inertial NED to body, 3-2-1 angles) as a row-major 9-tuple."""
+    sg, cg = math.sin(roll), math.cos(roll)
+    sp, cp = math.sin(pitch), math.cos(pitch)
+    ss, cs = math.sin(yaw), math.cos(yaw)
+    return (cp * cs, cp * ss, -sp,
+            sg * sp * cs - cg * ss, sg * sp * ss + cg * cs, sg * cp,
+            cg * sp * cs + sg * ss, cg * sp * ss - sg * cs, cg * cp)
+
+
 @jit
 def R_matrix(Om):
     """Euler-rate matrix of eq. 4: dOmega/dt = R(Omega) omega (3-2-1 angles)."""
-    sg, cg = math.sin(Om[0]), math.cos(Om[0])
-    tp, cp = math.tan(Om[1]), math.cos(Om[1])
-    R = np.empty((3, 3))
-    R[0, 0], R[0, 1], R[0, 2] = 1.0, sg * tp, cg * tp
-    R[1, 0], R[1, 1], R[1, 2] = 0.0, cg, -sg
-    R[2, 0], R[2, 1], R[2, 2] = 0.0, sg / cp, cg / cp
-    return R
+    return _as_matrix(euler_rate_terms(Om[0], Om[1]))
 
 
 @jit
 def R_dot(Om, dOm):
     """Time derivative of :func:`R_matrix` along dOmega/dt = ``dOm``."""
-    sg, cg = math.sin(Om[0]), math.cos(Om[0])
-    sp, cp = math.sin(Om[1]), math.cos(Om[1])
-    tp = sp / cp
-    sec2 = 1.0 / (cp * cp)
-    dg, dp = dOm[0], dOm[1]
-    Rd = np.zeros((3, 3))
-    Rd[0, 1] = cg * dg * tp + sg * sec2 * dp
-    Rd[0, 2] = -sg * dg * tp + cg * sec2 * dp
-    Rd[1, 1] = -sg * dg
-    Rd[1, 2] = -cg * dg
-    Rd[2, 1] = (cg * dg * cp + sg * sp * dp) * sec2
-    Rd[2, 2] = (-sg * dg * cp + cg * sp * dp) * sec2
-    return Rd
+    return _as_matrix(euler_rate_dot_terms(Om[0], Om[1], dOm[0], dOm[1]))
 
 
 @jit
 def body_from_inertial(Om):
     """Direction-cosine matrix C_bn (inertial NED to body), 3-2-1 angles."""
-    sg, cg = math.sin(Om[0]), math.cos(Om[0])
-    sp, cp = math.sin(Om[1]), math.cos(Om[1])
-    ss, cs = math.sin(Om[2]), math.cos(Om[2])
-    C = np.empty((3, 3))
-    C[0, 0], C[0, 1], C[0, 2] = cp * cs, cp * ss, -sp
-    C[1, 0], C[1, 1], C[1, 2] = sg * sp * cs - cg * ss, sg * sp * ss + cg * cs, sg * cp
-    C[2, 0], C[2, 1], C[2, 2] = cg * sp * cs + sg * ss, cg * sp * ss - sg * cs, cg * cp
-    return C
+    return _as_matrix(dcm_terms(Om[0], Om[1], Om[2]))
 
 
 @jit
@@ -133,14 +157,19 @@ def wing_inertia_terms(delta1, p):
 
 
 @jit
+def inertia_terms(delta1, p):
+    """J(delta_1) = J_f + J_w(delta_1) as a row-major 9-tuple, and the diagonal of
+    dJ/d delta_1 as a 3-tuple [kg m^2, kg m^2/rad]."""
+    jx, jy, jz, djx, djy, djz = wing_inertia_terms(delta1, p)
+    f = L.P_JF
+    J = (p[f] + jx, p[f + 1], p[f + 2], p[f + 3], p[f + 4] + jy, p[f + 5], p[f + 6], p[f + 7], p[f + 8] + jz)
+    return J, (djx, djy, djz)
+
+
+@jit
 def inertia(delta1, p):
     """Total inertia J(delta_1) = J_f + J_w(delta_1) about O [kg m^2]."""
-    jx, jy, jz, _, _, _ = wing_inertia_terms(delta1, p)
-    J = p[L.P_JF:L.P_JF + 9].copy().reshape((3, 3))
-    J[0, 0] += jx
-    J[1, 1] += jy
-    J[2, 2] += jz
-    return J
+    return _as_matrix(inertia_terms(delta1, p)[0])
 
 
 @jit
@@ -173,13 +202,9 @@ def gravity_moment(Om, delta1, p):
 # --- aerodynamics -----------------------------------------------------------------
 @jit
 def _aero_angles(roll, pitch, yaw, p):
-    sg, cg = math.sin(roll), math.cos(roll)
-    sp, cp = math.sin(pitch), math.cos(pitch)
-    ss, cs = math.sin(yaw), math.cos(yaw)
+    C = dcm_terms(roll, pitch, yaw)
     h0, h1, h2 = p[L.P_HEAD], p[L.P_HEAD + 1], p[L.P_HEAD + 2]
-    u = cp * cs * h0 + cp * ss * h1 - sp * h2
-    v = (sg * sp * cs - cg * ss) * h0 + (sg * sp * ss + cg * cs) * h1 + sg * cp * h2
-    w = (cg * sp * cs + sg * ss) * h0 + (cg * sp * ss - sg * cs) * h1 + cg * cp * h2
+    u, v, w = row_dot(C, 0, h0, h1, h2), row_dot(C, 1, h0, h1, h2), row_dot(C, 2, h0, h1, h2)
     return math.atan2(w, u), math.asin(min(1.0, max(-1.0, v)))
 
 
@@ -327,24 +352,17 @@ def plant_rhs(t, x, delta2c, delta1c, p):
     on_grav = p[L.P_ON_GRAV]
     msg = gravity_moment_terms(roll, pitch, delta1, p)
     k = _gain_factor(delta1, p)
-    jx, jy, jz, djx, djy, djz = wing_inertia_terms(delta1, p)
-    f = L.P_JF
-    J = ((p[f] + jx, p[f + 1], p[f + 2]), (p[f + 3], p[f + 4] + jy, p[f + 5]), (p[f + 6], p[f + 7], p[f + 8] + jz))
-    Jw = (J[0][0] * wp + J[0][1] * wq + J[0][2] * wr,
-          J[1][0] * wp + J[1][1] * wq + J[1][2] * wr,
-          J[2][0] * wp + J[2][1] * wq + J[2][2] * wr)
+    J, dJ = inertia_terms(delta1, p)
+    Jw = (row_dot(J, 0, wp, wq, wr), row_dot(J, 1, wp, wq, wr), row_dot(J, 2, wp, wq, wr))
     gyro = (wq * Jw[2] - wr * Jw[1], wr * Jw[0] - wp * Jw[2], wp * Jw[1] - wq * Jw[0])
-    jdot_w = (djx * delta1d * wp, djy * delta1d * wq, djz * delta1d * wr)
+    jdot_w = (dJ[0] * delta1d * wp, dJ[1] * delta1d * wq, dJ[2] * delta1d * wr)
     r0 = _rhs_axis(t, x, delta2c, p, 0, k, -gyro[0] - jdot_w[0] + mb[0], on_grav * msg[0])
     r1 = _rhs_axis(t, x, delta2c, p, 1, k, -gyro[1] - jdot_w[1] + mb[1], on_grav * msg[1])
     r2 = _rhs_axis(t, x, delta2c, p, 2, k, -gyro[2] - jdot_w[2] + mb[2], on_grav * msg[2])
-    wdot = cramer3(J[0][0], J[0][1], J[0][2], J[1][0], J[1][1], J[1][2], J[2][0], J[2][1], J[2][2], r0, r1, r2)
-    sg, cg = math.sin(roll), math.cos(roll)
-    tp, cp = math.tan(pitch), math.cos(pitch)
+    wdot = cramer3(J[0], J[1], J[2], J[3], J[4], J[5], J[6], J[7], J[8], r0, r1, r2)
+    R = euler_rate_terms(roll, pitch)
     dx = np.empty(L.NX)
-    dx[L.OM] = wp + sg * tp * wq + cg * tp * wr
-    dx[L.OM + 1] = cg * wq - sg * wr
-    dx[L.OM + 2] = (sg * wq + cg * wr) / cp
+    dx[L.OM], dx[L.OM + 1], dx[L.OM + 2] = row_dot(R, 0, wp, wq, wr), row_dot(R, 1, wp, wq, wr), row_dot(R, 2, wp, wq, wr)
     dx[L.W], dx[L.W + 1], dx[L.W + 2] = wdot
     w1, z1 = p[L.P_W1], p[L.P_Z1]
     dx[L.D1] = delta1d

@@ -137,5 +137,5 @@ def check_vector(field: str, value, size: int, *, positive: bool = False,
 def check_bool(field: str, value) -> bool:
     """Validate a switch: only True or False (a string such as ``"no"`` is not read as True)."""
     if not isinstance(value, (bool, np.bool_)):
-        raise ConfigError(field, "must be True or False", value)
+        raise ConfigError(field, "must be a boolean: True or False in Python, true or false in TOML", value)
     return bool(value)

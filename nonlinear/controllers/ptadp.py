@@ -59,8 +59,9 @@ import numpy as np
 from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.adp import N_PAPER_BASIS, paper_weight_rates
-from nonlinear.controllers.base import Controller, check_positive, check_vector
-from nonlinear.plant import gravity_moment_terms, wing_inertia_terms
+from nonlinear.controllers.base import Controller, check_bool, check_positive, check_vector
+from nonlinear.plant import (euler_rate_dot_terms, euler_rate_terms, gravity_moment_terms, inertia_terms,
+                             row_dot)
 from nonlinear.sliding import exponent_m, h_and_prime, norm, reaching_gain, switch
 from workbench.errors import ConfigError, unknown_name
 
@@ -112,38 +113,20 @@ def _inverse3(A):
 
 
 @jit
-def _row_dot(A, i, x0, x1, x2):
-    """Row i of the 3x3 A (row-major, 9 entries) times the vector (x0, x1, x2)."""
-    return A[3 * i] * x0 + A[3 * i + 1] * x1 + A[3 * i + 2] * x2
-
-
-@jit
 def _product(A, B):
     """A B for 3x3 matrices (row-major 9-tuples)."""
-    return (_row_dot(A, 0, B[0], B[3], B[6]), _row_dot(A, 0, B[1], B[4], B[7]), _row_dot(A, 0, B[2], B[5], B[8]),
-            _row_dot(A, 1, B[0], B[3], B[6]), _row_dot(A, 1, B[1], B[4], B[7]), _row_dot(A, 1, B[2], B[5], B[8]),
-            _row_dot(A, 2, B[0], B[3], B[6]), _row_dot(A, 2, B[1], B[4], B[7]), _row_dot(A, 2, B[2], B[5], B[8]))
+    return (row_dot(A, 0, B[0], B[3], B[6]), row_dot(A, 0, B[1], B[4], B[7]), row_dot(A, 0, B[2], B[5], B[8]),
+            row_dot(A, 1, B[0], B[3], B[6]), row_dot(A, 1, B[1], B[4], B[7]), row_dot(A, 1, B[2], B[5], B[8]),
+            row_dot(A, 2, B[0], B[3], B[6]), row_dot(A, 2, B[1], B[4], B[7]), row_dot(A, 2, B[2], B[5], B[8]))
 
 
 @jit
 def _euler_kinematics(roll, pitch, w0, w1, w2):
-    """R(Omega) of eq. 4 (dOmega/dt = R omega), dOmega/dt and Rdot omega.
-
-    The formulas of :func:`nonlinear.plant.R_matrix` and :func:`nonlinear.plant.R_dot` (which
-    uses sin/cos where R_matrix uses tan), on scalars: R is a row-major 9-tuple, the vectors
-    3-tuples.
-    """
-    sg, cg = math.sin(roll), math.cos(roll)
-    tp, cp = math.tan(pitch), math.cos(pitch)
-    R = (1.0, sg * tp, cg * tp, 0.0, cg, -sg, 0.0, sg / cp, cg / cp)
-    dOm = (_row_dot(R, 0, w0, w1, w2), _row_dot(R, 1, w0, w1, w2), _row_dot(R, 2, w0, w1, w2))
-    sp = math.sin(pitch)
-    tp, sec2 = sp / cp, 1.0 / (cp * cp)
-    dg, dp = dOm[0], dOm[1]
-    Rd = (0.0, cg * dg * tp + sg * sec2 * dp, -sg * dg * tp + cg * sec2 * dp,
-          0.0, -sg * dg, -cg * dg,
-          0.0, (cg * dg * cp + sg * sp * dp) * sec2, (-sg * dg * cp + cg * sp * dp) * sec2)
-    Rdw = (_row_dot(Rd, 0, w0, w1, w2), _row_dot(Rd, 1, w0, w1, w2), _row_dot(Rd, 2, w0, w1, w2))
+    """R(Omega) of eq. 4 (a row-major 9-tuple), dOmega/dt = R omega and Rdot omega (3-tuples)."""
+    R = euler_rate_terms(roll, pitch)
+    dOm = (row_dot(R, 0, w0, w1, w2), row_dot(R, 1, w0, w1, w2), row_dot(R, 2, w0, w1, w2))
+    Rd = euler_rate_dot_terms(roll, pitch, dOm[0], dOm[1])
+    Rdw = (row_dot(Rd, 0, w0, w1, w2), row_dot(Rd, 1, w0, w1, w2), row_dot(Rd, 2, w0, w1, w2))
     return R, dOm, Rdw
 
 
@@ -168,14 +151,12 @@ def _sliding_mode(y, xc, pc, pn):
     roll, pitch, d1, d1d = y[L.Y_OM], y[L.Y_OM + 1], y[L.Y_D1], y[L.Y_D1D]
     w0, w1, w2 = y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2]
     R, dOm, Rdw = _euler_kinematics(roll, pitch, w0, w1, w2)
-    # nominal J(delta_1) and dJ/d delta_1 (diagonal), as nonlinear.plant.inertia / inertia_derivative
-    jx, jy, jz, djx, djy, djz = wing_inertia_terms(d1, pn)
-    f = L.P_JF
-    J = (pn[f] + jx, pn[f + 1], pn[f + 2], pn[f + 3], pn[f + 4] + jy, pn[f + 5], pn[f + 6], pn[f + 7], pn[f + 8] + jz)
+    # nominal J(delta_1) and the diagonal of dJ/d delta_1
+    J, (djx, djy, djz) = inertia_terms(d1, pn)
     B = _product(R, _inverse3(J))
     Msg = gravity_moment_terms(roll, pitch, d1, pn)
     on_grav = pn[L.P_ON_GRAV]
-    Jw0, Jw1, Jw2 = _row_dot(J, 0, w0, w1, w2), _row_dot(J, 1, w0, w1, w2), _row_dot(J, 2, w0, w1, w2)
+    Jw0, Jw1, Jw2 = row_dot(J, 0, w0, w1, w2), row_dot(J, 1, w0, w1, w2), row_dot(J, 2, w0, w1, w2)
     # rhs = -omega x J omega - Jdot omega + M_SG
     rhs0 = -(w1 * Jw2 - w2 * Jw1) + on_grav * Msg[0] - d1d * (djx * w0)
     rhs1 = -(w2 * Jw0 - w0 * Jw2) + on_grav * Msg[1] - d1d * (djy * w1)
@@ -237,18 +218,18 @@ def _output(t, y, xc, pc, pn, sig):
         M_rl, delta = _adp(sm, xc, pc, rates[:NB], rates[NB:])
     ups, xi, S, B, Binv = sm.ups, pc[C_XI], sm.S, sm.B, sm.B_inv
     # U_RL = -Upsilon diag(v) S / 2 with rho = B M_RL (eq. 46)
-    v0, U_rl0 = _gain_projection(ups, S[0], _row_dot(B, 0, M_rl[0], M_rl[1], M_rl[2]), xi)
-    v1, U_rl1 = _gain_projection(ups, S[1], _row_dot(B, 1, M_rl[0], M_rl[1], M_rl[2]), xi)
-    v2, U_rl2 = _gain_projection(ups, S[2], _row_dot(B, 2, M_rl[0], M_rl[1], M_rl[2]), xi)
+    v0, U_rl0 = _gain_projection(ups, S[0], row_dot(B, 0, M_rl[0], M_rl[1], M_rl[2]), xi)
+    v1, U_rl1 = _gain_projection(ups, S[1], row_dot(B, 1, M_rl[0], M_rl[1], M_rl[2]), xi)
+    v2, U_rl2 = _gain_projection(ups, S[2], row_dot(B, 2, M_rl[0], M_rl[1], M_rl[2]), xi)
     U_s0, U_s1, U_s2 = sm.U_s
     u = np.empty(3)
     for i in range(3):
-        u[i] = _row_dot(Binv, i, U_s0 + U_rl0, U_s1 + U_rl1, U_s2 + U_rl2)  # u = B^-1 (U_s + U_RL)
+        u[i] = row_dot(Binv, i, U_s0 + U_rl0, U_s1 + U_rl1, U_s2 + U_rl2)  # u = B^-1 (U_s + U_RL)
         sig[S_S + i] = S[i]
         sig[S_CHI + i] = sm.chi[i]
         sig[S_MRL + i] = M_rl[i]
-        sig[S_URL + i] = _row_dot(Binv, i, U_rl0, U_rl1, U_rl2)
-        sig[S_US + i] = _row_dot(Binv, i, U_s0, U_s1, U_s2)
+        sig[S_URL + i] = row_dot(Binv, i, U_rl0, U_rl1, U_rl2)
+        sig[S_US + i] = row_dot(Binv, i, U_s0, U_s1, U_s2)
     sig[S_V], sig[S_V + 1], sig[S_V + 2] = v0, v1, v2
     sig[S_UPS] = ups
     sig[S_HJB] = delta
@@ -384,9 +365,7 @@ class PTADP(Controller):
         self.W_a0 = check_vector("ptadp.W_a0", W_a0, NB)
         self.W_c0 = check_vector("ptadp.W_c0", W_c0, NB)
         self.exponent = _choice("ptadp.exponent", exponent, EXPONENTS)
-        if not isinstance(adp, (bool, np.bool_)):
-            raise ConfigError("ptadp.adp", "must be true or false", adp)
-        self.adp = bool(adp)
+        self.adp = check_bool("ptadp.adp", adp)
         self.adp_scaling = _choice("ptadp.adp_scaling", adp_scaling, SCALINGS)
         self.switching = _choice("ptadp.switching", switching, SWITCHINGS)
         self.boundary_width = check_positive("ptadp.boundary_width", boundary_width)
