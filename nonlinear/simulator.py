@@ -59,10 +59,10 @@ def _axpy(x, h, k, out):
 
 
 @jit
-def _rk4_combine(x, dt, k1, k2, k3, k4, out):
-    """out = x + dt/6 (k1 + 2 k2 + 2 k3 + k4) (in place)."""
-    for i in range(x.size):
-        out[i] = x[i] + (dt / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+def _accumulate(acc, weight, k):
+    """acc += weight k (in place)."""
+    for i in range(acc.size):
+        acc[i] += weight * k[i]
 
 
 @jit
@@ -115,6 +115,7 @@ def _loop(x0, xc0, p, pn, pc, r, g, dt, n_steps, log_every, hold, n_sig,
     scratch = np.zeros(n_sig)
     xs, x_new = np.empty(nx), np.empty(nx)
     xcs, xc_new = np.empty(nxc), np.empty(nxc)
+    acc_x, acc_c = np.empty(nx), np.empty(nxc)
     h2 = 0.5 * dt
     n_log = 0
     guarded = g[G_ALPHA] != 0.0 or g[G_RATES] != 0.0 or g[G_ATTITUDE] != 0.0
@@ -147,39 +148,27 @@ def _loop(x0, xc0, p, pn, pc, r, g, dt, n_steps, log_every, hold, n_sig,
                 return GUARD_STOP, k, stop, n_log, x, xc
         if k == n_steps:
             break
-        # RK4 stage 1
-        k1x = plant_rhs(t, x, d2c, y[L.Y_D1C], p)
-        k1c = ctrl_derivative(t, y, xc, u, pc, pn)
-        # stage 2
-        _axpy(x, h2, k1x, xs)
-        _axpy(xc, h2, k1c, xcs)
-        measure(t + h2, xs, r, ys)
-        us, d2cs = u, d2c
-        if not hold:
-            us = ctrl_output(t + h2, ys, xcs, pc, pn, scratch)
-            d2cs = allocate(ys, us, pn)
-        k2x = plant_rhs(t + h2, xs, d2cs, ys[L.Y_D1C], p)
-        k2c = ctrl_derivative(t + h2, ys, xcs, us, pc, pn)
-        # stage 3
-        _axpy(x, h2, k2x, xs)
-        _axpy(xc, h2, k2c, xcs)
-        measure(t + h2, xs, r, ys)
-        if not hold:
-            us = ctrl_output(t + h2, ys, xcs, pc, pn, scratch)
-            d2cs = allocate(ys, us, pn)
-        k3x = plant_rhs(t + h2, xs, d2cs, ys[L.Y_D1C], p)
-        k3c = ctrl_derivative(t + h2, ys, xcs, us, pc, pn)
-        # stage 4
-        _axpy(x, dt, k3x, xs)
-        _axpy(xc, dt, k3c, xcs)
-        measure(t + dt, xs, r, ys)
-        if not hold:
-            us = ctrl_output(t + dt, ys, xcs, pc, pn, scratch)
-            d2cs = allocate(ys, us, pn)
-        k4x = plant_rhs(t + dt, xs, d2cs, ys[L.Y_D1C], p)
-        k4c = ctrl_derivative(t + dt, ys, xcs, us, pc, pn)
-        _rk4_combine(x, dt, k1x, k2x, k3x, k4x, x_new)
-        _rk4_combine(xc, dt, k1c, k2c, k3c, k4c, xc_new)
+        # RK4: stage 1 at (t, x) with the step's measurement and command, then stages 2-4;
+        # acc = k1 + 2 k2 + 2 k3 + k4, summed in that order
+        kx = plant_rhs(t, x, d2c, y[L.Y_D1C], p)
+        kc = ctrl_derivative(t, y, xc, u, pc, pn)
+        acc_x[:] = kx
+        acc_c[:] = kc
+        for stage in range(3):
+            h, weight = (dt, 1.0) if stage == 2 else (h2, 2.0)
+            _axpy(x, h, kx, xs)
+            _axpy(xc, h, kc, xcs)
+            measure(t + h, xs, r, ys)
+            us, d2cs = u, d2c
+            if not hold:
+                us = ctrl_output(t + h, ys, xcs, pc, pn, scratch)
+                d2cs = allocate(ys, us, pn)
+            kx = plant_rhs(t + h, xs, d2cs, ys[L.Y_D1C], p)
+            kc = ctrl_derivative(t + h, ys, xcs, us, pc, pn)
+            _accumulate(acc_x, weight, kx)
+            _accumulate(acc_c, weight, kc)
+        _axpy(x, dt / 6.0, acc_x, x_new)
+        _axpy(xc, dt / 6.0, acc_c, xc_new)
         for i in range(nx):
             if not math.isfinite(x_new[i]):
                 return NONFINITE_STATE, k + 1, i, n_log, x, xc
