@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import base64
 import json
-import math
 import shutil
 import subprocess
 import tomllib
@@ -144,7 +143,6 @@ def test_claims_are_printed_plainly(report):
     out, result = report
     md = (out / "report.md").read_text()
     for c in result["claims"]:
-        assert c["id"] in md
-        if not c["holds"]:
-            assert "**fails**" in md
-    assert not any(isinstance(v, float) and math.isnan(v) for v in [result["wall_time_s"]])
+        row = next(line for line in md.splitlines() if line.startswith(f"| {c['id']} |"))
+        assert c["measured"].replace("|", "\\|") in row
+        assert row.rstrip().endswith("| holds |" if c["holds"] else "| **fails** |")
