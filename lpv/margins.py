@@ -11,8 +11,8 @@ with the scheduled gain ``u = u_trim + K(sigma) [e1; e2; xi]``:
   upwards and downwards, the phase margin at the gain crossover ``w_c`` and
   the delay margin ``PM / w_c``;
 * MIMO disk margin (balanced, skew 0) of the loop broken at all three inputs at
-  once, python-control ``disk_margins`` (needs slycot; skipped with a note
-  without it);
+  once, python-control ``disk_margins`` (slycot); a point where it cannot be
+  evaluated says "not computed" and why, never a number;
 * two closed-loop bandwidths (-3 dB, python-control ``bandwidth``), each with
   its ratio to the actuator bandwidth (25 Hz = 157 rad/s):
   the *loop* bandwidth of ``d_i -> -u_i`` (a moment disturbance at the plant
@@ -107,6 +107,8 @@ class PointMargins:
     all inputs at once; ``disk_gain_margin_db`` = 20 log10((1 + alpha/2) / (1 - alpha/2))
     (python-control returns it in dB) and ``disk_phase_margin_deg`` = 2 atan(alpha/2):
     simultaneous gain and phase changes in all three channels that the loop tolerates.
+    ``disk_margin_note`` is None when the disk margin was computed, and otherwise
+    ``"not computed: <reason>"``; the three disk fields are then None.
     """
 
     sigma_deg: float
@@ -115,6 +117,7 @@ class PointMargins:
     disk_margin: float | None
     disk_gain_margin_db: float | None
     disk_phase_margin_deg: float | None
+    disk_margin_note: str | None = None
 
 
 @dataclass(frozen=True)
@@ -127,7 +130,8 @@ class MarginStudy:
     points : tuple of PointMargins
     actuator_bandwidth_rad_s : float
     notes : tuple of str
-        What was skipped and why (e.g. no slycot for disk margins).
+        What could not be computed, and why (for example a disk margin that python-control
+        could not evaluate).
     time_s : float
     """
 
@@ -169,6 +173,7 @@ class MarginStudy:
                 "points": [{"sigma_deg": p.sigma_deg, "stable": p.stable, "disk_margin": p.disk_margin,
                             "disk_gain_margin_db": p.disk_gain_margin_db,
                             "disk_phase_margin_deg": p.disk_phase_margin_deg,
+                            "disk_margin_note": p.disk_margin_note,
                             "channels": [c.__dict__ for c in p.channels]} for p in self.points]}
 
 
@@ -246,12 +251,26 @@ def _channel(A, B, C, K, i, T, Tu, actuator_bw) -> ChannelMargins:
         command_bandwidth_rad_s=bw, command_bandwidth_ratio=bw / actuator_bw if bw is not None else None)
 
 
-def _slycot_available() -> bool:
+def disk_margins(A, B, C, K, omega) -> tuple[float | None, float | None, float | None, str | None]:
+    """Balanced MIMO disk margin of the loop ``-K C (sI - A)^-1 B`` broken at all inputs at once.
+
+    Returns
+    -------
+    alpha, gain_db, phase_deg : float or None
+        python-control ``disk_margins`` (skew 0) over ``omega`` [rad/s]; None where the margin is
+        infinite or was not computed.
+    note : str or None
+        ``None`` when computed; otherwise ``"not computed: <reason>"`` (the error python-control or
+        slycot raised). A margin that was not computed is never reported as a number.
+    """
     try:
-        import slycot  # noqa: F401
-    except ImportError:
-        return False
-    return True
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            dm, dgm, dpm = control.disk_margins(control.ss(A, B, -K @ C, 0), omega, skew=0.0)
+    except (ImportError, ValueError, np.linalg.LinAlgError) as exc:   # ControlSlycot is an ImportError
+        return None, None, None, f"not computed: {type(exc).__name__}: {exc}"
+    alpha, gain_db, phase_deg = (_finite(np.squeeze(v)) for v in (dm, dgm, dpm))
+    return alpha, gain_db, phase_deg, None
 
 
 def linear_margins(nominal, table: np.ndarray, sigmas_deg, *, attitude_deg=(0.0, 10.15, 0.0),
@@ -280,8 +299,7 @@ def linear_margins(nominal, table: np.ndarray, sigmas_deg, *, attitude_deg=(0.0,
     p = nominal.pack()
     actuator_bw = float(p[L.P_W2])
     omega = np.logspace(-2, 3, 600) if omega is None else np.asarray(omega, dtype=float)
-    disk = _slycot_available()
-    notes = [] if disk else ["MIMO disk margins skipped: slycot is not installed"]
+    notes = []
     att = np.asarray(attitude_deg, dtype=float) * DEG
     points = []
     for s in sig:
@@ -290,13 +308,10 @@ def linear_margins(nominal, table: np.ndarray, sigmas_deg, *, attitude_deg=(0.0,
         stable = bool(np.max(np.linalg.eigvals(A + B @ K @ C).real) < 0)
         T, Tu = _command_response(A, B, C, K), _loop_response(A, B, C, Bd, K)
         chans = tuple(_channel(A, B, C, K, i, T, Tu, actuator_bw) for i in range(3))
-        dm = dgm = dpm = None
-        if disk:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                dm, dgm, dpm = control.disk_margins(control.ss(A, B, -K @ C, 0), omega, skew=0.0)
-            dm, dgm, dpm = (_finite(np.squeeze(v)) for v in (dm, dgm, dpm))
-        points.append(PointMargins(float(s), stable, chans, dm, dgm, dpm))
+        dm, dgm, dpm, disk_note = disk_margins(A, B, C, K, omega)
+        if disk_note is not None:
+            notes.append(f"disk margin at {s:g} deg {disk_note}")
+        points.append(PointMargins(float(s), stable, chans, dm, dgm, dpm, disk_note))
     return MarginStudy(controller, tuple(points), actuator_bw, tuple(notes), time.perf_counter() - start)
 
 

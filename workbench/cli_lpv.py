@@ -222,9 +222,12 @@ def _print_margins(report) -> None:
         print(f"  loop broken at the plant input, actuators in the loop ({lin['time_s']:.2f} s); "
               f"actuator bandwidth {lin['actuator_bandwidth_rad_s']:.4g} rad/s")
         for p in lin["points"]:
-            print(f"  sigma {p['sigma_deg']:g} deg: {'stable' if p['stable'] else 'UNSTABLE'}, disk margin "
-                  f"{_fmt(p['disk_margin'])} (gain +-{_fmt(p['disk_gain_margin_db'])} dB, "
-                  f"phase {_fmt(p['disk_phase_margin_deg'])} deg)")
+            if p["disk_margin_note"]:
+                disk = p["disk_margin_note"]
+            else:
+                disk = (f"{_fmt(p['disk_margin'])} (gain +-{_fmt(p['disk_gain_margin_db'])} dB, "
+                        f"phase {_fmt(p['disk_phase_margin_deg'])} deg)")
+            print(f"  sigma {p['sigma_deg']:g} deg: {'stable' if p['stable'] else 'UNSTABLE'}, disk margin {disk}")
             for c in p["channels"]:
                 print(f"    {c['channel']:5s} GM {_fmt(c['gain_margin_db'])} dB / {_fmt(c['gain_reduction_margin_db'])}"
                       f" dB, PM {_fmt(c['phase_margin_deg'])} deg, DM {_fmt(c['delay_margin_s'])} s, "

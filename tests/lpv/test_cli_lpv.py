@@ -105,6 +105,20 @@ def test_design_out_replaces_a_file_only_with_force_and_never_partly(capsys, tmp
     assert target.stat().st_mode == plain.stat().st_mode
 
 
+def test_margins_text_says_not_computed(capsys, monkeypatch):
+    import control
+
+    def fail(*args, **kwargs):
+        raise ValueError("frequency grid too coarse")
+
+    monkeypatch.setattr(control, "disk_margins", fail)
+    status, out, err = _run(capsys, "lpv", "margins", "--controller", "lqr", "--sweep-grid", "1")
+    assert status == 0, err
+    line = next(x for x in out.splitlines() if "disk margin" in x)
+    assert line.endswith("disk margin not computed: ValueError: frequency grid too coarse")
+    assert "inf" not in line
+
+
 def test_margins_json(capsys):
     status, out, err = _run(capsys, "lpv", "margins", "--controller", "lqr", "--sweep-grid", "2", "--json")
     assert status == 0, err
@@ -112,6 +126,6 @@ def test_margins_json(capsys):
     points = report["linear"]["points"]
     assert [p["sigma_deg"] for p in points] == [5.0, 25.0]
     for p in points:
-        assert p["stable"] and p["disk_margin"] > 0
+        assert p["stable"] and p["disk_margin"] > 0 and p["disk_margin_note"] is None
         assert [c["channel"] for c in p["channels"]] == ["roll", "pitch", "yaw"]
         assert all(0 < c["loop_bandwidth_ratio"] < 1 and c["phase_margin_deg"] > 30 for c in p["channels"])

@@ -53,7 +53,8 @@ def test_margins_match_their_definitions(vehicle, controllers, lqr_margins):
 
 
 def test_disk_margins_are_below_loop_at_a_time_margins(lqr_margins):
-    assert not lqr_margins.notes   # slycot is installed here
+    assert not lqr_margins.notes   # slycot is a declared dependency: every disk margin is computed
+    assert all(p.disk_margin_note is None for p in lqr_margins.points)
     for p in lqr_margins.points:
         assert p.disk_margin is not None and 0 < p.disk_margin < 2
         a = p.disk_margin / 2
@@ -62,6 +63,22 @@ def test_disk_margins_are_below_loop_at_a_time_margins(lqr_margins):
         for ch in p.channels:
             assert p.disk_gain_margin_db <= ch.gain_margin_db + 1e-6
             assert p.disk_phase_margin_deg <= ch.phase_margin_deg + 1e-6
+
+
+def test_a_disk_margin_that_cannot_be_computed_says_so(vehicle, controllers, monkeypatch):
+    import control
+
+    def fail(*args, **kwargs):
+        raise control.ControlSlycot("can't find slycot module ab13md")
+
+    monkeypatch.setattr(control, "disk_margins", fail)
+    study = linear_margins(vehicle, controllers["lqr"].pack(), [7.5], controller="lqr")
+    (point,) = study.points
+    assert (point.disk_margin, point.disk_gain_margin_db, point.disk_phase_margin_deg) == (None, None, None)
+    assert point.disk_margin_note == "not computed: ControlSlycot: can't find slycot module ab13md"
+    assert study.notes == ("disk margin at 7.5 deg not computed: ControlSlycot: can't find slycot module ab13md",)
+    assert study.as_dict()["points"][0]["disk_margin_note"] == point.disk_margin_note
+    assert all(ch.phase_margin_deg > 0 for ch in point.channels)   # the other margins are still there
 
 
 @pytest.mark.parametrize("mode", ["loop", "command"])

@@ -310,7 +310,8 @@ def bandwidth_section(study: dict, sweeps, out_dir) -> Section:
             for c in p["channels"]:
                 margin_rows.append([method, p["sigma_deg"], c["channel"], c["gain_margin_db"],
                                     c["gain_reduction_margin_db"], c["phase_margin_deg"], c["delay_margin_s"],
-                                    c["crossover_rad_s"], p["disk_margin"]])
+                                    c["crossover_rad_s"],
+                                    "not computed" if p["disk_margin_note"] else p["disk_margin"]])
         for note in entry.get("notes", []):
             s.text(f"{method}: {note}")
     if margin_rows:
