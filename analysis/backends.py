@@ -22,18 +22,26 @@ backend: each run depends only on the study and its index.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import signal
 import sys
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-from workbench.errors import ConfigError, unknown_name
+from safeio.errors import ConfigError, unknown_name
 
 BACKENDS = ("serial", "processes", "dask")
 
 
+def default_workers() -> int:
+    """Cores available to this process."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
 def _workers(workers) -> int:
     if workers is None:
-        from analysis.study import default_workers
         return default_workers()
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
         raise ConfigError("workers", "must be an integer >= 1", workers)

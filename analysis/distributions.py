@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import ndtr, ndtri
 
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 
 def _number(field: str, text: str, what: str) -> float:

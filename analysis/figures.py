@@ -31,8 +31,8 @@ import matplotlib.style
 import numpy as np
 from matplotlib.figure import Figure
 
-from workbench.errors import ConfigError, unknown_name
-from workbench.files import atomic_open
+from safeio.errors import ConfigError, unknown_name
+from safeio.files import atomic_open
 
 #: Display label and colour of the known methods; others get the next free colours.
 METHOD_STYLE = {

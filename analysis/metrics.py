@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 #: Per channel: (error signal [rad], moment command [N m], produced moment [N m], saturation flag).
 CHANNELS = {

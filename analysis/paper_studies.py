@@ -20,7 +20,7 @@ import numpy as np
 from analysis.metrics import method_metrics
 from analysis.study import cached_controller
 from nonlinear.simulator import simulate
-from workbench.errors import DivergenceError, GuardWarning
+from safeio.errors import DivergenceError, GuardWarning
 
 CHANNELS = ("roll", "pitch", "yaw")
 #: scheduled linear controllers: margins from their linearised loop

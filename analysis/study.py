@@ -95,13 +95,14 @@ import pandas as pd
 from pydantic import ValidationError
 
 from analysis.distributions import Distribution, parse_distribution, parse_grid
-from nonlinear.controllers import REGISTRY, make_controller
+from hmv.registry import REGISTRY, make_controller
 from nonlinear.reference import Reference
 from nonlinear.scenario import Guards, Scenario
 from nonlinear.simulator import GUARD_NAMES
 from nonlinear.vehicle import Mismatch, VehicleModel
-from workbench.config import build_scenario, validation_error
-from workbench.errors import ConfigError, DivergenceError, GuardWarning, unknown_name
+from nonlinear.scenario import build_scenario
+from safeio.description import validation_error
+from safeio.errors import ConfigError, DivergenceError, GuardWarning, unknown_name
 
 #: Columns every table starts with, and their dtypes.
 FIXED_COLUMNS = {"run": "int64", "grid_point": "int64", "replicate": "int64", "controller": "str",
@@ -536,12 +537,12 @@ def cached_controller(name: str, nominal: VehicleModel, params: dict):
     Parameters
     ----------
     name : str
-        Registry name of the controller (``nonlinear.controllers.REGISTRY``).
+        Registry name of the controller (``hmv.registry.REGISTRY``).
     nominal : VehicleModel
         The nominal model the controller is designed on; compared by its JSON dump.
     params : dict
         Keyword parameters of the controller (as for
-        :func:`~nonlinear.controllers.make_controller`); compared by their sorted JSON
+        :func:`~hmv.registry.make_controller`); compared by their sorted JSON
         dump (non-JSON values by ``repr``).
 
     Returns
@@ -591,7 +592,7 @@ def _simulate(study: Study, setup, controller: str, log_every: int):
 def simulate_run(study: Study, run: int, controller: str, *, log_every: int | None = None):
     """The :class:`~nonlinear.result.SimResult` of one run and controller (to inspect it).
 
-    Raises :class:`~workbench.errors.DivergenceError` when the run diverges.
+    Raises :class:`~safeio.errors.DivergenceError` when the run diverges.
     """
     if controller not in study.controllers:
         raise unknown_name("controller", controller, study.controllers)
@@ -819,14 +820,6 @@ def _progress_bar(study: Study, total: int, progress):
     if progress is None:
         progress = sys.stderr.isatty()
     return tqdm(total=total, unit="run", desc=study.name, disable=not progress, file=sys.stderr)
-
-
-def default_workers() -> int:
-    """Cores available to this process."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
 
 
 def load_study(out) -> Study:

@@ -21,7 +21,7 @@ import numpy as np
 
 from analysis import figures
 from analysis.study import SUMMARY_METRICS, worst_channel
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 #: File name of each Monte Carlo figure, by worst-channel metric.
 DISTRIBUTION_FILES = {"settling_time_s.0.1": "mc_settling_time.png", "steady_accuracy_deg": "mc_accuracy.png",

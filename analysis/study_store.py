@@ -28,8 +28,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from workbench.errors import ConfigError
-from workbench.files import atomic_open
+from safeio.errors import ConfigError
+from safeio.files import atomic_open
 
 
 def _atomic(path: Path, write) -> None:

@@ -36,13 +36,13 @@ import numpy as np
 from lpv.lmi import _Problem, _scaled_groups, synthesize
 from lpv.regional import RegionalSpec, _plant, design_regional
 from lpv.verify import verify_design
-from nonlinear.controllers import make_controller
+from hmv.registry import make_controller
 from nonlinear.vehicle import VehicleModel
 
 _CHILD = """
 import time
 start = time.perf_counter()
-from nonlinear.controllers import make_controller
+from hmv.registry import make_controller
 from nonlinear.vehicle import VehicleModel
 imported = time.perf_counter()
 c = make_controller({name!r}, VehicleModel())

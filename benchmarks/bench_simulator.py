@@ -27,11 +27,11 @@ import numpy as np
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear.controllers import make_controller
+from hmv.registry import make_controller
 from nonlinear.plant import allocate, plant_rhs
 from nonlinear.reference import measure
 from nonlinear.simulator import simulate
-from workbench.config import build_scenario
+from nonlinear.scenario import build_scenario
 
 
 # --- 3. fully compiled scalar loop -------------------------------------------------------

@@ -23,7 +23,8 @@ import platform
 import sys
 import time
 
-from analysis.study import DEFAULT_UNCERTAINTY, default_workers, make_study, run_study, warm_up
+from analysis.backends import default_workers
+from analysis.study import DEFAULT_UNCERTAINTY, make_study, run_study, warm_up
 
 
 def measure(controller: str, backend: str, runs: int, workers: int) -> dict:

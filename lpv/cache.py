@@ -53,7 +53,7 @@ from lpv.lqr import LqrDesign, LqrRegion, LqrSpec
 from lpv.regional import RegionalDesign, RegionalSpec, RegionDesign
 from lpv.verify import Verification
 from nonlinear._jit import cache_base, source_digest
-from workbench.files import atomic_open
+from safeio.files import atomic_open
 
 __all__ = ["CacheInfo", "Built", "cached_build", "cache_dir", "design_key", "enabled", "ENV_SWITCH",
            "PRUNE_AFTER_DAYS", "MAX_BYTES"]

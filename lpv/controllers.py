@@ -29,7 +29,7 @@ from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.controllers.base import Controller
 from nonlinear.plant import R_matrix
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 __all__ = ["LpvRef9", "Lqr"]
 

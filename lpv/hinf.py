@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 __all__ = ["HinfNorm", "hinf_norm", "hinf_norm_slycot", "state_feedback_level", "riccati_gain",
            "is_hurwitz"]

@@ -51,7 +51,7 @@ from nonlinear import layout as L
 from nonlinear.plant import R_matrix, allocate, plant_rhs
 from nonlinear.reference import Reference
 from nonlinear.vehicle import DEG, VehicleModel
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 if TYPE_CHECKING:
     import control

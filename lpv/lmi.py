@@ -50,8 +50,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lpv.hinf import hinf_norm
-from nonlinear.controllers.base import check_positive
-from workbench.errors import ConfigError
+from safeio.checks import check_positive
+from safeio.errors import ConfigError
 
 __all__ = ["LinearPlant", "LmiSpec", "PointResult", "Synthesis", "synthesize", "FAMILIES"]
 

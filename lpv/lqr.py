@@ -21,9 +21,9 @@ import numpy as np
 from lpv.linearize import SWEEP_LIMITS_DEG, DesignPoint, design_point
 from lpv.regional import RegionalSpec
 from lpv.schedule import pack_schedule
-from nonlinear.controllers.base import check_positive
+from safeio.checks import check_positive
 from nonlinear.vehicle import DEG
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 __all__ = ["LqrSpec", "LqrRegion", "LqrDesign", "design_lqr"]
 

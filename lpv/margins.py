@@ -47,7 +47,7 @@ from lpv.schedule import scheduled_gain
 from nonlinear import layout as L
 from nonlinear.plant import R_matrix
 from nonlinear.vehicle import DEG
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 __all__ = ["ChannelMargins", "PointMargins", "MarginStudy", "loop_matrices", "linear_margins",
            "simulated_bandwidth", "SimulatedBandwidth", "CHANNELS"]

@@ -33,7 +33,7 @@ from lpv.linearize import SWEEP_LIMITS_DEG, DesignPoint, Weights, design_point, 
 from lpv.lmi import LinearPlant, LmiSpec, Synthesis, synthesize
 from lpv.schedule import pack_schedule
 from nonlinear.vehicle import DEG
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 __all__ = ["RegionalSpec", "RegionDesign", "RegionalDesign", "design_regional", "region_grid",
            "DEFAULT_STATE_SCALE", "DEFAULT_INPUT_SCALE"]

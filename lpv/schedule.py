@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from nonlinear._jit import jit
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 __all__ = ["pack_schedule", "scheduled_gain", "scheduled_trim", "blend_weight"]
 

@@ -32,7 +32,7 @@ from lpv.linearize import Weights, design_point, jacobians
 from lpv.schedule import scheduled_gain
 from nonlinear.plant import R_matrix
 from nonlinear.vehicle import DEG, VehicleModel
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 __all__ = ["Verification", "verify_schedule", "verify_design", "closed_loop_with_actuators"]
 

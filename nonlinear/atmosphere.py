@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 R_EARTH_M = 6_356_766.0          # effective Earth radius for geopotential altitude [m]
 G0 = 9.80665                     # standard gravity [m/s^2]

@@ -19,7 +19,7 @@ from pydantic import Field
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear.description import Description
+from safeio.description import Description
 
 DEG = math.pi / 180.0
 

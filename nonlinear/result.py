@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench.files import atomic_open
+from safeio.files import atomic_open
 
 
 class SimResult:
@@ -48,7 +48,7 @@ class SimResult:
         try:
             return self.signals[name]
         except KeyError:
-            from workbench.errors import unknown_name
+            from safeio.errors import unknown_name
             raise unknown_name("signal", name, self.signals) from None
 
     def __contains__(self, name: str) -> bool:

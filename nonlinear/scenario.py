@@ -14,10 +14,10 @@ import numpy as np
 from pydantic import BaseModel, Field, model_validator
 
 from nonlinear import aero, layout as L
-from nonlinear.description import Description
+from safeio.description import Description
 from nonlinear.reference import Reference
 from nonlinear.vehicle import DEG, Mismatch, VehicleModel
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError, unknown_name
 
 #: what a guard does when its limit is crossed
 GuardAction = Literal["off", "warn", "stop"]
@@ -31,9 +31,9 @@ class Guards(Description):
     """Physical-limit guards, checked on the plant state at every step.
 
     Each guard's action is ``"off"``, ``"warn"`` (the run goes on; the
-    simulator issues a :class:`~workbench.errors.GuardWarning` and records the
+    simulator issues a :class:`~safeio.errors.GuardWarning` and records the
     first crossing and the worst value in ``result.meta["guards"]``) or
-    ``"stop"`` (a :class:`~workbench.errors.DivergenceError` at the first
+    ``"stop"`` (a :class:`~safeio.errors.DivergenceError` at the first
     crossing). The gimbal-lock stop at ``vehicle.pitch_limit_deg`` is separate
     and always on.
     """
@@ -107,7 +107,7 @@ class Scenario(Description):
     def replace(self, **fields) -> "Scenario":
         """A validated copy with some (possibly nested, as dicts) fields changed.
 
-        A bad value is a :class:`~workbench.errors.ConfigError` on ``scenario.<field>``.
+        A bad value is a :class:`~safeio.errors.ConfigError` on ``scenario.<field>``.
         """
         data = self.model_dump()
         for key, value in fields.items():
@@ -146,3 +146,22 @@ def reverse_sweep() -> Scenario:
 
 SCENARIOS = {"paper": paper, "large_error": large_error, "sinusoid": sinusoid,
              "reverse_sweep": reverse_sweep}
+
+
+def build_scenario(base: str | Scenario = "paper", **fields) -> Scenario:
+    """A named scenario (or a Scenario) with validated changes.
+
+    Parameters
+    ----------
+    base : str or Scenario
+        One of :data:`nonlinear.scenario.SCENARIOS` or a Scenario.
+    **fields
+        Scenario fields; nested models as dicts (``reference={"attitude_deg": ...}``).
+    """
+    if isinstance(base, str):
+        if base not in SCENARIOS:
+            raise unknown_name("scenario", base, SCENARIOS)
+        base = SCENARIOS[base]()
+    elif not isinstance(base, Scenario):
+        raise ConfigError("scenario", f"must be a scenario name ({', '.join(SCENARIOS)}) or a Scenario", base)
+    return base.replace(**fields)

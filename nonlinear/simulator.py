@@ -13,10 +13,10 @@ continuous closed loop, for convergence checks); ``u`` is allocated to surface
 commands by the nominal model's ``g^-1``; plant and controller states advance
 together by one RK4 step. Every step is checked: non-finite values or
 ``|phi|`` beyond the gimbal-lock guard stop the run with a
-:class:`~workbench.errors.DivergenceError`; the scenario's physical-limit
+:class:`~safeio.errors.DivergenceError`; the scenario's physical-limit
 guards (:class:`~nonlinear.scenario.Guards`: angle of attack outside the
 aerodynamic fits, body rates, attitude) are checked on the state at every
-step and warn (:class:`~workbench.errors.GuardWarning`, recorded in
+step and warn (:class:`~safeio.errors.GuardWarning`, recorded in
 ``result.meta["guards"]``) or stop as configured.
 """
 
@@ -40,7 +40,7 @@ from nonlinear.reference import measure
 from nonlinear.result import SimResult
 from nonlinear.scenario import G_ALPHA, G_ATTITUDE, G_ATTITUDE_MAX, G_RATES, G_RATES_MAX, Scenario
 from nonlinear.vehicle import DEG, VehicleModel
-from workbench.errors import ConfigError, DivergenceError, GuardWarning
+from safeio.errors import ConfigError, DivergenceError, GuardWarning
 
 OK, NONFINITE_STATE, GIMBAL_LOCK, NONFINITE_COMMAND, GUARD_STOP = 0, 1, 2, 3, 4
 #: the controller's compiled functions in :func:`_loop`, bound per controller class by :func:`compiled_loop`
@@ -283,7 +283,7 @@ def _check_arguments(scenario, controller, log_every, hold) -> None:
         raise ConfigError("scenario", "must be a nonlinear.scenario.Scenario (see workbench.config.build_scenario)",
                           type(scenario).__name__)
     if not isinstance(controller, Controller):
-        raise ConfigError("controller", "must be a Controller (see nonlinear.controllers.make_controller)",
+        raise ConfigError("controller", "must be a Controller (see hmv.make_controller)",
                           type(controller).__name__)
     if not isinstance(controller.nominal, VehicleModel):
         raise ConfigError(f"{controller.name}.nominal", "must be a nonlinear.vehicle.VehicleModel",

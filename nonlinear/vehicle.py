@@ -20,7 +20,7 @@ from pydantic import Field, model_validator
 
 from nonlinear import aero, layout as L
 from nonlinear.atmosphere import G0, standard_atmosphere
-from nonlinear.description import Description
+from safeio.description import Description
 
 DEG = math.pi / 180.0
 

@@ -7,7 +7,8 @@ Three kinds of output are digested (SHA-256):
 * the ``lpv design --json`` output for the default ref [9] design;
 * a seeded serial study table (Monte Carlo of the default uncertainty, 3 runs, ``pd`` and ``lqr``).
 
-Wall-clock times are left out of every digest. ``tests/data/golden.json`` holds the digests;
+Wall-clock times are left out of every digest, and so is the design cache's record (its key and
+path are digests of the sources, which a refactoring changes by definition). ``tests/data/golden.json`` holds the digests;
 ``tests/test_golden.py`` compares. An issue that changes outputs on purpose regenerates the file,
 ``python -m tests.golden --write``, and says why in its commit.
 """
@@ -36,14 +37,15 @@ def _sha(data: bytes) -> str:
 
 def _strip_times(value):
     if isinstance(value, dict):
-        return {k: _strip_times(v) for k, v in value.items() if k not in TIME_KEYS and not k.endswith("time_s")}
+        return {k: _strip_times(v) for k, v in value.items()
+                if k not in TIME_KEYS and not k.endswith("time_s") and k != "cache"}
     if isinstance(value, list):
         return [_strip_times(v) for v in value]
     return value
 
 
 def paper_run_digests() -> dict:
-    from nonlinear.controllers import make_controller
+    from hmv.registry import make_controller
     from nonlinear.scenario import paper
     from nonlinear.simulator import simulate
 

@@ -19,13 +19,13 @@ import json
 import sys
 import warnings
 from contextlib import contextmanager
-from importlib import import_module
 from pathlib import Path
 
-from workbench.errors import ConfigError, WorkbenchError, WorkbenchWarning
+from safeio.errors import ConfigError, WorkbenchError, WorkbenchWarning
+from workbench import cli_lpv, cli_study
 
-#: optional sub-command modules: each exposes add_parser(subparsers) and run(args) -> int
-_PLUGINS = ("workbench.cli_lpv", "workbench.cli_study")
+#: sub-command modules: each exposes add_parser(subparsers) and run(args) -> int
+_SUBCOMMANDS = (cli_lpv, cli_study)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -89,7 +89,7 @@ def _add_simulate(sub) -> None:
 
 def _run_simulate(args) -> int:
     from analysis.metrics import STEADY_WINDOW_S, method_metrics
-    from nonlinear.controllers import make_controller
+    from hmv.registry import make_controller
     from nonlinear.simulator import simulate
     from workbench.config import controller_params, read_toml, scenario_from_config
 
@@ -128,13 +128,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _add_simulate(sub)
-    for name in _PLUGINS:
-        try:
-            module = import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name != name:
-                raise
-            continue
+    for module in _SUBCOMMANDS:
         module.add_parser(sub)
     return parser
 

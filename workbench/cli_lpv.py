@@ -33,8 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench.errors import ConfigError
-from workbench.files import atomic_open
+from safeio.errors import ConfigError
+from safeio.files import atomic_open
 
 LINEAR_CONTROLLERS = ("lpv_ref9", "lqr")
 #: Default fine-grid step of ``lpv design`` [deg] (that of :func:`lpv.verify.verify_design`).
@@ -140,7 +140,7 @@ def _design(args) -> int:
 
 
 def _write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` atomically (:func:`workbench.files.atomic_open`)."""
+    """Write ``text`` to ``path`` atomically (:func:`safeio.files.atomic_open`)."""
     with atomic_open(path, "w", encoding="utf-8") as handle:
         handle.write(text)
 
@@ -179,10 +179,10 @@ def _print_design(design, verification) -> None:
 
 def _margins(args) -> int:
     from lpv.margins import linear_margins, simulated_bandwidth
-    from nonlinear.controllers import REGISTRY, make_controller
+    from hmv.registry import REGISTRY, make_controller
     from nonlinear.vehicle import VehicleModel
     from workbench.config import controller_params, read_toml
-    from workbench.errors import unknown_name
+    from safeio.errors import unknown_name
 
     if args.controller not in REGISTRY:
         raise unknown_name("--controller", args.controller, REGISTRY)

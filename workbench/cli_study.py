@@ -26,7 +26,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from workbench.errors import ConfigError, unknown_name
+from safeio.errors import ConfigError, unknown_name
 
 #: The paper's three methods: the default controllers (those registered).
 PAPER_METHODS = ("ptadp", "esoft", "lpv_ref9")
@@ -99,14 +99,14 @@ def _study_table(data: dict) -> dict:
 def build_study(args):
     """The :class:`analysis.study.Study` of parsed ``study`` arguments."""
     from analysis.study import DEFAULT_UNCERTAINTY, make_study
-    from nonlinear.controllers import REGISTRY
+    from hmv.registry import REGISTRY
     from workbench.config import controller_params, read_toml, scenario_from_config
 
     data = read_toml(args.config) if args.config else {}
     table = _study_table(data)
     base = scenario_from_config(data, default=args.scenario)
     if args.duration is not None:
-        from workbench.config import build_scenario
+        from nonlinear.scenario import build_scenario
         base = build_scenario(base, duration_s=args.duration)
     grid = {**table.get("grid", {}), **_pairs("--param", getattr(args, "param", []))}
     if args.study_kind == "sweep" and not grid:

@@ -17,7 +17,7 @@ A configuration file (TOML) has at most these tables::
 
     [report]               # report settings (workbench.report)
 
-Every rejected value raises :class:`~workbench.errors.ConfigError` naming the
+Every rejected value raises :class:`~safeio.errors.ConfigError` naming the
 field (dotted path), the value and the allowed range; unknown keys get a
 close-match suggestion.
 """
@@ -27,30 +27,10 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-from nonlinear.description import validation_error  # noqa: F401  (part of this module's API)
-from nonlinear.scenario import SCENARIOS, Scenario
-from workbench.errors import ConfigError, unknown_name
+from nonlinear.scenario import Scenario, build_scenario
+from safeio.errors import ConfigError, unknown_name
 
 TOP_LEVEL_TABLES = ("scenario", "controllers", "report", "study")
-
-
-def build_scenario(base: str | Scenario = "paper", **fields) -> Scenario:
-    """A named scenario (or a Scenario) with validated changes.
-
-    Parameters
-    ----------
-    base : str or Scenario
-        One of :data:`nonlinear.scenario.SCENARIOS` or a Scenario.
-    **fields
-        Scenario fields; nested models as dicts (``reference={"attitude_deg": ...}``).
-    """
-    if isinstance(base, str):
-        if base not in SCENARIOS:
-            raise unknown_name("scenario", base, SCENARIOS)
-        base = SCENARIOS[base]()
-    elif not isinstance(base, Scenario):
-        raise ConfigError("scenario", f"must be a scenario name ({', '.join(SCENARIOS)}) or a Scenario", base)
-    return base.replace(**fields)
 
 
 def read_toml(path) -> dict:
@@ -94,7 +74,7 @@ def controller_params(data: dict, name: str) -> dict:
     controller or parameter anywhere in the file is an error (with a
     close-match suggestion), so a typo is never silently ignored.
     """
-    from nonlinear.controllers import REGISTRY, controller_parameters
+    from hmv.registry import REGISTRY, controller_parameters
     tables = data.get("controllers", {})
     for key, table in tables.items():
         if key not in REGISTRY:

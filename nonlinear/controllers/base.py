@@ -25,7 +25,7 @@ clips them at the deflection limit and records the clipping.
 Both functions must be compiled with :func:`nonlinear._jit.jit` at module level
 and exposed as class attributes ``output`` and ``derivative`` (plain functions
 in the class body, wrapped with ``staticmethod``). A new method is one file
-with one such class and one entry in :mod:`nonlinear.controllers` (the registry).
+with one such class and one line in :mod:`hmv.registry`.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 
 class Controller:
@@ -42,7 +42,7 @@ class Controller:
 
     Subclasses set the class attributes below and implement :meth:`pack` and
     :meth:`initial_state`. Parameters are validated in ``__init__``
-    (raise :class:`workbench.errors.ConfigError` naming the parameter and the
+    (raise :class:`safeio.errors.ConfigError` naming the parameter and the
     rule it breaks).
 
     Attributes
@@ -105,37 +105,3 @@ class Controller:
     def __repr__(self) -> str:
         opts = ", ".join(f"{k}={v!r}" for k, v in self.options().items())
         return f"{type(self).__name__}({opts})"
-
-
-def check_positive(field: str, value: float, *, allow_zero: bool = False) -> float:
-    """Validate a finite positive (or non-negative) scalar; return it as float."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(field, "must be a real number", value) from None
-    if not np.isfinite(v):
-        raise ConfigError(field, "must be finite", value)
-    if v < 0 or (v == 0 and not allow_zero):
-        raise ConfigError(field, "must be >= 0" if allow_zero else "must be > 0", value)
-    return v
-
-
-def check_vector(field: str, value, size: int, *, positive: bool = False,
-                 allow_zero: bool = True) -> np.ndarray:
-    """Validate a finite vector of ``size`` entries (scalars are broadcast)."""
-    try:
-        v = np.broadcast_to(np.asarray(value, dtype=float), (size,)).copy()
-    except (TypeError, ValueError):
-        raise ConfigError(field, f"must be a number or a list of {size} numbers", value) from None
-    if not np.all(np.isfinite(v)):
-        raise ConfigError(field, "must be finite", value)
-    if positive and (np.any(v < 0) or (not allow_zero and np.any(v == 0))):
-        raise ConfigError(field, "every entry must be > 0" if not allow_zero else "every entry must be >= 0", value)
-    return v
-
-
-def check_bool(field: str, value) -> bool:
-    """Validate a switch: only True or False (a string such as ``"no"`` is not read as True)."""
-    if not isinstance(value, (bool, np.bool_)):
-        raise ConfigError(field, "must be a boolean: True or False in Python, true or false in TOML", value)
-    return bool(value)

@@ -80,10 +80,11 @@ import numpy as np
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear.controllers.base import Controller, check_positive, check_vector
+from nonlinear.controllers.base import Controller
+from safeio.checks import check_positive, check_vector
 from nonlinear.eso import eso_rhs, sig, td_rhs
 from nonlinear.plant import R_matrix, cross, inertia, solve3
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 # --- packed parameters pc ----------------------------------------------------------
 C_RZ, C_KZ1, C_KZ2, C_TAU, C_K1, C_K2, C_K3, C_K4, C_ETA, C_ROM = range(10)

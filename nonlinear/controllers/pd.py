@@ -16,7 +16,8 @@ import numpy as np
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear.controllers.base import Controller, check_bool, check_positive
+from nonlinear.controllers.base import Controller
+from safeio.checks import check_bool, check_positive
 from nonlinear.plant import R_dot, R_matrix, cross, gravity_moment, inertia, inertia_derivative, matvec, solve3
 
 

@@ -59,11 +59,12 @@ import numpy as np
 from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.adp import N_PAPER_BASIS, paper_weight_rates
-from nonlinear.controllers.base import Controller, check_bool, check_positive, check_vector
+from nonlinear.controllers.base import Controller
+from safeio.checks import check_bool, check_positive, check_vector
 from nonlinear.plant import (euler_rate_dot_terms, euler_rate_terms, gravity_moment_terms, inertia_terms,
                              row_dot)
 from nonlinear.sliding import exponent_m, h_and_prime, norm, reaching_gain, switch
-from workbench.errors import ConfigError, unknown_name
+from safeio.errors import ConfigError, unknown_name
 
 NB = N_PAPER_BASIS
 CHANNELS = ("gamma", "phi", "psi")

@@ -12,7 +12,7 @@ from matplotlib.patches import Polygon, Rectangle
 
 from analysis import figures
 from nonlinear.result import SimResult
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 DEG = math.pi / 180.0
 TC = 1.5

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from analysis import metrics
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 
 def grid(duration, n):
@@ -258,7 +258,7 @@ def test_method_metrics_rejects_bad_options():
 def test_method_metrics_reads_a_real_ptadp_run():
     """The signal names of metrics.PTADP_PEAKS and the weight states are those the
     PT-ADP controller logs; the weight norms agree with the controller's own."""
-    from nonlinear.controllers import make_controller
+    from hmv.registry import make_controller
     from nonlinear.scenario import Scenario
     from nonlinear.simulator import simulate
 

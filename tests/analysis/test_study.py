@@ -20,7 +20,7 @@ from analysis.study import (SPARSE_LOGGING_TOLERANCE, flatten_metrics, load_stud
                             run_setup, run_study, run_values, simulate_run, summary, worst_channel)
 from nonlinear.scenario import paper
 from workbench.cli import main
-from workbench.errors import ConfigError, GuardWarning
+from safeio.errors import ConfigError, GuardWarning
 
 SHORT = paper().replace(duration_s=2.0)
 
@@ -336,7 +336,7 @@ def test_sparse_logging_metrics_within_the_stated_tolerance():
 
 @pytest.mark.slow
 def test_sparse_logging_tolerance_on_the_paper_scenario():
-    from nonlinear.controllers import REGISTRY
+    from hmv.registry import REGISTRY
     controllers = [c for c in ("pd", "esoft", "ptadp", "lpv_ref9", "lqr") if c in REGISTRY]
     study = make_study("paper", controllers, distributions=study_mod.DEFAULT_UNCERTAINTY, runs=4, seed=5)
     with warnings.catch_warnings():

@@ -20,7 +20,7 @@ def vehicle():
 
 @pytest.fixture(scope="session")
 def controllers(vehicle):
-    from nonlinear.controllers import make_controller
+    from hmv.registry import make_controller
     return {name: make_controller(name, vehicle) for name in ("lpv_ref9", "lqr")}
 
 

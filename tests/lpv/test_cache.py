@@ -35,7 +35,7 @@ import lpv.lmi
 from lpv.cache import cached_build, design_key
 from lpv.lqr import LqrSpec, design_lqr
 from lpv.regional import RegionalSpec
-from nonlinear.controllers import make_controller
+from hmv.registry import make_controller
 from nonlinear.vehicle import VehicleModel
 
 SMALL = {"n_regions": 1, "sweep_range_deg": (10.0, 15.0), "points_per_region": 2}
@@ -236,7 +236,7 @@ def test_concurrent_builds_of_one_key_design_once(vehicle, cache_dir):
 
 _CHILD = """
 import sys
-from nonlinear.controllers import make_controller
+from hmv.registry import make_controller
 from nonlinear.vehicle import VehicleModel
 c = make_controller("lpv_ref9", VehicleModel(), n_regions=1, sweep_range_deg=(10.0, 15.0), points_per_region=2)
 sys.stdout.write(f"{int(c.cache_info.hit)} {c.pack().tobytes().hex()}")

@@ -20,12 +20,12 @@ import pytest
 from lpv.linearize import design_point
 from lpv.schedule import scheduled_gain
 from nonlinear import layout as L
-from nonlinear.controllers import make_controller
+from hmv.registry import make_controller
 from nonlinear.plant import R_matrix
 from nonlinear.scenario import paper
 from nonlinear.simulator import simulate
 from nonlinear.vehicle import DEG, Mismatch
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 
 def _documented_gain(controller, sigma_deg):

@@ -17,7 +17,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from lpv.hinf import hinf_norm, hinf_norm_slycot, riccati_gain, state_feedback_level
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 
 def _random_stable(seed):

@@ -19,7 +19,7 @@ from lpv.linearize import (DESIGN_STATES, SWEEP_LIMITS_DEG, _params, _rhs, as_nl
                            jacobians, plant_ss, trim)
 from nonlinear.plant import R_matrix, gravity_moment, inertia
 from nonlinear.vehicle import DEG
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 SWEEPS_DEG = (5.0, 12.5, 25.0)
 

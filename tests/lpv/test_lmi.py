@@ -18,7 +18,7 @@ import pytest
 
 from lpv.hinf import hinf_norm, state_feedback_level
 from lpv.lmi import LinearPlant, LmiSpec, synthesize
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 
 def _plant(A, B, Bw, C1, r, label=""):

@@ -21,7 +21,7 @@ from lpv.regional import RegionalSpec, design_regional, region_grid
 from lpv.schedule import blend_weight, scheduled_gain, scheduled_trim
 from lpv.verify import verify_design
 from nonlinear.vehicle import DEG
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 PRINTED = {"gamma": 3.5, "decay": 0.5, "epsilon": 1e-4, "n_regions": 4, "range": (5.0, 25.0)}
 

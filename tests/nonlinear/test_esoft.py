@@ -17,12 +17,12 @@ import scipy.signal
 
 from analysis.metrics import method_metrics
 from nonlinear import layout as L
-from nonlinear.controllers import make_controller
+from hmv.registry import make_controller
 from nonlinear.controllers.esoft import ESOFT
 from nonlinear.plant import cross, inertia
 from nonlinear.scenario import paper
 from nonlinear.simulator import simulate
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 CHANNELS = ("roll", "pitch", "yaw")
 

@@ -16,14 +16,14 @@ import pytest
 from analysis.metrics import method_metrics, settling_time
 from nonlinear import layout as L
 from nonlinear import sliding as sl
-from nonlinear.controllers import make_controller
+from hmv.registry import make_controller
 from nonlinear.controllers.ptadp import PTADP, _euler_kinematics
 from nonlinear.plant import R_dot, R_matrix, allocate, inertia, matvec, plant_rhs
 from nonlinear.reference import measure
 from nonlinear.simulator import simulate
 from nonlinear.vehicle import Mismatch
-from workbench.config import build_scenario
-from workbench.errors import ConfigError, DivergenceError
+from nonlinear.scenario import build_scenario
+from safeio.errors import ConfigError, DivergenceError
 
 T_C = 1.5
 CHANNEL_ERRORS = ("e_gamma", "e_phi", "e_psi")

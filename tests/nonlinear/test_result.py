@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from nonlinear.controllers import make_controller
+from hmv.registry import make_controller
 from nonlinear.result import SimResult
 from nonlinear.simulator import simulate
-from workbench.config import build_scenario
-from workbench.errors import ConfigError
+from nonlinear.scenario import build_scenario
+from safeio.errors import ConfigError
 
 
 @pytest.fixture(scope="module")

@@ -15,12 +15,12 @@ from scipy.spatial.transform import Rotation
 from nonlinear import layout as L
 from nonlinear import plant
 from nonlinear._jit import jit
-from nonlinear.controllers import make_controller
+from hmv.registry import make_controller
 from nonlinear.controllers.base import Controller
 from nonlinear.simulator import simulate
 from nonlinear.vehicle import DEG, Mismatch
-from workbench.config import build_scenario
-from workbench.errors import ConfigError, DivergenceError
+from nonlinear.scenario import build_scenario
+from safeio.errors import ConfigError, DivergenceError
 
 QUIET = {"aerodynamics": False, "gravity_moment": False, "disturbance": False}
 NO_ALPHA_GUARD = {"alpha": "off"}  # the fits' validity range: irrelevant without aerodynamics

@@ -20,7 +20,7 @@ from scipy.spatial.transform import Rotation
 from nonlinear import aero, plant
 from nonlinear.atmosphere import G0, standard_atmosphere
 from nonlinear.vehicle import DEG, Mismatch, VehicleModel
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 NOMINAL = VehicleModel()
 P = NOMINAL.pack()

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from analysis.metrics import method_metrics
-from nonlinear.controllers import make_controller
+from hmv.registry import make_controller
 from nonlinear.result import SimResult
 from nonlinear.simulator import simulate
-from workbench.config import build_scenario
+from nonlinear.scenario import build_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 

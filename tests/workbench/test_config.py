@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from nonlinear import layout as L
-from nonlinear.controllers import make_controller
+from hmv.registry import make_controller
 from nonlinear.scenario import SCENARIOS, Scenario
 from nonlinear.vehicle import DEG
-from workbench.config import build_scenario, controller_params, read_toml, scenario_from_config
-from workbench.errors import ConfigError
+from nonlinear.scenario import build_scenario
+from workbench.config import controller_params, read_toml, scenario_from_config
+from safeio.errors import ConfigError
 
 
 # --- named scenarios ---------------------------------------------------------------

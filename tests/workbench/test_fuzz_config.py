@@ -26,15 +26,15 @@ import tomli_w
 from annotated_types import Ge, Gt, Le, Lt
 from hypothesis import HealthCheck, event, given, settings, strategies as st
 
-from nonlinear.controllers import REGISTRY, controller_class, make_controller
-from nonlinear.description import Description
+from hmv.registry import REGISTRY, controller_class, make_controller
+from safeio.description import Description
 from nonlinear.reference import Reference
 from nonlinear.scenario import Guards, Scenario
 from nonlinear.simulator import simulate
 from nonlinear.vehicle import Mismatch, VehicleModel
 from workbench import cli
-from workbench.config import build_scenario
-from workbench.errors import ConfigError, DivergenceError, GuardWarning
+from nonlinear.scenario import build_scenario
+from safeio.errors import ConfigError, DivergenceError, GuardWarning
 from workbench.report.build import load_settings
 from workbench.report.settings import ReportSettings
 

@@ -19,7 +19,7 @@ import pandas.testing as pdt
 import pytest
 
 from workbench import cli
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 from workbench.report import __main__ as report_cli
 from workbench.report import build
 from workbench.report.output import MARKER, atomic_folder

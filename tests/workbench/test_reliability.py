@@ -2,7 +2,7 @@
 
 The table below holds bad inputs across configuration files, command-line
 arguments (``simulate``, ``lpv``, ``study``, the report) and Python entry
-points. Each must end as ONE :class:`~workbench.errors.WorkbenchError` whose
+points. Each must end as ONE :class:`~safeio.errors.WorkbenchError` whose
 message names the field: in-process through ``workbench.cli.main`` (exit
 status 2, one ``error:`` line on stderr, nothing on stdout, no traceback) or,
 for the API, as the raised exception. A few cases go through a real
@@ -21,13 +21,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nonlinear.controllers import make_controller
+from hmv.registry import make_controller
 from nonlinear.result import SimResult
 from nonlinear.simulator import simulate
 from nonlinear.vehicle import DEG, VehicleModel
 from workbench import cli
-from workbench.config import build_scenario, read_toml
-from workbench.errors import ConfigError, DivergenceError, GuardWarning, WorkbenchError
+from nonlinear.scenario import build_scenario
+from workbench.config import read_toml
+from safeio.errors import ConfigError, DivergenceError, GuardWarning, WorkbenchError
 from workbench.report import __main__ as report_cli
 
 ROOT = Path(__file__).resolve().parents[2]

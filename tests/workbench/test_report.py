@@ -12,7 +12,7 @@ from html.parser import HTMLParser
 import pytest
 
 from analysis.metrics import method_metrics
-from nonlinear.controllers import make_controller
+from hmv.registry import make_controller
 from nonlinear.simulator import simulate
 from workbench.config import controller_params, scenario_from_config
 from workbench.report.build import build_paper_report

@@ -3,9 +3,10 @@
 from pathlib import Path
 
 from analysis.metrics import method_metrics
-from nonlinear.controllers import make_controller
+from hmv.registry import make_controller
 from nonlinear.simulator import simulate
-from workbench.config import build_scenario, controller_params, read_toml, scenario_from_config
+from nonlinear.scenario import build_scenario
+from workbench.config import controller_params, read_toml, scenario_from_config
 
 FOLDER = Path(__file__).parents[2] / "workbench" / "scenarios"
 CHANNELS = ("roll", "pitch", "yaw")

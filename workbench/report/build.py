@@ -16,7 +16,8 @@ from tqdm import tqdm
 
 from analysis import figures, paper_studies as studies
 from analysis.lemma1 import lemma1_study
-from workbench.config import controller_params, scenario_from_config, validation_error
+from safeio.description import validation_error
+from workbench.config import controller_params, scenario_from_config
 from workbench.report import paper
 from workbench.report.document import Section, to_html, to_markdown
 from workbench.report.output import atomic_folder, check_target, write_csv, write_json, write_toml

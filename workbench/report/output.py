@@ -13,8 +13,8 @@ from pathlib import Path
 
 import tomli_w
 
-from workbench.errors import ConfigError
-from workbench.files import atomic_open
+from safeio.errors import ConfigError
+from safeio.files import atomic_open
 from workbench.report.document import flatten, unit_of
 
 #: a folder holding this file is a report folder and may be regenerated in place

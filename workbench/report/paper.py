@@ -14,7 +14,7 @@ import warnings
 from analysis import figures, paper_studies as studies
 from analysis.metrics import method_metrics
 from nonlinear.simulator import simulate
-from workbench.errors import DivergenceError, GuardWarning
+from safeio.errors import DivergenceError, GuardWarning
 from workbench.report.document import Section, fmt, seconds
 
 CHANNELS = ("roll", "pitch", "yaw")

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pydantic import Field, field_validator
 
-from nonlinear.controllers import REGISTRY
-from nonlinear.description import Description
+from hmv.registry import REGISTRY
+from safeio.description import Description
 
 
 class ReportSettings(Description):

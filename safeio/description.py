@@ -4,7 +4,7 @@ Every description model is frozen, forbids unknown keys and non-finite
 numbers, and accepts a number only as a number: ``true`` or ``"20"`` given for
 a numeric field is rejected (pydantic would otherwise read them as 1.0 and
 20.0). :func:`validation_error` turns a pydantic error into the one-line
-:class:`~workbench.errors.ConfigError` every boundary raises.
+:class:`~safeio.errors.ConfigError` every boundary raises.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import typing
 
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
-from workbench.errors import ConfigError
+from safeio.errors import ConfigError
 
 _NUMBERS = (int, float)
 

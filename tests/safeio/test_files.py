@@ -1,10 +1,10 @@
-"""workbench.files.atomic_open: all or nothing, permissions of a direct write."""
+"""safeio.files.atomic_open: all or nothing, permissions of a direct write."""
 
 import os
 
 import pytest
 
-from workbench.files import atomic_open
+from safeio.files import atomic_open
 
 
 def test_interrupted_write_keeps_the_previous_file_and_leaves_no_temporary(tmp_path):

@@ -1,0 +1,9 @@
+"""The ground every layer of the workbench stands on; it imports nothing of the project.
+
+* :mod:`safeio.errors`: the errors every rejected input or failed run raises, and the one-line
+  form the command line prints;
+* :mod:`safeio.description`: the base of the validated description models (frozen, strict in
+  type, no unknown keys, no NaN or infinity) and the pydantic-to-ConfigError translation;
+* :mod:`safeio.checks`: checks of single values outside a description model;
+* :mod:`safeio.files`: atomic writes (a reader sees the old file or the new one, never a part).
+"""
