@@ -202,3 +202,23 @@ def make_backend(backend="processes", *, workers: int | None = None, scheduler=N
     if backend == "dask":
         return DaskBackend(None, workers)
     raise unknown_name("backend", backend, BACKENDS)
+
+
+def _apply(function, item):
+    index, value = item
+    return index, function(value)
+
+
+def parallel_map(function, items, workers: int | None = None) -> list:
+    """``[function(item) for item in items]``, on a :class:`ProcessBackend` when ``workers`` > 1.
+
+    Each item must be an independent deterministic computation, so that the result is the same for
+    any number of workers; it is returned in the order of ``items``.
+    """
+    items = list(items)
+    workers = min(_workers(workers or 1), len(items))
+    if workers <= 1:
+        return [function(item) for item in items]
+    with ProcessBackend(workers) as backend:
+        results = dict(backend.map_unordered(_apply, function, list(enumerate(items))))
+    return [results[i] for i in range(len(items))]

@@ -10,19 +10,15 @@ finding.
 from __future__ import annotations
 
 import math
-import multiprocessing
-import warnings
-from concurrent.futures import ProcessPoolExecutor
 from functools import partial
 
 import numpy as np
 
 from analysis.metrics import method_metrics
-from analysis.study import cached_controller
-from nonlinear.simulator import simulate
-from safeio.errors import DivergenceError, GuardWarning
+from analysis.backends import parallel_map
+from analysis.runs import cached_controller, simulate_quietly
+from nonlinear.layout import CHANNELS
 
-CHANNELS = ("roll", "pitch", "yaw")
 #: scheduled linear controllers: margins from their linearised loop
 LINEAR = ("lpv_ref9", "lqr")
 
@@ -36,14 +32,10 @@ def controller(method: str, nominal, params: dict | None = None):
 
 def run(scenario, method: str, params: dict | None = None, *, log_every: int = 1):
     """One run: ``(result or None, metrics or None, status, message)``."""
-    controller_ = controller(method, scenario.vehicle, params)
-    try:
-        with warnings.catch_warnings():  # guard crossings are in the result (alpha_valid), not printed
-            warnings.simplefilter("ignore", GuardWarning)
-            result = simulate(scenario, controller_, log_every=log_every)
-    except DivergenceError as exc:
-        return None, None, "diverged", str(exc)
-    return result, method_metrics(result), "ok", ""
+    outcome = simulate_quietly(scenario, controller(method, scenario.vehicle, params), log_every=log_every)
+    if not outcome.ok:
+        return None, None, outcome.status, outcome.message
+    return outcome.result, method_metrics(outcome.result), "ok", ""
 
 
 def worst_settling(metrics: dict | None, threshold: str = "0.1") -> float:
@@ -72,20 +64,6 @@ def with_initial_error(scenario, error_deg: float, direction=(-1.0, 1.0, 1.0)):
     att = np.asarray(scenario.initial_attitude_deg)
     command = att - error_deg * np.asarray(direction, dtype=float)
     return scenario.replace(reference={"attitude_deg": tuple(command.tolist())})
-
-
-def parallel_map(function, items, workers: int | None = None) -> list:
-    """``[function(item) for item in items]``, over ``workers`` forked processes when > 1.
-
-    Each item is an independent deterministic run, so the result is the same for
-    any number of workers. Forked workers inherit the controllers built so far.
-    """
-    items = list(items)
-    workers = min(workers or 1, len(items))
-    if workers <= 1 or "fork" not in multiprocessing.get_all_start_methods():
-        return [function(item) for item in items]
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork")) as pool:
-        return list(pool.map(function, items))
 
 
 def prescribed_time_point(T_c: float, scenario, params: dict | None = None) -> dict:

@@ -82,10 +82,8 @@ import hashlib
 import itertools
 import json
 import math
-import os
 import re
 import sys
-import warnings
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -96,13 +94,15 @@ from pydantic import ValidationError
 
 from analysis.distributions import Distribution, parse_distribution, parse_grid
 from hmv.registry import REGISTRY, make_controller
+from analysis.runs import cached_controller, simulate_quietly
+from nonlinear.layout import CHANNELS
 from nonlinear.reference import Reference
 from nonlinear.scenario import Guards, Scenario
 from nonlinear.simulator import GUARD_NAMES
-from nonlinear.vehicle import Mismatch, VehicleModel
 from nonlinear.scenario import build_scenario
+from nonlinear.vehicle import Mismatch, VehicleModel
 from safeio.description import validation_error
-from safeio.errors import ConfigError, DivergenceError, GuardWarning, unknown_name
+from safeio.errors import ConfigError, unknown_name
 
 #: Columns every table starts with, and their dtypes.
 FIXED_COLUMNS = {"run": "int64", "grid_point": "int64", "replicate": "int64", "controller": "str",
@@ -524,42 +524,6 @@ def run_setup(study: Study, run: int):
     return scenario, nominal, _controller_kwargs(study, values), values
 
 
-_CONTROLLER_CACHE: dict = {}
-_CACHE_SIZE = 64
-
-
-def cached_controller(name: str, nominal: VehicleModel, params: dict):
-    """A controller built once per process for each (name, nominal model, parameters).
-
-    A study builds the same few controllers for every run; this returns the instance
-    already built in this process when one matches, so each is built once.
-
-    Parameters
-    ----------
-    name : str
-        Registry name of the controller (``hmv.registry.REGISTRY``).
-    nominal : VehicleModel
-        The nominal model the controller is designed on; compared by its JSON dump.
-    params : dict
-        Keyword parameters of the controller (as for
-        :func:`~hmv.registry.make_controller`); compared by their sorted JSON
-        dump (non-JSON values by ``repr``).
-
-    Returns
-    -------
-    Controller
-        The shared instance (do not mutate it). The cache holds at most 64 entries and
-        is emptied when full.
-    """
-    key = (name, nominal.model_dump_json(), json.dumps(params, sort_keys=True, default=repr))
-    ctrl = _CONTROLLER_CACHE.get(key)
-    if ctrl is None:
-        if len(_CONTROLLER_CACHE) >= _CACHE_SIZE:
-            _CONTROLLER_CACHE.clear()
-        ctrl = _CONTROLLER_CACHE[key] = make_controller(name, nominal, **params)
-    return ctrl
-
-
 def flatten_metrics(metrics: dict) -> dict:
     """:func:`~analysis.metrics.method_metrics` flattened with dots, ``None`` as ``inf``.
 
@@ -583,10 +547,9 @@ def _keep(study: Study, name: str) -> bool:
     return any(fnmatch.fnmatchcase(name, pattern) for pattern in study.metrics)
 
 
-def _simulate(study: Study, setup, controller: str, log_every: int):
-    from nonlinear.simulator import simulate
-    scenario, nominal, kwargs, _ = setup
-    return simulate(scenario, cached_controller(controller, nominal, kwargs[controller]), log_every=log_every)
+def _controller(setup, name: str):
+    _, nominal, kwargs, _ = setup
+    return cached_controller(name, nominal, kwargs[name])
 
 
 def simulate_run(study: Study, run: int, controller: str, *, log_every: int | None = None):
@@ -594,10 +557,11 @@ def simulate_run(study: Study, run: int, controller: str, *, log_every: int | No
 
     Raises :class:`~safeio.errors.DivergenceError` when the run diverges.
     """
+    from nonlinear.simulator import simulate
     if controller not in study.controllers:
         raise unknown_name("controller", controller, study.controllers)
-    return _simulate(study, run_setup(study, run), controller,
-                     study.log_every if log_every is None else log_every)
+    setup = run_setup(study, run)
+    return simulate(setup[0], _controller(setup, controller), log_every=study.log_every if log_every is None else log_every)
 
 
 def run_rows(study: Study, runs) -> list[dict]:
@@ -612,13 +576,11 @@ def run_rows(study: Study, runs) -> list[dict]:
                 **{f"param.{k}": float(v) for k, v in setup[3].items()}}
         for name in study.controllers:
             row = {**head, "controller": name, "status": "ok", "message": "", "diverged_at_s": math.nan}
-            try:
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", GuardWarning)   # recorded in the row
-                    result = _simulate(study, setup, name, study.log_every)
-            except DivergenceError as exc:
-                row.update(status="diverged", message=str(exc), diverged_at_s=float(exc.time_s))
+            outcome = simulate_quietly(setup[0], _controller(setup, name), log_every=study.log_every)
+            if not outcome.ok:
+                row.update(status=outcome.status, message=outcome.message, diverged_at_s=outcome.diverged_at_s)
             else:
+                result = outcome.result
                 crossed = result.meta.get("guards", {})
                 row.update({column: float(crossed[guard]["duration_s"]) if guard in crossed else 0.0
                             for guard, column in GUARD_COLUMNS.items()})
@@ -667,19 +629,15 @@ def warm_up(study: Study) -> list[str]:
     parameters and that every metric pattern matches a metric.
     """
     from analysis.metrics import method_metrics
-    from nonlinear.simulator import simulate
     short = study.base.replace(duration_s=20 * study.base.dt_s)
     kwargs = _controller_kwargs(study, run_values(study, 0))
     names = []
     for name in study.controllers:
         ctrl = cached_controller(name, study.base.vehicle, kwargs[name])
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", GuardWarning)
-                result = simulate(short, ctrl, log_every=1)
-        except DivergenceError:
+        outcome = simulate_quietly(short, ctrl)
+        if not outcome.ok:
             continue
-        for key in flatten_metrics(method_metrics(result, steady_window_s=short.duration_s)):
+        for key in flatten_metrics(method_metrics(outcome.result, steady_window_s=short.duration_s)):
             if key not in names:
                 names.append(key)
     for pattern in study.metrics:
@@ -834,7 +792,7 @@ def load_study(out) -> Study:
 
 
 # --- summaries of a table -------------------------------------------------------------
-CHANNEL_NAMES = ("roll", "pitch", "yaw")
+
 
 
 def worst_channel(table: pd.DataFrame, metric: str) -> pd.Series:
@@ -844,7 +802,7 @@ def worst_channel(table: pd.DataFrame, metric: str) -> pd.Series:
     ``"peak_moment_Nm"``); NaN for a diverged row, ``inf`` when a channel
     never settled.
     """
-    columns = [f"{c}.{metric}" for c in CHANNEL_NAMES]
+    columns = [f"{c}.{metric}" for c in CHANNELS]
     missing = [c for c in columns if c not in table.columns]
     if missing:
         raise ConfigError("metric", f"the table has no columns {missing} (kept metrics: study.metrics)", metric)

@@ -52,7 +52,7 @@ from safeio.errors import ConfigError
 __all__ = ["ChannelMargins", "PointMargins", "MarginStudy", "loop_matrices", "linear_margins",
            "simulated_bandwidth", "SimulatedBandwidth", "CHANNELS"]
 
-CHANNELS = ("roll", "pitch", "yaw")
+CHANNELS = L.CHANNELS
 
 
 def _finite(v) -> float | None:

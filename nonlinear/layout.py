@@ -26,6 +26,8 @@ true one or a controller's nominal one, packed by
 # --- plant state -------------------------------------------------------------
 OM, W, D1, D1D, D2, D2D = 0, 3, 6, 7, 8, 11
 NX = 14
+#: the three attitude channels, in the order of every per-channel array (x, y, z body axes)
+CHANNELS = ("roll", "pitch", "yaw")
 STATE_NAMES = ("gamma", "phi", "psi", "p", "q", "r", "delta1", "delta1_dot",
                "delta2_a", "delta2_e", "delta2_r", "delta2_a_dot", "delta2_e_dot", "delta2_r_dot")
 STATE_UNITS = ("rad",) * 3 + ("rad/s",) * 3 + ("rad", "rad/s") + ("rad",) * 3 + ("rad/s",) * 3

@@ -8,16 +8,14 @@ reaches into a controller's internals except through a result's named signals.
 from __future__ import annotations
 
 import math
-import warnings
 
 
 from analysis import figures, paper_studies as studies
 from analysis.metrics import method_metrics
-from nonlinear.simulator import simulate
-from safeio.errors import DivergenceError, GuardWarning
+from analysis.runs import simulate_quietly
+from nonlinear.layout import CHANNELS
 from workbench.report.document import Section, fmt, seconds
 
-CHANNELS = ("roll", "pitch", "yaw")
 
 DEVIATIONS = [
     "Sliding-surface exponent: alpha(e) = [(2/pi) arctan(k e^2/2)]^m with m = 1 - pi/(2 k T_c); the paper "
@@ -45,13 +43,11 @@ def paper_runs(scenario, methods, params: dict, progress) -> dict:
     """The paper scenario with every method: ``{method: SimResult}`` (diverged: absent)."""
     results, failures = {}, {}
     for method in methods:
-        controller = studies.controller(method, scenario.vehicle, params.get(method))
-        try:
-            with warnings.catch_warnings():  # guard crossings are logged signals (alpha_valid)
-                warnings.simplefilter("ignore", GuardWarning)
-                results[method] = simulate(scenario, controller)
-        except DivergenceError as exc:
-            failures[method] = str(exc)
+        outcome = simulate_quietly(scenario, studies.controller(method, scenario.vehicle, params.get(method)))
+        if outcome.ok:
+            results[method] = outcome.result
+        else:
+            failures[method] = outcome.message
         progress(f"paper run {method}")
     return results, failures
 

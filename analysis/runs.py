@@ -1,0 +1,102 @@
+"""One run of a study or of the report: a controller built once per process, divergence caught.
+
+Every study and the report simulate the same way: guard crossings are recorded in the result
+(``meta["guards"]`` and the ``alpha_valid`` signal) rather than printed, and a run that diverges
+is an outcome to tabulate, not an error. :func:`simulate_quietly` is that one way.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from dataclasses import dataclass
+
+from hmv.registry import make_controller
+from nonlinear.result import SimResult
+from nonlinear.simulator import simulate
+from nonlinear.vehicle import VehicleModel
+from safeio.errors import DivergenceError, GuardWarning
+
+_CONTROLLER_CACHE: dict = {}
+_CACHE_SIZE = 64
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """What one run gave.
+
+    Attributes
+    ----------
+    result : SimResult or None
+        The run's signals; None when it diverged.
+    status : {"ok", "diverged"}
+    message : str
+        The divergence, else empty.
+    diverged_at_s : float
+        Time of the divergence [s]; NaN when ok.
+    """
+
+    result: SimResult | None
+    status: str
+    message: str = ""
+    diverged_at_s: float = math.nan
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+
+def simulate_quietly(scenario, controller, *, log_every: int = 1) -> RunOutcome:
+    """:func:`nonlinear.simulator.simulate` with guard warnings silenced and divergence caught.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    controller : Controller
+    log_every : int
+        Log every n-th step.
+
+    Returns
+    -------
+    RunOutcome
+    """
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", GuardWarning)   # recorded in the result
+            result = simulate(scenario, controller, log_every=log_every)
+    except DivergenceError as exc:
+        return RunOutcome(None, "diverged", str(exc), float(exc.time_s))
+    return RunOutcome(result, "ok")
+
+
+def cached_controller(name: str, nominal: VehicleModel, params: dict):
+    """A controller built once per process for each (name, nominal model, parameters).
+
+    A study builds the same few controllers for every run; this returns the instance
+    already built in this process when one matches, so each is built once.
+
+    Parameters
+    ----------
+    name : str
+        Registry name of the controller (``hmv.registry.REGISTRY``).
+    nominal : VehicleModel
+        The nominal model the controller is designed on; compared by its JSON dump.
+    params : dict
+        Keyword parameters of the controller (as for
+        :func:`~hmv.registry.make_controller`); compared by their sorted JSON
+        dump (non-JSON values by ``repr``).
+
+    Returns
+    -------
+    Controller
+        The shared instance (do not mutate it). The cache holds at most 64 entries and
+        is emptied when full.
+    """
+    key = (name, nominal.model_dump_json(), json.dumps(params, sort_keys=True, default=repr))
+    ctrl = _CONTROLLER_CACHE.get(key)
+    if ctrl is None:
+        if len(_CONTROLLER_CACHE) >= _CACHE_SIZE:
+            _CONTROLLER_CACHE.clear()
+        ctrl = _CONTROLLER_CACHE[key] = make_controller(name, nominal, **params)
+    return ctrl
