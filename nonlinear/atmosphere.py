@@ -25,7 +25,8 @@ _LAYERS = (
     (51_000.0, 270.65, 66.93887, -0.0028),
     (71_000.0, 214.65, 3.956420, -0.002),
 )
-_TOP_GEOPOTENTIAL_M = 84_852.0
+#: top of the model as a geometric altitude [m]; its geopotential altitude is 84 852.05 m
+TOP_GEOMETRIC_M = 86_000.0
 
 
 @dataclass(frozen=True)
@@ -61,9 +62,9 @@ def standard_atmosphere(altitude_m: float) -> Atmosphere:
     0.0084634
     """
     z = float(altitude_m)
-    h = R_EARTH_M * z / (R_EARTH_M + z)
-    if not (0.0 <= h <= _TOP_GEOPOTENTIAL_M):
+    if not (0.0 <= z <= TOP_GEOMETRIC_M):   # the range VehicleModel.altitude_m declares
         raise ConfigError("altitude_m", "must lie in [0, 86000] m (US 1976 range)", altitude_m)
+    h = R_EARTH_M * z / (R_EARTH_M + z)
     base = max(layer for layer in _LAYERS if layer[0] <= h)
     h_b, t_b, p_b, lapse = base
     gmr = G0 / R_AIR

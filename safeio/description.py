@@ -12,6 +12,7 @@ from __future__ import annotations
 import difflib
 import types
 import typing
+from dataclasses import dataclass
 
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
@@ -21,8 +22,11 @@ _NUMBERS = (int, float)
 
 
 def _numeric_shape(annotation) -> str | None:
-    """``"scalar"`` for int/float fields (optionally None), ``"vector"`` for tuples of numbers."""
+    """``"scalar"`` for int/float fields (optionally None), ``"vector"`` for tuples of numbers,
+    ``"switch"`` for bool fields."""
     origin, args = typing.get_origin(annotation), typing.get_args(annotation)
+    if annotation is bool:
+        return "switch"
     if annotation in _NUMBERS:
         return "scalar"
     if origin in (typing.Union, types.UnionType):
@@ -50,7 +54,19 @@ class Description(BaseModel):
             raise ValueError(f"must be a number, not a {type(value).__name__}")
         if shape == "vector" and isinstance(value, (list, tuple)) and any(map(_not_a_number, value)):
             raise ValueError("every entry must be a number")
+        if shape == "switch" and not isinstance(value, bool):
+            raise ValueError("must be a boolean: True or False in Python, true or false in TOML")
         return value
+
+    @classmethod
+    def validate_under(cls, prefix: str, data: dict):
+        """``cls`` validated from ``data``; errors as ConfigError on ``<prefix>.<field>``."""
+        if not isinstance(data, dict):
+            raise ConfigError(prefix, "must be a table of fields", data)
+        try:
+            return cls.model_validate(data)
+        except ValidationError as exc:
+            raise validation_error(exc, prefix, cls) from None
 
     def _validated(self, data: dict, prefix: str):
         """``type(self)`` validated from ``data``; errors as ConfigError under ``prefix``."""
@@ -115,3 +131,70 @@ def validation_error(exc: ValidationError, prefix: str, model: type[BaseModel]) 
         value = ...
     field = ".".join([prefix, *map(str, loc)]) if loc else prefix
     return ConfigError(field, message.replace("Input should be", "must be"), value)
+
+
+@dataclass(frozen=True)
+class FieldRow:
+    """One field of a description model, as the docs, the CLI help and the study bounds show it.
+
+    Attributes
+    ----------
+    name : str
+    default : object
+    lower, upper : float or None
+        Bounds (None: unbounded).
+    lower_inclusive, upper_inclusive : bool
+    unit : str
+        The bracketed unit at the end of the description (``"kg m^2"``), or ``""``.
+    description : str
+        The description without its unit.
+    """
+
+    name: str
+    default: object
+    lower: float | None
+    upper: float | None
+    lower_inclusive: bool
+    upper_inclusive: bool
+    unit: str
+    description: str
+
+    def bounds_text(self) -> str:
+        """``"[0, 10)"``, ``"> 0"``, ``"any"``: the allowed range as the error messages state it."""
+        if self.lower is None and self.upper is None:
+            return "any"
+        if self.upper is None:
+            return f"{'>=' if self.lower_inclusive else '>'} {self.lower:g}"
+        if self.lower is None:
+            return f"{'<=' if self.upper_inclusive else '<'} {self.upper:g}"
+        return (f"{'[' if self.lower_inclusive else '('}{self.lower:g}, {self.upper:g}"
+                f"{']' if self.upper_inclusive else ')'}")
+
+
+def field_table(model: type[BaseModel]) -> list[FieldRow]:
+    """Every field of ``model`` with its default, bounds, unit and description, in order.
+
+    The one place these are written is the model's ``Field(...)`` declarations: a description
+    ends with its unit in brackets (``"fuselage mass [kg]"``).
+    """
+    rows = []
+    for name, info in model.model_fields.items():
+        lower = upper = None
+        lower_inclusive = upper_inclusive = True
+        for item in info.metadata:
+            for attr, is_lower, inclusive in (("ge", True, True), ("gt", True, False),
+                                              ("le", False, True), ("lt", False, False)):
+                value = getattr(item, attr, None)
+                if value is None:
+                    continue
+                if is_lower:
+                    lower, lower_inclusive = float(value), inclusive
+                else:
+                    upper, upper_inclusive = float(value), inclusive
+        text = info.description or ""
+        unit = ""
+        if text.endswith("]") and "[" in text:
+            text, _, unit = text[:-1].rpartition("[")
+            text = text.rstrip()
+        rows.append(FieldRow(name, info.default, lower, upper, lower_inclusive, upper_inclusive, unit, text))
+    return rows

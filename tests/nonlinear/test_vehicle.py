@@ -156,6 +156,14 @@ def test_standard_atmosphere_matches_us1976_tables(z, temperature, density):
 def test_altitude_outside_the_standard_atmosphere_is_a_config_error():
     with pytest.raises(ConfigError, match="altitude_m"):
         standard_atmosphere(100_000.0)
+    with pytest.raises(ConfigError, match="altitude_m"):
+        standard_atmosphere(86_000.001)
+
+
+def test_the_declared_top_altitude_runs():
+    # the vehicle declares altitude_m in [0, 86000]; its top (geopotential 84 852.05 m) must run
+    assert standard_atmosphere(86_000.0).temperature_K == pytest.approx(186.95, abs=0.01)
+    assert VehicleModel(altitude_m=86_000.0).pack() is not None
 
 
 def test_initial_attitude_gives_papers_angle_of_attack_and_no_sideslip():
