@@ -14,6 +14,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import analysis.study as study_mod
+import analysis.study_runner as runner_mod
 from analysis.distributions import Normal, Uniform, parse_distribution, parse_grid
 from analysis.metrics import method_metrics
 from analysis.study import (SPARSE_LOGGING_TOLERANCE, flatten_metrics, load_study, make_study, replay,
@@ -136,7 +137,7 @@ def test_jointly_invalid_draws_stop_the_study_before_any_run(tmp_path, monkeypat
     # the triangle inequality J_x + J_y >= J_z (90 + 150 < 250)
     study = make_study(SHORT, ["pd"], distributions={"plant.J0[1]": "uniform:150:250", "plant.J0[2]": "uniform:150:250"},
                        runs=40, seed=2)
-    monkeypatch.setattr(study_mod, "run_rows", lambda *a: pytest.fail("a run started"))
+    monkeypatch.setattr(runner_mod, "run_rows", lambda *a: pytest.fail("a run started"))
     with pytest.raises(ConfigError, match="triangle inequality") as info:
         run_study(study, backend="serial", out=tmp_path / "s")
     assert info.value.field.startswith("run ")
@@ -268,7 +269,7 @@ def test_an_output_folder_holds_one_study(reference_table, tmp_path):
 def test_bad_arguments_are_rejected_before_the_warm_up(kwargs, field, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "a_file").write_text("x")
-    monkeypatch.setattr(study_mod, "warm_up", lambda study: pytest.fail("warmed up"))
+    monkeypatch.setattr(runner_mod, "warm_up", lambda study: pytest.fail("warmed up"))
     with pytest.raises(ConfigError) as info:
         run_study(small_study(runs=1), **kwargs)
     assert info.value.field == field

@@ -181,7 +181,7 @@ def test_interrupted_simulate_keeps_the_previous_out_file(tmp_path, monkeypatch,
 # --- a study ------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def finished_study(tmp_path_factory):
-    study_mod = pytest.importorskip("analysis.study")
+    import analysis.study as study_mod
     from nonlinear.scenario import paper
     study = study_mod.make_study(paper().replace(duration_s=1.0), ["pd"], runs=3, seed=5,
                                  distributions={"mismatch.inertia": "uniform:0.9:1.2"})
@@ -193,7 +193,8 @@ def finished_study(tmp_path_factory):
 def test_interrupted_study_keeps_its_finished_parts_and_resumes(finished_study, tmp_path, monkeypatch):
     study_mod, study, _, expected = finished_study
     out = tmp_path / "mc"
-    real = study_mod.run_rows
+    import analysis.study_runner as runner
+    real = runner.run_rows
     done = []
 
     def second_chunk_interrupted(st, runs):
@@ -202,7 +203,7 @@ def test_interrupted_study_keeps_its_finished_parts_and_resumes(finished_study, 
         done.append(runs)
         return real(st, runs)
 
-    monkeypatch.setattr(study_mod, "run_rows", second_chunk_interrupted)
+    monkeypatch.setattr(runner, "run_rows", second_chunk_interrupted)
     with pytest.raises(KeyboardInterrupt):
         study_mod.run_study(study, backend="serial", out=out, chunk_size=1)
     parts = sorted((out / "parts").glob("*.parquet"))
@@ -215,7 +216,8 @@ def test_interrupted_forced_study_keeps_the_previous_results(finished_study, tmp
     study_mod, study, out, expected = finished_study
     before = snapshot(out)
     other = study_mod.make_study(study.base, ["pd"], runs=2, seed=6)
-    monkeypatch.setattr(study_mod, "run_rows", interrupt)
+    import analysis.study_runner as runner
+    monkeypatch.setattr(runner, "run_rows", interrupt)
     with pytest.raises(KeyboardInterrupt):
         study_mod.run_study(other, backend="serial", out=out, force=True, chunk_size=1)
     assert snapshot(out) == before
