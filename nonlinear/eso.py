@@ -2,8 +2,7 @@
 
 Han's active-disturbance-rejection family, as read in BASELINES.md ("Ref [13]").
 All functions are compiled, pure and scalar: one channel each, so that a
-controller looping over its three channels allocates nothing per call (an
-array-returning form measured 1.8x the ref [13] controller's compute time).
+controller looping over its three channels allocates nothing per call.
 
 Notation (documented once):
 
