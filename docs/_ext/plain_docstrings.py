@@ -1,0 +1,139 @@
+"""Read the workbench's plain-text docstrings as reStructuredText without losing their maths.
+
+The docstrings write formulas in plain text: ``|e|`` for an absolute value (a substitution
+reference in reST), indented formula blocks after a paragraph (a block quote whose uneven
+indentation reST rejects), and numpydoc section headers with a remark in parentheses
+(``Parameters (defaults: ...)``, which napoleon does not recognise). Before napoleon reads a
+docstring, this hook
+
+* escapes every ``|`` outside inline literals and literal blocks;
+* turns an indented block that follows a paragraph into a literal block (shown as written);
+* turns a paragraph whose formula continues on a more indented line (``= ...``, ``+ ...``)
+  into a literal block (reST would read it as a definition list);
+* turns a section header with a remark in parentheses into a rubric with the remark, so that
+  its body is read as plain text rather than as numpydoc fields.
+
+The docstrings themselves stay plain text, readable with ``help()``.
+"""
+
+from __future__ import annotations
+
+import re
+
+SECTIONS = ("Parameters", "Returns", "Yields", "Raises", "Attributes", "Examples", "Notes",
+            "See Also", "Other Parameters", "Methods", "References", "Warns", "Warnings")
+_HEADER = re.compile(r"^(\s*)(" + "|".join(SECTIONS) + r")\s*\((.*)\):?\s*$")
+_UNDERLINE = re.compile(r"^\s*-{3,}\s*$")
+_LIST_ITEM = re.compile(r"^\s*([*+-]|\d+[.)]|#\.|\(\w+\))\s")
+_CONTINUATION = re.compile(r"^\s*[=+*/<>-]\s")
+_LITERAL = re.compile(r"(``.+?``)")
+
+
+def _indent(line: str) -> int:
+    return len(line) - len(line.lstrip())
+
+
+def _escape_pipes(text: str) -> str:
+    parts = _LITERAL.split(text)
+    return "".join(p if p.startswith("``") else re.sub(r"(?<!\\)\|", r"\\|", p) for p in parts)
+
+
+def _section_headers(lines: list[str]) -> list[str]:
+    out: list[str] = []
+    skip = False
+    for i, line in enumerate(lines):
+        if skip:
+            skip = False
+            continue
+        match = _HEADER.match(line)
+        if match and i + 1 < len(lines) and _UNDERLINE.match(lines[i + 1]):
+            pad, name, remark = match.groups()
+            out += [f"{pad}.. rubric:: {name} ({remark})", ""]
+            skip = True
+            continue
+        out.append(line)
+    return out
+
+
+def _continued_formulas(lines: list[str]) -> list[str]:
+    out: list[str] = []
+    start = 0  # index in ``out`` of the current paragraph's first line
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        nxt = lines[i + 1] if i + 1 < len(lines) else ""
+        if not line.strip():
+            out.append(line)
+            start = len(out)
+            i += 1
+            continue
+        if (nxt.strip() and _indent(nxt) > _indent(line) and _CONTINUATION.match(nxt)
+                and not line.rstrip().endswith("::") and not _LIST_ITEM.match(line)):
+            pad = " " * _indent(out[start] if start < len(out) else line)
+            paragraph = out[start:] + [line]
+            while i + 1 < len(lines) and lines[i + 1].strip():
+                i += 1
+                paragraph.append(lines[i])
+            out[start:] = [pad + "::", ""] + ["    " + p for p in paragraph]
+            i += 1
+            continue
+        out.append(line)
+        i += 1
+    return out
+
+
+def _literal_blocks(lines: list[str]) -> list[str]:
+    out: list[str] = []
+    literal_indent = None  # indentation of the line that opened the current literal block
+    previous = None  # last non-blank line outside a literal block
+    blank_before = False
+    doctest = False
+    for line in lines:
+        if not line.strip():
+            out.append(line)
+            blank_before = True
+            doctest = False
+            continue
+        indent = _indent(line)
+        if literal_indent is not None:
+            if indent > literal_indent:
+                out.append(line)
+                blank_before = False
+                continue
+            literal_indent = None
+        if line.lstrip().startswith(">>>") or doctest:
+            doctest = True
+            out.append(line)
+            blank_before = False
+            previous = line
+            continue
+        if (previous is not None and blank_before and indent > _indent(previous)
+                and not previous.rstrip().endswith("::") and not _LIST_ITEM.match(previous)
+                and not _UNDERLINE.match(previous)):
+            # a block quote after a paragraph: a plain-text formula, shown as written
+            out[-1:] = ["", " " * _indent(previous) + "::", ""]
+            literal_indent = _indent(previous)
+            out.append(line)
+            blank_before = False
+            continue
+        if line.rstrip().endswith("::"):
+            out.append(line)
+            literal_indent = indent
+            previous = line
+            blank_before = False
+            continue
+        out.append(_escape_pipes(line))
+        previous = line
+        blank_before = False
+    return out
+
+
+def process(app, what, name, obj, options, lines):
+    """``autodoc-process-docstring`` hook: rewrite ``lines`` in place (see the module docstring)."""
+    lines[:] = _literal_blocks(_continued_formulas(_section_headers(list(lines))))
+
+
+def setup(app):
+    # before napoleon (priority 500), which reads the section headers
+    app.connect("autodoc-process-docstring", process, priority=100)
+    return {"parallel_read_safe": True, "parallel_write_safe": True}

@@ -1,0 +1,108 @@
+"""Sphinx configuration of the hmv-workbench documentation.
+
+Build: ``sphinx-build -W -b html docs docs/_build/html`` (from the repository root).
+Setting ``HMV_DOCS_QUICK=1`` makes every gallery example run a short version of itself
+(shorter simulations, fewer runs and grid points); the pages are the same.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+ROOT = Path(__file__).resolve().parent.parent
+# the packages are installed in editable mode; the path makes a plain checkout build too
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent / "_ext"))
+
+project = "hmv-workbench"
+author = "the hmv-workbench authors"
+copyright = "the hmv-workbench authors, MIT licence"
+try:
+    from importlib.metadata import version as _version
+
+    release = _version("hmv-workbench")
+except Exception:  # a checkout that is not installed
+    release = "0.1.0"
+version = release
+
+extensions = [
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.napoleon",
+    "sphinx.ext.mathjax",
+    "sphinxarg.ext",
+    "sphinx_gallery.gen_gallery",
+    "plain_docstrings",  # docs/_ext: plain-text formulas in docstrings read as reST
+]
+
+templates_path = ["_templates"]
+exclude_patterns = ["_build", "examples", "**.ipynb_checkpoints", "auto_examples/*.py", "auto_examples/*.ipynb",
+                    "auto_examples/*.zip", "auto_examples/*.md5", "auto_examples/*.json"]
+root_doc = "index"
+default_role = "math"
+nitpicky = False
+
+# --- API reference ---------------------------------------------------------
+autosummary_generate = True
+autosummary_imported_members = False
+autodoc_default_options = {"members": True, "show-inheritance": True, "member-order": "bysource"}
+autodoc_typehints = "description"
+autodoc_typehints_format = "short"
+autodoc_preserve_defaults = True
+autodoc_inherit_docstrings = True
+napoleon_google_docstring = False
+napoleon_numpy_docstring = True
+napoleon_use_rtype = False
+napoleon_use_ivar = True
+napoleon_preprocess_types = False
+suppress_warnings = [
+    # re-exported names (hmv re-exports nonlinear's and the registry's) give two targets for
+    # one short name; the fully qualified one is always documented
+    "ref.python",
+]
+
+# --- maths --------------------------------------------------------------------
+mathjax3_config = {
+    "tex": {
+        "macros": {
+            "sign": r"\operatorname{sign}",
+            "sat": r"\operatorname{sat}",
+            "artanh": r"\operatorname{artanh}",
+            "sech": r"\operatorname{sech}",
+            "diag": r"\operatorname{diag}",
+            "fal": r"\operatorname{fal}",
+            "sig": r"\operatorname{sig}",
+        }
+    }
+}
+
+# --- example gallery ----------------------------------------------------------
+QUICK = os.environ.get("HMV_DOCS_QUICK", "") not in ("", "0")
+sphinx_gallery_conf = {
+    "examples_dirs": "examples",
+    "gallery_dirs": "auto_examples",
+    "filename_pattern": r"/plot_",
+    "download_all_examples": True,
+    "remove_config_comments": True,
+    "matplotlib_animations": False,
+    "image_scrapers": ("matplotlib",),
+    "reset_modules": ("matplotlib",),
+    "within_subsection_order": "sphinx_gallery.sorting.FileNameSortKey",
+    "abort_on_example_error": True,
+    "only_warn_on_example_error": False,
+    "show_memory": False,
+    "capture_repr": ("_repr_html_", "__repr__"),
+    "min_reported_time": 1,
+}
+
+# --- HTML ---------------------------------------------------------------------
+html_theme = "furo"
+html_title = f"hmv-workbench {release}"
+html_static_path = []
+html_show_sourcelink = False
