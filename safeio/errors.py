@@ -7,10 +7,18 @@ status 2; no traceback unless ``--debug`` is given.
 from __future__ import annotations
 
 import difflib
+import pickle
 
 
 class WorkbenchError(Exception):
     """Base class of every error the workbench raises on purpose."""
+
+
+class _Shown(str):
+    """A value's repr standing in for the value (shown exactly as the value was)."""
+
+    def __repr__(self) -> str:
+        return str(self)
 
 
 class ConfigError(WorkbenchError, ValueError):
@@ -28,9 +36,20 @@ class ConfigError(WorkbenchError, ValueError):
 
     def __init__(self, field: str, message: str, value: object = ...):
         self.field = field
+        self.message = message
         self.value = value
         shown = "" if value is ... else f" (got {value!r})"
         super().__init__(f"{field}: {message}{shown}")
+
+    def __reduce__(self):
+        # rebuilt from its own arguments, so that it crosses a process boundary (a pool worker)
+        # as itself; a value that cannot be pickled travels as its repr
+        value = self.value
+        try:
+            pickle.dumps(value)
+        except Exception:  # noqa: BLE001  (any unpicklable value)
+            value = _Shown(repr(value))
+        return type(self), (self.field, self.message, value)
 
 
 class DivergenceError(WorkbenchError, RuntimeError):
@@ -49,9 +68,13 @@ class DivergenceError(WorkbenchError, RuntimeError):
     def __init__(self, time_s: float, signal: str, reason: str, last_state: dict):
         self.time_s = time_s
         self.signal = signal
+        self.reason = reason
         self.last_state = last_state
         shown = ", ".join(f"{k}={v:.6g}" for k, v in last_state.items())
         super().__init__(f"simulation stopped at t = {time_s:.4f} s: {signal} {reason}; last finite state: {shown}")
+
+    def __reduce__(self):
+        return type(self), (self.time_s, self.signal, self.reason, dict(self.last_state))
 
 
 class WorkbenchWarning(UserWarning):
@@ -69,7 +92,11 @@ class GuardWarning(WorkbenchWarning):
 
     def __init__(self, guard: str, message: str):
         self.guard = guard
+        self.message = message
         super().__init__(message)
+
+    def __reduce__(self):
+        return type(self), (self.guard, self.message)
 
 
 def unknown_name(field: str, name: str, known) -> ConfigError:
