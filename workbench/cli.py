@@ -22,6 +22,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from safeio.errors import ConfigError, WorkbenchError, WorkbenchWarning
+from safeio.files import writable_target
 from workbench import cli_lpv, cli_study
 
 #: sub-command modules: each exposes add_parser(subparsers) and run(args) -> int
@@ -78,7 +79,8 @@ def run_command(command, argv, debug: bool) -> int:
 def _add_simulate(sub) -> None:
     from nonlinear.scenario import SCENARIOS
     p = sub.add_parser("simulate", help="simulate one scenario with one controller")
-    p.add_argument("--scenario", default="paper", help=f"named scenario: {', '.join(SCENARIOS)}")
+    p.add_argument("--scenario", help=f"named scenario: {', '.join(SCENARIOS)} (default: the --config file's "
+                   "[scenario] base, else paper; given here, it wins over the file's base)")
     p.add_argument("--controller", default="pd", help="registered controller name")
     p.add_argument("--config", type=Path, help="TOML file: [scenario] and [controllers.<name>] tables")
     p.add_argument("--out", type=Path, help="save the run (.npz)")
@@ -94,11 +96,13 @@ def _run_simulate(args) -> int:
     from workbench.config import controller_params, read_toml, scenario_from_config
 
     data = read_toml(args.config) if args.config else {}
-    scenario = scenario_from_config(data, default=args.scenario)
-    if args.out is not None and args.out.is_dir():
-        raise ConfigError("--out", "is a directory; give a file name such as run.npz", str(args.out))
-    if args.out is not None and args.out.exists() and not args.force:
-        raise ConfigError("--out", "file exists; use --force to overwrite", str(args.out))
+    scenario = scenario_from_config(data, base=args.scenario)
+    if args.out is not None:
+        if args.out.is_dir():
+            raise ConfigError("--out", "is a directory; give a file name such as run.npz", str(args.out))
+        writable_target(args.out, "--out")   # a device or a socket is refused even with --force
+        if args.out.exists() and not args.force:
+            raise ConfigError("--out", "file exists; use --force to overwrite", str(args.out))
     controller = make_controller(args.controller, scenario.vehicle, **controller_params(data, args.controller))
     result = simulate(scenario, controller)
     if args.out is not None:

@@ -54,7 +54,7 @@ def add_parser(subparsers) -> None:
                        help="uncertain parameter and law, e.g. mismatch.inertia=uniform:0.9:1.2 (repeatable; "
                             "Monte Carlo default: analysis.study.DEFAULT_UNCERTAINTY)")
         p.add_argument("--seed", type=int, help="root seed (default 0)")
-        p.add_argument("--scenario", default="paper", help=f"base scenario: {', '.join(SCENARIOS)}")
+        p.add_argument("--scenario", help=f"base scenario: {', '.join(SCENARIOS)} (default: the --config base, else paper)")
         p.add_argument("--config", type=Path, help="TOML file: [scenario], [controllers.<name>], [study]")
         p.add_argument("--duration", type=float, help="override the scenario duration [s]")
         p.add_argument("--metrics", help="comma-separated metric name patterns to keep (default: all)")
@@ -104,7 +104,7 @@ def build_study(args):
 
     data = read_toml(args.config) if args.config else {}
     table = _study_table(data)
-    base = scenario_from_config(data, default=args.scenario)
+    base = scenario_from_config(data, base=args.scenario)
     if args.duration is not None:
         from nonlinear.scenario import build_scenario
         base = build_scenario(base, duration_s=args.duration)

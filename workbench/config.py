@@ -58,10 +58,22 @@ def read_toml(path) -> dict:
     return data
 
 
-def scenario_from_config(data: dict, default: str = "paper") -> Scenario:
-    """The scenario of a configuration dict (``[scenario]`` table, ``base`` key)."""
+def scenario_from_config(data: dict, default: str = "paper", *, base: str | None = None) -> Scenario:
+    """The scenario of a configuration dict (``[scenario]`` table, ``base`` key).
+
+    Parameters
+    ----------
+    data : dict
+        The configuration (:func:`read_toml`).
+    default : str
+        The base scenario when neither ``base`` nor the file names one.
+    base : str, optional
+        A base given on the command line: it wins over the file's ``base`` (the file's other
+        ``[scenario]`` fields still apply on top of it).
+    """
     table = dict(data.get("scenario", {}))
-    base = table.pop("base", default)
+    from_file = table.pop("base", default)
+    base = from_file if base is None else base
     if not isinstance(base, str):
         raise ConfigError("scenario.base", "must be a scenario name", base)
     return build_scenario(base, **table)

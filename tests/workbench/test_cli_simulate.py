@@ -101,3 +101,24 @@ def test_bad_input_exits_2_with_one_line_and_no_traceback(tmp_path, args, config
     assert len(lines) == 1 and lines[0].startswith("error: ")
     assert expected in lines[0]
     assert "Traceback" not in proc.stderr
+
+
+def test_the_command_line_scenario_wins_over_the_config_base(tmp_path):
+    config = tmp_path / "base_paper.toml"
+    config.write_text('[scenario]\nbase = "paper"\nduration_s = 0.2\n')
+    proc = cli("simulate", "--scenario", "sinusoid", "--config", config, "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["scenario"] == "sinusoid"
+    proc = cli("simulate", "--config", config, "--json")   # no --scenario: the file's base
+    assert json.loads(proc.stdout)["scenario"] == "paper"
+
+
+@pytest.mark.parametrize("device", ["/dev/null", "/dev/full"])
+def test_a_device_is_never_an_output_even_with_force(device, tmp_path):
+    config = tmp_path / "short.toml"
+    config.write_text("[scenario]\nduration_s = 0.05\n")
+    proc = cli("simulate", "--config", config, "--out", device, "--force")
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr == f"error: --out: is not a regular file (a device, a socket or a pipe); the workbench " \
+                          f"writes only regular files (got '{device}')\n"
+    assert Path(device).is_char_device()
