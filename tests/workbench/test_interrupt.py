@@ -116,6 +116,34 @@ def test_report_command_replaces_a_report_folder(previous_report, tmp_path, caps
 
 
 # --- which folders a report may replace -------------------------------------------------------------
+def test_a_symlinked_report_folder_is_written_through_the_link(tmp_path):
+    real = tmp_path / "real"
+    with atomic_folder(real) as tmp:
+        (tmp / MARKER).write_text("1")
+    link = tmp_path / "link"
+    link.symlink_to(real)
+    with atomic_folder(link) as tmp:
+        (tmp / MARKER).write_text("2")
+    assert link.is_symlink() and (link / MARKER).read_text() == "2" and (real / MARKER).read_text() == "2"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "real"]
+
+
+def test_a_report_folder_has_the_umask_permissions_and_killed_builds_are_cleaned(tmp_path):
+    import stat
+    import subprocess
+
+    from safeio.files import umask_mode
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    leftover = tmp_path / f".paper.{dead.pid}-0a1b2c.tmp"   # a build killed by SIGKILL
+    leftover.mkdir()
+    (leftover / "fig03.png").write_bytes(b"half")
+    with atomic_folder(tmp_path / "paper") as tmp:
+        (tmp / MARKER).write_text("1")
+    assert stat.S_IMODE((tmp_path / "paper").stat().st_mode) == umask_mode("dir")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["paper"]
+
+
 def test_report_folder_rule(tmp_path):
     new = tmp_path / "new"
     with atomic_folder(new) as tmp:

@@ -7,14 +7,13 @@ import json
 import math
 import os
 import shutil
-import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
 import tomli_w
 
 from safeio.errors import ConfigError
-from safeio.files import atomic_open
+from safeio.files import atomic_open, remove_stale_temporaries, temporary_name, umask_mode
 from workbench.report.document import flatten, unit_of
 
 #: a folder holding this file is a report folder and may be regenerated in place
@@ -67,9 +66,15 @@ def check_target(target, *, force: bool = False) -> Path:
     """``target`` as a Path if a report may be written there, else a ConfigError on ``--out``.
 
     Allowed: a missing path, an empty folder, a report folder (holds
-    :data:`MARKER`), or anything but a file with ``force``.
+    :data:`MARKER`), or anything but a file with ``force``. A symbolic link is followed: the
+    folder it points to is the report folder, and the link stays.
     """
     target = Path(target)
+    if target.is_symlink():
+        resolved = Path(os.path.realpath(target))
+        if not resolved.parent.is_dir():
+            raise ConfigError("--out", "is a symbolic link into a folder that does not exist", str(target))
+        target = resolved
     if target.is_file() or (target.exists() and not target.is_dir()):
         raise ConfigError("--out", "is a file; a report is a folder", str(target))
     if target.is_dir() and not (target / MARKER).is_file() and not force and any(target.iterdir()):
@@ -82,17 +87,22 @@ def atomic_folder(target: Path, *, force: bool = False):
     """Build a folder under a temporary name, then swap it in place of ``target``.
 
     An interrupted build leaves ``target`` untouched. An existing ``target`` is
-    replaced only if it is a report folder (holds :data:`MARKER`) or ``force``.
+    replaced only if it is a report folder (holds :data:`MARKER`) or ``force``. The new folder
+    has the permissions the umask gives a new folder; the temporary folders of builds that were
+    killed are removed first.
     """
     target = check_target(target, force=force)
     target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+    remove_stale_temporaries(target.parent)
+    tmp = target.parent / temporary_name(target.name)
+    tmp.mkdir(mode=0o700)
+    os.chmod(tmp, umask_mode("dir"))
     try:
         yield tmp
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    old = target.parent / f".{target.name}.old-{os.getpid()}"
+    old = target.parent / temporary_name(f"{target.name}.old")
     try:
         if target.exists():
             os.replace(target, old)
