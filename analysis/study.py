@@ -54,7 +54,7 @@ Table
 Columns: ``run``, ``grid_point``, ``replicate``, ``controller``, ``status``
 (``"ok"`` or ``"diverged"``), ``message`` (the divergence, else empty),
 ``diverged_at_s`` (NaN when ok), ``seed``, ``spawn_key``, one ``param.<name>``
-column per study parameter, the time each physical-limit guard of the
+column per study parameter (a controller parameter is NaN on the other controllers' rows), the time each physical-limit guard of the
 scenario (:class:`nonlinear.scenario.Guards`) was crossed, ``guard.alpha_s``,
 ``guard.rates_s``, ``guard.attitude_s`` [s] (0 when never; the runs' guard
 warnings are recorded there instead of being printed), then the kept metrics of

@@ -8,7 +8,9 @@ values from its own random stream (:mod:`analysis.study`, "Runs and random strea
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import importlib.metadata
 import itertools
 import json
 import math
@@ -117,6 +119,34 @@ class Study:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+#: the packages whose code determines a row (the command line and the report do not)
+_ROW_PACKAGES = ("safeio", "nonlinear", "lpv", "hmv", "analysis")
+
+
+@functools.cache
+def code_identity() -> dict:
+    """The code a study's rows come from: the package version and a digest of its sources.
+
+    Returns
+    -------
+    dict
+        ``{"version": "0.1.0", "sources": "<16 hex digits>"}``; the digest covers every
+        ``.py`` file of the packages a run executes, so that a changed default (a controller
+        gain, a model constant) makes a saved folder's rows another code's.
+    """
+    root = Path(__file__).resolve().parent.parent
+    digest = hashlib.sha256()
+    for package in _ROW_PACKAGES:
+        for path in sorted((root / package).rglob("*.py")):
+            digest.update(str(path.relative_to(root)).encode())
+            digest.update(path.read_bytes())
+    try:
+        version = importlib.metadata.version("hmv-workbench")
+    except importlib.metadata.PackageNotFoundError:   # run from a source tree that is not installed
+        version = "not installed"
+    return {"version": version, "sources": digest.hexdigest()[:16]}
+
+
 def make_study(base="paper", controllers=("pd",), *, distributions=None, grid=None, runs: int = 1,
                seed: int | None = None, controller_params=None, metrics=("*",), log_every: int = 1,
                steady_window_s: float | None = None, name: str | None = None) -> Study:
@@ -161,6 +191,9 @@ def make_study(base="paper", controllers=("pd",), *, distributions=None, grid=No
         raise ConfigError("base", "must be a scenario name or a Scenario", type(base).__name__)
     if isinstance(controllers, str):
         controllers = tuple(c.strip() for c in controllers.split(",") if c.strip())
+    if not isinstance(controllers, (list, tuple)) or not all(isinstance(c, str) for c in controllers):
+        raise ConfigError("controllers", "must be a list of controller names (or one comma-separated string)",
+                          controllers)
     controllers = tuple(controllers)
     if not controllers:
         raise ConfigError("controllers", "must name at least one controller")
@@ -182,9 +215,14 @@ def make_study(base="paper", controllers=("pd",), *, distributions=None, grid=No
         raise ConfigError("steady_window_s", f"must be in (0, duration_s = {base.duration_s:g} s]", window)
     if isinstance(metrics, str):
         metrics = (metrics,)
+    if not isinstance(metrics, (list, tuple)):
+        raise ConfigError("metrics", "must be a list of metric name patterns", metrics)
     metrics = tuple(metrics)
     if not metrics or not all(isinstance(m, str) and m for m in metrics):
         raise ConfigError("metrics", "must be a non-empty list of metric name patterns", list(metrics))
+    for option, value in (("distributions", distributions), ("grid", grid), ("controller_params", controller_params)):
+        if value is not None and not isinstance(value, dict):
+            raise ConfigError(option, "must be a table (dict) keyed by parameter name", value)
     params = {}
     for key, value in (controller_params or {}).items():
         if key not in REGISTRY:

@@ -17,7 +17,7 @@ import pandas as pd
 
 from analysis.runs import cached_controller, simulate_quietly
 from analysis.study_definition import Study, check_runs, run_values
-from analysis.study_parameters import controller_kwargs, scenario_for
+from analysis.study_parameters import controller_kwargs, parse_target, scenario_for
 from nonlinear.simulator import GUARD_NAMES
 from safeio.errors import ConfigError, unknown_name
 
@@ -110,6 +110,8 @@ def run_rows(study: Study, runs) -> list[dict]:
                 **{f"param.{k}": float(v) for k, v in setup[3].items()}}
         for name in study.controllers:
             row = {**head, "controller": name, "status": "ok", "message": "", "diverged_at_s": math.nan}
+            # a parameter of another controller does not apply to this row
+            row.update({f"param.{k}": math.nan for k in setup[3] if _owner(k) not in (None, name)})
             outcome = simulate_quietly(setup[0], _controller(setup, name), log_every=study.log_every)
             if not outcome.ok:
                 row.update(status=outcome.status, message=outcome.message, diverged_at_s=outcome.diverged_at_s)
@@ -122,6 +124,12 @@ def run_rows(study: Study, runs) -> list[dict]:
                 row.update({k: v for k, v in flat.items() if _keep(study, k)})
             rows.append(row)
     return rows
+
+
+def _owner(parameter: str) -> str | None:
+    """The controller a study parameter belongs to (``"ptadp.T_c"`` -> ``"ptadp"``), else None."""
+    target = parse_target(parameter)
+    return target.controller if target.section == "controller" else None
 
 
 def assemble(study: Study, rows, metric_names=()) -> pd.DataFrame:
@@ -253,6 +261,8 @@ def run_study(study: Study, backend="processes", workers: int | None = None, out
     except BaseException:
         store.abandon()
         raise
+    finally:
+        store.close()
     return table
 
 

@@ -11,7 +11,12 @@ Layout of a folder::
 Every file is written to a temporary name and renamed, so an interruption at
 any moment leaves only complete files: a later run of the same study reads
 them back and runs only what is missing. One study writes to a folder at a
-time.
+time: a second one started into the same folder is refused while the first
+holds the folder's lock (``.lock``, an advisory ``flock``). A folder holds the
+rows of one study made by one version of the code: ``study.json`` records the
+code that made them (:func:`analysis.study_definition.code_identity`), and a
+resume by other code is refused, as is a folder holding results that no study
+wrote (a ``results.csv`` without ``study.json``), unless ``--force``.
 
 A forced run (``force=True``) into a folder holding a study builds the new
 one in ``.force/`` inside the folder and swaps its files in only at
@@ -21,6 +26,7 @@ study and its results as they were (and removes ``.force/``).
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import shutil
@@ -28,8 +34,9 @@ from pathlib import Path
 
 import pandas as pd
 
+from analysis.study_definition import code_identity
 from safeio.errors import ConfigError
-from safeio.files import atomic_open
+from safeio.files import atomic_open, remove_stale_temporaries
 
 
 def _atomic(path: Path, write) -> None:
@@ -60,6 +67,8 @@ class StudyStore:
     def __init__(self, out, study, *, force: bool = False):
         self.check(out, study, force=force)
         self.root = Path(out)
+        self.root.mkdir(parents=True, exist_ok=True)
+        self._lock = self._take_lock()
         self._staged = force and any((self.root / name).exists() for name in self.FILES)
         self._swapping = False
         self.folder = self.root / self.STAGE if self._staged else self.root
@@ -67,27 +76,64 @@ class StudyStore:
             shutil.rmtree(self.folder, ignore_errors=True)   # left by a killed forced run
         self.parts = self.folder / "parts"
         self.parts.mkdir(parents=True, exist_ok=True)
-        text = json.dumps({"digest": study.digest, "study": study.to_dict()}, indent=2, sort_keys=True, default=repr)
+        for folder in (self.root, self.folder, self.parts):
+            remove_stale_temporaries(folder)   # left by a writer that was killed
+        text = json.dumps({"digest": study.digest, "code": code_identity(), "study": study.to_dict()},
+                          indent=2, sort_keys=True, default=repr)
         _atomic(self.folder / "study.json", lambda fh: fh.write((text + "\n").encode()))
         numbers = [int(p.stem.split("-")[1]) for p in self.parts.glob("part-*.parquet")]
         self._next = max(numbers, default=0) + 1
 
+    def _take_lock(self):
+        handle = open(self.root / ".lock", "a+")  # noqa: SIM115  (held until close)
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            raise ConfigError("out", f"another study is writing into {self.root} now; wait for it to finish "
+                                     "or choose another folder") from None
+        return handle
+
+    def close(self) -> None:
+        """Release the folder's lock (after :meth:`finish` or :meth:`abandon`)."""
+        if self._lock is not None:
+            self._lock.close()
+            self._lock = None
+
     @staticmethod
     def check(out, study, *, force: bool = False) -> None:
         """Raise the ConfigError :class:`StudyStore` would raise for ``out``, writing nothing."""
+        if not isinstance(out, (str, os.PathLike)):
+            raise ConfigError("out", "must be a folder path", out)
         root = Path(out)
         if root.exists() and not root.is_dir():
             raise ConfigError("out", "must be a folder", str(root))
         meta = root / "study.json"
-        if meta.is_file() and not force:
-            try:
-                saved = json.loads(meta.read_text()).get("digest")
-            except (json.JSONDecodeError, AttributeError):
-                saved = None
-            if saved != study.digest:
-                raise ConfigError("out", f"{root} holds results of a different study (digest {saved}, "
-                                         f"this one {study.digest}); use --force to replace them or "
-                                         f"choose another folder")
+        if force:
+            return
+        if not meta.is_file():
+            foreign = [name for name in StudyStore.FILES if (root / name).exists()]
+            if foreign:
+                raise ConfigError("out", f"{root} holds {', '.join(foreign)} but no study.json: no study of "
+                                         "the workbench wrote them; use --force to replace them or choose "
+                                         "another folder")
+            return
+        try:
+            saved = json.loads(meta.read_text())
+        except json.JSONDecodeError:
+            saved = {}
+        saved = saved if isinstance(saved, dict) else {}
+        if saved.get("digest") != study.digest:
+            raise ConfigError("out", f"{root} holds results of a different study (digest {saved.get('digest')}, "
+                                     f"this one {study.digest}); use --force to replace them or "
+                                     f"choose another folder")
+        code, now = saved.get("code"), code_identity()
+        if code != now:
+            made = "unrecorded code" if not isinstance(code, dict) else \
+                f"hmv-workbench {code.get('version')} with sources {code.get('sources')}"
+            raise ConfigError("out", f"{root} holds runs made by {made}, this is hmv-workbench {now['version']} "
+                                     f"with sources {now['sources']}: resuming would mix their rows; use "
+                                     "--force to replace them or choose another folder")
 
     def read(self) -> pd.DataFrame:
         """Every row saved so far (merged table and parts; duplicates possible)."""

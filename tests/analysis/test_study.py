@@ -248,14 +248,14 @@ def test_an_output_folder_holds_one_study(reference_table, tmp_path):
         run_study(other, backend="serial", out=tmp_path, force=True, chunk_size=1, on_chunk=stop_after(1))
     assert load_study(tmp_path).digest == study.digest
     pdt.assert_frame_equal(pd.read_parquet(tmp_path / "results.parquet"), expected)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt", "parts", "results.csv",
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".lock", "notes.txt", "parts", "results.csv",
                                                           "results.parquet", "study.json"]
     # finished, it replaces the previous study's files, and only them
     table = run_study(other, backend="serial", out=tmp_path, force=True)
     assert not table.equals(expected)
     assert load_study(tmp_path).digest == other.digest
     pdt.assert_frame_equal(pd.read_parquet(tmp_path / "results.parquet"), table)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt", "parts", "results.csv",
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".lock", "notes.txt", "parts", "results.csv",
                                                           "results.parquet", "study.json"]
     assert not list((tmp_path / "parts").iterdir())
     pdt.assert_frame_equal(run_study(other, backend="serial", out=tmp_path,
