@@ -21,10 +21,13 @@ backend: each run depends only on the study and its index.
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
 import os
+import re
 import signal
 import sys
+import threading
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 from safeio.errors import ConfigError, unknown_name
@@ -40,12 +43,38 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
+#: local worker processes per core at most (a pool larger than that only adds memory)
+WORKERS_PER_CORE = 4
+#: seconds to wait for a Dask scheduler to answer
+SCHEDULER_TIMEOUT_S = 20.0
+_ADDRESS = re.compile(r"^(tcp|tls)://(?P<host>\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):(?P<port>\d{1,5})$")
+
+
 def _workers(workers) -> int:
     if workers is None:
         return default_workers()
-    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
-        raise ConfigError("workers", "must be an integer >= 1", workers)
+    cores = default_workers()
+    limit = WORKERS_PER_CORE * cores
+    if not isinstance(workers, int) or isinstance(workers, bool) or not 1 <= workers <= limit:
+        raise ConfigError("workers", f"must be an integer in [1, {limit}] ({WORKERS_PER_CORE} x the {cores} cores "
+                                     "of this machine)", workers)
     return workers
+
+
+def check_scheduler(address) -> str:
+    """A Dask scheduler address ``tcp://HOST:PORT`` (or ``tls://``), checked before any connection.
+
+    Raises
+    ------
+    ConfigError
+        On ``scheduler`` for anything else (``foo``, ``tcp://``, ``http://...``, a port outside
+        1-65535).
+    """
+    match = _ADDRESS.match(address) if isinstance(address, str) else None
+    if match is None or not 1 <= int(match["port"]) <= 65535:
+        raise ConfigError("scheduler", "must be a Dask scheduler address tcp://HOST:PORT (or tls://HOST:PORT), "
+                                       "port 1-65535", address)
+    return address
 
 
 class SerialBackend:
@@ -88,9 +117,19 @@ class _FutureBackend:
                 future.cancel()
 
 
-def _ignore_interrupts() -> None:
-    """Workers leave Ctrl-C to the parent, which saves the finished chunks and stops them."""
+_PR_SET_PDEATHSIG = 1   # prctl option (linux/prctl.h)
+
+
+def _worker_start(parent_pid: int) -> None:
+    """Workers leave Ctrl-C to the parent, which saves the finished chunks and stops them; and
+    they end when the parent dies (Linux: the kernel sends SIGTERM), instead of living on."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != parent_pid:   # the parent died before the request took effect
+        os._exit(1)
+
 
 
 class ProcessBackend(_FutureBackend):
@@ -102,15 +141,20 @@ class ProcessBackend(_FutureBackend):
         self._pool = None
 
     def __enter__(self):
-        context = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context,
-                                         initializer=_ignore_interrupts)
         return self
+
+    def _start(self, tasks: int) -> None:
+        """The pool, of no more processes than there are tasks."""
+        context = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+        self._pool = ProcessPoolExecutor(max_workers=max(1, min(self.workers, tasks)), mp_context=context,
+                                         initializer=_worker_start, initargs=(os.getpid(),))
 
     def __exit__(self, *exc):
         for future in self._pending:
             future.cancel()
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
         return False
 
     def _finished_ok(self, future) -> bool:
@@ -118,6 +162,8 @@ class ProcessBackend(_FutureBackend):
 
     def map_unordered(self, fn, study, chunks):
         """Submit every chunk; yield results in order of completion."""
+        chunks = list(chunks)
+        self._start(len(chunks))
         self._pending = [self._pool.submit(fn, study, chunk) for chunk in chunks]
         while self._pending:
             done, _ = wait(self._pending, return_when=FIRST_COMPLETED)
@@ -156,11 +202,7 @@ class DaskBackend(_FutureBackend):
                                                      processes=True, dashboard_address=None)
             self._client, self._own_client = distributed.Client(self._cluster), True
         else:
-            try:
-                self._client = distributed.Client(self._scheduler, timeout="20s")
-            except OSError as exc:
-                raise ConfigError("scheduler", f"cannot reach the Dask scheduler: {exc}", self._scheduler) from None
-            self._own_client = True
+            self._client, self._own_client = _connect(check_scheduler(self._scheduler)), True
         self.workers = max(1, sum(self._client.nthreads().values()))
         return self
 
@@ -186,6 +228,31 @@ class DaskBackend(_FutureBackend):
             yield future.result()
 
 
+def _connect(address: str):
+    """A client of the scheduler at ``address``, or a ConfigError within the timeout.
+
+    The connection runs in a daemon thread, so that a listener which accepts the connection but
+    never speaks Dask cannot hold the command past :data:`SCHEDULER_TIMEOUT_S`.
+    """
+    import distributed
+
+    outcome = {}
+
+    def connect():
+        try:
+            outcome["client"] = distributed.Client(address, timeout=f"{SCHEDULER_TIMEOUT_S:g}s")
+        except (OSError, ValueError, TypeError) as exc:
+            outcome["error"] = exc
+
+    thread = threading.Thread(target=connect, daemon=True, name="dask-connect")
+    thread.start()
+    thread.join(SCHEDULER_TIMEOUT_S + 2.0)
+    if "client" in outcome:
+        return outcome["client"]
+    reason = outcome.get("error") or f"no answer within {SCHEDULER_TIMEOUT_S:g} s"
+    raise ConfigError("scheduler", f"cannot reach a Dask scheduler there: {reason}", address)
+
+
 def make_backend(backend="processes", *, workers: int | None = None, scheduler=None):
     """A backend by name (``"serial"``, ``"processes"``, ``"dask"``), or ``backend`` itself
     when it is already one. A ``scheduler`` implies ``"dask"``."""
@@ -194,6 +261,8 @@ def make_backend(backend="processes", *, workers: int | None = None, scheduler=N
     if scheduler is not None:
         if backend not in ("processes", "dask"):
             raise ConfigError("scheduler", f"needs the 'dask' backend, not {backend!r}", scheduler)
+        if not _is_client(scheduler):
+            check_scheduler(scheduler)
         return DaskBackend(scheduler, workers)
     if backend == "serial":
         return SerialBackend()
@@ -202,6 +271,10 @@ def make_backend(backend="processes", *, workers: int | None = None, scheduler=N
     if backend == "dask":
         return DaskBackend(None, workers)
     raise unknown_name("backend", backend, BACKENDS)
+
+
+def _is_client(value) -> bool:
+    return type(value).__name__ == "Client" and type(value).__module__.startswith("distributed")
 
 
 def _apply(function, item):

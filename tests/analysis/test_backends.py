@@ -2,9 +2,16 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
 import pytest
 
-from analysis.backends import SerialBackend, make_backend, parallel_map
+from analysis.backends import SerialBackend, default_workers, make_backend, parallel_map
 from safeio.errors import ConfigError, DivergenceError
 
 
@@ -30,6 +37,10 @@ def test_a_worker_error_arrives_as_itself(backend):
         assert error.time_s == 0.5 and error.signal == "phi"
 
 
+def _identity(study, chunk):
+    return chunk
+
+
 def _square(x):
     return x * x
 
@@ -41,3 +52,73 @@ def test_parallel_map_keeps_the_order_of_its_items():
 
 def test_serial_backend_is_the_one_for_one_worker():
     assert isinstance(make_backend("serial"), SerialBackend)
+
+
+@pytest.mark.parametrize("workers", [0, -1, 1000, 2.5, True, "2"])
+def test_worker_counts_outside_the_limit_are_refused(workers):
+    with pytest.raises(ConfigError, match=r"workers: must be an integer in \[1, \d+\]"):
+        make_backend("processes", workers=workers)
+
+
+def test_a_pool_has_no_more_processes_than_tasks():
+    engine = make_backend("processes", workers=min(4, 4 * default_workers()))
+    with engine:
+        assert list(engine.map_unordered(_identity, None, [[7]])) == [[7]]
+        assert engine._pool._max_workers == 1
+
+
+@pytest.mark.parametrize("address", ["foo", "tcp://", "http://127.0.0.1:8786", "tcp://host:0",
+                                     "tcp://host:70000", "tcp://a b:1", 5])
+def test_bad_scheduler_addresses_are_refused_before_connecting(address):
+    with pytest.raises(ConfigError, match="scheduler: must be a Dask scheduler address"):
+        make_backend("dask", scheduler=address)
+
+
+def test_a_listener_that_never_speaks_dask_times_out(monkeypatch):
+    import analysis.backends as backends
+
+    monkeypatch.setattr(backends, "SCHEDULER_TIMEOUT_S", 1.0)
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen()
+        port = server.getsockname()[1]
+        start = time.monotonic()
+        with pytest.raises(ConfigError, match="scheduler: cannot reach a Dask scheduler there"):
+            with make_backend("dask", scheduler=f"tcp://127.0.0.1:{port}"):
+                pass
+        assert time.monotonic() - start < 10.0
+
+
+_ORPHAN = """
+import threading, time
+from analysis.backends import ProcessBackend
+def task(study, chunk):
+    time.sleep(120)
+with ProcessBackend(1) as engine:
+    waiting = threading.Thread(target=lambda: list(engine.map_unordered(task, None, [[0]])), daemon=True)
+    waiting.start()
+    while not (engine._pool and engine._pool._processes):
+        time.sleep(0.05)
+    print(list(engine._pool._processes)[0], flush=True)
+    waiting.join()
+"""
+
+
+def test_pool_workers_end_when_their_parent_is_killed():
+    parent = subprocess.Popen([sys.executable, "-c", _ORPHAN], stdout=subprocess.PIPE, text=True)
+    worker = int(parent.stdout.readline())
+    os.kill(parent.pid, signal.SIGKILL)
+    parent.wait()
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline and _alive(worker):
+        time.sleep(0.05)
+    assert not _alive(worker)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f"/proc/{pid}/stat") as fh:   # a zombie has ended (only its reaping is left)
+        return fh.read().split()[2] != "Z"
