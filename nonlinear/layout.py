@@ -98,10 +98,11 @@ NP = _offset
 del _names, _offset, _name, _size
 
 # --- plant auxiliary outputs (logged each step) ------------------------------
+# sat_*: deflection command at the limit or rate limiter active; rate_sat_*: rate limiter active
 AUX_NAMES = ("alpha", "beta", "Mb_x", "Mb_y", "Mb_z", "Mg_x", "Mg_y", "Mg_z",
              "Msg_x", "Msg_y", "Msg_z", "d_x", "d_y", "d_z",
              "M_x", "M_y", "M_z", "delta2c_a", "delta2c_e", "delta2c_r",
-             "sat_a", "sat_e", "sat_r", "alpha_valid")
-AUX_UNITS = ("rad", "rad") + ("N m",) * 15 + ("rad",) * 3 + ("1",) * 4
-A_ALPHA, A_BETA, A_MB, A_MG, A_MSG, A_D, A_M, A_D2C, A_SAT, A_VALID = 0, 1, 2, 5, 8, 11, 14, 17, 20, 23
-NAUX = 24
+             "sat_a", "sat_e", "sat_r", "alpha_valid", "rate_sat_a", "rate_sat_e", "rate_sat_r")
+AUX_UNITS = ("rad", "rad") + ("N m",) * 15 + ("rad",) * 3 + ("1",) * 7
+A_ALPHA, A_BETA, A_MB, A_MG, A_MSG, A_D, A_M, A_D2C, A_SAT, A_VALID, A_RSAT = 0, 1, 2, 5, 8, 11, 14, 17, 20, 23, 24
+NAUX = 27

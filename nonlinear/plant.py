@@ -367,22 +367,54 @@ def plant_rhs(t, x, delta2c, delta1c, p):
     w1, z1 = p[L.P_W1], p[L.P_Z1]
     dx[L.D1] = delta1d
     dx[L.D1D] = w1 * w1 * (delta1c - delta1) - 2.0 * z1 * w1 * delta1d
-    w2, z2, lim, rate = p[L.P_W2], p[L.P_Z2], p[L.P_D2MAX], p[L.P_D2RATE]
     for i in range(3):
-        rate_i = x[L.D2D + i]
-        cmd = min(max(delta2c[i], -lim), lim)
-        acc = w2 * w2 * (cmd - x[L.D2 + i]) - 2.0 * z2 * w2 * rate_i
-        if (rate_i >= rate and acc > 0.0) or (rate_i <= -rate and acc < 0.0):
-            acc = 0.0
-        dx[L.D2 + i] = rate_i
-        dx[L.D2D + i] = acc
+        dx[L.D2 + i] = x[L.D2D + i]
+        dx[L.D2D + i] = surface_acceleration(x[L.D2 + i], x[L.D2D + i], delta2c[i], p)
     return dx
+
+
+@jit
+def _rate_command(delta2, delta2c, p):
+    """The actuator's inner rate command w2 (clip(delta2c) - delta2) / (2 z2) [rad/s], unlimited."""
+    lim = p[L.P_D2MAX]
+    return p[L.P_W2] * (min(max(delta2c, -lim), lim) - delta2) / (2.0 * p[L.P_Z2])
+
+
+@jit
+def surface_acceleration(delta2, rate, delta2c, p):
+    """d^2 delta_2/dt^2 of one rate-limited surface actuator [rad/s^2].
+
+    The 25 Hz second-order actuator written as a position loop around a rate loop::
+
+        v_c = w2 (clip(delta_2c) - delta_2) / (2 z2),   d^2 delta_2/dt^2 = 2 z2 w2 (sat_R(v_c) - d delta_2/dt)
+
+    with ``sat_R`` the clip at the rate limit ``R`` (``D2RATE``). While ``|v_c| <= R`` this is
+    exactly ``w2^2 (clip(delta_2c) - delta_2) - 2 z2 w2 d delta_2/dt`` (evaluated in that form);
+    beyond it the surface rate tends to ``+-R`` with the time constant ``1 / (2 z2 w2)`` and the
+    deflection ramps at that rate.
+    """
+    w2, z2, limit = p[L.P_W2], p[L.P_Z2], p[L.P_D2RATE]
+    v_c = _rate_command(delta2, delta2c, p)
+    if v_c > limit:
+        return 2.0 * z2 * w2 * (limit - rate)
+    if v_c < -limit:
+        return 2.0 * z2 * w2 * (-limit - rate)
+    lim = p[L.P_D2MAX]
+    return w2 * w2 * (min(max(delta2c, -lim), lim) - delta2) - 2.0 * z2 * w2 * rate
+
+
+@jit
+def rate_saturated(delta2, delta2c, p):
+    """True while a surface's rate limiter is active (``|v_c| > R``, :func:`surface_acceleration`)."""
+    return abs(_rate_command(delta2, delta2c, p)) > p[L.P_D2RATE]
 
 
 @jit
 def plant_aux(t, x, delta2c, p, aux):
     """Fill the logged plant outputs ``aux`` (layout.AUX_NAMES): alpha, beta, moments,
-    surface commands, saturation and validity flags."""
+    surface commands, saturation and validity flags. A surface is saturated (``sat_*``) when
+    its command is at or beyond the deflection limit or its rate limiter is active
+    (``rate_sat_*``, :func:`rate_saturated`)."""
     roll, pitch, yaw, delta1 = x[L.OM], x[L.OM + 1], x[L.OM + 2], x[L.D1]
     alpha, beta = _aero_angles(roll, pitch, yaw, p)
     mb = _airframe_moment(roll, pitch, yaw, x[L.W], x[L.W + 1], x[L.W + 2], delta1, p)
@@ -399,5 +431,7 @@ def plant_aux(t, x, delta2c, p, aux):
         aux[L.A_D + i] = d
         aux[L.A_M + i] = mb[i] + mg + on_grav * msg[i] + d
         aux[L.A_D2C + i] = delta2c[i]
-        aux[L.A_SAT + i] = 1.0 if (on_act != 0.0 and abs(delta2c[i]) >= lim) else 0.0
+        rate_limited = on_act != 0.0 and rate_saturated(x[L.D2 + i], delta2c[i], p)
+        aux[L.A_RSAT + i] = 1.0 if rate_limited else 0.0
+        aux[L.A_SAT + i] = 1.0 if (on_act != 0.0 and abs(delta2c[i]) >= lim) or rate_limited else 0.0
     aux[L.A_VALID] = 1.0 if p[L.P_ALPHA_MIN] <= alpha <= p[L.P_ALPHA_MAX] else 0.0

@@ -8,6 +8,7 @@ configurations of the same simulator, not new code paths.
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 import numpy as np
@@ -53,6 +54,196 @@ class Guards(Description):
         return g
 
 
+#: the guards, in the order of the rows of the guard log
+GUARD_NAMES = ("alpha", "rates", "attitude")
+#: columns of a guard-log row
+GL_FIRST_STEP, GL_FIRST_VALUE, GL_WORST_VALUE, GL_WORST_EXCESS, GL_STEPS = 0, 1, 2, 3, 4
+
+
+#: unit and scale (from the compiled log's rad or rad/s) of each guard's values
+GUARD_UNITS = {"alpha": ("deg", 1.0 / DEG), "rates": ("deg/s", 1.0 / DEG), "attitude": ("deg", 1.0 / DEG)}
+
+
+def guard_report(scenario, guard_log) -> dict:
+    """The guard crossings of a run: ``{guard: {first_time_s, first_value, worst_value, unit,
+    duration_s, limit}}`` for every guard that was crossed (values in deg or deg/s)."""
+    out = {}
+    for row, name in enumerate(GUARD_NAMES):
+        steps = guard_log[row, GL_STEPS]
+        if steps == 0.0:
+            continue
+        unit, scale = GUARD_UNITS[name]
+        out[name] = {"first_time_s": float(guard_log[row, GL_FIRST_STEP] * scenario.dt_s),
+                     "first_value": float(guard_log[row, GL_FIRST_VALUE] * scale),
+                     "worst_value": float(guard_log[row, GL_WORST_VALUE] * scale), "unit": unit,
+                     "duration_s": float(steps * scenario.dt_s), "limit": guard_limit(scenario, name)}
+    return out
+
+
+def guard_limit(scenario, name: str) -> str:
+    """What crossing guard ``name`` means, as the end of a sentence."""
+    guards = scenario.guards
+    if name == "alpha":
+        lo, hi = aero.ALPHA_VALID_DEG
+        return f"left the aerodynamic fits' validity range [{lo:g}, {hi:g}] deg"
+    if name == "rates":
+        return f"exceeded scenario.guards.rates_limit_deg_s = {guards.rates_limit_deg_s:g} deg/s"
+    return f"exceeded scenario.guards.attitude_limit_deg = {guards.attitude_limit_deg:g} deg"
+
+
+_GUARD_SUBJECTS = {"alpha": "alpha", "rates": "a body rate", "attitude": "an attitude angle"}
+
+
+def guard_message(scenario, name: str, info: dict) -> str:
+    u = info["unit"]
+    return (f"{_GUARD_SUBJECTS[name]} {guard_limit(scenario, name)} at t = {info['first_time_s']:.4f} s "
+            f"({info['first_value']:.6g} {u}; worst {info['worst_value']:.6g} {u}; outside for "
+            f"{info['duration_s']:.4g} s in all); scenario.guards.{name} = 'warn' ('off' silences it, "
+            f"'stop' stops the run)")
+
+
+#: indices of the packed flight-computer array read by the simulator
+(FC_SAMPLE_STEPS, FC_DISCRETE, FC_DELAY_STEPS, FC_SENSED, FC_ATT_QUANTUM, FC_RATE_QUANTUM,
+ FC_PERTURBED, FC_GAIN, FC_CMD_DELAY_STEPS) = 0, 1, 2, 3, 4, 5, 6, 7, 10
+NFC = 13
+#: a delay within this many simulation steps of a whole number of steps is that whole number
+WHOLE_STEP_TOLERANCE = 1e-9
+
+
+class SensorNoise(Description):
+    """Seeded noise, bias and quantisation of the attitude and body-rate measurements.
+
+    At every sample ``j`` of the flight computer (period ``T_s``), each of the six channels
+    (roll, pitch, yaw angle; roll, pitch, yaw rate) reads ``q(x(t_j - delay) + n_j + b)``:
+    ``b`` the channel's constant bias, ``q`` rounding to a multiple of the quantum (none when 0),
+    ``n_j`` zero-mean Gaussian noise of standard deviation ``sigma`` per sample:
+
+    * white (``bandwidth_hz = inf``): independent samples; one-sided power spectral density
+      ``2 sigma^2 T_s`` up to the Nyquist frequency, i.e. a density of ``sigma sqrt(2 T_s)`` per
+      sqrt(Hz);
+    * band-limited (finite ``bandwidth_hz`` = f_c): first-order Gauss-Markov noise,
+      ``n_(j+1) = a n_j + sigma sqrt(1 - a^2) w_j`` with ``a = exp(-2 pi f_c T_s)`` and ``w_j``
+      standard normal, started in its stationary law (standard deviation ``sigma`` at every
+      sample, correlation time ``1 / (2 pi f_c)``).
+
+    Each channel draws from its own stream of ``numpy.random.SeedSequence(seed)``, so the
+    channels are independent, and a run is reproduced exactly by its seed.
+    """
+
+    seed: int = Field(0, ge=0, description="seed of the noise streams")
+    attitude_std_deg: float = Field(0.0, ge=0.0, le=10.0, description="noise standard deviation of each attitude angle per sample [deg]")
+    rate_std_deg_s: float = Field(0.0, ge=0.0, le=100.0, description="noise standard deviation of each body rate per sample [deg/s]")
+    bandwidth_hz: float = Field(math.inf, gt=0.0, allow_inf_nan=True, description="noise bandwidth f_c [Hz] (inf: white)")
+    attitude_bias_deg: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="attitude measurement bias [deg]")
+    rate_bias_deg_s: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="body-rate measurement bias [deg/s]")
+    attitude_quantum_deg: float = Field(0.0, ge=0.0, le=1.0, description="attitude quantisation step [deg] (0: none)")
+    rate_quantum_deg_s: float = Field(0.0, ge=0.0, le=10.0, description="body-rate quantisation step [deg/s] (0: none)")
+
+    @property
+    def ideal(self) -> bool:
+        """No noise, no bias, no quantisation."""
+        return (self.attitude_std_deg == 0.0 and self.rate_std_deg_s == 0.0 and not any(self.attitude_bias_deg)
+                and not any(self.rate_bias_deg_s) and self.attitude_quantum_deg == 0.0
+                and self.rate_quantum_deg_s == 0.0)
+
+    def samples(self, n_samples: int, sample_time_s: float) -> np.ndarray:
+        """Noise plus bias of ``n_samples`` samples, shape (n_samples, 6): columns the three
+        attitude angles [rad], then the three body rates [rad/s]."""
+        from scipy.signal import lfilter
+
+        streams = np.random.SeedSequence(self.seed).spawn(6)
+        sigmas = (self.attitude_std_deg * DEG,) * 3 + (self.rate_std_deg_s * DEG,) * 3
+        biases = np.concatenate([np.asarray(self.attitude_bias_deg), np.asarray(self.rate_bias_deg_s)]) * DEG
+        out = np.empty((n_samples, 6))
+        a = math.exp(-2.0 * math.pi * self.bandwidth_hz * sample_time_s)   # 0 for white noise
+        for i, (stream, sigma) in enumerate(zip(streams, sigmas)):
+            w = np.random.default_rng(stream).standard_normal(n_samples)
+            if a > 0.0 and n_samples > 1:
+                w[1:] *= math.sqrt(1.0 - a * a)
+                w = lfilter([1.0], [1.0, -a], w)   # n_0 = w_0 (stationary), n_j = a n_(j-1) + sqrt(1 - a^2) w_j
+            out[:, i] = sigma * w + biases[i]
+        return out
+
+
+class FlightComputer(Description):
+    """The computer that runs the controller: sampling, state update, delay, sensors.
+
+    * ``sample_time_s`` ``T_s`` (a whole multiple of the simulation step; 0: every step): at
+      each sample ``t_j`` the controller reads the sensors once, computes the moment command
+      once, and the command (and its surface allocation) is held until the next sample
+      (zero-order hold).
+    * ``update``: how the controller's own states advance. ``"continuous"``: integrated with
+      the plant by the same RK4 step, reading the measurement at every RK stage (an ideal
+      analogue controller; with a sensor model, the sample's sensor error is held over the
+      sample and added to the stages' measurements). ``"discrete"``: once per sample by the
+      forward-Euler rule ``xc_(j+1) = xc_j + T_s f(t_j, y_j, xc_j, u_j)``, with ``f`` the
+      controller's derivative, ``y_j`` the sample's measurement and ``u_j`` its command;
+      ``xc`` is constant between samples.
+    * ``delay_s``: sensor-to-command latency: the computer reads the plant's measured states
+      as they were ``delay_s`` earlier (linear interpolation between simulation steps when the
+      delay is not a whole number of steps; the state at t = 0 before the start). The guidance
+      commands are generated on board and not delayed.
+    * ``noise``: :class:`SensorNoise` on the attitude and rate channels.
+    * ``command_gain``, ``command_delay_s``: loop perturbations at the plant input, per axis, for
+      margin studies: the vehicle receives ``k_i u_i(t - tau_i)`` instead of the moment command
+      ``u_i(t)`` (interpolated like ``delay_s``), allocated with the sample's measurement.
+
+    The defaults (every step, continuous, no delay, ideal sensors, no perturbation) are the
+    workbench's idealised flight computer.
+    """
+
+    sample_time_s: float = Field(0.0, ge=0.0, le=0.1, description="controller sample time T_s [s] (0: every simulation step)")
+    update: Literal["continuous", "discrete"] = Field("continuous", description="controller-state update")
+    delay_s: float = Field(0.0, ge=0.0, le=1.0, description="sensor-to-command delay [s]")
+    noise: SensorNoise = Field(default_factory=SensorNoise, description="sensor noise, bias and quantisation")
+    command_gain: tuple[float, float, float] = Field((1.0, 1.0, 1.0), description="factor k_i on each axis's moment command [-]")
+    command_delay_s: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="added delay tau_i of each axis's moment command [s]")
+
+    @model_validator(mode="after")
+    def _check(self):
+        if not all(0.0 < k <= 100.0 for k in self.command_gain):
+            raise ValueError(f"command_gain: each factor must lie in (0, 100] (got {self.command_gain})")
+        if not all(0.0 <= d <= 1.0 for d in self.command_delay_s):
+            raise ValueError(f"command_delay_s: each delay must lie in [0, 1] s (got {self.command_delay_s})")
+        return self
+
+    @property
+    def perturbed(self) -> bool:
+        """A command gain or an added command delay is set."""
+        return any(k != 1.0 for k in self.command_gain) or any(self.command_delay_s)
+
+    def sample_steps(self, dt_s: float) -> int:
+        """Simulation steps per sample (ConfigError when T_s is not a whole multiple of dt_s)."""
+        if self.sample_time_s == 0.0:
+            return 1
+        steps = round(self.sample_time_s / dt_s)
+        if steps < 1 or abs(self.sample_time_s / dt_s - steps) > WHOLE_STEP_TOLERANCE * max(steps, 1):
+            raise ConfigError("scenario.flight_computer.sample_time_s", f"must be a whole multiple of "
+                              f"dt_s = {dt_s:g} s (or 0: every step)", self.sample_time_s)
+        return steps
+
+    def pack(self, dt_s: float) -> np.ndarray:
+        """Flat flight-computer parameters (``FC_*``) for simulation step ``dt_s``; delays in steps."""
+        fc = np.zeros(NFC)
+        fc[FC_SAMPLE_STEPS] = self.sample_steps(dt_s)
+        fc[FC_DISCRETE] = 1.0 if self.update == "discrete" else 0.0
+        fc[FC_DELAY_STEPS] = _steps(self.delay_s, dt_s)
+        fc[FC_SENSED] = 0.0 if (self.noise.ideal and self.delay_s == 0.0) else 1.0
+        fc[FC_ATT_QUANTUM] = self.noise.attitude_quantum_deg * DEG
+        fc[FC_RATE_QUANTUM] = self.noise.rate_quantum_deg_s * DEG
+        fc[FC_PERTURBED] = 1.0 if self.perturbed else 0.0
+        fc[FC_GAIN:FC_GAIN + 3] = self.command_gain
+        fc[FC_CMD_DELAY_STEPS:FC_CMD_DELAY_STEPS + 3] = [_steps(d, dt_s) for d in self.command_delay_s]
+        return fc
+
+
+def _steps(delay_s: float, dt_s: float) -> float:
+    """A delay in simulation steps, snapped to a whole number within :data:`WHOLE_STEP_TOLERANCE`."""
+    steps = delay_s / dt_s
+    whole = round(steps)
+    return float(whole) if abs(steps - whole) <= WHOLE_STEP_TOLERANCE * max(whole, 1) else steps
+
+
 class Scenario(Description):
     """One simulated flight.
 
@@ -70,6 +261,8 @@ class Scenario(Description):
     initial_rates_deg_s: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="omega(0) [deg/s]")
     initial_sweep_deg: float = Field(10.0, ge=0.0, le=60.0, description="delta_1(0) [deg]")
     guards: Guards = Field(default_factory=Guards, description="physical-limit guards (warn or stop)")
+    flight_computer: FlightComputer = Field(default_factory=FlightComputer, description="sampling, state update, "
+                                            "delay and sensors of the computer that runs the controller")
 
     @model_validator(mode="after")
     def _check(self):
@@ -81,6 +274,10 @@ class Scenario(Description):
             raise ValueError(f"reference: commanded |pitch| must stay < vehicle.pitch_limit_deg = {limit} deg")
         if self.dt_s > self.duration_s:
             raise ValueError(f"dt_s: must be <= duration_s = {self.duration_s} s (got {self.dt_s})")
+        try:
+            self.flight_computer.sample_steps(self.dt_s)
+        except ConfigError as exc:
+            raise ValueError(f"flight_computer: sample_time_s {exc.message} (got {exc.value!r})") from None
         try:
             self.plant
         except ConfigError as exc:
@@ -119,6 +316,38 @@ class Scenario(Description):
         return self._validated(data, "scenario")
 
 
+#: surface rate limit of the realistic actuator [deg/s]: electromechanical fin actuators of this
+#: class (20-30 Hz small-signal bandwidth, +-20 deg) reach no-load rates of about 300-600 deg/s;
+#: at 400 deg/s the 25 Hz, 0.7-damped actuator follows steps of up to 2 z2 R / w2 = 3.6 deg linearly
+REALISTIC_SURFACE_RATE_LIMIT_DEG_S = 400.0
+
+
+def realistic_flight_computer() -> FlightComputer:
+    """A flight computer of this vehicle class, beside the paper's idealised one.
+
+    * 500 Hz control rate (``T_s`` = 2 ms: 20 samples per period of the 25 Hz actuator
+      bandwidth), discrete forward-Euler state update;
+    * 4 ms sensor-to-command delay (one sample of computation plus 2 ms of sensor filtering and
+      data bus);
+    * inertial-unit errors of a tactical-grade unit: attitude noise 0.01 deg and bias
+      (0.02, -0.02, 0.03) deg (alignment), quantum 0.001 deg; gyro noise 0.05 deg/s per sample
+      (a density of 0.05 sqrt(2 T_s) = 3.2e-3 deg/s per sqrt(Hz)), band-limited at 100 Hz (the
+      gyro's anti-alias filter), bias (0.003, -0.002, 0.002) deg/s (about 10 deg/h), quantum
+      0.005 deg/s; seed 0.
+    """
+    return FlightComputer(sample_time_s=2e-3, update="discrete", delay_s=4e-3, noise=SensorNoise(
+        seed=0, attitude_std_deg=0.01, rate_std_deg_s=0.05, bandwidth_hz=100.0,
+        attitude_bias_deg=(0.02, -0.02, 0.03), rate_bias_deg_s=(0.003, -0.002, 0.002),
+        attitude_quantum_deg=0.001, rate_quantum_deg_s=0.005))
+
+
+def with_realistic_flight_computer(scenario: "Scenario") -> "Scenario":
+    """``scenario`` flown by :func:`realistic_flight_computer` with rate-limited surfaces
+    (:data:`REALISTIC_SURFACE_RATE_LIMIT_DEG_S`)."""
+    return scenario.replace(name=f"{scenario.name}_realistic", flight_computer=realistic_flight_computer(),
+                            vehicle={"surface_rate_limit_deg_s": REALISTIC_SURFACE_RATE_LIMIT_DEG_S})
+
+
 def paper() -> Scenario:
     """MODEL.md's paper scenario: 20 s, command (5, 8.15, -4) deg, sweep 10 -> 20 deg over 0-10 s."""
     return Scenario(name="paper")
@@ -144,8 +373,14 @@ def reverse_sweep() -> Scenario:
                     reference=Reference(sweep_start_deg=20.0, sweep_end_deg=10.0))
 
 
+def paper_realistic() -> Scenario:
+    """The paper scenario flown by a realistic flight computer with rate-limited surfaces
+    (:func:`with_realistic_flight_computer`)."""
+    return with_realistic_flight_computer(paper())
+
+
 SCENARIOS = {"paper": paper, "large_error": large_error, "sinusoid": sinusoid,
-             "reverse_sweep": reverse_sweep}
+             "reverse_sweep": reverse_sweep, "paper_realistic": paper_realistic}
 
 
 def build_scenario(base: str | Scenario = "paper", **fields) -> Scenario:

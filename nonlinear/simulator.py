@@ -6,18 +6,21 @@ for a controller class with that class's compiled ``output`` and
 instance on disk (a loop that takes the functions as arguments cannot be
 cached).
 
-Each step: measure ``y(t_k)``; the controller computes the moment command
-``u`` once and it is held over the step (zero-order hold, as on a flight
-computer) - or, with ``hold=False``, re-evaluated at every RK stage (a purely
-continuous closed loop, for convergence checks); ``u`` is allocated to surface
-commands by the nominal model's ``g^-1``; plant and controller states advance
-together by one RK4 step. Every step is checked: non-finite values or
-``|phi|`` beyond the gimbal-lock guard stop the run with a
-:class:`~safeio.errors.DivergenceError`; the scenario's physical-limit
-guards (:class:`~nonlinear.scenario.Guards`: angle of attack outside the
-aerodynamic fits, body rates, attitude) are checked on the state at every
-step and warn (:class:`~safeio.errors.GuardWarning`, recorded in
-``result.meta["guards"]``) or stop as configured.
+Each step: measure ``y(t_k)``. At a sample of the flight computer
+(:class:`~nonlinear.scenario.FlightComputer`: every step by default, else every
+``T_s / dt`` steps) the controller reads its sensors (delayed, noisy,
+quantised; ideal by default) and computes the moment command ``u`` once, which
+is held to the next sample (zero-order hold) - or, with ``hold=False`` and the
+default flight computer, re-evaluated at every RK stage (a purely continuous
+closed loop, for convergence checks); ``u`` is allocated to surface commands by
+the nominal model's ``g^-1``. The plant advances by one RK4 step, the
+controller states with it (``continuous``) or once per sample (``discrete``).
+Every step is checked: non-finite values or ``|phi|`` beyond the gimbal-lock
+guard stop the run with a :class:`~safeio.errors.DivergenceError`; the
+scenario's physical-limit guards (:class:`~nonlinear.scenario.Guards`: angle
+of attack outside the aerodynamic fits, body rates, attitude) are checked on
+the state at every step and warn (:class:`~safeio.errors.GuardWarning`,
+recorded in ``result.meta["guards"]``) or stop as configured.
 """
 
 from __future__ import annotations
@@ -32,23 +35,23 @@ import warnings
 import numba
 import numpy as np
 
-from nonlinear import aero, layout as L
+from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.controllers.base import Controller
 from nonlinear.plant import aero_angles, allocate, plant_aux, plant_rhs
 from nonlinear.reference import measure
 from nonlinear.result import SimResult
-from nonlinear.scenario import G_ALPHA, G_ATTITUDE, G_ATTITUDE_MAX, G_RATES, G_RATES_MAX, Scenario
-from nonlinear.vehicle import DEG, VehicleModel
+from nonlinear.scenario import (FC_ATT_QUANTUM, FC_CMD_DELAY_STEPS, FC_DELAY_STEPS, FC_DISCRETE, FC_GAIN,
+                                FC_PERTURBED, FC_RATE_QUANTUM, FC_SAMPLE_STEPS, FC_SENSED, G_ALPHA, G_ATTITUDE,
+                                G_ATTITUDE_MAX, G_RATES, G_RATES_MAX, GL_FIRST_STEP, GL_FIRST_VALUE, GL_STEPS,
+                                GL_WORST_EXCESS, GL_WORST_VALUE, GUARD_NAMES, GUARD_UNITS, FlightComputer,
+                                Scenario, guard_limit, guard_message, guard_report)
+from nonlinear.vehicle import VehicleModel
 from safeio.errors import ConfigError, DivergenceError, GuardWarning
 
 OK, NONFINITE_STATE, GIMBAL_LOCK, NONFINITE_COMMAND, GUARD_STOP = 0, 1, 2, 3, 4
 #: the controller's compiled functions in :func:`_loop`, bound per controller class by :func:`compiled_loop`
 ctrl_output = ctrl_derivative = None
-#: the guards, in the order of the rows of the guard log
-GUARD_NAMES = ("alpha", "rates", "attitude")
-#: columns of a guard-log row
-GL_FIRST_STEP, GL_FIRST_VALUE, GL_WORST_VALUE, GL_WORST_EXCESS, GL_STEPS = 0, 1, 2, 3, 4
 
 
 @jit
@@ -104,13 +107,69 @@ def check_guards(k, x, alpha, p, g, guard_log):
     return stop
 
 
-def _loop(x0, xc0, p, pn, pc, r, g, dt, n_steps, log_every, hold, n_sig,
+@jit
+def _delayed(history, k, whole, frac, i):
+    """Entry i of a per-step history at step k minus ``whole + frac`` steps (linear interpolation;
+    steps before 0 read step 0). ``history`` is a ring buffer of ``whole + 2`` rows."""
+    n = history.shape[0]
+    newer = history[max(k - whole, 0) % n, i]
+    if frac == 0.0:
+        return newer
+    return (1.0 - frac) * newer + frac * history[max(k - whole - 1, 0) % n, i]
+
+
+@jit
+def _quantised(value, quantum):
+    return value if quantum == 0.0 else quantum * round(value / quantum)
+
+
+@jit
+def read_sensors(k, y, history, fc, noise_j, y_read, error):
+    """The flight computer's measurement at step k: ``y_read`` = ``y`` with the plant's measured
+    states delayed (``FC_DELAY_STEPS``), and attitude and rates noisy and quantised;
+    ``error`` = the sensor error ``y_read - y`` on the measured states (``L.Y_OMC`` entries)."""
+    whole = int(fc[FC_DELAY_STEPS])
+    frac = fc[FC_DELAY_STEPS] - whole
+    y_read[:] = y
+    for i in range(L.Y_OMC):
+        value = _delayed(history, k, whole, frac, i)
+        if i < L.Y_OM + 3:
+            value = _quantised(value + noise_j[i - L.Y_OM], fc[FC_ATT_QUANTUM])
+        elif i < L.Y_W + 3:
+            value = _quantised(value + noise_j[3 + i - L.Y_W], fc[FC_RATE_QUANTUM])
+        y_read[i] = value
+        error[i] = value - y[i]
+
+
+@jit
+def _with_error(y, error, out):
+    """out = y plus the held sensor error on the measured states."""
+    out[:] = y
+    for i in range(L.Y_OMC):
+        out[i] += error[i]
+
+
+@jit
+def perturbed_command(k, u, history, fc, out):
+    """The moment command the vehicle receives at step k under the loop perturbations:
+    ``k_i u_i(t - tau_i)`` (``FC_GAIN``, ``FC_CMD_DELAY_STEPS``); ``u`` is this step's command."""
+    history[k % history.shape[0]] = u
+    for i in range(3):
+        delay = fc[FC_CMD_DELAY_STEPS + i]
+        whole = int(delay)
+        out[i] = fc[FC_GAIN + i] * _delayed(history, k, whole, delay - whole, i)
+
+
+def _loop(x0, xc0, p, pn, pc, r, g, fc, noise, dt, n_steps, log_every, hold, n_sig,
           log_x, log_xc, log_u, log_sig, log_aux, log_y, guard_log):
     x = x0.copy()
     xc = xc0.copy()
     nx, nxc = x.size, xc.size
     y = np.empty(L.NY)
     ys = np.empty(L.NY)
+    y_read = np.empty(L.NY)     # the sample's measurement, as the flight computer read it
+    y_stage = np.empty(L.NY)    # a stage's measurement plus the held sensor error
+    error = np.zeros(L.Y_OMC)   # the sample's sensor error, held over the sample
     sig = np.zeros(n_sig)
     scratch = np.zeros(n_sig)
     xs, x_new = np.empty(nx), np.empty(nx)
@@ -119,14 +178,35 @@ def _loop(x0, xc0, p, pn, pc, r, g, dt, n_steps, log_every, hold, n_sig,
     h2 = 0.5 * dt
     n_log = 0
     guarded = g[G_ALPHA] != 0.0 or g[G_RATES] != 0.0 or g[G_ATTITUDE] != 0.0
+    per_sample = int(fc[FC_SAMPLE_STEPS])
+    discrete = fc[FC_DISCRETE] != 0.0
+    sensed = fc[FC_SENSED] != 0.0
+    perturbed = fc[FC_PERTURBED] != 0.0
+    state_history = np.empty((int(fc[FC_DELAY_STEPS]) + 2, L.Y_OMC))
+    command_history = np.empty((int(fc[FC_CMD_DELAY_STEPS:FC_CMD_DELAY_STEPS + 3].max()) + 2, 3))
+    u_applied = np.empty(3)
     for k in range(n_steps + 1):
         t = k * dt
         measure(t, x, r, y)
-        u = ctrl_output(t, y, xc, pc, pn, sig)
-        for i in range(3):
-            if not math.isfinite(u[i]):
-                return NONFINITE_COMMAND, k, i, n_log, x, xc
-        d2c = allocate(y, u, pn)
+        sample = k % per_sample == 0
+        if sensed:
+            state_history[k % state_history.shape[0]] = y[:L.Y_OMC]
+        if sample:   # the flight computer reads its sensors and computes the command (held to the next sample)
+            if sensed:
+                read_sensors(k, y, state_history, fc, noise[k // per_sample], y_read, error)
+            else:
+                y_read[:] = y
+            u = ctrl_output(t, y_read, xc, pc, pn, sig)
+            for i in range(3):
+                if not math.isfinite(u[i]):
+                    return NONFINITE_COMMAND, k, i, n_log, x, xc
+            if discrete:
+                kc_sample = ctrl_derivative(t, y_read, xc, u, pc, pn)
+            if not perturbed:
+                d2c = allocate(y_read, u, pn)
+        if perturbed:
+            perturbed_command(k, u, command_history, fc, u_applied)
+            d2c = allocate(y_read, u_applied, pn)
         logged = k % log_every == 0
         if logged:
             log_x[n_log] = x
@@ -149,26 +229,45 @@ def _loop(x0, xc0, p, pn, pc, r, g, dt, n_steps, log_every, hold, n_sig,
         if k == n_steps:
             break
         # RK4: stage 1 at (t, x) with the step's measurement and command, then stages 2-4;
-        # acc = k1 + 2 k2 + 2 k3 + k4, summed in that order
+        # acc = k1 + 2 k2 + 2 k3 + k4, summed in that order. The controller states ride along
+        # (continuous update) or stay put until the sample's end (discrete update).
         kx = plant_rhs(t, x, d2c, y[L.Y_D1C], p)
-        kc = ctrl_derivative(t, y, xc, u, pc, pn)
         acc_x[:] = kx
-        acc_c[:] = kc
+        if not discrete:
+            if sensed:
+                _with_error(y, error, y_stage)
+                kc = ctrl_derivative(t, y_stage, xc, u, pc, pn)
+            else:
+                kc = ctrl_derivative(t, y, xc, u, pc, pn)
+            acc_c[:] = kc
         for stage in range(3):
             h, weight = (dt, 1.0) if stage == 2 else (h2, 2.0)
             _axpy(x, h, kx, xs)
-            _axpy(xc, h, kc, xcs)
             measure(t + h, xs, r, ys)
             us, d2cs = u, d2c
             if not hold:
+                _axpy(xc, h, kc, xcs)
                 us = ctrl_output(t + h, ys, xcs, pc, pn, scratch)
                 d2cs = allocate(ys, us, pn)
             kx = plant_rhs(t + h, xs, d2cs, ys[L.Y_D1C], p)
-            kc = ctrl_derivative(t + h, ys, xcs, us, pc, pn)
             _accumulate(acc_x, weight, kx)
-            _accumulate(acc_c, weight, kc)
+            if not discrete:
+                if hold:
+                    _axpy(xc, h, kc, xcs)
+                if sensed:
+                    _with_error(ys, error, y_stage)
+                    kc = ctrl_derivative(t + h, y_stage, xcs, us, pc, pn)
+                else:
+                    kc = ctrl_derivative(t + h, ys, xcs, us, pc, pn)
+                _accumulate(acc_c, weight, kc)
         _axpy(x, dt / 6.0, acc_x, x_new)
-        _axpy(xc, dt / 6.0, acc_c, xc_new)
+        if discrete:
+            if (k + 1) % per_sample == 0:   # the sample ends: xc_(j+1) = xc_j + T_s f_j
+                _axpy(xc, per_sample * dt, kc_sample, xc_new)
+            else:
+                xc_new[:] = xc
+        else:
+            _axpy(xc, dt / 6.0, acc_c, xc_new)
         for i in range(nx):
             if not math.isfinite(x_new[i]):
                 return NONFINITE_STATE, k + 1, i, n_log, x, xc
@@ -248,6 +347,12 @@ def simulate(scenario, controller, *, log_every: int = 1, hold: bool = True) -> 
     pc = np.asarray(controller.pack(), dtype=float)
     r = scenario.reference.pack()
     g = scenario.guards.pack()
+    computer = scenario.flight_computer
+    fc = computer.pack(scenario.dt_s)
+    if fc[FC_SENSED] != 0.0:
+        noise = computer.noise.samples(n_steps // int(fc[FC_SAMPLE_STEPS]) + 1, scenario.dt_s * fc[FC_SAMPLE_STEPS])
+    else:
+        noise = np.zeros((1, 6))
     y0 = np.empty(L.NY)
     measure(0.0, x0, r, y0)
     xc0 = np.asarray(controller.initial_state_at(y0), dtype=float)
@@ -257,7 +362,7 @@ def simulate(scenario, controller, *, log_every: int = 1, hold: bool = True) -> 
             np.empty((n_log, nsig)), np.empty((n_log, L.NAUX)), np.empty((n_log, L.NY)))
     guard_log = np.zeros((len(GUARD_NAMES), 5))
     loop = compiled_loop(type(controller))
-    args = (x0, xc0, p, pn, pc, r, g, float(scenario.dt_s), n_steps, int(log_every), bool(hold), nsig,
+    args = (x0, xc0, p, pn, pc, r, g, fc, noise, float(scenario.dt_s), n_steps, int(log_every), bool(hold), nsig,
             *logs, guard_log)
     if not loop.signatures:  # compile (or load from the cache) outside the timed run
         loop.compile(tuple(numba.typeof(a) for a in args))
@@ -270,10 +375,11 @@ def simulate(scenario, controller, *, log_every: int = 1, hold: bool = True) -> 
         _raise_divergence(status, k * scenario.dt_s, index, x_last, xc_last, controller)
     crossed = guard_report(scenario, guard_log)
     for name, info in crossed.items():
-        warnings.warn(GuardWarning(name, _guard_message(scenario, name, info)), stacklevel=2)
+        warnings.warn(GuardWarning(name, guard_message(scenario, name, info)), stacklevel=2)
     meta = {"scenario": scenario.model_dump(mode="json"), "controller": controller.name,
             "controller_options": controller.options(), "dt_s": scenario.dt_s,
-            "hold": bool(hold), "log_every": int(log_every), "wall_time_s": wall, "guards": crossed}
+            "hold": bool(hold), "log_every": int(log_every), "wall_time_s": wall, "guards": crossed,
+            "steps_per_sample": int(fc[FC_SAMPLE_STEPS])}
     return _build_result(scenario, controller, logs, count, log_every, meta)
 
 
@@ -292,6 +398,9 @@ def _check_arguments(scenario, controller, log_every, hold) -> None:
         raise ConfigError("log_every", "must be an integer >= 1", log_every)
     if not isinstance(hold, (bool, np.bool_)):
         raise ConfigError("hold", "must be True (zero-order hold) or False", hold)
+    if not hold and scenario.flight_computer != FlightComputer():
+        raise ConfigError("hold", "False (the controller at every RK stage) needs the default, idealised "
+                          "scenario.flight_computer", hold)
     check = getattr(controller, "check_scenario", None)
     if check is not None:  # a controller designed for a range (sweep, attitude) rejects what lies outside
         check(scenario)
@@ -310,55 +419,13 @@ def _check_log_size(n_log: int, row: int, log_every: int) -> None:
                           "shorter duration_s", log_every)
 
 
-#: unit and scale (from the compiled log's rad or rad/s) of each guard's values
-_GUARD_UNITS = {"alpha": ("deg", 1.0 / DEG), "rates": ("deg/s", 1.0 / DEG), "attitude": ("deg", 1.0 / DEG)}
-
-
-def guard_report(scenario, guard_log) -> dict:
-    """The guard crossings of a run: ``{guard: {first_time_s, first_value, worst_value, unit,
-    duration_s, limit}}`` for every guard that was crossed (values in deg or deg/s)."""
-    out = {}
-    for row, name in enumerate(GUARD_NAMES):
-        steps = guard_log[row, GL_STEPS]
-        if steps == 0.0:
-            continue
-        unit, scale = _GUARD_UNITS[name]
-        out[name] = {"first_time_s": float(guard_log[row, GL_FIRST_STEP] * scenario.dt_s),
-                     "first_value": float(guard_log[row, GL_FIRST_VALUE] * scale),
-                     "worst_value": float(guard_log[row, GL_WORST_VALUE] * scale), "unit": unit,
-                     "duration_s": float(steps * scenario.dt_s), "limit": _guard_limit(scenario, name)}
-    return out
-
-
-def _guard_limit(scenario, name: str) -> str:
-    """What crossing guard ``name`` means, as the end of a sentence."""
-    guards = scenario.guards
-    if name == "alpha":
-        lo, hi = aero.ALPHA_VALID_DEG
-        return f"left the aerodynamic fits' validity range [{lo:g}, {hi:g}] deg"
-    if name == "rates":
-        return f"exceeded scenario.guards.rates_limit_deg_s = {guards.rates_limit_deg_s:g} deg/s"
-    return f"exceeded scenario.guards.attitude_limit_deg = {guards.attitude_limit_deg:g} deg"
-
-
-_GUARD_SUBJECTS = {"alpha": "alpha", "rates": "a body rate", "attitude": "an attitude angle"}
-
-
-def _guard_message(scenario, name: str, info: dict) -> str:
-    u = info["unit"]
-    return (f"{_GUARD_SUBJECTS[name]} {_guard_limit(scenario, name)} at t = {info['first_time_s']:.4f} s "
-            f"({info['first_value']:.6g} {u}; worst {info['worst_value']:.6g} {u}; outside for "
-            f"{info['duration_s']:.4g} s in all); scenario.guards.{name} = 'warn' ('off' silences it, "
-            f"'stop' stops the run)")
-
-
 def _raise_guard_stop(scenario, name, row, t, x):
-    unit, scale = _GUARD_UNITS[name]
+    unit, scale = GUARD_UNITS[name]
     signal = name
     if name != "alpha":  # name the state component that crossed the limit
         first = L.W if name == "rates" else L.OM
         signal = L.STATE_NAMES[first + int(np.argmax(np.abs(x[first:first + 3])))]
-    reason = (f"= {row[GL_FIRST_VALUE] * scale:.6g} {unit} {_guard_limit(scenario, name)} "
+    reason = (f"= {row[GL_FIRST_VALUE] * scale:.6g} {unit} {guard_limit(scenario, name)} "
               f"(scenario.guards.{name} = 'stop')")
     raise DivergenceError(t, signal, reason, {n: float(v) for n, v in zip(L.STATE_NAMES, x)})
 
