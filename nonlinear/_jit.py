@@ -1,4 +1,4 @@
-"""The one compile decorator of the workbench's compute layer.
+"""The one compile decorator of the workbench's compute layer, and its on-disk cache.
 
 Every compiled function is decorated with :func:`jit`: ``numba.njit(cache=True)``.
 Numba's on-disk cache does not notice when a function that a cached function
@@ -6,21 +6,39 @@ Numba's on-disk cache does not notice when a function that a cached function
 plant equations. The cache therefore lives in a directory keyed by a digest of
 compiled sources (:func:`_compiled_sources`): any edit to them gives a
 fresh cache, and caches unused for a day are pruned.
+
+The cache is code: numba loads it with pickle. Never restore it from a source you do not
+trust. Two failures are handled rather than shown as tracebacks, each with one
+:class:`~safeio.errors.CacheWarning`:
+
+* a corrupt entry (a truncated or garbage ``.nbi``/``.nbc`` file) is deleted and the function
+  compiled again;
+* a cache folder that cannot be written (read-only, full, or not a folder) means running
+  without the cache: every process compiles, and nothing is written anywhere else (numba's own
+  fallback would write into the source tree).
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import pickle
 import shutil
 import time
+import warnings
 from pathlib import Path
 
 import numba
+from numba.core import caching
+
+from safeio.errors import CacheWarning
 
 _ROOT = Path(__file__).resolve().parent.parent
 _COMPILED_PACKAGES = ("nonlinear", "lpv")
 _PRUNE_AFTER_S = 86_400.0
+#: what unpickling a damaged cache file raises
+_CORRUPT = (EOFError, pickle.UnpicklingError, ValueError, TypeError, AttributeError, IndexError, KeyError,
+            ImportError, MemoryError)
 
 
 def _compiled_sources():
@@ -43,32 +61,93 @@ def source_digest() -> str:
 
 
 def cache_base() -> Path:
-    """The workbench's cache folder: ``$HMV_CACHE_DIR``, default ``~/.cache/hmv-workbench``."""
-    return Path(os.environ.get("HMV_CACHE_DIR", Path.home() / ".cache" / "hmv-workbench"))
+    """The workbench's cache folder: ``$HMV_CACHE_DIR`` (when set and not empty), default
+    ``~/.cache/hmv-workbench``."""
+    chosen = os.environ.get("HMV_CACHE_DIR", "").strip()
+    return Path(chosen) if chosen else Path.home() / ".cache" / "hmv-workbench"
 
 
-def _cache_dir() -> Path:
+def _cache_dir() -> Path | None:
+    """This source digest's numba cache folder, ready for writing; None when it cannot be."""
     base = cache_base()
     here = base / "numba" / source_digest()
-    if base.joinpath("numba").is_dir():
-        # other digests may belong to a process still running on other sources: prune only
-        # caches unused for a day
-        for old in base.joinpath("numba").iterdir():
-            if old != here and old.is_dir() and time.time() - old.stat().st_mtime > _PRUNE_AFTER_S:
-                shutil.rmtree(old, ignore_errors=True)
-    here.mkdir(parents=True, exist_ok=True)
+    try:
+        if base.joinpath("numba").is_dir():
+            # other digests may belong to a process still running on other sources: prune only
+            # caches unused for a day
+            for old in base.joinpath("numba").iterdir():
+                if old != here and old.is_dir() and time.time() - old.stat().st_mtime > _PRUNE_AFTER_S:
+                    shutil.rmtree(old, ignore_errors=True)
+        here.mkdir(parents=True, exist_ok=True)
+        probe = here / f".probe-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        warnings.warn(CacheWarning(f"the compiled-code cache {here} cannot be written "
+                                   f"({exc.strerror or exc}); running without it (each process compiles)"),
+                      stacklevel=2)
+        return None
     return here
 
 
-numba.config.CACHE_DIR = str(_cache_dir())
+def _warn_corrupt(path, exc) -> None:
+    warnings.warn(CacheWarning(f"corrupt compiled-code cache entry {path} ({type(exc).__name__}); "
+                               "deleted, compiling again"), stacklevel=3)
+
+
+def _guard_cache_files() -> None:
+    """Make numba's index/data cache files treat a damaged entry as a missing one.
+
+    A load that fails to unpickle deletes the function's index (and the entry's data file) and
+    returns nothing, so numba compiles and saves afresh; a save that fails for lack of space or
+    permission is skipped. Each is reported once as a CacheWarning.
+    """
+    cache_file = caching.IndexDataCacheFile
+    if getattr(cache_file.load, "guarded", False):
+        return
+    load, save = cache_file.load, cache_file.save
+
+    def guarded_load(self, key):
+        try:
+            return load(self, key)
+        except _CORRUPT as exc:
+            try:
+                name = self._load_index().get(key)
+            except _CORRUPT:
+                name = None
+            if name is not None:
+                Path(self._data_path(name)).unlink(missing_ok=True)
+            Path(self._index_path).unlink(missing_ok=True)
+            _warn_corrupt(self._index_path, exc)
+            return None
+
+    def guarded_save(self, key, data):
+        try:
+            save(self, key, data)
+        except _CORRUPT as exc:   # the index was damaged between load and save
+            Path(self._index_path).unlink(missing_ok=True)
+            _warn_corrupt(self._index_path, exc)
+        except OSError as exc:
+            warnings.warn(CacheWarning(f"cannot write the compiled-code cache ({exc.strerror or exc}); "
+                                       "this function will compile again next time"), stacklevel=2)
+
+    guarded_load.guarded = True
+    cache_file.load, cache_file.save = guarded_load, guarded_save
+
+
+_CACHE_DIR = _cache_dir()
+if _CACHE_DIR is not None:
+    numba.config.CACHE_DIR = str(_CACHE_DIR)
+    _guard_cache_files()
 
 
 def jit(function=None, **options):
     """Compile ``function`` with ``numba.njit(cache=True, **options)``.
 
-    Usable bare (``@jit``) or with options (``@jit(inline="always")``).
+    Usable bare (``@jit``) or with options (``@jit(inline="always")``). Without a writable cache
+    folder the function is compiled uncached.
     """
-    options.setdefault("cache", True)
+    options.setdefault("cache", _CACHE_DIR is not None)
     if function is None:
         return lambda f: numba.njit(**options)(f)
     return numba.njit(**options)(function)

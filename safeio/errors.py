@@ -99,6 +99,11 @@ class GuardWarning(WorkbenchWarning):
         return type(self), (self.guard, self.message)
 
 
+class CacheWarning(WorkbenchWarning):
+    """A cache could not be used as it is (corrupt entry, folder not writable); the work goes on
+    without it, or after rebuilding the entry."""
+
+
 def unknown_name(field: str, name: str, known) -> ConfigError:
     """A ConfigError for an unknown name, with a close-match suggestion."""
     known = sorted(known)

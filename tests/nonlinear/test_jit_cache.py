@@ -1,0 +1,81 @@
+"""The compiled-code cache: a corrupt entry is rebuilt, an unwritable folder means no cache.
+
+Each case runs a small module with one compiled function in a fresh process, with its own
+HMV_CACHE_DIR, as a user's command would: first to fill the cache, then after damaging it.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from nonlinear._jit import cache_base
+
+ROOT = Path(__file__).resolve().parents[2]
+MODULE = """
+import warnings
+warnings.simplefilter("always")
+from nonlinear._jit import jit
+
+@jit
+def add_one(x):
+    return x + 1.0
+
+print(add_one(2.0))
+"""
+
+
+def run(folder: Path, cache) -> subprocess.CompletedProcess:
+    env = {**os.environ, "HMV_CACHE_DIR": str(cache), "PYTHONPATH": f"{folder}{os.pathsep}{ROOT}"}
+    return subprocess.run([sys.executable, "-c", "import probe_module"], cwd=folder, env=env,
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.fixture()
+def probe(tmp_path):
+    folder = tmp_path / "code"
+    folder.mkdir()
+    (folder / "probe_module.py").write_text(MODULE)
+    return folder
+
+
+def cache_files(cache: Path, suffix: str) -> list[Path]:
+    return sorted(cache.rglob(f"*probe_module*{suffix}"))
+
+
+@pytest.mark.parametrize("damage", ["truncate", "garbage"])
+@pytest.mark.parametrize("suffix", [".nbi", ".nbc"])
+def test_a_corrupt_entry_is_deleted_and_compiled_again(probe, tmp_path, damage, suffix):
+    cache = tmp_path / "cache"
+    first = run(probe, cache)
+    assert first.returncode == 0 and first.stdout == "3.0\n", first.stderr
+    (entry,) = cache_files(cache, suffix)
+    data = entry.read_bytes()
+    entry.write_bytes(data[: len(data) // 2] if damage == "truncate" else b"\x80\x04garbage" * 7)
+    damaged = run(probe, cache)
+    assert damaged.returncode == 0 and damaged.stdout == "3.0\n", damaged.stderr
+    warnings_shown = [line for line in damaged.stderr.splitlines() if "CacheWarning" in line]
+    assert len(warnings_shown) == 1 and "corrupt compiled-code cache entry" in warnings_shown[0]
+    assert "Traceback" not in damaged.stderr
+    again = run(probe, cache)   # rebuilt: loads cleanly
+    assert again.returncode == 0 and "CacheWarning" not in again.stderr
+
+
+def test_an_unwritable_cache_folder_means_running_uncached(probe, tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    result = run(probe, blocker / "cache")
+    assert result.returncode == 0 and result.stdout == "3.0\n", result.stderr
+    assert "cannot be written" in result.stderr and "running without it" in result.stderr
+    assert not list(probe.rglob("*.nbi")) and not list(probe.rglob("*.nbc"))   # nothing in the source tree
+
+
+def test_an_empty_cache_variable_means_the_default(monkeypatch):
+    monkeypatch.setenv("HMV_CACHE_DIR", "")
+    assert cache_base() == Path.home() / ".cache" / "hmv-workbench"
+    monkeypatch.setenv("HMV_CACHE_DIR", "/tmp/somewhere")
+    assert cache_base() == Path("/tmp/somewhere")
