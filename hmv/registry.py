@@ -3,18 +3,19 @@
 It sits above both :mod:`nonlinear.controllers` and :mod:`lpv.controllers`, so neither knows of
 the other. A new method is one file with a :class:`~nonlinear.controllers.base.Controller`
 subclass and one line in :data:`BUILT_IN` (or, from outside the package, one call of
-:func:`register`).
+:func:`register`). A controller's keyword parameters are its ``Params`` declaration
+(:class:`~nonlinear.controllers.base.Parameters`): :func:`controller_parameters` lists them and
+:func:`parameter_table` gives each one's default, bounds, unit and description.
 """
 
 from __future__ import annotations
 
-import inspect
-
 from lpv.controllers import Lqr, LpvRef9
-from nonlinear.controllers.base import Controller
+from nonlinear.controllers.base import Controller, Parameters
 from nonlinear.controllers.esoft import ESOFT
 from nonlinear.controllers.pd import PD
 from nonlinear.controllers.ptadp import PTADP
+from safeio.description import FieldRow, field_table
 from safeio.errors import ConfigError, unknown_name
 
 #: the workbench's own methods, in the order the command line and the report list them
@@ -34,7 +35,10 @@ def register(cls: type[Controller]) -> type[Controller]:
     """
     if not (isinstance(cls, type) and issubclass(cls, Controller)):
         raise ConfigError("controller", "must be a subclass of nonlinear.controllers.base.Controller", cls)
-    if not cls.name or not cls.name.isidentifier():
+    if not (isinstance(cls.Params, type) and issubclass(cls.Params, Parameters)):
+        raise ConfigError(f"{cls.__name__}.Params", "must be a subclass of nonlinear.controllers.base.Parameters",
+                          cls.Params)
+    if not isinstance(cls.name, str) or not cls.name.isidentifier():
         raise ConfigError(f"{cls.__name__}.name", "must be a non-empty identifier", cls.name)
     if REGISTRY.get(cls.name, cls) is not cls:
         raise ConfigError(f"{cls.__name__}.name", "is already registered", cls.name)
@@ -58,9 +62,17 @@ def controller_class(name: str) -> type[Controller]:
 
 
 def controller_parameters(name: str) -> list[str]:
-    """The keyword parameters that controller ``name`` accepts."""
-    init = inspect.signature(controller_class(name).__init__)
-    return [p for p, v in init.parameters.items() if v.kind is inspect.Parameter.KEYWORD_ONLY]
+    """The keyword parameters that controller ``name`` accepts, in declaration order."""
+    return list(controller_class(name).Params.model_fields)
+
+
+def parameter_table(name: str) -> dict[str, FieldRow]:
+    """Each keyword parameter of controller ``name`` with its default, bounds, unit and description.
+
+    ``row.lower`` / ``row.upper`` are the declared bounds (None: unbounded; for a vector parameter,
+    the bounds of every entry) and ``row.bounds_text()`` states them as the errors do.
+    """
+    return {row.name: row for row in field_table(controller_class(name).Params)}
 
 
 def make_controller(name: str, nominal, **params) -> Controller:
@@ -73,18 +85,12 @@ def make_controller(name: str, nominal, **params) -> Controller:
     nominal : nonlinear.vehicle.VehicleModel
         The controller's own model of the vehicle.
     **params
-        The controller's keyword parameters.
+        The controller's keyword parameters (:func:`parameter_table`).
 
     Raises
     ------
     ConfigError
         For an unknown name or parameter (naming it, with a close-match suggestion) or a rejected
-        value.
+        value (naming ``<name>.<param>`` and the allowed range).
     """
-    cls = controller_class(name)
-    accepted = controller_parameters(name)
-    for key in params:
-        if key not in accepted:
-            error = unknown_name(f"{name} parameter", key, accepted)
-            raise ConfigError(f"{name}.{key}", str(error).split(": ", 1)[1])
-    return cls(nominal, **params)
+    return controller_class(name)(nominal, **params)

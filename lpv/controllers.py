@@ -12,11 +12,15 @@ the compiled output). The surface command follows from ``u`` by the nominal
 once, at construction, on the controller's nominal model, and kept in the
 persistent design cache (:mod:`lpv.cache`; ``cache=False`` for a fresh solve):
 ``self.cache_info`` says whether this construction was served from it.
+
+The keyword parameters are declared in ``LpvRef9.Params`` and ``Lqr.Params``; both share the
+region layout of :class:`LayoutParams`.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from pydantic import Field
 
 from lpv.cache import cached_build
 from lpv.linearize import Weights
@@ -27,11 +31,11 @@ from lpv.schedule import scheduled_gain, scheduled_trim
 from lpv.verify import verify_design, verify_schedule
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear.controllers.base import Controller
+from nonlinear.controllers.base import Controller, Parameters, vector
 from nonlinear.plant import R_matrix
 from safeio.errors import ConfigError
 
-__all__ = ["LpvRef9", "Lqr"]
+__all__ = ["LayoutParams", "LpvRef9", "Lqr"]
 
 
 @jit
@@ -53,6 +57,18 @@ def _output(t, y, xc, pc, pn, sig):
 @jit
 def _derivative(t, y, xc, u, pc, pn):
     return y[L.Y_OM:L.Y_OM + 3] - y[L.Y_OMC:L.Y_OMC + 3]
+
+
+class LayoutParams(Parameters):
+    """The region layout and construction switches that both scheduled controllers take."""
+
+    n_regions: int = Field(4, ge=1, le=50, description="number of regions n_c")
+    sweep_range_deg: tuple[float, float] = Field((5.0, 25.0), description="designed sweep range, start < end [deg]")
+    overlap_deg: float = Field(1.0, ge=0.0, description="half-width of the overlap bands, < half a region [deg]")
+    attitude_deg: vector(3) = Field((0.0, 10.15, 0.0), description="operating attitude of the linearisations, |pitch| < 85 [deg]")
+    points_per_region: int = Field(3, ge=2, le=50, description="equally spaced design points per region, ends included")
+    verify: bool = Field(True, exclude=True, description="verify the design on a fine grid at construction (self.verification)")
+    cache: bool = Field(True, exclude=True, description="read and write the persistent design cache; False designs afresh")
 
 
 class _Scheduled(Controller):
@@ -83,113 +99,77 @@ class _Scheduled(Controller):
                                          f"(set {self.name}.sweep_range_deg to fly beyond it)", value)
 
 
-def _layout(name, n_regions, sweep_range_deg, overlap_deg, points_per_region, attitude_deg, **extra):
+def _layout(name: str, p: LayoutParams, **extra) -> RegionalSpec:
+    """The regional specification of parameters ``p``; its errors named ``<name>.<field>``."""
     try:
-        return RegionalSpec(sweep_range_deg=tuple(sweep_range_deg), n_regions=n_regions, overlap_deg=overlap_deg,
-                            points_per_region=points_per_region, attitude_deg=tuple(attitude_deg), **extra)
+        return RegionalSpec(sweep_range_deg=p.sweep_range_deg, n_regions=p.n_regions, overlap_deg=p.overlap_deg,
+                            points_per_region=p.points_per_region, attitude_deg=p.attitude_deg, **extra)
     except ConfigError as err:
         raise ConfigError(err.field.replace("lpv.", f"{name}."), str(err).split(": ", 1)[1]) from None
-    except TypeError:
-        raise ConfigError(name, "sweep_range_deg and attitude_deg must be sequences of numbers") from None
 
 
 class LpvRef9(_Scheduled):
     """Ref [9]: regional LPV state feedback by LMIs, switched (with blending) by the measured sweep.
 
-    Parameters (printed ones first; BASELINES.md)
-    ----------
-    gamma : float or None
-        H-infinity level (3.5); None minimises it per region (then give ``gain_bound``).
-    decay : float
-        Decay rate lambda [1/s] (0.5).
-    epsilon : float
-        LMI strictness margin (1e-4).
-    n_regions : int
-        Number of regions n_c (4).
-    sweep_range_deg : (float, float)
-        Designed sweep range [deg] ((5, 25); region width delta_sigma = 5 deg).
-    overlap_deg : float
-        Half-width of the overlap bands [deg] (1; ours).
-    pole_disk : float or None
-        Radius [rad/s] of the closed-loop pole disk (None: off).
-    strict : bool
-        One certificate shared by all regions (provably stable blends).
-    gain_bound : float or None
-        Bound on the scaled gain norm (see :class:`lpv.lmi.LmiSpec`).
-    W_e, W_u : float or sequence of 3
-        Performance weights [N m/rad], [-] (2000, 1; ours).
-    attitude_deg : sequence of 3
-        Operating attitude of the linearisations [deg].
-    points_per_region : int
-        Equally spaced design points per region (3).
-    verify : bool
-        Verify the design on a fine grid at construction (``self.verification``).
-    cache : bool
-        Read and write the persistent design cache (:mod:`lpv.cache`); False solves afresh.
+    The printed parameters are gamma, decay, epsilon, n_regions and the sweep range
+    (BASELINES.md); the overlap bands and the weights are ours.
     """
 
     name = "lpv_ref9"
 
-    def __init__(self, nominal, *, gamma: float | None = 3.5, decay: float = 0.5, epsilon: float = 1e-4,
-                 n_regions: int = 4, sweep_range_deg=(5.0, 25.0), overlap_deg: float = 1.0,
-                 pole_disk: float | None = None, strict: bool = False, gain_bound: float | None = None,
-                 W_e=2000.0, W_u=1.0, attitude_deg=(0.0, 10.15, 0.0), points_per_region: int = 3,
-                 verify: bool = True, cache: bool = True):
-        super().__init__(nominal)
+    class Params(LayoutParams):
+        gamma: float | None = Field(3.5, gt=0.0, description="H-infinity level; None minimises it per region (then give gain_bound) [-]")
+        decay: float = Field(0.5, ge=0.0, description="decay rate lambda [1/s]")
+        epsilon: float = Field(1e-4, gt=0.0, lt=1.0, description="LMI strictness margin [-]")
+        pole_disk: float | None = Field(None, gt=0.0, description="radius of the closed-loop pole disk; None: off [rad/s]")
+        strict: bool = Field(False, description="one certificate shared by all regions (provably stable blends)")
+        gain_bound: float | None = Field(None, gt=0.0, description="bound on the scaled gain norm (lpv.lmi.LmiSpec); None: off [-]")
+        W_e: vector(3, gt=0.0) = Field(2000.0, validate_default=True, description="attitude-error weight per axis [N m/rad]")
+        W_u: vector(3, gt=0.0) = Field(1.0, validate_default=True, description="moment weight per axis [-]")
+
+    def __init__(self, nominal, **params):
+        super().__init__(nominal, **params)
+        p = self.params
         try:
-            lmi = LmiSpec(decay=decay, gamma=gamma, epsilon=epsilon, pole_disk=pole_disk, gain_bound=gain_bound,
-                          state_scale=DEFAULT_STATE_SCALE, input_scale=DEFAULT_INPUT_SCALE)
-            weights = Weights(W_e=W_e, W_u=W_u)
+            lmi = LmiSpec(decay=p.decay, gamma=p.gamma, epsilon=p.epsilon, pole_disk=p.pole_disk,
+                          gain_bound=p.gain_bound, state_scale=DEFAULT_STATE_SCALE, input_scale=DEFAULT_INPUT_SCALE)
+            weights = Weights(W_e=p.W_e, W_u=p.W_u)
         except ConfigError as err:
             raise ConfigError(err.field.replace("lmi.", "lpv_ref9.").replace("weights.", "lpv_ref9."),
                               str(err).split(": ", 1)[1]) from None
-        spec = _layout("lpv_ref9", n_regions, sweep_range_deg, overlap_deg, points_per_region, attitude_deg,
-                       lmi=lmi, weights=weights, strict=bool(strict))
+        spec = _layout("lpv_ref9", p, lmi=lmi, weights=weights, strict=p.strict)
         self.spec = spec
         self._sweep_range_deg = spec.sweep_range_deg
         built = cached_build("regional", nominal, spec, design=lambda: design_regional(nominal, spec),
-                             verify=(lambda d: verify_design(nominal, d) if d.certified else None) if verify else None,
-                             keep=lambda d: d.certified, cache=cache)
+                             verify=(lambda d: verify_design(nominal, d) if d.certified else None) if p.verify else None,
+                             keep=lambda d: d.certified, cache=p.cache)
         self.design, self.verification, self.cache_info = built.design, built.verification, built.info
         if not self.design.certified:
             reasons = "; ".join(r.synthesis.message for r in self.design.regions if not r.certified)
             raise ConfigError("lpv_ref9", f"the LMI design is not certified: {reasons}")
         self._table = self.design.schedule_table()
 
-    def options(self) -> dict:
-        d = self.spec.as_dict()
-        return {"gamma": d["lmi"]["gamma"], "decay": d["lmi"]["decay"], "epsilon": d["lmi"]["epsilon"],
-                "n_regions": d["n_regions"], "sweep_range_deg": d["sweep_range_deg"],
-                "overlap_deg": d["overlap_deg"], "pole_disk": d["lmi"]["pole_disk"], "strict": d["strict"],
-                "gain_bound": d["lmi"]["gain_bound"], "W_e": d["weights"]["W_e"], "W_u": d["weights"]["W_u"],
-                "attitude_deg": d["attitude_deg"], "points_per_region": d["points_per_region"]}
-
 
 class Lqr(_Scheduled):
     """Gain-scheduled LQR (python-control ``lqr``) on the ref [9] linearisations and switching.
 
-    Parameters
-    ----------
-    e1_max_deg, e2_max_deg_s, xi_max_deg_s, u_max : float
-        Bryson's-rule maxima of e1 [deg], e2 [deg/s], xi [deg s], u [N m] (5, 10, 5, 250).
-    n_regions, sweep_range_deg, overlap_deg, attitude_deg, points_per_region
-        The region layout, as for ``lpv_ref9``.
-    verify : bool
-        Verify the closed loops on a fine grid at construction (``self.verification``).
-    cache : bool
-        Read and write the persistent design cache (:mod:`lpv.cache`); False designs afresh.
+    The weights follow Bryson's rule from the maxima below; the region layout is that of ``lpv_ref9``.
     """
 
     name = "lqr"
 
-    def __init__(self, nominal, *, e1_max_deg: float = 5.0, e2_max_deg_s: float = 10.0,
-                 xi_max_deg_s: float = 5.0, u_max: float = 250.0, n_regions: int = 4,
-                 sweep_range_deg=(5.0, 25.0), overlap_deg: float = 1.0, attitude_deg=(0.0, 10.15, 0.0),
-                 points_per_region: int = 3, verify: bool = True, cache: bool = True):
-        super().__init__(nominal)
-        layout = _layout("lqr", n_regions, sweep_range_deg, overlap_deg, points_per_region, attitude_deg)
-        spec = self.spec = LqrSpec(e1_max_deg=e1_max_deg, e2_max_deg_s=e2_max_deg_s, xi_max_deg_s=xi_max_deg_s,
-                                   u_max=u_max, layout=layout)
+    class Params(LayoutParams):
+        e1_max_deg: float = Field(5.0, gt=0.0, description="Bryson maximum of the attitude error e1 [deg]")
+        e2_max_deg_s: float = Field(10.0, gt=0.0, description="Bryson maximum of the rate error e2 [deg/s]")
+        xi_max_deg_s: float = Field(5.0, gt=0.0, description="Bryson maximum of the integral xi [deg s]")
+        u_max: float = Field(250.0, gt=0.0, description="Bryson maximum of the moment [N m]")
+
+    def __init__(self, nominal, **params):
+        super().__init__(nominal, **params)
+        p = self.params
+        layout = _layout("lqr", p)
+        spec = self.spec = LqrSpec(e1_max_deg=p.e1_max_deg, e2_max_deg_s=p.e2_max_deg_s, xi_max_deg_s=p.xi_max_deg_s,
+                                   u_max=p.u_max, layout=layout)
         self._sweep_range_deg = layout.sweep_range_deg
 
         def check(design):
@@ -197,13 +177,6 @@ class Lqr(_Scheduled):
                                    weights=layout.weights, attitude_deg=layout.attitude_deg)
 
         built = cached_build("lqr", nominal, spec, design=lambda: design_lqr(nominal, spec),
-                             verify=check if verify else None, cache=cache)
+                             verify=check if p.verify else None, cache=p.cache)
         self.design, self.verification, self.cache_info = built.design, built.verification, built.info
         self._table = self.design.schedule_table()
-
-    def options(self) -> dict:
-        lay = self.spec.layout
-        return {"e1_max_deg": self.spec.e1_max_deg, "e2_max_deg_s": self.spec.e2_max_deg_s,
-                "xi_max_deg_s": self.spec.xi_max_deg_s, "u_max": self.spec.u_max, "n_regions": lay.n_regions,
-                "sweep_range_deg": list(lay.sweep_range_deg), "overlap_deg": lay.overlap_deg,
-                "attitude_deg": list(lay.attitude_deg), "points_per_region": lay.points_per_region}

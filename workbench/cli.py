@@ -77,11 +77,13 @@ def run_command(command, argv, debug: bool) -> int:
 
 
 def _add_simulate(sub) -> None:
+    from hmv.registry import REGISTRY
     from nonlinear.scenario import SCENARIOS
     p = sub.add_parser("simulate", help="simulate one scenario with one controller")
     p.add_argument("--scenario", help=f"named scenario: {', '.join(SCENARIOS)} (default: the --config file's "
                    "[scenario] base, else paper; given here, it wins over the file's base)")
-    p.add_argument("--controller", default="pd", help="registered controller name")
+    p.add_argument("--controller", default="pd",
+                   help=f"registered controller: {', '.join(REGISTRY)} (parameters: [controllers.<name>] of --config)")
     p.add_argument("--config", type=Path, help="TOML file: [scenario] and [controllers.<name>] tables")
     p.add_argument("--out", type=Path, help="save the run (.npz)")
     p.add_argument("--force", action="store_true", help="overwrite an existing --out file")

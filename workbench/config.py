@@ -82,11 +82,13 @@ def scenario_from_config(data: dict, default: str = "paper", *, base: str | None
 def controller_params(data: dict, name: str) -> dict:
     """Keyword parameters of controller ``name`` from ``[controllers.<name>]``.
 
-    Every ``[controllers.*]`` table is checked, not only ``name``'s: an unknown
-    controller or parameter anywhere in the file is an error (with a
-    close-match suggestion), so a typo is never silently ignored.
+    The schema of each ``[controllers.<name>]`` table is that controller's parameter
+    declaration (:func:`hmv.registry.parameter_table`). Every ``[controllers.*]`` table is
+    checked, not only ``name``'s: an unknown controller or parameter anywhere in the file
+    (with a close-match suggestion) or a value outside its declared range
+    (``<controller>.<param>``) is an error, so a typo is never silently ignored.
     """
-    from hmv.registry import REGISTRY, controller_parameters
+    from hmv.registry import REGISTRY, controller_class, controller_parameters
     tables = data.get("controllers", {})
     for key, table in tables.items():
         if key not in REGISTRY:
@@ -98,4 +100,5 @@ def controller_params(data: dict, name: str) -> dict:
             if param not in known:
                 error = unknown_name(f"controllers.{key}", param, known)
                 raise ConfigError(f"controllers.{key}.{param}", str(error).split(": ", 1)[1])
+        controller_class(key).Params.validate_under(key, table)
     return dict(tables.get(name, {}))

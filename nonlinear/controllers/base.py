@@ -24,46 +24,188 @@ clips them at the deflection limit and records the clipping.
 
 Both functions must be compiled with :func:`nonlinear._jit.jit` at module level
 and exposed as class attributes ``output`` and ``derivative`` (plain functions
-in the class body, wrapped with ``staticmethod``). A new method is one file
-with one such class and one line in :mod:`hmv.registry`.
+in the class body, wrapped with ``staticmethod``).
+
+The parameters are declared once, as a :class:`Parameters` model in the class attribute
+``Params``: one ``Field(default, bounds, description="one line [unit]")`` per keyword
+parameter. Validation (a :class:`~safeio.errors.ConfigError` on ``<name>.<param>`` stating
+the allowed range), :meth:`Controller.options`, the configuration schema and the study's
+parameter bounds all read it (:func:`safeio.description.field_table`). The packed arrays
+``pc``, ``xc`` and ``sig`` are declared once with :class:`nonlinear.packing.Packing`.
+A new method is one file with one such class and one line in :mod:`hmv.registry`.
 """
 
 from __future__ import annotations
 
-from typing import ClassVar
+from dataclasses import dataclass
+from typing import Annotated, ClassVar
 
 import numpy as np
+from pydantic import BeforeValidator, ValidationError
 
+from safeio.description import Description, FieldRow, field_table, validation_error
 from safeio.errors import ConfigError
+
+_BOUND_ERRORS = ("greater_than", "greater_than_equal", "less_than", "less_than_equal")
+
+
+def range_text(row: FieldRow) -> str:
+    """The allowed range of a field as the error messages state it: ``"in (0, 1]"``, ``">= 0"``."""
+    text = row.bounds_text()
+    return f"in {text}" if row.lower is not None and row.upper is not None else text
+
+
+@dataclass(frozen=True)
+class EntryBounds:
+    """Bounds on every entry of a vector parameter (read by :func:`~safeio.description.field_table`)."""
+
+    ge: float | None = None
+    gt: float | None = None
+    le: float | None = None
+    lt: float | None = None
+
+    def row(self) -> FieldRow:
+        lower, upper = (self.ge if self.gt is None else self.gt), (self.le if self.lt is None else self.lt)
+        return FieldRow("", None, lower, upper, self.gt is None, self.lt is None, "", "")
+
+    def violated(self, entries: np.ndarray) -> bool:
+        return bool((self.ge is not None and np.any(entries < self.ge))
+                    or (self.gt is not None and np.any(entries <= self.gt))
+                    or (self.le is not None and np.any(entries > self.le))
+                    or (self.lt is not None and np.any(entries >= self.lt)))
+
+
+def _is_real(value) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
+def _floats(value, what: str) -> np.ndarray:
+    """``value`` (a number, or nested lists of numbers) as a float64 array; anything else is an error."""
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind not in "fiu":
+            raise ValueError(f"must be {what}")
+        return value.astype(float)
+    if isinstance(value, (list, tuple)):
+        leaves = list(value)
+        while any(isinstance(v, (list, tuple)) for v in leaves):
+            leaves = [w for v in leaves for w in (v if isinstance(v, (list, tuple)) else (v,))]
+        if not all(map(_is_real, leaves)):
+            raise ValueError(f"must be {what}")
+    elif not _is_real(value):
+        raise ValueError(f"must be {what}")
+    try:
+        return np.asarray(value, dtype=float)
+    except ValueError:
+        raise ValueError(f"must be {what}") from None
+
+
+def vector(size: int, *, ge: float | None = None, gt: float | None = None, le: float | None = None,
+           lt: float | None = None):
+    """Annotation of a parameter of ``size`` numbers; one number given sets every entry.
+
+    The bounds apply to every entry. Use as ``c: vector(3, ge=0.0) = Field(...)``.
+    """
+    bounds = EntryBounds(ge, gt, le, lt)
+    what = f"a number or a list of {size} numbers"
+
+    def broadcast(value):
+        entries = _floats(value, what)
+        if entries.ndim == 0:
+            entries = np.full(size, float(entries))
+        if entries.shape != (size,):
+            raise ValueError(f"must be {what}")
+        if not np.all(np.isfinite(entries)):
+            raise ValueError("every entry must be finite")
+        if bounds.violated(entries):
+            raise ValueError(f"every entry must be {range_text(bounds.row())}")
+        return tuple(entries.tolist())
+
+    return Annotated[tuple[(float,) * size], BeforeValidator(broadcast), bounds]
+
+
+def matrix3(*, diagonal_only: bool = False, reason: str = ""):
+    """Annotation of a symmetric positive definite 3x3 weight, given as a number ``s`` (``s I``),
+    3 numbers (the diagonal) or a 3x3 matrix; stored as 3 rows.
+
+    ``diagonal_only`` rejects off-diagonal entries (``reason`` says why, in the message).
+    """
+    what = "a number, 3 numbers (diagonal) or a 3x3 matrix"
+
+    def square(value):
+        a = _floats(value, what)
+        if a.ndim == 0 or a.shape == (3,):
+            a = np.diag(np.broadcast_to(a, (3,)))
+        if a.shape != (3, 3):
+            raise ValueError(f"must be {what}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError("must be finite")
+        if diagonal_only and np.any(a != np.diag(np.diag(a))):
+            raise ValueError(f"must be diagonal{f' ({reason})' if reason else ''}")
+        if not np.allclose(a, a.T, rtol=0.0, atol=1e-12 * np.abs(a).max()):
+            raise ValueError("must be symmetric")
+        if np.linalg.eigvalsh(a).min() <= 0.0:
+            raise ValueError("must be positive definite (every eigenvalue > 0)")
+        return tuple(tuple(row) for row in a.tolist())
+
+    return Annotated[tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]],
+                     BeforeValidator(square)]
+
+
+class Parameters(Description):
+    """Base of a controller's parameter declaration (the class attribute ``Params``).
+
+    A bound that a value breaks is reported with the field's whole range
+    (``ptadp.eps: must be > 0``, ``esoft.tau: must be in (0, 1]``).
+    """
+
+    @classmethod
+    def validate_under(cls, prefix: str, data: dict):
+        """``cls`` validated from ``data``; errors as ConfigError on ``<prefix>.<field>``."""
+        if not isinstance(data, dict):
+            raise ConfigError(prefix, "must be a table of parameters", data)
+        try:
+            return cls.model_validate(data)
+        except ValidationError as exc:
+            err = exc.errors(include_url=False)[0]
+            if err["type"] in _BOUND_ERRORS and len(err["loc"]) == 1:
+                row = {r.name: r for r in field_table(cls)}[err["loc"][0]]
+                raise ConfigError(f"{prefix}.{row.name}", f"must be {range_text(row)}", err["input"]) from None
+            raise validation_error(exc, prefix, cls) from None
 
 
 class Controller:
     """Base class of every controller.
 
-    Subclasses set the class attributes below and implement :meth:`pack` and
-    :meth:`initial_state`. Parameters are validated in ``__init__``
-    (raise :class:`safeio.errors.ConfigError` naming the parameter and the
-    rule it breaks).
+    Subclasses set the class attributes below and implement :meth:`pack` (and
+    :meth:`initial_state` or :meth:`initial_state_at` when they have states).
+    ``Controller(nominal, **params)`` validates the keyword parameters against
+    ``Params`` and keeps them in ``self.params``; each is also readable as an
+    attribute (``controller.T_c``).
 
     Attributes
     ----------
     name : str
         Registry name (``"ptadp"``, ``"pd"``...).
+    Params : type of Parameters
+        The declaration of the keyword parameters.
     state_names, state_units : tuple of str
         Names and units of the controller states ``xc``.
     signal_names, signal_units : tuple of str
         Names and units of the logged internal signals ``sig``.
     nominal : nonlinear.vehicle.VehicleModel
         The controller's own model of the vehicle.
+    params : Parameters
+        This instance's validated parameters.
     """
 
     name: ClassVar[str] = ""
+    Params: ClassVar[type[Parameters]] = Parameters
     state_names: tuple[str, ...] = ()
     state_units: tuple[str, ...] = ()
     signal_names: tuple[str, ...] = ()
     signal_units: tuple[str, ...] = ()
 
-    def __init__(self, nominal):
+    def __init__(self, nominal, **params):
         from nonlinear.vehicle import VehicleModel
 
         if not isinstance(nominal, VehicleModel):
@@ -71,6 +213,13 @@ class Controller:
                               "must be a nonlinear.vehicle.VehicleModel (the controller's nominal model)",
                               type(nominal).__name__)
         self.nominal = nominal
+        self.params = self.Params.validate_under(self.name or type(self).__name__, params)
+
+    def __getattr__(self, name: str):
+        params = self.__dict__.get("params")
+        if params is not None and name in type(params).model_fields:
+            return getattr(params, name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     # --- to implement -----------------------------------------------------
     def pack(self) -> np.ndarray:
@@ -90,8 +239,8 @@ class Controller:
         return self.initial_state()
 
     def options(self) -> dict:
-        """The option values of this instance, for results and reports."""
-        return {}
+        """The parameter values of this instance (lists for vectors), for results and reports."""
+        return _plain(self.params.model_dump())
 
     # --- shared -------------------------------------------------------------
     @property
@@ -105,3 +254,12 @@ class Controller:
     def __repr__(self) -> str:
         opts = ", ".join(f"{k}={v!r}" for k, v in self.options().items())
         return f"{type(self).__name__}({opts})"
+
+
+def _plain(value):
+    """Tuples as lists, recursively (JSON- and TOML-ready)."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    return value

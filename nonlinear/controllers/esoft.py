@@ -26,29 +26,8 @@ disturbance, which lumps ``J^-1 (M_SG - Jdot omega + d)`` and model error)::
 ``u`` is the commanded total aerodynamic moment (the simulator allocates it to
 the surfaces). Both TDs share ``kappa_z1``, ``kappa_z2`` and ``tau``.
 
-Parameters (printed values of ref [13], Table 1, are the defaults):
-
-============== ================ ==============================================
-keyword        paper            meaning
-============== ================ ==============================================
-r_z            r_z = 2          rate-command TD gain [1/s]
-kappa_z1, _z2  kappa_z1,2 = 10  TD coefficients
-tau            tau = 0.5        TD exponent, (0, 1]
-kappa_1        kappa_1Omega     attitude-loop finite-time gain, 0.6
-kappa_2        kappa_2Omega     attitude-loop linear gain [1/s], 0.5
-kappa_3        kappa_3Omega     rate-loop finite-time gain, 2
-kappa_4        kappa_4Omega     rate-loop linear gain [1/s], 1
-eta            eta = 0.7        finite-time exponent, (0, 1]
-r_Omega        r_Omega = 2      attitude-command TD gain [1/s]
-beta_att1      beta_Omega1      attitude ESO gains [100, 150, 150]
-beta_att2      beta_Omega2      [300, 450, 350]
-delta_att      delta_Omega      attitude ESO fal core [rad], 0.001
-theta_att      theta_Omega      attitude ESO fal exponent, 0.8
-beta_rate1     beta_omega1      rate ESO gains [120, 100, 90]
-beta_rate2     beta_omega2      [450, 350, 350]
-delta_rate     delta_omega      rate ESO fal core [rad/s], 0.001
-theta_rate     theta_omega      rate ESO fal exponent, 0.8
-============== ================ ==============================================
+Parameters: :class:`ESOFT.Params`, one line each with the paper's symbol and unit; the
+defaults are the printed values of ref [13], Table 1.
 
 Initial controller state (:meth:`ESOFT.initial_state_at`): observers start at the
 first measurement (``zO1 = Omega(0)``, ``zw1 = omega(0)``, disturbance
@@ -77,24 +56,39 @@ settles below 0.01 deg within 2.0-4.6 s.
 from __future__ import annotations
 
 import numpy as np
+from pydantic import Field
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear.controllers.base import Controller
-from safeio.checks import check_positive, check_vector
+from nonlinear.controllers.base import Controller, Parameters, vector
 from nonlinear.eso import eso_rhs, sig, td_rhs
+from nonlinear.packing import Packing, entries, entry
 from nonlinear.plant import R_matrix, cross, inertia, solve3
-from safeio.errors import ConfigError
 
-# --- packed parameters pc ----------------------------------------------------------
-C_RZ, C_KZ1, C_KZ2, C_TAU, C_K1, C_K2, C_K3, C_K4, C_ETA, C_ROM = range(10)
-C_BA1, C_BA2, C_DA, C_TA = 10, 13, 16, 17
-C_BR1, C_BR2, C_DR, C_TR = 18, 21, 24, 25
-NC = 26
+_AXES = L.STATE_NAMES[0:3]    # gamma, phi, psi
+_RATES = L.STATE_NAMES[3:6]   # p, q, r
 
-# --- controller states xc ----------------------------------------------------------
-X_A1, X_A2, X_ZO1, X_ZO2, X_B1, X_B2, X_ZW1, X_ZW2 = 0, 3, 6, 9, 12, 15, 18, 21
-NXC = 24
+#: packed parameters pc
+PARAMS = Packing("C_", "NC", (
+    entry("RZ"), entry("KZ1"), entry("KZ2"), entry("TAU"), entry("K1"), entry("K2"), entry("K3"), entry("K4"),
+    entry("ETA"), entry("ROM"),
+    entries("BA1", "beta_att1", _AXES), entries("BA2", "beta_att2", _AXES), entry("DA"), entry("TA"),
+    entries("BR1", "beta_rate1", _RATES), entries("BR2", "beta_rate2", _RATES), entry("DR"), entry("TR"),
+))
+#: controller states xc
+STATES = Packing("X_", "NXC", (
+    entries("A1", "td_att.Omega_c", _AXES, "rad", "."), entries("A2", "td_att.dOmega_c", _AXES, "rad/s", "."),
+    entries("ZO1", "eso_att.Omega", _AXES, "rad", "."), entries("ZO2", "eso_att.f", _AXES, "rad/s", "."),
+    entries("B1", "td_rate.omega_c", _RATES, "rad/s", "."), entries("B2", "td_rate.domega_c", _RATES, "rad/s^2", "."),
+    entries("ZW1", "eso_rate.omega", _RATES, "rad/s", "."), entries("ZW2", "eso_rate.f", _RATES, "rad/s^2", "."),
+))
+#: logged signals sig
+SIGNALS = Packing("S_", "NSIG", (
+    entries("OMC", "omega_c", _RATES, "rad/s", "."), entries("EW", "e_omega", _RATES, "rad/s", "."),
+    entries("DHAT", "d_hat", "xyz", "N m", "."),
+))
+for _packing in (PARAMS, STATES, SIGNALS):
+    _packing.export(globals())
 
 
 @jit
@@ -118,9 +112,9 @@ def _output(t, y, xc, pc, pn, sg):
     for i in range(3):
         e = omega[i] - omega_c[i]
         a[i] = xc[X_B2 + i] - pc[C_K3] * sig(e, eta) - pc[C_K4] * e - xc[X_ZW2 + i]
-        sg[i] = omega_c[i]
-        sg[3 + i] = e
-    sg[6:9] = J @ xc[X_ZW2:X_ZW2 + 3]
+        sg[S_OMC + i] = omega_c[i]
+        sg[S_EW + i] = e
+    sg[S_DHAT:S_DHAT + 3] = J @ xc[X_ZW2:X_ZW2 + 3]
     return J @ a + cross(omega, J @ omega)
 
 
@@ -146,90 +140,47 @@ def _derivative(t, y, xc, u, pc, pn):
     return dxc
 
 
-def _exponent(field: str, value) -> float:
-    v = check_positive(field, value)
-    if v > 1.0:
-        raise ConfigError(field, "must be in (0, 1]", value)
-    return v
-
-
-_AXES = ("gamma", "phi", "psi")
-_RATES = ("p", "q", "r")
-
-
 class ESOFT(Controller):
     """ESO + finite-time cascade attitude controller (ref [13], reconstructed).
 
-    See the module docstring for the law, the parameter table (keyword,
-    paper symbol, default = printed value) and the initialisation.
-
-    Parameters
-    ----------
-    nominal : nonlinear.vehicle.VehicleModel
-        The controller's model (only its inertia ``J(delta_1)`` is used).
-    r_z, kappa_z1, kappa_z2, r_Omega : float
-        Tracking-differentiator gains, ``> 0``.
-    tau, eta, theta_att, theta_rate : float
-        Exponents, in ``(0, 1]``.
-    kappa_1, kappa_2, kappa_3, kappa_4 : float
-        Loop gains, ``>= 0``.
-    beta_att1, beta_att2, beta_rate1, beta_rate2 : float or sequence of 3 floats
-        ESO gains per channel, ``>= 0``.
-    delta_att, delta_rate : float
-        fal linear-core half-widths [rad], [rad/s], ``> 0``.
+    See the module docstring for the law and the initialisation. Only the nominal
+    model's inertia ``J(delta_1)`` is used. A vector parameter takes one number per
+    channel (roll, pitch, yaw) or one number for all three.
     """
 
     name = "esoft"
-    state_names = tuple(f"{blk}.{ax}" for blk, axes in (
-        ("td_att.Omega_c", _AXES), ("td_att.dOmega_c", _AXES),
-        ("eso_att.Omega", _AXES), ("eso_att.f", _AXES),
-        ("td_rate.omega_c", _RATES), ("td_rate.domega_c", _RATES),
-        ("eso_rate.omega", _RATES), ("eso_rate.f", _RATES)) for ax in axes)
-    state_units = (("rad",) * 3 + ("rad/s",) * 3 + ("rad",) * 3 + ("rad/s",) * 3
-                   + ("rad/s",) * 3 + ("rad/s^2",) * 3 + ("rad/s",) * 3 + ("rad/s^2",) * 3)
-    signal_names = (tuple(f"omega_c.{a}" for a in _RATES) + tuple(f"e_omega.{a}" for a in _RATES)
-                    + tuple(f"d_hat.{a}" for a in "xyz"))
-    signal_units = ("rad/s",) * 6 + ("N m",) * 3
+
+    class Params(Parameters):
+        r_z: float = Field(2.0, gt=0.0, description="rate-command TD gain r_z [1/s]")
+        kappa_z1: float = Field(10.0, gt=0.0, description="TD coefficient kappa_z1 [-]")
+        kappa_z2: float = Field(10.0, gt=0.0, description="TD coefficient kappa_z2 [-]")
+        tau: float = Field(0.5, gt=0.0, le=1.0, description="TD exponent tau [-]")
+        kappa_1: float = Field(0.6, ge=0.0, description="attitude-loop finite-time gain kappa_1Omega [rad^(1-eta)/s]")
+        kappa_2: float = Field(0.5, ge=0.0, description="attitude-loop linear gain kappa_2Omega [1/s]")
+        kappa_3: float = Field(2.0, ge=0.0, description="rate-loop finite-time gain kappa_3Omega [(rad/s)^(1-eta)/s]")
+        kappa_4: float = Field(1.0, ge=0.0, description="rate-loop linear gain kappa_4Omega [1/s]")
+        eta: float = Field(0.7, gt=0.0, le=1.0, description="finite-time exponent eta [-]")
+        r_Omega: float = Field(2.0, gt=0.0, description="attitude-command TD gain r_Omega [1/s]")
+        beta_att1: vector(3, ge=0.0) = Field((100.0, 150.0, 150.0), description="attitude ESO gains beta_Omega1 [rad^(1-theta)/s]")
+        beta_att2: vector(3, ge=0.0) = Field((300.0, 450.0, 350.0), description="attitude ESO gains beta_Omega2 [rad^(1-theta)/s^2]")
+        delta_att: float = Field(0.001, gt=0.0, description="attitude ESO fal core half-width delta_Omega [rad]")
+        theta_att: float = Field(0.8, gt=0.0, le=1.0, description="attitude ESO fal exponent theta_Omega [-]")
+        beta_rate1: vector(3, ge=0.0) = Field((120.0, 100.0, 90.0), description="rate ESO gains beta_omega1 [(rad/s)^(1-theta)/s]")
+        beta_rate2: vector(3, ge=0.0) = Field((450.0, 350.0, 350.0), description="rate ESO gains beta_omega2 [(rad/s)^(1-theta)/s^2]")
+        delta_rate: float = Field(0.001, gt=0.0, description="rate ESO fal core half-width delta_omega [rad/s]")
+        theta_rate: float = Field(0.8, gt=0.0, le=1.0, description="rate ESO fal exponent theta_omega [-]")
+
+    state_names, state_units = STATES.names, STATES.units
+    signal_names, signal_units = SIGNALS.names, SIGNALS.units
     output = staticmethod(_output)
     derivative = staticmethod(_derivative)
 
-    def __init__(self, nominal, *, r_z: float = 2.0, kappa_z1: float = 10.0, kappa_z2: float = 10.0,
-                 tau: float = 0.5, kappa_1: float = 0.6, kappa_2: float = 0.5, kappa_3: float = 2.0,
-                 kappa_4: float = 1.0, eta: float = 0.7, r_Omega: float = 2.0,
-                 beta_att1=(100.0, 150.0, 150.0), beta_att2=(300.0, 450.0, 350.0),
-                 delta_att: float = 0.001, theta_att: float = 0.8,
-                 beta_rate1=(120.0, 100.0, 90.0), beta_rate2=(450.0, 350.0, 350.0),
-                 delta_rate: float = 0.001, theta_rate: float = 0.8):
-        super().__init__(nominal)
-        p = "esoft."
-        self.r_z = check_positive(p + "r_z", r_z)
-        self.kappa_z1 = check_positive(p + "kappa_z1", kappa_z1)
-        self.kappa_z2 = check_positive(p + "kappa_z2", kappa_z2)
-        self.tau = _exponent(p + "tau", tau)
-        self.kappa_1 = check_positive(p + "kappa_1", kappa_1, allow_zero=True)
-        self.kappa_2 = check_positive(p + "kappa_2", kappa_2, allow_zero=True)
-        self.kappa_3 = check_positive(p + "kappa_3", kappa_3, allow_zero=True)
-        self.kappa_4 = check_positive(p + "kappa_4", kappa_4, allow_zero=True)
-        self.eta = _exponent(p + "eta", eta)
-        self.r_Omega = check_positive(p + "r_Omega", r_Omega)
-        self.beta_att1 = check_vector(p + "beta_att1", beta_att1, 3, positive=True)
-        self.beta_att2 = check_vector(p + "beta_att2", beta_att2, 3, positive=True)
-        self.delta_att = check_positive(p + "delta_att", delta_att)
-        self.theta_att = _exponent(p + "theta_att", theta_att)
-        self.beta_rate1 = check_vector(p + "beta_rate1", beta_rate1, 3, positive=True)
-        self.beta_rate2 = check_vector(p + "beta_rate2", beta_rate2, 3, positive=True)
-        self.delta_rate = check_positive(p + "delta_rate", delta_rate)
-        self.theta_rate = _exponent(p + "theta_rate", theta_rate)
-
     def pack(self) -> np.ndarray:
-        pc = np.empty(NC)
-        pc[:C_BA1] = (self.r_z, self.kappa_z1, self.kappa_z2, self.tau, self.kappa_1, self.kappa_2,
-                      self.kappa_3, self.kappa_4, self.eta, self.r_Omega)
-        pc[C_BA1:C_BA1 + 3], pc[C_BA2:C_BA2 + 3] = self.beta_att1, self.beta_att2
-        pc[C_DA], pc[C_TA] = self.delta_att, self.theta_att
-        pc[C_BR1:C_BR1 + 3], pc[C_BR2:C_BR2 + 3] = self.beta_rate1, self.beta_rate2
-        pc[C_DR], pc[C_TR] = self.delta_rate, self.theta_rate
-        return pc
+        p = self.params
+        return PARAMS.pack(RZ=p.r_z, KZ1=p.kappa_z1, KZ2=p.kappa_z2, TAU=p.tau, K1=p.kappa_1, K2=p.kappa_2,
+                           K3=p.kappa_3, K4=p.kappa_4, ETA=p.eta, ROM=p.r_Omega, BA1=p.beta_att1, BA2=p.beta_att2,
+                           DA=p.delta_att, TA=p.theta_att, BR1=p.beta_rate1, BR2=p.beta_rate2, DR=p.delta_rate,
+                           TR=p.theta_rate)
 
     def initial_state_at(self, y0) -> np.ndarray:
         """Observers at the first measurement, TDs at the first command (module docstring).
@@ -247,12 +198,3 @@ class ESOFT(Controller):
         xc[X_ZW1:X_ZW1 + 3] = y0[L.Y_W:L.Y_W + 3]
         xc[X_B1:X_B1 + 3] = _rate_command(y0, xc, self.pack(), R_matrix(y0[L.Y_OM:L.Y_OM + 3]))
         return xc
-
-    def options(self) -> dict:
-        out = {}
-        for key in ("r_z", "kappa_z1", "kappa_z2", "tau", "kappa_1", "kappa_2", "kappa_3", "kappa_4",
-                    "eta", "r_Omega", "beta_att1", "beta_att2", "delta_att", "theta_att",
-                    "beta_rate1", "beta_rate2", "delta_rate", "theta_rate"):
-            v = getattr(self, key)
-            out[key] = v.tolist() if isinstance(v, np.ndarray) else v
-        return out

@@ -13,12 +13,20 @@ With ``feedback_linearisation=False`` only the PD part remains,
 from __future__ import annotations
 
 import numpy as np
+from pydantic import Field
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear.controllers.base import Controller
-from safeio.checks import check_bool, check_positive
+from nonlinear.controllers.base import Controller, Parameters
+from nonlinear.packing import Packing, entries, entry
 from nonlinear.plant import R_dot, R_matrix, cross, gravity_moment, inertia, inertia_derivative, matvec, solve3
+
+#: packed parameters pc
+PARAMS = Packing("C_", "NC", (entry("KP", "k_p"), entry("KD", "k_d"), entry("FL", "feedback_linearisation")))
+#: logged signals sig
+SIGNALS = Packing("S_", "NSIG", (entries("E1", "e1", L.STATE_NAMES[:3], "rad"),))
+PARAMS.export(globals())
+SIGNALS.export(globals())
 
 
 @jit
@@ -28,16 +36,16 @@ def _output(t, y, xc, pc, pn, sig):
     e1 = Om - y[L.Y_OMC:L.Y_OMC + 3]
     dOm = matvec(R, omega)
     e2 = dOm - y[L.Y_DOMC:L.Y_DOMC + 3]
-    a = -pc[0] * e1 - pc[1] * e2
+    a = -pc[C_KP] * e1 - pc[C_KD] * e2
     J = inertia(d1, pn)
-    fl = pc[2]
+    fl = pc[C_FL]
     if fl != 0.0:
         a = a + y[L.Y_DDOMC:L.Y_DDOMC + 3] - matvec(R_dot(Om, dOm), omega)
     u = matvec(J, solve3(R, a))
     if fl != 0.0:
         Jdot = inertia_derivative(d1, pn) * y[L.Y_D1D]
         u = u + cross(omega, matvec(J, omega)) + matvec(Jdot, omega) - gravity_moment(Om, d1, pn) * pn[L.P_ON_GRAV]
-    sig[0:3] = e1
+    sig[S_E1:S_E1 + 3] = e1
     return u
 
 
@@ -47,23 +55,18 @@ def _derivative(t, y, xc, u, pc, pn):
 
 
 class PD(Controller):
-    """Computed-torque PD: ``k_p`` [1/s^2], ``k_d`` [1/s] (defaults: 2 rad/s, damping 1)."""
+    """Computed-torque PD (defaults: 2 rad/s, damping 1)."""
 
     name = "pd"
-    signal_names = ("e1_gamma", "e1_phi", "e1_psi")
-    signal_units = ("rad", "rad", "rad")
+
+    class Params(Parameters):
+        k_p: float = Field(4.0, ge=0.0, description="proportional gain on e1 [1/s^2]")
+        k_d: float = Field(4.0, ge=0.0, description="derivative gain on e2 [1/s]")
+        feedback_linearisation: bool = Field(True, description="cancel the nominal dynamics; False leaves the PD part alone")
+
+    signal_names, signal_units = SIGNALS.names, SIGNALS.units
     output = staticmethod(_output)
     derivative = staticmethod(_derivative)
 
-    def __init__(self, nominal, *, k_p: float = 4.0, k_d: float = 4.0,
-                 feedback_linearisation: bool = True):
-        super().__init__(nominal)
-        self.k_p = check_positive("pd.k_p", k_p, allow_zero=True)
-        self.k_d = check_positive("pd.k_d", k_d, allow_zero=True)
-        self.feedback_linearisation = check_bool("pd.feedback_linearisation", feedback_linearisation)
-
     def pack(self) -> np.ndarray:
-        return np.array([self.k_p, self.k_d, float(self.feedback_linearisation)])
-
-    def options(self) -> dict:
-        return {"k_p": self.k_p, "k_d": self.k_d, "feedback_linearisation": self.feedback_linearisation}
+        return PARAMS.pack(KP=self.k_p, KD=self.k_d, FL=float(self.feedback_linearisation))

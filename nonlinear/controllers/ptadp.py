@@ -23,7 +23,8 @@ with g^-1, eq. 14). The errors are not wrapped (the commands of the scenarios ar
 
 Controller states ``xc``: lambda (3), W_a (15), W_c (15), integrated with the plant.
 
-Options (each recorded by :meth:`PTADP.options`; defaults are the paper's):
+Parameters: :class:`PTADP.Params` (defaults: the paper's Table 1 as resolved in CONTROLLER.md).
+Its options, in more words than one line each:
 
 ``exponent``
     ``"corrected"`` (default): alpha's exponent is m = 1 - pi/(2 k T_c), the only one for which
@@ -53,49 +54,49 @@ from __future__ import annotations
 
 import math
 from collections import namedtuple
+from typing import Literal
 
 import numpy as np
+from pydantic import Field, model_validator
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.adp import N_PAPER_BASIS, paper_weight_rates
-from nonlinear.controllers.base import Controller
-from safeio.checks import check_bool, check_positive, check_vector
+from nonlinear.controllers.base import Controller, Parameters, matrix3, vector
+from nonlinear.packing import Packing, entries, entry, numbered
 from nonlinear.plant import (euler_rate_dot_terms, euler_rate_terms, gravity_moment_terms, inertia_terms,
                              row_dot)
 from nonlinear.sliding import exponent_m, h_and_prime, norm, reaching_gain, switch
-from safeio.errors import ConfigError, unknown_name
 
 NB = N_PAPER_BASIS
-CHANNELS = ("gamma", "phi", "psi")
-EXPONENTS = ("corrected", "printed")
-SCALINGS = ("none", "degrees", "normalized")
-SWITCHINGS = ("sign", "boundary_layer")
+CHANNELS = L.STATE_NAMES[:3]   # gamma, phi, psi
 
-# --- packed parameters pc ----------------------------------------------------------------------
-(C_K, C_Q_ALPHA, C_M, C_EPS, C_XI, C_L, C_PA, C_PC, C_TAU, C_WA, C_WC,
- C_ADP, C_WIDTH, C_SS, C_SM) = range(15)
-C_C = 15             # c (3)
-C_QW = 18            # Q, row-major (9)
-C_R = 27             # diagonal of R (3)
-C_A1 = 30            # diagonal of A1 (15)
-C_A2 = C_A1 + NB     # diagonal of A2 (15)
-NC = C_A2 + NB
-
-# --- controller states xc -----------------------------------------------------------------------
-X_LAM, X_WA, X_WC = 0, 3, 3 + NB
-NXC = 3 + 2 * NB
-
-# --- logged signals sig ---------------------------------------------------------------------------
-S_S, S_CHI, S_V, S_MRL, S_URL, S_US = 0, 3, 6, 9, 12, 15
-S_UPS, S_HJB, S_NWA, S_NWC = 18, 19, 20, 21
-NSIG = 22
+#: packed parameters pc: the gains, then c, Q (row-major), the diagonals of R, A1 and A2
+PARAMS = Packing("C_", "NC", (
+    entry("K"), entry("Q_ALPHA"), entry("M"), entry("EPS"), entry("XI"), entry("L"), entry("PA"), entry("PC"),
+    entry("TAU"), entry("WA"), entry("WC"), entry("ADP"), entry("WIDTH"), entry("SS"), entry("SM"),
+    entries("C", "c", CHANNELS), numbered("QW", "Q", 9), numbered("R", "R", 3),
+    numbered("A1", "A1_", NB), numbered("A2", "A2_", NB),
+))
+#: controller states xc
+STATES = Packing("X_", "NXC", (
+    entries("LAM", "lambda", CHANNELS, "rad/s^2"), numbered("WA", "W_a", NB, "1"), numbered("WC", "W_c", NB, "1"),
+))
+#: logged signals sig
+SIGNALS = Packing("S_", "NSIG", (
+    entries("S", "S", CHANNELS, "rad/s"), entries("CHI", "chi", CHANNELS, "rad/s^2"),
+    entries("V", "v", CHANNELS, "1/s"), entries("MRL", "M_RL", "xyz", "N m"), entries("URL", "U_RL", "xyz", "N m"),
+    entries("US", "U_s", "xyz", "N m"), entry("UPS", "Upsilon", "1"), entry("HJB", "delta_HJB", "1"),
+    entry("NWA", "W_a_norm", "1"), entry("NWC", "W_c_norm", "1"),
+))
+for _packing in (PARAMS, STATES, SIGNALS):
+    _packing.export(globals())
 
 
 # --- one evaluation, held in scalars and tuples ---------------------------------------------------
-# Numba keeps tuples off the heap. A small array costs an allocation (~20 ns), and every array
-# view, or array argument of a call that is not inlined, an atomic reference-count pair (~5 ns
-# per operation here): before this layout those cost more than the arithmetic.
+# Numba keeps tuples off the heap, while a small array costs an allocation and every array view,
+# or array argument of a call that is not inlined, an atomic reference-count pair: the hot path
+# holds its values in scalars and tuples.
 #: The sliding-mode part at one measurement (:func:`_sliding_mode`): S, chi, Lambda = chi + F and
 #: U_s per channel (3-tuples), B = R J^-1 and B^-1 = J R^-1 (row-major 9-tuples), Upsilon(S).
 SlidingMode = namedtuple("SlidingMode", ("S", "chi", "Lam", "U_s", "B", "B_inv", "ups"))
@@ -255,121 +256,57 @@ def _derivative(t, y, xc, u, pc, pn):
     return dxc
 
 
-def _matrix3(field: str, value, *, diagonal_only: bool) -> np.ndarray:
-    """A symmetric positive definite 3x3 weight from a scalar (s I), 3 diagonal entries or a 3x3."""
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError(field, "must be a number, 3 numbers (diagonal) or a 3x3 matrix", value) from None
-    if a.ndim == 0 or a.shape == (3,):
-        a = np.diag(np.broadcast_to(a, (3,)))
-    if a.shape != (3, 3):
-        raise ConfigError(field, "must be a number, 3 numbers (diagonal) or a 3x3 matrix", value)
-    if not np.all(np.isfinite(a)):
-        raise ConfigError(field, "must be finite", value)
-    if diagonal_only and np.any(a != np.diag(np.diag(a))):
-        raise ConfigError(field, "must be diagonal (the input cost L(M) of eq. 35 is defined for diagonal R)", value)
-    if not np.allclose(a, a.T, rtol=0.0, atol=1e-12 * np.abs(a).max()):
-        raise ConfigError(field, "must be symmetric", value)
-    if np.linalg.eigvalsh(a).min() <= 0.0:
-        raise ConfigError(field, "must be positive definite (every eigenvalue > 0)", value)
-    return a
-
-
-def _choice(field: str, value, allowed) -> str:
-    if value not in allowed:
-        raise unknown_name(field, value, allowed)
-    return value
-
-
 class PTADP(Controller):
     """Non-singular prescribed-time sliding mode with actor-critic ADP (the paper's method).
 
-    Parameters (keyword-only; defaults: the paper's Table 1 as resolved in CONTROLLER.md)
-    ----------
-    nominal : nonlinear.vehicle.VehicleModel
-        The controller's model of the vehicle.
-    T_c : float
-        Prescribed time [s], > 0 (1.5).
-    k : float, optional
-        Sliding gain, > pi / T_c (default 1.4 pi / T_c).
-    eps : float
-        Surface tanh width, > 0 (0.005).
-    xi : float
-        Gain-projection regulariser, > 0 (1e-4).
-    Q, R : float, 3 floats or 3x3
-        ADP cost weights, symmetric positive definite; R diagonal (2 I, I).
-    l : float
-        Actuator capability bounding M_RL [N m], > 0 (250).
-    lambda0 : float or 3 floats
-        Initial switching gains [rad/s^2], >= 0 (0.05).
-    c : float or 3 floats
-        Switching-gain adaptation rates [1/s], >= 0 (0.05, 0.1, 0.1).
-    A1, A2 : float or 15 floats
-        Actor and critic learning rates, >= 0 (5, 10).
-    p_c : float
-        Critic synchronisation gain, > 0 (0.05).
-    p_a : float
-        Actor synchronisation gain, >= 0 (0.15).
-    tau : float
-        Sign-approximation width in Psi, > 0 (0.005).
-    w_a, w_c : float
-        Weight leakages, >= 0 (0.01).
-    W_a0, W_c0 : float or 15 floats
-        Initial actor and critic weights (0, 0.5).
-    exponent, adp, adp_scaling, switching, boundary_width
-        Options, see the module docstring (``"corrected"``, True, ``"none"``, ``"sign"``,
-        0.005 rad/s).
+    A vector parameter takes one number for every entry; a weight matrix takes a number
+    ``s`` (``s I``), its 3 diagonal entries or the 3x3 matrix.
     """
 
     name = "ptadp"
-    state_names = (tuple(f"lambda_{c}" for c in CHANNELS)
-                   + tuple(f"W_a{j + 1}" for j in range(NB)) + tuple(f"W_c{j + 1}" for j in range(NB)))
-    state_units = ("rad/s^2",) * 3 + ("1",) * (2 * NB)
-    signal_names = (tuple(f"S_{c}" for c in CHANNELS) + tuple(f"chi_{c}" for c in CHANNELS)
-                    + tuple(f"v_{c}" for c in CHANNELS) + ("M_RL_x", "M_RL_y", "M_RL_z")
-                    + ("U_RL_x", "U_RL_y", "U_RL_z") + ("U_s_x", "U_s_y", "U_s_z")
-                    + ("Upsilon", "delta_HJB", "W_a_norm", "W_c_norm"))
-    signal_units = (("rad/s",) * 3 + ("rad/s^2",) * 3 + ("1/s",) * 3 + ("N m",) * 9
-                    + ("1", "1", "1", "1"))
+
+    class Params(Parameters):
+        T_c: float = Field(1.5, gt=0.0, description="prescribed time T_c [s]")
+        k: float | None = Field(None, gt=0.0, description="sliding gain, > pi / T_c; None: 1.4 pi / T_c [1/s]")
+        eps: float = Field(0.005, gt=0.0, description="tanh width of the surface term h [rad]")
+        xi: float = Field(1e-4, gt=0.0, description="gain-projection regulariser xi [rad^2/s^2]")
+        Q: matrix3() = Field(2.0, validate_default=True, description="ADP state weight, symmetric positive definite")
+        R: matrix3(diagonal_only=True, reason="the input cost L(M) of eq. 35 is defined for diagonal R") = Field(
+            1.0, validate_default=True, description="ADP input weight, diagonal positive definite")
+        l: float = Field(250.0, gt=0.0, description="actuator capability bounding M_RL [N m]")
+        lambda0: vector(3, ge=0.0) = Field(0.05, validate_default=True, description="initial switching gains [rad/s^2]")
+        c: vector(3, ge=0.0) = Field((0.05, 0.1, 0.1), description="switching-gain adaptation rates [1/s]")
+        A1: vector(NB, ge=0.0) = Field(5.0, validate_default=True, description="actor learning rates [-]")
+        A2: vector(NB, ge=0.0) = Field(10.0, validate_default=True, description="critic learning rates [-]")
+        p_c: float = Field(0.05, gt=0.0, description="critic synchronisation gain [-]")
+        p_a: float = Field(0.15, ge=0.0, description="actor synchronisation gain [-]")
+        tau: float = Field(0.005, gt=0.0, description="sign-approximation width in Psi [-]")
+        w_a: float = Field(0.01, ge=0.0, description="actor weight leakage [-]")
+        w_c: float = Field(0.01, ge=0.0, description="critic weight leakage [-]")
+        W_a0: vector(NB) = Field(0.0, validate_default=True, description="initial actor weights [-]")
+        W_c0: vector(NB) = Field(0.5, validate_default=True, description="initial critic weights [-]")
+        exponent: Literal["corrected", "printed"] = Field("corrected", description="exponent of the surface term (module docstring)")
+        adp: bool = Field(True, description="run the actor-critic; False: M_RL = 0, weights frozen")
+        adp_scaling: Literal["none", "degrees", "normalized"] = Field("none", description="frame the actor-critic works in (module docstring)")
+        switching: Literal["sign", "boundary_layer"] = Field("sign", description="sign(S) or sat(S / boundary_width)")
+        boundary_width: float = Field(0.005, gt=0.0, description="boundary-layer width, with switching = boundary_layer [rad/s]")
+
+        @model_validator(mode="after")
+        def _gain_above_pi_over_T_c(self):
+            if self.k is not None and self.k <= math.pi / self.T_c:
+                raise ValueError(f"k: must be > pi / T_c = {math.pi / self.T_c:.6g} "
+                                 f"(so that m = 1 - pi / (2 k T_c) > 1/2) (got {self.k!r})")
+            return self
+
+    state_names, state_units = STATES.names, STATES.units
+    signal_names, signal_units = SIGNALS.names, SIGNALS.units
     output = staticmethod(_output)
     derivative = staticmethod(_derivative)
 
-    def __init__(self, nominal, *, T_c: float = 1.5, k: float | None = None, eps: float = 0.005,
-                 xi: float = 1e-4, Q=2.0, R=1.0, l: float = 250.0, lambda0=0.05,
-                 c=(0.05, 0.1, 0.1), A1=5.0, A2=10.0, p_c: float = 0.05, p_a: float = 0.15,
-                 tau: float = 0.005, w_a: float = 0.01, w_c: float = 0.01, W_a0=0.0, W_c0=0.5,
-                 exponent: str = "corrected", adp: bool = True, adp_scaling: str = "none",
-                 switching: str = "sign", boundary_width: float = 0.005):
-        super().__init__(nominal)
-        self.T_c = check_positive("ptadp.T_c", T_c)
-        if k is None:
-            k = 1.4 * math.pi / self.T_c
-        self.k = check_positive("ptadp.k", k)
-        if self.k <= math.pi / self.T_c:
-            raise ConfigError("ptadp.k", f"must be > pi / T_c = {math.pi / self.T_c:.6g} "
-                                         "(so that m = 1 - pi / (2 k T_c) > 1/2)", k)
-        self.eps = check_positive("ptadp.eps", eps)
-        self.xi = check_positive("ptadp.xi", xi)
-        self.Q = _matrix3("ptadp.Q", Q, diagonal_only=False)
-        self.R = _matrix3("ptadp.R", R, diagonal_only=True)
-        self.l = check_positive("ptadp.l", l)
-        self.lambda0 = check_vector("ptadp.lambda0", lambda0, 3, positive=True)
-        self.c = check_vector("ptadp.c", c, 3, positive=True)
-        self.A1 = check_vector("ptadp.A1", A1, NB, positive=True)
-        self.A2 = check_vector("ptadp.A2", A2, NB, positive=True)
-        self.p_c = check_positive("ptadp.p_c", p_c)
-        self.p_a = check_positive("ptadp.p_a", p_a, allow_zero=True)
-        self.tau = check_positive("ptadp.tau", tau)
-        self.w_a = check_positive("ptadp.w_a", w_a, allow_zero=True)
-        self.w_c = check_positive("ptadp.w_c", w_c, allow_zero=True)
-        self.W_a0 = check_vector("ptadp.W_a0", W_a0, NB)
-        self.W_c0 = check_vector("ptadp.W_c0", W_c0, NB)
-        self.exponent = _choice("ptadp.exponent", exponent, EXPONENTS)
-        self.adp = check_bool("ptadp.adp", adp)
-        self.adp_scaling = _choice("ptadp.adp_scaling", adp_scaling, SCALINGS)
-        self.switching = _choice("ptadp.switching", switching, SWITCHINGS)
-        self.boundary_width = check_positive("ptadp.boundary_width", boundary_width)
+    @property
+    def k(self) -> float:
+        """The sliding gain k [1/s] (1.4 pi / T_c unless given)."""
+        return 1.4 * math.pi / self.T_c if self.params.k is None else self.params.k
 
     @property
     def m(self) -> float:
@@ -382,36 +319,28 @@ class PTADP(Controller):
                 "normalized": (1.0, self.l)}[self.adp_scaling]
 
     def pack(self) -> np.ndarray:
-        pc = np.zeros(NC)
+        p = self.params
         m = self.m
         s_S, s_M = self.scale_factors()
-        pc[C_K] = self.k
-        pc[C_Q_ALPHA] = m if self.exponent == "corrected" else 1.0 - m
-        pc[C_M] = m
-        pc[C_EPS], pc[C_XI], pc[C_L] = self.eps, self.xi, self.l
-        pc[C_PA], pc[C_PC], pc[C_TAU], pc[C_WA], pc[C_WC] = self.p_a, self.p_c, self.tau, self.w_a, self.w_c
-        pc[C_ADP] = float(self.adp)
-        pc[C_WIDTH] = self.boundary_width if self.switching == "boundary_layer" else 0.0
-        pc[C_SS], pc[C_SM] = s_S, s_M
-        pc[C_C:C_C + 3] = self.c
-        pc[C_QW:C_QW + 9] = self.Q.ravel()
-        pc[C_R:C_R + 3] = np.diag(self.R)
-        pc[C_A1:C_A1 + NB] = self.A1
-        pc[C_A2:C_A2 + NB] = self.A2
-        return pc
+        return PARAMS.pack(K=self.k, Q_ALPHA=m if p.exponent == "corrected" else 1.0 - m, M=m, EPS=p.eps,
+                           XI=p.xi, L=p.l, PA=p.p_a, PC=p.p_c, TAU=p.tau, WA=p.w_a, WC=p.w_c, ADP=float(p.adp),
+                           WIDTH=p.boundary_width if p.switching == "boundary_layer" else 0.0, SS=s_S, SM=s_M,
+                           C=p.c, QW=np.ravel(p.Q), R=np.diag(p.R), A1=p.A1, A2=p.A2)
 
     def initial_state(self) -> np.ndarray:
         return np.concatenate([self.lambda0, self.W_a0, self.W_c0])
 
     def options(self) -> dict:
-        return {"T_c": self.T_c, "k": self.k, "m": self.m, "eps": self.eps, "xi": self.xi,
-                "Q": self.Q.tolist(), "R": np.diag(self.R).tolist(), "l": self.l,
-                "lambda0": self.lambda0.tolist(), "c": self.c.tolist(),
-                "A1": self.A1.tolist() if np.ptp(self.A1) else float(self.A1[0]),
-                "A2": self.A2.tolist() if np.ptp(self.A2) else float(self.A2[0]),
-                "p_c": self.p_c, "p_a": self.p_a, "tau": self.tau, "w_a": self.w_a, "w_c": self.w_c,
-                "W_a0": self.W_a0.tolist() if np.ptp(self.W_a0) else float(self.W_a0[0]),
-                "W_c0": self.W_c0.tolist() if np.ptp(self.W_c0) else float(self.W_c0[0]),
-                "exponent": self.exponent, "adp": self.adp, "adp_scaling": self.adp_scaling,
-                "switching": self.switching,
-                "boundary_width": self.boundary_width if self.switching == "boundary_layer" else None}
+        """The parameters with k resolved and m added; R as its diagonal, a uniform weight
+        vector as one number, ``boundary_width`` None unless the boundary layer is on."""
+        out = {}
+        for key, value in super().options().items():
+            if key in ("A1", "A2", "W_a0", "W_c0") and not np.ptp(value):
+                value = value[0]
+            out[key] = value
+            if key == "k":
+                out["k"], out["m"] = self.k, self.m
+        out["R"] = np.diag(self.R).tolist()
+        if self.switching != "boundary_layer":
+            out["boundary_width"] = None
+        return out

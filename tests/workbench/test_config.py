@@ -185,6 +185,13 @@ def test_missing_config_file(tmp_path):
 @pytest.mark.parametrize("text, name, field, rule", [
     ("[controllers.pdd]\nk_p = 1.0\n", "pd", "controllers", "did you mean 'pd'"),
     ("[controllers]\npd = 3\n", "pd", "controllers.pd", "table of parameters"),
+    # every table's values are checked against its declaration, not only the requested controller's
+    ("[controllers.esoft]\ntau = 1.5\n", "pd", "esoft.tau", "must be in (0, 1]"),
+    ("[controllers.pd]\nk_p = \"9\"\n", "pd", "pd.k_p", "must be a number, not a str"),
+    ("[controllers.pd]\nk_p = true\n", "pd", "pd.k_p", "must be a number, not a bool"),
+    ("[controllers.lpv_ref9]\nstrict = \"false\"\n", "pd", "lpv_ref9.strict", "true or false"),
+    ("[controllers.lpv_ref9]\nn_regions = 2.5\n", "pd", "lpv_ref9.n_regions", "integer"),
+    ("[controllers.ptadp]\nQ = [1.0, 2.0]\n", "pd", "ptadp.Q", "3x3"),
 ])
 def test_bad_controller_tables(tmp_path, text, name, field, rule):
     with pytest.raises(ConfigError) as info:
@@ -196,7 +203,10 @@ def test_bad_controller_tables(tmp_path, text, name, field, rule):
     ({"k_q": 1.0}, "pd.k_q", "did you mean 'k_p'"),
     ({"k_p": -1.0}, "pd.k_p", ">= 0"),
     ({"k_d": math.nan}, "pd.k_d", "finite"),
-    ({"k_d": "stiff"}, "pd.k_d", "real number"),
+    ({"k_d": "stiff"}, "pd.k_d", "must be a number, not a str"),
+    ({"k_d": None}, "pd.k_d", "must be a valid number"),
+    ({"feedback_linearisation": "false"}, "pd.feedback_linearisation", "true or false"),
+    ({"feedback_linearisation": 0}, "pd.feedback_linearisation", "true or false"),
 ])
 def test_bad_controller_parameters(params, field, rule):
     with pytest.raises(ConfigError) as info:

@@ -15,7 +15,6 @@ field is fuzzed without touching this file.
 
 from __future__ import annotations
 
-import inspect
 import math
 import typing
 import warnings
@@ -26,7 +25,7 @@ import tomli_w
 from annotated_types import Ge, Gt, Le, Lt
 from hypothesis import HealthCheck, event, given, settings, strategies as st
 
-from hmv.registry import REGISTRY, controller_class, make_controller
+from hmv.registry import REGISTRY, make_controller, parameter_table
 from safeio.description import Description
 from nonlinear.reference import Reference
 from nonlinear.scenario import Guards, Scenario
@@ -170,8 +169,7 @@ def parameter_strategy(default):
 @st.composite
 def controller_changes(draw, name: str):
     """1-3 keyword parameters of controller ``name`` drawn around their defaults."""
-    init = inspect.signature(controller_class(name).__init__)
-    defaults = {k: p.default for k, p in init.parameters.items() if p.kind is inspect.Parameter.KEYWORD_ONLY}
+    defaults = {k: row.default for k, row in parameter_table(name).items()}
     keys = draw(st.lists(st.sampled_from(sorted(defaults)), min_size=1, max_size=3, unique=True))
     return {k: draw(parameter_strategy(defaults[k])) for k in keys}
 
