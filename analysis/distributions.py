@@ -221,13 +221,18 @@ LAWS = {"fixed": "fixed:V", "uniform": "uniform:LO:HI", "normal": "normal:MEAN:S
         "bernoulli": "bernoulli:P", "choice": "choice:V1,V2,...[@P1,P2,...]"}
 
 
+#: most values of one swept parameter (a study's total size is bounded by study_definition.MAX_RUNS)
+MAX_GRID_POINTS = 10_000
+
+
 def parse_grid(field: str, spec) -> tuple[float, ...]:
     """Parse a grid spec ``LO:HI:N`` or ``V1,V2,...`` (or a list of numbers).
 
     Raises
     ------
     ConfigError
-        Non-numbers, ``N`` not an integer >= 1, ``LO > HI``, or an empty list.
+        Non-numbers, ``N`` not an integer in [1, :data:`MAX_GRID_POINTS`], ``LO > HI``, or an
+        empty or longer list.
 
     Examples
     --------
@@ -243,8 +248,8 @@ def parse_grid(field: str, spec) -> tuple[float, ...]:
             n = int(n_text)
         except ValueError:
             raise ConfigError(field, "grid LO:HI:N: N must be an integer >= 1", spec) from None
-        if n < 1:
-            raise ConfigError(field, "grid LO:HI:N: N must be an integer >= 1", spec)
+        if not 1 <= n <= MAX_GRID_POINTS:
+            raise ConfigError(field, f"grid LO:HI:N: N must be an integer in [1, {MAX_GRID_POINTS}]", spec)
         if lo > hi:
             raise ConfigError(field, f"grid LO:HI:N: LO must be <= HI (LO = {lo!r}, HI = {hi!r})", spec)
         values = tuple(float(v) for v in np.linspace(lo, hi, n))
@@ -254,4 +259,6 @@ def parse_grid(field: str, spec) -> tuple[float, ...]:
         raise ConfigError(field, "must be a grid 'LO:HI:N' or a list 'V1,V2,...'", spec)
     if not values:
         raise ConfigError(field, "a grid needs at least one value", spec)
+    if len(values) > MAX_GRID_POINTS:
+        raise ConfigError(field, f"a grid holds at most {MAX_GRID_POINTS} values", f"{len(values)} values")
     return values

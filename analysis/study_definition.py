@@ -119,6 +119,9 @@ class Study:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+#: most runs of one study (grid points x replicates): about 15 hours of PT-ADP runs on 2 cores, and
+#: the same number of scenarios built by the pre-check before the first run
+MAX_RUNS = 1_000_000
 #: the packages whose code determines a row (the command line and the report do not)
 _ROW_PACKAGES = ("safeio", "nonlinear", "lpv", "hmv", "analysis")
 
@@ -202,14 +205,15 @@ def make_study(base="paper", controllers=("pd",), *, distributions=None, grid=No
             raise unknown_name("controllers", c, REGISTRY)
     if len(set(controllers)) != len(controllers):
         raise ConfigError("controllers", "must not repeat a controller", list(controllers))
-    if not isinstance(runs, (int, np.integer)) or isinstance(runs, bool) or runs < 1:
-        raise ConfigError("runs", "must be an integer >= 1", runs)
+    if not isinstance(runs, (int, np.integer)) or isinstance(runs, bool) or not 1 <= runs <= MAX_RUNS:
+        raise ConfigError("runs", f"must be an integer in [1, {MAX_RUNS}]", runs)
     if seed is None:
         seed = int(np.random.SeedSequence().entropy)
     if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
         raise ConfigError("seed", "must be an integer >= 0", seed)
-    if not isinstance(log_every, (int, np.integer)) or isinstance(log_every, bool) or log_every < 1:
-        raise ConfigError("log_every", "must be an integer >= 1", log_every)
+    steps = int(round(base.duration_s / base.dt_s))
+    if not isinstance(log_every, (int, np.integer)) or isinstance(log_every, bool) or not 1 <= log_every <= steps:
+        raise ConfigError("log_every", f"must be an integer in [1, {steps}] (the run's steps)", log_every)
     window = min(5.0, base.duration_s) if steady_window_s is None else float(steady_window_s)
     if not (0.0 < window <= base.duration_s):
         raise ConfigError("steady_window_s", f"must be in (0, duration_s = {base.duration_s:g} s]", window)
@@ -233,6 +237,10 @@ def make_study(base="paper", controllers=("pd",), *, distributions=None, grid=No
     laws = {k: v if isinstance(v, Distribution) else parse_distribution(k, v)
             for k, v in (distributions or {}).items()}
     values = {k: parse_grid(k, v) for k, v in (grid or {}).items()}
+    total = math.prod(len(v) for v in values.values()) * int(runs)
+    if total > MAX_RUNS:
+        sizes = " x ".join([*(str(len(v)) for v in values.values()), str(runs)])
+        raise ConfigError("runs", f"the study would have {sizes} = {total} runs; at most {MAX_RUNS}")
     both = set(laws) & set(values)
     if both:
         name0 = sorted(both)[0]

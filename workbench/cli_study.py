@@ -122,7 +122,8 @@ def build_study(args):
         controllers = [c.strip() for c in controllers.split(",") if c.strip()]
     metrics = args.metrics.split(",") if args.metrics else table.get("metrics", ("*",))
     runs = args.runs if args.runs is not None else table.get("runs", 100 if args.study_kind == "montecarlo" else 1)
-    params = {c: controller_params(data, c) for c in controllers if c in REGISTRY}
+    listed = controllers if isinstance(controllers, (list, tuple)) else ()   # make_study names a bad type
+    params = {c: controller_params(data, c) for c in listed if isinstance(c, str) and c in REGISTRY}
     return make_study(base, controllers, distributions=distributions, grid=grid, runs=runs,
                       seed=args.seed if args.seed is not None else table.get("seed", 0),
                       controller_params={c: p for c, p in params.items() if p}, metrics=metrics,

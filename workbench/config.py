@@ -33,6 +33,19 @@ from safeio.errors import ConfigError, unknown_name
 TOP_LEVEL_TABLES = ("scenario", "controllers", "report", "study")
 
 
+#: largest configuration file read [bytes], and deepest nesting of its tables and lists
+MAX_CONFIG_BYTES = 1_000_000
+MAX_CONFIG_DEPTH = 8
+
+
+def _depth(value, level: int = 0) -> int:
+    if isinstance(value, dict):
+        return max((_depth(v, level + 1) for v in value.values()), default=level + 1)
+    if isinstance(value, list):
+        return max((_depth(v, level + 1) for v in value), default=level + 1)
+    return level
+
+
 def read_toml(path) -> dict:
     """Read a TOML configuration file; malformed or empty files are ConfigErrors."""
     path = Path(path)
@@ -41,6 +54,10 @@ def read_toml(path) -> dict:
     if not path.is_file():
         raise ConfigError("config", "must be a TOML file, not a directory", str(path))
     try:
+        size = path.stat().st_size
+        if size > MAX_CONFIG_BYTES:
+            raise ConfigError("config", f"file {path} is {size} bytes; a configuration is at most "
+                                        f"{MAX_CONFIG_BYTES} bytes")
         text = path.read_text(encoding="utf-8", errors="replace")
     except OSError as exc:
         raise ConfigError("config", f"cannot read the file: {exc.strerror}", str(path)) from None
@@ -50,6 +67,14 @@ def read_toml(path) -> dict:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("config", f"file {path} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError("config", f"file {path} nests its values too deeply for a configuration") from None
+    except ValueError as exc:   # an integer longer than Python converts (sys.get_int_max_str_digits)
+        raise ConfigError("config", f"file {path} holds a value that cannot be read: {exc}") from None
+    depth = _depth(data)
+    if depth > MAX_CONFIG_DEPTH:
+        raise ConfigError("config", f"file {path} nests tables or lists {depth} deep; at most "
+                                    f"{MAX_CONFIG_DEPTH} are meaningful")
     for key in data:
         if key not in TOP_LEVEL_TABLES:
             raise unknown_name("config table", key, TOP_LEVEL_TABLES)

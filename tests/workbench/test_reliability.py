@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from analysis.study import make_study, run_study
 from hmv.registry import make_controller
 from nonlinear.result import SimResult
 from nonlinear.simulator import simulate
@@ -145,7 +146,34 @@ CASES = [
                  id="lpv-sweep-range-reversed"),
     pytest.param(Bad("cli", ["lpv", "design", "--eps", "nan"], "epsilon", "finite"), id="lpv-eps-nan"),
     pytest.param(Bad("cli", ["lpv", "margins", "--sweep-grid", "0"], "--sweep-grid", "[1, 200]"), id="lpv-grid"),
-    pytest.param(Bad("cli", ["study", "montecarlo", "--runs", "0"], "runs", ">= 1"), id="study-runs"),
+    pytest.param(Bad("cli", ["study", "montecarlo", "--runs", "0"], "runs", "[1, 1000000]"), id="study-runs"),
+    # --- sizes, nesting and types: a stated limit, never a hang, a crash or a huge allocation -----
+    pytest.param(cfg("a = " + "[" * 100_000 + "]" * 100_000, "config", "nests its values too deeply"),
+                 id="toml-nested-100000-deep"),
+    pytest.param(cfg("[scenario]\nduration_s = " + "9" * 5000, "config", "cannot be read"), id="toml-5000-digits"),
+    pytest.param(cfg("[scenario]\n" + "[scenario.reference]\n" * 1 + "x = [[[[[[[[[1]]]]]]]]]", "config",
+                     "at most 8"), id="toml-lists-too-deep"),
+    pytest.param(Bad("cli", ["study", "montecarlo", "--runs", "1000000000"], "runs", "[1, 1000000]"),
+                 id="study-runs-huge"),
+    pytest.param(Bad("cli", ["study", "sweep", "--param", "mismatch.inertia=0.9:1.1:1000000000"], "mismatch.inertia",
+                     "[1, 10000]"), id="study-grid-huge"),
+    pytest.param(Bad("cli", ["study", "sweep", "--param", "mismatch.inertia=0.9:1.1:1000", "--param",
+                             "mismatch.Cm_alpha=0.9:1.1:1000", "--runs", "2"], "runs", "= 2000000 runs"),
+                 id="study-grid-product-huge"),
+    pytest.param(Bad("cli", ["study", "montecarlo", "--runs", "2", "--workers", "1000"], "workers", "cores"),
+                 id="study-workers-1000"),
+    pytest.param(Bad("cli", ["study", "montecarlo", "--runs", "2", "--log-every", str(10 ** 30)], "log_every",
+                     "the run's steps"), id="study-log-every-huge"),
+    pytest.param(Bad("cli", ["study", "montecarlo", "--runs", "2", "--scheduler", "foo"], "scheduler",
+                     "tcp://HOST:PORT"), id="study-scheduler-word"),
+    pytest.param(Bad("cli", ["study", "montecarlo", "--runs", "2", "--scheduler", "tcp://"], "scheduler",
+                     "tcp://HOST:PORT"), id="study-scheduler-no-host"),
+    pytest.param(Bad("cli", ["study", "montecarlo", "--runs", "2", "--scheduler", "http://127.0.0.1:8786"],
+                     "scheduler", "tcp://HOST:PORT"), id="study-scheduler-http"),
+    pytest.param(Bad("cli", ["study", "montecarlo", "--config", "{cfg}"], "controllers", "list of controller names",
+                     "[study]\ncontrollers = 5\n"), id="study-toml-controllers-number"),
+    pytest.param(Bad("cli", ["study", "montecarlo", "--config", "{cfg}"], "metrics", "list of metric name patterns",
+                     "[study]\nmetrics = 5\n"), id="study-toml-metrics-number"),
     pytest.param(Bad("cli", ["study", "sweep", "--param", "mismatch.inertai=1,2"], "mismatch field",
                      "did you mean 'inertia'"), id="study-unknown-parameter"),
     pytest.param(Bad("cli", ["study", "montecarlo", "--dist", "mismatch.inertia=uniform:2:1"], "mismatch.inertia",
@@ -204,6 +232,12 @@ CASES = [
                  id="api-load-study-edited-by-hand"),
     pytest.param(Bad("api", lambda: make_controller("pd", None), "pd.nominal", "VehicleModel"),
                  id="api-nominal-not-a-vehicle"),
+    pytest.param(Bad("api", lambda: make_controller(["pd"], NOMINAL), "controller", "registry name"),
+                 id="api-controller-name-a-list"),
+    pytest.param(Bad("api", lambda: make_study(SHORT, ["pd"], distributions=[1]), "distributions", "table"),
+                 id="api-study-distributions-a-list"),
+    pytest.param(Bad("api", lambda: run_study(make_study(SHORT, ["pd"], seed=1), backend="serial", out=123), "out",
+                     "folder path"), id="api-study-out-a-number"),
 ]
 
 
