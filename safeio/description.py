@@ -10,6 +10,7 @@ a numeric field is rejected (pydantic would otherwise read them as 1.0 and
 from __future__ import annotations
 
 import difflib
+import re
 import types
 import typing
 from dataclasses import dataclass
@@ -41,6 +42,12 @@ def _not_a_number(value) -> bool:
     return isinstance(value, (bool, str, bytes))
 
 
+def _prefix_of(model: type) -> str:
+    """The field prefix of a description class: ``VehicleModel`` -> ``vehicle``, ``LmiSpec`` -> ``lmi_spec``."""
+    name = model.__name__.removesuffix("Model") or model.__name__
+    return re.sub(r"(?<!^)(?=[A-Z][a-z])", "_", name).lower()
+
+
 class Description(BaseModel):
     """A frozen, validated description; unknown keys, NaN, inf and non-numbers are errors."""
 
@@ -57,6 +64,19 @@ class Description(BaseModel):
         if shape == "switch" and not isinstance(value, bool):
             raise ValueError("must be a boolean: True or False in Python, true or false in TOML")
         return value
+
+    def model_copy(self, *, update=None, deep: bool = False):
+        """A copy; with ``update``, validated like a new description (pydantic's own copy would
+        take any value unchecked).
+
+        Raises
+        ------
+        ConfigError
+            On ``<name>.<field>`` (``scenario.dt_s``) for a rejected value.
+        """
+        if not update:
+            return super().model_copy(deep=deep)
+        return self.validate_under(_prefix_of(type(self)), {**self.model_dump(), **update})
 
     @classmethod
     def validate_under(cls, prefix: str, data: dict):
