@@ -21,7 +21,8 @@ Conventions
   (``Mg_x``, ``Mg_y``, ``Mg_z`` [N m]); **chattering** is measured on the
   moment command ``u_x``, ``u_y``, ``u_z`` [N m].
 * A **saturation flag** (``sat_a``, ``sat_e``, ``sat_r``) is set when it is
-  non-zero.
+  non-zero: the surface command is at or beyond the deflection limit, or the
+  surface's rate limiter is active (``rate_sat_a``.., :func:`rate_saturation`).
 
 Channels: roll = gamma / x / aileron, pitch = phi / y / elevator,
 yaw = psi / z / rudder (MODEL.md).
@@ -41,6 +42,8 @@ CHANNELS = {
     "pitch": ("e_phi", "u_y", "Mg_y", "sat_e"),
     "yaw": ("e_psi", "u_z", "Mg_z", "sat_r"),
 }
+#: Per channel: the flag of the surface's rate limiter (also counted in the saturation flag).
+RATE_SATURATION_FLAGS = {"roll": "rate_sat_a", "pitch": "rate_sat_e", "yaw": "rate_sat_r"}
 #: Settling thresholds of REPORT.md [deg].
 SETTLING_THRESHOLDS_DEG = (0.1, 0.01)
 #: Window of the steady accuracy, at the end of the run [s].
@@ -271,3 +274,25 @@ def method_metrics(result, thresholds_deg=SETTLING_THRESHOLDS_DEG,
     if ptadp:
         out["ptadp"] = ptadp
     return out
+
+
+def rate_saturation(result) -> dict:
+    """Fraction of time each surface's rate limiter is active, and any of them.
+
+    Parameters
+    ----------
+    result : nonlinear.result.SimResult
+        A run holding the rate-limiter flags of :data:`RATE_SATURATION_FLAGS`.
+
+    Returns
+    -------
+    dict
+        ``{"channels": {"roll"|"pitch"|"yaw": float}, "any": float}``, fractions in [0, 1]
+        (:func:`saturation_fraction`). These samples are also counted by the
+        ``saturation_fraction`` entries of :func:`method_metrics`.
+    """
+    t = result.t
+    channels = {ch: saturation_fraction(t, result[flag]) for ch, flag in RATE_SATURATION_FLAGS.items()}
+    flags = np.vstack([result[flag] for flag in RATE_SATURATION_FLAGS.values()])
+    return {"channels": channels, "any": saturation_fraction(t, flags)}
+

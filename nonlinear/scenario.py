@@ -104,8 +104,8 @@ def guard_message(scenario, name: str, info: dict) -> str:
 
 #: indices of the packed flight-computer array read by the simulator
 (FC_SAMPLE_STEPS, FC_DISCRETE, FC_DELAY_STEPS, FC_SENSED, FC_ATT_QUANTUM, FC_RATE_QUANTUM,
- FC_PERTURBED, FC_GAIN, FC_CMD_DELAY_STEPS) = 0, 1, 2, 3, 4, 5, 6, 7, 10
-NFC = 13
+ FC_PERTURBED, FC_GAIN, FC_CMD_DELAY_STEPS, FC_CMD_REFERENCE) = 0, 1, 2, 3, 4, 5, 6, 7, 10, 13
+NFC = 16
 #: a delay within this many simulation steps of a whole number of steps is that whole number
 WHOLE_STEP_TOLERANCE = 1e-9
 
@@ -184,9 +184,11 @@ class FlightComputer(Description):
       delay is not a whole number of steps; the state at t = 0 before the start). The guidance
       commands are generated on board and not delayed.
     * ``noise``: :class:`SensorNoise` on the attitude and rate channels.
-    * ``command_gain``, ``command_delay_s``: loop perturbations at the plant input, per axis, for
-      margin studies: the vehicle receives ``k_i u_i(t - tau_i)`` instead of the moment command
-      ``u_i(t)`` (interpolated like ``delay_s``), allocated with the sample's measurement.
+    * ``command_gain``, ``command_delay_s``, ``command_reference_Nm``: loop perturbations at the
+      plant input, per axis, for margin studies: the vehicle receives
+      ``u*_i + k_i (u_i(t - tau_i) - u*_i)`` instead of the moment command ``u_i(t)``
+      (interpolated like ``delay_s``), allocated with the sample's measurement; ``u*`` is the
+      command at the operating point, so that ``k_i`` scales the loop about it, not the trim.
 
     The defaults (every step, continuous, no delay, ideal sensors, no perturbation) are the
     workbench's idealised flight computer.
@@ -198,6 +200,7 @@ class FlightComputer(Description):
     noise: SensorNoise = Field(default_factory=SensorNoise, description="sensor noise, bias and quantisation")
     command_gain: tuple[float, float, float] = Field((1.0, 1.0, 1.0), description="factor k_i on each axis's moment command [-]")
     command_delay_s: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="added delay tau_i of each axis's moment command [s]")
+    command_reference_Nm: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="moment command u*_i about which command_gain scales [N m]")
 
     @model_validator(mode="after")
     def _check(self):
@@ -234,6 +237,7 @@ class FlightComputer(Description):
         fc[FC_PERTURBED] = 1.0 if self.perturbed else 0.0
         fc[FC_GAIN:FC_GAIN + 3] = self.command_gain
         fc[FC_CMD_DELAY_STEPS:FC_CMD_DELAY_STEPS + 3] = [_steps(d, dt_s) for d in self.command_delay_s]
+        fc[FC_CMD_REFERENCE:FC_CMD_REFERENCE + 3] = self.command_reference_Nm
         return fc
 
 

@@ -41,7 +41,7 @@ from nonlinear.controllers.base import Controller
 from nonlinear.plant import aero_angles, allocate, plant_aux, plant_rhs
 from nonlinear.reference import measure
 from nonlinear.result import SimResult
-from nonlinear.scenario import (FC_ATT_QUANTUM, FC_CMD_DELAY_STEPS, FC_DELAY_STEPS, FC_DISCRETE, FC_GAIN,
+from nonlinear.scenario import (FC_ATT_QUANTUM, FC_CMD_DELAY_STEPS, FC_CMD_REFERENCE, FC_DELAY_STEPS, FC_DISCRETE, FC_GAIN,
                                 FC_PERTURBED, FC_RATE_QUANTUM, FC_SAMPLE_STEPS, FC_SENSED, G_ALPHA, G_ATTITUDE,
                                 G_ATTITUDE_MAX, G_RATES, G_RATES_MAX, GL_FIRST_STEP, GL_FIRST_VALUE, GL_STEPS,
                                 GL_WORST_EXCESS, GL_WORST_VALUE, GUARD_NAMES, GUARD_UNITS, FlightComputer,
@@ -152,12 +152,14 @@ def _with_error(y, error, out):
 @jit
 def perturbed_command(k, u, history, fc, out):
     """The moment command the vehicle receives at step k under the loop perturbations:
-    ``k_i u_i(t - tau_i)`` (``FC_GAIN``, ``FC_CMD_DELAY_STEPS``); ``u`` is this step's command."""
+    ``u*_i + k_i (u_i(t - tau_i) - u*_i)`` (``FC_CMD_REFERENCE``, ``FC_GAIN``,
+    ``FC_CMD_DELAY_STEPS``); ``u`` is this step's command."""
     history[k % history.shape[0]] = u
     for i in range(3):
         delay = fc[FC_CMD_DELAY_STEPS + i]
         whole = int(delay)
-        out[i] = fc[FC_GAIN + i] * _delayed(history, k, whole, delay - whole, i)
+        reference = fc[FC_CMD_REFERENCE + i]
+        out[i] = reference + fc[FC_GAIN + i] * (_delayed(history, k, whole, delay - whole, i) - reference)
 
 
 def _loop(x0, xc0, p, pn, pc, r, g, fc, noise, dt, n_steps, log_every, hold, n_sig,

@@ -8,6 +8,10 @@ Examples
     same study on a Dask cluster.
 ``python -m workbench study sweep --param ptadp.T_c=0.5:3:11``
     Convergence time against the prescribed time T_c.
+``python -m workbench study margins --controller lqr --sweep-deg 15 --json``
+    Delay and gain margins of any controller by bisection on the nonlinear closed loop
+    (:mod:`analysis.simulated_margins`); for ``lqr`` and ``lpv_ref9`` also the linear margins and
+    whether the simulated ones agree with them.
 
 A configuration file (``--config``) may hold ``[scenario]``,
 ``[controllers.<name>]`` and a ``[study]`` table with the keys ``runs``,
@@ -39,6 +43,7 @@ def add_parser(subparsers) -> None:
     from nonlinear.scenario import SCENARIOS
     study = subparsers.add_parser("study", help="Monte Carlo and parameter sweeps")
     kinds = study.add_subparsers(dest="study_kind", required=True)
+    _add_margins_parser(kinds)
     for kind, text in (("montecarlo", "seeded Monte Carlo over uncertain parameters"),
                        ("sweep", "parameter sweep over a grid")):
         p = kinds.add_parser(kind, help=text, description=text)
@@ -165,4 +170,65 @@ def run(args) -> int:
             paths = []
         for path in paths:
             print(f"  figure: {path}")
+    return 0
+
+
+def _add_margins_parser(kinds) -> None:
+    from analysis.simulated_margins import MarginSpec
+
+    text = "delay and gain margins of a controller by simulation of the nonlinear closed loop"
+    d = MarginSpec()
+    m = kinds.add_parser("margins", help=text, description=text)
+    m.add_argument("--controller", required=True, help="registered controller")
+    m.add_argument("--sweep-deg", type=float, default=d.sweep_deg, help=f"frozen sweep [deg] (default {d.sweep_deg:g})")
+    m.add_argument("--excitation-deg", type=float, default=d.excitation_deg,
+                   help=f"initial attitude error of the perturbed channel [deg] (default {d.excitation_deg:g})")
+    m.add_argument("--delay-tolerance-s", type=float, default=d.delay_tolerance_s,
+                   help=f"bisection tolerance of the delay margin [s] (default {d.delay_tolerance_s:g})")
+    m.add_argument("--gain-tolerance-db", type=float, default=d.gain_tolerance_db,
+                   help=f"bisection tolerance of the gain margins [dB] (default {d.gain_tolerance_db:g})")
+    m.add_argument("--config", type=Path, help="TOML file: [controllers.<name>] parameters")
+    m.add_argument("--workers", type=int, help="worker processes (default: all cores)")
+    m.add_argument("--json", action="store_true", help="print the margins as JSON on stdout")
+    m.set_defaults(run=run_margins)
+
+
+def run_margins(args) -> int:
+    """Run ``study margins``: the simulated margins (and the linear ones) as JSON or a summary."""
+    import json
+    import sys
+
+    from analysis.runs import cached_controller
+    from analysis.simulated_margins import LINEAR_CONTROLLERS, MarginSpec, compare, linear_reference, simulated_margins
+    from hmv.registry import REGISTRY
+    from nonlinear.vehicle import VehicleModel
+    from workbench.config import controller_params, read_toml
+
+    if args.controller not in REGISTRY:
+        raise unknown_name("--controller", args.controller, REGISTRY)
+    spec = MarginSpec(sweep_deg=args.sweep_deg, excitation_deg=args.excitation_deg,
+                      delay_tolerance_s=args.delay_tolerance_s, gain_tolerance_db=args.gain_tolerance_db)
+    data = read_toml(args.config) if args.config else {}
+    params = controller_params(data, args.controller)
+    nominal = VehicleModel()
+    report = simulated_margins(args.controller, nominal, spec, params, args.workers)
+    if args.controller in LINEAR_CONTROLLERS:
+        reference = linear_reference(cached_controller(args.controller, nominal, params), nominal, spec)
+        report["linear"] = compare(report, reference, spec)
+    if args.json:
+        json.dump(report, sys.stdout)
+        sys.stdout.write("\n")
+        return 0
+    print(f"study margins: {args.controller} at sweep {spec.sweep_deg:g} deg, excitation {spec.excitation_deg:g} deg "
+          f"({report['time_s']:.1f} s); {report['criterion']}")
+    units = {"delay_margin_s": "s", "gain_margin_db": "dB", "gain_reduction_margin_db": "dB"}
+    for ch, margins in report["channels"].items():
+        cells = []
+        for key, value in margins.items():
+            cell = f"{key} {'not found' if value is None else format(value, '.4g')} {units[key]}"
+            if "linear" in report and report["linear"][ch][key]["with_hold"] is not None:
+                row = report["linear"][ch][key]
+                cell += f" (linear {row['with_hold']:.4g} with the hold, {row['linear']:.4g} without)"
+            cells.append(cell)
+        print(f"  {ch:5s} " + "; ".join(cells))
     return 0

@@ -1,0 +1,99 @@
+"""The paper scenario flown by the idealised and by a realistic flight computer, for every method.
+
+The *ideal* setting is the scenario as given (by default the paper's: the controller at every
+1 ms step with continuous state integration, exact measurements, no delay, surfaces without a rate
+limit). The *realistic* setting is the same scenario through
+:func:`nonlinear.scenario.with_realistic_flight_computer`: a 500 Hz computer with discrete state
+update, 4 ms sensor-to-command delay, tactical-grade inertial-unit noise, bias and quantisation,
+and surfaces rate-limited at :data:`nonlinear.scenario.REALISTIC_SURFACE_RATE_LIMIT_DEG_S`. Every
+method is run in both settings and its metrics (:func:`analysis.metrics.method_metrics`, plus
+the rate-limiter fractions of :func:`analysis.metrics.rate_saturation`) are returned side by side,
+ready for the report's tables.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import partial
+
+from analysis.backends import parallel_map
+from analysis.metrics import method_metrics, rate_saturation
+from analysis.runs import cached_controller, simulate_quietly
+from nonlinear.scenario import (REALISTIC_SURFACE_RATE_LIMIT_DEG_S, build_scenario, realistic_flight_computer,
+                                with_realistic_flight_computer)
+
+#: the two settings, in the order of the output
+SETTINGS = ("ideal", "realistic")
+
+
+def setting_scenarios(base="paper") -> dict:
+    """The scenario of each setting: ``{"ideal": base, "realistic": base with the realistic computer}``."""
+    ideal = build_scenario(base)
+    return {"ideal": ideal, "realistic": with_realistic_flight_computer(ideal)}
+
+
+def describe_setting(scenario) -> dict:
+    """The flight computer and the surface rate limit of a scenario, JSON-ready (an infinite rate
+    limit is ``None``: no limit)."""
+    limit = scenario.vehicle.surface_rate_limit_deg_s
+    return {"flight_computer": scenario.flight_computer.model_dump(mode="json"),
+            "surface_rate_limit_deg_s": limit if math.isfinite(limit) else None}
+
+
+def _run(job, scenarios: dict, params: dict) -> dict:
+    name, setting = job
+    scenario = scenarios[setting]
+    outcome = simulate_quietly(scenario, cached_controller(name, scenario.vehicle, params.get(name, {})))
+    if not outcome.ok:
+        return {"status": "diverged", "message": outcome.message, "diverged_at_s": outcome.diverged_at_s}
+    return {"status": "ok", "metrics": method_metrics(outcome.result),
+            "rate_saturation": rate_saturation(outcome.result), "guards": outcome.result.meta["guards"]}
+
+
+def realistic_comparison(controllers=None, base="paper", params: dict | None = None,
+                         workers: int | None = None) -> dict:
+    """Metrics of every method in the ideal and in the realistic setting.
+
+    Parameters
+    ----------
+    controllers : sequence of str, optional
+        Registered controllers (default: every registered one).
+    base : str or Scenario
+        The scenario (default the paper's).
+    params : dict, optional
+        ``{controller: {parameter: value}}``.
+    workers : int, optional
+        Processes (:func:`analysis.backends.parallel_map`).
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``settings`` (per setting the flight computer and the rate limit),
+        ``realistic_reasons`` (why those values: the docstring of
+        :func:`nonlinear.scenario.realistic_flight_computer` and the rate limit's reasoning), and
+        ``methods``: ``{controller: {"ideal"|"realistic": {"status": "ok", "metrics",
+        "rate_saturation", "guards"} or {"status": "diverged", "message", "diverged_at_s"}}}``.
+    """
+    from hmv.registry import REGISTRY
+
+    names = list(controllers) if controllers is not None else list(REGISTRY)
+    params = params or {}
+    scenarios = setting_scenarios(base)
+    for name in names:   # built (and their errors raised) here, shared by forked workers
+        cached_controller(name, scenarios["ideal"].vehicle, params.get(name, {}))
+    jobs = [(name, setting) for name in names for setting in SETTINGS]
+    runs = parallel_map(partial(_run, scenarios=scenarios, params=params), jobs, workers)
+    methods = {name: {} for name in names}
+    for (name, setting), run in zip(jobs, runs):
+        methods[name][setting] = run
+    return {"scenario": scenarios["ideal"].name,
+            "settings": {s: describe_setting(scenarios[s]) for s in SETTINGS},
+            "realistic_reasons": {"flight_computer": " ".join(realistic_flight_computer.__doc__.split()),
+                                  "surface_rate_limit": RATE_LIMIT_REASON},
+            "methods": methods}
+
+
+RATE_LIMIT_REASON = (f"{REALISTIC_SURFACE_RATE_LIMIT_DEG_S:g} deg/s: electromechanical fin actuators with a "
+                     "20-30 Hz small-signal bandwidth and a +-20 deg range reach no-load rates of about "
+                     "300-600 deg/s; at this rate the 25 Hz, 0.7-damped actuator follows steps of up to "
+                     "2 z2 R / w2 = 3.6 deg linearly. The paper's scenario has no rate limit (its idealisation).")

@@ -1,0 +1,304 @@
+"""Stability margins of any controller, found by simulation of the nonlinear closed loop.
+
+Per channel i, the loop is perturbed at the plant input (where :mod:`lpv.margins` breaks it):
+the vehicle receives ``u*_i + k_i (u_i(t - tau_i) - u*_i)`` instead of the moment command
+``u_i(t)`` (:class:`nonlinear.scenario.FlightComputer` ``command_*`` fields), the other two
+channels unperturbed. ``k_i`` scales the moment effectiveness of the command path (the moment the
+vehicle receives per unit of command) about ``u*``, the command the unperturbed loop holds at the
+operating point, so that the trim itself is not scaled.
+
+* delay margin: the largest added delay ``tau_i`` at which the loop still converges;
+* upward / downward gain margin: the largest / smallest ``k_i`` (in dB) at which it still converges.
+
+Each is found by bisection between a value that converges and one that does not, to the tolerance
+of :class:`MarginSpec`; the reported margin is the middle of the final bracket (its error is at most
+half the tolerance). A margin beyond the searched range is ``None`` with a note.
+
+Operating point: frozen sweep ``sweep_deg`` (sweep state and command), attitude command
+``attitude_deg``, the nominal model as the plant (no mismatch, no disturbance), ideal flight
+computer. Excitation: an initial attitude error of ``excitation_deg`` in channel i.
+
+Convergence criterion (:func:`converges`): the run completes (no divergence; the guards stop a
+body rate above ``rate_stop_deg_s``), no surface is saturated (deflection or rate) in its second
+half, and the peak body rate of channel i over the last quarter of the run is at most its peak
+over the quarter before, or below ``floor`` times its peak over the whole run. For a linear loop
+the comparison of the quarters is the sign of the growth rate of the least damped mode once the
+others have decayed; near a margin that mode dominates. An unstable loop grows into saturation
+and ends in a limit cycle, which the saturation test rejects; the floor lets a converged
+chattering controller (a switching term keeps the rates at a small limit cycle) count as converged.
+
+Linear reference (:func:`linear_reference`, scheduled linear controllers): the margins of
+:func:`lpv.margins.linear_margins`, and the same loop with the simulator's zero-order hold of the
+command over one step, which adds the delay ``dt/2`` (phase ``-w dt/2``; the hold's gain
+``sinc(w dt/2)`` differs from 1 by less than 0.1 % below the 157 rad/s actuator bandwidth at
+dt = 1 ms), as a fifth-order Pade approximation. The simulated margins are compared with the latter.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass
+from functools import partial
+
+import numpy as np
+
+from analysis.backends import parallel_map
+from analysis.runs import cached_controller, simulate_quietly
+from nonlinear.layout import CHANNELS
+from safeio.errors import ConfigError
+
+#: margin kinds, in the order of the output
+KINDS = ("delay", "gain_up", "gain_down")
+#: controllers whose linear margins are the reference of the simulated ones
+LINEAR_CONTROLLERS = ("lpv_ref9", "lqr")
+_RATES = ("p", "q", "r")
+
+
+@dataclass(frozen=True)
+class MarginSpec:
+    """What a simulated margin study runs (angles in deg, times in s, gains in dB)."""
+
+    sweep_deg: float = 15.0
+    attitude_deg: tuple[float, float, float] = (0.0, 10.15, 0.0)
+    excitation_deg: float = 0.1
+    dt_s: float = 1e-3
+    duration_s: float = 8.0            # runs of the delay and upward gain margins
+    slow_duration_s: float = 40.0      # runs of the downward gain margin (slow loops)
+    settle_s: float = 5.0              # run that finds the operating-point command u*
+    delay_max_s: float = 0.5
+    delay_tolerance_s: float = 5e-4
+    gain_max_db: float = 40.0
+    gain_tolerance_db: float = 0.1
+    floor: float = 0.01
+    rate_stop_deg_s: float = 200.0
+
+    def __post_init__(self):
+        for name in ("excitation_deg", "dt_s", "duration_s", "slow_duration_s", "settle_s", "delay_max_s",
+                     "delay_tolerance_s", "gain_max_db", "gain_tolerance_db", "floor", "rate_stop_deg_s"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ConfigError(f"margins.{name}", "must be a finite number > 0", value)
+        if self.floor >= 1.0:
+            raise ConfigError("margins.floor", "must lie in (0, 1)", self.floor)
+        if self.delay_tolerance_s >= self.delay_max_s or self.gain_tolerance_db >= self.gain_max_db:
+            raise ConfigError("margins", "each tolerance must be below its search range")
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def operating_scenario(nominal, spec: MarginSpec, *, channel: int | None = None, duration_s: float | None = None,
+                       flight_computer: dict | None = None):
+    """The margin runs' scenario: frozen sweep, nominal plant, no disturbance, rate guard "stop".
+
+    ``channel`` gets the initial error ``spec.excitation_deg`` (None: no error)."""
+    from nonlinear.reference import Reference
+    from nonlinear.scenario import Guards, Scenario
+    from nonlinear.vehicle import Mismatch
+
+    attitude = list(spec.attitude_deg)
+    if channel is not None:
+        attitude[channel] += spec.excitation_deg
+    return Scenario(name="margins", duration_s=duration_s or spec.duration_s, dt_s=spec.dt_s,
+                    vehicle=nominal.replace(disturbance=False), mismatch=Mismatch(),
+                    reference=Reference(attitude_deg=spec.attitude_deg, sweep_start_deg=spec.sweep_deg,
+                                        sweep_end_deg=spec.sweep_deg),
+                    initial_attitude_deg=tuple(attitude), initial_sweep_deg=spec.sweep_deg,
+                    guards=Guards(alpha="off", rates="stop", rates_limit_deg_s=spec.rate_stop_deg_s),
+                    flight_computer=flight_computer or {})
+
+
+def converges(result, channel: int, floor: float) -> bool:
+    """The convergence criterion of the module docstring on one completed run."""
+    rate = np.abs(result[_RATES[channel]])
+    n = rate.size
+    if any(np.any(result[flag][n // 2:] != 0.0) for flag in ("sat_a", "sat_e", "sat_r")):
+        return False   # a saturated limit cycle, not a converging loop
+    last, before = rate[n - n // 4:], rate[n - n // 2:n - n // 4]
+    peak_last = float(last.max())
+    return peak_last <= float(before.max()) or peak_last <= floor * float(rate.max())
+
+
+def operating_command(controller, nominal, spec: MarginSpec) -> tuple[float, float, float]:
+    """u*: the mean moment command [N m] over the last second of an unperturbed run at the
+    operating point (zero initial error)."""
+    outcome = simulate_quietly(operating_scenario(nominal, spec, duration_s=spec.settle_s), controller)
+    if not outcome.ok:
+        raise ConfigError("margins", f"the unperturbed loop diverges at the operating point: {outcome.message}")
+    result = outcome.result
+    keep = result.t >= result.t[-1] - 1.0
+    return tuple(float(np.mean(result[f"u_{axis}"][keep])) for axis in "xyz")
+
+
+def run_converges(controller, nominal, spec: MarginSpec, channel: int, u_star, *, gain_db: float = 0.0,
+                  delay_s: float = 0.0, duration_s: float | None = None) -> bool:
+    """Whether the loop perturbed in ``channel`` by ``gain_db`` and ``delay_s`` converges."""
+    gain, delay = [1.0, 1.0, 1.0], [0.0, 0.0, 0.0]
+    gain[channel], delay[channel] = 10.0 ** (gain_db / 20.0), delay_s
+    fc = {"command_gain": tuple(gain), "command_delay_s": tuple(delay), "command_reference_Nm": tuple(u_star)}
+    outcome = simulate_quietly(operating_scenario(nominal, spec, channel=channel, duration_s=duration_s,
+                                                  flight_computer=fc), controller)
+    return outcome.ok and converges(outcome.result, channel, spec.floor)
+
+
+def bisect(converged, stable: float, unstable: float, tolerance: float) -> dict:
+    """Bisection of the boundary between ``stable`` (converges) and ``unstable``.
+
+    Returns
+    -------
+    dict
+        ``margin`` (middle of the final bracket, or None), ``bracket`` [stable side, unstable side],
+        ``runs`` and ``note`` (why there is no margin, else None).
+    """
+    if not converged(stable):
+        return {"margin": None, "bracket": None, "runs": 1, "note": "the unperturbed loop does not converge"}
+    if converged(unstable):
+        return {"margin": None, "bracket": [unstable, None], "runs": 2,
+                "note": f"converges over the whole searched range (beyond {unstable:g})"}
+    runs = 2
+    while abs(unstable - stable) > tolerance:
+        middle = 0.5 * (stable + unstable)
+        if converged(middle):
+            stable = middle
+        else:
+            unstable = middle
+        runs += 1
+    return {"margin": 0.5 * (stable + unstable), "bracket": [stable, unstable], "runs": runs, "note": None}
+
+
+def channel_margin(job, name: str, params: dict, nominal, spec: MarginSpec, u_star) -> dict:
+    """One margin (``job`` = (kind, channel index)) of controller ``name`` by bisection."""
+    kind, channel = job
+    controller = cached_controller(name, nominal, params)
+    if kind == "delay":
+        def test(delay_s):
+            return run_converges(controller, nominal, spec, channel, u_star, delay_s=delay_s)
+        out = bisect(test, 0.0, spec.delay_max_s, spec.delay_tolerance_s)
+        unit = "s"
+    else:
+        up = kind == "gain_up"
+        duration = spec.duration_s if up else spec.slow_duration_s
+        def test(gain_db):
+            return run_converges(controller, nominal, spec, channel, u_star, gain_db=gain_db, duration_s=duration)
+        out = bisect(test, 0.0, spec.gain_max_db if up else -spec.gain_max_db, spec.gain_tolerance_db)
+        unit = "dB"
+    return {"kind": kind, "channel": CHANNELS[channel], "unit": unit, **out}
+
+
+def simulated_margins(name: str, nominal, spec: MarginSpec | None = None, params: dict | None = None,
+                      workers: int | None = None) -> dict:
+    """Delay and gain margins of controller ``name`` per channel, by simulation.
+
+    Parameters
+    ----------
+    name : str
+        Registered controller.
+    nominal : VehicleModel
+        The controller's nominal model; the plant of the runs is this model.
+    spec : MarginSpec, optional
+    params : dict, optional
+        Controller parameters.
+    workers : int, optional
+        Processes for the nine bisections (:func:`analysis.backends.parallel_map`).
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``controller``, ``spec``, ``criterion`` (text), ``operating_command_Nm`` (u*),
+        ``channels``: ``{channel: {"delay_margin_s", "gain_margin_db", "gain_reduction_margin_db"}}``
+        (each a number or None), ``details`` (bracket, runs and note of every bisection), ``time_s``.
+    """
+    start = time.perf_counter()
+    spec = spec or MarginSpec()
+    params = params or {}
+    controller = cached_controller(name, nominal, params)   # built (and its errors raised) before forking
+    u_star = operating_command(controller, nominal, spec)
+    jobs = [(kind, i) for i in range(3) for kind in KINDS]
+    details = parallel_map(partial(channel_margin, name=name, params=params, nominal=nominal, spec=spec,
+                                   u_star=u_star), jobs, workers)
+    keys = {"delay": "delay_margin_s", "gain_up": "gain_margin_db", "gain_down": "gain_reduction_margin_db"}
+    channels = {ch: {} for ch in CHANNELS}
+    for d in details:
+        channels[d["channel"]][keys[d["kind"]]] = d["margin"]
+    return {"controller": name, "spec": spec.as_dict(), "criterion": CRITERION, "operating_command_Nm": list(u_star),
+            "channels": channels, "details": details, "time_s": time.perf_counter() - start}
+
+
+CRITERION = ("converged: the run completes (no divergence, body rates below the rate guard), no surface "
+             "saturates in its second half, and the peak body rate of the perturbed channel over the last "
+             "quarter of the run is at most its peak over the quarter before, or below `floor` times its "
+             "peak over the whole run")
+
+
+def linear_reference(controller, nominal, spec: MarginSpec) -> dict:
+    """Linear margins of a scheduled linear controller at ``spec.sweep_deg``, per channel.
+
+    Returns
+    -------
+    dict
+        ``{channel: {"linear": {...}, "with_hold": {...}}}``, each with ``delay_margin_s``,
+        ``gain_margin_db``, ``gain_reduction_margin_db``: ``linear`` from
+        :func:`lpv.margins.linear_margins`; ``with_hold`` the same loops with the zero-order hold's
+        delay ``dt/2`` (Pade, order 5), the reference of the simulated margins.
+    """
+    import control
+
+    from lpv.margins import linear_margins, loop_matrices
+    from lpv.schedule import scheduled_gain
+    from nonlinear.vehicle import DEG
+
+    table = controller.pack()
+    study = linear_margins(nominal, table, [spec.sweep_deg], attitude_deg=spec.attitude_deg)
+    A, B, C, _ = loop_matrices(nominal, spec.sweep_deg * DEG, np.asarray(spec.attitude_deg) * DEG)
+    K = scheduled_gain(spec.sweep_deg * DEG, table)
+    hold = control.tf(*control.pade(0.5 * spec.dt_s, 5))
+    out = {}
+    for i, linear in enumerate(study.points[0].channels):
+        others = [j for j in range(3) if j != i]
+        loop = control.ss(A + B[:, others] @ K[others, :] @ C, B[:, [i]], -K[[i], :] @ C, 0) * hold
+        gm, pm, _, wpc, wgc, _ = (np.atleast_1d(np.asarray(v, dtype=float))
+                                  for v in control.stability_margins(loop, returnall=True))
+        up = [g for g in gm if np.isfinite(g) and g > 1.0]
+        down = [g for g in gm if np.isfinite(g) and 0.0 < g < 1.0]
+        delays = [p * DEG / w for p, w in zip(pm, wgc) if np.isfinite(p) and np.isfinite(w) and w > 0 and p > 0]
+        out[CHANNELS[i]] = {
+            "linear": {"delay_margin_s": linear.delay_margin_s, "gain_margin_db": linear.gain_margin_db,
+                       "gain_reduction_margin_db": linear.gain_reduction_margin_db},
+            "with_hold": {"delay_margin_s": min(delays) if delays else None,
+                          "gain_margin_db": 20 * math.log10(min(up)) if up else None,
+                          "gain_reduction_margin_db": 20 * math.log10(max(down)) if down else None}}
+    return out
+
+
+#: allowance for the linearisation error, relative to the linear margin: the 0.1 deg excitation
+#: keeps the loop within a small neighbourhood of the trim, where the nonlinear terms are second order
+LINEARISATION_ALLOWANCE = 0.01
+_TOLERANCE_KEYS = {"delay_margin_s": "delay_tolerance_s", "gain_margin_db": "gain_tolerance_db",
+                   "gain_reduction_margin_db": "gain_tolerance_db"}
+
+
+def compare(simulated: dict, reference: dict, spec: MarginSpec) -> dict:
+    """Simulated margins against the linear ones with the hold (:func:`linear_reference`).
+
+    The allowed difference is half the bisection tolerance (the error of the middle of the final
+    bracket) plus :data:`LINEARISATION_ALLOWANCE` times the linear margin.
+
+    Returns
+    -------
+    dict
+        ``{channel: {margin: {"simulated", "linear", "with_hold", "difference", "tolerance",
+        "within"}}}``; a margin missing on either side has ``within`` None.
+    """
+    out = {}
+    for channel, margins in simulated["channels"].items():
+        out[channel] = {}
+        for key, value in margins.items():
+            ref = reference[channel]["with_hold"][key]
+            row = {"simulated": value, "linear": reference[channel]["linear"][key], "with_hold": ref,
+                   "difference": None, "tolerance": None, "within": None}
+            if value is not None and ref is not None:
+                tolerance = 0.5 * getattr(spec, _TOLERANCE_KEYS[key]) + LINEARISATION_ALLOWANCE * abs(ref)
+                row.update(difference=value - ref, tolerance=tolerance, within=bool(abs(value - ref) <= tolerance))
+            out[channel][key] = row
+    return out
