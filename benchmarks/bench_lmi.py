@@ -29,11 +29,12 @@ import statistics
 import subprocess
 import sys
 import time
-from dataclasses import replace
 
 import numpy as np
 
-from lpv.lmi import _Problem, _scaled_groups, synthesize
+from lpv.lmi import synthesize
+from lpv.lmi_problem import LmiProblem, scale_plant
+from lpv.lmi_scaling import automatic_scaling
 from lpv.regional import RegionalSpec, _plant, design_regional
 from lpv.verify import verify_design
 from hmv.registry import make_controller
@@ -51,20 +52,21 @@ print(imported - start, time.perf_counter() - imported, int(c.cache_info.hit))
 
 
 def _solver_run(groups, spec, solver, shared):
-    spec = replace(spec, solver=solver)
+    spec = spec.replace(solver=solver)
     t0 = time.perf_counter()
-    scaled, _, _ = _scaled_groups(groups, spec)
+    tx, tu = automatic_scaling([pl for g in groups for pl in g], spec).arrays()
+    scaled = [[scale_plant(pl, tx, tu) for pl in g] for g in groups]
     families = ["decay", "bounded_real"] + (["pole_disk"] if spec.pole_disk is not None else [])
-    prob = _Problem(scaled, spec, families, shared)
+    prob = LmiProblem(scaled, spec, families, shared, tu)
     build = time.perf_counter() - t0
     t1 = time.perf_counter()
-    status = prob.solve()
+    status, solve_time, compile_time = prob.solve()
     wall = time.perf_counter() - t1
     objective = float(prob.problem.value) if prob.problem.value is not None else None
     # the certification verdict of the library on the same problem
     results = synthesize(groups, spec, shared_certificate=shared)
     return {"solver": solver, "status": status, "objective": objective, "build_s": build,
-            "compile_s": prob.compile_time, "solve_s": prob.solve_time, "wall_s": wall,
+            "compile_s": compile_time, "solve_s": solve_time, "wall_s": wall,
             "iterations": getattr(prob.problem.solver_stats, "num_iters", None),
             "certified": all(r.certified for r in results),
             "gains": [None if r.K is None else r.K.tolist() for r in results]}
@@ -147,7 +149,7 @@ def main(argv=None) -> int:
         gap = row["gain_gap_scs_vs_clarabel"]
         print(f"    |K_scs - K_clarabel| / |K_clarabel| = {'n/a' if gap is None else format(gap, '.2e')}")
     strict = {}
-    strict_spec = replace(spec, strict=True)
+    strict_spec = spec.replace(strict=True)
     for solver in ("CLARABEL", "SCS"):
         strict[solver] = _solver_run(groups, strict_spec.lmi, solver, True)
         r = strict[solver]

@@ -7,9 +7,10 @@ base directory of :mod:`nonlinear._jit`). The key is a SHA-256 of everything
 the result depends on: the design kind, the nominal model
 (``model_dump_json()``), every field of the design specification, the
 versions of Python and of the numerical packages (numpy, scipy, cvxpy,
-clarabel, scs, control, numba), the machine type, and the digest of the
-``lpv/`` and ``nonlinear/`` sources (:func:`nonlinear._jit.source_digest`),
-so that an edit to the code never serves a stale design.
+clarabel, scs, control, numba), the machine type, and the digest of every
+source file of ``safeio/``, ``nonlinear/`` and ``lpv/``
+(:func:`design_sources_digest`), so that an edit to the code never serves a
+stale design.
 
 On a hit the stored objects are rebuilt exactly (every array bit for bit,
 certificates, statuses, the original solve, compile and verification times)
@@ -25,8 +26,8 @@ Disable with ``cache=False`` on the controllers, ``--no-cache`` on the CLI,
 or the environment variable ``HMV_LPV_CACHE=0``.
 
 Storage format: one compressed ``.npz`` (loaded with ``allow_pickle=False``) holding a
-JSON description ``meta`` of the object tree - whitelisted dataclasses by
-name, tuples, scalars - whose arrays and NumPy scalars are the members
+JSON description ``meta`` of the object tree - whitelisted dataclasses and
+specs (:class:`lpv.specs.Spec`) by name, tuples, scalars - whose arrays and NumPy scalars are the members
 ``a0, a1, ...``.
 """
 
@@ -47,15 +48,17 @@ from pathlib import Path
 
 import numpy as np
 
-from lpv.linearize import DesignPoint, Trim, Weights
-from lpv.lmi import LmiSpec, PointResult, Synthesis
+from lpv.linearize import DesignPoint, Trim
+from lpv.lmi import Attempt, PointResult, Synthesis
 from lpv.lqr import LqrDesign, LqrRegion, LqrSpec
 from lpv.regional import RegionalDesign, RegionalSpec, RegionDesign
+from lpv.specs import LmiSpec, Spec, Weights
 from lpv.verify import Verification
 from nonlinear._jit import cache_base, source_digest
 from safeio.files import atomic_open
 
-__all__ = ["CacheInfo", "Built", "cached_build", "cache_dir", "design_key", "enabled", "ENV_SWITCH",
+__all__ = ["CacheInfo", "Built", "cached_build", "cache_dir", "design_key", "design_sources_digest", "enabled",
+           "ENV_SWITCH",
            "PRUNE_AFTER_DAYS", "MAX_BYTES"]
 
 #: Environment variable that turns the cache off when set to 0, off, false or no.
@@ -66,11 +69,13 @@ PRUNE_AFTER_DAYS = 30.0
 #: or design parameters per run writes one entry, about 60 KiB for lpv_ref9, per run).
 MAX_BYTES = 100 * 2**20
 #: Bumped when the storage format changes.
-FORMAT = 1
+FORMAT = 2
+#: Packages whose every source file is part of the key (a design depends on all of them).
+_SOURCE_PACKAGES = ("safeio", "nonlinear", "lpv")
 _PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "scs", "control", "numba")
 _CLASSES = {cls.__name__: cls for cls in (RegionalSpec, LmiSpec, Weights, RegionalDesign, RegionDesign, DesignPoint,
-                                          Trim, Synthesis, PointResult, Verification, LqrSpec, LqrRegion,
-                                          LqrDesign)}
+                                          Trim, Synthesis, PointResult, Attempt, Verification, LqrSpec,
+                                          LqrRegion, LqrDesign)}
 _OFF = ("0", "off", "false", "no")
 
 
@@ -135,7 +140,18 @@ def _environment() -> dict:
         except metadata.PackageNotFoundError:
             versions[name] = None
     return {"python": sys.version, "machine": platform.machine(), "packages": versions,
-            "sources": source_digest()}
+            "sources": design_sources_digest(), "compiled": source_digest()}
+
+
+def design_sources_digest() -> str:
+    """SHA-256 (16 hex digits) of every ``.py`` file of ``safeio/``, ``nonlinear/`` and ``lpv/``."""
+    root = Path(__file__).resolve().parent.parent
+    digest = hashlib.sha256()
+    for package in _SOURCE_PACKAGES:
+        for path in sorted((root / package).rglob("*.py")):
+            digest.update(str(path.relative_to(root)).encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def design_key(kind: str, nominal, spec) -> str | None:
@@ -163,9 +179,10 @@ def _encode(obj, arrays: list | None):
         return {"__tuple__": [_encode(v, arrays) for v in obj]}
     if isinstance(obj, list):
         return [_encode(v, arrays) for v in obj]
-    if dataclasses.is_dataclass(obj) and _CLASSES.get(type(obj).__name__) is type(obj):
-        return {"__class__": type(obj).__name__,
-                "fields": {f.name: _encode(getattr(obj, f.name), arrays) for f in dataclasses.fields(obj)}}
+    if _CLASSES.get(type(obj).__name__) is type(obj):
+        names = type(obj).model_fields if isinstance(obj, Spec) else [f.name for f in dataclasses.fields(obj)]
+        return {"__class__": type(obj).__name__, "fields": {name: _encode(getattr(obj, name), arrays)
+                                                            for name in names}}
     raise TypeError(f"cannot store a {type(obj).__name__}")
 
 

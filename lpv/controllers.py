@@ -26,7 +26,7 @@ from lpv.cache import cached_build
 from lpv.linearize import Weights
 from lpv.lmi import LmiSpec
 from lpv.lqr import LqrSpec, design_lqr
-from lpv.regional import DEFAULT_INPUT_SCALE, DEFAULT_STATE_SCALE, RegionalSpec, design_regional
+from lpv.regional import RegionalSpec, design_regional
 from lpv.schedule import scheduled_gain, scheduled_trim
 from lpv.verify import verify_design, verify_schedule
 from nonlinear import layout as L
@@ -132,7 +132,7 @@ class LpvRef9(_Scheduled):
         p = self.params
         try:
             lmi = LmiSpec(decay=p.decay, gamma=p.gamma, epsilon=p.epsilon, pole_disk=p.pole_disk,
-                          gain_bound=p.gain_bound, state_scale=DEFAULT_STATE_SCALE, input_scale=DEFAULT_INPUT_SCALE)
+                          gain_bound=p.gain_bound)
             weights = Weights(W_e=p.W_e, W_u=p.W_u)
         except ConfigError as err:
             raise ConfigError(err.field.replace("lmi.", "lpv_ref9.").replace("weights.", "lpv_ref9."),

@@ -47,6 +47,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from lpv.specs import Weights
 from nonlinear import layout as L
 from nonlinear.plant import R_matrix, allocate, plant_rhs
 from nonlinear.reference import Reference
@@ -251,30 +252,6 @@ def as_nlsys(nominal, sigma_rad: float, *, actuators: bool = False) -> control.N
 
     return control.nlsys(update, None, states=states, inputs=list(INPUTS), outputs=states,
                          name=f"vehicle_nl_sigma_{sigma / DEG:.4g}deg".replace(".", "p"))
-
-
-@dataclass(frozen=True)
-class Weights:
-    """Performance weights of ``z = [W_e e1; W_u (u - u_trim)]`` (diagonals).
-
-    Attributes
-    ----------
-    W_e : tuple of 3 float
-        Attitude-error weight [N m/rad]: with d in N m, ``gamma`` is then a
-        ratio of moments (1 rad of error "costs" W_e N m).
-    W_u : tuple of 3 float
-        Moment weight [-].
-    """
-
-    W_e: tuple[float, float, float] = (2000.0, 2000.0, 2000.0)
-    W_u: tuple[float, float, float] = (1.0, 1.0, 1.0)
-
-    def __post_init__(self):
-        for name in ("W_e", "W_u"):
-            v = np.broadcast_to(np.asarray(getattr(self, name), dtype=float), (3,))
-            if not np.all(np.isfinite(v)) or np.any(v <= 0):
-                raise ConfigError(f"weights.{name}", "must be 3 finite values > 0", getattr(self, name))
-            object.__setattr__(self, name, tuple(float(a) for a in v))
 
 
 @dataclass(frozen=True)

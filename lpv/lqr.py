@@ -1,4 +1,4 @@
-"""Gain-scheduled LQR on the ref [9] linearisations and switching (BASELINES.md, plain baseline).
+"""Gain-scheduled LQR on the ref [9] linearisations and switching (a plain baseline).
 
 The same regions, overlap bands and design models as :mod:`lpv.regional`;
 in each region one LQR gain (python-control ``lqr``) for the design model at
@@ -14,45 +14,38 @@ and blending are those of ref [9] (:mod:`lpv.schedule`).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
+from pydantic import Field
 
 from lpv.linearize import SWEEP_LIMITS_DEG, DesignPoint, design_point
 from lpv.regional import RegionalSpec
 from lpv.schedule import pack_schedule
-from safeio.checks import check_positive
+from lpv.specs import Spec
 from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
 
 __all__ = ["LqrSpec", "LqrRegion", "LqrDesign", "design_lqr"]
 
 
-@dataclass(frozen=True)
-class LqrSpec:
-    """Bryson maxima and the region layout (only its regions, overlap and attitude are used)."""
+class LqrSpec(Spec):
+    """Bryson maxima and the region layout (only its regions, overlap, weights and attitude are used)."""
 
-    e1_max_deg: float = 5.0
-    e2_max_deg_s: float = 10.0
-    xi_max_deg_s: float = 5.0
-    u_max: float = 250.0
-    layout: RegionalSpec = field(default_factory=RegionalSpec)
+    prefix: ClassVar[str] = "lqr"
 
-    def __post_init__(self):
-        for name in ("e1_max_deg", "e2_max_deg_s", "xi_max_deg_s", "u_max"):
-            check_positive(f"lqr.{name}", getattr(self, name))
-        if not isinstance(self.layout, RegionalSpec):
-            raise ConfigError("lqr.layout", "must be a RegionalSpec", type(self.layout).__name__)
+    e1_max_deg: float = Field(5.0, gt=0.0, le=180.0, description="Bryson maximum of the attitude error e1 [deg]")
+    e2_max_deg_s: float = Field(10.0, gt=0.0, le=1e4, description="Bryson maximum of the rate error e2 [deg/s]")
+    xi_max_deg_s: float = Field(5.0, gt=0.0, le=1e4, description="Bryson maximum of the integral state xi [deg s]")
+    u_max: float = Field(250.0, gt=0.0, le=1e6, description="Bryson maximum of each moment [N m]")
+    layout: RegionalSpec = Field(default_factory=RegionalSpec, description="regions, overlap and attitude")
 
     def weights(self) -> tuple[np.ndarray, np.ndarray]:
         """(Q, R) of Bryson's rule (design state in rad, rad/s, rad s; moment in N m)."""
         q = [1 / (self.e1_max_deg * DEG) ** 2] * 3 + [1 / (self.e2_max_deg_s * DEG) ** 2] * 3
         q += [1 / (self.xi_max_deg_s * DEG) ** 2] * 3
         return np.diag(q), np.eye(3) / self.u_max**2
-
-    def as_dict(self) -> dict:
-        return {"e1_max_deg": self.e1_max_deg, "e2_max_deg_s": self.e2_max_deg_s,
-                "xi_max_deg_s": self.xi_max_deg_s, "u_max": self.u_max, "layout": self.layout.as_dict()}
 
 
 @dataclass(frozen=True)

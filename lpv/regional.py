@@ -1,4 +1,4 @@
-"""Regional LPV state-feedback design by LMIs, switched by sweep angle (BASELINES.md ref [9]).
+"""Regional LPV state-feedback design by LMIs, switched by sweep angle (ref [9]).
 
 Reading of the printed parameters (gamma = 3.5, delta_sigma = 5 deg,
 lambda = 0.5, epsilon = 1e-4, n_c = 4, sigma in [5, 25] deg): the sweep range
@@ -23,95 +23,54 @@ than the surface deflection limit, are reported (status
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
+from pydantic import Field, model_validator
 
-from lpv.linearize import SWEEP_LIMITS_DEG, DesignPoint, Weights, design_point, trim
-from lpv.lmi import LinearPlant, LmiSpec, Synthesis, synthesize
+from lpv.linearize import SWEEP_LIMITS_DEG, DesignPoint, design_point, trim
+from lpv.lmi import LinearPlant, Synthesis, synthesize
 from lpv.schedule import pack_schedule
+from lpv.specs import LmiSpec, Spec, Weights
 from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
 
-__all__ = ["RegionalSpec", "RegionDesign", "RegionalDesign", "design_regional", "region_grid",
-           "DEFAULT_STATE_SCALE", "DEFAULT_INPUT_SCALE"]
+__all__ = ["RegionalSpec", "RegionDesign", "RegionalDesign", "design_regional", "region_grid"]
 
-#: Scaling of the design state [e1 (rad), e2 (rad/s), xi (rad s)]: 0.1 deg, 0.1 deg/s, 0.1 deg s
-#: (with d in N m this puts the certificate X~ near 1, well above the printed eps = 1e-4).
-DEFAULT_STATE_SCALE = (0.1 * DEG,) * 9
-#: Scaling of the moment input [N m]: the 250 N m actuator capability.
-DEFAULT_INPUT_SCALE = (250.0,) * 3
-
-
-def _ref9_lmi() -> LmiSpec:
-    """The printed ref [9] parameters (fixed gamma: least-effort objective, no gain bound needed)."""
-    return LmiSpec(decay=0.5, gamma=3.5, epsilon=1e-4, state_scale=DEFAULT_STATE_SCALE,
-                   input_scale=DEFAULT_INPUT_SCALE)
-
-
-@dataclass(frozen=True)
-class RegionalSpec:
+class RegionalSpec(Spec):
     """A regional design: regions, overlap, LMI specification, weights, operating attitude.
 
-    Parameters
-    ----------
-    sweep_range_deg : (float, float)
-        Designed sweep range [deg] (ref [9]: 5 to 25).
-    n_regions : int
-        Number of regions n_c (ref [9]: 4, so delta_sigma = 5 deg).
-    overlap_deg : float
-        Half-width delta_o of each overlap band [deg] (default 1; < half a region).
-    points_per_region : int
-        Equally spaced grid points per region, ends included (>= 2; default 3).
-    lmi : LmiSpec
-        Decay rate, level, strictness, pole disk, gain bound, scaling.
-    weights : Weights
-        Performance weights of z.
-    attitude_deg : (float, float, float)
-        Operating attitude Omega* of the linearisations [deg].
-    strict : bool
-        One certificate X shared by all regions (provably stable blends).
+    The LMI defaults are the printed ref [9] parameters (gamma = 3.5, lambda = 0.5,
+    epsilon = 1e-4) with the scaling chosen from the plants, the same as ``LmiSpec()``.
     """
 
-    sweep_range_deg: tuple[float, float] = (5.0, 25.0)
-    n_regions: int = 4
-    overlap_deg: float = 1.0
-    points_per_region: int = 3
-    lmi: LmiSpec = field(default_factory=_ref9_lmi)
-    weights: Weights = field(default_factory=Weights)
-    attitude_deg: tuple[float, float, float] = (0.0, 10.15, 0.0)
-    strict: bool = False
+    prefix: ClassVar[str] = "lpv"
 
-    def __post_init__(self):
-        try:
-            lo, hi = (float(v) for v in self.sweep_range_deg)
-        except (TypeError, ValueError):
-            raise ConfigError("lpv.sweep_range_deg", "must be two numbers [deg]", self.sweep_range_deg) from None
-        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-            raise ConfigError("lpv.sweep_range_deg", "must be finite with start < end [deg]", self.sweep_range_deg)
-        object.__setattr__(self, "sweep_range_deg", (lo, hi))
-        if isinstance(self.n_regions, bool) or not isinstance(self.n_regions, (int, np.integer)) \
-                or not 1 <= self.n_regions <= 50:
-            raise ConfigError("lpv.n_regions", "must be an integer in [1, 50]", self.n_regions)
-        if isinstance(self.points_per_region, bool) or not isinstance(self.points_per_region, (int, np.integer)) \
-                or not 2 <= self.points_per_region <= 50:
-            raise ConfigError("lpv.points_per_region", "must be an integer in [2, 50]", self.points_per_region)
+    sweep_range_deg: tuple[float, float] = Field((5.0, 25.0), description="designed sweep range, start < end [deg]")
+    n_regions: int = Field(4, ge=1, le=50, description="number of regions n_c [-]")
+    overlap_deg: float = Field(1.0, ge=0.0, le=90.0,
+                               description="half-width delta_o of each overlap band, < half a region [deg]")
+    points_per_region: int = Field(3, ge=2, le=50, description="equally spaced grid points per region, ends "
+                                                               "included [-]")
+    lmi: LmiSpec = Field(default_factory=LmiSpec, description="decay, level, strictness, disk, gain bound, scaling")
+    weights: Weights = Field(default_factory=Weights, description="performance weights of z")
+    attitude_deg: tuple[float, float, float] = Field((0.0, 10.15, 0.0), description="operating attitude Omega* "
+                                                                                    "of the linearisations [deg]")
+    strict: bool = Field(False, description="one certificate X shared by all regions (provably stable blends)")
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        lo, hi = self.sweep_range_deg
+        if not lo < hi:
+            raise ValueError("sweep_range_deg: must have start < end [deg]")
         width = (hi - lo) / self.n_regions
-        ov = float(self.overlap_deg)
-        if not math.isfinite(ov) or ov < 0 or (self.n_regions > 1 and ov >= width / 2):
-            raise ConfigError("lpv.overlap_deg", f"must be >= 0 and < half the region width ({width / 2:g} deg)",
-                              self.overlap_deg)
-        object.__setattr__(self, "overlap_deg", ov)
-        if not isinstance(self.lmi, LmiSpec):
-            raise ConfigError("lpv.lmi", "must be an LmiSpec", type(self.lmi).__name__)
-        if not isinstance(self.weights, Weights):
-            raise ConfigError("lpv.weights", "must be a Weights", type(self.weights).__name__)
-        att = np.asarray(self.attitude_deg, dtype=float).ravel()
-        if att.shape != (3,) or not np.all(np.isfinite(att)) or abs(att[1]) >= 85.0:
-            raise ConfigError("lpv.attitude_deg", "must be 3 finite angles with |pitch| < 85 deg", self.attitude_deg)
-        object.__setattr__(self, "attitude_deg", tuple(att.tolist()))
+        if self.n_regions > 1 and self.overlap_deg >= width / 2:
+            raise ValueError(f"overlap_deg: must be >= 0 and < half the region width ({width / 2:g} deg)")
+        if abs(self.attitude_deg[1]) >= 85.0:
+            raise ValueError("attitude_deg: the pitch must satisfy |pitch| < 85 deg")
+        return self
 
     @property
     def width_deg(self) -> float:
@@ -127,16 +86,6 @@ class RegionalSpec:
     def region_limits_deg(self, j: int) -> tuple[float, float]:
         lo = self.sweep_range_deg[0]
         return lo + j * self.width_deg, lo + (j + 1) * self.width_deg
-
-    def replace(self, **changes) -> "RegionalSpec":
-        return replace(self, **changes)
-
-    def as_dict(self) -> dict:
-        return {"sweep_range_deg": list(self.sweep_range_deg), "n_regions": self.n_regions,
-                "width_deg": self.width_deg, "overlap_deg": self.overlap_deg,
-                "points_per_region": self.points_per_region, "lmi": self.lmi.as_dict(),
-                "weights": {"W_e": list(self.weights.W_e), "W_u": list(self.weights.W_u)},
-                "attitude_deg": list(self.attitude_deg), "strict": self.strict}
 
 
 def region_grid(spec: RegionalSpec, j: int) -> np.ndarray:
@@ -167,13 +116,24 @@ class RegionDesign:
         return self.synthesis.certified
 
     def as_dict(self) -> dict:
-        """Region report incl. per grid point the linearised A, B (and Bw, trim) and the gain."""
+        """Region report; every grid point holds what re-checking it needs, on its own.
+
+        Per grid point: the design model A, B, Bw, C, D, the trim, the region's gain K,
+        the scaling the LMIs were solved in, the solver, its status and times, and the
+        recomputed decay rate and H-infinity norm.
+        """
         syn = self.synthesis.as_dict()
+        last = self.synthesis.scaling
+        solve = {"state_scale": None if last is None else list(last.state_scale),
+                 "input_scale": None if last is None else list(last.input_scale),
+                 "scaling": None if last is None else last.scaling,
+                 "solver": None if last is None else last.solver, "status": self.synthesis.status,
+                 "solve_time_s": self.synthesis.solve_time_s, "compile_time_s": self.synthesis.compile_time_s}
         pts = []
         for k, dp in enumerate(self.points):
             entry = {"sigma_deg": dp.sigma_deg, "A": dp.A.tolist(), "B": dp.B.tolist(), "Bw": dp.Bw.tolist(),
-                     "u_trim": dp.trim.u.tolist(), "trim_surfaces_deg": (dp.trim.surfaces / DEG).tolist(),
-                     "K": syn["K"]}
+                     "C": dp.C.tolist(), "D": dp.D.tolist(), "u_trim": dp.trim.u.tolist(),
+                     "trim_surfaces_deg": (dp.trim.surfaces / DEG).tolist(), "K": syn["K"], **solve}
             if k < len(self.synthesis.points):
                 pr = self.synthesis.points[k]
                 entry.update(decay=pr.decay, hinf=pr.hinf)
@@ -226,7 +186,7 @@ class RegionalDesign:
 
     def as_dict(self) -> dict:
         return {"spec": self.spec.as_dict(), "certified": self.certified, "design_time_s": self.design_time_s,
-                "from_cache": self.from_cache,
+                "from_cache": self.from_cache, "width_deg": self.spec.width_deg,
                 "boundaries_deg": self.spec.boundaries_deg.tolist(),
                 "regions": [r.as_dict() for r in self.regions],
                 "trim_table": {"sigma_deg": self.trim_sigma_deg.tolist(), "u_trim": self.trim_u.tolist()}}

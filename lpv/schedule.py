@@ -1,4 +1,4 @@
-"""Gain scheduling on the measured sweep angle (compiled; BASELINES.md ref [9], step 3).
+"""Gain scheduling on the measured sweep angle (compiled; ref [9], step 3).
 
 The sweep range is cut into regions at the boundaries ``b_1 < ... < b_(n-1)``.
 Around each boundary lies an overlap band of half-width ``delta_o``; inside it

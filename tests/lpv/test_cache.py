@@ -31,7 +31,7 @@ import numpy as np
 import pytest
 
 import lpv.cache
-import lpv.lmi
+import lpv.lmi_problem
 from lpv.cache import cached_build, design_key
 from lpv.lqr import LqrSpec, design_lqr
 from lpv.regional import RegionalSpec
@@ -52,13 +52,13 @@ def cache_dir(tmp_path, monkeypatch):
 def lmi_count(monkeypatch):
     """Number of LMI problems built (each one is a cvxpy problem)."""
     count = [0]
-    original = lpv.lmi._Problem.__init__
+    original = lpv.lmi_problem.LmiProblem.__init__
 
     def counting(self, *args, **kwargs):
         count[0] += 1
         original(self, *args, **kwargs)
 
-    monkeypatch.setattr(lpv.lmi._Problem, "__init__", counting)
+    monkeypatch.setattr(lpv.lmi_problem.LmiProblem, "__init__", counting)
     return count
 
 
@@ -133,7 +133,7 @@ def test_key_covers_specification_sources_and_versions(vehicle, monkeypatch):
     assert design_key("regional", VehicleModel(), RegionalSpec(**SMALL)) == key   # equal inputs, equal key
     assert design_key("lqr", vehicle, spec) != key
     assert design_key("regional", vehicle, spec.replace(strict=True)) != key
-    assert design_key("regional", vehicle, spec.replace(lmi=dataclasses.replace(spec.lmi, solver="SCS"))) != key
+    assert design_key("regional", vehicle, spec.replace(lmi=spec.lmi.replace(solver="SCS"))) != key
     env = lpv.cache._environment()
     for change in ({"sources": "0" * 16}, {"packages": dict(env["packages"], cvxpy="0.0")}):
         monkeypatch.setattr(lpv.cache, "_environment", lambda change=change: dict(env, **change))

@@ -48,14 +48,15 @@ def test_design_text_report_and_uncertified_status(capsys):
 
 
 def test_a_design_unstable_with_the_actuators_is_flagged(capsys):
-    # gamma minimised with a loose gain bound: |K| ~ 1e5 N m/rad, certified on the design model
-    # (which neglects the 25 Hz actuators) but unstable with them; the pole disk cures it
+    # gamma minimised with a loose bound on the scaled gain (the automatic scaling, about 2e-3 rad
+    # and 1 N m, lets |K| reach ~1e5 N m/rad), certified on the design model (which neglects the
+    # 25 Hz actuators) but unstable with them; the pole disk cures it
     base = ["lpv", "design", "--gamma", "min", "--regions", "1", "--sweep-range", "10", "15", "--json"]
-    status, out, _ = _run(capsys, *base, "--gain-bound", "1")
+    status, out, _ = _run(capsys, *base, "--gain-bound", "250")
     report = json.loads(out)
     assert status == 1 and report["certified"] and report["verification"]["agrees"]
     assert not report["verification"]["stable_with_actuators"]
-    status, out, _ = _run(capsys, *base, "--gain-bound", "1", "--pole-disk", "15.7")
+    status, out, _ = _run(capsys, *base, "--gain-bound", "250", "--pole-disk", "15.7")
     report = json.loads(out)
     assert status == 0 and report["verification"]["stable_with_actuators"]
 

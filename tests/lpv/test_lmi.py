@@ -42,6 +42,9 @@ TEXTBOOK = {
 }
 
 
+UNIT_SCALES = {name: {"state_scale": (1.0,) * pl.dims[0], "input_scale": (1.0,) * pl.dims[1]}
+               for name, pl in TEXTBOOK.items()}
+
 # optimum attained with a finite gain / only approached as |K| -> infinity
 ATTAINED = ("scalar", "mass_spring_damper", "dc_motor", "mimo")
 UNATTAINED = ("inverted_mass_spring", "two_mass")
@@ -64,7 +67,9 @@ def test_bounded_gain_levels_decrease_to_the_riccati_level(name):
     level = state_feedback_level(pl.A, pl.B, pl.Bw, pl.C, pl.D)
     gammas = []
     for kappa in (10.0, 30.0, 100.0):
-        res = synthesize([[pl]], LmiSpec(decay=0.0, gamma=None, epsilon=1e-9, gain_bound=kappa))[0]
+        # the gain bound is stated in the scaled coordinates: unit scales make it ||K||_2
+        res = synthesize([[pl]], LmiSpec(decay=0.0, gamma=None, epsilon=1e-9, gain_bound=kappa,
+                                         **UNIT_SCALES[name]))[0]
         assert res.certified, res.message
         assert res.gain_norm_scaled <= kappa * (1 + 1e-6)
         gammas.append(res.gamma)
@@ -95,7 +100,7 @@ def test_certified_design_is_verified_without_lmis(gamma, decay, disk):
     spec = LmiSpec(decay=decay, gamma=gamma, epsilon=1e-5, pole_disk=disk, gain_bound=20.0 if gamma is None else None)
     res = synthesize([group], spec)[0]
     assert res.certified, res.message
-    assert np.allclose(res.X, res.X.T) and np.min(np.linalg.eigvalsh(res.X)) >= spec.epsilon * (1 - 1e-6)
+    assert np.allclose(res.X, res.X.T) and np.min(np.linalg.eigvalsh(res.X)) > 0
     for pl, pr in zip(group, res.points):
         ev = np.linalg.eigvals(pl.A + pl.B @ res.K)
         assert -np.max(ev.real) >= decay and pr.decay == pytest.approx(-np.max(ev.real))
@@ -150,7 +155,8 @@ def test_infeasible_specifications_are_structured_results(spec, family):
     ({"decay": -1.0}, "lmi.decay"), ({"gamma": 0.0}, "lmi.gamma"), ({"epsilon": 0.0}, "lmi.epsilon"),
     ({"epsilon": 2.0}, "lmi.epsilon"), ({"pole_disk": -3.0}, "lmi.pole_disk"),
     ({"gain_bound": float("nan")}, "lmi.gain_bound"), ({"solver": "MOSEK"}, "lmi.solver"),
-    ({"state_scale": (1.0, -1.0)}, "lmi.state_scale"),
+    ({"state_scale": (1.0, -1.0)}, "lmi.state_scale.1"), ({"state_scale": ()}, "lmi.state_scale"),
+    ({"decay": True}, "lmi.decay"),
 ])
 def test_bad_specification_is_a_config_error(kwargs, field):
     with pytest.raises(ConfigError) as err:

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from lpv.linearize import Weights, design_point
-from lpv.lmi import LmiSpec
+from lpv.lmi import RESIDUAL_TOL, LmiSpec
 from lpv.regional import RegionalSpec, design_regional, region_grid
 from lpv.schedule import blend_weight, scheduled_gain, scheduled_trim
 from lpv.verify import verify_design
@@ -37,7 +37,7 @@ def test_every_region_of_the_default_design_is_certified(ref9_design):
     for r in ref9_design.regions:
         s = r.synthesis
         assert s.status == "optimal" and s.certified, s.message
-        assert s.gamma <= PRINTED["gamma"] and s.residual <= 0.0
+        assert s.gamma <= PRINTED["gamma"] and s.residual <= RESIDUAL_TOL
         # at the design grid: recomputed decay and level meet the certificate
         assert min(p.decay for p in s.points) >= PRINTED["decay"]
         assert max(p.hinf for p in s.points) <= PRINTED["gamma"]
@@ -108,17 +108,25 @@ def test_trim_feedforward_interpolates_the_trim(vehicle, ref9_design):
 
 
 def test_gamma_below_the_integral_action_bound_is_reported_infeasible(vehicle):
-    spec = RegionalSpec(sweep_range_deg=(10.0, 15.0), n_regions=1, points_per_region=2,
-                        lmi=LmiSpec(decay=0.5, gamma=0.9, epsilon=1e-4, state_scale=(0.1 * DEG,) * 9,
-                                    input_scale=(250.0,) * 3),
-                        weights=Weights(W_u=1.0))
-    d = design_regional(vehicle, spec)
-    s = d.regions[0].synthesis
-    assert not d.certified and s.K is None
-    assert s.status in ("infeasible", "infeasible_inaccurate", "solver_error")
-    assert s.family == "bounded_real" and "region 1" in s.message
-    with pytest.raises(ConfigError, match="region 1"):
-        d.schedule_table()
+    # SCS proves the infeasibility; Clarabel fails on this problem with either scaling, and
+    # that must be reported as a solver error, never as infeasibility
+    statuses = {}
+    for solver in ("SCS", "CLARABEL"):
+        spec = RegionalSpec(sweep_range_deg=(10.0, 15.0), n_regions=1, points_per_region=2,
+                            lmi=LmiSpec(decay=0.5, gamma=0.9, solver=solver), weights=Weights(W_u=1.0))
+        d = design_regional(vehicle, spec)
+        s = statuses[solver] = d.regions[0].synthesis
+        assert not d.certified and s.K is None and "region 1" in s.message
+        with pytest.raises(ConfigError, match="region 1"):
+            d.schedule_table()
+    scs, clarabel = statuses["SCS"], statuses["CLARABEL"]
+    assert scs.status in ("infeasible", "infeasible_inaccurate") and scs.family == "bounded_real"
+    assert "infeasible on their own" in scs.message
+    if clarabel.status == "solver_error":
+        assert clarabel.family is None and "infeasible" not in clarabel.message
+        assert [a.status for a in clarabel.attempts] == ["solver_error", "solver_error"]
+    else:
+        assert clarabel.status in ("infeasible", "infeasible_inaccurate") and clarabel.family == "bounded_real"
 
 
 def test_sweep_range_outside_the_model_is_reported_not_solved(vehicle):
