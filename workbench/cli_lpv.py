@@ -1,234 +1,280 @@
-"""``python -m workbench study montecarlo|sweep``: robustness studies from the command line.
+"""``python -m workbench lpv design|margins``: the interactive LPV/LMI design tool.
 
 Examples
 --------
-``python -m workbench study montecarlo --runs 1000 --controllers ptadp,esoft,lpv_ref9 --seed 1``
-    1000 seeded runs over :data:`analysis.study.DEFAULT_UNCERTAINTY` (or the
-    ``--dist`` laws), on all cores; ``--scheduler tcp://HOST:PORT`` runs the
-    same study on a Dask cluster.
-``python -m workbench study sweep --param ptadp.T_c=0.5:3:11``
-    Convergence time against the prescribed time T_c.
-``python -m workbench study margins --controller lqr --sweep-deg 15 --json``
-    Delay and gain margins of any controller by bisection on the nonlinear closed loop
-    (:mod:`analysis.simulated_margins`); for ``lqr`` and ``lpv_ref9`` also the linear margins and
-    whether the simulated ones agree with them.
+``python -m workbench lpv design --regions 4 --sweep-range 5 25 --gamma 3.5 --decay 0.5 --eps 1e-4 --overlap 1``
+    The ref [9] design with the printed parameters, verified on a fine grid;
+    ``--gamma min`` minimises the level per region (give ``--gain-bound``),
+    ``--pole-disk R`` adds the closed-loop pole disk |s| < R [rad/s],
+    ``--strict`` shares one certificate over all regions. ``--json`` prints the
+    whole design: per region and grid point the linearised A, B and the gains,
+    certificates, solver statuses and times, and the verification. A
+    certified design is kept in the design cache (:mod:`lpv.cache`) and read
+    back by the next identical call (``"cache"`` in the JSON says so, with the
+    original times); ``--no-cache`` solves afresh. ``--out FILE`` also writes
+    the JSON to a file (replacing an existing one only with ``--force``).
+``python -m workbench lpv margins --controller lpv_ref9 --sweep-grid 9``
+    Per-channel gain, phase and delay margins, crossover, closed-loop
+    bandwidth and its ratio to the 25 Hz actuator bandwidth, MIMO disk margins,
+    for ``lpv_ref9`` or ``lqr``; ``--simulated`` (and, for a nonlinear controller
+    such as ``ptadp``, always) measures the small-signal loop (d -> u) and command
+    (Omega_c -> Omega) bandwidths from simulated sinusoids.
 
-A configuration file (``--config``) may hold ``[scenario]``,
-``[controllers.<name>]`` and a ``[study]`` table with the keys ``runs``,
-``seed``, ``controllers``, ``metrics``, ``log_every``, ``steady_window_s``
-and the sub-tables ``[study.distributions]`` and ``[study.grid]``
-(``"mismatch.inertia" = "uniform:0.9:1.2"``); command-line options win.
-
-The output folder (``--out``) receives ``study.json``, ``results.parquet``,
-``results.csv`` and the summary figures; running the same command again
-resumes an interrupted study (finished runs are kept) and a different study
-needs ``--force``.
+A design that is not certified, or whose closed loop is unstable once the 25 Hz
+actuators are in it, exits with status 1 (the report says which region failed,
+with which solver status and constraint family); bad arguments exit with status 2.
 """
 
 from __future__ import annotations
 
-import time
+import json
+import sys
 from pathlib import Path
 
-from safeio.errors import ConfigError, unknown_name
+import numpy as np
 
-#: The paper's three methods: the default controllers (those registered).
-PAPER_METHODS = ("ptadp", "esoft", "lpv_ref9")
-_STUDY_KEYS = ("runs", "seed", "controllers", "metrics", "log_every", "steady_window_s", "distributions", "grid")
+from safeio.errors import ConfigError
+from safeio.files import atomic_open
+
+LINEAR_CONTROLLERS = ("lpv_ref9", "lqr")
+#: Default fine-grid step of ``lpv design`` [deg] (that of :func:`lpv.verify.verify_design`).
+VERIFY_STEP_DEG = 0.25
 
 
 def add_parser(subparsers) -> None:
-    """Add the ``study`` command and its ``montecarlo`` and ``sweep`` sub-commands."""
-    from analysis.backends import BACKENDS
-    from nonlinear.scenario import SCENARIOS
-    study = subparsers.add_parser("study", help="Monte Carlo and parameter sweeps")
-    kinds = study.add_subparsers(dest="study_kind", required=True)
-    _add_margins_parser(kinds)
-    for kind, text in (("montecarlo", "seeded Monte Carlo over uncertain parameters"),
-                       ("sweep", "parameter sweep over a grid")):
-        p = kinds.add_parser(kind, help=text, description=text)
-        if kind == "sweep":
-            p.add_argument("--param", action="append", default=[], metavar="NAME=GRID",
-                           help="swept parameter and grid LO:HI:N or V1,V2,... (e.g. ptadp.T_c=0.5:3:11); "
-                                "repeat for a Cartesian product")
-        p.add_argument("--runs", type=int, help="runs (Monte Carlo; default 100) or replicates per grid "
-                                                "point (sweep; default 1)")
-        p.add_argument("--controllers", help="comma-separated registered controllers (default: the paper's "
-                                             "methods that are registered; sweep: those swept)")
-        p.add_argument("--dist", action="append", default=[], metavar="NAME=SPEC",
-                       help="uncertain parameter and law, e.g. mismatch.inertia=uniform:0.9:1.2 (repeatable; "
-                            "Monte Carlo default: analysis.study.DEFAULT_UNCERTAINTY)")
-        p.add_argument("--seed", type=int, help="root seed (default 0)")
-        p.add_argument("--scenario", help=f"base scenario: {', '.join(SCENARIOS)} (default: the --config base, else paper)")
-        p.add_argument("--config", type=Path, help="TOML file: [scenario], [controllers.<name>], [study]")
-        p.add_argument("--duration", type=float, help="override the scenario duration [s]")
-        p.add_argument("--metrics", help="comma-separated metric name patterns to keep (default: all)")
-        p.add_argument("--log-every", type=int, help="log every n-th step (default 1: exact metrics)")
-        p.add_argument("--backend", choices=BACKENDS, default="processes",
-                       help="serial, local processes (default) or dask")
-        p.add_argument("--workers", type=int, help="worker processes (default: all cores)")
-        p.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address tcp://HOST:PORT")
-        p.add_argument("--chunk-size", type=int, help="runs per task and per part file")
-        p.add_argument("--out", type=Path, default=Path("studies") / kind, help=f"output folder (default studies/{kind})")
-        p.add_argument("--force", action="store_true", help="replace results of another study in --out")
-        p.add_argument("--no-figures", action="store_true", help="skip the summary figures")
-        if kind == "sweep":
-            p.add_argument("--figure-metric", default="settling_time_s.0.1",
-                           help="per-channel metric drawn against the swept parameter (worst channel; "
-                                "default settling_time_s.0.1)")
-        p.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
-        p.set_defaults(run=run)
-
-
-def _pairs(option: str, items) -> dict:
-    out = {}
-    for item in items:
-        name, sep, spec = item.partition("=")
-        if not sep or not name.strip() or not spec.strip():
-            raise ConfigError(option, "must be NAME=VALUE", item)
-        out[name.strip()] = spec.strip()
-    return out
-
-
-def _study_table(data: dict) -> dict:
-    table = dict(data.get("study", {}))
-    for key in table:
-        if key not in _STUDY_KEYS:
-            raise unknown_name("study", key, _STUDY_KEYS)
-    for key in ("distributions", "grid"):
-        if not isinstance(table.get(key, {}), dict):
-            raise ConfigError(f"study.{key}", "must be a table of NAME = SPEC", table[key])
-    return table
-
-
-def build_study(args):
-    """The :class:`analysis.study.Study` of parsed ``study`` arguments."""
-    from analysis.study import DEFAULT_UNCERTAINTY, make_study
-    from hmv.registry import REGISTRY
-    from workbench.config import controller_params, read_toml, scenario_from_config
-
-    data = read_toml(args.config) if args.config else {}
-    table = _study_table(data)
-    base = scenario_from_config(data, base=args.scenario)
-    if args.duration is not None:
-        from nonlinear.scenario import build_scenario
-        base = build_scenario(base, duration_s=args.duration)
-    grid = {**table.get("grid", {}), **_pairs("--param", getattr(args, "param", []))}
-    if args.study_kind == "sweep" and not grid:
-        raise ConfigError("--param", "a sweep needs at least one --param NAME=GRID (or [study.grid])")
-    distributions = {**table.get("distributions", {}), **_pairs("--dist", args.dist)}
-    if args.study_kind == "montecarlo" and not distributions:
-        distributions = dict(DEFAULT_UNCERTAINTY)
-    controllers = args.controllers or table.get("controllers")
-    if controllers is None:
-        swept = [name.split(".")[0] for name in grid if name.split(".")[0] in REGISTRY]
-        controllers = list(dict.fromkeys(swept)) or [c for c in PAPER_METHODS if c in REGISTRY]
-    if isinstance(controllers, str):
-        controllers = [c.strip() for c in controllers.split(",") if c.strip()]
-    metrics = args.metrics.split(",") if args.metrics else table.get("metrics", ("*",))
-    runs = args.runs if args.runs is not None else table.get("runs", 100 if args.study_kind == "montecarlo" else 1)
-    listed = controllers if isinstance(controllers, (list, tuple)) else ()   # make_study names a bad type
-    params = {c: controller_params(data, c) for c in listed if isinstance(c, str) and c in REGISTRY}
-    return make_study(base, controllers, distributions=distributions, grid=grid, runs=runs,
-                      seed=args.seed if args.seed is not None else table.get("seed", 0),
-                      controller_params={c: p for c, p in params.items() if p}, metrics=metrics,
-                      log_every=args.log_every if args.log_every is not None else table.get("log_every", 1),
-                      steady_window_s=table.get("steady_window_s"),
-                      name=f"{args.study_kind}-{base.name}")
+    """Add the ``lpv`` command with its ``design`` and ``margins`` sub-commands."""
+    lpv = subparsers.add_parser("lpv", help="LMI design and margins (lpv design, lpv margins)")
+    kinds = lpv.add_subparsers(dest="lpv_kind", required=True)
+    d = kinds.add_parser("design", help="regional LPV state-feedback design by LMIs (ref [9])",
+                         description="regional LPV state-feedback design by LMIs (ref [9]); every option "
+                                     "overrides the same key of --config")
+    d.add_argument("--config", type=Path, help="TOML design file with the tables [lpv], [lmi], [weights] "
+                                              "(lpv.design_config)")
+    d.add_argument("--regions", type=int, help="number of regions n_c (default 4)")
+    d.add_argument("--sweep-range", type=float, nargs=2, metavar=("LO", "HI"),
+                   help="designed sweep range [deg] (default 5 25)")
+    d.add_argument("--gamma", help="H-infinity level, or 'min' to minimise it (default 3.5)")
+    d.add_argument("--decay", type=float, help="decay rate lambda [1/s] (default 0.5)")
+    d.add_argument("--eps", type=float, help="LMI strictness margin epsilon [1/s] (default 1e-4)")
+    d.add_argument("--overlap", type=float, help="overlap band half-width [deg] (default 1)")
+    d.add_argument("--pole-disk", type=float, metavar="R", help="closed-loop poles in |s| < R [rad/s]")
+    d.add_argument("--strict", action="store_true", default=None, help="one certificate shared by all regions")
+    d.add_argument("--gain-bound", type=float, help="bound on the scaled gain norm (see lpv.specs.LmiSpec)")
+    d.add_argument("--W-e", type=float, dest="W_e", help="attitude-error weight [N m/rad] (default 2000)")
+    d.add_argument("--W-u", type=float, dest="W_u", help="moment weight [-] (default 1)")
+    d.add_argument("--points", type=int, help="equally spaced design points per region (default 3)")
+    d.add_argument("--solver", help="CLARABEL (default) or SCS")
+    d.add_argument("--verify-step", type=float, default=VERIFY_STEP_DEG, help="fine verification grid step [deg]")
+    d.add_argument("--no-cache", action="store_true", help="solve afresh: neither read nor write the design cache "
+                                                           "(lpv.cache)")
+    d.add_argument("--json", action="store_true", help="print the whole design as JSON on stdout")
+    d.add_argument("--out", type=Path, help="also write the JSON to this file")
+    d.add_argument("--force", action="store_true", help="overwrite an existing --out file")
+    d.set_defaults(run=run)
+    m = kinds.add_parser("margins", help="margins and bandwidth of a controller on a sweep grid",
+                         description="margins and bandwidth of a controller on a sweep grid")
+    m.add_argument("--controller", default="lpv_ref9", help="registered controller (lpv_ref9, lqr, or any "
+                                                             "for --simulated)")
+    m.add_argument("--sweep-grid", type=int, default=5, help="number of sweeps over the controller's range")
+    m.add_argument("--config", type=Path, help="TOML file with [controllers.<name>] parameters")
+    m.add_argument("--simulated", action="store_true", help="also measure the bandwidth by simulation")
+    m.add_argument("--sigma", type=float, default=15.0, help="frozen sweep of the simulated sweep [deg]")
+    m.add_argument("--json", action="store_true", help="print the study as JSON on stdout")
+    m.set_defaults(run=run)
 
 
 def run(args) -> int:
-    """Run a ``study`` command: the table, figures and a summary on stdout."""
-    from analysis import backends
-    from analysis.study import run_study, summary
-
-    study = build_study(args)
-    backends.make_backend(args.backend, workers=args.workers, scheduler=args.scheduler)  # rejects bad ones now
-    print(f"{study.name}: {study.n_runs} runs x {len(study.controllers)} controllers "
-          f"({', '.join(study.controllers)}), seed {study.seed}, digest {study.digest}, out {args.out}")
-    executed = []
-    start = time.perf_counter()
-    table = run_study(study, backend=args.backend, workers=args.workers, out=args.out,
-                      progress=False if args.no_progress else None, scheduler=args.scheduler,
-                      chunk_size=args.chunk_size, force=args.force,
-                      on_chunk=lambda done, total, new: executed.append(new))
-    wall = time.perf_counter() - start
-    resumed = study.n_runs - sum(executed)
-    print(f"{sum(executed)} runs in {wall:.1f} s ({sum(executed) / wall:.2f} runs/s)"
-          + (f"; {resumed} runs read back from {args.out}" if resumed else ""))
-    print(summary(table, study.controllers).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
-    print(f"  table: {args.out / 'results.parquet'}, {args.out / 'results.csv'}")
-    if not args.no_figures:
-        from analysis import study_figures
-        try:
-            if study.grid:
-                paths = study_figures.sweep_figures(table, list(study.grid), args.out, args.figure_metric)
-            else:
-                paths = study_figures.distribution_figures(table, args.out)
-        except ConfigError as exc:
-            print(f"  no figure: {exc}")
-            paths = []
-        for path in paths:
-            print(f"  figure: {path}")
-    return 0
+    """Run ``lpv design`` or ``lpv margins``; 0 on success, 1 for an uncertified design."""
+    return _design(args) if args.lpv_kind == "design" else _margins(args)
 
 
-def _add_margins_parser(kinds) -> None:
-    from analysis.simulated_margins import MarginSpec
+def _gamma(text: str):
+    """``--gamma``: a level, or None (minimise) for 'min'."""
+    from lpv.design_config import MINIMISE
 
-    text = "delay and gain margins of a controller by simulation of the nonlinear closed loop"
-    d = MarginSpec()
-    m = kinds.add_parser("margins", help=text, description=text)
-    m.add_argument("--controller", required=True, help="registered controller")
-    m.add_argument("--sweep-deg", type=float, default=d.sweep_deg, help=f"frozen sweep [deg] (default {d.sweep_deg:g})")
-    m.add_argument("--excitation-deg", type=float, default=d.excitation_deg,
-                   help=f"initial attitude error of the perturbed channel [deg] (default {d.excitation_deg:g})")
-    m.add_argument("--delay-tolerance-s", type=float, default=d.delay_tolerance_s,
-                   help=f"bisection tolerance of the delay margin [s] (default {d.delay_tolerance_s:g})")
-    m.add_argument("--gain-tolerance-db", type=float, default=d.gain_tolerance_db,
-                   help=f"bisection tolerance of the gain margins [dB] (default {d.gain_tolerance_db:g})")
-    m.add_argument("--config", type=Path, help="TOML file: [controllers.<name>] parameters")
-    m.add_argument("--workers", type=int, help="worker processes (default: all cores)")
-    m.add_argument("--json", action="store_true", help="print the margins as JSON on stdout")
-    m.set_defaults(run=run_margins)
+    if str(text).strip().lower() in MINIMISE:
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise ConfigError("--gamma", "must be a number > 0 or 'min'", text) from None
 
 
-def run_margins(args) -> int:
-    """Run ``study margins``: the simulated margins (and the linear ones) as JSON or a summary."""
-    import json
-    import sys
+#: ``lpv design`` options and the key of the design file each one overrides.
+_DESIGN_OPTIONS = {"regions": ("lpv", "n_regions"), "sweep_range": ("lpv", "sweep_range_deg"),
+                   "overlap": ("lpv", "overlap_deg"), "points": ("lpv", "points_per_region"),
+                   "strict": ("lpv", "strict"), "decay": ("lmi", "decay"), "eps": ("lmi", "epsilon"),
+                   "pole_disk": ("lmi", "pole_disk"), "gain_bound": ("lmi", "gain_bound"),
+                   "solver": ("lmi", "solver"), "W_e": ("weights", "W_e"), "W_u": ("weights", "W_u")}
 
-    from analysis.runs import cached_controller
-    from analysis.simulated_margins import LINEAR_CONTROLLERS, MarginSpec, compare, linear_reference, simulated_margins
-    from hmv.registry import REGISTRY
+
+def _design_spec(args):
+    """The design of ``--config`` (if any) with every given option applied, validated by the spec models."""
+    from lpv.design_config import design_spec
+
+    overrides: dict = {"lpv": {}, "lmi": {}, "weights": {}}
+    for option, (table, key) in _DESIGN_OPTIONS.items():
+        value = getattr(args, option)
+        if value is not None:
+            overrides[table][key] = tuple(value) if isinstance(value, list) else value
+    if args.gamma is not None:
+        overrides["lmi"]["gamma"] = _gamma(args.gamma)
+    return design_spec(_read_design_file(args.config) if args.config else {}, overrides)
+
+
+def _read_design_file(path: Path) -> dict:
+    """The tables of a TOML design file (bad files are ConfigErrors on ``--config``)."""
+    import tomllib
+
+    if not path.is_file():
+        raise ConfigError("--config", "must be an existing TOML file", str(path))
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8", errors="replace"))
+    except (OSError, tomllib.TOMLDecodeError, RecursionError, ValueError) as exc:
+        raise ConfigError("--config", f"cannot read {path} as TOML: {exc}") from None
+
+
+def _design(args) -> int:
+    from lpv.cache import cached_build
+    from lpv.regional import design_regional
+    from lpv.verify import verify_design
+    from nonlinear.vehicle import VehicleModel
+
+    spec = _design_spec(args)
+    if args.out is not None and args.out.is_dir():
+        raise ConfigError("--out", "is a directory; give a file name such as design.json", str(args.out))
+    if args.out is not None and args.out.exists() and not args.force:
+        raise ConfigError("--out", "file exists; use --force to overwrite", str(args.out))
+    nominal = VehicleModel()
+
+    def verify(design, step=args.verify_step):
+        gains_ok = all(r.synthesis.K is not None for r in design.regions)
+        return verify_design(nominal, design, step_deg=step) if gains_ok else None
+
+    # the cache stores the default verification only; another step is verified here
+    default_step = args.verify_step == VERIFY_STEP_DEG
+    built = cached_build("regional", nominal, spec, design=lambda: design_regional(nominal, spec),
+                         verify=verify if default_step else None, keep=lambda d: d.certified,
+                         cache=not args.no_cache)
+    design = built.design
+    verification = built.verification if default_step else verify(design)
+    report = design.as_dict()
+    report["verification"] = verification.as_dict() if verification is not None else None
+    report["cache"] = built.info.as_dict()
+    if args.out is not None:
+        _write_atomic(args.out, json.dumps(report, default=float))
+    if args.json:
+        json.dump(report, sys.stdout, default=float)
+        sys.stdout.write("\n")
+    else:
+        _print_design(design, verification)
+    usable = verification is not None and verification.agrees and verification.stable_with_actuators
+    return 0 if design.certified and usable else 1
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically (:func:`safeio.files.atomic_open`)."""
+    with atomic_open(path, "w", encoding="utf-8") as handle:
+        handle.write(text)
+
+
+def _print_design(design, verification) -> None:
+    spec = design.spec
+    g = spec.lmi.gamma
+    print(f"lpv design: {spec.n_regions} regions of {spec.width_deg:g} deg over {spec.sweep_range_deg[0]:g}.."
+          f"{spec.sweep_range_deg[1]:g} deg, overlap +-{spec.overlap_deg:g} deg, gamma "
+          f"{'min' if g is None else f'{g:g}'}, decay {spec.lmi.decay:g}, eps {spec.lmi.epsilon:g}"
+          f"{', strict' if spec.strict else ''} "
+          f"({'from the design cache; solved in ' if design.from_cache else ''}{design.design_time_s:.2f} s)")
+    for r in design.regions:
+        s = r.synthesis
+        line = (f"  region {r.index + 1} [{r.limits_deg[0]:g}, {r.limits_deg[1]:g}] deg, {len(r.grid_deg)} points: "
+                f"{s.status}")
+        if s.certified:
+            dec = min(p.decay for p in s.points)
+            hin = max(p.hinf for p in s.points)
+            line += (f", gamma {s.gamma:.4g}, |K| {np.linalg.norm(s.K, 2):.4g} N m/rad, decay {dec:.3f}, "
+                     f"H-inf {hin:.3f}; compile {s.compile_time_s:.3f} s, solve {s.solve_time_s:.3f} s")
+        else:
+            line += f" ({s.family}): {s.message}"
+        print(line)
+    if verification is not None:
+        v = verification
+        print(f"  verification on {v.sigma_deg.size} sweeps: min decay {v.min_decay:.3f} 1/s "
+              f"(with actuators {np.min(v.decay_with_actuators):.3f}), max H-inf {v.max_hinf:.3f}; "
+              f"{'agrees with the certificates' if v.agrees else 'DISAGREES at ' + str(list(v.certificate_mismatch))}"
+              f"{'' if not v.violations else '; spec missed between grid points at ' + str(list(v.violations))}")
+        if not v.stable_with_actuators:
+            bad = v.sigma_deg[v.decay_with_actuators <= 0]
+            print(f"  UNSTABLE with the 25 Hz actuators in the loop at {bad.size} sweeps ({bad[0]:g}..{bad[-1]:g} deg): "
+                  "the design model neglects them; bound the gain harder or add --pole-disk")
+
+
+def _margins(args) -> int:
+    from lpv.margins import linear_margins, simulated_bandwidth
+    from hmv.registry import REGISTRY, make_controller
     from nonlinear.vehicle import VehicleModel
     from workbench.config import controller_params, read_toml
+    from safeio.errors import unknown_name
 
     if args.controller not in REGISTRY:
         raise unknown_name("--controller", args.controller, REGISTRY)
-    spec = MarginSpec(sweep_deg=args.sweep_deg, excitation_deg=args.excitation_deg,
-                      delay_tolerance_s=args.delay_tolerance_s, gain_tolerance_db=args.gain_tolerance_db)
+    if not 1 <= args.sweep_grid <= 200:
+        raise ConfigError("--sweep-grid", "must be an integer in [1, 200]", args.sweep_grid)
+    linear = args.controller in LINEAR_CONTROLLERS
     data = read_toml(args.config) if args.config else {}
-    params = controller_params(data, args.controller)
     nominal = VehicleModel()
-    report = simulated_margins(args.controller, nominal, spec, params, args.workers)
-    if args.controller in LINEAR_CONTROLLERS:
-        reference = linear_reference(cached_controller(args.controller, nominal, params), nominal, spec)
-        report["linear"] = compare(report, reference, spec)
+    controller = make_controller(args.controller, nominal, **controller_params(data, args.controller))
+    report = {"controller": args.controller}
+    if linear:
+        options = controller.options()
+        lo, hi = options["sweep_range_deg"]
+        grid = np.linspace(lo, hi, args.sweep_grid) if args.sweep_grid > 1 else np.array([0.5 * (lo + hi)])
+        study = linear_margins(nominal, controller.pack(), grid, attitude_deg=options["attitude_deg"],
+                               controller=args.controller)
+        report["linear"] = study.as_dict()
+    if args.simulated or not linear:
+        report["simulated"] = {mode: simulated_bandwidth(controller, nominal, mode=mode, sigma_deg=args.sigma).as_dict()
+                               for mode in ("loop", "command")}
     if args.json:
-        json.dump(report, sys.stdout)
+        json.dump(report, sys.stdout, default=float)
         sys.stdout.write("\n")
-        return 0
-    print(f"study margins: {args.controller} at sweep {spec.sweep_deg:g} deg, excitation {spec.excitation_deg:g} deg "
-          f"({report['time_s']:.1f} s); {report['criterion']}")
-    units = {"delay_margin_s": "s", "gain_margin_db": "dB", "gain_reduction_margin_db": "dB"}
-    for ch, margins in report["channels"].items():
-        cells = []
-        for key, value in margins.items():
-            cell = f"{key} {'not found' if value is None else format(value, '.4g')} {units[key]}"
-            if "linear" in report and report["linear"][ch][key]["with_hold"] is not None:
-                row = report["linear"][ch][key]
-                cell += f" (linear {row['with_hold']:.4g} with the hold, {row['linear']:.4g} without)"
-            cells.append(cell)
-        print(f"  {ch:5s} " + "; ".join(cells))
+    else:
+        _print_margins(report)
     return 0
+
+
+def _fmt(v, spec=".3g"):
+    return "inf" if v is None else format(v, spec)
+
+
+def _print_margins(report) -> None:
+    print(f"lpv margins: {report['controller']}")
+    lin = report.get("linear")
+    if lin:
+        print(f"  loop broken at the plant input, actuators in the loop ({lin['time_s']:.2f} s); "
+              f"actuator bandwidth {lin['actuator_bandwidth_rad_s']:.4g} rad/s")
+        for p in lin["points"]:
+            if p["disk_margin_note"]:
+                disk = p["disk_margin_note"]
+            else:
+                disk = (f"{_fmt(p['disk_margin'])} (gain +-{_fmt(p['disk_gain_margin_db'])} dB, "
+                        f"phase {_fmt(p['disk_phase_margin_deg'])} deg)")
+            print(f"  sigma {p['sigma_deg']:g} deg: {'stable' if p['stable'] else 'UNSTABLE'}, disk margin {disk}")
+            for c in p["channels"]:
+                print(f"    {c['channel']:5s} GM {_fmt(c['gain_margin_db'])} dB / {_fmt(c['gain_reduction_margin_db'])}"
+                      f" dB, PM {_fmt(c['phase_margin_deg'])} deg, DM {_fmt(c['delay_margin_s'])} s, "
+                      f"w_c {_fmt(c['crossover_rad_s'])} rad/s, bandwidth loop {_fmt(c['loop_bandwidth_rad_s'])} "
+                      f"rad/s ({_fmt(c['loop_bandwidth_ratio'])} of the actuator's), command "
+                      f"{_fmt(c['command_bandwidth_rad_s'])} rad/s")
+        for note in lin["notes"]:
+            print(f"  note: {note}")
+    for mode, sim in report.get("simulated", {}).items():
+        top = max(sim["frequencies_rad_s"])
+        bws = ", ".join(f"{c} {'> ' + format(top, 'g') if b is None else format(b, '.3g')}"
+                        for c, b in sim["bandwidth_rad_s"].items())
+        what = "d -> u" if mode == "loop" else "Omega_c -> Omega"
+        print(f"  simulated small-signal {mode} bandwidth ({what}, {sim['amplitude']:g} {sim['amplitude_unit']}) at "
+              f"sigma {sim['sigma_deg']:g} deg ({sim['time_s']:.1f} s): {bws} rad/s")
+        if any(any(row) for row in sim["saturated"]):
+            print(f"  note: some {mode} runs saturated a surface (not small-signal)")
