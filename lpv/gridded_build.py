@@ -1,0 +1,193 @@
+"""Gridded LPV systems of the workbench's scheduled closed loops, from its own linearisations.
+
+:func:`schedule_system` linearises the vehicle at every sweep of a grid and closes the loop with
+the gain the controller flies there (:func:`lpv.schedule.scheduled_gain`, blends included):
+
+* the design model (``actuators=False``): states ``[e1, e2, xi]`` (9), as in
+  :func:`lpv.linearize.design_point`;
+* the full loop (``actuators=True``): states ``[Omega, omega, delta_2, d delta_2/dt, xi]`` (15),
+  the 25 Hz surface actuators in it, as in :func:`lpv.margins.loop_matrices`.
+
+Disturbance ``d`` [N m] (the model's moment disturbance), output
+``z = [W_e e1; W_u (u - u_trim)]``, the same weights as the design.
+
+The sweep rate. The frozen linearisations hold the sweep still. With the wings moving, the
+rotational equation gains ``-Jdot omega = -(dJ/d sigma) sigma_dot omega``: about ``omega* = 0``
+it leaves the trim unchanged and adds ``sigma_dot A_rate(sigma)`` to ``A``, with
+``A_rate = d^2 f / (d x d sigma_dot)`` computed here from the compiled plant equations by a
+mixed central difference (exact for this bilinear term; the affinity in ``sigma_dot`` is
+checked by a second rate step and reported). Terms that the gridded system does not carry are
+listed in its notes: the unsteady morphing moment ``K_us sigma_dot`` (an additive moment, like
+``d``, outside the ``d -> z`` bound); with actuators, the moving trim deflection
+(``d delta_2*/d sigma * sigma_dot``, a forcing term); and the sweep mechanism itself
+(``sigma(t)`` is any trajectory with ``|sigma_dot| <= nu``).
+
+Units: sweep grid [deg], rate bound [deg/s], ``A_rate`` per deg/s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lpv.gridded import Basis, GriddedLPV, polynomial_basis
+from lpv.linearize import Weights, design_point, trim
+from lpv.margins import loop_matrices
+from lpv.schedule import scheduled_gain
+from nonlinear import layout as L
+from nonlinear.plant import R_matrix, allocate, plant_rhs
+from nonlinear.vehicle import DEG, VehicleModel
+from safeio.errors import ConfigError
+
+__all__ = ["rate_jacobian", "schedule_system", "finer_grid"]
+
+_EPS13 = np.finfo(float).eps ** (1.0 / 3.0)
+
+
+def _packed(nominal, actuators: bool) -> np.ndarray:
+    p = nominal.pack() if isinstance(nominal, VehicleModel) else np.array(nominal, dtype=float)
+    if p.shape != (L.NP,):
+        raise ConfigError("nominal", f"must be a VehicleModel or a packed array of {L.NP} values", p.shape)
+    p[L.P_ON_ACT] = 1.0 if actuators else 0.0
+    p[L.P_ON_DIST] = 0.0    # d enters through B; the unsteady morphing moment is reported, not modelled
+    return p
+
+
+def _rhs(xr, u, sigma, rate, p, actuators):
+    """Reduced right-hand side at sweep ``sigma`` moving at ``rate`` [rad, rad/s]."""
+    x = np.zeros(L.NX)
+    x[:6] = xr[:6]
+    if actuators:
+        x[L.D2:L.D2 + 6] = xr[6:12]
+    x[L.D1], x[L.D1D] = sigma, rate
+    y = np.zeros(L.NY)
+    y[:L.Y_OMC] = x[:L.Y_OMC]
+    y[L.Y_D1C] = sigma
+    dx = plant_rhs(0.0, x, allocate(y, np.ascontiguousarray(u), p), sigma, p)
+    return dx[:6] if not actuators else np.concatenate([dx[:6], dx[L.D2:L.D2 + 6]])
+
+
+def rate_jacobian(nominal, tr, *, actuators: bool = False, rate_step: float = 1.0) -> tuple[np.ndarray, float]:
+    """``A_rate = d^2 f / (d x d sigma_dot)`` at a trim, in the plant's reduced coordinates.
+
+    Parameters
+    ----------
+    nominal : VehicleModel or ndarray
+    tr : lpv.linearize.Trim
+    actuators : bool
+        States ``[Omega, omega]`` (6) or with the actuators ``[..., delta_2, d delta_2/dt]`` (12).
+    rate_step : float
+        Sweep-rate step of the mixed difference [rad/s].
+
+    Returns
+    -------
+    A_rate : ndarray
+        [1/s per rad/s].
+    nonaffinity : float
+        ``max |A_rate(rate_step) - A_rate(rate_step / 10)| / max(|A_rate|, tiny)``: how far ``A``
+        is from affine in the sweep rate (rounding level for the vehicle model).
+    """
+    p = _packed(nominal, actuators)
+    x0 = np.concatenate([tr.attitude, np.zeros(3)] + ([tr.surfaces, np.zeros(3)] if actuators else []))
+
+    def mixed(s):
+        n = x0.size
+        out = np.empty((n, n))
+        for j in range(n):
+            h = _EPS13 * max(abs(x0[j]), 1.0)
+            xp, xm = x0.copy(), x0.copy()
+            xp[j] += h
+            xm[j] -= h
+            out[:, j] = (_rhs(xp, tr.u, tr.sigma, s, p, actuators) - _rhs(xm, tr.u, tr.sigma, s, p, actuators)
+                         - _rhs(xp, tr.u, tr.sigma, -s, p, actuators)
+                         + _rhs(xm, tr.u, tr.sigma, -s, p, actuators)) / (4.0 * h * s)
+        return out
+
+    A1, A2 = mixed(rate_step), mixed(0.1 * rate_step)
+    scale = max(float(np.max(np.abs(A1))), 1e-300)
+    return A1, float(np.max(np.abs(A1 - A2)) / scale)
+
+
+def finer_grid(grid, factor: int) -> np.ndarray:
+    """``factor`` times as many intervals as ``grid``'s span in equal steps (the grid's ends kept)."""
+    g = np.asarray(grid, dtype=float)
+    if not isinstance(factor, (int, np.integer)) or factor < 1:
+        raise ConfigError("fine_factor", "must be an integer >= 1", factor)
+    return np.linspace(g[0], g[-1], factor * max(g.size - 1, 1) + 1)
+
+
+def schedule_system(nominal, table: np.ndarray, grid_deg, *, weights: Weights | None = None,
+                    attitude_deg=(0.0, 10.15, 0.0), rate_bound_deg_s: float = 0.0, basis: str | Basis = "1,s,s2",
+                    actuators: bool = False, rate_terms: bool = True, label: str = "") -> GriddedLPV:
+    """The closed loop ``d -> z`` of a packed schedule on a sweep grid, as a :class:`GriddedLPV`.
+
+    Parameters
+    ----------
+    nominal : VehicleModel
+        The model linearised (the controller's nominal one).
+    table : ndarray
+        Packed schedule (:func:`lpv.schedule.pack_schedule`) with the gains flown.
+    grid_deg : array_like
+        Increasing sweeps [deg] inside the model's range.
+    weights : Weights, optional
+        Performance weights of z (the design's).
+    attitude_deg : sequence of 3
+        Operating attitude [deg].
+    rate_bound_deg_s : float
+        nu [deg/s].
+    basis : str or Basis
+        Monomials of the normalised sweep (:func:`lpv.gridded.polynomial_basis`), or a Basis on the grid.
+    actuators : bool
+        The full loop (15 states) instead of the design model (9).
+    rate_terms : bool
+        Carry the plant's sweep-rate term ``A_rate``; False leaves it out (the notes say so).
+    """
+    weights = Weights() if weights is None else weights
+    grid = np.asarray(grid_deg, dtype=float).ravel()
+    att = np.asarray(attitude_deg, dtype=float) * DEG
+    packed = nominal.pack() if isinstance(nominal, VehicleModel) else np.asarray(nominal, dtype=float)
+    We, Wu = np.diag(weights.W_e), np.diag(weights.W_u)
+    A, B, C, A_rate = [], [], [], []
+    nonaffinity = 0.0
+    for s in grid:
+        K = scheduled_gain(s * DEG, table)
+        if actuators:
+            A15, B15, Cm, Bd = loop_matrices(packed, s * DEG, att)
+            A.append(A15 + B15 @ K @ Cm)
+            B.append(Bd)
+            C.append(np.vstack([We @ Cm[:3], Wu @ K @ Cm]))
+            tr = trim(packed, s * DEG, att)
+            n_rate, embed = 12, None
+        else:
+            dp = design_point(packed, s * DEG, weights=weights, attitude_rad=att)
+            A.append(dp.A + dp.B @ K)
+            B.append(dp.Bw)
+            C.append(dp.C + dp.D @ K)
+            tr = dp.trim
+            n_rate = 6
+            embed = np.eye(6)
+            embed[3:, 3:] = R_matrix(tr.attitude)
+        if rate_terms:
+            A1, gap = rate_jacobian(packed, tr, actuators=actuators)
+            nonaffinity = max(nonaffinity, gap)
+            if embed is not None:
+                A1 = embed @ A1 @ np.linalg.inv(embed)
+            full = np.zeros_like(A[-1])
+            full[:n_rate, :n_rate] = A1 * DEG      # per deg/s
+            A_rate.append(full)
+    A, B, C = np.array(A), np.array(B), np.array(C)
+    D = np.zeros((grid.size, C.shape[1], B.shape[2]))
+    notes = ["the sweep is any trajectory sigma(t) with |sigma_dot| <= nu: the sweep mechanism is not modelled",
+             "unsteady morphing moment K_us*sigma_dot left out: an additive moment like d (up to "
+             f"{float(packed[L.P_KUS]) * rate_bound_deg_s * DEG:.4g} N m at nu), outside the d -> z bound"]
+    if rate_terms:
+        notes.insert(0, f"Jdot*omega in A(sigma, sigma_dot), affine in sigma_dot (non-affinity {nonaffinity:.1e})")
+    else:
+        notes.insert(0, "Jdot*omega (the plant's sweep-rate term) left out of A")
+    if actuators:
+        notes.append("moving trim deflection d(delta_2*)/dsigma*sigma_dot left out: a forcing term, not in A")
+    else:
+        notes.append("surface actuators left out (the design model)")
+    if not isinstance(basis, Basis):
+        basis = polynomial_basis(grid, basis)
+    return GriddedLPV(grid, A, B, C, D, basis, rate_bound_deg_s, np.array(A_rate) if rate_terms else None,
+                      parameter_unit="deg", notes=tuple(notes), label=label)
