@@ -16,8 +16,10 @@ import matplotlib
 matplotlib.use("Agg")
 
 ROOT = Path(__file__).resolve().parent.parent
-# the packages are installed in editable mode; the path makes a plain checkout build too
-sys.path.insert(0, str(ROOT))
+try:  # the packages are normally installed (pip install -e '.[docs]')
+    import hmv  # noqa: F401
+except ImportError:  # a plain checkout
+    sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent / "_ext"))
 
 project = "hmv-workbench"
@@ -50,11 +52,13 @@ nitpicky = False
 
 # --- API reference ---------------------------------------------------------
 autosummary_generate = True
+# the ``python -m`` entry points run the command line when imported: never import them
+autodoc_mock_imports = ["workbench.__main__", "workbench.report.__main__"]
 autosummary_imported_members = False
 autodoc_default_options = {"members": True, "show-inheritance": True, "member-order": "bysource"}
 autodoc_typehints = "description"
 autodoc_typehints_format = "short"
-autodoc_preserve_defaults = True
+autodoc_preserve_defaults = False
 autodoc_inherit_docstrings = True
 napoleon_google_docstring = False
 napoleon_numpy_docstring = True
