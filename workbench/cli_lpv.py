@@ -81,6 +81,8 @@ def add_parser(subparsers) -> None:
     m.add_argument("--sigma", type=float, default=15.0, help="frozen sweep of the simulated sweep [deg]")
     m.add_argument("--json", action="store_true", help="print the study as JSON on stdout")
     m.set_defaults(run=run)
+    from workbench.cli_lpv_analyze import add_analyze_parser
+    add_analyze_parser(kinds)
 
 
 def run(args) -> int:

@@ -1,0 +1,217 @@
+"""``python -m workbench lpv analyze``: rate-bounded induced-L2 analysis of a schedule or of user data.
+
+Examples
+--------
+``python -m workbench lpv analyze --controller lpv_ref9 --rate-bound 10 --basis 1,s,s2 --json``
+    The closed loop of a workbench schedule (``lpv_ref9``, ``lqr``: any controller flying a packed
+    gain schedule) linearised on ``--grid`` sweeps over its range, analysed for
+    ``|sigma_dot| <= nu`` [deg/s] with ``X(sigma) = sum f_i(sigma) X_i``. The JSON gives gamma
+    (the solver's and the NumPy-certified one), the ``X_i``, the status, the cvxpy compile and
+    solver times, the constant-X (rate-independent) bound, the frozen-point lower bound, a lower
+    bound from simulated worst-case sweep trajectories, the certificate checked on a grid
+    ``--fine-factor`` times finer (re-linearised), and what the model leaves out; for
+    ``lpv_ref9`` also the switching certificate (dwell time) against the paper's sweep and faster ones.
+``python -m workbench lpv analyze --system FILE.npz --rate-bound NU --json``
+    User data: ``grid`` (N), ``A`` (N, n, n), ``B`` (N, n, m), ``C`` (N, p, n), ``D`` (N, p, m),
+    ``basis`` (N, k), ``basis_derivative`` (N, k) (optional ``A_rate``); ``NU`` in the grid's unit per
+    second. The finer-grid check interpolates the matrices and the basis linearly and says so.
+
+Exit status: 0 with a certified bound, 1 without one, 2 for bad input (one line).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from safeio.errors import ConfigError
+
+#: The sweeps the switching certificate is compared with: the printed manoeuvre and faster ones [s]
+#: (1e-3 s: a step command, the fastest the sweep mechanism itself can move the wings).
+SWEEP_DURATIONS_S = (10.0, 2.0, 1.0, 1e-3)
+
+
+def add_analyze_parser(kinds) -> None:
+    """Add ``analyze`` to the ``lpv`` sub-commands."""
+    a = kinds.add_parser("analyze", help="rate-bounded induced-L2 analysis of a schedule or a gridded LPV file",
+                         description="rate-bounded induced-L2 analysis (parameter-dependent Lyapunov LMIs)")
+    src = a.add_mutually_exclusive_group(required=True)
+    src.add_argument("--controller", help="a scheduled linear controller (lpv_ref9, lqr)")
+    src.add_argument("--system", type=Path, help="gridded LPV system (.npz: grid, A, B, C, D, basis, basis_derivative)")
+    a.add_argument("--rate-bound", type=float, required=True, dest="rate_bound",
+                   help="bound nu on |sigma_dot| (> 0) [deg/s for --controller; grid unit/s for --system]")
+    a.add_argument("--basis", help="basis of X(sigma), monomials of the normalised sweep (default 1,s,s2; "
+                                   "--controller only)")
+    a.add_argument("--grid", type=int, default=9, help="analysis grid points over the controller's range (default 9)")
+    a.add_argument("--fine-factor", type=int, default=4, help="the check grid is this many times finer (>= 4)")
+    a.add_argument("--actuators", action="store_true", help="the loop with the 25 Hz surface actuators (15 states)")
+    a.add_argument("--no-rate-terms", action="store_true", help="leave the plant's sweep-rate term out of A")
+    a.add_argument("--no-trajectory", action="store_true", help="skip the simulated worst-trajectory lower bound")
+    a.add_argument("--solver", default="CLARABEL", help="CLARABEL (default) or SCS")
+    a.add_argument("--config", type=Path, help="TOML file with [controllers.<name>] parameters")
+    a.add_argument("--json", action="store_true", help="print the analysis as JSON on stdout")
+    a.set_defaults(run=run)
+
+
+def _check_args(args) -> None:
+    if not (np.isfinite(args.rate_bound) and args.rate_bound > 0):
+        raise ConfigError("--rate-bound", "must be finite and > 0", args.rate_bound)
+    if not 2 <= args.grid <= 60:
+        raise ConfigError("--grid", "must be an integer in [2, 60]", args.grid)
+    if not 4 <= args.fine_factor <= 20:
+        raise ConfigError("--fine-factor", "must be an integer in [4, 20]", args.fine_factor)
+    if args.system is not None and args.basis is not None:
+        raise ConfigError("--basis", "comes from the file with --system (its basis and basis_derivative)", args.basis)
+    if str(args.solver).upper() not in ("CLARABEL", "SCS"):
+        raise ConfigError("--solver", "must be CLARABEL or SCS", args.solver)
+
+
+def _schedule(controller):
+    """(packed gain table, sweep range [deg], attitude [deg], weights) of a scheduled linear controller."""
+    from lpv.linearize import Weights
+
+    design = getattr(controller, "design", None)
+    if design is None or not hasattr(design, "schedule_table") or not hasattr(controller, "options"):
+        raise ConfigError("--controller", "must fly a packed gain schedule (lpv_ref9, lqr)", controller.name)
+    options = controller.options()
+    spec = getattr(controller, "spec", None)
+    weights = getattr(spec, "weights", None) or getattr(getattr(spec, "layout", None), "weights", None) or Weights()
+    return design.schedule_table(), tuple(options["sweep_range_deg"]), tuple(options["attitude_deg"]), weights
+
+
+def _controller_systems(args):
+    from hmv.registry import REGISTRY, make_controller
+    from lpv.gridded_build import finer_grid, schedule_system
+    from nonlinear.vehicle import VehicleModel
+    from safeio.errors import unknown_name
+    from workbench.config import controller_params, read_toml
+
+    if args.controller not in REGISTRY:
+        raise unknown_name("--controller", args.controller, REGISTRY)
+    data = read_toml(args.config) if args.config else {}
+    nominal = VehicleModel()
+    controller = make_controller(args.controller, nominal, **controller_params(data, args.controller))
+    table, (lo, hi), attitude, weights = _schedule(controller)
+    grid = np.linspace(lo, hi, args.grid)
+    build = dict(weights=weights, attitude_deg=attitude, rate_bound_deg_s=args.rate_bound,
+                 basis=args.basis or "1,s,s2", actuators=args.actuators, rate_terms=not args.no_rate_terms)
+    start = time.perf_counter()
+    system = schedule_system(nominal, table, grid, label=args.controller, **build)
+    linearise = time.perf_counter() - start
+    start = time.perf_counter()
+    fine = schedule_system(nominal, table, finer_grid(grid, args.fine_factor), label=args.controller, **build)
+    fine = fine.replace(notes=fine.notes + ("re-linearised at every point of the finer grid",))
+    return system, fine, controller, nominal, {"linearisation_s": linearise,
+                                               "fine_linearisation_s": time.perf_counter() - start}
+
+
+def _file_systems(args):
+    from lpv.gridded import load_npz
+    from lpv.gridded_build import finer_grid
+
+    system = load_npz(args.system, rate_bound=args.rate_bound)
+    if system.grid.size < 2:
+        fine = system
+    else:
+        fine = system.interpolated(finer_grid(system.grid, args.fine_factor))
+    return system, fine, None, None, {}
+
+
+def analyze(args) -> dict:
+    """The whole analysis as a JSON-ready dict (also used by the tests)."""
+    from lpv.gridded import constant_basis
+    from lpv.hinf import hinf_norm
+    from lpv.rate_bounded import analyze_rate_bounded, check_on_grid
+    from lpv.worst_trajectory import trajectory_lower_bound
+
+    _check_args(args)
+    begin = time.perf_counter()
+    system, fine, controller, nominal, times = (_controller_systems if args.controller else _file_systems)(args)
+    result = analyze_rate_bounded(system, solver=args.solver)
+    constant = analyze_rate_bounded(system.with_basis(constant_basis(system.grid.size)), solver=args.solver)
+    frozen = np.array([hinf_norm(system.A[k], system.B[k], system.C[k], system.D[k]).value
+                       for k in range(system.grid.size)])
+    k_worst = int(np.argmax(frozen))
+    report = {"system": system.summary(), "rate_bounded": result.as_dict(),
+              "constant_X": constant.as_dict(include_X=False),
+              "frozen_lower_bound": {"gamma": float(frozen[k_worst]), "at": float(system.grid[k_worst]),
+                                     "per_point": frozen.tolist()}}
+    report["fine_grid"] = check_on_grid(result, fine).as_dict() if result.X and np.isfinite(
+        result.gamma_certified or np.inf) else None
+    report["trajectory_lower_bound"] = None if args.no_trajectory else trajectory_lower_bound(system).as_dict()
+    if controller is not None and args.controller == "lpv_ref9":
+        report["switching"] = _switching(controller, nominal, args.rate_bound)
+    times.update(compile_s=result.compile_time_s, solve_s=result.solve_time_s, build_s=result.build_time_s,
+                 total_s=time.perf_counter() - begin)
+    report["times"] = times
+    report["notes"] = list(system.notes)
+    return report
+
+
+def _switching(controller, nominal, rate_bound) -> dict:
+    """Dwell-time certificate of the regional design against the sweep's own switching."""
+    from lpv.switching import regional_certificate, sweep_switches
+
+    design = controller.design
+    cert = regional_certificate(design, nominal=nominal, rate_bound_deg_s=rate_bound)
+    dwell = cert.get("with_rate_terms", cert["with_frozen_decay"])["dwell_time_s"]
+    sweeps = []
+    for duration in SWEEP_DURATIONS_S:
+        s = sweep_switches(design.spec.boundaries_deg, nominal=nominal, duration_s=duration).as_dict()
+        s["dwell_time_s"] = dwell
+        s["dwell_met"] = None if s["min_interval_s"] is None or dwell is None else bool(s["min_interval_s"] >= dwell)
+        sweeps.append(s)
+    cert["sweeps"] = sweeps
+    cert["note"] = ("hard switching at the region boundaries (overlap bands ignored); the blended schedule "
+                    "is what the rate-bounded analysis above covers")
+    return cert
+
+
+def run(args) -> int:
+    """Run ``lpv analyze``; 0 with a certified bound, 1 without."""
+    report = analyze(args)
+    if args.json:
+        json.dump(report, sys.stdout, default=float)
+        sys.stdout.write("\n")
+    else:
+        _print(report)
+    return 0 if report["rate_bounded"]["certified"] else 1
+
+
+def _fmt(v, spec=".5g"):
+    return "none" if v is None else format(v, spec)
+
+
+def _print(report) -> None:
+    s, r = report["system"], report["rate_bounded"]
+    unit = s["parameter_unit"] or "unit"
+    print(f"lpv analyze: {s['label']}, {len(s['grid'])} grid points {s['grid'][0]:g}..{s['grid'][-1]:g} {unit}, "
+          f"|sigma_dot| <= {s['rate_bound']:g} {unit}/s, basis {','.join(s['basis'])}, {s['states']} states")
+    print(f"  rate-bounded gamma {_fmt(r['gamma_certified'])} ({r['status']}; {r['message']}); "
+          f"compile {r['compile_time_s']:.3f} s, solve {r['solve_time_s']:.3f} s")
+    c = report["constant_X"]
+    print(f"  constant-X (rate-independent) gamma {_fmt(c['gamma_certified'])}; frozen-point lower bound "
+          f"{report['frozen_lower_bound']['gamma']:.5g} at {report['frozen_lower_bound']['at']:g} {unit}")
+    t = report["trajectory_lower_bound"]
+    if t is not None:
+        print(f"  simulated lower bound {_fmt(t['gamma_lower'])} ({t['trajectory']}, {t['horizon_s']:.3g} s window)")
+    f = report["fine_grid"]
+    if f is not None:
+        print(f"  on a {f['points']}-point grid the certificate needs gamma {_fmt(f['max_gamma_required'])} "
+              f"({'holds' if f['holds'] else 'does NOT hold between the grid points'}); frozen max "
+              f"{f['max_frozen_hinf']:.5g}")
+    sw = report.get("switching")
+    if sw is not None:
+        dwell = sw.get("with_rate_terms", sw["with_frozen_decay"])
+        print(f"  switching: mu {dwell['mu']:.5g}, decay {dwell['decay']:.4g} 1/s, dwell time "
+              f"{_fmt(dwell['dwell_time_s'], '.4g')} s")
+        for sweep in sw["sweeps"]:
+            print(f"    sweep over {sweep['duration_s']:g} s (peak {sweep['peak_rate_deg_s']:.3g} deg/s): "
+                  f"{len(sweep['switch_times_s'])} switches, shortest interval {_fmt(sweep['min_interval_s'], '.3g')} s"
+                  f"{'' if sweep['dwell_met'] is None else ', dwell met' if sweep['dwell_met'] else ', DWELL MISSED'}")
+    for note in report["notes"]:
+        print(f"  note: {note}")
