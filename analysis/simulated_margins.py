@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import asdict, dataclass
 from functools import partial
 
@@ -257,8 +258,10 @@ def linear_reference(controller, nominal, spec: MarginSpec) -> dict:
     for i, linear in enumerate(study.points[0].channels):
         others = [j for j in range(3) if j != i]
         loop = control.ss(A + B[:, others] @ K[others, :] @ C, B[:, [i]], -K[[i], :] @ C, 0) * hold
-        gm, pm, _, wpc, wgc, _ = (np.atleast_1d(np.asarray(v, dtype=float))
-                                  for v in control.stability_margins(loop, returnall=True))
+        with warnings.catch_warnings():   # python-control's polynomial evaluation overflows far above the crossings
+            warnings.simplefilter("ignore")
+            gm, pm, _, wpc, wgc, _ = (np.atleast_1d(np.asarray(v, dtype=float))
+                                      for v in control.stability_margins(loop, returnall=True))
         up = [g for g in gm if np.isfinite(g) and g > 1.0]
         down = [g for g in gm if np.isfinite(g) and 0.0 < g < 1.0]
         delays = [p * DEG / w for p, w in zip(pm, wgc) if np.isfinite(p) and np.isfinite(w) and w > 0 and p > 0]

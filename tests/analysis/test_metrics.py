@@ -275,3 +275,27 @@ def test_method_metrics_reads_a_real_ptadp_run():
     for channel in out["channels"].values():
         assert channel["peak_moment_Nm"] > 0.0
         assert channel["rms_moment_Nm"] <= channel["peak_moment_Nm"]
+
+
+def test_rate_saturation_of_known_intervals_and_in_the_saturation_fraction():
+    """A rate-limited run: the limiter's flags are counted, and every one of them in sat_* too."""
+    from hmv.registry import make_controller
+    from nonlinear.scenario import build_scenario
+    from nonlinear.simulator import simulate
+
+    t = np.linspace(0.0, 4.0, 4001)
+    flags = {"rate_sat_a": (t < 1.0).astype(float), "rate_sat_e": np.zeros_like(t),
+             "rate_sat_r": ((t >= 2.0) & (t < 3.0)).astype(float)}
+    from nonlinear.result import SimResult
+    out = metrics.rate_saturation(SimResult(t, flags, {k: "1" for k in flags}, {}))
+    assert out["channels"]["roll"] == pytest.approx(0.25, abs=1e-3)
+    assert out["channels"]["pitch"] == 0.0
+    assert out["any"] == pytest.approx(0.5, abs=1e-3)
+
+    scenario = build_scenario("paper", duration_s=2.0, vehicle={"surface_rate_limit_deg_s": 20.0})
+    run = simulate(scenario, make_controller("pd", scenario.vehicle))
+    rate = metrics.rate_saturation(run)
+    assert rate["any"] > 0.0
+    for flag, sat in (("rate_sat_a", "sat_a"), ("rate_sat_e", "sat_e"), ("rate_sat_r", "sat_r")):
+        assert np.all(run[sat][run[flag] != 0.0] != 0.0)   # rate saturation is saturation
+    assert metrics.method_metrics(run, steady_window_s=1.0)["saturation_fraction"] >= rate["any"]

@@ -149,19 +149,49 @@ def test_surface_command_beyond_limit_is_clipped_and_moment_limited_to_250_nm():
     np.testing.assert_allclose(mg[-1], np.sign(cmd) * 250.0, rtol=1e-3)
 
 
-def test_optional_surface_rate_limit_bounds_the_rate():
+def test_rate_limited_actuator_follows_the_analytic_ramp():
+    """Beyond the rate limit R the rate loop is saturated: d delta/dt = R (1 - exp(-t / tau)),
+    tau = 1 / (2 z2 w2), so delta(t) = R (t - tau (1 - exp(-t / tau))): a ramp of slope R."""
     rate_limit = 50.0  # deg/s
     p = quiet_plant(surface_rate_limit_deg_s=rate_limit)
     cmd = np.array([10.0, -10.0, 5.0]) * DEG
     dt = 1e-5
-    xs = rk4(lambda t, x: plant.plant_rhs(t, x, cmd, SWEEP0, p), at_rest(), dt, 30000)
-    w2 = 2 * math.pi * 25.0
-    # RK4 can pass the limit by at most one step's acceleration, w2^2 |cmd| dt
-    slack = w2**2 * np.abs(cmd).max() * dt
-    assert np.abs(xs[:, L.D2D:L.D2D + 3]).max() <= rate_limit * DEG + slack
-    # the 10 deg move takes at least 0.2 s at 50 deg/s
-    assert abs(xs[int(0.1 / dt), L.D2]) <= 5.0 * DEG + slack * 0.1
-    np.testing.assert_allclose(xs[-1, L.D2:L.D2 + 3], cmd, rtol=1e-2)
+    xs = rk4(lambda t, x: plant.plant_rhs(t, x, cmd, SWEEP0, p), at_rest(), dt, 40000)
+    t = np.arange(xs.shape[0]) * dt
+    w2, z2, R = 2 * math.pi * 25.0, 0.7, rate_limit * DEG
+    tau = 1.0 / (2 * z2 * w2)
+    ramp = R * (t - tau * (1.0 - np.exp(-t / tau)))
+    for i in range(3):
+        # saturated while the rate command w2 (cmd - delta) / (2 z2) exceeds R
+        saturated = np.abs(cmd[i] - xs[:, L.D2 + i]) > 2 * z2 * R / w2
+        np.testing.assert_allclose(xs[saturated, L.D2 + i], np.sign(cmd[i]) * ramp[saturated], rtol=0, atol=1e-12)
+        assert np.abs(xs[:, L.D2D + i]).max() <= R * (1 + 1e-12)   # the rate never passes the limit
+        assert saturated[:int(0.09 / dt)].all()                     # 5 deg take 0.1 s at 50 deg/s
+    np.testing.assert_allclose(xs[-1, L.D2:L.D2 + 3], cmd, rtol=1e-6)
+
+
+def test_rate_limit_changes_nothing_below_it():
+    """Below the limit the actuator is the linear one, to the bit."""
+    p_inf, p_lim = quiet_plant(), quiet_plant(surface_rate_limit_deg_s=400.0)
+    for delta, rate, cmd in [(0.01, 0.5, 0.02), (-0.1, -2.0, -0.09), (0.2, 0.0, 0.25)]:   # |v_c| < R
+        a = plant.surface_acceleration(delta, rate, cmd, p_lim)
+        assert a == plant.surface_acceleration(delta, rate, cmd, p_inf)
+        assert a == w2_sq(p_inf) * (cmd - delta) - 2.0 * 0.7 * math.sqrt(w2_sq(p_inf)) * rate
+
+
+def w2_sq(p):
+    return p[L.P_W2] * p[L.P_W2]
+
+
+def test_rate_saturation_is_flagged_and_counted_as_saturation():
+    p, aux = quiet_plant(surface_rate_limit_deg_s=50.0), np.empty(L.NAUX)
+    x = at_rest()
+    cmd = np.array([10.0, 0.05, -19.0]) * DEG   # rate commands 28.0, 0.14, 53.3 rad/s vs R = 0.87 rad/s
+    plant.plant_aux(0.0, x, cmd, p, aux)
+    np.testing.assert_array_equal(aux[L.A_RSAT:L.A_RSAT + 3], [1.0, 0.0, 1.0])
+    np.testing.assert_array_equal(aux[L.A_SAT:L.A_SAT + 3], [1.0, 0.0, 1.0])   # no deflection limit reached
+    plant.plant_aux(0.0, x, cmd, quiet_plant(), aux)                         # no rate limit: no flag
+    np.testing.assert_array_equal(aux[L.A_RSAT:L.A_RSAT + 3], 0.0)
 
 
 def test_ideal_actuators_apply_the_command_directly():

@@ -1,0 +1,77 @@
+"""Margins by simulation (analysis.simulated_margins): the bisection and the convergence criterion on
+known answers, then LQR's simulated margins against its linear ones."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from analysis.simulated_margins import (MarginSpec, bisect, channel_margin, compare, converges, linear_reference,
+                                        operating_command)
+from hmv.registry import make_controller
+from nonlinear.result import SimResult
+from nonlinear.vehicle import VehicleModel
+from safeio.errors import ConfigError
+
+
+def test_bisection_finds_a_known_boundary_within_half_its_tolerance():
+    out = bisect(lambda x: x < 0.3, 0.0, 1.0, 1e-3)
+    assert abs(out["margin"] - 0.3) <= 0.5e-3
+    assert out["bracket"][0] < 0.3 <= out["bracket"][1] and out["bracket"][1] - out["bracket"][0] <= 1e-3
+    down = bisect(lambda g: g > -17.3, 0.0, -40.0, 0.1)        # a downward search
+    assert abs(down["margin"] + 17.3) <= 0.05
+    assert bisect(lambda x: True, 0.0, 1.0, 1e-3)["margin"] is None      # beyond the range: no number
+    assert bisect(lambda x: False, 0.0, 1.0, 1e-3)["note"] == "the unperturbed loop does not converge"
+
+
+def _run(rate, saturated=None):
+    t = np.arange(rate.size) * 1e-3
+    zero = np.zeros_like(rate)
+    flags = zero if saturated is None else saturated
+    signals = {"p": rate, "q": zero, "r": zero, "sat_a": flags, "sat_e": zero, "sat_r": zero}
+    return SimResult(t, signals, {k: "1" for k in signals}, {})
+
+
+def test_convergence_criterion_on_known_signals():
+    t = np.arange(8000) * 1e-3
+    wave = np.sin(2 * math.pi * 3.0 * t)
+    assert converges(_run(np.exp(-0.3 * t) * wave), 0, 0.01)          # decaying: converges
+    assert not converges(_run(np.exp(0.05 * t) * wave), 0, 0.01)      # slowly growing: does not
+    limit_cycle = np.minimum(np.exp(1.0 * t), 50.0) * wave
+    saturated = (t > 4.0).astype(float)
+    assert not converges(_run(limit_cycle, saturated), 0, 0.01)        # grown into saturation
+    chatter = np.exp(-2.0 * t) * wave + 1e-4 * np.sign(np.sin(2 * math.pi * 500 * t)) * (1 + 0.5 * (t > 7.0))
+    assert converges(_run(chatter), 0, 0.01)                           # a small switching limit cycle
+
+
+def test_margin_spec_rejects_bad_values():
+    with pytest.raises(ConfigError, match="margins.delay_tolerance_s"):
+        MarginSpec(delay_tolerance_s=-1e-3)
+    with pytest.raises(ConfigError, match="margins.floor"):
+        MarginSpec(floor=2.0)
+
+
+@pytest.fixture(scope="module")
+def lqr_case():
+    nominal = VehicleModel()
+    spec = MarginSpec(sweep_deg=15.0)
+    controller = make_controller("lqr", nominal)
+    return nominal, spec, controller, operating_command(controller, nominal, spec), \
+        linear_reference(controller, nominal, spec)
+
+
+@pytest.mark.parametrize("kind, channel, key", [("delay", 1, "delay_margin_s"), ("gain_up", 0, "gain_margin_db")])
+def test_lqr_simulated_margin_matches_the_linear_margin(lqr_case, kind, channel, key):
+    """Within half the bisection tolerance plus the linearisation allowance, against the linear loop
+    with the simulator's hold of the command over a step (delay dt/2)."""
+    nominal, spec, _, u_star, reference = lqr_case
+    found = channel_margin((kind, channel), "lqr", {}, nominal, spec, u_star)
+    name = found["channel"]
+    simulated = {"channels": {name: {key: found["margin"]}}}
+    row = compare(simulated, reference, spec)[name][key]
+    assert row["within"], row
+    if kind == "delay":   # the hold accounts for dt/2 of the difference to the plain linear margin
+        assert reference[name]["linear"][key] - reference[name]["with_hold"][key] == pytest.approx(0.5 * spec.dt_s,
+                                                                                                   rel=1e-6)
