@@ -18,13 +18,15 @@ end of the paper run, or is a stated limit of the knob; the aggressive end satur
 more than 1 % of the time, or is a stated limit.
 
 The matching rule (:func:`match_member`), applied by the code: the reference is PT-ADP at its
-printed parameters. A member *qualifies* when its worst-channel settling time t_s(0.1 deg) and
-its steady accuracy are no worse than the reference's. The matched member is the least-energy
+printed parameters. A member is *admissible* when it ran and saturated a surface at most 1 % of
+the time (the aggressive end's condition), and it *qualifies* when, admissible, its
+worst-channel settling time t_s(0.1 deg) and its steady accuracy are no worse than the
+reference's. The matched member is the least-energy
 qualifying member. Energy grows with aggressiveness along a family, so that member is the
 gentlest qualifying one: it is found by bisection on the knob between the gentlest qualifying
 and the most aggressive non-qualifying sweep point (in log space, to a relative tolerance), and
 then simulated; nothing is interpolated. When no member qualifies, the matched member is the
-one closest to qualifying by the normalised distance
+admissible one closest to qualifying by the normalised distance
 ``D = max(t_s / t_s,ref, accuracy / accuracy_ref)``, refined by golden-section search between
 the neighbours of the best sweep point.
 """
@@ -143,15 +145,25 @@ def evaluate_member(family: Family, value: float, scenario, base_params: dict | 
     return {**row, **summarise(metrics, outcome.status, outcome.message)}
 
 
+#: most time a surface may be saturated for a member to be admissible [fraction of the run]
+MAX_SATURATION = 0.01
+
+
+def admissible(row: dict) -> bool:
+    """The member ran and saturated a surface at most :data:`MAX_SATURATION` of the time."""
+    return row["status"] == "ok" and row["saturation_fraction"] <= MAX_SATURATION
+
+
 def qualifies(row: dict, reference: dict) -> bool:
-    """No worse than the reference in worst t_s(0.1 deg) and in steady accuracy."""
-    return (row["status"] == "ok" and row["t_s_0.1_s"] <= reference["t_s_0.1_s"]
+    """Admissible, and no worse than the reference in worst t_s(0.1 deg) and in steady accuracy."""
+    return (admissible(row) and row["t_s_0.1_s"] <= reference["t_s_0.1_s"]
             and row["steady_accuracy_deg"] <= reference["steady_accuracy_deg"])
 
 
 def distance(row: dict, reference: dict) -> float:
-    """``max(t_s / t_s,ref, accuracy / accuracy_ref)``: <= 1 exactly when the row qualifies."""
-    if row["status"] != "ok":
+    """``max(t_s / t_s,ref, accuracy / accuracy_ref)`` of an admissible row (inf otherwise): <= 1
+    exactly when the row qualifies."""
+    if not admissible(row):
         return math.inf
     return max(row["t_s_0.1_s"] / reference["t_s_0.1_s"], row["steady_accuracy_deg"] / reference["steady_accuracy_deg"])
 
@@ -214,7 +226,7 @@ def match_member(family: Family, sweep: list[dict], reference: dict, evaluate, *
     scores = [distance(r, reference) for r in rows]
     i = int(np.argmin(scores))
     if not math.isfinite(scores[i]):
-        return Match(rows[i], "no member ran", 0)
+        return Match(rows[i], "no admissible member", 0)
     a = rows[max(i - 1, 0)]["value"]
     b = rows[min(i + 1, len(rows) - 1)]["value"]
     best, best_score = rows[i], scores[i]
@@ -233,7 +245,7 @@ def match_member(family: Family, sweep: list[dict], reference: dict, evaluate, *
             lb = ld
         else:
             la = lc
-    return Match(best, "closest (no member qualifies)", count)
+    return Match(best, "closest admissible (no member qualifies)", count)
 
 
 def pareto_mask(rows: list[dict], keys=("t_s_0.1_s", "steady_accuracy_deg", "energy_N2m2s")) -> list[bool]:

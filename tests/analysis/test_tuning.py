@@ -42,6 +42,19 @@ def test_without_a_qualifying_member_the_closest_one_is_found():
     assert match.rule.startswith("closest") and match.row["value"] == pytest.approx(10.0, rel=1e-2)
 
 
+def test_the_closest_member_must_be_admissible():
+    # saturation rises with k and passes the 1 % limit at k = 5: the closest admissible member is k = 5
+    reference = {"t_s_0.1_s": 1.0, "steady_accuracy_deg": 1e-4}
+    small = Family("toy", "k", "-", 0.1, 10.0, True, (("k", 1.0, 1.0),))
+
+    def row(k):
+        return {**toy_row(k), "saturation_fraction": 0.002 * k}
+
+    match = match_member(small, [row(k) for k in small.sweep_values(6)], reference, row, rtol=1e-3,
+                         max_evaluations=40)
+    assert match.row["value"] == pytest.approx(5.0, rel=5e-3) and match.row["saturation_fraction"] <= 0.01
+
+
 def test_the_pareto_mask_keeps_only_undominated_rows():
     rows = [toy_row(k) for k in (1.0, 2.0, 4.0)] + [{**toy_row(3.0), "energy_N2m2s": 100.0}]
     assert pareto_mask(rows) == [True, True, True, False]   # k = 3 costs more than k = 4 and does worse
