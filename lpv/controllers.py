@@ -20,7 +20,7 @@ region layout of :class:`LayoutParams`.
 from __future__ import annotations
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from lpv.cache import cached_build
 from lpv.linearize import Weights
@@ -31,7 +31,7 @@ from lpv.schedule import scheduled_gain, scheduled_trim
 from lpv.verify import verify_design, verify_schedule
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear.controllers.base import Controller, Parameters, vector
+from nonlinear.controllers.base import Controller, Parameters, same_as
 from nonlinear.plant import R_matrix
 from safeio.errors import ConfigError
 
@@ -62,11 +62,11 @@ def _derivative(t, y, xc, u, pc, pn):
 class LayoutParams(Parameters):
     """The region layout and construction switches that both scheduled controllers take."""
 
-    n_regions: int = Field(4, ge=1, le=50, description="number of regions n_c")
-    sweep_range_deg: tuple[float, float] = Field((5.0, 25.0), description="designed sweep range, start < end [deg]")
-    overlap_deg: float = Field(1.0, ge=0.0, description="half-width of the overlap bands, < half a region [deg]")
-    attitude_deg: vector(3) = Field((0.0, 10.15, 0.0), description="operating attitude of the linearisations, |pitch| < 85 [deg]")
-    points_per_region: int = Field(3, ge=2, le=50, description="equally spaced design points per region, ends included")
+    n_regions: int = same_as(RegionalSpec, "n_regions")
+    sweep_range_deg: tuple[float, float] = same_as(RegionalSpec, "sweep_range_deg")
+    overlap_deg: float = same_as(RegionalSpec, "overlap_deg")
+    attitude_deg: tuple[float, float, float] = same_as(RegionalSpec, "attitude_deg")
+    points_per_region: int = same_as(RegionalSpec, "points_per_region")
     verify: bool = Field(True, exclude=True, description="verify the design on a fine grid at construction (self.verification)")
     cache: bool = Field(True, exclude=True, description="read and write the persistent design cache; False designs afresh")
 
@@ -118,14 +118,19 @@ class LpvRef9(_Scheduled):
     name = "lpv_ref9"
 
     class Params(LayoutParams):
-        gamma: float | None = Field(3.5, gt=0.0, description="H-infinity level; None minimises it per region (then give gain_bound) [-]")
-        decay: float = Field(0.5, ge=0.0, description="decay rate lambda [1/s]")
-        epsilon: float = Field(1e-4, gt=0.0, lt=1.0, description="LMI strictness margin [-]")
-        pole_disk: float | None = Field(None, gt=0.0, description="radius of the closed-loop pole disk; None: off [rad/s]")
-        strict: bool = Field(False, description="one certificate shared by all regions (provably stable blends)")
-        gain_bound: float | None = Field(None, gt=0.0, description="bound on the scaled gain norm (lpv.lmi.LmiSpec); None: off [-]")
-        W_e: vector(3, gt=0.0) = Field(2000.0, validate_default=True, description="attitude-error weight per axis [N m/rad]")
-        W_u: vector(3, gt=0.0) = Field(1.0, validate_default=True, description="moment weight per axis [-]")
+        gamma: float | None = same_as(LmiSpec, "gamma")
+        decay: float = same_as(LmiSpec, "decay")
+        epsilon: float = same_as(LmiSpec, "epsilon")
+        pole_disk: float | None = same_as(LmiSpec, "pole_disk")
+        strict: bool = same_as(RegionalSpec, "strict")
+        gain_bound: float | None = same_as(LmiSpec, "gain_bound")
+        W_e: tuple[float, float, float] = same_as(Weights, "W_e")   # entries > 0: checked by Weights
+        W_u: tuple[float, float, float] = same_as(Weights, "W_u")
+
+        @field_validator("W_e", "W_u", mode="before")
+        @classmethod
+        def _one_number_for_all_axes(cls, value):
+            return (value,) * 3 if isinstance(value, (int, float)) and not isinstance(value, bool) else value
 
     def __init__(self, nominal, **params):
         super().__init__(nominal, **params)
@@ -159,10 +164,10 @@ class Lqr(_Scheduled):
     name = "lqr"
 
     class Params(LayoutParams):
-        e1_max_deg: float = Field(5.0, gt=0.0, description="Bryson maximum of the attitude error e1 [deg]")
-        e2_max_deg_s: float = Field(10.0, gt=0.0, description="Bryson maximum of the rate error e2 [deg/s]")
-        xi_max_deg_s: float = Field(5.0, gt=0.0, description="Bryson maximum of the integral xi [deg s]")
-        u_max: float = Field(250.0, gt=0.0, description="Bryson maximum of the moment [N m]")
+        e1_max_deg: float = same_as(LqrSpec, "e1_max_deg")
+        e2_max_deg_s: float = same_as(LqrSpec, "e2_max_deg_s")
+        xi_max_deg_s: float = same_as(LqrSpec, "xi_max_deg_s")
+        u_max: float = same_as(LqrSpec, "u_max")
 
     def __init__(self, nominal, **params):
         super().__init__(nominal, **params)

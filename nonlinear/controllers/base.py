@@ -37,6 +37,7 @@ A new method is one file with one such class and one line in :mod:`hmv.registry`
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from typing import Annotated, ClassVar
 
@@ -151,6 +152,16 @@ def matrix3(*, diagonal_only: bool = False, reason: str = ""):
                      BeforeValidator(square)]
 
 
+def same_as(model: type[Description], name: str):
+    """The declaration of field ``name`` of the description ``model`` (default, bounds, unit and
+    description), for a parameter that is passed on to that model: declared once, where it is used.
+
+    Use as ``decay: float = same_as(LmiSpec, "decay")``; validators of ``model`` (a broadcast, a
+    rule across fields) stay with ``model``.
+    """
+    return copy.copy(model.model_fields[name])
+
+
 class Parameters(Description):
     """Base of a controller's parameter declaration (the class attribute ``Params``).
 
@@ -167,8 +178,9 @@ class Parameters(Description):
             return cls.model_validate(data)
         except ValidationError as exc:
             err = exc.errors(include_url=False)[0]
-            if err["type"] in _BOUND_ERRORS and len(err["loc"]) == 1:
-                row = {r.name: r for r in field_table(cls)}[err["loc"][0]]
+            loc, kind = err["loc"], err["type"]
+            if kind in _BOUND_ERRORS and len(loc) == 1:
+                row = {r.name: r for r in field_table(cls)}[loc[0]]
                 raise ConfigError(f"{prefix}.{row.name}", f"must be {range_text(row)}", err["input"]) from None
             raise validation_error(exc, prefix, cls) from None
 

@@ -20,7 +20,11 @@ import pytest
 from lpv.linearize import design_point
 from lpv.schedule import scheduled_gain
 from nonlinear import layout as L
-from hmv.registry import make_controller
+from hmv.registry import make_controller, parameter_table
+from lpv.lqr import LqrSpec
+from lpv.regional import RegionalSpec
+from lpv.specs import LmiSpec
+from safeio.description import field_table
 from nonlinear.plant import R_matrix
 from nonlinear.scenario import paper
 from nonlinear.simulator import simulate
@@ -81,6 +85,26 @@ def test_construction_rejects_bad_or_unknown_parameters(vehicle):
     with pytest.raises(ConfigError, match="not certified"):
         make_controller("lpv_ref9", vehicle, gamma=0.9, n_regions=1, sweep_range_deg=(10, 15),
                         points_per_region=2)
+
+
+def test_parameters_are_declared_by_the_specs_they_build(vehicle):
+    """A parameter passed on to a spec has that spec's declaration (default, bounds, unit, text),
+    so a value outside it is refused before any design, naming the controller's parameter."""
+    specs = {"lpv_ref9": {**{r.name: r for r in field_table(LmiSpec)}, **{r.name: r for r in field_table(RegionalSpec)}},
+             "lqr": {**{r.name: r for r in field_table(LqrSpec)}, **{r.name: r for r in field_table(RegionalSpec)}}}
+    for name in ("lpv_ref9", "lqr"):
+        shared = {k: row for k, row in parameter_table(name).items() if k in specs[name]}
+        assert len(shared) >= 9
+        for key, row in shared.items():
+            assert row == specs[name][key], (name, key)
+    for params, field, rule in (({"decay": 2e4}, "lpv_ref9.decay", "must be in [0, 10000]"),
+                                ({"strict": "false"}, "lpv_ref9.strict", "true or false"),
+                                ({"n_regions": 2.5}, "lpv_ref9.n_regions", "integer"),
+                                ({"W_e": [1.0, 0.0, 1.0]}, "lpv_ref9.W_e", "greater than 0"),
+                                ({"u_max": True}, "lqr.u_max", "not a bool")):
+        with pytest.raises(ConfigError) as err:
+            make_controller(field.split(".")[0], vehicle, verify=False, cache=False, **params)
+        assert err.value.field.startswith(field) and rule in str(err.value), str(err.value)
 
 
 @pytest.mark.parametrize("name", ["lpv_ref9", "lqr"])
