@@ -20,12 +20,15 @@ computer. Excitation: an initial attitude error of ``excitation_deg`` in channel
 
 Convergence criterion (:func:`converges`): the run completes (no divergence; the guards stop a
 body rate above ``rate_stop_deg_s``), no surface is saturated (deflection or rate) in its second
-half, and the peak body rate of channel i over the last quarter of the run is at most its peak
-over the quarter before, or below ``floor`` times its peak over the whole run. For a linear loop
-the comparison of the quarters is the sign of the growth rate of the least damped mode once the
-others have decayed; near a margin that mode dominates. An unstable loop grows into saturation
-and ends in a limit cycle, which the saturation test rejects; the floor lets a converged
-chattering controller (a switching term keeps the rates at a small limit cycle) count as converged.
+half, and the peak body rate of channel i over the last quarter of the run (its residual) is at
+most its peak over the quarter before, or below ``floor`` times its peak over the whole run, or
+at most :data:`RESIDUAL_FACTOR` times the residual of the unperturbed loop (same run length). For
+a linear loop the comparison of the quarters is the sign of the growth rate of the least damped
+mode once the others have decayed; near a margin that mode dominates. An unstable loop grows into
+saturation and ends in a limit cycle, which the saturation test rejects. A switching controller
+never comes to rest: its rates keep a small limit cycle, whose amplitude grows with an added
+delay; for it the margin is where that residual oscillation passes twice its unperturbed size,
+grows, or saturates a surface.
 
 Linear reference (:func:`linear_reference`, scheduled linear controllers): the margins of
 :func:`lpv.margins.linear_margins`, and the same loop with the simulator's zero-order hold of the
@@ -110,15 +113,22 @@ def operating_scenario(nominal, spec: MarginSpec, *, channel: int | None = None,
                     flight_computer=flight_computer or {})
 
 
-def converges(result, channel: int, floor: float) -> bool:
-    """The convergence criterion of the module docstring on one completed run."""
+def residual_rate(result, channel: int) -> float:
+    """Peak body rate of ``channel`` over the last quarter of a run [rad/s]."""
+    rate = np.abs(result[_RATES[channel]])
+    return float(rate[rate.size - rate.size // 4:].max())
+
+
+def converges(result, channel: int, floor: float, residual: float = 0.0) -> bool:
+    """The convergence criterion of the module docstring on one completed run; ``residual`` is
+    the unperturbed loop's :func:`residual_rate` [rad/s]."""
     rate = np.abs(result[_RATES[channel]])
     n = rate.size
     if any(np.any(result[flag][n // 2:] != 0.0) for flag in ("sat_a", "sat_e", "sat_r")):
         return False   # a saturated limit cycle, not a converging loop
-    last, before = rate[n - n // 4:], rate[n - n // 2:n - n // 4]
-    peak_last = float(last.max())
-    return peak_last <= float(before.max()) or peak_last <= floor * float(rate.max())
+    peak_last = residual_rate(result, channel)
+    return (peak_last <= float(rate[n - n // 2:n - n // 4].max()) or peak_last <= floor * float(rate.max())
+            or peak_last <= RESIDUAL_FACTOR * residual)
 
 
 def operating_command(controller, nominal, spec: MarginSpec) -> tuple[float, float, float]:
@@ -132,15 +142,14 @@ def operating_command(controller, nominal, spec: MarginSpec) -> tuple[float, flo
     return tuple(float(np.mean(result[f"u_{axis}"][keep])) for axis in "xyz")
 
 
-def run_converges(controller, nominal, spec: MarginSpec, channel: int, u_star, *, gain_db: float = 0.0,
-                  delay_s: float = 0.0, duration_s: float | None = None) -> bool:
-    """Whether the loop perturbed in ``channel`` by ``gain_db`` and ``delay_s`` converges."""
+def perturbed_run(controller, nominal, spec: MarginSpec, channel: int, u_star, *, gain_db: float = 0.0,
+                  delay_s: float = 0.0, duration_s: float | None = None):
+    """The run of the loop perturbed in ``channel`` by ``gain_db`` and ``delay_s`` (a RunOutcome)."""
     gain, delay = [1.0, 1.0, 1.0], [0.0, 0.0, 0.0]
     gain[channel], delay[channel] = 10.0 ** (gain_db / 20.0), delay_s
     fc = {"command_gain": tuple(gain), "command_delay_s": tuple(delay), "command_reference_Nm": tuple(u_star)}
-    outcome = simulate_quietly(operating_scenario(nominal, spec, channel=channel, duration_s=duration_s,
-                                                  flight_computer=fc), controller)
-    return outcome.ok and converges(outcome.result, channel, spec.floor)
+    return simulate_quietly(operating_scenario(nominal, spec, channel=channel, duration_s=duration_s,
+                                               flight_computer=fc), controller)
 
 
 def bisect(converged, stable: float, unstable: float, tolerance: float) -> dict:
@@ -172,19 +181,21 @@ def channel_margin(job, name: str, params: dict, nominal, spec: MarginSpec, u_st
     """One margin (``job`` = (kind, channel index)) of controller ``name`` by bisection."""
     kind, channel = job
     controller = cached_controller(name, nominal, params)
+    duration = spec.slow_duration_s if kind == "gain_down" else spec.duration_s
+    unperturbed = perturbed_run(controller, nominal, spec, channel, u_star, duration_s=duration)
+    residual = residual_rate(unperturbed.result, channel) if unperturbed.ok else 0.0
+    key = "delay_s" if kind == "delay" else "gain_db"
+
+    def test(value):
+        outcome = perturbed_run(controller, nominal, spec, channel, u_star, duration_s=duration, **{key: value})
+        return outcome.ok and converges(outcome.result, channel, spec.floor, residual)
+
     if kind == "delay":
-        def test(delay_s):
-            return run_converges(controller, nominal, spec, channel, u_star, delay_s=delay_s)
         out = bisect(test, 0.0, spec.delay_max_s, spec.delay_tolerance_s)
-        unit = "s"
     else:
-        up = kind == "gain_up"
-        duration = spec.duration_s if up else spec.slow_duration_s
-        def test(gain_db):
-            return run_converges(controller, nominal, spec, channel, u_star, gain_db=gain_db, duration_s=duration)
-        out = bisect(test, 0.0, spec.gain_max_db if up else -spec.gain_max_db, spec.gain_tolerance_db)
-        unit = "dB"
-    return {"kind": kind, "channel": CHANNELS[channel], "unit": unit, **out}
+        out = bisect(test, 0.0, spec.gain_max_db if kind == "gain_up" else -spec.gain_max_db, spec.gain_tolerance_db)
+    return {"kind": kind, "channel": CHANNELS[channel], "unit": "s" if kind == "delay" else "dB",
+            "residual_rate_deg_s": math.degrees(residual), **out}
 
 
 def simulated_margins(name: str, nominal, spec: MarginSpec | None = None, params: dict | None = None,
@@ -226,10 +237,13 @@ def simulated_margins(name: str, nominal, spec: MarginSpec | None = None, params
             "channels": channels, "details": details, "time_s": time.perf_counter() - start}
 
 
+#: a perturbed loop whose residual oscillation stays within this factor of the unperturbed one's converges
+RESIDUAL_FACTOR = 2.0
 CRITERION = ("converged: the run completes (no divergence, body rates below the rate guard), no surface "
              "saturates in its second half, and the peak body rate of the perturbed channel over the last "
              "quarter of the run is at most its peak over the quarter before, or below `floor` times its "
-             "peak over the whole run")
+             "peak over the whole run, or at most twice that of the unperturbed loop (its own residual "
+             "oscillation)")
 
 
 def linear_reference(controller, nominal, spec: MarginSpec) -> dict:

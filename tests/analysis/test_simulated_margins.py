@@ -75,3 +75,20 @@ def test_lqr_simulated_margin_matches_the_linear_margin(lqr_case, kind, channel,
     if kind == "delay":   # the hold accounts for dt/2 of the difference to the plain linear margin
         assert reference[name]["linear"][key] - reference[name]["with_hold"][key] == pytest.approx(0.5 * spec.dt_s,
                                                                                                    rel=1e-6)
+
+
+def test_pd_delay_margin_matches_its_analytic_loop():
+    """Known answer: the computed-torque PD on the nominal plant leaves, at the plant input, the loop
+    L(s) = (k_d s + k_p) / s^2 times the 25 Hz actuator and the step's hold (delay dt/2). Its
+    crossover w_c solves w^4 = k_d^2 w^2 + k_p^2, its phase margin is atan(k_d w_c / k_p), and the
+    delay margin is (that phase margin - the actuator's phase lag at w_c) / w_c - dt/2."""
+    nominal, spec = VehicleModel(), MarginSpec(sweep_deg=15.0)
+    k_p, k_d = 4.0, 4.0
+    controller = make_controller("pd", nominal, k_p=k_p, k_d=k_d)
+    w_c = math.sqrt(0.5 * (k_d**2 + math.sqrt(k_d**4 + 4 * k_p**2)))
+    w_n, zeta = 2 * math.pi * nominal.actuator_freq_hz, nominal.actuator_damping
+    actuator_lag = math.atan2(2 * zeta * w_c / w_n, 1 - (w_c / w_n) ** 2)
+    expected = (math.atan(k_d * w_c / k_p) - actuator_lag) / w_c - 0.5 * spec.dt_s
+    u_star = operating_command(controller, nominal, spec)
+    found = channel_margin(("delay", 1), "pd", {"k_p": k_p, "k_d": k_d}, nominal, spec, u_star)
+    assert abs(found["margin"] - expected) <= 0.5 * spec.delay_tolerance_s + 0.01 * expected

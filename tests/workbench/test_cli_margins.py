@@ -1,0 +1,38 @@
+"""``python -m workbench study margins``: JSON output and one-line errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "workbench", "study", "margins", *map(str, args)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_margins_of_a_nonlinear_controller_as_json():
+    proc = cli("--controller", "pd", "--sweep-deg", 15, "--delay-tolerance-s", 0.01, "--gain-tolerance-db", 1.0,
+               "--workers", 1, "--json")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["controller"] == "pd" and out["spec"]["sweep_deg"] == 15.0 and "converged" in out["criterion"]
+    for channel in ("roll", "pitch", "yaw"):
+        margins = out["channels"][channel]
+        assert set(margins) == {"delay_margin_s", "gain_margin_db", "gain_reduction_margin_db"}
+        assert margins["delay_margin_s"] > 0.0 and margins["gain_margin_db"] > 0.0
+    assert "linear" not in out   # no linear reference for a nonlinear controller
+
+
+def test_bad_margin_options_exit_2_with_one_line():
+    for args in (("--controller", "pd", "--delay-tolerance-s", -0.001),
+                 ("--controller", "nosuch"),
+                 ("--controller", "lqr", "--sweep-deg", 55.0)):
+        proc = cli(*args)
+        assert proc.returncode == 2, args
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in proc.stderr
