@@ -12,8 +12,10 @@ constraint family whose addition made the problem infeasible and the plants
 infeasible on their own), ``unbounded`` / ``unbounded_inaccurate`` (dual
 infeasible), ``user_limit``, and ``solver_error`` (the solver failed; it says
 nothing about feasibility). After a ``solver_error`` the problem is solved
-once more with another scaling (:func:`lpv.lmi_scaling.retry_scaling`); both
-attempts are recorded (:class:`Attempt`).
+once more with another scaling (:func:`lpv.lmi_scaling.retry_scaling`), after
+``optimal_inaccurate`` once more in the scaling of the inaccurate solution
+(:func:`lpv.lmi_scaling.solution_scaling`); every attempt is recorded
+(:class:`Attempt`) and the last one decides.
 
 Only the status ``optimal`` with a passing numerical re-check certifies a
 design: the relative residual of every LMI recomputed with NumPy, and the
@@ -30,7 +32,7 @@ import numpy as np
 
 from lpv.hinf import hinf_norm
 from lpv.lmi_problem import FAMILIES, LinearPlant, LmiProblem, residual, scale_plant
-from lpv.lmi_scaling import Scaling, automatic_scaling, given_scaling, retry_scaling
+from lpv.lmi_scaling import Scaling, automatic_scaling, given_scaling, retry_scaling, solution_scaling
 from lpv.specs import SOLVERS, LmiSpec
 from safeio.errors import ConfigError
 
@@ -88,7 +90,9 @@ class Attempt:
     state_scale, input_scale : tuple of float
         Diagonals of ``T_x``, ``T_u`` (units of the states and inputs).
     scaling : str
-        How they were chosen: ``gramian``, ``balanced`` (the retry) or ``given``.
+        How they were chosen (:mod:`lpv.lmi_scaling`): ``balanced`` (the default), ``given`` (the
+        spec's), ``gramian`` (retry after a solver error), ``refined`` (retry after
+        ``optimal_inaccurate``).
     solver : str
     status : str
         The solver's status (:data:`STATUS_MEANING`).
@@ -327,19 +331,36 @@ def _attempt(groups, spec, shared, scaling: Scaling, runner):
     return prob, scaled, record
 
 
+def _refined(prob, scaling: Scaling, n_groups: int) -> Scaling | None:
+    """The scaling of an inaccurate solution (physical X and gains), or None without one."""
+    tx, tu = scaling.arrays()
+    try:
+        solutions = [prob.solution(j) for j in range(n_groups)]
+        gains = [tu[:, None] * (Ys @ np.linalg.inv(Xs)) / tx[None, :] for Xs, Ys, _ in solutions]
+    except (TypeError, AttributeError, np.linalg.LinAlgError):   # no values, or a singular X~
+        return None
+    Xs = solutions[0][0]
+    if not (np.all(np.isfinite(Xs)) and all(np.all(np.isfinite(K)) for K in gains)):
+        return None
+    return solution_scaling(tx[:, None] * Xs * tx[None, :], gains)
+
+
 def _solve_batch(groups, names, spec, shared, scalings, runner) -> list[Synthesis]:
     prob, scaled, record = _attempt(groups, spec, shared, scalings[0], runner)
-    attempts = [record]
-    if record.status == "solver_error":
-        prob, scaled, record = _attempt(groups, spec, shared, scalings[1], runner)
+    attempts, used = [record], scalings[0]
+    retry = scalings[1] if record.status == "solver_error" else \
+        _refined(prob, scalings[0], len(groups)) if record.status == "optimal_inaccurate" else None
+    if retry is not None:
+        prob, scaled, record = _attempt(groups, spec, shared, retry, runner)
         attempts.append(record)
+        used = retry
     status = record.status
     shared_with = tuple(names) if shared and len(names) > 1 else ()
     common = {"solve_time_s": sum(a.solve_time_s for a in attempts),
               "compile_time_s": sum(a.compile_time_s for a in attempts),
               "n_solves": len(attempts), "attempts": tuple(attempts), "shared_with": shared_with}
     history = "; ".join(f"attempt {k + 1} ({a.scaling} scaling): {a.status}" for k, a in enumerate(attempts))
-    tx, tu = scalings[len(attempts) - 1].arrays()
+    tx, tu = used.arrays()
     if status != "optimal":
         family, why = None, _meaning(status)
         if status in _INFEASIBLE:

@@ -15,11 +15,14 @@ The margins are proportional to ``X``: each LMI holds for the closed loop
 with every pole shifted right by ``eps/2``, a physical statement. Every LMI
 is a congruence of its physical form (``x = T_x x~``, ``u = T_u u~``,
 ``X = T_x X~ T_x``, ``Y = T_u Y~ T_x``; ``d`` and ``z`` are not scaled), so
-the feasible set of ``(X, Y)`` does not depend on the scaling ``T``; only the
-gain bound is stated on the scaled gain ``K~ = T_u^-1 K T_x``. Without any
-inhomogeneous family (a feasibility test of decay, disk and gain bound
-alone) the LMIs are homogeneous in ``(X, Y)`` and ``X~ >= I`` normalises
-them without loss of generality.
+the feasible set of ``(X, Y)`` does not depend on the scaling ``T``, with two
+stated exceptions in the scaled coordinates: the gain bound (on
+``K~ = T_u^-1 K T_x``), and the floor ``X~ >= FLOOR I`` (``FLOOR = 1e-6``) that
+keeps an infeasible problem detectably infeasible; the floor is far from
+active at the designs it is used for (``lmin(X~)`` is 0.02 on the default
+ref [9] design). Without the bounded-real family (a feasibility test of
+decay, disk and gain bound alone) the LMIs are homogeneous in ``(X, Y)`` and
+``X~ >= I`` normalises them without loss of generality.
 
 Objectives. ``gamma`` minimised, or with ``gamma`` fixed the moments' peaks
 per unit disturbance energy: the bounded-real inequality gives
@@ -47,6 +50,7 @@ from safeio.errors import ConfigError
 __all__ = ["LinearPlant", "FAMILIES", "LmiProblem", "run_solver", "scale_plant", "residual"]
 
 FAMILIES = ("certificate", "decay", "pole_disk", "gain_bound", "bounded_real")
+#: Floor of the scaled certificate, ``X~ >= FLOOR I`` (see the module notes).
 FLOOR = 1e-6
 
 
@@ -207,27 +211,30 @@ class LmiProblem:
 def residual(group, spec, X, Y, gamma) -> float:
     """Largest relative eigenvalue over every LMI of a scaled solution, each written as ``M <= 0``.
 
-    ``lmax(M) / max|M|`` per LMI (margins included); the certificate as
-    ``-lmin(X~) / max|X~|``, the gain bound with the best ``mu = lmin(X~)``.
+    ``lmax(M) / s`` per LMI (margins included), ``s`` the largest entry of the terms that make
+    ``M`` (so an LMI whose terms cancel is not divided by a near-zero ``max|M|``); the
+    certificate as ``-lmin(X~) / max|X~|``, the gain bound with the best ``mu = lmin(X~)``.
     At most the solver's tolerance (about 1e-8) for a solution it calls optimal.
     """
-    def rel(M):
-        return float(np.max(np.linalg.eigvalsh(_sym(M))) / max(np.abs(M).max(), 1e-300))
+    def rel(M, *terms):
+        size = max(float(np.abs(t).max()) for t in (M, *terms))
+        return float(np.max(np.linalg.eigvalsh(_sym(M))) / max(size, 1e-300))
 
     eps = spec.epsilon
     worst = [rel(-X)]
     if spec.gain_bound is not None:
         m = Y.shape[0]
-        mu = np.min(np.linalg.eigvalsh(X))
-        worst.append(rel(-np.block([[spec.gain_bound ** 2 * mu * np.eye(m), Y], [Y.T, X]])))
+        floor = spec.gain_bound ** 2 * np.min(np.linalg.eigvalsh(X)) * np.eye(m)
+        worst.append(rel(-np.block([[floor, Y], [Y.T, X]]), floor, Y, X))
     for pl in group:
         M = pl.A @ X + pl.B @ Y
-        worst.append(rel(M + M.T + (2 * spec.decay + eps) * X))
+        shift = (2 * spec.decay + eps) * X
+        worst.append(rel(M + M.T + shift, M, shift))
         if spec.pole_disk is not None:
             r = spec.pole_disk - eps
-            worst.append(rel(np.block([[-r * X, M], [M.T, -r * X]])))
+            worst.append(rel(np.block([[-r * X, M], [M.T, -r * X]]), r * X, M))
         q, p = pl.Bw.shape[1], pl.C.shape[0]
         N = pl.C @ X + pl.D @ Y
         worst.append(rel(np.block([[M + M.T + eps * X, pl.Bw, N.T], [pl.Bw.T, -gamma * np.eye(q), np.zeros((q, p))],
-                                   [N, np.zeros((p, q)), -gamma * np.eye(p)]])))
+                                   [N, np.zeros((p, q)), -gamma * np.eye(p)]]), M, pl.Bw, N, np.array(gamma)))
     return float(max(worst))

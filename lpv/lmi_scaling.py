@@ -1,31 +1,38 @@
-"""The numerical scaling of the LMIs, chosen from the plants (``x = T_x x~``, ``u = T_u u~``).
+"""The numerical scaling of the LMIs (``x = T_x x~``, ``u = T_u u~``), chosen from the plants.
 
 The LMIs of :mod:`lpv.lmi_problem` have a physical objective and physical
 margins, so the scaling changes only the conditioning of the problem the
-solver sees. It is chosen from the plants, the same way for every caller:
+solver sees. The default is chosen from the plants, the same way for every
+caller, and every synthesis reports the scaling it used.
 
-``gramian`` (the default). Shift every plant to ``A_a = A - a I`` with
-``a = rho(A) + lambda + eps`` (spectral radius plus the decay spec: ``A_a`` is
-Hurwitz). ``W_d`` is the controllability Gramian of ``(A_a, Bw)``, ``W_j``
-that of ``(A_a, B[:, j])``. Input ``j`` is scaled by
-``s_j = sqrt(median_i W_d,ii / W_j,ii)`` (the input size that moves the
-states as much as a unit disturbance), and state ``i`` by
-``t_i = sqrt(W_ii)`` of ``W = W_d + sum_j s_j^2 W_j`` (the state size one
-unit of disturbance and scaled input reach), so that ``X~`` and ``K~`` are
-near one.
+Common ground: every plant is shifted to ``A_a = A - a I`` with
+``a = rho(A) + lambda + eps`` (spectral radius plus the decay spec, so ``A_a``
+is Hurwitz). ``W_d`` is the controllability Gramian of ``(A_a, Bw)``,
+``W_j`` that of ``(A_a, B[:, j])``. Input ``j`` is scaled by
+``s_j = sqrt(min_i W_d,ii / W_j,ii)`` over the states both reach (the input
+size that moves its states as much as a unit disturbance), and
+``W = W_d + sum_j s_j^2 W_j``.
 
-``balanced`` (the retry after a solver error). As ``gramian``, with the
-observability Gramian ``W_o`` of ``(A_a, C)`` taken into account: ``t_i =
-(W_ii / W_o,ii)^(1/4)`` equalises the scaled diagonals of the two Gramians
-(the diagonal of a balanced realisation). States that ``z`` does not see
-(``W_o,ii = 0``, the integral states) keep their ``gramian`` scale times the
-geometric mean of the change of the others.
+``balanced`` (the default, :func:`automatic_scaling`). With the observability
+Gramian ``W_o`` of ``(A_a, C)``, ``t_i = (W_ii / W_o,ii)^(1/4)`` equalises the
+scaled diagonals of the two Gramians (the diagonal of a balanced
+realisation), so the performance weights in ``C`` set the state sizes. States
+that ``z`` does not see (``W_o,ii = 0``, the integral states) take
+``sqrt(W_ii)`` times the geometric mean of the others' ratio of the two.
 
-Both are equivariant: expressing the plants in other units (``x' = S x``,
-``u' = R u`` with diagonal ``S``, ``R``) multiplies ``T_x`` by ``S`` and ``T_u`` by
-``R`` and leaves the scaled problem, hence the designed gain in physical
-units, unchanged. For a group of plants the scales are the geometric means
-over the plants.
+``gramian`` (the retry after a solver error, :func:`retry_scaling`):
+``t_i = sqrt(W_ii)``, the state size that unit disturbances and scaled inputs
+reach, blind to ``C``.
+
+``refined`` (the retry after ``optimal_inaccurate``, :func:`solution_scaling`):
+the sizes of the inaccurate solution itself, ``sqrt(diag X)`` and
+``sqrt(diag K X K^T)``.
+
+``balanced`` and ``gramian`` are equivariant: expressing the plants in other
+units (``x' = S x``, ``u' = R u`` with diagonal ``S``, ``R``) multiplies ``T_x``
+by ``S`` and ``T_u`` by ``R`` and leaves the scaled problem, hence the designed
+gain in physical units, unchanged. For several plants the scales are the
+geometric means over the plants.
 """
 
 from __future__ import annotations
@@ -36,7 +43,7 @@ import numpy as np
 
 from safeio.errors import ConfigError
 
-__all__ = ["Scaling", "automatic_scaling", "retry_scaling", "given_scaling"]
+__all__ = ["Scaling", "automatic_scaling", "retry_scaling", "given_scaling", "solution_scaling"]
 
 
 @dataclass(frozen=True)
@@ -124,3 +131,16 @@ def given_scaling(plants, spec) -> Scaling | None:
     if len(tu) != m:
         raise ConfigError("lmi.input_scale", f"must have {m} entries (one per input)", spec.input_scale)
     return Scaling(tuple(float(v) for v in tx), tuple(float(v) for v in tu), "given")
+
+
+def solution_scaling(X: np.ndarray, gains) -> Scaling:
+    """The ``refined`` scaling of a (possibly inaccurate) solution: ``T_x = sqrt(diag X)``,
+    ``T_u = sqrt(diag K X K^T)`` (the mean over ``gains``), so that ``X~`` has a unit diagonal.
+
+    What a retry after ``optimal_inaccurate`` uses: the solver came close, and its answer tells
+    the sizes of the states and inputs better than the plants do.
+    """
+    X = 0.5 * (X + X.T)
+    tx = _fill(np.sqrt(np.clip(np.diag(X), 0.0, None)))
+    tu = _fill(np.sqrt(np.clip(np.mean([np.diag(K @ X @ K.T) for K in gains], axis=0), 0.0, None)))
+    return Scaling(tuple(tx.tolist()), tuple(tu.tolist()), "refined")

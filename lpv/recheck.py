@@ -71,9 +71,11 @@ def hinf_norm(A, B, C, rtol: float = 1e-10) -> float:
     return float((1.0 + 2.0 * rtol) * lower)
 
 
-def _rel(M) -> float:
+def _rel(M, *terms) -> float:
+    """``lmax(M)`` relative to the largest entry of ``M`` and of the terms it is made of."""
     M = 0.5 * (M + M.T)
-    return float(np.max(np.linalg.eigvalsh(M)) / max(np.abs(M).max(), 1e-300))
+    size = max(float(np.abs(t).max()) for t in (M, *terms))
+    return float(np.max(np.linalg.eigvalsh(M)) / max(size, 1e-300))
 
 
 def _residual(points, lmi, X, Y, gamma) -> float:
@@ -81,18 +83,19 @@ def _residual(points, lmi, X, Y, gamma) -> float:
     eps, decay, disk, kappa = lmi["epsilon"], lmi["decay"], lmi["pole_disk"], lmi["gain_bound"]
     worst = [_rel(-X)]
     if kappa is not None:
-        m = Y.shape[0]
-        worst.append(_rel(-np.block([[kappa ** 2 * np.min(np.linalg.eigvalsh(X)) * np.eye(m), Y], [Y.T, X]])))
+        floor = kappa ** 2 * np.min(np.linalg.eigvalsh(X)) * np.eye(Y.shape[0])
+        worst.append(_rel(-np.block([[floor, Y], [Y.T, X]]), floor, Y, X))
     for A, B, Bw, C, D in points:
         M = A @ X + B @ Y
-        worst.append(_rel(M + M.T + (2.0 * decay + eps) * X))
+        shift = (2.0 * decay + eps) * X
+        worst.append(_rel(M + M.T + shift, M, shift))
         if disk is not None:
             r = disk - eps
-            worst.append(_rel(np.block([[-r * X, M], [M.T, -r * X]])))
+            worst.append(_rel(np.block([[-r * X, M], [M.T, -r * X]]), r * X, M))
         q, p = Bw.shape[1], C.shape[0]
         N = C @ X + D @ Y
         worst.append(_rel(np.block([[M + M.T + eps * X, Bw, N.T], [Bw.T, -gamma * np.eye(q), np.zeros((q, p))],
-                                    [N, np.zeros((p, q)), -gamma * np.eye(p)]])))
+                                    [N, np.zeros((p, q)), -gamma * np.eye(p)]]), M, Bw, N, np.array(gamma)))
     return max(worst)
 
 

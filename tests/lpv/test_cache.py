@@ -141,6 +141,18 @@ def test_key_covers_specification_sources_and_versions(vehicle, monkeypatch):
     assert design_key("regional", vehicle.pack(), spec) is None   # no model description: no caching
 
 
+def test_key_covers_every_design_source_not_only_the_compiled_ones(monkeypatch):
+    # an edit of the LMI formulation (no compiled function in it) must change the key: the
+    # compiled-code digest alone does not see it
+    from nonlinear._jit import source_digest
+
+    before, compiled = lpv.cache.design_sources_digest(), source_digest()
+    real = Path.read_bytes
+    monkeypatch.setattr(Path, "read_bytes", lambda self: real(self) + (b"#" if self.name == "lmi_problem.py" else b""))
+    assert lpv.cache.design_sources_digest() != before
+    assert source_digest() == compiled
+
+
 def test_corrupt_or_foreign_entries_are_rebuilt(vehicle, cache_dir):
     first = make_controller("lpv_ref9", vehicle, verify=False, **SMALL)
     path = Path(first.cache_info.path)

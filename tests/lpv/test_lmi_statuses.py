@@ -4,8 +4,9 @@ A stub ``runner`` (the seam :func:`lpv.lmi.synthesize` calls instead of cvxpy's
 ``solve``) returns each status in turn without solving: every status must come
 back as itself with its own meaning in the message, a solver error must never be
 called infeasible, and after a solver error the retry with the other scaling
-must be made and recorded. A second stub fails only the first solve and then
-solves for real: the design must then be certified from the retry.
+must be made and recorded. Stubs that fail only the first solve (a solver
+error; an ``optimal_inaccurate`` on a real solution) and then solve for real
+show the retries certifying and recorded.
 """
 
 from __future__ import annotations
@@ -21,7 +22,11 @@ SPEC = LmiSpec(decay=0.3, gamma=2.0, epsilon=1e-5)
 
 
 class Stub:
-    """Returns ``statuses`` in turn (the last one repeated); ``None`` means: solve for real."""
+    """Returns ``statuses`` in turn (the last one repeated).
+
+    ``None`` means: solve for real and report the solver's status; ``"solved:<status>"``:
+    solve for real (so the variables hold a solution) and report ``<status>``.
+    """
 
     def __init__(self, *statuses):
         self.statuses = list(statuses)
@@ -30,7 +35,12 @@ class Stub:
     def __call__(self, problem, solver):
         status = self.statuses[min(self.calls, len(self.statuses) - 1)]
         self.calls += 1
-        return run_solver(problem, solver) if status is None else status
+        if status is None:
+            return run_solver(problem, solver)
+        if status.startswith("solved:"):
+            run_solver(problem, solver)
+            return status.split(":", 1)[1]
+        return status
 
 
 @pytest.mark.parametrize("status", ["optimal_inaccurate", "infeasible", "infeasible_inaccurate", "unbounded",
@@ -78,6 +88,38 @@ def test_a_given_scaling_is_retried_with_the_automatic_one():
     res = synthesize([[PLANT]], spec, runner=Stub("solver_error", None))[0]
     assert [(a.scaling, a.status) for a in res.attempts] == [("given", "solver_error"), ("balanced", "optimal")]
     assert res.attempts[0].state_scale == (1.0, 1.0) and res.certified
+
+
+def test_an_inaccurate_solution_is_retried_in_its_own_scaling():
+    stub = Stub("solved:optimal_inaccurate", None)
+    res = synthesize([[PLANT]], SPEC, runner=stub)[0]
+    assert [(a.scaling, a.status) for a in res.attempts] == [("balanced", "optimal_inaccurate"),
+                                                            ("refined", "optimal")]
+    assert res.certified and "attempt 1 (balanced scaling): optimal_inaccurate" in res.message
+    # the refined scaling is the inaccurate solution's size: sqrt(diag X) of the final X, nearly
+    assert np.allclose(res.attempts[1].state_scale, np.sqrt(np.diag(res.X)), rtol=1e-3)
+    # the same design as a plain solve (this toy plant's optimum is flat in the e1 gain: 8e-5 measured)
+    plain = synthesize([[PLANT]], SPEC)[0]
+    assert res.effort == pytest.approx(plain.effort, rel=1e-6)
+    assert np.linalg.norm(res.K - plain.K) <= 1e-3 * np.linalg.norm(plain.K)
+    # reported as itself when the retry is inaccurate too; never more than one retry
+    stub = Stub("solved:optimal_inaccurate")
+    res = synthesize([[PLANT]], SPEC, runner=stub)[0]
+    assert res.status == "optimal_inaccurate" and not res.certified and stub.calls == 2
+
+
+def test_a_heavy_attitude_weight_certifies_after_a_retry(vehicle):
+    # W_e = 2e5 N m/rad: poles near 26 rad/s, gains near 1e5 N m/rad; Clarabel stops inaccurate in
+    # the plants' scaling and solves in the scaling of its own inaccurate answer
+    from lpv.regional import RegionalSpec, design_regional
+    from lpv.specs import Weights
+
+    d = design_regional(vehicle, RegionalSpec(sweep_range_deg=(10.0, 15.0), n_regions=1, points_per_region=2,
+                                              weights=Weights(W_e=2e5)))
+    s = d.regions[0].synthesis
+    assert s.certified, s.message
+    assert all(a.status != "optimal" for a in s.attempts[:-1]) and s.attempts[-1].status == "optimal"
+    assert max(p.hinf for p in s.points) <= 3.5 and min(p.decay for p in s.points) >= 0.5
 
 
 def test_the_json_of_a_synthesis_records_every_attempt():
