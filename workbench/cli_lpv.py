@@ -192,6 +192,8 @@ def _print_design(design, verification) -> None:
         s = r.synthesis
         line = (f"  region {r.index + 1} [{r.limits_deg[0]:g}, {r.limits_deg[1]:g}] deg, {len(r.grid_deg)} points: "
                 f"{s.status}")
+        if len(s.attempts) > 1:
+            line += " after " + ", ".join(f"{a.status} ({a.scaling} scaling)" for a in s.attempts[:-1])
         if s.certified:
             dec = min(p.decay for p in s.points)
             hin = max(p.hinf for p in s.points)
@@ -200,6 +202,10 @@ def _print_design(design, verification) -> None:
         else:
             line += f" ({s.family}): {s.message}"
         print(line)
+    scaled = next((r.synthesis.attempts[0] for r in design.regions if r.synthesis.attempts), None)
+    if scaled is not None:
+        print(f"  LMI scaling ({scaled.scaling}): states {', '.join(f'{t:.3g}' for t in scaled.state_scale)}; "
+              f"inputs {', '.join(f'{t:.3g}' for t in scaled.input_scale)}")
     if verification is not None:
         v = verification
         print(f"  verification on {v.sigma_deg.size} sweeps: min decay {v.min_decay:.3f} 1/s "
