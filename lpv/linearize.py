@@ -10,9 +10,9 @@ Operating point at frozen sweep ``sigma``: sweep state ``delta_1 = sigma``,
 (0, 10.15, 0) deg, alpha = 10.15 deg), ``omega* = 0``. The input is the
 commanded total moment ``u`` [N m], turned into surface commands by the
 model's own ``g^-1`` exactly as in the simulator, and the disturbance ``d``
-[N m] is the model's own disturbance term (set to a constant through its
-parameters: zero frequency, phase pi/2, amplitude d), so ``B_w`` too comes from
-``plant_rhs``.
+[N m] is the model's own disturbance term made a constant
+(:data:`CONSTANT_DISTURBANCE`, :func:`linearised_model`), so ``B_w`` too comes
+from ``plant_rhs``.
 
 Two plants:
 
@@ -57,8 +57,8 @@ from safeio.errors import ConfigError
 if TYPE_CHECKING:
     import control
 
-__all__ = ["SWEEP_LIMITS_DEG", "DEFAULT_ATTITUDE_DEG", "DESIGN_STATES", "Trim", "Weights", "DesignPoint",
-           "trim", "jacobians", "plant_ss", "design_point", "as_nlsys"]
+__all__ = ["SWEEP_LIMITS_DEG", "DEFAULT_ATTITUDE_DEG", "DESIGN_STATES", "CONSTANT_DISTURBANCE", "Trim", "Weights",
+           "DesignPoint", "linearised_model", "trim", "jacobians", "plant_ss", "design_point", "as_nlsys"]
 
 RIGID_STATES = L.STATE_NAMES[:6]
 FULL_STATES = RIGID_STATES + L.STATE_NAMES[8:14]
@@ -83,19 +83,38 @@ SWEEP_LIMITS_DEG = _field_range(Reference, "sweep_start_deg")
 _EPS13 = np.finfo(float).eps ** (1.0 / 3.0)
 
 
+#: What the linearisation changes in the vehicle model, as VehicleModel field values. With
+#: frequency 0, phase pi/2 (sin(pi/2) is exactly 1) and no unsteady morphing term, the vehicle's
+#: disturbance ``d_i = d_amplitude_i sin(d_freq_i t + d_phase_i) + K_us (d delta_1/dt) us_direction_i``
+#: is the constant ``d_amplitude_i``: the amplitudes are the disturbance input d [N m] of the
+#: linear model, zero at the operating point.
+CONSTANT_DISTURBANCE = {"disturbance": True, "d_amplitude": (0.0, 0.0, 0.0), "d_freq": (0.0, 0.0, 0.0),
+                        "d_phase": (0.5 * math.pi,) * 3, "K_us": 0.0}
+#: where each of those fields (and ``actuators``) sits in the packed model
+_PACKED_AT = {"disturbance": L.P_ON_DIST, "d_amplitude": L.P_DAMP, "d_freq": L.P_DFREQ, "d_phase": L.P_DPHASE,
+              "K_us": L.P_KUS, "actuators": L.P_ON_ACT}
+
+
+def linearised_model(nominal: VehicleModel, *, actuators: bool) -> VehicleModel:
+    """The model that is trimmed and linearised: ``nominal`` with :data:`CONSTANT_DISTURBANCE`.
+
+    ``actuators=False`` makes the surfaces follow their command (the rigid-body plant);
+    ``True`` keeps the surface actuators (the full plant).
+    """
+    return nominal.replace(**CONSTANT_DISTURBANCE, actuators=actuators)
+
+
 def _params(nominal, *, actuators: bool) -> np.ndarray:
-    """Packed model with the disturbance term ready to carry a constant d."""
+    """The packed :func:`linearised_model` of ``nominal``, a VehicleModel or a model already packed
+    (the same field values then set at their packed offsets)."""
     if isinstance(nominal, VehicleModel):
-        p = nominal.pack()
-    else:
-        p = np.array(nominal, dtype=float)
-        if p.shape != (L.NP,):
-            raise ConfigError("nominal", f"must be a VehicleModel or a packed array of {L.NP} values", p.shape)
-    p[L.P_ON_ACT] = 1.0 if actuators else 0.0
-    p[L.P_ON_DIST] = 1.0
-    p[L.P_DFREQ:L.P_DFREQ + 3] = 0.0
-    p[L.P_DPHASE:L.P_DPHASE + 3] = 0.5 * math.pi
-    p[L.P_KUS] = 0.0
+        return linearised_model(nominal, actuators=actuators).pack()
+    p = np.array(nominal, dtype=float)
+    if p.shape != (L.NP,):
+        raise ConfigError("nominal", f"must be a VehicleModel or a packed array of {L.NP} values", p.shape)
+    for field, value in {**CONSTANT_DISTURBANCE, "actuators": actuators}.items():
+        start = _PACKED_AT[field]
+        p[start:start + np.size(value)] = value
     return p
 
 
@@ -130,7 +149,7 @@ def _rhs(xr, v, sigma, p, actuators):
     y[:L.Y_OMC] = x[:L.Y_OMC]
     y[L.Y_D1C] = sigma
     p = p.copy()
-    p[L.P_DAMP:L.P_DAMP + 3] = v[3:6]
+    p[L.P_DAMP:L.P_DAMP + 3] = v[3:6]   # the constant disturbance's amplitudes are the input d
     d2c = allocate(y, np.ascontiguousarray(v[:3]), p)
     dx = plant_rhs(0.0, x, d2c, sigma, p)
     out = dx[:6] if not actuators else np.concatenate([dx[:6], dx[L.D2:L.D2 + 6]])

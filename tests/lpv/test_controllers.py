@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lpv.linearize import design_point
+from lpv.linearize import CONSTANT_DISTURBANCE, design_point, jacobians, linearised_model, trim
 from lpv.schedule import scheduled_gain
 from nonlinear import layout as L
 from hmv.registry import make_controller, parameter_table
@@ -85,6 +85,22 @@ def test_construction_rejects_bad_or_unknown_parameters(vehicle):
     with pytest.raises(ConfigError, match="not certified"):
         make_controller("lpv_ref9", vehicle, gamma=0.9, n_regions=1, sweep_range_deg=(10, 15),
                         points_per_region=2)
+
+
+def test_the_design_models_disturbance_is_a_constant_moment_input(vehicle):
+    """With ideal surfaces the commanded moment u is realised exactly, so a constant disturbance
+    moment d enters the rigid body as u does: the columns of B_u and B_d are equal (to the
+    central-difference error, ~1e-9 relative), the known answer the described model must give.
+    The packed model (lpv.margins packs once) gets the same values at their packed offsets."""
+    model = linearised_model(vehicle, actuators=False)
+    assert model.d_freq == (0.0, 0.0, 0.0) and model.K_us == 0.0 and model.disturbance and not model.actuators
+    assert {k: getattr(model, k) for k in CONSTANT_DISTURBANCE} == CONSTANT_DISTURBANCE
+    tr = trim(vehicle, 15.0 * DEG)
+    for nominal in (vehicle, vehicle.pack()):
+        A, Bv = jacobians(nominal, tr)
+        np.testing.assert_allclose(Bv[:, 3:], Bv[:, :3], rtol=1e-7, atol=1e-9 * np.abs(Bv).max())
+        assert np.abs(Bv[3:, :3]).min() < np.abs(Bv[3:, :3]).max()  # a real matrix, not 0 == 0
+    np.testing.assert_array_equal(jacobians(vehicle, tr)[1], jacobians(vehicle.pack(), tr)[1])
 
 
 def test_parameters_are_declared_by_the_specs_they_build(vehicle):
