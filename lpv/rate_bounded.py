@@ -157,7 +157,8 @@ def _point_certificates(system, X_list, k):
     return 0.5 * (Xk + Xk.T), 0.5 * (dXk + dXk.T)
 
 
-def required_gamma(system: GriddedLPV, X_list, *, start: float | None = None, rtol: float = 1e-9) -> tuple[float, np.ndarray]:
+def required_gamma(system: GriddedLPV, X_list, *, start: float | None = None,
+                   rtol: float = 1e-9) -> tuple[float, np.ndarray]:
     """Least ``gamma`` with every LMI matrix negative definite for the given ``X_i`` (NumPy bisection).
 
     Returns
@@ -293,7 +294,8 @@ def analyze_rate_bounded(system: GriddedLPV, *, solver: str = "CLARABEL", epsilo
     elif not np.isfinite(g_cert):
         message = f"not certified: the returned X proves no gamma (status {status})"
     else:
-        message = f"not certified: the returned X proves gamma {g_cert:.6g}, the solver claims {g:.6g} (status {status})"
+        message = (f"not certified: the returned X proves gamma {g_cert:.6g}, the solver claims {g:.6g} "
+                   f"(status {status})")
     return RateBoundedResult(status, bool(certified), g, float(g_cert), X_phys, float(min_eig), float(residual),
                              system.rate_bound, names, solver, compile_time, solve_time, build, message, T)
 

@@ -16,7 +16,14 @@ Examples
     ``basis`` (N, k), ``basis_derivative`` (N, k) (optional ``A_rate``); ``NU`` in the grid's unit per
     second. The finer-grid check interpolates the matrices and the basis linearly and says so.
 
-Exit status: 0 with a certified bound, 1 without one, 2 for bad input (one line).
+``python -m workbench lpv design --method pdlf --rate-bound 10 --basis 1,s,s2 --json``
+    The rate-bounded design: one smooth gain ``K(sigma) = Y(sigma) X(sigma)^-1`` for the whole range
+    (:mod:`lpv.pdlf_design`), with the design options of ``lpv design`` (``--gamma``, ``--decay``,
+    ``--eps``, ``--pole-disk``, ``--gain-bound``, weights, ``--solver``, ``--out``); the JSON holds per
+    grid point A, B, Bw, C, D and K, the X_i and Y_i, the fine-grid verification of the flown
+    schedule and the rate-bounded analysis of the closed loop on a 4x finer grid.
+
+Exit status: 0 with a certified bound (design), 1 without one, 2 for bad input (one line).
 """
 
 from __future__ import annotations
@@ -55,6 +62,35 @@ def add_analyze_parser(kinds) -> None:
     a.add_argument("--config", type=Path, help="TOML file with [controllers.<name>] parameters")
     a.add_argument("--json", action="store_true", help="print the analysis as JSON on stdout")
     a.set_defaults(run=run)
+    design = kinds.choices.get("design")
+    if design is not None:
+        _add_pdlf_method(design)
+
+
+def _add_pdlf_method(design) -> None:
+    """``lpv design --method pdlf``: the rate-bounded design's options on the design parser.
+
+    The regional design's own options that also make sense here are shared (``--sweep-range``,
+    ``--gamma``, ``--decay``, ``--eps``, ``--pole-disk``, ``--gain-bound``, ``--W-e``, ``--W-u``,
+    ``--solver``, ``--json``, ``--out``, ``--force``); the regional layout options are refused with it.
+    """
+    regional_run = design.get_default("run")
+    design.add_argument("--method", choices=("regional", "pdlf"), default="regional",
+                        help="regional (ref [9], switched) or pdlf (one rate-bounded smooth gain); default regional")
+    design.add_argument("--rate-bound", type=float, dest="rate_bound", default=None,
+                        help="pdlf: bound on |sigma_dot| [deg/s] (>= 0, default 10)")
+    design.add_argument("--basis", default=None, help="pdlf: basis of X(sigma) and Y(sigma) (default 1,s,s2)")
+    design.add_argument("--grid", type=int, default=None, help="pdlf: equally spaced design sweeps (default 9)")
+
+    def dispatch(args) -> int:
+        if args.method == "pdlf":
+            return run_pdlf(args)
+        for name in ("rate_bound", "basis", "grid"):
+            if getattr(args, name) is not None:
+                raise ConfigError(f"--{name.replace('_', '-')}", "applies to --method pdlf only", getattr(args, name))
+        return regional_run(args)
+
+    design.set_defaults(run=dispatch)
 
 
 def _check_args(args) -> None:
@@ -215,3 +251,92 @@ def _print(report) -> None:
                   f"{'' if sweep['dwell_met'] is None else ', dwell met' if sweep['dwell_met'] else ', DWELL MISSED'}")
     for note in report["notes"]:
         print(f"  note: {note}")
+
+
+def _pdlf_spec(args):
+    from lpv.linearize import Weights
+    from lpv.pdlf_design import INPUT_SCALE, STATE_SCALE, PdlfSpec
+    from lpv.pdlf_synthesis import PdlfOptions
+
+    for name in ("config", "regions", "overlap", "strict", "points"):
+        if getattr(args, name, None) not in (None, False):
+            raise ConfigError(f"--{name}", "applies to --method regional only", getattr(args, name))
+    gamma_text = "3.5" if args.gamma is None else str(args.gamma).strip().lower()
+    if gamma_text in ("min", "none"):
+        gamma = None
+    else:
+        try:
+            gamma = float(gamma_text)
+        except ValueError:
+            raise ConfigError("--gamma", "must be a number > 0 or 'min'", args.gamma) from None
+    rate = 10.0 if args.rate_bound is None else args.rate_bound
+    if not (np.isfinite(rate) and rate >= 0):
+        raise ConfigError("--rate-bound", "must be finite and >= 0 [deg/s]", rate)
+    options = PdlfOptions(decay=0.5 if args.decay is None else args.decay, gamma=gamma,
+                          epsilon=1e-4 if args.eps is None else args.eps, pole_disk=args.pole_disk,
+                          gain_bound=args.gain_bound, state_scale=STATE_SCALE, input_scale=INPUT_SCALE,
+                          solver=args.solver or "CLARABEL")
+    weights = Weights(W_e=2000.0 if args.W_e is None else args.W_e, W_u=1.0 if args.W_u is None else args.W_u)
+    return PdlfSpec(sweep_range_deg=tuple(args.sweep_range or (5.0, 25.0)),
+                    n_points=9 if args.grid is None else args.grid, rate_bound_deg_s=rate,
+                    basis="1,s,s2" if args.basis is None else args.basis, options=options, weights=weights)
+
+
+def pdlf_report(args) -> tuple[dict, bool]:
+    """The pdlf design, its verification and its analysis on a 4x finer grid; and whether it is usable."""
+    from lpv.gridded_build import finer_grid
+    from lpv.pdlf_design import design_pdlf
+    from lpv.rate_bounded import analyze_rate_bounded
+    from lpv.verify import verify_schedule
+    from nonlinear.vehicle import VehicleModel
+
+    spec = _pdlf_spec(args)
+    if args.out is not None and args.out.is_dir():
+        raise ConfigError("--out", "is a directory; give a file name such as design.json", str(args.out))
+    if args.out is not None and args.out.exists() and not args.force:
+        raise ConfigError("--out", "file exists; use --force to overwrite", str(args.out))
+    nominal = VehicleModel()
+    design = design_pdlf(nominal, spec)
+    report = design.as_dict()
+    report["verification"] = report["analysis"] = None
+    usable = design.certified
+    if design.certified:
+        table = design.schedule_table()
+        verification = verify_schedule(nominal, table, spec.sweep_range_deg, weights=spec.weights,
+                                       attitude_deg=spec.attitude_deg, step_deg=args.verify_step,
+                                       decay=spec.options.decay, gamma=design.result.gamma,
+                                       covered_deg=spec.grid_deg)
+        report["verification"] = verification.as_dict()
+        fine = design.closed_loop(finer_grid(spec.grid_deg, 4), nominal)
+        analysis = analyze_rate_bounded(fine, solver=spec.options.solver)
+        report["analysis"] = {"grid_points": int(fine.grid.size), **analysis.as_dict(include_X=False)}
+        usable = verification.agrees and verification.stable_with_actuators and analysis.certified
+    return report, usable
+
+
+def run_pdlf(args) -> int:
+    """``lpv design --method pdlf``: 0 for a certified, verified design, 1 otherwise."""
+    from safeio.files import atomic_open
+
+    report, usable = pdlf_report(args)
+    text = json.dumps(report, default=float)
+    if args.out is not None:
+        with atomic_open(args.out, "w", encoding="utf-8") as handle:
+            handle.write(text)
+    if args.json:
+        sys.stdout.write(text + "\n")
+    else:
+        spec, syn = report["spec"], report["synthesis"]
+        print(f"lpv design --method pdlf: {spec['n_points']} sweeps over {spec['sweep_range_deg'][0]:g}.."
+              f"{spec['sweep_range_deg'][1]:g} deg, |sigma_dot| <= {spec['rate_bound_deg_s']:g} deg/s, basis "
+              f"{spec['basis']}: {syn['status']}, {syn['message']} (compile {syn['compile_time_s']:.3f} s, "
+              f"solve {syn['solve_time_s']:.3f} s)")
+        v, a = report["verification"], report["analysis"]
+        if v is not None:
+            print(f"  verification on {len(v['sigma_deg'])} sweeps: min decay {v['min_decay']:.3f} 1/s (with "
+                  f"actuators {v['min_decay_with_actuators']:.3f}), max H-inf {v['max_hinf']:.3f}; "
+                  f"{'agrees' if v['agrees'] else 'DISAGREES'}")
+        if a is not None:
+            print(f"  rate-bounded analysis on {a['grid_points']} sweeps (re-linearised): gamma "
+                  f"{_fmt(a['gamma_certified'])} ({a['status']})")
+    return 0 if usable else 1

@@ -95,3 +95,34 @@ def test_bad_arguments_exit_2_with_one_line(capsys, demo_file, argv, message):
     status, _, err = _run(capsys, "lpv", "analyze", "--system", str(demo_file.with_name("missing.npz")),
                           "--rate-bound", "1")
     assert status == 2 and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--rate-bound", "-1"], "--rate-bound"),
+    (["--basis", ""], "--basis"),
+    (["--basis", "1,s,q"], "--basis"),
+    (["--regions", "2"], "--regions"),
+])
+def test_pdlf_design_bad_input_exits_2_with_one_line(capsys, argv, message):
+    status, out, err = _run(capsys, "lpv", "design", "--method", "pdlf", *argv)
+    assert status == 2 and out == "" and len(err.strip().splitlines()) == 1 and message in err
+
+
+def test_pdlf_options_are_refused_for_the_regional_method(capsys):
+    status, _, err = _run(capsys, "lpv", "design", "--rate-bound", "5")
+    assert status == 2 and "--method pdlf" in err
+
+
+@pytest.mark.slow
+def test_pdlf_design_json(capsys, tmp_path):
+    out_file = tmp_path / "pdlf.json"
+    status, out, err = _run(capsys, "lpv", "design", "--method", "pdlf", "--rate-bound", "10", "--basis", "1,s,s2",
+                            "--json", "--out", str(out_file))
+    assert status == 0, err
+    report = json.loads(out)
+    assert json.loads(out_file.read_text()) == report
+    assert report["certified"] and report["verification"]["agrees"] and report["analysis"]["certified"]
+    assert report["analysis"]["gamma_certified"] <= report["synthesis"]["gamma"]
+    for point in report["grid_points"]:
+        A, B, K = (np.array(point[k]) for k in ("A", "B", "K"))
+        assert -np.max(np.linalg.eigvals(A + B @ K).real) >= 0.5

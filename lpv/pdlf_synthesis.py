@@ -1,0 +1,350 @@
+"""Rate-bounded state-feedback synthesis with a parameter-dependent Lyapunov function (``pdlf``).
+
+For the plants ``x' = A(sigma, sigma_dot) x + B u + Bw d``, ``z = C x + D u`` on a sweep grid, find
+``X(sigma) = sum_i f_i(sigma) X_i`` and ``Y(sigma) = sum_i f_i(sigma) Y_i`` such that at every grid
+point and both rate vertices ``s = +-1`` (``A_s = A + s nu A_rate``, ``dX = sum_i f_i' X_i``)::
+
+    certificate    X >= eps I
+    bounded_real   [[He(A_s X + B Y) - s nu dX, Bw, (C X + D Y)^T],
+                    [Bw^T, -gamma I, 0], [C X + D Y, 0, -gamma I]] <= -eps I
+    decay          He(A_s X + B Y) - s nu dX + 2 lambda X <= -eps I
+    pole_disk      [[-r X, A X + B Y], [(.)^T, -r X]] <= -eps I          (frozen poles in |s| < r)
+    gain_bound     X >= mu I, [[kappa^2 mu I, Y], [Y^T, X]] >= 0          (||K~(sigma_k)|| <= kappa)
+
+and fly ``K(sigma) = Y(sigma) X(sigma)^-1``. With ``V = x^T X(sigma)^-1 x``,
+``dV/dt = -x^T X^-1 (..) X^-1 x`` and ``d(X^-1)/dt = -X^-1 sigma_dot dX X^-1``: the inequalities
+give ``||z||_2 <= gamma ||d||_2`` and decay ``lambda`` for every sweep through the grid points with
+``|sigma_dot| <= nu``. Objectives as in :mod:`lpv.lmi`: ``gamma=None`` minimises gamma; a fixed
+gamma minimises ``rho`` with ``[[rho I, Y], [Y^T, X]] >= 0`` at every point (the least effort).
+
+Limits: ``nu = 0`` with one free matrix per point (:func:`lpv.gridded.pointwise_basis`) decouples
+into the frozen-point syntheses (the worst frozen optimal gamma); a constant basis is the common-X
+synthesis of a one-region regional design on the same points.
+
+Certification (as the regional design): status ``optimal``, every LMI recomputed with NumPy at the
+solution (largest eigenvalue < 0), and at every grid point the frozen closed loop of
+``K = Y X^-1`` recomputed without LMIs (decay and H-infinity norm against the spec). Scaling: the
+LMIs are built for ``x = T_x x~``, ``u = T_u u~`` (``d``, ``z``, ``gamma`` unscaled); results are in
+physical units.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lpv.gridded import Basis
+from lpv.hinf import hinf_norm
+from safeio.errors import ConfigError
+
+__all__ = ["GriddedPlant", "PdlfOptions", "PdlfResult", "synthesize_pdlf", "FAMILIES"]
+
+FAMILIES = ("certificate", "decay", "pole_disk", "gain_bound", "bounded_real")
+#: Relative tolerance of the recomputed decay and H-infinity norm against the certificate.
+VERIFY_RTOL = 1e-4
+
+
+@dataclass(frozen=True)
+class GriddedPlant:
+    """Open-loop design plants on a grid (one state realisation), with the certificate's basis.
+
+    Attributes
+    ----------
+    grid : ndarray (N,)
+    A, B, Bw, C, D : ndarray
+        Shapes (N, n, n), (N, n, m), (N, n, q), (N, p, n), (N, p, m).
+    basis : Basis
+    rate_bound : float
+        nu [grid unit / s], >= 0.
+    A_rate : ndarray or None
+        ``dA / d sigma_dot`` (N, n, n).
+    notes : tuple of str
+    """
+
+    grid: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    Bw: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    basis: Basis
+    rate_bound: float = 0.0
+    A_rate: np.ndarray | None = None
+    notes: tuple[str, ...] = ()
+
+    def __post_init__(self):
+        from lpv.gridded import GriddedLPV
+
+        # the shared checks (grid, A, Bw, C, basis, rate bound, A_rate) of the d -> z system
+        GriddedLPV(self.grid, self.A, self.Bw, self.C, np.zeros((np.shape(self.C)[0], np.shape(self.C)[1],
+                                                                  np.shape(self.Bw)[2])),
+                   self.basis, self.rate_bound, self.A_rate)
+        N, n, m = np.shape(self.B)[0], np.shape(self.A)[1], np.shape(self.B)[-1]
+        B, D = np.asarray(self.B, dtype=float), np.asarray(self.D, dtype=float)
+        if B.shape != (N, n, m) or B.shape[0] != np.size(self.grid) or not np.all(np.isfinite(B)):
+            raise ConfigError("B", f"must be finite with shape ({np.size(self.grid)}, {n}, m)", B.shape)
+        if D.shape != (N, np.shape(self.C)[1], m) or not np.all(np.isfinite(D)):
+            raise ConfigError("D", f"must be finite with shape {(N, np.shape(self.C)[1], m)}", D.shape)
+        for name in ("grid", "A", "Bw", "C"):
+            object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float))
+        object.__setattr__(self, "B", B)
+        object.__setattr__(self, "D", D)
+        object.__setattr__(self, "rate_bound", float(self.rate_bound))
+        if self.A_rate is not None:
+            object.__setattr__(self, "A_rate", np.asarray(self.A_rate, dtype=float))
+
+    @property
+    def dims(self):
+        """(N, n states, m inputs, q disturbances, p outputs)."""
+        return self.grid.size, self.A.shape[1], self.B.shape[2], self.Bw.shape[2], self.C.shape[1]
+
+    @property
+    def rate_signs(self):
+        moves = self.rate_bound > 0 and (np.any(self.basis.derivatives) or self.A_rate is not None)
+        return (1.0, -1.0) if moves else (0.0,)
+
+    def vertex_A(self, k, sign):
+        if self.A_rate is None or sign == 0.0:
+            return self.A[k]
+        return self.A[k] + sign * self.rate_bound * self.A_rate[k]
+
+
+@dataclass(frozen=True)
+class PdlfOptions:
+    """What the synthesis must certify (as :class:`lpv.lmi.LmiSpec`, on the scaled problem).
+
+    Parameters
+    ----------
+    decay : float
+        lambda [1/s] (>= 0).
+    gamma : float or None
+        Level from d to z; None minimises it.
+    epsilon : float
+        Strictness margin, in (0, 1).
+    pole_disk, gain_bound : float or None
+        Radius [rad/s] of the frozen pole disk; bound kappa on ``||K~(sigma_k)||``.
+    state_scale, input_scale : sequence of float or None
+        Diagonals of ``T_x``, ``T_u`` (None: ones).
+    solver : str
+        ``"CLARABEL"`` or ``"SCS"``.
+    """
+
+    decay: float = 0.0
+    gamma: float | None = None
+    epsilon: float = 1e-6
+    pole_disk: float | None = None
+    gain_bound: float | None = None
+    state_scale: tuple | None = None
+    input_scale: tuple | None = None
+    solver: str = "CLARABEL"
+
+    def __post_init__(self):
+        def check(name, value, *, zero=False, optional=False):
+            if value is None and optional:
+                return None
+            try:
+                v = float(value)
+            except (TypeError, ValueError):
+                raise ConfigError(f"pdlf.{name}", "must be a number", value) from None
+            if not math.isfinite(v) or v < 0 or (v == 0 and not zero):
+                raise ConfigError(f"pdlf.{name}", "must be finite and " + (">= 0" if zero else "> 0"), value)
+            return v
+
+        object.__setattr__(self, "decay", check("decay", self.decay, zero=True))
+        object.__setattr__(self, "gamma", check("gamma", self.gamma, optional=True))
+        eps = check("epsilon", self.epsilon)
+        if eps >= 1:
+            raise ConfigError("pdlf.epsilon", "must be in (0, 1)", self.epsilon)
+        object.__setattr__(self, "epsilon", eps)
+        object.__setattr__(self, "pole_disk", check("pole_disk", self.pole_disk, optional=True))
+        object.__setattr__(self, "gain_bound", check("gain_bound", self.gain_bound, optional=True))
+        for name in ("state_scale", "input_scale"):
+            value = getattr(self, name)
+            if value is not None:
+                arr = np.asarray(value, dtype=float).ravel()
+                if arr.size == 0 or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+                    raise ConfigError(f"pdlf.{name}", "every entry must be finite and > 0", value)
+                object.__setattr__(self, name, tuple(arr.tolist()))
+        if str(self.solver).upper() not in ("CLARABEL", "SCS"):
+            raise ConfigError("pdlf.solver", "must be CLARABEL or SCS", self.solver)
+        object.__setattr__(self, "solver", str(self.solver).upper())
+
+    def as_dict(self) -> dict:
+        return {k: getattr(self, k) for k in ("decay", "gamma", "epsilon", "pole_disk", "gain_bound",
+                                              "state_scale", "input_scale", "solver")}
+
+
+@dataclass(frozen=True)
+class PdlfResult:
+    """Outcome of a pdlf synthesis (physical units).
+
+    Attributes
+    ----------
+    status, certified, message
+        cvxpy status; certified as described in the module; one sentence.
+    gamma : float or None
+        The certified level (the spec's when fixed).
+    X, Y : tuple of ndarray
+        ``X_i`` (n, n) and ``Y_i`` (m, n).
+    K : ndarray or None
+        ``K(sigma_k) = Y(sigma_k) X(sigma_k)^-1`` at every grid point (N, m, n).
+    decay, hinf : ndarray or None
+        Recomputed frozen closed-loop decay rates [1/s] and H-infinity norms at the grid points.
+    residual : float or None
+        Largest eigenvalue over every LMI (NumPy, scaled problem).
+    compile_time_s, solve_time_s : float
+    """
+
+    status: str
+    certified: bool
+    message: str
+    gamma: float | None = None
+    X: tuple = ()
+    Y: tuple = ()
+    K: np.ndarray | None = None
+    decay: np.ndarray | None = None
+    hinf: np.ndarray | None = None
+    residual: float | None = None
+    rho: float | None = None
+    compile_time_s: float = 0.0
+    solve_time_s: float = 0.0
+    options: PdlfOptions = field(default_factory=PdlfOptions)
+
+    def gain(self, basis_values) -> np.ndarray:
+        """``K = Y(sigma) X(sigma)^-1`` for one row of basis values (``f_i(sigma)``)."""
+        f = np.ravel(basis_values)
+        Xs = sum(fi * Xi for fi, Xi in zip(f, self.X))
+        Ys = sum(fi * Yi for fi, Yi in zip(f, self.Y))
+        return np.linalg.solve(Xs.T, Ys.T).T
+
+    def as_dict(self) -> dict:
+        def arr(a):
+            return None if a is None else np.asarray(a).tolist()
+        return {"status": self.status, "certified": self.certified, "message": self.message, "gamma": self.gamma,
+                "rho": self.rho, "X": [Xi.tolist() for Xi in self.X], "Y": [Yi.tolist() for Yi in self.Y],
+                "K": arr(self.K), "decay": arr(self.decay), "hinf": arr(self.hinf), "residual": self.residual,
+                "compile_time_s": self.compile_time_s, "solve_time_s": self.solve_time_s,
+                "options": self.options.as_dict()}
+
+
+def _sym(M):
+    return 0.5 * (M + M.T)
+
+
+def _lmis(plant, Xs, Ys, gamma, rho, opts, families, cp=None):
+    """Every LMI matrix (cvxpy expressions, or NumPy arrays when ``cp`` is None) with its sign.
+
+    ``(family, M, +1)`` asks ``M > 0``, ``(family, M, -1)`` asks ``M < 0`` (strict: the solve adds the
+    margin eps); the ``effort`` bound ``[[rho I, Y], [Y^T, X]] >= 0`` is not strict.
+    """
+    bmat = np.block if cp is None else cp.bmat
+    N, n, m, q, p = plant.dims
+    out = []
+    for k in range(N):
+        f, df = plant.basis.values[k], plant.basis.derivatives[k]
+        X = sum(float(fi) * Xi for fi, Xi in zip(f, Xs) if fi != 0.0)
+        dX = sum(float(fi) * Xi for fi, Xi in zip(df, Xs) if fi != 0.0)
+        Y = sum(float(fi) * Yi for fi, Yi in zip(f, Ys) if fi != 0.0)
+        out.append(("certificate", X, 1))
+        B, Bw, C, D = plant.B[k], plant.Bw[k], plant.C[k], plant.D[k]
+        for s in plant.rate_signs:
+            AXBY = plant.vertex_A(k, s) @ X + B @ Y
+            He = AXBY + AXBY.T
+            if s != 0.0 and not isinstance(dX, int):
+                He = He - s * plant.rate_bound * dX
+            if "decay" in families:
+                out.append(("decay", He + 2.0 * opts.decay * X, -1))
+            if "bounded_real" in families:
+                CXDY = C @ X + D @ Y
+                M = bmat([[He, Bw, CXDY.T], [Bw.T, -gamma * np.eye(q), np.zeros((q, p))],
+                          [CXDY, np.zeros((p, q)), -gamma * np.eye(p)]])
+                out.append(("bounded_real", M, -1))
+        if "pole_disk" in families:
+            AXBY = plant.A[k] @ X + B @ Y
+            r = opts.pole_disk
+            out.append(("pole_disk", bmat([[-r * X, AXBY], [AXBY.T, -r * X]]), -1))
+        if rho is not None:
+            out.append(("effort", bmat([[rho * np.eye(m), Y], [Y.T, X]]), 1))
+    return out
+
+
+def synthesize_pdlf(plant: GriddedPlant, options: PdlfOptions | None = None) -> PdlfResult:
+    """Rate-bounded state-feedback synthesis; never raises on infeasibility (the status says so)."""
+    import cvxpy as cp
+
+    opts = PdlfOptions() if options is None else options
+    N, n, m, q, p = plant.dims
+    if np.any(~np.any(plant.basis.values, axis=1)):
+        raise ConfigError("basis", "every function vanishes at some grid point, so X there is 0, never > 0")
+    tx = np.ones(n) if opts.state_scale is None else np.asarray(opts.state_scale, dtype=float)
+    tu = np.ones(m) if opts.input_scale is None else np.asarray(opts.input_scale, dtype=float)
+    if tx.size != n or tu.size != m:
+        raise ConfigError("pdlf.state_scale", f"needs {n} state and {m} input scales", (tx.size, tu.size))
+    scaled = GriddedPlant(plant.grid, plant.A / tx[None, :, None] * tx[None, None, :],
+                          plant.B / tx[None, :, None] * tu[None, None, :], plant.Bw / tx[None, :, None],
+                          plant.C * tx[None, None, :], plant.D * tu[None, None, :], plant.basis, plant.rate_bound,
+                          None if plant.A_rate is None else plant.A_rate / tx[None, :, None] * tx[None, None, :])
+    families = ["certificate", "bounded_real"] + (["decay"] if opts.decay > 0 else []) + \
+               (["pole_disk"] if opts.pole_disk is not None else [])
+    k_basis = plant.basis.size
+    Xv = [cp.Variable((n, n), symmetric=True, name=f"X{i}") for i in range(k_basis)]
+    Yv = [cp.Variable((m, n), name=f"Y{i}") for i in range(k_basis)]
+    gamma = cp.Variable(nonneg=True, name="gamma") if opts.gamma is None else opts.gamma
+    rho = cp.Variable(nonneg=True, name="rho") if opts.gamma is not None else None
+    cons = []
+    for family, M, sense in _lmis(scaled, Xv, Yv, gamma, rho, opts, families, cp):
+        margin = 0.0 if family == "effort" else opts.epsilon * np.eye(M.shape[0])
+        cons.append(_sym(M) >> margin if sense > 0 else _sym(M) << -margin)
+    if opts.gain_bound is not None:
+        mu = cp.Variable(nonneg=True, name="mu")
+        for k in range(N):
+            f = plant.basis.values[k]
+            X = sum(float(fi) * Xi for fi, Xi in zip(f, Xv) if fi != 0.0)
+            Y = sum(float(fi) * Yi for fi, Yi in zip(f, Yv) if fi != 0.0)
+            cons += [X >> mu * np.eye(n), _sym(cp.bmat([[opts.gain_bound ** 2 * mu * np.eye(m), Y], [Y.T, X]])) >> 0]
+        cons.append(mu >= opts.epsilon)
+    problem = cp.Problem(cp.Minimize(gamma if opts.gamma is None else rho), cons)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            problem.solve(solver=opts.solver)
+        status = str(problem.status)
+    except cp.error.SolverError as exc:
+        return PdlfResult("solver_error", False, f"{opts.solver} failed: {exc}", options=opts)
+    compile_time = float(problem.compilation_time or 0.0)
+    solve_time = float(problem.solver_stats.solve_time or 0.0) if problem.solver_stats else 0.0
+    if status not in ("optimal", "optimal_inaccurate") or Xv[0].value is None:
+        return PdlfResult(status, False, f"no design: {opts.solver} status {status}", compile_time_s=compile_time,
+                          solve_time_s=solve_time, options=opts)
+    Xs = [_sym(Xi.value) for Xi in Xv]
+    Ys = [Yi.value for Yi in Yv]
+    g = float(gamma.value) if opts.gamma is None else opts.gamma
+    r_val = None if rho is None else float(rho.value)
+    residual = -np.inf
+    for family, M, sense in _lmis(scaled, Xs, Ys, g, r_val, opts, families):
+        if family != "effort":
+            eig = np.linalg.eigvalsh(_sym(M))
+            residual = max(residual, float(-eig[0] if sense > 0 else eig[-1]))
+    X_phys = tuple(Xi * tx[:, None] * tx[None, :] for Xi in Xs)
+    Y_phys = tuple(Yi * tu[:, None] * tx[None, :] for Yi in Ys)
+    result = PdlfResult(status, False, "", g, X_phys, Y_phys, residual=residual, rho=r_val,
+                        compile_time_s=compile_time, solve_time_s=solve_time, options=opts)
+    K = np.array([result.gain(plant.basis.values[k]) for k in range(N)])
+    decay = np.array([-np.max(np.linalg.eigvals(plant.A[k] + plant.B[k] @ K[k]).real) for k in range(N)])
+    hinf = np.array([hinf_norm(plant.A[k] + plant.B[k] @ K[k], plant.Bw[k], plant.C[k] + plant.D[k] @ K[k]).value
+                     for k in range(N)])
+    bad = [f"{plant.grid[k]:g}" for k in range(N)
+           if decay[k] < opts.decay * (1 - VERIFY_RTOL) - 1e-9 or hinf[k] > g * (1 + VERIFY_RTOL)]
+    certified = status == "optimal" and residual < 0 and not bad
+    if certified:
+        message = f"certified: gamma {g:.6g}, decay {opts.decay:g} for |sigma_dot| <= {plant.rate_bound:g}"
+    elif bad:
+        message = f"not certified: K = Y X^-1 misses the spec at the frozen points {', '.join(bad)}"
+    else:
+        message = f"not certified: status {status}, largest LMI eigenvalue {residual:.3g} (NumPy)"
+    return PdlfResult(status, certified, message, g, X_phys, Y_phys, K, decay, hinf, residual, r_val,
+                      compile_time, solve_time, opts)
