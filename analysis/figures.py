@@ -380,6 +380,8 @@ class Curve:
         Drawing style (an exact curve as a line, simulated points as a scatter).
     colour : str, optional
         Matplotlib colour; default from the colour cycle.
+    yerr : array_like, optional
+        Shape (2, n): distances below and above each y of its interval, drawn as error bars.
     """
 
     x: object
@@ -387,6 +389,7 @@ class Curve:
     label: str
     kind: str = "line"
     colour: str | None = None
+    yerr: object = None
 
 
 def line_figure(curves, *, xlabel: str, ylabel: str, title: str, logx: bool = False,
@@ -423,7 +426,11 @@ def line_figure(curves, *, xlabel: str, ylabel: str, title: str, logx: bool = Fa
             if x.shape != y.shape or x.ndim != 1:
                 raise ConfigError(f"curves[{i}]", "x and y must be 1-D arrays of the same length",
                                   (x.shape, y.shape))
-            ax.plot(x, y, label=c.label, color=c.colour, **styles[c.kind])
+            if c.yerr is None:
+                ax.plot(x, y, label=c.label, color=c.colour, **styles[c.kind])
+            else:
+                ax.errorbar(x, y, yerr=np.asarray(c.yerr, dtype=float), label=c.label, color=c.colour, capsize=2,
+                            **styles[c.kind])
         for value, label in hlines:
             ax.axhline(value, color="0.3", linestyle=":", linewidth=1.0, label=label)
         for value, label in vlines:

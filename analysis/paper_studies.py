@@ -1,4 +1,4 @@
-"""Studies of the paper's claims that need closed-loop runs (REPORT.md).
+"""Studies of the paper's claims that need closed-loop runs.
 
 Each study is a function of a base scenario and its grid; it runs the
 simulator and returns plain rows (JSON-ready dicts) plus, where a figure needs
@@ -59,13 +59,6 @@ def theorem_setting(scenario):
                             vehicle={"disturbance": False, "actuators": False, "aerodynamics": False})
 
 
-def with_initial_error(scenario, error_deg: float, direction=(-1.0, 1.0, 1.0)):
-    """The scenario with the command moved so that e1(0) = error_deg * direction [deg]."""
-    att = np.asarray(scenario.initial_attitude_deg)
-    command = att - error_deg * np.asarray(direction, dtype=float)
-    return scenario.replace(reference={"attitude_deg": tuple(command.tolist())})
-
-
 def prescribed_time_point(T_c: float, scenario, params: dict | None = None) -> dict:
     """PT-ADP at one prescribed time (k = 1.4 pi / T_c), on the scenario and in the theorem's setting."""
     p = {**(params or {}), "T_c": float(T_c)}
@@ -84,32 +77,120 @@ def prescribed_time_study(scenario, T_c_values, params: dict | None = None, work
     return parallel_map(partial(prescribed_time_point, scenario=scenario, params=params), T_c_values, workers)
 
 
-def initial_error_point(error_deg: float, scenario, methods, params: dict | None = None) -> dict:
-    """Worst-channel settling time of each method at one initial error magnitude [deg];
-    the PT-ADP also in the theorem's setting (columns ``ptadp_theorem_*``)."""
+def moved_command(scenario, error_deg: float, direction=(-1.0, 1.0, 1.0)):
+    """The scenario with the *command* moved so that e1(0) = error_deg * direction [deg].
+
+    The former initial-error study; its large errors command attitudes that cannot be trimmed
+    (:func:`analysis.trim.require_trimmable` rejects them), so the study now offsets the initial
+    attitude instead (:func:`with_initial_offset`).
+    """
+    att = np.asarray(scenario.initial_attitude_deg)
+    command = att - error_deg * np.asarray(direction, dtype=float)
+    return scenario.replace(reference={"attitude_deg": tuple(command.tolist())})
+
+
+#: margin kept between the initial angle of attack and the edges of the aerodynamic fits [deg]
+ALPHA_MARGIN_DEG = 1.0
+
+
+def pitch_offset_cap(scenario, roll_yaw_deg: float, limit_deg: float) -> float:
+    """Largest downward pitch offset [deg] (0.25 deg steps, at most ``limit_deg``) that keeps the
+    initial angle of attack inside the aerodynamic fits with :data:`ALPHA_MARGIN_DEG` to spare,
+    with roll and yaw offset by ``roll_yaw_deg``."""
+    from nonlinear.aero import ALPHA_VALID_DEG
+    from nonlinear.plant import aero_angles
+    from nonlinear.vehicle import DEG
+
+    p = scenario.plant.pack()
+    command = np.asarray(scenario.reference.attitude_deg, dtype=float)
+    best = 0.0
+    for pitch in np.arange(0.0, limit_deg + 1e-9, 0.25):
+        att = command + np.array([roll_yaw_deg, -pitch, roll_yaw_deg])
+        alpha = aero_angles(att * DEG, p)[0] / DEG
+        if not ALPHA_VALID_DEG[0] + ALPHA_MARGIN_DEG <= alpha <= ALPHA_VALID_DEG[1] - ALPHA_MARGIN_DEG:
+            break
+        best = float(pitch)
+    return best
+
+
+def with_initial_offset(scenario, offset_deg: float):
+    """The scenario, command kept, with the initial attitude offset by ``offset_deg`` in roll and
+    yaw and downwards in pitch only as far as :func:`pitch_offset_cap` allows."""
+    pitch = pitch_offset_cap(scenario, float(offset_deg), float(offset_deg))
+    offset = np.array([offset_deg, -pitch, offset_deg], dtype=float)
+    start = np.asarray(scenario.reference.attitude_deg, dtype=float) + offset
+    return scenario.replace(initial_attitude_deg=tuple(start.tolist())), offset
+
+
+def frozen_sweep(scenario):
+    """The scenario without the sweep manoeuvre: the sweep held at its initial value."""
+    return scenario.replace(reference={"sweep_start_deg": scenario.initial_sweep_deg,
+                                       "sweep_end_deg": scenario.initial_sweep_deg})
+
+
+def _alpha_range(result) -> tuple[float, float]:
+    alpha = np.degrees(result["alpha"])
+    return float(alpha.min()), float(alpha.max())
+
+
+def initial_offset_point(offset_deg: float, scenario, methods, params: dict | None = None) -> dict:
+    """One row of the C4 study at one initial attitude offset [deg].
+
+    Columns: the offset applied and the initial error; per method t_s(0.1 deg) with the sweep;
+    PT-ADP also without the sweep (``ptadp_frozen_*``) and in the theorem's setting
+    (``ptadp_theorem_*``); the angle of attack range PT-ADP visited (both runs on the plant) and
+    ``extrapolated`` when it left the aerodynamic fits.
+    """
+    from nonlinear.aero import ALPHA_VALID_DEG
+
     params = params or {}
-    sc = with_initial_error(scenario, float(error_deg))
-    row = {"initial_error_deg": float(error_deg)}
+    sc, offset = with_initial_offset(scenario, float(offset_deg))
+    row = {"offset_deg": float(offset_deg), "initial_error_deg": offset.tolist()}
+    lows, highs = [], []
     for method in methods:
         result, metrics, status, _ = run(sc, method, params.get(method), log_every=5)
         row[f"{method}_t_s_0.1_s"] = worst_settling(metrics)
         row[f"{method}_status"] = status
         if metrics is not None:
             row[f"{method}_saturation_fraction"] = metrics["saturation_fraction"]
-            row[f"{method}_alpha_valid_fraction"] = float(np.mean(result["alpha_valid"]))
+            if method == "ptadp":
+                lo, hi = _alpha_range(result)
+                lows.append(lo)
+                highs.append(hi)
     if "ptadp" in methods:
+        result, metrics, status, _ = run(frozen_sweep(sc), "ptadp", params.get("ptadp"), log_every=5)
+        row["ptadp_frozen_t_s_0.1_s"] = worst_settling(metrics)
+        row["ptadp_frozen_status"] = status
+        if result is not None:
+            lo, hi = _alpha_range(result)
+            lows.append(lo)
+            highs.append(hi)
         _, metrics, status, _ = run(theorem_setting(sc), "ptadp", params.get("ptadp"), log_every=5)
         row["ptadp_theorem_t_s_0.1_s"] = worst_settling(metrics)
         row["ptadp_theorem_status"] = status
+    row["alpha_min_deg"] = min(lows) if lows else None
+    row["alpha_max_deg"] = max(highs) if highs else None
+    row["extrapolated"] = bool(lows) and (min(lows) < ALPHA_VALID_DEG[0] or max(highs) > ALPHA_VALID_DEG[1])
     return row
 
 
-def initial_error_study(scenario, errors_deg, methods, params: dict | None = None,
-                        workers: int | None = None) -> list[dict]:
-    """Settling time against the initial error magnitude, one row per magnitude (``params``:
-    keyword parameters by method)."""
-    return parallel_map(partial(initial_error_point, scenario=scenario, methods=list(methods), params=params),
-                        errors_deg, workers)
+def initial_offset_study(scenario, offsets_deg, methods, params: dict | None = None,
+                         workers: int | None = None) -> dict:
+    """Claim C4: settling time against the initial attitude offset, the command kept.
+
+    Returns
+    -------
+    dict
+        ``trim``: the trim of the command (:func:`analysis.trim.require_trimmable`; an untrimmable
+        command is a ConfigError before any run), ``rows``: one per offset
+        (:func:`initial_offset_point`).
+    """
+    from analysis.trim import require_trimmable
+
+    trim = require_trimmable(scenario)
+    rows = parallel_map(partial(initial_offset_point, scenario=scenario, methods=list(methods), params=params),
+                        offsets_deg, workers)
+    return {"trim": trim.as_dict(), "rows": rows}
 
 
 def _summary(metrics: dict | None, status: str, message: str) -> dict:
@@ -156,85 +237,39 @@ def adp_study(scenario, params: dict | None = None, scalings=("none", "degrees",
     return out
 
 
-#: input frequencies of the simulated bandwidth measurement [rad/s]: up to 2.5 times the 157 rad/s
-#: actuator bandwidth, so that a loop faster than the actuator is still bracketed
-BANDWIDTH_FREQUENCIES = tuple(np.logspace(0.0, math.log10(400.0), 8).tolist())
-
-
-def _simulated_bandwidth_point(job, nominal, params, frequencies):
-    from lpv.margins import simulated_bandwidth
-
-    method, sweep = job
-    c = controller(method, nominal, params.get(method))
-    return simulated_bandwidth(c, nominal, mode="loop", sigma_deg=float(sweep), frequencies_rad_s=frequencies,
-                               settle_s=2.0, periods=2, dt_s=1e-3).as_dict()
-
-
 def bandwidth_study(nominal, sweeps_deg, methods, params: dict | None = None, workers: int | None = None,
-                    frequencies=BANDWIDTH_FREQUENCIES) -> dict:
-    """Bandwidth and margins across the sweep, per method (REPORT.md).
+                    spec=None, every_amplitude=("ptadp",)) -> dict:
+    """omega_B and omega_BT across the sweep per method, and the margins of the linear ones.
 
-    Linear controllers (``lpv_ref9``, ``lqr``): margins and loop bandwidth of
-    the linearised loop (:func:`lpv.margins.linear_margins`, actuators in the
-    loop). Nonlinear ones: the small-signal loop bandwidth (moment disturbance
-    at the plant input to the moment command) measured from simulated
-    sinusoids at each frozen sweep (:func:`lpv.margins.simulated_bandwidth`).
+    Every method is measured on the nonlinear model (:func:`analysis.bandwidth.measure_bandwidth`,
+    ``spec`` at each sweep: the methods of ``every_amplitude`` at all its amplitudes, the others at
+    the first only, which keeps the report's cost down). The linear controllers (``lpv_ref9``, ``lqr``) also
+    get their linear S_i, T_i (the measurement's reference) and margins
+    (:func:`lpv.margins.linear_margins`, actuators in the loop).
+
+    Returns
+    -------
+    dict
+        Per method ``{"points": [measurement per sweep], "linear": [reference per sweep] or None,
+        "margins": MarginStudy dict or None}``.
     """
+    from dataclasses import replace
+
+    from analysis.bandwidth import BandwidthSpec, linear_reference, measure_bandwidth
     from lpv.margins import linear_margins
 
     params = params or {}
+    spec = spec or BandwidthSpec()
     out = {}
-    nonlinear = [m for m in methods if m not in LINEAR]
-    jobs = [(m, s) for m in nonlinear for s in sweeps_deg]
-    points = parallel_map(partial(_simulated_bandwidth_point, nominal=nominal, params=params,
-                                  frequencies=tuple(frequencies)), jobs, workers)
     for method in methods:
+        c = controller(method, nominal, params.get(method))
+        amplitudes = spec.amplitudes_Nm if method in every_amplitude else spec.amplitudes_Nm[:1]
+        specs = [replace(spec, sigma_deg=float(s), amplitudes_Nm=amplitudes) for s in sweeps_deg]
+        entry = {"points": [measure_bandwidth(method, nominal, sp, params.get(method), workers) for sp in specs],
+                 "linear": None, "margins": None}
         if method in LINEAR:
-            c = controller(method, nominal, params.get(method))
-            study = linear_margins(nominal, c.pack(), list(sweeps_deg), attitude_deg=c.options()["attitude_deg"],
-                                   controller=method)
-            out[method] = {"kind": "linear", **study.as_dict()}
-        else:
-            out[method] = {"kind": "simulated", "points": [p for (m, _), p in zip(jobs, points) if m == method]}
+            entry["linear"] = [linear_reference(nominal, c, sp) for sp in specs]
+            entry["margins"] = linear_margins(nominal, c.pack(), list(sweeps_deg),
+                                              attitude_deg=c.options()["attitude_deg"], controller=method).as_dict()
+        out[method] = entry
     return out
-
-
-def bandwidth_ratios(entry: dict) -> dict:
-    """Loop bandwidth / actuator bandwidth per channel over the sweep grid: ``{channel: [ratio]}``."""
-    if entry["kind"] == "linear":
-        return {ch: [p["channels"][i]["loop_bandwidth_ratio"] for p in entry["points"]]
-                for i, ch in enumerate(CHANNELS)}
-    return {ch: [p["bandwidth_ratio"][ch] for p in entry["points"]] for ch in CHANNELS}
-
-
-def _actuator_bandwidth(entry: dict) -> float:
-    return entry["actuator_bandwidth_rad_s"] if entry["kind"] == "linear" else entry["points"][0]["actuator_bandwidth_rad_s"]
-
-
-def highest_measurable_ratio(entry: dict) -> float:
-    """The largest bandwidth ratio the entry's method could have found (its top frequency / actuator's)."""
-    if entry["kind"] == "linear":
-        return math.inf
-    return entry["points"][0]["frequencies_rad_s"][-1] / _actuator_bandwidth(entry)
-
-
-def bandwidth_claim(entry: dict, sweeps_deg, ratio_max: float, variation_max: float) -> dict:
-    """Claim C5 from the PT-ADP bandwidth entry: variation < ``variation_max``, ratio < ``ratio_max``."""
-    ratios = bandwidth_ratios(entry)
-    parts, holds = [], True
-    for ch, values in ratios.items():
-        if any(v is None for v in values):
-            top = highest_measurable_ratio(entry)
-            n = sum(v is None for v in values)
-            parts.append(f"{ch}: the loop gain has not fallen 3 dB at {entry['points'][0]['frequencies_rad_s'][-1]:.4g} "
-                         f"rad/s at {n} of {len(values)} sweeps (ratio > {top:.3g})")
-            holds = False
-            continue
-        lo, hi = min(values), max(values)
-        variation = (hi - lo) / (0.5 * (hi + lo))
-        holds &= variation < variation_max and hi < ratio_max
-        parts.append(f"{ch} {lo:.4g}-{hi:.4g} (variation {100 * variation:.1f} %)")
-    text = (f"The ratio of the proposed controller's small-signal closed-loop bandwidth to the actuator bandwidth "
-            f"stays at its design value through the sweep ({min(sweeps_deg):g}-{max(sweeps_deg):g} deg): it varies by "
-            f"less than {100 * variation_max:g} % and stays below {ratio_max:g}.")
-    return {"text": text, "measured": "loop-bandwidth ratio " + "; ".join(parts), "holds": holds}

@@ -130,3 +130,47 @@ def sweep_figures(table, params, out_dir, metric: str = "settling_time_s.0.1") -
         safe = "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in param)
         paths.append(figures.save_figure(sweep_figure(table, param, metric), out_dir / f"sweep_{safe}.png"))
     return paths
+
+
+def sensitivity_figure(measurement: dict, channel: str, *, reference: dict | None = None, title: str = ""):
+    """|S_i| and |T_i| of one channel against frequency, per amplitude (a Figure).
+
+    Parameters
+    ----------
+    measurement : dict
+        :func:`analysis.bandwidth.measure_bandwidth` output.
+    channel : str
+        ``"roll"``, ``"pitch"`` or ``"yaw"``.
+    reference : dict, optional
+        :func:`analysis.bandwidth.linear_reference` of the same grid, drawn as lines.
+    title : str, optional
+
+    Measured points are drawn with their 95 % intervals; points that are not measurable are left
+    out and counted in the legend.
+    """
+    curves = []
+    for block in measurement.get("amplitudes", []):
+        c = block["channels"][channel]
+        for key, colour in (("S", "C0"), ("T", "C3")):
+            ok = [k for k, g in enumerate(c[key]["gain"]) if g is not None]
+            if not ok:
+                continue
+            x = [c["frequencies_rad_s"][k] for k in ok]
+            y = [c[key]["gain"][k] for k in ok]
+            err = [[y[j] - c[key]["interval"][k][0] for j, k in enumerate(ok)],
+                   [c[key]["interval"][k][1] - y[j] for j, k in enumerate(ok)]]
+            lost = len(c[key]["gain"]) - len(ok)
+            label = f"|{key}| measured, {block['amplitude_Nm']:g} N m" + (f" ({lost} not measurable)" if lost else "")
+            curves.append(figures.Curve(x, y, label, "line+marker", None, err))
+    if reference is not None:
+        x = measurement["amplitudes"][0]["channels"][channel]["frequencies_rad_s"]
+        curves.append(figures.Curve(x, reference[channel]["S_gain"], "|S| linear", "line", "0.2"))
+        curves.append(figures.Curve(x, reference[channel]["T_gain"], "|T| linear", "line", "0.5"))
+    if not curves:
+        raise ConfigError("measurement", "has no measurable point to draw", measurement.get("controller"))
+    spec = measurement["spec"]
+    return figures.line_figure(curves, xlabel="frequency [rad/s]", ylabel="gain [-]", logx=True, logy=True,
+                               title=title or f"{measurement['controller']} {channel}: input sensitivity at "
+                                              f"{spec['sigma_deg']:g} deg sweep",
+                               hlines=[(10 ** (-3 / 20), "-3 dB")],
+                               vlines=[(measurement["actuator_bandwidth_rad_s"], "actuator bandwidth")])

@@ -1,5 +1,5 @@
-"""Stability margins and closed-loop bandwidths of the scheduled linear controllers, and the
-small-signal bandwidths of any controller from simulated sinusoidal sweeps.
+"""Stability margins, closed-loop bandwidths and input sensitivities of the scheduled linear
+controllers.
 
 Linear study (:func:`linear_margins`), at each frozen sweep of a grid, on the
 *full* linearisation (25 Hz surface actuators included, :mod:`lpv.linearize`)
@@ -16,20 +16,15 @@ with the scheduled gain ``u = u_trim + K(sigma) [e1; e2; xi]``:
 * two closed-loop bandwidths (-3 dB, python-control ``bandwidth``), each with
   its ratio to the actuator bandwidth (25 Hz = 157 rad/s):
   the *loop* bandwidth of ``d_i -> -u_i`` (a moment disturbance at the plant
-  input against the moment command: the input complementary sensitivity, which
-  does not depend on command feed-forward and is what the actuator must follow),
-  and the *command* bandwidth of ``Omega_c,i -> Omega_i`` (the command enters as
-  the controller sees it: through e1, through e2 as ``dOmega_c = s Omega_c``,
-  and through xi).
+  input against the moment command), and the *command* bandwidth of
+  ``Omega_c,i -> Omega_i`` (the command enters as the controller sees it:
+  through e1, through e2 as ``dOmega_c = s Omega_c``, and through xi).
 
-Simulated study (:func:`simulated_bandwidth`), for any controller: the same
-two gains measured on the nonlinear model (frozen sweep, nominal plant, the
-model's sinusoidal disturbance term as the input of the loop mode, otherwise
-no disturbance) by small sinusoids, least-squares fitted over whole periods
-after a settling time; the -3 dB frequency is interpolated in log frequency.
-A controller with full command feed-forward (computed torque, the prescribed-
-time ADP) tracks commands far above its loop bandwidth, so only the loop mode
-measures its feedback bandwidth.
+Input sensitivities (:func:`input_sensitivities`): with ``d`` a moment injected at
+the plant input (it bypasses the actuators) and ``M`` the moment the surfaces
+produce, all loops closed, per channel ``S_i = (d_i + M_i) / d_i`` and
+``T_i = -M_i / d_i`` (``S_i + T_i = 1``). These are the linear references of the
+simulated measurement in :mod:`analysis.bandwidth`, which applies to any controller.
 """
 
 from __future__ import annotations
@@ -37,7 +32,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import control
 import numpy as np
@@ -50,7 +45,7 @@ from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
 
 __all__ = ["ChannelMargins", "PointMargins", "MarginStudy", "loop_matrices", "linear_margins",
-           "simulated_bandwidth", "SimulatedBandwidth", "CHANNELS"]
+           "surface_moment_output", "input_sensitivities", "CHANNELS"]
 
 CHANNELS = L.CHANNELS
 
@@ -315,158 +310,48 @@ def linear_margins(nominal, table: np.ndarray, sigmas_deg, *, attitude_deg=(0.0,
     return MarginStudy(controller, tuple(points), actuator_bw, tuple(notes), time.perf_counter() - start)
 
 
-@dataclass(frozen=True)
-class SimulatedBandwidth:
-    """Small-signal closed-loop gains from simulated sinusoids (one mode).
+def surface_moment_output(A, Bd) -> np.ndarray:
+    """Output matrix of the surface moment ``M = g delta_2`` [N m] on the states of :func:`loop_matrices`.
 
-    Attributes
-    ----------
-    controller : str
-    mode : str
-        ``"loop"``: |u_i| / |d_i| for a moment disturbance d_i at the plant input;
-        ``"command"``: |Omega_i| / |Omega_c,i| for an attitude command.
-    sigma_deg : float
-    frequencies_rad_s : ndarray
-    gain : ndarray
-        Shape (3, n_freq) (NaN for channels not swept).
-    bandwidth_rad_s : tuple of (float or None)
-        -3 dB frequency per channel (None: not crossed below the highest frequency tried).
-    saturated : ndarray of bool
-        Shape (3, n_freq): a surface clipped during the run (then it was not small-signal).
-    amplitude : float
-        Input amplitude [deg for commands, N m for disturbances].
+    In the body-rate rows the surfaces enter as ``J^-1 g delta_2`` and a plant-input moment as
+    ``J^-1 d``; so ``M = (J^-1)^-1 (J^-1 g) delta_2``, both factors read from the linearisation.
     """
-
-    controller: str
-    mode: str
-    sigma_deg: float
-    frequencies_rad_s: np.ndarray
-    gain: np.ndarray
-    bandwidth_rad_s: tuple
-    saturated: np.ndarray
-    amplitude: float
-    actuator_bandwidth_rad_s: float
-    time_s: float = 0.0
-    notes: tuple[str, ...] = field(default=())
-
-    def as_dict(self) -> dict:
-        return {"controller": self.controller, "mode": self.mode, "sigma_deg": self.sigma_deg,
-                "frequencies_rad_s": self.frequencies_rad_s.tolist(),
-                "gain": [[None if not np.isfinite(g) else float(g) for g in row] for row in self.gain],
-                "bandwidth_rad_s": dict(zip(CHANNELS, self.bandwidth_rad_s)),
-                "bandwidth_ratio": {c: (b / self.actuator_bandwidth_rad_s if b is not None else None)
-                                    for c, b in zip(CHANNELS, self.bandwidth_rad_s)},
-                "saturated": self.saturated.tolist(), "amplitude": self.amplitude,
-                "actuator_bandwidth_rad_s": self.actuator_bandwidth_rad_s,
-                "amplitude_unit": "deg" if self.mode == "command" else "N m",
-                "notes": list(self.notes), "time_s": self.time_s}
+    C_M = np.zeros((3, A.shape[0]))
+    C_M[:, 6:9] = np.linalg.solve(Bd[3:6], A[3:6, 6:9])
+    return C_M
 
 
-def _minus_3db(freqs, gain):
-    """First frequency where the gain falls 3 dB below its low-frequency value (log interpolation).
-
-    3 dB is the factor 10^(-3/20), as in python-control's ``bandwidth``.
-    """
-    level = gain[0] * 10.0 ** (-3.0 / 20.0)
-    for k in range(1, len(freqs)):
-        if gain[k] < level <= gain[k - 1]:
-            lf0, lf1 = math.log(freqs[k - 1]), math.log(freqs[k])
-            f = (gain[k - 1] - level) / (gain[k - 1] - gain[k])
-            return math.exp(lf0 + f * (lf1 - lf0))
-    return None
-
-
-MODES = ("loop", "command")
-_DEFAULT_AMPLITUDE = {"loop": 5.0, "command": 0.2}
-
-
-def simulated_bandwidth(controller, vehicle, *, mode: str = "loop", sigma_deg: float = 15.0,
-                        frequencies_rad_s=None, amplitude: float | None = None, attitude_deg=(0.0, 10.15, 0.0),
-                        settle_s: float = 6.0, periods: int = 3, dt_s: float = 1e-3,
-                        channels=(0, 1, 2)) -> SimulatedBandwidth:
-    """Measure a small-signal closed-loop bandwidth of any controller on the nonlinear model.
+def input_sensitivities(nominal, table: np.ndarray, sigma_deg: float, omega, *,
+                        attitude_deg=(0.0, 10.15, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+    """Linear input sensitivity ``S_i`` and complementary sensitivity ``T_i`` per channel.
 
     Parameters
     ----------
-    controller : nonlinear.controllers.base.Controller
-        Built on ``vehicle`` (its nominal model).
-    vehicle : VehicleModel
-        Nominal model; the plant is this model without mismatch.
-    mode : {"loop", "command"}
-        ``"loop"``: a sinusoidal moment disturbance on one axis (the model's own
-        disturbance term), gain |u_i| / |d_i|; ``"command"``: a sinusoidal attitude
-        command on one channel, gain |Omega_i| / |Omega_c,i|.
+    nominal : VehicleModel
+        The model linearised (actuators included).
+    table : ndarray
+        Packed schedule (:func:`lpv.schedule.pack_schedule`).
     sigma_deg : float
         Frozen sweep [deg].
-    frequencies_rad_s : array_like, optional
-        Input frequencies (default 11 points, 0.3 to 100 rad/s, log spaced, below the
-        157 rad/s actuator); the lowest is the reference of the -3 dB test.
-    amplitude : float, optional
-        Input amplitude: N m in loop mode (default 5, 2 % of the 250 N m
-        capability), deg in command mode (default 0.2).
+    omega : array_like
+        Frequencies [rad/s], shape (n,) or (3, n) (one row per channel).
     attitude_deg : sequence of 3
-        Operating attitude [deg] (also the constant command).
-    settle_s, periods : float, int
-        Transient discarded, then whole periods fitted.
-    dt_s : float
-        RK4 step [s] (default 1 ms, the simulator's).
-    channels : sequence of int
-        Channels swept (0 roll, 1 pitch, 2 yaw); the others report NaN / None.
-    """
-    from nonlinear.reference import Reference
-    from nonlinear.scenario import Scenario
-    from nonlinear.simulator import simulate
-    from nonlinear.vehicle import Mismatch
+        Operating attitude [deg].
 
-    if mode not in MODES:
-        raise ConfigError("mode", f"must be one of {list(MODES)}", mode)
-    start = time.perf_counter()
-    freqs = (np.logspace(math.log10(0.3), 2.0, 11) if frequencies_rad_s is None
-             else np.asarray(frequencies_rad_s, dtype=float))
-    if freqs.size < 2 or np.any(freqs <= 0) or np.any(np.diff(freqs) <= 0) or not np.all(np.isfinite(freqs)):
-        raise ConfigError("frequencies_rad_s", "must be at least 2 increasing positive frequencies", freqs)
-    amp = _DEFAULT_AMPLITUDE[mode] if amplitude is None else float(amplitude)
-    limit = 5.0 if mode == "command" else 50.0
-    if not (0 < amp <= limit):
-        raise ConfigError("amplitude", f"must be in (0, {limit:g}] {'deg' if mode == 'command' else 'N m'} "
-                                       "(small signal)", amplitude)
-    gain = np.full((3, freqs.size), np.nan)
-    sat = np.zeros((3, freqs.size), dtype=bool)
-    att = tuple(float(a) for a in attitude_deg)
-    name = ("gamma", "phi", "psi")
-    for i in channels:
-        for k, w in enumerate(freqs):
-            vec = [0.0, 0.0, 0.0]
-            vec[i] = amp
-            fr = [0.0, 0.0, 0.0]
-            fr[i] = float(w)
-            period = 2 * math.pi / w
-            duration = settle_s + periods * period
-            if mode == "command":
-                plant = vehicle.replace(disturbance=False)
-                ref = Reference(attitude_deg=att, amplitude_deg=tuple(vec), frequency_rad_s=tuple(fr),
-                                sweep_start_deg=sigma_deg, sweep_end_deg=sigma_deg)
-            else:
-                plant = vehicle.replace(disturbance=True, d_amplitude=tuple(vec), d_freq=tuple(fr),
-                                        d_phase=(0.0, 0.0, 0.0), K_us=0.0)
-                ref = Reference(attitude_deg=att, sweep_start_deg=sigma_deg, sweep_end_deg=sigma_deg)
-            sc = Scenario(name="bandwidth", duration_s=duration, dt_s=dt_s, vehicle=plant, mismatch=Mismatch(),
-                          reference=ref, initial_attitude_deg=att, initial_sweep_deg=sigma_deg)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                res = simulate(sc, controller)
-            t = res.t
-            sel = t >= duration - periods * period
-            if mode == "command":
-                y, scale = res[name[i]][sel], amp * DEG
-            else:
-                y, scale = res[f"u_{'xyz'[i]}"][sel], amp
-            M = np.column_stack([np.sin(w * t[sel]), np.cos(w * t[sel]), np.ones(sel.sum())])
-            coef, *_ = np.linalg.lstsq(M, y, rcond=None)
-            gain[i, k] = math.hypot(coef[0], coef[1]) / scale
-            sat[i, k] = bool(any(np.any(res[f"sat_{a}"] > 0) for a in "aer"))
-    bw = tuple(_minus_3db(freqs, gain[i]) if i in channels else None for i in range(3))
-    notes = ("plant: the nominal model at frozen sweep; a saturated run is not small-signal",)
-    return SimulatedBandwidth(getattr(controller, "name", type(controller).__name__), mode, float(sigma_deg), freqs,
-                              gain, bw, sat, amp, 2 * math.pi * vehicle.actuator_freq_hz,
-                              time.perf_counter() - start, notes)
+    Returns
+    -------
+    S, T : ndarray of complex, shape (3, n)
+        ``S_i(j w) = 1 + G_ii(j w)``, ``T_i(j w) = -G_ii(j w)`` with ``G`` the closed loop from the
+        plant-input moment ``d`` to the surface moment ``M`` (python-control frequency response).
+    """
+    w = np.asarray(omega, dtype=float)
+    rows = np.broadcast_to(w, (3, w.shape[-1]))
+    if rows.size == 0 or np.any(rows <= 0) or not np.all(np.isfinite(rows)):
+        raise ConfigError("omega", "must be positive finite frequencies [rad/s]", omega)
+    A, B, C, Bd = loop_matrices(nominal, float(sigma_deg) * DEG, np.asarray(attitude_deg, dtype=float) * DEG)
+    K = scheduled_gain(float(sigma_deg) * DEG, table)
+    closed = control.ss(A + B @ K @ C, Bd, surface_moment_output(A, Bd), 0)
+    G = np.empty((3, rows.shape[1]), dtype=complex)
+    for i in range(3):
+        G[i] = np.reshape(closed[i, i](1j * rows[i]), -1)   # evaluated at exactly these frequencies
+    return 1.0 + G, -G

@@ -16,9 +16,8 @@ Examples
 ``python -m workbench lpv margins --controller lpv_ref9 --sweep-grid 9``
     Per-channel gain, phase and delay margins, crossover, closed-loop
     bandwidth and its ratio to the 25 Hz actuator bandwidth, MIMO disk margins,
-    for ``lpv_ref9`` or ``lqr``; ``--simulated`` (and, for a nonlinear controller
-    such as ``ptadp``, always) measures the small-signal loop (d -> u) and command
-    (Omega_c -> Omega) bandwidths from simulated sinusoids.
+    for ``lpv_ref9`` or ``lqr``. The bandwidth of any controller measured on the
+    nonlinear model is ``python -m workbench study bandwidth``.
 
 A design that is not certified, or whose closed loop is unstable once the 25 Hz
 actuators are in it, exits with status 1 (the report says which region failed,
@@ -73,12 +72,9 @@ def add_parser(subparsers) -> None:
     d.set_defaults(run=run)
     m = kinds.add_parser("margins", help="margins and bandwidth of a controller on a sweep grid",
                          description="margins and bandwidth of a controller on a sweep grid")
-    m.add_argument("--controller", default="lpv_ref9", help="registered controller (lpv_ref9, lqr, or any "
-                                                             "for --simulated)")
+    m.add_argument("--controller", default="lpv_ref9", help="scheduled linear controller (lpv_ref9, lqr)")
     m.add_argument("--sweep-grid", type=int, default=5, help="number of sweeps over the controller's range")
     m.add_argument("--config", type=Path, help="TOML file with [controllers.<name>] parameters")
-    m.add_argument("--simulated", action="store_true", help="also measure the bandwidth by simulation")
-    m.add_argument("--sigma", type=float, default=15.0, help="frozen sweep of the simulated sweep [deg]")
     m.add_argument("--json", action="store_true", help="print the study as JSON on stdout")
     m.set_defaults(run=run)
     from workbench.cli_lpv_analyze import add_analyze_parser
@@ -219,7 +215,7 @@ def _print_design(design, verification) -> None:
 
 
 def _margins(args) -> int:
-    from lpv.margins import linear_margins, simulated_bandwidth
+    from lpv.margins import linear_margins
     from hmv.registry import REGISTRY, make_controller
     from nonlinear.vehicle import VehicleModel
     from workbench.config import controller_params, read_toml
@@ -229,21 +225,18 @@ def _margins(args) -> int:
         raise unknown_name("--controller", args.controller, REGISTRY)
     if not 1 <= args.sweep_grid <= 200:
         raise ConfigError("--sweep-grid", "must be an integer in [1, 200]", args.sweep_grid)
-    linear = args.controller in LINEAR_CONTROLLERS
+    if args.controller not in LINEAR_CONTROLLERS:
+        raise ConfigError("--controller", f"must be a scheduled linear controller {list(LINEAR_CONTROLLERS)}; the "
+                                          "bandwidth of any controller is 'study bandwidth'", args.controller)
     data = read_toml(args.config) if args.config else {}
     nominal = VehicleModel()
     controller = make_controller(args.controller, nominal, **controller_params(data, args.controller))
-    report = {"controller": args.controller}
-    if linear:
-        options = controller.options()
-        lo, hi = options["sweep_range_deg"]
-        grid = np.linspace(lo, hi, args.sweep_grid) if args.sweep_grid > 1 else np.array([0.5 * (lo + hi)])
-        study = linear_margins(nominal, controller.pack(), grid, attitude_deg=options["attitude_deg"],
-                               controller=args.controller)
-        report["linear"] = study.as_dict()
-    if args.simulated or not linear:
-        report["simulated"] = {mode: simulated_bandwidth(controller, nominal, mode=mode, sigma_deg=args.sigma).as_dict()
-                               for mode in ("loop", "command")}
+    options = controller.options()
+    lo, hi = options["sweep_range_deg"]
+    grid = np.linspace(lo, hi, args.sweep_grid) if args.sweep_grid > 1 else np.array([0.5 * (lo + hi)])
+    study = linear_margins(nominal, controller.pack(), grid, attitude_deg=options["attitude_deg"],
+                           controller=args.controller)
+    report = {"controller": args.controller, "linear": study.as_dict()}
     if args.json:
         json.dump(report, sys.stdout, default=float)
         sys.stdout.write("\n")
@@ -277,12 +270,3 @@ def _print_margins(report) -> None:
                       f"{_fmt(c['command_bandwidth_rad_s'])} rad/s")
         for note in lin["notes"]:
             print(f"  note: {note}")
-    for mode, sim in report.get("simulated", {}).items():
-        top = max(sim["frequencies_rad_s"])
-        bws = ", ".join(f"{c} {'> ' + format(top, 'g') if b is None else format(b, '.3g')}"
-                        for c, b in sim["bandwidth_rad_s"].items())
-        what = "d -> u" if mode == "loop" else "Omega_c -> Omega"
-        print(f"  simulated small-signal {mode} bandwidth ({what}, {sim['amplitude']:g} {sim['amplitude_unit']}) at "
-              f"sigma {sim['sigma_deg']:g} deg ({sim['time_s']:.1f} s): {bws} rad/s")
-        if any(any(row) for row in sim["saturated"]):
-            print(f"  note: some {mode} runs saturated a surface (not small-signal)")

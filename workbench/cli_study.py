@@ -8,6 +8,12 @@ Examples
     same study on a Dask cluster.
 ``python -m workbench study sweep --param ptadp.T_c=0.5:3:11``
     Convergence time against the prescribed time T_c.
+``python -m workbench study bandwidth --controller ptadp --sweep-deg 15 --amplitude-nm 5 20 --json``
+    Input sensitivity S_i and complementary sensitivity T_i of any controller measured on the
+    nonlinear model at a frozen sweep (stepped sines, :mod:`analysis.bandwidth`): per frequency
+    and amplitude the gain, phase, signal-to-noise ratio and 95 % interval, and omega_B, omega_BT;
+    for a scheduled linear controller (``lqr``, ``lpv_ref9``) also the linear S_i, T_i and the
+    measurement's errors against them.
 ``python -m workbench study margins --controller lqr --sweep-deg 15 --json``
     Delay and gain margins of any controller by bisection on the nonlinear closed loop
     (:mod:`analysis.simulated_margins`); for ``lqr`` and ``lpv_ref9`` also the linear margins and
@@ -41,9 +47,10 @@ def add_parser(subparsers) -> None:
     """Add the ``study`` command and its ``montecarlo`` and ``sweep`` sub-commands."""
     from analysis.backends import BACKENDS
     from nonlinear.scenario import SCENARIOS
-    study = subparsers.add_parser("study", help="Monte Carlo and parameter sweeps")
+    study = subparsers.add_parser("study", help="Monte Carlo, parameter sweeps, measured bandwidth")
     kinds = study.add_subparsers(dest="study_kind", required=True)
     _add_margins_parser(kinds)
+    _add_bandwidth_parser(kinds)
     for kind, text in (("montecarlo", "seeded Monte Carlo over uncertain parameters"),
                        ("sweep", "parameter sweep over a grid")):
         p = kinds.add_parser(kind, help=text, description=text)
@@ -78,6 +85,93 @@ def add_parser(subparsers) -> None:
                                 "default settling_time_s.0.1)")
         p.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
         p.set_defaults(run=run)
+
+
+def _add_bandwidth_parser(kinds) -> None:
+    from analysis.bandwidth import BandwidthSpec
+
+    text = "input sensitivity and bandwidth measured on the nonlinear model (stepped sines)"
+    d = BandwidthSpec()
+    b = kinds.add_parser("bandwidth", help=text, description=text)
+    b.add_argument("--controller", required=True, help="registered controller")
+    b.add_argument("--sweep-deg", type=float, default=d.sigma_deg, help=f"frozen sweep [deg] (default {d.sigma_deg:g})")
+    b.add_argument("--amplitude-nm", type=float, nargs="+", default=list(d.amplitudes_Nm), metavar="A",
+                   help="amplitudes of the injected moment [N m] (default "
+                        f"{' '.join(f'{a:g}' for a in d.amplitudes_Nm)})")
+    b.add_argument("--settle-s", type=float, default=d.settle_s, help=f"transient discarded per run [s] (default {d.settle_s:g})")
+    b.add_argument("--periods", type=int, default=d.periods, help=f"fewest whole periods fitted, >= 10 (default {d.periods})")
+    b.add_argument("--min-window-s", type=float, default=d.min_window_s,
+                   help=f"shortest fitted window [s] (default {d.min_window_s:g})")
+    b.add_argument("--points", type=int, default=d.points, help=f"frequencies per channel (default {d.points})")
+    b.add_argument("--frequency-range", type=float, nargs=2, default=(d.frequency_min_rad_s, d.frequency_max_rad_s),
+                   metavar=("LO", "HI"), help="lowest and highest roll line [rad/s] "
+                                              f"(default {d.frequency_min_rad_s:g} {d.frequency_max_rad_s:g})")
+    b.add_argument("--config", type=Path, help="TOML file: [controllers.<name>] parameters")
+    b.add_argument("--workers", type=int, help="worker processes (default: all cores)")
+    b.add_argument("--json", action="store_true", help="print the measurement as JSON on stdout")
+    b.set_defaults(run=run_bandwidth)
+
+
+def run_bandwidth(args) -> int:
+    """Run ``study bandwidth``: the measurement as JSON or as a summary."""
+    import json
+    import sys
+
+    from analysis.bandwidth import LINEAR_CONTROLLERS, BandwidthSpec, linear_reference, measure_bandwidth, validation
+    from analysis.runs import cached_controller
+    from hmv.registry import REGISTRY
+    from nonlinear.vehicle import VehicleModel
+    from workbench.config import controller_params, read_toml
+
+    if args.controller not in REGISTRY:
+        raise unknown_name("--controller", args.controller, REGISTRY)
+    spec = BandwidthSpec(sigma_deg=args.sweep_deg, amplitudes_Nm=tuple(args.amplitude_nm),
+                         frequency_min_rad_s=args.frequency_range[0], frequency_max_rad_s=args.frequency_range[1],
+                         points=args.points, settle_s=args.settle_s, periods=args.periods,
+                         min_window_s=args.min_window_s)
+    data = read_toml(args.config) if args.config else {}
+    params = controller_params(data, args.controller)
+    nominal = VehicleModel()
+    start = time.perf_counter()
+    report = measure_bandwidth(args.controller, nominal, spec, params, args.workers)
+    if args.controller in LINEAR_CONTROLLERS and report["status"] == "ok":
+        report["linear"] = validation(report, linear_reference(nominal, cached_controller(args.controller, nominal,
+                                                                                          params), spec))
+    report["time_s"] = time.perf_counter() - start
+    if args.json:
+        json.dump(report, sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        _print_bandwidth(report)
+    return 0 if report["status"] == "ok" else 1
+
+
+def _rad_s(value, note) -> str:
+    return f"{value:.4g} rad/s" if value is not None else f"not measured ({note})"
+
+
+def _print_bandwidth(report) -> None:
+    spec = report["spec"]
+    print(f"study bandwidth: {report['controller']} at sweep {spec['sigma_deg']:g} deg, {spec['points']} frequencies "
+          f"per channel, settle {spec['settle_s']:g} s, >= {spec['periods']} periods and >= {spec['min_window_s']:g} s "
+          f"fitted, points below SNR {spec['snr_min']:g} not measurable ({report['time_s']:.1f} s)")
+    if report["status"] != "ok":
+        print(f"  diverged: {report['message']}")
+        return
+    for block in report["amplitudes"]:
+        for ch, c in block["channels"].items():
+            lost = sum(not m for m in c["S"]["measurable"])
+            print(f"  {block['amplitude_Nm']:g} N m {ch:5s} omega_B {_rad_s(c['omega_B_rad_s'], c['omega_B_note'])}, "
+                  f"omega_BT {_rad_s(c['omega_BT_rad_s'], c['omega_BT_note'])}; {lost} of {len(c['S']['measurable'])} "
+                  "S points not measurable")
+    if "linear" in report:
+        for block in report["linear"]["errors"]:
+            for ch, e in block["channels"].items():
+                ref = report["linear"]["reference"][ch]
+                print(f"  linear {ch:5s} omega_B {ref['omega_B_rad_s']:.4g} rad/s, omega_BT {ref['omega_BT_rad_s']:.4g} "
+                      f"rad/s; measured at {block['amplitude_Nm']:g} N m: largest gain error "
+                      f"{100 * e['max_gain_error']:.2f} % over {e['points']} points, omega_B error "
+                      f"{'n/a' if e['omega_B_error'] is None else format(100 * e['omega_B_error'], '.2f') + ' %'}")
 
 
 def _pairs(option: str, items) -> dict:

@@ -130,3 +130,13 @@ def test_margins_json(capsys):
         assert p["stable"] and p["disk_margin"] > 0 and p["disk_margin_note"] is None
         assert [c["channel"] for c in p["channels"]] == ["roll", "pitch", "yaw"]
         assert all(0 < c["loop_bandwidth_ratio"] < 1 and c["phase_margin_deg"] > 30 for c in p["channels"])
+
+
+@pytest.mark.parametrize("argv", [["--controller", "ptadp"], ["--controller", "lqr", "--simulated"],
+                                  ["--controller", "lqr", "--sigma", "15"]])
+def test_margins_are_linear_only_and_the_simulated_options_are_gone(capsys, argv):
+    """The simulated bandwidth moved to ``study bandwidth``: a nonlinear controller or the removed
+    options are bad input (exit 2, one line)."""
+    status, out, err = _run(capsys, "lpv", "margins", *argv)
+    assert status == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1

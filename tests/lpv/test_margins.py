@@ -1,4 +1,4 @@
-"""Tests of lpv.margins: loop-at-a-time margins, disk margins, bandwidth (linear and simulated).
+"""Tests of lpv.margins: loop-at-a-time margins, disk margins, bandwidth, input sensitivities.
 
 * Definitions re-checked on the loop itself: |L(j w_c)| = 1 and
   PM = 180 + arg L(j w_c); the delay margin PM / w_c destabilises exactly
@@ -6,9 +6,9 @@
 * Disk margins (all loops at once) can only be smaller than loop-at-a-time
   ones: the disk gain margin is below every channel's gain margin and the
   disk phase margin below every channel's phase margin.
-* The loop (d -> u) and command (Omega_c -> Omega) gains measured by simulating
-  sinusoids on the nonlinear model (nominal plant, frozen sweep) equal the
-  linear closed-loop gains at the same sweep.
+* The input sensitivities S_i, T_i (d at the plant input, M the surface moment)
+  equal the closed loop recomputed by a plain solve; their measurement on the
+  nonlinear model is tested in tests/analysis/test_bandwidth.py.
 """
 
 from __future__ import annotations
@@ -19,7 +19,8 @@ import math
 import numpy as np
 import pytest
 
-from lpv.margins import _command_response, _loop_response, linear_margins, loop_matrices, simulated_bandwidth
+from lpv.margins import (_command_response, _loop_response, input_sensitivities, linear_margins, loop_matrices,
+                         surface_moment_output)
 from lpv.schedule import scheduled_gain
 from nonlinear.vehicle import DEG
 
@@ -81,19 +82,24 @@ def test_a_disk_margin_that_cannot_be_computed_says_so(vehicle, controllers, mon
     assert all(ch.phase_margin_deg > 0 for ch in point.channels)   # the other margins are still there
 
 
-@pytest.mark.parametrize("mode", ["loop", "command"])
-def test_simulated_gain_equals_the_linear_closed_loop(vehicle, controllers, mode):
-    c = controllers["lqr"]
-    freqs = np.array([1.0, 8.0, 16.0])
-    sim = simulated_bandwidth(c, vehicle, mode=mode, sigma_deg=15.0, frequencies_rad_s=freqs, channels=(1,),
-                              dt_s=1e-3)
+def test_input_sensitivities_are_the_closed_loop_from_d_to_the_surface_moment(vehicle, controllers):
+    """S = (d + M)/d and T = -M/d recomputed here from the closed loop by a plain solve; the surface
+    moment output is g(sigma) delta_2 (the model's surface gain), and S + T = 1."""
+    from nonlinear.plant import surface_gain
+
+    table = controllers["lqr"].pack()
+    freqs = np.array([0.5, 7.0, 40.0, 300.0])
+    S, T = input_sensitivities(vehicle, table, 15.0, freqs)
     A, B, C, Bd = loop_matrices(vehicle, 15.0 * DEG)
-    K = scheduled_gain(15.0 * DEG, c.pack())
-    T = _command_response(A, B, C, K) if mode == "command" else _loop_response(A, B, C, Bd, K)
-    linear = np.abs(np.squeeze(T[1, 1](1j * freqs)))
-    assert np.allclose(sim.gain[1], linear, rtol=0.02)
-    assert not sim.saturated.any()
-    assert np.isnan(sim.gain[0]).all() and sim.bandwidth_rad_s[0] is None
+    C_M = surface_moment_output(A, Bd)
+    gain = surface_gain(15.0 * DEG, vehicle.pack())
+    assert np.allclose(C_M[:, 6:9], np.diag(gain), rtol=1e-6) and not C_M[:, :6].any() and not C_M[:, 9:].any()
+    Acl = A + B @ scheduled_gain(15.0 * DEG, table) @ C
+    for k, w in enumerate(freqs):
+        G = C_M @ np.linalg.solve(1j * w * np.eye(15) - Acl, Bd)
+        assert np.allclose(S[:, k], 1.0 + np.diag(G), rtol=1e-9)
+    assert np.allclose(S + T, 1.0)
+    assert np.all(np.abs(S[:, 0]) < 0.1)   # integral action: a slow disturbance is rejected
 
 
 def test_bandwidths_are_the_minus_3_db_points(vehicle, controllers, lqr_margins):

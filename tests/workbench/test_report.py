@@ -146,3 +146,20 @@ def test_claims_are_printed_plainly(report):
         row = next(line for line in md.splitlines() if line.startswith(f"| {c['id']} |"))
         assert c["measured"].replace("|", "\\|") in row
         assert row.rstrip().endswith("| holds |" if c["holds"] else "| **fails** |")
+
+
+def test_claims_follow_from_the_studies(report):
+    """C2's cause is the ablation's, C4 is judged on a trimmable command, C5 on the measured bandwidth."""
+    out, _ = report
+    data = json.loads((out / "metrics.json").read_text())
+    claims = {c["id"]: c for c in data["claims"]}
+    studies = data["studies"]
+    if not claims["C2"]["holds"]:
+        assert f": {studies['ablation_c2']['cause']};" in claims["C2"]["cause"]
+    assert studies["initial_error"]["trim"]["feasible"]
+    for row in studies["initial_error"]["rows"]:
+        assert row["extrapolated"] == (row["alpha_min_deg"] < 0.0 or row["alpha_max_deg"] > 12.0)
+    ptadp = studies["bandwidth"]["ptadp"]["points"]
+    measured = [b["channels"][ch]["omega_B_rad_s"] for p in ptadp for b in p["amplitudes"] for ch in b["channels"]]
+    if claims["C5"]["holds"]:
+        assert all(w is not None and w / ptadp[0]["actuator_bandwidth_rad_s"] < 0.2 for w in measured)

@@ -15,7 +15,10 @@ from pydantic import ValidationError
 from tqdm import tqdm
 
 from analysis import figures, paper_studies as studies
+from analysis.ablation import c2_ablation
+from analysis.claims import claims
 from analysis.lemma1 import lemma1_study
+from analysis.trim import scenario_trim, trim_check
 from safeio.description import validation_error
 from workbench.config import controller_params, scenario_from_config
 from workbench.report import paper
@@ -97,7 +100,7 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
     T_c = float(studies.controller("ptadp", scenario.vehicle, params.get("ptadp")).T_c)
     workers = settings.workers or os.cpu_count() or 1
     enabled = sys.stderr.isatty() if progress is None else progress
-    bar = _Progress(total=len(methods) + 8, enabled=enabled)
+    bar = _Progress(total=len(methods) + 9, enabled=enabled)
     try:
         with atomic_folder(Path(out), force=force) as tmp:
             results, failures = paper.paper_runs(scenario, methods, params, bar)
@@ -113,29 +116,33 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
             tc_rows = studies.prescribed_time_study(scenario, settings.T_c_grid_s, params.get("ptadp"), workers)
             bar("T_c study")
             c4_methods = [m for m in settings.methods if m in results]
-            c4_rows = studies.initial_error_study(scenario, settings.initial_errors_deg, c4_methods, params, workers)
+            c4 = studies.initial_offset_study(scenario, settings.initial_offsets_deg, c4_methods, params, workers)
+            trims = _trims(scenario, settings, c4["trim"])
             bar("initial-error study")
             exp_study = studies.exponent_study(scenario, params.get("ptadp"))
             bar("exponent study")
             adp_study = studies.adp_study(scenario, params.get("ptadp"))
             bar("ADP study")
+            ablation = c2_ablation(scenario, {**params.get("ptadp", {}), "c": tuple(built["ptadp"].options()["c"])},
+                                   workers)
+            bar("C2 ablation")
             bw_methods = [m for m in settings.study_methods if m != "pd"]
             bw_study = studies.bandwidth_study(scenario.vehicle, settings.bandwidth_sweeps_deg, bw_methods, params,
-                                               workers, np.logspace(0.0, np.log10(400.0), settings.bandwidth_points))
+                                               workers, spec=settings.bandwidth_spec())
             bar("bandwidth study")
-            c5 = (studies.bandwidth_claim(bw_study["ptadp"], settings.bandwidth_sweeps_deg,
-                                          settings.bandwidth_ratio_max, settings.bandwidth_variation_max)
-                  if "ptadp" in bw_study else None)
             mc = _montecarlo(scenario, settings, params)
             bar("Monte Carlo")
-            claim_rows = paper.claims(metrics, T_c, c4_rows, c5)
+            claim_rows = claims(metrics, T_c, c4=c4, bandwidth=bw_study.get("ptadp"), c2_ablation=ablation,
+                                sweeps_deg=settings.bandwidth_sweeps_deg, ratio_max=settings.bandwidth_ratio_max,
+                                variation_max=settings.bandwidth_variation_max)
             sections = [
                 paper.claims_section(claim_rows),
                 paper.comparison_section(results, failures, metrics, T_c, fig_files),
                 paper.lemma1_section(lemma_rows, settings.lemma1_T_c_s, tmp),
                 paper.prescribed_time_section(tc_rows, tmp),
-                paper.initial_error_section(c4_rows, c4_methods, T_c, tmp),
+                paper.initial_offset_section(c4, trims, c4_methods, T_c, tmp),
                 paper.exponent_section(exp_study, T_c, tmp),
+                paper.ablation_section(ablation),
                 paper.adp_section(adp_study, T_c, tmp),
                 paper.bandwidth_section(bw_study, settings.bandwidth_sweeps_deg, tmp),
             ]
@@ -153,7 +160,8 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
                 "workbench_version": versions["hmv-workbench"], "versions": versions, "config": config,
                 "methods": metrics, "failures": failures, "options": options, "claims": claim_rows,
                 "studies": {
-                    "lemma1": lemma_rows, "prescribed_time": tc_rows, "initial_error": c4_rows,
+                    "lemma1": lemma_rows, "prescribed_time": tc_rows, "initial_error": c4, "trim": trims,
+                    "ablation_c2": ablation,
                     "exponent": {k: v for k, v in exp_study.items() if k != "results"},
                     "adp": {k: v for k, v in adp_study.items() if k != "results"},
                     "bandwidth": bw_study,
@@ -172,6 +180,16 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
     finally:
         bar.close()
     return result
+
+
+def _trims(scenario, settings, command_trim: dict) -> list[dict]:
+    """Trim of every command the report uses: the scenario's (runs, C4, C2 ablation), the bandwidth
+    operating attitude through its sweeps, then the former C4 commands (moved, not trimmable)."""
+    from analysis.bandwidth import BandwidthSpec
+
+    operating = trim_check(scenario.vehicle, BandwidthSpec().attitude_deg, settings.bandwidth_sweeps_deg)
+    former = [scenario_trim(studies.moved_command(scenario, e)) for e in settings.initial_offsets_deg]
+    return [command_trim, operating.as_dict()] + [t.as_dict() for t in former]
 
 
 def _montecarlo(scenario, settings, params):

@@ -7,14 +7,11 @@ reaches into a controller's internals except through a result's named signals.
 
 from __future__ import annotations
 
-import math
-
-
 from analysis import figures, paper_studies as studies
 from analysis.metrics import method_metrics
 from analysis.runs import simulate_quietly
 from nonlinear.layout import CHANNELS
-from workbench.report.document import Section, fmt, seconds
+from workbench.report.document import Section, fmt
 
 
 DEVIATIONS = [
@@ -68,51 +65,6 @@ METRIC_HEADERS = ["method", "channel", "t_s(0.1 deg) [s]", "t_s(0.01 deg) [s]", 
                   "chattering [N m/s]"]
 
 
-# --- claims -----------------------------------------------------------------------------
-def claims(metrics: dict, T_c: float, c4_rows: list | None, c5: dict | None) -> list[dict]:
-    """Claims C1-C5 of REPORT.md, computed from the runs and studies."""
-    out = []
-    m = metrics.get("ptadp")
-    baselines = [b for b in ("lpv_ref9", "esoft") if b in metrics]
-
-    def add(cid, text, measured, holds):
-        out.append({"id": cid, "text": text, "measured": measured, "holds": bool(holds)})
-
-    if m is None:
-        for cid in ("C1", "C2", "C3"):
-            add(cid, "PT-ADP claim", "the PT-ADP run diverged", False)
-    else:
-        ts = [m["channels"][c]["settling_time_s"]["0.1"] for c in CHANNELS]
-        worst = math.inf if None in ts else max(ts)
-        add("C1", f"The proposed method's error converges within T_c = {T_c:g} s (t_s at 0.1 deg, all channels).",
-            f"worst t_s(0.1 deg) = {seconds(worst)} (roll {seconds(ts[0])}, pitch {seconds(ts[1])}, yaw {seconds(ts[2])})",
-            worst <= T_c)
-        acc = max(m["channels"][c]["steady_accuracy_deg"] for c in CHANNELS)
-        add("C2", "Its accuracy after convergence is within 0.01 deg (max |e1| over the last 5 s).",
-            f"max steady |e1| = {fmt(acc)} deg", acc <= 0.01)
-        parts, holds = [], bool(baselines)
-        for ch in CHANNELS:
-            mine = m["channels"][ch]
-            for key, label in (("peak_moment_Nm", "peak"), ("energy_N2m2s", "energy")):
-                others = {b: metrics[b]["channels"][ch][key] for b in baselines}
-                best = min(others.values()) if others else math.nan
-                ratio = mine[key] / best if best else math.inf
-                holds &= mine[key] < best
-                parts.append(f"{ch} {label} {fmt(ratio, 3)}x")
-        add("C3", "Its moments are smaller than both baselines' (peak and energy, every channel).",
-            "PT-ADP / smaller baseline: " + ", ".join(parts) if baselines else "no baseline run", holds)
-    if c4_rows is not None:
-        worst = max(r["ptadp_t_s_0.1_s"] for r in c4_rows)
-        lo, hi = c4_rows[0]["initial_error_deg"], c4_rows[-1]["initial_error_deg"]
-        add("C4", f"Convergence time is independent of the initial error: worst t_s over initial errors "
-                  f"{lo:g}-{hi:g} deg stays below 2 T_c = {2 * T_c:g} s (Theorem 3).",
-            f"worst t_s(0.1 deg) = {seconds(worst)}; in the theorem's setting "
-            f"{seconds(max(r['ptadp_theorem_t_s_0.1_s'] for r in c4_rows))}", worst < 2 * T_c)
-    if c5 is not None:
-        add("C5", c5["text"], c5["measured"], c5["holds"])
-    return out
-
-
 # --- sections ---------------------------------------------------------------------------
 def comparison_section(results, failures, metrics, T_c, fig_files) -> Section:
     s = Section("Paper comparison: figures 3-14")
@@ -141,6 +93,10 @@ def claims_section(claim_rows) -> Section:
            "A failing claim is a finding about this reconstruction, stated as measured.")
     s.table(["id", "claim", "measured", "holds"],
             [[c["id"], c["text"], c["measured"], "holds" if c["holds"] else "**fails**"] for c in claim_rows])
+    causes = [f"- {c['id']}: {c['cause']}" for c in claim_rows if c.get("cause")]
+    if causes:
+        s.text("Causes measured by ablation (section *What limits the steady accuracy*):")
+        s.text("\n".join(causes))
     return s
 
 
@@ -186,30 +142,68 @@ def prescribed_time_section(rows, out_dir) -> Section:
     return s
 
 
-def initial_error_section(rows, methods, T_c, out_dir) -> Section:
+def trim_section_rows(checks) -> list:
+    """Rows of the trim table: one per command checked."""
+    return [[", ".join(f"{a:g}" for a in c["attitude_deg"]), ", ".join(f"{s:g}" for s in c["sweeps_deg"]),
+             ", ".join(f"{d:.4g}" for d in c["deflection_deg"]), c["limit_deg"],
+             ", ".join(f"{m:.4g}" for m in c["airframe_moment_Nm"]), "yes" if c["feasible"] else "**no**"]
+            for c in checks]
+
+
+def initial_offset_section(study, trims, methods, T_c, out_dir) -> Section:
     s = Section("Convergence time against initial error (claim C4)")
-    s.text("The paper scenario with the command moved so that the initial error is E (-1, +1, +1) deg; "
-           "worst-channel settling time at 0.1 deg. With real actuators large errors saturate the surfaces; "
-           "the theorem's setting (exact model, no disturbance, ideal actuators, airframe moment off) removes "
-           "the lag, the limit and the extrapolated aerodynamics. Large errors take alpha outside the 0-12 deg "
-           "validity of the aerodynamic fits (fraction of time inside given).")
-    err = [r["initial_error_deg"] for r in rows]
-    curves = [figures.Curve(err, [min(r[f"{m}_t_s_0.1_s"], 1e3) for r in rows], m, "line+marker") for m in methods]
+    s.text("The paper's command is kept and the initial attitude is offset by E in roll and yaw and downwards in "
+           "pitch only as far as the initial angle of attack stays inside the aerodynamic fits (0-12 deg) with "
+           "1 deg to spare. Moving the command instead (the former study) asks for attitudes the surfaces cannot "
+           "hold: the trim check below rejects those commands. Worst-channel settling time at 0.1 deg with the sweep "
+           "manoeuvre, and for PT-ADP also without it (the sweep held at its initial value), which separates the "
+           "sweep's own effect from the initial error's; the theorem's setting (exact model, no disturbance, ideal "
+           "actuators, airframe moment off) is given beside them.")
+    s.table(["command [deg]", "sweeps [deg]", "trim deflection a, e, r [deg]", "limit [deg]",
+             "moment to cancel [N m]", "trimmable"], trim_section_rows(trims),
+            "Trim of every command the report uses (the former C4 commands last), on the plant flown.")
+    rows = study["rows"]
+    err = [r["offset_deg"] for r in rows]
+    curves = [figures.Curve(err, [min(r[f"{m}_t_s_0.1_s"], 1e3) for r in rows], f"{m}, with sweep", "line+marker")
+              for m in methods]
+    curves.append(figures.Curve(err, [min(r["ptadp_frozen_t_s_0.1_s"], 1e3) for r in rows],
+                                "ptadp, sweep held", "line+marker"))
     curves.append(figures.Curve(err, [min(r["ptadp_theorem_t_s_0.1_s"], 1e3) for r in rows],
                                 "ptadp, theorem setting", "line+marker"))
-    fig = figures.line_figure(curves, xlabel="initial error E [deg]", ylabel="t_s(0.1 deg) [s]",
-                              title="Settling time against initial error", logx=True,
+    fig = figures.line_figure(curves, xlabel="initial attitude offset E [deg]", ylabel="t_s(0.1 deg) [s]",
+                              title="Settling time against initial attitude offset", logx=True,
                               hlines=[(2 * T_c, "2 T_c")])
     figures.save_figure(fig, out_dir / "study_initial_error.png")
-    s.figure("study_initial_error.png", "Settling time against initial error")
-    headers = ["E [deg]"] + [f"{m} t_s [s]" for m in methods] + ["ptadp theorem t_s [s]", "ptadp saturated",
-                                                                 "ptadp alpha valid"]
-    s.table(headers, [[r["initial_error_deg"]] + [r[f"{m}_t_s_0.1_s"] for m in methods]
-                      + [r["ptadp_theorem_t_s_0.1_s"], r.get("ptadp_saturation_fraction"),
-                         r.get("ptadp_alpha_valid_fraction")] for r in rows])
+    s.figure("study_initial_error.png", "Settling time against initial attitude offset")
+    headers = (["E [deg]", "initial error r, p, y [deg]"] + [f"{m} t_s [s]" for m in methods]
+               + ["ptadp sweep held t_s [s]", "ptadp theorem t_s [s]", "alpha visited [deg]", "fits"])
+    s.table(headers, [[r["offset_deg"], ", ".join(f"{e:g}" for e in r["initial_error_deg"])]
+                      + [r[f"{m}_t_s_0.1_s"] for m in methods]
+                      + [r["ptadp_frozen_t_s_0.1_s"], r["ptadp_theorem_t_s_0.1_s"],
+                         f"{fmt(r['alpha_min_deg'], 3)} to {fmt(r['alpha_max_deg'], 3)}",
+                         "**extrapolated**" if r["extrapolated"] else "inside"] for r in rows],
+            "alpha visited: range over PT-ADP's runs on the plant (with and without the sweep); 'extrapolated': "
+            "it left the fits' 0-12 deg.")
     return s
 
 
+def ablation_section(ablation: dict, bound_deg: float = 0.01) -> Section:
+    s = Section("What limits the steady accuracy (claim C2): ablation")
+    s.text("PT-ADP on the paper scenario with one factor moved at a time from the paper run (first level): the RK4 "
+           "step, the boundary layer of the switching term (0: the exact sign), the adaptation gain c of the "
+           "switching gains (a factor on the defaults), the disturbance amplitude (a factor on the external "
+           "disturbance and the morphing moment together) and the ADP scaling. Response: claim C2's max steady "
+           "|e1| over the last 5 s. Effect: its range over the factor's levels; the factor with the largest effect "
+           f"is named as the cause. Levels at or below {bound_deg:g} deg meet the claim.")
+    rows = []
+    for f in ablation["factors"]:
+        levels = ", ".join(f"{lv:g}" if isinstance(lv, float) else str(lv) for lv in f["levels"])
+        rows.append([f["name"], f"{levels} {f['unit']}".strip(), ", ".join(f"{r:.4g}" for r in f["responses"]),
+                     f["effect"], f["relative_effect"]])
+    s.table(["factor", "levels", "max steady |e1| [deg]", "effect [deg]", "effect / paper run"], rows,
+            f"Largest effect first; paper run {ablation['baseline_response']:.4g} deg.")
+    s.text(f"**Cause named by the ablation:** {ablation['cause']}.")
+    return s
 def _summary_rows(summaries: dict) -> list:
     rows = []
     for label, v in summaries.items():
@@ -273,47 +267,79 @@ def metrics_of(results: dict) -> dict:
     return {m: method_metrics(r) for m, r in results.items()}
 
 
+def _bandwidth_cell(value, note) -> str:
+    if value is not None:
+        return f"{value:.4g}"
+    if note.startswith("above -3 dB up to"):
+        return "> " + note.split("(")[1].split(" rad/s")[0]
+    if note.startswith("above -3 dB from"):
+        return "< " + note.split("(")[1].split(" rad/s")[0]
+    return "not measurable"
+
+
 def bandwidth_section(study: dict, sweeps, out_dir) -> Section:
-    s = Section("Bandwidth ratio and margins across the sweep")
-    s.text("Loop bandwidth: the -3 dB frequency of a moment disturbance at the plant input to the moment command "
-           "(the input complementary sensitivity, what the 25 Hz = 157 rad/s actuator must follow), divided by "
-           "the actuator bandwidth. Linear controllers: from the linearised loop with the actuators "
-           "(python-control); nonlinear controllers: measured from simulated sinusoids of 5 N m at each frozen "
-           "sweep on the nominal plant.")
-    curves = []
-    for method, entry in study.items():
-        ratios = studies.bandwidth_ratios(entry)
-        for ch, values in ratios.items():
-            curves.append(figures.Curve(list(sweeps), [math.nan if v is None else v for v in values],
-                                        f"{method} {ch}", "line+marker"))
-    fig = figures.line_figure(curves, xlabel="sweep angle [deg]", ylabel="loop bandwidth / actuator bandwidth [-]",
-                              title="Bandwidth ratio across the sweep")
-    figures.save_figure(fig, out_dir / "study_bandwidth.png")
-    s.figure("study_bandwidth.png", "Loop bandwidth ratio against sweep angle")
+    from analysis.study_figures import sensitivity_figure
+
+    s = Section("Bandwidth across the sweep (claim C5)")
+    first = next(iter(study.values()))["points"][0]
+    spec = first["spec"]
+    s.text("Measured on the nonlinear model (nominal plant, frozen sweep) for every method: a moment d injected at "
+           "the plant input, M the moment the surfaces produce; input sensitivity S = (d + M)/d, whose first upward "
+           "crossing of -3 dB is omega_B, and complementary sensitivity T = -M/d, whose last downward crossing of "
+           f"-3 dB is omega_BT. Stepped sines, the three axes at once on interleaved frequencies, {spec['points']} "
+           f"per channel from {spec['frequency_min_rad_s']:g} rad/s; {spec['settle_s']:g} s discarded, then at least "
+           f"{spec['periods']} whole periods and {spec['min_window_s']:g} s fitted. A point whose signal-to-noise "
+           f"ratio (against the residual in the neighbouring frequency bins) is below {spec['snr_min']:g} is not "
+           "measurable: it is not drawn and a crossing is not interpolated across it. The actuator bandwidth is "
+           f"{first['actuator_bandwidth_rad_s']:.4g} rad/s. For the scheduled linear controllers the linear S and T "
+           "of the same linearised loop (python-control) are the reference.")
+    middle = len(sweeps) // 2
+    files = []
+    if "ptadp" in study and study["ptadp"]["points"][middle]["status"] == "ok":
+        fig = sensitivity_figure(study["ptadp"]["points"][middle], "pitch")
+        files.append((figures.save_figure(fig, out_dir / "study_sensitivity_ptadp.png").name,
+                      "PT-ADP pitch |S| and |T| at each injected amplitude (95 % intervals)"))
+    if "lqr" in study and study["lqr"]["points"][middle]["status"] == "ok":
+        fig = sensitivity_figure(study["lqr"]["points"][middle], "pitch", reference=study["lqr"]["linear"][middle])
+        files.append((figures.save_figure(fig, out_dir / "study_sensitivity_lqr.png").name,
+                      "LQR pitch |S| and |T|: measured against linear"))
+    for name, caption in files:
+        s.figure(name, caption)
     rows = []
     for method, entry in study.items():
-        ratios = studies.bandwidth_ratios(entry)
-        above = f"> {studies.highest_measurable_ratio(entry):.3g}"
-        for k, sweep in enumerate(sweeps):
-            rows.append([method, sweep] + [above if ratios[ch][k] is None else ratios[ch][k] for ch in CHANNELS])
-    s.table(["method", "sweep [deg]", "roll ratio", "pitch ratio", "yaw ratio"], rows,
-            "'> x': the gain had not fallen 3 dB at the highest frequency tried.")
+        for sweep, p, lin in zip(sweeps, entry["points"], entry["linear"] or [None] * len(sweeps)):
+            if p["status"] != "ok":
+                rows.append([method, sweep, "-", f"diverged: {p['message']}"] + [None] * 4)
+                continue
+            for block in p["amplitudes"]:
+                for ch in CHANNELS:
+                    c = block["channels"][ch]
+                    rows.append([method, sweep, block["amplitude_Nm"], ch,
+                                 _bandwidth_cell(c["omega_B_rad_s"], c["omega_B_note"]),
+                                 _bandwidth_cell(c["omega_BT_rad_s"], c["omega_BT_note"]),
+                                 None if lin is None else lin[ch]["omega_B_rad_s"],
+                                 None if lin is None else lin[ch]["omega_BT_rad_s"]])
+    s.table(["method", "sweep [deg]", "amplitude [N m]", "channel", "omega_B [rad/s]", "omega_BT [rad/s]",
+             "linear omega_B [rad/s]", "linear omega_BT [rad/s]"], rows,
+            "'> x': still above -3 dB at the highest measurable frequency x; '< x': already above at the lowest; "
+            "'not measurable': the crossing lies across points below the signal-to-noise threshold.")
     margin_rows = []
     for method, entry in study.items():
-        if entry["kind"] != "linear":
+        if entry["margins"] is None:
             continue
-        for p in entry["points"]:
+        for p in entry["margins"]["points"]:
             for c in p["channels"]:
                 margin_rows.append([method, p["sigma_deg"], c["channel"], c["gain_margin_db"],
                                     c["gain_reduction_margin_db"], c["phase_margin_deg"], c["delay_margin_s"],
                                     c["crossover_rad_s"],
                                     "not computed" if p["disk_margin_note"] else p["disk_margin"]])
-        for note in entry.get("notes", []):
+        for note in entry["margins"].get("notes", []):
             s.text(f"{method}: {note}")
     if margin_rows:
         s.table(["method", "sweep [deg]", "channel", "GM up [dB]", "GM down [dB]", "PM [deg]", "delay margin [s]",
                  "crossover [rad/s]", "disk margin"], margin_rows,
-                "Loop broken at the plant input of one channel, the others closed ('never': no such crossing).")
+                "Linear margins, loop broken at the plant input of one channel, the others closed "
+                "('never': no such crossing).")
     return s
 
 

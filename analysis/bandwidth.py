@@ -1,0 +1,401 @@
+"""Input sensitivity and complementary sensitivity of any controller, measured on the nonlinear model.
+
+Definitions, per channel i, with ``d_i`` a moment injected at the plant input (the model's own
+disturbance term: it bypasses the actuators) and ``M_i`` the moment the surfaces produce
+(``g delta_2``, the logged ``Mg_*`` signal), all loops closed:
+
+* input sensitivity ``S_i = (d_i + M_i) / d_i``; its first upward crossing of -3 dB
+  (``|S_i| = 10^(-3/20)``) is the bandwidth ``omega_B``;
+* input complementary sensitivity ``T_i = -M_i / d_i``; its last downward crossing of -3 dB is
+  ``omega_BT``.
+
+Excitation: stepped sines. The plant's disturbance term carries one sinusoid per axis, so each run
+excites the three axes at once, at interleaved frequencies (channel i at ``w_k q^(i/3)``, ``q`` the
+ratio of the log-spaced grid), and every output is fitted on all three lines together: for a
+linear loop the response of channel i at its own frequency is then exactly its diagonal element.
+A run lasts the settling time ``settle_s`` plus a window of whole periods of its lowest line, at
+least ``periods`` of them and at least ``min_window_s`` long (the noise at a line falls as the window
+grows); only that window is fitted (sine, cosine of each line, and a constant, by least squares).
+
+Quality per point: the residual of the fit is projected on the neighbouring frequency bins of the
+line (``w +- j 2 pi / window``, j = 1..3, bins within half a bin of another line left out); its rms
+amplitude ``a_n`` is the noise at the line. For a gain ``|X|`` (X = S or T) the signal-to-noise
+ratio is ``|X| |d| / a_n`` and the 95 % interval ``|X| +- 1.96 (a_n / sqrt 2) / |d|`` (each
+component of the fitted complex amplitude has the standard deviation ``a_n / sqrt 2``). A point
+whose ratio is below :data:`SNR_MIN` is *not measurable*: its gain is reported as ``None``, never
+as a number, and the crossings are interpolated (linearly in dB against log frequency) between
+measurable points only, and only between neighbouring grid points: a crossing whose bracket
+spans a point that is not measurable is not reported as a number either.
+
+Validation: on a linear loop (LQR) the measurement reproduces the linear S_i and T_i of
+:func:`lpv.margins.input_sensitivities` (tests/analysis/test_bandwidth.py).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import partial
+
+import numpy as np
+
+from analysis.backends import parallel_map
+from analysis.runs import cached_controller, simulate_quietly
+from nonlinear.layout import CHANNELS
+from safeio.errors import ConfigError
+
+#: the -3 dB level, 10^(-3/20) (as python-control's ``bandwidth``)
+LEVEL_3DB = 10.0 ** (-3.0 / 20.0)
+#: smallest signal-to-noise ratio of a measurable point (1-sigma gain error below 7 %)
+SNR_MIN = 10.0
+#: two-sided 95 % normal quantile of the gain interval
+Z_95 = 1.959963984540054
+#: neighbouring frequency bins on each side of a line used for its noise
+NOISE_BINS = 3
+#: scheduled linear controllers: their linear S_i and T_i are the reference of the measurement
+LINEAR_CONTROLLERS = ("lpv_ref9", "lqr")
+_AXES = "xyz"
+
+
+@dataclass(frozen=True)
+class BandwidthSpec:
+    """What one bandwidth measurement runs.
+
+    Attributes
+    ----------
+    sigma_deg : float
+        Frozen sweep [deg].
+    amplitudes_Nm : tuple of float
+        Amplitudes of the injected moment [N m], each in (0, 100].
+    frequency_min_rad_s, frequency_max_rad_s : float
+        Lowest and highest roll line of the grid [rad/s] (pitch and yaw lines sit a third and two
+        thirds of a grid step higher).
+    points : int
+        Grid points per channel (runs per amplitude).
+    settle_s : float
+        Transient discarded at the start of each run [s].
+    periods : int
+        Fewest whole periods of a run's lowest line that are fitted (>= 10).
+    min_window_s : float
+        Shortest fitted window [s] (whole periods are added until it is reached).
+    dt_s : float
+        RK4 step [s].
+    attitude_deg : tuple of 3 float
+        Operating attitude and constant command [deg].
+    snr_min : float
+        Signal-to-noise ratio below which a point is not measurable.
+    """
+
+    sigma_deg: float = 15.0
+    amplitudes_Nm: tuple[float, ...] = (5.0, 20.0)
+    frequency_min_rad_s: float = 3.0
+    frequency_max_rad_s: float = 500.0
+    points: int = 13
+    settle_s: float = 3.0
+    periods: int = 10
+    min_window_s: float = 4.0
+    dt_s: float = 1e-3
+    attitude_deg: tuple[float, float, float] = (0.0, 10.15, 0.0)
+    snr_min: float = SNR_MIN
+
+    def __post_init__(self):
+        amplitudes = tuple(float(a) for a in np.atleast_1d(self.amplitudes_Nm))
+        if not amplitudes or not all(math.isfinite(a) and 0.0 < a <= 100.0 for a in amplitudes):
+            raise ConfigError("amplitude_nm", "each must be in (0, 100] N m (small signal)", self.amplitudes_Nm)
+        object.__setattr__(self, "amplitudes_Nm", amplitudes)
+        lo, hi = self.frequency_min_rad_s, self.frequency_max_rad_s
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
+            raise ConfigError("frequencies", "need 0 < lowest < highest [rad/s]", (lo, hi))
+        if hi * 2.0 * self.dt_s > 1.0:
+            raise ConfigError("frequency_max_rad_s", f"must be at most 1 / (2 dt) = {0.5 / self.dt_s:g} rad/s "
+                                                     "(at least 2 pi samples per period)", hi)
+        if not (isinstance(self.points, int) and 3 <= self.points <= 60):
+            raise ConfigError("points", "must be an integer in [3, 60]", self.points)
+        if not (math.isfinite(self.settle_s) and 0.0 <= self.settle_s <= 60.0):
+            raise ConfigError("settle_s", "must be in [0, 60] s", self.settle_s)
+        if not (isinstance(self.periods, int) and 10 <= self.periods <= 1000):
+            raise ConfigError("periods", "must be an integer in [10, 1000] (whole periods fitted)", self.periods)
+        if not (math.isfinite(self.min_window_s) and 0.0 <= self.min_window_s <= 600.0):
+            raise ConfigError("min_window_s", "must be in [0, 600] s", self.min_window_s)
+        if not (math.isfinite(self.snr_min) and self.snr_min > 0.0):
+            raise ConfigError("snr_min", "must be > 0", self.snr_min)
+
+    def grid(self) -> np.ndarray:
+        """Excitation frequencies [rad/s], shape (3, points): row i is channel i's grid."""
+        base = np.geomspace(self.frequency_min_rad_s, self.frequency_max_rad_s, self.points)
+        step = (self.frequency_max_rad_s / self.frequency_min_rad_s) ** (1.0 / (self.points - 1))
+        return np.vstack([base * step ** (i / 3.0) for i in range(3)])
+
+    def window_s(self, lowest_rad_s: float) -> float:
+        """Fitted window of a run whose lowest line is ``lowest_rad_s`` [s]: whole periods, at least
+        ``periods`` of them and at least ``min_window_s``."""
+        period = 2.0 * math.pi / lowest_rad_s
+        return max(self.periods, math.ceil(self.min_window_s / period - 1e-9)) * period
+
+    def as_dict(self) -> dict:
+        return {"sigma_deg": self.sigma_deg, "amplitudes_Nm": list(self.amplitudes_Nm),
+                "frequency_min_rad_s": self.frequency_min_rad_s, "frequency_max_rad_s": self.frequency_max_rad_s,
+                "points": self.points, "settle_s": self.settle_s, "periods": self.periods,
+                "min_window_s": self.min_window_s, "dt_s": self.dt_s,
+                "attitude_deg": list(self.attitude_deg), "snr_min": self.snr_min}
+
+
+def _regressors(t: np.ndarray, freqs) -> np.ndarray:
+    columns = [f(w * t) for w in freqs for f in (np.sin, np.cos)]
+    return np.column_stack(columns + [np.ones_like(t)])
+
+
+def _fit(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """Least-squares coefficients of ``Y ~ X b`` by the normal equations: the regressors (sines and
+    cosines over whole periods of the lowest line, a constant) are close to orthogonal, so the Gram
+    matrix is well conditioned, and this is some hundred times faster than an SVD solve."""
+    return np.linalg.solve(X.T @ X, X.T @ Y)
+
+
+def _complex_amplitudes(coef: np.ndarray, n_lines: int) -> np.ndarray:
+    """``a sin(w t) + b cos(w t) = Re{(b - j a) e^(j w t)}``: the complex amplitude of each line."""
+    return np.array([coef[2 * k + 1] - 1j * coef[2 * k] for k in range(n_lines)])
+
+
+def line_noise(t: np.ndarray, residual: np.ndarray, line: float, lines, window_s: float) -> float:
+    """RMS amplitude of ``residual`` in the bins next to ``line`` [unit of the residual].
+
+    Parameters
+    ----------
+    t, residual : ndarray
+        The fitted window and the fit's residual.
+    line : float
+        The excitation line [rad/s].
+    lines : sequence of float
+        Every line of the run (bins within half a bin of one are left out).
+    window_s : float
+        Window length [s]; a bin is ``2 pi / window_s`` wide.
+    """
+    spacing = 2.0 * math.pi / window_s
+    bins = [line + j * spacing for j in range(-NOISE_BINS, NOISE_BINS + 1) if j != 0]
+    bins = [w for w in bins if w > 0.5 * spacing and all(abs(w - other) > 0.5 * spacing for other in lines)]
+    coef = _fit(_regressors(t, bins), residual)
+    amplitudes = np.abs(_complex_amplitudes(coef, len(bins)))
+    return float(np.sqrt(np.mean(amplitudes ** 2)))
+
+
+def excitation_run(controller, nominal, spec: BandwidthSpec, amplitude: float, index: int) -> dict:
+    """One run of the stepped-sine measurement: the three axes at grid index ``index``.
+
+    Returns
+    -------
+    dict
+        ``status`` ("ok" or "diverged", with ``message``); when ok, per channel the line
+        ``frequency_rad_s``, ``G`` = M/d (complex), ``noise_rel`` = a_n / |d| and whether a surface
+        ``saturated`` in the window.
+    """
+    from nonlinear.reference import Reference
+    from nonlinear.scenario import Scenario
+    from nonlinear.vehicle import Mismatch
+
+    freqs = spec.grid()[:, index]
+    window = spec.window_s(float(freqs.min()))
+    duration = spec.settle_s + window
+    plant = nominal.replace(disturbance=True, d_amplitude=(amplitude,) * 3, d_freq=tuple(float(w) for w in freqs),
+                            d_phase=(0.0, 0.0, 0.0), K_us=0.0)
+    reference = Reference(attitude_deg=spec.attitude_deg, sweep_start_deg=spec.sigma_deg, sweep_end_deg=spec.sigma_deg)
+    scenario = Scenario(name="bandwidth", duration_s=duration, dt_s=spec.dt_s, vehicle=plant, mismatch=Mismatch(),
+                        reference=reference, initial_attitude_deg=spec.attitude_deg,
+                        initial_sweep_deg=spec.sigma_deg)
+    outcome = simulate_quietly(scenario, controller)
+    if not outcome.ok:
+        return {"status": "diverged", "message": outcome.message}
+    result = outcome.result
+    keep = result.t >= duration - window - 0.5 * spec.dt_s
+    t = result.t[keep]
+    X = _regressors(t, freqs)
+    signals = np.column_stack([result[f"{name}_{axis}"][keep] for name in ("Mg", "d") for axis in _AXES])
+    coef = _fit(X, signals)
+    channels = []
+    for i, axis in enumerate(_AXES):
+        moment, coef_m = signals[:, i], coef[:, i]
+        M, d = _complex_amplitudes(coef_m, 3)[i], _complex_amplitudes(coef[:, 3 + i], 3)[i]
+        noise = line_noise(t, moment - X @ coef_m, float(freqs[i]), freqs, window)
+        channels.append({"frequency_rad_s": float(freqs[i]), "G": complex(M / d), "noise_rel": noise / abs(d),
+                         "saturated": bool(np.any(result[f"sat_{'aer'[i]}"][keep] > 0))})
+    return {"status": "ok", "channels": channels}
+
+
+def _crossing(freqs, gains, k0: int, k1: int, level: float) -> float:
+    """Frequency where the gain crosses ``level`` between points k0 and k1 (dB linear in log w)."""
+    g0, g1 = 20 * math.log10(gains[k0]), 20 * math.log10(gains[k1])
+    f = (20 * math.log10(level) - g0) / (g1 - g0)
+    return math.exp(math.log(freqs[k0]) + f * (math.log(freqs[k1]) - math.log(freqs[k0])))
+
+
+def _bracketed(freqs, gains, k0: int, k1: int, level: float) -> tuple[float | None, str]:
+    if k1 != k0 + 1:
+        return None, (f"crosses -3 dB between {freqs[k0]:.4g} and {freqs[k1]:.4g} rad/s, across "
+                      f"{k1 - k0 - 1} point(s) that are not measurable")
+    return _crossing(freqs, gains, k0, k1, level), ""
+
+
+def first_upward_crossing(freqs, gains, measurable, level: float = LEVEL_3DB) -> tuple[float | None, str]:
+    """First crossing of ``level`` from below, over the measurable points only, and only between neighbouring grid points: a crossing whose bracket
+spans a point that is not measurable is not reported as a number either.
+
+    Returns
+    -------
+    frequency : float or None
+        [rad/s]; None when not bracketed by measurable points.
+    note : str
+        Empty when found; else why (``"above -3 dB from the lowest measurable point (x rad/s)"``,
+        ``"below -3 dB up to the highest measurable point (x rad/s)"``, ``"no measurable point"``).
+    """
+    points = [k for k, ok in enumerate(measurable) if ok]
+    if not points:
+        return None, "no measurable point"
+    if gains[points[0]] >= level:
+        return None, f"above -3 dB from the lowest measurable point ({freqs[points[0]]:.4g} rad/s)"
+    for k0, k1 in zip(points, points[1:]):
+        if gains[k0] < level <= gains[k1]:
+            return _bracketed(freqs, gains, k0, k1, level)
+    return None, f"below -3 dB up to the highest measurable point ({freqs[points[-1]]:.4g} rad/s)"
+
+
+def last_downward_crossing(freqs, gains, measurable, level: float = LEVEL_3DB) -> tuple[float | None, str]:
+    """Last crossing of ``level`` from above, over the measurable points only (see
+    :func:`first_upward_crossing` for the returned note)."""
+    points = [k for k, ok in enumerate(measurable) if ok]
+    if not points:
+        return None, "no measurable point"
+    if gains[points[-1]] >= level:
+        return None, f"above -3 dB up to the highest measurable point ({freqs[points[-1]]:.4g} rad/s)"
+    for k0, k1 in reversed(list(zip(points, points[1:]))):
+        if gains[k0] >= level > gains[k1]:
+            return _bracketed(freqs, gains, k0, k1, level)
+    return None, f"below -3 dB from the lowest measurable point ({freqs[points[0]]:.4g} rad/s)"
+
+
+def gain_points(G: np.ndarray, noise_rel: np.ndarray, which: str, snr_min: float) -> dict:
+    """Gain, phase, signal-to-noise ratio and 95 % interval of S = 1 + G or T = -G per point.
+
+    Not measurable points (ratio below ``snr_min``) have ``gain``, ``phase_deg`` and ``interval``
+    None; their ``snr`` is kept.
+    """
+    X = 1.0 + G if which == "S" else -G
+    gain = np.abs(X)
+    snr = gain / noise_rel
+    half = Z_95 * noise_rel / math.sqrt(2.0)
+    ok = snr >= snr_min
+    return {"gain": [float(g) if m else None for g, m in zip(gain, ok)],
+            "phase_deg": [float(np.degrees(np.angle(x))) if m else None for x, m in zip(X, ok)],
+            "snr": [float(s) for s in snr],
+            "interval": [[float(max(0.0, g - h)), float(g + h)] if m else None for g, h, m in zip(gain, half, ok)],
+            "measurable": [bool(m) for m in ok], "_gain": gain}
+
+
+def channel_summary(freqs, G, noise_rel, saturated, snr_min: float) -> dict:
+    """One channel at one amplitude: S and T points and the two bandwidths."""
+    S, T = gain_points(G, noise_rel, "S", snr_min), gain_points(G, noise_rel, "T", snr_min)
+    w_B, note_B = first_upward_crossing(freqs, S.pop("_gain"), S["measurable"])
+    w_BT, note_BT = last_downward_crossing(freqs, T.pop("_gain"), T["measurable"])
+    return {"frequencies_rad_s": [float(f) for f in freqs], "S": S, "T": T,
+            "omega_B_rad_s": w_B, "omega_B_note": note_B, "omega_BT_rad_s": w_BT, "omega_BT_note": note_BT,
+            "saturated": [bool(s) for s in saturated]}
+
+
+def _job(item, name, params, nominal, spec):
+    amplitude, index = item
+    return excitation_run(cached_controller(name, nominal, params), nominal, spec, amplitude, index)
+
+
+def measure_bandwidth(name: str, nominal, spec: BandwidthSpec, params: dict | None = None,
+                      workers: int | None = None) -> dict:
+    """S_i, T_i, omega_B and omega_BT of controller ``name`` at one frozen sweep, per amplitude.
+
+    Parameters
+    ----------
+    name : str
+        Registered controller.
+    nominal : VehicleModel
+        The controller's nominal model; the plant is this model without mismatch.
+    spec : BandwidthSpec
+    params : dict, optional
+        Controller parameters.
+    workers : int, optional
+        Processes (:func:`analysis.backends.parallel_map`).
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``controller``, ``spec``, ``actuator_bandwidth_rad_s``, ``status`` ("ok" or
+        "diverged" with ``message``) and ``amplitudes``: per amplitude ``{"amplitude_Nm",
+        "channels": {channel: channel_summary}}``.
+    """
+    params = params or {}
+    job = partial(_job, name=name, params=params, nominal=nominal, spec=spec)
+    jobs = [(a, k) for a in spec.amplitudes_Nm for k in range(spec.points)]
+    # the shortest run first, here: the controller and its compiled loop are then loaded once, in
+    # this process, and inherited by the forked workers
+    last = job(jobs[-1])
+    runs = parallel_map(job, jobs[:-1], workers) + [last]
+    out = {"controller": name, "spec": spec.as_dict(), "actuator_bandwidth_rad_s": 2 * math.pi * nominal.actuator_freq_hz,
+           "status": "ok", "amplitudes": []}
+    failed = [r for r in runs if r["status"] != "ok"]
+    if failed:
+        out.update(status="diverged", message=failed[0]["message"])
+        return out
+    grid = spec.grid()
+    for a_index, amplitude in enumerate(spec.amplitudes_Nm):
+        block = runs[a_index * spec.points:(a_index + 1) * spec.points]
+        channels = {}
+        for i, ch in enumerate(CHANNELS):
+            G = np.array([r["channels"][i]["G"] for r in block])
+            noise = np.array([r["channels"][i]["noise_rel"] for r in block])
+            saturated = [r["channels"][i]["saturated"] for r in block]
+            channels[ch] = channel_summary(grid[i], G, noise, saturated, spec.snr_min)
+        out["amplitudes"].append({"amplitude_Nm": amplitude, "channels": channels})
+    return out
+
+
+def linear_reference(nominal, controller, spec: BandwidthSpec) -> dict:
+    """The linear S_i and T_i of a scheduled linear controller on the measurement's grid.
+
+    Returns
+    -------
+    dict
+        Per channel ``{"S_gain", "T_gain", "omega_B_rad_s", "omega_BT_rad_s"}`` from
+        :func:`lpv.margins.input_sensitivities` (python-control), the crossings on a fine grid.
+    """
+    from lpv.margins import input_sensitivities
+
+    grid = spec.grid()
+    table = controller.pack()
+    S, T = input_sensitivities(nominal, table, spec.sigma_deg, grid, attitude_deg=spec.attitude_deg)
+    fine = np.geomspace(0.1 * spec.frequency_min_rad_s, 10.0 * spec.frequency_max_rad_s, 4000)
+    Sf, Tf = input_sensitivities(nominal, table, spec.sigma_deg, fine, attitude_deg=spec.attitude_deg)
+    everywhere = [True] * fine.size
+    out = {}
+    for i, ch in enumerate(CHANNELS):
+        out[ch] = {"S_gain": np.abs(S[i]).tolist(), "T_gain": np.abs(T[i]).tolist(),
+                   "omega_B_rad_s": first_upward_crossing(fine, np.abs(Sf[i]), everywhere)[0],
+                   "omega_BT_rad_s": last_downward_crossing(fine, np.abs(Tf[i]), everywhere)[0]}
+    return out
+
+
+def validation(measured: dict, reference: dict) -> dict:
+    """Measured against linear: per amplitude and channel the largest relative gain error over the
+    measurable points of S and T, and the relative error of omega_B and omega_BT (None where either
+    is missing)."""
+
+    def rel(a, b):
+        return None if a is None or b is None else abs(a - b) / abs(b)
+
+    out = []
+    for block in measured["amplitudes"]:
+        channels = {}
+        for ch, m in block["channels"].items():
+            ref = reference[ch]
+            errors = [abs(g - r) / r for key in ("S", "T") for g, r in zip(m[key]["gain"], ref[f"{key}_gain"])
+                      if g is not None]
+            channels[ch] = {"max_gain_error": max(errors) if errors else None, "points": len(errors),
+                            "omega_B_error": rel(m["omega_B_rad_s"], ref["omega_B_rad_s"]),
+                            "omega_BT_error": rel(m["omega_BT_rad_s"], ref["omega_BT_rad_s"])}
+        out.append({"amplitude_Nm": block["amplitude_Nm"], "channels": channels})
+    return {"reference": reference, "errors": out}

@@ -1,0 +1,189 @@
+"""The paper's claims C1-C5, judged from the runs and studies (the report only renders them).
+
+Each claim is a dict ``{"id", "text", "measured", "holds"}``; a failing claim whose cause was
+measured also has ``"cause"`` (the factor an ablation names, with its effect sizes). Every
+number in ``measured`` and ``cause`` comes from the arguments.
+"""
+
+from __future__ import annotations
+
+import math
+
+from nonlinear.layout import CHANNELS
+
+
+def _seconds(value) -> str:
+    return "never" if value is None or not math.isfinite(value) else f"{value:.4g} s"
+
+
+def _claim(cid: str, text: str, measured: str, holds: bool, cause: str | None = None) -> dict:
+    out = {"id": cid, "text": text, "measured": measured, "holds": bool(holds)}
+    if cause is not None:
+        out["cause"] = cause
+    return out
+
+
+def convergence_claim(metrics: dict, T_c: float) -> dict:
+    """C1: PT-ADP's worst-channel t_s(0.1 deg) on the paper run is at most T_c."""
+    m = metrics["ptadp"]
+    ts = [m["channels"][c]["settling_time_s"]["0.1"] for c in CHANNELS]
+    worst = math.inf if None in ts else max(ts)
+    return _claim("C1", f"The proposed method's error converges within T_c = {T_c:g} s (t_s at 0.1 deg, all channels).",
+                  f"worst t_s(0.1 deg) = {_seconds(worst)} (roll {_seconds(ts[0])}, pitch {_seconds(ts[1])}, "
+                  f"yaw {_seconds(ts[2])})", worst <= T_c)
+
+
+def ablation_cause(ablation: dict, unit: str) -> str:
+    """The ablation's named cause with every factor's effect size, as one sentence."""
+    def level(v):
+        return f"{v:g}" if isinstance(v, float) else str(v)
+
+    parts = [f"{f['name']} {f['effect']:.3g} {unit} ({level(f['levels'][0])}..{level(f['levels'][-1])} "
+             f"{f['unit']}: {', '.join(f'{r:.3g}' for r in f['responses'])})".replace(" )", ")")
+             for f in ablation["factors"]]
+    return (f"largest effect (one factor at a time, range of the response over its levels): {ablation['cause']}; "
+            "effects: " + "; ".join(parts))
+
+
+def accuracy_claim(metrics: dict, bound_deg: float = 0.01, ablation: dict | None = None) -> dict:
+    """C2: PT-ADP's max steady |e1| (last 5 s) is within ``bound_deg``; the C2 ablation, when given,
+    states the cause of a failure (:func:`analysis.ablation.c2_ablation`)."""
+    m = metrics["ptadp"]
+    acc = max(m["channels"][c]["steady_accuracy_deg"] for c in CHANNELS)
+    holds = acc <= bound_deg
+    cause = None
+    if ablation is not None and not holds:
+        meeting = [f"{f['name']} = {lv}" for f in ablation["factors"] for lv, r in zip(f["levels"], f["responses"])
+                   if r <= bound_deg]
+        cause = (ablation_cause(ablation, "deg") + "; levels that meet the bound: "
+                 + (", ".join(meeting) if meeting else "none"))
+    return _claim("C2", f"Its accuracy after convergence is within {bound_deg:g} deg (max |e1| over the last 5 s).",
+                  f"max steady |e1| = {acc:.4g} deg", holds, cause)
+
+
+def moment_claim(metrics: dict) -> dict:
+    """C3: PT-ADP's peak and energy of the moment are below both baselines', every channel."""
+    m = metrics["ptadp"]
+    baselines = [b for b in ("lpv_ref9", "esoft") if b in metrics]
+    parts, holds = [], bool(baselines)
+    for ch in CHANNELS:
+        for key, label in (("peak_moment_Nm", "peak"), ("energy_N2m2s", "energy")):
+            best = min(metrics[b]["channels"][ch][key] for b in baselines) if baselines else math.nan
+            mine = m["channels"][ch][key]
+            holds &= mine < best
+            parts.append(f"{ch} {label} {mine / best if best else math.inf:.3g}x")
+    return _claim("C3", "Its moments are smaller than both baselines' (peak and energy, every channel).",
+                  "PT-ADP / smaller baseline: " + ", ".join(parts) if baselines else "no baseline run", holds)
+
+
+def initial_error_claim(study: dict, T_c: float) -> dict:
+    """C4: t_s does not depend on the initial error: below 2 T_c at every offset.
+
+    Judged on PT-ADP without the sweep manoeuvre (so that only the initial error differs between
+    rows) over the rows whose angle of attack stayed inside the aerodynamic fits; the runs with
+    the sweep, the extrapolated rows and the theorem's setting are stated beside it.
+    """
+    rows = study["rows"]
+    inside = [r for r in rows if not r["extrapolated"]]
+    lo, hi = rows[0]["offset_deg"], rows[-1]["offset_deg"]
+
+    def worst(key, subset):
+        values = [r[key] for r in subset]
+        return max(values) if values else math.nan
+
+    judged = worst("ptadp_frozen_t_s_0.1_s", inside)
+    outside = [f"{r['offset_deg']:g}" for r in rows if r["extrapolated"]]
+    measured = (f"command trimmable ({study['trim']['message']}); worst t_s(0.1 deg) without the sweep "
+                f"{_seconds(judged)} over the {len(inside)} of {len(rows)} offsets inside the fits; with the sweep "
+                f"{_seconds(worst('ptadp_t_s_0.1_s', rows))}; theorem's setting "
+                f"{_seconds(worst('ptadp_theorem_t_s_0.1_s', rows))}; extrapolated (alpha outside 0-12 deg): "
+                + (", ".join(outside) + " deg" if outside else "none"))
+    return _claim("C4", f"Convergence time is independent of the initial error: t_s over initial attitude offsets "
+                        f"{lo:g}-{hi:g} deg stays below 2 T_c = {2 * T_c:g} s (Theorem 3).",
+                  measured, bool(inside) and judged < 2 * T_c)
+
+
+def bandwidth_ratios(points: list, amplitude_index: int, key: str = "omega_B_rad_s") -> dict:
+    """``{channel: [omega / actuator bandwidth or None per sweep]}`` of one amplitude."""
+    out = {}
+    for ch in CHANNELS:
+        values = []
+        for p in points:
+            if p["status"] != "ok":
+                values.append(None)
+                continue
+            w = p["amplitudes"][amplitude_index]["channels"][ch][key]
+            values.append(None if w is None else w / p["actuator_bandwidth_rad_s"])
+        out[ch] = values
+    return out
+
+
+def bandwidth_claim(entry: dict, sweeps_deg, ratio_max: float, variation_max: float) -> dict:
+    """C5 from PT-ADP's measured bandwidth across the sweep, at every amplitude.
+
+    Holds when at every amplitude and channel omega_B was measured at every sweep, its ratio to
+    the actuator bandwidth stays below ``ratio_max`` and varies by less than ``variation_max``
+    (range over mean).
+    """
+    points = entry["points"]
+    holds, parts = True, []
+    amplitudes = [b["amplitude_Nm"] for b in points[0]["amplitudes"]] if points[0]["status"] == "ok" else []
+    if not amplitudes:
+        holds = False
+        parts.append(f"the measurement diverged: {points[0].get('message', '')}")
+    for a_index, amplitude in enumerate(amplitudes):
+        ratios = bandwidth_ratios(points, a_index)
+        bt = bandwidth_ratios(points, a_index, "omega_BT_rad_s")
+        texts = []
+        for ch in CHANNELS:
+            values = ratios[ch]
+            if any(v is None for v in values):
+                holds = False
+                texts.append(f"{ch} not measurable at {sum(v is None for v in values)} of {len(values)} sweeps")
+                continue
+            lo, hi = min(values), max(values)
+            variation = (hi - lo) / (0.5 * (hi + lo))
+            holds &= variation < variation_max and hi < ratio_max
+            bts = [v for v in bt[ch] if v is not None]
+            texts.append(f"{ch} {lo:.3g}-{hi:.3g} ({100 * variation:.0f} %)"
+                         + (f", omega_BT {min(bts):.3g}-{max(bts):.3g}" if bts else ""))
+        parts.append(f"{amplitude:g} N m: " + ", ".join(texts))
+    text = (f"The ratio of the proposed controller's small-signal closed-loop bandwidth to the actuator bandwidth "
+            f"stays at its design value through the sweep ({min(sweeps_deg):g}-{max(sweeps_deg):g} deg): it varies by "
+            f"less than {100 * variation_max:g} % and stays below {ratio_max:g}.")
+    return _claim("C5", text, "omega_B / actuator bandwidth (measured, input sensitivity) per injected amplitude: "
+                  + "; ".join(parts), holds)
+
+
+def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict | None = None,
+           c2_ablation: dict | None = None, sweeps_deg=(), ratio_max: float = 0.2,
+           variation_max: float = 0.1) -> list[dict]:
+    """Claims C1-C5 from the paper runs' metrics and the studies (a missing study: claim left out).
+
+    Parameters
+    ----------
+    metrics : dict
+        ``{method: method_metrics}`` of the paper runs.
+    T_c : float
+        PT-ADP's prescribed time [s].
+    c4 : dict, optional
+        :func:`analysis.paper_studies.initial_offset_study`.
+    bandwidth : dict, optional
+        PT-ADP's entry of :func:`analysis.paper_studies.bandwidth_study`.
+    c2_ablation : dict, optional
+        :func:`analysis.ablation.c2_ablation`.
+    sweeps_deg : sequence of float
+        Sweeps of the bandwidth study [deg].
+    ratio_max, variation_max : float
+        C5's bounds.
+    """
+    out = []
+    if "ptadp" in metrics:
+        out += [convergence_claim(metrics, T_c), accuracy_claim(metrics, ablation=c2_ablation), moment_claim(metrics)]
+    else:
+        out += [_claim(cid, "PT-ADP claim", "the PT-ADP run diverged", False) for cid in ("C1", "C2", "C3")]
+    if c4 is not None:
+        out.append(initial_error_claim(c4, T_c))
+    if bandwidth is not None:
+        out.append(bandwidth_claim(bandwidth, sweeps_deg, ratio_max, variation_max))
+    return out

@@ -1,0 +1,56 @@
+"""Tests of analysis.claims: each verdict follows from its inputs (synthetic studies with known verdicts)."""
+
+from __future__ import annotations
+
+import math
+
+from analysis.claims import accuracy_claim, bandwidth_claim, initial_error_claim
+
+CHANNELS = ("roll", "pitch", "yaw")
+
+
+def _metrics(accuracy):
+    return {"ptadp": {"channels": {c: {"steady_accuracy_deg": a} for c, a in zip(CHANNELS, accuracy)}}}
+
+
+def test_c2_names_the_ablation_cause_only_when_it_fails():
+    ablation = {"cause": "disturbance", "baseline_response": 0.02,
+                "factors": [{"name": "disturbance", "unit": "x d", "levels": [1.0, 0.0, 0.5],
+                             "responses": [0.02, 0.004, 0.01], "effect": 0.016},
+                            {"name": "dt", "unit": "s", "levels": [1e-3, 5e-4, 2.5e-4],
+                             "responses": [0.02, 0.0199, 0.0198], "effect": 2e-4}]}
+    failing = accuracy_claim(_metrics([0.005, 0.02, 0.01]), ablation=ablation)
+    assert not failing["holds"] and "largest effect" in failing["cause"] and ": disturbance;" in failing["cause"]
+    assert "disturbance = 0.0, disturbance = 0.5" in failing["cause"]      # the levels that meet 0.01 deg
+    assert "cause" not in accuracy_claim(_metrics([0.005, 0.009, 0.01]), ablation=ablation)
+
+
+def _row(offset, frozen, sweep, extrapolated=False):
+    return {"offset_deg": offset, "ptadp_frozen_t_s_0.1_s": frozen, "ptadp_t_s_0.1_s": sweep,
+            "ptadp_theorem_t_s_0.1_s": 1.0, "extrapolated": extrapolated}
+
+
+def test_c4_is_judged_without_the_sweep_on_rows_inside_the_fits():
+    trim = {"message": "trimmable"}
+    rows = [_row(0.5, 0.8, 6.0), _row(10.0, 1.2, 1.3), _row(30.0, 9.0, 9.0, extrapolated=True)]
+    claim = initial_error_claim({"trim": trim, "rows": rows}, T_c=1.5)
+    assert claim["holds"]                                         # 1.2 s < 3 s; the 30 deg row is extrapolated
+    assert "with the sweep 9 s" in claim["measured"] and "extrapolated (alpha outside 0-12 deg): 30 deg" in claim["measured"]
+    rows[1]["ptadp_frozen_t_s_0.1_s"] = math.inf
+    assert not initial_error_claim({"trim": trim, "rows": rows}, T_c=1.5)["holds"]
+
+
+def _point(omega_B, actuator=157.0):
+    channels = {c: {"omega_B_rad_s": w, "omega_BT_rad_s": None} for c, w in zip(CHANNELS, omega_B)}
+    return {"status": "ok", "actuator_bandwidth_rad_s": actuator,
+            "amplitudes": [{"amplitude_Nm": 5.0, "channels": channels}]}
+
+
+def test_c5_needs_every_bandwidth_measured_low_and_steady():
+    steady = {"points": [_point([20.0, 20.0, 20.0]), _point([21.0, 20.5, 20.0])]}
+    assert bandwidth_claim(steady, [5.0, 25.0], ratio_max=0.2, variation_max=0.1)["holds"]
+    fast = {"points": [_point([60.0, 70.0, 70.0]), _point([61.0, 70.0, 70.0])]}
+    assert not bandwidth_claim(fast, [5.0, 25.0], 0.2, 0.1)["holds"]         # ratio 0.45 > 0.2
+    missing = {"points": [_point([20.0, None, 20.0]), _point([20.0, 20.0, 20.0])]}
+    claim = bandwidth_claim(missing, [5.0, 25.0], 0.2, 0.1)
+    assert not claim["holds"] and "pitch not measurable at 1 of 2 sweeps" in claim["measured"]
