@@ -32,10 +32,19 @@ from lpv.verify import verify_design, verify_schedule
 from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.controllers.base import Controller, Parameters, same_as
+from nonlinear.packing import Packing, entries, entry
 from nonlinear.plant import R_matrix
 from safeio.errors import ConfigError
 
 __all__ = ["LayoutParams", "LpvRef9", "Lqr"]
+
+#: controller states xc: the integrals of e1
+STATES = Packing("X_", "NXC", (entries("XI", "xi", L.STATE_NAMES[:3], "rad s"),))
+#: logged signals sig
+SIGNALS = Packing("S_", "NSIG", (entry("SIGMA", "sigma_meas", "rad"), entries("UFF", "u_trim", "xyz", "N m"),
+                                 entries("UFB", "u_fb", "xyz", "N m")))
+STATES.export(globals())
+SIGNALS.export(globals())
 
 
 @jit
@@ -48,9 +57,9 @@ def _output(t, y, xc, pc, pn, sig):
     x[6:9] = xc
     u_ff = scheduled_trim(sigma, pc)
     u_fb = scheduled_gain(sigma, pc) @ x
-    sig[0] = sigma
-    sig[1:4] = u_ff
-    sig[4:7] = u_fb
+    sig[S_SIGMA] = sigma
+    sig[S_UFF:S_UFF + 3] = u_ff
+    sig[S_UFB:S_UFB + 3] = u_fb
     return u_ff + u_fb
 
 
@@ -74,10 +83,8 @@ class LayoutParams(Parameters):
 class _Scheduled(Controller):
     """Shared description of the scheduled state-feedback controllers."""
 
-    state_names = ("xi_gamma", "xi_phi", "xi_psi")
-    state_units = ("rad s",) * 3
-    signal_names = ("sigma_meas", "u_trim_x", "u_trim_y", "u_trim_z", "u_fb_x", "u_fb_y", "u_fb_z")
-    signal_units = ("rad",) + ("N m",) * 6
+    state_names, state_units = STATES.names, STATES.units
+    signal_names, signal_units = SIGNALS.names, SIGNALS.units
     output = staticmethod(_output)
     derivative = staticmethod(_derivative)
 
