@@ -1,0 +1,245 @@
+"""The loops of a scheduled linear controller at a frozen sweep, as named python-control systems.
+
+At a frozen sweep the plant is the full linearisation of :func:`lpv.margins.loop_matrices` (25 Hz
+surface actuators in, the integral ``xi`` of ``e1`` appended): ``x' = A x + B u + B_d d``,
+``v = [e1; e2; xi] = C x``, with ``u`` the moment command [N m] and ``d`` a moment disturbance at
+the rigid body [N m] (it bypasses the actuators). The controller is linear at that sweep,
+``x_k' = A_k x_k + B_k v``, ``du = C_k x_k + D_k v`` (for ``lqr``, ``lpv_ref9`` and
+:class:`lpv.lti_adapter.LtiGains` the scheduled, possibly blended gain ``D_k = K(sigma)`` with no
+states; for :class:`lpv.lti_adapter.LtiSystems` the blend of the points' systems that flies).
+
+With the loop broken at the plant input (the moment command), in python-control's negative-
+feedback convention:
+
+* ``L = -K P``, from the injected command ``u_in`` to the returned ``-du`` (3 x 3);
+* ``S = (I + L)^-1``, ``u_in`` -> the command the actuators receive, ``u_in + du``;
+* ``T = L (I + L)^-1 = I - S``, ``u_in`` -> ``-du``;
+* the disturbance-to-error map ``d -> [e1; e2]`` and ``d -> -du``, all loops closed;
+* the command response ``Omega_c -> Omega`` (the command enters e1, e2 as ``s Omega_c``, and xi).
+
+The margins (:class:`lpv.margins.ChannelMargins`) are those of :func:`lpv.margins.linear_margins`:
+per channel, the loop broken at that channel's command with the other two closed.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from lpv.controllers import LpvRef9, Lqr
+from lpv.lti_adapter import INPUT_NAMES
+from lpv.margins import CHANNELS, ChannelMargins, disk_margins, loop_matrices
+from lpv.schedule import scheduled_gain
+from nonlinear import layout as L
+from nonlinear.controllers.base import Controller
+from nonlinear.vehicle import DEG
+from safeio.errors import ConfigError
+
+__all__ = ["Loops", "loops", "frozen_controller"]
+
+_AXES = ("x", "y", "z")
+PLANT_STATES = L.STATE_NAMES[:6] + L.STATE_NAMES[8:14] + INPUT_NAMES[6:]
+
+
+@dataclass(frozen=True)
+class Loops:
+    """The loops of one controller at one frozen sweep (python-control ``StateSpace`` objects).
+
+    Attributes
+    ----------
+    controller : str
+    sweep_deg : float
+    L, S, T : control.StateSpace
+        Loop broken at the plant input, input sensitivity and complementary sensitivity (3 x 3).
+    disturbance_to_error : control.StateSpace
+        ``d`` [N m] -> ``[e1; e2]`` [rad, rad/s], all loops closed (3 inputs, 6 outputs).
+    disturbance_to_command : control.StateSpace
+        ``d`` [N m] -> ``-du`` [N m], all loops closed.
+    command_response : control.StateSpace
+        ``Omega_c`` -> ``Omega`` [rad/rad], all loops closed.
+    channel_loops : tuple of control.StateSpace
+        Per channel, the SISO loop broken at that channel's command, the other two closed.
+    margins : tuple of lpv.margins.ChannelMargins
+        Per channel, as :func:`lpv.margins.linear_margins` computes them.
+    disk_margin, disk_gain_margin_db, disk_phase_margin_deg : float or None
+        Balanced MIMO disk margin of ``L`` (None: infinite, or not computed, then ``disk_margin_note``).
+    disk_margin_note : str or None
+    stable : bool
+        Every closed-loop pole in the open left half-plane.
+    actuator_bandwidth_rad_s : float
+    """
+
+    controller: str
+    sweep_deg: float
+    L: control.StateSpace
+    S: control.StateSpace
+    T: control.StateSpace
+    disturbance_to_error: control.StateSpace
+    disturbance_to_command: control.StateSpace
+    command_response: control.StateSpace
+    channel_loops: tuple
+    margins: tuple[ChannelMargins, ...]
+    disk_margin: float | None
+    disk_gain_margin_db: float | None
+    disk_phase_margin_deg: float | None
+    disk_margin_note: str | None
+    stable: bool
+    actuator_bandwidth_rad_s: float
+
+    @property
+    def crossover_rad_s(self) -> tuple[float | None, ...]:
+        """Per channel the highest gain-crossover frequency of its loop [rad/s] (None: none)."""
+        return tuple(m.crossover_rad_s for m in self.margins)
+
+    def as_dict(self) -> dict:
+        """JSON-ready: A, B, C, D and signal names of L, S, T, the margins and the crossovers."""
+        def system(sys):
+            return {"A": sys.A.tolist(), "B": sys.B.tolist(), "C": sys.C.tolist(), "D": sys.D.tolist(),
+                    "states": list(sys.state_labels), "inputs": list(sys.input_labels),
+                    "outputs": list(sys.output_labels)}
+
+        return {"controller": self.controller, "sweep_deg": self.sweep_deg, "stable": self.stable,
+                "L": system(self.L), "S": system(self.S), "T": system(self.T),
+                "margins": [m.__dict__ for m in self.margins],
+                "crossover_rad_s": dict(zip(CHANNELS, self.crossover_rad_s)),
+                "disk_margin": self.disk_margin, "disk_gain_margin_db": self.disk_gain_margin_db,
+                "disk_phase_margin_deg": self.disk_phase_margin_deg, "disk_margin_note": self.disk_margin_note,
+                "actuator_bandwidth_rad_s": self.actuator_bandwidth_rad_s}
+
+
+def frozen_controller(controller, sweep_deg: float):
+    """``(A_k, B_k, C_k, D_k)`` of a scheduled linear controller at a frozen sweep [deg].
+
+    Raises
+    ------
+    ConfigError
+        For a controller that is not linear and scheduled (``lqr``, ``lpv_ref9``, ``lti_gains``,
+        ``lti_systems``).
+    """
+    if isinstance(controller, (Lqr, LpvRef9)):
+        K = scheduled_gain(float(sweep_deg) * DEG, controller.pack())
+        return np.zeros((0, 0)), np.zeros((0, K.shape[1])), np.zeros((K.shape[0], 0)), K
+    if isinstance(controller, Controller) and hasattr(controller, "frozen_controller"):
+        return controller.frozen_controller(sweep_deg)
+    raise ConfigError("controller", "must be a scheduled linear controller (lqr, lpv_ref9, lti_gains, "
+                                    "lti_systems)", getattr(controller, "name", type(controller).__name__))
+
+
+def _check_sweep(sweep_deg) -> float:
+    if isinstance(sweep_deg, bool) or not isinstance(sweep_deg, (int, float, np.integer, np.floating)):
+        raise ConfigError("sweep_deg", "must be a number [deg]", sweep_deg)
+    if not math.isfinite(sweep_deg):
+        raise ConfigError("sweep_deg", "must be finite [deg]", sweep_deg)
+    return float(sweep_deg)
+
+
+def _named(A, B, C, D, states, inputs, outputs, name):
+    return control.ss(A, B, C, D, states=list(states), inputs=list(inputs), outputs=list(outputs), name=name)
+
+
+def loops(controller, sweep_deg: float, *, attitude_deg=None, omega=None) -> Loops:
+    """L, S, T and the closed-loop maps of ``controller`` at the frozen sweep ``sweep_deg`` [deg].
+
+    Parameters
+    ----------
+    controller : Controller
+        ``lqr``, ``lpv_ref9``, or an adapter of :mod:`lpv.lti_adapter`; linearised on its nominal model.
+    sweep_deg : float
+        Frozen sweep [deg], inside the model's range.
+    attitude_deg : sequence of 3, optional
+        Operating attitude [deg]; default the controller's ``attitude_deg``.
+    omega : array_like, optional
+        Frequency grid of the disk margin [rad/s] (default that of :func:`lpv.margins.linear_margins`).
+    """
+    sweep = _check_sweep(sweep_deg)
+    Ak, Bk, Ck, Dk = frozen_controller(controller, sweep)
+    att = np.asarray(controller.params.attitude_deg if attitude_deg is None else attitude_deg, dtype=float)
+    packed = controller.nominal.pack()
+    A, B, C, Bd = loop_matrices(packed, sweep * DEG, att * DEG)
+    n, nk = A.shape[0], Ak.shape[0]
+    # the open loop broken at all three commands: states [x; x_k], output -du
+    A_L = np.block([[A, np.zeros((n, nk))], [Bk @ C, Ak]])
+    B_L = np.vstack([B, np.zeros((nk, 3))])
+    C_L = -np.hstack([Dk @ C, Ck])
+    A_cl = A_L - B_L @ C_L
+    states = PLANT_STATES + tuple(f"k_{i}" for i in range(nk))
+    tag = f"{controller.name}_{sweep:.4g}deg".replace(".", "p")
+    u_in, ret = [f"u_in_{a}" for a in _AXES], [f"minus_du_{a}" for a in _AXES]
+    d_in = [f"d_{a}" for a in _AXES]
+    Bd_L = np.vstack([Bd, np.zeros((nk, 3))])
+    loop = _named(A_L, B_L, C_L, np.zeros((3, 3)), states, u_in, ret, f"L_{tag}")
+    S = _named(A_cl, B_L, -C_L, np.eye(3), states, u_in, [f"u_{a}" for a in _AXES], f"S_{tag}")
+    T = _named(A_cl, B_L, C_L, np.zeros((3, 3)), states, u_in, ret, f"T_{tag}")
+    C_e = np.hstack([C[:6], np.zeros((6, nk))])
+    to_error = _named(A_cl, Bd_L, C_e, np.zeros((6, 3)), states, d_in, INPUT_NAMES[:6], f"d_to_e_{tag}")
+    to_command = _named(A_cl, Bd_L, C_L, np.zeros((3, 3)), states, d_in, ret, f"d_to_minus_du_{tag}")
+    command = _command_response(A_cl, B, Bk, Dk, tag)
+    actuator_bw = float(packed[L.P_W2])
+    channel_loops, margins = [], []
+    for i in range(3):
+        others = [j for j in range(3) if j != i]
+        A_i = A_L - B_L[:, others] @ C_L[others, :]
+        li = _named(A_i, B_L[:, [i]], C_L[[i], :], np.zeros((1, 1)), states, u_in[i:i + 1], ret[i:i + 1],
+                    f"L_{CHANNELS[i]}_{tag}")
+        channel_loops.append(li)
+        margins.append(_channel_margins(CHANNELS[i], li, command[i, i], to_command[i, i], actuator_bw))
+    omega = np.logspace(-2, 3, 600) if omega is None else np.asarray(omega, dtype=float)
+    dm, dgm, dpm, note = disk_margins(A_L, B_L, np.eye(A_L.shape[0]), -C_L, omega)
+    stable = bool(np.max(np.linalg.eigvals(A_cl).real) < 0)
+    return Loops(controller.name, sweep, loop, S, T, to_error, to_command, command, tuple(channel_loops),
+                 tuple(margins), dm, dgm, dpm, note, stable, actuator_bw)
+
+
+def _command_response(A_cl, B, Bk, Dk, tag) -> control.StateSpace:
+    """Closed loop Omega_c -> Omega: the command enters v as ``-[Omega_c; s Omega_c]`` and xi' as ``-Omega_c``.
+
+    ``s Cq (sI - A)^-1 B1 = Cq A (sI - A)^-1 B1 + Cq B1`` realises the derivative part.
+    """
+    nt = A_cl.shape[0]
+    entry = np.vstack([B @ Dk, Bk])        # how v reaches [x; x_k]
+    B0 = -entry[:, :3]
+    B0[12:15] -= np.eye(3)                 # xi' = e1
+    B1 = -entry[:, 3:6]
+    Cq = np.zeros((3, nt))
+    Cq[:, :3] = np.eye(3)
+    command = control.parallel(control.ss(A_cl, B0, Cq, 0), control.ss(A_cl, B1, Cq @ A_cl, Cq @ B1))
+    return control.ss(command.A, command.B, command.C, command.D,
+                      inputs=[f"{c}_c" for c in ("gamma", "phi", "psi")], outputs=["gamma", "phi", "psi"],
+                      name=f"command_{tag}")
+
+
+def _finite(v) -> float | None:
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _channel_margins(channel, loop, command, to_command, actuator_bw) -> ChannelMargins:
+    """The margins of one SISO loop, selected as :func:`lpv.margins.linear_margins` selects them."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        gm, pm, _, wpc, wgc, _ = (np.atleast_1d(np.asarray(v, dtype=float))
+                                  for v in control.stability_margins(loop, returnall=True))
+        bw = _finite(np.squeeze(control.bandwidth(command)))
+        bw_loop = _finite(np.squeeze(control.bandwidth(to_command)))
+    up = [(g, w) for g, w in zip(gm, wpc) if np.isfinite(g) and g > 1.0]
+    down = [(g, w) for g, w in zip(gm, wpc) if np.isfinite(g) and 0.0 < g < 1.0]
+    g_up = min(up) if up else None
+    g_down = max(down) if down else None
+    crossings = [(p, w) for p, w in zip(pm, wgc) if np.isfinite(p) and np.isfinite(w) and w > 0]
+    pm_min = min(crossings) if crossings else None
+    delays = [p * DEG / w for p, w in crossings if p > 0]
+    return ChannelMargins(
+        channel,
+        gain_margin_db=20 * math.log10(g_up[0]) if g_up else None,
+        gain_reduction_margin_db=20 * math.log10(g_down[0]) if g_down else None,
+        phase_margin_deg=float(pm_min[0]) if pm_min else None,
+        delay_margin_s=float(min(delays)) if delays else None,
+        crossover_rad_s=float(max(w for _, w in crossings)) if crossings else None,
+        phase_crossover_rad_s=float(g_up[1]) if g_up else None,
+        loop_bandwidth_rad_s=bw_loop,
+        loop_bandwidth_ratio=bw_loop / actuator_bw if bw_loop is not None else None,
+        command_bandwidth_rad_s=bw, command_bandwidth_ratio=bw / actuator_bw if bw is not None else None)
