@@ -181,8 +181,8 @@ class Synthesis:
     attempts: tuple[Attempt, ...] = ()
 
     @property
-    def scaling(self) -> Attempt | None:
-        """The last attempt (its scaling is the one the reported figures use), or None."""
+    def last_attempt(self) -> Attempt | None:
+        """The attempt that decided (the reported figures are in its scaling), or None."""
         return self.attempts[-1] if self.attempts else None
 
     def as_dict(self) -> dict:

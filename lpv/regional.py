@@ -123,7 +123,7 @@ class RegionDesign:
         recomputed decay rate and H-infinity norm.
         """
         syn = self.synthesis.as_dict()
-        last = self.synthesis.scaling
+        last = self.synthesis.last_attempt
         solve = {"state_scale": None if last is None else list(last.state_scale),
                  "input_scale": None if last is None else list(last.input_scale),
                  "scaling": None if last is None else last.scaling,
