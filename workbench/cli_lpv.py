@@ -12,7 +12,12 @@ Examples
     certified design is kept in the design cache (:mod:`lpv.cache`) and read
     back by the next identical call (``"cache"`` in the JSON says so, with the
     original times); ``--no-cache`` solves afresh. ``--out FILE`` also writes
-    the JSON to a file (replacing an existing one only with ``--force``).
+    the JSON to a file (replacing an existing one only with ``--force``); every
+    grid point there holds A, B, Bw, C, D, K, the LMI scaling, the solver, its
+    status and times, and ``python -m lpv.recheck FILE`` re-checks every
+    certificate from the file with NumPy and SciPy alone. ``--config FILE``
+    reads the design from TOML (tables ``[lpv]``, ``[lmi]``, ``[weights]``;
+    :mod:`lpv.design_config`), and the options override its keys.
 ``python -m workbench lpv margins --controller lpv_ref9 --sweep-grid 9``
     Per-channel gain, phase and delay margins, crossover, closed-loop
     bandwidth and its ratio to the 25 Hz actuator bandwidth, MIMO disk margins,
