@@ -36,7 +36,7 @@ row-major. The static adapter packs ``m`` systems of order 0.
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, ClassVar
 
 import numpy as np
 from pydantic import BeforeValidator, Field, model_validator
@@ -158,6 +158,17 @@ class _ScheduleParams(Parameters):
                                         description="trim moment u_trim per trim-table sweep, n_t x 3 [N m]")
     attitude_deg: vector(3) = Field((0.0, 10.15, 0.0), description="operating attitude of the loops "
                                     "(lpv.loops), |pitch| < 85 [deg]")
+    #: the field without a default, and what it holds (named by the error when it is missing)
+    required: ClassVar[tuple[str, str]] = ("", "")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _require(cls, data):
+        field, what = cls.required
+        if isinstance(data, dict) and field and field not in data:
+            raise ValueError(f"{field}: required: {what} (the keyword {field}=, or {field} in the "
+                             "[controllers.<name>] table of a configuration file)")
+        return data
 
 
 def _table(name: str, p: _ScheduleParams, feedthrough, systems) -> np.ndarray:
@@ -318,6 +329,7 @@ class LtiGains(_Adapter):
     class Params(_ScheduleParams):
         gains: tuple[matrix(NU, NXD), ...] = Field(description="one 3 x 9 gain per region or grid point, on "
                                                    "[e1; e2; xi] [N m per rad, rad/s, rad s]")
+        required = ("gains", "one 3 x 9 gain per region")
 
     def __init__(self, nominal, **params):
         super().__init__(nominal, **params)
@@ -337,6 +349,7 @@ class LtiSystems(_Adapter):
     class Params(_ScheduleParams):
         systems: tuple[PointSystem, ...] = Field(description="one controller per region or grid point "
                                                  "(StateSpace, dt = 0, or A, B, C, D) [-]")
+        required = ("systems", "one system per region")
 
     def __init__(self, nominal, **params):
         systems = params.get("systems")

@@ -84,6 +84,8 @@ def add_parser(subparsers) -> None:
     m.set_defaults(run=run)
     from workbench.cli_lpv_analyze import add_analyze_parser
     add_analyze_parser(kinds)
+    from workbench.cli_lpv_loop import add_loop_parser
+    add_loop_parser(kinds)
 
 
 def run(args) -> int:

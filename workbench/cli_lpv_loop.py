@@ -1,0 +1,82 @@
+"""``python -m workbench lpv loop``: the loops of a scheduled linear controller at a frozen sweep.
+
+Examples
+--------
+``python -m workbench lpv loop --controller lqr --sweep-deg 15 --json``
+    The loop ``L`` broken at the plant input (the moment command), the input sensitivity ``S`` and
+    the complementary sensitivity ``T`` at 15 deg, with the 25 Hz actuators in the loop
+    (:func:`lpv.loops.loops`): their A, B, C, D and signal names, the per-channel gain, phase and
+    delay margins with the crossover frequency (those of ``lpv margins``), and the disk margin.
+``python -m workbench lpv loop --controller lti_systems --config my.toml --sweep-deg 12.5``
+    Your own gains or systems (``[controllers.lti_gains]`` or ``[[controllers.lti_systems.systems]]``
+    tables, :mod:`lpv.lti_adapter`), read from the configuration file.
+
+Exit status: 0, or 1 when the closed loop is unstable at that sweep; bad arguments (a controller
+that is not linear and scheduled, a sweep outside the model's range) exit with status 2 and one line.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+from safeio.errors import ConfigError
+
+
+def add_loop_parser(kinds) -> None:
+    """Add ``loop`` to the ``lpv`` sub-commands."""
+    p = kinds.add_parser("loop", help="L, S and T of a scheduled linear controller at a frozen sweep",
+                         description="the loop broken at the plant input, S and T, margins and crossover "
+                                     "of a scheduled linear controller at a frozen sweep (actuators in the loop)")
+    p.add_argument("--controller", default="lpv_ref9", help="lpv_ref9, lqr, lti_gains or lti_systems")
+    p.add_argument("--sweep-deg", type=float, required=True, dest="sweep_deg", help="frozen sweep [deg]")
+    p.add_argument("--config", type=Path, help="TOML file with [controllers.<name>] parameters")
+    p.add_argument("--json", action="store_true", help="print the matrices and margins as JSON on stdout")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    """Print the loops of ``--controller`` at ``--sweep-deg``; 0 on success, 1 when the loop is unstable."""
+    from hmv.registry import REGISTRY, make_controller
+    from lpv.loops import loops
+    from nonlinear.vehicle import VehicleModel
+    from safeio.errors import unknown_name
+    from workbench.config import controller_params, read_toml
+
+    if args.controller not in REGISTRY:
+        raise unknown_name("--controller", args.controller, REGISTRY)
+    if not math.isfinite(args.sweep_deg):
+        raise ConfigError("--sweep-deg", "must be a finite sweep [deg]", args.sweep_deg)
+    data = read_toml(args.config) if args.config else {}
+    controller = make_controller(args.controller, VehicleModel(), **controller_params(data, args.controller))
+    try:
+        result = loops(controller, args.sweep_deg)
+    except ConfigError as err:
+        field = {"controller": "--controller", "sweep_deg": "--sweep-deg", "sigma": "--sweep-deg"}.get(err.field)
+        if field is None:
+            raise
+        raise ConfigError(field, err.message, err.value) from None
+    if args.json:
+        json.dump(result.as_dict(), sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        _print(result)
+    return 0 if result.stable else 1
+
+
+def _fmt(value, spec=".4g") -> str:
+    return "inf" if value is None else format(value, spec)
+
+
+def _print(result) -> None:
+    print(f"lpv loop: {result.controller} at {result.sweep_deg:g} deg, loop broken at the plant input "
+          f"({result.L.nstates} states, actuators in the loop): {'stable' if result.stable else 'UNSTABLE'}")
+    for m in result.margins:
+        print(f"  {m.channel:5s} w_c {_fmt(m.crossover_rad_s)} rad/s, GM {_fmt(m.gain_margin_db)} dB / "
+              f"{_fmt(m.gain_reduction_margin_db)} dB, PM {_fmt(m.phase_margin_deg)} deg, "
+              f"DM {_fmt(m.delay_margin_s)} s")
+    disk = result.disk_margin_note or (f"{_fmt(result.disk_margin)} (gain +-{_fmt(result.disk_gain_margin_db)} dB, "
+                                       f"phase {_fmt(result.disk_phase_margin_deg)} deg)")
+    print(f"  disk margin {disk}; --json prints the A, B, C, D of L, S and T")
