@@ -24,6 +24,8 @@ from nonlinear.scenario import (REALISTIC_SURFACE_RATE_LIMIT_DEG_S, build_scenar
 
 #: the two settings, in the order of the output
 SETTINGS = ("ideal", "realistic")
+#: the methods the report compares (those registered are run by default)
+METHODS = ("ptadp", "esoft", "lpv_ref9", "lqr", "pd")
 
 
 def setting_scenarios(base="paper") -> dict:
@@ -57,7 +59,7 @@ def realistic_comparison(controllers=None, base="paper", params: dict | None = N
     Parameters
     ----------
     controllers : sequence of str, optional
-        Registered controllers (default: every registered one).
+        Registered controllers (default: :data:`METHODS`).
     base : str or Scenario
         The scenario (default the paper's).
     params : dict, optional
@@ -76,7 +78,7 @@ def realistic_comparison(controllers=None, base="paper", params: dict | None = N
     """
     from hmv.registry import REGISTRY
 
-    names = list(controllers) if controllers is not None else list(REGISTRY)
+    names = list(controllers) if controllers is not None else [m for m in METHODS if m in REGISTRY]
     params = params or {}
     scenarios = setting_scenarios(base)
     for name in names:   # built (and their errors raised) here, shared by forked workers

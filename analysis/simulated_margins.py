@@ -54,6 +54,8 @@ from safeio.errors import ConfigError
 
 #: margin kinds, in the order of the output
 KINDS = ("delay", "gain_up", "gain_down")
+#: the methods the report compares (those registered are run by default)
+METHODS = ("ptadp", "esoft", "lpv_ref9", "lqr", "pd")
 #: controllers whose linear margins are the reference of the simulated ones
 LINEAR_CONTROLLERS = ("lpv_ref9", "lqr")
 _RATES = ("p", "q", "r")
@@ -289,7 +291,8 @@ def linear_reference(controller, nominal, spec: MarginSpec) -> dict:
 
 
 #: allowance for the linearisation error, relative to the linear margin: the 0.1 deg excitation
-#: keeps the loop within a small neighbourhood of the trim, where the nonlinear terms are second order
+#: keeps the loop within a small neighbourhood of the trim, where the nonlinear terms are second
+#: order (on LQR at 15 deg, doubling the excitation to 0.2 deg leaves all nine brackets unchanged)
 LINEARISATION_ALLOWANCE = 0.01
 _TOLERANCE_KEYS = {"delay_margin_s": "delay_tolerance_s", "gain_margin_db": "gain_tolerance_db",
                    "gain_reduction_margin_db": "gain_tolerance_db"}
@@ -318,4 +321,42 @@ def compare(simulated: dict, reference: dict, spec: MarginSpec) -> dict:
                 tolerance = 0.5 * getattr(spec, _TOLERANCE_KEYS[key]) + LINEARISATION_ALLOWANCE * abs(ref)
                 row.update(difference=value - ref, tolerance=tolerance, within=bool(abs(value - ref) <= tolerance))
             out[channel][key] = row
+    return out
+
+
+def margins_table(controllers=None, nominal=None, spec: MarginSpec | None = None, params: dict | None = None,
+                  workers: int | None = None) -> dict:
+    """The simulated margins of every method (the report's margins table).
+
+    Parameters
+    ----------
+    controllers : sequence of str, optional
+        Registered controllers (default: :data:`METHODS`).
+    nominal : VehicleModel, optional
+        Their nominal model (default :class:`~nonlinear.vehicle.VehicleModel`).
+    spec : MarginSpec, optional
+    params : dict, optional
+        ``{controller: {parameter: value}}``.
+    workers : int, optional
+
+    Returns
+    -------
+    dict
+        ``{controller: simulated_margins(...)}``; for the scheduled linear controllers with a
+        ``"linear"`` entry (:func:`compare` against :func:`linear_reference`).
+    """
+    from hmv.registry import REGISTRY
+    from nonlinear.vehicle import VehicleModel
+
+    names = list(controllers) if controllers is not None else [m for m in METHODS if m in REGISTRY]
+    nominal = nominal or VehicleModel()
+    spec = spec or MarginSpec()
+    params = params or {}
+    out = {}
+    for name in names:
+        report = simulated_margins(name, nominal, spec, params.get(name, {}), workers)
+        if name in LINEAR_CONTROLLERS:
+            controller = cached_controller(name, nominal, params.get(name, {}))
+            report["linear"] = compare(report, linear_reference(controller, nominal, spec), spec)
+        out[name] = report
     return out

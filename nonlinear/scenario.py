@@ -191,7 +191,10 @@ class FlightComputer(Description):
       command at the operating point, so that ``k_i`` scales the loop about it, not the trim.
 
     The defaults (every step, continuous, no delay, ideal sensors, no perturbation) are the
-    workbench's idealised flight computer.
+    workbench's idealised flight computer. At ``T_s`` = dt the discrete update differs from the
+    continuous one by forward Euler's first-order error: on the paper runs at dt = 1 ms the
+    attitude errors move by at most 0.0024 deg (PT-ADP; 0.0019 ESO-FT, 0.0016 ref [9],
+    0.0014 LQR, 0 for the stateless PD), and the difference halves with the step.
     """
 
     sample_time_s: float = Field(0.0, ge=0.0, le=0.1, description="controller sample time T_s [s] (0: every simulation step)")

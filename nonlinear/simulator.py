@@ -310,14 +310,16 @@ def simulate(scenario, controller, *, log_every: int = 1, hold: bool = True) -> 
     Parameters
     ----------
     scenario : nonlinear.scenario.Scenario
-        Plant, nominal model, commands, initial state, duration and step.
+        Plant, nominal model, commands, initial state, duration and step, and the flight
+        computer (sampling, state update, delay, sensor noise; the sensor noise is drawn here,
+        from its seed, before the run).
     controller : nonlinear.controllers.base.Controller
         Built on ``scenario.vehicle`` (its nominal model).
     log_every : int, optional
         Log every n-th step (1: every step).
     hold : bool, optional
-        Zero-order hold of the moment command over each step (default); False
-        re-evaluates the controller at every RK stage.
+        Zero-order hold of the moment command over each sample (default); False
+        re-evaluates the controller at every RK stage (only with the default flight computer).
 
     Returns
     -------
