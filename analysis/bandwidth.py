@@ -88,9 +88,9 @@ class BandwidthSpec:
 
     sigma_deg: float = 15.0
     amplitudes_Nm: tuple[float, ...] = (5.0, 20.0)
-    frequency_min_rad_s: float = 3.0
+    frequency_min_rad_s: float = 5.0
     frequency_max_rad_s: float = 500.0
-    points: int = 13
+    points: int = 12
     settle_s: float = 3.0
     periods: int = 10
     min_window_s: float = 4.0

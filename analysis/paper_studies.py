@@ -94,9 +94,9 @@ ALPHA_MARGIN_DEG = 1.0
 
 
 def pitch_offset_cap(scenario, roll_yaw_deg: float, limit_deg: float) -> float:
-    """Largest downward pitch offset [deg] (0.25 deg steps, at most ``limit_deg``) that keeps the
+    """Largest downward pitch offset [deg] (0.25 deg steps, at most ``limit_deg``) that puts the
     initial angle of attack inside the aerodynamic fits with :data:`ALPHA_MARGIN_DEG` to spare,
-    with roll and yaw offset by ``roll_yaw_deg``."""
+    with roll and yaw offset by ``roll_yaw_deg`` (0 when none does: the row is then extrapolated)."""
     from nonlinear.aero import ALPHA_VALID_DEG
     from nonlinear.plant import aero_angles
     from nonlinear.vehicle import DEG
@@ -107,9 +107,8 @@ def pitch_offset_cap(scenario, roll_yaw_deg: float, limit_deg: float) -> float:
     for pitch in np.arange(0.0, limit_deg + 1e-9, 0.25):
         att = command + np.array([roll_yaw_deg, -pitch, roll_yaw_deg])
         alpha = aero_angles(att * DEG, p)[0] / DEG
-        if not ALPHA_VALID_DEG[0] + ALPHA_MARGIN_DEG <= alpha <= ALPHA_VALID_DEG[1] - ALPHA_MARGIN_DEG:
-            break
-        best = float(pitch)
+        if ALPHA_VALID_DEG[0] + ALPHA_MARGIN_DEG <= alpha <= ALPHA_VALID_DEG[1] - ALPHA_MARGIN_DEG:
+            best = float(pitch)
     return best
 
 

@@ -135,3 +135,22 @@ def test_ptadp_points_below_the_threshold_are_flagged(nominal):
                 else:
                     assert math.isfinite(gain) and interval[0] <= gain <= interval[1]
     assert flagged > 0
+
+
+def test_study_bandwidth_command(capsys):
+    """``study bandwidth`` prints the measurement and, for LQR, its errors against the linear loop;
+    bad input exits 2 with one line."""
+    import json
+
+    from workbench.cli import main
+
+    argv = ["study", "bandwidth", "--controller", "lqr", "--amplitude-nm", "5", "--points", "4",
+            "--frequency-range", "5", "40", "--min-window-s", "0"]
+    assert main(argv + ["--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert [b["amplitude_Nm"] for b in report["amplitudes"]] == [5.0]
+    for ch in CHANNELS:
+        assert report["linear"]["errors"][0]["channels"][ch]["max_gain_error"] < 0.05
+    assert main(argv + ["--periods", "5"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.strip().splitlines()) == 1 and "periods" in err
