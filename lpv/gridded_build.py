@@ -38,7 +38,7 @@ from nonlinear.plant import R_matrix, allocate, plant_rhs
 from nonlinear.vehicle import DEG, VehicleModel
 from safeio.errors import ConfigError
 
-__all__ = ["rate_jacobian", "schedule_system", "finer_grid"]
+__all__ = ["rate_jacobian", "schedule_system", "finer_grid", "controller_schedule"]
 
 _EPS13 = np.finfo(float).eps ** (1.0 / 3.0)
 
@@ -191,3 +191,22 @@ def schedule_system(nominal, table: np.ndarray, grid_deg, *, weights: Weights | 
         basis = polynomial_basis(grid, basis)
     return GriddedLPV(grid, A, B, C, D, basis, rate_bound_deg_s, np.array(A_rate) if rate_terms else None,
                       parameter_unit="deg", notes=tuple(notes), label=label)
+
+
+def controller_schedule(controller, name: str = "controller"):
+    """(packed gain table, sweep range [deg], attitude [deg], weights) of a scheduled linear controller.
+
+    A controller qualifies when it flies a packed schedule: ``controller.design.schedule_table()``
+    (``lpv_ref9``, ``lqr``, :class:`lpv.pdlf_controller.Pdlf`), with ``options()`` giving
+    ``sweep_range_deg`` and ``attitude_deg``; the weights are its design's (``spec.weights`` or
+    ``spec.layout.weights``), else the default ones.
+    """
+    design = getattr(controller, "design", None)
+    if design is None or not hasattr(design, "schedule_table") or not hasattr(controller, "options"):
+        raise ConfigError(name, "must fly a packed gain schedule (lpv_ref9, lqr, pdlf)",
+                          getattr(controller, "name", type(controller).__name__))
+    options = controller.options()
+    spec = getattr(controller, "spec", None)
+    weights = next((w for w in (getattr(spec, "weights", None), getattr(getattr(spec, "layout", None), "weights", None))
+                    if isinstance(w, Weights)), Weights())
+    return design.schedule_table(), tuple(options["sweep_range_deg"]), tuple(options["attitude_deg"]), weights

@@ -37,9 +37,6 @@ import numpy as np
 
 from safeio.errors import ConfigError
 
-#: The sweeps the switching certificate is compared with: the printed manoeuvre and faster ones [s]
-#: (1e-3 s: a step command, the fastest the sweep mechanism itself can move the wings).
-SWEEP_DURATIONS_S = (10.0, 2.0, 1.0, 1e-3)
 
 
 def add_analyze_parser(kinds) -> None:
@@ -106,22 +103,9 @@ def _check_args(args) -> None:
         raise ConfigError("--solver", "must be CLARABEL or SCS", args.solver)
 
 
-def _schedule(controller):
-    """(packed gain table, sweep range [deg], attitude [deg], weights) of a scheduled linear controller."""
-    from lpv.linearize import Weights
-
-    design = getattr(controller, "design", None)
-    if design is None or not hasattr(design, "schedule_table") or not hasattr(controller, "options"):
-        raise ConfigError("--controller", "must fly a packed gain schedule (lpv_ref9, lqr)", controller.name)
-    options = controller.options()
-    spec = getattr(controller, "spec", None)
-    weights = getattr(spec, "weights", None) or getattr(getattr(spec, "layout", None), "weights", None) or Weights()
-    return design.schedule_table(), tuple(options["sweep_range_deg"]), tuple(options["attitude_deg"]), weights
-
-
 def _controller_systems(args):
     from hmv.registry import REGISTRY, make_controller
-    from lpv.gridded_build import finer_grid, schedule_system
+    from lpv.gridded_build import controller_schedule, finer_grid, schedule_system
     from nonlinear.vehicle import VehicleModel
     from safeio.errors import unknown_name
     from workbench.config import controller_params, read_toml
@@ -131,7 +115,7 @@ def _controller_systems(args):
     data = read_toml(args.config) if args.config else {}
     nominal = VehicleModel()
     controller = make_controller(args.controller, nominal, **controller_params(data, args.controller))
-    table, (lo, hi), attitude, weights = _schedule(controller)
+    table, (lo, hi), attitude, weights = controller_schedule(controller, "--controller")
     grid = np.linspace(lo, hi, args.grid)
     build = dict(weights=weights, attitude_deg=attitude, rate_bound_deg_s=args.rate_bound,
                  basis=args.basis or "1,s,s2", actuators=args.actuators, rate_terms=not args.no_rate_terms)
@@ -190,6 +174,7 @@ def analyze(args) -> dict:
 
 def _switching(controller, nominal, rate_bound) -> dict:
     """Dwell-time certificate of the regional design against the sweep's own switching."""
+    from lpv.sweep_rate_study import SWEEP_DURATIONS_S
     from lpv.switching import regional_certificate, sweep_switches
 
     design = controller.design

@@ -100,3 +100,20 @@ def test_certified_bound_holds_on_simulated_lpv_runs(vehicle, vehicle_design):
     runs = trajectory_lower_bound(fine, steps=400, iterations=10)
     assert len(runs.candidates) == 5
     assert all(ratio <= vehicle_design.result.gamma for _, ratio in runs.candidates)
+
+
+@pytest.mark.slow
+def test_pdlf_controller_flies_the_paper_scenario(vehicle, controllers):
+    # the smooth rate-bounded gain through the compiled schedule law: it tracks the paper scenario
+    # as the regional design does (late errors within 25 % of lpv_ref9's, axis by axis)
+    from lpv.pdlf_controller import Pdlf
+    from nonlinear.scenario import paper
+    from nonlinear.simulator import simulate
+
+    scenario = paper()
+    late = {}
+    for name, controller in (("pdlf", Pdlf(vehicle)), ("lpv_ref9", controllers["lpv_ref9"])):
+        run = simulate(scenario, controller)
+        window = run.t > run.t[-1] - 2.0
+        late[name] = np.array([np.max(np.abs(run[e][window])) for e in ("e_gamma", "e_phi", "e_psi")])
+    assert np.all(np.isfinite(late["pdlf"])) and np.all(late["pdlf"] <= 1.25 * late["lpv_ref9"])

@@ -1,0 +1,25 @@
+"""The certified side of the sweep-rate study (lpv.sweep_rate_study)."""
+
+from __future__ import annotations
+
+import pytest
+
+from lpv.sweep_rate_study import certified_sweep_study
+from safeio.errors import ConfigError
+
+
+def test_faster_sweeps_need_larger_certified_bounds(vehicle, controllers):
+    rows = certified_sweep_study(vehicle, {"lpv_ref9": controllers["lpv_ref9"]}, durations=(10.0, 1.0),
+                                 grid_points=5)
+    slow, fast = rows
+    assert fast["peak_rate_deg_s"] > 5 * slow["peak_rate_deg_s"]
+    assert slow["frozen_lower_bound"] <= slow["gamma"] * (1 + 1e-6)
+    assert slow["gamma"] <= fast["gamma"] * (1 + 1e-6) <= fast["gamma_constant_X"] * (1 + 2e-6)
+    assert slow["dwell_met"] and fast["dwell_met"]
+    assert fast["min_switch_interval_s"] < slow["min_switch_interval_s"]
+
+
+def test_only_scheduled_controllers(vehicle):
+    from hmv.registry import make_controller
+    with pytest.raises(ConfigError, match="packed gain schedule"):
+        certified_sweep_study(vehicle, {"pd": make_controller("pd", vehicle)})
