@@ -99,7 +99,7 @@ def ablation(response, factors, workers: int | None = None) -> dict:
 C2_LEVELS = {
     "dt": (1e-3, 5e-4, 2.5e-4),
     "boundary_layer": (0.0, 1e-3, 5e-3, 2e-2),
-    "adaptation_gain": (1.0, 10.0, 100.0),
+    "adaptation_gain": (1.0, 0.1, 10.0, 100.0),
     "disturbance": (1.0, 0.5, 0.0),
     "adp_scaling": ("none", "degrees", "normalized"),
 }

@@ -194,7 +194,8 @@ def ablation_section(ablation: dict, bound_deg: float = 0.01) -> Section:
            "switching gains (a factor on the defaults), the disturbance amplitude (a factor on the external "
            "disturbance and the morphing moment together) and the ADP scaling. Response: claim C2's max steady "
            "|e1| over the last 5 s. Effect: its range over the factor's levels; the factor with the largest effect "
-           f"is named as the cause. Levels at or below {bound_deg:g} deg meet the claim.")
+           f"is named as the cause. Levels at or below {bound_deg:g} deg meet the claim. An effect depends on the "
+           "range of levels chosen, so every level and response is listed.")
     rows = []
     for f in ablation["factors"]:
         levels = ", ".join(f"{lv:g}" if isinstance(lv, float) else str(lv) for lv in f["levels"])
@@ -317,12 +318,13 @@ def bandwidth_section(study: dict, sweeps, out_dir) -> Section:
                     rows.append([method, sweep, block["amplitude_Nm"], ch,
                                  _bandwidth_cell(c["omega_B_rad_s"], c["omega_B_note"]),
                                  _bandwidth_cell(c["omega_BT_rad_s"], c["omega_BT_note"]),
-                                 None if lin is None else lin[ch]["omega_B_rad_s"],
-                                 None if lin is None else lin[ch]["omega_BT_rad_s"]])
+                                 "-" if lin is None else lin[ch]["omega_B_rad_s"],
+                                 "-" if lin is None else lin[ch]["omega_BT_rad_s"]])
     s.table(["method", "sweep [deg]", "amplitude [N m]", "channel", "omega_B [rad/s]", "omega_BT [rad/s]",
              "linear omega_B [rad/s]", "linear omega_BT [rad/s]"], rows,
             "'> x': still above -3 dB at the highest measurable frequency x; '< x': already above at the lowest; "
-            "'not measurable': the crossing lies across points below the signal-to-noise threshold.")
+            "'not measurable': the crossing lies across points below the signal-to-noise threshold; linear: "
+            "python-control on the linearised loop (scheduled linear controllers only, '-' for the others).")
     margin_rows = []
     for method, entry in study.items():
         if entry["margins"] is None:
