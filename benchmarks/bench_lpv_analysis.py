@@ -12,7 +12,12 @@ process, best and median of ``--repeats``:
    re-check of the certificate);
 3. the constant-X bound, the check on the 4x finer grid (33 sweeps, re-linearised) and the
    simulated worst-trajectory lower bound, once each;
-4. with ``--scs``, the same analysis with SCS (tens of seconds).
+4. with ``--scs``, the same analysis with SCS (tens of seconds);
+5. the rate-bounded (pdlf) synthesis on the same 9 sweeps and basis at 10 deg/s, ref [9]'s decay 0.5
+   and gamma 3.5 (:func:`lpv.pdlf_design.design_pdlf`), with its verification on the 0.25 deg grid
+   (:func:`lpv.verify.verify_schedule`, actuators included): linearisation, cvxpy compilation,
+   Clarabel, verification (goal: under 10 s together), then the analysis of its closed loop on the
+   4x finer grid.
 
 Run ``python benchmarks/bench_lpv_analysis.py [--repeats 3] [--scs] [--json FILE]``.
 """
@@ -31,7 +36,9 @@ import numpy as np
 from hmv.registry import make_controller
 from lpv.gridded import constant_basis
 from lpv.gridded_build import finer_grid, schedule_system
+from lpv.pdlf_design import PdlfSpec, design_pdlf
 from lpv.rate_bounded import analyze_rate_bounded, check_on_grid
+from lpv.verify import verify_schedule
 from lpv.worst_trajectory import trajectory_lower_bound
 from nonlinear.vehicle import VehicleModel
 
@@ -87,11 +94,36 @@ def main(argv=None) -> dict:
         scs = analyze_rate_bounded(system, solver="SCS")
         out["scs"] = {"status": scs.status, "gamma": scs.gamma, "gamma_certified": scs.gamma_certified,
                       "compile_s": scs.compile_time_s, "solve_s": scs.solve_time_s, "time_s": time.perf_counter() - t}
+    out["pdlf"] = _pdlf(nominal, args.repeats)
     print(json.dumps(out, indent=2, default=float))
     if args.json:
         with open(args.json, "w", encoding="utf-8") as handle:
             json.dump(out, handle, indent=2, default=float)
     return out
+
+
+def _pdlf(nominal, repeats) -> dict:
+    spec = PdlfSpec(rate_bound_deg_s=RATE_DEG_S)
+    rows = {"design_s": [], "compile_s": [], "solve_s": [], "verification_s": [], "total_s": []}
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        design = design_pdlf(nominal, spec)
+        t1 = time.perf_counter()
+        verification = verify_schedule(nominal, design.schedule_table(), spec.sweep_range_deg, weights=spec.weights,
+                                       attitude_deg=spec.attitude_deg, decay=spec.options.decay,
+                                       gamma=design.result.gamma, covered_deg=spec.grid_deg)
+        t2 = time.perf_counter()
+        rows["design_s"].append(t1 - t0)
+        rows["compile_s"].append(design.result.compile_time_s)
+        rows["solve_s"].append(design.result.solve_time_s)
+        rows["verification_s"].append(t2 - t1)
+        rows["total_s"].append(t2 - t0)
+    t = time.perf_counter()
+    analysis = analyze_rate_bounded(design.closed_loop(finer_grid(spec.grid_deg, 4), nominal))
+    return {"certified": design.certified, "status": design.result.status, "gamma": design.result.gamma,
+            "verification_agrees": verification.agrees, "stable_with_actuators": verification.stable_with_actuators,
+            "max_hinf_fine": verification.max_hinf, "timings": {k: _summary(v) for k, v in rows.items()},
+            "analysis_fine_grid": {"gamma": analysis.gamma_certified, "time_s": time.perf_counter() - t}}
 
 
 if __name__ == "__main__":
