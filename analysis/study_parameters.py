@@ -14,11 +14,11 @@ from dataclasses import dataclass
 
 from pydantic import ValidationError
 
-from hmv.registry import REGISTRY
+from hmv.registry import REGISTRY, parameter_table
 from nonlinear.reference import Reference
 from nonlinear.scenario import Guards, Scenario
 from nonlinear.vehicle import Mismatch, VehicleModel
-from safeio.description import validation_error
+from safeio.description import field_table, range_text, validation_error
 from safeio.errors import ConfigError, unknown_name
 
 #: The default uncertainty of ``study montecarlo`` (no ``--dist``): the plant spread
@@ -120,16 +120,21 @@ def _assign(data: dict, key: str, index: int | None, value: float) -> None:
 
 
 def declared_bounds(target: Target) -> str:
-    """The range a field declares (pydantic ``gt``/``ge``/``lt``/``le``), as text; '' if none."""
-    if target.section not in _SCENARIO_SECTIONS and target.section != "scenario":
+    """The range a field or controller parameter declares, as text (``"in (0, 10]"``); '' if none.
+
+    Read from the one declaration of each (:func:`safeio.description.field_table`,
+    :func:`hmv.registry.parameter_table`).
+    """
+    if target.section == "controller":
+        row = parameter_table(target.controller).get(target.field)
+    elif target.section in _SCENARIO_SECTIONS or target.section == "scenario":
+        model = _SCENARIO_SECTIONS.get(target.section, Scenario)
+        row = {r.name: r for r in field_table(model)}.get(target.field)
+    else:
+        row = None
+    if row is None or (row.lower is None and row.upper is None):
         return ""
-    model = _SCENARIO_SECTIONS.get(target.section, Scenario)
-    parts = []
-    for item in model.model_fields[target.field].metadata:
-        for attr, op in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
-            if getattr(item, attr, None) is not None:
-                parts.append(f"{op} {getattr(item, attr)}")
-    return " and ".join(parts)
+    return range_text(row)
 
 
 def scenario_for(base: Scenario, values: dict) -> tuple[Scenario, VehicleModel]:

@@ -147,10 +147,24 @@ def validation_error(exc: ValidationError, prefix: str, model: type[BaseModel]) 
         name, sep, rest = message.partition(": ")
         if sep and holder is not None and name in holder.model_fields:
             loc, message, value = (*loc, name), rest, ...
+    if kind in _BOUND_ERRORS and loc:
+        holder = _model_at(model, loc)
+        rows = {r.name: r for r in field_table(holder)} if holder is not None else {}
+        if str(loc[-1]) in rows:   # the declared range, stated as every other message states it
+            return ConfigError(".".join([prefix, *map(str, loc)]), f"must be {range_text(rows[str(loc[-1])])}", value)
     if kind == "missing" or isinstance(value, dict):
         value = ...
     field = ".".join([prefix, *map(str, loc)]) if loc else prefix
     return ConfigError(field, message.replace("Input should be", "must be"), value)
+
+
+_BOUND_ERRORS = ("greater_than", "greater_than_equal", "less_than", "less_than_equal")
+
+
+def range_text(row: "FieldRow") -> str:
+    """The allowed range of a field as the error messages state it: ``"in (0, 1]"``, ``">= 0"``."""
+    text = row.bounds_text()
+    return f"in {text}" if row.lower is not None and row.upper is not None else text
 
 
 @dataclass(frozen=True)

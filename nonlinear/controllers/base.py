@@ -42,19 +42,10 @@ from dataclasses import dataclass
 from typing import Annotated, ClassVar
 
 import numpy as np
-from pydantic import BeforeValidator, ValidationError
+from pydantic import BeforeValidator
 
-from safeio.description import Description, FieldRow, field_table, validation_error
+from safeio.description import Description, FieldRow, range_text
 from safeio.errors import ConfigError
-
-_BOUND_ERRORS = ("greater_than", "greater_than_equal", "less_than", "less_than_equal")
-
-
-def range_text(row: FieldRow) -> str:
-    """The allowed range of a field as the error messages state it: ``"in (0, 1]"``, ``">= 0"``."""
-    text = row.bounds_text()
-    return f"in {text}" if row.lower is not None and row.upper is not None else text
-
 
 @dataclass(frozen=True)
 class EntryBounds:
@@ -166,23 +157,9 @@ class Parameters(Description):
     """Base of a controller's parameter declaration (the class attribute ``Params``).
 
     A bound that a value breaks is reported with the field's whole range
-    (``ptadp.eps: must be > 0``, ``esoft.tau: must be in (0, 1]``).
+    (``ptadp.eps: must be > 0``, ``esoft.tau: must be in (0, 1]``), as for every description
+    (:func:`safeio.description.validation_error`).
     """
-
-    @classmethod
-    def validate_under(cls, prefix: str, data: dict):
-        """``cls`` validated from ``data``; errors as ConfigError on ``<prefix>.<field>``."""
-        if not isinstance(data, dict):
-            raise ConfigError(prefix, "must be a table of parameters", data)
-        try:
-            return cls.model_validate(data)
-        except ValidationError as exc:
-            err = exc.errors(include_url=False)[0]
-            loc, kind = err["loc"], err["type"]
-            if kind in _BOUND_ERRORS and len(loc) == 1:
-                row = {r.name: r for r in field_table(cls)}[loc[0]]
-                raise ConfigError(f"{prefix}.{row.name}", f"must be {range_text(row)}", err["input"]) from None
-            raise validation_error(exc, prefix, cls) from None
 
 
 class Controller:

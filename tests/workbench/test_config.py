@@ -52,16 +52,16 @@ def test_changes_merge_into_nested_models():
 
 # --- bad values ---------------------------------------------------------------------
 @pytest.mark.parametrize("fields, field, rule", [
-    ({"dt_s": 0.0}, "scenario.dt_s", "greater than 0"),
-    ({"dt_s": 0.05}, "scenario.dt_s", "less than or equal to 0.01"),
+    ({"dt_s": 0.0}, "scenario.dt_s", "must be in (0, 0.01]"),
+    ({"dt_s": 0.05}, "scenario.dt_s", "must be in (0, 0.01]"),
     ({"dt_s": math.nan}, "scenario.dt_s", "finite"),
     ({"dt_s": "fast"}, "scenario.dt_s", "number"),
-    ({"duration_s": -1.0}, "scenario.duration_s", "greater than 0"),
+    ({"duration_s": -1.0}, "scenario.duration_s", "must be in (0, 3600]"),
     ({"duration_s": math.inf}, "scenario.duration_s", "finite"),
-    ({"initial_sweep_deg": 70.0}, "scenario.initial_sweep_deg", "less than or equal to 60"),
-    ({"vehicle": {"mach": 2.0}}, "scenario.vehicle.mach", "greater than or equal to 4"),
-    ({"vehicle": {"J_xz": 100.0}}, "scenario.vehicle.J_xz", "less than or equal to 50"),
-    ({"mismatch": {"inertia": 0.0}}, "scenario.mismatch.inertia", "greater than 0"),
+    ({"initial_sweep_deg": 70.0}, "scenario.initial_sweep_deg", "must be in [0, 60]"),
+    ({"vehicle": {"mach": 2.0}}, "scenario.vehicle.mach", "must be in [4, 24]"),
+    ({"vehicle": {"J_xz": 100.0}}, "scenario.vehicle.J_xz", "must be in [-50, 50]"),
+    ({"mismatch": {"inertia": 0.0}}, "scenario.mismatch.inertia", "must be in (0, 10]"),
     ({"reference": {"attitude_deg": (0.0, math.nan, 0.0)}}, "scenario.reference.attitude_deg.1", "finite"),
     ({"initial_rates_deg_s": (0.0, 1.0)}, "scenario.initial_rates_deg_s.2", "required"),
 ])
@@ -81,7 +81,7 @@ def test_bad_value_names_the_field_and_the_allowed_range(fields, field, rule):
     ({"duration_s": 1e-3, "dt_s": 2e-3}, "scenario.dt_s", "<= duration_s"),
     ({"vehicle": {"J0": (10.0, 200.0, 200.0)}}, "scenario.vehicle.J0", "fuselage inertia would not be positive definite"),
     ({"vehicle": {"J0": (10.0, 50.0, 200.0)}}, "scenario.vehicle.J0", "triangle inequality"),
-    ({"vehicle": {"pitch_limit_deg": 90.0}}, "scenario.vehicle.pitch_limit_deg", "less than 90"),
+    ({"vehicle": {"pitch_limit_deg": 90.0}}, "scenario.vehicle.pitch_limit_deg", "must be in (0, 90)"),
     ({"dt_s": True}, "scenario.dt_s", "must be a number"),
     ({"duration_s": "20"}, "scenario.duration_s", "must be a number"),
     ({"guards": {"alpha": "loud"}}, "scenario.guards.alpha", "'off', 'warn' or 'stop'"),
@@ -158,9 +158,9 @@ def test_toml_without_base_uses_the_default_scenario(tmp_path):
 
 
 @pytest.mark.parametrize("text, field, rule", [
-    ("[scenario]\ndt_s = 0.0\n", "scenario.dt_s", "greater than 0"),
+    ("[scenario]\ndt_s = 0.0\n", "scenario.dt_s", "must be in (0, 0.01]"),
     ("[scenario]\ndt_s = nan\n", "scenario.dt_s", "finite"),
-    ("[scenario.vehicle]\nmach = 40.0\n", "scenario.vehicle.mach", "less than or equal to 24"),
+    ("[scenario.vehicle]\nmach = 40.0\n", "scenario.vehicle.mach", "must be in [4, 24]"),
     ("[scenario]\nbase = 3\n", "scenario.base", "scenario name"),
     ("[scenario]\nbase = \"papr\"\n", "scenario", "did you mean 'paper'"),
     ("[scenario]\ndurations = 2.0\n", "scenario.durations", "did you mean 'duration_s'"),
