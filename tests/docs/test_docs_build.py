@@ -63,7 +63,9 @@ def build(tmp: Path, *, quick: bool) -> tuple[Path, float]:
     source = tmp / "docs"
     shutil.copytree(DOCS, source, ignore=shutil.ignore_patterns(
         "_build", "auto_examples", "generated", "sg_execution_times.rst", "__pycache__"))
-    # the tutorial includes a source file of the package by a path relative to docs/
+    # the tutorial includes a source file of the package by a path relative to docs/; the build
+    # runs in the repository (cwd=ROOT), so the packages are imported from there, never through
+    # this link (whose path changes every run and would miss the compile cache)
     (tmp / "nonlinear").symlink_to(ROOT / "nonlinear", target_is_directory=True)
     env = dict(os.environ, MPLBACKEND="Agg")
     if quick:
@@ -74,7 +76,7 @@ def build(tmp: Path, *, quick: bool) -> tuple[Path, float]:
     start = time.perf_counter()
     proc = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html",
                            "-d", str(tmp / "doctrees"), str(source), str(html)],
-                          cwd=tmp, env=env, capture_output=True, text=True, timeout=900)
+                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
     elapsed = time.perf_counter() - start
     assert proc.returncode == 0, f"sphinx-build -W failed ({proc.returncode}):\n{proc.stderr[-6000:]}"
     print(f"docs build ({'quick' if quick else 'full'} gallery): {elapsed:.1f} s")
