@@ -374,10 +374,10 @@ def plant_rhs(t, x, delta2c, delta1c, p):
 
 
 @jit
-def _rate_command(delta2, delta2c, p):
-    """The actuator's inner rate command w2 (clip(delta2c) - delta2) / (2 z2) [rad/s], unlimited."""
+def _position_error(delta2, delta2c, p):
+    """clip(delta_2c) - delta_2 [rad]: the command clipped at the deflection limit, minus the deflection."""
     lim = p[L.P_D2MAX]
-    return p[L.P_W2] * (min(max(delta2c, -lim), lim) - delta2) / (2.0 * p[L.P_Z2])
+    return min(max(delta2c, -lim), lim) - delta2
 
 
 @jit
@@ -391,22 +391,21 @@ def surface_acceleration(delta2, rate, delta2c, p):
     with ``sat_R`` the clip at the rate limit ``R`` (``D2RATE``). While ``|v_c| <= R`` this is
     exactly ``w2^2 (clip(delta_2c) - delta_2) - 2 z2 w2 d delta_2/dt`` (evaluated in that form);
     beyond it the surface rate tends to ``+-R`` with the time constant ``1 / (2 z2 w2)`` and the
-    deflection ramps at that rate.
+    deflection ramps at that rate. (``|v_c| > R`` is tested as ``|w2 e| > 2 z2 R``: no division.)
     """
     w2, z2, limit = p[L.P_W2], p[L.P_Z2], p[L.P_D2RATE]
-    v_c = _rate_command(delta2, delta2c, p)
-    if v_c > limit:
+    error = _position_error(delta2, delta2c, p)
+    if w2 * error > 2.0 * z2 * limit:
         return 2.0 * z2 * w2 * (limit - rate)
-    if v_c < -limit:
+    if w2 * error < -2.0 * z2 * limit:
         return 2.0 * z2 * w2 * (-limit - rate)
-    lim = p[L.P_D2MAX]
-    return w2 * w2 * (min(max(delta2c, -lim), lim) - delta2) - 2.0 * z2 * w2 * rate
+    return w2 * w2 * error - 2.0 * z2 * w2 * rate
 
 
 @jit
 def rate_saturated(delta2, delta2c, p):
     """True while a surface's rate limiter is active (``|v_c| > R``, :func:`surface_acceleration`)."""
-    return abs(_rate_command(delta2, delta2c, p)) > p[L.P_D2RATE]
+    return abs(p[L.P_W2] * _position_error(delta2, delta2c, p)) > 2.0 * p[L.P_Z2] * p[L.P_D2RATE]
 
 
 @jit
