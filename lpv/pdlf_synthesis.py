@@ -223,7 +223,13 @@ class PdlfResult:
 
     def as_dict(self) -> dict:
         def arr(a):
-            return None if a is None else np.asarray(a).tolist()
+            """Nested lists with None where a value is not finite (an unstable point's H-inf norm)."""
+            if a is None:
+                return None
+            a = np.asarray(a, dtype=float)
+            out = a.astype(object)
+            out[~np.isfinite(a)] = None
+            return out.tolist()
         return {"status": self.status, "certified": self.certified, "message": self.message, "gamma": self.gamma,
                 "rho": self.rho, "X": [Xi.tolist() for Xi in self.X], "Y": [Yi.tolist() for Yi in self.Y],
                 "K": arr(self.K), "decay": arr(self.decay), "hinf": arr(self.hinf), "residual": self.residual,

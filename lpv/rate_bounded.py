@@ -98,8 +98,9 @@ class RateBoundedResult:
         return sum(float(f) * Xi for f, Xi in zip(np.ravel(basis_values), self.X))
 
     def as_dict(self, *, include_X: bool = True) -> dict:
+        finite = self.gamma_certified is not None and np.isfinite(self.gamma_certified)
         out = {"status": self.status, "certified": self.certified, "gamma": self.gamma,
-               "gamma_certified": self.gamma_certified, "min_eig_X_scaled": self.min_eig_X,
+               "gamma_certified": self.gamma_certified if finite else None, "min_eig_X_scaled": self.min_eig_X,
                "residual": self.residual, "rate_bound": self.rate_bound, "basis": list(self.basis),
                "solver": self.solver, "compile_time_s": self.compile_time_s, "solve_time_s": self.solve_time_s,
                "build_time_s": self.build_time_s, "message": self.message}

@@ -23,7 +23,9 @@ Examples
     grid point A, B, Bw, C, D and K, the X_i and Y_i, the fine-grid verification of the flown
     schedule and the rate-bounded analysis of the closed loop on a 4x finer grid.
 
-Exit status: 0 with a certified bound (design), 1 without one, 2 for bad input (one line).
+Exit status: 0 with a certified bound (design), 1 without one, 2 for bad input (one line). The JSON
+is strict: an infinite figure (the norm of an unstable frozen point) is ``null``, and
+``frozen_lower_bound.unstable_at`` lists the unstable grid points.
 """
 
 from __future__ import annotations
@@ -159,7 +161,8 @@ def analyze(args) -> dict:
     report = {"system": system.summary(), "rate_bounded": result.as_dict(),
               "constant_X": constant.as_dict(include_X=False),
               "frozen_lower_bound": {"gamma": float(frozen[k_worst]), "at": float(system.grid[k_worst]),
-                                     "per_point": frozen.tolist()}}
+                                     "per_point": frozen.tolist(),
+                                     "unstable_at": system.grid[~np.isfinite(frozen)].tolist()}}
     report["fine_grid"] = check_on_grid(result, fine).as_dict() if result.X and np.isfinite(
         result.gamma_certified or np.inf) else None
     report["trajectory_lower_bound"] = None if args.no_trajectory else trajectory_lower_bound(system).as_dict()
@@ -192,11 +195,24 @@ def _switching(controller, nominal, rate_bound) -> dict:
     return cert
 
 
+def strict_json(value):
+    """``value`` with every non-finite float as None (an unstable point's norm): strict JSON."""
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if np.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
 def run(args) -> int:
     """Run ``lpv analyze``; 0 with a certified bound, 1 without."""
-    report = analyze(args)
+    report = strict_json(analyze(args))
     if args.json:
-        json.dump(report, sys.stdout, default=float)
+        json.dump(report, sys.stdout, allow_nan=False)
         sys.stdout.write("\n")
     else:
         _print(report)
@@ -304,7 +320,8 @@ def run_pdlf(args) -> int:
     from safeio.files import atomic_open
 
     report, usable = pdlf_report(args)
-    text = json.dumps(report, default=float)
+    report = strict_json(report)
+    text = json.dumps(report, allow_nan=False)
     if args.out is not None:
         with atomic_open(args.out, "w", encoding="utf-8") as handle:
             handle.write(text)

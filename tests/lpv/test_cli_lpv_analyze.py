@@ -126,3 +126,17 @@ def test_pdlf_design_json(capsys, tmp_path):
     for point in report["grid_points"]:
         A, B, K = (np.array(point[k]) for k in ("A", "B", "K"))
         assert -np.max(np.linalg.eigvals(A + B @ K).real) >= 0.5
+
+
+def test_an_unstable_point_gives_status_1_and_strict_json(capsys, tmp_path):
+    demo = lpvtools_worst_case()
+    A = demo.A.copy()
+    A[2] = -A[2]                                  # one frozen point unstable: no bound exists
+    path = tmp_path / "unstable.npz"
+    demo.replace(A=A).save_npz(path)
+    status, out, err = _run(capsys, "lpv", "analyze", "--system", str(path), "--rate-bound", "0.1", "--json")
+    assert status == 1, err
+    report = json.loads(out)                      # strict JSON: no Infinity, no NaN
+    assert not report["rate_bounded"]["certified"] and report["rate_bounded"]["gamma_certified"] is None
+    assert report["frozen_lower_bound"]["gamma"] is None and report["trajectory_lower_bound"]["gamma_lower"] is None
+    assert report["frozen_lower_bound"]["unstable_at"] == [4.0]
