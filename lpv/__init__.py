@@ -1,15 +1,26 @@
-"""Linear design tools: trim and linearisation, LMI synthesis, the ref [9] and LQR baselines, margins.
+"""Linear design tools: trim and linearisation, LMI synthesis and analysis, scheduled controllers.
 
 Modules, one job each:
 
-* :mod:`lpv.linearize` - trim and Jacobians of the simulator's own ``plant_rhs`` at frozen sweep,
-  python-control StateSpace / nlsys wrappers, the ref [9] design model.
-* :mod:`lpv.lmi` - state-feedback synthesis by LMIs (cvxpy + Clarabel) with structured results.
-* :mod:`lpv.hinf` - H-infinity norms (Hamiltonian) and the Riccati state-feedback level.
-* :mod:`lpv.regional` - the regional design over a sweep range (ref [9]).
-* :mod:`lpv.lqr` - gain-scheduled LQR on the same linearisations.
-* :mod:`lpv.schedule` - compiled gain/trim scheduling with overlap blending.
-* :mod:`lpv.verify` - fine-grid verification of a schedule without LMIs.
-* :mod:`lpv.controllers` - the ``lpv_ref9`` and ``lqr`` controllers.
-* :mod:`lpv.margins` - margins, disk margins and bandwidths (linear and simulated).
+* linearisation: :mod:`lpv.linearize` (trim and Jacobians of the simulator's own ``plant_rhs``
+  at frozen sweep, python-control wrappers, the ref [9] design model);
+* specifications: :mod:`lpv.specs` (validated :class:`~lpv.specs.LmiSpec` and
+  :class:`~lpv.specs.Weights`), :mod:`lpv.design_config` (a design from a TOML file and options);
+* LMI synthesis: :mod:`lpv.lmi` (one certificate per group of plants, structured statuses),
+  :mod:`lpv.lmi_problem` (the LMIs and their numerical re-check), :mod:`lpv.lmi_scaling` (the
+  scaling chosen from the plants), :mod:`lpv.recheck` (every certificate of a design file
+  recomputed with NumPy and SciPy alone);
+* designs: :mod:`lpv.regional` (ref [9]), :mod:`lpv.lqr` (gain-scheduled LQR),
+  :mod:`lpv.pdlf_synthesis` and :mod:`lpv.pdlf_design` (rate-bounded synthesis, one smooth gain);
+* scheduling and flying: :mod:`lpv.schedule` (compiled gain and trim scheduling with overlap
+  blending), :mod:`lpv.controllers` (``lpv_ref9``, ``lqr``), :mod:`lpv.pdlf_controller`
+  (``pdlf``), :mod:`lpv.lti_adapter` (your own gains or python-control systems);
+* checks: :mod:`lpv.verify` (fine-grid verification without LMIs), :mod:`lpv.hinf` (H-infinity
+  norms), :mod:`lpv.margins` (margins, disk margins, bandwidths), :mod:`lpv.loops` (L, S, T as
+  python-control objects);
+* gridded LPV analysis: :mod:`lpv.gridded` and :mod:`lpv.gridded_build` (gridded systems and
+  bases), :mod:`lpv.rate_bounded` (rate-bounded induced-L2 bounds), :mod:`lpv.worst_trajectory`
+  (their simulated lower bounds), :mod:`lpv.switching` (dwell-time certificates of ref [9]),
+  :mod:`lpv.sweep_rate_study` (bounds against the sweep rate);
+* :mod:`lpv.cache` - the persistent cache of certified designs.
 """

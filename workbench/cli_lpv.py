@@ -129,14 +129,9 @@ def _design_spec(args):
 
 def _read_design_file(path: Path) -> dict:
     """The tables of a TOML design file (bad files are ConfigErrors on ``--config``)."""
-    import tomllib
+    from workbench.config import read_toml
 
-    if not path.is_file():
-        raise ConfigError("--config", "must be an existing TOML file", str(path))
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8", errors="replace"))
-    except (OSError, tomllib.TOMLDecodeError, RecursionError, ValueError) as exc:
-        raise ConfigError("--config", f"cannot read {path} as TOML: {exc}") from None
+    return read_toml(path, tables=("lpv", "lmi", "weights"), field="--config")
 
 
 def _design(args) -> int:

@@ -46,38 +46,47 @@ def _depth(value, level: int = 0) -> int:
     return level
 
 
-def read_toml(path) -> dict:
-    """Read a TOML configuration file; malformed or empty files are ConfigErrors."""
+def read_toml(path, tables=TOP_LEVEL_TABLES, field: str = "config") -> dict:
+    """Read a TOML configuration file; malformed, empty or oversized files are ConfigErrors.
+
+    Parameters
+    ----------
+    path : path-like
+    tables : sequence of str
+        The top-level tables the file may hold (default: a run or study configuration).
+    field : str
+        The name errors are reported under (``config``, ``--config``).
+    """
     path = Path(path)
     if not path.exists():
-        raise ConfigError("config", "file not found", str(path))
+        raise ConfigError(field, "file not found", str(path))
     if not path.is_file():
-        raise ConfigError("config", "must be a TOML file, not a directory", str(path))
+        raise ConfigError(field, "must be a TOML file, not a directory", str(path))
     try:
         size = path.stat().st_size
         if size > MAX_CONFIG_BYTES:
-            raise ConfigError("config", f"file {path} is {size} bytes; a configuration is at most "
+            raise ConfigError(field, f"file {path} is {size} bytes; a configuration is at most "
                                         f"{MAX_CONFIG_BYTES} bytes")
         text = path.read_text(encoding="utf-8", errors="replace")
     except OSError as exc:
-        raise ConfigError("config", f"cannot read the file: {exc.strerror}", str(path)) from None
+        raise ConfigError(field, f"cannot read the file: {exc.strerror}", str(path)) from None
     if not text.strip():
-        raise ConfigError("config", f"file {path} is empty; expected TOML tables such as [scenario]")
+        raise ConfigError(field, f"file {path} is empty; expected TOML tables such as [scenario]")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("config", f"file {path} is not valid TOML: {exc}") from None
+        raise ConfigError(field, f"file {path} is not valid TOML: {exc}") from None
     except RecursionError:
-        raise ConfigError("config", f"file {path} nests its values too deeply for a configuration") from None
+        raise ConfigError(field, f"file {path} nests its values too deeply for a configuration") from None
     except ValueError as exc:   # an integer longer than Python converts (sys.get_int_max_str_digits)
-        raise ConfigError("config", f"file {path} holds a value that cannot be read: {exc}") from None
+        raise ConfigError(field, f"file {path} holds a value that cannot be read: {exc}") from None
     depth = _depth(data)
     if depth > MAX_CONFIG_DEPTH:
-        raise ConfigError("config", f"file {path} nests tables or lists {depth} deep; at most "
+        raise ConfigError(field, f"file {path} nests tables or lists {depth} deep; at most "
                                     f"{MAX_CONFIG_DEPTH} are meaningful")
     for key in data:
-        if key not in TOP_LEVEL_TABLES:
-            raise unknown_name("config table", key, TOP_LEVEL_TABLES)
+        if key not in tables:
+            raise unknown_name(f"{field} table", key, tables)
         if not isinstance(data[key], dict):
             raise ConfigError(key, "must be a TOML table ([" + key + "])", data[key])
     return data
