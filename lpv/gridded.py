@@ -295,8 +295,8 @@ class GriddedLPV:
             except AttributeError:
                 raise ConfigError(f"systems[{k}]", "must be a StateSpace (with A, B, C, D)",
                                   type(sys).__name__) from None
-            if not sys.isctime():
-                raise ConfigError(f"systems[{k}]", "must be continuous-time", sys.dt)
+            if getattr(sys, "dt", 0) not in (0, None):
+                raise ConfigError(f"systems[{k}]", "must be continuous-time (dt = 0)", sys.dt)
         if not mats:
             raise ConfigError("systems", "needs one StateSpace per grid point", 0)
         shapes = {tuple(m.shape for m in mat) for mat in mats}

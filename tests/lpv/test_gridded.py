@@ -34,9 +34,14 @@ def test_from_statespace_and_file_round_trip(tmp_path):
     again = GriddedLPV.from_statespace(systems, demo.grid, demo.basis, rate_bound=0.1)
     for name in "ABCD":
         assert np.array_equal(getattr(again, name), getattr(demo, name))
+    with pytest.raises(ConfigError, match="continuous-time"):
+        GriddedLPV.from_statespace([control.ss(demo.A[0], demo.B[0], demo.C[0], demo.D[0], 0.1)] * 6, demo.grid,
+                                   demo.basis)
+    demo = demo.replace(A_rate=0.01 * demo.A)
     demo.save_npz(tmp_path / "demo.npz")
     loaded = load_npz(tmp_path / "demo.npz")
     assert loaded.rate_bound == demo.rate_bound and loaded.basis.names == demo.basis.names
+    assert np.array_equal(loaded.A_rate, demo.A_rate)
     assert np.array_equal(loaded.basis.derivatives, demo.basis.derivatives)
     # interpolation keeps the grid points and is linear in between
     mid = demo.interpolated([2.0, 2.5, 7.0])
