@@ -41,6 +41,7 @@ from typing import Annotated, ClassVar
 import numpy as np
 from pydantic import BeforeValidator, Field, model_validator
 
+from lpv.linearize import DESIGN_STATES
 from lpv.schedule import NU, NXD, blend_weight, pack_schedule, scheduled_gain, scheduled_trim
 from nonlinear import layout as L
 from nonlinear._jit import jit
@@ -57,8 +58,8 @@ SAMPLE_TIME_S = 0.0
 #: largest number of gains or systems, and largest order of all systems together
 MAX_POINTS, MAX_TOTAL_ORDER = 50, 200
 
-INPUT_NAMES = tuple(f"{kind}_{c}" for kind in ("e1", "e2", "xi") for c in ("gamma", "phi", "psi"))
-OUTPUT_NAMES = ("du_x", "du_y", "du_z")
+#: the adapters' input vector v = [e1; e2; xi] (the design state of lpv.linearize)
+INPUT_NAMES = DESIGN_STATES
 
 
 def _as_matrix(value, rows: int | None, cols: int | None) -> tuple:
