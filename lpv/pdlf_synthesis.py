@@ -9,7 +9,7 @@ point and both rate vertices ``s = +-1`` (``A_s = A + s nu A_rate``, ``dX = sum_
                     [Bw^T, -gamma I, 0], [C X + D Y, 0, -gamma I]] <= -eps I
     decay          He(A_s X + B Y) - s nu dX + 2 lambda X <= -eps I
     pole_disk      [[-r X, A X + B Y], [(.)^T, -r X]] <= -eps I          (frozen poles in |s| < r)
-    gain_bound     X >= mu I, [[kappa^2 mu I, Y], [Y^T, X]] >= 0          (||K~(sigma_k)|| <= kappa)
+    gain_bound     X >= mu_k I, [[kappa^2 mu_k I, Y], [Y^T, X]] >= 0      (||K~(sigma_k)|| <= kappa)
 
 and fly ``K(sigma) = Y(sigma) X(sigma)^-1``. With ``V = x^T X(sigma)^-1 x``,
 ``dV/dt = -x^T X^-1 (..) X^-1 x`` and ``d(X^-1)/dt = -X^-1 sigma_dot dX X^-1``: the inequalities
@@ -186,6 +186,8 @@ class PdlfResult:
     ----------
     status, certified, message
         cvxpy status; certified as described in the module; one sentence.
+    family : str or None
+        For an infeasible problem, the constraint family (:data:`FAMILIES`) whose addition made it so.
     gamma : float or None
         The certified level (the spec's when fixed).
     X, Y : tuple of ndarray
@@ -203,6 +205,7 @@ class PdlfResult:
     certified: bool
     message: str
     gamma: float | None = None
+    family: str | None = None
     X: tuple = ()
     Y: tuple = ()
     K: np.ndarray | None = None
@@ -230,7 +233,8 @@ class PdlfResult:
             out = a.astype(object)
             out[~np.isfinite(a)] = None
             return out.tolist()
-        return {"status": self.status, "certified": self.certified, "message": self.message, "gamma": self.gamma,
+        return {"status": self.status, "certified": self.certified, "family": self.family,
+                "message": self.message, "gamma": self.gamma,
                 "rho": self.rho, "X": [Xi.tolist() for Xi in self.X], "Y": [Yi.tolist() for Yi in self.Y],
                 "K": arr(self.K), "decay": arr(self.decay), "hinf": arr(self.hinf), "residual": self.residual,
                 "compile_time_s": self.compile_time_s, "solve_time_s": self.solve_time_s,
@@ -278,6 +282,53 @@ def _lmis(plant, Xs, Ys, gamma, rho, opts, families, cp=None):
     return out
 
 
+def _problem(scaled, opts, families, cp, *, objective: bool):
+    """The cvxpy problem of the given constraint families (a feasibility problem without the objective)."""
+    N, n, m, q, p = scaled.dims
+    k_basis = scaled.basis.size
+    Xv = [cp.Variable((n, n), symmetric=True, name=f"X{i}") for i in range(k_basis)]
+    Yv = [cp.Variable((m, n), name=f"Y{i}") for i in range(k_basis)]
+    gamma = cp.Variable(nonneg=True, name="gamma") if opts.gamma is None else opts.gamma
+    rho = cp.Variable(nonneg=True, name="rho") if opts.gamma is not None and objective else None
+    cons = []
+    for family, M, sense in _lmis(scaled, Xv, Yv, gamma, rho, opts, families, cp):
+        margin = 0.0 if family == "effort" else opts.epsilon * np.eye(M.shape[0])
+        cons.append(_sym(M) >> margin if sense > 0 else _sym(M) << -margin)
+    if "gain_bound" in families:
+        mu = cp.Variable(N, nonneg=True, name="mu")      # one per point: X_k >= mu_k I is exact for any mu_k > 0
+        for k in range(N):
+            f = scaled.basis.values[k]
+            X = sum(float(fi) * Xi for fi, Xi in zip(f, Xv) if fi != 0.0)
+            Y = sum(float(fi) * Yi for fi, Yi in zip(f, Yv) if fi != 0.0)
+            cons += [X >> mu[k] * np.eye(n),
+                     _sym(cp.bmat([[opts.gain_bound ** 2 * mu[k] * np.eye(m), Y], [Y.T, X]])) >> 0]
+        cons.append(mu >= opts.epsilon)
+    if not objective:
+        goal = 0
+    else:
+        goal = gamma if opts.gamma is None else rho
+    return cp.Problem(cp.Minimize(goal), cons), Xv, Yv, gamma, rho
+
+
+def _solve(problem, solver, cp) -> str:
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            problem.solve(solver=solver)
+        return str(problem.status)
+    except cp.error.SolverError:
+        return "solver_error"
+
+
+def _diagnose(scaled, opts, families, cp) -> str | None:
+    """The first family (in :data:`FAMILIES` order) whose addition makes the LMIs infeasible."""
+    for j in range(1, len(families) + 1):
+        problem = _problem(scaled, opts, families[:j], cp, objective=False)[0]
+        if _solve(problem, opts.solver, cp).startswith("infeasible"):
+            return families[j - 1]
+    return None
+
+
 def synthesize_pdlf(plant: GriddedPlant, options: PdlfOptions | None = None) -> PdlfResult:
     """Rate-bounded state-feedback synthesis; never raises on infeasibility (the status says so)."""
     import cvxpy as cp
@@ -294,38 +345,21 @@ def synthesize_pdlf(plant: GriddedPlant, options: PdlfOptions | None = None) -> 
                           plant.B / tx[None, :, None] * tu[None, None, :], plant.Bw / tx[None, :, None],
                           plant.C * tx[None, None, :], plant.D * tu[None, None, :], plant.basis, plant.rate_bound,
                           None if plant.A_rate is None else plant.A_rate / tx[None, :, None] * tx[None, None, :])
-    families = ["certificate", "bounded_real"] + (["decay"] if opts.decay > 0 else []) + \
-               (["pole_disk"] if opts.pole_disk is not None else [])
-    k_basis = plant.basis.size
-    Xv = [cp.Variable((n, n), symmetric=True, name=f"X{i}") for i in range(k_basis)]
-    Yv = [cp.Variable((m, n), name=f"Y{i}") for i in range(k_basis)]
-    gamma = cp.Variable(nonneg=True, name="gamma") if opts.gamma is None else opts.gamma
-    rho = cp.Variable(nonneg=True, name="rho") if opts.gamma is not None else None
-    cons = []
-    for family, M, sense in _lmis(scaled, Xv, Yv, gamma, rho, opts, families, cp):
-        margin = 0.0 if family == "effort" else opts.epsilon * np.eye(M.shape[0])
-        cons.append(_sym(M) >> margin if sense > 0 else _sym(M) << -margin)
-    if opts.gain_bound is not None:
-        mu = cp.Variable(nonneg=True, name="mu")
-        for k in range(N):
-            f = plant.basis.values[k]
-            X = sum(float(fi) * Xi for fi, Xi in zip(f, Xv) if fi != 0.0)
-            Y = sum(float(fi) * Yi for fi, Yi in zip(f, Yv) if fi != 0.0)
-            cons += [X >> mu * np.eye(n), _sym(cp.bmat([[opts.gain_bound ** 2 * mu * np.eye(m), Y], [Y.T, X]])) >> 0]
-        cons.append(mu >= opts.epsilon)
-    problem = cp.Problem(cp.Minimize(gamma if opts.gamma is None else rho), cons)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=opts.solver)
-        status = str(problem.status)
-    except cp.error.SolverError as exc:
-        return PdlfResult("solver_error", False, f"{opts.solver} failed: {exc}", options=opts)
+    families = [f for f in FAMILIES if f in ("certificate", "bounded_real")
+                or (f == "decay" and opts.decay > 0) or (f == "pole_disk" and opts.pole_disk is not None)
+                or (f == "gain_bound" and opts.gain_bound is not None)]
+    problem, Xv, Yv, gamma, rho = _problem(scaled, opts, families, cp, objective=True)
+    status = _solve(problem, opts.solver, cp)
     compile_time = float(problem.compilation_time or 0.0)
     solve_time = float(problem.solver_stats.solve_time or 0.0) if problem.solver_stats else 0.0
+    if status == "solver_error":
+        return PdlfResult("solver_error", False, f"{opts.solver} failed on the pdlf LMIs", options=opts,
+                          compile_time_s=compile_time, solve_time_s=solve_time)
     if status not in ("optimal", "optimal_inaccurate") or Xv[0].value is None:
-        return PdlfResult(status, False, f"no design: {opts.solver} status {status}", compile_time_s=compile_time,
-                          solve_time_s=solve_time, options=opts)
+        family = _diagnose(scaled, opts, families, cp) if status.startswith("infeasible") else None
+        where = f"; infeasible once the {family} constraints are added" if family else ""
+        return PdlfResult(status, False, f"no design: {opts.solver} status {status}{where}", family=family,
+                          compile_time_s=compile_time, solve_time_s=solve_time, options=opts)
     Xs = [_sym(Xi.value) for Xi in Xv]
     Ys = [Yi.value for Yi in Yv]
     g = float(gamma.value) if opts.gamma is None else opts.gamma
@@ -337,7 +371,7 @@ def synthesize_pdlf(plant: GriddedPlant, options: PdlfOptions | None = None) -> 
             residual = max(residual, float(-eig[0] if sense > 0 else eig[-1]))
     X_phys = tuple(Xi * tx[:, None] * tx[None, :] for Xi in Xs)
     Y_phys = tuple(Yi * tu[:, None] * tx[None, :] for Yi in Ys)
-    result = PdlfResult(status, False, "", g, X_phys, Y_phys, residual=residual, rho=r_val,
+    result = PdlfResult(status, False, "", g, X=X_phys, Y=Y_phys, residual=residual, rho=r_val,
                         compile_time_s=compile_time, solve_time_s=solve_time, options=opts)
     K = np.array([result.gain(plant.basis.values[k]) for k in range(N)])
     decay = np.array([-np.max(np.linalg.eigvals(plant.A[k] + plant.B[k] @ K[k]).real) for k in range(N)])
@@ -352,5 +386,5 @@ def synthesize_pdlf(plant: GriddedPlant, options: PdlfOptions | None = None) -> 
         message = f"not certified: K = Y X^-1 misses the spec at the frozen points {', '.join(bad)}"
     else:
         message = f"not certified: status {status}, largest LMI eigenvalue {residual:.3g} (NumPy)"
-    return PdlfResult(status, certified, message, g, X_phys, Y_phys, K, decay, hinf, residual, r_val,
-                      compile_time, solve_time, opts)
+    return PdlfResult(status, certified, message, g, X=X_phys, Y=Y_phys, K=K, decay=decay, hinf=hinf,
+                      residual=residual, rho=r_val, compile_time_s=compile_time, solve_time_s=solve_time, options=opts)

@@ -117,3 +117,19 @@ def test_pdlf_controller_flies_the_paper_scenario(vehicle, controllers):
         window = run.t > run.t[-1] - 2.0
         late[name] = np.array([np.max(np.abs(run[e][window])) for e in ("e_gamma", "e_phi", "e_psi")])
     assert np.all(np.isfinite(late["pdlf"])) and np.all(late["pdlf"] <= 1.25 * late["lpv_ref9"])
+
+
+def test_infeasible_specifications_name_their_constraint_family():
+    # a decay beyond the pole disk's radius cannot be met; a gain bound too small to stabilise neither
+    result = synthesize_pdlf(_toy(), PdlfOptions(decay=5.0, pole_disk=2.0, epsilon=1e-8))
+    assert not result.certified and result.status.startswith("infeasible") and result.family == "pole_disk"
+    result = synthesize_pdlf(_toy(), PdlfOptions(decay=2.0, gain_bound=0.1, epsilon=1e-8))
+    assert result.status.startswith("infeasible") and result.family == "gain_bound"
+    assert "gain_bound" in result.message and result.as_dict()["family"] == "gain_bound"
+
+
+def test_gain_bound_holds_at_every_point():
+    free = synthesize_pdlf(_toy(), PdlfOptions(epsilon=1e-8))
+    bounded = synthesize_pdlf(_toy(), PdlfOptions(gain_bound=2.0, epsilon=1e-8))
+    assert bounded.certified and max(np.linalg.norm(K, 2) for K in bounded.K) <= 2.0 * (1 + 1e-6)
+    assert max(np.linalg.norm(K, 2) for K in free.K) > 2.0 and bounded.gamma >= free.gamma
