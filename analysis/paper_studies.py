@@ -237,20 +237,21 @@ def adp_study(scenario, params: dict | None = None, scalings=("none", "degrees",
 
 
 def bandwidth_study(nominal, sweeps_deg, methods, params: dict | None = None, workers: int | None = None,
-                    spec=None, every_amplitude=("ptadp",)) -> dict:
+                    spec=None, judged=("ptadp",)) -> dict:
     """omega_B and omega_BT across the sweep per method, and the margins of the linear ones.
 
-    Every method is measured on the nonlinear model (:func:`analysis.bandwidth.measure_bandwidth`,
-    ``spec`` at each sweep: the methods of ``every_amplitude`` at all its amplitudes, the others at
-    the first only, which keeps the report's cost down). The linear controllers (``lpv_ref9``, ``lqr``) also
-    get their linear S_i, T_i (the measurement's reference) and margins
+    Every method is measured on the nonlinear model (:func:`analysis.bandwidth.measure_bandwidth`
+    with ``spec``): the methods of ``judged`` (those whose claim rests on it) at every sweep and
+    amplitude, the others at the middle sweep and the first amplitude, which keeps the report's
+    cost down. The linear controllers (``lpv_ref9``, ``lqr``) also get their linear S_i, T_i at the
+    sweeps measured (the measurement's reference) and their margins at every sweep
     (:func:`lpv.margins.linear_margins`, actuators in the loop).
 
     Returns
     -------
     dict
-        Per method ``{"points": [measurement per sweep], "linear": [reference per sweep] or None,
-        "margins": MarginStudy dict or None}``.
+        Per method ``{"sweeps_deg": [...], "points": [measurement per sweep], "linear": [reference per
+        sweep] or None, "margins": MarginStudy dict or None}``.
     """
     from dataclasses import replace
 
@@ -262,10 +263,11 @@ def bandwidth_study(nominal, sweeps_deg, methods, params: dict | None = None, wo
     out = {}
     for method in methods:
         c = controller(method, nominal, params.get(method))
-        amplitudes = spec.amplitudes_Nm if method in every_amplitude else spec.amplitudes_Nm[:1]
-        specs = [replace(spec, sigma_deg=float(s), amplitudes_Nm=amplitudes) for s in sweeps_deg]
-        entry = {"points": [measure_bandwidth(method, nominal, sp, params.get(method), workers) for sp in specs],
-                 "linear": None, "margins": None}
+        sweeps = list(sweeps_deg) if method in judged else [sorted(sweeps_deg)[len(sweeps_deg) // 2]]
+        amplitudes = spec.amplitudes_Nm if method in judged else spec.amplitudes_Nm[:1]
+        specs = [replace(spec, sigma_deg=float(s), amplitudes_Nm=amplitudes) for s in sweeps]
+        entry = {"sweeps_deg": [float(s) for s in sweeps], "linear": None, "margins": None,
+                 "points": [measure_bandwidth(method, nominal, sp, params.get(method), workers) for sp in specs]}
         if method in LINEAR:
             entry["linear"] = [linear_reference(nominal, c, sp) for sp in specs]
             entry["margins"] = linear_margins(nominal, c.pack(), list(sweeps_deg),

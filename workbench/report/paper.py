@@ -293,22 +293,22 @@ def bandwidth_section(study: dict, sweeps, out_dir) -> Section:
            f"ratio (against the residual in the neighbouring frequency bins) is below {spec['snr_min']:g} is not "
            "measurable: it is not drawn and a crossing is not interpolated across it. The actuator bandwidth is "
            f"{first['actuator_bandwidth_rad_s']:.4g} rad/s. For the scheduled linear controllers the linear S and T "
-           "of the same linearised loop (python-control) are the reference.")
-    middle = len(sweeps) // 2
+           "of the same linearised loop (python-control) are the reference. PT-ADP, whose claim C5 rests on it, is "
+           "measured at every sweep and amplitude; the other methods at the middle sweep and the first amplitude.")
     files = []
-    if "ptadp" in study and study["ptadp"]["points"][middle]["status"] == "ok":
-        fig = sensitivity_figure(study["ptadp"]["points"][middle], "pitch")
+    if "ptadp" in study and study["ptadp"]["points"][len(sweeps) // 2]["status"] == "ok":
+        fig = sensitivity_figure(study["ptadp"]["points"][len(sweeps) // 2], "pitch")
         files.append((figures.save_figure(fig, out_dir / "study_sensitivity_ptadp.png").name,
                       "PT-ADP pitch |S| and |T| at each injected amplitude (95 % intervals)"))
-    if "lqr" in study and study["lqr"]["points"][middle]["status"] == "ok":
-        fig = sensitivity_figure(study["lqr"]["points"][middle], "pitch", reference=study["lqr"]["linear"][middle])
+    if "lqr" in study and study["lqr"]["points"][0]["status"] == "ok":
+        fig = sensitivity_figure(study["lqr"]["points"][0], "pitch", reference=study["lqr"]["linear"][0])
         files.append((figures.save_figure(fig, out_dir / "study_sensitivity_lqr.png").name,
                       "LQR pitch |S| and |T|: measured against linear"))
     for name, caption in files:
         s.figure(name, caption)
     rows = []
     for method, entry in study.items():
-        for sweep, p, lin in zip(sweeps, entry["points"], entry["linear"] or [None] * len(sweeps)):
+        for sweep, p, lin in zip(entry["sweeps_deg"], entry["points"], entry["linear"] or [None] * len(sweeps)):
             if p["status"] != "ok":
                 rows.append([method, sweep, "-", f"diverged: {p['message']}"] + [None] * 4)
                 continue
