@@ -15,7 +15,8 @@ trajectory through the grid points with ``|sigma_dot| <= nu`` (the inequality is
 rest. As with every gridded analysis, the LMIs hold at the grid points only; the check on a
 finer grid (:func:`check_on_grid`) tests the certificate in between.
 
-Limits: a constant basis gives the rate-independent (quadratic) bound; ``nu = 0`` with
+Limits: a constant basis gives the quadratic bound, rate-unbounded when ``A`` does not depend on
+the rate (with ``A_rate`` it still sees ``A(sigma, +-nu)``); ``nu = 0`` with
 :func:`lpv.gridded.pointwise_basis` decouples into one bounded-real lemma per point, whose optimum
 is the worst frozen-point H-infinity norm.
 

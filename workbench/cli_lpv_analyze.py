@@ -7,7 +7,8 @@ Examples
     gain schedule) linearised on ``--grid`` sweeps over its range, analysed for
     ``|sigma_dot| <= nu`` [deg/s] with ``X(sigma) = sum f_i(sigma) X_i``. The JSON gives gamma
     (the solver's and the NumPy-certified one), the ``X_i``, the status, the cvxpy compile and
-    solver times, the constant-X (rate-independent) bound, the frozen-point lower bound, a lower
+    solver times, the constant-X bound (rate-unbounded when ``A`` does not depend on the rate; with
+    the plant's rate term it still sees ``A(sigma, +-nu)``), the frozen-point lower bound, a lower
     bound from simulated worst-case sweep trajectories, the certificate checked on a grid
     ``--fine-factor`` times finer (re-linearised), and what the model leaves out; for
     ``lpv_ref9`` also the switching certificate (dwell time) against the paper's sweep and faster ones.
@@ -231,7 +232,8 @@ def _print(report) -> None:
     print(f"  rate-bounded gamma {_fmt(r['gamma_certified'])} ({r['status']}; {r['message']}); "
           f"compile {r['compile_time_s']:.3f} s, solve {r['solve_time_s']:.3f} s")
     c = report["constant_X"]
-    print(f"  constant-X (rate-independent) gamma {_fmt(c['gamma_certified'])}; frozen-point lower bound "
+    kind = "with A(sigma, +-nu)" if s["rate_dependent_A"] else "rate-unbounded"
+    print(f"  constant-X ({kind}) gamma {_fmt(c['gamma_certified'])}; frozen-point lower bound "
           f"{report['frozen_lower_bound']['gamma']:.5g} at {report['frozen_lower_bound']['at']:g} {unit}")
     t = report["trajectory_lower_bound"]
     if t is not None:
