@@ -99,20 +99,20 @@ def operating_scenario(nominal, spec: MarginSpec, *, channel: int | None = None,
     """The margin runs' scenario: frozen sweep, nominal plant, no disturbance, rate guard "stop".
 
     ``channel`` gets the initial error ``spec.excitation_deg`` (None: no error)."""
-    from nonlinear.reference import Reference
-    from nonlinear.scenario import Guards, Scenario
+    from nonlinear.scenario import Scenario
     from nonlinear.vehicle import Mismatch
 
     attitude = list(spec.attitude_deg)
     if channel is not None:
         attitude[channel] += spec.excitation_deg
-    return Scenario(name="margins", duration_s=duration_s or spec.duration_s, dt_s=spec.dt_s,
-                    vehicle=nominal.replace(disturbance=False), mismatch=Mismatch(),
-                    reference=Reference(attitude_deg=spec.attitude_deg, sweep_start_deg=spec.sweep_deg,
-                                        sweep_end_deg=spec.sweep_deg),
-                    initial_attitude_deg=tuple(attitude), initial_sweep_deg=spec.sweep_deg,
-                    guards=Guards(alpha="off", rates="stop", rates_limit_deg_s=spec.rate_stop_deg_s),
-                    flight_computer=flight_computer or {})
+    data = {"name": "margins", "duration_s": duration_s or spec.duration_s, "dt_s": spec.dt_s,
+            "vehicle": nominal.replace(disturbance=False).model_dump(), "mismatch": Mismatch().model_dump(),
+            "reference": {"attitude_deg": spec.attitude_deg, "sweep_start_deg": spec.sweep_deg,
+                          "sweep_end_deg": spec.sweep_deg},
+            "initial_attitude_deg": tuple(attitude), "initial_sweep_deg": spec.sweep_deg,
+            "guards": {"alpha": "off", "rates": "stop", "rates_limit_deg_s": spec.rate_stop_deg_s},
+            "flight_computer": flight_computer or {}}
+    return Scenario.validate_under("margins.scenario", data)   # a bad sweep or attitude is a ConfigError
 
 
 def residual_rate(result, channel: int) -> float:

@@ -31,7 +31,8 @@ def test_margins_of_a_nonlinear_controller_as_json():
 def test_bad_margin_options_exit_2_with_one_line():
     for args in (("--controller", "pd", "--delay-tolerance-s", -0.001),
                  ("--controller", "nosuch"),
-                 ("--controller", "lqr", "--sweep-deg", 55.0)):
+                 ("--controller", "lqr", "--sweep-deg", 55.0),        # outside the LQR design's range
+                 ("--controller", "pd", "--sweep-deg", 75.0)):        # outside the model's range
         proc = cli(*args)
         assert proc.returncode == 2, args
         lines = proc.stderr.strip().splitlines()
