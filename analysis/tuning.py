@@ -18,17 +18,18 @@ end of the paper run, or is a stated limit of the knob; the aggressive end satur
 more than 1 % of the time, or is a stated limit.
 
 The matching rule (:func:`match_member`), applied by the code: the reference is PT-ADP at its
-printed parameters. A member is *admissible* when it ran and saturated a surface at most 1 % of
-the time (the aggressive end's condition), and it *qualifies* when, admissible, its
-worst-channel settling time t_s(0.1 deg) and its steady accuracy are no worse than the
-reference's. The matched member is the least-energy
+printed parameters. A member *qualifies* when it ran and its worst-channel settling time
+t_s(0.1 deg) and its steady accuracy are no worse than the reference's. The matched member is the least-energy
 qualifying member. Energy grows with aggressiveness along a family, so that member is the
 gentlest qualifying one: it is found by bisection on the knob between the gentlest qualifying
 and the most aggressive non-qualifying sweep point (in log space, to a relative tolerance), and
 then simulated; nothing is interpolated. When no member qualifies, the matched member is the
-admissible one closest to qualifying by the normalised distance
-``D = max(t_s / t_s,ref, accuracy / accuracy_ref)``, refined by golden-section search between
-the neighbours of the best sweep point.
+one closest to qualifying by the normalised distance
+``D = max(t_s / t_s,ref, accuracy / accuracy_ref)``: the minimum of D is refined by
+golden-section search between the neighbours of the best sweep point, and of the members
+simulated whose D is within 1 % of that minimum, the least-energy one is chosen (where D is flat
+along the family, as when a baseline's settling time is set by the sweep rather than by its
+gains, this keeps the match from drifting to the most aggressive end).
 """
 
 from __future__ import annotations
@@ -100,9 +101,9 @@ FAMILIES = {
     "ptadp": Family("ptadp", "T_c", "s", 0.4, 10.0, False, (("T_c", 1.0, 1.0),)),
     "esoft": Family("esoft", "gain scale", "-", 0.1, 4.0, True,
                     tuple((name, base, 1.0) for name, base in _ESO_GAINS.items())),
-    "lpv_ref9": Family("lpv_ref9", "W_e", "N m/rad", 200.0, 1.0e5, True, (("W_e", 1.0, 1.0),),
-                       "W_e = 1e5 is a stated limit: the largest weight the printed gamma, lambda and regions "
-                       "certify with margin on every region"),
+    "lpv_ref9": Family("lpv_ref9", "W_e", "N m/rad", 1.0e3, 1.0e5, True, (("W_e", 1.0, 1.0),),
+                       "W_e below 1e3 is a limit: at 500 the printed gamma, lambda and regions give no "
+                       "certified design (Clarabel optimal_inaccurate in region 1, twice)"),
     "lqr": Family("lqr", "Q scale", "-", 0.01, 1.0e4, True,
                   tuple((name, base, -0.5) for name, base in _BRYSON.items())),
 }
@@ -145,25 +146,20 @@ def evaluate_member(family: Family, value: float, scenario, base_params: dict | 
     return {**row, **summarise(metrics, outcome.status, outcome.message)}
 
 
-#: most time a surface may be saturated for a member to be admissible [fraction of the run]
-MAX_SATURATION = 0.01
-
-
-def admissible(row: dict) -> bool:
-    """The member ran and saturated a surface at most :data:`MAX_SATURATION` of the time."""
-    return row["status"] == "ok" and row["saturation_fraction"] <= MAX_SATURATION
+#: members within this relative distance of the closest count as equally close (module docstring)
+DISTANCE_TIE = 0.01
 
 
 def qualifies(row: dict, reference: dict) -> bool:
-    """Admissible, and no worse than the reference in worst t_s(0.1 deg) and in steady accuracy."""
-    return (admissible(row) and row["t_s_0.1_s"] <= reference["t_s_0.1_s"]
+    """Ran, and no worse than the reference in worst t_s(0.1 deg) and in steady accuracy."""
+    return (row["status"] == "ok" and row["t_s_0.1_s"] <= reference["t_s_0.1_s"]
             and row["steady_accuracy_deg"] <= reference["steady_accuracy_deg"])
 
 
 def distance(row: dict, reference: dict) -> float:
-    """``max(t_s / t_s,ref, accuracy / accuracy_ref)`` of an admissible row (inf otherwise): <= 1
+    """``max(t_s / t_s,ref, accuracy / accuracy_ref)`` (inf for a run that failed): <= 1
     exactly when the row qualifies."""
-    if not admissible(row):
+    if row["status"] != "ok":
         return math.inf
     return max(row["t_s_0.1_s"] / reference["t_s_0.1_s"], row["steady_accuracy_deg"] / reference["steady_accuracy_deg"])
 
@@ -226,10 +222,10 @@ def match_member(family: Family, sweep: list[dict], reference: dict, evaluate, *
     scores = [distance(r, reference) for r in rows]
     i = int(np.argmin(scores))
     if not math.isfinite(scores[i]):
-        return Match(rows[i], "no admissible member", 0)
+        return Match(rows[i], "no member ran", 0)
     a = rows[max(i - 1, 0)]["value"]
     b = rows[min(i + 1, len(rows) - 1)]["value"]
-    best, best_score = rows[i], scores[i]
+    seen = list(zip(rows, scores))
     golden = (math.sqrt(5.0) - 1.0) / 2.0
     la, lb = math.log(a), math.log(b)
     while abs(lb - la) > rtol and count < max_evaluations:
@@ -238,14 +234,15 @@ def match_member(family: Family, sweep: list[dict], reference: dict, evaluate, *
         rc, rd = evaluate(math.exp(lc)), evaluate(math.exp(ld))
         count += 2
         sc, sd = distance(rc, reference), distance(rd, reference)
-        for row, score in ((rc, sc), (rd, sd)):
-            if score < best_score:
-                best, best_score = row, score
+        seen += [(rc, sc), (rd, sd)]
         if sc < sd:
             lb = ld
         else:
             la = lc
-    return Match(best, "closest admissible (no member qualifies)", count)
+    closest = min(score for _, score in seen)
+    ties = [row for row, score in seen if score <= (1.0 + DISTANCE_TIE) * closest]
+    best = min(ties, key=lambda row: row["energy_N2m2s"])
+    return Match(best, "closest (no member qualifies)", count)
 
 
 def pareto_mask(rows: list[dict], keys=("t_s_0.1_s", "steady_accuracy_deg", "energy_N2m2s")) -> list[bool]:

@@ -42,17 +42,18 @@ def test_without_a_qualifying_member_the_closest_one_is_found():
     assert match.rule.startswith("closest") and match.row["value"] == pytest.approx(10.0, rel=1e-2)
 
 
-def test_the_closest_member_must_be_admissible():
-    # saturation rises with k and passes the 1 % limit at k = 5: the closest admissible member is k = 5
-    reference = {"t_s_0.1_s": 1.0, "steady_accuracy_deg": 1e-4}
-    small = Family("toy", "k", "-", 0.1, 10.0, True, (("k", 1.0, 1.0),))
+def test_where_the_distance_is_flat_the_least_energy_closest_member_is_chosen():
+    # t_s = 4 s whatever k (set by the scenario, not the gains) and accuracy 0.1/k: D = max(4, 2/k) is
+    # flat at 4 from k = 0.5 on, so those members are equally close and the least-energy one, the
+    # gentlest with k >= 0.5, wins (not the most aggressive end)
+    reference = {"t_s_0.1_s": 1.0, "steady_accuracy_deg": 0.05}
+    small = Family("toy", "k", "-", 0.1, 100.0, True, (("k", 1.0, 1.0),))
 
     def row(k):
-        return {**toy_row(k), "saturation_fraction": 0.002 * k}
+        return {**toy_row(k), "t_s_0.1_s": 4.0}
 
-    match = match_member(small, [row(k) for k in small.sweep_values(6)], reference, row, rtol=1e-3,
-                         max_evaluations=40)
-    assert match.row["value"] == pytest.approx(5.0, rel=5e-3) and match.row["saturation_fraction"] <= 0.01
+    match = match_member(small, [row(k) for k in small.sweep_values(8)], reference, row, rtol=1e-3)
+    assert match.rule.startswith("closest") and 0.5 <= match.row["value"] <= 0.75
 
 
 def test_the_pareto_mask_keeps_only_undominated_rows():
@@ -67,7 +68,7 @@ def test_members_set_their_parameters():
     assert FAMILIES["ptadp"].params(1.5) == {"T_c": 1.5}
 
 
-@pytest.mark.parametrize("method", ["ptadp", "esoft", "lqr"])
+@pytest.mark.parametrize("method", ["ptadp", "esoft", "lqr", "lpv_ref9"])
 def test_each_knob_range_spans_too_gentle_to_too_aggressive(method):
     family = FAMILIES[method]
     gentle_value, aggressive_value = family.sweep_values(2)
@@ -75,3 +76,20 @@ def test_each_knob_range_spans_too_gentle_to_too_aggressive(method):
     aggressive = evaluate_member(family, float(aggressive_value), paper())
     assert gentle["status"] == "ok" and math.isinf(gentle["t_s_0.1_s"])   # never settles to 0.1 deg
     assert aggressive["status"] == "ok" and aggressive["saturation_fraction"] > 0.01
+
+
+def test_the_matched_lpv_ref9_member_settles_and_is_certified_at_the_printed_gamma_and_lambda():
+    from analysis.comparison import printed_member
+    from analysis.runs import cached_controller
+
+    scenario = paper()
+    family = FAMILIES["lpv_ref9"]
+    reference = printed_member("ptadp", scenario)
+    sweep = [evaluate_member(family, float(v), scenario) for v in family.sweep_values(3)]
+    match = match_member(family, sweep, reference, lambda v: evaluate_member(family, v, scenario), rtol=0.05,
+                         max_evaluations=4)
+    assert math.isfinite(match.row["t_s_0.1_s"])                      # settles to 0.1 deg
+    controller = cached_controller("lpv_ref9", scenario.vehicle, family.params(match.row["value"]))
+    assert controller.design.certified
+    assert controller.params.gamma == 3.5 and controller.params.decay == 0.5
+    assert all(r.synthesis.gamma <= 3.5 and r.synthesis.decay >= 0.5 for r in controller.design.regions)
