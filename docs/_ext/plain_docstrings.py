@@ -26,16 +26,22 @@ _HEADER = re.compile(r"^(\s*)(" + "|".join(SECTIONS) + r")\s*\((.*)\):?\s*$")
 _UNDERLINE = re.compile(r"^\s*-{3,}\s*$")
 _LIST_ITEM = re.compile(r"^\s*([*+-]|\d+[.)]|#\.|\(\w+\))\s")
 _CONTINUATION = re.compile(r"^\s*[=+*/<>-]\s")
-_LITERAL = re.compile(r"(``.+?``)")
 
 
 def _indent(line: str) -> int:
     return len(line) - len(line.lstrip())
 
 
-def _escape_pipes(text: str) -> str:
-    parts = _LITERAL.split(text)
-    return "".join(p if p.startswith("``") else re.sub(r"(?<!\\)\|", r"\\|", p) for p in parts)
+def _escape_pipes(text: str, inside: bool) -> tuple[str, bool]:
+    """``text`` with its pipes outside inline literals escaped, and whether a literal is still
+    open at its end (an inline literal may continue on the next line)."""
+    parts = text.split("``")
+    for k in range(len(parts)):
+        if not inside:
+            parts[k] = re.sub(r"(?<!\\)\|", r"\\|", parts[k])
+        if k < len(parts) - 1:
+            inside = not inside
+    return "``".join(parts), inside
 
 
 def _section_headers(lines: list[str]) -> list[str]:
@@ -58,6 +64,8 @@ def _section_headers(lines: list[str]) -> list[str]:
 def _continued_formulas(lines: list[str]) -> list[str]:
     out: list[str] = []
     start = 0  # index in ``out`` of the current paragraph's first line
+    outer = None  # indentation of the last line before the current paragraph
+    literal = None  # indentation of a line ending with "::" whose block is being read
     i = 0
     while i < len(lines):
         line = lines[i]
@@ -67,8 +75,17 @@ def _continued_formulas(lines: list[str]) -> list[str]:
             start = len(out)
             i += 1
             continue
-        if (nxt.strip() and _indent(nxt) > _indent(line) and _CONTINUATION.match(nxt)
-                and not line.rstrip().endswith("::") and not _LIST_ITEM.match(line)):
+        if literal is not None and _indent(line) <= literal:
+            literal = None
+        if start == len(out):  # the first line of a paragraph
+            before = next((p for p in reversed(out) if p.strip()), None)
+            outer = None if before is None else _indent(before)
+        # a block quote (more indented than what precedes it) is left to _literal_blocks
+        head = out[start] if start < len(out) else line
+        quoted = outer is not None and _indent(head) > outer
+        if (literal is None and not quoted and nxt.strip() and _indent(nxt) > _indent(line)
+                and _CONTINUATION.match(nxt) and not line.rstrip().endswith("::")
+                and not _LIST_ITEM.match(line)):
             pad = " " * _indent(out[start] if start < len(out) else line)
             paragraph = out[start:] + [line]
             while i + 1 < len(lines) and lines[i + 1].strip():
@@ -77,6 +94,8 @@ def _continued_formulas(lines: list[str]) -> list[str]:
             out[start:] = [pad + "::", ""] + ["    " + p for p in paragraph]
             i += 1
             continue
+        if literal is None and line.rstrip().endswith("::"):
+            literal = _indent(line)
         out.append(line)
         i += 1
     return out
@@ -88,11 +107,13 @@ def _literal_blocks(lines: list[str]) -> list[str]:
     previous = None  # last non-blank line outside a literal block
     blank_before = False
     doctest = False
+    in_literal = False  # inside an inline literal that began on an earlier line
     for line in lines:
         if not line.strip():
             out.append(line)
             blank_before = True
             doctest = False
+            in_literal = False
             continue
         indent = _indent(line)
         if literal_indent is not None:
@@ -122,7 +143,8 @@ def _literal_blocks(lines: list[str]) -> list[str]:
             previous = line
             blank_before = False
             continue
-        out.append(_escape_pipes(line))
+        escaped, in_literal = _escape_pipes(line, in_literal)
+        out.append(escaped)
         previous = line
         blank_before = False
     return out
