@@ -192,3 +192,17 @@ def test_bad_flight_computer_values_exit_2_with_one_line(tmp_path, table, field)
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"error: {field}")
     assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("update", ["continuous", "discrete"])
+def test_integral_action_settles_on_the_measured_attitude_with_a_bias(update):
+    """Known answer: with integral action the measured error goes to zero, so a constant attitude
+    bias b leaves the true error at -b, whatever the sampling, the update rule or the delay."""
+    bias = (0.05, -0.03, 0.02)
+    base = build_scenario("paper", mismatch={"inertia": 1.0, "Cm_alpha": 1.0, "effectiveness": 1.0},
+                          vehicle={"disturbance": False},
+                          flight_computer={"update": update, "sample_time_s": 2e-3, "delay_s": 3.5e-3,
+                                           "noise": {"attitude_bias_deg": bias}})
+    run = simulate(base, make_controller("lqr", base.vehicle))
+    final = np.degrees([run[e][-1] for e in ERRORS])
+    np.testing.assert_allclose(final, -np.asarray(bias), atol=1e-6)
