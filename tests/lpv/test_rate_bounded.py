@@ -108,15 +108,22 @@ def test_scs_agrees_on_the_scalar_example():
 
 
 def test_fine_grid_check(demo, demo_result):
-    # on its own grid the certificate needs exactly its gamma; on the true system 4x finer
-    # (basis evaluated by its functions) the grid points keep it and the report says what is needed between
+    # on its own grid the certificate needs exactly its gamma; on the true system 4x finer (basis
+    # evaluated by its functions) the grid points keep it and the report says what is needed between
+    # (for this demo the 6-point certificate proves no gamma at some sweeps in between)
     same = check_on_grid(demo_result, demo)
     assert same.holds and np.max(same.gamma_required) == pytest.approx(demo_result.gamma_certified, rel=1e-6)
     fine = lpvtools_worst_case(grid=finer_grid(demo.grid, 4))
     check = check_on_grid(demo_result, fine)
     on_grid = np.isin(np.round(fine.grid, 9), np.round(demo.grid, 9))
     assert np.all(check.gamma_required[on_grid] <= demo_result.gamma_certified * (1 + 1e-6))
-    assert np.max(check.frozen_hinf) <= np.max(check.gamma_required) * (1 + 1e-6)
+    coarse = [hinf_norm(demo.A[k], demo.B[k], demo.C[k], demo.D[k]).value for k in range(demo.grid.size)]
+    assert np.allclose(check.frozen_hinf[on_grid], coarse, rtol=1e-7)
+    # between the points the report is the truth, whatever it is: finite only where X(sigma) > 0 there
+    for k in np.flatnonzero(~on_grid):
+        Xk = demo_result.certificate(fine.basis.values[k])
+        if np.linalg.eigvalsh(Xk)[0] <= 0:
+            assert not np.isfinite(check.gamma_required[k])
 
 
 def test_bad_input():
