@@ -193,20 +193,38 @@ def schedule_system(nominal, table: np.ndarray, grid_deg, *, weights: Weights | 
                       parameter_unit="deg", notes=tuple(notes), label=label)
 
 
-def controller_schedule(controller, name: str = "controller"):
+def controller_schedule(controller, name: str = "controller", sweep_range_deg=None):
     """(packed gain table, sweep range [deg], attitude [deg], weights) of a scheduled linear controller.
 
     A controller qualifies when it flies a packed schedule: ``controller.design.schedule_table()``
     (``lpv_ref9``, ``lqr``, :class:`lpv.pdlf_controller.Pdlf`), with ``options()`` giving
-    ``sweep_range_deg`` and ``attitude_deg``; the weights are its design's (``spec.weights`` or
-    ``spec.layout.weights``), else the default ones.
+    ``sweep_range_deg`` and ``attitude_deg``, or the static adapter ``lti_gains``
+    (:class:`lpv.lti_adapter.LtiGains`, whose packed table starts with the schedule; its range is that
+    of its trim table and boundaries unless ``sweep_range_deg`` is given). The weights are the
+    design's (``spec.weights`` or ``spec.layout.weights``), else the default ones. A dynamic
+    controller (``lti_systems``) is refused: the states that reach its output change with the sweep,
+    so its frozen loops share no state realisation.
     """
+    from lpv.lti_adapter import LtiGains, LtiSystems
+
+    if isinstance(controller, LtiSystems):
+        raise ConfigError(name, "is dynamic (lti_systems): its live states change with the sweep, so the frozen "
+                                "loops share no state realisation; give its loops as a --system file", controller.name)
+    if isinstance(controller, LtiGains):
+        p = controller.params
+        sweeps = list(p.trim_sweep_deg) + list(p.boundaries_deg)
+        lo, hi = (min(sweeps), max(sweeps)) if sweep_range_deg is None else sweep_range_deg
+        if not lo < hi:
+            raise ConfigError("--sweep-range", "lti_gains: give the range to analyse (its trim table and "
+                                               "boundaries span a single sweep)", [lo, hi])
+        return controller.pack(), (float(lo), float(hi)), tuple(p.attitude_deg), Weights()
     design = getattr(controller, "design", None)
     if design is None or not hasattr(design, "schedule_table") or not hasattr(controller, "options"):
-        raise ConfigError(name, "must fly a packed gain schedule (lpv_ref9, lqr, pdlf)",
+        raise ConfigError(name, "must fly a packed gain schedule (lpv_ref9, lqr, pdlf, lti_gains)",
                           getattr(controller, "name", type(controller).__name__))
     options = controller.options()
     spec = getattr(controller, "spec", None)
     weights = next((w for w in (getattr(spec, "weights", None), getattr(getattr(spec, "layout", None), "weights", None))
                     if isinstance(w, Weights)), Weights())
-    return design.schedule_table(), tuple(options["sweep_range_deg"]), tuple(options["attitude_deg"]), weights
+    rng = tuple(options["sweep_range_deg"]) if sweep_range_deg is None else tuple(sweep_range_deg)
+    return design.schedule_table(), rng, tuple(options["attitude_deg"]), weights

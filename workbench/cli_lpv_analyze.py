@@ -3,8 +3,8 @@
 Examples
 --------
 ``python -m workbench lpv analyze --controller lpv_ref9 --rate-bound 10 --basis 1,s,s2 --json``
-    The closed loop of a workbench schedule (``lpv_ref9``, ``lqr``: any controller flying a packed
-    gain schedule) linearised on ``--grid`` sweeps over its range, analysed for
+    The closed loop of a workbench schedule (``lpv_ref9``, ``lqr``, the static adapter ``lti_gains``:
+    any controller flying a packed gain schedule) linearised on ``--grid`` sweeps over its range, analysed for
     ``|sigma_dot| <= nu`` [deg/s] with ``X(sigma) = sum f_i(sigma) X_i``. The JSON gives gamma
     (the solver's and the NumPy-certified one), the ``X_i``, the status, the cvxpy compile and
     solver times, the constant-X bound (rate-unbounded when ``A`` does not depend on the rate; with
@@ -54,6 +54,8 @@ def add_analyze_parser(kinds) -> None:
     a.add_argument("--basis", help="basis of X(sigma), monomials of the normalised sweep (default 1,s,s2; "
                                    "--controller only)")
     a.add_argument("--grid", type=int, default=9, help="analysis grid points over the controller's range (default 9)")
+    a.add_argument("--sweep-range", type=float, nargs=2, metavar=("LO", "HI"), dest="sweep_range",
+                   help="sweeps to analyse [deg] (default the controller's range)")
     a.add_argument("--fine-factor", type=int, default=4, help="the check grid is this many times finer (>= 4)")
     a.add_argument("--actuators", action="store_true", help="the loop with the 25 Hz surface actuators (15 states)")
     a.add_argument("--no-rate-terms", action="store_true", help="leave the plant's sweep-rate term out of A")
@@ -100,6 +102,8 @@ def _check_args(args) -> None:
         raise ConfigError("--grid", "must be an integer in [2, 60]", args.grid)
     if not 4 <= args.fine_factor <= 20:
         raise ConfigError("--fine-factor", "must be an integer in [4, 20]", args.fine_factor)
+    if args.system is not None and args.sweep_range is not None:
+        raise ConfigError("--sweep-range", "comes from the file's grid with --system", args.sweep_range)
     if args.system is not None and args.basis is not None:
         raise ConfigError("--basis", "comes from the file with --system (its basis and basis_derivative)", args.basis)
     if str(args.solver).upper() not in ("CLARABEL", "SCS"):
@@ -118,7 +122,13 @@ def _controller_systems(args):
     data = read_toml(args.config) if args.config else {}
     nominal = VehicleModel()
     controller = make_controller(args.controller, nominal, **controller_params(data, args.controller))
-    table, (lo, hi), attitude, weights = controller_schedule(controller, "--controller")
+    if args.sweep_range is not None:
+        from lpv.linearize import SWEEP_LIMITS_DEG
+        lo, hi = args.sweep_range
+        if not (SWEEP_LIMITS_DEG[0] <= lo < hi <= SWEEP_LIMITS_DEG[1]):
+            raise ConfigError("--sweep-range", f"must satisfy {SWEEP_LIMITS_DEG[0]:g} <= LO < HI <= "
+                                               f"{SWEEP_LIMITS_DEG[1]:g} [deg]", args.sweep_range)
+    table, (lo, hi), attitude, weights = controller_schedule(controller, "--controller", args.sweep_range)
     grid = np.linspace(lo, hi, args.grid)
     build = dict(weights=weights, attitude_deg=attitude, rate_bound_deg_s=args.rate_bound,
                  basis=args.basis or "1,s,s2", actuators=args.actuators, rate_terms=not args.no_rate_terms)

@@ -140,3 +140,19 @@ def test_an_unstable_point_gives_status_1_and_strict_json(capsys, tmp_path):
     assert not report["rate_bounded"]["certified"] and report["rate_bounded"]["gamma_certified"] is None
     assert report["frozen_lower_bound"]["gamma"] is None and report["trajectory_lower_bound"]["gamma_lower"] is None
     assert report["frozen_lower_bound"]["unstable_at"] == [4.0]
+
+
+def test_the_static_adapter_fed_lqr_schedule_has_lqr_bound(vehicle, controllers):
+    # lti_gains flying lqr's gains and trim table is lqr's loop: the same analysis, the same gamma
+    from lpv.gridded_build import controller_schedule, schedule_system
+    from lpv.rate_bounded import analyze_rate_bounded
+    from tests.lpv.lti_examples import lqr_gains
+
+    adapter, lqr = lqr_gains(controllers["lqr"]), controllers["lqr"]
+    gammas = []
+    for controller in (adapter, lqr):
+        table, _, attitude, weights = controller_schedule(controller, sweep_range_deg=(10.0, 20.0))
+        system = schedule_system(vehicle, table, [10.0, 15.0, 20.0], weights=weights, attitude_deg=attitude,
+                                 rate_bound_deg_s=10.0)
+        gammas.append(analyze_rate_bounded(system).gamma_certified)
+    assert gammas[0] == pytest.approx(gammas[1], rel=1e-6)
