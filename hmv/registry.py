@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from lpv.controllers import Lqr, LpvRef9
 from lpv.lti_adapter import LtiGains, LtiSystems
+from lpv.pdlf_controller import Pdlf
 from nonlinear.controllers.base import Controller, Parameters
 from nonlinear.controllers.esoft import ESOFT
 from nonlinear.controllers.pd import PD
@@ -20,7 +21,7 @@ from safeio.description import FieldRow, field_table
 from safeio.errors import ConfigError, unknown_name
 
 #: the workbench's own methods, in the order the command line and the report list them
-BUILT_IN = (PD, ESOFT, PTADP, LpvRef9, Lqr, LtiGains, LtiSystems)
+BUILT_IN = (PD, ESOFT, PTADP, LpvRef9, Lqr, Pdlf, LtiGains, LtiSystems)
 
 #: registry name -> controller class
 REGISTRY: dict[str, type[Controller]] = {cls.name: cls for cls in BUILT_IN}

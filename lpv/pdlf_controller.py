@@ -4,8 +4,7 @@ The law and its compiled code are those of the scheduled controllers (:class:`lp
 the same states, signals and ``output``/``derivative``); only the packed schedule differs, the smooth
 ``K(sigma) = Y(sigma) X(sigma)^-1`` of :func:`lpv.pdlf_design.design_pdlf` sampled on a fine table
 (:meth:`lpv.pdlf_design.PdlfDesign.schedule_table`). The design is solved at construction (about
-5-10 s; it is not kept in the design cache). To list it in the command line and the studies,
-register the class (:func:`hmv.register`).
+5-10 s; it is not kept in the design cache). It is registered as ``pdlf`` (:mod:`hmv.registry`).
 """
 
 from __future__ import annotations
