@@ -47,8 +47,9 @@ templates_path = ["_templates"]
 exclude_patterns = ["_build", "examples", "**.ipynb_checkpoints", "auto_examples/*.py", "auto_examples/*.ipynb",
                     "auto_examples/*.zip", "auto_examples/*.md5", "auto_examples/*.json"]
 root_doc = "index"
-default_role = "math"
 nitpicky = False
+# quotes and ellipses only: "--config" in a help text stays two hyphens, not an en dash
+smartquotes_action = "qe"
 
 # --- API reference ---------------------------------------------------------
 autosummary_generate = True
