@@ -19,7 +19,7 @@ class ReportSettings(Description):
     lemma1_V0_min_exp: float = Field(-6.0, ge=-10.0, le=0.0, description="smallest V0 = 10^x of the Lemma 1 check")
     lemma1_V0_max_exp: float = Field(4.0, ge=0.0, le=8.0, description="largest V0 = 10^x of the Lemma 1 check")
     lemma1_points: int = Field(21, ge=2, le=500, description="V0 values per T_c")
-    bandwidth_sweeps_deg: tuple[float, ...] = Field((5.0, 10.0, 15.0, 20.0, 25.0), description="frozen sweeps of the bandwidth study [deg]")
+    bandwidth_sweeps_deg: tuple[float, ...] = Field((5.0, 15.0, 25.0), description="frozen sweeps of the bandwidth study: both ends and the middle of the designed range [deg]")
     bandwidth_amplitudes_Nm: tuple[float, ...] = Field((5.0, 20.0), description="moments injected at the plant input by the bandwidth measurement [N m]")
     bandwidth_points: int = Field(12, ge=3, le=60, description="frequencies per channel of the bandwidth measurement")
     bandwidth_frequency_range: tuple[float, float] = Field((5.0, 500.0), description="lowest and highest frequency of the bandwidth measurement [rad/s]")
