@@ -161,7 +161,8 @@ def sensitivity_figure(measurement: dict, channel: str, *, reference: dict | Non
                    [c[key]["interval"][k][1] - y[j] for j, k in enumerate(ok)]]
             lost = len(c[key]["gain"]) - len(ok)
             label = f"|{key}| measured, {block['amplitude_Nm']:g} N m" + (f" ({lost} not measurable)" if lost else "")
-            curves.append(figures.Curve(x, y, label, "line+marker", None, err))
+            kind = "line+marker" if reference is None else "scatter"   # a reference is drawn as the lines
+            curves.append(figures.Curve(x, y, label, kind, None, err))
     if reference is not None:
         x = measurement["amplitudes"][0]["channels"][channel]["frequencies_rad_s"]
         curves.append(figures.Curve(x, reference[channel]["S_gain"], "|S| linear", "line", "0.2"))
