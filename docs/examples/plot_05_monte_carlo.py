@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from analysis.study import DEFAULT_UNCERTAINTY, make_study, run_study, summary
+from hmv import build_scenario
 
 # HMV_DOCS_QUICK=1: 4 runs of 3 s; otherwise 24 runs of the full 20 s scenario
 QUICK = os.environ.get("HMV_DOCS_QUICK", "0") not in ("", "0")
@@ -28,19 +29,19 @@ for name, law in DEFAULT_UNCERTAINTY.items():
 # --------------
 # ``make_study`` checks everything that needs no run (names, laws, ranges); the seed makes the
 # draws reproducible, run by run.
-from hmv import build_scenario  # noqa: E402
-
 study = make_study(build_scenario("paper", duration_s=duration), controllers=("ptadp", "lqr"),
                    distributions=DEFAULT_UNCERTAINTY, runs=runs, seed=1)
 table = run_study(study, backend="serial")
-print(f"{len(table)} rows; columns include {[c for c in table.columns if c.startswith('param.')]}")
+drawn = [c for c in table.columns if c.startswith("param.")]
+print(f"{len(table)} rows (runs x controllers), {len(drawn)} drawn parameters per run, e.g. {drawn[:3]}")
 print(table.groupby("controller")["status"].value_counts().to_string())
 
 # %%
 # The summary table
 # -----------------
 # Per controller: the distribution of the worst channel's settling time, steady accuracy and
-# peak moment over the runs.
+# peak moment over the runs. (The steady accuracy is taken over the last 5 s, or over the whole
+# run when it is shorter, as in the quick version, where it then includes the transient.)
 print(summary(table).to_string())
 
 # %%
