@@ -19,7 +19,9 @@ from pydantic import Field
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from safeio.description import Description
+from safeio.description import Description, entries
+
+TWO_PI = 2.0 * math.pi
 
 DEG = math.pi / 180.0
 
@@ -27,10 +29,10 @@ DEG = math.pi / 180.0
 class Reference(Description):
     """Attitude and sweep commands (angles in deg, times in s, frequencies in rad/s)."""
 
-    attitude_deg: tuple[float, float, float] = Field((5.0, 8.15, -4.0), description="constant part of Omega_c [deg]")
-    amplitude_deg: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="sinusoid amplitudes [deg]")
-    frequency_rad_s: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="sinusoid frequencies [rad/s]")
-    phase_rad: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="sinusoid phases [rad]")
+    attitude_deg: entries(3, ge=-180.0, le=180.0) = Field((5.0, 8.15, -4.0), description="constant part of Omega_c [deg]")
+    amplitude_deg: entries(3, ge=0.0, le=90.0) = Field((0.0, 0.0, 0.0), description="sinusoid amplitudes [deg]")
+    frequency_rad_s: entries(3, ge=0.0, le=1000.0) = Field((0.0, 0.0, 0.0), description="sinusoid frequencies [rad/s]")
+    phase_rad: entries(3, ge=-TWO_PI, le=TWO_PI) = Field((0.0, 0.0, 0.0), description="sinusoid phases [rad]")
     sweep_start_deg: float = Field(10.0, ge=0.0, le=60.0, description="sweep command before the manoeuvre [deg]")
     sweep_end_deg: float = Field(20.0, ge=0.0, le=60.0, description="sweep command after the manoeuvre [deg]")
     sweep_t0_s: float = Field(0.0, ge=0.0, description="start of the sweep manoeuvre [s]")

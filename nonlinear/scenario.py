@@ -15,7 +15,7 @@ import numpy as np
 from pydantic import BaseModel, Field, model_validator
 
 from nonlinear import aero, layout as L
-from safeio.description import Description
+from safeio.description import Description, entries
 from nonlinear.reference import Reference
 from nonlinear.vehicle import DEG, Mismatch, VehicleModel
 from safeio.errors import ConfigError, unknown_name
@@ -264,8 +264,8 @@ class Scenario(Description):
     vehicle: VehicleModel = Field(default_factory=VehicleModel, description="nominal vehicle model")
     mismatch: Mismatch = Field(default_factory=Mismatch.paper, description="plant-versus-nominal factors")
     reference: Reference = Field(default_factory=Reference)
-    initial_attitude_deg: tuple[float, float, float] = Field((0.0, 10.15, 0.0), description="Omega(0) [deg]")
-    initial_rates_deg_s: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="omega(0) [deg/s]")
+    initial_attitude_deg: entries(3, ge=-180.0, le=180.0) = Field((0.0, 10.15, 0.0), description="Omega(0) [deg]")
+    initial_rates_deg_s: entries(3, ge=-1e4, le=1e4) = Field((0.0, 0.0, 0.0), description="omega(0) [deg/s]")
     initial_sweep_deg: float = Field(10.0, ge=0.0, le=60.0, description="delta_1(0) [deg]")
     guards: Guards = Field(default_factory=Guards, description="physical-limit guards (warn or stop)")
     flight_computer: FlightComputer = Field(default_factory=FlightComputer, description="sampling, state update, "

@@ -20,7 +20,7 @@ from pydantic import Field, model_validator
 
 from nonlinear import aero, layout as L
 from nonlinear.atmosphere import G0, standard_atmosphere
-from safeio.description import Description
+from safeio.description import Description, entries
 
 DEG = math.pi / 180.0
 
@@ -63,7 +63,7 @@ class VehicleModel(Description):
     """
 
     # mass properties
-    J0: tuple[float, float, float] = Field((90.0, 200.0, 200.0), description="total principal inertia at sweep0 [kg m^2]")
+    J0: entries(3, gt=0.0, le=1e5) = Field((90.0, 200.0, 200.0), description="total principal inertia at sweep0 [kg m^2]")
     J_xz: float = Field(0.0, ge=-50.0, le=50.0, description="total product of inertia J_xz [kg m^2]")
     m0: float = Field(340.0, gt=0.0, le=1e5, description="fuselage mass [kg]")
     m1: float = Field(20.0, gt=0.0, le=1e4, description="one wing's mass [kg]")
@@ -95,11 +95,11 @@ class VehicleModel(Description):
     sweep_freq_hz: float = Field(0.5, gt=0.0, le=50.0, description="sweep mechanism natural frequency [Hz] (reconstruction)")
     sweep_damping: float = Field(0.7, gt=0.0, le=5.0, description="sweep mechanism damping ratio [-]")
     # disturbances (reconstruction)
-    d_amplitude: tuple[float, float, float] = Field((10.0, 20.0, 15.0), description="external disturbance amplitudes [N m]")
-    d_freq: tuple[float, float, float] = Field((0.5 * math.pi, 0.4 * math.pi, 0.3 * math.pi), description="external disturbance frequencies [rad/s]")
-    d_phase: tuple[float, float, float] = Field((0.0, 0.5, 1.0), description="external disturbance phases [rad]")
+    d_amplitude: entries(3, ge=0.0, le=1e4) = Field((10.0, 20.0, 15.0), description="external disturbance amplitudes [N m]")
+    d_freq: entries(3, ge=0.0, le=1000.0) = Field((0.5 * math.pi, 0.4 * math.pi, 0.3 * math.pi), description="external disturbance frequencies [rad/s]")
+    d_phase: entries(3, ge=-2.0 * math.pi, le=2.0 * math.pi) = Field((0.0, 0.5, 1.0), description="external disturbance phases [rad]")
     K_us: float = Field(1000.0, ge=0.0, le=1e6, description="unsteady morphing moment gain [N m s/rad]")
-    us_direction: tuple[float, float, float] = Field((0.2, 1.0, 0.3), description="unsteady moment direction per axis [-]")
+    us_direction: entries(3, ge=-10.0, le=10.0) = Field((0.2, 1.0, 0.3), description="unsteady moment direction per axis [-]")
     # aerodynamic coefficient factors (1: the winged-cone fit)
     mismatch: Mismatch = Field(default_factory=Mismatch, description="coefficient factors of this model")
     # switches

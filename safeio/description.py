@@ -14,8 +14,9 @@ import re
 import types
 import typing
 from dataclasses import dataclass
+from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from safeio.errors import ConfigError
 
@@ -26,6 +27,8 @@ def _numeric_shape(annotation) -> str | None:
     """``"scalar"`` for int/float fields (optionally None), ``"vector"`` for tuples of numbers,
     ``"switch"`` for bool fields."""
     origin, args = typing.get_origin(annotation), typing.get_args(annotation)
+    if origin is tuple:   # entries declared with bounds (entries()) are numbers too
+        args = tuple(typing.get_args(a)[0] if typing.get_origin(a) is Annotated else a for a in args)
     if annotation is bool:
         return "switch"
     if annotation in _NUMBERS:
@@ -147,6 +150,11 @@ def validation_error(exc: ValidationError, prefix: str, model: type[BaseModel]) 
         name, sep, rest = message.partition(": ")
         if sep and holder is not None and name in holder.model_fields:
             loc, message, value = (*loc, name), rest, ...
+    if kind in _BOUND_ERRORS and len(loc) >= 2 and isinstance(loc[-1], int):   # an entry of a tuple field
+        holder = _model_at(model, loc[:-1])
+        row = _entry_row(holder, str(loc[-2])) if holder is not None else None
+        if row is not None:
+            return ConfigError(".".join([prefix, *map(str, loc[:-1])]), f"every entry must be {range_text(row)}", value)
     if kind in _BOUND_ERRORS and loc:
         holder = _model_at(model, loc)
         rows = {r.name: r for r in field_table(holder)} if holder is not None else {}
@@ -159,6 +167,27 @@ def validation_error(exc: ValidationError, prefix: str, model: type[BaseModel]) 
 
 
 _BOUND_ERRORS = ("greater_than", "greater_than_equal", "less_than", "less_than_equal")
+
+
+def entries(size: int, *, ge: float | None = None, le: float | None = None, gt: float | None = None,
+            lt: float | None = None):
+    """Annotation of a fixed-length tuple of ``size`` numbers, each within the bounds.
+
+    Use as ``initial_rates_deg_s: entries(3, ge=-1000.0, le=1000.0) = Field(...)``; a value
+    outside is reported as ``<field>: every entry must be in [-1000, 1000]``.
+    """
+    entry = Annotated[float, Field(ge=ge, le=le, gt=gt, lt=lt)]
+    return tuple[(entry,) * size]
+
+
+def _entry_row(holder: type[BaseModel], name: str) -> "FieldRow | None":
+    """The bounds of the entries of tuple field ``name`` (declared with :func:`entries`)."""
+    field = holder.model_fields.get(name)
+    args = typing.get_args(field.annotation) if field is not None else ()
+    if not args or typing.get_origin(args[0]) is not Annotated:
+        return None
+    bounded = type("Entry", (BaseModel,), {"__annotations__": {"x": args[0]}})
+    return field_table(bounded)[0]
 
 
 def range_text(row: "FieldRow") -> str:
@@ -225,6 +254,11 @@ def field_table(model: type[BaseModel]) -> list[FieldRow]:
                     lower, lower_inclusive = float(value), inclusive
                 else:
                     upper, upper_inclusive = float(value), inclusive
+        if lower is None and upper is None:
+            entry = _entry_row(model, name)
+            if entry is not None:   # the bounds of every entry of a tuple
+                lower, upper = entry.lower, entry.upper
+                lower_inclusive, upper_inclusive = entry.lower_inclusive, entry.upper_inclusive
         text = info.description or ""
         unit = ""
         if text.endswith("]") and "[" in text:
