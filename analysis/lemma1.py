@@ -1,4 +1,4 @@
-"""Lemma 1 check: the reaching time of the prescribed-time inequality (CONTROLLER.md).
+"""Lemma 1 check: the reaching time of the prescribed-time inequality (:ref:`controller-lemma1`).
 
 The equality case ``dV/dt = -(1 + k^2 V^2) [(2/pi) arctan(k V)]^m`` with
 ``m = 1 - pi / (2 k T_c)`` reaches ``V = 0`` at exactly ``T(V0) = T_c s0^(1-m)``,

@@ -1,4 +1,4 @@
-"""Performance metrics of a closed-loop run (REPORT.md), each defined once.
+"""Performance metrics of a closed-loop run (:ref:`report-metrics`), each defined once.
 
 Every metric is a pure function of a time grid ``t`` [s] (strictly
 increasing, finite) and one signal sampled on it; integrals use the
@@ -25,7 +25,7 @@ Conventions
   surface's rate limiter is active (``rate_sat_a``.., :func:`rate_saturation`).
 
 Channels: roll = gamma / x / aileron, pitch = phi / y / elevator,
-yaw = psi / z / rudder (MODEL.md).
+yaw = psi / z / rudder (:ref:`model-states`).
 """
 
 from __future__ import annotations
@@ -224,7 +224,7 @@ def _adp_weight_norms(result, t) -> dict:
 
 def method_metrics(result, thresholds_deg=SETTLING_THRESHOLDS_DEG,
                    steady_window_s: float = STEADY_WINDOW_S) -> dict:
-    """Every REPORT.md metric of one run: the ``methods.<name>`` entry of ``metrics.json``.
+    """Every metric of :ref:`report-metrics` for one run: the ``methods.<name>`` entry of ``metrics.json``.
 
     Parameters
     ----------

@@ -23,7 +23,7 @@ from safeio.errors import ConfigError, unknown_name
 
 #: The default uncertainty of ``study montecarlo`` (no ``--dist``): the plant spread
 #: around the nominal model (mismatch factors), disturbances from zero to twice
-#: MODEL.md's amplitudes with random phases, initial errors up to 5 deg, and the
+#: the paper scenario's amplitudes (:ref:`model-disturbance`) with random phases, initial errors up to 5 deg, and the
 #: sweep manoeuvre's end and duration around the paper's 20 deg over 10 s.
 DEFAULT_UNCERTAINTY = {
     "mismatch.inertia": "uniform:0.9:1.2",

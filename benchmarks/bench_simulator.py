@@ -1,6 +1,6 @@
 """Speed of the simulator: the paper scenario with the PD controller, 20 s at 1 ms.
 
-Three implementations of the same closed loop (plant of MODEL.md, computed-torque PD, allocation
+Three implementations of the same closed loop (the plant of the model's equations, `docs/model.rst`, computed-torque PD, allocation
 by the nominal model's g^-1), measured side by side in one process:
 
 1. ours: :func:`nonlinear.simulator.simulate`, warm (compiled loop loaded), logging every step;
@@ -9,7 +9,7 @@ by the nominal model's g^-1), measured side by side in one process:
    ``plant_rhs``, with its default solver (``solve_ivp`` RK45, default tolerances), output on
    the same 1 ms grid. It has no zero-order hold (the command is re-evaluated at every solver
    stage), so it is compared for accuracy with our ``hold=False`` run;
-3. a fully compiled scalar loop written below from MODEL.md and the PD law: scalar arithmetic
+3. a fully compiled scalar loop written below from the model's equations (`docs/model.rst`) and the PD law: scalar arithmetic
    and preallocated arrays only, zero-order hold like ours, logging the plant state and the
    command. It is checked against our run (same equations, same steps) before it is timed.
 
@@ -97,7 +97,7 @@ def _solve(a00, a01, a02, a10, a11, a12, a20, a21, a22, b0, b1, b2):
 
 @jit
 def _rhs(t, x, d2c, d1c, p, dx):
-    """dx/dt of the plant (MODEL.md), written into ``dx``."""
+    """dx/dt of the plant (`docs/model.rst`), written into ``dx``."""
     g, th, ps, wp, wq, wr, d1, d1d = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
     jx, jy, jz, djx, djy, djz, _ = _wings(d1, p)
     f = L.P_JF

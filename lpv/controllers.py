@@ -119,7 +119,7 @@ class LpvRef9(_Scheduled):
     """Ref [9]: regional LPV state feedback by LMIs, switched (with blending) by the measured sweep.
 
     The printed parameters are gamma, decay, epsilon, n_regions and the sweep range
-    (BASELINES.md); the overlap bands and the weights are ours.
+    (:ref:`baselines-ref9`); the overlap bands and the weights are ours.
     """
 
     name = "lpv_ref9"

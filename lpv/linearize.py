@@ -1,4 +1,4 @@
-"""Trim and linearisation of the nonlinear vehicle at frozen sweep (BASELINES.md ref [9], step 1).
+"""Trim and linearisation of the nonlinear vehicle at frozen sweep (ref [9], step 1: :ref:`baselines-ref9-linearisation`).
 
 Everything here evaluates :func:`nonlinear.plant.plant_rhs` and
 :func:`nonlinear.plant.allocate` - the compiled functions the simulator

@@ -1,4 +1,4 @@
-"""Actor-critic adaptive dynamic programming for a control-affine system (CONTROLLER.md, eq. 34-45).
+"""Actor-critic adaptive dynamic programming for a control-affine system (paper eq. 34-45: :ref:`controller-adp`).
 
 The component serves any system dx/dt = f(x) + B M with an input bounded by |M_i| < l and the
 cost integral of x^T Q x + L(M), with any basis: the caller evaluates the basis sigma(x) [N]

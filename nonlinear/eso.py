@@ -1,6 +1,6 @@
 """Building blocks of the ref [13] baseline: fal, sig, tracking differentiator, ESO.
 
-Han's active-disturbance-rejection family, as read in BASELINES.md ("Ref [13]").
+Han's active-disturbance-rejection family, as read in :ref:`baselines-ref13`.
 All functions are compiled, pure and scalar: one channel each, so that a
 controller looping over its three channels allocates nothing per call.
 

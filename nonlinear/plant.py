@@ -1,4 +1,4 @@
-"""Compiled vehicle equations (MODEL.md), pure functions of float64 arrays.
+"""Compiled vehicle equations (:ref:`model-equations`), pure functions of float64 arrays.
 
 Notation (paper): Omega = [gamma, phi, psi] roll, pitch, yaw [rad];
 omega = [p, q, r] body rates [rad/s]; delta_1 sweep [rad]; delta_2 surfaces
@@ -326,7 +326,7 @@ def _rhs_axis(t, x, delta2c, p, i, k, head, msg_i):
 
 @jit
 def plant_rhs(t, x, delta2c, delta1c, p):
-    """Right-hand side dx/dt of the whole plant (MODEL.md).
+    """Right-hand side dx/dt of the whole plant (:ref:`model-equations`).
 
     Parameters
     ----------

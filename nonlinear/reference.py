@@ -6,7 +6,7 @@ from ``start`` to ``end`` over ``[t0, t0 + T]``::
 
     delta_1c = d0 + (d1 - d0) (s - sin(2 pi s) / (2 pi)),   s = (t - t0) / T in [0, 1]
 
-(MODEL.md's paper scenario: 10 deg to 20 deg over 0-10 s), whose rate and
+(the paper scenario, :ref:`model-scenario`: 10 deg to 20 deg over 0-10 s), whose rate and
 acceleration are zero at both ends.
 """
 

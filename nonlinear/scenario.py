@@ -1,7 +1,7 @@
 """A scenario: nominal vehicle, plant mismatch, commands, initial state, integration settings.
 
 Scenarios are validated configuration (:mod:`workbench.config` reads them from
-TOML); the named ones of MODEL.md are in :data:`SCENARIOS`. Other studies
+TOML); the named ones (:ref:`model-scenario`) are in :data:`SCENARIOS`. Other studies
 (sinusoidal tracking, large initial errors, reverse sweep, Monte Carlo) are
 configurations of the same simulator, not new code paths.
 """
@@ -356,7 +356,7 @@ def with_realistic_flight_computer(scenario: "Scenario") -> "Scenario":
 
 
 def paper() -> Scenario:
-    """MODEL.md's paper scenario: 20 s, command (5, 8.15, -4) deg, sweep 10 -> 20 deg over 0-10 s."""
+    """The paper scenario (:ref:`model-scenario`): 20 s, command (5, 8.15, -4) deg, sweep 10 -> 20 deg over 0-10 s."""
     return Scenario(name="paper")
 
 

@@ -1,4 +1,4 @@
-"""Non-singular prescribed-time sliding surface and reaching law (CONTROLLER.md, paper eq. 26-32).
+"""Non-singular prescribed-time sliding surface and reaching law (paper eq. 26-32, corrected: :ref:`controller-surface`).
 
 Notation, per attitude channel (the paper's, defined once here):
 

@@ -1,4 +1,4 @@
-"""The vehicle description (MODEL.md): every number a named, documented default.
+"""The vehicle description (:ref:`model`): every number a named, documented default.
 
 :class:`VehicleModel` is what users and controllers read and configure; its
 :meth:`~VehicleModel.pack` produces the flat parameter array ``p`` (layout in
@@ -6,7 +6,7 @@
 describes the plant's *true* model and each controller's *nominal* one;
 :class:`Mismatch` turns a nominal model into a mismatched plant.
 
-Reconstructions (MODEL.md says which numbers are ours, not the paper's): the
+Reconstructions (:ref:`model-reconstructions` says which numbers are ours, not the paper's): the
 wing geometry, fuselage mass, reference dimensions, sweep dependence of the
 aerodynamics, sweep-mechanism dynamics and the disturbance model.
 """
@@ -48,12 +48,12 @@ class Mismatch(Description):
 
     @classmethod
     def paper(cls) -> "Mismatch":
-        """MODEL.md defaults: plant C_m_alpha +20 %, effectiveness -10 %, J +5 %."""
+        """The paper scenario's mismatch (:ref:`model-mismatch`): plant C_m_alpha +20 %, effectiveness -10 %, J +5 %."""
         return cls(inertia=1.05, Cm_alpha=1.2, effectiveness=0.9)
 
 
 class VehicleModel(Description):
-    """Variable-sweep hypersonic vehicle (MODEL.md), SI units unless the name says ``_deg``.
+    """Variable-sweep hypersonic vehicle (:ref:`model`), SI units unless the name says ``_deg``.
 
     Mass properties: total inertia ``J0`` at the initial sweep ``sweep0_deg``
     (the paper's diag(90, 200, 200) kg m^2, ``J_xz`` optional); the fuselage

@@ -18,7 +18,7 @@ compiled functions (compute layer)::
 * ``u``   in ``derivative``: the moment command actually held over the step.
 
 ``u`` is the commanded total aerodynamic moment ``M_b + g(delta_1c, delta_2c)``
-(CONTROLLER.md); the simulator turns it into surface commands with the
+(:ref:`controller-error-system`); the simulator turns it into surface commands with the
 nominal model's exact inverse ``g^-1`` (:func:`nonlinear.plant.allocate`),
 clips them at the deflection limit and records the clipping.
 

@@ -1,6 +1,6 @@
 """Ref [13] baseline: extended state observers with finite-time cascade control.
 
-A *reconstruction* (BASELINES.md, "Ref [13]"): the paper under study prints
+A *reconstruction* (:ref:`baselines-ref13`): the paper under study prints
 only the parameter list of ref [13] (its Table 1); the structure is Han's
 ADRC family read from the parameter names. Building blocks in
 :mod:`nonlinear.eso`. Per channel (roll, pitch, yaw), with the nominal model
@@ -36,7 +36,7 @@ Omega_c(0)``, ``a2 = dOmega_c(0)/dt``, ``b1 = omega_c(0)``, ``b2 = 0``).
 Started at zero instead, the observers' peaking alone saturated the surfaces
 on the paper scenario (peak moments 225 N m against 114 N m).
 
-Reading choices (ours, beyond BASELINES.md): the feed-forward ``dOmega_c/dt`` is
+Reading choices (ours, beyond :ref:`baselines-ref13`): the feed-forward ``dOmega_c/dt`` is
 the attitude-command TD's ``a2``, not the exact derivative the measurement
 carries (a ref [13] flight computer has no such signal); ``e_O`` uses the raw
 command. In this vehicle model ``dOmega/dt = R omega`` holds exactly, so the
@@ -47,7 +47,7 @@ Measured (paper scenario, 1 ms RK4, printed parameters): it converges without
 saturation, t_s(0.1 deg) = 1.74 / 1.24 / 1.57 s (roll / pitch / yaw), steady
 accuracy 0.038 / 0.025 / 0.009 deg, peak moment 65 / 54 / 114 N m, so the
 printed values are used unchanged (the nearest-working-value rule of
-BASELINES.md is not needed). The residual error is the external sinusoidal
+:ref:`baselines-rule` is not needed). The residual error is the external sinusoidal
 disturbance that the rate ESO follows with a lag (linear-core disturbance
 bandwidth about beta_2 / beta_1 ~ 3 rad/s): with it removed the error
 settles below 0.01 deg within 2.0-4.6 s.

@@ -1,6 +1,6 @@
 """The paper's controller: non-singular prescribed-time sliding mode with actor-critic ADP (PT-ADP).
 
-Implements CONTROLLER.md (paper sections 3-5, typesetting errors fixed as marked there) on the
+Implements the paper's sections 3-5, its typesetting errors fixed (:ref:`controller-corrections`), on the
 controller interface of :mod:`nonlinear.controllers.base`, with the controller's *nominal* model
 only (``pn``: J(delta_1), dJ/d delta_1, M_SG, and the kinematics R, Rdot). Per channel
 i = roll gamma, pitch phi, yaw psi:
@@ -23,7 +23,7 @@ with g^-1, eq. 14). The errors are not wrapped (the commands of the scenarios ar
 
 Controller states ``xc``: lambda (3), W_a (15), W_c (15), integrated with the plant.
 
-Parameters: :class:`PTADP.Params` (defaults: the paper's Table 1 as resolved in CONTROLLER.md).
+Parameters: :class:`PTADP.Params` (defaults: the paper's Table 1 as resolved in :ref:`controller-parameters`).
 Its options, in more words than one line each:
 
 ``exponent``
@@ -33,7 +33,7 @@ Its options, in more words than one line each:
 ``adp``
     ``True`` (default): the actor-critic runs. ``False``: M_RL = 0, v = 0, U_RL = 0, weights frozen.
 ``adp_scaling``
-    How the actor-critic sees the loop (CONTROLLER.md "Units matter"): with the paper's SI
+    How the actor-critic sees the loop (:ref:`controller-units`): with the paper's SI
     parameters (l = 250 N m, R = I) the actor's output is of order 1e-3 N m, so the ADP changes
     nothing measurable. The ADP works on x~ = s_S S with input M~ = M / s_M, i.e. B~ = s_S B s_M,
     drift~ = s_S (U_s + Lambda), bound l~ = l / s_M, Q and R unchanged, and M_RL = s_M M~:

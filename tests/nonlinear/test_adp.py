@@ -80,7 +80,7 @@ def test_actor_output_is_bounded_by_l(W, S, l):
 
 
 def _weight_rates_literal(x, G, B, f, Q, r, l, Wa, Wc, A1, A2, p_a, p_c, tau, w_a, w_c):
-    """CONTROLLER.md's update laws, transcribed literally with numpy."""
+    """The update laws of docs/controller.rst (ADP),, transcribed literally with numpy."""
     Rinv = np.diag(1 / r)
     y = Rinv @ B.T @ G.T @ Wa / (2 * l)
     M = -l * np.tanh(y)

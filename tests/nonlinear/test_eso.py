@@ -38,7 +38,7 @@ from nonlinear.eso import eso_rhs, fal, sig, td_rhs
 
 DT = 1e-3  # the simulator's default step [s]
 
-# printed gains of ref [13] (BASELINES.md), per observer: beta1, beta2, theta, delta
+# printed gains of ref [13] (docs/baselines.rst), per observer: beta1, beta2, theta, delta
 ATTITUDE_ESO = (np.array([100.0, 150.0, 150.0]), np.array([300.0, 450.0, 350.0]), 0.8, 0.001)
 RATE_ESO = (np.array([120.0, 100.0, 90.0]), np.array([450.0, 350.0, 350.0]), 0.8, 0.001)
 
@@ -197,7 +197,7 @@ def test_eso_constant_disturbance_follows_linear_core_prediction(gains):
 def test_eso_sinusoidal_disturbance_matches_transfer_function(gains):
     beta1, beta2, theta, delta = gains
     l1, l2 = _core_gains(*gains)
-    # the paper scenario's external-disturbance frequencies (MODEL.md) [rad/s]
+    # the paper scenario's external-disturbance frequencies (docs/model.rst) [rad/s]
     freq = np.array([0.5, 0.4, 0.3]) * np.pi
     den = np.abs(l2 - freq**2 + 1j * l1 * freq)
     amp = 0.5 * delta * den / freq  # steady |z1 - x| = delta / 2: inside the core

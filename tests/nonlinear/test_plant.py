@@ -1,4 +1,4 @@
-"""Compiled plant (MODEL.md): kinematics, actuators, sweep mechanism, surfaces, allocation, disturbance."""
+"""Compiled plant (docs/model.rst): kinematics, actuators, sweep mechanism, surfaces, allocation, disturbance."""
 
 import math
 

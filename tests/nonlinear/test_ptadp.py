@@ -1,6 +1,6 @@
-"""The PT-ADP controller on the vehicle (CONTROLLER.md properties 3-5, the error system, validation).
+"""The PT-ADP controller on the vehicle (properties 3-5 of docs/controller.rst, the error system, validation).
 
-Measured on the paper scenario (MODEL.md; mismatch, disturbances, real actuators), 1 ms RK4:
+Measured on the paper scenario (docs/model.rst; mismatch, disturbances, real actuators), 1 ms RK4:
 corrected exponent t_s(0.1 deg) = 0.94 / 1.11 / 1.11 s (roll / pitch / yaw), steady accuracy
 0.012-0.013 deg; printed exponent: every surface saturated the whole run, final errors 22 / 1.6 /
 7.9 deg. With the paper's SI parameters peak |M_RL| = 3e-3 N m: the ADP changes nothing measurable.
@@ -123,7 +123,7 @@ def test_weights_stay_bounded_and_M_RL_below_l(paper, paper_run, scaling):
 
 
 def test_units_matter_default_adp_is_negligible(paper, paper_run):
-    """Finding (CONTROLLER.md "Units matter"): with the paper's SI parameters the actor's output
+    """Finding (docs/controller.rst, "Units matter"): with the paper's SI parameters the actor's output
     is ~1e-3 N m and the run with the ADP off is the same to 1e-3 deg."""
     m = method_metrics(paper_run)["ptadp"]
     assert m["peak_M_RL_Nm"] < 0.01 and m["peak_U_RL_Nm"] < 0.01

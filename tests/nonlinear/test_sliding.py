@@ -1,7 +1,7 @@
-"""The prescribed-time sliding surface (CONTROLLER.md properties 1 and 2).
+"""The prescribed-time sliding surface (properties 1 and 2 of docs/controller.rst).
 
 Property 1: S, chi and the reaching term are finite and continuous at e1 = 0 and S = 0, equal
-the literal formulas of CONTROLLER.md where those are well defined, and chi is the derivative
+the literal formulas of docs/controller.rst where those are well defined, and chi is the derivative
 of the surface along a trajectory. Property 2: Lemma 1's reaching time T_c s0^(1-m), integrated.
 """
 
@@ -22,7 +22,7 @@ PRINTED = 1.0 - M
 EPS = 0.005
 
 
-# --- the literal formulas of CONTROLLER.md (numpy, valid away from e = 0) ---------------------
+# --- the literal formulas of docs/controller.rst (numpy, valid away from e = 0) ---------------------
 def alpha_literal(e, q, k=K):
     return ((2 / np.pi) * np.arctan(k * e**2 / 2)) ** q
 

@@ -1,4 +1,4 @@
-"""Vehicle model (MODEL.md): mass properties, centre-of-mass shift, flight condition, aerodynamics.
+"""Vehicle model (docs/model.rst): mass properties, centre-of-mass shift, flight condition, aerodynamics.
 
 Reference values are computed here independently of the implementation: the
 wings' inertia by Gauss quadrature over two rods, the gravity vector and the

@@ -70,7 +70,7 @@ def test_config_file_and_out_file(tmp_path):
 
 
 def test_run_shorter_than_the_steady_accuracy_window_still_reports_metrics(tmp_path):
-    # REPORT.md's steady accuracy is over the last 5 s; a valid 2 s scenario must not make
+    # the report's steady accuracy (docs/report.rst) is over the last 5 s; a valid 2 s scenario must not make
     # the command fail on a metric option ("window") the user never set
     config = tmp_path / "short.toml"
     config.write_text("[scenario]\nduration_s = 2.0\n")

@@ -68,7 +68,7 @@ METRIC_HEADERS = ["method", "channel", "t_s(0.1 deg) [s]", "t_s(0.01 deg) [s]", 
 # --- sections ---------------------------------------------------------------------------
 def comparison_section(results, failures, metrics, T_c, fig_files) -> Section:
     s = Section("Paper comparison: figures 3-14")
-    s.text("The paper scenario (MODEL.md section 6) with the three methods overlaid: attitude angles "
+    s.text("The paper scenario (docs/model.rst, the paper scenario) with the three methods overlaid: attitude angles "
            "(figures 3-5), body rates (6-8), attitude errors (9-11) and the surface moments actually produced "
            f"(12-14). The dotted line marks T_c = {T_c:g} s, the grey band the sweep manoeuvre.")
     for method, message in failures.items():
@@ -80,7 +80,7 @@ def comparison_section(results, failures, metrics, T_c, fig_files) -> Section:
     s.table(["method", "saturated fraction of time"], sat)
     if "ptadp" in metrics and "ptadp" in metrics["ptadp"]:
         p = metrics["ptadp"]["ptadp"]
-        s.text("Size of the ADP terms in the PT-ADP run (CONTROLLER.md, *Units matter*): "
+        s.text("Size of the ADP terms in the PT-ADP run (docs/controller.rst, *Units matter*): "
                f"peak |M_RL| = {fmt(p.get('peak_M_RL_Nm'))} N m, peak |U_RL| as moment = "
                f"{fmt(p.get('peak_U_RL_Nm'))} N m, against moments of order "
                f"{fmt(max(metrics['ptadp']['channels'][c]['peak_moment_Nm'] for c in CHANNELS))} N m.")
@@ -223,7 +223,7 @@ SUMMARY_HEADERS = ["variant", "status", "worst t_s(0.1) [s]", "worst t_s(0.01) [
 def exponent_section(study, T_c, out_dir) -> Section:
     s = Section("Printed versus corrected exponent")
     s.text("The same PT-ADP run with the sliding-surface exponent as printed, pi/(2 k T_c), and as corrected, "
-           "m = 1 - pi/(2 k T_c) (CONTROLLER.md).")
+           "m = 1 - pi/(2 k T_c) (docs/controller.rst).")
     for label in ("printed", "corrected"):
         if study[label]["status"] != "ok":
             s.text(f"**{label}:** {study[label]['message']}")
@@ -239,7 +239,7 @@ def exponent_section(study, T_c, out_dir) -> Section:
 def adp_section(study, T_c, out_dir) -> Section:
     s = Section("ADP contribution and scaling")
     s.text("PT-ADP without the ADP term and with it, in SI units as the paper (scaling 'none') and with the "
-           "documented scalings of the ADP's inputs/outputs (CONTROLLER.md, *Units matter*).")
+           "documented scalings of the ADP's inputs/outputs (docs/controller.rst, *Units matter*).")
     labels = [k for k in study if k != "results"]
     s.table(SUMMARY_HEADERS, _summary_rows({k: study[k] for k in labels}))
     if study["results"]:
@@ -251,9 +251,9 @@ def adp_section(study, T_c, out_dir) -> Section:
 
 def options_section(options: dict, scenario) -> Section:
     s = Section("Reconstructions, deviations and options")
-    s.text("Deviations from the printed paper (typesetting errors fixed, CONTROLLER.md):")
+    s.text("Deviations from the printed paper (typesetting errors fixed, docs/controller.rst):")
     s.text("\n".join(f"- {d}" for d in DEVIATIONS))
-    s.text("Reconstructions (MODEL.md, BASELINES.md):")
+    s.text("Reconstructions (docs/model.rst, docs/baselines.rst):")
     s.text("\n".join(f"- {d}" for d in RECONSTRUCTIONS))
     rows = []
     for method, opts in options.items():
