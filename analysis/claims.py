@@ -38,8 +38,9 @@ def ablation_cause(ablation: dict, unit: str) -> str:
     def level(v):
         return f"{v:g}" if isinstance(v, float) else str(v)
 
-    parts = [f"{f['name']} {f['effect']:.3g} {unit} ({level(f['levels'][0])}..{level(f['levels'][-1])} "
-             f"{f['unit']}: {', '.join(f'{r:.3g}' for r in f['responses'])})".replace(" )", ")")
+    parts = [f"{f['name']} {f['effect']:.3g} {unit} ("
+             + ", ".join(f"{level(lv)}: {r:.3g}" for lv, r in zip(f["levels"], f["responses"]))
+             + (f" [{f['unit']}]" if f["unit"] else "") + ")"
              for f in ablation["factors"]]
     return (f"largest effect (one factor at a time, range of the response over its levels): {ablation['cause']}; "
             "effects: " + "; ".join(parts))
