@@ -34,6 +34,7 @@ import math
 
 import numpy as np
 
+from nonlinear import stream as _stream
 from safeio.errors import ConfigError
 
 #: Per channel: (error signal [rad], moment command [N m], produced moment [N m], saturation flag).
@@ -44,10 +45,10 @@ CHANNELS = {
 }
 #: Per channel: the flag of the surface's rate limiter (also counted in the saturation flag).
 RATE_SATURATION_FLAGS = {"roll": "rate_sat_a", "pitch": "rate_sat_e", "yaw": "rate_sat_r"}
-#: Settling thresholds of REPORT.md [deg].
-SETTLING_THRESHOLDS_DEG = (0.1, 0.01)
-#: Window of the steady accuracy, at the end of the run [s].
-STEADY_WINDOW_S = 5.0
+#: Settling thresholds [deg] (the simulator's stream uses the same).
+SETTLING_THRESHOLDS_DEG = _stream.SETTLING_THRESHOLDS_DEG
+#: Window of the steady accuracy, at the end of the run [s] (the stream's too).
+STEADY_WINDOW_S = _stream.STEADY_WINDOW_S
 #: PT-ADP internal signals whose peak magnitude is reported when present
 #: (metric key -> the three per-channel signal names of the result) [N m].
 PTADP_PEAKS = {
@@ -296,3 +297,71 @@ def rate_saturation(result) -> dict:
     flags = np.vstack([result[flag] for flag in RATE_SATURATION_FLAGS.values()])
     return {"channels": channels, "any": saturation_fraction(t, flags)}
 
+
+
+# --- the same metrics from the simulator's stream --------------------------------------
+def stream_spec(thresholds_deg=SETTLING_THRESHOLDS_DEG, steady_window_s: float = STEADY_WINDOW_S):
+    """The :class:`nonlinear.stream.StreamSpec` whose summary :func:`stream_metrics` turns into
+    the :func:`method_metrics` of the same thresholds and window (checked here)."""
+    thresholds = tuple(_positive(th, "thresholds_deg") for th in thresholds_deg)
+    return _stream.StreamSpec(thresholds, _positive(steady_window_s, "steady_window_s"),
+                              (("W_a_norm", "W_a"), ("W_c_norm", "W_c")))
+
+
+def stream_metrics(result) -> dict:
+    """:func:`method_metrics` of a run from the metrics the simulator streamed at every step.
+
+    Equal to ``method_metrics`` of the run's full log (``log_every = 1``): settling times,
+    steady accuracy, peaks and norms bit for bit; the integrals (RMS, effort, energy),
+    chattering and saturation fractions within
+    :data:`nonlinear.stream.SUM_RELATIVE_BOUND` relative (the order of summation differs).
+    Works on any log (decimated or none): the stream always saw every step.
+
+    Parameters
+    ----------
+    result : nonlinear.result.SimResult
+        A run simulated with ``stream=stream_spec(...)`` (the defaults give the report's
+        thresholds and window, but not the ADP weight norms' names).
+
+    Returns
+    -------
+    dict
+        As :func:`method_metrics`.
+
+    Raises
+    ------
+    ConfigError
+        When the run has no stream, fewer than 2 samples, or is shorter than the window.
+    """
+    summary = getattr(result, "stream", None)
+    if summary is None:
+        raise ConfigError("result", "has no streamed metrics (simulate it with nonlinear.simulator.simulate)")
+    if summary.samples < 2:
+        raise ConfigError("t", "must be a 1-D array of at least 2 samples", (summary.samples,))
+    duration = summary.duration_s
+    if summary.steady_accuracy_deg is None:
+        raise ConfigError("window", f"must not exceed the run duration {duration:g} s", summary.window_s)
+    channels = {}
+    for i, channel in enumerate(CHANNELS):
+        energy_i = summary.energy_N2m2s[i]
+        channels[channel] = {
+            "settling_time_s": {str(th): summary.settling_time_s[i][j]
+                                for j, th in enumerate(summary.thresholds_deg)},
+            "steady_accuracy_deg": summary.steady_accuracy_deg[i],
+            "peak_moment_Nm": summary.peak_moment_Nm[i],
+            "rms_moment_Nm": math.sqrt(energy_i / duration),
+            "effort_Nms": summary.effort_Nms[i],
+            "energy_N2m2s": energy_i,
+            "chattering_Nm_per_s": summary.total_variation_Nm[i] / duration,
+            "saturation_fraction": summary.saturated_time_s[i] / duration,
+        }
+    out = {"channels": channels, "saturation_fraction": summary.any_saturated_time_s / duration}
+    peaks = summary.signal_peaks
+    ptadp = {key: float(max(peaks[n.removeprefix("sig.")] for n in names))
+             for key, names in PTADP_PEAKS.items() if all(n.removeprefix("sig.") in peaks for n in names)}
+    for key in summary.norm_max:
+        ptadp[f"{key}_max"] = summary.norm_max[key]
+        ptadp[f"{key}_final"] = summary.norm_final[key]
+    if ptadp:
+        out["ptadp"] = ptadp
+    return out

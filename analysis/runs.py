@@ -12,6 +12,7 @@ import math
 import warnings
 from dataclasses import dataclass
 
+from analysis.metrics import stream_spec
 from hmv.registry import make_controller
 from nonlinear.result import SimResult
 from nonlinear.simulator import simulate
@@ -47,15 +48,19 @@ class RunOutcome:
         return self.status == "ok"
 
 
-def simulate_quietly(scenario, controller, *, log_every: int = 1) -> RunOutcome:
+def simulate_quietly(scenario, controller, *, log_every: int | None = 1, stream=None) -> RunOutcome:
     """:func:`nonlinear.simulator.simulate` with guard warnings silenced and divergence caught.
 
     Parameters
     ----------
     scenario : Scenario
     controller : Controller
-    log_every : int
-        Log every n-th step.
+    log_every : int or None
+        Log every n-th step; None: no log, the metrics only (``result.stream``, for
+        :func:`analysis.metrics.stream_metrics`).
+    stream : nonlinear.stream.StreamSpec, optional
+        What the stream measures (:func:`analysis.metrics.stream_spec`; default: that with the
+        report's thresholds and window).
 
     Returns
     -------
@@ -64,7 +69,7 @@ def simulate_quietly(scenario, controller, *, log_every: int = 1) -> RunOutcome:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", GuardWarning)   # recorded in the result
-            result = simulate(scenario, controller, log_every=log_every)
+            result = simulate(scenario, controller, log_every=log_every, stream=stream or stream_spec())
     except DivergenceError as exc:
         return RunOutcome(None, "diverged", str(exc), float(exc.time_s))
     return RunOutcome(result, "ok")

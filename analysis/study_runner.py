@@ -99,8 +99,15 @@ def simulate_run(study: Study, run: int, controller: str, *, log_every: int | No
 
 
 def run_rows(study: Study, runs) -> list[dict]:
-    """Table rows of some runs (every controller of each); the unit of work of a backend."""
-    from analysis.metrics import method_metrics
+    """Table rows of some runs (every controller of each); the unit of work of a backend.
+
+    Each run keeps no log: its metrics are streamed by the simulator
+    (:func:`analysis.metrics.stream_metrics`, equal to the full log's
+    :func:`~analysis.metrics.method_metrics` up to round-off in the integrals), so memory does
+    not grow with the run's length.
+    """
+    from analysis.metrics import stream_metrics, stream_spec
+    spec = stream_spec(steady_window_s=study.steady_window_s)
     rows = []
     for run in runs:
         setup = run_setup(study, run)
@@ -112,7 +119,8 @@ def run_rows(study: Study, runs) -> list[dict]:
             row = {**head, "controller": name, "status": "ok", "message": "", "diverged_at_s": math.nan}
             # a parameter of another controller does not apply to this row
             row.update({f"param.{k}": math.nan for k in setup[3] if _owner(k) not in (None, name)})
-            outcome = simulate_quietly(setup[0], _controller(setup, name), log_every=study.log_every)
+            # no log: the metrics are streamed at every step (study.log_every is for simulate_run)
+            outcome = simulate_quietly(setup[0], _controller(setup, name), log_every=None, stream=spec)
             if not outcome.ok:
                 row.update(status=outcome.status, message=outcome.message, diverged_at_s=outcome.diverged_at_s)
             else:
@@ -120,7 +128,7 @@ def run_rows(study: Study, runs) -> list[dict]:
                 crossed = result.meta.get("guards", {})
                 row.update({column: float(crossed[guard]["duration_s"]) if guard in crossed else 0.0
                             for guard, column in GUARD_COLUMNS.items()})
-                flat = flatten_metrics(method_metrics(result, steady_window_s=study.steady_window_s))
+                flat = flatten_metrics(stream_metrics(result))
                 row.update({k: v for k, v in flat.items() if _keep(study, k)})
             rows.append(row)
     return rows
@@ -170,16 +178,16 @@ def warm_up(study: Study) -> list[str]:
     instead of each compiling; checks that each controller builds with its
     parameters and that every metric pattern matches a metric.
     """
-    from analysis.metrics import method_metrics
+    from analysis.metrics import stream_metrics, stream_spec
     short = study.base.replace(duration_s=20 * study.base.dt_s)
     kwargs = controller_kwargs(study.controllers, study.controller_params, run_values(study, 0))
     names = []
     for name in study.controllers:
         ctrl = cached_controller(name, study.base.vehicle, kwargs[name])
-        outcome = simulate_quietly(short, ctrl)
+        outcome = simulate_quietly(short, ctrl, log_every=None, stream=stream_spec(steady_window_s=short.duration_s))
         if not outcome.ok:
             continue
-        for key in flatten_metrics(method_metrics(outcome.result, steady_window_s=short.duration_s)):
+        for key in flatten_metrics(stream_metrics(outcome.result)):
             if key not in names:
                 names.append(key)
     for pattern in study.metrics:

@@ -24,6 +24,9 @@ class SimResult:
     meta : dict
         JSON-serialisable metadata: scenario, controller and its options, versions,
         wall time.
+    stream : nonlinear.stream.StreamSummary, optional
+        The run's metrics streamed by the simulator at every step (whatever was logged);
+        not written by :meth:`save`.
 
     Examples
     --------
@@ -32,7 +35,7 @@ class SimResult:
     (3,)
     """
 
-    def __init__(self, t, signals: dict, units: dict, meta: dict):
+    def __init__(self, t, signals: dict, units: dict, meta: dict, *, stream=None):
         self.t = np.asarray(t, dtype=float)
         self.signals = {k: np.asarray(v) for k, v in signals.items()}
         missing = set(self.signals) - set(units)
@@ -43,6 +46,7 @@ class SimResult:
                 raise ValueError(f"signal {k!r} has {v.shape[0]} samples, t has {self.t.shape[0]}")
         self.units = dict(units)
         self.meta = dict(meta)
+        self.stream = stream
 
     def __getitem__(self, name: str) -> np.ndarray:
         try:
@@ -92,5 +96,7 @@ class SimResult:
             return cls(data["__t__"], signals, header["units"], header["meta"])
 
     def __repr__(self) -> str:
+        if self.t.size == 0:
+            return "SimResult(no log)"
         return (f"SimResult({len(self.t)} samples, t = {self.t[0]:.3g}..{self.t[-1]:.3g} s, "
                 f"{len(self.signals)} signals)")

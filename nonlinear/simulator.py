@@ -46,12 +46,12 @@ from nonlinear.scenario import (FC_ATT_QUANTUM, FC_CMD_DELAY_STEPS, FC_CMD_REFER
                                 G_ATTITUDE_MAX, G_RATES, G_RATES_MAX, GL_FIRST_STEP, GL_FIRST_VALUE, GL_STEPS,
                                 GL_WORST_EXCESS, GL_WORST_VALUE, GUARD_NAMES, GUARD_UNITS, FlightComputer,
                                 Scenario, guard_limit, guard_message, guard_report)
+from nonlinear.stream import Stream, StreamSpec, metric_outputs, stream_sample
 from nonlinear.vehicle import VehicleModel
 from safeio.errors import ConfigError, DivergenceError, GuardWarning
 
 OK, NONFINITE_STATE, GIMBAL_LOCK, NONFINITE_COMMAND, GUARD_STOP = 0, 1, 2, 3, 4
-#: the controller's compiled functions in :func:`_loop`, bound per controller class by :func:`compiled_loop`
-ctrl_output = ctrl_derivative = None
+ctrl_output = ctrl_derivative = None   # the controller's compiled functions, bound by compiled_loop
 
 
 @jit
@@ -163,7 +163,8 @@ def perturbed_command(k, u, history, fc, out):
 
 
 def _loop(x0, xc0, p, pn, pc, r, g, fc, noise, dt, n_steps, log_every, hold, n_sig,
-          log_x, log_xc, log_u, log_sig, log_aux, log_y, guard_log):
+          log_x, log_xc, log_u, log_sig, log_aux, log_y, guard_log,
+          thresholds, acc, total, ring, sig_peak, norm_group, norm_max, norm_final):
     x = x0.copy()
     xc = xc0.copy()
     nx, nxc = x.size, xc.size
@@ -187,6 +188,7 @@ def _loop(x0, xc0, p, pn, pc, r, g, fc, noise, dt, n_steps, log_every, hold, n_s
     state_history = np.empty((int(fc[FC_DELAY_STEPS]) + 2, L.Y_OMC))
     command_history = np.empty((int(fc[FC_CMD_DELAY_STEPS:FC_CMD_DELAY_STEPS + 3].max()) + 2, 3))
     u_applied = np.empty(3)
+    outputs = np.empty(6)       # the step's produced moments and saturation flags, for the stream
     for k in range(n_steps + 1):
         t = k * dt
         measure(t, x, r, y)
@@ -209,7 +211,7 @@ def _loop(x0, xc0, p, pn, pc, r, g, fc, noise, dt, n_steps, log_every, hold, n_s
         if perturbed:
             perturbed_command(k, u, command_history, fc, u_applied)
             d2c = allocate(y_read, u_applied, pn)
-        logged = k % log_every == 0
+        logged = log_every > 0 and k % log_every == 0
         if logged:
             log_x[n_log] = x
             log_xc[n_log] = xc
@@ -218,6 +220,12 @@ def _loop(x0, xc0, p, pn, pc, r, g, fc, noise, dt, n_steps, log_every, hold, n_s
             plant_aux(t, x, d2c, p, log_aux[n_log])
             log_y[n_log] = y
             n_log += 1
+            outputs[:3] = log_aux[n_log - 1, L.A_MG:L.A_MG + 3]
+            outputs[3:] = log_aux[n_log - 1, L.A_SAT:L.A_SAT + 3]
+        else:
+            metric_outputs(x, d2c, p, outputs)
+        stream_sample(k, t, x, y, u, outputs, sig, xc, thresholds, acc, total, ring, sig_peak, norm_group,
+                      norm_max, norm_final)
         if guarded:
             if logged:
                 alpha = log_aux[n_log - 1, L.A_ALPHA]
@@ -304,7 +312,8 @@ def compiled_loop(controller_class):
     return loop
 
 
-def simulate(scenario, controller, *, log_every: int = 1, hold: bool = True) -> SimResult:
+def simulate(scenario, controller, *, log_every: int | None = 1, hold: bool = True,
+             stream: StreamSpec | None = None) -> SimResult:
     """Simulate one scenario with one controller.
 
     Parameters
@@ -315,15 +324,21 @@ def simulate(scenario, controller, *, log_every: int = 1, hold: bool = True) -> 
         from its seed, before the run).
     controller : nonlinear.controllers.base.Controller
         Built on ``scenario.vehicle`` (its nominal model).
-    log_every : int, optional
-        Log every n-th step (1: every step).
+    log_every : int or None, optional
+        Log every n-th step: 1 (default) the full log, n > 1 a decimated one, None no log at
+        all (the result's signals are empty and memory does not grow with the run's length).
+        The run's metrics are streamed at every step whatever the log (``result.stream``).
     hold : bool, optional
         Zero-order hold of the moment command over each sample (default); False
         re-evaluates the controller at every RK stage (only with the default flight computer).
+    stream : nonlinear.stream.StreamSpec, optional
+        Settling thresholds, steady window and state groups of the streamed metrics (default:
+        the report's).
 
     Returns
     -------
     SimResult
+        With ``stream``, the run's :class:`~nonlinear.stream.StreamSummary`.
 
     Raises
     ------
@@ -334,7 +349,8 @@ def simulate(scenario, controller, *, log_every: int = 1, hold: bool = True) -> 
         rejects commands outside it) refuses.
     DivergenceError
         On non-finite states or commands, when |phi| exceeds the gimbal-lock
-        guard, or when a guard of ``scenario.guards`` set to ``"stop"`` is crossed.
+        guard, or when a guard of ``scenario.guards`` set to ``"stop"`` is crossed. Its
+        attribute ``partial_result`` holds the run up to the stop (log and stream).
 
     Warns
     -----
@@ -342,9 +358,9 @@ def simulate(scenario, controller, *, log_every: int = 1, hold: bool = True) -> 
         Once per guard set to ``"warn"`` that was crossed (first time, first and
         worst value); the same information is in ``result.meta["guards"]``.
     """
-    _check_arguments(scenario, controller, log_every, hold)
+    _check_arguments(scenario, controller, log_every, hold, stream)
     n_steps = scenario.n_steps
-    n_log = n_steps // log_every + 1
+    n_log = 0 if log_every is None else n_steps // log_every + 1
     x0 = scenario.initial_state()
     p = scenario.plant.pack()
     pn = controller.nominal.pack()
@@ -365,29 +381,37 @@ def simulate(scenario, controller, *, log_every: int = 1, hold: bool = True) -> 
     logs = (np.empty((n_log, L.NX)), np.empty((n_log, nxc)), np.empty((n_log, 3)),
             np.empty((n_log, nsig)), np.empty((n_log, L.NAUX)), np.empty((n_log, L.NY)))
     guard_log = np.zeros((len(GUARD_NAMES), 5))
+    streamed = Stream(stream or StreamSpec(), scenario.dt_s, n_steps, controller.state_names, nsig)
     loop = compiled_loop(type(controller))
-    args = (x0, xc0, p, pn, pc, r, g, fc, noise, float(scenario.dt_s), n_steps, int(log_every), bool(hold), nsig,
-            *logs, guard_log)
+    args = (x0, xc0, p, pn, pc, r, g, fc, noise, float(scenario.dt_s), n_steps, int(log_every or 0), bool(hold),
+            nsig, *logs, guard_log, streamed.thresholds, *streamed.arrays)
     if not loop.signatures:  # compile (or load from the cache) outside the timed run
         loop.compile(tuple(numba.typeof(a) for a in args))
     start = time.perf_counter()
     status, k, index, count, x_last, xc_last = loop(*args)
     wall = time.perf_counter() - start
-    if status == GUARD_STOP:
-        _raise_guard_stop(scenario, GUARD_NAMES[index], guard_log[index], k * scenario.dt_s, x_last)
-    if status != OK:
-        _raise_divergence(status, k * scenario.dt_s, index, x_last, xc_last, controller)
     crossed = guard_report(scenario, guard_log)
-    for name, info in crossed.items():
-        warnings.warn(GuardWarning(name, guard_message(scenario, name, info)), stacklevel=2)
     meta = {"scenario": scenario.model_dump(mode="json"), "controller": controller.name,
             "controller_options": controller.options(), "dt_s": scenario.dt_s,
-            "hold": bool(hold), "log_every": int(log_every), "wall_time_s": wall, "guards": crossed,
+            "hold": bool(hold), "log_every": log_every and int(log_every), "wall_time_s": wall, "guards": crossed,
             "steps_per_sample": int(fc[FC_SAMPLE_STEPS])}
-    return _build_result(scenario, controller, logs, count, log_every, meta)
+    summary = streamed.summary(controller.signal_names)
+    result = (SimResult(np.empty(0), {}, {}, meta, stream=summary) if log_every is None
+              else _build_result(scenario, controller, logs, count, log_every, meta, summary))
+    try:
+        if status == GUARD_STOP:
+            _raise_guard_stop(scenario, GUARD_NAMES[index], guard_log[index], k * scenario.dt_s, x_last)
+        if status != OK:
+            _raise_divergence(status, k * scenario.dt_s, index, x_last, xc_last, controller)
+    except DivergenceError as exc:
+        exc.partial_result = result
+        raise
+    for name, info in crossed.items():
+        warnings.warn(GuardWarning(name, guard_message(scenario, name, info)), stacklevel=2)
+    return result
 
 
-def _check_arguments(scenario, controller, log_every, hold) -> None:
+def _check_arguments(scenario, controller, log_every, hold, stream) -> None:
     """ConfigErrors for arguments of the wrong kind (before anything is compiled or run)."""
     if not isinstance(scenario, Scenario):
         raise ConfigError("scenario", "must be a nonlinear.scenario.Scenario (see workbench.config.build_scenario)",
@@ -398,8 +422,11 @@ def _check_arguments(scenario, controller, log_every, hold) -> None:
     if not isinstance(controller.nominal, VehicleModel):
         raise ConfigError(f"{controller.name}.nominal", "must be a nonlinear.vehicle.VehicleModel",
                           type(controller.nominal).__name__)
-    if isinstance(log_every, bool) or not isinstance(log_every, (int, np.integer)) or log_every < 1:
-        raise ConfigError("log_every", "must be an integer >= 1", log_every)
+    if log_every is not None and (isinstance(log_every, bool) or not isinstance(log_every, (int, np.integer))
+                                  or log_every < 1):
+        raise ConfigError("log_every", "must be an integer >= 1, or None (no log)", log_every)
+    if stream is not None and not isinstance(stream, StreamSpec):
+        raise ConfigError("stream", "must be a nonlinear.stream.StreamSpec", type(stream).__name__)
     if not isinstance(hold, (bool, np.bool_)):
         raise ConfigError("hold", "must be True (zero-order hold) or False", hold)
     if not hold and scenario.flight_computer != FlightComputer():
@@ -446,7 +473,7 @@ def _raise_divergence(status, t, index, x, xc, controller):
     raise DivergenceError(t, signal, reason, last)
 
 
-def _build_result(scenario, controller, logs, count, log_every, meta) -> SimResult:
+def _build_result(scenario, controller, logs, count, log_every, meta, summary) -> SimResult:
     log_x, log_xc, log_u, log_sig, log_aux, log_y = (a[:count] for a in logs)
     t = np.arange(count) * scenario.dt_s * log_every
     signals, units = {}, {}
@@ -470,4 +497,4 @@ def _build_result(scenario, controller, logs, count, log_every, meta) -> SimResu
         add(f"xc.{n}", log_xc[:, i], unit)
     for i, (n, unit) in enumerate(zip(controller.signal_names, controller.signal_units)):
         add(f"sig.{n}", log_sig[:, i], unit)
-    return SimResult(t, signals, units, meta)
+    return SimResult(t, signals, units, meta, stream=summary)

@@ -1,0 +1,264 @@
+"""Run metrics accumulated inside the compiled simulation loop (no log needed).
+
+At every step the loop hands :func:`stream_sample` the step's tracking errors, moment
+command, produced moments, saturation flags, controller signals and states. The
+accumulators hold just enough to give, at the end of the run, every metric that
+``analysis.metrics.method_metrics`` computes from a full log:
+
+* settling time per threshold: the last step above the band, ``|e|`` there and at the
+  next step (the crossing is interpolated at the end exactly as from the log);
+* steady accuracy: a ring buffer of ``|e|`` over the final window (its length in steps is
+  fixed, so memory does not grow with the run);
+* peak ``|M|``; the trapezoidal integrals of ``|M|``, ``M^2`` and of the saturation
+  indicator, and the total variation of the command, each summed with Neumaier's
+  compensated summation;
+* the peak of every controller signal, and the largest and final Euclidean norm of groups
+  of controller states (the ADP weight vectors).
+
+The trapezoid terms are formed as the log's NumPy code forms them (``d * (y_k + y_k-1) /
+2.0`` with ``d = t_k - t_k-1``); only the order of summation differs (NumPy sums pairwise).
+Every summed term is non-negative, so the compensated sum and NumPy's pairwise sum both lie
+within a few ``eps`` of the exact sum: :data:`SUM_RELATIVE_BOUND` bounds their difference.
+Peaks, norms, settling times and the steady accuracy are bit-identical to the log's.
+
+Channels are roll, pitch, yaw (errors ``e_gamma``.., commands ``u_x``.., produced moments
+``Mg_x``.., flags ``sat_a``..).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from nonlinear import layout as L
+from nonlinear._jit import jit
+from nonlinear.plant import _deflection, _gain_factor, rate_saturated
+
+#: Settling thresholds [deg] and final window of the steady accuracy [s] (the report's).
+SETTLING_THRESHOLDS_DEG = (0.1, 0.01)
+STEADY_WINDOW_S = 5.0
+#: rad -> deg, the factor ``numpy.degrees`` multiplies by
+RAD_TO_DEG = 180.0 / math.pi
+#: Largest relative difference between a compensated streaming sum of non-negative terms and
+#: NumPy's pairwise sum of the same terms: NumPy's error is at most ``(16 + log2 n) eps`` of the
+#: sum (8 interleaved running sums over blocks of 128, then pairs), the compensated sum's
+#: ``2 eps``; 64 eps covers runs up to 2^46 steps. RMS, a square root, is within half of it.
+SUM_RELATIVE_BOUND = 64 * np.finfo(float).eps
+
+# per-channel accumulator columns (one row per channel); then 3 columns per threshold
+C_PEAK, C_EFFORT, C_ENERGY, C_CHATTER, C_SAT = 0, 1, 3, 5, 7     # a sum's compensation is the next column
+C_PREV_ABS, C_PREV_SQ, C_PREV_U, C_PREV_ON = 9, 10, 11, 12
+C_SETTLE = 13                  # + 3 j: last step above threshold j, |e| there, |e| at the step after
+# whole-run accumulator entries
+T_SAT, T_PREV_ON, T_PREV_T, T_COUNT = 0, 2, 3, 4
+N_TOTAL = 5
+
+
+@jit
+def _compensated_add(acc, row, col, value):
+    """acc[row, col] += value, the lost low-order part kept in acc[row, col + 1] (Neumaier)."""
+    s = acc[row, col]
+    total = s + value
+    if abs(s) >= abs(value):
+        acc[row, col + 1] += (s - total) + value
+    else:
+        acc[row, col + 1] += (value - total) + s
+    acc[row, col] = total
+
+
+@jit
+def metric_outputs(x, delta2c, p, out):
+    """The moments the surfaces produce [N m] (``out[0:3]``) and the saturation flags
+    (``out[3:6]``, 1.0 or 0.0) at state x, as ``plant_aux`` computes them."""
+    k = _gain_factor(x[L.D1], p)
+    lim, on_act = p[L.P_D2MAX], p[L.P_ON_ACT]
+    for i in range(3):
+        out[i] = p[L.P_G0 + i] * k * _deflection(x, delta2c, p, i)
+        rate_limited = on_act != 0.0 and rate_saturated(x[L.D2 + i], delta2c[i], p)
+        out[3 + i] = 1.0 if (on_act != 0.0 and abs(delta2c[i]) >= lim) or rate_limited else 0.0
+
+
+@jit
+def stream_sample(k, t, x, y, u, outputs, sig, xc, thresholds, acc, total, ring, sig_peak, norm_group,
+                  norm_max, norm_final):
+    """Fold step k (time t [s]) into the accumulators.
+
+    ``outputs`` holds the produced moments and saturation flags (:func:`metric_outputs`);
+    ``norm_group[j]`` is the group of controller state j (-1: none).
+    """
+    first = total[T_COUNT] == 0.0
+    d = t - total[T_PREV_T]
+    any_on = 0.0
+    for i in range(3):
+        a = abs((x[L.OM + i] - y[L.Y_OMC + i]) * RAD_TO_DEG)
+        ring[k % ring.shape[0], i] = a
+        for j in range(thresholds.size):
+            col = C_SETTLE + 3 * j
+            if a > thresholds[j]:
+                acc[i, col] = k
+                acc[i, col + 1] = a
+                acc[i, col + 2] = -1.0
+            elif acc[i, col + 2] < 0.0:
+                acc[i, col + 2] = a
+        m = outputs[i]
+        m_abs, m_sq = abs(m), m * m
+        on = 1.0 if outputs[3 + i] != 0.0 else 0.0
+        if on != 0.0:
+            any_on = 1.0
+        if m_abs > acc[i, C_PEAK]:
+            acc[i, C_PEAK] = m_abs
+        if not first:
+            _compensated_add(acc, i, C_EFFORT, d * (m_abs + acc[i, C_PREV_ABS]) / 2.0)
+            _compensated_add(acc, i, C_ENERGY, d * (m_sq + acc[i, C_PREV_SQ]) / 2.0)
+            _compensated_add(acc, i, C_CHATTER, abs(u[i] - acc[i, C_PREV_U]))
+            _compensated_add(acc, i, C_SAT, d * (on + acc[i, C_PREV_ON]) / 2.0)
+        acc[i, C_PREV_ABS], acc[i, C_PREV_SQ], acc[i, C_PREV_U], acc[i, C_PREV_ON] = m_abs, m_sq, u[i], on
+    if not first:
+        s = total[T_SAT]
+        value = d * (any_on + total[T_PREV_ON]) / 2.0
+        new = s + value
+        total[T_SAT + 1] += ((s - new) + value) if abs(s) >= abs(value) else ((value - new) + s)
+        total[T_SAT] = new
+    total[T_PREV_ON], total[T_PREV_T] = any_on, t
+    total[T_COUNT] += 1.0
+    for j in range(sig.size):
+        if abs(sig[j]) > sig_peak[j]:
+            sig_peak[j] = abs(sig[j])
+    if norm_max.size:
+        norm_final[:] = 0.0          # the sums of squares, then the norms
+        for j in range(xc.size):
+            if norm_group[j] >= 0:
+                norm_final[norm_group[j]] += xc[j] * xc[j]
+        for g in range(norm_max.size):
+            norm_final[g] = math.sqrt(norm_final[g])
+            if first or norm_final[g] > norm_max[g]:
+                norm_max[g] = norm_final[g]
+
+
+@dataclass(frozen=True)
+class StreamSpec:
+    """What the stream measures.
+
+    Attributes
+    ----------
+    thresholds_deg : tuple of float
+        Settling thresholds [deg], each > 0.
+    window_s : float
+        Final window of the steady accuracy [s], > 0.
+    norm_groups : tuple of (str, str)
+        ``(key, prefix)``: the largest and final Euclidean norm of the controller states whose
+        names start with ``prefix`` are reported under ``key``.
+    """
+
+    thresholds_deg: tuple = SETTLING_THRESHOLDS_DEG
+    window_s: float = STEADY_WINDOW_S
+    norm_groups: tuple = ()
+
+
+class Stream:
+    """The accumulators of one run (allocated for a controller and a step), then its summary."""
+
+    def __init__(self, spec: StreamSpec, dt: float, n_steps: int, state_names, n_signals: int):
+        self.spec, self.dt = spec, float(dt)
+        self.thresholds = np.array([float(th) for th in spec.thresholds_deg])
+        self.acc = np.zeros((3, C_SETTLE + 3 * self.thresholds.size))
+        for j in range(self.thresholds.size):
+            self.acc[:, C_SETTLE + 3 * j] = -1.0          # never above
+        self.total = np.zeros(N_TOTAL)
+        self.ring = np.zeros((min(int(spec.window_s / self.dt) + 2, n_steps + 1), 3))
+        self.sig_peak = np.zeros(n_signals)
+        groups = [(key, prefix) for key, prefix in spec.norm_groups
+                  if any(n.startswith(prefix) for n in state_names)]
+        self.norm_keys = tuple(key for key, _ in groups)
+        self.norm_group = np.array([next((g for g, (_, prefix) in enumerate(groups) if n.startswith(prefix)), -1)
+                                    for n in state_names], dtype=np.int64).reshape(len(state_names))
+        self.norm_max, self.norm_final = np.zeros(len(groups)), np.zeros(len(groups))
+
+    @property
+    def arrays(self) -> tuple:
+        """The arguments of :func:`stream_sample` after ``thresholds``."""
+        return (self.acc, self.total, self.ring, self.sig_peak, self.norm_group, self.norm_max, self.norm_final)
+
+    def summary(self, signal_names) -> "StreamSummary":
+        """The run's figures (raw: unit conversions and names are the analysis layer's)."""
+        count = int(self.total[T_COUNT])
+        settling = []
+        for i in range(3):
+            per = []
+            for j, th in enumerate(self.thresholds):
+                k, a_k, a_next = self.acc[i, C_SETTLE + 3 * j:C_SETTLE + 3 * j + 3]
+                if k < 0:
+                    per.append(0.0)
+                elif int(k) == count - 1:
+                    per.append(None)
+                else:
+                    t_k, t_next = int(k) * self.dt, (int(k) + 1) * self.dt
+                    per.append(float(t_k + (a_k - th) / (a_k - a_next) * (t_next - t_k)))
+            settling.append(tuple(per))
+        t_last = (count - 1) * self.dt
+        steps = np.arange(max(count - self.ring.shape[0], 0), count)
+        window = steps[steps * self.dt >= t_last - self.spec.window_s]
+        steady = tuple(float(self.ring[window % self.ring.shape[0], i].max()) if count else math.nan
+                       for i in range(3))
+        window_fits = count >= 2 and self.spec.window_s <= t_last
+        a = self.acc
+        return StreamSummary(
+            samples=count, duration_s=t_last, thresholds_deg=tuple(float(th) for th in self.thresholds),
+            window_s=float(self.spec.window_s), settling_time_s=tuple(settling),
+            steady_accuracy_deg=steady if window_fits else None,
+            peak_moment_Nm=tuple(float(v) for v in a[:, C_PEAK]),
+            effort_Nms=tuple(float(v) for v in a[:, C_EFFORT] + a[:, C_EFFORT + 1]),
+            energy_N2m2s=tuple(float(v) for v in a[:, C_ENERGY] + a[:, C_ENERGY + 1]),
+            total_variation_Nm=tuple(float(v) for v in a[:, C_CHATTER] + a[:, C_CHATTER + 1]),
+            saturated_time_s=tuple(float(v) for v in a[:, C_SAT] + a[:, C_SAT + 1]),
+            any_saturated_time_s=float(self.total[T_SAT] + self.total[T_SAT + 1]),
+            signal_peaks=dict(zip(signal_names, (float(v) for v in self.sig_peak))),
+            norm_max=dict(zip(self.norm_keys, (float(v) for v in self.norm_max))),
+            norm_final=dict(zip(self.norm_keys, (float(v) for v in self.norm_final))))
+
+
+@dataclass(frozen=True)
+class StreamSummary:
+    """A run's streamed figures, per channel (roll, pitch, yaw) where a tuple of three.
+
+    Attributes
+    ----------
+    samples : int
+        Steps folded in (the full log's length).
+    duration_s : float
+        Time of the last sample [s].
+    thresholds_deg, window_s
+        The :class:`StreamSpec` measured.
+    settling_time_s : tuple of tuple
+        Per channel, per threshold: the settling time [s], ``None`` when never settled.
+    steady_accuracy_deg : tuple of float or None
+        Largest ``|e|`` [deg] over the final window; None when the window exceeds the run.
+    peak_moment_Nm, effort_Nms, energy_N2m2s : tuple of float
+        ``max |M|`` [N m], ``integral |M| dt`` [N m s], ``integral M^2 dt`` [N^2 m^2 s].
+    total_variation_Nm : tuple of float
+        ``sum |u_k+1 - u_k|`` of the moment command [N m].
+    saturated_time_s : tuple of float
+        ``integral 1[flag set] dt`` [s] per surface; ``any_saturated_time_s`` for any surface.
+    signal_peaks : dict of str to float
+        ``max |s|`` of every controller signal, in its unit.
+    norm_max, norm_final : dict of str to float
+        Largest and final Euclidean norm of each state group of :attr:`StreamSpec.norm_groups`.
+    """
+
+    samples: int
+    duration_s: float
+    thresholds_deg: tuple
+    window_s: float
+    settling_time_s: tuple
+    steady_accuracy_deg: tuple | None
+    peak_moment_Nm: tuple
+    effort_Nms: tuple
+    energy_N2m2s: tuple
+    total_variation_Nm: tuple
+    saturated_time_s: tuple
+    any_saturated_time_s: float
+    signal_peaks: dict
+    norm_max: dict
+    norm_final: dict
