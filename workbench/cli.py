@@ -23,10 +23,10 @@ from pathlib import Path
 
 from safeio.errors import ConfigError, WorkbenchError, WorkbenchWarning
 from safeio.files import writable_target
-from workbench import cli_lpv, cli_study
+from workbench import cli_lpv, cli_study, designer
 
 #: sub-command modules: each exposes add_parser(subparsers) and run(args) -> int
-_SUBCOMMANDS = (cli_lpv, cli_study)
+_SUBCOMMANDS = (cli_lpv, cli_study, designer)
 
 
 class _Parser(argparse.ArgumentParser):

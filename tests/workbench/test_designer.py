@@ -1,0 +1,240 @@
+"""The browser designer (``python -m workbench designer``) driven by a real headless Chromium.
+
+The page's figures are checked against the command line, which is the known answer: the achieved
+gamma per region must equal what ``lpv design --json`` prints for the same settings, and the
+TOML file the page exports must make ``lpv design --config FILE`` print the same design.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--no-first-run"]
+#: The settings the test moves away from the defaults (gamma minimised needs a gain bound).
+REGIONS, GAIN_BOUND = 5, 5.0
+
+
+def _chromium() -> str | None:
+    for candidate in ("/usr/bin/chromium", shutil.which("chromium"), shutil.which("chromium-browser")):
+        if candidate and os.access(candidate, os.X_OK):
+            return candidate
+    return None
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _workbench(*argv, timeout=120):
+    return subprocess.run([sys.executable, "-m", "workbench", *argv], cwd=ROOT, capture_output=True, text=True,
+                          timeout=timeout, env={**os.environ, "MPLBACKEND": "Agg"})
+
+
+def _workbench_json(proc: subprocess.Popen) -> dict:
+    """The JSON a started ``workbench`` process prints, once it has exited with status 0."""
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    return json.loads(out)
+
+
+def _start_workbench(*argv) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "workbench", *argv], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, "MPLBACKEND": "Agg"})
+
+
+@pytest.fixture
+def server():
+    """The designer on a free local port; stopped (Ctrl-C) after the test."""
+    port = _free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "workbench", "designer", "--port", str(port)], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env={**os.environ, "MPLBACKEND": "Agg"})
+    url = f"http://127.0.0.1:{port}/"
+    deadline = time.monotonic() + 30
+    while True:
+        try:
+            with urllib.request.urlopen(url, timeout=2) as reply:
+                assert reply.status == 200
+            break
+        except OSError:
+            if proc.poll() is not None or time.monotonic() > deadline:
+                proc.kill()
+                pytest.fail(f"the designer did not serve {url}: {proc.stdout.read()}")
+            time.sleep(0.2)
+    yield url
+    proc.send_signal(signal.SIGINT)
+    try:
+        assert proc.wait(timeout=15) == 0        # Ctrl-C stops the server cleanly
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def _status(page, n: int, timeout_ms: int = 90_000) -> str:
+    """The status line once design ``n`` has answered with every view drawn."""
+    line = page.locator(".hmv-status p").get_by_text(re.compile(rf"Design {n}: .*answered"))
+    line.wait_for(timeout=timeout_ms)
+    return line.inner_text()
+
+
+def _set(page, css: str, text: str) -> None:
+    box = page.locator(f".{css} input")
+    box.fill(text)
+    box.press("Tab")                              # the widget takes its value on change
+
+
+def _regions(report: dict) -> list[tuple[str, float | None]]:
+    return [(r["synthesis"]["status"], r["synthesis"]["gamma"]) for r in report["regions"]]
+
+
+def _same_design(a: dict, b: dict) -> None:
+    """Two ``lpv design --json`` documents of one design (times and cache notes aside)."""
+    assert a["spec"] == b["spec"]
+    assert a["certified"] == b["certified"]
+    for ra, rb in zip(a["regions"], b["regions"], strict=True):
+        assert ra["synthesis"]["status"] == rb["synthesis"]["status"]
+        assert ra["synthesis"]["gamma"] == pytest.approx(rb["synthesis"]["gamma"], rel=1e-6)
+        np.testing.assert_allclose(ra["synthesis"]["K"], rb["synthesis"]["K"], rtol=1e-5, atol=1e-6)
+    assert a["verification"]["agrees"] == b["verification"]["agrees"]
+
+
+def test_designer_page_matches_the_command_line(server, tmp_path, request):
+    chromium = _chromium()
+    sync_api = pytest.importorskip("playwright.sync_api", reason="the Playwright package is not installed")
+    if chromium is None:
+        pytest.skip("no Chromium found (/usr/bin/chromium or chromium on PATH): apt-get install chromium")
+    # the command line's answer for the page's settings, solved meanwhile in its own process
+    cli = _start_workbench("lpv", "design", "--regions", str(REGIONS), "--gamma", "min", "--gain-bound",
+                           str(GAIN_BOUND), "--no-cache", "--json")
+    request.addfinalizer(lambda: cli.poll() is None and cli.kill())
+    with sync_api.sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS, headless=True)
+        try:
+            page = browser.new_page(viewport={"width": 1400, "height": 1000}, accept_downloads=True)
+            page.goto(server)
+            first = _status(page, 1)
+            assert "certified and verified" in first
+            # the default settings fix gamma = 3.5: every region's achieved level is the spec's
+            assert page.locator("table.certificates td.gamma").all_inner_texts() == ["3.5"] * 4
+
+            _set(page, "hmv-gamma", "minimise")
+            _set(page, "hmv-regions", str(REGIONS))
+            _set(page, "hmv-gain-bound", str(GAIN_BOUND))
+            page.locator(".hmv-cache input").uncheck()      # solve afresh, as the command line below does
+            clicked = time.perf_counter()
+            page.locator(".hmv-design button").click()
+            second = _status(page, 2)
+            answered_s = time.perf_counter() - clicked
+            shown = page.locator("table.certificates td.gamma").all_inner_texts()
+
+            with page.expect_download() as download:
+                page.locator(".hmv-toml button, .hmv-toml a").first.click()
+            toml_file = tmp_path / "design.toml"
+            download.value.save_as(toml_file)
+            with page.expect_download() as download:
+                page.locator(".hmv-json button, .hmv-json a").first.click()
+            json_file = tmp_path / "design.json"
+            download.value.save_as(json_file)
+            page.locator(".bk-tab", has_text="Nonlinear paper scenario").first.click()
+            page.wait_for_timeout(500)
+            page.screenshot(path=str(tmp_path / "designer.png"), full_page=True)
+        finally:
+            browser.close()
+    print(f"designer: design 2 answered in {answered_s:.2f} s from the click; {second}")
+
+    expected = _workbench_json(cli)
+    assert len(shown) == REGIONS
+    assert shown == [format(r["synthesis"]["gamma"], ".6g") for r in expected["regions"]]
+    assert len(set(shown)) > 1                 # minimised per region: not one number copied everywhere
+    page_json = json.loads(json_file.read_text())
+    _same_design(page_json, expected)
+
+    from_file = _workbench_json(_start_workbench("lpv", "design", "--config", str(toml_file), "--no-cache", "--json"))
+    _same_design(from_file, page_json)
+    assert (tmp_path / "designer.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("port", ["0", "65536", "http"])
+def test_a_port_out_of_range_exits_2_with_one_line(port):
+    run = _workbench("designer", "--port", port, timeout=30)
+    assert run.returncode == 2
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "--port" in lines[0]
+
+
+def test_an_occupied_port_exits_2_with_one_line():
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        run = _workbench("designer", "--port", str(taken.getsockname()[1]), timeout=30)
+    assert run.returncode == 2
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--port" in lines[0] and "in use" in lines[0]
+
+
+# --- the page's model, without a browser --------------------------------------------------------
+
+def test_an_infeasible_design_is_a_diagnosis_naming_its_constraint_family():
+    from workbench.designer_model import Settings, run_design
+
+    # gamma = 0.05 is below every frozen plant's own bound (the LMI layer reports bounded_real)
+    outcome = run_design(Settings(gamma="0.05", n_regions=1, cache=False))
+    assert not outcome.usable and outcome.controller is None
+    assert outcome.rows[0]["family"] == "bounded_real"
+    assert len(outcome.diagnosis) == 1 and "region 1" in outcome.diagnosis[0]
+    assert outcome.rows[0]["status"] in outcome.diagnosis[0] and "(bounded_real)" in outcome.diagnosis[0]
+
+
+def test_a_refused_control_is_one_line_on_the_page():
+    from workbench.designer_app import DesignerPage
+
+    page = DesignerPage()
+    page.gamma.value = "fast"
+    page._design_now()
+    assert "gamma: must be a number &gt; 0 or &#x27;minimise&#x27;" in page.diagnosis.object
+    page.gamma.value, page.overlap.value = "3.5", 3.0       # 3 deg bands do not fit 5 deg regions
+    page._design_now()
+    assert "lpv.overlap_deg" in page.diagnosis.object and page.outcome.controller is None
+    assert "Traceback" not in page.diagnosis.object
+
+
+def test_the_flown_schedule_is_the_designed_one():
+    from lpv.schedule import scheduled_gain
+    from nonlinear.vehicle import DEG
+    from workbench.designer_model import Settings, run_design
+
+    outcome = run_design(Settings())
+    assert outcome.usable
+    for region in outcome.report["regions"]:
+        centre = 0.5 * sum(region["limits_deg"])
+        np.testing.assert_allclose(scheduled_gain(centre * DEG, outcome.controller.pack()),
+                                   region["synthesis"]["K"], rtol=1e-12)
+
+
+def test_the_design_file_is_the_same_specification():
+    import tomllib
+
+    from lpv.design_config import design_spec
+    from workbench.designer_model import Settings, _overrides, config_toml
+
+    settings = Settings(gamma="minimise", n_regions=5, gain_bound=5.0, pole_disk=40.0, strict=True, W_e=3000.0)
+    from_file = design_spec(tomllib.loads(config_toml(settings)))
+    assert from_file == design_spec({}, _overrides(settings))
+    assert from_file.lmi.gamma is None and from_file.n_regions == 5 and from_file.lmi.pole_disk == 40.0

@@ -1,0 +1,237 @@
+"""The designer page (Panel): the controls, the Design button, the views and the exports.
+
+One :class:`DesignerPage` per browser session. Pressing *Design* reads the controls into a
+:class:`workbench.designer_model.Settings`, designs and verifies in a worker thread (the page
+stays live and says it is designing), then fills the certificate table, the pole map, the loops
+and linear responses at the chosen sweep and the nonlinear paper-scenario run. Moving the
+"loops at sweep" slider redraws only the loops. A refused setting or a failed design fills the
+diagnosis instead, with the solver statuses and messages; nothing raises into the page.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import io
+import json
+import math
+import threading
+import time
+
+import panel as pn
+
+from safeio.errors import ConfigError, WorkbenchError
+from workbench import designer_views as views
+from workbench.designer_model import (METHODS, Settings, command_line, config_toml, loop_views, nonlinear_run,
+                                      pole_map, run_design)
+
+__all__ = ["DesignerPage", "page"]
+
+_WIDTH = 150
+
+
+def _optional(field: str, text: str) -> float | None:
+    """An optional positive number typed in a text box: empty (or 'none') is None."""
+    text = (text or "").strip().lower()
+    if text in ("", "none", "off"):
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise ConfigError(field, "must be a number > 0, or empty for none", text) from None
+    if not (math.isfinite(value) and value > 0):
+        raise ConfigError(field, "must be a number > 0, or empty for none", text)
+    return value
+
+
+def _number(field: str, value) -> float:
+    if value is None or not math.isfinite(float(value)):
+        raise ConfigError(field, "must be a finite number", value)
+    return float(value)
+
+
+class DesignerPage:
+    """The widgets, panes and callbacks of one page."""
+
+    def __init__(self):
+        w = pn.widgets
+        d = Settings()
+        self.method = w.Select(label="method", options=list(METHODS), value=d.method, width=_WIDTH,
+                               css_classes=["hmv-method"])
+        self.sweep_lo = w.FloatInput(label="sweep from [deg]", value=d.sweep_range_deg[0], step=0.5, width=_WIDTH,
+                                     css_classes=["hmv-sweep-lo"])
+        self.sweep_hi = w.FloatInput(label="sweep to [deg]", value=d.sweep_range_deg[1], step=0.5, width=_WIDTH,
+                                     css_classes=["hmv-sweep-hi"])
+        self.regions = w.IntInput(label="regions", value=d.n_regions, start=1, end=50, width=_WIDTH,
+                                  css_classes=["hmv-regions"])
+        self.overlap = w.FloatInput(label="overlap [deg]", value=d.overlap_deg, step=0.25, width=_WIDTH,
+                                    css_classes=["hmv-overlap"])
+        self.gamma = w.TextInput(label="gamma, or 'minimise'", value=d.gamma, width=_WIDTH,
+                                 css_classes=["hmv-gamma"])
+        self.decay = w.FloatInput(label="lambda, decay [1/s]", value=d.decay, step=0.1, width=_WIDTH,
+                                  css_classes=["hmv-decay"])
+        self.epsilon = w.FloatInput(label="eps [1/s]", value=d.epsilon, width=_WIDTH, css_classes=["hmv-eps"])
+        self.W_e = w.FloatInput(label="W_e [N m/rad]", value=d.W_e, step=100.0, width=_WIDTH, css_classes=["hmv-we"])
+        self.W_u = w.FloatInput(label="W_u [-]", value=d.W_u, step=0.1, width=_WIDTH, css_classes=["hmv-wu"])
+        self.pole_disk = w.TextInput(label="pole disk R [rad/s]", value="", placeholder="none", width=_WIDTH,
+                                     css_classes=["hmv-pole-disk"])
+        self.gain_bound = w.TextInput(label="gain bound (scaled)", value="", placeholder="none", width=_WIDTH,
+                                      css_classes=["hmv-gain-bound"])
+        self.rate_bound = w.FloatInput(label="pdlf |sigma_dot| [deg/s]", value=d.rate_bound_deg_s, width=_WIDTH,
+                                       css_classes=["hmv-rate-bound"])
+        self.strict = w.Checkbox(label="strict (one shared certificate)", value=d.strict, css_classes=["hmv-strict"])
+        self.cache = w.Checkbox(label="use the design cache", value=d.cache, css_classes=["hmv-cache"])
+        self.button = w.Button(label="Design", color="primary", width=_WIDTH, css_classes=["hmv-design"])
+        self.button.on_click(self._on_design)
+        self.sweep = w.FloatSlider(label="loops at sweep [deg]", start=d.sweep_range_deg[0], end=d.sweep_range_deg[1],
+                                   value=15.0, step=0.5, width=300, css_classes=["hmv-loop-sweep"])
+        self.sweep.param.watch(self._on_sweep, "value_throttled")
+        self.status = pn.pane.HTML("", css_classes=["hmv-status"], sizing_mode="stretch_width")
+        self.diagnosis = pn.pane.HTML("", css_classes=["hmv-diagnosis"], sizing_mode="stretch_width")
+        self.table = pn.pane.HTML("", css_classes=["hmv-certificates"], sizing_mode="stretch_width")
+        self.poles = pn.pane.Matplotlib(None, dpi=80, tight=True, format="png")
+        self.loops = pn.pane.Matplotlib(None, dpi=80, tight=True, format="png")
+        self.responses = pn.pane.Matplotlib(None, dpi=80, tight=True, format="png")
+        self.margins = pn.pane.HTML("", css_classes=["hmv-margins"])
+        self.flight = pn.pane.Matplotlib(None, dpi=80, tight=True, format="png")
+        self.metrics = pn.pane.HTML("", css_classes=["hmv-metrics"])
+        self.command = pn.pane.HTML("", css_classes=["hmv-command"], sizing_mode="stretch_width")
+        self.json_download = w.FileDownload(callback=self._json_file, filename="design.json", label="design JSON",
+                                            color="success", width=_WIDTH, css_classes=["hmv-json"])
+        self.toml_download = w.FileDownload(callback=self._toml_file, filename="design.toml", label="design TOML",
+                                            color="success", width=_WIDTH, css_classes=["hmv-toml"])
+        self.outcome = None
+        self.count = 0
+        self._busy = threading.Lock()
+
+    # ------------------------------------------------------------------ reading the controls
+    def settings(self) -> Settings:
+        """The controls as :class:`Settings` (a ConfigError names a bad control)."""
+        return Settings(method=self.method.value,
+                        sweep_range_deg=(_number("sweep from", self.sweep_lo.value),
+                                         _number("sweep to", self.sweep_hi.value)),
+                        n_regions=int(_number("regions", self.regions.value)),
+                        overlap_deg=_number("overlap", self.overlap.value), gamma=self.gamma.value,
+                        decay=_number("lambda", self.decay.value), epsilon=_number("eps", self.epsilon.value),
+                        W_e=_number("W_e", self.W_e.value), W_u=_number("W_u", self.W_u.value),
+                        pole_disk=_optional("pole disk", self.pole_disk.value),
+                        gain_bound=_optional("gain bound", self.gain_bound.value), strict=self.strict.value,
+                        rate_bound_deg_s=_number("rate bound", self.rate_bound.value), cache=self.cache.value)
+
+    # ------------------------------------------------------------------ callbacks
+    async def _on_design(self, _event=None) -> None:
+        if not self._busy.acquire(blocking=False):
+            return
+        try:
+            self.count += 1
+            self.button.disabled = True
+            self.status.object = f"<p>Design {self.count}: designing and verifying...</p>"
+            await asyncio.get_running_loop().run_in_executor(None, self._design_now)
+        finally:
+            self.button.disabled = False
+            self._busy.release()
+
+    def _design_now(self) -> None:
+        """Design, then every view; a failure anywhere becomes a diagnosis line, never a traceback."""
+        try:
+            settings = self.settings()
+        except WorkbenchError as err:
+            self._show_refused(str(err))
+            return
+        outcome = run_design(settings)
+        self.outcome = outcome
+        self.table.object = views.certificate_table(outcome.rows)
+        self.diagnosis.object = views.diagnosis_html(outcome.diagnosis)
+        try:
+            self.command.object = ("<p style='font:12px monospace'>python -m workbench "
+                                   + " ".join(command_line(settings)) + "</p>")
+        except WorkbenchError:
+            self.command.object = ""
+        verdict = "certified and verified" if outcome.usable else "NOT usable (see the diagnosis)"
+        cached = outcome.report is not None and outcome.report.get("cache", {}).get("hit")
+        timing = f"design and verification {outcome.time_s:.2f} s{' (from the design cache)' if cached else ''}"
+        if outcome.controller is None:
+            for pane in (self.poles, self.loops, self.responses, self.flight):
+                pane.object = None
+            self.margins.object = self.metrics.object = ""
+            self.status.object = f"<p>Design {self.count}: {verdict}; {timing}.</p>"
+            return
+        try:
+            start = time.perf_counter()
+            lo, hi = settings.sweep_range_deg
+            sweeps, poles = pole_map(outcome.controller, (lo, hi))
+            self.poles.object = views.pole_figure(sweeps, poles, (lo, hi))
+            self.sweep.param.update(start=lo, end=hi, value=min(max(self.sweep.value, lo), hi))
+            self._draw_loops()
+            linear_s = time.perf_counter() - start
+            run = nonlinear_run(outcome.controller)
+            if run["result"] is None:
+                self.flight.object = None
+                self.metrics.object = views.diagnosis_html([f"nonlinear run: {run['message']}"])
+            else:
+                self.flight.object = views.nonlinear_figure(run["result"])
+                self.metrics.object = views.metrics_table(run["metrics"], run["wall_time_s"])
+            timing += f", poles and loops {linear_s:.2f} s, nonlinear run {run['wall_time_s']:.2f} s"
+        except WorkbenchError as err:
+            self.diagnosis.object = views.diagnosis_html(outcome.diagnosis + [str(err)])
+        self.status.object = f"<p>Design {self.count}: {verdict}; answered: {timing}.</p>"
+
+    def _show_refused(self, line: str) -> None:
+        self.outcome = None
+        self.table.object = ""
+        self.diagnosis.object = views.diagnosis_html([line])
+        self.status.object = f"<p>Design {self.count}: refused.</p>"
+
+    def _draw_loops(self) -> None:
+        sweep = float(self.sweep.value)
+        view = loop_views(self.outcome.controller, sweep)
+        self.loops.object = views.loop_figure(view, sweep)
+        self.responses.object = views.response_figure(view, sweep)
+        self.margins.object = views.margins_table(view["margins"])
+
+    def _on_sweep(self, _event) -> None:
+        if self.outcome is None or self.outcome.controller is None:
+            return
+        try:
+            self._draw_loops()
+        except WorkbenchError as err:
+            self.margins.object = views.diagnosis_html([str(err)])
+
+    # ------------------------------------------------------------------ exports
+    def _json_file(self) -> io.StringIO:
+        """The ``lpv design --json`` document of the last design."""
+        if self.outcome is None or self.outcome.report is None:
+            return io.StringIO(json.dumps({"error": "no design yet"}))
+        return io.StringIO(json.dumps(self.outcome.report, default=float) + "\n")
+
+    def _toml_file(self) -> io.StringIO:
+        """The design file of the last design (``lpv design --config FILE`` reproduces it)."""
+        if self.outcome is None:
+            return io.StringIO("# no design yet\n")
+        try:
+            return io.StringIO(config_toml(self.outcome.settings))
+        except ConfigError as err:
+            return io.StringIO(f"# {err}\n# the same design: python -m workbench "
+                               + " ".join(command_line(self.outcome.settings)) + "\n")
+
+    # ------------------------------------------------------------------ layout
+    def layout(self):
+        controls = pn.Column(
+            "### Design", self.method, pn.Row(self.sweep_lo, self.sweep_hi), pn.Row(self.regions, self.overlap),
+            pn.Row(self.gamma, self.decay), pn.Row(self.epsilon, self.pole_disk), pn.Row(self.W_e, self.W_u),
+            pn.Row(self.gain_bound, self.rate_bound), self.strict, self.cache, self.button,
+            "### Export", pn.Row(self.json_download, self.toml_download), width=340)
+        results = pn.Column(
+            self.status, self.diagnosis, "### Certificates per region", self.table, self.command,
+            pn.Tabs(("Poles against sweep", self.poles),
+                    ("Loops and responses", pn.Column(self.sweep, pn.Row(self.loops, self.responses), self.margins)),
+                    ("Nonlinear paper scenario", pn.Column(self.flight, self.metrics)), dynamic=False),
+            sizing_mode="stretch_width")
+        return pn.Row(controls, results, sizing_mode="stretch_width")
+
+
+def page():
+    """A new page for one browser session; it designs the default settings once loaded."""
+    designer = DesignerPage()
+    template = pn.template.BootstrapTemplate(title="hmv-workbench: LPV/LMI designer", main=[designer.layout()])
+    pn.state.onload(designer._on_design)
+    return template

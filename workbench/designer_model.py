@@ -1,0 +1,368 @@
+"""What the browser designer computes, with no page in it: settings -> design -> views' data.
+
+One :class:`Settings` holds the page's controls. :func:`run_design` turns it into the design
+that ``python -m workbench lpv design`` makes from the same values (the same specification
+models, the same design cache, the same JSON), and :class:`Outcome` holds what the views
+show: the per-region certificate table, the structured diagnosis of a failed design, and the
+schedule as a flyable controller (:class:`lpv.lti_adapter.LtiGains`, which packs the same
+gains, bands and trim table as the design). The views' data come from :func:`pole_map`,
+:func:`loop_views` (python-control loops of :func:`lpv.loops.loops`) and
+:func:`nonlinear_run` (the paper scenario, its metrics). :func:`config_toml` writes the
+design file that ``lpv design --config FILE`` reads back to the same design;
+:func:`command_line` is the equivalent command.
+
+Units: sweep [deg], decay and eps [1/s], W_e [N m/rad], pole disk [rad/s], time [s].
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import tomli_w
+
+from lpv.design_config import MINIMISE
+from safeio.errors import ConfigError, WorkbenchError
+
+__all__ = ["Settings", "Outcome", "run_design", "pole_map", "loop_views", "nonlinear_run", "config_toml",
+           "command_line", "METHODS"]
+
+METHODS = ("regional", "pdlf")
+#: Sweeps of the pole map [-].
+POLE_SWEEPS = 21
+#: Samples of K(sigma) flown for a pdlf design (those of :meth:`lpv.pdlf_design.PdlfDesign.schedule_table`).
+PDLF_SAMPLES = 41
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The page's controls (defaults: the ``lpv design`` defaults).
+
+    ``gamma`` is a level or one of :data:`lpv.design_config.MINIMISE`; ``pole_disk`` and
+    ``gain_bound`` are None when unset. ``rate_bound_deg_s`` applies to ``pdlf`` only,
+    ``n_regions``, ``overlap_deg`` and ``strict`` to ``regional`` only.
+    """
+
+    method: str = "regional"
+    sweep_range_deg: tuple[float, float] = (5.0, 25.0)
+    n_regions: int = 4
+    overlap_deg: float = 1.0
+    gamma: str = "3.5"
+    decay: float = 0.5
+    epsilon: float = 1e-4
+    W_e: float = 2000.0
+    W_u: float = 1.0
+    pole_disk: float | None = None
+    gain_bound: float | None = None
+    strict: bool = False
+    rate_bound_deg_s: float = 10.0
+    cache: bool = True
+
+    def gamma_value(self) -> float | None:
+        """The level, or None to minimise it; a ConfigError on ``gamma`` for anything else."""
+        text = str(self.gamma).strip().lower()
+        if text in MINIMISE:
+            return None
+        try:
+            value = float(text)
+        except ValueError:
+            raise ConfigError("gamma", "must be a number > 0 or 'minimise'", self.gamma) from None
+        if not (math.isfinite(value) and value > 0):
+            raise ConfigError("gamma", "must be a number > 0 or 'minimise'", self.gamma)
+        return value
+
+
+@dataclass
+class Outcome:
+    """One design as the page shows it.
+
+    Attributes
+    ----------
+    settings : Settings
+    report : dict or None
+        The ``lpv design --json`` document (None when the settings were refused).
+    rows : list of dict
+        Per region (or the one pdlf gain): name, status, gamma, decay [1/s], gain norm
+        [N m/rad], solve time [s], message.
+    usable : bool
+        Certified, agreeing with the verification and stable with the actuators.
+    diagnosis : list of str
+        Readable lines: what was refused or why the design is not usable (solver status,
+        constraint family, message).
+    controller : lpv.lti_adapter.LtiGains or None
+        The schedule as a flyable controller (None without a gain for every region).
+    time_s : float
+        Wall time of the design and its verification, as served [s].
+    """
+
+    settings: Settings
+    report: dict | None = None
+    rows: list = field(default_factory=list)
+    usable: bool = False
+    diagnosis: list = field(default_factory=list)
+    controller: object = None
+    time_s: float = 0.0
+
+
+def _overrides(s: Settings) -> dict:
+    """The design-file tables of the settings (only the keys that ``lpv design`` takes)."""
+    lmi = {"gamma": "min" if s.gamma_value() is None else s.gamma_value(), "decay": s.decay, "epsilon": s.epsilon}
+    if s.pole_disk is not None:
+        lmi["pole_disk"] = s.pole_disk
+    if s.gain_bound is not None:
+        lmi["gain_bound"] = s.gain_bound
+    return {"lpv": {"n_regions": s.n_regions, "sweep_range_deg": list(s.sweep_range_deg),
+                    "overlap_deg": s.overlap_deg, "strict": s.strict},
+            "lmi": lmi, "weights": {"W_e": s.W_e, "W_u": s.W_u}}
+
+
+def config_toml(s: Settings) -> str:
+    """The TOML design file of a regional design (``lpv design --config FILE`` reads it back).
+
+    Raises
+    ------
+    ConfigError
+        For ``pdlf``: ``lpv design --config`` reads regional designs only (see :func:`command_line`).
+    """
+    if s.method != "regional":
+        raise ConfigError("method", "a design file holds a regional design; the pdlf design is the command line "
+                                    "shown", s.method)
+    tables = _overrides(s)
+    header = "# lpv design file: python -m workbench lpv design --config FILE --json\n"
+    return header + tomli_w.dumps(tables)
+
+
+def command_line(s: Settings) -> list[str]:
+    """The ``python -m workbench lpv design`` arguments of the settings (``--json`` included)."""
+    g = s.gamma_value()
+    argv = ["lpv", "design", "--sweep-range", f"{s.sweep_range_deg[0]!r}", f"{s.sweep_range_deg[1]!r}",
+            "--gamma", "min" if g is None else repr(g), "--decay", repr(s.decay), "--eps", repr(s.epsilon),
+            "--W-e", repr(s.W_e), "--W-u", repr(s.W_u)]
+    if s.pole_disk is not None:
+        argv += ["--pole-disk", repr(s.pole_disk)]
+    if s.gain_bound is not None:
+        argv += ["--gain-bound", repr(s.gain_bound)]
+    if s.method == "pdlf":
+        argv += ["--method", "pdlf", "--rate-bound", repr(s.rate_bound_deg_s)]
+    else:
+        argv += ["--regions", str(s.n_regions), "--overlap", repr(s.overlap_deg)] + (["--strict"] if s.strict else [])
+    return argv + ["--json"]
+
+
+def run_design(s: Settings) -> Outcome:
+    """Design and verify as ``lpv design`` does; never raises for bad settings or a failed design.
+
+    A refused setting becomes the diagnosis line ``<field>: <message>``; an uncertified or
+    unverified design keeps its report and names each failing region's status and family.
+    """
+    out = Outcome(s)
+    start = time.perf_counter()
+    try:
+        if s.method not in METHODS:
+            raise ConfigError("method", f"must be one of {list(METHODS)}", s.method)
+        if s.method == "pdlf":
+            _pdlf(s, out)
+        else:
+            _regional(s, out)
+    except WorkbenchError as err:
+        out.diagnosis.append(str(err))
+    out.time_s = time.perf_counter() - start
+    return out
+
+
+def _regional(s: Settings, out: Outcome) -> None:
+    from lpv.cache import cached_build
+    from lpv.design_config import design_spec
+    from lpv.regional import design_regional
+    from lpv.verify import verify_design
+    from nonlinear.vehicle import VehicleModel
+
+    spec = design_spec({}, _overrides(s))
+    nominal = VehicleModel()
+
+    def verify(design):
+        return verify_design(nominal, design) if all(r.synthesis.K is not None for r in design.regions) else None
+
+    built = cached_build("regional", nominal, spec, design=lambda: design_regional(nominal, spec), verify=verify,
+                         keep=lambda d: d.certified, cache=s.cache)
+    design, verification = built.design, built.verification
+    out.report = design.as_dict()
+    out.report["verification"] = verification.as_dict() if verification is not None else None
+    out.report["cache"] = built.info.as_dict()
+    for r in design.regions:
+        syn = r.synthesis
+        out.rows.append({"region": f"{syn.name} [{r.limits_deg[0]:g}, {r.limits_deg[1]:g}] deg",
+                         "status": syn.status, "certified": syn.certified, "gamma": syn.gamma,
+                         "decay": min((p.decay for p in syn.points), default=None) if syn.certified else None,
+                         "gain_norm": float(np.linalg.norm(syn.K, 2)) if syn.K is not None else None,
+                         "solve_time_s": syn.solve_time_s, "family": syn.family, "message": syn.message})
+        if not syn.certified:
+            out.diagnosis.append(f"{syn.name}: {syn.status}" + (f" ({syn.family})" if syn.family else "")
+                                 + f": {syn.message}")
+    _judge(out, design.certified, verification)
+    if all(r.synthesis.K is not None for r in design.regions):
+        out.controller = _gains_controller(nominal, design.gains, spec.boundaries_deg, spec.overlap_deg,
+                                           design.trim_sigma_deg, design.trim_u, spec.attitude_deg)
+
+
+def _pdlf(s: Settings, out: Outcome) -> None:
+    from workbench import cli_lpv
+    from workbench.cli_lpv_analyze import pdlf_report, strict_json
+
+    parser = argparse.ArgumentParser(prog="python -m workbench")
+    cli_lpv.add_parser(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(command_line(s))        # the command line's own defaults and checks
+    report, usable = pdlf_report(args)
+    out.report = strict_json(report)
+    syn = out.report["synthesis"]
+    ver = out.report["verification"]
+    points = out.report["grid_points"]
+    norms = [float(np.linalg.norm(np.asarray(p["K"]), 2)) for p in points if p["K"] is not None]
+    out.rows.append({"region": f"K(sigma) over {s.sweep_range_deg[0]:g}..{s.sweep_range_deg[1]:g} deg, "
+                               f"|sigma_dot| <= {s.rate_bound_deg_s:g} deg/s",
+                     "status": syn["status"], "certified": syn["certified"], "gamma": syn["gamma"],
+                     "decay": ver["min_decay"] if ver else None, "gain_norm": max(norms) if norms else None,
+                     "solve_time_s": syn["solve_time_s"], "family": syn.get("family"), "message": syn["message"]})
+    out.usable = usable
+    if not syn["certified"]:
+        out.diagnosis.append(f"pdlf: {syn['status']}" + (f" ({syn['family']})" if syn.get("family") else "")
+                             + f": {syn['message']}")
+    elif ver is not None and not ver["stable_with_actuators"]:
+        out.diagnosis.append("unstable with the 25 Hz actuators in the loop at some sweeps: bound the gain "
+                             "harder or add a pole disk")
+    elif not usable:
+        out.diagnosis.append(f"rate-bounded analysis: {out.report['analysis']['status']}")
+    if syn["certified"]:
+        lo, hi = s.sweep_range_deg
+        centres = np.linspace(lo, hi, PDLF_SAMPLES)
+        gains = _pdlf_gains(report, centres)
+        trim_sig = np.array([p["sigma_deg"] for p in points])
+        trim_u = np.array([p["u_trim"] for p in points])
+        out.controller = _gains_controller(None, gains, 0.5 * (centres[1:] + centres[:-1]),
+                                           0.4995 * (centres[1] - centres[0]), trim_sig, trim_u,
+                                           tuple(out.report["spec"]["attitude_deg"]))
+
+
+def _pdlf_gains(report: dict, centres) -> list:
+    """K(sigma) = Y(sigma) X(sigma)^-1 at ``centres`` [deg], from the report's basis and X_i, Y_i."""
+    from lpv.gridded import polynomial_basis
+
+    grid = np.array([p["sigma_deg"] for p in report["grid_points"]])
+    basis = polynomial_basis(grid, report["spec"]["basis"]).at(np.asarray(centres, dtype=float))
+    X = [np.asarray(x) for x in report["synthesis"]["X"]]
+    Y = [np.asarray(y) for y in report["synthesis"]["Y"]]
+    gains = []
+    for values in basis.values:
+        Xs = sum(v * Xi for v, Xi in zip(values, X))
+        Ys = sum(v * Yi for v, Yi in zip(values, Y))
+        gains.append(np.linalg.solve(Xs.T, Ys.T).T)
+    return gains
+
+
+def _judge(out: Outcome, certified: bool, verification) -> None:
+    if verification is None:
+        out.usable = False
+        return
+    if not verification.agrees:
+        out.diagnosis.append(f"verification disagrees with the certificates at {list(verification.certificate_mismatch)}"
+                             " deg")
+    if not verification.stable_with_actuators:
+        bad = verification.sigma_deg[verification.decay_with_actuators <= 0]
+        out.diagnosis.append(f"unstable with the 25 Hz actuators in the loop at {bad.size} sweeps ({bad[0]:g}.."
+                             f"{bad[-1]:g} deg): the design model neglects them; bound the gain harder or add a "
+                             "pole disk")
+    out.usable = certified and verification.agrees and verification.stable_with_actuators
+
+
+def _gains_controller(nominal, gains, boundaries_deg, overlap_deg, trim_sigma_deg, trim_u, attitude_deg):
+    """The schedule as :class:`lpv.lti_adapter.LtiGains` on the nominal model (the static adapter)."""
+    from lpv.lti_adapter import LtiGains
+    from nonlinear.vehicle import VehicleModel
+
+    return LtiGains(VehicleModel() if nominal is None else nominal, gains=[np.asarray(K) for K in gains],
+                    boundaries_deg=tuple(float(b) for b in boundaries_deg), overlap_deg=float(overlap_deg),
+                    trim_sweep_deg=tuple(float(v) for v in trim_sigma_deg), trim_u_Nm=np.asarray(trim_u),
+                    attitude_deg=tuple(attitude_deg))
+
+
+def pole_map(controller, sweep_range_deg, n: int = POLE_SWEEPS) -> tuple[np.ndarray, np.ndarray]:
+    """Closed-loop poles of the schedule with the 25 Hz actuators in, on ``n`` frozen sweeps.
+
+    Returns
+    -------
+    sweeps : ndarray, shape (n,)
+        [deg]
+    poles : ndarray, shape (n, 15), complex
+        [rad/s] (:func:`lpv.verify.closed_loop_with_actuators`).
+    """
+    from lpv.linearize import design_point
+    from lpv.schedule import scheduled_gain
+    from lpv.verify import closed_loop_with_actuators
+    from nonlinear.vehicle import DEG
+
+    packed = controller.nominal.pack()
+    att = np.asarray(controller.params.attitude_deg, dtype=float) * DEG
+    table = controller.pack()
+    sweeps = np.linspace(*sweep_range_deg, n)
+    poles = []
+    for s in sweeps:
+        dp = design_point(packed, s * DEG, attitude_rad=att)
+        poles.append(np.linalg.eigvals(closed_loop_with_actuators(packed, dp, scheduled_gain(s * DEG, table))))
+    return sweeps, np.array(poles)
+
+
+def loop_views(controller, sweep_deg: float, *, omega=None, t_end_s: float = 10.0) -> dict:
+    """|S|, |T| per channel, and the linear step responses, at a frozen sweep [deg].
+
+    Returns
+    -------
+    dict
+        ``omega`` [rad/s]; ``S``, ``T`` (3, n) magnitudes of the diagonal entries (loop broken
+        at the plant input); ``actuator_bandwidth_rad_s``; ``t`` [s]; ``disturbance`` (3, m):
+        the attitude error of each axis [deg] after a 100 N m step of the moment disturbance on
+        that axis; ``command`` (3, m): each attitude's response to a unit step of its command
+        [-]; ``margins`` (:class:`lpv.margins.ChannelMargins` per channel); ``stable``.
+    """
+    import control
+
+    from lpv.loops import loops
+    from nonlinear.vehicle import DEG
+
+    lp = loops(controller, float(sweep_deg), omega=np.logspace(-2, 3, 200))   # disk-margin grid: coarser, faster
+    omega = np.logspace(-2, 3.5, 300) if omega is None else np.asarray(omega, dtype=float)
+    S = np.abs(lp.S(1j * omega))
+    T = np.abs(lp.T(1j * omega))
+    t = np.linspace(0.0, t_end_s, 501)
+    dist = control.step_response(lp.disturbance_to_error, t)
+    cmd = control.step_response(lp.command_response, t)
+    return {"omega": omega, "S": np.array([S[i, i] for i in range(3)]), "T": np.array([T[i, i] for i in range(3)]),
+            "actuator_bandwidth_rad_s": lp.actuator_bandwidth_rad_s, "t": t,
+            "disturbance": np.array([dist.outputs[i, i] * 100.0 / DEG for i in range(3)]),
+            "command": np.array([cmd.outputs[i, i] for i in range(3)]), "margins": lp.margins, "stable": lp.stable}
+
+
+def nonlinear_run(controller) -> dict:
+    """The paper scenario flown by the schedule: the run and its metrics (divergence caught).
+
+    Returns
+    -------
+    dict
+        ``result`` (:class:`nonlinear.result.SimResult` or None), ``metrics``
+        (:func:`analysis.metrics.method_metrics` or None), ``message`` (why there is no run),
+        ``wall_time_s`` [s].
+    """
+    from analysis.metrics import method_metrics
+    from analysis.runs import simulate_quietly
+    from hmv import paper
+
+    start = time.perf_counter()
+    outcome = simulate_quietly(paper(), controller)
+    result = outcome.result
+    if result is None:
+        return {"result": None, "metrics": None, "message": outcome.message,
+                "wall_time_s": time.perf_counter() - start}
+    return {"result": result, "metrics": method_metrics(result), "message": None,
+            "wall_time_s": time.perf_counter() - start}
