@@ -128,10 +128,15 @@ def _rhs(t, x, d2c, d1c, p, dx):
     dx[7] = w1 * w1 * (d1c - d1) - 2.0 * z1 * w1 * d1d
     w2, z2, rate = p[L.P_W2], p[L.P_Z2], p[L.P_D2RATE]
     for i in range(3):
+        # position loop around a rate loop: the rate command w2 e / (2 z2) is clipped at +-rate
         ri = x[11 + i]
-        acc = w2 * w2 * (min(max(d2c[i], -lim), lim) - x[8 + i]) - 2.0 * z2 * w2 * ri
-        if (ri >= rate and acc > 0.0) or (ri <= -rate and acc < 0.0):
-            acc = 0.0
+        e = min(max(d2c[i], -lim), lim) - x[8 + i]
+        if w2 * e > 2.0 * z2 * rate:
+            acc = 2.0 * z2 * w2 * (rate - ri)
+        elif w2 * e < -2.0 * z2 * rate:
+            acc = 2.0 * z2 * w2 * (-rate - ri)
+        else:
+            acc = w2 * w2 * e - 2.0 * z2 * w2 * ri
         dx[8 + i] = ri
         dx[11 + i] = acc
 

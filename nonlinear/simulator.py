@@ -43,15 +43,22 @@ from nonlinear.reference import measure
 from nonlinear.result import SimResult
 from nonlinear.scenario import (FC_ATT_QUANTUM, FC_CMD_DELAY_STEPS, FC_CMD_REFERENCE, FC_DELAY_STEPS, FC_DISCRETE, FC_GAIN,
                                 FC_PERTURBED, FC_RATE_QUANTUM, FC_SAMPLE_STEPS, FC_SENSED, G_ALPHA, G_ATTITUDE,
-                                G_ATTITUDE_MAX, G_RATES, G_RATES_MAX, GL_FIRST_STEP, GL_FIRST_VALUE, GL_STEPS,
-                                GL_WORST_EXCESS, GL_WORST_VALUE, GUARD_NAMES, GUARD_UNITS, FlightComputer,
-                                Scenario, guard_limit, guard_message, guard_report)
-from nonlinear.stream import Stream, StreamSpec, metric_outputs, stream_sample
+                                G_RATES, GL_FIRST_VALUE, GUARD_NAMES, GUARD_UNITS, FlightComputer, Scenario,
+                                guard_limit, guard_message, guard_report)
+from nonlinear.stream import Stream, StreamSpec, check_guards, metric_outputs, stream_sample
 from nonlinear.vehicle import VehicleModel
 from safeio.errors import ConfigError, DivergenceError, GuardWarning
 
 OK, NONFINITE_STATE, GIMBAL_LOCK, NONFINITE_COMMAND, GUARD_STOP = 0, 1, 2, 3, 4
-ctrl_output = ctrl_derivative = None   # the controller's compiled functions, bound by compiled_loop
+# the controller's compiled functions, bound by compiled_loop
+ctrl_output = ctrl_derivative = ctrl_output_and_derivative = None
+
+
+def _output_and_derivative(t, y, xc, pc, pn, sig):
+    """The command and the controller-state derivative at one measurement (the default of a
+    controller without its own ``output_and_derivative``, which shares their common work)."""
+    u = ctrl_output(t, y, xc, pc, pn, sig)
+    return u, ctrl_derivative(t, y, xc, u, pc, pn)
 
 
 @jit
@@ -66,45 +73,6 @@ def _accumulate(acc, weight, k):
     """acc += weight k (in place)."""
     for i in range(acc.size):
         acc[i] += weight * k[i]
-
-
-@jit
-def _record(guard_log, row, k, value, excess):
-    """Note a guard crossing at step k (value in the guard's unit, excess beyond the limit)."""
-    if guard_log[row, GL_STEPS] == 0.0:
-        guard_log[row, GL_FIRST_STEP] = k
-        guard_log[row, GL_FIRST_VALUE] = value
-    if excess > guard_log[row, GL_WORST_EXCESS]:
-        guard_log[row, GL_WORST_EXCESS] = excess
-        guard_log[row, GL_WORST_VALUE] = value
-    guard_log[row, GL_STEPS] += 1.0
-
-
-@jit
-def check_guards(k, x, alpha, p, g, guard_log):
-    """Check the physical-limit guards on the state x at step k; the row of a "stop" guard
-    that is crossed (0 alpha, 1 rates, 2 attitude), else -1. Crossings are recorded in
-    ``guard_log`` (rows by guard, columns ``GL_*``)."""
-    stop = -1
-    if g[G_ALPHA] != 0.0:
-        lo, hi = p[L.P_ALPHA_MIN], p[L.P_ALPHA_MAX]
-        if alpha < lo or alpha > hi:
-            _record(guard_log, 0, k, alpha, lo - alpha if alpha < lo else alpha - hi)
-            if g[G_ALPHA] == 2.0:
-                stop = 0
-    if g[G_RATES] != 0.0:
-        rate = max(abs(x[L.W]), abs(x[L.W + 1]), abs(x[L.W + 2]))
-        if rate > g[G_RATES_MAX]:
-            _record(guard_log, 1, k, rate, rate - g[G_RATES_MAX])
-            if g[G_RATES] == 2.0 and stop < 0:
-                stop = 1
-    if g[G_ATTITUDE] != 0.0:
-        angle = max(abs(x[L.OM]), abs(x[L.OM + 1]), abs(x[L.OM + 2]))
-        if angle > g[G_ATTITUDE_MAX]:
-            _record(guard_log, 2, k, angle, angle - g[G_ATTITUDE_MAX])
-            if g[G_ATTITUDE] == 2.0 and stop < 0:
-                stop = 2
-    return stop
 
 
 @jit
@@ -200,12 +168,13 @@ def _loop(x0, xc0, p, pn, pc, r, g, fc, noise, dt, n_steps, log_every, hold, n_s
                 read_sensors(k, y, state_history, fc, noise[k // per_sample], y_read, error)
             else:
                 y_read[:] = y
-            u = ctrl_output(t, y_read, xc, pc, pn, sig)
+            if discrete or not sensed:   # the derivative at this measurement is needed too
+                u, kc_sample = ctrl_output_and_derivative(t, y_read, xc, pc, pn, sig)
+            else:
+                u = ctrl_output(t, y_read, xc, pc, pn, sig)
             for i in range(3):
                 if not math.isfinite(u[i]):
                     return NONFINITE_COMMAND, k, i, n_log, x, xc
-            if discrete:
-                kc_sample = ctrl_derivative(t, y_read, xc, u, pc, pn)
             if not perturbed:
                 d2c = allocate(y_read, u, pn)
         if perturbed:
@@ -247,6 +216,8 @@ def _loop(x0, xc0, p, pn, pc, r, g, fc, noise, dt, n_steps, log_every, hold, n_s
             if sensed:
                 _with_error(y, error, y_stage)
                 kc = ctrl_derivative(t, y_stage, xc, u, pc, pn)
+            elif sample:   # y_read is y: the sample's derivative
+                kc = kc_sample
             else:
                 kc = ctrl_derivative(t, y, xc, u, pc, pn)
             acc_c[:] = kc
@@ -305,6 +276,12 @@ def compiled_loop(controller_class):
         env = dict(_loop.__globals__)
         env["ctrl_output"] = controller_class.output
         env["ctrl_derivative"] = controller_class.derivative
+        both = getattr(controller_class, "output_and_derivative", None)
+        if both is None:
+            both = types.FunctionType(_output_and_derivative.__code__, env, f"{name}_both")
+            both.__qualname__, both.__module__ = both.__name__, __name__
+            both = jit(both)
+        env["ctrl_output_and_derivative"] = both
         fn = types.FunctionType(_loop.__code__, env, name)
         fn.__qualname__ = name
         fn.__module__ = __name__

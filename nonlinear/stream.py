@@ -13,7 +13,9 @@ accumulators hold just enough to give, at the end of the run, every metric that
   indicator, and the total variation of the command, each summed with Neumaier's
   compensated summation;
 * the peak of every controller signal, and the largest and final Euclidean norm of groups
-  of controller states (the ADP weight vectors).
+  of controller states (the ADP weight vectors);
+* the guard statistics (:func:`check_guards`: per guard the first crossing, the worst excess
+  and the number of steps outside the limit).
 
 The trapezoid terms are formed as the log's NumPy code forms them (``d * (y_k + y_k-1) /
 2.0`` with ``d = t_k - t_k-1``); only the order of summation differs (NumPy sums pairwise).
@@ -35,6 +37,8 @@ import numpy as np
 from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.plant import _deflection, _gain_factor, rate_saturated
+from nonlinear.scenario import (G_ALPHA, G_ATTITUDE, G_ATTITUDE_MAX, G_RATES, G_RATES_MAX, GL_FIRST_STEP,
+                                GL_FIRST_VALUE, GL_STEPS, GL_WORST_EXCESS, GL_WORST_VALUE)
 
 #: Settling thresholds [deg] and final window of the steady accuracy [s] (the report's).
 SETTLING_THRESHOLDS_DEG = (0.1, 0.01)
@@ -66,6 +70,45 @@ def _compensated_add(acc, row, col, value):
     else:
         acc[row, col + 1] += (value - total) + s
     acc[row, col] = total
+
+
+@jit
+def _record(guard_log, row, k, value, excess):
+    """Note a guard crossing at step k (value in the guard's unit, excess beyond the limit)."""
+    if guard_log[row, GL_STEPS] == 0.0:
+        guard_log[row, GL_FIRST_STEP] = k
+        guard_log[row, GL_FIRST_VALUE] = value
+    if excess > guard_log[row, GL_WORST_EXCESS]:
+        guard_log[row, GL_WORST_EXCESS] = excess
+        guard_log[row, GL_WORST_VALUE] = value
+    guard_log[row, GL_STEPS] += 1.0
+
+
+@jit
+def check_guards(k, x, alpha, p, g, guard_log):
+    """Check the physical-limit guards on the state x at step k; the row of a "stop" guard
+    that is crossed (0 alpha, 1 rates, 2 attitude), else -1. Crossings are recorded in
+    ``guard_log`` (rows by guard, columns ``GL_*``)."""
+    stop = -1
+    if g[G_ALPHA] != 0.0:
+        lo, hi = p[L.P_ALPHA_MIN], p[L.P_ALPHA_MAX]
+        if alpha < lo or alpha > hi:
+            _record(guard_log, 0, k, alpha, lo - alpha if alpha < lo else alpha - hi)
+            if g[G_ALPHA] == 2.0:
+                stop = 0
+    if g[G_RATES] != 0.0:
+        rate = max(abs(x[L.W]), abs(x[L.W + 1]), abs(x[L.W + 2]))
+        if rate > g[G_RATES_MAX]:
+            _record(guard_log, 1, k, rate, rate - g[G_RATES_MAX])
+            if g[G_RATES] == 2.0 and stop < 0:
+                stop = 1
+    if g[G_ATTITUDE] != 0.0:
+        angle = max(abs(x[L.OM]), abs(x[L.OM + 1]), abs(x[L.OM + 2]))
+        if angle > g[G_ATTITUDE_MAX]:
+            _record(guard_log, 2, k, angle, angle - g[G_ATTITUDE_MAX])
+            if g[G_ATTITUDE] == 2.0 and stop < 0:
+                stop = 2
+    return stop
 
 
 @jit

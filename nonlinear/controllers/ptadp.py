@@ -210,14 +210,14 @@ def _gain_projection(ups, S_i, rho_i, xi):
     return v, -v * a
 
 
-@jit
-def _output(t, y, xc, pc, pn, sig):
-    sm = _sliding_mode(y, xc, pc, pn)
+@jit(inline="always")
+def _command(sm, xc, pc, sig, dW_a, dW_c):
+    """The moment command u [N m] from the sliding-mode part; fills the logged signals and, with
+    the ADP on, the weight rates dW_a, dW_c (left as they are with it off)."""
     M_rl = (0.0, 0.0, 0.0)
     delta = 0.0
     if pc[C_ADP] != 0.0:
-        rates = np.empty(2 * NB)  # not needed here: the derivative integrates them
-        M_rl, delta = _adp(sm, xc, pc, rates[:NB], rates[NB:])
+        M_rl, delta = _adp(sm, xc, pc, dW_a, dW_c)
     ups, xi, S, B, Binv = sm.ups, pc[C_XI], sm.S, sm.B, sm.B_inv
     # U_RL = -Upsilon diag(v) S / 2 with rho = B M_RL (eq. 46)
     v0, U_rl0 = _gain_projection(ups, S[0], row_dot(B, 0, M_rl[0], M_rl[1], M_rl[2]), xi)
@@ -246,14 +246,35 @@ def _output(t, y, xc, pc, pn, sig):
 
 
 @jit
+def _output(t, y, xc, pc, pn, sig):
+    rates = np.empty(2 * NB)  # not needed here: the derivative integrates them
+    return _command(_sliding_mode(y, xc, pc, pn), xc, pc, sig, rates[:NB], rates[NB:])
+
+
+@jit(inline="always")
+def _switching_gain_rates(sm, pc, dxc):
+    for i in range(3):
+        dxc[X_LAM + i] = pc[C_C + i] * abs(sm.S[i])  # d lambda_i / dt = c_i |S_i|
+
+
+@jit
 def _derivative(t, y, xc, u, pc, pn):
     sm = _sliding_mode(y, xc, pc, pn)
     dxc = np.zeros(NXC)  # weights frozen without the ADP
-    for i in range(3):
-        dxc[X_LAM + i] = pc[C_C + i] * abs(sm.S[i])  # d lambda_i / dt = c_i |S_i|
+    _switching_gain_rates(sm, pc, dxc)
     if pc[C_ADP] != 0.0:
         _adp(sm, xc, pc, dxc[X_WA:X_WA + NB], dxc[X_WC:X_WC + NB])
     return dxc
+
+
+@jit
+def _output_and_derivative(t, y, xc, pc, pn, sig):
+    """(:func:`_output`, :func:`_derivative`) at one measurement from one evaluation of the
+    surface and the actor-critic (PT-ADP's derivative does not depend on u)."""
+    sm = _sliding_mode(y, xc, pc, pn)
+    dxc = np.zeros(NXC)
+    _switching_gain_rates(sm, pc, dxc)
+    return _command(sm, xc, pc, sig, dxc[X_WA:X_WA + NB], dxc[X_WC:X_WC + NB]), dxc
 
 
 class PTADP(Controller):
@@ -302,6 +323,7 @@ class PTADP(Controller):
     signal_names, signal_units = SIGNALS.names, SIGNALS.units
     output = staticmethod(_output)
     derivative = staticmethod(_derivative)
+    output_and_derivative = staticmethod(_output_and_derivative)
 
     @property
     def k(self) -> float:

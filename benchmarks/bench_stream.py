@@ -1,0 +1,109 @@
+"""Speed at study scale: streamed metrics, the PT-ADP step, study throughput, as ratios.
+
+Usage::
+
+    python benchmarks/bench_stream.py [--repeats 7] [--study-runs 1000] [--workers W]
+
+All runs are the paper scenario, 20 s at 1 ms (20 000 RK4 steps). Single runs are timed in CPU
+time of this process (``time.process_time``, best of ``--repeats`` warm runs), which a shared,
+loaded machine disturbs far less than wall time; the study, spread over worker processes, is
+timed in wall time (``uptime`` is printed before and after). Printed ratios:
+
+1. PD, streamed metrics only (``log_every=None``) against the fully compiled scalar loop of
+   ``bench_simulator.py`` (the same closed loop, logging x and u) - goal <= 1.5x;
+2. PD logged every step against PD streamed;
+3. the PT-ADP step against the PD step, both streamed - goal <= 1.6x;
+4. study throughput (``run_study``, ``processes`` backend, PT-ADP, Monte Carlo over
+   ``DEFAULT_UNCERTAINTY``, streamed metrics) against its floor: cores / (CPU time of one
+   streamed PT-ADP run) - and the time of 1000 such runs (goal < 30 s on 2 cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import subprocess
+import time
+
+import numpy as np
+
+from analysis.backends import default_workers
+from analysis.metrics import stream_spec
+from analysis.study import DEFAULT_UNCERTAINTY, make_study, run_study, warm_up
+from bench_simulator import scalar_loop
+from hmv.registry import make_controller
+from nonlinear import layout as L
+from nonlinear.scenario import build_scenario
+from nonlinear.simulator import simulate
+
+
+def cpu_best(repeats: int, fn) -> float:
+    """Smallest CPU time [s] of this process over ``repeats`` calls of ``fn``."""
+    best = math.inf
+    for _ in range(repeats):
+        start = time.process_time()
+        fn()
+        best = min(best, time.process_time() - start)
+    return best
+
+
+def load() -> str:
+    return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeats", type=int, default=7, help="timed repetitions of a single run (best kept)")
+    parser.add_argument("--study-runs", type=int, default=1000, help="runs of the study (0: skip it)")
+    parser.add_argument("--workers", type=int, default=default_workers(), help="study processes")
+    args = parser.parse_args(argv)
+    print(f"load before: {load()}")
+    scenario = build_scenario("paper")
+    n = scenario.n_steps
+    spec = stream_spec()
+    runs = {}
+    for name in ("pd", "ptadp"):
+        controller = make_controller(name, scenario.vehicle)
+        for log_every in (None, 1):
+            simulate(scenario, controller, log_every=log_every, stream=spec)      # load / compile
+            runs[name, log_every] = cpu_best(args.repeats, lambda: simulate(scenario, controller,
+                                                                          log_every=log_every, stream=spec))
+    pd = make_controller("pd", scenario.vehicle)
+    x0, p, pn, r = scenario.initial_state(), scenario.plant.pack(), scenario.vehicle.pack(), scenario.reference.pack()
+    log_x, log_u = np.empty((n + 1, L.NX)), np.empty((n + 1, 3))
+    scalar_loop(x0, p, pn, r, pd.k_p, pd.k_d, scenario.dt_s, n, log_x, log_u)
+    full = simulate(scenario, pd)
+    mismatch = np.abs(log_x - np.column_stack([full[s] for s in L.STATE_NAMES])).max()
+    scalar = cpu_best(args.repeats, lambda: scalar_loop(x0, p, pn, r, pd.k_p, pd.k_d, scenario.dt_s, n, log_x, log_u))
+
+    def per_step(seconds):
+        return f"{seconds * 1e3:7.1f} ms CPU ({seconds / n * 1e6:.2f} us/step)"
+    print(f"paper scenario, {n} steps; CPU time, best of {args.repeats}")
+    print(f"  scalar loop (PD, logs x and u; max |x - x_simulate| = {mismatch:.1e}): {per_step(scalar)}")
+    for (name, log_every), seconds in runs.items():
+        print(f"  {name:5s} {'streamed, no log' if log_every is None else 'logged every step':18s}: {per_step(seconds)}")
+    pd_stream, ptadp_stream = runs["pd", None], runs["ptadp", None]
+    print(f"ratio PD streamed / scalar loop:    {pd_stream / scalar:5.2f}x  (goal <= 1.5x)")
+    print(f"ratio PD logged / PD streamed:      {runs['pd', 1] / pd_stream:5.2f}x")
+    print(f"ratio PT-ADP logged / streamed:     {runs['ptadp', 1] / ptadp_stream:5.2f}x")
+    print(f"ratio PT-ADP step / PD step:        {ptadp_stream / pd_stream:5.2f}x  (goal <= 1.6x)")
+    if args.study_runs:
+        study = make_study("paper", ["ptadp"], distributions=DEFAULT_UNCERTAINTY, runs=args.study_runs, seed=7)
+        warm_up(study)
+        start = time.perf_counter()
+        table = run_study(study, backend="processes", workers=args.workers, progress=False)
+        wall = time.perf_counter() - start
+        cores = min(args.workers, os.cpu_count() or 1)
+        floor = cores / ptadp_stream
+        rate = args.study_runs / wall
+        print(f"study: {args.study_runs} PT-ADP runs on {args.workers} processes in {wall:.1f} s wall "
+              f"({rate:.1f} runs/s, {int((table['status'] != 'ok').sum())} diverged); floor {cores} cores / "
+              f"{ptadp_stream * 1e3:.1f} ms = {floor:.1f} runs/s; ratio {rate / floor:.2f} of the floor; "
+              f"1000 runs: {1000 / rate:.1f} s (goal < 30 s)")
+    print(f"load after: {load()}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
