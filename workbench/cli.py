@@ -3,8 +3,11 @@
 Commands
 --------
 simulate    one scenario with one controller; ``--json`` prints its metrics
-lpv         LMI design and margins (``lpv design``, ``lpv margins``)
-study       Monte Carlo and parameter sweeps
+lpv         LMI design, margins, loops and rate-bounded analysis
+study       Monte Carlo, parameter sweeps, measured bandwidth and margins
+designer    the LPV/LMI design page in the browser
+
+The same program is installed as the console script ``hmv`` (``hmv --help``).
 
 Every rejected input (and a run that diverges, or a file that cannot be
 written) prints one line ``error: <field>: <message>`` to stderr and exits
@@ -19,18 +22,48 @@ import json
 import sys
 import warnings
 from contextlib import contextmanager
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from safeio.errors import ConfigError, WorkbenchError, WorkbenchWarning
 from safeio.files import writable_target
 from workbench import cli_lpv, cli_study, designer
+from workbench.cli_format import HelpFormatter, examples, names
 
 #: sub-command modules: each exposes add_parser(subparsers) and run(args) -> int
 _SUBCOMMANDS = (cli_lpv, cli_study, designer)
 
 
+#: epilogs of the sub-commands whose module gives none
+_EPILOGS = {"designer": examples(("python -m workbench designer --port 5007",
+                                  "serve the page on http://127.0.0.1:5007/ until Ctrl-C"))}
+
+
+def package_version() -> str:
+    """The installed version of the workbench.
+
+    Returns
+    -------
+    str
+        The version of the ``hmv-workbench`` distribution, or ``"unknown"`` when the package runs
+        from a source tree that was never installed.
+    """
+    try:
+        return version("hmv-workbench")
+    except PackageNotFoundError:
+        return "unknown"
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse whose bad arguments are a ConfigError (one line, status 2, from :func:`run_command`)."""
+    """argparse whose bad arguments are a ConfigError (one line, status 2, from :func:`run_command`).
+
+    Its help shows the defaults and keeps descriptions and epilogs as written
+    (:class:`workbench.cli_format.HelpFormatter`); sub-parsers inherit both.
+    """
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message):
         raise ConfigError(self.prog, message)
@@ -57,6 +90,20 @@ def run_command(command, argv, debug: bool) -> int:
 
     Workbench errors and file-system errors print ``error: ...`` (one line) to
     stderr and give status 2, Ctrl-C gives 130; ``debug`` re-raises instead.
+
+    Parameters
+    ----------
+    command : callable
+        The program, called without arguments; it returns its exit status (None means 0).
+    argv : list of str
+        The command line, kept for the caller's record (the program has parsed it already).
+    debug : bool
+        Re-raise errors and interruptions with their traceback instead of one line.
+
+    Returns
+    -------
+    int
+        The exit status: the program's, 2 for bad input or a failed run, 130 when interrupted.
     """
     try:
         with _one_line_warnings():
@@ -79,16 +126,32 @@ def run_command(command, argv, debug: bool) -> int:
 def _add_simulate(sub) -> None:
     from hmv.registry import REGISTRY
     from nonlinear.scenario import SCENARIOS
-    p = sub.add_parser("simulate", help="simulate one scenario with one controller")
-    p.add_argument("--scenario", help=f"named scenario: {', '.join(SCENARIOS)} (default: the --config file's "
+    text = ("simulate one scenario with one controller: settling times, steady accuracy and moments\n"
+            "of every channel, or the whole set of metrics as JSON")
+    p = sub.add_parser("simulate", help="simulate one scenario with one controller", description=text,
+                       epilog=examples(
+                           ("python -m workbench simulate --scenario paper --controller ptadp",
+                            "the paper's controller on the paper scenario: a summary per channel"),
+                           ("python -m workbench simulate --scenario sinusoid --controller esoft --out run.npz",
+                            "ref [13]'s controller tracking sines, the run saved for plotting"),
+                           ("python -m workbench simulate --config my.toml --controller pd --json",
+                            "a scenario and gains from a TOML file, every metric as JSON")))
+    p.add_argument("--scenario", metavar="NAME",
+                   help=f"named scenario, one of {names(SCENARIOS)} (default: the --config file's "
                    "[scenario] base, else paper; given here, it wins over the file's base)")
-    p.add_argument("--controller", default="pd",
-                   help=f"registered controller: {', '.join(REGISTRY)} (parameters: [controllers.<name>] of --config)")
-    p.add_argument("--config", type=Path, help="TOML file: [scenario] and [controllers.<name>] tables")
-    p.add_argument("--out", type=Path, help="save the run (.npz)")
+    p.add_argument("--controller", default="pd", metavar="NAME",
+                   help=f"registered controller, one of {names(REGISTRY)} (parameters: [controllers.<name>] "
+                        "of --config)")
+    p.add_argument("--config", type=Path, metavar="FILE", help="TOML file: [scenario] and [controllers.<name>] tables")
+    p.add_argument("--out", type=Path, metavar="FILE", help="save the run (.npz)")
     p.add_argument("--force", action="store_true", help="overwrite an existing --out file")
     p.add_argument("--json", action="store_true", help="print the run's metrics as JSON on stdout")
     p.set_defaults(run=_run_simulate)
+
+
+def _seconds(value) -> str:
+    """A settling time for the summary: ``1.11 s``, or ``not settled``."""
+    return "not settled" if value is None else f"{value:.3g} s"
 
 
 def _run_simulate(args) -> int:
@@ -119,33 +182,66 @@ def _run_simulate(args) -> int:
         sys.stdout.write("\n")
     else:
         m = summary["metrics"]["channels"]
-        print(f"{scenario.name} / {controller.name}: {result.meta['wall_time_s']:.3f} s wall")
+        print(f"{scenario.name} / {controller.name}: {float(result.t[-1]):.3g} s simulated in "
+              f"{result.meta['wall_time_s']:.2f} s; steady accuracy over the last {window:.3g} s")
         for ch, v in m.items():
             ts = v["settling_time_s"]
-            print(f"  {ch:5s} t_s(0.1 deg) = {ts['0.1']}  t_s(0.01 deg) = {ts['0.01']}  "
-                  f"steady = {v['steady_accuracy_deg']:.4g} deg  peak = {v['peak_moment_Nm']:.4g} N m")
+            print(f"  {ch:5s}  t_s(0.1 deg) = {_seconds(ts['0.1']):11s}  t_s(0.01 deg) = {_seconds(ts['0.01']):11s}  "
+                  f"steady = {v['steady_accuracy_deg']:.3g} deg  peak = {v['peak_moment_Nm']:.4g} N m")
         if args.out is not None:
             print(f"  saved {args.out}")
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="python -m workbench", description=__doc__.split("\n\n")[0])
+def build_parser(prog: str = "python -m workbench") -> argparse.ArgumentParser:
+    """The parser of the command line, every sub-command included.
+
+    Parameters
+    ----------
+    prog : str, optional
+        The program name its usage lines show (``hmv`` for the console script).
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser; ``parse_args`` gives a namespace whose ``run(args)`` runs the chosen command.
+    """
+    parser = _Parser(prog=prog, description="control design for hypersonic morphing vehicles: simulate a "
+                                            "controller, design and\nanalyse the linear ones, run studies "
+                                            "(the report is python -m workbench.report)",
+                     epilog=examples((f"{prog} simulate --scenario paper --controller ptadp", "one run, summarised"),
+                                     (f"{prog} simulate --help", "the options of one command")))
+    parser.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _add_simulate(sub)
     for module in _SUBCOMMANDS:
         module.add_parser(sub)
+    for command, epilog in _EPILOGS.items():
+        if command in sub.choices and not sub.choices[command].epilog:
+            sub.choices[command].epilog = epilog
     return parser
 
 
 def main(argv=None) -> int:
-    """Entry point; returns the exit status (0 ok, 2 bad input or failed run, 130 interrupted)."""
+    """Entry point of ``python -m workbench`` and of the console script ``hmv``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after the program name (default: those of the process).
+
+    Returns
+    -------
+    int
+        The exit status: 0 ok, 2 bad input or a failed run, 130 interrupted.
+    """
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv  # anywhere on the line, before or after the command
+    prog = "hmv" if Path(sys.argv[0]).name == "hmv" else "python -m workbench"
 
     def command():
-        args = build_parser().parse_args([a for a in argv if a != "--debug"])
+        args = build_parser(prog).parse_args([a for a in argv if a != "--debug"])
         return args.run(args)
 
     return run_command(command, argv, debug=debug)

@@ -39,6 +39,7 @@ import numpy as np
 
 from safeio.errors import ConfigError
 from safeio.files import atomic_open
+from workbench.cli_format import examples, names
 
 LINEAR_CONTROLLERS = ("lpv_ref9", "lqr")
 #: Default fine-grid step of ``lpv design`` [deg] (that of :func:`lpv.verify.verify_design`).
@@ -47,12 +48,31 @@ VERIFY_STEP_DEG = 0.25
 
 def add_parser(subparsers) -> None:
     """Add the ``lpv`` command with its ``design`` and ``margins`` sub-commands."""
-    lpv = subparsers.add_parser("lpv", help="LMI design and margins (lpv design, lpv margins)")
+    lpv = subparsers.add_parser(
+        "lpv", help="LMI design, margins, loops and rate-bounded analysis",
+        description="linear design and analysis of the scheduled controllers: the LMI design (regional,\n"
+                    "ref [9], or one rate-bounded gain), linear margins on a sweep grid, the loops at one\n"
+                    "sweep, and the rate-bounded induced-L2 analysis",
+        epilog=examples(("python -m workbench lpv design --regions 4 --sweep-range 5 25 --json",
+                         "ref [9]'s regional design, verified, as JSON"),
+                        ("python -m workbench lpv margins --controller lqr --sweep-grid 9",
+                         "linear margins of the LQR schedule at 9 sweeps")))
     kinds = lpv.add_subparsers(dest="lpv_kind", required=True)
-    d = kinds.add_parser("design", help="regional LPV state-feedback design by LMIs (ref [9])",
-                         description="regional LPV state-feedback design by LMIs (ref [9]); every option "
-                                     "overrides the same key of --config")
-    d.add_argument("--config", type=Path, help="TOML design file with the tables [lpv], [lmi], [weights] "
+    d = kinds.add_parser(
+        "design", help="LPV state-feedback design by LMIs (regional, ref [9]; or --method pdlf)",
+        description="LPV state-feedback design by LMIs: ref [9]'s regional design (one gain per region,\n"
+                    "switched by sweep) or, with --method pdlf, one gain smooth in the sweep for a bounded\n"
+                    "sweep rate. The design is verified on a fine grid; every option overrides the same key\n"
+                    "of --config. Exit status 1 when a region is not certified or the loop with the\n"
+                    "actuators is unstable.",
+        epilog=examples(
+            ("python -m workbench lpv design --regions 4 --sweep-range 5 25 --gamma 3.5 --decay 0.5 --eps 1e-4 "
+             "--overlap 1", "the ref [9] design with the printed parameters"),
+            ("python -m workbench lpv design --gamma min --gain-bound 10 --out design.json",
+             "the least level per region, written with every matrix for python -m lpv.recheck design.json"),
+            ("python -m workbench lpv design --method pdlf --rate-bound 10 --json",
+             "one rate-bounded gain over the range, as JSON")))
+    d.add_argument("--config", type=Path, metavar="FILE", help="TOML design file with the tables [lpv], [lmi], [weights] "
                                               "(lpv.design_config)")
     d.add_argument("--regions", type=int, help="number of regions n_c (default 4)")
     d.add_argument("--sweep-range", type=float, nargs=2, metavar=("LO", "HI"),
@@ -67,19 +87,30 @@ def add_parser(subparsers) -> None:
     d.add_argument("--W-e", type=float, dest="W_e", help="attitude-error weight [N m/rad] (default 2000)")
     d.add_argument("--W-u", type=float, dest="W_u", help="moment weight [-] (default 1)")
     d.add_argument("--points", type=int, help="equally spaced design points per region (default 3)")
-    d.add_argument("--solver", help="CLARABEL (default) or SCS")
+    d.add_argument("--solver", metavar="NAME", help="conic solver, CLARABEL (default) or SCS")
     d.add_argument("--verify-step", type=float, default=VERIFY_STEP_DEG, help="fine verification grid step [deg]")
     d.add_argument("--no-cache", action="store_true", help="solve afresh: neither read nor write the design cache "
                                                            "(lpv.cache)")
     d.add_argument("--json", action="store_true", help="print the whole design as JSON on stdout")
-    d.add_argument("--out", type=Path, help="also write the JSON to this file")
+    d.add_argument("--out", type=Path, metavar="FILE", help="also write the JSON to this file")
     d.add_argument("--force", action="store_true", help="overwrite an existing --out file")
     d.set_defaults(run=run)
-    m = kinds.add_parser("margins", help="margins and bandwidth of a controller on a sweep grid",
-                         description="margins and bandwidth of a controller on a sweep grid")
-    m.add_argument("--controller", default="lpv_ref9", help="scheduled linear controller (lpv_ref9, lqr)")
-    m.add_argument("--sweep-grid", type=int, default=5, help="number of sweeps over the controller's range")
-    m.add_argument("--config", type=Path, help="TOML file with [controllers.<name>] parameters")
+    m = kinds.add_parser(
+        "margins", help="linear margins and bandwidth of a scheduled controller on a sweep grid",
+        description="per-channel gain, phase and delay margins, crossover, closed-loop bandwidth and its\n"
+                    "ratio to the actuator bandwidth, and the MIMO disk margin, of a scheduled linear\n"
+                    "controller on equally spaced sweeps of its range (loop broken at the plant input,\n"
+                    "actuators in the loop); the bandwidth of any controller measured on the nonlinear\n"
+                    "model is 'study bandwidth'",
+        epilog=examples(("python -m workbench lpv margins --controller lpv_ref9 --sweep-grid 9",
+                         "ref [9]'s schedule at 9 sweeps from 5 to 25 deg"),
+                        ("python -m workbench lpv margins --controller lqr --sweep-grid 1 --json",
+                         "the LQR schedule at the middle of its range, as JSON")))
+    m.add_argument("--controller", default="lpv_ref9", metavar="NAME",
+                   help=f"scheduled linear controller, one of {names(LINEAR_CONTROLLERS)}")
+    m.add_argument("--sweep-grid", type=int, default=5, metavar="N",
+                   help="number of equally spaced sweeps over the controller's range, 1..200 (1: its middle)")
+    m.add_argument("--config", type=Path, metavar="FILE", help="TOML file with [controllers.<name>] parameters")
     m.add_argument("--json", action="store_true", help="print the study as JSON on stdout")
     m.set_defaults(run=run)
     from workbench.cli_lpv_analyze import add_analyze_parser

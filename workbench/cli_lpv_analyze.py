@@ -4,7 +4,7 @@ Examples
 --------
 ``python -m workbench lpv analyze --controller lpv_ref9 --rate-bound 10 --basis 1,s,s2 --json``
     The closed loop of a workbench schedule (``lpv_ref9``, ``lqr``, the static adapter ``lti_gains``:
-    any controller flying a packed gain schedule) linearised on ``--grid`` sweeps over its range, analysed for
+    any controller flying a packed gain schedule) linearised on ``--sweep-grid`` sweeps over its range, analysed for
     ``|sigma_dot| <= nu`` [deg/s] with ``X(sigma) = sum f_i(sigma) X_i``. The JSON gives gamma
     (the solver's and the NumPy-certified one), the ``X_i``, the status, the cvxpy compile and
     solver times, the constant-X bound (rate-unbounded when ``A`` does not depend on the rate; with
@@ -39,29 +39,41 @@ from pathlib import Path
 import numpy as np
 
 from safeio.errors import ConfigError
+from workbench.cli_format import examples
 
 
 
 def add_analyze_parser(kinds) -> None:
     """Add ``analyze`` to the ``lpv`` sub-commands."""
-    a = kinds.add_parser("analyze", help="rate-bounded induced-L2 analysis of a schedule or a gridded LPV file",
-                         description="rate-bounded induced-L2 analysis (parameter-dependent Lyapunov LMIs)")
+    a = kinds.add_parser(
+        "analyze", help="rate-bounded induced-L2 analysis of a schedule or a gridded LPV file",
+        description="rate-bounded induced-L2 analysis (parameter-dependent Lyapunov LMIs) of the closed\n"
+                    "loop of a scheduled linear controller, or of a gridded LPV system from a file: the\n"
+                    "certified gamma for |sigma_dot| <= nu, the constant-X and frozen-point bounds, a\n"
+                    "simulated lower bound, and the certificate checked on a finer grid. Exit status 1\n"
+                    "without a certified bound.",
+        epilog=examples(("python -m workbench lpv analyze --controller lpv_ref9 --rate-bound 10 --basis 1,s,s2",
+                         "ref [9]'s schedule for sweep rates up to 10 deg/s"),
+                        ("python -m workbench lpv analyze --system plant.npz --rate-bound 0.5 --json",
+                         "your own gridded system (grid, A, B, C, D, basis, basis_derivative), as JSON")))
     src = a.add_mutually_exclusive_group(required=True)
-    src.add_argument("--controller", help="a scheduled linear controller (lpv_ref9, lqr)")
-    src.add_argument("--system", type=Path, help="gridded LPV system (.npz: grid, A, B, C, D, basis, basis_derivative)")
+    src.add_argument("--controller", metavar="NAME",
+                     help="a controller flying a packed gain schedule: lpv_ref9, lqr or lti_gains")
+    src.add_argument("--system", type=Path, metavar="FILE", help="gridded LPV system (.npz: grid, A, B, C, D, basis, basis_derivative)")
     a.add_argument("--rate-bound", type=float, required=True, dest="rate_bound",
                    help="bound nu on |sigma_dot| (> 0) [deg/s for --controller; grid unit/s for --system]")
     a.add_argument("--basis", help="basis of X(sigma), monomials of the normalised sweep (default 1,s,s2; "
                                    "--controller only)")
-    a.add_argument("--grid", type=int, default=9, help="analysis grid points over the controller's range (default 9)")
+    a.add_argument("--sweep-grid", type=int, default=9, dest="grid", metavar="N",
+                   help="analysis sweeps, equally spaced over the controller's range, 2..60")
     a.add_argument("--sweep-range", type=float, nargs=2, metavar=("LO", "HI"), dest="sweep_range",
                    help="sweeps to analyse [deg] (default the controller's range)")
-    a.add_argument("--fine-factor", type=int, default=4, help="the check grid is this many times finer (>= 4)")
+    a.add_argument("--fine-factor", type=int, default=4, help="the check grid is this many times finer, 4..20")
     a.add_argument("--actuators", action="store_true", help="the loop with the 25 Hz surface actuators (15 states)")
     a.add_argument("--no-rate-terms", action="store_true", help="leave the plant's sweep-rate term out of A")
     a.add_argument("--no-trajectory", action="store_true", help="skip the simulated worst-trajectory lower bound")
-    a.add_argument("--solver", default="CLARABEL", help="CLARABEL (default) or SCS")
-    a.add_argument("--config", type=Path, help="TOML file with [controllers.<name>] parameters")
+    a.add_argument("--solver", default="CLARABEL", metavar="NAME", help="conic solver, CLARABEL or SCS")
+    a.add_argument("--config", type=Path, metavar="FILE", help="TOML file with [controllers.<name>] parameters")
     a.add_argument("--json", action="store_true", help="print the analysis as JSON on stdout")
     a.set_defaults(run=run)
     design = kinds.choices.get("design")
@@ -82,14 +94,15 @@ def _add_pdlf_method(design) -> None:
     design.add_argument("--rate-bound", type=float, dest="rate_bound", default=None,
                         help="pdlf: bound on |sigma_dot| [deg/s] (>= 0, default 10)")
     design.add_argument("--basis", default=None, help="pdlf: basis of X(sigma) and Y(sigma) (default 1,s,s2)")
-    design.add_argument("--grid", type=int, default=None, help="pdlf: equally spaced design sweeps (default 9)")
+    design.add_argument("--sweep-grid", type=int, default=None, dest="grid", metavar="N",
+                        help="pdlf: equally spaced design sweeps over --sweep-range (default 9)")
 
     def dispatch(args) -> int:
         if args.method == "pdlf":
             return run_pdlf(args)
-        for name in ("rate_bound", "basis", "grid"):
+        for name, option in (("rate_bound", "--rate-bound"), ("basis", "--basis"), ("grid", "--sweep-grid")):
             if getattr(args, name) is not None:
-                raise ConfigError(f"--{name.replace('_', '-')}", "applies to --method pdlf only", getattr(args, name))
+                raise ConfigError(option, "applies to --method pdlf only", getattr(args, name))
         return regional_run(args)
 
     design.set_defaults(run=dispatch)
@@ -99,7 +112,7 @@ def _check_args(args) -> None:
     if not (np.isfinite(args.rate_bound) and args.rate_bound > 0):
         raise ConfigError("--rate-bound", "must be finite and > 0", args.rate_bound)
     if not 2 <= args.grid <= 60:
-        raise ConfigError("--grid", "must be an integer in [2, 60]", args.grid)
+        raise ConfigError("--sweep-grid", "must be an integer in [2, 60]", args.grid)
     if not 4 <= args.fine_factor <= 20:
         raise ConfigError("--fine-factor", "must be an integer in [4, 20]", args.fine_factor)
     if args.system is not None and args.sweep_range is not None:

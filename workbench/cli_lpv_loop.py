@@ -23,16 +23,24 @@ import sys
 from pathlib import Path
 
 from safeio.errors import ConfigError
+from workbench.cli_format import examples
 
 
 def add_loop_parser(kinds) -> None:
     """Add ``loop`` to the ``lpv`` sub-commands."""
-    p = kinds.add_parser("loop", help="L, S and T of a scheduled linear controller at a frozen sweep",
-                         description="the loop broken at the plant input, S and T, margins and crossover "
-                                     "of a scheduled linear controller at a frozen sweep (actuators in the loop)")
-    p.add_argument("--controller", default="lpv_ref9", help="lpv_ref9, lqr, lti_gains or lti_systems")
+    p = kinds.add_parser(
+        "loop", help="L, S and T of a scheduled linear controller at a frozen sweep",
+        description="the loop broken at the plant input, S and T, margins and crossover of a scheduled\n"
+                    "linear controller at a frozen sweep (actuators in the loop). Exit status 1 when the\n"
+                    "closed loop is unstable at that sweep.",
+        epilog=examples(("python -m workbench lpv loop --controller lqr --sweep-deg 15 --json",
+                         "the matrices of L, S and T and the margins at 15 deg, as JSON"),
+                        ("python -m workbench lpv loop --controller lti_systems --config my.toml --sweep-deg 12.5",
+                         "your own systems from [[controllers.lti_systems.systems]] tables")))
+    p.add_argument("--controller", default="lpv_ref9", metavar="NAME",
+                   help="scheduled linear controller, one of lpv_ref9, lqr, lti_gains, lti_systems")
     p.add_argument("--sweep-deg", type=float, required=True, dest="sweep_deg", help="frozen sweep [deg]")
-    p.add_argument("--config", type=Path, help="TOML file with [controllers.<name>] parameters")
+    p.add_argument("--config", type=Path, metavar="FILE", help="TOML file with [controllers.<name>] parameters")
     p.add_argument("--json", action="store_true", help="print the matrices and margins as JSON on stdout")
     p.set_defaults(run=run)
 

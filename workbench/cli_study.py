@@ -37,6 +37,7 @@ import time
 from pathlib import Path
 
 from safeio.errors import ConfigError, unknown_name
+from workbench.cli_format import examples, names
 
 #: The paper's three methods: the default controllers (those registered).
 PAPER_METHODS = ("ptadp", "esoft", "lpv_ref9")
@@ -46,28 +47,61 @@ _STUDY_KEYS = ("runs", "seed", "controllers", "metrics", "log_every", "steady_wi
 def add_parser(subparsers) -> None:
     """Add the ``study`` command and its ``montecarlo`` and ``sweep`` sub-commands."""
     from analysis.backends import BACKENDS
+    from hmv.registry import REGISTRY
     from nonlinear.scenario import SCENARIOS
-    study = subparsers.add_parser("study", help="Monte Carlo, parameter sweeps, measured bandwidth")
+    study = subparsers.add_parser(
+        "study", help="Monte Carlo, parameter sweeps, measured bandwidth and margins",
+        description="robustness studies on the nonlinear model: seeded Monte Carlo runs, parameter sweeps,\n"
+                    "the input sensitivity and bandwidth measured by stepped sines, and delay and gain\n"
+                    "margins by bisection on the closed loop",
+        epilog=examples(("python -m workbench study montecarlo --runs 1000 --seed 1 --out mc/",
+                         "1000 seeded runs of the paper's three methods"),
+                        ("python -m workbench study sweep --param ptadp.T_c=0.5:3:11 --out sweep/",
+                         "convergence time against the prescribed time T_c")))
     kinds = study.add_subparsers(dest="study_kind", required=True)
     _add_margins_parser(kinds)
     _add_bandwidth_parser(kinds)
-    for kind, text in (("montecarlo", "seeded Monte Carlo over uncertain parameters"),
-                       ("sweep", "parameter sweep over a grid")):
-        p = kinds.add_parser(kind, help=text, description=text)
+    texts = {
+        "montecarlo": (
+            "seeded Monte Carlo over uncertain parameters",
+            "seeded Monte Carlo runs of each controller: every run draws the uncertain parameters\n"
+            "(--dist, default analysis.study.DEFAULT_UNCERTAINTY) and records the metrics; the table,\n"
+            "a summary per controller and the distribution figures go to --out. Running the same\n"
+            "command again resumes an interrupted study.",
+            examples(("python -m workbench study montecarlo --runs 1000 --controllers ptadp,esoft,lpv_ref9 "
+                      "--seed 1 --out mc/", "1000 runs of each of the paper's methods on all cores"),
+                     ("python -m workbench study montecarlo --runs 200 --dist mismatch.inertia=uniform:0.9:1.2",
+                      "only the inertia uncertain, drawn uniformly in [0.9, 1.2]"),
+                     ("python -m workbench study montecarlo --backend dask --scheduler tcp://HOST:8786",
+                      "the same study on a Dask cluster you trust"))),
+        "sweep": (
+            "parameter sweep over a grid",
+            "runs of each controller at every point of a grid of parameters (--param, repeatable: the\n"
+            "Cartesian product), a metric drawn against each swept parameter; the table, a summary\n"
+            "and the figures go to --out. Running the same command again resumes an interrupted study.",
+            examples(("python -m workbench study sweep --param ptadp.T_c=0.5:3:11 --out sweep/",
+                      "PT-ADP's convergence time against its prescribed time T_c, 11 values"),
+                     ("python -m workbench study sweep --param mismatch.inertia=0.8,1.0,1.2 --controllers lqr,esoft",
+                      "two controllers at three inertia mismatches"))),
+    }
+    for kind, (text, description, epilog) in texts.items():
+        p = kinds.add_parser(kind, help=text, description=description, epilog=epilog)
         if kind == "sweep":
             p.add_argument("--param", action="append", default=[], metavar="NAME=GRID",
                            help="swept parameter and grid LO:HI:N or V1,V2,... (e.g. ptadp.T_c=0.5:3:11); "
                                 "repeat for a Cartesian product")
         p.add_argument("--runs", type=int, help="runs (Monte Carlo; default 100) or replicates per grid "
                                                 "point (sweep; default 1)")
-        p.add_argument("--controllers", help="comma-separated registered controllers (default: the paper's "
-                                             "methods that are registered; sweep: those swept)")
+        p.add_argument("--controllers", metavar="A,B",
+                       help=f"comma-separated controllers among {names(REGISTRY)} (default: the paper's "
+                            "methods that are registered; sweep: those swept)")
         p.add_argument("--dist", action="append", default=[], metavar="NAME=SPEC",
                        help="uncertain parameter and law, e.g. mismatch.inertia=uniform:0.9:1.2 (repeatable; "
                             "Monte Carlo default: analysis.study.DEFAULT_UNCERTAINTY)")
         p.add_argument("--seed", type=int, help="root seed (default 0)")
-        p.add_argument("--scenario", help=f"base scenario: {', '.join(SCENARIOS)} (default: the --config base, else paper)")
-        p.add_argument("--config", type=Path, help="TOML file: [scenario], [controllers.<name>], [study]")
+        p.add_argument("--scenario", metavar="NAME",
+                       help=f"base scenario, one of {names(SCENARIOS)} (default: the --config base, else paper)")
+        p.add_argument("--config", type=Path, metavar="FILE", help="TOML file: [scenario], [controllers.<name>], [study]")
         p.add_argument("--duration", type=float, help="override the scenario duration [s]")
         p.add_argument("--metrics", help="comma-separated metric name patterns to keep (default: all)")
         p.add_argument("--log-every", type=int, help="log every n-th step (default 1: exact metrics)")
@@ -76,7 +110,8 @@ def add_parser(subparsers) -> None:
         p.add_argument("--workers", type=int, help="worker processes (default: all cores)")
         p.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address tcp://HOST:PORT")
         p.add_argument("--chunk-size", type=int, help="runs per task and per part file")
-        p.add_argument("--out", type=Path, default=Path("studies") / kind, help=f"output folder (default studies/{kind})")
+        p.add_argument("--out", type=Path, default=Path("studies") / kind, metavar="DIR",
+                       help=f"output folder (default studies/{kind})")
         p.add_argument("--force", action="store_true", help="replace results of another study in --out")
         p.add_argument("--no-figures", action="store_true", help="skip the summary figures")
         if kind == "sweep":
@@ -89,11 +124,22 @@ def add_parser(subparsers) -> None:
 
 def _add_bandwidth_parser(kinds) -> None:
     from analysis.bandwidth import BandwidthSpec
+    from hmv.registry import REGISTRY
 
     text = "input sensitivity and bandwidth measured on the nonlinear model (stepped sines)"
     d = BandwidthSpec()
-    b = kinds.add_parser("bandwidth", help=text, description=text)
-    b.add_argument("--controller", required=True, help="registered controller")
+    b = kinds.add_parser(
+        "bandwidth", help=text,
+        description="input sensitivity S_i and complementary sensitivity T_i of any controller, measured on\n"
+                    "the nonlinear model at a frozen sweep by stepped sines: per frequency and amplitude the\n"
+                    "gain, phase, signal-to-noise ratio and 95 % interval, and omega_B, omega_BT; for a\n"
+                    "scheduled linear controller also the linear S_i, T_i and the errors against them.\n"
+                    "Exit status 1 when a run diverges.",
+        epilog=examples(("python -m workbench study bandwidth --controller ptadp --sweep-deg 15 --amplitude-nm 5 20",
+                         "PT-ADP's bandwidth at 15 deg for injected moments of 5 and 20 N m"),
+                        ("python -m workbench study bandwidth --controller lqr --json",
+                         "LQR measured and compared with its linear S_i and T_i, as JSON")))
+    b.add_argument("--controller", required=True, metavar="NAME", help=f"registered controller, one of {names(REGISTRY)}")
     b.add_argument("--sweep-deg", type=float, default=d.sigma_deg, help=f"frozen sweep [deg] (default {d.sigma_deg:g})")
     b.add_argument("--amplitude-nm", type=float, nargs="+", default=list(d.amplitudes_Nm), metavar="A",
                    help="amplitudes of the injected moment [N m] (default "
@@ -106,7 +152,7 @@ def _add_bandwidth_parser(kinds) -> None:
     b.add_argument("--frequency-range", type=float, nargs=2, default=(d.frequency_min_rad_s, d.frequency_max_rad_s),
                    metavar=("LO", "HI"), help="lowest and highest roll line [rad/s] "
                                               f"(default {d.frequency_min_rad_s:g} {d.frequency_max_rad_s:g})")
-    b.add_argument("--config", type=Path, help="TOML file: [controllers.<name>] parameters")
+    b.add_argument("--config", type=Path, metavar="FILE", help="TOML file: [controllers.<name>] parameters")
     b.add_argument("--workers", type=int, help="worker processes (default: all cores)")
     b.add_argument("--json", action="store_true", help="print the measurement as JSON on stdout")
     b.set_defaults(run=run_bandwidth)
@@ -269,11 +315,20 @@ def run(args) -> int:
 
 def _add_margins_parser(kinds) -> None:
     from analysis.simulated_margins import MarginSpec
+    from hmv.registry import REGISTRY
 
     text = "delay and gain margins of a controller by simulation of the nonlinear closed loop"
     d = MarginSpec()
-    m = kinds.add_parser("margins", help=text, description=text)
-    m.add_argument("--controller", required=True, help="registered controller")
+    m = kinds.add_parser(
+        "margins", help=text,
+        description="delay and gain margins of any controller, found by bisection on the nonlinear closed\n"
+                    "loop at a frozen sweep (one channel perturbed at a time); for lqr and lpv_ref9 also the\n"
+                    "linear margins and whether the simulated ones agree with them",
+        epilog=examples(("python -m workbench study margins --controller lqr --sweep-deg 15 --json",
+                         "LQR's simulated and linear margins at 15 deg, as JSON"),
+                        ("python -m workbench study margins --controller ptadp --excitation-deg 2",
+                         "PT-ADP's margins from a 2 deg initial error")))
+    m.add_argument("--controller", required=True, metavar="NAME", help=f"registered controller, one of {names(REGISTRY)}")
     m.add_argument("--sweep-deg", type=float, default=d.sweep_deg, help=f"frozen sweep [deg] (default {d.sweep_deg:g})")
     m.add_argument("--excitation-deg", type=float, default=d.excitation_deg,
                    help=f"initial attitude error of the perturbed channel [deg] (default {d.excitation_deg:g})")
@@ -281,7 +336,7 @@ def _add_margins_parser(kinds) -> None:
                    help=f"bisection tolerance of the delay margin [s] (default {d.delay_tolerance_s:g})")
     m.add_argument("--gain-tolerance-db", type=float, default=d.gain_tolerance_db,
                    help=f"bisection tolerance of the gain margins [dB] (default {d.gain_tolerance_db:g})")
-    m.add_argument("--config", type=Path, help="TOML file: [controllers.<name>] parameters")
+    m.add_argument("--config", type=Path, metavar="FILE", help="TOML file: [controllers.<name>] parameters")
     m.add_argument("--workers", type=int, help="worker processes (default: all cores)")
     m.add_argument("--json", action="store_true", help="print the margins as JSON on stdout")
     m.set_defaults(run=run_margins)

@@ -55,7 +55,7 @@ def test_system_file_json_is_checkable_without_the_package(capsys, demo_file):
 
 def test_controller_analysis_with_switching(capsys):
     status, out, err = _run(capsys, "lpv", "analyze", "--controller", "lpv_ref9", "--rate-bound", "10",
-                            "--grid", "3", "--no-trajectory", "--json")
+                            "--sweep-grid", "3", "--no-trajectory", "--json")
     assert status == 0, err
     report = json.loads(out)
     assert report["system"]["basis"] == ["1", "s", "s2"] and report["system"]["states"] == 9
@@ -65,7 +65,7 @@ def test_controller_analysis_with_switching(capsys):
     assert [s["duration_s"] for s in sweeps] == [10.0, 2.0, 1.0, 1e-3]
     assert all(s["dwell_met"] for s in sweeps)
     status, out, _ = _run(capsys, "lpv", "analyze", "--controller", "lpv_ref9", "--rate-bound", "10",
-                          "--grid", "3", "--no-trajectory")
+                          "--sweep-grid", "3", "--no-trajectory")
     assert status == 0 and "rate-bounded gamma" in out and "dwell time" in out
 
 

@@ -2,6 +2,7 @@
 and one-line errors with exit status 2 for bad input."""
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -122,3 +123,24 @@ def test_a_device_is_never_an_output_even_with_force(device, tmp_path):
     assert proc.stderr == f"error: --out: is not a regular file (a device, a socket or a pipe); the workbench " \
                           f"writes only regular files (got '{device}')\n"
     assert Path(device).is_char_device()
+
+
+def test_summary_is_readable(tmp_path):
+    """The text summary: settling times in seconds or 'not settled', never None nor a 15-digit float."""
+    config = tmp_path / "short.toml"
+    config.write_text("[scenario]\nduration_s = 2.0\n")   # too short for 0.01 deg: some channel never settles
+    proc = cli("simulate", "--config", config, "--controller", "pd")
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[0].startswith("paper / pd: 2 s simulated in ")
+    assert "None" not in proc.stdout and not re.search(r"\d\.\d{5,}", proc.stdout)
+    rows = [line.split() for line in lines[1:]]
+    assert [row[0] for row in rows] == ["roll", "pitch", "yaw"]
+    assert all(re.search(r"t_s\(0\.1 deg\) = (\d\S* s|not settled) ", line) for line in lines[1:])
+    assert "not settled" in proc.stdout
+    # the printed figures are the JSON's, rounded to 3 significant digits
+    data = json.loads(cli("simulate", "--config", config, "--controller", "pd", "--json").stdout)
+    for line, (channel, values) in zip(lines[1:], data["metrics"]["channels"].items()):
+        settled = values["settling_time_s"]["0.1"]
+        assert (f"{settled:.3g} s" if settled is not None else "not settled") in line
+        assert f"steady = {values['steady_accuracy_deg']:.3g} deg" in line
