@@ -6,7 +6,7 @@ bound, strict mode, the method: ``regional`` or ``pdlf``), the per-region certif
 closed-loop poles against sweep, |S| and |T| and the linear responses at a chosen sweep, the
 nonlinear paper-scenario run of the designed schedule, and the exports: the design JSON (what
 ``lpv design --json`` prints) and a TOML design file that ``lpv design --config FILE``
-reproduces. Open the address it prints; Ctrl-C stops it (status 0).
+reproduces. Open the address it prints; Ctrl-C stops it.
 
 A port outside 1..65535, or one already in use, is refused with one line and status 2.
 """

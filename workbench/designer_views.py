@@ -19,6 +19,8 @@ __all__ = ["certificate_table", "diagnosis_html", "pole_figure", "loop_figure", 
 _AXES = ("gamma", "phi", "psi")
 _MOMENTS = ("u_x", "u_y", "u_z")
 _COLOURS = ("tab:blue", "tab:orange", "tab:green")
+#: line styles per axis, so that two curves on top of each other both show
+_LINES = ("-", "--", "-.")
 _STYLE = ("<style>table.hmv{border-collapse:collapse;font:13px sans-serif}"
           "table.hmv td,table.hmv th{border-bottom:1px solid #ddd;padding:3px 8px;text-align:right}"
           "table.hmv td:first-child,table.hmv th:first-child{text-align:left}"
@@ -52,7 +54,7 @@ def diagnosis_html(lines: list[str]) -> str:
 
 
 def _figure(rows: int, height: float = 3.2) -> tuple[Figure, np.ndarray]:
-    fig = Figure(figsize=(6.4, height * rows), layout="constrained")
+    fig = Figure(figsize=(5.8, height * rows), layout="constrained")
     axes = np.atleast_1d(fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0])
     return fig, axes
 
@@ -61,11 +63,16 @@ def pole_figure(sweeps: np.ndarray, poles: np.ndarray, design_range: tuple[float
     """Closed-loop poles (actuators in) against sweep: real parts, and the complex plane coloured by sweep."""
     fig = Figure(figsize=(6.4, 6.0), layout="constrained")
     top, bottom = fig.subplots(2, 1)
-    for k in range(poles.shape[1]):
-        top.plot(sweeps, poles[:, k].real, ".", color="tab:blue", ms=3)
-    top.set_yscale("symlog", linthresh=1.0)
+    decay = -poles.real
+    stable = decay > 0
+    top.semilogy(np.repeat(sweeps[:, None], poles.shape[1], axis=1)[stable], decay[stable], ".", color="tab:blue",
+                 ms=3, label="stable")
+    if not stable.all():    # an unstable pole is drawn at its growth rate, in red
+        top.semilogy(np.repeat(sweeps[:, None], poles.shape[1], axis=1)[~stable], -decay[~stable] + 1e-12, "x",
+                     color="tab:red", label="UNSTABLE (growth rate)")
+        top.legend(fontsize=8)
     top.set_xlabel("sweep [deg]")
-    top.set_ylabel("Re(pole) [1/s]")
+    top.set_ylabel("-Re(pole), decay of each mode [1/s]")
     top.set_title(f"closed-loop poles with the 25 Hz actuators, {design_range[0]:g}..{design_range[1]:g} deg")
     top.grid(True, alpha=0.3)
     colour = np.repeat(sweeps[:, None], poles.shape[1], axis=1)
@@ -82,8 +89,8 @@ def loop_figure(view: dict, sweep_deg: float) -> Figure:
     """|S| and |T| of each channel (loop broken at the plant input) with the actuator bandwidth marked."""
     fig, (s_ax, t_ax) = _figure(2, 2.8)
     for i, name in enumerate(CHANNELS):
-        s_ax.semilogx(view["omega"], 20 * np.log10(view["S"][i]), color=_COLOURS[i], label=name)
-        t_ax.semilogx(view["omega"], 20 * np.log10(view["T"][i]), color=_COLOURS[i], label=name)
+        s_ax.semilogx(view["omega"], 20 * np.log10(view["S"][i]), color=_COLOURS[i], ls=_LINES[i], label=name)
+        t_ax.semilogx(view["omega"], 20 * np.log10(view["T"][i]), color=_COLOURS[i], ls=_LINES[i], label=name)
     for ax, label in ((s_ax, "|S| [dB]"), (t_ax, "|T| [dB]")):
         ax.axvline(view["actuator_bandwidth_rad_s"], color="k", ls="--", lw=1,
                    label=f"actuator bandwidth {view['actuator_bandwidth_rad_s']:.4g} rad/s")
@@ -100,8 +107,8 @@ def response_figure(view: dict, sweep_deg: float) -> Figure:
     """Linear responses at the frozen sweep: a 100 N m disturbance step and a unit command step per axis."""
     fig, (d_ax, c_ax) = _figure(2, 2.8)
     for i, name in enumerate(_AXES):
-        d_ax.plot(view["t"], view["disturbance"][i], color=_COLOURS[i], label=f"e_{name}")
-        c_ax.plot(view["t"], view["command"][i], color=_COLOURS[i], label=name)
+        d_ax.plot(view["t"], view["disturbance"][i], color=_COLOURS[i], ls=_LINES[i], label=f"e_{name}")
+        c_ax.plot(view["t"], view["command"][i], color=_COLOURS[i], ls=_LINES[i], label=name)
     d_ax.set_title(f"linear responses at sweep {sweep_deg:g} deg")
     d_ax.set_ylabel("error per 100 N m step [deg]")
     c_ax.set_ylabel("attitude per unit command [-]")

@@ -81,7 +81,9 @@ def server():
     yield url
     proc.send_signal(signal.SIGINT)
     try:
-        assert proc.wait(timeout=15) == 0        # Ctrl-C stops the server cleanly
+        status = proc.wait(timeout=15)
+        # Ctrl-C stops the server: 0 when the server's loop takes it, 130 when it lands in the command line
+        assert status in (0, 130), f"status {status}: {proc.stdout.read()}"
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -238,3 +240,16 @@ def test_the_design_file_is_the_same_specification():
     from_file = design_spec(tomllib.loads(config_toml(settings)))
     assert from_file == design_spec({}, _overrides(settings))
     assert from_file.lmi.gamma is None and from_file.n_regions == 5 and from_file.lmi.pole_disk == 40.0
+
+
+def test_the_page_flies_the_schedule_as_lpv_ref9_does():
+    """The static adapter with the design's gains, bands and trims flies ref [9]'s controller exactly."""
+    from analysis.runs import simulate_quietly
+    from hmv import make_controller, paper
+    from workbench.designer_model import Settings, nonlinear_run, run_design
+
+    outcome = run_design(Settings())
+    page_run = nonlinear_run(outcome.controller)["result"]
+    ref9_run = simulate_quietly(paper(), make_controller("lpv_ref9", outcome.controller.nominal)).result
+    for signal in ("e_gamma", "e_phi", "e_psi", "u_x", "u_y", "u_z"):
+        np.testing.assert_array_equal(page_run[signal], ref9_run[signal])
