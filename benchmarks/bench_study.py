@@ -7,7 +7,7 @@ Usage::
 
 Each measurement is a seeded Monte Carlo over
 :data:`analysis.study.DEFAULT_UNCERTAINTY` on the full 20 s paper scenario
-(dt = 1 ms, metrics from full logs), timed from the call of
+(dt = 1 ms, metrics streamed by the simulator, no log), timed from the call of
 :func:`analysis.study.run_study` to its table, after a warm-up that loads the
 compiled loops (so compile time is excluded, start-up of worker processes
 and of the Dask cluster is included). The serial backend runs
