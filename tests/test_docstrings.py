@@ -1,0 +1,369 @@
+"""numpydoc validation of the public API's docstrings.
+
+The public names are those in ``__all__`` of every module of the packages (a module without
+``__all__``: its functions and classes whose names do not start with ``_``), each checked where it
+is defined. The codes checked:
+
+* GL08 (no docstring), for functions and classes;
+* PR01 (a parameter not documented) and PR02 (a documented parameter that does not exist), for
+  functions against their signature and for classes against their constructor's;
+* RT01 (no Returns section) for functions that return a value.
+
+Dataclasses and pydantic models: their constructor's parameters are their fields. A field counts
+as documented when the class docstring names it under "Parameters" or "Attributes" (numpydoc's
+own check accepts only "Parameters"; for a record type "Attributes" says the same), and a pydantic
+field also when it carries ``Field(description=...)`` (the text the model's schema and its error
+messages show).
+
+A class whose constructor is inherited from outside the project (an ``argparse`` formatter, a
+warning class) documents no constructor parameters of its own.
+
+``NOT_YET_COVERED`` lists the modules that other work owns at the moment; ``PENDING`` the names
+whose docstrings are still incomplete. Both only shrink: a pending name that passes fails
+:func:`test_pending_names_still_fail`, so the list is kept honest.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import inspect
+import pkgutil
+
+import pytest
+from numpydoc.docscrape import ClassDoc
+from numpydoc.validate import validate
+
+PACKAGES = ("safeio", "nonlinear", "lpv", "hmv", "analysis", "workbench")
+CODES = ("GL08", "PR01", "PR02", "RT01")
+
+#: modules being rewritten by other work; their docstrings are checked once that work is merged
+NOT_YET_COVERED = frozenset({
+    "nonlinear.simulator", "nonlinear.stream", "nonlinear.result", "nonlinear.controllers.ptadp",
+    "nonlinear.adp", "nonlinear.sliding", "analysis.metrics", "analysis.runs", "analysis.study_runner",
+    "analysis.claims", "analysis.paper_studies", "analysis.study_figures", "analysis.figures",
+    "workbench.report",    # and every module of the report package
+    "workbench.designer", "workbench.designer_app", "workbench.designer_model", "workbench.designer_views",
+})
+
+
+
+def _not_covered(module_name) -> bool:
+    return any(module_name == m or module_name.startswith(m + ".") for m in NOT_YET_COVERED)
+
+
+#: public names whose docstrings still miss a section (each one a to-do, removed when written)
+PENDING: frozenset[str] = frozenset({
+    "analysis.ablation.c2_ablation",
+    "analysis.ablation.c2_factors",
+    "analysis.ablation.c2_response",
+    "analysis.ablation.c2_setting",
+    "analysis.backends.ProcessBackend",
+    "analysis.backends.check_scheduler",
+    "analysis.backends.default_workers",
+    "analysis.backends.make_backend",
+    "analysis.backends.parallel_map",
+    "analysis.bandwidth.channel_summary",
+    "analysis.bandwidth.excitation_run",
+    "analysis.bandwidth.first_upward_crossing",
+    "analysis.bandwidth.gain_points",
+    "analysis.bandwidth.last_downward_crossing",
+    "analysis.bandwidth.line_noise",
+    "analysis.bandwidth.linear_reference",
+    "analysis.bandwidth.validation",
+    "analysis.bootstrap.Interval",
+    "analysis.comparison.printed_member",
+    "analysis.comparison.ratios",
+    "analysis.comparison_figures.bandwidth_summary_figure",
+    "analysis.comparison_figures.pareto_figure",
+    "analysis.comparison_figures.sweep_rate_figure",
+    "analysis.distributions.Choice",
+    "analysis.distributions.Fixed",
+    "analysis.distributions.Normal",
+    "analysis.distributions.Uniform",
+    "analysis.distributions.parse_grid",
+    "analysis.flight_computer_runs.describe_setting",
+    "analysis.flight_computer_runs.setting_scenarios",
+    "analysis.simulated_margins.MarginSpec",
+    "analysis.simulated_margins.bisect",
+    "analysis.simulated_margins.channel_margin",
+    "analysis.simulated_margins.compare",
+    "analysis.simulated_margins.converges",
+    "analysis.simulated_margins.linear_reference",
+    "analysis.simulated_margins.operating_command",
+    "analysis.simulated_margins.operating_scenario",
+    "analysis.simulated_margins.perturbed_run",
+    "analysis.simulated_margins.residual_rate",
+    "analysis.study.check_runs",
+    "analysis.study.load_study",
+    "analysis.study.make_study",
+    "analysis.study.parse_target",
+    "analysis.study.run_values",
+    "analysis.study.summary",
+    "analysis.study.worst_channel",
+    "analysis.study_parameters.controller_kwargs",
+    "analysis.study_parameters.declared_bounds",
+    "analysis.study_parameters.scenario_for",
+    "analysis.trim.command_sweeps",
+    "analysis.trim.require_trimmable",
+    "analysis.trim.scenario_trim",
+    "analysis.trim.trim_check",
+    "analysis.tuning.distance",
+    "analysis.tuning.evaluate_member",
+    "analysis.tuning.match_member",
+    "analysis.tuning.pareto_mask",
+    "analysis.tuning.qualifies",
+    "analysis.tuning.summarise",
+    "hmv.controller_class",
+    "hmv.controller_parameters",
+    "hmv.make_controller",
+    "hmv.parameter_table",
+    "hmv.register",
+    "lpv.cache.Built",
+    "lpv.cache.cache_dir",
+    "lpv.cache.cached_build",
+    "lpv.cache.design_key",
+    "lpv.cache.design_sources_digest",
+    "lpv.cache.enabled",
+    "lpv.controllers.LpvRef9",
+    "lpv.controllers.Lqr",
+    "lpv.design_config.design_spec",
+    "lpv.gridded.constant_basis",
+    "lpv.gridded.load_npz",
+    "lpv.gridded.pointwise_basis",
+    "lpv.gridded.polynomial_basis",
+    "lpv.gridded_build.controller_schedule",
+    "lpv.gridded_build.finer_grid",
+    "lpv.gridded_build.schedule_system",
+    "lpv.hinf.hinf_norm_slycot",
+    "lpv.hinf.is_hurwitz",
+    "lpv.hinf.riccati_gain",
+    "lpv.linearize.as_nlsys",
+    "lpv.linearize.design_point",
+    "lpv.linearize.jacobians",
+    "lpv.linearize.linearised_model",
+    "lpv.linearize.plant_ss",
+    "lpv.linearize.trim",
+    "lpv.lmi_problem.residual",
+    "lpv.lmi_problem.run_solver",
+    "lpv.lmi_problem.scale_plant",
+    "lpv.lmi_scaling.Scaling",
+    "lpv.lmi_scaling.automatic_scaling",
+    "lpv.lmi_scaling.given_scaling",
+    "lpv.lmi_scaling.retry_scaling",
+    "lpv.lmi_scaling.solution_scaling",
+    "lpv.loops.frozen_controller",
+    "lpv.loops.loops",
+    "lpv.lqr.LqrDesign",
+    "lpv.lqr.LqrRegion",
+    "lpv.lqr.design_lqr",
+    "lpv.lti_adapter.LtiGains",
+    "lpv.lti_adapter.LtiSystems",
+    "lpv.lti_adapter.midpoints",
+    "lpv.margins.PointMargins",
+    "lpv.margins.linear_margins",
+    "lpv.margins.loop_matrices",
+    "lpv.margins.surface_moment_output",
+    "lpv.pdlf_controller.Pdlf",
+    "lpv.pdlf_design.design_pdlf",
+    "lpv.pdlf_design.design_plants",
+    "lpv.pdlf_synthesis.PdlfResult",
+    "lpv.pdlf_synthesis.synthesize_pdlf",
+    "lpv.rate_bounded.RateBoundedResult",
+    "lpv.rate_bounded.check_on_grid",
+    "lpv.rate_bounded.lmi_matrix",
+    "lpv.rate_bounded.required_gamma",
+    "lpv.rate_bounded.state_scaling",
+    "lpv.recheck.hinf_norm",
+    "lpv.recheck.recheck",
+    "lpv.regional.RegionDesign",
+    "lpv.regional.region_grid",
+    "lpv.schedule.pack_schedule",
+    "lpv.sweep_rate_study.certified_sweep_study",
+    "lpv.switching.SweepSwitches",
+    "lpv.switching.adjacent_switches",
+    "lpv.switching.dwell_time",
+    "lpv.switching.lyapunov_decay",
+    "lpv.switching.regional_certificate",
+    "lpv.switching.sweep_switches",
+    "lpv.verify.closed_loop_with_actuators",
+    "lpv.verify.verify_design",
+    "lpv.verify.verify_schedule",
+    "lpv.worst_trajectory.trajectory_lower_bound",
+    "lpv.worst_trajectory.triangle_wave",
+    "nonlinear._jit.cache_base",
+    "nonlinear._jit.jit",
+    "nonlinear._jit.source_digest",
+    "nonlinear.aero.alpha_polynomial",
+    "nonlinear.aero.coefficient",
+    "nonlinear.controllers.base.Controller",
+    "nonlinear.controllers.base.EntryBounds",
+    "nonlinear.controllers.base.matrix3",
+    "nonlinear.controllers.base.same_as",
+    "nonlinear.controllers.base.vector",
+    "nonlinear.controllers.esoft.ESOFT",
+    "nonlinear.controllers.pd.PD",
+    "nonlinear.packing.entries",
+    "nonlinear.packing.entry",
+    "nonlinear.packing.numbered",
+    "nonlinear.scenario.Scenario",
+    "nonlinear.scenario.build_scenario",
+    "nonlinear.scenario.guard_limit",
+    "nonlinear.scenario.guard_message",
+    "nonlinear.scenario.guard_report",
+    "nonlinear.scenario.large_error",
+    "nonlinear.scenario.paper",
+    "nonlinear.scenario.paper_realistic",
+    "nonlinear.scenario.realistic_flight_computer",
+    "nonlinear.scenario.reverse_sweep",
+    "nonlinear.scenario.sinusoid",
+    "nonlinear.scenario.with_realistic_flight_computer",
+    "nonlinear.vehicle.Mismatch",
+    "nonlinear.vehicle.VehicleModel",
+    "safeio.checks.check_bool",
+    "safeio.checks.check_positive",
+    "safeio.checks.check_vector",
+    "safeio.description.entries",
+    "safeio.description.field_table",
+    "safeio.description.range_text",
+    "safeio.description.validation_error",
+    "safeio.errors.DivergenceError",
+    "safeio.errors.GuardWarning",
+    "safeio.errors.unknown_name",
+    "safeio.files.remove_stale_temporaries",
+    "safeio.files.temporary_name",
+    "safeio.files.umask_mode",
+    "safeio.files.writable_target",
+    "workbench.cli_lpv.add_parser",
+    "workbench.cli_lpv.run",
+    "workbench.cli_lpv_analyze.add_analyze_parser",
+    "workbench.cli_lpv_analyze.analyze",
+    "workbench.cli_lpv_analyze.pdlf_report",
+    "workbench.cli_lpv_analyze.run",
+    "workbench.cli_lpv_analyze.run_pdlf",
+    "workbench.cli_lpv_analyze.strict_json",
+    "workbench.cli_lpv_loop.add_loop_parser",
+    "workbench.cli_lpv_loop.run",
+    "workbench.cli_study.add_parser",
+    "workbench.cli_study.build_study",
+    "workbench.cli_study.run",
+    "workbench.cli_study.run_bandwidth",
+    "workbench.cli_study.run_margins",
+    "workbench.config.controller_params",
+    "workbench.config.read_toml",
+    "workbench.config.scenario_from_config",
+})
+
+
+def modules():
+    """Every module of PACKAGES, by name (``__main__`` modules left out: they run a program)."""
+    for package in PACKAGES:
+        yield package
+        root = importlib.import_module(package)
+        for info in pkgutil.walk_packages(root.__path__, prefix=f"{package}."):
+            if not info.name.endswith("__main__"):
+                yield info.name
+
+
+def public_names(module_name: str):
+    """The ``module.name`` of each public function and class of a module, and the object."""
+    module = importlib.import_module(module_name)
+    names = getattr(module, "__all__", None)
+    if names is None:
+        names = [n for n, obj in vars(module).items() if not n.startswith("_")
+                 and (inspect.isfunction(obj) or inspect.isclass(obj)) and obj.__module__ == module_name]
+    for name in names:
+        obj = getattr(module, name)
+        if inspect.isfunction(obj) or inspect.isclass(obj):
+            yield f"{module_name}.{name}", obj
+
+
+def _is_pydantic(cls) -> bool:
+    return hasattr(cls, "model_fields") and isinstance(getattr(cls, "model_fields"), dict)
+
+
+def _documented_fields(cls) -> set[str]:
+    """Fields a record type documents: under Parameters or Attributes, or by a pydantic description."""
+    doc = ClassDoc(cls, config={"show_class_members": False})
+    names = set()
+    for section in ("Parameters", "Attributes", "Other Parameters"):
+        for item in doc[section]:
+            names.update(part.strip().lstrip("*") for part in item.name.split(","))
+    if _is_pydantic(cls):
+        names.update(n for n, f in cls.model_fields.items() if f.description)
+    return names
+
+
+def problems(path: str, obj) -> list[str]:
+    """The checked numpydoc errors of one public name, as ``CODE message`` lines."""
+    errors = [(code, message) for code, message in validate(path)["errors"] if code in CODES]
+    if inspect.isclass(obj):
+        errors = [(c, m) for c, m in errors if c != "RT01"]
+        init = getattr(obj, "__init__", None)
+        if not str(getattr(init, "__module__", "") or "").startswith(PACKAGES):
+            errors = [(c, m) for c, m in errors if c not in ("PR01", "PR02")]
+        if dataclasses.is_dataclass(obj) or _is_pydantic(obj):
+            fields = (list(obj.model_fields) if _is_pydantic(obj) else [f.name for f in dataclasses.fields(obj)
+                                                                         if f.init])
+            documented = _documented_fields(obj)
+            errors = [(c, m) for c, m in errors if c not in ("PR01", "PR02")]
+            errors += [("PR01", f"field {f!r} not documented") for f in fields if f not in documented]
+    return [f"{code} {message}" for code, message in errors]
+
+
+def survey() -> dict[str, list[str]]:
+    """Every covered public name and its problems (a re-exported object once, where first listed)."""
+    found, seen = {}, set()
+    for module_name in modules():
+        if _not_covered(module_name):
+            continue
+        for path, obj in public_names(module_name):
+            if id(obj) in seen or _not_covered(getattr(obj, "__module__", "")):
+                continue
+            seen.add(id(obj))
+            found[path] = problems(path, obj)
+    return found
+
+
+def test_the_check_fails_on_a_synthetic_function(tmp_path, monkeypatch):
+    """The check is trusted because it reports each code on a function built to have it."""
+    (tmp_path / "synthetic_docs.py").write_text(
+        'def undocumented(x):\n    return x\n\n\n'
+        'def partial(x, y):\n    """Sum.\n\n    Parameters\n    ----------\n    x : float\n        One [m].\n'
+        '    z : float\n        Not a parameter [m].\n    """\n    return x + y\n\n\n'
+        'def complete(x):\n    """Twice ``x``.\n\n    Parameters\n    ----------\n    x : float\n'
+        '        A length [m].\n\n    Returns\n    -------\n    float\n        Twice it [m].\n    """\n'
+        '    return 2 * x\n')
+    monkeypatch.syspath_prepend(str(tmp_path))
+    module = importlib.import_module("synthetic_docs")
+    assert [p.split()[0] for p in problems("synthetic_docs.undocumented", module.undocumented)] == ["GL08"]
+    codes = {p.split()[0] for p in problems("synthetic_docs.partial", module.partial)}
+    assert codes == {"PR01", "PR02", "RT01"}
+    assert problems("synthetic_docs.complete", module.complete) == []
+
+
+def test_the_check_reads_record_fields_from_attributes(tmp_path, monkeypatch):
+    (tmp_path / "synthetic_records.py").write_text(
+        'from dataclasses import dataclass\n\n\n@dataclass\nclass Point:\n    """A point.\n\n'
+        '    Attributes\n    ----------\n    x : float\n        Abscissa [m].\n    """\n\n    x: float\n    y: float\n')
+    monkeypatch.syspath_prepend(str(tmp_path))
+    module = importlib.import_module("synthetic_records")
+    assert problems("synthetic_records.Point", module.Point) == ["PR01 field 'y' not documented"]
+
+
+def test_public_api_docstrings_are_complete():
+    failing = {path: errs for path, errs in survey().items() if errs and path not in PENDING}
+    report = "\n".join(f"{path}: {'; '.join(errs)}" for path, errs in sorted(failing.items()))
+    assert not failing, f"{len(failing)} public names with incomplete docstrings:\n{report}"
+
+
+def test_pending_names_still_fail():
+    passing = sorted(path for path, errs in survey().items() if path in PENDING and not errs)
+    assert not passing, f"now complete, remove from PENDING: {passing}"
+    unknown = sorted(PENDING - set(survey()))
+    assert not unknown, f"not public names of a covered module: {unknown}"
+
+
+@pytest.mark.parametrize("module", sorted(NOT_YET_COVERED))
+def test_not_yet_covered_modules_exist(module):
+    importlib.import_module(module)
