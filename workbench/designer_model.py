@@ -224,7 +224,8 @@ def _pdlf(s: Settings, out: Outcome) -> None:
     out.rows.append({"region": f"K(sigma) over {s.sweep_range_deg[0]:g}..{s.sweep_range_deg[1]:g} deg, "
                                f"|sigma_dot| <= {s.rate_bound_deg_s:g} deg/s",
                      "status": syn["status"], "certified": syn["certified"], "gamma": syn["gamma"],
-                     "decay": ver["min_decay"] if ver else None, "gain_norm": max(norms) if norms else None,
+                     "decay": min((d for d in syn["decay"] or () if d is not None), default=None),
+                     "gain_norm": max(norms) if norms else None,
                      "solve_time_s": syn["solve_time_s"], "family": syn.get("family"), "message": syn["message"]})
     out.usable = usable
     if not syn["certified"]:

@@ -253,3 +253,22 @@ def test_the_page_flies_the_schedule_as_lpv_ref9_does():
     ref9_run = simulate_quietly(paper(), make_controller("lpv_ref9", outcome.controller.nominal)).result
     for signal in ("e_gamma", "e_phi", "e_psi", "u_x", "u_y", "u_z"):
         np.testing.assert_array_equal(page_run[signal], ref9_run[signal])
+
+
+@pytest.mark.slow        # the pdlf design with its rate-bounded analysis: 10 s idle, 30 s under load
+def test_a_pdlf_design_flies_its_own_gain_at_the_design_sweeps():
+    """K(sigma) rebuilt from the report's X_i, Y_i and basis is the report's K at every design sweep."""
+    from lpv.schedule import scheduled_gain
+    from nonlinear.vehicle import DEG
+    from safeio.errors import ConfigError
+    from workbench.designer_model import Settings, command_line, config_toml, run_design
+
+    settings = Settings(method="pdlf")
+    outcome = run_design(settings)
+    assert outcome.usable and len(outcome.rows) == 1
+    for point in outcome.report["grid_points"]:       # every 5th sample of the flown table is a design sweep
+        np.testing.assert_allclose(scheduled_gain(point["sigma_deg"] * DEG, outcome.controller.pack()), point["K"],
+                                   rtol=1e-9, atol=1e-9 * np.max(np.abs(point["K"])))
+    assert command_line(settings)[-5:] == ["--method", "pdlf", "--rate-bound", "10.0", "--json"]
+    with pytest.raises(ConfigError, match="method"):
+        config_toml(settings)
