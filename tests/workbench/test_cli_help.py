@@ -119,3 +119,17 @@ def test_the_spelling_check_finds_an_old_spelling():
     for option in ("--sigma", "--sigma-deg", "--sweep", "--grid", "--sweep-deg", "--sweep-grid", "--frequency-range"):
         planted.add_argument(option)
     assert old_sweep_spellings(parser) == ["a b --sigma", "a b --sigma-deg", "a b --sweep", "a b --grid"]
+
+
+def test_readme_command_lines_parse():
+    """Every ``hmv`` line of the README's command-line section is accepted by the parser."""
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    section = readme.split("## Command line", 1)[1].split("\n## ", 1)[0]
+    lines = [line.split("#")[0].split() for line in section.splitlines() if line.startswith("hmv ")]
+    assert len(lines) >= 14
+    parser = build_parser("hmv")
+    for words in lines:
+        words = [w for w in words[1:] if not w.startswith("[")]   # optional parts shown in brackets
+        words = [w.rstrip("]") for w in words if not w.endswith("]")]
+        args = parser.parse_args(words)
+        assert callable(args.run), words
