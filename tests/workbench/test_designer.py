@@ -117,11 +117,17 @@ def _same_design(a: dict, b: dict) -> None:
     assert a["verification"]["agrees"] == b["verification"]["agrees"]
 
 
-def test_designer_page_matches_the_command_line(server, tmp_path, request):
-    chromium = _chromium()
-    sync_api = pytest.importorskip("playwright.sync_api", reason="the Playwright package is not installed")
-    if chromium is None:
+@pytest.fixture
+def chromium():
+    """The Chromium executable; skips (with the reason) when no browser can be had."""
+    path = _chromium()
+    if path is None:
         pytest.skip("no Chromium found (/usr/bin/chromium or chromium on PATH): apt-get install chromium")
+    return path
+
+
+def test_designer_page_matches_the_command_line(chromium, server, tmp_path, request):
+    sync_api = pytest.importorskip("playwright.sync_api", reason="the Playwright package is not installed")
     # the command line's answer for the page's settings, solved meanwhile in its own process
     cli = _start_workbench("lpv", "design", "--regions", str(REGIONS), "--gamma", "min", "--gain-bound",
                            str(GAIN_BOUND), "--no-cache", "--json")
