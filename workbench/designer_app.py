@@ -153,7 +153,7 @@ class DesignerPage:
             for pane in (self.poles, self.loops, self.responses, self.flight):
                 pane.object = None
             self.margins.object = self.metrics.object = ""
-            self.status.object = f"<p>Design {self.count}: {verdict}; {timing}.</p>"
+            self.status.object = f"<p>Design {self.count}: {verdict}; answered: {timing}.</p>"
             return
         try:
             start = time.perf_counter()
