@@ -30,6 +30,16 @@ REGISTRY: dict[str, type[Controller]] = {cls.name: cls for cls in BUILT_IN}
 def register(cls: type[Controller]) -> type[Controller]:
     """Add a controller class under its ``name``; usable as a class decorator.
 
+    Parameters
+    ----------
+    cls : type
+        A :class:`~nonlinear.controllers.base.Controller` subclass with a class attribute ``name``.
+
+    Returns
+    -------
+    type
+        ``cls`` itself, now in :data:`REGISTRY`.
+
     Raises
     ------
     ConfigError
@@ -51,6 +61,16 @@ def register(cls: type[Controller]) -> type[Controller]:
 def controller_class(name: str) -> type[Controller]:
     """The controller class registered as ``name``.
 
+    Parameters
+    ----------
+    name : str
+        Registry name (:data:`REGISTRY`).
+
+    Returns
+    -------
+    type
+        The :class:`~nonlinear.controllers.base.Controller` subclass.
+
     Raises
     ------
     ConfigError
@@ -64,7 +84,18 @@ def controller_class(name: str) -> type[Controller]:
 
 
 def controller_parameters(name: str) -> list[str]:
-    """The keyword parameters that controller ``name`` accepts, in declaration order."""
+    """The keyword parameters that controller ``name`` accepts, in declaration order.
+
+    Parameters
+    ----------
+    name : str
+        Registry name (:data:`REGISTRY`).
+
+    Returns
+    -------
+    list of str
+        The parameter names of the controller's ``Params`` model.
+    """
     return list(controller_class(name).Params.model_fields)
 
 
@@ -73,6 +104,16 @@ def parameter_table(name: str) -> dict[str, FieldRow]:
 
     ``row.lower`` / ``row.upper`` are the declared bounds (None: unbounded; for a vector parameter,
     the bounds of every entry) and ``row.bounds_text()`` states them as the errors do.
+
+    Parameters
+    ----------
+    name : str
+        Registry name (:data:`REGISTRY`).
+
+    Returns
+    -------
+    dict of str to safeio.description.FieldRow
+        One row per parameter, in declaration order.
     """
     return {row.name: row for row in field_table(controller_class(name).Params)}
 
@@ -88,6 +129,11 @@ def make_controller(name: str, nominal, **params) -> Controller:
         The controller's own model of the vehicle.
     **params
         The controller's keyword parameters (:func:`parameter_table`).
+
+    Returns
+    -------
+    nonlinear.controllers.base.Controller
+        The controller, its parameters validated.
 
     Raises
     ------

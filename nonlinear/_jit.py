@@ -52,7 +52,13 @@ def _compiled_sources():
 
 
 def source_digest() -> str:
-    """Digest of the compiled sources and the numba version (16 hex digits)."""
+    """Digest of the compiled sources and the numba version.
+
+    Returns
+    -------
+    str
+        16 hex digits; the compiled-code cache is kept under it.
+    """
     digest = hashlib.sha256(numba.__version__.encode())
     for path in _compiled_sources():
         digest.update(str(path.relative_to(_ROOT)).encode())
@@ -61,8 +67,13 @@ def source_digest() -> str:
 
 
 def cache_base() -> Path:
-    """The workbench's cache folder: ``$HMV_CACHE_DIR`` (when set and not empty), default
-    ``~/.cache/hmv-workbench``."""
+    """The workbench's cache folder.
+
+    Returns
+    -------
+    pathlib.Path
+        ``$HMV_CACHE_DIR`` when set and not empty, else ``~/.cache/hmv-workbench``.
+    """
     chosen = os.environ.get("HMV_CACHE_DIR", "").strip()
     return Path(chosen) if chosen else Path.home() / ".cache" / "hmv-workbench"
 
@@ -146,6 +157,18 @@ def jit(function=None, **options):
 
     Usable bare (``@jit``) or with options (``@jit(inline="always")``). Without a writable cache
     folder the function is compiled uncached.
+
+    Parameters
+    ----------
+    function : callable, optional
+        The function to compile; None when used with options.
+    **options
+        Options of ``numba.njit``.
+
+    Returns
+    -------
+    callable
+        The compiled function, or a decorator when ``function`` is None.
     """
     options.setdefault("cache", _CACHE_DIR is not None)
     if function is None:

@@ -46,14 +46,42 @@ def load_fits() -> dict[str, list[tuple[float, int, int]]]:
 
 
 def coefficient(name: str, alpha_deg, mach) -> np.ndarray:
-    """Evaluate one fit at angle of attack ``alpha_deg`` [deg] and Mach ``mach``."""
+    """Evaluate one fit at angle of attack ``alpha_deg`` [deg] and Mach ``mach``.
+
+    Parameters
+    ----------
+    name : str
+        The coefficient, one of :data:`COEFFICIENTS`.
+    alpha_deg : float or array_like
+        Angle of attack [deg].
+    mach : float or array_like
+        Mach number [-].
+
+    Returns
+    -------
+    numpy.ndarray
+        The coefficient [-], broadcast over ``alpha_deg`` and ``mach``.
+    """
     a = np.asarray(alpha_deg, dtype=float)
     m = np.asarray(mach, dtype=float)
     return sum(c * a**i * m**j for c, i, j in load_fits()[name])
 
 
 def alpha_polynomial(name: str, mach: float) -> np.ndarray:
-    """Coefficients ``[c0..c5]`` with ``C(A) = sum c_k A^k`` (A in deg) at a fixed Mach."""
+    """Coefficients ``[c0..c5]`` with ``C(A) = sum c_k A^k`` (A in deg) at a fixed Mach.
+
+    Parameters
+    ----------
+    name : str
+        The coefficient, one of :data:`COEFFICIENTS`.
+    mach : float
+        Mach number [-].
+
+    Returns
+    -------
+    numpy.ndarray
+        The polynomial's coefficients, lowest power first.
+    """
     poly = np.zeros(ALPHA_DEGREE + 1)
     for c, i, j in load_fits()[name]:
         poly[i] += c * mach**j

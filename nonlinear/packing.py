@@ -46,17 +46,68 @@ class Block:
 
 
 def entry(key: str, name: str | None = None, unit: str = "") -> Block:
-    """A block of one entry, named ``name`` (default ``key.lower()``)."""
+    """A block of one entry, named ``name`` (default ``key.lower()``).
+
+    Parameters
+    ----------
+    key : str
+        Constant suffix: the entry is at ``<prefix><key>``.
+    name : str, optional
+        The entry's name.
+    unit : str, optional
+        Its unit (``""``: a parameter, unit in its description).
+
+    Returns
+    -------
+    Block
+        The block.
+    """
     return Block(key, (key.lower() if name is None else name,), unit)
 
 
 def entries(key: str, label: str, suffixes, unit: str = "", separator: str = "_") -> Block:
-    """A block of one entry per suffix, named ``<label><separator><suffix>`` (``S_gamma``)."""
+    """A block of one entry per suffix, named ``<label><separator><suffix>`` (``S_gamma``).
+
+    Parameters
+    ----------
+    key : str
+        Constant suffix: the block starts at ``<prefix><key>``.
+    label : str
+        Common start of the names.
+    suffixes : iterable of str
+        One per entry (``("gamma", "phi", "psi")``).
+    unit : str, optional
+        Unit of every entry.
+    separator : str, optional
+        Between label and suffix.
+
+    Returns
+    -------
+    Block
+        The block.
+    """
     return Block(key, tuple(f"{label}{separator}{s}" for s in suffixes), unit)
 
 
 def numbered(key: str, label: str, size: int, unit: str = "") -> Block:
-    """A block of ``size`` entries named ``<label>1`` .. ``<label><size>``."""
+    """A block of ``size`` entries named ``<label>1`` .. ``<label><size>``.
+
+    Parameters
+    ----------
+    key : str
+        Constant suffix: the block starts at ``<prefix><key>``.
+    label : str
+        Common start of the names.
+    size : int
+        Number of entries.
+    unit : str, optional
+        Unit of every entry.
+
+    Returns
+    -------
+    Block
+        The block.
+    """
     return Block(key, tuple(f"{label}{j + 1}" for j in range(size)), unit)
 
 

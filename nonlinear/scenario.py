@@ -65,8 +65,20 @@ GUARD_UNITS = {"alpha": ("deg", 1.0 / DEG), "rates": ("deg/s", 1.0 / DEG), "atti
 
 
 def guard_report(scenario, guard_log) -> dict:
-    """The guard crossings of a run: ``{guard: {first_time_s, first_value, worst_value, unit,
-    duration_s, limit}}`` for every guard that was crossed (values in deg or deg/s)."""
+    """The guard crossings of a run, for every guard that was crossed.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario that was run (its step and guard limits).
+    guard_log : numpy.ndarray
+        The simulator's guard log, one row per guard of :data:`GUARD_NAMES`.
+
+    Returns
+    -------
+    dict
+        ``{guard: {first_time_s, first_value, worst_value, unit, duration_s, limit}}`` [s, deg, deg/s].
+    """
     out = {}
     for row, name in enumerate(GUARD_NAMES):
         steps = guard_log[row, GL_STEPS]
@@ -81,7 +93,20 @@ def guard_report(scenario, guard_log) -> dict:
 
 
 def guard_limit(scenario, name: str) -> str:
-    """What crossing guard ``name`` means, as the end of a sentence."""
+    """What crossing guard ``name`` means, as the end of a sentence.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario whose limits apply.
+    name : {"alpha", "rates", "attitude"}
+        The guard.
+
+    Returns
+    -------
+    str
+        For example ``"exceeded scenario.guards.rates_limit_deg_s = 500 deg/s"``.
+    """
     guards = scenario.guards
     if name == "alpha":
         lo, hi = aero.ALPHA_VALID_DEG
@@ -95,6 +120,20 @@ _GUARD_SUBJECTS = {"alpha": "alpha", "rates": "a body rate", "attitude": "an att
 
 
 def guard_message(scenario, name: str, info: dict) -> str:
+    """The one-line warning of a guard crossed in a run.
+
+    Parameters
+    ----------
+    scenario, name
+        As for :func:`guard_limit`.
+    info : dict
+        The guard's entry of :func:`guard_report`.
+
+    Returns
+    -------
+    str
+        When, by how much and for how long the limit was crossed, and how to silence or stop it.
+    """
     u = info["unit"]
     return (f"{_GUARD_SUBJECTS[name]} {guard_limit(scenario, name)} at t = {info['first_time_s']:.4f} s "
             f"({info['first_value']:.6g} {u}; worst {info['worst_value']:.6g} {u}; outside for "
@@ -263,7 +302,7 @@ class Scenario(Description):
     dt_s: float = Field(1e-3, gt=0.0, le=0.01, description="RK4 step [s] (actuator pole 157 rad/s needs dt << 10 ms)")
     vehicle: VehicleModel = Field(default_factory=VehicleModel, description="nominal vehicle model")
     mismatch: Mismatch = Field(default_factory=Mismatch.paper, description="plant-versus-nominal factors")
-    reference: Reference = Field(default_factory=Reference)
+    reference: Reference = Field(default_factory=Reference, description="commanded attitude and sweep")
     initial_attitude_deg: entries(3, ge=-180.0, le=180.0) = Field((0.0, 10.15, 0.0), description="Omega(0) [deg]")
     initial_rates_deg_s: entries(3, ge=-1e4, le=1e4) = Field((0.0, 0.0, 0.0), description="omega(0) [deg/s]")
     initial_sweep_deg: float = Field(10.0, ge=0.0, le=60.0, description="delta_1(0) [deg]")
@@ -341,6 +380,11 @@ def realistic_flight_computer() -> FlightComputer:
       (a density of 0.05 sqrt(2 T_s) = 3.2e-3 deg/s per sqrt(Hz)), band-limited at 100 Hz (the
       gyro's anti-alias filter), bias (0.003, -0.002, 0.002) deg/s (about 10 deg/h), quantum
       0.005 deg/s; seed 0.
+
+    Returns
+    -------
+    FlightComputer
+        The flight computer, validated.
     """
     return FlightComputer(sample_time_s=2e-3, update="discrete", delay_s=4e-3, noise=SensorNoise(
         seed=0, attitude_std_deg=0.01, rate_std_deg_s=0.05, bandwidth_hz=100.0,
@@ -350,39 +394,80 @@ def realistic_flight_computer() -> FlightComputer:
 
 def with_realistic_flight_computer(scenario: "Scenario") -> "Scenario":
     """``scenario`` flown by :func:`realistic_flight_computer` with rate-limited surfaces
-    (:data:`REALISTIC_SURFACE_RATE_LIMIT_DEG_S`)."""
+    (:data:`REALISTIC_SURFACE_RATE_LIMIT_DEG_S`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Any scenario.
+
+    Returns
+    -------
+    Scenario
+        A copy named ``<name>_realistic``.
+    """
     return scenario.replace(name=f"{scenario.name}_realistic", flight_computer=realistic_flight_computer(),
                             vehicle={"surface_rate_limit_deg_s": REALISTIC_SURFACE_RATE_LIMIT_DEG_S})
 
 
 def paper() -> Scenario:
-    """The paper scenario (:ref:`model-scenario`): 20 s, command (5, 8.15, -4) deg, sweep 10 -> 20 deg over 0-10 s."""
+    """The paper scenario (:ref:`model-scenario`): 20 s, command (5, 8.15, -4) deg, sweep 10 -> 20 deg over 0-10 s.
+
+    Returns
+    -------
+    Scenario
+        The scenario, validated.
+    """
     return Scenario(name="paper")
 
 
 def large_error() -> Scenario:
-    """Large initial errors: command (30, 20.15, -30) deg from (0, 10.15, 0) deg, paper sweep."""
+    """Large initial errors: command (30, 20.15, -30) deg from (0, 10.15, 0) deg, paper sweep.
+
+    Returns
+    -------
+    Scenario
+        The scenario, validated.
+    """
     return Scenario(name="large_error", reference=Reference(attitude_deg=(30.0, 20.15, -30.0)))
 
 
 def sinusoid() -> Scenario:
     """Sinusoidal tracking about the initial attitude (zero initial error), paper sweep.
 
-    The pitch amplitude keeps alpha inside the fits' 0-12 deg validity."""
+    The pitch amplitude keeps alpha inside the fits' 0-12 deg validity.
+
+    Returns
+    -------
+    Scenario
+        The scenario, validated.
+    """
     return Scenario(name="sinusoid", reference=Reference(
         attitude_deg=(0.0, 10.15, 0.0), amplitude_deg=(3.0, 1.5, 3.0),
         frequency_rad_s=(0.8, 1.0, 0.6)))
 
 
 def reverse_sweep() -> Scenario:
-    """The paper's commands with the sweep manoeuvre reversed (20 -> 10 deg)."""
+    """The paper's commands with the sweep manoeuvre reversed (20 -> 10 deg).
+
+    Returns
+    -------
+    Scenario
+        The scenario, validated.
+    """
     return Scenario(name="reverse_sweep", initial_sweep_deg=20.0,
                     reference=Reference(sweep_start_deg=20.0, sweep_end_deg=10.0))
 
 
 def paper_realistic() -> Scenario:
     """The paper scenario flown by a realistic flight computer with rate-limited surfaces
-    (:func:`with_realistic_flight_computer`)."""
+    (:func:`with_realistic_flight_computer`).
+
+    Returns
+    -------
+    Scenario
+        The scenario, validated.
+    """
     return with_realistic_flight_computer(paper())
 
 
@@ -399,6 +484,11 @@ def build_scenario(base: str | Scenario = "paper", **fields) -> Scenario:
         One of :data:`nonlinear.scenario.SCENARIOS` or a Scenario.
     **fields
         Scenario fields; nested models as dicts (``reference={"attitude_deg": ...}``).
+
+    Returns
+    -------
+    Scenario
+        A new scenario; ``base`` is not changed.
     """
     if isinstance(base, str):
         if base not in SCENARIOS:

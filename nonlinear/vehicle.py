@@ -38,13 +38,13 @@ class Mismatch(Description):
     inertia: float = Field(1.0, gt=0.0, le=10.0, description="total inertia factor [-]")
     Cm_alpha: float = Field(1.0, ge=-10.0, le=10.0, description="C_m alpha-slope factor [-]")
     effectiveness: float = Field(1.0, gt=0.0, le=10.0, description="control effectiveness factor [-]")
-    Cl_beta: float = Field(1.0, ge=-10.0, le=10.0)
-    Cl_p: float = Field(1.0, ge=-10.0, le=10.0)
-    Cl_r: float = Field(1.0, ge=-10.0, le=10.0)
-    Cm_q: float = Field(1.0, ge=-10.0, le=10.0)
-    Cn_beta: float = Field(1.0, ge=-10.0, le=10.0)
-    Cn_p: float = Field(1.0, ge=-10.0, le=10.0)
-    Cn_r: float = Field(1.0, ge=-10.0, le=10.0)
+    Cl_beta: float = Field(1.0, ge=-10.0, le=10.0, description="C_l sideslip-derivative factor [-]")
+    Cl_p: float = Field(1.0, ge=-10.0, le=10.0, description="C_l roll-damping factor [-]")
+    Cl_r: float = Field(1.0, ge=-10.0, le=10.0, description="C_l yaw-rate factor [-]")
+    Cm_q: float = Field(1.0, ge=-10.0, le=10.0, description="C_m pitch-damping factor [-]")
+    Cn_beta: float = Field(1.0, ge=-10.0, le=10.0, description="C_n sideslip-derivative factor [-]")
+    Cn_p: float = Field(1.0, ge=-10.0, le=10.0, description="C_n roll-rate factor [-]")
+    Cn_r: float = Field(1.0, ge=-10.0, le=10.0, description="C_n yaw-damping factor [-]")
 
     @classmethod
     def paper(cls) -> "Mismatch":
@@ -103,9 +103,9 @@ class VehicleModel(Description):
     # aerodynamic coefficient factors (1: the winged-cone fit)
     mismatch: Mismatch = Field(default_factory=Mismatch, description="coefficient factors of this model")
     # switches
-    aerodynamics: bool = True
-    gravity_moment: bool = True
-    disturbance: bool = True
+    aerodynamics: bool = Field(True, description="aerodynamic moments on (off: the idealised setting of Theorem 3)")
+    gravity_moment: bool = Field(True, description="moment of gravity about the shifted centre of mass on")
+    disturbance: bool = Field(True, description="external disturbance moments on")
     actuators: bool = Field(True, description="False: ideal surfaces (no lag, no limit)")
     pitch_limit_deg: float = Field(85.0, gt=0.0, lt=90.0, description="gimbal-lock guard on |phi| [deg]")
 

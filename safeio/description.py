@@ -127,6 +127,20 @@ def validation_error(exc: ValidationError, prefix: str, model: type[BaseModel]) 
     unknown keys get a close-match suggestion; a model-level rule whose message
     starts with ``"<field>: "`` is reported on that field; a tuple of the wrong
     length says how many entries it needs.
+
+    Parameters
+    ----------
+    exc : pydantic.ValidationError
+        The error pydantic raised while validating ``model``.
+    prefix : str
+        The dotted path of the model in the configuration (``"scenario"``).
+    model : type
+        The pydantic model that was validated.
+
+    Returns
+    -------
+    safeio.errors.ConfigError
+        One error naming the field, the allowed range and the value.
     """
     err = exc.errors(include_url=False)[0]
     loc = tuple(err["loc"])
@@ -175,6 +189,18 @@ def entries(size: int, *, ge: float | None = None, le: float | None = None, gt: 
 
     Use as ``initial_rates_deg_s: entries(3, ge=-1000.0, le=1000.0) = Field(...)``; a value
     outside is reported as ``<field>: every entry must be in [-1000, 1000]``.
+
+    Parameters
+    ----------
+    size : int
+        The number of entries.
+    ge, le, gt, lt : float, optional
+        Bounds of every entry: >=, <=, >, < (None: no bound).
+
+    Returns
+    -------
+    type
+        The annotation ``tuple[Annotated[float, Field(...)], ...]`` of ``size`` entries.
     """
     entry = Annotated[float, Field(ge=ge, le=le, gt=gt, lt=lt)]
     return tuple[(entry,) * size]
@@ -191,7 +217,18 @@ def _entry_row(holder: type[BaseModel], name: str) -> "FieldRow | None":
 
 
 def range_text(row: "FieldRow") -> str:
-    """The allowed range of a field as the error messages state it: ``"in (0, 1]"``, ``">= 0"``."""
+    """The allowed range of a field as the error messages state it: ``"in (0, 1]"``, ``">= 0"``.
+
+    Parameters
+    ----------
+    row : FieldRow
+        The field's row of :func:`field_table`.
+
+    Returns
+    -------
+    str
+        The range, prefixed by "in" when it has both ends.
+    """
     text = row.bounds_text()
     return f"in {text}" if row.lower is not None and row.upper is not None else text
 
@@ -239,6 +276,16 @@ def field_table(model: type[BaseModel]) -> list[FieldRow]:
 
     The one place these are written is the model's ``Field(...)`` declarations: a description
     ends with its unit in brackets (``"fuselage mass [kg]"``).
+
+    Parameters
+    ----------
+    model : type
+        A pydantic model.
+
+    Returns
+    -------
+    list of FieldRow
+        One row per field, in declaration order.
     """
     rows = []
     for name, info in model.model_fields.items():

@@ -55,14 +55,21 @@ class ConfigError(WorkbenchError, ValueError):
 class DivergenceError(WorkbenchError, RuntimeError):
     """A simulation left the valid state space (non-finite value or gimbal lock).
 
-    Attributes
+    Parameters
     ----------
     time_s : float
         Simulation time of the failure [s].
     signal : str
         Name of the offending signal (``"phi"``, ``"controller.W_c[3]"``, ...).
+    reason : str
+        What happened to it (``"is not finite"``).
     last_state : dict
         The last finite plant state, by signal name.
+
+    Attributes
+    ----------
+    time_s, signal, reason, last_state
+        The parameters, as given.
     """
 
     def __init__(self, time_s: float, signal: str, reason: str, last_state: dict):
@@ -84,10 +91,17 @@ class WorkbenchWarning(UserWarning):
 class GuardWarning(WorkbenchWarning):
     """A physical-limit guard set to ``"warn"`` was crossed during a run.
 
-    Attributes
+    Parameters
     ----------
     guard : str
         ``"alpha"``, ``"rates"`` or ``"attitude"`` (:class:`nonlinear.scenario.Guards`).
+    message : str
+        The warning's text: which limit, by how much, when.
+
+    Attributes
+    ----------
+    guard, message
+        The parameters, as given.
     """
 
     def __init__(self, guard: str, message: str):
@@ -105,7 +119,22 @@ class CacheWarning(WorkbenchWarning):
 
 
 def unknown_name(field: str, name: str, known) -> ConfigError:
-    """A ConfigError for an unknown name, with a close-match suggestion."""
+    """A ConfigError for an unknown name, with a close-match suggestion.
+
+    Parameters
+    ----------
+    field : str
+        The field or option that named it (``"--controller"``).
+    name : str
+        The unknown name.
+    known : iterable of str
+        The names allowed there.
+
+    Returns
+    -------
+    ConfigError
+        The error to raise: the allowed names, sorted, and the closest one if any is close.
+    """
     known = sorted(known)
     close = difflib.get_close_matches(str(name), known, n=1)
     hint = f"; did you mean {close[0]!r}?" if close else ""

@@ -26,7 +26,18 @@ _TEMPORARY = re.compile(r"^\..+\.(?P<pid>\d+)-[0-9a-f]+\.tmp$")
 
 
 def temporary_name(name: str) -> str:
-    """The name of a temporary file or folder for ``name``: ``.NAME.<pid>-<token>.tmp``."""
+    """The name of a temporary file or folder for ``name``: ``.NAME.<pid>-<token>.tmp``.
+
+    Parameters
+    ----------
+    name : str
+        The final file or folder name.
+
+    Returns
+    -------
+    str
+        A hidden name carrying this process's id (so that a later run can tell it is stale).
+    """
     return f".{name}.{os.getpid()}-{secrets.token_hex(6)}.tmp"
 
 
@@ -42,6 +53,11 @@ def _alive(pid: int) -> bool:
 
 def remove_stale_temporaries(folder) -> list[Path]:
     """Delete the temporary files and folders in ``folder`` whose writer process is gone.
+
+    Parameters
+    ----------
+    folder : str or path-like
+        The folder to clean (a missing folder holds nothing).
 
     Returns
     -------
@@ -66,6 +82,18 @@ def remove_stale_temporaries(folder) -> list[Path]:
 
 def writable_target(path, field: str = "out") -> Path:
     """The file a write to ``path`` replaces: ``path``, or the file its symbolic link points to.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to be written.
+    field : str, optional
+        The option or field the error names.
+
+    Returns
+    -------
+    pathlib.Path
+        The path that will be replaced.
 
     Raises
     ------
@@ -133,7 +161,18 @@ def atomic_open(path, mode: str = "wb", *, encoding: str | None = None, newline:
 
 
 def umask_mode(kind: str = "dir") -> int:
-    """The permissions the umask gives a new folder (``"dir"``) or file (``"file"``)."""
+    """The permissions the umask gives a new folder (``"dir"``) or file (``"file"``).
+
+    Parameters
+    ----------
+    kind : {"dir", "file"}, optional
+        A folder (0o777 before the umask) or a file (0o666).
+
+    Returns
+    -------
+    int
+        The mode bits.
+    """
     mask = os.umask(0)
     os.umask(mask)
     return (0o777 if kind == "dir" else 0o666) & ~mask

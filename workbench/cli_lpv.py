@@ -47,7 +47,13 @@ VERIFY_STEP_DEG = 0.25
 
 
 def add_parser(subparsers) -> None:
-    """Add the ``lpv`` command with its ``design`` and ``margins`` sub-commands."""
+    """Add the ``lpv`` command with its sub-commands (``design``, ``margins``, ``analyze``, ``loop``).
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-commands of the top-level parser.
+    """
     lpv = subparsers.add_parser(
         "lpv", help="LMI design, margins, loops and rate-bounded analysis",
         description="linear design and analysis of the scheduled controllers: the LMI design (regional,\n"
@@ -120,7 +126,18 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    """Run ``lpv design`` or ``lpv margins``; 0 on success, 1 for an uncertified design."""
+    """Run ``lpv design`` (regional) or ``lpv margins``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        0 on success, 1 for a design that is not certified or not stable with the actuators.
+    """
     return _design(args) if args.lpv_kind == "design" else _margins(args)
 
 

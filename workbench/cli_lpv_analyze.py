@@ -44,7 +44,13 @@ from workbench.cli_format import examples
 
 
 def add_analyze_parser(kinds) -> None:
-    """Add ``analyze`` to the ``lpv`` sub-commands."""
+    """Add ``analyze`` to the ``lpv`` sub-commands, and ``--method pdlf`` to ``lpv design``.
+
+    Parameters
+    ----------
+    kinds : argparse._SubParsersAction
+        The sub-commands of ``lpv``; its ``design`` parser, when present, gets the pdlf options.
+    """
     a = kinds.add_parser(
         "analyze", help="rate-bounded induced-L2 analysis of a schedule or a gridded LPV file",
         description="rate-bounded induced-L2 analysis (parameter-dependent Lyapunov LMIs) of the closed\n"
@@ -168,7 +174,19 @@ def _file_systems(args):
 
 
 def analyze(args) -> dict:
-    """The whole analysis as a JSON-ready dict (also used by the tests)."""
+    """The whole analysis as a JSON-ready dict (also used by the tests).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``lpv analyze`` command line.
+
+    Returns
+    -------
+    dict
+        The source, the grid, the certified gamma and its certificate, the bounds, the finer-grid
+        check and the notes; non-finite figures still as floats (see :func:`strict_json`).
+    """
     from lpv.gridded import constant_basis
     from lpv.hinf import hinf_norm
     from lpv.rate_bounded import analyze_rate_bounded, check_on_grid
@@ -220,7 +238,18 @@ def _switching(controller, nominal, rate_bound) -> dict:
 
 
 def strict_json(value):
-    """``value`` with every non-finite float as None (an unstable point's norm): strict JSON."""
+    """``value`` with every non-finite float as None (an unstable point's norm): strict JSON.
+
+    Parameters
+    ----------
+    value : object
+        A JSON-ready value: dicts, lists and tuples are walked.
+
+    Returns
+    -------
+    object
+        The same structure, tuples as lists, every inf or NaN float replaced by None.
+    """
     if isinstance(value, dict):
         return {k: strict_json(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -233,7 +262,18 @@ def strict_json(value):
 
 
 def run(args) -> int:
-    """Run ``lpv analyze``; 0 with a certified bound, 1 without."""
+    """Run ``lpv analyze``: the analysis as JSON or as a summary.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        0 with a certified bound, 1 without.
+    """
     report = strict_json(analyze(args))
     if args.json:
         json.dump(report, sys.stdout, allow_nan=False)
@@ -309,7 +349,20 @@ def _pdlf_spec(args):
 
 
 def pdlf_report(args) -> tuple[dict, bool]:
-    """The pdlf design, its verification and its analysis on a 4x finer grid; and whether it is usable."""
+    """The pdlf design, its verification and its analysis on a 4x finer grid; and whether it is usable.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``lpv design --method pdlf`` command line.
+
+    Returns
+    -------
+    report : dict
+        The design, the verification of the flown schedule and the analysis, JSON-ready.
+    usable : bool
+        Whether the design is certified, verified and stable with the actuators.
+    """
     from lpv.gridded_build import finer_grid
     from lpv.pdlf_design import design_pdlf
     from lpv.rate_bounded import analyze_rate_bounded
@@ -341,7 +394,18 @@ def pdlf_report(args) -> tuple[dict, bool]:
 
 
 def run_pdlf(args) -> int:
-    """``lpv design --method pdlf``: 0 for a certified, verified design, 1 otherwise."""
+    """Run ``lpv design --method pdlf``: the design as JSON or as a summary, optionally to ``--out``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        0 for a certified, verified design, 1 otherwise.
+    """
     from safeio.files import atomic_open
 
     report, usable = pdlf_report(args)

@@ -27,7 +27,13 @@ from workbench.cli_format import examples
 
 
 def add_loop_parser(kinds) -> None:
-    """Add ``loop`` to the ``lpv`` sub-commands."""
+    """Add ``loop`` to the ``lpv`` sub-commands.
+
+    Parameters
+    ----------
+    kinds : argparse._SubParsersAction
+        The sub-commands of ``lpv``.
+    """
     p = kinds.add_parser(
         "loop", help="L, S and T of a scheduled linear controller at a frozen sweep",
         description="the loop broken at the plant input, S and T, margins and crossover of a scheduled\n"
@@ -46,7 +52,18 @@ def add_loop_parser(kinds) -> None:
 
 
 def run(args) -> int:
-    """Print the loops of ``--controller`` at ``--sweep-deg``; 0 on success, 1 when the loop is unstable."""
+    """Print the loops of ``--controller`` at ``--sweep-deg``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        0 on success, 1 when the closed loop is unstable at that sweep.
+    """
     from hmv.registry import REGISTRY, make_controller
     from lpv.loops import loops
     from nonlinear.vehicle import VehicleModel

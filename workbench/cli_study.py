@@ -45,7 +45,13 @@ _STUDY_KEYS = ("runs", "seed", "controllers", "metrics", "log_every", "steady_wi
 
 
 def add_parser(subparsers) -> None:
-    """Add the ``study`` command and its ``montecarlo`` and ``sweep`` sub-commands."""
+    """Add the ``study`` command and its sub-commands (``montecarlo``, ``sweep``, ``bandwidth``, ``margins``).
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-commands of the top-level parser.
+    """
     from analysis.backends import BACKENDS
     from hmv.registry import REGISTRY
     from nonlinear.scenario import SCENARIOS
@@ -159,7 +165,18 @@ def _add_bandwidth_parser(kinds) -> None:
 
 
 def run_bandwidth(args) -> int:
-    """Run ``study bandwidth``: the measurement as JSON or as a summary."""
+    """Run ``study bandwidth``: the measurement as JSON or as a summary.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        0 when every run finished, 1 when one diverged.
+    """
     import json
     import sys
 
@@ -242,7 +259,25 @@ def _study_table(data: dict) -> dict:
 
 
 def build_study(args):
-    """The :class:`analysis.study.Study` of parsed ``study`` arguments."""
+    """The :class:`analysis.study.Study` of parsed ``study`` arguments.
+
+    Options win over the ``[study]`` table of ``--config``, which wins over the defaults.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``study montecarlo`` or ``study sweep`` command line.
+
+    Returns
+    -------
+    analysis.study.Study
+        The validated study, not yet run.
+
+    Raises
+    ------
+    safeio.errors.ConfigError
+        For a bad option or table entry (a sweep without a grid, an unknown controller or key).
+    """
     from analysis.study import DEFAULT_UNCERTAINTY, make_study
     from hmv.registry import REGISTRY
     from workbench.config import controller_params, read_toml, scenario_from_config
@@ -278,7 +313,18 @@ def build_study(args):
 
 
 def run(args) -> int:
-    """Run a ``study`` command: the table, figures and a summary on stdout."""
+    """Run a ``study montecarlo`` or ``study sweep`` command: the table, figures and a summary on stdout.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        0 (a failed study raises a workbench error instead).
+    """
     from analysis import backends
     from analysis.study import run_study, summary
 
@@ -343,7 +389,18 @@ def _add_margins_parser(kinds) -> None:
 
 
 def run_margins(args) -> int:
-    """Run ``study margins``: the simulated margins (and the linear ones) as JSON or a summary."""
+    """Run ``study margins``: the simulated margins (and the linear ones) as JSON or a summary.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        0.
+    """
     import json
     import sys
 

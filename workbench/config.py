@@ -52,10 +52,16 @@ def read_toml(path, tables=TOP_LEVEL_TABLES, field: str = "config") -> dict:
     Parameters
     ----------
     path : path-like
+        The TOML file.
     tables : sequence of str
         The top-level tables the file may hold (default: a run or study configuration).
     field : str
         The name errors are reported under (``config``, ``--config``).
+
+    Returns
+    -------
+    dict
+        The file's tables, as ``tomllib`` reads them.
     """
     path = Path(path)
     if not path.exists():
@@ -104,6 +110,11 @@ def scenario_from_config(data: dict, default: str = "paper", *, base: str | None
     base : str, optional
         A base given on the command line: it wins over the file's ``base`` (the file's other
         ``[scenario]`` fields still apply on top of it).
+
+    Returns
+    -------
+    nonlinear.scenario.Scenario
+        The validated scenario.
     """
     table = dict(data.get("scenario", {}))
     from_file = table.pop("base", default)
@@ -121,6 +132,18 @@ def controller_params(data: dict, name: str) -> dict:
     checked, not only ``name``'s: an unknown controller or parameter anywhere in the file
     (with a close-match suggestion) or a value outside its declared range
     (``<controller>.<param>``) is an error, so a typo is never silently ignored.
+
+    Parameters
+    ----------
+    data : dict
+        The configuration (:func:`read_toml`).
+    name : str
+        The registered controller whose parameters are wanted.
+
+    Returns
+    -------
+    dict
+        Its keyword parameters (empty when the file has no table for it).
     """
     from hmv.registry import REGISTRY, controller_class, controller_parameters
     tables = data.get("controllers", {})

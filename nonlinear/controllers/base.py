@@ -49,7 +49,13 @@ from safeio.errors import ConfigError
 
 @dataclass(frozen=True)
 class EntryBounds:
-    """Bounds on every entry of a vector parameter (read by :func:`~safeio.description.field_table`)."""
+    """Bounds on every entry of a vector parameter (read by :func:`~safeio.description.field_table`).
+
+    Attributes
+    ----------
+    ge, gt, le, lt : float or None
+        Every entry >=, >, <=, < this bound (None: no bound).
+    """
 
     ge: float | None = None
     gt: float | None = None
@@ -96,6 +102,18 @@ def vector(size: int, *, ge: float | None = None, gt: float | None = None, le: f
     """Annotation of a parameter of ``size`` numbers; one number given sets every entry.
 
     The bounds apply to every entry. Use as ``c: vector(3, ge=0.0) = Field(...)``.
+
+    Parameters
+    ----------
+    size : int
+        The number of entries.
+    ge, gt, le, lt : float, optional
+        Bounds of every entry: >=, >, <=, < (None: no bound).
+
+    Returns
+    -------
+    type
+        The annotation: a tuple of ``size`` floats, validated and broadcast before storing.
     """
     bounds = EntryBounds(ge, gt, le, lt)
     what = f"a number or a list of {size} numbers"
@@ -119,7 +137,17 @@ def matrix3(*, diagonal_only: bool = False, reason: str = ""):
     """Annotation of a symmetric positive definite 3x3 weight, given as a number ``s`` (``s I``),
     3 numbers (the diagonal) or a 3x3 matrix; stored as 3 rows.
 
-    ``diagonal_only`` rejects off-diagonal entries (``reason`` says why, in the message).
+    Parameters
+    ----------
+    diagonal_only : bool, optional
+        Reject off-diagonal entries.
+    reason : str, optional
+        Why, for the error message.
+
+    Returns
+    -------
+    type
+        The annotation: 3 tuples of 3 floats, validated before storing.
     """
     what = "a number, 3 numbers (diagonal) or a 3x3 matrix"
 
@@ -149,6 +177,18 @@ def same_as(model: type[Description], name: str):
 
     Use as ``decay: float = same_as(LmiSpec, "decay")``; validators of ``model`` (a broadcast, a
     rule across fields) stay with ``model``.
+
+    Parameters
+    ----------
+    model : type
+        The description that declares the field.
+    name : str
+        The field's name there.
+
+    Returns
+    -------
+    pydantic.fields.FieldInfo
+        A copy of its declaration.
     """
     return copy.copy(model.model_fields[name])
 
@@ -170,6 +210,13 @@ class Controller:
     ``Controller(nominal, **params)`` validates the keyword parameters against
     ``Params`` and keeps them in ``self.params``; each is also readable as an
     attribute (``controller.T_c``).
+
+    Parameters
+    ----------
+    nominal : nonlinear.vehicle.VehicleModel
+        The controller's own model of the vehicle.
+    **params
+        Keyword parameters declared by ``Params`` (:func:`hmv.registry.parameter_table`).
 
     Attributes
     ----------

@@ -146,6 +146,13 @@ class ESOFT(Controller):
     See the module docstring for the law and the initialisation. Only the nominal
     model's inertia ``J(delta_1)`` is used. A vector parameter takes one number per
     channel (roll, pitch, yaw) or one number for all three.
+
+    Parameters
+    ----------
+    nominal : nonlinear.vehicle.VehicleModel
+        The controller's own model of the vehicle.
+    **params
+        Keyword parameters declared by ``Params`` (:func:`hmv.registry.parameter_table`).
     """
 
     name = "esoft"

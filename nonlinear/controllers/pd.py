@@ -55,7 +55,15 @@ def _derivative(t, y, xc, u, pc, pn):
 
 
 class PD(Controller):
-    """Computed-torque PD (defaults: 2 rad/s, damping 1)."""
+    """Computed-torque PD (defaults: 2 rad/s, damping 1).
+
+    Parameters
+    ----------
+    nominal : nonlinear.vehicle.VehicleModel
+        The controller's own model of the vehicle.
+    **params
+        Keyword parameters declared by ``Params`` (:func:`hmv.registry.parameter_table`).
+    """
 
     name = "pd"
 
