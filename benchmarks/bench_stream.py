@@ -15,7 +15,8 @@ timed in wall time (``uptime`` is printed before and after). Printed ratios:
 3. the PT-ADP step against the PD step, both streamed - goal <= 1.6x;
 4. study throughput (``run_study``, ``processes`` backend, PT-ADP, Monte Carlo over
    ``DEFAULT_UNCERTAINTY``, streamed metrics) against its floor: cores / (CPU time of one
-   streamed PT-ADP run) - and the time of 1000 such runs (goal < 30 s on 2 cores).
+   streamed PT-ADP run) - and the time of 1000 such runs (goal < 30 s on 2 cores). The workers'
+   CPU time (``os.times`` of the exited children) gives the load-independent cost of a study run.
 """
 
 from __future__ import annotations
@@ -24,18 +25,23 @@ import argparse
 import math
 import os
 import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from analysis.backends import default_workers
-from analysis.metrics import stream_spec
-from analysis.study import DEFAULT_UNCERTAINTY, make_study, run_study, warm_up
-from bench_simulator import scalar_loop
-from hmv.registry import make_controller
-from nonlinear import layout as L
-from nonlinear.scenario import build_scenario
-from nonlinear.simulator import simulate
+if not __package__:   # run as a script: the repository root on the path, for benchmarks.bench_simulator
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from analysis.backends import default_workers  # noqa: E402
+from analysis.metrics import stream_spec  # noqa: E402
+from analysis.study import DEFAULT_UNCERTAINTY, make_study, run_study, warm_up  # noqa: E402
+from benchmarks.bench_simulator import scalar_loop  # noqa: E402
+from hmv.registry import make_controller  # noqa: E402
+from nonlinear import layout as L  # noqa: E402
+from nonlinear.scenario import build_scenario  # noqa: E402
+from nonlinear.simulator import simulate  # noqa: E402
 
 
 def cpu_best(repeats: int, fn) -> float:
@@ -91,9 +97,12 @@ def main(argv=None) -> int:
     if args.study_runs:
         study = make_study("paper", ["ptadp"], distributions=DEFAULT_UNCERTAINTY, runs=args.study_runs, seed=7)
         warm_up(study)
+        before = os.times()
         start = time.perf_counter()
         table = run_study(study, backend="processes", workers=args.workers, progress=False)
         wall = time.perf_counter() - start
+        after = os.times()   # the workers have exited: their CPU time is in the children's
+        workers_cpu = (after.children_user + after.children_system) - (before.children_user + before.children_system)
         cores = min(args.workers, os.cpu_count() or 1)
         floor = cores / ptadp_stream
         rate = args.study_runs / wall
@@ -101,6 +110,9 @@ def main(argv=None) -> int:
               f"({rate:.1f} runs/s, {int((table['status'] != 'ok').sum())} diverged); floor {cores} cores / "
               f"{ptadp_stream * 1e3:.1f} ms = {floor:.1f} runs/s; ratio {rate / floor:.2f} of the floor; "
               f"1000 runs: {1000 / rate:.1f} s (goal < 30 s)")
+        print(f"study CPU: {workers_cpu:.1f} s in the workers, {workers_cpu / args.study_runs * 1e3:.1f} ms a run "
+              f"({workers_cpu / args.study_runs / ptadp_stream:.2f}x one streamed run); on {cores} idle cores "
+              f"1000 runs would take {1000 * workers_cpu / args.study_runs / cores:.1f} s")
     print(f"load after: {load()}")
     return 0
 
