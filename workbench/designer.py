@@ -26,7 +26,13 @@ ADDRESS = "127.0.0.1"
 
 
 def add_parser(subparsers) -> None:
-    """Add the ``designer`` command."""
+    """Add the ``designer`` command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-commands of ``python -m workbench``.
+    """
     p = subparsers.add_parser("designer", help="interactive LPV/LMI design in the browser (a local page)",
                               description="serve the LPV/LMI designer on http://127.0.0.1:PORT/")
     p.add_argument("--port", type=int, default=DEFAULT_PORT,
@@ -35,7 +41,23 @@ def add_parser(subparsers) -> None:
 
 
 def check_port(port) -> int:
-    """``port`` if it is in 1..65535 and free on :data:`ADDRESS`; else a ConfigError on ``--port``."""
+    """Check that a port can be served on :data:`ADDRESS`.
+
+    Parameters
+    ----------
+    port : int
+        TCP port, 1..65535.
+
+    Returns
+    -------
+    int
+        ``port``, once a socket could bind it.
+
+    Raises
+    ------
+    ConfigError
+        On ``--port``, for a port out of range or in use.
+    """
     if isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65535:
         raise ConfigError("--port", "must be an integer in [1, 65535]", port)
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
@@ -48,7 +70,18 @@ def check_port(port) -> int:
 
 
 def run(args) -> int:
-    """Serve the page until interrupted."""
+    """Serve the page until interrupted.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``args.port``).
+
+    Returns
+    -------
+    int
+        0 once the server has stopped.
+    """
     port = check_port(args.port)
     import panel as pn
 

@@ -230,7 +230,13 @@ class DesignerPage:
 
 
 def page():
-    """A new page for one browser session; it designs the default settings once loaded."""
+    """A new page for one browser session; it designs the default settings once loaded.
+
+    Returns
+    -------
+    panel.template.BootstrapTemplate
+        The page, served by :func:`workbench.designer.run`.
+    """
     designer = DesignerPage()
     template = pn.template.BootstrapTemplate(title="hmv-workbench: LPV/LMI designer", main=[designer.layout()])
     pn.state.onload(designer._on_design)

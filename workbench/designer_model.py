@@ -41,9 +41,33 @@ PDLF_SAMPLES = 41
 class Settings:
     """The page's controls (defaults: the ``lpv design`` defaults).
 
-    ``gamma`` is a level or one of :data:`lpv.design_config.MINIMISE`; ``pole_disk`` and
-    ``gain_bound`` are None when unset. ``rate_bound_deg_s`` applies to ``pdlf`` only,
-    ``n_regions``, ``overlap_deg`` and ``strict`` to ``regional`` only.
+    Attributes
+    ----------
+    method : {"regional", "pdlf"}
+    sweep_range_deg : (float, float)
+        Designed sweep range [deg].
+    n_regions : int
+        Number of regions (regional only).
+    overlap_deg : float
+        Half-width of each blending band [deg] (regional only).
+    gamma : str
+        The level, or one of :data:`lpv.design_config.MINIMISE` to minimise it.
+    decay : float
+        Decay rate lambda [1/s].
+    epsilon : float
+        LMI strictness margin [1/s].
+    W_e, W_u : float
+        Weights of the attitude error [N m/rad] and of the moment [-].
+    pole_disk : float or None
+        Closed-loop poles in ``|s| < pole_disk`` [rad/s]; None: no disk.
+    gain_bound : float or None
+        Bound on the scaled gain norm; None: no bound.
+    strict : bool
+        One certificate shared by every region (regional only).
+    rate_bound_deg_s : float
+        Bound on ``|sigma_dot|`` [deg/s] (pdlf only).
+    cache : bool
+        Read and write the design cache (regional only).
     """
 
     method: str = "regional"
@@ -122,6 +146,15 @@ def _overrides(s: Settings) -> dict:
 def config_toml(s: Settings) -> str:
     """The TOML design file of a regional design (``lpv design --config FILE`` reads it back).
 
+    Parameters
+    ----------
+    s : Settings
+
+    Returns
+    -------
+    str
+        The tables ``[lpv]``, ``[lmi]``, ``[weights]`` (:mod:`lpv.design_config`).
+
     Raises
     ------
     ConfigError
@@ -136,7 +169,17 @@ def config_toml(s: Settings) -> str:
 
 
 def command_line(s: Settings) -> list[str]:
-    """The ``python -m workbench lpv design`` arguments of the settings (``--json`` included)."""
+    """The ``python -m workbench lpv design`` arguments of the settings.
+
+    Parameters
+    ----------
+    s : Settings
+
+    Returns
+    -------
+    list of str
+        The arguments after ``python -m workbench``, ``--json`` included.
+    """
     g = s.gamma_value()
     argv = ["lpv", "design", "--sweep-range", f"{s.sweep_range_deg[0]!r}", f"{s.sweep_range_deg[1]!r}",
             "--gamma", "min" if g is None else repr(g), "--decay", repr(s.decay), "--eps", repr(s.epsilon),
@@ -157,6 +200,14 @@ def run_design(s: Settings) -> Outcome:
 
     A refused setting becomes the diagnosis line ``<field>: <message>``; an uncertified or
     unverified design keeps its report and names each failing region's status and family.
+
+    Parameters
+    ----------
+    s : Settings
+
+    Returns
+    -------
+    Outcome
     """
     out = Outcome(s)
     start = time.perf_counter()
@@ -292,6 +343,15 @@ def _gains_controller(nominal, gains, boundaries_deg, overlap_deg, trim_sigma_de
 def pole_map(controller, sweep_range_deg, n: int = POLE_SWEEPS) -> tuple[np.ndarray, np.ndarray]:
     """Closed-loop poles of the schedule with the 25 Hz actuators in, on ``n`` frozen sweeps.
 
+    Parameters
+    ----------
+    controller : lpv.lti_adapter.LtiGains
+        The schedule (:attr:`Outcome.controller`).
+    sweep_range_deg : (float, float)
+        First and last sweep [deg].
+    n : int
+        Number of equally spaced sweeps.
+
     Returns
     -------
     sweeps : ndarray, shape (n,)
@@ -316,7 +376,18 @@ def pole_map(controller, sweep_range_deg, n: int = POLE_SWEEPS) -> tuple[np.ndar
 
 
 def loop_views(controller, sweep_deg: float, *, omega=None, t_end_s: float = 10.0) -> dict:
-    """|S|, |T| per channel, and the linear step responses, at a frozen sweep [deg].
+    """|S|, |T| per channel, and the linear step responses, at a frozen sweep.
+
+    Parameters
+    ----------
+    controller : lpv.lti_adapter.LtiGains
+        The schedule (:attr:`Outcome.controller`).
+    sweep_deg : float
+        Frozen sweep [deg].
+    omega : array_like, optional
+        Frequencies of |S| and |T| [rad/s] (default 300 from 0.01 to 3162).
+    t_end_s : float
+        Length of the step responses [s].
 
     Returns
     -------
@@ -347,6 +418,11 @@ def loop_views(controller, sweep_deg: float, *, omega=None, t_end_s: float = 10.
 
 def nonlinear_run(controller) -> dict:
     """The paper scenario flown by the schedule: the run and its metrics (divergence caught).
+
+    Parameters
+    ----------
+    controller : nonlinear.controllers.base.Controller
+        The schedule (:attr:`Outcome.controller`).
 
     Returns
     -------

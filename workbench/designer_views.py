@@ -32,7 +32,18 @@ def _num(value, spec: str = ".4g") -> str:
 
 
 def certificate_table(rows: list[dict]) -> str:
-    """Per region: status, achieved gamma (6 significant digits), decay [1/s], |K| [N m/rad], solve time [s]."""
+    """Per region: status, achieved gamma (6 significant digits), decay [1/s], |K| [N m/rad], solve time [s].
+
+    Parameters
+    ----------
+    rows : list of dict
+        :attr:`workbench.designer_model.Outcome.rows`.
+
+    Returns
+    -------
+    str
+        An HTML table (class ``certificates``; the gamma cells of class ``gamma``).
+    """
     head = ("<tr><th>region</th><th>status</th><th>achieved gamma</th><th>decay [1/s]</th>"
             "<th>|K| [N m/rad]</th><th>solve [s]</th></tr>")
     body = []
@@ -46,7 +57,17 @@ def certificate_table(rows: list[dict]) -> str:
 
 
 def diagnosis_html(lines: list[str]) -> str:
-    """The structured diagnosis of a refused or failed design, one item per line."""
+    """The structured diagnosis of a refused or failed design, one item per line.
+
+    Parameters
+    ----------
+    lines : list of str
+
+    Returns
+    -------
+    str
+        HTML (empty without lines), every line escaped.
+    """
     if not lines:
         return ""
     items = "".join(f"<li>{html.escape(line)}</li>" for line in lines)
@@ -60,7 +81,21 @@ def _figure(rows: int, height: float = 3.2) -> tuple[Figure, np.ndarray]:
 
 
 def pole_figure(sweeps: np.ndarray, poles: np.ndarray, design_range: tuple[float, float]) -> Figure:
-    """Closed-loop poles (actuators in) against sweep: real parts, and the complex plane coloured by sweep."""
+    """Closed-loop poles (actuators in) against sweep: decay rates, and the complex plane coloured by sweep.
+
+    Parameters
+    ----------
+    sweeps : ndarray, shape (n,)
+        [deg]
+    poles : ndarray, shape (n, m), complex
+        [rad/s]
+    design_range : (float, float)
+        The designed sweep range [deg] (for the title).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig = Figure(figsize=(6.4, 6.0), layout="constrained")
     top, bottom = fig.subplots(2, 1)
     decay = -poles.real
@@ -86,7 +121,19 @@ def pole_figure(sweeps: np.ndarray, poles: np.ndarray, design_range: tuple[float
 
 
 def loop_figure(view: dict, sweep_deg: float) -> Figure:
-    """|S| and |T| of each channel (loop broken at the plant input) with the actuator bandwidth marked."""
+    """|S| and |T| of each channel (loop broken at the plant input) with the actuator bandwidth marked.
+
+    Parameters
+    ----------
+    view : dict
+        :func:`workbench.designer_model.loop_views`.
+    sweep_deg : float
+        The frozen sweep [deg] (for the title).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig, (s_ax, t_ax) = _figure(2, 2.8)
     for i, name in enumerate(CHANNELS):
         s_ax.semilogx(view["omega"], 20 * np.log10(view["S"][i]), color=_COLOURS[i], ls=_LINES[i], label=name)
@@ -104,7 +151,19 @@ def loop_figure(view: dict, sweep_deg: float) -> Figure:
 
 
 def response_figure(view: dict, sweep_deg: float) -> Figure:
-    """Linear responses at the frozen sweep: a 100 N m disturbance step and a unit command step per axis."""
+    """Linear responses at the frozen sweep: a 100 N m disturbance step and a unit command step per axis.
+
+    Parameters
+    ----------
+    view : dict
+        :func:`workbench.designer_model.loop_views`.
+    sweep_deg : float
+        The frozen sweep [deg] (for the title).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig, (d_ax, c_ax) = _figure(2, 2.8)
     for i, name in enumerate(_AXES):
         d_ax.plot(view["t"], view["disturbance"][i], color=_COLOURS[i], ls=_LINES[i], label=f"e_{name}")
@@ -120,7 +179,16 @@ def response_figure(view: dict, sweep_deg: float) -> Figure:
 
 
 def nonlinear_figure(result) -> Figure:
-    """The paper-scenario run: attitudes and commands [deg], errors [deg], moment commands [N m]."""
+    """The paper-scenario run: attitudes and commands [deg], errors [deg], moment commands [N m].
+
+    Parameters
+    ----------
+    result : nonlinear.result.SimResult
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig, (a_ax, e_ax, m_ax) = _figure(3, 2.4)
     t = result.t
     for i, name in enumerate(_AXES):
@@ -140,7 +208,20 @@ def nonlinear_figure(result) -> Figure:
 
 
 def metrics_table(metrics: dict, wall_time_s: float) -> str:
-    """Per channel: settling times to 0.1 and 0.01 deg [s], steady accuracy [deg], peak moment [N m], energy."""
+    """Per channel: settling times to 0.1 and 0.01 deg [s], steady accuracy [deg], peak moment [N m], energy.
+
+    Parameters
+    ----------
+    metrics : dict
+        :func:`analysis.metrics.method_metrics` of the run.
+    wall_time_s : float
+        Wall time of the run [s].
+
+    Returns
+    -------
+    str
+        An HTML table.
+    """
     head = ("<tr><th>channel</th><th>t_s 0.1 deg [s]</th><th>t_s 0.01 deg [s]</th><th>steady [deg]</th>"
             "<th>peak [N m]</th><th>energy [N^2 m^2 s]</th><th>saturated</th></tr>")
     body = []
@@ -155,7 +236,17 @@ def metrics_table(metrics: dict, wall_time_s: float) -> str:
 
 
 def margins_table(margins) -> str:
-    """Per channel (loop broken at that channel's command): gain, phase and delay margins, crossover."""
+    """Per channel (loop broken at that channel's command): gain, phase and delay margins, crossover.
+
+    Parameters
+    ----------
+    margins : sequence of lpv.margins.ChannelMargins
+
+    Returns
+    -------
+    str
+        An HTML table.
+    """
     head = ("<tr><th>channel</th><th>GM [dB]</th><th>PM [deg]</th><th>delay margin [ms]</th>"
             "<th>crossover [rad/s]</th></tr>")
     body = "".join(f"<tr><td>{m.channel}</td><td>{_num(m.gain_margin_db, '.3g')}</td>"
