@@ -119,7 +119,17 @@ class CacheInfo:
 
 @dataclass(frozen=True)
 class Built:
-    """A design, its verification (or None) and where they came from."""
+    """A design, its verification (or None) and where they came from.
+
+    Attributes
+    ----------
+    design : RegionalDesign or LqrDesign
+        The design.
+    verification : Verification or None
+        Its default fine-grid verification, if one was asked for.
+    info : CacheInfo
+        Whether it was read from the cache, its key and its original times.
+    """
 
     design: RegionalDesign | LqrDesign
     verification: Verification | None
@@ -127,7 +137,13 @@ class Built:
 
 
 def cache_dir() -> Path:
-    """``$HMV_CACHE_DIR/lpv`` (default ``~/.cache/hmv-workbench/lpv``)."""
+    """``$HMV_CACHE_DIR/lpv`` (default ``~/.cache/hmv-workbench/lpv``).
+
+    Returns
+    -------
+    pathlib.Path
+        The folder of the design cache.
+    """
     return cache_base() / "lpv"
 
 
@@ -144,7 +160,13 @@ def _environment() -> dict:
 
 
 def design_sources_digest() -> str:
-    """SHA-256 (16 hex digits) of every ``.py`` file of ``safeio/``, ``nonlinear/`` and ``lpv/``."""
+    """SHA-256 (16 hex digits) of every ``.py`` file of ``safeio/``, ``nonlinear/`` and ``lpv/``.
+
+    Returns
+    -------
+    str
+        16 hex digits.
+    """
     root = Path(__file__).resolve().parent.parent
     digest = hashlib.sha256()
     for package in _SOURCE_PACKAGES:
@@ -155,7 +177,22 @@ def design_sources_digest() -> str:
 
 
 def design_key(kind: str, nominal, spec) -> str | None:
-    """Cache key of a design, or None when the nominal model cannot be described (no caching)."""
+    """Cache key of a design, or None when the nominal model cannot be described (no caching).
+
+    Parameters
+    ----------
+    kind : str
+        Name of the design function, ``"regional"`` or ``"lqr"``.
+    nominal : VehicleModel
+        The nominal model the design is made for.
+    spec : RegionalSpec or LqrSpec
+        The design specification.
+
+    Returns
+    -------
+    str or None
+        32 hex digits of SHA-256 over the model, the spec and the environment.
+    """
     dump = getattr(nominal, "model_dump_json", None)
     if dump is None:
         return None
@@ -283,7 +320,20 @@ def _times(design, verification):
 
 
 def enabled(option: bool = True) -> tuple[bool, str]:
-    """Whether to use the cache, and if not, why (``cache=False`` or :data:`ENV_SWITCH`)."""
+    """Whether to use the cache, and if not, why (``cache=False`` or :data:`ENV_SWITCH`).
+
+    Parameters
+    ----------
+    option : bool, optional
+        The caller's own switch (``cache=False`` turns the cache off).
+
+    Returns
+    -------
+    use : bool
+        Whether to read and write the cache.
+    reason : str
+        Why not, or ``""``.
+    """
     if not option:
         return False, "cache off (cache=False)"
     if os.environ.get(ENV_SWITCH, "1").strip().lower() in _OFF:
@@ -312,6 +362,11 @@ def cached_build(kind: str, nominal, spec, *, design, verify=None, keep=lambda d
         ``keep(design) -> bool``: whether a fresh design may be stored (certified ones only).
     cache : bool, optional
         False: build, do not read or write the cache.
+
+    Returns
+    -------
+    Built
+        The design, its verification and where they came from.
     """
     start = time.perf_counter()
     on, why_off = enabled(cache)

@@ -120,6 +120,13 @@ class LpvRef9(_Scheduled):
 
     The printed parameters are gamma, decay, epsilon, n_regions and the sweep range
     (:ref:`baselines-ref9`); the overlap bands and the weights are ours.
+
+    Parameters
+    ----------
+    nominal : nonlinear.vehicle.VehicleModel
+        The controller's own model of the vehicle (the design is made on it).
+    **params
+        Keyword parameters declared by ``Params`` (:func:`hmv.registry.parameter_table`).
     """
 
     name = "lpv_ref9"
@@ -166,6 +173,13 @@ class Lqr(_Scheduled):
     """Gain-scheduled LQR (python-control ``lqr``) on the ref [9] linearisations and switching.
 
     The weights follow Bryson's rule from the maxima below; the region layout is that of ``lpv_ref9``.
+
+    Parameters
+    ----------
+    nominal : nonlinear.vehicle.VehicleModel
+        The controller's own model of the vehicle (the design is made on it).
+    **params
+        Keyword parameters declared by ``Params`` (:func:`hmv.registry.parameter_table`).
     """
 
     name = "lqr"

@@ -46,6 +46,11 @@ def design_spec(data: dict | None = None, overrides: dict | None = None) -> Regi
     overrides : dict, optional
         ``{"lpv": {...}, "lmi": {...}, "weights": {...}}``: values that replace the file's.
 
+    Returns
+    -------
+    lpv.specs.RegionalSpec
+        The validated design specification.
+
     Raises
     ------
     ConfigError

@@ -111,6 +111,11 @@ def polynomial_basis(grid, spec: str = "1,s,s2", *, center: float | None = None,
     center, half_width : float, optional
         Default: the middle and half the span of the grid. The span of the basis (so the
         bound) does not depend on them, only the conditioning of the LMIs.
+
+    Returns
+    -------
+    Basis
+        The monomials and their derivatives on the grid.
     """
     sigma = _array("grid", grid, 1)
     terms = [t.strip() for t in str(spec).split(",") if t.strip()]
@@ -142,7 +147,18 @@ def polynomial_basis(grid, spec: str = "1,s,s2", *, center: float | None = None,
 
 
 def constant_basis(n_points: int) -> Basis:
-    """``X(sigma) = X_1``: the parameter-independent certificate (rate-unbounded analysis)."""
+    """``X(sigma) = X_1``: the parameter-independent certificate (rate-unbounded analysis).
+
+    Parameters
+    ----------
+    n_points : int
+        Number of grid points.
+
+    Returns
+    -------
+    Basis
+        One basis function equal to 1, derivative 0.
+    """
     def functions(x):
         x = np.asarray(x, dtype=float).reshape(-1)
         return np.ones((x.size, 1)), np.zeros((x.size, 1))
@@ -154,6 +170,16 @@ def pointwise_basis(n_points: int) -> Basis:
 
     With ``nu = 0`` the analysis then decouples into one bounded-real LMI per point, whose
     optimum is the worst frozen-point H-infinity norm. Known only at the grid points.
+
+    Parameters
+    ----------
+    n_points : int
+        Number of grid points.
+
+    Returns
+    -------
+    Basis
+        ``n_points`` indicator functions.
     """
     return Basis(np.eye(n_points), np.zeros((n_points, n_points)), tuple(f"e{i}" for i in range(n_points)))
 
@@ -318,7 +344,20 @@ class GriddedLPV:
 def load_npz(path, *, rate_bound: float | None = None) -> GriddedLPV:
     """Read a system file: ``grid`` (N), ``A`` (N, n, n), ``B`` (N, n, m), ``C`` (N, p, n),
     ``D`` (N, p, m), ``basis`` (N, k), ``basis_derivative`` (N, k); optional ``A_rate``,
-    ``rate_bound`` (overridden by the argument) and ``basis_names``."""
+    ``rate_bound`` (overridden by the argument) and ``basis_names``.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The ``.npz`` file.
+    rate_bound : float, optional
+        Bound nu on the parameter rate [grid unit/s]; overrides the file's.
+
+    Returns
+    -------
+    GriddedLPV
+        The validated gridded system.
+    """
     try:
         data = np.load(path, allow_pickle=False)
     except (OSError, ValueError) as exc:

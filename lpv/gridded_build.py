@@ -108,7 +108,20 @@ def rate_jacobian(nominal, tr, *, actuators: bool = False, rate_step: float = 1.
 
 
 def finer_grid(grid, factor: int) -> np.ndarray:
-    """``factor`` times as many intervals as ``grid``'s span in equal steps (the grid's ends kept)."""
+    """``factor`` times as many intervals as ``grid``'s span in equal steps (the grid's ends kept).
+
+    Parameters
+    ----------
+    grid : array_like
+        Increasing grid points.
+    factor : int
+        How many times finer.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``factor * (len(grid) - 1) + 1`` equally spaced points from the first to the last.
+    """
     g = np.asarray(grid, dtype=float)
     if not isinstance(factor, (int, np.integer)) or factor < 1:
         raise ConfigError("fine_factor", "must be an integer >= 1", factor)
@@ -140,10 +153,17 @@ def schedule_system(nominal, table: np.ndarray, grid_deg, *, weights: Weights | 
         The full loop (15 states) instead of the design model (9).
     rate_terms : bool
         Carry the plant's sweep-rate term ``A_rate``; False leaves it out (the notes say so).
+    label : str
+        Name of the system in reports.
+
+    Returns
+    -------
+    GriddedLPV
+        The closed loop on ``grid_deg``.
     """
     weights = Weights() if weights is None else weights
     grid = np.asarray(grid_deg, dtype=float).ravel()
-    att = np.asarray(attitude_deg, dtype=float) * DEG
+    att = np.asarray(attitude_deg, dtype=float)
     packed = nominal.pack() if isinstance(nominal, VehicleModel) else np.asarray(nominal, dtype=float)
     We, Wu = np.diag(weights.W_e), np.diag(weights.W_u)
     A, B, C, A_rate = [], [], [], []
@@ -151,14 +171,14 @@ def schedule_system(nominal, table: np.ndarray, grid_deg, *, weights: Weights | 
     for s in grid:
         K = scheduled_gain(s * DEG, table)
         if actuators:
-            A15, B15, Cm, Bd = loop_matrices(packed, s * DEG, att)
+            A15, B15, Cm, Bd = loop_matrices(packed, s, att)
             A.append(A15 + B15 @ K @ Cm)
             B.append(Bd)
             C.append(np.vstack([We @ Cm[:3], Wu @ K @ Cm]))
-            tr = trim(packed, s * DEG, att)
+            tr = trim(packed, s, att)
             n_rate, embed = 12, None
         else:
-            dp = design_point(packed, s * DEG, weights=weights, attitude_rad=att)
+            dp = design_point(packed, s, weights=weights, attitude_deg=att)
             A.append(dp.A + dp.B @ K)
             B.append(dp.Bw)
             C.append(dp.C + dp.D @ K)
@@ -204,6 +224,26 @@ def controller_schedule(controller, name: str = "controller", sweep_range_deg=No
     design's (``spec.weights`` or ``spec.layout.weights``), else the default ones. A dynamic
     controller (``lti_systems``) is refused: the states that reach its output change with the sweep,
     so its frozen loops share no state realisation.
+
+    Parameters
+    ----------
+    controller : Controller
+        A built controller.
+    name : str, optional
+        The name errors give (the option that chose it).
+    sweep_range_deg : tuple of 2 float, optional
+        The range to analyse [deg] (default: the controller's).
+
+    Returns
+    -------
+    table : numpy.ndarray
+        The packed gain schedule.
+    sweep_range_deg : tuple of 2 float
+        Its sweep range [deg].
+    attitude_deg : tuple of 3 float
+        Its operating attitude [deg].
+    weights : Weights
+        The performance weights of z.
     """
     from lpv.lti_adapter import LtiGains, LtiSystems
 

@@ -67,7 +67,20 @@ def _as_system(A, B, C, D):
 
 
 def is_hurwitz(A, margin: float = 0.0) -> bool:
-    """True if every eigenvalue of ``A`` has real part < ``-margin``."""
+    """True if every eigenvalue of ``A`` has real part < ``-margin``.
+
+    Parameters
+    ----------
+    A : ndarray
+        Square matrix.
+    margin : float, optional
+        Required distance of the eigenvalues from the imaginary axis [1/s].
+
+    Returns
+    -------
+    bool
+        Whether every eigenvalue has real part < ``-margin``.
+    """
     return bool(np.max(np.linalg.eigvals(A).real) < -margin)
 
 
@@ -150,6 +163,18 @@ def hinf_norm(A, B, C, D=None, *, rtol: float = 1e-8, max_iterations: int = 60) 
 def hinf_norm_slycot(A, B, C, D=None) -> float:
     """H-infinity norm by python-control / slycot (``ab13dd``), for cross-checks.
 
+    Parameters
+    ----------
+    A, B, C : ndarray
+        State-space matrices.
+    D : ndarray, optional
+        Feedthrough (default zero).
+
+    Returns
+    -------
+    float
+        The H-infinity norm (inf for an unstable system).
+
     Raises
     ------
     ImportError
@@ -173,6 +198,13 @@ def _check_feedback_form(B, C, D):
 
 def riccati_gain(A, B, Bw, C, D, gamma: float):
     """Stabilising solution of the H-infinity state-feedback Riccati equation at ``gamma``.
+
+    Parameters
+    ----------
+    A, B, Bw, C, D : ndarray
+        The design model: states, control input, disturbance input, performance output.
+    gamma : float
+        The H-infinity level to achieve [-].
 
     Returns
     -------

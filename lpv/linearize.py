@@ -100,6 +100,18 @@ def linearised_model(nominal: VehicleModel, *, actuators: bool) -> VehicleModel:
 
     ``actuators=False`` makes the surfaces follow their command (the rigid-body plant);
     ``True`` keeps the surface actuators (the full plant).
+
+    Parameters
+    ----------
+    nominal : VehicleModel
+        The model to linearise.
+    actuators : bool
+        Keep the surface actuators (True) or make the surfaces follow their command.
+
+    Returns
+    -------
+    VehicleModel
+        A copy of ``nominal`` with the constant disturbance.
     """
     return nominal.replace(**CONSTANT_DISTURBANCE, actuators=actuators)
 
@@ -118,23 +130,25 @@ def _params(nominal, *, actuators: bool) -> np.ndarray:
     return p
 
 
-def _check_sweep(sigma_rad: float) -> float:
-    try:
-        s = float(sigma_rad)
-    except (TypeError, ValueError):
-        raise ConfigError("sigma", "must be a real number [rad]", sigma_rad) from None
+def _check_sweep(sweep_deg) -> float:
+    """The sweep [deg] checked against the model's range, returned in rad."""
+    if isinstance(sweep_deg, bool) or not isinstance(sweep_deg, (int, float, np.integer, np.floating)):
+        raise ConfigError("sweep_deg", "must be a sweep angle in degrees (a number)", type(sweep_deg).__name__)
+    s = float(sweep_deg)
     lo, hi = SWEEP_LIMITS_DEG
-    if not (lo * DEG - 1e-12 <= s <= hi * DEG + 1e-12):
-        raise ConfigError("sigma", f"sweep must lie in the model's range [{lo:g}, {hi:g}] deg", s / DEG)
-    return s
+    if not (lo - 1e-9 <= s <= hi + 1e-9):
+        raise ConfigError("sweep_deg", f"must lie in the model's range [{lo:g}, {hi:g}] deg", s)
+    return s * DEG
 
 
-def _check_attitude(attitude_rad, p) -> np.ndarray:
-    att = np.asarray(attitude_rad, dtype=float).reshape(-1)
+def _check_attitude(attitude_deg, p) -> np.ndarray:
+    """The attitude [deg] (default :data:`DEFAULT_ATTITUDE_DEG`) checked, returned in rad."""
+    att = np.asarray(DEFAULT_ATTITUDE_DEG if attitude_deg is None else attitude_deg, dtype=float).reshape(-1)
     if att.shape != (3,) or not np.all(np.isfinite(att)):
-        raise ConfigError("attitude", "must be 3 finite angles [rad]", attitude_rad)
+        raise ConfigError("attitude_deg", "must be 3 finite angles [deg]", attitude_deg)
+    att = att * DEG
     if abs(att[1]) >= p[L.P_PHI_MAX]:
-        raise ConfigError("attitude", "|pitch| must be below the gimbal-lock guard", att[1] / DEG)
+        raise ConfigError("attitude_deg", "|pitch| must be below the gimbal-lock guard", att[1] / DEG)
     return att
 
 
@@ -163,9 +177,9 @@ class Trim:
     Attributes
     ----------
     sigma : float
-        Sweep angle [rad].
+        Sweep angle [rad] (``sweep_deg`` in degrees).
     attitude : ndarray
-        Omega* [rad].
+        Omega* [rad] (``attitude_deg`` in degrees).
     u : ndarray
         Trim moment command u_trim [N m].
     surfaces : ndarray
@@ -183,22 +197,39 @@ class Trim:
     residual: float
     within_limits: bool
 
+    @property
+    def sweep_deg(self) -> float:
+        return self.sigma / DEG
 
-def trim(nominal, sigma_rad: float, attitude_rad=None, *, tol: float = 1e-12, max_iterations: int = 20) -> Trim:
+    @property
+    def attitude_deg(self) -> np.ndarray:
+        return self.attitude / DEG
+
+
+def trim(nominal, sweep_deg: float, attitude_deg=None, *, tol: float = 1e-12, max_iterations: int = 20) -> Trim:
     """Trim moment at frozen sweep by Newton's method on ``u`` (numerical Jacobian).
 
     Parameters
     ----------
     nominal : VehicleModel or ndarray
         The model (a controller's nominal one), or its packed parameters.
-    sigma_rad : float
-        Frozen sweep angle [rad], inside :data:`SWEEP_LIMITS_DEG`.
-    attitude_rad : array_like, optional
-        Omega* [rad] (default :data:`DEFAULT_ATTITUDE_DEG`).
+    sweep_deg : float
+        Frozen sweep angle [deg], inside :data:`SWEEP_LIMITS_DEG`.
+    attitude_deg : array_like, optional
+        Omega* [deg] (default :data:`DEFAULT_ATTITUDE_DEG`).
+    tol : float, optional
+        Newton stopping tolerance on the moment residual [N m].
+    max_iterations : int, optional
+        Newton iterations before giving up.
+
+    Returns
+    -------
+    Trim
+        The trim moment, attitude and sweep.
     """
     p = _params(nominal, actuators=False)
-    sigma = _check_sweep(sigma_rad)
-    att = _check_attitude(np.asarray(DEFAULT_ATTITUDE_DEG) * DEG if attitude_rad is None else attitude_rad, p)
+    sigma = _check_sweep(sweep_deg)
+    att = _check_attitude(attitude_deg, p)
     xr = np.concatenate([att, np.zeros(3)])
     u = np.zeros(3)
     for _ in range(max_iterations):
@@ -220,6 +251,15 @@ def trim(nominal, sigma_rad: float, attitude_rad=None, *, tol: float = 1e-12, ma
 
 def jacobians(nominal, tr: Trim, *, actuators: bool = False):
     """Central-difference Jacobians ``(A, B_uv)`` of the reduced plant at a trim.
+
+    Parameters
+    ----------
+    nominal : VehicleModel
+        The model linearised (a controller's nominal one).
+    tr : Trim
+        The trim to linearise about.
+    actuators : bool, optional
+        Keep the surface actuators' states (the full plant).
 
     Returns
     -------
@@ -249,9 +289,35 @@ def jacobians(nominal, tr: Trim, *, actuators: bool = False):
     return A, Bv
 
 
-def plant_ss(nominal, tr: Trim, *, actuators: bool = False) -> control.StateSpace:
-    """The linearised plant as a named StateSpace: inputs ``u_*, d_*``, outputs = states."""
+def plant_ss(nominal, operating_point, *, attitude_deg=None, actuators: bool = False) -> control.StateSpace:
+    """The linearised plant as a named StateSpace: inputs ``u_*, d_*``, outputs = states.
+
+    Parameters
+    ----------
+    nominal : VehicleModel
+        The model linearised (a controller's nominal one).
+    operating_point : float or Trim
+        A frozen sweep angle [deg], trimmed at ``attitude_deg``; or a :class:`Trim` to
+        linearise about.
+    attitude_deg : array_like, optional
+        Operating attitude Omega* [deg] of the trim, when ``operating_point`` is a sweep
+        (default :data:`DEFAULT_ATTITUDE_DEG`).
+    actuators : bool, optional
+        Keep the surface actuators' states (the full plant).
+
+    Returns
+    -------
+    control.StateSpace
+        The linearised plant, signals named.
+
+    Examples
+    --------
+    >>> from nonlinear.vehicle import VehicleModel
+    >>> plant_ss(VehicleModel(), 15.0).ninputs
+    6
+    """
     import control
+    tr = operating_point if isinstance(operating_point, Trim) else trim(nominal, operating_point, attitude_deg)
     A, Bv = jacobians(nominal, tr, actuators=actuators)
     states = list(FULL_STATES if actuators else RIGID_STATES)
     return control.ss(A, Bv, np.eye(A.shape[0]), np.zeros((A.shape[0], 6)), states=states,
@@ -259,11 +325,26 @@ def plant_ss(nominal, tr: Trim, *, actuators: bool = False) -> control.StateSpac
                       name=f"vehicle_sigma_{tr.sigma / DEG:.4g}deg".replace(".", "p"))
 
 
-def as_nlsys(nominal, sigma_rad: float, *, actuators: bool = False) -> control.NonlinearIOSystem:
-    """The frozen-sweep plant as a python-control ``nlsys`` (for cross-checks with ``linearize``)."""
+def as_nlsys(nominal, sweep_deg: float, *, actuators: bool = False) -> control.NonlinearIOSystem:
+    """The frozen-sweep plant as a python-control ``nlsys`` (for cross-checks with ``linearize``).
+
+    Parameters
+    ----------
+    nominal : VehicleModel
+        The model linearised (a controller's nominal one).
+    sweep_deg : float
+        Frozen sweep [deg].
+    actuators : bool, optional
+        Keep the surface actuators' states (the full plant).
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Inputs the moment command and disturbance, outputs the states.
+    """
     import control
     p = _params(nominal, actuators=actuators)
-    sigma = _check_sweep(sigma_rad)
+    sigma = _check_sweep(sweep_deg)
     states = list(FULL_STATES if actuators else RIGID_STATES)
 
     def update(t, x, v, params):
@@ -311,10 +392,27 @@ class DesignPoint:
                           name=f"design_sigma_{self.sigma_deg:.4g}deg".replace(".", "p"))
 
 
-def design_point(nominal, sigma_rad: float, *, weights: Weights | None = None, attitude_rad=None) -> DesignPoint:
-    """Trim, linearise and transform to the error coordinates of the ref [9] design model."""
+def design_point(nominal, sweep_deg: float, *, weights: Weights | None = None, attitude_deg=None) -> DesignPoint:
+    """Trim, linearise and transform to the error coordinates of the ref [9] design model.
+
+    Parameters
+    ----------
+    nominal : VehicleModel
+        The model linearised (a controller's nominal one).
+    sweep_deg : float
+        Frozen sweep [deg].
+    weights : Weights, optional
+        Performance weights of z (default :class:`~lpv.specs.Weights`).
+    attitude_deg : array_like, optional
+        Operating attitude Omega* [deg] (default :data:`DEFAULT_ATTITUDE_DEG`).
+
+    Returns
+    -------
+    DesignPoint
+        The trim and the design model's A, B, Bw, C, D at that sweep.
+    """
     weights = Weights() if weights is None else weights
-    tr = trim(nominal, sigma_rad, attitude_rad)
+    tr = trim(nominal, sweep_deg, attitude_deg)
     Ap, Bv = jacobians(nominal, tr, actuators=False)
     T = np.eye(6)
     T[3:, 3:] = R_matrix(tr.attitude)

@@ -94,7 +94,22 @@ class LinearPlant:
 
 
 def scale_plant(plant: LinearPlant, tx: np.ndarray, tu: np.ndarray) -> LinearPlant:
-    """The plant in the coordinates ``x = diag(tx) x~``, ``u = diag(tu) u~`` (d, z unchanged)."""
+    """The plant in the coordinates ``x = diag(tx) x~``, ``u = diag(tu) u~`` (d, z unchanged).
+
+    Parameters
+    ----------
+    plant : LinearPlant
+        The plant.
+    tx : ndarray
+        Diagonal of ``T_x``.
+    tu : ndarray
+        Diagonal of ``T_u``.
+
+    Returns
+    -------
+    LinearPlant
+        The scaled plant.
+    """
     return LinearPlant(plant.A * (1.0 / tx)[:, None] * tx[None, :], plant.B * (1.0 / tx)[:, None] * tu[None, :],
                        plant.Bw / tx[:, None], plant.C * tx[None, :], plant.D * tu[None, :], plant.label)
 
@@ -108,6 +123,18 @@ def run_solver(problem, solver: str) -> str:
 
     The default of :class:`LmiProblem`'s ``runner``; a test may pass another with
     the same signature (one that returns a chosen status).
+
+    Parameters
+    ----------
+    problem : cvxpy.Problem
+        The problem to solve.
+    solver : str
+        A cvxpy solver name, ``"CLARABEL"`` or ``"SCS"``.
+
+    Returns
+    -------
+    str
+        The cvxpy status, or ``"solver_error"``.
     """
     import cvxpy as cp
 
@@ -215,6 +242,24 @@ def residual(group, spec, X, Y, gamma) -> float:
     ``M`` (so an LMI whose terms cancel is not divided by a near-zero ``max|M|``); the
     certificate as ``-lmin(X~) / max|X~|``, the gain bound with the best ``mu = lmin(X~)``.
     At most the solver's tolerance (about 1e-8) for a solution it calls optimal.
+
+    Parameters
+    ----------
+    group : sequence of LinearPlant
+        The scaled plants of one certificate.
+    spec : LmiSpec
+        The LMI specification (decay, pole disk, gain bound, epsilon).
+    X : ndarray
+        The scaled Lyapunov matrix.
+    Y : sequence of ndarray
+        The scaled ``Y = K X`` of each plant.
+    gamma : float
+        The H-infinity level [-].
+
+    Returns
+    -------
+    float
+        The largest relative eigenvalue [-]; <= 0 means every LMI holds.
     """
     def rel(M, *terms):
         size = max(float(np.abs(t).max()) for t in (M, *terms))

@@ -48,7 +48,17 @@ __all__ = ["Scaling", "automatic_scaling", "retry_scaling", "given_scaling", "so
 
 @dataclass(frozen=True)
 class Scaling:
-    """Diagonals of ``T_x`` and ``T_u`` and how they were chosen (``gramian``, ``balanced``, ``given``)."""
+    """Diagonals of ``T_x`` and ``T_u`` and how they were chosen (``gramian``, ``balanced``, ``given``).
+
+    Attributes
+    ----------
+    state : tuple of float
+        Diagonal of ``T_x`` (one entry per state).
+    input : tuple of float
+        Diagonal of ``T_u`` (one entry per input).
+    method : str
+        ``"gramian"``, ``"balanced"``, ``"refined"`` or ``"given"``.
+    """
 
     state: tuple[float, ...]
     input: tuple[float, ...]
@@ -107,19 +117,58 @@ def _group_scales(plants, decay, epsilon, balanced):
 
 
 def automatic_scaling(plants, spec) -> Scaling:
-    """The ``balanced`` scaling of ``plants`` (every plant of every group of one synthesis)."""
+    """The ``balanced`` scaling of ``plants`` (every plant of every group of one synthesis).
+
+    Parameters
+    ----------
+    plants : sequence of LinearPlant
+        Every plant of the synthesis.
+    spec : LmiSpec
+        The LMI specification.
+
+    Returns
+    -------
+    Scaling
+        The balanced scaling.
+    """
     tx, tu = _group_scales(plants, spec.decay, spec.epsilon, balanced=True)
     return Scaling(tuple(tx.tolist()), tuple(tu.tolist()), "balanced")
 
 
 def retry_scaling(plants, spec) -> Scaling:
-    """The ``gramian`` scaling of ``plants``: what a retry after a solver error uses."""
+    """The ``gramian`` scaling of ``plants``: what a retry after a solver error uses.
+
+    Parameters
+    ----------
+    plants : sequence of LinearPlant
+        Every plant of the synthesis.
+    spec : LmiSpec
+        The LMI specification.
+
+    Returns
+    -------
+    Scaling
+        The gramian scaling.
+    """
     tx, tu = _group_scales(plants, spec.decay, spec.epsilon, balanced=False)
     return Scaling(tuple(tx.tolist()), tuple(tu.tolist()), "gramian")
 
 
 def given_scaling(plants, spec) -> Scaling | None:
-    """The spec's own scaling (entries left None chosen by ``gramian``), or None when it gives none."""
+    """The spec's own scaling (entries left None chosen by ``gramian``), or None when it gives none.
+
+    Parameters
+    ----------
+    plants : sequence of LinearPlant
+        Every plant of the synthesis.
+    spec : LmiSpec
+        The LMI specification, with its ``state_scale`` and ``input_scale``.
+
+    Returns
+    -------
+    Scaling or None
+        The given scaling, or None.
+    """
     if spec.state_scale is None and spec.input_scale is None:
         return None
     n, m, _, _ = plants[0].dims
@@ -139,6 +188,18 @@ def solution_scaling(X: np.ndarray, gains) -> Scaling:
 
     What a retry after ``optimal_inaccurate`` uses: the solver came close, and its answer tells
     the sizes of the states and inputs better than the plants do.
+
+    Parameters
+    ----------
+    X : ndarray
+        The Lyapunov matrix of the solution (unscaled).
+    gains : sequence of ndarray
+        The gains K of the solution.
+
+    Returns
+    -------
+    Scaling
+        The refined scaling.
     """
     X = 0.5 * (X + X.T)
     tx = _fill(np.sqrt(np.clip(np.diag(X), 0.0, None)))

@@ -114,6 +114,18 @@ class Loops:
 def frozen_controller(controller, sweep_deg: float):
     """``(A_k, B_k, C_k, D_k)`` of a scheduled linear controller at a frozen sweep [deg].
 
+    Parameters
+    ----------
+    controller : Controller
+        A built scheduled linear controller.
+    sweep_deg : float
+        Frozen sweep [deg].
+
+    Returns
+    -------
+    A_k, B_k, C_k, D_k : ndarray
+        The controller's state-space matrices (empty A_k for a static gain).
+
     Raises
     ------
     ConfigError
@@ -154,12 +166,17 @@ def loops(controller, sweep_deg: float, *, attitude_deg=None, omega=None) -> Loo
         Operating attitude [deg]; default the controller's ``attitude_deg``.
     omega : array_like, optional
         Frequency grid of the disk margin [rad/s] (default that of :func:`lpv.margins.linear_margins`).
+
+    Returns
+    -------
+    Loops
+        The loop, S, T, the closed-loop maps and their margins.
     """
     sweep = _check_sweep(sweep_deg)
     Ak, Bk, Ck, Dk = frozen_controller(controller, sweep)
     att = np.asarray(controller.params.attitude_deg if attitude_deg is None else attitude_deg, dtype=float)
     packed = controller.nominal.pack()
-    A, B, C, Bd = loop_matrices(packed, sweep * DEG, att * DEG)
+    A, B, C, Bd = loop_matrices(packed, sweep, att)
     n, nk = A.shape[0], Ak.shape[0]
     # the open loop broken at all three commands: states [x; x_k], output -du
     A_L = np.block([[A, np.zeros((n, nk))], [Bk @ C, Ak]])

@@ -50,7 +50,21 @@ class LqrSpec(Spec):
 
 @dataclass(frozen=True)
 class LqrRegion:
-    """One region's LQR: the design point it used, its gain and closed-loop poles."""
+    """One region's LQR: the design point it used, its gain and closed-loop poles.
+
+    Attributes
+    ----------
+    index : int
+        Region number, from 0.
+    limits_deg : tuple of 2 float
+        The region's sweep range [deg].
+    point : DesignPoint
+        The linearisation at the region's middle.
+    K : ndarray
+        The gain [N m per unit of the design state].
+    poles : ndarray
+        Closed-loop poles of the design model [1/s].
+    """
 
     index: int
     limits_deg: tuple[float, float]
@@ -70,6 +84,21 @@ class LqrDesign:
     """A scheduled LQR design (same interface as :class:`lpv.regional.RegionalDesign` for scheduling).
 
     ``from_cache``: read from the design cache (:mod:`lpv.cache`); ``design_time_s`` is then the original.
+
+    Attributes
+    ----------
+    spec : LqrSpec
+        The specification.
+    regions : tuple of LqrRegion
+        One gain per region.
+    trim_sigma_deg : ndarray
+        Sweeps of the trim table [deg].
+    trim_u : ndarray
+        Trim moments there [N m], one row per sweep.
+    design_time_s : float
+        Time the design took [s].
+    from_cache : bool
+        Read from the design cache.
     """
 
     spec: LqrSpec
@@ -95,7 +124,20 @@ class LqrDesign:
 
 
 def design_lqr(nominal, spec: LqrSpec | None = None) -> LqrDesign:
-    """One LQR gain per region at the region's middle sweep; trim table on the region ends and middles."""
+    """One LQR gain per region at the region's middle sweep; trim table on the region ends and middles.
+
+    Parameters
+    ----------
+    nominal : VehicleModel
+        The model linearised.
+    spec : LqrSpec, optional
+        The specification (default :class:`LqrSpec`).
+
+    Returns
+    -------
+    LqrDesign
+        The scheduled design.
+    """
     import control  # here, not at module level: a cached controller need not import it (lpv.cache)
 
     spec = LqrSpec() if spec is None else spec
@@ -105,14 +147,14 @@ def design_lqr(nominal, spec: LqrSpec | None = None) -> LqrDesign:
         raise ConfigError("lqr.sweep_range_deg", f"must lie in the model's range {list(SWEEP_LIMITS_DEG)} deg",
                           lay.sweep_range_deg)
     start = time.perf_counter()
-    att = np.asarray(lay.attitude_deg) * DEG
+    att = np.asarray(lay.attitude_deg)
     Q, R = spec.weights()
     regions, table = [], {}
     for j in range(lay.n_regions):
         a, b = lay.region_limits_deg(j)
         for s in (a, b):
-            table[round(s, 9)] = design_point(nominal, s * DEG, weights=lay.weights, attitude_rad=att).trim.u
-        dp = design_point(nominal, 0.5 * (a + b) * DEG, weights=lay.weights, attitude_rad=att)
+            table[round(s, 9)] = design_point(nominal, s, weights=lay.weights, attitude_deg=att).trim.u
+        dp = design_point(nominal, 0.5 * (a + b), weights=lay.weights, attitude_deg=att)
         table[round(dp.sigma_deg, 9)] = dp.trim.u
         K_lqr, _, poles = control.lqr(dp.A, dp.B, Q, R)
         regions.append(LqrRegion(j, (a, b), dp, -np.asarray(K_lqr), np.asarray(poles)))

@@ -86,7 +86,18 @@ def matrix(rows: int | None = None, cols: int | None = None):
 
 
 def midpoints(points_deg) -> tuple[float, ...]:
-    """Boundaries half-way between increasing grid points [deg]: one region (one gain) per point."""
+    """Boundaries half-way between increasing grid points [deg]: one region (one gain) per point.
+
+    Parameters
+    ----------
+    points_deg : sequence of float
+        Increasing grid points [deg].
+
+    Returns
+    -------
+    tuple of float
+        The ``len(points_deg) - 1`` boundaries [deg].
+    """
     p = np.asarray(points_deg, dtype=float).ravel()
     if p.size < 1 or not np.all(np.isfinite(p)) or np.any(np.diff(p) <= 0):
         raise ConfigError("points_deg", "must be one or more increasing finite sweeps [deg]", points_deg)
@@ -321,7 +332,15 @@ class _Adapter(Controller):
 
 class LtiGains(_Adapter):
     """Static gains ``du = K(sigma) [e1; e2; xi]`` in the :mod:`lpv.schedule` layout, blended in the
-    overlap bands, with trim feed-forward (the law of ``lqr`` and ``lpv_ref9``, any gains)."""
+    overlap bands, with trim feed-forward (the law of ``lqr`` and ``lpv_ref9``, any gains).
+
+    Parameters
+    ----------
+    nominal : nonlinear.vehicle.VehicleModel
+        The controller's own model of the vehicle (the design is made on it).
+    **params
+        Keyword parameters declared by ``Params`` (:func:`hmv.registry.parameter_table`).
+    """
 
     name = "lti_gains"
     state_names = ("xi_gamma", "xi_phi", "xi_psi")
@@ -342,6 +361,13 @@ class LtiSystems(_Adapter):
 
     ``systems`` takes python-control ``StateSpace`` objects (9 inputs ``[e1; e2; xi]``, 3 outputs,
     ``dt = 0``) or :class:`PointSystem` tables (``A``, ``B``, ``C``, ``D``, as in a TOML file).
+
+    Parameters
+    ----------
+    nominal : nonlinear.vehicle.VehicleModel
+        The controller's own model of the vehicle (the design is made on it).
+    **params
+        Keyword parameters declared by ``Params`` (:func:`hmv.registry.parameter_table`).
     """
 
     name = "lti_systems"

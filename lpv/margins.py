@@ -104,6 +104,23 @@ class PointMargins:
     simultaneous gain and phase changes in all three channels that the loop tolerates.
     ``disk_margin_note`` is None when the disk margin was computed, and otherwise
     ``"not computed: <reason>"``; the three disk fields are then None.
+
+    Attributes
+    ----------
+    sigma_deg : float
+        The frozen sweep [deg].
+    stable : bool
+        Whether the closed loop is stable.
+    channels : tuple of ChannelMargins
+        Per-channel margins (roll, pitch, yaw).
+    disk_margin : float or None
+        Balanced disk margin alpha [-].
+    disk_gain_margin_db : float or None
+        Its gain margin [dB].
+    disk_phase_margin_deg : float or None
+        Its phase margin [deg].
+    disk_margin_note : str or None
+        Why the disk margin was not computed.
     """
 
     sigma_deg: float
@@ -172,8 +189,17 @@ class MarginStudy:
                             "channels": [c.__dict__ for c in p.channels]} for p in self.points]}
 
 
-def loop_matrices(nominal, sigma_rad: float, attitude_rad=None):
+def loop_matrices(nominal, sweep_deg: float, attitude_deg=None):
     """Open-loop plant from the moment command to the design state, actuators included.
+
+    Parameters
+    ----------
+    nominal : VehicleModel
+        The model linearised (a controller's nominal one).
+    sweep_deg : float
+        Frozen sweep [deg].
+    attitude_deg : array_like, optional
+        Operating attitude [deg] (default that of the design).
 
     Returns
     -------
@@ -182,7 +208,7 @@ def loop_matrices(nominal, sigma_rad: float, attitude_rad=None):
         output ``[e1; e2; xi]`` (9) about the trim (constant command), and the
         input matrix of the moment disturbance d (which, unlike u, bypasses the actuators).
     """
-    tr = trim(nominal, sigma_rad, attitude_rad)
+    tr = trim(nominal, sweep_deg, attitude_deg)
     Ap, Bv = jacobians(nominal, tr, actuators=True)
     A = np.zeros((15, 15))
     A[:12, :12] = Ap
@@ -286,6 +312,11 @@ def linear_margins(nominal, table: np.ndarray, sigmas_deg, *, attitude_deg=(0.0,
         Name for the report.
     omega : array_like, optional
         Frequency grid of the disk margins [rad/s] (default 1e-2..1e3, 600 points).
+
+    Returns
+    -------
+    MarginStudy
+        The margins at every sweep, the actuator bandwidth and notes.
     """
     start = time.perf_counter()
     sig = np.atleast_1d(np.asarray(sigmas_deg, dtype=float))
@@ -295,10 +326,10 @@ def linear_margins(nominal, table: np.ndarray, sigmas_deg, *, attitude_deg=(0.0,
     actuator_bw = float(p[L.P_W2])
     omega = np.logspace(-2, 3, 600) if omega is None else np.asarray(omega, dtype=float)
     notes = []
-    att = np.asarray(attitude_deg, dtype=float) * DEG
+    att = np.asarray(attitude_deg, dtype=float)
     points = []
     for s in sig:
-        A, B, C, Bd = loop_matrices(p, s * DEG, att)   # the packed model: packed once, not per sweep
+        A, B, C, Bd = loop_matrices(p, s, att)   # the packed model: packed once, not per sweep
         K = scheduled_gain(s * DEG, table)
         stable = bool(np.max(np.linalg.eigvals(A + B @ K @ C).real) < 0)
         T, Tu = _command_response(A, B, C, K), _loop_response(A, B, C, Bd, K)
@@ -315,6 +346,18 @@ def surface_moment_output(A, Bd) -> np.ndarray:
 
     In the body-rate rows the surfaces enter as ``J^-1 g delta_2`` and a plant-input moment as
     ``J^-1 d``; so ``M = (J^-1)^-1 (J^-1 g) delta_2``, both factors read from the linearisation.
+
+    Parameters
+    ----------
+    A : ndarray
+        State matrix of :func:`loop_matrices`.
+    Bd : ndarray
+        Its disturbance input matrix.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (3, 15): the surface moment [N m] from the states.
     """
     C_M = np.zeros((3, A.shape[0]))
     C_M[:, 6:9] = np.linalg.solve(Bd[3:6], A[3:6, 6:9])
@@ -348,7 +391,7 @@ def input_sensitivities(nominal, table: np.ndarray, sigma_deg: float, omega, *,
     rows = np.broadcast_to(w, (3, w.shape[-1]))
     if rows.size == 0 or np.any(rows <= 0) or not np.all(np.isfinite(rows)):
         raise ConfigError("omega", "must be positive finite frequencies [rad/s]", omega)
-    A, B, C, Bd = loop_matrices(nominal, float(sigma_deg) * DEG, np.asarray(attitude_deg, dtype=float) * DEG)
+    A, B, C, Bd = loop_matrices(nominal, float(sigma_deg), np.asarray(attitude_deg, dtype=float))
     K = scheduled_gain(float(sigma_deg) * DEG, table)
     closed = control.ss(A + B @ K @ C, Bd, surface_moment_output(A, Bd), 0)
     G = np.empty((3, rows.shape[1]), dtype=complex)

@@ -22,7 +22,15 @@ __all__ = ["Pdlf"]
 
 
 class Pdlf(Controller):
-    """One smooth rate-bounded LPV state-feedback gain over the whole sweep range."""
+    """One smooth rate-bounded LPV state-feedback gain over the whole sweep range.
+
+    Parameters
+    ----------
+    nominal : nonlinear.vehicle.VehicleModel
+        The controller's own model of the vehicle (the design is made on it).
+    **params
+        Keyword parameters declared by ``Params`` (:func:`hmv.registry.parameter_table`).
+    """
 
     name = "pdlf"
 

@@ -101,11 +101,36 @@ class PdlfSpec:
 
 def design_plants(nominal, grid_deg, *, weights: Weights | None = None, attitude_deg=(0.0, 10.15, 0.0),
                   rate_bound_deg_s: float = 0.0, basis: str | Basis = "1,s,s2", rate_terms: bool = True):
-    """The design models on a grid as a :class:`GriddedPlant`, and their trims (u_trim per sweep)."""
+    """The design models on a grid as a :class:`GriddedPlant`, and their design points (trims).
+
+    Parameters
+    ----------
+    nominal : VehicleModel
+        The model linearised (a controller's nominal one).
+    grid_deg : array_like
+        Increasing design sweeps [deg].
+    weights : Weights, optional
+        Performance weights of z.
+    attitude_deg : sequence of 3 float, optional
+        Operating attitude [deg].
+    rate_bound_deg_s : float, optional
+        Bound nu on the sweep rate [deg/s].
+    basis : str or Basis, optional
+        Basis of X(sigma) and Y(sigma) (:func:`lpv.gridded.polynomial_basis`).
+    rate_terms : bool, optional
+        Carry the plant's sweep-rate term in A.
+
+    Returns
+    -------
+    plant : GriddedPlant
+        The design models on the grid.
+    points : list of DesignPoint
+        The design point (trim and linearisation) at each sweep.
+    """
     grid = np.asarray(grid_deg, dtype=float).ravel()
-    att = np.asarray(attitude_deg, dtype=float) * DEG
+    att = np.asarray(attitude_deg, dtype=float)
     packed = nominal.pack() if isinstance(nominal, VehicleModel) else np.asarray(nominal, dtype=float)
-    points = [design_point(packed, s * DEG, weights=weights, attitude_rad=att) for s in grid]
+    points = [design_point(packed, s, weights=weights, attitude_deg=att) for s in grid]
     A_rate = None
     if rate_terms:
         A_rate = np.zeros((grid.size, 9, 9))
@@ -206,7 +231,20 @@ class PdlfDesign:
 
 
 def design_pdlf(nominal, spec: PdlfSpec | None = None) -> PdlfDesign:
-    """Linearise on the grid and synthesise ``X(sigma)``, ``Y(sigma)``; never raises on infeasibility."""
+    """Linearise on the grid and synthesise ``X(sigma)``, ``Y(sigma)``; never raises on infeasibility.
+
+    Parameters
+    ----------
+    nominal : VehicleModel
+        The model linearised (a controller's nominal one).
+    spec : PdlfSpec, optional
+        The design specification (default :class:`PdlfSpec`).
+
+    Returns
+    -------
+    PdlfDesign
+        The synthesis, the grid, the trims and the sampled schedule.
+    """
     spec = PdlfSpec() if spec is None else spec
     start = time.perf_counter()
     plant, points = design_plants(nominal, spec.grid_deg, weights=spec.weights, attitude_deg=spec.attitude_deg,

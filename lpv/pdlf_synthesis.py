@@ -31,7 +31,6 @@ physical units.
 from __future__ import annotations
 
 import math
-import time
 import warnings
 from dataclasses import dataclass, field
 
@@ -199,6 +198,10 @@ class PdlfResult:
     residual : float or None
         Largest eigenvalue over every LMI (NumPy, scaled problem).
     compile_time_s, solve_time_s : float
+    rho : float or None
+        The least effort bound: ``[[rho I, Y], [Y^T, X]] >= 0`` at every point.
+    options : PdlfOptions
+        The options the synthesis ran with.
     """
 
     status: str
@@ -330,7 +333,20 @@ def _diagnose(scaled, opts, families, cp) -> str | None:
 
 
 def synthesize_pdlf(plant: GriddedPlant, options: PdlfOptions | None = None) -> PdlfResult:
-    """Rate-bounded state-feedback synthesis; never raises on infeasibility (the status says so)."""
+    """Rate-bounded state-feedback synthesis; never raises on infeasibility (the status says so).
+
+    Parameters
+    ----------
+    plant : GriddedPlant
+        The design models on the grid.
+    options : PdlfOptions, optional
+        Level, decay, margins, scaling and solver (default :class:`PdlfOptions`).
+
+    Returns
+    -------
+    PdlfResult
+        The outcome, certified or not.
+    """
     import cvxpy as cp
 
     opts = PdlfOptions() if options is None else options

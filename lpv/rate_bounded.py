@@ -76,6 +76,8 @@ class RateBoundedResult:
     compile_time_s, solve_time_s, build_time_s : float
         cvxpy compilation, the solver's own time, and building the cvxpy expressions [s].
     message : str
+    state_scale : ndarray or None
+        The diagonal state scaling the LMIs were solved in.
     """
 
     status: str
@@ -116,6 +118,16 @@ def state_scaling(system: GriddedLPV) -> np.ndarray:
     ``W_c`` and ``W_o`` are the controllability and observability Gramians of ``(A, B, C)`` at the
     middle grid point (or the nearest stable one), so every scaled state is about as reachable from
     ``d`` as it is visible in ``z``. Without a stable point, the balancing of the stacked ``|A|``.
+
+    Parameters
+    ----------
+    system : GriddedLPV
+        The system.
+
+    Returns
+    -------
+    numpy.ndarray
+        The diagonal of ``T``, one entry per state.
     """
     import scipy.linalg
 
@@ -143,7 +155,28 @@ def _scaled(system: GriddedLPV, T: np.ndarray) -> GriddedLPV:
 
 
 def lmi_matrix(system: GriddedLPV, k: int, sign: float, Xk: np.ndarray, dXk: np.ndarray, gamma: float) -> np.ndarray:
-    """The bounded-real matrix at grid point ``k`` and rate vertex ``sign`` (NumPy)."""
+    """The bounded-real matrix at grid point ``k`` and rate vertex ``sign`` (NumPy).
+
+    Parameters
+    ----------
+    system : GriddedLPV
+        The system.
+    k : int
+        Grid point index.
+    sign : float
+        Rate vertex, +1 or -1 (``sigma_dot = sign nu``).
+    Xk : ndarray
+        ``X(sigma_k)``.
+    dXk : ndarray
+        ``dX/dsigma`` at ``sigma_k``.
+    gamma : float
+        The level [-].
+
+    Returns
+    -------
+    numpy.ndarray
+        The symmetric bounded-real matrix; negative definite when the LMI holds.
+    """
     A = system.vertex_A(k, sign)
     B, C, D = system.B[k], system.C[k], system.D[k]
     q, p = B.shape[1], C.shape[0]
@@ -162,6 +195,17 @@ def _point_certificates(system, X_list, k):
 def required_gamma(system: GriddedLPV, X_list, *, start: float | None = None,
                    rtol: float = 1e-9) -> tuple[float, np.ndarray]:
     """Least ``gamma`` with every LMI matrix negative definite for the given ``X_i`` (NumPy bisection).
+
+    Parameters
+    ----------
+    system : GriddedLPV
+        The system.
+    X_list : sequence of ndarray
+        The ``X_i`` of the certificate.
+    start : float, optional
+        First upper bracket of the bisection.
+    rtol : float, optional
+        Relative tolerance of the bisection.
 
     Returns
     -------
@@ -338,7 +382,20 @@ class FineGridCheck:
 
 
 def check_on_grid(result: RateBoundedResult, fine: GriddedLPV) -> FineGridCheck:
-    """Test an analysis' ``X_i`` on the system ``fine`` (same states, same basis functions, another grid)."""
+    """Test an analysis' ``X_i`` on the system ``fine`` (same states, same basis functions, another grid).
+
+    Parameters
+    ----------
+    result : RateBoundedResult
+        The analysis whose ``X_i`` are tested.
+    fine : GriddedLPV
+        The same system on a finer grid.
+
+    Returns
+    -------
+    FineGridCheck
+        The least gamma the ``X_i`` prove on the fine grid and where it is worst.
+    """
     from lpv.hinf import hinf_norm
 
     if not result.X:

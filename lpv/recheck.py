@@ -42,6 +42,18 @@ def hinf_norm(A, B, C, rtol: float = 1e-10) -> float:
 
     Level-set iteration: ``gamma`` is a singular value of ``G(jw)`` exactly when
     ``[[A, B B^T / gamma], [-C^T C / gamma, -A^T]]`` has the eigenvalue ``jw``.
+
+    Parameters
+    ----------
+    A, B, C : ndarray
+        State-space matrices (no feedthrough).
+    rtol : float, optional
+        Relative tolerance of the level-set iteration.
+
+    Returns
+    -------
+    float
+        The norm, or inf.
     """
     A, B, C = (np.asarray(M, dtype=float) for M in (A, B, C))
     poles = np.linalg.eigvals(A)
@@ -107,6 +119,11 @@ def _relative(a, b) -> float:
 
 def recheck(report) -> list[dict]:
     """Recompute every certified region of a design report (a dict, or the path of its JSON file).
+
+    Parameters
+    ----------
+    report : dict or path-like
+        The JSON of ``lpv design --json`` (``--out FILE``), or its path.
 
     Returns
     -------

@@ -89,7 +89,20 @@ class RegionalSpec(Spec):
 
 
 def region_grid(spec: RegionalSpec, j: int) -> np.ndarray:
-    """Design grid of region ``j`` [deg]: equally spaced points plus its overlap-band points."""
+    """Design grid of region ``j`` [deg]: equally spaced points plus its overlap-band points.
+
+    Parameters
+    ----------
+    spec : RegionalSpec
+        The regional design specification.
+    j : int
+        Region number, from 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        Increasing sweeps [deg].
+    """
     lo, hi = spec.region_limits_deg(j)
     pts = list(np.linspace(lo, hi, spec.points_per_region))
     ov = spec.overlap_deg
@@ -103,7 +116,21 @@ def region_grid(spec: RegionalSpec, j: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class RegionDesign:
-    """One region: its sweep interval, grid, design models and synthesis outcome."""
+    """One region: its sweep interval, grid, design models and synthesis outcome.
+
+    Attributes
+    ----------
+    index : int
+        Region number, from 0.
+    limits_deg : tuple of 2 float
+        The region's sweep interval [deg].
+    grid_deg : tuple of float
+        Its design grid, overlap-band points included [deg].
+    points : tuple of DesignPoint
+        The design models there.
+    synthesis : Synthesis
+        The LMI synthesis outcome: gain, certificate, status, times.
+    """
 
     index: int
     limits_deg: tuple[float, float]
@@ -214,7 +241,7 @@ def design_regional(nominal, spec: RegionalSpec | None = None) -> RegionalDesign
     spec = RegionalSpec() if spec is None else spec
     start = time.perf_counter()
     lim_lo, lim_hi = SWEEP_LIMITS_DEG
-    att = np.asarray(spec.attitude_deg) * DEG
+    att = np.asarray(spec.attitude_deg)
     names = [f"region {j + 1}" for j in range(spec.n_regions)]
     grids, points, pre = [], [], {}
     for j in range(spec.n_regions):
@@ -226,7 +253,7 @@ def design_regional(nominal, spec: RegionalSpec | None = None) -> RegionalDesign
                                f"[{lim_lo:g}, {lim_hi:g}] deg; not solved")
             points.append(())
             continue
-        pts = tuple(design_point(nominal, s * DEG, weights=spec.weights, attitude_rad=att) for s in grid)
+        pts = tuple(design_point(nominal, s, weights=spec.weights, attitude_deg=att) for s in grid)
         points.append(pts)
         bad = [f"{dp.sigma_deg:g} deg" for dp in pts if not dp.trim.within_limits]
         if bad:
@@ -253,6 +280,6 @@ def design_regional(nominal, spec: RegionalSpec | None = None) -> RegionalDesign
             table[round(dp.sigma_deg, 9)] = dp.trim.u
     if not table:
         s = float(np.clip(np.mean(spec.sweep_range_deg), lim_lo, lim_hi))
-        table[s] = trim(nominal, s * DEG, att).u
+        table[s] = trim(nominal, s, att).u
     sig = np.array(sorted(table))
     return RegionalDesign(spec, regions, sig, np.array([table[s] for s in sig]), time.perf_counter() - start)

@@ -46,6 +46,11 @@ def pack_schedule(boundaries, overlap, gains, trim_sigma, trim_u) -> np.ndarray:
         One 3 x 9 gain per region.
     trim_sigma, trim_u : array_like
         Trim table: sweeps [rad] (increasing) and u_trim [N m], shape (n_t, 3).
+
+    Returns
+    -------
+    numpy.ndarray
+        The flat table.
     """
     gains = [np.asarray(k, dtype=float) for k in gains]
     b = np.asarray(boundaries, dtype=float).ravel()

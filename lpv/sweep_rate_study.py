@@ -21,7 +21,6 @@ from lpv.hinf import hinf_norm
 from lpv.rate_bounded import analyze_rate_bounded
 from lpv.regional import RegionalDesign
 from lpv.switching import regional_certificate, sweep_switches
-from safeio.errors import ConfigError
 
 __all__ = ["SWEEP_DURATIONS_S", "certified_sweep_study"]
 
@@ -48,6 +47,11 @@ def certified_sweep_study(nominal, controllers: dict, *, durations=SWEEP_DURATIO
         Analysis sweeps over each controller's range.
     basis : str
         Basis of the analysis certificate.
+
+    Returns
+    -------
+    list of dict
+        One row per manoeuvre and controller.
     """
     rows = []
     sweeps = {}

@@ -66,7 +66,18 @@ class DwellCertificate:
 
 
 def adjacent_switches(n_modes: int) -> tuple[tuple[int, int], ...]:
-    """Switches between neighbouring regions, both ways."""
+    """Switches between neighbouring regions, both ways.
+
+    Parameters
+    ----------
+    n_modes : int
+        Number of regions.
+
+    Returns
+    -------
+    tuple of (int, int)
+        The pairs ``(i, i + 1)`` and ``(i + 1, i)``.
+    """
     return tuple((i, j) for i in range(n_modes) for j in (i - 1, i + 1) if 0 <= j < n_modes)
 
 
@@ -91,6 +102,11 @@ def dwell_time(P, decays, switches=None) -> DwellCertificate:
         ``lambda_i`` [1/s].
     switches : sequence of (int, int), optional
         Allowed switches ``i -> j`` (default :func:`adjacent_switches`).
+
+    Returns
+    -------
+    DwellCertificate
+        The dwell time [s], mu, the decays and the worst switch.
     """
     Ps = [_check_spd(f"P[{i}]", Pi) for i, Pi in enumerate(P)]
     if len(Ps) < 2 or len({Pi.shape for Pi in Ps}) != 1:
@@ -118,7 +134,20 @@ def dwell_time(P, decays, switches=None) -> DwellCertificate:
 
 
 def lyapunov_decay(P, A_list) -> float:
-    """Largest ``lambda`` with ``A^T P + P A <= -2 lambda P`` for every ``A`` of ``A_list`` [1/s]."""
+    """Largest ``lambda`` with ``A^T P + P A <= -2 lambda P`` for every ``A`` of ``A_list`` [1/s].
+
+    Parameters
+    ----------
+    P : ndarray
+        Positive definite Lyapunov matrix.
+    A_list : sequence of ndarray
+        Closed-loop matrices.
+
+    Returns
+    -------
+    float
+        The decay rate [1/s] (negative when some A grows in P's norm).
+    """
     P = _check_spd("P", P)
     L_ = np.linalg.cholesky(P)
     worst = -math.inf
@@ -135,6 +164,20 @@ def regional_certificate(design, *, nominal=None, rate_bound_deg_s: float = 0.0)
     Returns the design's ``P_i``-based certificate three ways: with the certified decay of the
     design, with ``lambda_i`` recomputed at the region's frozen grid points, and (given
     ``nominal`` and a rate bound) with the sweep-rate term at ``+-nu``.
+
+    Parameters
+    ----------
+    design : RegionalDesign
+        A design with every region certified.
+    nominal : VehicleModel, optional
+        The model, for the sweep-rate term.
+    rate_bound_deg_s : float, optional
+        Bound nu on the sweep rate [deg/s].
+
+    Returns
+    -------
+    dict
+        The certificates (dwell time, mu, decays), each as a dict.
     """
     if not design.certified:
         raise ConfigError("design", "every region must be certified (each needs its X_i)", design.certified)
@@ -179,6 +222,8 @@ class SweepSwitches:
         Shortest of them (None with fewer than two switches).
     peak_rate_deg_s : float
         Largest ``|sigma_dot|`` of the sweep [deg/s].
+    crossed_deg : tuple of float
+        The boundary crossed at each switch [deg].
     """
 
     duration_s: float
@@ -215,6 +260,11 @@ def sweep_switches(boundaries_deg, *, nominal: VehicleModel | None = None, start
         A switch to the other side of a boundary ``b`` is counted once the sweep is past
         ``b +- hysteresis_deg`` [deg]: a sweep that ends on a boundary then settles onto it without
         counting every rounding-level oscillation as a switch.
+
+    Returns
+    -------
+    SweepSwitches
+        The crossings and their intervals.
     """
     model = VehicleModel() if nominal is None else nominal
     p = model.pack()

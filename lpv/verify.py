@@ -102,6 +102,20 @@ def closed_loop_with_actuators(nominal, dp, K) -> np.ndarray:
 
     States ``[Omega, omega, delta_2, d delta_2/dt, xi]`` (15); ``e1 = dOmega``,
     ``e2 = R(Omega*) domega`` about the trim.
+
+    Parameters
+    ----------
+    nominal : VehicleModel
+        The model linearised (a controller's nominal one).
+    dp : DesignPoint
+        The design point (its trim).
+    K : ndarray
+        The gain, shape (3, 9).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (15, 15).
     """
     A, Bv = jacobians(nominal, dp.trim, actuators=True)
     Bu = Bv[:, :3]
@@ -138,6 +152,11 @@ def verify_schedule(nominal, table: np.ndarray, sweep_range_deg, *, weights: Wei
         Sweeps a certificate covers (design grid points) [deg].
     rtol : float
         Relative tolerance of the certificate comparison.
+
+    Returns
+    -------
+    Verification
+        Decay and H-infinity norm on the fine grid, with and without actuators, and mismatches.
     """
     start = time.perf_counter()
     if not (np.isfinite(step_deg) and step_deg > 0):
@@ -146,12 +165,12 @@ def verify_schedule(nominal, table: np.ndarray, sweep_range_deg, *, weights: Wei
     n = max(2, int(round((hi - lo) / step_deg)) + 1)
     covered_deg = np.asarray(covered_deg, dtype=float).ravel()
     sig = np.unique(np.round(np.concatenate([np.linspace(lo, hi, n), covered_deg]), 9))
-    att = np.asarray(attitude_deg, dtype=float) * DEG
+    att = np.asarray(attitude_deg, dtype=float)
     dec, hin, dact = (np.empty(sig.size) for _ in range(3))
     cov = np.isin(sig, np.round(covered_deg, 9))
     packed = nominal.pack() if isinstance(nominal, VehicleModel) else nominal   # pack once, not per sweep
     for k, s in enumerate(sig):
-        dp = design_point(packed, s * DEG, weights=weights, attitude_rad=att)
+        dp = design_point(packed, s, weights=weights, attitude_deg=att)
         K = scheduled_gain(s * DEG, table)
         Acl = dp.A + dp.B @ K
         dec[k] = -np.max(np.linalg.eigvals(Acl).real)
@@ -173,6 +192,22 @@ def verify_design(nominal, design, *, step_deg: float = 0.25, rtol: float = 1e-3
     every region certified, the overlap-band grid points too (blends there
     are certified by the shared X). In non-strict mode a band sweep is covered
     only where the blend weight puts the whole gain on one region.
+
+    Parameters
+    ----------
+    nominal : VehicleModel
+        The model the design was made for.
+    design : RegionalDesign
+        The design.
+    step_deg : float, optional
+        Fine-grid spacing [deg].
+    rtol : float, optional
+        Relative tolerance of the certificate comparison.
+
+    Returns
+    -------
+    Verification
+        Decay and H-infinity norm on the fine grid, with and without actuators, and mismatches.
     """
     spec = design.spec
     table = design.schedule_table()

@@ -63,6 +63,17 @@ class TrajectoryBound:
 def triangle_wave(t, lo: float, hi: float, rate: float, start: float):
     """``sigma(t)`` bouncing between ``lo`` and ``hi`` at ``|sigma_dot| = rate``, from ``start`` upwards.
 
+    Parameters
+    ----------
+    t : ndarray
+        Times [s].
+    lo, hi : float
+        The turning points.
+    rate : float
+        ``|sigma_dot|`` [per s].
+    start : float
+        ``sigma(0)``, in [lo, hi].
+
     Returns
     -------
     sigma, sigma_dot : ndarray
@@ -197,6 +208,11 @@ def trajectory_lower_bound(system: GriddedLPV, *, horizon_s: float | None = None
         Half-amplitudes of the triangle waves, as fractions of half the grid span.
     seed : int
         Seed of the starting input.
+
+    Returns
+    -------
+    TrajectoryBound
+        The largest gain found and the trajectory that gave it.
     """
     start = time.perf_counter()
     if not isinstance(steps, (int, np.integer)) or steps < 50:
