@@ -108,12 +108,35 @@ C2_UNITS = {"dt": "s", "boundary_layer": "rad/s (0: sign)", "adaptation_gain": "
 
 
 def c2_factors() -> list[Factor]:
-    """The factors of the C2 ablation (:data:`C2_LEVELS`), baseline the paper run."""
+    """The factors of the C2 ablation (:data:`C2_LEVELS`), baseline the paper run.
+
+    Returns
+    -------
+    list of Factor
+        Adaptation gain, boundary layer, ADP scaling and disturbance level.
+    """
     return [Factor(name, levels, levels[0], C2_UNITS[name]) for name, levels in C2_LEVELS.items()]
 
 
 def c2_setting(setting: dict, scenario, params: dict):
-    """The scenario and PT-ADP parameters of one C2 ablation setting."""
+    """The scenario and PT-ADP parameters of one C2 ablation setting.
+
+    Parameters
+    ----------
+    setting : dict
+        One level of every factor, by factor name.
+    scenario : Scenario
+        The scenario the ablation runs on (the paper scenario in the report).
+    params : dict
+        PT-ADP's parameters, ``c`` included.
+
+    Returns
+    -------
+    scenario : Scenario
+        The scenario with the setting's disturbance level.
+    params : dict
+        PT-ADP's parameters for the setting.
+    """
     params = dict(params)
     vehicle = scenario.vehicle
     scale = float(setting["disturbance"])
@@ -129,7 +152,22 @@ def c2_setting(setting: dict, scenario, params: dict):
 
 
 def c2_response(setting: dict, scenario, params: dict) -> float | None:
-    """Claim C2's measure, max steady |e1| over the channels [deg], of one setting (None: diverged)."""
+    """Claim C2's measure, max steady |e1| over the channels [deg], of one setting (None: diverged).
+
+    Parameters
+    ----------
+    setting : dict
+        One level of every factor, by factor name.
+    scenario : Scenario
+        The scenario the ablation runs on (the paper scenario in the report).
+    params : dict
+        PT-ADP's parameters, ``c`` included.
+
+    Returns
+    -------
+    float or None
+        The largest steady |e1| over the channels [deg]; None when the run diverged.
+    """
     from analysis.metrics import method_metrics
     from analysis.runs import cached_controller, simulate_quietly
     from nonlinear.layout import CHANNELS
@@ -148,6 +186,20 @@ def c2_ablation(scenario, params: dict, workers: int | None = None) -> dict:
     The disturbance level scales the scenario's external disturbance amplitudes and its morphing
     moment gain together (fields of the vehicle model that no controller reads); the plant keeps
     the scenario's mismatch.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario the ablation runs on (the paper scenario in the report).
+    params : dict
+        PT-ADP's parameters, ``c`` included.
+    workers : int, optional
+        Worker processes (default: all cores).
+
+    Returns
+    -------
+    dict
+        The ablation (:func:`ablation`): the baseline, each factor's levels and responses, and the effects [deg].
     """
     if "c" not in params:
         raise ConfigError("params.c", "the C2 ablation scales PT-ADP's adaptation gains c: give them", params)

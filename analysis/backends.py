@@ -36,7 +36,13 @@ BACKENDS = ("serial", "processes", "dask")
 
 
 def default_workers() -> int:
-    """Cores available to this process."""
+    """Cores available to this process.
+
+    Returns
+    -------
+    int
+        The number of cores this process may run on.
+    """
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
@@ -63,6 +69,16 @@ def _workers(workers) -> int:
 
 def check_scheduler(address) -> str:
     """A Dask scheduler address ``tcp://HOST:PORT`` (or ``tls://``), checked before any connection.
+
+    Parameters
+    ----------
+    address : str
+        The address given.
+
+    Returns
+    -------
+    str
+        The same address, checked.
 
     Raises
     ------
@@ -133,7 +149,13 @@ def _worker_start(parent_pid: int) -> None:
 
 
 class ProcessBackend(_FutureBackend):
-    """A local process pool of ``workers`` processes (default: all cores)."""
+    """A local process pool of ``workers`` processes (default: all cores).
+
+    Parameters
+    ----------
+    workers : int, optional
+        Number of processes (default: all cores).
+    """
 
     def __init__(self, workers: int | None = None):
         super().__init__()
@@ -255,7 +277,22 @@ def _connect(address: str):
 
 def make_backend(backend="processes", *, workers: int | None = None, scheduler=None):
     """A backend by name (``"serial"``, ``"processes"``, ``"dask"``), or ``backend`` itself
-    when it is already one. A ``scheduler`` implies ``"dask"``."""
+    when it is already one. A ``scheduler`` implies ``"dask"``.
+
+    Parameters
+    ----------
+    backend : str or backend, optional
+        ``"serial"``, ``"processes"`` or ``"dask"``, or a backend object.
+    workers : int, optional
+        Worker processes (default: all cores).
+    scheduler : str, optional
+        Dask scheduler address ``tcp://HOST:PORT``.
+
+    Returns
+    -------
+    backend
+        An object with ``map``, ready to run.
+    """
     if isinstance(backend, (SerialBackend, _FutureBackend)):
         return backend
     if scheduler is not None:
@@ -287,6 +324,20 @@ def parallel_map(function, items, workers: int | None = None) -> list:
 
     Each item must be an independent deterministic computation, so that the result is the same for
     any number of workers; it is returned in the order of ``items``.
+
+    Parameters
+    ----------
+    function : callable
+        A picklable function of one item.
+    items : iterable
+        The items.
+    workers : int, optional
+        Worker processes (default: all cores).
+
+    Returns
+    -------
+    list
+        The results, in the order of ``items``.
     """
     items = list(items)
     workers = min(_workers(workers or 1), len(items))

@@ -170,6 +170,11 @@ def line_noise(t: np.ndarray, residual: np.ndarray, line: float, lines, window_s
         Every line of the run (bins within half a bin of one are left out).
     window_s : float
         Window length [s]; a bin is ``2 pi / window_s`` wide.
+
+    Returns
+    -------
+    float
+        The noise amplitude [unit of the residual].
     """
     spacing = 2.0 * math.pi / window_s
     bins = [line + j * spacing for j in range(-NOISE_BINS, NOISE_BINS + 1) if j != 0]
@@ -181,6 +186,19 @@ def line_noise(t: np.ndarray, residual: np.ndarray, line: float, lines, window_s
 
 def excitation_run(controller, nominal, spec: BandwidthSpec, amplitude: float, index: int) -> dict:
     """One run of the stepped-sine measurement: the three axes at grid index ``index``.
+
+    Parameters
+    ----------
+    controller : str
+        Registered controller name.
+    nominal : VehicleModel
+        The nominal model (plant and controller's).
+    spec : BandwidthSpec
+        The measurement's settings.
+    amplitude : float
+        Amplitude of the injected moment [N m].
+    index : int
+        Index of the frequency in the grid.
 
     Returns
     -------
@@ -237,7 +255,18 @@ def _bracketed(freqs, gains, k0: int, k1: int, level: float) -> tuple[float | No
 
 def first_upward_crossing(freqs, gains, measurable, level: float = LEVEL_3DB) -> tuple[float | None, str]:
     """First crossing of ``level`` from below, over the measurable points only, and only between neighbouring grid points: a crossing whose bracket
-spans a point that is not measurable is not reported as a number either.
+    spans a point that is not measurable is not reported as a number either.
+
+    Parameters
+    ----------
+    freqs : ndarray
+        Increasing frequencies [rad/s].
+    gains : ndarray
+        Gains there [-] (None or NaN where not measurable).
+    measurable : ndarray of bool
+        Which points count.
+    level : float, optional
+        The level crossed [-] (default -3 dB).
 
     Returns
     -------
@@ -260,7 +289,18 @@ spans a point that is not measurable is not reported as a number either.
 
 def last_downward_crossing(freqs, gains, measurable, level: float = LEVEL_3DB) -> tuple[float | None, str]:
     """Last crossing of ``level`` from above, over the measurable points only (see
-    :func:`first_upward_crossing` for the returned note)."""
+    :func:`first_upward_crossing` for the returned note).
+
+    Parameters
+    ----------
+    freqs, gains, measurable, level
+        As for :func:`first_upward_crossing`.
+
+    Returns
+    -------
+    frequency, note : float or None, str
+        As for :func:`first_upward_crossing`.
+    """
     points = [k for k, ok in enumerate(measurable) if ok]
     if not points:
         return None, "no measurable point"
@@ -277,6 +317,22 @@ def gain_points(G: np.ndarray, noise_rel: np.ndarray, which: str, snr_min: float
 
     Not measurable points (ratio below ``snr_min``) have ``gain``, ``phase_deg`` and ``interval``
     None; their ``snr`` is kept.
+
+    Parameters
+    ----------
+    G : ndarray
+        Measured M/d per line (complex).
+    noise_rel : ndarray
+        Noise amplitude relative to |d| per line [-].
+    which : {"S", "T"}
+        The map: ``S = 1 + G`` or ``T = -G``.
+    snr_min : float
+        Least signal-to-noise ratio of a measurable point [-].
+
+    Returns
+    -------
+    dict
+        Lists ``gain``, ``phase_deg``, ``snr``, ``interval`` and ``measurable``, one entry per point.
     """
     X = 1.0 + G if which == "S" else -G
     gain = np.abs(X)
@@ -291,7 +347,26 @@ def gain_points(G: np.ndarray, noise_rel: np.ndarray, which: str, snr_min: float
 
 
 def channel_summary(freqs, G, noise_rel, saturated, snr_min: float) -> dict:
-    """One channel at one amplitude: S and T points and the two bandwidths."""
+    """One channel at one amplitude: S and T points and the two bandwidths.
+
+    Parameters
+    ----------
+    freqs : ndarray
+        The channel's lines [rad/s].
+    G : ndarray
+        Measured M/d per line (complex).
+    noise_rel : ndarray
+        Noise amplitude relative to |d| per line [-].
+    saturated : ndarray of bool
+        Whether a surface saturated in each line's window.
+    snr_min : float
+        Least signal-to-noise ratio of a measurable point [-].
+
+    Returns
+    -------
+    dict
+        ``S`` and ``T`` (:func:`gain_points`), ``omega_B_rad_s``, ``omega_BT_rad_s`` and their notes.
+    """
     S, T = gain_points(G, noise_rel, "S", snr_min), gain_points(G, noise_rel, "T", snr_min)
     w_B, note_B = first_upward_crossing(freqs, S.pop("_gain"), S["measurable"])
     w_BT, note_BT = last_downward_crossing(freqs, T.pop("_gain"), T["measurable"])
@@ -357,6 +432,15 @@ def measure_bandwidth(name: str, nominal, spec: BandwidthSpec, params: dict | No
 def linear_reference(nominal, controller, spec: BandwidthSpec) -> dict:
     """The linear S_i and T_i of a scheduled linear controller on the measurement's grid.
 
+    Parameters
+    ----------
+    nominal : VehicleModel
+        The nominal model, linearised.
+    controller : Controller
+        A built scheduled linear controller (``lqr``, ``lpv_ref9``).
+    spec : BandwidthSpec
+        The measurement's settings (its sweep and grid).
+
     Returns
     -------
     dict
@@ -382,7 +466,20 @@ def linear_reference(nominal, controller, spec: BandwidthSpec) -> dict:
 def validation(measured: dict, reference: dict) -> dict:
     """Measured against linear: per amplitude and channel the largest relative gain error over the
     measurable points of S and T, and the relative error of omega_B and omega_BT (None where either
-    is missing)."""
+    is missing).
+
+    Parameters
+    ----------
+    measured : dict
+        The report of :func:`measure_bandwidth`.
+    reference : dict
+        The result of :func:`linear_reference`.
+
+    Returns
+    -------
+    dict
+        ``reference`` and ``errors``: per amplitude and channel the errors [-].
+    """
 
     def rel(a, b):
         return None if a is None or b is None else abs(a - b) / abs(b)

@@ -18,7 +18,19 @@ from safeio.errors import ConfigError
 
 @dataclass(frozen=True)
 class Interval:
-    """A percentile and its bootstrap confidence interval (same unit as the sample)."""
+    """A percentile and its bootstrap confidence interval (same unit as the sample).
+
+    Attributes
+    ----------
+    estimate : float
+        The percentile of the sample.
+    low, high : float
+        Ends of its bootstrap confidence interval.
+    confidence : float
+        Confidence level of the interval [-], e.g. 0.95.
+    n : int
+        Sample size.
+    """
 
     estimate: float
     low: float

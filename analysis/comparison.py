@@ -27,7 +27,22 @@ REFERENCE = "ptadp"
 
 
 def printed_member(method: str, scenario, params: dict | None = None) -> dict:
-    """The method at its printed (default) parameters, as a row like :func:`evaluate_member`'s."""
+    """The method at its printed (default) parameters, as a row like :func:`evaluate_member`'s.
+
+    Parameters
+    ----------
+    method : str
+        Registered controller name.
+    scenario : Scenario
+        The scenario run.
+    params : dict, optional
+        Parameters that replace the printed ones.
+
+    Returns
+    -------
+    dict
+        The row: :func:`~analysis.tuning.summarise`'s figures and the parameters.
+    """
     row = {"method": method, "knob": "printed", "value": float("nan")}
     try:
         controller = cached_controller(method, scenario.vehicle, params or {})
@@ -93,7 +108,20 @@ def comparison_study(scenario, methods=("esoft", "lpv_ref9", "lqr"), *, points: 
 
 
 def ratios(row: dict, reference: dict) -> dict:
-    """The reference's peak moment and energy over a baseline row's (below 1: PT-ADP uses less)."""
+    """The reference's peak moment and energy over a baseline row's (below 1: PT-ADP uses less).
+
+    Parameters
+    ----------
+    row : dict
+        A baseline's row.
+    reference : dict
+        PT-ADP's row.
+
+    Returns
+    -------
+    dict
+        ``peak_moment`` and ``energy``: reference over baseline [-].
+    """
     out = {}
     for key in ("peak_moment_Nm", "energy_N2m2s"):
         out[key] = reference[key] / row[key] if row["status"] == "ok" and row[key] > 0 else float("nan")

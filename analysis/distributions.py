@@ -48,7 +48,13 @@ def _number(field: str, text: str, what: str) -> float:
 
 @dataclass(frozen=True)
 class Fixed:
-    """A constant (a parameter held at one value)."""
+    """A constant (a parameter held at one value).
+
+    Attributes
+    ----------
+    value : float
+        The value.
+    """
 
     value: float
 
@@ -66,7 +72,13 @@ class Fixed:
 
 @dataclass(frozen=True)
 class Uniform:
-    """Uniform law on ``[lo, hi]``."""
+    """Uniform law on ``[lo, hi]``.
+
+    Attributes
+    ----------
+    lo, hi : float
+        The interval, ``lo <= hi``.
+    """
 
     lo: float
     hi: float
@@ -84,7 +96,17 @@ class Uniform:
 
 @dataclass(frozen=True)
 class Normal:
-    """Gaussian law ``N(mean, std^2)``, optionally truncated to ``[lo, hi]``."""
+    """Gaussian law ``N(mean, std^2)``, optionally truncated to ``[lo, hi]``.
+
+    Attributes
+    ----------
+    mean : float
+        Mean.
+    std : float
+        Standard deviation (> 0).
+    lo, hi : float
+        Truncation bounds (default: none).
+    """
 
     mean: float
     std: float
@@ -112,7 +134,15 @@ class Normal:
 
 @dataclass(frozen=True)
 class Choice:
-    """One of finitely many values, with given probabilities."""
+    """One of finitely many values, with given probabilities.
+
+    Attributes
+    ----------
+    values : tuple of float
+        The possible values.
+    probabilities : tuple of float
+        Their probabilities (summing to 1).
+    """
 
     values: tuple[float, ...]
     probabilities: tuple[float, ...]
@@ -227,6 +257,18 @@ MAX_GRID_POINTS = 10_000
 
 def parse_grid(field: str, spec) -> tuple[float, ...]:
     """Parse a grid spec ``LO:HI:N`` or ``V1,V2,...`` (or a list of numbers).
+
+    Parameters
+    ----------
+    field : str
+        The parameter's name, for the errors.
+    spec : str or sequence of float
+        ``"LO:HI:N"``, ``"V1,V2,..."`` or the values.
+
+    Returns
+    -------
+    tuple of float
+        The grid values.
 
     Raises
     ------

@@ -29,14 +29,36 @@ METHODS = ("ptadp", "esoft", "lpv_ref9", "lqr", "pd")
 
 
 def setting_scenarios(base="paper") -> dict:
-    """The scenario of each setting: ``{"ideal": base, "realistic": base with the realistic computer}``."""
+    """The scenario of each setting: ``{"ideal": base, "realistic": base with the realistic computer}``.
+
+    Parameters
+    ----------
+    base : str or Scenario, optional
+        The base scenario.
+
+    Returns
+    -------
+    dict of str to Scenario
+        ``ideal`` and ``realistic``.
+    """
     ideal = build_scenario(base)
     return {"ideal": ideal, "realistic": with_realistic_flight_computer(ideal)}
 
 
 def describe_setting(scenario) -> dict:
     """The flight computer and the surface rate limit of a scenario, JSON-ready (an infinite rate
-    limit is ``None``: no limit)."""
+    limit is ``None``: no limit).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A scenario.
+
+    Returns
+    -------
+    dict
+        The flight computer's fields and ``surface_rate_limit_deg_s`` [deg/s].
+    """
     limit = scenario.vehicle.surface_rate_limit_deg_s
     return {"flight_computer": scenario.flight_computer.model_dump(mode="json"),
             "surface_rate_limit_deg_s": limit if math.isfinite(limit) else None}

@@ -181,6 +181,11 @@ def make_study(base="paper", controllers=("pd",), *, distributions=None, grid=No
     name : str, optional
         Label; default the base scenario's name.
 
+    Returns
+    -------
+    Study
+        The validated study, not yet run.
+
     Raises
     ------
     ConfigError
@@ -286,7 +291,20 @@ def _check_parameters(study: Study) -> None:
 
 
 def run_values(study: Study, run: int) -> dict:
-    """The parameter values of run ``run``: its grid point's and its replicate's draws."""
+    """The parameter values of run ``run``: its grid point's and its replicate's draws.
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    run : int
+        Run index, from 0.
+
+    Returns
+    -------
+    dict
+        Parameter values by name.
+    """
     if not 0 <= run < study.n_runs:
         raise ConfigError("run", f"must be in [0, {study.n_runs - 1}]", run)
     values = dict(study.grid_points[run // study.runs])
@@ -298,7 +316,13 @@ def run_values(study: Study, run: int) -> dict:
 
 
 def check_runs(study: Study) -> None:
-    """Build every run's scenario (jointly drawn parameters included) before any run starts."""
+    """Build every run's scenario (jointly drawn parameters included) before any run starts.
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    """
     for run in range(study.n_runs):
         values = run_values(study, run)
         try:
@@ -309,7 +333,18 @@ def check_runs(study: Study) -> None:
 
 
 def load_study(out) -> Study:
-    """The study saved in an output folder (``study.json``)."""
+    """The study saved in an output folder (``study.json``).
+
+    Parameters
+    ----------
+    out : path-like
+        The study's output folder.
+
+    Returns
+    -------
+    Study
+        The study, validated.
+    """
     path = Path(out) / "study.json"
     if not path.is_file():
         raise ConfigError("out", "holds no study.json", str(out))

@@ -67,7 +67,18 @@ class Target:
 
 
 def parse_target(name: str) -> Target:
-    """Resolve a study parameter name (module docstring) to its :class:`Target`."""
+    """Resolve a study parameter name (module docstring) to its :class:`Target`.
+
+    Parameters
+    ----------
+    name : str
+        ``"<controller>.<param>"`` or a scenario field path (``"mismatch.inertia"``).
+
+    Returns
+    -------
+    Target
+        What the name sets and how.
+    """
     match = _PATH.match(name) if isinstance(name, str) else None
     if match is None:
         raise ConfigError(name, "is not a parameter name such as 'mismatch.inertia' or 'plant.d_amplitude[1]'")
@@ -124,6 +135,16 @@ def declared_bounds(target: Target) -> str:
 
     Read from the one declaration of each (:func:`safeio.description.field_table`,
     :func:`hmv.registry.parameter_table`).
+
+    Parameters
+    ----------
+    target : Target
+        The parameter.
+
+    Returns
+    -------
+    str
+        The declared range.
     """
     if target.section == "controller":
         row = parameter_table(target.controller).get(target.field)
@@ -139,7 +160,22 @@ def declared_bounds(target: Target) -> str:
 
 def scenario_for(base: Scenario, values: dict) -> tuple[Scenario, VehicleModel]:
     """The scenario of parameter ``values`` on ``base`` (its vehicle is the plant's), and the
-    controllers' nominal model."""
+    controllers' nominal model.
+
+    Parameters
+    ----------
+    base : Scenario
+        The study's base scenario.
+    values : dict
+        The run's parameter values by name.
+
+    Returns
+    -------
+    scenario : Scenario
+        The run's scenario.
+    nominal : VehicleModel
+        The controllers' nominal model.
+    """
     data = base.model_dump()
     by_section = {}
     for name, value in values.items():
@@ -177,7 +213,22 @@ def scenario_for(base: Scenario, values: dict) -> tuple[Scenario, VehicleModel]:
 
 
 def controller_kwargs(controllers, fixed: dict, values: dict) -> dict:
-    """Keyword parameters per controller: the ``fixed`` ones, then the study parameters' ``values``."""
+    """Keyword parameters per controller: the ``fixed`` ones, then the study parameters' ``values``.
+
+    Parameters
+    ----------
+    controllers : sequence of str
+        The study's controllers.
+    fixed : dict of str to dict
+        Fixed parameters per controller.
+    values : dict
+        The run's parameter values by name.
+
+    Returns
+    -------
+    dict of str to dict
+        Keyword parameters per controller.
+    """
     kwargs = {c: dict(fixed.get(c, {})) for c in controllers}
     for name, value in values.items():
         t = parse_target(name)

@@ -16,6 +16,18 @@ def worst_channel(table: pd.DataFrame, metric: str) -> pd.Series:
     ``metric`` is the name without the channel (``"settling_time_s.0.1"``,
     ``"peak_moment_Nm"``); NaN for a diverged row, ``inf`` when a channel
     never settled.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The study's results table.
+    metric : str
+        The metric's name without the channel.
+
+    Returns
+    -------
+    pandas.Series
+        The worst channel's value per row.
     """
     columns = [f"{c}.{metric}" for c in CHANNELS]
     missing = [c for c in columns if c not in table.columns]
@@ -33,7 +45,20 @@ SUMMARY_METRICS = {"settling_time_s.0.1": "t_s(0.1 deg) [s]", "steady_accuracy_d
 def summary(table: pd.DataFrame, controllers=None) -> pd.DataFrame:
     """Per controller: runs, diverged runs, runs never settled (0.1 deg), and the median
     and 95th percentile of the worst-channel metrics of :data:`SUMMARY_METRICS`
-    (over the runs that did not diverge; an unsettled run counts as ``inf``)."""
+    (over the runs that did not diverge; an unsettled run counts as ``inf``).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The study's results table.
+    controllers : sequence of str, optional
+        Row order (default: as in the table).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per controller.
+    """
     controllers = list(dict.fromkeys(table["controller"])) if controllers is None else list(controllers)
     rows = []
     for name in controllers:

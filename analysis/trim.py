@@ -98,6 +98,11 @@ def trim_check(plant, attitude_deg, sweeps_deg) -> TrimCheck:
         Held attitude (roll, pitch, yaw) [deg].
     sweeps_deg : sequence of float
         Sweeps the attitude is held through [deg].
+
+    Returns
+    -------
+    TrimCheck
+        The trim deflections [deg] at each sweep and whether they fit the surface limit.
     """
     att = np.asarray(attitude_deg, dtype=float).reshape(-1)
     sweeps = np.atleast_1d(np.asarray(sweeps_deg, dtype=float))
@@ -123,18 +128,50 @@ def trim_check(plant, attitude_deg, sweeps_deg) -> TrimCheck:
 
 
 def command_sweeps(scenario) -> tuple[float, ...]:
-    """The sweeps a scenario holds its command through [deg]: start, middle and end of the manoeuvre."""
+    """The sweeps a scenario holds its command through [deg]: start, middle and end of the manoeuvre.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A scenario.
+
+    Returns
+    -------
+    tuple of float
+        Start, middle and end sweeps [deg].
+    """
     ref = scenario.reference
     return tuple(float(s) for s in np.linspace(ref.sweep_start_deg, ref.sweep_end_deg, 3))
 
 
 def scenario_trim(scenario) -> TrimCheck:
-    """:func:`trim_check` of a scenario's constant command on its plant through its sweep."""
+    """:func:`trim_check` of a scenario's constant command on its plant through its sweep.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A scenario.
+
+    Returns
+    -------
+    TrimCheck
+        The trim deflections and whether they fit.
+    """
     return trim_check(scenario.plant, scenario.reference.attitude_deg, command_sweeps(scenario))
 
 
 def require_trimmable(scenario) -> TrimCheck:
     """The scenario's :func:`scenario_trim`, or a ConfigError naming the surface limit.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A scenario.
+
+    Returns
+    -------
+    TrimCheck
+        The trim deflections, all within the limit.
 
     Raises
     ------

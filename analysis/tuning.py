@@ -115,6 +115,20 @@ def summarise(metrics: dict | None, status: str, message: str = "") -> dict:
     Keys: ``status``, ``message``, ``t_s_0.1_s`` (inf: never settled; NaN: diverged),
     ``steady_accuracy_deg`` and ``peak_moment_Nm`` (worst channel), ``energy_N2m2s`` (summed
     over the channels), ``saturation_fraction``.
+
+    Parameters
+    ----------
+    metrics : dict or None
+        The run's :func:`~analysis.metrics.method_metrics` (None: it failed).
+    status : str
+        ``"ok"``, ``"diverged"`` or ``"rejected"``.
+    message : str, optional
+        Why it failed.
+
+    Returns
+    -------
+    dict
+        The row.
     """
     if metrics is None:
         return {"status": status, "message": message, "t_s_0.1_s": math.nan, "steady_accuracy_deg": math.nan,
@@ -134,6 +148,22 @@ def evaluate_member(family: Family, value: float, scenario, base_params: dict | 
 
     A member whose parameters the controller rejects (an LMI design that does not certify) is a
     row with status ``"rejected"`` and the reason.
+
+    Parameters
+    ----------
+    family : Family
+        The tuning family (controller and knob).
+    value : float
+        The knob's value.
+    scenario : Scenario
+        The scenario run.
+    base_params : dict, optional
+        Fixed parameters under the knob.
+
+    Returns
+    -------
+    dict
+        The :func:`summarise` row with ``value`` and the parameters.
     """
     params = {**(base_params or {}), **family.params(value)}
     row = {"method": family.method, "knob": family.knob, "value": float(value)}
@@ -151,14 +181,40 @@ DISTANCE_TIE = 0.01
 
 
 def qualifies(row: dict, reference: dict) -> bool:
-    """Ran, and no worse than the reference in worst t_s(0.1 deg) and in steady accuracy."""
+    """Ran, and no worse than the reference in worst t_s(0.1 deg) and in steady accuracy.
+
+    Parameters
+    ----------
+    row : dict
+        A member's row.
+    reference : dict
+        The reference row.
+
+    Returns
+    -------
+    bool
+        Whether the row qualifies.
+    """
     return (row["status"] == "ok" and row["t_s_0.1_s"] <= reference["t_s_0.1_s"]
             and row["steady_accuracy_deg"] <= reference["steady_accuracy_deg"])
 
 
 def distance(row: dict, reference: dict) -> float:
     """``max(t_s / t_s,ref, accuracy / accuracy_ref)`` (inf for a run that failed): <= 1
-    exactly when the row qualifies."""
+    exactly when the row qualifies.
+
+    Parameters
+    ----------
+    row : dict
+        A member's row.
+    reference : dict
+        The reference row.
+
+    Returns
+    -------
+    float
+        The distance D [-].
+    """
     if row["status"] != "ok":
         return math.inf
     return max(row["t_s_0.1_s"] / reference["t_s_0.1_s"], row["steady_accuracy_deg"] / reference["steady_accuracy_deg"])
@@ -200,6 +256,11 @@ def match_member(family: Family, sweep: list[dict], reference: dict, evaluate, *
         Relative knob tolerance of the search (log space).
     max_evaluations : int
         Most members the search simulates.
+
+    Returns
+    -------
+    Match
+        The chosen member, its row, how it was chosen and the rows evaluated.
     """
     rows = sorted(sweep, key=lambda r: r["value"], reverse=not family.aggressive_high)   # gentle first
     count = 0
@@ -246,7 +307,20 @@ def match_member(family: Family, sweep: list[dict], reference: dict, evaluate, *
 
 
 def pareto_mask(rows: list[dict], keys=("t_s_0.1_s", "steady_accuracy_deg", "energy_N2m2s")) -> list[bool]:
-    """Which rows are not dominated (no other row at least as good in every key and better in one)."""
+    """Which rows are not dominated (no other row at least as good in every key and better in one).
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows of :func:`summarise`.
+    keys : sequence of str, optional
+        Figures to minimise.
+
+    Returns
+    -------
+    list of bool
+        True for each row on the Pareto front.
+    """
     values = [[r[k] for k in keys] for r in rows]
     mask = []
     for i, vi in enumerate(values):

@@ -18,9 +18,8 @@ messages show).
 A class whose constructor is inherited from outside the project (an ``argparse`` formatter, a
 warning class) documents no constructor parameters of its own.
 
-``NOT_YET_COVERED`` lists the modules that other work owns at the moment; ``PENDING`` the names
-whose docstrings are still incomplete. Both only shrink: a pending name that passes fails
-:func:`test_pending_names_still_fail`, so the list is kept honest.
+``NOT_YET_COVERED`` lists the modules that other work is changing at the moment; they join the
+check once that work is merged (remove them from the list then).
 """
 
 from __future__ import annotations
@@ -44,77 +43,12 @@ NOT_YET_COVERED = frozenset({
     "analysis.claims", "analysis.paper_studies", "analysis.study_figures", "analysis.figures",
     "workbench.report",    # and every module of the report package
     "workbench.designer", "workbench.designer_app", "workbench.designer_model", "workbench.designer_views",
+    "analysis.simulated_margins", "analysis.comparison_figures",   # being edited (comparison work)
 })
-
 
 
 def _not_covered(module_name) -> bool:
     return any(module_name == m or module_name.startswith(m + ".") for m in NOT_YET_COVERED)
-
-
-#: public names whose docstrings still miss a section (each one a to-do, removed when written)
-PENDING: frozenset[str] = frozenset({
-    "analysis.ablation.c2_ablation",
-    "analysis.ablation.c2_factors",
-    "analysis.ablation.c2_response",
-    "analysis.ablation.c2_setting",
-    "analysis.backends.ProcessBackend",
-    "analysis.backends.check_scheduler",
-    "analysis.backends.default_workers",
-    "analysis.backends.make_backend",
-    "analysis.backends.parallel_map",
-    "analysis.bandwidth.channel_summary",
-    "analysis.bandwidth.excitation_run",
-    "analysis.bandwidth.first_upward_crossing",
-    "analysis.bandwidth.gain_points",
-    "analysis.bandwidth.last_downward_crossing",
-    "analysis.bandwidth.line_noise",
-    "analysis.bandwidth.linear_reference",
-    "analysis.bandwidth.validation",
-    "analysis.bootstrap.Interval",
-    "analysis.comparison.printed_member",
-    "analysis.comparison.ratios",
-    "analysis.comparison_figures.bandwidth_summary_figure",
-    "analysis.comparison_figures.pareto_figure",
-    "analysis.comparison_figures.sweep_rate_figure",
-    "analysis.distributions.Choice",
-    "analysis.distributions.Fixed",
-    "analysis.distributions.Normal",
-    "analysis.distributions.Uniform",
-    "analysis.distributions.parse_grid",
-    "analysis.flight_computer_runs.describe_setting",
-    "analysis.flight_computer_runs.setting_scenarios",
-    "analysis.simulated_margins.MarginSpec",
-    "analysis.simulated_margins.bisect",
-    "analysis.simulated_margins.channel_margin",
-    "analysis.simulated_margins.compare",
-    "analysis.simulated_margins.converges",
-    "analysis.simulated_margins.linear_reference",
-    "analysis.simulated_margins.operating_command",
-    "analysis.simulated_margins.operating_scenario",
-    "analysis.simulated_margins.perturbed_run",
-    "analysis.simulated_margins.residual_rate",
-    "analysis.study.check_runs",
-    "analysis.study.load_study",
-    "analysis.study.make_study",
-    "analysis.study.parse_target",
-    "analysis.study.run_values",
-    "analysis.study.summary",
-    "analysis.study.worst_channel",
-    "analysis.study_parameters.controller_kwargs",
-    "analysis.study_parameters.declared_bounds",
-    "analysis.study_parameters.scenario_for",
-    "analysis.trim.command_sweeps",
-    "analysis.trim.require_trimmable",
-    "analysis.trim.scenario_trim",
-    "analysis.trim.trim_check",
-    "analysis.tuning.distance",
-    "analysis.tuning.evaluate_member",
-    "analysis.tuning.match_member",
-    "analysis.tuning.pareto_mask",
-    "analysis.tuning.qualifies",
-    "analysis.tuning.summarise",
-})
 
 
 def modules():
@@ -217,16 +151,9 @@ def test_the_check_reads_record_fields_from_attributes(tmp_path, monkeypatch):
 
 
 def test_public_api_docstrings_are_complete():
-    failing = {path: errs for path, errs in survey().items() if errs and path not in PENDING}
+    failing = {path: errs for path, errs in survey().items() if errs}
     report = "\n".join(f"{path}: {'; '.join(errs)}" for path, errs in sorted(failing.items()))
     assert not failing, f"{len(failing)} public names with incomplete docstrings:\n{report}"
-
-
-def test_pending_names_still_fail():
-    passing = sorted(path for path, errs in survey().items() if path in PENDING and not errs)
-    assert not passing, f"now complete, remove from PENDING: {passing}"
-    unknown = sorted(PENDING - set(survey()))
-    assert not unknown, f"not public names of a covered module: {unknown}"
 
 
 @pytest.mark.parametrize("module", sorted(NOT_YET_COVERED))
