@@ -39,6 +39,7 @@ from nonlinear._jit import jit
 from nonlinear.plant import _deflection, _gain_factor, rate_saturated
 from nonlinear.scenario import (G_ALPHA, G_ATTITUDE, G_ATTITUDE_MAX, G_RATES, G_RATES_MAX, GL_FIRST_STEP,
                                 GL_FIRST_VALUE, GL_STEPS, GL_WORST_EXCESS, GL_WORST_VALUE)
+from safeio.errors import ConfigError
 
 #: Settling thresholds [deg] and final window of the steady accuracy [s] (the report's).
 SETTLING_THRESHOLDS_DEG = (0.1, 0.01)
@@ -198,6 +199,13 @@ class StreamSpec:
     thresholds_deg: tuple = SETTLING_THRESHOLDS_DEG
     window_s: float = STEADY_WINDOW_S
     norm_groups: tuple = ()
+
+    def __post_init__(self):
+        for th in self.thresholds_deg:
+            if not (isinstance(th, (int, float)) and math.isfinite(th) and th > 0.0):
+                raise ConfigError("thresholds_deg", "must be finite numbers > 0 [deg]", th)
+        if not (isinstance(self.window_s, (int, float)) and math.isfinite(self.window_s) and self.window_s > 0.0):
+            raise ConfigError("window_s", "must be a finite number > 0 [s]", self.window_s)
 
 
 class Stream:

@@ -122,6 +122,17 @@ def test_a_diverged_run_streams_the_metrics_of_its_log_up_to_the_divergence():
     assert_stream_equals_log(partial, window_s=0.1)
 
 
+@pytest.mark.parametrize("field, spec", [("thresholds_deg", {"thresholds_deg": (0.1, 0.0)}),
+                                         ("thresholds_deg", {"thresholds_deg": (math.nan,)}),
+                                         ("window_s", {"window_s": -1.0}), ("window_s", {"window_s": math.inf})])
+def test_a_bad_stream_specification_is_a_config_error(field, spec):
+    from nonlinear.stream import StreamSpec
+    with pytest.raises(ConfigError, match=field):
+        StreamSpec(**spec)
+    with pytest.raises(ConfigError, match="stream"):
+        simulate(SHORT, make_controller("pd", SHORT.vehicle), stream={"window_s": 1.0})
+
+
 def test_a_window_longer_than_the_run_is_refused_like_the_log():
     result = simulate(SHORT, make_controller("pd", SHORT.vehicle), stream=stream_spec(steady_window_s=3.0))
     with pytest.raises(ConfigError, match="window"):
