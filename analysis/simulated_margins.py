@@ -267,7 +267,7 @@ def linear_reference(controller, nominal, spec: MarginSpec) -> dict:
 
     table = controller.pack()
     study = linear_margins(nominal, table, [spec.sweep_deg], attitude_deg=spec.attitude_deg)
-    A, B, C, _ = loop_matrices(nominal, spec.sweep_deg * DEG, np.asarray(spec.attitude_deg) * DEG)
+    A, B, C, _ = loop_matrices(nominal, spec.sweep_deg, np.asarray(spec.attitude_deg))
     K = scheduled_gain(spec.sweep_deg * DEG, table)
     hold = control.tf(*control.pade(0.5 * spec.dt_s, 5))
     out = {}

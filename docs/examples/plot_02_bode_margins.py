@@ -18,7 +18,6 @@ import numpy as np
 
 from hmv import VehicleModel
 from lpv.linearize import plant_ss, trim
-from nonlinear.vehicle import DEG
 
 # HMV_DOCS_QUICK=1: three sweeps and a coarse frequency grid
 QUICK = os.environ.get("HMV_DOCS_QUICK", "0") not in ("", "0")
@@ -34,8 +33,8 @@ vehicle = VehicleModel()
 # pitching moment); the rigid-body plant has the states [Omega, omega].
 plants = {}
 for s in sweeps_deg:
-    tr = trim(vehicle, s * DEG)
-    rigid = plant_ss(vehicle, tr)
+    tr = trim(vehicle, s)                          # sweep [deg]; the attitude defaults to the trim's
+    rigid = plant_ss(vehicle, tr)                  # or plant_ss(vehicle, s): trimmed, then linearised
     full = plant_ss(vehicle, tr, actuators=True)
     plants[s] = (rigid, full)
     poles = np.linalg.eigvals(rigid.A)

@@ -16,7 +16,6 @@ import numpy as np
 from hmv import VehicleModel
 from lpv.linearize import Weights, design_point
 from lpv.lmi import LinearPlant, LmiSpec, synthesize
-from nonlinear.vehicle import DEG
 
 # HMV_DOCS_QUICK=1: three levels and two weights instead of six and four
 QUICK = os.environ.get("HMV_DOCS_QUICK", "0") not in ("", "0")
@@ -31,7 +30,7 @@ def plants(W_e: float) -> list[LinearPlant]:
     """The design models of the region with attitude-error weight W_e [N m/rad]."""
     out = []
     for s in region_deg:
-        dp = design_point(vehicle, s * DEG, weights=Weights(W_e=(W_e,) * 3))
+        dp = design_point(vehicle, s, weights=Weights(W_e=(W_e,) * 3))
         out.append(LinearPlant(dp.A, dp.B, dp.Bw, dp.C, dp.D, label=f"sigma={s:g}deg"))
     return out
 

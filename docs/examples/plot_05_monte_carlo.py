@@ -12,7 +12,6 @@ command line runs the same study (``python -m workbench study montecarlo``).
 import os
 
 import matplotlib.pyplot as plt
-import numpy as np
 
 from analysis.study import DEFAULT_UNCERTAINTY, make_study, run_study, summary
 from hmv import build_scenario

@@ -95,7 +95,7 @@ def test_the_design_models_disturbance_is_a_constant_moment_input(vehicle):
     model = linearised_model(vehicle, actuators=False)
     assert model.d_freq == (0.0, 0.0, 0.0) and model.K_us == 0.0 and model.disturbance and not model.actuators
     assert {k: getattr(model, k) for k in CONSTANT_DISTURBANCE} == CONSTANT_DISTURBANCE
-    tr = trim(vehicle, 15.0 * DEG)
+    tr = trim(vehicle, 15.0)
     for nominal in (vehicle, vehicle.pack()):
         A, Bv = jacobians(nominal, tr)
         np.testing.assert_allclose(Bv[:, 3:], Bv[:, :3], rtol=1e-7, atol=1e-9 * np.abs(Bv).max())
@@ -116,7 +116,7 @@ def test_parameters_are_declared_by_the_specs_they_build(vehicle):
     for params, field, rule in (({"decay": 2e4}, "lpv_ref9.decay", "must be in [0, 10000]"),
                                 ({"strict": "false"}, "lpv_ref9.strict", "true or false"),
                                 ({"n_regions": 2.5}, "lpv_ref9.n_regions", "integer"),
-                                ({"W_e": [1.0, 0.0, 1.0]}, "lpv_ref9.W_e", "greater than 0"),
+                                ({"W_e": [1.0, 0.0, 1.0]}, "lpv_ref9.W_e", "every entry must be > 0"),
                                 ({"u_max": True}, "lqr.u_max", "not a bool")):
         with pytest.raises(ConfigError) as err:
             make_controller(field.split(".")[0], vehicle, verify=False, cache=False, **params)
@@ -135,7 +135,7 @@ def test_sweeps_outside_the_design_range_are_rejected_before_the_run(controllers
 
 def _predicted_band(controller, vehicle, sigma_deg):
     """sum_k |T_(e1, d_k)(j w_k)| A_k per channel [deg] (design model, steady state)."""
-    dp = design_point(vehicle, sigma_deg * DEG)
+    dp = design_point(vehicle, sigma_deg)
     Acl = dp.A + dp.B @ scheduled_gain(sigma_deg * DEG, controller.pack())
     band = np.zeros(3)
     for k in range(3):

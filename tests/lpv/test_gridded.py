@@ -67,7 +67,7 @@ def test_inconsistent_shapes_are_rejected():
 def test_rate_jacobian_is_the_inertia_term(vehicle):
     # d(omega')/d(omega) gains -J^-1 dJ/dsigma sigma_dot about omega* = 0 (the Jdot omega term):
     # known from the analytic inertia derivative
-    tr = trim(vehicle, 15 * DEG)
+    tr = trim(vehicle, 15)
     A1, nonaffinity = rate_jacobian(vehicle, tr)
     J, dJ = inertia(15 * DEG, vehicle.pack()), inertia_derivative(15 * DEG, vehicle.pack())
     assert np.allclose(A1[3:, 3:], -np.linalg.solve(J, dJ), rtol=1e-6, atol=1e-12)

@@ -26,7 +26,7 @@ SWEEPS_DEG = (5.0, 12.5, 25.0)
 
 @pytest.mark.parametrize("sigma_deg", SWEEPS_DEG)
 def test_trim_is_an_equilibrium_and_cancels_the_gravity_moment(vehicle, sigma_deg):
-    tr = trim(vehicle, sigma_deg * DEG)
+    tr = trim(vehicle, sigma_deg)
     assert tr.residual < 1e-10 and tr.within_limits
     expected = -gravity_moment(tr.attitude, tr.sigma, vehicle.pack())
     assert np.allclose(tr.u, expected, rtol=1e-9, atol=1e-9)
@@ -35,7 +35,7 @@ def test_trim_is_an_equilibrium_and_cancels_the_gravity_moment(vehicle, sigma_de
 @pytest.mark.parametrize("actuators", [False, True])
 @pytest.mark.parametrize("sigma_deg", SWEEPS_DEG)
 def test_jacobians_pass_the_taylor_check(vehicle, sigma_deg, actuators):
-    tr = trim(vehicle, sigma_deg * DEG)
+    tr = trim(vehicle, sigma_deg)
     A, Bv = jacobians(vehicle, tr, actuators=actuators)
     p = _params(vehicle, actuators=actuators)
     x0 = np.concatenate([tr.attitude, np.zeros(3)] + ([tr.surfaces, np.zeros(3)] if actuators else []))
@@ -56,9 +56,9 @@ def test_jacobians_pass_the_taylor_check(vehicle, sigma_deg, actuators):
 
 @pytest.mark.parametrize("sigma_deg", SWEEPS_DEG)
 def test_agrees_with_python_control_linearize(vehicle, sigma_deg):
-    tr = trim(vehicle, sigma_deg * DEG)
+    tr = trim(vehicle, sigma_deg)
     ours = plant_ss(vehicle, tr)
-    theirs = control.linearize(as_nlsys(vehicle, tr.sigma), np.concatenate([tr.attitude, np.zeros(3)]),
+    theirs = control.linearize(as_nlsys(vehicle, tr.sweep_deg), np.concatenate([tr.attitude, np.zeros(3)]),
                                np.concatenate([tr.u, np.zeros(3)]))
     assert np.allclose(ours.A, theirs.A, atol=1e-6)
     assert np.allclose(ours.B, theirs.B, rtol=1e-6, atol=1e-9)
@@ -67,7 +67,7 @@ def test_agrees_with_python_control_linearize(vehicle, sigma_deg):
 
 @pytest.mark.parametrize("sigma_deg", SWEEPS_DEG)
 def test_design_model_structure(vehicle, sigma_deg):
-    dp = design_point(vehicle, sigma_deg * DEG)
+    dp = design_point(vehicle, sigma_deg)
     p = vehicle.pack()
     RJi = R_matrix(dp.trim.attitude) @ np.linalg.inv(inertia(dp.trim.sigma, p))
     assert np.allclose(dp.B[3:6], RJi, rtol=1e-7, atol=1e-12)
@@ -81,6 +81,6 @@ def test_design_model_structure(vehicle, sigma_deg):
 
 def test_sweep_outside_model_range_is_rejected(vehicle):
     with pytest.raises(ConfigError, match="sweep"):
-        trim(vehicle, (SWEEP_LIMITS_DEG[1] + 5.0) * DEG)
+        trim(vehicle, SWEEP_LIMITS_DEG[1] + 5.0)
     with pytest.raises(ConfigError, match="attitude"):
-        trim(vehicle, 10 * DEG, [0.0, 1.6, 0.0])
+        trim(vehicle, 10.0, [0.0, 1.6 / DEG, 0.0])

@@ -21,7 +21,6 @@ from lpv.linearize import design_point
 from lpv.lmi import LinearPlant, LmiSpec, synthesize
 from lpv.lmi_scaling import automatic_scaling
 from lpv.regional import RegionalSpec, design_regional, region_grid
-from nonlinear.vehicle import DEG
 
 SPEC = LmiSpec()   # the printed parameters: gamma 3.5, decay 0.5, eps 1e-4
 
@@ -30,7 +29,7 @@ SPEC = LmiSpec()   # the printed parameters: gamma 3.5, decay 0.5, eps 1e-4
 def group(vehicle):
     grid = region_grid(RegionalSpec(points_per_region=2), 1)
     return [LinearPlant(dp.A, dp.B, dp.Bw, dp.C, dp.D, f"{dp.sigma_deg:g}")
-            for dp in (design_point(vehicle, s * DEG) for s in grid)]
+            for dp in (design_point(vehicle, s) for s in grid)]
 
 
 @pytest.fixture(scope="module")

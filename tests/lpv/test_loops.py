@@ -42,13 +42,13 @@ def test_the_comparison_finds_a_known_difference():
 @pytest.mark.parametrize("name", ["lqr", "lpv_ref9"])
 def test_loops_match_the_projects_closed_loop_matrices(name, controllers):
     controller = controllers[name]
-    att = np.asarray(controller.params.attitude_deg) * DEG
+    att = np.asarray(controller.params.attitude_deg)
     for sweep in SWEEPS_DEG:
         lp = loops(controller, sweep)
-        A, B, C, Bd = loop_matrices(controller.nominal, sweep * DEG, att)
+        A, B, C, Bd = loop_matrices(controller.nominal, sweep, att)
         K = scheduled_gain(sweep * DEG, controller.pack())
-        A_cl = closed_loop_with_actuators(controller.nominal, design_point(controller.nominal, sweep * DEG,
-                                                                          attitude_rad=att), K)
+        A_cl = closed_loop_with_actuators(controller.nominal, design_point(controller.nominal, sweep,
+                                                                          attitude_deg=att), K)
         T_verify = control.ss(A_cl, B, -K @ C, 0)
         gaps = {"T vs verify": relative_gap(response(lp.T), response(T_verify)),
                 "T vs margins": relative_gap(response(lp.T), response(_loop_response(A, B, C, B, K))),

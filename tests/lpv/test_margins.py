@@ -34,7 +34,7 @@ def test_margins_match_their_definitions(vehicle, controllers, lqr_margins):
     table = controllers["lqr"].pack()
     for p in lqr_margins.points:
         assert p.stable
-        A, B, C, _ = loop_matrices(vehicle, p.sigma_deg * DEG)
+        A, B, C, _ = loop_matrices(vehicle, p.sigma_deg)
         K = scheduled_gain(p.sigma_deg * DEG, table)
         for i, ch in enumerate(p.channels):
             others = [j for j in range(3) if j != i]
@@ -90,7 +90,7 @@ def test_input_sensitivities_are_the_closed_loop_from_d_to_the_surface_moment(ve
     table = controllers["lqr"].pack()
     freqs = np.array([0.5, 7.0, 40.0, 300.0])
     S, T = input_sensitivities(vehicle, table, 15.0, freqs)
-    A, B, C, Bd = loop_matrices(vehicle, 15.0 * DEG)
+    A, B, C, Bd = loop_matrices(vehicle, 15.0)
     C_M = surface_moment_output(A, Bd)
     gain = surface_gain(15.0 * DEG, vehicle.pack())
     assert np.allclose(C_M[:, 6:9], np.diag(gain), rtol=1e-6) and not C_M[:, :6].any() and not C_M[:, 9:].any()
@@ -105,7 +105,7 @@ def test_input_sensitivities_are_the_closed_loop_from_d_to_the_surface_moment(ve
 def test_bandwidths_are_the_minus_3_db_points(vehicle, controllers, lqr_margins):
     table = controllers["lqr"].pack()
     p = lqr_margins.points[0]
-    A, B, C, Bd = loop_matrices(vehicle, p.sigma_deg * DEG)
+    A, B, C, Bd = loop_matrices(vehicle, p.sigma_deg)
     K = scheduled_gain(p.sigma_deg * DEG, table)
     for T, attr in ((_command_response(A, B, C, K), "command_bandwidth_rad_s"),
                     (_loop_response(A, B, C, Bd, K), "loop_bandwidth_rad_s")):

@@ -73,7 +73,7 @@ def test_strict_mode_shares_the_certificate_and_certifies_the_blends(vehicle, st
     # and directly: every blend at a shared band point, re-linearised
     table = strict_design.schedule_table()
     for b in strict_design.spec.boundaries_deg:
-        dp = design_point(vehicle, b * DEG)
+        dp = design_point(vehicle, b)
         for w in np.linspace(0.0, 1.0, 5):
             k = int(np.searchsorted(strict_design.spec.boundaries_deg, b))
             K = w * strict_design.regions[k].synthesis.K + (1 - w) * strict_design.regions[k + 1].synthesis.K
@@ -101,10 +101,10 @@ def test_schedule_switches_and_blends_as_specified(ref9_design):
 def test_trim_feedforward_interpolates_the_trim(vehicle, ref9_design):
     table = ref9_design.schedule_table()
     for s in (5.0, 10.0, 12.5, 21.0):   # table points: exact
-        assert np.allclose(scheduled_trim(s * DEG, table), design_point(vehicle, s * DEG).trim.u, atol=1e-9)
+        assert np.allclose(scheduled_trim(s * DEG, table), design_point(vehicle, s).trim.u, atol=1e-9)
     # between table points the trim moment is smooth in sigma: linear interpolation within 0.1 N m
     for s in (6.1, 13.3, 23.7):
-        assert np.allclose(scheduled_trim(s * DEG, table), design_point(vehicle, s * DEG).trim.u, atol=0.1)
+        assert np.allclose(scheduled_trim(s * DEG, table), design_point(vehicle, s).trim.u, atol=0.1)
 
 
 def test_gamma_below_the_integral_action_bound_is_reported_infeasible(vehicle):

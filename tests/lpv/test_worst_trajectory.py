@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from lpv.gridded import GriddedLPV, constant_basis
 from lpv.gridded_build import finer_grid

@@ -84,7 +84,7 @@ def test_run_shorter_than_the_steady_accuracy_window_still_reports_metrics(tmp_p
     (["--scenario", "papr"], None, "did you mean 'paper'"),
     (["--controller", "pdd"], None, "did you mean 'pd'"),
     (["--config", "missing.toml"], None, "file not found"),
-    (["--config", "{cfg}"], "[scenario]\ndt_s = 0.0\n", "scenario.dt_s: must be greater than 0"),
+    (["--config", "{cfg}"], "[scenario]\ndt_s = 0.0\n", "scenario.dt_s: must be in (0, 0.01]"),
     (["--config", "{cfg}"], "[scenario]\ndt_s = 1e-3\nduraton_s = 3\n", "did you mean 'duration_s'"),
     (["--config", "{cfg}"], "[scenario.vehicle]\nmach = nan\n", "scenario.vehicle.mach"),
     (["--config", "{cfg}"], "[controllers.pd]\nk_p = -4.0\n", "pd.k_p: must be >= 0"),
