@@ -142,7 +142,20 @@ def steady_accuracy(t, e, window: float = STEADY_WINDOW_S) -> float:
 
 
 def peak(t, x) -> float:
-    """Peak magnitude ``max |x|``, in the unit of ``x`` (``t`` [s] only checked)."""
+    """Peak magnitude ``max |x|``, in the unit of ``x`` (``t`` [s] only checked).
+
+    Parameters
+    ----------
+    t : array_like
+        Strictly increasing times [s].
+    x : array_like
+        The signal at those times.
+
+    Returns
+    -------
+    float
+        ``max |x|`` [unit of x].
+    """
     _, x = _series(t, x, "x")
     return float(np.max(np.abs(x)))
 
@@ -151,19 +164,57 @@ def rms(t, x) -> float:
     """Time-weighted root mean square ``sqrt( (1/T) integral x^2 dt )``, unit of ``x``.
 
     ``T = t[-1] - t[0]`` [s]; trapezoidal rule.
+
+    Parameters
+    ----------
+    t : array_like
+        Strictly increasing times [s].
+    x : array_like
+        The signal at those times.
+
+    Returns
+    -------
+    float
+        The RMS value [unit of x].
     """
     t, x = _series(t, x, "x")
     return math.sqrt(energy(t, x) / (t[-1] - t[0]))
 
 
 def effort(t, x) -> float:
-    """Control effort ``integral |x| dt`` (trapezoidal); N m s for a moment in N m."""
+    """Control effort ``integral |x| dt`` (trapezoidal); N m s for a moment in N m.
+
+    Parameters
+    ----------
+    t : array_like
+        Strictly increasing times [s].
+    x : array_like
+        The signal at those times.
+
+    Returns
+    -------
+    float
+        The effort [unit of x times s].
+    """
     t, x = _series(t, x, "x")
     return float(np.trapezoid(np.abs(x), t))
 
 
 def energy(t, x) -> float:
-    """Moment energy ``integral x^2 dt`` (trapezoidal); N^2 m^2 s for a moment in N m."""
+    """Moment energy ``integral x^2 dt`` (trapezoidal); N^2 m^2 s for a moment in N m.
+
+    Parameters
+    ----------
+    t : array_like
+        Strictly increasing times [s].
+    x : array_like
+        The signal at those times.
+
+    Returns
+    -------
+    float
+        The energy [unit of x squared times s].
+    """
     t, x = _series(t, x, "x")
     return float(np.trapezoid(x * x, t))
 
@@ -173,6 +224,18 @@ def chattering(t, x) -> float:
 
     For a command in N m the result is in N m/s. A sinusoid of amplitude A and
     frequency f [Hz] over whole periods gives 4 A f.
+
+    Parameters
+    ----------
+    t : array_like
+        Strictly increasing times [s].
+    x : array_like
+        The signal at those times.
+
+    Returns
+    -------
+    float
+        The total variation per second [unit of x per s].
     """
     t, x = _series(t, x, "x")
     return float(np.sum(np.abs(np.diff(x))) / (t[-1] - t[0]))
@@ -302,7 +365,20 @@ def rate_saturation(result) -> dict:
 # --- the same metrics from the simulator's stream --------------------------------------
 def stream_spec(thresholds_deg=SETTLING_THRESHOLDS_DEG, steady_window_s: float = STEADY_WINDOW_S):
     """The :class:`nonlinear.stream.StreamSpec` whose summary :func:`stream_metrics` turns into
-    the :func:`method_metrics` of the same thresholds and window (checked here)."""
+    the :func:`method_metrics` of the same thresholds and window (checked here).
+
+    Parameters
+    ----------
+    thresholds_deg : sequence of float, optional
+        Settling thresholds [deg].
+    steady_window_s : float, optional
+        Length of the steady-accuracy window at the end of the run [s].
+
+    Returns
+    -------
+    nonlinear.stream.StreamSpec
+        What the simulator accumulates at each step.
+    """
     thresholds = tuple(_positive(th, "thresholds_deg") for th in thresholds_deg)
     return _stream.StreamSpec(thresholds, _positive(steady_window_s, "steady_window_s"),
                               (("W_a_norm", "W_a"), ("W_c_norm", "W_c")))

@@ -42,6 +42,13 @@ SPARSE_LOGGING_TOLERANCE = {"settling_time_s": 0.05, "steady_accuracy_deg": 0.01
 def run_setup(study: Study, run: int):
     """Everything run ``run`` simulates.
 
+    Parameters
+    ----------
+    study : Study
+        The study.
+    run : int
+        Run index, from 0.
+
     Returns
     -------
     scenario : Scenario
@@ -63,6 +70,16 @@ def flatten_metrics(metrics: dict) -> dict:
 
     ``{"channels": {"roll": {"settling_time_s": {"0.1": 1.2}}}}`` becomes
     ``{"roll.settling_time_s.0.1": 1.2}`` (the ``channels`` level is dropped).
+
+    Parameters
+    ----------
+    metrics : dict
+        The nested metrics of one run.
+
+    Returns
+    -------
+    dict
+        Flat metric names to values.
     """
     flat = {}
 
@@ -90,6 +107,22 @@ def simulate_run(study: Study, run: int, controller: str, *, log_every: int | No
     """The :class:`~nonlinear.result.SimResult` of one run and controller (to inspect it).
 
     Raises :class:`~safeio.errors.DivergenceError` when the run diverges.
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    run : int
+        Run index, from 0.
+    controller : str
+        One of the study's controllers.
+    log_every : int, optional
+        Logging decimation (default: the study's).
+
+    Returns
+    -------
+    nonlinear.result.SimResult
+        The logged run.
     """
     from nonlinear.simulator import simulate
     if controller not in study.controllers:
@@ -105,6 +138,18 @@ def run_rows(study: Study, runs) -> list[dict]:
     (:func:`analysis.metrics.stream_metrics`, equal to the full log's
     :func:`~analysis.metrics.method_metrics` up to round-off in the integrals), so memory does
     not grow with the run's length.
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    runs : iterable of int
+        Run indices.
+
+    Returns
+    -------
+    list of dict
+        One row per run and controller.
     """
     from analysis.metrics import stream_metrics, stream_spec
     spec = stream_spec(steady_window_s=study.steady_window_s)
@@ -144,7 +189,22 @@ def assemble(study: Study, rows, metric_names=()) -> pd.DataFrame:
     """The table of some rows (lists of dicts or DataFrames): sorted by run and
     controller order, fixed columns first, then the parameters, then
     ``metric_names`` (:func:`warm_up`; so that the columns do not depend on which
-    runs diverged) and any other metric, dtypes fixed (module docstring)."""
+    runs diverged) and any other metric, dtypes fixed (module docstring).
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    rows : iterable
+        Rows: lists of dicts or DataFrames.
+    metric_names : sequence of str, optional
+        Metric columns every table has.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The table.
+    """
     frames = [r if isinstance(r, pd.DataFrame) else pd.DataFrame(r) for r in rows]
     frames = [f for f in frames if len(f)]
     columns = [*FIXED_COLUMNS, *(f"param.{p}" for p in study.parameters), *GUARD_COLUMNS.values(),
@@ -162,7 +222,20 @@ def assemble(study: Study, rows, metric_names=()) -> pd.DataFrame:
 
 
 def replay(study: Study, run: int) -> pd.DataFrame:
-    """Re-run run ``run`` alone, in this process: its rows of the study's table."""
+    """Re-run run ``run`` alone, in this process: its rows of the study's table.
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    run : int
+        Run index, from 0.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The run's rows, one per controller.
+    """
     if not isinstance(run, (int, np.integer)) or not 0 <= run < study.n_runs:
         raise ConfigError("run", f"must be an integer in [0, {study.n_runs - 1}]", run)
     return assemble(study, [run_rows(study, [int(run)])], warm_up(study))
@@ -177,6 +250,16 @@ def warm_up(study: Study) -> list[str]:
     Done in the parent before fanning out, so that workers load the cache
     instead of each compiling; checks that each controller builds with its
     parameters and that every metric pattern matches a metric.
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+
+    Returns
+    -------
+    list of str
+        The kept flattened metric names.
     """
     from analysis.metrics import stream_metrics, stream_spec
     short = study.base.replace(duration_s=20 * study.base.dt_s)

@@ -266,7 +266,18 @@ _LOOPS: dict[type, object] = {}
 
 
 def compiled_loop(controller_class):
-    """The compiled simulation loop specialised for ``controller_class`` (cached)."""
+    """The compiled simulation loop specialised for ``controller_class`` (cached).
+
+    Parameters
+    ----------
+    controller_class : type
+        A :class:`~nonlinear.controllers.base.Controller` subclass (its compiled ``output`` and ``derivative``).
+
+    Returns
+    -------
+    callable
+        The compiled fixed-step loop of that controller.
+    """
     loop = _LOOPS.get(controller_class)
     if loop is None:
         # the cache entry is stamped with this file only: name it after the controller's source

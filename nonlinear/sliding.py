@@ -47,7 +47,20 @@ K_P = 0.2785
 
 
 def exponent_m(k: float, T_c: float) -> float:
-    """The corrected exponent m = 1 - pi / (2 k T_c) [1]; m > 1/2 exactly when k > pi / T_c."""
+    """The corrected exponent m = 1 - pi / (2 k T_c) [1]; m > 1/2 exactly when k > pi / T_c.
+
+    Parameters
+    ----------
+    k : float
+        Gain of the reaching law, > pi / T_c for m > 1/2.
+    T_c : float
+        Prescribed time [s], > 0.
+
+    Returns
+    -------
+    float
+        The exponent m [-].
+    """
     return 1.0 - math.pi / (2.0 * k * T_c)
 
 
@@ -66,6 +79,11 @@ def reaching_time(V0, k: float, T_c: float):
         Gain, k > pi / T_c.
     T_c : float
         Prescribed time [s], > 0.
+
+    Returns
+    -------
+    float or ndarray
+        T(V0) [s], shaped like ``V0``.
     """
     s0 = (2.0 / np.pi) * np.arctan(k * np.asarray(V0, dtype=float))
     return T_c * s0 ** (1.0 - exponent_m(k, T_c))

@@ -36,14 +36,13 @@ from numpydoc.validate import validate
 PACKAGES = ("safeio", "nonlinear", "lpv", "hmv", "analysis", "workbench")
 CODES = ("GL08", "PR01", "PR02", "RT01")
 
-#: modules being rewritten by other work; their docstrings are checked once that work is merged
+#: modules being changed by other work; their docstrings are checked once that work is merged
 NOT_YET_COVERED = frozenset({
-    "nonlinear.simulator", "nonlinear.stream", "nonlinear.result", "nonlinear.controllers.ptadp",
-    "nonlinear.adp", "nonlinear.sliding", "analysis.metrics", "analysis.runs", "analysis.study_runner",
+    "nonlinear.stream",                                     # speed work
     "analysis.claims", "analysis.paper_studies", "analysis.study_figures", "analysis.figures",
-    "workbench.report",    # and every module of the report package
-    "workbench.designer", "workbench.designer_app", "workbench.designer_model", "workbench.designer_views",
-    "analysis.simulated_margins", "analysis.comparison_figures",   # being edited (comparison work)
+    "workbench.report",                                     # report work, every module of the package
+    "workbench.designer_model",                             # designer work
+    "analysis.simulated_margins", "analysis.comparison_figures",   # comparison work
 })
 
 

@@ -282,6 +282,13 @@ class PTADP(Controller):
 
     A vector parameter takes one number for every entry; a weight matrix takes a number
     ``s`` (``s I``), its 3 diagonal entries or the 3x3 matrix.
+
+    Parameters
+    ----------
+    nominal : nonlinear.vehicle.VehicleModel
+        The controller's own model of the vehicle.
+    **params
+        Keyword parameters declared by ``Params`` (:func:`hmv.registry.parameter_table`).
     """
 
     name = "ptadp"
