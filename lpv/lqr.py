@@ -117,6 +117,21 @@ class LqrDesign:
         return pack_schedule(lay.boundaries_deg * DEG, lay.overlap_deg * DEG, self.gains,
                              self.trim_sigma_deg * DEG, self.trim_u)
 
+    def to_pandas(self):
+        """One row per region: its interval, design sweep, gain norm and slowest closed-loop pole.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``region``, ``lo_deg``, ``hi_deg``, ``sigma_deg`` [deg], ``gain_norm`` (largest
+            singular value of K) and ``decay`` (``-max Re`` of the design model's poles) [1/s].
+        """
+        import pandas as pd
+
+        return pd.DataFrame([{"region": r.index, "lo_deg": r.limits_deg[0], "hi_deg": r.limits_deg[1],
+                              "sigma_deg": r.point.sigma_deg, "gain_norm": float(np.linalg.norm(r.K, 2)),
+                              "decay": float(-np.max(np.real(r.poles)))} for r in self.regions])
+
     def as_dict(self) -> dict:
         return {"spec": self.spec.as_dict(), "design_time_s": self.design_time_s, "from_cache": self.from_cache,
                 "regions": [r.as_dict() for r in self.regions],

@@ -179,6 +179,22 @@ class MarginStudy:
         out["disk_margin"] = min(dms) if dms else None
         return out
 
+    def to_pandas(self):
+        """One row per sweep and channel: the loop-at-a-time margins, stability and the disk margin.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``sigma_deg``, ``channel``, ``stable``, the :class:`ChannelMargins` fields
+            (dB, deg, s, rad/s; NaN where a margin is infinite), ``disk_margin`` and
+            ``disk_margin_note``.
+        """
+        import pandas as pd
+
+        rows = [{"sigma_deg": p.sigma_deg, "stable": p.stable, **c.__dict__, "disk_margin": p.disk_margin,
+                 "disk_margin_note": p.disk_margin_note} for p in self.points for c in p.channels]
+        return pd.DataFrame(rows).astype({k: float for k in ChannelMargins.__dataclass_fields__ if k != "channel"})
+
     def as_dict(self) -> dict:
         return {"controller": self.controller, "actuator_bandwidth_rad_s": self.actuator_bandwidth_rad_s,
                 "notes": list(self.notes), "time_s": self.time_s, "worst": self.worst(),

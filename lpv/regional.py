@@ -211,6 +211,26 @@ class RegionalDesign:
         return pack_schedule(self.spec.boundaries_deg * DEG, self.spec.overlap_deg * DEG, self.gains,
                              self.trim_sigma_deg * DEG, self.trim_u)
 
+    def to_pandas(self):
+        """One row per region: its interval, status, certified figures and solve time.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``region``, ``lo_deg``, ``hi_deg`` [deg], ``status``, ``certified``,
+            ``gamma`` (achieved H-infinity level), ``decay`` [1/s], ``gain_norm`` (largest singular
+            value of K [N m per design-state unit]), ``solve_time_s`` and ``compile_time_s`` [s].
+        """
+        import pandas as pd
+
+        return pd.DataFrame([{"region": r.index, "lo_deg": r.limits_deg[0], "hi_deg": r.limits_deg[1],
+                              "status": r.synthesis.status, "certified": r.certified,
+                              "gamma": r.synthesis.gamma, "decay": r.synthesis.decay,
+                              "gain_norm": float(np.linalg.norm(r.synthesis.K, 2)) if r.synthesis.K is not None
+                              else float("nan"),
+                              "solve_time_s": r.synthesis.solve_time_s, "compile_time_s": r.synthesis.compile_time_s}
+                             for r in self.regions])
+
     def as_dict(self) -> dict:
         return {"spec": self.spec.as_dict(), "certified": self.certified, "design_time_s": self.design_time_s,
                 "from_cache": self.from_cache, "width_deg": self.spec.width_deg,

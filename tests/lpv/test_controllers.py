@@ -165,3 +165,11 @@ def test_paper_scenario_converges_into_the_predicted_band(controllers, name):
     assert np.all(peak <= 1.5 * band)
     assert np.max(peak) < 0.5 * np.max(initial)
     assert np.all(np.isfinite(res["xc.xi_phi"])) and np.max(np.abs(res["sig.u_fb_y"])) < 250.0
+
+
+def test_lqr_design_to_pandas_is_its_regions(controllers):
+    design = controllers["lqr"].design
+    frame = design.to_pandas()
+    assert list(frame["region"]) == [r.index for r in design.regions]
+    assert (frame["decay"] > 0).all()   # every region's design model is stabilised
+    assert frame["gain_norm"].tolist() == pytest.approx([np.linalg.norm(r.K, 2) for r in design.regions])

@@ -118,3 +118,12 @@ def test_bandwidths_are_the_minus_3_db_points(vehicle, controllers, lqr_margins)
             assert abs(complex(np.squeeze(T[i, i](1j * bw)))) == pytest.approx(dc * 10 ** (-3 / 20), rel=1e-6)
             w = np.linspace(0.0, bw, 200)[:-1]
             assert np.all(np.abs(np.squeeze(T[i, i](1j * w))) > dc * 10 ** (-3 / 20))
+
+
+def test_margin_study_to_pandas_is_its_points_row_by_row(lqr_margins):
+    frame = lqr_margins.to_pandas()
+    assert len(frame) == 3 * len(lqr_margins.points)
+    assert list(frame["channel"][:3]) == ["roll", "pitch", "yaw"]
+    for (_, row), (p, c) in zip(frame.iterrows(), [(p, c) for p in lqr_margins.points for c in p.channels]):
+        assert row["sigma_deg"] == p.sigma_deg and row["phase_margin_deg"] == c.phase_margin_deg
+        assert row["disk_margin"] == p.disk_margin

@@ -153,3 +153,11 @@ def test_bad_regional_arguments_are_config_errors(kwargs, field):
     with pytest.raises(ConfigError) as err:
         RegionalSpec(**kwargs)
     assert err.value.field == field
+
+
+def test_regional_design_to_pandas_is_its_regions(ref9_design):
+    frame = ref9_design.to_pandas()
+    assert list(frame["region"]) == [r.index for r in ref9_design.regions]
+    assert frame["certified"].all() and (frame["gamma"] <= 3.5).all() and (frame["decay"] >= 0.5).all()
+    for (_, row), r in zip(frame.iterrows(), ref9_design.regions):
+        assert row["gain_norm"] == pytest.approx(np.linalg.svd(r.synthesis.K, compute_uv=False)[0], rel=1e-12)
