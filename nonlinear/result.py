@@ -1,13 +1,46 @@
-"""Simulation results: named signals with units, metadata, save/load, pandas."""
+"""Simulation results: named signals with units, metadata, save/load, pandas.
+
+Signal names follow the paper's letters: the attitude is (gamma, phi, psi) = (roll, pitch, yaw)
+and body-axis vectors end in ``_x``, ``_y``, ``_z``; so ``e_phi`` is the *pitch* error (not roll,
+as phi often means elsewhere). Every signal is also reachable by a roll/pitch/yaw alias, made
+by replacing those letters in its name: ``e_pitch`` is ``e_phi``, ``Mg_roll`` is ``Mg_x``,
+``xc.xi_yaw`` is ``xc.xi_psi`` (:func:`channel_alias`).
+"""
 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
 
 from safeio.files import atomic_open
+
+
+_LETTER = {"gamma": "roll", "phi": "pitch", "psi": "yaw"}
+_AXIS = {"x": "roll", "y": "pitch", "z": "yaw"}
+
+
+def channel_alias(name: str) -> str:
+    """The roll/pitch/yaw name of a signal: ``e_phi`` -> ``e_pitch``, ``u_x`` -> ``u_roll``.
+
+    Whole name parts (between ``_`` and ``.``) that are an attitude letter are replaced anywhere;
+    a body axis ``x``, ``y``, ``z`` only as the last part. A name without either is its own alias.
+
+    Parameters
+    ----------
+    name : str
+
+    Returns
+    -------
+    str
+    """
+    parts = re.split(r"([_.])", name)
+    out = [_LETTER.get(part, part) for part in parts]
+    if len(out) > 1 and out[-1] in _AXIS:
+        out[-1] = _AXIS[out[-1]]
+    return "".join(out)
 
 
 class SimResult:
@@ -49,14 +82,22 @@ class SimResult:
         self.stream = stream
 
     def __getitem__(self, name: str) -> np.ndarray:
-        try:
+        """The signal ``name``, or the one whose roll/pitch/yaw alias it is (module docstring)."""
+        if name in self.signals:
             return self.signals[name]
-        except KeyError:
-            from safeio.errors import unknown_name
-            raise unknown_name("signal", name, self.signals) from None
+        original = self.aliases.get(name)
+        if original is not None:
+            return self.signals[original]
+        from safeio.errors import unknown_name
+        raise unknown_name("signal", name, self.signals) from None
 
     def __contains__(self, name: str) -> bool:
-        return name in self.signals
+        return name in self.signals or name in self.aliases
+
+    @property
+    def aliases(self) -> dict[str, str]:
+        """Roll/pitch/yaw alias -> signal name, for every signal whose alias differs."""
+        return {alias: n for n in self.signals if (alias := channel_alias(n)) != n}
 
     @property
     def names(self) -> list[str]:

@@ -86,3 +86,25 @@ def test_signals_need_units_and_the_length_of_t():
         SimResult(np.arange(3.0), {"x": np.zeros(3)}, {}, {})
     with pytest.raises(ValueError, match="'x' has 2 samples"):
         SimResult(np.arange(3.0), {"x": np.zeros(2)}, {"x": "m"}, {})
+
+
+def test_every_signal_has_a_roll_pitch_yaw_alias():
+    from nonlinear.result import channel_alias
+    assert channel_alias("e_phi") == "e_pitch" and channel_alias("e_gamma") == "e_roll"
+    assert channel_alias("Mg_y") == "Mg_pitch" and channel_alias("u_z") == "u_yaw"
+    assert channel_alias("xc.xi_psi") == "xc.xi_yaw" and channel_alias("sig.e1_phi") == "sig.e1_pitch"
+    assert channel_alias("alpha") == "alpha" and channel_alias("x") == "x"   # no letter: itself
+    r = SimResult(np.arange(2.0), {"e_phi": np.array([1.0, 2.0]), "Mg_x": np.zeros(2)},
+                  {"e_phi": "rad", "Mg_x": "N m"}, {})
+    assert r["e_pitch"] is r["e_phi"] and "Mg_roll" in r and r.aliases == {"e_pitch": "e_phi", "Mg_roll": "Mg_x"}
+
+
+@pytest.mark.parametrize("name", ["pd", "ptadp", "esoft", "lqr"])
+def test_aliases_of_a_run_are_unique_and_never_shadow_a_signal(name):
+    from nonlinear.result import channel_alias
+    scenario = build_scenario("paper", duration_s=0.01)
+    result = simulate(scenario, make_controller(name, scenario.vehicle))
+    changed = [channel_alias(n) for n in result.names if channel_alias(n) != n]
+    assert len(changed) == len(set(changed)) == len(result.aliases) > 6
+    assert not set(changed) & set(result.names)
+    assert np.array_equal(result["e_pitch"], result["e_phi"])
