@@ -64,15 +64,14 @@ warnings are recorded there instead of being printed), then the kept metrics of
 reached is ``inf``, a metric a row does not have (diverged run, or a metric
 of another controller) is NaN.
 
-Sparse logging
---------------
-Metrics are computed from the run's log; ``log_every = 1`` (default) logs
-every step and gives exactly the single-run metrics of the report. A larger
-``log_every`` is faster; :data:`SPARSE_LOGGING_TOLERANCE` states how far
-each metric then moves (checked by the tests): settling times, accuracy and
-integrals stay close, but peaks and chattering of a non-smooth moment are
-under-estimated (a sample misses the peak; total variation only drops when
-samples are skipped).
+Metrics and logging
+-------------------
+A study's rows take their metrics from the simulator's stream (every step, no log kept:
+:func:`analysis.metrics.stream_metrics`), the single-run metrics of the report exactly, and a
+run's memory does not grow with its length. ``log_every`` sets only the log of
+:func:`simulate_run` (a run inspected alone); metrics computed from a log decimated by
+``log_every`` would move by up to :data:`SPARSE_LOGGING_TOLERANCE` (peaks and chattering of a
+non-smooth moment are under-estimated when samples are skipped).
 """
 
 from analysis.study_definition import Study, check_runs, load_study, make_study, run_values

@@ -24,7 +24,10 @@ clips them at the deflection limit and records the clipping.
 
 Both functions must be compiled with :func:`nonlinear._jit.jit` at module level
 and exposed as class attributes ``output`` and ``derivative`` (plain functions
-in the class body, wrapped with ``staticmethod``).
+in the class body, wrapped with ``staticmethod``). Optionally a third,
+``output_and_derivative(t, y, xc, pc, pn, sig) -> (u, dxc)``, returns both from one
+evaluation where they share work (PT-ADP's surface and actor-critic); the simulator calls it
+at each sample and must get exactly what ``output`` then ``derivative`` give.
 
 The parameters are declared once, as a :class:`Parameters` model in the class attribute
 ``Params``: one ``Field(default, bounds, description="one line [unit]")`` per keyword
