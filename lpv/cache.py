@@ -16,7 +16,14 @@ On a hit the stored objects are rebuilt exactly (every array bit for bit,
 certificates, statuses, the original solve, compile and verification times)
 without calling cvxpy; the design says ``from_cache=True``. A file that
 cannot be read, belongs to another key or rebuilds a different schedule
-table is ignored and replaced. Writes go to a temporary file renamed into
+table is ignored and replaced.
+
+An entry is data anyone who can write the folder may have edited, and a digest stored beside it
+would be rewritten by the same hand. So no entry is trusted: on every hit the design's gains are
+verified afresh on plants linearised from the *current* model (the fine-grid verification, about
+0.1 s; no LMI solve), and the entry is used only when that fresh verification equals the stored
+one and agrees with the certificate. An edited gain, schedule or verification array is found and
+the design is solved again (and stored anew). No integrity key is kept anywhere. Writes go to a temporary file renamed into
 place (readers see a whole old or a whole new file); on POSIX one process
 designs a given key while the others wait on a lock file and then read its
 result. Entries unused for :data:`PRUNE_AFTER_DAYS` days are removed, and the
@@ -342,7 +349,7 @@ def enabled(option: bool = True) -> tuple[bool, str]:
 
 
 def cached_build(kind: str, nominal, spec, *, design, verify=None, keep=lambda d: True,
-                 cache: bool = True) -> Built:
+                 cache: bool = True, recheck=None) -> Built:
     """The design of ``spec`` on ``nominal``, from the cache or built (and then stored).
 
     Parameters
@@ -362,6 +369,10 @@ def cached_build(kind: str, nominal, spec, *, design, verify=None, keep=lambda d
         ``keep(design) -> bool``: whether a fresh design may be stored (certified ones only).
     cache : bool, optional
         False: build, do not read or write the cache.
+    recheck : callable, optional
+        ``recheck(design) -> Verification or None``: the verification that re-checks a loaded
+        entry (module docstring); default ``verify``. Give it even when no verification is
+        wanted, so that no entry is used unchecked.
 
     Returns
     -------
@@ -388,10 +399,36 @@ def cached_build(kind: str, nominal, spec, *, design, verify=None, keep=lambda d
             if entry is None or (verify is not None and entry[1] is None):
                 return _build_and_store(path, key, entry, design, verify, keep, why, start)
     d, v = entry
+    rejected = _recheck(d, v, verify if recheck is None else recheck)
+    if rejected:
+        with _lock(directory / f"{key}.lock"):
+            return _build_and_store(path, key, None, design, verify, keep, f"entry {rejected}; designed again",
+                                    start)
     with contextlib.suppress(OSError):
         os.utime(path)
-    info = CacheInfo(True, key, str(path), False, "hit", time.perf_counter() - start, **_times(d, v))
+    checked = verify is not None or recheck is not None
+    info = CacheInfo(True, key, str(path), False, "hit (re-verified)" if checked else "hit",
+                     time.perf_counter() - start, **_times(d, v))
     return Built(d, v if verify is not None else None, info)
+
+
+def _recheck(design, stored, recheck) -> str:
+    """Why a loaded entry cannot be used ('' when it can): its fresh verification contradicts the
+    design's certificate, or differs from the stored one (module docstring)."""
+    if recheck is None:
+        return ""
+    fresh = recheck(design)
+    if fresh is None:
+        return ""
+    if not fresh.agrees:
+        return "failed its re-verification: the certificate does not hold on the current model's plants"
+    if stored is None:   # stored without a verification: the certificate check above is the check
+        return ""
+    for name in ("sigma_deg", "decay", "hinf", "decay_with_actuators", "covered"):
+        a, b = np.asarray(getattr(fresh, name)), np.asarray(getattr(stored, name))
+        if a.shape != b.shape or not np.allclose(a, b, rtol=1e-9, atol=1e-12, equal_nan=True):
+            return f"failed its re-verification: the stored {name} differs from the fresh one"
+    return ""
 
 
 def _build_and_store(path, key, entry, design, verify, keep, why, start) -> Built:

@@ -159,9 +159,12 @@ class LpvRef9(_Scheduled):
         spec = _layout("lpv_ref9", p, lmi=lmi, weights=weights, strict=p.strict)
         self.spec = spec
         self._sweep_range_deg = spec.sweep_range_deg
+        def check(design):
+            return verify_design(nominal, design) if design.certified else None
+
         built = cached_build("regional", nominal, spec, design=lambda: design_regional(nominal, spec),
-                             verify=(lambda d: verify_design(nominal, d) if d.certified else None) if p.verify else None,
-                             keep=lambda d: d.certified, cache=p.cache)
+                             verify=check if p.verify else None, recheck=check, keep=lambda d: d.certified,
+                             cache=p.cache)
         self.design, self.verification, self.cache_info = built.design, built.verification, built.info
         if not self.design.certified:
             reasons = "; ".join(r.synthesis.message for r in self.design.regions if not r.certified)
@@ -203,6 +206,6 @@ class Lqr(_Scheduled):
                                    weights=layout.weights, attitude_deg=layout.attitude_deg)
 
         built = cached_build("lqr", nominal, spec, design=lambda: design_lqr(nominal, spec),
-                             verify=check if p.verify else None, cache=p.cache)
+                             verify=check if p.verify else None, recheck=check, cache=p.cache)
         self.design, self.verification, self.cache_info = built.design, built.verification, built.info
         self._table = self.design.schedule_table()

@@ -203,7 +203,7 @@ def _design(args) -> int:
     default_step = args.verify_step == VERIFY_STEP_DEG
     built = cached_build("regional", nominal, spec, design=lambda: design_regional(nominal, spec),
                          verify=verify if default_step else None, keep=lambda d: d.certified,
-                         cache=not args.no_cache)
+                         cache=not args.no_cache, recheck=lambda d: verify(d, VERIFY_STEP_DEG))
     design = built.design
     verification = built.verification if default_step else verify(design)
     report = design.as_dict()

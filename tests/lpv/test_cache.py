@@ -285,3 +285,39 @@ def test_cli_design_reads_the_cache_unless_told_not_to(cache_dir, capsys):
     assert cached == fresh   # the whole design and verification, original times included
     assert coarse["cache"]["hit"] and coarse["verification"]["sigma_deg"] == [10.0 + 0.5 * k for k in range(11)]
     assert main(argv[:-1]) == 0 and "from the design cache" in capsys.readouterr().out
+
+
+def _tampered(design, verification, *, gain_factor=1.0, flip_decay=False):
+    """The same entry edited consistently, as someone who can write the cache folder could: the
+    gains scaled (the schedule table rewritten from them on storage) or the stored verification's
+    decay rates negated."""
+    regions = tuple(dataclasses.replace(r, synthesis=dataclasses.replace(r.synthesis, K=r.synthesis.K * gain_factor))
+                    for r in design.regions)
+    design = dataclasses.replace(design, regions=regions)
+    if flip_decay:
+        verification = dataclasses.replace(verification, decay=-verification.decay)
+    return design, verification
+
+
+@pytest.mark.parametrize("edit", [{"gain_factor": 10.0}, {"flip_decay": True}], ids=["K x 10", "decay flipped"])
+@pytest.mark.parametrize("verify", [True, False])
+def test_an_edited_entry_is_found_by_its_re_verification_and_designed_again(vehicle, cache_dir, lmi_count, edit,
+                                                                             verify):
+    first = make_controller("lpv_ref9", vehicle, **SMALL)
+    path, key = Path(first.cache_info.path), first.cache_info.key
+    lpv.cache._write(path, key, *_tampered(first.design, first.verification, **edit))
+    loaded, why = lpv.cache._read(path, key)
+    assert why == "" and loaded is not None   # the edited file reads as a valid entry of the key
+    solves = lmi_count[0]
+    again = make_controller("lpv_ref9", vehicle, verify=verify, **SMALL)
+    info = again.cache_info   # re-checked even when no verification is asked for
+    assert not info.hit and "failed its re-verification" in info.reason and info.stored
+    assert lmi_count[0] > solves                                  # designed again
+    assert again.pack().tobytes() == first.pack().tobytes()      # the genuine gains fly
+    assert make_controller("lpv_ref9", vehicle, verify=verify, **SMALL).cache_info.hit   # the entry is sound again
+
+
+def test_a_sound_entry_is_re_verified_on_every_hit(vehicle, cache_dir):
+    make_controller("lpv_ref9", vehicle, **SMALL)
+    hit = make_controller("lpv_ref9", vehicle, **SMALL).cache_info
+    assert hit.hit and hit.reason == "hit (re-verified)"
