@@ -49,7 +49,7 @@ from nonlinear.stream import Stream, StreamSpec, check_guards, metric_outputs, s
 from nonlinear.vehicle import VehicleModel
 from safeio.errors import ConfigError, DivergenceError, GuardWarning
 
-OK, NONFINITE_STATE, GIMBAL_LOCK, NONFINITE_COMMAND, GUARD_STOP = 0, 1, 2, 3, 4
+OK, NONFINITE_STATE, GIMBAL_LOCK, NONFINITE_COMMAND, GUARD_STOP, NONFINITE_SIGNAL = 0, 1, 2, 3, 4, 5
 # the controller's compiled functions, bound by compiled_loop
 ctrl_output = ctrl_derivative = ctrl_output_and_derivative = None
 
@@ -175,6 +175,9 @@ def _loop(x0, xc0, p, pn, pc, r, g, fc, noise, dt, n_steps, log_every, hold, n_s
             for i in range(3):
                 if not math.isfinite(u[i]):
                     return NONFINITE_COMMAND, k, i, n_log, x, xc
+            for i in range(sig.shape[0]):   # a logged signal is never silently inf or NaN
+                if not math.isfinite(sig[i]):
+                    return NONFINITE_SIGNAL, k, i, n_log, x, xc
             if not perturbed:
                 d2c = allocate(y_read, u, pn)
         if perturbed:
@@ -453,6 +456,8 @@ def _raise_divergence(status, t, index, x, xc, controller):
     names = L.STATE_NAMES + tuple(f"xc.{n}" for n in controller.state_names)
     if status == NONFINITE_COMMAND:
         signal, reason = ("u_x", "u_y", "u_z")[index], "is not finite (controller output)"
+    elif status == NONFINITE_SIGNAL:
+        signal, reason = f"sig.{controller.signal_names[index]}", "is not finite (a logged signal of the controller)"
     elif status == GIMBAL_LOCK:
         signal, reason = "phi", "exceeds the gimbal-lock guard (vehicle.pitch_limit_deg)"
     else:
