@@ -78,7 +78,8 @@ def _tracked_python_files() -> list[Path]:
 
 
 def _own_packages(files: list[Path]) -> set[str]:
-    return {p.relative_to(ROOT).parts[0].removesuffix(".py") for p in files}
+    """Top-level packages, and every module's own name (a benchmark imports its sibling script)."""
+    return {p.relative_to(ROOT).parts[0].removesuffix(".py") for p in files} | {p.stem for p in files}
 
 
 def test_every_import_is_declared():

@@ -90,7 +90,7 @@ def test_design_from_a_config_file_with_options_overriding(tmp_path, capsys):
     ("[lmi]\ngama = 3.0\n", "lmi.gama"),                    # unknown key
     ("[lpv]\nn_regions = 0\n", "lpv.n_regions"),            # the bound of --regions
     ("[lpv]\nstrict = 1\n", "lpv.strict"),
-    ("[design]\nn_regions = 2\n", "config"),
+    ("[design]\nn_regions = 2\n", "--config table"),    # a table the file may not hold
 ])
 def test_a_bad_config_is_refused_like_a_bad_option(tmp_path, capsys, text, field):
     config = tmp_path / "bad.toml"
