@@ -62,19 +62,45 @@ def accuracy_claim(metrics: dict, bound_deg: float = 0.01, ablation: dict | None
                   f"max steady |e1| = {acc:.4g} deg", holds, cause)
 
 
-def moment_claim(metrics: dict) -> dict:
-    """C3: PT-ADP's peak and energy of the moment are below both baselines', every channel."""
+BASELINES = ("lpv_ref9", "esoft")
+
+
+def _moment_ratios(metrics: dict, baselines) -> tuple[list[str], bool]:
+    """PT-ADP's peak and energy over the smaller of ``baselines``', per channel, and whether all are < 1."""
     m = metrics["ptadp"]
-    baselines = [b for b in ("lpv_ref9", "esoft") if b in metrics]
-    parts, holds = [], bool(baselines)
+    parts, holds = [], True
     for ch in CHANNELS:
         for key, label in (("peak_moment_Nm", "peak"), ("energy_N2m2s", "energy")):
-            best = min(metrics[b]["channels"][ch][key] for b in baselines) if baselines else math.nan
+            best = min(metrics[b]["channels"][ch][key] for b in baselines)
             mine = m["channels"][ch][key]
             holds &= mine < best
             parts.append(f"{ch} {label} {mine / best if best else math.inf:.3g}x")
-    return _claim("C3", "Its moments are smaller than both baselines' (peak and energy, every channel).",
-                  "PT-ADP / smaller baseline: " + ", ".join(parts) if baselines else "no baseline run", holds)
+    return parts, holds
+
+
+def moment_claim(metrics: dict) -> dict:
+    """C3: PT-ADP's peak and energy of the moment are below both baselines', every channel.
+
+    Judged against the baselines' matched members (``<baseline>_matched`` in ``metrics``: the
+    least-energy member of each tuning family at least as fast and as accurate as PT-ADP, or the
+    closest, :func:`analysis.tuning.match_member`) when they are there; the comparison with the
+    baselines at their printed parameters is stated beside it (``printed_measured``,
+    ``printed_holds``). Without matched members the claim is judged at the printed parameters.
+    """
+    text = "Its moments are smaller than both baselines' (peak and energy, every channel)."
+    printed = [b for b in BASELINES if b in metrics]
+    matched = [f"{b}_matched" for b in BASELINES if f"{b}_matched" in metrics]
+    if not printed and not matched:
+        return _claim("C3", text, "no baseline run", False)
+    p_parts, p_holds = _moment_ratios(metrics, printed) if printed else ([], False)
+    p_text = "PT-ADP / smaller printed baseline: " + ", ".join(p_parts) if printed else "no printed baseline run"
+    if not matched:
+        return _claim("C3", text, p_text, p_holds)
+    m_parts, m_holds = _moment_ratios(metrics, matched)
+    out = _claim("C3", text, f"PT-ADP / smaller matched baseline ({', '.join(matched)}): " + ", ".join(m_parts),
+                 m_holds)
+    out.update(printed_measured=p_text, printed_holds=bool(p_holds))
+    return out
 
 
 def initial_error_claim(study: dict, T_c: float) -> dict:
@@ -156,9 +182,17 @@ def bandwidth_claim(entry: dict, sweeps_deg, ratio_max: float, variation_max: fl
                   + "; ".join(parts), holds)
 
 
+def realistic_accuracy(realistic_metrics: dict | None, bound_deg: float = 0.01) -> dict:
+    """C2 in the realistic flight-computer setting: ``{"measured", "holds"}`` (PT-ADP's metrics there)."""
+    if realistic_metrics is None:
+        return {"measured": "the PT-ADP run with the realistic flight computer diverged", "holds": False}
+    acc = max(realistic_metrics["channels"][c]["steady_accuracy_deg"] for c in CHANNELS)
+    return {"measured": f"max steady |e1| = {acc:.4g} deg", "holds": bool(acc <= bound_deg)}
+
+
 def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict | None = None,
            c2_ablation: dict | None = None, sweeps_deg=(), ratio_max: float = 0.2,
-           variation_max: float = 0.1) -> list[dict]:
+           variation_max: float = 0.1, realistic: dict | None = None) -> list[dict]:
     """Claims C1-C5 from the paper runs' metrics and the studies (a missing study: claim left out).
 
     Parameters
@@ -177,6 +211,11 @@ def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict
         Sweeps of the bandwidth study [deg].
     ratio_max, variation_max : float
         C5's bounds.
+    realistic : dict, optional
+        The realistic flight-computer setting: ``{"metrics": PT-ADP's metrics there or None,
+        "bandwidth": PT-ADP's bandwidth entry measured there, or None with ``"bandwidth_note"``
+        saying why}``. C2 and C5 then carry ``"realistic": {"measured", "holds"}`` (``holds`` None
+        for a claim not judged there, with the reason as ``measured``).
     """
     out = []
     if "ptadp" in metrics:
@@ -187,4 +226,16 @@ def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict
         out.append(initial_error_claim(c4, T_c))
     if bandwidth is not None:
         out.append(bandwidth_claim(bandwidth, sweeps_deg, ratio_max, variation_max))
+    if realistic is not None:
+        for claim in out:
+            if claim["id"] == "C2":
+                claim["realistic"] = realistic_accuracy(realistic.get("metrics"))
+            elif claim["id"] == "C5":
+                entry = realistic.get("bandwidth")
+                if entry is None:
+                    claim["realistic"] = {"measured": "not measured: " + realistic.get("bandwidth_note", ""),
+                                          "holds": None}
+                else:
+                    judged = bandwidth_claim(entry, sweeps_deg, ratio_max, variation_max)
+                    claim["realistic"] = {"measured": judged["measured"], "holds": judged["holds"]}
     return out

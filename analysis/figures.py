@@ -476,13 +476,14 @@ def distribution_figure(samples: dict, *, ylabel: str, title: str, kind: str = "
         finite = v[np.isfinite(v)]
         missing = v.size - finite.size
         data.append(finite)
-        labels.append(method_label(name) + (f"\n({missing} of {v.size} not finite)" if missing else ""))
+        labels.append(name + (f"\n({missing} of {v.size}\nnot finite)" if missing else ""))
     colours = _colours(list(samples))
 
     def build():
         fig, (ax,) = _new_figure()
         if kind == "box":
-            ax.boxplot([d if d.size else [np.nan] for d in data], tick_labels=labels)
+            ax.boxplot([d if d.size else [np.nan] for d in data], tick_labels=labels)   # short names: no overlap
+            ax.tick_params(axis="x", labelsize="small")
             ax.set_ylabel(ylabel)
         else:
             present = [d for d in data if d.size]

@@ -274,3 +274,124 @@ def bandwidth_study(nominal, sweeps_deg, methods, params: dict | None = None, wo
                                               attitude_deg=c.options()["attitude_deg"], controller=method).as_dict()
         out[method] = entry
     return out
+
+
+def matched_params(matched: dict) -> dict:
+    """``{method: parameters}`` of each matched member of :func:`analysis.comparison.comparison_study`."""
+    from analysis.tuning import FAMILIES
+
+    return {m: FAMILIES[m].params(row["value"]) for m, row in matched.items() if row["status"] == "ok"}
+
+
+def _metrics_point(job, scenario):
+    from analysis.metrics import stream_metrics
+
+    method, params = job
+    outcome = simulate_quietly(scenario, controller(method, scenario.vehicle, params), log_every=None)
+    return {"status": outcome.status, "message": outcome.message,
+            "metrics": stream_metrics(outcome.result) if outcome.ok else None}
+
+
+def metrics_runs(scenario, jobs: dict, workers: int | None = None) -> dict:
+    """Metrics-only runs: ``{label: (method, params)}`` -> ``{label: {"status", "message", "metrics"}}``."""
+    rows = parallel_map(partial(_metrics_point, scenario=scenario), list(jobs.values()), workers)
+    return dict(zip(jobs, rows))
+
+
+#: the sweep-rate study's manoeuvres start here, after every method's initial transient [s]
+SWEEP_RATE_T0_S = 2.0
+#: and the run continues this long after the sweep command ends [s]
+SWEEP_RATE_TAIL_S = 5.0
+
+
+def sweep_rate_scenario(scenario, duration_s: float):
+    """The 10 -> 20 deg sweep commanded over ``duration_s`` from :data:`SWEEP_RATE_T0_S`."""
+    return scenario.replace(duration_s=max(scenario.duration_s, SWEEP_RATE_T0_S + duration_s + SWEEP_RATE_TAIL_S),
+                            reference={"sweep_start_deg": 10.0, "sweep_end_deg": 20.0, "sweep_t0_s": SWEEP_RATE_T0_S,
+                                       "sweep_duration_s": float(duration_s)})
+
+
+def _sweep_rate_point(job, scenario):
+    from analysis.metrics import CHANNELS as SIGNALS
+
+    label, method, params, duration = job
+    case = sweep_rate_scenario(scenario, duration)
+    result, _, status, message = run(case, method, params)
+    row = {"label": label, "controller": method, "duration_s": float(duration), "status": status, "message": message}
+    if result is None:
+        return row
+    t = np.asarray(result.t)
+    after = t >= SWEEP_RATE_T0_S
+    errors = [float(np.degrees(np.max(np.abs(result[e][after])))) for e, _, _, _ in SIGNALS.values()]
+    moments = [np.asarray(result[m])[after] for _, _, m, _ in SIGNALS.values()]
+    rate = np.degrees(np.max(np.abs(np.asarray(result["delta1_dot"]))))
+    row.update(peak_error_deg=max(errors), peak_moment_Nm=float(max(np.max(np.abs(m)) for m in moments)),
+               energy_N2m2s=float(sum(np.trapezoid(m * m, t[after]) for m in moments)),
+               measured_peak_rate_deg_s=float(rate))
+    return row
+
+
+def sweep_rate_runs(scenario, members: dict, durations, workers: int | None = None) -> list[dict]:
+    """The sweep-rate study's measured side: each member flown through each manoeuvre.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The base (paper) scenario; the sweep is replaced by :func:`sweep_rate_scenario`.
+    members : dict
+        ``{label: (method, params)}``.
+    durations : sequence of float
+        Sweep-command durations [s].
+
+    Returns
+    -------
+    list of dict
+        Per (member, duration): ``peak_error_deg`` (worst channel max |e1| from the sweep's start
+        to the end of the run), ``peak_moment_Nm`` and ``energy_N2m2s`` (summed) over the same
+        window, the measured peak sweep rate, or a diverged row.
+    """
+    jobs = [(label, method, params, float(d)) for label, (method, params) in members.items() for d in durations]
+    return parallel_map(partial(_sweep_rate_point, scenario=scenario), jobs, workers)
+
+
+#: percentiles the report's Monte Carlo table shows, each with its bootstrap interval
+MC_QUANTILES = (("median", 0.5), ("p95", 0.95))
+
+
+def montecarlo_percentiles(table, methods, *, resamples: int = 2000, seed: int = 0) -> list[dict]:
+    """Per method and worst-channel metric: runs, and each percentile with its 95 % bootstrap interval.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A study table (:func:`analysis.study.run_study`).
+    methods : sequence of str
+    resamples : int
+        Bootstrap resamples (:func:`analysis.bootstrap.percentile_interval`).
+    seed : int
+        Seed of the resampling.
+
+    Returns
+    -------
+    list of dict
+        ``{"controller", "metric", "runs", "diverged", "not_finite", "median": Interval dict,
+        "p95": Interval dict}``; diverged runs are left out of the sample, a run that never settled
+        is ``inf`` (an interval bound that reaches it is ``inf``).
+    """
+    from analysis.bootstrap import percentile_interval
+    from analysis.study import SUMMARY_METRICS, worst_channel
+
+    rows = []
+    for name in methods:
+        part = table[table["controller"] == name]
+        ok = part[part["status"] == "ok"]
+        for metric in SUMMARY_METRICS:
+            if f"roll.{metric}" not in table.columns:
+                continue
+            values = worst_channel(ok, metric).to_numpy(dtype=float)
+            row = {"controller": name, "metric": metric, "runs": int(len(part)),
+                   "diverged": int((part["status"] == "diverged").sum()), "not_finite": int(np.sum(~np.isfinite(values)))}
+            for label, q in MC_QUANTILES:
+                row[label] = percentile_interval(values, q, resamples=resamples, seed=seed).as_dict()
+            rows.append(row)
+    return rows

@@ -149,9 +149,12 @@ def sensitivity_figure(measurement: dict, channel: str, *, reference: dict | Non
     out and counted in the legend.
     """
     curves = []
-    for block in measurement.get("amplitudes", []):
+    # one colour per (S or T, amplitude): blues for |S|, reds for |T|, never the same twice
+    palette = {"S": ("tab:blue", "tab:cyan", "navy", "tab:purple"), "T": ("tab:red", "tab:orange", "darkred", "tab:brown")}
+    for index, block in enumerate(measurement.get("amplitudes", [])):
         c = block["channels"][channel]
-        for key, colour in (("S", "C0"), ("T", "C3")):
+        for key in ("S", "T"):
+            colour = palette[key][index % len(palette[key])]
             ok = [k for k, g in enumerate(c[key]["gain"]) if g is not None]
             if not ok:
                 continue
@@ -162,7 +165,7 @@ def sensitivity_figure(measurement: dict, channel: str, *, reference: dict | Non
             lost = len(c[key]["gain"]) - len(ok)
             label = f"|{key}| measured, {block['amplitude_Nm']:g} N m" + (f" ({lost} not measurable)" if lost else "")
             kind = "line+marker" if reference is None else "scatter"   # a reference is drawn as the lines
-            curves.append(figures.Curve(x, y, label, kind, None, err))
+            curves.append(figures.Curve(x, y, label, kind, colour, err))
     if reference is not None:
         x = measurement["amplitudes"][0]["channels"][channel]["frequencies_rad_s"]
         curves.append(figures.Curve(x, reference[channel]["S_gain"], "|S| linear", "line", "0.2"))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from analysis.claims import accuracy_claim, bandwidth_claim, initial_error_claim
+from analysis.claims import accuracy_claim, bandwidth_claim, claims, initial_error_claim, moment_claim
 
 CHANNELS = ("roll", "pitch", "yaw")
 
@@ -54,3 +54,37 @@ def test_c5_needs_every_bandwidth_measured_low_and_steady():
     missing = {"points": [_point([20.0, None, 20.0]), _point([20.0, 20.0, 20.0])]}
     claim = bandwidth_claim(missing, [5.0, 25.0], 0.2, 0.1)
     assert not claim["holds"] and "pitch not measurable at 1 of 2 sweeps" in claim["measured"]
+
+
+def _moments(peak, energy):
+    return {"channels": {c: {"peak_moment_Nm": peak, "energy_N2m2s": energy} for c in CHANNELS}}
+
+
+def test_c3_is_judged_against_the_matched_members_with_the_printed_comparison_beside():
+    # printed baselines gentler than PT-ADP (PT-ADP uses more), matched ones harder (PT-ADP uses less)
+    metrics = {"ptadp": _moments(100.0, 1000.0), "esoft": _moments(50.0, 500.0), "lpv_ref9": _moments(80.0, 900.0),
+               "esoft_matched": _moments(200.0, 2000.0), "lpv_ref9_matched": _moments(125.0, 4000.0)}
+    claim = moment_claim(metrics)
+    assert claim["holds"] and not claim["printed_holds"]
+    assert "roll peak 0.8x" in claim["measured"] and "roll energy 0.5x" in claim["measured"]   # against 125, 2000
+    assert "roll peak 2x" in claim["printed_measured"] and "roll energy 2x" in claim["printed_measured"]  # 50, 500
+    metrics["esoft_matched"] = _moments(90.0, 2000.0)        # one matched member with a smaller peak: fails
+    assert not moment_claim(metrics)["holds"]
+    alone = moment_claim({k: v for k, v in metrics.items() if not k.endswith("_matched")})
+    assert not alone["holds"] and "printed_measured" not in alone     # no matched member: judged as printed
+
+
+def test_c2_and_c5_carry_their_realistic_verdicts():
+    metrics = {"ptadp": {"channels": {c: {"steady_accuracy_deg": 0.005, "settling_time_s": {"0.1": 1.0},
+                                          "peak_moment_Nm": 1.0, "energy_N2m2s": 1.0} for c in CHANNELS}}}
+    realistic = {"channels": {c: {"steady_accuracy_deg": a} for c, a in zip(CHANNELS, (0.004, 0.03, 0.002))}}
+    steady = {"points": [_point([20.0, 20.0, 20.0]), _point([21.0, 20.5, 20.0])]}
+    rows = {c["id"]: c for c in claims(metrics, 1.5, bandwidth=steady, sweeps_deg=[5.0, 25.0],
+                                       realistic={"metrics": realistic, "bandwidth": None, "bandwidth_note": "why"})}
+    assert rows["C2"]["holds"] and rows["C2"]["realistic"] == {"measured": "max steady |e1| = 0.03 deg", "holds": False}
+    assert rows["C5"]["holds"] and rows["C5"]["realistic"] == {"measured": "not measured: why", "holds": None}
+    judged = claims(metrics, 1.5, bandwidth=steady, sweeps_deg=[5.0, 25.0],
+                    realistic={"metrics": None, "bandwidth": steady})
+    c2, c5 = (next(c for c in judged if c["id"] == i) for i in ("C2", "C5"))
+    assert c2["realistic"]["holds"] is False and "diverged" in c2["realistic"]["measured"]
+    assert c5["realistic"]["holds"] is True

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import base64
 import json
+import math
+import re
 import shutil
 import subprocess
 import tomllib
@@ -11,7 +13,9 @@ from html.parser import HTMLParser
 
 import pytest
 
+from analysis.comparison import ratios
 from analysis.metrics import method_metrics
+from analysis.tuning import FAMILIES
 from hmv.registry import make_controller
 from nonlinear.simulator import simulate
 from workbench.config import controller_params, scenario_from_config
@@ -21,6 +25,10 @@ from workbench.report.output import _clean
 PNG = b"\x89PNG\r\n\x1a\n"
 PAPER_FIGURES = [f"fig{n:02d}_{ch}_{what}.png" for n, (ch, what) in enumerate(
     [(c, w) for w in ("angle", "rate", "angle_error", "moment") for c in ("roll", "pitch", "yaw")], start=3)]
+
+#: the figures of the comparison, bandwidth and sweep-rate sections
+STUDY_FIGURES = ["comparison_pareto.png", "study_bandwidth.png", "study_sensitivity_ptadp.png",
+                 "sweep_rate_error.png", "sweep_rate_moment.png", "mc_settling_time.png"]
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +41,8 @@ def report(tmp_path_factory):
 def test_every_file_is_written(report):
     out, _ = report
     names = {p.name for p in out.iterdir()}
-    for name in ["report.md", "report.html", "metrics.json", "metrics.csv", "config.toml", *PAPER_FIGURES]:
+    for name in ["report.md", "report.html", "metrics.json", "metrics.csv", "config.toml", *PAPER_FIGURES,
+                 *STUDY_FIGURES]:
         assert name in names, name
     for fig in PAPER_FIGURES:
         assert (out / fig).read_bytes().startswith(PNG)
@@ -103,14 +112,19 @@ class _Images(HTMLParser):
                 self.external.append(value)
 
 
+#: the only links of the page: the data files beside it
+DATA_FILES = ["metrics.json", "metrics.csv", "config.toml"]
+
+
 def test_html_is_self_contained_with_every_figure(report):
     out, _ = report
     parser = _Images()
     parser.feed((out / "report.html").read_text())
-    assert parser.external == []
+    assert sorted(set(parser.external)) == sorted(DATA_FILES)
+    assert all((out / name).is_file() for name in DATA_FILES)
     md = (out / "report.md").read_text()
     files = [img["data-file"] for img in parser.images]
-    for fig in PAPER_FIGURES:
+    for fig in PAPER_FIGURES + STUDY_FIGURES:
         assert fig in files and f"]({fig})" in md
     for img in parser.images:
         assert img["src"].startswith("data:image/png;base64,")
@@ -118,9 +132,13 @@ def test_html_is_self_contained_with_every_figure(report):
 
 
 _PROBE = """<script>window.addEventListener('load', function () {
-  var imgs = document.images, ok = 0;
-  for (var i = 0; i < imgs.length; i++) { if (imgs[i].complete && imgs[i].naturalWidth > 0) ok++; }
+  var imgs = document.images, ok = 0, files = [];
+  for (var i = 0; i < imgs.length; i++) {
+    if (imgs[i].complete && imgs[i].naturalWidth > 0) { ok++; files.push(imgs[i].getAttribute('data-file')); }
+  }
   document.body.setAttribute('data-loaded', ok + '/' + imgs.length);
+  document.body.setAttribute('data-files', files.sort().join(' '));
+  document.body.setAttribute('data-scroll-width', document.documentElement.scrollWidth);
 });</script></body>"""
 
 
@@ -131,12 +149,16 @@ def test_html_loads_in_headless_chromium(report, tmp_path):
     page = tmp_path / "probe.html"
     page.write_text((out / "report.html").read_text().replace("</body>", _PROBE))
     dom = subprocess.run(
-        ["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+        ["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--window-size=1100,900",
+         "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={tmp_path / 'u'}",
          "--virtual-time-budget=10000", "--dump-dom", page.as_uri()],
         capture_output=True, text=True, timeout=120).stdout
-    n = sum(1 for _ in (out).glob("*.png"))
-    assert f'data-loaded="{n}/{n}"' in dom
+    pngs = sorted(p.name for p in out.glob("*.png"))
+    assert f'data-loaded="{len(pngs)}/{len(pngs)}"' in dom
+    assert f'data-files="{" ".join(pngs)}"' in dom                 # every figure of the folder, drawn
+    width = int(re.search(r'data-scroll-width="(\d+)"', dom).group(1))
+    assert 0 < width <= 1100                                        # no horizontal overflow at 1100 px
 
 
 def test_claims_are_printed_plainly(report):
@@ -163,3 +185,97 @@ def test_claims_follow_from_the_studies(report):
     measured = [b["channels"][ch]["omega_B_rad_s"] for p in ptadp for b in p["amplitudes"] for ch in b["channels"]]
     if claims["C5"]["holds"]:
         assert all(w is not None and w / ptadp[0]["actuator_bandwidth_rad_s"] < 0.2 for w in measured)
+
+
+MATCHED = ("esoft", "lpv_ref9", "lqr")
+
+
+def test_metrics_hold_the_pareto_data_and_the_matched_members(report):
+    out, _ = report
+    data = json.loads((out / "metrics.json").read_text())
+    comparison = data["studies"]["comparison"]
+    points = data["config"]["report"]["comparison_points"]
+    for method in ("ptadp", *MATCHED):
+        rows = comparison["sweeps"][method]
+        assert len(rows) == points and all(isinstance(r["pareto"], bool) for r in rows)
+        values = [r["value"] for r in rows]
+        assert math.isclose(min(values), FAMILIES[method].low) and math.isclose(max(values), FAMILIES[method].high)
+        # a Pareto member is dominated by no other completed member of its family
+        keys = ("t_s_0.1_s", "steady_accuracy_deg", "energy_N2m2s")
+        for r in rows:
+            if r["pareto"]:
+                assert not any(all(o[k] <= r[k] for k in keys) and any(o[k] < r[k] for k in keys)
+                               for o in rows if o["status"] == "ok" and None not in (o[k] for k in keys))
+    for method in MATCHED:
+        row = comparison["matched"][method]
+        entry = data["methods"][f"{method}_matched"]          # the matched member, named after its family
+        assert set(entry["channels"]) == {"roll", "pitch", "yaw"}
+        assert max(entry["channels"][c]["peak_moment_Nm"] for c in entry["channels"]) == row["peak_moment_Nm"]
+        assert math.isclose(sum(entry["channels"][c]["energy_N2m2s"] for c in entry["channels"]),
+                            row["energy_N2m2s"], rel_tol=1e-9)
+
+
+def test_matched_member_metrics_equal_a_fresh_run_of_its_knob(report):
+    """The matched member's metrics are a simulation at its knob value, not an interpolation."""
+    out, _ = report
+    data = json.loads((out / "metrics.json").read_text())
+    scenario = scenario_from_config(tomllib.loads((out / "config.toml").read_text()))
+    row = data["studies"]["comparison"]["matched"]["esoft"]
+    fresh = method_metrics(simulate(scenario, make_controller("esoft", scenario.vehicle,
+                                                              **FAMILIES["esoft"].params(row["value"]))))
+    stored = data["methods"]["esoft_matched"]
+    for c in ("roll", "pitch", "yaw"):
+        assert stored["channels"][c]["settling_time_s"] == _clean(fresh["channels"][c]["settling_time_s"])
+        assert stored["channels"][c]["peak_moment_Nm"] == fresh["channels"][c]["peak_moment_Nm"]
+        assert math.isclose(stored["channels"][c]["energy_N2m2s"], fresh["channels"][c]["energy_N2m2s"], rel_tol=1e-9)
+
+
+def test_c3_follows_from_the_matched_and_the_printed_members(report):
+    out, _ = report
+    data = json.loads((out / "metrics.json").read_text())
+    c3 = next(c for c in data["claims"] if c["id"] == "C3")
+    methods = data["methods"]
+    ptadp = methods["ptadp"]["channels"]
+
+    def below(names):
+        return all(ptadp[c][k] < min(methods[n]["channels"][c][k] for n in names)
+                   for c in ptadp for k in ("peak_moment_Nm", "energy_N2m2s"))
+    assert c3["holds"] == below(["lpv_ref9_matched", "esoft_matched"])
+    assert c3["printed_holds"] == below(["lpv_ref9", "esoft"])
+    comparison = data["studies"]["comparison"]
+    r = ratios(comparison["matched"]["lpv_ref9"], comparison["reference"])
+    assert r["peak_moment_Nm"] == comparison["reference"]["peak_moment_Nm"] / comparison["matched"]["lpv_ref9"]["peak_moment_Nm"]
+
+
+def test_every_percentile_of_the_monte_carlo_has_its_interval(report):
+    out, _ = report
+    data = json.loads((out / "metrics.json").read_text())
+    mc = data["studies"]["montecarlo"]
+    assert {r["controller"] for r in mc["percentiles"]} == {"ptadp", "lpv_ref9", "esoft", "lqr"}
+    for row in mc["percentiles"]:
+        for q in ("median", "p95"):
+            entry = row[q]
+            assert entry["n"] == row["runs"] - row["diverged"]
+            if entry["n"] and entry["estimate"] is not None and entry["high"] is not None:
+                assert entry["low"] <= entry["estimate"] <= entry["high"]
+    md = (out / "report.md").read_text()
+    assert "uniform on [0, 2 pi]" in md and "uniform:0:6.28" not in md
+
+
+def test_the_new_sections_are_rendered(report):
+    out, _ = report
+    md = (out / "report.md").read_text()
+    for title in ("## Fair comparison", "## Ideal and realistic flight computer", "## Stability margins by simulation",
+                  "## Sweep rate", "Adaptive Prescribed-Time Agile Control for Hypersonic Morphing Vehicles",
+                  "[9] Wang et al.", "[13] Zhang et al."):
+        assert title in md, title
+    data = json.loads((out / "metrics.json").read_text())
+    runs = data["studies"]["sweep_rate"]["runs"]
+    labels = {r["label"] for r in runs}
+    assert {"ptadp", "lqr", "lpv_ref9 (printed)", "lpv_ref9 (matched)", "pdlf"} <= labels
+    certified = {(c["controller"], c["duration_s"]) for c in data["studies"]["sweep_rate"]["certified"]}
+    assert all((r["label"], r["duration_s"]) in certified for r in runs if r["controller"] != "ptadp")
+    realistic = data["studies"]["flight_computer"]["methods"]
+    assert set(realistic) == {"ptadp", "lpv_ref9", "esoft", "lqr"}
+    assert all(set(v) == {"ideal", "realistic"} for v in realistic.values())
+    assert set(data["studies"]["margins"]) == {"ptadp", "lpv_ref9", "esoft", "lqr"}

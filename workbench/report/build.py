@@ -21,13 +21,26 @@ from analysis.lemma1 import lemma1_study
 from analysis.trim import scenario_trim, trim_check
 from safeio.description import validation_error
 from workbench.config import controller_params, scenario_from_config
-from workbench.report import paper
+from workbench.report import comparison_sections as fair, paper
 from workbench.report.document import Section, to_html, to_markdown
 from workbench.report.output import atomic_folder, check_target, write_csv, write_json, write_toml
 from workbench.report.settings import ReportSettings
 
 TITLE = "Adaptive prescribed-time agile control for hypersonic morphing vehicles: reproduction report"
-_PACKAGES = ("hmv-workbench", "numpy", "scipy", "control", "cvxpy", "clarabel", "numba", "matplotlib")
+PAPER = "Adaptive Prescribed-Time Agile Control for Hypersonic Morphing Vehicles"
+REFERENCES = [
+    "[9] Wang et al.: regional LPV state-feedback controllers designed by LMIs, switched with overlap on the "
+    "sweep angle (here `lpv_ref9`).",
+    "[13] Zhang et al.: extended state observers with finite-time control, for a variable-sweep vehicle "
+    "(here `esoft`).",
+]
+_PACKAGES = ("hmv-workbench", "numpy", "scipy", "control", "cvxpy", "clarabel", "numba", "matplotlib", "jinja2")
+#: the baselines matched against PT-ADP (each has a tuning family, analysis.tuning)
+MATCHED = ("esoft", "lpv_ref9", "lqr")
+#: why C5 is not judged with the realistic flight computer
+C5_REALISTIC_NOTE = ("analysis.bandwidth.measure_bandwidth builds its own frozen-sweep run from the nominal model "
+                     "with the ideal flight computer and takes no scenario, so the realistic computer (sampling, "
+                     "delay, noise) cannot be put in its loop without a change there")
 
 
 def _versions() -> dict:
@@ -100,7 +113,7 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
     T_c = float(studies.controller("ptadp", scenario.vehicle, params.get("ptadp")).T_c)
     workers = settings.workers or os.cpu_count() or 1
     enabled = sys.stderr.isatty() if progress is None else progress
-    bar = _Progress(total=len(methods) + 9, enabled=enabled)
+    bar = _Progress(total=len(methods) + 14, enabled=enabled)
     try:
         with atomic_folder(Path(out), force=force) as tmp:
             results, failures = paper.paper_runs(scenario, methods, params, bar)
@@ -132,9 +145,13 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
             bar("bandwidth study")
             mc = _montecarlo(scenario, settings, params)
             bar("Monte Carlo")
+            fair_studies = _fair_comparison(scenario, settings, params, metrics, workers, bar)
+            realistic = fair_studies["realistic"]["methods"].get("ptadp", {}).get("realistic", {})
             claim_rows = claims(metrics, T_c, c4=c4, bandwidth=bw_study.get("ptadp"), c2_ablation=ablation,
                                 sweeps_deg=settings.bandwidth_sweeps_deg, ratio_max=settings.bandwidth_ratio_max,
-                                variation_max=settings.bandwidth_variation_max)
+                                variation_max=settings.bandwidth_variation_max,
+                                realistic={"metrics": realistic.get("metrics"), "bandwidth": None,
+                                           "bandwidth_note": C5_REALISTIC_NOTE})
             sections = [
                 paper.claims_section(claim_rows),
                 paper.comparison_section(results, failures, metrics, T_c, fig_files),
@@ -146,6 +163,10 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
                 paper.adp_section(adp_study, T_c, tmp),
                 paper.bandwidth_section(bw_study, settings.bandwidth_sweeps_deg, tmp),
             ]
+            if fair_studies["comparison"] is not None:
+                sections.insert(2, fair.pareto_section(fair_studies["comparison"], tmp))
+            sections += [fair.realistic_section(fair_studies["realistic"]), fair.margins_section(fair_studies["margins"]),
+                         fair.sweep_rate_section(fair_studies["sweep_rate"], fair_studies["sweep_rate_certified"], tmp)]
             if mc is not None:
                 sections.append(paper.montecarlo_section(mc, settings, tmp))
             options = {m: c.options() for m, c in built.items()}
@@ -167,7 +188,11 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
                     "bandwidth": bw_study,
                     "montecarlo": None if mc is None else {
                         "distributions": mc["distributions"], "runs": settings.montecarlo_runs,
-                        "seed": settings.seed, "summary": mc["summary"].to_dict(orient="records")},
+                        "seed": settings.seed, "summary": mc["summary"].to_dict(orient="records"),
+                        "percentiles": mc["percentiles"]},
+                    "comparison": fair_studies["comparison"], "flight_computer": fair_studies["realistic"],
+                    "margins": fair_studies["margins"], "sweep_rate": {
+                        "runs": fair_studies["sweep_rate"], "certified": fair_studies["sweep_rate_certified"]},
                 },
                 "wall_time_s": wall, "timings_s": bar.timings,
             }
@@ -204,15 +229,67 @@ def _montecarlo(scenario, settings, params):
                        name="report-montecarlo")
     backend = "serial" if settings.workers == 1 else "processes"
     table = run_study(study, backend=backend, workers=settings.workers, progress=False)
-    return {"table": table, "summary": summary(table, methods), "distributions": DEFAULT_UNCERTAINTY}
+    return {"table": table, "summary": summary(table, methods), "distributions": DEFAULT_UNCERTAINTY,
+            "percentiles": studies.montecarlo_percentiles(table, methods, resamples=settings.bootstrap_resamples,
+                                                          seed=settings.seed)}
+
+
+def _fair_comparison(scenario, settings, params, metrics, workers, bar) -> dict:
+    """The Pareto study with the matched members (their metrics added to ``metrics`` as
+    ``<family>_matched``), the realistic flight computer, the simulated margins and the sweep-rate study."""
+    from analysis.comparison import comparison_study
+    from analysis.flight_computer_runs import realistic_comparison
+    from analysis.runs import cached_controller
+    from analysis.simulated_margins import margins_table
+    from lpv.sweep_rate_study import certified_sweep_study
+
+    out = {"comparison": None}
+    baselines = [m for m in MATCHED if m in settings.study_methods]
+    matched = {}
+    if baselines:
+        # serial: its lpv_ref9 members solve LMIs, and Clarabel's thread pool, started in this process,
+        # does not exist in a forked worker (a solve there waits for it forever)
+        out["comparison"] = comparison_study(scenario, baselines, points=settings.comparison_points, workers=1,
+                                             rtol=settings.comparison_rtol)
+        matched = studies.matched_params(out["comparison"]["matched"])
+        for m, p in matched.items():   # built here, inherited by the forked workers
+            cached_controller(m, scenario.vehicle, p)
+        runs = studies.metrics_runs(scenario, {f"{m}_matched": (m, p) for m, p in matched.items()}, workers)
+        metrics.update({label: run["metrics"] for label, run in runs.items() if run["status"] == "ok"})
+        for label, run in runs.items():
+            out["comparison"]["matched"][label[:-len("_matched")]]["full_run_status"] = run["status"]
+    bar("Pareto study")
+    measured = [m for m in settings.study_methods if m != "pd"]
+    out["realistic"] = realistic_comparison(measured, base=scenario, params=params, workers=workers)
+    bar("flight computer")
+    out["margins"] = margins_table(measured, nominal=scenario.vehicle, spec=settings.margin_spec(), params=params,
+                                   workers=workers)
+    bar("margins")
+    members = {"ptadp": ("ptadp", params.get("ptadp", {})), "lqr": ("lqr", params.get("lqr", {})),
+               "lpv_ref9 (printed)": ("lpv_ref9", params.get("lpv_ref9", {})),
+               "pdlf": ("pdlf", {"n_points": settings.pdlf_points, **params.get("pdlf", {})})}
+    if "lpv_ref9" in matched:
+        members["lpv_ref9 (matched)"] = ("lpv_ref9", matched["lpv_ref9"])
+    linear = {label: cached_controller(method, scenario.vehicle, p) for label, (method, p) in members.items()
+              if method != "ptadp"}   # built here (pdlf solves its LMIs), shared by the forked workers
+    out["sweep_rate"] = studies.sweep_rate_runs(scenario, members, settings.sweep_rate_durations_s, workers)
+    out["sweep_rate_certified"] = certified_sweep_study(scenario.vehicle, linear,
+                                                        durations=settings.sweep_rate_durations_s,
+                                                        grid_points=settings.sweep_rate_grid_points)
+    bar("sweep-rate study")
+    return out
 
 
 def _header(scenario, settings, versions, quick, wall) -> Section:
     s = Section("About this report")
+    s.text(f"A reproduction of *{PAPER}*: its prescribed-time sliding-mode controller with actor-critic ADP "
+           "(`ptadp`) against the paper's two comparison controllers and a scheduled LQR (`lqr`). The paper's "
+           "references, as it describes them:")
+    s.text("\n".join(f"- {r}" for r in REFERENCES))
     s.text("Generated by `python -m workbench.report paper`"
            + (" with `--quick` (coarse study grids)" if quick else "")
-           + f" in {wall:.1f} s. `config.toml` beside this file reproduces it; `metrics.json` and "
-           "`metrics.csv` hold every number shown.")
+           + f" in {wall:.1f} s. [config.toml](config.toml) beside this page reproduces it; "
+           "[metrics.json](metrics.json) and [metrics.csv](metrics.csv) hold every number shown.")
     s.text(f"Scenario `{scenario.name}`: {scenario.duration_s:g} s at dt = {scenario.dt_s * 1e3:g} ms (RK4), "
            f"initial attitude {scenario.initial_attitude_deg} deg, command {scenario.reference.attitude_deg} deg, "
            f"sweep {scenario.reference.sweep_start_deg:g} -> {scenario.reference.sweep_end_deg:g} deg over "

@@ -1,13 +1,18 @@
-"""A report as data (sections of text, tables and figures) and its Markdown/HTML renderings."""
+"""A report as data (sections of text, tables and figures) and its Markdown and HTML renderings.
+
+The text blocks are Markdown; the HTML page is rendered from the jinja2 template
+``templates/report.html.j2``, the Markdown of each block by markdown-it (CommonMark).
+"""
 
 from __future__ import annotations
 
 import base64
-import html
 import math
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import jinja2
+from markdown_it import MarkdownIt
 
 
 @dataclass
@@ -86,29 +91,20 @@ def to_markdown(title: str, sections: list[Section]) -> str:
     return "\n".join(out).rstrip() + "\n"
 
 
-_INLINE = [(re.compile(r"`([^`]+)`"), r"<code>\1</code>"),
-           (re.compile(r"\*\*([^*]+)\*\*"), r"<strong>\1</strong>"),
-           (re.compile(r"(?<![*\w])\*([^*\n]+)\*(?!\w)"), r"<em>\1</em>")]
+_MARKDOWN = MarkdownIt("commonmark", {"html": False})   # raw HTML in a paragraph is escaped, not passed
+_TEMPLATES = jinja2.Environment(loader=jinja2.PackageLoader("workbench.report", "templates"),
+                                autoescape=jinja2.select_autoescape(["html", "j2"]), trim_blocks=True,
+                                lstrip_blocks=True, undefined=jinja2.StrictUndefined)
 
 
 def _inline(text: str) -> str:
-    text = html.escape(text, quote=False)
-    for pattern, repl in _INLINE:
-        text = pattern.sub(repl, text)
-    return text
+    """One line of the report's Markdown (code, emphasis, links) as HTML."""
+    return _MARKDOWN.renderInline(str(text))
 
 
-def _paragraph_html(text: str) -> str:
-    lines = text.splitlines()
-    if lines and all(line.lstrip().startswith(("- ", "* ")) for line in lines):
-        items = "".join(f"<li>{_inline(line.lstrip()[2:])}</li>" for line in lines)
-        return f"<ul>{items}</ul>"
-    return f"<p>{_inline(' '.join(lines))}</p>"
-
-
-def _cell(value) -> str:
+def _cell(value) -> dict:
     numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
-    return f"<td class='n'>{fmt(value)}</td>" if numeric else f"<td>{_inline(fmt(value))}</td>"
+    return {"numeric": numeric, "html": _inline(fmt(value))}
 
 
 def seconds(value) -> str:
@@ -117,31 +113,26 @@ def seconds(value) -> str:
     return text if text == "never" else f"{text} s"
 
 
+def _block(block, folder: Path) -> dict:
+    if isinstance(block, str):
+        return {"kind": "text", "html": _MARKDOWN.render(block)}
+    if isinstance(block, Table):
+        return {"kind": "table", "caption": _inline(block.caption) if block.caption else "",
+                "headers": [_inline(str(h)) for h in block.headers],
+                "rows": [[_cell(c) for c in row] for row in block.rows]}
+    data = base64.b64encode((folder / block.file).read_bytes()).decode("ascii")
+    return {"kind": "figure", "file": block.file, "alt": block.caption, "caption": _inline(block.caption),
+            "data": data}
+
+
 def to_html(title: str, sections: list[Section], folder: Path) -> str:
-    """A self-contained HTML page: figures embedded as base64 PNG, no external resources."""
-    css = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;line-height:1.45;color:#222}"
-           "table{border-collapse:collapse;margin:.5em 0 1.2em}td,th{border:1px solid #bbb;padding:3px 8px;"
-           "text-align:left;vertical-align:top}td.n{text-align:right}th{background:#eee}img{max-width:100%}figure{margin:1em 0}"
-           "figcaption{font-style:italic;color:#444}code{background:#f3f3f3;padding:0 3px}")
-    out = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-           f"<style>{css}</style></head><body><h1>{html.escape(title)}</h1>"]
-    for s in sections:
-        out.append(f"<h2>{html.escape(s.title)}</h2>")
-        for b in s.blocks:
-            if isinstance(b, str):
-                out.append(_paragraph_html(b))
-            elif isinstance(b, Table):
-                cap = f"<caption>{_inline(b.caption)}</caption>" if b.caption else ""
-                head = "".join(f"<th>{_inline(str(h))}</th>" for h in b.headers)
-                body = "".join("<tr>" + "".join(_cell(c) for c in r) + "</tr>" for r in b.rows)
-                out.append(f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>")
-            elif isinstance(b, Figure):
-                data = base64.b64encode((folder / b.file).read_bytes()).decode("ascii")
-                out.append(f"<figure><img alt='{html.escape(b.caption, quote=True)}' "
-                           f"data-file='{html.escape(b.file)}' src='data:image/png;base64,{data}'>"
-                           f"<figcaption>{_inline(b.caption)}</figcaption></figure>")
-    out.append("</body></html>")
-    return "\n".join(out)
+    """The report page (template ``templates/report.html.j2``): figures embedded as base64 PNG; the
+    only links are to the data files beside it (``metrics.json``, ``metrics.csv``, ``config.toml``).
+
+    Markdown is rendered to HTML by markdown-it with raw HTML escaped; the template marks those
+    fragments ``safe`` and escapes everything else (titles, file names, alt texts)."""
+    view = [{"title": s.title, "blocks": [_block(b, folder) for b in s.blocks]} for s in sections]
+    return _TEMPLATES.get_template("report.html.j2").render(title=title, sections=view)
 
 
 def flatten(data, prefix: str = "") -> list[tuple[str, object]]:

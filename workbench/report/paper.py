@@ -7,6 +7,8 @@ reaches into a controller's internals except through a result's named signals.
 
 from __future__ import annotations
 
+import math
+
 from analysis import figures, paper_studies as studies
 from analysis.metrics import method_metrics
 from analysis.runs import simulate_quietly
@@ -65,6 +67,16 @@ METRIC_HEADERS = ["method", "channel", "t_s(0.1 deg) [s]", "t_s(0.01 deg) [s]", 
                   "chattering [N m/s]"]
 
 
+def settled_curve(x, times, label: str, x_name: str):
+    """A settling-time curve of the points that settled; the others are named in its label
+    ('not settled at E = 20, 30'), never drawn at a stand-in value."""
+    keep = [(a, t) for a, t in zip(x, times) if t is not None and math.isfinite(t)]
+    lost = [f"{a:g}" for a, t in zip(x, times) if t is None or not math.isfinite(t)]
+    if lost:
+        label += f" (not settled at {x_name} = {', '.join(lost)})"
+    return figures.Curve([a for a, _ in keep], [t for _, t in keep], label, "line+marker")
+
+
 # --- sections ---------------------------------------------------------------------------
 def comparison_section(results, failures, metrics, T_c, fig_files) -> Section:
     s = Section("Paper comparison: figures 3-14")
@@ -87,12 +99,25 @@ def comparison_section(results, failures, metrics, T_c, fig_files) -> Section:
     return s
 
 
+def _verdict(holds) -> str:
+    return "not judged" if holds is None else ("holds" if holds else "**fails**")
+
+
 def claims_section(claim_rows) -> Section:
     s = Section("Claims")
     s.text("Each claim of the paper, the figure measured on our reconstruction, and whether it holds. "
-           "A failing claim is a finding about this reconstruction, stated as measured.")
+           "A failing claim is a finding about this reconstruction, stated as measured. C3 is judged against the "
+           "baselines' matched members (section *Fair comparison*); its comparison with the baselines at their "
+           "printed parameters is the next table. C2 and C5 are also judged with the realistic flight computer "
+           "(section *Ideal and realistic flight computer*).")
     s.table(["id", "claim", "measured", "holds"],
-            [[c["id"], c["text"], c["measured"], "holds" if c["holds"] else "**fails**"] for c in claim_rows])
+            [[c["id"], c["text"], c["measured"], _verdict(c["holds"])] for c in claim_rows])
+    beside = [[c["id"], "baselines at their printed parameters", c["printed_measured"], _verdict(c["printed_holds"])]
+              for c in claim_rows if "printed_measured" in c]
+    beside += [[c["id"], "realistic flight computer", c["realistic"]["measured"], _verdict(c["realistic"]["holds"])]
+               for c in claim_rows if "realistic" in c]
+    if beside:
+        s.table(["id", "judged with", "measured", "holds"], beside, "The same claims judged in the other settings.")
     causes = [f"- {c['id']}: {c['cause']}" for c in claim_rows if c.get("cause")]
     if causes:
         s.text("Causes measured by ablation (section *What limits the steady accuracy*):")
@@ -128,8 +153,8 @@ def prescribed_time_section(rows, out_dir) -> Section:
            "settling time at 0.1 deg. The paper names the gap between prescribed and actual time as its "
            "limitation.")
     tc = [r["T_c_s"] for r in rows]
-    curves = [figures.Curve(tc, [min(r["t_s_0.1_scenario_s"], 1e3) for r in rows], "paper scenario", "line+marker"),
-              figures.Curve(tc, [min(r["t_s_0.1_theorem_s"], 1e3) for r in rows], "theorem setting", "line+marker"),
+    curves = [settled_curve(tc, [r["t_s_0.1_scenario_s"] for r in rows], "paper scenario", "T_c"),
+              settled_curve(tc, [r["t_s_0.1_theorem_s"] for r in rows], "theorem setting", "T_c"),
               figures.Curve(tc, tc, "t = T_c"), figures.Curve(tc, [2 * t for t in tc], "t = 2 T_c")]
     fig = figures.line_figure(curves, xlabel="prescribed time T_c [s]", ylabel="t_s(0.1 deg) [s]",
                               title="Actual against prescribed convergence time")
@@ -164,12 +189,9 @@ def initial_offset_section(study, trims, methods, T_c, out_dir) -> Section:
             "Trim of every command the report uses (the former C4 commands last), on the plant flown.")
     rows = study["rows"]
     err = [r["offset_deg"] for r in rows]
-    curves = [figures.Curve(err, [min(r[f"{m}_t_s_0.1_s"], 1e3) for r in rows], f"{m}, with sweep", "line+marker")
-              for m in methods]
-    curves.append(figures.Curve(err, [min(r["ptadp_frozen_t_s_0.1_s"], 1e3) for r in rows],
-                                "ptadp, sweep held", "line+marker"))
-    curves.append(figures.Curve(err, [min(r["ptadp_theorem_t_s_0.1_s"], 1e3) for r in rows],
-                                "ptadp, theorem setting", "line+marker"))
+    curves = [settled_curve(err, [r[f"{m}_t_s_0.1_s"] for r in rows], f"{m}, with sweep", "E") for m in methods]
+    curves.append(settled_curve(err, [r["ptadp_frozen_t_s_0.1_s"] for r in rows], "ptadp, sweep held", "E"))
+    curves.append(settled_curve(err, [r["ptadp_theorem_t_s_0.1_s"] for r in rows], "ptadp, theorem setting", "E"))
     fig = figures.line_figure(curves, xlabel="initial attitude offset E [deg]", ylabel="t_s(0.1 deg) [s]",
                               title="Settling time against initial attitude offset", logx=True,
                               hlines=[(2 * T_c, "2 T_c")])
@@ -295,7 +317,10 @@ def bandwidth_section(study: dict, sweeps, out_dir) -> Section:
            f"{first['actuator_bandwidth_rad_s']:.4g} rad/s. For the scheduled linear controllers the linear S and T "
            "of the same linearised loop (python-control) are the reference. PT-ADP, whose claim C5 rests on it, is "
            "measured at every sweep and amplitude; the other methods at the middle sweep and the first amplitude.")
-    files = []
+    from analysis.comparison_figures import bandwidth_summary_figure
+
+    files = [(figures.save_figure(bandwidth_summary_figure(study), out_dir / "study_bandwidth.png").name,
+              "Measured pitch omega_B against the sweep, every method (PT-ADP at every sweep)")]
     if "ptadp" in study and study["ptadp"]["points"][len(sweeps) // 2]["status"] == "ok":
         fig = sensitivity_figure(study["ptadp"]["points"][len(sweeps) // 2], "pitch")
         files.append((figures.save_figure(fig, out_dir / "study_sensitivity_ptadp.png").name,
@@ -345,17 +370,55 @@ def bandwidth_section(study: dict, sweeps, out_dir) -> Section:
     return s
 
 
+def law_text(law: str) -> str:
+    """A distribution string readably: ``uniform:0:6.283185307179586`` -> ``uniform on [0, 2 pi]``."""
+    parts = law.split(":")
+    if len(parts) != 3:
+        return law
+    kind, *bounds = parts
+
+    def number(text):
+        try:
+            value = float(text)
+        except ValueError:
+            return text
+        for multiple in (1, 2):
+            if value != 0 and abs(value - multiple * math.pi) < 1e-12:
+                return "pi" if multiple == 1 else "2 pi"
+        return f"{value:g}"
+
+    lo, hi = (number(b) for b in bounds)
+    if kind == "uniform":
+        return f"uniform on [{lo}, {hi}]"
+    if kind == "normal":
+        return f"normal, mean {lo}, standard deviation {hi}"
+    return f"{kind} ({lo}, {hi})"
+
+
+def _interval(entry: dict, digits: int = 3) -> str:
+    def one(v):
+        return "not settled" if v is None or math.isinf(v) else f"{v:.{digits}g}"
+    if entry["n"] == 0:
+        return "no run"
+    return f"{one(entry['estimate'])} [{one(entry['low'])}, {one(entry['high'])}]"
+
+
 def montecarlo_section(mc: dict, settings, out_dir) -> Section:
+    from analysis.study import SUMMARY_METRICS
     from analysis.study_figures import distribution_figures
 
     s = Section("Robustness: Monte Carlo")
     s.text(f"{settings.montecarlo_runs} seeded runs (seed {settings.seed}) per method of the paper scenario with the "
            "uncertain parameters below (analysis.study.DEFAULT_UNCERTAINTY). Every method sees the same plants "
-           "(common random numbers); each row of the study table can be replayed alone.")
-    s.table(["parameter", "law"], [[k, v] for k, v in mc["distributions"].items()])
+           "(common random numbers); each row of the study table can be replayed alone. Each percentile carries its "
+           f"95 % percentile-bootstrap interval ({settings.bootstrap_resamples} resamples, analysis.bootstrap).")
+    s.table(["parameter", "law"], [[k, law_text(v)] for k, v in mc["distributions"].items()])
     for path in distribution_figures(mc["table"], out_dir):
         s.figure(path.name, path.stem.replace("_", " "))
-    summary = mc["summary"]
-    s.table(list(summary.columns), summary.values.tolist(), "Per method: runs, diverged, never settled at 0.1 deg, "
-            "median and 95th percentile of the worst-channel metrics.")
+    rows = [[r["controller"], SUMMARY_METRICS[r["metric"]], r["runs"], r["diverged"], r["not_finite"],
+             _interval(r["median"]), _interval(r["p95"])] for r in mc["percentiles"]]
+    s.table(["method", "worst-channel metric", "runs", "diverged", "not settled", "median [95 % CI]",
+             "95th percentile [95 % CI]"], rows,
+            "Per method and metric over the runs that did not diverge ('not settled': t_s is infinite for a run "
+            "that never settled to 0.1 deg; an interval reaching such runs is open).")
     return s

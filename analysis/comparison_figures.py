@@ -1,0 +1,133 @@
+"""Figures of the fair comparison, the bandwidth summary and the sweep-rate study.
+
+* :func:`pareto_figure` - every tuning family's sweep (:func:`analysis.comparison.comparison_study`):
+  worst t_s(0.1 deg) and steady accuracy against the summed moment energy and the peak moment,
+  Pareto members filled, each baseline's matched member and printed parameters marked.
+* :func:`bandwidth_summary_figure` - omega_B of one channel against the sweep, every method of the
+  bandwidth study (PT-ADP included), one colour each.
+* :func:`sweep_rate_figure` - the sweep-rate study's peak tracking error and peak moment against the
+  manoeuvre's peak sweep rate, per controller.
+
+Drawn on :mod:`analysis.figures`' plain Figures (Agg). A run that never settled has no finite
+t_s: it is drawn at the top edge of its axis with an open triangle, labelled "not settled", never
+at a made-up value.
+"""
+
+from __future__ import annotations
+
+import math
+
+from analysis import figures
+from safeio.errors import ConfigError
+
+_AXES = (("t_s_0.1_s", "worst t_s(0.1 deg) [s]"), ("steady_accuracy_deg", "steady accuracy [deg]"))
+_COSTS = (("energy_N2m2s", "moment energy (sum) [N^2 m^2 s]"), ("peak_moment_Nm", "peak |M| [N m]"))
+
+
+def _finite(row, key) -> bool:
+    return row["status"] == "ok" and math.isfinite(row[key])
+
+
+def pareto_figure(study: dict):
+    """The 2 x 2 Pareto figure of a comparison study (module docstring)."""
+    if not study.get("sweeps"):
+        raise ConfigError("study", "has no family sweep to draw")
+    colours = figures._colours(list(study["sweeps"]))
+
+    def build():
+        fig = figures.Figure(figsize=(9.6, 7.2))
+        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.17, top=0.94, hspace=0.3, wspace=0.22)
+        axes = fig.subplots(2, 2, squeeze=False)
+        for i, (y_key, y_label) in enumerate(_AXES):
+            for j, (x_key, x_label) in enumerate(_COSTS):
+                ax = axes[i][j]
+                for method, rows in study["sweeps"].items():
+                    _draw_family(ax, method, rows, x_key, y_key, colours[method], i == 0 and j == 0)
+                for method, row in study["matched"].items():
+                    if _finite(row, y_key) and _finite(row, x_key):
+                        ax.plot(row[x_key], row[y_key], marker="*", markersize=13, linestyle="none",
+                                color=colours[method], markeredgecolor="k",
+                                label=f"{method} matched" if i == 0 and j == 0 else "_nolegend_")
+                for method, row in study["printed"].items():
+                    if _finite(row, y_key) and _finite(row, x_key):
+                        ax.plot(row[x_key], row[y_key], marker="X", markersize=9, linestyle="none",
+                                color=colours[method], markeredgecolor="k",
+                                label=f"{method} printed" if i == 0 and j == 0 else "_nolegend_")
+                ref = study["reference"]
+                ax.plot(ref[x_key], ref[y_key], marker="D", markersize=8, linestyle="none", color="k",
+                        label="ptadp printed (reference)" if i == 0 and j == 0 else "_nolegend_")
+                ax.set_xscale("log")
+                ax.set_yscale("log")
+                ax.set_xlabel(x_label)
+                ax.set_ylabel(y_label)
+        fig.legend(loc="lower center", ncol=4, fontsize="small", frameon=False)
+        fig.suptitle("Tuning families on the paper scenario (filled: Pareto member of its family)")
+        return fig
+    return figures._draw(build)
+
+
+def _draw_family(ax, method, rows, x_key, y_key, colour, labelled):
+    ok = sorted((r for r in rows if _finite(r, x_key) and r["status"] == "ok"), key=lambda r: r["value"])
+    settled = [r for r in ok if math.isfinite(r[y_key])]
+    label = figures.method_label(method) if labelled else "_nolegend_"
+    ax.plot([r[x_key] for r in settled], [r[y_key] for r in settled], color=colour, linewidth=0.8, label=label)
+    for r in settled:
+        ax.plot(r[x_key], r[y_key], marker="o", markersize=5, linestyle="none", color=colour,
+                markerfacecolor=colour if r.get("pareto") else "white")
+    unsettled = [r for r in ok if not math.isfinite(r[y_key])]
+    if unsettled:   # no finite value: marked at the top edge, not drawn at a number
+        ax.plot([r[x_key] for r in unsettled], [1.0] * len(unsettled), marker="^", markersize=6, linestyle="none",
+                color=colour, markerfacecolor="white", transform=ax.get_xaxis_transform(), clip_on=False,
+                label=f"{method} not settled" if labelled else "_nolegend_")
+
+
+def bandwidth_summary_figure(study: dict, channel: str = "pitch", amplitude_index: int = 0):
+    """omega_B of ``channel`` against the sweep for every method of a bandwidth study (one colour each).
+
+    A sweep whose crossing was not measured is left out and counted in the method's label.
+    """
+    if not study:
+        raise ConfigError("study", "has no method to draw")
+    colours = figures._colours(list(study))
+    curves, actuator = [], None
+    for method, entry in study.items():
+        xs, ys, lost = [], [], 0
+        for sweep, p in zip(entry["sweeps_deg"], entry["points"]):
+            if p["status"] != "ok":
+                lost += 1
+                continue
+            actuator = p["actuator_bandwidth_rad_s"]
+            w = p["amplitudes"][amplitude_index]["channels"][channel]["omega_B_rad_s"]
+            if w is None:
+                lost += 1
+            else:
+                xs.append(sweep)
+                ys.append(w)
+        label = figures.method_label(method) + (f" ({lost} sweep(s) not measured)" if lost else "")
+        if xs:
+            curves.append(figures.Curve(xs, ys, label, "line+marker", colours[method]))
+    if not curves:
+        raise ConfigError("study", f"has no measured omega_B in {channel}")
+    hlines = [(actuator, "actuator bandwidth")] if actuator else []
+    return figures.line_figure(curves, xlabel="sweep [deg]", ylabel=f"{channel} omega_B [rad/s]", logy=True,
+                               title=f"Measured bandwidth omega_B ({channel}) across the sweep", hlines=hlines)
+
+
+def sweep_rate_figure(rows: list[dict], key: str = "peak_error_deg"):
+    """``key`` of the sweep-rate runs against the peak sweep rate, one curve per controller."""
+    labels = {"peak_error_deg": "peak |e1| after the first 2 s [deg]", "peak_moment_Nm": "peak |M| [N m]"}
+    if key not in labels:
+        raise ConfigError("key", f"must be one of {sorted(labels)}", key)
+    curves = []
+    names = list(dict.fromkeys(r["label"] for r in rows))
+    spare = iter(("C0", "C9", "C4", "C1", "C3", "C5", "C6", "C7", "C8"))
+    for name in names:
+        mine = sorted((r for r in rows if r["label"] == name and r["status"] == "ok"), key=lambda r: r["measured_peak_rate_deg_s"])
+        if mine:
+            curves.append(figures.Curve([r["measured_peak_rate_deg_s"] for r in mine], [r[key] for r in mine], name,
+                                        "line+marker", next(spare)))
+    if not curves:
+        raise ConfigError("rows", "hold no completed run to draw")
+    return figures.line_figure(curves, xlabel="peak sweep rate [deg/s]", ylabel=labels[key], logx=True, logy=True,
+                               title=f"Sweep 10 -> 20 deg at increasing rates: {labels[key].split(' [')[0]}")
+

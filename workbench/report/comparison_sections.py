@@ -1,0 +1,172 @@
+"""The report's sections on fair comparison: Pareto fronts and matched members, the realistic flight
+computer, simulated margins, and the sweep-rate study. They render; the numbers come from
+:mod:`analysis.comparison`, :mod:`analysis.flight_computer_runs`, :mod:`analysis.simulated_margins`,
+:mod:`analysis.paper_studies` and :mod:`lpv.sweep_rate_study`.
+"""
+
+from __future__ import annotations
+
+import math
+
+from analysis import figures
+from analysis.comparison import ratios
+from analysis.comparison_figures import pareto_figure, sweep_rate_figure
+from nonlinear.layout import CHANNELS
+from workbench.report.document import Section, fmt
+
+_ROW_HEADERS = ["method", "member", "knob value", "status", "worst t_s(0.1) [s]", "steady accuracy [deg]",
+                "peak |M| [N m]", "energy (sum) [N^2 m^2 s]", "saturated fraction"]
+
+
+def _settle(value):
+    return "not settled" if value is None or (isinstance(value, float) and not math.isfinite(value)) else value
+
+
+def _row(method, member, row) -> list:
+    if row["status"] != "ok":
+        return [method, member, row["value"], f"{row['status']}: {row['message'][:80]}"] + [None] * 5
+    return [method, member, None if math.isnan(row["value"]) else row["value"], "ok", _settle(row["t_s_0.1_s"]),
+            row["steady_accuracy_deg"], row["peak_moment_Nm"], row["energy_N2m2s"], row["saturation_fraction"]]
+
+
+def pareto_section(study: dict, out_dir) -> Section:
+    s = Section("Fair comparison: tuning families, Pareto fronts and matched members (claim C3)")
+    s.text("Each method is a family indexed by one aggressiveness knob (analysis.tuning), swept over "
+           f"{len(next(iter(study['sweeps'].values())))} log-spaced values from a member too gentle to settle to "
+           "0.1 deg (or a stated limit of the knob) to one that saturates a surface more than 1 % of the time. "
+           "**Matching rule** (applied by the code): the reference is PT-ADP at its printed parameters; a member "
+           "qualifies when its worst t_s(0.1 deg) and steady accuracy are no worse than the reference's; the "
+           "matched member is the least-energy qualifying one, found by bisection on the knob and then "
+           "simulated (never interpolated). When no member qualifies it is the closest by "
+           "D = max(t_s / t_s,ref, accuracy / accuracy_ref), refined by golden-section search, the least-energy "
+           "member within 1 % of the smallest D.")
+    families = [[m, f["knob"], f["unit"], f"{f['range'][0]:g} .. {f['range'][1]:g}", f["limits"] or "-"]
+                for m, f in study["families"].items()]
+    s.table(["method", "knob", "unit", "range", "stated limit"], families)
+    fig = pareto_figure(study)
+    figures.save_figure(fig, out_dir / "comparison_pareto.png")
+    s.figure("comparison_pareto.png", "Pareto study: worst t_s(0.1 deg) and steady accuracy against moment energy "
+             "and peak for every family (filled: Pareto member; star: matched; X: printed; diamond: PT-ADP "
+             "printed; open triangle at the top: not settled)")
+    rows = [_row("ptadp", "printed (reference)", study["reference"])]
+    for method in study["matched"]:
+        rows.append(_row(method, "printed", study["printed"][method]))
+        m = study["matched"][method]
+        rows.append(_row(method, f"matched: {m['rule']} ({m['evaluations']} searched)", m))
+    s.table(_ROW_HEADERS, rows, "Each baseline twice: at its printed parameters and at its matched member.")
+    ratio_rows = []
+    for method in study["matched"]:
+        for member, row in (("matched", study["matched"][method]), ("printed", study["printed"][method])):
+            r = ratios(row, study["reference"])
+            ratio_rows.append([method, member, r["peak_moment_Nm"], r["energy_N2m2s"]])
+    s.table(["baseline", "member", "PT-ADP peak / baseline peak", "PT-ADP energy / baseline energy"], ratio_rows,
+            "Worst-channel peak and summed energy; below 1: PT-ADP uses less.")
+    sweep_rows = []
+    for method, family_rows in study["sweeps"].items():
+        for row in family_rows:
+            sweep_rows.append(_row(method, "Pareto" if row.get("pareto") else "dominated", row))
+    s.table(_ROW_HEADERS, sweep_rows, "Every swept member (the Pareto data; also in metrics.json, "
+            "studies.comparison.sweeps).")
+    return s
+
+
+def realistic_section(study: dict) -> Section:
+    s = Section("Ideal and realistic flight computer")
+    ideal, real = study["settings"]["ideal"], study["settings"]["realistic"]
+    fc = real["flight_computer"]
+    s.text("The paper scenario flown twice by every method: with the paper's idealised computer (the controller "
+           "at every 1 ms step, continuous state integration, exact measurements, surfaces without a rate limit) "
+           "and with a realistic one. **Why these values:** " + study["realistic_reasons"]["flight_computer"]
+           + " **Surface rate limit:** " + study["realistic_reasons"]["surface_rate_limit"])
+    s.table(["setting", "parameter", "value"],
+            [["ideal", k, _plain(v)] for k, v in ideal["flight_computer"].items()]
+            + [["ideal", "surface_rate_limit_deg_s", ideal["surface_rate_limit_deg_s"] or "none"]]
+            + [["realistic", k, _plain(v)] for k, v in fc.items()]
+            + [["realistic", "surface_rate_limit_deg_s", real["surface_rate_limit_deg_s"] or "none"]])
+    rows = []
+    for method, settings in study["methods"].items():
+        for name in ("ideal", "realistic"):
+            run = settings[name]
+            if run["status"] != "ok":
+                rows.append([method, name, f"diverged: {run['message'][:80]}"] + [None] * 5)
+                continue
+            m = run["metrics"]["channels"]
+            ts = [m[c]["settling_time_s"]["0.1"] for c in CHANNELS]
+            rate = run.get("rate_saturation") or {}
+            rows.append([method, name, "ok", _settle(None if None in ts else max(ts)),
+                         max(m[c]["steady_accuracy_deg"] for c in CHANNELS),
+                         max(m[c]["peak_moment_Nm"] for c in CHANNELS),
+                         sum(m[c]["energy_N2m2s"] for c in CHANNELS),
+                         rate.get("rate_saturation_fraction", run["metrics"]["saturation_fraction"])])
+    s.table(["method", "setting", "status", "worst t_s(0.1) [s]", "steady accuracy [deg]", "peak |M| [N m]",
+             "energy (sum) [N^2 m^2 s]", "rate-saturated fraction"], rows, "Worst channel; energy summed.")
+    return s
+
+
+def _plain(value):
+    if isinstance(value, dict):
+        return ", ".join(f"{k} {fmt(v)}" for k, v in value.items())
+    if isinstance(value, (list, tuple)):
+        return ", ".join(fmt(v) for v in value)
+    return value
+
+
+def margins_section(table: dict) -> Section:
+    s = Section("Stability margins by simulation")
+    first = next(iter(table.values()))
+    s.text("Delay and gain margins of every method found by bisection on the nonlinear closed loop, one channel "
+           "perturbed at the plant input at a time (analysis.simulated_margins). Convergence criterion: "
+           + first["criterion"] + " For LQR and lpv_ref9 the linear margins of the same loop with the "
+           "simulator's one-step hold are beside them, with the allowed difference (half the bisection tolerance "
+           "plus 1 % of the linear margin).")
+    rows = []
+    for name, report in table.items():
+        for channel, margins in report["channels"].items():
+            linear = (report.get("linear") or {}).get(channel, {})
+            row = [name, channel]
+            for key, scale in (("delay_margin_s", 1e3), ("gain_margin_db", 1.0), ("gain_reduction_margin_db", 1.0)):
+                value = margins.get(key)
+                row.append("beyond range" if value is None else value * scale)
+                lin = linear.get(key)
+                row.append("-" if not lin else ("-" if lin["with_hold"] is None else lin["with_hold"] * scale))
+            within = [v["within"] for v in linear.values()] if linear else []
+            row.append("-" if not within else ("yes" if all(w is not False for w in within) else "no"))
+            rows.append(row)
+    s.table(["method", "channel", "delay margin [ms]", "linear [ms]", "GM up [dB]", "linear [dB]", "GM down [dB]",
+             "linear [dB]", "within tolerance"], rows,
+            f"At {first['spec']['sweep_deg']:g} deg sweep; 'beyond range': the loop still converges at the end of "
+            "the searched range.")
+    return s
+
+
+def sweep_rate_section(rows: list[dict], certified: list[dict], out_dir) -> Section:
+    s = Section("Sweep rate: switching, smooth LPV, LQR and PT-ADP")
+    s.text("The 10 -> 20 deg sweep commanded over 10 s (the paper's), 2 s, 1 s and 1 ms (a step: the fastest the "
+           "sweep mechanism itself follows), from t = 2 s, after every method's initial transient, on the paper "
+           "scenario otherwise. Measured: worst-channel max |e1|, peak moment and summed moment energy from the "
+           "sweep's start to the end of the run. Certified (lpv.sweep_rate_study): the mechanism's peak sweep rate "
+           "nu, the rate-bounded induced-L2 bound gamma of each scheduled linear controller at that nu (with the "
+           "constant-X bound and the frozen-point lower bound), and for the switched design the dwell time against "
+           "the shortest time between switches. PT-ADP is nonlinear: no certificate, only simulated. pdlf is the "
+           "rate-bounded smooth design (registry name).")
+    for key, name, caption in (("peak_error_deg", "sweep_rate_error.png", "Peak tracking error against sweep rate"),
+                               ("peak_moment_Nm", "sweep_rate_moment.png", "Peak moment against sweep rate")):
+        figures.save_figure(sweep_rate_figure(rows, key), out_dir / name)
+        s.figure(name, caption)
+    bounds = {(c["controller"], c["duration_s"]): c for c in certified}
+    table = []
+    for r in rows:
+        c = bounds.get((r["label"], r["duration_s"]), {})
+        measured = ([r["peak_error_deg"], r["peak_moment_Nm"], r["energy_N2m2s"], r["measured_peak_rate_deg_s"]]
+                    if r["status"] == "ok" else [f"{r['status']}: {r['message'][:60]}", None, None, None])
+        dwell = "-" if "dwell_met" not in c else (f"{fmt(c['dwell_time_s'])} s vs {fmt(c['min_switch_interval_s'])} s"
+                                                   f" ({'met' if c['dwell_met'] else 'not met'})")
+        table.append([r["label"], r["duration_s"], *measured,
+                      "-" if not c else (c["gamma"] if c["gamma"] is not None else f"none ({c['status']})"),
+                      "-" if not c else ("none" if c["gamma_constant_X"] is None else c["gamma_constant_X"]),
+                      "-" if not c else c["frozen_lower_bound"], dwell])
+    s.table(["controller", "sweep command [s]", "peak |e1| [deg]", "peak |M| [N m]", "energy [N^2 m^2 s]",
+             "peak sweep rate [deg/s]", "certified gamma", "constant-X gamma", "frozen lower bound",
+             "dwell time vs shortest switch interval"], table,
+            "'-': no certificate for this controller (nonlinear); 'none': no certificate found at that rate.")
+    return s
