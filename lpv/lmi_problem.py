@@ -142,10 +142,31 @@ def run_solver(problem, solver: str) -> str:
         with warnings.catch_warnings():
             # cvxpy warns on inaccurate solutions; the status is reported instead
             warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=solver)
+            problem.solve(solver=solver, **solver_options(solver))
     except cp.error.SolverError:
         return "solver_error"
     return str(problem.status)
+
+
+def solver_options(solver: str) -> dict:
+    """The options every LMI solve passes to ``solver``.
+
+    Clarabel runs on one thread: its thread pool, started in the process that solved first, does
+    not survive a fork, and a solve in a forked worker (the process backend of the studies and the
+    report) then waits on it forever. One thread also keeps the solves' arithmetic the same in
+    every process.
+
+    Parameters
+    ----------
+    solver : str
+        The cvxpy solver name.
+
+    Returns
+    -------
+    dict
+        Keyword options for ``cvxpy.Problem.solve``.
+    """
+    return {"max_threads": 1} if str(solver).upper() == "CLARABEL" else {}
 
 
 class LmiProblem:

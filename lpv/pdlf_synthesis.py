@@ -38,6 +38,7 @@ import numpy as np
 
 from lpv.gridded import Basis
 from lpv.hinf import hinf_norm
+from lpv.lmi_problem import solver_options
 from safeio.errors import ConfigError
 
 __all__ = ["GriddedPlant", "PdlfOptions", "PdlfResult", "synthesize_pdlf", "FAMILIES"]
@@ -317,7 +318,7 @@ def _solve(problem, solver, cp) -> str:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=solver)
+            problem.solve(solver=solver, **solver_options(solver))
         return str(problem.status)
     except cp.error.SolverError:
         return "solver_error"

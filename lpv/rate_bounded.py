@@ -40,6 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lpv.gridded import GriddedLPV
+from lpv.lmi_problem import solver_options
 from safeio.errors import ConfigError
 
 __all__ = ["RateBoundedResult", "FineGridCheck", "analyze_rate_bounded", "lmi_matrix", "required_gamma",
@@ -314,7 +315,7 @@ def analyze_rate_bounded(system: GriddedLPV, *, solver: str = "CLARABEL", epsilo
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=solver)
+            problem.solve(solver=solver, **solver_options(solver))
         status = str(problem.status)
     except cp.error.SolverError as exc:
         return RateBoundedResult("solver_error", False, None, None, (), None, None, system.rate_bound, names,
