@@ -63,7 +63,7 @@ def test_your_own_gains_from_a_configuration_file(capsys, tmp_path, controllers)
 
 @pytest.mark.parametrize("argv, message", [
     (("--controller", "pd", "--sweep-deg", "15"), "error: --controller: must be a scheduled linear controller"),
-    (("--controller", "lqr", "--sweep-deg", "80"), "error: --sweep-deg: sweep must lie in the model's range"),
+    (("--controller", "lqr", "--sweep-deg", "80"), "error: --sweep-deg: must lie in the model's range"),
     (("--controller", "lqr", "--sweep-deg", "nan"), "error: --sweep-deg: must be a finite sweep"),
     (("--controller", "lti_gains", "--sweep-deg", "15"), "error: lti_gains.gains: required"),
 ])
