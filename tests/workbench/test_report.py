@@ -279,3 +279,13 @@ def test_the_new_sections_are_rendered(report):
     assert set(realistic) == {"ptadp", "lpv_ref9", "esoft", "lqr"}
     assert all(set(v) == {"ideal", "realistic"} for v in realistic.values())
     assert set(data["studies"]["margins"]) == {"ptadp", "lpv_ref9", "esoft", "lqr"}
+
+
+def test_the_progress_count_never_passes_its_total():
+    from workbench.report.build import _Progress
+    bar = _Progress(total=2, enabled=False)
+    for stage in ("a", "b", "c"):   # one stage more than counted
+        bar(stage)
+        assert bar.done <= bar.total
+    bar.close()
+    assert bar.done == bar.total == 3 and list(bar.timings) == ["a", "b", "c"]

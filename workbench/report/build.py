@@ -72,6 +72,7 @@ class _Progress:
 
     def __init__(self, total: int, enabled: bool):
         self.bar = tqdm(total=total, disable=not enabled, unit="step", leave=False, file=sys.stderr)
+        self.total, self.done = total, 0
         self.timings: dict[str, float] = {}
         self._last = time.perf_counter()
 
@@ -80,9 +81,15 @@ class _Progress:
         self.timings[label] = round(now - self._last, 3)
         self._last = now
         self.bar.set_description_str(label[:40])
+        self.done += 1
+        if self.done > self.total:   # a stage more than counted: grow, never show "13 of 12"
+            self.total = self.bar.total = self.done
         self.bar.update(1)
 
     def close(self):
+        """End the bar at the stages done (a skipped stage shortens it; it never overshoots)."""
+        self.total = self.bar.total = self.done
+        self.bar.refresh()
         self.bar.close()
 
 
