@@ -241,7 +241,8 @@ def test_distribution_figure_counts_unsettled_runs(tmp_path):
     box = figures.distribution_figure(samples, ylabel="settling time t_s(0.1 deg) [s]", title="MC")
     ax = box.axes[0]
     ticks = [t.get_text() for t in ax.get_xticklabels()]
-    assert ticks == ["PT-ADP (proposed)\n(2 of 5 not finite)", "ESO finite-time, ref. [13]"]
+    # short method names under the boxes (the legend-free box plot must not overlap its labels)
+    assert ticks == ["ptadp\n(2 of 5\nnot finite)", "esoft"]
     assert ax.get_ylabel() == "settling time t_s(0.1 deg) [s]"
     hist = figures.distribution_figure(samples, ylabel="t_s [s]", title="MC", kind="hist").axes[0]
     assert hist.get_xlabel() == "t_s [s]" and hist.get_ylabel() == "runs"
