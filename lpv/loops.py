@@ -24,7 +24,6 @@ per channel, the loop broken at that channel's command with the other two closed
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 
 import control
@@ -32,7 +31,7 @@ import numpy as np
 
 from lpv.controllers import LpvRef9, Lqr
 from lpv.lti_adapter import INPUT_NAMES
-from lpv.margins import CHANNELS, ChannelMargins, disk_margins, loop_matrices
+from lpv.margins import CHANNELS, ChannelMargins, channel_margins, disk_margins, loop_matrices
 from lpv.schedule import scheduled_gain
 from nonlinear import layout as L
 from nonlinear.controllers.base import Controller
@@ -203,7 +202,7 @@ def loops(controller, sweep_deg: float, *, attitude_deg=None, omega=None) -> Loo
         li = _named(A_i, B_L[:, [i]], C_L[[i], :], np.zeros((1, 1)), states, u_in[i:i + 1], ret[i:i + 1],
                     f"L_{CHANNELS[i]}_{tag}")
         channel_loops.append(li)
-        margins.append(_channel_margins(CHANNELS[i], li, command[i, i], to_command[i, i], actuator_bw))
+        margins.append(channel_margins(CHANNELS[i], li, command[i, i], to_command[i, i], actuator_bw))
     omega = np.logspace(-2, 3, 600) if omega is None else np.asarray(omega, dtype=float)
     dm, dgm, dpm, note = disk_margins(A_L, B_L, np.eye(A_L.shape[0]), -C_L, omega)
     stable = bool(np.max(np.linalg.eigvals(A_cl).real) < 0)
@@ -227,36 +226,3 @@ def _command_response(A_cl, B, Bk, Dk, tag) -> control.StateSpace:
     return control.ss(command.A, command.B, command.C, command.D,
                       inputs=[f"{c}_c" for c in ("gamma", "phi", "psi")], outputs=["gamma", "phi", "psi"],
                       name=f"command_{tag}")
-
-
-def _finite(v) -> float | None:
-    v = float(v)
-    return v if math.isfinite(v) else None
-
-
-def _channel_margins(channel, loop, command, to_command, actuator_bw) -> ChannelMargins:
-    """The margins of one SISO loop, selected as :func:`lpv.margins.linear_margins` selects them."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        gm, pm, _, wpc, wgc, _ = (np.atleast_1d(np.asarray(v, dtype=float))
-                                  for v in control.stability_margins(loop, returnall=True))
-        bw = _finite(np.squeeze(control.bandwidth(command)))
-        bw_loop = _finite(np.squeeze(control.bandwidth(to_command)))
-    up = [(g, w) for g, w in zip(gm, wpc) if np.isfinite(g) and g > 1.0]
-    down = [(g, w) for g, w in zip(gm, wpc) if np.isfinite(g) and 0.0 < g < 1.0]
-    g_up = min(up) if up else None
-    g_down = max(down) if down else None
-    crossings = [(p, w) for p, w in zip(pm, wgc) if np.isfinite(p) and np.isfinite(w) and w > 0]
-    pm_min = min(crossings) if crossings else None
-    delays = [p * DEG / w for p, w in crossings if p > 0]
-    return ChannelMargins(
-        channel,
-        gain_margin_db=20 * math.log10(g_up[0]) if g_up else None,
-        gain_reduction_margin_db=20 * math.log10(g_down[0]) if g_down else None,
-        phase_margin_deg=float(pm_min[0]) if pm_min else None,
-        delay_margin_s=float(min(delays)) if delays else None,
-        crossover_rad_s=float(max(w for _, w in crossings)) if crossings else None,
-        phase_crossover_rad_s=float(g_up[1]) if g_up else None,
-        loop_bandwidth_rad_s=bw_loop,
-        loop_bandwidth_ratio=bw_loop / actuator_bw if bw_loop is not None else None,
-        command_bandwidth_rad_s=bw, command_bandwidth_ratio=bw / actuator_bw if bw is not None else None)

@@ -44,7 +44,7 @@ from nonlinear.plant import R_matrix
 from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
 
-__all__ = ["ChannelMargins", "PointMargins", "MarginStudy", "loop_matrices", "linear_margins",
+__all__ = ["ChannelMargins", "channel_margins", "PointMargins", "MarginStudy", "loop_matrices", "linear_margins",
            "surface_moment_output", "input_sensitivities", "CHANNELS"]
 
 CHANNELS = L.CHANNELS
@@ -261,13 +261,37 @@ def _command_response(A, B, C, K) -> control.StateSpace:
 def _channel(A, B, C, K, i, T, Tu, actuator_bw) -> ChannelMargins:
     others = [j for j in range(3) if j != i]
     Ai = A + B[:, others] @ K[others, :] @ C
-    L = control.ss(Ai, B[:, [i]], -K[[i], :] @ C, 0)
+    return channel_margins(CHANNELS[i], control.ss(Ai, B[:, [i]], -K[[i], :] @ C, 0), T[i, i], Tu[i, i],
+                           actuator_bw)
+
+
+def channel_margins(channel: str, loop, command, to_command, actuator_bw: float) -> ChannelMargins:
+    """The margins and bandwidths of one SISO loop broken at one plant input.
+
+    Parameters
+    ----------
+    channel : str
+        ``"roll"``, ``"pitch"`` or ``"yaw"``.
+    loop : control.StateSpace
+        The loop at that input, the other two channels closed.
+    command, to_command : control.StateSpace
+        The closed-loop command response and the disturbance-to-moment-command map of the channel
+        (their -3 dB frequencies are the command and loop bandwidths).
+    actuator_bw : float
+        Actuator bandwidth [rad/s] the bandwidths are divided by.
+
+    Returns
+    -------
+    ChannelMargins
+        Every crossing considered: the smallest upward and downward gain margins, the phase margin
+        at the crossover that gives the smallest, the smallest delay margin, the highest crossover.
+    """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         gm, pm, _, wpc, wgc, _ = (np.atleast_1d(np.asarray(v, dtype=float))
-                                  for v in control.stability_margins(L, returnall=True))
-        bw = _finite(np.squeeze(control.bandwidth(T[i, i])))
-        bw_loop = _finite(np.squeeze(control.bandwidth(Tu[i, i])))
+                                  for v in control.stability_margins(loop, returnall=True))
+        bw = _finite(np.squeeze(control.bandwidth(command)))
+        bw_loop = _finite(np.squeeze(control.bandwidth(to_command)))
     up = [(g, w) for g, w in zip(gm, wpc) if np.isfinite(g) and g > 1.0]
     down = [(g, w) for g, w in zip(gm, wpc) if np.isfinite(g) and 0.0 < g < 1.0]
     g_up = min(up) if up else None
@@ -276,7 +300,7 @@ def _channel(A, B, C, K, i, T, Tu, actuator_bw) -> ChannelMargins:
     pm_min = min(crossings) if crossings else None
     delays = [p * DEG / w for p, w in crossings if p > 0]
     return ChannelMargins(
-        CHANNELS[i],
+        channel,
         gain_margin_db=20 * math.log10(g_up[0]) if g_up else None,
         gain_reduction_margin_db=20 * math.log10(g_down[0]) if g_down else None,
         phase_margin_deg=float(pm_min[0]) if pm_min else None,
