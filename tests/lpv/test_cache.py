@@ -98,7 +98,8 @@ def test_second_construction_is_an_identical_hit_without_lmis(vehicle, cache_dir
     assert info.design_time_s == first.design.design_time_s and info.verify_time_s == first.verification.time_s
     assert info.solve_time_s == sum(s.solve_time_s for s in syn) > 0
     assert info.compile_time_s == sum(s.compile_time_s for s in syn) > 0
-    assert info.time_s < 0.2 * first.cache_info.time_s
+    # a hit costs its re-verification on fresh plants (no LMI), not a design
+    assert info.time_s < 0.6 * first.cache_info.time_s
     assert second.design.as_dict()["from_cache"] and not first.design.as_dict()["from_cache"]
 
 
