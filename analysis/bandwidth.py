@@ -34,24 +34,19 @@ Validation: on a linear loop (LQR) the measurement reproduces the linear S_i and
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import partial
 
 import numpy as np
 
 from analysis.backends import parallel_map
+from analysis.line_fit import (SNR_MIN, channel_summary, complex_amplitudes, first_upward_crossing,
+                               last_downward_crossing, least_squares, line_noise, regressors)
 from analysis.runs import cached_controller, simulate_quietly
 from nonlinear.layout import CHANNELS
+from nonlinear.scenario import FlightComputer
 from safeio.errors import ConfigError
 
-#: the -3 dB level, 10^(-3/20) (as python-control's ``bandwidth``)
-LEVEL_3DB = 10.0 ** (-3.0 / 20.0)
-#: smallest signal-to-noise ratio of a measurable point (1-sigma gain error below 7 %)
-SNR_MIN = 10.0
-#: two-sided 95 % normal quantile of the gain interval
-Z_95 = 1.959963984540054
-#: neighbouring frequency bins on each side of a line used for its noise
-NOISE_BINS = 3
 #: scheduled linear controllers: their linear S_i and T_i are the reference of the measurement
 LINEAR_CONTROLLERS = ("lpv_ref9", "lqr")
 _AXES = "xyz"
@@ -84,6 +79,14 @@ class BandwidthSpec:
         Operating attitude and constant command [deg].
     snr_min : float
         Signal-to-noise ratio below which a point is not measurable.
+    flight_computer : FlightComputer
+        The computer that runs the controller in every run (default the idealised one: every step,
+        continuous state update, exact sensors, no delay). Its noise seed is used as given in
+        every run. Its sample time ``T_s`` must be a whole multiple of ``dt_s`` and the highest
+        line at most ``pi / (2 T_s)``, half the computer's Nyquist frequency.
+    surface_rate_limit_deg_s : float
+        Surface rate limit of the plant [deg/s] (inf: none). Rate-limited samples count as
+        saturated.
     """
 
     sigma_deg: float = 15.0
@@ -97,6 +100,8 @@ class BandwidthSpec:
     dt_s: float = 1e-3
     attitude_deg: tuple[float, float, float] = (0.0, 10.15, 0.0)
     snr_min: float = SNR_MIN
+    flight_computer: FlightComputer = field(default_factory=FlightComputer)
+    surface_rate_limit_deg_s: float = math.inf
 
     def __post_init__(self):
         amplitudes = tuple(float(a) for a in np.atleast_1d(self.amplitudes_Nm))
@@ -119,6 +124,17 @@ class BandwidthSpec:
             raise ConfigError("min_window_s", "must be in [0, 600] s", self.min_window_s)
         if not (math.isfinite(self.snr_min) and self.snr_min > 0.0):
             raise ConfigError("snr_min", "must be > 0", self.snr_min)
+        if isinstance(self.flight_computer, dict):
+            object.__setattr__(self, "flight_computer", FlightComputer.model_validate(self.flight_computer))
+        if not isinstance(self.flight_computer, FlightComputer):
+            raise ConfigError("flight_computer", "must be a FlightComputer or its table", type(self.flight_computer).__name__)
+        steps = self.flight_computer.sample_steps(self.dt_s)
+        if hi * 2.0 * steps * self.dt_s > math.pi:
+            raise ConfigError("frequency_max_rad_s", f"must be at most pi / (2 T_s) = {math.pi / (2 * steps * self.dt_s):g} "
+                                                     "rad/s (half the flight computer's Nyquist frequency)", hi)
+        rate = self.surface_rate_limit_deg_s
+        if isinstance(rate, bool) or not isinstance(rate, (int, float)) or math.isnan(rate) or rate <= 0.0:
+            raise ConfigError("surface_rate_limit_deg_s", "must be > 0 deg/s (inf: no limit)", rate)
 
     def grid(self) -> np.ndarray:
         """Excitation frequencies [rad/s], shape (3, points): row i is channel i's grid."""
@@ -137,51 +153,11 @@ class BandwidthSpec:
                 "frequency_min_rad_s": self.frequency_min_rad_s, "frequency_max_rad_s": self.frequency_max_rad_s,
                 "points": self.points, "settle_s": self.settle_s, "periods": self.periods,
                 "min_window_s": self.min_window_s, "dt_s": self.dt_s,
-                "attitude_deg": list(self.attitude_deg), "snr_min": self.snr_min}
+                "attitude_deg": list(self.attitude_deg), "snr_min": self.snr_min,
+                "flight_computer": self.flight_computer.model_dump(mode="json"),
+                "surface_rate_limit_deg_s": (self.surface_rate_limit_deg_s if math.isfinite(self.surface_rate_limit_deg_s)
+                                             else None)}
 
-
-def _regressors(t: np.ndarray, freqs) -> np.ndarray:
-    columns = [f(w * t) for w in freqs for f in (np.sin, np.cos)]
-    return np.column_stack(columns + [np.ones_like(t)])
-
-
-def _fit(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
-    """Least-squares coefficients of ``Y ~ X b`` by the normal equations: the regressors (sines and
-    cosines over whole periods of the lowest line, a constant) are close to orthogonal, so the Gram
-    matrix is well conditioned, and this is some hundred times faster than an SVD solve."""
-    return np.linalg.solve(X.T @ X, X.T @ Y)
-
-
-def _complex_amplitudes(coef: np.ndarray, n_lines: int) -> np.ndarray:
-    """``a sin(w t) + b cos(w t) = Re{(b - j a) e^(j w t)}``: the complex amplitude of each line."""
-    return np.array([coef[2 * k + 1] - 1j * coef[2 * k] for k in range(n_lines)])
-
-
-def line_noise(t: np.ndarray, residual: np.ndarray, line: float, lines, window_s: float) -> float:
-    """RMS amplitude of ``residual`` in the bins next to ``line`` [unit of the residual].
-
-    Parameters
-    ----------
-    t, residual : ndarray
-        The fitted window and the fit's residual.
-    line : float
-        The excitation line [rad/s].
-    lines : sequence of float
-        Every line of the run (bins within half a bin of one are left out).
-    window_s : float
-        Window length [s]; a bin is ``2 pi / window_s`` wide.
-
-    Returns
-    -------
-    float
-        The noise amplitude [unit of the residual].
-    """
-    spacing = 2.0 * math.pi / window_s
-    bins = [line + j * spacing for j in range(-NOISE_BINS, NOISE_BINS + 1) if j != 0]
-    bins = [w for w in bins if w > 0.5 * spacing and all(abs(w - other) > 0.5 * spacing for other in lines)]
-    coef = _fit(_regressors(t, bins), residual)
-    amplitudes = np.abs(_complex_amplitudes(coef, len(bins)))
-    return float(np.sqrt(np.mean(amplitudes ** 2)))
 
 
 def excitation_run(controller, nominal, spec: BandwidthSpec, amplitude: float, index: int) -> dict:
@@ -215,164 +191,29 @@ def excitation_run(controller, nominal, spec: BandwidthSpec, amplitude: float, i
     window = spec.window_s(float(freqs.min()))
     duration = spec.settle_s + window
     plant = nominal.replace(disturbance=True, d_amplitude=(amplitude,) * 3, d_freq=tuple(float(w) for w in freqs),
-                            d_phase=(0.0, 0.0, 0.0), K_us=0.0)
+                            d_phase=(0.0, 0.0, 0.0), K_us=0.0, surface_rate_limit_deg_s=spec.surface_rate_limit_deg_s)
     reference = Reference(attitude_deg=spec.attitude_deg, sweep_start_deg=spec.sigma_deg, sweep_end_deg=spec.sigma_deg)
     scenario = Scenario(name="bandwidth", duration_s=duration, dt_s=spec.dt_s, vehicle=plant, mismatch=Mismatch(),
                         reference=reference, initial_attitude_deg=spec.attitude_deg,
-                        initial_sweep_deg=spec.sigma_deg)
+                        initial_sweep_deg=spec.sigma_deg, flight_computer=spec.flight_computer)
     outcome = simulate_quietly(scenario, controller)
     if not outcome.ok:
         return {"status": "diverged", "message": outcome.message}
     result = outcome.result
     keep = result.t >= duration - window - 0.5 * spec.dt_s
     t = result.t[keep]
-    X = _regressors(t, freqs)
+    X = regressors(t, freqs)
     signals = np.column_stack([result[f"{name}_{axis}"][keep] for name in ("Mg", "d") for axis in _AXES])
-    coef = _fit(X, signals)
+    coef = least_squares(X, signals)
     channels = []
     for i, axis in enumerate(_AXES):
         moment, coef_m = signals[:, i], coef[:, i]
-        M, d = _complex_amplitudes(coef_m, 3)[i], _complex_amplitudes(coef[:, 3 + i], 3)[i]
+        M, d = complex_amplitudes(coef_m, 3)[i], complex_amplitudes(coef[:, 3 + i], 3)[i]
         noise = line_noise(t, moment - X @ coef_m, float(freqs[i]), freqs, window)
         channels.append({"frequency_rad_s": float(freqs[i]), "G": complex(M / d), "noise_rel": noise / abs(d),
-                         "saturated": bool(np.any(result[f"sat_{'aer'[i]}"][keep] > 0))})
+                         "saturated": bool(np.any(result[f"sat_{'aer'[i]}"][keep] > 0)
+                                           or np.any(result[f"rate_sat_{'aer'[i]}"][keep] > 0))})
     return {"status": "ok", "channels": channels}
-
-
-def _crossing(freqs, gains, k0: int, k1: int, level: float) -> float:
-    """Frequency where the gain crosses ``level`` between points k0 and k1 (dB linear in log w)."""
-    g0, g1 = 20 * math.log10(gains[k0]), 20 * math.log10(gains[k1])
-    f = (20 * math.log10(level) - g0) / (g1 - g0)
-    return math.exp(math.log(freqs[k0]) + f * (math.log(freqs[k1]) - math.log(freqs[k0])))
-
-
-def _bracketed(freqs, gains, k0: int, k1: int, level: float) -> tuple[float | None, str]:
-    if k1 != k0 + 1:
-        return None, (f"crosses -3 dB between {freqs[k0]:.4g} and {freqs[k1]:.4g} rad/s, across "
-                      f"{k1 - k0 - 1} point(s) that are not measurable")
-    return _crossing(freqs, gains, k0, k1, level), ""
-
-
-def first_upward_crossing(freqs, gains, measurable, level: float = LEVEL_3DB) -> tuple[float | None, str]:
-    """First crossing of ``level`` from below, over the measurable points only, and only between neighbouring grid points: a crossing whose bracket
-    spans a point that is not measurable is not reported as a number either.
-
-    Parameters
-    ----------
-    freqs : ndarray
-        Increasing frequencies [rad/s].
-    gains : ndarray
-        Gains there [-] (None or NaN where not measurable).
-    measurable : ndarray of bool
-        Which points count.
-    level : float, optional
-        The level crossed [-] (default -3 dB).
-
-    Returns
-    -------
-    frequency : float or None
-        [rad/s]; None when not bracketed by measurable points.
-    note : str
-        Empty when found; else why (``"above -3 dB from the lowest measurable point (x rad/s)"``,
-        ``"below -3 dB up to the highest measurable point (x rad/s)"``, ``"no measurable point"``).
-    """
-    points = [k for k, ok in enumerate(measurable) if ok]
-    if not points:
-        return None, "no measurable point"
-    if gains[points[0]] >= level:
-        return None, f"above -3 dB from the lowest measurable point ({freqs[points[0]]:.4g} rad/s)"
-    for k0, k1 in zip(points, points[1:]):
-        if gains[k0] < level <= gains[k1]:
-            return _bracketed(freqs, gains, k0, k1, level)
-    return None, f"below -3 dB up to the highest measurable point ({freqs[points[-1]]:.4g} rad/s)"
-
-
-def last_downward_crossing(freqs, gains, measurable, level: float = LEVEL_3DB) -> tuple[float | None, str]:
-    """Last crossing of ``level`` from above, over the measurable points only (see
-    :func:`first_upward_crossing` for the returned note).
-
-    Parameters
-    ----------
-    freqs, gains, measurable, level
-        As for :func:`first_upward_crossing`.
-
-    Returns
-    -------
-    frequency, note : float or None, str
-        As for :func:`first_upward_crossing`.
-    """
-    points = [k for k, ok in enumerate(measurable) if ok]
-    if not points:
-        return None, "no measurable point"
-    if gains[points[-1]] >= level:
-        return None, f"above -3 dB up to the highest measurable point ({freqs[points[-1]]:.4g} rad/s)"
-    for k0, k1 in reversed(list(zip(points, points[1:]))):
-        if gains[k0] >= level > gains[k1]:
-            return _bracketed(freqs, gains, k0, k1, level)
-    return None, f"below -3 dB from the lowest measurable point ({freqs[points[0]]:.4g} rad/s)"
-
-
-def gain_points(G: np.ndarray, noise_rel: np.ndarray, which: str, snr_min: float) -> dict:
-    """Gain, phase, signal-to-noise ratio and 95 % interval of S = 1 + G or T = -G per point.
-
-    Not measurable points (ratio below ``snr_min``) have ``gain``, ``phase_deg`` and ``interval``
-    None; their ``snr`` is kept.
-
-    Parameters
-    ----------
-    G : ndarray
-        Measured M/d per line (complex).
-    noise_rel : ndarray
-        Noise amplitude relative to |d| per line [-].
-    which : {"S", "T"}
-        The map: ``S = 1 + G`` or ``T = -G``.
-    snr_min : float
-        Least signal-to-noise ratio of a measurable point [-].
-
-    Returns
-    -------
-    dict
-        Lists ``gain``, ``phase_deg``, ``snr``, ``interval`` and ``measurable``, one entry per point.
-    """
-    X = 1.0 + G if which == "S" else -G
-    gain = np.abs(X)
-    snr = gain / noise_rel
-    half = Z_95 * noise_rel / math.sqrt(2.0)
-    ok = snr >= snr_min
-    return {"gain": [float(g) if m else None for g, m in zip(gain, ok)],
-            "phase_deg": [float(np.degrees(np.angle(x))) if m else None for x, m in zip(X, ok)],
-            "snr": [float(s) for s in snr],
-            "interval": [[float(max(0.0, g - h)), float(g + h)] if m else None for g, h, m in zip(gain, half, ok)],
-            "measurable": [bool(m) for m in ok], "_gain": gain}
-
-
-def channel_summary(freqs, G, noise_rel, saturated, snr_min: float) -> dict:
-    """One channel at one amplitude: S and T points and the two bandwidths.
-
-    Parameters
-    ----------
-    freqs : ndarray
-        The channel's lines [rad/s].
-    G : ndarray
-        Measured M/d per line (complex).
-    noise_rel : ndarray
-        Noise amplitude relative to |d| per line [-].
-    saturated : ndarray of bool
-        Whether a surface saturated in each line's window.
-    snr_min : float
-        Least signal-to-noise ratio of a measurable point [-].
-
-    Returns
-    -------
-    dict
-        ``S`` and ``T`` (:func:`gain_points`), ``omega_B_rad_s``, ``omega_BT_rad_s`` and their notes.
-    """
-    S, T = gain_points(G, noise_rel, "S", snr_min), gain_points(G, noise_rel, "T", snr_min)
-    w_B, note_B = first_upward_crossing(freqs, S.pop("_gain"), S["measurable"])
-    w_BT, note_BT = last_downward_crossing(freqs, T.pop("_gain"), T["measurable"])
-    return {"frequencies_rad_s": [float(f) for f in freqs], "S": S, "T": T,
-            "omega_B_rad_s": w_B, "omega_B_note": note_B, "omega_BT_rad_s": w_BT, "omega_BT_note": note_BT,
-            "saturated": [bool(s) for s in saturated]}
 
 
 def _job(item, name, params, nominal, spec):
@@ -439,21 +280,25 @@ def linear_reference(nominal, controller, spec: BandwidthSpec) -> dict:
     controller : Controller
         A built scheduled linear controller (``lqr``, ``lpv_ref9``).
     spec : BandwidthSpec
-        The measurement's settings (its sweep and grid).
+        The measurement's settings (its sweep, its grid and its flight computer's delay).
 
     Returns
     -------
     dict
         Per channel ``{"S_gain", "T_gain", "omega_B_rad_s", "omega_BT_rad_s"}`` from
         :func:`lpv.margins.input_sensitivities` (python-control), the crossings on a fine grid.
+        The flight computer's delay is in the linear loop exactly; its sampling and its sensor
+        errors are not, so the reference is exact only for a computer that runs every step with
+        exact sensors.
     """
     from lpv.margins import input_sensitivities
 
     grid = spec.grid()
     table = controller.pack()
-    S, T = input_sensitivities(nominal, table, spec.sigma_deg, grid, attitude_deg=spec.attitude_deg)
+    delay = spec.flight_computer.delay_s
+    S, T = input_sensitivities(nominal, table, spec.sigma_deg, grid, attitude_deg=spec.attitude_deg, delay_s=delay)
     fine = np.geomspace(0.1 * spec.frequency_min_rad_s, 10.0 * spec.frequency_max_rad_s, 4000)
-    Sf, Tf = input_sensitivities(nominal, table, spec.sigma_deg, fine, attitude_deg=spec.attitude_deg)
+    Sf, Tf = input_sensitivities(nominal, table, spec.sigma_deg, fine, attitude_deg=spec.attitude_deg, delay_s=delay)
     everywhere = [True] * fine.size
     out = {}
     for i, ch in enumerate(CHANNELS):

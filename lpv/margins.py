@@ -405,7 +405,7 @@ def surface_moment_output(A, Bd) -> np.ndarray:
 
 
 def input_sensitivities(nominal, table: np.ndarray, sigma_deg: float, omega, *,
-                        attitude_deg=(0.0, 10.15, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+                        attitude_deg=(0.0, 10.15, 0.0), delay_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Linear input sensitivity ``S_i`` and complementary sensitivity ``T_i`` per channel.
 
     Parameters
@@ -420,21 +420,41 @@ def input_sensitivities(nominal, table: np.ndarray, sigma_deg: float, omega, *,
         Frequencies [rad/s], shape (n,) or (3, n) (one row per channel).
     attitude_deg : sequence of 3
         Operating attitude [deg].
+    delay_s : float, optional
+        Sensor-to-command delay ``tau`` [s], in [0, 1]: the controller reads the states ``tau``
+        earlier, ``u = K C x(t - tau)``. Exact (no Pade approximation): the loop is evaluated as
+        ``Cm (j w I - A - e^(-j w tau) B K C)^-1 Bd`` at each frequency.
 
     Returns
     -------
     S, T : ndarray of complex, shape (3, n)
         ``S_i(j w) = 1 + G_ii(j w)``, ``T_i(j w) = -G_ii(j w)`` with ``G`` the closed loop from the
-        plant-input moment ``d`` to the surface moment ``M`` (python-control frequency response).
+        plant-input moment ``d`` to the surface moment ``M`` (python-control frequency response
+        without delay).
+
+    Raises
+    ------
+    ConfigError
+        For a frequency that is not positive and finite, or a delay outside [0, 1] s.
     """
     w = np.asarray(omega, dtype=float)
     rows = np.broadcast_to(w, (3, w.shape[-1]))
     if rows.size == 0 or np.any(rows <= 0) or not np.all(np.isfinite(rows)):
         raise ConfigError("omega", "must be positive finite frequencies [rad/s]", omega)
+    if not (isinstance(delay_s, (int, float)) and math.isfinite(delay_s) and 0.0 <= delay_s <= 1.0):
+        raise ConfigError("delay_s", "must be in [0, 1] s", delay_s)
     A, B, C, Bd = loop_matrices(nominal, float(sigma_deg), np.asarray(attitude_deg, dtype=float))
     K = scheduled_gain(float(sigma_deg) * DEG, table)
-    closed = control.ss(A + B @ K @ C, Bd, surface_moment_output(A, Bd), 0)
+    Cm = surface_moment_output(A, Bd)
     G = np.empty((3, rows.shape[1]), dtype=complex)
+    if delay_s == 0.0:
+        closed = control.ss(A + B @ K @ C, Bd, Cm, 0)
+        for i in range(3):
+            G[i] = np.reshape(closed[i, i](1j * rows[i]), -1)   # evaluated at exactly these frequencies
+        return 1.0 + G, -G
+    BKC, eye = B @ K @ C, np.eye(A.shape[0])
     for i in range(3):
-        G[i] = np.reshape(closed[i, i](1j * rows[i]), -1)   # evaluated at exactly these frequencies
+        for k, w in enumerate(rows[i]):
+            x = np.linalg.solve(1j * w * eye - A - np.exp(-1j * w * delay_s) * BKC, Bd[:, i])
+            G[i, k] = Cm[i] @ x
     return 1.0 + G, -G

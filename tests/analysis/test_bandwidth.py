@@ -14,9 +14,10 @@ import math
 import numpy as np
 import pytest
 
-from analysis.bandwidth import (LEVEL_3DB, BandwidthSpec, first_upward_crossing, gain_points, last_downward_crossing,
-                                line_noise, linear_reference, measure_bandwidth, validation)
+from analysis.bandwidth import BandwidthSpec, linear_reference, measure_bandwidth, validation
+from analysis.line_fit import LEVEL_3DB, first_upward_crossing, gain_points, last_downward_crossing, line_noise
 from analysis.runs import cached_controller
+from nonlinear.scenario import FlightComputer
 from nonlinear.vehicle import VehicleModel
 from safeio.errors import ConfigError
 
@@ -77,6 +78,61 @@ def test_points_below_the_threshold_are_not_numbers():
 def test_spec_rejects_bad_input(bad):
     with pytest.raises(ConfigError):
         BandwidthSpec(**bad)
+
+
+@pytest.mark.parametrize("bad", [{"surface_rate_limit_deg_s": 0.0}, {"surface_rate_limit_deg_s": float("nan")},
+                                 {"flight_computer": {"sample_time_s": 1.5e-3}},
+                                 {"flight_computer": {"sample_time_s": 5e-3}},   # 500 rad/s > pi / (2 T_s)
+                                 {"flight_computer": {"delay_s": -1e-3}}, {"flight_computer": 3}])
+def test_spec_rejects_a_bad_flight_computer(bad):
+    with pytest.raises((ConfigError, ValueError)) as info:
+        BandwidthSpec(**bad)
+    assert any(name in str(info.value) for name in ("surface_rate_limit", "sample_time", "delay", "flight_computer",
+                                                    "frequency_max"))
+
+
+def test_a_computer_at_every_step_is_the_ideal_one(nominal):
+    """T_s = dt, no delay, exact sensors, continuous update: the same measurement to the bit."""
+    spec = BandwidthSpec(sigma_deg=15.0, amplitudes_Nm=(5.0,), points=3, frequency_min_rad_s=20.0,
+                         frequency_max_rad_s=200.0, min_window_s=0.5)
+    ideal = measure_bandwidth("ptadp", nominal, spec, workers=1)
+    stepped = measure_bandwidth("ptadp", nominal, BandwidthSpec(**{**vars(spec), "flight_computer": FlightComputer(
+        sample_time_s=spec.dt_s)}), workers=1)
+    assert ideal["amplitudes"] == stepped["amplitudes"]
+
+
+def test_delayed_linear_reference_tends_to_the_undelayed_one(nominal):
+    """The exact delayed loop (numpy, per frequency) at a 1e-12 s delay equals python-control's
+    undelayed frequency response: the two evaluation paths agree."""
+    from lpv.margins import input_sensitivities
+
+    table = cached_controller("lqr", nominal, {}).pack()
+    w = np.geomspace(5.0, 500.0, 7)
+    S0, T0 = input_sensitivities(nominal, table, 15.0, w)
+    S1, T1 = input_sensitivities(nominal, table, 15.0, w, delay_s=1e-12)
+    assert np.max(np.abs(S1 - S0)) < 1e-8 and np.max(np.abs(T1 - T0)) < 1e-8
+    S4, _ = input_sensitivities(nominal, table, 15.0, w, delay_s=4e-3)
+    assert np.max(np.abs(S4 - S0)) > 0.05     # and a 4 ms delay is visible
+
+
+def test_lqr_measurement_with_a_delay_matches_the_delayed_linear_loop(nominal):
+    """Known answer with a realistic computer's delay: on LQR with a 4 ms sensor-to-command delay
+    the measured |S_i|, |T_i| equal the exact delayed linear loop within 5 %, and omega_B within 5 %;
+    the delay moves the gains by more than that, so the check can tell a delayed loop from an
+    undelayed one."""
+    spec = BandwidthSpec(sigma_deg=15.0, amplitudes_Nm=(5.0,), points=8, frequency_min_rad_s=4.0,
+                         frequency_max_rad_s=300.0, min_window_s=1.0, flight_computer=FlightComputer(delay_s=4e-3))
+    measured = measure_bandwidth("lqr", nominal, spec, workers=2)
+    lqr = cached_controller("lqr", nominal, {})
+    result = validation(measured, linear_reference(nominal, lqr, spec))
+    undelayed = validation(measured, linear_reference(nominal, lqr, BandwidthSpec(**{**vars(spec),
+                                                                                    "flight_computer": FlightComputer()})))
+    for ch in CHANNELS:
+        error = result["errors"][0]["channels"][ch]
+        assert error["points"] >= 12, ch
+        assert error["max_gain_error"] < 0.05, ch
+        assert error["omega_B_error"] < 0.05, ch
+    assert max(undelayed["errors"][0]["channels"][ch]["max_gain_error"] for ch in CHANNELS) > 0.1
 
 
 def test_lqr_measurement_matches_the_linear_loop(nominal):
