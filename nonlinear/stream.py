@@ -209,7 +209,22 @@ class StreamSpec:
 
 
 class Stream:
-    """The accumulators of one run (allocated for a controller and a step), then its summary."""
+    """The accumulators of one run (allocated for a controller and a step), then its summary.
+
+    Parameters
+    ----------
+    spec : StreamSpec
+        The thresholds, steady window and state groups to measure.
+    dt : float
+        Integration step [s]; sample ``k`` is at ``k * dt``.
+    n_steps : int
+        Steps of the run (it has ``n_steps + 1`` samples); caps the ring buffer of the steady window.
+    state_names : sequence of str
+        Names of the controller states, in the order of the state vector ``xc``; matched against the
+        prefixes of ``spec.norm_groups`` (a group no state matches is dropped).
+    n_signals : int
+        Number of controller signals whose peak ``|s|`` is tracked.
+    """
 
     def __init__(self, spec: StreamSpec, dt: float, n_steps: int, state_names, n_signals: int):
         self.spec, self.dt = spec, float(dt)
@@ -291,7 +306,9 @@ class StreamSummary:
     total_variation_Nm : tuple of float
         ``sum |u_k+1 - u_k|`` of the moment command [N m].
     saturated_time_s : tuple of float
-        ``integral 1[flag set] dt`` [s] per surface; ``any_saturated_time_s`` for any surface.
+        ``integral 1[flag set] dt`` [s] per surface.
+    any_saturated_time_s : float
+        ``integral 1[any surface's flag set] dt`` [s].
     signal_peaks : dict of str to float
         ``max |s|`` of every controller signal, in its unit.
     norm_max, norm_final : dict of str to float
