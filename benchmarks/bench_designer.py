@@ -1,0 +1,196 @@
+"""Speed of one full update of the browser designer: the design, its verification and every view.
+
+Measured in one warm process (a first update, not timed, loads the compiled plant functions, the
+fonts and the figures), on the page object that the server builds for a session
+(:class:`workbench.designer_app.DesignerPage`) with its Bokeh models made, so that every pane is
+rendered as it is for a browser (the PNG of every figure, the HTML of every table). Each timed
+update is the Design button's work, :meth:`DesignerPage._design_now`, with the design cache off
+(a fresh design) unless ``--cache``:
+
+* ``design``: :func:`workbench.designer_model.run_design`, the LMI design with its fine-grid
+  verification;
+* ``view data``: the pole map, the loops and linear responses at the slider's sweep, the
+  nonlinear paper-scenario run (:func:`pole_map`, :func:`loop_views`, :func:`nonlinear_run`);
+* ``figures``: the rest of the update: building or updating the four figures, drawing them and
+  encoding their PNGs, and the tables and status line;
+* ``full update``: all of it, from the button's callback to the last pane set.
+
+With ``--browser`` the same is timed in headless Chromium against a served page, from the click
+on *Design* to the status line that the page sets once every view is redrawn (this includes the
+websocket and the browser's own drawing).
+
+Run ``python benchmarks/bench_designer.py [--repeats 7] [--regions 4] [--cache] [--browser]``.
+It prints the median and the range of each part and the load average before and after.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import os
+import re
+import socket
+import statistics
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+#: the view-data functions of the model that the page calls
+DATA_PARTS = ("pole_map", "loop_views", "nonlinear_run")
+
+
+def _timed(totals: dict, name: str, function):
+    @functools.wraps(function)
+    def wrapper(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return function(*args, **kwargs)
+        finally:
+            totals[name] = totals.get(name, 0.0) + time.perf_counter() - start
+    return wrapper
+
+
+def page_updates(repeats: int, regions: int, cache: bool) -> list[dict]:
+    """Time ``repeats`` full updates of one page (after one untimed warm-up update).
+
+    Parameters
+    ----------
+    repeats : int
+        Timed updates.
+    regions : int
+        Regions of the regional design.
+    cache : bool
+        Use the design cache (a hit after the warm-up) instead of designing afresh.
+
+    Returns
+    -------
+    list of dict
+        Per update: ``design``, ``view data``, ``figures``, ``full update`` [s].
+    """
+    from workbench import designer_app
+
+    totals: dict = {}
+    designer_app.run_design = _timed(totals, "design", designer_app.run_design)
+    for name in DATA_PARTS:
+        setattr(designer_app, name, _timed(totals, name, getattr(designer_app, name)))
+    page = designer_app.DesignerPage()
+    page.layout().get_root()             # the Bokeh models: every pane set now renders as for a browser
+    page.regions.value = regions
+    page.cache.value = cache
+    rows = []
+    for k in range(repeats + 1):
+        page.gamma.value = "3.5" if k % 2 else "3.6"      # alternate designs: no update redraws the same data
+        totals.clear()
+        start = time.perf_counter()
+        page._design_now()
+        full = time.perf_counter() - start
+        if page.outcome is None or not page.outcome.usable:
+            raise SystemExit(f"the design is not usable: {page.diagnosis.object}")
+        data = sum(totals.get(name, 0.0) for name in DATA_PARTS)
+        if k:
+            rows.append({"design": totals["design"], "view data": data,
+                         "figures": full - totals["design"] - data, "full update": full})
+    return rows
+
+
+def browser_updates(repeats: int, regions: int, cache: bool) -> list[dict]:
+    """Time ``repeats`` clicks on *Design* in headless Chromium, to the status line of the redrawn page.
+
+    Parameters
+    ----------
+    repeats, regions, cache
+        As :func:`page_updates`.
+
+    Returns
+    -------
+    list of dict
+        Per click: ``click to every view`` [s].
+    """
+    from playwright.sync_api import sync_playwright
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    server = subprocess.Popen([sys.executable, "-m", "workbench", "designer", "--port", str(port)], cwd=ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              env={**os.environ, "MPLBACKEND": "Agg"})
+    url = f"http://127.0.0.1:{port}/"
+    rows = []
+    try:
+        for _ in range(150):
+            try:
+                urllib.request.urlopen(url, timeout=2).close()
+                break
+            except OSError:
+                time.sleep(0.2)
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path="/usr/bin/chromium", headless=True,
+                                         args=["--headless", "--no-sandbox", "--disable-gpu"])
+            page = browser.new_page(viewport={"width": 1400, "height": 1000})
+            page.goto(url)
+            page.locator(".hmv-status p").get_by_text(re.compile("Design 1: .*answered")).wait_for(timeout=120_000)
+            boxes = {"hmv-regions": str(regions)}
+            for css, text in boxes.items():
+                page.locator(f".{css} input").fill(text)
+                page.locator(f".{css} input").press("Tab")
+            if not cache:
+                page.locator(".hmv-cache input").uncheck()
+            for k in range(2, repeats + 3):
+                page.locator(".hmv-gamma input").fill("3.5" if k % 2 else "3.6")
+                page.locator(".hmv-gamma input").press("Tab")
+                start = time.perf_counter()
+                page.locator(".hmv-design button").click()
+                page.locator(".hmv-status p").get_by_text(re.compile(rf"Design {k}: .*answered")).wait_for(
+                    timeout=120_000)
+                if k > 2:                                 # the first click warms the server's figures up
+                    rows.append({"click to every view": time.perf_counter() - start})
+            browser.close()
+    finally:
+        server.terminate()
+        server.wait(timeout=15)
+    return rows
+
+
+def _summary(rows: list[dict]) -> None:
+    for name in rows[0]:
+        values = [r[name] for r in rows]
+        print(f"  {name:22s} median {statistics.median(values):6.3f} s   range {min(values):.3f}..{max(values):.3f} s")
+
+
+def main(argv=None) -> int:
+    """Run the benchmark and print its figures.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The command line (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0.
+    """
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=7, help="timed updates (default 7)")
+    parser.add_argument("--regions", type=int, default=4, help="regions of the design (default 4)")
+    parser.add_argument("--cache", action="store_true", help="design cache on (hits) instead of fresh designs")
+    parser.add_argument("--browser", action="store_true", help="also time clicks in headless Chromium")
+    args = parser.parse_args(argv)
+    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
+    rows = page_updates(args.repeats, args.regions, args.cache)
+    print(f"page updates, {args.regions} regions, {'cache on' if args.cache else 'fresh designs'}, "
+          f"{args.repeats} timed:")
+    _summary(rows)
+    if args.browser:
+        rows = browser_updates(args.repeats, args.regions, args.cache)
+        print(f"headless Chromium, {args.repeats} clicks:")
+        _summary(rows)
+    print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
