@@ -34,7 +34,7 @@ Validation: on a linear loop (LQR) the measurement reproduces the linear S_i and
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import partial
 
 import numpy as np
@@ -147,6 +147,20 @@ class BandwidthSpec:
         ``periods`` of them and at least ``min_window_s``."""
         period = 2.0 * math.pi / lowest_rad_s
         return max(self.periods, math.ceil(self.min_window_s / period - 1e-9)) * period
+
+    def realistic(self) -> "BandwidthSpec":
+        """This measurement flown by the realistic flight computer, with rate-limited surfaces.
+
+        Returns
+        -------
+        BandwidthSpec
+            A copy with :func:`nonlinear.scenario.realistic_flight_computer` and
+            :data:`nonlinear.scenario.REALISTIC_SURFACE_RATE_LIMIT_DEG_S`.
+        """
+        from nonlinear.scenario import REALISTIC_SURFACE_RATE_LIMIT_DEG_S, realistic_flight_computer
+
+        return replace(self, flight_computer=realistic_flight_computer(),
+                       surface_rate_limit_deg_s=REALISTIC_SURFACE_RATE_LIMIT_DEG_S)
 
     def as_dict(self) -> dict:
         return {"sigma_deg": self.sigma_deg, "amplitudes_Nm": list(self.amplitudes_Nm),

@@ -145,12 +145,49 @@ def bandwidth_ratios(points: list, amplitude_index: int, key: str = "omega_B_rad
     return out
 
 
+def saturated_windows(points: list, amplitude_index: int) -> tuple[int, int]:
+    """Fitted windows of one amplitude in which a surface hit its position or rate limit.
+
+    Parameters
+    ----------
+    points : list of dict
+        :func:`analysis.bandwidth.measure_bandwidth` per sweep (diverged ones are skipped).
+    amplitude_index : int
+        Index of the amplitude.
+
+    Returns
+    -------
+    limited, windows : int
+        Windows with a limit active, and all windows, over every sweep, channel and frequency.
+    """
+    flags = [flag for p in points if p["status"] == "ok"
+             for c in p["amplitudes"][amplitude_index]["channels"].values() for flag in c.get("saturated", ())]
+    return sum(flags), len(flags)
+
+
 def bandwidth_claim(entry: dict, sweeps_deg, ratio_max: float, variation_max: float) -> dict:
     """C5 from PT-ADP's measured bandwidth across the sweep, at every amplitude.
 
     Holds when at every amplitude and channel omega_B was measured at every sweep, its ratio to
     the actuator bandwidth stays below ``ratio_max`` and varies by less than ``variation_max``
-    (range over mean).
+    (range over mean). The windows in which a surface limit was active are counted in the
+    measured text: there the loop is not small-signal, and the figure is that of the limited loop.
+
+    Parameters
+    ----------
+    entry : dict
+        PT-ADP's entry of :func:`analysis.paper_studies.bandwidth_study` (``points`` per sweep).
+    sweeps_deg : sequence of float
+        The sweeps measured [deg].
+    ratio_max : float
+        Largest ratio of omega_B to the actuator bandwidth [-].
+    variation_max : float
+        Largest relative variation of that ratio over the sweeps [-].
+
+    Returns
+    -------
+    dict
+        The claim: ``id`` "C5", ``claim``, ``measured`` and ``holds``.
     """
     points = entry["points"]
     holds, parts = True, []
@@ -174,7 +211,9 @@ def bandwidth_claim(entry: dict, sweeps_deg, ratio_max: float, variation_max: fl
             bts = [v for v in bt[ch] if v is not None]
             texts.append(f"{ch} {lo:.3g}-{hi:.3g} ({100 * variation:.0f} %)"
                          + (f", omega_BT {min(bts):.3g}-{max(bts):.3g}" if bts else ""))
-        parts.append(f"{amplitude:g} N m: " + ", ".join(texts))
+        limited, windows = saturated_windows(points, a_index)
+        parts.append(f"{amplitude:g} N m: " + ", ".join(texts)
+                     + (f" (a surface limit active in {limited} of {windows} windows)" if limited else ""))
     text = (f"The ratio of the proposed controller's small-signal closed-loop bandwidth to the actuator bandwidth "
             f"stays at its design value through the sweep ({min(sweeps_deg):g}-{max(sweeps_deg):g} deg): it varies by "
             f"less than {100 * variation_max:g} % and stays below {ratio_max:g}.")

@@ -144,7 +144,9 @@ def _add_bandwidth_parser(kinds) -> None:
         epilog=examples(("python -m workbench study bandwidth --controller ptadp --sweep-deg 15 --amplitude-nm 5 20",
                          "PT-ADP's bandwidth at 15 deg for injected moments of 5 and 20 N m"),
                         ("python -m workbench study bandwidth --controller lqr --json",
-                         "LQR measured and compared with its linear S_i and T_i, as JSON")))
+                         "LQR measured and compared with its linear S_i and T_i, as JSON"),
+                        ("python -m workbench study bandwidth --controller ptadp --flight-computer realistic",
+                         "PT-ADP with the realistic flight computer and rate-limited surfaces")))
     b.add_argument("--controller", required=True, metavar="NAME", help=f"registered controller, one of {names(REGISTRY)}")
     b.add_argument("--sweep-deg", type=float, default=d.sigma_deg, help=f"frozen sweep [deg] (default {d.sigma_deg:g})")
     b.add_argument("--amplitude-nm", type=float, nargs="+", default=list(d.amplitudes_Nm), metavar="A",
@@ -158,6 +160,10 @@ def _add_bandwidth_parser(kinds) -> None:
     b.add_argument("--frequency-range", type=float, nargs=2, default=(d.frequency_min_rad_s, d.frequency_max_rad_s),
                    metavar=("LO", "HI"), help="lowest and highest roll line [rad/s] "
                                               f"(default {d.frequency_min_rad_s:g} {d.frequency_max_rad_s:g})")
+    b.add_argument("--flight-computer", choices=("ideal", "realistic"), default="ideal",
+                   help="ideal: the controller at every step with exact sensors; realistic: 500 Hz, 4 ms delay, "
+                        "inertial-unit noise and rate-limited surfaces, the report's realistic setting; the linear "
+                        "reference is exact only for the ideal one (default ideal)")
     b.add_argument("--config", type=Path, metavar="FILE", help="TOML file: [controllers.<name>] parameters")
     b.add_argument("--workers", type=int, help="worker processes (default: all cores)")
     b.add_argument("--json", action="store_true", help="print the measurement as JSON on stdout")
@@ -192,12 +198,14 @@ def run_bandwidth(args) -> int:
                          frequency_min_rad_s=args.frequency_range[0], frequency_max_rad_s=args.frequency_range[1],
                          points=args.points, settle_s=args.settle_s, periods=args.periods,
                          min_window_s=args.min_window_s)
+    if args.flight_computer == "realistic":
+        spec = spec.realistic()
     data = read_toml(args.config) if args.config else {}
     params = controller_params(data, args.controller)
     nominal = VehicleModel()
     start = time.perf_counter()
     report = measure_bandwidth(args.controller, nominal, spec, params, args.workers)
-    if args.controller in LINEAR_CONTROLLERS and report["status"] == "ok":
+    if args.controller in LINEAR_CONTROLLERS and report["status"] == "ok" and args.flight_computer == "ideal":
         report["linear"] = validation(report, linear_reference(nominal, cached_controller(args.controller, nominal,
                                                                                           params), spec))
     report["time_s"] = time.perf_counter() - start

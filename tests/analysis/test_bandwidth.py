@@ -210,3 +210,7 @@ def test_study_bandwidth_command(capsys):
     assert main(argv + ["--periods", "5"]) == 2
     out, err = capsys.readouterr()
     assert out == "" and len(err.strip().splitlines()) == 1 and "periods" in err
+    assert main(argv + ["--json", "--flight-computer", "realistic"]) == 0
+    realistic = json.loads(capsys.readouterr().out)
+    assert realistic["spec"]["flight_computer"]["sample_time_s"] == 2e-3 and "linear" not in realistic
+    assert realistic["spec"]["surface_rate_limit_deg_s"] > 0

@@ -40,10 +40,20 @@ def test_c4_is_judged_without_the_sweep_on_rows_inside_the_fits():
     assert not initial_error_claim({"trim": trim, "rows": rows}, T_c=1.5)["holds"]
 
 
-def _point(omega_B, actuator=157.0):
-    channels = {c: {"omega_B_rad_s": w, "omega_BT_rad_s": None} for c, w in zip(CHANNELS, omega_B)}
+def _point(omega_B, actuator=157.0, saturated=(False, False)):
+    channels = {c: {"omega_B_rad_s": w, "omega_BT_rad_s": None, "saturated": list(saturated)}
+                for c, w in zip(CHANNELS, omega_B)}
     return {"status": "ok", "actuator_bandwidth_rad_s": actuator,
             "amplitudes": [{"amplitude_Nm": 5.0, "channels": channels}]}
+
+
+def test_c5_counts_the_windows_with_a_surface_limit_active():
+    clean = {"points": [_point([20.0, 20.0, 20.0]), _point([21.0, 20.5, 20.0])]}
+    assert "limit active" not in bandwidth_claim(clean, [5.0, 25.0], 0.2, 0.1)["measured"]
+    limited = {"points": [_point([20.0, 20.0, 20.0], saturated=(True, False)), _point([21.0, 20.5, 20.0])]}
+    claim = bandwidth_claim(limited, [5.0, 25.0], 0.2, 0.1)
+    assert "(a surface limit active in 3 of 12 windows)" in claim["measured"]   # 3 channels x 2 lines x 2 sweeps
+    assert claim["holds"]    # counted, not a verdict: the figure is that of the limited loop
 
 
 def test_c5_needs_every_bandwidth_measured_low_and_steady():

@@ -37,10 +37,6 @@ REFERENCES = [
 _PACKAGES = ("hmv-workbench", "numpy", "scipy", "control", "cvxpy", "clarabel", "numba", "matplotlib", "jinja2")
 #: the baselines matched against PT-ADP (each has a tuning family, analysis.tuning)
 MATCHED = ("esoft", "lpv_ref9", "lqr")
-#: why C5 is not judged with the realistic flight computer
-C5_REALISTIC_NOTE = ("analysis.bandwidth.measure_bandwidth builds its own frozen-sweep run from the nominal model "
-                     "with the ideal flight computer and takes no scenario, so the realistic computer (sampling, "
-                     "delay, noise) cannot be put in its loop without a change there")
 
 
 def _versions() -> dict:
@@ -147,8 +143,11 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
                                    workers)
             bar("C2 ablation")
             bw_methods = [m for m in settings.study_methods if m != "pd"]
+            bw_spec = settings.bandwidth_spec()
             bw_study = studies.bandwidth_study(scenario.vehicle, settings.bandwidth_sweeps_deg, bw_methods, params,
-                                               workers, spec=settings.bandwidth_spec())
+                                               workers, spec=bw_spec)
+            bw_realistic = studies.bandwidth_study(scenario.vehicle, settings.bandwidth_sweeps_deg, ["ptadp"], params,
+                                                   workers, spec=bw_spec.realistic())
             bar("bandwidth study")
             mc = _montecarlo(scenario, settings, params)
             bar("Monte Carlo")
@@ -157,8 +156,7 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
             claim_rows = claims(metrics, T_c, c4=c4, bandwidth=bw_study.get("ptadp"), c2_ablation=ablation,
                                 sweeps_deg=settings.bandwidth_sweeps_deg, ratio_max=settings.bandwidth_ratio_max,
                                 variation_max=settings.bandwidth_variation_max,
-                                realistic={"metrics": realistic.get("metrics"), "bandwidth": None,
-                                           "bandwidth_note": C5_REALISTIC_NOTE})
+                                realistic={"metrics": realistic.get("metrics"), "bandwidth": bw_realistic["ptadp"]})
             sections = [
                 paper.claims_section(claim_rows),
                 paper.comparison_section(results, failures, metrics, T_c, fig_files),
@@ -168,7 +166,7 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
                 paper.exponent_section(exp_study, T_c, tmp),
                 paper.ablation_section(ablation),
                 paper.adp_section(adp_study, T_c, tmp),
-                paper.bandwidth_section(bw_study, settings.bandwidth_sweeps_deg, tmp),
+                paper.bandwidth_section(bw_study, settings.bandwidth_sweeps_deg, tmp, realistic=bw_realistic),
             ]
             if fair_studies["comparison"] is not None:
                 sections.insert(2, fair.pareto_section(fair_studies["comparison"], tmp))
@@ -192,7 +190,7 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
                     "ablation_c2": ablation,
                     "exponent": {k: v for k, v in exp_study.items() if k != "results"},
                     "adp": {k: v for k, v in adp_study.items() if k != "results"},
-                    "bandwidth": bw_study,
+                    "bandwidth": bw_study, "bandwidth_realistic": bw_realistic,
                     "montecarlo": None if mc is None else {
                         "distributions": mc["distributions"], "runs": settings.montecarlo_runs,
                         "seed": settings.seed, "summary": mc["summary"].to_dict(orient="records"),

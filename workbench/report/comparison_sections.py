@@ -88,7 +88,7 @@ def realistic_section(study: dict) -> Section:
         for name in ("ideal", "realistic"):
             run = settings[name]
             if run["status"] != "ok":
-                rows.append([method, name, f"diverged: {run['message'][:80]}"] + [None] * 5)
+                rows.append([method, name, f"diverged: {run['message'][:80]}"] + [None] * 6)
                 continue
             m = run["metrics"]["channels"]
             ts = [m[c]["settling_time_s"]["0.1"] for c in CHANNELS]
@@ -97,9 +97,11 @@ def realistic_section(study: dict) -> Section:
                          max(m[c]["steady_accuracy_deg"] for c in CHANNELS),
                          max(m[c]["peak_moment_Nm"] for c in CHANNELS),
                          sum(m[c]["energy_N2m2s"] for c in CHANNELS),
-                         rate.get("rate_saturation_fraction", run["metrics"]["saturation_fraction"])])
+                         run["metrics"]["saturation_fraction"], rate.get("any")])
     s.table(["method", "setting", "status", "worst t_s(0.1) [s]", "steady accuracy [deg]", "peak |M| [N m]",
-             "energy (sum) [N^2 m^2 s]", "rate-saturated fraction"], rows, "Worst channel; energy summed.")
+             "energy (sum) [N^2 m^2 s]", "limited fraction (position or rate)", "rate-limited fraction"], rows,
+            "Worst channel; energy summed; fractions of the run's time with a surface at a limit, any surface. "
+            "Claim C5 in this setting is measured in section *Bandwidth across the sweep (claim C5)*.")
     return s
 
 

@@ -300,7 +300,7 @@ def _bandwidth_cell(value, note) -> str:
     return "not measurable"
 
 
-def bandwidth_section(study: dict, sweeps, out_dir) -> Section:
+def bandwidth_section(study: dict, sweeps, out_dir, realistic: dict | None = None) -> Section:
     from analysis.study_figures import sensitivity_figure
 
     s = Section("Bandwidth across the sweep (claim C5)")
@@ -316,7 +316,11 @@ def bandwidth_section(study: dict, sweeps, out_dir) -> Section:
            "measurable: it is not drawn and a crossing is not interpolated across it. The actuator bandwidth is "
            f"{first['actuator_bandwidth_rad_s']:.4g} rad/s. For the scheduled linear controllers the linear S and T "
            "of the same linearised loop (python-control) are the reference. PT-ADP, whose claim C5 rests on it, is "
-           "measured at every sweep and amplitude; the other methods at the middle sweep and the first amplitude.")
+           "measured at every sweep and amplitude; the other methods at the middle sweep and the first amplitude."
+           + ("" if not realistic else " PT-ADP is measured a second time with the realistic flight computer and "
+              "rate-limited surfaces of section *Ideal and realistic flight computer* (rows 'realistic computer'); "
+              "the last column counts the fitted windows in which a surface hit its position or rate limit, where "
+              "the loop is not small-signal."))
     from analysis.comparison_figures import bandwidth_summary_figure
 
     files = [(figures.save_figure(bandwidth_summary_figure(study), out_dir / "study_bandwidth.png").name,
@@ -332,10 +336,11 @@ def bandwidth_section(study: dict, sweeps, out_dir) -> Section:
     for name, caption in files:
         s.figure(name, caption)
     rows = []
-    for method, entry in study.items():
+    labelled = [(m, e) for m, e in study.items()] + [(f"{m} (realistic computer)", e) for m, e in (realistic or {}).items()]
+    for method, entry in labelled:
         for sweep, p, lin in zip(entry["sweeps_deg"], entry["points"], entry["linear"] or [None] * len(sweeps)):
             if p["status"] != "ok":
-                rows.append([method, sweep, "-", f"diverged: {p['message']}"] + [None] * 4)
+                rows.append([method, sweep, "-", f"diverged: {p['message']}"] + [None] * 5)
                 continue
             for block in p["amplitudes"]:
                 for ch in CHANNELS:
@@ -344,9 +349,10 @@ def bandwidth_section(study: dict, sweeps, out_dir) -> Section:
                                  _bandwidth_cell(c["omega_B_rad_s"], c["omega_B_note"]),
                                  _bandwidth_cell(c["omega_BT_rad_s"], c["omega_BT_note"]),
                                  "-" if lin is None else lin[ch]["omega_B_rad_s"],
-                                 "-" if lin is None else lin[ch]["omega_BT_rad_s"]])
+                                 "-" if lin is None else lin[ch]["omega_BT_rad_s"],
+                                 f"{sum(c['saturated'])}/{len(c['saturated'])}"])
     s.table(["method", "sweep [deg]", "amplitude [N m]", "channel", "omega_B [rad/s]", "omega_BT [rad/s]",
-             "linear omega_B [rad/s]", "linear omega_BT [rad/s]"], rows,
+             "linear omega_B [rad/s]", "linear omega_BT [rad/s]", "limit active [windows]"], rows,
             "'> x': still above -3 dB at the highest measurable frequency x; '< x': already above at the lowest; "
             "'not measurable': the crossing lies across points below the signal-to-noise threshold; linear: "
             "python-control on the linearised loop (scheduled linear controllers only, '-' for the others).")
