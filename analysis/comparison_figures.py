@@ -29,7 +29,30 @@ def _finite(row, key) -> bool:
 
 
 def pareto_figure(study: dict):
-    """The 2 x 2 Pareto figure of a comparison study (module docstring)."""
+    """The 2 x 2 Pareto figure of a comparison study (module docstring).
+
+    Rows: worst t_s(0.1 deg) [s] and steady accuracy [deg]; columns: summed moment energy
+    [N^2 m^2 s] and peak moment [N m]; log axes. Diverged runs and points without a finite cost are
+    left out.
+
+    Parameters
+    ----------
+    study : dict
+        :func:`analysis.comparison.comparison_study`'s result: ``sweeps`` ({method: rows, each with
+        ``status``, ``value``, ``pareto`` and the four metrics above}), ``matched`` and ``printed``
+        ({method: row}), ``reference`` (PT-ADP's printed row).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Each family's sweep as a line (Pareto members filled, unsettled runs as open triangles at the
+        top edge), matched members as stars, printed members as crosses, the reference as a diamond.
+
+    Raises
+    ------
+    ConfigError
+        When ``study`` has no family sweep.
+    """
     if not study.get("sweeps"):
         raise ConfigError("study", "has no family sweep to draw")
     colours = figures._colours(list(study["sweeps"]))
@@ -84,7 +107,29 @@ def _draw_family(ax, method, rows, x_key, y_key, colour, labelled):
 def bandwidth_summary_figure(study: dict, channel: str = "pitch", amplitude_index: int = 0):
     """omega_B of ``channel`` against the sweep for every method of a bandwidth study (one colour each).
 
-    A sweep whose crossing was not measured is left out and counted in the method's label.
+    A sweep whose crossing was not measured (or whose measurement failed) is left out and counted in
+    the method's label.
+
+    Parameters
+    ----------
+    study : dict
+        :func:`analysis.paper_studies.bandwidth_study`'s result: per method ``sweeps_deg`` and
+        ``points`` (one bandwidth measurement per sweep).
+    channel : {"roll", "pitch", "yaw"}
+        Channel whose omega_B is drawn.
+    amplitude_index : int
+        Which excitation amplitude of each measurement to draw (0: the first, the one every method has).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        omega_B [rad/s] (log axis) against the sweep [deg], one line per method with a measured point,
+        and the actuator bandwidth [rad/s] as a horizontal line.
+
+    Raises
+    ------
+    ConfigError
+        When ``study`` is empty or no method has a measured omega_B in ``channel``.
     """
     if not study:
         raise ConfigError("study", "has no method to draw")
@@ -114,7 +159,26 @@ def bandwidth_summary_figure(study: dict, channel: str = "pitch", amplitude_inde
 
 
 def sweep_rate_figure(rows: list[dict], key: str = "peak_error_deg"):
-    """``key`` of the sweep-rate runs against the peak sweep rate, one curve per controller."""
+    """``key`` of the sweep-rate runs against the peak sweep rate, one curve per controller.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`analysis.paper_studies.sweep_rate_runs`'s rows (``label``, ``status``,
+        ``measured_peak_rate_deg_s`` and ``key``); rows whose status is not ``"ok"`` are left out.
+    key : {"peak_error_deg", "peak_moment_Nm"}
+        Quantity drawn: peak ``|e1|`` after the first 2 s [deg] or peak ``|M|`` [N m].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        ``key`` against the measured peak sweep rate [deg/s], log-log, one line per member label.
+
+    Raises
+    ------
+    ConfigError
+        When ``key`` is not one of the two, or no row is a completed run.
+    """
     labels = {"peak_error_deg": "peak |e1| after the first 2 s [deg]", "peak_moment_Nm": "peak |M| [N m]"}
     if key not in labels:
         raise ConfigError("key", f"must be one of {sorted(labels)}", key)

@@ -1,40 +1,30 @@
 """Stability margins of any controller, found by simulation of the nonlinear closed loop.
 
-Per channel i, the loop is perturbed at the plant input (where :mod:`lpv.margins` breaks it):
-the vehicle receives ``u*_i + k_i (u_i(t - tau_i) - u*_i)`` instead of the moment command
-``u_i(t)`` (:class:`nonlinear.scenario.FlightComputer` ``command_*`` fields), the other two
-channels unperturbed. ``k_i`` scales the moment effectiveness of the command path (the moment the
-vehicle receives per unit of command) about ``u*``, the command the unperturbed loop holds at the
-operating point, so that the trim itself is not scaled.
+Per channel i, the loop is perturbed at the plant input (where :mod:`lpv.margins` breaks it), the other two channels
+unperturbed: the vehicle receives ``u*_i + k_i (u_i(t - tau_i) - u*_i)`` instead of the moment command ``u_i(t)``
+(:class:`nonlinear.scenario.FlightComputer` ``command_*`` fields); ``k_i`` scales the moment effectiveness of the
+command path about ``u*``, the command the unperturbed loop holds at the operating point (the trim is not scaled).
+The delay margin is the largest added delay ``tau_i``, the upward / downward gain margin the largest / smallest
+``k_i`` (in dB), at which the loop still converges. Each is found by bisection to the tolerance of
+:class:`MarginSpec`: the middle of the final bracket (its error at most half the tolerance); a margin beyond the
+searched range is ``None`` with a note. Operating point: frozen sweep ``sweep_deg`` (sweep state and command),
+attitude command ``attitude_deg``, the nominal model as the plant (no mismatch, no disturbance), ideal flight
+computer; excitation: an initial attitude error of ``excitation_deg`` in channel i.
 
-* delay margin: the largest added delay ``tau_i`` at which the loop still converges;
-* upward / downward gain margin: the largest / smallest ``k_i`` (in dB) at which it still converges.
-
-Each is found by bisection between a value that converges and one that does not, to the tolerance
-of :class:`MarginSpec`; the reported margin is the middle of the final bracket (its error is at most
-half the tolerance). A margin beyond the searched range is ``None`` with a note.
-
-Operating point: frozen sweep ``sweep_deg`` (sweep state and command), attitude command
-``attitude_deg``, the nominal model as the plant (no mismatch, no disturbance), ideal flight
-computer. Excitation: an initial attitude error of ``excitation_deg`` in channel i.
-
-Convergence criterion (:func:`converges`): the run completes (no divergence; the guards stop a
-body rate above ``rate_stop_deg_s``), no surface is saturated (deflection or rate) in its second
-half, and the peak body rate of channel i over the last quarter of the run (its residual) is at
-most its peak over the quarter before, or below ``floor`` times its peak over the whole run, or
-at most :data:`RESIDUAL_FACTOR` times the residual of the unperturbed loop (same run length). For
-a linear loop the comparison of the quarters is the sign of the growth rate of the least damped
-mode once the others have decayed; near a margin that mode dominates. An unstable loop grows into
-saturation and ends in a limit cycle, which the saturation test rejects. A switching controller
-never comes to rest: its rates keep a small limit cycle, whose amplitude grows with an added
-delay; for it the margin is where that residual oscillation passes twice its unperturbed size,
-grows, or saturates a surface.
+Convergence criterion (:func:`converges`): the run completes (no divergence; the guards stop a body rate above
+``rate_stop_deg_s``), no surface is saturated (deflection or rate) in its second half, and the peak body rate of
+channel i over the last quarter of the run (its residual) is at most its peak over the quarter before, or below
+``floor`` times its peak over the whole run, or at most :data:`RESIDUAL_FACTOR` times the unperturbed loop's
+residual (same run length). For a linear loop the comparison of the quarters is the sign of the growth rate of the
+least damped mode once the others have decayed (near a margin that mode dominates). An unstable loop grows into
+saturation and a limit cycle, which the saturation test rejects. A switching controller never comes to rest: its
+rates keep a small limit cycle that grows with an added delay; its margin is where that residual oscillation passes
+twice its unperturbed size, grows, or saturates a surface.
 
 Linear reference (:func:`linear_reference`, scheduled linear controllers): the margins of
-:func:`lpv.margins.linear_margins`, and the same loop with the simulator's zero-order hold of the
-command over one step, which adds the delay ``dt/2`` (phase ``-w dt/2``; the hold's gain
-``sinc(w dt/2)`` differs from 1 by less than 0.1 % below the 157 rad/s actuator bandwidth at
-dt = 1 ms), as a fifth-order Pade approximation. The simulated margins are compared with the latter.
+:func:`lpv.margins.linear_margins`, and those of the same loop with the simulator's zero-order hold of the command
+over one step, the delay ``dt/2`` (phase ``-w dt/2``; the hold's gain ``sinc(w dt/2)`` is within 0.1 % of 1 below
+the 157 rad/s actuator bandwidth at dt = 1 ms) as a fifth-order Pade approximation: the simulated margins' reference.
 """
 
 from __future__ import annotations
@@ -63,7 +53,27 @@ _RATES = ("p", "q", "r")
 
 @dataclass(frozen=True)
 class MarginSpec:
-    """What a simulated margin study runs (angles in deg, times in s, gains in dB)."""
+    """What a simulated margin study runs (angles in deg, times in s, gains in dB).
+
+    Attributes
+    ----------
+    attitude_deg : tuple of 3 float
+        Attitude command (roll, pitch, yaw) of the operating point [deg].
+    sweep_deg, excitation_deg, dt_s : float
+        Frozen sweep of the operating point, initial attitude error of the perturbed channel [deg]; step [s].
+    duration_s, slow_duration_s, settle_s : float
+        Run lengths [s]: delay and upward gain margins; downward gain margin (slow loops); the run finding u*.
+    delay_max_s, delay_tolerance_s, gain_max_db, gain_tolerance_db : float
+        Search ranges and bisection tolerances: delay in ``[0, delay_max_s]`` [s], gain in ``+-gain_max_db`` [dB].
+    floor, rate_stop_deg_s : float
+        In (0, 1): a residual below ``floor`` times the run's peak body rate counts as converged; the body
+        rate at which the rate guard stops a run [deg/s].
+
+    Raises
+    ------
+    ConfigError
+        When a number (but the operating point) is not finite and > 0, ``floor`` >= 1 or a tolerance >= its range.
+    """
 
     sweep_deg: float = 15.0
     attitude_deg: tuple[float, float, float] = (0.0, 10.15, 0.0)
@@ -98,7 +108,27 @@ def operating_scenario(nominal, spec: MarginSpec, *, channel: int | None = None,
                        flight_computer: dict | None = None):
     """The margin runs' scenario: frozen sweep, nominal plant, no disturbance, rate guard "stop".
 
-    ``channel`` gets the initial error ``spec.excitation_deg`` (None: no error)."""
+    Parameters
+    ----------
+    nominal : VehicleModel
+        The plant of the runs (its disturbance switched off; no mismatch).
+    spec : MarginSpec
+    channel : int, optional
+        Channel (0 roll, 1 pitch, 2 yaw) given the initial error ``spec.excitation_deg``; None: none.
+    duration_s : float, optional
+        Run length [s] (default ``spec.duration_s``).
+    flight_computer : dict, optional
+        Fields of the scenario's :class:`~nonlinear.scenario.FlightComputer` (default: ideal).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ConfigError
+        When the scenario is invalid (a sweep or attitude out of range), under ``margins.scenario``.
+    """
     from nonlinear.scenario import Scenario
     from nonlinear.vehicle import Mismatch
 
@@ -116,14 +146,39 @@ def operating_scenario(nominal, spec: MarginSpec, *, channel: int | None = None,
 
 
 def residual_rate(result, channel: int) -> float:
-    """Peak body rate of ``channel`` over the last quarter of a run [rad/s]."""
+    """Peak body rate of ``channel`` over the last quarter of a run [rad/s].
+
+    Parameters
+    ----------
+    result : nonlinear.result.SimResult
+        A completed run (body rates ``p``, ``q``, ``r`` [rad/s]).
+    channel : int
+        Channel index (0 roll, 1 pitch, 2 yaw).
+
+    Returns
+    -------
+    float
+    """
     rate = np.abs(result[_RATES[channel]])
     return float(rate[rate.size - rate.size // 4:].max())
 
 
 def converges(result, channel: int, floor: float, residual: float = 0.0) -> bool:
-    """The convergence criterion of the module docstring on one completed run; ``residual`` is
-    the unperturbed loop's :func:`residual_rate` [rad/s]."""
+    """The convergence criterion of the module docstring on one completed run.
+
+    Parameters
+    ----------
+    result : nonlinear.result.SimResult
+        A completed run (body rates and saturation flags ``sat_a``, ``sat_e``, ``sat_r``).
+    channel : int
+        Index of the perturbed channel (0 roll, 1 pitch, 2 yaw).
+    floor, residual : float
+        :attr:`MarginSpec.floor`; the unperturbed loop's :func:`residual_rate` [rad/s] (0: not compared).
+
+    Returns
+    -------
+    bool
+    """
     rate = np.abs(result[_RATES[channel]])
     n = rate.size
     if any(np.any(result[flag][n // 2:] != 0.0) for flag in ("sat_a", "sat_e", "sat_r")):
@@ -134,8 +189,25 @@ def converges(result, channel: int, floor: float, residual: float = 0.0) -> bool
 
 
 def operating_command(controller, nominal, spec: MarginSpec) -> tuple[float, float, float]:
-    """u*: the mean moment command [N m] over the last second of an unperturbed run at the
-    operating point (zero initial error)."""
+    """u*: the mean moment command (x, y, z) [N m] over the last second of an unperturbed run at the
+    operating point (zero initial error, ``spec.settle_s`` long).
+
+    Parameters
+    ----------
+    controller : Controller
+    nominal : VehicleModel
+        The plant.
+    spec : MarginSpec
+
+    Returns
+    -------
+    tuple of 3 float
+
+    Raises
+    ------
+    ConfigError
+        When the unperturbed loop diverges at the operating point.
+    """
     outcome = simulate_quietly(operating_scenario(nominal, spec, duration_s=spec.settle_s), controller)
     if not outcome.ok:
         raise ConfigError("margins", f"the unperturbed loop diverges at the operating point: {outcome.message}")
@@ -146,7 +218,27 @@ def operating_command(controller, nominal, spec: MarginSpec) -> tuple[float, flo
 
 def perturbed_run(controller, nominal, spec: MarginSpec, channel: int, u_star, *, gain_db: float = 0.0,
                   delay_s: float = 0.0, duration_s: float | None = None):
-    """The run of the loop perturbed in ``channel`` by ``gain_db`` and ``delay_s`` (a RunOutcome)."""
+    """The run of the loop perturbed in ``channel`` by ``gain_db`` and ``delay_s``.
+
+    Parameters
+    ----------
+    controller : Controller
+    nominal : VehicleModel
+        The plant.
+    spec : MarginSpec
+    channel : int
+        Perturbed channel (0 roll, 1 pitch, 2 yaw); it also gets the initial error.
+    u_star : sequence of 3 float
+        Operating-point command u* [N m] (:func:`operating_command`), about which the gain acts.
+    gain_db, delay_s : float
+        Gain ``k`` [dB] and added delay [s] of the channel's command path (0: unperturbed).
+    duration_s : float, optional
+        Run length [s] (default ``spec.duration_s``).
+
+    Returns
+    -------
+    analysis.runs.RunOutcome
+    """
     gain, delay = [1.0, 1.0, 1.0], [0.0, 0.0, 0.0]
     gain[channel], delay[channel] = 10.0 ** (gain_db / 20.0), delay_s
     fc = {"command_gain": tuple(gain), "command_delay_s": tuple(delay), "command_reference_Nm": tuple(u_star)}
@@ -156,6 +248,15 @@ def perturbed_run(controller, nominal, spec: MarginSpec, channel: int, u_star, *
 
 def bisect(converged, stable: float, unstable: float, tolerance: float) -> dict:
     """Bisection of the boundary between ``stable`` (converges) and ``unstable``.
+
+    Parameters
+    ----------
+    converged : callable
+        ``converged(value) -> bool``: whether the loop perturbed by ``value`` converges.
+    stable, unstable : float
+        Ends of the searched range: the unperturbed value and the far end (unit of the perturbation, s or dB).
+    tolerance : float
+        Largest width of the final bracket, same unit.
 
     Returns
     -------
@@ -180,7 +281,26 @@ def bisect(converged, stable: float, unstable: float, tolerance: float) -> dict:
 
 
 def channel_margin(job, name: str, params: dict, nominal, spec: MarginSpec, u_star) -> dict:
-    """One margin (``job`` = (kind, channel index)) of controller ``name`` by bisection."""
+    """One margin of controller ``name`` by bisection.
+
+    Parameters
+    ----------
+    job : tuple of (str, int)
+        ``(kind, channel index)``, kind one of :data:`KINDS`.
+    name, params : str, dict
+        Registered controller and its parameters.
+    nominal : VehicleModel
+        Its nominal model, also the plant.
+    spec : MarginSpec
+    u_star : sequence of 3 float
+        Operating-point command [N m] (:func:`operating_command`).
+
+    Returns
+    -------
+    dict
+        ``kind``, ``channel`` (name), ``unit`` (``"s"`` or ``"dB"``), ``residual_rate_deg_s`` (of the
+        unperturbed run [deg/s]) and :func:`bisect`'s ``margin``, ``bracket``, ``runs``, ``note``.
+    """
     kind, channel = job
     controller = cached_controller(name, nominal, params)
     duration = spec.slow_duration_s if kind == "gain_down" else spec.duration_s
@@ -251,6 +371,15 @@ CRITERION = ("converged: the run completes (no divergence, body rates below the 
 def linear_reference(controller, nominal, spec: MarginSpec) -> dict:
     """Linear margins of a scheduled linear controller at ``spec.sweep_deg``, per channel.
 
+    Parameters
+    ----------
+    controller : Controller
+        A scheduled linear controller (``lpv_ref9``, ``lqr``: one with ``pack()``).
+    nominal : VehicleModel
+        The model the loops are linearised on.
+    spec : MarginSpec
+        Operating point (``sweep_deg``, ``attitude_deg``) and the step ``dt_s`` of the hold.
+
     Returns
     -------
     dict
@@ -303,6 +432,15 @@ def compare(simulated: dict, reference: dict, spec: MarginSpec) -> dict:
 
     The allowed difference is half the bisection tolerance (the error of the middle of the final
     bracket) plus :data:`LINEARISATION_ALLOWANCE` times the linear margin.
+
+    Parameters
+    ----------
+    simulated : dict
+        :func:`simulated_margins`'s result (its ``channels``).
+    reference : dict
+        :func:`linear_reference`'s result for the same controller.
+    spec : MarginSpec
+        The study's spec (the bisection tolerances).
 
     Returns
     -------
