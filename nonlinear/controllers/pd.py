@@ -19,7 +19,7 @@ from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.controllers.base import Controller, Parameters
 from nonlinear.packing import Packing, entries, entry
-from nonlinear.plant import R_dot, R_matrix, cross, gravity_moment, inertia, inertia_derivative, matvec, solve3
+from nonlinear.plant import cramer3, euler_rate_dot_terms, euler_rate_terms, gravity_moment_terms, inertia_terms, row_dot
 
 #: packed parameters pc
 PARAMS = Packing("C_", "NC", (entry("KP", "k_p"), entry("KD", "k_d"), entry("FL", "feedback_linearisation")))
@@ -31,27 +31,50 @@ SIGNALS.export(globals())
 
 @jit
 def _output(t, y, xc, pc, pn, sig):
-    Om, omega, d1 = y[L.Y_OM:L.Y_OM + 3], y[L.Y_W:L.Y_W + 3], y[L.Y_D1]
-    R = R_matrix(Om)
-    e1 = Om - y[L.Y_OMC:L.Y_OMC + 3]
-    dOm = matvec(R, omega)
-    e2 = dOm - y[L.Y_DOMC:L.Y_DOMC + 3]
-    a = -pc[C_KP] * e1 - pc[C_KD] * e2
-    J = inertia(d1, pn)
-    fl = pc[C_FL]
-    if fl != 0.0:
-        a = a + y[L.Y_DDOMC:L.Y_DDOMC + 3] - matvec(R_dot(Om, dOm), omega)
-    u = matvec(J, solve3(R, a))
-    if fl != 0.0:
-        Jdot = inertia_derivative(d1, pn) * y[L.Y_D1D]
-        u = u + cross(omega, matvec(J, omega)) + matvec(Jdot, omega) - gravity_moment(Om, d1, pn) * pn[L.P_ON_GRAV]
-    sig[S_E1:S_E1 + 3] = e1
+    # Scalars and tuples only (no temporary arrays): the same products and sums, in the same
+    # order, as the array form  u = J R^-1 a + omega x J omega + Jdot omega - M_SG  written with
+    # R_matrix, matvec, solve3, cross and gravity_moment of nonlinear.plant (tested bit for bit).
+    roll, pitch = y[L.Y_OM], y[L.Y_OM + 1]
+    w0, w1, w2, d1 = y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2], y[L.Y_D1]
+    R = euler_rate_terms(roll, pitch)
+    e10, e11, e12 = roll - y[L.Y_OMC], pitch - y[L.Y_OMC + 1], y[L.Y_OM + 2] - y[L.Y_OMC + 2]
+    dOm0, dOm1, dOm2 = row_dot(R, 0, w0, w1, w2), row_dot(R, 1, w0, w1, w2), row_dot(R, 2, w0, w1, w2)
+    kp, kd = pc[C_KP], pc[C_KD]
+    a0 = -kp * e10 - kd * (dOm0 - y[L.Y_DOMC])
+    a1 = -kp * e11 - kd * (dOm1 - y[L.Y_DOMC + 1])
+    a2 = -kp * e12 - kd * (dOm2 - y[L.Y_DOMC + 2])
+    J, dJ = inertia_terms(d1, pn)
+    fl = pc[C_FL] != 0.0
+    if fl:
+        Rd = euler_rate_dot_terms(roll, pitch, dOm0, dOm1)
+        a0 = a0 + y[L.Y_DDOMC] - row_dot(Rd, 0, w0, w1, w2)
+        a1 = a1 + y[L.Y_DDOMC + 1] - row_dot(Rd, 1, w0, w1, w2)
+        a2 = a2 + y[L.Y_DDOMC + 2] - row_dot(Rd, 2, w0, w1, w2)
+    v0, v1, v2 = cramer3(R[0], R[1], R[2], R[3], R[4], R[5], R[6], R[7], R[8], a0, a1, a2)
+    u0, u1, u2 = row_dot(J, 0, v0, v1, v2), row_dot(J, 1, v0, v1, v2), row_dot(J, 2, v0, v1, v2)
+    if fl:
+        d1d = y[L.Y_D1D]
+        Jw0, Jw1, Jw2 = row_dot(J, 0, w0, w1, w2), row_dot(J, 1, w0, w1, w2), row_dot(J, 2, w0, w1, w2)
+        # Jdot omega with Jdot = diag(dJ) d1d: its zero entries times omega are kept (0 * d1d * w is
+        # a signed zero; the sums then match the matrix product's to the sign of a zero)
+        z = 0.0 * d1d
+        jdw0 = dJ[0] * d1d * w0 + z * w1 + z * w2
+        jdw1 = z * w0 + dJ[1] * d1d * w1 + z * w2
+        jdw2 = z * w0 + z * w1 + dJ[2] * d1d * w2
+        on_grav = pn[L.P_ON_GRAV]
+        m0, m1, m2 = gravity_moment_terms(roll, pitch, d1, pn)
+        u0 = u0 + (w1 * Jw2 - w2 * Jw1) + jdw0 - m0 * on_grav
+        u1 = u1 + (w2 * Jw0 - w0 * Jw2) + jdw1 - m1 * on_grav
+        u2 = u2 + (w0 * Jw1 - w1 * Jw0) + jdw2 - m2 * on_grav
+    sig[S_E1], sig[S_E1 + 1], sig[S_E1 + 2] = e10, e11, e12
+    u = np.empty(3)
+    u[0], u[1], u[2] = u0, u1, u2
     return u
 
 
 @jit
 def _derivative(t, y, xc, u, pc, pn):
-    return np.zeros(0)
+    return xc[:0]   # no states: an empty view, no allocation (this runs four times per step)
 
 
 class PD(Controller):
