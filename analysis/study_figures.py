@@ -40,10 +40,24 @@ def distribution_figure(table, metric: str, *, kind: str = "box"):
     Parameters
     ----------
     table : pandas.DataFrame
-        A study table.
+        A study table (:func:`analysis.study.run_study`), one row per run, with the columns
+        ``controller`` and ``roll.<metric>``, ``pitch.<metric>``, ``yaw.<metric>``.
     metric : str
-        Per-channel metric name without the channel, e.g. ``"peak_moment_Nm"``.
+        Per-channel metric name without the channel, e.g. ``"peak_moment_Nm"``; its axis label (with
+        unit) comes from :data:`analysis.study.SUMMARY_METRICS` when listed there.
     kind : {"box", "hist"}
+        Box plot per controller, or overlaid histograms (:func:`analysis.figures.distribution_figure`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The worst channel's value of every run, per controller in the table's order; diverged (NaN) and
+        never settled (inf) runs are not drawn but counted in the controller's label.
+
+    Raises
+    ------
+    ConfigError
+        When ``table`` is empty.
     """
     samples = {}
     for name in _controllers(table):
@@ -57,7 +71,26 @@ def distribution_figure(table, metric: str, *, kind: str = "box"):
 
 
 def distribution_figures(table, out_dir) -> list[Path]:
-    """Save the Monte Carlo figures of :data:`DISTRIBUTION_FILES` present in ``table``."""
+    """Save the Monte Carlo figures of :data:`DISTRIBUTION_FILES` present in ``table``.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A study table (:func:`distribution_figure`); a metric without its ``roll.<metric>`` column is
+        skipped.
+    out_dir : path-like
+        Folder of the PNG files, created if missing.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, in the order of :data:`DISTRIBUTION_FILES` (box plots).
+
+    Raises
+    ------
+    ConfigError
+        When ``table`` is empty but has a metric's columns.
+    """
     out_dir = Path(out_dir)
     paths = []
     for metric, file_name in DISTRIBUTION_FILES.items():
@@ -74,9 +107,23 @@ def sweep_figure(table, param: str, metric: str = "settling_time_s.0.1"):
     table : pandas.DataFrame
         A study table with the column ``param.<param>``.
     param : str
-        The swept study parameter (``"ptadp.T_c"``).
+        The swept study parameter (``"ptadp.T_c"``); the x axis, its unit read from the name (``T_c`` and
+        ``*_s`` [s], ``*_deg`` [deg], ``*_Nm`` [N m], ``*_rad`` [rad], else [-]).
     metric : str
-        Per-channel metric name without the channel.
+        Per-channel metric name without the channel (default: settling time t_s(0.1 deg) [s]).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Per controller the median over the completed runs at each value of ``param`` (replicates and
+        other grid parameters), with their minimum and maximum as points when they differ; for
+        ``<controller>.T_c`` against a settling time, the line ``t_s = T_c``. Runs that never settled
+        are left out and counted in the title.
+
+    Raises
+    ------
+    ConfigError
+        When ``param`` is not a parameter of the table, the table is empty, or no run has a finite value.
     """
     column = f"param.{param}"
     if column not in table.columns:
@@ -123,7 +170,30 @@ def _axis_label(param: str) -> str:
 
 
 def sweep_figures(table, params, out_dir, metric: str = "settling_time_s.0.1") -> list[Path]:
-    """Save :func:`sweep_figure` for each swept parameter as ``sweep_<param>.png``."""
+    """Save :func:`sweep_figure` for each swept parameter as ``sweep_<param>.png``.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A study table with a ``param.<param>`` column for each of ``params``.
+    params : iterable of str
+        Swept study parameters (``"ptadp.T_c"``); characters other than letters, digits and ``._-`` are
+        replaced by ``_`` in the file name.
+    out_dir : path-like
+        Folder of the PNG files, created if missing.
+    metric : str
+        Per-channel metric drawn (:func:`sweep_figure`).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, one per parameter, in order.
+
+    Raises
+    ------
+    ConfigError
+        As :func:`sweep_figure`.
+    """
     out_dir = Path(out_dir)
     paths = []
     for param in params:
@@ -135,6 +205,9 @@ def sweep_figures(table, params, out_dir, metric: str = "settling_time_s.0.1") -
 def sensitivity_figure(measurement: dict, channel: str, *, reference: dict | None = None, title: str = ""):
     """|S_i| and |T_i| of one channel against frequency, per amplitude (a Figure).
 
+    Measured points are drawn with their 95 % intervals; points that are not measurable are left
+    out and counted in the legend.
+
     Parameters
     ----------
     measurement : dict
@@ -144,9 +217,17 @@ def sensitivity_figure(measurement: dict, channel: str, *, reference: dict | Non
     reference : dict, optional
         :func:`analysis.bandwidth.linear_reference` of the same grid, drawn as lines.
     title : str, optional
+        Figure title (default: the controller, the channel and the sweep [deg] of the measurement).
 
-    Measured points are drawn with their 95 % intervals; points that are not measurable are left
-    out and counted in the legend.
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Gains [-] against frequency [rad/s], log-log, with the -3 dB line and the actuator bandwidth.
+
+    Raises
+    ------
+    ConfigError
+        When the measurement has no measurable point in ``channel``.
     """
     curves = []
     # one colour per (S or T, amplitude): blues for |S|, reds for |T|, never the same twice
