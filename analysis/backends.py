@@ -332,7 +332,8 @@ def parallel_map(function, items, workers: int | None = None) -> list:
     items : iterable
         The items.
     workers : int, optional
-        Worker processes (default: all cores).
+        Worker processes (default 1: every item in this process, which is also what a worker that
+        maps items of its own should use).
 
     Returns
     -------

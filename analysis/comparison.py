@@ -9,7 +9,8 @@
 * each baseline at its printed parameters, beside its matched member.
 
 Every number comes from a simulation of that member; the sweep points run in parallel
-(:func:`analysis.backends.parallel_map`), the search's members one after another.
+(:func:`analysis.backends.parallel_map`), and so do the baselines' searches, each of which runs its
+members one after another.
 """
 
 from __future__ import annotations
@@ -58,6 +59,15 @@ def _sweep_point(job, scenario):
     return evaluate_member(FAMILIES[method], value, scenario)
 
 
+def _match_and_print(method, scenario, sweeps, reference, rtol):
+    """One baseline's matched member (its search one member after another) and its printed row."""
+    family = FAMILIES[method]
+    match = match_member(family, sweeps[method], reference,
+                         lambda value: evaluate_member(family, value, scenario), rtol=rtol)
+    return ({**match.row, "rule": match.rule, "evaluations": match.evaluations},
+            printed_member(method, scenario))
+
+
 def comparison_study(scenario, methods=("esoft", "lpv_ref9", "lqr"), *, points: int = 8,
                      workers: int | None = None, rtol: float = 0.02) -> dict:
     """Sweep, match and compare (module docstring).
@@ -71,7 +81,7 @@ def comparison_study(scenario, methods=("esoft", "lpv_ref9", "lqr"), *, points: 
     points : int
         Knob values per family sweep, >= 8 for the report.
     workers : int, optional
-        Processes for the sweep.
+        Processes for the sweep and the searches (default 1).
     rtol : float
         Relative knob tolerance of the matching search.
 
@@ -95,13 +105,10 @@ def comparison_study(scenario, methods=("esoft", "lpv_ref9", "lqr"), *, points: 
     for family_rows in sweeps.values():
         for row, front in zip(family_rows, pareto_mask(family_rows)):
             row["pareto"] = front
-    matched, printed = {}, {}
-    for method in methods:
-        family = FAMILIES[method]
-        match = match_member(family, sweeps[method], reference,
-                             lambda value, f=family: evaluate_member(f, value, scenario), rtol=rtol)
-        matched[method] = {**match.row, "rule": match.rule, "evaluations": match.evaluations}
-        printed[method] = printed_member(method, scenario)
+    searches = parallel_map(partial(_match_and_print, scenario=scenario, sweeps=sweeps, reference=reference,
+                                    rtol=rtol), list(methods), workers)
+    matched = {m: found for m, (found, _) in zip(methods, searches)}
+    printed = {m: row for m, (_, row) in zip(methods, searches)}
     families = {m: {"knob": FAMILIES[m].knob, "unit": FAMILIES[m].unit, "range": [FAMILIES[m].low, FAMILIES[m].high],
                     "limits": FAMILIES[m].limits} for m in everyone}
     return {"reference": reference, "printed": printed, "sweeps": sweeps, "matched": matched, "families": families}

@@ -186,6 +186,7 @@ def run_bandwidth(args) -> int:
     import json
     import sys
 
+    from analysis.backends import default_workers
     from analysis.bandwidth import LINEAR_CONTROLLERS, BandwidthSpec, linear_reference, measure_bandwidth, validation
     from analysis.runs import cached_controller
     from hmv.registry import REGISTRY
@@ -204,7 +205,7 @@ def run_bandwidth(args) -> int:
     params = controller_params(data, args.controller)
     nominal = VehicleModel()
     start = time.perf_counter()
-    report = measure_bandwidth(args.controller, nominal, spec, params, args.workers)
+    report = measure_bandwidth(args.controller, nominal, spec, params, args.workers or default_workers())
     if args.controller in LINEAR_CONTROLLERS and report["status"] == "ok" and args.flight_computer == "ideal":
         report["linear"] = validation(report, linear_reference(nominal, cached_controller(args.controller, nominal,
                                                                                           params), spec))
@@ -412,6 +413,7 @@ def run_margins(args) -> int:
     import json
     import sys
 
+    from analysis.backends import default_workers
     from analysis.runs import cached_controller
     from analysis.simulated_margins import LINEAR_CONTROLLERS, MarginSpec, compare, linear_reference, simulated_margins
     from hmv.registry import REGISTRY
@@ -425,7 +427,7 @@ def run_margins(args) -> int:
     data = read_toml(args.config) if args.config else {}
     params = controller_params(data, args.controller)
     nominal = VehicleModel()
-    report = simulated_margins(args.controller, nominal, spec, params, args.workers)
+    report = simulated_margins(args.controller, nominal, spec, params, args.workers or default_workers())
     if args.controller in LINEAR_CONTROLLERS:
         reference = linear_reference(cached_controller(args.controller, nominal, params), nominal, spec)
         report["linear"] = compare(report, reference, spec)

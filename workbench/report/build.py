@@ -252,9 +252,9 @@ def _fair_comparison(scenario, settings, params, metrics, workers, bar) -> dict:
     baselines = [m for m in MATCHED if m in settings.study_methods]
     matched = {}
     if baselines:
-        # serial: its lpv_ref9 members solve LMIs, and Clarabel's thread pool, started in this process,
-        # does not exist in a forked worker (a solve there waits for it forever)
-        out["comparison"] = comparison_study(scenario, baselines, points=settings.comparison_points, workers=1,
+        # its lpv_ref9 members solve LMIs in forked workers: safe, every solve runs on one thread
+        # (lpv.lmi_problem.solver_options)
+        out["comparison"] = comparison_study(scenario, baselines, points=settings.comparison_points, workers=workers,
                                              rtol=settings.comparison_rtol)
         matched = studies.matched_params(out["comparison"]["matched"])
         for m, p in matched.items():   # built here, inherited by the forked workers

@@ -1,0 +1,19 @@
+"""analysis.comparison: the Pareto sweep and the matched-member searches, serial and in parallel."""
+
+from __future__ import annotations
+
+import json
+
+from analysis.comparison import comparison_study
+from nonlinear.scenario import build_scenario
+
+
+def test_parallel_study_equals_the_serial_one():
+    """Every member is a deterministic simulation, so the sweep and the searches give the same rows
+    (every figure, the matched knob values and the search's evaluation counts) in 1 and 2 workers."""
+    scenario = build_scenario("paper").replace(duration_s=5.0)   # short: the equality is the point
+    serial = comparison_study(scenario, ("esoft", "lqr"), points=2, workers=1, rtol=0.5)
+    parallel = comparison_study(scenario, ("esoft", "lqr"), points=2, workers=2, rtol=0.5)
+    assert json.dumps(parallel, sort_keys=True) == json.dumps(serial, sort_keys=True)
+    assert set(parallel["matched"]) == {"esoft", "lqr"}
+    assert all(row["evaluations"] >= 0 for row in parallel["matched"].values())
