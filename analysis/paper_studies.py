@@ -1,10 +1,11 @@
 """Studies of the paper's claims that need closed-loop runs.
 
-Each study is a function of a base scenario and its grid; it runs the
-simulator and returns plain rows (JSON-ready dicts) plus, where a figure needs
-them, the results. A run that diverges is a row with ``status = "diverged"``
-and the simulator's message, never an exception: a failing configuration is a
-finding.
+Each study is a function of a base scenario (:class:`nonlinear.scenario.Scenario`) and its grid; it runs the
+simulator and returns plain rows (JSON-ready dicts) plus, where a figure needs them, the results. A run that
+diverges is a row with ``status = "diverged"`` and the simulator's message, never an exception: a failing
+configuration is a finding. Arguments: ``method``/``methods``: registry names of controllers; ``params``: a
+controller's keyword parameters (PT-ADP's in its studies) or ``{method: parameters}`` where a study runs several
+(None: the printed ones); ``workers``: processes of :func:`analysis.backends.parallel_map` (None: all cores).
 """
 
 from __future__ import annotations
@@ -24,9 +25,20 @@ LINEAR = ("lpv_ref9", "lqr")
 
 
 def controller(method: str, nominal, params: dict | None = None):
-    """The controller ``method`` on ``nominal`` with ``params``, built once per process
-    (:func:`analysis.study.cached_controller`: ``lpv_ref9`` solves its LMIs at construction;
-    a simulation does not change a controller, so one instance serves every run)."""
+    """The controller ``method`` designed on ``nominal`` with ``params``, built once per process (a run does not
+    change a controller, and ``lpv_ref9`` solves its LMIs at construction): :func:`analysis.runs.cached_controller`.
+
+    Parameters
+    ----------
+    method : str
+    nominal : VehicleModel
+    params : dict, optional
+
+    Returns
+    -------
+    Controller
+        The shared instance (not to be mutated).
+    """
     return cached_controller(method, nominal, params or {})
 
 
@@ -49,11 +61,10 @@ def worst_settling(metrics: dict | None, threshold: str = "0.1") -> float:
 def theorem_setting(scenario):
     """Theorem 3's setting: exact model (no mismatch), no disturbance, ideal actuators.
 
-    The airframe moment is switched off too: with an exact model the controller
-    cancels it exactly, and off it cannot be extrapolated far outside the
-    fits' 0-12 deg of alpha, where large initial errors take the vehicle (the
-    extrapolated fits reach 1e4 N m there, and a 1 % allocation lag during the
-    sweep - g^-1 is taken at the commanded sweep - then dominates the run).
+    The airframe moment is switched off too: with an exact model the controller cancels it exactly, and off it
+    cannot be extrapolated far outside the fits' 0-12 deg of alpha, where large initial errors take the vehicle (the
+    extrapolated fits reach 1e4 N m there, and a 1 % allocation lag during the sweep - g^-1 is taken at the
+    commanded sweep - then dominates the run).
     """
     return scenario.replace(mismatch={"inertia": 1.0, "Cm_alpha": 1.0, "effectiveness": 1.0},
                             vehicle={"disturbance": False, "actuators": False, "aerodynamics": False})
@@ -73,16 +84,42 @@ def prescribed_time_point(T_c: float, scenario, params: dict | None = None) -> d
 
 
 def prescribed_time_study(scenario, T_c_values, params: dict | None = None, workers: int | None = None) -> list[dict]:
-    """PT-ADP actual convergence time against the prescribed time T_c, one row per T_c."""
+    """PT-ADP actual convergence time against the prescribed time T_c, one row per T_c.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    T_c_values : iterable of float
+        Prescribed times [s].
+    params : dict, optional
+    workers : int, optional
+
+    Returns
+    -------
+    list of dict
+        Per T_c, in order: ``T_c_s`` and, on the scenario and in :func:`theorem_setting`,
+        ``t_s_0.1_<case>_s``, ``t_s_0.01_<case>_s`` (worst channel [s], inf: not settled), ``status_<case>``.
+    """
     return parallel_map(partial(prescribed_time_point, scenario=scenario, params=params), T_c_values, workers)
 
 
 def moved_command(scenario, error_deg: float, direction=(-1.0, 1.0, 1.0)):
     """The scenario with the *command* moved so that e1(0) = error_deg * direction [deg].
 
-    The former initial-error study; its large errors command attitudes that cannot be trimmed
-    (:func:`analysis.trim.require_trimmable` rejects them), so the study now offsets the initial
-    attitude instead (:func:`with_initial_offset`).
+    Large errors command attitudes that cannot be trimmed (:func:`analysis.trim.require_trimmable`
+    rejects them); the C4 study offsets the initial attitude instead (:func:`with_initial_offset`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    error_deg : float
+        Size of the initial error [deg].
+    direction : sequence of 3 float
+        Its sign per channel (roll, pitch, yaw).
+
+    Returns
+    -------
+    Scenario
     """
     att = np.asarray(scenario.initial_attitude_deg)
     command = att - error_deg * np.asarray(direction, dtype=float)
@@ -135,10 +172,9 @@ def _alpha_range(result) -> tuple[float, float]:
 def initial_offset_point(offset_deg: float, scenario, methods, params: dict | None = None) -> dict:
     """One row of the C4 study at one initial attitude offset [deg].
 
-    Columns: the offset applied and the initial error; per method t_s(0.1 deg) with the sweep;
-    PT-ADP also without the sweep (``ptadp_frozen_*``) and in the theorem's setting
-    (``ptadp_theorem_*``); the angle of attack range PT-ADP visited (both runs on the plant) and
-    ``extrapolated`` when it left the aerodynamic fits.
+    Columns: the offset applied and the initial error; per method t_s(0.1 deg) with the sweep; PT-ADP also without
+    the sweep (``ptadp_frozen_*``) and in the theorem's setting (``ptadp_theorem_*``); the angle of attack range
+    PT-ADP visited (both runs on the plant) and ``extrapolated`` when it left the aerodynamic fits.
     """
     from nonlinear.aero import ALPHA_VALID_DEG
 
@@ -177,12 +213,20 @@ def initial_offset_study(scenario, offsets_deg, methods, params: dict | None = N
                          workers: int | None = None) -> dict:
     """Claim C4: settling time against the initial attitude offset, the command kept.
 
+    Parameters
+    ----------
+    scenario : Scenario
+    offsets_deg : iterable of float
+        Initial attitude offsets [deg] (:func:`with_initial_offset`).
+    methods : sequence of str
+    params : dict, optional
+    workers : int, optional
+
     Returns
     -------
     dict
-        ``trim``: the trim of the command (:func:`analysis.trim.require_trimmable`; an untrimmable
-        command is a ConfigError before any run), ``rows``: one per offset
-        (:func:`initial_offset_point`).
+        ``trim``: the trim of the command (:func:`analysis.trim.require_trimmable`; an untrimmable command is a
+        ConfigError before any run), ``rows``: one per offset (:func:`initial_offset_point`).
     """
     from analysis.trim import require_trimmable
 
@@ -209,8 +253,17 @@ def _summary(metrics: dict | None, status: str, message: str) -> dict:
 def exponent_study(scenario, params: dict | None = None) -> dict:
     """PT-ADP with the printed and with the corrected sliding-surface exponent.
 
-    Returns ``{"printed": summary, "corrected": summary, "results": {...}}``;
-    a diverged run has no result.
+    Parameters
+    ----------
+    scenario : Scenario
+    params : dict, optional
+
+    Returns
+    -------
+    dict
+        ``printed``, ``corrected``: ``status`` and the worst channel's ``t_s_0.1_s``, ``t_s_0.01_s``,
+        ``steady_accuracy_deg``, ``peak_moment_Nm``, summed ``energy_N2m2s``, ``saturation_fraction`` and PT-ADP's
+        peaks and norms (a diverged run: ``message``); ``results``: the SimResults that completed.
     """
     out, results = {}, {}
     for exponent in ("printed", "corrected"):
@@ -223,7 +276,20 @@ def exponent_study(scenario, params: dict | None = None) -> dict:
 
 
 def adp_study(scenario, params: dict | None = None, scalings=("none", "degrees", "normalized")) -> dict:
-    """The ADP contribution: PT-ADP without the ADP term, and with it under each scaling."""
+    """The ADP contribution: PT-ADP without the ADP term, and with it under each scaling.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    params : dict, optional
+    scalings : sequence of str
+        Values of PT-ADP's ``adp_scaling``.
+
+    Returns
+    -------
+    dict
+        ``adp_off`` and ``adp_<scaling>``, each summarised as in :func:`exponent_study`; ``results``.
+    """
     out, results = {}, {}
     variants = {"adp_off": {"adp": False}}
     variants.update({f"adp_{s}": {"adp": True, "adp_scaling": s} for s in scalings})
@@ -240,12 +306,24 @@ def bandwidth_study(nominal, sweeps_deg, methods, params: dict | None = None, wo
                     spec=None, judged=("ptadp",)) -> dict:
     """omega_B and omega_BT across the sweep per method, and the margins of the linear ones.
 
-    Every method is measured on the nonlinear model (:func:`analysis.bandwidth.measure_bandwidth`
-    with ``spec``): the methods of ``judged`` (those whose claim rests on it) at every sweep and
-    amplitude, the others at the middle sweep and the first amplitude, which keeps the report's
-    cost down. The linear controllers (``lpv_ref9``, ``lqr``) also get their linear S_i, T_i at the
-    sweeps measured (the measurement's reference) and their margins at every sweep
-    (:func:`lpv.margins.linear_margins`, actuators in the loop).
+    Every method is measured on the nonlinear model (:func:`analysis.bandwidth.measure_bandwidth` with ``spec``):
+    the methods of ``judged`` (those whose claim rests on it) at every sweep and amplitude, the others at the middle
+    sweep and the first amplitude, which keeps the report's cost down. The linear controllers (``lpv_ref9``,
+    ``lqr``) also get their linear S_i, T_i at the sweeps measured (the measurement's reference) and their margins
+    at every sweep (:func:`lpv.margins.linear_margins`, actuators in the loop).
+
+    Parameters
+    ----------
+    nominal : VehicleModel
+        Design model and plant of the measurements.
+    sweeps_deg : sequence of float
+    methods, judged : sequence of str
+        The methods measured; those measured at every sweep and amplitude.
+    params : dict, optional
+    workers : int, optional
+        Processes of each measurement.
+    spec : analysis.bandwidth.BandwidthSpec, optional
+        Excitation and grid (default ``BandwidthSpec()``); its ``sigma_deg`` is replaced by each sweep.
 
     Returns
     -------
@@ -277,7 +355,18 @@ def bandwidth_study(nominal, sweeps_deg, methods, params: dict | None = None, wo
 
 
 def matched_params(matched: dict) -> dict:
-    """``{method: parameters}`` of each matched member of :func:`analysis.comparison.comparison_study`."""
+    """``{method: parameters}`` of each matched member of :func:`analysis.comparison.comparison_study`.
+
+    Parameters
+    ----------
+    matched : dict
+        The study's ``matched``: ``{method: row}``, each with ``status`` and the knob ``value``.
+
+    Returns
+    -------
+    dict
+        The parameters of each member whose status is ``"ok"``.
+    """
     from analysis.tuning import FAMILIES
 
     return {m: FAMILIES[m].params(row["value"]) for m, row in matched.items() if row["status"] == "ok"}
@@ -293,7 +382,20 @@ def _metrics_point(job, scenario):
 
 
 def metrics_runs(scenario, jobs: dict, workers: int | None = None) -> dict:
-    """Metrics-only runs: ``{label: (method, params)}`` -> ``{label: {"status", "message", "metrics"}}``."""
+    """Metrics-only runs (no log) on ``scenario``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    jobs : dict
+        ``{label: (method, params)}``.
+    workers : int, optional
+
+    Returns
+    -------
+    dict
+        ``{label: {"status", "message", "metrics"}}``, metrics :func:`analysis.metrics.stream_metrics` or None.
+    """
     rows = parallel_map(partial(_metrics_point, scenario=scenario), list(jobs.values()), workers)
     return dict(zip(jobs, rows))
 
@@ -342,13 +444,14 @@ def sweep_rate_runs(scenario, members: dict, durations, workers: int | None = No
         ``{label: (method, params)}``.
     durations : sequence of float
         Sweep-command durations [s].
+    workers : int, optional
 
     Returns
     -------
     list of dict
-        Per (member, duration): ``peak_error_deg`` (worst channel max |e1| from the sweep's start
-        to the end of the run), ``peak_moment_Nm`` and ``energy_N2m2s`` (summed) over the same
-        window, the measured peak sweep rate, or a diverged row.
+        Per (member, duration): ``peak_error_deg`` (worst channel max |e1| from the sweep's start to the end of the
+        run), ``peak_moment_Nm`` and ``energy_N2m2s`` (summed) over the same window, the measured peak sweep rate,
+        or a diverged row.
     """
     jobs = [(label, method, params, float(d)) for label, (method, params) in members.items() for d in durations]
     return parallel_map(partial(_sweep_rate_point, scenario=scenario), jobs, workers)
@@ -374,9 +477,9 @@ def montecarlo_percentiles(table, methods, *, resamples: int = 2000, seed: int =
     Returns
     -------
     list of dict
-        ``{"controller", "metric", "runs", "diverged", "not_finite", "median": Interval dict,
-        "p95": Interval dict}``; diverged runs are left out of the sample, a run that never settled
-        is ``inf`` (an interval bound that reaches it is ``inf``).
+        ``{"controller", "metric", "runs", "diverged", "not_finite", "median": Interval dict, "p95": Interval
+        dict}``; diverged runs are left out of the sample, a run that never settled is ``inf`` (an interval bound
+        that reaches it is ``inf``).
     """
     from analysis.bootstrap import percentile_interval
     from analysis.study import SUMMARY_METRICS, worst_channel
