@@ -13,6 +13,8 @@ nonlinear controllers (PT-ADP) have no certificate here and are only simulated.
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from lpv.gridded import constant_basis
@@ -28,13 +30,42 @@ __all__ = ["SWEEP_DURATIONS_S", "certified_sweep_study"]
 SWEEP_DURATIONS_S = (10.0, 2.0, 1.0, 1e-3)
 
 
+def _rate_bounded_row(job, nominal, start_deg: float, end_deg: float, grid_points: int, basis: str) -> dict:
+    """One (manoeuvre, controller) row of :func:`certified_sweep_study`."""
+    name, controller, duration, nu = job
+    table, sweep_range, attitude, weights = controller_schedule(controller, f"controllers.{name}")
+    design = controller.design
+    grid = np.linspace(*sweep_range, grid_points)
+    system = schedule_system(nominal, table, grid, weights=weights, attitude_deg=attitude,
+                             rate_bound_deg_s=nu, basis=basis, label=name)
+    bound = analyze_rate_bounded(system)
+    # constant X: no dX/dsigma term, but the plant's own rate term A_rate at +-nu stays in
+    constant = analyze_rate_bounded(system.with_basis(constant_basis(grid.size)))
+    frozen = max(hinf_norm(system.A[k], system.B[k], system.C[k], system.D[k]).value for k in range(grid.size))
+    row = {"controller": name, "duration_s": duration, "peak_rate_deg_s": nu,
+           "gamma": bound.gamma_certified if bound.certified else None, "status": bound.status,
+           "gamma_constant_X": constant.gamma_certified if constant.certified else None,
+           "frozen_lower_bound": frozen}
+    if isinstance(design, RegionalDesign) and design.certified:
+        switches = sweep_switches(design.spec.boundaries_deg, nominal=nominal, start_deg=start_deg,
+                                  end_deg=end_deg, duration_s=duration)
+        cert = regional_certificate(design, nominal=nominal, rate_bound_deg_s=nu)
+        dwell = cert.get("with_rate_terms", cert["with_frozen_decay"])["dwell_time_s"]
+        row.update(dwell_time_s=dwell, min_switch_interval_s=switches.min_interval_s,
+                   dwell_met=None if switches.min_interval_s is None or dwell is None
+                   else bool(switches.min_interval_s >= dwell))
+    return row
+
+
 def certified_sweep_study(nominal, controllers: dict, *, durations=SWEEP_DURATIONS_S, start_deg: float = 10.0,
-                          end_deg: float = 20.0, grid_points: int = 9, basis: str = "1,s,s2") -> list[dict]:
+                          end_deg: float = 20.0, grid_points: int = 9, basis: str = "1,s,s2",
+                          mapper=None) -> list[dict]:
     """One row per (manoeuvre, controller): peak sweep rate, certified gamma, bounds, dwell check.
 
     Parameters
     ----------
     nominal : VehicleModel
+        The model the schedules are analysed on.
     controllers : dict
         Name -> a scheduled linear controller (its ``design.schedule_table()``, ``options()`` with
         ``sweep_range_deg`` and ``attitude_deg``, and ``spec.weights``), for example ``lpv_ref9``,
@@ -47,41 +78,31 @@ def certified_sweep_study(nominal, controllers: dict, *, durations=SWEEP_DURATIO
         Analysis sweeps over each controller's range.
     basis : str
         Basis of the analysis certificate.
+    mapper : callable, optional
+        ``mapper(function, items) -> list`` in the order of ``items``, to run the analyses in
+        parallel (for example :func:`analysis.backends.parallel_map` with its workers bound); the
+        default runs them one after another here. Every analysis is independent, so the rows do
+        not depend on it.
 
     Returns
     -------
     list of dict
-        One row per manoeuvre and controller.
+        One row per manoeuvre and controller (controllers in the outer loop): ``controller``,
+        ``duration_s``, ``peak_rate_deg_s`` [deg/s], ``gamma`` (rate-bounded, None when not
+        certified), ``status``, ``gamma_constant_X`` (X constant, the plant's rate term in),
+        ``frozen_lower_bound`` (the worst frozen-point H-infinity norm), and for a certified regional design
+        ``dwell_time_s``, ``min_switch_interval_s`` [s] and ``dwell_met``.
+
+    Raises
+    ------
+    ConfigError
+        For a controller without a packed gain schedule.
     """
-    rows = []
-    sweeps = {}
-    for name, controller in controllers.items():
-        table, sweep_range, attitude, weights = controller_schedule(controller, f"controllers.{name}")
-        design = controller.design
-        grid = np.linspace(*sweep_range, grid_points)
-        regional = isinstance(design, RegionalDesign)
-        for duration in durations:
-            if duration not in sweeps:
-                sweeps[duration] = sweep_switches((), nominal=nominal, start_deg=start_deg, end_deg=end_deg,
-                                                  duration_s=duration).peak_rate_deg_s
-            nu = sweeps[duration]
-            system = schedule_system(nominal, table, grid, weights=weights, attitude_deg=attitude,
-                                     rate_bound_deg_s=nu, basis=basis, label=name)
-            bound = analyze_rate_bounded(system)
-            constant = analyze_rate_bounded(system.with_basis(constant_basis(grid.size)))
-            frozen = max(hinf_norm(system.A[k], system.B[k], system.C[k], system.D[k]).value
-                         for k in range(grid.size))
-            row = {"controller": name, "duration_s": duration, "peak_rate_deg_s": nu,
-                   "gamma": bound.gamma_certified if bound.certified else None, "status": bound.status,
-                   "gamma_constant_X": constant.gamma_certified if constant.certified else None,
-                   "frozen_lower_bound": frozen}
-            if regional and design.certified:
-                switches = sweep_switches(design.spec.boundaries_deg, nominal=nominal, start_deg=start_deg,
-                                          end_deg=end_deg, duration_s=duration)
-                cert = regional_certificate(design, nominal=nominal, rate_bound_deg_s=nu)
-                dwell = cert.get("with_rate_terms", cert["with_frozen_decay"])["dwell_time_s"]
-                row.update(dwell_time_s=dwell, min_switch_interval_s=switches.min_interval_s,
-                           dwell_met=None if switches.min_interval_s is None or dwell is None
-                           else bool(switches.min_interval_s >= dwell))
-            rows.append(row)
-    return rows
+    mapper = mapper or (lambda function, items: [function(item) for item in items])
+    for name, controller in controllers.items():   # a controller that is not scheduled is refused here
+        controller_schedule(controller, f"controllers.{name}")
+    rates = {d: sweep_switches((), nominal=nominal, start_deg=start_deg, end_deg=end_deg,
+                               duration_s=d).peak_rate_deg_s for d in dict.fromkeys(durations)}
+    jobs = [(name, controller, d, rates[d]) for name, controller in controllers.items() for d in durations]
+    return mapper(partial(_rate_bounded_row, nominal=nominal, start_deg=start_deg, end_deg=end_deg,
+                          grid_points=grid_points, basis=basis), jobs)

@@ -23,3 +23,19 @@ def test_only_scheduled_controllers(vehicle):
     from hmv.registry import make_controller
     with pytest.raises(ConfigError, match="packed gain schedule"):
         certified_sweep_study(vehicle, {"pd": make_controller("pd", vehicle)})
+
+
+def test_rows_do_not_depend_on_the_mapper(vehicle, controllers):
+    """Each analysis is independent: run in two forked processes (controllers pickled to them),
+    the rows equal the serial ones, in the same order."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    chosen = {"lqr": controllers["lqr"], "lpv_ref9": controllers["lpv_ref9"]}
+    serial = certified_sweep_study(vehicle, chosen, durations=(10.0, 1.0), grid_points=3)
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork")) as pool:
+        parallel = certified_sweep_study(vehicle, chosen, durations=(10.0, 1.0), grid_points=3,
+                                         mapper=lambda f, items: list(pool.map(f, items)))
+    assert [(r["controller"], r["duration_s"]) for r in serial] == [("lqr", 10.0), ("lqr", 1.0),
+                                                                    ("lpv_ref9", 10.0), ("lpv_ref9", 1.0)]
+    assert parallel == serial
