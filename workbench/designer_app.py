@@ -6,6 +6,10 @@ stays live and says it is designing), then fills the certificate table, the pole
 and linear responses at the chosen sweep and the nonlinear paper-scenario run. Moving the
 "loops at sweep" slider redraws only the loops. A refused setting or a failed design fills the
 diagnosis instead, with the solver statuses and messages; nothing raises into the page.
+
+The page keeps its four figures (:mod:`workbench.designer_views`) and redraws them with each
+design's data, in the worker thread, into the PNGs its image panes show; a lock keeps the
+slider's redraw of the loops from drawing the same figures as a design at the same time.
 """
 
 from __future__ import annotations
@@ -88,11 +92,14 @@ class DesignerPage:
         self.status = pn.pane.HTML("", css_classes=["hmv-status"], sizing_mode="stretch_width")
         self.diagnosis = pn.pane.HTML("", css_classes=["hmv-diagnosis"], sizing_mode="stretch_width")
         self.table = pn.pane.HTML("", css_classes=["hmv-certificates"], sizing_mode="stretch_width")
-        self.poles = pn.pane.Matplotlib(None, dpi=80, tight=True, format="png")
-        self.loops = pn.pane.Matplotlib(None, dpi=80, tight=True, format="png")
-        self.responses = pn.pane.Matplotlib(None, dpi=80, tight=True, format="png")
+        # each figure is kept and redrawn with every new design; its pane shows the PNG it returns
+        self.pole_view, self.loop_view = views.PoleView(), views.LoopView()
+        self.response_view, self.flight_view = views.ResponseView(), views.FlightView()
+        self.poles = pn.pane.PNG(None, css_classes=["hmv-poles"])
+        self.loops = pn.pane.PNG(None, css_classes=["hmv-loops"])
+        self.responses = pn.pane.PNG(None, css_classes=["hmv-responses"])
         self.margins = pn.pane.HTML("", css_classes=["hmv-margins"])
-        self.flight = pn.pane.Matplotlib(None, dpi=80, tight=True, format="png")
+        self.flight = pn.pane.PNG(None, css_classes=["hmv-flight"])
         self.metrics = pn.pane.HTML("", css_classes=["hmv-metrics"])
         self.command = pn.pane.HTML("", css_classes=["hmv-command"], sizing_mode="stretch_width")
         self.json_download = w.FileDownload(callback=self._json_file, filename="design.json", label="design JSON",
@@ -102,6 +109,8 @@ class DesignerPage:
         self.outcome = None
         self.count = 0
         self._busy = threading.Lock()
+        #: the loop and response figures are redrawn by the design (a worker thread) and by the slider
+        self._drawing = threading.Lock()
 
     # ------------------------------------------------------------------ reading the controls
     def settings(self) -> Settings:
@@ -132,6 +141,7 @@ class DesignerPage:
 
     def _design_now(self) -> None:
         """Design, then every view; a failure anywhere becomes a diagnosis line, never a traceback."""
+        begun = time.perf_counter()
         try:
             settings = self.settings()
         except WorkbenchError as err:
@@ -159,18 +169,19 @@ class DesignerPage:
             start = time.perf_counter()
             lo, hi = settings.sweep_range_deg
             sweeps, poles = pole_map(outcome.controller, (lo, hi))
-            self.poles.object = views.pole_figure(sweeps, poles, (lo, hi))
+            self.poles.object = self.pole_view.update(sweeps, poles, (lo, hi))
             self.sweep.param.update(start=lo, end=hi, value=min(max(self.sweep.value, lo), hi))
-            self._draw_loops()
+            self._draw_loops(outcome.controller)
             linear_s = time.perf_counter() - start
             run = nonlinear_run(outcome.controller)
             if run["result"] is None:
                 self.flight.object = None
                 self.metrics.object = views.diagnosis_html([f"nonlinear run: {run['message']}"])
             else:
-                self.flight.object = views.nonlinear_figure(run["result"])
+                self.flight.object = self.flight_view.update(run["result"])
                 self.metrics.object = views.metrics_table(run["metrics"], run["wall_time_s"])
-            timing += f", poles and loops {linear_s:.2f} s, nonlinear run {run['wall_time_s']:.2f} s"
+            timing += (f", poles and loops {linear_s:.2f} s, nonlinear run {run['wall_time_s']:.2f} s, "
+                       f"every view drawn {time.perf_counter() - begun:.2f} s after the button")
         except WorkbenchError as err:
             self.diagnosis.object = views.diagnosis_html(outcome.diagnosis + [str(err)])
         self.status.object = f"<p>Design {self.count}: {verdict}; answered: {timing}.</p>"
@@ -181,18 +192,20 @@ class DesignerPage:
         self.diagnosis.object = views.diagnosis_html([line])
         self.status.object = f"<p>Design {self.count}: refused.</p>"
 
-    def _draw_loops(self) -> None:
-        sweep = float(self.sweep.value)
-        view = loop_views(self.outcome.controller, sweep)
-        self.loops.object = views.loop_figure(view, sweep)
-        self.responses.object = views.response_figure(view, sweep)
-        self.margins.object = views.margins_table(view["margins"])
+    def _draw_loops(self, controller) -> None:
+        with self._drawing:
+            sweep = float(self.sweep.value)
+            view = loop_views(controller, sweep)
+            self.loops.object = self.loop_view.update(view, sweep)
+            self.responses.object = self.response_view.update(view, sweep)
+            self.margins.object = views.margins_table(view["margins"])
 
     def _on_sweep(self, _event) -> None:
-        if self.outcome is None or self.outcome.controller is None:
+        outcome = self.outcome
+        if outcome is None or outcome.controller is None:
             return
         try:
-            self._draw_loops()
+            self._draw_loops(outcome.controller)
         except WorkbenchError as err:
             self.margins.object = views.diagnosis_html([str(err)])
 

@@ -1,20 +1,28 @@
 """The designer's figures and tables: matplotlib figures (no pyplot state) and small HTML tables.
 
-Each function takes the data of :mod:`workbench.designer_model` and returns a
-``matplotlib.figure.Figure`` or an HTML string; none of them computes a design.
+Each function takes the data of :mod:`workbench.designer_model` and returns an HTML string;
+each figure is a :class:`FigureView` that a page keeps and redraws with the data of every new
+design (its ``update`` returns the PNG). None of them computes a design.
 """
 
 from __future__ import annotations
 
 import html
+import io
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from lpv.margins import CHANNELS
 
-__all__ = ["certificate_table", "diagnosis_html", "pole_figure", "loop_figure", "response_figure",
-           "nonlinear_figure", "metrics_table", "margins_table"]
+__all__ = ["certificate_table", "diagnosis_html", "FigureView", "PoleView", "LoopView", "ResponseView",
+           "FlightView", "metrics_table", "margins_table", "DPI"]
+
+#: Resolution of every figure [dots per inch].
+DPI = 80
+#: zlib level of the PNGs: 1 encodes several times faster than the default 6, for files about 1.5x larger
+PNG_COMPRESSION = 1
 
 _AXES = ("gamma", "phi", "psi")
 _MOMENTS = ("u_x", "u_y", "u_z")
@@ -74,137 +82,240 @@ def diagnosis_html(lines: list[str]) -> str:
     return f"<div class='diagnosis' style='color:#a00;font:13px sans-serif'><b>Diagnosis</b><ul>{items}</ul></div>"
 
 
-def _figure(rows: int, height: float = 3.2) -> tuple[Figure, np.ndarray]:
-    fig = Figure(figsize=(5.8, height * rows), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0])
-    return fig, axes
+class FigureView:
+    """A figure built once and redrawn with new data: its artists are updated, never rebuilt.
 
-
-def pole_figure(sweeps: np.ndarray, poles: np.ndarray, design_range: tuple[float, float]) -> Figure:
-    """Closed-loop poles (actuators in) against sweep: decay rates, and the complex plane coloured by sweep.
-
-    Parameters
-    ----------
-    sweeps : ndarray, shape (n,)
-        [deg]
-    poles : ndarray, shape (n, m), complex
-        [rad/s]
-    design_range : (float, float)
-        The designed sweep range [deg] (for the title).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
-    fig = Figure(figsize=(6.4, 6.0), layout="constrained")
-    top, bottom = fig.subplots(2, 1)
-    decay = -poles.real
-    stable = decay > 0
-    top.semilogy(np.repeat(sweeps[:, None], poles.shape[1], axis=1)[stable], decay[stable], ".", color="tab:blue",
-                 ms=3, label="stable")
-    if not stable.all():    # an unstable pole is drawn at its growth rate, in red
-        top.semilogy(np.repeat(sweeps[:, None], poles.shape[1], axis=1)[~stable], -decay[~stable] + 1e-12, "x",
-                     color="tab:red", label="UNSTABLE (growth rate)")
-        top.legend(fontsize=8)
-    top.set_xlabel("sweep [deg]")
-    top.set_ylabel("-Re(pole), decay of each mode [1/s]")
-    top.set_title(f"closed-loop poles with the 25 Hz actuators, {design_range[0]:g}..{design_range[1]:g} deg")
-    top.grid(True, alpha=0.3)
-    colour = np.repeat(sweeps[:, None], poles.shape[1], axis=1)
-    points = bottom.scatter(poles.real.ravel(), poles.imag.ravel(), c=colour.ravel(), s=8, cmap="viridis")
-    bottom.set_xscale("symlog", linthresh=1.0)
-    bottom.set_xlabel("Re [1/s]")
-    bottom.set_ylabel("Im [rad/s]")
-    bottom.grid(True, alpha=0.3)
-    fig.colorbar(points, ax=bottom, label="sweep [deg]")
-    return fig
-
-
-def loop_figure(view: dict, sweep_deg: float) -> Figure:
-    """|S| and |T| of each channel (loop broken at the plant input) with the actuator bandwidth marked.
+    Every update ends in :meth:`png`, one draw on the Agg canvas. The axes sit at fixed
+    margins (no layout engine, no tight crop: either would draw the figure more than once) and
+    rescale to each new data set, so a redraw shows exactly what a new figure drawn from the
+    same data shows.
 
     Parameters
     ----------
-    view : dict
-        :func:`workbench.designer_model.loop_views`.
-    sweep_deg : float
-        The frozen sweep [deg] (for the title).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
+    width_in, height_in : float
+        Figure size [in].
+    rows : int
+        Axes stacked in one column.
+    margins_in : (float, float, float, float)
+        Left, right, top and bottom margins [in] around the axes.
+    gap_in : float
+        Height between two axes [in].
+    sharex : bool
+        Whether the axes share their x axis.
     """
-    fig, (s_ax, t_ax) = _figure(2, 2.8)
-    for i, name in enumerate(CHANNELS):
-        s_ax.semilogx(view["omega"], 20 * np.log10(view["S"][i]), color=_COLOURS[i], ls=_LINES[i], label=name)
-        t_ax.semilogx(view["omega"], 20 * np.log10(view["T"][i]), color=_COLOURS[i], ls=_LINES[i], label=name)
-    for ax, label in ((s_ax, "|S| [dB]"), (t_ax, "|T| [dB]")):
-        ax.axvline(view["actuator_bandwidth_rad_s"], color="k", ls="--", lw=1,
-                   label=f"actuator bandwidth {view['actuator_bandwidth_rad_s']:.4g} rad/s")
-        ax.set_ylabel(label)
-        ax.grid(True, which="both", alpha=0.3)
-    s_ax.set_title(f"input sensitivity at sweep {sweep_deg:g} deg "
-                   f"({'stable' if view['stable'] else 'UNSTABLE'} closed loop)")
-    s_ax.legend(fontsize=8)
-    t_ax.set_xlabel("frequency [rad/s]")
-    return fig
+
+    def __init__(self, width_in: float, height_in: float, rows: int, margins_in=(0.95, 0.2, 0.4, 0.55),
+                 gap_in: float = 0.35, sharex: bool = True):
+        self.figure = Figure(figsize=(width_in, height_in), dpi=DPI)
+        FigureCanvasAgg(self.figure)
+        left, right, top, bottom = margins_in
+        self.axes = tuple(self.figure.subplots(rows, 1, sharex=sharex, squeeze=False)[:, 0])
+        self.figure.subplots_adjust(left=left / width_in, right=1.0 - right / width_in, top=1.0 - top / height_in,
+                                    bottom=bottom / height_in,
+                                    hspace=gap_in * rows / (height_in - top - bottom - gap_in * (rows - 1)))
+
+    def png(self) -> bytes:
+        """The figure drawn once with the Agg canvas.
+
+        Returns
+        -------
+        bytes
+            A PNG image of :data:`DPI` dots per inch.
+        """
+        buffer = io.BytesIO()
+        self.figure.canvas.print_png(buffer, pil_kwargs={"compress_level": PNG_COMPRESSION})
+        return buffer.getvalue()
+
+    def _rescale(self) -> None:
+        for ax in self.axes:
+            ax.relim()
+            ax.autoscale_view()
 
 
-def response_figure(view: dict, sweep_deg: float) -> Figure:
-    """Linear responses at the frozen sweep: a 100 N m disturbance step and a unit command step per axis.
+class PoleView(FigureView):
+    """Closed-loop poles (actuators in) against sweep: decay rates, and the complex plane coloured by sweep."""
 
-    Parameters
-    ----------
-    view : dict
-        :func:`workbench.designer_model.loop_views`.
-    sweep_deg : float
-        The frozen sweep [deg] (for the title).
+    def __init__(self):
+        super().__init__(6.4, 6.0, 2, margins_in=(0.95, 1.2, 0.4, 0.55), gap_in=0.75, sharex=False)
+        self.top, self.bottom = self.axes
+        self._stable, = self.top.semilogy([], [], ".", color="tab:blue", ms=3, label="stable")
+        self._unstable, = self.top.semilogy([], [], "x", color="tab:red", label="UNSTABLE (growth rate)")
+        self.top.set_xlabel("sweep [deg]")
+        self.top.set_ylabel("-Re(pole), decay of each mode [1/s]")
+        self.top.grid(True, alpha=0.3)
+        self._points = self.bottom.scatter([], [], c=[], s=8, cmap="viridis")
+        self.bottom.set_xscale("symlog", linthresh=1.0)
+        self.bottom.set_xlabel("Re [1/s]")
+        self.bottom.set_ylabel("Im [rad/s]")
+        self.bottom.grid(True, alpha=0.3)
+        box = self.bottom.get_position()
+        colour_axes = self.figure.add_axes((box.x1 + 0.2 / 6.4, box.y0, 0.15 / 6.4, box.height))
+        self.figure.colorbar(self._points, cax=colour_axes, label="sweep [deg]")
+        top = self.top.get_position()            # the decay rates span the colour bar's column too
+        self.top.set_position((top.x0, top.y0, colour_axes.get_position().x1 - top.x0, top.height))
 
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
-    fig, (d_ax, c_ax) = _figure(2, 2.8)
-    for i, name in enumerate(_AXES):
-        d_ax.plot(view["t"], view["disturbance"][i], color=_COLOURS[i], ls=_LINES[i], label=f"e_{name}")
-        c_ax.plot(view["t"], view["command"][i], color=_COLOURS[i], ls=_LINES[i], label=name)
-    d_ax.set_title(f"linear responses at sweep {sweep_deg:g} deg")
-    d_ax.set_ylabel("error per 100 N m step [deg]")
-    c_ax.set_ylabel("attitude per unit command [-]")
-    c_ax.set_xlabel("time [s]")
-    for ax in (d_ax, c_ax):
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
-    return fig
+    def update(self, sweeps: np.ndarray, poles: np.ndarray, design_range: tuple[float, float]) -> bytes:
+        """Draw a new pole map.
+
+        Parameters
+        ----------
+        sweeps : ndarray, shape (n,)
+            [deg]
+        poles : ndarray, shape (n, m), complex
+            [rad/s]
+        design_range : (float, float)
+            The designed sweep range [deg] (for the title).
+
+        Returns
+        -------
+        bytes
+            The PNG (:meth:`FigureView.png`).
+        """
+        decay = -poles.real
+        stable = decay > 0
+        at = np.repeat(sweeps[:, None], poles.shape[1], axis=1)
+        self._stable.set_data(at[stable], decay[stable])
+        self._unstable.set_data(at[~stable], -decay[~stable] + 1e-12)     # an unstable pole at its growth rate
+        if stable.all():
+            if self.top.get_legend() is not None:
+                self.top.get_legend().remove()
+        else:
+            self.top.legend(fontsize=8)
+        self.top.set_title(f"closed-loop poles with the 25 Hz actuators, {design_range[0]:g}..{design_range[1]:g} deg")
+        self._points.set_offsets(np.column_stack([poles.real.ravel(), poles.imag.ravel()]))
+        self._points.set_array(at.ravel())
+        self._points.set_clim(float(at.min()), float(at.max()))
+        self._rescale()
+        self.bottom.update_datalim(self._points.get_offsets())      # relim does not see collections
+        self.bottom.autoscale_view()
+        return self.png()
 
 
-def nonlinear_figure(result) -> Figure:
-    """The paper-scenario run: attitudes and commands [deg], errors [deg], moment commands [N m].
+class LoopView(FigureView):
+    """|S| and |T| of each channel (loop broken at the plant input) with the actuator bandwidth marked."""
 
-    Parameters
-    ----------
-    result : nonlinear.result.SimResult
+    def __init__(self):
+        super().__init__(5.8, 5.6, 2)
+        self.s_ax, self.t_ax = self.axes
+        self._lines = []
+        for ax, label in ((self.s_ax, "|S| [dB]"), (self.t_ax, "|T| [dB]")):
+            self._lines.append([ax.semilogx([1.0], [1.0], color=_COLOURS[i], ls=_LINES[i], label=name)[0]
+                                for i, name in enumerate(CHANNELS)])
+            ax.set_ylabel(label)
+            ax.grid(True, which="both", alpha=0.3)
+        self._bandwidth = [ax.axvline(1.0, color="k", ls="--", lw=1) for ax in self.axes]
+        self.t_ax.set_xlabel("frequency [rad/s]")
 
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
-    fig, (a_ax, e_ax, m_ax) = _figure(3, 2.4)
-    t = result.t
-    for i, name in enumerate(_AXES):
-        a_ax.plot(t, np.degrees(result[name]), color=_COLOURS[i], label=name)
-        a_ax.plot(t, np.degrees(result[f"{name}_c"]), color=_COLOURS[i], ls=":", lw=1)
-        e_ax.plot(t, np.degrees(result[f"e_{name}"]), color=_COLOURS[i], label=f"e_{name}")
-        m_ax.plot(t, result[_MOMENTS[i]], color=_COLOURS[i], label=_MOMENTS[i])
-    a_ax.set_title("paper scenario, nonlinear plant (dotted: commands)")
-    a_ax.set_ylabel("attitude [deg]")
-    e_ax.set_ylabel("error [deg]")
-    m_ax.set_ylabel("moment command [N m]")
-    m_ax.set_xlabel("time [s]")
-    for ax in (a_ax, e_ax, m_ax):
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, loc="upper right")
-    return fig
+    def update(self, view: dict, sweep_deg: float) -> bytes:
+        """Draw the loops of a new design or sweep.
+
+        Parameters
+        ----------
+        view : dict
+            :func:`workbench.designer_model.loop_views`.
+        sweep_deg : float
+            The frozen sweep [deg] (for the title).
+
+        Returns
+        -------
+        bytes
+            The PNG (:meth:`FigureView.png`).
+        """
+        for lines, key in zip(self._lines, ("S", "T")):
+            for i, line in enumerate(lines):
+                line.set_data(view["omega"], 20 * np.log10(view[key][i]))
+        bandwidth = view["actuator_bandwidth_rad_s"]
+        for line in self._bandwidth:
+            line.set_xdata([bandwidth, bandwidth])
+            line.set_label(f"actuator bandwidth {bandwidth:.4g} rad/s")
+        self.s_ax.set_title(f"input sensitivity at sweep {sweep_deg:g} deg "
+                            f"({'stable' if view['stable'] else 'UNSTABLE'} closed loop)")
+        self.s_ax.legend(fontsize=8)
+        self._rescale()
+        return self.png()
+
+
+class ResponseView(FigureView):
+    """Linear responses at the frozen sweep: a 100 N m disturbance step and a unit command step per axis."""
+
+    def __init__(self):
+        super().__init__(5.8, 5.6, 2)
+        self.d_ax, self.c_ax = self.axes
+        self._disturbance = [self.d_ax.plot([], [], color=_COLOURS[i], ls=_LINES[i], label=f"e_{name}")[0]
+                             for i, name in enumerate(_AXES)]
+        self._command = [self.c_ax.plot([], [], color=_COLOURS[i], ls=_LINES[i], label=name)[0]
+                         for i, name in enumerate(_AXES)]
+        self.d_ax.set_ylabel("error per 100 N m step [deg]")
+        self.c_ax.set_ylabel("attitude per unit command [-]")
+        self.c_ax.set_xlabel("time [s]")
+        for ax in self.axes:
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=8)
+
+    def update(self, view: dict, sweep_deg: float) -> bytes:
+        """Draw the responses of a new design or sweep.
+
+        Parameters
+        ----------
+        view : dict
+            :func:`workbench.designer_model.loop_views`.
+        sweep_deg : float
+            The frozen sweep [deg] (for the title).
+
+        Returns
+        -------
+        bytes
+            The PNG (:meth:`FigureView.png`).
+        """
+        for i in range(3):
+            self._disturbance[i].set_data(view["t"], view["disturbance"][i])
+            self._command[i].set_data(view["t"], view["command"][i])
+        self.d_ax.set_title(f"linear responses at sweep {sweep_deg:g} deg")
+        self._rescale()
+        return self.png()
+
+
+class FlightView(FigureView):
+    """The paper-scenario run: attitudes and commands [deg], errors [deg], moment commands [N m]."""
+
+    def __init__(self):
+        super().__init__(5.8, 7.2, 3)
+        self.a_ax, self.e_ax, self.m_ax = self.axes
+        self._attitude, self._command, self._error, self._moment = [], [], [], []
+        for i, name in enumerate(_AXES):
+            self._attitude.append(self.a_ax.plot([], [], color=_COLOURS[i], label=name)[0])
+            self._command.append(self.a_ax.plot([], [], color=_COLOURS[i], ls=":", lw=1)[0])
+            self._error.append(self.e_ax.plot([], [], color=_COLOURS[i], label=f"e_{name}")[0])
+            self._moment.append(self.m_ax.plot([], [], color=_COLOURS[i], label=_MOMENTS[i])[0])
+        self.a_ax.set_title("paper scenario, nonlinear plant (dotted: commands)")
+        self.a_ax.set_ylabel("attitude [deg]")
+        self.e_ax.set_ylabel("error [deg]")
+        self.m_ax.set_ylabel("moment command [N m]")
+        self.m_ax.set_xlabel("time [s]")
+        for ax in self.axes:
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=8, loc="upper right")
+
+    def update(self, result) -> bytes:
+        """Draw a new run.
+
+        Parameters
+        ----------
+        result : nonlinear.result.SimResult
+
+        Returns
+        -------
+        bytes
+            The PNG (:meth:`FigureView.png`).
+        """
+        t = result.t
+        for i, name in enumerate(_AXES):
+            self._attitude[i].set_data(t, np.degrees(result[name]))
+            self._command[i].set_data(t, np.degrees(result[f"{name}_c"]))
+            self._error[i].set_data(t, np.degrees(result[f"e_{name}"]))
+            self._moment[i].set_data(t, result[_MOMENTS[i]])
+        self._rescale()
+        return self.png()
 
 
 def metrics_table(metrics: dict, wall_time_s: float) -> str:

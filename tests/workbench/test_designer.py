@@ -278,3 +278,59 @@ def test_a_pdlf_design_flies_its_own_gain_at_the_design_sweeps():
     assert command_line(settings)[-5:] == ["--method", "pdlf", "--rate-bound", "10.0", "--json"]
     with pytest.raises(ConfigError, match="method"):
         config_toml(settings)
+
+
+#: the page's figure panes and the figure view that draws each
+FIGURE_VIEWS = {"poles": "pole_view", "loops": "loop_view", "responses": "response_view", "flight": "flight_view"}
+
+
+def test_a_redraw_after_a_new_gamma_shows_the_new_design_not_the_old_one():
+    """The kept figures, redrawn for a second design, are what new figures of that design show.
+
+    Each view's PNG after the second design must be byte for byte that of a figure built afresh
+    from the second design's own data, and differ from the first design's PNG; the figures
+    themselves are the ones the page already had.
+    """
+    from workbench import designer_views as views
+    from workbench.designer_app import DesignerPage
+    from workbench.designer_model import loop_views, nonlinear_run, pole_map
+
+    page = DesignerPage()
+    page._design_now()
+    first = {pane: getattr(page, pane).object for pane in FIGURE_VIEWS}
+    figures = [getattr(page, view).figure for view in FIGURE_VIEWS.values()]
+    first_gain = page.outcome.controller.pack()
+    page.gamma.value = "6"
+    page._design_now()
+    outcome = page.outcome
+    assert outcome.usable and page.table.object.count("<td class='gamma'>6</td>") == 4
+    assert not np.array_equal(outcome.controller.pack(), first_gain)
+    assert [getattr(page, view).figure for view in FIGURE_VIEWS.values()] == figures
+
+    sweep = float(page.sweep.value)
+    view = loop_views(outcome.controller, sweep)
+    fresh = {"poles": views.PoleView().update(*pole_map(outcome.controller, outcome.settings.sweep_range_deg),
+                                               outcome.settings.sweep_range_deg),
+             "loops": views.LoopView().update(view, sweep), "responses": views.ResponseView().update(view, sweep),
+             "flight": views.FlightView().update(nonlinear_run(outcome.controller)["result"])}
+    for name, png in fresh.items():
+        shown = getattr(page, name).object
+        assert shown[:8] == b"\x89PNG\r\n\x1a\n"
+        assert shown == png, f"{name}: the redrawn figure is not that of the new design"
+        assert shown != first[name], f"{name}: still the first design's figure"
+        _every_curve_inside_its_axes(getattr(page, FIGURE_VIEWS[name]))
+    # the loop figure's curves are the new design's |S|, not the first one's
+    s_roll = page.loop_view._lines[0][0].get_ydata()
+    np.testing.assert_array_equal(s_roll, 20 * np.log10(view["S"][0]))
+
+
+def _every_curve_inside_its_axes(view) -> None:
+    """Every plotted point of a figure view lies within the limits its axes show (they rescaled)."""
+    for ax in view.axes:
+        points = [np.column_stack(line.get_data()) for line in ax.get_lines() if line.get_transform() is ax.transData]
+        points += [c.get_offsets() for c in ax.collections]
+        points = np.vstack([p for p in points if len(p)]).astype(float)
+        points = points[np.isfinite(points).all(axis=1)]
+        (x0, x1), (y0, y1) = sorted(ax.get_xlim()), sorted(ax.get_ylim())
+        assert points.size and (x0 <= points[:, 0].min() and points[:, 0].max() <= x1), ax.get_xlim()
+        assert y0 <= points[:, 1].min() and points[:, 1].max() <= y1, (ax.get_ylim(), points[:, 1].min())
