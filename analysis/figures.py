@@ -1,23 +1,18 @@
 """Figures of the paper's section 6 (figures 3-14) and generic study figures.
 
-Each paper figure family is one function taking ``{method_name: SimResult}``
-(methods overlaid, in the dict's order) and a channel, and returning a
-:class:`matplotlib.figure.Figure`; :func:`paper_figures` builds and saves all
-twelve under the paper's numbering (:data:`PAPER_FIGURES`). Figures are drawn
-on plain :class:`~matplotlib.figure.Figure` objects (never pyplot, never
-``show()``), under matplotlib's default style whatever the user's
-``matplotlibrc``, and saved by :func:`save_figure` as PNG without the
-``Software`` metadata: the same input gives the same bytes.
+Each paper figure family is one function taking ``{method_name: SimResult}`` (methods overlaid, in the dict's order)
+and a channel, and returning a :class:`matplotlib.figure.Figure`; :func:`paper_figures` builds and saves all twelve
+under the paper's numbering (:data:`PAPER_FIGURES`). Figures are drawn on plain :class:`~matplotlib.figure.Figure`
+objects (never pyplot, never ``show()``), under matplotlib's default style whatever the user's ``matplotlibrc``, and
+saved by :func:`save_figure` as PNG without the ``Software`` metadata: the same input gives the same bytes. Bad
+input is a :class:`~safeio.errors.ConfigError` naming the argument.
 
-Every time-history figure marks the prescribed time ``T_c`` (vertical
-dotted line) and, when the sweep command changes during the run, the morphing
-interval (grey band); angle, rate and error figures mark the command (dashed
-black; for body rates the commanded Euler-angle rate, labelled as such);
-moment figures show the surface moment actually produced, with the actuator
-limit and, optionally, the moment command (see :func:`moment_figure`). Angles
-are shown in deg, rates in deg/s, moments in N m. Long signals are drawn
-through :func:`envelope` (per-pixel extremes kept), which keeps a report's
-twelve figures at a few seconds.
+Every time-history figure marks the prescribed time ``T_c`` (vertical dotted line) and, when the sweep command
+changes during the run, the morphing interval (grey band); angle, rate and error figures mark the command (dashed
+black; for body rates the commanded Euler-angle rate, labelled as such); moment figures show the surface moment
+actually produced, with the actuator limit and, optionally, the moment command (see :func:`moment_figure`). Angles
+are shown in deg, rates in deg/s, moments in N m. Long signals are drawn through :func:`envelope` (per-pixel
+extremes kept), which keeps a report's twelve figures at a few seconds.
 """
 
 from __future__ import annotations
@@ -107,8 +102,7 @@ def _signal(result, name: str, display_unit: str) -> np.ndarray:
 
 
 def _new_figure(rows: int = 1) -> tuple[Figure, list]:
-    """A figure of ``rows`` stacked axes sharing time, with fixed margins (a layout
-    engine would cost more time than the drawing)."""
+    """``rows`` stacked axes sharing time, fixed margins (a layout engine costs more than the drawing)."""
     height = 4.0 if rows == 1 else 5.6
     fig = Figure(figsize=(6.4, height))
     fig.subplots_adjust(left=0.13, right=0.97, bottom=0.5 / height, top=1.0 - 0.35 / height, hspace=0.08)
@@ -175,13 +169,16 @@ def angle_figure(results: dict, channel: str, *, prescribed_time_s: float, numbe
     Parameters
     ----------
     results : dict of str to nonlinear.result.SimResult
-        Runs by method name, overlaid in order; each holds the angle
-        (``gamma``/``phi``/``psi`` [rad]) and the first one its command (``*_c``).
+        Runs by method name; each holds the angle (``gamma``/``phi``/``psi`` [rad]), the first its command (``*_c``).
     channel : {"roll", "pitch", "yaw"}
     prescribed_time_s : float
         T_c [s], marked by a vertical line.
     number : int, optional
         Figure number shown in the title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     results = _check_results(results)
     label, angle, _, _ = _check_channel(channel)
@@ -206,8 +203,7 @@ def rate_figure(results: dict, channel: str, *, prescribed_time_s: float, number
 
 def _tracking_figure(results: dict, signal: str, unit: str, command: str, command_label: str,
                      prescribed_time_s: float, title: str, ylabel: str) -> Figure:
-    """One signal per method (in ``unit``) with the first run's command dashed black:
-    the body of :func:`angle_figure` and :func:`rate_figure` (``results`` checked there)."""
+    """The body of :func:`angle_figure` and :func:`rate_figure`: one signal per method, the command dashed."""
     tc = _positive(prescribed_time_s, "prescribed_time_s")
 
     def build():
@@ -321,7 +317,6 @@ def paper_figures(results: dict, out_dir, *, prescribed_time_s: float,
     out_dir : path-like
         Folder, created if missing.
     prescribed_time_s : float
-        T_c [s].
     moment_limit_Nm : float, optional
         Actuator moment capability l [N m], drawn on the moment figures.
     thresholds_deg : sequence of float
@@ -347,15 +342,18 @@ def paper_figures(results: dict, out_dir, *, prescribed_time_s: float,
 def save_figure(fig: Figure, path) -> Path:
     """Save a figure as PNG with reproducible bytes (no ``Software`` metadata).
 
-    The PNG is written to a temporary file in the target's folder and renamed
-    to ``path``: an interruption leaves the previous file (or none), never a
-    partial one.
+    The PNG is written to a temporary file in the target's folder and renamed to ``path``: an interruption
+    leaves the previous file (or none), never a partial one.
 
     Parameters
     ----------
     fig : matplotlib.figure.Figure
     path : path-like
         Target file; must end in ``.png``. Parent folders are created.
+
+    Returns
+    -------
+    pathlib.Path
     """
     path = Path(path)
     if path.suffix.lower() != ".png":
@@ -453,14 +451,17 @@ def distribution_figure(samples: dict, *, ylabel: str, title: str, kind: str = "
     Parameters
     ----------
     samples : dict of str to array_like
-        Values by method name; ``None``, NaN and infinite entries (a run that
-        never settled) are left out of the plot and counted in the method's
-        label (``"3 of 50 not finite"``).
+        Values by method name; ``None``, NaN and infinite entries (a run that never settled) are left out of the
+        plot and counted in the method's label (``"3 of 50 not finite"``).
     ylabel : str
         Quantity with unit (``"settling time t_s(0.1 deg) [s]"``); the value axis.
     title : str
     kind : {"box", "hist"}
         Box plot per method, or overlaid histograms (value on the x axis).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     if not isinstance(samples, dict) or not samples:
         raise ConfigError("samples", "must be a non-empty dict {method_name: values}")
