@@ -21,7 +21,7 @@ from analysis.lemma1 import lemma1_study
 from analysis.trim import scenario_trim, trim_check
 from safeio.description import validation_error
 from workbench.config import controller_params, scenario_from_config
-from workbench.report import comparison_sections as fair, paper, study_sections
+from workbench.report import comparison_sections as fair, paper, robustness_sections, study_sections
 from workbench.report.document import Section, to_html, to_markdown
 from workbench.report.output import atomic_folder, check_target, write_csv, write_json, write_toml
 from workbench.report.settings import ReportSettings
@@ -166,14 +166,15 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
                 study_sections.exponent_section(exp_study, T_c, tmp),
                 study_sections.ablation_section(ablation),
                 study_sections.adp_section(adp_study, T_c, tmp),
-                study_sections.bandwidth_section(bw_study, settings.bandwidth_sweeps_deg, tmp, realistic=bw_realistic),
+                robustness_sections.bandwidth_section(bw_study, settings.bandwidth_sweeps_deg, tmp,
+                                                      realistic=bw_realistic),
             ]
             if fair_studies["comparison"] is not None:
                 sections.insert(2, fair.pareto_section(fair_studies["comparison"], tmp))
             sections += [fair.realistic_section(fair_studies["realistic"]), fair.margins_section(fair_studies["margins"]),
                          fair.sweep_rate_section(fair_studies["sweep_rate"], fair_studies["sweep_rate_certified"], tmp)]
             if mc is not None:
-                sections.append(study_sections.montecarlo_section(mc, settings, tmp))
+                sections.append(robustness_sections.montecarlo_section(mc, settings, tmp))
             options = {m: c.options() for m, c in built.items()}
             sections.append(paper.options_section(options, scenario))
             versions = _versions()

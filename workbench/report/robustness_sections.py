@@ -1,0 +1,152 @@
+"""The report's sections on the closed loop's robustness: the bandwidth measured across the sweep
+(claim C5) with the linear margins, and the Monte Carlo study. They render; the numbers come from
+:mod:`analysis.paper_studies` and :mod:`analysis.study`.
+"""
+
+from __future__ import annotations
+
+import math
+
+from analysis import figures
+from nonlinear.layout import CHANNELS
+from workbench.report.document import Section
+
+
+def _bandwidth_cell(value, note) -> str:
+    if value is not None:
+        return f"{value:.4g}"
+    if note.startswith("above -3 dB up to"):
+        return "> " + note.split("(")[1].split(" rad/s")[0]
+    if note.startswith("above -3 dB from"):
+        return "< " + note.split("(")[1].split(" rad/s")[0]
+    return "not measurable"
+
+
+def bandwidth_section(study: dict, sweeps, out_dir, realistic: dict | None = None) -> Section:
+    from analysis.study_figures import sensitivity_figure
+
+    s = Section("Bandwidth across the sweep (claim C5)")
+    first = next(iter(study.values()))["points"][0]
+    spec = first["spec"]
+    s.text("Measured on the nonlinear model (nominal plant, frozen sweep) for every method: a moment d injected at "
+           "the plant input, M the moment the surfaces produce; input sensitivity S = (d + M)/d, whose first upward "
+           "crossing of -3 dB is omega_B, and complementary sensitivity T = -M/d, whose last downward crossing of "
+           f"-3 dB is omega_BT. Stepped sines, the three axes at once on interleaved frequencies, {spec['points']} "
+           f"per channel from {spec['frequency_min_rad_s']:g} rad/s; {spec['settle_s']:g} s discarded, then at least "
+           f"{spec['periods']} whole periods and {spec['min_window_s']:g} s fitted. A point whose signal-to-noise "
+           f"ratio (against the residual in the neighbouring frequency bins) is below {spec['snr_min']:g} is not "
+           "measurable: it is not drawn and a crossing is not interpolated across it. The actuator bandwidth is "
+           f"{first['actuator_bandwidth_rad_s']:.4g} rad/s. For the scheduled linear controllers the linear S and T "
+           "of the same linearised loop (python-control) are the reference. PT-ADP, whose claim C5 rests on it, is "
+           "measured at every sweep and amplitude; the other methods at the middle sweep and the first amplitude."
+           + ("" if not realistic else " PT-ADP is measured a second time with the realistic flight computer and "
+              "rate-limited surfaces of section *Ideal and realistic flight computer* (rows 'realistic computer'); "
+              "the last column counts the fitted windows in which a surface hit its position or rate limit, where "
+              "the loop is not small-signal."))
+    from analysis.comparison_figures import bandwidth_summary_figure
+
+    files = [(figures.save_figure(bandwidth_summary_figure(study), out_dir / "study_bandwidth.png").name,
+              "Measured pitch omega_B against the sweep, every method (PT-ADP at every sweep)")]
+    if "ptadp" in study and study["ptadp"]["points"][len(sweeps) // 2]["status"] == "ok":
+        fig = sensitivity_figure(study["ptadp"]["points"][len(sweeps) // 2], "pitch")
+        files.append((figures.save_figure(fig, out_dir / "study_sensitivity_ptadp.png").name,
+                      "PT-ADP pitch |S| and |T| at each injected amplitude (95 % intervals)"))
+    if "lqr" in study and study["lqr"]["points"][0]["status"] == "ok":
+        fig = sensitivity_figure(study["lqr"]["points"][0], "pitch", reference=study["lqr"]["linear"][0])
+        files.append((figures.save_figure(fig, out_dir / "study_sensitivity_lqr.png").name,
+                      "LQR pitch |S| and |T|: measured against linear"))
+    for name, caption in files:
+        s.figure(name, caption)
+    rows = []
+    labelled = [(m, e) for m, e in study.items()] + [(f"{m} (realistic computer)", e) for m, e in (realistic or {}).items()]
+    for method, entry in labelled:
+        for sweep, p, lin in zip(entry["sweeps_deg"], entry["points"], entry["linear"] or [None] * len(sweeps)):
+            if p["status"] != "ok":
+                rows.append([method, sweep, "-", f"diverged: {p['message']}"] + [None] * 5)
+                continue
+            for block in p["amplitudes"]:
+                for ch in CHANNELS:
+                    c = block["channels"][ch]
+                    rows.append([method, sweep, block["amplitude_Nm"], ch,
+                                 _bandwidth_cell(c["omega_B_rad_s"], c["omega_B_note"]),
+                                 _bandwidth_cell(c["omega_BT_rad_s"], c["omega_BT_note"]),
+                                 "-" if lin is None else lin[ch]["omega_B_rad_s"],
+                                 "-" if lin is None else lin[ch]["omega_BT_rad_s"],
+                                 f"{sum(c['saturated'])}/{len(c['saturated'])}"])
+    s.table(["method", "sweep [deg]", "amplitude [N m]", "channel", "omega_B [rad/s]", "omega_BT [rad/s]",
+             "linear omega_B [rad/s]", "linear omega_BT [rad/s]", "limit active [windows]"], rows,
+            "'> x': still above -3 dB at the highest measurable frequency x; '< x': already above at the lowest; "
+            "'not measurable': the crossing lies across points below the signal-to-noise threshold; linear: "
+            "python-control on the linearised loop (scheduled linear controllers only, '-' for the others).")
+    margin_rows = []
+    for method, entry in study.items():
+        if entry["margins"] is None:
+            continue
+        for p in entry["margins"]["points"]:
+            for c in p["channels"]:
+                margin_rows.append([method, p["sigma_deg"], c["channel"], c["gain_margin_db"],
+                                    c["gain_reduction_margin_db"], c["phase_margin_deg"], c["delay_margin_s"],
+                                    c["crossover_rad_s"],
+                                    "not computed" if p["disk_margin_note"] else p["disk_margin"]])
+        for note in entry["margins"].get("notes", []):
+            s.text(f"{method}: {note}")
+    if margin_rows:
+        s.table(["method", "sweep [deg]", "channel", "GM up [dB]", "GM down [dB]", "PM [deg]", "delay margin [s]",
+                 "crossover [rad/s]", "disk margin"], margin_rows,
+                "Linear margins, loop broken at the plant input of one channel, the others closed "
+                "('never': no such crossing).")
+    return s
+
+
+def law_text(law: str) -> str:
+    """A distribution string readably: ``uniform:0:6.283185307179586`` -> ``uniform on [0, 2 pi]``."""
+    parts = law.split(":")
+    if len(parts) != 3:
+        return law
+    kind, *bounds = parts
+
+    def number(text):
+        try:
+            value = float(text)
+        except ValueError:
+            return text
+        for multiple in (1, 2):
+            if value != 0 and abs(value - multiple * math.pi) < 1e-12:
+                return "pi" if multiple == 1 else "2 pi"
+        return f"{value:g}"
+
+    lo, hi = (number(b) for b in bounds)
+    if kind == "uniform":
+        return f"uniform on [{lo}, {hi}]"
+    if kind == "normal":
+        return f"normal, mean {lo}, standard deviation {hi}"
+    return f"{kind} ({lo}, {hi})"
+
+
+def _interval(entry: dict, digits: int = 3) -> str:
+    def one(v):
+        return "not settled" if v is None or math.isinf(v) else f"{v:.{digits}g}"
+    if entry["n"] == 0:
+        return "no run"
+    return f"{one(entry['estimate'])} [{one(entry['low'])}, {one(entry['high'])}]"
+
+
+def montecarlo_section(mc: dict, settings, out_dir) -> Section:
+    from analysis.study import SUMMARY_METRICS
+    from analysis.study_figures import distribution_figures
+
+    s = Section("Robustness: Monte Carlo")
+    s.text(f"{settings.montecarlo_runs} seeded runs (seed {settings.seed}) per method of the paper scenario with the "
+           "uncertain parameters below (analysis.study.DEFAULT_UNCERTAINTY). Every method sees the same plants "
+           "(common random numbers); each row of the study table can be replayed alone. Each percentile carries its "
+           f"95 % percentile-bootstrap interval ({settings.bootstrap_resamples} resamples, analysis.bootstrap).")
+    s.table(["parameter", "law"], [[k, law_text(v)] for k, v in mc["distributions"].items()])
+    for path in distribution_figures(mc["table"], out_dir):
+        s.figure(path.name, path.stem.replace("_", " "))
+    rows = [[r["controller"], SUMMARY_METRICS[r["metric"]], r["runs"], r["diverged"], r["not_finite"],
+             _interval(r["median"]), _interval(r["p95"])] for r in mc["percentiles"]]
+    s.table(["method", "worst-channel metric", "runs", "diverged", "not settled", "median [95 % CI]",
+             "95th percentile [95 % CI]"], rows,
+            "Per method and metric over the runs that did not diverge ('not settled': t_s is infinite for a run "
+            "that never settled to 0.1 deg; an interval reaching such runs is open).")
+    return s
