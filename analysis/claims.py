@@ -24,7 +24,22 @@ def _claim(cid: str, text: str, measured: str, holds: bool, cause: str | None = 
 
 
 def convergence_claim(metrics: dict, T_c: float) -> dict:
-    """C1: PT-ADP's worst-channel t_s(0.1 deg) on the paper run is at most T_c."""
+    """C1: PT-ADP's worst-channel t_s(0.1 deg) on the paper run is at most T_c.
+
+    Parameters
+    ----------
+    metrics : dict
+        ``{method: method_metrics}`` of the paper runs (:func:`analysis.metrics.method_metrics`);
+        its ``"ptadp"`` entry is judged.
+    T_c : float
+        PT-ADP's prescribed time [s].
+
+    Returns
+    -------
+    dict
+        The claim: ``id`` "C1", ``text``, ``measured`` (the worst and each channel's t_s(0.1 deg)
+        [s], "never" for a channel that did not settle) and ``holds``.
+    """
     m = metrics["ptadp"]
     ts = [m["channels"][c]["settling_time_s"]["0.1"] for c in CHANNELS]
     worst = math.inf if None in ts else max(ts)
@@ -34,7 +49,22 @@ def convergence_claim(metrics: dict, T_c: float) -> dict:
 
 
 def ablation_cause(ablation: dict, unit: str) -> str:
-    """The ablation's named cause with every factor's effect size, as one sentence."""
+    """The ablation's named cause with every factor's effect size, as one sentence.
+
+    Parameters
+    ----------
+    ablation : dict
+        :func:`analysis.ablation.ablation`'s result: ``cause`` and ``factors`` (each ``name``,
+        ``unit``, ``levels``, ``responses`` and ``effect``, largest effect first).
+    unit : str
+        Unit of the response and of the effects (``"deg"`` for claim C2).
+
+    Returns
+    -------
+    str
+        "largest effect (...): <cause>; effects: " and per factor its effect [``unit``] with the
+        response at each level (the levels' unit in brackets when it has one).
+    """
     def level(v):
         return f"{v:g}" if isinstance(v, float) else str(v)
 
@@ -47,8 +77,27 @@ def ablation_cause(ablation: dict, unit: str) -> str:
 
 
 def accuracy_claim(metrics: dict, bound_deg: float = 0.01, ablation: dict | None = None) -> dict:
-    """C2: PT-ADP's max steady |e1| (last 5 s) is within ``bound_deg``; the C2 ablation, when given,
-    states the cause of a failure (:func:`analysis.ablation.c2_ablation`)."""
+    """C2: PT-ADP's max steady |e1| (last 5 s) is within ``bound_deg``.
+
+    The C2 ablation, when given, states the cause of a failure.
+
+    Parameters
+    ----------
+    metrics : dict
+        ``{method: method_metrics}`` of the paper runs; its ``"ptadp"`` entry is judged (the
+        largest ``steady_accuracy_deg`` over the channels).
+    bound_deg : float
+        The claimed accuracy [deg] (the paper's 0.01 deg).
+    ablation : dict, optional
+        :func:`analysis.ablation.c2_ablation`'s result; read only when the claim fails.
+
+    Returns
+    -------
+    dict
+        The claim: ``id`` "C2", ``text``, ``measured`` (max steady |e1| [deg]) and ``holds``; a
+        failed claim with an ablation also has ``cause`` (:func:`ablation_cause` and the factor
+        levels whose response meets ``bound_deg``, or "none").
+    """
     m = metrics["ptadp"]
     acc = max(m["channels"][c]["steady_accuracy_deg"] for c in CHANNELS)
     holds = acc <= bound_deg
@@ -86,6 +135,21 @@ def moment_claim(metrics: dict) -> dict:
     closest, :func:`analysis.tuning.match_member`) when they are there; the comparison with the
     baselines at their printed parameters is stated beside it (``printed_measured``,
     ``printed_holds``). Without matched members the claim is judged at the printed parameters.
+
+    Parameters
+    ----------
+    metrics : dict
+        ``{label: method_metrics}``: ``"ptadp"``, and the baselines of :data:`BASELINES` at their
+        printed parameters (``"lpv_ref9"``, ``"esoft"``) and/or as matched members
+        (``"lpv_ref9_matched"``, ``"esoft_matched"``), each judged with those present.
+
+    Returns
+    -------
+    dict
+        The claim: ``id`` "C3", ``text``, ``measured`` (per channel PT-ADP's peak moment and moment
+        energy over the smaller baseline's, as ratios) and ``holds`` (every ratio below 1); judged
+        on matched members it also has ``printed_measured`` and ``printed_holds``. Without any
+        baseline run: ``measured`` "no baseline run" and ``holds`` False.
     """
     text = "Its moments are smaller than both baselines' (peak and energy, every channel)."
     printed = [b for b in BASELINES if b in metrics]
@@ -109,6 +173,24 @@ def initial_error_claim(study: dict, T_c: float) -> dict:
     Judged on PT-ADP without the sweep manoeuvre (so that only the initial error differs between
     rows) over the rows whose angle of attack stayed inside the aerodynamic fits; the runs with
     the sweep, the extrapolated rows and the theorem's setting are stated beside it.
+
+    Parameters
+    ----------
+    study : dict
+        :func:`analysis.paper_studies.initial_offset_study`'s result: ``trim`` (its ``message``)
+        and ``rows``, per offset ``offset_deg`` [deg], ``extrapolated`` and the worst-channel
+        ``ptadp_t_s_0.1_s``, ``ptadp_frozen_t_s_0.1_s`` and ``ptadp_theorem_t_s_0.1_s`` [s]; the
+        first and the last row give the range of offsets stated.
+    T_c : float
+        PT-ADP's prescribed time [s].
+
+    Returns
+    -------
+    dict
+        The claim: ``id`` "C4", ``text``, ``measured`` (the command's trim, the worst t_s(0.1 deg)
+        [s] without the sweep over the rows inside the fits, with the sweep and in the theorem's
+        setting over all rows, and the extrapolated offsets [deg]) and ``holds`` (a row inside the
+        fits, and their worst t_s without the sweep below 2 T_c).
     """
     rows = study["rows"]
     inside = [r for r in rows if not r["extrapolated"]]
@@ -131,7 +213,24 @@ def initial_error_claim(study: dict, T_c: float) -> dict:
 
 
 def bandwidth_ratios(points: list, amplitude_index: int, key: str = "omega_B_rad_s") -> dict:
-    """``{channel: [omega / actuator bandwidth or None per sweep]}`` of one amplitude."""
+    """``{channel: [omega / actuator bandwidth or None per sweep]}`` of one amplitude.
+
+    Parameters
+    ----------
+    points : list of dict
+        :func:`analysis.bandwidth.measure_bandwidth` per sweep.
+    amplitude_index : int
+        Index of the amplitude in each point's ``amplitudes``.
+    key : {"omega_B_rad_s", "omega_BT_rad_s"}
+        The crossing: of the input sensitivity S or of the complementary sensitivity T.
+
+    Returns
+    -------
+    dict
+        Per channel ("roll", "pitch", "yaw") a list with one entry per point: the crossing [rad/s]
+        over the point's actuator bandwidth [rad/s] [-], None where the point diverged or the
+        crossing was not measured.
+    """
     out = {}
     for ch in CHANNELS:
         values = []
@@ -187,7 +286,9 @@ def bandwidth_claim(entry: dict, sweeps_deg, ratio_max: float, variation_max: fl
     Returns
     -------
     dict
-        The claim: ``id`` "C5", ``claim``, ``measured`` and ``holds``.
+        The claim: ``id`` "C5", ``text``, ``measured`` (per amplitude [N m] and channel the range
+        of the omega_B ratio over the sweeps, its variation [%], the omega_BT ratios and the
+        windows with a surface limit active) and ``holds``.
     """
     points = entry["points"]
     holds, parts = True, []
@@ -222,7 +323,21 @@ def bandwidth_claim(entry: dict, sweeps_deg, ratio_max: float, variation_max: fl
 
 
 def realistic_accuracy(realistic_metrics: dict | None, bound_deg: float = 0.01) -> dict:
-    """C2 in the realistic flight-computer setting: ``{"measured", "holds"}`` (PT-ADP's metrics there)."""
+    """C2 in the realistic flight-computer setting: ``{"measured", "holds"}`` (PT-ADP's metrics there).
+
+    Parameters
+    ----------
+    realistic_metrics : dict or None
+        PT-ADP's method_metrics with the realistic flight computer; None when that run diverged.
+    bound_deg : float
+        The claimed accuracy [deg].
+
+    Returns
+    -------
+    dict
+        ``measured`` (max steady |e1| over the channels [deg], or the divergence) and ``holds``
+        (that maximum within ``bound_deg``; False for a diverged run).
+    """
     if realistic_metrics is None:
         return {"measured": "the PT-ADP run with the realistic flight computer diverged", "holds": False}
     acc = max(realistic_metrics["channels"][c]["steady_accuracy_deg"] for c in CHANNELS)
@@ -249,12 +364,21 @@ def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict
     sweeps_deg : sequence of float
         Sweeps of the bandwidth study [deg].
     ratio_max, variation_max : float
-        C5's bounds.
+        C5's bounds: the largest ratio of omega_B to the actuator bandwidth, and the largest
+        relative variation of that ratio over the sweeps [-] (:func:`bandwidth_claim`).
     realistic : dict, optional
         The realistic flight-computer setting: ``{"metrics": PT-ADP's metrics there or None,
         "bandwidth": PT-ADP's bandwidth entry measured there, or None with ``"bandwidth_note"``
         saying why}``. C2 and C5 then carry ``"realistic": {"measured", "holds"}`` (``holds`` None
         for a claim not judged there, with the reason as ``measured``).
+
+    Returns
+    -------
+    list of dict
+        The claims in order: C1, C2 (judged at 0.01 deg) and C3 (:func:`convergence_claim`,
+        :func:`accuracy_claim`, :func:`moment_claim`; without a ``"ptadp"`` run each states that it
+        diverged and does not hold), C4 when ``c4`` is given (:func:`initial_error_claim`), C5 when
+        ``bandwidth`` is given (:func:`bandwidth_claim`).
     """
     out = []
     if "ptadp" in metrics:

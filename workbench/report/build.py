@@ -56,6 +56,26 @@ def _versions() -> dict:
 
 
 def load_settings(data: dict, quick: bool) -> ReportSettings:
+    """The report settings of a configuration: its ``[report]`` table, validated.
+
+    Parameters
+    ----------
+    data : dict
+        The configuration; a missing ``report`` table gives the defaults.
+    quick : bool
+        Return the coarse settings of :meth:`~workbench.report.settings.ReportSettings.quick` instead
+        (for tests).
+
+    Returns
+    -------
+    ReportSettings
+        The validated settings.
+
+    Raises
+    ------
+    ConfigError
+        The first invalid field, as ``report.<field>`` with its allowed range.
+    """
     try:
         settings = ReportSettings.model_validate(data.get("report", {}))
     except ValidationError as exc:
@@ -105,6 +125,27 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
         Replace ``out`` even if it is not a report folder.
     progress : bool, optional
         Progress bar; default: when stderr is a terminal.
+
+    Returns
+    -------
+    dict
+        The ``metrics.json`` content: ``workbench_version``, ``versions`` (Python, packages, git
+        revision), ``config`` (the ``config.toml`` tables), ``methods`` (method_metrics of each
+        paper run and, when the Pareto study ran, of each matched member ``<baseline>_matched``),
+        ``failures`` ({method: divergence message}), ``options`` (every controller's option
+        values), ``claims`` (:func:`analysis.claims.claims`), ``studies`` (``lemma1``,
+        ``prescribed_time``, ``initial_error``, ``trim``, ``ablation_c2``, ``exponent``, ``adp``,
+        ``bandwidth``, ``bandwidth_realistic``, ``montecarlo``, ``comparison``,
+        ``flight_computer``, ``margins``, ``sweep_rate``), ``wall_time_s`` [s] and ``timings_s``
+        (per stage [s]).
+
+    Raises
+    ------
+    ConfigError
+        When ``out`` may not be written (:func:`~workbench.report.output.check_target`) or a table
+        of ``data`` is invalid (``[report]``, ``[scenario]``, ``[controllers.*]``), checked before
+        any run; when the scenario's command cannot be trimmed (claim C4's study). ``out`` is then
+        left as it was.
     """
     check_target(out, force=force)  # before minutes of runs, not after
     started = time.perf_counter()

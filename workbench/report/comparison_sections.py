@@ -30,6 +30,30 @@ def _row(method, member, row) -> list:
 
 
 def pareto_section(study: dict, out_dir) -> Section:
+    """The section on the tuning families, their Pareto fronts and the matched members (claim C3).
+
+    Parameters
+    ----------
+    study : dict
+        :func:`analysis.comparison.comparison_study`'s result: ``families``, ``reference``,
+        ``printed``, ``matched`` (rows with ``rule`` and ``evaluations``) and ``sweeps``.
+    out_dir : Path
+        Report folder the figure ``comparison_pareto.png`` is saved into.
+
+    Returns
+    -------
+    Section
+        "Fair comparison: ...": the matching rule, a table of each family's knob, unit, range and
+        stated limit, the Pareto figure, a table of the reference and of each baseline at its
+        printed parameters and at its matched member (worst t_s(0.1 deg) [s], steady accuracy
+        [deg], peak moment [N m], summed energy [N^2 m^2 s], saturated fraction), PT-ADP's peak and
+        energy over each baseline's [-], and every swept member (Pareto or dominated).
+
+    Raises
+    ------
+    ConfigError
+        When ``study`` has no family sweep (:func:`analysis.comparison_figures.pareto_figure`).
+    """
     s = Section("Fair comparison: tuning families, Pareto fronts and matched members (claim C3)")
     s.text("Each method is a family indexed by one aggressiveness knob (analysis.tuning), swept over "
            f"{len(next(iter(study['sweeps'].values())))} log-spaced values from a member too gentle to settle to "
@@ -71,6 +95,24 @@ def pareto_section(study: dict, out_dir) -> Section:
 
 
 def realistic_section(study: dict) -> Section:
+    """The section comparing every method with the ideal and with the realistic flight computer.
+
+    Parameters
+    ----------
+    study : dict
+        :func:`analysis.flight_computer_runs.realistic_comparison`'s result: ``settings`` (per
+        setting the flight computer and ``surface_rate_limit_deg_s``), ``realistic_reasons`` and
+        ``methods`` (per method and setting a run's ``status``, ``metrics``, ``rate_saturation``,
+        or its ``message``).
+
+    Returns
+    -------
+    Section
+        "Ideal and realistic flight computer": why the realistic values were chosen, a table of both
+        settings' parameters, and per method and setting the worst t_s(0.1 deg) [s], steady
+        accuracy [deg], peak moment [N m], summed energy [N^2 m^2 s], the fraction of time at a
+        position or rate limit and the rate-limited fraction (or the divergence).
+    """
     s = Section("Ideal and realistic flight computer")
     ideal, real = study["settings"]["ideal"], study["settings"]["realistic"]
     fc = real["flight_computer"]
@@ -114,6 +156,22 @@ def _plain(value):
 
 
 def margins_section(table: dict) -> Section:
+    """The section on the stability margins found by simulation, beside the linear ones.
+
+    Parameters
+    ----------
+    table : dict
+        :func:`analysis.simulated_margins.margins_table`'s result, one method at least: per method
+        ``criterion``, ``spec`` (``sweep_deg``), ``channels`` (margins per channel) and, for the
+        scheduled linear controllers, ``linear`` (:func:`analysis.simulated_margins.compare`).
+
+    Returns
+    -------
+    Section
+        "Stability margins by simulation": the convergence criterion, and per method and channel
+        the delay margin [ms], upward and downward gain margins [dB], each beside the linear margin
+        with the one-step hold, and whether all of them agree within tolerance.
+    """
     s = Section("Stability margins by simulation")
     first = next(iter(table.values()))
     s.text("Delay and gain margins of every method found by bisection on the nonlinear closed loop, one channel "
@@ -142,6 +200,35 @@ def margins_section(table: dict) -> Section:
 
 
 def sweep_rate_section(rows: list[dict], certified: list[dict], out_dir) -> Section:
+    """The section on the sweep rate: measured runs and the linear controllers' certificates.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`analysis.paper_studies.sweep_rate_runs`'s result: per member (``label``) and sweep
+        command (``duration_s`` [s]) the ``status`` and ``peak_error_deg``, ``peak_moment_Nm``,
+        ``energy_N2m2s``, ``measured_peak_rate_deg_s``, or a ``message``.
+    certified : list of dict
+        :func:`lpv.sweep_rate_study.certified_sweep_study`'s rows, matched to ``rows`` by
+        controller label and duration (``gamma``, ``gamma_constant_X``, ``frozen_lower_bound``,
+        ``status`` and, for the switched design, the dwell check).
+    out_dir : Path
+        Report folder the figures ``sweep_rate_error.png`` and ``sweep_rate_moment.png`` are saved
+        into.
+
+    Returns
+    -------
+    Section
+        "Sweep rate: ...": the manoeuvres, the figures of peak error and peak moment against the
+        sweep rate, and a table per member and sweep command of peak |e1| [deg], peak moment [N m],
+        energy [N^2 m^2 s], peak sweep rate [deg/s], the certified and constant-X gamma, the frozen
+        lower bound and the dwell time against the shortest switch interval [s].
+
+    Raises
+    ------
+    ConfigError
+        When no row is a completed run (:func:`analysis.comparison_figures.sweep_rate_figure`).
+    """
     s = Section("Sweep rate: switching, smooth LPV, LQR and PT-ADP")
     s.text("The 10 -> 20 deg sweep commanded over 10 s (the paper's), 2 s, 1 s and 1 ms (a step: the fastest the "
            "sweep mechanism itself follows), from t = 2 s, after every method's initial transient, on the paper "

@@ -17,7 +17,18 @@ from markdown_it import MarkdownIt
 
 @dataclass
 class Table:
-    """A table: header row and data rows (cells already formatted or plain numbers)."""
+    """A table: header row and data rows (cells already formatted or plain numbers).
+
+    Attributes
+    ----------
+    headers : list
+        Header cells (text, with the unit in brackets where a column has one).
+    rows : list of list
+        Data rows, one cell per header: Markdown text, or a number, bool or None that
+        :func:`fmt` formats when the table is rendered.
+    caption : str
+        Markdown caption shown above the table ('' for none).
+    """
 
     headers: list
     rows: list
@@ -26,7 +37,15 @@ class Table:
 
 @dataclass
 class Figure:
-    """A figure file in the report folder, with its caption."""
+    """A figure file in the report folder, with its caption.
+
+    Attributes
+    ----------
+    file : str
+        File name of the PNG, relative to the report folder.
+    caption : str
+        Markdown caption, also the image's alternative text.
+    """
 
     file: str
     caption: str
@@ -34,26 +53,92 @@ class Figure:
 
 @dataclass
 class Section:
-    """A titled section: a list of blocks (str paragraphs in Markdown, Table, Figure)."""
+    """A titled section: a list of blocks (str paragraphs in Markdown, Table, Figure).
+
+    Attributes
+    ----------
+    title : str
+        Section heading.
+    blocks : list
+        The section's content in order: str (a Markdown paragraph), :class:`Table` or
+        :class:`Figure`.
+    """
 
     title: str
     blocks: list = field(default_factory=list)
 
     def text(self, paragraph: str) -> "Section":
+        """Append a paragraph.
+
+        Parameters
+        ----------
+        paragraph : str
+            Markdown text (a list when its lines start with ``- ``).
+
+        Returns
+        -------
+        Section
+            This section, for chaining.
+        """
         self.blocks.append(paragraph)
         return self
 
     def table(self, headers, rows, caption: str = "") -> "Section":
+        """Append a table (headers and rows copied into lists).
+
+        Parameters
+        ----------
+        headers : iterable
+            Header cells.
+        rows : iterable of iterable
+            Data rows, one cell per header (:class:`Table`).
+        caption : str
+            Markdown caption ('' for none).
+
+        Returns
+        -------
+        Section
+            This section, for chaining.
+        """
         self.blocks.append(Table(list(headers), [list(r) for r in rows], caption))
         return self
 
     def figure(self, file: str, caption: str) -> "Section":
+        """Append a figure.
+
+        Parameters
+        ----------
+        file : str
+            PNG file name, relative to the report folder.
+        caption : str
+            Markdown caption.
+
+        Returns
+        -------
+        Section
+            This section, for chaining.
+        """
         self.blocks.append(Figure(file, caption))
         return self
 
 
 def fmt(value, digits: int = 4) -> str:
-    """A number for a table: ``never`` for None/inf (never settled), compact otherwise."""
+    """A number for a table: ``never`` for None/inf (never settled), compact otherwise.
+
+    Parameters
+    ----------
+    value : object
+        A number, bool or None; anything else is shown as ``str(value)``.
+    digits : int
+        Significant digits of a float.
+
+    Returns
+    -------
+    str
+        "never" for None and +-inf, "yes"/"no" for a bool, "n/a" for NaN, an int as it is, a float
+        with ``digits`` significant digits (exponent notation, ``digits - 1`` decimals, when it is
+        non-zero and below 1e-3 or at least 1e5 in magnitude).
+    """
     if value is None:
         return "never"
     if isinstance(value, bool):
@@ -72,7 +157,22 @@ def fmt(value, digits: int = 4) -> str:
 
 
 def to_markdown(title: str, sections: list[Section]) -> str:
-    """The report as GitHub-flavoured Markdown (figures as relative image links)."""
+    """The report as GitHub-flavoured Markdown (figures as relative image links).
+
+    Parameters
+    ----------
+    title : str
+        The page title (a level-1 heading).
+    sections : list of Section
+        The sections in order, each a level-2 heading.
+
+    Returns
+    -------
+    str
+        The page: paragraphs as they are, tables with their caption in italics above and each cell
+        by :func:`fmt` (``|`` escaped), figures as an image link followed by the caption in
+        italics; one newline at the end.
+    """
     out = [f"# {title}", ""]
     for s in sections:
         out += [f"## {s.title}", ""]
@@ -108,7 +208,18 @@ def _cell(value) -> dict:
 
 
 def seconds(value) -> str:
-    """A time for prose: ``1.11 s``, or ``never`` (not settled)."""
+    """A time for prose: ``1.11 s``, or ``never`` (not settled).
+
+    Parameters
+    ----------
+    value : float or None
+        A time [s]; None or inf when it was never reached.
+
+    Returns
+    -------
+    str
+        :func:`fmt` of the value followed by " s", or "never".
+    """
     text = fmt(value)
     return text if text == "never" else f"{text} s"
 
@@ -126,17 +237,47 @@ def _block(block, folder: Path) -> dict:
 
 
 def to_html(title: str, sections: list[Section], folder: Path) -> str:
-    """The report page (template ``templates/report.html.j2``): figures embedded as base64 PNG; the
-    only links are to the data files beside it (``metrics.json``, ``metrics.csv``, ``config.toml``).
+    """The report page as HTML, from the template ``templates/report.html.j2``.
 
-    Markdown is rendered to HTML by markdown-it with raw HTML escaped; the template marks those
-    fragments ``safe`` and escapes everything else (titles, file names, alt texts)."""
+    Figures are embedded as base64 PNG; the only links are to the data files beside it
+    (``metrics.json``, ``metrics.csv``, ``config.toml``). Markdown is rendered to HTML by
+    markdown-it with raw HTML escaped; the template marks those fragments ``safe`` and escapes
+    everything else (titles, file names, alt texts).
+
+    Parameters
+    ----------
+    title : str
+        The page title.
+    sections : list of Section
+        The sections in order.
+    folder : Path
+        The report folder holding every figure's file (read to embed it).
+
+    Returns
+    -------
+    str
+        The HTML page.
+    """
     view = [{"title": s.title, "blocks": [_block(b, folder) for b in s.blocks]} for s in sections]
     return _TEMPLATES.get_template("report.html.j2").render(title=title, sections=view)
 
 
 def flatten(data, prefix: str = "") -> list[tuple[str, object]]:
-    """Dotted-key leaves of nested dicts and lists (for metrics.csv)."""
+    """Dotted-key leaves of nested dicts and lists (for metrics.csv).
+
+    Parameters
+    ----------
+    data : object
+        Nested dicts and lists; any other value (a list of numbers too) is a leaf.
+    prefix : str
+        Key of ``data`` itself ('' at the top).
+
+    Returns
+    -------
+    list of tuple of (str, object)
+        ``(key, leaf)`` in the order of ``data``: dict keys joined by ``.``, the items of a list of
+        dicts as ``[<its "id">]`` (or ``[<index>]`` when it has no ``id``).
+    """
     if isinstance(data, dict):
         out = []
         for k, v in data.items():
@@ -157,7 +298,21 @@ _UNITS = (("_Nm_per_s", "N m/s"), ("_N2m2s", "N^2 m^2 s"), ("_Nms", "N m s"), ("
 
 
 def unit_of(key: str) -> str:
-    """Unit of a flattened metric key, from its name's suffix ('' when it has none)."""
+    """Unit of a flattened metric key, from its name's suffix ('' when it has none).
+
+    Parameters
+    ----------
+    key : str
+        A key of :func:`flatten` (``methods.ptadp.channels.roll.peak_moment_Nm``).
+
+    Returns
+    -------
+    str
+        "s" for a key under ``settling_time_s`` (its leaf is the threshold), else the unit of the
+        first suffix of ``_UNITS`` the leaf ends with, in that order ("N m/s", "N^2 m^2 s", "N m s",
+        "N m", "deg", "s", "Hz", "1" for a fraction or a ratio). ``_s`` comes before ``_rad_s``, so
+        a leaf ending in ``_rad_s`` or ``_deg_s`` gets "s".
+    """
     leaf = key.rsplit(".", 1)[-1]
     if ".settling_time_s." in key:
         return "s"

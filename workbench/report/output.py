@@ -34,12 +34,46 @@ def _clean(value):
 
 
 def write_json(path: Path, data) -> None:
+    """Write ``data`` as indented JSON, atomically (inf and NaN as null, numpy scalars as numbers).
+
+    Parameters
+    ----------
+    path : Path
+        The file written (replaced whole, never left half-written).
+    data : object
+        Nested dicts, lists and tuples of str, numbers, bool and None (``metrics.json``).
+
+    Raises
+    ------
+    ConfigError
+        When ``path`` exists and is not a regular file (:func:`safeio.files.atomic_open`).
+    """
     with atomic_open(path, "w", encoding="utf-8") as fh:
         fh.write(json.dumps(_clean(data), indent=2, allow_nan=False) + "\n")
 
 
 def write_csv(path: Path, data) -> None:
-    """Every leaf number of ``data`` as a row ``key, value, unit``."""
+    """Every leaf number of ``data`` as a row ``key, value, unit``.
+
+    Parameters
+    ----------
+    path : Path
+        The CSV file written, atomically.
+    data : object
+        Nested dicts and lists (``metrics.json``'s content); its leaves by
+        :func:`~workbench.report.document.flatten`, inf and NaN as None.
+
+    Raises
+    ------
+    ConfigError
+        When ``path`` exists and is not a regular file (:func:`safeio.files.atomic_open`).
+
+    Notes
+    -----
+    A header row ``key, value, unit``, then one row per leaf that is a number, a bool or None
+    (None as an empty value; text and lists of numbers are left out), the unit by
+    :func:`~workbench.report.document.unit_of`.
+    """
     with atomic_open(path, "w", encoding="utf-8", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["key", "value", "unit"])
@@ -57,7 +91,21 @@ def _drop_none(value):
 
 
 def write_toml(path: Path, data: dict) -> None:
-    """TOML of a configuration (None values, which TOML cannot hold, are left out)."""
+    """TOML of a configuration (None values, which TOML cannot hold, are left out).
+
+    Parameters
+    ----------
+    path : Path
+        The TOML file written, atomically (``config.toml``).
+    data : dict
+        The configuration's tables (``scenario``, ``controllers``, ``report``); inf and NaN are
+        left out as None.
+
+    Raises
+    ------
+    ConfigError
+        When ``path`` exists and is not a regular file (:func:`safeio.files.atomic_open`).
+    """
     with atomic_open(path, "w", encoding="utf-8") as fh:
         fh.write(tomli_w.dumps(_drop_none(_clean(data))))
 
@@ -68,6 +116,24 @@ def check_target(target, *, force: bool = False) -> Path:
     Allowed: a missing path, an empty folder, a report folder (holds
     :data:`MARKER`), or anything but a file with ``force``. A symbolic link is followed: the
     folder it points to is the report folder, and the link stays.
+
+    Parameters
+    ----------
+    target : str or Path
+        The report folder asked for (``--out``).
+    force : bool
+        Allow replacing a folder that is not a report folder (``--force``).
+
+    Returns
+    -------
+    Path
+        ``target``, or the folder its symbolic link points to.
+
+    Raises
+    ------
+    ConfigError
+        On ``--out``: a file, a symbolic link into a folder that does not exist, or (without
+        ``force``) a non-empty folder that is not a report folder.
     """
     target = Path(target)
     if target.is_symlink():
@@ -90,6 +156,24 @@ def atomic_folder(target: Path, *, force: bool = False):
     replaced only if it is a report folder (holds :data:`MARKER`) or ``force``. The new folder
     has the permissions the umask gives a new folder; the temporary folders of builds that were
     killed are removed first.
+
+    Parameters
+    ----------
+    target : Path
+        The report folder (:func:`check_target`); its parent is created if missing.
+    force : bool
+        Replace ``target`` even if it is not a report folder.
+
+    Yields
+    ------
+    Path
+        The temporary folder to fill, beside ``target``; swapped in place of it when the block ends
+        without an exception, removed when it raises.
+
+    Raises
+    ------
+    ConfigError
+        When ``target`` may not be written (:func:`check_target`).
     """
     target = check_target(target, force=force)
     target.parent.mkdir(parents=True, exist_ok=True)

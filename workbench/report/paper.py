@@ -1,6 +1,7 @@
 """The paper report: the paper runs, and the sections on the comparison, the claims and the options.
 
-The sections on the studies are in :mod:`workbench.report.study_sections`, those on the fair
+The sections on the studies are in :mod:`workbench.report.study_sections`, those on the bandwidth
+and the Monte Carlo study in :mod:`workbench.report.robustness_sections`, those on the fair
 comparison in :mod:`workbench.report.comparison_sections`.
 
 Data flow: settings + scenario -> runs and studies (analysis/) -> metrics ->
@@ -40,7 +41,31 @@ RECONSTRUCTIONS = [
 
 
 def paper_runs(scenario, methods, params: dict, progress) -> dict:
-    """The paper scenario with every method: ``{method: SimResult}`` (diverged: absent)."""
+    """The paper scenario with every method: ``{method: SimResult}`` (diverged: absent).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario flown (the paper scenario unless configured).
+    methods : sequence of str
+        Registered controllers, run in this order.
+    params : dict
+        ``{method: parameters}``; a method without an entry runs with its defaults.
+    progress : callable
+        Called with ``"paper run <method>"`` after each run.
+
+    Returns
+    -------
+    results : dict
+        ``{method: SimResult}`` of the runs that completed.
+    failures : dict
+        ``{method: divergence message}`` of the runs that diverged.
+
+    Raises
+    ------
+    ConfigError
+        When a method's parameters are invalid (:func:`analysis.paper_studies.controller`).
+    """
     results, failures = {}, {}
     for method in methods:
         outcome = simulate_quietly(scenario, studies.controller(method, scenario.vehicle, params.get(method)))
@@ -70,6 +95,31 @@ METRIC_HEADERS = ["method", "channel", "t_s(0.1 deg) [s]", "t_s(0.01 deg) [s]", 
 
 # --- sections ---------------------------------------------------------------------------
 def comparison_section(results, failures, metrics, T_c, fig_files) -> Section:
+    """The section on the paper's figures 3-14 and the metrics of the paper runs.
+
+    Parameters
+    ----------
+    results : dict
+        ``{method: SimResult}`` of the paper runs (not read: the figures are drawn already).
+    failures : dict
+        ``{method: divergence message}`` of the paper runs that diverged.
+    metrics : dict
+        ``{label: method_metrics}`` of the paper runs and, when the Pareto study ran, of the
+        baselines' matched members (``<baseline>_matched``).
+    T_c : float
+        PT-ADP's prescribed time [s], named in the text.
+    fig_files : list of tuple of (int, str)
+        ``(figure number, file name)`` of figures 3-14 (``fig03_roll_angle.png`` ...), in order.
+
+    Returns
+    -------
+    Section
+        "Paper comparison: figures 3-14": what the figures show, a line per diverged method, the
+        twelve figures, a table per method and channel of t_s(0.1 and 0.01 deg) [s], steady
+        accuracy [deg], peak and RMS moment [N m], effort [N m s], energy [N^2 m^2 s] and
+        chattering [N m/s], the saturated fraction of time per method, and the peaks of PT-ADP's
+        ADP terms [N m] against its moments when its metrics have them.
+    """
     s = Section("Paper comparison: figures 3-14")
     s.text("The paper scenario (docs/model.rst, the paper scenario) with the three methods overlaid: attitude angles "
            "(figures 3-5), body rates (6-8), attitude errors (9-11) and the surface moments actually produced "
@@ -95,6 +145,22 @@ def _verdict(holds) -> str:
 
 
 def claims_section(claim_rows) -> Section:
+    """The section that states each claim, its measured figure and its verdict.
+
+    Parameters
+    ----------
+    claim_rows : list of dict
+        :func:`analysis.claims.claims`' result (``id``, ``text``, ``measured``, ``holds``, and
+        ``printed_measured``/``printed_holds``, ``realistic`` and ``cause`` where present).
+
+    Returns
+    -------
+    Section
+        "Claims": a table of id, claim, measured and verdict ("holds", "**fails**" or "not
+        judged"); when a claim was also judged with the baselines at their printed parameters or
+        with the realistic flight computer, a second table of those verdicts; the causes an
+        ablation measured, as a list, when a claim has one.
+    """
     s = Section("Claims")
     s.text("Each claim of the paper, the figure measured on our reconstruction, and whether it holds. "
            "A failing claim is a finding about this reconstruction, stated as measured. C3 is judged against the "
@@ -117,6 +183,22 @@ def claims_section(claim_rows) -> Section:
 
 
 def options_section(options: dict, scenario) -> Section:
+    """The section on the deviations from the printed paper, the reconstructions and the options.
+
+    Parameters
+    ----------
+    options : dict
+        ``{method: controller.options()}`` of every method run.
+    scenario : Scenario
+        The scenario flown (not read: the section's text does not depend on it).
+
+    Returns
+    -------
+    Section
+        "Reconstructions, deviations and options": :data:`DEVIATIONS` and :data:`RECONSTRUCTIONS`
+        as lists, and a table of method, option and value (numbers, bools and None as they are,
+        anything else as text).
+    """
     s = Section("Reconstructions, deviations and options")
     s.text("Deviations from the printed paper (typesetting errors fixed, docs/controller.rst):")
     s.text("\n".join(f"- {d}" for d in DEVIATIONS))
@@ -131,5 +213,16 @@ def options_section(options: dict, scenario) -> Section:
 
 
 def metrics_of(results: dict) -> dict:
-    """``metrics.json`` ``methods`` entries of the runs."""
+    """``metrics.json`` ``methods`` entries of the runs.
+
+    Parameters
+    ----------
+    results : dict
+        ``{method: SimResult}`` (:func:`paper_runs`).
+
+    Returns
+    -------
+    dict
+        ``{method: method_metrics}`` (:func:`analysis.metrics.method_metrics`).
+    """
     return {m: method_metrics(r) for m, r in results.items()}

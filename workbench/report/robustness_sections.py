@@ -23,6 +23,36 @@ def _bandwidth_cell(value, note) -> str:
 
 
 def bandwidth_section(study: dict, sweeps, out_dir, realistic: dict | None = None) -> Section:
+    """The section on the measured bandwidth across the sweep (claim C5) and the linear margins.
+
+    Parameters
+    ----------
+    study : dict
+        :func:`analysis.paper_studies.bandwidth_study`'s result, one method at least: per method
+        ``sweeps_deg``, ``points`` (a measurement per sweep), ``linear`` and ``margins``.
+    sweeps : sequence of float
+        The sweeps of the study [deg]; PT-ADP's sensitivity figure is drawn at the middle one.
+    out_dir : Path
+        Report folder the figures are saved into (``study_bandwidth.png``, and
+        ``study_sensitivity_ptadp.png`` and ``study_sensitivity_lqr.png`` when those measurements
+        completed).
+    realistic : dict, optional
+        The same study of PT-ADP with the realistic flight computer, listed beside it.
+
+    Returns
+    -------
+    Section
+        "Bandwidth across the sweep (claim C5)": the measurement, the figures, a table per method,
+        sweep [deg], amplitude [N m] and channel of omega_B and omega_BT [rad/s] measured and linear
+        with the windows in which a limit was active, and a table of the linear controllers'
+        margins (gain [dB], phase [deg], delay [s], crossover [rad/s], disk margin) with their notes.
+
+    Raises
+    ------
+    ConfigError
+        When no method has a measured pitch omega_B, or a measurement drawn has no measurable pitch
+        point (:mod:`analysis.comparison_figures`, :mod:`analysis.study_figures`).
+    """
     from analysis.study_figures import sensitivity_figure
 
     s = Section("Bandwidth across the sweep (claim C5)")
@@ -99,7 +129,19 @@ def bandwidth_section(study: dict, sweeps, out_dir, realistic: dict | None = Non
 
 
 def law_text(law: str) -> str:
-    """A distribution string readably: ``uniform:0:6.283185307179586`` -> ``uniform on [0, 2 pi]``."""
+    """A distribution string readably: ``uniform:0:6.283185307179586`` -> ``uniform on [0, 2 pi]``.
+
+    Parameters
+    ----------
+    law : str
+        ``"<kind>:<a>:<b>"`` (:data:`analysis.study.DEFAULT_UNCERTAINTY`).
+
+    Returns
+    -------
+    str
+        "uniform on [a, b]", "normal, mean a, standard deviation b" or "<kind> (a, b)", numbers by
+        ``:g`` and pi and 2 pi by name; ``law`` itself when it is not of three parts.
+    """
     parts = law.split(":")
     if len(parts) != 3:
         return law
@@ -132,6 +174,33 @@ def _interval(entry: dict, digits: int = 3) -> str:
 
 
 def montecarlo_section(mc: dict, settings, out_dir) -> Section:
+    """The section on the seeded Monte Carlo study of every method's robustness.
+
+    Parameters
+    ----------
+    mc : dict
+        The study: ``table`` (:func:`analysis.study.run_study`), ``distributions`` ({parameter:
+        law}) and ``percentiles`` (:func:`analysis.paper_studies.montecarlo_percentiles`).
+    settings : ReportSettings
+        Its ``montecarlo_runs``, ``seed`` and ``bootstrap_resamples``, named in the text.
+    out_dir : Path
+        Report folder the distribution figures are saved into
+        (:func:`analysis.study_figures.distribution_figures`).
+
+    Returns
+    -------
+    Section
+        "Robustness: Monte Carlo": the design of the study, a table of the uncertain parameters and
+        their laws, the distribution figures, and per method and worst-channel metric the runs,
+        diverged and unsettled counts, and the median and 95th percentile with their 95 % bootstrap
+        intervals.
+
+    Raises
+    ------
+    ConfigError
+        When the study table is empty but has a metric's columns
+        (:func:`analysis.study_figures.distribution_figures`).
+    """
     from analysis.study import SUMMARY_METRICS
     from analysis.study_figures import distribution_figures
 

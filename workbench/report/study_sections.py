@@ -13,8 +13,27 @@ from workbench.report.document import Section, fmt
 
 
 def settled_curve(x, times, label: str, x_name: str):
-    """A settling-time curve of the points that settled; the others are named in its label
-    ('not settled at E = 20, 30'), never drawn at a stand-in value."""
+    """A settling-time curve of the points that settled; the others are named in its label.
+
+    A point that did not settle is never drawn at a stand-in value: the label says
+    "(not settled at E = 20, 30)".
+
+    Parameters
+    ----------
+    x : sequence of float
+        Abscissae, in the unit of the figure's x axis.
+    times : sequence of float or None
+        Settling time at each abscissa [s]; None or non-finite when it did not settle.
+    label : str
+        Legend entry.
+    x_name : str
+        Name of the abscissa in the label ("E", "T_c").
+
+    Returns
+    -------
+    analysis.figures.Curve
+        A "line+marker" curve of the settled points, its label extended by the others.
+    """
     keep = [(a, t) for a, t in zip(x, times) if t is not None and math.isfinite(t)]
     lost = [f"{a:g}" for a, t in zip(x, times) if t is None or not math.isfinite(t)]
     if lost:
@@ -23,6 +42,25 @@ def settled_curve(x, times, label: str, x_name: str):
 
 
 def lemma1_section(rows, T_c_values, out_dir) -> Section:
+    """The section checking Lemma 1's reaching time against a numerical integration.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`analysis.lemma1.lemma1_study`'s rows (``T_c_s``, ``V0``, ``exact_s``,
+        ``simulated_s``, ``rel_error``).
+    T_c_values : sequence of float
+        Prescribed times of the rows [s], one exact and one simulated curve each.
+    out_dir : Path
+        Report folder the figure ``study_lemma1.png`` is saved into.
+
+    Returns
+    -------
+    Section
+        "Lemma 1: reaching time": the equation integrated, the figure of exact (lines) and simulated
+        (points) reaching times [s] against V0 [rad^2] (log axis), the largest relative difference
+        and whether every simulated time is below its T_c.
+    """
     s = Section("Lemma 1: reaching time")
     s.text("The equality case dV/dt = -(1 + k^2 V^2) [(2/pi) arctan(k V)]^m integrated numerically "
            "(DOP853, rtol 1e-10) against the closed form T_c s0^(1-m), s0 = (2/pi) arctan(k V0), "
@@ -44,6 +82,25 @@ def lemma1_section(rows, T_c_values, out_dir) -> Section:
 
 
 def prescribed_time_section(rows, out_dir) -> Section:
+    """The section on PT-ADP's actual convergence time against the prescribed time T_c.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`analysis.paper_studies.prescribed_time_study`'s rows, one per T_c (``T_c_s``,
+        ``t_s_0.1_<case>_s``, ``t_s_0.01_<case>_s`` [s] and ``status_<case>`` for the cases
+        ``scenario`` and ``theorem``).
+    out_dir : Path
+        Report folder the figure ``study_prescribed_time.png`` is saved into.
+
+    Returns
+    -------
+    Section
+        "Prescribed versus actual convergence time": the two settings, the figure of worst-channel
+        t_s(0.1 deg) [s] against T_c [s] on the paper scenario and in the theorem's setting with
+        the lines t = T_c and t = 2 T_c, and a table of both settling times in both settings with
+        the runs' status.
+    """
     s = Section("Prescribed versus actual convergence time")
     s.text("PT-ADP with k = 1.4 pi / T_c on the paper scenario (mismatch, disturbances, real actuators) "
            "and in Theorem 3's setting (exact model, no disturbance, ideal actuators, airframe moment off): worst-channel "
@@ -65,7 +122,20 @@ def prescribed_time_section(rows, out_dir) -> Section:
 
 
 def trim_section_rows(checks) -> list:
-    """Rows of the trim table: one per command checked."""
+    """Rows of the trim table: one per command checked.
+
+    Parameters
+    ----------
+    checks : list of dict
+        :meth:`analysis.trim.TrimCheck.as_dict` of each command.
+
+    Returns
+    -------
+    list of list
+        Per check: the attitude [deg], the sweeps [deg], the trim deflection of aileron, elevator
+        and rudder [deg] (each comma-separated text), the deflection limit [deg], the airframe
+        moment to cancel [N m] (text) and "yes" or "**no**" (trimmable).
+    """
     return [[", ".join(f"{a:g}" for a in c["attitude_deg"]), ", ".join(f"{s:g}" for s in c["sweeps_deg"]),
              ", ".join(f"{d:.4g}" for d in c["deflection_deg"]), c["limit_deg"],
              ", ".join(f"{m:.4g}" for m in c["airframe_moment_Nm"]), "yes" if c["feasible"] else "**no**"]
@@ -73,6 +143,31 @@ def trim_section_rows(checks) -> list:
 
 
 def initial_offset_section(study, trims, methods, T_c, out_dir) -> Section:
+    """The section on the convergence time against the initial attitude offset (claim C4).
+
+    Parameters
+    ----------
+    study : dict
+        :func:`analysis.paper_studies.initial_offset_study`'s result; its ``rows`` are shown.
+    trims : list of dict
+        :meth:`analysis.trim.TrimCheck.as_dict` of every command the report uses
+        (:func:`trim_section_rows`).
+    methods : sequence of str
+        Methods of the study, each with its ``<method>_t_s_0.1_s`` column in the rows.
+    T_c : float
+        PT-ADP's prescribed time [s]; the figure marks 2 T_c.
+    out_dir : Path
+        Report folder the figure ``study_initial_error.png`` is saved into.
+
+    Returns
+    -------
+    Section
+        "Convergence time against initial error (claim C4)": how the offsets are applied, the trim
+        table, the figure of worst-channel t_s(0.1 deg) [s] against the offset E [deg] (log axis)
+        per method with the sweep and for PT-ADP with the sweep held and in the theorem's setting,
+        and a table of those times per offset with the initial error [deg] and the angle of attack
+        range visited [deg] ("**extrapolated**" when it left the fits).
+    """
     s = Section("Convergence time against initial error (claim C4)")
     s.text("The paper's command is kept and the initial attitude is offset by E in roll and yaw and downwards in "
            "pitch only as far as the initial angle of attack stays inside the aerodynamic fits (0-12 deg) with "
@@ -107,6 +202,24 @@ def initial_offset_section(study, trims, methods, T_c, out_dir) -> Section:
 
 
 def ablation_section(ablation: dict, bound_deg: float = 0.01) -> Section:
+    """The section on the ablation of what limits PT-ADP's steady accuracy (claim C2).
+
+    Parameters
+    ----------
+    ablation : dict
+        :func:`analysis.ablation.c2_ablation`'s result: ``factors`` (``name``, ``unit``,
+        ``levels``, ``responses`` [deg], ``effect`` [deg], ``relative_effect``),
+        ``baseline_response`` [deg] and ``cause``.
+    bound_deg : float
+        Claim C2's accuracy bound [deg], named in the text.
+
+    Returns
+    -------
+    Section
+        "What limits the steady accuracy (claim C2): ablation": the factors and the response, a table
+        per factor of its levels, the max steady |e1| at each [deg], the effect [deg] and the effect
+        over the paper run's response, and the cause the ablation names.
+    """
     s = Section("What limits the steady accuracy (claim C2): ablation")
     s.text("PT-ADP on the paper scenario with one factor moved at a time from the paper run (first level): the RK4 "
            "step, the boundary layer of the switching term (0: the exact sign), the adaptation gain c of the "
@@ -142,6 +255,25 @@ SUMMARY_HEADERS = ["variant", "status", "worst t_s(0.1) [s]", "worst t_s(0.01) [
 
 
 def exponent_section(study, T_c, out_dir) -> Section:
+    """The section comparing the printed and the corrected sliding-surface exponent.
+
+    Parameters
+    ----------
+    study : dict
+        :func:`analysis.paper_studies.exponent_study`'s result: summaries ``printed`` and
+        ``corrected`` and the completed runs ``results``.
+    T_c : float
+        PT-ADP's prescribed time [s], marked on the figure.
+    out_dir : Path
+        Report folder the figure ``study_exponent.png`` is saved into.
+
+    Returns
+    -------
+    Section
+        "Printed versus corrected exponent": the two exponents, the divergence of a failed variant,
+        the summary table (:data:`SUMMARY_HEADERS`) and, when a run completed, the figure of the
+        pitch error of each.
+    """
     s = Section("Printed versus corrected exponent")
     s.text("The same PT-ADP run with the sliding-surface exponent as printed, pi/(2 k T_c), and as corrected, "
            "m = 1 - pi/(2 k T_c) (docs/controller.rst).")
@@ -158,6 +290,24 @@ def exponent_section(study, T_c, out_dir) -> Section:
 
 
 def adp_section(study, T_c, out_dir) -> Section:
+    """The section on the ADP term's contribution and on the scaling of its inputs and outputs.
+
+    Parameters
+    ----------
+    study : dict
+        :func:`analysis.paper_studies.adp_study`'s result: a summary per variant (``adp_off``,
+        ``adp_<scaling>``) and the completed runs ``results``.
+    T_c : float
+        PT-ADP's prescribed time [s], marked on the figure.
+    out_dir : Path
+        Report folder the figure ``study_adp.png`` is saved into.
+
+    Returns
+    -------
+    Section
+        "ADP contribution and scaling": the variants, the summary table (:data:`SUMMARY_HEADERS`)
+        and, when a run completed, the figure of the pitch moment of each variant.
+    """
     s = Section("ADP contribution and scaling")
     s.text("PT-ADP without the ADP term and with it, in SI units as the paper (scaling 'none') and with the "
            "documented scalings of the ADP's inputs/outputs (docs/controller.rst, *Units matter*).")
