@@ -72,7 +72,7 @@ class MarginSpec:
     Raises
     ------
     ConfigError
-        When a number (but the operating point) is not finite and > 0, ``floor`` >= 1 or a tolerance >= its range.
+        When a number other than the operating point is not finite and > 0, ``floor`` >= 1 or a tolerance >= its range.
     """
 
     sweep_deg: float = 15.0
