@@ -42,7 +42,7 @@ def controller(method: str, nominal, params: dict | None = None):
     return cached_controller(method, nominal, params or {})
 
 
-def run(scenario, method: str, params: dict | None = None, *, log_every: int = 1):
+def _run(scenario, method: str, params: dict | None = None, *, log_every: int = 1):
     """One run: ``(result or None, metrics or None, status, message)``."""
     outcome = simulate_quietly(scenario, controller(method, scenario.vehicle, params), log_every=log_every)
     if not outcome.ok:
@@ -50,7 +50,7 @@ def run(scenario, method: str, params: dict | None = None, *, log_every: int = 1
     return outcome.result, method_metrics(outcome.result), "ok", ""
 
 
-def worst_settling(metrics: dict | None, threshold: str = "0.1") -> float:
+def _worst_settling(metrics: dict | None, threshold: str = "0.1") -> float:
     """Worst channel settling time [s]; inf when a channel never settles or the run diverged."""
     if metrics is None:
         return math.inf
@@ -58,7 +58,7 @@ def worst_settling(metrics: dict | None, threshold: str = "0.1") -> float:
     return math.inf if any(t is None for t in times) else float(max(times))
 
 
-def theorem_setting(scenario):
+def _theorem_setting(scenario):
     """Theorem 3's setting: exact model (no mismatch), no disturbance, ideal actuators.
 
     The airframe moment is switched off too: with an exact model the controller cancels it exactly, and off it
@@ -70,15 +70,15 @@ def theorem_setting(scenario):
                             vehicle={"disturbance": False, "actuators": False, "aerodynamics": False})
 
 
-def prescribed_time_point(T_c: float, scenario, params: dict | None = None) -> dict:
+def _prescribed_time_point(T_c: float, scenario, params: dict | None = None) -> dict:
     """PT-ADP at one prescribed time (k = 1.4 pi / T_c), on the scenario and in the theorem's setting."""
     p = {**(params or {}), "T_c": float(T_c)}
     p.pop("k", None)
     row = {"T_c_s": float(T_c)}
-    for label, sc in (("scenario", scenario), ("theorem", theorem_setting(scenario))):
-        _, metrics, status, _ = run(sc, "ptadp", p, log_every=5)
-        row[f"t_s_0.1_{label}_s"] = worst_settling(metrics)
-        row[f"t_s_0.01_{label}_s"] = worst_settling(metrics, "0.01")
+    for label, sc in (("scenario", scenario), ("theorem", _theorem_setting(scenario))):
+        _, metrics, status, _ = _run(sc, "ptadp", p, log_every=5)
+        row[f"t_s_0.1_{label}_s"] = _worst_settling(metrics)
+        row[f"t_s_0.01_{label}_s"] = _worst_settling(metrics, "0.01")
         row[f"status_{label}"] = status
     return row
 
@@ -97,17 +97,17 @@ def prescribed_time_study(scenario, T_c_values, params: dict | None = None, work
     Returns
     -------
     list of dict
-        Per T_c, in order: ``T_c_s`` and, on the scenario and in :func:`theorem_setting`,
+        Per T_c, in order: ``T_c_s`` and, on the scenario and in ``_theorem_setting``,
         ``t_s_0.1_<case>_s``, ``t_s_0.01_<case>_s`` (worst channel [s], inf: not settled), ``status_<case>``.
     """
-    return parallel_map(partial(prescribed_time_point, scenario=scenario, params=params), T_c_values, workers)
+    return parallel_map(partial(_prescribed_time_point, scenario=scenario, params=params), T_c_values, workers)
 
 
 def moved_command(scenario, error_deg: float, direction=(-1.0, 1.0, 1.0)):
     """The scenario with the *command* moved so that e1(0) = error_deg * direction [deg].
 
     Large errors command attitudes that cannot be trimmed (:func:`analysis.trim.require_trimmable`
-    rejects them); the C4 study offsets the initial attitude instead (:func:`with_initial_offset`).
+    rejects them); the C4 study offsets the initial attitude instead (``_with_initial_offset``).
 
     Parameters
     ----------
@@ -130,7 +130,7 @@ def moved_command(scenario, error_deg: float, direction=(-1.0, 1.0, 1.0)):
 ALPHA_MARGIN_DEG = 1.0
 
 
-def pitch_offset_cap(scenario, roll_yaw_deg: float, limit_deg: float) -> float:
+def _pitch_offset_cap(scenario, roll_yaw_deg: float, limit_deg: float) -> float:
     """Largest downward pitch offset [deg] (0.25 deg steps, at most ``limit_deg``) that puts the
     initial angle of attack inside the aerodynamic fits with :data:`ALPHA_MARGIN_DEG` to spare,
     with roll and yaw offset by ``roll_yaw_deg`` (0 when none does: the row is then extrapolated)."""
@@ -149,16 +149,16 @@ def pitch_offset_cap(scenario, roll_yaw_deg: float, limit_deg: float) -> float:
     return best
 
 
-def with_initial_offset(scenario, offset_deg: float):
+def _with_initial_offset(scenario, offset_deg: float):
     """The scenario, command kept, with the initial attitude offset by ``offset_deg`` in roll and
-    yaw and downwards in pitch only as far as :func:`pitch_offset_cap` allows."""
-    pitch = pitch_offset_cap(scenario, float(offset_deg), float(offset_deg))
+    yaw and downwards in pitch only as far as ``_pitch_offset_cap`` allows."""
+    pitch = _pitch_offset_cap(scenario, float(offset_deg), float(offset_deg))
     offset = np.array([offset_deg, -pitch, offset_deg], dtype=float)
     start = np.asarray(scenario.reference.attitude_deg, dtype=float) + offset
     return scenario.replace(initial_attitude_deg=tuple(start.tolist())), offset
 
 
-def frozen_sweep(scenario):
+def _frozen_sweep(scenario):
     """The scenario without the sweep manoeuvre: the sweep held at its initial value."""
     return scenario.replace(reference={"sweep_start_deg": scenario.initial_sweep_deg,
                                        "sweep_end_deg": scenario.initial_sweep_deg})
@@ -169,7 +169,7 @@ def _alpha_range(result) -> tuple[float, float]:
     return float(alpha.min()), float(alpha.max())
 
 
-def initial_offset_point(offset_deg: float, scenario, methods, params: dict | None = None) -> dict:
+def _initial_offset_point(offset_deg: float, scenario, methods, params: dict | None = None) -> dict:
     """One row of the C4 study at one initial attitude offset [deg].
 
     Columns: the offset applied and the initial error; per method t_s(0.1 deg) with the sweep; PT-ADP also without
@@ -179,12 +179,12 @@ def initial_offset_point(offset_deg: float, scenario, methods, params: dict | No
     from nonlinear.aero import ALPHA_VALID_DEG
 
     params = params or {}
-    sc, offset = with_initial_offset(scenario, float(offset_deg))
+    sc, offset = _with_initial_offset(scenario, float(offset_deg))
     row = {"offset_deg": float(offset_deg), "initial_error_deg": offset.tolist()}
     lows, highs = [], []
     for method in methods:
-        result, metrics, status, _ = run(sc, method, params.get(method), log_every=5)
-        row[f"{method}_t_s_0.1_s"] = worst_settling(metrics)
+        result, metrics, status, _ = _run(sc, method, params.get(method), log_every=5)
+        row[f"{method}_t_s_0.1_s"] = _worst_settling(metrics)
         row[f"{method}_status"] = status
         if metrics is not None:
             row[f"{method}_saturation_fraction"] = metrics["saturation_fraction"]
@@ -193,15 +193,15 @@ def initial_offset_point(offset_deg: float, scenario, methods, params: dict | No
                 lows.append(lo)
                 highs.append(hi)
     if "ptadp" in methods:
-        result, metrics, status, _ = run(frozen_sweep(sc), "ptadp", params.get("ptadp"), log_every=5)
-        row["ptadp_frozen_t_s_0.1_s"] = worst_settling(metrics)
+        result, metrics, status, _ = _run(_frozen_sweep(sc), "ptadp", params.get("ptadp"), log_every=5)
+        row["ptadp_frozen_t_s_0.1_s"] = _worst_settling(metrics)
         row["ptadp_frozen_status"] = status
         if result is not None:
             lo, hi = _alpha_range(result)
             lows.append(lo)
             highs.append(hi)
-        _, metrics, status, _ = run(theorem_setting(sc), "ptadp", params.get("ptadp"), log_every=5)
-        row["ptadp_theorem_t_s_0.1_s"] = worst_settling(metrics)
+        _, metrics, status, _ = _run(_theorem_setting(sc), "ptadp", params.get("ptadp"), log_every=5)
+        row["ptadp_theorem_t_s_0.1_s"] = _worst_settling(metrics)
         row["ptadp_theorem_status"] = status
     row["alpha_min_deg"] = min(lows) if lows else None
     row["alpha_max_deg"] = max(highs) if highs else None
@@ -217,7 +217,7 @@ def initial_offset_study(scenario, offsets_deg, methods, params: dict | None = N
     ----------
     scenario : Scenario
     offsets_deg : iterable of float
-        Initial attitude offsets [deg] (:func:`with_initial_offset`).
+        Initial attitude offsets [deg] (``_with_initial_offset``).
     methods : sequence of str
     params : dict, optional
     workers : int, optional
@@ -226,12 +226,12 @@ def initial_offset_study(scenario, offsets_deg, methods, params: dict | None = N
     -------
     dict
         ``trim``: the trim of the command (:func:`analysis.trim.require_trimmable`; an untrimmable command is a
-        ConfigError before any run), ``rows``: one per offset (:func:`initial_offset_point`).
+        ConfigError before any run), ``rows``: one per offset (``_initial_offset_point``).
     """
     from analysis.trim import require_trimmable
 
     trim = require_trimmable(scenario)
-    rows = parallel_map(partial(initial_offset_point, scenario=scenario, methods=list(methods), params=params),
+    rows = parallel_map(partial(_initial_offset_point, scenario=scenario, methods=list(methods), params=params),
                         offsets_deg, workers)
     return {"trim": trim.as_dict(), "rows": rows}
 
@@ -241,7 +241,7 @@ def _summary(metrics: dict | None, status: str, message: str) -> dict:
         return {"status": status, "message": message}
     ch = metrics["channels"]
     out = {"status": status,
-           "t_s_0.1_s": worst_settling(metrics), "t_s_0.01_s": worst_settling(metrics, "0.01"),
+           "t_s_0.1_s": _worst_settling(metrics), "t_s_0.01_s": _worst_settling(metrics, "0.01"),
            "steady_accuracy_deg": max(ch[c]["steady_accuracy_deg"] for c in CHANNELS),
            "peak_moment_Nm": max(ch[c]["peak_moment_Nm"] for c in CHANNELS),
            "energy_N2m2s": sum(ch[c]["energy_N2m2s"] for c in CHANNELS),
@@ -267,7 +267,7 @@ def exponent_study(scenario, params: dict | None = None) -> dict:
     """
     out, results = {}, {}
     for exponent in ("printed", "corrected"):
-        result, metrics, status, message = run(scenario, "ptadp", {**(params or {}), "exponent": exponent})
+        result, metrics, status, message = _run(scenario, "ptadp", {**(params or {}), "exponent": exponent})
         out[exponent] = _summary(metrics, status, message)
         if result is not None:
             results[exponent] = result
@@ -294,7 +294,7 @@ def adp_study(scenario, params: dict | None = None, scalings=("none", "degrees",
     variants = {"adp_off": {"adp": False}}
     variants.update({f"adp_{s}": {"adp": True, "adp_scaling": s} for s in scalings})
     for label, extra in variants.items():
-        result, metrics, status, message = run(scenario, "ptadp", {**(params or {}), **extra})
+        result, metrics, status, message = _run(scenario, "ptadp", {**(params or {}), **extra})
         out[label] = _summary(metrics, status, message)
         if result is not None:
             results[label] = result
@@ -406,7 +406,7 @@ SWEEP_RATE_T0_S = 2.0
 SWEEP_RATE_TAIL_S = 5.0
 
 
-def sweep_rate_scenario(scenario, duration_s: float):
+def _sweep_rate_scenario(scenario, duration_s: float):
     """The 10 -> 20 deg sweep commanded over ``duration_s`` from :data:`SWEEP_RATE_T0_S`."""
     return scenario.replace(duration_s=max(scenario.duration_s, SWEEP_RATE_T0_S + duration_s + SWEEP_RATE_TAIL_S),
                             reference={"sweep_start_deg": 10.0, "sweep_end_deg": 20.0, "sweep_t0_s": SWEEP_RATE_T0_S,
@@ -417,8 +417,8 @@ def _sweep_rate_point(job, scenario):
     from analysis.metrics import CHANNELS as SIGNALS
 
     label, method, params, duration = job
-    case = sweep_rate_scenario(scenario, duration)
-    result, _, status, message = run(case, method, params)
+    case = _sweep_rate_scenario(scenario, duration)
+    result, _, status, message = _run(case, method, params)
     row = {"label": label, "controller": method, "duration_s": float(duration), "status": status, "message": message}
     if result is None:
         return row
@@ -439,7 +439,7 @@ def sweep_rate_runs(scenario, members: dict, durations, workers: int | None = No
     Parameters
     ----------
     scenario : Scenario
-        The base (paper) scenario; the sweep is replaced by :func:`sweep_rate_scenario`.
+        The base (paper) scenario; the sweep is replaced by ``_sweep_rate_scenario``.
     members : dict
         ``{label: (method, params)}``.
     durations : sequence of float
