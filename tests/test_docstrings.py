@@ -38,11 +38,8 @@ CODES = ("GL08", "PR01", "PR02", "RT01")
 
 #: modules being changed by other work; their docstrings are checked once that work is merged
 NOT_YET_COVERED = frozenset({
-    "nonlinear.stream",                                     # speed work
-    "analysis.claims", "analysis.paper_studies", "analysis.study_figures", "analysis.figures",
+    "analysis.claims", "analysis.figures",
     "workbench.report",                                     # report work, every module of the package
-    "workbench.designer_model",                             # designer work
-    "analysis.simulated_margins", "analysis.comparison_figures",   # comparison work
 })
 
 
