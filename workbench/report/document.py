@@ -293,8 +293,8 @@ def flatten(data, prefix: str = "") -> list[tuple[str, object]]:
 
 
 _UNITS = (("_Nm_per_s", "N m/s"), ("_N2m2s", "N^2 m^2 s"), ("_Nms", "N m s"), ("_Nm", "N m"),
-          ("_deg", "deg"), ("_s", "s"), ("_Hz", "Hz"), ("_rad_s", "rad/s"), ("fraction", "1"),
-          ("ratio", "1"))
+          ("_rad_s", "rad/s"), ("_deg_s", "deg/s"), ("_deg", "deg"), ("_s", "s"), ("_Hz", "Hz"),
+          ("fraction", "1"), ("ratio", "1"))
 
 
 def unit_of(key: str) -> str:
@@ -310,8 +310,8 @@ def unit_of(key: str) -> str:
     str
         "s" for a key under ``settling_time_s`` (its leaf is the threshold), else the unit of the
         first suffix of ``_UNITS`` the leaf ends with, in that order ("N m/s", "N^2 m^2 s", "N m s",
-        "N m", "deg", "s", "Hz", "1" for a fraction or a ratio). ``_s`` comes before ``_rad_s``, so
-        a leaf ending in ``_rad_s`` or ``_deg_s`` gets "s".
+        "N m", "rad/s", "deg/s", "deg", "s", "Hz", "1" for a fraction or a ratio): a compound suffix
+        is tried before its last part, so ``omega_B_rad_s`` is in rad/s, not s.
     """
     leaf = key.rsplit(".", 1)[-1]
     if ".settling_time_s." in key:

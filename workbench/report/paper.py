@@ -40,7 +40,7 @@ RECONSTRUCTIONS = [
 ]
 
 
-def paper_runs(scenario, methods, params: dict, progress) -> dict:
+def paper_runs(scenario, methods, params: dict, progress) -> tuple[dict, dict]:
     """The paper scenario with every method: ``{method: SimResult}`` (diverged: absent).
 
     Parameters
