@@ -12,7 +12,9 @@ import io
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
+from matplotlib.ticker import NullLocator
 
 from lpv.margins import CHANNELS
 
@@ -202,7 +204,12 @@ class LoopView(FigureView):
             self._lines.append([ax.semilogx([1.0], [1.0], color=_COLOURS[i], ls=_LINES[i], label=name)[0]
                                 for i, name in enumerate(CHANNELS)])
             ax.set_ylabel(label)
-            ax.grid(True, which="both", alpha=0.3)
+            ax.grid(True, which="major", alpha=0.3)
+            # the minor grid as one collection (a grid line per minor tick is an artist each, drawn each time)
+            ax.xaxis.set_minor_locator(NullLocator())
+        self._minor_grid = [ax.add_collection(LineCollection([], transform=ax.get_xaxis_transform(), colors="0.5",
+                                                            linewidths=0.5, alpha=0.3), autolim=False)
+                            for ax in self.axes]
         self._bandwidth = [ax.axvline(1.0, color="k", ls="--", lw=1) for ax in self.axes]
         self.t_ax.set_xlabel("frequency [rad/s]")
 
@@ -232,6 +239,10 @@ class LoopView(FigureView):
                             f"({'stable' if view['stable'] else 'UNSTABLE'} closed loop)")
         self.s_ax.legend(fontsize=8)
         self._rescale()
+        lo, hi = np.log10(self.s_ax.get_xlim())
+        minor = [k * 10.0 ** d for d in range(int(np.floor(lo)), int(np.ceil(hi))) for k in range(2, 10)]
+        for grid in self._minor_grid:
+            grid.set_segments([((x, 0.0), (x, 1.0)) for x in minor])
         return self.png()
 
 

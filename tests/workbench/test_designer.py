@@ -328,7 +328,7 @@ def _every_curve_inside_its_axes(view) -> None:
     """Every plotted point of a figure view lies within the limits its axes show (they rescaled)."""
     for ax in view.axes:
         points = [np.column_stack(line.get_data()) for line in ax.get_lines() if line.get_transform() is ax.transData]
-        points += [c.get_offsets() for c in ax.collections]
+        points += [c.get_offsets() for c in ax.collections if c.get_offset_transform() is ax.transData]
         points = np.vstack([p for p in points if len(p)]).astype(float)
         points = points[np.isfinite(points).all(axis=1)]
         (x0, x1), (y0, y1) = sorted(ax.get_xlim()), sorted(ax.get_ylim())
