@@ -1,18 +1,11 @@
-"""Figures of the paper's section 6 (figures 3-14) and generic study figures.
+"""The workbench's figures: method styles, reproducible PNG files, line and distribution figures.
 
-Each paper figure family is one function taking ``{method_name: SimResult}`` (methods overlaid, in the dict's order)
-and a channel, and returning a :class:`matplotlib.figure.Figure`; :func:`paper_figures` builds and saves all twelve
-under the paper's numbering (:data:`PAPER_FIGURES`). Figures are drawn on plain :class:`~matplotlib.figure.Figure`
-objects (never pyplot, never ``show()``), under matplotlib's default style whatever the user's ``matplotlibrc``, and
-saved by :func:`save_figure` as PNG without the ``Software`` metadata: the same input gives the same bytes. Bad
-input is a :class:`~safeio.errors.ConfigError` naming the argument.
-
-Every time-history figure marks the prescribed time ``T_c`` (vertical dotted line) and, when the sweep command
-changes during the run, the morphing interval (grey band); angle, rate and error figures mark the command (dashed
-black; for body rates the commanded Euler-angle rate, labelled as such); moment figures show the surface moment
-actually produced, with the actuator limit and, optionally, the moment command (see :func:`moment_figure`). Angles
-are shown in deg, rates in deg/s, moments in N m. Long signals are drawn through :func:`envelope` (per-pixel
-extremes kept), which keeps a report's twelve figures at a few seconds.
+Figures are drawn on plain :class:`~matplotlib.figure.Figure` objects (never pyplot, never ``show()``), under
+matplotlib's default style whatever the user's ``matplotlibrc``, and saved by :func:`save_figure` as PNG without
+the ``Software`` metadata: the same input gives the same bytes. Every method has one label and one colour in every
+figure (:data:`METHOD_STYLE`). :func:`line_figure` draws study curves (``Curve``: lines, points, bars or bands)
+and :func:`distribution_figure` per-method distributions; the paper's figures 3-14 are in
+:mod:`analysis.paper_figures`. Bad input is a :class:`~safeio.errors.ConfigError` naming the argument.
 """
 
 from __future__ import annotations
@@ -26,7 +19,7 @@ import matplotlib.style
 import numpy as np
 from matplotlib.figure import Figure
 
-from safeio.errors import ConfigError, unknown_name
+from safeio.errors import ConfigError
 from safeio.files import atomic_open
 
 #: Display label and colour of the known methods; others get the next free colours.
@@ -39,21 +32,6 @@ METHOD_STYLE = {
 }
 _SPARE_COLOURS = ("C5", "C6", "C7", "C8", "C9")
 
-#: Channel -> (channel label, angle symbol, rate symbol, axis letter).
-_CHANNELS = {
-    "roll": ("roll", "gamma", "p", "x"),
-    "pitch": ("pitch", "phi", "q", "y"),
-    "yaw": ("yaw", "psi", "r", "z"),
-}
-_GREEK = {"gamma": "\u03b3", "phi": "\u03c6", "psi": "\u03c8"}
-
-#: The paper's figures 3-14: (number, family, channel), in the paper's order.
-PAPER_FIGURES = tuple(
-    (number, family, channel)
-    for start, family in ((3, "angle"), (6, "rate"), (9, "angle_error"), (12, "moment"))
-    for number, channel in zip(range(start, start + 3), ("roll", "pitch", "yaw"))
-)
-
 #: Bins of :func:`envelope` (the axes are about 650 px wide at the saved resolution).
 DISPLAY_BINS = 1500
 
@@ -64,7 +42,18 @@ _RC = {"figure.dpi": 100, "savefig.dpi": 120,
 
 # --- common helpers ------------------------------------------------------------------
 def method_label(name: str) -> str:
-    """Display label of a method (its registry name when unknown)."""
+    """Display label of a method: its :data:`METHOD_STYLE` label, else its registry name.
+
+    Parameters
+    ----------
+    name : str
+        Registry name of the method.
+
+    Returns
+    -------
+    str
+        The label shown in legends.
+    """
     return METHOD_STYLE.get(name, (name, None))[0]
 
 
@@ -79,26 +68,11 @@ def _check_results(results) -> dict:
     return results
 
 
-def _check_channel(channel: str) -> tuple:
-    if channel not in _CHANNELS:
-        raise unknown_name("channel", channel, _CHANNELS)
-    return _CHANNELS[channel]
-
-
 def _positive(value, name: str) -> float:
     value = float(value)
     if not (math.isfinite(value) and value > 0.0):
         raise ConfigError(name, "must be a finite number > 0", value)
     return value
-
-
-def _signal(result, name: str, display_unit: str) -> np.ndarray:
-    """A result's signal converted to the display unit (deg, deg/s or N m)."""
-    scale = {("rad", "deg"): 180.0 / math.pi, ("rad/s", "deg/s"): 180.0 / math.pi, ("N m", "N m"): 1.0}
-    unit = result.units.get(name)
-    if (unit, display_unit) not in scale:
-        raise ConfigError(f"signal {name}", f"unit must convert to {display_unit}", unit)
-    return np.asarray(result[name], dtype=float) * scale[unit, display_unit]
 
 
 def _new_figure(rows: int = 1) -> tuple[Figure, list]:
@@ -111,12 +85,22 @@ def _new_figure(rows: int = 1) -> tuple[Figure, list]:
 
 
 def envelope(t, y, bins: int = DISPLAY_BINS) -> tuple[np.ndarray, np.ndarray]:
-    """Samples kept for drawing a long signal: per bin of samples, its first,
-    last, smallest and largest one (in time order).
+    """Samples kept for drawing a long signal: per bin of samples, its first, last, smallest and largest one.
 
-    With more bins than the axes have pixels the drawn line is the same as the
-    full signal's (every extreme survives), at a fraction of the drawing cost.
-    Signals of at most ``4 bins`` samples are returned unchanged.
+    With more bins than the axes have pixels the drawn line is the same as the full signal's
+    (every extreme survives), at a fraction of the drawing cost.
+
+    Parameters
+    ----------
+    t, y : array_like
+        Sample times [s] and values (any unit), of the same length.
+    bins : int, optional
+        Bins; a signal of at most ``4 * bins`` samples is returned unchanged.
+
+    Returns
+    -------
+    t, y : numpy.ndarray
+        The samples kept, in time order.
     """
     t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
     n = t.size
@@ -128,23 +112,6 @@ def envelope(t, y, bins: int = DISPLAY_BINS) -> tuple[np.ndarray, np.ndarray]:
     keep = np.concatenate([start, start + width - 1, start + padded.argmin(axis=1), start + padded.argmax(axis=1)])
     keep = np.unique(np.minimum(keep, n - 1))
     return t[keep], y[keep]
-
-
-def _mark_time(ax, results, prescribed_time_s: float, twice: bool = False) -> None:
-    """Prescribed time T_c (and 2 T_c) and the morphing interval."""
-    ax.axvline(prescribed_time_s, color="0.25", linestyle=":", linewidth=1.2,
-               label=f"$T_c$ = {prescribed_time_s:g} s")
-    if twice:
-        ax.axvline(2.0 * prescribed_time_s, color="0.55", linestyle=":", linewidth=1.0,
-                   label=f"$2T_c$ = {2.0 * prescribed_time_s:g} s")
-    first = next(iter(results.values()))
-    if "delta1_c" in first:
-        d1c = np.asarray(first["delta1_c"])
-        moving = np.flatnonzero((d1c != d1c[0]) & (d1c != d1c[-1]))
-        if moving.size:
-            t = first.t
-            lo, hi = t[max(moving[0] - 1, 0)], t[min(moving[-1] + 1, t.size - 1)]
-            ax.axvspan(lo, hi, color="0.6", alpha=0.12, linewidth=0, label="sweep manoeuvre")
 
 
 def _finish(fig: Figure, axes, title: str, ylabels) -> Figure:
@@ -160,182 +127,6 @@ def _draw(build):
     """Run a figure builder under matplotlib's default style plus :data:`_RC`."""
     with mpl.style.context(["default", _RC]):
         return build()
-
-
-# --- the paper's figure families ------------------------------------------------------
-def angle_figure(results: dict, channel: str, *, prescribed_time_s: float, number: int | None = None) -> Figure:
-    """Attitude angle of one channel (paper figures 3-5) with its command.
-
-    Parameters
-    ----------
-    results : dict of str to nonlinear.result.SimResult
-        Runs by method name; each holds the angle (``gamma``/``phi``/``psi`` [rad]), the first its command (``*_c``).
-    channel : {"roll", "pitch", "yaw"}
-    prescribed_time_s : float
-        T_c [s], marked by a vertical line.
-    number : int, optional
-        Figure number shown in the title.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
-    results = _check_results(results)
-    label, angle, _, _ = _check_channel(channel)
-    return _tracking_figure(results, angle, "deg", f"{angle}_c", f"command {_GREEK[angle]}$_c$",
-                            prescribed_time_s, _title(number, f"{label.capitalize()} angle"),
-                            f"{label} angle {_GREEK[angle]} [deg]")
-
-
-def rate_figure(results: dict, channel: str, *, prescribed_time_s: float, number: int | None = None) -> Figure:
-    """Body rate of one channel (paper figures 6-8: p, q, r).
-
-    The command marked is the commanded Euler-angle rate (``*_c_dot``), the only
-    rate command of the scenario; it equals the body rate only at zero attitude
-    angles, and is labelled as what it is. Parameters as :func:`angle_figure`.
-    """
-    results = _check_results(results)
-    label, angle, rate, _ = _check_channel(channel)
-    return _tracking_figure(results, rate, "deg/s", f"{angle}_c_dot",
-                            f"command d{_GREEK[angle]}$_c$/dt (Euler rate)", prescribed_time_s,
-                            _title(number, f"{label.capitalize()} rate"), f"{label} rate {rate} [deg/s]")
-
-
-def _tracking_figure(results: dict, signal: str, unit: str, command: str, command_label: str,
-                     prescribed_time_s: float, title: str, ylabel: str) -> Figure:
-    """The body of :func:`angle_figure` and :func:`rate_figure`: one signal per method, the command dashed."""
-    tc = _positive(prescribed_time_s, "prescribed_time_s")
-
-    def build():
-        fig, (ax,) = _new_figure()
-        colours = _colours(list(results))
-        for name, res in results.items():
-            ax.plot(*envelope(res.t, _signal(res, signal, unit)), color=colours[name], label=method_label(name))
-        first = next(iter(results.values()))
-        ax.plot(*envelope(first.t, _signal(first, command, unit)), "k--", linewidth=1.0, label=command_label)
-        _mark_time(ax, results, tc)
-        return _finish(fig, [ax], title, [ylabel])
-    return _draw(build)
-
-
-def angle_error_figure(results: dict, channel: str, *, prescribed_time_s: float,
-                       thresholds_deg=(0.1, 0.01), number: int | None = None) -> Figure:
-    """Attitude error e1 = Omega - Omega_c of one channel (paper figures 9-11).
-
-    Two panels: the error [deg] against its zero command, and ``|e1|`` on a
-    log scale with the settling thresholds (default 0.1 and 0.01 deg), so that
-    the accuracy claims can be read off. ``T_c`` and ``2 T_c`` (Theorem 3's
-    bound for e1) are marked. Other parameters as :func:`angle_figure`.
-    """
-    results = _check_results(results)
-    label, angle, _, _ = _check_channel(channel)
-    tc = _positive(prescribed_time_s, "prescribed_time_s")
-    thresholds = sorted((_positive(th, "thresholds_deg") for th in thresholds_deg), reverse=True)
-    if not thresholds:
-        raise ConfigError("thresholds_deg", "must hold at least one threshold [deg]", thresholds_deg)
-
-    def build():
-        fig, (ax, ax_log) = _new_figure(rows=2)
-        colours = _colours(list(results))
-        for name, res in results.items():
-            e = _signal(res, f"e_{angle}", "deg")
-            ax.plot(*envelope(res.t, e), color=colours[name], label=method_label(name))
-            t_mag, magnitude = envelope(res.t, np.abs(e))
-            ax_log.semilogy(t_mag, np.where(magnitude > 0.0, magnitude, np.nan), color=colours[name])
-        first = next(iter(results.values()))
-        ax.plot(first.t[[0, -1]], [0.0, 0.0], "k--", linewidth=1.0, label="command (zero error)")
-        for i, th in enumerate(thresholds):
-            ax_log.axhline(th, color="k", linestyle=("--", "-.", ":")[i % 3], linewidth=0.9,
-                           label=f"|e| = {th:g} deg")
-        ax_log.set_ylim(bottom=thresholds[-1] * 1e-3)
-        for a in (ax, ax_log):
-            _mark_time(a, results, tc, twice=True)
-        ax_log.legend(loc="upper right")
-        return _finish(fig, [ax, ax_log], _title(number, f"{label.capitalize()} angle error"),
-                       [f"{label} error e$_{{1}}$ [deg]", "|e$_{1}$| [deg]"])
-    return _draw(build)
-
-
-def moment_figure(results: dict, channel: str, *, prescribed_time_s: float,
-                  moment_limit_Nm: float | None = None, show_command: bool = False,
-                  number: int | None = None) -> Figure:
-    """Control moment of one channel (paper figures 12-14).
-
-    Solid: the moment the surfaces actually produced (``Mg_*`` [N m]), the one
-    the metrics use. ``moment_limit_Nm`` (the actuators' capability l), when
-    given, is drawn at plus and minus its value. With ``show_command`` each
-    method's moment command ``u_*`` is drawn dashed in its colour; it is the
-    commanded *total* aerodynamic moment ``M_b + g`` (controllers/base.py), so
-    it differs from the surface moment by the airframe moment ``M_b`` and is
-    off by default. Other parameters as :func:`angle_figure`.
-    """
-    results = _check_results(results)
-    label, _, _, axis = _check_channel(channel)
-    tc = _positive(prescribed_time_s, "prescribed_time_s")
-    limit = None if moment_limit_Nm is None else _positive(moment_limit_Nm, "moment_limit_Nm")
-
-    def build():
-        fig, (ax,) = _new_figure()
-        colours = _colours(list(results))
-        for name, res in results.items():
-            ax.plot(*envelope(res.t, _signal(res, f"Mg_{axis}", "N m")), color=colours[name],
-                    label=f"{method_label(name)}: surface moment")
-            if show_command:
-                ax.plot(*envelope(res.t, _signal(res, f"u_{axis}", "N m")), color=colours[name],
-                        linestyle="--", linewidth=0.8, label=f"{method_label(name)}: command u (M$_b$ + g)")
-        if limit is not None:
-            for sign in (1.0, -1.0):
-                ax.axhline(sign * limit, color="0.3", linestyle="-.", linewidth=0.9,
-                           label=f"limit $\\pm${limit:g} N m" if sign > 0 else None)
-        _mark_time(ax, results, tc)
-        return _finish(fig, [ax], _title(number, f"{label.capitalize()} moment"),
-                       [f"{label} surface moment M$_{{g,{axis}}}$ [N m]"])
-    return _draw(build)
-
-
-_FAMILIES = {"angle": angle_figure, "rate": rate_figure, "angle_error": angle_error_figure,
-             "moment": moment_figure}
-
-
-def _title(number, text: str) -> str:
-    return text if number is None else f"Figure {number}: {text}"
-
-
-def paper_file_name(number: int, family: str, channel: str) -> str:
-    """File name of a paper figure: ``fig03_roll_angle.png`` ... ``fig14_yaw_moment.png``."""
-    return f"fig{number:02d}_{channel}_{family}.png"
-
-
-def paper_figures(results: dict, out_dir, *, prescribed_time_s: float,
-                  moment_limit_Nm: float | None = None, thresholds_deg=(0.1, 0.01)) -> list[Path]:
-    """Build and save the paper's figures 3-14 into ``out_dir``.
-
-    Parameters
-    ----------
-    results : dict of str to nonlinear.result.SimResult
-        Runs by method name (the paper overlays ptadp, lpv_ref9, esoft).
-    out_dir : path-like
-        Folder, created if missing.
-    prescribed_time_s : float
-    moment_limit_Nm : float, optional
-        Actuator moment capability l [N m], drawn on the moment figures.
-    thresholds_deg : sequence of float
-        Settling thresholds drawn on the error figures [deg].
-
-    Returns
-    -------
-    list of pathlib.Path
-        The twelve files, in the paper's order (:func:`paper_file_name`).
-    """
-    out_dir = Path(out_dir)
-    paths = []
-    for number, family, channel in PAPER_FIGURES:
-        options = {"moment": {"moment_limit_Nm": moment_limit_Nm},
-                   "angle_error": {"thresholds_deg": thresholds_deg}}.get(family, {})
-        fig = _FAMILIES[family](results, channel, prescribed_time_s=prescribed_time_s, number=number,
-                                **options)
-        paths.append(save_figure(fig, out_dir / paper_file_name(number, family, channel)))
-    return paths
 
 
 # --- saving ------------------------------------------------------------------------------
@@ -405,6 +196,11 @@ def line_figure(curves, *, xlabel: str, ylabel: str, title: str, logx: bool = Fa
         Logarithmic axes.
     hlines, vlines : sequence of (float, str)
         Reference lines ``(value, label)`` (a bound, a design value).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (not saved; :func:`save_figure` writes it).
     """
     curves = list(curves)
     if not curves:

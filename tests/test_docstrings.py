@@ -17,9 +17,6 @@ messages show).
 
 A class whose constructor is inherited from outside the project (an ``argparse`` formatter, a
 warning class) documents no constructor parameters of its own.
-
-``NOT_YET_COVERED`` lists the modules that other work is changing at the moment; they join the
-check once that work is merged (remove them from the list then).
 """
 
 from __future__ import annotations
@@ -29,22 +26,12 @@ import importlib
 import inspect
 import pkgutil
 
-import pytest
 from numpydoc.docscrape import ClassDoc
 from numpydoc.validate import validate
 
 PACKAGES = ("safeio", "nonlinear", "lpv", "hmv", "analysis", "workbench")
 CODES = ("GL08", "PR01", "PR02", "RT01")
 
-#: modules being changed by other work; their docstrings are checked once that work is merged
-NOT_YET_COVERED = frozenset({
-    "analysis.claims", "analysis.figures",
-    "workbench.report",                                     # report work, every module of the package
-})
-
-
-def _not_covered(module_name) -> bool:
-    return any(module_name == m or module_name.startswith(m + ".") for m in NOT_YET_COVERED)
 
 
 def modules():
@@ -110,10 +97,8 @@ def survey() -> dict[str, list[str]]:
     """Every covered public name and its problems (a re-exported object once, where first listed)."""
     found, seen = {}, set()
     for module_name in modules():
-        if _not_covered(module_name):
-            continue
         for path, obj in public_names(module_name):
-            if id(obj) in seen or _not_covered(getattr(obj, "__module__", "")):
+            if id(obj) in seen:
                 continue
             seen.add(id(obj))
             found[path] = problems(path, obj)
@@ -150,8 +135,3 @@ def test_public_api_docstrings_are_complete():
     failing = {path: errs for path, errs in survey().items() if errs}
     report = "\n".join(f"{path}: {'; '.join(errs)}" for path, errs in sorted(failing.items()))
     assert not failing, f"{len(failing)} public names with incomplete docstrings:\n{report}"
-
-
-@pytest.mark.parametrize("module", sorted(NOT_YET_COVERED))
-def test_not_yet_covered_modules_exist(module):
-    importlib.import_module(module)

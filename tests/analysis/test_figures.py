@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from matplotlib.patches import Polygon, Rectangle
 
-from analysis import figures
+from analysis import figures, paper_figures
 from nonlinear.result import SimResult
 from safeio.errors import ConfigError
 
@@ -57,11 +57,11 @@ def vertical_lines_at(ax, x):
 
 # --- the paper's figures 3-14 ------------------------------------------------------------
 def test_paper_figures_written_in_paper_order(results, tmp_path):
-    paths = figures.paper_figures(results, tmp_path, prescribed_time_s=TC, moment_limit_Nm=250.0)
+    paths = paper_figures.paper_figures(results, tmp_path, prescribed_time_s=TC, moment_limit_Nm=250.0)
     names = [p.name for p in paths]
     assert names[0] == "fig03_roll_angle.png" and names[-1] == "fig14_yaw_moment.png"
-    assert names == [f"fig{n:02d}_{c}_{f}.png" for n, f, c in figures.PAPER_FIGURES]
-    assert [n for n, _, _ in figures.PAPER_FIGURES] == list(range(3, 15))
+    assert names == [f"fig{n:02d}_{c}_{f}.png" for n, f, c in paper_figures.PAPER_FIGURES]
+    assert [n for n, _, _ in paper_figures.PAPER_FIGURES] == list(range(3, 15))
     assert "fig09_roll_angle_error.png" in names and "fig07_pitch_rate.png" in names
     for p in paths:
         data = p.read_bytes()
@@ -71,7 +71,7 @@ def test_paper_figures_written_in_paper_order(results, tmp_path):
 
 def test_same_input_same_bytes_different_input_different_bytes(results, tmp_path):
     def render(res, path):
-        return figures.save_figure(figures.angle_error_figure(res, "pitch", prescribed_time_s=TC), path)
+        return figures.save_figure(paper_figures.angle_error_figure(res, "pitch", prescribed_time_s=TC), path)
 
     a = render(results, tmp_path / "a.png").read_bytes()
     b = render(results, tmp_path / "b.png").read_bytes()
@@ -85,7 +85,7 @@ def test_same_input_same_bytes_different_input_different_bytes(results, tmp_path
     ("rate", "pitch", "[deg/s]", "q"), ("moment", "yaw", "[N m]", "z"),
 ])
 def test_axes_labels_legend_and_markings(results, family, channel, unit, symbol):
-    fig = figures._FAMILIES[family](results, channel, prescribed_time_s=TC, number=7)
+    fig = paper_figures._FAMILIES[family](results, channel, prescribed_time_s=TC, number=7)
     (ax,) = fig.axes
     assert ax.get_xlabel() == "time t [s]"
     assert ax.get_ylabel().startswith(channel) and ax.get_ylabel().endswith(unit)
@@ -102,7 +102,7 @@ def test_axes_labels_legend_and_markings(results, family, channel, unit, symbol)
 
 
 def test_plotted_data_are_the_signals_in_display_units(results):
-    fig = figures.angle_figure(results, "pitch", prescribed_time_s=TC)
+    fig = paper_figures.angle_figure(results, "pitch", prescribed_time_s=TC)
     lines = {line.get_label(): line for line in fig.axes[0].get_lines()}
     line = lines[figures.method_label("lpv_ref9")]
     x, y = line.get_xdata(), line.get_ydata()
@@ -114,7 +114,7 @@ def test_plotted_data_are_the_signals_in_display_units(results):
 
 
 def test_error_figure_shows_thresholds_and_both_times(results):
-    fig = figures.angle_error_figure(results, "yaw", prescribed_time_s=TC, thresholds_deg=(0.1, 0.01))
+    fig = paper_figures.angle_error_figure(results, "yaw", prescribed_time_s=TC, thresholds_deg=(0.1, 0.01))
     ax, ax_log = fig.axes
     assert ax.get_ylabel().endswith("[deg]") and ax_log.get_ylabel().endswith("[deg]")
     assert ax_log.get_yscale() == "log"
@@ -125,16 +125,16 @@ def test_error_figure_shows_thresholds_and_both_times(results):
 
 
 def test_moment_figure_limit_and_optional_command(results):
-    plain = figures.moment_figure(results, "roll", prescribed_time_s=TC, moment_limit_Nm=250.0).axes[0]
+    plain = paper_figures.moment_figure(results, "roll", prescribed_time_s=TC, moment_limit_Nm=250.0).axes[0]
     assert "limit $\\pm$250 N m" in legend_texts(plain)
     assert not any("command" in t for t in legend_texts(plain))
-    with_cmd = figures.moment_figure(results, "roll", prescribed_time_s=TC, show_command=True).axes[0]
+    with_cmd = paper_figures.moment_figure(results, "roll", prescribed_time_s=TC, show_command=True).axes[0]
     assert sum("command u" in t for t in legend_texts(with_cmd)) == len(results)
 
 
 def test_no_sweep_band_when_sweep_command_is_constant():
     t = np.linspace(0.0, 5.0, 501)
-    fig = figures.angle_figure({"ptadp": synthetic(t, sweep=False)}, "roll", prescribed_time_s=TC)
+    fig = paper_figures.angle_figure({"ptadp": synthetic(t, sweep=False)}, "roll", prescribed_time_s=TC)
     ax = fig.axes[0]
     assert "sweep manoeuvre" not in legend_texts(ax)
     assert not [p for p in ax.patches if isinstance(p, (Polygon, Rectangle)) and p.get_label() == "sweep manoeuvre"]
@@ -142,17 +142,17 @@ def test_no_sweep_band_when_sweep_command_is_constant():
 
 def test_bad_inputs_are_config_errors(results):
     with pytest.raises(ConfigError, match="results"):
-        figures.angle_figure({}, "roll", prescribed_time_s=TC)
+        paper_figures.angle_figure({}, "roll", prescribed_time_s=TC)
     with pytest.raises(ConfigError, match="channel"):
-        figures.angle_figure(results, "heave", prescribed_time_s=TC)
+        paper_figures.angle_figure(results, "heave", prescribed_time_s=TC)
     with pytest.raises(ConfigError, match="prescribed_time_s"):
-        figures.rate_figure(results, "roll", prescribed_time_s=0.0)
+        paper_figures.rate_figure(results, "roll", prescribed_time_s=0.0)
     bad = synthetic(np.linspace(0.0, 1.0, 11))
     bad.units["gamma"] = "deg"
     with pytest.raises(ConfigError, match="gamma"):
-        figures.angle_figure({"x": bad}, "roll", prescribed_time_s=TC)
+        paper_figures.angle_figure({"x": bad}, "roll", prescribed_time_s=TC)
     with pytest.raises(ConfigError, match="path"):
-        figures.save_figure(figures.angle_figure(results, "roll", prescribed_time_s=TC), "fig.jpg")
+        figures.save_figure(paper_figures.angle_figure(results, "roll", prescribed_time_s=TC), "fig.jpg")
 
 
 def test_an_interrupted_save_leaves_the_previous_file_and_no_temporary(tmp_path, monkeypatch):

@@ -7,6 +7,7 @@ import platform
 import subprocess
 import sys
 import time
+from functools import partial
 from importlib import metadata
 from pathlib import Path
 
@@ -14,8 +15,9 @@ import numpy as np
 from pydantic import ValidationError
 from tqdm import tqdm
 
-from analysis import figures, paper_studies as studies
+from analysis import paper_figures, paper_studies as studies
 from analysis.ablation import c2_ablation
+from analysis.backends import parallel_map
 from analysis.claims import claims
 from analysis.lemma1 import lemma1_study
 from analysis.trim import scenario_trim, trim_check
@@ -164,8 +166,8 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
             metrics = paper.metrics_of(results)
             shown = {m: results[m] for m in settings.methods if m in results}
             limit = float(np.min(scenario.vehicle.surface_moment_max))
-            files = figures.paper_figures(shown, tmp, prescribed_time_s=T_c, moment_limit_Nm=limit)
-            fig_files = [(number, f.name) for (number, _, _), f in zip(figures.PAPER_FIGURES, files)]
+            files = paper_figures.paper_figures(shown, tmp, prescribed_time_s=T_c, moment_limit_Nm=limit)
+            fig_files = [(number, f.name) for (number, _, _), f in zip(paper_figures.PAPER_FIGURES, files)]
             bar("figures 3-14")
             lemma_rows = lemma1_study(settings.lemma1_T_c_s, np.logspace(
                 settings.lemma1_V0_min_exp, settings.lemma1_V0_max_exp, settings.lemma1_points))
@@ -322,7 +324,8 @@ def _fair_comparison(scenario, settings, params, metrics, workers, bar) -> dict:
     out["sweep_rate"] = studies.sweep_rate_runs(scenario, members, settings.sweep_rate_durations_s, workers)
     out["sweep_rate_certified"] = certified_sweep_study(scenario.vehicle, linear,
                                                         durations=settings.sweep_rate_durations_s,
-                                                        grid_points=settings.sweep_rate_grid_points)
+                                                        grid_points=settings.sweep_rate_grid_points,
+                                                        mapper=partial(parallel_map, workers=workers))
     bar("sweep-rate study")
     return out
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from analysis import figures
+from analysis import figures, paper_figures
 from workbench.report.document import Section, fmt
 
 
@@ -283,7 +283,7 @@ def exponent_section(study, T_c, out_dir) -> Section:
     s.table(SUMMARY_HEADERS, _summary_rows({k: study[k] for k in ("printed", "corrected")}))
     if study["results"]:
         res = {f"ptadp ({k})": v for k, v in study["results"].items()}
-        fig = figures.angle_error_figure(res, "pitch", prescribed_time_s=T_c)
+        fig = paper_figures.angle_error_figure(res, "pitch", prescribed_time_s=T_c)
         figures.save_figure(fig, out_dir / "study_exponent.png")
         s.figure("study_exponent.png", "Pitch error with the printed and with the corrected exponent")
     return s
@@ -314,7 +314,7 @@ def adp_section(study, T_c, out_dir) -> Section:
     labels = [k for k in study if k != "results"]
     s.table(SUMMARY_HEADERS, _summary_rows({k: study[k] for k in labels}))
     if study["results"]:
-        fig = figures.moment_figure(study["results"], "pitch", prescribed_time_s=T_c)
+        fig = paper_figures.moment_figure(study["results"], "pitch", prescribed_time_s=T_c)
         figures.save_figure(fig, out_dir / "study_adp.png")
         s.figure("study_adp.png", "Pitch moment with and without the ADP term")
     return s
