@@ -23,7 +23,7 @@ __all__ = ["certificate_table", "diagnosis_html", "FigureView", "PoleView", "Loo
 
 #: Resolution of every figure [dots per inch].
 DPI = 80
-#: zlib level of the PNGs: 1 encodes several times faster than the default 6, for files about 1.5x larger
+#: zlib level of the PNGs: 1 encodes about 30 % faster than the default 6, for files about 5 % larger
 PNG_COMPRESSION = 1
 
 _AXES = ("gamma", "phi", "psi")
