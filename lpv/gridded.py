@@ -98,6 +98,23 @@ class Basis:
         return Basis(v, d, self.names, self.functions)
 
 
+@dataclass(frozen=True)
+class _Monomials:
+    """``sigma -> (s^k, d s^k / d sigma)`` per power ``k``, ``s = (sigma - center) / half_width``; a
+    class rather than a closure so that a basis (and a design holding one) pickles to a worker."""
+
+    powers: tuple[int, ...]
+    center: float
+    half_width: float
+
+    def __call__(self, x):
+        s = (np.asarray(x, dtype=float).reshape(-1) - self.center) / self.half_width
+        values = np.stack([s ** k for k in self.powers], axis=1)
+        derivs = np.stack([k * s ** (k - 1) / self.half_width if k else np.zeros_like(s) for k in self.powers],
+                          axis=1)
+        return values, derivs
+
+
 def polynomial_basis(grid, spec: str = "1,s,s2", *, center: float | None = None,
                      half_width: float | None = None) -> Basis:
     """Monomials of the normalised parameter ``s = (sigma - center) / half_width``.
@@ -135,13 +152,7 @@ def polynomial_basis(grid, spec: str = "1,s,s2", *, center: float | None = None,
     if not (math.isfinite(h) and h > 0):
         h = 1.0
     names = tuple("1" if k == 0 else ("s" if k == 1 else f"s{k}") for k in powers)
-
-    def functions(x):
-        s = (np.asarray(x, dtype=float).reshape(-1) - c) / h
-        values = np.stack([s ** k for k in powers], axis=1)
-        derivs = np.stack([k * s ** (k - 1) / h if k else np.zeros_like(s) for k in powers], axis=1)
-        return values, derivs
-
+    functions = _Monomials(tuple(powers), c, h)
     v, d = functions(sigma)
     return Basis(v, d, names, functions)
 
@@ -159,10 +170,7 @@ def constant_basis(n_points: int) -> Basis:
     Basis
         One basis function equal to 1, derivative 0.
     """
-    def functions(x):
-        x = np.asarray(x, dtype=float).reshape(-1)
-        return np.ones((x.size, 1)), np.zeros((x.size, 1))
-    return Basis(np.ones((n_points, 1)), np.zeros((n_points, 1)), ("1",), functions)
+    return Basis(np.ones((n_points, 1)), np.zeros((n_points, 1)), ("1",), _Monomials((0,), 0.0, 1.0))
 
 
 def pointwise_basis(n_points: int) -> Basis:

@@ -25,6 +25,22 @@ def test_only_scheduled_controllers(vehicle):
         certified_sweep_study(vehicle, {"pd": make_controller("pd", vehicle)})
 
 
+def test_a_rate_bounded_design_pickles_with_its_basis(vehicle):
+    """The report sends pdlf (whose design holds a polynomial basis) to worker processes."""
+    import pickle
+
+    import numpy as np
+
+    from lpv.gridded import constant_basis, polynomial_basis
+
+    basis = polynomial_basis(np.linspace(5.0, 25.0, 5), "1,s,s2")
+    copy = pickle.loads(pickle.dumps(basis))
+    x = np.array([6.0, 17.5])
+    assert all(np.array_equal(a, b) for a, b in zip(copy.functions(x), basis.functions(x)))
+    values, derivatives = pickle.loads(pickle.dumps(constant_basis(3))).functions(x)
+    assert np.array_equal(values, np.ones((2, 1))) and np.array_equal(derivatives, np.zeros((2, 1)))
+
+
 def test_rows_do_not_depend_on_the_mapper(vehicle, controllers):
     """Each analysis is independent: run in two forked processes (controllers pickled to them),
     the rows equal the serial ones, in the same order."""
