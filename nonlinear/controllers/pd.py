@@ -30,30 +30,23 @@ SIGNALS.export(globals())
 
 
 @jit
-def _output(t, y, xc, pc, pn, sig):
-    # Scalars and tuples only (no temporary arrays): the same products and sums, in the same
-    # order, as the array form  u = J R^-1 a + omega x J omega + Jdot omega - M_SG  written with
-    # R_matrix, matvec, solve3, cross and gravity_moment of nonlinear.plant (tested bit for bit).
-    roll, pitch = y[L.Y_OM], y[L.Y_OM + 1]
-    w0, w1, w2, d1 = y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2], y[L.Y_D1]
+def _moment(roll, pitch, w0, w1, w2, d1d, e1, dOm_c, ddOm_c, kp, kd, fl, J, dJ, msg, on_grav):
+    """The computed-torque moment (3 floats) [N m] from scalars and tuples: the same products and
+    sums, in the same order, as the law written with the array helpers of nonlinear.plant
+    (``R_matrix``, ``matvec``, ``solve3``, ``cross``, ``gravity_moment``; tested bit for bit)."""
     R = euler_rate_terms(roll, pitch)
-    e10, e11, e12 = roll - y[L.Y_OMC], pitch - y[L.Y_OMC + 1], y[L.Y_OM + 2] - y[L.Y_OMC + 2]
     dOm0, dOm1, dOm2 = row_dot(R, 0, w0, w1, w2), row_dot(R, 1, w0, w1, w2), row_dot(R, 2, w0, w1, w2)
-    kp, kd = pc[C_KP], pc[C_KD]
-    a0 = -kp * e10 - kd * (dOm0 - y[L.Y_DOMC])
-    a1 = -kp * e11 - kd * (dOm1 - y[L.Y_DOMC + 1])
-    a2 = -kp * e12 - kd * (dOm2 - y[L.Y_DOMC + 2])
-    J, dJ = inertia_terms(d1, pn)
-    fl = pc[C_FL] != 0.0
+    a0 = -kp * e1[0] - kd * (dOm0 - dOm_c[0])
+    a1 = -kp * e1[1] - kd * (dOm1 - dOm_c[1])
+    a2 = -kp * e1[2] - kd * (dOm2 - dOm_c[2])
     if fl:
         Rd = euler_rate_dot_terms(roll, pitch, dOm0, dOm1)
-        a0 = a0 + y[L.Y_DDOMC] - row_dot(Rd, 0, w0, w1, w2)
-        a1 = a1 + y[L.Y_DDOMC + 1] - row_dot(Rd, 1, w0, w1, w2)
-        a2 = a2 + y[L.Y_DDOMC + 2] - row_dot(Rd, 2, w0, w1, w2)
+        a0 = a0 + ddOm_c[0] - row_dot(Rd, 0, w0, w1, w2)
+        a1 = a1 + ddOm_c[1] - row_dot(Rd, 1, w0, w1, w2)
+        a2 = a2 + ddOm_c[2] - row_dot(Rd, 2, w0, w1, w2)
     v0, v1, v2 = cramer3(R[0], R[1], R[2], R[3], R[4], R[5], R[6], R[7], R[8], a0, a1, a2)
     u0, u1, u2 = row_dot(J, 0, v0, v1, v2), row_dot(J, 1, v0, v1, v2), row_dot(J, 2, v0, v1, v2)
     if fl:
-        d1d = y[L.Y_D1D]
         Jw0, Jw1, Jw2 = row_dot(J, 0, w0, w1, w2), row_dot(J, 1, w0, w1, w2), row_dot(J, 2, w0, w1, w2)
         # Jdot omega with Jdot = diag(dJ) d1d: its zero entries times omega are kept (0 * d1d * w is
         # a signed zero; the sums then match the matrix product's to the sign of a zero)
@@ -61,20 +54,48 @@ def _output(t, y, xc, pc, pn, sig):
         jdw0 = dJ[0] * d1d * w0 + z * w1 + z * w2
         jdw1 = z * w0 + dJ[1] * d1d * w1 + z * w2
         jdw2 = z * w0 + z * w1 + dJ[2] * d1d * w2
-        on_grav = pn[L.P_ON_GRAV]
-        m0, m1, m2 = gravity_moment_terms(roll, pitch, d1, pn)
-        u0 = u0 + (w1 * Jw2 - w2 * Jw1) + jdw0 - m0 * on_grav
-        u1 = u1 + (w2 * Jw0 - w0 * Jw2) + jdw1 - m1 * on_grav
-        u2 = u2 + (w0 * Jw1 - w1 * Jw0) + jdw2 - m2 * on_grav
-    sig[S_E1], sig[S_E1 + 1], sig[S_E1 + 2] = e10, e11, e12
+        u0 = u0 + (w1 * Jw2 - w2 * Jw1) + jdw0 - msg[0] * on_grav
+        u1 = u1 + (w2 * Jw0 - w0 * Jw2) + jdw1 - msg[1] * on_grav
+        u2 = u2 + (w0 * Jw1 - w1 * Jw0) + jdw2 - msg[2] * on_grav
+    return u0, u1, u2
+
+
+@jit(inline="always")
+def _command(y, pc, pn, sig):
+    # Every array is read, and sig written, before the first branch and the first call that can
+    # raise (the law is in _moment, on scalars): numba then prunes the reference-count pair of
+    # each array argument.
+    roll, pitch, d1 = y[L.Y_OM], y[L.Y_OM + 1], y[L.Y_D1]
+    e1 = (roll - y[L.Y_OMC], pitch - y[L.Y_OMC + 1], y[L.Y_OM + 2] - y[L.Y_OMC + 2])
+    J, dJ = inertia_terms(d1, pn)
+    msg = gravity_moment_terms(roll, pitch, d1, pn)
+    sig[S_E1], sig[S_E1 + 1], sig[S_E1 + 2] = e1
+    u0, u1, u2 = _moment(roll, pitch, y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2], y[L.Y_D1D], e1,
+                         (y[L.Y_DOMC], y[L.Y_DOMC + 1], y[L.Y_DOMC + 2]),
+                         (y[L.Y_DDOMC], y[L.Y_DDOMC + 1], y[L.Y_DDOMC + 2]),
+                         pc[C_KP], pc[C_KD], pc[C_FL] != 0.0, J, dJ, msg, pn[L.P_ON_GRAV])
     u = np.empty(3)
     u[0], u[1], u[2] = u0, u1, u2
     return u
 
 
 @jit
+def _output(t, y, xc, pc, pn, sig):
+    return _command(y, pc, pn, sig)
+
+
+#: the derivative of a controller without states (a constant: no allocation, no reference count)
+_NO_STATES = np.zeros(0)
+
+
+@jit
 def _derivative(t, y, xc, u, pc, pn):
-    return xc[:0]   # no states: an empty view, no allocation (this runs four times per step)
+    return _NO_STATES   # this runs four times per step
+
+
+@jit
+def _output_and_derivative(t, y, xc, pc, pn, sig):
+    return _command(y, pc, pn, sig), _NO_STATES
 
 
 class PD(Controller):
@@ -98,6 +119,7 @@ class PD(Controller):
     signal_names, signal_units = SIGNALS.names, SIGNALS.units
     output = staticmethod(_output)
     derivative = staticmethod(_derivative)
+    output_and_derivative = staticmethod(_output_and_derivative)
 
     def pack(self) -> np.ndarray:
         return PARAMS.pack(KP=self.k_p, KD=self.k_d, FL=float(self.feedback_linearisation))

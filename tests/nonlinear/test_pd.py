@@ -65,6 +65,18 @@ def test_zero_gains_without_linearisation_give_no_moment():
         assert np.all(PD.output(0.0, y, np.zeros(0), controller.pack(), nominal.pack(), sig) == 0.0)
 
 
+def test_shared_evaluation_is_output_and_derivative():
+    nominal = VehicleModel(J_xz=5.0)
+    controller = PD(nominal)
+    pc, pn = controller.pack(), nominal.pack()
+    for y in measurements(np.random.default_rng(6), 100):
+        sig_a, sig_b = np.zeros(controller.n_signals), np.zeros(controller.n_signals)
+        u = PD.output(0.0, y, np.zeros(0), pc, pn, sig_a)
+        u_both, dxc = PD.output_and_derivative(0.0, y, np.zeros(0), pc, pn, sig_b)
+        assert u_both.tobytes() == u.tobytes() and sig_b.tobytes() == sig_a.tobytes()
+        assert dxc.shape == (0,)
+
+
 def test_derivative_is_empty():
     nominal = VehicleModel()
     controller = PD(nominal)

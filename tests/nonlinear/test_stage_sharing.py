@@ -36,15 +36,17 @@ def test_ptadp_shared_evaluation_is_bit_identical_to_output_then_derivative(opti
 
 
 def test_a_controller_without_its_own_shared_evaluation_gets_the_default():
-    controller = make_controller("pd", SCENARIO.vehicle)
+    controller = make_controller("esoft", SCENARIO.vehicle)
     cls = type(controller)
     assert not hasattr(cls, "output_and_derivative")
     both = compiled_loop(cls).py_func.__globals__["ctrl_output_and_derivative"]
     run = simulate(SCENARIO, controller)
     pc, pn, r = np.asarray(controller.pack(), dtype=float), SCENARIO.vehicle.pack(), SCENARIO.reference.pack()
     states, y = run.vector(*L.STATE_NAMES), np.empty(L.NY)
+    weights = run.vector(*(f"xc.{n}" for n in controller.state_names))
     for k in range(0, len(run.t), 97):
         measure(run.t[k], states[k], r, y)
-        u, dxc = both(run.t[k], y, np.zeros(0), pc, pn, np.zeros(controller.n_signals))
+        xc = weights[k].copy()
+        u, dxc = both(run.t[k], y, xc, pc, pn, np.zeros(controller.n_signals))
         np.testing.assert_array_equal(u, run.vector("u_x", "u_y", "u_z")[k])    # the logged command
-        np.testing.assert_array_equal(dxc, cls.derivative(run.t[k], y, np.zeros(0), u, pc, pn))
+        np.testing.assert_array_equal(dxc, cls.derivative(run.t[k], y, xc, u, pc, pn))
