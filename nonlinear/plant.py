@@ -266,12 +266,17 @@ def allocate(y, u, p):
     ``u`` is the commanded total aerodynamic moment [N m]; M_b is this model's
     airframe moment at the measured state; g is inverted at the commanded sweep.
     """
+    # the arrays are read before the result is allocated and without a loop: numba then prunes
+    # their reference-count pairs (this runs once per step)
+    u0, u1, u2 = u[0], u[1], u[2]
     mb = _airframe_moment(y[L.Y_OM], y[L.Y_OM + 1], y[L.Y_OM + 2], y[L.Y_W], y[L.Y_W + 1],
                           y[L.Y_W + 2], y[L.Y_D1], p)
     k = _gain_factor(y[L.Y_D1C], p)
+    g0, g1, g2 = p[L.P_G0], p[L.P_G0 + 1], p[L.P_G0 + 2]
     d2c = np.empty(3)
-    for i in range(3):
-        d2c[i] = (u[i] - mb[i]) / (p[L.P_G0 + i] * k)
+    d2c[0] = (u0 - mb[0]) / (g0 * k)
+    d2c[1] = (u1 - mb[1]) / (g1 * k)
+    d2c[2] = (u2 - mb[2]) / (g2 * k)
     return d2c
 
 
