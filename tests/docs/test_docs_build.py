@@ -31,7 +31,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
 
-PAGES = ("index", "model", "controller", "baselines", "lmi", "report", "cli", "adding_controller",
+PAGES = ("index", "model", "controller", "baselines", "lmi", "report", "flight_computer", "cli", "adding_controller",
          "api/index", "auto_examples/index")
 PACKAGES = ("safeio", "nonlinear", "lpv", "hmv", "analysis", "workbench")
 #: modules whose API page must exist (a sample from every package, the registry and the CLI)

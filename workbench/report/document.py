@@ -73,7 +73,7 @@ class Section:
         Parameters
         ----------
         paragraph : str
-            Markdown text (a list when its lines start with ``- ``).
+            Markdown text (a list when its lines start with a dash and a space).
 
         Returns
         -------
