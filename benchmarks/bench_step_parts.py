@@ -26,7 +26,7 @@ import numpy as np
 from hmv.registry import make_controller
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear.controllers.ptadp import NB, _adp, _sliding_mode
+from nonlinear.controllers.ptadp import _adp, _read, _sliding_mode
 from nonlinear.plant import allocate, plant_rhs
 from nonlinear.reference import measure
 from nonlinear.scenario import build_scenario
@@ -67,18 +67,18 @@ def _sliding_calls(ys, xcs, pc, pn, n):
     total = 0.0
     for j in range(n):
         i = j % ys.shape[0]
-        total += _sliding_mode(ys[i], xcs[i], pc, pn).U_s[0]
+        total += _sliding_mode(*_read(ys[i], xcs[i], pc, pn)).U_s[0]
     return total
 
 
 @jit
 def _sliding_adp_calls(ys, xcs, pc, pn, n):
     total = 0.0
-    rates = np.empty(2 * NB)
     for j in range(n):
         i = j % ys.shape[0]
-        sm = _sliding_mode(ys[i], xcs[i], pc, pn)
-        total += _adp(sm, xcs[i], pc, rates[:NB], rates[NB:])[1] + rates[3]
+        measurement, gains = _read(ys[i], xcs[i], pc, pn)
+        evaluation = _adp(_sliding_mode(measurement, gains), gains)
+        total += evaluation[1] + evaluation[2][3]
     return total
 
 

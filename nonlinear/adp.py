@@ -239,8 +239,7 @@ def paper_weight_rates(x, B, drift, Q, r, l, W_a, W_c, A1, A2, p_a, p_c, tau, w_
     The same laws, arguments and operation order (the results are the same to the last bit for
     finite inputs), but grad_sigma is not formed: the basis gradient is block-diagonal by
     channel (:func:`paper_basis_gradient`), row j = 5 i + q holding the slope g_j = d sigma_j /
-    d S_i only, so every product with it is one multiplication. The controller calls this five
-    times per RK4 step.
+    d S_i only, so every product with it is one multiplication (:func:`paper_weight_rate_tuples`).
 
     Parameters
     ----------
@@ -259,6 +258,61 @@ def paper_weight_rates(x, B, drift, Q, r, l, W_a, W_c, A1, A2, p_a, p_c, tau, w_
         Actor output M = -l tanh(y).
     delta_hjb : float
         Bellman (HJB) residual delta_HJB.
+    """
+    M, delta, rates_a, rates_c = paper_weight_rate_tuples(x, B, drift, Q, r, l, W_a, W_c, A1, A2,
+                                                          p_a, p_c, tau, w_a, w_c)
+    for j in range(N_PAPER_BASIS):
+        dW_a[j] = rates_a[j]
+        dW_c[j] = rates_c[j]
+    return M, delta
+
+
+@jit
+def _rate_pair(g_j, BPsi_i, xdot_i, wa_j, wc_j, a1_j, a2_j, l, tbW, norm2, delta, p_a, p_c, w_a, w_c):
+    """(dW_a_j, dW_c_j) of basis function j on channel i (eq. 44-45)."""
+    syn = wc_j - wa_j
+    H_grad = -l * (g_j * BPsi_i) * tbW  # (grad_sigma B Psi)_j = g_j (B Psi)_i
+    return (-a1_j * ((p_a / p_c) * H_grad - p_a * syn + (p_a * w_a / p_c) * wa_j),
+            -a2_j * (g_j * xdot_i / norm2 * delta + p_c * syn + w_c * wc_j))
+
+
+@jit
+def _block_rates(i, g_i, BPsi_i, xdot_i, W_a, W_c, A1, A2, l, tbW, norm2, delta, p_a, p_c, w_a, w_c):
+    """The rates (dW_a, dW_c) of channel i's 5 basis functions j = 5 i + q, as two 5-tuples."""
+    b = 5 * i
+    r0 = _rate_pair(g_i[0], BPsi_i, xdot_i, W_a[b], W_c[b], A1[b], A2[b], l, tbW, norm2, delta, p_a, p_c, w_a, w_c)
+    r1 = _rate_pair(g_i[1], BPsi_i, xdot_i, W_a[b + 1], W_c[b + 1], A1[b + 1], A2[b + 1], l, tbW, norm2, delta,
+                    p_a, p_c, w_a, w_c)
+    r2 = _rate_pair(g_i[2], BPsi_i, xdot_i, W_a[b + 2], W_c[b + 2], A1[b + 2], A2[b + 2], l, tbW, norm2, delta,
+                    p_a, p_c, w_a, w_c)
+    r3 = _rate_pair(g_i[3], BPsi_i, xdot_i, W_a[b + 3], W_c[b + 3], A1[b + 3], A2[b + 3], l, tbW, norm2, delta,
+                    p_a, p_c, w_a, w_c)
+    r4 = _rate_pair(g_i[4], BPsi_i, xdot_i, W_a[b + 4], W_c[b + 4], A1[b + 4], A2[b + 4], l, tbW, norm2, delta,
+                    p_a, p_c, w_a, w_c)
+    return (r0[0], r1[0], r2[0], r3[0], r4[0]), (r0[1], r1[1], r2[1], r3[1], r4[1])
+
+
+@jit
+def paper_weight_rate_tuples(x, B, drift, Q, r, l, W_a, W_c, A1, A2, p_a, p_c, tau, w_a, w_c):
+    """:func:`paper_weight_rates` with the weight rates returned as tuples: no array is written.
+
+    The controller passes its weights and learning rates as tuples too, so that nothing in its
+    evaluation holds an array (each array held across a branch costs an atomic reference-count
+    pair per call; this runs four times per RK4 step).
+
+    Parameters
+    ----------
+    x, B, drift, Q, r, l, W_a, W_c, A1, A2, p_a, p_c, tau, w_a, w_c
+        As for :func:`paper_weight_rates`; W_a, W_c, A1, A2 tuples or arrays of 15 floats.
+
+    Returns
+    -------
+    M : tuple of 3 floats
+        Actor output M = -l tanh(y).
+    delta_hjb : float
+        Bellman (HJB) residual delta_HJB.
+    dW_a, dW_c : tuple of 15 floats
+        The weight rates [1/s].
     """
     g = (_paper_slopes(x[0]), _paper_slopes(x[1]), _paper_slopes(x[2]))
     # actor: gW = grad_sigma^T W_a (channel i: its block only), y = R^-1 B^T gW / (2 l)
@@ -293,12 +347,7 @@ def paper_weight_rates(x, B, drift, Q, r, l, W_a, W_c, A1, A2, p_a, p_c, tau, w_
     BPsi = (B[0] * psi[0] + B[1] * psi[1] + B[2] * psi[2],
             B[3] * psi[0] + B[4] * psi[1] + B[5] * psi[2],
             B[6] * psi[0] + B[7] * psi[1] + B[8] * psi[2])
-    for i in range(3):
-        g_i, BPsi_i, xdot_i = g[i], BPsi[i], xdot[i]
-        for q in range(5):
-            j = 5 * i + q
-            syn = W_c[j] - W_a[j]
-            H_grad = -l * (g_i[q] * BPsi_i) * tbW  # (grad_sigma B Psi)_j = g_j (B Psi)_i
-            dW_a[j] = -A1[j] * ((p_a / p_c) * H_grad - p_a * syn + (p_a * w_a / p_c) * W_a[j])
-            dW_c[j] = -A2[j] * (g_i[q] * xdot_i / norm2 * delta + p_c * syn + w_c * W_c[j])
-    return M, delta
+    a0, c0 = _block_rates(0, g[0], BPsi[0], xdot[0], W_a, W_c, A1, A2, l, tbW, norm2, delta, p_a, p_c, w_a, w_c)
+    a1, c1 = _block_rates(1, g[1], BPsi[1], xdot[1], W_a, W_c, A1, A2, l, tbW, norm2, delta, p_a, p_c, w_a, w_c)
+    a2, c2 = _block_rates(2, g[2], BPsi[2], xdot[2], W_a, W_c, A1, A2, l, tbW, norm2, delta, p_a, p_c, w_a, w_c)
+    return M, delta, a0 + a1 + a2, c0 + c1 + c2

@@ -61,7 +61,7 @@ from pydantic import Field, model_validator
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear.adp import N_PAPER_BASIS, paper_weight_rates
+from nonlinear.adp import N_PAPER_BASIS, paper_weight_rate_tuples
 from nonlinear.controllers.base import Controller, Parameters, matrix3, vector
 from nonlinear.packing import Packing, entries, entry, numbered
 from nonlinear.plant import (euler_rate_dot_terms, euler_rate_terms, gravity_moment_terms, inertia_terms,
@@ -94,12 +94,53 @@ for _packing in (PARAMS, STATES, SIGNALS):
 
 
 # --- one evaluation, held in scalars and tuples ---------------------------------------------------
-# Numba keeps tuples off the heap, while a small array costs an allocation and every array view,
-# or array argument of a call that is not inlined, an atomic reference-count pair: the hot path
-# holds its values in scalars and tuples.
+# Numba keeps tuples off the heap, while a small array costs an allocation, and an array that a
+# compiled function holds across a branch or a call that can raise costs an atomic
+# reference-count pair per call. The arrays are therefore read once, branch-free, into the
+# tuples below (:func:`_read`); the evaluation works on those alone, and the results are written
+# at the end (the derivative's array is allocated after the evaluation).
+#: One measurement with the nominal model's mass properties at it: attitude, body rates, sweep
+#: and its rate, the commands (3-tuples), J(delta_1) (row-major 9-tuple), the diagonal of
+#: dJ/d delta_1, M_SG and its switch.
+Measurement = namedtuple("Measurement", ("roll", "pitch", "yaw", "w0", "w1", "w2", "d1d", "Om_c", "dOm_c",
+                                         "ddOm_c", "J", "dJ", "Msg", "on_grav"))
+#: The controller's states and parameters: lambda (3), W_a, W_c (15 each), then the entries of pc.
+Gains = namedtuple("Gains", ("lam", "W_a", "W_c", "k", "q", "eps", "m", "width", "xi", "c", "adp", "sS", "sM",
+                             "Q", "R", "l", "p_a", "p_c", "tau", "w_a", "w_c", "A1", "A2"))
 #: The sliding-mode part at one measurement (:func:`_sliding_mode`): S, chi, Lambda = chi + F and
 #: U_s per channel (3-tuples), B = R J^-1 and B^-1 = J R^-1 (row-major 9-tuples), Upsilon(S).
 SlidingMode = namedtuple("SlidingMode", ("S", "chi", "Lam", "U_s", "B", "B_inv", "ups"))
+
+
+@jit
+def _take3(a, o):
+    return a[o], a[o + 1], a[o + 2]
+
+
+@jit
+def _take9(a, o):
+    return a[o], a[o + 1], a[o + 2], a[o + 3], a[o + 4], a[o + 5], a[o + 6], a[o + 7], a[o + 8]
+
+
+@jit
+def _take15(a, o):
+    return (a[o], a[o + 1], a[o + 2], a[o + 3], a[o + 4], a[o + 5], a[o + 6], a[o + 7], a[o + 8], a[o + 9],
+            a[o + 10], a[o + 11], a[o + 12], a[o + 13], a[o + 14])
+
+
+@jit(inline="always")
+def _read(y, xc, pc, pn):
+    """(:data:`Measurement`, :data:`Gains`) from the arrays, with no branch."""
+    roll, pitch, d1 = y[L.Y_OM], y[L.Y_OM + 1], y[L.Y_D1]
+    J, dJ = inertia_terms(d1, pn)
+    meas = Measurement(roll, pitch, y[L.Y_OM + 2], y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2], y[L.Y_D1D],
+                       _take3(y, L.Y_OMC), _take3(y, L.Y_DOMC), _take3(y, L.Y_DDOMC), J, dJ,
+                       gravity_moment_terms(roll, pitch, d1, pn), pn[L.P_ON_GRAV])
+    gains = Gains(_take3(xc, X_LAM), _take15(xc, X_WA), _take15(xc, X_WC), pc[C_K], pc[C_Q_ALPHA], pc[C_EPS],
+                  pc[C_M], pc[C_WIDTH], pc[C_XI], _take3(pc, C_C), pc[C_ADP] != 0.0, pc[C_SS], pc[C_SM],
+                  _take9(pc, C_QW), _take3(pc, C_R), pc[C_L], pc[C_PA], pc[C_PC], pc[C_TAU], pc[C_WA], pc[C_WC],
+                  _take15(pc, C_A1), _take15(pc, C_A2))
+    return meas, gains
 
 
 @jit
@@ -133,73 +174,66 @@ def _euler_kinematics(roll, pitch, w0, w1, w2):
 
 
 @jit
-def _surface_channel(y, i, dOm_i, F_i, k, q, eps):
-    """(S_i, chi_i, Lambda_i = chi_i + F_i) of channel i (eq. 26-30, :mod:`nonlinear.sliding`)."""
-    e1 = y[L.Y_OM + i] - y[L.Y_OMC + i]
-    e2 = dOm_i - y[L.Y_DOMC + i]
+def _surface_channel(e1, e2, F_i, k, q, eps):
+    """(S_i, chi_i, Lambda_i = chi_i + F_i) of one channel with errors e1, e2 (eq. 26-30,
+    :mod:`nonlinear.sliding`)."""
     hv, hp = h_and_prime(e1, k, q, eps)
     chi = 0.0 if e2 == 0.0 else (0.5 + hp) * e2  # no inf * 0 for the printed exponent
     return e2 + 0.5 * e1 + hv, chi, chi + F_i
 
 
 @jit(inline="always")
-def _sliding_mode(y, xc, pc, pn):
-    """The sliding-mode part at measurement y with nominal model pn, as a :data:`SlidingMode`.
+def _sliding_mode(ms, gs):
+    """The sliding-mode part at measurement ``ms`` with gains ``gs`` (:func:`_read`), as a :data:`SlidingMode`.
 
     Error system (eq. 16): B = R J^-1, F = Rdot omega + B (-omega x J omega - Jdot omega + M_SG)
-    - ddOmega_c; surface, Lambda = chi + F and U_s (eq. 26-32). Scalars and tuples only: this
-    runs five times per RK4 step (inlined into output and derivative: no call with arrays).
+    - ddOmega_c; surface, Lambda = chi + F and U_s (eq. 26-32).
     """
-    roll, pitch, d1, d1d = y[L.Y_OM], y[L.Y_OM + 1], y[L.Y_D1], y[L.Y_D1D]
-    w0, w1, w2 = y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2]
+    roll, pitch, d1d = ms.roll, ms.pitch, ms.d1d
+    w0, w1, w2 = ms.w0, ms.w1, ms.w2
     R, dOm, Rdw = _euler_kinematics(roll, pitch, w0, w1, w2)
-    # nominal J(delta_1) and the diagonal of dJ/d delta_1
-    J, (djx, djy, djz) = inertia_terms(d1, pn)
+    J, (djx, djy, djz), Msg, on_grav = ms.J, ms.dJ, ms.Msg, ms.on_grav
     B = _product(R, _inverse3(J))
-    Msg = gravity_moment_terms(roll, pitch, d1, pn)
-    on_grav = pn[L.P_ON_GRAV]
     Jw0, Jw1, Jw2 = row_dot(J, 0, w0, w1, w2), row_dot(J, 1, w0, w1, w2), row_dot(J, 2, w0, w1, w2)
     # rhs = -omega x J omega - Jdot omega + M_SG
     rhs0 = -(w1 * Jw2 - w2 * Jw1) + on_grav * Msg[0] - d1d * (djx * w0)
     rhs1 = -(w2 * Jw0 - w0 * Jw2) + on_grav * Msg[1] - d1d * (djy * w1)
     rhs2 = -(w0 * Jw1 - w1 * Jw0) + on_grav * Msg[2] - d1d * (djz * w2)
-    k, q, eps = pc[C_K], pc[C_Q_ALPHA], pc[C_EPS]
-    ch0 = _surface_channel(y, 0, dOm[0], Rdw[0] + B[0] * rhs0 + B[1] * rhs1 + B[2] * rhs2 - y[L.Y_DDOMC], k, q, eps)
-    ch1 = _surface_channel(y, 1, dOm[1], Rdw[1] + B[3] * rhs0 + B[4] * rhs1 + B[5] * rhs2 - y[L.Y_DDOMC + 1],
-                           k, q, eps)
-    ch2 = _surface_channel(y, 2, dOm[2], Rdw[2] + B[6] * rhs0 + B[7] * rhs1 + B[8] * rhs2 - y[L.Y_DDOMC + 2],
-                           k, q, eps)
+    k, q, eps = gs.k, gs.q, gs.eps
+    c, dc, ddc = ms.Om_c, ms.dOm_c, ms.ddOm_c
+    ch0 = _surface_channel(roll - c[0], dOm[0] - dc[0],
+                           Rdw[0] + B[0] * rhs0 + B[1] * rhs1 + B[2] * rhs2 - ddc[0], k, q, eps)
+    ch1 = _surface_channel(pitch - c[1], dOm[1] - dc[1],
+                           Rdw[1] + B[3] * rhs0 + B[4] * rhs1 + B[5] * rhs2 - ddc[1], k, q, eps)
+    ch2 = _surface_channel(ms.yaw - c[2], dOm[2] - dc[2],
+                           Rdw[2] + B[6] * rhs0 + B[7] * rhs1 + B[8] * rhs2 - ddc[2], k, q, eps)
     S = (ch0[0], ch1[0], ch2[0])
     Lam = (ch0[2], ch1[2], ch2[2])
     # U_s = -G S - Lambda - diag(lambda) sign(S), G S the prescribed-time reaching term
-    G, ups = reaching_gain(norm(S), k, pc[C_M])
-    width = pc[C_WIDTH]
-    U_s = (-G * S[0] - Lam[0] - xc[X_LAM] * switch(S[0], width),
-           -G * S[1] - Lam[1] - xc[X_LAM + 1] * switch(S[1], width),
-           -G * S[2] - Lam[2] - xc[X_LAM + 2] * switch(S[2], width))
+    G, ups = reaching_gain(norm(S), k, gs.m)
+    width, lam = gs.width, gs.lam
+    U_s = (-G * S[0] - Lam[0] - lam[0] * switch(S[0], width),
+           -G * S[1] - Lam[1] - lam[1] * switch(S[1], width),
+           -G * S[2] - Lam[2] - lam[2] * switch(S[2], width))
     return SlidingMode(S, (ch0[1], ch1[1], ch2[1]), Lam, U_s, B, _product(J, _inverse3(R)), ups)
 
 
 @jit(inline="always")
-def _adp(sm, xc, pc, dW_a, dW_c):
+def _adp(sm, gs):
     """The actor-critic on the loop (eq. 41-45), in the frame of the ``adp_scaling`` option.
 
     The ADP sees x~ = s_S S, B~ = s_S B s_M, drift~ = s_S (U_s + Lambda), bound l~ = l / s_M;
-    fills the weight rates dW_a, dW_c and returns (M_RL = s_M M~ [N m] as 3 floats, delta_HJB).
+    returns (M_RL = s_M M~ [N m] as 3 floats, delta_HJB, dW_a, dW_c), the rates as 15-tuples.
     """
-    sS, sM = pc[C_SS], pc[C_SM]
+    sS, sM = gs.sS, gs.sM
     S, U_s, Lam, B = sm.S, sm.U_s, sm.Lam, sm.B
     sSM = sS * sM
     Bt = (sSM * B[0], sSM * B[1], sSM * B[2], sSM * B[3], sSM * B[4], sSM * B[5], sSM * B[6], sSM * B[7], sSM * B[8])
-    q = C_QW
-    Q = (pc[q], pc[q + 1], pc[q + 2], pc[q + 3], pc[q + 4], pc[q + 5], pc[q + 6], pc[q + 7], pc[q + 8])
-    Mt, delta = paper_weight_rates(
+    Mt, delta, dW_a, dW_c = paper_weight_rate_tuples(
         (sS * S[0], sS * S[1], sS * S[2]), Bt,
         (sS * (U_s[0] + Lam[0]), sS * (U_s[1] + Lam[1]), sS * (U_s[2] + Lam[2])),
-        Q, (pc[C_R], pc[C_R + 1], pc[C_R + 2]), pc[C_L] / sM,
-        xc[X_WA:X_WA + NB], xc[X_WC:X_WC + NB], pc[C_A1:C_A1 + NB], pc[C_A2:C_A2 + NB],
-        pc[C_PA], pc[C_PC], pc[C_TAU], pc[C_WA], pc[C_WC], dW_a, dW_c)
-    return (sM * Mt[0], sM * Mt[1], sM * Mt[2]), delta
+        gs.Q, gs.R, gs.l / sM, gs.W_a, gs.W_c, gs.A1, gs.A2, gs.p_a, gs.p_c, gs.tau, gs.w_a, gs.w_c)
+    return (sM * Mt[0], sM * Mt[1], sM * Mt[2]), delta, dW_a, dW_c
 
 
 @jit
@@ -211,70 +245,99 @@ def _gain_projection(ups, S_i, rho_i, xi):
 
 
 @jit(inline="always")
-def _command(sm, xc, pc, sig, dW_a, dW_c):
-    """The moment command u [N m] from the sliding-mode part; fills the logged signals and, with
-    the ADP on, the weight rates dW_a, dW_c (left as they are with it off)."""
-    M_rl = (0.0, 0.0, 0.0)
-    delta = 0.0
-    if pc[C_ADP] != 0.0:
-        M_rl, delta = _adp(sm, xc, pc, dW_a, dW_c)
-    ups, xi, S, B, Binv = sm.ups, pc[C_XI], sm.S, sm.B, sm.B_inv
+def _command(sm, gs, M_rl, delta):
+    """The moment command u [N m] (3 floats) and the logged signals (a tuple in the order of
+    :data:`SIGNALS`) from the sliding-mode part and the actor's M_RL and delta_HJB."""
+    ups, xi, S, B, Binv = sm.ups, gs.xi, sm.S, sm.B, sm.B_inv
     # U_RL = -Upsilon diag(v) S / 2 with rho = B M_RL (eq. 46)
     v0, U_rl0 = _gain_projection(ups, S[0], row_dot(B, 0, M_rl[0], M_rl[1], M_rl[2]), xi)
     v1, U_rl1 = _gain_projection(ups, S[1], row_dot(B, 1, M_rl[0], M_rl[1], M_rl[2]), xi)
     v2, U_rl2 = _gain_projection(ups, S[2], row_dot(B, 2, M_rl[0], M_rl[1], M_rl[2]), xi)
     U_s0, U_s1, U_s2 = sm.U_s
-    u = np.empty(3)
-    for i in range(3):
-        u[i] = row_dot(Binv, i, U_s0 + U_rl0, U_s1 + U_rl1, U_s2 + U_rl2)  # u = B^-1 (U_s + U_RL)
-        sig[S_S + i] = S[i]
-        sig[S_CHI + i] = sm.chi[i]
-        sig[S_MRL + i] = M_rl[i]
-        sig[S_URL + i] = row_dot(Binv, i, U_rl0, U_rl1, U_rl2)
-        sig[S_US + i] = row_dot(Binv, i, U_s0, U_s1, U_s2)
-    sig[S_V], sig[S_V + 1], sig[S_V + 2] = v0, v1, v2
-    sig[S_UPS] = ups
-    sig[S_HJB] = delta
+    u = (row_dot(Binv, 0, U_s0 + U_rl0, U_s1 + U_rl1, U_s2 + U_rl2),   # u = B^-1 (U_s + U_RL)
+         row_dot(Binv, 1, U_s0 + U_rl0, U_s1 + U_rl1, U_s2 + U_rl2),
+         row_dot(Binv, 2, U_s0 + U_rl0, U_s1 + U_rl1, U_s2 + U_rl2))
     na = 0.0
     nc = 0.0
     for j in range(NB):
-        na += xc[X_WA + j] ** 2
-        nc += xc[X_WC + j] ** 2
-    sig[S_NWA] = math.sqrt(na)
-    sig[S_NWC] = math.sqrt(nc)
-    return u
+        na += gs.W_a[j] ** 2
+        nc += gs.W_c[j] ** 2
+    sig = (S[0], S[1], S[2], sm.chi[0], sm.chi[1], sm.chi[2], v0, v1, v2, M_rl[0], M_rl[1], M_rl[2],
+           row_dot(Binv, 0, U_rl0, U_rl1, U_rl2), row_dot(Binv, 1, U_rl0, U_rl1, U_rl2),
+           row_dot(Binv, 2, U_rl0, U_rl1, U_rl2),
+           row_dot(Binv, 0, U_s0, U_s1, U_s2), row_dot(Binv, 1, U_s0, U_s1, U_s2), row_dot(Binv, 2, U_s0, U_s1, U_s2),
+           ups, delta, math.sqrt(na), math.sqrt(nc))
+    return u, sig
+
+
+#: the weight rates with the ADP off
+_FROZEN = (0.0,) * NB
+
+
+@jit(inline="always")
+def _evaluate(y, xc, pc, pn):
+    """The whole evaluation at one measurement: (u, the logged signals, dxc's entries as
+    (lambda rates, dW_a, dW_c) tuples; the weight rates are zeros with the ADP off)."""
+    ms, gs = _read(y, xc, pc, pn)
+    sm = _sliding_mode(ms, gs)
+    M_rl, delta, dW_a, dW_c = (0.0, 0.0, 0.0), 0.0, _FROZEN, _FROZEN
+    if gs.adp:
+        M_rl, delta, dW_a, dW_c = _adp(sm, gs)
+    u, sig = _command(sm, gs, M_rl, delta)
+    c = gs.c
+    lam_rates = (c[0] * abs(sm.S[0]), c[1] * abs(sm.S[1]), c[2] * abs(sm.S[2]))   # d lambda_i / dt = c_i |S_i|
+    return u, sig, (lam_rates, dW_a, dW_c)
+
+
+@jit(inline="always")
+def _vector3(v):
+    out = np.empty(3)
+    out[0], out[1], out[2] = v
+    return out
+
+
+@jit(inline="always")
+def _state_rates(rates):
+    """dxc (float64[NXC]) from the tuples of :func:`_evaluate`."""
+    lam_rates, dW_a, dW_c = rates
+    dxc = np.empty(NXC)
+    dxc[X_LAM], dxc[X_LAM + 1], dxc[X_LAM + 2] = lam_rates
+    for j in range(NB):
+        dxc[X_WA + j] = dW_a[j]
+        dxc[X_WC + j] = dW_c[j]
+    return dxc
+
+
+# the tuple of logged signals that _command returns is in this order
+assert (S_S, S_CHI, S_V, S_MRL, S_URL, S_US, S_UPS, S_HJB, S_NWA, S_NWC, NSIG) == (0, 3, 6, 9, 12, 15, 18, 19, 20,
+                                                                                 21, 22)
+
+
+@jit(inline="always")
+def _write_signals(sig, values):
+    for i in range(NSIG):
+        sig[i] = values[i]
 
 
 @jit
 def _output(t, y, xc, pc, pn, sig):
-    rates = np.empty(2 * NB)  # not needed here: the derivative integrates them
-    return _command(_sliding_mode(y, xc, pc, pn), xc, pc, sig, rates[:NB], rates[NB:])
-
-
-@jit(inline="always")
-def _switching_gain_rates(sm, pc, dxc):
-    for i in range(3):
-        dxc[X_LAM + i] = pc[C_C + i] * abs(sm.S[i])  # d lambda_i / dt = c_i |S_i|
+    u, values, _ = _evaluate(y, xc, pc, pn)
+    _write_signals(sig, values)
+    return _vector3(u)
 
 
 @jit
 def _derivative(t, y, xc, u, pc, pn):
-    sm = _sliding_mode(y, xc, pc, pn)
-    dxc = np.zeros(NXC)  # weights frozen without the ADP
-    _switching_gain_rates(sm, pc, dxc)
-    if pc[C_ADP] != 0.0:
-        _adp(sm, xc, pc, dxc[X_WA:X_WA + NB], dxc[X_WC:X_WC + NB])
-    return dxc
+    return _state_rates(_evaluate(y, xc, pc, pn)[2])
 
 
 @jit
 def _output_and_derivative(t, y, xc, pc, pn, sig):
     """(:func:`_output`, :func:`_derivative`) at one measurement from one evaluation of the
     surface and the actor-critic (PT-ADP's derivative does not depend on u)."""
-    sm = _sliding_mode(y, xc, pc, pn)
-    dxc = np.zeros(NXC)
-    _switching_gain_rates(sm, pc, dxc)
-    return _command(sm, xc, pc, sig, dxc[X_WA:X_WA + NB], dxc[X_WC:X_WC + NB]), dxc
+    u, values, rates = _evaluate(y, xc, pc, pn)
+    _write_signals(sig, values)
+    return _vector3(u), _state_rates(rates)
 
 
 class PTADP(Controller):

@@ -145,6 +145,11 @@ def test_paper_weight_rates_equal_weight_rates_to_the_last_bit(as_tuples):
         assert delta2 == delta
         np.testing.assert_array_equal(got_a, dWa)
         np.testing.assert_array_equal(got_c, dWc)
+        # the controller's form: weights and learning rates as tuples, the rates returned as tuples
+        M3, delta3, rates_a, rates_c = adp.paper_weight_rate_tuples(
+            *small[:4], small[4], l, *(tuple(float(v) for v in a) for a in (Wa, Wc, A1, A2)), *gains)
+        assert M3 == tuple(M) and delta3 == delta
+        assert np.array(rates_a).tobytes() == dWa.tobytes() and np.array(rates_c).tobytes() == dWc.tobytes()
 
 
 # --- linear-quadratic problems --------------------------------------------------------------
