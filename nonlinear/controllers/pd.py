@@ -29,7 +29,7 @@ PARAMS.export(globals())
 SIGNALS.export(globals())
 
 
-@jit
+@jit(inline="always")   # inlined: its sines and cosines are shared with M_SG's of the same angles
 def _moment(roll, pitch, w0, w1, w2, d1d, e1, dOm_c, ddOm_c, kp, kd, fl, J, dJ, msg, on_grav):
     """The computed-torque moment (3 floats) [N m] from scalars and tuples: the same products and
     sums, in the same order, as the law written with the array helpers of nonlinear.plant

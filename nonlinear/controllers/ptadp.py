@@ -163,7 +163,7 @@ def _product(A, B):
             row_dot(A, 2, B[0], B[3], B[6]), row_dot(A, 2, B[1], B[4], B[7]), row_dot(A, 2, B[2], B[5], B[8]))
 
 
-@jit
+@jit(inline="always")   # inlined: its sines and cosines are shared with M_SG's of the same angles
 def _euler_kinematics(roll, pitch, w0, w1, w2):
     """R(Omega) of eq. 4 (a row-major 9-tuple), dOmega/dt = R omega and Rdot omega (3-tuples)."""
     R = euler_rate_terms(roll, pitch)
