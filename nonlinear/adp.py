@@ -292,7 +292,7 @@ def _block_rates(i, g_i, BPsi_i, xdot_i, W_a, W_c, A1, A2, l, tbW, norm2, delta,
     return (r0[0], r1[0], r2[0], r3[0], r4[0]), (r0[1], r1[1], r2[1], r3[1], r4[1])
 
 
-@jit
+@jit(inline="always")   # inlined: its ~90 tuple entries are not passed through a call
 def paper_weight_rate_tuples(x, B, drift, Q, r, l, W_a, W_c, A1, A2, p_a, p_c, tau, w_a, w_c):
     """:func:`paper_weight_rates` with the weight rates returned as tuples: no array is written.
 
