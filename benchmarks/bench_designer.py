@@ -13,7 +13,8 @@ update is the Design button's work, :meth:`DesignerPage._design_now`, with the d
   nonlinear paper-scenario run (:func:`pole_map`, :func:`loop_views`, :func:`nonlinear_run`);
 * ``figures``: the rest of the update: building or updating the four figures, drawing them and
   encoding their PNGs, and the tables and status line;
-* ``full update``: all of it, from the button's callback to the last pane set.
+* ``full update``: all of it, from the button's callback to the last pane set, in wall time and
+  in the process's CPU time (on a shared machine the CPU time follows the load less).
 
 With ``--browser`` the same is timed in headless Chromium against a served page, from the click
 on *Design* to the status line that the page sets once every view is redrawn (this includes the
@@ -68,7 +69,8 @@ def page_updates(repeats: int, regions: int, cache: bool) -> list[dict]:
     Returns
     -------
     list of dict
-        Per update: ``design``, ``view data``, ``figures``, ``full update`` [s].
+        Per update: ``design``, ``view data``, ``figures``, ``full update`` (wall) and
+        ``full update, CPU`` (the process's CPU time, which the machine's load changes less) [s].
     """
     from workbench import designer_app
 
@@ -84,15 +86,15 @@ def page_updates(repeats: int, regions: int, cache: bool) -> list[dict]:
     for k in range(repeats + 1):
         page.gamma.value = "3.5" if k % 2 else "3.6"      # alternate designs: no update redraws the same data
         totals.clear()
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.process_time()
         page._design_now()
-        full = time.perf_counter() - start
+        full, cpu = time.perf_counter() - start, time.process_time() - cpu_start
         if page.outcome is None or not page.outcome.usable:
             raise SystemExit(f"the design is not usable: {page.diagnosis.object}")
         data = sum(totals.get(name, 0.0) for name in DATA_PARTS)
         if k:
             rows.append({"design": totals["design"], "view data": data,
-                         "figures": full - totals["design"] - data, "full update": full})
+                         "figures": full - totals["design"] - data, "full update": full, "full update, CPU": cpu})
     return rows
 
 
@@ -107,7 +109,8 @@ def browser_updates(repeats: int, regions: int, cache: bool) -> list[dict]:
     Returns
     -------
     list of dict
-        Per click: ``click to every view`` [s].
+        Per click: ``click to every view`` [s]; the server's own time of the update, from the
+        page's status line; the rest (the websocket, the page's Bokeh updates, the browser) [s].
     """
     from playwright.sync_api import sync_playwright
 
@@ -143,10 +146,13 @@ def browser_updates(repeats: int, regions: int, cache: bool) -> list[dict]:
                 page.locator(".hmv-gamma input").press("Tab")
                 start = time.perf_counter()
                 page.locator(".hmv-design button").click()
-                page.locator(".hmv-status p").get_by_text(re.compile(rf"Design {k}: .*answered")).wait_for(
-                    timeout=120_000)
+                status = page.locator(".hmv-status p").get_by_text(re.compile(rf"Design {k}: .*answered"))
+                status.wait_for(timeout=120_000)
+                seen = time.perf_counter() - start
+                served = float(re.search(r"every view drawn ([0-9.]+) s", status.inner_text()).group(1))
                 if k > 2:                                 # the first click warms the server's figures up
-                    rows.append({"click to every view": time.perf_counter() - start})
+                    rows.append({"click to every view": seen, "of which the server's update": served,
+                                 "the rest (page, browser)": seen - served})
             browser.close()
     finally:
         server.terminate()

@@ -134,19 +134,38 @@ class DesignerPage:
             self.count += 1
             self.button.disabled = True
             self.status.object = f"<p>Design {self.count}: designing and verifying...</p>"
-            await asyncio.get_running_loop().run_in_executor(None, self._design_now)
+            # the final status line is set here, after the worker: set by the worker, the line of a
+            # design that fails at once could reach the browser before "designing" and stay hidden
+            line = await asyncio.get_running_loop().run_in_executor(None, self._design_now, False)
+            self.status.object = line
         finally:
             self.button.disabled = False
             self._busy.release()
 
-    def _design_now(self) -> None:
-        """Design, then every view; a failure anywhere becomes a diagnosis line, never a traceback."""
+    def _design_now(self, show_status: bool = True) -> str:
+        """Design, then every view; a failure anywhere becomes a diagnosis line, never a traceback.
+
+        Parameters
+        ----------
+        show_status : bool
+            Also show the status line (the Design button's callback shows it itself).
+
+        Returns
+        -------
+        str
+            The status line (HTML).
+        """
+        line = self._design_and_draw()
+        if show_status:
+            self.status.object = line
+        return line
+
+    def _design_and_draw(self) -> str:
         begun = time.perf_counter()
         try:
             settings = self.settings()
         except WorkbenchError as err:
-            self._show_refused(str(err))
-            return
+            return self._show_refused(str(err))
         outcome = run_design(settings)
         self.outcome = outcome
         self.table.object = views.certificate_table(outcome.rows)
@@ -163,8 +182,7 @@ class DesignerPage:
             for pane in (self.poles, self.loops, self.responses, self.flight):
                 pane.object = None
             self.margins.object = self.metrics.object = ""
-            self.status.object = f"<p>Design {self.count}: {verdict}; answered: {timing}.</p>"
-            return
+            return f"<p>Design {self.count}: {verdict}; answered: {timing}.</p>"
         try:
             start = time.perf_counter()
             lo, hi = settings.sweep_range_deg
@@ -184,13 +202,13 @@ class DesignerPage:
                        f"every view drawn {time.perf_counter() - begun:.2f} s after the button")
         except WorkbenchError as err:
             self.diagnosis.object = views.diagnosis_html(outcome.diagnosis + [str(err)])
-        self.status.object = f"<p>Design {self.count}: {verdict}; answered: {timing}.</p>"
+        return f"<p>Design {self.count}: {verdict}; answered: {timing}.</p>"
 
-    def _show_refused(self, line: str) -> None:
+    def _show_refused(self, line: str) -> str:
         self.outcome = None
         self.table.object = ""
         self.diagnosis.object = views.diagnosis_html([line])
-        self.status.object = f"<p>Design {self.count}: refused.</p>"
+        return f"<p>Design {self.count}: refused.</p>"
 
     def _draw_loops(self, controller) -> None:
         with self._drawing:

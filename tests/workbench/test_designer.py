@@ -163,6 +163,12 @@ def test_designer_page_matches_the_command_line(chromium, server, tmp_path, requ
             page.locator(".bk-tab", has_text="Nonlinear paper scenario").first.click()
             page.wait_for_timeout(500)
             page.screenshot(path=str(tmp_path / "designer.png"), full_page=True)
+
+            # a design refused at once: its status line, not the "designing" one before it, is what stays
+            _set(page, "hmv-gamma", "fast")
+            page.locator(".hmv-design button").click()
+            assert "NOT usable" in _status(page, 3, timeout_ms=20_000)
+            assert "gamma" in page.locator(".hmv-diagnosis li").first.inner_text()
         finally:
             browser.close()
     print(f"designer: design 2 answered in {answered_s:.2f} s from the click; {second}")
