@@ -67,7 +67,8 @@ def _sliding_calls(ys, xcs, pc, pn, n):
     total = 0.0
     for j in range(n):
         i = j % ys.shape[0]
-        total += _sliding_mode(*_read(ys[i], xcs[i], pc, pn)).U_s[0]
+        measurement, gains = _read(ys[i], xcs[i], pc, pn)
+        total += _sliding_mode(measurement, gains).U_s[0]
     return total
 
 
