@@ -21,10 +21,8 @@ saturation and a limit cycle, which the saturation test rejects. A switching con
 rates keep a small limit cycle that grows with an added delay; its margin is where that residual oscillation passes
 twice its unperturbed size, grows, or saturates a surface.
 
-Linear reference (:func:`linear_reference`, scheduled linear controllers): the margins of
-:func:`lpv.margins.linear_margins`, and those of the same loop with the simulator's zero-order hold of the command
-over one step, the delay ``dt/2`` (phase ``-w dt/2``; the hold's gain ``sinc(w dt/2)`` is within 0.1 % of 1 below
-the 157 rad/s actuator bandwidth at dt = 1 ms) as a fifth-order Pade approximation: the simulated margins' reference.
+Linear reference of the scheduled linear controllers: :func:`linear_reference` (the simulator's hold of the command
+adds the delay ``dt/2``), compared by :func:`compare`; :func:`margins_table` runs every bisection of several methods.
 """
 
 from __future__ import annotations
@@ -326,13 +324,11 @@ def simulated_margins(name: str, nominal, spec: MarginSpec | None = None, params
 
     Parameters
     ----------
-    name : str
-        Registered controller.
+    name, params : str, dict
+        Registered controller and its parameters (optional).
     nominal : VehicleModel
         The controller's nominal model; the plant of the runs is this model.
     spec : MarginSpec, optional
-    params : dict, optional
-        Controller parameters.
     workers : int, optional
         Processes for the nine bisections (:func:`analysis.backends.parallel_map`).
 
@@ -346,17 +342,39 @@ def simulated_margins(name: str, nominal, spec: MarginSpec | None = None, params
     start = time.perf_counter()
     spec = spec or MarginSpec()
     params = params or {}
-    controller = cached_controller(name, nominal, params)   # built (and its errors raised) before forking
-    u_star = operating_command(controller, nominal, spec)
-    jobs = [(kind, i) for i in range(3) for kind in KINDS]
+    u_star = operating_command(cached_controller(name, nominal, params), nominal, spec)   # built before forking
     details = parallel_map(partial(channel_margin, name=name, params=params, nominal=nominal, spec=spec,
-                                   u_star=u_star), jobs, workers)
+                                   u_star=u_star), [(kind, i) for i in range(3) for kind in KINDS], workers)
+    return margins_report(name, spec, u_star, details, time.perf_counter() - start)
+
+
+def margins_report(name: str, spec: MarginSpec, u_star, details: list, time_s: float) -> dict:
+    """The report of :func:`simulated_margins` from its nine bisections.
+
+    Parameters
+    ----------
+    name : str
+        Registered controller.
+    spec : MarginSpec
+        The study's settings.
+    u_star : sequence of 3 float
+        Operating-point command [N m].
+    details : list of dict
+        :func:`channel_margin` of every kind and channel.
+    time_s : float
+        Wall time of the study [s].
+
+    Returns
+    -------
+    dict
+        As :func:`simulated_margins`.
+    """
     keys = {"delay": "delay_margin_s", "gain_up": "gain_margin_db", "gain_down": "gain_reduction_margin_db"}
     channels = {ch: {} for ch in CHANNELS}
     for d in details:
         channels[d["channel"]][keys[d["kind"]]] = d["margin"]
     return {"controller": name, "spec": spec.as_dict(), "criterion": CRITERION, "operating_command_Nm": list(u_star),
-            "channels": channels, "details": details, "time_s": time.perf_counter() - start}
+            "channels": channels, "details": details, "time_s": time_s}
 
 
 #: a perturbed loop whose residual oscillation stays within this factor of the unperturbed one's converges
@@ -386,7 +404,8 @@ def linear_reference(controller, nominal, spec: MarginSpec) -> dict:
         ``{channel: {"linear": {...}, "with_hold": {...}}}``, each with ``delay_margin_s``,
         ``gain_margin_db``, ``gain_reduction_margin_db``: ``linear`` from
         :func:`lpv.margins.linear_margins`; ``with_hold`` the same loops with the zero-order hold's
-        delay ``dt/2`` (Pade, order 5), the reference of the simulated margins.
+        delay ``dt/2`` (Pade, order 5; the hold's gain ``sinc(w dt/2)``, within 0.1 % of 1 below the
+        157 rad/s actuator bandwidth at dt = 1 ms, is left out), the reference of the simulated margins.
     """
     import control
 
@@ -459,42 +478,4 @@ def compare(simulated: dict, reference: dict, spec: MarginSpec) -> dict:
                 tolerance = 0.5 * getattr(spec, _TOLERANCE_KEYS[key]) + LINEARISATION_ALLOWANCE * abs(ref)
                 row.update(difference=value - ref, tolerance=tolerance, within=bool(abs(value - ref) <= tolerance))
             out[channel][key] = row
-    return out
-
-
-def margins_table(controllers=None, nominal=None, spec: MarginSpec | None = None, params: dict | None = None,
-                  workers: int | None = None) -> dict:
-    """The simulated margins of every method (the report's margins table).
-
-    Parameters
-    ----------
-    controllers : sequence of str, optional
-        Registered controllers (default: :data:`METHODS`).
-    nominal : VehicleModel, optional
-        Their nominal model (default :class:`~nonlinear.vehicle.VehicleModel`).
-    spec : MarginSpec, optional
-    params : dict, optional
-        ``{controller: {parameter: value}}``.
-    workers : int, optional
-
-    Returns
-    -------
-    dict
-        ``{controller: simulated_margins(...)}``; for the scheduled linear controllers with a
-        ``"linear"`` entry (:func:`compare` against :func:`linear_reference`).
-    """
-    from hmv.registry import REGISTRY
-    from nonlinear.vehicle import VehicleModel
-
-    names = list(controllers) if controllers is not None else [m for m in METHODS if m in REGISTRY]
-    nominal = nominal or VehicleModel()
-    spec = spec or MarginSpec()
-    params = params or {}
-    out = {}
-    for name in names:
-        report = simulated_margins(name, nominal, spec, params.get(name, {}), workers)
-        if name in LINEAR_CONTROLLERS:
-            controller = cached_controller(name, nominal, params.get(name, {}))
-            report["linear"] = compare(report, linear_reference(controller, nominal, spec), spec)
-        out[name] = report
     return out

@@ -92,3 +92,20 @@ def test_pd_delay_margin_matches_its_analytic_loop():
     u_star = operating_command(controller, nominal, spec)
     found = channel_margin(("delay", 1), "pd", {"k_p": k_p, "k_d": k_d}, nominal, spec, u_star)
     assert abs(found["margin"] - expected) <= 0.5 * spec.delay_tolerance_s + 0.01 * expected
+
+
+def test_the_table_in_one_pool_equals_one_study_per_method():
+    """margins_table runs every method's bisections as one list of jobs: each is the same
+    deterministic computation, so every method's margins and bisection details equal those of
+    its own study; the scheduled linear controllers carry the linear comparison."""
+    from analysis.margins_table import margins_table
+    from analysis.simulated_margins import simulated_margins
+
+    nominal = VehicleModel()
+    spec = MarginSpec(delay_tolerance_s=0.02, gain_tolerance_db=6.0, duration_s=3.0, slow_duration_s=6.0)
+    table = margins_table(["pd", "lqr"], nominal, spec, workers=2)
+    for name in ("pd", "lqr"):
+        alone = simulated_margins(name, nominal, spec, workers=1)
+        assert {k: v for k, v in table[name].items() if k not in ("time_s", "linear")} == \
+            {k: v for k, v in alone.items() if k != "time_s"}
+    assert "linear" in table["lqr"] and "linear" not in table["pd"]

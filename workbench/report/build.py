@@ -289,7 +289,7 @@ def _fair_comparison(scenario, settings, params, metrics, workers, bar) -> dict:
     from analysis.comparison import comparison_study
     from analysis.flight_computer_runs import realistic_comparison
     from analysis.runs import cached_controller
-    from analysis.simulated_margins import margins_table
+    from analysis.margins_table import margins_table
     from lpv.sweep_rate_study import certified_sweep_study
 
     out = {"comparison": None}

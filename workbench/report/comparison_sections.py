@@ -161,7 +161,7 @@ def margins_section(table: dict) -> Section:
     Parameters
     ----------
     table : dict
-        :func:`analysis.simulated_margins.margins_table`'s result, one method at least: per method
+        :func:`analysis.margins_table.margins_table`'s result, one method at least: per method
         ``criterion``, ``spec`` (``sweep_deg``), ``channels`` (margins per channel) and, for the
         scheduled linear controllers, ``linear`` (:func:`analysis.simulated_margins.compare`).
 
