@@ -266,13 +266,15 @@ def allocate(y, u, p):
     ``u`` is the commanded total aerodynamic moment [N m]; M_b is this model's
     airframe moment at the measured state; g is inverted at the commanded sweep.
     """
-    # the arrays are read before the result is allocated and without a loop: numba then prunes
-    # their reference-count pairs (this runs once per step)
+    # y and u are read before the first call that can raise (a division by zero) and the result
+    # is allocated after the last read of p: numba then prunes the reference-count pairs of y and
+    # u (p's remains: _airframe_moment reads it and can raise). This runs once per step.
     u0, u1, u2 = u[0], u[1], u[2]
-    mb = _airframe_moment(y[L.Y_OM], y[L.Y_OM + 1], y[L.Y_OM + 2], y[L.Y_W], y[L.Y_W + 1],
-                          y[L.Y_W + 2], y[L.Y_D1], p)
-    k = _gain_factor(y[L.Y_D1C], p)
+    roll, pitch, yaw, wp, wq, wr = y[L.Y_OM], y[L.Y_OM + 1], y[L.Y_OM + 2], y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2]
+    delta1, delta1c = y[L.Y_D1], y[L.Y_D1C]
     g0, g1, g2 = p[L.P_G0], p[L.P_G0 + 1], p[L.P_G0 + 2]
+    mb = _airframe_moment(roll, pitch, yaw, wp, wq, wr, delta1, p)
+    k = _gain_factor(delta1c, p)
     d2c = np.empty(3)
     d2c[0] = (u0 - mb[0]) / (g0 * k)
     d2c[1] = (u1 - mb[1]) / (g1 * k)
