@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import html
 import io
+import threading
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -23,6 +24,8 @@ __all__ = ["certificate_table", "diagnosis_html", "FigureView", "PoleView", "Loo
 
 #: Resolution of every figure [dots per inch].
 DPI = 80
+#: matplotlib does not promise thread safety: the figures of all pages (sessions) draw one at a time
+_DRAWING = threading.Lock()
 #: zlib level of the PNGs: 1 encodes about 30 % faster than the default 6, for files about 5 % larger
 PNG_COMPRESSION = 1
 
@@ -88,9 +91,9 @@ class FigureView:
     """A figure built once and redrawn with new data: its artists are updated, never rebuilt.
 
     Every update ends in :meth:`png`, one draw on the Agg canvas. The axes sit at fixed
-    margins (no layout engine, no tight crop: either would draw the figure more than once) and
-    rescale to each new data set, so a redraw shows exactly what a new figure drawn from the
-    same data shows.
+    margins (no layout engine, which measures every label again in each draw, and no tight
+    crop, which draws the figure twice) and rescale to each new data set, so a redraw shows
+    exactly what a new figure drawn from the same data shows.
 
     Parameters
     ----------
@@ -125,7 +128,8 @@ class FigureView:
             A PNG image of :data:`DPI` dots per inch.
         """
         buffer = io.BytesIO()
-        self.figure.canvas.print_png(buffer, pil_kwargs={"compress_level": PNG_COMPRESSION})
+        with _DRAWING:
+            self.figure.canvas.print_png(buffer, pil_kwargs={"compress_level": PNG_COMPRESSION})
         return buffer.getvalue()
 
     def _rescale(self) -> None:
