@@ -149,10 +149,12 @@ def browser_updates(repeats: int, regions: int, cache: bool) -> list[dict]:
                 status = page.locator(".hmv-status p").get_by_text(re.compile(rf"Design {k}: .*answered"))
                 status.wait_for(timeout=120_000)
                 seen = time.perf_counter() - start
-                served = float(re.search(r"every view drawn ([0-9.]+) s", status.inner_text()).group(1))
+                served = re.search(r"every view drawn ([0-9.]+) s", status.inner_text())
                 if k > 2:                                 # the first click warms the server's figures up
-                    rows.append({"click to every view": seen, "of which the server's update": served,
-                                 "the rest (page, browser)": seen - served})
+                    rows.append({"click to every view": seen})
+                    if served is not None:                # a page whose status line says so
+                        rows[-1].update({"of which the server's update": float(served.group(1)),
+                                         "the rest (page, browser)": seen - float(served.group(1))})
             browser.close()
     finally:
         server.terminate()
