@@ -26,8 +26,14 @@ Both functions must be compiled with :func:`nonlinear._jit.jit` at module level
 and exposed as class attributes ``output`` and ``derivative`` (plain functions
 in the class body, wrapped with ``staticmethod``). Optionally a third,
 ``output_and_derivative(t, y, xc, pc, pn, sig) -> (u, dxc)``, returns both from one
-evaluation where they share work (PT-ADP's surface and actor-critic); the simulator calls it
-at each sample and must get exactly what ``output`` then ``derivative`` give.
+evaluation where they share work (PT-ADP's surface and actor-critic), or without the
+simulator's default wrapper (PD); the simulator calls it at each sample and must get exactly
+what ``output`` then ``derivative`` give.
+
+These functions run several times per RK4 step. Arrays that a compiled function holds across a
+branch, a loop or a call that can raise (a division) cost an atomic reference-count pair per
+call, and a small array an allocation: the built-in controllers read their arrays into scalars
+and tuples first and write the results at the end (``benchmarks/README.md``).
 
 The parameters are declared once, as a :class:`Parameters` model in the class attribute
 ``Params``: one ``Field(default, bounds, description="one line [unit]")`` per keyword
