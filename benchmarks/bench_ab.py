@@ -16,7 +16,7 @@ with the load average before and after.
 Tasks: ``pd`` and ``ptadp`` (the paper run with streamed metrics, no log), ``scalar`` (the fully
 compiled scalar loop of ``bench_simulator.py``, the same code in both trees: its ratio shows
 the noise of the pairing), and per call, in ns: ``pd_output``, ``allocate``, ``ptadp_output``,
-``ptadp_derivative`` (the parts of ``bench_step_parts.py``).
+``ptadp_derivative``, ``measure``, ``plant_rhs`` (the parts of ``bench_step_parts.py``).
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ def _worker() -> int:
 
     from analysis.metrics import stream_spec
     from benchmarks.bench_simulator import scalar_loop
-    from benchmarks.bench_step_parts import _allocate_calls, _controller_calls
+    from benchmarks.bench_step_parts import _allocate_calls, _controller_calls, _measure_calls, _rhs_calls
     from hmv.registry import make_controller
     from nonlinear import layout as L
     from nonlinear.reference import measure
@@ -71,6 +71,10 @@ def _worker() -> int:
         tasks[f"{name}_derivative"] = (lambda f=derivative_calls, a=(ys, xcs, us, pc, pn): f(*a, calls), calls)
         if name == "pd":
             tasks["allocate"] = (lambda a=(ys, us, pn): _allocate_calls(*a, calls), calls)
+            d2cs = np.ascontiguousarray(run.vector("delta2c_a", "delta2c_e", "delta2c_r")[::10])
+            p = scenario.plant.pack()
+            tasks["measure"] = (lambda a=(xs, r): _measure_calls(*a, calls), calls)
+            tasks["plant_rhs"] = (lambda a=(xs, d2cs, ys, p): _rhs_calls(*a, calls), calls)
     pd = make_controller("pd", scenario.vehicle)
     x0, p = scenario.initial_state(), scenario.plant.pack()
     log_x, log_u = np.empty((n + 1, L.NX)), np.empty((n + 1, 3))
@@ -122,7 +126,8 @@ def main(argv=None) -> int:
     parser.add_argument("--new", type=Path, default=ROOT, help="the 'after' source tree (default: this one)")
     parser.add_argument("--rounds", type=int, default=7)
     parser.add_argument("--repeats", type=int, default=3, help="timed calls per measurement (best kept)")
-    parser.add_argument("--tasks", default="pd,ptadp,scalar,pd_output,allocate,ptadp_output,ptadp_derivative")
+    parser.add_argument("--tasks", default="pd,ptadp,scalar,pd_output,allocate,ptadp_output,ptadp_derivative,"
+                                           "measure,plant_rhs")
     args = parser.parse_args(argv)
     if not (args.base / "nonlinear").is_dir():
         print(f"--base: must be a source tree of the workbench (no nonlinear/ in {args.base})", file=sys.stderr)

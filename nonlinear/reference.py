@@ -50,10 +50,11 @@ class Reference(Description):
         return r
 
 
-@jit
-def sweep_command(t, r):
-    """(delta_1c, d delta_1c/dt) at time t [rad, rad/s]."""
-    d0, d1, t0, dur = r[L.R_SW_START], r[L.R_SW_END], r[L.R_SW_T0], r[L.R_SW_DUR]
+@jit(error_model="numpy")
+def _sweep(t, d0, d1, t0, dur):
+    """(delta_1c, d delta_1c/dt) at time t [rad, rad/s] from the sweep's start and end [rad],
+    start time and duration [s] (``dur`` > 0, as :class:`Reference` validates: its divisions
+    need no zero check, so a caller holding arrays across this call keeps no reference count)."""
     s = (t - t0) / dur
     if s <= 0.0:
         return d0, 0.0
@@ -64,13 +65,29 @@ def sweep_command(t, r):
 
 
 @jit
+def sweep_command(t, r):
+    """(delta_1c, d delta_1c/dt) at time t [rad, rad/s]."""
+    return _sweep(t, r[L.R_SW_START], r[L.R_SW_END], r[L.R_SW_T0], r[L.R_SW_DUR])
+
+
+@jit
 def measure(t, x, r, y):
     """Fill the measurement vector y (layout.Y_*) from the plant state and the commands."""
-    y[:L.Y_OMC] = x[:L.Y_OMC]
-    for i in range(3):
-        a, w, ph = r[L.R_AMP + i], r[L.R_FREQ + i], r[L.R_PHASE + i]
-        arg = w * t + ph
-        y[L.Y_OMC + i] = r[L.R_C0 + i] + a * math.sin(arg)
-        y[L.Y_DOMC + i] = a * w * math.cos(arg)
-        y[L.Y_DDOMC + i] = -a * w * w * math.sin(arg)
-    y[L.Y_D1C], y[L.Y_D1CD] = sweep_command(t, r)
+    # x and r are read into tuples, and y written, with no branch and no call that can raise
+    # in between (none allocates): numba then keeps no reference count for them. This runs four
+    # times per step.
+    measured = (x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9], x[10])
+    c0 = (r[L.R_C0], r[L.R_C0 + 1], r[L.R_C0 + 2])
+    a = (r[L.R_AMP], r[L.R_AMP + 1], r[L.R_AMP + 2])
+    w = (r[L.R_FREQ], r[L.R_FREQ + 1], r[L.R_FREQ + 2])
+    ph = (r[L.R_PHASE], r[L.R_PHASE + 1], r[L.R_PHASE + 2])
+    d1c, d1c_dot = _sweep(t, r[L.R_SW_START], r[L.R_SW_END], r[L.R_SW_T0], r[L.R_SW_DUR])
+    s0, s1, s2 = math.sin(w[0] * t + ph[0]), math.sin(w[1] * t + ph[1]), math.sin(w[2] * t + ph[2])
+    k0, k1, k2 = math.cos(w[0] * t + ph[0]), math.cos(w[1] * t + ph[1]), math.cos(w[2] * t + ph[2])
+    for i in range(L.Y_OMC):
+        y[i] = measured[i]
+    y[L.Y_OMC], y[L.Y_OMC + 1], y[L.Y_OMC + 2] = c0[0] + a[0] * s0, c0[1] + a[1] * s1, c0[2] + a[2] * s2
+    y[L.Y_DOMC], y[L.Y_DOMC + 1], y[L.Y_DOMC + 2] = a[0] * w[0] * k0, a[1] * w[1] * k1, a[2] * w[2] * k2
+    y[L.Y_DDOMC], y[L.Y_DDOMC + 1], y[L.Y_DDOMC + 2] = -a[0] * w[0] * w[0] * s0, -a[1] * w[1] * w[1] * s1, \
+        -a[2] * w[2] * w[2] * s2
+    y[L.Y_D1C], y[L.Y_D1CD] = d1c, d1c_dot

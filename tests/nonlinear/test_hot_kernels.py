@@ -1,0 +1,57 @@
+"""The simulator's per-stage kernels written on scalars give what their equations say."""
+
+import math
+
+import numpy as np
+import pytest
+
+from nonlinear import layout as L
+from nonlinear.reference import Reference, measure, sweep_command
+from nonlinear.scenario import build_scenario
+
+DEG = math.pi / 180.0
+
+
+def _expected_measurement(t, x, ref):
+    """The measurement from the Reference's fields, written out in Python floats."""
+    y = np.empty(L.NY)
+    y[:L.Y_OMC] = x[:L.Y_OMC]
+    for i in range(3):
+        a, w, ph = ref.amplitude_deg[i] * DEG, ref.frequency_rad_s[i], ref.phase_rad[i]
+        y[L.Y_OMC + i] = ref.attitude_deg[i] * DEG + a * math.sin(w * t + ph)
+        y[L.Y_DOMC + i] = a * w * math.cos(w * t + ph)
+        y[L.Y_DDOMC + i] = -a * w * w * math.sin(w * t + ph)
+    d0, d1 = ref.sweep_start_deg * DEG, ref.sweep_end_deg * DEG
+    s = min(max((t - ref.sweep_t0_s) / ref.sweep_duration_s, 0.0), 1.0)
+    y[L.Y_D1C] = d0 + (d1 - d0) * (s - math.sin(2.0 * math.pi * s) / (2.0 * math.pi))
+    y[L.Y_D1CD] = (d1 - d0) * (1.0 - math.cos(2.0 * math.pi * s)) / ref.sweep_duration_s
+    return y
+
+
+@pytest.mark.parametrize("t", [0.0, 0.37, 2.5, 6.0, 9.999, 12.0])
+def test_measure_fills_every_entry_with_the_commands_and_the_measured_states(t):
+    ref = Reference(amplitude_deg=(1.0, 2.0, 0.5), frequency_rad_s=(0.5, 1.5, 3.0), phase_rad=(0.1, -0.4, 1.0),
+                    sweep_t0_s=1.0, sweep_duration_s=8.0)
+    x = np.random.default_rng(7).normal(size=L.NX)
+    y = np.full(L.NY, np.nan)
+    measure(t, x, ref.pack(), y)
+    np.testing.assert_allclose(y, _expected_measurement(t, x, ref), rtol=1e-14, atol=1e-15)
+    assert np.isfinite(y).all()
+
+
+def test_sweep_rate_is_the_derivative_of_the_sweep_command():
+    r = Reference(sweep_t0_s=1.0, sweep_duration_s=8.0).pack()
+    h = 1e-6
+    for t in (0.5, 1.5, 4.0, 8.7, 9.5):
+        numeric = (sweep_command(t + h, r)[0] - sweep_command(t - h, r)[0]) / (2 * h)
+        assert sweep_command(t, r)[1] == pytest.approx(numeric, rel=1e-6, abs=1e-9)
+
+
+def test_measure_on_the_paper_reference_holds_the_commands_constant_before_the_sweep_ends():
+    scenario = build_scenario("paper")
+    r, x = scenario.reference.pack(), scenario.initial_state()
+    y = np.empty(L.NY)
+    measure(0.0, x, r, y)
+    np.testing.assert_array_equal(y[:L.Y_OMC], x[:L.Y_OMC])
+    np.testing.assert_allclose(y[L.Y_OMC:L.Y_OMC + 3], np.radians(scenario.reference.attitude_deg), rtol=1e-15)
+    assert y[L.Y_D1C] == pytest.approx(math.radians(scenario.reference.sweep_start_deg))
