@@ -326,9 +326,72 @@ def moments(t, x, delta2c, p):
 
 
 @jit
-def _rhs_axis(t, x, delta2c, p, i, k, head, msg_i):
-    """Axis i of J domega/dt: ``head`` (-omega x J omega - Jdot omega + M_b) + g + M_SG + d [N m]."""
-    return head + p[L.P_G0 + i] * k * _deflection(x, delta2c, p, i) + msg_i + _disturbance(t, x[L.D1D], p, i)
+def _rhs_axis(t, delta1d, delta2, delta2c, p, i, k, head, msg_i):
+    """Axis i of J domega/dt: ``head`` (-omega x J omega - Jdot omega + M_b) + g + M_SG + d [N m]
+    (``delta2``: the surface's deflection [rad], ``delta2c``: its command [rad])."""
+    if p[L.P_ON_ACT] == 0.0:
+        deflection = delta2c
+    else:
+        lim = p[L.P_D2MAX]
+        deflection = min(max(delta2, -lim), lim)
+    return head + p[L.P_G0 + i] * k * deflection + msg_i + _disturbance(t, delta1d, p, i)
+
+
+@jit(inline="always")   # inlined into the simulator's loop, which holds p anyway
+def plant_rhs_terms(t, x, delta2c, delta1c, p):
+    """Right-hand side dx/dt of the whole plant as a tuple of ``NX`` floats (:func:`plant_rhs`
+    without its array: the simulator writes it into its own buffer).
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    x : float64[NX]
+        Plant state (layout in :mod:`nonlinear.layout`).
+    delta2c : float64[3]
+        Surface commands from :func:`allocate` [rad]; clipped here at the limit.
+    delta1c : float
+        Sweep command [rad].
+    p : float64[NP]
+        Packed model parameters.
+
+    Returns
+    -------
+    tuple of float
+        dx/dt in the layout of ``x``.
+
+    Notes
+    -----
+    Written on the scalar cores (no temporary arrays): it runs four times per step. ``x`` and
+    ``delta2c`` are read into scalars before the first call that can raise (a division), so
+    numba keeps no reference count for them.
+    """
+    roll, pitch, yaw = x[L.OM], x[L.OM + 1], x[L.OM + 2]
+    wp, wq, wr = x[L.W], x[L.W + 1], x[L.W + 2]
+    delta1, delta1d = x[L.D1], x[L.D1D]
+    d2 = (x[L.D2], x[L.D2 + 1], x[L.D2 + 2])
+    d2d = (x[L.D2D], x[L.D2D + 1], x[L.D2D + 2])
+    c = (delta2c[0], delta2c[1], delta2c[2])
+    mb = _airframe_moment(roll, pitch, yaw, wp, wq, wr, delta1, p)
+    on_grav = p[L.P_ON_GRAV]
+    msg = gravity_moment_terms(roll, pitch, delta1, p)
+    k = _gain_factor(delta1, p)
+    J, dJ = inertia_terms(delta1, p)
+    Jw = (row_dot(J, 0, wp, wq, wr), row_dot(J, 1, wp, wq, wr), row_dot(J, 2, wp, wq, wr))
+    gyro = (wq * Jw[2] - wr * Jw[1], wr * Jw[0] - wp * Jw[2], wp * Jw[1] - wq * Jw[0])
+    jdot_w = (dJ[0] * delta1d * wp, dJ[1] * delta1d * wq, dJ[2] * delta1d * wr)
+    r0 = _rhs_axis(t, delta1d, d2[0], c[0], p, 0, k, -gyro[0] - jdot_w[0] + mb[0], on_grav * msg[0])
+    r1 = _rhs_axis(t, delta1d, d2[1], c[1], p, 1, k, -gyro[1] - jdot_w[1] + mb[1], on_grav * msg[1])
+    r2 = _rhs_axis(t, delta1d, d2[2], c[2], p, 2, k, -gyro[2] - jdot_w[2] + mb[2], on_grav * msg[2])
+    wdot = cramer3(J[0], J[1], J[2], J[3], J[4], J[5], J[6], J[7], J[8], r0, r1, r2)
+    R = euler_rate_terms(roll, pitch)
+    w1, z1 = p[L.P_W1], p[L.P_Z1]
+    return (row_dot(R, 0, wp, wq, wr), row_dot(R, 1, wp, wq, wr), row_dot(R, 2, wp, wq, wr),
+            wdot[0], wdot[1], wdot[2],
+            delta1d, w1 * w1 * (delta1c - delta1) - 2.0 * z1 * w1 * delta1d,
+            d2d[0], d2d[1], d2d[2],
+            surface_acceleration(d2[0], d2d[0], c[0], p), surface_acceleration(d2[1], d2d[1], c[1], p),
+            surface_acceleration(d2[2], d2d[2], c[2], p))
 
 
 @jit
@@ -348,36 +411,22 @@ def plant_rhs(t, x, delta2c, delta1c, p):
     p : float64[NP]
         Packed model parameters.
 
-    Notes
-    -----
-    Written on the scalar cores (no temporary arrays): it runs four times per step.
+    Returns
+    -------
+    float64[NX]
+        dx/dt (:func:`plant_rhs_terms` in an array).
     """
-    roll, pitch, yaw = x[L.OM], x[L.OM + 1], x[L.OM + 2]
-    wp, wq, wr = x[L.W], x[L.W + 1], x[L.W + 2]
-    delta1, delta1d = x[L.D1], x[L.D1D]
-    mb = _airframe_moment(roll, pitch, yaw, wp, wq, wr, delta1, p)
-    on_grav = p[L.P_ON_GRAV]
-    msg = gravity_moment_terms(roll, pitch, delta1, p)
-    k = _gain_factor(delta1, p)
-    J, dJ = inertia_terms(delta1, p)
-    Jw = (row_dot(J, 0, wp, wq, wr), row_dot(J, 1, wp, wq, wr), row_dot(J, 2, wp, wq, wr))
-    gyro = (wq * Jw[2] - wr * Jw[1], wr * Jw[0] - wp * Jw[2], wp * Jw[1] - wq * Jw[0])
-    jdot_w = (dJ[0] * delta1d * wp, dJ[1] * delta1d * wq, dJ[2] * delta1d * wr)
-    r0 = _rhs_axis(t, x, delta2c, p, 0, k, -gyro[0] - jdot_w[0] + mb[0], on_grav * msg[0])
-    r1 = _rhs_axis(t, x, delta2c, p, 1, k, -gyro[1] - jdot_w[1] + mb[1], on_grav * msg[1])
-    r2 = _rhs_axis(t, x, delta2c, p, 2, k, -gyro[2] - jdot_w[2] + mb[2], on_grav * msg[2])
-    wdot = cramer3(J[0], J[1], J[2], J[3], J[4], J[5], J[6], J[7], J[8], r0, r1, r2)
-    R = euler_rate_terms(roll, pitch)
     dx = np.empty(L.NX)
-    dx[L.OM], dx[L.OM + 1], dx[L.OM + 2] = row_dot(R, 0, wp, wq, wr), row_dot(R, 1, wp, wq, wr), row_dot(R, 2, wp, wq, wr)
-    dx[L.W], dx[L.W + 1], dx[L.W + 2] = wdot
-    w1, z1 = p[L.P_W1], p[L.P_Z1]
-    dx[L.D1] = delta1d
-    dx[L.D1D] = w1 * w1 * (delta1c - delta1) - 2.0 * z1 * w1 * delta1d
-    for i in range(3):
-        dx[L.D2 + i] = x[L.D2D + i]
-        dx[L.D2D + i] = surface_acceleration(x[L.D2 + i], x[L.D2D + i], delta2c[i], p)
+    store_state(dx, plant_rhs_terms(t, x, delta2c, delta1c, p))
     return dx
+
+
+@jit
+def store_state(out, values):
+    """Write a state-layout tuple of ``NX`` floats into ``out`` (float64[NX]) (unrolled: a tuple
+    indexed in a loop is copied to the stack first)."""
+    (out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7], out[8], out[9], out[10], out[11], out[12],
+     out[13]) = values
 
 
 @jit

@@ -38,7 +38,7 @@ import numpy as np
 from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.controllers.base import Controller
-from nonlinear.plant import aero_angles, allocate, plant_aux, plant_rhs
+from nonlinear.plant import aero_angles, allocate, plant_aux, plant_rhs_terms, store_state
 from nonlinear.reference import measure
 from nonlinear.result import SimResult
 from nonlinear.scenario import (FC_ATT_QUANTUM, FC_CMD_DELAY_STEPS, FC_CMD_REFERENCE, FC_DELAY_STEPS, FC_DISCRETE, FC_GAIN,
@@ -55,8 +55,7 @@ ctrl_output = ctrl_derivative = ctrl_output_and_derivative = None
 
 
 def _output_and_derivative(t, y, xc, pc, pn, sig):
-    """The command and the controller-state derivative at one measurement (the default of a
-    controller without its own ``output_and_derivative``, which shares their common work)."""
+    """The command and the controller-state derivative (for a controller without its own)."""
     u = ctrl_output(t, y, xc, pc, pn, sig)
     return u, ctrl_derivative(t, y, xc, u, pc, pn)
 
@@ -145,7 +144,7 @@ def _loop(x0, xc0, p, pn, pc, r, g, fc, noise, dt, n_steps, log_every, hold, n_s
     scratch = np.zeros(n_sig)
     xs, x_new = np.empty(nx), np.empty(nx)
     xcs, xc_new = np.empty(nxc), np.empty(nxc)
-    acc_x, acc_c = np.empty(nx), np.empty(nxc)
+    acc_x, acc_c, kx = np.empty(nx), np.empty(nxc), np.empty(nx)   # kx: a stage's plant derivative
     h2 = 0.5 * dt
     n_log = 0
     guarded = g[G_ALPHA] != 0.0 or g[G_RATES] != 0.0 or g[G_ATTITUDE] != 0.0
@@ -213,7 +212,7 @@ def _loop(x0, xc0, p, pn, pc, r, g, fc, noise, dt, n_steps, log_every, hold, n_s
         # RK4: stage 1 at (t, x) with the step's measurement and command, then stages 2-4;
         # acc = k1 + 2 k2 + 2 k3 + k4, summed in that order. The controller states ride along
         # (continuous update) or stay put until the sample's end (discrete update).
-        kx = plant_rhs(t, x, d2c, y[L.Y_D1C], p)
+        store_state(kx, plant_rhs_terms(t, x, d2c, y[L.Y_D1C], p))
         acc_x[:] = kx
         if not discrete:
             if sensed:
@@ -233,7 +232,7 @@ def _loop(x0, xc0, p, pn, pc, r, g, fc, noise, dt, n_steps, log_every, hold, n_s
                 _axpy(xc, h, kc, xcs)
                 us = ctrl_output(t + h, ys, xcs, pc, pn, scratch)
                 d2cs = allocate(ys, us, pn)
-            kx = plant_rhs(t + h, xs, d2cs, ys[L.Y_D1C], p)
+            store_state(kx, plant_rhs_terms(t + h, xs, d2cs, ys[L.Y_D1C], p))
             _accumulate(acc_x, weight, kx)
             if not discrete:
                 if hold:

@@ -55,3 +55,20 @@ def test_measure_on_the_paper_reference_holds_the_commands_constant_before_the_s
     np.testing.assert_array_equal(y[:L.Y_OMC], x[:L.Y_OMC])
     np.testing.assert_allclose(y[L.Y_OMC:L.Y_OMC + 3], np.radians(scenario.reference.attitude_deg), rtol=1e-15)
     assert y[L.Y_D1C] == pytest.approx(math.radians(scenario.reference.sweep_start_deg))
+
+
+def test_plant_rhs_terms_are_plant_rhs_and_store_state_writes_every_entry():
+    from nonlinear.plant import plant_rhs, plant_rhs_terms, store_state
+
+    scenario = build_scenario("paper")
+    p = scenario.plant.pack()
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        x = scenario.initial_state() + 0.05 * rng.normal(size=L.NX)
+        d2c = 0.3 * rng.normal(size=3)      # beyond the 20 deg limit at times: the clip is in play
+        terms = plant_rhs_terms(0.4, x, d2c, 0.2, p)
+        out = np.full(L.NX, np.nan)
+        store_state(out, terms)
+        np.testing.assert_array_equal(out, plant_rhs(0.4, x, d2c, 0.2, p))
+        assert len(terms) == L.NX and np.isfinite(out).all()
+        assert out[L.D1] == x[L.D1D] and out[L.D2] == x[L.D2D]
