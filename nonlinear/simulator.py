@@ -38,14 +38,14 @@ import numpy as np
 from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.controllers.base import Controller
-from nonlinear.plant import aero_angles, allocate, plant_aux, plant_rhs_terms, store_state
+from nonlinear.plant import _aero_angles, allocate, plant_aux, plant_rhs_terms, store_state
 from nonlinear.reference import measure
 from nonlinear.result import SimResult
 from nonlinear.scenario import (FC_ATT_QUANTUM, FC_CMD_DELAY_STEPS, FC_CMD_REFERENCE, FC_DELAY_STEPS, FC_DISCRETE, FC_GAIN,
                                 FC_PERTURBED, FC_RATE_QUANTUM, FC_SAMPLE_STEPS, FC_SENSED, G_ALPHA, G_ATTITUDE,
                                 G_RATES, GL_FIRST_VALUE, GUARD_NAMES, GUARD_UNITS, FlightComputer, Scenario,
                                 guard_limit, guard_message, guard_report)
-from nonlinear.stream import Stream, StreamSpec, check_guards, metric_outputs, stream_sample
+from nonlinear.stream import Stream, StreamSpec, check_guards, metric_output_terms, stream_sample
 from nonlinear.vehicle import VehicleModel
 from safeio.errors import ConfigError, DivergenceError, GuardWarning
 
@@ -194,14 +194,14 @@ def _loop(x0, xc0, p, pn, pc, r, g, fc, noise, dt, n_steps, log_every, hold, n_s
             outputs[:3] = log_aux[n_log - 1, L.A_MG:L.A_MG + 3]
             outputs[3:] = log_aux[n_log - 1, L.A_SAT:L.A_SAT + 3]
         else:
-            metric_outputs(x, d2c, p, outputs)
+            outputs[0], outputs[1], outputs[2], outputs[3], outputs[4], outputs[5] = metric_output_terms(x, d2c, p)
         stream_sample(k, t, x, y, u, outputs, sig, xc, thresholds, acc, total, ring, sig_peak, norm_group,
                       norm_max, norm_final)
         if guarded:
             if logged:
                 alpha = log_aux[n_log - 1, L.A_ALPHA]
             elif g[G_ALPHA] != 0.0:
-                alpha = aero_angles(x[L.OM:L.OM + 3], p)[0]
+                alpha = _aero_angles(x[L.OM], x[L.OM + 1], x[L.OM + 2], p)[0]
             else:
                 alpha = 0.0
             stop = check_guards(k, x, alpha, p, g, guard_log)

@@ -36,7 +36,6 @@ import numpy as np
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear.plant import _deflection, _gain_factor, rate_saturated
 from nonlinear.scenario import (G_ALPHA, G_ATTITUDE, G_ATTITUDE_MAX, G_RATES, G_RATES_MAX, GL_FIRST_STEP,
                                 GL_FIRST_VALUE, GL_STEPS, GL_WORST_EXCESS, GL_WORST_VALUE)
 from safeio.errors import ConfigError
@@ -90,41 +89,67 @@ def check_guards(k, x, alpha, p, g, guard_log):
     """Check the physical-limit guards on the state x at step k; the row of a "stop" guard
     that is crossed (0 alpha, 1 rates, 2 attitude), else -1. Crossings are recorded in
     ``guard_log`` (rows by guard, columns ``GL_*``)."""
+    # x, p and g are read before the first branch, so numba keeps no reference count for them
+    on_alpha, on_rates, on_attitude = g[G_ALPHA], g[G_RATES], g[G_ATTITUDE]
+    rates_max, attitude_max = g[G_RATES_MAX], g[G_ATTITUDE_MAX]
+    lo, hi = p[L.P_ALPHA_MIN], p[L.P_ALPHA_MAX]
+    rate = max(abs(x[L.W]), abs(x[L.W + 1]), abs(x[L.W + 2]))
+    angle = max(abs(x[L.OM]), abs(x[L.OM + 1]), abs(x[L.OM + 2]))
     stop = -1
-    if g[G_ALPHA] != 0.0:
-        lo, hi = p[L.P_ALPHA_MIN], p[L.P_ALPHA_MAX]
+    if on_alpha != 0.0:
         if alpha < lo or alpha > hi:
             _record(guard_log, 0, k, alpha, lo - alpha if alpha < lo else alpha - hi)
-            if g[G_ALPHA] == 2.0:
+            if on_alpha == 2.0:
                 stop = 0
-    if g[G_RATES] != 0.0:
-        rate = max(abs(x[L.W]), abs(x[L.W + 1]), abs(x[L.W + 2]))
-        if rate > g[G_RATES_MAX]:
-            _record(guard_log, 1, k, rate, rate - g[G_RATES_MAX])
-            if g[G_RATES] == 2.0 and stop < 0:
+    if on_rates != 0.0:
+        if rate > rates_max:
+            _record(guard_log, 1, k, rate, rate - rates_max)
+            if on_rates == 2.0 and stop < 0:
                 stop = 1
-    if g[G_ATTITUDE] != 0.0:
-        angle = max(abs(x[L.OM]), abs(x[L.OM + 1]), abs(x[L.OM + 2]))
-        if angle > g[G_ATTITUDE_MAX]:
-            _record(guard_log, 2, k, angle, angle - g[G_ATTITUDE_MAX])
-            if g[G_ATTITUDE] == 2.0 and stop < 0:
+    if on_attitude != 0.0:
+        if angle > attitude_max:
+            _record(guard_log, 2, k, angle, angle - attitude_max)
+            if on_attitude == 2.0 and stop < 0:
                 stop = 2
     return stop
+
+
+@jit
+def metric_output_terms(x, delta2c, p):
+    """The moments the surfaces produce [N m] and the saturation flags (1.0 or 0.0) at state x,
+    as ``plant_aux`` computes them: a tuple of six floats (:func:`metric_outputs`)."""
+    # every array entry is read first (no branch, no division before): no reference counts
+    delta1, d2 = x[L.D1], (x[L.D2], x[L.D2 + 1], x[L.D2 + 2])
+    c = (delta2c[0], delta2c[1], delta2c[2])
+    g0 = (p[L.P_G0], p[L.P_G0 + 1], p[L.P_G0 + 2])
+    lim, on_act, slope = p[L.P_D2MAX], p[L.P_ON_ACT], p[L.P_GEFF_SLOPE]
+    sweep_ref, sweep_unit = p[L.P_SWEEP_REF], p[L.P_SWEEP_UNIT]
+    w2, z2, rate_limit = p[L.P_W2], p[L.P_Z2], p[L.P_D2RATE]
+    k = 1.0 + slope * ((delta1 - sweep_ref) / sweep_unit)      # _gain_factor
+    m0, m1, m2 = (g0[0] * k * (c[0] if on_act == 0.0 else min(max(d2[0], -lim), lim)),
+                  g0[1] * k * (c[1] if on_act == 0.0 else min(max(d2[1], -lim), lim)),
+                  g0[2] * k * (c[2] if on_act == 0.0 else min(max(d2[2], -lim), lim)))
+    flags = (_flag(d2[0], c[0], lim, on_act, w2, z2, rate_limit), _flag(d2[1], c[1], lim, on_act, w2, z2, rate_limit),
+             _flag(d2[2], c[2], lim, on_act, w2, z2, rate_limit))
+    return m0, m1, m2, flags[0], flags[1], flags[2]
+
+
+@jit
+def _flag(delta2, delta2c, lim, on_act, w2, z2, rate_limit):
+    """1.0 when a surface is saturated (command at the deflection limit, or the rate limiter
+    active as in ``rate_saturated``), else 0.0."""
+    rate_limited = on_act != 0.0 and abs(w2 * (min(max(delta2c, -lim), lim) - delta2)) > 2.0 * z2 * rate_limit
+    return 1.0 if (on_act != 0.0 and abs(delta2c) >= lim) or rate_limited else 0.0
 
 
 @jit
 def metric_outputs(x, delta2c, p, out):
     """The moments the surfaces produce [N m] (``out[0:3]``) and the saturation flags
     (``out[3:6]``, 1.0 or 0.0) at state x, as ``plant_aux`` computes them."""
-    k = _gain_factor(x[L.D1], p)
-    lim, on_act = p[L.P_D2MAX], p[L.P_ON_ACT]
-    for i in range(3):
-        out[i] = p[L.P_G0 + i] * k * _deflection(x, delta2c, p, i)
-        rate_limited = on_act != 0.0 and rate_saturated(x[L.D2 + i], delta2c[i], p)
-        out[3 + i] = 1.0 if (on_act != 0.0 and abs(delta2c[i]) >= lim) or rate_limited else 0.0
+    out[0], out[1], out[2], out[3], out[4], out[5] = metric_output_terms(x, delta2c, p)
 
 
-@jit
+@jit(inline="always")   # inlined into the simulator's loop: its 14 arrays are the loop's, held anyway
 def stream_sample(k, t, x, y, u, outputs, sig, xc, thresholds, acc, total, ring, sig_peak, norm_group,
                   norm_max, norm_final):
     """Fold step k (time t [s]) into the accumulators.

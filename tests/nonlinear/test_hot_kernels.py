@@ -72,3 +72,27 @@ def test_plant_rhs_terms_are_plant_rhs_and_store_state_writes_every_entry():
         np.testing.assert_array_equal(out, plant_rhs(0.4, x, d2c, 0.2, p))
         assert len(terms) == L.NX and np.isfinite(out).all()
         assert out[L.D1] == x[L.D1D] and out[L.D2] == x[L.D2D]
+
+
+@pytest.mark.parametrize("on_act", [1.0, 0.0])
+def test_metric_output_terms_are_the_moments_and_flags_plant_aux_logs(on_act):
+    from nonlinear.plant import plant_aux
+    from nonlinear.stream import metric_output_terms, metric_outputs
+
+    scenario = build_scenario("paper")
+    p = scenario.plant.pack()
+    p[L.P_ON_ACT] = on_act
+    rng = np.random.default_rng(11)
+    flagged = 0
+    for _ in range(40):
+        x = scenario.initial_state() + 0.3 * rng.normal(size=L.NX)   # deflections and commands beyond the limit
+        d2c = 0.4 * rng.normal(size=3)
+        aux = np.empty(L.NAUX)
+        plant_aux(0.0, x, d2c, p, aux)
+        expected = np.concatenate((aux[L.A_MG:L.A_MG + 3], aux[L.A_SAT:L.A_SAT + 3]))
+        np.testing.assert_array_equal(np.array(metric_output_terms(x, d2c, p)), expected)
+        out = np.full(6, np.nan)
+        metric_outputs(x, d2c, p, out)
+        np.testing.assert_array_equal(out, expected)
+        flagged += int(expected[3:].sum())
+    assert flagged > 0 if on_act else flagged == 0
