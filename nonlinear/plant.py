@@ -228,17 +228,23 @@ def sweep_variable(delta1, p):
 
 @jit
 def _airframe_moment(roll, pitch, yaw, wp, wq, wr, delta1, p):
+    # every entry of p is read before the first division (which can raise): numba then keeps no
+    # reference count for p. The products and sums are those of eq. 7, in the same order.
     alpha, beta = _aero_angles(roll, pitch, yaw, p)
     a = alpha * (180.0 / math.pi)
-    s = sweep_variable(delta1, p)
-    v2 = 2.0 * p[L.P_VEL]
-    b, c = p[L.P_BREF], p[L.P_CREF]
-    ph, qh, rh = wp * b / v2, wq * c / v2, wr * b / v2
-    cl = _poly5(p, L.P_CLB, a) * beta + _poly5(p, L.P_CLP, a) * ph + _poly5(p, L.P_CLR, a) * rh
-    km = 1.0 + p[L.P_KM_SLOPE] * s
-    cm = km * _poly5(p, L.P_CM0, a) + _poly5(p, L.P_CMQ, a) * qh + p[L.P_DCM0_SLOPE] * s
-    cn = _poly5(p, L.P_CNB, a) * beta + _poly5(p, L.P_CNP, a) * ph + _poly5(p, L.P_CNR, a) * rh
+    cl_b, cl_p, cl_r = _poly5(p, L.P_CLB, a), _poly5(p, L.P_CLP, a), _poly5(p, L.P_CLR, a)
+    cm_0, cm_q = _poly5(p, L.P_CM0, a), _poly5(p, L.P_CMQ, a)
+    cn_b, cn_p, cn_r = _poly5(p, L.P_CNB, a), _poly5(p, L.P_CNP, a), _poly5(p, L.P_CNR, a)
+    sweep_ref, sweep_unit, vel, b, c = p[L.P_SWEEP_REF], p[L.P_SWEEP_UNIT], p[L.P_VEL], p[L.P_BREF], p[L.P_CREF]
+    km_slope, dcm0_slope = p[L.P_KM_SLOPE], p[L.P_DCM0_SLOPE]
     qs = p[L.P_QBAR] * p[L.P_SREF] * p[L.P_ON_AERO]
+    s = (delta1 - sweep_ref) / sweep_unit       # sweep_variable
+    v2 = 2.0 * vel
+    ph, qh, rh = wp * b / v2, wq * c / v2, wr * b / v2
+    cl = cl_b * beta + cl_p * ph + cl_r * rh
+    km = 1.0 + km_slope * s
+    cm = km * cm_0 + cm_q * qh + dcm0_slope * s
+    cn = cn_b * beta + cn_p * ph + cn_r * rh
     return qs * b * cl, qs * c * cm, qs * b * cn
 
 
