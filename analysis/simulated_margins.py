@@ -339,42 +339,56 @@ def simulated_margins(name: str, nominal, spec: MarginSpec | None = None, params
         ``channels``: ``{channel: {"delay_margin_s", "gain_margin_db", "gain_reduction_margin_db"}}``
         (each a number or None), ``details`` (bracket, runs and note of every bisection), ``time_s``.
     """
-    start = time.perf_counter()
-    spec = spec or MarginSpec()
-    params = params or {}
-    u_star = operating_command(cached_controller(name, nominal, params), nominal, spec)   # built before forking
-    details = parallel_map(partial(channel_margin, name=name, params=params, nominal=nominal, spec=spec,
-                                   u_star=u_star), [(kind, i) for i in range(3) for kind in KINDS], workers)
-    return margins_report(name, spec, u_star, details, time.perf_counter() - start)
+    return margins_of([name], nominal, spec or MarginSpec(), {name: params or {}}, workers)[name]
 
 
-def margins_report(name: str, spec: MarginSpec, u_star, details: list, time_s: float) -> dict:
-    """The report of :func:`simulated_margins` from its nine bisections.
+def _margin_job(job, nominal, spec: MarginSpec, params: dict, u_stars: dict) -> dict:
+    name, kind, channel = job
+    return channel_margin((kind, channel), name, params.get(name, {}), nominal, spec, u_stars[name])
+
+
+def margins_of(names, nominal, spec: MarginSpec, params: dict, workers: int | None = None) -> dict:
+    """:func:`simulated_margins` of several controllers, their bisections in one pool of workers.
+
+    Every bisection of every controller is one job of :func:`analysis.backends.parallel_map`, so
+    the workers stay busy to the end (one controller's slow downward-gain runs overlap the next
+    one's); each job is the same deterministic computation whatever the pool.
 
     Parameters
     ----------
-    name : str
-        Registered controller.
+    names : sequence of str
+        Registered controllers.
+    nominal : VehicleModel
+        Their nominal model, also the plant of the runs.
     spec : MarginSpec
         The study's settings.
-    u_star : sequence of 3 float
-        Operating-point command [N m].
-    details : list of dict
-        :func:`channel_margin` of every kind and channel.
-    time_s : float
-        Wall time of the study [s].
+    params : dict
+        ``{controller: {parameter: value}}`` (a controller missing: its defaults).
+    workers : int, optional
+        Processes for all the bisections together.
 
     Returns
     -------
     dict
-        As :func:`simulated_margins`.
+        ``{controller: simulated_margins(...)}``, each ``time_s`` that of the whole call [s].
     """
+    start = time.perf_counter()
+    # built (and their errors raised) before forking
+    u_stars = {n: operating_command(cached_controller(n, nominal, params.get(n, {})), nominal, spec) for n in names}
+    jobs = [(n, kind, i) for n in names for i in range(3) for kind in KINDS]
+    details = parallel_map(partial(_margin_job, nominal=nominal, spec=spec, params=params, u_stars=u_stars), jobs,
+                           workers)
     keys = {"delay": "delay_margin_s", "gain_up": "gain_margin_db", "gain_down": "gain_reduction_margin_db"}
-    channels = {ch: {} for ch in CHANNELS}
-    for d in details:
-        channels[d["channel"]][keys[d["kind"]]] = d["margin"]
-    return {"controller": name, "spec": spec.as_dict(), "criterion": CRITERION, "operating_command_Nm": list(u_star),
-            "channels": channels, "details": details, "time_s": time_s}
+    out = {}
+    for n in names:
+        mine = [d for job, d in zip(jobs, details) if job[0] == n]
+        channels = {ch: {} for ch in CHANNELS}
+        for d in mine:
+            channels[d["channel"]][keys[d["kind"]]] = d["margin"]
+        out[n] = {"controller": n, "spec": spec.as_dict(), "criterion": CRITERION,
+                  "operating_command_Nm": list(u_stars[n]), "channels": channels, "details": mine,
+                  "time_s": time.perf_counter() - start}
+    return out
 
 
 #: a perturbed loop whose residual oscillation stays within this factor of the unperturbed one's converges
