@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from analysis.comparison import comparison_study
+from analysis.tuning import FAMILIES
 from nonlinear.scenario import build_scenario
 
 
@@ -16,4 +17,8 @@ def test_parallel_study_equals_the_serial_one():
     parallel = comparison_study(scenario, ("esoft", "lqr"), points=2, workers=2, rtol=0.5)
     assert json.dumps(parallel, sort_keys=True) == json.dumps(serial, sort_keys=True)
     assert set(parallel["matched"]) == {"esoft", "lqr"}
-    assert all(row["evaluations"] >= 0 for row in parallel["matched"].values())
+    for method, row in parallel["matched"].items():   # a member of its family, found by one of the rules
+        family = FAMILIES[method]
+        assert family.low <= row["value"] <= family.high, (method, row["value"])
+        assert row["rule"].startswith(("least-energy qualifying", "closest", "no member ran")), row["rule"]
+        assert 0 <= row["evaluations"] <= 12
