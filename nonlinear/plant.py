@@ -17,6 +17,7 @@ import numpy as np
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
+from nonlinear.actuators import surface_acceleration, surface_outputs
 
 
 # --- kinematics -----------------------------------------------------------------
@@ -436,46 +437,11 @@ def store_state(out, values):
 
 
 @jit
-def _position_error(delta2, delta2c, p):
-    """clip(delta_2c) - delta_2 [rad]: the command clipped at the deflection limit, minus the deflection."""
-    lim = p[L.P_D2MAX]
-    return min(max(delta2c, -lim), lim) - delta2
-
-
-@jit
-def surface_acceleration(delta2, rate, delta2c, p):
-    """d^2 delta_2/dt^2 of one rate-limited surface actuator [rad/s^2].
-
-    The 25 Hz second-order actuator written as a position loop around a rate loop::
-
-        v_c = w2 (clip(delta_2c) - delta_2) / (2 z2),   d^2 delta_2/dt^2 = 2 z2 w2 (sat_R(v_c) - d delta_2/dt)
-
-    with ``sat_R`` the clip at the rate limit ``R`` (``D2RATE``). While ``|v_c| <= R`` this is
-    exactly ``w2^2 (clip(delta_2c) - delta_2) - 2 z2 w2 d delta_2/dt`` (evaluated in that form);
-    beyond it the surface rate tends to ``+-R`` with the time constant ``1 / (2 z2 w2)`` and the
-    deflection ramps at that rate. (``|v_c| > R`` is tested as ``|w2 e| > 2 z2 R``: no division.)
-    """
-    w2, z2, limit = p[L.P_W2], p[L.P_Z2], p[L.P_D2RATE]
-    error = _position_error(delta2, delta2c, p)
-    if w2 * error > 2.0 * z2 * limit:
-        return 2.0 * z2 * w2 * (limit - rate)
-    if w2 * error < -2.0 * z2 * limit:
-        return 2.0 * z2 * w2 * (-limit - rate)
-    return w2 * w2 * error - 2.0 * z2 * w2 * rate
-
-
-@jit
-def rate_saturated(delta2, delta2c, p):
-    """True while a surface's rate limiter is active (``|v_c| > R``, :func:`surface_acceleration`)."""
-    return abs(p[L.P_W2] * _position_error(delta2, delta2c, p)) > 2.0 * p[L.P_Z2] * p[L.P_D2RATE]
-
-
-@jit
 def plant_aux(t, x, delta2c, p, aux):
     """Fill the logged plant outputs ``aux`` (layout.AUX_NAMES): alpha, beta, moments,
     surface commands, saturation and validity flags. A surface is saturated (``sat_*``) when
     its command is at or beyond the deflection limit or its rate limiter is active
-    (``rate_sat_*``, :func:`rate_saturated`)."""
+    (``rate_sat_*``, :func:`nonlinear.actuators.surface_outputs`)."""
     roll, pitch, yaw, delta1 = x[L.OM], x[L.OM + 1], x[L.OM + 2], x[L.D1]
     alpha, beta = _aero_angles(roll, pitch, yaw, p)
     mb = _airframe_moment(roll, pitch, yaw, x[L.W], x[L.W + 1], x[L.W + 2], delta1, p)
@@ -484,7 +450,8 @@ def plant_aux(t, x, delta2c, p, aux):
     lim, on_act, on_grav = p[L.P_D2MAX], p[L.P_ON_ACT], p[L.P_ON_GRAV]
     aux[L.A_ALPHA], aux[L.A_BETA] = alpha, beta
     for i in range(3):
-        mg = p[L.P_G0 + i] * k * _deflection(x, delta2c, p, i)
+        mg, rate_limited, saturated = surface_outputs(x[L.D2 + i], delta2c[i], p[L.P_G0 + i], k, lim, on_act,
+                                                      p[L.P_W2], p[L.P_Z2], p[L.P_D2RATE])
         d = _disturbance(t, x[L.D1D], p, i)
         aux[L.A_MB + i] = mb[i]
         aux[L.A_MG + i] = mg
@@ -492,7 +459,6 @@ def plant_aux(t, x, delta2c, p, aux):
         aux[L.A_D + i] = d
         aux[L.A_M + i] = mb[i] + mg + on_grav * msg[i] + d
         aux[L.A_D2C + i] = delta2c[i]
-        rate_limited = on_act != 0.0 and rate_saturated(x[L.D2 + i], delta2c[i], p)
-        aux[L.A_RSAT + i] = 1.0 if rate_limited else 0.0
-        aux[L.A_SAT + i] = 1.0 if (on_act != 0.0 and abs(delta2c[i]) >= lim) or rate_limited else 0.0
+        aux[L.A_RSAT + i] = rate_limited
+        aux[L.A_SAT + i] = saturated
     aux[L.A_VALID] = 1.0 if p[L.P_ALPHA_MIN] <= alpha <= p[L.P_ALPHA_MAX] else 0.0

@@ -36,6 +36,7 @@ import numpy as np
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
+from nonlinear.actuators import surface_outputs
 from nonlinear.scenario import (G_ALPHA, G_ATTITUDE, G_ATTITUDE_MAX, G_RATES, G_RATES_MAX, GL_FIRST_STEP,
                                 GL_FIRST_VALUE, GL_STEPS, GL_WORST_EXCESS, GL_WORST_VALUE)
 from safeio.errors import ConfigError
@@ -125,21 +126,11 @@ def metric_output_terms(x, delta2c, p):
     lim, on_act, slope = p[L.P_D2MAX], p[L.P_ON_ACT], p[L.P_GEFF_SLOPE]
     sweep_ref, sweep_unit = p[L.P_SWEEP_REF], p[L.P_SWEEP_UNIT]
     w2, z2, rate_limit = p[L.P_W2], p[L.P_Z2], p[L.P_D2RATE]
-    k = 1.0 + slope * ((delta1 - sweep_ref) / sweep_unit)      # _gain_factor
-    m0, m1, m2 = (g0[0] * k * (c[0] if on_act == 0.0 else min(max(d2[0], -lim), lim)),
-                  g0[1] * k * (c[1] if on_act == 0.0 else min(max(d2[1], -lim), lim)),
-                  g0[2] * k * (c[2] if on_act == 0.0 else min(max(d2[2], -lim), lim)))
-    flags = (_flag(d2[0], c[0], lim, on_act, w2, z2, rate_limit), _flag(d2[1], c[1], lim, on_act, w2, z2, rate_limit),
-             _flag(d2[2], c[2], lim, on_act, w2, z2, rate_limit))
-    return m0, m1, m2, flags[0], flags[1], flags[2]
-
-
-@jit
-def _flag(delta2, delta2c, lim, on_act, w2, z2, rate_limit):
-    """1.0 when a surface is saturated (command at the deflection limit, or the rate limiter
-    active as in ``rate_saturated``), else 0.0."""
-    rate_limited = on_act != 0.0 and abs(w2 * (min(max(delta2c, -lim), lim) - delta2)) > 2.0 * z2 * rate_limit
-    return 1.0 if (on_act != 0.0 and abs(delta2c) >= lim) or rate_limited else 0.0
+    k = 1.0 + slope * ((delta1 - sweep_ref) / sweep_unit)      # _gain_factor, on the scalars read
+    m0, r0, s0 = surface_outputs(d2[0], c[0], g0[0], k, lim, on_act, w2, z2, rate_limit)
+    m1, r1, s1 = surface_outputs(d2[1], c[1], g0[1], k, lim, on_act, w2, z2, rate_limit)
+    m2, r2, s2 = surface_outputs(d2[2], c[2], g0[2], k, lim, on_act, w2, z2, rate_limit)
+    return m0, m1, m2, s0, s1, s2
 
 
 @jit

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from nonlinear import layout as L
-from nonlinear import plant
+from nonlinear import actuators, plant
 from nonlinear.vehicle import DEG, VehicleModel
 
 NOMINAL = VehicleModel()
@@ -174,8 +174,8 @@ def test_rate_limit_changes_nothing_below_it():
     """Below the limit the actuator is the linear one, to the bit."""
     p_inf, p_lim = quiet_plant(), quiet_plant(surface_rate_limit_deg_s=400.0)
     for delta, rate, cmd in [(0.01, 0.5, 0.02), (-0.1, -2.0, -0.09), (0.2, 0.0, 0.25)]:   # |v_c| < R
-        a = plant.surface_acceleration(delta, rate, cmd, p_lim)
-        assert a == plant.surface_acceleration(delta, rate, cmd, p_inf)
+        a = actuators.surface_acceleration(delta, rate, cmd, p_lim)
+        assert a == actuators.surface_acceleration(delta, rate, cmd, p_inf)
         assert a == w2_sq(p_inf) * (cmd - delta) - 2.0 * 0.7 * math.sqrt(w2_sq(p_inf)) * rate
 
 
