@@ -61,16 +61,19 @@ T_SAT, T_PREV_ON, T_PREV_T, T_COUNT = 0, 2, 3, 4
 N_TOTAL = 5
 
 
+@jit(inline="always")
+def _neumaier(s, lost, value):
+    """``(s + value, lost + the low-order part the sum lost)``: one step of Neumaier's summation."""
+    total = s + value
+    if abs(s) >= abs(value):
+        return total, lost + ((s - total) + value)
+    return total, lost + ((value - total) + s)
+
+
 @jit
 def _compensated_add(acc, row, col, value):
     """acc[row, col] += value, the lost low-order part kept in acc[row, col + 1] (Neumaier)."""
-    s = acc[row, col]
-    total = s + value
-    if abs(s) >= abs(value):
-        acc[row, col + 1] += (s - total) + value
-    else:
-        acc[row, col + 1] += (value - total) + s
-    acc[row, col] = total
+    acc[row, col], acc[row, col + 1] = _neumaier(acc[row, col], acc[row, col + 1], value)
 
 
 @jit
@@ -176,11 +179,8 @@ def stream_sample(k, t, x, y, u, outputs, sig, xc, thresholds, acc, total, ring,
             _compensated_add(acc, i, C_SAT, d * (on + acc[i, C_PREV_ON]) / 2.0)
         acc[i, C_PREV_ABS], acc[i, C_PREV_SQ], acc[i, C_PREV_U], acc[i, C_PREV_ON] = m_abs, m_sq, u[i], on
     if not first:
-        s = total[T_SAT]
-        value = d * (any_on + total[T_PREV_ON]) / 2.0
-        new = s + value
-        total[T_SAT + 1] += ((s - new) + value) if abs(s) >= abs(value) else ((value - new) + s)
-        total[T_SAT] = new
+        total[T_SAT], total[T_SAT + 1] = _neumaier(total[T_SAT], total[T_SAT + 1],
+                                                   d * (any_on + total[T_PREV_ON]) / 2.0)
     total[T_PREV_ON], total[T_PREV_T] = any_on, t
     total[T_COUNT] += 1.0
     for j in range(sig.size):
