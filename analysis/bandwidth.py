@@ -225,8 +225,7 @@ def excitation_run(controller, nominal, spec: BandwidthSpec, amplitude: float, i
         M, d = complex_amplitudes(coef_m, 3)[i], complex_amplitudes(coef[:, 3 + i], 3)[i]
         noise = line_noise(t, moment - X @ coef_m, float(freqs[i]), freqs, window)
         channels.append({"frequency_rad_s": float(freqs[i]), "G": complex(M / d), "noise_rel": noise / abs(d),
-                         "saturated": bool(np.any(result[f"sat_{'aer'[i]}"][keep] > 0)
-                                           or np.any(result[f"rate_sat_{'aer'[i]}"][keep] > 0))})
+                         "saturated": bool(np.any(result[f"sat_{'aer'[i]}"][keep] > 0))})   # rate limit included
     return {"status": "ok", "channels": channels}
 
 

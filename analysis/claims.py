@@ -260,7 +260,7 @@ def saturated_windows(points: list, amplitude_index: int) -> tuple[int, int]:
         Windows with a limit active, and all windows, over every sweep, channel and frequency.
     """
     flags = [flag for p in points if p["status"] == "ok"
-             for c in p["amplitudes"][amplitude_index]["channels"].values() for flag in c.get("saturated", ())]
+             for c in p["amplitudes"][amplitude_index]["channels"].values() for flag in c["saturated"]]
     return sum(flags), len(flags)
 
 
