@@ -1,4 +1,13 @@
-"""Writing output files atomically: a temporary file beside the target, then a rename.
+"""Reading only regular files, and writing output files atomically.
+
+Every reader of the workbench opens its input through :func:`open_regular_file` (or
+:func:`read_regular_bytes`, :func:`read_regular_text`): a named pipe, a device such as
+``/dev/zero``, a folder or a socket is refused with one line, before a byte is read, and a
+file larger than the reader's stated limit is refused by its size. The open itself cannot
+block on a pipe (``O_NONBLOCK``), and the opened descriptor is checked again (``fstat``), so a
+file swapped for a pipe between the check and the open is refused too.
+
+Writes go to a temporary file beside the target, then a rename.
 
 An interrupted write leaves the previous file (or none), never a partial one. The workbench
 writes only regular files: a target that exists and is a device, a folder or a socket is
@@ -12,6 +21,7 @@ leftovers of a killed writer can be told from the files of one still running:
 
 from __future__ import annotations
 
+import fcntl
 import os
 import re
 import secrets
@@ -23,6 +33,179 @@ from pathlib import Path
 from safeio.errors import ConfigError
 
 _TEMPORARY = re.compile(r"^\..+\.(?P<pid>\d+)-[0-9a-f]+\.tmp$")
+
+
+def _kind_of(mode: int) -> str:
+    """What a file that is not a regular file is, in words."""
+    if stat.S_ISDIR(mode):
+        return "a folder"
+    if stat.S_ISFIFO(mode):
+        return "a named pipe (FIFO)"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "not a regular file"
+
+
+def _not_regular(what: str, mode: int, path) -> ConfigError:
+    return ConfigError(what, f"is {_kind_of(mode)}; the workbench reads only regular files",
+                       str(path))
+
+
+def _os_error(what: str, error: OSError, path) -> ConfigError:
+    if isinstance(error, FileNotFoundError):
+        return ConfigError(what, "does not exist", str(path))
+    if isinstance(error, PermissionError):
+        return ConfigError(what, "cannot be read (permission denied)", str(path))
+    return ConfigError(what, f"cannot be read ({error.strerror or error})", str(path))
+
+
+def require_regular_file(path, what: str) -> Path:
+    """``path`` as a Path if it names a regular file (through a symbolic link), else one line.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to be read.
+    what : str
+        The option or field the error names (``"--system"``, ``"config"``).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    ConfigError
+        On ``what`` when ``path`` does not exist, cannot be looked at, or is a folder, a named
+        pipe, a device or a socket.
+    """
+    path = Path(path)
+    try:
+        mode = os.stat(path).st_mode
+    except OSError as error:
+        raise _os_error(what, error, path) from None
+    if not stat.S_ISREG(mode):
+        raise _not_regular(what, mode, path)
+    return path
+
+
+def _too_large(what: str, size: int, max_bytes: int, path) -> ConfigError:
+    return ConfigError(what, f"is {size} bytes, more than the {max_bytes} bytes (at most) this "
+                             "file may hold", str(path))
+
+
+def open_regular_file(path, what: str, *, max_bytes: int | None = None):
+    """Open ``path`` for binary reading only if it is a regular file of at most ``max_bytes``.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to read.
+    what : str
+        The option or field the error names.
+    max_bytes : int, optional
+        The largest size accepted [bytes]; None for no limit on the size.
+
+    Returns
+    -------
+    io.BufferedReader
+        The open file (blocking reads), positioned at its start; the caller closes it.
+
+    Raises
+    ------
+    ConfigError
+        On ``what``: as :func:`require_regular_file`, or the file holds more than ``max_bytes``.
+
+    Notes
+    -----
+    The path is looked at first (``stat``), then opened with ``O_NONBLOCK`` (an open of a named
+    pipe with no writer would otherwise wait for one), then the open descriptor is looked at
+    again (``fstat``): what is read is what was checked.
+    """
+    path = require_regular_file(path, what)
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    except OSError as error:
+        raise _os_error(what, error, path) from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise _not_regular(what, info.st_mode, path)
+        if max_bytes is not None and info.st_size > max_bytes:
+            raise _too_large(what, info.st_size, max_bytes, path)
+        flags = fcntl.fcntl(fd, fcntl.F_GETFL)
+        fcntl.fcntl(fd, fcntl.F_SETFL, flags & ~os.O_NONBLOCK)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def read_regular_bytes(path, max_bytes: int, what: str) -> bytes:
+    """The content of ``path`` if it is a regular file of at most ``max_bytes``.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to read.
+    max_bytes : int
+        The largest size accepted [bytes]; a file that grows past it while read is refused too.
+    what : str
+        The option or field the error names.
+
+    Returns
+    -------
+    bytes
+        The whole file.
+
+    Raises
+    ------
+    ConfigError
+        On ``what``: as :func:`open_regular_file`.
+    """
+    with open_regular_file(path, what, max_bytes=max_bytes) as handle:
+        try:
+            data = handle.read(max_bytes + 1)
+        except OSError as error:
+            raise _os_error(what, error, path) from None
+    if len(data) > max_bytes:
+        raise _too_large(what, len(data), max_bytes, path)
+    return data
+
+
+def read_regular_text(path, max_bytes: int, what: str, encoding: str = "utf-8") -> str:
+    """The text of ``path`` if it is a regular file of at most ``max_bytes`` in ``encoding``.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to read.
+    max_bytes : int
+        The largest size accepted [bytes].
+    what : str
+        The option or field the error names.
+    encoding : str, optional
+        The text's encoding.
+
+    Returns
+    -------
+    str
+        The whole file, decoded.
+
+    Raises
+    ------
+    ConfigError
+        On ``what``: as :func:`read_regular_bytes`, or the bytes are not text in ``encoding``.
+    """
+    data = read_regular_bytes(path, max_bytes, what)
+    try:
+        return data.decode(encoding)
+    except UnicodeDecodeError as error:
+        raise ConfigError(what, f"is not {encoding} text (byte {error.start} cannot be decoded)",
+                          str(path)) from None
 
 
 def temporary_name(name: str) -> str:
