@@ -38,6 +38,7 @@ import numpy as np
 from analysis.backends import parallel_map
 from analysis.runs import cached_controller, simulate_quietly
 from nonlinear.layout import CHANNELS
+from safeio.bisection import bisection_steps
 from safeio.errors import ConfigError
 
 #: margin kinds, in the order of the output
@@ -97,6 +98,8 @@ class MarginSpec:
             raise ConfigError("margins.floor", "must lie in (0, 1)", self.floor)
         if self.delay_tolerance_s >= self.delay_max_s or self.gain_tolerance_db >= self.gain_max_db:
             raise ConfigError("margins", "each tolerance must be below its search range")
+        bisection_steps("margins.delay_tolerance_s", 0.0, self.delay_max_s, self.delay_tolerance_s)
+        bisection_steps("margins.gain_tolerance_db", 0.0, self.gain_max_db, self.gain_tolerance_db)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -254,21 +257,31 @@ def bisect(converged, stable: float, unstable: float, tolerance: float) -> dict:
     stable, unstable : float
         Ends of the searched range: the unperturbed value and the far end (unit of the perturbation, s or dB).
     tolerance : float
-        Largest width of the final bracket, same unit.
+        Largest width of the final bracket, same unit; at least
+        :func:`safeio.bisection.least_tolerance` of the range, so that at most
+        :func:`safeio.bisection.bisection_steps` halvings reach it.
 
     Returns
     -------
     dict
         ``margin`` (middle of the final bracket, or None), ``bracket`` [stable side, unstable side],
         ``runs`` and ``note`` (why there is no margin, else None).
+
+    Raises
+    ------
+    ConfigError
+        On ``tolerance`` when it is below a few float spacings of the range (checked before any run).
     """
+    steps = bisection_steps("tolerance", stable, unstable, tolerance)
     if not converged(stable):
         return {"margin": None, "bracket": None, "runs": 1, "note": "the unperturbed loop does not converge"}
     if converged(unstable):
         return {"margin": None, "bracket": [unstable, None], "runs": 2,
                 "note": f"converges over the whole searched range (beyond {unstable:g})"}
     runs = 2
-    while abs(unstable - stable) > tolerance:
+    for _ in range(steps):
+        if abs(unstable - stable) <= tolerance:
+            break
         middle = 0.5 * (stable + unstable)
         if converged(middle):
             stable = middle

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from safeio.bisection import geometric_bisection_steps
 from safeio.errors import ConfigError
 
 __all__ = ["HinfNorm", "hinf_norm", "hinf_norm_slycot", "state_feedback_level", "riccati_gain",
@@ -261,6 +262,8 @@ def state_feedback_level(A, B, Bw, C, D, *, rtol: float = 1e-6, gamma_max: float
     ConfigError
         When no level up to ``gamma_max`` is achievable.
     """
+    if not (np.isfinite(gamma_max) and gamma_max >= 1.0):
+        raise ConfigError("gamma_max", "must be finite and >= 1 (it bounds the search)", gamma_max)
     hi = 1.0
     while riccati_gain(A, B, Bw, C, D, hi) is None:
         hi *= 4.0
@@ -269,7 +272,9 @@ def state_feedback_level(A, B, Bw, C, D, *, rtol: float = 1e-6, gamma_max: float
     lo = hi / 4.0
     while lo > 1e-12 and riccati_gain(A, B, Bw, C, D, lo) is not None:
         hi, lo = lo, lo / 4.0
-    while hi / lo > 1.0 + rtol:
+    for _ in range(geometric_bisection_steps("rtol", lo, hi, rtol)):
+        if hi / lo <= 1.0 + rtol:
+            break
         mid = np.sqrt(hi * lo)
         if riccati_gain(A, B, Bw, C, D, mid) is None:
             lo = mid

@@ -41,6 +41,7 @@ import numpy as np
 
 from lpv.gridded import GriddedLPV
 from lpv.lmi_problem import solver_options
+from safeio.bisection import bisection_steps
 from safeio.errors import ConfigError
 
 __all__ = ["RateBoundedResult", "FineGridCheck", "analyze_rate_bounded", "lmi_matrix", "required_gamma",
@@ -244,7 +245,9 @@ def required_gamma(system: GriddedLPV, X_list, *, start: float | None = None,
             lo = hi / 2.0
             while lo > 1e-15 and feasible(lo):
                 hi, lo = lo, lo / 2.0
-            while hi - lo > rtol * hi:
+            for _ in range(bisection_steps("rtol", lo, hi, rtol * lo)):   # rtol hi >= rtol lo
+                if hi - lo <= rtol * hi:
+                    break
                 mid = 0.5 * (lo + hi)
                 if feasible(mid):
                     hi = mid
