@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+from analysis.ablation import NO_SINGLE_FACTOR
 from nonlinear.layout import CHANNELS
 
 
@@ -48,32 +49,46 @@ def convergence_claim(metrics: dict, T_c: float) -> dict:
                   f"yaw {_seconds(ts[2])})", worst <= T_c)
 
 
+def _level(v) -> str:
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
 def ablation_cause(ablation: dict, unit: str) -> str:
-    """The ablation's named cause with every factor's effect size, as one sentence.
+    """The ablation's stated cause with every factor's effect of removal, as one sentence.
 
     Parameters
     ----------
     ablation : dict
-        :func:`analysis.ablation.ablation`'s result: ``cause`` and ``factors`` (each ``name``,
-        ``unit``, ``levels``, ``responses`` and ``effect``, largest effect first).
+        :func:`analysis.ablation.ablation`'s result: ``cause``, ``joint_cause``, ``bound``,
+        ``baseline_response``, ``factors`` (each ``name``, ``removal_level``,
+        ``removal_response``, ``effect``, ``worsening_levels``) and ``interactions``.
     unit : str
         Unit of the response and of the effects (``"deg"`` for claim C2).
 
     Returns
     -------
     str
-        "largest effect (...): <cause>; effects: " and per factor its effect [``unit``] with the
-        response at each level (the levels' unit in brackets when it has one).
+        "cause (removal meets the bound): <cause>" (or "no single factor", with the pair whose
+        joint removal meets it), then per factor the response at its best removal or reduction
+        [``unit``] and the levels that worsen it, then the 2x2 designs' joint removals and
+        interactions.
     """
-    def level(v):
-        return f"{v:g}" if isinstance(v, float) else str(v)
-
-    parts = [f"{f['name']} {f['effect']:.3g} {unit} ("
-             + ", ".join(f"{level(lv)}: {r:.3g}" for lv, r in zip(f["levels"], f["responses"]))
-             + (f" [{f['unit']}]" if f["unit"] else "") + ")"
+    base = ablation["baseline_response"]
+    if ablation["cause"] != NO_SINGLE_FACTOR:
+        head = f"cause (its removal alone meets the bound): {ablation['cause']}"
+    elif ablation.get("joint_cause"):
+        head = (f"cause: {NO_SINGLE_FACTOR}; removing {' and '.join(ablation['joint_cause'])} together meets "
+                "the bound")
+    else:
+        head = f"cause: {NO_SINGLE_FACTOR} meets the bound when removed, nor any pair of the 2x2 designs"
+    parts = [f"{f['name']} -> {_level(f['removal_level'])}: {f['removal_response']:.4g} {unit}"
+             + (f", worse at {', '.join(_level(v) for v in f['worsening_levels'])}" if f["worsening_levels"] else "")
              for f in ablation["factors"]]
-    return (f"largest effect (one factor at a time, range of the response over its levels): {ablation['cause']}; "
-            "effects: " + "; ".join(parts))
+    pairs = [f"{' + '.join(i['factors'])} removed: {i['responses']['both']:.4g} {unit} "
+             f"(interaction {i['interaction']:+.2g})" for i in ablation.get("interactions", [])]
+    return (head + f"; paper run {base:.4g} {unit}; each factor at its best removal or reduction: "
+            + "; ".join(parts)
+            + ("; two at a time: " + "; ".join(pairs) if pairs else ""))
 
 
 def accuracy_claim(metrics: dict, bound_deg: float = 0.01, ablation: dict | None = None) -> dict:
@@ -95,18 +110,12 @@ def accuracy_claim(metrics: dict, bound_deg: float = 0.01, ablation: dict | None
     -------
     dict
         The claim: ``id`` "C2", ``text``, ``measured`` (max steady |e1| [deg]) and ``holds``; a
-        failed claim with an ablation also has ``cause`` (:func:`ablation_cause` and the factor
-        levels whose response meets ``bound_deg``, or "none").
+        failed claim with an ablation also has ``cause`` (:func:`ablation_cause`).
     """
     m = metrics["ptadp"]
     acc = max(m["channels"][c]["steady_accuracy_deg"] for c in CHANNELS)
     holds = acc <= bound_deg
-    cause = None
-    if ablation is not None and not holds:
-        meeting = [f"{f['name']} = {lv}" for f in ablation["factors"] for lv, r in zip(f["levels"], f["responses"])
-                   if r <= bound_deg]
-        cause = (ablation_cause(ablation, "deg") + "; levels that meet the bound: "
-                 + (", ".join(meeting) if meeting else "none"))
+    cause = ablation_cause(ablation, "deg") if ablation is not None and not holds else None
     return _claim("C2", f"Its accuracy after convergence is within {bound_deg:g} deg (max |e1| over the last 5 s).",
                   f"max steady |e1| = {acc:.4g} deg", holds, cause)
 

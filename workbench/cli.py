@@ -30,8 +30,14 @@ from safeio.files import writable_target
 from workbench import cli_lpv, cli_study, designer
 from workbench.cli_format import HelpFormatter, examples, names
 
-#: sub-command modules: each exposes add_parser(subparsers) and run(args) -> int
-_SUBCOMMANDS = (cli_lpv, cli_study, designer)
+#: sub-command modules by command: each exposes add_parser(subparsers) and run(args) -> int
+_SUBCOMMANDS = {"lpv": cli_lpv, "study": cli_study, "designer": designer}
+
+#: one-line summaries of the commands whose parsers import the computing stack (the controller
+#: registry, the scenarios, the studies' specifications); a command that does not run is listed
+#: with its summary only, so that ``--help`` and ``--version`` import none of it
+_SIMULATE_SUMMARY = "simulate one scenario with one controller"
+_HEAVY_SUMMARIES = {"simulate": _SIMULATE_SUMMARY, "lpv": cli_lpv.SUMMARY, "study": cli_study.SUMMARY}
 
 
 #: epilogs of the sub-commands whose module gives none
@@ -128,7 +134,7 @@ def _add_simulate(sub) -> None:
     from nonlinear.scenario import SCENARIOS
     text = ("simulate one scenario with one controller: settling times, steady accuracy and moments\n"
             "of every channel, or the whole set of metrics as JSON")
-    p = sub.add_parser("simulate", help="simulate one scenario with one controller", description=text,
+    p = sub.add_parser("simulate", help=_SIMULATE_SUMMARY, description=text,
                        epilog=examples(
                            ("python -m workbench simulate --scenario paper --controller ptadp",
                             "the paper's controller on the paper scenario: a summary per channel"),
@@ -193,13 +199,17 @@ def _run_simulate(args) -> int:
     return 0
 
 
-def build_parser(prog: str = "python -m workbench") -> argparse.ArgumentParser:
+def build_parser(prog: str = "python -m workbench", commands=None) -> argparse.ArgumentParser:
     """The parser of the command line, every sub-command included.
 
     Parameters
     ----------
     prog : str, optional
         The program name its usage lines show (``hmv`` for the console script).
+    commands : collection of str, optional
+        The commands whose options are built (default: all). The others are listed with their
+        one-line summary only, without importing what their options need (the controller
+        registry, python-control, cvxpy, numba); parsing one of them is then not possible.
 
     Returns
     -------
@@ -214,9 +224,12 @@ def build_parser(prog: str = "python -m workbench") -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    _add_simulate(sub)
-    for module in _SUBCOMMANDS:
-        module.add_parser(sub)
+    adders = {"simulate": _add_simulate, **{name: module.add_parser for name, module in _SUBCOMMANDS.items()}}
+    for command, add in adders.items():
+        if commands is None or command in commands or command not in _HEAVY_SUMMARIES:
+            add(sub)
+        else:
+            sub.add_parser(command, help=_HEAVY_SUMMARIES[command])
     for command, epilog in _EPILOGS.items():
         if command in sub.choices and not sub.choices[command].epilog:
             sub.choices[command].epilog = epilog
@@ -240,8 +253,12 @@ def main(argv=None) -> int:
     debug = "--debug" in argv  # anywhere on the line, before or after the command
     prog = "hmv" if Path(sys.argv[0]).name == "hmv" else "python -m workbench"
 
+    words = [a for a in argv if a != "--debug"]
+    # the top-level options take no value: the first other word is the command (only it is built)
+    chosen = next((w for w in words if not w.startswith("-")), None)
+
     def command():
-        args = build_parser(prog).parse_args([a for a in argv if a != "--debug"])
+        args = build_parser(prog, commands=(chosen,)).parse_args(words)
         return args.run(args)
 
     return run_command(command, argv, debug=debug)

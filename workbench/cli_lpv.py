@@ -41,6 +41,8 @@ from safeio.errors import ConfigError
 from safeio.files import atomic_open
 from workbench.cli_format import examples, names
 
+#: the one-line summary of ``lpv`` in the list of commands
+SUMMARY = "LMI design, margins, loops and rate-bounded analysis"
 LINEAR_CONTROLLERS = ("lpv_ref9", "lqr")
 #: Default fine-grid step of ``lpv design`` [deg] (that of :func:`lpv.verify.verify_design`).
 VERIFY_STEP_DEG = 0.25
@@ -55,7 +57,7 @@ def add_parser(subparsers) -> None:
         The sub-commands of the top-level parser.
     """
     lpv = subparsers.add_parser(
-        "lpv", help="LMI design, margins, loops and rate-bounded analysis",
+        "lpv", help=SUMMARY,
         description="linear design and analysis of the scheduled controllers: the LMI design (regional,\n"
                     "ref [9], or one rate-bounded gain), linear margins on a sweep grid, the loops at one\n"
                     "sweep, and the rate-bounded induced-L2 analysis",

@@ -39,6 +39,8 @@ from pathlib import Path
 from safeio.errors import ConfigError, unknown_name
 from workbench.cli_format import examples, names
 
+#: the one-line summary of ``study`` in the list of commands
+SUMMARY = "Monte Carlo, parameter sweeps, measured bandwidth and margins"
 #: The paper's three methods: the default controllers (those registered).
 PAPER_METHODS = ("ptadp", "esoft", "lpv_ref9")
 _STUDY_KEYS = ("runs", "seed", "controllers", "metrics", "log_every", "steady_window_s", "distributions", "grid")
@@ -56,7 +58,7 @@ def add_parser(subparsers) -> None:
     from hmv.registry import REGISTRY
     from nonlinear.scenario import SCENARIOS
     study = subparsers.add_parser(
-        "study", help="Monte Carlo, parameter sweeps, measured bandwidth and margins",
+        "study", help=SUMMARY,
         description="robustness studies on the nonlinear model: seeded Monte Carlo runs, parameter sweeps,\n"
                     "the input sensitivity and bandwidth measured by stepped sines, and delay and gain\n"
                     "margins by bisection on the closed loop",

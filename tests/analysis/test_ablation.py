@@ -1,4 +1,4 @@
-"""Tests of analysis.ablation: on toy systems whose cause is known, the ablation names it."""
+"""Tests of analysis.ablation: on toy systems whose cause is known, the ablation by removal names it."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from analysis.ablation import C2_LEVELS, Factor, ablation, c2_factors, c2_setting
+from analysis.ablation import C2_FACTORS, NO_SINGLE_FACTOR, Factor, ablation, c2_factors, c2_setting
 from nonlinear.scenario import paper
 from safeio.errors import ConfigError
 
@@ -25,46 +25,94 @@ def toy_steady_error(setting: dict) -> float:
     return peak
 
 
-@pytest.mark.parametrize("levels, cause", [
-    ({"k": (1.0, 1.1, 1.2), "A": (1.0, 0.2, 5.0), "dt": (1e-2, 5e-3, 2.5e-3)}, "A"),
-    ({"k": (1.0, 4.0, 16.0), "A": (1.0, 1.1, 1.2), "dt": (1e-2, 5e-3, 2.5e-3)}, "k"),
-])
-def test_the_toy_cause_is_named(levels, cause):
-    factors = [Factor(name, values, values[0]) for name, values in levels.items()]
-    result = ablation(toy_steady_error, factors)
-    assert result["cause"] == cause
-    effects = {f["name"]: f["effect"] for f in result["factors"]}
-    assert effects[cause] == max(effects.values())
-    # the effect is the range of the response over the levels, and the exact answer is reproduced
-    for f in result["factors"]:
-        assert f["effect"] == pytest.approx(max(f["responses"]) - min(f["responses"]))
-    assert result["baseline_response"] == pytest.approx(1.0 / math.sqrt(2.0), rel=0.02)
+def test_the_true_cause_is_named_where_the_range_over_levels_would_name_another():
+    # x' = -k x + A sin t: the disturbance A causes the error (A = 0 removes it exactly). Reducing
+    # the gain k only worsens it; raising k moves the response most (the range statistic would name
+    # k), but a level that moves a factor away from removal makes no cause.
+    factors = [Factor("A", 1.0, (0.5, 0.0)), Factor("k", 1.0, (0.5, 0.1), (10.0, 100.0)),
+               Factor("dt", 1e-2, (5e-3,))]
+    result = ablation(toy_steady_error, factors, bound=0.05)
+    rows = {f["name"]: f for f in result["factors"]}
+    assert result["baseline_response"] == pytest.approx(1.0 / math.sqrt(2.0), rel=0.02)   # the exact answer
+    ranges = {n: max(f["responses"]) - min(f["responses"]) for n, f in rows.items()}
+    assert max(ranges, key=ranges.get) == "k"                                  # what the old statistic named
+    assert result["cause"] == "A" and result["joint_cause"] is None
+    assert rows["A"]["removal_level"] == 0.0 and rows["A"]["removal_response"] == pytest.approx(0.0, abs=1e-12)
+    assert rows["A"]["meets_bound"] and not rows["k"]["meets_bound"]
+    assert rows["k"]["effect"] > 0.0                                           # reducing k worsens: no cause
+    assert rows["k"]["worsening_levels"] == [0.5, 0.1]
+    assert result["factors"][0]["name"] == "A"                                 # largest improvement first
+    assert rows["A"]["effect"] == pytest.approx(-result["baseline_response"])
 
 
-def test_a_diverged_level_is_an_infinite_effect():
+def _two_sources(setting: dict) -> float:
+    """The error of two disturbances of which the larger is felt: it needs both removed."""
+    return max(0.01 * setting["d1"], 0.01 * setting["d2"]) + 0.001 * setting["noise"]
+
+
+def test_a_shortfall_that_needs_two_factors_removed_is_no_single_factor_with_their_interaction():
+    factors = [Factor("d1", 1.0, (0.0,)), Factor("d2", 1.0, (0.0,)), Factor("noise", 1.0, (0.5,), (2.0,))]
+    result = ablation(_two_sources, factors, bound=0.005)
+    assert result["cause"] == NO_SINGLE_FACTOR
+    assert sorted(result["joint_cause"]) == ["d1", "d2"]
+    pair = next(i for i in result["interactions"] if sorted(i["factors"]) == ["d1", "d2"])
+    # r(both) - r(d1) - r(d2) + r(0) = 0.001 - 0.011 - 0.011 + 0.011 = -0.01: neither alone helps
+    assert pair["responses"]["both"] == pytest.approx(0.001)
+    assert pair["interaction"] == pytest.approx(-0.01)
+    assert pair["meets_bound"]
+    rows = {f["name"]: f for f in result["factors"]}
+    assert rows["d1"]["effect"] == pytest.approx(0.0) and rows["noise"]["effect"] == pytest.approx(-0.0005)
+
+
+def test_without_a_joint_removal_that_meets_the_bound_there_is_no_cause_at_all():
+    factors = [Factor("d1", 1.0, (0.0,)), Factor("d2", 1.0, (0.0,)), Factor("noise", 1.0, (0.5,))]
+    result = ablation(_two_sources, factors, bound=1e-4)
+    assert result["cause"] == NO_SINGLE_FACTOR and result["joint_cause"] is None
+
+
+def test_an_additive_pair_has_no_interaction():
+    result = ablation(lambda s: s["a"] + 2.0 * s["b"], [Factor("a", 1.0, (0.0,)), Factor("b", 1.0, (0.0,))])
+    assert result["cause"] == "b"                                             # no bound: the largest improvement
+    assert result["interactions"][0]["interaction"] == pytest.approx(0.0)
+
+
+def test_a_diverged_level_is_an_infinite_response_and_no_cause():
     result = ablation(lambda s: None if s["a"] == 3 else float(s["b"]),
-                      [Factor("a", (1, 2, 3), 1), Factor("b", (1.0, 2.0, 3.0), 1.0)])
-    assert result["cause"] == "a" and math.isinf(result["factors"][0]["effect"])
+                      [Factor("a", 1, (3,)), Factor("b", 2.0, (1.0,))], bound=1.5)
+    rows = {f["name"]: f for f in result["factors"]}
+    assert math.isinf(rows["a"]["effect"]) and result["cause"] == "b"
 
 
-def test_factors_need_three_levels_including_the_baseline():
+@pytest.mark.parametrize("kwargs", [
+    {"name": "x", "baseline": 1.0, "reduced": ()},                 # nothing removes it
+    {"name": "x", "baseline": 1.0, "reduced": (1.0,)},             # the baseline repeated
+    {"name": "x", "baseline": 1.0, "reduced": (0.0,), "other": (0.0,)},
+])
+def test_bad_factors_are_config_errors(kwargs):
     with pytest.raises(ConfigError):
-        Factor("x", (1.0, 2.0), 1.0)
-    with pytest.raises(ConfigError):
-        Factor("x", (1.0, 2.0, 3.0), 4.0)
+        Factor(**kwargs)
+
+
+def test_c2_factors_include_the_disturbance_and_the_morphing_moment_each_removable():
+    factors = {f.name: f for f in c2_factors()}
+    assert set(factors) == set(C2_FACTORS)
+    for name in ("external_disturbance", "morphing_moment"):
+        assert factors[name].baseline == 1.0 and 0.0 in factors[name].reduced
+    assert 0.0 in factors["adaptation_gain"].reduced and factors["adaptation_gain"].other == (10.0, 100.0)
 
 
 def test_c2_settings_map_to_the_scenario_and_the_controller():
-    assert all(len(levels) >= 3 for levels in C2_LEVELS.values())
     scenario = paper()
     base = {f.name: f.baseline for f in c2_factors()}
     sc, params = c2_setting(base, scenario, {"c": (0.05, 0.1, 0.1)})
     assert sc == scenario.replace(dt_s=1e-3) and params == {"c": (0.05, 0.1, 0.1), "adp_scaling": "none"}
-    moved = {**base, "dt": 2.5e-4, "boundary_layer": 5e-3, "adaptation_gain": 10.0, "disturbance": 0.5,
-             "adp_scaling": "normalized"}
+    moved = {**base, "dt": 2.5e-4, "exact_sign": 5e-3, "adaptation_gain": 10.0, "external_disturbance": 0.0,
+             "morphing_moment": 0.5, "adp": "normalized"}
     sc, params = c2_setting(moved, scenario, {"c": (0.05, 0.1, 0.1)})
     assert sc.dt_s == 2.5e-4
-    assert np.allclose(sc.vehicle.d_amplitude, 0.5 * np.asarray(scenario.vehicle.d_amplitude))
-    assert sc.vehicle.K_us == 0.5 * scenario.vehicle.K_us
+    assert np.allclose(sc.vehicle.d_amplitude, 0.0) and sc.vehicle.K_us == 0.5 * scenario.vehicle.K_us
+    assert sc.plant.K_us == 0.5 * scenario.vehicle.K_us and np.allclose(sc.plant.d_amplitude, 0.0)
     assert params == {"c": (0.5, 1.0, 1.0), "switching": "boundary_layer", "boundary_width": 5e-3,
                       "adp_scaling": "normalized"}
+    _, params = c2_setting({**base, "adp": "off", "morphing_moment": 0.0}, scenario, {"c": (0.05, 0.1, 0.1)})
+    assert params["adp"] is False

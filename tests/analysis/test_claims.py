@@ -14,15 +14,21 @@ def _metrics(accuracy):
 
 
 def test_c2_names_the_ablation_cause_only_when_it_fails():
-    ablation = {"cause": "disturbance", "baseline_response": 0.02,
-                "factors": [{"name": "disturbance", "unit": "x d", "levels": [1.0, 0.0, 0.5],
-                             "responses": [0.02, 0.004, 0.01], "effect": 0.016},
-                            {"name": "dt", "unit": "s", "levels": [1e-3, 5e-4, 2.5e-4],
-                             "responses": [0.02, 0.0199, 0.0198], "effect": 2e-4}]}
-    failing = accuracy_claim(_metrics([0.005, 0.02, 0.01]), ablation=ablation)
-    assert not failing["holds"] and "largest effect" in failing["cause"] and ": disturbance;" in failing["cause"]
-    assert "disturbance = 0.0, disturbance = 0.5" in failing["cause"]      # the levels that meet 0.01 deg
-    assert "cause" not in accuracy_claim(_metrics([0.005, 0.009, 0.01]), ablation=ablation)
+    from analysis.ablation import Factor, ablation
+
+    # toy: the disturbance d causes the error; raising c only worsens it (no cause however large)
+    result = ablation(lambda s: 0.02 * s["d"] * (1.0 + s["c"] / 10.0) / 1.1 + 0.001,
+                      [Factor("d", 1.0, (0.5, 0.0)), Factor("c", 1.0, (0.0,), (10.0, 100.0))], bound=0.01)
+    failing = accuracy_claim(_metrics([0.005, 0.02, 0.01]), ablation=result)
+    assert not failing["holds"]
+    assert failing["cause"].startswith("cause (its removal alone meets the bound): d;")
+    assert "c -> 0: 0.01918 deg, worse at 10, 100" in failing["cause"]
+    assert "d + c removed: 0.001 deg" in failing["cause"]
+    assert "cause" not in accuracy_claim(_metrics([0.005, 0.009, 0.01]), ablation=result)
+    joint = ablation(lambda s: max(s["a"], s["b"]) * 0.02, [Factor("a", 1.0, (0.0,)), Factor("b", 1.0, (0.0,))],
+                     bound=0.01)
+    assert "no single factor; removing a and b together meets the bound" in accuracy_claim(
+        _metrics([0.02] * 3), ablation=joint)["cause"]
 
 
 def _row(offset, frozen, sweep, extrapolated=False):

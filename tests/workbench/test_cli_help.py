@@ -133,3 +133,57 @@ def test_readme_command_lines_parse():
         words = [w.rstrip("]") for w in words if not w.endswith("]")]
         args = parser.parse_args(words)
         assert callable(args.run), words
+
+
+#: runs the command line's main() on the given words, then prints which heavy packages were imported
+_IMPORTS_PROBE = """
+import sys
+from workbench.cli import build_parser, main
+words = sys.argv[1:]
+try:
+    if words == ["build-every-parser"]:
+        build_parser()
+    else:
+        main(words)
+except SystemExit:
+    pass
+print(" ".join(name for name in ("numba", "cvxpy", "control") if name in sys.modules), file=sys.stderr)
+"""
+
+
+def heavy_imports(*words: str) -> tuple[str, set[str]]:
+    """The stdout of ``main(words)`` in a fresh interpreter and the heavy packages it imported."""
+    proc = subprocess.run([sys.executable, "-c", _IMPORTS_PROBE, *words], capture_output=True, text=True,
+                          timeout=600)
+    return proc.stdout, set(proc.stderr.splitlines()[-1].split())
+
+
+def test_the_import_probe_sees_the_heavy_stack():
+    """The probe is trusted because it reports numba and control where they are imported:
+    building every command's options needs the controller registry and the studies' specs."""
+    assert {"numba", "control"} <= heavy_imports("build-every-parser")[1]
+
+
+@pytest.mark.parametrize("option", ["--help", "--version"])
+def test_help_and_version_import_neither_numba_nor_cvxpy_nor_control(option):
+    out, imported = heavy_imports(option)
+    assert imported == set()
+    assert out.startswith("usage: python -m workbench") if option == "--help" else out.split()[-1] == \
+        version("hmv-workbench")
+    if option == "--help":   # every command is listed with its summary
+        for command in ("simulate", "lpv", "study", "designer"):
+            assert f"    {command} " in out, command
+
+
+@pytest.mark.parametrize("path", [path for path, _ in sub_parsers(build_parser()) if path],
+                         ids=" ".join)
+def test_every_sub_command_help_runs_from_main(path, capsys):
+    """main() builds only the command it runs; each command's --help still shows its own options."""
+    with pytest.raises(SystemExit) as done:
+        main([*path, "--help"])
+    assert done.value.code == 0
+    text = capsys.readouterr().out
+    assert text.startswith(f"usage: python -m workbench {' '.join(path)}")
+    expected = dict(sub_parsers(build_parser()))[path].format_help()
+    assert text == expected
+

@@ -183,7 +183,7 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
             adp_study = studies.adp_study(scenario, params.get("ptadp"))
             bar("ADP study")
             ablation = c2_ablation(scenario, {**params.get("ptadp", {}), "c": tuple(built["ptadp"].options()["c"])},
-                                   workers)
+                                   workers=workers)
             bar("C2 ablation")
             bw_methods = [m for m in settings.study_methods if m != "pd"]
             bw_spec = settings.bandwidth_spec()

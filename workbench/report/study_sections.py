@@ -201,6 +201,13 @@ def initial_offset_section(study, trims, methods, T_c, out_dir) -> Section:
     return s
 
 
+def _levels_text(f: dict, kind: str) -> str:
+    """``level: response`` of a factor's levels of one kind (``reduced`` or ``other``), or "-"."""
+    parts = [f"{lv:g}: {r:.4g}" if isinstance(lv, float) else f"{lv}: {r:.4g}"
+             for lv, r, k in zip(f["levels"], f["responses"], f["kinds"]) if k == kind]
+    return ", ".join(parts) if parts else "-"
+
+
 def ablation_section(ablation: dict, bound_deg: float = 0.01) -> Section:
     """The section on the ablation of what limits PT-ADP's steady accuracy (claim C2).
 
@@ -208,34 +215,46 @@ def ablation_section(ablation: dict, bound_deg: float = 0.01) -> Section:
     ----------
     ablation : dict
         :func:`analysis.ablation.c2_ablation`'s result: ``factors`` (``name``, ``unit``,
-        ``levels``, ``responses`` [deg], ``effect`` [deg], ``relative_effect``),
-        ``baseline_response`` [deg] and ``cause``.
+        ``levels``, ``kinds``, ``responses`` [deg], ``removal_level``, ``effect`` [deg],
+        ``meets_bound``), ``interactions``, ``baseline_response`` [deg], ``cause`` and
+        ``joint_cause``.
     bound_deg : float
         Claim C2's accuracy bound [deg], named in the text.
 
     Returns
     -------
     Section
-        "What limits the steady accuracy (claim C2): ablation": the factors and the response, a table
-        per factor of its levels, the max steady |e1| at each [deg], the effect [deg] and the effect
-        over the paper run's response, and the cause the ablation names.
+        "What limits the steady accuracy (claim C2): ablation by removal": the rule, a table per
+        factor of its removal or reduction levels and the other levels with the max steady |e1|
+        at each [deg], the effect of removal [deg] and whether removal meets the bound, a table
+        of the 2x2 designs, and the cause.
     """
-    s = Section("What limits the steady accuracy (claim C2): ablation")
-    s.text("PT-ADP on the paper scenario with one factor moved at a time from the paper run (first level): the RK4 "
-           "step, the boundary layer of the switching term (0: the exact sign), the adaptation gain c of the "
-           "switching gains (a factor on the defaults), the disturbance amplitude (a factor on the external "
-           "disturbance and the morphing moment together) and the ADP scaling. Response: claim C2's max steady "
-           "|e1| over the last 5 s. Effect: its range over the factor's levels; the factor with the largest effect "
-           f"is named as the cause. Levels at or below {bound_deg:g} deg meet the claim. An effect depends on the "
-           "range of levels chosen, so every level and response is listed.")
-    rows = []
-    for f in ablation["factors"]:
-        levels = ", ".join(f"{lv:g}" if isinstance(lv, float) else str(lv) for lv in f["levels"])
-        rows.append([f["name"], f"{levels} {f['unit']}".strip(), ", ".join(f"{r:.4g}" for r in f["responses"]),
-                     f["effect"], f["relative_effect"]])
-    s.table(["factor", "levels", "max steady |e1| [deg]", "effect [deg]", "effect / paper run"], rows,
-            f"Largest effect first; paper run {ablation['baseline_response']:.4g} deg.")
-    s.text(f"**Cause named by the ablation:** {ablation['cause']}.")
+    s = Section("What limits the steady accuracy (claim C2): ablation by removal")
+    s.text("PT-ADP on the paper scenario with one factor at a time removed or reduced toward zero from the paper "
+           "run: the external sinusoidal disturbance, the morphing (unsteady sweep) moment, the RK4 step, the exact "
+           "sign of the switching term (replaced by a boundary layer), the adaptation gain c of the switching gains "
+           "and the ADP term. Levels that move a factor the other way are measured and listed, but make no cause. "
+           "Response: claim C2's max steady |e1| over the last 5 s. Effect: the change of the response at the "
+           f"factor's best removal or reduction. The cause is a factor whose removal alone meets {bound_deg:g} deg "
+           "(the one that improves most when several do), or \"no single factor\"; the factors whose removal helps "
+           "most are also removed two at a time (a 2x2 design: interaction = r(both) - r(each) - r(other) + r(paper "
+           "run)).")
+    rows = [[f["name"], f["unit"], _levels_text(f, "reduced"), _levels_text(f, "other"), f["effect"],
+             "yes" if f["meets_bound"] else "no"] for f in ablation["factors"]]
+    s.table(["factor", "unit", "removed or reduced: max steady |e1| [deg]", "other levels (no cause) [deg]",
+             "effect of removal [deg]", f"removal meets {bound_deg:g} deg"], rows,
+            f"Largest improvement first; paper run {ablation['baseline_response']:.4g} deg.")
+    if ablation["interactions"]:
+        s.table(["removed together", "each alone [deg]", "both [deg]", "interaction [deg]",
+                 f"meets {bound_deg:g} deg"],
+                [[" + ".join(i["factors"]), ", ".join(f"{i['responses'][n]:.4g}" for n in i["factors"]),
+                  i["responses"]["both"], i["interaction"], "yes" if i["meets_bound"] else "no"]
+                 for i in ablation["interactions"]],
+                "2x2 designs of the factors whose removal helps most.")
+    cause = ablation["cause"]
+    if ablation.get("joint_cause"):
+        cause += f" (removing {' and '.join(ablation['joint_cause'])} together meets the bound)"
+    s.text(f"**Cause named by the ablation:** {cause}.")
     return s
 
 
