@@ -20,257 +20,22 @@ write, so an interruption at any moment leaves every file of the workbench liste
 from __future__ import annotations
 
 import hashlib
-import json
 import os
-import re
 import shutil
-import stat
-from dataclasses import dataclass, field as dataclass_field
-from importlib import metadata
-from pathlib import Path, PurePosixPath
+from pathlib import Path
 
 from safeio.errors import ConfigError
-from safeio.files import atomic_open, open_regular_file, read_regular_text, temporary_name
+from safeio.files import atomic_open, temporary_name
+from safeio.manifest import MANIFEST, Entry, Survey, survey, tree_of, write_manifest
 
-#: the manifest's file name, in the folder it describes
-MANIFEST = ".hmv-manifest.json"
-#: the largest manifest read [bytes]
-MAX_MANIFEST_BYTES = 16 * 2**20
-_FORMAT = "hmv-workbench output folder manifest"
-_TEMPORARY = re.compile(r"^\..+\.\d+-[0-9a-f]+\.tmp$")
+__all__ = ["MANIFEST", "OutputFolder", "Survey", "survey"]
+
 _SHOWN = 5
-
-
-def _version() -> str | None:
-    try:
-        return metadata.version("hmv-workbench")
-    except metadata.PackageNotFoundError:
-        return None
-
-
-def sha256_of(path) -> str:
-    """The SHA-256 of a regular file's content, in hexadecimal.
-
-    Parameters
-    ----------
-    path : str or path-like
-        The file.
-
-    Returns
-    -------
-    str
-        64 hexadecimal digits.
-
-    Raises
-    ------
-    ConfigError
-        When ``path`` is not a regular file (:func:`safeio.files.open_regular_file`).
-    """
-    digest = hashlib.sha256()
-    with open_regular_file(path, "file") as handle:
-        for block in iter(lambda: handle.read(2**20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-@dataclass(frozen=True)
-class Entry:
-    """One file of the workbench, as its manifest lists it.
-
-    Parameters
-    ----------
-    path : str
-        Relative path inside the folder, ``/``-separated.
-    size : int
-        Its size [bytes].
-    sha256 : str
-        The SHA-256 of its content, hexadecimal.
-    """
-
-    path: str
-    size: int
-    sha256: str
-
-
-def _relative(path: str) -> str | None:
-    """``path`` if it is a clean relative path (no ``..``, not absolute), else None."""
-    if not isinstance(path, str) or not path or "\\" in path or "\x00" in path:
-        return None
-    pure = PurePosixPath(path)
-    if pure.is_absolute() or any(part in ("", ".", "..") for part in path.split("/")):
-        return None
-    return str(pure)
-
-
-def _parse_manifest(text: str) -> tuple[dict[str, list[Entry]], set[str]] | None:
-    """The files and folders a manifest lists, or None when it is not a manifest of ours."""
-    try:
-        data = json.loads(text)
-    except (json.JSONDecodeError, RecursionError):
-        return None
-    if not isinstance(data, dict) or data.get("format") != _FORMAT:
-        return None
-    files, folders = data.get("files"), data.get("folders")
-    if not isinstance(files, list) or not isinstance(folders, list):
-        return None
-    listed: dict[str, list[Entry]] = {}
-    for item in files:
-        if not isinstance(item, dict):
-            return None
-        path, size, digest = _relative(item.get("path")), item.get("size"), item.get("sha256")
-        if path is None or type(size) is not int or size < 0 or not isinstance(digest, str) \
-                or not re.fullmatch(r"[0-9a-f]{64}", digest):
-            return None
-        listed.setdefault(path, []).append(Entry(path, size, digest))
-    made = {_relative(f) for f in folders}
-    if None in made:
-        return None
-    return listed, made
-
-
-@dataclass
-class Survey:
-    """What a folder holds, split into the workbench's entries and foreign ones.
-
-    Attributes
-    ----------
-    root : Path
-        The folder.
-    files : dict
-        Relative path -> :class:`Entry` of each file on disk that its manifest lists with this
-        size and hash.
-    folders : set of str
-        Relative paths of the folders on disk that the manifest lists.
-    foreign : list of str
-        Relative paths of everything else (a folder with a trailing ``/``), sorted; the manifest
-        itself when it is not one the workbench wrote.
-    """
-
-    root: Path
-    files: dict[str, Entry] = dataclass_field(default_factory=dict)
-    folders: set[str] = dataclass_field(default_factory=set)
-    foreign: list[str] = dataclass_field(default_factory=list)
-
-    def blocks(self, path: str) -> bool:
-        """Whether a foreign entry stands where the workbench would write file ``path``.
-
-        Parameters
-        ----------
-        path : str
-            Relative path of a file to be written.
-
-        Returns
-        -------
-        bool
-            True when ``path`` itself, or a folder on its way, is foreign.
-        """
-        parts = path.split("/")
-        prefixes = ["/".join(parts[:i]) for i in range(1, len(parts) + 1)]
-        taken = set(self.foreign)
-        return any(p in taken or p + "/" in taken for p in prefixes)
-
-
-def survey(root, field: str = "out") -> Survey:
-    """Sort what ``root`` holds into the workbench's own entries and foreign ones.
-
-    Parameters
-    ----------
-    root : str or path-like
-        The folder (a missing one holds nothing).
-    field : str, optional
-        The option the errors name.
-
-    Returns
-    -------
-    Survey
-        The folder's entries; the temporary files of a writer (``.NAME.<pid>-<token>.tmp``)
-        are in neither list.
-
-    Raises
-    ------
-    ConfigError
-        On ``field`` when ``root`` exists and is not a folder, or cannot be listed.
-    """
-    root = Path(root)
-    found = Survey(root)
-    if not root.exists() and not root.is_symlink():
-        return found
-    if not root.is_dir():
-        raise ConfigError(field, "is not a folder", str(root))
-    listed: dict[str, list[Entry]] = {}
-    made: set[str] = set()
-    manifest = root / MANIFEST
-    if manifest.exists() or manifest.is_symlink():
-        parsed = None
-        if manifest.is_file() and not manifest.is_symlink():
-            try:
-                parsed = _parse_manifest(read_regular_text(manifest, MAX_MANIFEST_BYTES, field))
-            except ConfigError:
-                parsed = None
-        if parsed is None:
-            found.foreign.append(MANIFEST)
-        else:
-            listed, made = parsed
-
-    def visit(folder: Path, prefix: str) -> None:
-        try:
-            children = sorted(os.scandir(folder), key=lambda e: e.name)
-        except OSError as error:
-            raise ConfigError(field, f"cannot be listed ({error.strerror})", str(folder)) from None
-        for child in children:
-            rel = prefix + child.name
-            if rel == MANIFEST or _TEMPORARY.match(child.name):
-                continue
-            mode = child.stat(follow_symlinks=False).st_mode
-            if stat.S_ISDIR(mode):
-                if rel in made:
-                    found.folders.add(rel)
-                    visit(Path(child.path), rel + "/")
-                else:
-                    found.foreign.append(rel + "/")
-            elif stat.S_ISREG(mode) and rel in listed:
-                size = child.stat(follow_symlinks=False).st_size
-                candidates = [e for e in listed[rel] if e.size == size]
-                digest = sha256_of(child.path) if candidates else None
-                match = next((e for e in candidates if e.sha256 == digest), None)
-                if match is None:
-                    found.foreign.append(rel)
-                else:
-                    found.files[rel] = match
-            else:
-                found.foreign.append(rel)
-
-    visit(root, "")
-    found.foreign.sort()
-    return found
 
 
 def _shown(paths: list[str]) -> str:
     head = ", ".join(paths[:_SHOWN])
     return head + (f" and {len(paths) - _SHOWN} more" if len(paths) > _SHOWN else "")
-
-
-def _write_manifest(folder: Path, files: list[Entry], folders: set[str]) -> None:
-    data = {"format": _FORMAT, "workbench_version": _version(),
-            "folders": sorted(folders),
-            "files": [{"path": e.path, "size": e.size, "sha256": e.sha256}
-                      for e in sorted(files, key=lambda e: (e.path, e.sha256))]}
-    with atomic_open(folder / MANIFEST, "w", encoding="utf-8") as handle:
-        handle.write(json.dumps(data, indent=1) + "\n")
-
-
-def _tree(folder: Path) -> tuple[list[Entry], set[str]]:
-    """Every file (with its size and hash) and folder under ``folder``, built by the workbench."""
-    files, folders = [], set()
-    for path in sorted(folder.rglob("*")):
-        rel = path.relative_to(folder).as_posix()
-        if rel == MANIFEST:
-            continue
-        if path.is_dir() and not path.is_symlink():
-            folders.add(rel)
-        else:
-            files.append(Entry(rel, path.stat().st_size, sha256_of(path)))
-    return files, folders
 
 
 class OutputFolder:
@@ -317,7 +82,7 @@ class OutputFolder:
 
     def _save(self, extra: list[Entry] = ()) -> None:
         files = list(self.survey.files.values()) + list(extra)
-        _write_manifest(self.root, files, self.survey.folders)
+        write_manifest(self.root, files, self.survey.folders)
 
     def check_writable(self, paths) -> None:
         """Refuse, before any work, when a foreign entry stands where a file would be written.
@@ -356,10 +121,10 @@ class OutputFolder:
         manifest lists old and new versions while this happens.
         """
         built = Path(built)
-        files, folders = _tree(built)
+        files, folders = tree_of(built)
         self.survey = self._checked()
         self._refuse_blocked([e.path for e in files] + sorted(folders))
-        _write_manifest(built, files, folders)
+        write_manifest(built, files, folders)
         if not self.survey.foreign:
             self._swap(built)
             return
