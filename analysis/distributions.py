@@ -14,7 +14,10 @@ Specs
     Uniform on ``[LO, HI]`` (``LO <= HI``).
 ``normal:MEAN:STD`` or ``normal:MEAN:STD:LO:HI``
     Gaussian (``STD >= 0``), optionally truncated to ``[LO, HI]`` (drawn by
-    inverse CDF, so exactly one uniform draw per sample).
+    inverse CDF, so exactly one uniform draw per sample; an interval that lies
+    wholly beyond :data:`TAIL_Z` standard deviations of the mean is drawn by the
+    inverse CDF in log space, exact far in the tail). An interval whose
+    probability is zero in floating point is refused.
 ``bernoulli:P``
     1.0 with probability ``P`` in [0, 1], else 0.0 (a switch on or off).
 ``choice:V1,V2,...`` or ``choice:V1,V2,...@P1,P2,...``
@@ -31,7 +34,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import ndtr, ndtri
+from scipy.special import log_ndtr, ndtr, ndtri, ndtri_exp
 
 from safeio.errors import ConfigError
 
@@ -94,6 +97,56 @@ class Uniform:
         return f"uniform:{self.lo!r}:{self.hi!r}"
 
 
+#: an interval wholly beyond this many standard deviations of the mean is drawn in log space: the
+#: plain inverse CDF holds there to 1e-10 standard deviations at most (the spacing of the floats
+#: near 1 over the density at 5 sigma), and loses all resolution beyond about 8 (above the mean)
+#: or 38 (below it), where it drew the bound every time
+TAIL_Z = 5.0
+
+
+def _lower_tail_quantile(alpha: float, beta: float, u: float) -> float:
+    """The standard normal truncated to ``[alpha, beta]`` (``beta`` <= 0) at probability ``u``.
+
+    ``p = Phi(alpha) + (Phi(beta) - Phi(alpha)) u`` formed in log space,
+    ``log p = log Phi(beta) + log(u + (1 - u) Phi(alpha) / Phi(beta))``, then inverted by
+    ``ndtri_exp``: no probability is rounded to 0 or 1 [-].
+    """
+    share = u + (1.0 - u) * math.exp(float(log_ndtr(alpha) - log_ndtr(beta)))
+    if share <= 0.0:   # u = 0 with alpha = -inf
+        return alpha
+    return float(ndtri_exp(float(log_ndtr(beta)) + math.log(share)))
+
+
+def _standard_bounds(mean: float, std: float, lo: float, hi: float) -> tuple[float, float]:
+    """The truncation interval in standard deviations from the mean, ``(alpha, beta)`` [-]."""
+    return (lo - mean) / std, (hi - mean) / std
+
+
+def log_mass(mean: float, std: float, lo: float, hi: float) -> float:
+    """Natural logarithm of the probability of ``[lo, hi]`` under ``N(mean, std^2)``, in log space.
+
+    Parameters
+    ----------
+    mean, std : float
+        The Gaussian (``std`` > 0), in the parameter's unit.
+    lo, hi : float
+        The interval, ``lo <= hi`` (infinite ends allowed), same unit.
+
+    Returns
+    -------
+    float
+        ``log(Phi(beta) - Phi(alpha))``; ``-inf`` when the probability is zero in floating point.
+    """
+    alpha, beta = _standard_bounds(mean, std, lo, hi)
+    if alpha > 0.0:   # above the mean: the mirrored lower tail, where Phi keeps its precision
+        alpha, beta = -beta, -alpha
+    upper = float(log_ndtr(beta))
+    if upper == -math.inf:
+        return -math.inf
+    ratio = math.exp(float(log_ndtr(alpha)) - upper)
+    return upper + math.log1p(-ratio) if ratio < 1.0 else -math.inf
+
+
 @dataclass(frozen=True)
 class Normal:
     """Gaussian law ``N(mean, std^2)``, optionally truncated to ``[lo, hi]``.
@@ -114,10 +167,18 @@ class Normal:
     hi: float = math.inf
 
     def sample(self, rng: np.random.Generator) -> float:
+        """One draw by inverse CDF from one uniform number (log space beyond :data:`TAIL_Z`)."""
         if self.std == 0.0:
             return float(min(max(self.mean, self.lo), self.hi))
-        a, b = ndtr((self.lo - self.mean) / self.std), ndtr((self.hi - self.mean) / self.std)
-        z = ndtri(a + (b - a) * rng.random())
+        alpha, beta = _standard_bounds(self.mean, self.std, self.lo, self.hi)
+        u = rng.random()
+        if beta < -TAIL_Z:
+            z = _lower_tail_quantile(alpha, beta, u)
+        elif alpha > TAIL_Z:
+            z = -_lower_tail_quantile(-beta, -alpha, 1.0 - u)
+        else:
+            a, b = ndtr(alpha), ndtr(beta)
+            z = ndtri(a + (b - a) * u)
         return float(min(max(self.mean + self.std * z, self.lo), self.hi))
 
     @property
@@ -191,7 +252,8 @@ def parse_distribution(field: str, spec) -> Distribution:
     ------
     ConfigError
         Unknown law, wrong number of arguments, ``lo > hi``, negative standard
-        deviation, or a probability outside [0, 1] (or not summing to 1).
+        deviation, a truncation interval of zero probability in floating point
+        (:func:`log_mass`), or a probability outside [0, 1] (or not summing to 1).
 
     Examples
     --------
@@ -229,6 +291,9 @@ def parse_distribution(field: str, spec) -> Distribution:
         lo, hi = _number(field, args[2], "LO"), _number(field, args[3], "HI")
         if lo > hi:
             raise ConfigError(field, f"normal: LO must be <= HI (LO = {lo!r}, HI = {hi!r})", spec)
+        if std > 0.0 and log_mass(mean, std, lo, hi) == -math.inf:
+            raise ConfigError(field, "normal: [LO, HI] must hold a probability > 0 in floating point "
+                                     "(widen it, move it nearer the mean, or use fixed:V)", spec)
         return Normal(mean, std, lo, hi)
     if kind == "bernoulli":
         p = _probability(field, args[0])
