@@ -65,7 +65,9 @@ class OutputFolder:
     def _checked(self) -> Survey:
         found = survey(self.root, self.field)
         if found.foreign and not self.force:
-            raise ConfigError(self.field, f"{self.root} holds {len(found.foreign)} entries the "
+            count = len(found.foreign)
+            raise ConfigError(self.field, f"{self.root} holds {count} "
+                                          f"{'entry' if count == 1 else 'entries'} the "
                                           f"workbench did not write ({_shown(found.foreign)}); "
                                           "use --force to write beside them (they are kept) or "
                                           "choose another folder")

@@ -79,7 +79,7 @@ def test_a_listed_file_changed_since_is_foreign(tmp_path):
     out.write_bytes("report.md", b"# report\n")
     OutputFolder(tmp_path)                      # unchanged: the workbench's own
     (tmp_path / "report.md").write_bytes(b"# report, with my edits\n")
-    with pytest.raises(ConfigError, match=r"holds 1 entries .*\(report\.md\)"):
+    with pytest.raises(ConfigError, match=r"holds 1 entry .*\(report\.md\)"):
         OutputFolder(tmp_path)
     with pytest.raises(ConfigError, match="never replaced"):
         OutputFolder(tmp_path, force=True).write_bytes("report.md", b"# new\n")

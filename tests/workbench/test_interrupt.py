@@ -22,6 +22,7 @@ from workbench import cli
 from safeio.errors import ConfigError
 from workbench.report import __main__ as report_cli
 from workbench.report import build
+from safeio.output_folder import MANIFEST
 from workbench.report.output import MARKER, atomic_folder
 
 #: the cheapest report that runs every step: one 6 s PT-ADP run, coarse study grids, no Monte Carlo
@@ -36,14 +37,20 @@ def snapshot(folder: Path) -> dict:
     return {p.relative_to(folder): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
+def files_of(folder: Path) -> dict:
+    """:func:`snapshot` without the folder's manifest."""
+    return {k: v for k, v in snapshot(folder).items() if k != Path(MANIFEST)}
+
+
 @pytest.fixture
 def previous_report(tmp_path) -> Path:
+    """A report folder written by the workbench (it holds a manifest of its files)."""
     out = tmp_path / "reports" / "paper"
-    out.mkdir(parents=True)
-    (out / MARKER).write_text('{"previous": true}\n')
-    (out / "report.md").write_text("# the previous report\n")
-    (out / "figures").mkdir()
-    (out / "figures" / "fig03.png").write_bytes(b"\x89PNG previous")
+    with atomic_folder(out) as tmp:
+        (tmp / MARKER).write_text('{"previous": true}\n')
+        (tmp / "report.md").write_text("# the previous report\n")
+        (tmp / "figures").mkdir()
+        (tmp / "figures" / "fig03.png").write_bytes(b"\x89PNG previous")
     return out
 
 
@@ -151,7 +158,7 @@ def test_report_folder_rule(tmp_path):
     assert (new / MARKER).read_text() == "1"
     with atomic_folder(new) as tmp:  # a report folder is regenerated in place
         (tmp / MARKER).write_text("2")
-    assert snapshot(new) == {Path(MARKER): b"2"}
+    assert files_of(new) == {Path(MARKER): b"2"}
     empty = tmp_path / "empty"
     empty.mkdir()
     with atomic_folder(empty) as tmp:  # an empty folder is fine
@@ -159,13 +166,13 @@ def test_report_folder_rule(tmp_path):
     other = tmp_path / "other"
     other.mkdir()
     (other / "thesis.tex").write_text("months of work")
-    with pytest.raises(ConfigError, match="not a report folder; use --force"):
+    with pytest.raises(ConfigError, match="did not write .*use --force"):
         with atomic_folder(other):
             pytest.fail("entered the build")
     assert snapshot(other) == {Path("thesis.tex"): b"months of work"}
-    with atomic_folder(other, force=True) as tmp:
+    with atomic_folder(other, force=True) as tmp:  # written beside the user's file
         (tmp / MARKER).write_text("4")
-    assert snapshot(other) == {Path(MARKER): b"4"}
+    assert files_of(other) == {Path(MARKER): b"4", Path("thesis.tex"): b"months of work"}
     a_file = tmp_path / "a_file"
     a_file.write_text("x")
     with pytest.raises(ConfigError, match="is a file"):
@@ -181,9 +188,10 @@ def test_an_interruption_between_the_two_renames_puts_the_old_folder_back(previo
     real = os.replace
 
     def second_rename_interrupted(src, dst):
-        calls.append((src, dst))
-        if len(calls) == 2:
-            raise KeyboardInterrupt
+        if Path(dst) == previous_report:
+            calls.append((src, dst))
+            if len(calls) == 1:
+                raise KeyboardInterrupt
         return real(src, dst)
 
     monkeypatch.setattr(os, "replace", second_rename_interrupted)
@@ -191,7 +199,7 @@ def test_an_interruption_between_the_two_renames_puts_the_old_folder_back(previo
         with atomic_folder(previous_report) as tmp:
             (tmp / MARKER).write_text("new")
     monkeypatch.undo()
-    assert len(calls) == 3  # old aside, new in (interrupted), old back
+    assert len(calls) == 2  # old aside, new in (interrupted), old back
     assert_untouched(previous_report, before)
 
 

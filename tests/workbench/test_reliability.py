@@ -30,7 +30,9 @@ from workbench import cli
 from nonlinear.scenario import build_scenario
 from workbench.config import read_toml
 from safeio.errors import ConfigError, DivergenceError, GuardWarning, WorkbenchError
+from safeio.output_folder import MANIFEST
 from workbench.report import __main__ as report_cli
+from workbench.report.output import REPORT_FILES, atomic_folder, check_target
 
 ROOT = Path(__file__).resolve().parents[2]
 NOMINAL = VehicleModel()
@@ -198,7 +200,7 @@ CASES = [
     pytest.param(report_cfg("[report]\nseeds = 3\n", "report.seeds", "did you mean 'seed'"), id="report-unknown-key"),
     pytest.param(report_cfg("[report]\nmethods = ['esoft']\n", "report.methods", "must include 'ptadp'"),
                  id="report-without-the-papers-method"),
-    pytest.param(Bad("report", ["paper", "--out", "{dir}"], "--out", "not a report folder"),
+    pytest.param(Bad("report", ["paper", "--out", "{dir}"], "--out", "the workbench did not write (notes.txt)"),
                  id="report-out-not-a-report"),
     pytest.param(Bad("report", ["paper", "--out", "{file}", "--force"], "--out", "is a file"), id="report-out-file"),
     pytest.param(Bad("report", ["papr"], "python -m workbench.report", "invalid choice"), id="report-unknown"),
@@ -443,6 +445,101 @@ def test_a_failed_save_leaves_the_previous_file_and_no_temporary(tmp_path, monke
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.npz"]
     monkeypatch.undo()
     np.testing.assert_array_equal(SimResult.load(target)["phi"], result["phi"])
+
+
+# --- the report's folder: only the workbench's own files are ever replaced ---------------------
+def stub_report(out, data, *, quick=False, force=False, progress=None):
+    """The report's folder handling with the runs left out: the real check, then the real writer."""
+    check_target(out, force=force)
+    with atomic_folder(Path(out), force=force) as tmp:
+        for name in REPORT_FILES:
+            (tmp / name).write_text(f"new {name}\n")
+        (tmp / "fig03_roll_angle.png").write_bytes(b"\x89PNG new")
+    return {"claims": [], "wall_time_s": 0.0}
+
+
+def user_folder(folder: Path, *, own_metrics: bool = False) -> dict:
+    """A user's file, folder and (``own_metrics``) own metrics.json in ``folder``: path -> bytes."""
+    (folder / "results").mkdir(parents=True)
+    (folder / "notes.txt").write_bytes(b"two years of notes\n")
+    (folder / "results" / "run1.csv").write_bytes(b"t,phi\n0,1\n")
+    if own_metrics:
+        (folder / "metrics.json").write_bytes(b'{"mine": true}\n')
+    return {p: p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+
+
+def report_in(folder: Path, *extra) -> tuple[int, str, str]:
+    """Run the report command (stubbed build) into ``folder``; (exit status, stdout, stderr)."""
+    return report_cli.main(["paper", "--out", str(folder), *extra])
+
+
+@pytest.fixture
+def stubbed_report(monkeypatch):
+    monkeypatch.setattr("workbench.report.build.build_paper_report", stub_report)
+
+
+FOREIGN_FOLDERS = [
+    # (what U holds, --force?, the one line's rule)
+    pytest.param(True, [], "did not write (metrics.json, notes.txt, results/); use --force",
+                 id="the-data-loss-case-a-foreign-metrics-json"),
+    pytest.param(False, [], "did not write (notes.txt, results/); use --force", id="user-files"),
+    pytest.param(True, ["--force"], "holds metrics.json, not written by the workbench, where it "
+                 "would write its own; it is never replaced, even with --force",
+                 id="forced-onto-a-file-of-the-same-name"),
+]
+
+
+@pytest.mark.parametrize("own_metrics, extra, rule", FOREIGN_FOLDERS)
+def test_the_report_refuses_a_folder_holding_foreign_files_and_changes_nothing(
+        own_metrics, extra, rule, tmp_path, stubbed_report, capsys):
+    folder = tmp_path / "U"
+    before = user_folder(folder, own_metrics=own_metrics)
+    rc = report_in(folder, *extra)
+    out, err = capsys.readouterr()
+    assert_one_error_line(rc, out, err, "--out", rule)
+    assert {p: p.read_bytes() for p in folder.rglob("*") if p.is_file()} == before
+
+
+def test_the_report_with_force_writes_beside_the_users_files_and_replaces_only_its_own(
+        tmp_path, stubbed_report, capsys):
+    folder = tmp_path / "U"
+    before = user_folder(folder)
+    assert report_in(folder, "--force") == 0
+    assert report_in(folder, "--force") == 0      # the second time, over its own files
+    capsys.readouterr()
+    after = {p: p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+    assert {p: after[p] for p in before} == before          # the user's files, byte-identical
+    assert (folder / "metrics.json").read_text() == "new metrics.json\n"
+    assert sorted(p.name for p in folder.iterdir()) == sorted(
+        [MANIFEST, *REPORT_FILES, "fig03_roll_angle.png", "notes.txt", "results"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["U"]   # no temporary left
+
+
+def test_a_folder_the_workbench_wrote_is_replaced_without_force(tmp_path, stubbed_report, capsys):
+    folder = tmp_path / "U"
+    assert report_in(folder) == 0
+    (folder / "report.md").unlink()                    # a file of its own, deleted by the user
+    assert report_in(folder) == 0
+    capsys.readouterr()
+    assert (folder / "report.md").read_text() == "new report.md\n"
+
+
+@pytest.mark.parametrize("tamper, rule", [
+    (lambda f: (f / "report.md").write_text("my edits\n"), "did not write (report.md)"),
+    (lambda f: (f / "results").mkdir(), "did not write (results/)"),
+    (lambda f: (f / MANIFEST).write_text((f / MANIFEST).read_text().replace('"sha256": "', '"sha256": "0', 1)[:-1]),
+     f"did not write ({MANIFEST}"),
+], ids=["listed-file-changed-since", "new-folder", "manifest-edited"])
+def test_a_tampered_report_folder_is_refused(tamper, rule, tmp_path, stubbed_report, capsys):
+    folder = tmp_path / "U"
+    assert report_in(folder) == 0
+    capsys.readouterr()
+    tamper(folder)
+    before = {p: p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+    rc = report_in(folder)
+    out, err = capsys.readouterr()
+    assert_one_error_line(rc, out, err, "--out", rule)
+    assert {p: p.read_bytes() for p in folder.rglob("*") if p.is_file()} == before
 
 
 # --- real subprocesses: what a user sees ---------------------------------------------------------

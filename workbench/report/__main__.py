@@ -57,12 +57,14 @@ def build_parser() -> _Parser:
                                       "the report of your own [scenario], [controllers.*] and [report] tables")))
     parser.add_argument("report", choices=["paper"], help="which report")
     parser.add_argument("--out", type=Path, default=Path("reports/paper"), metavar="DIR",
-                        help="report folder; an existing one is replaced only if it is a report folder, or with "
-                             "--force, and a failed build leaves it as it was")
+                        help="report folder; written only if missing, empty or the workbench's own "
+                             "(its .hmv-manifest.json lists every file, unchanged); a failed build "
+                             "leaves it as it was")
     parser.add_argument("--config", type=Path, metavar="FILE",
                         help="TOML configuration ([scenario], [controllers.*], [report])")
     parser.add_argument("--quick", action="store_true", help="coarse study grids, the same code paths (tests)")
-    parser.add_argument("--force", action="store_true", help="replace --out even if it is not a report folder")
+    parser.add_argument("--force", action="store_true",
+                        help="write into a --out holding other files: they are kept, never replaced")
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     return parser
 

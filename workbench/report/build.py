@@ -124,7 +124,7 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
     quick : bool
         Coarse study grids (for tests).
     force : bool
-        Replace ``out`` even if it is not a report folder.
+        Write into ``out`` beside files the workbench did not make (they are kept).
     progress : bool, optional
         Progress bar; default: when stderr is a terminal.
 

@@ -1,4 +1,10 @@
-"""Writing a report folder atomically, and the files in it besides figures."""
+"""Writing a report folder atomically, and the files in it besides figures.
+
+A report folder follows the rule of every output folder (:mod:`safeio.output_folder`): it is
+written only when missing, empty or the workbench's own (its manifest lists every entry,
+unchanged); a folder holding anything else needs ``--force``, and even then only the report's
+own files are written, beside the others, and no file of the user is replaced or deleted.
+"""
 
 from __future__ import annotations
 
@@ -14,10 +20,13 @@ import tomli_w
 
 from safeio.errors import ConfigError
 from safeio.files import atomic_open, remove_stale_temporaries, temporary_name, umask_mode
+from safeio.output_folder import OutputFolder
 from workbench.report.document import flatten, unit_of
 
-#: a folder holding this file is a report folder and may be regenerated in place
+#: the report's file of every number
 MARKER = "metrics.json"
+#: the files every report writes (its figures besides), checked before the runs start
+REPORT_FILES = ("report.md", "report.html", MARKER, "metrics.csv", "config.toml")
 
 
 def _clean(value):
@@ -113,8 +122,9 @@ def write_toml(path: Path, data: dict) -> None:
 def check_target(target, *, force: bool = False) -> Path:
     """``target`` as a Path if a report may be written there, else a ConfigError on ``--out``.
 
-    Allowed: a missing path, an empty folder, a report folder (holds
-    :data:`MARKER`), or anything but a file with ``force``. A symbolic link is followed: the
+    Allowed: a missing path, an empty folder, a folder of the workbench's own (every entry
+    listed in its manifest, unchanged), or, with ``force``, a folder holding foreign entries,
+    as long as none of them has the name of a report file. A symbolic link is followed: the
     folder it points to is the report folder, and the link stays.
 
     Parameters
@@ -122,7 +132,7 @@ def check_target(target, *, force: bool = False) -> Path:
     target : str or Path
         The report folder asked for (``--out``).
     force : bool
-        Allow replacing a folder that is not a report folder (``--force``).
+        Write beside foreign entries (they are kept as they are).
 
     Returns
     -------
@@ -132,8 +142,8 @@ def check_target(target, *, force: bool = False) -> Path:
     Raises
     ------
     ConfigError
-        On ``--out``: a file, a symbolic link into a folder that does not exist, or (without
-        ``force``) a non-empty folder that is not a report folder.
+        On ``--out``: a file, a symbolic link into a folder that does not exist, a folder holding
+        foreign entries without ``force``, or one holding a foreign entry named as a report file.
     """
     target = Path(target)
     if target.is_symlink():
@@ -143,39 +153,41 @@ def check_target(target, *, force: bool = False) -> Path:
         target = resolved
     if target.is_file() or (target.exists() and not target.is_dir()):
         raise ConfigError("--out", "is a file; a report is a folder", str(target))
-    if target.is_dir() and not (target / MARKER).is_file() and not force and any(target.iterdir()):
-        raise ConfigError("--out", "exists and is not a report folder; use --force to replace it", str(target))
+    OutputFolder(target, "--out", force=force).check_writable(REPORT_FILES)
     return target
 
 
 @contextmanager
 def atomic_folder(target: Path, *, force: bool = False):
-    """Build a folder under a temporary name, then swap it in place of ``target``.
+    """Build a folder under a temporary name, then put it in place of ``target``'s own files.
 
-    An interrupted build leaves ``target`` untouched. An existing ``target`` is
-    replaced only if it is a report folder (holds :data:`MARKER`) or ``force``. The new folder
-    has the permissions the umask gives a new folder; the temporary folders of builds that were
-    killed are removed first.
+    An interrupted build leaves ``target`` untouched. A folder of the workbench's own is
+    swapped whole; beside foreign entries (``force``) only the report's files are moved in and
+    the workbench's old files deleted (:meth:`safeio.output_folder.OutputFolder.replace_with`).
+    The new folder has the permissions the umask gives a new folder; the temporary folders of
+    builds that were killed are removed first.
 
     Parameters
     ----------
     target : Path
         The report folder (:func:`check_target`); its parent is created if missing.
     force : bool
-        Replace ``target`` even if it is not a report folder.
+        Write beside foreign entries in ``target`` (they are kept as they are).
 
     Yields
     ------
     Path
-        The temporary folder to fill, beside ``target``; swapped in place of it when the block ends
+        The temporary folder to fill, beside ``target``; put in place when the block ends
         without an exception, removed when it raises.
 
     Raises
     ------
     ConfigError
-        When ``target`` may not be written (:func:`check_target`).
+        When ``target`` may not be written (:func:`check_target`), checked again before the new
+        folder is put in place (nothing is changed then).
     """
     target = check_target(target, force=force)
+    folder = OutputFolder(target, "--out", force=force)
     target.parent.mkdir(parents=True, exist_ok=True)
     remove_stale_temporaries(target.parent)
     tmp = target.parent / temporary_name(target.name)
@@ -183,17 +195,7 @@ def atomic_folder(target: Path, *, force: bool = False):
     os.chmod(tmp, umask_mode("dir"))
     try:
         yield tmp
+        folder.replace_with(tmp)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    old = target.parent / temporary_name(f"{target.name}.old")
-    try:
-        if target.exists():
-            os.replace(target, old)
-        os.replace(tmp, target)
-    except BaseException:  # interrupted between the two renames: put the previous folder back
-        if old.exists() and not target.exists():
-            os.replace(old, target)
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    shutil.rmtree(old, ignore_errors=True)
