@@ -34,7 +34,7 @@ from nonlinear.plant import R_matrix
 from nonlinear.vehicle import DEG, VehicleModel
 from safeio.errors import ConfigError
 
-__all__ = ["Verification", "verify_schedule", "verify_design", "closed_loop_with_actuators"]
+__all__ = ["MAX_VERIFY_POINTS", "Verification", "verify_points", "verify_schedule", "verify_design", "closed_loop_with_actuators"]
 
 
 @dataclass(frozen=True)
@@ -129,6 +129,46 @@ def closed_loop_with_actuators(nominal, dp, K) -> np.ndarray:
     return Acl
 
 
+#: most sweeps of a fine verification grid: each costs a linearisation, two eigenvalue problems
+#: and an H-infinity norm (about 15 ms), so the largest grid takes a few minutes
+MAX_VERIFY_POINTS = 10_000
+
+
+def verify_points(step_deg: float, sweep_range_deg, *, field: str = "verify.step_deg") -> int:
+    """The number of sweeps of the fine grid of spacing ``step_deg``, bounded before any work.
+
+    Parameters
+    ----------
+    step_deg : float
+        Fine-grid spacing [deg].
+    sweep_range_deg : (float, float)
+        Range to check [deg].
+    field : str, optional
+        The name of the spacing in the error (``"--verify-step"`` on the command line).
+
+    Returns
+    -------
+    int
+        The number of grid sweeps, both ends included, in [2, :data:`MAX_VERIFY_POINTS`].
+
+    Raises
+    ------
+    ConfigError
+        On ``field`` when the spacing is not finite and > 0, or gives more than
+        :data:`MAX_VERIFY_POINTS` sweeps.
+    """
+    lo, hi = (float(v) for v in sweep_range_deg)
+    least = (hi - lo) / (MAX_VERIFY_POINTS - 1)
+    rule = (f"must be a finite spacing >= {least:.4g} deg (at most {MAX_VERIFY_POINTS} verification points "
+            f"over the sweep range [{lo:g}, {hi:g}] deg)")
+    if not (isinstance(step_deg, (int, float)) and np.isfinite(step_deg) and step_deg > 0):
+        raise ConfigError(field, rule, step_deg)
+    n = (hi - lo) / step_deg
+    if not n < MAX_VERIFY_POINTS - 0.5:
+        raise ConfigError(field, rule, step_deg)
+    return max(2, int(round(n)) + 1)
+
+
 def verify_schedule(nominal, table: np.ndarray, sweep_range_deg, *, weights: Weights | None = None,
                     attitude_deg=(0.0, 10.15, 0.0), step_deg: float = 0.25, decay: float | None = None,
                     gamma: float | None = None, covered_deg=(), rtol: float = 1e-3) -> Verification:
@@ -145,7 +185,7 @@ def verify_schedule(nominal, table: np.ndarray, sweep_range_deg, *, weights: Wei
     weights, attitude_deg
         As in the design (the performance output and the operating attitude).
     step_deg : float
-        Fine-grid spacing [deg] (> 0).
+        Fine-grid spacing [deg] (> 0, at most :data:`MAX_VERIFY_POINTS` sweeps: :func:`verify_points`).
     decay, gamma : float, optional
         Certified figures to check against.
     covered_deg : sequence of float
@@ -159,10 +199,8 @@ def verify_schedule(nominal, table: np.ndarray, sweep_range_deg, *, weights: Wei
         Decay and H-infinity norm on the fine grid, with and without actuators, and mismatches.
     """
     start = time.perf_counter()
-    if not (np.isfinite(step_deg) and step_deg > 0):
-        raise ConfigError("verify.step_deg", "must be finite and > 0 [deg]", step_deg)
+    n = verify_points(step_deg, sweep_range_deg)
     lo, hi = (float(v) for v in sweep_range_deg)
-    n = max(2, int(round((hi - lo) / step_deg)) + 1)
     covered_deg = np.asarray(covered_deg, dtype=float).ravel()
     sig = np.unique(np.round(np.concatenate([np.linspace(lo, hi, n), covered_deg]), 9))
     att = np.asarray(attitude_deg, dtype=float)

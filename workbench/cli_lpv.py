@@ -187,10 +187,11 @@ def _read_design_file(path: Path) -> dict:
 def _design(args) -> int:
     from lpv.cache import cached_build
     from lpv.regional import design_regional
-    from lpv.verify import verify_design
+    from lpv.verify import verify_design, verify_points
     from nonlinear.vehicle import VehicleModel
 
     spec = _design_spec(args)
+    verify_points(args.verify_step, spec.sweep_range_deg, field="--verify-step")   # before the design
     if args.out is not None and args.out.is_dir():
         raise ConfigError("--out", "is a directory; give a file name such as design.json", str(args.out))
     if args.out is not None and args.out.exists() and not args.force:

@@ -366,10 +366,11 @@ def pdlf_report(args) -> tuple[dict, bool]:
     from lpv.gridded_build import finer_grid
     from lpv.pdlf_design import design_pdlf
     from lpv.rate_bounded import analyze_rate_bounded
-    from lpv.verify import verify_schedule
+    from lpv.verify import verify_points, verify_schedule
     from nonlinear.vehicle import VehicleModel
 
     spec = _pdlf_spec(args)
+    verify_points(args.verify_step, spec.sweep_range_deg, field="--verify-step")   # before the design
     if args.out is not None and args.out.is_dir():
         raise ConfigError("--out", "is a directory; give a file name such as design.json", str(args.out))
     if args.out is not None and args.out.exists() and not args.force:
