@@ -1,9 +1,9 @@
 """Detection of a sustained oscillation (a limit cycle) in a logged signal.
 
-A signal is in a limit cycle over a window when, after its slow part is removed, it oscillates
-about zero with a consistent period and an amplitude that neither dies out nor stays below a
-stated floor. The detector's thresholds (all keyword arguments of :func:`detect_limit_cycle`,
-defaults below):
+A signal is in a limit cycle over a window when, after its slow part is removed, its power is
+concentrated in one narrow band (a consistent period), and that oscillation neither dies out nor
+stays below a stated floor. The detector's thresholds (keyword arguments of
+:func:`detect_limit_cycle`, defaults below):
 
 * window: the last half of the run (:data:`WINDOW_FRACTION`), so a transient does not count;
 * slow part: a linear trend is removed, and, when ``highpass_hz`` is given, everything below it
@@ -11,23 +11,26 @@ defaults below):
   disturbance's frequency is not a limit cycle. :func:`surface_limit_cycles` uses
   :data:`FORCED_BAND_HZ`, above the paper scenario's reference and disturbance lines
   (0.6-1 rad/s, below 0.2 Hz);
-* cycles: upward zero crossings with a hysteresis of :data:`HYSTERESIS` times the rms (a crossing
-  counts only once the signal has been below ``-h`` and then reaches ``+h``); at least
-  :data:`MIN_CYCLES` whole cycles in the window;
-* periodic: the relative spread (standard deviation over mean) of the cycles' periods at most
-  :data:`PERIOD_SPREAD_MAX`;
-* sustained: the median amplitude of the last third of the cycles at least
-  :data:`DECAY_RATIO_MIN` times that of the first third (a decaying oscillation is not a limit
-  cycle), and the median amplitude at least ``amplitude_floor``.
+* spectrum: the periodogram of the window (Hann taper, zero-padded 8 times); its peak is searched
+  above ``highpass_hz`` and above ``min_cycles / window length`` (at least :data:`MIN_CYCLES`
+  whole cycles in the window); the *band* is the peak frequency ``f_p`` times
+  ``[1 / (1 + BAND), 1 + BAND]`` (:data:`BAND`);
+* periodic: the band holds at least :data:`CONCENTRATION_MIN` of the power, and at least
+  :data:`EXCESS_MIN` times the band's share of the examined frequency range (what white noise
+  would put there);
+* sustained: the rms of the last third of the window at least :data:`DECAY_RATIO_MIN` times that
+  of the first third (a decaying oscillation is not a limit cycle), and the amplitude at least
+  ``amplitude_floor``.
 
-The frequency is the number of whole cycles over the time between the first and the last counted
-crossing; the amplitude is the median over the cycles of half the peak-to-peak of the filtered
-signal. The fractions of time at a limit count the window's samples whose rate (or position) is
-within ``limit_tolerance`` (relative) of its limit, or those the simulator flagged.
+The frequency is the power-weighted mean frequency of the band; the amplitude is that of the
+band's sinusoid, ``sqrt(2 P_band)`` (``P_band`` the band's mean power). The fractions of time at a
+limit count the window's samples whose rate (or position) is within ``limit_tolerance``
+(relative) of its limit, or those the simulator flagged.
 
 Validation (tests/analysis/test_limit_cycle.py): a sinusoid in noise (frequency within 1 %), a
-decaying and a settled run (no detection), and an ideal relay around ``K/(s(s+1)(s+2))``, whose
-frequency the describing function predicts (the known answer, within 5 %).
+decaying and a settled run and white noise (no detection), and an ideal relay around
+``K/(s(s+1)(s+2))``, whose frequency the describing function predicts (the known answer, within
+5 %).
 """
 
 from __future__ import annotations
@@ -41,21 +44,25 @@ from scipy import signal as _signal
 from safeio.errors import ConfigError
 
 __all__ = ["LimitCycle", "detect_limit_cycle", "surface_limit_cycles", "describe",
-           "WINDOW_FRACTION", "FORCED_BAND_HZ", "HYSTERESIS", "MIN_CYCLES", "PERIOD_SPREAD_MAX",
-           "DECAY_RATIO_MIN", "LIMIT_TOLERANCE", "SURFACES"]
+           "WINDOW_FRACTION", "FORCED_BAND_HZ", "MIN_CYCLES", "BAND", "CONCENTRATION_MIN",
+           "EXCESS_MIN", "DECAY_RATIO_MIN", "AMPLITUDE_FLOOR_RAD", "LIMIT_TOLERANCE", "SURFACES"]
 
 #: default window: the last this fraction of the run [-]
 WINDOW_FRACTION = 0.5
 #: high-pass corner of :func:`surface_limit_cycles` [Hz]: slower motion is the forced response
 FORCED_BAND_HZ = 1.0
-#: hysteresis of the zero-crossing count, in units of the filtered signal's rms [-]
-HYSTERESIS = 0.5
 #: fewest whole cycles in the window for a detection [-]
 MIN_CYCLES = 5
-#: largest relative spread (std / mean) of the cycles' periods of a periodic signal [-]
-PERIOD_SPREAD_MAX = 0.25
-#: smallest ratio of the late cycles' amplitude to the early cycles' of a sustained one [-]
+#: relative half-width of the band around the spectral peak [-]
+BAND = 0.2
+#: smallest share of the filtered signal's power in the band [-]
+CONCENTRATION_MIN = 0.4
+#: smallest ratio of that share to the band's share of the examined frequency range [-]
+EXCESS_MIN = 10.0
+#: smallest ratio of the last third's rms to the first third's of a sustained oscillation [-]
 DECAY_RATIO_MIN = 0.7
+#: smallest surface deflection amplitude of :func:`surface_limit_cycles` [rad] (0.05 deg)
+AMPLITUDE_FLOOR_RAD = math.radians(0.05)
 #: relative distance to a limit within which a sample counts as at the limit [-]
 LIMIT_TOLERANCE = 0.05
 #: the control surfaces of a run: ``{channel: (deflection, deflection rate, rate-limiter flag)}``
@@ -71,17 +78,20 @@ class LimitCycle:
     Attributes
     ----------
     frequency_hz : float
-        Its frequency [Hz].
+        Its frequency: the power-weighted mean frequency of the band [Hz].
     amplitude : float
-        Median half peak-to-peak of the filtered signal over the cycles [signal's unit].
-    cycles : int
-        Whole cycles counted in the window [-].
-    period_spread : float
-        Standard deviation over mean of the cycles' periods [-].
+        Amplitude of the band's sinusoid, ``sqrt(2 P_band)`` [signal's unit].
+    cycles : float
+        Cycles in the window, frequency times window length [-].
+    concentration : float
+        Share of the filtered signal's power in the band [-].
     decay_ratio : float
-        Median amplitude of the last third of the cycles over that of the first third [-].
+        rms of the last third of the window over that of the first third [-].
+    rate_peak : float or None
+        Largest ``|rate|`` in the window [unit/s] (``None``: no rate given).
     fraction_at_rate_limit : float or None
-        Fraction of the window's time at the rate limit [-] (``None``: no rate or limit given).
+        Fraction of the window's time at the rate limit [-] (``None``: no rate and limit, and no
+        flag, given).
     fraction_at_position_limit : float or None
         Fraction of the window's time at the position limit [-] (``None``: no limit given).
     window_s : tuple of float
@@ -90,9 +100,10 @@ class LimitCycle:
 
     frequency_hz: float
     amplitude: float
-    cycles: int
-    period_spread: float
+    cycles: float
+    concentration: float
     decay_ratio: float
+    rate_peak: float | None
     fraction_at_rate_limit: float | None
     fraction_at_position_limit: float | None
     window_s: tuple[float, float]
@@ -121,11 +132,12 @@ def _array(values, name: str, n: int | None = None) -> np.ndarray:
     return a
 
 
-def _positive(value, name: str, allow_zero: bool = False) -> float:
+def _positive(value, name: str, allow_zero: bool = False, allow_inf: bool = False) -> float:
     ok = isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
     v = float(value) if ok else math.nan
-    if not (math.isfinite(v) and (v >= 0.0 if allow_zero else v > 0.0)):
-        raise ConfigError(name, "must be a finite number " + (">= 0" if allow_zero else "> 0"), value)
+    if not ((math.isfinite(v) or (allow_inf and v == math.inf)) and (v >= 0.0 if allow_zero else v > 0.0)):
+        kind = "a number" if allow_inf else "a finite number"
+        raise ConfigError(name, f"must be {kind} " + (">= 0" if allow_zero else "> 0"), value)
     return v
 
 
@@ -142,34 +154,38 @@ def _window(t: np.ndarray, window) -> tuple[float, float]:
 
 
 def _filtered(t: np.ndarray, x: np.ndarray, highpass_hz: float | None) -> np.ndarray:
-    """The window's signal on its own uniform grid without its slow part."""
+    """The window's signal on a uniform grid of its own span and size, without its slow part."""
+    uniform = np.linspace(t[0], t[-1], t.size)
+    if not np.allclose(t, uniform, rtol=0.0, atol=1e-6 * (t[-1] - t[0]) / t.size):
+        x = np.interp(uniform, t, x)
     x = _signal.detrend(x, type="linear")
     if highpass_hz is None:
         return x
-    fs = 1.0 / float(np.median(np.diff(t)))
+    fs = (t.size - 1) / float(t[-1] - t[0])
     if not highpass_hz < 0.5 * fs:
         raise ConfigError("highpass_hz", f"must be below the Nyquist frequency {0.5 * fs:g} Hz", highpass_hz)
     sos = _signal.butter(2, highpass_hz, btype="highpass", fs=fs, output="sos")
     return _signal.sosfiltfilt(sos, x)
 
 
-def _upward_crossings(t: np.ndarray, x: np.ndarray, h: float) -> np.ndarray:
-    """Times of the upward zero crossings of ``x`` that follow a visit below ``-h`` and reach
-    ``+h`` (linear interpolation of the last sign change before ``+h`` is reached)."""
-    times = []
-    armed = False
-    last_below = -1
-    for k in range(x.size):
-        if x[k] <= -h:
-            armed = True
-        if x[k] < 0.0:
-            last_below = k
-        elif armed and x[k] >= h and last_below >= 0:
-            j = last_below
-            frac = -x[j] / (x[j + 1] - x[j])
-            times.append(t[j] + frac * (t[j + 1] - t[j]))
-            armed = False
-    return np.asarray(times)
+def _band(t: np.ndarray, x: np.ndarray, f_low: float, band: float) -> tuple[float, float, float]:
+    """Frequency [Hz], share of the power and share of the frequency range ``[f_low, Nyquist]``
+    of the band around the periodogram's peak above ``f_low``."""
+    n = x.size
+    dt = (t[-1] - t[0]) / (n - 1)
+    power = np.abs(np.fft.rfft(x * np.hanning(n), 8 * n)) ** 2
+    f = np.fft.rfftfreq(8 * n, dt)
+    searched = f >= f_low
+    if not np.any(searched[1:]):
+        return math.nan, 0.0, 1.0
+    peak = f[np.argmax(np.where(searched, power, -1.0))]
+    inside = (f >= peak / (1.0 + band)) & (f <= peak * (1.0 + band))
+    total = float(np.sum(power[1:]))
+    share = float(np.sum(power[inside])) / total if total > 0.0 else 0.0
+    frequency = float(np.sum(f[inside] * power[inside]) / np.sum(power[inside]))
+    f_hi = min(peak * (1.0 + band), f[-1])
+    range_share = (f_hi - max(peak / (1.0 + band), f_low)) / (f[-1] - f_low)
+    return frequency, share, range_share
 
 
 def _fraction_at(t: np.ndarray, flags: np.ndarray) -> float:
@@ -184,7 +200,8 @@ def _fraction_at(t: np.ndarray, flags: np.ndarray) -> float:
 def detect_limit_cycle(t, signal, *, rate=None, rate_limit: float | None = None,
                        position_limit: float | None = None, at_rate_limit=None, window=None,
                        amplitude_floor: float = 0.0, highpass_hz: float | None = None,
-                       min_cycles: int = MIN_CYCLES, period_spread_max: float = PERIOD_SPREAD_MAX,
+                       min_cycles: int = MIN_CYCLES, band: float = BAND,
+                       concentration_min: float = CONCENTRATION_MIN, excess_min: float = EXCESS_MIN,
                        decay_ratio_min: float = DECAY_RATIO_MIN,
                        limit_tolerance: float = LIMIT_TOLERANCE) -> LimitCycle | None:
     """The limit cycle of ``signal`` over a window, or ``None`` when there is none.
@@ -199,9 +216,9 @@ def detect_limit_cycle(t, signal, *, rate=None, rate_limit: float | None = None,
         Its rate of change (e.g. a surface's deflection rate) [unit/s], for the fraction of time
         at ``rate_limit``.
     rate_limit : float, optional
-        The rate limit (> 0) [unit/s].
+        The rate limit (> 0; infinite: no limit) [unit/s].
     position_limit : float, optional
-        The position limit of ``signal`` (> 0) [signal's unit].
+        The position limit of ``signal`` (> 0; infinite: no limit) [signal's unit].
     at_rate_limit : array_like of bool, optional
         The simulator's own rate-limiter flag per sample; used for the rate fraction instead of
         ``rate`` and ``rate_limit``.
@@ -214,8 +231,12 @@ def detect_limit_cycle(t, signal, *, rate=None, rate_limit: float | None = None,
         linear trend is removed).
     min_cycles : int, optional
         Fewest whole cycles (>= 2).
-    period_spread_max : float, optional
-        Largest std / mean of the periods (> 0) [-].
+    band : float, optional
+        Relative half-width of the band around the spectral peak (> 0) [-].
+    concentration_min : float, optional
+        Smallest share of the power in the band (> 0) [-].
+    excess_min : float, optional
+        Smallest ratio of that share to the band's share of the examined range (> 0) [-].
     decay_ratio_min : float, optional
         Smallest late / early amplitude ratio (> 0) [-].
     limit_tolerance : float, optional
@@ -224,8 +245,9 @@ def detect_limit_cycle(t, signal, *, rate=None, rate_limit: float | None = None,
     Returns
     -------
     LimitCycle or None
-        The limit cycle, or ``None`` when the window has too few cycles, their periods are not
-        consistent, their amplitude decays or stays below ``amplitude_floor``.
+        The limit cycle, or ``None`` when the window's power is not concentrated in one band
+        (above ``min_cycles`` cycles per window), or the oscillation decays or stays below
+        ``amplitude_floor``.
 
     Raises
     ------
@@ -240,7 +262,9 @@ def detect_limit_cycle(t, signal, *, rate=None, rate_limit: float | None = None,
     floor = _positive(amplitude_floor, "amplitude_floor", allow_zero=True)
     if isinstance(min_cycles, bool) or not isinstance(min_cycles, (int, np.integer)) or min_cycles < 2:
         raise ConfigError("min_cycles", "must be an integer >= 2", min_cycles)
-    spread_max = _positive(period_spread_max, "period_spread_max")
+    half_width = _positive(band, "band")
+    concentration_floor = _positive(concentration_min, "concentration_min")
+    excess_floor = _positive(excess_min, "excess_min")
     decay_min = _positive(decay_ratio_min, "decay_ratio_min")
     tol = _positive(limit_tolerance, "limit_tolerance", allow_zero=True)
     if tol >= 1.0:
@@ -253,50 +277,46 @@ def detect_limit_cycle(t, signal, *, rate=None, rate_limit: float | None = None,
     tw = t[inside]
 
     rate_fraction = None
+    r = None if rate is None else _array(rate, "rate", t.size)[inside]
+    r_limit = None if rate_limit is None else _positive(rate_limit, "rate_limit", allow_inf=True)
+    rate_peak = None if r is None else float(np.max(np.abs(r)))
     if at_rate_limit is not None:
         flags = _array(at_rate_limit, "at_rate_limit", t.size)[inside] > 0.5
         rate_fraction = _fraction_at(tw, flags)
-    elif rate is not None and rate_limit is not None:
-        r = _array(rate, "rate", t.size)[inside]
-        limit = _positive(rate_limit, "rate_limit")
-        rate_fraction = _fraction_at(tw, np.abs(r) >= (1.0 - tol) * limit)
+    elif r is not None and r_limit is not None:
+        rate_fraction = _fraction_at(tw, np.abs(r) >= (1.0 - tol) * r_limit)
     position_fraction = None
     if position_limit is not None:
-        limit = _positive(position_limit, "position_limit")
+        limit = _positive(position_limit, "position_limit", allow_inf=True)
         position_fraction = _fraction_at(tw, np.abs(x[inside]) >= (1.0 - tol) * limit)
 
     xf = _filtered(tw, x[inside], hp)
-    rms = float(np.sqrt(np.mean(xf * xf)))
-    if rms == 0.0:
+    mean_power = float(np.mean(xf * xf))
+    if mean_power == 0.0:
         return None
-    crossings = _upward_crossings(tw, xf, HYSTERESIS * rms)
-    cycles = crossings.size - 1
-    if cycles < min_cycles:
+    f_low = max(hp or 0.0, min_cycles / (t1 - t0))
+    frequency, share, range_share = _band(tw, xf, f_low, half_width)
+    if not (share >= concentration_floor and share >= excess_floor * range_share):
         return None
-    periods = np.diff(crossings)
-    spread = float(np.std(periods) / np.mean(periods))
-    if spread > spread_max:
-        return None
-    amplitudes = np.array([0.5 * np.ptp(xf[(tw >= a) & (tw <= b)]) for a, b in zip(crossings, crossings[1:])])
-    third = max(1, cycles // 3)
-    early, late = float(np.median(amplitudes[:third])), float(np.median(amplitudes[-third:]))
-    decay = late / early if early > 0.0 else 0.0
-    amplitude = float(np.median(amplitudes))
+    third = xf.size // 3
+    early, late = float(np.mean(xf[:third] ** 2)), float(np.mean(xf[-third:] ** 2))
+    decay = math.sqrt(late / early) if early > 0.0 else 0.0
+    amplitude = math.sqrt(2.0 * share * mean_power)
     if decay < decay_min or amplitude < floor:
         return None
-    frequency = cycles / float(crossings[-1] - crossings[0])
-    return LimitCycle(frequency, amplitude, int(cycles), spread, decay, rate_fraction, position_fraction,
-                      (t0, t1))
+    return LimitCycle(frequency, amplitude, frequency * (t1 - t0), share, decay, rate_peak, rate_fraction,
+                      position_fraction, (t0, t1))
 
 
 def surface_limit_cycles(result, *, window=None, rate_limit_rad_s: float | None = None,
                          position_limit_rad: float | None = None,
-                         amplitude_floor_rad_s: float = math.radians(1.0),
+                         amplitude_floor_rad: float = AMPLITUDE_FLOOR_RAD,
                          highpass_hz: float = FORCED_BAND_HZ) -> dict:
-    """The limit cycle of each control surface's deflection rate in a run.
+    """The limit cycle of each control surface's deflection in a run.
 
-    The rate is examined (it weights a fast oscillation above the slow forced motion); the
-    fraction at the rate limit is the simulator's own rate-limiter flag when the run logs it.
+    The fraction at the rate limit is the simulator's own rate-limiter flag when the run logs it
+    (else the logged rate against ``rate_limit_rad_s``); ``rate_peak`` is the largest logged
+    deflection rate in the window.
 
     Parameters
     ----------
@@ -308,35 +328,25 @@ def surface_limit_cycles(result, *, window=None, rate_limit_rad_s: float | None 
         The surfaces' rate limit [rad/s], for the fraction at it when the run logs no flag.
     position_limit_rad : float, optional
         The surfaces' deflection limit [rad].
-    amplitude_floor_rad_s : float, optional
-        Smallest rate amplitude of a limit cycle [rad/s] (default 1 deg/s).
+    amplitude_floor_rad : float, optional
+        Smallest deflection amplitude of a limit cycle [rad] (default
+        :data:`AMPLITUDE_FLOOR_RAD`).
     highpass_hz : float, optional
         Corner of the high-pass that removes the forced response [Hz].
 
     Returns
     -------
     dict
-        ``{"roll"|"pitch"|"yaw": LimitCycle or None}``; the amplitude is the rate's [rad/s], the
-        position fraction the deflection's.
+        ``{"roll"|"pitch"|"yaw": LimitCycle or None}``; amplitude in rad, ``rate_peak`` in rad/s.
     """
     out = {}
     names = set(result.names)
     for channel, (deflection, rate, flag) in SURFACES.items():
-        t, r = result.t, result[rate]
-        cycle = detect_limit_cycle(
-            t, r, at_rate_limit=result[flag] if flag in names else None,
-            rate=None if flag in names else r, rate_limit=rate_limit_rad_s, window=window,
-            amplitude_floor=amplitude_floor_rad_s, highpass_hz=highpass_hz)
-        if cycle is not None and position_limit_rad is not None:
-            fraction = _position_fraction(t, result[deflection], position_limit_rad, cycle.window_s)
-            cycle = LimitCycle(**{**asdict(cycle), "fraction_at_position_limit": fraction})
-        out[channel] = cycle
+        out[channel] = detect_limit_cycle(
+            result.t, result[deflection], rate=result[rate], rate_limit=rate_limit_rad_s,
+            at_rate_limit=result[flag] if flag in names else None, position_limit=position_limit_rad,
+            window=window, amplitude_floor=amplitude_floor_rad, highpass_hz=highpass_hz)
     return out
-
-
-def _position_fraction(t, x, limit: float, window) -> float:
-    inside = (t >= window[0]) & (t <= window[1])
-    return _fraction_at(t[inside], np.abs(x[inside]) >= (1.0 - LIMIT_TOLERANCE) * limit)
 
 
 def describe(cycle: LimitCycle | None, amplitude_unit: str = "", amplitude_scale: float = 1.0) -> str:
@@ -361,6 +371,8 @@ def describe(cycle: LimitCycle | None, amplitude_unit: str = "", amplitude_scale
         return "none"
     text = f"limit cycle at {cycle.frequency_hz:.1f} Hz, amplitude {cycle.amplitude * amplitude_scale:.3g}"
     text += f" {amplitude_unit}" if amplitude_unit else ""
+    if cycle.rate_peak is not None:
+        text += f", peak rate {cycle.rate_peak * amplitude_scale:.3g} {amplitude_unit}/s".replace(" /s", "/s")
     if cycle.fraction_at_rate_limit is not None:
         text += f", {100.0 * cycle.fraction_at_rate_limit:.0f} % at the rate limit"
     return text

@@ -47,7 +47,7 @@ def test_relay_loop_frequency_matches_the_describing_function():
     f_df = w180 / (2.0 * math.pi)
     assert cycle.frequency_hz == pytest.approx(f_df, rel=0.05)
     assert cycle.amplitude == pytest.approx(4.0 * M * gain / math.pi, rel=0.15)
-    assert cycle.period_spread < 0.01 and cycle.decay_ratio == pytest.approx(1.0, abs=0.02)
+    assert cycle.concentration > 0.95 and cycle.decay_ratio == pytest.approx(1.0, abs=0.02)
 
 
 @settings(max_examples=25, deadline=None)
@@ -93,6 +93,15 @@ def test_settled_run_is_not_a_limit_cycle():
     assert detect_limit_cycle(t, y, amplitude_floor=1e-3) is None
 
 
+def test_white_noise_is_not_a_limit_cycle():
+    """Noise spreads its power over the band: its share near any peak is what white noise puts
+    there, well under the excess required."""
+    rng = np.random.default_rng(2)
+    t = np.arange(0.0, 20.0, 1e-3)
+    assert detect_limit_cycle(t, rng.standard_normal(t.size)) is None
+    assert detect_limit_cycle(t, rng.standard_normal(t.size), highpass_hz=1.0) is None
+
+
 def test_amplitude_floor_rejects_a_small_oscillation():
     t = np.arange(0.0, 20.0, 1e-3)
     x = 1e-3 * np.sin(2 * math.pi * 5.0 * t)
@@ -112,9 +121,11 @@ def test_fraction_at_rate_limit_of_a_sinusoid():
     assert cycle.fraction_at_rate_limit == pytest.approx(expected, rel=0.01)
     assert cycle.fraction_at_position_limit == pytest.approx(expected, rel=0.01)
     flags = np.abs(rate) > 0.5 * A * w
-    cycle = detect_limit_cycle(t, x, at_rate_limit=flags)
+    cycle = detect_limit_cycle(t, x, rate=rate, at_rate_limit=flags)
     assert cycle.fraction_at_rate_limit == pytest.approx(2.0 / 3.0, rel=0.01)
-    assert "limit cycle at 5.0 Hz" in describe(cycle) and describe(None) == "none"
+    assert cycle.rate_peak == pytest.approx(A * w, rel=1e-6)
+    assert describe(cycle, "rad", 1.0).startswith("limit cycle at 5.0 Hz, amplitude 2 rad")
+    assert describe(None) == "none"
 
 
 T = np.linspace(0.0, 1.0, 101)
@@ -128,10 +139,12 @@ T = np.linspace(0.0, 1.0, 101)
     ({"window": "late"}, "window"),
     ({"amplitude_floor": -1.0}, "amplitude_floor"),
     ({"min_cycles": 1}, "min_cycles"),
-    ({"period_spread_max": 0.0}, "period_spread_max"),
+    ({"concentration_min": 0.0}, "concentration_min"),
+    ({"band": -0.1}, "band"),
     ({"limit_tolerance": 1.0}, "limit_tolerance"),
     ({"highpass_hz": 80.0}, "highpass_hz"),
-    ({"rate": np.zeros(101), "rate_limit": math.inf}, "rate_limit"),
+    ({"rate": np.zeros(101), "rate_limit": 0.0}, "rate_limit"),
+    ({"rate": np.zeros(7)}, "rate"),
 ])
 def test_bad_input_names_the_field(kwargs, field):
     args = {"t": T, "signal": np.sin(20 * T)} | kwargs
