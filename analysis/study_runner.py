@@ -11,10 +11,13 @@ from __future__ import annotations
 import fnmatch
 import math
 import sys
+import time
 
 import numpy as np
 import pandas as pd
+from tqdm import tqdm
 
+from analysis.progress import progress_mode, stage_line
 from analysis.runs import cached_controller, simulate_quietly
 from analysis.study_definition import Study, check_runs, run_values
 from analysis.study_parameters import controller_kwargs, parse_target, scenario_for
@@ -303,7 +306,8 @@ def run_study(study: Study, backend="processes", workers: int | None = None, out
         ``results.parquet`` and ``results.csv``. Running the same study into
         the same folder resumes it: finished runs are read back, not re-run.
     progress : bool, optional
-        tqdm progress bar; default: only when stderr is a terminal.
+        True: a tqdm bar; False: nothing; default: the bar when stdout and stderr are terminals,
+        else one line per finished chunk on stderr (:func:`analysis.progress.progress_mode`).
     scheduler : str, optional
         Address of a Dask scheduler (``tcp://HOST:PORT``), for ``backend="dask"``.
     chunk_size : int, optional
@@ -366,17 +370,26 @@ def _execute(study: Study, engine, done, chunk_size, progress, on_chunk, save=No
         return []
     if chunk_size is None:
         chunk_size = max(1, min(16, math.ceil(len(todo) / (8 * engine.workers))))
-    bar = _progress_bar(study, len(todo), progress)
+    mode = progress_mode(progress)
+    bar = tqdm(total=len(todo), unit="run", desc=study.name, disable=mode != "bar", file=sys.stderr)
     finished = len(done)
     frames = []
+    start = last = time.perf_counter()
+    kept = len(done)
 
     def keep(rows):
+        nonlocal last, kept
         frame = pd.DataFrame(rows)
         if save is not None:
             save(frame)
         frames.append(frame)
         n = len(rows) // len(study.controllers)
         bar.update(n)
+        kept += n
+        if mode == "lines":
+            now = time.perf_counter()
+            stage_line(study.name, f"{kept}/{study.n_runs} runs", now - last, now - start)
+            last = now
         return n
 
     try:
@@ -396,9 +409,3 @@ def _execute(study: Study, engine, done, chunk_size, progress, on_chunk, save=No
         bar.close()
     return frames
 
-
-def _progress_bar(study: Study, total: int, progress):
-    from tqdm import tqdm
-    if progress is None:
-        progress = sys.stderr.isatty()
-    return tqdm(total=total, unit="run", desc=study.name, disable=not progress, file=sys.stderr)

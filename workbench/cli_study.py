@@ -206,18 +206,36 @@ def run_bandwidth(args) -> int:
     data = read_toml(args.config) if args.config else {}
     params = controller_params(data, args.controller)
     nominal = VehicleModel()
-    start = time.perf_counter()
+    stage = _StageLines("study bandwidth")
     report = measure_bandwidth(args.controller, nominal, spec, params, args.workers or default_workers())
+    stage(f"{args.controller} measured")
     if args.controller in LINEAR_CONTROLLERS and report["status"] == "ok" and args.flight_computer == "ideal":
         report["linear"] = validation(report, linear_reference(nominal, cached_controller(args.controller, nominal,
                                                                                           params), spec))
-    report["time_s"] = time.perf_counter() - start
+        stage("linear reference")
+    report["time_s"] = time.perf_counter() - stage.start
     if args.json:
         json.dump(report, sys.stdout)
         sys.stdout.write("\n")
     else:
         _print_bandwidth(report)
     return 0 if report["status"] == "ok" else 1
+
+
+class _StageLines:
+    """``stage(label)`` prints one line per finished stage on stderr when not on a terminal."""
+
+    def __init__(self, name: str):
+        from analysis.progress import progress_mode
+        self.name, self.lines = name, progress_mode(None) != "bar"
+        self.start = self._last = time.perf_counter()
+
+    def __call__(self, label: str) -> None:
+        from analysis.progress import stage_line
+        now = time.perf_counter()
+        if self.lines:
+            stage_line(self.name, label, now - self._last, now - self.start)
+        self._last = now
 
 
 def _rad_s(value, note) -> str:
@@ -429,10 +447,13 @@ def run_margins(args) -> int:
     data = read_toml(args.config) if args.config else {}
     params = controller_params(data, args.controller)
     nominal = VehicleModel()
+    stage = _StageLines("study margins")
     report = simulated_margins(args.controller, nominal, spec, params, args.workers or default_workers())
+    stage(f"{args.controller} bisected")
     if args.controller in LINEAR_CONTROLLERS:
         reference = linear_reference(cached_controller(args.controller, nominal, params), nominal, spec)
         report["linear"] = compare(report, reference, spec)
+        stage("linear reference")
     if args.json:
         json.dump(report, sys.stdout)
         sys.stdout.write("\n")

@@ -288,7 +288,7 @@ def test_the_new_sections_are_rendered(report):
 
 def test_the_progress_count_never_passes_its_total():
     from workbench.report.build import _Progress
-    bar = _Progress(total=2, enabled=False)
+    bar = _Progress(total=2, mode="off")
     for stage in ("a", "b", "c"):   # one stage more than counted
         bar(stage)
         assert bar.done <= bar.total

@@ -20,6 +20,7 @@ from analysis.ablation import c2_ablation
 from analysis.backends import parallel_map
 from analysis.claims import claims
 from analysis.lemma1 import lemma1_study
+from analysis.progress import progress_mode, stage_line
 from analysis.trim import scenario_trim, trim_check
 from safeio.description import validation_error
 from workbench.config import controller_params, scenario_from_config
@@ -86,17 +87,19 @@ def load_settings(data: dict, quick: bool) -> ReportSettings:
 
 
 class _Progress:
-    """tqdm on a terminal, silent otherwise."""
+    """The stages' timings; shown as tqdm ("bar"), one line per stage ("lines") or not ("off")."""
 
-    def __init__(self, total: int, enabled: bool):
-        self.bar = tqdm(total=total, disable=not enabled, unit="step", leave=False, file=sys.stderr)
-        self.total, self.done = total, 0
+    def __init__(self, total: int, mode: str):
+        self.bar = tqdm(total=total, disable=mode != "bar", unit="step", leave=False, file=sys.stderr)
+        self.total, self.done, self.lines = total, 0, mode == "lines"
         self.timings: dict[str, float] = {}
-        self._last = time.perf_counter()
+        self._start = self._last = time.perf_counter()
 
     def __call__(self, label: str) -> None:
         now = time.perf_counter()
         self.timings[label] = round(now - self._last, 3)
+        if self.lines:
+            stage_line("report", label, now - self._last, now - self._start)
         self._last = now
         self.bar.set_description_str(label[:40])
         self.done += 1
@@ -126,7 +129,8 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
     force : bool
         Write into ``out`` beside files the workbench did not make (they are kept).
     progress : bool, optional
-        Progress bar; default: when stderr is a terminal.
+        True: a progress bar; False: nothing; default: the bar when stdout and stderr are
+        terminals, else one line per stage on stderr (:func:`analysis.progress.progress_mode`).
 
     Returns
     -------
@@ -158,8 +162,7 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
     built = {m: studies.controller(m, scenario.vehicle, params[m]) for m in methods}  # validates all first
     T_c = float(studies.controller("ptadp", scenario.vehicle, params.get("ptadp")).T_c)
     workers = settings.workers or os.cpu_count() or 1
-    enabled = sys.stderr.isatty() if progress is None else progress
-    bar = _Progress(total=len(methods) + 14, enabled=enabled)
+    bar = _Progress(total=len(methods) + 14, mode=progress_mode(progress))
     try:
         with atomic_folder(Path(out), force=force) as tmp:
             results, failures = paper.paper_runs(scenario, methods, params, bar)
