@@ -10,7 +10,9 @@ Every figure marks the prescribed time ``T_c`` (vertical dotted line) and, when 
 the run, the morphing interval (grey band); angle, rate and error figures mark the command (dashed black; for
 body rates the commanded Euler-angle rate, labelled as such); moment figures show the surface moment actually
 produced, with the actuator limit and, optionally, the moment command (see :func:`moment_figure`). Angles are
-shown in deg, rates in deg/s, moments in N m. Long signals are drawn through :func:`analysis.figures.envelope`
+shown in deg, rates in deg/s, moments in N m. The moment figures' limit is the capability of the plant flown
+(:func:`moment_capability`: its surface gain, with the plant's effectiveness and its sweep dependence, at the
+deflection limit, along the run's sweep), not the nominal model's rating. Long signals are drawn through :func:`analysis.figures.envelope`
 (per-pixel extremes kept), which keeps a report's twelve figures at a few seconds.
 """
 
@@ -72,6 +74,40 @@ def _mark_time(ax, results, prescribed_time_s: float, twice: bool = False) -> No
             t = first.t
             lo, hi = t[max(moving[0] - 1, 0)], t[min(moving[-1] + 1, t.size - 1)]
             ax.axvspan(lo, hi, color="0.6", alpha=0.12, linewidth=0, label="sweep manoeuvre")
+
+
+def moment_capability(plant, sweep_rad) -> np.ndarray:
+    """The moment each surface of ``plant`` produces at its deflection limit, along a sweep.
+
+    ``g_i(delta_1) delta_max``, from the plant's own packed parameters and surface gain
+    (:func:`nonlinear.plant.surface_gain`): the effectiveness of the plant (its mismatch) and
+    the gain's sweep dependence are counted, so this is where the plant flown saturates.
+
+    Parameters
+    ----------
+    plant : VehicleModel
+        The vehicle flown (a scenario's ``plant``: the nominal model with its mismatch).
+    sweep_rad : array_like of float
+        Sweep angle delta_1 per sample [rad].
+
+    Returns
+    -------
+    numpy.ndarray or None
+        Shape (samples, 3): the capability of the roll, pitch and yaw surfaces [N m]; ``None``
+        when the plant's surfaces are ideal (``actuators`` off: no limit).
+    """
+    from nonlinear import layout
+    from nonlinear.plant import surface_gain
+
+    if not plant.actuators:
+        return None
+    p = plant.pack()
+    sweeps = np.asarray(sweep_rad, dtype=float).reshape(-1)
+    if not np.all(np.isfinite(sweeps)):
+        raise ConfigError("sweep_rad", "must be finite")
+    unique, index = np.unique(sweeps, return_inverse=True)
+    gains = np.array([surface_gain(float(d), p) for d in unique]).reshape(-1, 3)
+    return np.abs(gains[index]) * p[layout.P_D2MAX]
 
 
 # --- the paper's figure families ------------------------------------------------------
@@ -189,7 +225,7 @@ def angle_error_figure(results: dict, channel: str, *, prescribed_time_s: float,
 
 
 def moment_figure(results: dict, channel: str, *, prescribed_time_s: float,
-                  moment_limit_Nm: float | None = None, show_command: bool = False,
+                  moment_limit_Nm: float | None = None, plant=None, show_command: bool = False,
                   number: int | None = None) -> Figure:
     """Control moment of one channel (paper figures 12-14).
 
@@ -200,7 +236,10 @@ def moment_figure(results: dict, channel: str, *, prescribed_time_s: float,
     results, channel, prescribed_time_s, number
         As :func:`angle_figure`.
     moment_limit_Nm : float, optional
-        The actuators' capability l [N m], drawn at plus and minus its value when given.
+        A constant capability l [N m], drawn at plus and minus its value when given.
+    plant : VehicleModel, optional
+        The vehicle flown: its capability along the first run's sweep (:func:`moment_capability`)
+        is drawn at plus and minus its value instead of ``moment_limit_Nm``.
     show_command : bool, optional
         Also draw each method's moment command ``u_*``, dashed in its colour (default off). It is
         the commanded *total* aerodynamic moment ``M_b + g`` (:mod:`nonlinear.controllers.base`),
@@ -215,6 +254,11 @@ def moment_figure(results: dict, channel: str, *, prescribed_time_s: float,
     label, _, _, axis = _check_channel(channel)
     tc = _positive(prescribed_time_s, "prescribed_time_s")
     limit = None if moment_limit_Nm is None else _positive(moment_limit_Nm, "moment_limit_Nm")
+    capability = None
+    if plant is not None:
+        first = next(iter(results.values()))
+        capability = moment_capability(plant, first["delta1"])
+        capability = None if capability is None else (first.t, capability[:, "xyz".index(axis)])
 
     def build():
         fig, (ax,) = _new_figure()
@@ -225,7 +269,14 @@ def moment_figure(results: dict, channel: str, *, prescribed_time_s: float,
             if show_command:
                 ax.plot(*envelope(res.t, _signal(res, f"u_{axis}", "N m")), color=colours[name],
                         linestyle="--", linewidth=0.8, label=f"{method_label(name)}: command u (M$_b$ + g)")
-        if limit is not None:
+        if capability is not None:
+            t, cap = capability
+            text = (f"plant's capability $\\pm${cap[0]:.4g} N m" if np.ptp(cap) < 1e-9 * cap[0] else
+                    f"plant's capability $\\pm${cap[0]:.4g} -> {cap[-1]:.4g} N m")
+            for sign in (1.0, -1.0):
+                ax.plot(*envelope(t, sign * cap), color="0.3", linestyle="-.", linewidth=0.9,
+                        label=text if sign > 0 else None)
+        elif limit is not None:
             for sign in (1.0, -1.0):
                 ax.axhline(sign * limit, color="0.3", linestyle="-.", linewidth=0.9,
                            label=f"limit $\\pm${limit:g} N m" if sign > 0 else None)
@@ -264,7 +315,7 @@ def paper_file_name(number: int, family: str, channel: str) -> str:
 
 
 def paper_figures(results: dict, out_dir, *, prescribed_time_s: float,
-                  moment_limit_Nm: float | None = None, thresholds_deg=(0.1, 0.01)) -> list[Path]:
+                  moment_limit_Nm: float | None = None, plant=None, thresholds_deg=(0.1, 0.01)) -> list[Path]:
     """Build and save the paper's figures 3-14 into ``out_dir``.
 
     Parameters
@@ -275,7 +326,9 @@ def paper_figures(results: dict, out_dir, *, prescribed_time_s: float,
         Folder, created if missing.
     prescribed_time_s : float
     moment_limit_Nm : float, optional
-        Actuator moment capability l [N m], drawn on the moment figures.
+        A constant actuator moment capability l [N m], drawn on the moment figures.
+    plant : VehicleModel, optional
+        The vehicle flown; its capability along the sweep is drawn instead (:func:`moment_figure`).
     thresholds_deg : sequence of float
         Settling thresholds drawn on the error figures [deg].
 
@@ -287,7 +340,7 @@ def paper_figures(results: dict, out_dir, *, prescribed_time_s: float,
     out_dir = Path(out_dir)
     paths = []
     for number, family, channel in PAPER_FIGURES:
-        options = {"moment": {"moment_limit_Nm": moment_limit_Nm},
+        options = {"moment": {"moment_limit_Nm": moment_limit_Nm, "plant": plant},
                    "angle_error": {"thresholds_deg": thresholds_deg}}.get(family, {})
         fig = _FAMILIES[family](results, channel, prescribed_time_s=prescribed_time_s, number=number,
                                 **options)

@@ -251,3 +251,21 @@ def test_distribution_figure_counts_unsettled_runs(tmp_path):
     figures.save_figure(box, tmp_path / "box.png")
     with pytest.raises(ConfigError, match="kind"):
         figures.distribution_figure(samples, ylabel="y", title="t", kind="violin")
+
+
+def test_moment_limit_is_the_capability_of_the_plant_flown():
+    """The paper plant (effectiveness 0.9, gain 1 - 0.1 s) saturates at 0.9 x 250 = 225 N m at
+    10 deg sweep and 0.9 x 0.9 x 250 = 202.5 N m at 20 deg: the figure draws that, not 250."""
+    from nonlinear.scenario import build_scenario
+
+    plant = build_scenario("paper").plant
+    assert paper_figures.moment_capability(plant, np.radians([10.0, 20.0])) == pytest.approx(
+        np.array([[225.0] * 3, [202.5] * 3]))
+    assert paper_figures.moment_capability(plant.replace(actuators=False), [0.2]) is None
+    t = np.linspace(0.0, 8.0, 801)
+    run = synthetic(t)
+    run = SimResult(t, {**run.signals, "delta1": run["delta1_c"]}, {**run.units, "delta1": "rad"}, {})
+    ax = paper_figures.moment_figure({"ptadp": run}, "pitch", prescribed_time_s=TC, plant=plant).axes[0]
+    assert "plant's capability $\\pm$225 -> 202.5 N m" in legend_texts(ax)
+    line = next(ln for ln in ax.get_lines() if ln.get_label().startswith("plant's capability"))
+    assert np.max(line.get_ydata()) == pytest.approx(225.0) and line.get_ydata()[-1] == pytest.approx(202.5)
