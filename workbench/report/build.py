@@ -168,8 +168,7 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
             results, failures = paper.paper_runs(scenario, methods, params, bar)
             metrics = paper.metrics_of(results)
             shown = {m: results[m] for m in settings.methods if m in results}
-            limit = float(np.min(scenario.vehicle.surface_moment_max))
-            files = paper_figures.paper_figures(shown, tmp, prescribed_time_s=T_c, moment_limit_Nm=limit)
+            files = paper_figures.paper_figures(shown, tmp, prescribed_time_s=T_c, plant=scenario.plant)
             fig_files = [(number, f.name) for (number, _, _), f in zip(paper_figures.PAPER_FIGURES, files)]
             bar("figures 3-14")
             lemma_rows = lemma1_study(settings.lemma1_T_c_s, np.logspace(
