@@ -176,30 +176,66 @@ def moment_claim(metrics: dict) -> dict:
     return out
 
 
+#: the settings claims are judged in (each claim's ``setting``)
+SETTING_NOMINAL = "paper scenario, ideal flight computer (the nominal run)"
+SETTING_SWEEP_HELD = "paper scenario, ideal flight computer, sweep held at its initial value"
+SETTING_WITH_SWEEP = "paper scenario, ideal flight computer, with the sweep manoeuvre"
+
+
+def _gain_mechanism(rows: list, failing: list, T_c: float) -> str:
+    """What PT-ADP's logged switching gains at T_c show about the rows that fail with the sweep.
+
+    The comparison is made per channel: the failing rows' lambda_i(T_c) against the holding rows'.
+    """
+    holding = [r for r in rows if r not in failing]
+    gains = {r["offset_deg"]: r.get("ptadp_gains_at_T_c") for r in rows}
+    if not failing or not holding or any(g is None for g in gains.values()):
+        return ""
+
+    def span(subset):
+        values = [v for r in subset for v in gains[r["offset_deg"]]["lambda"]]
+        return f"{min(values):.3g}-{max(values):.3g}"
+
+    below = all(max(gains[r["offset_deg"]]["lambda"][i] for r in failing)
+                < min(gains[r["offset_deg"]]["lambda"][i] for r in holding) for i in range(len(CHANNELS)))
+    offsets = ", ".join(f"{r['offset_deg']:g}" for r in failing)
+    held = ", ".join(_seconds(r["ptadp_frozen_t_s_0.1_s"]) for r in failing)
+    return (f"logged switching gains lambda at T_c = {T_c:g} s: {span(failing)} at the offsets that fail with the "
+            f"sweep ({offsets} deg; with the sweep held they settle in {held}), {span(holding)} at the others; "
+            + ("smaller in every channel: the offsets that fail are those whose gains adapted least from the integral "
+               "of |S|, and they fail only with the sweep (an interaction of the initial error with the sweep)"
+               if below else "not smaller in every channel: the gains at T_c do not separate the failing offsets"))
+
+
 def initial_error_claim(study: dict, T_c: float) -> dict:
     """C4: t_s does not depend on the initial error: below 2 T_c at every offset.
 
-    Judged on PT-ADP without the sweep manoeuvre (so that only the initial error differs between
-    rows) over the rows whose angle of attack stayed inside the aerodynamic fits; the runs with
-    the sweep, the extrapolated rows and the theorem's setting are stated beside it.
+    Judged on PT-ADP with the sweep held at its initial value (so that only the initial error
+    differs between rows; ``setting``) over the rows whose angle of attack stayed inside the
+    aerodynamic fits; the verdict with the sweep is stated beside it (``with_sweep``), with what
+    the logged switching gains at T_c show about the offsets that fail there (``mechanism``), and
+    the extrapolated rows and the theorem's setting in the measured text.
 
     Parameters
     ----------
     study : dict
         :func:`analysis.paper_studies.initial_offset_study`'s result: ``trim`` (its ``message``)
-        and ``rows``, per offset ``offset_deg`` [deg], ``extrapolated`` and the worst-channel
-        ``ptadp_t_s_0.1_s``, ``ptadp_frozen_t_s_0.1_s`` and ``ptadp_theorem_t_s_0.1_s`` [s]; the
-        first and the last row give the range of offsets stated.
+        and ``rows``, per offset ``offset_deg`` [deg], ``extrapolated``, the worst-channel
+        ``ptadp_t_s_0.1_s``, ``ptadp_frozen_t_s_0.1_s`` and ``ptadp_theorem_t_s_0.1_s`` [s] and,
+        when logged, ``ptadp_gains_at_T_c`` (``lambda`` per channel [rad/s^2]); the first and the
+        last row give the range of offsets stated.
     T_c : float
         PT-ADP's prescribed time [s].
 
     Returns
     -------
     dict
-        The claim: ``id`` "C4", ``text``, ``measured`` (the command's trim, the worst t_s(0.1 deg)
-        [s] without the sweep over the rows inside the fits, with the sweep and in the theorem's
-        setting over all rows, and the extrapolated offsets [deg]) and ``holds`` (a row inside the
-        fits, and their worst t_s without the sweep below 2 T_c).
+        The claim: ``id`` "C4", ``text``, ``setting`` (:data:`SETTING_SWEEP_HELD`), ``measured``
+        (the command's trim, the worst t_s(0.1 deg) [s] with the sweep held over the rows inside
+        the fits, in the theorem's setting, and the extrapolated offsets [deg]), ``holds`` (a row
+        inside the fits, and their worst t_s with the sweep held below 2 T_c), ``with_sweep``
+        (``setting``, ``measured``: t_s per offset [s]; ``holds``) and ``mechanism`` (text, empty
+        when no row fails with the sweep).
     """
     rows = study["rows"]
     inside = [r for r in rows if not r["extrapolated"]]
@@ -211,14 +247,22 @@ def initial_error_claim(study: dict, T_c: float) -> dict:
 
     judged = worst("ptadp_frozen_t_s_0.1_s", inside)
     outside = [f"{r['offset_deg']:g}" for r in rows if r["extrapolated"]]
-    measured = (f"command trimmable ({study['trim']['message']}); worst t_s(0.1 deg) without the sweep "
-                f"{_seconds(judged)} over the {len(inside)} of {len(rows)} offsets inside the fits; with the sweep "
-                f"{_seconds(worst('ptadp_t_s_0.1_s', rows))}; theorem's setting "
+    measured = (f"command trimmable ({study['trim']['message']}); worst t_s(0.1 deg) with the sweep held "
+                f"{_seconds(judged)} over the {len(inside)} of {len(rows)} offsets inside the fits; theorem's setting "
                 f"{_seconds(worst('ptadp_theorem_t_s_0.1_s', rows))}; extrapolated (alpha outside 0-12 deg): "
                 + (", ".join(outside) + " deg" if outside else "none"))
-    return _claim("C4", f"Convergence time is independent of the initial error: t_s over initial attitude offsets "
-                        f"{lo:g}-{hi:g} deg stays below 2 T_c = {2 * T_c:g} s (Theorem 3).",
-                  measured, bool(inside) and judged < 2 * T_c)
+    failing = [r for r in inside if not r["ptadp_t_s_0.1_s"] < 2 * T_c]
+    swept = worst("ptadp_t_s_0.1_s", inside)
+    per_offset = ", ".join(f"{_seconds(r['ptadp_t_s_0.1_s'])} at {r['offset_deg']:g} deg" for r in inside)
+    above = ", ".join(f"{r['offset_deg']:g}" for r in failing)
+    with_sweep = {"setting": SETTING_WITH_SWEEP,
+                  "measured": f"t_s(0.1 deg) {per_offset}" + (f"; above 2 T_c at {above} deg" if failing else ""),
+                  "holds": bool(inside) and swept < 2 * T_c}
+    out = _claim("C4", f"Convergence time is independent of the initial error: t_s over initial attitude offsets "
+                       f"{lo:g}-{hi:g} deg stays below 2 T_c = {2 * T_c:g} s (Theorem 3).",
+                 measured, bool(inside) and judged < 2 * T_c)
+    out.update(setting=SETTING_SWEEP_HELD, with_sweep=with_sweep, mechanism=_gain_mechanism(inside, failing, T_c))
+    return out
 
 
 def bandwidth_ratios(points: list, amplitude_index: int, key: str = "omega_B_rad_s") -> dict:

@@ -164,6 +164,34 @@ def _frozen_sweep(scenario):
                                        "sweep_end_deg": scenario.initial_sweep_deg})
 
 
+#: PT-ADP's logged adaptive gains read at T_c by the C4 study: the switching gains lambda_i
+#: (``xc.lambda_*``, per channel [rad/s^2]) and the norms of the actor and critic weights
+ADAPTIVE_GAINS = {"lambda": ("xc.lambda_gamma", "xc.lambda_phi", "xc.lambda_psi"),
+                  "W_a_norm": ("sig.W_a_norm",), "W_c_norm": ("sig.W_c_norm",)}
+
+
+def adaptive_gains_at(result, t_s: float) -> dict:
+    """PT-ADP's adaptive gains (:data:`ADAPTIVE_GAINS`) at time ``t_s``, linearly interpolated.
+
+    Parameters
+    ----------
+    result : SimResult
+        A PT-ADP run (its logged controller states and signals).
+    t_s : float
+        The time [s], inside the run.
+
+    Returns
+    -------
+    dict
+        ``lambda``: the three switching gains [rad/s^2] (roll, pitch, yaw), ``W_a_norm`` and
+        ``W_c_norm``: the weights' norms [-].
+    """
+    t = np.asarray(result.t, dtype=float)
+    values = {key: [float(np.interp(t_s, t, np.asarray(result[n], dtype=float))) for n in names]
+              for key, names in ADAPTIVE_GAINS.items()}
+    return {"lambda": values["lambda"], "W_a_norm": values["W_a_norm"][0], "W_c_norm": values["W_c_norm"][0]}
+
+
 def _alpha_range(result) -> tuple[float, float]:
     alpha = np.degrees(result["alpha"])
     return float(alpha.min()), float(alpha.max())
@@ -173,13 +201,16 @@ def _initial_offset_point(offset_deg: float, scenario, methods, params: dict | N
     """One row of the C4 study at one initial attitude offset [deg].
 
     Columns: the offset applied and the initial error; per method t_s(0.1 deg) with the sweep; PT-ADP also without
-    the sweep (``ptadp_frozen_*``) and in the theorem's setting (``ptadp_theorem_*``); the angle of attack range
-    PT-ADP visited (both runs on the plant) and ``extrapolated`` when it left the aerodynamic fits.
+    the sweep (``ptadp_frozen_*``) and in the theorem's setting (``ptadp_theorem_*``); PT-ADP's adaptive gains at
+    T_c with and without the sweep (``ptadp_gains_at_T_c``, ``ptadp_frozen_gains_at_T_c``: :func:`adaptive_gains_at`);
+    the angle of attack range PT-ADP visited (both runs on the plant) and ``extrapolated`` when it left the
+    aerodynamic fits.
     """
     from nonlinear.aero import ALPHA_VALID_DEG
 
     params = params or {}
     sc, offset = _with_initial_offset(scenario, float(offset_deg))
+    T_c = float(controller("ptadp", sc.vehicle, params.get("ptadp")).T_c) if "ptadp" in methods else None
     row = {"offset_deg": float(offset_deg), "initial_error_deg": offset.tolist()}
     lows, highs = [], []
     for method in methods:
@@ -192,6 +223,7 @@ def _initial_offset_point(offset_deg: float, scenario, methods, params: dict | N
                 lo, hi = _alpha_range(result)
                 lows.append(lo)
                 highs.append(hi)
+                row["ptadp_gains_at_T_c"] = adaptive_gains_at(result, T_c)
     if "ptadp" in methods:
         result, metrics, status, _ = _run(_frozen_sweep(sc), "ptadp", params.get("ptadp"), log_every=5)
         row["ptadp_frozen_t_s_0.1_s"] = _worst_settling(metrics)
@@ -200,6 +232,7 @@ def _initial_offset_point(offset_deg: float, scenario, methods, params: dict | N
             lo, hi = _alpha_range(result)
             lows.append(lo)
             highs.append(hi)
+            row["ptadp_frozen_gains_at_T_c"] = adaptive_gains_at(result, T_c)
         _, metrics, status, _ = _run(_theorem_setting(sc), "ptadp", params.get("ptadp"), log_every=5)
         row["ptadp_theorem_t_s_0.1_s"] = _worst_settling(metrics)
         row["ptadp_theorem_status"] = status

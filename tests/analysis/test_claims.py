@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 
-from analysis.claims import accuracy_claim, bandwidth_claim, claims, initial_error_claim, moment_claim
+from analysis.claims import (SETTING_SWEEP_HELD, accuracy_claim, bandwidth_claim, claims, initial_error_claim,
+                             moment_claim)
 
 CHANNELS = ("roll", "pitch", "yaw")
 
@@ -31,19 +32,33 @@ def test_c2_names_the_ablation_cause_only_when_it_fails():
         _metrics([0.02] * 3), ablation=joint)["cause"]
 
 
-def _row(offset, frozen, sweep, extrapolated=False):
-    return {"offset_deg": offset, "ptadp_frozen_t_s_0.1_s": frozen, "ptadp_t_s_0.1_s": sweep,
-            "ptadp_theorem_t_s_0.1_s": 1.0, "extrapolated": extrapolated}
+def _row(offset, frozen, sweep, extrapolated=False, lam=None):
+    row = {"offset_deg": offset, "ptadp_frozen_t_s_0.1_s": frozen, "ptadp_t_s_0.1_s": sweep,
+           "ptadp_theorem_t_s_0.1_s": 1.0, "extrapolated": extrapolated}
+    if lam is not None:
+        row["ptadp_gains_at_T_c"] = {"lambda": list(lam), "W_a_norm": 0.7, "W_c_norm": 0.9}
+    return row
 
 
-def test_c4_is_judged_without_the_sweep_on_rows_inside_the_fits():
+def test_c4_is_judged_with_the_sweep_held_and_its_failure_with_the_sweep_stated_beside():
     trim = {"message": "trimmable"}
-    rows = [_row(0.5, 0.8, 6.0), _row(10.0, 1.2, 1.3), _row(30.0, 9.0, 9.0, extrapolated=True)]
+    rows = [_row(0.5, 0.8, 6.0, lam=(0.051, 0.052, 0.052)), _row(10.0, 1.2, 1.3, lam=(0.06, 0.07, 0.08)),
+            _row(30.0, 9.0, 9.0, extrapolated=True, lam=(0.07, 0.1, 0.1))]
     claim = initial_error_claim({"trim": trim, "rows": rows}, T_c=1.5)
     assert claim["holds"]                                         # 1.2 s < 3 s; the 30 deg row is extrapolated
-    assert "with the sweep 9 s" in claim["measured"] and "extrapolated (alpha outside 0-12 deg): 30 deg" in claim["measured"]
+    assert claim["setting"] == SETTING_SWEEP_HELD
+    assert "extrapolated (alpha outside 0-12 deg): 30 deg" in claim["measured"]
+    assert claim["with_sweep"]["holds"] is False                  # 6 s at 0.5 deg
+    assert claim["with_sweep"]["measured"].endswith("above 2 T_c at 0.5 deg")
+    assert "0.051-0.052 at the offsets that fail with the sweep (0.5 deg" in claim["mechanism"]
+    assert "smaller in every channel" in claim["mechanism"]
+    rows[0]["ptadp_gains_at_T_c"]["lambda"][2] = 0.09            # one channel's gain above the holding row's
+    assert "not smaller in every channel" in initial_error_claim({"trim": trim, "rows": rows}, 1.5)["mechanism"]
     rows[1]["ptadp_frozen_t_s_0.1_s"] = math.inf
     assert not initial_error_claim({"trim": trim, "rows": rows}, T_c=1.5)["holds"]
+    settled = [_row(0.5, 0.8, 1.0), _row(10.0, 1.2, 1.3)]
+    claim = initial_error_claim({"trim": trim, "rows": settled}, T_c=1.5)
+    assert claim["with_sweep"]["holds"] and claim["mechanism"] == ""
 
 
 def _point(omega_B, actuator=157.0, saturated=(False, False)):

@@ -144,40 +144,55 @@ def _verdict(holds) -> str:
     return "not judged" if holds is None else ("holds" if holds else "**fails**")
 
 
+def _beside_rows(claim_rows) -> list:
+    """The claims judged in their other settings: ``[id, setting, measured, verdict]`` rows."""
+    rows = [[c["id"], "baselines at their printed parameters", c["printed_measured"], _verdict(c["printed_holds"])]
+            for c in claim_rows if "printed_measured" in c]
+    for key in ("with_sweep", "montecarlo"):
+        rows += [[c["id"], c[key]["setting"], c[key]["measured"], _verdict(c[key]["holds"])]
+                 for c in claim_rows if key in c]
+    rows += [[c["id"], "realistic flight computer", c["realistic"]["measured"], _verdict(c["realistic"]["holds"])]
+             for c in claim_rows if "realistic" in c]
+    return rows
+
+
 def claims_section(claim_rows) -> Section:
-    """The section that states each claim, its measured figure and its verdict.
+    """The section that states each claim, its setting, its measured figure and its verdict.
 
     Parameters
     ----------
     claim_rows : list of dict
-        :func:`analysis.claims.claims`' result (``id``, ``text``, ``measured``, ``holds``, and
-        ``printed_measured``/``printed_holds``, ``realistic`` and ``cause`` where present).
+        :func:`analysis.claims.claims`' result (``id``, ``text``, ``setting``, ``measured``,
+        ``holds``, and ``printed_measured``/``printed_holds``, ``with_sweep``, ``montecarlo``,
+        ``realistic``, ``cause`` and ``mechanism`` where present).
 
     Returns
     -------
     Section
-        "Claims": a table of id, claim, measured and verdict ("holds", "**fails**" or "not
-        judged"); when a claim was also judged with the baselines at their printed parameters or
-        with the realistic flight computer, a second table of those verdicts; the causes an
-        ablation measured, as a list, when a claim has one.
+        "Claims": a table of id, claim, the setting it is judged in, measured and verdict
+        ("holds", "**fails**" or "not judged"); a second table of the same claims judged in the
+        other settings (baselines at their printed parameters, the sweep manoeuvre, the Monte
+        Carlo, the realistic flight computer) when a claim has one; the causes an ablation
+        measured and the mechanisms read from logged signals, as a list, when a claim has one.
     """
     s = Section("Claims")
-    s.text("Each claim of the paper, the figure measured on our reconstruction, and whether it holds. "
-           "A failing claim is a finding about this reconstruction, stated as measured. C3 is judged against the "
-           "baselines' matched members (section *Fair comparison*); its comparison with the baselines at their "
-           "printed parameters is the next table. C2 and C5 are also judged with the realistic flight computer "
+    s.text("Each claim of the paper, the setting it is judged in, the figure measured on our reconstruction, and "
+           "whether it holds there. A failing claim is a finding about this reconstruction, stated as measured. C3 "
+           "is judged against the baselines' matched members (section *Fair comparison*); C4 with the sweep held "
+           "(only the initial error differs between its runs). The next table judges the same claims in the other "
+           "settings: the baselines at their printed parameters, the sweep manoeuvre, the Monte Carlo runs "
+           "(fraction that meets the claim, with its 95 % bootstrap interval) and the realistic flight computer "
            "(section *Ideal and realistic flight computer*).")
-    s.table(["id", "claim", "measured", "holds"],
-            [[c["id"], c["text"], c["measured"], _verdict(c["holds"])] for c in claim_rows])
-    beside = [[c["id"], "baselines at their printed parameters", c["printed_measured"], _verdict(c["printed_holds"])]
-              for c in claim_rows if "printed_measured" in c]
-    beside += [[c["id"], "realistic flight computer", c["realistic"]["measured"], _verdict(c["realistic"]["holds"])]
-               for c in claim_rows if "realistic" in c]
+    s.table(["id", "claim", "judged in", "measured", "verdict"],
+            [[c["id"], c["text"], c.get("setting", "-"), c["measured"], _verdict(c["holds"])] for c in claim_rows])
+    beside = _beside_rows(claim_rows)
     if beside:
-        s.table(["id", "judged with", "measured", "holds"], beside, "The same claims judged in the other settings.")
+        s.table(["id", "judged in", "measured", "verdict"], beside, "The same claims judged in the other settings.")
     causes = [f"- {c['id']}: {c['cause']}" for c in claim_rows if c.get("cause")]
+    causes += [f"- {c['id']}: {c['mechanism']}" for c in claim_rows if c.get("mechanism")]
     if causes:
-        s.text("Causes measured by ablation (section *What limits the steady accuracy*):")
+        s.text("Causes measured by ablation (section *What limits the steady accuracy*) and mechanisms read from "
+               "the runs' logged signals (section *Convergence time against initial error*):")
         s.text("\n".join(causes))
     return s
 

@@ -173,9 +173,10 @@ def initial_offset_section(study, trims, methods, T_c, out_dir) -> Section:
            "pitch only as far as the initial angle of attack stays inside the aerodynamic fits (0-12 deg) with "
            "1 deg to spare. Moving the command instead (the former study) asks for attitudes the surfaces cannot "
            "hold: the trim check below rejects those commands. Worst-channel settling time at 0.1 deg with the sweep "
-           "manoeuvre, and for PT-ADP also without it (the sweep held at its initial value), which separates the "
-           "sweep's own effect from the initial error's; the theorem's setting (exact model, no disturbance, ideal "
-           "actuators, airframe moment off) is given beside them.")
+           "manoeuvre, and for PT-ADP also without it (the sweep held at its initial value): claim C4 is judged "
+           "with the sweep held, where only the initial error differs between the runs, and its verdict with the "
+           "sweep is stated beside it, since the initial error and the sweep interact; the theorem's setting "
+           "(exact model, no disturbance, ideal actuators, airframe moment off) is given too.")
     s.table(["command [deg]", "sweeps [deg]", "trim deflection a, e, r [deg]", "limit [deg]",
              "moment to cancel [N m]", "trimmable"], trim_section_rows(trims),
             "Trim of every command the report uses (the former C4 commands last), on the plant flown.")
@@ -189,6 +190,14 @@ def initial_offset_section(study, trims, methods, T_c, out_dir) -> Section:
                               hlines=[(2 * T_c, "2 T_c")])
     figures.save_figure(fig, out_dir / "study_initial_error.png")
     s.figure("study_initial_error.png", "Settling time against initial attitude offset")
+    gains = adaptive_gains_figures(rows, T_c, out_dir)
+    if gains:
+        s.text(f"PT-ADP's adaptive gains at T_c = {T_c:g} s against the offset, read from the runs' logged signals "
+               "(controller states lambda_i, the actor and critic weights' norms), with the sweep and with it held: "
+               "the switching gains adapt from the integral of |S|, so a small initial error leaves them small when "
+               "the sweep's disturbance arrives.")
+        for name, caption in gains:
+            s.figure(name, caption)
     headers = (["E [deg]", "initial error r, p, y [deg]"] + [f"{m} t_s [s]" for m in methods]
                + ["ptadp sweep held t_s [s]", "ptadp theorem t_s [s]", "alpha visited [deg]", "fits"])
     s.table(headers, [[r["offset_deg"], ", ".join(f"{e:g}" for e in r["initial_error_deg"])]
@@ -206,6 +215,56 @@ def _levels_text(f: dict, kind: str) -> str:
     parts = [f"{lv:g}: {r:.4g}" if isinstance(lv, float) else f"{lv}: {r:.4g}"
              for lv, r, k in zip(f["levels"], f["responses"], f["kinds"]) if k == kind]
     return ", ".join(parts) if parts else "-"
+
+
+#: PT-ADP's channels as the paper names their angles
+_CHANNEL_LETTERS = ("roll (gamma)", "pitch (phi)", "yaw (psi)")
+
+
+def adaptive_gains_figures(rows, T_c, out_dir) -> list[tuple[str, str]]:
+    """Figures of PT-ADP's adaptive gains at T_c against the initial offset (claim C4).
+
+    Parameters
+    ----------
+    rows : list of dict
+        The C4 study's rows: ``offset_deg`` [deg] and, for the runs that completed,
+        ``ptadp_gains_at_T_c`` (with the sweep) and ``ptadp_frozen_gains_at_T_c`` (sweep held),
+        each ``{"lambda": [3 gains, rad/s^2], "W_a_norm", "W_c_norm"}``.
+    T_c : float
+        PT-ADP's prescribed time [s], named in the titles.
+    out_dir : Path
+        Report folder the figures ``study_c4_switching_gains.png`` and
+        ``study_c4_adp_weights.png`` are saved into.
+
+    Returns
+    -------
+    list of tuple of (str, str)
+        ``(file name, caption)`` of each figure saved; empty when no row has the gains.
+    """
+    curves = {"lambda": [], "weights": []}
+    for key, label in (("ptadp_gains_at_T_c", "with sweep"), ("ptadp_frozen_gains_at_T_c", "sweep held")):
+        logged = [(r["offset_deg"], r[key]) for r in rows if r.get(key)]
+        if not logged:
+            continue
+        x = [e for e, _ in logged]
+        style = "line+marker" if label == "with sweep" else "scatter"
+        for i, channel in enumerate(_CHANNEL_LETTERS):
+            curves["lambda"].append(figures.Curve(x, [g["lambda"][i] for _, g in logged], f"{channel}, {label}", style))
+        for norm in ("W_a_norm", "W_c_norm"):
+            curves["weights"].append(figures.Curve(x, [g[norm] for _, g in logged], f"|{norm[:3]}|, {label}", style))
+    if not curves["lambda"]:
+        return []
+    out = []
+    for kind, name, ylabel, title in (
+            ("lambda", "study_c4_switching_gains.png", "switching gain lambda_i(T_c) [rad/s^2]",
+             f"Switching gains at T_c = {T_c:g} s against initial offset"),
+            ("weights", "study_c4_adp_weights.png", "weight norm at T_c [-]",
+             f"ADP weights' norms at T_c = {T_c:g} s against initial offset")):
+        fig = figures.line_figure(curves[kind], xlabel="initial attitude offset E [deg]", ylabel=ylabel, title=title,
+                                  logx=True)
+        figures.save_figure(fig, out_dir / name)
+        out.append((name, title))
+    return out
 
 
 def ablation_section(ablation: dict, bound_deg: float = 0.01) -> Section:
