@@ -6,11 +6,15 @@
   which has already loaded the compiled simulation loops, so no worker
   compiles anything.
 * :class:`DaskBackend` - a ``dask.distributed`` cluster: an existing scheduler
-  (``tcp://HOST:PORT``, :class:`distributed.Client`) or a local cluster
-  started for the study. Workers import the workbench and load numba's disk
-  cache (compiling once per worker process where the cache is cold). The
-  simulator holds the GIL, so give Dask workers one thread each and scale by
-  processes.
+  (``tcp://HOST:PORT``, :class:`distributed.Client`) or a local cluster,
+  started on first use and kept for the rest of the process (so that the
+  studies of one report or one session share its workers). Workers import the
+  workbench and load numba's disk cache (compiling once per worker process
+  where the cache is cold). The simulator holds the GIL, so give Dask workers
+  one thread each and scale by processes. Every task first checks that its
+  worker runs the same code as this process (:func:`code_identity`), so that a
+  worker started from another version of the workbench is refused instead of
+  silently giving other rows.
 
 A backend is a context manager; :meth:`~SerialBackend.map_unordered` applies
 ``fn(study, chunk)`` to each chunk and yields the results as they finish;
@@ -30,7 +34,7 @@ import sys
 import threading
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-from safeio.errors import ConfigError, unknown_name
+from safeio.errors import ConfigError, WorkbenchError, unknown_name
 
 BACKENDS = ("serial", "processes", "dask")
 
@@ -201,8 +205,9 @@ class DaskBackend(_FutureBackend):
     ----------
     scheduler : str or distributed.Client, optional
         Scheduler address (``tcp://HOST:PORT``) or a connected client; when
-        omitted a :class:`distributed.LocalCluster` of ``workers`` one-thread
-        processes is started for the study and stopped after it.
+        omitted, the process's :class:`distributed.LocalCluster` of ``workers``
+        one-thread processes (started on first use, reused by later studies and
+        stopped when the process exits, :func:`close_local_clusters`).
     workers : int, optional
         Processes of the local cluster (default: all cores).
     """
@@ -211,7 +216,7 @@ class DaskBackend(_FutureBackend):
         super().__init__()
         self._scheduler = scheduler
         self._local_workers = _workers(workers)
-        self._client = self._cluster = None
+        self._client = None
         self._own_client = False
         self.workers = self._local_workers
 
@@ -220,9 +225,7 @@ class DaskBackend(_FutureBackend):
         if isinstance(self._scheduler, distributed.Client):
             self._client = self._scheduler
         elif self._scheduler is None:
-            self._cluster = distributed.LocalCluster(n_workers=self._local_workers, threads_per_worker=1,
-                                                     processes=True, dashboard_address=None)
-            self._client, self._own_client = distributed.Client(self._cluster), True
+            self._client = _local_client(self._local_workers)
         else:
             self._client, self._own_client = _connect(check_scheduler(self._scheduler)), True
         self.workers = max(1, sum(self._client.nthreads().values()))
@@ -233,21 +236,90 @@ class DaskBackend(_FutureBackend):
             future.cancel()
         if self._own_client:
             self._client.close()
-        if self._cluster is not None:
-            self._cluster.close()
         return False
 
     def _finished_ok(self, future) -> bool:
         return future.status == "finished"
 
     def map_unordered(self, fn, study, chunks):
-        """Submit every chunk to the cluster; yield results in order of completion."""
+        """Submit every chunk to the cluster; yield results in order of completion.
+
+        Each task runs :func:`_same_code_then` on its worker, which refuses a worker whose code
+        differs from this process's. A worker that dies, or a scheduler that goes away, ends the
+        study with one :class:`~safeio.errors.ConfigError` on ``scheduler``.
+        """
         import distributed
-        study_on_cluster = self._client.scatter(study, broadcast=True)
-        self._pending = [self._client.submit(fn, study_on_cluster, chunk, pure=False) for chunk in chunks]
-        for future in distributed.as_completed(list(self._pending)):
-            self._pending.remove(future)
-            yield future.result()
+        expected = _code_identity()
+        try:
+            study_on_cluster = self._client.scatter(study, broadcast=True)
+            self._pending = [self._client.submit(_same_code_then, expected, fn, study_on_cluster, chunk,
+                                                 pure=False) for chunk in chunks]
+            for future in distributed.as_completed(list(self._pending)):
+                self._pending.remove(future)
+                yield future.result()
+        except WorkbenchError:
+            raise
+        except (distributed.client.FutureCancelledError, distributed.scheduler.KilledWorker,
+                distributed.comm.CommClosedError, OSError, TimeoutError) as exc:
+            raise ConfigError("scheduler", "the cluster stopped running the study (a worker died or the "
+                                           f"scheduler dropped its tasks): {type(exc).__name__}: "
+                                           f"{_first_line(exc)}") from None
+
+
+def _code_identity() -> dict:
+    """This process's code identity (package version and source digest)."""
+    from analysis.study_definition import code_identity
+
+    return code_identity()
+
+
+def _same_code_then(expected: dict, fn, study, chunk):
+    """``fn(study, chunk)`` on a worker whose code is ``expected``; a ConfigError otherwise."""
+    here = _code_identity()
+    if here != expected:
+        raise ConfigError("scheduler", f"a worker runs other code (version {here['version']}, sources "
+                                       f"{here['sources']}) than this process (version {expected['version']}, "
+                                       f"sources {expected['sources']}): start the workers from the same "
+                                       "installation of the workbench")
+    return fn(study, chunk)
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else "no message"
+
+
+#: worker count -> (cluster, client) of this process's local Dask clusters
+_LOCAL_CLUSTERS: dict = {}
+
+
+def _local_client(workers: int):
+    """The client of this process's local cluster of ``workers`` processes, started on first use."""
+    import atexit
+
+    import distributed
+
+    entry = _LOCAL_CLUSTERS.get(workers)
+    if entry is not None and entry[1].status == "running":
+        return entry[1]
+    if not _LOCAL_CLUSTERS:
+        atexit.register(close_local_clusters)
+    cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
+    _LOCAL_CLUSTERS[workers] = (cluster, distributed.Client(cluster))
+    return _LOCAL_CLUSTERS[workers][1]
+
+
+def close_local_clusters() -> None:
+    """Stop this process's local Dask clusters (also run when the process exits).
+
+    The client is closed first and the cluster then asked to stop its workers, which it waits
+    for, so that no worker is left to be killed at interpreter shutdown.
+    """
+    while _LOCAL_CLUSTERS:
+        _, (cluster, client) = _LOCAL_CLUSTERS.popitem()
+        client.close()
+        cluster.close()
 
 
 def _connect(address: str):
@@ -263,8 +335,8 @@ def _connect(address: str):
     def connect():
         try:
             outcome["client"] = distributed.Client(address, timeout=f"{SCHEDULER_TIMEOUT_S:g}s")
-        except (OSError, ValueError, TypeError) as exc:
-            outcome["error"] = exc
+        except Exception as exc:  # noqa: BLE001  (a listener that is no scheduler fails in many ways)
+            outcome["error"] = f"{type(exc).__name__}: {_first_line(exc)}"
 
     thread = threading.Thread(target=connect, daemon=True, name="dask-connect")
     thread.start()

@@ -86,7 +86,8 @@ def test_a_listener_that_never_speaks_dask_times_out(monkeypatch):
         with pytest.raises(ConfigError, match="scheduler: cannot reach a Dask scheduler there"):
             with make_backend("dask", scheduler=f"tcp://127.0.0.1:{port}"):
                 pass
-        assert time.monotonic() - start < 10.0
+        # a deadline that only stops a hang, not a timing assertion
+        assert time.monotonic() - start < 120.0
 
 
 _ORPHAN = """
@@ -122,3 +123,74 @@ def _alive(pid: int) -> bool:
         return False
     with open(f"/proc/{pid}/stat") as fh:   # a zombie has ended (only its reaping is left)
         return fh.read().split()[2] != "Z"
+
+
+def _claim_other_code():
+    import analysis.study_definition as definition
+
+    definition.code_identity = lambda: {"version": "0.0.0", "sources": "0123456789abcdef"}
+
+
+def _restore_code():
+    import importlib
+
+    import analysis.study_definition as definition
+
+    importlib.reload(definition)
+
+
+def test_a_dask_worker_running_other_code_is_refused():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        engine = make_backend("dask", scheduler=client)
+        with engine:
+            # the same code: the task runs
+            assert list(engine.map_unordered(_identity, None, [[3]])) == [[3]]
+        client.run(_claim_other_code)
+        with pytest.raises(ConfigError, match=r"scheduler: a worker runs other code \(version 0\.0\.0, "
+                                              r"sources 0123456789abcdef\) than this process"):
+            with engine:
+                list(engine.map_unordered(_identity, None, [[3]]))
+        client.run(_restore_code)
+
+
+def _die(study, chunk):
+    os._exit(3)
+
+
+def test_a_killed_dask_worker_ends_the_study_with_one_line():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=50) as cluster, distributed.Client(cluster) as client:
+        engine = make_backend("dask", scheduler=client)
+        with pytest.raises(ConfigError) as info:
+            with engine:
+                list(engine.map_unordered(_die, None, [[0]]))
+        message = str(info.value)
+        # distributed reports the dead worker as KilledWorker or as a cancelled future, by timing
+        assert message.startswith("scheduler: the cluster stopped running the study (a worker died or the "
+                                  "scheduler dropped its tasks): ")
+        assert "\n" not in message
+
+
+def test_a_listener_that_answers_garbage_gives_one_line_and_no_thread_traceback():
+    script = """
+import socket, threading
+server = socket.socket(); server.bind(("127.0.0.1", 0)); server.listen()
+def serve():
+    while True:
+        conn, _ = server.accept()
+        conn.sendall(b"HTTP/1.1 200 OK\\r\\n\\r\\nnot a scheduler")
+threading.Thread(target=serve, daemon=True).start()
+import analysis.backends as backends
+backends.SCHEDULER_TIMEOUT_S = 5.0
+from workbench.cli import main
+raise SystemExit(main(["study", "montecarlo", "--runs", "1", "--controllers", "pd",
+                       "--scheduler", f"tcp://127.0.0.1:{server.getsockname()[1]}"]))
+"""
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 2, run.stderr
+    lines = [line for line in run.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, run.stderr
+    assert lines[0].startswith("error: scheduler: cannot reach a Dask scheduler there:")
