@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 from analysis.ablation import NO_SINGLE_FACTOR
+from analysis.bandwidth_claim import bandwidth_claim, bandwidth_guideline
 from nonlinear.layout import CHANNELS
 
 
@@ -180,6 +181,7 @@ def moment_claim(metrics: dict) -> dict:
 SETTING_NOMINAL = "paper scenario, ideal flight computer (the nominal run)"
 SETTING_SWEEP_HELD = "paper scenario, ideal flight computer, sweep held at its initial value"
 SETTING_WITH_SWEEP = "paper scenario, ideal flight computer, with the sweep manoeuvre"
+SETTING_MATCHED = "paper scenario, ideal flight computer, against the baselines' matched members"
 
 
 def _gain_mechanism(rows: list, failing: list, T_c: float) -> str:
@@ -265,116 +267,6 @@ def initial_error_claim(study: dict, T_c: float) -> dict:
     return out
 
 
-def bandwidth_ratios(points: list, amplitude_index: int, key: str = "omega_B_rad_s") -> dict:
-    """``{channel: [omega / actuator bandwidth or None per sweep]}`` of one amplitude.
-
-    Parameters
-    ----------
-    points : list of dict
-        :func:`analysis.bandwidth.measure_bandwidth` per sweep.
-    amplitude_index : int
-        Index of the amplitude in each point's ``amplitudes``.
-    key : {"omega_B_rad_s", "omega_BT_rad_s"}
-        The crossing: of the input sensitivity S or of the complementary sensitivity T.
-
-    Returns
-    -------
-    dict
-        Per channel ("roll", "pitch", "yaw") a list with one entry per point: the crossing [rad/s]
-        over the point's actuator bandwidth [rad/s] [-], None where the point diverged or the
-        crossing was not measured.
-    """
-    out = {}
-    for ch in CHANNELS:
-        values = []
-        for p in points:
-            if p["status"] != "ok":
-                values.append(None)
-                continue
-            w = p["amplitudes"][amplitude_index]["channels"][ch][key]
-            values.append(None if w is None else w / p["actuator_bandwidth_rad_s"])
-        out[ch] = values
-    return out
-
-
-def saturated_windows(points: list, amplitude_index: int) -> tuple[int, int]:
-    """Fitted windows of one amplitude in which a surface hit its position or rate limit.
-
-    Parameters
-    ----------
-    points : list of dict
-        :func:`analysis.bandwidth.measure_bandwidth` per sweep (diverged ones are skipped).
-    amplitude_index : int
-        Index of the amplitude.
-
-    Returns
-    -------
-    limited, windows : int
-        Windows with a limit active, and all windows, over every sweep, channel and frequency.
-    """
-    flags = [flag for p in points if p["status"] == "ok"
-             for c in p["amplitudes"][amplitude_index]["channels"].values() for flag in c["saturated"]]
-    return sum(flags), len(flags)
-
-
-def bandwidth_claim(entry: dict, sweeps_deg, ratio_max: float, variation_max: float) -> dict:
-    """C5 from PT-ADP's measured bandwidth across the sweep, at every amplitude.
-
-    Holds when at every amplitude and channel omega_B was measured at every sweep, its ratio to
-    the actuator bandwidth stays below ``ratio_max`` and varies by less than ``variation_max``
-    (range over mean). The windows in which a surface limit was active are counted in the
-    measured text: there the loop is not small-signal, and the figure is that of the limited loop.
-
-    Parameters
-    ----------
-    entry : dict
-        PT-ADP's entry of :func:`analysis.paper_studies.bandwidth_study` (``points`` per sweep).
-    sweeps_deg : sequence of float
-        The sweeps measured [deg].
-    ratio_max : float
-        Largest ratio of omega_B to the actuator bandwidth [-].
-    variation_max : float
-        Largest relative variation of that ratio over the sweeps [-].
-
-    Returns
-    -------
-    dict
-        The claim: ``id`` "C5", ``text``, ``measured`` (per amplitude [N m] and channel the range
-        of the omega_B ratio over the sweeps, its variation [%], the omega_BT ratios and the
-        windows with a surface limit active) and ``holds``.
-    """
-    points = entry["points"]
-    holds, parts = True, []
-    amplitudes = [b["amplitude_Nm"] for b in points[0]["amplitudes"]] if points[0]["status"] == "ok" else []
-    if not amplitudes:
-        holds = False
-        parts.append(f"the measurement diverged: {points[0].get('message', '')}")
-    for a_index, amplitude in enumerate(amplitudes):
-        ratios = bandwidth_ratios(points, a_index)
-        bt = bandwidth_ratios(points, a_index, "omega_BT_rad_s")
-        texts = []
-        for ch in CHANNELS:
-            values = ratios[ch]
-            if any(v is None for v in values):
-                holds = False
-                texts.append(f"{ch} not measurable at {sum(v is None for v in values)} of {len(values)} sweeps")
-                continue
-            lo, hi = min(values), max(values)
-            variation = (hi - lo) / (0.5 * (hi + lo))
-            holds &= variation < variation_max and hi < ratio_max
-            bts = [v for v in bt[ch] if v is not None]
-            texts.append(f"{ch} {lo:.3g}-{hi:.3g} ({100 * variation:.0f} %)"
-                         + (f", omega_BT {min(bts):.3g}-{max(bts):.3g}" if bts else ""))
-        limited, windows = saturated_windows(points, a_index)
-        parts.append(f"{amplitude:g} N m: " + ", ".join(texts)
-                     + (f" (a surface limit active in {limited} of {windows} windows)" if limited else ""))
-    text = (f"The ratio of the proposed controller's small-signal closed-loop bandwidth to the actuator bandwidth "
-            f"stays at its design value through the sweep ({min(sweeps_deg):g}-{max(sweeps_deg):g} deg): it varies by "
-            f"less than {100 * variation_max:g} % and stays below {ratio_max:g}.")
-    return _claim("C5", text, "omega_B / actuator bandwidth (measured, input sensitivity) per injected amplitude: "
-                  + "; ".join(parts), holds)
-
-
 def realistic_accuracy(realistic_metrics: dict | None, bound_deg: float = 0.01) -> dict:
     """C2 in the realistic flight-computer setting: ``{"measured", "holds"}`` (PT-ADP's metrics there).
 
@@ -397,10 +289,21 @@ def realistic_accuracy(realistic_metrics: dict | None, bound_deg: float = 0.01) 
     return {"measured": f"max steady |e1| = {acc:.4g} deg", "holds": bool(acc <= bound_deg)}
 
 
+def _realistic_bandwidth(realistic: dict, judge) -> dict:
+    """``{"measured", "holds"}`` of a bandwidth row judged by ``judge(entry)`` with the realistic computer."""
+    entry = realistic.get("bandwidth")
+    if entry is None:
+        return {"measured": "not measured: " + realistic.get("bandwidth_note", ""), "holds": None}
+    judged = judge(entry)
+    return {"measured": judged["measured"], "holds": judged["holds"]}
+
+
 def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict | None = None,
            c2_ablation: dict | None = None, sweeps_deg=(), ratio_max: float = 0.2,
            variation_max: float = 0.1, realistic: dict | None = None) -> list[dict]:
-    """Claims C1-C5 from the paper runs' metrics and the studies (a missing study: claim left out).
+    """Claims C1-C5 and the engineering rows from the paper runs' metrics and the studies.
+
+    A missing study leaves its claim out.
 
     Parameters
     ----------
@@ -416,42 +319,43 @@ def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict
         :func:`analysis.ablation.c2_ablation`.
     sweeps_deg : sequence of float
         Sweeps of the bandwidth study [deg].
-    ratio_max, variation_max : float
-        C5's bounds: the largest ratio of omega_B to the actuator bandwidth, and the largest
-        relative variation of that ratio over the sweeps [-] (:func:`bandwidth_claim`).
+    ratio_max : float
+        The design guideline's largest ratio of omega_B to the actuator bandwidth [-]
+        (:func:`analysis.bandwidth_claim.bandwidth_guideline`, not part of C5).
+    variation_max : float
+        C5's largest relative variation of that ratio over the sweeps [-]
+        (:func:`analysis.bandwidth_claim.bandwidth_claim`).
     realistic : dict, optional
         The realistic flight-computer setting: ``{"metrics": PT-ADP's metrics there or None,
         "bandwidth": PT-ADP's bandwidth entry measured there, or None with ``"bandwidth_note"``
-        saying why}``. C2 and C5 then carry ``"realistic": {"measured", "holds"}`` (``holds`` None
-        for a claim not judged there, with the reason as ``measured``).
+        saying why}``. C2, C5 and E1 then carry ``"realistic": {"measured", "holds"}`` (``holds``
+        None for a row not judged there, with the reason as ``measured``).
 
     Returns
     -------
     list of dict
-        The claims in order: C1, C2 (judged at 0.01 deg) and C3 (:func:`convergence_claim`,
-        :func:`accuracy_claim`, :func:`moment_claim`; without a ``"ptadp"`` run each states that it
-        diverged and does not hold), C4 when ``c4`` is given (:func:`initial_error_claim`), C5 when
-        ``bandwidth`` is given (:func:`bandwidth_claim`).
+        The rows in order, each with its ``setting``: C1, C2 (judged at 0.01 deg) and C3
+        (:func:`convergence_claim`, :func:`accuracy_claim`, :func:`moment_claim`; without a
+        ``"ptadp"`` run each states that it diverged and does not hold), C4 when ``c4`` is given
+        (:func:`initial_error_claim`), C5 and the engineering row E1 when ``bandwidth`` is given.
     """
     out = []
     if "ptadp" in metrics:
         out += [convergence_claim(metrics, T_c), accuracy_claim(metrics, ablation=c2_ablation), moment_claim(metrics)]
     else:
         out += [_claim(cid, "PT-ADP claim", "the PT-ADP run diverged", False) for cid in ("C1", "C2", "C3")]
+    for claim in out:
+        claim.setdefault("setting", SETTING_MATCHED if claim["id"] == "C3" else SETTING_NOMINAL)
     if c4 is not None:
         out.append(initial_error_claim(c4, T_c))
     if bandwidth is not None:
-        out.append(bandwidth_claim(bandwidth, sweeps_deg, ratio_max, variation_max))
+        out += [bandwidth_claim(bandwidth, sweeps_deg, variation_max), bandwidth_guideline(bandwidth, ratio_max)]
     if realistic is not None:
+        judges = {"C5": lambda e: bandwidth_claim(e, sweeps_deg, variation_max),
+                  "E1": lambda e: bandwidth_guideline(e, ratio_max)}
         for claim in out:
             if claim["id"] == "C2":
                 claim["realistic"] = realistic_accuracy(realistic.get("metrics"))
-            elif claim["id"] == "C5":
-                entry = realistic.get("bandwidth")
-                if entry is None:
-                    claim["realistic"] = {"measured": "not measured: " + realistic.get("bandwidth_note", ""),
-                                          "holds": None}
-                else:
-                    judged = bandwidth_claim(entry, sweeps_deg, ratio_max, variation_max)
-                    claim["realistic"] = {"measured": judged["measured"], "holds": judged["holds"]}
+            elif claim["id"] in judges:
+                claim["realistic"] = _realistic_bandwidth(realistic, judges[claim["id"]])
     return out

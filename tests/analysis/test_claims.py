@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 
-from analysis.claims import (SETTING_SWEEP_HELD, accuracy_claim, bandwidth_claim, claims, initial_error_claim,
-                             moment_claim)
+from analysis.bandwidth_claim import GUIDELINE_SOURCE, bandwidth_claim, bandwidth_guideline
+from analysis.claims import SETTING_SWEEP_HELD, accuracy_claim, claims, initial_error_claim, moment_claim
 
 CHANNELS = ("roll", "pitch", "yaw")
 
@@ -70,21 +70,30 @@ def _point(omega_B, actuator=157.0, saturated=(False, False)):
 
 def test_c5_counts_the_windows_with_a_surface_limit_active():
     clean = {"points": [_point([20.0, 20.0, 20.0]), _point([21.0, 20.5, 20.0])]}
-    assert "limit active" not in bandwidth_claim(clean, [5.0, 25.0], 0.2, 0.1)["measured"]
+    assert "limit active" not in bandwidth_claim(clean, [5.0, 25.0], 0.1)["measured"]
     limited = {"points": [_point([20.0, 20.0, 20.0], saturated=(True, False)), _point([21.0, 20.5, 20.0])]}
-    claim = bandwidth_claim(limited, [5.0, 25.0], 0.2, 0.1)
+    claim = bandwidth_claim(limited, [5.0, 25.0], 0.1)
     assert "(a surface limit active in 3 of 12 windows)" in claim["measured"]   # 3 channels x 2 lines x 2 sweeps
     assert claim["holds"]    # counted, not a verdict: the figure is that of the limited loop
 
 
-def test_c5_needs_every_bandwidth_measured_low_and_steady():
+def test_c5_is_the_ratio_maintained_and_the_fifth_rule_a_separate_guideline():
     steady = {"points": [_point([20.0, 20.0, 20.0]), _point([21.0, 20.5, 20.0])]}
-    assert bandwidth_claim(steady, [5.0, 25.0], ratio_max=0.2, variation_max=0.1)["holds"]
+    assert bandwidth_claim(steady, [5.0, 25.0], variation_max=0.1)["holds"]
+    assert bandwidth_guideline(steady, ratio_max=0.2)["holds"]                 # 21 / 157 = 0.134
     fast = {"points": [_point([60.0, 70.0, 70.0]), _point([61.0, 70.0, 70.0])]}
-    assert not bandwidth_claim(fast, [5.0, 25.0], 0.2, 0.1)["holds"]         # ratio 0.45 > 0.2
+    assert bandwidth_claim(fast, [5.0, 25.0], 0.1)["holds"]                    # maintained (2 %): the claim holds
+    guideline = bandwidth_guideline(fast, 0.2)
+    assert not guideline["holds"] and "roll at most 0.389" in guideline["measured"]   # 61 / 157 > 0.2
+    assert guideline["id"] == "E1" and guideline["kind"] == "engineering" and guideline["source"] == GUIDELINE_SOURCE
+    assert "design guideline" in guideline["text"] and "not a claim of the paper" in guideline["text"]
+    drifting = {"points": [_point([20.0, 20.0, 20.0]), _point([23.0, 20.0, 20.0])]}
+    claim = bandwidth_claim(drifting, [5.0, 25.0], 0.1)
+    assert not claim["holds"] and "roll 0.127-0.146 (14 %)" in claim["measured"]   # 3 / 21.5 = 14 % >= 10 %
     missing = {"points": [_point([20.0, None, 20.0]), _point([20.0, 20.0, 20.0])]}
-    claim = bandwidth_claim(missing, [5.0, 25.0], 0.2, 0.1)
+    claim = bandwidth_claim(missing, [5.0, 25.0], 0.1)
     assert not claim["holds"] and "pitch not measurable at 1 of 2 sweeps" in claim["measured"]
+    assert not bandwidth_guideline(missing, 0.2)["holds"]
 
 
 def _moments(peak, energy):
@@ -114,6 +123,8 @@ def test_c2_and_c5_carry_their_realistic_verdicts():
                                        realistic={"metrics": realistic, "bandwidth": None, "bandwidth_note": "why"})}
     assert rows["C2"]["holds"] and rows["C2"]["realistic"] == {"measured": "max steady |e1| = 0.03 deg", "holds": False}
     assert rows["C5"]["holds"] and rows["C5"]["realistic"] == {"measured": "not measured: why", "holds": None}
+    assert rows["E1"]["holds"] and rows["E1"]["realistic"]["holds"] is None
+    assert all(row["setting"] for row in rows.values())
     judged = claims(metrics, 1.5, bandwidth=steady, sweeps_deg=[5.0, 25.0],
                     realistic={"metrics": None, "bandwidth": steady})
     c2, c5 = (next(c for c in judged if c["id"] == i) for i in ("C2", "C5"))

@@ -185,6 +185,10 @@ def claims_section(claim_rows) -> Section:
            "(section *Ideal and realistic flight computer*).")
     s.table(["id", "claim", "judged in", "measured", "verdict"],
             [[c["id"], c["text"], c.get("setting", "-"), c["measured"], _verdict(c["holds"])] for c in claim_rows])
+    sources = [f"{c['id']}: {c['source']}." for c in claim_rows if c.get("source")]
+    if sources:
+        s.text("Engineering rows are checks a flight-control engineer applies, not claims of the paper: "
+               + " ".join(sources))
     beside = _beside_rows(claim_rows)
     if beside:
         s.table(["id", "judged in", "measured", "verdict"], beside, "The same claims judged in the other settings.")
