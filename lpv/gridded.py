@@ -30,12 +30,18 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from safeio.errors import ConfigError
+from safeio.npz import NUMBER_KINDS, read_npz
 
 __all__ = ["Basis", "GriddedLPV", "polynomial_basis", "pointwise_basis", "constant_basis", "load_npz",
            "NPZ_KEYS"]
 
 #: Arrays of a system file (``--system FILE.npz``); ``rate_bound``, ``A_rate`` and ``basis_names`` are optional.
 NPZ_KEYS = ("grid", "A", "B", "C", "D", "basis", "basis_derivative")
+#: The largest system file read: grid points, states, inputs ``d``, outputs ``z``, basis functions
+#: (checked on the file's declared shapes before any array is unpacked)
+SYSTEM_LIMITS = {"grid points": 200, "states": 60, "inputs": 30, "outputs": 30, "basis functions": 20}
+#: The largest system file [bytes], and the most its arrays may take once unpacked [bytes]
+SYSTEM_FILE_BYTES = 64 * 2**20
 
 
 def _array(name, value, ndim):
@@ -349,6 +355,35 @@ class GriddedLPV:
                  basis_derivative=self.basis.derivatives, **extra)
 
 
+def _system_sizes(headers: dict) -> None:
+    """Refuse a system file whose declared shapes pass :data:`SYSTEM_LIMITS` (before unpacking)."""
+    missing = [k for k in NPZ_KEYS if k not in headers]
+    if missing:
+        raise ConfigError("--system", f"needs the arrays {list(NPZ_KEYS)}; missing {missing}")
+    ndims = {"grid": (1,), "A": (3,), "B": (3,), "C": (3,), "D": (3,), "A_rate": (3,),
+             "rate_bound": (0,), "basis": (1, 2), "basis_derivative": (1, 2), "basis_names": (1,)}
+    for name, header in headers.items():
+        if name in ndims and len(header.shape) not in ndims[name]:
+            raise ConfigError(f"--system array {name!r}",
+                              f"must have {' or '.join(map(str, ndims[name]))} dimensions",
+                              header.shape)
+        if name != "basis_names" and header.dtype.kind not in NUMBER_KINDS:
+            raise ConfigError(f"--system array {name!r}", "must hold numbers", header.dtype.str)
+    shape = {name: h.shape for name, h in headers.items()}
+    leading = [s[0] for n, s in shape.items() if n not in ("rate_bound", "basis_names") and s]
+    sizes = {"grid points": max(leading),
+             "states": max(shape["A"][1:] + shape["B"][1:2] + shape["C"][2:]),
+             "inputs": max(shape["B"][2], shape["D"][2]),
+             "outputs": max(shape["C"][1], shape["D"][1]),
+             "basis functions": max(shape["basis"][1:] + shape["basis_derivative"][1:] + (1,)
+                                    + shape.get("basis_names", (0,)))}
+    for what, size in sizes.items():
+        if size > SYSTEM_LIMITS[what]:
+            limits = ", ".join(f"{v} {k}" for k, v in SYSTEM_LIMITS.items())
+            raise ConfigError("--system", f"declares {size} {what}; at most {SYSTEM_LIMITS[what]} "
+                                          f"are analysed (limits: {limits})")
+
+
 def load_npz(path, *, rate_bound: float | None = None) -> GriddedLPV:
     """Read a system file: ``grid`` (N), ``A`` (N, n, n), ``B`` (N, n, m), ``C`` (N, p, n),
     ``D`` (N, p, m), ``basis`` (N, k), ``basis_derivative`` (N, k); optional ``A_rate``,
@@ -357,7 +392,8 @@ def load_npz(path, *, rate_bound: float | None = None) -> GriddedLPV:
     Parameters
     ----------
     path : str or path-like
-        The ``.npz`` file.
+        The ``.npz`` file: a regular file of at most :data:`SYSTEM_FILE_BYTES`, within
+        :data:`SYSTEM_LIMITS`.
     rate_bound : float, optional
         Bound nu on the parameter rate [grid unit/s]; overrides the file's.
 
@@ -365,20 +401,21 @@ def load_npz(path, *, rate_bound: float | None = None) -> GriddedLPV:
     -------
     GriddedLPV
         The validated gridded system.
+
+    Raises
+    ------
+    ConfigError
+        On ``--system``: not a regular file, not an ``.npz``, truncated or damaged, a missing
+        array, declared sizes over the limits (read from the arrays' headers before they are
+        unpacked), wrong shapes, NaN or infinite values.
     """
-    try:
-        data = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as exc:
-        raise ConfigError("--system", f"cannot be read as an .npz file ({type(exc).__name__})", str(path)) from None
-    with data:
-        missing = [k for k in NPZ_KEYS if k not in data.files]
-        if missing:
-            raise ConfigError("--system", f"needs the arrays {list(NPZ_KEYS)}; missing {missing}", str(path))
-        arrays = {k: data[k] for k in data.files}
+    arrays = read_npz(path, "--system", max_file_bytes=SYSTEM_FILE_BYTES,
+                      max_array_bytes=SYSTEM_FILE_BYTES, check=_system_sizes)
     names = tuple(str(s) for s in arrays.get("basis_names", ()))
-    basis_values = np.asarray(arrays["basis"], dtype=float)
+    basis_values = _array("basis", arrays["basis"], arrays["basis"].ndim)
     basis_values = basis_values[:, None] if basis_values.ndim == 1 else basis_values
-    basis_derivs = np.asarray(arrays["basis_derivative"], dtype=float)
+    basis_derivs = _array("basis_derivative", arrays["basis_derivative"],
+                          arrays["basis_derivative"].ndim)
     basis_derivs = basis_derivs[:, None] if basis_derivs.ndim == 1 else basis_derivs
     nu = rate_bound if rate_bound is not None else float(arrays.get("rate_bound", 0.0))
     return GriddedLPV(arrays["grid"], arrays["A"], arrays["B"], arrays["C"], arrays["D"],
