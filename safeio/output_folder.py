@@ -259,12 +259,13 @@ class OutputFolder:
         if self.owns(target):
             self.remove(target)
         if (self.root / target).exists() or (self.root / target).is_symlink():
-            raise ConfigError(self.field, f"{target} in {self.root} holds entries the workbench did "
-                                          "not write; move them or choose another folder")
+            raise ConfigError(self.field, f"{target} in {self.root} holds entries the workbench "
+                                          "did not write; move them or choose another folder")
         below = {p: e for p, e in self.survey.files.items()
                  if p == source or p.startswith(source + "/")}
         renamed = [Entry(target + p[len(source):], e.size, e.sha256) for p, e in below.items()]
-        moved = {f for f in self.survey.folders if f == source or f.startswith(source + "/")}
+        moved = {f for f in self.survey.folders
+                 if f == source or f.startswith(source + "/")}
         self._make_folders(target.rsplit("/", 1)[0] if "/" in target else "")
         self.survey.folders |= {target + f[len(source):] for f in moved}
         self._save(extra=renamed)
