@@ -14,28 +14,37 @@ stale design.
 
 On a hit the stored objects are rebuilt exactly (every array bit for bit,
 certificates, statuses, the original solve, compile and verification times)
-without calling cvxpy; the design says ``from_cache=True``. A file that
-cannot be read, belongs to another key or rebuilds a different schedule
-table is ignored and replaced.
+without calling cvxpy; the design says ``from_cache=True``.
 
 An entry is data anyone who can write the folder may have edited, and a digest stored beside it
-would be rewritten by the same hand. So no entry is trusted: on every hit the design's gains are
-verified afresh on plants linearised from the *current* model (the fine-grid verification, about
-0.1 s; no LMI solve), and the entry is used only when that fresh verification equals the stored
-one and agrees with the certificate. An edited gain, schedule or verification array is found and
-the design is solved again (and stored anew). No integrity key is kept anywhere. Writes go to a temporary file renamed into
-place (readers see a whole old or a whole new file); on POSIX one process
-designs a given key while the others wait on a lock file and then read its
-result. Entries unused for :data:`PRUNE_AFTER_DAYS` days are removed, and the
-least recently used beyond :data:`MAX_BYTES`.
+would be rewritten by the same hand. So no entry is trusted; it is used only when all of these
+hold, and is otherwise a miss (designed again and stored anew) with one
+:class:`~safeio.errors.CacheWarning` naming what failed:
+
+* it is a regular file (a named pipe, device or folder is never opened for a blocking read) of
+  at most :data:`MAX_ENTRY_BYTES`, whose members declare at most :data:`MAX_UNPACKED_BYTES`, that
+  reads as an entry of the key holding a design of the requested kind (``RegionalDesign`` for
+  ``"regional"``, ``LqrDesign`` for ``"lqr"``) and rebuilds its own schedule table;
+* its own specification equals the requested one field by field (the key alone is a file name);
+* it is a design the caller would have stored (``keep``: certified);
+* every figure recomputed from its stored gains on plants linearised afresh from the current
+  model (:mod:`lpv.recompute`: the stored plants and trims must be those, each certified region's
+  certificate must hold for its gain, its decay, H-infinity level and pole disk must be met, and
+  the stored figures must be those of the gain); the design served carries the recomputed
+  figures, so what is printed of it is true of the gain it flies;
+* its fine-grid verification, computed afresh on the current model (about 0.1 s; no LMI solve),
+  agrees with the certificate and equals the stored one; the fresh one is served.
+
+No integrity key is kept anywhere. Writes go to a temporary file renamed into
+place (readers see a whole old or a whole new file); a path that is not a regular file is never
+replaced. On POSIX one process designs a given key while the others wait on a lock file and then
+read its result (a lock path that is not a regular file is not waited on). Entries unused for
+:data:`PRUNE_AFTER_DAYS` days are removed, and the least recently used beyond :data:`MAX_BYTES`.
 
 Disable with ``cache=False`` on the controllers, ``--no-cache`` on the CLI,
 or the environment variable ``HMV_LPV_CACHE=0``.
 
-Storage format: one compressed ``.npz`` (loaded with ``allow_pickle=False``) holding a
-JSON description ``meta`` of the object tree - whitelisted dataclasses and
-specs (:class:`lpv.specs.Spec`) by name, tuples, scalars - whose arrays and NumPy scalars are the members
-``a0, a1, ...``.
+The storage format of an entry, and the bounded reading of one, are :mod:`lpv.cache_entry`.
 """
 
 from __future__ import annotations
@@ -46,8 +55,10 @@ import hashlib
 import json
 import os
 import platform
+import stat
 import sys
 import time
+import warnings
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import metadata
@@ -55,14 +66,13 @@ from pathlib import Path
 
 import numpy as np
 
-from lpv.linearize import DesignPoint, Trim
-from lpv.lmi import Attempt, PointResult, Synthesis
-from lpv.lqr import LqrDesign, LqrRegion, LqrSpec
-from lpv.regional import RegionalDesign, RegionalSpec, RegionDesign
-from lpv.specs import LmiSpec, Spec, Weights
-from lpv.verify import Verification
+from lpv.cache_entry import FORMAT, encode, read_entry, write_entry
+from lpv.lqr import LqrDesign
+from lpv.recompute import recompute_lqr, recompute_regional
+from lpv.regional import RegionalDesign
+from lpv.specs import Spec
 from nonlinear._jit import cache_base, source_digest
-from safeio.files import atomic_open
+from safeio.errors import CacheWarning, ConfigError
 
 __all__ = ["CacheInfo", "Built", "cached_build", "cache_dir", "design_key", "design_sources_digest", "enabled",
            "ENV_SWITCH",
@@ -75,15 +85,12 @@ PRUNE_AFTER_DAYS = 30.0
 #: Beyond this many bytes of entries the least recently used go (a study drawing nominal models
 #: or design parameters per run writes one entry, about 60 KiB for lpv_ref9, per run).
 MAX_BYTES = 100 * 2**20
-#: Bumped when the storage format changes.
-FORMAT = 2
 #: Packages whose every source file is part of the key (a design depends on all of them).
 _SOURCE_PACKAGES = ("safeio", "nonlinear", "lpv")
 _PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "scs", "control", "numba")
-_CLASSES = {cls.__name__: cls for cls in (RegionalSpec, LmiSpec, Weights, RegionalDesign, RegionDesign, DesignPoint,
-                                          Trim, Synthesis, PointResult, Attempt, Verification, LqrSpec,
-                                          LqrRegion, LqrDesign)}
 _OFF = ("0", "off", "false", "no")
+#: The design type of each kind, and the check that recomputes its figures (:mod:`lpv.recompute`).
+_KINDS = {"regional": (RegionalDesign, recompute_regional), "lqr": (LqrDesign, recompute_lqr)}
 
 
 @dataclass(frozen=True)
@@ -93,7 +100,7 @@ class CacheInfo:
     Attributes
     ----------
     hit : bool
-        Served from the cache (no LMI solved, nothing re-verified).
+        Served from the cache (no LMI solved; the entry re-checked, module docstring).
     key : str or None
         Cache key (None when the cache is off).
     path : str or None
@@ -204,72 +211,50 @@ def design_key(kind: str, nominal, spec) -> str | None:
     if dump is None:
         return None
     payload = {"format": FORMAT, "kind": kind, "nominal_type": type(nominal).__qualname__,
-               "nominal": json.loads(dump()), "spec": _encode(spec, None), "environment": _environment()}
+               "nominal": json.loads(dump()), "spec": encode(spec, None), "environment": _environment()}
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:32]
 
 
-# --- object tree <-> (JSON, arrays) ----------------------------------------------
-def _encode(obj, arrays: list | None):
-    """JSON form of ``obj``; arrays and NumPy scalars go to ``arrays`` (None: inline, for keys)."""
-    if obj is None or isinstance(obj, (bool, int, float, str)) and not isinstance(obj, np.generic):
-        return obj
-    if isinstance(obj, (np.ndarray, np.generic)):
-        a = np.asarray(obj)
-        if arrays is None:
-            return {"__inline__": [a.dtype.str, list(a.shape), a.ravel().tolist()]}
-        arrays.append(a)
-        return {"__array__": len(arrays) - 1}
-    if isinstance(obj, tuple):
-        return {"__tuple__": [_encode(v, arrays) for v in obj]}
-    if isinstance(obj, list):
-        return [_encode(v, arrays) for v in obj]
-    if _CLASSES.get(type(obj).__name__) is type(obj):
-        names = type(obj).model_fields if isinstance(obj, Spec) else [f.name for f in dataclasses.fields(obj)]
-        return {"__class__": type(obj).__name__, "fields": {name: _encode(getattr(obj, name), arrays)
-                                                            for name in names}}
-    raise TypeError(f"cannot store a {type(obj).__name__}")
+def _spec_difference(stored, requested, prefix: str) -> str:
+    """The first field (dotted) where two specifications differ, with both values, or ''."""
+    a, b = stored.model_dump(), requested.model_dump()
+    for name in type(requested).model_fields:
+        x, y = getattr(stored, name, None), getattr(requested, name)
+        if isinstance(y, Spec) and type(x) is type(y):
+            inner = _spec_difference(x, y, f"{prefix}.{name}")
+            if inner:
+                return inner
+        elif a.get(name) != b[name]:
+            return f"{prefix}.{name}: stored {a.get(name)!r}, requested {b[name]!r}"
+    return ""
 
 
-def _decode(obj, arrays):
-    if isinstance(obj, list):
-        return [_decode(v, arrays) for v in obj]
-    if not isinstance(obj, dict):
-        return obj
-    if "__array__" in obj:
-        a = arrays[f"a{obj['__array__']}"]
-        return a[()] if a.ndim == 0 else a
-    if "__tuple__" in obj:
-        return tuple(_decode(v, arrays) for v in obj["__tuple__"])
-    cls = _CLASSES[obj["__class__"]]
-    return cls(**{k: _decode(v, arrays) for k, v in obj["fields"].items()})
-
-
-def _write(path: Path, key: str, design, verification) -> None:
-    arrays: list = []
-    meta = json.dumps({"format": FORMAT, "key": key, "design": _encode(design, arrays),
-                       "verification": _encode(verification, arrays),
-                       "table": _encode(design.schedule_table(), arrays)})
-    with atomic_open(path, fsync=True) as fh:
-        np.savez_compressed(fh, meta=np.array(meta), **{f"a{i}": a for i, a in enumerate(arrays)})
-
-
-def _read(path: Path, key: str):
-    """``((design, verification), "")`` from a valid entry, else ``(None, why)``."""
-    if not path.exists():
-        return None, "no entry"
+def _trusted(entry, kind: str, nominal, spec, keep):
+    """The entry with every figure recomputed (:mod:`lpv.recompute`) if it is a design of ``spec``
+    that would have been stored, else ``(None, why)``."""
+    design, verification = entry
+    if type(design.spec) is not type(spec):
+        return None, (f"entry of a {type(design.spec).__name__}, not a {type(spec).__name__}; "
+                      "ignored")
+    differs = _spec_difference(design.spec, spec, spec.prefix)
+    if differs:
+        return None, f"entry of another specification ({differs}); ignored"
     try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {name: data[name] for name in data.files}
-        meta = json.loads(str(arrays["meta"]))
-        if meta.get("format") != FORMAT or meta.get("key") != key:
-            return None, "entry of another key or format ignored"
-        design = dataclasses.replace(_decode(meta["design"], arrays), from_cache=True)
-        verification = _decode(meta["verification"], arrays)
-        if not np.array_equal(design.schedule_table(), _decode(meta["table"], arrays)):
-            return None, "entry rebuilds a different schedule table; ignored"
-    except Exception as err:  # noqa: BLE001 - any unreadable file is a miss, never a failure
-        return None, f"unreadable entry ignored ({type(err).__name__}: {err})"
+        if not keep(design):
+            return None, "entry of a design that is never stored (not certified); ignored"
+        design, why = _KINDS[kind][1](nominal, design)
+    except Exception as err:  # noqa: BLE001 - an entry that cannot be recomputed is a miss
+        return None, f"entry cannot be recomputed ({type(err).__name__}: {err}); ignored"
+    if design is None:
+        return None, f"entry does not hold up: {why}; ignored"
     return (design, verification), ""
+
+
+def _load(path: Path, key: str, kind: str, nominal, spec, keep):
+    entry, why = read_entry(path, key, _KINDS[kind][0])
+    if entry is None:
+        return None, why
+    return _trusted(entry, kind, nominal, spec, keep)
 
 
 def _prune(directory: Path) -> None:
@@ -279,7 +264,9 @@ def _prune(directory: Path) -> None:
     kept = []
     for entry in directory.iterdir():
         with contextlib.suppress(OSError):
-            st = entry.stat()
+            st = entry.lstat()
+            if not stat.S_ISREG(st.st_mode):
+                continue
             age = now - st.st_mtime
             if (entry.suffix in (".npz", ".lock") and age > PRUNE_AFTER_DAYS * 86_400.0) or \
                     (entry.suffix == ".tmp" and age > 3600.0):
@@ -299,18 +286,29 @@ def _prune(directory: Path) -> None:
 
 @contextlib.contextmanager
 def _lock(path: Path):
-    """Exclusive lock on ``path`` where the platform has ``fcntl`` (else none: a duplicate solve at worst)."""
+    """Exclusive lock on ``path`` where the platform has ``fcntl``; none (a duplicate solve at
+    worst) where it has not, or where ``path`` cannot be opened or is not a regular file (opened
+    with ``O_NONBLOCK``, so a named pipe does not block)."""
     try:
         import fcntl
     except ImportError:
         yield
         return
+    flags = os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0)
     try:
-        fh = open(path, "a")  # noqa: SIM115 - closed by the with below; no lock if it cannot be opened
-    except OSError:
+        fd = os.open(path, flags, 0o644)
+    except OSError:   # an unusable folder (the store then says why), or a pipe with no reader
+        if os.path.lexists(path) and not stat.S_ISREG(os.lstat(path).st_mode):
+            warnings.warn(CacheWarning(f"design cache lock {path} is not a regular file; going on "
+                                       "without it"), stacklevel=3)
         yield
         return
-    with fh:
+    with os.fdopen(fd, "ab") as fh:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            warnings.warn(CacheWarning(f"design cache lock {path} is not a regular file; going on "
+                                       "without it"), stacklevel=3)
+            yield
+            return
         fcntl.flock(fh, fcntl.LOCK_EX)
         try:
             yield
@@ -380,6 +378,8 @@ def cached_build(kind: str, nominal, spec, *, design, verify=None, keep=lambda d
         The design, its verification and where they came from.
     """
     start = time.perf_counter()
+    if kind not in _KINDS:
+        raise ConfigError("kind", f"must be one of {sorted(_KINDS)}", kind)
     on, why_off = enabled(cache)
     key = design_key(kind, nominal, spec) if on else None
     if key is None:
@@ -389,46 +389,56 @@ def cached_build(kind: str, nominal, spec, *, design, verify=None, keep=lambda d
         return Built(d, v, CacheInfo(False, None, None, False, reason, time.perf_counter() - start, **_times(d, v)))
     directory = cache_dir()
     path = directory / f"{key}.npz"
-    entry, why = _read(path, key)
+    entry, why = _load(path, key, kind, nominal, spec, keep)
     if entry is None or (verify is not None and entry[1] is None):
         with contextlib.suppress(OSError):
             directory.mkdir(parents=True, exist_ok=True)
         with _lock(directory / f"{key}.lock"):
             if entry is None:  # another process may have stored it while we waited
-                entry, _ = _read(path, key)
+                entry, why = _load(path, key, kind, nominal, spec, keep)
             if entry is None or (verify is not None and entry[1] is None):
+                _warn_ignored(path, why)
                 return _build_and_store(path, key, entry, design, verify, keep, why, start)
     d, v = entry
-    rejected = _recheck(d, v, verify if recheck is None else recheck)
+    fresh, rejected = _recheck(d, v, verify if recheck is None else recheck)
     if rejected:
+        why = f"entry {rejected}; designed again"
+        _warn_ignored(path, why)
         with _lock(directory / f"{key}.lock"):
-            return _build_and_store(path, key, None, design, verify, keep, f"entry {rejected}; designed again",
-                                    start)
+            return _build_and_store(path, key, None, design, verify, keep, why, start)
     with contextlib.suppress(OSError):
         os.utime(path)
     checked = verify is not None or recheck is not None
     info = CacheInfo(True, key, str(path), False, "hit (re-verified)" if checked else "hit",
                      time.perf_counter() - start, **_times(d, v))
-    return Built(d, v if verify is not None else None, info)
+    return Built(d, fresh if verify is not None else None, info)
 
 
-def _recheck(design, stored, recheck) -> str:
-    """Why a loaded entry cannot be used ('' when it can): its fresh verification contradicts the
-    design's certificate, or differs from the stored one (module docstring)."""
+def _warn_ignored(path: Path, why: str) -> None:
+    """One CacheWarning for an entry that exists and is not used (none for a plain miss)."""
+    if why and why != "no entry":
+        warnings.warn(CacheWarning(f"design cache entry {path.name}: {why}"), stacklevel=3)
+
+
+def _recheck(design, stored, recheck):
+    """``(verification, '')``: the fresh verification of a loaded entry (with the stored one's
+    original time), or ``(None, why)`` when it contradicts the design's certificate or differs
+    from the stored one (module docstring)."""
     if recheck is None:
-        return ""
+        return stored, ""
     fresh = recheck(design)
     if fresh is None:
-        return ""
+        return stored, ""
     if not fresh.agrees:
-        return "failed its re-verification: the certificate does not hold on the current model's plants"
+        return None, ("failed its re-verification: the certificate does not hold on the current "
+                      "model's plants")
     if stored is None:   # stored without a verification: the certificate check above is the check
-        return ""
+        return fresh, ""
     for name in ("sigma_deg", "decay", "hinf", "decay_with_actuators", "covered"):
         a, b = np.asarray(getattr(fresh, name)), np.asarray(getattr(stored, name))
         if a.shape != b.shape or not np.allclose(a, b, rtol=1e-9, atol=1e-12, equal_nan=True):
-            return f"failed its re-verification: the stored {name} differs from the fresh one"
-    return ""
+            return None, f"failed its re-verification: the stored {name} differs from the fresh one"
+    return dataclasses.replace(fresh, time_s=stored.time_s), ""
 
 
 def _build_and_store(path, key, entry, design, verify, keep, why, start) -> Built:
@@ -438,14 +448,16 @@ def _build_and_store(path, key, entry, design, verify, keep, why, start) -> Buil
         d, reason = entry[0], "stored design without verification: verified now"
     v = verify(d) if verify is not None else None
     stored = False
-    if keep(d):
+    if not keep(d):
+        reason += "; not stored (design not certified)"
+    elif os.path.lexists(path) and not stat.S_ISREG(os.lstat(path).st_mode):
+        reason += "; not stored (the entry's path is not a regular file the cache wrote)"
+    else:
         try:
-            _write(path, key, d, v)
+            write_entry(path, key, d, v)
             _prune(path.parent)
             stored = True
         except (OSError, TypeError, ValueError) as err:
             reason += f"; not stored ({type(err).__name__}: {err})"
-    else:
-        reason += "; not stored (design not certified)"
     info = CacheInfo(False, key, str(path), stored, reason, time.perf_counter() - start, **_times(d, v))
     return Built(d, v, info)

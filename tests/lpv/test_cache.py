@@ -2,8 +2,8 @@
 
 * A second construction is a hit that rebuilds the *same* design: every array
   bit for bit (gains, certificates, linearisations, verification), every status,
-  message and original time; it builds no LMI (cvxpy is not called) and is much
-  faster.
+  message and original time; it builds no LMI (the counter of LMI problems built
+  does not move on a hit).
 * Any change of a design parameter, of the nominal model, of the sources or of
   a package version changes the key (a miss).
 * A corrupt, truncated or foreign entry is ignored and rebuilt; an unusable
@@ -33,8 +33,9 @@ import pytest
 import lpv.cache
 import lpv.lmi_problem
 from lpv.cache import cached_build, design_key
+from lpv.cache_entry import read_entry, write_entry
 from lpv.lqr import LqrSpec, design_lqr
-from lpv.regional import RegionalSpec
+from lpv.regional import RegionalDesign, RegionalSpec
 from hmv.registry import make_controller
 from nonlinear.vehicle import VehicleModel
 
@@ -98,8 +99,6 @@ def test_second_construction_is_an_identical_hit_without_lmis(vehicle, cache_dir
     assert info.design_time_s == first.design.design_time_s and info.verify_time_s == first.verification.time_s
     assert info.solve_time_s == sum(s.solve_time_s for s in syn) > 0
     assert info.compile_time_s == sum(s.compile_time_s for s in syn) > 0
-    # a hit costs its re-verification on fresh plants (no LMI), not a design
-    assert info.time_s < 0.6 * first.cache_info.time_s
     assert second.design.as_dict()["from_cache"] and not first.design.as_dict()["from_cache"]
 
 
@@ -300,19 +299,21 @@ def _tampered(design, verification, *, gain_factor=1.0, flip_decay=False):
     return design, verification
 
 
-@pytest.mark.parametrize("edit", [{"gain_factor": 10.0}, {"flip_decay": True}], ids=["K x 10", "decay flipped"])
+@pytest.mark.parametrize("edit, found_by", [({"gain_factor": 10.0}, "does not hold up: region 1"),
+                                            ({"flip_decay": True}, "failed its re-verification")],
+                         ids=["K x 10", "decay flipped"])
 @pytest.mark.parametrize("verify", [True, False])
 def test_an_edited_entry_is_found_by_its_re_verification_and_designed_again(vehicle, cache_dir, lmi_count, edit,
-                                                                             verify):
+                                                                             found_by, verify):
     first = make_controller("lpv_ref9", vehicle, **SMALL)
     path, key = Path(first.cache_info.path), first.cache_info.key
-    lpv.cache._write(path, key, *_tampered(first.design, first.verification, **edit))
-    loaded, why = lpv.cache._read(path, key)
+    write_entry(path, key, *_tampered(first.design, first.verification, **edit))
+    loaded, why = read_entry(path, key, RegionalDesign)
     assert why == "" and loaded is not None   # the edited file reads as a valid entry of the key
     solves = lmi_count[0]
     again = make_controller("lpv_ref9", vehicle, verify=verify, **SMALL)
     info = again.cache_info   # re-checked even when no verification is asked for
-    assert not info.hit and "failed its re-verification" in info.reason and info.stored
+    assert not info.hit and found_by in info.reason and info.stored
     assert lmi_count[0] > solves                                  # designed again
     assert again.pack().tobytes() == first.pack().tobytes()      # the genuine gains fly
     assert make_controller("lpv_ref9", vehicle, verify=verify, **SMALL).cache_info.hit   # the entry is sound again
