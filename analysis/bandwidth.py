@@ -23,9 +23,11 @@ amplitude ``a_n`` is the noise at the line. For a gain ``|X|`` (X = S or T) the 
 ratio is ``|X| |d| / a_n`` and the 95 % interval ``|X| +- 1.96 (a_n / sqrt 2) / |d|`` (each
 component of the fitted complex amplitude has the standard deviation ``a_n / sqrt 2``). A point
 whose ratio is below :data:`SNR_MIN` is *not measurable*: its gain is reported as ``None``, never
-as a number, and the crossings are interpolated (linearly in dB against log frequency) between
-measurable points only, and only between neighbouring grid points: a crossing whose bracket
-spans a point that is not measurable is not reported as a number either.
+as a number, and the crossings are found between measurable points only, and only between
+neighbouring grid points (a crossing whose bracket spans a point that is not measurable is not
+reported as a number either), on the fit of the measured points around the bracket: the
+polynomial in log frequency through the gains in dB of the bracket and its measurable neighbours
+(:mod:`analysis.line_fit`).
 
 Validation: on a linear loop (LQR) the measurement reproduces the linear S_i and T_i of
 :func:`lpv.margins.input_sensitivities` (tests/analysis/test_bandwidth.py).

@@ -5,6 +5,13 @@ line and a constant; the residual's amplitude in the frequency bins next to a li
 noise. From the fitted ``G = M/d`` per line come the input sensitivity ``S = 1 + G`` and the
 complementary sensitivity ``T = -G``, their signal-to-noise ratios and 95 % intervals, and the
 -3 dB crossings over the measurable points (the definitions are in :mod:`analysis.bandwidth`).
+
+A crossing is bracketed by two neighbouring measurable grid points and found on the fit of the
+measured points around it: the polynomial in log frequency through the gains in dB of the bracket
+and of its measurable neighbours on either side (a cubic through four points where they are
+measurable). A straight line between the two bracketing points alone is off by the gain's
+curvature: on LQR's pitch S with 10 points over 5-300 rad/s that was 2.5 % against the linear
+loop, the fit 0.003 % (tests/analysis/test_bandwidth.py).
 """
 
 from __future__ import annotations
@@ -108,23 +115,37 @@ def line_noise(t: np.ndarray, residual: np.ndarray, line: float, lines, window_s
     amplitudes = np.abs(complex_amplitudes(coef, len(bins)))
     return float(np.sqrt(np.mean(amplitudes ** 2)))
 
-def _crossing(freqs, gains, k0: int, k1: int, level: float) -> float:
-    """Frequency where the gain crosses ``level`` between points k0 and k1 (dB linear in log w)."""
-    g0, g1 = 20 * math.log10(gains[k0]), 20 * math.log10(gains[k1])
-    f = (20 * math.log10(level) - g0) / (g1 - g0)
-    return math.exp(math.log(freqs[k0]) + f * (math.log(freqs[k1]) - math.log(freqs[k0])))
+def _crossing(freqs, gains, points, j: int, level: float) -> float:
+    """Frequency where the gain crosses ``level`` between the measurable points ``points[j]`` and
+    ``points[j + 1]`` (neighbouring grid points), on the polynomial in log w through the gains in
+    dB of those two and of their measurable neighbours (up to four points)."""
+    from scipy.optimize import brentq
+
+    k0, k1 = points[j], points[j + 1]
+    measurable = set(points)
+    ks = [k for k in (k0 - 1, k0, k1, k1 + 1) if k in measurable]
+    x = np.log(np.asarray([freqs[k] for k in ks], dtype=float))
+    y = 20.0 * np.log10(np.asarray([gains[k] for k in ks], dtype=float))
+    fit = np.polynomial.Polynomial.fit(x, y, len(ks) - 1)
+    target = 20.0 * math.log10(level)
+    lo, hi = math.log(freqs[k0]), math.log(freqs[k1])
+    if (fit(lo) - target) * (fit(hi) - target) > 0.0:   # rounding at an end exactly on the level
+        return float(freqs[k0] if abs(fit(lo) - target) <= abs(fit(hi) - target) else freqs[k1])
+    return math.exp(brentq(lambda v: fit(v) - target, lo, hi, xtol=1e-12))
 
 
-def _bracketed(freqs, gains, k0: int, k1: int, level: float) -> tuple[float | None, str]:
+def _bracketed(freqs, gains, points, j: int, level: float) -> tuple[float | None, str]:
+    k0, k1 = points[j], points[j + 1]
     if k1 != k0 + 1:
         return None, (f"crosses -3 dB between {freqs[k0]:.4g} and {freqs[k1]:.4g} rad/s, across "
                       f"{k1 - k0 - 1} point(s) that are not measurable")
-    return _crossing(freqs, gains, k0, k1, level), ""
+    return _crossing(freqs, gains, points, j, level), ""
 
 
 def first_upward_crossing(freqs, gains, measurable, level: float = LEVEL_3DB) -> tuple[float | None, str]:
-    """First crossing of ``level`` from below, over the measurable points only, and only between neighbouring grid points: a crossing whose bracket
-    spans a point that is not measurable is not reported as a number either.
+    """First crossing of ``level`` from below, over the measurable points only, and only between
+    neighbouring grid points (a crossing whose bracket spans a point that is not measurable is not
+    reported as a number), on the fit of the measured points around the bracket.
 
     Parameters
     ----------
@@ -150,9 +171,9 @@ def first_upward_crossing(freqs, gains, measurable, level: float = LEVEL_3DB) ->
         return None, "no measurable point"
     if gains[points[0]] >= level:
         return None, f"above -3 dB from the lowest measurable point ({freqs[points[0]]:.4g} rad/s)"
-    for k0, k1 in zip(points, points[1:]):
+    for j, (k0, k1) in enumerate(zip(points, points[1:])):
         if gains[k0] < level <= gains[k1]:
-            return _bracketed(freqs, gains, k0, k1, level)
+            return _bracketed(freqs, gains, points, j, level)
     return None, f"below -3 dB up to the highest measurable point ({freqs[points[-1]]:.4g} rad/s)"
 
 
@@ -175,9 +196,10 @@ def last_downward_crossing(freqs, gains, measurable, level: float = LEVEL_3DB) -
         return None, "no measurable point"
     if gains[points[-1]] >= level:
         return None, f"above -3 dB up to the highest measurable point ({freqs[points[-1]]:.4g} rad/s)"
-    for k0, k1 in reversed(list(zip(points, points[1:]))):
+    for j in reversed(range(len(points) - 1)):
+        k0, k1 = points[j], points[j + 1]
         if gains[k0] >= level > gains[k1]:
-            return _bracketed(freqs, gains, k0, k1, level)
+            return _bracketed(freqs, gains, points, j, level)
     return None, f"below -3 dB from the lowest measurable point ({freqs[points[0]]:.4g} rad/s)"
 
 

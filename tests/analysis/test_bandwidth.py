@@ -135,9 +135,31 @@ def test_lqr_measurement_with_a_delay_matches_the_delayed_linear_loop(nominal):
     assert max(undelayed["errors"][0]["channels"][ch]["max_gain_error"] for ch in CHANNELS) > 0.1
 
 
+def test_crossing_on_the_fit_of_a_coarse_grid(nominal):
+    """Known answer for the interpolation alone: LQR's exact linear |S_i| and |T_i| sampled on the
+    report's coarse grid (10 points over 5-300 rad/s, a factor 1.58 apart) give omega_B and
+    omega_BT within 0.5 % of the crossings on a 4000-point grid (measured at most 0.37 %, pitch S;
+    a straight line between the two bracketing points was 2.9 % off), and a first-order loop on
+    12 points over 3 decades (a factor 1.87 apart) gives its crossing within 0.2 % (0.11 %)."""
+    spec = BandwidthSpec(sigma_deg=15.0, amplitudes_Nm=(5.0,), points=10, frequency_max_rad_s=300.0)
+    ref = linear_reference(nominal, cached_controller("lqr", nominal, {}), spec)
+    grid = spec.grid()
+    for i, ch in enumerate(CHANNELS):
+        ok = [True] * spec.points
+        w_B = first_upward_crossing(grid[i], np.array(ref[ch]["S_gain"]), ok)[0]
+        w_BT = last_downward_crossing(grid[i], np.array(ref[ch]["T_gain"]), ok)[0]
+        assert w_B == pytest.approx(ref[ch]["omega_B_rad_s"], rel=5e-3), ch
+        assert w_BT == pytest.approx(ref[ch]["omega_BT_rad_s"], rel=5e-3), ch
+    a, w = 12.0, np.geomspace(0.5, 500.0, 12)
+    rise = a * LEVEL_3DB / math.sqrt(1.0 - LEVEL_3DB**2)
+    assert first_upward_crossing(w, np.abs(1j * w / (1j * w + a)), [True] * 12)[0] == pytest.approx(rise, rel=2e-3)
+
+
 def test_lqr_measurement_matches_the_linear_loop(nominal):
     """On LQR (a linear loop) the measured |S_i|, |T_i| equal python-control's within 5 % at every
-    measurable frequency, and omega_B within 5 %, per channel."""
+    measurable frequency (measured at most 1.1 %), omega_B within 1 % (measured at most 0.60 %,
+    roll) and omega_BT within 1.5 % (at most 1.26 %, roll), per channel: the crossings are found
+    on the fit of the measured points, whose own gain errors (about 1 %) are then what is left."""
     spec = BandwidthSpec(sigma_deg=15.0, amplitudes_Nm=(5.0,), points=10, frequency_max_rad_s=300.0,
                          min_window_s=1.0)
     measured = measure_bandwidth("lqr", nominal, spec, workers=2)
@@ -146,7 +168,8 @@ def test_lqr_measurement_matches_the_linear_loop(nominal):
         error = result["errors"][0]["channels"][ch]
         assert error["points"] >= 15    # most points measurable: the loop is linear, the noise tiny
         assert error["max_gain_error"] < 0.05, ch
-        assert error["omega_B_error"] < 0.05, ch
+        assert error["omega_B_error"] < 0.01, ch
+        assert error["omega_BT_error"] < 0.015, ch
         assert result["reference"][ch]["omega_B_rad_s"] is not None
 
 
