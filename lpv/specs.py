@@ -21,6 +21,10 @@ __all__ = ["Spec", "Weights", "LmiSpec", "SOLVERS"]
 SOLVERS = ("CLARABEL", "SCS")
 
 _Positive = Annotated[float, Field(gt=0.0)]
+#: the attitude-error weight [N m/rad]: the tuning families span 1e3-1e5; a larger one only overflows
+_ErrorWeight = Annotated[float, Field(gt=0.0, le=1.0e7)]
+#: the moment weight [-]
+_MomentWeight = Annotated[float, Field(gt=0.0, le=1.0e4)]
 
 
 _VALIDATING = ContextVar("_VALIDATING", default=False)
@@ -88,9 +92,12 @@ class Weights(Spec):
 
     prefix: ClassVar[str] = "weights"
 
-    W_e: tuple[_Positive, _Positive, _Positive] = Field(
-        (2000.0, 2000.0, 2000.0), description="attitude-error weight per axis [N m/rad]")
-    W_u: tuple[_Positive, _Positive, _Positive] = Field((1.0, 1.0, 1.0), description="moment weight per axis [-]")
+    W_e: tuple[_ErrorWeight, _ErrorWeight, _ErrorWeight] = Field(
+        (2000.0, 2000.0, 2000.0),
+        description="attitude-error weight per axis [N m/rad], in (0, 1e7]: 1e7 N m/rad asks for 1 N m per "
+                    "0.1 micro-radian, far past what any surface gives")
+    W_u: tuple[_MomentWeight, _MomentWeight, _MomentWeight] = Field(
+        (1.0, 1.0, 1.0), description="moment weight per axis [-], in (0, 1e4]")
 
     @field_validator("W_e", "W_u", mode="before")
     @classmethod

@@ -136,7 +136,10 @@ class DesignerPage:
             self.status.object = f"<p>Design {self.count}: designing and verifying...</p>"
             # the final status line is set here, after the worker: set by the worker, the line of a
             # design that fails at once could reach the browser before "designing" and stay hidden
-            line = await asyncio.get_running_loop().run_in_executor(None, self._design_now, False)
+            try:
+                line = await asyncio.get_running_loop().run_in_executor(None, self._design_now, False)
+            except Exception as exc:  # noqa: BLE001  (the page must answer whatever went wrong)
+                line = self._show_failed(exc)
             self.status.object = line
         finally:
             self.button.disabled = False
@@ -203,6 +206,15 @@ class DesignerPage:
         except WorkbenchError as err:
             self.diagnosis.object = views.diagnosis_html(outcome.diagnosis + [str(err)])
         return f"<p>Design {self.count}: {verdict}; answered: {timing}.</p>"
+
+    def _show_failed(self, exc: Exception) -> str:
+        """The page after a design that raised an unexpected error: the error in the diagnosis."""
+        text = str(exc).strip().splitlines()
+        self.outcome = None
+        self.table.object = ""
+        self.diagnosis.object = views.diagnosis_html(
+            [f"the design failed: {type(exc).__name__}: {text[0] if text else 'no message'}"])
+        return f"<p>Design {self.count}: failed (see the diagnosis).</p>"
 
     def _show_refused(self, line: str) -> str:
         self.outcome = None

@@ -67,7 +67,8 @@ def server():
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env={**os.environ, "MPLBACKEND": "Agg"})
     url = f"http://127.0.0.1:{port}/"
-    deadline = time.monotonic() + 30
+    # wait for the server to answer; the deadline only stops a hang (at load 6-8 it took 21 s to serve)
+    deadline = time.monotonic() + 300
     while True:
         try:
             with urllib.request.urlopen(url, timeout=2) as reply:
@@ -81,7 +82,7 @@ def server():
     yield url
     proc.send_signal(signal.SIGINT)
     try:
-        status = proc.wait(timeout=15)
+        status = proc.wait(timeout=120)
         # Ctrl-C stops the server: 0 when the server's loop takes it, 130 when it lands in the command line
         assert status in (0, 130), f"status {status}: {proc.stdout.read()}"
     finally:
@@ -187,7 +188,7 @@ def test_designer_page_matches_the_command_line(chromium, server, tmp_path, requ
 
 @pytest.mark.parametrize("port", ["0", "65536", "http"])
 def test_a_port_out_of_range_exits_2_with_one_line(port):
-    run = _workbench("designer", "--port", port, timeout=30)
+    run = _workbench("designer", "--port", port, timeout=300)
     assert run.returncode == 2
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and "--port" in lines[0]
@@ -197,7 +198,7 @@ def test_an_occupied_port_exits_2_with_one_line():
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))
         taken.listen()
-        run = _workbench("designer", "--port", str(taken.getsockname()[1]), timeout=30)
+        run = _workbench("designer", "--port", str(taken.getsockname()[1]), timeout=300)
     assert run.returncode == 2
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and "--port" in lines[0] and "in use" in lines[0]
@@ -227,6 +228,41 @@ def test_a_refused_control_is_one_line_on_the_page():
     page._design_now()
     assert "lpv.overlap_deg" in page.diagnosis.object and page.outcome.controller is None
     assert "Traceback" not in page.diagnosis.object
+
+
+@pytest.mark.parametrize("field, value, shown", [
+    ("W_e", 1e300, "weights.W_e: every entry must be in (0, 1e+07]"),
+    ("W_e", float("inf"), "W_e: must be a finite number"),
+    ("W_u", 1e300, "weights.W_u: every entry must be in (0, 10000]"),
+])
+def test_a_huge_or_infinite_weight_is_refused_on_the_page(field, value, shown):
+    import asyncio
+
+    from workbench.designer_app import DesignerPage
+
+    page = DesignerPage()
+    getattr(page, field).value = value
+    asyncio.run(page._on_design())
+    assert "answered" in page.status.object or "refused" in page.status.object
+    assert "designing" not in page.status.object
+    assert shown in page.diagnosis.object.replace("&#x27;", "'")
+
+
+def test_an_unexpected_failure_of_a_design_is_shown_not_left_designing(monkeypatch):
+    import asyncio
+
+    from workbench.designer_app import DesignerPage
+
+    page = DesignerPage()
+
+    def broken(show_status=True):
+        raise RuntimeError("solver crashed\nsecond line")
+
+    monkeypatch.setattr(page, "_design_now", broken)
+    asyncio.run(page._on_design())
+    assert page.status.object == "<p>Design 1: failed (see the diagnosis).</p>"
+    assert "the design failed: RuntimeError: solver crashed" in page.diagnosis.object
+    assert "second line" not in page.diagnosis.object and not page.button.disabled
 
 
 def test_the_flown_schedule_is_the_designed_one():
