@@ -58,12 +58,23 @@ SAMPLE_TIME_S = 0.0
 #: largest number of gains or systems, and largest order of all systems together
 MAX_POINTS, MAX_TOTAL_ORDER = 50, 200
 
+#: largest magnitude of a gain entry [N m per rad, rad/s, rad s]: 1e7 N m/rad saturates the largest
+#: surface capability (1e5 N m, vehicle.surface_moment_max) at 0.0006 deg of attitude error
+MAX_GAIN = 1e7
+#: largest magnitude of a trim moment [N m]: the largest surface capability
+MAX_TRIM_NM = 1e5
+#: largest magnitude of an entry of a point system's A, B, C or D [their units]
+MAX_SYSTEM_ENTRY = 1e9
+#: largest |pitch| of the operating attitude [deg]: the gimbal-lock guard, vehicle.pitch_limit_deg
+MAX_PITCH_DEG = 85.0
+
 #: the adapters' input vector v = [e1; e2; xi] (the design state of lpv.linearize)
 INPUT_NAMES = DESIGN_STATES
 
 
-def _as_matrix(value, rows: int | None, cols: int | None) -> tuple:
-    """``value`` as a finite float matrix of the given shape (None: any size >= 1), stored as rows."""
+def _as_matrix(value, rows: int | None, cols: int | None, bound: float) -> tuple:
+    """``value`` as a finite float matrix of the given shape (None: any size >= 1) with every entry
+    in ``[-bound, bound]``, stored as rows."""
     shape = f"{rows or 'n'} x {cols or 'n'}"
     try:
         a = np.asarray(value)
@@ -77,12 +88,19 @@ def _as_matrix(value, rows: int | None, cols: int | None) -> tuple:
         raise ValueError(f"must be a {shape} matrix (got shape {a.shape})")
     if not np.all(np.isfinite(a)):
         raise ValueError("every entry must be finite")
+    if np.any(np.abs(a) > bound):
+        raise ValueError(f"every entry must be in [{-bound:g}, {bound:g}]")
     return tuple(tuple(row) for row in a.tolist())
 
 
-def matrix(rows: int | None = None, cols: int | None = None):
-    """Annotation of a finite matrix parameter given as nested lists or an array (stored as rows)."""
-    return Annotated[tuple[tuple[float, ...], ...], BeforeValidator(lambda v: _as_matrix(v, rows, cols))]
+def matrix(rows: int | None = None, cols: int | None = None, *, bound: float = MAX_SYSTEM_ENTRY):
+    """Annotation of a finite matrix parameter given as nested lists or an array (stored as rows),
+    every entry in ``[-bound, bound]``."""
+    return Annotated[tuple[tuple[float, ...], ...], BeforeValidator(lambda v: _as_matrix(v, rows, cols, bound))]
+
+
+#: a sweep of the schedule's tables: the vehicle's sweep range [deg]
+SweepDeg = Annotated[float, Field(ge=0.0, le=60.0)]
 
 
 def midpoints(points_deg) -> tuple[float, ...]:
@@ -161,17 +179,27 @@ def _point_system(field: str, value) -> PointSystem:
 class _ScheduleParams(Parameters):
     """Regions, blending bands, trim table and linearisation attitude, shared by both adapters."""
 
-    boundaries_deg: tuple[float, ...] = Field((), description="interior region boundaries, increasing, "
-                                              "one fewer than the gains or systems [deg]")
-    overlap_deg: float = Field(0.0, ge=0.0, description="half-width of the blending band at each boundary, "
-                               "less than half a region [deg]")
-    trim_sweep_deg: tuple[float, ...] = Field((15.0,), description="sweeps of the trim table, increasing [deg]")
-    trim_u_Nm: matrix(None, NU) = Field(((0.0, 0.0, 0.0),), validate_default=True,
-                                        description="trim moment u_trim per trim-table sweep, n_t x 3 [N m]")
-    attitude_deg: vector(3) = Field((0.0, 10.15, 0.0), description="operating attitude of the loops "
-                                    "(lpv.loops), |pitch| < 85 [deg]")
+    boundaries_deg: tuple[SweepDeg, ...] = Field((), description="interior region boundaries, increasing, "
+                                                 "one fewer than the gains or systems (the vehicle's sweeps) [deg]")
+    overlap_deg: float = Field(0.0, ge=0.0, le=30.0, description="half-width of the blending band at each "
+                               "boundary, less than half a region (of the 60 deg sweep range) [deg]")
+    trim_sweep_deg: tuple[SweepDeg, ...] = Field((15.0,), description="sweeps of the trim table, increasing "
+                                                 "(the vehicle's sweeps) [deg]")
+    trim_u_Nm: matrix(None, NU, bound=MAX_TRIM_NM) = Field(((0.0, 0.0, 0.0),), validate_default=True,
+                                                           description="trim moment u_trim per trim-table sweep, "
+                                                           "n_t x 3, within the largest surface capability [N m]")
+    attitude_deg: vector(3, ge=-180.0, le=180.0) = Field((0.0, 10.15, 0.0), description="operating attitude of "
+                                                         "the loops (lpv.loops), |pitch| < 85, the gimbal-lock "
+                                                         "guard [deg]")
     #: the field without a default, and what it holds (named by the error when it is missing)
     required: ClassVar[tuple[str, str]] = ("", "")
+
+    @model_validator(mode="after")
+    def _pitch_below_the_guard(self):
+        if not abs(self.attitude_deg[1]) < MAX_PITCH_DEG:
+            raise ValueError(f"attitude_deg: the pitch must satisfy |pitch| < {MAX_PITCH_DEG:g} deg, the gimbal-lock "
+                             f"guard (got {self.attitude_deg[1]:g})")
+        return self
 
     @model_validator(mode="before")
     @classmethod
@@ -347,8 +375,9 @@ class LtiGains(_Adapter):
     state_units = ("rad s",) * 3
 
     class Params(_ScheduleParams):
-        gains: tuple[matrix(NU, NXD), ...] = Field(description="one 3 x 9 gain per region or grid point, on "
-                                                   "[e1; e2; xi] [N m per rad, rad/s, rad s]")
+        gains: tuple[matrix(NU, NXD, bound=MAX_GAIN), ...] = Field(description="one 3 x 9 gain per region or "
+                                                                   "grid point, on [e1; e2; xi], entries within "
+                                                                   "1e7 [N m per rad, rad/s, rad s]")
         required = ("gains", "one 3 x 9 gain per region")
 
     def __init__(self, nominal, **params):

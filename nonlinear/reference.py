@@ -35,8 +35,10 @@ class Reference(Description):
     phase_rad: entries(3, ge=-TWO_PI, le=TWO_PI) = Field((0.0, 0.0, 0.0), description="sinusoid phases [rad]")
     sweep_start_deg: float = Field(10.0, ge=0.0, le=60.0, description="sweep command before the manoeuvre [deg]")
     sweep_end_deg: float = Field(20.0, ge=0.0, le=60.0, description="sweep command after the manoeuvre [deg]")
-    sweep_t0_s: float = Field(0.0, ge=0.0, description="start of the sweep manoeuvre [s]")
-    sweep_duration_s: float = Field(10.0, gt=0.0, description="duration of the sweep manoeuvre [s]")
+    sweep_t0_s: float = Field(0.0, ge=0.0, le=3600.0, description="start of the sweep manoeuvre (at most the "
+                              "longest run, scenario.duration_s <= 3600 s) [s]")
+    sweep_duration_s: float = Field(10.0, ge=1e-3, le=3600.0, description="duration of the sweep manoeuvre (from "
+                                    "1 ms, a step, to the longest run) [s]")
 
     def pack(self) -> np.ndarray:
         """Flat reference parameters (layout.R_*)."""

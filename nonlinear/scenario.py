@@ -169,12 +169,17 @@ class SensorNoise(Description):
     channels are independent, and a run is reproduced exactly by its seed.
     """
 
-    seed: int = Field(0, ge=0, description="seed of the noise streams")
+    seed: int = Field(0, ge=0, le=2**63 - 1, description="seed of the noise streams (a 64-bit integer) [-]")
     attitude_std_deg: float = Field(0.0, ge=0.0, le=10.0, description="noise standard deviation of each attitude angle per sample [deg]")
     rate_std_deg_s: float = Field(0.0, ge=0.0, le=100.0, description="noise standard deviation of each body rate per sample [deg/s]")
-    bandwidth_hz: float = Field(math.inf, gt=0.0, allow_inf_nan=True, description="noise bandwidth f_c [Hz] (inf: white)")
-    attitude_bias_deg: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="attitude measurement bias [deg]")
-    rate_bias_deg_s: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="body-rate measurement bias [deg/s]")
+    bandwidth_hz: float = Field(math.inf, ge=1e-3, allow_inf_nan=True, description="noise bandwidth f_c (inf: white; "
+                                "below 1 mHz the noise is a drifting bias, give it as one) [Hz]")
+    attitude_bias_deg: entries(3, ge=-10.0, le=10.0) = Field((0.0, 0.0, 0.0), description="attitude measurement bias "
+                                                            "(an aligned inertial unit's is below 0.1 deg; 10 deg is a "
+                                                            "gross misalignment) [deg]")
+    rate_bias_deg_s: entries(3, ge=-10.0, le=10.0) = Field((0.0, 0.0, 0.0), description="body-rate measurement bias "
+                                                          "(a tactical gyro's is about 0.003 deg/s, a consumer MEMS "
+                                                          "gyro's below 1 deg/s) [deg/s]")
     attitude_quantum_deg: float = Field(0.0, ge=0.0, le=1.0, description="attitude quantisation step [deg] (0: none)")
     rate_quantum_deg_s: float = Field(0.0, ge=0.0, le=10.0, description="body-rate quantisation step [deg/s] (0: none)")
 
@@ -236,21 +241,19 @@ class FlightComputer(Description):
     0.0014 LQR, 0 for the stateless PD), and the difference halves with the step.
     """
 
-    sample_time_s: float = Field(0.0, ge=0.0, le=0.1, description="controller sample time T_s [s] (0: every simulation step)")
+    sample_time_s: float = Field(0.0, ge=0.0, le=0.1, description="controller sample time T_s (0: every simulation step; "
+                                 "10 Hz is the slowest attitude loop of this vehicle class; at most the run's duration) [s]")
     update: Literal["continuous", "discrete"] = Field("continuous", description="controller-state update")
-    delay_s: float = Field(0.0, ge=0.0, le=1.0, description="sensor-to-command delay [s]")
+    delay_s: float = Field(0.0, ge=0.0, le=1.0, description="sensor-to-command delay (1 s is 40 periods of the actuator "
+                           "bandwidth; shorter than the run) [s]")
     noise: SensorNoise = Field(default_factory=SensorNoise, description="sensor noise, bias and quantisation")
-    command_gain: tuple[float, float, float] = Field((1.0, 1.0, 1.0), description="factor k_i on each axis's moment command [-]")
-    command_delay_s: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="added delay tau_i of each axis's moment command [s]")
-    command_reference_Nm: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="moment command u*_i about which command_gain scales [N m]")
-
-    @model_validator(mode="after")
-    def _check(self):
-        if not all(0.0 < k <= 100.0 for k in self.command_gain):
-            raise ValueError(f"command_gain: each factor must lie in (0, 100] (got {self.command_gain})")
-        if not all(0.0 <= d <= 1.0 for d in self.command_delay_s):
-            raise ValueError(f"command_delay_s: each delay must lie in [0, 1] s (got {self.command_delay_s})")
-        return self
+    command_gain: entries(3, gt=0.0, le=100.0) = Field((1.0, 1.0, 1.0), description="factor k_i on each axis's moment "
+                                                      "command (100: +40 dB, past any gain margin searched) [-]")
+    command_delay_s: entries(3, ge=0.0, le=1.0) = Field((0.0, 0.0, 0.0), description="added delay tau_i of each axis's "
+                                                       "moment command (as delay_s; shorter than the run) [s]")
+    command_reference_Nm: entries(3, ge=-1e5, le=1e5) = Field((0.0, 0.0, 0.0), description="moment command u*_i about "
+                                                             "which command_gain scales (within the largest surface "
+                                                             "capability, vehicle.surface_moment_max <= 1e5) [N m]")
 
     @property
     def perturbed(self) -> bool:
@@ -290,6 +293,11 @@ def _steps(delay_s: float, dt_s: float) -> float:
     return float(whole) if abs(steps - whole) <= WHOLE_STEP_TOLERANCE * max(whole, 1) else steps
 
 
+#: least nominal surface effectiveness factor at a commanded sweep: the allocation divides by it,
+#: and below a tenth of its capability a surface no longer controls the vehicle
+MIN_EFFECTIVENESS_FACTOR = 0.1
+
+
 class Scenario(Description):
     """One simulated flight.
 
@@ -320,6 +328,15 @@ class Scenario(Description):
             raise ValueError(f"reference: commanded |pitch| must stay < vehicle.pitch_limit_deg = {limit} deg")
         if self.dt_s > self.duration_s:
             raise ValueError(f"dt_s: must be <= duration_s = {self.duration_s} s (got {self.dt_s})")
+        fc = self.flight_computer
+        if fc.sample_time_s > self.duration_s:
+            raise ValueError(f"flight_computer.sample_time_s: must be <= scenario.duration_s = {self.duration_s:g} s "
+                             f"(got {fc.sample_time_s:g})")
+        for name, delay in (("delay_s", fc.delay_s), ("command_delay_s", max(fc.command_delay_s))):
+            if delay >= self.duration_s:
+                raise ValueError(f"flight_computer.{name}: must be < scenario.duration_s = {self.duration_s:g} s "
+                                 f"(got {delay:g})")
+        self._check_effectiveness()
         try:
             self.flight_computer.sample_steps(self.dt_s)
         except ConfigError as exc:
@@ -329,6 +346,17 @@ class Scenario(Description):
         except ConfigError as exc:
             raise ValueError(f"mismatch: gives an invalid plant (the vehicle with this mismatch): {exc}") from None
         return self
+
+    def _check_effectiveness(self) -> None:
+        """The nominal surface effectiveness ``1 + effectiveness_slope s`` must stay at least
+        :data:`MIN_EFFECTIVENESS_FACTOR` at every commanded sweep: the allocation divides by it."""
+        v, ref = self.vehicle, self.reference
+        for sweep in (ref.sweep_start_deg, ref.sweep_end_deg):   # linear in the sweep: its ends
+            factor = 1.0 + v.effectiveness_slope * (sweep - v.sweep0_deg) / v.sweep_unit_deg
+            if factor < MIN_EFFECTIVENESS_FACTOR:
+                raise ValueError(f"vehicle.effectiveness_slope: the effectiveness factor 1 + slope s must be >= "
+                                 f"{MIN_EFFECTIVENESS_FACTOR:g} at every commanded sweep (reference.sweep_start_deg "
+                                 f"to sweep_end_deg; {factor:.4g} at {sweep:g} deg; got {v.effectiveness_slope:g})")
 
     @property
     def plant(self) -> VehicleModel:

@@ -85,11 +85,14 @@ class VehicleModel(Description):
     dCm0_slope: float = Field(-0.002, ge=-0.1, le=0.1, description="Delta C_m0 = dCm0_slope s [-]")
     # control surfaces (virtual)
     surface_limit_deg: float = Field(20.0, gt=0.0, le=60.0, description="deflection limit |delta_2| [deg]")
-    surface_moment_max: tuple[float, float, float] = Field((250.0, 250.0, 250.0), description="moment at the deflection limit at sweep0, per axis [N m]")
+    surface_moment_max: entries(3, ge=1.0, le=1e5) = Field((250.0, 250.0, 250.0), description="moment at the deflection limit at sweep0, per axis "
+                                                           "(from 1 N m, a surface that still moves the vehicle, to 1e5 N m, 400 times "
+                                                           "the paper's 250; the allocation divides by it) [N m]")
     effectiveness_slope: float = Field(-0.1, ge=-0.9, le=1.0, description="effectiveness factor 1 + slope s [-]")
-    surface_rate_limit_deg_s: float = Field(math.inf, gt=0.0, allow_inf_nan=True, description="surface rate limit R [deg/s] "
+    surface_rate_limit_deg_s: float = Field(math.inf, ge=1.0, allow_inf_nan=True, description="surface rate limit R "
                                             "(inf: none, the paper's idealisation; realistic for this actuator class: "
-                                            "nonlinear.scenario.REALISTIC_SURFACE_RATE_LIMIT_DEG_S = 400)")
+                                            "nonlinear.scenario.REALISTIC_SURFACE_RATE_LIMIT_DEG_S = 400; below 1 deg/s "
+                                            "a surface does not cross its range within a run) [deg/s]")
     actuator_freq_hz: float = Field(25.0, gt=0.0, le=500.0, description="surface actuator natural frequency [Hz]")
     actuator_damping: float = Field(0.7, gt=0.0, le=5.0, description="surface actuator damping ratio [-]")
     sweep_freq_hz: float = Field(0.5, gt=0.0, le=50.0, description="sweep mechanism natural frequency [Hz] (reconstruction)")

@@ -161,9 +161,9 @@ def validation_error(exc: ValidationError, prefix: str, model: type[BaseModel]) 
     if message.startswith("Value error, "):
         message = message[len("Value error, "):]
         holder = _model_at(model, (*loc, "")) if loc else model
-        name, sep, rest = message.partition(": ")
-        if sep and holder is not None and name in holder.model_fields:
-            loc, message, value = (*loc, name), rest, ...
+        name, sep, rest = message.partition(": ")   # a dotted name: a field of a nested model
+        if sep and holder is not None and name.split(".")[0] in holder.model_fields:
+            loc, message, value = (*loc, *name.split(".")), rest, ...
     if kind in _BOUND_ERRORS and len(loc) >= 2 and isinstance(loc[-1], int):   # an entry of a tuple field
         holder = _model_at(model, loc[:-1])
         row = _entry_row(holder, str(loc[-2])) if holder is not None else None

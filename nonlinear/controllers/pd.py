@@ -112,8 +112,8 @@ class PD(Controller):
     name = "pd"
 
     class Params(Parameters):
-        k_p: float = Field(4.0, ge=0.0, description="proportional gain on e1 [1/s^2]")
-        k_d: float = Field(4.0, ge=0.0, description="derivative gain on e2 [1/s]")
+        k_p: float = Field(4.0, ge=0.0, le=1e4, description="proportional gain on e1 (1e4: a 100 rad/s loop, near the 157 rad/s actuator) [1/s^2]")
+        k_d: float = Field(4.0, ge=0.0, le=1e3, description="derivative gain on e2 (1e3: a pole beyond the actuator's 157 rad/s) [1/s]")
         feedback_linearisation: bool = Field(True, description="cancel the nominal dynamics; False leaves the PD part alone")
 
     signal_names, signal_units = SIGNALS.names, SIGNALS.units

@@ -201,7 +201,7 @@ def test_bad_controller_tables(tmp_path, text, name, field, rule):
 
 @pytest.mark.parametrize("params, field, rule", [
     ({"k_q": 1.0}, "pd.k_q", "did you mean 'k_p'"),
-    ({"k_p": -1.0}, "pd.k_p", ">= 0"),
+    ({"k_p": -1.0}, "pd.k_p", "must be in [0, 10000]"),
     ({"k_d": math.nan}, "pd.k_d", "finite"),
     ({"k_d": "stiff"}, "pd.k_d", "must be a number, not a str"),
     ({"k_d": None}, "pd.k_d", "must be a valid number"),
