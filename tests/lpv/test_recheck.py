@@ -4,9 +4,12 @@ lpv.recheck imports only NumPy and SciPy. Its H-infinity norm is first trusted
 on systems with a known norm (a first-order lag, 1; a second-order resonance,
 ``1 / (2 zeta sqrt(1 - zeta^2))``); then, on a two-region design written by
 ``lpv design --json --out``, its decay rates, H-infinity norms, effort and scaled
-gain norms must agree with the design's own figures to 1e-6 relative, and a file
-whose gain was altered must fail. ``lpv design --config`` reads the same design
-from TOML with the options' validation.
+gain norms must agree with the design's own figures to 1e-6 relative. Every tampering
+of the gain or the certificate fails with status 1 (K x 10, K x 1.05 consistently or in
+``synthesis.K`` alone, a third of K with the figures rewritten to match), as does a file
+that certifies nothing; every input that is not a regional design file is one line with
+status 2. ``lpv design --config`` reads the same design from TOML with the options'
+validation.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ def test_recheck_imports_only_numpy_and_scipy():
     roots = {(n.module if isinstance(n, ast.ImportFrom) else a.name).split(".")[0]
              for n in ast.walk(tree) if isinstance(n, (ast.Import, ast.ImportFrom))
              for a in (n.names if isinstance(n, ast.Import) else [n])}
-    assert roots <= {"__future__", "json", "sys", "numpy", "scipy"}
+    assert roots <= {"__future__", "argparse", "json", "os", "stat", "sys", "numpy", "scipy"}
 
 
 @pytest.mark.parametrize("zeta", [0.05, 0.2, 0.5])
@@ -59,20 +62,172 @@ def test_every_certificate_is_recomputed_from_the_file_alone(design_file, capsys
     results = recheck(design_file)
     assert len(results) == 2
     for r in results:
-        assert r["certified"] and r["residual"] <= 1e-6
+        assert r["certified"] and r["checked"] and r["residual"] <= 1e-6 and not r["problems"]
         assert r["max_relative_difference"] <= 1e-6
     assert lpv.recheck.main([str(design_file)]) == 0
+    out, err = capsys.readouterr()
+    lines = out.splitlines()
+    assert err == "" and len(lines) == 4
+    assert "trusts the file's design plants A, B, Bw, C, D" in lines[0] and "the gain K" in lines[0]
+    assert [line.split(": ")[:2] for line in lines[1:3]] == [["region 1", "re-checked"],
+                                                             ["region 2", "re-checked"]]
+    assert lines[3] == "re-checked: all 2 regions"
 
 
-def test_an_altered_gain_fails_the_recheck(design_file, tmp_path):
-    report = json.loads(design_file.read_text())
-    for point in report["regions"][0]["grid_points"]:
-        point["K"] = (0.3 * np.array(point["K"])).tolist()     # a third of the gain: slower, larger H-inf
+def _scaled_gain(report, factor, *, everywhere=True):
+    """The gain of region 1 scaled: in synthesis.K and (everywhere) the K of each grid point."""
+    region = report["regions"][0]
+    region["synthesis"]["K"] = (factor * np.array(region["synthesis"]["K"])).tolist()
+    if everywhere:
+        for point in region["grid_points"]:
+            point["K"] = region["synthesis"]["K"]
+    return report
+
+
+def _uncertified(report, keep_regions=True):
+    for region in report["regions"]:
+        region["synthesis"]["certified"] = False
+    if not keep_regions:
+        report["regions"] = []
+    return report
+
+
+def _third_gain_with_matching_figures(report):
+    """A third of the gain at every grid point, with the file's decay and H-inf figures rewritten
+    to those of the new gain (slower, larger H-inf): only the certificate check can see it."""
+    report = _scaled_gain(report, 0.3)
+    region = report["regions"][0]
+    K = np.array(region["synthesis"]["K"])
+    for point in region["grid_points"]:
+        A, B, Bw, C, D = (np.array(point[k]) for k in ("A", "B", "Bw", "C", "D"))
+        point["decay"] = float(-np.max(np.linalg.eigvals(A + B @ K).real))
+        point["hinf"] = hinf_norm(A + B @ K, Bw, C + D @ K)
+    return report
+
+
+def _replace(path, value):
+    def edit(report):
+        target = report
+        for key in path[:-1]:
+            target = target[key]
+        target[path[-1]] = value
+        return report
+    return edit
+
+
+def _delete(path):
+    def edit(report):
+        target = report
+        for key in path[:-1]:
+            target = target[key]
+        del target[path[-1]]
+        return report
+    return edit
+
+
+# a failed check: exit 1, the region's line says FAILS and why
+FAILED_CHECKS = {
+    "K x 10": (lambda r: _scaled_gain(r, 10.0), "region 1: FAILS: LMI residual"),
+    "K x 1.05": (lambda r: _scaled_gain(r, 1.05), "region 1: FAILS: LMI residual"),
+    "K x 1.05 in synthesis.K only": (lambda r: _scaled_gain(r, 1.05, everywhere=False),
+                                     "the K of a grid point is not the region's gain synthesis.K"),
+    "a third of K, figures rewritten": (_third_gain_with_matching_figures, "region 1: FAILS:"),
+    "K x 1e300": (lambda r: _scaled_gain(r, 1e300), "region 1: FAILS:"),
+    "X replaced": (_replace(["regions", 1, "synthesis", "X"], (2 * np.eye(9)).tolist()),
+                   "region 2: FAILS:"),
+    "decay figure edited": (_replace(["regions", 0, "grid_points", 0, "decay"], 9.0),
+                            "the file's figures differ"),
+    "nothing certified": (_uncertified, "FAILS: nothing certified"),
+    "one region not certified": (_replace(["regions", 1, "synthesis", "certified"], False),
+                                 "region 2: FAILS: not certified in the file"),
+}
+
+
+@pytest.mark.parametrize("case", list(FAILED_CHECKS))
+def test_a_failed_check_exits_1_and_says_which(design_file, tmp_path, capsys, case):
+    edit, words = FAILED_CHECKS[case]
     bad = tmp_path / "bad.json"
-    bad.write_text(json.dumps(report))
-    first = recheck(report)[0]
-    assert first["max_relative_difference"] > 1e-3
-    assert lpv.recheck.main([str(bad)]) == 1
+    bad.write_text(json.dumps(edit(json.loads(design_file.read_text()))))
+    capsys.readouterr()
+    assert lpv.recheck.main([str(bad)]) == 1, case
+    out, err = capsys.readouterr()
+    assert err == "" and words in out, (case, out)
+    assert out.splitlines()[-1].startswith("FAILS:"), case
+
+
+def _pdlf_report():
+    from lpv.pdlf_design import PdlfSpec
+    return {"spec": PdlfSpec().as_dict(), "certified": True, "synthesis": {}, "grid_points": []}
+
+
+# input that is not a regional design file: exit 2, one line naming the field or the file
+BAD_FILES = {
+    "missing file": (None, "does not exist"),
+    "empty file": (b"", "is empty"),
+    "binary file": (bytes(range(256)) * 4, "is not UTF-8 text"),
+    "not JSON": (b"{regions: 1", "is not JSON"),
+    "a JSON list": (b"[1, 2]", "holds a JSON list"),
+    "no regions": (lambda r: _uncertified(r, keep_regions=False), "file.regions: holds no region"),
+    "NaN in A": (_replace(["regions", 0, "grid_points", 1, "A", 2, 3], float("nan")),
+                 "regions[0].grid_points[1].A: holds a value that is not a finite number"),
+    "inf in K": (_replace(["regions", 0, "synthesis", "K", 0, 0], float("inf")),
+                 "regions[0].synthesis.K: holds a value that is not a finite number"),
+    "NaN decay spec": (_replace(["spec", "lmi", "decay"], float("nan")),
+                       "spec.lmi.decay: must be a finite"),
+    "missing X": (_delete(["regions", 1, "synthesis", "X"]), "regions[1].synthesis.X: missing"),
+    "missing spec": (_delete(["spec"]), "file.spec: missing"),
+    "missing regions": (_delete(["regions"]), "file.regions: missing"),
+    "K of the wrong shape": (_replace(["regions", 0, "synthesis", "K"], [[1.0, 2.0]]),
+                             "regions[0].synthesis.K: must have shape (3, 9)"),
+    "a region that is a number": (_replace(["regions", 0], 7), "regions[0]: must be an object"),
+    "certified as text": (_replace(["regions", 0, "synthesis", "certified"], "yes"),
+                          "regions[0].synthesis.certified: must be a bool"),
+    "the pdlf JSON": (lambda r: _pdlf_report(), "a rate-bounded design (lpv design --method pdlf)"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_FILES))
+def test_a_file_that_is_not_a_regional_design_is_one_line_exit_2(design_file, tmp_path, capsys,
+                                                                 case):
+    content, words = BAD_FILES[case]
+    path = tmp_path / "design.json"
+    if callable(content):
+        path.write_text(json.dumps(content(json.loads(design_file.read_text()))))
+    elif content is not None:
+        path.write_bytes(content)
+    capsys.readouterr()
+    assert lpv.recheck.main([str(path)]) == 2, case
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and err.startswith("error: "), (case, err)
+    assert words in err, (case, err)
+
+
+@pytest.mark.parametrize("kind", ["folder", "fifo", "device"])
+def test_a_folder_a_named_pipe_or_an_endless_device_is_refused_unread(tmp_path, kind):
+    # in a subprocess with a deadline: a blocking open of the pipe, or an unbounded read of the
+    # device, would hang or exhaust memory instead of answering
+    import os
+    import subprocess
+    import sys
+    path = {"folder": tmp_path, "fifo": tmp_path / "pipe", "device": Path("/dev/zero")}[kind]
+    if kind == "fifo":
+        os.mkfifo(path)
+    root = Path(lpv.recheck.__file__).resolve().parents[1]
+    done = subprocess.run([sys.executable, "-m", "lpv.recheck", str(path)], capture_output=True,
+                          text=True, timeout=120, cwd=root)
+    words = {"folder": "is a folder", "fifo": "is a named pipe", "device": "is a device"}[kind]
+    assert done.returncode == 2 and done.stdout == "" and done.stderr.count("\n") == 1
+    assert words in done.stderr
+
+
+def test_help_and_bad_arguments(capsys):
+    assert lpv.recheck.main(["--help"]) == 0
+    out, _ = capsys.readouterr()
+    assert out.startswith("usage: python -m lpv.recheck") and "Exit 0" in out
+    for argv in ([], ["a.json", "b.json"], ["--frobnicate", "a.json"]):
+        assert lpv.recheck.main(argv) == 2
+        out, err = capsys.readouterr()
+        assert out == "" and err.count("\n") == 1 and err.startswith("error: "), argv
 
 
 def test_design_from_a_config_file_with_options_overriding(tmp_path, capsys):
