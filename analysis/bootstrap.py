@@ -82,3 +82,37 @@ def percentile_interval(values, q: float, *, resamples: int = 2000, confidence: 
     tail = (1.0 - confidence) / 2.0
     low, high = np.quantile(stats, [tail, 1.0 - tail], method="inverted_cdf")
     return Interval(estimate, float(low), float(high), confidence, int(sample.size))
+
+
+def fraction_interval(met, *, resamples: int = 2000, confidence: float = 0.95, seed: int = 0) -> Interval:
+    """The fraction of a sample that meets a criterion, and its percentile-bootstrap interval.
+
+    Parameters
+    ----------
+    met : array_like of bool
+        Per run, whether it meets the criterion.
+    resamples : int
+        Bootstrap resamples, in [100, 100000].
+    confidence : float
+        Coverage of the interval, in (0, 1).
+    seed : int
+        Seed of the resampling.
+
+    Returns
+    -------
+    Interval
+        The fraction [-] and its interval (both ends equal when every run or none meets it: the
+        percentile bootstrap cannot widen a sample without variation); NaN for an empty sample.
+    """
+    if not 0.0 < confidence < 1.0:
+        raise ConfigError("confidence", "must be in (0, 1)", confidence)
+    if not isinstance(resamples, int) or not 100 <= resamples <= 100_000:
+        raise ConfigError("resamples", "must be an integer in [100, 100000]", resamples)
+    sample = np.asarray(met, dtype=bool).ravel().astype(float)
+    if sample.size == 0:
+        return Interval(float("nan"), float("nan"), float("nan"), confidence, 0)
+    rng = np.random.default_rng(seed)
+    means = sample[rng.integers(0, sample.size, size=(resamples, sample.size))].mean(axis=1)
+    tail = (1.0 - confidence) / 2.0
+    low, high = np.quantile(means, [tail, 1.0 - tail], method="inverted_cdf")
+    return Interval(float(sample.mean()), float(low), float(high), confidence, int(sample.size))

@@ -298,9 +298,35 @@ def _realistic_bandwidth(realistic: dict, judge) -> dict:
     return {"measured": judged["measured"], "holds": judged["holds"]}
 
 
+def montecarlo_verdict(entry: dict, setting: str) -> dict:
+    """A claim judged over the Monte Carlo runs: ``{"setting", "measured", "holds", ...entry}``.
+
+    Parameters
+    ----------
+    entry : dict
+        :func:`analysis.montecarlo_tables.montecarlo_claim_fractions`' entry of the claim:
+        ``runs``, ``met``, ``diverged`` and ``fraction`` (an Interval dict: ``estimate``, ``low``,
+        ``high``, ``confidence``).
+    setting : str
+        The Monte Carlo's setting, stated with the verdict.
+
+    Returns
+    -------
+    dict
+        The entry with ``setting``, ``measured`` (runs that meet the claim, the fraction and its
+        bootstrap interval, the diverged runs) and ``holds`` (every run meets it).
+    """
+    f = entry["fraction"]
+    measured = (f"{entry['met']} of {entry['runs']} runs meet it: fraction {f['estimate']:.2f} "
+                f"({100 * f['confidence']:g} % bootstrap interval {f['low']:.2f}-{f['high']:.2f})"
+                + (f"; {entry['diverged']} diverged" if entry["diverged"] else ""))
+    return {**entry, "setting": setting, "measured": measured, "holds": entry["met"] == entry["runs"]}
+
+
 def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict | None = None,
            c2_ablation: dict | None = None, sweeps_deg=(), ratio_max: float = 0.2,
-           variation_max: float = 0.1, realistic: dict | None = None) -> list[dict]:
+           variation_max: float = 0.1, realistic: dict | None = None, montecarlo: dict | None = None,
+           montecarlo_setting: str = "Monte Carlo") -> list[dict]:
     """Claims C1-C5 and the engineering rows from the paper runs' metrics and the studies.
 
     A missing study leaves its claim out.
@@ -330,6 +356,11 @@ def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict
         "bandwidth": PT-ADP's bandwidth entry measured there, or None with ``"bandwidth_note"``
         saying why}``. C2, C5 and E1 then carry ``"realistic": {"measured", "holds"}`` (``holds``
         None for a row not judged there, with the reason as ``measured``).
+    montecarlo : dict, optional
+        :func:`analysis.montecarlo_tables.montecarlo_claim_fractions`: C1 and C2 then carry
+        ``"montecarlo"`` (:func:`montecarlo_verdict`).
+    montecarlo_setting : str
+        The Monte Carlo's setting, stated with those verdicts.
 
     Returns
     -------
@@ -358,4 +389,7 @@ def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict
                 claim["realistic"] = realistic_accuracy(realistic.get("metrics"))
             elif claim["id"] in judges:
                 claim["realistic"] = _realistic_bandwidth(realistic, judges[claim["id"]])
+    for claim in out:
+        if montecarlo and claim["id"] in montecarlo:
+            claim["montecarlo"] = montecarlo_verdict(montecarlo[claim["id"]], montecarlo_setting)
     return out

@@ -20,6 +20,7 @@ from analysis.ablation import c2_ablation
 from analysis.backends import parallel_map
 from analysis.claims import claims
 from analysis.lemma1 import lemma1_study
+from analysis.montecarlo_tables import MONTECARLO_SETTING, montecarlo_claim_fractions, montecarlo_percentiles
 from analysis.progress import progress_mode, stage_line
 from analysis.trim import scenario_trim, trim_check
 from safeio.description import validation_error
@@ -198,10 +199,14 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
             bar("Monte Carlo")
             fair_studies = _fair_comparison(scenario, settings, params, metrics, workers, bar)
             realistic = fair_studies["realistic"]["methods"].get("ptadp", {}).get("realistic", {})
+            mc_claims = None if mc is None else montecarlo_claim_fractions(
+                mc["table"], T_c, resamples=settings.bootstrap_resamples, seed=settings.seed)
             claim_rows = claims(metrics, T_c, c4=c4, bandwidth=bw_study.get("ptadp"), c2_ablation=ablation,
                                 sweeps_deg=settings.bandwidth_sweeps_deg, ratio_max=settings.bandwidth_ratio_max,
                                 variation_max=settings.bandwidth_variation_max,
-                                realistic={"metrics": realistic.get("metrics"), "bandwidth": bw_realistic["ptadp"]})
+                                realistic={"metrics": realistic.get("metrics"), "bandwidth": bw_realistic["ptadp"]},
+                                montecarlo=mc_claims,
+                                montecarlo_setting=MONTECARLO_SETTING.format(runs=settings.montecarlo_runs))
             sections = [
                 paper.claims_section(claim_rows),
                 paper.comparison_section(results, failures, metrics, T_c, fig_files),
@@ -281,8 +286,8 @@ def _montecarlo(scenario, settings, params):
     backend = "serial" if settings.workers == 1 else "processes"
     table = run_study(study, backend=backend, workers=settings.workers, progress=False)
     return {"table": table, "summary": summary(table, methods), "distributions": DEFAULT_UNCERTAINTY,
-            "percentiles": studies.montecarlo_percentiles(table, methods, resamples=settings.bootstrap_resamples,
-                                                          seed=settings.seed)}
+            "percentiles": montecarlo_percentiles(table, methods, resamples=settings.bootstrap_resamples,
+                                                  seed=settings.seed)}
 
 
 def _fair_comparison(scenario, settings, params, metrics, workers, bar) -> dict:
