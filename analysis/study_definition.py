@@ -27,6 +27,7 @@ from hmv.registry import REGISTRY, make_controller
 from nonlinear.scenario import Scenario, build_scenario
 from safeio.description import validation_error
 from safeio.errors import ConfigError, unknown_name
+from safeio.files import read_regular_text
 
 
 @dataclass(frozen=True, eq=False)
@@ -332,6 +333,10 @@ def check_runs(study: Study) -> None:
             raise ConfigError(f"run {run}", f"its parameters ({shown}) give an invalid scenario: {exc}") from None
 
 
+#: the largest study.json read [bytes]
+MAX_STUDY_FILE_BYTES = 16 * 2**20
+
+
 def load_study(out) -> Study:
     """The study saved in an output folder (``study.json``).
 
@@ -346,9 +351,10 @@ def load_study(out) -> Study:
         The study, validated.
     """
     path = Path(out) / "study.json"
-    if not path.is_file():
+    if not path.exists() and not path.is_symlink():
         raise ConfigError("out", "holds no study.json", str(out))
+    text = read_regular_text(path, MAX_STUDY_FILE_BYTES, "out")  # a pipe or a device: one line
     try:
-        return Study.from_dict(json.loads(path.read_text())["study"])
-    except (json.JSONDecodeError, KeyError, TypeError):
+        return Study.from_dict(json.loads(text)["study"])
+    except (json.JSONDecodeError, KeyError, TypeError, RecursionError):
         raise ConfigError("out", "study.json is not a study written by run_study", str(path)) from None

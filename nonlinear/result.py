@@ -15,7 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
+from safeio.errors import ConfigError
 from safeio.files import atomic_open
+from safeio.npz import read_npz
+
+#: the largest saved run read [bytes], on disk and once unpacked (an hour of 50 signals at 1 kHz
+#: takes 1.4 GB)
+MAX_RESULT_BYTES = 4 * 2**30
 
 
 _LETTER = {"gamma": "roll", "phi": "pitch", "psi": "yaw"}
@@ -130,11 +136,33 @@ class SimResult:
 
     @classmethod
     def load(cls, path) -> "SimResult":
-        """Read a result written by :meth:`save`."""
-        with np.load(Path(path), allow_pickle=False) as data:
+        """Read a result written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : str or path-like
+            The ``.npz`` file: a regular file of at most :data:`MAX_RESULT_BYTES`, checked on
+            its declared array sizes before any is unpacked (:func:`safeio.npz.read_npz`).
+
+        Returns
+        -------
+        SimResult
+            The saved run.
+
+        Raises
+        ------
+        ConfigError
+            On ``path``: not a regular file, not a saved run, too large, truncated or damaged.
+        """
+        data = read_npz(path, "path", max_file_bytes=MAX_RESULT_BYTES,
+                        max_array_bytes=MAX_RESULT_BYTES)
+        try:
             header = json.loads(str(data["__header__"]))
             signals = {n: data[f"s_{i}"] for i, n in enumerate(header["names"])}
             return cls(data["__t__"], signals, header["units"], header["meta"])
+        except (KeyError, TypeError, ValueError, AttributeError):
+            raise ConfigError("path", "is not a run saved by the workbench (its header or arrays "
+                                      "are missing or damaged)", str(path)) from None
 
     def __repr__(self) -> str:
         if self.t.size == 0:

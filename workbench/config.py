@@ -29,6 +29,7 @@ from pathlib import Path
 
 from nonlinear.scenario import Scenario, build_scenario
 from safeio.errors import ConfigError, unknown_name
+from safeio.files import read_regular_bytes
 
 TOP_LEVEL_TABLES = ("scenario", "controllers", "report", "study")
 
@@ -66,16 +67,10 @@ def read_toml(path, tables=TOP_LEVEL_TABLES, field: str = "config") -> dict:
     path = Path(path)
     if not path.exists():
         raise ConfigError(field, "file not found", str(path))
-    if not path.is_file():
+    if path.is_dir():
         raise ConfigError(field, "must be a TOML file, not a directory", str(path))
-    try:
-        size = path.stat().st_size
-        if size > MAX_CONFIG_BYTES:
-            raise ConfigError(field, f"file {path} is {size} bytes; a configuration is at most "
-                                        f"{MAX_CONFIG_BYTES} bytes")
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except OSError as exc:
-        raise ConfigError(field, f"cannot read the file: {exc.strerror}", str(path)) from None
+    # a regular file only (a pipe or a device is refused before a byte is read), size-bounded
+    text = read_regular_bytes(path, MAX_CONFIG_BYTES, field).decode("utf-8", errors="replace")
     if not text.strip():
         raise ConfigError(field, f"file {path} is empty; expected TOML tables such as [scenario]")
     try:

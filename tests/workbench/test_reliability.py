@@ -12,6 +12,7 @@ divergence and guard cases, which run under 0.2 s of simulated time.
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import warnings
@@ -22,6 +23,8 @@ import numpy as np
 import pytest
 
 from analysis.study import make_study, run_study
+from analysis.study_definition import load_study
+from lpv.gridded import load_npz
 from hmv.registry import make_controller
 from nonlinear.result import SimResult
 from nonlinear.simulator import simulate
@@ -33,6 +36,7 @@ from safeio.errors import ConfigError, DivergenceError, GuardWarning, WorkbenchE
 from safeio.output_folder import MANIFEST
 from workbench.report import __main__ as report_cli
 from workbench.report.output import REPORT_FILES, atomic_folder, check_target
+from tests.hang_guard import no_hang
 
 ROOT = Path(__file__).resolve().parents[2]
 NOMINAL = VehicleModel()
@@ -540,6 +544,60 @@ def test_a_tampered_report_folder_is_refused(tamper, rule, tmp_path, stubbed_rep
     out, err = capsys.readouterr()
     assert_one_error_line(rc, out, err, "--out", rule)
     assert {p: p.read_bytes() for p in folder.rglob("*") if p.is_file()} == before
+
+
+# --- readers: only regular files are read, and nothing blocks -----------------------------------
+def _fifo_at(path: Path) -> Path:
+    os.mkfifo(path)
+    return path
+
+
+def _link_at(path: Path, device: str) -> Path:
+    path.symlink_to(device)
+    return path
+
+
+NOT_A_FILE = [
+    pytest.param(_fifo_at, "is a named pipe (FIFO)", id="fifo"),
+    pytest.param(lambda path: _link_at(path, "/dev/zero"), "is a device", id="dev-zero"),
+    pytest.param(lambda path: _link_at(path, "/dev/urandom"), "is a device", id="dev-urandom"),
+]
+
+
+def _study_folder(make):
+    def read(folder: Path):
+        make(folder / "study.json")
+        return load_study(folder)
+    return read
+
+
+READERS = [
+    pytest.param(lambda folder, make: read_toml(make(folder / "run.toml")), "config", id="config-toml"),
+    pytest.param(lambda folder, make: SimResult.load(make(folder / "run.npz")), "path",
+                 id="saved-run-npz"),
+    pytest.param(lambda folder, make: _study_folder(make)(folder), "out", id="study-json"),
+    pytest.param(lambda folder, make: load_npz(make(folder / "system.npz")), "--system",
+                 id="lpv-system-npz"),
+]
+
+
+@pytest.mark.parametrize("make, rule", NOT_A_FILE)
+@pytest.mark.parametrize("read, field", READERS)
+def test_every_reader_refuses_what_is_not_a_regular_file_without_blocking(
+        read, field, make, rule, tmp_path):
+    with no_hang(), pytest.raises(ConfigError) as caught:
+        read(tmp_path, make)
+    assert caught.value.field == field and rule in str(caught.value)
+    assert "\n" not in str(caught.value)
+
+
+@pytest.mark.parametrize("make, rule", NOT_A_FILE)
+def test_the_cli_refuses_a_pipe_or_device_as_its_config_in_one_line(make, rule, tmp_path, capsys):
+    path = make(tmp_path / "run.toml")
+    with no_hang():
+        rc = cli.main(["simulate", "--config", str(path)])
+    out, err = capsys.readouterr()
+    assert_one_error_line(rc, out, err, "config", rule)
 
 
 # --- real subprocesses: what a user sees ---------------------------------------------------------
