@@ -15,7 +15,10 @@ trust. Two failures are handled rather than shown as tracebacks, each with one
   compiled again;
 * a cache folder that cannot be written (read-only, full, or not a folder) means running
   without the cache: every process compiles, and nothing is written anywhere else (numba's own
-  fallback would write into the source tree).
+  fallback would write into the source tree). A save that fails (a disk that fills up during
+  the run) is skipped, with one warning per process however many functions it hits;
+* an index or data file that is not a regular file (a pipe, a device, a folder) is a miss and
+  is never opened (reading a pipe would block), with one warning per process.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import hashlib
 import os
 import pickle
 import shutil
+import stat
 import time
 import warnings
 from pathlib import Path
@@ -101,6 +105,33 @@ def _cache_dir() -> Path | None:
     return here
 
 
+#: the one-per-process warnings already shown (by kind)
+_WARNED: set[str] = set()
+
+
+def _warn_once(kind: str, message: str) -> None:
+    if kind not in _WARNED:
+        _WARNED.add(kind)
+        warnings.warn(CacheWarning(message), stacklevel=3)
+
+
+def _not_regular(path) -> bool:
+    """Whether ``path`` exists and is not a regular file (a pipe, a device, a folder)."""
+    try:
+        return not stat.S_ISREG(os.stat(path).st_mode)
+    except FileNotFoundError:
+        return False
+
+
+def _refuse_irregular(path) -> bool:
+    """True (after one warning per process) when ``path`` is there but is not a regular file."""
+    if not _not_regular(path):
+        return False
+    _warn_once("irregular", f"the compiled-code cache entry {path} is not a regular file; not reading "
+                            "it: compiling without the cache")
+    return True
+
+
 def _warn_corrupt(path, exc) -> None:
     warnings.warn(CacheWarning(f"corrupt compiled-code cache entry {path} ({type(exc).__name__}); "
                                "deleted, compiling again"), stacklevel=3)
@@ -116,9 +147,16 @@ def _guard_cache_files() -> None:
     cache_file = caching.IndexDataCacheFile
     if getattr(cache_file.load, "guarded", False):
         return
-    load, save = cache_file.load, cache_file.save
+    load, save, load_data = cache_file.load, cache_file.save, cache_file._load_data
+
+    def guarded_load_data(self, name):
+        if _refuse_irregular(self._data_path(name)):
+            raise FileNotFoundError(self._data_path(name))   # numba's load: a missing entry
+        return load_data(self, name)
 
     def guarded_load(self, key):
+        if _refuse_irregular(self._index_path):
+            return None
         try:
             return load(self, key)
         except _CORRUPT as exc:
@@ -133,17 +171,19 @@ def _guard_cache_files() -> None:
             return None
 
     def guarded_save(self, key, data):
+        if _refuse_irregular(self._index_path):
+            return
         try:
             save(self, key, data)
         except _CORRUPT as exc:   # the index was damaged between load and save
             Path(self._index_path).unlink(missing_ok=True)
             _warn_corrupt(self._index_path, exc)
         except OSError as exc:
-            warnings.warn(CacheWarning(f"cannot write the compiled-code cache ({exc.strerror or exc}); "
-                                       "this function will compile again next time"), stacklevel=2)
+            _warn_once("write", f"cannot write the compiled-code cache ({exc.strerror or exc}); the "
+                                "functions not saved will compile again next time")
 
     guarded_load.guarded = True
-    cache_file.load, cache_file.save = guarded_load, guarded_save
+    cache_file.load, cache_file.save, cache_file._load_data = guarded_load, guarded_save, guarded_load_data
 
 
 _CACHE_DIR = _cache_dir()

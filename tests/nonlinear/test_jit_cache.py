@@ -79,3 +79,60 @@ def test_an_empty_cache_variable_means_the_default(monkeypatch):
     assert cache_base() == Path.home() / ".cache" / "hmv-workbench"
     monkeypatch.setenv("HMV_CACHE_DIR", "/tmp/somewhere")
     assert cache_base() == Path("/tmp/somewhere")
+
+
+#: three compiled functions whose saves all fail as on a full disk (ENOSPC at the write)
+FULL_DISK_MODULE = """
+import errno
+import warnings
+warnings.simplefilter("always")
+from numba.core import caching
+from nonlinear._jit import jit
+
+def full(self, name, data):
+    raise OSError(errno.ENOSPC, "No space left on device")
+
+caching.IndexDataCacheFile._save_data = full
+
+@jit
+def one(x):
+    return x + 1.0
+
+@jit
+def two(x):
+    return x + 2.0
+
+@jit
+def three(x):
+    return x + 3.0
+
+print(one(0.0), two(0.0), three(0.0))
+"""
+
+
+def test_a_full_disk_gives_one_warning_per_process(tmp_path):
+    folder = tmp_path / "code"
+    folder.mkdir()
+    (folder / "probe_module.py").write_text(FULL_DISK_MODULE)
+    result = run(folder, tmp_path / "cache")
+    assert result.returncode == 0 and result.stdout == "1.0 2.0 3.0\n", result.stderr
+    shown = [line for line in result.stderr.splitlines() if "CacheWarning" in line]
+    assert len(shown) == 1 and "No space left on device" in shown[0], result.stderr
+
+
+@pytest.mark.parametrize("suffix", [".nbi", ".nbc"])
+def test_a_cache_entry_that_is_a_pipe_is_a_miss_and_never_blocks(probe, tmp_path, suffix):
+    """A FIFO where the index (or data) file was: opening it for reading would block for ever."""
+    cache = tmp_path / "cache"
+    assert run(probe, cache).returncode == 0
+    (entry,) = cache_files(cache, suffix)
+    entry.unlink()
+    os.mkfifo(entry)
+    result = run(probe, cache)   # the subprocess timeout turns a hang into a failure
+    assert result.returncode == 0 and result.stdout == "3.0\n", result.stderr
+    shown = [line for line in result.stderr.splitlines() if "CacheWarning" in line]
+    assert len(shown) == 1 and "not a regular file" in shown[0], result.stderr
+    if suffix == ".nbi":   # the index is left as it is; a data file is replaced by the new entry
+        assert entry.is_fifo()
+    else:
+        assert entry.is_file()
