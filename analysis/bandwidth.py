@@ -29,6 +29,13 @@ reported as a number either), on the fit of the measured points around the brack
 polynomial in log frequency through the gains in dB of the bracket and its measurable neighbours
 (:mod:`analysis.line_fit`).
 
+Limit cycle: the residual of each channel's fit (the produced moment less its fitted lines and
+constant: what the excitation does not explain) is examined by
+:func:`analysis.limit_cycle.detect_limit_cycle` (high-pass at
+:data:`analysis.limit_cycle.FORCED_BAND_HZ`, amplitude floor :data:`LIMIT_CYCLE_FLOOR` times the
+injected amplitude). A point whose loop is in a limit cycle carries its frequency and amplitude;
+where a bandwidth is not measurable and the loop is in a limit cycle, that is what a report says.
+
 Validation: on a linear loop (LQR) the measurement reproduces the linear S_i and T_i of
 :func:`lpv.margins.input_sensitivities` (tests/analysis/test_bandwidth.py).
 """
@@ -42,6 +49,7 @@ from functools import partial
 import numpy as np
 
 from analysis.backends import parallel_map
+from analysis.limit_cycle import FORCED_BAND_HZ, detect_limit_cycle
 from analysis.line_fit import (SNR_MIN, channel_summary, complex_amplitudes, first_upward_crossing,
                                last_downward_crossing, least_squares, line_noise, regressors)
 from analysis.runs import cached_controller, simulate_quietly
@@ -49,6 +57,8 @@ from nonlinear.layout import CHANNELS
 from nonlinear.scenario import FlightComputer
 from safeio.errors import ConfigError
 
+#: smallest limit-cycle amplitude in a fit's residual, relative to the injected amplitude [-]
+LIMIT_CYCLE_FLOOR = 0.2
 #: scheduled linear controllers: their linear S_i and T_i are the reference of the measurement
 LINEAR_CONTROLLERS = ("lpv_ref9", "lqr")
 _AXES = "xyz"
@@ -196,8 +206,9 @@ def excitation_run(controller, nominal, spec: BandwidthSpec, amplitude: float, i
     -------
     dict
         ``status`` ("ok" or "diverged", with ``message``); when ok, per channel the line
-        ``frequency_rad_s``, ``G`` = M/d (complex), ``noise_rel`` = a_n / |d| and whether a surface
-        ``saturated`` in the window.
+        ``frequency_rad_s``, ``G`` = M/d (complex), ``noise_rel`` = a_n / |d|, whether a surface
+        ``saturated`` in the window and the ``limit_cycle`` of the fit's residual (``None`` or
+        ``{"frequency_hz", "amplitude_Nm"}``).
     """
     from nonlinear.reference import Reference
     from nonlinear.scenario import Scenario
@@ -225,9 +236,14 @@ def excitation_run(controller, nominal, spec: BandwidthSpec, amplitude: float, i
     for i, axis in enumerate(_AXES):
         moment, coef_m = signals[:, i], coef[:, i]
         M, d = complex_amplitudes(coef_m, 3)[i], complex_amplitudes(coef[:, 3 + i], 3)[i]
-        noise = line_noise(t, moment - X @ coef_m, float(freqs[i]), freqs, window)
+        residual = moment - X @ coef_m
+        noise = line_noise(t, residual, float(freqs[i]), freqs, window)
+        cycle = detect_limit_cycle(t, residual, highpass_hz=FORCED_BAND_HZ,
+                                   amplitude_floor=LIMIT_CYCLE_FLOOR * amplitude)
         channels.append({"frequency_rad_s": float(freqs[i]), "G": complex(M / d), "noise_rel": noise / abs(d),
-                         "saturated": bool(np.any(result[f"sat_{'aer'[i]}"][keep] > 0))})   # rate limit included
+                         "saturated": bool(np.any(result[f"sat_{'aer'[i]}"][keep] > 0)),   # rate limit included
+                         "limit_cycle": None if cycle is None else {"frequency_hz": cycle.frequency_hz,
+                                                                    "amplitude_Nm": cycle.amplitude}})
     return {"status": "ok", "channels": channels}
 
 
@@ -257,7 +273,8 @@ def measure_bandwidth(name: str, nominal, spec: BandwidthSpec, params: dict | No
     dict
         JSON-ready: ``controller``, ``spec``, ``actuator_bandwidth_rad_s``, ``status`` ("ok" or
         "diverged" with ``message``) and ``amplitudes``: per amplitude ``{"amplitude_Nm",
-        "channels": {channel: channel_summary}}``.
+        "channels": {channel: channel_summary}}``, each channel also with ``limit_cycles`` (per
+        point, :func:`excitation_run`'s ``limit_cycle``).
     """
     params = params or {}
     job = partial(_job, name=name, params=params, nominal=nominal, spec=spec)
@@ -281,6 +298,7 @@ def measure_bandwidth(name: str, nominal, spec: BandwidthSpec, params: dict | No
             noise = np.array([r["channels"][i]["noise_rel"] for r in block])
             saturated = [r["channels"][i]["saturated"] for r in block]
             channels[ch] = channel_summary(grid[i], G, noise, saturated, spec.snr_min)
+            channels[ch]["limit_cycles"] = [r["channels"][i]["limit_cycle"] for r in block]
         out["amplitudes"].append({"amplitude_Nm": amplitude, "channels": channels})
     return out
 

@@ -17,6 +17,7 @@ import math
 from functools import partial
 
 from analysis.backends import parallel_map
+from analysis.limit_cycle import surface_limit_cycles
 from analysis.metrics import method_metrics, rate_saturation
 from analysis.runs import cached_controller, simulate_quietly
 from nonlinear.scenario import (REALISTIC_SURFACE_RATE_LIMIT_DEG_S, build_scenario, realistic_flight_computer,
@@ -71,7 +72,30 @@ def _run(job, scenarios: dict, params: dict) -> dict:
     if not outcome.ok:
         return {"status": "diverged", "message": outcome.message, "diverged_at_s": outcome.diverged_at_s}
     return {"status": "ok", "metrics": method_metrics(outcome.result),
-            "rate_saturation": rate_saturation(outcome.result), "guards": outcome.result.meta["guards"]}
+            "rate_saturation": rate_saturation(outcome.result), "guards": outcome.result.meta["guards"],
+            "limit_cycles": run_limit_cycles(outcome.result, scenario.plant)}
+
+
+def run_limit_cycles(result, plant) -> dict:
+    """The limit cycle of each surface over the last half of a run
+    (:func:`analysis.limit_cycle.surface_limit_cycles`), JSON-ready.
+
+    Parameters
+    ----------
+    result : nonlinear.result.SimResult
+        The run.
+    plant : VehicleModel
+        The vehicle flown (its rate and deflection limits).
+
+    Returns
+    -------
+    dict
+        ``{"roll"|"pitch"|"yaw": LimitCycle.as_dict() or None}`` (amplitude [rad], ``rate_peak``
+        [rad/s]).
+    """
+    cycles = surface_limit_cycles(result, rate_limit_rad_s=math.radians(plant.surface_rate_limit_deg_s),
+                                  position_limit_rad=math.radians(plant.surface_limit_deg))
+    return {ch: None if c is None else c.as_dict() for ch, c in cycles.items()}
 
 
 def realistic_comparison(controllers=None, base="paper", params: dict | None = None,
@@ -96,7 +120,8 @@ def realistic_comparison(controllers=None, base="paper", params: dict | None = N
         ``realistic_reasons`` (why those values: the docstring of
         :func:`nonlinear.scenario.realistic_flight_computer` and the rate limit's reasoning), and
         ``methods``: ``{controller: {"ideal"|"realistic": {"status": "ok", "metrics",
-        "rate_saturation", "guards"} or {"status": "diverged", "message", "diverged_at_s"}}}``.
+        "rate_saturation", "guards", "limit_cycles"} (:func:`run_limit_cycles`) or
+        {"status": "diverged", "message", "diverged_at_s"}}}``.
     """
     from hmv.registry import REGISTRY
 

@@ -2,13 +2,19 @@
 
 The bisections of every method run in one pool (:func:`analysis.simulated_margins.margins_of`);
 the scheduled linear controllers also get their simulated margins compared with the linear ones
-(:func:`analysis.simulated_margins.compare`).
+(:func:`analysis.simulated_margins.compare`). :func:`robustness_summary` sets every method's
+robustness beside its nominal run from runs the report already made: the peak measured input
+sensitivity (modulus margin), the disk margin where the loop is linear, the simulated margins
+against the flight computer's delay, and the limit cycles of its runs.
 """
 
 from __future__ import annotations
 
+import numpy as np
+
 from analysis.runs import cached_controller
 from analysis.simulated_margins import LINEAR_CONTROLLERS, METHODS, MarginSpec, compare, linear_reference, margins_of
+from nonlinear.layout import CHANNELS
 
 
 def margins_table(controllers=None, nominal=None, spec: MarginSpec | None = None, params: dict | None = None,
@@ -48,3 +54,108 @@ def margins_table(controllers=None, nominal=None, spec: MarginSpec | None = None
             reference = linear_reference(cached_controller(n, nominal, params.get(n, {})), nominal, spec)
             out[n]["linear"] = compare(out[n], reference, spec)
     return out
+
+
+def _peak_sensitivity(measurement: dict | None) -> dict:
+    """Largest measured |S_i| per channel at the first amplitude of one bandwidth measurement,
+    with how many of its windows were measurable and in a limit cycle."""
+    if measurement is None or measurement.get("status") != "ok":
+        return {ch: None for ch in CHANNELS}
+    block = measurement["amplitudes"][0]
+    out = {}
+    for ch in CHANNELS:
+        c = block["channels"][ch]
+        points = [(g, w) for g, w in zip(c["S"]["gain"], c["frequencies_rad_s"]) if g is not None]
+        cycles = [lc["frequency_hz"] for lc in c.get("limit_cycles", []) if lc is not None]
+        peak, w = max(points) if points else (None, None)
+        out[ch] = {"peak": peak, "frequency_rad_s": w,
+                   "modulus_margin": None if peak is None else 1.0 / peak,
+                   "points": len(points), "windows": len(c["S"]["gain"]),
+                   "limit_cycle_windows": len(cycles),
+                   "limit_cycle_hz": float(np.median(cycles)) if cycles else None}
+    return out
+
+
+def _at_sweep(entry: dict | None, sweep_deg: float):
+    """The bandwidth measurement and the linear margins of a study entry at ``sweep_deg`` (else its
+    first measured sweep)."""
+    if not entry:
+        return None, None, None
+    sweeps = entry["sweeps_deg"]
+    k = min(range(len(sweeps)), key=lambda j: abs(sweeps[j] - sweep_deg))
+    disk = None
+    if entry.get("margins"):
+        points = entry["margins"]["points"]
+        disk = min(points, key=lambda p: abs(p["sigma_deg"] - sweeps[k]))
+    return entry["points"][k], disk, sweeps[k]
+
+
+def robustness_summary(methods, *, bandwidth: dict, bandwidth_realistic: dict | None, margins: dict,
+                       flight: dict, ideal_limit_cycles: dict, computer_delay_s: float,
+                       sweep_deg: float) -> dict:
+    """Every method's robustness beside its nominal run, per channel, from runs already made.
+
+    Parameters
+    ----------
+    methods : sequence of str
+        The methods, in the order shown.
+    bandwidth : dict
+        :func:`analysis.paper_studies.bandwidth_study` (ideal computer): the peak of the measured
+        input sensitivity S_i (moment input, :mod:`analysis.bandwidth`) and the disk margin of
+        the linear controllers.
+    bandwidth_realistic : dict or None
+        The same study with the realistic flight computer (PT-ADP).
+    margins : dict
+        :func:`margins_table`'s result (simulated delay and gain margins).
+    flight : dict
+        :func:`analysis.flight_computer_runs.realistic_comparison`'s result (its runs' limit
+        cycles).
+    ideal_limit_cycles : dict
+        ``{method: run_limit_cycles(...)}`` of the report's nominal (paper) runs.
+    computer_delay_s : float
+        The realistic flight computer's sensor-to-command delay [s].
+    sweep_deg : float
+        The sweep at which the peak |S_i| and the disk margin are read [deg] (the nearest measured).
+
+    Returns
+    -------
+    dict
+        JSON-ready ``{"computer_delay_s", "methods": {method: {"sweep_deg", "disk_margin",
+        "disk_margin_note", "channels": {channel: {"peak_S", "peak_S_realistic", "delay_margin_s",
+        "delay_margin_over_computer_delay", "gain_margin_db", "gain_reduction_margin_db",
+        "simulated", "limit_cycle_ideal", "limit_cycle_realistic"}}}}}`` (``simulated``: whether the
+        simulated margins were computed); ``peak_S`` entries are
+        ``{"peak", "frequency_rad_s", "modulus_margin", "points", "windows", "limit_cycle_windows",
+        "limit_cycle_hz"}`` (the measured grid's largest |S_i|, a lower bound of the true peak; the
+        measurable points of its windows; the windows whose residual is in a limit cycle, and
+        their median frequency [Hz]) or None where the method was
+        not measured; a limit cycle is a :class:`analysis.limit_cycle.LimitCycle` dict, ``None``
+        (none detected) or the string ``"not flown"``.
+    """
+    out = {}
+    for m in methods:
+        point, disk, sweep = _at_sweep(bandwidth.get(m), sweep_deg)
+        real_point, _, _ = _at_sweep((bandwidth_realistic or {}).get(m), sweep_deg)
+        peaks, peaks_real = _peak_sensitivity(point), _peak_sensitivity(real_point)
+        sim = (margins.get(m) or {}).get("channels", {})
+        flown = flight.get("methods", {}).get(m, {})
+        real = flown.get("realistic")
+        ideal = ideal_limit_cycles.get(m)
+        channels = {}
+        for ch in CHANNELS:
+            delay = (sim.get(ch) or {}).get("delay_margin_s")
+            channels[ch] = {
+                "peak_S": peaks[ch], "peak_S_realistic": peaks_real[ch],
+                "delay_margin_s": delay,
+                "delay_margin_over_computer_delay":
+                    None if delay is None else delay / computer_delay_s,
+                "gain_margin_db": (sim.get(ch) or {}).get("gain_margin_db"),
+                "gain_reduction_margin_db": (sim.get(ch) or {}).get("gain_reduction_margin_db"),
+                "simulated": ch in sim,
+                "limit_cycle_ideal": ideal[ch] if ideal is not None else "not flown",
+                "limit_cycle_realistic": real["limit_cycles"][ch]
+                if real and real.get("status") == "ok" else "not flown"}
+        out[m] = {"sweep_deg": sweep, "channels": channels,
+                  "disk_margin": None if disk is None else disk["disk_margin"],
+                  "disk_margin_note": None if disk is None else disk["disk_margin_note"]}
+    return {"computer_delay_s": computer_delay_s, "methods": out}

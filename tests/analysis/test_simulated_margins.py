@@ -109,3 +109,47 @@ def test_the_table_in_one_pool_equals_one_study_per_method():
         assert {k: v for k, v in table[name].items() if k not in ("time_s", "linear")} == \
             {k: v for k, v in alone.items() if k != "time_s"}
     assert "linear" in table["lqr"] and "linear" not in table["pd"]
+
+
+def _measurement(gains, cycles):
+    """A bandwidth measurement of one amplitude whose three channels have these |S| points."""
+    freqs = [10.0 * 2 ** k for k in range(len(gains))]
+    channel = {"frequencies_rad_s": freqs, "S": {"gain": gains}, "limit_cycles": cycles}
+    return {"status": "ok", "amplitudes": [{"amplitude_Nm": 5.0, "channels": {ch: channel for ch in
+                                                                              ("roll", "pitch", "yaw")}}]}
+
+
+def test_robustness_summary_reads_the_runs_it_is_given():
+    """Known answers from given studies: the peak |S| is the largest measurable point (2.5 at
+    40 rad/s; modulus margin 0.4), a measurement whose windows hold limit cycles reports their
+    median frequency, the delay margin is compared with the computer's delay, and a method that
+    was not flown says so."""
+    from analysis.margins_table import robustness_summary
+
+    cycle = {"frequency_hz": 14.0, "amplitude_Nm": 3.0}
+    bandwidth = {"ptadp": {"sweeps_deg": [10.0, 15.0], "margins": None,
+                           "points": [None, _measurement([0.5, None, 2.5, 1.1], [None] * 4)]},
+                 "lqr": {"sweeps_deg": [15.0], "points": [_measurement([0.3, 1.2, 1.0], [None] * 3)],
+                         "margins": {"points": [{"sigma_deg": 15.0, "disk_margin": 0.9,
+                                                 "disk_margin_note": None}]}}}
+    realistic = {"ptadp": {"sweeps_deg": [15.0], "margins": None,
+                           "points": [_measurement([None, None, 0.9], [cycle, dict(cycle, frequency_hz=15.0),
+                                                                        cycle])]}}
+    margins = {"ptadp": {"channels": {ch: {"delay_margin_s": 3e-3, "gain_margin_db": 10.0,
+                                           "gain_reduction_margin_db": None} for ch in ("roll", "pitch", "yaw")}}}
+    flight = {"methods": {"ptadp": {"realistic": {"status": "ok", "limit_cycles": {
+        "roll": None, "pitch": {"frequency_hz": 14.2}, "yaw": None}}}}}
+    out = robustness_summary(["ptadp", "lqr", "pd"], bandwidth=bandwidth, bandwidth_realistic=realistic,
+                             margins=margins, flight=flight, ideal_limit_cycles={"ptadp": {
+                                 "roll": None, "pitch": None, "yaw": None}},
+                             computer_delay_s=4e-3, sweep_deg=15.0)
+    pt = out["methods"]["ptadp"]["channels"]["pitch"]
+    assert pt["peak_S"]["peak"] == 2.5 and pt["peak_S"]["frequency_rad_s"] == 40.0
+    assert pt["peak_S"]["modulus_margin"] == pytest.approx(0.4) and pt["peak_S"]["points"] == 3
+    assert pt["peak_S_realistic"]["limit_cycle_hz"] == 14.0 and pt["peak_S_realistic"]["limit_cycle_windows"] == 3
+    assert pt["delay_margin_over_computer_delay"] == pytest.approx(0.75)
+    assert pt["limit_cycle_realistic"] == {"frequency_hz": 14.2} and pt["limit_cycle_ideal"] is None
+    assert out["methods"]["lqr"]["disk_margin"] == 0.9 and out["methods"]["ptadp"]["disk_margin"] is None
+    lqr = out["methods"]["lqr"]["channels"]["roll"]
+    assert lqr["simulated"] is False and lqr["limit_cycle_realistic"] == "not flown"
+    assert out["methods"]["pd"]["channels"]["yaw"]["peak_S"] is None

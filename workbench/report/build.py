@@ -143,7 +143,7 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
         values), ``claims`` (:func:`analysis.claims.claims`), ``studies`` (``lemma1``,
         ``prescribed_time``, ``initial_error``, ``trim``, ``ablation_c2``, ``exponent``, ``adp``,
         ``bandwidth``, ``bandwidth_realistic``, ``montecarlo``, ``comparison``,
-        ``flight_computer``, ``margins``, ``sweep_rate``), ``wall_time_s`` [s] and ``timings_s``
+        ``flight_computer``, ``margins``, ``robustness``, ``sweep_rate``), ``wall_time_s`` [s] and ``timings_s``
         (per stage [s]).
 
     Raises
@@ -221,7 +221,9 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
             ]
             if fair_studies["comparison"] is not None:
                 sections.insert(2, fair.pareto_section(fair_studies["comparison"], tmp))
+            robustness = _robustness(methods, results, scenario, settings, bw_study, bw_realistic, fair_studies)
             sections += [fair.realistic_section(fair_studies["realistic"]), fair.margins_section(fair_studies["margins"]),
+                         robustness_sections.robustness_section(robustness),
                          fair.sweep_rate_section(fair_studies["sweep_rate"], fair_studies["sweep_rate_certified"], tmp)]
             if mc is not None:
                 sections.append(robustness_sections.montecarlo_section(mc, settings, tmp))
@@ -247,7 +249,7 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
                         "seed": settings.seed, "summary": mc["summary"].to_dict(orient="records"),
                         "percentiles": mc["percentiles"]},
                     "comparison": fair_studies["comparison"], "flight_computer": fair_studies["realistic"],
-                    "margins": fair_studies["margins"], "sweep_rate": {
+                    "margins": fair_studies["margins"], "robustness": robustness, "sweep_rate": {
                         "runs": fair_studies["sweep_rate"], "certified": fair_studies["sweep_rate_certified"]},
                 },
                 "wall_time_s": wall, "timings_s": bar.timings,
@@ -261,6 +263,21 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
     finally:
         bar.close()
     return result
+
+
+def _robustness(methods, results, scenario, settings, bw_study, bw_realistic, fair_studies) -> dict:
+    """Every method's robustness beside its nominal run (:func:`analysis.margins_table.robustness_summary`),
+    from the runs already made: the paper runs' limit cycles are read from ``results``."""
+    from analysis.flight_computer_runs import run_limit_cycles
+    from analysis.margins_table import robustness_summary
+
+    realistic = fair_studies["realistic"]
+    sweeps = sorted(settings.bandwidth_sweeps_deg)
+    return robustness_summary(
+        methods, bandwidth=bw_study, bandwidth_realistic=bw_realistic, margins=fair_studies["margins"],
+        flight=realistic, ideal_limit_cycles={m: run_limit_cycles(r, scenario.plant) for m, r in results.items()},
+        computer_delay_s=realistic["settings"]["realistic"]["flight_computer"]["delay_s"],
+        sweep_deg=sweeps[len(sweeps) // 2])
 
 
 def _trims(scenario, settings, command_trim: dict) -> list[dict]:

@@ -12,9 +12,12 @@ from nonlinear.layout import CHANNELS
 from workbench.report.document import Section
 
 
-def _bandwidth_cell(value, note) -> str:
+def _bandwidth_cell(value, note, limit_cycles=None) -> str:
     if value is not None:
         return f"{value:.4g}"
+    cycles = [c["frequency_hz"] for c in (limit_cycles or []) if c is not None]
+    if cycles:   # not measurable because the loop oscillates by itself: no bound is printed
+        return f"limit cycle at {sorted(cycles)[len(cycles) // 2]:.1f} Hz"
     if note.startswith("above -3 dB up to"):
         return "> " + note.split("(")[1].split(" rad/s")[0]
     if note.startswith("above -3 dB from"):
@@ -98,13 +101,15 @@ def bandwidth_section(study: dict, sweeps, out_dir, realistic: dict | None = Non
                 for ch in CHANNELS:
                     c = block["channels"][ch]
                     rows.append([method, sweep, block["amplitude_Nm"], ch,
-                                 _bandwidth_cell(c["omega_B_rad_s"], c["omega_B_note"]),
-                                 _bandwidth_cell(c["omega_BT_rad_s"], c["omega_BT_note"]),
+                                 _bandwidth_cell(c["omega_B_rad_s"], c["omega_B_note"], c.get("limit_cycles")),
+                                 _bandwidth_cell(c["omega_BT_rad_s"], c["omega_BT_note"], c.get("limit_cycles")),
                                  "-" if lin is None else lin[ch]["omega_B_rad_s"],
                                  "-" if lin is None else lin[ch]["omega_BT_rad_s"],
                                  f"{sum(c['saturated'])}/{len(c['saturated'])}"])
     s.table(["method", "sweep [deg]", "amplitude [N m]", "channel", "omega_B [rad/s]", "omega_BT [rad/s]",
              "linear omega_B [rad/s]", "linear omega_BT [rad/s]", "limit active [windows]"], rows,
+            "'limit cycle at F Hz': not measurable, and the fits' residuals hold a sustained oscillation at F "
+            "(the median over the windows in which one was detected, analysis.limit_cycle); "
             "'> x': still above -3 dB at the highest measurable frequency x; '< x': already above at the lowest; "
             "'not measurable': the crossing lies across points below the signal-to-noise threshold; linear: "
             "python-control on the linearised loop (scheduled linear controllers only, '-' for the others).")
@@ -125,6 +130,103 @@ def bandwidth_section(study: dict, sweeps, out_dir, realistic: dict | None = Non
                  "crossover [rad/s]", "disk margin"], margin_rows,
                 "Linear margins, loop broken at the plant input of one channel, the others closed "
                 "('never': no such crossing).")
+    return s
+
+
+def _peak_cell(peak) -> str:
+    if peak is None:
+        return "not measured"
+    parts = ["not measurable" if peak["peak"] is None else f"{peak['peak']:.3g} at {peak['frequency_rad_s']:.4g} rad/s"]
+    if 0 < peak["points"] < peak["windows"]:
+        parts[0] += f" ({peak['points']} of {peak['windows']} points measurable)"
+    if peak["limit_cycle_hz"] is not None:
+        parts.append(f"limit cycle at {peak['limit_cycle_hz']:.1f} Hz in {peak['limit_cycle_windows']} of "
+                     f"{peak['windows']} windows")
+    return "; ".join(parts)
+
+
+def _cycle_cells(cycle) -> list:
+    if cycle == "not flown":
+        return ["not flown", "-", "-", "-"]
+    if cycle is None:
+        return ["none", "-", "-", "-"]
+    rate = cycle["fraction_at_rate_limit"]
+    return [f"limit cycle at {cycle['frequency_hz']:.1f} Hz", math.degrees(cycle["amplitude"]),
+            "-" if cycle["rate_peak"] is None else math.degrees(cycle["rate_peak"]),
+            "-" if rate is None else 100.0 * rate]
+
+
+def robustness_section(summary: dict) -> Section:
+    """The section on every method's robustness beside its nominal run.
+
+    Parameters
+    ----------
+    summary : dict
+        :func:`analysis.margins_table.robustness_summary`'s result.
+
+    Returns
+    -------
+    Section
+        "Robustness beside the nominal run": per method and channel the peak measured input
+        sensitivity |S_i| (moment input) and its modulus margin 1/peak, with the realistic flight
+        computer where measured, the disk margin where the loop is linear, the simulated delay
+        margin [ms] beside the computer's delay and the simulated gain margins [dB]; then per
+        method, setting and surface the limit cycle of the report's runs (frequency [Hz],
+        amplitude [deg], peak rate [deg/s], time at the rate limit [%]) or "none".
+    """
+    from analysis import limit_cycle as lc
+
+    s = Section("Robustness beside the nominal run")
+    delay_ms = 1e3 * summary["computer_delay_s"]
+    s.text("The nominal run says how a method performs; these say how far it is from losing that. From runs the "
+           "report already made: the peak of the measured moment-input sensitivity |S_i| of section *Bandwidth "
+           "across the sweep* (the largest measurable point of the grid, a lower bound of the true peak; its "
+           "inverse is the modulus margin, the distance of the loop to -1), the disk margin of the loop broken at "
+           "all three plant inputs where the loop is linear (lpv.margins), and the simulated delay and gain margins "
+           f"of section *Stability margins by simulation*, the delay margin beside the realistic flight computer's "
+           f"own {delay_ms:g} ms sensor-to-command delay (a ratio below 1: that computer alone is past the margin).")
+    rows = []
+    for method, entry in summary["methods"].items():
+        for ch, c in entry["channels"].items():
+            peak = c["peak_S"]
+            ratio = c["delay_margin_over_computer_delay"]
+            rows.append([method, ch, _peak_cell(peak),
+                         "-" if not peak or peak["modulus_margin"] is None else peak["modulus_margin"],
+                         "-" if c["peak_S_realistic"] is None else _peak_cell(c["peak_S_realistic"]),
+                         "-" if entry["disk_margin"] is None else entry["disk_margin"],
+                         "not simulated" if not c["simulated"] else
+                         ("beyond range" if c["delay_margin_s"] is None else 1e3 * c["delay_margin_s"]),
+                         "-" if ratio is None else ratio,
+                         "-" if not c["simulated"] else ("beyond range" if c["gain_margin_db"] is None
+                                                         else c["gain_margin_db"]),
+                         "-" if not c["simulated"] else ("beyond range" if c["gain_reduction_margin_db"] is None
+                                                         else c["gain_reduction_margin_db"])])
+    s.table(["method", "channel", "peak |S_i|", "modulus margin", "peak |S_i|, realistic computer",
+             "disk margin", "delay margin [ms]", f"delay margin / {delay_ms:g} ms", "GM up [dB]", "GM down [dB]"],
+            rows, "peak |S_i|: at the sweep of the bandwidth measurement, smallest injected amplitude; 'limit "
+            "cycle at F Hz in k of n windows': the fits' residuals of k of its n windows hold a sustained "
+            "oscillation (median frequency F), so the loop is not small-signal there; disk margin: the balanced "
+            "disk margin alpha of the linear loop (all channels at once, '-': no linear loop); 'not simulated': "
+            "the method is not in the margins study.")
+    s.text("Limit cycles of the report's runs: the paper scenario as flown by each method (ideal computer) and with "
+           "the realistic flight computer of section *Ideal and realistic flight computer*. Each surface's "
+           f"deflection over the last half of the run (10-20 s of the paper's 20 s) is examined "
+           f"(analysis.limit_cycle): a linear trend and everything below {lc.FORCED_BAND_HZ:g} Hz (the forced "
+           f"response to the command and the disturbance) removed, a limit cycle is a band of +-{100 * lc.BAND:g} % "
+           f"around the spectral peak holding at least {100 * lc.CONCENTRATION_MIN:g} % of the power and "
+           f"{lc.EXCESS_MIN:g} times what white noise would put there, at least {lc.MIN_CYCLES} cycles, not "
+           f"decaying (last third's rms at least {lc.DECAY_RATIO_MIN:g} of the first third's) and of at least "
+           f"{math.degrees(lc.AMPLITUDE_FLOOR_RAD):g} deg amplitude. The detector gives the describing function's "
+           "frequency on a relay loop and nothing on a settled run (tests/analysis/test_limit_cycle.py).")
+    cycle_rows = []
+    for method, entry in summary["methods"].items():
+        for setting in ("ideal", "realistic"):
+            for ch, c in entry["channels"].items():
+                cycle_rows.append([method, setting, ch] + _cycle_cells(c[f"limit_cycle_{setting}"]))
+    s.table(["method", "computer", "surface", "limit cycle", "amplitude [deg]", "peak rate [deg/s]",
+             "time at the rate limit [%]"], cycle_rows,
+            "Surfaces: roll (aileron), pitch (elevator), yaw (rudder). Time at the rate limit: the simulator's "
+            "rate-limiter flag over the same window (the ideal computer's surfaces have no rate limit).")
     return s
 
 
@@ -180,7 +282,7 @@ def montecarlo_section(mc: dict, settings, out_dir) -> Section:
     ----------
     mc : dict
         The study: ``table`` (:func:`analysis.study.run_study`), ``distributions`` ({parameter:
-        law}) and ``percentiles`` (:func:`analysis.paper_studies.montecarlo_percentiles`).
+        law}) and ``percentiles`` (:func:`analysis.montecarlo_tables.montecarlo_percentiles`).
     settings : ReportSettings
         Its ``montecarlo_runs``, ``seed`` and ``bootstrap_resamples``, named in the text.
     out_dir : Path
