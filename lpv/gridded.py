@@ -39,7 +39,11 @@ __all__ = ["Basis", "GriddedLPV", "polynomial_basis", "pointwise_basis", "consta
 NPZ_KEYS = ("grid", "A", "B", "C", "D", "basis", "basis_derivative")
 #: The largest system file read: grid points, states, inputs ``d``, outputs ``z``, basis functions
 #: (checked on the file's declared shapes before any array is unpacked)
-SYSTEM_LIMITS = {"grid points": 200, "states": 60, "inputs": 30, "outputs": 30, "basis functions": 20}
+SYSTEM_LIMITS = {"grid points": 200, "states": 30, "inputs": 30, "outputs": 30, "basis functions": 10}
+#: The most grid points x states^2 of a system file: the analysis's semidefinite program grows
+#: with both (with 3 basis functions, 20 points of 20 states took 61 s and 50 points 195 s on a
+#: busy 2-core machine), so 20 000 bounds it to minutes: 200 points of 10 states, 50 of 20
+SYSTEM_POINT_STATES_LIMIT = 20_000
 #: The largest system file [bytes], and the most its arrays may take once unpacked [bytes]
 SYSTEM_FILE_BYTES = 64 * 2**20
 
@@ -382,6 +386,12 @@ def _system_sizes(headers: dict) -> None:
             limits = ", ".join(f"{v} {k}" for k, v in SYSTEM_LIMITS.items())
             raise ConfigError("--system", f"declares {size} {what}; at most {SYSTEM_LIMITS[what]} "
                                           f"are analysed (limits: {limits})")
+    work = sizes["grid points"] * sizes["states"] ** 2
+    if work > SYSTEM_POINT_STATES_LIMIT:
+        raise ConfigError("--system", f"declares {sizes['grid points']} grid points of "
+                                      f"{sizes['states']} states: grid points x states^2 = {work}, "
+                                      f"at most {SYSTEM_POINT_STATES_LIMIT} are analysed (e.g. 200 "
+                                      "points of 10 states, 50 of 20)")
 
 
 def load_npz(path, *, rate_bound: float | None = None) -> GriddedLPV:
@@ -393,7 +403,7 @@ def load_npz(path, *, rate_bound: float | None = None) -> GriddedLPV:
     ----------
     path : str or path-like
         The ``.npz`` file: a regular file of at most :data:`SYSTEM_FILE_BYTES`, within
-        :data:`SYSTEM_LIMITS`.
+        :data:`SYSTEM_LIMITS` and :data:`SYSTEM_POINT_STATES_LIMIT`.
     rate_bound : float, optional
         Bound nu on the parameter rate [grid unit/s]; overrides the file's.
 

@@ -146,11 +146,13 @@ def _with(**changes):
 SYSTEM_FILES = [
     # (id, make the file in a folder, the rule in the one line)
     ("300-states", lambda f: _saved(f, _system_arrays(N=2, n=300)),
-     "declares 300 states; at most 60 are analysed"),
+     "declares 300 states; at most 30 are analysed"),
     ("20000-grid-points", lambda f: _saved(f, _system_arrays(N=20000, n=1)),
      "declares 20000 grid points; at most 200 are analysed"),
     ("many-inputs", lambda f: _saved(f, _system_arrays(q=31)), "declares 31 inputs; at most 30"),
-    ("many-basis-functions", lambda f: _saved(f, _system_arrays(k=21)), "21 basis functions"),
+    ("many-basis-functions", lambda f: _saved(f, _system_arrays(k=11)), "11 basis functions"),
+    ("points-times-states-squared", lambda f: _saved(f, _system_arrays(N=51, n=20)),
+     "51 grid points of 20 states: grid points x states^2 = 20400, at most 20000"),
     # 104 MB of zeros deflate to about 100 kB: refused on the zip's declared size, never unpacked
     ("zip-bomb", lambda f: _forged(f, (13, 1000, 1000), stream_zeros=104 * 2**20),
      "bytes once unpacked, more than the 67108864 bytes (at most) read"),
@@ -185,11 +187,12 @@ def test_a_bad_system_file_is_one_line_before_its_arrays_are_unpacked(tmp_path, 
     assert rule in str(caught.value) and "\n" not in str(caught.value)
 
 
-def test_a_file_within_the_limits_loads_exactly(tmp_path):
-    arrays = _system_arrays(N=200, n=60, q=30, p=30, k=20)
+@pytest.mark.parametrize("N, n", [(200, 10), (50, 20), (22, 30)])
+def test_a_file_at_the_limits_loads_exactly(tmp_path, N, n):
+    arrays = _system_arrays(N=N, n=n, q=30, p=30, k=10)
     system = load_npz(_saved(tmp_path, arrays))
-    assert system.dims == (200, 60, 30, 30)   # (grid points, states, inputs, outputs)
-    assert np.array_equal(system.B, arrays["B"]) and system.basis.values.shape == (200, 20)
+    assert system.dims == (N, n, 30, 30)   # (grid points, states, inputs, outputs)
+    assert np.array_equal(system.B, arrays["B"]) and system.basis.values.shape == (N, 10)
 
 
 def test_the_cli_refuses_a_fifo_as_the_system_file_in_one_line(tmp_path, capsys):
