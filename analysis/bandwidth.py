@@ -1,12 +1,13 @@
-"""Input sensitivity and complementary sensitivity of any controller, measured on the nonlinear model.
+"""Moment-input sensitivities S_i and T_i of any controller, measured on the nonlinear model.
 
-Definitions, per channel i, with ``d_i`` a moment injected at the plant input (the model's own
-disturbance term: it bypasses the actuators) and ``M_i`` the moment the surfaces produce
-(``g delta_2``, the logged ``Mg_*`` signal), all loops closed:
+Definitions, per channel i, with the loop broken at the rigid body's moment input (after the
+actuators): ``d_i`` a moment injected there (the model's own disturbance term: it bypasses the
+actuators) and ``M_i`` the moment the surfaces produce (``g delta_2``, the logged ``Mg_*``
+signal), all loops closed:
 
-* input sensitivity ``S_i = (d_i + M_i) / d_i``; its first upward crossing of -3 dB
+* moment-input sensitivity ``S_i = (d_i + M_i) / d_i``; its first upward crossing of -3 dB
   (``|S_i| = 10^(-3/20)``) is the bandwidth ``omega_B``;
-* input complementary sensitivity ``T_i = -M_i / d_i``; its last downward crossing of -3 dB is
+* moment-input complementary sensitivity ``T_i = -M_i / d_i``; its last downward crossing of -3 dB is
   ``omega_BT``.
 
 Excitation: stepped sines. The plant's disturbance term carries one sinusoid per axis, so each run
@@ -37,7 +38,7 @@ injected amplitude). A point whose loop is in a limit cycle carries its frequenc
 where a bandwidth is not measurable and the loop is in a limit cycle, that is what a report says.
 
 Validation: on a linear loop (LQR) the measurement reproduces the linear S_i and T_i of
-:func:`lpv.margins.input_sensitivities` (tests/analysis/test_bandwidth.py).
+:func:`lpv.margins.moment_input_sensitivities` (tests/analysis/test_bandwidth.py).
 """
 
 from __future__ import annotations
@@ -57,6 +58,9 @@ from nonlinear.layout import CHANNELS
 from nonlinear.scenario import FlightComputer
 from safeio.errors import ConfigError
 
+#: what the measurement's ``S`` and ``T`` are (written into every measurement)
+SENSITIVITY = ("moment-input sensitivity: loop broken at the rigid body's moment input, after the actuators "
+               "(not the command-input S_command of lpv.loops, broken at the moment command)")
 #: smallest limit-cycle amplitude in a fit's residual, relative to the injected amplitude [-]
 LIMIT_CYCLE_FLOOR = 0.2
 #: scheduled linear controllers: their linear S_i and T_i are the reference of the measurement
@@ -254,7 +258,8 @@ def _job(item, name, params, nominal, spec):
 
 def measure_bandwidth(name: str, nominal, spec: BandwidthSpec, params: dict | None = None,
                       workers: int | None = None) -> dict:
-    """S_i, T_i, omega_B and omega_BT of controller ``name`` at one frozen sweep, per amplitude.
+    """Moment-input S_i, T_i, omega_B and omega_BT of controller ``name`` at one frozen sweep, per
+    amplitude.
 
     Parameters
     ----------
@@ -271,7 +276,8 @@ def measure_bandwidth(name: str, nominal, spec: BandwidthSpec, params: dict | No
     Returns
     -------
     dict
-        JSON-ready: ``controller``, ``spec``, ``actuator_bandwidth_rad_s``, ``status`` ("ok" or
+        JSON-ready: ``controller``, ``spec``, ``actuator_bandwidth_rad_s``, ``sensitivity`` (what
+        ``S`` and ``T`` are, :data:`SENSITIVITY`), ``status`` ("ok" or
         "diverged" with ``message``) and ``amplitudes``: per amplitude ``{"amplitude_Nm",
         "channels": {channel: channel_summary}}``, each channel also with ``limit_cycles`` (per
         point, :func:`excitation_run`'s ``limit_cycle``).
@@ -284,7 +290,7 @@ def measure_bandwidth(name: str, nominal, spec: BandwidthSpec, params: dict | No
     last = job(jobs[-1])
     runs = parallel_map(job, jobs[:-1], workers) + [last]
     out = {"controller": name, "spec": spec.as_dict(), "actuator_bandwidth_rad_s": 2 * math.pi * nominal.actuator_freq_hz,
-           "status": "ok", "amplitudes": []}
+           "sensitivity": SENSITIVITY, "status": "ok", "amplitudes": []}
     failed = [r for r in runs if r["status"] != "ok"]
     if failed:
         out.update(status="diverged", message=failed[0]["message"])
@@ -319,19 +325,21 @@ def linear_reference(nominal, controller, spec: BandwidthSpec) -> dict:
     -------
     dict
         Per channel ``{"S_gain", "T_gain", "omega_B_rad_s", "omega_BT_rad_s"}`` from
-        :func:`lpv.margins.input_sensitivities` (python-control), the crossings on a fine grid.
+        :func:`lpv.margins.moment_input_sensitivities` (python-control), the crossings on a fine grid.
         The flight computer's delay is in the linear loop exactly; its sampling and its sensor
         errors are not, so the reference is exact only for a computer that runs every step with
         exact sensors.
     """
-    from lpv.margins import input_sensitivities
+    from lpv.margins import moment_input_sensitivities
 
     grid = spec.grid()
     table = controller.pack()
     delay = spec.flight_computer.delay_s
-    S, T = input_sensitivities(nominal, table, spec.sigma_deg, grid, attitude_deg=spec.attitude_deg, delay_s=delay)
+    S, T = moment_input_sensitivities(nominal, table, spec.sigma_deg, grid, attitude_deg=spec.attitude_deg,
+                                      delay_s=delay)
     fine = np.geomspace(0.1 * spec.frequency_min_rad_s, 10.0 * spec.frequency_max_rad_s, 4000)
-    Sf, Tf = input_sensitivities(nominal, table, spec.sigma_deg, fine, attitude_deg=spec.attitude_deg, delay_s=delay)
+    Sf, Tf = moment_input_sensitivities(nominal, table, spec.sigma_deg, fine, attitude_deg=spec.attitude_deg,
+                                        delay_s=delay)
     everywhere = [True] * fine.size
     out = {}
     for i, ch in enumerate(CHANNELS):

@@ -8,17 +8,25 @@ the rigid body [N m] (it bypasses the actuators). The controller is linear at th
 :class:`lpv.lti_adapter.LtiGains` the scheduled, possibly blended gain ``D_k = K(sigma)`` with no
 states; for :class:`lpv.lti_adapter.LtiSystems` the blend of the points' systems that flies).
 
-With the loop broken at the plant input (the moment command), in python-control's negative-
-feedback convention:
+With the loop broken at the plant input's *command side* (the moment command, between the
+controller and the actuators), in python-control's negative-feedback convention:
 
 * ``L = -K P``, from the injected command ``u_in`` to the returned ``-du`` (3 x 3);
-* ``S = (I + L)^-1``, ``u_in`` -> the command the actuators receive, ``u_in + du``;
-* ``T = L (I + L)^-1 = I - S``, ``u_in`` -> ``-du``;
+* ``S_command = (I + L)^-1``, the *command-input sensitivity*: ``u_in`` -> the command the
+  actuators receive, ``u_in + du``;
+* ``T_command = L (I + L)^-1 = I - S_command``, ``u_in`` -> ``-du``;
 * the disturbance-to-error map ``d -> [e1; e2]`` and ``d -> -du``, all loops closed;
 * the command response ``Omega_c -> Omega`` (the command enters e1, e2 as ``s Omega_c``, and xi).
 
 The margins (:class:`lpv.margins.ChannelMargins`) are those of :func:`lpv.margins.linear_margins`:
 per channel, the loop broken at that channel's command with the other two closed.
+
+The command-input sensitivity is not the *moment-input sensitivity* of
+:func:`lpv.margins.moment_input_sensitivities` and :mod:`analysis.bandwidth`, whose loop is broken
+after the actuators, at the rigid body's moment input (a moment injected there bypasses the
+actuators). The 25 Hz actuators sit between the two breaking points, and the loop is
+multivariable, so the two differ (tests/lpv/test_loops.py measures by how much). ``S`` and ``T``
+remain as other names of ``S_command`` and ``T_command`` (attributes of :class:`Loops`).
 """
 
 from __future__ import annotations
@@ -52,8 +60,9 @@ class Loops:
     ----------
     controller : str
     sweep_deg : float
-    L, S, T : control.StateSpace
-        Loop broken at the plant input, input sensitivity and complementary sensitivity (3 x 3).
+    L, S_command, T_command : control.StateSpace
+        Loop broken at the moment command (the actuators' input), the command-input sensitivity
+        and its complementary sensitivity (3 x 3).
     disturbance_to_error : control.StateSpace
         ``d`` [N m] -> ``[e1; e2]`` [rad, rad/s], all loops closed (3 inputs, 6 outputs).
     disturbance_to_command : control.StateSpace
@@ -75,8 +84,8 @@ class Loops:
     controller: str
     sweep_deg: float
     L: control.StateSpace
-    S: control.StateSpace
-    T: control.StateSpace
+    S_command: control.StateSpace
+    T_command: control.StateSpace
     disturbance_to_error: control.StateSpace
     disturbance_to_command: control.StateSpace
     command_response: control.StateSpace
@@ -90,19 +99,31 @@ class Loops:
     actuator_bandwidth_rad_s: float
 
     @property
+    def S(self) -> control.StateSpace:
+        """The command-input sensitivity :attr:`S_command` (its earlier name)."""
+        return self.S_command
+
+    @property
+    def T(self) -> control.StateSpace:
+        """The command-input complementary sensitivity :attr:`T_command` (its earlier name)."""
+        return self.T_command
+
+    @property
     def crossover_rad_s(self) -> tuple[float | None, ...]:
         """Per channel the highest gain-crossover frequency of its loop [rad/s] (None: none)."""
         return tuple(m.crossover_rad_s for m in self.margins)
 
     def as_dict(self) -> dict:
-        """JSON-ready: A, B, C, D and signal names of L, S, T, the margins and the crossovers."""
+        """JSON-ready: A, B, C, D and signal names of ``L``, ``S_command`` and ``T_command``, the
+        margins and the crossovers."""
         def system(sys):
             return {"A": sys.A.tolist(), "B": sys.B.tolist(), "C": sys.C.tolist(), "D": sys.D.tolist(),
                     "states": list(sys.state_labels), "inputs": list(sys.input_labels),
                     "outputs": list(sys.output_labels)}
 
         return {"controller": self.controller, "sweep_deg": self.sweep_deg, "stable": self.stable,
-                "L": system(self.L), "S": system(self.S), "T": system(self.T),
+                "L": system(self.L), "S_command": system(self.S_command),
+                "T_command": system(self.T_command),
                 "margins": [m.__dict__ for m in self.margins],
                 "crossover_rad_s": dict(zip(CHANNELS, self.crossover_rad_s)),
                 "disk_margin": self.disk_margin, "disk_gain_margin_db": self.disk_gain_margin_db,
@@ -153,7 +174,8 @@ def _named(A, B, C, D, states, inputs, outputs, name):
 
 
 def loops(controller, sweep_deg: float, *, attitude_deg=None, omega=None) -> Loops:
-    """L, S, T and the closed-loop maps of ``controller`` at the frozen sweep ``sweep_deg`` [deg].
+    """L, S_command, T_command and the closed-loop maps of ``controller`` at the frozen sweep
+    ``sweep_deg`` [deg].
 
     Parameters
     ----------
@@ -169,7 +191,7 @@ def loops(controller, sweep_deg: float, *, attitude_deg=None, omega=None) -> Loo
     Returns
     -------
     Loops
-        The loop, S, T, the closed-loop maps and their margins.
+        The loop, the command-input sensitivities, the closed-loop maps and their margins.
     """
     sweep = _check_sweep(sweep_deg)
     Ak, Bk, Ck, Dk = frozen_controller(controller, sweep)

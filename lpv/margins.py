@@ -20,11 +20,15 @@ with the scheduled gain ``u = u_trim + K(sigma) [e1; e2; xi]``:
   ``Omega_c,i -> Omega_i`` (the command enters as the controller sees it:
   through e1, through e2 as ``dOmega_c = s Omega_c``, and through xi).
 
-Input sensitivities (:func:`input_sensitivities`): with ``d`` a moment injected at
-the plant input (it bypasses the actuators) and ``M`` the moment the surfaces
-produce, all loops closed, per channel ``S_i = (d_i + M_i) / d_i`` and
-``T_i = -M_i / d_i`` (``S_i + T_i = 1``). These are the linear references of the
-simulated measurement in :mod:`analysis.bandwidth`, which applies to any controller.
+Moment-input sensitivities (:func:`moment_input_sensitivities`): the loop broken at
+the rigid body's moment input, after the actuators. With ``d`` a moment injected
+there (it bypasses the actuators) and ``M`` the moment the surfaces produce, all
+loops closed, per channel ``S_i = (d_i + M_i) / d_i`` and ``T_i = -M_i / d_i``
+(``S_i + T_i = 1``). These are the linear references of the simulated measurement
+in :mod:`analysis.bandwidth`, which applies to any controller. They are not the
+*command-input* sensitivity ``S_command`` of :func:`lpv.loops.loops`, broken at
+the moment command before the actuators. ``input_sensitivities`` is the earlier
+name of :func:`moment_input_sensitivities`, kept.
 """
 
 from __future__ import annotations
@@ -45,7 +49,7 @@ from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
 
 __all__ = ["ChannelMargins", "channel_margins", "PointMargins", "MarginStudy", "loop_matrices", "linear_margins",
-           "surface_moment_output", "input_sensitivities", "CHANNELS"]
+           "surface_moment_output", "moment_input_sensitivities", "input_sensitivities", "CHANNELS"]
 
 CHANNELS = L.CHANNELS
 
@@ -404,9 +408,11 @@ def surface_moment_output(A, Bd) -> np.ndarray:
     return C_M
 
 
-def input_sensitivities(nominal, table: np.ndarray, sigma_deg: float, omega, *,
-                        attitude_deg=(0.0, 10.15, 0.0), delay_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Linear input sensitivity ``S_i`` and complementary sensitivity ``T_i`` per channel.
+def moment_input_sensitivities(nominal, table: np.ndarray, sigma_deg: float, omega, *,
+                               attitude_deg=(0.0, 10.15, 0.0),
+                               delay_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Linear moment-input sensitivity ``S_i`` and complementary sensitivity ``T_i`` per channel:
+    the loop broken at the rigid body's moment input, after the actuators.
 
     Parameters
     ----------
@@ -458,3 +464,7 @@ def input_sensitivities(nominal, table: np.ndarray, sigma_deg: float, omega, *,
             x = np.linalg.solve(1j * w * eye - A - np.exp(-1j * w * delay_s) * BKC, Bd[:, i])
             G[i, k] = Cm[i] @ x
     return 1.0 + G, -G
+
+
+#: the earlier name of :func:`moment_input_sensitivities`
+input_sensitivities = moment_input_sensitivities

@@ -3,8 +3,9 @@
 Examples
 --------
 ``python -m workbench lpv loop --controller lqr --sweep-deg 15 --json``
-    The loop ``L`` broken at the plant input (the moment command), the input sensitivity ``S`` and
-    the complementary sensitivity ``T`` at 15 deg, with the 25 Hz actuators in the loop
+    The loop ``L`` broken at the plant input's command side (the moment command, before the
+    actuators), the command-input sensitivity ``S_command`` and its complementary ``T_command``
+    (JSON keys) at 15 deg, with the 25 Hz actuators in the loop
     (:func:`lpv.loops.loops`): their A, B, C, D and signal names, the per-channel gain, phase and
     delay margins with the crossover frequency (those of ``lpv margins``), and the disk margin.
 ``python -m workbench lpv loop --controller lti_systems --config my.toml --sweep-deg 12.5``
@@ -35,12 +36,13 @@ def add_loop_parser(kinds) -> None:
         The sub-commands of ``lpv``.
     """
     p = kinds.add_parser(
-        "loop", help="L, S and T of a scheduled linear controller at a frozen sweep",
-        description="the loop broken at the plant input, S and T, margins and crossover of a scheduled\n"
-                    "linear controller at a frozen sweep (actuators in the loop). Exit status 1 when the\n"
-                    "closed loop is unstable at that sweep.",
+        "loop", help="L, S_command and T_command of a scheduled linear controller at a frozen sweep",
+        description="the loop broken at the moment command (before the actuators), the command-input\n"
+                    "sensitivity S_command and T_command, margins and crossover of a scheduled linear\n"
+                    "controller at a frozen sweep (actuators in the loop). Not the moment-input S of\n"
+                    "'study bandwidth'. Exit status 1 when the closed loop is unstable at that sweep.",
         epilog=examples(("python -m workbench lpv loop --controller lqr --sweep-deg 15 --json",
-                         "the matrices of L, S and T and the margins at 15 deg, as JSON"),
+                         "the matrices of L, S_command and T_command and the margins at 15 deg, as JSON"),
                         ("python -m workbench lpv loop --controller lti_systems --config my.toml --sweep-deg 12.5",
                          "your own systems from [[controllers.lti_systems.systems]] tables")))
     p.add_argument("--controller", default="lpv_ref9", metavar="NAME",
@@ -104,4 +106,4 @@ def _print(result) -> None:
               f"DM {_fmt(m.delay_margin_s)} s")
     disk = result.disk_margin_note or (f"{_fmt(result.disk_margin)} (gain +-{_fmt(result.disk_gain_margin_db)} dB, "
                                        f"phase {_fmt(result.disk_phase_margin_deg)} deg)")
-    print(f"  disk margin {disk}; --json prints the A, B, C, D of L, S and T")
+    print(f"  disk margin {disk}; --json prints the A, B, C, D of L, S_command and T_command")

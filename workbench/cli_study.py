@@ -60,7 +60,7 @@ def add_parser(subparsers) -> None:
     study = subparsers.add_parser(
         "study", help=SUMMARY,
         description="robustness studies on the nonlinear model: seeded Monte Carlo runs, parameter sweeps,\n"
-                    "the input sensitivity and bandwidth measured by stepped sines, and delay and gain\n"
+                    "the moment-input sensitivity and bandwidth measured by stepped sines, and delay and gain\n"
                     "margins by bisection on the closed loop",
         epilog=examples(("python -m workbench study montecarlo --runs 1000 --seed 1 --out mc/",
                          "1000 seeded runs of the paper's three methods"),
@@ -134,11 +134,12 @@ def _add_bandwidth_parser(kinds) -> None:
     from analysis.bandwidth import BandwidthSpec
     from hmv.registry import REGISTRY
 
-    text = "input sensitivity and bandwidth measured on the nonlinear model (stepped sines)"
+    text = "moment-input sensitivity and bandwidth measured on the nonlinear model (stepped sines)"
     d = BandwidthSpec()
     b = kinds.add_parser(
         "bandwidth", help=text,
-        description="input sensitivity S_i and complementary sensitivity T_i of any controller, measured on\n"
+        description="moment-input sensitivity S_i (loop broken after the actuators) and complementary\n"
+                    "sensitivity T_i of any controller, measured on\n"
                     "the nonlinear model at a frozen sweep by stepped sines: per frequency and amplitude the\n"
                     "gain, phase, signal-to-noise ratio and 95 % interval, and omega_B, omega_BT; for a\n"
                     "scheduled linear controller also the linear S_i, T_i and the errors against them.\n"

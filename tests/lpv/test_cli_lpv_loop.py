@@ -29,7 +29,7 @@ def test_the_json_matrices_are_the_loops_and_the_margins_the_margin_studys(capsy
     assert status == 0, err
     report = json.loads(out)
     omega = np.logspace(-1, 3, 40)
-    L, S, T = (_frequency_response(report[k], omega) for k in ("L", "S", "T"))
+    L, S, T = (_frequency_response(report[k], omega) for k in ("L", "S_command", "T_command"))
     eye = np.eye(3)
     np.testing.assert_allclose(S, np.linalg.inv(eye + L), rtol=0, atol=1e-9)   # |S| <= 1.4 here
     np.testing.assert_allclose(S + T, np.broadcast_to(eye, S.shape), rtol=0, atol=1e-9)

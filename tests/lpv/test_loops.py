@@ -50,8 +50,8 @@ def test_loops_match_the_projects_closed_loop_matrices(name, controllers):
         A_cl = closed_loop_with_actuators(controller.nominal, design_point(controller.nominal, sweep,
                                                                           attitude_deg=att), K)
         T_verify = control.ss(A_cl, B, -K @ C, 0)
-        gaps = {"T vs verify": relative_gap(response(lp.T), response(T_verify)),
-                "T vs margins": relative_gap(response(lp.T), response(_loop_response(A, B, C, B, K))),
+        gaps = {"T vs verify": relative_gap(response(lp.T_command), response(T_verify)),
+                "T vs margins": relative_gap(response(lp.T_command), response(_loop_response(A, B, C, B, K))),
                 "d->-u vs margins": relative_gap(response(lp.disturbance_to_command),
                                                  response(_loop_response(A, B, C, Bd, K))),
                 "d->e vs verify": relative_gap(response(lp.disturbance_to_error),
@@ -60,10 +60,10 @@ def test_loops_match_the_projects_closed_loop_matrices(name, controllers):
                                                    response(_command_response(A, B, C, K)))}
         assert max(gaps.values()) <= 1e-8, (sweep, gaps)
         eye = np.eye(3)[:, :, None]
-        assert np.max(np.abs(response(lp.S) + response(lp.T) - eye)) <= 1e-8
+        assert np.max(np.abs(response(lp.S_command) + response(lp.T_command) - eye)) <= 1e-8
         # S = (I + L)^-1 frequency by frequency, from 0.1 rad/s: below it |L| > 1e4 (integral action
         # on a double integrator) and the evaluation of L itself loses more than 1e-8
-        S, L = response(lp.S, OMEGA[OMEGA >= 0.1]), response(lp.L, OMEGA[OMEGA >= 0.1])
+        S, L = response(lp.S_command, OMEGA[OMEGA >= 0.1]), response(lp.L, OMEGA[OMEGA >= 0.1])
         inverse = np.linalg.inv(np.moveaxis(eye + L, -1, 0))
         gap = np.linalg.norm(np.moveaxis(S, -1, 0) - inverse, axis=(1, 2)) / np.linalg.norm(inverse, axis=(1, 2))
         assert np.max(gap) <= 1e-8
@@ -97,7 +97,7 @@ def test_the_static_adapter_has_the_loops_of_the_controller_it_copies(controller
 
 def test_the_json_form_holds_the_matrices_and_the_margins(controllers):
     data = loops(controllers["lqr"], 12.5).as_dict()
-    for key in ("L", "S", "T"):
+    for key in ("L", "S_command", "T_command"):
         assert np.array(data[key]["A"]).shape == (15, 15) and np.array(data[key]["D"]).shape == (3, 3)
     assert set(data["crossover_rad_s"]) == {"roll", "pitch", "yaw"} and len(data["margins"]) == 3
 
@@ -111,3 +111,29 @@ def test_controllers_without_a_linear_schedule_and_bad_sweeps_are_refused(vehicl
         assert info.value.field == "sweep_deg"
     with pytest.raises(ConfigError, match="model's range"):
         loops(controllers["lqr"], 90.0)
+
+
+def test_command_and_moment_input_sensitivities_are_two_maps(controllers):
+    """The command-input S_command (loop broken at the moment command, before the actuators) and
+    the moment-input S_i of lpv.margins (broken at the rigid body's moment input, after them) are
+    different maps: on LQR at 15 deg their pitch gains differ by 1.2 % at the moment-input omega_B
+    (7.05 rad/s) and by 7.2 % at 3 rad/s. Known answer for each: S_command + T_command = I, and
+    S_i + T_i = 1. ``S`` and ``T`` are the command-input ones under their earlier names."""
+    from analysis.line_fit import first_upward_crossing
+    from lpv.margins import input_sensitivities, moment_input_sensitivities
+
+    lqr = controllers["lqr"]
+    lp = loops(lqr, 15.0, attitude_deg=(0.0, 10.15, 0.0))
+    w = np.geomspace(0.5, 500.0, 2000)
+    S_m, T_m = moment_input_sensitivities(lqr.nominal, lqr.pack(), 15.0, w, attitude_deg=(0.0, 10.15, 0.0))
+    np.testing.assert_allclose(S_m + T_m, 1.0, atol=1e-12)
+    S_c = response(lp.S_command, w)
+    np.testing.assert_allclose(S_c + response(lp.T_command, w), np.broadcast_to(np.eye(3)[:, :, None], S_c.shape),
+                               atol=1e-9)
+    pitch_c, pitch_m = np.abs(S_c[1, 1]), np.abs(S_m[1])
+    w_B = first_upward_crossing(w, pitch_m, [True] * w.size)[0]
+    assert w_B == pytest.approx(7.045, rel=1e-3)
+    at = [int(np.argmin(np.abs(w - x))) for x in (w_B, 3.0)]
+    assert pitch_c[at[0]] / pitch_m[at[0]] - 1.0 == pytest.approx(0.012, abs=0.002)
+    assert pitch_c[at[1]] / pitch_m[at[1]] - 1.0 == pytest.approx(0.072, abs=0.003)
+    assert lp.S is lp.S_command and lp.T is lp.T_command and input_sensitivities is moment_input_sensitivities

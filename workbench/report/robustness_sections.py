@@ -62,8 +62,9 @@ def bandwidth_section(study: dict, sweeps, out_dir, realistic: dict | None = Non
     first = next(iter(study.values()))["points"][0]
     spec = first["spec"]
     s.text("Measured on the nonlinear model (nominal plant, frozen sweep) for every method: a moment d injected at "
-           "the plant input, M the moment the surfaces produce; input sensitivity S = (d + M)/d, whose first upward "
-           "crossing of -3 dB is omega_B, and complementary sensitivity T = -M/d, whose last downward crossing of "
+           "the plant input, M the moment the surfaces produce; the moment-input sensitivity S = (d + M)/d (loop "
+           "broken at the rigid body's moment input, after the actuators; not the command-input S_command of "
+           "`lpv loop`), whose first upward crossing of -3 dB is omega_B, and complementary sensitivity T = -M/d, whose last downward crossing of "
            f"-3 dB is omega_BT. Stepped sines, the three axes at once on interleaved frequencies, {spec['points']} "
            f"per channel from {spec['frequency_min_rad_s']:g} rad/s; {spec['settle_s']:g} s discarded, then at least "
            f"{spec['periods']} whole periods and {spec['min_window_s']:g} s fitted. A point whose signal-to-noise "
