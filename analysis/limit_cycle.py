@@ -135,7 +135,8 @@ def _array(values, name: str, n: int | None = None) -> np.ndarray:
 def _positive(value, name: str, allow_zero: bool = False, allow_inf: bool = False) -> float:
     ok = isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
     v = float(value) if ok else math.nan
-    if not ((math.isfinite(v) or (allow_inf and v == math.inf)) and (v >= 0.0 if allow_zero else v > 0.0)):
+    finite = math.isfinite(v) or (allow_inf and v == math.inf)
+    if not (finite and (v >= 0.0 if allow_zero else v > 0.0)):
         kind = "a number" if allow_inf else "a finite number"
         raise ConfigError(name, f"must be {kind} " + (">= 0" if allow_zero else "> 0"), value)
     return v
@@ -163,7 +164,8 @@ def _filtered(t: np.ndarray, x: np.ndarray, highpass_hz: float | None) -> np.nda
         return x
     fs = (t.size - 1) / float(t[-1] - t[0])
     if not highpass_hz < 0.5 * fs:
-        raise ConfigError("highpass_hz", f"must be below the Nyquist frequency {0.5 * fs:g} Hz", highpass_hz)
+        raise ConfigError("highpass_hz", f"must be below the Nyquist frequency {0.5 * fs:g} Hz",
+                          highpass_hz)
     sos = _signal.butter(2, highpass_hz, btype="highpass", fs=fs, output="sos")
     return _signal.sosfiltfilt(sos, x)
 

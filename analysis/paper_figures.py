@@ -10,10 +10,12 @@ Every figure marks the prescribed time ``T_c`` (vertical dotted line) and, when 
 the run, the morphing interval (grey band); angle, rate and error figures mark the command (dashed black; for
 body rates the commanded Euler-angle rate, labelled as such); moment figures show the surface moment actually
 produced, with the actuator limit and, optionally, the moment command (see :func:`moment_figure`). Angles are
-shown in deg, rates in deg/s, moments in N m. The moment figures' limit is the capability of the plant flown
-(:func:`moment_capability`: its surface gain, with the plant's effectiveness and its sweep dependence, at the
-deflection limit, along the run's sweep), not the nominal model's rating. Long signals are drawn through :func:`analysis.figures.envelope`
+shown in deg, rates in deg/s, moments in N m. Long signals are drawn through :func:`analysis.figures.envelope`
 (per-pixel extremes kept), which keeps a report's twelve figures at a few seconds.
+
+The moment figures' limit is the capability of the plant flown (:func:`moment_capability`: its
+surface gain, with the plant's effectiveness and its sweep dependence, at the deflection limit,
+along the run's sweep), not the nominal model's rating.
 """
 
 from __future__ import annotations
