@@ -28,6 +28,7 @@ from lpv.linearize import DesignPoint, Trim
 from lpv.lmi import Attempt, PointResult, Synthesis
 from lpv.lqr import LqrDesign, LqrRegion, LqrSpec
 from lpv.regional import RegionalDesign, RegionalSpec, RegionDesign
+from lpv.relax import Relaxation
 from lpv.specs import LmiSpec, Spec, Weights
 from lpv.verify import Verification
 from safeio.files import atomic_open
@@ -42,7 +43,7 @@ MAX_ENTRY_BYTES = 16 * 2**20
 MAX_UNPACKED_BYTES = 64 * 2**20
 _CLASSES = {cls.__name__: cls for cls in (RegionalSpec, LmiSpec, Weights, RegionalDesign, RegionDesign,
                                           DesignPoint, Trim, Synthesis, PointResult, Attempt, Verification,
-                                          LqrSpec, LqrRegion, LqrDesign)}
+                                          LqrSpec, LqrRegion, LqrDesign, Relaxation)}
 
 
 def encode(obj, arrays: list | None):

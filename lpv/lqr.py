@@ -55,7 +55,8 @@ class LqrRegion:
     Attributes
     ----------
     index : int
-        Region number, from 0.
+        Position in ``LqrDesign.regions``, from 0; the region's number is ``index + 1`` (as in
+        :class:`lpv.regional.RegionDesign`).
     limits_deg : tuple of 2 float
         The region's sweep range [deg].
     point : DesignPoint
@@ -123,12 +124,14 @@ class LqrDesign:
         Returns
         -------
         pandas.DataFrame
-            Columns ``region``, ``lo_deg``, ``hi_deg``, ``sigma_deg`` [deg], ``gain_norm`` (largest
-            singular value of K) and ``decay`` (``-max Re`` of the design model's poles) [1/s].
+            Columns ``region`` (number from 1), ``lo_deg``, ``hi_deg``, ``sigma_deg`` [deg],
+            ``gain_norm`` (largest singular value of K) and ``decay`` (``-max Re`` of the design
+            model's poles) [1/s].
         """
         import pandas as pd
 
-        return pd.DataFrame([{"region": r.index, "lo_deg": r.limits_deg[0], "hi_deg": r.limits_deg[1],
+        return pd.DataFrame([{"region": r.index + 1, "lo_deg": r.limits_deg[0],
+                              "hi_deg": r.limits_deg[1],
                               "sigma_deg": r.point.sigma_deg, "gain_norm": float(np.linalg.norm(r.K, 2)),
                               "decay": float(-np.max(np.real(r.poles)))} for r in self.regions])
 

@@ -23,6 +23,7 @@ than the surface deflection limit, are reported (status
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import ClassVar
@@ -32,6 +33,7 @@ from pydantic import Field, model_validator
 
 from lpv.linearize import SWEEP_LIMITS_DEG, DesignPoint, design_point, trim
 from lpv.lmi import LinearPlant, Synthesis, synthesize
+from lpv.relax import ADVISED_STATUSES, Relaxation, relax
 from lpv.schedule import pack_schedule
 from lpv.specs import LmiSpec, Spec, Weights
 from nonlinear.vehicle import DEG
@@ -96,7 +98,7 @@ def region_grid(spec: RegionalSpec, j: int) -> np.ndarray:
     spec : RegionalSpec
         The regional design specification.
     j : int
-        Region number, from 0.
+        Region position, from 0 (region number ``j + 1``).
 
     Returns
     -------
@@ -118,10 +120,14 @@ def region_grid(spec: RegionalSpec, j: int) -> np.ndarray:
 class RegionDesign:
     """One region: its sweep interval, grid, design models and synthesis outcome.
 
+    Regions are numbered from 1 wherever a person reads the number (:attr:`number`: the name
+    ``"region 1"``, the messages, the command line, the designer, :meth:`RegionalDesign.to_pandas`);
+    ``index`` is the region's position in ``RegionalDesign.regions``, from 0 as in any sequence.
+
     Attributes
     ----------
     index : int
-        Region number, from 0.
+        Position in ``RegionalDesign.regions``, from 0 (``number - 1``).
     limits_deg : tuple of 2 float
         The region's sweep interval [deg].
     grid_deg : tuple of float
@@ -130,6 +136,9 @@ class RegionDesign:
         The design models there.
     synthesis : Synthesis
         The LMI synthesis outcome: gain, certificate, status, times.
+    relaxation : Relaxation or None
+        For a region whose status says nothing about what binds: which family binds and the
+        least-relaxed alternatives found (:func:`lpv.relax.relax`; also in the message); else None.
     """
 
     index: int
@@ -137,9 +146,21 @@ class RegionDesign:
     grid_deg: tuple[float, ...]
     points: tuple[DesignPoint, ...]
     synthesis: Synthesis
+    relaxation: Relaxation | None = None
+
+    @property
+    def number(self) -> int:
+        """The region's number, from 1, as in its name and every message [-]."""
+        return self.index + 1
+
+    @property
+    def K(self) -> np.ndarray | None:
+        """The region's gain ``synthesis.K`` [N m per design-state unit]; None if not solved."""
+        return self.synthesis.K
 
     @property
     def certified(self) -> bool:
+        """The region's synthesis is certified (``synthesis.certified``)."""
         return self.synthesis.certified
 
     def as_dict(self) -> dict:
@@ -166,8 +187,11 @@ class RegionDesign:
                 entry.update(decay=pr.decay, hinf=pr.hinf)
             pts.append(entry)
         syn.pop("points")
-        return {"index": self.index, "limits_deg": list(self.limits_deg), "grid_deg": list(self.grid_deg),
-                "synthesis": syn, "grid_points": pts}
+        out = {"index": self.index, "limits_deg": list(self.limits_deg),
+               "grid_deg": list(self.grid_deg), "synthesis": syn, "grid_points": pts}
+        if self.relaxation is not None:
+            out["relaxation"] = dataclasses.asdict(self.relaxation)
+        return out
 
 
 @dataclass(frozen=True)
@@ -217,13 +241,15 @@ class RegionalDesign:
         Returns
         -------
         pandas.DataFrame
-            Columns ``region``, ``lo_deg``, ``hi_deg`` [deg], ``status``, ``certified``,
+            Columns ``region`` (the region's number, from 1, as in the messages),
+            ``lo_deg``, ``hi_deg`` [deg], ``status``, ``certified``,
             ``gamma`` (achieved H-infinity level), ``decay`` [1/s], ``gain_norm`` (largest singular
             value of K [N m per design-state unit]), ``solve_time_s`` and ``compile_time_s`` [s].
         """
         import pandas as pd
 
-        return pd.DataFrame([{"region": r.index, "lo_deg": r.limits_deg[0], "hi_deg": r.limits_deg[1],
+        return pd.DataFrame([{"region": r.number, "lo_deg": r.limits_deg[0],
+                              "hi_deg": r.limits_deg[1],
                               "status": r.synthesis.status, "certified": r.certified,
                               "gamma": r.synthesis.gamma, "decay": r.synthesis.decay,
                               "gain_norm": float(np.linalg.norm(r.synthesis.K, 2)) if r.synthesis.K is not None
@@ -243,7 +269,8 @@ def _plant(dp: DesignPoint) -> LinearPlant:
     return LinearPlant(dp.A, dp.B, dp.Bw, dp.C, dp.D, label=f"sigma={dp.sigma_deg:.6g}deg")
 
 
-def design_regional(nominal, spec: RegionalSpec | None = None) -> RegionalDesign:
+def design_regional(nominal, spec: RegionalSpec | None = None, *,
+                    advise: bool = True) -> RegionalDesign:
     """Linearise on every region's grid and synthesise one gain per region.
 
     Parameters
@@ -252,6 +279,12 @@ def design_regional(nominal, spec: RegionalSpec | None = None) -> RegionalDesign
         The controller's nominal model.
     spec : RegionalSpec, optional
         Defaults to the ref [9] reading with the printed parameters.
+    advise : bool, optional
+        For a region whose status says nothing about what binds (``optimal_inaccurate``, an
+        iteration limit, a solver error; :data:`lpv.relax.ADVISED_STATUSES`), outside strict
+        mode: find what to relax (:func:`lpv.relax.relax`, a few more solves of that region) and
+        append it to the region's message (and keep it as ``region.relaxation``; the synthesis's
+        own ``family`` stays what the solver proved).
 
     Returns
     -------
@@ -281,7 +314,7 @@ def design_regional(nominal, spec: RegionalSpec | None = None) -> RegionalDesign
                                f"{names[j]}: trim needs more than the surface deflection limit at {', '.join(bad)}; "
                                "not solved")
     todo = [j for j in range(spec.n_regions) if j not in pre]
-    results = dict(pre)
+    results, relaxations = dict(pre), {}
     if todo:
         if spec.strict and len(todo) < spec.n_regions:
             for j in todo:
@@ -289,11 +322,16 @@ def design_regional(nominal, spec: RegionalSpec | None = None) -> RegionalDesign
                                        f"{names[j]}: strict mode needs every region; another region is invalid")
         else:
             groups = [[_plant(dp) for dp in points[j]] for j in todo]
-            for j, syn in zip(todo, synthesize(groups, spec.lmi, names=[names[j] for j in todo],
-                                               shared_certificate=spec.strict)):
+            solved = synthesize(groups, spec.lmi, names=[names[j] for j in todo],
+                                shared_certificate=spec.strict)
+            for j, group, syn in zip(todo, groups, solved):
+                if advise and not spec.strict and syn.status in ADVISED_STATUSES:
+                    relaxations[j] = relax(group, spec.lmi, names[j])
+                    advice = relaxations[j].advice
+                    syn = dataclasses.replace(syn, message=f"{syn.message}; {advice}")
                 results[j] = syn
-    regions = tuple(RegionDesign(j, spec.region_limits_deg(j), tuple(grids[j].tolist()), points[j], results[j])
-                    for j in range(spec.n_regions))
+    regions = tuple(RegionDesign(j, spec.region_limits_deg(j), tuple(grids[j].tolist()), points[j],
+                                 results[j], relaxations.get(j)) for j in range(spec.n_regions))
     table = {}
     for pts in points:
         for dp in pts:

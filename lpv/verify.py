@@ -29,6 +29,7 @@ import numpy as np
 
 from lpv.hinf import hinf_norm
 from lpv.linearize import Weights, design_point, jacobians
+from lpv.lmi import RESIDUAL_TOL
 from lpv.schedule import scheduled_gain
 from nonlinear.plant import R_matrix
 from nonlinear.vehicle import DEG, VehicleModel
@@ -70,8 +71,14 @@ class Verification:
 
     @property
     def agrees(self) -> bool:
-        """No covered sweep contradicts its certificate."""
+        """No covered sweep contradicts its certificate (also true when no sweep is covered:
+        :attr:`compared` says whether any certificate was compared at all)."""
         return not self.certificate_mismatch
+
+    @property
+    def compared(self) -> int:
+        """Number of sweeps compared with a certificate (0 when no region is certified)."""
+        return int(np.count_nonzero(self.covered))
 
     @property
     def stable_with_actuators(self) -> bool:
@@ -263,3 +270,41 @@ def verify_design(nominal, design, *, step_deg: float = 0.25, rtol: float = 1e-3
     return verify_schedule(nominal, table, spec.sweep_range_deg, weights=spec.weights,
                            attitude_deg=spec.attitude_deg, step_deg=step_deg, decay=spec.lmi.decay,
                            gamma=gamma, covered_deg=covered, rtol=rtol)
+
+
+def agreement_summary(design, verification: Verification) -> str:
+    """What a verification says of a regional design's certificates, in words that cannot
+    contradict the regions' statuses.
+
+    Parameters
+    ----------
+    design : RegionalDesign
+        The design verified.
+    verification : Verification
+        Its fine-grid verification (:func:`verify_design`).
+
+    Returns
+    -------
+    str
+        ``"agrees with the certificates of ..."``, ``"DISAGREES ..."``, or, when no region is
+        certified, that there is no certificate to agree with, and why (a solver whose
+        residuals stay above the certification tolerance cannot certify at that accuracy).
+    """
+    certified = [r for r in design.regions if r.certified]
+    if not certified or verification.compared == 0:
+        text = "no region is certified, so there is no certificate to agree with"
+        residuals = [(r.synthesis.last_attempt.solver, r.synthesis.residual) for r in design.regions
+                     if r.synthesis.residual is not None and r.synthesis.residual > RESIDUAL_TOL
+                     and r.synthesis.last_attempt is not None]
+        if residuals:
+            solvers = sorted({solver for solver, _ in residuals})
+            worst = max(res for _, res in residuals)
+            text += (f"; {', '.join(solvers)} stopped at relative LMI residuals up to {worst:.3g}, "
+                     f"above the {RESIDUAL_TOL:g} a certificate needs: it cannot certify at this "
+                     "accuracy (the figures above are of uncertified gains)")
+        return text
+    if not verification.agrees:
+        return f"DISAGREES with the certificates at {list(verification.certificate_mismatch)} deg"
+    which = "every region" if len(certified) == len(design.regions) else \
+        f"{len(certified)} of {len(design.regions)} regions"
+    return f"agrees with the certificates of {which} ({verification.compared} sweeps compared)"

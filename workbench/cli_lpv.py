@@ -118,7 +118,8 @@ def add_parser(subparsers) -> None:
                    help=f"scheduled linear controller, one of {names(LINEAR_CONTROLLERS)}")
     m.add_argument("--sweep-grid", type=int, default=5, metavar="N",
                    help="number of equally spaced sweeps over the controller's range, 1..200 (1: its middle)")
-    m.add_argument("--config", type=Path, metavar="FILE", help="TOML file with [controllers.<name>] parameters")
+    m.add_argument("--config", type=Path, metavar="FILE",
+                   help="TOML file with [controllers.<name>] parameters and a [scenario] vehicle table")
     m.add_argument("--json", action="store_true", help="print the study as JSON on stdout")
     m.set_defaults(run=run)
     from workbench.cli_lpv_analyze import add_analyze_parser
@@ -230,6 +231,8 @@ def _write_atomic(path: Path, text: str) -> None:
 
 
 def _print_design(design, verification) -> None:
+    from lpv.verify import agreement_summary
+
     spec = design.spec
     g = spec.lmi.gamma
     print(f"lpv design: {spec.n_regions} regions of {spec.width_deg:g} deg over {spec.sweep_range_deg[0]:g}.."
@@ -249,7 +252,7 @@ def _print_design(design, verification) -> None:
             line += (f", gamma {s.gamma:.4g}, |K| {np.linalg.norm(s.K, 2):.4g} N m/rad, decay {dec:.3f}, "
                      f"H-inf {hin:.3f}; compile {s.compile_time_s:.3f} s, solve {s.solve_time_s:.3f} s")
         else:
-            line += f" ({s.family}): {s.message}"
+            line += (f" ({s.family})" if s.family else "") + f": {s.message}"
         print(line)
     scaled = next((r.synthesis.attempts[0] for r in design.regions if r.synthesis.attempts), None)
     if scaled is not None:
@@ -259,7 +262,7 @@ def _print_design(design, verification) -> None:
         v = verification
         print(f"  verification on {v.sigma_deg.size} sweeps: min decay {v.min_decay:.3f} 1/s "
               f"(with actuators {np.min(v.decay_with_actuators):.3f}), max H-inf {v.max_hinf:.3f}; "
-              f"{'agrees with the certificates' if v.agrees else 'DISAGREES at ' + str(list(v.certificate_mismatch))}"
+              f"{agreement_summary(design, v)}"
               f"{'' if not v.violations else '; spec missed between grid points at ' + str(list(v.violations))}")
         if not v.stable_with_actuators:
             bad = v.sigma_deg[v.decay_with_actuators <= 0]
@@ -270,7 +273,7 @@ def _print_design(design, verification) -> None:
 def _margins(args) -> int:
     from lpv.margins import linear_margins
     from hmv.registry import REGISTRY, make_controller
-    from nonlinear.vehicle import VehicleModel
+    from workbench.cli_lpv_loop import linearised_vehicle
     from workbench.config import controller_params, read_toml
     from safeio.errors import unknown_name
 
@@ -282,7 +285,7 @@ def _margins(args) -> int:
         raise ConfigError("--controller", f"must be a scheduled linear controller {list(LINEAR_CONTROLLERS)}; the "
                                           "bandwidth of any controller is 'study bandwidth'", args.controller)
     data = read_toml(args.config) if args.config else {}
-    nominal = VehicleModel()
+    nominal = linearised_vehicle(data, "lpv margins")
     controller = make_controller(args.controller, nominal, **controller_params(data, args.controller))
     options = controller.options()
     lo, hi = options["sweep_range_deg"]

@@ -32,7 +32,7 @@ design = design_regional(vehicle, spec)
 print(f"certified: {design.certified}, design time {design.design_time_s:.2f} s")
 for region in design.regions:
     s = region.synthesis
-    print(f"region {region.index}: [{region.limits_deg[0]:g}, {region.limits_deg[1]:g}] deg, "
+    print(f"region {region.number}: [{region.limits_deg[0]:g}, {region.limits_deg[1]:g}] deg, "
           f"grid {np.array2string(np.asarray(region.grid_deg), precision=2)}, status {s.status}, "
           f"worst decay {min(p.decay for p in s.points):.3f} 1/s, worst norm {max(p.hinf for p in s.points):.3f}")
 

@@ -170,6 +170,6 @@ def test_paper_scenario_converges_into_the_predicted_band(controllers, name):
 def test_lqr_design_to_pandas_is_its_regions(controllers):
     design = controllers["lqr"].design
     frame = design.to_pandas()
-    assert list(frame["region"]) == [r.index for r in design.regions]
+    assert list(frame["region"]) == [r.index + 1 for r in design.regions] == [1, 2, 3, 4]
     assert (frame["decay"] > 0).all()   # every region's design model is stabilised
     assert frame["gain_norm"].tolist() == pytest.approx([np.linalg.norm(r.K, 2) for r in design.regions])

@@ -157,7 +157,11 @@ def test_bad_regional_arguments_are_config_errors(kwargs, field):
 
 def test_regional_design_to_pandas_is_its_regions(ref9_design):
     frame = ref9_design.to_pandas()
-    assert list(frame["region"]) == [r.index for r in ref9_design.regions]
+    # one numbering: from 1, as in the regions' names and every message
+    assert list(frame["region"]) == [r.number for r in ref9_design.regions] == [1, 2, 3, 4]
+    names = [r.synthesis.name for r in ref9_design.regions]
+    assert names == [f"region {n}" for n in frame["region"]]
+    assert all(r.K is r.synthesis.K for r in ref9_design.regions)
     assert frame["certified"].all() and (frame["gamma"] <= 3.5).all() and (frame["decay"] >= 0.5).all()
     for (_, row), r in zip(frame.iterrows(), ref9_design.regions):
         assert row["gain_norm"] == pytest.approx(np.linalg.svd(r.synthesis.K, compute_uv=False)[0], rel=1e-12)
