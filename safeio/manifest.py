@@ -25,7 +25,6 @@ MANIFEST = ".hmv-manifest.json"
 #: the largest manifest read [bytes]
 MAX_MANIFEST_BYTES = 16 * 2**20
 _FORMAT = "hmv-workbench output folder manifest"
-_TEMPORARY = re.compile(r"^\..+\.\d+-[0-9a-f]+\.tmp$")
 
 
 def _version() -> str | None:
@@ -170,8 +169,8 @@ def survey(root, field: str = "out") -> Survey:
     Returns
     -------
     Survey
-        The folder's entries; the temporary files of a writer (``.NAME.<pid>-<token>.tmp``)
-        are in neither list.
+        The folder's entries (a temporary file of a writer is foreign like any other entry the
+        manifest does not list: it is never deleted by a replacement).
 
     Raises
     ------
@@ -206,7 +205,7 @@ def survey(root, field: str = "out") -> Survey:
             raise ConfigError(field, f"cannot be listed ({error.strerror})", str(folder)) from None
         for child in children:
             rel = prefix + child.name
-            if rel == MANIFEST or _TEMPORARY.match(child.name):
+            if rel == MANIFEST:
                 continue
             mode = child.stat(follow_symlinks=False).st_mode
             if stat.S_ISDIR(mode):

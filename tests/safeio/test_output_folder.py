@@ -187,3 +187,13 @@ def test_move_renames_its_own_entries_and_keeps_them_listed(tmp_path):
     assert sorted(found.files) == ["parts/p1"] and found.foreign == []
     with pytest.raises(ConfigError, match="not the workbench's to move"):
         out.move("nothing", "x")
+
+
+def test_a_file_named_like_a_temporary_is_foreign_and_survives_a_replacement(tmp_path):
+    root = tmp_path / "report"
+    OutputFolder(root).replace_with(_built(tmp_path, {"report.md": b"v1"}))
+    lookalike = root / ".notes.1-abcdef.tmp"     # a user's file with a writer's temporary name
+    lookalike.write_bytes(b"mine")
+    assert survey(root).foreign == [".notes.1-abcdef.tmp"]
+    OutputFolder(root, force=True).replace_with(_built(tmp_path / "y", {"report.md": b"v2"}))
+    assert lookalike.read_bytes() == b"mine" and (root / "report.md").read_bytes() == b"v2"
