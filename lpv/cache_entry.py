@@ -5,8 +5,8 @@ One compressed ``.npz`` (loaded with ``allow_pickle=False``) holding a JSON desc
 name, tuples, scalars - whose arrays and NumPy scalars are the members ``a0, a1, ...``, with the
 entry's key, the format number and the schedule table the design rebuilds.
 
-An entry is read only if it is a regular file (opened with ``O_NONBLOCK``, then checked with
-``fstat``, so a named pipe or device is refused without blocking) of at most
+An entry is read only if it is a regular file (:func:`safeio.files.read_regular_bytes`: a named
+pipe or device is refused without blocking) of at most
 :data:`MAX_ENTRY_BYTES`, and only if the arrays its members declare (their ``.npy`` headers,
 read before any array is) add up to at most :data:`MAX_UNPACKED_BYTES`.
 """
@@ -17,7 +17,6 @@ import dataclasses
 import io
 import json
 import os
-import stat
 import zipfile
 from pathlib import Path
 
@@ -31,7 +30,8 @@ from lpv.regional import RegionalDesign, RegionalSpec, RegionDesign
 from lpv.relax import Relaxation
 from lpv.specs import LmiSpec, Spec, Weights
 from lpv.verify import Verification
-from safeio.files import atomic_open
+from safeio.errors import ConfigError
+from safeio.files import atomic_open, read_regular_bytes
 
 __all__ = ["FORMAT", "MAX_ENTRY_BYTES", "MAX_UNPACKED_BYTES", "encode", "read_entry", "write_entry"]
 
@@ -124,23 +124,14 @@ def write_entry(path: Path, key: str, design, verification) -> None:
 
 def _entry_bytes(path: Path) -> tuple[bytes | None, str]:
     """The bytes of the entry ``path`` if it is a regular file of at most MAX_ENTRY_BYTES, else
-    ``(None, why)``; never blocks (a named pipe is opened with ``O_NONBLOCK`` and refused)."""
-    try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
-    except (FileNotFoundError, NotADirectoryError):
+    ``(None, why)`` (:func:`safeio.files.read_regular_bytes`: a named pipe is never opened for a
+    blocking read)."""
+    if not os.path.lexists(path):
         return None, "no entry"
-    except OSError as err:
-        return None, f"entry cannot be opened ({err.strerror or err}); ignored"
-    with os.fdopen(fd, "rb") as fh:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            return None, "entry is not a regular file; ignored"
-        if info.st_size > MAX_ENTRY_BYTES:
-            return None, f"entry of {info.st_size} bytes is larger than {MAX_ENTRY_BYTES}; ignored"
-        data = fh.read(MAX_ENTRY_BYTES + 1)
-    if len(data) > MAX_ENTRY_BYTES:
-        return None, f"entry grew beyond {MAX_ENTRY_BYTES} bytes while read; ignored"
-    return data, ""
+    try:
+        return read_regular_bytes(path, MAX_ENTRY_BYTES, "entry"), ""
+    except ConfigError as err:
+        return None, f"{err}; ignored"
 
 
 def _declared_bytes(data: bytes) -> int:

@@ -87,6 +87,15 @@ def add_analyze_parser(kinds) -> None:
         _add_pdlf_method(design)
 
 
+def _agreement(verification: dict, certified: bool) -> str:
+    """The verification's verdict, never "agrees" for a design with no certificate."""
+    if not verification["agrees"]:
+        return "DISAGREES with the certificate"
+    if certified:
+        return "agrees with the certificate"
+    return "not certified, so there is no certificate to agree with"
+
+
 def _add_pdlf_method(design) -> None:
     """``lpv design --method pdlf``: the rate-bounded design's options on the design parser.
 
@@ -427,7 +436,7 @@ def run_pdlf(args) -> int:
         if v is not None:
             print(f"  verification on {len(v['sigma_deg'])} sweeps: min decay {v['min_decay']:.3f} 1/s (with "
                   f"actuators {v['min_decay_with_actuators']:.3f}), max H-inf {v['max_hinf']:.3f}; "
-                  f"{'agrees' if v['agrees'] else 'DISAGREES'}")
+                  f"{_agreement(v, report['certified'])}")
         if a is not None:
             print(f"  rate-bounded analysis on {a['grid_points']} sweeps (re-linearised): gamma "
                   f"{_fmt(a['gamma_certified'])} ({a['status']})")

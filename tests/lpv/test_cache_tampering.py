@@ -106,7 +106,7 @@ CASES = {
     "figures edited": ("entry", lambda c: _edited_figures(c["genuine"]),
                        "stored figures are not those of its stored gain"),
     "truncated file": ("truncated", None, "unreadable entry"),
-    "FIFO as entry": ("fifo entry", None, "not a regular file"),
+    "FIFO as entry": ("fifo entry", None, "is a named pipe (FIFO)"),
     "FIFO as lock": ("fifo lock", None, None),
 }
 
@@ -155,9 +155,9 @@ def test_a_tampered_entry_is_a_miss_with_one_warning(designs, cache_dir, no_hang
 def test_an_oversized_entry_is_a_miss_without_being_read(designs, cache_dir, monkeypatch):
     stored = make_controller("lpv_ref9", NOMINAL, **SMALL).cache_info
     monkeypatch.setattr(lpv.cache_entry, "MAX_ENTRY_BYTES", Path(stored.path).stat().st_size - 1)
-    with pytest.warns(CacheWarning, match="larger than"):
+    with pytest.warns(CacheWarning, match="bytes, more than the"):
         again = make_controller("lpv_ref9", NOMINAL, **SMALL)
-    assert not again.cache_info.hit and "larger than" in again.cache_info.reason
+    assert not again.cache_info.hit and "bytes, more than the" in again.cache_info.reason
 
 
 def test_recomputed_figures_of_a_genuine_entry_are_the_stored_ones(designs):

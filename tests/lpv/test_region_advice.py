@@ -109,3 +109,10 @@ def test_one_region_numbering_and_a_gain_on_every_region(small_design):
     assert region.number == 1 and region.synthesis.name == "region 1" and region.index == 0
     assert region.K is region.synthesis.K and region.K.shape == (3, 9)
     assert isinstance(region.synthesis.attempts[0], Attempt)
+
+
+def test_the_rate_bounded_summary_never_agrees_without_a_certificate():
+    from workbench.cli_lpv_analyze import _agreement
+    assert _agreement({"agrees": True}, True) == "agrees with the certificate"
+    assert "agrees with" not in _agreement({"agrees": True}, False)
+    assert _agreement({"agrees": False}, True).startswith("DISAGREES")
