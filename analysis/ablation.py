@@ -62,11 +62,13 @@ class Factor:
 
     def __post_init__(self):
         if not self.reduced:
-            raise ConfigError(f"ablation.{self.name}.reduced", "needs at least one level that removes or reduces "
-                              "the factor", self.reduced)
+            raise ConfigError(f"ablation.{self.name}.reduced",
+                              "needs at least one level that removes or reduces the factor",
+                              self.reduced)
         levels = self.levels
         if len(set(map(repr, levels))) != len(levels):
-            raise ConfigError(f"ablation.{self.name}", "levels (baseline, reduced, other) must differ", levels)
+            raise ConfigError(f"ablation.{self.name}",
+                              "levels (baseline, reduced, other) must differ", levels)
 
     @property
     def levels(self) -> tuple:
@@ -96,8 +98,10 @@ def _factor_row(f: Factor, responses: list, base_value: float, bound) -> dict:
     kinds = [f.kind(level) for level in f.levels]
     reduced = [(r, lv) for lv, r, k in zip(f.levels, responses, kinds) if k == "reduced"]
     removal_response, removal_level = min(reduced, key=lambda pair: pair[0])
-    worsening = [lv for lv, r, k in zip(f.levels, responses, kinds) if k != "baseline" and r > base_value]
-    return {"name": f.name, "unit": f.unit, "levels": list(f.levels), "kinds": kinds, "responses": responses,
+    worsening = [lv for lv, r, k in zip(f.levels, responses, kinds)
+                 if k != "baseline" and r > base_value]
+    return {"name": f.name, "unit": f.unit, "levels": list(f.levels), "kinds": kinds,
+            "responses": responses,
             "removal_level": removal_level, "removal_response": removal_response,
             "effect": _change(removal_response, base_value),
             "relative_effect": (_change(removal_response, base_value) / abs(base_value)
@@ -111,7 +115,8 @@ def _interaction_rows(pairs, values, rows_by_name, base_value, bound) -> list[di
     for (a, b), both in zip(pairs, values):
         ra, rb = rows_by_name[a]["removal_response"], rows_by_name[b]["removal_response"]
         finite = all(math.isfinite(v) for v in (both, ra, rb, base_value))
-        out.append({"factors": [a, b], "levels": [rows_by_name[a]["removal_level"], rows_by_name[b]["removal_level"]],
+        levels = [rows_by_name[a]["removal_level"], rows_by_name[b]["removal_level"]]
+        out.append({"factors": [a, b], "levels": levels,
                     "responses": {"baseline": base_value, a: ra, b: rb, "both": both},
                     "interaction": both - ra - rb + base_value if finite else math.inf,
                     "meets_bound": None if bound is None else bool(both <= bound)})
@@ -134,7 +139,7 @@ def _cause(rows: list, interactions: list, bound) -> tuple[str, list | None]:
 
 def ablation(response, factors, bound: float | None = None, workers: int | None = None,
              top: int = 3) -> dict:
-    """Ablation by removal of ``response`` over ``factors``, with the 2x2 interactions of the top ones.
+    """Ablation by removal of ``response`` over ``factors``, with 2x2 interactions of the top ones.
 
     Parameters
     ----------
@@ -185,9 +190,9 @@ def ablation(response, factors, bound: float | None = None, workers: int | None 
     by_name = {r["name"]: r for r in rows}
     leaders = [r["name"] for r in rows if r["effect"] <= 0.0][:top]
     pairs = list(combinations(leaders, 2))
-    both = parallel_map(partial(_evaluate, response=response),
-                        [{**base, a: by_name[a]["removal_level"], b: by_name[b]["removal_level"]} for a, b in pairs],
-                        workers) if pairs else []
+    joint = [{**base, a: by_name[a]["removal_level"], b: by_name[b]["removal_level"]}
+             for a, b in pairs]
+    both = parallel_map(partial(_evaluate, response=response), joint, workers) if pairs else []
     interactions = _interaction_rows(pairs, both, by_name, base_value, bound)
     cause, joint = _cause(rows, interactions, bound)
     return {"baseline": base, "baseline_response": base_value, "bound": bound, "factors": rows,
@@ -215,7 +220,8 @@ def c2_factors() -> list[Factor]:
     list of Factor
         External disturbance, morphing moment, RK4 step, exact sign, adaptation gain, ADP term.
     """
-    return [Factor(name, base, reduced, other, unit) for name, (base, reduced, other, unit) in C2_FACTORS.items()]
+    return [Factor(name, base, reduced, other, unit)
+            for name, (base, reduced, other, unit) in C2_FACTORS.items()]
 
 
 def c2_setting(setting: dict, scenario, params: dict):
@@ -284,7 +290,8 @@ def c2_response(setting: dict, scenario, params: dict) -> float | None:
     return max(channels[c]["steady_accuracy_deg"] for c in CHANNELS)
 
 
-def c2_ablation(scenario, params: dict, bound_deg: float = 0.01, workers: int | None = None) -> dict:
+def c2_ablation(scenario, params: dict, bound_deg: float = 0.01,
+                workers: int | None = None) -> dict:
     """The C2 ablation on ``scenario`` with PT-ADP ``params`` (which must hold its ``c``).
 
     Parameters
@@ -306,4 +313,5 @@ def c2_ablation(scenario, params: dict, bound_deg: float = 0.01, workers: int | 
     """
     if "c" not in params:
         raise ConfigError("params.c", "the C2 ablation scales PT-ADP's adaptation gains c: give them", params)
-    return ablation(partial(c2_response, scenario=scenario, params=params), c2_factors(), bound_deg, workers)
+    response = partial(c2_response, scenario=scenario, params=params)
+    return ablation(response, c2_factors(), bound_deg, workers)

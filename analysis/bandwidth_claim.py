@@ -14,12 +14,12 @@ from __future__ import annotations
 from nonlinear.layout import CHANNELS
 
 #: the setting C5 and the guideline are judged in (their ``setting``)
-SETTING_BANDWIDTH = ("paper vehicle at frozen sweeps, ideal flight computer, small sinusoidal moments injected at "
-                     "the plant input")
+SETTING_BANDWIDTH = ("paper vehicle at frozen sweeps, ideal flight computer, small sinusoidal "
+                     "moments injected at the plant input")
 #: where the guideline's bound comes from (its row names it)
-GUIDELINE_SOURCE = ("design guideline (rule of thumb: a loop's bandwidth at most 1/5 of its actuators', so that "
-                    "the actuator lag costs little phase), not a claim of the paper; the report's "
-                    "bandwidth_ratio_max")
+GUIDELINE_SOURCE = ("design guideline (rule of thumb: a loop's bandwidth at most 1/5 of its "
+                    "actuators', so that the actuator lag costs little phase), not a claim of the "
+                    "paper; the report's bandwidth_ratio_max")
 
 
 def bandwidth_ratios(points: list, amplitude_index: int, key: str = "omega_B_rad_s") -> dict:
@@ -70,7 +70,8 @@ def saturated_windows(points: list, amplitude_index: int) -> tuple[int, int]:
         Windows with a limit active, and all windows, over every sweep, channel and frequency.
     """
     flags = [flag for p in points if p["status"] == "ok"
-             for c in p["amplitudes"][amplitude_index]["channels"].values() for flag in c["saturated"]]
+             for c in p["amplitudes"][amplitude_index]["channels"].values()
+             for flag in c["saturated"]]
     return sum(flags), len(flags)
 
 
@@ -80,7 +81,8 @@ def _judged(entry: dict, channel_verdict) -> tuple[bool, list[str]]:
     A channel with an unmeasured sweep fails; each amplitude's text counts its limited windows.
     """
     points = entry["points"]
-    amplitudes = [b["amplitude_Nm"] for b in points[0]["amplitudes"]] if points[0]["status"] == "ok" else []
+    first = points[0]
+    amplitudes = [b["amplitude_Nm"] for b in first["amplitudes"]] if first["status"] == "ok" else []
     if not amplitudes:
         return False, [f"the measurement diverged: {points[0].get('message', '')}"]
     holds, parts = True, []
@@ -92,14 +94,15 @@ def _judged(entry: dict, channel_verdict) -> tuple[bool, list[str]]:
             values = ratios[ch]
             if any(v is None for v in values):
                 holds = False
-                texts.append(f"{ch} not measurable at {sum(v is None for v in values)} of {len(values)} sweeps")
+                missing = sum(v is None for v in values)
+                texts.append(f"{ch} not measurable at {missing} of {len(values)} sweeps")
                 continue
             ok, text = channel_verdict(values, [v for v in bt[ch] if v is not None])
             holds &= ok
             texts.append(f"{ch} {text}")
         limited, windows = saturated_windows(points, a_index)
-        parts.append(f"{amplitude:g} N m: " + ", ".join(texts)
-                     + (f" (a surface limit active in {limited} of {windows} windows)" if limited else ""))
+        note = f" (a surface limit active in {limited} of {windows} windows)" if limited else ""
+        parts.append(f"{amplitude:g} N m: " + ", ".join(texts) + note)
     return holds, parts
 
 
@@ -128,16 +131,17 @@ def bandwidth_claim(entry: dict, sweeps_deg, variation_max: float) -> dict:
     def verdict(values, bts):
         lo, hi = min(values), max(values)
         variation = (hi - lo) / (0.5 * (hi + lo))
-        return variation < variation_max, (f"{lo:.3g}-{hi:.3g} ({100 * variation:.0f} %)"
-                                           + (f", omega_BT {min(bts):.3g}-{max(bts):.3g}" if bts else ""))
+        bt_text = f", omega_BT {min(bts):.3g}-{max(bts):.3g}" if bts else ""
+        return variation < variation_max, f"{lo:.3g}-{hi:.3g} ({100 * variation:.0f} %){bt_text}"
 
     holds, parts = _judged(entry, verdict)
-    text = (f"The ratio of the proposed controller's closed-loop bandwidth to the actuator bandwidth is maintained "
-            f"through the sweep ({min(sweeps_deg):g}-{max(sweeps_deg):g} deg): it varies by less than "
-            f"{100 * variation_max:g} %.")
-    return {"id": "C5", "text": text, "setting": SETTING_BANDWIDTH,
-            "measured": "omega_B / actuator bandwidth (measured, input sensitivity) per injected amplitude: "
-                        + "; ".join(parts), "holds": bool(holds)}
+    text = (f"The ratio of the proposed controller's closed-loop bandwidth to the actuator "
+            f"bandwidth is maintained through the sweep ({min(sweeps_deg):g}-{max(sweeps_deg):g} "
+            f"deg): it varies by less than {100 * variation_max:g} %.")
+    measured = ("omega_B / actuator bandwidth (measured, input sensitivity) per injected "
+                "amplitude: " + "; ".join(parts))
+    return {"id": "C5", "text": text, "setting": SETTING_BANDWIDTH, "measured": measured,
+            "holds": bool(holds)}
 
 
 def bandwidth_guideline(entry: dict, ratio_max: float) -> dict:
@@ -162,8 +166,10 @@ def bandwidth_guideline(entry: dict, ratio_max: float) -> dict:
         return max(values) < ratio_max, f"at most {max(values):.3g}"
 
     holds, parts = _judged(entry, verdict)
-    return {"id": "E1", "kind": "engineering", "source": GUIDELINE_SOURCE, "setting": SETTING_BANDWIDTH,
-            "text": f"Engineering check, not a claim of the paper: the proposed controller's closed-loop bandwidth "
-                    f"stays below {ratio_max:g} of the actuator bandwidth at every sweep (a design guideline).",
-            "measured": "omega_B / actuator bandwidth, largest over the sweeps, per injected amplitude: "
-                        + "; ".join(parts), "holds": bool(holds)}
+    text = (f"Engineering check, not a claim of the paper: the proposed controller's closed-loop "
+            f"bandwidth stays below {ratio_max:g} of the actuator bandwidth at every sweep (a "
+            "design guideline).")
+    measured = ("omega_B / actuator bandwidth, largest over the sweeps, per injected amplitude: "
+                + "; ".join(parts))
+    return {"id": "E1", "kind": "engineering", "source": GUIDELINE_SOURCE,
+            "setting": SETTING_BANDWIDTH, "text": text, "measured": measured, "holds": bool(holds)}

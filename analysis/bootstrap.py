@@ -84,7 +84,8 @@ def percentile_interval(values, q: float, *, resamples: int = 2000, confidence: 
     return Interval(estimate, float(low), float(high), confidence, int(sample.size))
 
 
-def fraction_interval(met, *, resamples: int = 2000, confidence: float = 0.95, seed: int = 0) -> Interval:
+def fraction_interval(met, *, resamples: int = 2000, confidence: float = 0.95,
+                      seed: int = 0) -> Interval:
     """The fraction of a sample that meets a criterion, and its percentile-bootstrap interval.
 
     Parameters

@@ -11,6 +11,8 @@ import math
 
 from analysis.ablation import NO_SINGLE_FACTOR
 from analysis.bandwidth_claim import bandwidth_claim, bandwidth_guideline
+from analysis.claim_settings import (CLAIM_BASIS, SETTING_MATCHED, SETTING_NOMINAL,
+                                     SETTING_SWEEP_HELD, SETTING_WITH_SWEEP, montecarlo_verdict)
 from nonlinear.layout import CHANNELS
 
 
@@ -78,13 +80,18 @@ def ablation_cause(ablation: dict, unit: str) -> str:
     if ablation["cause"] != NO_SINGLE_FACTOR:
         head = f"cause (its removal alone meets the bound): {ablation['cause']}"
     elif ablation.get("joint_cause"):
-        head = (f"cause: {NO_SINGLE_FACTOR}; removing {' and '.join(ablation['joint_cause'])} together meets "
-                "the bound")
+        pair = " and ".join(ablation["joint_cause"])
+        head = f"cause: {NO_SINGLE_FACTOR}; removing {pair} together meets the bound"
     else:
-        head = f"cause: {NO_SINGLE_FACTOR} meets the bound when removed, nor any pair of the 2x2 designs"
-    parts = [f"{f['name']} -> {_level(f['removal_level'])}: {f['removal_response']:.4g} {unit}"
-             + (f", worse at {', '.join(_level(v) for v in f['worsening_levels'])}" if f["worsening_levels"] else "")
-             for f in ablation["factors"]]
+        head = (f"cause: {NO_SINGLE_FACTOR} meets the bound when removed, nor any pair of the 2x2 "
+                "designs")
+
+    def factor_text(f):
+        worse = ", ".join(_level(v) for v in f["worsening_levels"])
+        return (f"{f['name']} -> {_level(f['removal_level'])}: {f['removal_response']:.4g} {unit}"
+                + (f", worse at {worse}" if worse else ""))
+
+    parts = [factor_text(f) for f in ablation["factors"]]
     pairs = [f"{' + '.join(i['factors'])} removed: {i['responses']['both']:.4g} {unit} "
              f"(interaction {i['interaction']:+.2g})" for i in ablation.get("interactions", [])]
     return (head + f"; paper run {base:.4g} {unit}; each factor at its best removal or reduction: "
@@ -177,13 +184,6 @@ def moment_claim(metrics: dict) -> dict:
     return out
 
 
-#: the settings claims are judged in (each claim's ``setting``)
-SETTING_NOMINAL = "paper scenario, ideal flight computer (the nominal run)"
-SETTING_SWEEP_HELD = "paper scenario, ideal flight computer, sweep held at its initial value"
-SETTING_WITH_SWEEP = "paper scenario, ideal flight computer, with the sweep manoeuvre"
-SETTING_MATCHED = "paper scenario, ideal flight computer, against the baselines' matched members"
-
-
 def _gain_mechanism(rows: list, failing: list, T_c: float) -> str:
     """What PT-ADP's logged switching gains at T_c show about the rows that fail with the sweep.
 
@@ -198,15 +198,20 @@ def _gain_mechanism(rows: list, failing: list, T_c: float) -> str:
         values = [v for r in subset for v in gains[r["offset_deg"]]["lambda"]]
         return f"{min(values):.3g}-{max(values):.3g}"
 
-    below = all(max(gains[r["offset_deg"]]["lambda"][i] for r in failing)
-                < min(gains[r["offset_deg"]]["lambda"][i] for r in holding) for i in range(len(CHANNELS)))
+    def gain(r, i):
+        return gains[r["offset_deg"]]["lambda"][i]
+
+    below = all(max(gain(r, i) for r in failing) < min(gain(r, i) for r in holding)
+                for i in range(len(CHANNELS)))
     offsets = ", ".join(f"{r['offset_deg']:g}" for r in failing)
     held = ", ".join(_seconds(r["ptadp_frozen_t_s_0.1_s"]) for r in failing)
-    return (f"logged switching gains lambda at T_c = {T_c:g} s: {span(failing)} at the offsets that fail with the "
-            f"sweep ({offsets} deg; with the sweep held they settle in {held}), {span(holding)} at the others; "
-            + ("smaller in every channel: the offsets that fail are those whose gains adapted least from the integral "
-               "of |S|, and they fail only with the sweep (an interaction of the initial error with the sweep)"
-               if below else "not smaller in every channel: the gains at T_c do not separate the failing offsets"))
+    finding = ("smaller in every channel: the offsets that fail are those whose gains adapted "
+               "least from the integral of |S|, and they fail only with the sweep (an interaction "
+               "of the initial error with the sweep)" if below else
+               "not smaller in every channel: the gains at T_c do not separate the failing offsets")
+    return (f"logged switching gains lambda at T_c = {T_c:g} s: {span(failing)} at the offsets "
+            f"that fail with the sweep ({offsets} deg; with the sweep held they settle in {held}), "
+            f"{span(holding)} at the others; {finding}")
 
 
 def initial_error_claim(study: dict, T_c: float) -> dict:
@@ -232,8 +237,8 @@ def initial_error_claim(study: dict, T_c: float) -> dict:
     Returns
     -------
     dict
-        The claim: ``id`` "C4", ``text``, ``setting`` (:data:`SETTING_SWEEP_HELD`), ``measured``
-        (the command's trim, the worst t_s(0.1 deg) [s] with the sweep held over the rows inside
+        The claim: ``id`` "C4", ``text``, ``setting``
+        (:data:`~analysis.claim_settings.SETTING_SWEEP_HELD`), ``measured`` (the command's trim, the worst t_s(0.1 deg) [s] with the sweep held over the rows inside
         the fits, in the theorem's setting, and the extrapolated offsets [deg]), ``holds`` (a row
         inside the fits, and their worst t_s with the sweep held below 2 T_c), ``with_sweep``
         (``setting``, ``measured``: t_s per offset [s]; ``holds``) and ``mechanism`` (text, empty
@@ -249,21 +254,26 @@ def initial_error_claim(study: dict, T_c: float) -> dict:
 
     judged = worst("ptadp_frozen_t_s_0.1_s", inside)
     outside = [f"{r['offset_deg']:g}" for r in rows if r["extrapolated"]]
-    measured = (f"command trimmable ({study['trim']['message']}); worst t_s(0.1 deg) with the sweep held "
-                f"{_seconds(judged)} over the {len(inside)} of {len(rows)} offsets inside the fits; theorem's setting "
-                f"{_seconds(worst('ptadp_theorem_t_s_0.1_s', rows))}; extrapolated (alpha outside 0-12 deg): "
+    theorem = _seconds(worst("ptadp_theorem_t_s_0.1_s", rows))
+    measured = (f"command trimmable ({study['trim']['message']}); worst t_s(0.1 deg) with the "
+                f"sweep held {_seconds(judged)} over the {len(inside)} of {len(rows)} offsets "
+                f"inside the fits; theorem's setting {theorem}; "
+                "extrapolated (alpha outside 0-12 deg): "
                 + (", ".join(outside) + " deg" if outside else "none"))
     failing = [r for r in inside if not r["ptadp_t_s_0.1_s"] < 2 * T_c]
     swept = worst("ptadp_t_s_0.1_s", inside)
-    per_offset = ", ".join(f"{_seconds(r['ptadp_t_s_0.1_s'])} at {r['offset_deg']:g} deg" for r in inside)
+    per_offset = ", ".join(f"{_seconds(r['ptadp_t_s_0.1_s'])} at {r['offset_deg']:g} deg"
+                           for r in inside)
     above = ", ".join(f"{r['offset_deg']:g}" for r in failing)
     with_sweep = {"setting": SETTING_WITH_SWEEP,
-                  "measured": f"t_s(0.1 deg) {per_offset}" + (f"; above 2 T_c at {above} deg" if failing else ""),
+                  "measured": f"t_s(0.1 deg) {per_offset}"
+                              + (f"; above 2 T_c at {above} deg" if failing else ""),
                   "holds": bool(inside) and swept < 2 * T_c}
-    out = _claim("C4", f"Convergence time is independent of the initial error: t_s over initial attitude offsets "
-                       f"{lo:g}-{hi:g} deg stays below 2 T_c = {2 * T_c:g} s (Theorem 3).",
-                 measured, bool(inside) and judged < 2 * T_c)
-    out.update(setting=SETTING_SWEEP_HELD, with_sweep=with_sweep, mechanism=_gain_mechanism(inside, failing, T_c))
+    text = (f"Convergence time is independent of the initial error: t_s over initial attitude "
+            f"offsets {lo:g}-{hi:g} deg stays below 2 T_c = {2 * T_c:g} s (Theorem 3).")
+    out = _claim("C4", text, measured, bool(inside) and judged < 2 * T_c)
+    out.update(setting=SETTING_SWEEP_HELD, with_sweep=with_sweep,
+               mechanism=_gain_mechanism(inside, failing, T_c))
     return out
 
 
@@ -290,7 +300,7 @@ def realistic_accuracy(realistic_metrics: dict | None, bound_deg: float = 0.01) 
 
 
 def _realistic_bandwidth(realistic: dict, judge) -> dict:
-    """``{"measured", "holds"}`` of a bandwidth row judged by ``judge(entry)`` with the realistic computer."""
+    """``{"measured", "holds"}`` of a bandwidth row judged by ``judge`` (realistic computer)."""
     entry = realistic.get("bandwidth")
     if entry is None:
         return {"measured": "not measured: " + realistic.get("bandwidth_note", ""), "holds": None}
@@ -298,35 +308,10 @@ def _realistic_bandwidth(realistic: dict, judge) -> dict:
     return {"measured": judged["measured"], "holds": judged["holds"]}
 
 
-def montecarlo_verdict(entry: dict, setting: str) -> dict:
-    """A claim judged over the Monte Carlo runs: ``{"setting", "measured", "holds", ...entry}``.
-
-    Parameters
-    ----------
-    entry : dict
-        :func:`analysis.montecarlo_tables.montecarlo_claim_fractions`' entry of the claim:
-        ``runs``, ``met``, ``diverged`` and ``fraction`` (an Interval dict: ``estimate``, ``low``,
-        ``high``, ``confidence``).
-    setting : str
-        The Monte Carlo's setting, stated with the verdict.
-
-    Returns
-    -------
-    dict
-        The entry with ``setting``, ``measured`` (runs that meet the claim, the fraction and its
-        bootstrap interval, the diverged runs) and ``holds`` (every run meets it).
-    """
-    f = entry["fraction"]
-    measured = (f"{entry['met']} of {entry['runs']} runs meet it: fraction {f['estimate']:.2f} "
-                f"({100 * f['confidence']:g} % bootstrap interval {f['low']:.2f}-{f['high']:.2f})"
-                + (f"; {entry['diverged']} diverged" if entry["diverged"] else ""))
-    return {**entry, "setting": setting, "measured": measured, "holds": entry["met"] == entry["runs"]}
-
-
 def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict | None = None,
            c2_ablation: dict | None = None, sweeps_deg=(), ratio_max: float = 0.2,
-           variation_max: float = 0.1, realistic: dict | None = None, montecarlo: dict | None = None,
-           montecarlo_setting: str = "Monte Carlo") -> list[dict]:
+           variation_max: float = 0.1, realistic: dict | None = None,
+           montecarlo: dict | None = None, montecarlo_setting: str = "Monte Carlo") -> list[dict]:
     """Claims C1-C5 and the engineering rows from the paper runs' metrics and the studies.
 
     A missing study leaves its claim out.
@@ -358,14 +343,15 @@ def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict
         None for a row not judged there, with the reason as ``measured``).
     montecarlo : dict, optional
         :func:`analysis.montecarlo_tables.montecarlo_claim_fractions`: C1 and C2 then carry
-        ``"montecarlo"`` (:func:`montecarlo_verdict`).
+        ``"montecarlo"`` (:func:`analysis.claim_settings.montecarlo_verdict`).
     montecarlo_setting : str
         The Monte Carlo's setting, stated with those verdicts.
 
     Returns
     -------
     list of dict
-        The rows in order, each with its ``setting``: C1, C2 (judged at 0.01 deg) and C3
+        The rows in order, each with its ``setting`` and ``basis``
+        (:data:`~analysis.claim_settings.CLAIM_BASIS`): C1, C2 (judged at 0.01 deg) and C3
         (:func:`convergence_claim`, :func:`accuracy_claim`, :func:`moment_claim`; without a
         ``"ptadp"`` run each states that it diverged and does not hold), C4 when ``c4`` is given
         (:func:`initial_error_claim`), C5 and the engineering row E1 when ``bandwidth`` is given.
@@ -380,7 +366,8 @@ def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict
     if c4 is not None:
         out.append(initial_error_claim(c4, T_c))
     if bandwidth is not None:
-        out += [bandwidth_claim(bandwidth, sweeps_deg, variation_max), bandwidth_guideline(bandwidth, ratio_max)]
+        out += [bandwidth_claim(bandwidth, sweeps_deg, variation_max),
+                bandwidth_guideline(bandwidth, ratio_max)]
     if realistic is not None:
         judges = {"C5": lambda e: bandwidth_claim(e, sweeps_deg, variation_max),
                   "E1": lambda e: bandwidth_guideline(e, ratio_max)}
@@ -392,4 +379,5 @@ def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict
     for claim in out:
         if montecarlo and claim["id"] in montecarlo:
             claim["montecarlo"] = montecarlo_verdict(montecarlo[claim["id"]], montecarlo_setting)
+        claim["basis"] = list(CLAIM_BASIS[claim["id"]])
     return out

@@ -10,15 +10,16 @@ import numpy as np
 
 
 #: the setting claims C1 and C2 are judged in over the report's Monte Carlo runs
-MONTECARLO_SETTING = ("Monte Carlo, {runs} runs per method over the plant's mismatch factors, the disturbance "
-                      "amplitudes and phases, the initial errors and the sweep profile (ideal flight computer)")
+MONTECARLO_SETTING = ("Monte Carlo, {runs} runs per method over the plant's mismatch factors, the "
+                      "disturbance amplitudes and phases, the initial errors and the sweep profile "
+                      "(ideal flight computer)")
 
 #: percentiles the report's Monte Carlo table shows, each with its bootstrap interval
 MC_QUANTILES = (("median", 0.5), ("p95", 0.95))
 
 
 def montecarlo_percentiles(table, methods, *, resamples: int = 2000, seed: int = 0) -> list[dict]:
-    """Per method and worst-channel metric: runs, and each percentile with its 95 % bootstrap interval.
+    """Per method and worst-channel metric: runs, and each percentile with its bootstrap interval.
 
     Parameters
     ----------
@@ -33,9 +34,9 @@ def montecarlo_percentiles(table, methods, *, resamples: int = 2000, seed: int =
     Returns
     -------
     list of dict
-        ``{"controller", "metric", "runs", "diverged", "not_finite", "median": Interval dict, "p95": Interval
-        dict}``; diverged runs are left out of the sample, a run that never settled is ``inf`` (an interval bound
-        that reaches it is ``inf``).
+        ``{"controller", "metric", "runs", "diverged", "not_finite", "median": Interval dict,
+        "p95": Interval dict}`` (95 % intervals); diverged runs are left out of the sample, a run
+        that never settled is ``inf`` (an interval bound that reaches it is ``inf``).
     """
     from analysis.bootstrap import percentile_interval
     from analysis.study import SUMMARY_METRICS, worst_channel
@@ -49,9 +50,11 @@ def montecarlo_percentiles(table, methods, *, resamples: int = 2000, seed: int =
                 continue
             values = worst_channel(ok, metric).to_numpy(dtype=float)
             row = {"controller": name, "metric": metric, "runs": int(len(part)),
-                   "diverged": int((part["status"] == "diverged").sum()), "not_finite": int(np.sum(~np.isfinite(values)))}
+                   "diverged": int((part["status"] == "diverged").sum()),
+                   "not_finite": int(np.sum(~np.isfinite(values)))}
             for label, q in MC_QUANTILES:
-                row[label] = percentile_interval(values, q, resamples=resamples, seed=seed).as_dict()
+                interval = percentile_interval(values, q, resamples=resamples, seed=seed)
+                row[label] = interval.as_dict()
             rows.append(row)
     return rows
 

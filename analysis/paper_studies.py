@@ -189,7 +189,8 @@ def adaptive_gains_at(result, t_s: float) -> dict:
     t = np.asarray(result.t, dtype=float)
     values = {key: [float(np.interp(t_s, t, np.asarray(result[n], dtype=float))) for n in names]
               for key, names in ADAPTIVE_GAINS.items()}
-    return {"lambda": values["lambda"], "W_a_norm": values["W_a_norm"][0], "W_c_norm": values["W_c_norm"][0]}
+    return {"lambda": values["lambda"], "W_a_norm": values["W_a_norm"][0],
+            "W_c_norm": values["W_c_norm"][0]}
 
 
 def _alpha_range(result) -> tuple[float, float]:
@@ -201,16 +202,17 @@ def _initial_offset_point(offset_deg: float, scenario, methods, params: dict | N
     """One row of the C4 study at one initial attitude offset [deg].
 
     Columns: the offset applied and the initial error; per method t_s(0.1 deg) with the sweep; PT-ADP also without
-    the sweep (``ptadp_frozen_*``) and in the theorem's setting (``ptadp_theorem_*``); PT-ADP's adaptive gains at
-    T_c with and without the sweep (``ptadp_gains_at_T_c``, ``ptadp_frozen_gains_at_T_c``: :func:`adaptive_gains_at`);
-    the angle of attack range PT-ADP visited (both runs on the plant) and ``extrapolated`` when it left the
-    aerodynamic fits.
+    the sweep (``ptadp_frozen_*``) and in the theorem's setting (``ptadp_theorem_*``); PT-ADP's
+    adaptive gains at T_c with and without the sweep (``ptadp_gains_at_T_c``,
+    ``ptadp_frozen_gains_at_T_c``: :func:`adaptive_gains_at`); the angle of attack range PT-ADP
+    visited (both runs on the plant) and ``extrapolated`` when it left the aerodynamic fits.
     """
     from nonlinear.aero import ALPHA_VALID_DEG
 
     params = params or {}
     sc, offset = _with_initial_offset(scenario, float(offset_deg))
-    T_c = float(controller("ptadp", sc.vehicle, params.get("ptadp")).T_c) if "ptadp" in methods else None
+    T_c = (float(controller("ptadp", sc.vehicle, params.get("ptadp")).T_c)
+           if "ptadp" in methods else None)
     row = {"offset_deg": float(offset_deg), "initial_error_deg": offset.tolist()}
     lows, highs = [], []
     for method in methods:

@@ -1,4 +1,4 @@
-"""Tests of analysis.ablation: on toy systems whose cause is known, the ablation by removal names it."""
+"""Tests of analysis.ablation: on toys whose cause is known, the ablation by removal names it."""
 
 from __future__ import annotations
 
@@ -33,15 +33,20 @@ def test_the_true_cause_is_named_where_the_range_over_levels_would_name_another(
                Factor("dt", 1e-2, (5e-3,))]
     result = ablation(toy_steady_error, factors, bound=0.05)
     rows = {f["name"]: f for f in result["factors"]}
-    assert result["baseline_response"] == pytest.approx(1.0 / math.sqrt(2.0), rel=0.02)   # the exact answer
+    # the exact answer
+    assert result["baseline_response"] == pytest.approx(1.0 / math.sqrt(2.0), rel=0.02)
     ranges = {n: max(f["responses"]) - min(f["responses"]) for n, f in rows.items()}
-    assert max(ranges, key=ranges.get) == "k"                                  # what the old statistic named
+    # what the old statistic named
+    assert max(ranges, key=ranges.get) == "k"
     assert result["cause"] == "A" and result["joint_cause"] is None
-    assert rows["A"]["removal_level"] == 0.0 and rows["A"]["removal_response"] == pytest.approx(0.0, abs=1e-12)
+    assert rows["A"]["removal_level"] == 0.0
+    assert rows["A"]["removal_response"] == pytest.approx(0.0, abs=1e-12)
     assert rows["A"]["meets_bound"] and not rows["k"]["meets_bound"]
-    assert rows["k"]["effect"] > 0.0                                           # reducing k worsens: no cause
+    # reducing k worsens: no cause
+    assert rows["k"]["effect"] > 0.0
     assert rows["k"]["worsening_levels"] == [0.5, 0.1]
-    assert result["factors"][0]["name"] == "A"                                 # largest improvement first
+    # largest improvement first
+    assert result["factors"][0]["name"] == "A"
     assert rows["A"]["effect"] == pytest.approx(-result["baseline_response"])
 
 
@@ -51,7 +56,8 @@ def _two_sources(setting: dict) -> float:
 
 
 def test_a_shortfall_that_needs_two_factors_removed_is_no_single_factor_with_their_interaction():
-    factors = [Factor("d1", 1.0, (0.0,)), Factor("d2", 1.0, (0.0,)), Factor("noise", 1.0, (0.5,), (2.0,))]
+    factors = [Factor("d1", 1.0, (0.0,)), Factor("d2", 1.0, (0.0,)),
+               Factor("noise", 1.0, (0.5,), (2.0,))]
     result = ablation(_two_sources, factors, bound=0.005)
     assert result["cause"] == NO_SINGLE_FACTOR
     assert sorted(result["joint_cause"]) == ["d1", "d2"]
@@ -61,7 +67,8 @@ def test_a_shortfall_that_needs_two_factors_removed_is_no_single_factor_with_the
     assert pair["interaction"] == pytest.approx(-0.01)
     assert pair["meets_bound"]
     rows = {f["name"]: f for f in result["factors"]}
-    assert rows["d1"]["effect"] == pytest.approx(0.0) and rows["noise"]["effect"] == pytest.approx(-0.0005)
+    assert rows["d1"]["effect"] == pytest.approx(0.0)
+    assert rows["noise"]["effect"] == pytest.approx(-0.0005)
 
 
 def test_without_a_joint_removal_that_meets_the_bound_there_is_no_cause_at_all():
@@ -71,8 +78,10 @@ def test_without_a_joint_removal_that_meets_the_bound_there_is_no_cause_at_all()
 
 
 def test_an_additive_pair_has_no_interaction():
-    result = ablation(lambda s: s["a"] + 2.0 * s["b"], [Factor("a", 1.0, (0.0,)), Factor("b", 1.0, (0.0,))])
-    assert result["cause"] == "b"                                             # no bound: the largest improvement
+    result = ablation(lambda s: s["a"] + 2.0 * s["b"],
+                      [Factor("a", 1.0, (0.0,)), Factor("b", 1.0, (0.0,))])
+    # no bound: the largest improvement
+    assert result["cause"] == "b"
     assert result["interactions"][0]["interaction"] == pytest.approx(0.0)
 
 
@@ -98,7 +107,8 @@ def test_c2_factors_include_the_disturbance_and_the_morphing_moment_each_removab
     assert set(factors) == set(C2_FACTORS)
     for name in ("external_disturbance", "morphing_moment"):
         assert factors[name].baseline == 1.0 and 0.0 in factors[name].reduced
-    assert 0.0 in factors["adaptation_gain"].reduced and factors["adaptation_gain"].other == (10.0, 100.0)
+    gain = factors["adaptation_gain"]
+    assert 0.0 in gain.reduced and gain.other == (10.0, 100.0)
 
 
 def test_c2_settings_map_to_the_scenario_and_the_controller():
@@ -106,13 +116,15 @@ def test_c2_settings_map_to_the_scenario_and_the_controller():
     base = {f.name: f.baseline for f in c2_factors()}
     sc, params = c2_setting(base, scenario, {"c": (0.05, 0.1, 0.1)})
     assert sc == scenario.replace(dt_s=1e-3) and params == {"c": (0.05, 0.1, 0.1), "adp_scaling": "none"}
-    moved = {**base, "dt": 2.5e-4, "exact_sign": 5e-3, "adaptation_gain": 10.0, "external_disturbance": 0.0,
-             "morphing_moment": 0.5, "adp": "normalized"}
+    moved = {**base, "dt": 2.5e-4, "exact_sign": 5e-3, "adaptation_gain": 10.0,
+             "external_disturbance": 0.0, "morphing_moment": 0.5, "adp": "normalized"}
     sc, params = c2_setting(moved, scenario, {"c": (0.05, 0.1, 0.1)})
     assert sc.dt_s == 2.5e-4
-    assert np.allclose(sc.vehicle.d_amplitude, 0.0) and sc.vehicle.K_us == 0.5 * scenario.vehicle.K_us
+    assert np.allclose(sc.vehicle.d_amplitude, 0.0)
+    assert sc.vehicle.K_us == 0.5 * scenario.vehicle.K_us
     assert sc.plant.K_us == 0.5 * scenario.vehicle.K_us and np.allclose(sc.plant.d_amplitude, 0.0)
     assert params == {"c": (0.5, 1.0, 1.0), "switching": "boundary_layer", "boundary_width": 5e-3,
                       "adp_scaling": "normalized"}
-    _, params = c2_setting({**base, "adp": "off", "morphing_moment": 0.0}, scenario, {"c": (0.05, 0.1, 0.1)})
+    _, params = c2_setting({**base, "adp": "off", "morphing_moment": 0.0}, scenario,
+                           {"c": (0.05, 0.1, 0.1)})
     assert params["adp"] is False

@@ -10,7 +10,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from analysis.bootstrap import fraction_interval
-from analysis.claims import claims, montecarlo_verdict
+from analysis.claim_settings import montecarlo_verdict
+from analysis.claims import claims
 from analysis.montecarlo_tables import montecarlo_claim_fractions
 from safeio.errors import ConfigError
 
@@ -43,7 +44,7 @@ def test_bad_interval_settings_are_config_errors(kwargs):
 
 
 def _table(rows):
-    """A study table: per run (controller, status, worst t_s [s], worst accuracy [deg]) on every channel."""
+    """A study table: per run (controller, status, t_s [s], accuracy [deg]) on every channel."""
     records = []
     for controller, status, ts, acc in rows:
         record = {"controller": controller, "status": status}
@@ -55,7 +56,8 @@ def _table(rows):
 
 
 def test_c1_and_c2_fractions_count_unsettled_and_diverged_runs_as_not_meeting():
-    table = _table([("ptadp", "ok", 1.0, 0.005), ("ptadp", "ok", 2.0, 0.02), ("ptadp", "ok", math.inf, 0.008),
+    table = _table([("ptadp", "ok", 1.0, 0.005), ("ptadp", "ok", 2.0, 0.02),
+                    ("ptadp", "ok", math.inf, 0.008),
                     ("ptadp", "diverged", math.nan, math.nan), ("lqr", "ok", 0.5, 0.001)])
     out = montecarlo_claim_fractions(table, T_c=1.5, bound_deg=0.01, resamples=200)
     assert (out["C1"]["runs"], out["C1"]["met"], out["C1"]["diverged"]) == (4, 1, 1)
@@ -64,13 +66,17 @@ def test_c1_and_c2_fractions_count_unsettled_and_diverged_runs_as_not_meeting():
 
 
 def test_the_claims_carry_the_montecarlo_fraction_beside_the_nominal_verdict():
-    metrics = {"ptadp": {"channels": {c: {"steady_accuracy_deg": 0.005, "settling_time_s": {"0.1": 1.0},
-                                          "peak_moment_Nm": 1.0, "energy_N2m2s": 1.0} for c in CHANNELS}}}
+    channel = {"steady_accuracy_deg": 0.005, "settling_time_s": {"0.1": 1.0}, "peak_moment_Nm": 1.0,
+               "energy_N2m2s": 1.0}
+    metrics = {"ptadp": {"channels": {c: dict(channel) for c in CHANNELS}}}
     table = _table([("ptadp", "ok", 1.0, 0.005)] * 3 + [("ptadp", "ok", 4.0, 0.005)])
     fractions = montecarlo_claim_fractions(table, 1.5, resamples=200)
-    rows = {c["id"]: c for c in claims(metrics, 1.5, montecarlo=fractions, montecarlo_setting="MC, 4 runs")}
-    assert rows["C1"]["holds"] and rows["C1"]["montecarlo"]["holds"] is False     # 3 of 4 settle by T_c
-    assert rows["C1"]["montecarlo"]["measured"].startswith("3 of 4 runs meet it: fraction 0.75 (95 % bootstrap")
+    judged = claims(metrics, 1.5, montecarlo=fractions, montecarlo_setting="MC, 4 runs")
+    rows = {c["id"]: c for c in judged}
+    # 3 of 4 settle by T_c
+    assert rows["C1"]["holds"] and rows["C1"]["montecarlo"]["holds"] is False
+    assert rows["C1"]["montecarlo"]["measured"].startswith(
+        "3 of 4 runs meet it: fraction 0.75 (95 % bootstrap")
     assert rows["C2"]["montecarlo"]["holds"] and rows["C2"]["montecarlo"]["setting"] == "MC, 4 runs"
     assert "montecarlo" not in rows["C3"]
     assert montecarlo_verdict(fractions["C1"], "s")["fraction"] == fractions["C1"]["fraction"]

@@ -62,9 +62,20 @@ def test_metrics_schema(report):
             for key in ("steady_accuracy_deg", "peak_moment_Nm", "rms_moment_Nm", "effort_Nms",
                         "energy_N2m2s", "chattering_Nm_per_s"):
                 assert isinstance(c[key], float) and c[key] >= 0.0
-    assert [c["id"] for c in data["claims"]] == ["C1", "C2", "C3", "C4", "C5"]
+    assert [c["id"] for c in data["claims"]] == ["C1", "C2", "C3", "C4", "C5", "E1"]
     for c in data["claims"]:
-        assert isinstance(c["holds"], bool) and c["text"] and c["measured"]
+        assert c["text"] and c["measured"] and c["setting"] and c["basis"]
+        # the quick grids judge C1 and C2 only: the others are withheld, never given a verdict
+        if c["id"] in ("C3", "C4", "C5", "E1"):
+            assert c["holds"] is None and c["not_judged"] == "quick"
+        else:
+            assert isinstance(c["holds"], bool)
+    # the Monte Carlo fraction beside the nominal verdict
+    for cid in ("C1", "C2"):
+        mc = next(c for c in data["claims"] if c["id"] == cid)["montecarlo"]
+        assert mc["runs"] == data["studies"]["montecarlo"]["runs"] and 0 <= mc["met"] <= mc["runs"]
+        assert mc["fraction"]["low"] <= mc["fraction"]["estimate"] <= mc["fraction"]["high"]
+        assert mc["holds"] is None and mc["not_judged"] == "quick"
 
 
 def test_metrics_equal_a_fresh_run_from_config_toml(report):
@@ -167,7 +178,9 @@ def test_claims_are_printed_plainly(report):
     for c in result["claims"]:
         row = next(line for line in md.splitlines() if line.startswith(f"| {c['id']} |"))
         assert c["measured"].replace("|", "\\|") in row
-        assert row.rstrip().endswith("| holds |" if c["holds"] else "| **fails** |")
+        verdict = ("| not judged (quick) |" if c.get("not_judged")
+                   else "| holds |" if c["holds"] else "| **fails** |")
+        assert row.rstrip().endswith(verdict)
 
 
 def test_claims_follow_from_the_studies(report):
@@ -182,12 +195,12 @@ def test_claims_follow_from_the_studies(report):
     for row in studies["initial_error"]["rows"]:
         assert row["extrapolated"] == (row["alpha_min_deg"] < 0.0 or row["alpha_max_deg"] > 12.0)
     ptadp = studies["bandwidth"]["ptadp"]["points"]
-    measured = [b["channels"][ch]["omega_B_rad_s"] for p in ptadp for b in p["amplitudes"] for ch in b["channels"]]
-    if claims["C5"]["holds"]:
-        assert all(w is not None and w / ptadp[0]["actuator_bandwidth_rad_s"] < 0.2 for w in measured)
-    # C5 is judged with the realistic computer too, from its own measurement with that computer
+    # C5 is measured with the realistic computer too, from its own measurement with that computer;
+    # the quick bandwidth grid judges neither
     realistic = studies["bandwidth_realistic"]["ptadp"]["points"]
-    assert claims["C5"]["realistic"]["holds"] in (True, False)
+    assert claims["C5"]["realistic"]["holds"] is None
+    assert claims["C5"]["realistic"]["not_judged"] == "quick"
+    assert "not judged (quick)" not in claims["C5"]["measured"] and claims["C5"]["measured"]
     assert all(p["spec"]["flight_computer"]["sample_time_s"] > 0 and p["spec"]["surface_rate_limit_deg_s"] for p in realistic)
     assert all(p["spec"]["flight_computer"]["sample_time_s"] == 0 for p in ptadp)
 
@@ -245,7 +258,8 @@ def test_c3_follows_from_the_matched_and_the_printed_members(report):
     def below(names):
         return all(ptadp[c][k] < min(methods[n]["channels"][c][k] for n in names)
                    for c in ptadp for k in ("peak_moment_Nm", "energy_N2m2s"))
-    assert c3["holds"] == below(["lpv_ref9_matched", "esoft_matched"])
+    # the quick matched-member search cannot judge it
+    assert c3["holds"] is None and c3["not_judged"] == "quick"
     assert c3["printed_holds"] == below(["lpv_ref9", "esoft"])
     comparison = data["studies"]["comparison"]
     r = ratios(comparison["matched"]["lpv_ref9"], comparison["reference"])

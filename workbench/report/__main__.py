@@ -75,9 +75,11 @@ def _build(argv) -> int:
     from workbench.report.build import build_paper_report
     data = read_toml(args.config) if args.config else {}
     result = build_paper_report(args.out, data, quick=args.quick, force=args.force)
-    failing = [c["id"] for c in result["claims"] if not c["holds"]]
+    failing = [c["id"] for c in result["claims"] if c["holds"] is False]
+    withheld = [c["id"] for c in result["claims"] if c["holds"] is None]
     print(f"report written to {args.out} in {result['wall_time_s']:.1f} s; "
-          f"claims failing: {', '.join(failing) or 'none'}")
+          f"claims failing: {', '.join(failing) or 'none'}"
+          + (f"; not judged: {', '.join(withheld)}" if withheld else ""))
     return 0
 
 

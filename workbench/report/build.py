@@ -18,6 +18,7 @@ from tqdm import tqdm
 from analysis import paper_figures, paper_studies as studies
 from analysis.ablation import c2_ablation
 from analysis.backends import parallel_map
+from analysis.claim_settings import withhold
 from analysis.claims import claims
 from analysis.lemma1 import lemma1_study
 from analysis.montecarlo_tables import MONTECARLO_SETTING, montecarlo_claim_fractions, montecarlo_percentiles
@@ -207,6 +208,8 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
                                 realistic={"metrics": realistic.get("metrics"), "bandwidth": bw_realistic["ptadp"]},
                                 montecarlo=mc_claims,
                                 montecarlo_setting=MONTECARLO_SETTING.format(runs=settings.montecarlo_runs))
+            shortened = paper.shortened_studies(settings, load_settings(data, False))
+            withhold(claim_rows, shortened, "quick")
             sections = [
                 paper.claims_section(claim_rows),
                 paper.comparison_section(results, failures, metrics, T_c, fig_files),

@@ -140,20 +140,70 @@ def comparison_section(results, failures, metrics, T_c, fig_files) -> Section:
     return s
 
 
-def _verdict(holds) -> str:
+def _verdict(holds, not_judged: str | None = None) -> str:
+    if not_judged:
+        return f"not judged ({not_judged})"
     return "not judged" if holds is None else ("holds" if holds else "**fails**")
 
 
 def _beside_rows(claim_rows) -> list:
     """The claims judged in their other settings: ``[id, setting, measured, verdict]`` rows."""
-    rows = [[c["id"], "baselines at their printed parameters", c["printed_measured"], _verdict(c["printed_holds"])]
+    rows = [[c["id"], "baselines at their printed parameters", c["printed_measured"],
+             _verdict(c["printed_holds"], c.get("printed_not_judged"))]
             for c in claim_rows if "printed_measured" in c]
     for key in ("with_sweep", "montecarlo"):
-        rows += [[c["id"], c[key]["setting"], c[key]["measured"], _verdict(c[key]["holds"])]
+        rows += [[c["id"], c[key]["setting"], c[key]["measured"],
+                  _verdict(c[key]["holds"], c[key].get("not_judged"))]
                  for c in claim_rows if key in c]
-    rows += [[c["id"], "realistic flight computer", c["realistic"]["measured"], _verdict(c["realistic"]["holds"])]
+    rows += [[c["id"], "realistic flight computer", c["realistic"]["measured"],
+              _verdict(c["realistic"]["holds"], c["realistic"].get("not_judged"))]
              for c in claim_rows if "realistic" in c]
     return rows
+
+
+#: the report settings each study of :data:`analysis.claim_settings.CLAIM_BASIS` reads: a
+#: study is shortened when one of them differs from the full report's
+STUDY_SETTINGS = {
+    "initial_offsets": ("initial_offsets_deg",),
+    "bandwidth": ("bandwidth_sweeps_deg", "bandwidth_amplitudes_Nm", "bandwidth_points",
+                  "bandwidth_frequency_range", "bandwidth_settle_s", "bandwidth_periods",
+                  "bandwidth_min_window_s"),
+    "montecarlo": ("montecarlo_runs", "seed"),
+    "matched_members": ("comparison_points", "comparison_rtol"),
+}
+#: the report settings no verdict rests on (the T_c and Lemma 1 checks, the sweep-rate study, the
+#: simulated margins, and the bootstrap resamples, which set an interval's precision, not a
+#: verdict): ``--quick`` may shorten them without withholding a verdict
+UNCLAIMED_SETTINGS = ("bootstrap_resamples", "T_c_grid_s", "lemma1_T_c_s", "lemma1_V0_min_exp",
+                      "lemma1_V0_max_exp", "lemma1_points", "sweep_rate_durations_s",
+                      "sweep_rate_grid_points", "pdlf_points", "margin_run_s", "margin_slow_run_s",
+                      "margin_delay_tolerance_s", "margin_gain_tolerance_db")
+
+
+def shortened_studies(used, full) -> set[str]:
+    """The studies (:data:`STUDY_SETTINGS`) that ``used`` runs on other grids than ``full``.
+
+    Parameters
+    ----------
+    used, full : ReportSettings
+        The settings the report ran with (``--quick``: the coarse ones) and those of the full
+        report of the same configuration.
+
+    Returns
+    -------
+    set of str
+        Names of the studies whose settings differ: their claims are not judged
+        (:func:`analysis.claim_settings.withhold`).
+    """
+    return {study for study, fields in STUDY_SETTINGS.items()
+            if any(getattr(used, f) != getattr(full, f) for f in fields)}
+
+
+def _withheld(claim_rows) -> list:
+    """Why each verdict of the rows was withheld (None where judged)."""
+    out = [c.get(k) for c in claim_rows for k in ("not_judged", "printed_not_judged")]
+    return out + [c[k].get("not_judged") for c in claim_rows
+                  for k in ("with_sweep", "montecarlo", "realistic") if k in c]
 
 
 def claims_section(claim_rows) -> Section:
@@ -164,39 +214,49 @@ def claims_section(claim_rows) -> Section:
     claim_rows : list of dict
         :func:`analysis.claims.claims`' result (``id``, ``text``, ``setting``, ``measured``,
         ``holds``, and ``printed_measured``/``printed_holds``, ``with_sweep``, ``montecarlo``,
-        ``realistic``, ``cause`` and ``mechanism`` where present).
+        ``realistic``, ``cause``, ``mechanism``, ``source`` and ``not_judged`` where present).
 
     Returns
     -------
     Section
         "Claims": a table of id, claim, the setting it is judged in, measured and verdict
-        ("holds", "**fails**" or "not judged"); a second table of the same claims judged in the
+        ("holds", "**fails**", "not judged" or "not judged (quick)" for a verdict withheld by
+        :func:`analysis.claim_settings.withhold`); a second table of the same claims judged in the
         other settings (baselines at their printed parameters, the sweep manoeuvre, the Monte
         Carlo, the realistic flight computer) when a claim has one; the causes an ablation
         measured and the mechanisms read from logged signals, as a list, when a claim has one.
     """
     s = Section("Claims")
-    s.text("Each claim of the paper, the setting it is judged in, the figure measured on our reconstruction, and "
-           "whether it holds there. A failing claim is a finding about this reconstruction, stated as measured. C3 "
-           "is judged against the baselines' matched members (section *Fair comparison*); C4 with the sweep held "
-           "(only the initial error differs between its runs). The next table judges the same claims in the other "
-           "settings: the baselines at their printed parameters, the sweep manoeuvre, the Monte Carlo runs "
-           "(fraction that meets the claim, with its 95 % bootstrap interval) and the realistic flight computer "
-           "(section *Ideal and realistic flight computer*).")
+    s.text("Each claim of the paper, the setting it is judged in, the figure measured on our "
+           "reconstruction, and whether it holds there. A failing claim is a finding about this "
+           "reconstruction, stated as measured. C3 is judged against the baselines' matched "
+           "members (section *Fair comparison*); C4 with the sweep held (only the initial error "
+           "differs between its runs). The next table judges the same claims in the other "
+           "settings: the baselines at their printed parameters, the sweep manoeuvre, the Monte "
+           "Carlo runs (fraction that meets the claim, with its 95 % bootstrap interval) and the "
+           "realistic flight computer (section *Ideal and realistic flight computer*).")
+    if "quick" in _withheld(claim_rows):
+        s.text("A verdict marked \"not judged (quick)\" rests on a grid or search that `--quick` "
+               "shortens (the initial offsets, the bandwidth grid, the Monte Carlo runs or the "
+               "matched-member search): its measured figure is shown, its verdict only by the full "
+               "report.")
     s.table(["id", "claim", "judged in", "measured", "verdict"],
-            [[c["id"], c["text"], c.get("setting", "-"), c["measured"], _verdict(c["holds"])] for c in claim_rows])
+            [[c["id"], c["text"], c.get("setting", "-"), c["measured"],
+              _verdict(c["holds"], c.get("not_judged"))] for c in claim_rows])
     sources = [f"{c['id']}: {c['source']}." for c in claim_rows if c.get("source")]
     if sources:
-        s.text("Engineering rows are checks a flight-control engineer applies, not claims of the paper: "
-               + " ".join(sources))
+        s.text("Engineering rows are checks a flight-control engineer applies, not claims of the "
+               "paper: " + " ".join(sources))
     beside = _beside_rows(claim_rows)
     if beside:
-        s.table(["id", "judged in", "measured", "verdict"], beside, "The same claims judged in the other settings.")
+        s.table(["id", "judged in", "measured", "verdict"], beside,
+                "The same claims judged in the other settings.")
     causes = [f"- {c['id']}: {c['cause']}" for c in claim_rows if c.get("cause")]
     causes += [f"- {c['id']}: {c['mechanism']}" for c in claim_rows if c.get("mechanism")]
     if causes:
-        s.text("Causes measured by ablation (section *What limits the steady accuracy*) and mechanisms read from "
-               "the runs' logged signals (section *Convergence time against initial error*):")
+        s.text("Causes measured by ablation (section *What limits the steady accuracy*) and "
+               "mechanisms read from the runs' logged signals (section *Convergence time against "
+               "initial error*):")
         s.text("\n".join(causes))
     return s
 

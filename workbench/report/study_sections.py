@@ -169,14 +169,16 @@ def initial_offset_section(study, trims, methods, T_c, out_dir) -> Section:
         range visited [deg] ("**extrapolated**" when it left the fits).
     """
     s = Section("Convergence time against initial error (claim C4)")
-    s.text("The paper's command is kept and the initial attitude is offset by E in roll and yaw and downwards in "
-           "pitch only as far as the initial angle of attack stays inside the aerodynamic fits (0-12 deg) with "
-           "1 deg to spare. Moving the command instead (the former study) asks for attitudes the surfaces cannot "
-           "hold: the trim check below rejects those commands. Worst-channel settling time at 0.1 deg with the sweep "
-           "manoeuvre, and for PT-ADP also without it (the sweep held at its initial value): claim C4 is judged "
-           "with the sweep held, where only the initial error differs between the runs, and its verdict with the "
-           "sweep is stated beside it, since the initial error and the sweep interact; the theorem's setting "
-           "(exact model, no disturbance, ideal actuators, airframe moment off) is given too.")
+    s.text("The paper's command is kept and the initial attitude is offset by E in roll and yaw "
+           "and downwards in pitch only as far as the initial angle of attack stays inside the "
+           "aerodynamic fits (0-12 deg) with 1 deg to spare. Moving the command instead (the "
+           "former study) asks for attitudes the surfaces cannot hold: the trim check below "
+           "rejects those commands. Worst-channel settling time at 0.1 deg with the sweep "
+           "manoeuvre, and for PT-ADP also without it (the sweep held at its initial value): claim "
+           "C4 is judged with the sweep held, where only the initial error differs between the "
+           "runs, and its verdict with the sweep is stated beside it, since the initial error and "
+           "the sweep interact; the theorem's setting (exact model, no disturbance, ideal "
+           "actuators, airframe moment off) is given too.")
     s.table(["command [deg]", "sweeps [deg]", "trim deflection a, e, r [deg]", "limit [deg]",
              "moment to cancel [N m]", "trimmable"], trim_section_rows(trims),
             "Trim of every command the report uses (the former C4 commands last), on the plant flown.")
@@ -192,10 +194,11 @@ def initial_offset_section(study, trims, methods, T_c, out_dir) -> Section:
     s.figure("study_initial_error.png", "Settling time against initial attitude offset")
     gains = adaptive_gains_figures(rows, T_c, out_dir)
     if gains:
-        s.text(f"PT-ADP's adaptive gains at T_c = {T_c:g} s against the offset, read from the runs' logged signals "
-               "(controller states lambda_i, the actor and critic weights' norms), with the sweep and with it held: "
-               "the switching gains adapt from the integral of |S|, so a small initial error leaves them small when "
-               "the sweep's disturbance arrives.")
+        s.text(f"PT-ADP's adaptive gains at T_c = {T_c:g} s against the offset, read from the "
+               "runs' logged signals (controller states lambda_i, the actor and critic weights' "
+               "norms), with the sweep and with it held: the switching gains adapt from the "
+               "integral of |S|, so a small initial error leaves them small when the sweep's "
+               "disturbance arrives.")
         for name, caption in gains:
             s.figure(name, caption)
     headers = (["E [deg]", "initial error r, p, y [deg]"] + [f"{m} t_s [s]" for m in methods]
@@ -242,16 +245,19 @@ def adaptive_gains_figures(rows, T_c, out_dir) -> list[tuple[str, str]]:
         ``(file name, caption)`` of each figure saved; empty when no row has the gains.
     """
     curves = {"lambda": [], "weights": []}
-    for key, label in (("ptadp_gains_at_T_c", "with sweep"), ("ptadp_frozen_gains_at_T_c", "sweep held")):
+    for key, label in (("ptadp_gains_at_T_c", "with sweep"),
+                       ("ptadp_frozen_gains_at_T_c", "sweep held")):
         logged = [(r["offset_deg"], r[key]) for r in rows if r.get(key)]
         if not logged:
             continue
         x = [e for e, _ in logged]
         style = "line+marker" if label == "with sweep" else "scatter"
         for i, channel in enumerate(_CHANNEL_LETTERS):
-            curves["lambda"].append(figures.Curve(x, [g["lambda"][i] for _, g in logged], f"{channel}, {label}", style))
+            curves["lambda"].append(figures.Curve(x, [g["lambda"][i] for _, g in logged],
+                                                  f"{channel}, {label}", style))
         for norm in ("W_a_norm", "W_c_norm"):
-            curves["weights"].append(figures.Curve(x, [g[norm] for _, g in logged], f"|{norm[:3]}|, {label}", style))
+            curves["weights"].append(figures.Curve(x, [g[norm] for _, g in logged],
+                                                   f"|{norm[:3]}|, {label}", style))
     if not curves["lambda"]:
         return []
     out = []
@@ -260,8 +266,8 @@ def adaptive_gains_figures(rows, T_c, out_dir) -> list[tuple[str, str]]:
              f"Switching gains at T_c = {T_c:g} s against initial offset"),
             ("weights", "study_c4_adp_weights.png", "weight norm at T_c [-]",
              f"ADP weights' norms at T_c = {T_c:g} s against initial offset")):
-        fig = figures.line_figure(curves[kind], xlabel="initial attitude offset E [deg]", ylabel=ylabel, title=title,
-                                  logx=True)
+        fig = figures.line_figure(curves[kind], xlabel="initial attitude offset E [deg]",
+                                  ylabel=ylabel, title=title, logx=True)
         figures.save_figure(fig, out_dir / name)
         out.append((name, title))
     return out
@@ -289,24 +295,27 @@ def ablation_section(ablation: dict, bound_deg: float = 0.01) -> Section:
         of the 2x2 designs, and the cause.
     """
     s = Section("What limits the steady accuracy (claim C2): ablation by removal")
-    s.text("PT-ADP on the paper scenario with one factor at a time removed or reduced toward zero from the paper "
-           "run: the external sinusoidal disturbance, the morphing (unsteady sweep) moment, the RK4 step, the exact "
-           "sign of the switching term (replaced by a boundary layer), the adaptation gain c of the switching gains "
-           "and the ADP term. Levels that move a factor the other way are measured and listed, but make no cause. "
-           "Response: claim C2's max steady |e1| over the last 5 s. Effect: the change of the response at the "
-           f"factor's best removal or reduction. The cause is a factor whose removal alone meets {bound_deg:g} deg "
-           "(the one that improves most when several do), or \"no single factor\"; the factors whose removal helps "
-           "most are also removed two at a time (a 2x2 design: interaction = r(both) - r(each) - r(other) + r(paper "
-           "run)).")
-    rows = [[f["name"], f["unit"], _levels_text(f, "reduced"), _levels_text(f, "other"), f["effect"],
-             "yes" if f["meets_bound"] else "no"] for f in ablation["factors"]]
-    s.table(["factor", "unit", "removed or reduced: max steady |e1| [deg]", "other levels (no cause) [deg]",
-             "effect of removal [deg]", f"removal meets {bound_deg:g} deg"], rows,
+    s.text("PT-ADP on the paper scenario with one factor at a time removed or reduced toward zero "
+           "from the paper run: the external sinusoidal disturbance, the morphing (unsteady sweep) "
+           "moment, the RK4 step, the exact sign of the switching term (replaced by a boundary "
+           "layer), the adaptation gain c of the switching gains and the ADP term. Levels that "
+           "move a factor the other way are measured and listed, but make no cause. Response: "
+           "claim C2's max steady |e1| over the last 5 s. Effect: the change of the response at "
+           "the factor's best removal or reduction. The cause is a factor whose removal alone "
+           f"meets {bound_deg:g} deg (the one that improves most when several do), or \"no single "
+           "factor\"; the factors whose removal helps most are also removed two at a time (a 2x2 "
+           "design: interaction = r(both) - r(each) - r(other) + r(paper run)).")
+    rows = [[f["name"], f["unit"], _levels_text(f, "reduced"), _levels_text(f, "other"),
+             f["effect"], "yes" if f["meets_bound"] else "no"] for f in ablation["factors"]]
+    s.table(["factor", "unit", "removed or reduced: max steady |e1| [deg]",
+             "other levels (no cause) [deg]", "effect of removal [deg]",
+             f"removal meets {bound_deg:g} deg"], rows,
             f"Largest improvement first; paper run {ablation['baseline_response']:.4g} deg.")
     if ablation["interactions"]:
         s.table(["removed together", "each alone [deg]", "both [deg]", "interaction [deg]",
                  f"meets {bound_deg:g} deg"],
-                [[" + ".join(i["factors"]), ", ".join(f"{i['responses'][n]:.4g}" for n in i["factors"]),
+                [[" + ".join(i["factors"]),
+                  ", ".join(f"{i['responses'][n]:.4g}" for n in i["factors"]),
                   i["responses"]["both"], i["interaction"], "yes" if i["meets_bound"] else "no"]
                  for i in ablation["interactions"]],
                 "2x2 designs of the factors whose removal helps most.")
