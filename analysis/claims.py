@@ -238,8 +238,9 @@ def initial_error_claim(study: dict, T_c: float) -> dict:
     -------
     dict
         The claim: ``id`` "C4", ``text``, ``setting``
-        (:data:`~analysis.claim_settings.SETTING_SWEEP_HELD`), ``measured`` (the command's trim, the worst t_s(0.1 deg) [s] with the sweep held over the rows inside
-        the fits, in the theorem's setting, and the extrapolated offsets [deg]), ``holds`` (a row
+        (:data:`~analysis.claim_settings.SETTING_SWEEP_HELD`), ``measured`` (the command's trim,
+        the worst t_s(0.1 deg) [s] with the sweep held over the rows inside the fits, in the
+        theorem's setting, and the extrapolated offsets [deg]), ``holds`` (a row
         inside the fits, and their worst t_s with the sweep held below 2 T_c), ``with_sweep``
         (``setting``, ``measured``: t_s per offset [s]; ``holds``) and ``mechanism`` (text, empty
         when no row fails with the sweep).

@@ -21,7 +21,8 @@ from analysis.backends import parallel_map
 from analysis.claim_settings import withhold
 from analysis.claims import claims
 from analysis.lemma1 import lemma1_study
-from analysis.montecarlo_tables import MONTECARLO_SETTING, montecarlo_claim_fractions, montecarlo_percentiles
+from analysis.montecarlo_tables import (MONTECARLO_SETTING, montecarlo_claim_fractions,
+                                        montecarlo_percentiles)
 from analysis.progress import progress_mode, stage_line
 from analysis.trim import scenario_trim, trim_check
 from safeio.description import validation_error
