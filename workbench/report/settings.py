@@ -26,7 +26,7 @@ class ReportSettings(Description):
     bandwidth_settle_s: float = Field(3.0, ge=0.0, le=60.0, description="transient discarded per bandwidth run [s]")
     bandwidth_periods: int = Field(10, ge=10, le=1000, description="fewest whole periods fitted per bandwidth run")
     bandwidth_min_window_s: float = Field(4.0, ge=0.0, le=600.0, description="shortest window fitted per bandwidth run [s]")
-    bandwidth_ratio_max: float = Field(0.2, gt=0.0, le=1.0, description="claim C5: maximum closed-loop / actuator bandwidth ratio")
+    bandwidth_ratio_max: float = Field(0.2, gt=0.0, le=1.0, description="engineering row E1, a design guideline beside claim C5: maximum closed-loop / actuator bandwidth ratio")
     bandwidth_variation_max: float = Field(0.1, gt=0.0, le=1.0, description="claim C5: maximum relative variation over the sweep grid")
     montecarlo_runs: int = Field(200, ge=0, le=100_000, description="Monte Carlo runs per method (0: skip)")
     bootstrap_resamples: int = Field(2000, ge=100, le=100_000, description="bootstrap resamples of each Monte Carlo percentile's interval")
