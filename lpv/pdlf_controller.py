@@ -9,7 +9,9 @@ the same states, signals and ``output``/``derivative``); only the packed schedul
 
 from __future__ import annotations
 
-from pydantic import Field
+from typing import Annotated
+
+from pydantic import Field, field_validator
 
 from lpv.controllers import LpvRef9
 from lpv.linearize import Weights
@@ -19,6 +21,10 @@ from nonlinear.controllers.base import Controller, Parameters
 from safeio.errors import ConfigError
 
 __all__ = ["Pdlf"]
+
+#: one axis of the attitude-error weight W_e [N m/rad]: > 0, at most 1e7 (a 1e-5 rad error then
+#: weighs 100 N m, already beyond the 250 N m scaling of the moment)
+_WeightEntry = Annotated[float, Field(gt=0.0, le=1.0e7)]
 
 
 class Pdlf(Controller):
@@ -44,6 +50,15 @@ class Pdlf(Controller):
         pole_disk: float | None = Field(None, gt=0.0, description="frozen closed-loop poles in |s| < r [rad/s]")
         gain_bound: float | None = Field(None, gt=0.0, description="bound on the scaled gain norm")
         samples: int = Field(41, ge=2, le=400, description="gains sampled for the flown schedule")
+        W_e: tuple[_WeightEntry, _WeightEntry, _WeightEntry] = Field(
+            (2000.0,) * 3,
+            description="attitude-error weight per axis (one number: all three) [N m/rad]")
+
+        @field_validator("W_e", mode="before")
+        @classmethod
+        def _one_number_for_all_axes(cls, value):
+            number = isinstance(value, (int, float)) and not isinstance(value, bool)
+            return (value,) * 3 if number else value
 
     state_names, state_units = LpvRef9.state_names, LpvRef9.state_units
     signal_names, signal_units = LpvRef9.signal_names, LpvRef9.signal_units
@@ -55,8 +70,9 @@ class Pdlf(Controller):
         p = self.params
         options = PdlfOptions(decay=p.decay, gamma=p.gamma, epsilon=1e-4, pole_disk=p.pole_disk,
                               gain_bound=p.gain_bound, state_scale=STATE_SCALE, input_scale=INPUT_SCALE)
+        weights = Weights(W_e=p.W_e)   # the entries are checked by Params
         self.spec = PdlfSpec(sweep_range_deg=tuple(p.sweep_range_deg), n_points=p.n_points,
-                             rate_bound_deg_s=p.rate_bound_deg_s, basis=p.basis, options=options, weights=Weights())
+                             rate_bound_deg_s=p.rate_bound_deg_s, basis=p.basis, options=options, weights=weights)
         self.design = design_pdlf(nominal, self.spec)
         if not self.design.certified:
             raise ConfigError("pdlf", f"the rate-bounded design is not certified: {self.design.result.message}")

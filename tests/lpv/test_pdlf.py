@@ -133,3 +133,33 @@ def test_gain_bound_holds_at_every_point():
     bounded = synthesize_pdlf(_toy(), PdlfOptions(gain_bound=2.0, epsilon=1e-8))
     assert bounded.certified and max(np.linalg.norm(K, 2) for K in bounded.K) <= 2.0 * (1 + 1e-6)
     assert max(np.linalg.norm(K, 2) for K in free.K) > 2.0 and bounded.gamma >= free.gamma
+
+
+def test_the_attitude_error_weight_reaches_the_pdlf_design(vehicle):
+    # W_e is the first block of the performance output z = [W_e e1; W_u (u - u_trim)]: the design
+    # flown with W_e = 1e4 has the default design's (2000) e1 rows of C times 5, and a stronger gain
+    # on e1 (the weight is what the tuning family moves)
+    from lpv.pdlf_controller import Pdlf
+
+    weighted = Pdlf(vehicle, n_points=2, W_e=1.0e4)
+    default = Pdlf(vehicle, n_points=2)
+    assert weighted.spec.weights.W_e == (1.0e4,) * 3 and default.spec.weights.W_e == (2000.0,) * 3
+    assert weighted.options()["weights"]["W_e"] == [1.0e4] * 3
+    C_w, C_d = weighted.design.plant.C, default.design.plant.C
+    assert np.allclose(C_w[:, :3, :], 5.0 * C_d[:, :3, :])
+    assert np.allclose(C_w[:, 3:, :], C_d[:, 3:, :])
+    gain_w, gain_d = weighted.design.gain_at([15.0])[0], default.design.gain_at([15.0])[0]
+    assert np.linalg.norm(gain_w[:, :3]) > np.linalg.norm(gain_d[:, :3])
+
+
+@pytest.mark.parametrize("value, message", [(0.0, "(0, 1e+07]"), (-5.0, "(0, 1e+07]"),
+                                            (2.0e7, "(0, 1e+07]"), ((1.0, 2.0), "3 numbers"),
+                                            ("heavy", "3 numbers")])
+def test_bad_attitude_error_weights_name_the_field_and_its_range(vehicle, value, message):
+    from hmv.registry import make_controller, parameter_table
+
+    with pytest.raises(ConfigError, match=r"pdlf\.W_e") as err:
+        make_controller("pdlf", vehicle, W_e=value)
+    assert message in str(err.value)
+    row = parameter_table("pdlf")["W_e"]
+    assert (row.lower, row.upper, row.unit) == (0.0, 1.0e7, "N m/rad")
