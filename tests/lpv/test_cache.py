@@ -83,12 +83,16 @@ def same(a, b, path="design") -> None:
         assert type(a) is type(b) and a == b, path
 
 
-def test_second_construction_is_an_identical_hit_without_lmis(vehicle, cache_dir, lmi_count):
+def test_second_construction_is_an_identical_hit_without_lmis(vehicle, cache_dir, lmi_count,
+                                                             monkeypatch):
     first = make_controller("lpv_ref9", vehicle, **SMALL)
     solves = lmi_count[0]
     assert solves >= 1 and not first.cache_info.hit and first.cache_info.stored and not first.design.from_cache
     assert Path(first.cache_info.path).parent == cache_dir and not list(cache_dir.glob("*.tmp"))
-    second = make_controller("lpv_ref9", vehicle, **SMALL)
+    import cvxpy
+    with monkeypatch.context() as patch:   # a hit builds no LMI and calls no solver
+        patch.setattr(cvxpy.Problem, "solve", lambda *a, **k: pytest.fail("cvxpy solve on a hit"))
+        second = make_controller("lpv_ref9", vehicle, **SMALL)
     info = second.cache_info
     assert info.hit and second.design.from_cache and info.key == first.cache_info.key
     assert lmi_count[0] == solves   # no LMI built on a hit

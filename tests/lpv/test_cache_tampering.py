@@ -202,3 +202,15 @@ def test_an_entry_whose_arrays_declare_gigabytes_is_a_miss_before_any_is_read(de
     with pytest.warns(CacheWarning, match=r"declares 1717\d{7} bytes"):
         again = make_controller("lpv_ref9", NOMINAL, **SMALL)
     assert not again.cache_info.hit and again.pack().tobytes() == designs["genuine"].pack().tobytes()
+
+
+def test_an_lqr_entry_whose_gain_is_not_the_riccati_solution_is_a_miss(designs, cache_dir):
+    stored = make_controller("lqr", NOMINAL, **SMALL).cache_info
+    lqr = designs["other type"]
+    regions = tuple(dataclasses.replace(r, K=1.05 * r.K) for r in lqr.design.regions)
+    write_entry(Path(stored.path), stored.key, dataclasses.replace(lqr.design, regions=regions),
+                lqr.verification)
+    with pytest.warns(CacheWarning, match="does not solve the Riccati equation"):
+        again = make_controller("lqr", NOMINAL, **SMALL)
+    assert not again.cache_info.hit and again.pack().tobytes() == lqr.pack().tobytes()
+    assert make_controller("lqr", NOMINAL, **SMALL).cache_info.hit
