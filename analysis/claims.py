@@ -211,7 +211,21 @@ def _gain_mechanism(rows: list, failing: list, T_c: float) -> str:
                "not smaller in every channel: the gains at T_c do not separate the failing offsets")
     return (f"logged switching gains lambda at T_c = {T_c:g} s: {span(failing)} at the offsets "
             f"that fail with the sweep ({offsets} deg; with the sweep held they settle in {held}), "
-            f"{span(holding)} at the others; {finding}")
+            f"{span(holding)} at the others; {finding}" + _sweep_effect_on_gains(rows))
+
+
+def _sweep_effect_on_gains(rows: list) -> str:
+    """How much the sweep changed the switching gains by T_c: the largest relative difference
+    between lambda_i(T_c) with the sweep and with it held, over the rows that logged both."""
+    pairs = [(r["ptadp_gains_at_T_c"]["lambda"], r["ptadp_frozen_gains_at_T_c"]["lambda"])
+             for r in rows if r.get("ptadp_gains_at_T_c") and r.get("ptadp_frozen_gains_at_T_c")]
+    changes = [abs(x - y) / y for swept, held in pairs for x, y in zip(swept, held) if y > 0.0]
+    if not changes:
+        return ""
+    change = max(changes)
+    return (f"; the sweep changes lambda(T_c) by at most {100 * change:.2g} % (with it against "
+            "held), so the gains at T_c are set by the initial error and the sweep acts after "
+            "them")
 
 
 def initial_error_claim(study: dict, T_c: float) -> dict:

@@ -56,6 +56,12 @@ def test_c4_is_judged_with_the_sweep_held_and_its_failure_with_the_sweep_stated_
     assert claim["with_sweep"]["measured"].endswith("above 2 T_c at 0.5 deg")
     assert "0.051-0.052 at the offsets that fail with the sweep (0.5 deg" in claim["mechanism"]
     assert "smaller in every channel" in claim["mechanism"]
+    assert "the sweep changes" not in claim["mechanism"]      # no gains logged with the sweep held
+    for row in rows:             # the gains with the sweep held: 2 % below those with the sweep
+        swept = row["ptadp_gains_at_T_c"]["lambda"]
+        row["ptadp_frozen_gains_at_T_c"] = {"lambda": [g / 1.02 for g in swept]}
+    mechanism = initial_error_claim({"trim": trim, "rows": rows}, T_c=1.5)["mechanism"]
+    assert "the sweep changes lambda(T_c) by at most 2 %" in mechanism
     # one channel's gain above the holding row's
     rows[0]["ptadp_gains_at_T_c"]["lambda"][2] = 0.09
     mechanism = initial_error_claim({"trim": trim, "rows": rows}, 1.5)["mechanism"]
