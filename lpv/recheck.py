@@ -403,7 +403,7 @@ def recheck(report) -> list[dict]:
     regions = _get(report, "regions", "file", list)
     if not regions:
         raise InvalidDesignFile("file.regions: holds no region; nothing to re-check")
-    out = []
+    out, certificates = [], {}
     for j, region in enumerate(regions):
         where = f"regions[{j}]"
         syn = _get(region, "synthesis", where, dict)
@@ -421,6 +421,14 @@ def recheck(report) -> list[dict]:
             name = _get(syn, "name", f"{where}.synthesis", str)
             out.append({"name": name, "checked": True, "certified": False,
                         "problems": [f"its closed loop cannot be computed ({err})"]})
+        shared = _get(syn, "shared_with", f"{where}.synthesis", list)
+        certificates[out[-1]["name"]] = (_matrix(syn, "X", f"{where}.synthesis"), shared)
+    for r in out:   # strict mode: one certificate X for every region solved jointly
+        X, shared = certificates.get(r["name"], (None, []))
+        if any(other in certificates and not np.array_equal(certificates[other][0], X)
+               for other in shared if other != r["name"]):
+            r["problems"].append("its certificate X is not the one it is said to share")
+            r["certified"] = False
     return out
 
 

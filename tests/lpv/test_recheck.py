@@ -253,3 +253,20 @@ def test_a_bad_config_is_refused_like_a_bad_option(tmp_path, capsys, text, field
     assert main(["lpv", "design", "--config", str(config)]) == 2
     out, err = capsys.readouterr()
     assert out == "" and err.startswith(f"error: {field}") and err.count("\n") == 1
+
+
+def test_a_strict_design_shares_one_certificate_and_an_edited_share_fails(tmp_path, capsys):
+    path = tmp_path / "strict.json"
+    assert main(["lpv", "design", *SMALL, "--strict", "--json", "--out", str(path)]) == 0
+    capsys.readouterr()
+    report = json.loads(path.read_text())
+    assert report["regions"][1]["synthesis"]["shared_with"] == ["region 1", "region 2"]
+    assert lpv.recheck.main([str(path)]) == 0
+    # X of region 2 changed by 1e-9 relative: the LMIs and figures still hold, the share does not
+    X = np.array(report["regions"][1]["synthesis"]["X"])
+    report["regions"][1]["synthesis"]["X"] = (X * (1 + 1e-9)).tolist()
+    path.write_text(json.dumps(report))
+    capsys.readouterr()
+    assert lpv.recheck.main([str(path)]) == 1
+    out = capsys.readouterr().out
+    assert out.count("its certificate X is not the one it is said to share") == 2
