@@ -10,7 +10,8 @@ Modules, one job each:
   :mod:`lpv.lmi_problem` (the LMIs and their numerical re-check), :mod:`lpv.lmi_scaling` (the
   scaling chosen from the plants), :mod:`lpv.recheck` (every certificate of a design file
   recomputed with NumPy and SciPy alone);
-* designs: :mod:`lpv.regional` (ref [9]), :mod:`lpv.lqr` (gain-scheduled LQR),
+* designs: :mod:`lpv.regional` (ref [9]; :mod:`lpv.relax` says what to relax when a region is
+  not certified), :mod:`lpv.lqr` (gain-scheduled LQR),
   :mod:`lpv.pdlf_synthesis` and :mod:`lpv.pdlf_design` (rate-bounded synthesis, one smooth gain);
 * scheduling and flying: :mod:`lpv.schedule` (compiled gain and trim scheduling with overlap
   blending), :mod:`lpv.controllers` (``lpv_ref9``, ``lqr``), :mod:`lpv.pdlf_controller`
@@ -22,5 +23,7 @@ Modules, one job each:
   bases), :mod:`lpv.rate_bounded` (rate-bounded induced-L2 bounds), :mod:`lpv.worst_trajectory`
   (their simulated lower bounds), :mod:`lpv.switching` (dwell-time certificates of ref [9]),
   :mod:`lpv.sweep_rate_study` (bounds against the sweep rate);
-* :mod:`lpv.cache` - the persistent cache of certified designs.
+* :mod:`lpv.cache` - the persistent cache of certified designs (:mod:`lpv.cache_entry` its
+  storage format and bounded reading, :mod:`lpv.recompute` every figure of an entry recomputed
+  from its gains).
 """
