@@ -27,6 +27,50 @@ from safeio.errors import ConfigError
 from workbench.cli_format import examples
 
 
+#: the ``[scenario]`` keys a linear command applies: the vehicle model it linearises (of the
+#: ``base`` scenario, with the ``vehicle`` table on top)
+LINEAR_SCENARIO_KEYS = ("base", "vehicle")
+
+
+def linearised_vehicle(data: dict, command: str):
+    """The vehicle model that ``lpv loop`` and ``lpv margins`` linearise, from ``[scenario]``.
+
+    The table is validated as a scenario (an unknown key or a bad value is refused as by
+    ``simulate``); a key other than :data:`LINEAR_SCENARIO_KEYS` (a mismatch, a reference, initial
+    conditions, guards) is refused by name, since a loop linearised at a frozen sweep cannot use it.
+
+    Parameters
+    ----------
+    data : dict
+        The ``--config`` file's tables (:func:`workbench.config.read_toml`).
+    command : str
+        The command, for the error message (``"lpv loop"``).
+
+    Returns
+    -------
+    nonlinear.vehicle.VehicleModel
+        The scenario's vehicle model; the default model when the file has no ``[scenario]``.
+
+    Raises
+    ------
+    ConfigError
+        On ``scenario.<key>`` for an unknown, invalid or unusable key.
+    """
+    from nonlinear.vehicle import VehicleModel
+    from workbench.config import scenario_from_config
+
+    table = data.get("scenario")
+    if table is None:
+        return VehicleModel()
+    scenario = scenario_from_config(data)
+    unusable = [key for key in table if key not in LINEAR_SCENARIO_KEYS]
+    if unusable:
+        raise ConfigError(f"scenario.{unusable[0]}", f"{command} cannot use it: it linearises the vehicle model "
+                          f"at a frozen sweep, so only {', '.join(LINEAR_SCENARIO_KEYS)} apply (runs of the "
+                          "scenario: simulate, study)")
+    return scenario.vehicle
+
+
 def add_loop_parser(kinds) -> None:
     """Add ``loop`` to the ``lpv`` sub-commands.
 
@@ -48,7 +92,8 @@ def add_loop_parser(kinds) -> None:
     p.add_argument("--controller", default="lpv_ref9", metavar="NAME",
                    help="scheduled linear controller, one of lpv_ref9, lqr, lti_gains, lti_systems")
     p.add_argument("--sweep-deg", type=float, required=True, dest="sweep_deg", help="frozen sweep [deg]")
-    p.add_argument("--config", type=Path, metavar="FILE", help="TOML file with [controllers.<name>] parameters")
+    p.add_argument("--config", type=Path, metavar="FILE",
+                   help="TOML file with [controllers.<name>] parameters and a [scenario] vehicle table")
     p.add_argument("--json", action="store_true", help="print the matrices and margins as JSON on stdout")
     p.set_defaults(run=run)
 
@@ -68,7 +113,6 @@ def run(args) -> int:
     """
     from hmv.registry import REGISTRY, make_controller
     from lpv.loops import loops
-    from nonlinear.vehicle import VehicleModel
     from safeio.errors import unknown_name
     from workbench.config import controller_params, read_toml
 
@@ -77,7 +121,8 @@ def run(args) -> int:
     if not math.isfinite(args.sweep_deg):
         raise ConfigError("--sweep-deg", "must be a finite sweep [deg]", args.sweep_deg)
     data = read_toml(args.config) if args.config else {}
-    controller = make_controller(args.controller, VehicleModel(), **controller_params(data, args.controller))
+    vehicle = linearised_vehicle(data, "lpv loop")
+    controller = make_controller(args.controller, vehicle, **controller_params(data, args.controller))
     try:
         result = loops(controller, args.sweep_deg)
     except ConfigError as err:
