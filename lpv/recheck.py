@@ -190,6 +190,14 @@ def read_design_file(path) -> dict:
     return report
 
 
+def _float(value) -> float:
+    """``float(value)``; an integer beyond the range of floats is inf (JSON allows any integer)."""
+    try:
+        return float(value)
+    except OverflowError:
+        return float("inf")
+
+
 def _get(obj, key, where: str, kind=None):
     if not isinstance(obj, dict):
         raise InvalidDesignFile(f"{where}: must be an object")
@@ -207,13 +215,14 @@ def _number(obj, key, where: str, *, optional: bool = False,
     value = _get(obj, key, where)
     if value is None and optional:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+    number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if not number or not np.isfinite(_float(value)):
         alternative = " or null" if optional else ""
         raise InvalidDesignFile(f"{where}.{key}: must be a finite number{alternative}, "
                                 f"not {value!r}")
     if positive and not value > 0:
         raise InvalidDesignFile(f"{where}.{key}: must be > 0, not {value!r}")
-    return float(value)
+    return _float(value)
 
 
 def _figure(obj, key, where: str) -> float | None:
@@ -221,16 +230,16 @@ def _figure(obj, key, where: str) -> float | None:
     value = _get(obj, key, where)
     if value is None:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or np.isnan(value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or np.isnan(_float(value)):
         raise InvalidDesignFile(f"{where}.{key}: must be a number or null, not {value!r}")
-    return float(value)
+    return _float(value)
 
 
 def _matrix(obj, key, where: str, shape=None, *, ndim: int = 2) -> np.ndarray:
     value = _get(obj, key, where)
     try:
         a = np.array(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InvalidDesignFile(f"{where}.{key}: must be a {ndim}-D array of numbers") from None
     if a.ndim != ndim or a.size == 0 or any(d > MAX_DIMENSION for d in a.shape):
         raise InvalidDesignFile(f"{where}.{key}: must be a non-empty {ndim}-D array of numbers, "
