@@ -273,6 +273,8 @@ def _pairs(option: str, items) -> dict:
         name, sep, spec = item.partition("=")
         if not sep or not name.strip() or not spec.strip():
             raise ConfigError(option, "must be NAME=VALUE", item)
+        if name.strip() in out:
+            raise ConfigError(option, f"{name.strip()} is given twice; give each name once", item)
         out[name.strip()] = spec.strip()
     return out
 
