@@ -189,7 +189,6 @@ def run_bandwidth(args) -> int:
     import json
     import sys
 
-    from analysis.backends import default_workers
     from analysis.bandwidth import LINEAR_CONTROLLERS, BandwidthSpec, linear_reference, measure_bandwidth, validation
     from analysis.runs import cached_controller
     from hmv.registry import REGISTRY
@@ -198,6 +197,7 @@ def run_bandwidth(args) -> int:
 
     if args.controller not in REGISTRY:
         raise unknown_name("--controller", args.controller, REGISTRY)
+    workers = _workers(args)
     spec = BandwidthSpec(sigma_deg=args.sweep_deg, amplitudes_Nm=tuple(args.amplitude_nm),
                          frequency_min_rad_s=args.frequency_range[0], frequency_max_rad_s=args.frequency_range[1],
                          points=args.points, settle_s=args.settle_s, periods=args.periods,
@@ -208,7 +208,7 @@ def run_bandwidth(args) -> int:
     params = controller_params(data, args.controller)
     nominal = VehicleModel()
     stage = _StageLines("study bandwidth")
-    report = measure_bandwidth(args.controller, nominal, spec, params, args.workers or default_workers())
+    report = measure_bandwidth(args.controller, nominal, spec, params, workers)
     stage(f"{args.controller} measured")
     if args.controller in LINEAR_CONTROLLERS and report["status"] == "ok" and args.flight_computer == "ideal":
         report["linear"] = validation(report, linear_reference(nominal, cached_controller(args.controller, nominal,
@@ -277,6 +277,16 @@ def _pairs(option: str, items) -> dict:
             raise ConfigError(option, f"{name.strip()} is given twice; give each name once", item)
         out[name.strip()] = spec.strip()
     return out
+
+
+def _workers(args) -> int:
+    """``--workers``, checked as a local pool's size (1 to 4 per core); default all cores."""
+    from analysis.backends import make_backend
+
+    try:
+        return make_backend("processes", workers=args.workers).workers
+    except ConfigError as err:
+        raise ConfigError("--workers", err.message, err.value) from None
 
 
 def _study_table(data: dict) -> dict:
@@ -361,6 +371,8 @@ def run(args) -> int:
     from analysis.study import run_study, summary
 
     study = build_study(args)
+    if args.workers is not None:
+        _workers(args)   # refused even where the backend would ignore it (serial)
     backends.make_backend(args.backend, workers=args.workers, scheduler=args.scheduler)  # rejects bad ones now
     print(f"{study.name}: {study.n_runs} runs x {len(study.controllers)} controllers "
           f"({', '.join(study.controllers)}), seed {study.seed}, digest {study.digest}, out {args.out}")
@@ -436,7 +448,6 @@ def run_margins(args) -> int:
     import json
     import sys
 
-    from analysis.backends import default_workers
     from analysis.runs import cached_controller
     from analysis.simulated_margins import LINEAR_CONTROLLERS, MarginSpec, compare, linear_reference, simulated_margins
     from hmv.registry import REGISTRY
@@ -445,13 +456,14 @@ def run_margins(args) -> int:
 
     if args.controller not in REGISTRY:
         raise unknown_name("--controller", args.controller, REGISTRY)
+    workers = _workers(args)
     spec = MarginSpec(sweep_deg=args.sweep_deg, excitation_deg=args.excitation_deg,
                       delay_tolerance_s=args.delay_tolerance_s, gain_tolerance_db=args.gain_tolerance_db)
     data = read_toml(args.config) if args.config else {}
     params = controller_params(data, args.controller)
     nominal = VehicleModel()
     stage = _StageLines("study margins")
-    report = simulated_margins(args.controller, nominal, spec, params, args.workers or default_workers())
+    report = simulated_margins(args.controller, nominal, spec, params, workers)
     stage(f"{args.controller} bisected")
     if args.controller in LINEAR_CONTROLLERS:
         reference = linear_reference(cached_controller(args.controller, nominal, params), nominal, spec)
