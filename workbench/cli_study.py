@@ -33,6 +33,7 @@ needs ``--force``.
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 
@@ -198,7 +199,7 @@ def run_bandwidth(args) -> int:
     if args.controller not in REGISTRY:
         raise unknown_name("--controller", args.controller, REGISTRY)
     workers = _workers(args)
-    spec = BandwidthSpec(sigma_deg=args.sweep_deg, amplitudes_Nm=tuple(args.amplitude_nm),
+    spec = BandwidthSpec(sigma_deg=_sweep_deg(args.sweep_deg), amplitudes_Nm=tuple(args.amplitude_nm),
                          frequency_min_rad_s=args.frequency_range[0], frequency_max_rad_s=args.frequency_range[1],
                          points=args.points, settle_s=args.settle_s, periods=args.periods,
                          min_window_s=args.min_window_s)
@@ -287,6 +288,20 @@ def _workers(args) -> int:
         return make_backend("processes", workers=args.workers).workers
     except ConfigError as err:
         raise ConfigError("--workers", err.message, err.value) from None
+
+
+def _sweep_deg(value: float) -> float:
+    """``--sweep-deg`` in the range of a sweep command (:class:`nonlinear.reference.Reference`)."""
+    from nonlinear.reference import Reference
+    from safeio.description import field_table
+
+    row = next(r for r in field_table(Reference) if r.name == "sweep_start_deg")
+    above = row.lower is None or (value >= row.lower if row.lower_inclusive else value > row.lower)
+    below = row.upper is None or (value <= row.upper if row.upper_inclusive else value < row.upper)
+    if not (math.isfinite(value) and above and below):
+        raise ConfigError("--sweep-deg", f"must be in {row.bounds_text()} deg (the sweeps the model flies)",
+                          value)
+    return value
 
 
 def _study_table(data: dict) -> dict:
@@ -457,7 +472,7 @@ def run_margins(args) -> int:
     if args.controller not in REGISTRY:
         raise unknown_name("--controller", args.controller, REGISTRY)
     workers = _workers(args)
-    spec = MarginSpec(sweep_deg=args.sweep_deg, excitation_deg=args.excitation_deg,
+    spec = MarginSpec(sweep_deg=_sweep_deg(args.sweep_deg), excitation_deg=args.excitation_deg,
                       delay_tolerance_s=args.delay_tolerance_s, gain_tolerance_db=args.gain_tolerance_db)
     data = read_toml(args.config) if args.config else {}
     params = controller_params(data, args.controller)
