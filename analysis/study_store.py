@@ -29,6 +29,7 @@ from __future__ import annotations
 import fcntl
 import json
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -37,6 +38,18 @@ import pandas as pd
 from analysis.study_definition import code_identity
 from safeio.errors import ConfigError
 from safeio.files import atomic_open, remove_stale_temporaries
+
+
+#: the name of a part file the store wrote (other names in ``parts/`` are left alone)
+_PART = re.compile(r"^part-(\d{6,})\.parquet$")
+#: the columns every row of a study has (:func:`analysis.study_runner.run_rows`)
+_ROW_KEYS = ("run", "controller")
+
+
+def _damaged(path: Path, what: str) -> ConfigError:
+    """The one-line refusal of a damaged file of the folder: which file, and how to start again."""
+    return ConfigError("out", f"{path} {what}; use --force to start the study again (it replaces the study's "
+                              "files in the folder) or choose another folder")
 
 
 def _atomic(path: Path, write) -> None:
@@ -81,8 +94,12 @@ class StudyStore:
         text = json.dumps({"digest": study.digest, "code": code_identity(), "study": study.to_dict()},
                           indent=2, sort_keys=True, default=repr)
         _atomic(self.folder / "study.json", lambda fh: fh.write((text + "\n").encode()))
-        numbers = [int(p.stem.split("-")[1]) for p in self.parts.glob("part-*.parquet")]
+        numbers = [int(_PART.match(p.name)[1]) for p in self._part_files()]
         self._next = max(numbers, default=0) + 1
+
+    def _part_files(self) -> list[Path]:
+        """The part files this store's writers made, in order (by the number in their name)."""
+        return sorted(p for p in self.parts.iterdir() if _PART.match(p.name))
 
     def _take_lock(self):
         handle = open(self.root / ".lock", "a+")  # noqa: SIM115  (held until close)
@@ -111,6 +128,8 @@ class StudyStore:
         meta = root / "study.json"
         if force:
             return
+        if (meta.exists() or meta.is_symlink()) and not meta.is_file():
+            raise _damaged(meta, "is not a regular file")
         if not meta.is_file():
             foreign = [name for name in StudyStore.FILES if (root / name).exists()]
             if foreign:
@@ -119,10 +138,11 @@ class StudyStore:
                                          "another folder")
             return
         try:
-            saved = json.loads(meta.read_text())
-        except json.JSONDecodeError:
-            saved = {}
-        saved = saved if isinstance(saved, dict) else {}
+            saved = json.loads(meta.read_bytes().decode("utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            saved = None
+        if not isinstance(saved, dict) or not isinstance(saved.get("digest"), str):
+            raise _damaged(meta, "is damaged (not the JSON table of a study that the workbench writes)")
         if saved.get("digest") != study.digest:
             raise ConfigError("out", f"{root} holds results of a different study (digest {saved.get('digest')}, "
                                      f"this one {study.digest}); use --force to replace them or "
@@ -136,16 +156,38 @@ class StudyStore:
                                      "--force to replace them or choose another folder")
 
     def read(self) -> pd.DataFrame:
-        """Every row saved so far (merged table and parts; duplicates possible)."""
-        files = sorted(self.parts.glob("part-*.parquet"))
+        """Every row saved so far (merged table and parts; duplicates possible).
+
+        Raises
+        ------
+        ConfigError
+            On ``out`` when a saved file is not a regular file, cannot be read as a table, or
+            lacks the columns of a study's rows: the message names the file (nothing is deleted).
+        """
+        files = self._part_files()
         merged = self.folder / "results.parquet"
-        if merged.is_file():
+        if merged.exists() or merged.is_symlink():
             files.insert(0, merged)
-        frames = [pd.read_parquet(f) for f in files]
-        frames = [f for f in frames if len(f)]
+        frames = [f for f in map(self._read_table, files) if len(f)]
         if not frames:
             return pd.DataFrame({"run": pd.Series(dtype="int64")})
         return pd.concat(frames, ignore_index=True)
+
+    @staticmethod
+    def _read_table(path: Path) -> pd.DataFrame:
+        """One saved table, or the ConfigError naming it when it is damaged."""
+        if not path.is_file():
+            raise _damaged(path, "is not a regular file")
+        try:
+            frame = pd.read_parquet(path)
+        except (OSError, ValueError):   # pyarrow's ArrowInvalid is a ValueError
+            raise _damaged(path, "is damaged (not a readable Parquet table)") from None
+        missing = [key for key in _ROW_KEYS if key not in frame.columns]
+        if missing:
+            raise _damaged(path, f"is not a table of a study's rows (no column {', '.join(missing)})")
+        if not pd.api.types.is_integer_dtype(frame["run"]):
+            raise _damaged(path, "is not a table of a study's rows (its run numbers are not integers)")
+        return frame
 
     def write_part(self, frame: pd.DataFrame) -> Path:
         """Save one finished chunk's rows as the next part file."""
@@ -159,7 +201,7 @@ class StudyStore:
         run) swap the new study in for the previous one."""
         _atomic(self.folder / "results.parquet", lambda fh: table.to_parquet(fh, index=False))
         _atomic(self.folder / "results.csv", lambda fh: table.to_csv(fh, index=False))
-        for part in self.parts.glob("part-*.parquet"):
+        for part in self._part_files():
             part.unlink()
         if self._staged:
             self._swap()
