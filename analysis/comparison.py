@@ -5,12 +5,16 @@
 * the reference: PT-ADP at its printed parameters;
 * each family of :mod:`analysis.tuning` swept over ``points`` knob values (the Pareto data:
   worst t_s(0.1 deg) and steady accuracy against moment energy and peak);
-* each baseline's matched member by the rule of :func:`analysis.tuning.match_member`;
+* each baseline's matched member by the rule of :mod:`analysis.tuning` (admissible members only:
+  no more than 1 % of the time saturated, no surface limit cycle; a coarse grid, then a
+  pattern search around its best local minima);
 * each baseline at its printed parameters, beside its matched member.
 
-Every number comes from a simulation of that member; the sweep points run in parallel
-(:func:`analysis.backends.parallel_map`), and so do the baselines' searches, each of which runs its
-members one after another.
+Every number comes from a simulation of that member. The grid points run in parallel
+(:func:`analysis.backends.parallel_map`), and so does each level of the searches: one parallel
+map simulates the next members of every family's search together. Runs: the reference, each
+family's grid, each baseline's printed member and each search's members (bounded by its budget);
+the study returns the count as ``runs``.
 """
 
 from __future__ import annotations
@@ -18,9 +22,8 @@ from __future__ import annotations
 from functools import partial
 
 from analysis.backends import parallel_map
-from analysis.runs import cached_controller, simulate_quietly
-from analysis.metrics import method_metrics
-from analysis.tuning import FAMILIES, evaluate_member, match_member, pareto_mask, summarise
+from analysis.member_search import MAX_EVALUATIONS, MemberSearch
+from analysis.tuning import FAMILIES, evaluate_member, pareto_mask, run_row
 from safeio.errors import ConfigError
 
 #: the method every baseline is matched against
@@ -42,34 +45,26 @@ def printed_member(method: str, scenario, params: dict | None = None) -> dict:
     Returns
     -------
     dict
-        The row: :func:`~analysis.tuning.summarise`'s figures and the parameters.
+        The row: :func:`~analysis.tuning.run_row`'s figures with ``method``, ``knob`` "printed"
+        and ``value`` NaN.
     """
     row = {"method": method, "knob": "printed", "value": float("nan")}
-    try:
-        controller = cached_controller(method, scenario.vehicle, params or {})
-    except ConfigError as exc:
-        return {**row, **summarise(None, "rejected", str(exc))}
-    outcome = simulate_quietly(scenario, controller)
-    metrics = method_metrics(outcome.result) if outcome.ok else None
-    return {**row, **summarise(metrics, outcome.status, outcome.message)}
+    return {**row, **run_row(method, scenario, params or {})}
 
 
-def _sweep_point(job, scenario):
-    method, value = job
-    return evaluate_member(FAMILIES[method], value, scenario)
+def _member(job, scenario):
+    method, value, base = job
+    return evaluate_member(FAMILIES[method], value, scenario, base)
 
 
-def _match_and_print(method, scenario, sweeps, reference, rtol):
-    """One baseline's matched member (its search one member after another) and its printed row."""
-    family = FAMILIES[method]
-    match = match_member(family, sweeps[method], reference,
-                         lambda value: evaluate_member(family, value, scenario), rtol=rtol)
-    return ({**match.row, "rule": match.rule, "evaluations": match.evaluations},
-            printed_member(method, scenario))
+def _printed(job, scenario):
+    method, base = job
+    return printed_member(method, scenario, base)
 
 
 def comparison_study(scenario, methods=("esoft", "lpv_ref9", "lqr"), *, points: int = 8,
-                     workers: int | None = None, rtol: float = 0.02) -> dict:
+                     workers: int | None = None, rtol: float = 0.02, base_params: dict | None = None,
+                     max_evaluations: int = MAX_EVALUATIONS) -> dict:
     """Sweep, match and compare (module docstring).
 
     Parameters
@@ -79,39 +74,81 @@ def comparison_study(scenario, methods=("esoft", "lpv_ref9", "lqr"), *, points: 
     methods : sequence of str
         The baselines (each must have a family in :data:`analysis.tuning.FAMILIES`).
     points : int
-        Knob values per family sweep, >= 8 for the report.
+        Knob values of each family's coarse grid, >= 8 for the report (a family with its own
+        ``Family.points`` uses the smaller of the two).
     workers : int, optional
-        Processes for the sweep and the searches (default 1).
+        Processes for the grid and for each level of the searches (default 1).
     rtol : float
         Relative knob tolerance of the matching search.
+    base_params : dict, optional
+        ``{method: parameters}`` fixed under each family's knob, and of its printed member
+        (e.g. the pdlf design grid).
+    max_evaluations : int
+        Most members each search simulates after the grid (a family with its own
+        ``Family.max_evaluations`` uses the smaller of the two).
 
     Returns
     -------
     dict
-        ``reference`` (row), ``printed`` ({method: row}), ``sweeps`` ({method: rows, each with
-        ``pareto``: undominated within its family}), ``matched`` ({method: row with ``rule`` and
-        ``evaluations``}), ``families`` ({method: knob, unit, range, limits}).
+        ``reference`` (row), ``printed`` ({method: row}), ``sweeps`` ({method: grid rows, each
+        with ``pareto``: undominated within its family}), ``matched`` ({method: row with
+        ``rule``, ``evaluations`` and ``params``}), ``searched`` ({method: every member
+        simulated, gentle to aggressive, with ``distance``, ``admissible`` and ``searched``}),
+        ``families`` ({method: knob, unit, range, limits, grid points, budget})
+        and ``runs`` (members simulated in all).
     """
     unknown = [m for m in (REFERENCE, *methods) if m not in FAMILIES]
     if unknown:
         raise ConfigError("methods", f"have no tuning family: {unknown}; families: {sorted(FAMILIES)}")
-    reference = printed_member(REFERENCE, scenario)
+    base = {m: dict((base_params or {}).get(m, {})) for m in (REFERENCE, *methods)}
+    reference = printed_member(REFERENCE, scenario, base[REFERENCE])
     if reference["status"] != "ok":
         raise ConfigError(REFERENCE, f"the reference run failed: {reference['message']}")
     everyone = (REFERENCE, *methods)
-    jobs = [(m, float(v)) for m in everyone for v in FAMILIES[m].sweep_values(points)]
-    rows = parallel_map(partial(_sweep_point, scenario=scenario), jobs, workers)
+    grid = {m: FAMILIES[m].grid_points(points) for m in everyone}
+    budget = {m: FAMILIES[m].budget(max_evaluations) for m in methods}
+    jobs = [(m, float(v), base[m]) for m in everyone for v in FAMILIES[m].sweep_values(grid[m])]
+    jobs_printed = [(m, base[m]) for m in methods]
+    rows = parallel_map(partial(_member, scenario=scenario), jobs, workers)
+    printed = dict(zip(methods, parallel_map(partial(_printed, scenario=scenario), jobs_printed, workers)))
     sweeps = {m: [r for r in rows if r["method"] == m] for m in everyone}
     for family_rows in sweeps.values():
         for row, front in zip(family_rows, pareto_mask(family_rows)):
             row["pareto"] = front
-    searches = parallel_map(partial(_match_and_print, scenario=scenario, sweeps=sweeps, reference=reference,
-                                    rtol=rtol), list(methods), workers)
-    matched = {m: found for m, (found, _) in zip(methods, searches)}
-    printed = {m: row for m, (_, row) in zip(methods, searches)}
-    families = {m: {"knob": FAMILIES[m].knob, "unit": FAMILIES[m].unit, "range": [FAMILIES[m].low, FAMILIES[m].high],
-                    "limits": FAMILIES[m].limits} for m in everyone}
-    return {"reference": reference, "printed": printed, "sweeps": sweeps, "matched": matched, "families": families}
+    searches = {m: MemberSearch(FAMILIES[m], sweeps[m], reference, rtol=rtol, max_evaluations=budget[m])
+                for m in methods}
+    _run_levels(searches, base, scenario, workers)
+    matched, searched = {}, {}
+    for m, search in searches.items():
+        match = search.result()
+        matched[m] = _chosen(match, m, base[m])
+        searched[m] = match.rows
+    families = {m: {"knob": FAMILIES[m].knob, "unit": FAMILIES[m].unit,
+                    "range": [FAMILIES[m].low, FAMILIES[m].high], "limits": FAMILIES[m].limits,
+                    "grid_points": grid[m], "max_evaluations": budget.get(m, 0)} for m in everyone}
+    runs = 1 + len(jobs) + len(jobs_printed) + sum(s.evaluations for s in searches.values())
+    return {"reference": reference, "printed": printed, "sweeps": sweeps, "matched": matched,
+            "searched": searched, "families": families, "runs": runs}
+
+
+def _chosen(match, method: str, base: dict) -> dict:
+    """A search's chosen row with its rule, its search's evaluations and its full parameters."""
+    params = {**base, **FAMILIES[method].params(match.row["value"])}
+    return {**match.row, "rule": match.rule, "evaluations": match.evaluations, "params": params}
+
+
+def _run_levels(searches: dict, base: dict, scenario, workers) -> None:
+    """Run the searches to their end, one level of every search per parallel map."""
+    while True:
+        asked = {key: search.next_values() for key, search in searches.items()}
+        level = [(key, v) for key, values in asked.items() for v in values]
+        if not level:
+            return
+        jobs = [(searches[key].family.method, v, base[key]) for key, v in level]
+        found = parallel_map(partial(_member, scenario=scenario), jobs, workers)
+        for key, values in asked.items():
+            if values:
+                searches[key].add([row for row, (k, _) in zip(found, level) if k == key])
 
 
 def ratios(row: dict, reference: dict) -> dict:

@@ -3,6 +3,9 @@
 * :func:`pareto_figure` - every tuning family's sweep (:func:`analysis.comparison.comparison_study`):
   worst t_s(0.1 deg) and steady accuracy against the summed moment energy and the peak moment,
   Pareto members filled, each baseline's matched member and printed parameters marked.
+* :func:`distance_figure` - each baseline family's normalised distance D to the reference against
+  its knob, every member simulated (grid and search), admissible ones filled, the matched member
+  marked.
 * :func:`bandwidth_summary_figure` - omega_B of one channel against the sweep, every method of the
   bandwidth study (PT-ADP included), one colour each.
 * :func:`sweep_rate_figure` - the sweep-rate study's peak tracking error and peak moment against the
@@ -15,6 +18,7 @@ at a made-up value.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 from analysis import figures
@@ -104,6 +108,69 @@ def _draw_family(ax, method, rows, x_key, y_key, colour, labelled):
                 label=f"{method} not settled" if labelled else "_nolegend_")
 
 
+def distance_figure(study: dict):
+    """Each baseline family's distance D to the reference against its knob, the chosen member marked.
+
+    Parameters
+    ----------
+    study : dict
+        :func:`analysis.comparison.comparison_study`'s result: ``searched`` ({method: rows, each
+        with ``value``, ``distance`` (D [-]), ``admissible``, ``searched``}), ``matched``
+        ({method: row with ``value``}) and ``families`` ({method: ``knob``, ``unit``}).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per baseline: D (log axis) against the knob (log axis), grid points as circles
+        and searched members as small dots (filled: admissible; open: saturated more than the
+        stated fraction or in a limit cycle), D = 1 (qualifying) as a dashed line, the matched
+        member as a star. A member that never settled (D infinite) is an open triangle at the
+        top edge, never a made-up value.
+
+    Raises
+    ------
+    ConfigError
+        When ``study`` has no searched family.
+    """
+    searched = study.get("searched") or {}
+    if not searched:
+        raise ConfigError("study", "has no matched-member search to draw")
+    methods = list(searched)
+    colours = figures._colours(methods)
+
+    def build():
+        fig = figures.Figure(figsize=(4.0 * len(methods), 3.6))
+        fig.subplots_adjust(left=0.07, right=0.98, bottom=0.2, top=0.84, wspace=0.3)
+        axes = fig.subplots(1, len(methods), squeeze=False)[0]
+        for ax, method in zip(axes, methods):
+            colour, family = colours[method], study["families"][method]
+            rows = sorted(searched[method], key=lambda r: r["value"])
+            finite = [r for r in rows if math.isfinite(r["distance"])]
+            ax.plot([r["value"] for r in finite], [r["distance"] for r in finite], color=colour, linewidth=0.8)
+            for r in finite:
+                ax.plot(r["value"], r["distance"], marker="o" if not r["searched"] else ".", linestyle="none",
+                        markersize=6 if not r["searched"] else 7, color=colour,
+                        markerfacecolor=colour if r["admissible"] else "white")
+            lost = [r for r in rows if not math.isfinite(r["distance"])]
+            if lost:
+                ax.plot([r["value"] for r in lost], [1.0] * len(lost), marker="^", linestyle="none", color=colour,
+                        markerfacecolor="white", transform=ax.get_xaxis_transform(), clip_on=False)
+            match = study["matched"][method]
+            if match["status"] == "ok" and math.isfinite(match["distance"]):
+                ax.plot(match["value"], match["distance"], marker="*", markersize=14, linestyle="none",
+                        color=colour, markeredgecolor="k")
+            ax.axhline(1.0, color="0.4", linestyle="--", linewidth=0.8)
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel(f"{family['knob']} [{family['unit']}]")
+            ax.set_ylabel("D = max(t_s / t_s,ref, acc / acc_ref) [-]")
+            ax.set_title(f"{figures.method_label(method)}: {match['rule'].split(' (')[0]}", fontsize="small")
+        fig.suptitle("Distance to the reference along each family (star: matched; open: not admissible; "
+                     "dashed: D = 1)", fontsize="small")
+        return fig
+    return figures._draw(build)
+
+
 def bandwidth_summary_figure(study: dict, channel: str = "pitch", amplitude_index: int = 0):
     """omega_B of ``channel`` against the sweep for every method of a bandwidth study (one colour each).
 
@@ -184,7 +251,7 @@ def sweep_rate_figure(rows: list[dict], key: str = "peak_error_deg"):
         raise ConfigError("key", f"must be one of {sorted(labels)}", key)
     curves = []
     names = list(dict.fromkeys(r["label"] for r in rows))
-    spare = iter(("C0", "C9", "C4", "C1", "C3", "C5", "C6", "C7", "C8"))
+    spare = itertools.cycle(("C0", "C9", "C4", "C1", "C3", "C5", "C6", "C7", "C8"))
     for name in names:
         mine = sorted((r for r in rows if r["label"] == name and r["status"] == "ok"), key=lambda r: r["measured_peak_rate_deg_s"])
         if mine:

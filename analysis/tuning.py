@@ -11,25 +11,45 @@ esoft      gain scale [-]      ``kappa_1 .. kappa_4`` times the scale (the obser
 lpv_ref9   ``W_e`` [N m/rad]   the attitude-error weight, at the printed gamma = 3.5,
                                lambda = 0.5, epsilon = 1e-4 and 4 regions
 lqr        Q scale [-]         Bryson's maxima of e1, e2 and xi divided by sqrt(scale)
+pdlf       ``W_e`` [N m/rad]   the attitude-error weight of the rate-bounded smooth design, at
+                               its gamma = 3.5, lambda = 0.5 and rate bound 10 deg/s
 =========  ==================  ==========================================================
 
 Each range's ends are checked by the tests: the gentle end does not settle to 0.1 deg by the
 end of the paper run, or is a stated limit of the knob; the aggressive end saturates a surface
 more than 1 % of the time, or is a stated limit.
 
-The matching rule (:func:`match_member`), applied by the code: the reference is PT-ADP at its
-printed parameters. A member *qualifies* when it ran and its worst-channel settling time
-t_s(0.1 deg) and its steady accuracy are no worse than the reference's. The matched member is the least-energy
-qualifying member. Energy grows with aggressiveness along a family, so that member is the
-gentlest qualifying one: it is found by bisection on the knob between the gentlest qualifying
-and the most aggressive non-qualifying sweep point (in log space, to a relative tolerance), and
-then simulated; nothing is interpolated. When no member qualifies, the matched member is the
-one closest to qualifying by the normalised distance
-``D = max(t_s / t_s,ref, accuracy / accuracy_ref)``: the minimum of D is refined by
-golden-section search between the neighbours of the best sweep point, and of the members
-simulated whose D is within 1 % of that minimum, the least-energy one is chosen (where D is flat
-along the family, as when a baseline's settling time is set by the sweep rather than by its
-gains, this keeps the match from drifting to the most aggressive end).
+The matching rule (:func:`analysis.member_search.match_member`), applied by the code: the reference is PT-ADP at its
+printed parameters.
+
+* A member is *admissible* when it ran, saturated a surface at most :data:`SATURATION_MAX` of the
+  time (the family's own "too aggressive" end) and holds no sustained limit cycle: no control
+  surface has one over the last half of the run by :func:`analysis.limit_cycle.surface_limit_cycles`
+  (a 1 Hz high-pass above the forced response, at least 5 cycles of one period, not decaying,
+  amplitude at least 0.05 deg; the thresholds are :mod:`analysis.limit_cycle`'s).
+* An admissible member *qualifies* when its worst-channel settling time t_s(0.1 deg) and its
+  steady accuracy are no worse than the reference's.
+* The matched member is the least-energy qualifying member; when none qualifies, the admissible
+  member closest to qualifying by the normalised distance
+  ``D = max(t_s / t_s,ref, accuracy / accuracy_ref)``, and of those within :data:`DISTANCE_TIE`
+  of the smallest D the least-energy one (where D is flat along the family, as when a
+  baseline's settling time is set by its initial saturation rather than by its gains, this
+  keeps the match from drifting to the aggressive end). When no admissible member settles to
+  0.1 deg within the run (D infinite), the most accurate admissible member; when no member is
+  admissible, the closest member, labelled so.
+
+The search (:class:`analysis.member_search.MemberSearch`) assumes neither a unimodal D nor an energy that grows along
+the family. A coarse log-spaced grid over the whole range (the sweep) comes first; then the
+:data:`~analysis.member_search.REFINED_CENTRES` best local minima of the grid (by the rule's own order: qualifying
+members by energy, then admissible ones by D, then admissible ones that never settled by their
+accuracy) are refined together for :data:`~analysis.member_search.SHARED_LEVELS`
+levels of a pattern search in log knob (each level simulates the two midpoints between a centre
+and its neighbours at the current spacing, moves the centre to the best of the three and halves
+the spacing), then the better centre alone, until the spacing is below the tolerance or the
+budget is spent. Every member chosen was simulated; nothing is interpolated. Runs per family:
+the grid's points plus at most ``max_evaluations`` (default :data:`~analysis.member_search.MAX_EVALUATIONS`); each level's
+members are simulated together (:func:`analysis.comparison.comparison_study` runs every family's
+level in one parallel map).
 """
 
 from __future__ import annotations
@@ -39,6 +59,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from analysis.limit_cycle import surface_limit_cycles
 from analysis.metrics import method_metrics
 from analysis.runs import cached_controller, simulate_quietly
 from nonlinear.layout import CHANNELS
@@ -64,6 +85,11 @@ class Family:
         ``(parameter, base, power)``: each member sets ``parameter = base * knob ** power``.
     limits : str
         Which end is a stated limit of the knob rather than a failed member, and why.
+    points : int, optional
+        Most points of its coarse grid (a family whose members are slow to build, e.g. an LMI
+        design per member); None: the study's.
+    max_evaluations : int, optional
+        Most members its search simulates after the grid; None: the study's.
     """
 
     method: str
@@ -74,6 +100,8 @@ class Family:
     aggressive_high: bool
     targets: tuple
     limits: str = ""
+    points: int | None = None
+    max_evaluations: int | None = None
 
     def params(self, value: float) -> dict:
         """The controller parameters of the member at knob ``value``."""
@@ -87,6 +115,14 @@ class Family:
             raise ConfigError("points", "must be an integer in [2, 200]", points)
         values = np.geomspace(self.low, self.high, points)
         return values if self.aggressive_high else values[::-1]
+
+    def grid_points(self, points: int) -> int:
+        """Points of this family's coarse grid for a study asking ``points``."""
+        return points if self.points is None else min(points, self.points)
+
+    def budget(self, max_evaluations: int) -> int:
+        """Most members this family's search simulates for a study allowing ``max_evaluations``."""
+        return max_evaluations if self.max_evaluations is None else min(max_evaluations, self.max_evaluations)
 
     def gentler(self, a: float, b: float) -> bool:
         """Is knob value ``a`` gentler than ``b``?"""
@@ -106,15 +142,19 @@ FAMILIES = {
                        "certified design (Clarabel optimal_inaccurate in region 1, twice)"),
     "lqr": Family("lqr", "Q scale", "-", 0.01, 1.0e4, True,
                   tuple((name, base, -0.5) for name, base in _BRYSON.items())),
+    "pdlf": Family("pdlf", "W_e", "N m/rad", 1.0e3, 1.0e5, True, (("W_e", 1.0, 1.0),),
+                   "each member solves its rate-bounded LMI design (seconds each): at most 5 grid "
+                   "points and 4 searched members", points=5, max_evaluations=4),
 }
 
 
-def summarise(metrics: dict | None, status: str, message: str = "") -> dict:
+def summarise(metrics: dict | None, status: str, message: str = "", limit_cycles: dict | None = None) -> dict:
     """The worst-channel figures of one run that the comparison uses.
 
     Keys: ``status``, ``message``, ``t_s_0.1_s`` (inf: never settled; NaN: diverged),
     ``steady_accuracy_deg`` and ``peak_moment_Nm`` (worst channel), ``energy_N2m2s`` (summed
-    over the channels), ``saturation_fraction``.
+    over the channels), ``saturation_fraction`` and ``limit_cycle`` (None, or per surface with
+    one its frequency [Hz] and deflection amplitude [deg], as text).
 
     Parameters
     ----------
@@ -124,6 +164,8 @@ def summarise(metrics: dict | None, status: str, message: str = "") -> dict:
         ``"ok"``, ``"diverged"`` or ``"rejected"``.
     message : str, optional
         Why it failed.
+    limit_cycles : dict, optional
+        :func:`analysis.limit_cycle.surface_limit_cycles` of the run (amplitudes in rad).
 
     Returns
     -------
@@ -132,22 +174,52 @@ def summarise(metrics: dict | None, status: str, message: str = "") -> dict:
     """
     if metrics is None:
         return {"status": status, "message": message, "t_s_0.1_s": math.nan, "steady_accuracy_deg": math.nan,
-                "peak_moment_Nm": math.nan, "energy_N2m2s": math.nan, "saturation_fraction": math.nan}
+                "peak_moment_Nm": math.nan, "energy_N2m2s": math.nan, "saturation_fraction": math.nan,
+                "limit_cycle": None}
     channels = metrics["channels"]
     times = [channels[c]["settling_time_s"]["0.1"] for c in CHANNELS]
+    cycles = [f"{c} {lc.frequency_hz:.3g} Hz {math.degrees(lc.amplitude):.3g} deg"
+              for c, lc in (limit_cycles or {}).items() if lc is not None]
     return {"status": status, "message": message,
             "t_s_0.1_s": math.inf if any(t is None for t in times) else float(max(times)),
             "steady_accuracy_deg": max(channels[c]["steady_accuracy_deg"] for c in CHANNELS),
             "peak_moment_Nm": max(channels[c]["peak_moment_Nm"] for c in CHANNELS),
             "energy_N2m2s": sum(channels[c]["energy_N2m2s"] for c in CHANNELS),
-            "saturation_fraction": float(metrics["saturation_fraction"])}
+            "saturation_fraction": float(metrics["saturation_fraction"]),
+            "limit_cycle": "; ".join(cycles) if cycles else None}
+
+
+def run_row(method: str, scenario, params: dict) -> dict:
+    """One simulated member as a :func:`summarise` row (with its surfaces' limit cycles).
+
+    Parameters
+    ----------
+    method : str
+        Registry name.
+    scenario : Scenario
+        The scenario run.
+    params : dict
+        The controller's parameters.
+
+    Returns
+    -------
+    dict
+        The :func:`summarise` row; status ``"rejected"`` with the reason when the controller
+        rejects its parameters (an LMI design that does not certify).
+    """
+    try:
+        controller = cached_controller(method, scenario.vehicle, params)
+    except ConfigError as exc:
+        return summarise(None, "rejected", str(exc))
+    outcome = simulate_quietly(scenario, controller)
+    if not outcome.ok:
+        return summarise(None, outcome.status, outcome.message)
+    return summarise(method_metrics(outcome.result), outcome.status, outcome.message,
+                     surface_limit_cycles(outcome.result))
 
 
 def evaluate_member(family: Family, value: float, scenario, base_params: dict | None = None) -> dict:
     """Simulate the member at knob ``value`` on ``scenario``: its :func:`summarise` row, with the knob.
-
-    A member whose parameters the controller rejects (an LMI design that does not certify) is a
-    row with status ``"rejected"`` and the reason.
 
     Parameters
     ----------
@@ -163,25 +235,62 @@ def evaluate_member(family: Family, value: float, scenario, base_params: dict | 
     Returns
     -------
     dict
-        The :func:`summarise` row with ``value`` and the parameters.
+        The :func:`run_row` with ``method``, ``knob`` and ``value``.
     """
     params = {**(base_params or {}), **family.params(value)}
     row = {"method": family.method, "knob": family.knob, "value": float(value)}
-    try:
-        controller = cached_controller(family.method, scenario.vehicle, params)
-    except ConfigError as exc:
-        return {**row, **summarise(None, "rejected", str(exc))}
-    outcome = simulate_quietly(scenario, controller)
-    metrics = method_metrics(outcome.result) if outcome.ok else None
-    return {**row, **summarise(metrics, outcome.status, outcome.message)}
+    return {**row, **run_row(family.method, scenario, params)}
 
 
+#: most of the time any surface may be saturated in an admissible member [-] (the families'
+#: "too aggressive" end)
+SATURATION_MAX = 0.01
 #: members within this relative distance of the closest count as equally close (module docstring)
 DISTANCE_TIE = 0.01
 
 
+def admissible(row: dict) -> bool:
+    """Ran, saturated at most :data:`SATURATION_MAX` of the time, and no surface limit cycle.
+
+    Parameters
+    ----------
+    row : dict
+        A member's row (:func:`summarise`).
+
+    Returns
+    -------
+    bool
+        Whether the member is inside its family's "not too aggressive" end.
+    """
+    return (row["status"] == "ok" and row["saturation_fraction"] <= SATURATION_MAX
+            and not row.get("limit_cycle"))
+
+
+def why_not_admissible(row: dict) -> str:
+    """Why a member is not admissible (empty when it is).
+
+    Parameters
+    ----------
+    row : dict
+        A member's row.
+
+    Returns
+    -------
+    str
+        ``"<status>"``, ``"saturated x %"`` and/or ``"limit cycle: ..."``, joined by ``"; "``.
+    """
+    if row["status"] != "ok":
+        return row["status"]
+    reasons = []
+    if row["saturation_fraction"] > SATURATION_MAX:
+        reasons.append(f"saturated {100.0 * row['saturation_fraction']:.3g} % of the time")
+    if row.get("limit_cycle"):
+        reasons.append(f"limit cycle: {row['limit_cycle']}")
+    return "; ".join(reasons)
+
+
 def qualifies(row: dict, reference: dict) -> bool:
-    """Ran, and no worse than the reference in worst t_s(0.1 deg) and in steady accuracy.
+    """Admissible, and no worse than the reference in worst t_s(0.1 deg) and in steady accuracy.
 
     Parameters
     ----------
@@ -195,13 +304,14 @@ def qualifies(row: dict, reference: dict) -> bool:
     bool
         Whether the row qualifies.
     """
-    return (row["status"] == "ok" and row["t_s_0.1_s"] <= reference["t_s_0.1_s"]
+    return (admissible(row) and row["t_s_0.1_s"] <= reference["t_s_0.1_s"]
             and row["steady_accuracy_deg"] <= reference["steady_accuracy_deg"])
 
 
 def distance(row: dict, reference: dict) -> float:
     """``max(t_s / t_s,ref, accuracy / accuracy_ref)`` (inf for a run that failed): <= 1
-    exactly when the row qualifies.
+    exactly when the row is no worse than the reference (admissible or not). A bar the
+    reference sets to infinity is left out.
 
     Parameters
     ----------
@@ -217,93 +327,11 @@ def distance(row: dict, reference: dict) -> float:
     """
     if row["status"] != "ok":
         return math.inf
-    return max(row["t_s_0.1_s"] / reference["t_s_0.1_s"], row["steady_accuracy_deg"] / reference["steady_accuracy_deg"])
+    return max(row[key] / reference[key] for key in BARS.values() if math.isfinite(reference[key]))
 
 
-@dataclass(frozen=True)
-class Match:
-    """The matched member of a family and how it was found.
-
-    Attributes
-    ----------
-    row : dict
-        Its own simulated figures (:func:`evaluate_member`).
-    rule : str
-        ``"least-energy qualifying"`` or ``"closest (no member qualifies)"``.
-    evaluations : int
-        Members simulated by the search (the sweep not counted).
-    """
-
-    row: dict
-    rule: str
-    evaluations: int
-
-
-def match_member(family: Family, sweep: list[dict], reference: dict, evaluate, *, rtol: float = 0.01,
-                 max_evaluations: int = 12) -> Match:
-    """The matched member of ``family`` (module docstring), from its sweep rows and ``evaluate``.
-
-    Parameters
-    ----------
-    family : Family
-    sweep : list of dict
-        Rows of :func:`evaluate_member` over the knob (any order).
-    reference : dict
-        The reference row (PT-ADP at its printed parameters).
-    evaluate : callable
-        ``evaluate(value) -> row``: simulates one member.
-    rtol : float
-        Relative knob tolerance of the search (log space).
-    max_evaluations : int
-        Most members the search simulates.
-
-    Returns
-    -------
-    Match
-        The chosen member, its row, how it was chosen and the rows evaluated.
-    """
-    rows = sorted(sweep, key=lambda r: r["value"], reverse=not family.aggressive_high)   # gentle first
-    count = 0
-    good = [r for r in rows if qualifies(r, reference)]
-    if good:
-        first = good[0]
-        i = rows.index(first)
-        if i == 0:
-            return Match(first, "least-energy qualifying (the gentlest member swept)", 0)
-        lo, hi, best = rows[i - 1]["value"], first["value"], first
-        while abs(math.log(hi / lo)) > rtol and count < max_evaluations:
-            mid = math.sqrt(lo * hi)
-            row = evaluate(mid)
-            count += 1
-            if qualifies(row, reference):
-                hi, best = mid, row
-            else:
-                lo = mid
-        return Match(best, "least-energy qualifying", count)
-    scores = [distance(r, reference) for r in rows]
-    i = int(np.argmin(scores))
-    if not math.isfinite(scores[i]):
-        return Match(rows[i], "no member ran", 0)
-    a = rows[max(i - 1, 0)]["value"]
-    b = rows[min(i + 1, len(rows) - 1)]["value"]
-    seen = list(zip(rows, scores))
-    golden = (math.sqrt(5.0) - 1.0) / 2.0
-    la, lb = math.log(a), math.log(b)
-    while abs(lb - la) > rtol and count < max_evaluations:
-        lc = lb - golden * (lb - la)
-        ld = la + golden * (lb - la)
-        rc, rd = evaluate(math.exp(lc)), evaluate(math.exp(ld))
-        count += 2
-        sc, sd = distance(rc, reference), distance(rd, reference)
-        seen += [(rc, sc), (rd, sd)]
-        if sc < sd:
-            lb = ld
-        else:
-            la = lc
-    closest = min(score for _, score in seen)
-    ties = [row for row, score in seen if score <= (1.0 + DISTANCE_TIE) * closest]
-    best = min(ties, key=lambda row: row["energy_N2m2s"])
-    return Match(best, "closest (no member qualifies)", count)
+#: the two bars of the match: settling time and steady accuracy, by the row key each compares
+BARS = {"t_s": "t_s_0.1_s", "accuracy": "steady_accuracy_deg"}
 
 
 def pareto_mask(rows: list[dict], keys=("t_s_0.1_s", "steady_accuracy_deg", "energy_N2m2s")) -> list[bool]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from analysis.comparison import comparison_study
+from analysis.member_search import MAX_EVALUATIONS
 from analysis.tuning import FAMILIES
 from nonlinear.scenario import build_scenario
 
@@ -20,5 +21,10 @@ def test_parallel_study_equals_the_serial_one():
     for method, row in parallel["matched"].items():   # a member of its family, found by one of the rules
         family = FAMILIES[method]
         assert family.low <= row["value"] <= family.high, (method, row["value"])
-        assert row["rule"].startswith(("least-energy qualifying", "closest", "no member ran")), row["rule"]
-        assert 0 <= row["evaluations"] <= 12
+        assert row["rule"].startswith(("least-energy qualifying", "closest", "most accurate", "no admissible",
+                                       "no member ran")), row["rule"]
+        assert 0 <= row["evaluations"] <= parallel["families"][method]["max_evaluations"] == MAX_EVALUATIONS
+        assert row["value"] in [r["value"] for r in parallel["searched"][method]]   # a member simulated
+    grids = sum(len(rows) for rows in parallel["sweeps"].values())
+    searches = sum(row["evaluations"] for row in parallel["matched"].values())
+    assert parallel["runs"] == 1 + grids + len(parallel["printed"]) + searches    # every simulation counted

@@ -322,13 +322,16 @@ def _fair_comparison(scenario, settings, params, metrics, workers, bar) -> dict:
 
     out = {"comparison": None}
     baselines = [m for m in MATCHED if m in settings.study_methods]
+    pdlf_params = {"n_points": settings.pdlf_points, **params.get("pdlf", {})}
     matched = {}
     if baselines:
-        # its lpv_ref9 members solve LMIs in forked workers: safe, every solve runs on one thread
-        # (lpv.lmi_problem.solver_options)
+        baselines.append("pdlf")   # flown in the sweep-rate study: matched by the same rule
+        cached_controller("pdlf", scenario.vehicle, pdlf_params)   # its printed member, inherited by the workers
+        # its lpv_ref9 and pdlf members solve LMIs in forked workers: safe, every solve runs on one
+        # thread (lpv.lmi_problem.solver_options)
         out["comparison"] = comparison_study(scenario, baselines, points=settings.comparison_points, workers=workers,
-                                             rtol=settings.comparison_rtol)
-        matched = studies.matched_params(out["comparison"]["matched"])
+                                             rtol=settings.comparison_rtol, base_params={"pdlf": pdlf_params})
+        matched = {m: row["params"] for m, row in out["comparison"]["matched"].items() if row["status"] == "ok"}
         for m, p in matched.items():   # built here, inherited by the forked workers
             cached_controller(m, scenario.vehicle, p)
         runs = studies.metrics_runs(scenario, {f"{m}_matched": (m, p) for m, p in matched.items()}, workers)
@@ -344,7 +347,7 @@ def _fair_comparison(scenario, settings, params, metrics, workers, bar) -> dict:
     bar("margins")
     members = {"ptadp": ("ptadp", params.get("ptadp", {})), "lqr": ("lqr", params.get("lqr", {})),
                "lpv_ref9 (printed)": ("lpv_ref9", params.get("lpv_ref9", {})),
-               "pdlf": ("pdlf", {"n_points": settings.pdlf_points, **params.get("pdlf", {})})}
+               "pdlf": ("pdlf", pdlf_params)}
     if "lpv_ref9" in matched:
         members["lpv_ref9 (matched)"] = ("lpv_ref9", matched["lpv_ref9"])
     linear = {label: cached_controller(method, scenario.vehicle, p) for label, (method, p) in members.items()

@@ -10,7 +10,9 @@ import math
 
 from analysis import figures
 from analysis.comparison import ratios
-from analysis.comparison_figures import pareto_figure, sweep_rate_figure
+from analysis.comparison_figures import distance_figure, pareto_figure, sweep_rate_figure
+from analysis.member_search import REFINED_CENTRES
+from analysis.tuning import DISTANCE_TIE, SATURATION_MAX, why_not_admissible
 from nonlinear.layout import CHANNELS
 from workbench.report.document import Section, fmt
 
@@ -43,11 +45,13 @@ def pareto_section(study: dict, out_dir) -> Section:
     Returns
     -------
     Section
-        "Fair comparison: ...": the matching rule, a table of each family's knob, unit, range and
-        stated limit, the Pareto figure, a table of the reference and of each baseline at its
+        "Fair comparison: ...": the matching rule with its admissibility guard and search, a table
+        of each family's knob, unit, range, grid points, search budget and stated limit, the Pareto
+        figure, the figure of the distance D against each baseline's knob, a table of the reference and of each baseline at its
         printed parameters and at its matched member (worst t_s(0.1 deg) [s], steady accuracy
         [deg], peak moment [N m], summed energy [N^2 m^2 s], saturated fraction), PT-ADP's peak and
-        energy over each baseline's [-], and every swept member (Pareto or dominated).
+        energy over each baseline's [-], and every grid member (Pareto or dominated), each member
+        with whether it is admissible and why not.
 
     Raises
     ------
@@ -55,29 +59,40 @@ def pareto_section(study: dict, out_dir) -> Section:
         When ``study`` has no family sweep (:func:`analysis.comparison_figures.pareto_figure`).
     """
     s = Section("Fair comparison: tuning families, Pareto fronts and matched members (claim C3)")
+    grids = sorted({f["grid_points"] for f in study["families"].values()})
     s.text("Each method is a family indexed by one aggressiveness knob (analysis.tuning), swept over "
-           f"{len(next(iter(study['sweeps'].values())))} log-spaced values from a member too gentle to settle to "
+           f"{' or '.join(str(g) for g in grids)} log-spaced values from a member too gentle to settle to "
            "0.1 deg (or a stated limit of the knob) to one that saturates a surface more than 1 % of the time. "
-           "**Matching rule** (applied by the code): the reference is PT-ADP at its printed parameters; a member "
-           "qualifies when its worst t_s(0.1 deg) and steady accuracy are no worse than the reference's; the "
-           "matched member is the least-energy qualifying one, found by bisection on the knob and then "
-           "simulated (never interpolated). When no member qualifies it is the closest by "
-           "D = max(t_s / t_s,ref, accuracy / accuracy_ref), refined by golden-section search, the least-energy "
-           "member within 1 % of the smallest D.")
-    families = [[m, f["knob"], f["unit"], f"{f['range'][0]:g} .. {f['range'][1]:g}", f["limits"] or "-"]
-                for m, f in study["families"].items()]
-    s.table(["method", "knob", "unit", "range", "stated limit"], families)
+           "**Matching rule** (applied by the code): the reference is PT-ADP at its printed parameters. A member is "
+           f"*admissible* when it saturates a surface at most {100 * SATURATION_MAX:g} % of the time (the "
+           "family's own aggressive end) and no surface is in a sustained limit cycle over the last half of the "
+           "run (analysis.limit_cycle: above a 1 Hz high-pass, at least 5 cycles of one period, not decaying, "
+           "amplitude at least 0.05 deg). An admissible member qualifies when its worst t_s(0.1 deg) and steady "
+           "accuracy are no worse than the reference's; the matched member is the least-energy qualifying one. "
+           "When none qualifies it is the admissible member closest by D = max(t_s / t_s,ref, "
+           f"accuracy / accuracy_ref), the least-energy one within {100 * DISTANCE_TIE:g} % of the smallest D "
+           "(when no admissible member settles, the most accurate admissible one). **Search:** the coarse grid, "
+           f"then a pattern search in log knob around the grid's {REFINED_CENTRES} best local minima (no unimodal D "
+           "assumed), every member simulated, never interpolated; "
+           f"{study['runs']} runs in all.")
+    families = [[m, f["knob"], f["unit"], f"{f['range'][0]:g} .. {f['range'][1]:g}", f["grid_points"],
+                 f["max_evaluations"], f["limits"] or "-"] for m, f in study["families"].items()]
+    s.table(["method", "knob", "unit", "range", "grid points", "search budget", "stated limit"], families)
     fig = pareto_figure(study)
     figures.save_figure(fig, out_dir / "comparison_pareto.png")
     s.figure("comparison_pareto.png", "Pareto study: worst t_s(0.1 deg) and steady accuracy against moment energy "
              "and peak for every family (filled: Pareto member; star: matched; X: printed; diamond: PT-ADP "
              "printed; open triangle at the top: not settled)")
+    figures.save_figure(distance_figure(study), out_dir / "comparison_distance.png")
+    s.figure("comparison_distance.png", "Distance D to the reference against each baseline's knob, every member "
+             "simulated (circles: grid; dots: search; open: not admissible), the matched member as a star")
     rows = [_row("ptadp", "printed (reference)", study["reference"])]
     for method in study["matched"]:
         rows.append(_row(method, "printed", study["printed"][method]))
         m = study["matched"][method]
         rows.append(_row(method, f"matched: {m['rule']} ({m['evaluations']} searched)", m))
-    s.table(_ROW_HEADERS, rows, "Each baseline twice: at its printed parameters and at its matched member.")
+    s.table(_ROW_HEADERS + ["admissible"], [r + [_admissible(row)] for r, row in zip(rows, _members(study))],
+            "Each baseline twice: at its printed parameters and at its matched member.")
     ratio_rows = []
     for method in study["matched"]:
         for member, row in (("matched", study["matched"][method]), ("printed", study["printed"][method])):
@@ -88,10 +103,23 @@ def pareto_section(study: dict, out_dir) -> Section:
     sweep_rows = []
     for method, family_rows in study["sweeps"].items():
         for row in family_rows:
-            sweep_rows.append(_row(method, "Pareto" if row.get("pareto") else "dominated", row))
-    s.table(_ROW_HEADERS, sweep_rows, "Every swept member (the Pareto data; also in metrics.json, "
-            "studies.comparison.sweeps).")
+            sweep_rows.append(_row(method, "Pareto" if row.get("pareto") else "dominated", row) + [_admissible(row)])
+    s.table(_ROW_HEADERS + ["admissible"], sweep_rows, "Every grid member (the Pareto data; also in metrics.json, "
+            "studies.comparison.sweeps; the searched members are in studies.comparison.searched).")
     return s
+
+
+def _members(study: dict) -> list[dict]:
+    """The rows of the members table, in its order: the reference, then each baseline printed and matched."""
+    out = [study["reference"]]
+    for method in study["matched"]:
+        out += [study["printed"][method], study["matched"][method]]
+    return out
+
+
+def _admissible(row: dict) -> str:
+    reason = why_not_admissible(row)
+    return "yes" if not reason else f"no: {reason}"
 
 
 def realistic_section(study: dict) -> Section:
