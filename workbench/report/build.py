@@ -43,6 +43,8 @@ REFERENCES = [
 _PACKAGES = ("hmv-workbench", "numpy", "scipy", "control", "cvxpy", "clarabel", "numba", "matplotlib", "jinja2")
 #: the baselines matched against PT-ADP (each has a tuning family, analysis.tuning)
 MATCHED = ("esoft", "lpv_ref9", "lqr")
+#: the scheduled linear controllers, whose sweep-rate runs also get a certificate
+LINEAR = ("lqr", "lpv_ref9", "pdlf")
 
 
 def _versions() -> dict:
@@ -346,12 +348,10 @@ def _fair_comparison(scenario, settings, params, metrics, workers, bar) -> dict:
                                    workers=workers)
     bar("margins")
     members = {"ptadp": ("ptadp", params.get("ptadp", {})), "lqr": ("lqr", params.get("lqr", {})),
-               "lpv_ref9 (printed)": ("lpv_ref9", params.get("lpv_ref9", {})),
-               "pdlf": ("pdlf", pdlf_params)}
-    if "lpv_ref9" in matched:
-        members["lpv_ref9 (matched)"] = ("lpv_ref9", matched["lpv_ref9"])
+               "lpv_ref9 (printed)": ("lpv_ref9", params.get("lpv_ref9", {})), "pdlf": ("pdlf", pdlf_params)}
+    members.update({f"{m} (matched)": (m, p) for m, p in matched.items()})   # every matched member
     linear = {label: cached_controller(method, scenario.vehicle, p) for label, (method, p) in members.items()
-              if method != "ptadp"}   # built here (pdlf solves its LMIs), shared by the forked workers
+              if method in LINEAR}   # built here (pdlf solves its LMIs), shared by the forked workers
     out["sweep_rate"] = studies.sweep_rate_runs(scenario, members, settings.sweep_rate_durations_s, workers)
     out["sweep_rate_certified"] = certified_sweep_study(scenario.vehicle, linear,
                                                         durations=settings.sweep_rate_durations_s,

@@ -247,8 +247,9 @@ def sweep_rate_section(rows: list[dict], certified: list[dict], out_dir) -> Sect
     Returns
     -------
     Section
-        "Sweep rate: ...": the manoeuvres, the figures of peak error and peak moment against the
-        sweep rate, and a table per member and sweep command of peak |e1| [deg], peak moment [N m],
+        "Sweep rate: ...": the manoeuvres, a summary of every member's peak |e1| [deg] per sweep
+        command (every matched member included), the figures of peak error and peak moment against
+        the sweep rate, and a table per member and sweep command of peak |e1| [deg], peak moment [N m],
         energy [N^2 m^2 s], peak sweep rate [deg/s], the certified and constant-X gamma, the frozen
         lower bound and the dwell time against the shortest switch interval [s].
 
@@ -266,6 +267,14 @@ def sweep_rate_section(rows: list[dict], certified: list[dict], out_dir) -> Sect
            "constant-X bound and the frozen-point lower bound), and for the switched design the dwell time against "
            "the shortest time between switches. PT-ADP is nonlinear: no certificate, only simulated. pdlf is the "
            "rate-bounded smooth design (registry name).")
+    durations = list(dict.fromkeys(r["duration_s"] for r in rows))
+    by_member = {}
+    for r in rows:
+        by_member.setdefault(r["label"], {})[r["duration_s"]] = r
+    summary = [[label] + [(runs[d]["peak_error_deg"] if runs[d]["status"] == "ok" else runs[d]["status"])
+                          if d in runs else "-" for d in durations] for label, runs in by_member.items()]
+    s.table(["member"] + [f"peak |e1| [deg], {fmt(d)} s sweep" for d in durations], summary,
+            "Summary: every member flown, the printed ones and every baseline's matched member (analysis.tuning).")
     for key, name, caption in (("peak_error_deg", "sweep_rate_error.png", "Peak tracking error against sweep rate"),
                                ("peak_moment_Nm", "sweep_rate_moment.png", "Peak moment against sweep rate")):
         figures.save_figure(sweep_rate_figure(rows, key), out_dir / name)
