@@ -19,7 +19,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import tempfile
 import warnings
 from contextlib import contextmanager
 from importlib.metadata import PackageNotFoundError, version
@@ -155,6 +157,25 @@ def _add_simulate(sub) -> None:
     p.set_defaults(run=_run_simulate)
 
 
+def _check_folder_writable(path: Path, field: str) -> None:
+    """Refuse ``path`` when the folder that would hold it cannot be made or written.
+
+    The nearest existing folder above ``path`` must be a folder in which a file can be created
+    (a probe file, removed at once); nothing else is created.
+    """
+    folder = path.absolute().parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        raise ConfigError(field, f"cannot be written: {folder} is a file, not a folder", str(path))
+    try:
+        handle, probe = tempfile.mkstemp(dir=folder, prefix=".hmv-probe-")
+    except OSError as exc:
+        raise ConfigError(field, f"cannot be written: {exc.strerror or exc} in {folder}", str(path)) from None
+    os.close(handle)
+    os.unlink(probe)
+
+
 def _seconds(value) -> str:
     """A settling time for the summary: ``1.11 s``, or ``not settled``."""
     return "not settled" if value is None else f"{value:.3g} s"
@@ -174,6 +195,7 @@ def _run_simulate(args) -> int:
         writable_target(args.out, "--out")   # a device or a socket is refused even with --force
         if args.out.exists() and not args.force:
             raise ConfigError("--out", "file exists; use --force to overwrite", str(args.out))
+        _check_folder_writable(args.out, "--out")   # before the run, not after it
     controller = make_controller(args.controller, scenario.vehicle, **controller_params(data, args.controller))
     result = simulate(scenario, controller)
     if args.out is not None:
