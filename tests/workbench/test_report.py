@@ -308,3 +308,39 @@ def test_the_progress_count_never_passes_its_total():
         assert bar.done <= bar.total
     bar.close()
     assert bar.done == bar.total == 3 and list(bar.timings) == ["a", "b", "c"]
+
+
+def test_robustness_is_reported_beside_the_nominal_run(report):
+    """Every compared method has its robustness beside the nominal run: a peak |S_i| (or the
+    reason there is none), the simulated delay margin against the realistic computer's 4 ms, the
+    disk margin of the linear loops, and a limit-cycle entry per surface and computer. The known
+    finding on this scenario is found: PT-ADP's elevator and rudder in a 12-17 Hz limit cycle with
+    the realistic computer, at the rate limit part of the time, and no limit cycle for the
+    baselines. Where the realistic measurement is in a limit cycle, no bandwidth cell is a bound."""
+    out, _ = report
+    data = json.loads((out / "metrics.json").read_text())
+    robustness = data["studies"]["robustness"]
+    assert robustness["computer_delay_s"] == pytest.approx(4e-3)
+    for method in ("ptadp", "lpv_ref9", "esoft", "lqr"):
+        entry = robustness["methods"][method]
+        for c in entry["channels"].values():
+            assert c["peak_S"] is not None and c["simulated"]
+            assert c["limit_cycle_ideal"] != "not flown" and c["limit_cycle_realistic"] != "not flown"
+            if c["delay_margin_s"] is not None:
+                assert c["delay_margin_over_computer_delay"] == pytest.approx(c["delay_margin_s"] / 4e-3)
+        if method in ("lpv_ref9", "lqr"):
+            assert entry["disk_margin"] is not None or entry["disk_margin_note"]
+        else:
+            assert entry["disk_margin"] is None
+    ptadp = robustness["methods"]["ptadp"]["channels"]
+    for ch in ("pitch", "yaw"):
+        cycle = ptadp[ch]["limit_cycle_realistic"]
+        assert cycle is not None and 12.0 < cycle["frequency_hz"] < 17.0
+        assert 0.05 < cycle["fraction_at_rate_limit"] < 0.9
+    for method in ("lpv_ref9", "esoft", "lqr"):
+        assert all(c["limit_cycle_realistic"] is None for c in robustness["methods"][method]["channels"].values())
+    md = (out / "report.md").read_text()
+    assert "## Robustness beside the nominal run" in md
+    rows = [line for line in md.splitlines() if line.startswith("| ptadp (realistic computer)")]
+    assert rows and any("limit cycle at" in line for line in rows)
+    assert not any("| < " in line for line in rows if "limit cycle at" in line)
