@@ -116,7 +116,7 @@ def test_parameters_are_declared_by_the_specs_they_build(vehicle):
     for params, field, rule in (({"decay": 2e4}, "lpv_ref9.decay", "must be in [0, 10000]"),
                                 ({"strict": "false"}, "lpv_ref9.strict", "true or false"),
                                 ({"n_regions": 2.5}, "lpv_ref9.n_regions", "integer"),
-                                ({"W_e": [1.0, 0.0, 1.0]}, "lpv_ref9.W_e", "every entry must be > 0"),
+                                ({"W_e": [1.0, 0.0, 1.0]}, "lpv_ref9.W_e", "every entry must be in (0, 1e+07]"),
                                 ({"u_max": True}, "lqr.u_max", "not a bool")):
         with pytest.raises(ConfigError) as err:
             make_controller(field.split(".")[0], vehicle, verify=False, cache=False, **params)
