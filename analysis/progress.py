@@ -11,8 +11,9 @@ the form, and :func:`stage_line` prints the line of one finished stage to stderr
 from __future__ import annotations
 
 import sys
+import time
 
-__all__ = ["progress_mode", "stage_line", "terminal"]
+__all__ = ["StageLines", "progress_mode", "stage_line", "terminal"]
 
 
 def terminal() -> bool:
@@ -60,3 +61,31 @@ def stage_line(name: str, stage: str, stage_s: float, elapsed_s: float) -> None:
         Wall time since the computation started [s].
     """
     print(f"{name}: {stage} ({stage_s:.1f} s; {elapsed_s:.1f} s in all)", file=sys.stderr, flush=True)
+
+
+class StageLines:
+    """``stage(label)`` after each stage: one :func:`stage_line` each when not on a terminal.
+
+    Parameters
+    ----------
+    name : str
+        What is running, the start of each line (``study margins``).
+    progress : bool or None, optional
+        As in :func:`progress_mode`; lines are printed only in its ``"lines"`` mode.
+
+    Attributes
+    ----------
+    start : float
+        ``time.perf_counter()`` at creation [s].
+    """
+
+    def __init__(self, name: str, progress: bool | None = None):
+        self.name, self.lines = name, progress_mode(progress) == "lines"
+        self.start = self._last = time.perf_counter()
+
+    def __call__(self, label: str) -> None:
+        now = time.perf_counter()
+        if self.lines:
+            stage_line(self.name, label, now - self._last, now - self.start)
+        self._last = now
+

@@ -37,6 +37,7 @@ import math
 import time
 from pathlib import Path
 
+from analysis.progress import StageLines
 from safeio.errors import ConfigError, unknown_name
 from workbench.cli_format import examples, names
 
@@ -73,21 +74,22 @@ def add_parser(subparsers) -> None:
     texts = {
         "montecarlo": (
             "seeded Monte Carlo over uncertain parameters",
-            "seeded Monte Carlo runs of each controller: every run draws the uncertain parameters\n"
-            "(--dist, default analysis.study.DEFAULT_UNCERTAINTY) and records the metrics; the table,\n"
-            "a summary per controller and the distribution figures go to --out. Running the same\n"
-            "command again resumes an interrupted study.",
-            examples(("python -m workbench study montecarlo --runs 1000 --controllers ptadp,esoft,lpv_ref9 "
-                      "--seed 1 --out mc/", "1000 runs of each of the paper's methods on all cores"),
+            ("seeded Monte Carlo runs of each controller: every run draws the uncertain parameters\n"
+             "(--dist, default analysis.study.DEFAULT_UNCERTAINTY) and records the metrics; the table,\n"
+             "a summary per controller and the distribution figures go to --out. Running the same\n"
+             "command again resumes an interrupted study."),
+            examples((("python -m workbench study montecarlo --runs 1000 "
+                       "--controllers ptadp,esoft,lpv_ref9 --seed 1 --out mc/"),
+                      "1000 runs of each of the paper's methods on all cores"),
                      ("python -m workbench study montecarlo --runs 200 --dist mismatch.inertia=uniform:0.9:1.2",
                       "only the inertia uncertain, drawn uniformly in [0.9, 1.2]"),
                      ("python -m workbench study montecarlo --backend dask --scheduler tcp://HOST:8786",
                       "the same study on a Dask cluster you trust"))),
         "sweep": (
             "parameter sweep over a grid",
-            "runs of each controller at every point of a grid of parameters (--param, repeatable: the\n"
-            "Cartesian product), a metric drawn against each swept parameter; the table, a summary\n"
-            "and the figures go to --out. Running the same command again resumes an interrupted study.",
+            ("runs of each controller at every point of a grid of parameters (--param, repeatable: the\n"
+             "Cartesian product), a metric drawn against each swept parameter; the table, a summary\n"
+             "and the figures go to --out. Running the same command again resumes an interrupted study."),
             examples(("python -m workbench study sweep --param ptadp.T_c=0.5:3:11 --out sweep/",
                       "PT-ADP's convergence time against its prescribed time T_c, 11 values"),
                      ("python -m workbench study sweep --param mismatch.inertia=0.8,1.0,1.2 --controllers lqr,esoft",
@@ -190,7 +192,13 @@ def run_bandwidth(args) -> int:
     import json
     import sys
 
-    from analysis.bandwidth import LINEAR_CONTROLLERS, BandwidthSpec, linear_reference, measure_bandwidth, validation
+    from analysis.bandwidth import (
+        LINEAR_CONTROLLERS,
+        BandwidthSpec,
+        linear_reference,
+        measure_bandwidth,
+        validation,
+    )
     from analysis.runs import cached_controller
     from hmv.registry import REGISTRY
     from nonlinear.vehicle import VehicleModel
@@ -208,7 +216,7 @@ def run_bandwidth(args) -> int:
     data = read_toml(args.config) if args.config else {}
     params = controller_params(data, args.controller)
     nominal = VehicleModel()
-    stage = _StageLines("study bandwidth")
+    stage = StageLines("study bandwidth")
     report = measure_bandwidth(args.controller, nominal, spec, params, workers)
     stage(f"{args.controller} measured")
     if args.controller in LINEAR_CONTROLLERS and report["status"] == "ok" and args.flight_computer == "ideal":
@@ -222,22 +230,6 @@ def run_bandwidth(args) -> int:
     else:
         _print_bandwidth(report)
     return 0 if report["status"] == "ok" else 1
-
-
-class _StageLines:
-    """``stage(label)`` prints one line per finished stage on stderr when not on a terminal."""
-
-    def __init__(self, name: str):
-        from analysis.progress import progress_mode
-        self.name, self.lines = name, progress_mode(None) != "bar"
-        self.start = self._last = time.perf_counter()
-
-    def __call__(self, label: str) -> None:
-        from analysis.progress import stage_line
-        now = time.perf_counter()
-        if self.lines:
-            stage_line(self.name, label, now - self._last, now - self.start)
-        self._last = now
 
 
 def _rad_s(value, note) -> str:
@@ -464,7 +456,13 @@ def run_margins(args) -> int:
     import sys
 
     from analysis.runs import cached_controller
-    from analysis.simulated_margins import LINEAR_CONTROLLERS, MarginSpec, compare, linear_reference, simulated_margins
+    from analysis.simulated_margins import (
+        LINEAR_CONTROLLERS,
+        MarginSpec,
+        compare,
+        linear_reference,
+        simulated_margins,
+    )
     from hmv.registry import REGISTRY
     from nonlinear.vehicle import VehicleModel
     from workbench.config import controller_params, read_toml
@@ -477,7 +475,7 @@ def run_margins(args) -> int:
     data = read_toml(args.config) if args.config else {}
     params = controller_params(data, args.controller)
     nominal = VehicleModel()
-    stage = _StageLines("study margins")
+    stage = StageLines("study margins")
     report = simulated_margins(args.controller, nominal, spec, params, workers)
     stage(f"{args.controller} bisected")
     if args.controller in LINEAR_CONTROLLERS:

@@ -72,8 +72,7 @@ def test_the_report_prints_each_stage_with_its_time(capsys):
 
 
 def test_study_bandwidth_and_margins_print_their_stages(capsys):
-    from workbench.cli_study import _StageLines
-    stage = _StageLines("study margins")
+    stage = progress.StageLines("study margins")
     stage("pd bisected")
     stage("linear reference")
     lines = [LINE.match(line) for line in capsys.readouterr().err.splitlines()]
