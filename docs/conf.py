@@ -41,6 +41,7 @@ extensions = [
     "sphinxarg.ext",
     "sphinx_gallery.gen_gallery",
     "plain_docstrings",  # docs/_ext: plain-text formulas in docstrings read as reST
+    "field_tables",  # docs/_ext: the field-table directive (a model's fields, defaults and ranges)
 ]
 
 templates_path = ["_templates"]

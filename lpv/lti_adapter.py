@@ -45,7 +45,7 @@ from lpv.linearize import DESIGN_STATES
 from lpv.schedule import NU, NXD, blend_weight, pack_schedule, scheduled_gain, scheduled_trim
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear.controllers.base import Controller, Parameters, vector
+from nonlinear.controllers.base import Controller, EntryBounds, Parameters, vector
 from nonlinear.plant import R_matrix
 from nonlinear.vehicle import DEG
 from safeio.description import Description
@@ -96,7 +96,8 @@ def _as_matrix(value, rows: int | None, cols: int | None, bound: float) -> tuple
 def matrix(rows: int | None = None, cols: int | None = None, *, bound: float = MAX_SYSTEM_ENTRY):
     """Annotation of a finite matrix parameter given as nested lists or an array (stored as rows),
     every entry in ``[-bound, bound]``."""
-    return Annotated[tuple[tuple[float, ...], ...], BeforeValidator(lambda v: _as_matrix(v, rows, cols, bound))]
+    return Annotated[tuple[tuple[float, ...], ...], BeforeValidator(lambda v: _as_matrix(v, rows, cols, bound)),
+                     EntryBounds(ge=-bound, le=bound)]
 
 
 #: a sweep of the schedule's tables: the vehicle's sweep range [deg]

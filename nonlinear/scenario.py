@@ -14,132 +14,16 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, Field, model_validator
 
-from nonlinear import aero, layout as L
-from safeio.description import Description, entries
+from nonlinear import layout as L
+# the guards live in nonlinear.guards; their names are read from here too (simulator, stream, results)
+from nonlinear.guards import (G_ALPHA, G_ATTITUDE, G_ATTITUDE_MAX, G_RATES, G_RATES_MAX,  # noqa: F401
+                              GL_FIRST_STEP, GL_FIRST_VALUE, GL_STEPS, GL_WORST_EXCESS, GL_WORST_VALUE,
+                              GUARD_ACTIONS, GUARD_NAMES, GUARD_UNITS, NG, GuardAction, Guards,
+                              guard_limit, guard_message, guard_report)
 from nonlinear.reference import Reference
 from nonlinear.vehicle import DEG, Mismatch, VehicleModel
+from safeio.description import Description, entries
 from safeio.errors import ConfigError, unknown_name
-
-#: what a guard does when its limit is crossed
-GuardAction = Literal["off", "warn", "stop"]
-GUARD_ACTIONS = {"off": 0.0, "warn": 1.0, "stop": 2.0}
-#: indices of the packed guard array read by the simulator
-G_ALPHA, G_RATES, G_RATES_MAX, G_ATTITUDE, G_ATTITUDE_MAX = 0, 1, 2, 3, 4
-NG = 5
-
-
-class Guards(Description):
-    """Physical-limit guards, checked on the plant state at every step.
-
-    Each guard's action is ``"off"``, ``"warn"`` (the run goes on; the
-    simulator issues a :class:`~safeio.errors.GuardWarning` and records the
-    first crossing and the worst value in ``result.meta["guards"]``) or
-    ``"stop"`` (a :class:`~safeio.errors.DivergenceError` at the first
-    crossing). The gimbal-lock stop at ``vehicle.pitch_limit_deg`` is separate
-    and always on.
-    """
-
-    alpha: GuardAction = Field("warn", description="angle of attack outside the validity range of the "
-                               f"aerodynamic fits, {aero.ALPHA_VALID_DEG} deg")
-    rates: GuardAction = Field("off", description="a body rate |p|, |q| or |r| above rates_limit_deg_s")
-    rates_limit_deg_s: float = Field(200.0, gt=0.0, le=1e4, description="body-rate limit [deg/s]")
-    attitude: GuardAction = Field("off", description="an attitude angle |gamma|, |phi| or |psi| above attitude_limit_deg")
-    attitude_limit_deg: float = Field(90.0, gt=0.0, le=180.0, description="attitude limit [deg]")
-
-    def pack(self) -> np.ndarray:
-        """Flat guard parameters (``G_*``): action codes 0 off, 1 warn, 2 stop; limits in rad, rad/s."""
-        g = np.zeros(NG)
-        g[G_ALPHA], g[G_RATES], g[G_ATTITUDE] = (GUARD_ACTIONS[a] for a in (self.alpha, self.rates, self.attitude))
-        g[G_RATES_MAX], g[G_ATTITUDE_MAX] = self.rates_limit_deg_s * DEG, self.attitude_limit_deg * DEG
-        return g
-
-
-#: the guards, in the order of the rows of the guard log
-GUARD_NAMES = ("alpha", "rates", "attitude")
-#: columns of a guard-log row
-GL_FIRST_STEP, GL_FIRST_VALUE, GL_WORST_VALUE, GL_WORST_EXCESS, GL_STEPS = 0, 1, 2, 3, 4
-
-
-#: unit and scale (from the compiled log's rad or rad/s) of each guard's values
-GUARD_UNITS = {"alpha": ("deg", 1.0 / DEG), "rates": ("deg/s", 1.0 / DEG), "attitude": ("deg", 1.0 / DEG)}
-
-
-def guard_report(scenario, guard_log) -> dict:
-    """The guard crossings of a run, for every guard that was crossed.
-
-    Parameters
-    ----------
-    scenario : Scenario
-        The scenario that was run (its step and guard limits).
-    guard_log : numpy.ndarray
-        The simulator's guard log, one row per guard of :data:`GUARD_NAMES`.
-
-    Returns
-    -------
-    dict
-        ``{guard: {first_time_s, first_value, worst_value, unit, duration_s, limit}}`` [s, deg, deg/s].
-    """
-    out = {}
-    for row, name in enumerate(GUARD_NAMES):
-        steps = guard_log[row, GL_STEPS]
-        if steps == 0.0:
-            continue
-        unit, scale = GUARD_UNITS[name]
-        out[name] = {"first_time_s": float(guard_log[row, GL_FIRST_STEP] * scenario.dt_s),
-                     "first_value": float(guard_log[row, GL_FIRST_VALUE] * scale),
-                     "worst_value": float(guard_log[row, GL_WORST_VALUE] * scale), "unit": unit,
-                     "duration_s": float(steps * scenario.dt_s), "limit": guard_limit(scenario, name)}
-    return out
-
-
-def guard_limit(scenario, name: str) -> str:
-    """What crossing guard ``name`` means, as the end of a sentence.
-
-    Parameters
-    ----------
-    scenario : Scenario
-        The scenario whose limits apply.
-    name : {"alpha", "rates", "attitude"}
-        The guard.
-
-    Returns
-    -------
-    str
-        For example ``"exceeded scenario.guards.rates_limit_deg_s = 500 deg/s"``.
-    """
-    guards = scenario.guards
-    if name == "alpha":
-        lo, hi = aero.ALPHA_VALID_DEG
-        return f"left the aerodynamic fits' validity range [{lo:g}, {hi:g}] deg"
-    if name == "rates":
-        return f"exceeded scenario.guards.rates_limit_deg_s = {guards.rates_limit_deg_s:g} deg/s"
-    return f"exceeded scenario.guards.attitude_limit_deg = {guards.attitude_limit_deg:g} deg"
-
-
-_GUARD_SUBJECTS = {"alpha": "alpha", "rates": "a body rate", "attitude": "an attitude angle"}
-
-
-def guard_message(scenario, name: str, info: dict) -> str:
-    """The one-line warning of a guard crossed in a run.
-
-    Parameters
-    ----------
-    scenario, name
-        As for :func:`guard_limit`.
-    info : dict
-        The guard's entry of :func:`guard_report`.
-
-    Returns
-    -------
-    str
-        When, by how much and for how long the limit was crossed, and how to silence or stop it.
-    """
-    u = info["unit"]
-    return (f"{_GUARD_SUBJECTS[name]} {guard_limit(scenario, name)} at t = {info['first_time_s']:.4f} s "
-            f"({info['first_value']:.6g} {u}; worst {info['worst_value']:.6g} {u}; outside for "
-            f"{info['duration_s']:.4g} s in all); scenario.guards.{name} = 'warn' ('off' silences it, "
-            f"'stop' stops the run)")
-
 
 #: indices of the packed flight-computer array read by the simulator
 (FC_SAMPLE_STEPS, FC_DISCRETE, FC_DELAY_STEPS, FC_SENSED, FC_ATT_QUANTUM, FC_RATE_QUANTUM,
@@ -169,7 +53,7 @@ class SensorNoise(Description):
     channels are independent, and a run is reproduced exactly by its seed.
     """
 
-    seed: int = Field(0, ge=0, le=2**63 - 1, description="seed of the noise streams (a 64-bit integer) [-]")
+    seed: int = Field(0, ge=0, le=10**18, description="seed of the noise streams [-]")
     attitude_std_deg: float = Field(0.0, ge=0.0, le=10.0, description="noise standard deviation of each attitude angle per sample [deg]")
     rate_std_deg_s: float = Field(0.0, ge=0.0, le=100.0, description="noise standard deviation of each body rate per sample [deg/s]")
     bandwidth_hz: float = Field(math.inf, ge=1e-3, allow_inf_nan=True, description="noise bandwidth f_c (inf: white; "
@@ -180,8 +64,8 @@ class SensorNoise(Description):
     rate_bias_deg_s: entries(3, ge=-10.0, le=10.0) = Field((0.0, 0.0, 0.0), description="body-rate measurement bias "
                                                           "(a tactical gyro's is about 0.003 deg/s, a consumer MEMS "
                                                           "gyro's below 1 deg/s) [deg/s]")
-    attitude_quantum_deg: float = Field(0.0, ge=0.0, le=1.0, description="attitude quantisation step [deg] (0: none)")
-    rate_quantum_deg_s: float = Field(0.0, ge=0.0, le=10.0, description="body-rate quantisation step [deg/s] (0: none)")
+    attitude_quantum_deg: float = Field(0.0, ge=0.0, le=1.0, description="attitude quantisation step (0: none) [deg]")
+    rate_quantum_deg_s: float = Field(0.0, ge=0.0, le=10.0, description="body-rate quantisation step (0: none) [deg/s]")
 
     @property
     def ideal(self) -> bool:
@@ -307,7 +191,7 @@ class Scenario(Description):
 
     name: str = Field("custom", description="label used in results and reports")
     duration_s: float = Field(20.0, gt=0.0, le=3600.0, description="simulated time [s]")
-    dt_s: float = Field(1e-3, gt=0.0, le=0.01, description="RK4 step [s] (actuator pole 157 rad/s needs dt << 10 ms)")
+    dt_s: float = Field(1e-3, gt=0.0, le=0.01, description="RK4 step (actuator pole 157 rad/s needs dt << 10 ms) [s]")
     vehicle: VehicleModel = Field(default_factory=VehicleModel, description="nominal vehicle model")
     mismatch: Mismatch = Field(default_factory=Mismatch.paper, description="plant-versus-nominal factors")
     reference: Reference = Field(default_factory=Reference, description="commanded attitude and sweep")

@@ -73,12 +73,12 @@ class VehicleModel(Description):
     sweep0_deg: float = Field(10.0, ge=0.0, le=60.0, description="sweep at which O is the centre of mass and J = J0 [deg]")
     # flight condition
     altitude_m: float = Field(35_000.0, ge=0.0, le=86_000.0, description="altitude [m]")
-    mach: float = Field(8.0, ge=4.0, le=24.0, description="Mach number (fits valid for M > 4)")
+    mach: float = Field(8.0, ge=4.0, le=24.0, description="Mach number (fits valid for M > 4) [-]")
     heading_deg: float = Field(0.0, ge=-180.0, le=180.0, description="inertial heading of the velocity [deg]")
     initial_alpha_deg: float = Field(10.15, ge=-20.0, le=40.0, description="angle of attack about which Mismatch.Cm_alpha scales the slope [deg]")
-    S_ref: float = Field(0.17, gt=0.0, le=1e3, description="reference area [m^2] (reconstruction)")
-    c_ref: float = Field(1.0, gt=0.0, le=100.0, description="reference chord [m] (reconstruction)")
-    b_ref: float = Field(0.75, gt=0.0, le=100.0, description="reference span [m] (reconstruction)")
+    S_ref: float = Field(0.17, gt=0.0, le=1e3, description="reference area (reconstruction) [m^2]")
+    c_ref: float = Field(1.0, gt=0.0, le=100.0, description="reference chord (reconstruction) [m]")
+    b_ref: float = Field(0.75, gt=0.0, le=100.0, description="reference span (reconstruction) [m]")
     # sweep dependence of the aerodynamics (reconstruction), s = (delta_1 - sweep0) / sweep_unit
     sweep_unit_deg: float = Field(10.0, gt=0.0, le=60.0, description="sweep change for s = 1 [deg]")
     km_slope: float = Field(0.5, ge=-1.0, le=5.0, description="k_m = 1 + km_slope s [-]")

@@ -142,7 +142,7 @@ def vector(size: int, *, ge: float | None = None, gt: float | None = None, le: f
     return Annotated[tuple[(float,) * size], BeforeValidator(broadcast), bounds]
 
 
-def matrix3(*, diagonal_only: bool = False, reason: str = ""):
+def matrix3(*, diagonal_only: bool = False, reason: str = "", bound: float = 1e6):
     """Annotation of a symmetric positive definite 3x3 weight, given as a number ``s`` (``s I``),
     3 numbers (the diagonal) or a 3x3 matrix; stored as 3 rows.
 
@@ -152,6 +152,9 @@ def matrix3(*, diagonal_only: bool = False, reason: str = ""):
         Reject off-diagonal entries.
     reason : str, optional
         Why, for the error message.
+    bound : float, optional
+        Largest magnitude of an entry (a weight's ratio to the others is what counts; 1e6 leaves
+        six decades between the smallest and the largest).
 
     Returns
     -------
@@ -168,6 +171,8 @@ def matrix3(*, diagonal_only: bool = False, reason: str = ""):
             raise ValueError(f"must be {what}")
         if not np.all(np.isfinite(a)):
             raise ValueError("must be finite")
+        if np.any(np.abs(a) > bound):
+            raise ValueError(f"every entry must be in [{-bound:g}, {bound:g}]")
         if diagonal_only and np.any(a != np.diag(np.diag(a))):
             raise ValueError(f"must be diagonal{f' ({reason})' if reason else ''}")
         if not np.allclose(a, a.T, rtol=0.0, atol=1e-12 * np.abs(a).max()):
@@ -177,7 +182,7 @@ def matrix3(*, diagonal_only: bool = False, reason: str = ""):
         return tuple(tuple(row) for row in a.tolist())
 
     return Annotated[tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]],
-                     BeforeValidator(square)]
+                     BeforeValidator(square), EntryBounds(ge=-bound, le=bound)]
 
 
 def same_as(model: type[Description], name: str):

@@ -75,6 +75,7 @@ CONTROLLER_CASES = [
     ("ptadp", {"T_c": 1e-300}, "T_c = 1e-300", "ptadp.T_c", "must be in [0.01, 1000]"),
     ("ptadp", {"l": 0.0}, "l = 0.0", "ptadp.l", "must be in [1, 100000]"),
     ("ptadp", {"W_c0": 1e300}, "W_c0 = 1e300", "ptadp.W_c0", "every entry must be in [-1000, 1000]"),
+    ("ptadp", {"Q": 1e300}, "Q = 1e300", "ptadp.Q", "every entry must be in [-1e+06, 1e+06]"),
     ("esoft", {"beta_att1": 1e300}, "beta_att1 = 1e300", "esoft.beta_att1", "every entry must be in [0, 1e+06]"),
     ("esoft", {"kappa_1": 1e300}, "kappa_1 = 1e300", "esoft.kappa_1", "must be in [0, 10000]"),
     ("lti_gains", {"gains": [K0], "attitude_deg": (0.0, 89.9, 0.0)},
@@ -152,3 +153,29 @@ def test_every_shipped_scenario_and_default_lies_in_its_ranges():
                     assert v > row.lower or (row.lower_inclusive and v == row.lower), row
                 if row.upper is not None and math.isfinite(v):
                     assert v < row.upper or (row.upper_inclusive and v == row.upper), row
+
+
+#: numeric fields with no upper bound on purpose: infinity means "none" there
+UNBOUNDED_ABOVE = {"surface_rate_limit_deg_s", "bandwidth_hz"}
+
+
+@pytest.mark.parametrize("model", ["VehicleModel", "Mismatch", "Reference", "Scenario", "Guards", "FlightComputer",
+                                   "SensorNoise", "pd", "esoft", "ptadp", "lti_gains"])
+def test_every_numeric_field_has_a_physical_range(model):
+    """Every number a user can set is bounded below and above (its table states the range)."""
+    from hmv.registry import controller_class
+    from nonlinear.guards import Guards
+    from nonlinear.reference import Reference
+    from nonlinear.scenario import FlightComputer, Scenario, SensorNoise
+    from nonlinear.vehicle import Mismatch, VehicleModel
+
+    models = {m.__name__: m for m in (VehicleModel, Mismatch, Reference, Scenario, Guards, FlightComputer,
+                                      SensorNoise)}
+    cls = models[model] if model in models else controller_class(model).Params
+    for row in field_table(cls):
+        default = row.default
+        numeric = isinstance(default, (int, float, tuple)) and not isinstance(default, bool) or default is None
+        if not numeric or row.name in ("name", "gains") or cls.model_fields[row.name].default_factory:
+            continue
+        assert row.lower is not None, f"{model}.{row.name} has no lower bound"
+        assert row.upper is not None or row.name in UNBOUNDED_ABOVE, f"{model}.{row.name} has no upper bound"
