@@ -35,9 +35,11 @@ class Mismatch(Description):
     surface gains.
     """
 
-    inertia: float = Field(1.0, gt=0.0, le=10.0, description="total inertia factor [-]")
+    inertia: float = Field(1.0, ge=0.1, le=10.0, description="total inertia factor (a tenth to ten times the "
+                           "model's) [-]")
     Cm_alpha: float = Field(1.0, ge=-10.0, le=10.0, description="C_m alpha-slope factor [-]")
-    effectiveness: float = Field(1.0, gt=0.0, le=10.0, description="control effectiveness factor [-]")
+    effectiveness: float = Field(1.0, ge=0.1, le=10.0, description="control effectiveness factor (below a tenth "
+                                 "the surfaces no longer control the vehicle, as MIN_EFFECTIVENESS_FACTOR) [-]")
     Cl_beta: float = Field(1.0, ge=-10.0, le=10.0, description="C_l sideslip-derivative factor [-]")
     Cl_p: float = Field(1.0, ge=-10.0, le=10.0, description="C_l roll-damping factor [-]")
     Cl_r: float = Field(1.0, ge=-10.0, le=10.0, description="C_l yaw-rate factor [-]")

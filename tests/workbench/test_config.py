@@ -61,7 +61,7 @@ def test_changes_merge_into_nested_models():
     ({"initial_sweep_deg": 70.0}, "scenario.initial_sweep_deg", "must be in [0, 60]"),
     ({"vehicle": {"mach": 2.0}}, "scenario.vehicle.mach", "must be in [4, 24]"),
     ({"vehicle": {"J_xz": 100.0}}, "scenario.vehicle.J_xz", "must be in [-50, 50]"),
-    ({"mismatch": {"inertia": 0.0}}, "scenario.mismatch.inertia", "must be in (0, 10]"),
+    ({"mismatch": {"inertia": 0.0}}, "scenario.mismatch.inertia", "must be in [0.1, 10]"),
     ({"reference": {"attitude_deg": (0.0, math.nan, 0.0)}}, "scenario.reference.attitude_deg.1", "finite"),
     ({"initial_rates_deg_s": (0.0, 1.0)}, "scenario.initial_rates_deg_s.2", "required"),
 ])
