@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from safeio.errors import ConfigError
+from safeio.json_values import strict_json
 from workbench.cli_format import examples
 
 
@@ -246,30 +247,6 @@ def _switching(controller, nominal, rate_bound) -> dict:
     return cert
 
 
-def strict_json(value):
-    """``value`` with every non-finite float as None (an unstable point's norm): strict JSON.
-
-    Parameters
-    ----------
-    value : object
-        A JSON-ready value: dicts, lists and tuples are walked.
-
-    Returns
-    -------
-    object
-        The same structure, tuples as lists, every inf or NaN float replaced by None.
-    """
-    if isinstance(value, dict):
-        return {k: strict_json(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [strict_json(v) for v in value]
-    if isinstance(value, (float, np.floating)):
-        return float(value) if np.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
-
-
 def run(args) -> int:
     """Run ``lpv analyze``: the analysis as JSON or as a summary.
 
@@ -329,32 +306,32 @@ def _print(report) -> None:
 
 
 def _pdlf_spec(args):
-    from lpv.linearize import Weights
-    from lpv.pdlf_design import INPUT_SCALE, STATE_SCALE, PdlfSpec
-    from lpv.pdlf_synthesis import PdlfOptions
+    """The :class:`lpv.pdlf_design.PdlfSpec` of the command line (each option left out: its default)."""
+    from lpv.pdlf_pipeline import pdlf_spec
 
     for name in ("config", "regions", "overlap", "strict", "points"):
         if getattr(args, name, None) not in (None, False):
             raise ConfigError(f"--{name}", "applies to --method regional only", getattr(args, name))
-    gamma_text = "3.5" if args.gamma is None else str(args.gamma).strip().lower()
-    if gamma_text in ("min", "none"):
-        gamma = None
-    else:
-        try:
-            gamma = float(gamma_text)
-        except ValueError:
-            raise ConfigError("--gamma", "must be a number > 0 or 'min'", args.gamma) from None
-    rate = 10.0 if args.rate_bound is None else args.rate_bound
-    if not (np.isfinite(rate) and rate >= 0):
-        raise ConfigError("--rate-bound", "must be finite and >= 0 [deg/s]", rate)
-    options = PdlfOptions(decay=0.5 if args.decay is None else args.decay, gamma=gamma,
-                          epsilon=1e-4 if args.eps is None else args.eps, pole_disk=args.pole_disk,
-                          gain_bound=args.gain_bound, state_scale=STATE_SCALE, input_scale=INPUT_SCALE,
-                          solver=args.solver or "CLARABEL")
-    weights = Weights(W_e=2000.0 if args.W_e is None else args.W_e, W_u=1.0 if args.W_u is None else args.W_u)
-    return PdlfSpec(sweep_range_deg=tuple(args.sweep_range or (5.0, 25.0)),
-                    n_points=9 if args.grid is None else args.grid, rate_bound_deg_s=rate,
-                    basis="1,s,s2" if args.basis is None else args.basis, options=options, weights=weights)
+    values = {}
+    if args.gamma is not None:
+        gamma_text = str(args.gamma).strip().lower()
+        if gamma_text in ("min", "none"):
+            values["gamma"] = None
+        else:
+            try:
+                values["gamma"] = float(gamma_text)
+            except ValueError:
+                raise ConfigError("--gamma", "must be a number > 0 or 'min'", args.gamma) from None
+    if args.rate_bound is not None and not (np.isfinite(args.rate_bound) and args.rate_bound >= 0):
+        raise ConfigError("--rate-bound", "must be finite and >= 0 [deg/s]", args.rate_bound)
+    for key, value in (("decay", args.decay), ("epsilon", args.eps), ("pole_disk", args.pole_disk),
+                       ("gain_bound", args.gain_bound), ("solver", args.solver or None),
+                       ("W_e", args.W_e), ("W_u", args.W_u), ("sweep_range_deg", args.sweep_range),
+                       ("n_points", args.grid), ("rate_bound_deg_s", args.rate_bound),
+                       ("basis", args.basis)):
+        if value is not None:
+            values[key] = value
+    return pdlf_spec(**values)
 
 
 def pdlf_report(args) -> tuple[dict, bool]:
@@ -368,14 +345,13 @@ def pdlf_report(args) -> tuple[dict, bool]:
     Returns
     -------
     report : dict
-        The design, the verification of the flown schedule and the analysis, JSON-ready.
+        The design, the verification of the flown schedule and the analysis, JSON-ready
+        (:meth:`lpv.pdlf_pipeline.VerifiedPdlf.as_dict`).
     usable : bool
         Whether the design is certified, verified and stable with the actuators.
     """
-    from lpv.gridded_build import finer_grid
-    from lpv.pdlf_design import design_pdlf
-    from lpv.rate_bounded import analyze_rate_bounded
-    from lpv.verify import verify_points, verify_schedule
+    from lpv.pdlf_pipeline import design_verified_pdlf
+    from lpv.verify import verify_points
     from nonlinear.vehicle import VehicleModel
 
     spec = _pdlf_spec(args)
@@ -384,23 +360,9 @@ def pdlf_report(args) -> tuple[dict, bool]:
         raise ConfigError("--out", "is a directory; give a file name such as design.json", str(args.out))
     if args.out is not None and args.out.exists() and not args.force:
         raise ConfigError("--out", "file exists; use --force to overwrite", str(args.out))
-    nominal = VehicleModel()
-    design = design_pdlf(nominal, spec)
-    report = design.as_dict()
-    report["verification"] = report["analysis"] = None
-    usable = design.certified
-    if design.certified:
-        table = design.schedule_table()
-        verification = verify_schedule(nominal, table, spec.sweep_range_deg, weights=spec.weights,
-                                       attitude_deg=spec.attitude_deg, step_deg=args.verify_step,
-                                       decay=spec.options.decay, gamma=design.result.gamma,
-                                       covered_deg=spec.grid_deg)
-        report["verification"] = verification.as_dict()
-        fine = design.closed_loop(finer_grid(spec.grid_deg, 4), nominal)
-        analysis = analyze_rate_bounded(fine, solver=spec.options.solver)
-        report["analysis"] = {"grid_points": int(fine.grid.size), **analysis.as_dict(include_X=False)}
-        usable = verification.agrees and verification.stable_with_actuators and analysis.certified
-    return report, usable
+    verified = design_verified_pdlf(VehicleModel(), spec, verify_step_deg=args.verify_step,
+                                    verify_field="--verify-step")
+    return verified.as_dict(), verified.usable
 
 
 def run_pdlf(args) -> int:

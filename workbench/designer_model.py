@@ -9,14 +9,15 @@ gains, bands and trim table as the design). The views' data come from :func:`pol
 :func:`loop_views` (python-control loops of :func:`lpv.loops.loops`) and
 :func:`nonlinear_run` (the paper scenario, its metrics). :func:`config_toml` writes the
 design file that ``lpv design --config FILE`` reads back to the same design;
-:func:`command_line` is the equivalent command.
+:func:`command_line` is the equivalent command. The designs are the library's own
+(:func:`lpv.regional.design_regional`, :func:`lpv.pdlf_pipeline.design_verified_pdlf`), and
+:attr:`Outcome.design` keeps their result objects.
 
 Units: sweep [deg], decay and eps [1/s], W_e [N m/rad], pole disk [rad/s], time [s].
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 import time
 from dataclasses import dataclass, field
@@ -26,6 +27,7 @@ import tomli_w
 
 from lpv.design_config import MINIMISE
 from safeio.errors import ConfigError, WorkbenchError
+from safeio.json_values import strict_json
 
 __all__ = ["Settings", "Outcome", "run_design", "pole_map", "loop_views", "nonlinear_run", "config_toml",
            "command_line", "METHODS"]
@@ -120,6 +122,9 @@ class Outcome:
         The schedule as a flyable controller (None without a gain for every region).
     time_s : float
         Wall time of the design and its verification, as served [s].
+    design : lpv.regional.RegionalDesign or lpv.pdlf_pipeline.VerifiedPdlf or None
+        The library's design result, as the design functions returned it (None when the
+        settings were refused).
     """
 
     settings: Settings
@@ -129,6 +134,7 @@ class Outcome:
     diagnosis: list = field(default_factory=list)
     controller: object = None
     time_s: float = 0.0
+    design: object = None
 
 
 def _overrides(s: Settings) -> dict:
@@ -240,6 +246,7 @@ def _regional(s: Settings, out: Outcome) -> None:
     built = cached_build("regional", nominal, spec, design=lambda: design_regional(nominal, spec), verify=verify,
                          keep=lambda d: d.certified, cache=s.cache)
     design, verification = built.design, built.verification
+    out.design = design
     out.report = design.as_dict()
     out.report["verification"] = verification.as_dict() if verification is not None else None
     out.report["cache"] = built.info.as_dict()
@@ -260,58 +267,41 @@ def _regional(s: Settings, out: Outcome) -> None:
 
 
 def _pdlf(s: Settings, out: Outcome) -> None:
-    from workbench import cli_lpv
-    from workbench.cli_lpv_analyze import pdlf_report, strict_json
+    from lpv.pdlf_pipeline import design_verified_pdlf, pdlf_spec
+    from nonlinear.vehicle import VehicleModel
 
-    parser = argparse.ArgumentParser(prog="python -m workbench")
-    cli_lpv.add_parser(parser.add_subparsers(dest="command"))
-    args = parser.parse_args(command_line(s))        # the command line's own defaults and checks
-    report, usable = pdlf_report(args)
-    out.report = strict_json(report)
-    syn = out.report["synthesis"]
-    ver = out.report["verification"]
-    points = out.report["grid_points"]
-    norms = [float(np.linalg.norm(np.asarray(p["K"]), 2)) for p in points if p["K"] is not None]
+    spec = pdlf_spec(sweep_range_deg=s.sweep_range_deg, rate_bound_deg_s=s.rate_bound_deg_s,
+                     gamma=s.gamma_value(), decay=s.decay, epsilon=s.epsilon, pole_disk=s.pole_disk,
+                     gain_bound=s.gain_bound, W_e=s.W_e, W_u=s.W_u)
+    nominal = VehicleModel()
+    verified = design_verified_pdlf(nominal, spec)
+    out.design = verified
+    design, syn, ver = verified.design, verified.design.result, verified.verification
+    out.report = strict_json(verified.as_dict())
+    norms = [] if syn.K is None else [float(np.linalg.norm(K, 2)) for K in syn.K]
+    decays = [] if syn.decay is None else [float(d) for d in np.ravel(syn.decay) if np.isfinite(d)]
     out.rows.append({"region": f"K(sigma) over {s.sweep_range_deg[0]:g}..{s.sweep_range_deg[1]:g} deg, "
                                f"|sigma_dot| <= {s.rate_bound_deg_s:g} deg/s",
-                     "status": syn["status"], "certified": syn["certified"], "gamma": syn["gamma"],
-                     "decay": min((d for d in syn["decay"] or () if d is not None), default=None),
+                     "status": syn.status, "certified": syn.certified, "gamma": syn.gamma,
+                     "decay": min(decays, default=None),
                      "gain_norm": max(norms) if norms else None,
-                     "solve_time_s": syn["solve_time_s"], "family": syn.get("family"), "message": syn["message"]})
-    out.usable = usable
-    if not syn["certified"]:
-        out.diagnosis.append(f"pdlf: {syn['status']}" + (f" ({syn['family']})" if syn.get("family") else "")
-                             + f": {syn['message']}")
-    elif ver is not None and not ver["stable_with_actuators"]:
+                     "solve_time_s": syn.solve_time_s, "family": syn.family, "message": syn.message})
+    out.usable = verified.usable
+    if not syn.certified:
+        out.diagnosis.append(f"pdlf: {syn.status}" + (f" ({syn.family})" if syn.family else "")
+                             + f": {syn.message}")
+    elif ver is not None and not ver.stable_with_actuators:
         out.diagnosis.append("unstable with the 25 Hz actuators in the loop at some sweeps: bound the gain "
                              "harder or add a pole disk")
-    elif not usable:
-        out.diagnosis.append(f"rate-bounded analysis: {out.report['analysis']['status']}")
-    if syn["certified"]:
+    elif not out.usable:
+        out.diagnosis.append(f"rate-bounded analysis: {verified.analysis.status}")
+    if syn.certified:
         lo, hi = s.sweep_range_deg
         centres = np.linspace(lo, hi, PDLF_SAMPLES)
-        gains = _pdlf_gains(report, centres)
-        trim_sig = np.array([p["sigma_deg"] for p in points])
-        trim_u = np.array([p["u_trim"] for p in points])
-        out.controller = _gains_controller(None, gains, 0.5 * (centres[1:] + centres[:-1]),
-                                           0.4995 * (centres[1] - centres[0]), trim_sig, trim_u,
-                                           tuple(out.report["spec"]["attitude_deg"]))
-
-
-def _pdlf_gains(report: dict, centres) -> list:
-    """K(sigma) = Y(sigma) X(sigma)^-1 at ``centres`` [deg], from the report's basis and X_i, Y_i."""
-    from lpv.gridded import polynomial_basis
-
-    grid = np.array([p["sigma_deg"] for p in report["grid_points"]])
-    basis = polynomial_basis(grid, report["spec"]["basis"]).at(np.asarray(centres, dtype=float))
-    X = [np.asarray(x) for x in report["synthesis"]["X"]]
-    Y = [np.asarray(y) for y in report["synthesis"]["Y"]]
-    gains = []
-    for values in basis.values:
-        Xs = sum(v * Xi for v, Xi in zip(values, X))
-        Ys = sum(v * Yi for v, Yi in zip(values, Y))
-        gains.append(np.linalg.solve(Xs.T, Ys.T).T)
-    return gains
+        out.controller = _gains_controller(nominal, list(design.gain_at(centres)),
+                                           0.5 * (centres[1:] + centres[:-1]),
+                                           0.4995 * (centres[1] - centres[0]), design.trim_sigma_deg,
+                                           design.trim_u, spec.attitude_deg)
 
 
 def _judge(out: Outcome, certified: bool, verification) -> None:
