@@ -15,8 +15,8 @@ The sweep rate. The frozen linearisations hold the sweep still. With the wings m
 rotational equation gains ``-Jdot omega = -(dJ/d sigma) sigma_dot omega``: about ``omega* = 0``
 it leaves the trim unchanged and adds ``sigma_dot A_rate(sigma)`` to ``A``, with
 ``A_rate = d^2 f / (d x d sigma_dot)`` computed here from the compiled plant equations by a
-mixed central difference (exact for this bilinear term; the affinity in ``sigma_dot`` is
-checked by a second rate step and reported). Terms that the gridded system does not carry are
+mixed central difference on the steps of :func:`lpv.linearize.central_steps` (exact for this
+bilinear term; the affinity in ``sigma_dot`` is checked by a second rate step and reported). Terms that the gridded system does not carry are
 listed in its notes: the unsteady morphing moment ``K_us sigma_dot`` (an additive moment, like
 ``d``, outside the ``d -> z`` bound); with actuators, the moving trim deflection
 (``d delta_2*/d sigma * sigma_dot``, a forcing term); and the sweep mechanism itself
@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from lpv.gridded import Basis, GriddedLPV, polynomial_basis
-from lpv.linearize import Weights, design_point, trim
+from lpv.linearize import Weights, central_steps, design_point, trim
 from lpv.margins import loop_matrices
 from lpv.schedule import scheduled_gain
 from nonlinear import layout as L
@@ -38,10 +38,7 @@ from nonlinear.plant import R_matrix, allocate, plant_rhs
 from nonlinear.vehicle import DEG, VehicleModel
 from safeio.errors import ConfigError
 
-__all__ = ["rate_jacobian", "schedule_system", "finer_grid", "controller_schedule"]
-
-_EPS13 = np.finfo(float).eps ** (1.0 / 3.0)
-
+__all__ = ["controller_schedule", "finer_grid", "rate_jacobian", "schedule_system"]
 
 def _packed(nominal, actuators: bool) -> np.ndarray:
     p = nominal.pack() if isinstance(nominal, VehicleModel) else np.array(nominal, dtype=float)
@@ -90,13 +87,8 @@ def rate_jacobian(nominal, tr, *, actuators: bool = False, rate_step: float = 1.
     x0 = np.concatenate([tr.attitude, np.zeros(3)] + ([tr.surfaces, np.zeros(3)] if actuators else []))
 
     def mixed(s):
-        n = x0.size
-        out = np.empty((n, n))
-        for j in range(n):
-            h = _EPS13 * max(abs(x0[j]), 1.0)
-            xp, xm = x0.copy(), x0.copy()
-            xp[j] += h
-            xm[j] -= h
+        out = np.empty((x0.size, x0.size))
+        for j, h, xp, xm in central_steps(x0, 1.0):
             out[:, j] = (_rhs(xp, tr.u, tr.sigma, s, p, actuators) - _rhs(xm, tr.u, tr.sigma, s, p, actuators)
                          - _rhs(xp, tr.u, tr.sigma, -s, p, actuators)
                          + _rhs(xm, tr.u, tr.sigma, -s, p, actuators)) / (4.0 * h * s)
@@ -197,8 +189,8 @@ def schedule_system(nominal, table: np.ndarray, grid_deg, *, weights: Weights | 
     A, B, C = np.array(A), np.array(B), np.array(C)
     D = np.zeros((grid.size, C.shape[1], B.shape[2]))
     notes = ["the sweep is any trajectory sigma(t) with |sigma_dot| <= nu: the sweep mechanism is not modelled",
-             "unsteady morphing moment K_us*sigma_dot left out: an additive moment like d (up to "
-             f"{float(packed[L.P_KUS]) * rate_bound_deg_s * DEG:.4g} N m at nu), outside the d -> z bound"]
+             ("unsteady morphing moment K_us*sigma_dot left out: an additive moment like d (up to "
+              f"{float(packed[L.P_KUS]) * rate_bound_deg_s * DEG:.4g} N m at nu), outside the d -> z bound")]
     if rate_terms:
         notes.insert(0, f"Jdot*omega in A(sigma, sigma_dot), affine in sigma_dot (non-affinity {nonaffinity:.1e})")
     else:

@@ -57,8 +57,23 @@ from safeio.errors import ConfigError
 if TYPE_CHECKING:
     import control
 
-__all__ = ["SWEEP_LIMITS_DEG", "DEFAULT_ATTITUDE_DEG", "DESIGN_STATES", "CONSTANT_DISTURBANCE", "Trim", "Weights",
-           "DesignPoint", "linearised_model", "trim", "jacobians", "plant_ss", "design_point", "as_nlsys"]
+__all__ = [
+    "CONSTANT_DISTURBANCE",
+    "DEFAULT_ATTITUDE_DEG",
+    "DESIGN_STATES",
+    "SWEEP_LIMITS_DEG",
+    "DesignPoint",
+    "Trim",
+    "Weights",
+    "as_nlsys",
+    "central_jacobian",
+    "central_steps",
+    "design_point",
+    "jacobians",
+    "linearised_model",
+    "plant_ss",
+    "trim",
+]
 
 RIGID_STATES = L.STATE_NAMES[:6]
 FULL_STATES = RIGID_STATES + L.STATE_NAMES[8:14]
@@ -81,6 +96,54 @@ def _field_range(model, name):
 SWEEP_LIMITS_DEG = _field_range(Reference, "sweep_start_deg")
 
 _EPS13 = np.finfo(float).eps ** (1.0 / 3.0)
+
+
+def central_steps(x0, typical: float):
+    """The central-difference steps about ``x0``: ``h_j = eps^(1/3) max(|x0_j|, typical)``.
+
+    Parameters
+    ----------
+    x0 : ndarray
+        The point differentiated about (any unit; ``typical`` in the same).
+    typical : float
+        A typical size of the entries (1 rad, 1 rad/s, 100 N m), the least step's scale.
+
+    Yields
+    ------
+    j : int
+        Index of the entry stepped.
+    h : float
+        Its step, in the unit of ``x0``.
+    xp, xm : ndarray
+        ``x0`` with entry ``j`` increased and decreased by ``h`` (fresh copies).
+    """
+    for j in range(x0.size):
+        h = _EPS13 * max(abs(x0[j]), typical)
+        xp, xm = x0.copy(), x0.copy()
+        xp[j] += h
+        xm[j] -= h
+        yield j, h, xp, xm
+
+
+def central_jacobian(f, x0, typical: float) -> np.ndarray:
+    """``d f / d x`` at ``x0`` by central differences with the steps of :func:`central_steps`.
+
+    Parameters
+    ----------
+    f : callable
+        ``f(x) -> ndarray`` of shape (m,).
+    x0 : ndarray
+        The point, shape (n,).
+    typical : float
+        A typical size of the entries of ``x0``, in their unit.
+
+    Returns
+    -------
+    ndarray
+        Shape (m, n): column ``j`` is ``(f(x0 + h_j e_j) - f(x0 - h_j e_j)) / (2 h_j)``.
+    """
+    columns = [(f(xp) - f(xm)) / (2 * h) for _, h, xp, xm in central_steps(x0, typical)]
+    return np.stack(columns, axis=1)
 
 
 #: What the linearisation changes in the vehicle model, as VehicleModel field values. With
@@ -237,13 +300,10 @@ def trim(nominal, sweep_deg: float, attitude_deg=None, *, tol: float = 1e-12, ma
         f, _ = _rhs(xr, v, sigma, p, False)
         if np.max(np.abs(f[3:])) <= tol:
             break
-        J = np.empty((3, 3))
-        for j in range(3):
-            h = _EPS13 * max(abs(u[j]), 100.0)
-            vp, vm = v.copy(), v.copy()
-            vp[j] += h
-            vm[j] -= h
-            J[:, j] = (_rhs(xr, vp, sigma, p, False)[0][3:] - _rhs(xr, vm, sigma, p, False)[0][3:]) / (2 * h)
+        def moment_rates(uj):
+            return _rhs(xr, np.concatenate([uj, np.zeros(3)]), sigma, p, False)[0][3:]
+
+        J = central_jacobian(moment_rates, u, 100.0)
         u = u - np.linalg.solve(J, f[3:])
     f, d2c = _rhs(xr, np.concatenate([u, np.zeros(3)]), sigma, p, False)
     return Trim(sigma, att, u, d2c, float(np.max(np.abs(f[3:]))), bool(np.all(np.abs(d2c) <= p[L.P_D2MAX])))
@@ -271,21 +331,8 @@ def jacobians(nominal, tr: Trim, *, actuators: bool = False):
     p = _params(nominal, actuators=actuators)
     x0 = np.concatenate([tr.attitude, np.zeros(3)] + ([tr.surfaces, np.zeros(3)] if actuators else []))
     v0 = np.concatenate([tr.u, np.zeros(3)])
-    n = x0.size
-    A = np.empty((n, n))
-    for j in range(n):
-        h = _EPS13 * max(abs(x0[j]), 1.0)
-        xp, xm = x0.copy(), x0.copy()
-        xp[j] += h
-        xm[j] -= h
-        A[:, j] = (_rhs(xp, v0, tr.sigma, p, actuators)[0] - _rhs(xm, v0, tr.sigma, p, actuators)[0]) / (2 * h)
-    Bv = np.empty((n, 6))
-    for j in range(6):
-        h = _EPS13 * max(abs(v0[j]), 100.0)
-        vp, vm = v0.copy(), v0.copy()
-        vp[j] += h
-        vm[j] -= h
-        Bv[:, j] = (_rhs(x0, vp, tr.sigma, p, actuators)[0] - _rhs(x0, vm, tr.sigma, p, actuators)[0]) / (2 * h)
+    A = central_jacobian(lambda x: _rhs(x, v0, tr.sigma, p, actuators)[0], x0, 1.0)
+    Bv = central_jacobian(lambda v: _rhs(x0, v, tr.sigma, p, actuators)[0], v0, 100.0)
     return A, Bv
 
 

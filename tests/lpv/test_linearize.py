@@ -84,3 +84,23 @@ def test_sweep_outside_model_range_is_rejected(vehicle):
         trim(vehicle, SWEEP_LIMITS_DEG[1] + 5.0)
     with pytest.raises(ConfigError, match="attitude"):
         trim(vehicle, 10.0, [0.0, 1.6 / DEG, 0.0])
+
+
+@pytest.mark.parametrize("x0", [np.array([0.3, -2.0, 150.0]), np.array([0.0, 0.5, -400.0])])
+def test_the_central_jacobian_gives_the_known_derivatives(x0):
+    """On f(x) = (sin x0 * x1, x1^3, exp(x2 / 100)) the columns are the analytic derivatives."""
+    from lpv.linearize import central_jacobian, central_steps
+
+    def f(x):
+        return np.array([np.sin(x[0]) * x[1], x[1] ** 3, np.exp(x[2] / 100.0)])
+
+    exact = np.array([[np.cos(x0[0]) * x0[1], np.sin(x0[0]), 0.0],
+                      [0.0, 3 * x0[1] ** 2, 0.0],
+                      [0.0, 0.0, np.exp(x0[2] / 100.0) / 100.0]])
+    J = central_jacobian(f, x0, 1.0)
+    np.testing.assert_allclose(J, exact, rtol=1e-8, atol=1e-9 * np.max(np.abs(exact)))
+    steps = list(central_steps(x0, 1.0))
+    assert [j for j, *_ in steps] == [0, 1, 2]
+    for j, h, xp, xm in steps:
+        assert h == np.finfo(float).eps ** (1 / 3) * max(abs(x0[j]), 1.0)
+        assert np.array_equal(np.delete(xp, j), np.delete(x0, j)) and xp[j] - xm[j] == pytest.approx(2 * h)
