@@ -47,8 +47,10 @@ import numpy as np
 
 from safeio.errors import ConfigError
 
-__all__ = ["LinearPlant", "FAMILIES", "LmiProblem", "run_solver", "scale_plant", "residual"]
+__all__ = ["FAMILIES", "LinearPlant", "LmiProblem", "residual", "run_solver", "scale_plant"]
 
+#: The constraint families of the LMI designs (regional and pdlf), in the order a diagnosis adds
+#: them.
 FAMILIES = ("certificate", "decay", "pole_disk", "gain_bound", "bounded_real")
 #: Floor of the scaled certificate, ``X~ >= FLOOR I`` (see the module notes).
 FLOOR = 1e-6

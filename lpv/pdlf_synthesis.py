@@ -38,12 +38,11 @@ import numpy as np
 
 from lpv.gridded import Basis
 from lpv.hinf import hinf_norm
-from lpv.lmi_problem import solver_options
+from lpv.lmi_problem import FAMILIES, solver_options
 from safeio.errors import ConfigError
 
-__all__ = ["GriddedPlant", "PdlfOptions", "PdlfResult", "synthesize_pdlf", "FAMILIES"]
+__all__ = ["FAMILIES", "GriddedPlant", "PdlfOptions", "PdlfResult", "synthesize_pdlf"]
 
-FAMILIES = ("certificate", "decay", "pole_disk", "gain_bound", "bounded_real")
 #: Relative tolerance of the recomputed decay and H-infinity norm against the certificate.
 VERIFY_RTOL = 1e-4
 
@@ -256,7 +255,7 @@ def _lmis(plant, Xs, Ys, gamma, rho, opts, families, cp=None):
     margin eps); the ``effort`` bound ``[[rho I, Y], [Y^T, X]] >= 0`` is not strict.
     """
     bmat = np.block if cp is None else cp.bmat
-    N, n, m, q, p = plant.dims
+    N, _n, m, q, p = plant.dims
     out = []
     for k in range(N):
         f, df = plant.basis.values[k], plant.basis.derivatives[k]
@@ -288,7 +287,7 @@ def _lmis(plant, Xs, Ys, gamma, rho, opts, families, cp=None):
 
 def _problem(scaled, opts, families, cp, *, objective: bool):
     """The cvxpy problem of the given constraint families (a feasibility problem without the objective)."""
-    N, n, m, q, p = scaled.dims
+    N, n, m, _q, _p = scaled.dims
     k_basis = scaled.basis.size
     Xv = [cp.Variable((n, n), symmetric=True, name=f"X{i}") for i in range(k_basis)]
     Yv = [cp.Variable((m, n), name=f"Y{i}") for i in range(k_basis)]
@@ -351,7 +350,7 @@ def synthesize_pdlf(plant: GriddedPlant, options: PdlfOptions | None = None) -> 
     import cvxpy as cp
 
     opts = PdlfOptions() if options is None else options
-    N, n, m, q, p = plant.dims
+    N, n, m, _q, _p = plant.dims
     if np.any(~np.any(plant.basis.values, axis=1)):
         raise ConfigError("basis", "every function vanishes at some grid point, so X there is 0, never > 0")
     tx = np.ones(n) if opts.state_scale is None else np.asarray(opts.state_scale, dtype=float)
