@@ -51,8 +51,16 @@ import numpy as np
 
 from analysis.backends import parallel_map
 from analysis.limit_cycle import FORCED_BAND_HZ, detect_limit_cycle
-from analysis.line_fit import (SNR_MIN, channel_summary, complex_amplitudes, first_upward_crossing,
-                               last_downward_crossing, least_squares, line_noise, regressors)
+from analysis.line_fit import (
+    SNR_MIN,
+    channel_summary,
+    complex_amplitudes,
+    first_upward_crossing,
+    last_downward_crossing,
+    least_squares,
+    line_noise,
+    regressors,
+)
 from analysis.runs import cached_controller, simulate_quietly
 from nonlinear.layout import CHANNELS
 from nonlinear.scenario import FlightComputer
@@ -164,7 +172,7 @@ class BandwidthSpec:
         period = 2.0 * math.pi / lowest_rad_s
         return max(self.periods, math.ceil(self.min_window_s / period - 1e-9)) * period
 
-    def realistic(self) -> "BandwidthSpec":
+    def realistic(self) -> BandwidthSpec:
         """This measurement flown by the realistic flight computer, with rate-limited surfaces.
 
         Returns

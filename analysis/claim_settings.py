@@ -10,7 +10,6 @@ shortened study's verdict. :func:`montecarlo_verdict` states a claim over the Mo
 
 from __future__ import annotations
 
-
 #: the settings claims are judged in (each claim's ``setting``)
 SETTING_NOMINAL = "paper scenario, ideal flight computer (the nominal run)"
 SETTING_SWEEP_HELD = "paper scenario, ideal flight computer, sweep held at its initial value"

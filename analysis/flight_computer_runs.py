@@ -20,8 +20,12 @@ from analysis.backends import parallel_map
 from analysis.limit_cycle import surface_limit_cycles
 from analysis.metrics import method_metrics, rate_saturation
 from analysis.runs import cached_controller, simulate_quietly
-from nonlinear.scenario import (REALISTIC_SURFACE_RATE_LIMIT_DEG_S, build_scenario, realistic_flight_computer,
-                                with_realistic_flight_computer)
+from nonlinear.scenario import (
+    REALISTIC_SURFACE_RATE_LIMIT_DEG_S,
+    build_scenario,
+    realistic_flight_computer,
+    with_realistic_flight_computer,
+)
 
 #: the two settings, in the order of the output
 SETTINGS = ("ideal", "realistic")

@@ -43,9 +43,22 @@ from scipy import signal as _signal
 
 from safeio.errors import ConfigError
 
-__all__ = ["LimitCycle", "detect_limit_cycle", "surface_limit_cycles", "describe",
-           "WINDOW_FRACTION", "FORCED_BAND_HZ", "MIN_CYCLES", "BAND", "CONCENTRATION_MIN",
-           "EXCESS_MIN", "DECAY_RATIO_MIN", "AMPLITUDE_FLOOR_RAD", "LIMIT_TOLERANCE", "SURFACES"]
+__all__ = [
+    "AMPLITUDE_FLOOR_RAD",
+    "BAND",
+    "CONCENTRATION_MIN",
+    "DECAY_RATIO_MIN",
+    "EXCESS_MIN",
+    "FORCED_BAND_HZ",
+    "LIMIT_TOLERANCE",
+    "MIN_CYCLES",
+    "SURFACES",
+    "WINDOW_FRACTION",
+    "LimitCycle",
+    "describe",
+    "detect_limit_cycle",
+    "surface_limit_cycles",
+]
 
 #: default window: the last this fraction of the run [-]
 WINDOW_FRACTION = 0.5

@@ -16,6 +16,7 @@ loop, the fit 0.003 % (tests/analysis/test_bandwidth.py).
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -171,7 +172,7 @@ def first_upward_crossing(freqs, gains, measurable, level: float = LEVEL_3DB) ->
         return None, "no measurable point"
     if gains[points[0]] >= level:
         return None, f"above -3 dB from the lowest measurable point ({freqs[points[0]]:.4g} rad/s)"
-    for j, (k0, k1) in enumerate(zip(points, points[1:])):
+    for j, (k0, k1) in enumerate(itertools.pairwise(points)):
         if gains[k0] < level <= gains[k1]:
             return _bracketed(freqs, gains, points, j, level)
     return None, f"below -3 dB up to the highest measurable point ({freqs[points[-1]]:.4g} rad/s)"

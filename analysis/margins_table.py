@@ -13,7 +13,14 @@ from __future__ import annotations
 import numpy as np
 
 from analysis.runs import cached_controller
-from analysis.simulated_margins import LINEAR_CONTROLLERS, METHODS, MarginSpec, compare, linear_reference, margins_of
+from analysis.simulated_margins import (
+    LINEAR_CONTROLLERS,
+    METHODS,
+    MarginSpec,
+    compare,
+    linear_reference,
+    margins_of,
+)
 from nonlinear.layout import CHANNELS
 
 

@@ -8,7 +8,6 @@ import math
 
 import numpy as np
 
-
 #: the setting claims C1 and C2 are judged in over the report's Monte Carlo runs
 MONTECARLO_SETTING = ("Monte Carlo, {runs} runs per method over the plant's mismatch factors, the "
                       "disturbance amplitudes and phases, the initial errors and the sweep profile "
@@ -49,7 +48,7 @@ def montecarlo_percentiles(table, methods, *, resamples: int = 2000, seed: int =
             if f"roll.{metric}" not in table.columns:
                 continue
             values = worst_channel(ok, metric).to_numpy(dtype=float)
-            row = {"controller": name, "metric": metric, "runs": int(len(part)),
+            row = {"controller": name, "metric": metric, "runs": len(part),
                    "diverged": int((part["status"] == "diverged").sum()),
                    "not_finite": int(np.sum(~np.isfinite(values)))}
             for label, q in MC_QUANTILES:
@@ -98,6 +97,6 @@ def montecarlo_claim_fractions(table, T_c: float, bound_deg: float = 0.01, metho
     out = {}
     for cid, (values, bound) in criteria.items():
         met = ok & (np.nan_to_num(values, nan=math.inf) <= bound)
-        out[cid] = {"runs": int(len(part)), "met": int(met.sum()), "diverged": int((~ok).sum()),
+        out[cid] = {"runs": len(part), "met": int(met.sum()), "diverged": int((~ok).sum()),
                     "fraction": fraction_interval(met, resamples=resamples, seed=seed).as_dict()}
     return out

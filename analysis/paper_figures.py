@@ -26,8 +26,17 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.figures import (_check_results, _colours, _draw, _finish, _new_figure, _positive, envelope,
-                              method_label, save_figure)
+from analysis.figures import (
+    _check_results,
+    _colours,
+    _draw,
+    _finish,
+    _new_figure,
+    _positive,
+    envelope,
+    method_label,
+    save_figure,
+)
 from safeio.errors import ConfigError, unknown_name
 
 #: Channel -> (channel label, angle symbol, rate symbol, axis letter).

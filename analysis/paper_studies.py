@@ -15,8 +15,8 @@ from functools import partial
 
 import numpy as np
 
-from analysis.metrics import method_metrics
 from analysis.backends import parallel_map
+from analysis.metrics import method_metrics
 from analysis.runs import cached_controller, simulate_quietly
 from nonlinear.layout import CHANNELS
 

@@ -451,7 +451,7 @@ def linear_reference(controller, nominal, spec: MarginSpec) -> dict:
         loop = control.ss(A + B[:, others] @ K[others, :] @ C, B[:, [i]], -K[[i], :] @ C, 0) * hold
         with warnings.catch_warnings():   # python-control's polynomial evaluation overflows far above the crossings
             warnings.simplefilter("ignore")
-            gm, pm, _, wpc, wgc, _ = (np.atleast_1d(np.asarray(v, dtype=float))
+            gm, pm, _, _wpc, wgc, _ = (np.atleast_1d(np.asarray(v, dtype=float))
                                       for v in control.stability_margins(loop, returnall=True))
         up = [g for g in gm if np.isfinite(g) and g > 1.0]
         down = [g for g in gm if np.isfinite(g) and 0.0 < g < 1.0]

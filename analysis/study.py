@@ -76,8 +76,19 @@ non-smooth moment are under-estimated when samples are skipped).
 
 from analysis.study_definition import Study, check_runs, load_study, make_study, run_values
 from analysis.study_parameters import DEFAULT_UNCERTAINTY, Target, parse_target
-from analysis.study_runner import (FIXED_COLUMNS, GUARD_COLUMNS, SPARSE_LOGGING_TOLERANCE, assemble, flatten_metrics,
-                                   replay, run_rows, run_setup, run_study, simulate_run, warm_up)
+from analysis.study_runner import (
+                                   FIXED_COLUMNS,
+                                   GUARD_COLUMNS,
+                                   SPARSE_LOGGING_TOLERANCE,
+                                   assemble,
+                                   flatten_metrics,
+                                   replay,
+                                   run_rows,
+                                   run_setup,
+                                   run_study,
+                                   simulate_run,
+                                   warm_up,
+)
 from analysis.study_summary import SUMMARY_METRICS, summary, worst_channel
 
 __all__ = ["DEFAULT_UNCERTAINTY", "FIXED_COLUMNS", "GUARD_COLUMNS", "SPARSE_LOGGING_TOLERANCE", "SUMMARY_METRICS",

@@ -98,7 +98,7 @@ class Study:
                 "log_every": self.log_every, "steady_window_s": self.steady_window_s}
 
     @classmethod
-    def from_dict(cls, data: dict) -> "Study":
+    def from_dict(cls, data: dict) -> Study:
         """The study of :meth:`to_dict` (validated again).
 
         Raises
@@ -217,7 +217,7 @@ def make_study(base="paper", controllers=("pd",), *, distributions=None, grid=No
         seed = int(np.random.SeedSequence().entropy)
     if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
         raise ConfigError("seed", "must be an integer >= 0", seed)
-    steps = int(round(base.duration_s / base.dt_s))
+    steps = round(base.duration_s / base.dt_s)
     if not isinstance(log_every, (int, np.integer)) or isinstance(log_every, bool) or not 1 <= log_every <= steps:
         raise ConfigError("log_every", f"must be an integer in [1, {steps}] (the run's steps)", log_every)
     window = min(5.0, base.duration_s) if steady_window_s is None else float(steady_window_s)
@@ -249,7 +249,7 @@ def make_study(base="paper", controllers=("pd",), *, distributions=None, grid=No
         raise ConfigError("runs", f"the study would have {sizes} = {total} runs; at most {MAX_RUNS}")
     both = set(laws) & set(values)
     if both:
-        name0 = sorted(both)[0]
+        name0 = min(both)
         raise ConfigError(name0, "is both swept (grid) and drawn (distribution); choose one")
     study = Study(base=base, controllers=controllers, distributions=laws, grid=values, runs=int(runs),
                   seed=int(seed), controller_params=params, metrics=metrics, log_every=int(log_every),

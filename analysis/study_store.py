@@ -39,7 +39,6 @@ from analysis.study_definition import code_identity
 from safeio.errors import ConfigError
 from safeio.files import atomic_open, remove_stale_temporaries
 
-
 #: the name of a part file the store wrote (other names in ``parts/`` are left alone)
 _PART = re.compile(r"^part-(\d{6,})\.parquet$")
 #: the columns every row of a study has (:func:`analysis.study_runner.run_rows`)

@@ -10,6 +10,7 @@ import pandas as pd
 from nonlinear.layout import CHANNELS
 from safeio.errors import ConfigError
 
+
 def worst_channel(table: pd.DataFrame, metric: str) -> pd.Series:
     """Per row, the largest of a per-channel metric over roll, pitch and yaw.
 

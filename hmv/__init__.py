@@ -14,14 +14,43 @@ What lives where: :mod:`nonlinear` (the vehicle model, the simulator, the nonlin
 (the command line and the report).
 """
 
-from hmv.registry import (REGISTRY, controller_class, controller_parameters, make_controller, parameter_table,
-                          register)
+from hmv.registry import (
+                          REGISTRY,
+                          controller_class,
+                          controller_parameters,
+                          make_controller,
+                          parameter_table,
+                          register,
+)
 from nonlinear.result import SimResult
-from nonlinear.scenario import SCENARIOS, Scenario, build_scenario, large_error, paper, reverse_sweep, sinusoid
+from nonlinear.scenario import (
+                          SCENARIOS,
+                          Scenario,
+                          build_scenario,
+                          large_error,
+                          paper,
+                          reverse_sweep,
+                          sinusoid,
+)
 from nonlinear.simulator import simulate
 from nonlinear.vehicle import Mismatch, VehicleModel
 
-__all__ = ["REGISTRY", "Mismatch", "SCENARIOS", "Scenario", "SimResult", "VehicleModel", "build_scenario",
-           "controller_class", "controller_parameters", "large_error", "make_controller", "paper", "parameter_table",
-           "register",
-           "reverse_sweep", "simulate", "sinusoid"]
+__all__ = [
+                          "REGISTRY",
+                          "SCENARIOS",
+                          "Mismatch",
+                          "Scenario",
+                          "SimResult",
+                          "VehicleModel",
+                          "build_scenario",
+                          "controller_class",
+                          "controller_parameters",
+                          "large_error",
+                          "make_controller",
+                          "paper",
+                          "parameter_table",
+                          "register",
+                          "reverse_sweep",
+                          "simulate",
+                          "sinusoid",
+]

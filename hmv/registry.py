@@ -10,7 +10,7 @@ subclass and one line in :data:`BUILT_IN` (or, from outside the package, one cal
 
 from __future__ import annotations
 
-from lpv.controllers import Lqr, LpvRef9
+from lpv.controllers import LpvRef9, Lqr
 from lpv.lti_adapter import LtiGains, LtiSystems
 from lpv.pdlf_controller import Pdlf
 from nonlinear.controllers.base import Controller, Parameters

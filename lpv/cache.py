@@ -71,12 +71,22 @@ from lpv.lqr import LqrDesign
 from lpv.recompute import recompute_lqr, recompute_regional
 from lpv.regional import RegionalDesign
 from lpv.specs import Spec
+from lpv.verify import Verification
 from nonlinear._jit import cache_base, source_digest
 from safeio.errors import CacheWarning, ConfigError
 
-__all__ = ["CacheInfo", "Built", "cached_build", "cache_dir", "design_key", "design_sources_digest", "enabled",
-           "ENV_SWITCH",
-           "PRUNE_AFTER_DAYS", "MAX_BYTES"]
+__all__ = [
+    "ENV_SWITCH",
+    "MAX_BYTES",
+    "PRUNE_AFTER_DAYS",
+    "Built",
+    "CacheInfo",
+    "cache_dir",
+    "cached_build",
+    "design_key",
+    "design_sources_digest",
+    "enabled",
+]
 
 #: Environment variable that turns the cache off when set to 0, off, false or no.
 ENV_SWITCH = "HMV_LPV_CACHE"

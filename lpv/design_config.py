@@ -23,7 +23,7 @@ from lpv.regional import RegionalSpec
 from lpv.specs import LmiSpec, Weights
 from safeio.errors import ConfigError
 
-__all__ = ["design_spec", "TABLES", "MINIMISE"]
+__all__ = ["MINIMISE", "TABLES", "design_spec"]
 
 TABLES = ("lpv", "lmi", "weights")
 #: Spellings of "minimise gamma" (TOML has no null).

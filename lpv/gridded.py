@@ -32,8 +32,15 @@ import numpy as np
 from safeio.errors import ConfigError
 from safeio.npz import NUMBER_KINDS, read_npz
 
-__all__ = ["Basis", "GriddedLPV", "polynomial_basis", "pointwise_basis", "constant_basis", "load_npz",
-           "NPZ_KEYS"]
+__all__ = [
+    "NPZ_KEYS",
+    "Basis",
+    "GriddedLPV",
+    "constant_basis",
+    "load_npz",
+    "pointwise_basis",
+    "polynomial_basis",
+]
 
 #: Arrays of a system file (``--system FILE.npz``); ``rate_bound``, ``A_rate`` and ``basis_names`` are optional.
 NPZ_KEYS = ("grid", "A", "B", "C", "D", "basis", "basis_derivative")
@@ -100,7 +107,7 @@ class Basis:
     def size(self) -> int:
         return self.values.shape[1]
 
-    def at(self, sigma) -> "Basis":
+    def at(self, sigma) -> Basis:
         """The same functions evaluated on another grid (needs ``functions``)."""
         if self.functions is None:
             raise ConfigError("basis", "is known only at its grid points; give functions to evaluate it elsewhere")
@@ -288,16 +295,16 @@ class GriddedLPV:
             return self.A[k]
         return self.A[k] + sign * self.rate_bound * self.A_rate[k]
 
-    def replace(self, **changes) -> "GriddedLPV":
+    def replace(self, **changes) -> GriddedLPV:
         return replace(self, **changes)
 
-    def with_basis(self, basis: Basis) -> "GriddedLPV":
+    def with_basis(self, basis: Basis) -> GriddedLPV:
         return replace(self, basis=basis)
 
-    def with_rate_bound(self, nu: float) -> "GriddedLPV":
+    def with_rate_bound(self, nu: float) -> GriddedLPV:
         return replace(self, rate_bound=nu)
 
-    def interpolated(self, grid) -> "GriddedLPV":
+    def interpolated(self, grid) -> GriddedLPV:
         """The system on another grid inside this one, every matrix linear between grid points.
 
         The basis is evaluated by its functions when it has them, else interpolated too; the
@@ -322,7 +329,7 @@ class GriddedLPV:
                        A_rate=None if self.A_rate is None else lin(self.A_rate), basis=basis, notes=tuple(notes))
 
     def summary(self) -> dict:
-        N, n, q, p = self.dims
+        _N, n, q, p = self.dims
         return {"label": self.label, "grid": self.grid.tolist(), "parameter_unit": self.parameter_unit,
                 "rate_bound": self.rate_bound, "states": n, "inputs": q, "outputs": p,
                 "basis": list(self.basis.names), "rate_dependent_A": self.A_rate is not None,
@@ -330,7 +337,7 @@ class GriddedLPV:
 
     @classmethod
     def from_statespace(cls, systems, grid, basis: Basis, *, rate_bound: float = 0.0, A_rate=None,
-                        **kwargs) -> "GriddedLPV":
+                        **kwargs) -> GriddedLPV:
         """From one python-control ``StateSpace`` per grid point (one realisation for all)."""
         mats = []
         for k, sys in enumerate(systems):

@@ -28,8 +28,14 @@ import numpy as np
 from safeio.bisection import geometric_bisection_steps
 from safeio.errors import ConfigError
 
-__all__ = ["HinfNorm", "hinf_norm", "hinf_norm_slycot", "state_feedback_level", "riccati_gain",
-           "is_hurwitz"]
+__all__ = [
+    "HinfNorm",
+    "hinf_norm",
+    "hinf_norm_slycot",
+    "is_hurwitz",
+    "riccati_gain",
+    "state_feedback_level",
+]
 
 
 @dataclass(frozen=True)
@@ -182,7 +188,9 @@ def hinf_norm_slycot(A, B, C, D=None) -> float:
         When slycot is not installed.
     """
     import control
-    import slycot  # noqa: F401  (the check: fail clearly without slycot)
+    import slycot
+
+    del slycot  # imported only to fail clearly, here, without slycot
 
     A, B, C, D = _as_system(A, B, C, D)
     return float(control.system_norm(control.ss(A, B, C, D), p="inf", method="slycot"))
@@ -224,7 +232,7 @@ def riccati_gain(A, B, Bw, C, D, gamma: float):
         return None
     import scipy.linalg  # here: the other functions need only NumPy (0.3 s of import saved per process)
 
-    T, Z, sdim = scipy.linalg.schur(H, output="real", sort="lhp")
+    _T, Z, sdim = scipy.linalg.schur(H, output="real", sort="lhp")
     if sdim != n:
         return None
     U1, U2 = Z[:n, :n], Z[n:, :n]

@@ -32,12 +32,27 @@ import numpy as np
 
 from lpv.hinf import hinf_norm
 from lpv.lmi_problem import FAMILIES, LinearPlant, LmiProblem, residual, scale_plant
-from lpv.lmi_scaling import Scaling, automatic_scaling, given_scaling, retry_scaling, solution_scaling
+from lpv.lmi_scaling import (
+    Scaling,
+    automatic_scaling,
+    given_scaling,
+    retry_scaling,
+    solution_scaling,
+)
 from lpv.specs import SOLVERS, LmiSpec
 from safeio.errors import ConfigError
 
-__all__ = ["LinearPlant", "LmiSpec", "PointResult", "Attempt", "Synthesis", "synthesize", "FAMILIES",
-           "SOLVERS", "STATUS_MEANING"]
+__all__ = [
+    "FAMILIES",
+    "SOLVERS",
+    "STATUS_MEANING",
+    "Attempt",
+    "LinearPlant",
+    "LmiSpec",
+    "PointResult",
+    "Synthesis",
+    "synthesize",
+]
 
 #: Relative tolerance of the recomputed decay rate and H-infinity norm against the certificate.
 VERIFY_RTOL = 1e-4

@@ -43,7 +43,7 @@ import numpy as np
 
 from safeio.errors import ConfigError
 
-__all__ = ["Scaling", "automatic_scaling", "retry_scaling", "given_scaling", "solution_scaling"]
+__all__ = ["Scaling", "automatic_scaling", "given_scaling", "retry_scaling", "solution_scaling"]
 
 
 @dataclass(frozen=True)

@@ -46,7 +46,7 @@ from nonlinear.controllers.base import Controller
 from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
 
-__all__ = ["Loops", "loops", "frozen_controller"]
+__all__ = ["Loops", "frozen_controller", "loops"]
 
 _AXES = ("x", "y", "z")
 PLANT_STATES = L.STATE_NAMES[:6] + L.STATE_NAMES[8:14] + INPUT_NAMES[6:]

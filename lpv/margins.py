@@ -48,8 +48,18 @@ from nonlinear.plant import R_matrix
 from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
 
-__all__ = ["ChannelMargins", "channel_margins", "PointMargins", "MarginStudy", "loop_matrices", "linear_margins",
-           "surface_moment_output", "moment_input_sensitivities", "input_sensitivities", "CHANNELS"]
+__all__ = [
+    "CHANNELS",
+    "ChannelMargins",
+    "MarginStudy",
+    "PointMargins",
+    "channel_margins",
+    "input_sensitivities",
+    "linear_margins",
+    "loop_matrices",
+    "moment_input_sensitivities",
+    "surface_moment_output",
+]
 
 CHANNELS = L.CHANNELS
 
@@ -163,11 +173,11 @@ class MarginStudy:
         for i, ch in enumerate(CHANNELS):
             rows = [p.channels[i] for p in self.points]
 
-            def lo(attr):
+            def lo(attr, rows=rows):
                 vals = [getattr(r, attr) for r in rows if getattr(r, attr) is not None]
                 return min(vals) if vals else None
 
-            def hi(attr):
+            def hi(attr, rows=rows):
                 vals = [getattr(r, attr) for r in rows if getattr(r, attr) is not None]
                 return max(vals) if vals else None
 

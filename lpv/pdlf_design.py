@@ -26,7 +26,7 @@ from nonlinear.plant import R_matrix
 from nonlinear.vehicle import DEG, VehicleModel
 from safeio.errors import ConfigError
 
-__all__ = ["PdlfSpec", "PdlfDesign", "design_plants", "design_pdlf", "STATE_SCALE", "INPUT_SCALE"]
+__all__ = ["INPUT_SCALE", "STATE_SCALE", "PdlfDesign", "PdlfSpec", "design_pdlf", "design_plants"]
 
 #: Scaling of the design state [e1 (rad), e2 (rad/s), xi (rad s)] of the LMIs: 0.1 deg, 0.1 deg/s, 0.1 deg s.
 STATE_SCALE = (0.1 * DEG,) * 9

@@ -44,8 +44,16 @@ from lpv.lmi_problem import solver_options
 from safeio.bisection import bisection_steps
 from safeio.errors import ConfigError
 
-__all__ = ["RateBoundedResult", "FineGridCheck", "analyze_rate_bounded", "lmi_matrix", "required_gamma",
-           "check_on_grid", "state_scaling", "SOLVERS"]
+__all__ = [
+    "SOLVERS",
+    "FineGridCheck",
+    "RateBoundedResult",
+    "analyze_rate_bounded",
+    "check_on_grid",
+    "lmi_matrix",
+    "required_gamma",
+    "state_scaling",
+]
 
 SOLVERS = ("CLARABEL", "SCS")
 #: Relative agreement required between the solver's gamma and the NumPy-certified one.
@@ -226,7 +234,7 @@ def required_gamma(system: GriddedLPV, X_list, *, start: float | None = None,
             continue
         worst = 0.0
         for sign in system.rate_signs:
-            def feasible(g):
+            def feasible(g, k=k, sign=sign, Xk=Xk, dXk=dXk):
                 return np.linalg.eigvalsh(lmi_matrix(system, k, sign, Xk, dXk, g))[-1] < 0.0
             A = system.vertex_A(k, sign)
             top = A.T @ Xk + Xk @ A + sign * system.rate_bound * dXk

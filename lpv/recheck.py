@@ -45,8 +45,16 @@ import sys
 import numpy as np
 import scipy.linalg
 
-__all__ = ["recheck", "hinf_norm", "InvalidDesignFile", "RESIDUAL_TOL", "FIGURE_RTOL", "MATCH_RTOL",
-           "MAX_FILE_BYTES", "main"]
+__all__ = [
+    "FIGURE_RTOL",
+    "MATCH_RTOL",
+    "MAX_FILE_BYTES",
+    "RESIDUAL_TOL",
+    "InvalidDesignFile",
+    "hinf_norm",
+    "main",
+    "recheck",
+]
 
 #: Largest relative LMI residual a certificate may have.
 RESIDUAL_TOL = 1e-6
@@ -421,8 +429,7 @@ def recheck(report) -> list[dict]:
             status = _get(syn, "status", f"{where}.synthesis", str)
             out.append({"name": _get(syn, "name", f"{where}.synthesis", str), "checked": False,
                         "certified": False,
-                        "problems": [f"not certified in the file (status {status}); nothing "
-                                     "to re-check"]})
+                        "problems": [f"not certified in the file (status {status}); nothing to re-check"]})
             continue
         try:
             out.append(_check_region(region, where, lmi))

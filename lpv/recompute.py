@@ -39,8 +39,14 @@ from lpv.lmi import RESIDUAL_TOL, VERIFY_RTOL, PointResult
 from lpv.lmi_problem import LinearPlant, residual, scale_plant
 from lpv.regional import region_grid
 
-__all__ = ["recompute_regional", "recompute_lqr", "PLANT_RTOL", "FIGURE_RTOL", "RESIDUAL_ATOL",
-           "LQR_RTOL"]
+__all__ = [
+    "FIGURE_RTOL",
+    "LQR_RTOL",
+    "PLANT_RTOL",
+    "RESIDUAL_ATOL",
+    "recompute_lqr",
+    "recompute_regional",
+]
 
 #: Relative tolerance of a stored linearisation or trim against the fresh one of the current model.
 PLANT_RTOL = 1e-9

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from lpv.lmi import synthesize
 from lpv.specs import LmiSpec
 
-__all__ = ["Relaxation", "relax", "ADVISED_STATUSES"]
+__all__ = ["ADVISED_STATUSES", "Relaxation", "relax"]
 
 #: Statuses that say nothing about what binds, so a relaxation is sought for them.
 ADVISED_STATUSES = ("optimal_inaccurate", "user_limit", "solver_error", "infeasible_or_unbounded")

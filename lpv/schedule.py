@@ -28,7 +28,7 @@ import numpy as np
 from nonlinear._jit import jit
 from safeio.errors import ConfigError
 
-__all__ = ["pack_schedule", "scheduled_gain", "scheduled_trim", "blend_weight"]
+__all__ = ["blend_weight", "pack_schedule", "scheduled_gain", "scheduled_trim"]
 
 NU, NXD = 3, 9
 

@@ -16,7 +16,7 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 
 from safeio.description import Description, validation_error
 
-__all__ = ["Spec", "Weights", "LmiSpec", "SOLVERS"]
+__all__ = ["SOLVERS", "LmiSpec", "Spec", "Weights"]
 
 SOLVERS = ("CLARABEL", "SCS")
 

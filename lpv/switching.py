@@ -29,8 +29,15 @@ from nonlinear.reference import Reference, sweep_command
 from nonlinear.vehicle import DEG, VehicleModel
 from safeio.errors import ConfigError
 
-__all__ = ["DwellCertificate", "SweepSwitches", "dwell_time", "lyapunov_decay", "regional_certificate",
-           "sweep_switches", "adjacent_switches"]
+__all__ = [
+    "DwellCertificate",
+    "SweepSwitches",
+    "adjacent_switches",
+    "dwell_time",
+    "lyapunov_decay",
+    "regional_certificate",
+    "sweep_switches",
+]
 
 
 @dataclass(frozen=True)
@@ -271,7 +278,7 @@ def sweep_switches(boundaries_deg, *, nominal: VehicleModel | None = None, start
     w1, z1 = float(p[L.P_W1]), float(p[L.P_Z1])
     r = Reference(sweep_start_deg=start_deg, sweep_end_deg=end_deg, sweep_t0_s=0.0,
                   sweep_duration_s=duration_s).pack()
-    n = int(math.ceil((duration_s + settle_s) / step_s))
+    n = math.ceil((duration_s + settle_s) / step_s)
     t = np.arange(n + 1) * step_s
     x = np.array([start_deg * DEG, 0.0])
     sig, rate = np.empty(n + 1), np.empty(n + 1)

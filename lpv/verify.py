@@ -35,7 +35,7 @@ from nonlinear.plant import R_matrix
 from nonlinear.vehicle import DEG, VehicleModel
 from safeio.errors import ConfigError
 
-__all__ = ["MAX_VERIFY_POINTS", "Verification", "verify_points", "verify_schedule", "verify_design", "closed_loop_with_actuators"]
+__all__ = ["MAX_VERIFY_POINTS", "Verification", "closed_loop_with_actuators", "verify_design", "verify_points", "verify_schedule"]
 
 
 @dataclass(frozen=True)
@@ -173,7 +173,7 @@ def verify_points(step_deg: float, sweep_range_deg, *, field: str = "verify.step
     n = (hi - lo) / step_deg
     if not n < MAX_VERIFY_POINTS - 0.5:
         raise ConfigError(field, rule, step_deg)
-    return max(2, int(round(n)) + 1)
+    return max(2, round(n) + 1)
 
 
 def verify_schedule(nominal, table: np.ndarray, sweep_range_deg, *, weights: Weights | None = None,

@@ -164,7 +164,7 @@ def _adjoint(S, n, w):
 
 def _continuous_ratio(interp, path, d, h, substeps):
     """``||z|| / ||d||`` of the held input ``d`` by RK4 with ``substeps`` per hold step (Simpson for ``z``)."""
-    K, q = d.shape
+    K, _q = d.shape
     dt = h / substeps
     t = np.arange(2 * K * substeps + 1) * (dt / 2.0)       # every RK4 stage time
     sig, sig_dot = path(t)

@@ -7,10 +7,12 @@ signals ``sig``). Each array is declared as a :class:`Packing` of blocks::
         entries("S", "S", CHANNEL_AXES, "rad/s"),   # S_gamma, S_phi, S_psi at S_S .. S_S + 2
         entry("UPS", "Upsilon", "1"),              # Upsilon at S_UPS
     ))
-    SIGNALS.export(globals())                      # module constants S_S = 0, S_UPS = 3, NSIG = 4
 
-The offsets become module-level ``int`` constants, so compiled code indexes with
-compile-time constants exactly as with hand-numbered ones; :attr:`Packing.names` and
+:func:`render_offsets` writes the offsets of declared arrays as the source of a module of
+explicit ``int`` constants (``S_S = 0``, ``S_UPS = 3``, ``NSIG = 4``, each with its owner's
+prefix); the package's controllers are declared in :mod:`nonlinear.packed_arrays` and import
+their offsets by name from the generated :mod:`nonlinear._offsets`, so compiled code indexes with
+compile-time constants exactly as with hand-numbered ones. :attr:`Packing.names` and
 :attr:`Packing.units` are the entry names and units (``signal_names``, ``state_names``), and
 :meth:`Packing.pack` fills an array from values given by block key.
 """
@@ -165,3 +167,40 @@ class Packing:
     def __repr__(self) -> str:
         blocks = ", ".join(f"{self.prefix}{k}={o}" for k, o in self.offsets.items())
         return f"Packing({blocks}, {self.size_name}={self.size})"
+
+
+def render_offsets(declared, command: str, source: str) -> str:
+    """The source of a generated module holding the offsets of ``declared`` as ``int`` constants.
+
+    Parameters
+    ----------
+    declared : sequence of (str, str, Packing)
+        ``(owner, title, packing)``: each constant is named ``<owner>_<constant>`` (``PD_C_KP``)
+        and each packing is introduced by a comment with its title.
+    command : str
+        The command that writes the module, named in its header.
+    source : str
+        The module holding the declarations, named in its header.
+
+    Returns
+    -------
+    str
+        The module's source text.
+    """
+    lines = [
+        '"""Offsets into the packed arrays of compiled code: GENERATED, do not edit.',
+        "",
+        f"Written by ``{command}``",
+        f"from the declarations in :mod:`{source}`; edit those and run the command again.",
+        '"""',
+    ]
+    seen: set[str] = set()
+    for owner, title, packing in declared:
+        lines += ["", f"# {title}"]
+        for name, value in packing.constants().items():
+            constant = f"{owner}_{name}"
+            if constant in seen:
+                raise ValueError(f"{constant} declared twice")
+            seen.add(constant)
+            lines.append(f"{constant} = {value}")
+    return "\n".join(lines) + "\n"

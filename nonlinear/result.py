@@ -135,7 +135,7 @@ class SimResult:
         return path
 
     @classmethod
-    def load(cls, path) -> "SimResult":
+    def load(cls, path) -> SimResult:
         """Read a result written by :meth:`save`.
 
         Parameters

@@ -41,10 +41,29 @@ from nonlinear.controllers.base import Controller
 from nonlinear.plant import _aero_angles, allocate, plant_aux, plant_rhs_terms, store_state
 from nonlinear.reference import measure
 from nonlinear.result import SimResult
-from nonlinear.scenario import (FC_ATT_QUANTUM, FC_CMD_DELAY_STEPS, FC_CMD_REFERENCE, FC_DELAY_STEPS, FC_DISCRETE, FC_GAIN,
-                                FC_PERTURBED, FC_RATE_QUANTUM, FC_SAMPLE_STEPS, FC_SENSED, G_ALPHA, G_ATTITUDE,
-                                G_RATES, GL_FIRST_VALUE, GUARD_NAMES, GUARD_UNITS, FlightComputer, Scenario,
-                                guard_limit, guard_message, guard_report)
+from nonlinear.scenario import (
+    FC_ATT_QUANTUM,
+    FC_CMD_DELAY_STEPS,
+    FC_CMD_REFERENCE,
+    FC_DELAY_STEPS,
+    FC_DISCRETE,
+    FC_GAIN,
+    FC_PERTURBED,
+    FC_RATE_QUANTUM,
+    FC_SAMPLE_STEPS,
+    FC_SENSED,
+    G_ALPHA,
+    G_ATTITUDE,
+    G_RATES,
+    GL_FIRST_VALUE,
+    GUARD_NAMES,
+    GUARD_UNITS,
+    FlightComputer,
+    Scenario,
+    guard_limit,
+    guard_message,
+    guard_report,
+)
 from nonlinear.stream import Stream, StreamSpec, check_guards, metric_output_terms, stream_sample
 from nonlinear.vehicle import VehicleModel
 from safeio.errors import ConfigError, DivergenceError, GuardWarning

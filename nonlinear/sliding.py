@@ -135,7 +135,7 @@ def alpha(e, k, q):
 @jit
 def alpha_prime(e, k, q):
     """d alpha / d e [1/rad]; 0 at e = 0 for q > 1/2, undefined (nan) there for q <= 1/2."""
-    a, a_e, g, z = _alpha_parts(e, k, q)
+    _a, a_e, g, z = _alpha_parts(e, k, q)
     return 2.0 * q * a_e / (g * (1.0 + z * z))
 
 
@@ -250,7 +250,7 @@ def reaching_gain(n, k, m):
     """
     if n == 0.0:
         return 0.0, 0.0
-    ups, ups_over_n, g, z = _alpha_parts(n, k, m)
+    ups, ups_over_n, _g, _z = _alpha_parts(n, k, m)
     return ups_over_n / n + ups * (0.5 + 0.25 * k * k * n * n), ups
 
 

@@ -37,8 +37,18 @@ import numpy as np
 from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.actuators import surface_outputs
-from nonlinear.scenario import (G_ALPHA, G_ATTITUDE, G_ATTITUDE_MAX, G_RATES, G_RATES_MAX, GL_FIRST_STEP,
-                                GL_FIRST_VALUE, GL_STEPS, GL_WORST_EXCESS, GL_WORST_VALUE)
+from nonlinear.scenario import (
+    G_ALPHA,
+    G_ATTITUDE,
+    G_ATTITUDE_MAX,
+    G_RATES,
+    G_RATES_MAX,
+    GL_FIRST_STEP,
+    GL_FIRST_VALUE,
+    GL_STEPS,
+    GL_WORST_EXCESS,
+    GL_WORST_VALUE,
+)
 from safeio.errors import ConfigError
 
 #: Settling thresholds [deg] and final window of the steady accuracy [s] (the report's).
@@ -100,21 +110,18 @@ def check_guards(k, x, alpha, p, g, guard_log):
     rate = max(abs(x[L.W]), abs(x[L.W + 1]), abs(x[L.W + 2]))
     angle = max(abs(x[L.OM]), abs(x[L.OM + 1]), abs(x[L.OM + 2]))
     stop = -1
-    if on_alpha != 0.0:
-        if alpha < lo or alpha > hi:
-            _record(guard_log, 0, k, alpha, lo - alpha if alpha < lo else alpha - hi)
-            if on_alpha == 2.0:
-                stop = 0
-    if on_rates != 0.0:
-        if rate > rates_max:
-            _record(guard_log, 1, k, rate, rate - rates_max)
-            if on_rates == 2.0 and stop < 0:
-                stop = 1
-    if on_attitude != 0.0:
-        if angle > attitude_max:
-            _record(guard_log, 2, k, angle, angle - attitude_max)
-            if on_attitude == 2.0 and stop < 0:
-                stop = 2
+    if on_alpha != 0.0 and (alpha < lo or alpha > hi):
+        _record(guard_log, 0, k, alpha, lo - alpha if alpha < lo else alpha - hi)
+        if on_alpha == 2.0:
+            stop = 0
+    if on_rates != 0.0 and rate > rates_max:
+        _record(guard_log, 1, k, rate, rate - rates_max)
+        if on_rates == 2.0 and stop < 0:
+            stop = 1
+    if on_attitude != 0.0 and angle > attitude_max:
+        _record(guard_log, 2, k, angle, angle - attitude_max)
+        if on_attitude == 2.0 and stop < 0:
+            stop = 2
     return stop
 
 
@@ -130,9 +137,9 @@ def metric_output_terms(x, delta2c, p):
     sweep_ref, sweep_unit = p[L.P_SWEEP_REF], p[L.P_SWEEP_UNIT]
     w2, z2, rate_limit = p[L.P_W2], p[L.P_Z2], p[L.P_D2RATE]
     k = 1.0 + slope * ((delta1 - sweep_ref) / sweep_unit)      # _gain_factor, on the scalars read
-    m0, r0, s0 = surface_outputs(d2[0], c[0], g0[0], k, lim, on_act, w2, z2, rate_limit)
-    m1, r1, s1 = surface_outputs(d2[1], c[1], g0[1], k, lim, on_act, w2, z2, rate_limit)
-    m2, r2, s2 = surface_outputs(d2[2], c[2], g0[2], k, lim, on_act, w2, z2, rate_limit)
+    m0, _r0, s0 = surface_outputs(d2[0], c[0], g0[0], k, lim, on_act, w2, z2, rate_limit)
+    m1, _r1, s1 = surface_outputs(d2[1], c[1], g0[1], k, lim, on_act, w2, z2, rate_limit)
+    m2, _r2, s2 = surface_outputs(d2[2], c[2], g0[2], k, lim, on_act, w2, z2, rate_limit)
     return m0, m1, m2, s0, s1, s2
 
 
@@ -170,8 +177,7 @@ def stream_sample(k, t, x, y, u, outputs, sig, xc, thresholds, acc, total, ring,
         on = 1.0 if outputs[3 + i] != 0.0 else 0.0
         if on != 0.0:
             any_on = 1.0
-        if m_abs > acc[i, C_PEAK]:
-            acc[i, C_PEAK] = m_abs
+        acc[i, C_PEAK] = max(acc[i, C_PEAK], m_abs)
         if not first:
             _compensated_add(acc, i, C_EFFORT, d * (m_abs + acc[i, C_PREV_ABS]) / 2.0)
             _compensated_add(acc, i, C_ENERGY, d * (m_sq + acc[i, C_PREV_SQ]) / 2.0)
@@ -184,8 +190,7 @@ def stream_sample(k, t, x, y, u, outputs, sig, xc, thresholds, acc, total, ring,
     total[T_PREV_ON], total[T_PREV_T] = any_on, t
     total[T_COUNT] += 1.0
     for j in range(sig.size):
-        if abs(sig[j]) > sig_peak[j]:
-            sig_peak[j] = abs(sig[j])
+        sig_peak[j] = max(sig_peak[j], abs(sig[j]))
     if norm_max.size:
         norm_final[:] = 0.0          # the sums of squares, then the norms
         for j in range(xc.size):
@@ -263,7 +268,7 @@ class Stream:
         """The arguments of :func:`stream_sample` after ``thresholds``."""
         return (self.acc, self.total, self.ring, self.sig_peak, self.norm_group, self.norm_max, self.norm_final)
 
-    def summary(self, signal_names) -> "StreamSummary":
+    def summary(self, signal_names) -> StreamSummary:
         """The run's figures (raw: unit conversions and names are the analysis layer's)."""
         count = int(self.total[T_COUNT])
         settling = []

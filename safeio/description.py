@@ -206,7 +206,7 @@ def entries(size: int, *, ge: float | None = None, le: float | None = None, gt: 
     return tuple[(entry,) * size]
 
 
-def _entry_row(holder: type[BaseModel], name: str) -> "FieldRow | None":
+def _entry_row(holder: type[BaseModel], name: str) -> FieldRow | None:
     """The bounds of the entries of tuple field ``name`` (declared with :func:`entries`)."""
     field = holder.model_fields.get(name)
     args = typing.get_args(field.annotation) if field is not None else ()
@@ -216,7 +216,7 @@ def _entry_row(holder: type[BaseModel], name: str) -> "FieldRow | None":
     return field_table(bounded)[0]
 
 
-def range_text(row: "FieldRow") -> str:
+def range_text(row: FieldRow) -> str:
     """The allowed range of a field as the error messages state it: ``"in (0, 1]"``, ``">= 0"``.
 
     Parameters

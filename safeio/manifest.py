@@ -13,7 +13,8 @@ import json
 import os
 import re
 import stat
-from dataclasses import dataclass, field as dataclass_field
+from dataclasses import dataclass
+from dataclasses import field as dataclass_field
 from importlib import metadata
 from pathlib import Path, PurePosixPath
 

@@ -74,8 +74,8 @@ def add_parser(subparsers) -> None:
                     "of --config. Exit status 1 when a region is not certified or the loop with the\n"
                     "actuators is unstable.",
         epilog=examples(
-            ("python -m workbench lpv design --regions 4 --sweep-range 5 25 --gamma 3.5 --decay 0.5 --eps 1e-4 "
-             "--overlap 1", "the ref [9] design with the printed parameters"),
+            (("python -m workbench lpv design --regions 4 --sweep-range 5 25 --gamma 3.5 --decay 0.5 "
+              "--eps 1e-4 --overlap 1"), "the ref [9] design with the printed parameters"),
             ("python -m workbench lpv design --gamma min --gain-bound 10 --out design.json",
              "the least level per region, written with every matrix for python -m lpv.recheck design.json"),
             ("python -m workbench lpv design --method pdlf --rate-bound 10 --json",
@@ -271,11 +271,11 @@ def _print_design(design, verification) -> None:
 
 
 def _margins(args) -> int:
-    from lpv.margins import linear_margins
     from hmv.registry import REGISTRY, make_controller
+    from lpv.margins import linear_margins
+    from safeio.errors import unknown_name
     from workbench.cli_lpv_loop import linearised_vehicle
     from workbench.config import controller_params, read_toml
-    from safeio.errors import unknown_name
 
     if args.controller not in REGISTRY:
         raise unknown_name("--controller", args.controller, REGISTRY)

@@ -26,7 +26,6 @@ from pathlib import Path
 from safeio.errors import ConfigError
 from workbench.cli_format import examples
 
-
 #: the ``[scenario]`` keys a linear command applies: the vehicle model it linearises (of the
 #: ``base`` scenario, with the ``vehicle`` table on top)
 LINEAR_SCENARIO_KEYS = ("base", "vehicle")

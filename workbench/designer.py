@@ -18,7 +18,7 @@ import sys
 
 from safeio.errors import ConfigError
 
-__all__ = ["add_parser", "run", "check_port", "DEFAULT_PORT", "ADDRESS"]
+__all__ = ["ADDRESS", "DEFAULT_PORT", "add_parser", "check_port", "run"]
 
 DEFAULT_PORT = 5006
 #: The page is served on the loopback interface only.

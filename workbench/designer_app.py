@@ -25,8 +25,16 @@ import panel as pn
 
 from safeio.errors import ConfigError, WorkbenchError
 from workbench import designer_views as views
-from workbench.designer_model import (METHODS, Settings, command_line, config_toml, loop_views, nonlinear_run,
-                                      pole_map, run_design)
+from workbench.designer_model import (
+    METHODS,
+    Settings,
+    command_line,
+    config_toml,
+    loop_views,
+    nonlinear_run,
+    pole_map,
+    run_design,
+)
 
 __all__ = ["DesignerPage", "page"]
 

@@ -19,8 +19,18 @@ from matplotlib.ticker import NullLocator
 
 from lpv.margins import CHANNELS
 
-__all__ = ["certificate_table", "diagnosis_html", "FigureView", "PoleView", "LoopView", "ResponseView",
-           "FlightView", "metrics_table", "margins_table", "DPI"]
+__all__ = [
+    "DPI",
+    "FigureView",
+    "FlightView",
+    "LoopView",
+    "PoleView",
+    "ResponseView",
+    "certificate_table",
+    "diagnosis_html",
+    "margins_table",
+    "metrics_table",
+]
 
 #: Resolution of every figure [dots per inch].
 DPI = 80

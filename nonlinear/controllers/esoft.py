@@ -60,35 +60,42 @@ from pydantic import Field
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
+from nonlinear._offsets import ESOFT_C_BA1 as C_BA1
+from nonlinear._offsets import ESOFT_C_BA2 as C_BA2
+from nonlinear._offsets import ESOFT_C_BR1 as C_BR1
+from nonlinear._offsets import ESOFT_C_BR2 as C_BR2
+from nonlinear._offsets import ESOFT_C_DA as C_DA
+from nonlinear._offsets import ESOFT_C_DR as C_DR
+from nonlinear._offsets import ESOFT_C_ETA as C_ETA
+from nonlinear._offsets import ESOFT_C_K1 as C_K1
+from nonlinear._offsets import ESOFT_C_K2 as C_K2
+from nonlinear._offsets import ESOFT_C_K3 as C_K3
+from nonlinear._offsets import ESOFT_C_K4 as C_K4
+from nonlinear._offsets import ESOFT_C_KZ1 as C_KZ1
+from nonlinear._offsets import ESOFT_C_KZ2 as C_KZ2
+from nonlinear._offsets import ESOFT_C_ROM as C_ROM
+from nonlinear._offsets import ESOFT_C_RZ as C_RZ
+from nonlinear._offsets import ESOFT_C_TA as C_TA
+from nonlinear._offsets import ESOFT_C_TAU as C_TAU
+from nonlinear._offsets import ESOFT_C_TR as C_TR
+from nonlinear._offsets import ESOFT_NXC as NXC
+from nonlinear._offsets import ESOFT_S_DHAT as S_DHAT
+from nonlinear._offsets import ESOFT_S_EW as S_EW
+from nonlinear._offsets import ESOFT_S_OMC as S_OMC
+from nonlinear._offsets import ESOFT_X_A1 as X_A1
+from nonlinear._offsets import ESOFT_X_A2 as X_A2
+from nonlinear._offsets import ESOFT_X_B1 as X_B1
+from nonlinear._offsets import ESOFT_X_B2 as X_B2
+from nonlinear._offsets import ESOFT_X_ZO1 as X_ZO1
+from nonlinear._offsets import ESOFT_X_ZO2 as X_ZO2
+from nonlinear._offsets import ESOFT_X_ZW1 as X_ZW1
+from nonlinear._offsets import ESOFT_X_ZW2 as X_ZW2
 from nonlinear.controllers.base import Controller, Parameters, vector
 from nonlinear.eso import eso_rhs, sig, td_rhs
-from nonlinear.packing import Packing, entries, entry
+from nonlinear.packed_arrays import ESOFT_PARAMS as PARAMS
+from nonlinear.packed_arrays import ESOFT_SIGNALS as SIGNALS
+from nonlinear.packed_arrays import ESOFT_STATES as STATES
 from nonlinear.plant import R_matrix, cross, inertia, solve3
-
-_AXES = L.STATE_NAMES[0:3]    # gamma, phi, psi
-_RATES = L.STATE_NAMES[3:6]   # p, q, r
-
-#: packed parameters pc
-PARAMS = Packing("C_", "NC", (
-    entry("RZ"), entry("KZ1"), entry("KZ2"), entry("TAU"), entry("K1"), entry("K2"), entry("K3"), entry("K4"),
-    entry("ETA"), entry("ROM"),
-    entries("BA1", "beta_att1", _AXES), entries("BA2", "beta_att2", _AXES), entry("DA"), entry("TA"),
-    entries("BR1", "beta_rate1", _RATES), entries("BR2", "beta_rate2", _RATES), entry("DR"), entry("TR"),
-))
-#: controller states xc
-STATES = Packing("X_", "NXC", (
-    entries("A1", "td_att.Omega_c", _AXES, "rad", "."), entries("A2", "td_att.dOmega_c", _AXES, "rad/s", "."),
-    entries("ZO1", "eso_att.Omega", _AXES, "rad", "."), entries("ZO2", "eso_att.f", _AXES, "rad/s", "."),
-    entries("B1", "td_rate.omega_c", _RATES, "rad/s", "."), entries("B2", "td_rate.domega_c", _RATES, "rad/s^2", "."),
-    entries("ZW1", "eso_rate.omega", _RATES, "rad/s", "."), entries("ZW2", "eso_rate.f", _RATES, "rad/s^2", "."),
-))
-#: logged signals sig
-SIGNALS = Packing("S_", "NSIG", (
-    entries("OMC", "omega_c", _RATES, "rad/s", "."), entries("EW", "e_omega", _RATES, "rad/s", "."),
-    entries("DHAT", "d_hat", "xyz", "N m", "."),
-))
-for _packing in (PARAMS, STATES, SIGNALS):
-    _packing.export(globals())
 
 
 @jit

@@ -17,16 +17,21 @@ from pydantic import Field
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
+from nonlinear._offsets import PD_C_FL as C_FL
+from nonlinear._offsets import PD_C_KD as C_KD
+from nonlinear._offsets import PD_C_KP as C_KP
+from nonlinear._offsets import PD_S_E1 as S_E1
 from nonlinear.controllers.base import Controller, Parameters
-from nonlinear.packing import Packing, entries, entry
-from nonlinear.plant import cramer3, euler_rate_dot_terms, euler_rate_terms, gravity_moment_terms, inertia_terms, row_dot
-
-#: packed parameters pc
-PARAMS = Packing("C_", "NC", (entry("KP", "k_p"), entry("KD", "k_d"), entry("FL", "feedback_linearisation")))
-#: logged signals sig
-SIGNALS = Packing("S_", "NSIG", (entries("E1", "e1", L.STATE_NAMES[:3], "rad"),))
-PARAMS.export(globals())
-SIGNALS.export(globals())
+from nonlinear.packed_arrays import PD_PARAMS as PARAMS
+from nonlinear.packed_arrays import PD_SIGNALS as SIGNALS
+from nonlinear.plant import (
+    cramer3,
+    euler_rate_dot_terms,
+    euler_rate_terms,
+    gravity_moment_terms,
+    inertia_terms,
+    row_dot,
+)
 
 
 @jit(inline="always")   # inlined: its sines and cosines are shared with M_SG's of the same angles

@@ -61,36 +61,59 @@ from pydantic import Field, model_validator
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
+from nonlinear._offsets import PTADP_C_A1 as C_A1
+from nonlinear._offsets import PTADP_C_A2 as C_A2
+from nonlinear._offsets import PTADP_C_ADP as C_ADP
+from nonlinear._offsets import PTADP_C_C as C_C
+from nonlinear._offsets import PTADP_C_EPS as C_EPS
+from nonlinear._offsets import PTADP_C_K as C_K
+from nonlinear._offsets import PTADP_C_L as C_L
+from nonlinear._offsets import PTADP_C_M as C_M
+from nonlinear._offsets import PTADP_C_PA as C_PA
+from nonlinear._offsets import PTADP_C_PC as C_PC
+from nonlinear._offsets import PTADP_C_Q_ALPHA as C_Q_ALPHA
+from nonlinear._offsets import PTADP_C_QW as C_QW
+from nonlinear._offsets import PTADP_C_R as C_R
+from nonlinear._offsets import PTADP_C_SM as C_SM
+from nonlinear._offsets import PTADP_C_SS as C_SS
+from nonlinear._offsets import PTADP_C_TAU as C_TAU
+from nonlinear._offsets import PTADP_C_WA as C_WA
+from nonlinear._offsets import PTADP_C_WC as C_WC
+from nonlinear._offsets import PTADP_C_WIDTH as C_WIDTH
+from nonlinear._offsets import PTADP_C_XI as C_XI
+from nonlinear._offsets import PTADP_NSIG as NSIG
+from nonlinear._offsets import PTADP_NXC as NXC
+from nonlinear._offsets import PTADP_S_CHI as S_CHI
+from nonlinear._offsets import PTADP_S_HJB as S_HJB
+from nonlinear._offsets import PTADP_S_MRL as S_MRL
+from nonlinear._offsets import PTADP_S_NWA as S_NWA
+from nonlinear._offsets import PTADP_S_NWC as S_NWC
+from nonlinear._offsets import PTADP_S_S as S_S
+from nonlinear._offsets import PTADP_S_UPS as S_UPS
+from nonlinear._offsets import PTADP_S_URL as S_URL
+from nonlinear._offsets import PTADP_S_US as S_US
+from nonlinear._offsets import PTADP_S_V as S_V
+from nonlinear._offsets import PTADP_X_LAM as X_LAM
+from nonlinear._offsets import PTADP_X_WA as X_WA
+from nonlinear._offsets import PTADP_X_WC as X_WC
 from nonlinear.adp import N_PAPER_BASIS, paper_weight_rate_tuples
 from nonlinear.controllers.base import Controller, Parameters, matrix3, vector
-from nonlinear.packing import Packing, entries, entry, numbered
-from nonlinear.plant import (euler_rate_dot_terms, euler_rate_terms, gravity_moment_terms, inertia_terms,
-                             row_dot)
+from nonlinear.packed_arrays import PTADP_PARAMS as PARAMS
+from nonlinear.packed_arrays import PTADP_SIGNALS as SIGNALS
+from nonlinear.packed_arrays import PTADP_STATES as STATES
+from nonlinear.plant import (
+    euler_rate_dot_terms,
+    euler_rate_terms,
+    gravity_moment_terms,
+    inertia_terms,
+    row_dot,
+)
 from nonlinear.sliding import exponent_m, h_and_prime, norm, reaching_gain, switch
 
 NB = N_PAPER_BASIS
-CHANNELS = L.STATE_NAMES[:3]   # gamma, phi, psi
-
-#: packed parameters pc: the gains, then c, Q (row-major), the diagonals of R, A1 and A2
-PARAMS = Packing("C_", "NC", (
-    entry("K"), entry("Q_ALPHA"), entry("M"), entry("EPS"), entry("XI"), entry("L"), entry("PA"), entry("PC"),
-    entry("TAU"), entry("WA"), entry("WC"), entry("ADP"), entry("WIDTH"), entry("SS"), entry("SM"),
-    entries("C", "c", CHANNELS), numbered("QW", "Q", 9), numbered("R", "R", 3),
-    numbered("A1", "A1_", NB), numbered("A2", "A2_", NB),
-))
-#: controller states xc
-STATES = Packing("X_", "NXC", (
-    entries("LAM", "lambda", CHANNELS, "rad/s^2"), numbered("WA", "W_a", NB, "1"), numbered("WC", "W_c", NB, "1"),
-))
-#: logged signals sig
-SIGNALS = Packing("S_", "NSIG", (
-    entries("S", "S", CHANNELS, "rad/s"), entries("CHI", "chi", CHANNELS, "rad/s^2"),
-    entries("V", "v", CHANNELS, "1/s"), entries("MRL", "M_RL", "xyz", "N m"), entries("URL", "U_RL", "xyz", "N m"),
-    entries("US", "U_s", "xyz", "N m"), entry("UPS", "Upsilon", "1"), entry("HJB", "delta_HJB", "1"),
-    entry("NWA", "W_a_norm", "1"), entry("NWC", "W_c_norm", "1"),
-))
-for _packing in (PARAMS, STATES, SIGNALS):
-    _packing.export(globals())
+#: the type of ``PTADP.Params.R``
+_DIAGONAL_R = matrix3(diagonal_only=True,
+                      reason="the input cost L(M) of eq. 35 is defined for diagonal R")
 
 
 # --- one evaluation, held in scalars and tuples ---------------------------------------------------
@@ -362,7 +385,7 @@ class PTADP(Controller):
         eps: float = Field(0.005, gt=0.0, le=1.0, description="tanh width of the surface term h (1 rad: 57 deg) [rad]")
         xi: float = Field(1e-4, gt=0.0, le=1.0, description="gain-projection regulariser xi [rad^2/s^2]")
         Q: matrix3() = Field(2.0, validate_default=True, description="ADP state weight, symmetric positive definite")
-        R: matrix3(diagonal_only=True, reason="the input cost L(M) of eq. 35 is defined for diagonal R") = Field(
+        R: _DIAGONAL_R = Field(
             1.0, validate_default=True, description="ADP input weight, diagonal positive definite")
         l: float = Field(250.0, ge=1.0, le=1e5, description="actuator capability bounding M_RL (the range of vehicle.surface_moment_max) [N m]")
         lambda0: vector(3, ge=0.0, le=1e3) = Field(0.05, validate_default=True, description="initial switching gains [rad/s^2]")

@@ -67,7 +67,7 @@ class Section:
     title: str
     blocks: list = field(default_factory=list)
 
-    def text(self, paragraph: str) -> "Section":
+    def text(self, paragraph: str) -> Section:
         """Append a paragraph.
 
         Parameters
@@ -83,7 +83,7 @@ class Section:
         self.blocks.append(paragraph)
         return self
 
-    def table(self, headers, rows, caption: str = "") -> "Section":
+    def table(self, headers, rows, caption: str = "") -> Section:
         """Append a table (headers and rows copied into lists).
 
         Parameters
@@ -103,7 +103,7 @@ class Section:
         self.blocks.append(Table(list(headers), [list(r) for r in rows], caption))
         return self
 
-    def figure(self, file: str, caption: str) -> "Section":
+    def figure(self, file: str, caption: str) -> Section:
         """Append a figure.
 
         Parameters

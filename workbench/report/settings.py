@@ -62,7 +62,7 @@ class ReportSettings(Description):
             raise ValueError("must be a non-empty list of positive numbers")
         return values
 
-    def quick(self) -> "ReportSettings":
+    def quick(self) -> ReportSettings:
         """A short configuration for tests (same code paths, coarse grids)."""
         return self.model_copy(update={
             "T_c_grid_s": (1.0, 2.0), "initial_offsets_deg": (1.0, 10.0), "lemma1_T_c_s": (1.5,),

@@ -1,0 +1,105 @@
+"""Offsets into the packed arrays of compiled code: GENERATED, do not edit.
+
+Written by ``python -m nonlinear.packed_arrays --write``
+from the declarations in :mod:`nonlinear.packed_arrays`; edit those and run the command again.
+"""
+
+# pd: parameters pc
+PD_C_KP = 0
+PD_C_KD = 1
+PD_C_FL = 2
+PD_NC = 3
+
+# pd: signals sig
+PD_S_E1 = 0
+PD_NSIG = 3
+
+# esoft: parameters pc
+ESOFT_C_RZ = 0
+ESOFT_C_KZ1 = 1
+ESOFT_C_KZ2 = 2
+ESOFT_C_TAU = 3
+ESOFT_C_K1 = 4
+ESOFT_C_K2 = 5
+ESOFT_C_K3 = 6
+ESOFT_C_K4 = 7
+ESOFT_C_ETA = 8
+ESOFT_C_ROM = 9
+ESOFT_C_BA1 = 10
+ESOFT_C_BA2 = 13
+ESOFT_C_DA = 16
+ESOFT_C_TA = 17
+ESOFT_C_BR1 = 18
+ESOFT_C_BR2 = 21
+ESOFT_C_DR = 24
+ESOFT_C_TR = 25
+ESOFT_NC = 26
+
+# esoft: controller states xc
+ESOFT_X_A1 = 0
+ESOFT_X_A2 = 3
+ESOFT_X_ZO1 = 6
+ESOFT_X_ZO2 = 9
+ESOFT_X_B1 = 12
+ESOFT_X_B2 = 15
+ESOFT_X_ZW1 = 18
+ESOFT_X_ZW2 = 21
+ESOFT_NXC = 24
+
+# esoft: signals sig
+ESOFT_S_OMC = 0
+ESOFT_S_EW = 3
+ESOFT_S_DHAT = 6
+ESOFT_NSIG = 9
+
+# ptadp: parameters pc
+PTADP_C_K = 0
+PTADP_C_Q_ALPHA = 1
+PTADP_C_M = 2
+PTADP_C_EPS = 3
+PTADP_C_XI = 4
+PTADP_C_L = 5
+PTADP_C_PA = 6
+PTADP_C_PC = 7
+PTADP_C_TAU = 8
+PTADP_C_WA = 9
+PTADP_C_WC = 10
+PTADP_C_ADP = 11
+PTADP_C_WIDTH = 12
+PTADP_C_SS = 13
+PTADP_C_SM = 14
+PTADP_C_C = 15
+PTADP_C_QW = 18
+PTADP_C_R = 27
+PTADP_C_A1 = 30
+PTADP_C_A2 = 45
+PTADP_NC = 60
+
+# ptadp: controller states xc
+PTADP_X_LAM = 0
+PTADP_X_WA = 3
+PTADP_X_WC = 18
+PTADP_NXC = 33
+
+# ptadp: signals sig
+PTADP_S_S = 0
+PTADP_S_CHI = 3
+PTADP_S_V = 6
+PTADP_S_MRL = 9
+PTADP_S_URL = 12
+PTADP_S_US = 15
+PTADP_S_UPS = 18
+PTADP_S_HJB = 19
+PTADP_S_NWA = 20
+PTADP_S_NWC = 21
+PTADP_NSIG = 22
+
+# lpv_ref9, lqr: controller states xc
+LPV_X_XI = 0
+LPV_NXC = 3
+
+# lpv_ref9, lqr: signals sig
+LPV_S_SIGMA = 0
+LPV_S_UFF = 1
+LPV_S_UFB = 4
+LPV_NSIG = 7
