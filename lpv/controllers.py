@@ -26,22 +26,25 @@ from lpv.cache import cached_build
 from lpv.linearize import Weights
 from lpv.lmi import LmiSpec
 from lpv.lqr import LqrSpec, design_lqr
-from lpv.regional import RegionalSpec, design_regional
+from lpv.regional import AttitudeDeg, RegionalSpec, design_regional
 from lpv.schedule import scheduled_gain, scheduled_trim
 from lpv.verify import verify_design, verify_schedule
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear._offsets import LPV_S_SIGMA as S_SIGMA
-from nonlinear._offsets import LPV_S_UFB as S_UFB
-from nonlinear._offsets import LPV_S_UFF as S_UFF
 from nonlinear.controllers.base import Controller, Parameters, same_as
-from nonlinear.packed_arrays import LPV_SIGNALS as SIGNALS
-from nonlinear.packed_arrays import LPV_STATES as STATES
+from nonlinear.packing import Packing, entries, entry
 from nonlinear.plant import R_matrix
 from safeio.errors import ConfigError
 
 __all__ = ["LayoutParams", "LpvRef9", "Lqr"]
 
+#: controller states xc: the integrals of e1
+STATES = Packing("X_", "NXC", (entries("XI", "xi", L.STATE_NAMES[:3], "rad s"),))
+#: logged signals sig
+SIGNALS = Packing("S_", "NSIG", (entry("SIGMA", "sigma_meas", "rad"), entries("UFF", "u_trim", "xyz", "N m"),
+                                 entries("UFB", "u_fb", "xyz", "N m")))
+STATES.export(globals())
+SIGNALS.export(globals())
 
 
 @jit
@@ -71,7 +74,7 @@ class LayoutParams(Parameters):
     n_regions: int = same_as(RegionalSpec, "n_regions")
     sweep_range_deg: tuple[float, float] = same_as(RegionalSpec, "sweep_range_deg")
     overlap_deg: float = same_as(RegionalSpec, "overlap_deg")
-    attitude_deg: tuple[float, float, float] = same_as(RegionalSpec, "attitude_deg")
+    attitude_deg: AttitudeDeg = same_as(RegionalSpec, "attitude_deg")
     points_per_region: int = same_as(RegionalSpec, "points_per_region")
     verify: bool = Field(True, exclude=True, description="verify the design on a fine grid at construction (self.verification)")
     cache: bool = Field(True, exclude=True, description="read and write the persistent design cache; False designs afresh")

@@ -37,9 +37,14 @@ from lpv.relax import ADVISED_STATUSES, Relaxation, relax
 from lpv.schedule import pack_schedule
 from lpv.specs import LmiSpec, Spec, Weights
 from nonlinear.vehicle import DEG
+from safeio.description import entries
 from safeio.errors import ConfigError
 
 __all__ = ["RegionalSpec", "RegionDesign", "RegionalDesign", "design_regional", "region_grid"]
+
+#: an operating attitude (roll, pitch, yaw) [deg]
+AttitudeDeg = entries(3, ge=-180.0, le=180.0)
+
 
 class RegionalSpec(Spec):
     """A regional design: regions, overlap, LMI specification, weights, operating attitude.
@@ -58,8 +63,8 @@ class RegionalSpec(Spec):
                                                                "included [-]")
     lmi: LmiSpec = Field(default_factory=LmiSpec, description="decay, level, strictness, disk, gain bound, scaling")
     weights: Weights = Field(default_factory=Weights, description="performance weights of z")
-    attitude_deg: tuple[float, float, float] = Field((0.0, 10.15, 0.0), description="operating attitude Omega* "
-                                                                                    "of the linearisations [deg]")
+    attitude_deg: AttitudeDeg = Field((0.0, 10.15, 0.0), description="operating attitude Omega* of the "
+                                      "linearisations, |pitch| < 85 [deg]")
     strict: bool = Field(False, description="one certificate X shared by all regions (provably stable blends)")
 
     @model_validator(mode="after")
