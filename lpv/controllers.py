@@ -31,20 +31,17 @@ from lpv.schedule import scheduled_gain, scheduled_trim
 from lpv.verify import verify_design, verify_schedule
 from nonlinear import layout as L
 from nonlinear._jit import jit
+from nonlinear._offsets import LPV_S_SIGMA as S_SIGMA
+from nonlinear._offsets import LPV_S_UFB as S_UFB
+from nonlinear._offsets import LPV_S_UFF as S_UFF
 from nonlinear.controllers.base import Controller, Parameters, same_as
-from nonlinear.packing import Packing, entries, entry
+from nonlinear.packed_arrays import LPV_SIGNALS as SIGNALS
+from nonlinear.packed_arrays import LPV_STATES as STATES
 from nonlinear.plant import R_matrix
 from safeio.errors import ConfigError
 
 __all__ = ["LayoutParams", "LpvRef9", "Lqr"]
 
-#: controller states xc: the integrals of e1
-STATES = Packing("X_", "NXC", (entries("XI", "xi", L.STATE_NAMES[:3], "rad s"),))
-#: logged signals sig
-SIGNALS = Packing("S_", "NSIG", (entry("SIGMA", "sigma_meas", "rad"), entries("UFF", "u_trim", "xyz", "N m"),
-                                 entries("UFB", "u_fb", "xyz", "N m")))
-STATES.export(globals())
-SIGNALS.export(globals())
 
 
 @jit
