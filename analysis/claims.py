@@ -144,13 +144,80 @@ def _moment_ratios(metrics: dict, baselines) -> tuple[list[str], bool]:
     return parts, holds
 
 
-def moment_claim(metrics: dict) -> dict:
+#: the two bars of claim C3's peak: ``(metrics label suffix, shown as)``
+PEAK_BARS = (("_bar_t_s", "at equal t_s"), ("_bar_accuracy", "at equal accuracy"))
+#: the parts of a located energy (:func:`analysis.band_energy.located_energy`)
+_PARTS = (("transient", "low"), ("transient", "high"), ("steady", "low"), ("steady", "high"))
+
+
+def _peak_bars(metrics: dict) -> tuple[str, dict] | None:
+    """PT-ADP's peak over the smaller baseline's at each bar alone, per channel, as text."""
+    texts, holds = [], {}
+    for suffix, shown in PEAK_BARS:
+        members = [f"{b}{suffix}" for b in BASELINES if f"{b}{suffix}" in metrics]
+        if not members:
+            continue
+        ratios = []
+        for ch in CHANNELS:
+            best = min(metrics[b]["channels"][ch]["peak_moment_Nm"] for b in members)
+            mine = metrics["ptadp"]["channels"][ch]["peak_moment_Nm"]
+            ratios.append((ch, mine / best if best else math.inf))
+        holds[shown] = all(r < 1.0 for _, r in ratios)
+        texts.append(f"{shown} ({', '.join(members)}): "
+                     + ", ".join(f"{ch} {r:.3g}x" for ch, r in ratios)
+                     + (" (holds)" if holds[shown] else " (fails)"))
+    return ("peak " + "; ".join(texts), holds) if texts else None
+
+
+def _energy_parts(located: dict, label: str) -> dict:
+    """A member's located energy summed over the channels, by part [N^2 m^2 s]."""
+    channels = located["members"][label]["channels"]
+    return {part: sum(channels[ch][part[0]][part[1]] for ch in CHANNELS) for part in _PARTS}
+
+
+def _energy_location(located: dict, baselines) -> tuple[str, str] | None:
+    """Where PT-ADP's energy differs from each matched baseline's, and the part that decides."""
+    members = located.get("members", {})
+    if members.get("ptadp") is None:
+        return None
+    mine = _energy_parts(located, "ptadp")
+    split, cut = located["split_s"], located["cut_rad_s"]
+    names = {("transient", "low"): f"0-{split:g} s below {cut:g} rad/s",
+             ("transient", "high"): f"0-{split:g} s above {cut:g} rad/s",
+             ("steady", "low"): f"after {split:g} s below {cut:g} rad/s",
+             ("steady", "high"): f"after {split:g} s above {cut:g} rad/s"}
+    texts, deciding = [], []
+    for b in baselines:
+        if members.get(b) is None:
+            continue
+        theirs = _energy_parts(located, b)
+        excess = {part: mine[part] - theirs[part] for part in _PARTS}
+        total = sum(excess.values())
+        decides = max(_PARTS, key=lambda part: excess[part] if total > 0 else -excess[part])
+        rest = [part for part in _PARTS if part != decides]
+        below = sum(theirs[p] for p in rest)
+        rest_ratio = (f"{sum(mine[p] for p in rest) / below:.3g}x" if below > 0
+                      else "none in the baseline")
+        share = 100.0 * excess[decides] / total if total else 0.0
+        texts.append(f"{b}: " + ", ".join(f"{names[p]} {mine[p]:.4g} vs {theirs[p]:.4g}"
+                                          for p in _PARTS)
+                     + f" N^2 m^2 s; PT-ADP {'uses more' if total > 0 else 'saves'} "
+                     f"{abs(total):.4g} in all, {share:.0f} % of it {names[decides]}; "
+                     f"the other parts together {rest_ratio}")
+        deciding.append(f"{b}: {names[decides]}")
+    if not texts:
+        return None
+    return ("energy by window and band (summed over the channels), PT-ADP vs " + "; ".join(texts),
+            "; ".join(deciding))
+
+
+def moment_claim(metrics: dict, energy_located: dict | None = None) -> dict:
     """C3: PT-ADP's peak and energy of the moment are below both baselines', every channel.
 
     Judged against the baselines' matched members (``<baseline>_matched`` in ``metrics``: the
     least-energy member of each tuning family at least as fast and as accurate as PT-ADP, or the
-    closest, :func:`analysis.tuning.match_member`) when they are there; the comparison with the
-    baselines at their printed parameters is stated beside it (``printed_measured``,
+    closest, :func:`analysis.member_search.match_member`) when they are there; the comparison
+    with the baselines at their printed parameters is stated beside it (``printed_measured``,
     ``printed_holds``). Without matched members the claim is judged at the printed parameters.
 
     Parameters
@@ -160,13 +227,25 @@ def moment_claim(metrics: dict) -> dict:
         printed parameters (``"lpv_ref9"``, ``"esoft"``) and/or as matched members
         (``"lpv_ref9_matched"``, ``"esoft_matched"``), each judged with those present.
 
+        The least-energy members at one bar alone (``"<baseline>_bar_t_s"``,
+        ``"<baseline>_bar_accuracy"``, :func:`analysis.tuning.single_bar`), when there, judge
+        the peak at each bar (``peak_bars``).
+    energy_located : dict, optional
+        ``{"split_s", "cut_rad_s", "members": {label: located energy or None}}``
+        (:func:`analysis.band_energy.located_energy` of ``"ptadp"`` and of the matched
+        baselines): the energy by window and band, and the part that decides the energy half.
+
     Returns
     -------
     dict
         The claim: ``id`` "C3", ``text``, ``measured`` (per channel PT-ADP's peak moment and moment
         energy over the smaller baseline's, as ratios) and ``holds`` (every ratio below 1); judged
-        on matched members it also has ``printed_measured`` and ``printed_holds``. Without any
-        baseline run: ``measured`` "no baseline run" and ``holds`` False.
+        on matched members it also has ``printed_measured`` and ``printed_holds``, with bar
+        members ``peak_bars`` (text) and ``peak_holds`` ({bar: bool}), with located energies
+        ``energy_located`` (text) and ``decided_by`` (per baseline the window and band holding
+        most of PT-ADP's excess, or of its saving); ``mechanism`` states both. Without
+        any baseline run: ``measured`` "no
+        baseline run" and ``holds`` False.
     """
     text = "Its moments are smaller than both baselines' (peak and energy, every channel)."
     printed = [b for b in BASELINES if b in metrics]
@@ -181,6 +260,16 @@ def moment_claim(metrics: dict) -> dict:
     out = _claim("C3", text, f"PT-ADP / smaller matched baseline ({', '.join(matched)}): " + ", ".join(m_parts),
                  m_holds)
     out.update(printed_measured=p_text, printed_holds=bool(p_holds))
+    bars = _peak_bars(metrics)
+    if bars is not None:
+        out.update(peak_bars=bars[0], peak_holds=bars[1])
+    located = _energy_location(energy_located, matched) if energy_located else None
+    if located is not None:
+        out.update(energy_located=located[0], decided_by=located[1])
+    found = [text for text in ((located or (None,))[0], (bars or (None,))[0]) if text]
+    if found:   # shown with the claims, as the other claims' mechanisms are
+        head = "energy decided by " + located[1] + "; " if located else ""
+        out["mechanism"] = head + "; ".join(found)
     return out
 
 
@@ -326,7 +415,8 @@ def _realistic_bandwidth(realistic: dict, judge) -> dict:
 def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict | None = None,
            c2_ablation: dict | None = None, sweeps_deg=(), ratio_max: float = 0.2,
            variation_max: float = 0.1, realistic: dict | None = None,
-           montecarlo: dict | None = None, montecarlo_setting: str = "Monte Carlo") -> list[dict]:
+           montecarlo: dict | None = None, montecarlo_setting: str = "Monte Carlo",
+           energy_located: dict | None = None) -> list[dict]:
     """Claims C1-C5 and the engineering rows from the paper runs' metrics and the studies.
 
     A missing study leaves its claim out.
@@ -361,6 +451,8 @@ def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict
         ``"montecarlo"`` (:func:`analysis.claim_settings.montecarlo_verdict`).
     montecarlo_setting : str
         The Monte Carlo's setting, stated with those verdicts.
+    energy_located : dict, optional
+        C3's energy by window and band (:func:`moment_claim`).
 
     Returns
     -------
@@ -373,7 +465,7 @@ def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict
     """
     out = []
     if "ptadp" in metrics:
-        out += [convergence_claim(metrics, T_c), accuracy_claim(metrics, ablation=c2_ablation), moment_claim(metrics)]
+        out += [convergence_claim(metrics, T_c), accuracy_claim(metrics, ablation=c2_ablation), moment_claim(metrics, energy_located)]
     else:
         out += [_claim(cid, "PT-ADP claim", "the PT-ADP run diverged", False) for cid in ("C1", "C2", "C3")]
     for claim in out:

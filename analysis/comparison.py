@@ -8,13 +8,18 @@
 * each baseline's matched member by the rule of :mod:`analysis.tuning` (admissible members only:
   no more than 1 % of the time saturated, no surface limit cycle; a coarse grid, then a
   pattern search around its best local minima);
-* each baseline at its printed parameters, beside its matched member.
+* each baseline at its printed parameters, beside its matched member;
+* for the baselines asked (``bar_methods``, claim C3's), the least-energy admissible member at
+  each bar alone: at equal t_s and at equal accuracy.
 
 Every number comes from a simulation of that member. The grid points run in parallel
 (:func:`analysis.backends.parallel_map`), and so does each level of the searches: one parallel
 map simulates the next members of every family's search together. Runs: the reference, each
-family's grid, each baseline's printed member and each search's members (bounded by its budget);
-the study returns the count as ``runs``.
+family's grid, each baseline's printed member and each search's members (bounded by its budget:
+:data:`analysis.member_search.MAX_EVALUATIONS` for a match, :data:`BAR_EVALUATIONS` for a single
+bar); the study returns the count as ``runs``. For the report (8-point grids, three baselines,
+pdlf at 5 points, two single-bar searches for each of C3's two baselines) that is at most
+1 + 37 + 4 + 3 x 14 + 4 + 4 x 6 = 112 runs.
 """
 
 from __future__ import annotations
@@ -23,11 +28,14 @@ from functools import partial
 
 from analysis.backends import parallel_map
 from analysis.member_search import MAX_EVALUATIONS, MemberSearch
-from analysis.tuning import FAMILIES, evaluate_member, pareto_mask, run_row
+from analysis.tuning import BARS, FAMILIES, evaluate_member, pareto_mask, run_row, single_bar
 from safeio.errors import ConfigError
 
 #: the method every baseline is matched against
 REFERENCE = "ptadp"
+#: most members each single-bar search simulates (it starts from every member the matched
+#: search simulated, so it only refines)
+BAR_EVALUATIONS = 6
 
 
 def printed_member(method: str, scenario, params: dict | None = None) -> dict:
@@ -64,7 +72,7 @@ def _printed(job, scenario):
 
 def comparison_study(scenario, methods=("esoft", "lpv_ref9", "lqr"), *, points: int = 8,
                      workers: int | None = None, rtol: float = 0.02, base_params: dict | None = None,
-                     max_evaluations: int = MAX_EVALUATIONS) -> dict:
+                     max_evaluations: int = MAX_EVALUATIONS, bar_methods=()) -> dict:
     """Sweep, match and compare (module docstring).
 
     Parameters
@@ -86,6 +94,11 @@ def comparison_study(scenario, methods=("esoft", "lpv_ref9", "lqr"), *, points: 
     max_evaluations : int
         Most members each search simulates after the grid (a family with its own
         ``Family.max_evaluations`` uses the smaller of the two).
+    bar_methods : sequence of str
+        Baselines (among ``methods``) whose least-energy member at each bar alone is also found:
+        at equal t_s and at equal accuracy (:func:`analysis.tuning.single_bar`; each search
+        starts from every member the matched search simulated and simulates at most
+        :data:`BAR_EVALUATIONS` more).
 
     Returns
     -------
@@ -94,10 +107,14 @@ def comparison_study(scenario, methods=("esoft", "lpv_ref9", "lqr"), *, points: 
         with ``pareto``: undominated within its family}), ``matched`` ({method: row with
         ``rule``, ``evaluations`` and ``params``}), ``searched`` ({method: every member
         simulated, gentle to aggressive, with ``distance``, ``admissible`` and ``searched``}),
-        ``families`` ({method: knob, unit, range, limits, grid points, budget})
+        ``bars`` ({method: {"t_s": row, "accuracy": row}} for ``bar_methods``, rows as
+        ``matched``'s), ``families`` ({method: knob, unit, range, limits, grid points, budget})
         and ``runs`` (members simulated in all).
     """
-    unknown = [m for m in (REFERENCE, *methods) if m not in FAMILIES]
+    unknown = [m for m in (REFERENCE, *methods, *bar_methods) if m not in FAMILIES]
+    if not set(bar_methods) <= set(methods):
+        raise ConfigError("bar_methods", f"must be among the methods {list(methods)}",
+                          list(bar_methods))
     if unknown:
         raise ConfigError("methods", f"have no tuning family: {unknown}; families: {sorted(FAMILIES)}")
     base = {m: dict((base_params or {}).get(m, {})) for m in (REFERENCE, *methods)}
@@ -123,12 +140,19 @@ def comparison_study(scenario, methods=("esoft", "lpv_ref9", "lqr"), *, points: 
         match = search.result()
         matched[m] = _chosen(match, m, base[m])
         searched[m] = match.rows
+    bar_searches = {(m, bar): MemberSearch(FAMILIES[m], searched[m], single_bar(reference, bar),
+                                           rtol=rtol, max_evaluations=min(budget[m], BAR_EVALUATIONS))
+                    for m in bar_methods for bar in BARS}
+    _run_levels(bar_searches, {key: base[key[0]] for key in bar_searches}, scenario, workers)
+    bars = {m: {bar: _chosen(bar_searches[m, bar].result(), m, base[m]) for bar in BARS}
+            for m in bar_methods}
     families = {m: {"knob": FAMILIES[m].knob, "unit": FAMILIES[m].unit,
                     "range": [FAMILIES[m].low, FAMILIES[m].high], "limits": FAMILIES[m].limits,
                     "grid_points": grid[m], "max_evaluations": budget.get(m, 0)} for m in everyone}
-    runs = 1 + len(jobs) + len(jobs_printed) + sum(s.evaluations for s in searches.values())
+    every = (*searches.values(), *bar_searches.values())
+    runs = 1 + len(jobs) + len(jobs_printed) + sum(s.evaluations for s in every)
     return {"reference": reference, "printed": printed, "sweeps": sweeps, "matched": matched,
-            "searched": searched, "families": families, "runs": runs}
+            "searched": searched, "bars": bars, "families": families, "runs": runs}
 
 
 def _chosen(match, method: str, base: dict) -> dict:

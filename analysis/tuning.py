@@ -311,7 +311,7 @@ def qualifies(row: dict, reference: dict) -> bool:
 def distance(row: dict, reference: dict) -> float:
     """``max(t_s / t_s,ref, accuracy / accuracy_ref)`` (inf for a run that failed): <= 1
     exactly when the row is no worse than the reference (admissible or not). A bar the
-    reference sets to infinity is left out.
+    reference sets to infinity is left out (:func:`single_bar`).
 
     Parameters
     ----------
@@ -332,6 +332,32 @@ def distance(row: dict, reference: dict) -> float:
 
 #: the two bars of the match: settling time and steady accuracy, by the row key each compares
 BARS = {"t_s": "t_s_0.1_s", "accuracy": "steady_accuracy_deg"}
+
+
+def single_bar(reference: dict, bar: str) -> dict:
+    """The reference with only one bar kept (the other set to infinity, so any member meets it).
+
+    Parameters
+    ----------
+    reference : dict
+        The reference row.
+    bar : {"t_s", "accuracy"}
+        The bar kept (:data:`BARS`).
+
+    Returns
+    -------
+    dict
+        A copy of ``reference`` whose other bar is ``inf``: the least-energy member "at equal
+        t_s" or "at equal accuracy" alone.
+
+    Raises
+    ------
+    ConfigError
+        When ``bar`` is not one of :data:`BARS`.
+    """
+    if bar not in BARS:
+        raise ConfigError("bar", f"must be one of {sorted(BARS)}", bar)
+    return {**reference, **{key: math.inf for name, key in BARS.items() if name != bar}}
 
 
 def pareto_mask(rows: list[dict], keys=("t_s_0.1_s", "steady_accuracy_deg", "energy_N2m2s")) -> list[bool]:

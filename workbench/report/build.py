@@ -146,7 +146,7 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
         ``failures`` ({method: divergence message}), ``options`` (every controller's option
         values), ``claims`` (:func:`analysis.claims.claims`), ``studies`` (``lemma1``,
         ``prescribed_time``, ``initial_error``, ``trim``, ``ablation_c2``, ``exponent``, ``adp``,
-        ``bandwidth``, ``bandwidth_realistic``, ``montecarlo``, ``comparison``,
+        ``bandwidth``, ``bandwidth_realistic``, ``montecarlo``, ``comparison``, ``energy_located``,
         ``flight_computer``, ``margins``, ``robustness``, ``sweep_rate``), ``wall_time_s`` [s] and ``timings_s``
         (per stage [s]).
 
@@ -201,7 +201,7 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
             bar("bandwidth study")
             mc = _montecarlo(scenario, settings, params)
             bar("Monte Carlo")
-            fair_studies = _fair_comparison(scenario, settings, params, metrics, workers, bar)
+            fair_studies = _fair_comparison(scenario, settings, params, metrics, workers, bar, T_c)
             realistic = fair_studies["realistic"]["methods"].get("ptadp", {}).get("realistic", {})
             mc_claims = None if mc is None else montecarlo_claim_fractions(
                 mc["table"], T_c, resamples=settings.bootstrap_resamples, seed=settings.seed)
@@ -210,7 +210,8 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
                                 variation_max=settings.bandwidth_variation_max,
                                 realistic={"metrics": realistic.get("metrics"), "bandwidth": bw_realistic["ptadp"]},
                                 montecarlo=mc_claims,
-                                montecarlo_setting=MONTECARLO_SETTING.format(runs=settings.montecarlo_runs))
+                                montecarlo_setting=MONTECARLO_SETTING.format(runs=settings.montecarlo_runs),
+                                energy_located=fair_studies["energy_located"])
             shortened = paper.shortened_studies(settings, load_settings(data, False))
             withhold(claim_rows, shortened, "quick")
             sections = [
@@ -254,7 +255,8 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
                         "distributions": mc["distributions"], "runs": settings.montecarlo_runs,
                         "seed": settings.seed, "summary": mc["summary"].to_dict(orient="records"),
                         "percentiles": mc["percentiles"]},
-                    "comparison": fair_studies["comparison"], "flight_computer": fair_studies["realistic"],
+                    "comparison": fair_studies["comparison"], "energy_located": fair_studies["energy_located"],
+                    "flight_computer": fair_studies["realistic"],
                     "margins": fair_studies["margins"], "robustness": robustness, "sweep_rate": {
                         "runs": fair_studies["sweep_rate"], "certified": fair_studies["sweep_rate_certified"]},
                 },
@@ -313,16 +315,18 @@ def _montecarlo(scenario, settings, params):
                                                   seed=settings.seed)}
 
 
-def _fair_comparison(scenario, settings, params, metrics, workers, bar) -> dict:
+def _fair_comparison(scenario, settings, params, metrics, workers, bar, T_c) -> dict:
     """The Pareto study with the matched members (their metrics added to ``metrics`` as
     ``<family>_matched``), the realistic flight computer, the simulated margins and the sweep-rate study."""
+    from analysis.band_energy import located_runs
+    from analysis.claims import BASELINES
     from analysis.comparison import comparison_study
     from analysis.flight_computer_runs import realistic_comparison
     from analysis.runs import cached_controller
     from analysis.margins_table import margins_table
     from lpv.sweep_rate_study import certified_sweep_study
 
-    out = {"comparison": None}
+    out = {"comparison": None, "energy_located": None}
     baselines = [m for m in MATCHED if m in settings.study_methods]
     pdlf_params = {"n_points": settings.pdlf_points, **params.get("pdlf", {})}
     matched = {}
@@ -332,14 +336,22 @@ def _fair_comparison(scenario, settings, params, metrics, workers, bar) -> dict:
         # its lpv_ref9 and pdlf members solve LMIs in forked workers: safe, every solve runs on one
         # thread (lpv.lmi_problem.solver_options)
         out["comparison"] = comparison_study(scenario, baselines, points=settings.comparison_points, workers=workers,
-                                             rtol=settings.comparison_rtol, base_params={"pdlf": pdlf_params})
+                                             rtol=settings.comparison_rtol, base_params={"pdlf": pdlf_params},
+                                             bar_methods=[m for m in BASELINES if m in baselines])
         matched = {m: row["params"] for m, row in out["comparison"]["matched"].items() if row["status"] == "ok"}
-        for m, p in matched.items():   # built here, inherited by the forked workers
+        at_bars = {f"{m}_bar_{bar}": (m, row["params"]) for m, rows in out["comparison"]["bars"].items()
+                   for bar, row in rows.items() if row["status"] == "ok"}
+        for m, p in [*matched.items(), *at_bars.values()]:   # built here, inherited by the forked workers
             cached_controller(m, scenario.vehicle, p)
-        runs = studies.metrics_runs(scenario, {f"{m}_matched": (m, p) for m, p in matched.items()}, workers)
+        runs = studies.metrics_runs(scenario, {**{f"{m}_matched": (m, p) for m, p in matched.items()}, **at_bars},
+                                    workers)
         metrics.update({label: run["metrics"] for label, run in runs.items() if run["status"] == "ok"})
         for label, run in runs.items():
-            out["comparison"]["matched"][label[:-len("_matched")]]["full_run_status"] = run["status"]
+            if label.endswith("_matched"):
+                out["comparison"]["matched"][label[:-len("_matched")]]["full_run_status"] = run["status"]
+        located = {"ptadp": ("ptadp", params.get("ptadp", {}))}
+        located.update({f"{m}_matched": (m, p) for m, p in matched.items() if m in BASELINES})
+        out["energy_located"] = located_runs(scenario, located, 2.0 * T_c, workers=workers)
     bar("Pareto study")
     measured = [m for m in settings.study_methods if m != "pd"]
     out["realistic"] = realistic_comparison(measured, base=scenario, params=params, workers=workers)

@@ -93,6 +93,12 @@ def pareto_section(study: dict, out_dir) -> Section:
         rows.append(_row(method, f"matched: {m['rule']} ({m['evaluations']} searched)", m))
     s.table(_ROW_HEADERS + ["admissible"], [r + [_admissible(row)] for r, row in zip(rows, _members(study))],
             "Each baseline twice: at its printed parameters and at its matched member.")
+    bar_rows = [_row(method, f"at equal {'t_s' if bar == 't_s' else 'accuracy'} alone: {row['rule']}", row)
+                + [_admissible(row)] for method, bars in study.get("bars", {}).items() for bar, row in bars.items()]
+    if bar_rows:
+        s.table(_ROW_HEADERS + ["admissible"], bar_rows, "Claim C3's baselines at each bar alone: the least-energy "
+                "admissible member no slower than the reference (equal t_s), and the one no less accurate "
+                "(equal accuracy); C3's peak is judged at both.")
     ratio_rows = []
     for method in study["matched"]:
         for member, row in (("matched", study["matched"][method]), ("printed", study["printed"][method])):
