@@ -51,7 +51,7 @@ from nonlinear.vehicle import DEG
 from safeio.description import Description
 from safeio.errors import ConfigError
 
-__all__ = ["LtiGains", "LtiSystems", "PointSystem", "midpoints", "point_weights", "SAMPLE_TIME_S"]
+__all__ = ["SAMPLE_TIME_S", "LtiGains", "LtiSystems", "PointSystem", "midpoints", "point_weights"]
 
 #: sample time of the adapted systems [s]: continuous time (python-control ``dt = 0``)
 SAMPLE_TIME_S = 0.0

@@ -20,7 +20,7 @@ from lpv.rate_bounded import RateBoundedResult, analyze_rate_bounded
 from lpv.specs import Weights
 from lpv.verify import Verification, verify_points, verify_schedule
 
-__all__ = ["VerifiedPdlf", "pdlf_spec", "design_verified_pdlf", "VERIFY_STEP_DEG", "ANALYSIS_FACTOR"]
+__all__ = ["ANALYSIS_FACTOR", "VERIFY_STEP_DEG", "VerifiedPdlf", "design_verified_pdlf", "pdlf_spec"]
 
 #: Spacing of the verification grid of the flown schedule [deg].
 VERIFY_STEP_DEG = 0.25

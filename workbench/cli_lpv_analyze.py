@@ -43,7 +43,6 @@ from safeio.json_values import strict_json
 from workbench.cli_format import examples
 
 
-
 def add_analyze_parser(kinds) -> None:
     """Add ``analyze`` to the ``lpv`` sub-commands, and ``--method pdlf`` to ``lpv design``.
 
@@ -159,8 +158,9 @@ def _controller_systems(args):
                                                f"{SWEEP_LIMITS_DEG[1]:g} [deg]", args.sweep_range)
     table, (lo, hi), attitude, weights = controller_schedule(controller, "--controller", args.sweep_range)
     grid = np.linspace(lo, hi, args.grid)
-    build = dict(weights=weights, attitude_deg=attitude, rate_bound_deg_s=args.rate_bound,
-                 basis=args.basis or "1,s,s2", actuators=args.actuators, rate_terms=not args.no_rate_terms)
+    build = {"weights": weights, "attitude_deg": attitude, "rate_bound_deg_s": args.rate_bound,
+             "basis": args.basis or "1,s,s2", "actuators": args.actuators,
+             "rate_terms": not args.no_rate_terms}
     start = time.perf_counter()
     system = schedule_system(nominal, table, grid, label=args.controller, **build)
     linearise = time.perf_counter() - start

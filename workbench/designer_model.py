@@ -29,8 +29,17 @@ from lpv.design_config import MINIMISE
 from safeio.errors import ConfigError, WorkbenchError
 from safeio.json_values import strict_json
 
-__all__ = ["Settings", "Outcome", "run_design", "pole_map", "loop_views", "nonlinear_run", "config_toml",
-           "command_line", "METHODS"]
+__all__ = [
+    "METHODS",
+    "Outcome",
+    "Settings",
+    "command_line",
+    "config_toml",
+    "loop_views",
+    "nonlinear_run",
+    "pole_map",
+    "run_design",
+]
 
 METHODS = ("regional", "pdlf")
 #: Sweeps of the pole map [-].
