@@ -21,13 +21,12 @@ import numpy as np
 from pydantic import Field
 
 from lpv.linearize import SWEEP_LIMITS_DEG, DesignPoint, design_point
-from lpv.regional import RegionalSpec
-from lpv.schedule import pack_schedule
+from lpv.regional import RegionalSpec, ScheduledDesign
 from lpv.specs import Spec
 from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
 
-__all__ = ["LqrSpec", "LqrRegion", "LqrDesign", "design_lqr"]
+__all__ = ["LqrDesign", "LqrRegion", "LqrSpec", "design_lqr"]
 
 
 class LqrSpec(Spec):
@@ -81,8 +80,8 @@ class LqrRegion:
 
 
 @dataclass(frozen=True)
-class LqrDesign:
-    """A scheduled LQR design (same interface as :class:`lpv.regional.RegionalDesign` for scheduling).
+class LqrDesign(ScheduledDesign):
+    """A scheduled LQR design: the fields and schedule of :class:`lpv.regional.ScheduledDesign`.
 
     ``from_cache``: read from the design cache (:mod:`lpv.cache`); ``design_time_s`` is then the original.
 
@@ -102,21 +101,10 @@ class LqrDesign:
         Read from the design cache.
     """
 
-    spec: LqrSpec
-    regions: tuple[LqrRegion, ...]
-    trim_sigma_deg: np.ndarray
-    trim_u: np.ndarray
-    design_time_s: float
-    from_cache: bool = False
-
     @property
-    def gains(self) -> list[np.ndarray]:
-        return [r.K for r in self.regions]
-
-    def schedule_table(self) -> np.ndarray:
-        lay = self.spec.layout
-        return pack_schedule(lay.boundaries_deg * DEG, lay.overlap_deg * DEG, self.gains,
-                             self.trim_sigma_deg * DEG, self.trim_u)
+    def layout(self) -> RegionalSpec:
+        """The regional layout of the gains (``spec.layout``)."""
+        return self.spec.layout
 
     def to_pandas(self):
         """One row per region: its interval, design sweep, gain norm and slowest closed-loop pole.
@@ -137,8 +125,7 @@ class LqrDesign:
 
     def as_dict(self) -> dict:
         return {"spec": self.spec.as_dict(), "design_time_s": self.design_time_s, "from_cache": self.from_cache,
-                "regions": [r.as_dict() for r in self.regions],
-                "trim_table": {"sigma_deg": self.trim_sigma_deg.tolist(), "u_trim": self.trim_u.tolist()}}
+                "regions": [r.as_dict() for r in self.regions], "trim_table": self.trim_table_dict()}
 
 
 def design_lqr(nominal, spec: LqrSpec | None = None) -> LqrDesign:

@@ -40,7 +40,8 @@ from nonlinear.vehicle import DEG
 from safeio.description import entries
 from safeio.errors import ConfigError
 
-__all__ = ["RegionalSpec", "RegionDesign", "RegionalDesign", "design_regional", "region_grid"]
+__all__ = ["RegionDesign", "RegionalDesign", "RegionalSpec", "ScheduledDesign", "design_regional",
+           "region_grid"]
 
 #: an operating attitude (roll, pitch, yaw) [deg]
 AttitudeDeg = entries(3, ge=-180.0, le=180.0)
@@ -200,8 +201,65 @@ class RegionDesign:
 
 
 @dataclass(frozen=True)
-class RegionalDesign:
-    """A complete regional design (the ``lpv design`` result).
+class ScheduledDesign:
+    """A gain per region of a :class:`RegionalSpec` layout, with the trim table: what is flown.
+
+    The common part of :class:`RegionalDesign` (LMI gains) and :class:`lpv.lqr.LqrDesign`
+    (LQR gains): the same fields, the gains and the packed schedule.
+
+    Attributes
+    ----------
+    spec : RegionalSpec or lpv.lqr.LqrSpec
+        The specification (:attr:`layout` is its regional layout).
+    regions : tuple
+        One region per interval of the layout, each with its gain ``K`` (None if not solved).
+    trim_sigma_deg, trim_u : ndarray
+        Trim table for the feed-forward u_trim(sigma): sweeps [deg], moments [N m] (one row
+        per sweep).
+    design_time_s : float
+        Wall time of the design [s] (of the original design when cached).
+    from_cache : bool
+        Read from the design cache (:mod:`lpv.cache`) instead of designed.
+    """
+
+    spec: object
+    regions: tuple
+    trim_sigma_deg: np.ndarray
+    trim_u: np.ndarray
+    design_time_s: float
+    from_cache: bool = False
+
+    @property
+    def layout(self) -> RegionalSpec:
+        """The regional layout of the gains: sweep range, boundaries, overlap [deg]."""
+        return self.spec
+
+    @property
+    def gains(self) -> list[np.ndarray]:
+        """The regions' gains ``K`` in order [N m per design-state unit]."""
+        return [r.K for r in self.regions]
+
+    def schedule_table(self) -> np.ndarray:
+        """Packed schedule (:func:`lpv.schedule.pack_schedule`) of the gains and the trim table.
+
+        Returns
+        -------
+        ndarray
+            Boundaries and overlap of the layout, the gains and the trim table, as the
+            controllers' compiled schedule reads them.
+        """
+        lay = self.layout
+        return pack_schedule(lay.boundaries_deg * DEG, lay.overlap_deg * DEG, self.gains,
+                             self.trim_sigma_deg * DEG, self.trim_u)
+
+    def trim_table_dict(self) -> dict:
+        """The trim table, JSON-ready: ``sigma_deg`` [deg] and ``u_trim`` [N m]."""
+        return {"sigma_deg": self.trim_sigma_deg.tolist(), "u_trim": self.trim_u.tolist()}
+
+
+@dataclass(frozen=True)
+class RegionalDesign(ScheduledDesign):
+    """A complete regional design (the ``lpv design`` result): LMI gains, one per region.
 
     Attributes
     ----------
@@ -215,21 +273,10 @@ class RegionalDesign:
         Read from the design cache (:mod:`lpv.cache`) instead of solved.
     """
 
-    spec: RegionalSpec
-    regions: tuple[RegionDesign, ...]
-    trim_sigma_deg: np.ndarray
-    trim_u: np.ndarray
-    design_time_s: float
-    from_cache: bool = False
-
     @property
     def certified(self) -> bool:
         """Every region certified."""
         return all(r.certified for r in self.regions)
-
-    @property
-    def gains(self) -> list[np.ndarray]:
-        return [r.synthesis.K for r in self.regions]
 
     def schedule_table(self) -> np.ndarray:
         """Packed schedule (:func:`lpv.schedule.pack_schedule`); needs every region's gain."""
@@ -237,8 +284,7 @@ class RegionalDesign:
         if missing:
             reasons = "; ".join(r.synthesis.message for r in self.regions if r.synthesis.K is None)
             raise ConfigError("lpv design", f"no gain for {', '.join(missing)}: {reasons}")
-        return pack_schedule(self.spec.boundaries_deg * DEG, self.spec.overlap_deg * DEG, self.gains,
-                             self.trim_sigma_deg * DEG, self.trim_u)
+        return super().schedule_table()
 
     def to_pandas(self):
         """One row per region: its interval, status, certified figures and solve time.
@@ -266,8 +312,7 @@ class RegionalDesign:
         return {"spec": self.spec.as_dict(), "certified": self.certified, "design_time_s": self.design_time_s,
                 "from_cache": self.from_cache, "width_deg": self.spec.width_deg,
                 "boundaries_deg": self.spec.boundaries_deg.tolist(),
-                "regions": [r.as_dict() for r in self.regions],
-                "trim_table": {"sigma_deg": self.trim_sigma_deg.tolist(), "u_trim": self.trim_u.tolist()}}
+                "regions": [r.as_dict() for r in self.regions], "trim_table": self.trim_table_dict()}
 
 
 def _plant(dp: DesignPoint) -> LinearPlant:
