@@ -109,7 +109,8 @@ def _draw_family(ax, method, rows, x_key, y_key, colour, labelled):
 
 
 def distance_figure(study: dict):
-    """Each baseline family's distance D to the reference against its knob, the chosen member marked.
+    """Each baseline family's distance D to the reference against its knob, the chosen member
+    marked.
 
     Parameters
     ----------
@@ -125,7 +126,7 @@ def distance_figure(study: dict):
         and searched members as small dots (filled: admissible; open: saturated more than the
         stated fraction or in a limit cycle), D = 1 (qualifying) as a dashed line, the matched
         member as a star. A member that never settled (D infinite) is an open triangle at the
-        top edge, never a made-up value.
+        top edge (a chosen one, a star there), never a made-up value.
 
     Raises
     ------
@@ -143,32 +144,41 @@ def distance_figure(study: dict):
         fig.subplots_adjust(left=0.07, right=0.98, bottom=0.2, top=0.84, wspace=0.3)
         axes = fig.subplots(1, len(methods), squeeze=False)[0]
         for ax, method in zip(axes, methods):
-            colour, family = colours[method], study["families"][method]
-            rows = sorted(searched[method], key=lambda r: r["value"])
-            finite = [r for r in rows if math.isfinite(r["distance"])]
-            ax.plot([r["value"] for r in finite], [r["distance"] for r in finite], color=colour, linewidth=0.8)
-            for r in finite:
-                ax.plot(r["value"], r["distance"], marker="o" if not r["searched"] else ".", linestyle="none",
-                        markersize=6 if not r["searched"] else 7, color=colour,
-                        markerfacecolor=colour if r["admissible"] else "white")
-            lost = [r for r in rows if not math.isfinite(r["distance"])]
-            if lost:
-                ax.plot([r["value"] for r in lost], [1.0] * len(lost), marker="^", linestyle="none", color=colour,
-                        markerfacecolor="white", transform=ax.get_xaxis_transform(), clip_on=False)
-            match = study["matched"][method]
-            if match["status"] == "ok" and math.isfinite(match["distance"]):
-                ax.plot(match["value"], match["distance"], marker="*", markersize=14, linestyle="none",
-                        color=colour, markeredgecolor="k")
-            ax.axhline(1.0, color="0.4", linestyle="--", linewidth=0.8)
-            ax.set_xscale("log")
-            ax.set_yscale("log")
-            ax.set_xlabel(f"{family['knob']} [{family['unit']}]")
-            ax.set_ylabel("D = max(t_s / t_s,ref, acc / acc_ref) [-]")
-            ax.set_title(f"{figures.method_label(method)}: {match['rule'].split(' (')[0]}", fontsize="small")
-        fig.suptitle("Distance to the reference along each family (star: matched; open: not admissible; "
-                     "dashed: D = 1)", fontsize="small")
+            _distance_panel(ax, method, study, colours[method])
+        fig.suptitle("Distance to the reference along each family (star: matched; open: not "
+                     "admissible; triangle at the top: never settled; dashed: D = 1)", fontsize="small")
         return fig
     return figures._draw(build)
+
+
+def _distance_panel(ax, method: str, study: dict, colour):
+    """One family's D against its knob (:func:`distance_figure`)."""
+    family, match = study["families"][method], study["matched"][method]
+    rows = sorted(study["searched"][method], key=lambda r: r["value"])
+    finite = [r for r in rows if math.isfinite(r["distance"])]
+    ax.plot([r["value"] for r in finite], [r["distance"] for r in finite], color=colour,
+            linewidth=0.8)
+    for r in finite:
+        ax.plot(r["value"], r["distance"], marker="." if r["searched"] else "o", linestyle="none",
+                markersize=7 if r["searched"] else 6, color=colour,
+                markerfacecolor=colour if r["admissible"] else "white")
+    top = ax.get_xaxis_transform()      # y in axes fraction: the top edge, for D infinite
+    lost = [r for r in rows if not math.isfinite(r["distance"])]
+    if lost:
+        ax.plot([r["value"] for r in lost], [1.0] * len(lost), marker="^", linestyle="none",
+                color=colour, markerfacecolor="white", transform=top, clip_on=False)
+    if match["status"] == "ok":
+        finite_match = math.isfinite(match["distance"])
+        ax.plot(match["value"], match["distance"] if finite_match else 1.0, marker="*",
+                markersize=14, linestyle="none", color=colour, markeredgecolor="k",
+                clip_on=False, **({} if finite_match else {"transform": top}))
+    ax.axhline(1.0, color="0.4", linestyle="--", linewidth=0.8)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(f"{family['knob']} [{family['unit']}]")
+    ax.set_ylabel("D = max(t_s / t_s,ref, acc / acc_ref) [-]")
+    ax.set_title(f"{figures.method_label(method)}: {match['rule'].split(' (')[0]}",
+                 fontsize="small")
 
 
 def bandwidth_summary_figure(study: dict, channel: str = "pitch", amplitude_index: int = 0):

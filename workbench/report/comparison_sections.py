@@ -59,64 +59,76 @@ def pareto_section(study: dict, out_dir) -> Section:
         When ``study`` has no family sweep (:func:`analysis.comparison_figures.pareto_figure`).
     """
     s = Section("Fair comparison: tuning families, Pareto fronts and matched members (claim C3)")
-    grids = sorted({f["grid_points"] for f in study["families"].values()})
-    s.text("Each method is a family indexed by one aggressiveness knob (analysis.tuning), swept over "
-           f"{' or '.join(str(g) for g in grids)} log-spaced values from a member too gentle to settle to "
-           "0.1 deg (or a stated limit of the knob) to one that saturates a surface more than 1 % of the time. "
-           "**Matching rule** (applied by the code): the reference is PT-ADP at its printed parameters. A member is "
-           f"*admissible* when it saturates a surface at most {100 * SATURATION_MAX:g} % of the time (the "
-           "family's own aggressive end) and no surface is in a sustained limit cycle over the last half of the "
-           "run (analysis.limit_cycle: above a 1 Hz high-pass, at least 5 cycles of one period, not decaying, "
-           "amplitude at least 0.05 deg). An admissible member qualifies when its worst t_s(0.1 deg) and steady "
-           "accuracy are no worse than the reference's; the matched member is the least-energy qualifying one. "
-           "When none qualifies it is the admissible member closest by D = max(t_s / t_s,ref, "
-           f"accuracy / accuracy_ref), the least-energy one within {100 * DISTANCE_TIE:g} % of the smallest D "
-           "(when no admissible member settles, the most accurate admissible one). **Search:** the coarse grid, "
-           f"then a pattern search in log knob around the grid's {REFINED_CENTRES} best local minima (no unimodal D "
-           "assumed), every member simulated, never interpolated; "
-           f"{study['runs']} runs in all.")
-    families = [[m, f["knob"], f["unit"], f"{f['range'][0]:g} .. {f['range'][1]:g}", f["grid_points"],
-                 f["max_evaluations"], f["limits"] or "-"] for m, f in study["families"].items()]
-    s.table(["method", "knob", "unit", "range", "grid points", "search budget", "stated limit"], families)
+    s.text(_rule_text(study))
+    families = [[m, f["knob"], f["unit"], f"{f['range'][0]:g} .. {f['range'][1]:g}",
+                 f["grid_points"], f["max_evaluations"], f["limits"] or "-"]
+                for m, f in study["families"].items()]
+    s.table(["method", "knob", "unit", "range", "grid points", "search budget", "stated limit"],
+            families)
     fig = pareto_figure(study)
     figures.save_figure(fig, out_dir / "comparison_pareto.png")
-    s.figure("comparison_pareto.png", "Pareto study: worst t_s(0.1 deg) and steady accuracy against moment energy "
-             "and peak for every family (filled: Pareto member; star: matched; X: printed; diamond: PT-ADP "
-             "printed; open triangle at the top: not settled)")
+    s.figure("comparison_pareto.png", "Pareto study: worst t_s(0.1 deg) and steady accuracy against "
+             "moment energy and peak for every family (filled: Pareto member; star: matched; X: "
+             "printed; diamond: PT-ADP printed; open triangle at the top: not settled)")
     figures.save_figure(distance_figure(study), out_dir / "comparison_distance.png")
-    s.figure("comparison_distance.png", "Distance D to the reference against each baseline's knob, every member "
-             "simulated (circles: grid; dots: search; open: not admissible), the matched member as a star")
+    s.figure("comparison_distance.png", "Distance D to the reference against each baseline's knob, "
+             "every member simulated (circles: grid; dots: search; open: not admissible), the "
+             "matched member as a star")
+    headers = _ROW_HEADERS + ["admissible"]
     rows = [_row("ptadp", "printed (reference)", study["reference"])]
     for method in study["matched"]:
         rows.append(_row(method, "printed", study["printed"][method]))
         m = study["matched"][method]
         rows.append(_row(method, f"matched: {m['rule']} ({m['evaluations']} searched)", m))
-    s.table(_ROW_HEADERS + ["admissible"], [r + [_admissible(row)] for r, row in zip(rows, _members(study))],
+    s.table(headers, [r + [_admissible(row)] for r, row in zip(rows, _members(study))],
             "Each baseline twice: at its printed parameters and at its matched member.")
-    bar_rows = [_row(method, f"at equal {'t_s' if bar == 't_s' else 'accuracy'} alone: {row['rule']}", row)
-                + [_admissible(row)] for method, bars in study.get("bars", {}).items() for bar, row in bars.items()]
+    bar_rows = [_row(method, f"at equal {'t_s' if bar == 't_s' else 'accuracy'} alone: "
+                     f"{row['rule']}", row) + [_admissible(row)]
+                for method, bars in study.get("bars", {}).items() for bar, row in bars.items()]
     if bar_rows:
-        s.table(_ROW_HEADERS + ["admissible"], bar_rows, "Claim C3's baselines at each bar alone: the least-energy "
-                "admissible member no slower than the reference (equal t_s), and the one no less accurate "
-                "(equal accuracy); C3's peak is judged at both.")
+        s.table(headers, bar_rows, "Claim C3's baselines at each bar alone: the least-energy "
+                "admissible member no slower than the reference (equal t_s), and the one no less "
+                "accurate (equal accuracy); C3's peak is judged at both.")
     ratio_rows = []
     for method in study["matched"]:
-        for member, row in (("matched", study["matched"][method]), ("printed", study["printed"][method])):
-            r = ratios(row, study["reference"])
+        for member in ("matched", "printed"):
+            r = ratios(study[member][method], study["reference"])
             ratio_rows.append([method, member, r["peak_moment_Nm"], r["energy_N2m2s"]])
-    s.table(["baseline", "member", "PT-ADP peak / baseline peak", "PT-ADP energy / baseline energy"], ratio_rows,
-            "Worst-channel peak and summed energy; below 1: PT-ADP uses less.")
-    sweep_rows = []
-    for method, family_rows in study["sweeps"].items():
-        for row in family_rows:
-            sweep_rows.append(_row(method, "Pareto" if row.get("pareto") else "dominated", row) + [_admissible(row)])
-    s.table(_ROW_HEADERS + ["admissible"], sweep_rows, "Every grid member (the Pareto data; also in metrics.json, "
+    s.table(["baseline", "member", "PT-ADP peak / baseline peak", "PT-ADP energy / baseline energy"],
+            ratio_rows, "Worst-channel peak and summed energy; below 1: PT-ADP uses less.")
+    sweep_rows = [_row(method, "Pareto" if row.get("pareto") else "dominated", row)
+                  + [_admissible(row)]
+                  for method, family_rows in study["sweeps"].items() for row in family_rows]
+    s.table(headers, sweep_rows, "Every grid member (the Pareto data; also in metrics.json, "
             "studies.comparison.sweeps; the searched members are in studies.comparison.searched).")
     return s
 
 
+def _rule_text(study: dict) -> str:
+    """The matching rule, its admissibility guard and its search, as the section states them."""
+    grids = " or ".join(str(g) for g in sorted({f["grid_points"] for f in study["families"].values()}))
+    return ("Each method is a family indexed by one aggressiveness knob (analysis.tuning), swept "
+            f"over {grids} log-spaced values from a member too gentle to settle to 0.1 deg (or a "
+            "stated limit of the knob) to one that saturates a surface more than 1 % of the time. "
+            "**Matching rule** (applied by the code): the reference is PT-ADP at its printed "
+            "parameters. A member is *admissible* when it saturates a surface at most "
+            f"{100 * SATURATION_MAX:g} % of the time (the family's own aggressive end) and no "
+            "surface is in a sustained limit cycle over the last half of the run "
+            "(analysis.limit_cycle: above a 1 Hz high-pass, at least 5 cycles of one period, not "
+            "decaying, amplitude at least 0.05 deg). An admissible member qualifies when its worst "
+            "t_s(0.1 deg) and steady accuracy are no worse than the reference's; the matched "
+            "member is the least-energy qualifying one. When none qualifies it is the admissible "
+            "member closest by D = max(t_s / t_s,ref, accuracy / accuracy_ref), the least-energy "
+            f"one within {100 * DISTANCE_TIE:g} % of the smallest D (when no admissible member "
+            "settles, the most accurate admissible one). **Search:** the coarse grid, then a "
+            f"pattern search in log knob around the grid's {REFINED_CENTRES} best local minima "
+            "(no unimodal D assumed), every member simulated, never interpolated; "
+            f"{study['runs']} runs in all.")
+
+
 def _members(study: dict) -> list[dict]:
-    """The rows of the members table, in its order: the reference, then each baseline printed and matched."""
+    """The members table's rows in its order: the reference, then each baseline printed and
+    matched."""
     out = [study["reference"]]
     for method in study["matched"]:
         out += [study["printed"][method], study["matched"][method]]
