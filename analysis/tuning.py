@@ -19,14 +19,15 @@ Each range's ends are checked by the tests: the gentle end does not settle to 0.
 end of the paper run, or is a stated limit of the knob; the aggressive end saturates a surface
 more than 1 % of the time, or is a stated limit.
 
-The matching rule (:func:`analysis.member_search.match_member`), applied by the code: the reference is PT-ADP at its
-printed parameters.
+The matching rule, applied by the code (:func:`analysis.member_search.match_member`): the
+reference is PT-ADP at its printed parameters.
 
 * A member is *admissible* when it ran, saturated a surface at most :data:`SATURATION_MAX` of the
   time (the family's own "too aggressive" end) and holds no sustained limit cycle: no control
-  surface has one over the last half of the run by :func:`analysis.limit_cycle.surface_limit_cycles`
-  (a 1 Hz high-pass above the forced response, at least 5 cycles of one period, not decaying,
-  amplitude at least 0.05 deg; the thresholds are :mod:`analysis.limit_cycle`'s).
+  surface has one over the last half of the run by
+  :func:`analysis.limit_cycle.surface_limit_cycles` (a 1 Hz high-pass above the forced response,
+  at least 5 cycles of one period, not decaying, amplitude at least 0.05 deg; the thresholds are
+  :mod:`analysis.limit_cycle`'s).
 * An admissible member *qualifies* when its worst-channel settling time t_s(0.1 deg) and its
   steady accuracy are no worse than the reference's.
 * The matched member is the least-energy qualifying member; when none qualifies, the admissible
@@ -38,18 +39,19 @@ printed parameters.
   0.1 deg within the run (D infinite), the most accurate admissible member; when no member is
   admissible, the closest member, labelled so.
 
-The search (:class:`analysis.member_search.MemberSearch`) assumes neither a unimodal D nor an energy that grows along
-the family. A coarse log-spaced grid over the whole range (the sweep) comes first; then the
-:data:`~analysis.member_search.REFINED_CENTRES` best local minima of the grid (by the rule's own order: qualifying
-members by energy, then admissible ones by D, then admissible ones that never settled by their
-accuracy) are refined together for :data:`~analysis.member_search.SHARED_LEVELS`
-levels of a pattern search in log knob (each level simulates the two midpoints between a centre
-and its neighbours at the current spacing, moves the centre to the best of the three and halves
-the spacing), then the better centre alone, until the spacing is below the tolerance or the
-budget is spent. Every member chosen was simulated; nothing is interpolated. Runs per family:
-the grid's points plus at most ``max_evaluations`` (default :data:`~analysis.member_search.MAX_EVALUATIONS`); each level's
-members are simulated together (:func:`analysis.comparison.comparison_study` runs every family's
-level in one parallel map).
+The search (:class:`analysis.member_search.MemberSearch`) assumes neither a unimodal D nor an
+energy that grows along the family. A coarse log-spaced grid over the whole range (the sweep)
+comes first; then the grid's best local minima (:data:`analysis.member_search.REFINED_CENTRES`,
+by the rule's own order: qualifying members by energy, then admissible ones by D, then
+admissible ones that never settled by their accuracy) are refined together for
+:data:`analysis.member_search.SHARED_LEVELS` levels of a pattern search in log knob (each level
+simulates the two midpoints between a centre and its neighbours at the current spacing, moves
+the centre to the best of the three and halves the spacing), then the better centre alone, until
+the spacing is below the tolerance or the budget is spent. Every member chosen was simulated;
+nothing is interpolated. Runs per family: the grid's points plus at most ``max_evaluations``
+(default :data:`analysis.member_search.MAX_EVALUATIONS`); each level's members are simulated
+together (:func:`analysis.comparison.comparison_study` runs every family's level in one parallel
+map).
 """
 
 from __future__ import annotations
@@ -122,7 +124,9 @@ class Family:
 
     def budget(self, max_evaluations: int) -> int:
         """Most members this family's search simulates for a study allowing ``max_evaluations``."""
-        return max_evaluations if self.max_evaluations is None else min(max_evaluations, self.max_evaluations)
+        if self.max_evaluations is None:
+            return max_evaluations
+        return min(max_evaluations, self.max_evaluations)
 
     def gentler(self, a: float, b: float) -> bool:
         """Is knob value ``a`` gentler than ``b``?"""
@@ -148,7 +152,8 @@ FAMILIES = {
 }
 
 
-def summarise(metrics: dict | None, status: str, message: str = "", limit_cycles: dict | None = None) -> dict:
+def summarise(metrics: dict | None, status: str, message: str = "",
+              limit_cycles: dict | None = None) -> dict:
     """The worst-channel figures of one run that the comparison uses.
 
     Keys: ``status``, ``message``, ``t_s_0.1_s`` (inf: never settled; NaN: diverged),
@@ -173,8 +178,9 @@ def summarise(metrics: dict | None, status: str, message: str = "", limit_cycles
         The row.
     """
     if metrics is None:
-        return {"status": status, "message": message, "t_s_0.1_s": math.nan, "steady_accuracy_deg": math.nan,
-                "peak_moment_Nm": math.nan, "energy_N2m2s": math.nan, "saturation_fraction": math.nan,
+        unknown = ("t_s_0.1_s", "steady_accuracy_deg", "peak_moment_Nm", "energy_N2m2s",
+                   "saturation_fraction")
+        return {"status": status, "message": message, **{key: math.nan for key in unknown},
                 "limit_cycle": None}
     channels = metrics["channels"]
     times = [channels[c]["settling_time_s"]["0.1"] for c in CHANNELS]
@@ -218,8 +224,10 @@ def run_row(method: str, scenario, params: dict) -> dict:
                      surface_limit_cycles(outcome.result))
 
 
-def evaluate_member(family: Family, value: float, scenario, base_params: dict | None = None) -> dict:
-    """Simulate the member at knob ``value`` on ``scenario``: its :func:`summarise` row, with the knob.
+def evaluate_member(family: Family, value: float, scenario,
+                    base_params: dict | None = None) -> dict:
+    """Simulate the member at knob ``value`` on ``scenario``: its :func:`summarise` row, with the
+    knob.
 
     Parameters
     ----------
