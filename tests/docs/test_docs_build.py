@@ -1,8 +1,8 @@
 """The documentation builds with warnings as errors, gallery included, and holds what it promises.
 
-The build runs ``sphinx-build -W`` on a copy of ``docs/`` in a temporary folder (so that a stale
-gallery or API stub in the work tree cannot stand in for a fresh one), with ``HMV_DOCS_QUICK=1``:
-every gallery example runs its short version. The slow test builds the full gallery.
+The quick build (``tests/docs/site.py``: ``sphinx-build -W`` on a copy of ``docs/``, every gallery
+example in its short version) is made once per session by the ``docs_html`` fixture and shared
+by every docs test. The slow test builds the full gallery.
 
 What is checked on the result, beyond the exit status:
 
@@ -18,18 +18,13 @@ What is checked on the result, beyond the exit status:
 from __future__ import annotations
 
 import argparse
-import os
 import re
-import shutil
-import subprocess
-import sys
-import time
+import zlib
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-DOCS = ROOT / "docs"
+from tests.docs.site import DOCS, build
 
 PAGES = ("index", "model", "controller", "baselines", "lmi", "report", "flight_computer", "cli", "adding_controller",
          "api/index", "auto_examples/index")
@@ -56,31 +51,6 @@ LABELS = ("model", "model-states", "model-equations", "model-restoration", "mode
           "cli", "cli-errors", "cli-configuration", "cli-workbench", "cli-report",
           "adding-controller", "adding-controller-interface", "adding-controller-example",
           "adding-controller-register", "adding-controller-checklist", "api", "gallery")
-
-
-def build(tmp: Path, *, quick: bool) -> tuple[Path, float]:
-    """Copy ``docs/`` to ``tmp`` and build it there; the HTML folder and the build's wall time [s]."""
-    source = tmp / "docs"
-    shutil.copytree(DOCS, source, ignore=shutil.ignore_patterns(
-        "_build", "auto_examples", "generated", "sg_execution_times.rst", "__pycache__"))
-    # the tutorial includes a source file of the package by a path relative to docs/; the build
-    # runs in the repository (cwd=ROOT), so the packages are imported from there, never through
-    # this link (whose path changes every run and would miss the compile cache)
-    (tmp / "nonlinear").symlink_to(ROOT / "nonlinear", target_is_directory=True)
-    env = dict(os.environ, MPLBACKEND="Agg")
-    if quick:
-        env["HMV_DOCS_QUICK"] = "1"
-    else:
-        env.pop("HMV_DOCS_QUICK", None)
-    html = tmp / "html"
-    start = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html",
-                           "-d", str(tmp / "doctrees"), str(source), str(html)],
-                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
-    elapsed = time.perf_counter() - start
-    assert proc.returncode == 0, f"sphinx-build -W failed ({proc.returncode}):\n{proc.stderr[-6000:]}"
-    print(f"docs build ({'quick' if quick else 'full'} gallery): {elapsed:.1f} s")
-    return html, elapsed
 
 
 def check_gallery(html: Path) -> None:
@@ -144,12 +114,20 @@ def check_pages(html: Path) -> None:
     assert "|e|" in sliding
 
 
-def test_docs_build_quick(tmp_path):
-    html, _ = build(tmp_path, quick=True)
-    check_pages(html)
-    check_gallery(html)
-    check_cli_reference(html)
-    check_labels(html)
+def test_every_page_and_api_module_page_exists(docs_html):
+    check_pages(docs_html)
+
+
+def test_every_gallery_example_ran(docs_html):
+    check_gallery(docs_html)
+
+
+def test_the_cli_reference_has_every_option(docs_html):
+    check_cli_reference(docs_html)
+
+
+def test_every_mapped_label_exists(docs_html):
+    check_labels(docs_html)
 
 
 @pytest.mark.slow
@@ -164,7 +142,6 @@ def test_label_check_detects_a_missing_label(tmp_path):
     from sphinx.util.inventory import InventoryFile  # noqa: F401  (the check's own reader)
 
     inv = tmp_path / "objects.inv"
-    import zlib
     body = zlib.compress(b"model std:label -1 model.html#$ The vehicle model\n")
     inv.write_bytes(b"# Sphinx inventory version 2\n# Project: x\n# Version: 0\n"
                     b"# The remainder of this file is compressed using zlib.\n" + body)
