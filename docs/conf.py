@@ -38,6 +38,9 @@ extensions = [
     "sphinx.ext.autosummary",
     "sphinx.ext.napoleon",
     "sphinx.ext.mathjax",
+    # MathJax 3 served from the built site (_static/mathjax), not from a CDN: the maths renders
+    # on a network without internet access
+    "sphinx-mathjax-offline",
     "sphinxarg.ext",
     "sphinx_gallery.gen_gallery",
     "plain_docstrings",  # docs/_ext: plain-text formulas in docstrings read as reST
@@ -74,6 +77,8 @@ suppress_warnings = [
 ]
 
 # --- maths --------------------------------------------------------------------
+# the MathJax 3 that sphinx-mathjax-offline copies into _static/mathjax at the end of the build
+mathjax_path = "mathjax/tex-chtml.js"
 mathjax3_config = {
     "tex": {
         "macros": {
@@ -105,6 +110,9 @@ sphinx_gallery_conf = {
     "show_memory": False,
     "capture_repr": ("_repr_html_", "__repr__"),
     "min_reported_time": 1,
+    # the execution-times page loads jQuery and DataTables from CDNs; each example's page gives
+    # its own running time
+    "write_computation_times": False,
 }
 
 # --- HTML ---------------------------------------------------------------------
