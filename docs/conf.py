@@ -62,6 +62,9 @@ autodoc_mock_imports = ["workbench.__main__", "workbench.report.__main__"]
 autosummary_imported_members = False
 autodoc_default_options = {"members": True, "show-inheritance": True, "member-order": "bysource"}
 autodoc_typehints = "description"
+# a signature's types go to the fields the docstring documents, and nowhere else: a class whose
+# Attributes section lists its fields gets no second, undocumented list of parameters
+autodoc_typehints_description_target = "documented"
 autodoc_typehints_format = "short"
 autodoc_preserve_defaults = False
 autodoc_inherit_docstrings = True

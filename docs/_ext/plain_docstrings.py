@@ -11,7 +11,13 @@ docstring, this hook
 * turns a paragraph whose formula continues on a more indented line (``= ...``, ``+ ...``)
   into a literal block (reST would read it as a definition list);
 * turns a section header with a remark in parentheses into a rubric with the remark, so that
-  its body is read as plain text rather than as numpydoc fields.
+  its body is read as plain text rather than as numpydoc fields;
+* joins the names of a field that documents several at once (``A, B, C : ndarray`` under
+  Parameters or Attributes) without spaces, because Sphinx reads a field name with spaces as
+  "type name" (``C`` of type ``A, B,``); a transform puts the spaces back on the page;
+* gives a property or attribute whose docstring's first line holds a colon (``The true
+  vehicle: the nominal model ...``) that line back after napoleon, which reads the text before
+  such a colon as the type (``:type: The true vehicle``).
 
 The docstrings themselves stay plain text, readable with ``help()``.
 """
@@ -20,12 +26,25 @@ from __future__ import annotations
 
 import re
 
+from docutils import nodes
+from sphinx import addnodes
+from sphinx.transforms.post_transforms import SphinxPostTransform
+
 SECTIONS = ("Parameters", "Returns", "Yields", "Raises", "Attributes", "Examples", "Notes",
             "See Also", "Other Parameters", "Methods", "References", "Warns", "Warnings")
 _HEADER = re.compile(r"^(\s*)(" + "|".join(SECTIONS) + r")\s*\((.*)\):?\s*$")
 _UNDERLINE = re.compile(r"^\s*-{3,}\s*$")
 _LIST_ITEM = re.compile(r"^\s*([*+-]|\d+[.)]|#\.|\(\w+\))\s")
 _CONTINUATION = re.compile(r"^\s*[=+*/<>-]\s")
+
+
+#: the numpydoc sections whose entries are fields ``name : type``, one per documented name
+FIELD_SECTIONS = ("Parameters", "Other Parameters", "Attributes", "Keyword Arguments")
+_NAMES = r"\**[A-Za-z_]\w*"
+_MULTI_NAME = re.compile(rf"^(\s*)({_NAMES}(?:\s*,\s*{_NAMES})+)\s*(:.*)?$")
+#: a single colon outside inline literals and roles (what napoleon splits an attribute's line on)
+_CODE_OR_ROLE = re.compile(r"``[^`]*``|:\w+:`[^`]*`|`[^`]*`")
+_SINGLE_COLON = re.compile(r"(?<!:):(?!:)")
 
 
 def _indent(line: str) -> int:
@@ -150,12 +169,77 @@ def _literal_blocks(lines: list[str]) -> list[str]:
     return out
 
 
+def _joined_names(lines: list[str]) -> list[str]:
+    """Entries naming several fields under a field section, their names joined by bare commas."""
+    out: list[str] = []
+    section = None  # the field section being read, and its entries' indentation
+    for i, line in enumerate(lines):
+        following = lines[i + 1] if i + 1 < len(lines) else ""
+        if _UNDERLINE.match(following) and line.strip():
+            section = (line.strip(), _indent(line)) if line.strip() in FIELD_SECTIONS else None
+            out.append(line)
+            continue
+        match = _MULTI_NAME.match(line)
+        if section is not None and match and _indent(line) == section[1]:
+            pad, names, rest = match.groups()
+            out.append(pad + ",".join(n.strip() for n in names.split(",")) + (" " + rest if rest else ""))
+            continue
+        out.append(line)
+    return out
+
+
+def _text_before_colon(what: str, lines: list[str]) -> str | None:
+    """What napoleon will take as the type of a property or attribute (None: nothing)."""
+    if what not in ("attribute", "property", "data") or not lines:
+        return None
+    match = _SINGLE_COLON.search(_CODE_OR_ROLE.sub(lambda m: "x" * len(m.group()), lines[0]))
+    return lines[0][:match.start()].strip() if match else None
+
+
+#: the text before the colon of the first line, per (what, name), between the two hooks
+_BEFORE_COLON: dict[tuple[str, str], str] = {}
+
+
 def process(app, what, name, obj, options, lines):
     """``autodoc-process-docstring`` hook: rewrite ``lines`` in place (see the module docstring)."""
-    lines[:] = _literal_blocks(_continued_formulas(_section_headers(list(lines))))
+    lines[:] = _literal_blocks(_continued_formulas(_section_headers(_joined_names(list(lines)))))
+    before = _text_before_colon(what, lines)
+    if before:
+        _BEFORE_COLON[(what, name)] = before
+
+
+def restore_first_line(app, what, name, obj, options, lines):
+    """After napoleon: a ``:type:`` taken from the first line goes back in front of the line."""
+    before = _BEFORE_COLON.pop((what, name), None)
+    if before is None or f":type: {before}" not in lines:
+        return
+    at = lines.index(f":type: {before}")
+    del lines[at]
+    if at > 0 and not lines[at - 1].strip():
+        del lines[at - 1]
+    first = next((i for i, line in enumerate(lines) if line.strip()), None)
+    if first is None:
+        lines[:] = [f"{before}:"]
+    else:
+        lines[first] = f"{before}: {lines[first].lstrip()}"
+
+
+class SpacedFieldNames(SphinxPostTransform):
+    """Puts the space back after each comma of a field name that documents several names."""
+
+    default_priority = 900
+
+    def run(self, **kwargs) -> None:
+        for field in self.document.findall(nodes.field_body):
+            for strong in field.findall(addnodes.literal_strong):
+                text = strong.astext()
+                if "," in text and ", " not in text:
+                    strong.replace(strong[0], nodes.Text(text.replace(",", ", ")))
 
 
 def setup(app):
     # before napoleon (priority 500), which reads the section headers
     app.connect("autodoc-process-docstring", process, priority=100)
+    app.connect("autodoc-process-docstring", restore_first_line, priority=600)
+    app.add_post_transform(SpacedFieldNames)
     return {"parallel_read_safe": True, "parallel_write_safe": True}

@@ -46,12 +46,23 @@ for s in sweeps_deg:
 # ------------------------------
 # Inputs 0-2 are the moment command, outputs 0-2 the attitude; the pitch channel is
 # input 1, output 1. The actuators add the phase lag that limits any loop's bandwidth.
+# Every phase is drawn on one branch, (-360, 0] deg, which holds this channel's whole range
+# (the rigid body's -180 deg and up to -180 deg more from the actuators): where a lightly damped
+# mode turns the phase by almost 180 deg between two grid frequencies, unwrapping alone cannot
+# tell a lag from a lead, and curves of neighbouring sweeps landed 360 deg apart.
+
+
+def phase_deg(response):
+    """The phase of a frequency response on the branch (-360, 0] deg."""
+    return -np.mod(-np.degrees(np.ravel(response.phase)), 360.0)
+
+
 fig, (ax_mag, ax_ph) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
 for s, (rigid, full) in plants.items():
     for sys, style, tag in ((rigid, "--", "rigid"), (full, "-", "with actuators")):
         resp = control.frequency_response(sys[1, 1], omega)
         ax_mag.loglog(omega, resp.magnitude, style, label=f"{s:g} deg, {tag}")
-        ax_ph.semilogx(omega, np.degrees(np.unwrap(resp.phase)), style)
+        ax_ph.semilogx(omega, phase_deg(resp), style)
 ax_mag.set_ylabel("|phi / u_y| [rad/(N m)]")
 ax_ph.set_ylabel("phase [deg]")
 ax_ph.set_xlabel("frequency [rad/s]")
