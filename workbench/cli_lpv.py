@@ -35,8 +35,6 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from safeio.errors import ConfigError
 from safeio.files import atomic_open
 from workbench.cli_format import examples, names
@@ -231,6 +229,8 @@ def _write_atomic(path: Path, text: str) -> None:
 
 
 def _print_design(design, verification) -> None:
+    import numpy as np
+
     from lpv.verify import agreement_summary
 
     spec = design.spec
@@ -271,6 +271,8 @@ def _print_design(design, verification) -> None:
 
 
 def _margins(args) -> int:
+    import numpy as np
+
     from hmv.registry import REGISTRY, make_controller
     from lpv.margins import linear_margins
     from safeio.errors import unknown_name
