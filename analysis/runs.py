@@ -105,3 +105,42 @@ def cached_controller(name: str, nominal: VehicleModel, params: dict):
             _CONTROLLER_CACHE.clear()
         ctrl = _CONTROLLER_CACHE[key] = make_controller(name, nominal, **params)
     return ctrl
+
+
+def method_runs(scenario, methods, params: dict, progress=None) -> tuple[dict, dict]:
+    """``scenario`` flown by each method in turn (the report's paper runs): results and failures.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario flown; each controller is designed on its vehicle.
+    methods : sequence of str
+        Registered controllers, run in this order.
+    params : dict
+        ``{method: parameters}``; a method without an entry runs with its defaults.
+    progress : callable, optional
+        Called with ``"paper run <method>"`` after each run.
+
+    Returns
+    -------
+    results : dict
+        ``{method: SimResult}`` of the runs that completed (logged at every step).
+    failures : dict
+        ``{method: divergence message}`` of the runs that diverged.
+
+    Raises
+    ------
+    ConfigError
+        When a method's parameters are invalid (:func:`cached_controller`).
+    """
+    results, failures = {}, {}
+    for method in methods:
+        outcome = simulate_quietly(scenario, cached_controller(method, scenario.vehicle,
+                                                               params.get(method) or {}))
+        if outcome.ok:
+            results[method] = outcome.result
+        else:
+            failures[method] = outcome.message
+        if progress is not None:
+            progress(f"paper run {method}")
+    return results, failures

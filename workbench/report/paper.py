@@ -1,4 +1,5 @@
-"""The paper report: the paper runs, and the sections on the comparison, the claims and the options.
+"""The paper report: the paper runs (flown by :func:`analysis.runs.method_runs`), and the sections on
+the comparison, the claims and the options.
 
 The sections on the studies are in :mod:`workbench.report.study_sections`, those on the bandwidth
 and the Monte Carlo study in :mod:`workbench.report.robustness_sections`, those on the fair
@@ -11,9 +12,8 @@ reaches into a controller's internals except through a result's named signals.
 
 from __future__ import annotations
 
-from analysis import paper_studies as studies
 from analysis.metrics import method_metrics
-from analysis.runs import simulate_quietly
+from analysis.runs import method_runs
 from nonlinear.layout import CHANNELS
 from workbench.report.document import Section, fmt
 
@@ -39,41 +39,8 @@ RECONSTRUCTIONS = [
 ]
 
 
-def paper_runs(scenario, methods, params: dict, progress) -> tuple[dict, dict]:
-    """The paper scenario with every method: ``{method: SimResult}`` (diverged: absent).
-
-    Parameters
-    ----------
-    scenario : Scenario
-        The scenario flown (the paper scenario unless configured).
-    methods : sequence of str
-        Registered controllers, run in this order.
-    params : dict
-        ``{method: parameters}``; a method without an entry runs with its defaults.
-    progress : callable
-        Called with ``"paper run <method>"`` after each run.
-
-    Returns
-    -------
-    results : dict
-        ``{method: SimResult}`` of the runs that completed.
-    failures : dict
-        ``{method: divergence message}`` of the runs that diverged.
-
-    Raises
-    ------
-    ConfigError
-        When a method's parameters are invalid (:func:`analysis.paper_studies.controller`).
-    """
-    results, failures = {}, {}
-    for method in methods:
-        outcome = simulate_quietly(scenario, studies.controller(method, scenario.vehicle, params.get(method)))
-        if outcome.ok:
-            results[method] = outcome.result
-        else:
-            failures[method] = outcome.message
-        progress(f"paper run {method}")
-    return results, failures
+#: The paper scenario with every method: the runs are analysis's (:func:`analysis.runs.method_runs`).
+paper_runs = method_runs
 
 
 def _channel_rows(metrics: dict) -> list:
@@ -296,7 +263,7 @@ def metrics_of(results: dict) -> dict:
     Parameters
     ----------
     results : dict
-        ``{method: SimResult}`` (:func:`paper_runs`).
+        ``{method: SimResult}`` (:func:`analysis.runs.method_runs`).
 
     Returns
     -------
