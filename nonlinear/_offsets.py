@@ -4,6 +4,104 @@ Written by ``python -m nonlinear.packed_arrays --write``
 from the declarations in :mod:`nonlinear.packed_arrays`; edit those and run the command again.
 """
 
+# plant state x
+OM = 0
+W = 3
+D1 = 6
+D1D = 7
+D2 = 8
+D2D = 11
+NX = 14
+
+# measurement y
+Y_OM = 0
+Y_W = 3
+Y_D1 = 6
+Y_D1D = 7
+Y_D2 = 8
+Y_OMC = 11
+Y_DOMC = 14
+Y_DDOMC = 17
+Y_D1C = 20
+Y_D1CD = 21
+NY = 22
+
+# guidance command parameters
+R_C0 = 0
+R_AMP = 3
+R_FREQ = 6
+R_PHASE = 9
+R_SW_START = 12
+R_SW_END = 13
+R_SW_T0 = 14
+R_SW_DUR = 15
+NR = 16
+
+# vehicle model parameters p
+P_JF = 0
+P_M0 = 9
+P_M1 = 10
+P_XP = 11
+P_YP = 12
+P_LW = 13
+P_IROD = 14
+P_S0X = 15
+P_S0Z = 16
+P_GRAV = 17
+P_SWEEP_REF = 18
+P_SWEEP_UNIT = 19
+P_VEL = 20
+P_QBAR = 21
+P_SREF = 22
+P_CREF = 23
+P_BREF = 24
+P_HEAD = 25
+P_CLB = 28
+P_CLP = 34
+P_CLR = 40
+P_CM0 = 46
+P_CMQ = 52
+P_CNB = 58
+P_CNP = 64
+P_CNR = 70
+P_KM_SLOPE = 76
+P_DCM0_SLOPE = 77
+P_G0 = 78
+P_GEFF_SLOPE = 81
+P_D2MAX = 82
+P_D2RATE = 83
+P_W2 = 84
+P_Z2 = 85
+P_W1 = 86
+P_Z1 = 87
+P_DAMP = 88
+P_DFREQ = 91
+P_DPHASE = 94
+P_KUS = 97
+P_DUS = 98
+P_ON_AERO = 101
+P_ON_GRAV = 102
+P_ON_DIST = 103
+P_ON_ACT = 104
+P_ALPHA_MIN = 105
+P_ALPHA_MAX = 106
+P_PHI_MAX = 107
+NP = 108
+
+# plant auxiliary outputs
+A_ALPHA = 0
+A_BETA = 1
+A_MB = 2
+A_MG = 5
+A_MSG = 8
+A_D = 11
+A_M = 14
+A_D2C = 17
+A_SAT = 20
+A_VALID = 23
+A_RSAT = 24
+NAUX = 27
+
 # pd: parameters pc
 PD_C_KP = 0
 PD_C_KD = 1

@@ -1,11 +1,14 @@
-"""The controllers' packed arrays, declared once; their offsets are generated into one module.
+"""The packed arrays of compiled code, declared once; their offsets are generated into one module.
 
-Each controller's compiled functions read flat float64 arrays: parameters ``pc``, controller
-states ``xc`` and logged signals ``sig``. Each array is declared here as a
+The simulator, the plant and the controllers' compiled functions read flat float64 arrays: the
+plant state ``x``, the measurement ``y``, the guidance command, the vehicle model ``p``, the
+plant's logged outputs (:mod:`nonlinear.layout` imports their offsets), and each controller's
+parameters ``pc``, states ``xc`` and logged signals ``sig``. Each array is declared here as a
 :class:`~nonlinear.packing.Packing`, and this declaration is the source of truth:
 ``python -m nonlinear.packed_arrays --write`` emits every offset as an explicit ``int`` constant
-into :mod:`nonlinear._offsets` (``<OWNER>_<prefix><key>``, for example ``PTADP_C_PA``), which
-the controllers import by name. ``--check`` exits 1 when that module is stale, and the test
+into :mod:`nonlinear._offsets` (``<OWNER>_<prefix><key>``, for example ``PTADP_C_PA``; the
+layout's without an owner, ``Y_OMC``), which :mod:`nonlinear.layout` and the controllers import
+by name. ``--check`` exits 1 when that module is stale, and the test
 suite checks the same.
 
 The scheduled linear controllers of :mod:`lpv.controllers` declare their arrays here too, beside
@@ -19,7 +22,6 @@ import argparse
 import sys
 from pathlib import Path
 
-from nonlinear import layout as L
 from nonlinear.adp import N_PAPER_BASIS
 from nonlinear.packing import Packing, entries, entry, numbered, render_offsets
 
@@ -28,16 +30,108 @@ OFFSETS_PATH = Path(__file__).with_name("_offsets.py")
 #: The command that writes :data:`OFFSETS_PATH`.
 COMMAND = "python -m nonlinear.packed_arrays --write"
 
+# --- the plant, the guidance and the vehicle model (nonlinear.layout) -----------------------------
+_ANGLES = ("gamma", "phi", "psi")
+_SURFACES = ("a", "e", "r")   # aileron, elevator, rudder
+
+#: plant state x (SI units, angles in rad)
+STATE = Packing("", "NX", (
+    entries("OM", "", _ANGLES, "rad", ""),                      # Omega: roll, pitch, yaw angles
+    entries("W", "", ("p", "q", "r"), "rad/s", ""),             # omega: body rates
+    entry("D1", "delta1", "rad"),                               # sweep angle
+    entry("D1D", "delta1_dot", "rad/s"),                        # sweep rate
+    entries("D2", "delta2", _SURFACES, "rad"),                  # surface deflections
+    entries("D2D", "delta2", [f"{s}_dot" for s in _SURFACES], "rad/s"),   # surface rates
+))
+#: measurement y: the plant's measured states, then the guidance commands
+MEASUREMENT = Packing("Y_", "NY", (
+    entries("OM", "", _ANGLES, "rad", ""), entries("W", "", ("p", "q", "r"), "rad/s", ""),
+    entry("D1", "delta1", "rad"), entry("D1D", "delta1_dot", "rad/s"),
+    entries("D2", "delta2", _SURFACES, "rad"),
+    entries("OMC", "Omega_c", _ANGLES, "rad"), entries("DOMC", "dOmega_c", _ANGLES, "rad/s"),
+    entries("DDOMC", "ddOmega_c", _ANGLES, "rad/s^2"),
+    entry("D1C", "delta1c", "rad"), entry("D1CD", "delta1c_dot", "rad/s"),
+))
+#: guidance command parameters: per attitude channel i,
+#: Omega_c_i(t) = C0[i] + AMP[i] sin(FREQ[i] t + PHASE[i]); the sweep command delta_1c goes
+#: smoothly from SW_START to SW_END over [SW_T0, SW_T0 + SW_DUR]
+REFERENCE = Packing("R_", "NR", (
+    entries("C0", "c0", _ANGLES, "rad"), entries("AMP", "amp", _ANGLES, "rad"),
+    entries("FREQ", "freq", _ANGLES, "rad/s"), entries("PHASE", "phase", _ANGLES, "rad"),
+    entry("SW_START", "sweep_start", "rad"), entry("SW_END", "sweep_end", "rad"),
+    entry("SW_T0", "sweep_t0", "s"), entry("SW_DUR", "sweep_duration", "s"),
+))
+
+
+def _model_block(key: str, size: int = 1):
+    return entry(key) if size == 1 else numbered(key, key.lower(), size)
+
+
+#: vehicle model parameters p (one model: the plant's true one or a controller's nominal one),
+#: packed by :meth:`nonlinear.vehicle.VehicleModel.pack`
+MODEL = Packing("P_", "NP", (
+    # mass properties
+    _model_block("JF", 9),      # fuselage inertia about O, row-major 3x3 [kg m^2]
+    _model_block("M0"),         # fuselage mass [kg]
+    _model_block("M1"),         # one wing's mass [kg]
+    _model_block("XP"),         # wing pivot x [m]
+    _model_block("YP"),         # wing pivot |y| [m]
+    _model_block("LW"),         # pivot-to-wing-centre-of-mass distance [m]
+    _model_block("IROD"),       # one wing's own inertia about its centre of mass, along-span [kg m^2]
+    _model_block("S0X"),        # fuselage centre-of-mass x relative to O [m]
+    _model_block("S0Z"),        # fuselage centre-of-mass z relative to O [m]
+    _model_block("GRAV"),       # gravitational acceleration [m/s^2]
+    _model_block("SWEEP_REF"),  # delta_1 at which the sweep-dependence variable s is 0 [rad]
+    _model_block("SWEEP_UNIT"),  # sweep change for s = 1 [rad]
+    # flight condition (constant-velocity flight)
+    _model_block("VEL"),        # airspeed V [m/s]
+    _model_block("QBAR"),       # dynamic pressure [Pa]
+    _model_block("SREF"),       # reference area [m^2]
+    _model_block("CREF"),       # reference chord [m]
+    _model_block("BREF"),       # reference span [m]
+    _model_block("HEAD", 3),    # velocity direction, inertial frame (unit vector)
+    # aerodynamic coefficients as polynomials in alpha [deg] at the flight Mach,
+    # 6 coefficients each (alpha^0 .. alpha^5), already scaled by mismatch factors
+    *(_model_block(c, 6) for c in ("CLB", "CLP", "CLR", "CM0", "CMQ", "CNB", "CNP", "CNR")),
+    _model_block("KM_SLOPE"),   # k_m = 1 + KM_SLOPE * s
+    _model_block("DCM0_SLOPE"),  # Delta C_m0 = DCM0_SLOPE * s
+    # control surfaces (virtual): moment per axis = G0[i] (1 + GEFF_SLOPE s) delta_2[i]
+    _model_block("G0", 3),      # surface moment gain at s = 0 [N m/rad]
+    _model_block("GEFF_SLOPE"),
+    _model_block("D2MAX"),      # surface deflection limit [rad]
+    _model_block("D2RATE"),     # surface rate limit [rad/s] (inf: off)
+    _model_block("W2"), _model_block("Z2"),  # surface actuator natural frequency [rad/s], damping
+    _model_block("W1"), _model_block("Z1"),  # sweep mechanism natural frequency [rad/s], damping
+    # disturbances: d_ext_i = DAMP sin(DFREQ t + DPHASE) [N m, rad/s, rad]
+    _model_block("DAMP", 3), _model_block("DFREQ", 3), _model_block("DPHASE", 3),
+    _model_block("KUS"),        # unsteady morphing moment gain [N m s/rad]
+    _model_block("DUS", 3),     # its direction per axis
+    # switches (1.0 on, 0.0 off)
+    _model_block("ON_AERO"), _model_block("ON_GRAV"), _model_block("ON_DIST"), _model_block("ON_ACT"),
+    _model_block("ALPHA_MIN"), _model_block("ALPHA_MAX"),  # validity range of the aerodynamic fits [rad]
+    _model_block("PHI_MAX"),    # gimbal-lock guard: |phi| above this stops the run [rad]
+))
+#: plant auxiliary outputs, logged each step (sat_*: deflection command at the limit or rate
+#: limiter active; rate_sat_*: rate limiter active)
+AUX = Packing("A_", "NAUX", (
+    entry("ALPHA", "alpha", "rad"), entry("BETA", "beta", "rad"),
+    entries("MB", "Mb", "xyz", "N m"), entries("MG", "Mg", "xyz", "N m"),
+    entries("MSG", "Msg", "xyz", "N m"), entries("D", "d", "xyz", "N m"),
+    entries("M", "M", "xyz", "N m"), entries("D2C", "delta2c", _SURFACES, "rad"),
+    entries("SAT", "sat", _SURFACES, "1"), entry("VALID", "alpha_valid", "1"),
+    entries("RSAT", "rate_sat", _SURFACES, "1"),
+))
+
 # --- pd: computed-torque PD (nonlinear.controllers.pd) -------------------------------------------
 #: PD's packed parameters pc
 PD_PARAMS = Packing("C_", "NC", (entry("KP", "k_p"), entry("KD", "k_d"),
                                  entry("FL", "feedback_linearisation")))
 #: PD's logged signals sig
-PD_SIGNALS = Packing("S_", "NSIG", (entries("E1", "e1", L.STATE_NAMES[:3], "rad"),))
+PD_SIGNALS = Packing("S_", "NSIG", (entries("E1", "e1", STATE.names[:3], "rad"),))
 
 # --- esoft: ESO-based fault-tolerant controller (nonlinear.controllers.esoft) ----------------------
-_AXES = L.STATE_NAMES[0:3]    # gamma, phi, psi
-_RATES = L.STATE_NAMES[3:6]   # p, q, r
+_AXES = STATE.names[0:3]    # gamma, phi, psi
+_RATES = STATE.names[3:6]   # p, q, r
 
 #: ESOFT's packed parameters pc
 ESOFT_PARAMS = Packing("C_", "NC", (
@@ -66,7 +160,7 @@ ESOFT_SIGNALS = Packing("S_", "NSIG", (
 ))
 
 # --- ptadp: prescribed-time ADP (nonlinear.controllers.ptadp) -------------------------------------
-_CHANNELS = L.STATE_NAMES[:3]   # gamma, phi, psi
+_CHANNELS = STATE.names[:3]   # gamma, phi, psi
 
 #: PT-ADP's packed parameters pc: the gains, then c, Q (row-major), the diagonals of R, A1 and A2
 PTADP_PARAMS = Packing("C_", "NC", (
@@ -92,7 +186,7 @@ PTADP_SIGNALS = Packing("S_", "NSIG", (
 
 # --- lpv: lpv_ref9 and lqr, the scheduled linear controllers (lpv.controllers) -------------------
 #: the scheduled linear controllers' states xc: the integrals of e1
-LPV_STATES = Packing("X_", "NXC", (entries("XI", "xi", L.STATE_NAMES[:3], "rad s"),))
+LPV_STATES = Packing("X_", "NXC", (entries("XI", "xi", STATE.names[:3], "rad s"),))
 #: the scheduled linear controllers' logged signals sig
 LPV_SIGNALS = Packing("S_", "NSIG", (entry("SIGMA", "sigma_meas", "rad"),
                                      entries("UFF", "u_trim", "xyz", "N m"),
@@ -100,6 +194,11 @@ LPV_SIGNALS = Packing("S_", "NSIG", (entry("SIGMA", "sigma_meas", "rad"),
 
 #: Every declared array as (owner, title, packing), in the order of the generated module.
 DECLARED = (
+    ("", "plant state x", STATE),
+    ("", "measurement y", MEASUREMENT),
+    ("", "guidance command parameters", REFERENCE),
+    ("", "vehicle model parameters p", MODEL),
+    ("", "plant auxiliary outputs", AUX),
     ("PD", "pd: parameters pc", PD_PARAMS),
     ("PD", "pd: signals sig", PD_SIGNALS),
     ("ESOFT", "esoft: parameters pc", ESOFT_PARAMS),

@@ -175,8 +175,9 @@ def render_offsets(declared, command: str, source: str) -> str:
     Parameters
     ----------
     declared : sequence of (str, str, Packing)
-        ``(owner, title, packing)``: each constant is named ``<owner>_<constant>`` (``PD_C_KP``)
-        and each packing is introduced by a comment with its title.
+        ``(owner, title, packing)``: each constant is named ``<owner>_<constant>`` (``PD_C_KP``),
+        or ``<constant>`` for the owner ``""``, and each packing is introduced by a comment with
+        its title.
     command : str
         The command that writes the module, named in its header.
     source : str
@@ -198,7 +199,7 @@ def render_offsets(declared, command: str, source: str) -> str:
     for owner, title, packing in declared:
         lines += ["", f"# {title}"]
         for name, value in packing.constants().items():
-            constant = f"{owner}_{name}"
+            constant = f"{owner}_{name}" if owner else name
             if constant in seen:
                 raise ValueError(f"{constant} declared twice")
             seen.add(constant)

@@ -15,11 +15,7 @@ import numpy as np
 from pydantic import BaseModel, Field, model_validator
 
 from nonlinear import layout as L
-# the guards live in nonlinear.guards; their names are read from here too (simulator, stream, results)
-from nonlinear.guards import (G_ALPHA, G_ATTITUDE, G_ATTITUDE_MAX, G_RATES, G_RATES_MAX,  # noqa: F401
-                              GL_FIRST_STEP, GL_FIRST_VALUE, GL_STEPS, GL_WORST_EXCESS, GL_WORST_VALUE,
-                              GUARD_ACTIONS, GUARD_NAMES, GUARD_UNITS, NG, GuardAction, Guards,
-                              guard_limit, guard_message, guard_report)
+from nonlinear.guards import Guards
 from nonlinear.reference import Reference
 from nonlinear.vehicle import DEG, Mismatch, VehicleModel
 from safeio.description import Description, entries
@@ -226,7 +222,7 @@ class Scenario(Description):
         except ConfigError as exc:
             raise ValueError(f"flight_computer: sample_time_s {exc.message} (got {exc.value!r})") from None
         try:
-            self.plant
+            _ = self.plant   # building the plant validates the mismatch
         except ConfigError as exc:
             raise ValueError(f"mismatch: gives an invalid plant (the vehicle with this mismatch): {exc}") from None
         return self
@@ -249,7 +245,7 @@ class Scenario(Description):
 
     @property
     def n_steps(self) -> int:
-        return int(round(self.duration_s / self.dt_s))
+        return round(self.duration_s / self.dt_s)
 
     def initial_state(self) -> np.ndarray:
         """Plant state x(0): attitude, rates, sweep at rest, surfaces at rest."""
@@ -259,7 +255,7 @@ class Scenario(Description):
         x[L.D1] = self.initial_sweep_deg * DEG
         return x
 
-    def replace(self, **fields) -> "Scenario":
+    def replace(self, **fields) -> Scenario:
         """A validated copy with some (possibly nested, as dicts) fields changed.
 
         A bad value is a :class:`~safeio.errors.ConfigError` on ``scenario.<field>``.
@@ -304,7 +300,7 @@ def realistic_flight_computer() -> FlightComputer:
         attitude_quantum_deg=0.001, rate_quantum_deg_s=0.005))
 
 
-def with_realistic_flight_computer(scenario: "Scenario") -> "Scenario":
+def with_realistic_flight_computer(scenario: Scenario) -> Scenario:
     """``scenario`` flown by :func:`realistic_flight_computer` with rate-limited surfaces
     (:data:`REALISTIC_SURFACE_RATE_LIMIT_DEG_S`).
 

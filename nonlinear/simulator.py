@@ -38,6 +38,17 @@ import numpy as np
 from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.controllers.base import Controller
+from nonlinear.guards import (
+    G_ALPHA,
+    G_ATTITUDE,
+    G_RATES,
+    GL_FIRST_VALUE,
+    GUARD_NAMES,
+    GUARD_UNITS,
+    guard_limit,
+    guard_message,
+    guard_report,
+)
 from nonlinear.plant import _aero_angles, allocate, plant_aux, plant_rhs_terms, store_state
 from nonlinear.reference import measure
 from nonlinear.result import SimResult
@@ -52,17 +63,8 @@ from nonlinear.scenario import (
     FC_RATE_QUANTUM,
     FC_SAMPLE_STEPS,
     FC_SENSED,
-    G_ALPHA,
-    G_ATTITUDE,
-    G_RATES,
-    GL_FIRST_VALUE,
-    GUARD_NAMES,
-    GUARD_UNITS,
     FlightComputer,
     Scenario,
-    guard_limit,
-    guard_message,
-    guard_report,
 )
 from nonlinear.stream import Stream, StreamSpec, check_guards, metric_output_terms, stream_sample
 from nonlinear.vehicle import VehicleModel

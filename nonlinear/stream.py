@@ -37,7 +37,7 @@ import numpy as np
 from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.actuators import surface_outputs
-from nonlinear.scenario import (
+from nonlinear.guards import (
     G_ALPHA,
     G_ATTITUDE,
     G_ATTITUDE_MAX,

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 import nonlinear.packed_arrays as declared
+from nonlinear import layout as L
 from nonlinear.packing import Packing, entry, render_offsets
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -35,15 +36,29 @@ def test_the_generated_constants_are_the_declared_offsets():
     spec = importlib.util.spec_from_file_location("generated_offsets", declared.OFFSETS_PATH)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    expected = {f"{owner}_{name}": value for owner, _, packing in declared.DECLARED
-                for name, value in packing.constants().items()}
+    expected = {(f"{owner}_{name}" if owner else name): value
+                for owner, _, packing in declared.DECLARED for name, value in packing.constants().items()}
     generated = {k: v for k, v in vars(module).items() if not k.startswith("__")}
     assert generated == expected
     assert all(type(v) is int for v in generated.values())
 
 
+def test_the_layout_has_every_offset_of_its_arrays():
+    """The layout's arrays are declared without an owner: nonlinear.layout holds each offset."""
+    layout_packings = [packing for owner, _, packing in declared.DECLARED if owner == ""]
+    assert [p.size_name for p in layout_packings] == ["NX", "NY", "NR", "NP", "NAUX"]
+    for packing in layout_packings:
+        for name, value in packing.constants().items():
+            assert getattr(L, name) == value and name in L.__all__
+    assert (L.STATE_NAMES, L.AUX_NAMES) == (declared.STATE.names, declared.AUX.names)
+
+
 def test_known_offsets():
-    """Hand-counted offsets: PD's three gains; PT-ADP's A1 after 15 gains, c (3), Q (9) and R (3)."""
+    """Hand-counted offsets: PD's three gains; PT-ADP's A1 after 15 gains, c (3), Q (9) and R (3);
+    the measurement's commands after the 11 measured states; the aerodynamic fits after the 28
+    mass and flight-condition entries (JF 9, 16 scalars, HEAD 3)."""
+    assert (L.Y_OMC, L.Y_D1CD, L.NY) == (11, 21, 22)
+    assert L.P_CLB == 9 + 16 + 3 and L.P_SIZES["CLB"] == 6
     assert declared.PD_PARAMS.constants() == {"C_KP": 0, "C_KD": 1, "C_FL": 2, "NC": 3}
     assert declared.PTADP_PARAMS.offsets["A1"] == 15 + 3 + 9 + 3
     assert declared.PTADP_PARAMS.size == 30 + 2 * 15

@@ -1,0 +1,33 @@
+"""pyflakes finds nothing in the packages.
+
+Each checker is first shown to report an undefined name and an unused import in a small file,
+so that an empty report means a clean package and not a checker that did not run.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("safeio", "nonlinear", "lpv", "hmv", "analysis", "workbench")
+FLAWED = "import os\n\n\ndef f():\n    return undefined_name\n"
+
+
+def pyflakes(*paths) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "pyflakes", *map(str, paths)], cwd=ROOT,
+                          capture_output=True, text=True, check=False)
+
+
+def test_pyflakes_reports_a_flawed_file(tmp_path):
+    flawed = tmp_path / "flawed.py"
+    flawed.write_text(FLAWED)
+    out = pyflakes(flawed)
+    assert out.returncode == 1
+    assert "'os' imported but unused" in out.stdout and "undefined name 'undefined_name'" in out.stdout
+
+
+def test_pyflakes_finds_nothing_in_the_packages():
+    out = pyflakes(*PACKAGES)
+    assert (out.returncode, out.stdout + out.stderr) == (0, "")
