@@ -129,7 +129,7 @@ def located_energy(result, split_s: float, cut_rad_s: float = CUT_RAD_S) -> dict
 
 
 def _located_point(job, scenario, split_s, cut_rad_s):
-    label, method, params = job
+    _label, method, params = job
     outcome = simulate_quietly(scenario, cached_controller(method, scenario.vehicle, params))
     return located_energy(outcome.result, split_s, cut_rad_s) if outcome.ok else None
 

@@ -11,8 +11,14 @@ import math
 
 from analysis.ablation import NO_SINGLE_FACTOR
 from analysis.bandwidth_claim import bandwidth_claim, bandwidth_guideline
-from analysis.claim_settings import (CLAIM_BASIS, SETTING_MATCHED, SETTING_NOMINAL,
-                                     SETTING_SWEEP_HELD, SETTING_WITH_SWEEP, montecarlo_verdict)
+from analysis.claim_settings import (
+    CLAIM_BASIS,
+    SETTING_MATCHED,
+    SETTING_NOMINAL,
+    SETTING_SWEEP_HELD,
+    SETTING_WITH_SWEEP,
+    montecarlo_verdict,
+)
 from nonlinear.layout import CHANNELS
 
 

@@ -18,7 +18,8 @@ import math
 import numpy as np
 from pydantic import Field, model_validator
 
-from nonlinear import aero, layout as L
+from nonlinear import aero
+from nonlinear import layout as L
 from nonlinear.atmosphere import G0, standard_atmosphere
 from safeio.description import Description, entries
 
@@ -49,7 +50,7 @@ class Mismatch(Description):
     Cn_r: float = Field(1.0, ge=-10.0, le=10.0, description="C_n yaw-damping factor [-]")
 
     @classmethod
-    def paper(cls) -> "Mismatch":
+    def paper(cls) -> Mismatch:
         """The paper scenario's mismatch (:ref:`model-mismatch`): plant C_m_alpha +20 %, effectiveness -10 %, J +5 %."""
         return cls(inertia=1.05, Cm_alpha=1.2, effectiveness=0.9)
 
@@ -153,11 +154,11 @@ class VehicleModel(Description):
         factor = self.mismatch.inertia
         return factor * total - self.wing_inertia(self.sweep0_deg * DEG)
 
-    def replace(self, **fields) -> "VehicleModel":
+    def replace(self, **fields) -> VehicleModel:
         """A validated copy with some fields changed (a bad value is a ConfigError on ``vehicle.<field>``)."""
         return self._validated({**self.model_dump(), **fields}, "vehicle")
 
-    def with_mismatch(self, mismatch: Mismatch) -> "VehicleModel":
+    def with_mismatch(self, mismatch: Mismatch) -> VehicleModel:
         """The plant that differs from this nominal model by ``mismatch``."""
         return self.replace(mismatch=mismatch.model_dump())
 

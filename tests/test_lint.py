@@ -1,4 +1,4 @@
-"""pyflakes finds nothing in the packages.
+"""pyflakes and ruff (its default rule set, pyproject.toml) find nothing in the packages.
 
 Each checker is first shown to report an undefined name and an unused import in a small file,
 so that an empty report means a clean package and not a checker that did not run.
@@ -30,4 +30,23 @@ def test_pyflakes_reports_a_flawed_file(tmp_path):
 
 def test_pyflakes_finds_nothing_in_the_packages():
     out = pyflakes(*PACKAGES)
+    assert (out.returncode, out.stdout + out.stderr) == (0, "")
+
+
+def ruff(*paths) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "ruff", "check", "--no-cache", "--quiet",
+                           "--config", str(ROOT / "pyproject.toml"), *map(str, paths)],
+                          cwd=ROOT, capture_output=True, text=True, check=False)
+
+
+def test_ruff_reports_a_flawed_file(tmp_path):
+    flawed = tmp_path / "flawed.py"
+    flawed.write_text(FLAWED)
+    out = ruff(flawed)
+    assert out.returncode == 1
+    assert "F401" in out.stdout and "F821" in out.stdout
+
+
+def test_ruff_finds_nothing_in_the_packages():
+    out = ruff(*PACKAGES)
     assert (out.returncode, out.stdout + out.stderr) == (0, "")

@@ -56,6 +56,7 @@ from pydantic import BeforeValidator
 from safeio.description import Description, FieldRow, range_text
 from safeio.errors import ConfigError
 
+
 @dataclass(frozen=True)
 class EntryBounds:
     """Bounds on every entry of a vector parameter (read by :func:`~safeio.description.field_table`).

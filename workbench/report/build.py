@@ -15,19 +15,24 @@ import numpy as np
 from pydantic import ValidationError
 from tqdm import tqdm
 
-from analysis import paper_figures, paper_studies as studies
+from analysis import paper_figures
+from analysis import paper_studies as studies
 from analysis.ablation import c2_ablation
 from analysis.backends import parallel_map
 from analysis.claim_settings import withhold
 from analysis.claims import claims
 from analysis.lemma1 import lemma1_study
-from analysis.montecarlo_tables import (MONTECARLO_SETTING, montecarlo_claim_fractions,
-                                        montecarlo_percentiles)
+from analysis.montecarlo_tables import (
+    MONTECARLO_SETTING,
+    montecarlo_claim_fractions,
+    montecarlo_percentiles,
+)
 from analysis.progress import progress_mode, stage_line
 from analysis.trim import scenario_trim, trim_check
 from safeio.description import validation_error
 from workbench.config import controller_params, scenario_from_config
-from workbench.report import comparison_sections as fair, paper, robustness_sections, study_sections
+from workbench.report import comparison_sections as fair
+from workbench.report import paper, robustness_sections, study_sections
 from workbench.report.document import Section, to_html, to_markdown
 from workbench.report.output import atomic_folder, check_target, write_csv, write_json, write_toml
 from workbench.report.settings import ReportSettings
@@ -35,10 +40,10 @@ from workbench.report.settings import ReportSettings
 TITLE = "Adaptive prescribed-time agile control for hypersonic morphing vehicles: reproduction report"
 PAPER = "Adaptive Prescribed-Time Agile Control for Hypersonic Morphing Vehicles"
 REFERENCES = [
-    "[9] Wang et al.: regional LPV state-feedback controllers designed by LMIs, switched with overlap on the "
-    "sweep angle (here `lpv_ref9`).",
-    "[13] Zhang et al.: extended state observers with finite-time control, for a variable-sweep vehicle "
-    "(here `esoft`).",
+    ("[9] Wang et al.: regional LPV state-feedback controllers designed by LMIs, switched with overlap "
+     "on the sweep angle (here `lpv_ref9`)."),
+    ("[13] Zhang et al.: extended state observers with finite-time control, for a variable-sweep "
+     "vehicle (here `esoft`)."),
 ]
 _PACKAGES = ("hmv-workbench", "numpy", "scipy", "control", "cvxpy", "clarabel", "numba", "matplotlib", "jinja2")
 #: the baselines matched against PT-ADP (each has a tuning family, analysis.tuning)
@@ -56,7 +61,7 @@ def _versions() -> dict:
             out[name] = None
     try:
         rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                             cwd=Path(__file__).resolve().parent, timeout=5)
+                             cwd=Path(__file__).resolve().parent, timeout=5, check=False)
         out["git_revision"] = rev.stdout.strip() or None
     except (OSError, subprocess.SubprocessError):
         out["git_revision"] = None
@@ -322,8 +327,8 @@ def _fair_comparison(scenario, settings, params, metrics, workers, bar, T_c) -> 
     from analysis.claims import BASELINES
     from analysis.comparison import comparison_study
     from analysis.flight_computer_runs import realistic_comparison
-    from analysis.runs import cached_controller
     from analysis.margins_table import margins_table
+    from analysis.runs import cached_controller
     from lpv.sweep_rate_study import certified_sweep_study
 
     out = {"comparison": None, "energy_located": None}
