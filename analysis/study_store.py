@@ -37,7 +37,7 @@ import pandas as pd
 
 from analysis.study_definition import code_identity
 from safeio.errors import ConfigError
-from safeio.files import atomic_open, remove_stale_temporaries
+from safeio.files import atomic_open, is_temporary_name, remove_stale_temporaries
 
 #: the name of a part file the store wrote (other names in ``parts/`` are left alone)
 _PART = re.compile(r"^part-(\d{6,})\.parquet$")
@@ -125,16 +125,31 @@ class StudyStore:
         if root.exists() and not root.is_dir():
             raise ConfigError("out", "must be a folder", str(root))
         meta = root / "study.json"
-        if force:
-            return
-        if (meta.exists() or meta.is_symlink()) and not meta.is_file():
+        damaged_meta = (meta.exists() or meta.is_symlink()) and not meta.is_file()
+        if damaged_meta and not force:
             raise _damaged(meta, "is not a regular file")
-        if not meta.is_file():
-            foreign = [name for name in StudyStore.FILES if (root / name).exists()]
-            if foreign:
-                raise ConfigError("out", f"{root} holds {', '.join(foreign)} but no study.json: no study of "
-                                         "the workbench wrote them; use --force to replace them or choose "
-                                         "another folder")
+        if not (meta.is_file() or damaged_meta):
+            # without study.json, files of the study's names are the user's: never replaced
+            theirs = [name for name in StudyStore.FILES if (root / name).exists() or (root / name).is_symlink()]
+            if theirs:
+                raise ConfigError("out", f"{root} holds {', '.join(theirs)} but no study.json: no study of "
+                                         "the workbench wrote them, and it never replaces them (not even with "
+                                         "--force); move them or choose another folder")
+            others = StudyStore._foreign_entries(root)
+            if others and not force:
+                raise ConfigError("out", f"{root} holds files the workbench did not write "
+                                         f"({', '.join(others[:5])}{' ...' if len(others) > 5 else ''}); use "
+                                         "--force to write the study beside them (they are left as they are) "
+                                         "or choose another folder")
+            return
+        parts = root / "parts"
+        strays = sorted(p.name for p in parts.iterdir() if not _PART.match(p.name)
+                        and not is_temporary_name(p.name)) if parts.is_dir() else []
+        if strays:
+            # a forced run replaces parts/ whole: a file of the user's in it would go with it
+            raise ConfigError("out", f"{parts} holds files the workbench did not write ({', '.join(strays[:5])}); "
+                                     "move them out of it or choose another folder")
+        if force:
             return
         try:
             saved = json.loads(meta.read_bytes().decode("utf-8"))
@@ -153,6 +168,14 @@ class StudyStore:
             raise ConfigError("out", f"{root} holds runs made by {made}, this is hmv-workbench {now['version']} "
                                      f"with sources {now['sources']}: resuming would mix their rows; use "
                                      "--force to replace them or choose another folder")
+
+    @staticmethod
+    def _foreign_entries(root: Path) -> list[str]:
+        """Names in ``root`` that no study store writes (its files, lock, stage and temporaries)."""
+        if not root.is_dir():
+            return []
+        own = set(StudyStore.FILES) | {".lock", StudyStore.STAGE}
+        return sorted(p.name for p in root.iterdir() if p.name not in own and not is_temporary_name(p.name))
 
     def read(self) -> pd.DataFrame:
         """Every row saved so far (merged table and parts; duplicates possible).

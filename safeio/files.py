@@ -234,6 +234,21 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def is_temporary_name(name: str) -> bool:
+    """Whether ``name`` is the name of a writer's temporary file (:func:`temporary_name`).
+
+    Parameters
+    ----------
+    name : str
+        A file name (no folder).
+
+    Returns
+    -------
+    bool
+    """
+    return _TEMPORARY.match(name) is not None
+
+
 def remove_stale_temporaries(folder) -> list[Path]:
     """Delete the temporary files and folders in ``folder`` whose writer process is gone.
 

@@ -27,11 +27,38 @@ def study():
     return make_study(SHORT, ["pd"], runs=2, seed=3, distributions={"mismatch.inertia": "uniform:0.9:1.1"})
 
 
-def test_a_users_results_csv_is_not_replaced(tmp_path, study):
+@pytest.mark.parametrize("force", [False, True])
+def test_a_users_results_csv_is_not_replaced_even_with_force(tmp_path, study, force):
     (tmp_path / "results.csv").write_text("my own table\n")
-    with pytest.raises(ConfigError, match="holds results.csv but no study.json.*--force"):
-        run_study(study, backend="serial", out=tmp_path)
+    with pytest.raises(ConfigError, match="holds results.csv but no study.json.*not even with --force"):
+        run_study(study, backend="serial", out=tmp_path, force=force)
     assert (tmp_path / "results.csv").read_text() == "my own table\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results.csv"]
+
+
+def test_a_folder_of_the_users_files_needs_force_and_keeps_them(tmp_path, study):
+    (tmp_path / "notes.txt").write_text("mine\n")
+    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / "x.csv").write_text("1\n")
+    with pytest.raises(ConfigError, match=r"holds files the workbench did not write \(data, notes.txt\); use "
+                                          r"--force to write the study beside them"):
+        run_study(study, backend="serial", out=tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["data", "notes.txt"]
+    run_study(study, backend="serial", out=tmp_path, force=True)
+    assert (tmp_path / "notes.txt").read_text() == "mine\n" and (tmp_path / "data" / "x.csv").read_text() == "1\n"
+    # the folder now holds a study: resuming it needs no --force, and the user's files stay
+    run_study(study, backend="serial", out=tmp_path)
+    assert (tmp_path / "notes.txt").read_text() == "mine\n"
+
+
+@pytest.mark.parametrize("force", [False, True])
+def test_a_users_file_inside_parts_is_never_swept_away(tmp_path, study, force):
+    run_study(study, backend="serial", out=tmp_path)
+    (tmp_path / "parts" / "keep.txt").write_text("mine\n")
+    other = make_study(SHORT, ["pd"], runs=2, seed=4, distributions={"mismatch.inertia": "uniform:0.9:1.1"})
+    with pytest.raises(ConfigError, match=r"parts holds files the workbench did not write \(keep.txt\)"):
+        run_study(other, backend="serial", out=tmp_path, force=force)
+    assert (tmp_path / "parts" / "keep.txt").read_text() == "mine\n"
 
 
 def test_a_second_writer_is_refused_while_the_first_holds_the_folder(tmp_path, study):
