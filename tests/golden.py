@@ -27,8 +27,8 @@ can be checked against, each a necessary condition of it:
 * the sum of each block of ``STRIDE`` consecutive samples, within ``n * tol`` for a block of
   ``n`` samples (``tol`` the per-sample bound above). A sample anywhere that moves by ``d`` moves
   its block's sum by ``d``: a relative change of 1e-6 of a sample whose magnitude is at least
-  ``STRIDE * rtol / 1e-6`` of ``S`` (5 %; 50 % for ``lpv_ref9``) is caught. (A relative change of 1e-6 of a
-  sample below 0.1 % of ``S`` is within the criterion itself.);
+  ``STRIDE * rtol / 1e-6`` of ``S`` (5 %; 50 % for ``lpv_ref9``) is caught. (A relative
+  change of 1e-6 of a sample below 0.1 % of ``S`` is within the criterion itself.);
 * the full-length sum (within ``N * tol``), sum of squares (within ``N * tol * (2 S + tol)``)
   and largest magnitude (within ``tol``), and the number of samples (exactly).
 
@@ -97,8 +97,8 @@ LMI_DESIGNED = {"lpv_ref9"}
 #: the subsampling stride of the stored samples and the length of a summed block [samples]
 STRIDE = 50
 #: keys that record how long something took, not what it computed (any key ending in time_s is too)
-TIME_KEYS = {"time_s", "wall_time_s", "solve_time_s", "setup_time_s", "solve_s", "compile_s", "times_s",
-             "timings_s", "verify_time_s"}
+TIME_KEYS = {"time_s", "wall_time_s", "solve_time_s", "setup_time_s", "solve_s", "compile_s",
+             "times_s", "timings_s", "verify_time_s"}
 #: keys that record where and whether a result came from the design cache, not what it is
 CACHE_KEYS = {"cache", "from_cache"}
 
@@ -116,7 +116,10 @@ def signal_summary(x: np.ndarray) -> dict[str, np.ndarray]:
 
 def compare_signal(name: str, x: np.ndarray, ref: dict[str, np.ndarray],
                    rtol: float = RTOL_SIGNAL) -> list[str]:
-    """Where ``x`` violates the signal criterion against its stored reference ``ref`` (empty: passes)."""
+    """Where ``x`` violates the signal criterion against its stored reference ``ref``.
+
+    An empty list: it passes. ``rtol`` is relative to the signal's scale (the module docstring).
+    """
     x = np.asarray(x, dtype=np.float64)
     n_ref, sum_ref, sq_ref, scale = (float(v) for v in ref["summary"])
     if x.size != int(n_ref):
@@ -138,7 +141,8 @@ def compare_signal(name: str, x: np.ndarray, ref: dict[str, np.ndarray],
                         f"{block_err[b]:.3g} > {lengths[b] * tol:.3g}")
     n = x.size
     for what, now, was, bound in (("sum", x.sum(), sum_ref, n * tol),
-                                  ("sum of squares", np.dot(x, x), sq_ref, n * tol * (2 * scale + tol)),
+                                  ("sum of squares", np.dot(x, x), sq_ref,
+                                   n * tol * (2 * scale + tol)),
                                   ("max |x|", np.abs(x).max(initial=0.0), scale, tol)):
         if abs(now - was) > bound:
             failures.append(f"{name}: {what} off by {abs(now - was):.3g} > {bound:.3g}")
@@ -146,7 +150,7 @@ def compare_signal(name: str, x: np.ndarray, ref: dict[str, np.ndarray],
 
 
 def paper_runs(**gains) -> dict:
-    """``{controller: SimResult}`` of the paper scenario; ``gains`` override one controller's defaults.
+    """``{controller: SimResult}`` of the paper scenario; ``gains`` override controllers' defaults.
 
     ``gains`` maps a controller name to its keyword parameters (``{"pd": {"k_p": 4.0}}``).
     """
@@ -187,10 +191,12 @@ def load_signals(path: Path = SIGNALS) -> dict[str, dict[str, dict[str, np.ndarr
 def compare_run(controller: str, signals: dict[str, np.ndarray], reference: dict) -> list[str]:
     """Every violation of one controller's signals against its reference (missing or extra too)."""
     failures = [f"{controller}: signal {s} missing" for s in sorted(set(reference) - set(signals))]
-    failures += [f"{controller}: signal {s} not in the reference" for s in sorted(set(signals) - set(reference))]
+    failures += [f"{controller}: signal {s} not in the reference"
+                 for s in sorted(set(signals) - set(reference))]
     rtol = RTOL_METRIC if controller in LMI_DESIGNED else RTOL_SIGNAL
     for signal in sorted(set(signals) & set(reference)):
-        failures += compare_signal(f"{controller}.{signal}", signals[signal], reference[signal], rtol)
+        failures += compare_signal(f"{controller}.{signal}", signals[signal], reference[signal],
+                                   rtol)
     return failures
 
 
@@ -247,7 +253,8 @@ def compare_json(now, ref, path: str = "$") -> list[str]:
         for k in sorted(set(ref) & set(now)):
             if k in RESIDUAL_KEYS and _is_number(ref[k]) and _is_number(now[k]):
                 if not abs(now[k] - ref[k]) <= ATOL_RESIDUAL:
-                    failures.append(f"{path}.{k}: {now[k]!r}, reference {ref[k]!r} (> {ATOL_RESIDUAL:g} apart)")
+                    failures.append(f"{path}.{k}: {now[k]!r}, reference {ref[k]!r} "
+                                    f"(> {ATOL_RESIDUAL:g} apart)")
                 continue
             failures += compare_json(now[k], ref[k], f"{path}.{k}")
         return failures
@@ -257,12 +264,17 @@ def compare_json(now, ref, path: str = "$") -> list[str]:
             return [f"{path}: shape or type differs from the reference"]
         mags = [abs(v) for v in numbers if math.isfinite(v)]
         scale = max(mags, default=0.0)
-        bad = [i for i, (a, b) in enumerate(zip(_flat_numbers(now), numbers)) if not _close(a, b, scale)]
-        return [f"{path}: {len(bad)} of {len(numbers)} numbers differ (first at flat index {bad[0]})"] if bad else []
+        pairs = zip(_flat_numbers(now), numbers)
+        bad = [i for i, (a, b) in enumerate(pairs) if not _close(a, b, scale)]
+        if bad:
+            return [f"{path}: {len(bad)} of {len(numbers)} numbers differ "
+                    f"(first at flat index {bad[0]})"]
+        return []
     if isinstance(ref, list):
         if not isinstance(now, list) or len(now) != len(ref):
             return [f"{path}: not a list of {len(ref)}"]
-        return [f for i, (a, b) in enumerate(zip(now, ref)) for f in compare_json(a, b, f"{path}[{i}]")]
+        return [f for i, (a, b) in enumerate(zip(now, ref))
+                for f in compare_json(a, b, f"{path}[{i}]")]
     if isinstance(ref, float) and _is_number(now):
         return [] if _close(now, ref, abs(ref) if math.isfinite(ref) else 0.0) \
             else [f"{path}: {now!r}, reference {ref!r}"]
@@ -284,7 +296,7 @@ def design_json() -> dict:
 
 
 def study_table() -> dict:
-    """The seeded study table as ``{"columns": [...], "data": {column: values}}`` (no wall times)."""
+    """The seeded study table, ``{"columns": [...], "data": {column: values}}``, no wall times."""
     from analysis.study import DEFAULT_UNCERTAINTY, make_study, run_study
 
     study = make_study("paper", ("pd", "lqr"), distributions=DEFAULT_UNCERTAINTY, runs=3, seed=7)

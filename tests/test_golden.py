@@ -2,7 +2,8 @@
 
 ``tests/golden.py`` states the tolerances (1e-9 of each signal's scale, 1e-8 on certificates and
 metrics and on the signals of the LMI-designed controller, 1e-9 absolute on a solver's residual),
-what is stored, what cross-version variation they absorb, and how to regenerate the references. The comparisons are trusted because they fail
+what is stored, what cross-version variation they absorb, and how to regenerate the references.
+The comparisons are trusted because they fail
 where they must: a 1e-6 relative change of one signal sample (on the stored stride or between
 two stored samples), of one designed gain or of one study metric fails, a 1e-12 change passes, and
 a real run of the PD controller with its proportional gain changed by 1e-6 relative fails.
@@ -48,7 +49,8 @@ def test_paper_runs_match_the_reference(runs, signal_reference):
     assert sorted(runs) == sorted(signal_reference) == sorted(golden.PAPER_CONTROLLERS)
     failures = []
     for controller, result in runs.items():
-        failures += golden.compare_run(controller, golden.run_signals(result), signal_reference[controller])
+        failures += golden.compare_run(controller, golden.run_signals(result),
+                                       signal_reference[controller])
     assert failures == [], "\n".join(failures[:40])
 
 
@@ -147,18 +149,20 @@ def test_a_design_gain_changed_fails_only_beyond_the_tolerance(design_reference,
                             f"{changed['regions'][0]['synthesis']['K'].index(row) * 9 + j})"]
 
 
+def _synthesis(design: dict) -> dict:
+    return design["regions"][0]["synthesis"]
+
+
 @pytest.mark.parametrize("change, fails", [
     (lambda d: d.update(certified=not d["certified"]), True),                 # a bool
-    (lambda d: d["regions"][0]["synthesis"].update(status="optimal_inaccurate"), True),  # a string
-    (lambda d: d["regions"][0]["synthesis"].update(n_solves=d["regions"][0]["synthesis"]["n_solves"] + 1),
-     True),                                                                   # an integer
+    (lambda d: _synthesis(d).update(status="optimal_inaccurate"), True),      # a string
+    (lambda d: _synthesis(d).update(n_solves=_synthesis(d)["n_solves"] + 1), True),  # an integer
     (lambda d: d["regions"].pop(), True),                                     # a list's length
     (lambda d: d["spec"].pop("strict"), True),                                # a missing key
-    (lambda d: d.update(from_cache=True), True),      # a key the reference has not
-    (lambda d: d["regions"][0]["synthesis"].update(residual=d["regions"][0]["synthesis"]["residual"] + 2e-9),
-     True),                                                # a residual beyond its absolute bound
-    (lambda d: d["regions"][0]["synthesis"].update(residual=d["regions"][0]["synthesis"]["residual"] * 1.4),
-     False),                                               # a residual's rounding-level change
+    (lambda d: d.update(from_cache=True), True),                  # a key the reference has not
+    # a residual beyond its absolute bound, and a rounding-level change of one
+    (lambda d: _synthesis(d).update(residual=_synthesis(d)["residual"] + 2e-9), True),
+    (lambda d: _synthesis(d).update(residual=_synthesis(d)["residual"] * 1.4), False),
     (lambda d: None, False),
 ])
 def test_the_design_comparison_is_exact_on_everything_but_floats(design_reference, change, fails):

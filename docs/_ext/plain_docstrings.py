@@ -182,7 +182,8 @@ def _joined_names(lines: list[str]) -> list[str]:
         match = _MULTI_NAME.match(line)
         if section is not None and match and _indent(line) == section[1]:
             pad, names, rest = match.groups()
-            out.append(pad + ",".join(n.strip() for n in names.split(",")) + (" " + rest if rest else ""))
+            joined = ",".join(n.strip() for n in names.split(","))
+            out.append(pad + joined + (" " + rest if rest else ""))
             continue
         out.append(line)
     return out

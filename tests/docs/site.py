@@ -68,7 +68,8 @@ def external_loads(text: str) -> list[str]:
             if not _EXTERNAL.match(url):
                 continue
             if tag.lower() == "link":
-                rels = set((_REL.search(attrs).group(1) if _REL.search(attrs) else "").lower().split())
+                rel = _REL.search(attrs)
+                rels = set((rel.group(1) if rel else "").lower().split())
                 if rels and rels <= _PASSIVE_REL:
                     continue
             found.append(f"<{tag.lower()} {name}={url}>")

@@ -42,7 +42,8 @@ def _text(fragment: str) -> str:
 
 
 def api_pages(html: Path) -> dict[str, str]:
-    return {p.stem: p.read_text(encoding="utf-8") for p in (html / "api" / "generated").glob("*.html")}
+    folder = html / "api" / "generated"
+    return {p.stem: p.read_text(encoding="utf-8") for p in folder.glob("*.html")}
 
 
 # --- several names in one entry ---------------------------------------------------------------
@@ -71,7 +72,8 @@ def test_entries_naming_several_fields_show_every_name_and_the_type(docs_html):
 # --- a property's first line ------------------------------------------------------------------
 
 def colon_properties() -> dict[str, list[str]]:
-    """``{module: [first line]}`` of the public properties whose first docstring line has a colon."""
+    """``{module: [first line]}`` of the public properties whose docstring's first line has a
+    colon."""
     out: dict[str, list[str]] = {}
     for package in PACKAGES:
         for info in pkgutil.walk_packages(importlib.import_module(package).__path__, package + "."):
@@ -96,7 +98,8 @@ def garbled_properties(page: str) -> list[str]:
     that starts in lower case (the text after the colon).
     """
     out = []
-    for match in re.finditer(r'<dl class="py property">\s*<dt[^>]*id="([^"]+)"(.*?)</dd></dl>', page, re.DOTALL):
+    entry = re.compile(r'<dl class="py property">\s*<dt[^>]*id="([^"]+)"(.*?)</dd></dl>', re.DOTALL)
+    for match in entry.finditer(page):
         name, body = match.groups()
         description = re.search(r"<dd><p>(.*?)</p>", body, re.DOTALL)
         kinds = [_text(b) for label, b in _FIELD.findall(body) if label == "Type"]
@@ -108,7 +111,8 @@ def garbled_properties(page: str) -> list[str]:
 
 def test_the_property_check_fails_on_the_garbled_shape():
     page = ('<dl class="py property">\n<dt class="sig" id="m.Scenario.plant">plant</dt>\n'
-            '<dd><p>the nominal model with the mismatch applied.</p>\n<dl class="field-list simple">\n'
+            '<dd><p>the nominal model with the mismatch applied.</p>\n'
+            '<dl class="field-list simple">\n'
             '<dt class="field-odd">Type<span class="colon">:</span></dt>\n'
             '<dd class="field-odd"><p>The true vehicle</p>\n</dd>\n</dl>\n</dd></dl>')
     assert garbled_properties(page) == ["m.Scenario.plant"]
@@ -160,13 +164,15 @@ def test_the_double_listing_check_fails_on_the_garbled_shape():
     page = ('<dl class="py class"><dt id="m.C">C</dt><dd>'
             '<dt class="field-odd">Variables<span class="colon">:</span></dt><dd class="field-odd">'
             '<p><strong>trim</strong> (Trim)</p></dd>'
-            '<dt class="field-even">Parameters<span class="colon">:</span></dt><dd class="field-even">'
+            '<dt class="field-even">Parameters<span class="colon">:</span></dt>'
+            '<dd class="field-even">'
             '<p><strong>trim</strong> (Trim)</p></dd></dd></dl><dl class="py method">')
     assert doubly_listed_fields(page) == ["m.C.trim"]
 
 
 def test_no_class_lists_a_field_twice(docs_html):
-    doubled = {m: d for m, page in api_pages(docs_html).items() if (d := doubly_listed_fields(page))}
+    pages = api_pages(docs_html)
+    doubled = {m: d for m, page in pages.items() if (d := doubly_listed_fields(page))}
     assert doubled == {}
 
 

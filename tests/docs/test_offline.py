@@ -15,11 +15,15 @@ from tests.docs.site import external_loads, site_external_loads
 
 
 def test_the_load_finder_finds_planted_external_loads_and_no_hyperlink():
-    page = ('<script src="https://cdn.example.org/x.js"></script><script src="_static/a.js"></script>'
-            '<link rel="stylesheet" href="//cdn.example.org/s.css"><link rel="canonical" href="https://x">'
-            '<a href="https://example.org/paper">paper</a><style>@import url("https://f.example/f.css");</style>')
+    page = ('<script src="https://cdn.example.org/x.js"></script>'
+            '<script src="_static/a.js"></script>'
+            '<link rel="stylesheet" href="//cdn.example.org/s.css">'
+            '<link rel="canonical" href="https://x">'
+            '<a href="https://example.org/paper">paper</a>'
+            '<style>@import url("https://f.example/f.css");</style>')
     assert external_loads(page) == ["<script src=https://cdn.example.org/x.js>",
-                                    "<link href=//cdn.example.org/s.css>", "css https://f.example/f.css"]
+                                    "<link href=//cdn.example.org/s.css>",
+                                    "css https://f.example/f.css"]
 
 
 def test_no_page_loads_anything_from_another_host(docs_html):
