@@ -189,9 +189,6 @@ def run_bandwidth(args) -> int:
     int
         0 when every run finished, 1 when one diverged.
     """
-    import json
-    import sys
-
     from analysis.bandwidth import (
         LINEAR_CONTROLLERS,
         BandwidthSpec,
@@ -199,6 +196,57 @@ def run_bandwidth(args) -> int:
         measure_bandwidth,
         validation,
     )
+
+    def spec_of():
+        spec = BandwidthSpec(sigma_deg=_sweep_deg(args.sweep_deg),
+                             amplitudes_Nm=tuple(args.amplitude_nm),
+                             frequency_min_rad_s=args.frequency_range[0],
+                             frequency_max_rad_s=args.frequency_range[1], points=args.points,
+                             settle_s=args.settle_s, periods=args.periods,
+                             min_window_s=args.min_window_s)
+        return spec.realistic() if args.flight_computer == "realistic" else spec
+
+    def linear(report, controller, nominal, spec):
+        if report["status"] != "ok" or args.flight_computer != "ideal":
+            return None
+        return validation(report, linear_reference(nominal, controller(), spec))
+
+    report, stage = _measured_study(args, "study bandwidth", spec_of, measure_bandwidth, "measured",
+                                    LINEAR_CONTROLLERS, linear)
+    report["time_s"] = time.perf_counter() - stage.start
+    _emit(args, report, _print_bandwidth)
+    return 0 if report["status"] == "ok" else 1
+
+
+def _measured_study(args, title: str, spec_of, measure, verb: str, linear_controllers, linear):
+    """The run of ``study bandwidth`` and ``study margins``: measure, then the linear reference.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``controller``, ``workers``, ``config``).
+    title : str
+        The study's name in its stage lines.
+    spec_of : callable
+        ``spec_of() -> spec``: the study's description, built after the controller and the
+        workers are checked.
+    measure : callable
+        ``measure(name, nominal, spec, params, workers) -> dict``: the measurement.
+    verb : str
+        What the measurement's stage line says was done.
+    linear_controllers : collection of str
+        The controllers with a linear reference.
+    linear : callable
+        ``linear(report, controller, nominal, spec) -> dict or None`` with ``controller()`` the
+        cached controller: the comparison with the linear reference (None: none made).
+
+    Returns
+    -------
+    report : dict
+        The measurement, with ``linear`` when the comparison was made.
+    stage : analysis.progress.StageLines
+        The stage lines (their ``start`` is the study's start).
+    """
     from analysis.runs import cached_controller
     from hmv.registry import REGISTRY
     from nonlinear.vehicle import VehicleModel
@@ -207,29 +255,34 @@ def run_bandwidth(args) -> int:
     if args.controller not in REGISTRY:
         raise unknown_name("--controller", args.controller, REGISTRY)
     workers = _workers(args)
-    spec = BandwidthSpec(sigma_deg=_sweep_deg(args.sweep_deg), amplitudes_Nm=tuple(args.amplitude_nm),
-                         frequency_min_rad_s=args.frequency_range[0], frequency_max_rad_s=args.frequency_range[1],
-                         points=args.points, settle_s=args.settle_s, periods=args.periods,
-                         min_window_s=args.min_window_s)
-    if args.flight_computer == "realistic":
-        spec = spec.realistic()
+    spec = spec_of()
     data = read_toml(args.config) if args.config else {}
     params = controller_params(data, args.controller)
     nominal = VehicleModel()
-    stage = StageLines("study bandwidth")
-    report = measure_bandwidth(args.controller, nominal, spec, params, workers)
-    stage(f"{args.controller} measured")
-    if args.controller in LINEAR_CONTROLLERS and report["status"] == "ok" and args.flight_computer == "ideal":
-        report["linear"] = validation(report, linear_reference(nominal, cached_controller(args.controller, nominal,
-                                                                                          params), spec))
-        stage("linear reference")
-    report["time_s"] = time.perf_counter() - stage.start
+    stage = StageLines(title)
+    report = measure(args.controller, nominal, spec, params, workers)
+    stage(f"{args.controller} {verb}")
+    if args.controller in linear_controllers:
+        def controller():
+            return cached_controller(args.controller, nominal, params)
+
+        comparison = linear(report, controller, nominal, spec)
+        if comparison is not None:
+            report["linear"] = comparison
+            stage("linear reference")
+    return report, stage
+
+
+def _emit(args, report: dict, print_summary) -> None:
+    """The report as one line of JSON on stdout with ``--json``, else ``print_summary(report)``."""
+    import json
+    import sys
+
     if args.json:
         json.dump(report, sys.stdout)
         sys.stdout.write("\n")
     else:
-        _print_bandwidth(report)
-    return 0 if report["status"] == "ok" else 1
+        print_summary(report)
 
 
 def _rad_s(value, note) -> str:
@@ -452,10 +505,6 @@ def run_margins(args) -> int:
     int
         0.
     """
-    import json
-    import sys
-
-    from analysis.runs import cached_controller
     from analysis.simulated_margins import (
         LINEAR_CONTROLLERS,
         MarginSpec,
@@ -463,31 +512,25 @@ def run_margins(args) -> int:
         linear_reference,
         simulated_margins,
     )
-    from hmv.registry import REGISTRY
-    from nonlinear.vehicle import VehicleModel
-    from workbench.config import controller_params, read_toml
 
-    if args.controller not in REGISTRY:
-        raise unknown_name("--controller", args.controller, REGISTRY)
-    workers = _workers(args)
-    spec = MarginSpec(sweep_deg=_sweep_deg(args.sweep_deg), excitation_deg=args.excitation_deg,
-                      delay_tolerance_s=args.delay_tolerance_s, gain_tolerance_db=args.gain_tolerance_db)
-    data = read_toml(args.config) if args.config else {}
-    params = controller_params(data, args.controller)
-    nominal = VehicleModel()
-    stage = StageLines("study margins")
-    report = simulated_margins(args.controller, nominal, spec, params, workers)
-    stage(f"{args.controller} bisected")
-    if args.controller in LINEAR_CONTROLLERS:
-        reference = linear_reference(cached_controller(args.controller, nominal, params), nominal, spec)
-        report["linear"] = compare(report, reference, spec)
-        stage("linear reference")
-    if args.json:
-        json.dump(report, sys.stdout)
-        sys.stdout.write("\n")
-        return 0
-    print(f"study margins: {args.controller} at sweep {spec.sweep_deg:g} deg, excitation {spec.excitation_deg:g} deg "
-          f"({report['time_s']:.1f} s); {report['criterion']}")
+    def spec_of():
+        return MarginSpec(sweep_deg=_sweep_deg(args.sweep_deg), excitation_deg=args.excitation_deg,
+                          delay_tolerance_s=args.delay_tolerance_s,
+                          gain_tolerance_db=args.gain_tolerance_db)
+
+    def linear(report, controller, nominal, spec):
+        return compare(report, linear_reference(controller(), nominal, spec), spec)
+
+    report, _ = _measured_study(args, "study margins", spec_of, simulated_margins, "bisected",
+                                LINEAR_CONTROLLERS, linear)
+    _emit(args, report, _print_margins)
+    return 0
+
+
+def _print_margins(report: dict) -> None:
+    spec = report["spec"]
+    print(f"study margins: {report['controller']} at sweep {spec['sweep_deg']:g} deg, excitation "
+          f"{spec['excitation_deg']:g} deg ({report['time_s']:.1f} s); {report['criterion']}")
     units = {"delay_margin_s": "s", "gain_margin_db": "dB", "gain_reduction_margin_db": "dB"}
     for ch, margins in report["channels"].items():
         cells = []
@@ -498,4 +541,3 @@ def run_margins(args) -> int:
                 cell += f" (linear {row['with_hold']:.4g} with the hold, {row['linear']:.4g} without)"
             cells.append(cell)
         print(f"  {ch:5s} " + "; ".join(cells))
-    return 0
