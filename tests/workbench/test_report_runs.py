@@ -16,8 +16,8 @@ import numpy as np
 from tests.test_architecture import ROOT
 
 #: what flies a scenario: (module, name or None for the whole module)
-SIMULATING = {("nonlinear.simulator", None), ("nonlinear", "simulator"), ("analysis.runs", "simulate_quietly"),
-              ("nonlinear.simulator", "simulate")}
+SIMULATING = {("nonlinear.simulator", None), ("nonlinear", "simulator"),
+              ("analysis.runs", "simulate_quietly"), ("nonlinear.simulator", "simulate")}
 
 
 def simulating_imports(source: str) -> list[str]:
@@ -29,12 +29,14 @@ def simulating_imports(source: str) -> list[str]:
         elif isinstance(node, ast.ImportFrom) and node.module:
             if (node.module, None) in SIMULATING:
                 found.append(node.module)
-            found += [f"{node.module}.{a.name}" for a in node.names if (node.module, a.name) in SIMULATING]
+            found += [f"{node.module}.{a.name}" for a in node.names
+                      if (node.module, a.name) in SIMULATING]
     return found
 
 
 def test_the_check_catches_a_simulation_inside_a_function():
-    source = "def runs(s, c):\n    from analysis.runs import simulate_quietly\n    return simulate_quietly(s, c)\n"
+    source = ("def runs(s, c):\n    from analysis.runs import simulate_quietly\n"
+              "    return simulate_quietly(s, c)\n")
     assert simulating_imports(source) == ["analysis.runs.simulate_quietly"]
     assert simulating_imports("import nonlinear.simulator\n") == ["nonlinear.simulator"]
     assert simulating_imports("from analysis.runs import method_runs\n") == []

@@ -1,5 +1,5 @@
-"""The paper report: the paper runs (flown by :func:`analysis.runs.method_runs`), and the sections on
-the comparison, the claims and the options.
+"""The paper report: the paper runs (flown by :func:`analysis.runs.method_runs`), and the sections
+on the comparison, the claims and the options.
 
 The sections on the studies are in :mod:`workbench.report.study_sections`, those on the bandwidth
 and the Monte Carlo study in :mod:`workbench.report.robustness_sections`, those on the fair
@@ -39,7 +39,7 @@ RECONSTRUCTIONS = [
 ]
 
 
-#: The paper scenario with every method: the runs are analysis's (:func:`analysis.runs.method_runs`).
+#: The paper scenario with every method: analysis's runs (:func:`analysis.runs.method_runs`).
 paper_runs = method_runs
 
 
