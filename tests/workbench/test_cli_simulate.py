@@ -87,7 +87,7 @@ def test_run_shorter_than_the_steady_accuracy_window_still_reports_metrics(tmp_p
     (["--config", "{cfg}"], "[scenario]\ndt_s = 0.0\n", "scenario.dt_s: must be in (0, 0.01]"),
     (["--config", "{cfg}"], "[scenario]\ndt_s = 1e-3\nduraton_s = 3\n", "did you mean 'duration_s'"),
     (["--config", "{cfg}"], "[scenario.vehicle]\nmach = nan\n", "scenario.vehicle.mach"),
-    (["--config", "{cfg}"], "[controllers.pd]\nk_p = -4.0\n", "pd.k_p: must be >= 0"),
+    (["--config", "{cfg}"], "[controllers.pd]\nk_p = -4.0\n", "pd.k_p: must be in [0, 10000]"),
     (["--config", "{cfg}"], "[scenario\n", "not valid TOML"),
     (["--bogus"], None, "unrecognized arguments: --bogus"),
 ])

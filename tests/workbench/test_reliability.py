@@ -27,6 +27,7 @@ from analysis.study_definition import load_study
 from lpv.gridded import load_npz
 from hmv.registry import make_controller
 from nonlinear.result import SimResult
+from nonlinear.controllers.pd import PD
 from nonlinear.simulator import simulate
 from nonlinear.vehicle import DEG, VehicleModel
 from workbench import cli
@@ -125,7 +126,7 @@ CASES = [
                  id="guard-action"),
     pytest.param(cfg("[scenario.guards]\nrates_limit_deg_s = 0.0\n", "scenario.guards.rates_limit_deg_s",
                      "must be in (0, 10000]"), id="guard-limit"),
-    pytest.param(cfg("[controllers.pd]\nk_p = -1.0\n", "pd.k_p", ">= 0"), id="controller-range"),
+    pytest.param(cfg("[controllers.pd]\nk_p = -1.0\n", "pd.k_p", "must be in [0, 10000]"), id="controller-range"),
     pytest.param(cfg("[controllers.pd]\nk_d = nan\n", "pd.k_d", "finite"), id="controller-nan"),
     pytest.param(cfg("[controllers]\npd = 3\n", "controllers.pd", "table of parameters"), id="controller-not-a-table"),
     # --- configuration files: contradictory settings ---------------------------------------
@@ -165,8 +166,11 @@ CASES = [
                      "every entry must be in [0, 1000]"), id="disturbance-frequency-1e300"),
     pytest.param(cfg("[scenario.reference]\nfrequency_rad_s = [0.0, 5e3, 0.0]\n", "scenario.reference.frequency_rad_s",
                      "every entry must be in [0, 1000]"), id="command-frequency-huge"),
-    pytest.param(cfg("[scenario]\nduration_s = 0.2\n[controllers.ptadp]\nW_a0 = 1e200\n", "simulation stopped",
-                     "sig.W_a_norm is not finite", "--controller", "ptadp", "--json"),
+    # every value in range: learning rates of 1e4 with no leakage, large synchronisation gains and
+    # initial weights of 1e3 make the actor weights overflow to inf at 0.09 s (10 ms steps)
+    pytest.param(cfg("[scenario]\nduration_s = 0.2\ndt_s = 0.01\n[controllers.ptadp]\nT_c = 0.1\n"
+                     "A1 = 1e4\nA2 = 1e4\nw_a = 0.0\nw_c = 0.0\np_a = 1e3\np_c = 1e3\nW_a0 = 1e3\nW_c0 = 1e3\n",
+                     "simulation stopped", "sig.W_a_norm is not finite", "--controller", "ptadp", "--json"),
                  id="logged-signal-overflows-to-inf"),
     pytest.param(Bad("cli", ["study", "montecarlo", "--runs", "1000000000"], "runs", "[1, 1000000]"),
                  id="study-runs-huge"),
@@ -216,7 +220,8 @@ CASES = [
                      "'off', 'warn' or 'stop'"), id="api-guard-bool"),
     pytest.param(Bad("api", lambda: build_scenario("paper", initial_attitude_deg="level"),
                      "scenario.initial_attitude_deg", "list of 3 numbers"), id="api-string-for-list"),
-    pytest.param(Bad("api", lambda: build_scenario("paper", mismatch={"inertia": 1e-300}), "scenario.mismatch",
+    # an in-range inertia factor whose total the default wings alone exceed (a fuselage inertia < 0)
+    pytest.param(Bad("api", lambda: build_scenario("paper", mismatch={"inertia": 0.2}), "scenario.mismatch",
                      "invalid plant"), id="api-mismatch-breaks-the-plant"),
     pytest.param(Bad("api", lambda: simulate(build_scenario("paper", dt_s=1e-9), make_controller("pd", NOMINAL)),
                      "log_every", "GiB"), id="api-log-too-large"),
@@ -228,7 +233,8 @@ CASES = [
                  id="api-unknown-kwarg"),
     pytest.param(Bad("api", lambda: make_controller("esoft", NOMINAL, tau=2.0), "esoft.tau", "(0, 1]"),
                  id="api-esoft-exponent"),
-    pytest.param(Bad("api", lambda: make_controller("ptadp", NOMINAL, T_c=0.0), "ptadp.T_c", "> 0"),
+    pytest.param(Bad("api", lambda: make_controller("ptadp", NOMINAL, T_c=0.0), "ptadp.T_c",
+                     "must be in [0.01, 1000]"),
                  id="api-ptadp-Tc"),
     pytest.param(Bad("api", lambda: make_controller("pdd", NOMINAL), "controller", "did you mean 'pd'"),
                  id="api-unknown-controller"),
@@ -315,15 +321,41 @@ def test_lpv_controller_rejects_a_sweep_command_outside_its_design_range():
 
 
 # --- divergence: non-finite values and the gimbal-lock guard, through the CLI ------------------
-@pytest.mark.parametrize("config, signal", [
-    # an absurd gain overflows the moment command to inf at the first step
-    ("[scenario]\nduration_s = 0.1\n[controllers.pd]\nk_p = 1e308\n", "u_"),
+def pd_gain_beyond_its_range(monkeypatch):
+    """Fly PD with k_p = 1e308, set below the parameter validation (its parameters rebuilt by
+    pydantic's unvalidated ``model_construct`` as it packs them).
+
+    The ranges (k_p <= 1e4, k_d <= 1e3, bounded states and scenario values) make a moment command
+    that overflows while the state is still finite unreachable from input; the simulator's check of
+    the controller output stays as a defence (a user's own controller, a future parameter), so it
+    is reached here, through the whole command line, below the validation layer.
+    """
+    pack = PD.pack
+
+    def pack_with_the_gain(self):
+        self.params = type(self.params).model_construct(**{**self.params.model_dump(), "k_p": 1e308})
+        return pack(self)
+
+    monkeypatch.setattr(PD, "pack", pack_with_the_gain)
+
+
+@pytest.mark.parametrize("config, signal, below_validation", [
+    # a gain beyond the range overflows the moment command to inf at the first step
+    ("[scenario]\nduration_s = 0.1\n", "u_x is not finite (controller output)", pd_gain_beyond_its_range),
+    # in range: a 500 Hz actuator on 10 ms RK4 steps (omega dt = 31, beyond RK4's stability
+    # interval) grows its deflection by about 4e4 per step until the state is not finite
+    ("[scenario]\nduration_s = 1.0\ndt_s = 0.01\n[scenario.vehicle]\nactuator_freq_hz = 500.0\n"
+     "[controllers.pd]\nk_p = 1e4\nk_d = 1e3\n", "gamma became non-finite", None),
     # no control, a pure pitch rate of 150 deg/s: phi reaches the 85 deg guard at 0.499 s
     ("[scenario]\nduration_s = 1.0\ninitial_rates_deg_s = [0.0, 150.0, 0.0]\n[scenario.reference]\n"
      "sweep_end_deg = 10.0\n[scenario.vehicle]\naerodynamics = false\ngravity_moment = false\n"
-     "disturbance = false\n[controllers.pd]\nk_p = 0.0\nk_d = 0.0\nfeedback_linearisation = false\n", "phi"),
-], ids=["overflow-to-inf", "gimbal-lock"])
-def test_a_diverging_run_is_one_line_naming_the_time_the_signal_and_the_state(config, signal, tmp_path, capsys):
+     "disturbance = false\n[controllers.pd]\nk_p = 0.0\nk_d = 0.0\nfeedback_linearisation = false\n", "phi",
+     None),
+], ids=["overflow-to-inf", "unstable-integration-in-range", "gimbal-lock"])
+def test_a_diverging_run_is_one_line_naming_the_time_the_signal_and_the_state(
+        config, signal, below_validation, tmp_path, capsys, monkeypatch):
+    if below_validation is not None:
+        below_validation(monkeypatch)
     path = tmp_path / "run.toml"
     path.write_text(config)
     rc = cli.main(["simulate", "--config", str(path), "--out", str(tmp_path / "run.npz")])
