@@ -18,8 +18,8 @@ map simulates the next members of every family's search together. Runs: the refe
 family's grid, each baseline's printed member and each search's members (bounded by its budget:
 :data:`analysis.member_search.MAX_EVALUATIONS` for a match, :data:`BAR_EVALUATIONS` for a single
 bar); the study returns the count as ``runs``. For the report (8-point grids, three baselines,
-pdlf at 5 points, two single-bar searches for each of C3's two baselines) that is at most
-1 + 37 + 4 + 3 x 14 + 4 + 4 x 6 = 112 runs.
+pdlf at 4 points, two single-bar searches for each of C3's two baselines) that is at most
+1 + 36 + 4 + 3 x 14 + 2 + 4 x 6 = 109 runs.
 """
 
 from __future__ import annotations

@@ -133,6 +133,10 @@ class Family:
         return a < b if self.aggressive_high else a > b
 
 
+#: design sweeps of the pdlf family's members (its printed design has 9; at W_e = 2000 the
+#: steady accuracies of the two differ by under 1 %: 0.793 / 1.011 / 0.872 deg against
+#: 0.791 / 1.016 / 0.873)
+PDLF_DESIGN_POINTS = 5
 _ESO_GAINS = {"kappa_1": 0.6, "kappa_2": 0.5, "kappa_3": 2.0, "kappa_4": 1.0}
 _BRYSON = {"e1_max_deg": 5.0, "e2_max_deg_s": 10.0, "xi_max_deg_s": 5.0}
 
@@ -147,8 +151,9 @@ FAMILIES = {
     "lqr": Family("lqr", "Q scale", "-", 0.01, 1.0e4, True,
                   tuple((name, base, -0.5) for name, base in _BRYSON.items())),
     "pdlf": Family("pdlf", "W_e", "N m/rad", 1.0e3, 1.0e5, True, (("W_e", 1.0, 1.0),),
-                   "each member solves its rate-bounded LMI design (seconds each): at most 5 grid "
-                   "points and 4 searched members", points=5, max_evaluations=4),
+                   "each member solves its rate-bounded LMI design (seconds each, not cached): at "
+                   "most 4 grid points and 2 searched members, each designed on "
+                   f"{PDLF_DESIGN_POINTS} sweeps", points=4, max_evaluations=2),
 }
 
 

@@ -11,8 +11,9 @@ import math
 import pytest
 
 from analysis.member_search import MAX_EVALUATIONS, match_member
-from analysis.tuning import (DISTANCE_TIE, FAMILIES, SATURATION_MAX, Family, admissible, distance, evaluate_member,
-                             pareto_mask, qualifies, why_not_admissible)
+from analysis.tuning import (DISTANCE_TIE, FAMILIES, PDLF_DESIGN_POINTS, SATURATION_MAX, Family,
+                             admissible, distance, evaluate_member, pareto_mask, qualifies,
+                             why_not_admissible)
 from nonlinear.scenario import paper
 
 #: a toy family: t_s = 2 / k, accuracy = 0.1 / k, energy = k^2 (more aggressive with k)
@@ -134,7 +135,7 @@ def test_members_set_their_parameters():
 def test_each_knob_range_spans_too_gentle_to_too_aggressive(method):
     family = FAMILIES[method]
     gentle_value, aggressive_value = family.sweep_values(2)
-    base = {"n_points": 5} if method == "pdlf" else {}        # a coarser design grid: seconds per member
+    base = {"n_points": PDLF_DESIGN_POINTS} if method == "pdlf" else {}   # the family's design grid
     gentle = evaluate_member(family, float(gentle_value), paper(), base)
     aggressive = evaluate_member(family, float(aggressive_value), paper(), base)
     assert gentle["status"] == "ok" and math.isinf(gentle["t_s_0.1_s"])   # never settles to 0.1 deg

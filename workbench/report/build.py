@@ -329,19 +329,20 @@ def _fair_comparison(scenario, settings, params, metrics, workers, bar, T_c) -> 
     from analysis.flight_computer_runs import realistic_comparison
     from analysis.margins_table import margins_table
     from analysis.runs import cached_controller
+    from analysis.tuning import PDLF_DESIGN_POINTS
     from lpv.sweep_rate_study import certified_sweep_study
 
     out = {"comparison": None, "energy_located": None}
     baselines = [m for m in MATCHED if m in settings.study_methods]
     pdlf_params = {"n_points": settings.pdlf_points, **params.get("pdlf", {})}
+    pdlf_family = {**pdlf_params, "n_points": min(settings.pdlf_points, PDLF_DESIGN_POINTS)}
     matched = {}
     if baselines:
         baselines.append("pdlf")   # flown in the sweep-rate study: matched by the same rule
-        cached_controller("pdlf", scenario.vehicle, pdlf_params)   # its printed member, inherited by the workers
         # its lpv_ref9 and pdlf members solve LMIs in forked workers: safe, every solve runs on one
         # thread (lpv.lmi_problem.solver_options)
         out["comparison"] = comparison_study(scenario, baselines, points=settings.comparison_points, workers=workers,
-                                             rtol=settings.comparison_rtol, base_params={"pdlf": pdlf_params},
+                                             rtol=settings.comparison_rtol, base_params={"pdlf": pdlf_family},
                                              bar_methods=[m for m in BASELINES if m in baselines])
         matched = {m: row["params"] for m, row in out["comparison"]["matched"].items() if row["status"] == "ok"}
         at_bars = {f"{m}_bar_{bar}": (m, row["params"]) for m, rows in out["comparison"]["bars"].items()
