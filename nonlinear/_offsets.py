@@ -102,6 +102,54 @@ A_VALID = 23
 A_RSAT = 24
 NAUX = 27
 
+# flight-computer parameters
+FC_SAMPLE_STEPS = 0
+FC_DISCRETE = 1
+FC_DELAY_STEPS = 2
+FC_SENSED = 3
+FC_ATT_QUANTUM = 4
+FC_RATE_QUANTUM = 5
+FC_PERTURBED = 6
+FC_GAIN = 7
+FC_CMD_DELAY_STEPS = 10
+FC_CMD_REFERENCE = 13
+NFC = 16
+
+# guard settings
+G_ALPHA = 0
+G_RATES = 1
+G_RATES_MAX = 2
+G_ATTITUDE = 3
+G_ATTITUDE_MAX = 4
+NG = 5
+
+# guard-log columns
+GL_FIRST_STEP = 0
+GL_FIRST_VALUE = 1
+GL_WORST_VALUE = 2
+GL_WORST_EXCESS = 3
+GL_STEPS = 4
+NGL = 5
+
+# streamed metrics: per-channel accumulator columns
+C_PEAK = 0
+C_EFFORT = 1
+C_ENERGY = 3
+C_CHATTER = 5
+C_SAT = 7
+C_PREV_ABS = 9
+C_PREV_SQ = 10
+C_PREV_U = 11
+C_PREV_ON = 12
+C_SETTLE = 13
+
+# streamed metrics: whole-run accumulator entries
+T_SAT = 0
+T_PREV_ON = 2
+T_PREV_T = 3
+T_COUNT = 4
+N_TOTAL = 5
+
 # pd: parameters pc
 PD_C_KP = 0
 PD_C_KD = 1

@@ -13,15 +13,24 @@ import numpy as np
 from pydantic import Field
 
 from nonlinear import aero
+from nonlinear._offsets import (
+    G_ALPHA,
+    G_ATTITUDE,
+    G_ATTITUDE_MAX,
+    G_RATES,
+    G_RATES_MAX,
+    GL_FIRST_STEP,
+    GL_FIRST_VALUE,
+    GL_STEPS,
+    GL_WORST_VALUE,
+    NG,
+)
 from nonlinear.vehicle import DEG
 from safeio.description import Description
 
 #: what a guard does when its limit is crossed
 GuardAction = Literal["off", "warn", "stop"]
 GUARD_ACTIONS = {"off": 0.0, "warn": 1.0, "stop": 2.0}
-#: indices of the packed guard array read by the simulator
-G_ALPHA, G_RATES, G_RATES_MAX, G_ATTITUDE, G_ATTITUDE_MAX = 0, 1, 2, 3, 4
-NG = 5
 
 
 class Guards(Description):
@@ -52,8 +61,6 @@ class Guards(Description):
 
 #: the guards, in the order of the rows of the guard log
 GUARD_NAMES = ("alpha", "rates", "attitude")
-#: columns of a guard-log row
-GL_FIRST_STEP, GL_FIRST_VALUE, GL_WORST_VALUE, GL_WORST_EXCESS, GL_STEPS = 0, 1, 2, 3, 4
 
 
 #: unit and scale (from the compiled log's rad or rad/s) of each guard's values

@@ -2,9 +2,10 @@
 
 The simulator, the plant and the controllers' compiled functions read flat float64 arrays: the
 plant state ``x``, the measurement ``y``, the guidance command, the vehicle model ``p``, the
-plant's logged outputs (:mod:`nonlinear.layout` imports their offsets), and each controller's
-parameters ``pc``, states ``xc`` and logged signals ``sig``. Each array is declared here as a
-:class:`~nonlinear.packing.Packing`, and this declaration is the source of truth:
+plant's logged outputs (:mod:`nonlinear.layout` imports their offsets), the flight computer's
+and the guards' settings, the guard log and the streamed metrics' accumulators, and each
+controller's parameters ``pc``, states ``xc`` and logged signals ``sig``. Each array is declared
+here as a :class:`~nonlinear.packing.Packing`, and this declaration is the source of truth:
 ``python -m nonlinear.packed_arrays --write`` emits every offset as an explicit ``int`` constant
 into :mod:`nonlinear._offsets` (``<OWNER>_<prefix><key>``, for example ``PTADP_C_PA``; the
 layout's without an owner, ``Y_OMC``), which :mod:`nonlinear.layout` and the controllers import
@@ -122,6 +123,45 @@ AUX = Packing("A_", "NAUX", (
     entries("RSAT", "rate_sat", _SURFACES, "1"),
 ))
 
+# --- the flight computer, the guards and the streamed metrics ----------------------------------
+#: flight-computer parameters (:meth:`nonlinear.scenario.FlightComputer.pack`; delays in steps)
+FLIGHT_COMPUTER = Packing("FC_", "NFC", (
+    entry("SAMPLE_STEPS", "sample_steps", "1"), entry("DISCRETE", "discrete", "1"),
+    entry("DELAY_STEPS", "delay_steps", "1"), entry("SENSED", "sensed", "1"),
+    entry("ATT_QUANTUM", "attitude_quantum", "rad"), entry("RATE_QUANTUM", "rate_quantum", "rad/s"),
+    entry("PERTURBED", "perturbed", "1"),
+    entries("GAIN", "command_gain", "xyz", "1"),
+    entries("CMD_DELAY_STEPS", "command_delay_steps", "xyz", "1"),
+    entries("CMD_REFERENCE", "command_reference", "xyz", "N m"),
+))
+#: guard settings (:meth:`nonlinear.guards.Guards.pack`): actions 0 off, 1 warn, 2 stop
+GUARDS = Packing("G_", "NG", (
+    entry("ALPHA", "alpha_action", "1"), entry("RATES", "rates_action", "1"),
+    entry("RATES_MAX", "rates_max", "rad/s"), entry("ATTITUDE", "attitude_action", "1"),
+    entry("ATTITUDE_MAX", "attitude_max", "rad"),
+))
+#: columns of a guard-log row (one row per guard)
+GUARD_LOG = Packing("GL_", "NGL", (
+    entry("FIRST_STEP", "first_step", "1"), entry("FIRST_VALUE", "first_value"),
+    entry("WORST_VALUE", "worst_value"), entry("WORST_EXCESS", "worst_excess"),
+    entry("STEPS", "steps", "1"),
+))
+#: per-channel columns of the streamed metrics' accumulator (one row per channel): each
+#: compensated sum takes two columns (the sum, then the low-order part it lost); after the
+#: ``C_SETTLE`` fixed columns come 3 per settling threshold
+STREAM_CHANNEL = Packing("C_", "C_SETTLE", (
+    entry("PEAK", "peak"), entries("EFFORT", "effort", ("sum", "lost")),
+    entries("ENERGY", "energy", ("sum", "lost")), entries("CHATTER", "chatter", ("sum", "lost")),
+    entries("SAT", "saturated", ("sum", "lost")),
+    entry("PREV_ABS", "previous_abs"), entry("PREV_SQ", "previous_square"),
+    entry("PREV_U", "previous_u"), entry("PREV_ON", "previous_on"),
+))
+#: whole-run entries of the streamed metrics' accumulator
+STREAM_TOTAL = Packing("T_", "N_TOTAL", (
+    entries("SAT", "saturated", ("sum", "lost")), entry("PREV_ON", "previous_on"),
+    entry("PREV_T", "previous_t"), entry("COUNT", "count"),
+))
+
 # --- pd: computed-torque PD (nonlinear.controllers.pd) -------------------------------------------
 #: PD's packed parameters pc
 PD_PARAMS = Packing("C_", "NC", (entry("KP", "k_p"), entry("KD", "k_d"),
@@ -199,6 +239,11 @@ DECLARED = (
     ("", "guidance command parameters", REFERENCE),
     ("", "vehicle model parameters p", MODEL),
     ("", "plant auxiliary outputs", AUX),
+    ("", "flight-computer parameters", FLIGHT_COMPUTER),
+    ("", "guard settings", GUARDS),
+    ("", "guard-log columns", GUARD_LOG),
+    ("", "streamed metrics: per-channel accumulator columns", STREAM_CHANNEL),
+    ("", "streamed metrics: whole-run accumulator entries", STREAM_TOTAL),
     ("PD", "pd: parameters pc", PD_PARAMS),
     ("PD", "pd: signals sig", PD_SIGNALS),
     ("ESOFT", "esoft: parameters pc", ESOFT_PARAMS),

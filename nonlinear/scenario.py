@@ -15,16 +15,25 @@ import numpy as np
 from pydantic import BaseModel, Field, model_validator
 
 from nonlinear import layout as L
+from nonlinear._offsets import (
+    FC_ATT_QUANTUM,
+    FC_CMD_DELAY_STEPS,
+    FC_CMD_REFERENCE,
+    FC_DELAY_STEPS,
+    FC_DISCRETE,
+    FC_GAIN,
+    FC_PERTURBED,
+    FC_RATE_QUANTUM,
+    FC_SAMPLE_STEPS,
+    FC_SENSED,
+    NFC,
+)
 from nonlinear.guards import Guards
 from nonlinear.reference import Reference
 from nonlinear.vehicle import DEG, Mismatch, VehicleModel
 from safeio.description import Description, entries
 from safeio.errors import ConfigError, unknown_name
 
-#: indices of the packed flight-computer array read by the simulator
-(FC_SAMPLE_STEPS, FC_DISCRETE, FC_DELAY_STEPS, FC_SENSED, FC_ATT_QUANTUM, FC_RATE_QUANTUM,
- FC_PERTURBED, FC_GAIN, FC_CMD_DELAY_STEPS, FC_CMD_REFERENCE) = 0, 1, 2, 3, 4, 5, 6, 7, 10, 13
-NFC = 16
 #: a delay within this many simulation steps of a whole number of steps is that whole number
 WHOLE_STEP_TOLERANCE = 1e-9
 

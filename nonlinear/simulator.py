@@ -37,12 +37,9 @@ import numpy as np
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
+from nonlinear._offsets import G_ALPHA, G_ATTITUDE, G_RATES, GL_FIRST_VALUE, NGL
 from nonlinear.controllers.base import Controller
 from nonlinear.guards import (
-    G_ALPHA,
-    G_ATTITUDE,
-    G_RATES,
-    GL_FIRST_VALUE,
     GUARD_NAMES,
     GUARD_UNITS,
     guard_limit,
@@ -391,7 +388,7 @@ def simulate(scenario, controller, *, log_every: int | None = 1, hold: bool = Tr
     _check_log_size(n_log, L.NX + nxc + 3 + nsig + L.NAUX + L.NY, log_every)
     logs = (np.empty((n_log, L.NX)), np.empty((n_log, nxc)), np.empty((n_log, 3)),
             np.empty((n_log, nsig)), np.empty((n_log, L.NAUX)), np.empty((n_log, L.NY)))
-    guard_log = np.zeros((len(GUARD_NAMES), 5))
+    guard_log = np.zeros((len(GUARD_NAMES), NGL))
     streamed = Stream(stream or StreamSpec(), scenario.dt_s, n_steps, controller.state_names, nsig)
     loop = compiled_loop(type(controller))
     args = (x0, xc0, p, pn, pc, r, g, fc, noise, float(scenario.dt_s), n_steps, int(log_every or 0), bool(hold),

@@ -36,8 +36,17 @@ import numpy as np
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear.actuators import surface_outputs
-from nonlinear.guards import (
+from nonlinear._offsets import (
+    C_CHATTER,
+    C_EFFORT,
+    C_ENERGY,
+    C_PEAK,
+    C_PREV_ABS,
+    C_PREV_ON,
+    C_PREV_SQ,
+    C_PREV_U,
+    C_SAT,
+    C_SETTLE,
     G_ALPHA,
     G_ATTITUDE,
     G_ATTITUDE_MAX,
@@ -48,7 +57,13 @@ from nonlinear.guards import (
     GL_STEPS,
     GL_WORST_EXCESS,
     GL_WORST_VALUE,
+    N_TOTAL,
+    T_COUNT,
+    T_PREV_ON,
+    T_PREV_T,
+    T_SAT,
 )
+from nonlinear.actuators import surface_outputs
 from safeio.errors import ConfigError
 
 #: Settling thresholds [deg] and final window of the steady accuracy [s] (the report's).
@@ -62,13 +77,9 @@ RAD_TO_DEG = 180.0 / math.pi
 #: ``2 eps``; 64 eps covers runs up to 2^46 steps. RMS, a square root, is within half of it.
 SUM_RELATIVE_BOUND = 64 * np.finfo(float).eps
 
-# per-channel accumulator columns (one row per channel); then 3 columns per threshold
-C_PEAK, C_EFFORT, C_ENERGY, C_CHATTER, C_SAT = 0, 1, 3, 5, 7     # a sum's compensation is the next column
-C_PREV_ABS, C_PREV_SQ, C_PREV_U, C_PREV_ON = 9, 10, 11, 12
-C_SETTLE = 13                  # + 3 j: last step above threshold j, |e| there, |e| at the step after
-# whole-run accumulator entries
-T_SAT, T_PREV_ON, T_PREV_T, T_COUNT = 0, 2, 3, 4
-N_TOTAL = 5
+# the accumulators' columns are declared in nonlinear.packed_arrays (STREAM_CHANNEL, STREAM_TOTAL):
+# per channel, after the C_SETTLE fixed columns, 3 per settling threshold j: the last step above
+# threshold j, |e| there, |e| at the step after
 
 
 @jit(inline="always")

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 import nonlinear.packed_arrays as declared
+from nonlinear import guards, scenario, stream
 from nonlinear import layout as L
 from nonlinear.packing import Packing, entry, render_offsets
 
@@ -45,8 +46,9 @@ def test_the_generated_constants_are_the_declared_offsets():
 
 def test_the_layout_has_every_offset_of_its_arrays():
     """The layout's arrays are declared without an owner: nonlinear.layout holds each offset."""
-    layout_packings = [packing for owner, _, packing in declared.DECLARED if owner == ""]
-    assert [p.size_name for p in layout_packings] == ["NX", "NY", "NR", "NP", "NAUX"]
+    layout_packings = (declared.STATE, declared.MEASUREMENT, declared.REFERENCE, declared.MODEL,
+                       declared.AUX)
+    assert all(owner == "" for owner, _, p in declared.DECLARED if p in layout_packings)
     for packing in layout_packings:
         for name, value in packing.constants().items():
             assert getattr(L, name) == value and name in L.__all__
@@ -59,6 +61,15 @@ def test_known_offsets():
     mass and flight-condition entries (JF 9, 16 scalars, HEAD 3)."""
     assert (L.Y_OMC, L.Y_D1CD, L.NY) == (11, 21, 22)
     assert L.P_CLB == 9 + 16 + 3 and L.P_SIZES["CLB"] == 6
+
+
+def test_known_flight_computer_guard_and_stream_offsets():
+    """Hand-counted: the flight computer's three 3-wide blocks after its 7 scalars; the streamed
+    metrics' compensated sums two columns wide after the peak."""
+    assert (scenario.FC_GAIN, scenario.FC_CMD_DELAY_STEPS, scenario.FC_CMD_REFERENCE) == (7, 10, 13)
+    assert scenario.NFC == 16 and guards.NG == 5 and guards.GL_STEPS == 4
+    assert (stream.C_EFFORT, stream.C_ENERGY, stream.C_CHATTER, stream.C_SAT) == (1, 3, 5, 7)
+    assert (stream.C_PREV_ON, stream.C_SETTLE, stream.T_PREV_ON, stream.N_TOTAL) == (12, 13, 2, 5)
     assert declared.PD_PARAMS.constants() == {"C_KP": 0, "C_KD": 1, "C_FL": 2, "NC": 3}
     assert declared.PTADP_PARAMS.offsets["A1"] == 15 + 3 + 9 + 3
     assert declared.PTADP_PARAMS.size == 30 + 2 * 15
