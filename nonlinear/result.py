@@ -22,6 +22,9 @@ from safeio.npz import read_npz
 #: the largest saved run read [bytes], on disk and once unpacked (an hour of 50 signals at 1 kHz
 #: takes 1.4 GB)
 MAX_RESULT_BYTES = 4 * 2**30
+#: the most arrays a saved run holds: its signals (89-111 for the built-in controllers), the time
+#: and the header, with room for a controller that logs many more signals
+MAX_SAVED_ARRAYS = 2048
 
 
 _LETTER = {"gamma": "roll", "phi": "pitch", "psi": "yaw"}
@@ -155,7 +158,7 @@ class SimResult:
             On ``path``: not a regular file, not a saved run, too large, truncated or damaged.
         """
         data = read_npz(path, "path", max_file_bytes=MAX_RESULT_BYTES,
-                        max_array_bytes=MAX_RESULT_BYTES)
+                        max_array_bytes=MAX_RESULT_BYTES, max_members=MAX_SAVED_ARRAYS)
         try:
             header = json.loads(str(data["__header__"]))
             signals = {n: data[f"s_{i}"] for i, n in enumerate(header["names"])}

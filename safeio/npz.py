@@ -24,7 +24,7 @@ from safeio.files import open_regular_file
 
 #: the longest ``.npy`` header read [bytes] (numpy's own default bound)
 MAX_HEADER_BYTES = 10_000
-#: the most members an ``.npz`` file may hold
+#: the most members an ``.npz`` file may hold, unless the reader states its own bound
 MAX_MEMBERS = 64
 #: the dtype kinds of numbers: bool, signed and unsigned integers, floats
 NUMBER_KINDS = "biuf"
@@ -68,7 +68,7 @@ def _header_of(member, name: str, what: str) -> tuple[tuple, np.dtype]:
 
 
 def read_npz_headers(path, what: str, *, max_file_bytes: int, max_array_bytes: int,
-                     kinds: str = NUMBER_KINDS + "U") -> dict[str, ArrayHeader]:
+                     kinds: str = NUMBER_KINDS + "U", max_members: int = MAX_MEMBERS) -> dict[str, ArrayHeader]:
     """The declared shape and dtype of every array of an ``.npz`` file, without unpacking them.
 
     Parameters
@@ -84,6 +84,8 @@ def read_npz_headers(path, what: str, *, max_file_bytes: int, max_array_bytes: i
         uncompressed sizes are held to it too.
     kinds : str, optional
         The dtype kinds accepted (numpy ``dtype.kind`` letters).
+    max_members : int, optional
+        The most arrays the file may hold (default :data:`MAX_MEMBERS`).
 
     Returns
     -------
@@ -98,7 +100,7 @@ def read_npz_headers(path, what: str, *, max_file_bytes: int, max_array_bytes: i
         the limits; the message states the limit.
     """
     with open_regular_file(path, what, max_bytes=max_file_bytes) as handle:
-        return _headers(handle, what, max_array_bytes, kinds)
+        return _headers(handle, what, max_array_bytes, kinds, max_members)
 
 
 def _archive(handle, what: str) -> zipfile.ZipFile:
@@ -109,11 +111,12 @@ def _archive(handle, what: str) -> zipfile.ZipFile:
                                 "truncated") from None
 
 
-def _headers(handle, what: str, max_array_bytes: int, kinds: str) -> dict[str, ArrayHeader]:
+def _headers(handle, what: str, max_array_bytes: int, kinds: str,
+             max_members: int = MAX_MEMBERS) -> dict[str, ArrayHeader]:
     with _archive(handle, what) as archive:
         infos = archive.infolist()
-        if len(infos) > MAX_MEMBERS:
-            raise ConfigError(what, f"holds {len(infos)} arrays; at most {MAX_MEMBERS} are read")
+        if len(infos) > max_members:
+            raise ConfigError(what, f"holds {len(infos)} arrays; at most {max_members} are read")
         declared = sum(info.file_size for info in infos)
         slack = len(infos) * (MAX_HEADER_BYTES + 16)
         if declared > max_array_bytes + slack:
@@ -150,7 +153,7 @@ def _headers(handle, what: str, max_array_bytes: int, kinds: str) -> dict[str, A
 
 
 def read_npz(path, what: str, *, max_file_bytes: int, max_array_bytes: int, check=None,
-             kinds: str = NUMBER_KINDS + "U") -> dict[str, np.ndarray]:
+             kinds: str = NUMBER_KINDS + "U", max_members: int = MAX_MEMBERS) -> dict[str, np.ndarray]:
     """Every array of an ``.npz`` file, after its declared shapes passed the checks.
 
     Parameters
@@ -166,6 +169,8 @@ def read_npz(path, what: str, *, max_file_bytes: int, max_array_bytes: int, chec
         is unpacked; it raises a ConfigError for shapes the caller refuses.
     kinds : str, optional
         The dtype kinds accepted.
+    max_members : int, optional
+        The most arrays the file may hold (default :data:`MAX_MEMBERS`).
 
     Returns
     -------
@@ -179,7 +184,7 @@ def read_npz(path, what: str, *, max_file_bytes: int, max_array_bytes: int, chec
         data is truncated or damaged.
     """
     with open_regular_file(path, what, max_bytes=max_file_bytes) as handle:
-        headers = _headers(handle, what, max_array_bytes, kinds)
+        headers = _headers(handle, what, max_array_bytes, kinds, max_members)
         if check is not None:
             check(headers)
         handle.seek(0)
