@@ -139,7 +139,10 @@ def test_summary_is_readable(tmp_path):
     assert all(re.search(r"t_s\(0\.1 deg\) = (\d\S* s|not settled) ", line) for line in lines[1:])
     assert "not settled" in proc.stdout
     # the printed figures are the JSON's, rounded to 3 significant digits
-    data = json.loads(cli("simulate", "--config", config, "--controller", "pd", "--json").stdout)
+    # a failed run prints nothing on stdout: its status and error line, not a JSONDecodeError
+    as_json = cli("simulate", "--config", config, "--controller", "pd", "--json")
+    assert as_json.returncode == 0, as_json.stderr
+    data = json.loads(as_json.stdout)
     for line, (channel, values) in zip(lines[1:], data["metrics"]["channels"].items()):
         settled = values["settling_time_s"]["0.1"]
         assert (f"{settled:.3g} s" if settled is not None else "not settled") in line
