@@ -206,6 +206,7 @@ def test_claims_follow_from_the_studies(report):
 
 
 MATCHED = ("esoft", "lpv_ref9", "lqr")
+LINEAR = ("lqr", "lpv_ref9", "pdlf")
 
 
 def test_metrics_hold_the_pareto_data_and_the_matched_members(report):
@@ -291,9 +292,16 @@ def test_the_new_sections_are_rendered(report):
     data = json.loads((out / "metrics.json").read_text())
     runs = data["studies"]["sweep_rate"]["runs"]
     labels = {r["label"] for r in runs}
-    assert {"ptadp", "lqr", "lpv_ref9 (printed)", "lpv_ref9 (matched)", "pdlf"} <= labels
+    assert {"ptadp", "lqr", "lpv_ref9 (printed)", "pdlf"} <= labels
+    matched = {f"{m} (matched)" for m, row in data["studies"]["comparison"]["matched"].items()
+               if row["status"] == "ok"}
+    assert matched == {"esoft (matched)", "lpv_ref9 (matched)", "lqr (matched)", "pdlf (matched)"}
+    assert matched <= labels                     # every matched member is flown
+    summary = md.split("*Summary: every member flown", 1)[1].split("\n\n", 2)[1]   # the table
+    assert all(f"| {label} |" in summary for label in matched)      # and summarised
     certified = {(c["controller"], c["duration_s"]) for c in data["studies"]["sweep_rate"]["certified"]}
-    assert all((r["label"], r["duration_s"]) in certified for r in runs if r["controller"] != "ptadp")
+    # every scheduled linear controller's run has its certificate (ptadp and esoft are nonlinear)
+    assert all((r["label"], r["duration_s"]) in certified for r in runs if r["controller"] in LINEAR)
     realistic = data["studies"]["flight_computer"]["methods"]
     assert set(realistic) == {"ptadp", "lpv_ref9", "esoft", "lqr"}
     assert all(set(v) == {"ideal", "realistic"} for v in realistic.values())
