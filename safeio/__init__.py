@@ -4,7 +4,6 @@
   form the command line prints;
 * :mod:`safeio.description`: the base of the validated description models (frozen, strict in
   type, no unknown keys, no NaN or infinity) and the pydantic-to-ConfigError translation;
-* :mod:`safeio.checks`: checks of single values outside a description model;
 * :mod:`safeio.files`: reads of regular files only, within a stated size, and atomic writes (a
   reader sees the old file or the new one, never a part);
 * :mod:`safeio.npz`: ``.npz`` files read within bounds checked on their declared shapes;
