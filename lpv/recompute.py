@@ -13,8 +13,10 @@ may have edited together with the gain. The functions here trust none of them:
   and the scaled gain norm; a region stored as certified must still be certified by them
   (:data:`lpv.lmi.RESIDUAL_TOL`, :data:`lpv.lmi.VERIFY_RTOL`, the spec's pole disk), and the
   stored figures must equal the recomputed ones (:data:`FIGURE_RTOL`), else the file was edited;
-* an LQR gain must solve the Riccati equation of its region's plant (:data:`LQR_RTOL`; SciPy's
-  solver, no python-control).
+* an LQR gain must solve the Riccati equation of its region's plant (:data:`LQR_RTOL`), checked
+  by its optimality condition on the closed loop's Lyapunov solution, which needs no Riccati
+  solver (SciPy's and python-control's part by more than that tolerance where Q is large); its
+  stored poles must be the closed loop's (:data:`LQR_POLE_RTOL`).
 
 The design returned carries the recomputed closed-loop figures (decay, H-infinity norm per
 design point), ``rho`` and effort in place of the stored ones, so what is printed of it is true
@@ -54,8 +56,33 @@ PLANT_RTOL = 1e-9
 FIGURE_RTOL = 1e-9
 #: Largest difference between a stored relative LMI residual and the recomputed one [-].
 RESIDUAL_ATOL = 1e-9
-#: Relative tolerance of a stored LQR gain against the Riccati solution of its plant.
+#: Relative tolerance of a stored LQR gain's optimality condition ``K = -R^-1 B' P`` [-], plus
+#: :data:`LQR_COND_RTOL` per unit of the condition number of ``P``: a gain solved to working
+#: accuracy meets it with a residual that grows with that conditioning (7e-10 at cond(P) = 930,
+#: 2e-5 at 1.1e4 for Q x 1e4, the family's end), where a gain x 1.05 leaves 4.7e-2
 LQR_RTOL = 1e-6
+LQR_COND_RTOL = 1e-8
+#: Relative tolerance of stored LQR poles against the eigenvalues of ``A + B K`` [-]: looser than
+#: the gain's, because the eigenvalues of a strongly non-normal closed loop (Q x 1e4) are
+#: ill-conditioned, and python-control's returned poles part from ``eig(A + B K)`` by ~1e-5
+LQR_POLE_RTOL = 1e-4
+
+
+def _is_lqr_optimal(A, B, Q, R, K) -> bool:
+    """Whether ``u = K x`` is the LQR gain of ``(A, B, Q, R)``, whichever solver made it.
+
+    The closed loop's cost matrix ``P`` solves the Lyapunov equation
+    ``(A + B K)' P + P (A + B K) + Q + K' R K = 0``; the gain is optimal when it is also
+    stationary, ``K = -R^-1 B' P``, to :data:`LQR_RTOL` (plus :data:`LQR_COND_RTOL` x cond(P)) of
+    ``|K|``. No Riccati solver is asked, so
+    two solvers that part in their last digits (SciPy's and SLICOT's, at large Q) agree.
+    """
+    K = np.asarray(K, dtype=float)
+    Acl = A + B @ K
+    if not np.all(np.isfinite(K)) or np.max(np.linalg.eigvals(Acl).real) >= 0.0:
+        return False
+    P = scipy.linalg.solve_continuous_lyapunov(Acl.T, -(Q + K.T @ R @ K))
+    return _close(K, -np.linalg.solve(R, B.T @ P), LQR_RTOL + LQR_COND_RTOL * np.linalg.cond(P))
 
 
 def _close(a, b, rtol: float) -> bool:
@@ -275,13 +302,12 @@ def recompute_lqr(nominal, design):
                                                       attitude_deg=np.asarray(lay.attitude_deg))
         K = np.asarray(r.K, dtype=float)
         dp = r.point
-        P = scipy.linalg.solve_continuous_are(dp.A, dp.B, Q, R)
-        if not _close(K, -np.linalg.solve(R, dp.B.T @ P), LQR_RTOL):
+        if not _is_lqr_optimal(dp.A, dp.B, Q, R, K):
             return None, f"{name}: its gain does not solve the Riccati equation of its plant"
         poles = np.sort_complex(np.linalg.eigvals(dp.A + dp.B @ K))
         stored = np.sort_complex(np.asarray(r.poles).astype(complex).ravel())
         same = (stored.shape == poles.shape
-                and _close(stored.view(float), poles.view(float), LQR_RTOL))
+                and _close(stored.view(float), poles.view(float), LQR_POLE_RTOL))
         if not same:
             return None, f"{name}: its stored poles are not those of its gain"
         regions.append(r)

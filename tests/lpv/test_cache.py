@@ -117,6 +117,33 @@ def test_lqr_hit_keeps_dtypes_and_needs_no_python_control(vehicle, cache_dir, mo
     assert second.design.regions[0].poles.dtype == first.design.regions[0].poles.dtype
 
 
+_LQR_ENTRY = """
+from hmv.registry import make_controller
+from nonlinear.vehicle import VehicleModel
+q = {q_scale!r}
+c = make_controller("lqr", VehicleModel(), e1_max_deg=5.0 * q ** -0.5, e2_max_deg_s=10.0 * q ** -0.5,
+                    xi_max_deg_s=5.0 * q ** -0.5)
+print(c.cache_info.reason)
+"""
+
+
+@pytest.mark.parametrize("q_scale", [1.0e4])
+def test_a_genuine_lqr_entry_is_a_hit_at_the_end_of_its_family(cache_dir, q_scale):
+    # Q x 1e4 (the tuning family's end), each construction in its own process as in the report,
+    # where a genuine entry at large Q was refused as "does not solve the Riccati equation" (SciPy's
+    # solver against python-control's); the optimality check must accept it (this case alone did
+    # not reproduce that refusal, which came from the report's own sequence of designs)
+    import os
+    import subprocess
+    import sys
+
+    run = [sys.executable, "-W", "error::UserWarning", "-c", _LQR_ENTRY.format(q_scale=q_scale)]
+    env = {**os.environ, "HMV_CACHE_DIR": str(cache_dir.parent)}
+    reasons = [subprocess.run(run, capture_output=True, text=True, env=env, timeout=600) for _ in range(2)]
+    assert [r.returncode for r in reasons] == [0, 0], reasons[-1].stderr
+    assert reasons[0].stdout.startswith("miss") and reasons[1].stdout.strip() == "hit (re-verified)"
+
+
 def test_changed_parameter_or_nominal_model_is_a_miss(vehicle, cache_dir):
     base = make_controller("lpv_ref9", vehicle, verify=False, **SMALL)
     keys = {base.cache_info.key}
