@@ -32,11 +32,11 @@ import pytest
 
 import lpv.cache
 import lpv.lmi_problem
+from hmv.registry import make_controller
 from lpv.cache import cached_build, design_key
 from lpv.cache_entry import read_entry, write_entry
 from lpv.lqr import LqrSpec, design_lqr
 from lpv.regional import RegionalDesign, RegionalSpec
-from hmv.registry import make_controller
 from nonlinear.vehicle import VehicleModel
 
 SMALL = {"n_regions": 1, "sweep_range_deg": (10.0, 15.0), "points_per_region": 2}
@@ -139,7 +139,8 @@ def test_a_genuine_lqr_entry_is_a_hit_at_the_end_of_its_family(cache_dir, q_scal
 
     run = [sys.executable, "-W", "error::UserWarning", "-c", _LQR_ENTRY.format(q_scale=q_scale)]
     env = {**os.environ, "HMV_CACHE_DIR": str(cache_dir.parent)}
-    reasons = [subprocess.run(run, capture_output=True, text=True, env=env, timeout=600) for _ in range(2)]
+    reasons = [subprocess.run(run, check=False, capture_output=True, text=True, env=env, timeout=600)
+               for _ in range(2)]
     assert [r.returncode for r in reasons] == [0, 0], reasons[-1].stderr
     assert reasons[0].stdout.startswith("miss") and reasons[1].stdout.strip() == "hit (re-verified)"
 
