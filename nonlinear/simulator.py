@@ -37,7 +37,23 @@ import numpy as np
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear._offsets import G_ALPHA, G_ATTITUDE, G_RATES, GL_FIRST_VALUE, NGL
+from nonlinear._offsets import (
+    FC_ATT_QUANTUM,
+    FC_CMD_DELAY_STEPS,
+    FC_CMD_REFERENCE,
+    FC_DELAY_STEPS,
+    FC_DISCRETE,
+    FC_GAIN,
+    FC_PERTURBED,
+    FC_RATE_QUANTUM,
+    FC_SAMPLE_STEPS,
+    FC_SENSED,
+    G_ALPHA,
+    G_ATTITUDE,
+    G_RATES,
+    GL_FIRST_VALUE,
+    NGL,
+)
 from nonlinear.controllers.base import Controller
 from nonlinear.guards import (
     GUARD_NAMES,
@@ -49,20 +65,7 @@ from nonlinear.guards import (
 from nonlinear.plant import _aero_angles, allocate, plant_aux, plant_rhs_terms, store_state
 from nonlinear.reference import measure
 from nonlinear.result import SimResult
-from nonlinear.scenario import (
-    FC_ATT_QUANTUM,
-    FC_CMD_DELAY_STEPS,
-    FC_CMD_REFERENCE,
-    FC_DELAY_STEPS,
-    FC_DISCRETE,
-    FC_GAIN,
-    FC_PERTURBED,
-    FC_RATE_QUANTUM,
-    FC_SAMPLE_STEPS,
-    FC_SENSED,
-    FlightComputer,
-    Scenario,
-)
+from nonlinear.scenario import FlightComputer, Scenario
 from nonlinear.stream import Stream, StreamSpec, check_guards, metric_output_terms, stream_sample
 from nonlinear.vehicle import VehicleModel
 from safeio.errors import ConfigError, DivergenceError, GuardWarning

@@ -8,9 +8,18 @@ from __future__ import annotations
 
 import pytest
 
+import lpv.cache
 from lpv.cache import cached_build
 from lpv.regional import RegionalSpec, design_regional
 from nonlinear.vehicle import VehicleModel
+
+
+@pytest.fixture
+def cache_dir(tmp_path, monkeypatch):
+    """A design cache of the test's own (``HMV_CACHE_DIR`` set to its temporary folder, on)."""
+    monkeypatch.setenv("HMV_CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv(lpv.cache.ENV_SWITCH, raising=False)
+    return tmp_path / "lpv"
 
 
 @pytest.fixture(scope="session")

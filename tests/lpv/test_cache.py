@@ -43,13 +43,6 @@ SMALL = {"n_regions": 1, "sweep_range_deg": (10.0, 15.0), "points_per_region": 2
 
 
 @pytest.fixture
-def cache_dir(tmp_path, monkeypatch):
-    monkeypatch.setenv("HMV_CACHE_DIR", str(tmp_path))
-    monkeypatch.delenv(lpv.cache.ENV_SWITCH, raising=False)
-    return tmp_path / "lpv"
-
-
-@pytest.fixture
 def lmi_count(monkeypatch):
     """Number of LMI problems built (each one is a cvxpy problem)."""
     count = [0]

@@ -45,13 +45,6 @@ def designs(vehicle):
 
 
 @pytest.fixture
-def cache_dir(tmp_path, monkeypatch):
-    monkeypatch.setenv("HMV_CACHE_DIR", str(tmp_path))
-    monkeypatch.delenv(lpv.cache.ENV_SWITCH, raising=False)
-    return tmp_path / "lpv"
-
-
-@pytest.fixture
 def no_hang():
     """Fail (SIGALRM) instead of hanging if a named pipe is opened for a blocking read or write."""
     def alarm(signum, frame):
