@@ -1,7 +1,7 @@
 """Software in the loop: the exported C flown in the simulator gives the Python run's results.
 
-Each case compiles the loop once (it calls C through a pointer known at run time, so it is not
-cached on disk); the command-line case reuses the compiled loop of the API case.
+One compiled loop serves every export (it calls the C at addresses it reads from its arguments),
+compiled once and then loaded from the compiled-code cache.
 """
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ from analysis.claims import accuracy_claim, convergence_claim
 from analysis.metrics import method_metrics
 from hmv.registry import make_controller
 from nonlinear.scenario import SCENARIOS
-from nonlinear.simulator import simulate
+from nonlinear.simulator import compiled_loop, simulate
 from workbench import cli
 from workbench.export_c.build import find_compiler
-from workbench.export_c.sil import simulate_sil
+from workbench.export_c.sil import sil_controller, simulate_sil
 
 pytestmark = pytest.mark.skipif(
     find_compiler() is None, reason="no C compiler on this machine (set CC)"
@@ -115,3 +115,15 @@ def test_float32_without_sil_is_one_line(capsys):
     assert cli.main(["simulate", "--controller", "pd", "--float32"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["error: --float32: needs --sil (the single-precision build of the exported C)"]
+
+
+def test_one_cached_loop_flies_every_export():
+    # the loop of a second controller's export is the first one's, loaded from the cache: no C
+    # address is a compile-time constant (a loop holding one cannot be cached at all)
+    sc = SCENARIOS["paper"]()
+    simulate_sil(sc, make_controller("pd", sc.vehicle))
+    sil = sil_controller(make_controller("esoft", sc.vehicle))
+    loop = compiled_loop(type(sil))
+    assert not loop.signatures
+    simulate(sc, sil, log_every=None)
+    assert sum(loop.stats.cache_hits.values()) == 1 and not loop.stats.cache_misses
