@@ -275,7 +275,7 @@ class DaskBackend(_FutureBackend):
 
 def _code_identity() -> dict:
     """This process's code identity (package version and source digest)."""
-    from analysis.study_definition import code_identity
+    from analysis.study.definition import code_identity
 
     return code_identity()
 

@@ -38,7 +38,7 @@ injected amplitude). A point whose loop is in a limit cycle carries its frequenc
 where a bandwidth is not measurable and the loop is in a limit cycle, that is what a report says.
 
 Validation: on a linear loop (LQR) the measurement reproduces the linear S_i and T_i of
-:func:`lpv.margins.moment_input_sensitivities` (tests/analysis/test_bandwidth.py).
+:func:`lpv.analysis.margins.moment_input_sensitivities` (tests/analysis/test_bandwidth.py).
 """
 
 from __future__ import annotations
@@ -71,7 +71,7 @@ from safeio.errors import ConfigError
 
 #: what the measurement's ``S`` and ``T`` are (written into every measurement)
 SENSITIVITY = ("moment-input sensitivity: loop broken at the rigid body's moment input, after the actuators "
-               "(not the command-input S_command of lpv.loops, broken at the moment command)")
+               "(not the command-input S_command of lpv.analysis.loops, broken at the moment command)")
 #: smallest limit-cycle amplitude in a fit's residual, relative to the injected amplitude [-]
 LIMIT_CYCLE_FLOOR = 0.2
 _AXES = "xyz"
@@ -323,12 +323,12 @@ def linear_reference(nominal, controller, spec: BandwidthSpec) -> dict:
     -------
     dict
         Per channel ``{"S_gain", "T_gain", "omega_B_rad_s", "omega_BT_rad_s"}`` from
-        :func:`lpv.margins.moment_input_sensitivities` (python-control), the crossings on a fine grid.
+        :func:`lpv.analysis.margins.moment_input_sensitivities` (python-control), the crossings on a fine grid.
         The flight computer's delay is in the linear loop exactly; its sampling and its sensor
         errors are not, so the reference is exact only for a computer that runs every step with
         exact sensors.
     """
-    from lpv.margins import moment_input_sensitivities
+    from lpv.analysis.margins import moment_input_sensitivities
 
     grid = spec.grid()
     delay = spec.flight_computer.delay_s

@@ -352,7 +352,7 @@ def bandwidth_study(nominal, sweeps_deg, methods, params: dict | None = None, wo
     ``lqr``) are measured on a grid started from their linear omega_B
     (:func:`analysis.bandwidth.grid_from_linear`) and also get their linear S_i, T_i at the sweeps
     measured (the measurement's reference) and their margins at every sweep
-    (:func:`lpv.margins.linear_margins`, actuators in the loop).
+    (:func:`lpv.analysis.margins.linear_margins`, actuators in the loop).
 
     Parameters
     ----------
@@ -379,7 +379,7 @@ def bandwidth_study(nominal, sweeps_deg, methods, params: dict | None = None, wo
         linear_reference,
         measure_bandwidth,
     )
-    from lpv.loops import frozen_margins
+    from lpv.analysis.loops import frozen_margins
 
     params = params or {}
     spec = spec or BandwidthSpec()

@@ -1,6 +1,6 @@
 """Stability margins of any controller, found by simulation of the nonlinear closed loop.
 
-Per channel i, the loop is perturbed at the plant input (where :mod:`lpv.margins` breaks it), the other two channels
+Per channel i, the loop is perturbed at the plant input (where :mod:`lpv.analysis.margins` breaks it), the other two channels
 unperturbed: the vehicle receives ``u*_i + k_i (u_i(t - tau_i) - u*_i)`` instead of the moment command ``u_i(t)``
 (:class:`nonlinear.scenario.FlightComputer` ``command_*`` fields); ``k_i`` scales the moment effectiveness of the
 command path about ``u*``, the command the unperturbed loop holds at the operating point (the trim is not scaled).
@@ -438,14 +438,14 @@ def linear_reference(controller, nominal, spec: MarginSpec) -> dict:
     dict
         ``{channel: {"linear": {...}, "with_hold": {...}}}``, each with ``delay_margin_s``,
         ``gain_margin_db``, ``gain_reduction_margin_db``: ``linear`` from
-        :func:`lpv.loops.loops` (the margins of :func:`lpv.margins.linear_margins`); ``with_hold``
+        :func:`lpv.analysis.loops.loops` (the margins of :func:`lpv.analysis.margins.linear_margins`); ``with_hold``
         the same loops with the zero-order hold's delay ``dt/2`` (Pade, order 5; the hold's gain
         ``sinc(w dt/2)``, within 0.1 % of 1 below the 157 rad/s actuator bandwidth at dt = 1 ms,
         is left out), the reference of the simulated margins.
     """
     import control
 
-    from lpv.loops import loops
+    from lpv.analysis.loops import loops
     from nonlinear.vehicle import DEG
 
     if controller.nominal != nominal:

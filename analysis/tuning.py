@@ -68,7 +68,7 @@ from analysis.limit_cycle import surface_limit_cycles
 from analysis.metrics import method_metrics
 from analysis.runs import cached_controller, simulate_quietly
 from hmv.registry import REGISTRY, tunable_controllers
-from lpv.pdlf_controller import FAMILY_DESIGN_POINTS
+from lpv.controllers.pdlf import FAMILY_DESIGN_POINTS
 from nonlinear.layout import CHANNELS
 from safeio.errors import ConfigError, unknown_name
 
@@ -138,7 +138,7 @@ class Family:
         return a < b if self.aggressive_high else a > b
 
 
-#: the design sweeps of the pdlf family's members (:data:`lpv.pdlf_controller.FAMILY_DESIGN_POINTS`)
+#: the design sweeps of the pdlf family's members (:data:`lpv.controllers.pdlf.FAMILY_DESIGN_POINTS`)
 PDLF_DESIGN_POINTS = FAMILY_DESIGN_POINTS
 
 

@@ -2,12 +2,12 @@
 
 Measured in one warm process (a first update, not timed, loads the compiled plant functions, the
 fonts and the figures), on the page object that the server builds for a session
-(:class:`workbench.designer_app.DesignerPage`) with its Bokeh models made, so that every pane is
+(:class:`workbench.designer.app.DesignerPage`) with its Bokeh models made, so that every pane is
 rendered as it is for a browser (the new data of every figure, the HTML of every table). Each timed
 update is the Design button's work, :meth:`DesignerPage._design_now`, with the design cache off
 (a fresh design) unless ``--cache``:
 
-* ``design``: :func:`workbench.designer_model.run_design`, the LMI design with its fine-grid
+* ``design``: :func:`workbench.designer.model.run_design`, the LMI design with its fine-grid
   verification;
 * ``view data``: the pole map, the loops and linear responses at the slider's sweep, the
   nonlinear paper-scenario run (:func:`pole_map`, :func:`loop_views`, :func:`nonlinear_run`);
@@ -72,7 +72,7 @@ def page_updates(repeats: int, regions: int, cache: bool) -> list[dict]:
         Per update: ``design``, ``view data``, ``figures``, ``full update`` (wall) and
         ``full update, CPU`` (the process's CPU time, which the machine's load changes less) [s].
     """
-    from workbench import designer_app
+    from workbench.designer import app as designer_app
 
     totals: dict = {}
     designer_app.run_design = _timed(totals, "design", designer_app.run_design)

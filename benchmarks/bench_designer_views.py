@@ -1,11 +1,11 @@
 """CPU time of one redraw of each view of the browser designer, and of the data behind it.
 
-The figures are the page's own (:mod:`workbench.designer_views`), each kept and updated with
+The figures are the page's own (:mod:`workbench.designer.views`), each kept and updated with
 the data of two designs in turn (gamma 3.5 and 3.6, 4 regions, from the design cache), as the
 page does after every change. A redraw is the view's ``update`` and what the page then sends to
 the browser: a view that returns an image has made it already; a Bokeh view's new data are
 serialised as the server serialises them for the websocket. The data are timed apart:
-:func:`workbench.designer_model.pole_map`, :func:`loop_views` and :func:`nonlinear_run`.
+:func:`workbench.designer.model.pole_map`, :func:`loop_views` and :func:`nonlinear_run`.
 
 CPU time (``time.process_time``) follows the machine's load much less than wall time; both are
 printed, with the load average before and after. The browser's own drawing is not in these
@@ -52,8 +52,8 @@ def measure(repeats: int) -> dict[str, list[tuple[float, float]]]:
     dict
         Per part, a list of (CPU time, wall time) [s].
     """
-    from workbench import designer_views as views
-    from workbench.designer_model import Settings, loop_views, nonlinear_run, pole_map, run_design
+    from workbench.designer import views
+    from workbench.designer.model import Settings, loop_views, nonlinear_run, pole_map, run_design
 
     sweep = 15.0
     designs = []

@@ -3,13 +3,13 @@
 Measured in one process (after a warm-up that loads the compiled plant functions):
 
 1. the default four-region design with its fine-grid verification, end to end
-   (:func:`lpv.regional.design_regional` + :func:`lpv.verify.verify_design`), best and median of
+   (:func:`lpv.synthesis.regional.design_regional` + :func:`lpv.analysis.verify.verify_design`), best and median of
    ``--repeats``; the issue's goal is under 10 s;
 2. per region, the same LMI problem (the design's grid, the printed parameters) built and solved
    with Clarabel and with SCS: Python expression building, cvxpy compilation
    (``problem.compilation_time``), the solver's own time (``solver_stats.solve_time``), status,
    objective, and whether the solution passes the numerical re-check that certifies a design
-   (:mod:`lpv.lmi`: LMI residuals and recomputed decay rate and H-infinity norm of ``K = Y X^-1``);
+   (:mod:`lpv.synthesis.lmi`: LMI residuals and recomputed decay rate and H-infinity norm of ``K = Y X^-1``);
 3. the strict (shared-certificate) design as one joint problem, with both solvers;
 4. the design cache (:mod:`lpv.cache`): ``make_controller(name, VehicleModel())`` for ``lpv_ref9``
    and ``lqr`` with ``cache=False`` (design + verification, every time) against a cache hit in the
@@ -32,11 +32,11 @@ import time
 
 import numpy as np
 
-from lpv.lmi import synthesize
-from lpv.lmi_problem import LmiProblem, scale_plant
-from lpv.lmi_scaling import automatic_scaling
-from lpv.regional import RegionalSpec, _plant, design_regional
-from lpv.verify import verify_design
+from lpv.synthesis.lmi import synthesize
+from lpv.synthesis.lmi_problem import LmiProblem, scale_plant
+from lpv.synthesis.lmi_scaling import automatic_scaling
+from lpv.synthesis.regional import RegionalSpec, _plant, design_regional
+from lpv.analysis.verify import verify_design
 from hmv.registry import make_controller
 from nonlinear.vehicle import VehicleModel
 

@@ -6,7 +6,7 @@ the design model with the plant's sweep-rate term, 9 sweeps over 5..25 deg, basi
 process, best and median of ``--repeats``:
 
 1. linearisation of the 9 closed loops with their rate terms (:func:`lpv.gridded_build.schedule_system`);
-2. the analysis itself (:func:`lpv.rate_bounded.analyze_rate_bounded`), end to end, split into
+2. the analysis itself (:func:`lpv.analysis.rate_bounded.analyze_rate_bounded`), end to end, split into
    building the cvxpy expressions, cvxpy's compilation (``problem.compilation_time``), Clarabel's
    own time (``solver_stats.solve_time``), and the rest (cvxpy's solution unpacking and the NumPy
    re-check of the certificate);
@@ -14,8 +14,8 @@ process, best and median of ``--repeats``:
    simulated worst-trajectory lower bound, once each;
 4. with ``--scs``, the same analysis with SCS (tens of seconds);
 5. the rate-bounded (pdlf) synthesis on the same 9 sweeps and basis at 10 deg/s, ref [9]'s decay 0.5
-   and gamma 3.5 (:func:`lpv.pdlf_design.design_pdlf`), with its verification on the 0.25 deg grid
-   (:func:`lpv.verify.verify_schedule`, actuators included): linearisation, cvxpy compilation,
+   and gamma 3.5 (:func:`lpv.synthesis.pdlf_design.design_pdlf`), with its verification on the 0.25 deg grid
+   (:func:`lpv.analysis.verify.verify_schedule`, actuators included): linearisation, cvxpy compilation,
    Clarabel, verification (goal: under 10 s together), then the analysis of its closed loop on the
    4x finer grid.
 
@@ -36,10 +36,10 @@ import numpy as np
 from hmv.registry import make_controller
 from lpv.gridded import constant_basis
 from lpv.gridded_build import finer_grid, schedule_system
-from lpv.pdlf_design import PdlfSpec, design_pdlf
-from lpv.rate_bounded import analyze_rate_bounded, check_on_grid
-from lpv.verify import verify_schedule
-from lpv.worst_trajectory import trajectory_lower_bound
+from lpv.synthesis.pdlf_design import PdlfSpec, design_pdlf
+from lpv.analysis.rate_bounded import analyze_rate_bounded, check_on_grid
+from lpv.analysis.verify import verify_schedule
+from lpv.analysis.worst_trajectory import trajectory_lower_bound
 from nonlinear.vehicle import VehicleModel
 
 RATE_DEG_S = 10.0

@@ -1,6 +1,6 @@
 """The controller registry: every method of the workbench, nonlinear and linear, by name.
 
-It sits above both :mod:`nonlinear.controllers` and :mod:`lpv.controllers`, so neither knows of
+It sits above both :mod:`nonlinear.controllers` and :mod:`lpv.controllers.scheduled`, so neither knows of
 the other. A new method is one file with a :class:`~nonlinear.controllers.base.Controller`
 subclass and one line in :data:`BUILT_IN` (or, from outside the package, one call of
 :func:`register`). A controller's keyword parameters are its ``Params`` declaration
@@ -15,9 +15,9 @@ tuning family for the fair comparison). :func:`register` checks the declarations
 
 from __future__ import annotations
 
-from lpv.controllers import LpvRef9, Lqr
-from lpv.lti_adapter import LtiGains, LtiSystems
-from lpv.pdlf_controller import Pdlf
+from lpv.controllers.lti_adapter import LtiGains, LtiSystems
+from lpv.controllers.pdlf import Pdlf
+from lpv.controllers.scheduled import LpvRef9, Lqr
 from nonlinear.controllers.base import Controller, Parameters, TuningKnob
 from nonlinear.controllers.esoft import ESOFT
 from nonlinear.controllers.pd import PD

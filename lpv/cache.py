@@ -1,6 +1,6 @@
 """Persistent cache of certified designs, so a controller is designed once per machine, not per process.
 
-A design (:func:`lpv.regional.design_regional` or :func:`lpv.lqr.design_lqr`)
+A design (:func:`lpv.synthesis.regional.design_regional` or :func:`lpv.synthesis.lqr.design_lqr`)
 and its default fine-grid verification are stored in
 ``$HMV_CACHE_DIR/lpv/<key>.npz`` (default ``~/.cache/hmv-workbench``, the
 base directory of :mod:`nonlinear._jit`). The key is a SHA-256 of everything
@@ -28,7 +28,7 @@ hold, and is otherwise a miss (designed again and stored anew) with one
 * its own specification equals the requested one field by field (the key alone is a file name);
 * it is a design the caller would have stored (``keep``: certified);
 * every figure recomputed from its stored gains on plants linearised afresh from the current
-  model (:mod:`lpv.recompute`: the stored plants and trims must be those, each certified region's
+  model (:mod:`lpv.analysis.recompute`: the stored plants and trims must be those, each certified region's
   certificate must hold for its gain, its decay, H-infinity level and pole disk must be met, and
   the stored figures must be those of the gain); the design served carries the recomputed
   figures, so what is printed of it is true of the gain it flies;
@@ -66,12 +66,12 @@ from pathlib import Path
 
 import numpy as np
 
+from lpv.analysis.recompute import recompute_lqr, recompute_regional
+from lpv.analysis.verify import Verification
 from lpv.cache_entry import FORMAT, encode, read_entry, write_entry
-from lpv.lqr import LqrDesign
-from lpv.recompute import recompute_lqr, recompute_regional
-from lpv.regional import RegionalDesign
 from lpv.specs import Spec
-from lpv.verify import Verification
+from lpv.synthesis.lqr import LqrDesign
+from lpv.synthesis.regional import RegionalDesign
 from nonlinear._jit import cache_base, source_digest
 from safeio.errors import CacheWarning, ConfigError
 
@@ -99,7 +99,7 @@ MAX_BYTES = 100 * 2**20
 _SOURCE_PACKAGES = ("safeio", "nonlinear", "lpv")
 _PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "scs", "control", "numba")
 _OFF = ("0", "off", "false", "no")
-#: The design type of each kind, and the check that recomputes its figures (:mod:`lpv.recompute`).
+#: The design type of each kind, and the check that recomputes its figures (:mod:`lpv.analysis.recompute`).
 _KINDS = {"regional": (RegionalDesign, recompute_regional), "lqr": (LqrDesign, recompute_lqr)}
 
 
@@ -240,7 +240,7 @@ def _spec_difference(stored, requested, prefix: str) -> str:
 
 
 def _trusted(entry, kind: str, nominal, spec, keep):
-    """The entry with every figure recomputed (:mod:`lpv.recompute`) if it is a design of ``spec``
+    """The entry with every figure recomputed (:mod:`lpv.analysis.recompute`) if it is a design of ``spec``
     that would have been stored, else ``(None, why)``."""
     design, verification = entry
     if type(design.spec) is not type(spec):

@@ -23,13 +23,13 @@ from pathlib import Path
 import numpy as np
 from numpy.lib import format as npy_format
 
+from lpv.analysis.verify import Verification
 from lpv.linearize import DesignPoint, Trim
-from lpv.lmi import Attempt, PointResult, Synthesis
-from lpv.lqr import LqrDesign, LqrRegion, LqrSpec
-from lpv.regional import RegionalDesign, RegionalSpec, RegionDesign
-from lpv.relax import Relaxation
 from lpv.specs import LmiSpec, Spec, Weights
-from lpv.verify import Verification
+from lpv.synthesis.lmi import Attempt, PointResult, Synthesis
+from lpv.synthesis.lqr import LqrDesign, LqrRegion, LqrSpec
+from lpv.synthesis.regional import RegionalDesign, RegionalSpec, RegionDesign
+from lpv.synthesis.relax import Relaxation
 from safeio.errors import ConfigError
 from safeio.files import atomic_open, read_regular_bytes
 

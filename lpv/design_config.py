@@ -3,7 +3,7 @@
 A design file (TOML) has up to three tables, each the fields of one
 description model, so the error of a bad value names its key::
 
-    [lpv]                      # lpv.regional.RegionalSpec (without lmi and weights)
+    [lpv]                      # lpv.synthesis.regional.RegionalSpec (without lmi and weights)
     n_regions = 4
     sweep_range_deg = [5.0, 25.0]
     overlap_deg = 1.0
@@ -19,8 +19,8 @@ the same models, so a value is accepted or refused the same way from either.
 
 from __future__ import annotations
 
-from lpv.regional import RegionalSpec
 from lpv.specs import LmiSpec, Weights
+from lpv.synthesis.regional import RegionalSpec
 from safeio.errors import ConfigError
 
 __all__ = ["MINIMISE", "TABLES", "design_spec"]

@@ -1,12 +1,12 @@
 """Gridded LPV systems of the workbench's scheduled closed loops, from its own linearisations.
 
 :func:`schedule_system` linearises the vehicle at every sweep of a grid and closes the loop with
-the gain the controller flies there (:func:`lpv.schedule.scheduled_gain`, blends included):
+the gain the controller flies there (:func:`lpv.controllers.schedule.scheduled_gain`, blends included):
 
 * the design model (``actuators=False``): states ``[e1, e2, xi]`` (9), as in
   :func:`lpv.linearize.design_point`;
 * the full loop (``actuators=True``): states ``[Omega, omega, delta_2, d delta_2/dt, xi]`` (15),
-  the 25 Hz surface actuators in it, as in :func:`lpv.margins.loop_matrices`.
+  the 25 Hz surface actuators in it, as in :func:`lpv.analysis.margins.loop_matrices`.
 
 Disturbance ``d`` [N m] (the model's moment disturbance), output
 ``z = [W_e e1; W_u (u - u_trim)]``, the same weights as the design.
@@ -29,10 +29,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from lpv.analysis.margins import loop_matrices
+from lpv.controllers.schedule import scheduled_gain
 from lpv.gridded import Basis, GriddedLPV, polynomial_basis
 from lpv.linearize import Weights, central_steps, design_point, trim
-from lpv.margins import loop_matrices
-from lpv.schedule import scheduled_gain
 from nonlinear import layout as L
 from nonlinear.plant import R_matrix, allocate, plant_rhs
 from nonlinear.vehicle import DEG, VehicleModel
@@ -130,7 +130,7 @@ def schedule_system(nominal, table: np.ndarray, grid_deg, *, weights: Weights | 
     nominal : VehicleModel
         The model linearised (the controller's nominal one).
     table : ndarray
-        Packed schedule (:func:`lpv.schedule.pack_schedule`) with the gains flown.
+        Packed schedule (:func:`lpv.controllers.schedule.pack_schedule`) with the gains flown.
     grid_deg : array_like
         Increasing sweeps [deg] inside the model's range.
     weights : Weights, optional
@@ -209,9 +209,9 @@ def controller_schedule(controller, name: str = "controller", sweep_range_deg=No
     """(packed gain table, sweep range [deg], attitude [deg], weights) of a scheduled linear controller.
 
     A controller qualifies when it flies a packed schedule: ``controller.design.schedule_table()``
-    (``lpv_ref9``, ``lqr``, :class:`lpv.pdlf_controller.Pdlf`), with ``options()`` giving
+    (``lpv_ref9``, ``lqr``, :class:`lpv.controllers.pdlf.Pdlf`), with ``options()`` giving
     ``sweep_range_deg`` and ``attitude_deg``, or the static adapter ``lti_gains``
-    (:class:`lpv.lti_adapter.LtiGains`, whose packed table starts with the schedule; its range is that
+    (:class:`lpv.controllers.lti_adapter.LtiGains`, whose packed table starts with the schedule; its range is that
     of its trim table and boundaries unless ``sweep_range_deg`` is given). The weights are the
     design's (``spec.weights`` or ``spec.layout.weights``), else the default ones. A dynamic
     controller (``lti_systems``) is refused: the states that reach its output change with the sweep,
@@ -237,7 +237,7 @@ def controller_schedule(controller, name: str = "controller", sweep_range_deg=No
     weights : Weights
         The performance weights of z.
     """
-    from lpv.lti_adapter import LtiGains, LtiSystems
+    from lpv.controllers.lti_adapter import LtiGains, LtiSystems
 
     if isinstance(controller, LtiSystems):
         raise ConfigError(name, "is dynamic (lti_systems): its live states change with the sweep, so the frozen "

@@ -56,11 +56,11 @@ class Weights(Spec):
 
 
 class LmiSpec(Spec):
-    """What a synthesis must certify (:func:`lpv.lmi.synthesize`).
+    """What a synthesis must certify (:func:`lpv.synthesis.lmi.synthesize`).
 
     ``state_scale`` and ``input_scale`` are the diagonals of the numerical
     scaling ``x = T_x x~``, ``u = T_u u~`` of the LMIs. None (the default)
-    chooses them from the plants (:func:`lpv.lmi_scaling.automatic_scaling`)
+    chooses them from the plants (:func:`lpv.synthesis.lmi_scaling.automatic_scaling`)
     and reports them. The objective and the strictness margins are physical,
     so the scaling changes the conditioning, not the designed gain; only
     ``gain_bound`` is stated in the scaled coordinates (it bounds ``||K~||``).

@@ -12,7 +12,7 @@ layout's without an owner, ``Y_OMC``), which :mod:`nonlinear.layout` and the con
 by name. ``--check`` exits 1 when that module is stale, and the test
 suite checks the same.
 
-The scheduled linear controllers of :mod:`lpv.controllers` declare their arrays here too, beside
+The scheduled linear controllers of :mod:`lpv.controllers.scheduled` declare their arrays here too, beside
 the others, so that a single generated module holds every offset; a declaration is names and
 units only.
 """
@@ -235,7 +235,7 @@ PTADP_SIGNALS = Packing("S_", "NSIG", (
     entry("NWA", "W_a_norm", "1"), entry("NWC", "W_c_norm", "1"),
 ))
 
-# --- lpv: lpv_ref9 and lqr, the scheduled linear controllers (lpv.controllers) -------------------
+# --- lpv: lpv_ref9 and lqr, the scheduled linear controllers (lpv.controllers.scheduled) -------------------
 #: the scheduled linear controllers' states xc: the integrals of e1
 LPV_STATES = Packing("X_", "NXC", (entries("XI", "xi", STATE.names[:3], "rad s"),))
 #: the scheduled linear controllers' logged signals sig

@@ -40,7 +40,7 @@ exactly; a number in a list of numbers (a matrix, a grid, a trajectory) within
 solver's ``residual`` (the largest relative violation of an LMI, the solver's own rounding, about
 5e-11 to 1e-10 here, which moved by 40 % between library versions): it is compared within
 ``ATOL_RESIDUAL = 1e-9`` absolute, a thousandth of the 1e-6 that certification requires
-(``lpv.lmi.RESIDUAL_TOL``). The study table's text and
+(``lpv.synthesis.lmi.RESIDUAL_TOL``). The study table's text and
 integer columns compare exactly and each float column within
 ``RTOL_METRIC * max|ref column| + ATOL_METRIC``; NaN and infinities must be where they were.
 Volatile fields are left out before anything is recorded or compared: the design cache's record

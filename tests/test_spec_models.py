@@ -9,8 +9,8 @@ import math
 import pytest
 
 from analysis.simulated_margins import MarginSpec
-from lpv.pdlf_design import PdlfSpec
-from lpv.pdlf_synthesis import PdlfOptions
+from lpv.synthesis.pdlf_design import PdlfSpec
+from lpv.synthesis.pdlf_synthesis import PdlfOptions
 from nonlinear.stream import StreamSpec
 from safeio.description import field_table
 from safeio.errors import ConfigError

@@ -20,8 +20,8 @@ from sphinx.util.nodes import nested_parse_with_titles
 
 from analysis.simulated_margins import MarginSpec
 from hmv.registry import controller_class
-from lpv.pdlf_design import PdlfSpec
-from lpv.pdlf_synthesis import PdlfOptions
+from lpv.synthesis.pdlf_design import PdlfSpec
+from lpv.synthesis.pdlf_synthesis import PdlfOptions
 from nonlinear.reference import Reference
 from nonlinear.scenario import FlightComputer, Guards, Scenario, SensorNoise
 from nonlinear.stream import StreamSpec

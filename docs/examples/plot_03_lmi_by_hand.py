@@ -4,7 +4,7 @@ An LMI design by hand: change gamma and the weights, read the certificate
 
 One region of the ref [9] design, built piece by piece: the design models at three frozen
 sweeps (:func:`lpv.linearize.design_point`), one common certificate for them
-(:func:`lpv.lmi.synthesize`), and what the returned :class:`~lpv.lmi.Synthesis` says. The
+(:func:`lpv.synthesis.lmi.synthesize`), and what the returned :class:`~lpv.synthesis.lmi.Synthesis` says. The
 LMIs are those of :ref:`lmi-families`; what a certificate proves is in :ref:`lmi-guarantees`.
 """
 
@@ -15,7 +15,7 @@ import numpy as np
 
 from hmv import VehicleModel
 from lpv.linearize import Weights, design_point
-from lpv.lmi import LinearPlant, LmiSpec, synthesize
+from lpv.synthesis.lmi import LinearPlant, LmiSpec, synthesize
 
 # HMV_DOCS_QUICK=1: three levels and two weights instead of six and four
 QUICK = os.environ.get("HMV_DOCS_QUICK", "0") not in ("", "0")

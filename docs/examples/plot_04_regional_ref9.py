@@ -3,8 +3,8 @@ The regional ref [9] design and its verification
 ================================================
 
 The full ref [9] baseline: the sweep range [5, 25] deg cut into 4 regions, one LMI gain per
-region (:func:`lpv.regional.design_regional`), the gains blended across 1 deg overlap bands,
-then checked on a fine sweep grid without LMIs (:func:`lpv.verify.verify_design`) and flown
+region (:func:`lpv.synthesis.regional.design_regional`), the gains blended across 1 deg overlap bands,
+then checked on a fine sweep grid without LMIs (:func:`lpv.analysis.verify.verify_design`) and flown
 on the paper scenario. The reading of the printed parameters is :ref:`baselines-ref9`.
 """
 
@@ -14,9 +14,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from hmv import build_scenario, make_controller, simulate
-from lpv.regional import RegionalSpec, design_regional
-from lpv.schedule import blend_weight
-from lpv.verify import verify_design
+from lpv.synthesis.regional import RegionalSpec, design_regional
+from lpv.controllers.schedule import blend_weight
+from lpv.analysis.verify import verify_design
 from nonlinear.vehicle import DEG, VehicleModel
 
 # HMV_DOCS_QUICK=1: a 1 deg verification grid and a 12 s run (the sweep still crosses two

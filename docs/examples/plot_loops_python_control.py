@@ -2,13 +2,13 @@
 python-control in and out: the loops of a schedule, and your own controller in flight
 =====================================================================================
 
-:func:`lpv.loops.loops` returns the loops of a scheduled linear controller at a frozen sweep as
+:func:`lpv.analysis.loops.loops` returns the loops of a scheduled linear controller at a frozen sweep as
 python-control :class:`~control.StateSpace` objects: the loop ``L`` broken at the plant input (the
 moment command, 25 Hz actuators in the loop), the input sensitivities ``S`` and ``T``, and the
 closed-loop maps from a moment disturbance. Everything python-control offers (``bode_plot``,
 ``stability_margins``, ``forced_response``) then works on them.
 
-The other way round, :class:`lpv.lti_adapter.LtiSystems` flies a python-control controller per
+The other way round, :class:`lpv.controllers.lti_adapter.LtiSystems` flies a python-control controller per
 grid point, compiled by the simulator, with no compiled code of your own: here an observer-based
 LQG designed with ``control.lqe`` on the workbench's linearised plants. The points' controllers
 run in parallel and the sweep schedule blends their outputs.
@@ -21,7 +21,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from hmv import make_controller, paper, simulate
-from lpv.loops import loops
+from lpv.analysis.loops import loops
 from nonlinear.vehicle import DEG, VehicleModel
 
 # HMV_DOCS_QUICK=1: two sweeps, a coarse frequency grid and a 4 s flight instead of 20 s

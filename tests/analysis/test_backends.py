@@ -151,7 +151,7 @@ def _alive(pid: int) -> bool:
 
 
 def _claim_other_code():
-    import analysis.study_definition as definition
+    import analysis.study.definition as definition
 
     definition.code_identity = lambda: {"version": "0.0.0", "sources": "0123456789abcdef"}
 
@@ -159,7 +159,7 @@ def _claim_other_code():
 def _restore_code():
     import importlib
 
-    import analysis.study_definition as definition
+    import analysis.study.definition as definition
 
     importlib.reload(definition)
 

@@ -105,7 +105,7 @@ def test_a_computer_at_every_step_is_the_ideal_one(nominal):
 def test_delayed_linear_reference_tends_to_the_undelayed_one(nominal):
     """The exact delayed loop (numpy, per frequency) at a 1e-12 s delay equals python-control's
     undelayed frequency response: the two evaluation paths agree."""
-    from lpv.margins import input_sensitivities
+    from lpv.analysis.margins import input_sensitivities
 
     table = cached_controller("lqr", nominal, {}).pack()
     w = np.geomspace(5.0, 500.0, 7)

@@ -14,7 +14,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from analysis.simulated_margins import MarginSpec, bisect
-from lpv.hinf import state_feedback_level
+from lpv.analysis.hinf import state_feedback_level
 from safeio.bisection import (MIN_RELATIVE_TOLERANCE, bisection_steps, geometric_bisection_steps,
                               least_tolerance)
 from safeio.errors import ConfigError

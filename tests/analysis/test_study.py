@@ -14,7 +14,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import analysis.study as study_mod
-import analysis.study_runner as runner_mod
+import analysis.study.runner as runner_mod
 from analysis.distributions import Normal, Uniform, parse_distribution, parse_grid
 from analysis.metrics import method_metrics
 from analysis.study import (SPARSE_LOGGING_TOLERANCE, flatten_metrics, load_study, make_study, replay,

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from analysis.backends import SharedPoolBackend, make_backend, parallel_map, shared_pool, stage
-from analysis.study_schedule import Schedule
+from analysis.study.schedule import Schedule
 from safeio.errors import ConfigError
 
 

@@ -13,9 +13,9 @@ import subprocess
 
 import pytest
 
-from analysis import study_definition
+from analysis.study import definition as study_definition
 from analysis.study import make_study, run_study
-from analysis.study_store import StudyStore
+from analysis.study.store import StudyStore
 from nonlinear.scenario import build_scenario
 from safeio.errors import ConfigError
 
@@ -77,7 +77,7 @@ def test_resume_by_other_code_is_refused(tmp_path, study, monkeypatch):
     assert meta["code"] == study_definition.code_identity()
     changed = {**meta["code"], "sources": "0123456789abcdef"}   # a default edited since
     monkeypatch.setattr(study_definition, "code_identity", lambda: changed)
-    monkeypatch.setattr("analysis.study_store.code_identity", lambda: changed)
+    monkeypatch.setattr("analysis.study.store.code_identity", lambda: changed)
     with pytest.raises(ConfigError, match=r"holds runs made by hmv-workbench .* with sources .*--force"):
         run_study(study, backend="serial", out=tmp_path)
     run_study(study, backend="serial", out=tmp_path, force=True)   # forced: replaced

@@ -179,7 +179,7 @@ def test_no_class_lists_a_field_twice(docs_html):
 # --- the sidebar ------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("page", ["index.html", "model.html", "auto_examples/index.html",
-                                  "api/generated/lpv.loops.html"])
+                                  "api/generated/lpv.analysis.loops.html"])
 def test_every_gallery_example_is_in_the_sidebar(docs_html, page):
     text = (docs_html / page).read_text(encoding="utf-8")
     tree = text[text.index('class="sidebar-tree"'):]

@@ -30,7 +30,7 @@ PAGES = ("index", "model", "controller", "baselines", "lmi", "report", "flight_c
          "api/index", "auto_examples/index")
 PACKAGES = ("safeio", "nonlinear", "lpv", "hmv", "analysis", "workbench")
 #: modules whose API page must exist (a sample from every package, the registry and the CLI)
-MODULES = ("safeio.errors", "nonlinear.plant", "nonlinear.controllers.base", "lpv.lmi", "hmv.registry",
+MODULES = ("safeio.errors", "nonlinear.plant", "nonlinear.controllers.base", "lpv.synthesis.lmi", "hmv.registry",
            "analysis.metrics", "workbench.cli")
 EXAMPLES = tuple(sorted(p.stem for p in (DOCS / "examples").glob("plot_*.py")))
 #: the labels that the references of the code are mapped to (the docs pages' stable anchors)

@@ -2,7 +2,7 @@
 
 ``frozen_lqr`` takes the ``lqr`` schedule's gain at ``design_sweep_deg``, scales it by
 ``gain_scale`` and flies it unscheduled, with the ``lqr`` trim table: the law and the compiled
-code of :mod:`lpv.controllers` on a one-region table. At its design sweep and with
+code of :mod:`lpv.controllers.scheduled` on a one-region table. At its design sweep and with
 ``gain_scale = 1`` its frozen loop is exactly ``lqr``'s, a known answer for every linear tool.
 Registering it is one line, ``hmv.register(FrozenLqr)``.
 """
@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from lpv.controllers import LpvRef9, Lqr, ScheduledGainLaw
-from lpv.schedule import pack_schedule, scheduled_gain
+from lpv.controllers.scheduled import LpvRef9, Lqr, ScheduledGainLaw
+from lpv.controllers.schedule import pack_schedule, scheduled_gain
 from nonlinear.controllers.base import Parameters, TuningKnob
 from nonlinear.vehicle import DEG
 

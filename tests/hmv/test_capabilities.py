@@ -17,7 +17,7 @@ from pydantic import Field
 from analysis.tuning import families, family
 from hmv import REGISTRY, register
 from hmv.registry import linear_controller_class, linear_controllers, tunable_controllers
-from lpv.controllers import Lqr, ScheduledGainLaw
+from lpv.controllers.scheduled import Lqr, ScheduledGainLaw
 from nonlinear.controllers.base import Controller, Parameters, TuningKnob
 from safeio.errors import ConfigError
 from tests.hmv.frozen_lqr import FrozenLqr

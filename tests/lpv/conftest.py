@@ -10,7 +10,7 @@ import pytest
 
 import lpv.cache
 from lpv.cache import cached_build
-from lpv.regional import RegionalSpec, design_regional
+from lpv.synthesis.regional import RegionalSpec, design_regional
 from nonlinear.vehicle import VehicleModel
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import control
 import numpy as np
 
-from lpv.lti_adapter import LtiGains, LtiSystems
+from lpv.controllers.lti_adapter import LtiGains, LtiSystems
 
 #: Kalman-filter intensities: moment-disturbance process noise [N m], attitude-error noise [rad]
 PROCESS_NM, MEASUREMENT_RAD = 100.0, 1e-4

@@ -31,12 +31,12 @@ import numpy as np
 import pytest
 
 import lpv.cache
-import lpv.lmi_problem
+import lpv.synthesis.lmi_problem
 from hmv.registry import make_controller
 from lpv.cache import cached_build, design_key
 from lpv.cache_entry import read_entry, write_entry
-from lpv.lqr import LqrSpec, design_lqr
-from lpv.regional import RegionalDesign, RegionalSpec
+from lpv.synthesis.lqr import LqrSpec, design_lqr
+from lpv.synthesis.regional import RegionalDesign, RegionalSpec
 from nonlinear.vehicle import VehicleModel
 
 SMALL = {"n_regions": 1, "sweep_range_deg": (10.0, 15.0), "points_per_region": 2}
@@ -46,13 +46,13 @@ SMALL = {"n_regions": 1, "sweep_range_deg": (10.0, 15.0), "points_per_region": 2
 def lmi_count(monkeypatch):
     """Number of LMI problems built (each one is a cvxpy problem)."""
     count = [0]
-    original = lpv.lmi_problem.LmiProblem.__init__
+    original = lpv.synthesis.lmi_problem.LmiProblem.__init__
 
     def counting(self, *args, **kwargs):
         count[0] += 1
         original(self, *args, **kwargs)
 
-    monkeypatch.setattr(lpv.lmi_problem.LmiProblem, "__init__", counting)
+    monkeypatch.setattr(lpv.synthesis.lmi_problem.LmiProblem, "__init__", counting)
     return count
 
 

@@ -26,8 +26,8 @@ import lpv.cache
 import lpv.cache_entry
 from hmv.registry import make_controller
 from lpv.cache_entry import write_entry
-from lpv.recompute import recompute_regional
-from lpv.verify import verify_design
+from lpv.analysis.recompute import recompute_regional
+from lpv.analysis.verify import verify_design
 from nonlinear.vehicle import VehicleModel
 from safeio.errors import CacheWarning
 

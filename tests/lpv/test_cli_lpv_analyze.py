@@ -145,7 +145,7 @@ def test_an_unstable_point_gives_status_1_and_strict_json(capsys, tmp_path):
 def test_the_static_adapter_fed_lqr_schedule_has_lqr_bound(vehicle, controllers):
     # lti_gains flying lqr's gains and trim table is lqr's loop: the same analysis, the same gamma
     from lpv.gridded_build import controller_schedule, schedule_system
-    from lpv.rate_bounded import analyze_rate_bounded
+    from lpv.analysis.rate_bounded import analyze_rate_bounded
     from tests.lpv.lti_examples import lqr_gains
 
     adapter, lqr = lqr_gains(controllers["lqr"]), controllers["lqr"]

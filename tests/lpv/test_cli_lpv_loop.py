@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from lpv.loops import loops
-from lpv.margins import linear_margins
+from lpv.analysis.loops import loops
+from lpv.analysis.margins import linear_margins
 from workbench.cli import main
 
 

@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 
 from lpv.linearize import CONSTANT_DISTURBANCE, design_point, jacobians, linearised_model, trim
-from lpv.schedule import scheduled_gain
+from lpv.controllers.schedule import scheduled_gain
 from nonlinear import layout as L
 from hmv.registry import make_controller, parameter_table
-from lpv.lqr import LqrSpec
-from lpv.regional import RegionalSpec
+from lpv.synthesis.lqr import LqrSpec
+from lpv.synthesis.regional import RegionalSpec
 from lpv.specs import LmiSpec
 from safeio.description import field_table
 from nonlinear.plant import R_matrix
@@ -33,7 +33,7 @@ from safeio.errors import ConfigError
 
 
 def _documented_gain(controller, sigma_deg):
-    """K(sigma) from the region gains: the region's own, blended linearly in the bands (lpv.schedule)."""
+    """K(sigma) from the region gains: the region's own, blended linearly in the bands (lpv.controllers.schedule)."""
     lay = controller.spec if controller.name == "lpv_ref9" else controller.spec.layout
     K, ov = controller.design.gains, lay.overlap_deg
     for k, b in enumerate(lay.boundaries_deg):
@@ -91,7 +91,7 @@ def test_the_design_models_disturbance_is_a_constant_moment_input(vehicle):
     """With ideal surfaces the commanded moment u is realised exactly, so a constant disturbance
     moment d enters the rigid body as u does: the columns of B_u and B_d are equal (to the
     central-difference error, ~1e-9 relative), the known answer the described model must give.
-    The packed model (lpv.margins packs once) gets the same values at their packed offsets."""
+    The packed model (lpv.analysis.margins packs once) gets the same values at their packed offsets."""
     model = linearised_model(vehicle, actuators=False)
     assert model.d_freq == (0.0, 0.0, 0.0) and model.K_us == 0.0 and model.disturbance and not model.actuators
     assert {k: getattr(model, k) for k in CONSTANT_DISTURBANCE} == CONSTANT_DISTURBANCE

@@ -2,7 +2,7 @@
 
 Clarabel's default thread pool does not survive a fork: a solve in the child then waits forever
 (seen in the report's process pool). Every LMI solve of the workbench runs Clarabel on one
-thread (lpv.lmi_problem.solver_options). The check runs in a subprocess with a time limit, so
+thread (lpv.synthesis.lmi_problem.solver_options). The check runs in a subprocess with a time limit, so
 that a regression fails instead of hanging the suite; it is first shown to hang with the
 default threads.
 """
@@ -19,7 +19,7 @@ import sys
 import cvxpy as cp
 import numpy as np
 from analysis.backends import parallel_map
-from lpv.lmi_problem import solver_options
+from lpv.synthesis.lmi_problem import solver_options
 
 def solve(seed):
     rng = np.random.default_rng(seed)

@@ -16,12 +16,12 @@ import pytest
 from scipy.optimize import linear_sum_assignment
 
 from hmv import make_controller
-from lpv.frozen_stability import UnstableLoopWarning, grid_sweeps_deg
+from lpv.analysis.frozen_stability import UnstableLoopWarning, grid_sweeps_deg
 from lpv.linearize import design_point
-from lpv.loops import loops
-from lpv.lqr import LqrSpec
-from lpv.margins import loop_matrices
-from lpv.schedule import scheduled_gain
+from lpv.analysis.loops import loops
+from lpv.synthesis.lqr import LqrSpec
+from lpv.analysis.margins import loop_matrices
+from lpv.controllers.schedule import scheduled_gain
 from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
 from tests.lpv.lti_examples import lqg_system, schedule_of
@@ -69,7 +69,7 @@ def test_a_control_lqr_gain_passed_as_returned_gives_python_controls_closed_loop
     theirs = control.feedback(control.ss(A, B, C, 0), K).poles()    # u = r - K v
     assert np.max(theirs.real) < 0.0
     assert _matched_gap(lp.S_command.poles(), theirs) < 1e-9
-    # the loop python-control would form, K P, is lpv.loops' L
+    # the loop python-control would form, K P, is lpv.analysis.loops' L
     w = np.logspace(-1, 3, 40)
     ours_L = lp.L(1j * w)
     theirs_L = np.einsum("ij,jkw->ikw", K, control.ss(A, B, C, 0)(1j * w))

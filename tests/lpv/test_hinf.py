@@ -1,4 +1,4 @@
-"""Tests of lpv.hinf: Hamiltonian H-infinity norm and the Riccati state-feedback level.
+"""Tests of lpv.analysis.hinf: Hamiltonian H-infinity norm and the Riccati state-feedback level.
 
 Known answers: the resonant peak of a second-order system, slycot's ab13dd on
 random stable systems, a dense frequency sweep (the norm is the supremum of
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from lpv.hinf import hinf_norm, hinf_norm_slycot, riccati_gain, state_feedback_level
+from lpv.analysis.hinf import hinf_norm, hinf_norm_slycot, riccati_gain, state_feedback_level
 from safeio.errors import ConfigError
 
 

@@ -1,7 +1,7 @@
-"""Tests of lpv.lmi: LMI state-feedback synthesis against Riccati answers and recomputed figures.
+"""Tests of lpv.synthesis.lmi: LMI state-feedback synthesis against Riccati answers and recomputed figures.
 
 * Minimised gamma equals the optimal H-infinity state-feedback level from the
-  Riccati equation (lpv.hinf.state_feedback_level, an independent method)
+  Riccati equation (lpv.analysis.hinf.state_feedback_level, an independent method)
   within 1 % on textbook plants.
 * Every certified design is re-checked without LMIs: eigenvalues (decay and
   disk) and the Hamiltonian H-infinity norm at every plant of the group; the gain
@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lpv.hinf import hinf_norm, state_feedback_level
-from lpv.lmi import LinearPlant, LmiSpec, synthesize
+from lpv.analysis.hinf import hinf_norm, state_feedback_level
+from lpv.synthesis.lmi import LinearPlant, LmiSpec, synthesize
 from safeio.errors import ConfigError
 
 

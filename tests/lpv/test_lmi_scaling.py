@@ -1,4 +1,4 @@
-"""The designed gain does not depend on the LMIs' scaling (lpv.lmi, lpv.lmi_scaling).
+"""The designed gain does not depend on the LMIs' scaling (lpv.synthesis.lmi, lpv.synthesis.lmi_scaling).
 
 The objective (the moments' peaks per unit disturbance energy) and the
 strictness margins are physical, so on the vehicle's design plants of one
@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 from lpv.linearize import design_point
-from lpv.lmi import LinearPlant, LmiSpec, synthesize
-from lpv.lmi_scaling import automatic_scaling
-from lpv.regional import RegionalSpec, design_regional, region_grid
+from lpv.synthesis.lmi import LinearPlant, LmiSpec, synthesize
+from lpv.synthesis.lmi_scaling import automatic_scaling
+from lpv.synthesis.regional import RegionalSpec, design_regional, region_grid
 
 SPEC = LmiSpec()   # the printed parameters: gamma 3.5, decay 0.5, eps 1e-4
 

@@ -1,6 +1,6 @@
-"""Solver statuses reported as themselves (lpv.lmi), with the solver's outcomes injected.
+"""Solver statuses reported as themselves (lpv.synthesis.lmi), with the solver's outcomes injected.
 
-A stub ``runner`` (the seam :func:`lpv.lmi.synthesize` calls instead of cvxpy's
+A stub ``runner`` (the seam :func:`lpv.synthesis.lmi.synthesize` calls instead of cvxpy's
 ``solve``) returns each status in turn without solving: every status must come
 back as itself with its own meaning in the message, a solver error must never be
 called infeasible, and after a solver error the retry with the other scaling
@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lpv.lmi import FAMILIES, STATUS_MEANING, LinearPlant, LmiSpec, synthesize
-from lpv.lmi_problem import run_solver
+from lpv.synthesis.lmi import FAMILIES, STATUS_MEANING, LinearPlant, LmiSpec, synthesize
+from lpv.synthesis.lmi_problem import run_solver
 
 PLANT = LinearPlant([[0, 1], [-2, -0.5]], [[0], [1]], [[0], [1]], [[1, 0], [0, 0]], [[0], [1]], label="msd")
 SPEC = LmiSpec(decay=0.3, gamma=2.0, epsilon=1e-5)
@@ -111,7 +111,7 @@ def test_an_inaccurate_solution_is_retried_in_its_own_scaling():
 def test_a_heavy_attitude_weight_certifies_after_a_retry(vehicle):
     # W_e = 2e5 N m/rad: poles near 26 rad/s, gains near 1e5 N m/rad; Clarabel stops inaccurate in
     # the plants' scaling and solves in the scaling of its own inaccurate answer
-    from lpv.regional import RegionalSpec, design_regional
+    from lpv.synthesis.regional import RegionalSpec, design_regional
     from lpv.specs import Weights
 
     d = design_regional(vehicle, RegionalSpec(sweep_range_deg=(10.0, 15.0), n_regions=1, points_per_region=2,

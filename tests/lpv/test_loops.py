@@ -1,5 +1,5 @@
-"""lpv.loops: L, S, T and the closed-loop maps at a frozen sweep against the project's own
-closed-loop matrices (lpv.margins, lpv.verify) and the margin study."""
+"""lpv.analysis.loops: L, S, T and the closed-loop maps at a frozen sweep against the project's own
+closed-loop matrices (lpv.analysis.margins, lpv.analysis.verify) and the margin study."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ import pytest
 
 from hmv import make_controller
 from lpv.linearize import design_point
-from lpv.loops import loops
-from lpv.margins import _command_response, _loop_response, linear_margins, loop_matrices
-from lpv.schedule import scheduled_gain
-from lpv.verify import closed_loop_with_actuators
+from lpv.analysis.loops import loops
+from lpv.analysis.margins import _command_response, _loop_response, linear_margins, loop_matrices
+from lpv.controllers.schedule import scheduled_gain
+from lpv.analysis.verify import closed_loop_with_actuators
 from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
 from tests.lpv.lti_examples import lqr_gains
@@ -115,12 +115,12 @@ def test_controllers_without_a_linear_schedule_and_bad_sweeps_are_refused(vehicl
 
 def test_command_and_moment_input_sensitivities_are_two_maps(controllers):
     """The command-input S_command (loop broken at the moment command, before the actuators) and
-    the moment-input S_i of lpv.margins (broken at the rigid body's moment input, after them) are
+    the moment-input S_i of lpv.analysis.margins (broken at the rigid body's moment input, after them) are
     different maps: on LQR at 15 deg their pitch gains differ by 1.2 % at the moment-input omega_B
     (7.05 rad/s) and by 7.2 % at 3 rad/s. Known answer for each: S_command + T_command = I, and
     S_i + T_i = 1. ``S`` and ``T`` are the command-input ones under their earlier names."""
     from analysis.line_fit import first_upward_crossing
-    from lpv.margins import input_sensitivities, moment_input_sensitivities
+    from lpv.analysis.margins import input_sensitivities, moment_input_sensitivities
 
     lqr = controllers["lqr"]
     lp = loops(lqr, 15.0, attitude_deg=(0.0, 10.15, 0.0))

@@ -14,8 +14,8 @@ import pytest
 import lpv
 from lpv.generalized_plant import GriddedPlant, load_plant_npz, trigonometric_basis
 from lpv.gridded import GriddedLPV, constant_basis
-from lpv.loop_analysis import loop_analysis
-from lpv.output_feedback import closed_loop, synthesize
+from lpv.analysis.loop_analysis import loop_analysis
+from lpv.synthesis.output_feedback import closed_loop, synthesize
 from safeio.errors import ConfigError
 from tests.lpv.of_examples import lti_plant, rotation_plant
 

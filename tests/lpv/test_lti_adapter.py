@@ -11,10 +11,10 @@ import pytest
 
 from analysis.metrics import method_metrics
 from hmv import Mismatch, make_controller, paper, simulate
-from lpv.frozen_stability import UnstableLoopWarning
-from lpv.loops import loops
-from lpv.lti_adapter import LtiGains, LtiSystems, midpoints, point_weights
-from lpv.schedule import scheduled_gain
+from lpv.analysis.frozen_stability import UnstableLoopWarning
+from lpv.analysis.loops import loops
+from lpv.controllers.lti_adapter import LtiGains, LtiSystems, midpoints, point_weights
+from lpv.controllers.schedule import scheduled_gain
 from nonlinear.scenario import paper_realistic
 from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
@@ -128,7 +128,7 @@ def test_outputs_are_blended_not_matrices_so_the_realisation_does_not_matter(con
 
 
 def test_the_point_weights_are_the_schedules_blend(vehicle):
-    """Sum_j w_j D_j equals lpv.schedule.scheduled_gain of the packed D_j at every sweep, bands
+    """Sum_j w_j D_j equals lpv.controllers.schedule.scheduled_gain of the packed D_j at every sweep, bands
     included, and the weights sum to 1."""
     rng = np.random.default_rng(1)
     gains = [rng.standard_normal((3, 9)) for _ in range(4)]

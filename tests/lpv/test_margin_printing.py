@@ -3,7 +3,7 @@ margins with the one python-control's ``stability_margins`` reports, and the del
 out (never "DM", which also reads as disk margin).
 
 Known answer: python-control's own ``stability_margins`` on each channel loop of
-:func:`lpv.loops.loops` (its ``gm``, the crossing nearest 0 dB).
+:func:`lpv.analysis.loops.loops` (its ``gm``, the crossing nearest 0 dB).
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ import warnings
 import control
 import pytest
 
-from lpv.loops import loops
-from lpv.margins import python_control_gain_margin_db
+from lpv.analysis.loops import loops
+from lpv.analysis.margins import python_control_gain_margin_db
 from workbench.cli import main
 
 SWEEPS_DEG = (7.5, 15.0, 22.5)

@@ -1,4 +1,4 @@
-"""Tests of lpv.margins: loop-at-a-time margins, disk margins, bandwidth, input sensitivities.
+"""Tests of lpv.analysis.margins: loop-at-a-time margins, disk margins, bandwidth, input sensitivities.
 
 * Definitions re-checked on the loop itself: |L(j w_c)| = 1 and
   PM = 180 + arg L(j w_c); the delay margin PM / w_c destabilises exactly
@@ -19,9 +19,9 @@ import math
 import numpy as np
 import pytest
 
-from lpv.margins import (_command_response, _loop_response, input_sensitivities, linear_margins, loop_matrices,
+from lpv.analysis.margins import (_command_response, _loop_response, input_sensitivities, linear_margins, loop_matrices,
                          surface_moment_output)
-from lpv.schedule import scheduled_gain
+from lpv.controllers.schedule import scheduled_gain
 from nonlinear.vehicle import DEG
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from lpv.linearize import plant_ss
-from lpv.loops import loops
+from lpv.analysis.loops import loops
 from safeio.errors import ConfigError
 
 

@@ -1,4 +1,4 @@
-"""Tests of the rate-bounded output-feedback synthesis (:mod:`lpv.output_feedback`).
+"""Tests of the rate-bounded output-feedback synthesis (:mod:`lpv.synthesis.output_feedback`).
 
 Known answers: the LTI limit (python-control's ``hinfsyn`` optimum, SLICOT's Riccati-based
 gamma iteration) and the LPVTools gridded synthesis tutorial (its printed backed-off level). The
@@ -17,9 +17,9 @@ import pytest
 import lpv
 from lpv.generalized_plant import GriddedPlant
 from lpv.gridded import constant_basis, polynomial_basis
-from lpv.hinf import hinf_norm
-from lpv.output_feedback import closed_loop, synthesize
-from lpv.rate_bounded import lmi_matrix
+from lpv.analysis.hinf import hinf_norm
+from lpv.synthesis.output_feedback import closed_loop, synthesize
+from lpv.analysis.rate_bounded import lmi_matrix
 from safeio.errors import ConfigError
 from tests.lpv.of_examples import (
     ROTATION_BACK_OFF,
@@ -98,7 +98,7 @@ def test_frozen_closed_loop_below_gamma_at_and_between_grid_points(rotation):
 
 def test_closed_loop_lyapunov_matrix_rechecked_at_both_rate_vertices(rotation):
     plant, result = rotation
-    from lpv.output_feedback import _certificate_system, closed_loop_certificate
+    from lpv.synthesis.output_feedback import _certificate_system, closed_loop_certificate
 
     cl = closed_loop(plant, result.controller)
     P = closed_loop_certificate(*result.bases, result.X, result.Y, result.state_scale)

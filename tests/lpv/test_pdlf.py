@@ -1,8 +1,8 @@
-"""Rate-bounded state-feedback synthesis (lpv.pdlf_synthesis, lpv.pdlf_design).
+"""Rate-bounded state-feedback synthesis (lpv.synthesis.pdlf_synthesis, lpv.synthesis.pdlf_design).
 
 Known answers: with one free matrix per point and nu = 0 the synthesis is the frozen-point H-infinity
-state-feedback problem, whose optimal level the Riccati bisection of lpv.hinf gives without any LMI;
-with constant X and Y it is the one-group common-X synthesis of lpv.lmi.
+state-feedback problem, whose optimal level the Riccati bisection of lpv.analysis.hinf gives without any LMI;
+with constant X and Y it is the one-group common-X synthesis of lpv.synthesis.lmi.
 """
 
 from __future__ import annotations
@@ -12,12 +12,12 @@ import pytest
 
 from lpv.gridded import Basis, constant_basis, pointwise_basis
 from lpv.gridded_build import finer_grid
-from lpv.hinf import state_feedback_level
-from lpv.lmi import LinearPlant, LmiSpec, synthesize
-from lpv.pdlf_design import PdlfSpec, design_pdlf
-from lpv.pdlf_synthesis import GriddedPlant, PdlfOptions, synthesize_pdlf
-from lpv.schedule import scheduled_gain
-from lpv.worst_trajectory import trajectory_lower_bound
+from lpv.analysis.hinf import state_feedback_level
+from lpv.synthesis.lmi import LinearPlant, LmiSpec, synthesize
+from lpv.synthesis.pdlf_design import PdlfSpec, design_pdlf
+from lpv.synthesis.pdlf_synthesis import GriddedPlant, PdlfOptions, synthesize_pdlf
+from lpv.controllers.schedule import scheduled_gain
+from lpv.analysis.worst_trajectory import trajectory_lower_bound
 from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
 
@@ -106,7 +106,7 @@ def test_certified_bound_holds_on_simulated_lpv_runs(vehicle, vehicle_design):
 def test_pdlf_controller_flies_the_paper_scenario(vehicle, controllers):
     # the smooth rate-bounded gain through the compiled schedule law: it tracks the paper scenario
     # as the regional design does (late errors within 25 % of lpv_ref9's, axis by axis)
-    from lpv.pdlf_controller import Pdlf
+    from lpv.controllers.pdlf import Pdlf
     from nonlinear.scenario import paper
     from nonlinear.simulator import simulate
 
@@ -139,7 +139,7 @@ def test_the_attitude_error_weight_reaches_the_pdlf_design(vehicle):
     # W_e is the first block of the performance output z = [W_e e1; W_u (u - u_trim)]: the design
     # flown with W_e = 1e4 has the default design's (2000) e1 rows of C times 5, and a stronger gain
     # on e1 (the weight is what the tuning family moves)
-    from lpv.pdlf_controller import Pdlf
+    from lpv.controllers.pdlf import Pdlf
 
     weighted = Pdlf(vehicle, n_points=2, W_e=1.0e4)
     default = Pdlf(vehicle, n_points=2)

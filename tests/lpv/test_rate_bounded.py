@@ -1,4 +1,4 @@
-"""Rate-bounded induced-L2 analysis (lpv.rate_bounded): limits, known answers, NumPy re-checks, SCS.
+"""Rate-bounded induced-L2 analysis (lpv.analysis.rate_bounded): limits, known answers, NumPy re-checks, SCS.
 
 Known answers: the LPVTools worst-case demo (figures in tests/lpv/lpv_examples.py) and a scalar
 system whose bound is recomputed by a direct two-variable minimax without any LMI solver.
@@ -12,8 +12,8 @@ import scipy.optimize
 
 from lpv.gridded import constant_basis, pointwise_basis
 from lpv.gridded_build import finer_grid
-from lpv.hinf import hinf_norm
-from lpv.rate_bounded import analyze_rate_bounded, check_on_grid, lmi_matrix
+from lpv.analysis.hinf import hinf_norm
+from lpv.analysis.rate_bounded import analyze_rate_bounded, check_on_grid, lmi_matrix
 from safeio.errors import ConfigError
 from tests.lpv.lpv_examples import (LPVTOOLS_RATE_BOUNDED, LPVTOOLS_RATE_UNBOUNDED, lpvtools_worst_case,
                                     scalar_system)

@@ -1,6 +1,6 @@
-"""The design JSON is self-contained: lpv.recheck recomputes every certificate from the file alone.
+"""The design JSON is self-contained: lpv.analysis.recheck recomputes every certificate from the file alone.
 
-lpv.recheck imports only NumPy and SciPy. Its H-infinity norm is first trusted
+lpv.analysis.recheck imports only NumPy and SciPy. Its H-infinity norm is first trusted
 on systems with a known norm (a first-order lag, 1; a second-order resonance,
 ``1 / (2 zeta sqrt(1 - zeta^2))``); then, on a two-region design written by
 ``lpv design --json --out``, its decay rates, H-infinity norms, effort and scaled
@@ -21,15 +21,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import lpv.recheck
-from lpv.recheck import hinf_norm, recheck
+import lpv.analysis.recheck
+from lpv.analysis.recheck import hinf_norm, recheck
 from workbench.cli import main
 
 SMALL = ["--regions", "2", "--sweep-range", "10", "20", "--points", "2"]
 
 
 def test_recheck_imports_only_numpy_and_scipy():
-    tree = ast.parse(Path(lpv.recheck.__file__).read_text())
+    tree = ast.parse(Path(lpv.analysis.recheck.__file__).read_text())
     roots = {(n.module if isinstance(n, ast.ImportFrom) else a.name).split(".")[0]
              for n in ast.walk(tree) if isinstance(n, (ast.Import, ast.ImportFrom))
              for a in (n.names if isinstance(n, ast.Import) else [n])}
@@ -64,7 +64,7 @@ def test_every_certificate_is_recomputed_from_the_file_alone(design_file, capsys
     for r in results:
         assert r["certified"] and r["checked"] and r["residual"] <= 1e-6 and not r["problems"]
         assert r["max_relative_difference"] <= 1e-6
-    assert lpv.recheck.main([str(design_file)]) == 0
+    assert lpv.analysis.recheck.main([str(design_file)]) == 0
     out, err = capsys.readouterr()
     lines = out.splitlines()
     assert err == "" and len(lines) == 4
@@ -151,14 +151,14 @@ def test_a_failed_check_exits_1_and_says_which(design_file, tmp_path, capsys, ca
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(edit(json.loads(design_file.read_text()))))
     capsys.readouterr()
-    assert lpv.recheck.main([str(bad)]) == 1, case
+    assert lpv.analysis.recheck.main([str(bad)]) == 1, case
     out, err = capsys.readouterr()
     assert err == "" and words in out, (case, out)
     assert out.splitlines()[-1].startswith("FAILS:"), case
 
 
 def _pdlf_report():
-    from lpv.pdlf_design import PdlfSpec
+    from lpv.synthesis.pdlf_design import PdlfSpec
     return {"spec": PdlfSpec().as_dict(), "certified": True, "synthesis": {}, "grid_points": []}
 
 
@@ -202,7 +202,7 @@ def test_a_file_that_is_not_a_regional_design_is_one_line_exit_2(design_file, tm
     elif content is not None:
         path.write_bytes(content)
     capsys.readouterr()
-    assert lpv.recheck.main([str(path)]) == 2, case
+    assert lpv.analysis.recheck.main([str(path)]) == 2, case
     out, err = capsys.readouterr()
     assert out == "" and err.count("\n") == 1 and err.startswith("error: "), (case, err)
     assert words in err, (case, err)
@@ -218,8 +218,8 @@ def test_a_folder_a_named_pipe_or_an_endless_device_is_refused_unread(tmp_path, 
     path = {"folder": tmp_path, "fifo": tmp_path / "pipe", "device": Path("/dev/zero")}[kind]
     if kind == "fifo":
         os.mkfifo(path)
-    root = Path(lpv.recheck.__file__).resolve().parents[1]
-    done = subprocess.run([sys.executable, "-m", "lpv.recheck", str(path)], capture_output=True,
+    root = Path(lpv.analysis.recheck.__file__).resolve().parents[1]
+    done = subprocess.run([sys.executable, "-m", "lpv.analysis.recheck", str(path)], capture_output=True,
                           text=True, timeout=120, cwd=root)
     words = {"folder": "is a folder", "fifo": "is a named pipe", "device": "is a device"}[kind]
     assert done.returncode == 2 and done.stdout == "" and done.stderr.count("\n") == 1
@@ -227,11 +227,11 @@ def test_a_folder_a_named_pipe_or_an_endless_device_is_refused_unread(tmp_path, 
 
 
 def test_help_and_bad_arguments(capsys):
-    assert lpv.recheck.main(["--help"]) == 0
+    assert lpv.analysis.recheck.main(["--help"]) == 0
     out, _ = capsys.readouterr()
-    assert out.startswith("usage: python -m lpv.recheck") and "Exit 0" in out
+    assert out.startswith("usage: python -m lpv.analysis.recheck") and "Exit 0" in out
     for argv in ([], ["a.json", "b.json"], ["--frobnicate", "a.json"]):
-        assert lpv.recheck.main(argv) == 2
+        assert lpv.analysis.recheck.main(argv) == 2
         out, err = capsys.readouterr()
         assert out == "" and err.count("\n") == 1 and err.startswith("error: "), argv
 
@@ -267,12 +267,12 @@ def test_a_strict_design_shares_one_certificate_and_an_edited_share_fails(tmp_pa
     capsys.readouterr()
     report = json.loads(path.read_text())
     assert report["regions"][1]["synthesis"]["shared_with"] == ["region 1", "region 2"]
-    assert lpv.recheck.main([str(path)]) == 0
+    assert lpv.analysis.recheck.main([str(path)]) == 0
     # X of region 2 changed by 1e-9 relative: the LMIs and figures still hold, the share does not
     X = np.array(report["regions"][1]["synthesis"]["X"])
     report["regions"][1]["synthesis"]["X"] = (X * (1 + 1e-9)).tolist()
     path.write_text(json.dumps(report))
     capsys.readouterr()
-    assert lpv.recheck.main([str(path)]) == 1
+    assert lpv.analysis.recheck.main([str(path)]) == 1
     out = capsys.readouterr().out
     assert out.count("its certificate X is not the one it is said to share") == 2

@@ -1,6 +1,6 @@
 """An uncertified region says what binds and what certifies; summaries never contradict statuses.
 
-* :func:`lpv.relax.relax` is trusted first on a scalar plant with known answers,
+* :func:`lpv.synthesis.relax.relax` is trusted first on a scalar plant with known answers,
   ``x' = -x + u + d``, ``z = [x; u]``, ``u = K x`` with ``|K| <= 2`` (scaling 1): the largest decay
   is ``1 + 2 - epsilon/2`` (pole at ``-1 + K``, ``K = -2``), and the least level is ``1/sqrt(2)``
   (``sqrt(1 + K^2) / (1 - K)`` at ``s = 0``, least at ``K = -1``).
@@ -18,12 +18,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-import lpv.regional
-from lpv.lmi import Attempt, LinearPlant
-from lpv.regional import RegionalSpec, design_regional
-from lpv.relax import relax
+import lpv.synthesis.regional
+from lpv.synthesis.lmi import Attempt, LinearPlant
+from lpv.synthesis.regional import RegionalSpec, design_regional
+from lpv.synthesis.relax import relax
 from lpv.specs import LmiSpec
-from lpv.verify import agreement_summary, verify_design
+from lpv.analysis.verify import agreement_summary, verify_design
 
 SCALAR = LinearPlant([[-1.0]], [[1.0]], [[1.0]], [[1.0], [0.0]], [[0.0], [1.0]], label="scalar")
 SMALL = {"n_regions": 1, "sweep_range_deg": (10.0, 15.0), "points_per_region": 2}
@@ -58,7 +58,7 @@ def small_design(vehicle):
 
 def test_an_inaccurate_region_is_advised_and_printed_without_a_stray_none(vehicle, monkeypatch,
                                                                           capsys):
-    real = lpv.regional.synthesize
+    real = lpv.synthesis.regional.synthesize
 
     def inaccurate(groups, spec, **kwargs):   # the solver's verdict replaced; the plants are real
         return [dataclasses.replace(s, status="optimal_inaccurate", certified=False, family=None,
@@ -66,14 +66,14 @@ def test_an_inaccurate_region_is_advised_and_printed_without_a_stray_none(vehicl
                                     message=f"{s.name}: attempt 1: optimal_inaccurate")
                 for s in real(groups, spec, **kwargs)]
 
-    monkeypatch.setattr(lpv.regional, "synthesize", inaccurate)
+    monkeypatch.setattr(lpv.synthesis.regional, "synthesize", inaccurate)
     design = design_regional(vehicle, RegionalSpec(**SMALL))
     syn, found = design.regions[0].synthesis, design.regions[0].relaxation
     assert syn.status == "optimal_inaccurate" and syn.family is None   # nothing proved
     assert found.family is None and found.level <= 3.5 and 0.0 < found.decay < 0.5
     assert found.advice in syn.message and "no constraint family binds" in syn.message
     assert design.regions[0].as_dict()["relaxation"]["decay"] == found.decay
-    from workbench.cli_lpv import _print_design
+    from workbench.cli.lpv import _print_design
     _print_design(design, None)
     line = [t for t in capsys.readouterr().out.splitlines() if t.startswith("  region 1")][0]
     assert "(None)" not in line
@@ -112,7 +112,7 @@ def test_one_region_numbering_and_a_gain_on_every_region(small_design):
 
 
 def test_the_rate_bounded_summary_never_agrees_without_a_certificate():
-    from workbench.cli_lpv_analyze import _agreement
+    from workbench.cli.lpv_analyze import _agreement
     assert _agreement({"agrees": True}, True) == "agrees with the certificate"
     assert "agrees with" not in _agreement({"agrees": True}, False)
     assert _agreement({"agrees": False}, True).startswith("DISAGREES")

@@ -1,4 +1,4 @@
-"""Tests of the ref [9] regional design (lpv.regional), its schedule and its verification.
+"""Tests of the ref [9] regional design (lpv.synthesis.regional), its schedule and its verification.
 
 With the printed parameters (gamma = 3.5, lambda = 0.5, eps = 1e-4, n_c = 4,
 sigma in [5, 25] deg) every region must be certified, and the fine-grid
@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 from lpv.linearize import Weights, design_point
-from lpv.lmi import RESIDUAL_TOL, LmiSpec
-from lpv.regional import RegionalSpec, design_regional, region_grid
-from lpv.schedule import blend_weight, scheduled_gain, scheduled_trim
-from lpv.verify import verify_design
+from lpv.synthesis.lmi import RESIDUAL_TOL, LmiSpec
+from lpv.synthesis.regional import RegionalSpec, design_regional, region_grid
+from lpv.controllers.schedule import blend_weight, scheduled_gain, scheduled_trim
+from lpv.analysis.verify import verify_design
 from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
 

@@ -1,10 +1,10 @@
-"""The certified side of the sweep-rate study (lpv.sweep_rate_study)."""
+"""The certified side of the sweep-rate study (lpv.analysis.sweep_rate_study)."""
 
 from __future__ import annotations
 
 import pytest
 
-from lpv.sweep_rate_study import certified_sweep_study
+from lpv.analysis.sweep_rate_study import certified_sweep_study
 from safeio.errors import ConfigError
 
 

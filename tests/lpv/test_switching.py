@@ -1,4 +1,4 @@
-"""Switching certificates (lpv.switching): dwell time on known answers, the sweep's switching, ref [9]."""
+"""Switching certificates (lpv.analysis.switching): dwell time on known answers, the sweep's switching, ref [9]."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from lpv.switching import dwell_time, lyapunov_decay, regional_certificate, sweep_switches
+from lpv.analysis.switching import dwell_time, lyapunov_decay, regional_certificate, sweep_switches
 from safeio.errors import ConfigError
 
 

@@ -1,7 +1,7 @@
-"""The fine verification grid is bounded before any work (lpv.verify.verify_points).
+"""The fine verification grid is bounded before any work (lpv.analysis.verify.verify_points).
 
 ``lpv design --verify-step 1e-9`` designed first, then tried to allocate 149 GiB for 2e10 sweeps,
-in both methods. The spacing is now checked against :data:`lpv.verify.MAX_VERIFY_POINTS` before
+in both methods. The spacing is now checked against :data:`lpv.analysis.verify.MAX_VERIFY_POINTS` before
 the design: exit 2 and one line naming ``--verify-step`` and the least spacing.
 """
 
@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from lpv.verify import MAX_VERIFY_POINTS, verify_points, verify_schedule
+from lpv.analysis.verify import MAX_VERIFY_POINTS, verify_points, verify_schedule
 from nonlinear.vehicle import VehicleModel
 from safeio.errors import ConfigError
 from workbench.cli import main
@@ -34,14 +34,14 @@ def test_the_api_refuses_an_unbounded_grid_before_allocating(step):
 @pytest.mark.parametrize("method", ["regional", "pdlf"])
 @pytest.mark.parametrize("step", ["1e-9", "0", "-1", "nan", "inf"])
 def test_the_command_line_refuses_it_before_the_design(capsys, monkeypatch, method, step):
-    import lpv.pdlf_design
-    import lpv.regional
+    import lpv.synthesis.pdlf_design
+    import lpv.synthesis.regional
 
     def no_design(*args, **kwargs):
         raise AssertionError("designed before checking --verify-step")
 
-    monkeypatch.setattr(lpv.regional, "design_regional", no_design)
-    monkeypatch.setattr(lpv.pdlf_design, "design_pdlf", no_design)
+    monkeypatch.setattr(lpv.synthesis.regional, "design_regional", no_design)
+    monkeypatch.setattr(lpv.synthesis.pdlf_design, "design_pdlf", no_design)
     status = main(["lpv", "design", "--method", method, f"--verify-step={step}"])
     err = capsys.readouterr().err.strip()
     assert status == 2 and len(err.splitlines()) == 1

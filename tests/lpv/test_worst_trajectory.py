@@ -1,4 +1,4 @@
-"""Lower bounds from simulated parameter trajectories (lpv.worst_trajectory)."""
+"""Lower bounds from simulated parameter trajectories (lpv.analysis.worst_trajectory)."""
 
 from __future__ import annotations
 
@@ -6,9 +6,9 @@ import numpy as np
 
 from lpv.gridded import GriddedLPV, constant_basis
 from lpv.gridded_build import finer_grid
-from lpv.hinf import hinf_norm
-from lpv.rate_bounded import analyze_rate_bounded, check_on_grid
-from lpv.worst_trajectory import trajectory_lower_bound, triangle_wave
+from lpv.analysis.hinf import hinf_norm
+from lpv.analysis.rate_bounded import analyze_rate_bounded, check_on_grid
+from lpv.analysis.worst_trajectory import trajectory_lower_bound, triangle_wave
 from tests.lpv.lpv_examples import lpvtools_worst_case
 
 

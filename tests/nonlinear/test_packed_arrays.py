@@ -24,7 +24,7 @@ CONTROLLER_MODULES = {
     "nonlinear/controllers/pd.py": "PD",
     "nonlinear/controllers/esoft.py": "ESOFT",
     "nonlinear/controllers/ptadp.py": "PTADP",
-    "lpv/controllers.py": "LPV",
+    "lpv/controllers/scheduled.py": "LPV",
 }
 
 

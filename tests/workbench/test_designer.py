@@ -192,7 +192,7 @@ def _columns(page, source: str) -> dict[str, np.ndarray]:
 
 def _check_views_in_the_browser(page, regions: int) -> None:
     """What the browser shows of a usable design: every pole stable, steps that settle."""
-    from workbench.designer_model import POLE_SWEEPS
+    from workbench.designer.model import POLE_SWEEPS
 
     stable, unstable = _columns(page, "poles-stable"), _columns(page, "poles-unstable")
     plane = _columns(page, "poles-plane")
@@ -349,7 +349,7 @@ def test_an_occupied_port_exits_2_with_one_line():
 
 
 def test_an_infeasible_design_is_a_diagnosis_naming_its_constraint_family():
-    from workbench.designer_model import Settings, run_design
+    from workbench.designer.model import Settings, run_design
 
     # gamma = 0.05 is below every frozen plant's own bound (the LMI layer reports bounded_real)
     outcome = run_design(Settings(gamma="0.05", n_regions=1, cache=False))
@@ -363,7 +363,7 @@ def test_an_infeasible_design_is_a_diagnosis_naming_its_constraint_family():
 
 
 def test_a_refused_control_is_one_line_on_the_page():
-    from workbench.designer_app import DesignerPage
+    from workbench.designer.app import DesignerPage
 
     page = DesignerPage()
     page.gamma.value = "fast"
@@ -386,7 +386,7 @@ def test_a_refused_control_is_one_line_on_the_page():
 def test_a_huge_or_infinite_weight_is_refused_on_the_page(field, value, shown):
     import asyncio
 
-    from workbench.designer_app import DesignerPage
+    from workbench.designer.app import DesignerPage
 
     page = DesignerPage()
     getattr(page, field).value = value
@@ -399,7 +399,7 @@ def test_a_huge_or_infinite_weight_is_refused_on_the_page(field, value, shown):
 def test_an_unexpected_failure_of_a_design_is_shown_not_left_designing(monkeypatch):
     import asyncio
 
-    from workbench.designer_app import DesignerPage
+    from workbench.designer.app import DesignerPage
 
     page = DesignerPage()
 
@@ -414,9 +414,9 @@ def test_an_unexpected_failure_of_a_design_is_shown_not_left_designing(monkeypat
 
 
 def test_the_flown_schedule_is_the_designed_one():
-    from lpv.schedule import scheduled_gain
+    from lpv.controllers.schedule import scheduled_gain
     from nonlinear.vehicle import DEG
-    from workbench.designer_model import Settings, run_design
+    from workbench.designer.model import Settings, run_design
 
     outcome = run_design(Settings())
     assert outcome.usable
@@ -433,7 +433,7 @@ def test_the_design_file_is_the_same_specification():
     import tomllib
 
     from lpv.design_config import design_spec
-    from workbench.designer_model import Settings, _overrides, config_toml
+    from workbench.designer.model import Settings, _overrides, config_toml
 
     settings = Settings(
         gamma="minimise", n_regions=5, gain_bound=5.0, pole_disk=40.0, strict=True, W_e=3000.0
@@ -449,7 +449,7 @@ def test_the_page_flies_the_schedule_as_lpv_ref9_does():
     """The static adapter with the design's gains, bands and trims flies ref [9]'s controller exactly."""
     from analysis.runs import simulate_quietly
     from hmv import make_controller, paper
-    from workbench.designer_model import Settings, nonlinear_run, run_design
+    from workbench.designer.model import Settings, nonlinear_run, run_design
 
     outcome = run_design(Settings())
     page_run = nonlinear_run(outcome.controller)["result"]
@@ -463,10 +463,10 @@ def test_the_page_flies_the_schedule_as_lpv_ref9_does():
 @pytest.mark.slow  # the pdlf design with its rate-bounded analysis: 10 s idle, 30 s under load
 def test_a_pdlf_design_flies_its_own_gain_at_the_design_sweeps():
     """K(sigma) rebuilt from the report's X_i, Y_i and basis is the report's K at every design sweep."""
-    from lpv.schedule import scheduled_gain
+    from lpv.controllers.schedule import scheduled_gain
     from nonlinear.vehicle import DEG
     from safeio.errors import ConfigError
-    from workbench.designer_model import Settings, command_line, config_toml, run_design
+    from workbench.designer.model import Settings, command_line, config_toml, run_design
 
     settings = Settings(method="pdlf")
     outcome = run_design(settings)
@@ -510,9 +510,9 @@ def test_a_redraw_after_a_new_gamma_shows_the_new_design_not_the_old_one():
     second design's own data, and differ from the first design's; the figures and the Bokeh
     panes are the ones the page already had.
     """
-    from workbench import designer_views as views
-    from workbench.designer_app import DesignerPage
-    from workbench.designer_model import loop_views, nonlinear_run, pole_map
+    from workbench.designer import views
+    from workbench.designer.app import DesignerPage
+    from workbench.designer.model import loop_views, nonlinear_run, pole_map
 
     page = DesignerPage()
     page._design_now()
@@ -561,7 +561,7 @@ def test_a_redraw_after_a_new_gamma_shows_the_new_design_not_the_old_one():
 
 def test_a_flight_view_sends_at_most_its_point_budget_and_keeps_the_ends():
     """The nonlinear run's curves are every k-th sample: first sample kept, at most FLIGHT_POINTS."""
-    from workbench import designer_views as views
+    from workbench.designer import views
 
     for n in (10, views.FLIGHT_POINTS, views.FLIGHT_POINTS + 1, 7 * views.FLIGHT_POINTS + 3):
         t = np.linspace(0.0, 1.0, n)
@@ -609,8 +609,8 @@ def test_moving_the_sweep_slider_redraws_the_loops_at_the_new_sweep():
     import asyncio
     from types import SimpleNamespace
 
-    from workbench.designer_app import DesignerPage
-    from workbench.designer_model import loop_views
+    from workbench.designer.app import DesignerPage
+    from workbench.designer.model import loop_views
 
     page = DesignerPage()
     page._design_now()

@@ -46,13 +46,13 @@ def _tree(tmp_path: Path, files: dict[str, str]) -> Path:
 
 def test_the_check_finds_a_command_line_import_two_modules_away(tmp_path):
     root = _tree(tmp_path, {
-        "workbench/designer_app.py": "from workbench import designer_model\n",
-        "workbench/designer_model.py": "def run():\n    from workbench.helpers import go\n",
-        "workbench/helpers.py": "def go():\n    from workbench.cli_lpv import main\n",
-        "workbench/cli_lpv.py": "def main():\n    pass\n",
+        "workbench/designer/app.py": "from workbench.designer import model\n",
+        "workbench/designer/model.py": "def run():\n    from workbench.helpers import go\n",
+        "workbench/helpers.py": "def go():\n    from workbench.cli.lpv import main\n",
+        "workbench/cli/lpv.py": "def main():\n    pass\n",
         "lpv/design.py": "X = 1\n",
     })
-    assert command_line_imports(root) == ["workbench.designer_model -> workbench.helpers -> workbench.cli_lpv"]
+    assert command_line_imports(root) == ["workbench.designer.model -> workbench.helpers -> workbench.cli.lpv"]
     (root / "workbench/helpers.py").write_text("def go():\n    from lpv.design import X\n")
     assert command_line_imports(root) == []
     assert "lpv.design" in designer_reach(root)
@@ -60,5 +60,5 @@ def test_the_check_finds_a_command_line_import_two_modules_away(tmp_path):
 
 def test_the_designer_imports_nothing_from_the_command_line():
     reach = designer_reach(ROOT)
-    assert "workbench.designer_model" in reach and "lpv.pdlf_pipeline" in reach
+    assert "workbench.designer.model" in reach and "lpv.synthesis.pdlf_pipeline" in reach
     assert command_line_imports(ROOT) == []

@@ -229,7 +229,7 @@ def finished_study(tmp_path_factory):
 def test_interrupted_study_keeps_its_finished_parts_and_resumes(finished_study, tmp_path, monkeypatch):
     study_mod, study, _, expected = finished_study
     out = tmp_path / "mc"
-    import analysis.study_runner as runner
+    import analysis.study.runner as runner
     real = runner.run_rows
     done = []
 
@@ -252,7 +252,7 @@ def test_interrupted_forced_study_keeps_the_previous_results(finished_study, tmp
     study_mod, study, out, expected = finished_study
     before = snapshot(out)
     other = study_mod.make_study(study.base, ["pd"], runs=2, seed=6)
-    import analysis.study_runner as runner
+    import analysis.study.runner as runner
     monkeypatch.setattr(runner, "run_rows", interrupt)
     with pytest.raises(KeyboardInterrupt):
         study_mod.run_study(other, backend="serial", out=out, force=True, chunk_size=1)

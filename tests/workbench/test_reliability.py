@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from analysis.study import make_study, run_study
-from analysis.study_definition import load_study
+from analysis.study.definition import load_study
 from lpv.gridded import load_npz
 from hmv.registry import make_controller
 from nonlinear.result import SimResult

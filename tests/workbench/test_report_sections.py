@@ -12,7 +12,7 @@ import pytest
 
 from analysis.flight_computer_runs import flight_computer_reason
 from analysis.simulated_margins import MarginSpec, criterion
-from analysis.study_figures import DISTRIBUTION_FILES
+from analysis.study.figures import DISTRIBUTION_FILES
 from nonlinear.scenario import realistic_flight_computer
 from workbench.report.comparison_sections import printed_baseline_note
 from workbench.report.document import ABSENT_NOTE, to_markdown

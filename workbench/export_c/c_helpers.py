@@ -1,4 +1,4 @@
-"""C transcriptions of the compiled helpers of :mod:`nonlinear.plant` and :mod:`lpv.schedule`.
+"""C transcriptions of the compiled helpers of :mod:`nonlinear.plant` and :mod:`lpv.controllers.schedule`.
 
 Each is the same products and sums, in the same order, as its Python original (C and Python
 share the precedence and left-to-right grouping of ``+ - * /`` and unary minus), so that with
@@ -121,7 +121,7 @@ static void gravity_moment_terms(double roll, double pitch, double delta1,
     "blend_weight": (
         (),
         """\
-/* weight of the lower region's gain in the band around a boundary (lpv.schedule.blend_weight) */
+/* weight of the lower region's gain in the band around a boundary (lpv.controllers.schedule.blend_weight) */
 static double blend_weight(double sigma, double boundary, double overlap)
 {
     double w;

@@ -68,7 +68,7 @@ class ExportSpec:
     law : workbench.export_c.laws.Law
         Its C law.
     params : Packing or None
-        The declaration of ``pc`` (None: a schedule table of :mod:`lpv.schedule`).
+        The declaration of ``pc`` (None: a schedule table of :mod:`lpv.controllers.schedule`).
     states, signals : Packing or None
         The declarations of ``xc`` and ``sig`` (None: no states).
     exported_law : tuple of (int, float, str, str), optional
@@ -152,7 +152,7 @@ def check_exportable(controller) -> None:
 
 
 def _schedule_layout(pc: np.ndarray) -> tuple[dict[str, int], list[str]]:
-    """Offsets (by key) and entry labels of a schedule table (layout of :mod:`lpv.schedule`)."""
+    """Offsets (by key) and entry labels of a schedule table (layout of :mod:`lpv.controllers.schedule`)."""
     n, n_t = int(pc[0]), int(pc[2])
     gains, trim_sigma = 3 + n - 1, 3 + n - 1 + 27 * n
     offsets = {

@@ -178,7 +178,7 @@ _SCHEDULED_DERIVATIVE = """\
     }
 """
 
-#: lpv_ref9 and lqr, the scheduled state feedback (lpv.controllers, lpv.schedule)
+#: lpv_ref9 and lqr, the scheduled state feedback (lpv.controllers.scheduled, lpv.controllers.schedule)
 SCHEDULED = Law(
     ("row_dot", "euler_rate_terms", "blend_weight", "interp"),
     _SCHEDULED_OUTPUT,

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lpv.schedule import scheduled_gain, scheduled_trim
+from lpv.controllers.schedule import scheduled_gain, scheduled_trim
 from nonlinear import layout as L
 from nonlinear._offsets import FC_DELAY_STEPS, FC_DISCRETE, FC_SAMPLE_STEPS, FC_SENSED
 from nonlinear.plant import euler_rate_terms
@@ -171,7 +171,7 @@ def relative_difference(a, b, magnitude=0.0) -> np.ndarray:
 
 
 def scheduled_magnitudes(y, xc, pc) -> tuple[np.ndarray, np.ndarray]:
-    """The magnitudes of the terms of ``u`` and ``sig`` of a scheduled law (:mod:`lpv.controllers`).
+    """The magnitudes of the terms of ``u`` and ``sig`` of a scheduled law (:mod:`lpv.controllers.scheduled`).
 
     Its Python products ``R omega`` and ``K x`` go through BLAS (numba's ``@``), whose summation
     order and fused multiply-adds depend on the processor's kernel; the C sums in row order. Two

@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from workbench.cli import _Parser, run_command
-from workbench.cli_format import examples
+from workbench.cli.help_format import examples
 
 
 def main(argv=None) -> int:

@@ -31,7 +31,7 @@ from analysis.montecarlo_tables import (
 )
 from analysis.progress import progress_mode, stage_line
 from analysis.runs import compile_loops, forget_runs
-from analysis.study_schedule import Schedule
+from analysis.study.schedule import Schedule
 from analysis.trim import scenario_trim, trim_check
 from safeio.description import validation_error
 from workbench.config import controller_params, scenario_from_config
@@ -368,14 +368,14 @@ class _StageClock:
 
 def _study_schedule(pool, bar, *, tmp, scenario, settings, params, built, results, shown, T_c,
                     workers) -> Schedule:
-    """Every study of the report, as a stage of one schedule (:class:`analysis.study_schedule.Schedule`).
+    """Every study of the report, as a stage of one schedule (:class:`analysis.study.schedule.Schedule`).
 
     This is the one place a study is added: a stage is a function of the results of the stages
     it comes ``after``; the independent ones run together on the shared ``pool``. ``priority``
     orders their runs in the pool: 0 for the chain that decides the report's wall time (the
     Pareto study, then what flies its matched members), higher for the studies that fill the
     cores around it (the Monte Carlo last). Each stage's result is read by
-    :func:`build_paper_report` from :meth:`~analysis.study_schedule.Schedule.run`'s result.
+    :func:`build_paper_report` from :meth:`~analysis.study.schedule.Schedule.run`'s result.
     """
     from analysis.flight_computer_runs import realistic_comparison
     from analysis.margins_table import margins_table
@@ -452,7 +452,7 @@ def _pareto(scenario, settings, params, workers):
         return None
     pdlf_family = {**_pdlf_params(settings, params), "n_points": min(settings.pdlf_points, PDLF_DESIGN_POINTS)}
     # its lpv_ref9 and pdlf members solve LMIs in forked workers: safe, every solve runs on one
-    # thread (lpv.lmi_problem.solver_options)
+    # thread (lpv.synthesis.lmi_problem.solver_options)
     return comparison_study(scenario, baselines, points=settings.comparison_points, workers=workers,
                             rtol=settings.comparison_rtol, base_params={"pdlf": pdlf_family},
                             bar_methods=[m for m in BASELINES if m in baselines])
@@ -494,7 +494,7 @@ def _sweep_rate(members: dict, scenario, settings, workers) -> dict:
     """The sweep-rate study of ``members`` (``{label: (method, params)}``): their runs and the
     scheduled linear ones' certificates."""
     from analysis.runs import cached_controller
-    from lpv.sweep_rate_study import certified_sweep_study
+    from lpv.analysis.sweep_rate_study import certified_sweep_study
 
     linear = {label: cached_controller(method, scenario.vehicle, p) for label, (method, p) in members.items()
               if method in LINEAR}   # built here (pdlf solves its LMIs); their certificates' jobs carry them

@@ -1,7 +1,7 @@
 """The report's sections on fair comparison: Pareto fronts and matched members, the realistic flight
 computer, simulated margins, and the sweep-rate study. They render; the numbers come from
 :mod:`analysis.comparison`, :mod:`analysis.flight_computer_runs`, :mod:`analysis.simulated_margins`,
-:mod:`analysis.paper_studies` and :mod:`lpv.sweep_rate_study`.
+:mod:`analysis.paper_studies` and :mod:`lpv.analysis.sweep_rate_study`.
 """
 
 from __future__ import annotations
@@ -314,7 +314,7 @@ def sweep_rate_section(rows: list[dict], certified: list[dict], out_dir) -> Sect
         command (``duration_s`` [s]) the ``status`` and ``peak_error_deg``, ``peak_moment_Nm``,
         ``energy_N2m2s``, ``measured_peak_rate_deg_s``, or a ``message``.
     certified : list of dict
-        :func:`lpv.sweep_rate_study.certified_sweep_study`'s rows, matched to ``rows`` by
+        :func:`lpv.analysis.sweep_rate_study.certified_sweep_study`'s rows, matched to ``rows`` by
         controller label and duration (``gamma``, ``gamma_constant_X``, ``frozen_lower_bound``,
         ``status`` and, for the switched design, the dwell check).
     out_dir : Path
@@ -339,7 +339,7 @@ def sweep_rate_section(rows: list[dict], certified: list[dict], out_dir) -> Sect
     s.text("The 10 -> 20 deg sweep commanded over 10 s (the paper's), 2 s, 1 s and 1 ms (a step: the fastest the "
            "sweep mechanism itself follows), from t = 2 s, after every method's initial transient, on the paper "
            "scenario otherwise. Measured: worst-channel max |e1|, peak moment and summed moment energy from the "
-           "sweep's start to the end of the run. Certified (lpv.sweep_rate_study): the mechanism's peak sweep rate "
+           "sweep's start to the end of the run. Certified (lpv.analysis.sweep_rate_study): the mechanism's peak sweep rate "
            "nu, the rate-bounded induced-L2 bound gamma of each scheduled linear controller at that nu (with the "
            "constant-X bound and the frozen-point lower bound), and for the switched design the dwell time against "
            "the shortest time between switches. PT-ADP is nonlinear: no certificate, only simulated. pdlf is the "

@@ -7,7 +7,6 @@ The text blocks are Markdown; the HTML page is rendered from the jinja2 template
 from __future__ import annotations
 
 import base64
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -15,6 +14,7 @@ import jinja2
 from markdown_it import MarkdownIt
 
 from analysis.metrics import NOT_SETTLED
+from workbench.formatting import fmt
 
 
 @dataclass
@@ -127,51 +127,6 @@ class Section:
 
 #: the footnote of a table with an absent value (a ``None`` cell, shown as "-")
 ABSENT_NOTE = "'-': no value (no run, or the quantity does not apply to this row)."
-
-
-def fmt(value, digits: int = 4) -> str:
-    """A value for the page: the one formatter of the report's tables and text.
-
-    Parameters
-    ----------
-    value : object
-        :data:`analysis.metrics.NOT_SETTLED`, None, a bool, a number, a dict or a sequence of
-        them; anything else is shown as ``str(value)``.
-    digits : int
-        Significant digits of a float.
-
-    Returns
-    -------
-    str
-        "never" for :data:`~analysis.metrics.NOT_SETTLED` (did not settle, and nothing else), "-"
-        for None (absent: a table holding one carries :data:`ABSENT_NOTE`), "unbounded" for +-inf,
-        "n/a" for NaN, "yes"/"no" for a bool, an int as it is, a float with ``digits``
-        significant digits (exponent notation, ``digits - 1`` decimals, when it is non-zero and
-        below 1e-3 or at least 1e5 in magnitude), a dict as "key value, ..." (a sequence value
-        in brackets) and a list or tuple as its items joined by ", ".
-    """
-    if value is NOT_SETTLED:
-        return "never"
-    if value is None:
-        return "-"
-    if isinstance(value, bool):
-        return "yes" if value else "no"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isinf(value):
-            return "unbounded"
-        if math.isnan(value):
-            return "n/a"
-        if value != 0 and (abs(value) < 1e-3 or abs(value) >= 1e5):
-            return f"{value:.{digits - 1}e}"
-        return f"{value:.{digits}g}"
-    if isinstance(value, dict):
-        return ", ".join(f"{k} ({fmt(v, digits)})" if isinstance(v, (list, tuple)) else
-                         f"{k} {fmt(v, digits)}" for k, v in value.items())
-    if isinstance(value, (list, tuple)):
-        return ", ".join(fmt(v, digits) for v in value)
-    return str(value)
 
 
 def _absent(value) -> bool:

@@ -56,9 +56,9 @@ def bandwidth_section(study: dict, sweeps, out_dir, realistic: dict | None = Non
     ------
     ConfigError
         When no method has a measured pitch omega_B, or a measurement drawn has no measurable pitch
-        point (:mod:`analysis.comparison_figures`, :mod:`analysis.study_figures`).
+        point (:mod:`analysis.comparison_figures`, :mod:`analysis.study.figures`).
     """
-    from analysis.study_figures import sensitivity_figure
+    from analysis.study.figures import sensitivity_figure
 
     s = Section("Bandwidth across the sweep (claim C5)")
     first = next(iter(study.values()))["points"][0]
@@ -198,7 +198,7 @@ def robustness_section(summary: dict) -> Section:
            "report already made: the peak of the measured moment-input sensitivity |S_i| of section *Bandwidth "
            "across the sweep* (the largest measurable point of the grid, a lower bound of the true peak; its "
            "inverse is the modulus margin, the distance of the loop to -1), the disk margin of the loop broken at "
-           "all three plant inputs where the loop is linear (lpv.margins), and the simulated delay and gain margins "
+           "all three plant inputs where the loop is linear (lpv.analysis.margins), and the simulated delay and gain margins "
            f"of section *Stability margins by simulation*, the delay margin beside the realistic flight computer's "
            f"own {delay_ms:g} ms sensor-to-command delay (a ratio below 1: that computer alone is past the margin).")
     rows = []
@@ -319,7 +319,7 @@ def montecarlo_section(mc: dict, settings, out_dir) -> Section:
         Its ``montecarlo_runs``, ``seed`` and ``bootstrap_resamples``, named in the text.
     out_dir : Path
         Report folder the distribution figures are saved into
-        (:func:`analysis.study_figures.distribution_figures`).
+        (:func:`analysis.study.figures.distribution_figures`).
 
     Returns
     -------
@@ -333,10 +333,10 @@ def montecarlo_section(mc: dict, settings, out_dir) -> Section:
     ------
     ConfigError
         When the study table is empty but has a metric's columns
-        (:func:`analysis.study_figures.distribution_figures`).
+        (:func:`analysis.study.figures.distribution_figures`).
     """
     from analysis.study import SUMMARY_METRICS
-    from analysis.study_figures import DISTRIBUTION_FILES, distribution_figures
+    from analysis.study.figures import DISTRIBUTION_FILES, distribution_figures
 
     s = Section("Robustness: Monte Carlo")
     s.text(f"{settings.montecarlo_runs} seeded runs (seed {settings.seed}) per method of the paper scenario with the "
