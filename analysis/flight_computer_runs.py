@@ -17,8 +17,9 @@ import math
 from functools import partial
 
 from analysis.backends import parallel_map
+from analysis.band_energy import CUT_RAD_S, band_energy
 from analysis.limit_cycle import surface_limit_cycles
-from analysis.metrics import method_metrics, rate_saturation
+from analysis.metrics import CHANNELS, STEADY_WINDOW_S, method_metrics, rate_saturation
 from analysis.runs import REPORT_METHODS, cached_controller, simulate_quietly
 from nonlinear.scenario import (
     REALISTIC_SURFACE_RATE_LIMIT_DEG_S,
@@ -75,7 +76,27 @@ def _run(job, scenarios: dict, params: dict) -> dict:
         return {"status": "diverged", "message": outcome.message, "diverged_at_s": outcome.diverged_at_s}
     return {"status": "ok", "metrics": method_metrics(outcome.result),
             "rate_saturation": rate_saturation(outcome.result), "guards": outcome.result.meta["guards"],
-            "limit_cycles": run_limit_cycles(outcome.result, scenario.plant)}
+            "limit_cycles": run_limit_cycles(outcome.result, scenario.plant),
+            "chatter_energy_N2m2s": run_chatter_energy(outcome.result)}
+
+
+def run_chatter_energy(result) -> float:
+    """The chatter band's energy of a run: the produced moment's energy above
+    :data:`analysis.band_energy.CUT_RAD_S` over the steady window (the last
+    :data:`analysis.metrics.STEADY_WINDOW_S`), summed over the three channels [N^2 m^2 s].
+
+    Parameters
+    ----------
+    result : nonlinear.result.SimResult
+        The run (its produced moments ``Mg_x``, ``Mg_y``, ``Mg_z`` [N m]).
+
+    Returns
+    -------
+    float
+    """
+    window = (result.t[-1] - STEADY_WINDOW_S, result.t[-1])
+    return float(sum(band_energy(result.t, result[moment], CUT_RAD_S, window)["high"]
+                     for _, _, moment, _ in CHANNELS.values()))
 
 
 def run_limit_cycles(result, plant) -> dict:
@@ -122,7 +143,8 @@ def realistic_comparison(controllers=None, base="paper", params: dict | None = N
         ``realistic_reasons`` (why those values: :func:`flight_computer_reason` of
         :func:`nonlinear.scenario.realistic_flight_computer` and the rate limit's reasoning), and
         ``methods``: ``{controller: {"ideal"|"realistic": {"status": "ok", "metrics",
-        "rate_saturation", "guards", "limit_cycles"} (:func:`run_limit_cycles`) or
+        "rate_saturation", "guards", "limit_cycles"} (:func:`run_limit_cycles`),
+        "chatter_energy_N2m2s"} (:func:`run_chatter_energy`) or
         {"status": "diverged", "message", "diverged_at_s"}}}``.
     """
     from hmv.registry import REGISTRY

@@ -10,11 +10,24 @@ A *member* is PT-ADP with one variant's settings and one value of its knob (:dat
   and the moment's peak and energy (:func:`analysis.metrics.method_metrics`);
 * the peak moment-input |S_i| and the modulus margin 1 / max |S_i| per channel, measured by
   :func:`analysis.bandwidth.measure_bandwidth` on the realistic computer (:data:`BANDWIDTH`);
-* the delay margin with the computer in the loop: the largest delay of the computer at which the
-  loop still converges, bisected by :func:`analysis.simulated_margins.bisect` with the criterion
+* the all-channel delay margin with the computer in the loop: the largest delay of the computer
+  (every channel's) at which the loop still converges, bisected by
+  :func:`analysis.simulated_margins.bisect` with the criterion
   :func:`analysis.simulated_margins.converges` in every channel (:func:`delay_margin`), to be
-  set against the computer's own 4 ms. The sensor noise is left out of these runs, so that
-  convergence is judged on the loop's own oscillation; the sampling and the rate limit are in.
+  set against the computer's own 4 ms;
+* per channel, with the same computer: the delay margin of that channel alone, the delay put in
+  its moment command only, the computer's own delay taken out and the other channels undelayed
+  (so the margin is that channel's whole delay, beside the all-channel one), and the upward and
+  downward gain margins of its command path with the computer's 4 ms delay in
+  (:func:`analysis.simulated_margins.channel_margin`, :func:`channel_margins`).
+  The sensor noise is left out of these runs, so that convergence is judged on the loop's own
+  oscillation; the sampling and the rate limit are in.
+
+The baselines (:data:`BASELINES`) get the same measures, and the disk margin of their linear loop
+at the margins' operating point (:func:`disk_margin`), so that the comparison of section *Fair
+comparison* can be read with robustness beside it. A baseline's paper run that the caller has
+already flown on the realistic computer (:func:`analysis.flight_computer_runs.realistic_comparison`)
+is read from it (:func:`flown_measures`), not flown again.
 
 The goals (:data:`GOALS`) are the issue's five; :func:`judge` applies them, :func:`best_member`
 picks the member by the rule it states, and :func:`binding_goals` says which goal binds when no
@@ -28,20 +41,24 @@ import math
 import time
 
 from analysis.backends import parallel_map
-from analysis.band_energy import CUT_RAD_S, band_energy
+from analysis.band_energy import CUT_RAD_S
 from analysis.bandwidth import BandwidthSpec, measure_bandwidth
-from analysis.flight_computer_runs import run_limit_cycles
+from analysis.flight_computer_runs import run_chatter_energy, run_limit_cycles
 from analysis.margins_table import _peak_sensitivity
-from analysis.metrics import CHANNELS, STEADY_WINDOW_S, method_metrics
+from analysis.metrics import method_metrics
 from analysis.pareto import pareto_front
 from analysis.runs import cached_controller, simulate_quietly
 from analysis.simulated_margins import (
+    KINDS,
     MarginSpec,
     bisect,
+    channel_margin,
     converges,
+    operating_command,
     operating_scenario,
     residual_rate,
 )
+from nonlinear.layout import CHANNELS as CHANNEL_NAMES
 from nonlinear.scenario import (
     REALISTIC_SURFACE_RATE_LIMIT_DEG_S,
     build_scenario,
@@ -71,8 +88,12 @@ REDUCED = (0, 2, 4)
 BANDWIDTH = BandwidthSpec(
     amplitudes_Nm=(5.0,), frequency_min_rad_s=20.0, frequency_max_rad_s=300.0, points=5
 ).realistic()
-#: the delay-margin runs: the simulated margins' operating point, added delays up to 30 ms
-MARGINS = MarginSpec(delay_max_s=0.03, delay_tolerance_s=5e-4)
+#: the margin runs: the simulated margins' operating point, delays up to 480 ms (the baselines'
+#: margins reach hundreds of ms; 16 x 30 ms, so that below 30 ms the bisection's brackets are
+#: those of a 30 ms range), gains to +-40 dB bisected to 0.5 dB
+MARGINS = MarginSpec(delay_max_s=16 * 0.03, delay_tolerance_s=5e-4, gain_tolerance_db=0.5)
+#: the baselines measured beside the variants: the methods of section *Fair comparison*
+BASELINES = ("esoft", "lqr", "lpv_ref9", "pdlf")
 #: the goals: (key, text); the thresholds are in :func:`judge`
 GOALS = (
     ("no_limit_cycle", "no limit cycle"),
@@ -150,6 +171,11 @@ def delay_margin(params: dict, spec: MarginSpec = MARGINS, controller: str = "pt
         boundary [s], None with a ``note`` when the loop fails even without delay or converges
         over the whole range), ``bracket``, ``runs``.
     """
+    return _all_channel_delay(params, spec, controller)[0]
+
+
+def _all_channel_delay(params: dict, spec: MarginSpec, controller: str):
+    """:func:`delay_margin` and its undelayed run (pitch excited, the computer's delay 0)."""
     plant = _plant()
     loop = cached_controller(controller, plant, params)
     computer = _computer_without_noise()
@@ -169,16 +195,62 @@ def delay_margin(params: dict, spec: MarginSpec = MARGINS, controller: str = "pt
             converges(outcome.result, i, spec.floor, residuals[i]) for i in range(3)
         )
 
-    return bisect(test, 0.0, spec.delay_max_s, spec.delay_tolerance_s)
+    return bisect(test, 0.0, spec.delay_max_s, spec.delay_tolerance_s), undelayed
 
 
-def paper_run_measures(params: dict) -> dict:
-    """The realistic-computer paper run's measures of one member (module docstring).
+def delay_margins(params: dict, spec: MarginSpec = MARGINS, controller: str = "ptadp") -> dict:
+    """The all-channel delay margin (:func:`delay_margin`) and pitch's per-channel one
+    (:func:`channel_margins`), which share their undelayed run (the same scenario).
 
     Parameters
     ----------
     params : dict
-        PT-ADP's parameters.
+        The controller's parameters.
+    spec : MarginSpec
+    controller : str
+        The registered controller.
+
+    Returns
+    -------
+    dict
+        ``{"all": delay_margin(...), "pitch": channel_margin(...)}``.
+    """
+    found, undelayed = _all_channel_delay(params, spec, controller)
+    pitch = channel_margin(("delay", 1), controller, params, _plant(), spec, (0.0, 0.0, 0.0),
+                           flight_computer=_per_channel_computers()["delay"],
+                           unperturbed=undelayed)
+    return {"all": found, "pitch": pitch}
+
+
+def _measures(metrics: dict, limit_cycles: dict, chatter: float) -> dict:
+    channels = metrics["channels"]
+    settling = [m["settling_time_s"]["0.1"] for m in channels.values()]
+    return {
+        "status": "ok",
+        "settling_time_s": None if None in settling else max(settling),
+        "steady_accuracy_deg": max(m["steady_accuracy_deg"] for m in channels.values()),
+        "limit_cycles": limit_cycles,
+        "chatter_energy_N2m2s": chatter,
+        "moment_peak_Nm": max(m["peak_moment_Nm"] for m in channels.values()),
+        "moment_energy_N2m2s": sum(m["energy_N2m2s"] for m in channels.values()),
+    }
+
+
+def _realistic_paper(base="paper"):
+    return with_realistic_flight_computer(build_scenario(base))
+
+
+def paper_run_measures(params: dict, controller: str = "ptadp", base="paper") -> dict:
+    """The realistic-computer paper run's measures of one member or baseline (module docstring).
+
+    Parameters
+    ----------
+    params : dict
+        The controller's parameters.
+    controller : str
+        The registered controller (``ptadp`` for the members).
+    base : str or Scenario
+        The scenario flown with the realistic computer (default the paper's).
 
     Returns
     -------
@@ -188,47 +260,171 @@ def paper_run_measures(params: dict) -> dict:
         ``chatter_energy_N2m2s`` (produced moment above the cut, steady window, summed over the
         channels), ``moment_peak_Nm`` (largest) and ``moment_energy_N2m2s`` (summed).
     """
-    scenario = with_realistic_flight_computer(build_scenario("paper"))
-    outcome = simulate_quietly(scenario, cached_controller("ptadp", scenario.vehicle, params))
+    scenario = _realistic_paper(base)
+    outcome = simulate_quietly(scenario, cached_controller(controller, scenario.vehicle, params))
     if not outcome.ok:
         return {"status": "diverged", "message": outcome.message}
     result = outcome.result
-    metrics = method_metrics(result)["channels"]
-    settling = [m["settling_time_s"]["0.1"] for m in metrics.values()]
-    window = (result.t[-1] - STEADY_WINDOW_S, result.t[-1])
-    chatter = sum(
-        band_energy(result.t, result[moment], CUT_RAD_S, window)["high"]
-        for _, _, moment, _ in CHANNELS.values()
-    )
-    return {
-        "status": "ok",
-        "settling_time_s": None if None in settling else max(settling),
-        "steady_accuracy_deg": max(m["steady_accuracy_deg"] for m in metrics.values()),
-        "limit_cycles": run_limit_cycles(result, scenario.plant),
-        "chatter_energy_N2m2s": float(chatter),
-        "moment_peak_Nm": max(m["peak_moment_Nm"] for m in metrics.values()),
-        "moment_energy_N2m2s": sum(m["energy_N2m2s"] for m in metrics.values()),
-    }
+    return _measures(method_metrics(result), run_limit_cycles(result, scenario.plant),
+                     run_chatter_energy(result))
+
+
+def flown_measures(run: dict) -> dict:
+    """:func:`paper_run_measures`'s measures from a run already flown on the realistic computer.
+
+    Parameters
+    ----------
+    run : dict
+        One ``methods.<controller>.realistic`` entry of
+        :func:`analysis.flight_computer_runs.realistic_comparison` (the same scenario and
+        parameters).
+
+    Returns
+    -------
+    dict
+        As :func:`paper_run_measures`.
+    """
+    if run["status"] != "ok":
+        return {"status": "diverged", "message": run["message"]}
+    return _measures(run["metrics"], run["limit_cycles"], run["chatter_energy_N2m2s"])
+
+
+def _per_channel_computers() -> dict:
+    """The computer of each per-channel margin: the delay's without the computer's own delay
+    (the other channels undelayed), the gains' with it."""
+    computer = _computer_without_noise()
+    return {"delay": {**computer, "delay_s": 0.0}, "gain": computer}
+
+
+def channel_margins(controller: str, params: dict, spec: MarginSpec = MARGINS, u_star=None,
+                    kinds=KINDS, channels=(0, 1, 2)) -> dict:
+    """Per-channel margins of a controller with the realistic computer in the loop (no noise).
+
+    The delay margin of channel i is the largest delay of its moment command alone at which the
+    loop converges, with the computer's own delay set to 0, so that the other channels are
+    undelayed: :func:`analysis.simulated_margins.channel_margin` (the perturbation at the plant
+    input of channel i, the criterion on channel i) on the sampled computer. The gain margins
+    scale channel i's command path about u* with the computer's own delay in.
+
+    Parameters
+    ----------
+    controller, params : str, dict
+        The registered controller and its parameters.
+    spec : MarginSpec
+        Operating point, run lengths, ranges and tolerances.
+    u_star : sequence of 3 float, optional
+        The operating command [N m] with the computer of the gain margins
+        (:func:`operating_command`; found here when None and a gain margin is asked).
+    kinds : sequence of str
+        Of :data:`analysis.simulated_margins.KINDS`.
+    channels : sequence of int
+        Channel indices (0 roll, 1 pitch, 2 yaw).
+
+    Returns
+    -------
+    dict
+        ``{channel name: {kind: channel_margin(...)}}``.
+    """
+    plant = _plant()
+    computers = _per_channel_computers()
+    if u_star is None and any(k != "delay" for k in kinds):
+        u_star = gain_operating_command(controller, params, spec)
+    out = {CHANNEL_NAMES[i]: {} for i in channels}
+    for i in channels:
+        for kind in kinds:
+            delay = kind == "delay"
+            out[CHANNEL_NAMES[i]][kind] = channel_margin(
+                (kind, i), controller, params, plant, spec, (0.0, 0.0, 0.0) if delay else u_star,
+                flight_computer=computers["delay" if delay else "gain"])
+    return out
+
+
+def gain_operating_command(controller: str, params: dict, spec: MarginSpec = MARGINS) -> tuple:
+    """u* of the per-channel gain margins: :func:`analysis.simulated_margins.operating_command`
+    with the realistic computer (its delay in, no noise).
+
+    Parameters
+    ----------
+    controller, params : str, dict
+        The registered controller and its parameters.
+    spec : MarginSpec
+
+    Returns
+    -------
+    tuple of 3 float or None
+        [N m]; None when the unperturbed loop diverges at the operating point.
+    """
+    plant = _plant()
+    try:
+        return operating_command(cached_controller(controller, plant, params), plant, spec,
+                                 flight_computer=_per_channel_computers()["gain"])
+    except ConfigError:
+        return None
+
+
+def disk_margin(controller: str, params: dict, spec: MarginSpec = MARGINS) -> dict | None:
+    """The balanced disk margin of a linear controller's loop broken at the three plant inputs at
+    the margins' operating point (:func:`lpv.analysis.loops.loops`; the continuous loop, without
+    the computer).
+
+    Parameters
+    ----------
+    controller, params : str, dict
+        The registered controller and its parameters.
+    spec : MarginSpec
+        Its ``sweep_deg`` and ``attitude_deg``.
+
+    Returns
+    -------
+    dict or None
+        ``{"disk_margin", "note"}`` (alpha [-]; the note when it was not computed); None for a
+        controller that is not linear at a frozen sweep.
+    """
+    from hmv.registry import controller_class
+
+    if not controller_class(controller).linear:
+        return None
+    from lpv.analysis.loops import loops
+
+    frozen = loops(cached_controller(controller, _plant(), params), spec.sweep_deg,
+                   attitude_deg=spec.attitude_deg)
+    return {"disk_margin": frozen.disk_margin, "note": frozen.disk_margin_note}
 
 
 def _job(job):
-    kind, params = job
+    kind, controller, params, extra = job
     if kind == "run":
-        return paper_run_measures(params)
+        return paper_run_measures(params, controller, extra)
     if kind == "bandwidth":
-        return _peak_sensitivity(measure_bandwidth("ptadp", _plant(), BANDWIDTH, params, workers=1))
-    return delay_margin(params)
+        measured = measure_bandwidth(controller, _plant(), BANDWIDTH, params, workers=1)
+        return _peak_sensitivity(measured)
+    if kind == "delay":
+        return delay_margins(params, controller=controller)
+    if kind == "u_star":
+        return gain_operating_command(controller, params)
+    margin, channel, u_star = extra
+    if margin != "delay" and u_star is None:
+        return {"kind": margin, "channel": CHANNEL_NAMES[channel], "margin": None,
+                "bracket": None, "runs": 0,
+                "note": "the unperturbed loop diverges at the operating point"}
+    return channel_margins(controller, params, u_star=u_star, kinds=(margin,),
+                           channels=(channel,))[CHANNEL_NAMES[channel]][margin]
 
 
-def ideal_accuracy_deg() -> float:
+def ideal_accuracy_deg(base="paper") -> float:
     """The printed law's worst steady accuracy on the ideal computer (the accuracy goal's base).
+
+    Parameters
+    ----------
+    base : str or Scenario
+        The scenario (default the paper's).
 
     Returns
     -------
     float
-        The largest steady accuracy of the three channels of the paper run [deg].
+        The largest steady accuracy of the three channels of the run [deg].
     """
-    scenario = build_scenario("paper")
+    scenario = build_scenario(base)
     outcome = simulate_quietly(scenario, cached_controller("ptadp", scenario.vehicle, {}))
     if not outcome.ok:
         raise ConfigError(
@@ -321,8 +517,71 @@ def binding_goals(study_members: list[dict]) -> list[str]:
     return [k for k in keys if not best["goals"][k]]
 
 
-def implementation_study(reduced: bool = False, workers: int | None = None) -> dict:
-    """Every member measured, judged against the goals, with the front and the best member.
+def baselines(params: dict | None = None) -> list[dict]:
+    """The baselines' entries: ``{"controller", "params", "baseline": True}`` of :data:`BASELINES`.
+
+    Parameters
+    ----------
+    params : dict, optional
+        ``{controller: {parameter: value}}`` (a controller missing: its defaults).
+
+    Returns
+    -------
+    list of dict
+    """
+    params = params or {}
+    return [{"controller": name, "params": dict(params.get(name, {})), "baseline": True}
+            for name in BASELINES]
+
+
+#: the per-channel margins' keys in a study entry, by margin kind
+CHANNEL_KEYS = {"delay": "delay_margin_s", "gain_up": "gain_margin_db",
+                "gain_down": "gain_reduction_margin_db"}
+
+
+def _measure(entries: list[dict], flown: dict, workers) -> None:
+    """Every measure of every entry (in place): two maps, u* first (the gain margins need it)."""
+    u_stars = parallel_map(_job, [("u_star", e["controller"], e["params"], None) for e in entries],
+                           workers)
+    jobs, where = [], []
+    for k, e in enumerate(entries):
+        own = [("bandwidth", None), ("delay", None)]
+        if k not in flown:
+            own.insert(0, ("run", e["base"]))
+        own += [("channel", (kind, i, u_stars[k])) for i in range(3) for kind in KINDS
+                if (kind, i) != ("delay", 1)]   # pitch's delay margin: with the all-channel one
+        for kind, extra in own:
+            jobs.append((kind, e["controller"], e["params"], extra))
+            where.append((k, kind, extra))
+    found = parallel_map(_job, jobs, workers)
+    for e in entries:
+        e["channels"] = {ch: {"notes": {}} for ch in CHANNEL_NAMES}
+    for (k, kind, extra), value in zip(where, found):
+        e = entries[k]
+        if kind == "run":
+            e["run"] = value
+        elif kind == "bandwidth":
+            e["sensitivity"] = value
+        elif kind == "delay":
+            e["delay_margin_total_s"] = value["all"]["margin"]
+            e["delay_note"] = value["all"]["note"]
+            _put(e, value["pitch"])
+        else:
+            _put(e, value)
+    for k, run in flown.items():
+        entries[k]["run"] = run
+
+
+def _put(entry: dict, margin: dict) -> None:
+    channel = entry["channels"][margin["channel"]]
+    channel[CHANNEL_KEYS[margin["kind"]]] = margin["margin"]
+    channel["notes"][margin["kind"]] = margin["note"]
+
+
+def implementation_study(reduced: bool = False, workers: int | None = None, *, base="paper",
+                         params: dict | None = None, flown: dict | None = None) -> dict:
+    """Every member and baseline measured, judged against the goals, with the front and the best
+    member.
 
     Parameters
     ----------
@@ -331,6 +590,14 @@ def implementation_study(reduced: bool = False, workers: int | None = None) -> d
     workers : int, optional
         Processes (:func:`analysis.backends.parallel_map`); each run, bandwidth measurement and
         bisection of every member is one job.
+    base : str or Scenario
+        The scenario flown with the realistic computer (default the paper's).
+    params : dict, optional
+        ``{controller: {parameter: value}}`` of the baselines.
+    flown : dict, optional
+        :func:`analysis.flight_computer_runs.realistic_comparison` of the same ``base`` and
+        ``params``: the realistic runs of the baselines (and of the printed law, when ``params``
+        gives PT-ADP none) it holds are read from it (:func:`flown_measures`), not flown again.
 
     Returns
     -------
@@ -338,27 +605,36 @@ def implementation_study(reduced: bool = False, workers: int | None = None) -> d
         JSON-ready: ``goals`` (key, text), ``computer`` (the realistic computer's delay and sample
         time), ``T_c_s``, ``accuracy_bound_deg``, ``members`` (each with ``run``, ``sensitivity``
         per channel, ``delay_margin_total_s`` (:func:`delay_margin`, None: not found) with its
-        ``delay_note``, ``goals``), ``front`` (member indices),
+        ``delay_note``, ``channels`` (per channel ``delay_margin_s`` [s], ``gain_margin_db`` and
+        ``gain_reduction_margin_db`` [dB], each None where not found, with the bisections'
+        ``notes``; :func:`channel_margins`), ``goals``), ``baselines`` (the same, with
+        ``controller`` and ``disk_margin``, :func:`disk_margin`), ``front`` (member indices),
         ``best`` (index), ``binding`` (goal keys) and ``time_s``.
     """
     start = time.perf_counter()
+    params = params or {}
     computer = realistic_flight_computer()
     T_c = float(cached_controller("ptadp", _plant(), {}).T_c)
-    bound = 2.0 * ideal_accuracy_deg()
+    bound = 2.0 * ideal_accuracy_deg(base)
     found = members(reduced)
-    for m in found:  # every member's parameters checked (a ConfigError) before any run
-        cached_controller("ptadp", _plant(), m["params"])
-    jobs = [
-        job
-        for m in found
-        for job in [("run", m["params"]), ("bandwidth", m["params"]), ("delay", m["params"])]
-    ]
-    results = iter(parallel_map(_job, jobs, workers))
     for m in found:
-        m["run"], m["sensitivity"] = next(results), next(results)
-        margin = next(results)
-        m["delay_margin_total_s"], m["delay_note"] = margin["margin"], margin["note"]
-        m["goals"] = judge(m, computer_delay_s=computer.delay_s, T_c=T_c, accuracy_bound_deg=bound)
+        m["controller"] = "ptadp"
+    rows = baselines(params)
+    entries = found + rows
+    for e in entries:  # every controller's parameters checked (a ConfigError) before any run
+        e["base"] = base
+        cached_controller(e["controller"], _plant(), e["params"])
+    reused = {}
+    for k, e in enumerate(entries):
+        run = ((flown or {}).get("methods", {}).get(e["controller"]) or {}).get("realistic")
+        if run is not None and e["params"] == params.get(e["controller"], {}):
+            reused[k] = flown_measures(run)
+    _measure(entries, reused, workers)
+    for e in entries:
+        del e["base"]
+        e["goals"] = judge(e, computer_delay_s=computer.delay_s, T_c=T_c, accuracy_bound_deg=bound)
+    for row in rows:
+        row["disk_margin"] = disk_margin(row["controller"], row["params"])
     points = [
         tuple(m["run"].get(k) if k != "delay_margin_total_s" else m[k] for k, _ in FRONT_OBJECTIVES)
         for m in found
@@ -373,6 +649,8 @@ def implementation_study(reduced: bool = False, workers: int | None = None) -> d
         "bandwidth": BANDWIDTH.as_dict(),
         "margins": MARGINS.as_dict(),
         "members": found,
+        "baselines": rows,
+        "reused_runs": [entries[k].get("controller") for k in sorted(reused)],
         "front": front,
         "best": best_member(found),
         "binding": binding_goals(found),
@@ -394,6 +672,8 @@ def member_label(member: dict) -> str:
     str
         ``variant``, or ``variant knob=value`` where the member has a knob.
     """
+    if member.get("baseline"):
+        return member["controller"]
     if member["knob"] is None:
         return member["variant"]
     return f"{member['variant']} {member['knob']}={member['value']:g}"

@@ -180,7 +180,8 @@ def converges(result, channel: int, floor: float, residual: float = 0.0) -> bool
             or peak_last <= RESIDUAL_FACTOR * residual)
 
 
-def operating_command(controller, nominal, spec: MarginSpec) -> tuple[float, float, float]:
+def operating_command(controller, nominal, spec: MarginSpec, *,
+                      flight_computer: dict | None = None) -> tuple[float, float, float]:
     """u*: the mean moment command (x, y, z) [N m] over the last second of an unperturbed run at the
     operating point (zero initial error, ``spec.settle_s`` long).
 
@@ -190,6 +191,8 @@ def operating_command(controller, nominal, spec: MarginSpec) -> tuple[float, flo
     nominal : VehicleModel
         The plant.
     spec : MarginSpec
+    flight_computer : dict, optional
+        Fields of the runs' :class:`~nonlinear.scenario.FlightComputer` (default: ideal).
 
     Returns
     -------
@@ -200,7 +203,8 @@ def operating_command(controller, nominal, spec: MarginSpec) -> tuple[float, flo
     ConfigError
         When the unperturbed loop diverges at the operating point.
     """
-    outcome = simulate_quietly(operating_scenario(nominal, spec, duration_s=spec.settle_s), controller)
+    outcome = simulate_quietly(operating_scenario(nominal, spec, duration_s=spec.settle_s,
+                                                  flight_computer=flight_computer), controller)
     if not outcome.ok:
         raise ConfigError("margins", f"the unperturbed loop diverges at the operating point: {outcome.message}")
     result = outcome.result
@@ -209,7 +213,8 @@ def operating_command(controller, nominal, spec: MarginSpec) -> tuple[float, flo
 
 
 def perturbed_run(controller, nominal, spec: MarginSpec, channel: int, u_star, *, gain_db: float = 0.0,
-                  delay_s: float = 0.0, duration_s: float | None = None):
+                  delay_s: float = 0.0, duration_s: float | None = None,
+                  flight_computer: dict | None = None):
     """The run of the loop perturbed in ``channel`` by ``gain_db`` and ``delay_s``.
 
     Parameters
@@ -226,6 +231,9 @@ def perturbed_run(controller, nominal, spec: MarginSpec, channel: int, u_star, *
         Gain ``k`` [dB] and added delay [s] of the channel's command path (0: unperturbed).
     duration_s : float, optional
         Run length [s] (default ``spec.duration_s``).
+    flight_computer : dict, optional
+        Fields of the runs' :class:`~nonlinear.scenario.FlightComputer` other than the
+        perturbation (default: ideal); the perturbation is added to them.
 
     Returns
     -------
@@ -233,7 +241,8 @@ def perturbed_run(controller, nominal, spec: MarginSpec, channel: int, u_star, *
     """
     gain, delay = [1.0, 1.0, 1.0], [0.0, 0.0, 0.0]
     gain[channel], delay[channel] = 10.0 ** (gain_db / 20.0), delay_s
-    fc = {"command_gain": tuple(gain), "command_delay_s": tuple(delay), "command_reference_Nm": tuple(u_star)}
+    fc = {**(flight_computer or {}), "command_gain": tuple(gain), "command_delay_s": tuple(delay),
+          "command_reference_Nm": tuple(u_star)}
     return simulate_quietly(operating_scenario(nominal, spec, channel=channel, duration_s=duration_s,
                                                flight_computer=fc), controller)
 
@@ -282,7 +291,8 @@ def bisect(converged, stable: float, unstable: float, tolerance: float) -> dict:
     return {"margin": 0.5 * (stable + unstable), "bracket": [stable, unstable], "runs": runs, "note": None}
 
 
-def channel_margin(job, name: str, params: dict, nominal, spec: MarginSpec, u_star) -> dict:
+def channel_margin(job, name: str, params: dict, nominal, spec: MarginSpec, u_star, *,
+                   flight_computer: dict | None = None, unperturbed=None) -> dict:
     """One margin of controller ``name`` by bisection.
 
     Parameters
@@ -295,7 +305,13 @@ def channel_margin(job, name: str, params: dict, nominal, spec: MarginSpec, u_st
         Its nominal model, also the plant.
     spec : MarginSpec
     u_star : sequence of 3 float
-        Operating-point command [N m] (:func:`operating_command`).
+        Operating-point command [N m] (:func:`operating_command`, with the same computer).
+    flight_computer : dict, optional
+        Fields of the runs' :class:`~nonlinear.scenario.FlightComputer` (default: ideal).
+    unperturbed : analysis.runs.RunOutcome, optional
+        The unperturbed run, when the caller has already made it (the same scenario: the
+        operating point excited in ``channel``, the same computer and run length); else it is
+        run here.
 
     Returns
     -------
@@ -306,12 +322,14 @@ def channel_margin(job, name: str, params: dict, nominal, spec: MarginSpec, u_st
     kind, channel = job
     controller = cached_controller(name, nominal, params)
     duration = spec.slow_duration_s if kind == "gain_down" else spec.duration_s
-    unperturbed = perturbed_run(controller, nominal, spec, channel, u_star, duration_s=duration)
+    run = partial(perturbed_run, controller, nominal, spec, channel, u_star, duration_s=duration,
+                  flight_computer=flight_computer)
+    unperturbed = run() if unperturbed is None else unperturbed
     residual = residual_rate(unperturbed.result, channel) if unperturbed.ok else 0.0
     key = "delay_s" if kind == "delay" else "gain_db"
 
     def test(value):
-        outcome = perturbed_run(controller, nominal, spec, channel, u_star, duration_s=duration, **{key: value})
+        outcome = unperturbed if value == 0.0 else run(**{key: value})
         return outcome.ok and converges(outcome.result, channel, spec.floor, residual)
 
     if kind == "delay":

@@ -91,3 +91,59 @@ def test_the_delay_margin_on_the_computer_gives_lqrs_linear_margin():
     assert found["note"] is None
     # 1 % plus half the bisection tolerance (0.9 ms): a half-sample error of the hold fails
     assert abs(found["margin"] - expected) <= 0.01 * expected + 0.5 * spec.delay_tolerance_s
+
+
+def test_the_per_channel_delay_margins_give_lqrs_loop_at_a_time_margins():
+    """Known answer: LQR is linear at the operating point, so the delay margin of its channel i
+    alone, with the realistic computer's sampling in the loop and its delay taken out, is the
+    phase margin / crossover of the loop broken at that channel's plant input, the other two
+    closed (python-control on the linearised loop, with the simulator's hold of dt/2), less the
+    half sample T_s/2 - dt/2 that the computer's slower hold adds. Measured: 66.3, 126.3 and
+    124.5 ms against 66.4, 126.5 and 124.6 ms (0.2 % at most)."""
+    from analysis.implementation_study import MARGINS, _plant, channel_margins
+    from analysis.runs import cached_controller
+    from analysis.simulated_margins import linear_reference
+
+    found = channel_margins("lqr", {}, MARGINS, kinds=("delay",))
+    reference = linear_reference(cached_controller("lqr", _plant(), {}), _plant(), MARGINS)
+    for channel, margins in found.items():
+        expected = reference[channel]["with_hold"]["delay_margin_s"] - 0.5 * (0.002 - MARGINS.dt_s)
+        margin = margins["delay"]["margin"]
+        assert margins["delay"]["note"] is None
+        # 1 % plus half the bisection tolerance: a half-sample error of the hold (1 ms) fails
+        assert abs(margin - expected) <= 0.01 * expected + 0.5 * MARGINS.delay_tolerance_s, channel
+    # the channels differ by far more than the tolerance: each is its own loop's margin
+    assert found["pitch"]["delay"]["margin"] - found["roll"]["delay"]["margin"] > 0.05
+
+
+def test_the_shared_undelayed_run_gives_pitchs_own_margin():
+    """The all-channel bisection's undelayed run is the per-channel pitch bisection's unperturbed
+    run (the same scenario), so sharing it leaves pitch's margin and bracket unchanged."""
+    from analysis.implementation_study import MARGINS, channel_margins, delay_margins
+
+    shared = delay_margins({}, MARGINS, "lqr")["pitch"]
+    alone = channel_margins("lqr", {}, MARGINS, kinds=("delay",), channels=(1,))["pitch"]["delay"]
+    assert shared == alone
+
+
+def test_a_run_flown_by_the_realistic_comparison_gives_the_studys_measures():
+    """A baseline's run read from the realistic comparison (not flown again) has exactly the
+    measures the study's own run gives."""
+    from analysis.flight_computer_runs import realistic_comparison
+    from analysis.implementation_study import flown_measures, paper_run_measures
+
+    flown = realistic_comparison(["esoft"], workers=1)["methods"]["esoft"]["realistic"]
+    assert flown_measures(flown) == paper_run_measures({}, "esoft")
+
+
+def test_the_disk_margin_is_the_linear_loops_and_absent_without_one():
+    from analysis.implementation_study import MARGINS, _plant, disk_margin
+    from analysis.runs import cached_controller
+    from lpv.analysis.loops import loops
+
+    assert disk_margin("ptadp", {}) is None and disk_margin("esoft", {}) is None
+    found = disk_margin("lqr", {})
+    frozen = loops(cached_controller("lqr", _plant(), {}), MARGINS.sweep_deg,
+                   attitude_deg=MARGINS.attitude_deg)
+    assert found == {"disk_margin": frozen.disk_margin, "note": frozen.disk_margin_note}
+    assert 0.0 < found["disk_margin"] < 2.0

@@ -3,8 +3,10 @@
 import pytest
 
 from analysis.implementation_study import (
+    BASELINES,
     FRONT_OBJECTIVES,
     GOALS,
+    MARGINS,
     best_member,
     binding_goals,
     judge,
@@ -16,6 +18,18 @@ from workbench.report.document import Table, to_markdown
 from workbench.report.implementation_sections import FIGURE, implementation_section
 
 CHANNELS = ("roll", "pitch", "yaw")
+
+
+def _channels(delays, gain_up=6.0, gain_down=None):
+    """Per-channel margins as the study gives them: ``delays`` [s] per channel (None: the
+    unperturbed loop does not converge), the gains [dB] (None: beyond the range)."""
+    beyond = "converges over the whole searched range (beyond -40)"
+    return {
+        ch: {"delay_margin_s": d, "gain_margin_db": gain_up, "gain_reduction_margin_db": gain_down,
+             "notes": {"delay": None if d is not None else "the unperturbed loop does not converge",
+                       "gain_up": None, "gain_down": beyond if gain_down is None else None}}
+        for ch, d in zip(CHANNELS, delays)
+    }
 
 
 def _study(settled_index: int):
@@ -38,8 +52,17 @@ def _study(settled_index: int):
             for ch in CHANNELS
         }
         m["delay_margin_total_s"] = 0.009 if good else None
-        m["delay_note"] = None
+        m["delay_note"] = None if good else "the unperturbed loop does not converge"
+        m["channels"] = _channels((0.0061, 0.009, 0.012) if good else (None, None, 0.002))
         m["goals"] = judge(m, computer_delay_s=0.004, T_c=1.5, accuracy_bound_deg=0.027)
+    rows = []
+    for name in BASELINES:
+        row = {"controller": name, "params": {}, "baseline": True, "run": dict(found[0]["run"]),
+               "sensitivity": found[0]["sensitivity"], "delay_margin_total_s": 0.0659,
+               "delay_note": None, "channels": _channels((0.0663, 0.1263, 0.1245), 15.5, -23.3),
+               "disk_margin": {"disk_margin": 1.35, "note": None} if name != "esoft" else None}
+        row["goals"] = judge(row, computer_delay_s=0.004, T_c=1.5, accuracy_bound_deg=0.027)
+        rows.append(row)
     points = [
         (m["run"]["steady_accuracy_deg"], m["run"]["settling_time_s"], m["delay_margin_total_s"])
         for m in found
@@ -50,7 +73,9 @@ def _study(settled_index: int):
         "T_c_s": 1.5,
         "accuracy_bound_deg": 0.027,
         "cut_rad_s": 20.0,
+        "margins": MARGINS.as_dict(),
         "members": found,
+        "baselines": rows,
         "front": pareto_front(points, [s for _, s in FRONT_OBJECTIVES]),
         "best": best_member(found),
         "binding": binding_goals(found),
@@ -65,7 +90,18 @@ def test_the_section_names_the_best_member_and_the_binding_goal(tmp_path, settle
     text = to_markdown("report", [section])
     assert f"**Best: {member_label(study['members'][settled_index])}**" in text
     assert "Binding (a member would meet the other four without it): steady error" in text
-    table = next(b for b in section.blocks if isinstance(b, Table))
-    assert len(table.rows) == len(study["members"]) == 16
+    table, margins = [b for b in section.blocks if isinstance(b, Table)]
+    assert len(table.rows) == len(study["members"]) + len(BASELINES) == 16 + 4
     assert table.rows[settled_index][-1] == "4/5 front"
     assert (tmp_path / FIGURE).stat().st_size > 0
+    # the all-channel delay margin beside the per-channel ones, roll / pitch / yaw [ms]
+    assert table.rows[settled_index][4:6] == ["9", "6.1 / 9 / 12"]
+    assert table.rows[settled_index - 1][4:6] == ["none", "none / none / 2"]
+    # every member and baseline in the margins table; the baselines' disk margin where linear
+    labels = [member_label(m) for m in study["members"]] + list(BASELINES)
+    assert [r[0] for r in margins.rows] == labels
+    lqr = margins.rows[16 + BASELINES.index("lqr")]
+    assert lqr[2:] == ["1.35", "65.9", "66.3 / 126 / 124", "15.5 / 15.5 / 15.5",
+                       "-23.3 / -23.3 / -23.3"]
+    assert margins.rows[16 + BASELINES.index("esoft")][2] == "-"
+    assert margins.rows[0][6] == "beyond range / beyond range / beyond range"

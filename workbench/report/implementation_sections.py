@@ -18,6 +18,26 @@ def _ms(value) -> str:
     return "none" if value is None else fmt(1e3 * value)
 
 
+def _margin(value, note, scale: float = 1.0) -> str:
+    """A bisected margin: its value, "> range" beyond the searched range, "none" when the
+    unperturbed loop does not converge."""
+    if value is not None:
+        return fmt(scale * value, 3)
+    if note and note.startswith("converges over the whole searched range"):
+        return "beyond range"
+    return "none"
+
+
+def _per_channel(entry: dict, key: str, kind: str, scale: float = 1.0) -> str:
+    """One margin of the three channels, roll / pitch / yaw."""
+    return " / ".join(_margin(c.get(key), c["notes"].get(kind), scale)
+                      for c in entry["channels"].values())
+
+
+def _all_channel_ms(entry: dict) -> str:
+    return _margin(entry["delay_margin_total_s"], entry["delay_note"], 1e3)
+
+
 def _single(members: list, goal: str) -> bool:
     """Whether some member meets every goal but ``goal``."""
     return any(all(v for k, v in m["goals"].items() if k != goal) for m in members)
@@ -26,7 +46,7 @@ def _single(members: list, goal: str) -> bool:
 def _row(index: int, member: dict, front: list) -> list:
     run = member["run"]
     if run["status"] != "ok":
-        return [member_label(member), "diverged", "-", "-", "-", "-", "-", "-", "-", "-"]
+        return [member_label(member), "diverged"] + ["-"] * 9
     moduli = [s["modulus_margin"] for s in member["sensitivity"].values() if s]
     windows = sum(s["limit_cycle_windows"] for s in member["sensitivity"].values() if s)
     cycles = [f"{ch} {c['frequency_hz']:.1f} Hz" for ch, c in run["limit_cycles"].items() if c]
@@ -41,7 +61,8 @@ def _row(index: int, member: dict, front: list) -> list:
         "not settled" if t_s is None else t_s,
         run["steady_accuracy_deg"],
         modulus,
-        _ms(member["delay_margin_total_s"]),
+        _all_channel_ms(member),
+        _per_channel(member, "delay_margin_s", "delay", 1e3),
         ", ".join(cycles) or "none",
         run["chatter_energy_N2m2s"],
         run["moment_peak_Nm"],
@@ -64,9 +85,12 @@ def implementation_section(study: dict, out_dir) -> Section:
     -------
     Section
         "Making PT-ADP flyable": the method, the goals, the best member by the study's rule and
-        its cost, the binding goals, the figure of the front, and a table per member of t_s [s],
-        steady error [deg], modulus margin, delay margin [ms], limit cycles, chatter-band energy
-        [N^2 m^2 s], moment peak [N m] and energy [N^2 m^2 s] and the goals met.
+        its cost, the binding goals, the figure of the front, a table per member and baseline of
+        t_s [s], steady error [deg], modulus margin, the all-channel and the per-channel delay
+        margins [ms], limit cycles, chatter-band energy [N^2 m^2 s], moment peak [N m] and energy
+        [N^2 m^2 s] and the goals met, and a table of every member's and baseline's margins per
+        channel (modulus margin, disk margin where linear, delay margins [ms], gain margins
+        [dB]).
     """
     import matplotlib.pyplot as plt
 
@@ -80,10 +104,19 @@ def implementation_section(study: dict, out_dir) -> Section:
         "on the moment command. Each is flown over three values of its knob on the realistic "
         f"flight computer ({1e3 * computer['sample_time_s']:g} ms sampling, "
         f"{1e3 * computer['delay_s']:g} ms delay, sensor noise, 400 deg/s rate limit), beside "
-        "the printed law. The modulus margin is 1 / max |S_i| from the bandwidth measurement "
-        "with that computer in the loop; the delay margin is the largest computer delay at "
-        "which the loop converges at the margins' operating point, bisected to 0.5 ms without "
-        "noise."
+        "the printed law, and the baselines ESO-FT, LQR, ref [9] and PD-LF are measured the "
+        "same way (the rows after the members). The modulus margin is 1 / max |S_i| from the "
+        "bandwidth measurement with that computer in the loop; the all-channel delay margin is "
+        "the largest computer delay at which the loop converges at the margins' operating "
+        "point, bisected to 0.5 ms without noise, and the per-channel one that of one "
+        "channel's moment command alone (defined with the margins table below)."
+        + (
+            " The realistic paper runs of "
+            + ", ".join(study["reused_runs"])
+            + " are those of section *Ideal and realistic flight computer*, not flown again."
+            if study.get("reused_runs")
+            else ""
+        )
     )
     s.text(
         "The goals: "
@@ -142,16 +175,75 @@ def implementation_section(study: dict, out_dir) -> Section:
             "t_s [s]",
             "steady [deg]",
             "modulus margin",
-            "delay margin [ms]",
+            "delay margin, all channels [ms]",
+            "delay margin per channel, roll / pitch / yaw [ms]",
             "limit cycle",
             "chatter band [N^2 m^2 s]",
             "moment peak [N m]",
             "moment energy [N^2 m^2 s]",
             "goals",
         ],
-        [_row(i, m, study["front"]) for i, m in enumerate(members)],
-        "Realistic flight computer, paper scenario; chatter band: the produced moment's energy "
+        [_row(i, m, study["front"]) for i, m in enumerate(members)]
+        + [_row(-1, b, []) for b in study.get("baselines", [])],
+        "Realistic flight computer, paper scenario; the baselines (last rows) are judged against "
+        "the same goals; chatter band: the produced moment's energy "
         f"above {study['cut_rad_s']:g} rad/s over the last 5 s, summed over the channels; 'none' "
-        "delay margin: the loop does not converge even without delay.",
+        "delay margin: the loop does not converge even without delay; 'beyond range': it "
+        f"converges up to the searched {_ms(study['margins']['delay_max_s'])} ms.",
     )
+    _margins_table(s, study)
     return s
+
+
+def _modulus_cells(entry: dict) -> str:
+    cells = []
+    for c in entry["sensitivity"].values():
+        if not c or c["modulus_margin"] is None:
+            cells.append("-")
+        else:
+            cycling = c["limit_cycle_windows"]
+            cells.append(fmt(c["modulus_margin"], 3) + (f" ({cycling} lc)" if cycling else ""))
+    return " / ".join(cells)
+
+
+def _margins_table(s: Section, study: dict) -> None:
+    """Every member's and baseline's margins per channel with the realistic computer."""
+    spec = study["margins"]
+    rows = []
+    for entry in study["members"] + study.get("baselines", []):
+        disk = entry.get("disk_margin")
+        rows.append([
+            member_label(entry),
+            _modulus_cells(entry),
+            "-" if not disk else ("not computed" if disk["disk_margin"] is None
+                                  else fmt(disk["disk_margin"], 3)),
+            _all_channel_ms(entry),
+            _per_channel(entry, "delay_margin_s", "delay", 1e3),
+            _per_channel(entry, "gain_margin_db", "gain_up"),
+            _per_channel(entry, "gain_reduction_margin_db", "gain_down"),
+        ])
+    s.text(
+        "Margins with the realistic flight computer in the loop (sampling, rate limit, no noise), "
+        f"at the margins' operating point (sweep {spec['sweep_deg']:g} deg), for every member "
+        "and the baselines. The all-channel delay margin is the largest delay of the computer "
+        "itself (every channel; the run excited in pitch, converged in every channel). The "
+        "per-channel delay margin is the largest delay of that channel's moment command alone, "
+        "the computer's own delay taken out so that the other channels are undelayed (the loop "
+        "broken at that channel's plant input; excited and judged in that channel). For a "
+        "linear loop the all-channel margin is about the least per-channel one; for the "
+        "nonlinear controllers the two need not be ordered, the computer's delay acting on the "
+        "measurement of every channel and the per-channel one on one command path. The gain margins scale that channel's command path about its operating command with "
+        f"the computer's {1e3 * study['computer']['delay_s']:g} ms delay in. Delays bisected to "
+        f"{1e3 * spec['delay_tolerance_s']:g} ms, gains to {spec['gain_tolerance_db']:g} dB "
+        f"within +-{spec['gain_max_db']:g} dB."
+    )
+    s.table(
+        ["controller", "modulus margin, roll / pitch / yaw", "disk margin",
+         "delay margin, all channels [ms]", "delay margin per channel [ms]",
+         "GM up per channel [dB]", "GM down per channel [dB]"],
+        rows,
+        "'k lc': k of the bandwidth windows in a limit cycle (the loop is not small-signal there); "
+        "disk margin: the balanced disk margin alpha of the continuous linear loop broken at the "
+        "three plant inputs ('-': no linear loop); 'none': the unperturbed loop does not "
+        "converge; 'beyond range': converges over the whole searched range.",
+    )
