@@ -162,13 +162,16 @@ _DIAGONAL_R = matrix3(diagonal_only=True,
 #: dJ/d delta_1, M_SG and its switch.
 Measurement = namedtuple("Measurement", ("roll", "pitch", "yaw", "w0", "w1", "w2", "d1d", "Om_c", "dOm_c",
                                          "ddOm_c", "J", "dJ", "Msg", "on_grav"))
-#: The controller's states and parameters: lambda (3), W_a, W_c (15 each), then the entries of pc.
-#: The variant's settings follow (:ref:`implementation`): the switching law's code, the boundary
-#: layer's time, the implicit step, the super-twisting gains, the prediction horizon, the low-pass
-#: rate coefficient, and the states z and M_f (zeros when the instance does not carry them).
+#: The controller's states and parameters: lambda (3), W_a, W_c (15 each), then the entries of pc
+#: that the printed law reads.
 Gains = namedtuple("Gains", ("lam", "W_a", "W_c", "k", "q", "eps", "m", "width", "xi", "c", "adp", "sS", "sM",
-                             "Q", "R", "l", "p_a", "p_c", "tau", "w_a", "w_c", "A1", "A2",
-                             "law", "layer", "h", "st_a", "st_b", "pred", "lp", "z", "M_f"))
+                             "Q", "R", "l", "p_a", "p_c", "tau", "w_a", "w_c", "A1", "A2"))
+#: A variant's gains: those of :data:`Gains`, then its settings (:ref:`implementation`): the
+#: switching law's code, the boundary layer's time, the implicit step, the super-twisting gains,
+#: the prediction horizon, the low-pass rate coefficient, and the states z and M_f (zeros when
+#: the instance does not carry them).
+VariantGains = namedtuple("VariantGains", Gains._fields + ("law", "layer", "h", "st_a", "st_b",
+                                                           "pred", "lp", "z", "M_f"))
 #: The sliding-mode part at one measurement (:func:`_sliding_mode`): S, chi, Lambda = chi + F and
 #: U_s per channel (3-tuples), B = R J^-1 and B^-1 = J R^-1 (row-major 9-tuples), Upsilon(S).
 SlidingMode = namedtuple("SlidingMode", ("S", "chi", "Lam", "U_s", "B", "B_inv", "ups"))
@@ -191,23 +194,39 @@ def _take15(a, o):
 
 
 @jit(inline="always")
-def _read(y, xc, pc, pn):
-    """(:data:`Measurement`, :data:`Gains`) from the arrays; the one branch is on the number of
-    states (the printed law's 33 or a variant's 39)."""
+def _read_measurement(y, pn):
+    """The :data:`Measurement` of ``y`` with the nominal model ``pn``."""
     roll, pitch, d1 = y[L.Y_OM], y[L.Y_OM + 1], y[L.Y_D1]
     J, dJ = inertia_terms(d1, pn)
-    extended = xc.shape[0] > X_Z
-    z = _take3(xc, X_Z) if extended else (0.0, 0.0, 0.0)
-    M_f = _take3(xc, X_MF) if extended else (0.0, 0.0, 0.0)
-    meas = Measurement(roll, pitch, y[L.Y_OM + 2], y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2], y[L.Y_D1D],
+    return Measurement(roll, pitch, y[L.Y_OM + 2], y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2], y[L.Y_D1D],
                        _take3(y, L.Y_OMC), _take3(y, L.Y_DOMC), _take3(y, L.Y_DDOMC), J, dJ,
                        gravity_moment_terms(roll, pitch, d1, pn), pn[L.P_ON_GRAV])
+
+
+@jit(inline="always")
+def _read(y, xc, pc, pn):
+    """(:data:`Measurement`, :data:`Gains`) of the printed law from the arrays, with no branch."""
     gains = Gains(_take3(xc, X_LAM), _take15(xc, X_WA), _take15(xc, X_WC), pc[C_K], pc[C_Q_ALPHA], pc[C_EPS],
                   pc[C_M], pc[C_WIDTH], pc[C_XI], _take3(pc, C_C), pc[C_ADP] != 0.0, pc[C_SS], pc[C_SM],
                   _take9(pc, C_QW), _take3(pc, C_R), pc[C_L], pc[C_PA], pc[C_PC], pc[C_TAU], pc[C_WA], pc[C_WC],
-                  _take15(pc, C_A1), _take15(pc, C_A2), pc[C_LAW], pc[C_LAYER], pc[C_H], pc[C_STA],
-                  pc[C_STB], pc[C_PRED], pc[C_LP], z, M_f)
-    return meas, gains
+                  _take15(pc, C_A1), _take15(pc, C_A2))
+    return _read_measurement(y, pn), gains
+
+
+@jit(inline="always")
+def _read_variant(y, xc, pc, pn):
+    """(:data:`Measurement`, :data:`VariantGains`) from the arrays; the one branch is on the
+    number of states (33, or 39 with z and M_f)."""
+    extended = xc.shape[0] > X_Z
+    z = _take3(xc, X_Z) if extended else (0.0, 0.0, 0.0)
+    M_f = _take3(xc, X_MF) if extended else (0.0, 0.0, 0.0)
+    gains = VariantGains(_take3(xc, X_LAM), _take15(xc, X_WA), _take15(xc, X_WC), pc[C_K],
+                         pc[C_Q_ALPHA], pc[C_EPS], pc[C_M], pc[C_WIDTH], pc[C_XI], _take3(pc, C_C),
+                         pc[C_ADP] != 0.0, pc[C_SS], pc[C_SM], _take9(pc, C_QW), _take3(pc, C_R),
+                         pc[C_L], pc[C_PA], pc[C_PC], pc[C_TAU], pc[C_WA], pc[C_WC],
+                         _take15(pc, C_A1), _take15(pc, C_A2), pc[C_LAW], pc[C_LAYER], pc[C_H],
+                         pc[C_STA], pc[C_STB], pc[C_PRED], pc[C_LP], z, M_f)
+    return _read_measurement(y, pn), gains
 
 
 @jit
@@ -265,11 +284,12 @@ def _switching_term(S_i, lam_i, z_i, gs):
 
 
 @jit(inline="always")
-def _sliding_mode(ms, gs):
-    """The sliding-mode part at measurement ``ms`` with gains ``gs`` (:func:`_read`), as a :data:`SlidingMode`.
+def _surface(ms, gs):
+    """The sliding-mode part at measurement ``ms`` with gains ``gs`` but its switching term:
+    (S, chi, Lambda, B, B^-1, G, Upsilon), G the reaching gain of -G S.
 
     Error system (eq. 16): B = R J^-1, F = Rdot omega + B (-omega x J omega - Jdot omega + M_SG)
-    - ddOmega_c; surface, Lambda = chi + F and U_s (eq. 26-32).
+    - ddOmega_c; surface, Lambda = chi + F and the reaching gain (eq. 26-32).
     """
     roll, pitch, d1d = ms.roll, ms.pitch, ms.d1d
     w0, w1, w2 = ms.w0, ms.w1, ms.w2
@@ -291,13 +311,33 @@ def _sliding_mode(ms, gs):
                            Rdw[2] + B[6] * rhs0 + B[7] * rhs1 + B[8] * rhs2 - ddc[2], k, q, eps)
     S = (ch0[0], ch1[0], ch2[0])
     Lam = (ch0[2], ch1[2], ch2[2])
-    # U_s = -G S - Lambda - diag(lambda) sign(S), G S the prescribed-time reaching term
-    G, ups = reaching_gain(norm(S), k, gs.m)
+    G, ups = reaching_gain(norm(S), k, gs.m)   # G S: the prescribed-time reaching term
+    return S, (ch0[1], ch1[1], ch2[1]), Lam, B, _product(J, _inverse3(R)), G, ups
+
+
+@jit(inline="always")
+def _sliding_mode(ms, gs):
+    """The printed law's sliding-mode part at measurement ``ms`` with gains ``gs`` (:func:`_read`),
+    as a :data:`SlidingMode`: U_s = -G S - Lambda - diag(lambda) sign(S) (sat(S / width) with the
+    fixed boundary layer)."""
+    S, chi, Lam, B, B_inv, G, ups = _surface(ms, gs)
+    width, lam = gs.width, gs.lam
+    U_s = (-G * S[0] - Lam[0] - lam[0] * switch(S[0], width),
+           -G * S[1] - Lam[1] - lam[1] * switch(S[1], width),
+           -G * S[2] - Lam[2] - lam[2] * switch(S[2], width))
+    return SlidingMode(S, chi, Lam, U_s, B, B_inv, ups)
+
+
+@jit(inline="always")
+def _sliding_mode_variant(ms, gs):
+    """:func:`_sliding_mode` with the switching term of the variant's ``switching`` option
+    (``gs`` from :func:`_read_variant`)."""
+    S, chi, Lam, B, B_inv, G, ups = _surface(ms, gs)
     lam, z = gs.lam, gs.z
     U_s = (-G * S[0] - Lam[0] - _switching_term(S[0], lam[0], z[0], gs),
            -G * S[1] - Lam[1] - _switching_term(S[1], lam[1], z[1], gs),
            -G * S[2] - Lam[2] - _switching_term(S[2], lam[2], z[2], gs))
-    return SlidingMode(S, (ch0[1], ch1[1], ch2[1]), Lam, U_s, B, _product(J, _inverse3(R)), ups)
+    return SlidingMode(S, chi, Lam, U_s, B, B_inv, ups)
 
 
 @jit(inline="always")
@@ -385,20 +425,45 @@ def _predicted(y, ms, u, horizon, pn):
 
 
 @jit(inline="always")
+def _printed(xc, pc):
+    """Whether the instance runs the printed law (sign(S) or the fixed boundary layer, no
+    prediction, no low-pass, the 33 states): :func:`_evaluate`, else :func:`_evaluate_variant`.
+
+    The two give the same at such an instance; the printed law's compiled path carries none of
+    the variants' branches and settings."""
+    return pc[C_LAW] == 0.0 and pc[C_PRED] == 0.0 and pc[C_LP] == 0.0 and xc.shape[0] == X_Z
+
+
+@jit(inline="always")
 def _evaluate(y, xc, pc, pn):
-    """The whole evaluation at one measurement: (u, the logged signals, dxc's entries as
-    (lambda rates, dW_a, dW_c, dz, dM_f) tuples; the weight rates are zeros with the ADP off,
-    dz and dM_f zeros in a variant without those states)."""
+    """The printed law's whole evaluation at one measurement: (u, the logged signals, dxc's
+    entries as (lambda rates, dW_a, dW_c) tuples; the weight rates are zeros with the ADP off)."""
     ms, gs = _read(y, xc, pc, pn)
+    sm = _sliding_mode(ms, gs)
+    M_rl, delta, dW_a, dW_c = (0.0, 0.0, 0.0), 0.0, _FROZEN, _FROZEN
+    if gs.adp:
+        M_rl, delta, dW_a, dW_c = _adp(sm, gs)
+    u, sig = _command(sm, gs, M_rl, delta)
+    c = gs.c   # d lambda_i / dt = c_i |S_i|
+    lam_rates = (c[0] * abs(sm.S[0]), c[1] * abs(sm.S[1]), c[2] * abs(sm.S[2]))
+    return u, sig, (lam_rates, dW_a, dW_c)
+
+
+@jit
+def _evaluate_variant(y, xc, pc, pn):
+    """:func:`_evaluate` of a variant (:ref:`implementation`): (u, the logged signals, dxc's
+    entries as (lambda rates, dW_a, dW_c, dz, dM_f) tuples; dz and dM_f zeros in a variant
+    without those states)."""
+    ms, gs = _read_variant(y, xc, pc, pn)
     if gs.pred > 0.0:   # delay compensation: the law is evaluated at the predicted measurement
         applied = gs.M_f
         if gs.lp == 0.0:   # the command of the sliding-mode part at the measurement as read
-            first = _sliding_mode(ms, gs)
+            first = _sliding_mode_variant(ms, gs)
             applied = (row_dot(first.B_inv, 0, first.U_s[0], first.U_s[1], first.U_s[2]),
                        row_dot(first.B_inv, 1, first.U_s[0], first.U_s[1], first.U_s[2]),
                        row_dot(first.B_inv, 2, first.U_s[0], first.U_s[1], first.U_s[2]))
-        ms, gs = _read(_predicted(y, ms, applied, gs.pred, pn), xc, pc, pn)
-    sm = _sliding_mode(ms, gs)
+        ms, gs = _read_variant(_predicted(y, ms, applied, gs.pred, pn), xc, pc, pn)
+    sm = _sliding_mode_variant(ms, gs)
     M_rl, delta, dW_a, dW_c = (0.0, 0.0, 0.0), 0.0, _FROZEN, _FROZEN
     if gs.adp:
         M_rl, delta, dW_a, dW_c = _adp(sm, gs)
@@ -423,8 +488,21 @@ def _vector3(v):
 
 
 @jit(inline="always")
+def _printed_state_rates(rates):
+    """dxc (float64[33]) from the tuples of :func:`_evaluate`."""
+    lam_rates, dW_a, dW_c = rates
+    dxc = np.empty(BASE_STATES)
+    dxc[X_LAM], dxc[X_LAM + 1], dxc[X_LAM + 2] = lam_rates
+    for j in range(NB):
+        dxc[X_WA + j] = dW_a[j]
+        dxc[X_WC + j] = dW_c[j]
+    return dxc
+
+
+@jit(inline="always")
 def _state_rates(rates, n):
-    """dxc (float64[n], n the instance's number of states) from the tuples of :func:`_evaluate`."""
+    """dxc (float64[n], n the instance's number of states) from the tuples of
+    :func:`_evaluate_variant`."""
     lam_rates, dW_a, dW_c, z_rates, mf_rates = rates
     dxc = np.empty(n)
     dxc[X_LAM], dxc[X_LAM + 1], dxc[X_LAM + 2] = lam_rates
@@ -450,23 +528,33 @@ def _write_signals(sig, values):
 
 @jit
 def _output(t, y, xc, pc, pn, sig):
-    u, values, _ = _evaluate(y, xc, pc, pn)
+    if _printed(xc, pc):
+        u, values, _ = _evaluate(y, xc, pc, pn)
+    else:
+        u, values, _ = _evaluate_variant(y, xc, pc, pn)
     _write_signals(sig, values)
     return _vector3(u)
 
 
 @jit
 def _derivative(t, y, xc, u, pc, pn):
-    return _state_rates(_evaluate(y, xc, pc, pn)[2], xc.shape[0])
+    if _printed(xc, pc):
+        return _printed_state_rates(_evaluate(y, xc, pc, pn)[2])
+    return _state_rates(_evaluate_variant(y, xc, pc, pn)[2], xc.shape[0])
 
 
 @jit
 def _output_and_derivative(t, y, xc, pc, pn, sig):
     """(:func:`_output`, :func:`_derivative`) at one measurement from one evaluation of the
     surface and the actor-critic (PT-ADP's derivative does not depend on u)."""
-    u, values, rates = _evaluate(y, xc, pc, pn)
+    if _printed(xc, pc):
+        u, values, rates = _evaluate(y, xc, pc, pn)
+        dxc = _printed_state_rates(rates)
+    else:
+        u, values, rates = _evaluate_variant(y, xc, pc, pn)
+        dxc = _state_rates(rates, xc.shape[0])
     _write_signals(sig, values)
-    return _vector3(u), _state_rates(rates, xc.shape[0])
+    return _vector3(u), dxc
 
 
 class PTADP(Controller):
