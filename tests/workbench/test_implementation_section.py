@@ -105,3 +105,16 @@ def test_the_section_names_the_best_member_and_the_binding_goal(tmp_path, settle
                        "-23.3 / -23.3 / -23.3"]
     assert margins.rows[16 + BASELINES.index("esoft")][2] == "-"
     assert margins.rows[0][6] == "beyond range / beyond range / beyond range"
+
+
+def test_the_command_lines_summary_has_a_line_per_baseline_with_both_delay_margins(capsys):
+    from workbench.cli.implementation import print_summary
+
+    study = _study(3)
+    study["time_s"] = 1.0
+    print_summary(study)
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 1 + 16 + len(BASELINES) + 1
+    lqr = next(line for line in lines if line.startswith("  lqr (baseline):"))
+    assert "delay margin 65.90 ms; per channel 66.30 / 126.30 / 124.50 ms" in lqr
+    assert "per channel none / none / 2.00 ms" in lines[1]

@@ -1,7 +1,8 @@
 """``python -m workbench study implementation``: PT-ADP's implementation variants, flown.
 
 Each variant of :data:`analysis.implementation_study.VARIANTS` over its knob (five values, three
-with ``--reduced``), every member measured and judged against the five goals
+with ``--reduced``), every member measured and judged against the five goals, the baselines
+(:data:`analysis.implementation_study.BASELINES`) measured the same way
 (:func:`analysis.implementation_study.implementation_study`); the summary, or the JSON with
 ``--json``, goes to stdout, and ``--out DIR`` receives ``implementation.json`` and the figure
 ``implementation.png`` (a folder of the workbench's own, :mod:`safeio.output_folder`).
@@ -36,8 +37,9 @@ def add_parser(kinds) -> None:
             "each implementation variant of PT-ADP (sampled boundary layer, implicit\n"
             "switching, super-twisting, delay compensation, moment low-pass) over its knob on\n"
             "the realistic flight computer: t_s, steady accuracy, limit cycles, chatter-band\n"
-            "energy, moment peak and energy, peak |S_i| and the delay margin; the Pareto\n"
-            "front, the best member and the goal that binds"
+            "energy, moment peak and energy, peak |S_i|, the all-channel and per-channel delay\n"
+            "margins and the gain margins, beside the baselines ESO-FT, LQR, ref [9], PD-LF;\n"
+            "the Pareto front, the best member and the goal that binds"
         ),
         epilog=examples(
             (
@@ -110,8 +112,19 @@ def _ms(value) -> str:
     return "none" if value is None else f"{1e3 * value:.2f} ms"
 
 
+def _per_channel_ms(entry: dict) -> str:
+    """The per-channel delay margins, roll / pitch / yaw ("none": not converged without delay,
+    "beyond": converged over the whole range)."""
+    cells = []
+    for c in entry["channels"].values():
+        value, note = c["delay_margin_s"], c["notes"]["delay"] or ""
+        cells.append(f"{1e3 * value:.2f}" if value is not None
+                     else "beyond" if note.startswith("converges") else "none")
+    return " / ".join(cells) + " ms"
+
+
 def print_summary(study: dict) -> None:
-    """One line per member, then the best member and the binding goals.
+    """One line per member and per baseline, then the best member and the binding goals.
 
     Parameters
     ----------
@@ -124,7 +137,8 @@ def print_summary(study: dict) -> None:
         f"study implementation: {len(study['members'])} members in {study['time_s']:.1f} s; goals: "
         + "; ".join(g["text"] for g in study["goals"])
     )
-    for i, m in enumerate(study["members"]):
+    baselines = study.get("baselines", [])
+    for i, m in enumerate(study["members"] + baselines):
         run = m["run"]
         met = sum(m["goals"].values())
         if run["status"] != "ok":
@@ -140,13 +154,15 @@ def print_summary(study: dict) -> None:
             f"steady {run['steady_accuracy_deg']:.4f} deg",
             f"delay margin {_ms(m['delay_margin_total_s'])}"
             + (f" ({m['delay_note']})" if m["delay_note"] else ""),
+            f"per channel {_per_channel_ms(m)}",
             f"modulus margin {min(moduli):.2f}{cycling}"
             if moduli
             else "modulus margin not measured",
             f"limit cycle in {', '.join(cycles)}" if cycles else "no limit cycle",
             f"{met}/5 goals{' (front)' if i in study['front'] else ''}",
         ]
-        print(f"  {member_label(m)}: " + "; ".join(parts))
+        label = member_label(m) + (" (baseline)" if m.get("baseline") else "")
+        print(f"  {label}: " + "; ".join(parts))
     best = study["members"][study["best"]]
     print(
         f"best: {member_label(best)}; "
