@@ -132,6 +132,8 @@ def add_parser(subparsers) -> None:
     add_loop_parser(kinds)
     from workbench.cli.lpv_synthesize import add_synthesize_parser
     add_synthesize_parser(kinds)
+    from workbench.cli.lpv_simulate import add_simulate_parser
+    add_simulate_parser(kinds)
 
 
 def run(args) -> int:
