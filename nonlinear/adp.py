@@ -268,27 +268,32 @@ def paper_weight_rates(x, B, drift, Q, r, l, W_a, W_c, A1, A2, p_a, p_c, tau, w_
 
 
 @jit
-def _rate_pair(g_j, BPsi_i, xdot_i, wa_j, wc_j, a1_j, a2_j, l, tbW, norm2, delta, p_a, p_c, w_a, w_c):
-    """(dW_a_j, dW_c_j) of basis function j on channel i (eq. 44-45)."""
+def _rate_pair(g_j, BPsi_i, xdot_i, wa_j, wc_j, a1_j, a2_j, l, tbW, norm2, delta, p_a, p_c,
+               ratio, leak, w_c):
+    """(dW_a_j, dW_c_j) of basis function j on channel i (eq. 44-45); ``ratio`` = p_a / p_c and
+    ``leak`` = p_a w_a / p_c, computed once per evaluation."""
     syn = wc_j - wa_j
     H_grad = -l * (g_j * BPsi_i) * tbW  # (grad_sigma B Psi)_j = g_j (B Psi)_i
-    return (-a1_j * ((p_a / p_c) * H_grad - p_a * syn + (p_a * w_a / p_c) * wa_j),
+    return (-a1_j * (ratio * H_grad - p_a * syn + leak * wa_j),
             -a2_j * (g_j * xdot_i / norm2 * delta + p_c * syn + w_c * wc_j))
 
 
 @jit
-def _block_rates(i, g_i, BPsi_i, xdot_i, W_a, W_c, A1, A2, l, tbW, norm2, delta, p_a, p_c, w_a, w_c):
-    """The rates (dW_a, dW_c) of channel i's 5 basis functions j = 5 i + q, as two 5-tuples."""
+def _block_rates(i, g_i, BPsi_i, xdot_i, W_a, W_c, A1, A2, l, tbW, norm2, delta, p_a, p_c,
+                 ratio, leak, w_c):
+    """The rates (dW_a, dW_c) of channel i's 5 basis functions j = 5 i + q, as two 5-tuples
+    (``ratio`` and ``leak`` as for :func:`_rate_pair`)."""
     b = 5 * i
-    r0 = _rate_pair(g_i[0], BPsi_i, xdot_i, W_a[b], W_c[b], A1[b], A2[b], l, tbW, norm2, delta, p_a, p_c, w_a, w_c)
+    r0 = _rate_pair(g_i[0], BPsi_i, xdot_i, W_a[b], W_c[b], A1[b], A2[b], l, tbW, norm2, delta,
+                    p_a, p_c, ratio, leak, w_c)
     r1 = _rate_pair(g_i[1], BPsi_i, xdot_i, W_a[b + 1], W_c[b + 1], A1[b + 1], A2[b + 1], l, tbW, norm2, delta,
-                    p_a, p_c, w_a, w_c)
+                    p_a, p_c, ratio, leak, w_c)
     r2 = _rate_pair(g_i[2], BPsi_i, xdot_i, W_a[b + 2], W_c[b + 2], A1[b + 2], A2[b + 2], l, tbW, norm2, delta,
-                    p_a, p_c, w_a, w_c)
+                    p_a, p_c, ratio, leak, w_c)
     r3 = _rate_pair(g_i[3], BPsi_i, xdot_i, W_a[b + 3], W_c[b + 3], A1[b + 3], A2[b + 3], l, tbW, norm2, delta,
-                    p_a, p_c, w_a, w_c)
+                    p_a, p_c, ratio, leak, w_c)
     r4 = _rate_pair(g_i[4], BPsi_i, xdot_i, W_a[b + 4], W_c[b + 4], A1[b + 4], A2[b + 4], l, tbW, norm2, delta,
-                    p_a, p_c, w_a, w_c)
+                    p_a, p_c, ratio, leak, w_c)
     return (r0[0], r1[0], r2[0], r3[0], r4[0]), (r0[1], r1[1], r2[1], r3[1], r4[1])
 
 
@@ -347,7 +352,11 @@ def paper_weight_rate_tuples(x, B, drift, Q, r, l, W_a, W_c, A1, A2, p_a, p_c, t
     BPsi = (B[0] * psi[0] + B[1] * psi[1] + B[2] * psi[2],
             B[3] * psi[0] + B[4] * psi[1] + B[5] * psi[2],
             B[6] * psi[0] + B[7] * psi[1] + B[8] * psi[2])
-    a0, c0 = _block_rates(0, g[0], BPsi[0], xdot[0], W_a, W_c, A1, A2, l, tbW, norm2, delta, p_a, p_c, w_a, w_c)
-    a1, c1 = _block_rates(1, g[1], BPsi[1], xdot[1], W_a, W_c, A1, A2, l, tbW, norm2, delta, p_a, p_c, w_a, w_c)
-    a2, c2 = _block_rates(2, g[2], BPsi[2], xdot[2], W_a, W_c, A1, A2, l, tbW, norm2, delta, p_a, p_c, w_a, w_c)
+    ratio, leak = p_a / p_c, p_a * w_a / p_c   # the same quotients for every basis function
+    a0, c0 = _block_rates(0, g[0], BPsi[0], xdot[0], W_a, W_c, A1, A2, l, tbW, norm2, delta,
+                          p_a, p_c, ratio, leak, w_c)
+    a1, c1 = _block_rates(1, g[1], BPsi[1], xdot[1], W_a, W_c, A1, A2, l, tbW, norm2, delta,
+                          p_a, p_c, ratio, leak, w_c)
+    a2, c2 = _block_rates(2, g[2], BPsi[2], xdot[2], W_a, W_c, A1, A2, l, tbW, norm2, delta,
+                          p_a, p_c, ratio, leak, w_c)
     return M, delta, a0 + a1 + a2, c0 + c1 + c2

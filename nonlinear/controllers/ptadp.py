@@ -286,7 +286,7 @@ def _switching_term(S_i, lam_i, z_i, gs):
 @jit(inline="always")
 def _surface(ms, gs):
     """The sliding-mode part at measurement ``ms`` with gains ``gs`` but its switching term:
-    (S, chi, Lambda, B, B^-1, G, Upsilon), G the reaching gain of -G S.
+    (S, chi, Lambda, B, R, G, Upsilon), G the reaching gain of -G S, R = R(Omega) of eq. 4.
 
     Error system (eq. 16): B = R J^-1, F = Rdot omega + B (-omega x J omega - Jdot omega + M_SG)
     - ddOmega_c; surface, Lambda = chi + F and the reaching gain (eq. 26-32).
@@ -312,7 +312,16 @@ def _surface(ms, gs):
     S = (ch0[0], ch1[0], ch2[0])
     Lam = (ch0[2], ch1[2], ch2[2])
     G, ups = reaching_gain(norm(S), k, gs.m)   # G S: the prescribed-time reaching term
-    return S, (ch0[1], ch1[1], ch2[1]), Lam, B, _product(J, _inverse3(R)), G, ups
+    return S, (ch0[1], ch1[1], ch2[1]), Lam, B, R, G, ups
+
+
+@jit(inline="always")
+def _printed_U_s(S, Lam, G, gs):
+    """U_s = -G S - Lambda - diag(lambda) sign(S) (sat(S / width) with the fixed boundary layer)."""
+    width, lam = gs.width, gs.lam
+    return (-G * S[0] - Lam[0] - lam[0] * switch(S[0], width),
+            -G * S[1] - Lam[1] - lam[1] * switch(S[1], width),
+            -G * S[2] - Lam[2] - lam[2] * switch(S[2], width))
 
 
 @jit(inline="always")
@@ -320,24 +329,21 @@ def _sliding_mode(ms, gs):
     """The printed law's sliding-mode part at measurement ``ms`` with gains ``gs`` (:func:`_read`),
     as a :data:`SlidingMode`: U_s = -G S - Lambda - diag(lambda) sign(S) (sat(S / width) with the
     fixed boundary layer)."""
-    S, chi, Lam, B, B_inv, G, ups = _surface(ms, gs)
-    width, lam = gs.width, gs.lam
-    U_s = (-G * S[0] - Lam[0] - lam[0] * switch(S[0], width),
-           -G * S[1] - Lam[1] - lam[1] * switch(S[1], width),
-           -G * S[2] - Lam[2] - lam[2] * switch(S[2], width))
-    return SlidingMode(S, chi, Lam, U_s, B, B_inv, ups)
+    S, chi, Lam, B, R, G, ups = _surface(ms, gs)
+    U_s = _printed_U_s(S, Lam, G, gs)
+    return SlidingMode(S, chi, Lam, U_s, B, _product(ms.J, _inverse3(R)), ups)
 
 
 @jit(inline="always")
 def _sliding_mode_variant(ms, gs):
     """:func:`_sliding_mode` with the switching term of the variant's ``switching`` option
     (``gs`` from :func:`_read_variant`)."""
-    S, chi, Lam, B, B_inv, G, ups = _surface(ms, gs)
+    S, chi, Lam, B, R, G, ups = _surface(ms, gs)
     lam, z = gs.lam, gs.z
     U_s = (-G * S[0] - Lam[0] - _switching_term(S[0], lam[0], z[0], gs),
            -G * S[1] - Lam[1] - _switching_term(S[1], lam[1], z[1], gs),
            -G * S[2] - Lam[2] - _switching_term(S[2], lam[2], z[2], gs))
-    return SlidingMode(S, chi, Lam, U_s, B, B_inv, ups)
+    return SlidingMode(S, chi, Lam, U_s, B, _product(ms.J, _inverse3(R)), ups)
 
 
 @jit(inline="always")
@@ -449,6 +455,20 @@ def _evaluate(y, xc, pc, pn):
     return u, sig, (lam_rates, dW_a, dW_c)
 
 
+@jit(inline="always")
+def _printed_rates(y, xc, pc, pn):
+    """dxc's entries of :func:`_evaluate` (the same operations), without what only the command
+    and the logged signals need (B^-1, the gain projection, u, the weight norms)."""
+    ms, gs = _read(y, xc, pc, pn)
+    S, chi, Lam, B, _R, G, ups = _surface(ms, gs)
+    dW_a, dW_c = _FROZEN, _FROZEN
+    if gs.adp:   # _adp reads S, U_s, Lambda and B of the sliding-mode part only
+        sm = SlidingMode(S, chi, Lam, _printed_U_s(S, Lam, G, gs), B, None, ups)
+        dW_a, dW_c = _adp(sm, gs)[2:]
+    c = gs.c
+    return (c[0] * abs(S[0]), c[1] * abs(S[1]), c[2] * abs(S[2])), dW_a, dW_c
+
+
 @jit
 def _evaluate_variant(y, xc, pc, pn):
     """:func:`_evaluate` of a variant (:ref:`implementation`): (u, the logged signals, dxc's
@@ -539,7 +559,7 @@ def _output(t, y, xc, pc, pn, sig):
 @jit
 def _derivative(t, y, xc, u, pc, pn):
     if _printed(xc, pc):
-        return _printed_state_rates(_evaluate(y, xc, pc, pn)[2])
+        return _printed_state_rates(_printed_rates(y, xc, pc, pn))
     return _state_rates(_evaluate_variant(y, xc, pc, pn)[2], xc.shape[0])
 
 
