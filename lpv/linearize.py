@@ -246,6 +246,32 @@ class Trim:
         return self.attitude / DEG
 
 
+#: most trims and linearisations kept by :func:`trim` and :func:`jacobians` in one process
+MEMO_SIZE = 4096
+#: the memo of :func:`trim` and :func:`jacobians`: pure functions of the packed model, the sweep
+#: and the operating point, asked for again by every design and verification on the same grid
+#: (a tuning family's members, the margins and bandwidth studies). Its arrays are read-only.
+_MEMO: dict = {}
+
+
+def _remember(key, value) -> None:
+    """Keep ``value`` under ``key``, the oldest entry dropped once :data:`MEMO_SIZE` are kept."""
+    while _MEMO and len(_MEMO) >= MEMO_SIZE:
+        del _MEMO[next(iter(_MEMO))]
+    _MEMO[key] = value
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+def _frozen_trim(tr: Trim) -> Trim:
+    for a in (tr.attitude, tr.u, tr.surfaces):
+        _read_only(a)
+    return tr
+
+
 def trim(nominal, sweep_deg: float, attitude_deg=None, *, tol: float = 1e-12, max_iterations: int = 20) -> Trim:
     """Trim moment at frozen sweep by Newton's method on ``u`` (numerical Jacobian).
 
@@ -270,6 +296,14 @@ def trim(nominal, sweep_deg: float, attitude_deg=None, *, tol: float = 1e-12, ma
     p = _params(nominal, actuators=False)
     sigma = check_sweep_deg(sweep_deg) * DEG
     att = _check_attitude(attitude_deg, p)
+    key = ("trim", p.tobytes(), sigma, att.tobytes(), tol, max_iterations)
+    if key not in _MEMO:
+        _remember(key, _frozen_trim(_newton_trim(p, sigma, att, tol, max_iterations)))
+    return _MEMO[key]
+
+
+def _newton_trim(p, sigma, att, tol, max_iterations) -> Trim:
+    """:func:`trim` on packed parameters ``p``, at ``sigma`` [rad] and ``att`` [rad]."""
     xr = np.concatenate([att, np.zeros(3)])
     u = np.zeros(3)
     for _ in range(max_iterations):
@@ -308,9 +342,12 @@ def jacobians(nominal, tr: Trim, *, actuators: bool = False):
     p = _params(nominal, actuators=actuators)
     x0 = np.concatenate([tr.attitude, np.zeros(3)] + ([tr.surfaces, np.zeros(3)] if actuators else []))
     v0 = np.concatenate([tr.u, np.zeros(3)])
-    A = central_jacobian(lambda x: _rhs(x, v0, tr.sigma, p, actuators)[0], x0, 1.0)
-    Bv = central_jacobian(lambda v: _rhs(x0, v, tr.sigma, p, actuators)[0], v0, 100.0)
-    return A, Bv
+    key = ("jacobians", p.tobytes(), tr.sigma, x0.tobytes(), v0.tobytes(), actuators)
+    if key not in _MEMO:
+        A = central_jacobian(lambda x: _rhs(x, v0, tr.sigma, p, actuators)[0], x0, 1.0)
+        Bv = central_jacobian(lambda v: _rhs(x0, v, tr.sigma, p, actuators)[0], v0, 100.0)
+        _remember(key, (_read_only(A), _read_only(Bv)))
+    return _MEMO[key]
 
 
 def plant_ss(nominal, operating_point, *, attitude_deg=None, actuators: bool = False) -> control.StateSpace:

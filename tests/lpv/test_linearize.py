@@ -104,3 +104,30 @@ def test_the_central_jacobian_gives_the_known_derivatives(x0):
     for j, h, xp, xm in steps:
         assert h == np.finfo(float).eps ** (1 / 3) * max(abs(x0[j]), 1.0)
         assert np.array_equal(np.delete(xp, j), np.delete(x0, j)) and xp[j] - xm[j] == pytest.approx(2 * h)
+
+
+def test_the_memo_returns_what_a_fresh_computation_gives_and_keys_on_the_model(vehicle, monkeypatch):
+    """trim and jacobians remember their results per process (lpv.linearize._MEMO): a remembered
+    result equals a fresh one bit for bit, cannot be changed in place, and a different model (a
+    changed inertia) or operating point is a different entry."""
+    import lpv.linearize as lin
+
+    remembered_trim = trim(vehicle, 12.5)
+    remembered = jacobians(vehicle, remembered_trim, actuators=True)
+    assert trim(vehicle, 12.5) is remembered_trim
+    monkeypatch.setattr(lin, "_MEMO", {})
+    fresh_trim = trim(vehicle, 12.5)
+    fresh = jacobians(vehicle, fresh_trim, actuators=True)
+    assert fresh_trim is not remembered_trim
+    np.testing.assert_array_equal(fresh_trim.u, remembered_trim.u)
+    for a, b in zip(fresh, remembered):
+        np.testing.assert_array_equal(a, b)
+    with pytest.raises(ValueError):
+        remembered[0][0, 0] = 1.0
+    heavier = vehicle.replace(J0=tuple(2.0 * np.asarray(vehicle.J0)))
+    assert not np.array_equal(jacobians(heavier, trim(heavier, 12.5), actuators=True)[1], fresh[1])
+    assert not np.array_equal(trim(vehicle, 20.0).u, fresh_trim.u)
+    monkeypatch.setattr(lin, "MEMO_SIZE", 2)
+    for sweep in (6.0, 7.0, 8.0):
+        trim(vehicle, sweep)
+    assert len(lin._MEMO) <= 2
