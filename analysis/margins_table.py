@@ -5,7 +5,9 @@ the controllers linear at a frozen sweep also get their simulated margins compar
 (:func:`analysis.simulated_margins.compare`). :func:`robustness_summary` sets every method's
 robustness beside its nominal run from runs the report already made: the peak measured input
 sensitivity (modulus margin), the disk margin where the loop is linear, the simulated margins
-against the flight computer's delay, and the limit cycles of its runs.
+against the flight computer's delay (per channel on the ideal computer, and with the realistic
+computer in the loop both per channel and all channels at once, from the implementation study),
+and the limit cycles of its runs.
 """
 
 from __future__ import annotations
@@ -95,9 +97,21 @@ def _at_sweep(entry: dict | None, sweep_deg: float):
     return entry["points"][k], disk, sweeps[k]
 
 
+def _realistic_margins(implementation: dict | None) -> dict:
+    """``{controller: study entry}`` of the implementation study: its baselines, and PT-ADP's
+    printed law."""
+    if not implementation:
+        return {}
+    out = {e["controller"]: e for e in implementation.get("baselines", [])}
+    printed = [m for m in implementation["members"] if m["variant"] == "printed"]
+    if printed:
+        out["ptadp"] = printed[0]
+    return out
+
+
 def robustness_summary(methods, *, bandwidth: dict, bandwidth_realistic: dict | None, margins: dict,
                        flight: dict, ideal_limit_cycles: dict, computer_delay_s: float,
-                       sweep_deg: float) -> dict:
+                       sweep_deg: float, implementation: dict | None = None) -> dict:
     """Every method's robustness beside its nominal run, per channel, from runs already made.
 
     Parameters
@@ -121,15 +135,24 @@ def robustness_summary(methods, *, bandwidth: dict, bandwidth_realistic: dict | 
         The realistic flight computer's sensor-to-command delay [s].
     sweep_deg : float
         The sweep at which the peak |S_i| and the disk margin are read [deg] (the nearest measured).
+    implementation : dict, optional
+        :func:`analysis.implementation_study.implementation_study`'s result: the delay margins with
+        the realistic computer in the loop of its baselines and of PT-ADP's printed law.
 
     Returns
     -------
     dict
         JSON-ready ``{"computer_delay_s", "methods": {method: {"sweep_deg", "disk_margin",
-        "disk_margin_note", "channels": {channel: {"peak_S", "peak_S_realistic", "delay_margin_s",
-        "delay_margin_over_computer_delay", "gain_margin_db", "gain_reduction_margin_db",
-        "simulated", "limit_cycle_ideal", "limit_cycle_realistic"}}}}}`` (``simulated``: whether the
-        simulated margins were computed); ``peak_S`` entries are
+        "disk_margin_note", "delay_margin_realistic_all_s", "delay_margin_realistic_all_note",
+        "realistic_simulated", "channels": {channel: {"peak_S", "peak_S_realistic",
+        "delay_margin_s", "delay_margin_over_computer_delay", "delay_margin_realistic_s",
+        "delay_margin_realistic_note", "gain_margin_db",
+        "gain_reduction_margin_db", "simulated", "limit_cycle_ideal",
+        "limit_cycle_realistic"}}}}}`` (``simulated``: whether the simulated margins were
+        computed; ``delay_margin_realistic_s`` [s]: the channel's own command delayed, the others
+        not, and ``delay_margin_realistic_all_s`` [s]: the computer's delay in every channel, both
+        with the realistic computer, None where not found (the bisection's note says why) or,
+        with ``realistic_simulated`` False, not measured); ``peak_S`` entries are
         ``{"peak", "frequency_rad_s", "modulus_margin", "points", "windows", "limit_cycle_windows",
         "limit_cycle_hz"}`` (the measured grid's largest |S_i|, a lower bound of the true peak; the
         measurable points of its windows; the windows whose residual is in a limit cycle, and
@@ -138,8 +161,10 @@ def robustness_summary(methods, *, bandwidth: dict, bandwidth_realistic: dict | 
         (none detected) or the string ``"not flown"``.
     """
     out = {}
+    realistic_margins = _realistic_margins(implementation)
     for m in methods:
         point, disk, sweep = _at_sweep(bandwidth.get(m), sweep_deg)
+        studied = realistic_margins.get(m)
         real_point, _, _ = _at_sweep((bandwidth_realistic or {}).get(m), sweep_deg)
         peaks, peaks_real = _peak_sensitivity(point), _peak_sensitivity(real_point)
         sim = (margins.get(m) or {}).get("channels", {})
@@ -154,6 +179,10 @@ def robustness_summary(methods, *, bandwidth: dict, bandwidth_realistic: dict | 
                 "delay_margin_s": delay,
                 "delay_margin_over_computer_delay":
                     None if delay is None else delay / computer_delay_s,
+                "delay_margin_realistic_s":
+                    None if studied is None else studied["channels"][ch]["delay_margin_s"],
+                "delay_margin_realistic_note":
+                    None if studied is None else studied["channels"][ch]["notes"]["delay"],
                 "gain_margin_db": (sim.get(ch) or {}).get("gain_margin_db"),
                 "gain_reduction_margin_db": (sim.get(ch) or {}).get("gain_reduction_margin_db"),
                 "simulated": ch in sim,
@@ -161,6 +190,11 @@ def robustness_summary(methods, *, bandwidth: dict, bandwidth_realistic: dict | 
                 "limit_cycle_realistic": real["limit_cycles"][ch]
                 if real and real.get("status") == "ok" else "not flown"}
         out[m] = {"sweep_deg": sweep, "channels": channels,
+                  "realistic_simulated": studied is not None,
+                  "delay_margin_realistic_all_s":
+                      None if studied is None else studied["delay_margin_total_s"],
+                  "delay_margin_realistic_all_note":
+                      None if studied is None else studied["delay_note"],
                   "disk_margin": None if disk is None else disk["disk_margin"],
                   "disk_margin_note": None if disk is None else disk["disk_margin_note"]}
     return {"computer_delay_s": computer_delay_s, "methods": out}

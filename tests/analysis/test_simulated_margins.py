@@ -139,10 +139,19 @@ def test_robustness_summary_reads_the_runs_it_is_given():
                                            "gain_reduction_margin_db": None} for ch in ("roll", "pitch", "yaw")}}}
     flight = {"methods": {"ptadp": {"realistic": {"status": "ok", "limit_cycles": {
         "roll": None, "pitch": {"frequency_hz": 14.2}, "yaw": None}}}}}
+    def entry(delays, total, note=None):
+        return {"delay_margin_total_s": total, "delay_note": note,
+                "channels": {ch: {"delay_margin_s": d, "notes": {"delay": None if d else note}}
+                             for ch, d in zip(("roll", "pitch", "yaw"), delays)}}
+
+    unconverged = "the unperturbed loop does not converge"
+    implementation = {"members": [{"variant": "printed", **entry((None, None, 2e-3), None, unconverged)},
+                                  {"variant": "implicit", **entry((1.0, 1.0, 1.0), 1.0)}],
+                      "baselines": [{"controller": "lqr", **entry((0.066, 0.126, 0.124), 0.0659)}]}
     out = robustness_summary(["ptadp", "lqr", "pd"], bandwidth=bandwidth, bandwidth_realistic=realistic,
                              margins=margins, flight=flight, ideal_limit_cycles={"ptadp": {
                                  "roll": None, "pitch": None, "yaw": None}},
-                             computer_delay_s=4e-3, sweep_deg=15.0)
+                             computer_delay_s=4e-3, sweep_deg=15.0, implementation=implementation)
     pt = out["methods"]["ptadp"]["channels"]["pitch"]
     assert pt["peak_S"]["peak"] == 2.5 and pt["peak_S"]["frequency_rad_s"] == 40.0
     assert pt["peak_S"]["modulus_margin"] == pytest.approx(0.4) and pt["peak_S"]["points"] == 3
@@ -153,3 +162,9 @@ def test_robustness_summary_reads_the_runs_it_is_given():
     lqr = out["methods"]["lqr"]["channels"]["roll"]
     assert lqr["simulated"] is False and lqr["limit_cycle_realistic"] == "not flown"
     assert out["methods"]["pd"]["channels"]["yaw"]["peak_S"] is None
+    # with the realistic computer: PT-ADP is the printed member, a baseline its own row
+    assert out["methods"]["lqr"]["delay_margin_realistic_all_s"] == 0.0659 and lqr["delay_margin_realistic_s"] == 0.066
+    printed = out["methods"]["ptadp"]
+    assert printed["delay_margin_realistic_all_s"] is None and printed["delay_margin_realistic_all_note"] == unconverged
+    assert [printed["channels"][ch]["delay_margin_realistic_s"] for ch in ("roll", "pitch", "yaw")] == [None, None, 2e-3]
+    assert out["methods"]["pd"]["realistic_simulated"] is False and out["methods"]["lqr"]["realistic_simulated"]

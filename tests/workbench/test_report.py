@@ -310,6 +310,11 @@ def test_the_new_sections_are_rendered(report):
     assert set(data["studies"]["margins"]) == {"ptadp", "lpv_ref9", "esoft", "lqr"}
     implementation = data["studies"]["implementation"]   # the reduced study: 3 knob values
     assert len(implementation["members"]) == 1 + 5 * 3 and implementation["front"]
+    assert [b["controller"] for b in implementation["baselines"]] == ["esoft", "lqr", "lpv_ref9", "pdlf"]
+    # the realistic runs the flight-computer section flew are read, not flown again
+    assert sorted(implementation["reused_runs"]) == sorted(realistic)
+    assert all(m["channels"]["roll"].keys() >= {"delay_margin_s", "gain_margin_db", "gain_reduction_margin_db"}
+               for m in implementation["members"] + implementation["baselines"])
 
 
 def test_the_progress_count_never_passes_its_total():
@@ -351,6 +356,12 @@ def test_robustness_is_reported_beside_the_nominal_run(report):
         assert 0.05 < cycle["fraction_at_rate_limit"] < 0.9
     for method in ("lpv_ref9", "esoft", "lqr"):
         assert all(c["limit_cycle_realistic"] is None for c in robustness["methods"][method]["channels"].values())
+    # with the realistic computer: per channel and all channels at once; LQR is linear, so its
+    # all-channel margin is about its least per-channel one (the bisection's 0.5 ms, 2 % more)
+    lqr = robustness["methods"]["lqr"]
+    per_channel = [c["delay_margin_realistic_s"] for c in lqr["channels"].values()]
+    assert all(robustness["methods"][m]["realistic_simulated"] for m in ("ptadp", "lpv_ref9", "esoft", "lqr"))
+    assert abs(lqr["delay_margin_realistic_all_s"] - min(per_channel)) <= 5e-4 + 0.02 * min(per_channel)
     md = (out / "report.md").read_text()
     assert "## Robustness beside the nominal run" in md
     rows = [line for line in md.splitlines() if line.startswith("| ptadp (realistic computer)")]

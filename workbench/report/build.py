@@ -240,13 +240,14 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
             ]
             if fair_studies["comparison"] is not None:
                 sections.insert(2, fair.pareto_section(fair_studies["comparison"], tmp))
-            robustness = _robustness(methods, results, scenario, settings, bw_study, bw_realistic, fair_studies)
+            implementation = done["implementation study"]
+            robustness = _robustness(methods, results, scenario, settings, bw_study, bw_realistic, fair_studies,
+                                     implementation)
             sections += [fair.realistic_section(fair_studies["realistic"]), fair.margins_section(fair_studies["margins"]),
                          robustness_sections.robustness_section(robustness),
                          fair.sweep_rate_section(fair_studies["sweep_rate"], fair_studies["sweep_rate_certified"], tmp)]
             if mc is not None:
                 sections.append(robustness_sections.montecarlo_section(mc, settings, tmp))
-            implementation = done["implementation study"]
             sections.append(implementation_sections.implementation_section(implementation, tmp))
             options = {m: c.options() for m, c in built.items()}
             sections.append(paper.options_section(options, scenario))
@@ -288,7 +289,8 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
     return result
 
 
-def _robustness(methods, results, scenario, settings, bw_study, bw_realistic, fair_studies) -> dict:
+def _robustness(methods, results, scenario, settings, bw_study, bw_realistic, fair_studies,
+                implementation) -> dict:
     """Every method's robustness beside its nominal run (:func:`analysis.margins_table.robustness_summary`),
     from the runs already made: the paper runs' limit cycles are read from ``results``."""
     from analysis.flight_computer_runs import run_limit_cycles
@@ -300,7 +302,7 @@ def _robustness(methods, results, scenario, settings, bw_study, bw_realistic, fa
         methods, bandwidth=bw_study, bandwidth_realistic=bw_realistic, margins=fair_studies["margins"],
         flight=realistic, ideal_limit_cycles={m: run_limit_cycles(r, scenario.plant) for m, r in results.items()},
         computer_delay_s=realistic["settings"]["realistic"]["flight_computer"]["delay_s"],
-        sweep_deg=sweeps[len(sweeps) // 2])
+        sweep_deg=sweeps[len(sweeps) // 2], implementation=implementation)
 
 
 def _trims(scenario, settings, command_trim: dict) -> list[dict]:
@@ -414,7 +416,10 @@ def _study_schedule(pool, bar, *, tmp, scenario, settings, params, built, result
                                                                workers=workers), priority=1)
     plan.add("margins", lambda _: margins_table(measured, nominal=scenario.vehicle, spec=settings.margin_spec(),
                                                 params=params, workers=workers), priority=1)
-    plan.add("implementation study", lambda _: implementation_study(reduced=True, workers=workers), priority=1)
+    # after the flight computer: the realistic runs it flew are read, not flown again
+    plan.add("implementation study", lambda d: implementation_study(
+        reduced=True, workers=workers, base=scenario, params={**params, "pdlf": _pdlf_params(settings, params)},
+        flown=d["flight computer"]), after=("flight computer",), priority=1)
     plan.add("Monte Carlo", lambda _: _montecarlo(scenario, settings, params), priority=3)
     return plan
 

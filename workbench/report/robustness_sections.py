@@ -172,6 +172,17 @@ def _cycle_cells(cycle) -> list:
             "-" if rate is None else 100.0 * rate]
 
 
+def _realistic_delay_cell(simulated: bool, margin, note) -> str:
+    """A delay margin with the realistic computer [ms], or why there is none."""
+    if not simulated:
+        return "not simulated"
+    if margin is not None:
+        return fmt(1e3 * margin, 3)
+    if note and note.startswith("converges over the whole searched range"):
+        return "beyond range"
+    return "none"
+
+
 def robustness_section(summary: dict) -> Section:
     """The section on every method's robustness beside its nominal run.
 
@@ -186,7 +197,9 @@ def robustness_section(summary: dict) -> Section:
         "Robustness beside the nominal run": per method and channel the peak measured input
         sensitivity |S_i| (moment input) and its modulus margin 1/peak, with the realistic flight
         computer where measured, the disk margin where the loop is linear, the simulated delay
-        margin [ms] beside the computer's delay and the simulated gain margins [dB]; then per
+        margin [ms] beside the computer's delay, the delay margins [ms] with the realistic
+        computer in the loop (this channel's command alone; every channel through the computer)
+        and the simulated gain margins [dB]; then per
         method, setting and surface the limit cycle of the report's runs (frequency [Hz],
         amplitude [deg], peak rate [deg/s], time at the rate limit [%]) or "none".
     """
@@ -200,7 +213,12 @@ def robustness_section(summary: dict) -> Section:
            "inverse is the modulus margin, the distance of the loop to -1), the disk margin of the loop broken at "
            "all three plant inputs where the loop is linear (lpv.analysis.margins), and the simulated delay and gain margins "
            f"of section *Stability margins by simulation*, the delay margin beside the realistic flight computer's "
-           f"own {delay_ms:g} ms sensor-to-command delay (a ratio below 1: that computer alone is past the margin).")
+           f"own {delay_ms:g} ms sensor-to-command delay (a ratio below 1: that computer alone is past the margin). "
+           "Those delay margins are per channel on the ideal computer: one channel's moment command delayed, the "
+           "others not. Beside them, from section *Making PT-ADP flyable*, the delay margins with the realistic "
+           "computer in the loop (sampling, rate limit, no noise): per channel, that channel's command alone "
+           "delayed with the computer's own delay taken out, and all channels at once, the computer's own "
+           "delay, one value per method.")
     rows = []
     for method, entry in summary["methods"].items():
         for ch, c in entry["channels"].items():
@@ -213,17 +231,25 @@ def robustness_section(summary: dict) -> Section:
                          "not simulated" if not c["simulated"] else
                          ("beyond range" if c["delay_margin_s"] is None else 1e3 * c["delay_margin_s"]),
                          "-" if ratio is None else ratio,
+                         _realistic_delay_cell(entry["realistic_simulated"], c["delay_margin_realistic_s"],
+                                               c["delay_margin_realistic_note"]),
+                         _realistic_delay_cell(entry["realistic_simulated"], entry["delay_margin_realistic_all_s"],
+                                               entry["delay_margin_realistic_all_note"]),
                          "-" if not c["simulated"] else ("beyond range" if c["gain_margin_db"] is None
                                                          else c["gain_margin_db"]),
                          "-" if not c["simulated"] else ("beyond range" if c["gain_reduction_margin_db"] is None
                                                          else c["gain_reduction_margin_db"])])
     s.table(["method", "channel", "peak |S_i|", "modulus margin", "peak |S_i|, realistic computer",
-             "disk margin", "delay margin [ms]", f"delay margin / {delay_ms:g} ms", "GM up [dB]", "GM down [dB]"],
+             "disk margin", "delay margin [ms]", f"delay margin / {delay_ms:g} ms",
+             "delay margin, realistic computer, this channel [ms]", "delay margin, realistic computer, all channels [ms]",
+             "GM up [dB]", "GM down [dB]"],
             rows, "peak |S_i|: at the sweep of the bandwidth measurement, smallest injected amplitude; 'limit "
             "cycle at F Hz in k of n windows': the fits' residuals of k of its n windows hold a sustained "
             "oscillation (median frequency F), so the loop is not small-signal there; disk margin: the balanced "
             "disk margin alpha of the linear loop (all channels at once, '-': no linear loop); 'not simulated': "
-            "the method is not in the margins study.")
+            "the method is not in the margins study (realistic columns: not in the implementation study); realistic "
+            "columns: 'none', the loop does not converge on that computer even without added delay; 'beyond range': "
+            "it converges over the whole searched range.")
     s.text("Limit cycles of the report's runs: the paper scenario as flown by each method (ideal computer) and with "
            "the realistic flight computer of section *Ideal and realistic flight computer*. Each surface's "
            f"deflection over the last half of the run (10-20 s of the paper's 20 s) is examined "
