@@ -15,6 +15,7 @@ import importlib.util
 import math
 import re
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -24,9 +25,11 @@ from hypothesis import strategies as st
 
 import nonlinear._offsets as offsets
 from hmv.registry import make_controller
+from lpv.controllers import lti_adapter as lti_module
 from nonlinear.controllers import pd as pd_module
 from nonlinear.scenario import SCENARIOS
 from safeio.errors import ConfigError
+from tests.lpv.lti_examples import lqg_systems, lqr_gains
 from workbench.export_c.build import (
     BUILD_FLAGS,
     STRICT_FLAGS,
@@ -48,8 +51,13 @@ PAPER = ("paper", "paper_realistic")
 
 @pytest.fixture(scope="module")
 def controllers():
+    # the LTI adapters have no default design: the lqr schedule's gains, and an observer-based
+    # LQG per region (tests/lpv/lti_examples.py), each flying the paper scenario
     vehicle = SCENARIOS["paper"]().vehicle
-    return {name: make_controller(name, vehicle) for name in EXPORTS}
+    built = {name: make_controller(name, vehicle) for name in EXPORTS if not name.startswith("lti")}
+    built["lti_gains"], built["lti_systems"] = lqr_gains(built["lqr"]), lqg_systems(built["lqr"])
+    assert set(built) == set(EXPORTS)
+    return built
 
 
 # --- the generated text ---------------------------------------------------------------------------
@@ -93,6 +101,8 @@ def test_the_parameter_header_holds_the_compiled_codes_offsets_and_values(contro
         "pdlf": "LPV",
         "ptadp": "PTADP",
         "esoft": "ESOFT",
+        "lti_gains": "LPV",
+        "lti_systems": "LPV",
     }[name]
     expected = {
         k: v
@@ -162,28 +172,16 @@ def test_the_exported_code_compiles_warning_free_under_the_strict_flags(
     assert done.returncode == 0 and done.stderr == "", done.stderr
 
 
-@pytest.mark.parametrize(
-    ("options", "field"),
-    [
-        ({"switching": "super_twisting"}, "ptadp.switching"),
-        ({"switching": "implicit"}, "ptadp.switching"),
-        ({"delay_compensation_s": 0.004}, "ptadp.delay_compensation_s"),
-        ({"moment_lowpass_hz": 20.0}, "ptadp.moment_lowpass_hz"),
-    ],
-)
-def test_a_variant_of_a_law_the_c_does_not_cover_is_refused(controllers, options, field):
-    variant = make_controller("ptadp", controllers["ptadp"].nominal, **options)
-    with pytest.raises(ConfigError, match=f"^{field}: must be .* for the C export"):
-        exported_files(variant)
-    exported_files(make_controller("ptadp", variant.nominal, switching="boundary_layer"))
-
-
 @needs_compiler
 @pytest.mark.parametrize("name", list(EXPORTS))
 def test_the_c_writes_only_within_the_declared_sizes(controllers, name):
+    _assert_writes_within_the_declared_sizes(controllers[name])
+
+
+def _assert_writes_within_the_declared_sizes(controller):
     # canaries (NaN) after every output buffer, on random measurements and states: a C that
     # writes past n_states or n_signals (the packing of a law's variants is longer) is caught
-    controller, compiled = controllers[name], CompiledController(controllers[name])
+    compiled = CompiledController(controller)
     n_x, n_s, pad = controller.n_states, controller.n_signals, 8
     rng = np.random.default_rng(3)
     for _ in range(50):
@@ -300,14 +298,76 @@ def test_the_tables_interpolation_rule_is_numpys(interp_library, points, x, seed
         assert got == np.interp(value, xp, fp)
 
 
+# --- PT-ADP's implementation variants ----------------------------------------------------------
+PTADP_VARIANTS = {
+    "boundary_layer": {"switching": "boundary_layer"},
+    "boundary_layer_sampled": {"switching": "boundary_layer_sampled"},
+    "implicit": {"switching": "implicit"},
+    "super_twisting": {"switching": "super_twisting"},
+    "delay_compensation": {"delay_compensation_s": 0.004},
+    "moment_lowpass": {"moment_lowpass_hz": 20.0},
+    "all_three": {
+        "switching": "super_twisting",
+        "delay_compensation_s": 0.004,
+        "moment_lowpass_hz": 20.0,
+    },
+}
+
+
+@needs_compiler
+@pytest.mark.parametrize("variant", ["super_twisting", "all_three", "implicit"])
+def test_a_ptadp_variant_compiles_strictly_and_writes_only_its_states(
+    controllers, variant, tmp_path
+):
+    controller = make_controller("ptadp", controllers["ptadp"].nominal, **PTADP_VARIANTS[variant])
+    files = exported_files(controller)
+    for file, text in files.items():
+        (tmp_path / file).write_text(text)
+    compile_library(tmp_path, "ptadp", tmp_path / "variant.so")
+    assert f"#define HMV_PTADP_NXC {controller.n_states}" in files["ptadp_params.h"]
+    _assert_writes_within_the_declared_sizes(controller)
+
+
+@needs_compiler
+@pytest.mark.parametrize("scenario", PAPER)
+@pytest.mark.parametrize("variant", list(PTADP_VARIANTS))
+def test_the_exported_step_replays_every_ptadp_variant(controllers, variant, scenario):
+    sc = SCENARIOS[scenario]()
+    controller = make_controller("ptadp", sc.vehicle, **PTADP_VARIANTS[variant])
+    inputs = logged_inputs(sc, controller)
+    report = replay(inputs, controller, CompiledController(controller))
+    assert report.python_reproduced
+    assert all(v == 0.0 for v in report.worst.values()), report  # bit for bit
+    # not the printed law's path: the printed law, fed the same inputs, commands otherwise
+    printed, pn = controllers["ptadp"], controller.nominal.pack()
+    pc, sig = printed.pack(), np.empty(printed.n_signals)
+    differs = [
+        not np.array_equal(
+            printed.output(inputs.t[j], inputs.y[j], inputs.xc[j, :33].copy(), pc, pn, sig),
+            inputs.u[j],
+        )
+        for j in range(1, inputs.t.size, 200)
+    ]
+    assert any(differs)
+
+
 # --- the replay drift test ------------------------------------------------------------------------
+class _LoggedRuns(dict):
+    """(controller name, scenario) -> its logged inputs, each run on first use."""
+
+    def __init__(self, controllers):
+        super().__init__()
+        self.controllers = controllers
+
+    def __missing__(self, key):
+        name, scenario = key
+        self[key] = logged_inputs(SCENARIOS[scenario](), self.controllers[name])
+        return self[key]
+
+
 @pytest.fixture(scope="module")
 def logged(controllers):
-    return {
-        (name, scenario): logged_inputs(SCENARIOS[scenario](), controllers[name])
-        for name in EXPORTS
-        for scenario in PAPER
-    }
+    return _LoggedRuns(controllers)
 
 
 def test_the_relative_difference_has_its_known_answers():
@@ -333,7 +393,8 @@ def test_the_exported_step_replays_the_python_controller(controllers, logged, na
         # the Python sums of the scheduled law go through BLAS: a last-bit difference of the
         # sums, on the scale of their terms (workbench.export_c.replay.scheduled_magnitudes)
         assert max(report.worst.values()) <= 1e-12, report
-        assert report.worst["dxc"] == 0.0 and report.worst.get("next_xc", 0.0) == 0.0, report
+        if name != "lti_systems":  # its systems' A x + B v go through BLAS as well
+            assert report.worst["dxc"] == 0.0 and report.worst.get("next_xc", 0.0) == 0.0, report
 
 
 @needs_compiler
@@ -349,5 +410,29 @@ def test_a_changed_coefficient_of_the_python_law_fails_the_replay(controllers, l
     exported = CompiledController(controllers["pd"])
     for scenario in PAPER:
         report = replay(logged[("pd", scenario)], drifted, exported)
+        assert not report.python_reproduced
+        assert report.worst["u"] > 1e-9 and report.first["u"] is not None
+
+
+@needs_compiler
+def test_a_changed_coefficient_of_a_python_lti_system_law_fails_the_replay(
+    controllers, logged, tmp_path, monkeypatch
+):
+    # the systems' blended output of lti_systems, 1e-6 larger in Python: the replay, whose
+    # tolerance is 1e-12 of the terms' scale, must see it
+    source = Path(lti_module.__file__).read_text()
+    changed = source.replace("u_fb = u_fb + w[j] * (C @", "u_fb = u_fb + 1.000001 * w[j] * (C @")
+    assert changed != source
+    (tmp_path / "lti_changed.py").write_text(changed)
+    spec = importlib.util.spec_from_file_location("lti_changed", tmp_path / "lti_changed.py")
+    lti_changed = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "lti_changed", lti_changed)  # pydantic resolves names there
+    spec.loader.exec_module(lti_changed)
+    original = controllers["lti_systems"]
+    drifted = lti_changed.LtiSystems(original.nominal, **original.params.model_dump())
+    assert np.array_equal(drifted.pack(), original.pack())
+    exported = CompiledController(original)
+    for scenario in PAPER:
+        report = replay(logged[("lti_systems", scenario)], drifted, exported)
         assert not report.python_reproduced
         assert report.worst["u"] > 1e-9 and report.first["u"] is not None

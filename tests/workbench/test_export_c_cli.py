@@ -12,7 +12,7 @@ from safeio.manifest import MANIFEST
 from workbench import cli
 from workbench.export_c.build import find_compiler
 
-EXPORTED = "pd, esoft, ptadp, lpv_ref9, lqr, pdlf"
+EXPORTED = "pd, esoft, ptadp, lpv_ref9, lqr, pdlf, lti_gains, lti_systems"
 
 
 def one_error_line(capsys, argv) -> str:
@@ -106,8 +106,11 @@ def test_a_folder_the_export_may_not_write_is_one_line(tmp_path, capsys, make_ou
             f"error: --controller: has no C export; one of {EXPORTED} (got 'nope')",
         ),
         (
-            ["--controller", "lti_gains"],
-            f"error: --controller: has no C export; one of {EXPORTED} (got 'lti_gains')",
+            ["--controller", "lti_gains"],  # exported, but it has no default gains
+            (
+                "error: lti_gains.gains: required: one 3 x 9 gain per region (the keyword "
+                "gains=, or gains in the [controllers.<name>] table of a configuration file)"
+            ),
         ),
     ],
 )
@@ -117,6 +120,14 @@ def test_a_controller_without_an_export_is_one_line(tmp_path, capsys, argv, expe
     assert not (tmp_path / "c").exists()
 
 
-def test_simulate_sil_of_a_controller_without_an_export_is_one_line(capsys):
-    line = one_error_line(capsys, ["simulate", "--controller", "lti_gains", "--sil"])
-    assert line.startswith("error: --controller: has no C export")
+def test_a_ptadp_variant_of_the_config_is_exported_with_its_states(tmp_path, capsys):
+    config = tmp_path / "variant.toml"
+    config.write_text(
+        '[controllers.ptadp]\nswitching = "super_twisting"\nmoment_lowpass_hz = 20.0\n'
+    )
+    out = tmp_path / "c"
+    argv = ["export", "c", "--controller", "ptadp", "--config", str(config), "--out", str(out)]
+    assert cli.main(argv) == 0
+    header = (out / "ptadp_params.h").read_text()
+    assert "#define HMV_PTADP_NXC 39" in header  # with the super-twisting z and the low-pass M_f
+    assert "#define HMV_PTADP_X_MF 36" in header

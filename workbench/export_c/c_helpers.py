@@ -1,6 +1,7 @@
-"""C transcriptions of the compiled helpers of :mod:`nonlinear.plant` and :mod:`lpv.controllers.schedule`.
+"""C transcriptions of the compiled helpers of the plant and of the schedules.
 
-Each is the same products and sums, in the same order, as its Python original (C and Python
+The plant's are those of :mod:`nonlinear.plant`, the schedules' those of
+:mod:`lpv.controllers.schedule`. Each is the same products and sums, in the same order, as its Python original (C and Python
 share the precedence and left-to-right grouping of ``+ - * /`` and unary minus), so that with
 the floating-point contraction off (``-ffp-contract=off``, the default of ``-std=c99``) they give
 the same bits. A law names the helpers it calls; only those are written (an unused ``static``
@@ -121,7 +122,7 @@ static void gravity_moment_terms(double roll, double pitch, double delta1,
     "blend_weight": (
         (),
         """\
-/* weight of the lower region's gain in the band around a boundary (lpv.controllers.schedule.blend_weight) */
+/* weight of the lower region's gain in the band around a boundary (lpv.controllers.schedule) */
 static double blend_weight(double sigma, double boundary, double overlap)
 {
     double w;

@@ -25,12 +25,12 @@ parameters are ``static const`` tables, the state is the caller's.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from hmv.registry import parameter_table
-from nonlinear._offsets import PTADP_C_LAW, PTADP_C_LP, PTADP_C_PRED
 from nonlinear.packed_arrays import (
     ESOFT_PARAMS,
     ESOFT_SIGNALS,
@@ -71,37 +71,48 @@ class ExportSpec:
         The declaration of ``pc`` (None: a schedule table of :mod:`lpv.controllers.schedule`).
     states, signals : Packing or None
         The declarations of ``xc`` and ``sig`` (None: no states).
-    exported_law : tuple of (int, float, str, str), optional
-        ``(offset, value, parameter, allowed)``: an entry of ``pc`` the exported law needs at
-        ``value``; a variant of the law that the C does not cover is refused, naming the
-        parameter and the values allowed.
+    tables : callable, optional
+        ``tables(controller)``: further constant tables of the parameter header, as
+        ``(name, values, labels, what)`` (the table ``<prefix>_<name>``, its size
+        ``<PREFIX>_N<NAME>``; the init reads it as ``<name>``).
     """
 
     law: laws.Law
     params: Packing | None
     states: Packing | None
     signals: Packing
-    exported_law: tuple = ()
+    tables: Callable | None = None
+
+
+def _dc_table(controller) -> list[tuple]:
+    """``dc``: each point system's ``A_j^-1 B_j`` (n_j x 9, row-major), for the init.
+
+    The systems start at ``x_j(0) = -A_j^-1 B_j v(0)``
+    (:meth:`lpv.controllers.lti_adapter.LtiSystems.initial_state_at`); the flight computer
+    multiplies by the map exported here instead of solving ``A_j x = B_j v(0)``.
+    """
+    values, labels = [], []
+    for j, system in enumerate(controller._systems):
+        dc = np.linalg.solve(np.asarray(system.A), np.asarray(system.B))
+        values.append(dc.ravel())
+        labels += [
+            f"(A{j + 1}^-1 B{j + 1})[{r}][{c}] [state unit per input unit]"
+            for r in range(dc.shape[0])
+            for c in range(dc.shape[1])
+        ]
+    return [("dc", np.concatenate(values), labels, "the systems' maps A_j^-1 B_j of the init")]
 
 
 #: registry name -> its export, in the order of the registry
 EXPORTS = {
     "pd": ExportSpec(laws.PD, PD_PARAMS, None, PD_SIGNALS),
     "esoft": ExportSpec(laws.ESOFT, ESOFT_PARAMS, ESOFT_STATES, ESOFT_SIGNALS),
-    "ptadp": ExportSpec(
-        laws.PTADP,
-        PTADP_PARAMS,
-        PTADP_STATES,
-        PTADP_SIGNALS,
-        (
-            (PTADP_C_LAW, 0.0, "switching", "sign or boundary_layer"),
-            (PTADP_C_PRED, 0.0, "delay_compensation_s", "0"),
-            (PTADP_C_LP, 0.0, "moment_lowpass_hz", "None"),
-        ),
-    ),
+    "ptadp": ExportSpec(laws.PTADP, PTADP_PARAMS, PTADP_STATES, PTADP_SIGNALS),
     "lpv_ref9": ExportSpec(laws.SCHEDULED, None, LPV_STATES, LPV_SIGNALS),
     "lqr": ExportSpec(laws.SCHEDULED, None, LPV_STATES, LPV_SIGNALS),
     "pdlf": ExportSpec(laws.SCHEDULED, None, LPV_STATES, LPV_SIGNALS),
+    "lti_gains": ExportSpec(laws.SCHEDULED, None, LPV_STATES, LPV_SIGNALS),
+    "lti_systems": ExportSpec(laws.SYSTEMS, None, LPV_STATES, LPV_SIGNALS, tables=_dc_table),
 }
 
 
@@ -127,32 +138,12 @@ def export_spec(name: str) -> ExportSpec:
     return EXPORTS[name]
 
 
-def check_exportable(controller) -> None:
-    """Refuse a controller whose law the C does not cover (a variant of PT-ADP's switching).
-
-    Parameters
-    ----------
-    controller : nonlinear.controllers.base.Controller
-        The built controller.
-
-    Raises
-    ------
-    ConfigError
-        On ``<name>.<parameter>``, naming the values the C export covers.
-    """
-    spec = export_spec(controller.name)
-    pc = np.asarray(controller.pack(), dtype=float)
-    for offset, value, field, allowed in spec.exported_law:
-        if pc[offset] != value:
-            raise ConfigError(
-                f"{controller.name}.{field}",
-                f"must be {allowed} for the C export (the printed law's path)",
-                getattr(controller.params, field),
-            )
-
-
 def _schedule_layout(pc: np.ndarray) -> tuple[dict[str, int], list[str]]:
-    """Offsets (by key) and entry labels of a schedule table (layout of :mod:`lpv.controllers.schedule`)."""
+    """Offsets (by key) and entry labels of a schedule table (:mod:`lpv.controllers.schedule`).
+
+    The table of an LTI adapter (:mod:`lpv.controllers.lti_adapter`) continues with its point
+    systems, whose offsets start at ``S_START``.
+    """
     n, n_t = int(pc[0]), int(pc[2])
     gains, trim_sigma = 3 + n - 1, 3 + n - 1 + 27 * n
     offsets = {
@@ -177,6 +168,21 @@ def _schedule_layout(pc: np.ndarray) -> tuple[dict[str, int], list[str]]:
     ]
     labels += [f"trim sweep {i + 1} [rad]" for i in range(n_t)]
     labels += [f"u_trim[{i}][{'xyz'[a]}] [N m]" for i in range(n_t) for a in range(3)]
+    end = offsets["NC"]
+    if pc.size > end:  # the point systems of lpv.controllers.lti_adapter: m, n_j, A_j, B_j, C_j
+        m = int(pc[end])
+        offsets.update({"S_START": end, "N_SYSTEMS": m, "NC": pc.size})
+        labels += ["number of systems m [1]"]
+        labels += [f"order n_{j + 1} of system {j + 1} [1]" for j in range(m)]
+        for j, n in enumerate(pc[end + 1 : end + 1 + m].astype(int)):
+            for matrix, rows, cols, unit in (
+                ("A", n, n, "1/s"),
+                ("B", n, 9, "state unit per input unit and s"),
+                ("C", 3, n, "N m per state unit"),
+            ):
+                labels += [
+                    f"{matrix}{j + 1}[{r}][{c}] [{unit}]" for r in range(rows) for c in range(cols)
+                ]
     return offsets, labels
 
 
@@ -238,6 +244,14 @@ def params_header(controller, prefix: str) -> str:
         *value_table(f"{prefix}_pn", "HMV_NP", pn, packing_labels(MODEL, MODEL_UNITS)),
         "",
     ]
+    for name, values, table_labels, what in spec.tables(controller) if spec.tables else ():
+        size = f"{macro}_N{name.upper()}"
+        lines += [
+            f"/* {what} */",
+            f"#define {size} {len(values)}",
+            *value_table(f"{prefix}_{name}", size, values, table_labels),
+            "",
+        ]
     xc0 = np.asarray(controller.initial_state(), dtype=float)
     if xc0.size and not spec.law.init:
         lines += [
@@ -313,8 +327,11 @@ def source(controller, prefix: str) -> str:
     spec = export_spec(controller.name)
     m = prefix.upper()
     if spec.law.init:
-        init = f"    const double *pc = {prefix}_pc, *pn = {prefix}_pn;\n" + spec.law.init.replace(
-            "@", m
+        tables = [name for name, *_ in spec.tables(controller)] if spec.tables else []
+        init = (
+            f"    const double *pc = {prefix}_pc, *pn = {prefix}_pn;\n"
+            + "".join(f"    const double *{name} = {prefix}_{name};\n" for name in tables)
+            + spec.law.init.replace("@", m)
         )
     elif spec.states is not None:
         init = (
@@ -406,9 +423,9 @@ def exported_files(controller) -> dict[str, str]:
     Raises
     ------
     ConfigError
-        For a controller without a C export, or a variant of its law the C does not cover.
+        For a controller without a C export.
     """
-    check_exportable(controller)
+    export_spec(controller.name)
     prefix = c_prefix(controller.name)
     return {
         f"{controller.name}_params.h": params_header(controller, prefix),
@@ -460,9 +477,8 @@ def export_controller(
     Raises
     ------
     ConfigError
-        On ``<name>.<parameter>`` for a variant of the law the C does not cover; on ``field``
-        for a folder that holds foreign entries (and not ``force``) or one where a file would
-        go; on ``--controller`` for a controller without a C export.
+        On ``field`` for a folder that holds foreign entries (and not ``force``) or one where a
+        file would go; on ``--controller`` for a controller without a C export.
     """
     files = single_precision_files(controller) if single else exported_files(controller)
     folder = OutputFolder(out, field, force=force)

@@ -119,22 +119,30 @@ PD = Law(
     _NO_DERIVATIVE,
 )
 
-_SCHEDULED_OUTPUT = """\
-    const double sigma = y[HMV_Y_D1];
+_SCHEDULED_FUNCTIONS = """\
+/* the design state x = [e1; e2; xi] of the scheduled feedback (lpv.controllers.scheduled) */
+static void design_state(const double *y, const double *xi, double x[9])
+{
     const double w0 = y[HMV_Y_W], w1 = y[HMV_Y_W + 1], w2 = y[HMV_Y_W + 2];
-    const double *gains = pc + @_T_GAINS;
-    const double *trim_sigma = pc + @_T_TRIM_SIGMA;
-    const double *trim_u = pc + @_T_TRIM_U;
-    double R[9], x[9], K[27], u_ff[3], u_fb[3];
-    int i, j, k, region = 0, blended = 0;
-    (void)t;
-    (void)pn;
+    double R[9];
+    int i;
     euler_rate_terms(y[HMV_Y_OM], y[HMV_Y_OM + 1], R);
     for (i = 0; i < 3; i++) {
         x[i] = y[HMV_Y_OM + i] - y[HMV_Y_OMC + i];
         x[3 + i] = row_dot(R, i, w0, w1, w2) - y[HMV_Y_DOMC + i];
-        x[6 + i] = xc[i];
+        x[6 + i] = xi[i];
     }
+}
+
+/* u_trim(sigma) and K(sigma) x from the schedule table (lpv.controllers.schedule) */
+static void scheduled_terms(double sigma, const double x[9], const double *pc, double u_ff[3],
+                            double u_fb[3])
+{
+    const double *gains = pc + @_T_GAINS;
+    const double *trim_sigma = pc + @_T_TRIM_SIGMA;
+    const double *trim_u = pc + @_T_TRIM_U;
+    double K[27];
+    int i, j, k, region = 0, blended = 0;
     /* K(sigma): inside an overlap band the blend of its two regions, else the region's gain */
     for (k = 0; k < @_N_REGIONS - 1 && !blended; k++) {
         const double b = pc[@_T_BOUNDARIES + k];
@@ -159,12 +167,31 @@ _SCHEDULED_OUTPUT = """\
         for (j = 0; j < 9; j++) {
             u_fb[i] += K[9 * i + j] * x[j];
         }
+    }
+}
+"""
+
+_SCHEDULED_COMMAND = """\
+    for (i = 0; i < 3; i++) {
         u[i] = u_ff[i] + u_fb[i];
         sig[@_S_UFF + i] = u_ff[i];
         sig[@_S_UFB + i] = u_fb[i];
     }
     sig[@_S_SIGMA] = sigma;
 """
+
+_SCHEDULED_OUTPUT = (
+    """\
+    const double sigma = y[HMV_Y_D1];
+    double x[9], u_ff[3], u_fb[3];
+    int i;
+    (void)t;
+    (void)pn;
+    design_state(y, xc, x);
+    scheduled_terms(sigma, x, pc, u_ff, u_fb);
+"""
+    + _SCHEDULED_COMMAND
+)
 
 _SCHEDULED_DERIVATIVE = """\
     int i;
@@ -178,30 +205,159 @@ _SCHEDULED_DERIVATIVE = """\
     }
 """
 
-#: lpv_ref9 and lqr, the scheduled state feedback (lpv.controllers.scheduled, lpv.controllers.schedule)
-SCHEDULED = Law(
-    ("row_dot", "euler_rate_terms", "blend_weight", "interp"),
-    _SCHEDULED_OUTPUT,
-    _SCHEDULED_DERIVATIVE,
+#: the helpers of the scheduled laws
+_SCHEDULED_HELPERS = ("row_dot", "euler_rate_terms", "blend_weight", "interp")
+
+#: lpv_ref9, lqr, pdlf and lti_gains: the scheduled state feedback (lpv.controllers.scheduled,
+#: lpv.controllers.lti_adapter.LtiGains, on the table of lpv.controllers.schedule)
+SCHEDULED = Law(_SCHEDULED_HELPERS, _SCHEDULED_OUTPUT, _SCHEDULED_DERIVATIVE, _SCHEDULED_FUNCTIONS)
+
+_SYSTEMS_FUNCTIONS = """\
+/* the weight of each region's system at the sweep sigma (lpv.controllers.lti_adapter) */
+static void point_weights(double sigma, const double *pc, double w[@_N_REGIONS])
+{
+    int j = 0, k;
+    for (k = 0; k < @_N_REGIONS; k++) {
+        w[k] = 0.0;
+    }
+    for (k = 0; k < @_N_REGIONS - 1; k++) {
+        const double b = pc[@_T_BOUNDARIES + k];
+        if (fabs(sigma - b) < pc[@_T_OVERLAP]) {
+            const double lower = blend_weight(sigma, b, pc[@_T_OVERLAP]);
+            w[k] = lower;
+            w[k + 1] = 1.0 - lower;
+            return;
+        }
+        if (sigma >= b) {
+            j = k + 1;
+        }
+    }
+    w[j] = 1.0;
+}
+
+/* sum_l M[n i + l] x[l]: row i of the row-major M (n columns) times x */
+static double row_times(const double *M, int i, int n, const double *x)
+{
+    double acc = 0.0;
+    int l;
+    for (l = 0; l < n; l++) {
+        acc += M[n * i + l] * x[l];
+    }
+    return acc;
+}
+"""
+
+_SYSTEMS_OUTPUT = (
+    """\
+    const double sigma = y[HMV_Y_D1];
+    const int m = (int)pc[@_S_START];
+    double x[9], u_ff[3], u_fb[3], w[@_N_REGIONS];
+    int i, j, k = @_S_START + 1 + m, s = 3;
+    (void)t;
+    (void)pn;
+    design_state(y, xc, x);
+    scheduled_terms(sigma, x, pc, u_ff, u_fb);
+    point_weights(sigma, pc, w);
+    for (j = 0; j < m; j++) {   /* du += w_j C_j x_j for the systems whose weight is not zero */
+        const int n = (int)pc[@_S_START + 1 + j];
+        const double *C = pc + k + n * n + 9 * n;
+        if (w[j] != 0.0) {
+            for (i = 0; i < 3; i++) {
+                u_fb[i] = u_fb[i] + w[j] * row_times(C, i, n, xc + s);
+            }
+        }
+        k += n * n + 9 * n + 3 * n;
+        s += n;
+    }
+"""
+    + _SCHEDULED_COMMAND
+)
+
+_SYSTEMS_DERIVATIVE = """\
+    const int m = (int)pc[@_S_START];
+    double x[9];
+    int i, j, k = @_S_START + 1 + m, s = 3;
+    (void)t;
+    (void)u;
+    (void)pn;
+    for (i = 0; i < 3; i++) {
+        dxc[@_X_XI + i] = y[HMV_Y_OM + i] - y[HMV_Y_OMC + i];
+    }
+    design_state(y, xc, x);
+    for (j = 0; j < m; j++) {   /* x_j' = A_j x_j + B_j v */
+        const int n = (int)pc[@_S_START + 1 + j];
+        const double *A = pc + k, *B = pc + k + n * n;
+        for (i = 0; i < n; i++) {
+            dxc[s + i] = row_times(A, i, n, xc + s) + row_times(B, i, 9, x);
+        }
+        k += n * n + 9 * n + 3 * n;
+        s += n;
+    }
+"""
+
+_SYSTEMS_INIT = """\
+    const double zero[3] = {0.0, 0.0, 0.0};
+    const int m = (int)pc[@_S_START];
+    double v0[9];
+    int i, j, k = 0, s = 3;
+    (void)pn;
+    for (i = 0; i < 3; i++) {
+        state->xc[@_X_XI + i] = 0.0;
+    }
+    design_state(y0, zero, v0);
+    for (j = 0; j < m; j++) {   /* x_j(0) = -(A_j^-1 B_j) v(0), the table dc */
+        const int n = (int)pc[@_S_START + 1 + j];
+        for (i = 0; i < n; i++) {
+            state->xc[s + i] = -row_times(dc + k, i, 9, v0);
+        }
+        k += 9 * n;
+        s += n;
+    }
+"""
+
+#: lti_systems: one continuous-time system per region, outputs blended by sweep
+#: (lpv.controllers.lti_adapter.LtiSystems); its init reads the table ``dc`` of A_j^-1 B_j
+SYSTEMS = Law(
+    _SCHEDULED_HELPERS,
+    _SYSTEMS_OUTPUT,
+    _SYSTEMS_DERIVATIVE,
+    _SCHEDULED_FUNCTIONS + "\n" + _SYSTEMS_FUNCTIONS,
+    _SYSTEMS_INIT,
 )
 
 _PTADP_EVALUATE = """\
-/* the whole evaluation at one measurement (nonlinear.controllers.ptadp._evaluate) */
-static void ptadp_evaluate(const double *y, const double *xc, const double *pc, const double *pn,
-                           double u[3], double sig[@_NSIG], double dxc[@_NXC])
+/* the switching term of channel i of the switching option (ptadp._switching_term): lambda
+   sign(S) or sat(S / width) (law 0), lambda sat(S / (layer lambda)) (1), the implicit
+   clip(S / h, -lambda, lambda) (2), super-twisting alpha |S|^(1/2) sign(S) + z (3) */
+static double switching_term(double S_i, double lam_i, double z_i, const double *pc)
+{
+    const double law = pc[@_C_LAW];
+    if (law == 0.0) {
+        return lam_i * switch_term(S_i, pc[@_C_WIDTH]);
+    }
+    if (law == 1.0) {
+        return lam_i * switch_term(S_i, pc[@_C_LAYER] * lam_i);
+    }
+    if (law == 2.0) {
+        return py_min(lam_i, py_max(-lam_i, S_i / pc[@_C_H]));
+    }
+    return pc[@_C_STA] * copysign(sqrt(fabs(S_i)), S_i) + z_i;
+}
+
+/* the sliding-mode part at one measurement (ptadp._surface with its switching term): S, chi,
+   Lambda, U_s, B = R J^-1, B^-1 = J R^-1 and Upsilon */
+static void ptadp_surface(const double *y, const double *lam, const double z[3], const double *pc,
+                          const double *pn, double S[3], double chi[3], double Lam[3],
+                          double U_s[3], double B[9], double Binv[9], double *ups)
 {
     const double roll = y[HMV_Y_OM], pitch = y[HMV_Y_OM + 1], yaw = y[HMV_Y_OM + 2];
     const double w0 = y[HMV_Y_W], w1 = y[HMV_Y_W + 1], w2 = y[HMV_Y_W + 2];
     const double d1 = y[HMV_Y_D1], d1d = y[HMV_Y_D1D];
     const double k = pc[@_C_K], q = pc[@_C_Q_ALPHA], eps = pc[@_C_EPS], m = pc[@_C_M];
-    const double width = pc[@_C_WIDTH], xi = pc[@_C_XI];
-    const double sS = pc[@_C_SS], sM = pc[@_C_SM];
     const double on_grav = pn[HMV_P_ON_GRAV];
-    const double *lam = xc + @_X_LAM, *W_a = xc + @_X_WA, *W_c = xc + @_X_WC;
-    double J[9], dJ[3], Msg[3], R[9], Rd[9], Jinv[9], Rinv[9], B[9], Binv[9];
-    double dOm[3], Rdw[3], Jw[3], rhs[3], S[3], chi[3], Lam[3], U_s[3], M_rl[3] = {0.0, 0.0, 0.0};
-    double v[3], U_rl[3], dW_a[15], dW_c[15], G, ups, delta = 0.0, na = 0.0, nc = 0.0;
-    int i, j;
+    double J[9], dJ[3], Msg[3], R[9], Rd[9], Jinv[9], Rinv[9];
+    double dOm[3], Rdw[3], Jw[3], rhs[3], G;
+    int i;
     inertia_terms(d1, pn, J, dJ);
     gravity_moment_terms(roll, pitch, d1, pn, Msg);
     euler_rate_terms(roll, pitch, R);
@@ -229,12 +385,86 @@ static void ptadp_evaluate(const double *y, const double *xc, const double *pc, 
         S[i] = e2 + 0.5 * e1 + hv;
         Lam[i] = chi[i] + F;
     }
-    reaching_gain(norm3(S), k, m, &G, &ups);
+    reaching_gain(norm3(S), k, m, &G, ups);
     for (i = 0; i < 3; i++) {
-        U_s[i] = -G * S[i] - Lam[i] - lam[i] * switch_term(S[i], width);
+        U_s[i] = -G * S[i] - Lam[i] - switching_term(S[i], lam[i], z[i], pc);
     }
     inverse3(R, Rinv);
     product3(J, Rinv, Binv);
+}
+
+/* the measurement with its attitude and body rates predicted horizon [s] ahead by the nominal
+   model driven by the moment u [N m] (ptadp._predicted) */
+static void predicted(const double *y, const double u[3], double horizon, const double *pn,
+                      double out[HMV_NY])
+{
+    const double roll = y[HMV_Y_OM], pitch = y[HMV_Y_OM + 1], yaw = y[HMV_Y_OM + 2];
+    const double w0 = y[HMV_Y_W], w1 = y[HMV_Y_W + 1], w2 = y[HMV_Y_W + 2];
+    const double d1 = y[HMV_Y_D1], d1d = y[HMV_Y_D1D];
+    const double on_grav = pn[HMV_P_ON_GRAV];
+    double J[9], dJ[3], Msg[3], Ji[9], R[9], Jw[3], rhs[3], p[3], a[3];
+    int i;
+    inertia_terms(d1, pn, J, dJ);
+    gravity_moment_terms(roll, pitch, d1, pn, Msg);
+    for (i = 0; i < 3; i++) {
+        Jw[i] = row_dot(J, i, w0, w1, w2);
+    }
+    rhs[0] = -(w1 * Jw[2] - w2 * Jw[1]) + on_grav * Msg[0] - d1d * (dJ[0] * w0) + u[0];
+    rhs[1] = -(w2 * Jw[0] - w0 * Jw[2]) + on_grav * Msg[1] - d1d * (dJ[1] * w1) + u[1];
+    rhs[2] = -(w0 * Jw[1] - w1 * Jw[0]) + on_grav * Msg[2] - d1d * (dJ[2] * w2) + u[2];
+    inverse3(J, Ji);
+    p[0] = w0 + horizon * row_dot(Ji, 0, rhs[0], rhs[1], rhs[2]);
+    p[1] = w1 + horizon * row_dot(Ji, 1, rhs[0], rhs[1], rhs[2]);
+    p[2] = w2 + horizon * row_dot(Ji, 2, rhs[0], rhs[1], rhs[2]);
+    euler_rate_terms(roll, pitch, R);
+    a[0] = 0.5 * (w0 + p[0]);
+    a[1] = 0.5 * (w1 + p[1]);
+    a[2] = 0.5 * (w2 + p[2]);
+    for (i = 0; i < HMV_NY; i++) {
+        out[i] = y[i];
+    }
+    out[HMV_Y_OM] = roll + horizon * row_dot(R, 0, a[0], a[1], a[2]);
+    out[HMV_Y_OM + 1] = pitch + horizon * row_dot(R, 1, a[0], a[1], a[2]);
+    out[HMV_Y_OM + 2] = yaw + horizon * row_dot(R, 2, a[0], a[1], a[2]);
+    for (i = 0; i < 3; i++) {
+        out[HMV_Y_W + i] = p[i];
+    }
+}
+
+/* the whole evaluation at one measurement (nonlinear.controllers.ptadp._evaluate, and
+   _evaluate_variant for the settings of the switching, delay-compensation and low-pass options;
+   z and M_f are states only in the variants that declare them, @_NXC > 33) */
+static void ptadp_evaluate(const double *y, const double *xc, const double *pc, const double *pn,
+                           double u[3], double sig[@_NSIG], double dxc[@_NXC])
+{
+    const double xi = pc[@_C_XI], sS = pc[@_C_SS], sM = pc[@_C_SM];
+    const double pred = pc[@_C_PRED], lp = pc[@_C_LP];
+    const double *lam = xc + @_X_LAM, *W_a = xc + @_X_WA, *W_c = xc + @_X_WC;
+    const double zero[3] = {0.0, 0.0, 0.0};
+    const double *z = zero, *M_f = zero;
+    const double *at = y;
+    double S[3], chi[3], Lam[3], U_s[3], B[9], Binv[9], ups, M_rl[3] = {0.0, 0.0, 0.0};
+    double y_pred[HMV_NY], v[3], U_rl[3], dW_a[15], dW_c[15], delta = 0.0, na = 0.0, nc = 0.0;
+    int i, j;
+#if @_NXC > 33
+    z = xc + @_X_Z;
+    M_f = xc + @_X_MF;
+#endif
+    if (pred > 0.0) {   /* delay compensation: the law evaluated at the predicted measurement */
+        double applied[3];
+        for (i = 0; i < 3; i++) {
+            applied[i] = M_f[i];
+        }
+        if (lp == 0.0) {   /* the sliding-mode part's command at the measurement as read */
+            ptadp_surface(y, lam, z, pc, pn, S, chi, Lam, U_s, B, Binv, &ups);
+            for (i = 0; i < 3; i++) {
+                applied[i] = row_dot(Binv, i, U_s[0], U_s[1], U_s[2]);
+            }
+        }
+        predicted(y, applied, pred, pn, y_pred);
+        at = y_pred;
+    }
+    ptadp_surface(at, lam, z, pc, pn, S, chi, Lam, U_s, B, Binv, &ups);
     for (j = 0; j < 15; j++) {
         dW_a[j] = 0.0;
         dW_c[j] = 0.0;
@@ -285,6 +515,20 @@ static void ptadp_evaluate(const double *y, const double *xc, const double *pc, 
     for (j = 0; j < 15; j++) {
         dxc[@_X_WA + j] = dW_a[j];
         dxc[@_X_WC + j] = dW_c[j];
+    }
+#if @_NXC > 33
+    for (i = 0; i < 3; i++) {   /* dz/dt = beta sign(S) (super-twisting; beta = 0 otherwise) */
+        dxc[@_X_Z + i] = pc[@_C_STB] * switch_term(S[i], 0.0);
+        dxc[@_X_MF + i] = 0.0;
+    }
+#endif
+    if (lp > 0.0) {   /* the low-passed moment is the command; dM_f/dt = a (u - M_f) */
+        for (i = 0; i < 3; i++) {
+#if @_NXC > 33
+            dxc[@_X_MF + i] = lp * (u[i] - M_f[i]);
+#endif
+            u[i] = M_f[i];
+        }
     }
 }
 """

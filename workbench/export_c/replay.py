@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lpv.controllers.lti_adapter import point_weights
 from lpv.controllers.schedule import scheduled_gain, scheduled_trim
 from nonlinear import layout as L
 from nonlinear._offsets import FC_DELAY_STEPS, FC_DISCRETE, FC_SAMPLE_STEPS, FC_SENSED
@@ -170,8 +171,21 @@ def relative_difference(a, b, magnitude=0.0) -> np.ndarray:
     return out
 
 
-def scheduled_magnitudes(y, xc, pc) -> tuple[np.ndarray, np.ndarray]:
-    """The magnitudes of the terms of ``u`` and ``sig`` of a scheduled law (:mod:`lpv.controllers.scheduled`).
+def _design_state_magnitude(y, xi) -> np.ndarray:
+    """The magnitudes of the design state's terms: ``|e1|``, ``|R| |omega| + |dOmega_c|``, |xi|."""
+    roll, pitch = y[L.Y_OM], y[L.Y_OM + 1]
+    R = np.abs(np.array(euler_rate_terms(roll, pitch))).reshape(3, 3)
+    return np.concatenate(
+        [
+            np.abs(y[L.Y_OM : L.Y_OM + 3] - y[L.Y_OMC : L.Y_OMC + 3]),
+            R @ np.abs(y[L.Y_W : L.Y_W + 3]) + np.abs(y[L.Y_DOMC : L.Y_DOMC + 3]),
+            np.abs(xi),
+        ]
+    )
+
+
+def scheduled_magnitudes(y, xc, pc) -> dict[str, np.ndarray]:
+    """The magnitudes of the terms of ``u`` and ``sig`` of a scheduled law.
 
     Its Python products ``R omega`` and ``K x`` go through BLAS (numba's ``@``), whose summation
     order and fused multiply-adds depend on the processor's kernel; the C sums in row order. Two
@@ -184,28 +198,94 @@ def scheduled_magnitudes(y, xc, pc) -> tuple[np.ndarray, np.ndarray]:
     y : numpy.ndarray
         The measurement.
     xc : numpy.ndarray
-        The states xi.
+        The states (xi first).
     pc : numpy.ndarray
         The schedule table.
 
     Returns
     -------
-    tuple of numpy.ndarray
+    dict of str to numpy.ndarray
         The magnitudes of ``u`` (3) and of ``sig`` (sigma, u_trim, u_fb).
     """
-    roll, pitch = y[L.Y_OM], y[L.Y_OM + 1]
-    R = np.abs(np.array(euler_rate_terms(roll, pitch))).reshape(3, 3)
-    x = np.concatenate(
-        [
-            np.abs(y[L.Y_OM : L.Y_OM + 3] - y[L.Y_OMC : L.Y_OMC + 3]),
-            R @ np.abs(y[L.Y_W : L.Y_W + 3]) + np.abs(y[L.Y_DOMC : L.Y_DOMC + 3]),
-            np.abs(xc),
-        ]
-    )
+    x = _design_state_magnitude(y, xc[:3])
     sigma = y[L.Y_D1]
     u_fb = np.abs(scheduled_gain(sigma, pc)) @ x
     u_ff = np.abs(scheduled_trim(sigma, pc))
-    return u_ff + u_fb, np.concatenate([[abs(sigma)], u_ff, u_fb])
+    return {"u": u_ff + u_fb, "sig": np.concatenate([[abs(sigma)], u_ff, u_fb])}
+
+
+def _point_systems(pc):
+    """``(A_j, B_j, C_j, start of x_j in xc)`` of the systems of an LTI adapter's table."""
+    n, n_t = int(pc[0]), int(pc[2])
+    at = 3 + n - 1 + 27 * n + 4 * n_t
+    m = int(pc[at])
+    k, s = at + 1 + m, 3
+    for order in pc[at + 1 : at + 1 + m].astype(int):
+        sizes = (order * order, order * 9, 3 * order)
+        A = pc[k : k + sizes[0]].reshape(order, order)
+        B = pc[k + sizes[0] : k + sizes[0] + sizes[1]].reshape(order, 9)
+        C = pc[k + sizes[0] + sizes[1] : k + sum(sizes)].reshape(3, order)
+        yield A, B, C, s
+        k, s = k + sum(sizes), s + order
+
+
+def systems_magnitudes(y, xc, pc) -> dict[str, np.ndarray]:
+    """:func:`scheduled_magnitudes` of ``lti_systems``, with its systems' terms, and ``dxc``'s.
+
+    ``u`` adds ``w_j |C_j| |x_j|`` of every system with a weight; ``dxc`` of system j is
+    ``|A_j| |x_j| + |B_j| |v|`` (its Python products go through BLAS too).
+
+    Parameters
+    ----------
+    y : numpy.ndarray
+        The measurement.
+    xc : numpy.ndarray
+        The states: xi, then every system's.
+    pc : numpy.ndarray
+        The adapter's table.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        The magnitudes of ``u``, ``sig`` and ``dxc``.
+    """
+    scale = scheduled_magnitudes(y, xc, pc)
+    v = _design_state_magnitude(y, xc[:3])
+    weights = point_weights(y[L.Y_D1], pc)
+    dxc = np.zeros(xc.size)
+    dxc[:3] = v[:3]
+    for (A, B, C, s), w in zip(_point_systems(pc), weights):
+        x = np.abs(xc[s : s + A.shape[0]])
+        if w != 0.0:
+            scale["u"] = scale["u"] + w * (np.abs(C) @ x)
+        dxc[s : s + A.shape[0]] = np.abs(A) @ x + np.abs(B) @ v
+    scale["sig"][4:7] = scale["u"] - scale["sig"][1:4]
+    scale["dxc"] = dxc
+    return scale
+
+
+def systems_init_magnitude(pc, y0) -> np.ndarray:
+    """The magnitudes of the terms of ``lti_systems``' initial states, ``|A_j^-1 B_j| |v(0)|``.
+
+    The Python solves ``A_j x = B_j v(0)``; the C multiplies by the exported ``A_j^-1 B_j``.
+
+    Parameters
+    ----------
+    pc : numpy.ndarray
+        The adapter's table.
+    y0 : numpy.ndarray
+        The first measurement.
+
+    Returns
+    -------
+    numpy.ndarray
+        One magnitude per state (0 for xi, which both set to 0).
+    """
+    v = _design_state_magnitude(y0, np.zeros(3))
+    out = [np.zeros(3)]
+    for A, B, _, _ in _point_systems(pc):
+        out.append(np.abs(np.linalg.solve(A, B)) @ v)
+    return np.concatenate(out)
 
 
 #: registry name -> the magnitudes of the terms of its sums (:func:`scheduled_magnitudes`)
@@ -213,7 +293,11 @@ MAGNITUDES = {
     "lqr": scheduled_magnitudes,
     "lpv_ref9": scheduled_magnitudes,
     "pdlf": scheduled_magnitudes,
+    "lti_gains": scheduled_magnitudes,
+    "lti_systems": systems_magnitudes,
 }
+#: registry name -> the magnitudes of the terms of its initial states
+INIT_MAGNITUDES = {"lti_systems": systems_init_magnitude}
 
 
 def replay(inputs: ReplayInputs, controller, compiled) -> ReplayReport:
@@ -242,6 +326,7 @@ def replay(inputs: ReplayInputs, controller, compiled) -> ReplayReport:
     }
     c = {key: np.empty_like(value) for key, value in python.items()}
     scale = {"u": np.zeros((n, 3)), "sig": np.zeros((n, controller.n_signals))}
+    scale["dxc"] = np.zeros((n, controller.n_states))
     next_c = np.empty((n_next, controller.n_states))
     magnitudes = MAGNITUDES.get(controller.name)
     for j in range(n):
@@ -252,15 +337,19 @@ def replay(inputs: ReplayInputs, controller, compiled) -> ReplayReport:
         c["dxc"][j] = compiled.derivative(t, y, xc, u)
         if j < n_next:
             next_c[j] = compiled.step(t, y, inputs.sample_time_s, xc)[1]
-        if magnitudes is not None:
-            scale["u"][j], scale["sig"][j] = magnitudes(y, xc, pc)
+        for key, value in (magnitudes(y, xc, pc) if magnitudes else {}).items():
+            scale[key][j] = value
     reproduced = bool(
         np.array_equal(python["u"], inputs.u) and np.array_equal(python["sig"], inputs.sig)
     )
     pairs = {key: (c[key], python[key]) for key in python}
     pairs["init"] = (compiled.init(inputs.y0)[None, :], inputs.xc[:1])
+    if controller.name in INIT_MAGNITUDES:
+        scale["init"] = INIT_MAGNITUDES[controller.name](pc, inputs.y0)[None, :]
     if inputs.next_xc is not None:
         pairs["next_xc"] = (next_c, inputs.next_xc)
+        # next = xc + T_s dxc: the terms of the update, on the scale of the terms of dxc
+        scale["next_xc"] = np.abs(inputs.xc[:n_next]) + inputs.sample_time_s * scale["dxc"][:n_next]
     worst, first = {}, {}
     for key, (c_values, python_values) in pairs.items():
         diff = relative_difference(c_values, python_values, scale.get(key, 0.0)).reshape(
