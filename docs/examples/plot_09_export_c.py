@@ -73,3 +73,16 @@ fig.suptitle(
     f"{worst:.2g} rad)"
 )
 fig.tight_layout()
+
+# %%
+# An implementation variant
+# -------------------------
+# The variants of :ref:`implementation` are exported as well; the super-twisting law carries its
+# integral ``z`` as three more states, and its C flies the run of its Python law.
+variant = make_controller("ptadp", scenario.vehicle, switching="super_twisting")
+python_variant, sil_variant = simulate(scenario, variant), simulate_sil(scenario, variant)
+gap = max(
+    float(np.max(np.abs(sil_variant[name] - python_variant[name])))
+    for name in ("gamma", "phi", "psi")
+)
+print(f"super-twisting ({variant.n_states} states): largest attitude difference {gap:.3g} rad")

@@ -127,3 +127,14 @@ def test_one_cached_loop_flies_every_export():
     assert not loop.signatures
     simulate(sc, sil, log_every=None)
     assert sum(loop.stats.cache_hits.values()) == 1 and not loop.stats.cache_misses
+
+
+def test_a_ptadp_variant_flies_its_python_run_bit_for_bit():
+    # the three implementation options together (39 states) on the realistic computer
+    sc = SCENARIOS["paper_realistic"]()
+    options = {"switching": "super_twisting", "delay_compensation_s": 0.004}
+    controller = make_controller("ptadp", sc.vehicle, moment_lowpass_hz=20.0, **options)
+    python, sil = simulate(sc, controller), simulate_sil(sc, controller)
+    _assert_same_run(python, sil, sc.dt_s * python.meta["steps_per_sample"])
+    for name in ("gamma", "phi", "psi", "xc.st_z_phi", "xc.M_f_y"):
+        assert np.array_equal(python.signals[name], sil.signals[name]), name
