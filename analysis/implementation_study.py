@@ -90,8 +90,11 @@ BANDWIDTH = BandwidthSpec(
 ).realistic()
 #: the margin runs: the simulated margins' operating point, delays up to 480 ms (the baselines'
 #: margins reach hundreds of ms; 16 x 30 ms, so that below 30 ms the bisection's brackets are
-#: those of a 30 ms range), gains to +-40 dB bisected to 0.5 dB
-MARGINS = MarginSpec(delay_max_s=16 * 0.03, delay_tolerance_s=5e-4, gain_tolerance_db=0.5)
+#: those of a 30 ms range), gains to +-40 dB bisected to 0.5 dB; the downward gain's runs 20 s
+#: long (LQR's, ESO-FT's and ref [9]'s nine downward margins are the same with 40 s runs)
+MARGINS = MarginSpec(
+    delay_max_s=16 * 0.03, delay_tolerance_s=5e-4, gain_tolerance_db=0.5, slow_duration_s=20.0
+)
 #: the baselines measured beside the variants: the methods of section *Fair comparison*
 BASELINES = ("esoft", "lqr", "lpv_ref9", "pdlf")
 #: the goals: (key, text); the thresholds are in :func:`judge`
