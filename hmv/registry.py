@@ -15,6 +15,7 @@ tuning family for the fair comparison). :func:`register` checks the declarations
 
 from __future__ import annotations
 
+from lpv.controllers.lpv_of import LpvOf
 from lpv.controllers.lti_adapter import LtiGains, LtiSystems
 from lpv.controllers.pdlf import Pdlf
 from lpv.controllers.scheduled import LpvRef9, Lqr
@@ -26,7 +27,7 @@ from safeio.description import FieldRow, field_table
 from safeio.errors import ConfigError, unknown_name
 
 #: the workbench's own methods, in the order the command line and the report list them
-BUILT_IN = (PD, ESOFT, PTADP, LpvRef9, Lqr, Pdlf, LtiGains, LtiSystems)
+BUILT_IN = (PD, ESOFT, PTADP, LpvRef9, Lqr, Pdlf, LpvOf, LtiGains, LtiSystems)
 
 #: registry name -> controller class
 REGISTRY: dict[str, type[Controller]] = {}
