@@ -147,3 +147,36 @@ def test_the_disk_margin_is_the_linear_loops_and_absent_without_one():
                    attitude_deg=MARGINS.attitude_deg)
     assert found == {"disk_margin": frozen.disk_margin, "note": frozen.disk_margin_note}
     assert 0.0 < found["disk_margin"] < 2.0
+
+
+def test_the_per_channel_gain_margins_give_lqrs_linear_ones_with_the_computers_latency():
+    """Known answer: LQR's gain margins with the realistic computer in the loop are those of its
+    linear loop broken at that channel's plant input (python-control) with the computer's latency
+    as a delay: its 4 ms plus the half sample of its hold (Pade, order 7). Measured: 15.5, 21.1,
+    20.8 dB up and -28.6, -23.3, -23.3 dB down against 15.6, 21.3, 21.1 and -28.5, -23.4,
+    -23.4 dB; allowed: half the bisection tolerance plus 1 % of the linear margin, as for the
+    ideal computer (analysis.simulated_margins.compare)."""
+    import math
+    import warnings
+
+    import control
+    import numpy as np
+
+    from analysis.implementation_study import MARGINS, _plant, channel_margins
+    from analysis.runs import cached_controller
+    from lpv.analysis.loops import loops
+
+    found = channel_margins("lqr", {}, MARGINS, kinds=("gain_up", "gain_down"))
+    frozen = loops(cached_controller("lqr", _plant(), {}), MARGINS.sweep_deg,
+                   attitude_deg=MARGINS.attitude_deg)
+    latency = control.tf(*control.pade(0.004 + 0.5 * 0.002, 7))
+    for channel, loop in zip(found, frozen.channel_loops):
+        with warnings.catch_warnings():   # the polynomial evaluation overflows far above crossover
+            warnings.simplefilter("ignore")
+            gains = np.atleast_1d(control.stability_margins(loop * latency, returnall=True)[0])
+        expected = {"gain_up": 20 * math.log10(min(g for g in gains if g > 1.0)),
+                    "gain_down": 20 * math.log10(max(g for g in gains if 0.0 < g < 1.0))}
+        for kind, value in expected.items():
+            margin = found[channel][kind]["margin"]
+            allowed = 0.5 * MARGINS.gain_tolerance_db + 0.01 * abs(value)
+            assert abs(margin - value) <= allowed, (channel, kind, margin, value)
