@@ -22,7 +22,7 @@ Examples
     Per-channel gain, phase and delay margins, crossover, closed-loop
     bandwidth and its ratio to the 25 Hz actuator bandwidth, MIMO disk margins,
     for any controller linear at a frozen sweep (:func:`hmv.registry.linear_controllers`:
-    ``lpv_ref9``, ``lqr``, ``pdlf``, ``lti_gains``, ``lti_systems``, and any registered class
+    ``lpv_ref9``, ``lqr``, ``pdlf``, ``lpv_of``, ``lti_gains``, ``lti_systems``, and any registered class
     that declares it). The bandwidth of any controller measured on the nonlinear model is
     ``python -m workbench study bandwidth``.
 
