@@ -89,7 +89,7 @@ from analysis.study.runner import (
                                    simulate_run,
                                    warm_up,
 )
-from analysis.study.summary import SUMMARY_METRICS, summary, worst_channel
+from analysis.study.summaries import SUMMARY_METRICS, summary, worst_channel
 
 __all__ = ["DEFAULT_UNCERTAINTY", "FIXED_COLUMNS", "GUARD_COLUMNS", "SPARSE_LOGGING_TOLERANCE", "SUMMARY_METRICS",
            "Study", "Target", "assemble", "check_runs", "flatten_metrics", "load_study", "make_study", "parse_target",

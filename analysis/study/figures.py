@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis import figures
-from analysis.study.summary import SUMMARY_METRICS, worst_channel
+from analysis.study.summaries import SUMMARY_METRICS, worst_channel
 from safeio.errors import ConfigError
 
 #: File name of each Monte Carlo figure, by worst-channel metric.
