@@ -15,7 +15,8 @@ with the load average before and after.
 
 Tasks: ``pd`` and ``ptadp`` (the paper run with streamed metrics, no log), ``scalar`` (the fully
 compiled scalar loop of ``bench_simulator.py``, the same code in both trees: its ratio shows
-the noise of the pairing), and per call, in ns: ``pd_output``, ``allocate``, ``ptadp_output``,
+the noise of the pairing), ``ptadp_scalar`` (the scalar PT-ADP loop of ``scalar_ptadp.py``, in
+a tree that has it), and per call, in ns: ``pd_output``, ``allocate``, ``ptadp_output``,
 ``ptadp_derivative``, ``measure``, ``plant_rhs`` (the parts of ``bench_step_parts.py``).
 """
 
@@ -79,6 +80,13 @@ def _worker() -> int:
     x0, p = scenario.initial_state(), scenario.plant.pack()
     log_x, log_u = np.empty((n + 1, L.NX)), np.empty((n + 1, 3))
     tasks["scalar"] = (lambda: scalar_loop(x0, p, pn, r, pd.k_p, pd.k_d, scenario.dt_s, n, log_x, log_u), 1)
+    try:
+        from benchmarks.scalar_ptadp import loop_arguments, ptadp_scalar_loop
+    except ImportError:   # a tree from before the scalar PT-ADP loop
+        pass
+    else:
+        args = loop_arguments(scenario, make_controller("ptadp", scenario.vehicle))
+        tasks["ptadp_scalar"] = (lambda: ptadp_scalar_loop(*args), 1)
     for fn, _ in tasks.values():   # load or compile everything before the first timing
         fn()
     print(json.dumps({"ready": sorted(tasks)}), flush=True)
@@ -144,7 +152,8 @@ def main(argv=None) -> int:
                 pairs.append((times[id(base)], times[id(new)]))
             ratios = [n / b for b, n in pairs]
             results[task] = pairs
-            unit, scale = ("ns", 1e9) if task not in ("pd", "ptadp", "scalar") else ("ms", 1e3)
+            per_run = task in ("pd", "ptadp", "scalar", "ptadp_scalar")
+            unit, scale = ("ms", 1e3) if per_run else ("ns", 1e9)
             print(f"{task:18s} base {min(b for b, _ in pairs) * scale:8.1f} {unit}, new "
                   f"{min(n for _, n in pairs) * scale:8.1f} {unit} (best); new / base median "
                   f"{statistics.median(ratios):.3f} (range {min(ratios):.3f}-{max(ratios):.3f}, {len(ratios)} pairs)",
@@ -153,6 +162,13 @@ def main(argv=None) -> int:
             for label, side in (("base", 0), ("new", 1)):
                 ratio = [pd[side] / sc[side] for pd, sc in zip(results["pd"], results["scalar"])]
                 print(f"{label}: PD streamed / scalar loop median {statistics.median(ratio):.2f}x "
+                      f"(range {min(ratio):.2f}-{max(ratio):.2f})")
+        if "ptadp" in results and "ptadp_scalar" in results:
+            for label, side in (("base", 0), ("new", 1)):
+                ratio = [run[side] / sc[side]
+                         for run, sc in zip(results["ptadp"], results["ptadp_scalar"])]
+                print(f"{label}: PT-ADP streamed / scalar PT-ADP loop median "
+                      f"{statistics.median(ratio):.2f}x "
                       f"(range {min(ratio):.2f}-{max(ratio):.2f})")
     finally:
         base.close()

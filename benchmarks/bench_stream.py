@@ -13,7 +13,10 @@ timed in wall time (``uptime`` is printed before and after). Printed ratios:
    ``bench_simulator.py`` (the same closed loop, logging x and u) - goal <= 1.5x;
 2. PD logged every step against PD streamed;
 3. the PT-ADP step against the PD step, both streamed - goal <= 1.6x;
-4. study throughput (``run_study``, ``processes`` backend, PT-ADP, Monte Carlo over
+4. PT-ADP streamed against its fully compiled scalar analogue (``scalar_ptadp.py``: the same
+   closed loop in scalar arithmetic, logging x and u, checked against our logged run first) -
+   goal <= 2x;
+5. study throughput (``run_study``, ``processes`` backend, PT-ADP, Monte Carlo over
    ``DEFAULT_UNCERTAINTY``, streamed metrics) against its floor: cores / (CPU time of one
    streamed PT-ADP run) - and the time of 1000 such runs (goal < 30 s on 2 cores). The workers'
    CPU time (``os.times`` of the exited children) gives the load-independent cost of a study run.
@@ -38,6 +41,11 @@ from analysis.backends import default_workers  # noqa: E402
 from analysis.metrics import stream_spec  # noqa: E402
 from analysis.study import DEFAULT_UNCERTAINTY, make_study, run_study, warm_up  # noqa: E402
 from benchmarks.bench_simulator import scalar_loop  # noqa: E402
+from benchmarks.scalar_ptadp import (  # noqa: E402
+    check_against_simulator,
+    loop_arguments,
+    ptadp_scalar_loop,
+)
 from hmv.registry import make_controller  # noqa: E402
 from nonlinear import layout as L  # noqa: E402
 from nonlinear.scenario import build_scenario  # noqa: E402
@@ -82,11 +90,21 @@ def main(argv=None) -> int:
     full = simulate(scenario, pd)
     mismatch = np.abs(log_x - np.column_stack([full[s] for s in L.STATE_NAMES])).max()
     scalar = cpu_best(args.repeats, lambda: scalar_loop(x0, p, pn, r, pd.k_p, pd.k_d, scenario.dt_s, n, log_x, log_u))
+    ptadp = make_controller("ptadp", scenario.vehicle)
+    analogue_args = loop_arguments(scenario, ptadp)
+    done, analogue_dx, analogue_du = check_against_simulator(scenario, ptadp, analogue_args)
+    if done != n or not analogue_dx < 1e-9:
+        print(f"the scalar PT-ADP loop does not fly our run ({done} steps, max |x - x_simulate| = "
+              f"{analogue_dx:.1e}): not timed")
+        return 1
+    analogue = cpu_best(args.repeats, lambda: ptadp_scalar_loop(*analogue_args))
 
     def per_step(seconds):
         return f"{seconds * 1e3:7.1f} ms CPU ({seconds / n * 1e6:.2f} us/step)"
     print(f"paper scenario, {n} steps; CPU time, best of {args.repeats}")
     print(f"  scalar loop (PD, logs x and u; max |x - x_simulate| = {mismatch:.1e}): {per_step(scalar)}")
+    print(f"  scalar PT-ADP loop (logs x and u; max |x - x_simulate| = {analogue_dx:.1e}, "
+          f"|u - u_simulate| = {analogue_du:.1e} N m): {per_step(analogue)}")
     for (name, log_every), seconds in runs.items():
         print(f"  {name:5s} {'streamed, no log' if log_every is None else 'logged every step':18s}: {per_step(seconds)}")
     pd_stream, ptadp_stream = runs["pd", None], runs["ptadp", None]
@@ -94,6 +112,9 @@ def main(argv=None) -> int:
     print(f"ratio PD logged / PD streamed:      {runs['pd', 1] / pd_stream:5.2f}x")
     print(f"ratio PT-ADP logged / streamed:     {runs['ptadp', 1] / ptadp_stream:5.2f}x")
     print(f"ratio PT-ADP step / PD step:        {ptadp_stream / pd_stream:5.2f}x  (goal <= 1.6x)")
+    print(f"ratio PT-ADP streamed / its scalar analogue: {ptadp_stream / analogue:5.2f}x  "
+          f"(goal <= 2x)")
+    print(f"the scalar analogues: PT-ADP / PD {analogue / scalar:5.2f}x")
     if args.study_runs:
         study = make_study("paper", ["ptadp"], distributions=DEFAULT_UNCERTAINTY, runs=args.study_runs, seed=7)
         warm_up(study)
