@@ -45,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from lpv.generalized_plant import GriddedPlant
 from lpv.gridded import constant_basis, polynomial_basis
@@ -74,6 +74,8 @@ __all__ = [
 N_W, N_CTRL, N_Z, N_MEAS = 12, 3, 12, 9
 #: vehicle states with actuators (attitude, rates, surfaces and their rates)
 N_VEHICLE = 12
+#: highest power of the normalised sweep in the basis of X and Y
+MAX_BASIS_POWER = 3
 
 
 class LpvOfParams(Parameters):
@@ -105,6 +107,16 @@ class LpvOfParams(Parameters):
                                   "needs |lambda| < 1000) [rad/s]")
     attitude_deg: tuple[float, float, float] = Field(
         (0.0, 10.15, 0.0), description="operating attitude of the linearisations [deg]")
+
+    @field_validator("basis")
+    @classmethod
+    def _monomials(cls, value: str) -> str:
+        terms = [t.strip() for t in value.split(",") if t.strip()]
+        allowed = {"1", "s"} | {f"s{k}" for k in range(2, MAX_BASIS_POWER + 1)}
+        if not terms or "1" not in terms or not set(terms) <= allowed or len(set(terms)) < len(terms):
+            raise ValueError(f"must be distinct monomials 1, s, s2, ... up to "
+                             f"s{MAX_BASIS_POWER}, with 1")
+        return ",".join(terms)
 
     @model_validator(mode="after")
     def _range_inside_the_vehicle(self):
@@ -198,7 +210,8 @@ def residualise(A, B, C, D, max_pole: float) -> tuple[tuple, int]:
         return (A, B, C, D), 0
     A11, A12, A22 = T[:n_slow, :n_slow], T[:n_slow, n_slow:], T[n_slow:, n_slow:]
     if np.max(np.linalg.eigvals(A22).real) >= 0:
-        raise ConfigError("max_pole_rad_s", "residualises an unstable mode; raise it", max_pole)
+        raise ConfigError("lpv_of.max_pole_rad_s", "residualises an unstable mode; raise it",
+                          max_pole)
     # x = Z [[I, S], [0, I]] x~ decouples the blocks when A11 S - S A22 = -A12
     S = scipy.linalg.solve_sylvester(A11, -A22, -A12)
     W = np.eye(n)

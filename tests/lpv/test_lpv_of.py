@@ -123,6 +123,9 @@ def test_a_sweep_outside_the_design_range_is_refused(controller):
     ({"rate_bound_deg_s": math.inf}, "rate_bound_deg_s"),
     ({"u_max_Nm": 0.0}, "u_max_Nm"),
     ({"attitude_deg": (0.0, 89.0, 0.0)}, "attitude_deg"),
+    ({"basis": "q"}, "basis"),
+    ({"basis": "s"}, "basis"),
+    ({"basis": "1,s,s9"}, "basis"),
 ])
 def test_bad_parameters_name_the_field(params, field):
     with pytest.raises(ConfigError) as info:
