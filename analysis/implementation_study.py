@@ -161,7 +161,7 @@ def delay_margin(params: dict, spec: MarginSpec = MARGINS, controller: str = "pt
     Parameters
     ----------
     params : dict
-        PT-ADP's parameters.
+        The controller's parameters.
     spec : MarginSpec
         Operating point, run length, search range and tolerance.
     controller : str
@@ -611,7 +611,8 @@ def implementation_study(reduced: bool = False, workers: int | None = None, *, b
         ``delay_note``, ``channels`` (per channel ``delay_margin_s`` [s], ``gain_margin_db`` and
         ``gain_reduction_margin_db`` [dB], each None where not found, with the bisections'
         ``notes``; :func:`channel_margins`), ``goals``), ``baselines`` (the same, with
-        ``controller`` and ``disk_margin``, :func:`disk_margin`), ``front`` (member indices),
+        ``controller`` and ``disk_margin``, :func:`disk_margin`), ``reused_runs`` (the
+        controllers whose run was read from ``flown``), ``front`` (member indices),
         ``best`` (index), ``binding`` (goal keys) and ``time_s``.
     """
     start = time.perf_counter()
@@ -668,12 +669,13 @@ def member_label(member: dict) -> str:
     ----------
     member : dict
         One member of :func:`implementation_study`'s result (its ``variant``, ``knob`` and
-        ``value``).
+        ``value``), or one of its baselines.
 
     Returns
     -------
     str
-        ``variant``, or ``variant knob=value`` where the member has a knob.
+        ``variant``, or ``variant knob=value`` where the member has a knob; a baseline's
+        ``controller``.
     """
     if member.get("baseline"):
         return member["controller"]
