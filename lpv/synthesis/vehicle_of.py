@@ -54,6 +54,7 @@ from lpv.synthesis.output_feedback import OutputFeedbackResult, synthesize
 from nonlinear.controllers.base import Parameters
 from nonlinear.plant import R_matrix
 from nonlinear.vehicle import DEG
+from safeio.description import entries
 from safeio.errors import ConfigError
 
 __all__ = [
@@ -81,7 +82,7 @@ MAX_BASIS_POWER = 3
 class LpvOfParams(Parameters):
     """The design knobs of ``lpv_of`` (weights of the generalised plant, grid, numerics)."""
 
-    sweep_range_deg: tuple[float, float] = Field(
+    sweep_range_deg: entries(2, ge=SWEEP_LIMITS_DEG[0], le=SWEEP_LIMITS_DEG[1]) = Field(
         (10.0, 20.0), description="designed sweep range, increasing within the vehicle's [deg]")
     n_points: int = Field(3, ge=2, le=9, description="equally spaced design sweeps")
     rate_bound_deg_s: float = Field(
@@ -105,7 +106,7 @@ class LpvOfParams(Parameters):
     max_pole_rad_s: float = Field(400.0, gt=0.0, le=1e5, description="controller modes faster "
                                   "than this are residualised (a 500 Hz forward-Euler update "
                                   "needs |lambda| < 1000) [rad/s]")
-    attitude_deg: tuple[float, float, float] = Field(
+    attitude_deg: entries(3, ge=-180.0, le=180.0) = Field(
         (0.0, 10.15, 0.0), description="operating attitude of the linearisations [deg]")
 
     @field_validator("basis")

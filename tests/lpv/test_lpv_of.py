@@ -131,3 +131,12 @@ def test_bad_parameters_name_the_field(params, field):
     with pytest.raises(ConfigError) as info:
         make_controller("lpv_of", VehicleModel(), **params)
     assert field in info.value.field or field in str(info.value)
+
+
+def test_every_numeric_parameter_has_a_range():
+    from safeio.description import field_table
+
+    for row in field_table(LpvOfParams):
+        if isinstance(row.default, str):
+            continue
+        assert row.lower is not None and row.upper is not None, row.name
