@@ -98,6 +98,18 @@ def test_design_is_certified_and_flies_at_the_grid_the_synthesised_controller(co
             np.testing.assert_allclose(flown, synthesised, rtol=1e-12, atol=1e-12)
 
 
+def test_its_frozen_loops_have_margins(controller):
+    """What ``lpv margins --controller lpv_of`` reports: stable loops with the actuators, a disk
+    margin, and every channel's phase margin positive, at the three design sweeps."""
+    from lpv.analysis.loops import frozen_margins
+
+    study = frozen_margins(controller, [10.0, 15.0, 20.0]).as_dict()
+    for point in study["points"]:
+        assert point["stable"], point["sigma_deg"]
+        assert point["disk_margin"] is not None and point["disk_margin"] > 0
+        assert all(c["phase_margin_deg"] > 0 for c in point["channels"])
+
+
 @pytest.mark.parametrize("scenario", ["paper", "paper_realistic"])
 def test_it_settles_on_the_paper_scenario(controller, scenario):
     """The paper's commands and sweep, ideal and with the realistic 500 Hz flight computer."""
