@@ -292,7 +292,7 @@ class DesignerPage:
         cached = outcome.report is not None and outcome.report.get("cache", {}).get("hit")
         timing = f"design and verification {outcome.time_s:.2f} s{' (from the design cache)' if cached else ''}"
         table, diagnosis = (
-            views.certificate_table(outcome.rows),
+            views.certificate_table(outcome.rows, count),
             views.diagnosis_html(outcome.diagnosis),
         )
 

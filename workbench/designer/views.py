@@ -52,13 +52,15 @@ def _num(value, spec: str = ".4g") -> str:
     return "-" if value is None or not np.isfinite(value) else format(value, spec)
 
 
-def certificate_table(rows: list[dict]) -> str:
+def certificate_table(rows: list[dict], design: int | None = None) -> str:
     """Per region: status, achieved gamma (6 significant digits), decay [1/s], |K| [N m/rad], solve time [s].
 
     Parameters
     ----------
     rows : list of dict
         :attr:`workbench.designer.model.Outcome.rows`.
+    design : int, optional
+        The page's design number, kept in the table's ``data-design`` attribute.
 
     Returns
     -------
@@ -78,7 +80,8 @@ def certificate_table(rows: list[dict]) -> str:
             f"<td class='gamma'>{_num(r['gamma'], '.6g')}</td><td>{_num(r['decay'], '.4f')}</td>"
             f"<td>{_num(r['gain_norm'])}</td><td>{_num(r['solve_time_s'], '.3f')}</td></tr>"
         )
-    return f"{_STYLE}<table class='hmv certificates'>{head}{''.join(body)}</table>"
+    mark = "" if design is None else f" data-design='{design}'"
+    return f"{_STYLE}<table class='hmv certificates'{mark}>{head}{''.join(body)}</table>"
 
 
 def diagnosis_html(lines: list[str]) -> str:
