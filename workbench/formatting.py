@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import math
 
-from analysis.metrics import NOT_SETTLED
-
 
 def fmt(value, digits: int = 4, absent: str = "-") -> str:
     """A value for a page or a terminal: the one formatter of the report and the command line.
@@ -32,6 +30,9 @@ def fmt(value, digits: int = 4, absent: str = "-") -> str:
         below 1e-3 or at least 1e5 in magnitude), a dict as "key value, ..." (a sequence value
         in brackets) and a list or tuple as its items joined by ", ".
     """
+    # imported here: the command line's help, which imports this module, stays free of NumPy and numba
+    from analysis.metrics import NOT_SETTLED
+
     if value is NOT_SETTLED:
         return "never"
     if value is None:
