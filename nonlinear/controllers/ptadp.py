@@ -214,19 +214,42 @@ def _read(y, xc, pc, pn):
 
 
 @jit(inline="always")
-def _read_variant(y, xc, pc, pn):
-    """(:data:`Measurement`, :data:`VariantGains`) from the arrays; the one branch is on the
-    number of states (33, or 39 with z and M_f)."""
-    extended = xc.shape[0] > X_Z
-    z = _take3(xc, X_Z) if extended else (0.0, 0.0, 0.0)
-    M_f = _take3(xc, X_MF) if extended else (0.0, 0.0, 0.0)
+def _read_all(y, xc, pc, pn):
+    """(:data:`Measurement`, :data:`VariantGains`, the mass moments of M_SG (:func:`_gravity`),
+    1.0 with the states z and M_f or 0.0 without) from the arrays, with no branch.
+
+    Every array is read here, before the choice of path (:func:`_on_printed_path`): numba then
+    keeps no reference count for them across it. z and M_f are read from the last six states
+    and zeroed in an instance of 33 states, which never uses them.
+    """
+    n = xc.shape[0]
+    extended = min(1.0, float(n - X_Z))   # 0.0 or 1.0: n is 33 or 39
+    first = min(X_Z, n - 6)
+    z0, z1, z2 = _take3(xc, first)
+    f0, f1, f2 = _take3(xc, first + 3)
+    z = (extended * z0, extended * z1, extended * z2)
+    M_f = (extended * f0, extended * f1, extended * f2)
+    d1 = y[L.Y_D1]
+    s1x = pn[L.P_XP] - pn[L.P_LW] * math.sin(d1)   # as nonlinear.plant.gravity_moment_terms
+    mass = (pn[L.P_S0X] * pn[L.P_M0] + 2.0 * s1x * pn[L.P_M1], pn[L.P_S0Z] * pn[L.P_M0],
+            pn[L.P_GRAV])
     gains = VariantGains(_take3(xc, X_LAM), _take15(xc, X_WA), _take15(xc, X_WC), pc[C_K],
                          pc[C_Q_ALPHA], pc[C_EPS], pc[C_M], pc[C_WIDTH], pc[C_XI], _take3(pc, C_C),
                          pc[C_ADP] != 0.0, pc[C_SS], pc[C_SM], _take9(pc, C_QW), _take3(pc, C_R),
                          pc[C_L], pc[C_PA], pc[C_PC], pc[C_TAU], pc[C_WA], pc[C_WC],
                          _take15(pc, C_A1), _take15(pc, C_A2), pc[C_LAW], pc[C_LAYER], pc[C_H],
                          pc[C_STA], pc[C_STB], pc[C_PRED], pc[C_LP], z, M_f)
-    return _read_measurement(y, pn), gains
+    return _read_measurement(y, pn), gains, mass, extended
+
+
+@jit(inline="always")
+def _gravity(roll, pitch, mass):
+    """M_SG = (m r_c) x g_b at roll and pitch [rad], from ``mass`` = (m r_c,x, m r_c,z, g) of
+    :func:`_read_all`: :func:`nonlinear.plant.gravity_moment_terms`, operation for operation."""
+    mrx, mrz, g = mass
+    cp = math.cos(pitch)
+    gx, gy, gz = -g * math.sin(pitch), g * cp * math.sin(roll), g * cp * math.cos(roll)
+    return -mrz * gy, mrz * gx - mrx * gz, mrx * gy
 
 
 @jit
@@ -337,7 +360,7 @@ def _sliding_mode(ms, gs):
 @jit(inline="always")
 def _sliding_mode_variant(ms, gs):
     """:func:`_sliding_mode` with the switching term of the variant's ``switching`` option
-    (``gs`` from :func:`_read_variant`)."""
+    (``gs`` from :func:`_read_all`)."""
     S, chi, Lam, B, R, G, ups = _surface(ms, gs)
     lam, z = gs.lam, gs.z
     U_s = (-G * S[0] - Lam[0] - _switching_term(S[0], lam[0], z[0], gs),
@@ -403,9 +426,10 @@ _FROZEN = (0.0,) * NB
 
 
 @jit
-def _predicted(y, ms, u, horizon, pn):
-    """The measurement ``y`` with its attitude and body rates predicted ``horizon`` [s] ahead by the
-    nominal model driven by the moment command ``u`` [N m] (:ref:`implementation-prediction`)::
+def _predicted(ms, u, horizon, mass):
+    """The :data:`Measurement` ``ms`` with its attitude and body rates predicted ``horizon`` [s]
+    ahead by the nominal model driven by the moment command ``u`` [N m], and M_SG at the predicted
+    attitude (``mass`` of :func:`_read_all`; :ref:`implementation-prediction`)::
 
         omega^ = omega + horizon J^-1 (-omega x J omega - Jdot omega + M_SG + u)
         Omega^ = Omega + horizon R(Omega) (omega + omega^) / 2
@@ -422,29 +446,35 @@ def _predicted(y, ms, u, horizon, pn):
     p2 = w2 + horizon * row_dot(Ji, 2, rhs0, rhs1, rhs2)
     R = euler_rate_terms(ms.roll, ms.pitch)
     a0, a1, a2 = 0.5 * (w0 + p0), 0.5 * (w1 + p1), 0.5 * (w2 + p2)
-    out = y.copy()
-    out[L.Y_OM] = ms.roll + horizon * row_dot(R, 0, a0, a1, a2)
-    out[L.Y_OM + 1] = ms.pitch + horizon * row_dot(R, 1, a0, a1, a2)
-    out[L.Y_OM + 2] = ms.yaw + horizon * row_dot(R, 2, a0, a1, a2)
-    out[L.Y_W], out[L.Y_W + 1], out[L.Y_W + 2] = p0, p1, p2
-    return out
+    roll = ms.roll + horizon * row_dot(R, 0, a0, a1, a2)
+    pitch = ms.pitch + horizon * row_dot(R, 1, a0, a1, a2)
+    yaw = ms.yaw + horizon * row_dot(R, 2, a0, a1, a2)
+    return Measurement(roll, pitch, yaw, p0, p1, p2, d1d, ms.Om_c, ms.dOm_c, ms.ddOm_c, J, ms.dJ,
+                       _gravity(roll, pitch, mass), on_grav)
 
 
 @jit(inline="always")
-def _printed(xc, pc):
+def _on_printed_path(gs, extended):
     """Whether the instance runs the printed law (sign(S) or the fixed boundary layer, no
-    prediction, no low-pass, the 33 states): :func:`_evaluate`, else :func:`_evaluate_variant`.
+    prediction, no low-pass, the 33 states): :func:`_printed_terms`, else :func:`_variant_terms`
+    (``gs`` and ``extended`` of :func:`_read_all`).
 
     The two give the same at such an instance; the printed law's compiled path carries none of
     the variants' branches and settings."""
-    return pc[C_LAW] == 0.0 and pc[C_PRED] == 0.0 and pc[C_LP] == 0.0 and xc.shape[0] == X_Z
+    return gs.law == 0.0 and gs.pred == 0.0 and gs.lp == 0.0 and extended == 0.0
+
+
+@jit
+def _evaluate(y, xc, pc, pn):
+    """:func:`_printed_terms` at the arrays."""
+    ms, gs = _read(y, xc, pc, pn)
+    return _printed_terms(ms, gs)
 
 
 @jit(inline="always")
-def _evaluate(y, xc, pc, pn):
+def _printed_terms(ms, gs):
     """The printed law's whole evaluation at one measurement: (u, the logged signals, dxc's
     entries as (lambda rates, dW_a, dW_c) tuples; the weight rates are zeros with the ADP off)."""
-    ms, gs = _read(y, xc, pc, pn)
     sm = _sliding_mode(ms, gs)
     M_rl, delta, dW_a, dW_c = (0.0, 0.0, 0.0), 0.0, _FROZEN, _FROZEN
     if gs.adp:
@@ -456,10 +486,9 @@ def _evaluate(y, xc, pc, pn):
 
 
 @jit(inline="always")
-def _printed_rates(y, xc, pc, pn):
-    """dxc's entries of :func:`_evaluate` (the same operations), without what only the command
-    and the logged signals need (B^-1, the gain projection, u, the weight norms)."""
-    ms, gs = _read(y, xc, pc, pn)
+def _printed_rates(ms, gs):
+    """dxc's entries of :func:`_printed_terms` (the same operations), without what only the
+    command and the logged signals need (B^-1, the gain projection, u, the weight norms)."""
     S, chi, Lam, B, _R, G, ups = _surface(ms, gs)
     dW_a, dW_c = _FROZEN, _FROZEN
     if gs.adp:   # _adp reads S, U_s, Lambda and B of the sliding-mode part only
@@ -471,10 +500,16 @@ def _printed_rates(y, xc, pc, pn):
 
 @jit
 def _evaluate_variant(y, xc, pc, pn):
-    """:func:`_evaluate` of a variant (:ref:`implementation`): (u, the logged signals, dxc's
-    entries as (lambda rates, dW_a, dW_c, dz, dM_f) tuples; dz and dM_f zeros in a variant
-    without those states)."""
-    ms, gs = _read_variant(y, xc, pc, pn)
+    """:func:`_variant_terms` at the arrays."""
+    ms, gs, mass, _ = _read_all(y, xc, pc, pn)
+    return _variant_terms(ms, gs, mass)
+
+
+@jit
+def _variant_terms(ms, gs, mass):
+    """:func:`_printed_terms` of a variant (:ref:`implementation`), from :func:`_read_all`:
+    (u, the logged signals, dxc's entries as (lambda rates, dW_a, dW_c, dz, dM_f) tuples; dz and
+    dM_f zeros in a variant without those states)."""
     if gs.pred > 0.0:   # delay compensation: the law is evaluated at the predicted measurement
         applied = gs.M_f
         if gs.lp == 0.0:   # the command of the sliding-mode part at the measurement as read
@@ -482,7 +517,7 @@ def _evaluate_variant(y, xc, pc, pn):
             applied = (row_dot(first.B_inv, 0, first.U_s[0], first.U_s[1], first.U_s[2]),
                        row_dot(first.B_inv, 1, first.U_s[0], first.U_s[1], first.U_s[2]),
                        row_dot(first.B_inv, 2, first.U_s[0], first.U_s[1], first.U_s[2]))
-        ms, gs = _read_variant(_predicted(y, ms, applied, gs.pred, pn), xc, pc, pn)
+        ms = _predicted(ms, applied, gs.pred, mass)
     sm = _sliding_mode_variant(ms, gs)
     M_rl, delta, dW_a, dW_c = (0.0, 0.0, 0.0), 0.0, _FROZEN, _FROZEN
     if gs.adp:
@@ -548,31 +583,36 @@ def _write_signals(sig, values):
 
 @jit
 def _output(t, y, xc, pc, pn, sig):
-    if _printed(xc, pc):
-        u, values, _ = _evaluate(y, xc, pc, pn)
+    ms, gs, mass, extended = _read_all(y, xc, pc, pn)
+    if _on_printed_path(gs, extended):
+        u, values, _ = _printed_terms(ms, gs)
     else:
-        u, values, _ = _evaluate_variant(y, xc, pc, pn)
+        u, values, _ = _variant_terms(ms, gs, mass)
     _write_signals(sig, values)
     return _vector3(u)
 
 
 @jit
 def _derivative(t, y, xc, u, pc, pn):
-    if _printed(xc, pc):
-        return _printed_state_rates(_printed_rates(y, xc, pc, pn))
-    return _state_rates(_evaluate_variant(y, xc, pc, pn)[2], xc.shape[0])
+    n = xc.shape[0]
+    ms, gs, mass, extended = _read_all(y, xc, pc, pn)
+    if _on_printed_path(gs, extended):
+        return _printed_state_rates(_printed_rates(ms, gs))
+    return _state_rates(_variant_terms(ms, gs, mass)[2], n)
 
 
 @jit
 def _output_and_derivative(t, y, xc, pc, pn, sig):
     """(:func:`_output`, :func:`_derivative`) at one measurement from one evaluation of the
     surface and the actor-critic (PT-ADP's derivative does not depend on u)."""
-    if _printed(xc, pc):
-        u, values, rates = _evaluate(y, xc, pc, pn)
+    n = xc.shape[0]
+    ms, gs, mass, extended = _read_all(y, xc, pc, pn)
+    if _on_printed_path(gs, extended):
+        u, values, rates = _printed_terms(ms, gs)
         dxc = _printed_state_rates(rates)
     else:
-        u, values, rates = _evaluate_variant(y, xc, pc, pn)
-        dxc = _state_rates(rates, xc.shape[0])
+        u, values, rates = _variant_terms(ms, gs, mass)
+        dxc = _state_rates(rates, n)
     _write_signals(sig, values)
     return _vector3(u), dxc
 

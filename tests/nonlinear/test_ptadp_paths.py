@@ -1,10 +1,10 @@
 """PT-ADP's two compiled paths: the printed law's and the variants'.
 
 The printed law (``switching`` sign or the fixed boundary layer, no prediction, no low-pass, 33
-states) runs :func:`nonlinear.controllers.ptadp._evaluate`, which carries none of the variants'
-branches; every other instance runs ``_evaluate_variant``. The variant path at a printed-law
-instance is the one law with every variant setting off, so the two must agree to the last bit
-there, and the dispatch must send each instance to its path.
+states) runs :func:`nonlinear.controllers.ptadp._printed_terms`, which carries none of the
+variants' branches; every other instance runs ``_variant_terms``. The variant path at a
+printed-law instance is the one law with every variant setting off, so the two must agree to the
+last bit there, and the dispatch must send each instance to its path.
 """
 
 import numpy as np
@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from nonlinear import layout as L
 from nonlinear.controllers import ptadp
 from nonlinear.controllers.ptadp import PTADP
+from nonlinear.plant import gravity_moment_terms
 from nonlinear.reference import measure
 from nonlinear.scenario import build_scenario
 
@@ -63,7 +64,8 @@ def test_the_printed_law_is_the_variant_path_with_every_setting_off_to_the_last_
                        boundary_width=0.02)
     pc, xc = controller.pack(), _states(rng, controller)
     y = _measurement(rng, rng.uniform(0.0, 20.0))
-    assert ptadp._printed(xc, pc)
+    _, gains, _, extended = ptadp._read_all(y, xc, pc, PN)
+    assert ptadp._on_printed_path(gains, extended)
     u, sig, rates = ptadp._evaluate(y, xc, pc, PN)
     u_v, sig_v, rates_v = ptadp._evaluate_variant(y, xc, pc, PN)
     assert u == u_v and sig == sig_v
@@ -85,7 +87,8 @@ def test_every_variant_runs_the_variant_path():
         controller = PTADP(VEHICLE, **params)
         pc, xc = controller.pack(), _states(rng, controller)
         xc[33:] = rng.normal(0.0, 1.0, xc.size - 33)   # z and M_f, where the variant has them
-        assert not ptadp._printed(xc, pc), params
+        _, gains, _, extended = ptadp._read_all(y, xc, pc, PN)
+        assert not ptadp._on_printed_path(gains, extended), params
         u, sig, rates = ptadp._evaluate_variant(y, xc, pc, PN)
         out = np.zeros(controller.n_signals)
         np.testing.assert_array_equal(controller.output(0.0, y, xc, pc, PN, out), u)
@@ -94,3 +97,15 @@ def test_every_variant_runs_the_variant_path():
         np.testing.assert_array_equal(dxc, np.concatenate(rates)[:xc.size])
         printed_u = ptadp._evaluate(y, xc[:33], pc, PN)[0]
         assert u != printed_u, params
+
+
+@settings(max_examples=60, deadline=None)
+@given(roll=st.floats(-1.5, 1.5), pitch=st.floats(-1.5, 1.5), sweep=st.floats(0.0, 1.05))
+def test_the_predicted_attitudes_gravity_moment_is_the_plants_to_the_last_bit(roll, pitch, sweep):
+    """The variant path computes M_SG at a predicted attitude from the mass moments read with the
+    arrays (:func:`ptadp._gravity`); it is :func:`nonlinear.plant.gravity_moment_terms`."""
+    y = np.zeros(L.NY)
+    y[L.Y_D1] = sweep
+    controller = PTADP(VEHICLE)
+    mass = ptadp._read_all(y, controller.initial_state(), controller.pack(), PN)[2]
+    assert ptadp._gravity(roll, pitch, mass) == gravity_moment_terms(roll, pitch, sweep, PN)
