@@ -185,12 +185,15 @@ def main(argv=None) -> int:
     parser.add_argument("--changes", type=int, default=2, help="changes per opening (default 2)")
     parser.add_argument("--regions", type=int, default=4, help="regions of the design (default 4)")
     args = parser.parse_args(argv)
-    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} "
-          f"({os.cpu_count()} cores)")
+    print(
+        f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} "
+        f"({os.cpu_count()} cores)"
+    )
     opened, changed = measure(args.opens, args.changes, args.regions)
     _print("page open -> the first design's view:", opened)
-    _print(f"gamma changed, Design pressed ({args.regions} regions, fresh designs) -> view:",
-           changed)
+    _print(
+        f"gamma changed, Design pressed ({args.regions} regions, fresh designs) -> view:", changed
+    )
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     return 0
 

@@ -179,6 +179,28 @@ def _title_of(page, view: str, n: int, timeout_ms: int = 90_000) -> float:
     return time.perf_counter() - start
 
 
+#: Records, on every animation frame from now on, when each view first shows design ``n`` [s]
+#: (in ``window.hmvSeen``): the certificate table (its ``data-design``, in Panel's shadow roots)
+#: and the titles the page sets with the figures' data.
+_WATCH = (
+    "n => { const seen = {}; window.hmvSeen = seen; const t0 = performance.now(); "
+    "const deep = sel => { const out = []; const walk = root => { "
+    "out.push(...root.querySelectorAll(sel)); for (const el of root.querySelectorAll('*')) "
+    "if (el.shadowRoot) walk(el.shadowRoot); }; walk(document); return out; }; "
+    f"const title = name => {{ const m = ({_FIND})(name); return m ? m.text : ''; }}; "
+    "const marks = { certificates: () => "
+    "deep(`table.certificates[data-design='${n}']`).length > 0, "
+    "poles: () => title('hmv-poles-decay-title').startsWith(`design ${n}: `), "
+    "'time responses': () => title('hmv-responses-disturbance-title')"
+    ".startsWith(`design ${n}: `), "
+    "'nonlinear run': () => title('hmv-flight-attitude-title').startsWith(`design ${n}: `) }; "
+    "const tick = () => { for (const [k, f] of Object.entries(marks)) "
+    "if (!(k in seen) && f()) seen[k] = (performance.now() - t0) / 1e3; "
+    "if (Object.keys(seen).length < 4) requestAnimationFrame(tick); }; "
+    "requestAnimationFrame(tick); }"
+)
+
+
 def _columns(page, source: str) -> dict[str, np.ndarray]:
     """The columns of one of the page's Bokeh sources, as the browser holds them."""
     data = page.evaluate(
@@ -259,21 +281,19 @@ def test_designer_page_matches_the_command_line(chromium, server, tmp_path, requ
             page.locator(
                 ".hmv-cache input"
             ).uncheck()  # solve afresh, as the command line below does
+            page.evaluate(_WATCH, 2)
             clicked = time.perf_counter()
             page.locator(".hmv-design button").click()
-            page.locator(".hmv-status p").get_by_text(
-                re.compile("Design 2: .*certificates shown|Design 2: .*answered")
-            ).wait_for(timeout=90_000)
-            times["change: certificates"] = time.perf_counter() - clicked
+            page.locator("table.certificates[data-design='2']").wait_for(timeout=90_000)
             shown_early = page.locator("table.certificates td.gamma").all_inner_texts()
-            times["change: poles"] = (
-                _title_of(page, "poles-decay", 2) + times["change: certificates"]
-            )
-            times["change: time responses"] = (
-                _title_of(page, "responses-disturbance", 2) + times["change: poles"]
-            )
             second = _status(page, 2)
             times["change: every view"] = time.perf_counter() - clicked
+            # the views showed the new design in the order the page sends them, cheap ones first
+            seen = page.evaluate("window.hmvSeen")
+            order = ["certificates", "poles", "time responses", "nonlinear run"]
+            assert set(seen) == set(order), seen
+            assert [seen[k] for k in order] == sorted(seen.values()), seen
+            times.update({f"change: {k}": v for k, v in seen.items()})
             shown = page.locator("table.certificates td.gamma").all_inner_texts()
             assert shown_early == shown  # the certificates shown first are the design's
             statuses = page.locator("table.certificates td.status").all_inner_texts()

@@ -37,6 +37,7 @@ from workbench.designer.model import (
     nonlinear_run,
     pole_map,
     run_design,
+    warm,
 )
 
 __all__ = ["DesignerPage", "page"]
@@ -56,6 +57,18 @@ def _optional(field: str, text: str) -> float | None:
     if not (math.isfinite(value) and value > 0):
         raise ConfigError(field, "must be a number > 0, or empty for none", text)
     return value
+
+
+def _command_html(settings: Settings) -> str:
+    """The command line that makes the same design (HTML), or nothing if it cannot be written."""
+    try:
+        return (
+            "<p style='font:12px monospace'>python -m workbench "
+            + " ".join(command_line(settings))
+            + "</p>"
+        )
+    except WorkbenchError:
+        return ""
 
 
 def _number(field: str, value) -> float:
@@ -270,7 +283,9 @@ class DesignerPage:
         """Design, then show each view as soon as its data are ready, the cheap ones first.
 
         The order is the certificate table, the pole map, the loops and linear responses at the
-        slider's sweep, and last the nonlinear run. Each view is shown through :meth:`_publish`.
+        slider's sweep, and last the nonlinear run. A fresh regional design shows the first
+        three while it is being verified (:func:`run_design`'s ``on_designed``); the verdict
+        follows. Each view is shown through :meth:`_publish`.
         """
         begun = time.perf_counter()
         count = self.count
@@ -278,54 +293,33 @@ class DesignerPage:
             settings = self.settings()
         except WorkbenchError as err:
             return self._show_refused(str(err))
-        outcome = run_design(settings)
+        command = _command_html(settings)
+        shown: dict = {}
+
+        def on_designed(rows, controller):
+            state = "certified" if all(r["certified"] for r in rows) else "NOT certified"
+            self._show_certificates(rows, [], command, count, f"{state}; verifying", begun)
+            if controller is not None:
+                try:
+                    shown.update(self._show_linear_views(controller, settings, count, begun))
+                except WorkbenchError:
+                    shown.clear()  # drawn again after the verification, which shows the error
+
+        outcome = run_design(settings, on_designed)
         self.outcome = outcome
-        try:
-            command = (
-                "<p style='font:12px monospace'>python -m workbench "
-                + " ".join(command_line(settings))
-                + "</p>"
-            )
-        except WorkbenchError:
-            command = ""
         verdict = "certified and verified" if outcome.usable else "NOT usable (see the diagnosis)"
         cached = outcome.report is not None and outcome.report.get("cache", {}).get("hit")
         timing = f"design and verification {outcome.time_s:.2f} s{' (from the design cache)' if cached else ''}"
-        table, diagnosis = (
-            views.certificate_table(outcome.rows, count),
-            views.diagnosis_html(outcome.diagnosis),
-        )
-
-        def certificates():
-            self.table.object, self.diagnosis.object, self.command.object = (
-                table,
-                diagnosis,
-                command,
-            )
-            if outcome.controller is not None:
-                self.status.object = (
-                    f"<p>Design {count}: {verdict}; certificates shown "
-                    f"{time.perf_counter() - begun:.2f} s after the button; drawing the views...</p>"
-                )
-
-        self._publish(certificates)
         if outcome.controller is None:
+            self._show_certificates(outcome.rows, outcome.diagnosis, command, count, None, begun)
             self._publish(self._clear_views)
             return f"<p>Design {count}: {verdict}; answered: {timing}.</p>"
+        self._show_certificates(
+            outcome.rows, outcome.diagnosis, command, count, verdict, begun, verified=bool(shown)
+        )
         try:
-            lo, hi = settings.sweep_range_deg
-            sweeps, poles = pole_map(outcome.controller, (lo, hi))
-
-            def pole_views():
-                self.pole_view.update(sweeps, poles, (lo, hi), count)
-                self.sweep.param.update(start=lo, end=hi, value=min(max(self.sweep.value, lo), hi))
-
-            self._publish(pole_views)
-            poles_s = time.perf_counter() - begun
-            sweep = min(max(float(self.sweep.value), lo), hi)
-            view = loop_views(outcome.controller, sweep)
-            self._publish(lambda: self._show_loops(view, sweep, count))
-            responses_s = time.perf_counter() - begun
+            if not shown:
+                shown.update(self._show_linear_views(outcome.controller, settings, count, begun))
             run = nonlinear_run(outcome.controller)
 
             def flight():
@@ -337,14 +331,106 @@ class DesignerPage:
 
             self._publish(flight)
             timing += (
-                f"; poles {poles_s:.2f} s, time responses {responses_s:.2f} s, nonlinear run "
-                f"{run['wall_time_s']:.2f} s; every view drawn {time.perf_counter() - begun:.2f} s "
-                "after the button"
+                f"; poles {shown['poles_s']:.2f} s, time responses {shown['responses_s']:.2f} s, "
+                f"nonlinear run {run['wall_time_s']:.2f} s; every view drawn "
+                f"{time.perf_counter() - begun:.2f} s after the button"
             )
         except WorkbenchError as err:
             lines = views.diagnosis_html(outcome.diagnosis + [str(err)])
             self._publish(lambda: setattr(self.diagnosis, "object", lines))
         return f"<p>Design {count}: {verdict}; answered: {timing}.</p>"
+
+    def _show_certificates(
+        self, rows, diagnosis, command, count, state, begun, verified=False
+    ) -> None:
+        """Show the certificate table, the diagnosis and the command line of design ``count``.
+
+        Parameters
+        ----------
+        rows : list of dict
+            :attr:`Outcome.rows`.
+        diagnosis : list of str
+            :attr:`Outcome.diagnosis`.
+        command : str
+            The equivalent command line (HTML).
+        count : int
+            The page's design number.
+        state : str or None
+            The design's state for the status line (None: the status line is left as it is).
+        begun : float
+            ``time.perf_counter()`` at the button [s].
+        verified : bool
+            The certificates are shown already: the status line gives the verification's time.
+        """
+        table, lines = views.certificate_table(rows, count), views.diagnosis_html(diagnosis)
+
+        def show():
+            self.table.object, self.diagnosis.object, self.command.object = table, lines, command
+            after = f"{time.perf_counter() - begun:.2f} s after the button"
+            if state is not None and verified:
+                self.status.object = (
+                    f"<p>Design {count}: {state} {after}; drawing the nonlinear run...</p>"
+                )
+            elif state is not None:
+                self.status.object = (
+                    f"<p>Design {count}: {state}; certificates shown {after}; "
+                    "drawing the views...</p>"
+                )
+
+        self._publish(show)
+
+    def _show_linear_views(self, controller, settings, count, begun) -> dict:
+        """Show the pole map, then the loops and linear responses at the slider's sweep.
+
+        Returns
+        -------
+        dict
+            ``poles_s`` and ``responses_s``: when each was handed to the page, from the button [s].
+        """
+        lo, hi = settings.sweep_range_deg
+        sweeps, poles = pole_map(controller, (lo, hi))
+
+        def pole_views():
+            self.pole_view.update(sweeps, poles, (lo, hi), count)
+            self.sweep.param.update(start=lo, end=hi, value=min(max(self.sweep.value, lo), hi))
+
+        self._publish(pole_views)
+        poles_s = time.perf_counter() - begun
+        sweep = min(max(float(self.sweep.value), lo), hi)
+        view = loop_views(controller, sweep)
+        self._publish(lambda: self._show_loops(view, sweep, count))
+        return {"poles_s": poles_s, "responses_s": time.perf_counter() - begun}
+
+    def show_kept(self) -> bool:
+        """Show the default design that the server made as it warmed up, as design 1.
+
+        A new page then opens with its views drawn, without designing (:func:`model.warm`).
+
+        Returns
+        -------
+        bool
+            Whether the page's controls are the kept design's settings, which are now shown.
+        """
+        kept = warm(self.settings())
+        if kept is None or kept["sweep_deg"] != self.sweep.value:
+            return False
+        self.count = 1
+        outcome = self.outcome = kept["outcome"]
+        lo, hi = outcome.settings.sweep_range_deg
+        self.table.object = views.certificate_table(outcome.rows, self.count)
+        self.diagnosis.object = views.diagnosis_html(outcome.diagnosis)
+        self.command.object = _command_html(outcome.settings)
+        self.pole_view.update(*kept["poles"], (lo, hi), self.count)
+        self._show_loops(kept["loops"], kept["sweep_deg"], self.count)
+        self.flight_view.update(kept["run"]["result"], self.count)
+        self.metrics.object = views.metrics_table(
+            kept["run"]["metrics"], kept["run"]["wall_time_s"]
+        )
+        self.status.object = (
+            f"<p>Design 1: certified and verified; answered: design and verification "
+            f"{outcome.time_s:.2f} s as the server started; every view drawn with the page.</p>"
+        )
+        return True
 
     def _publish(self, show) -> None:
         """Show a view's new data: at once without a browser, else on the session's event loop.
@@ -361,8 +447,25 @@ class DesignerPage:
         doc = self.document
         if doc is None or doc.session_context is None:
             show()
-        else:
-            doc.add_next_tick_callback(show)
+            return
+
+        def frozen():
+            # one recomputation of the document's models for all the panes a callback sets
+            with doc.models.freeze():
+                show()
+
+        doc.add_next_tick_callback(frozen)
+
+    def settle(self) -> None:
+        """Walk the session's document once, after it is sent, so that no update waits on it.
+
+        Bokeh walks a document's models whenever an HTML pane changes, and the first walk fills
+        every model's default values (about 0.3-0.6 s of CPU for this page); done when the page
+        has loaded, the first design's certificates do not wait for it.
+        """
+        doc = self.document
+        if doc is not None and doc.session_context is not None:
+            doc.models.recompute()
 
     def _clear_views(self) -> None:
         for view in (self.pole_view, self.loop_view, self.response_view, self.flight_view):
@@ -481,7 +584,10 @@ class DesignerPage:
 
 
 def page():
-    """A new page for one browser session; it designs the default settings once loaded.
+    """A new page for one browser session, showing the default design.
+
+    The server's warm-up design (:func:`workbench.designer.model.warm`) is drawn with the page;
+    without it the page designs the default settings once loaded.
 
     Returns
     -------
@@ -493,5 +599,5 @@ def page():
     template = pn.template.BootstrapTemplate(
         title="hmv-workbench: LPV/LMI designer", main=[designer.layout()]
     )
-    pn.state.onload(designer._on_design)
+    pn.state.onload(designer.settle if designer.show_kept() else designer._on_design)
     return template

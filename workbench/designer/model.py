@@ -18,6 +18,7 @@ Units: sweep [deg], decay and eps [1/s], W_e [N m/rad], pole disk [rad/s], time 
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass, field
@@ -39,6 +40,7 @@ __all__ = [
     "nonlinear_run",
     "pole_map",
     "run_design",
+    "warm",
     "warm_up",
 ]
 
@@ -244,7 +246,7 @@ def command_line(s: Settings) -> list[str]:
     return argv + ["--json"]
 
 
-def run_design(s: Settings) -> Outcome:
+def run_design(s: Settings, on_designed=None) -> Outcome:
     """Design and verify as ``lpv design`` does; never raises for bad settings or a failed design.
 
     A refused setting becomes the diagnosis line ``<field>: <message>``; an uncertified or
@@ -253,6 +255,12 @@ def run_design(s: Settings) -> Outcome:
     Parameters
     ----------
     s : Settings
+    on_designed : callable, optional
+        ``on_designed(rows, controller)``, called once a fresh regional design is solved and
+        before it is verified, with the :attr:`Outcome.rows` and :attr:`Outcome.controller`
+        the outcome will hold, so that a page can show them while the verification runs. Not
+        called for a design from the cache or a pdlf design (those are verified as they are
+        made).
 
     Returns
     -------
@@ -266,14 +274,14 @@ def run_design(s: Settings) -> Outcome:
         if s.method == "pdlf":
             _pdlf(s, out)
         else:
-            _regional(s, out)
+            _regional(s, out, on_designed)
     except WorkbenchError as err:
         out.diagnosis.append(str(err))
     out.time_s = time.perf_counter() - start
     return out
 
 
-def _regional(s: Settings, out: Outcome) -> None:
+def _regional(s: Settings, out: Outcome, on_designed=None) -> None:
     from lpv.analysis.verify import verify_design
     from lpv.cache import cached_build
     from lpv.design_config import design_spec
@@ -290,11 +298,17 @@ def _regional(s: Settings, out: Outcome) -> None:
             else None
         )
 
+    def designed():
+        design = design_regional(nominal, spec)
+        if on_designed is not None:
+            on_designed(_regional_rows(design), _regional_controller(nominal, spec, design))
+        return design
+
     built = cached_build(
         "regional",
         nominal,
         spec,
-        design=lambda: design_regional(nominal, spec),
+        design=designed,
         verify=verify,
         keep=lambda d: d.certified,
         cache=s.cache,
@@ -304,9 +318,25 @@ def _regional(s: Settings, out: Outcome) -> None:
     out.report = design.as_dict()
     out.report["verification"] = verification.as_dict() if verification is not None else None
     out.report["cache"] = built.info.as_dict()
+    out.rows = _regional_rows(design)
     for r in design.regions:
         syn = r.synthesis
-        out.rows.append(
+        if not syn.certified:
+            out.diagnosis.append(
+                f"{syn.name}: {syn.status}"
+                + (f" ({syn.family})" if syn.family else "")
+                + f": {syn.message}"
+            )
+    _judge(out, design.certified, verification)
+    out.controller = _regional_controller(nominal, spec, design)
+
+
+def _regional_rows(design) -> list[dict]:
+    """The certificate table's rows of a regional design (:attr:`Outcome.rows`)."""
+    rows = []
+    for r in design.regions:
+        syn = r.synthesis
+        rows.append(
             {
                 "region": f"{syn.name} [{r.limits_deg[0]:g}, {r.limits_deg[1]:g}] deg",
                 "status": syn.status,
@@ -321,23 +351,22 @@ def _regional(s: Settings, out: Outcome) -> None:
                 "message": syn.message,
             }
         )
-        if not syn.certified:
-            out.diagnosis.append(
-                f"{syn.name}: {syn.status}"
-                + (f" ({syn.family})" if syn.family else "")
-                + f": {syn.message}"
-            )
-    _judge(out, design.certified, verification)
-    if all(r.synthesis.K is not None for r in design.regions):
-        out.controller = _gains_controller(
-            nominal,
-            design.gains,
-            spec.boundaries_deg,
-            spec.overlap_deg,
-            design.trim_sigma_deg,
-            design.trim_u,
-            spec.attitude_deg,
-        )
+    return rows
+
+
+def _regional_controller(nominal, spec, design):
+    """The regional schedule as a flyable controller, or None without a gain for every region."""
+    if not all(r.synthesis.K is not None for r in design.regions):
+        return None
+    return _gains_controller(
+        nominal,
+        design.gains,
+        spec.boundaries_deg,
+        spec.overlap_deg,
+        design.trim_sigma_deg,
+        design.trim_u,
+        spec.attitude_deg,
+    )
 
 
 def _pdlf(s: Settings, out: Outcome) -> None:
@@ -566,12 +595,22 @@ def nonlinear_run(controller) -> dict:
     }
 
 
-def warm_up() -> float:
+#: the default design and its views' data, once :func:`warm_up` has made them (see :func:`warm`)
+_WARM: dict = {}
+
+
+def warm_up(sweep_deg: float = 15.0) -> float:
     """Design the default settings once and compute every view's data, before a page asks for them.
 
     The first design of a process imports the solvers and loads the compiled plant functions
     (tens of seconds under load); done at start, a page's first design is an answer from the
-    design cache in a warm process.
+    design cache in a warm process. A usable default design is kept with its views' data
+    (:func:`warm`), so that a new page can show it as it opens.
+
+    Parameters
+    ----------
+    sweep_deg : float
+        The frozen sweep of the loops and linear responses [deg].
 
     Returns
     -------
@@ -579,9 +618,42 @@ def warm_up() -> float:
         Wall time of the warm-up [s].
     """
     start = time.perf_counter()
-    outcome = run_design(Settings())
+    settings = Settings()
+    outcome = run_design(settings)
     if outcome.controller is not None:
-        pole_map(outcome.controller, outcome.settings.sweep_range_deg)
-        loop_views(outcome.controller, 15.0)
-        nonlinear_run(outcome.controller)
+        poles = pole_map(outcome.controller, outcome.settings.sweep_range_deg)
+        loops = loop_views(outcome.controller, sweep_deg)
+        run = nonlinear_run(outcome.controller)
+        if outcome.usable:
+            _WARM.update(
+                settings=settings,
+                outcome=outcome,
+                poles=poles,
+                sweep_deg=sweep_deg,
+                loops=loops,
+                run=run,
+            )
     return time.perf_counter() - start
+
+
+def warm(settings: Settings) -> dict | None:
+    """The views' data of the default design made by :func:`warm_up`, for these settings.
+
+    Parameters
+    ----------
+    settings : Settings
+        A page's controls.
+
+    Returns
+    -------
+    dict or None
+        ``outcome`` (:class:`Outcome`, a copy per call), ``poles`` (:func:`pole_map`),
+        ``sweep_deg`` [deg], ``loops`` (:func:`loop_views` at that sweep) and ``run``
+        (:func:`nonlinear_run`); None before :func:`warm_up`, or for other settings.
+    """
+    if not _WARM or _WARM["settings"] != settings:
+        return None
+    kept = dict(_WARM)
+    # each page keeps its own outcome: its controller is flown and linearised by that page only
+    kept["outcome"] = copy.deepcopy(_WARM["outcome"])
+    return kept
