@@ -18,6 +18,7 @@ change at the same time.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import io
 import json
 import math
@@ -365,17 +366,19 @@ class DesignerPage:
         table, lines = views.certificate_table(rows, count), views.diagnosis_html(diagnosis)
 
         def show():
-            self.table.object, self.diagnosis.object, self.command.object = table, lines, command
             after = f"{time.perf_counter() - begun:.2f} s after the button"
-            if state is not None and verified:
-                self.status.object = (
-                    f"<p>Design {count}: {state} {after}; drawing the nonlinear run...</p>"
-                )
-            elif state is not None:
-                self.status.object = (
-                    f"<p>Design {count}: {state}; certificates shown {after}; "
-                    "drawing the views...</p>"
-                )
+            with self._frozen():
+                self.table.object, self.diagnosis.object = table, lines
+                self.command.object = command
+                if state is not None and verified:
+                    self.status.object = (
+                        f"<p>Design {count}: {state} {after}; drawing the nonlinear run...</p>"
+                    )
+                elif state is not None:
+                    self.status.object = (
+                        f"<p>Design {count}: {state}; certificates shown {after}; "
+                        "drawing the views...</p>"
+                    )
 
         self._publish(show)
 
@@ -447,14 +450,19 @@ class DesignerPage:
         doc = self.document
         if doc is None or doc.session_context is None:
             show()
-            return
+        else:
+            doc.add_next_tick_callback(show)
 
-        def frozen():
-            # one recomputation of the document's models for all the panes a callback sets
-            with doc.models.freeze():
-                show()
+    def _frozen(self):
+        """A context in which the panes set make one walk of the document's models, not one each.
 
-        doc.add_next_tick_callback(frozen)
+        Bokeh walks a document's models whenever an HTML pane changes, and again when the
+        context ends (whatever changed); without a browser, a context that does nothing.
+        """
+        doc = self.document
+        if doc is None or doc.session_context is None:
+            return contextlib.nullcontext()
+        return doc.models.freeze()
 
     def settle(self) -> None:
         """Walk the session's document once, after it is sent, so that no update waits on it.
