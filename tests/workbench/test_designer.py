@@ -642,3 +642,58 @@ def test_moving_the_sweep_slider_redraws_the_loops_at_the_new_sweep():
     np.testing.assert_array_equal(shown_gains["T_yaw"], 20 * np.log10(expected["T"][2]))
     assert not np.array_equal(before, expected["disturbance"][0])
     assert "at sweep 22.5 deg" in page.response_view.d_fig.title.text and not page._sweeping
+
+
+def test_a_new_page_shows_the_warm_up_design_as_design_1():
+    """A page whose controls are the defaults opens with the server's warm-up design drawn.
+
+    The known answer is the same design made again (from the design cache) and its pole map
+    computed afresh: the page must show those certificates and poles, numbered design 1, and a
+    page with another setting must not be given the kept design.
+    """
+    from workbench.designer import model
+    from workbench.designer.app import DesignerPage
+
+    model.warm_up()
+    page = DesignerPage()
+    assert page.show_kept() and page.count == 1 and page.outcome.usable
+    again = model.run_design(model.Settings())
+    assert [(r["status"], r["gamma"]) for r in page.outcome.rows] == [
+        (r["status"], r["gamma"]) for r in again.rows
+    ]
+    np.testing.assert_array_equal(page.outcome.controller.pack(), again.controller.pack())
+    _, poles = model.pole_map(again.controller, again.settings.sweep_range_deg)
+    np.testing.assert_allclose(
+        np.sort(page.pole_view.data("plane")["re"]), np.sort(poles.real.ravel()), rtol=1e-12
+    )
+    assert "data-design='1'" in page.table.object and "answered" in page.status.object
+    for figure in (page.pole_view.top, page.response_view.d_fig, page.flight_view.a_fig):
+        assert figure.title.text.startswith("design 1: ")
+    other = DesignerPage()
+    other.gamma.value = "3.6"
+    assert not other.show_kept() and other.outcome is None and other.count == 0
+
+
+def test_a_fresh_design_is_handed_over_before_its_verification(monkeypatch):
+    """``run_design``'s ``on_designed`` gets the outcome's rows and schedule before verifying."""
+    import lpv.analysis.verify as verify_module
+    from workbench.designer import model
+
+    events = []
+    verify_design = verify_module.verify_design
+
+    def verify(*args, **kwargs):
+        events.append("verify")
+        return verify_design(*args, **kwargs)
+
+    monkeypatch.setattr(verify_module, "verify_design", verify)
+    outcome = model.run_design(
+        model.Settings(gamma="3.6", cache=False),
+        lambda rows, controller: events.append(("designed", rows, controller)),
+    )
+    assert outcome.usable and [e if e == "verify" else e[0] for e in events] == [
+        "designed",
+        "verify",
+    ]
+    assert events[0][1] == outcome.rows
+    np.testing.assert_array_equal(events[0][2].pack(), outcome.controller.pack())
