@@ -103,6 +103,7 @@ def test_the_parameter_header_holds_the_compiled_codes_offsets_and_values(contro
         "esoft": "ESOFT",
         "lti_gains": "LPV",
         "lti_systems": "LPV",
+        "lpv_of": "LPV",
     }[name]
     expected = {
         k: v
@@ -393,7 +394,7 @@ def test_the_exported_step_replays_the_python_controller(controllers, logged, na
         # the Python sums of the scheduled law go through BLAS: a last-bit difference of the
         # sums, on the scale of their terms (workbench.export_c.replay.scheduled_magnitudes)
         assert max(report.worst.values()) <= 1e-12, report
-        if name != "lti_systems":  # its systems' A x + B v go through BLAS as well
+        if name not in ("lti_systems", "lpv_of"):  # their systems' A x + B v go through BLAS too
             assert report.worst["dxc"] == 0.0 and report.worst.get("next_xc", 0.0) == 0.0, report
 
 

@@ -12,7 +12,7 @@ from safeio.manifest import MANIFEST
 from workbench import cli
 from workbench.export_c.build import find_compiler
 
-EXPORTED = "pd, esoft, ptadp, lpv_ref9, lqr, pdlf, lti_gains, lti_systems"
+EXPORTED = "pd, esoft, ptadp, lpv_ref9, lqr, pdlf, lti_gains, lti_systems, lpv_of"
 
 
 def one_error_line(capsys, argv) -> str:

@@ -103,6 +103,12 @@ def _dc_table(controller) -> list[tuple]:
     return [("dc", np.concatenate(values), labels, "the systems' maps A_j^-1 B_j of the init")]
 
 
+def _flown_dc_table(controller) -> list[tuple]:
+    """:func:`_dc_table` of the :class:`~lpv.controllers.lti_adapter.LtiSystems` that a controller
+    flies (``lpv_of``: its output-feedback design's point controllers)."""
+    return _dc_table(controller.flown)
+
+
 #: registry name -> its export, in the order of the registry
 EXPORTS = {
     "pd": ExportSpec(laws.PD, PD_PARAMS, None, PD_SIGNALS),
@@ -113,6 +119,7 @@ EXPORTS = {
     "pdlf": ExportSpec(laws.SCHEDULED, None, LPV_STATES, LPV_SIGNALS),
     "lti_gains": ExportSpec(laws.SCHEDULED, None, LPV_STATES, LPV_SIGNALS),
     "lti_systems": ExportSpec(laws.SYSTEMS, None, LPV_STATES, LPV_SIGNALS, tables=_dc_table),
+    "lpv_of": ExportSpec(laws.SYSTEMS, None, LPV_STATES, LPV_SIGNALS, tables=_flown_dc_table),
 }
 
 

@@ -295,9 +295,10 @@ MAGNITUDES = {
     "pdlf": scheduled_magnitudes,
     "lti_gains": scheduled_magnitudes,
     "lti_systems": systems_magnitudes,
+    "lpv_of": systems_magnitudes,   # it flies an lti_systems table (lpv.controllers.lpv_of)
 }
 #: registry name -> the magnitudes of the terms of its initial states
-INIT_MAGNITUDES = {"lti_systems": systems_init_magnitude}
+INIT_MAGNITUDES = {"lti_systems": systems_init_magnitude, "lpv_of": systems_init_magnitude}
 
 
 def replay(inputs: ReplayInputs, controller, compiled) -> ReplayReport:
