@@ -316,7 +316,8 @@ LAWS = {"fixed": "fixed:V", "uniform": "uniform:LO:HI", "normal": "normal:MEAN:S
         "bernoulli": "bernoulli:P", "choice": "choice:V1,V2,...[@P1,P2,...]"}
 
 
-#: most values of one swept parameter (a study's total size is bounded by study_definition.MAX_RUNS)
+#: most values of one swept parameter (a study's total size is bounded by
+#: analysis.study.definition.MAX_RUNS)
 MAX_GRID_POINTS = 10_000
 
 
