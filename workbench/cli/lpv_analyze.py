@@ -202,6 +202,7 @@ def analyze(args) -> dict:
     from lpv.analysis.rate_bounded import analyze_rate_bounded, check_on_grid
     from lpv.analysis.worst_trajectory import trajectory_lower_bound
     from lpv.gridded import constant_basis
+    from lpv.synthesis.regional import RegionalDesign
 
     _check_args(args)
     begin = time.perf_counter()
@@ -219,7 +220,7 @@ def analyze(args) -> dict:
     report["fine_grid"] = check_on_grid(result, fine).as_dict() if result.X and np.isfinite(
         result.gamma_certified or np.inf) else None
     report["trajectory_lower_bound"] = None if args.no_trajectory else trajectory_lower_bound(system).as_dict()
-    if controller is not None and args.controller == "lpv_ref9":
+    if isinstance(getattr(controller, "design", None), RegionalDesign):   # it switches by region
         report["switching"] = _switching(controller, nominal, args.rate_bound)
     times.update(compile_s=result.compile_time_s, solve_s=result.solve_time_s, build_s=result.build_time_s,
                  total_s=time.perf_counter() - begin)
