@@ -464,11 +464,15 @@ class SharedPool:
 
     def _dispatch(self) -> None:
         with self._lock:
+            ready = []
             while self._waiting and self._running < self.workers:
-                _, _, label, fn, args, future = heapq.heappop(self._waiting)
+                ready.append(heapq.heappop(self._waiting))
                 self._running += 1
-                task = self._pool.submit(_timed, fn, *args)
-                task.add_done_callback(partial(self._finished, label=label, future=future))
+        # handed out without the lock: a task that has already finished runs its callback
+        # (_finished, which takes the lock) at once, in this thread
+        for _, _, label, fn, args, future in ready:
+            task = self._pool.submit(_timed, fn, *args)
+            task.add_done_callback(partial(self._finished, label=label, future=future))
 
     def _finished(self, task, *, label: str, future) -> None:
         with self._lock:

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from analysis.backends import SharedPoolBackend, make_backend, parallel_map, shared_pool, stage
+from analysis.backends import (SharedPool, SharedPoolBackend, make_backend, parallel_map, shared_pool,
+                               stage)
 from analysis.study.schedule import Schedule
 from safeio.errors import ConfigError
 
@@ -194,3 +195,37 @@ def test_an_interrupted_stage_stops_the_others_at_their_next_task():
         with pytest.raises(KeyboardInterrupt):
             plan.run()
     assert 3 <= len(submitted) < 200
+
+
+class _FinishedAtOnce:
+    """An executor whose tasks have finished before ``submit`` returns: the race in which a
+    worker answers before the pool adds its callback, made certain."""
+
+    def submit(self, fn, *args):
+        from concurrent.futures import Future
+
+        done = Future()
+        done.set_result(fn(*args))
+        return done
+
+
+def test_a_task_finished_before_its_callback_is_added_does_not_hang_the_pool():
+    """The callback of a finished task runs at once in the thread that adds it; the pool must not
+    hold its lock then (it did, and a stage of the schedule waited for ever). Checked on the
+    pool's own code with an executor whose tasks are always finished first; on a deadlock the
+    processes are stopped without the pool's lock, so the test fails instead of hanging."""
+    pool = SharedPool(1)
+    real, pool._pool = pool._pool, _FinishedAtOnce()
+    results = []
+    worker = threading.Thread(target=lambda: results.extend(
+        f.result() for f in [pool.submit(_square, k) for k in range(5)]), daemon=True)
+    worker.start()
+    worker.join(30.0)
+    deadlocked = worker.is_alive()
+    pool._pool = real
+    if deadlocked:
+        real.shutdown(wait=True, cancel_futures=True)
+    else:
+        pool.close()
+    assert not deadlocked, "the pool deadlocked on its own lock"
+    assert results == [0, 1, 4, 9, 16]
