@@ -25,6 +25,8 @@ from nonlinear._offsets import FC_DELAY_STEPS, FC_DISCRETE, FC_SAMPLE_STEPS, FC_
 from nonlinear.plant import euler_rate_terms
 from nonlinear.reference import measure
 from nonlinear.simulator import read_sensors, simulate
+from workbench.export_c import laws
+from workbench.export_c.export import export_spec
 
 
 @dataclass
@@ -288,17 +290,28 @@ def systems_init_magnitude(pc, y0) -> np.ndarray:
     return np.concatenate(out)
 
 
-#: registry name -> the magnitudes of the terms of its sums (:func:`scheduled_magnitudes`)
-MAGNITUDES = {
-    "lqr": scheduled_magnitudes,
-    "lpv_ref9": scheduled_magnitudes,
-    "pdlf": scheduled_magnitudes,
-    "lti_gains": scheduled_magnitudes,
-    "lti_systems": systems_magnitudes,
-    "lpv_of": systems_magnitudes,   # it flies an lti_systems table (lpv.controllers.lpv_of)
-}
-#: registry name -> the magnitudes of the terms of its initial states
-INIT_MAGNITUDES = {"lti_systems": systems_init_magnitude, "lpv_of": systems_init_magnitude}
+def term_magnitudes(name: str):
+    """The magnitudes of the terms of the sums of the C law that controller ``name`` is exported
+    by, as ``(sums, initial states)``: :func:`scheduled_magnitudes` for the scheduled law,
+    :func:`systems_magnitudes` and :func:`systems_init_magnitude` for the systems' law, None where
+    the law's sums are the Python's operation for operation (compared on their values).
+
+    Parameters
+    ----------
+    name : str
+        A registered controller with a C export.
+
+    Returns
+    -------
+    tuple
+        ``(magnitudes(y, xc, pc) or None, init_magnitude(pc, y0) or None)``.
+    """
+    law = export_spec(name).law
+    if law is laws.SYSTEMS:
+        return systems_magnitudes, systems_init_magnitude
+    if law is laws.SCHEDULED:
+        return scheduled_magnitudes, None
+    return None, None
 
 
 def replay(inputs: ReplayInputs, controller, compiled) -> ReplayReport:
@@ -329,7 +342,7 @@ def replay(inputs: ReplayInputs, controller, compiled) -> ReplayReport:
     scale = {"u": np.zeros((n, 3)), "sig": np.zeros((n, controller.n_signals))}
     scale["dxc"] = np.zeros((n, controller.n_states))
     next_c = np.empty((n_next, controller.n_states))
-    magnitudes = MAGNITUDES.get(controller.name)
+    magnitudes, init_magnitude = term_magnitudes(controller.name)
     for j in range(n):
         t, y, xc = float(inputs.t[j]), inputs.y[j], np.ascontiguousarray(inputs.xc[j])
         u = python["u"][j] = controller.output(t, y, xc, pc, pn, python["sig"][j])
@@ -345,8 +358,8 @@ def replay(inputs: ReplayInputs, controller, compiled) -> ReplayReport:
     )
     pairs = {key: (c[key], python[key]) for key in python}
     pairs["init"] = (compiled.init(inputs.y0)[None, :], inputs.xc[:1])
-    if controller.name in INIT_MAGNITUDES:
-        scale["init"] = INIT_MAGNITUDES[controller.name](pc, inputs.y0)[None, :]
+    if init_magnitude is not None:
+        scale["init"] = init_magnitude(pc, inputs.y0)[None, :]
     if inputs.next_xc is not None:
         pairs["next_xc"] = (next_c, inputs.next_xc)
         # next = xc + T_s dxc: the terms of the update, on the scale of the terms of dxc
