@@ -62,13 +62,16 @@ class Factor:
 
     def __post_init__(self):
         if not self.reduced:
-            raise ConfigError(f"ablation.{self.name}.reduced",
-                              "needs at least one level that removes or reduces the factor",
-                              self.reduced)
+            raise ConfigError(
+                f"ablation.{self.name}.reduced",
+                "needs at least one level that removes or reduces the factor",
+                self.reduced,
+            )
         levels = self.levels
         if len(set(map(repr, levels))) != len(levels):
-            raise ConfigError(f"ablation.{self.name}",
-                              "levels (baseline, reduced, other) must differ", levels)
+            raise ConfigError(
+                f"ablation.{self.name}", "levels (baseline, reduced, other) must differ", levels
+            )
 
     @property
     def levels(self) -> tuple:
@@ -98,16 +101,26 @@ def _factor_row(f: Factor, responses: list, base_value: float, bound) -> dict:
     kinds = [f.kind(level) for level in f.levels]
     reduced = [(r, lv) for lv, r, k in zip(f.levels, responses, kinds) if k == "reduced"]
     removal_response, removal_level = min(reduced, key=lambda pair: pair[0])
-    worsening = [lv for lv, r, k in zip(f.levels, responses, kinds)
-                 if k != "baseline" and r > base_value]
-    return {"name": f.name, "unit": f.unit, "levels": list(f.levels), "kinds": kinds,
-            "responses": responses,
-            "removal_level": removal_level, "removal_response": removal_response,
-            "effect": _change(removal_response, base_value),
-            "relative_effect": (_change(removal_response, base_value) / abs(base_value)
-                                if base_value not in (0.0, math.inf) else math.inf),
-            "worsening_levels": worsening,
-            "meets_bound": None if bound is None else bool(removal_response <= bound)}
+    worsening = [
+        lv for lv, r, k in zip(f.levels, responses, kinds) if k != "baseline" and r > base_value
+    ]
+    return {
+        "name": f.name,
+        "unit": f.unit,
+        "levels": list(f.levels),
+        "kinds": kinds,
+        "responses": responses,
+        "removal_level": removal_level,
+        "removal_response": removal_response,
+        "effect": _change(removal_response, base_value),
+        "relative_effect": (
+            _change(removal_response, base_value) / abs(base_value)
+            if base_value not in (0.0, math.inf)
+            else math.inf
+        ),
+        "worsening_levels": worsening,
+        "meets_bound": None if bound is None else bool(removal_response <= bound),
+    }
 
 
 def _interaction_rows(pairs, values, rows_by_name, base_value, bound) -> list[dict]:
@@ -116,10 +129,15 @@ def _interaction_rows(pairs, values, rows_by_name, base_value, bound) -> list[di
         ra, rb = rows_by_name[a]["removal_response"], rows_by_name[b]["removal_response"]
         finite = all(math.isfinite(v) for v in (both, ra, rb, base_value))
         levels = [rows_by_name[a]["removal_level"], rows_by_name[b]["removal_level"]]
-        out.append({"factors": [a, b], "levels": levels,
-                    "responses": {"baseline": base_value, a: ra, b: rb, "both": both},
-                    "interaction": both - ra - rb + base_value if finite else math.inf,
-                    "meets_bound": None if bound is None else bool(both <= bound)})
+        out.append(
+            {
+                "factors": [a, b],
+                "levels": levels,
+                "responses": {"baseline": base_value, a: ra, b: rb, "both": both},
+                "interaction": both - ra - rb + base_value if finite else math.inf,
+                "meets_bound": None if bound is None else bool(both <= bound),
+            }
+        )
     return out
 
 
@@ -137,8 +155,9 @@ def _cause(rows: list, interactions: list, bound) -> tuple[str, list | None]:
     return NO_SINGLE_FACTOR, None
 
 
-def ablation(response, factors, bound: float | None = None, workers: int | None = None,
-             top: int = 3) -> dict:
+def ablation(
+    response, factors, bound: float | None = None, workers: int | None = None, top: int = 3
+) -> dict:
     """Ablation by removal of ``response`` over ``factors``, with 2x2 interactions of the top ones.
 
     Parameters
@@ -190,13 +209,21 @@ def ablation(response, factors, bound: float | None = None, workers: int | None 
     by_name = {r["name"]: r for r in rows}
     leaders = [r["name"] for r in rows if r["effect"] <= 0.0][:top]
     pairs = list(combinations(leaders, 2))
-    joint = [{**base, a: by_name[a]["removal_level"], b: by_name[b]["removal_level"]}
-             for a, b in pairs]
+    joint = [
+        {**base, a: by_name[a]["removal_level"], b: by_name[b]["removal_level"]} for a, b in pairs
+    ]
     both = parallel_map(partial(_evaluate, response=response), joint, workers) if pairs else []
     interactions = _interaction_rows(pairs, both, by_name, base_value, bound)
     cause, joint = _cause(rows, interactions, bound)
-    return {"baseline": base, "baseline_response": base_value, "bound": bound, "factors": rows,
-            "interactions": interactions, "cause": cause, "joint_cause": joint}
+    return {
+        "baseline": base,
+        "baseline_response": base_value,
+        "bound": bound,
+        "factors": rows,
+        "interactions": interactions,
+        "cause": cause,
+        "joint_cause": joint,
+    }
 
 
 # --- claim C2 ------------------------------------------------------------------------------------
@@ -220,8 +247,10 @@ def c2_factors() -> list[Factor]:
     list of Factor
         External disturbance, morphing moment, RK4 step, exact sign, adaptation gain, ADP term.
     """
-    return [Factor(name, base, reduced, other, unit)
-            for name, (base, reduced, other, unit) in C2_FACTORS.items()]
+    return [
+        Factor(name, base, reduced, other, unit)
+        for name, (base, reduced, other, unit) in C2_FACTORS.items()
+    ]
 
 
 def c2_setting(setting: dict, scenario, params: dict):
@@ -247,9 +276,13 @@ def c2_setting(setting: dict, scenario, params: dict):
     params = dict(params)
     vehicle = scenario.vehicle
     external, morphing = float(setting["external_disturbance"]), float(setting["morphing_moment"])
-    sc = scenario.replace(dt_s=float(setting["dt"]),
-                          vehicle={"d_amplitude": tuple(external * a for a in vehicle.d_amplitude),
-                                   "K_us": morphing * vehicle.K_us})
+    sc = scenario.replace(
+        dt_s=float(setting["dt"]),
+        vehicle={
+            "d_amplitude": tuple(external * a for a in vehicle.d_amplitude),
+            "K_us": morphing * vehicle.K_us,
+        },
+    )
     width = float(setting["exact_sign"])
     if width > 0.0:
         params.update(switching="boundary_layer", boundary_width=width)
@@ -290,8 +323,9 @@ def c2_response(setting: dict, scenario, params: dict) -> float | None:
     return max(channels[c]["steady_accuracy_deg"] for c in CHANNELS)
 
 
-def c2_ablation(scenario, params: dict, bound_deg: float = 0.01,
-                workers: int | None = None) -> dict:
+def c2_ablation(
+    scenario, params: dict, bound_deg: float = 0.01, workers: int | None = None
+) -> dict:
     """The C2 ablation on ``scenario`` with PT-ADP ``params`` (which must hold its ``c``).
 
     Parameters
@@ -312,6 +346,8 @@ def c2_ablation(scenario, params: dict, bound_deg: float = 0.01,
         the effects of removal [deg], the interactions and the cause.
     """
     if "c" not in params:
-        raise ConfigError("params.c", "the C2 ablation scales PT-ADP's adaptation gains c: give them", params)
+        raise ConfigError(
+            "params.c", "the C2 ablation scales PT-ADP's adaptation gains c: give them", params
+        )
     response = partial(c2_response, scenario=scenario, params=params)
     return ablation(response, c2_factors(), bound_deg, workers)

@@ -64,7 +64,9 @@ def default_workers() -> int:
 WORKERS_PER_CORE = 4
 #: seconds to wait for a Dask scheduler to answer
 SCHEDULER_TIMEOUT_S = 20.0
-_ADDRESS = re.compile(r"^(tcp|tls)://(?P<host>\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):(?P<port>\d{1,5})$")
+_ADDRESS = re.compile(
+    r"^(tcp|tls)://(?P<host>\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):(?P<port>\d{1,5})$"
+)
 
 
 def _workers(workers) -> int:
@@ -73,8 +75,12 @@ def _workers(workers) -> int:
     cores = default_workers()
     limit = WORKERS_PER_CORE * cores
     if not isinstance(workers, int) or isinstance(workers, bool) or not 1 <= workers <= limit:
-        raise ConfigError("workers", f"must be an integer in [1, {limit}] ({WORKERS_PER_CORE} x the {cores} cores "
-                                     "of this machine)", workers)
+        raise ConfigError(
+            "workers",
+            f"must be an integer in [1, {limit}] ({WORKERS_PER_CORE} x the {cores} cores "
+            "of this machine)",
+            workers,
+        )
     return workers
 
 
@@ -99,8 +105,11 @@ def check_scheduler(address) -> str:
     """
     match = _ADDRESS.match(address) if isinstance(address, str) else None
     if match is None or not 1 <= int(match["port"]) <= 65535:
-        raise ConfigError("scheduler", "must be a Dask scheduler address tcp://HOST:PORT (or tls://HOST:PORT), "
-                                       "port 1-65535", address)
+        raise ConfigError(
+            "scheduler",
+            "must be a Dask scheduler address tcp://HOST:PORT (or tls://HOST:PORT), port 1-65535",
+            address,
+        )
     return address
 
 
@@ -144,7 +153,7 @@ class _FutureBackend:
                 future.cancel()
 
 
-_PR_SET_PDEATHSIG = 1   # prctl option (linux/prctl.h)
+_PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h)
 
 
 def _worker_start(parent_pid: int) -> None:
@@ -154,9 +163,8 @@ def _worker_start(parent_pid: int) -> None:
     if sys.platform.startswith("linux"):
         libc = ctypes.CDLL(None, use_errno=True)
         libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
-    if os.getppid() != parent_pid:   # the parent died before the request took effect
+    if os.getppid() != parent_pid:  # the parent died before the request took effect
         os._exit(1)
-
 
 
 class ProcessBackend(_FutureBackend):
@@ -178,9 +186,15 @@ class ProcessBackend(_FutureBackend):
 
     def _start(self, tasks: int) -> None:
         """The pool, of no more processes than there are tasks."""
-        context = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-        self._pool = ProcessPoolExecutor(max_workers=max(1, min(self.workers, tasks)), mp_context=context,
-                                         initializer=_worker_start, initargs=(os.getpid(),))
+        context = multiprocessing.get_context(
+            "fork" if sys.platform.startswith("linux") else "spawn"
+        )
+        self._pool = ProcessPoolExecutor(
+            max_workers=max(1, min(self.workers, tasks)),
+            mp_context=context,
+            initializer=_worker_start,
+            initargs=(os.getpid(),),
+        )
 
     def __exit__(self, *exc):
         for future in self._pending:
@@ -229,6 +243,7 @@ class DaskBackend(_FutureBackend):
 
     def __enter__(self):
         import distributed
+
         if isinstance(self._scheduler, distributed.Client):
             self._client = self._scheduler
         elif self._scheduler is None:
@@ -256,21 +271,34 @@ class DaskBackend(_FutureBackend):
         study with one :class:`~safeio.errors.ConfigError` on ``scheduler``.
         """
         import distributed
+
         expected = _code_identity()
         try:
             study_on_cluster = self._client.scatter(study, broadcast=True)
-            self._pending = [self._client.submit(_same_code_then, expected, fn, study_on_cluster, chunk,
-                                                 pure=False) for chunk in chunks]
+            self._pending = [
+                self._client.submit(
+                    _same_code_then, expected, fn, study_on_cluster, chunk, pure=False
+                )
+                for chunk in chunks
+            ]
             for future in distributed.as_completed(list(self._pending)):
                 self._pending.remove(future)
                 yield future.result()
         except WorkbenchError:
             raise
-        except (distributed.client.FutureCancelledError, distributed.scheduler.KilledWorker,
-                distributed.comm.CommClosedError, OSError, TimeoutError) as exc:
-            raise ConfigError("scheduler", "the cluster stopped running the study (a worker died or the "
-                                           f"scheduler dropped its tasks): {type(exc).__name__}: "
-                                           f"{_first_line(exc)}") from None
+        except (
+            distributed.client.FutureCancelledError,
+            distributed.scheduler.KilledWorker,
+            distributed.comm.CommClosedError,
+            OSError,
+            TimeoutError,
+        ) as exc:
+            raise ConfigError(
+                "scheduler",
+                "the cluster stopped running the study (a worker died or the "
+                f"scheduler dropped its tasks): {type(exc).__name__}: "
+                f"{_first_line(exc)}",
+            ) from None
 
 
 def _code_identity() -> dict:
@@ -284,10 +312,13 @@ def _same_code_then(expected: dict, fn, study, chunk):
     """``fn(study, chunk)`` on a worker whose code is ``expected``; a ConfigError otherwise."""
     here = _code_identity()
     if here != expected:
-        raise ConfigError("scheduler", f"a worker runs other code (version {here['version']}, sources "
-                                       f"{here['sources']}) than this process (version {expected['version']}, "
-                                       f"sources {expected['sources']}): start the workers from the same "
-                                       "installation of the workbench")
+        raise ConfigError(
+            "scheduler",
+            f"a worker runs other code (version {here['version']}, sources "
+            f"{here['sources']}) than this process (version {expected['version']}, "
+            f"sources {expected['sources']}): start the workers from the same "
+            "installation of the workbench",
+        )
     return fn(study, chunk)
 
 
@@ -311,8 +342,9 @@ def _local_client(workers: int):
         return entry[1]
     if not _LOCAL_CLUSTERS:
         atexit.register(close_local_clusters)
-    cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
+    cluster = distributed.LocalCluster(
+        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+    )
     _LOCAL_CLUSTERS[workers] = (cluster, distributed.Client(cluster))
     return _LOCAL_CLUSTERS[workers][1]
 
@@ -427,9 +459,15 @@ class SharedPool:
         self._running = 0
         self._counter = 0
         self._stopped = False
-        context = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context,
-                                         initializer=_worker_start, initargs=(os.getpid(),))
+        context = multiprocessing.get_context(
+            "fork" if sys.platform.startswith("linux") else "spawn"
+        )
+        self._pool = ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=context,
+            initializer=_worker_start,
+            initargs=(os.getpid(),),
+        )
         # start every worker now (a forking pool starts them all at its first task), before
         # any thread of this process is started by its user
         self._pool.submit(os.getpid).result()
@@ -510,7 +548,7 @@ def _timed(fn, *args):
     return value, time.process_time() - start
 
 
-_ACTIVE: list = []   # the active SharedPool, at most one
+_ACTIVE: list = []  # the active SharedPool, at most one
 _THREAD = threading.local()
 
 

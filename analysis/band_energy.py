@@ -30,8 +30,9 @@ from safeio.errors import ConfigError
 CUT_RAD_S = 20.0
 
 
-def band_energy(t, x, cut_rad_s: float = CUT_RAD_S,
-                window: tuple[float, float] | None = None) -> dict:
+def band_energy(
+    t, x, cut_rad_s: float = CUT_RAD_S, window: tuple[float, float] | None = None
+) -> dict:
     """``integral x^2 dt`` over ``window`` split below and at/above ``cut_rad_s`` (module
     docstring).
 
@@ -63,8 +64,9 @@ def band_energy(t, x, cut_rad_s: float = CUT_RAD_S,
     t = np.asarray(t, dtype=float).ravel()
     x = np.asarray(x, dtype=float).ravel()
     if t.size != x.size or t.size < 2:
-        raise ConfigError("x", f"must have as many samples as t, at least 2 (got {x.size} and "
-                               f"{t.size})")
+        raise ConfigError(
+            "x", f"must have as many samples as t, at least 2 (got {x.size} and {t.size})"
+        )
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(x))):
         raise ConfigError("x", "must be finite (a NaN or an infinity in the signal or the times)")
     dt = (t[-1] - t[0]) / (t.size - 1)
@@ -83,11 +85,17 @@ def band_energy(t, x, cut_rad_s: float = CUT_RAD_S,
             raise ConfigError("window", "must hold at least 2 samples of the record [s]", window)
     coefficients = dct(x, type=2, norm="ortho")
     omega = math.pi * np.arange(x.size) / (x.size * dt)
-    squares = coefficients ** 2 * dt
+    squares = coefficients**2 * dt
     high = float(np.sum(squares[omega >= cut_rad_s]))
     total = float(np.sum(x * x) * dt)
-    return {"low": total - high, "high": high, "total": total, "samples": int(x.size),
-            "start_s": float(t[0]), "end_s": float(t[-1])}
+    return {
+        "low": total - high,
+        "high": high,
+        "total": total,
+        "samples": int(x.size),
+        "start_s": float(t[0]),
+        "end_s": float(t[-1]),
+    }
 
 
 def located_energy(result, split_s: float, cut_rad_s: float = CUT_RAD_S) -> dict:
@@ -134,8 +142,13 @@ def _located_point(job, scenario, split_s, cut_rad_s):
     return located_energy(outcome.result, split_s, cut_rad_s) if outcome.ok else None
 
 
-def located_runs(scenario, members: dict, split_s: float, cut_rad_s: float = CUT_RAD_S,
-                 workers: int | None = None) -> dict:
+def located_runs(
+    scenario,
+    members: dict,
+    split_s: float,
+    cut_rad_s: float = CUT_RAD_S,
+    workers: int | None = None,
+) -> dict:
     """Each member flown on ``scenario`` with a log, its produced moments' :func:`located_energy`.
 
     Parameters
@@ -160,5 +173,8 @@ def located_runs(scenario, members: dict, split_s: float, cut_rad_s: float = CUT
     jobs = [(label, method, params) for label, (method, params) in members.items()]
     point = partial(_located_point, scenario=scenario, split_s=split_s, cut_rad_s=cut_rad_s)
     found = parallel_map(point, jobs, workers)
-    return {"split_s": float(split_s), "cut_rad_s": float(cut_rad_s),
-            "members": {label: row for (label, _, _), row in zip(jobs, found)}}
+    return {
+        "split_s": float(split_s),
+        "cut_rad_s": float(cut_rad_s),
+        "members": {label: row for (label, _, _), row in zip(jobs, found)},
+    }

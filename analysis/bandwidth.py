@@ -70,8 +70,10 @@ from safeio.description import Spec, entries
 from safeio.errors import ConfigError
 
 #: what the measurement's ``S`` and ``T`` are (written into every measurement)
-SENSITIVITY = ("moment-input sensitivity: loop broken at the rigid body's moment input, after the actuators "
-               "(not the command-input S_command of lpv.analysis.loops, broken at the moment command)")
+SENSITIVITY = (
+    "moment-input sensitivity: loop broken at the rigid body's moment input, after the actuators "
+    "(not the command-input S_command of lpv.analysis.loops, broken at the moment command)"
+)
 #: smallest limit-cycle amplitude in a fit's residual, relative to the injected amplitude [-]
 LIMIT_CYCLE_FLOOR = 0.2
 _AXES = "xyz"
@@ -94,33 +96,60 @@ class BandwidthSpec(Spec):
 
     prefix: ClassVar[str] = "bandwidth"
 
-    sweep_deg: float = Field(15.0, ge=SWEEP_LIMITS_DEG[0], le=SWEEP_LIMITS_DEG[1],
-                             description="frozen sweep [deg]")
-    amplitudes_Nm: tuple[_Amplitude, ...] = Field((5.0, 20.0),
-                                                  description="amplitudes of the injected moment [N m]")
-    frequency_min_rad_s: float = Field(5.0, gt=0.0, le=1e4, description="lowest roll line of the grid "
-                                       "(pitch and yaw lines a third and two thirds of a step higher) "
-                                       "[rad/s]")
-    frequency_max_rad_s: float = Field(500.0, gt=0.0, le=1e4,
-                                       description="highest roll line of the grid [rad/s]")
-    points: int = Field(12, ge=3, le=60, description="grid points per channel (runs per amplitude) [-]")
-    settle_s: float = Field(3.0, ge=0.0, le=60.0,
-                            description="transient discarded at the start of each run [s]")
-    periods: int = Field(10, ge=10, le=1000,
-                         description="fewest whole periods of a run's lowest line fitted [-]")
-    min_window_s: float = Field(4.0, ge=0.0, le=600.0, description="shortest fitted window (whole "
-                                "periods are added until it is reached) [s]")
+    sweep_deg: float = Field(
+        15.0, ge=SWEEP_LIMITS_DEG[0], le=SWEEP_LIMITS_DEG[1], description="frozen sweep [deg]"
+    )
+    amplitudes_Nm: tuple[_Amplitude, ...] = Field(
+        (5.0, 20.0), description="amplitudes of the injected moment [N m]"
+    )
+    frequency_min_rad_s: float = Field(
+        5.0,
+        gt=0.0,
+        le=1e4,
+        description="lowest roll line of the grid "
+        "(pitch and yaw lines a third and two thirds of a step higher) "
+        "[rad/s]",
+    )
+    frequency_max_rad_s: float = Field(
+        500.0, gt=0.0, le=1e4, description="highest roll line of the grid [rad/s]"
+    )
+    points: int = Field(
+        12, ge=3, le=60, description="grid points per channel (runs per amplitude) [-]"
+    )
+    settle_s: float = Field(
+        3.0, ge=0.0, le=60.0, description="transient discarded at the start of each run [s]"
+    )
+    periods: int = Field(
+        10, ge=10, le=1000, description="fewest whole periods of a run's lowest line fitted [-]"
+    )
+    min_window_s: float = Field(
+        4.0,
+        ge=0.0,
+        le=600.0,
+        description="shortest fitted window (whole periods are added until it is reached) [s]",
+    )
     dt_s: float = Field(1e-3, gt=0.0, le=0.01, description="RK4 step [s]")
     attitude_deg: entries(3, ge=-180.0, le=180.0) = Field(
-        (0.0, 10.15, 0.0), description="operating attitude and constant command [deg]")
-    snr_min: float = Field(SNR_MIN, gt=0.0, le=1e6, description="signal-to-noise ratio below which a "
-                           "point is not measurable [-]")
-    flight_computer: FlightComputer = Field(default_factory=FlightComputer, description="the computer "
-                                            "that runs the controller in every run (default the "
-                                            "idealised one) [-]")
-    surface_rate_limit_deg_s: float = Field(math.inf, ge=1.0, allow_inf_nan=True,
-                                            description="surface rate limit of the plant (inf: none) "
-                                                        "[deg/s]")
+        (0.0, 10.15, 0.0), description="operating attitude and constant command [deg]"
+    )
+    snr_min: float = Field(
+        SNR_MIN,
+        gt=0.0,
+        le=1e6,
+        description="signal-to-noise ratio below which a point is not measurable [-]",
+    )
+    flight_computer: FlightComputer = Field(
+        default_factory=FlightComputer,
+        description="the computer "
+        "that runs the controller in every run (default the "
+        "idealised one) [-]",
+    )
+    surface_rate_limit_deg_s: float = Field(
+        math.inf,
+        ge=1.0,
+        allow_inf_nan=True,
+        description="surface rate limit of the plant (inf: none) [deg/s]",
+    )
 
     @field_validator("amplitudes_Nm", mode="before")
     @classmethod
@@ -135,18 +164,24 @@ class BandwidthSpec(Spec):
     def _grid_within_the_sampling(self):
         lo, hi = self.frequency_min_rad_s, self.frequency_max_rad_s
         if not lo < hi:
-            raise ValueError(f"frequency_min_rad_s: must be below frequency_max_rad_s = {hi:g} rad/s")
+            raise ValueError(
+                f"frequency_min_rad_s: must be below frequency_max_rad_s = {hi:g} rad/s"
+            )
         if hi * 2.0 * self.dt_s > 1.0:
-            raise ValueError(f"frequency_max_rad_s: must be at most 1 / (2 dt) = {0.5 / self.dt_s:g} "
-                             "rad/s (at least 2 pi samples per period)")
+            raise ValueError(
+                f"frequency_max_rad_s: must be at most 1 / (2 dt) = {0.5 / self.dt_s:g} "
+                "rad/s (at least 2 pi samples per period)"
+            )
         try:
             steps = self.flight_computer.sample_steps(self.dt_s)
         except ConfigError as err:
             raise ValueError(f"flight_computer.sample_time_s: {err.message}") from None
         if hi * 2.0 * steps * self.dt_s > math.pi:
-            raise ValueError(f"frequency_max_rad_s: must be at most pi / (2 T_s) = "
-                             f"{math.pi / (2 * steps * self.dt_s):g} rad/s (half the flight "
-                             "computer's Nyquist frequency)")
+            raise ValueError(
+                f"frequency_max_rad_s: must be at most pi / (2 T_s) = "
+                f"{math.pi / (2 * steps * self.dt_s):g} rad/s (half the flight "
+                "computer's Nyquist frequency)"
+            )
         return self
 
     def grid(self) -> np.ndarray:
@@ -172,20 +207,32 @@ class BandwidthSpec(Spec):
         """
         from nonlinear.scenario import REALISTIC_SURFACE_RATE_LIMIT_DEG_S, realistic_flight_computer
 
-        return self.replace(flight_computer=realistic_flight_computer(),
-                            surface_rate_limit_deg_s=REALISTIC_SURFACE_RATE_LIMIT_DEG_S)
+        return self.replace(
+            flight_computer=realistic_flight_computer(),
+            surface_rate_limit_deg_s=REALISTIC_SURFACE_RATE_LIMIT_DEG_S,
+        )
 
     def as_dict(self) -> dict:
         """Plain JSON values of every field (an unlimited surface rate as None)."""
-        return {"sweep_deg": self.sweep_deg, "amplitudes_Nm": list(self.amplitudes_Nm),
-                "frequency_min_rad_s": self.frequency_min_rad_s, "frequency_max_rad_s": self.frequency_max_rad_s,
-                "points": self.points, "settle_s": self.settle_s, "periods": self.periods,
-                "min_window_s": self.min_window_s, "dt_s": self.dt_s,
-                "attitude_deg": list(self.attitude_deg), "snr_min": self.snr_min,
-                "flight_computer": self.flight_computer.model_dump(mode="json"),
-                "surface_rate_limit_deg_s": (self.surface_rate_limit_deg_s if math.isfinite(self.surface_rate_limit_deg_s)
-                                             else None)}
-
+        return {
+            "sweep_deg": self.sweep_deg,
+            "amplitudes_Nm": list(self.amplitudes_Nm),
+            "frequency_min_rad_s": self.frequency_min_rad_s,
+            "frequency_max_rad_s": self.frequency_max_rad_s,
+            "points": self.points,
+            "settle_s": self.settle_s,
+            "periods": self.periods,
+            "min_window_s": self.min_window_s,
+            "dt_s": self.dt_s,
+            "attitude_deg": list(self.attitude_deg),
+            "snr_min": self.snr_min,
+            "flight_computer": self.flight_computer.model_dump(mode="json"),
+            "surface_rate_limit_deg_s": (
+                self.surface_rate_limit_deg_s
+                if math.isfinite(self.surface_rate_limit_deg_s)
+                else None
+            ),
+        }
 
 
 def excitation_run(controller, nominal, spec: BandwidthSpec, amplitude: float, index: int) -> dict:
@@ -219,12 +266,28 @@ def excitation_run(controller, nominal, spec: BandwidthSpec, amplitude: float, i
     freqs = spec.grid()[:, index]
     window = spec.window_s(float(freqs.min()))
     duration = spec.settle_s + window
-    plant = nominal.replace(disturbance=True, d_amplitude=(amplitude,) * 3, d_freq=tuple(float(w) for w in freqs),
-                            d_phase=(0.0, 0.0, 0.0), K_us=0.0, surface_rate_limit_deg_s=spec.surface_rate_limit_deg_s)
-    reference = Reference(attitude_deg=spec.attitude_deg, sweep_start_deg=spec.sweep_deg, sweep_end_deg=spec.sweep_deg)
-    scenario = Scenario(name="bandwidth", duration_s=duration, dt_s=spec.dt_s, vehicle=plant, mismatch=Mismatch(),
-                        reference=reference, initial_attitude_deg=spec.attitude_deg,
-                        initial_sweep_deg=spec.sweep_deg, flight_computer=spec.flight_computer)
+    plant = nominal.replace(
+        disturbance=True,
+        d_amplitude=(amplitude,) * 3,
+        d_freq=tuple(float(w) for w in freqs),
+        d_phase=(0.0, 0.0, 0.0),
+        K_us=0.0,
+        surface_rate_limit_deg_s=spec.surface_rate_limit_deg_s,
+    )
+    reference = Reference(
+        attitude_deg=spec.attitude_deg, sweep_start_deg=spec.sweep_deg, sweep_end_deg=spec.sweep_deg
+    )
+    scenario = Scenario(
+        name="bandwidth",
+        duration_s=duration,
+        dt_s=spec.dt_s,
+        vehicle=plant,
+        mismatch=Mismatch(),
+        reference=reference,
+        initial_attitude_deg=spec.attitude_deg,
+        initial_sweep_deg=spec.sweep_deg,
+        flight_computer=spec.flight_computer,
+    )
     outcome = simulate_quietly(scenario, controller)
     if not outcome.ok:
         return {"status": "diverged", "message": outcome.message}
@@ -232,7 +295,9 @@ def excitation_run(controller, nominal, spec: BandwidthSpec, amplitude: float, i
     keep = result.t >= duration - window - 0.5 * spec.dt_s
     t = result.t[keep]
     X = regressors(t, freqs)
-    signals = np.column_stack([result[f"{name}_{axis}"][keep] for name in ("Mg", "d") for axis in _AXES])
+    signals = np.column_stack(
+        [result[f"{name}_{axis}"][keep] for name in ("Mg", "d") for axis in _AXES]
+    )
     coef = least_squares(X, signals)
     channels = []
     for i, axis in enumerate(_AXES):
@@ -240,12 +305,22 @@ def excitation_run(controller, nominal, spec: BandwidthSpec, amplitude: float, i
         M, d = complex_amplitudes(coef_m, 3)[i], complex_amplitudes(coef[:, 3 + i], 3)[i]
         residual = moment - X @ coef_m
         noise = line_noise(t, residual, float(freqs[i]), freqs, window)
-        cycle = detect_limit_cycle(t, residual, highpass_hz=FORCED_BAND_HZ,
-                                   amplitude_floor=LIMIT_CYCLE_FLOOR * amplitude)
-        channels.append({"frequency_rad_s": float(freqs[i]), "G": complex(M / d), "noise_rel": noise / abs(d),
-                         "saturated": bool(np.any(result[f"sat_{'aer'[i]}"][keep] > 0)),   # rate limit included
-                         "limit_cycle": None if cycle is None else {"frequency_hz": cycle.frequency_hz,
-                                                                    "amplitude_Nm": cycle.amplitude}})
+        cycle = detect_limit_cycle(
+            t, residual, highpass_hz=FORCED_BAND_HZ, amplitude_floor=LIMIT_CYCLE_FLOOR * amplitude
+        )
+        channels.append(
+            {
+                "frequency_rad_s": float(freqs[i]),
+                "G": complex(M / d),
+                "noise_rel": noise / abs(d),
+                "saturated": bool(
+                    np.any(result[f"sat_{'aer'[i]}"][keep] > 0)
+                ),  # rate limit included
+                "limit_cycle": None
+                if cycle is None
+                else {"frequency_hz": cycle.frequency_hz, "amplitude_Nm": cycle.amplitude},
+            }
+        )
     return {"status": "ok", "channels": channels}
 
 
@@ -254,8 +329,9 @@ def _job(item, name, params, nominal, spec):
     return excitation_run(cached_controller(name, nominal, params), nominal, spec, amplitude, index)
 
 
-def measure_bandwidth(name: str, nominal, spec: BandwidthSpec, params: dict | None = None,
-                      workers: int | None = None) -> dict:
+def measure_bandwidth(
+    name: str, nominal, spec: BandwidthSpec, params: dict | None = None, workers: int | None = None
+) -> dict:
     """Moment-input S_i, T_i, omega_B and omega_BT of controller ``name`` at one frozen sweep, per
     amplitude.
 
@@ -287,15 +363,21 @@ def measure_bandwidth(name: str, nominal, spec: BandwidthSpec, params: dict | No
     # this process, and inherited by the forked workers
     last = job(jobs[-1])
     runs = parallel_map(job, jobs[:-1], workers) + [last]
-    out = {"controller": name, "spec": spec.as_dict(), "actuator_bandwidth_rad_s": 2 * math.pi * nominal.actuator_freq_hz,
-           "sensitivity": SENSITIVITY, "status": "ok", "amplitudes": []}
+    out = {
+        "controller": name,
+        "spec": spec.as_dict(),
+        "actuator_bandwidth_rad_s": 2 * math.pi * nominal.actuator_freq_hz,
+        "sensitivity": SENSITIVITY,
+        "status": "ok",
+        "amplitudes": [],
+    }
     failed = [r for r in runs if r["status"] != "ok"]
     if failed:
         out.update(status="diverged", message=failed[0]["message"])
         return out
     grid = spec.grid()
     for a_index, amplitude in enumerate(spec.amplitudes_Nm):
-        block = runs[a_index * spec.points:(a_index + 1) * spec.points]
+        block = runs[a_index * spec.points : (a_index + 1) * spec.points]
         channels = {}
         for i, ch in enumerate(CHANNELS):
             G = np.array([r["channels"][i]["G"] for r in block])
@@ -332,17 +414,22 @@ def linear_reference(nominal, controller, spec: BandwidthSpec) -> dict:
 
     grid = spec.grid()
     delay = spec.flight_computer.delay_s
-    S, T = moment_input_sensitivities(nominal, controller, spec.sweep_deg, grid, attitude_deg=spec.attitude_deg,
-                                      delay_s=delay)
+    S, T = moment_input_sensitivities(
+        nominal, controller, spec.sweep_deg, grid, attitude_deg=spec.attitude_deg, delay_s=delay
+    )
     fine = np.geomspace(0.1 * spec.frequency_min_rad_s, 10.0 * spec.frequency_max_rad_s, 4000)
-    Sf, Tf = moment_input_sensitivities(nominal, controller, spec.sweep_deg, fine, attitude_deg=spec.attitude_deg,
-                                        delay_s=delay)
+    Sf, Tf = moment_input_sensitivities(
+        nominal, controller, spec.sweep_deg, fine, attitude_deg=spec.attitude_deg, delay_s=delay
+    )
     everywhere = [True] * fine.size
     out = {}
     for i, ch in enumerate(CHANNELS):
-        out[ch] = {"S_gain": np.abs(S[i]).tolist(), "T_gain": np.abs(T[i]).tolist(),
-                   "omega_B_rad_s": first_upward_crossing(fine, np.abs(Sf[i]), everywhere)[0],
-                   "omega_BT_rad_s": last_downward_crossing(fine, np.abs(Tf[i]), everywhere)[0]}
+        out[ch] = {
+            "S_gain": np.abs(S[i]).tolist(),
+            "T_gain": np.abs(T[i]).tolist(),
+            "omega_B_rad_s": first_upward_crossing(fine, np.abs(Sf[i]), everywhere)[0],
+            "omega_BT_rad_s": last_downward_crossing(fine, np.abs(Tf[i]), everywhere)[0],
+        }
     return out
 
 
@@ -377,8 +464,11 @@ def grid_from_linear(spec: BandwidthSpec, reference: dict) -> BandwidthSpec:
     step = math.log(spec.frequency_max_rad_s / spec.frequency_min_rad_s) / (spec.points - 1)
     # channel i's lines sit i/3 of a step above the roll line: each channel's lowest line must
     # reach its own estimate
-    starts = [LINEAR_START_FACTOR * reference[ch]["omega_B_rad_s"] * math.exp(-step * i / 3.0)
-              for i, ch in enumerate(CHANNELS) if reference.get(ch, {}).get("omega_B_rad_s")]
+    starts = [
+        LINEAR_START_FACTOR * reference[ch]["omega_B_rad_s"] * math.exp(-step * i / 3.0)
+        for i, ch in enumerate(CHANNELS)
+        if reference.get(ch, {}).get("omega_B_rad_s")
+    ]
     if not starts or min(starts) >= spec.frequency_min_rad_s:
         return spec
     start = min(starts)
@@ -386,8 +476,10 @@ def grid_from_linear(spec: BandwidthSpec, reference: dict) -> BandwidthSpec:
     added = min(steps, 60 - spec.points)
     if added <= 0:
         return spec
-    return spec.replace(frequency_min_rad_s=spec.frequency_min_rad_s * math.exp(-added * step),
-                        points=spec.points + added)
+    return spec.replace(
+        frequency_min_rad_s=spec.frequency_min_rad_s * math.exp(-added * step),
+        points=spec.points + added,
+    )
 
 
 def validation(measured: dict, reference: dict) -> dict:
@@ -416,10 +508,17 @@ def validation(measured: dict, reference: dict) -> dict:
         channels = {}
         for ch, m in block["channels"].items():
             ref = reference[ch]
-            errors = [abs(g - r) / r for key in ("S", "T") for g, r in zip(m[key]["gain"], ref[f"{key}_gain"])
-                      if g is not None]
-            channels[ch] = {"max_gain_error": max(errors) if errors else None, "points": len(errors),
-                            "omega_B_error": rel(m["omega_B_rad_s"], ref["omega_B_rad_s"]),
-                            "omega_BT_error": rel(m["omega_BT_rad_s"], ref["omega_BT_rad_s"])}
+            errors = [
+                abs(g - r) / r
+                for key in ("S", "T")
+                for g, r in zip(m[key]["gain"], ref[f"{key}_gain"])
+                if g is not None
+            ]
+            channels[ch] = {
+                "max_gain_error": max(errors) if errors else None,
+                "points": len(errors),
+                "omega_B_error": rel(m["omega_B_rad_s"], ref["omega_B_rad_s"]),
+                "omega_BT_error": rel(m["omega_BT_rad_s"], ref["omega_BT_rad_s"]),
+            }
         out.append({"amplitude_Nm": block["amplitude_Nm"], "channels": channels})
     return {"reference": reference, "errors": out}

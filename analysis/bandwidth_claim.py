@@ -14,12 +14,16 @@ from __future__ import annotations
 from nonlinear.layout import CHANNELS
 
 #: the setting C5 and the guideline are judged in (their ``setting``)
-SETTING_BANDWIDTH = ("paper vehicle at frozen sweeps, ideal flight computer, small sinusoidal "
-                     "moments injected at the plant input")
+SETTING_BANDWIDTH = (
+    "paper vehicle at frozen sweeps, ideal flight computer, small sinusoidal "
+    "moments injected at the plant input"
+)
 #: where the guideline's bound comes from (its row names it)
-GUIDELINE_SOURCE = ("design guideline (rule of thumb: a loop's bandwidth at most 1/5 of its "
-                    "actuators', so that the actuator lag costs little phase), not a claim of the "
-                    "paper; the report's bandwidth_ratio_max")
+GUIDELINE_SOURCE = (
+    "design guideline (rule of thumb: a loop's bandwidth at most 1/5 of its "
+    "actuators', so that the actuator lag costs little phase), not a claim of the "
+    "paper; the report's bandwidth_ratio_max"
+)
 
 
 def bandwidth_ratios(points: list, amplitude_index: int, key: str = "omega_B_rad_s") -> dict:
@@ -69,9 +73,13 @@ def saturated_windows(points: list, amplitude_index: int) -> tuple[int, int]:
     limited, windows : int
         Windows with a limit active, and all windows, over every sweep, channel and frequency.
     """
-    flags = [flag for p in points if p["status"] == "ok"
-             for c in p["amplitudes"][amplitude_index]["channels"].values()
-             for flag in c["saturated"]]
+    flags = [
+        flag
+        for p in points
+        if p["status"] == "ok"
+        for c in p["amplitudes"][amplitude_index]["channels"].values()
+        for flag in c["saturated"]
+    ]
     return sum(flags), len(flags)
 
 
@@ -128,6 +136,7 @@ def bandwidth_claim(entry: dict, sweeps_deg, variation_max: float) -> dict:
         channel the range of the omega_B ratio over the sweeps, its variation [%], the omega_BT
         ratios and the windows with a surface limit active) and ``holds``.
     """
+
     def verdict(values, bts):
         lo, hi = min(values), max(values)
         variation = (hi - lo) / (0.5 * (hi + lo))
@@ -135,13 +144,22 @@ def bandwidth_claim(entry: dict, sweeps_deg, variation_max: float) -> dict:
         return variation < variation_max, f"{lo:.3g}-{hi:.3g} ({100 * variation:.0f} %){bt_text}"
 
     holds, parts = _judged(entry, verdict)
-    text = (f"The ratio of the proposed controller's closed-loop bandwidth to the actuator "
-            f"bandwidth is maintained through the sweep ({min(sweeps_deg):g}-{max(sweeps_deg):g} "
-            f"deg): it varies by less than {100 * variation_max:g} %.")
-    measured = ("omega_B / actuator bandwidth (measured, input sensitivity) per injected "
-                "amplitude: " + "; ".join(parts))
-    return {"id": "C5", "text": text, "setting": SETTING_BANDWIDTH, "measured": measured,
-            "holds": bool(holds)}
+    text = (
+        f"The ratio of the proposed controller's closed-loop bandwidth to the actuator "
+        f"bandwidth is maintained through the sweep ({min(sweeps_deg):g}-{max(sweeps_deg):g} "
+        f"deg): it varies by less than {100 * variation_max:g} %."
+    )
+    measured = (
+        "omega_B / actuator bandwidth (measured, input sensitivity) per injected "
+        "amplitude: " + "; ".join(parts)
+    )
+    return {
+        "id": "C5",
+        "text": text,
+        "setting": SETTING_BANDWIDTH,
+        "measured": measured,
+        "holds": bool(holds),
+    }
 
 
 def bandwidth_guideline(entry: dict, ratio_max: float) -> dict:
@@ -162,14 +180,26 @@ def bandwidth_guideline(entry: dict, ratio_max: float) -> dict:
         channel the largest ratio over the sweeps) and ``holds`` (every ratio measured and below
         ``ratio_max``).
     """
+
     def verdict(values, _bts):
         return max(values) < ratio_max, f"at most {max(values):.3g}"
 
     holds, parts = _judged(entry, verdict)
-    text = (f"Engineering check, not a claim of the paper: the proposed controller's closed-loop "
-            f"bandwidth stays below {ratio_max:g} of the actuator bandwidth at every sweep (a "
-            "design guideline).")
-    measured = ("omega_B / actuator bandwidth, largest over the sweeps, per injected amplitude: "
-                + "; ".join(parts))
-    return {"id": "E1", "kind": "engineering", "source": GUIDELINE_SOURCE,
-            "setting": SETTING_BANDWIDTH, "text": text, "measured": measured, "holds": bool(holds)}
+    text = (
+        f"Engineering check, not a claim of the paper: the proposed controller's closed-loop "
+        f"bandwidth stays below {ratio_max:g} of the actuator bandwidth at every sweep (a "
+        "design guideline)."
+    )
+    measured = (
+        "omega_B / actuator bandwidth, largest over the sweeps, per injected amplitude: "
+        + "; ".join(parts)
+    )
+    return {
+        "id": "E1",
+        "kind": "engineering",
+        "source": GUIDELINE_SOURCE,
+        "setting": SETTING_BANDWIDTH,
+        "text": text,
+        "measured": measured,
+        "holds": bool(holds),
+    }

@@ -39,12 +39,18 @@ class Interval:
     n: int
 
     def as_dict(self) -> dict:
-        return {"estimate": self.estimate, "low": self.low, "high": self.high, "confidence": self.confidence,
-                "n": self.n}
+        return {
+            "estimate": self.estimate,
+            "low": self.low,
+            "high": self.high,
+            "confidence": self.confidence,
+            "n": self.n,
+        }
 
 
-def percentile_interval(values, q: float, *, resamples: int = 2000, confidence: float = 0.95,
-                        seed: int = 0) -> Interval:
+def percentile_interval(
+    values, q: float, *, resamples: int = 2000, confidence: float = 0.95, seed: int = 0
+) -> Interval:
     """The ``q``-quantile of ``values`` and its percentile-bootstrap interval.
 
     Parameters
@@ -84,8 +90,9 @@ def percentile_interval(values, q: float, *, resamples: int = 2000, confidence: 
     return Interval(estimate, float(low), float(high), confidence, int(sample.size))
 
 
-def fraction_interval(met, *, resamples: int = 2000, confidence: float = 0.95,
-                      seed: int = 0) -> Interval:
+def fraction_interval(
+    met, *, resamples: int = 2000, confidence: float = 0.95, seed: int = 0
+) -> Interval:
     """The fraction of a sample that meets a criterion, and its percentile-bootstrap interval.
 
     Parameters

@@ -17,15 +17,21 @@ SETTING_WITH_SWEEP = "paper scenario, ideal flight computer, with the sweep mano
 SETTING_MATCHED = "paper scenario, ideal flight computer, against the baselines' matched members"
 
 
-
 #: what each row's verdict rests on (``basis``): the studies whose grids or searches decide it
-CLAIM_BASIS = {"C1": ("paper_runs",), "C2": ("paper_runs", "c2_ablation"),
-               "C3": ("paper_runs", "matched_members"), "C4": ("initial_offsets",),
-               "C5": ("bandwidth",), "E1": ("bandwidth",)}
+CLAIM_BASIS = {
+    "C1": ("paper_runs",),
+    "C2": ("paper_runs", "c2_ablation"),
+    "C3": ("paper_runs", "matched_members"),
+    "C4": ("initial_offsets",),
+    "C5": ("bandwidth",),
+    "E1": ("bandwidth",),
+}
 #: and what each of its verdicts in another setting rests on (``realistic``: per row)
-BESIDE_BASIS = {"with_sweep": ("initial_offsets",), "montecarlo": ("montecarlo",),
-                "realistic": {"C2": ("realistic_runs",), "C5": ("bandwidth",),
-                              "E1": ("bandwidth",)}}
+BESIDE_BASIS = {
+    "with_sweep": ("initial_offsets",),
+    "montecarlo": ("montecarlo",),
+    "realistic": {"C2": ("realistic_runs",), "C5": ("bandwidth",), "E1": ("bandwidth",)},
+}
 #: C3's comparison with the baselines at their printed parameters rests on the paper runs alone
 PRINTED_BASIS = ("paper_runs",)
 
@@ -90,8 +96,14 @@ def montecarlo_verdict(entry: dict, setting: str) -> dict:
         bootstrap interval, the diverged runs) and ``holds`` (every run meets it).
     """
     f = entry["fraction"]
-    measured = (f"{entry['met']} of {entry['runs']} runs meet it: fraction {f['estimate']:.2f} "
-                f"({100 * f['confidence']:g} % bootstrap interval {f['low']:.2f}-{f['high']:.2f})"
-                + (f"; {entry['diverged']} diverged" if entry["diverged"] else ""))
-    return {**entry, "setting": setting, "measured": measured,
-            "holds": entry["met"] == entry["runs"]}
+    measured = (
+        f"{entry['met']} of {entry['runs']} runs meet it: fraction {f['estimate']:.2f} "
+        f"({100 * f['confidence']:g} % bootstrap interval {f['low']:.2f}-{f['high']:.2f})"
+        + (f"; {entry['diverged']} diverged" if entry["diverged"] else "")
+    )
+    return {
+        **entry,
+        "setting": setting,
+        "measured": measured,
+        "holds": entry["met"] == entry["runs"],
+    }

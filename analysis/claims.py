@@ -53,9 +53,13 @@ def convergence_claim(metrics: dict, T_c: float) -> dict:
     m = metrics["ptadp"]
     ts = [m["channels"][c]["settling_time_s"]["0.1"] for c in CHANNELS]
     worst = math.inf if None in ts else max(ts)
-    return _claim("C1", f"The proposed method's error converges within T_c = {T_c:g} s (t_s at 0.1 deg, all channels).",
-                  f"worst t_s(0.1 deg) = {_seconds(worst)} (roll {_seconds(ts[0])}, pitch {_seconds(ts[1])}, "
-                  f"yaw {_seconds(ts[2])})", worst <= T_c)
+    return _claim(
+        "C1",
+        f"The proposed method's error converges within T_c = {T_c:g} s (t_s at 0.1 deg, all channels).",
+        f"worst t_s(0.1 deg) = {_seconds(worst)} (roll {_seconds(ts[0])}, pitch {_seconds(ts[1])}, "
+        f"yaw {_seconds(ts[2])})",
+        worst <= T_c,
+    )
 
 
 def _level(v) -> str:
@@ -89,20 +93,30 @@ def ablation_cause(ablation: dict, unit: str) -> str:
         pair = " and ".join(ablation["joint_cause"])
         head = f"cause: {NO_SINGLE_FACTOR}; removing {pair} together meets the bound"
     else:
-        head = (f"cause: {NO_SINGLE_FACTOR} meets the bound when removed, nor any pair of the 2x2 "
-                "designs")
+        head = (
+            f"cause: {NO_SINGLE_FACTOR} meets the bound when removed, nor any pair of the 2x2 "
+            "designs"
+        )
 
     def factor_text(f):
         worse = ", ".join(_level(v) for v in f["worsening_levels"])
-        return (f"{f['name']} -> {_level(f['removal_level'])}: {f['removal_response']:.4g} {unit}"
-                + (f", worse at {worse}" if worse else ""))
+        return (
+            f"{f['name']} -> {_level(f['removal_level'])}: {f['removal_response']:.4g} {unit}"
+            + (f", worse at {worse}" if worse else "")
+        )
 
     parts = [factor_text(f) for f in ablation["factors"]]
-    pairs = [f"{' + '.join(i['factors'])} removed: {i['responses']['both']:.4g} {unit} "
-             f"(interaction {i['interaction']:+.2g})" for i in ablation.get("interactions", [])]
-    return (head + f"; paper run {base:.4g} {unit}; each factor at its best removal or reduction: "
-            + "; ".join(parts)
-            + ("; two at a time: " + "; ".join(pairs) if pairs else ""))
+    pairs = [
+        f"{' + '.join(i['factors'])} removed: {i['responses']['both']:.4g} {unit} "
+        f"(interaction {i['interaction']:+.2g})"
+        for i in ablation.get("interactions", [])
+    ]
+    return (
+        head
+        + f"; paper run {base:.4g} {unit}; each factor at its best removal or reduction: "
+        + "; ".join(parts)
+        + ("; two at a time: " + "; ".join(pairs) if pairs else "")
+    )
 
 
 def accuracy_claim(metrics: dict, bound_deg: float = 0.01, ablation: dict | None = None) -> dict:
@@ -130,8 +144,13 @@ def accuracy_claim(metrics: dict, bound_deg: float = 0.01, ablation: dict | None
     acc = max(m["channels"][c]["steady_accuracy_deg"] for c in CHANNELS)
     holds = acc <= bound_deg
     cause = ablation_cause(ablation, "deg") if ablation is not None and not holds else None
-    return _claim("C2", f"Its accuracy after convergence is within {bound_deg:g} deg (max |e1| over the last 5 s).",
-                  f"max steady |e1| = {acc:.4g} deg", holds, cause)
+    return _claim(
+        "C2",
+        f"Its accuracy after convergence is within {bound_deg:g} deg (max |e1| over the last 5 s).",
+        f"max steady |e1| = {acc:.4g} deg",
+        holds,
+        cause,
+    )
 
 
 BASELINES = ("lpv_ref9", "esoft")
@@ -169,9 +188,11 @@ def _peak_bars(metrics: dict) -> tuple[str, dict] | None:
             mine = metrics["ptadp"]["channels"][ch]["peak_moment_Nm"]
             ratios.append((ch, mine / best if best else math.inf))
         holds[shown] = all(r < 1.0 for _, r in ratios)
-        texts.append(f"{shown} ({', '.join(members)}): "
-                     + ", ".join(f"{ch} {r:.3g}x" for ch, r in ratios)
-                     + (" (holds)" if holds[shown] else " (fails)"))
+        texts.append(
+            f"{shown} ({', '.join(members)}): "
+            + ", ".join(f"{ch} {r:.3g}x" for ch, r in ratios)
+            + (" (holds)" if holds[shown] else " (fails)")
+        )
     return ("peak " + "; ".join(texts), holds) if texts else None
 
 
@@ -188,10 +209,12 @@ def _energy_location(located: dict, baselines) -> tuple[str, str] | None:
         return None
     mine = _energy_parts(located, "ptadp")
     split, cut = located["split_s"], located["cut_rad_s"]
-    names = {("transient", "low"): f"0-{split:g} s below {cut:g} rad/s",
-             ("transient", "high"): f"0-{split:g} s above {cut:g} rad/s",
-             ("steady", "low"): f"after {split:g} s below {cut:g} rad/s",
-             ("steady", "high"): f"after {split:g} s above {cut:g} rad/s"}
+    names = {
+        ("transient", "low"): f"0-{split:g} s below {cut:g} rad/s",
+        ("transient", "high"): f"0-{split:g} s above {cut:g} rad/s",
+        ("steady", "low"): f"after {split:g} s below {cut:g} rad/s",
+        ("steady", "high"): f"after {split:g} s above {cut:g} rad/s",
+    }
     texts, deciding = [], []
     for b in baselines:
         if members.get(b) is None:
@@ -202,19 +225,24 @@ def _energy_location(located: dict, baselines) -> tuple[str, str] | None:
         decides = max(_PARTS, key=lambda part: excess[part] if total > 0 else -excess[part])
         rest = [part for part in _PARTS if part != decides]
         below = sum(theirs[p] for p in rest)
-        rest_ratio = (f"{sum(mine[p] for p in rest) / below:.3g}x" if below > 0
-                      else "none in the baseline")
+        rest_ratio = (
+            f"{sum(mine[p] for p in rest) / below:.3g}x" if below > 0 else "none in the baseline"
+        )
         share = 100.0 * excess[decides] / total if total else 0.0
-        texts.append(f"{b}: " + ", ".join(f"{names[p]} {mine[p]:.4g} vs {theirs[p]:.4g}"
-                                          for p in _PARTS)
-                     + f" N^2 m^2 s; PT-ADP {'uses more' if total > 0 else 'saves'} "
-                     f"{abs(total):.4g} in all, {share:.0f} % of it {names[decides]}; "
-                     f"the other parts together {rest_ratio}")
+        texts.append(
+            f"{b}: "
+            + ", ".join(f"{names[p]} {mine[p]:.4g} vs {theirs[p]:.4g}" for p in _PARTS)
+            + f" N^2 m^2 s; PT-ADP {'uses more' if total > 0 else 'saves'} "
+            f"{abs(total):.4g} in all, {share:.0f} % of it {names[decides]}; "
+            f"the other parts together {rest_ratio}"
+        )
         deciding.append(f"{b}: {names[decides]}")
     if not texts:
         return None
-    return ("energy by window and band (summed over the channels), PT-ADP vs " + "; ".join(texts),
-            "; ".join(deciding))
+    return (
+        "energy by window and band (summed over the channels), PT-ADP vs " + "; ".join(texts),
+        "; ".join(deciding),
+    )
 
 
 def moment_claim(metrics: dict, energy_located: dict | None = None) -> dict:
@@ -259,12 +287,20 @@ def moment_claim(metrics: dict, energy_located: dict | None = None) -> dict:
     if not printed and not matched:
         return _claim("C3", text, "no baseline run", False)
     p_parts, p_holds = _moment_ratios(metrics, printed) if printed else ([], False)
-    p_text = "PT-ADP / smaller printed baseline: " + ", ".join(p_parts) if printed else "no printed baseline run"
+    p_text = (
+        "PT-ADP / smaller printed baseline: " + ", ".join(p_parts)
+        if printed
+        else "no printed baseline run"
+    )
     if not matched:
         return _claim("C3", text, p_text, p_holds)
     m_parts, m_holds = _moment_ratios(metrics, matched)
-    out = _claim("C3", text, f"PT-ADP / smaller matched baseline ({', '.join(matched)}): " + ", ".join(m_parts),
-                 m_holds)
+    out = _claim(
+        "C3",
+        text,
+        f"PT-ADP / smaller matched baseline ({', '.join(matched)}): " + ", ".join(m_parts),
+        m_holds,
+    )
     out.update(printed_measured=p_text, printed_holds=bool(p_holds))
     bars = _peak_bars(metrics)
     if bars is not None:
@@ -273,7 +309,7 @@ def moment_claim(metrics: dict, energy_located: dict | None = None) -> dict:
     if located is not None:
         out.update(energy_located=located[0], decided_by=located[1])
     found = [text for text in ((located or (None,))[0], (bars or (None,))[0]) if text]
-    if found:   # shown with the claims, as the other claims' mechanisms are
+    if found:  # shown with the claims, as the other claims' mechanisms are
         head = "energy decided by " + located[1] + "; " if located else ""
         out["mechanism"] = head + "; ".join(found)
     return out
@@ -296,31 +332,43 @@ def _gain_mechanism(rows: list, failing: list, T_c: float) -> str:
     def gain(r, i):
         return gains[r["offset_deg"]]["lambda"][i]
 
-    below = all(max(gain(r, i) for r in failing) < min(gain(r, i) for r in holding)
-                for i in range(len(CHANNELS)))
+    below = all(
+        max(gain(r, i) for r in failing) < min(gain(r, i) for r in holding)
+        for i in range(len(CHANNELS))
+    )
     offsets = ", ".join(f"{r['offset_deg']:g}" for r in failing)
     held = ", ".join(_seconds(r["ptadp_frozen_t_s_0.1_s"]) for r in failing)
-    finding = ("smaller in every channel: the offsets that fail are those whose gains adapted "
-               "least from the integral of |S|, and they fail only with the sweep (an interaction "
-               "of the initial error with the sweep)" if below else
-               "not smaller in every channel: the gains at T_c do not separate the failing offsets")
-    return (f"logged switching gains lambda at T_c = {T_c:g} s: {span(failing)} at the offsets "
-            f"that fail with the sweep ({offsets} deg; with the sweep held they settle in {held}), "
-            f"{span(holding)} at the others; {finding}" + _sweep_effect_on_gains(rows))
+    finding = (
+        "smaller in every channel: the offsets that fail are those whose gains adapted "
+        "least from the integral of |S|, and they fail only with the sweep (an interaction "
+        "of the initial error with the sweep)"
+        if below
+        else "not smaller in every channel: the gains at T_c do not separate the failing offsets"
+    )
+    return (
+        f"logged switching gains lambda at T_c = {T_c:g} s: {span(failing)} at the offsets "
+        f"that fail with the sweep ({offsets} deg; with the sweep held they settle in {held}), "
+        f"{span(holding)} at the others; {finding}" + _sweep_effect_on_gains(rows)
+    )
 
 
 def _sweep_effect_on_gains(rows: list) -> str:
     """How much the sweep changed the switching gains by T_c: the largest relative difference
     between lambda_i(T_c) with the sweep and with it held, over the rows that logged both."""
-    pairs = [(r["ptadp_gains_at_T_c"]["lambda"], r["ptadp_frozen_gains_at_T_c"]["lambda"])
-             for r in rows if r.get("ptadp_gains_at_T_c") and r.get("ptadp_frozen_gains_at_T_c")]
+    pairs = [
+        (r["ptadp_gains_at_T_c"]["lambda"], r["ptadp_frozen_gains_at_T_c"]["lambda"])
+        for r in rows
+        if r.get("ptadp_gains_at_T_c") and r.get("ptadp_frozen_gains_at_T_c")
+    ]
     changes = [abs(x - y) / y for swept, held in pairs for x, y in zip(swept, held) if y > 0.0]
     if not changes:
         return ""
     change = max(changes)
-    return (f"; the sweep changes lambda(T_c) by at most {100 * change:.2g} % (with it against "
-            "held), so the gains at T_c are set by the initial error and the sweep acts after "
-            "them")
+    return (
+        f"; the sweep changes lambda(T_c) by at most {100 * change:.2g} % (with it against "
+        "held), so the gains at T_c are set by the initial error and the sweep acts after "
+        "them"
+    )
 
 
 def initial_error_claim(study: dict, T_c: float) -> dict:
@@ -365,25 +413,35 @@ def initial_error_claim(study: dict, T_c: float) -> dict:
     judged = worst("ptadp_frozen_t_s_0.1_s", inside)
     outside = [f"{r['offset_deg']:g}" for r in rows if r["extrapolated"]]
     theorem = _seconds(worst("ptadp_theorem_t_s_0.1_s", rows))
-    measured = (f"command trimmable ({study['trim']['message']}); worst t_s(0.1 deg) with the "
-                f"sweep held {_seconds(judged)} over the {len(inside)} of {len(rows)} offsets "
-                f"inside the fits; theorem's setting {theorem}; "
-                "extrapolated (alpha outside 0-12 deg): "
-                + (", ".join(outside) + " deg" if outside else "none"))
+    measured = (
+        f"command trimmable ({study['trim']['message']}); worst t_s(0.1 deg) with the "
+        f"sweep held {_seconds(judged)} over the {len(inside)} of {len(rows)} offsets "
+        f"inside the fits; theorem's setting {theorem}; "
+        "extrapolated (alpha outside 0-12 deg): "
+        + (", ".join(outside) + " deg" if outside else "none")
+    )
     failing = [r for r in inside if not r["ptadp_t_s_0.1_s"] < 2 * T_c]
     swept = worst("ptadp_t_s_0.1_s", inside)
-    per_offset = ", ".join(f"{_seconds(r['ptadp_t_s_0.1_s'])} at {r['offset_deg']:g} deg"
-                           for r in inside)
+    per_offset = ", ".join(
+        f"{_seconds(r['ptadp_t_s_0.1_s'])} at {r['offset_deg']:g} deg" for r in inside
+    )
     above = ", ".join(f"{r['offset_deg']:g}" for r in failing)
-    with_sweep = {"setting": SETTING_WITH_SWEEP,
-                  "measured": f"t_s(0.1 deg) {per_offset}"
-                              + (f"; above 2 T_c at {above} deg" if failing else ""),
-                  "holds": bool(inside) and swept < 2 * T_c}
-    text = (f"Convergence time is independent of the initial error: t_s over initial attitude "
-            f"offsets {lo:g}-{hi:g} deg stays below 2 T_c = {2 * T_c:g} s (Theorem 3).")
+    with_sweep = {
+        "setting": SETTING_WITH_SWEEP,
+        "measured": f"t_s(0.1 deg) {per_offset}"
+        + (f"; above 2 T_c at {above} deg" if failing else ""),
+        "holds": bool(inside) and swept < 2 * T_c,
+    }
+    text = (
+        f"Convergence time is independent of the initial error: t_s over initial attitude "
+        f"offsets {lo:g}-{hi:g} deg stays below 2 T_c = {2 * T_c:g} s (Theorem 3)."
+    )
     out = _claim("C4", text, measured, bool(inside) and judged < 2 * T_c)
-    out.update(setting=SETTING_SWEEP_HELD, with_sweep=with_sweep,
-               mechanism=_gain_mechanism(inside, failing, T_c))
+    out.update(
+        setting=SETTING_SWEEP_HELD,
+        with_sweep=with_sweep,
+        mechanism=_gain_mechanism(inside, failing, T_c),
+    )
     return out
 
 
@@ -404,7 +462,10 @@ def realistic_accuracy(realistic_metrics: dict | None, bound_deg: float = 0.01) 
         (that maximum within ``bound_deg``; False for a diverged run).
     """
     if realistic_metrics is None:
-        return {"measured": "the PT-ADP run with the realistic flight computer diverged", "holds": False}
+        return {
+            "measured": "the PT-ADP run with the realistic flight computer diverged",
+            "holds": False,
+        }
     acc = max(realistic_metrics["channels"][c]["steady_accuracy_deg"] for c in CHANNELS)
     return {"measured": f"max steady |e1| = {acc:.4g} deg", "holds": bool(acc <= bound_deg)}
 
@@ -418,11 +479,21 @@ def _realistic_bandwidth(realistic: dict, judge) -> dict:
     return {"measured": judged["measured"], "holds": judged["holds"]}
 
 
-def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict | None = None,
-           c2_ablation: dict | None = None, sweeps_deg=(), ratio_max: float = 0.2,
-           variation_max: float = 0.1, realistic: dict | None = None,
-           montecarlo: dict | None = None, montecarlo_setting: str = "Monte Carlo",
-           energy_located: dict | None = None) -> list[dict]:
+def claims(
+    metrics: dict,
+    T_c: float,
+    *,
+    c4: dict | None = None,
+    bandwidth: dict | None = None,
+    c2_ablation: dict | None = None,
+    sweeps_deg=(),
+    ratio_max: float = 0.2,
+    variation_max: float = 0.1,
+    realistic: dict | None = None,
+    montecarlo: dict | None = None,
+    montecarlo_setting: str = "Monte Carlo",
+    energy_located: dict | None = None,
+) -> list[dict]:
     """Claims C1-C5 and the engineering rows from the paper runs' metrics and the studies.
 
     A missing study leaves its claim out.
@@ -471,19 +542,30 @@ def claims(metrics: dict, T_c: float, *, c4: dict | None = None, bandwidth: dict
     """
     out = []
     if "ptadp" in metrics:
-        out += [convergence_claim(metrics, T_c), accuracy_claim(metrics, ablation=c2_ablation), moment_claim(metrics, energy_located)]
+        out += [
+            convergence_claim(metrics, T_c),
+            accuracy_claim(metrics, ablation=c2_ablation),
+            moment_claim(metrics, energy_located),
+        ]
     else:
-        out += [_claim(cid, "PT-ADP claim", "the PT-ADP run diverged", False) for cid in ("C1", "C2", "C3")]
+        out += [
+            _claim(cid, "PT-ADP claim", "the PT-ADP run diverged", False)
+            for cid in ("C1", "C2", "C3")
+        ]
     for claim in out:
         claim.setdefault("setting", SETTING_MATCHED if claim["id"] == "C3" else SETTING_NOMINAL)
     if c4 is not None:
         out.append(initial_error_claim(c4, T_c))
     if bandwidth is not None:
-        out += [bandwidth_claim(bandwidth, sweeps_deg, variation_max),
-                bandwidth_guideline(bandwidth, ratio_max)]
+        out += [
+            bandwidth_claim(bandwidth, sweeps_deg, variation_max),
+            bandwidth_guideline(bandwidth, ratio_max),
+        ]
     if realistic is not None:
-        judges = {"C5": lambda e: bandwidth_claim(e, sweeps_deg, variation_max),
-                  "E1": lambda e: bandwidth_guideline(e, ratio_max)}
+        judges = {
+            "C5": lambda e: bandwidth_claim(e, sweeps_deg, variation_max),
+            "E1": lambda e: bandwidth_guideline(e, ratio_max),
+        }
         for claim in out:
             if claim["id"] == "C2":
                 claim["realistic"] = realistic_accuracy(realistic.get("metrics"))

@@ -78,9 +78,17 @@ def _printed(job, scenario):
     return printed_member(method, scenario, base)
 
 
-def comparison_study(scenario, methods=("esoft", "lpv_ref9", "lqr"), *, points: int = 8,
-                     workers: int | None = None, rtol: float = 0.02, base_params: dict | None = None,
-                     max_evaluations: int = MAX_EVALUATIONS, bar_methods=()) -> dict:
+def comparison_study(
+    scenario,
+    methods=("esoft", "lpv_ref9", "lqr"),
+    *,
+    points: int = 8,
+    workers: int | None = None,
+    rtol: float = 0.02,
+    base_params: dict | None = None,
+    max_evaluations: int = MAX_EVALUATIONS,
+    bar_methods=(),
+) -> dict:
     """Sweep, match and compare (module docstring).
 
     Parameters
@@ -122,8 +130,9 @@ def comparison_study(scenario, methods=("esoft", "lpv_ref9", "lqr"), *, points: 
     known = families()
     unknown = [m for m in (REFERENCE, *methods, *bar_methods) if m not in known]
     if not set(bar_methods) <= set(methods):
-        raise ConfigError("bar_methods", f"must be among the methods {list(methods)}",
-                          list(bar_methods))
+        raise ConfigError(
+            "bar_methods", f"must be among the methods {list(methods)}", list(bar_methods)
+        )
     if unknown:
         raise ConfigError("methods", f"have no tuning family: {unknown}; families: {sorted(known)}")
     base = {m: dict((base_params or {}).get(m, {})) for m in (REFERENCE, *methods)}
@@ -136,32 +145,62 @@ def comparison_study(scenario, methods=("esoft", "lpv_ref9", "lqr"), *, points: 
     jobs = [(m, float(v), base[m]) for m in everyone for v in known[m].sweep_values(grid[m])]
     jobs_printed = [(m, base[m]) for m in methods]
     rows = parallel_map(partial(_member, scenario=scenario), jobs, workers)
-    printed = dict(zip(methods, parallel_map(partial(_printed, scenario=scenario), jobs_printed, workers)))
+    printed = dict(
+        zip(methods, parallel_map(partial(_printed, scenario=scenario), jobs_printed, workers))
+    )
     sweeps = {m: [r for r in rows if r["method"] == m] for m in everyone}
     for family_rows in sweeps.values():
         for row, front in zip(family_rows, pareto_mask(family_rows)):
             row["pareto"] = front
-    searches = {m: MemberSearch(known[m], sweeps[m], reference, rtol=rtol, max_evaluations=budget[m])
-                for m in methods}
+    searches = {
+        m: MemberSearch(known[m], sweeps[m], reference, rtol=rtol, max_evaluations=budget[m])
+        for m in methods
+    }
     _run_levels(searches, base, scenario, workers)
     matched, searched = {}, {}
     for m, search in searches.items():
         match = search.result()
         matched[m] = _chosen(match, m, base[m])
         searched[m] = match.rows
-    bar_searches = {(m, bar): MemberSearch(known[m], searched[m], single_bar(reference, bar),
-                                           rtol=rtol, max_evaluations=min(budget[m], BAR_EVALUATIONS))
-                    for m in bar_methods for bar in BARS}
+    bar_searches = {
+        (m, bar): MemberSearch(
+            known[m],
+            searched[m],
+            single_bar(reference, bar),
+            rtol=rtol,
+            max_evaluations=min(budget[m], BAR_EVALUATIONS),
+        )
+        for m in bar_methods
+        for bar in BARS
+    }
     _run_levels(bar_searches, {key: base[key[0]] for key in bar_searches}, scenario, workers)
-    bars = {m: {bar: _chosen(bar_searches[m, bar].result(), m, base[m]) for bar in BARS}
-            for m in bar_methods}
-    knobs = {m: {"knob": known[m].knob, "unit": known[m].unit,
-                    "range": [known[m].low, known[m].high], "limits": known[m].limits,
-                    "grid_points": grid[m], "max_evaluations": budget.get(m, 0)} for m in everyone}
+    bars = {
+        m: {bar: _chosen(bar_searches[m, bar].result(), m, base[m]) for bar in BARS}
+        for m in bar_methods
+    }
+    knobs = {
+        m: {
+            "knob": known[m].knob,
+            "unit": known[m].unit,
+            "range": [known[m].low, known[m].high],
+            "limits": known[m].limits,
+            "grid_points": grid[m],
+            "max_evaluations": budget.get(m, 0),
+        }
+        for m in everyone
+    }
     every = (*searches.values(), *bar_searches.values())
     runs = 1 + len(jobs) + len(jobs_printed) + sum(s.evaluations for s in every)
-    return {"reference": reference, "printed": printed, "sweeps": sweeps, "matched": matched,
-            "searched": searched, "bars": bars, "families": knobs, "runs": runs}
+    return {
+        "reference": reference,
+        "printed": printed,
+        "sweeps": sweeps,
+        "matched": matched,
+        "searched": searched,
+        "bars": bars,
+        "families": knobs,
+        "runs": runs,
+    }
 
 
 def _chosen(match, method: str, base: dict) -> dict:
@@ -201,5 +240,7 @@ def ratios(row: dict, reference: dict) -> dict:
     """
     out = {}
     for key in ("peak_moment_Nm", "energy_N2m2s"):
-        out[key] = reference[key] / row[key] if row["status"] == "ok" and row[key] > 0 else float("nan")
+        out[key] = (
+            reference[key] / row[key] if row["status"] == "ok" and row[key] > 0 else float("nan")
+        )
     return out

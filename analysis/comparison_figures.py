@@ -72,17 +72,38 @@ def pareto_figure(study: dict):
                     _draw_family(ax, method, rows, x_key, y_key, colours[method], i == 0 and j == 0)
                 for method, row in study["matched"].items():
                     if _finite(row, y_key) and _finite(row, x_key):
-                        ax.plot(row[x_key], row[y_key], marker="*", markersize=13, linestyle="none",
-                                color=colours[method], markeredgecolor="k",
-                                label=f"{method} matched" if i == 0 and j == 0 else "_nolegend_")
+                        ax.plot(
+                            row[x_key],
+                            row[y_key],
+                            marker="*",
+                            markersize=13,
+                            linestyle="none",
+                            color=colours[method],
+                            markeredgecolor="k",
+                            label=f"{method} matched" if i == 0 and j == 0 else "_nolegend_",
+                        )
                 for method, row in study["printed"].items():
                     if _finite(row, y_key) and _finite(row, x_key):
-                        ax.plot(row[x_key], row[y_key], marker="X", markersize=9, linestyle="none",
-                                color=colours[method], markeredgecolor="k",
-                                label=f"{method} printed" if i == 0 and j == 0 else "_nolegend_")
+                        ax.plot(
+                            row[x_key],
+                            row[y_key],
+                            marker="X",
+                            markersize=9,
+                            linestyle="none",
+                            color=colours[method],
+                            markeredgecolor="k",
+                            label=f"{method} printed" if i == 0 and j == 0 else "_nolegend_",
+                        )
                 ref = study["reference"]
-                ax.plot(ref[x_key], ref[y_key], marker="D", markersize=8, linestyle="none", color="k",
-                        label="ptadp printed (reference)" if i == 0 and j == 0 else "_nolegend_")
+                ax.plot(
+                    ref[x_key],
+                    ref[y_key],
+                    marker="D",
+                    markersize=8,
+                    linestyle="none",
+                    color="k",
+                    label="ptadp printed (reference)" if i == 0 and j == 0 else "_nolegend_",
+                )
                 ax.set_xscale("log")
                 ax.set_yscale("log")
                 ax.set_xlabel(x_label)
@@ -90,22 +111,47 @@ def pareto_figure(study: dict):
         fig.legend(loc="lower center", ncol=4, fontsize="small", frameon=False)
         fig.suptitle("Tuning families on the paper scenario (filled: Pareto member of its family)")
         return fig
+
     return figures._draw(build)
 
 
 def _draw_family(ax, method, rows, x_key, y_key, colour, labelled):
-    ok = sorted((r for r in rows if _finite(r, x_key) and r["status"] == "ok"), key=lambda r: r["value"])
+    ok = sorted(
+        (r for r in rows if _finite(r, x_key) and r["status"] == "ok"), key=lambda r: r["value"]
+    )
     settled = [r for r in ok if math.isfinite(r[y_key])]
     label = figures.method_label(method) if labelled else "_nolegend_"
-    ax.plot([r[x_key] for r in settled], [r[y_key] for r in settled], color=colour, linewidth=0.8, label=label)
+    ax.plot(
+        [r[x_key] for r in settled],
+        [r[y_key] for r in settled],
+        color=colour,
+        linewidth=0.8,
+        label=label,
+    )
     for r in settled:
-        ax.plot(r[x_key], r[y_key], marker="o", markersize=5, linestyle="none", color=colour,
-                markerfacecolor=colour if r.get("pareto") else "white")
+        ax.plot(
+            r[x_key],
+            r[y_key],
+            marker="o",
+            markersize=5,
+            linestyle="none",
+            color=colour,
+            markerfacecolor=colour if r.get("pareto") else "white",
+        )
     unsettled = [r for r in ok if not math.isfinite(r[y_key])]
-    if unsettled:   # no finite value: marked at the top edge, not drawn at a number
-        ax.plot([r[x_key] for r in unsettled], [1.0] * len(unsettled), marker="^", markersize=6, linestyle="none",
-                color=colour, markerfacecolor="white", transform=ax.get_xaxis_transform(), clip_on=False,
-                label=f"{method} not settled" if labelled else "_nolegend_")
+    if unsettled:  # no finite value: marked at the top edge, not drawn at a number
+        ax.plot(
+            [r[x_key] for r in unsettled],
+            [1.0] * len(unsettled),
+            marker="^",
+            markersize=6,
+            linestyle="none",
+            color=colour,
+            markerfacecolor="white",
+            transform=ax.get_xaxis_transform(),
+            clip_on=False,
+            label=f"{method} not settled" if labelled else "_nolegend_",
+        )
 
 
 def distance_figure(study: dict):
@@ -145,9 +191,13 @@ def distance_figure(study: dict):
         axes = fig.subplots(1, len(methods), squeeze=False)[0]
         for ax, method in zip(axes, methods):
             _distance_panel(ax, method, study, colours[method])
-        fig.suptitle("Distance to the reference along each family (star: matched; open: not "
-                     "admissible; triangle at the top: never settled; dashed: D = 1)", fontsize="small")
+        fig.suptitle(
+            "Distance to the reference along each family (star: matched; open: not "
+            "admissible; triangle at the top: never settled; dashed: D = 1)",
+            fontsize="small",
+        )
         return fig
+
     return figures._draw(build)
 
 
@@ -156,29 +206,53 @@ def _distance_panel(ax, method: str, study: dict, colour):
     family, match = study["families"][method], study["matched"][method]
     rows = sorted(study["searched"][method], key=lambda r: r["value"])
     finite = [r for r in rows if math.isfinite(r["distance"])]
-    ax.plot([r["value"] for r in finite], [r["distance"] for r in finite], color=colour,
-            linewidth=0.8)
+    ax.plot(
+        [r["value"] for r in finite], [r["distance"] for r in finite], color=colour, linewidth=0.8
+    )
     for r in finite:
-        ax.plot(r["value"], r["distance"], marker="." if r["searched"] else "o", linestyle="none",
-                markersize=7 if r["searched"] else 6, color=colour,
-                markerfacecolor=colour if r["admissible"] else "white")
-    top = ax.get_xaxis_transform()      # y in axes fraction: the top edge, for D infinite
+        ax.plot(
+            r["value"],
+            r["distance"],
+            marker="." if r["searched"] else "o",
+            linestyle="none",
+            markersize=7 if r["searched"] else 6,
+            color=colour,
+            markerfacecolor=colour if r["admissible"] else "white",
+        )
+    top = ax.get_xaxis_transform()  # y in axes fraction: the top edge, for D infinite
     lost = [r for r in rows if not math.isfinite(r["distance"])]
     if lost:
-        ax.plot([r["value"] for r in lost], [1.0] * len(lost), marker="^", linestyle="none",
-                color=colour, markerfacecolor="white", transform=top, clip_on=False)
+        ax.plot(
+            [r["value"] for r in lost],
+            [1.0] * len(lost),
+            marker="^",
+            linestyle="none",
+            color=colour,
+            markerfacecolor="white",
+            transform=top,
+            clip_on=False,
+        )
     if match["status"] == "ok":
         finite_match = math.isfinite(match["distance"])
-        ax.plot(match["value"], match["distance"] if finite_match else 1.0, marker="*",
-                markersize=14, linestyle="none", color=colour, markeredgecolor="k",
-                clip_on=False, **({} if finite_match else {"transform": top}))
+        ax.plot(
+            match["value"],
+            match["distance"] if finite_match else 1.0,
+            marker="*",
+            markersize=14,
+            linestyle="none",
+            color=colour,
+            markeredgecolor="k",
+            clip_on=False,
+            **({} if finite_match else {"transform": top}),
+        )
     ax.axhline(1.0, color="0.4", linestyle="--", linewidth=0.8)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel(f"{family['knob']} [{family['unit']}]")
     ax.set_ylabel("D = max(t_s / t_s,ref, acc / acc_ref) [-]")
-    ax.set_title(f"{figures.method_label(method)}: {match['rule'].split(' (')[0]}",
-                 fontsize="small")
+    ax.set_title(
+        f"{figures.method_label(method)}: {match['rule'].split(' (')[0]}", fontsize="small"
+    )
 
 
 def bandwidth_summary_figure(study: dict, channel: str = "pitch", amplitude_index: int = 0):
@@ -231,8 +305,14 @@ def bandwidth_summary_figure(study: dict, channel: str = "pitch", amplitude_inde
     if not curves:
         raise ConfigError("study", f"has no measured omega_B in {channel}")
     hlines = [(actuator, "actuator bandwidth")] if actuator else []
-    return figures.line_figure(curves, xlabel="sweep [deg]", ylabel=f"{channel} omega_B [rad/s]", logy=True,
-                               title=f"Measured bandwidth omega_B ({channel}) across the sweep", hlines=hlines)
+    return figures.line_figure(
+        curves,
+        xlabel="sweep [deg]",
+        ylabel=f"{channel} omega_B [rad/s]",
+        logy=True,
+        title=f"Measured bandwidth omega_B ({channel}) across the sweep",
+        hlines=hlines,
+    )
 
 
 def sweep_rate_figure(rows: list[dict], key: str = "peak_error_deg"):
@@ -256,19 +336,37 @@ def sweep_rate_figure(rows: list[dict], key: str = "peak_error_deg"):
     ConfigError
         When ``key`` is not one of the two, or no row is a completed run.
     """
-    labels = {"peak_error_deg": "peak |e1| after the first 2 s [deg]", "peak_moment_Nm": "peak |M| [N m]"}
+    labels = {
+        "peak_error_deg": "peak |e1| after the first 2 s [deg]",
+        "peak_moment_Nm": "peak |M| [N m]",
+    }
     if key not in labels:
         raise ConfigError("key", f"must be one of {sorted(labels)}", key)
     curves = []
     names = list(dict.fromkeys(r["label"] for r in rows))
     spare = itertools.cycle(("C0", "C9", "C4", "C1", "C3", "C5", "C6", "C7", "C8"))
     for name in names:
-        mine = sorted((r for r in rows if r["label"] == name and r["status"] == "ok"), key=lambda r: r["measured_peak_rate_deg_s"])
+        mine = sorted(
+            (r for r in rows if r["label"] == name and r["status"] == "ok"),
+            key=lambda r: r["measured_peak_rate_deg_s"],
+        )
         if mine:
-            curves.append(figures.Curve([r["measured_peak_rate_deg_s"] for r in mine], [r[key] for r in mine], name,
-                                        "line+marker", next(spare)))
+            curves.append(
+                figures.Curve(
+                    [r["measured_peak_rate_deg_s"] for r in mine],
+                    [r[key] for r in mine],
+                    name,
+                    "line+marker",
+                    next(spare),
+                )
+            )
     if not curves:
         raise ConfigError("rows", "hold no completed run to draw")
-    return figures.line_figure(curves, xlabel="peak sweep rate [deg/s]", ylabel=labels[key], logx=True, logy=True,
-                               title=f"Sweep 10 -> 20 deg at increasing rates: {labels[key].split(' [')[0]}")
-
+    return figures.line_figure(
+        curves,
+        xlabel="peak sweep rate [deg/s]",
+        ylabel=labels[key],
+        logx=True,
+        logy=True,
+        title=f"Sweep 10 -> 20 deg at increasing rates: {labels[key].split(' [')[0]}",
+    )

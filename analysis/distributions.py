@@ -112,7 +112,7 @@ def _lower_tail_quantile(alpha: float, beta: float, u: float) -> float:
     ``ndtri_exp``: no probability is rounded to 0 or 1 [-].
     """
     share = u + (1.0 - u) * math.exp(float(log_ndtr(alpha) - log_ndtr(beta)))
-    if share <= 0.0:   # u = 0 with alpha = -inf
+    if share <= 0.0:  # u = 0 with alpha = -inf
         return alpha
     return float(ndtri_exp(float(log_ndtr(beta)) + math.log(share)))
 
@@ -138,7 +138,7 @@ def log_mass(mean: float, std: float, lo: float, hi: float) -> float:
         ``log(Phi(beta) - Phi(alpha))``; ``-inf`` when the probability is zero in floating point.
     """
     alpha, beta = _standard_bounds(mean, std, lo, hi)
-    if alpha > 0.0:   # above the mean: the mirrored lower tail, where Phi keeps its precision
+    if alpha > 0.0:  # above the mean: the mirrored lower tail, where Phi keeps its precision
         alpha, beta = -beta, -alpha
     upper = float(log_ndtr(beta))
     if upper == -math.inf:
@@ -270,11 +270,18 @@ def parse_distribution(field: str, spec) -> Distribution:
     if not rest and kind not in LAWS:
         return Fixed(_number(field, kind, "a fixed value"))
     if kind not in LAWS:
-        raise ConfigError(field, f"unknown distribution {kind!r}; expected one of {sorted(LAWS)}", spec)
-    arity = {"fixed": (1,), "uniform": (2,), "normal": (2, 4), "bernoulli": (1,), "choice": (1,)}[kind]
+        raise ConfigError(
+            field, f"unknown distribution {kind!r}; expected one of {sorted(LAWS)}", spec
+        )
+    arity = {"fixed": (1,), "uniform": (2,), "normal": (2, 4), "bernoulli": (1,), "choice": (1,)}[
+        kind
+    ]
     if len(args) not in arity:
-        raise ConfigError(field, f"{LAWS[kind]} takes {' or '.join(map(str, arity))} ':'-separated "
-                                 f"arguments", spec)
+        raise ConfigError(
+            field,
+            f"{LAWS[kind]} takes {' or '.join(map(str, arity))} ':'-separated arguments",
+            spec,
+        )
     if kind == "fixed":
         return Fixed(_number(field, args[0], "the value"))
     if kind == "uniform":
@@ -292,8 +299,12 @@ def parse_distribution(field: str, spec) -> Distribution:
         if lo > hi:
             raise ConfigError(field, f"normal: LO must be <= HI (LO = {lo!r}, HI = {hi!r})", spec)
         if std > 0.0 and log_mass(mean, std, lo, hi) == -math.inf:
-            raise ConfigError(field, "normal: [LO, HI] must hold a probability > 0 in floating point "
-                                     "(widen it, move it nearer the mean, or use fixed:V)", spec)
+            raise ConfigError(
+                field,
+                "normal: [LO, HI] must hold a probability > 0 in floating point "
+                "(widen it, move it nearer the mean, or use fixed:V)",
+                spec,
+            )
         return Normal(mean, std, lo, hi)
     if kind == "bernoulli":
         p = _probability(field, args[0])
@@ -303,7 +314,9 @@ def parse_distribution(field: str, spec) -> Distribution:
     if at:
         probs = tuple(_probability(field, p) for p in probs_text.split(","))
         if len(probs) != len(values):
-            raise ConfigError(field, f"choice: {len(values)} values but {len(probs)} probabilities", spec)
+            raise ConfigError(
+                field, f"choice: {len(values)} values but {len(probs)} probabilities", spec
+            )
         if not math.isclose(sum(probs), 1.0, rel_tol=0.0, abs_tol=1e-9):
             raise ConfigError(field, "choice: probabilities must sum to 1", sum(probs))
     else:
@@ -312,8 +325,13 @@ def parse_distribution(field: str, spec) -> Distribution:
 
 
 #: Law name -> its spec form, for error messages.
-LAWS = {"fixed": "fixed:V", "uniform": "uniform:LO:HI", "normal": "normal:MEAN:STD[:LO:HI]",
-        "bernoulli": "bernoulli:P", "choice": "choice:V1,V2,...[@P1,P2,...]"}
+LAWS = {
+    "fixed": "fixed:V",
+    "uniform": "uniform:LO:HI",
+    "normal": "normal:MEAN:STD[:LO:HI]",
+    "bernoulli": "bernoulli:P",
+    "choice": "choice:V1,V2,...[@P1,P2,...]",
+}
 
 
 #: most values of one swept parameter (a study's total size is bounded by
@@ -357,9 +375,13 @@ def parse_grid(field: str, spec) -> tuple[float, ...]:
         except ValueError:
             raise ConfigError(field, "grid LO:HI:N: N must be an integer >= 1", spec) from None
         if not 1 <= n <= MAX_GRID_POINTS:
-            raise ConfigError(field, f"grid LO:HI:N: N must be an integer in [1, {MAX_GRID_POINTS}]", spec)
+            raise ConfigError(
+                field, f"grid LO:HI:N: N must be an integer in [1, {MAX_GRID_POINTS}]", spec
+            )
         if lo > hi:
-            raise ConfigError(field, f"grid LO:HI:N: LO must be <= HI (LO = {lo!r}, HI = {hi!r})", spec)
+            raise ConfigError(
+                field, f"grid LO:HI:N: LO must be <= HI (LO = {lo!r}, HI = {hi!r})", spec
+            )
         values = tuple(float(v) for v in np.linspace(lo, hi, n))
     elif isinstance(spec, str) and ":" not in spec:
         values = tuple(_number(field, v, "a grid value") for v in spec.split(","))
@@ -368,5 +390,7 @@ def parse_grid(field: str, spec) -> tuple[float, ...]:
     if not values:
         raise ConfigError(field, "a grid needs at least one value", spec)
     if len(values) > MAX_GRID_POINTS:
-        raise ConfigError(field, f"a grid holds at most {MAX_GRID_POINTS} values", f"{len(values)} values")
+        raise ConfigError(
+            field, f"a grid holds at most {MAX_GRID_POINTS} values", f"{len(values)} values"
+        )
     return values

@@ -35,9 +35,14 @@ _SPARE_COLOURS = ("C5", "C6", "C7", "C8", "C9")
 #: Bins of :func:`envelope` (the axes are about 650 px wide at the saved resolution).
 DISPLAY_BINS = 1500
 
-_RC = {"figure.dpi": 100, "savefig.dpi": 120,
-       "axes.grid": True, "grid.alpha": 0.35, "legend.fontsize": "small",
-       "lines.linewidth": 1.4}
+_RC = {
+    "figure.dpi": 100,
+    "savefig.dpi": 120,
+    "axes.grid": True,
+    "grid.alpha": 0.35,
+    "legend.fontsize": "small",
+    "lines.linewidth": 1.4,
+}
 
 
 # --- common helpers ------------------------------------------------------------------
@@ -64,7 +69,9 @@ def _colours(names) -> dict:
 
 def _check_results(results) -> dict:
     if not isinstance(results, dict) or not results:
-        raise ConfigError("results", "must be a non-empty dict {method_name: SimResult}", type(results).__name__)
+        raise ConfigError(
+            "results", "must be a non-empty dict {method_name: SimResult}", type(results).__name__
+        )
     return results
 
 
@@ -79,7 +86,9 @@ def _new_figure(rows: int = 1) -> tuple[Figure, list]:
     """``rows`` stacked axes sharing time, fixed margins (a layout engine costs more than the drawing)."""
     height = 4.0 if rows == 1 else 5.6
     fig = Figure(figsize=(6.4, height))
-    fig.subplots_adjust(left=0.13, right=0.97, bottom=0.5 / height, top=1.0 - 0.35 / height, hspace=0.08)
+    fig.subplots_adjust(
+        left=0.13, right=0.97, bottom=0.5 / height, top=1.0 - 0.35 / height, hspace=0.08
+    )
     axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
     return fig, list(axes)
 
@@ -109,7 +118,9 @@ def envelope(t, y, bins: int = DISPLAY_BINS) -> tuple[np.ndarray, np.ndarray]:
     width = -(-n // bins)
     padded = np.concatenate([y, np.full(width * bins - n, y[-1])]).reshape(bins, width)
     start = np.arange(bins) * width
-    keep = np.concatenate([start, start + width - 1, start + padded.argmin(axis=1), start + padded.argmax(axis=1)])
+    keep = np.concatenate(
+        [start, start + width - 1, start + padded.argmin(axis=1), start + padded.argmax(axis=1)]
+    )
     keep = np.unique(np.minimum(keep, n - 1))
     return t[keep], y[keep]
 
@@ -181,8 +192,17 @@ class Curve:
     yerr: object = None
 
 
-def line_figure(curves, *, xlabel: str, ylabel: str, title: str, logx: bool = False,
-                logy: bool = False, hlines=(), vlines=()) -> Figure:
+def line_figure(
+    curves,
+    *,
+    xlabel: str,
+    ylabel: str,
+    title: str,
+    logx: bool = False,
+    logy: bool = False,
+    hlines=(),
+    vlines=(),
+) -> Figure:
     """A generic labelled line/scatter figure for the studies.
 
     Parameters
@@ -208,8 +228,11 @@ def line_figure(curves, *, xlabel: str, ylabel: str, title: str, logx: bool = Fa
     for name, text in (("xlabel", xlabel), ("ylabel", ylabel), ("title", title)):
         if not isinstance(text, str) or not text.strip():
             raise ConfigError(name, "must be a non-empty string (axis labels carry units)", text)
-    styles = {"line": {"linestyle": "-"}, "scatter": {"linestyle": "none", "marker": "o", "markersize": 4},
-              "line+marker": {"linestyle": "-", "marker": "o", "markersize": 4}}
+    styles = {
+        "line": {"linestyle": "-"},
+        "scatter": {"linestyle": "none", "marker": "o", "markersize": 4},
+        "line+marker": {"linestyle": "-", "marker": "o", "markersize": 4},
+    }
 
     def build():
         fig, (ax,) = _new_figure()
@@ -218,13 +241,23 @@ def line_figure(curves, *, xlabel: str, ylabel: str, title: str, logx: bool = Fa
                 raise ConfigError(f"curves[{i}].kind", f"must be one of {sorted(styles)}", c.kind)
             x, y = np.asarray(c.x, dtype=float), np.asarray(c.y, dtype=float)
             if x.shape != y.shape or x.ndim != 1:
-                raise ConfigError(f"curves[{i}]", "x and y must be 1-D arrays of the same length",
-                                  (x.shape, y.shape))
+                raise ConfigError(
+                    f"curves[{i}]",
+                    "x and y must be 1-D arrays of the same length",
+                    (x.shape, y.shape),
+                )
             if c.yerr is None:
                 ax.plot(x, y, label=c.label, color=c.colour, **styles[c.kind])
             else:
-                ax.errorbar(x, y, yerr=np.asarray(c.yerr, dtype=float), label=c.label, color=c.colour, capsize=2,
-                            **styles[c.kind])
+                ax.errorbar(
+                    x,
+                    y,
+                    yerr=np.asarray(c.yerr, dtype=float),
+                    label=c.label,
+                    color=c.colour,
+                    capsize=2,
+                    **styles[c.kind],
+                )
         for value, label in hlines:
             ax.axhline(value, color="0.3", linestyle=":", linewidth=1.0, label=label)
         for value, label in vlines:
@@ -238,6 +271,7 @@ def line_figure(curves, *, xlabel: str, ylabel: str, title: str, logx: bool = Fa
         ax.set_title(title)
         ax.legend(loc="best")
         return fig
+
     return _draw(build)
 
 
@@ -263,7 +297,7 @@ def spans_decades(values, decades: float = LOG_AXIS_DECADES) -> bool:
     """
     v = np.asarray(values, dtype=float).ravel()
     v = v[np.isfinite(v)]
-    return bool(v.size and np.all(v > 0) and v.max() > 10.0 ** decades * v.min())
+    return bool(v.size and np.all(v > 0) and v.max() > 10.0**decades * v.min())
 
 
 def distribution_figure(samples: dict, *, ylabel: str, title: str, kind: str = "box") -> Figure:
@@ -296,8 +330,10 @@ def distribution_figure(samples: dict, *, ylabel: str, title: str, kind: str = "
             raise ConfigError(name, "must be a non-empty string (axis labels carry units)", text)
     data, labels = [], []
     for name, values in samples.items():
-        v = np.asarray([np.nan if s is None else s for s in np.ravel(np.asarray(values, dtype=object))],
-                       dtype=float)
+        v = np.asarray(
+            [np.nan if s is None else s for s in np.ravel(np.asarray(values, dtype=object))],
+            dtype=float,
+        )
         finite = v[np.isfinite(v)]
         missing = v.size - finite.size
         data.append(finite)
@@ -309,7 +345,9 @@ def distribution_figure(samples: dict, *, ylabel: str, title: str, kind: str = "
     def build():
         fig, (ax,) = _new_figure()
         if kind == "box":
-            ax.boxplot([d if d.size else [np.nan] for d in data], tick_labels=labels)   # short names: no overlap
+            ax.boxplot(
+                [d if d.size else [np.nan] for d in data], tick_labels=labels
+            )  # short names: no overlap
             ax.tick_params(axis="x", labelsize="small")
             ax.set_ylabel(axis_label)
             if log:
@@ -317,11 +355,22 @@ def distribution_figure(samples: dict, *, ylabel: str, title: str, kind: str = "
         else:
             present = [d for d in data if d.size]
             together = np.concatenate(present) if present else np.array([])
-            edges = (np.geomspace(together.min(), together.max(), 21) if log
-                     else np.histogram_bin_edges(together, bins=20) if present else 20)
+            edges = (
+                np.geomspace(together.min(), together.max(), 21)
+                if log
+                else np.histogram_bin_edges(together, bins=20)
+                if present
+                else 20
+            )
             for d, label, name in zip(data, labels, samples):
                 if d.size:
-                    ax.hist(d, bins=edges, alpha=0.5, color=colours[name], label=label.replace("\n", " "))
+                    ax.hist(
+                        d,
+                        bins=edges,
+                        alpha=0.5,
+                        color=colours[name],
+                        label=label.replace("\n", " "),
+                    )
             ax.set_xlabel(axis_label)
             if log:
                 ax.set_xscale("log")
@@ -329,4 +378,5 @@ def distribution_figure(samples: dict, *, ylabel: str, title: str, kind: str = "
             ax.legend(loc="best")
         ax.set_title(title)
         return fig
+
     return _draw(build)

@@ -64,20 +64,32 @@ def describe_setting(scenario) -> dict:
         The flight computer's fields and ``surface_rate_limit_deg_s`` [deg/s].
     """
     limit = scenario.vehicle.surface_rate_limit_deg_s
-    return {"flight_computer": scenario.flight_computer.model_dump(mode="json"),
-            "surface_rate_limit_deg_s": limit if math.isfinite(limit) else None}
+    return {
+        "flight_computer": scenario.flight_computer.model_dump(mode="json"),
+        "surface_rate_limit_deg_s": limit if math.isfinite(limit) else None,
+    }
 
 
 def _run(job, scenarios: dict, params: dict) -> dict:
     name, setting = job
     scenario = scenarios[setting]
-    outcome = simulate_quietly(scenario, cached_controller(name, scenario.vehicle, params.get(name, {})))
+    outcome = simulate_quietly(
+        scenario, cached_controller(name, scenario.vehicle, params.get(name, {}))
+    )
     if not outcome.ok:
-        return {"status": "diverged", "message": outcome.message, "diverged_at_s": outcome.diverged_at_s}
-    return {"status": "ok", "metrics": method_metrics(outcome.result),
-            "rate_saturation": rate_saturation(outcome.result), "guards": outcome.result.meta["guards"],
-            "limit_cycles": run_limit_cycles(outcome.result, scenario.plant),
-            "chatter_energy_N2m2s": run_chatter_energy(outcome.result)}
+        return {
+            "status": "diverged",
+            "message": outcome.message,
+            "diverged_at_s": outcome.diverged_at_s,
+        }
+    return {
+        "status": "ok",
+        "metrics": method_metrics(outcome.result),
+        "rate_saturation": rate_saturation(outcome.result),
+        "guards": outcome.result.meta["guards"],
+        "limit_cycles": run_limit_cycles(outcome.result, scenario.plant),
+        "chatter_energy_N2m2s": run_chatter_energy(outcome.result),
+    }
 
 
 def run_chatter_energy(result) -> float:
@@ -95,8 +107,12 @@ def run_chatter_energy(result) -> float:
     float
     """
     window = (result.t[-1] - STEADY_WINDOW_S, result.t[-1])
-    return float(sum(band_energy(result.t, result[moment], CUT_RAD_S, window)["high"]
-                     for _, _, moment, _ in CHANNELS.values()))
+    return float(
+        sum(
+            band_energy(result.t, result[moment], CUT_RAD_S, window)["high"]
+            for _, _, moment, _ in CHANNELS.values()
+        )
+    )
 
 
 def run_limit_cycles(result, plant) -> dict:
@@ -116,13 +132,17 @@ def run_limit_cycles(result, plant) -> dict:
         ``{"roll"|"pitch"|"yaw": LimitCycle.as_dict() or None}`` (amplitude [rad], ``rate_peak``
         [rad/s]).
     """
-    cycles = surface_limit_cycles(result, rate_limit_rad_s=math.radians(plant.surface_rate_limit_deg_s),
-                                  position_limit_rad=math.radians(plant.surface_limit_deg))
+    cycles = surface_limit_cycles(
+        result,
+        rate_limit_rad_s=math.radians(plant.surface_rate_limit_deg_s),
+        position_limit_rad=math.radians(plant.surface_limit_deg),
+    )
     return {ch: None if c is None else c.as_dict() for ch, c in cycles.items()}
 
 
-def realistic_comparison(controllers=None, base="paper", params: dict | None = None,
-                         workers: int | None = None) -> dict:
+def realistic_comparison(
+    controllers=None, base="paper", params: dict | None = None, workers: int | None = None
+) -> dict:
     """Metrics of every method in the ideal and in the realistic setting.
 
     Parameters
@@ -149,22 +169,29 @@ def realistic_comparison(controllers=None, base="paper", params: dict | None = N
     """
     from hmv.registry import REGISTRY
 
-    names = list(controllers) if controllers is not None else [m for m in REPORT_METHODS if m in REGISTRY]
+    names = (
+        list(controllers)
+        if controllers is not None
+        else [m for m in REPORT_METHODS if m in REGISTRY]
+    )
     params = params or {}
     scenarios = setting_scenarios(base)
-    for name in names:   # built (and their errors raised) here, shared by forked workers
+    for name in names:  # built (and their errors raised) here, shared by forked workers
         cached_controller(name, scenarios["ideal"].vehicle, params.get(name, {}))
     jobs = [(name, setting) for name in names for setting in SETTINGS]
     runs = parallel_map(partial(_run, scenarios=scenarios, params=params), jobs, workers)
     methods = {name: {} for name in names}
     for (name, setting), run in zip(jobs, runs):
         methods[name][setting] = run
-    return {"scenario": scenarios["ideal"].name,
-            "settings": {s: describe_setting(scenarios[s]) for s in SETTINGS},
-            "realistic_reasons": {"flight_computer":
-                                  flight_computer_reason(realistic_flight_computer()),
-                                  "surface_rate_limit": RATE_LIMIT_REASON},
-            "methods": methods}
+    return {
+        "scenario": scenarios["ideal"].name,
+        "settings": {s: describe_setting(scenarios[s]) for s in SETTINGS},
+        "realistic_reasons": {
+            "flight_computer": flight_computer_reason(realistic_flight_computer()),
+            "surface_rate_limit": RATE_LIMIT_REASON,
+        },
+        "methods": methods,
+    }
 
 
 def flight_computer_reason(fc) -> str:
@@ -189,19 +216,23 @@ def flight_computer_reason(fc) -> str:
         return "(" + ", ".join(f"{v:g}" for v in values) + ")"
 
     update = "discrete (forward-Euler)" if fc.update == "discrete" else fc.update
-    return (f"A {1.0 / T_s:g} Hz control rate (T_s = {T_s * 1e3:g} ms, "
-            f"{1.0 / (25.0 * T_s):g} samples per period of the 25 Hz actuator bandwidth) with a "
-            f"{update} state update; a {fc.delay_s * 1e3:g} ms sensor-to-command delay (one "
-            "sample of computation plus sensor filtering and data bus); the errors of a "
-            f"tactical-grade inertial unit: attitude noise {n.attitude_std_deg:g} deg, bias "
-            f"{triple(n.attitude_bias_deg)} deg (alignment) and quantum "
-            f"{n.attitude_quantum_deg:g} deg; gyro noise {n.rate_std_deg_s:g} deg/s per sample, "
-            f"band-limited at {n.bandwidth_hz:g} Hz (the gyro's anti-alias filter), bias "
-            f"{triple(n.rate_bias_deg_s)} deg/s (about 10 deg/h) and quantum "
-            f"{n.rate_quantum_deg_s:g} deg/s; noise seed {n.seed}.")
+    return (
+        f"A {1.0 / T_s:g} Hz control rate (T_s = {T_s * 1e3:g} ms, "
+        f"{1.0 / (25.0 * T_s):g} samples per period of the 25 Hz actuator bandwidth) with a "
+        f"{update} state update; a {fc.delay_s * 1e3:g} ms sensor-to-command delay (one "
+        "sample of computation plus sensor filtering and data bus); the errors of a "
+        f"tactical-grade inertial unit: attitude noise {n.attitude_std_deg:g} deg, bias "
+        f"{triple(n.attitude_bias_deg)} deg (alignment) and quantum "
+        f"{n.attitude_quantum_deg:g} deg; gyro noise {n.rate_std_deg_s:g} deg/s per sample, "
+        f"band-limited at {n.bandwidth_hz:g} Hz (the gyro's anti-alias filter), bias "
+        f"{triple(n.rate_bias_deg_s)} deg/s (about 10 deg/h) and quantum "
+        f"{n.rate_quantum_deg_s:g} deg/s; noise seed {n.seed}."
+    )
 
 
-RATE_LIMIT_REASON = (f"{REALISTIC_SURFACE_RATE_LIMIT_DEG_S:g} deg/s: electromechanical fin actuators with a "
-                     "20-30 Hz small-signal bandwidth and a +-20 deg range reach no-load rates of about "
-                     "300-600 deg/s; at this rate the 25 Hz, 0.7-damped actuator follows steps of up to "
-                     "2 z2 R / w2 = 3.6 deg linearly. The paper's scenario has no rate limit (its idealisation).")
+RATE_LIMIT_REASON = (
+    f"{REALISTIC_SURFACE_RATE_LIMIT_DEG_S:g} deg/s: electromechanical fin actuators with a "
+    "20-30 Hz small-signal bandwidth and a +-20 deg range reach no-load rates of about "
+    "300-600 deg/s; at this rate the 25 Hz, 0.7-damped actuator follows steps of up to "
+    "2 z2 R / w2 = 3.6 deg linearly. The paper's scenario has no rate limit (its idealisation)."
+)

@@ -219,9 +219,16 @@ def delay_margins(params: dict, spec: MarginSpec = MARGINS, controller: str = "p
         ``{"all": delay_margin(...), "pitch": channel_margin(...)}``.
     """
     found, undelayed = _all_channel_delay(params, spec, controller)
-    pitch = channel_margin(("delay", 1), controller, params, _plant(), spec, (0.0, 0.0, 0.0),
-                           flight_computer=_per_channel_computers()["delay"],
-                           unperturbed=undelayed)
+    pitch = channel_margin(
+        ("delay", 1),
+        controller,
+        params,
+        _plant(),
+        spec,
+        (0.0, 0.0, 0.0),
+        flight_computer=_per_channel_computers()["delay"],
+        unperturbed=undelayed,
+    )
     return {"all": found, "pitch": pitch}
 
 
@@ -268,8 +275,9 @@ def paper_run_measures(params: dict, controller: str = "ptadp", base="paper") ->
     if not outcome.ok:
         return {"status": "diverged", "message": outcome.message}
     result = outcome.result
-    return _measures(method_metrics(result), run_limit_cycles(result, scenario.plant),
-                     run_chatter_energy(result))
+    return _measures(
+        method_metrics(result), run_limit_cycles(result, scenario.plant), run_chatter_energy(result)
+    )
 
 
 def flown_measures(run: dict) -> dict:
@@ -299,8 +307,14 @@ def _per_channel_computers() -> dict:
     return {"delay": {**computer, "delay_s": 0.0}, "gain": computer}
 
 
-def channel_margins(controller: str, params: dict, spec: MarginSpec = MARGINS, u_star=None,
-                    kinds=KINDS, channels=(0, 1, 2)) -> dict:
+def channel_margins(
+    controller: str,
+    params: dict,
+    spec: MarginSpec = MARGINS,
+    u_star=None,
+    kinds=KINDS,
+    channels=(0, 1, 2),
+) -> dict:
     """Per-channel margins of a controller with the realistic computer in the loop (no noise).
 
     The delay margin of channel i is the largest delay of its moment command alone at which the
@@ -337,8 +351,14 @@ def channel_margins(controller: str, params: dict, spec: MarginSpec = MARGINS, u
         for kind in kinds:
             delay = kind == "delay"
             out[CHANNEL_NAMES[i]][kind] = channel_margin(
-                (kind, i), controller, params, plant, spec, (0.0, 0.0, 0.0) if delay else u_star,
-                flight_computer=computers["delay" if delay else "gain"])
+                (kind, i),
+                controller,
+                params,
+                plant,
+                spec,
+                (0.0, 0.0, 0.0) if delay else u_star,
+                flight_computer=computers["delay" if delay else "gain"],
+            )
     return out
 
 
@@ -359,8 +379,12 @@ def gain_operating_command(controller: str, params: dict, spec: MarginSpec = MAR
     """
     plant = _plant()
     try:
-        return operating_command(cached_controller(controller, plant, params), plant, spec,
-                                 flight_computer=_per_channel_computers()["gain"])
+        return operating_command(
+            cached_controller(controller, plant, params),
+            plant,
+            spec,
+            flight_computer=_per_channel_computers()["gain"],
+        )
     except ConfigError:
         return None
 
@@ -389,8 +413,11 @@ def disk_margin(controller: str, params: dict, spec: MarginSpec = MARGINS) -> di
         return None
     from lpv.analysis.loops import loops
 
-    frozen = loops(cached_controller(controller, _plant(), params), spec.sweep_deg,
-                   attitude_deg=spec.attitude_deg)
+    frozen = loops(
+        cached_controller(controller, _plant(), params),
+        spec.sweep_deg,
+        attitude_deg=spec.attitude_deg,
+    )
     return {"disk_margin": frozen.disk_margin, "note": frozen.disk_margin_note}
 
 
@@ -407,11 +434,17 @@ def _job(job):
         return gain_operating_command(controller, params)
     margin, channel, u_star = extra
     if margin != "delay" and u_star is None:
-        return {"kind": margin, "channel": CHANNEL_NAMES[channel], "margin": None,
-                "bracket": None, "runs": 0,
-                "note": "the unperturbed loop diverges at the operating point"}
-    return channel_margins(controller, params, u_star=u_star, kinds=(margin,),
-                           channels=(channel,))[CHANNEL_NAMES[channel]][margin]
+        return {
+            "kind": margin,
+            "channel": CHANNEL_NAMES[channel],
+            "margin": None,
+            "bracket": None,
+            "runs": 0,
+            "note": "the unperturbed loop diverges at the operating point",
+        }
+    return channel_margins(controller, params, u_star=u_star, kinds=(margin,), channels=(channel,))[
+        CHANNEL_NAMES[channel]
+    ][margin]
 
 
 def ideal_accuracy_deg(base="paper") -> float:
@@ -533,26 +566,36 @@ def baselines(params: dict | None = None) -> list[dict]:
     list of dict
     """
     params = params or {}
-    return [{"controller": name, "params": dict(params.get(name, {})), "baseline": True}
-            for name in BASELINES]
+    return [
+        {"controller": name, "params": dict(params.get(name, {})), "baseline": True}
+        for name in BASELINES
+    ]
 
 
 #: the per-channel margins' keys in a study entry, by margin kind
-CHANNEL_KEYS = {"delay": "delay_margin_s", "gain_up": "gain_margin_db",
-                "gain_down": "gain_reduction_margin_db"}
+CHANNEL_KEYS = {
+    "delay": "delay_margin_s",
+    "gain_up": "gain_margin_db",
+    "gain_down": "gain_reduction_margin_db",
+}
 
 
 def _measure(entries: list[dict], flown: dict, workers) -> None:
     """Every measure of every entry (in place): two maps, u* first (the gain margins need it)."""
-    u_stars = parallel_map(_job, [("u_star", e["controller"], e["params"], None) for e in entries],
-                           workers)
+    u_stars = parallel_map(
+        _job, [("u_star", e["controller"], e["params"], None) for e in entries], workers
+    )
     jobs, where = [], []
     for k, e in enumerate(entries):
         own = [("bandwidth", None), ("delay", None)]
         if k not in flown:
             own.insert(0, ("run", e["base"]))
-        own += [("channel", (kind, i, u_stars[k])) for i in range(3) for kind in KINDS
-                if (kind, i) != ("delay", 1)]   # pitch's delay margin: with the all-channel one
+        own += [
+            ("channel", (kind, i, u_stars[k]))
+            for i in range(3)
+            for kind in KINDS
+            if (kind, i) != ("delay", 1)
+        ]  # pitch's delay margin: with the all-channel one
         for kind, extra in own:
             jobs.append((kind, e["controller"], e["params"], extra))
             where.append((k, kind, extra))
@@ -581,8 +624,14 @@ def _put(entry: dict, margin: dict) -> None:
     channel["notes"][margin["kind"]] = margin["note"]
 
 
-def implementation_study(reduced: bool = False, workers: int | None = None, *, base="paper",
-                         params: dict | None = None, flown: dict | None = None) -> dict:
+def implementation_study(
+    reduced: bool = False,
+    workers: int | None = None,
+    *,
+    base="paper",
+    params: dict | None = None,
+    flown: dict | None = None,
+) -> dict:
     """Every member and baseline measured, judged against the goals, with the front and the best
     member.
 

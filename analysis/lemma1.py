@@ -26,9 +26,11 @@ def _simulated_time(V0: float, k: float, m: float, horizon: float) -> float:
 
     def reached(_t, v):
         return v[0] - V_END
+
     reached.terminal = True
-    sol = solve_ivp(rhs, (0.0, horizon), [V0], method="DOP853", events=reached,
-                    rtol=1e-10, atol=1e-15)
+    sol = solve_ivp(
+        rhs, (0.0, horizon), [V0], method="DOP853", events=reached, rtol=1e-10, atol=1e-15
+    )
     if sol.t_events[0].size == 0:
         return math.inf
     return float(sol.t_events[0][0])
@@ -58,6 +60,15 @@ def lemma1_study(T_c_values, V0_values, k_factor: float = 1.4) -> list[dict]:
         for V0 in V0_values:
             exact = float(reaching_time(V0, k, T_c) - reaching_time(V_END, k, T_c))
             simulated = _simulated_time(float(V0), k, m, 2.0 * T_c)
-            rows.append({"T_c_s": float(T_c), "k": k, "m": m, "V0": float(V0), "exact_s": exact,
-                         "simulated_s": simulated, "rel_error": abs(simulated - exact) / exact})
+            rows.append(
+                {
+                    "T_c_s": float(T_c),
+                    "k": k,
+                    "m": m,
+                    "V0": float(V0),
+                    "exact_s": exact,
+                    "simulated_s": simulated,
+                    "rel_error": abs(simulated - exact) / exact,
+                }
+            )
     return rows

@@ -79,9 +79,11 @@ AMPLITUDE_FLOOR_RAD = math.radians(0.05)
 #: relative distance to a limit within which a sample counts as at the limit [-]
 LIMIT_TOLERANCE = 0.05
 #: the control surfaces of a run: ``{channel: (deflection, deflection rate, rate-limiter flag)}``
-SURFACES = {"roll": ("delta2_a", "delta2_a_dot", "rate_sat_a"),
-            "pitch": ("delta2_e", "delta2_e_dot", "rate_sat_e"),
-            "yaw": ("delta2_r", "delta2_r_dot", "rate_sat_r")}
+SURFACES = {
+    "roll": ("delta2_a", "delta2_a_dot", "rate_sat_a"),
+    "pitch": ("delta2_e", "delta2_e_dot", "rate_sat_e"),
+    "yaw": ("delta2_r", "delta2_r_dot", "rate_sat_r"),
+}
 
 
 @dataclass(frozen=True)
@@ -177,8 +179,9 @@ def _filtered(t: np.ndarray, x: np.ndarray, highpass_hz: float | None) -> np.nda
         return x
     fs = (t.size - 1) / float(t[-1] - t[0])
     if not highpass_hz < 0.5 * fs:
-        raise ConfigError("highpass_hz", f"must be below the Nyquist frequency {0.5 * fs:g} Hz",
-                          highpass_hz)
+        raise ConfigError(
+            "highpass_hz", f"must be below the Nyquist frequency {0.5 * fs:g} Hz", highpass_hz
+        )
     sos = _signal.butter(2, highpass_hz, btype="highpass", fs=fs, output="sos")
     return _signal.sosfiltfilt(sos, x)
 
@@ -212,13 +215,24 @@ def _fraction_at(t: np.ndarray, flags: np.ndarray) -> float:
     return float(np.sum(w * flags) / np.sum(w))
 
 
-def detect_limit_cycle(t, signal, *, rate=None, rate_limit: float | None = None,
-                       position_limit: float | None = None, at_rate_limit=None, window=None,
-                       amplitude_floor: float = 0.0, highpass_hz: float | None = None,
-                       min_cycles: int = MIN_CYCLES, band: float = BAND,
-                       concentration_min: float = CONCENTRATION_MIN, excess_min: float = EXCESS_MIN,
-                       decay_ratio_min: float = DECAY_RATIO_MIN,
-                       limit_tolerance: float = LIMIT_TOLERANCE) -> LimitCycle | None:
+def detect_limit_cycle(
+    t,
+    signal,
+    *,
+    rate=None,
+    rate_limit: float | None = None,
+    position_limit: float | None = None,
+    at_rate_limit=None,
+    window=None,
+    amplitude_floor: float = 0.0,
+    highpass_hz: float | None = None,
+    min_cycles: int = MIN_CYCLES,
+    band: float = BAND,
+    concentration_min: float = CONCENTRATION_MIN,
+    excess_min: float = EXCESS_MIN,
+    decay_ratio_min: float = DECAY_RATIO_MIN,
+    limit_tolerance: float = LIMIT_TOLERANCE,
+) -> LimitCycle | None:
     """The limit cycle of ``signal`` over a window, or ``None`` when there is none.
 
     Parameters
@@ -275,7 +289,11 @@ def detect_limit_cycle(t, signal, *, rate=None, rate_limit: float | None = None,
         raise ConfigError("t", "must be strictly increasing")
     x = _array(signal, "signal", t.size)
     floor = _positive(amplitude_floor, "amplitude_floor", allow_zero=True)
-    if isinstance(min_cycles, bool) or not isinstance(min_cycles, (int, np.integer)) or min_cycles < 2:
+    if (
+        isinstance(min_cycles, bool)
+        or not isinstance(min_cycles, (int, np.integer))
+        or min_cycles < 2
+    ):
         raise ConfigError("min_cycles", "must be an integer >= 2", min_cycles)
     half_width = _positive(band, "band")
     concentration_floor = _positive(concentration_min, "concentration_min")
@@ -319,14 +337,28 @@ def detect_limit_cycle(t, signal, *, rate=None, rate_limit: float | None = None,
     amplitude = math.sqrt(2.0 * share * mean_power)
     if decay < decay_min or amplitude < floor:
         return None
-    return LimitCycle(frequency, amplitude, frequency * (t1 - t0), share, decay, rate_peak, rate_fraction,
-                      position_fraction, (t0, t1))
+    return LimitCycle(
+        frequency,
+        amplitude,
+        frequency * (t1 - t0),
+        share,
+        decay,
+        rate_peak,
+        rate_fraction,
+        position_fraction,
+        (t0, t1),
+    )
 
 
-def surface_limit_cycles(result, *, window=None, rate_limit_rad_s: float | None = None,
-                         position_limit_rad: float | None = None,
-                         amplitude_floor_rad: float = AMPLITUDE_FLOOR_RAD,
-                         highpass_hz: float = FORCED_BAND_HZ) -> dict:
+def surface_limit_cycles(
+    result,
+    *,
+    window=None,
+    rate_limit_rad_s: float | None = None,
+    position_limit_rad: float | None = None,
+    amplitude_floor_rad: float = AMPLITUDE_FLOOR_RAD,
+    highpass_hz: float = FORCED_BAND_HZ,
+) -> dict:
     """The limit cycle of each control surface's deflection in a run.
 
     The fraction at the rate limit is the simulator's own rate-limiter flag when the run logs it
@@ -358,13 +390,22 @@ def surface_limit_cycles(result, *, window=None, rate_limit_rad_s: float | None 
     names = set(result.names)
     for channel, (deflection, rate, flag) in SURFACES.items():
         out[channel] = detect_limit_cycle(
-            result.t, result[deflection], rate=result[rate], rate_limit=rate_limit_rad_s,
-            at_rate_limit=result[flag] if flag in names else None, position_limit=position_limit_rad,
-            window=window, amplitude_floor=amplitude_floor_rad, highpass_hz=highpass_hz)
+            result.t,
+            result[deflection],
+            rate=result[rate],
+            rate_limit=rate_limit_rad_s,
+            at_rate_limit=result[flag] if flag in names else None,
+            position_limit=position_limit_rad,
+            window=window,
+            amplitude_floor=amplitude_floor_rad,
+            highpass_hz=highpass_hz,
+        )
     return out
 
 
-def describe(cycle: LimitCycle | None, amplitude_unit: str = "", amplitude_scale: float = 1.0) -> str:
+def describe(
+    cycle: LimitCycle | None, amplitude_unit: str = "", amplitude_scale: float = 1.0
+) -> str:
     """One line for a report: ``"limit cycle at F Hz, amplitude A unit, x % at the rate limit"``
     or ``"none"``.
 
@@ -387,7 +428,9 @@ def describe(cycle: LimitCycle | None, amplitude_unit: str = "", amplitude_scale
     text = f"limit cycle at {cycle.frequency_hz:.1f} Hz, amplitude {cycle.amplitude * amplitude_scale:.3g}"
     text += f" {amplitude_unit}" if amplitude_unit else ""
     if cycle.rate_peak is not None:
-        text += f", peak rate {cycle.rate_peak * amplitude_scale:.3g} {amplitude_unit}/s".replace(" /s", "/s")
+        text += f", peak rate {cycle.rate_peak * amplitude_scale:.3g} {amplitude_unit}/s".replace(
+            " /s", "/s"
+        )
     if cycle.fraction_at_rate_limit is not None:
         text += f", {100.0 * cycle.fraction_at_rate_limit:.0f} % at the rate limit"
     return text

@@ -111,10 +111,15 @@ def line_noise(t: np.ndarray, residual: np.ndarray, line: float, lines, window_s
     """
     spacing = 2.0 * math.pi / window_s
     bins = [line + j * spacing for j in range(-NOISE_BINS, NOISE_BINS + 1) if j != 0]
-    bins = [w for w in bins if w > 0.5 * spacing and all(abs(w - other) > 0.5 * spacing for other in lines)]
+    bins = [
+        w
+        for w in bins
+        if w > 0.5 * spacing and all(abs(w - other) > 0.5 * spacing for other in lines)
+    ]
     coef = least_squares(regressors(t, bins), residual)
     amplitudes = np.abs(complex_amplitudes(coef, len(bins)))
-    return float(np.sqrt(np.mean(amplitudes ** 2)))
+    return float(np.sqrt(np.mean(amplitudes**2)))
+
 
 def _crossing(freqs, gains, points, j: int, level: float) -> float:
     """Frequency where the gain crosses ``level`` between the measurable points ``points[j]`` and
@@ -130,7 +135,7 @@ def _crossing(freqs, gains, points, j: int, level: float) -> float:
     fit = np.polynomial.Polynomial.fit(x, y, len(ks) - 1)
     target = 20.0 * math.log10(level)
     lo, hi = math.log(freqs[k0]), math.log(freqs[k1])
-    if (fit(lo) - target) * (fit(hi) - target) > 0.0:   # rounding at an end exactly on the level
+    if (fit(lo) - target) * (fit(hi) - target) > 0.0:  # rounding at an end exactly on the level
         return float(freqs[k0] if abs(fit(lo) - target) <= abs(fit(hi) - target) else freqs[k1])
     return math.exp(brentq(lambda v: fit(v) - target, lo, hi, xtol=1e-12))
 
@@ -138,12 +143,16 @@ def _crossing(freqs, gains, points, j: int, level: float) -> float:
 def _bracketed(freqs, gains, points, j: int, level: float) -> tuple[float | None, str]:
     k0, k1 = points[j], points[j + 1]
     if k1 != k0 + 1:
-        return None, (f"crosses -3 dB between {freqs[k0]:.4g} and {freqs[k1]:.4g} rad/s, across "
-                      f"{k1 - k0 - 1} point(s) that are not measurable")
+        return None, (
+            f"crosses -3 dB between {freqs[k0]:.4g} and {freqs[k1]:.4g} rad/s, across "
+            f"{k1 - k0 - 1} point(s) that are not measurable"
+        )
     return _crossing(freqs, gains, points, j, level), ""
 
 
-def first_upward_crossing(freqs, gains, measurable, level: float = LEVEL_3DB) -> tuple[float | None, str]:
+def first_upward_crossing(
+    freqs, gains, measurable, level: float = LEVEL_3DB
+) -> tuple[float | None, str]:
     """First crossing of ``level`` from below, over the measurable points only, and only between
     neighbouring grid points (a crossing whose bracket spans a point that is not measurable is not
     reported as a number), on the fit of the measured points around the bracket.
@@ -178,7 +187,9 @@ def first_upward_crossing(freqs, gains, measurable, level: float = LEVEL_3DB) ->
     return None, f"below -3 dB up to the highest measurable point ({freqs[points[-1]]:.4g} rad/s)"
 
 
-def last_downward_crossing(freqs, gains, measurable, level: float = LEVEL_3DB) -> tuple[float | None, str]:
+def last_downward_crossing(
+    freqs, gains, measurable, level: float = LEVEL_3DB
+) -> tuple[float | None, str]:
     """Last crossing of ``level`` from above, over the measurable points only (see
     :func:`first_upward_crossing` for the returned note).
 
@@ -196,7 +207,10 @@ def last_downward_crossing(freqs, gains, measurable, level: float = LEVEL_3DB) -
     if not points:
         return None, "no measurable point"
     if gains[points[-1]] >= level:
-        return None, f"above -3 dB up to the highest measurable point ({freqs[points[-1]]:.4g} rad/s)"
+        return (
+            None,
+            f"above -3 dB up to the highest measurable point ({freqs[points[-1]]:.4g} rad/s)",
+        )
     for j in reversed(range(len(points) - 1)):
         k0, k1 = points[j], points[j + 1]
         if gains[k0] >= level > gains[k1]:
@@ -231,11 +245,16 @@ def gain_points(G: np.ndarray, noise_rel: np.ndarray, which: str, snr_min: float
     snr = gain / noise_rel
     half = Z_95 * noise_rel / math.sqrt(2.0)
     ok = snr >= snr_min
-    return {"gain": [float(g) if m else None for g, m in zip(gain, ok)],
-            "phase_deg": [float(np.degrees(np.angle(x))) if m else None for x, m in zip(X, ok)],
-            "snr": [float(s) for s in snr],
-            "interval": [[float(max(0.0, g - h)), float(g + h)] if m else None for g, h, m in zip(gain, half, ok)],
-            "measurable": [bool(m) for m in ok], "_gain": gain}
+    return {
+        "gain": [float(g) if m else None for g, m in zip(gain, ok)],
+        "phase_deg": [float(np.degrees(np.angle(x))) if m else None for x, m in zip(X, ok)],
+        "snr": [float(s) for s in snr],
+        "interval": [
+            [float(max(0.0, g - h)), float(g + h)] if m else None for g, h, m in zip(gain, half, ok)
+        ],
+        "measurable": [bool(m) for m in ok],
+        "_gain": gain,
+    }
 
 
 def channel_summary(freqs, G, noise_rel, saturated, snr_min: float) -> dict:
@@ -262,6 +281,13 @@ def channel_summary(freqs, G, noise_rel, saturated, snr_min: float) -> dict:
     S, T = gain_points(G, noise_rel, "S", snr_min), gain_points(G, noise_rel, "T", snr_min)
     w_B, note_B = first_upward_crossing(freqs, S.pop("_gain"), S["measurable"])
     w_BT, note_BT = last_downward_crossing(freqs, T.pop("_gain"), T["measurable"])
-    return {"frequencies_rad_s": [float(f) for f in freqs], "S": S, "T": T,
-            "omega_B_rad_s": w_B, "omega_B_note": note_B, "omega_BT_rad_s": w_BT, "omega_BT_note": note_BT,
-            "saturated": [bool(s) for s in saturated]}
+    return {
+        "frequencies_rad_s": [float(f) for f in freqs],
+        "S": S,
+        "T": T,
+        "omega_B_rad_s": w_B,
+        "omega_B_note": note_B,
+        "omega_BT_rad_s": w_BT,
+        "omega_BT_note": note_BT,
+        "saturated": [bool(s) for s in saturated],
+    }

@@ -24,8 +24,13 @@ from analysis.simulated_margins import (
 from nonlinear.layout import CHANNELS
 
 
-def margins_table(controllers=None, nominal=None, spec: MarginSpec | None = None, params: dict | None = None,
-                  workers: int | None = None) -> dict:
+def margins_table(
+    controllers=None,
+    nominal=None,
+    spec: MarginSpec | None = None,
+    params: dict | None = None,
+    workers: int | None = None,
+) -> dict:
     """The simulated margins of every method (the report's margins table).
 
     Parameters
@@ -51,14 +56,20 @@ def margins_table(controllers=None, nominal=None, spec: MarginSpec | None = None
     from hmv.registry import REGISTRY, controller_class
     from nonlinear.vehicle import VehicleModel
 
-    names = list(controllers) if controllers is not None else [m for m in REPORT_METHODS if m in REGISTRY]
+    names = (
+        list(controllers)
+        if controllers is not None
+        else [m for m in REPORT_METHODS if m in REGISTRY]
+    )
     nominal = nominal or VehicleModel()
     spec = spec or MarginSpec()
     params = params or {}
     out = margins_of(names, nominal, spec, params, workers)
     for n in names:
         if controller_class(n).linear:
-            reference = linear_reference(cached_controller(n, nominal, params.get(n, {})), nominal, spec)
+            reference = linear_reference(
+                cached_controller(n, nominal, params.get(n, {})), nominal, spec
+            )
             out[n]["linear"] = compare(out[n], reference, spec)
     return out
 
@@ -75,11 +86,15 @@ def _peak_sensitivity(measurement: dict | None) -> dict:
         points = [(g, w) for g, w in zip(c["S"]["gain"], c["frequencies_rad_s"]) if g is not None]
         cycles = [lc["frequency_hz"] for lc in c.get("limit_cycles", []) if lc is not None]
         peak, w = max(points) if points else (None, None)
-        out[ch] = {"peak": peak, "frequency_rad_s": w,
-                   "modulus_margin": None if peak is None else 1.0 / peak,
-                   "points": len(points), "windows": len(c["S"]["gain"]),
-                   "limit_cycle_windows": len(cycles),
-                   "limit_cycle_hz": float(np.median(cycles)) if cycles else None}
+        out[ch] = {
+            "peak": peak,
+            "frequency_rad_s": w,
+            "modulus_margin": None if peak is None else 1.0 / peak,
+            "points": len(points),
+            "windows": len(c["S"]["gain"]),
+            "limit_cycle_windows": len(cycles),
+            "limit_cycle_hz": float(np.median(cycles)) if cycles else None,
+        }
     return out
 
 
@@ -109,9 +124,18 @@ def _realistic_margins(implementation: dict | None) -> dict:
     return out
 
 
-def robustness_summary(methods, *, bandwidth: dict, bandwidth_realistic: dict | None, margins: dict,
-                       flight: dict, ideal_limit_cycles: dict, computer_delay_s: float,
-                       sweep_deg: float, implementation: dict | None = None) -> dict:
+def robustness_summary(
+    methods,
+    *,
+    bandwidth: dict,
+    bandwidth_realistic: dict | None,
+    margins: dict,
+    flight: dict,
+    ideal_limit_cycles: dict,
+    computer_delay_s: float,
+    sweep_deg: float,
+    implementation: dict | None = None,
+) -> dict:
     """Every method's robustness beside its nominal run, per channel, from runs already made.
 
     Parameters
@@ -175,26 +199,35 @@ def robustness_summary(methods, *, bandwidth: dict, bandwidth_realistic: dict | 
         for ch in CHANNELS:
             delay = (sim.get(ch) or {}).get("delay_margin_s")
             channels[ch] = {
-                "peak_S": peaks[ch], "peak_S_realistic": peaks_real[ch],
+                "peak_S": peaks[ch],
+                "peak_S_realistic": peaks_real[ch],
                 "delay_margin_s": delay,
-                "delay_margin_over_computer_delay":
-                    None if delay is None else delay / computer_delay_s,
-                "delay_margin_realistic_s":
-                    None if studied is None else studied["channels"][ch]["delay_margin_s"],
-                "delay_margin_realistic_note":
-                    None if studied is None else studied["channels"][ch]["notes"]["delay"],
+                "delay_margin_over_computer_delay": None
+                if delay is None
+                else delay / computer_delay_s,
+                "delay_margin_realistic_s": None
+                if studied is None
+                else studied["channels"][ch]["delay_margin_s"],
+                "delay_margin_realistic_note": None
+                if studied is None
+                else studied["channels"][ch]["notes"]["delay"],
                 "gain_margin_db": (sim.get(ch) or {}).get("gain_margin_db"),
                 "gain_reduction_margin_db": (sim.get(ch) or {}).get("gain_reduction_margin_db"),
                 "simulated": ch in sim,
                 "limit_cycle_ideal": ideal[ch] if ideal is not None else "not flown",
                 "limit_cycle_realistic": real["limit_cycles"][ch]
-                if real and real.get("status") == "ok" else "not flown"}
-        out[m] = {"sweep_deg": sweep, "channels": channels,
-                  "realistic_simulated": studied is not None,
-                  "delay_margin_realistic_all_s":
-                      None if studied is None else studied["delay_margin_total_s"],
-                  "delay_margin_realistic_all_note":
-                      None if studied is None else studied["delay_note"],
-                  "disk_margin": None if disk is None else disk["disk_margin"],
-                  "disk_margin_note": None if disk is None else disk["disk_margin_note"]}
+                if real and real.get("status") == "ok"
+                else "not flown",
+            }
+        out[m] = {
+            "sweep_deg": sweep,
+            "channels": channels,
+            "realistic_simulated": studied is not None,
+            "delay_margin_realistic_all_s": None
+            if studied is None
+            else studied["delay_margin_total_s"],
+            "delay_margin_realistic_all_note": None if studied is None else studied["delay_note"],
+            "disk_margin": None if disk is None else disk["disk_margin"],
+            "disk_margin_note": None if disk is None else disk["disk_margin_note"],
+        }
     return {"computer_delay_s": computer_delay_s, "methods": out}

@@ -81,29 +81,43 @@ class MemberSearch:
         Most members simulated after the grid (>= 0).
     """
 
-    def __init__(self, family: Family, sweep: list[dict], reference: dict, *, rtol: float = 0.01,
-                 max_evaluations: int = MAX_EVALUATIONS):
+    def __init__(
+        self,
+        family: Family,
+        sweep: list[dict],
+        reference: dict,
+        *,
+        rtol: float = 0.01,
+        max_evaluations: int = MAX_EVALUATIONS,
+    ):
         if len(sweep) < 2:
             raise ConfigError("sweep", "must hold at least 2 members", len(sweep))
         if not (isinstance(rtol, (int, float)) and math.isfinite(rtol) and rtol > 0):
             raise ConfigError("rtol", "must be a finite number > 0", rtol)
-        if (isinstance(max_evaluations, bool) or not isinstance(max_evaluations, int)
-                or max_evaluations < 0):
+        if (
+            isinstance(max_evaluations, bool)
+            or not isinstance(max_evaluations, int)
+            or max_evaluations < 0
+        ):
             raise ConfigError("max_evaluations", "must be an integer >= 0", max_evaluations)
         self.family, self.reference = family, reference
         self.rtol, self.budget = float(rtol), max_evaluations
         self.seen = {float(r["value"]): {**r, "searched": False} for r in sweep}
         grid = sorted(self.seen)
         logs = np.log(grid)
-        self.spacing = float(np.max(np.diff(logs))) / 2.0      # the first level's half-step
+        self.spacing = float(np.max(np.diff(logs))) / 2.0  # the first level's half-step
         self.low, self.high = min(grid), max(grid)
         self.evaluations = 0
         self.levels = 0
         ranks = [_rank(self.seen[v], reference) for v in grid]
         last = len(grid) - 1
-        minima = [i for i in range(len(grid)) if ranks[i][0] < 3
-                  and (i == 0 or ranks[i] <= ranks[i - 1])
-                  and (i == last or ranks[i] <= ranks[i + 1])]
+        minima = [
+            i
+            for i in range(len(grid))
+            if ranks[i][0] < 3
+            and (i == 0 or ranks[i] <= ranks[i - 1])
+            and (i == last or ranks[i] <= ranks[i + 1])
+        ]
         minima.sort(key=lambda i: ranks[i])
         self.centres = [grid[i] for i in minima[:REFINED_CENTRES]]
         self._pending: list[float] = []
@@ -129,8 +143,9 @@ class MemberSearch:
         """Record the rows of the values :meth:`next_values` gave, move the centres, halve the
         spacing."""
         if len(rows) != len(self._pending):
-            raise ConfigError("rows", f"must be the {len(self._pending)} members asked for",
-                              len(rows))
+            raise ConfigError(
+                "rows", f"must be the {len(self._pending)} members asked for", len(rows)
+            )
         for v, row in zip(self._pending, rows):
             self.seen[v] = {**row, "searched": True}
         self.evaluations += len(rows)
@@ -147,35 +162,51 @@ class MemberSearch:
 
     def result(self) -> Match:
         """The matched member among every member simulated (module docstring)."""
-        order = sorted(self.seen, reverse=not self.family.aggressive_high)    # gentle first
-        rows = [{**self.seen[v], "distance": distance(self.seen[v], self.reference),
-                 "admissible": admissible(self.seen[v])} for v in order]
+        order = sorted(self.seen, reverse=not self.family.aggressive_high)  # gentle first
+        rows = [
+            {
+                **self.seen[v],
+                "distance": distance(self.seen[v], self.reference),
+                "admissible": admissible(self.seen[v]),
+            }
+            for v in order
+        ]
         good = [r for r in rows if qualifies(r, self.reference)]
         if good:
-            return Match(min(good, key=lambda r: r["energy_N2m2s"]), "least-energy qualifying",
-                         self.evaluations, rows)
+            return Match(
+                min(good, key=lambda r: r["energy_N2m2s"]),
+                "least-energy qualifying",
+                self.evaluations,
+                rows,
+            )
         near = [r for r in rows if r["admissible"] and math.isfinite(r["distance"])]
         if near:
             closest = min(r["distance"] for r in near)
             ties = [r for r in near if r["distance"] <= (1.0 + DISTANCE_TIE) * closest]
             chosen = min(ties, key=lambda r: r["energy_N2m2s"])
-            return Match(chosen, "closest (no member qualifies)",
-                         self.evaluations, rows)
+            return Match(chosen, "closest (no member qualifies)", self.evaluations, rows)
         unsettled = [r for r in rows if r["admissible"]]
         if unsettled:
             chosen = min(unsettled, key=lambda r: (r["steady_accuracy_deg"], r["energy_N2m2s"]))
-            return Match(chosen,
-                         "most accurate (no admissible member settles)", self.evaluations, rows)
+            return Match(
+                chosen, "most accurate (no admissible member settles)", self.evaluations, rows
+            )
         ran = [r for r in rows if math.isfinite(r["distance"])]
         if ran:
             chosen = min(ran, key=lambda r: r["distance"])
-            return Match(chosen, "no admissible member (closest shown)",
-                         self.evaluations, rows)
+            return Match(chosen, "no admissible member (closest shown)", self.evaluations, rows)
         return Match(rows[0], "no member ran", self.evaluations, rows)
 
 
-def match_member(family: Family, sweep: list[dict], reference: dict, evaluate, *,
-                 rtol: float = 0.01, max_evaluations: int = MAX_EVALUATIONS) -> Match:
+def match_member(
+    family: Family,
+    sweep: list[dict],
+    reference: dict,
+    evaluate,
+    *,
+    rtol: float = 0.01,
+    max_evaluations: int = MAX_EVALUATIONS,
+) -> Match:
     """The matched member of ``family`` (module docstring), from its grid rows and ``evaluate``.
 
     Parameters

@@ -324,8 +324,9 @@ def _state_norms(result, t, groups) -> dict:
     return norms
 
 
-def method_metrics(result, thresholds_deg=SETTLING_THRESHOLDS_DEG,
-                   steady_window_s: float = STEADY_WINDOW_S) -> dict:
+def method_metrics(
+    result, thresholds_deg=SETTLING_THRESHOLDS_DEG, steady_window_s: float = STEADY_WINDOW_S
+) -> dict:
     """Every metric of :ref:`report-metrics` for one run: the ``methods.<name>`` entry of ``metrics.json``.
 
     Parameters
@@ -373,8 +374,11 @@ def method_metrics(result, thresholds_deg=SETTLING_THRESHOLDS_DEG,
     out = {"channels": channels, "saturation_fraction": saturation_fraction(t, flags)}
     cls = _controller_class(result)
     if cls is not None:
-        own = {key: float(max(peak(t, result[f"sig.{n}"]) for n in names))
-               for key, names in cls.peaks.items() if all(f"sig.{n}" in result for n in names)}
+        own = {
+            key: float(max(peak(t, result[f"sig.{n}"]) for n in names))
+            for key, names in cls.peaks.items()
+            if all(f"sig.{n}" in result for n in names)
+        }
         own.update(_state_norms(result, t, cls.state_norms))
         if own:
             out[cls.name] = own
@@ -397,10 +401,11 @@ def rate_saturation(result) -> dict:
         ``saturation_fraction`` entries of :func:`method_metrics`.
     """
     t = result.t
-    channels = {ch: saturation_fraction(t, result[flag]) for ch, flag in RATE_SATURATION_FLAGS.items()}
+    channels = {
+        ch: saturation_fraction(t, result[flag]) for ch, flag in RATE_SATURATION_FLAGS.items()
+    }
     flags = np.vstack([result[flag] for flag in RATE_SATURATION_FLAGS.values()])
     return {"channels": channels, "any": saturation_fraction(t, flags)}
-
 
 
 # --- the same metrics from the simulator's stream --------------------------------------
@@ -422,9 +427,11 @@ def stream_spec(thresholds_deg=SETTLING_THRESHOLDS_DEG, steady_window_s: float =
     """
     thresholds = tuple(_positive(th, "thresholds_deg") for th in thresholds_deg)
     groups = dict(group for cls in REGISTRY.values() for group in cls.state_norms)
-    return _stream.StreamSpec(thresholds_deg=thresholds,
-                              window_s=_positive(steady_window_s, "steady_window_s"),
-                              norm_groups=tuple(groups.items()))
+    return _stream.StreamSpec(
+        thresholds_deg=thresholds,
+        window_s=_positive(steady_window_s, "steady_window_s"),
+        norm_groups=tuple(groups.items()),
+    )
 
 
 def stream_metrics(result) -> dict:
@@ -454,18 +461,24 @@ def stream_metrics(result) -> dict:
     """
     summary = getattr(result, "stream", None)
     if summary is None:
-        raise ConfigError("result", "has no streamed metrics (simulate it with nonlinear.simulator.simulate)")
+        raise ConfigError(
+            "result", "has no streamed metrics (simulate it with nonlinear.simulator.simulate)"
+        )
     if summary.samples < 2:
         raise ConfigError("t", "must be a 1-D array of at least 2 samples", (summary.samples,))
     duration = summary.duration_s
     if summary.steady_accuracy_deg is None:
-        raise ConfigError("window", f"must not exceed the run duration {duration:g} s", summary.window_s)
+        raise ConfigError(
+            "window", f"must not exceed the run duration {duration:g} s", summary.window_s
+        )
     channels = {}
     for i, channel in enumerate(CHANNELS):
         energy_i = summary.energy_N2m2s[i]
         channels[channel] = {
-            "settling_time_s": {str(th): summary.settling_time_s[i][j]
-                                for j, th in enumerate(summary.thresholds_deg)},
+            "settling_time_s": {
+                str(th): summary.settling_time_s[i][j]
+                for j, th in enumerate(summary.thresholds_deg)
+            },
             "steady_accuracy_deg": summary.steady_accuracy_deg[i],
             "peak_moment_Nm": summary.peak_moment_Nm[i],
             "rms_moment_Nm": math.sqrt(energy_i / duration),
@@ -478,8 +491,11 @@ def stream_metrics(result) -> dict:
     peaks = summary.signal_peaks
     cls = _controller_class(result)
     if cls is not None:
-        own = {key: float(max(peaks[n] for n in names))
-               for key, names in cls.peaks.items() if all(n in peaks for n in names)}
+        own = {
+            key: float(max(peaks[n] for n in names))
+            for key, names in cls.peaks.items()
+            if all(n in peaks for n in names)
+        }
         for key, _ in cls.state_norms:
             if key in summary.norm_max:
                 own[f"{key}_max"] = summary.norm_max[key]

@@ -9,9 +9,11 @@ import math
 import numpy as np
 
 #: the setting claims C1 and C2 are judged in over the report's Monte Carlo runs
-MONTECARLO_SETTING = ("Monte Carlo, {runs} runs per method over the plant's mismatch factors, the "
-                      "disturbance amplitudes and phases, the initial errors and the sweep profile "
-                      "(ideal flight computer)")
+MONTECARLO_SETTING = (
+    "Monte Carlo, {runs} runs per method over the plant's mismatch factors, the "
+    "disturbance amplitudes and phases, the initial errors and the sweep profile "
+    "(ideal flight computer)"
+)
 
 #: percentiles the report's Monte Carlo table shows, each with its bootstrap interval
 MC_QUANTILES = (("median", 0.5), ("p95", 0.95))
@@ -48,9 +50,13 @@ def montecarlo_percentiles(table, methods, *, resamples: int = 2000, seed: int =
             if f"roll.{metric}" not in table.columns:
                 continue
             values = worst_channel(ok, metric).to_numpy(dtype=float)
-            row = {"controller": name, "metric": metric, "runs": len(part),
-                   "diverged": int((part["status"] == "diverged").sum()),
-                   "not_finite": int(np.sum(~np.isfinite(values)))}
+            row = {
+                "controller": name,
+                "metric": metric,
+                "runs": len(part),
+                "diverged": int((part["status"] == "diverged").sum()),
+                "not_finite": int(np.sum(~np.isfinite(values))),
+            }
             for label, q in MC_QUANTILES:
                 interval = percentile_interval(values, q, resamples=resamples, seed=seed)
                 row[label] = interval.as_dict()
@@ -58,8 +64,15 @@ def montecarlo_percentiles(table, methods, *, resamples: int = 2000, seed: int =
     return rows
 
 
-def montecarlo_claim_fractions(table, T_c: float, bound_deg: float = 0.01, method: str = "ptadp", *,
-                               resamples: int = 2000, seed: int = 0) -> dict | None:
+def montecarlo_claim_fractions(
+    table,
+    T_c: float,
+    bound_deg: float = 0.01,
+    method: str = "ptadp",
+    *,
+    resamples: int = 2000,
+    seed: int = 0,
+) -> dict | None:
     """Claims C1 and C2 over the Monte Carlo runs: the fraction of ``method``'s runs that meet each.
 
     A diverged run meets neither claim; a run that never settled does not meet C1.
@@ -92,11 +105,17 @@ def montecarlo_claim_fractions(table, T_c: float, bound_deg: float = 0.01, metho
     if part.empty:
         return None
     ok = (part["status"] == "ok").to_numpy()
-    criteria = {"C1": (worst_channel(part, "settling_time_s.0.1").to_numpy(dtype=float), T_c),
-                "C2": (worst_channel(part, "steady_accuracy_deg").to_numpy(dtype=float), bound_deg)}
+    criteria = {
+        "C1": (worst_channel(part, "settling_time_s.0.1").to_numpy(dtype=float), T_c),
+        "C2": (worst_channel(part, "steady_accuracy_deg").to_numpy(dtype=float), bound_deg),
+    }
     out = {}
     for cid, (values, bound) in criteria.items():
         met = ok & (np.nan_to_num(values, nan=math.inf) <= bound)
-        out[cid] = {"runs": len(part), "met": int(met.sum()), "diverged": int((~ok).sum()),
-                    "fraction": fraction_interval(met, resamples=resamples, seed=seed).as_dict()}
+        out[cid] = {
+            "runs": len(part),
+            "met": int(met.sum()),
+            "diverged": int((~ok).sum()),
+            "fraction": fraction_interval(met, resamples=resamples, seed=seed).as_dict(),
+        }
     return out

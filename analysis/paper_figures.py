@@ -63,7 +63,11 @@ def _check_channel(channel: str) -> tuple:
 
 def _signal(result, name: str, display_unit: str) -> np.ndarray:
     """A result's signal converted to the display unit (deg, deg/s or N m)."""
-    scale = {("rad", "deg"): 180.0 / math.pi, ("rad/s", "deg/s"): 180.0 / math.pi, ("N m", "N m"): 1.0}
+    scale = {
+        ("rad", "deg"): 180.0 / math.pi,
+        ("rad/s", "deg/s"): 180.0 / math.pi,
+        ("N m", "N m"): 1.0,
+    }
     unit = result.units.get(name)
     if (unit, display_unit) not in scale:
         raise ConfigError(f"signal {name}", f"unit must convert to {display_unit}", unit)
@@ -72,11 +76,21 @@ def _signal(result, name: str, display_unit: str) -> np.ndarray:
 
 def _mark_time(ax, results, prescribed_time_s: float, twice: bool = False) -> None:
     """Prescribed time T_c (and 2 T_c) and the morphing interval."""
-    ax.axvline(prescribed_time_s, color="0.25", linestyle=":", linewidth=1.2,
-               label=f"$T_c$ = {prescribed_time_s:g} s")
+    ax.axvline(
+        prescribed_time_s,
+        color="0.25",
+        linestyle=":",
+        linewidth=1.2,
+        label=f"$T_c$ = {prescribed_time_s:g} s",
+    )
     if twice:
-        ax.axvline(2.0 * prescribed_time_s, color="0.55", linestyle=":", linewidth=1.0,
-                   label=f"$2T_c$ = {2.0 * prescribed_time_s:g} s")
+        ax.axvline(
+            2.0 * prescribed_time_s,
+            color="0.55",
+            linestyle=":",
+            linewidth=1.0,
+            label=f"$2T_c$ = {2.0 * prescribed_time_s:g} s",
+        )
     first = next(iter(results.values()))
     if "delta1_c" in first:
         d1c = np.asarray(first["delta1_c"])
@@ -122,7 +136,9 @@ def moment_capability(plant, sweep_rad) -> np.ndarray:
 
 
 # --- the paper's figure families ------------------------------------------------------
-def angle_figure(results: dict, channel: str, *, prescribed_time_s: float, number: int | None = None) -> Figure:
+def angle_figure(
+    results: dict, channel: str, *, prescribed_time_s: float, number: int | None = None
+) -> Figure:
     """Attitude angle of one channel (paper figures 3-5) with its command.
 
     Parameters
@@ -141,12 +157,21 @@ def angle_figure(results: dict, channel: str, *, prescribed_time_s: float, numbe
     """
     results = _check_results(results)
     label, angle, _, _ = _check_channel(channel)
-    return _tracking_figure(results, angle, "deg", f"{angle}_c", f"command {_GREEK[angle]}$_c$",
-                            prescribed_time_s, _title(number, f"{label.capitalize()} angle"),
-                            f"{label} angle {_GREEK[angle]} [deg]")
+    return _tracking_figure(
+        results,
+        angle,
+        "deg",
+        f"{angle}_c",
+        f"command {_GREEK[angle]}$_c$",
+        prescribed_time_s,
+        _title(number, f"{label.capitalize()} angle"),
+        f"{label} angle {_GREEK[angle]} [deg]",
+    )
 
 
-def rate_figure(results: dict, channel: str, *, prescribed_time_s: float, number: int | None = None) -> Figure:
+def rate_figure(
+    results: dict, channel: str, *, prescribed_time_s: float, number: int | None = None
+) -> Figure:
     """Body rate of one channel (paper figures 6-8: p, q, r).
 
     The command marked is the commanded Euler-angle rate (``*_c_dot``), the only rate command of the
@@ -164,13 +189,28 @@ def rate_figure(results: dict, channel: str, *, prescribed_time_s: float, number
     """
     results = _check_results(results)
     label, angle, rate, _ = _check_channel(channel)
-    return _tracking_figure(results, rate, "deg/s", f"{angle}_c_dot",
-                            f"command d{_GREEK[angle]}$_c$/dt (Euler rate)", prescribed_time_s,
-                            _title(number, f"{label.capitalize()} rate"), f"{label} rate {rate} [deg/s]")
+    return _tracking_figure(
+        results,
+        rate,
+        "deg/s",
+        f"{angle}_c_dot",
+        f"command d{_GREEK[angle]}$_c$/dt (Euler rate)",
+        prescribed_time_s,
+        _title(number, f"{label.capitalize()} rate"),
+        f"{label} rate {rate} [deg/s]",
+    )
 
 
-def _tracking_figure(results: dict, signal: str, unit: str, command: str, command_label: str,
-                     prescribed_time_s: float, title: str, ylabel: str) -> Figure:
+def _tracking_figure(
+    results: dict,
+    signal: str,
+    unit: str,
+    command: str,
+    command_label: str,
+    prescribed_time_s: float,
+    title: str,
+    ylabel: str,
+) -> Figure:
     """The body of :func:`angle_figure` and :func:`rate_figure`: one signal per method, the command dashed."""
     tc = _positive(prescribed_time_s, "prescribed_time_s")
 
@@ -178,16 +218,32 @@ def _tracking_figure(results: dict, signal: str, unit: str, command: str, comman
         fig, (ax,) = _new_figure()
         colours = _colours(list(results))
         for name, res in results.items():
-            ax.plot(*envelope(res.t, _signal(res, signal, unit)), color=colours[name], label=method_label(name))
+            ax.plot(
+                *envelope(res.t, _signal(res, signal, unit)),
+                color=colours[name],
+                label=method_label(name),
+            )
         first = next(iter(results.values()))
-        ax.plot(*envelope(first.t, _signal(first, command, unit)), "k--", linewidth=1.0, label=command_label)
+        ax.plot(
+            *envelope(first.t, _signal(first, command, unit)),
+            "k--",
+            linewidth=1.0,
+            label=command_label,
+        )
         _mark_time(ax, results, tc)
         return _finish(fig, [ax], title, [ylabel])
+
     return _draw(build)
 
 
-def angle_error_figure(results: dict, channel: str, *, prescribed_time_s: float,
-                       thresholds_deg=(0.1, 0.01), number: int | None = None) -> Figure:
+def angle_error_figure(
+    results: dict,
+    channel: str,
+    *,
+    prescribed_time_s: float,
+    thresholds_deg=(0.1, 0.01),
+    number: int | None = None,
+) -> Figure:
     """Attitude error e1 = Omega - Omega_c of one channel (paper figures 9-11).
 
     Two panels: the error [deg] against its zero command, and ``|e1|`` on a log scale with the
@@ -211,7 +267,9 @@ def angle_error_figure(results: dict, channel: str, *, prescribed_time_s: float,
     tc = _positive(prescribed_time_s, "prescribed_time_s")
     thresholds = sorted((_positive(th, "thresholds_deg") for th in thresholds_deg), reverse=True)
     if not thresholds:
-        raise ConfigError("thresholds_deg", "must hold at least one threshold [deg]", thresholds_deg)
+        raise ConfigError(
+            "thresholds_deg", "must hold at least one threshold [deg]", thresholds_deg
+        )
 
     def build():
         fig, (ax, ax_log) = _new_figure(rows=2)
@@ -220,24 +278,43 @@ def angle_error_figure(results: dict, channel: str, *, prescribed_time_s: float,
             e = _signal(res, f"e_{angle}", "deg")
             ax.plot(*envelope(res.t, e), color=colours[name], label=method_label(name))
             t_mag, magnitude = envelope(res.t, np.abs(e))
-            ax_log.semilogy(t_mag, np.where(magnitude > 0.0, magnitude, np.nan), color=colours[name])
+            ax_log.semilogy(
+                t_mag, np.where(magnitude > 0.0, magnitude, np.nan), color=colours[name]
+            )
         first = next(iter(results.values()))
         ax.plot(first.t[[0, -1]], [0.0, 0.0], "k--", linewidth=1.0, label="command (zero error)")
         for i, th in enumerate(thresholds):
-            ax_log.axhline(th, color="k", linestyle=("--", "-.", ":")[i % 3], linewidth=0.9,
-                           label=f"|e| = {th:g} deg")
+            ax_log.axhline(
+                th,
+                color="k",
+                linestyle=("--", "-.", ":")[i % 3],
+                linewidth=0.9,
+                label=f"|e| = {th:g} deg",
+            )
         ax_log.set_ylim(bottom=thresholds[-1] * 1e-3)
         for a in (ax, ax_log):
             _mark_time(a, results, tc, twice=True)
         ax_log.legend(loc="upper right")
-        return _finish(fig, [ax, ax_log], _title(number, f"{label.capitalize()} angle error"),
-                       [f"{label} error e$_{{1}}$ [deg]", "|e$_{1}$| [deg]"])
+        return _finish(
+            fig,
+            [ax, ax_log],
+            _title(number, f"{label.capitalize()} angle error"),
+            [f"{label} error e$_{{1}}$ [deg]", "|e$_{1}$| [deg]"],
+        )
+
     return _draw(build)
 
 
-def moment_figure(results: dict, channel: str, *, prescribed_time_s: float,
-                  moment_limit_Nm: float | None = None, plant=None, show_command: bool = False,
-                  number: int | None = None) -> Figure:
+def moment_figure(
+    results: dict,
+    channel: str,
+    *,
+    prescribed_time_s: float,
+    moment_limit_Nm: float | None = None,
+    plant=None,
+    show_command: bool = False,
+    number: int | None = None,
+) -> Figure:
     """Control moment of one channel (paper figures 12-14).
 
     Solid: the moment the surfaces actually produced (``Mg_*`` [N m]), the one the metrics use.
@@ -275,30 +352,60 @@ def moment_figure(results: dict, channel: str, *, prescribed_time_s: float,
         fig, (ax,) = _new_figure()
         colours = _colours(list(results))
         for name, res in results.items():
-            ax.plot(*envelope(res.t, _signal(res, f"Mg_{axis}", "N m")), color=colours[name],
-                    label=f"{method_label(name)}: surface moment")
+            ax.plot(
+                *envelope(res.t, _signal(res, f"Mg_{axis}", "N m")),
+                color=colours[name],
+                label=f"{method_label(name)}: surface moment",
+            )
             if show_command:
-                ax.plot(*envelope(res.t, _signal(res, f"u_{axis}", "N m")), color=colours[name],
-                        linestyle="--", linewidth=0.8, label=f"{method_label(name)}: command u (M$_b$ + g)")
+                ax.plot(
+                    *envelope(res.t, _signal(res, f"u_{axis}", "N m")),
+                    color=colours[name],
+                    linestyle="--",
+                    linewidth=0.8,
+                    label=f"{method_label(name)}: command u (M$_b$ + g)",
+                )
         if capability is not None:
             t, cap = capability
-            text = (f"plant's capability $\\pm${cap[0]:.4g} N m" if np.ptp(cap) < 1e-9 * cap[0] else
-                    f"plant's capability $\\pm${cap[0]:.4g} -> {cap[-1]:.4g} N m")
+            text = (
+                f"plant's capability $\\pm${cap[0]:.4g} N m"
+                if np.ptp(cap) < 1e-9 * cap[0]
+                else f"plant's capability $\\pm${cap[0]:.4g} -> {cap[-1]:.4g} N m"
+            )
             for sign in (1.0, -1.0):
-                ax.plot(*envelope(t, sign * cap), color="0.3", linestyle="-.", linewidth=0.9,
-                        label=text if sign > 0 else None)
+                ax.plot(
+                    *envelope(t, sign * cap),
+                    color="0.3",
+                    linestyle="-.",
+                    linewidth=0.9,
+                    label=text if sign > 0 else None,
+                )
         elif limit is not None:
             for sign in (1.0, -1.0):
-                ax.axhline(sign * limit, color="0.3", linestyle="-.", linewidth=0.9,
-                           label=f"limit $\\pm${limit:g} N m" if sign > 0 else None)
+                ax.axhline(
+                    sign * limit,
+                    color="0.3",
+                    linestyle="-.",
+                    linewidth=0.9,
+                    label=f"limit $\\pm${limit:g} N m" if sign > 0 else None,
+                )
         _mark_time(ax, results, tc)
-        return _finish(fig, [ax], _title(number, f"{label.capitalize()} moment"),
-                       [f"{label} surface moment M$_{{g,{axis}}}$ [N m]"])
+        return _finish(
+            fig,
+            [ax],
+            _title(number, f"{label.capitalize()} moment"),
+            [f"{label} surface moment M$_{{g,{axis}}}$ [N m]"],
+        )
+
     return _draw(build)
 
 
-_FAMILIES = {"angle": angle_figure, "rate": rate_figure, "angle_error": angle_error_figure,
-             "moment": moment_figure}
+_FAMILIES = {
+    "angle": angle_figure,
+    "rate": rate_figure,
+    "angle_error": angle_error_figure,
+    "moment": moment_figure,
+}
 
 
 def _title(number, text: str) -> str:
@@ -325,8 +432,15 @@ def paper_file_name(number: int, family: str, channel: str) -> str:
     return f"fig{number:02d}_{channel}_{family}.png"
 
 
-def paper_figures(results: dict, out_dir, *, prescribed_time_s: float,
-                  moment_limit_Nm: float | None = None, plant=None, thresholds_deg=(0.1, 0.01)) -> list[Path]:
+def paper_figures(
+    results: dict,
+    out_dir,
+    *,
+    prescribed_time_s: float,
+    moment_limit_Nm: float | None = None,
+    plant=None,
+    thresholds_deg=(0.1, 0.01),
+) -> list[Path]:
     """Build and save the paper's figures 3-14 into ``out_dir``.
 
     Parameters
@@ -351,9 +465,12 @@ def paper_figures(results: dict, out_dir, *, prescribed_time_s: float,
     out_dir = Path(out_dir)
     paths = []
     for number, family, channel in PAPER_FIGURES:
-        options = {"moment": {"moment_limit_Nm": moment_limit_Nm, "plant": plant},
-                   "angle_error": {"thresholds_deg": thresholds_deg}}.get(family, {})
-        fig = _FAMILIES[family](results, channel, prescribed_time_s=prescribed_time_s, number=number,
-                                **options)
+        options = {
+            "moment": {"moment_limit_Nm": moment_limit_Nm, "plant": plant},
+            "angle_error": {"thresholds_deg": thresholds_deg},
+        }.get(family, {})
+        fig = _FAMILIES[family](
+            results, channel, prescribed_time_s=prescribed_time_s, number=number, **options
+        )
         paths.append(save_figure(fig, out_dir / paper_file_name(number, family, channel)))
     return paths

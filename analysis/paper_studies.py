@@ -41,7 +41,9 @@ def controller(method: str, nominal, params: dict | None = None):
 
 def _run(scenario, method: str, params: dict | None = None, *, log_every: int = 1):
     """One run: ``(result or None, metrics or None, status, message)``."""
-    outcome = simulate_quietly(scenario, controller(method, scenario.vehicle, params), log_every=log_every)
+    outcome = simulate_quietly(
+        scenario, controller(method, scenario.vehicle, params), log_every=log_every
+    )
     if not outcome.ok:
         return None, None, outcome.status, outcome.message
     return outcome.result, method_metrics(outcome.result), "ok", ""
@@ -63,8 +65,10 @@ def _theorem_setting(scenario):
     extrapolated fits reach 1e4 N m there, and a 1 % allocation lag during the sweep - g^-1 is taken at the
     commanded sweep - then dominates the run).
     """
-    return scenario.replace(mismatch={"inertia": 1.0, "Cm_alpha": 1.0, "effectiveness": 1.0},
-                            vehicle={"disturbance": False, "actuators": False, "aerodynamics": False})
+    return scenario.replace(
+        mismatch={"inertia": 1.0, "Cm_alpha": 1.0, "effectiveness": 1.0},
+        vehicle={"disturbance": False, "actuators": False, "aerodynamics": False},
+    )
 
 
 def _prescribed_time_point(T_c: float, scenario, params: dict | None = None) -> dict:
@@ -80,7 +84,9 @@ def _prescribed_time_point(T_c: float, scenario, params: dict | None = None) -> 
     return row
 
 
-def prescribed_time_study(scenario, T_c_values, params: dict | None = None, workers: int | None = None) -> list[dict]:
+def prescribed_time_study(
+    scenario, T_c_values, params: dict | None = None, workers: int | None = None
+) -> list[dict]:
     """PT-ADP actual convergence time against the prescribed time T_c, one row per T_c.
 
     Parameters
@@ -97,7 +103,9 @@ def prescribed_time_study(scenario, T_c_values, params: dict | None = None, work
         Per T_c, in order: ``T_c_s`` and, on the scenario and in ``_theorem_setting``,
         ``t_s_0.1_<case>_s``, ``t_s_0.01_<case>_s`` (worst channel [s], inf: not settled), ``status_<case>``.
     """
-    return parallel_map(partial(_prescribed_time_point, scenario=scenario, params=params), T_c_values, workers)
+    return parallel_map(
+        partial(_prescribed_time_point, scenario=scenario, params=params), T_c_values, workers
+    )
 
 
 def moved_command(scenario, error_deg: float, direction=(-1.0, 1.0, 1.0)):
@@ -157,14 +165,21 @@ def _with_initial_offset(scenario, offset_deg: float):
 
 def _frozen_sweep(scenario):
     """The scenario without the sweep manoeuvre: the sweep held at its initial value."""
-    return scenario.replace(reference={"sweep_start_deg": scenario.initial_sweep_deg,
-                                       "sweep_end_deg": scenario.initial_sweep_deg})
+    return scenario.replace(
+        reference={
+            "sweep_start_deg": scenario.initial_sweep_deg,
+            "sweep_end_deg": scenario.initial_sweep_deg,
+        }
+    )
 
 
 #: PT-ADP's logged adaptive gains read at T_c by the C4 study: the switching gains lambda_i
 #: (``xc.lambda_*``, per channel [rad/s^2]) and the norms of the actor and critic weights
-ADAPTIVE_GAINS = {"lambda": ("xc.lambda_gamma", "xc.lambda_phi", "xc.lambda_psi"),
-                  "W_a_norm": ("sig.W_a_norm",), "W_c_norm": ("sig.W_c_norm",)}
+ADAPTIVE_GAINS = {
+    "lambda": ("xc.lambda_gamma", "xc.lambda_phi", "xc.lambda_psi"),
+    "W_a_norm": ("sig.W_a_norm",),
+    "W_c_norm": ("sig.W_c_norm",),
+}
 
 
 def adaptive_gains_at(result, t_s: float) -> dict:
@@ -184,10 +199,15 @@ def adaptive_gains_at(result, t_s: float) -> dict:
         ``W_c_norm``: the weights' norms [-].
     """
     t = np.asarray(result.t, dtype=float)
-    values = {key: [float(np.interp(t_s, t, np.asarray(result[n], dtype=float))) for n in names]
-              for key, names in ADAPTIVE_GAINS.items()}
-    return {"lambda": values["lambda"], "W_a_norm": values["W_a_norm"][0],
-            "W_c_norm": values["W_c_norm"][0]}
+    values = {
+        key: [float(np.interp(t_s, t, np.asarray(result[n], dtype=float))) for n in names]
+        for key, names in ADAPTIVE_GAINS.items()
+    }
+    return {
+        "lambda": values["lambda"],
+        "W_a_norm": values["W_a_norm"][0],
+        "W_c_norm": values["W_c_norm"][0],
+    }
 
 
 def _alpha_range(result) -> tuple[float, float]:
@@ -208,8 +228,11 @@ def _initial_offset_point(offset_deg: float, scenario, methods, params: dict | N
 
     params = params or {}
     sc, offset = _with_initial_offset(scenario, float(offset_deg))
-    T_c = (float(controller("ptadp", sc.vehicle, params.get("ptadp")).T_c)
-           if "ptadp" in methods else None)
+    T_c = (
+        float(controller("ptadp", sc.vehicle, params.get("ptadp")).T_c)
+        if "ptadp" in methods
+        else None
+    )
     row = {"offset_deg": float(offset_deg), "initial_error_deg": offset.tolist()}
     lows, highs = [], []
     for method in methods:
@@ -224,7 +247,9 @@ def _initial_offset_point(offset_deg: float, scenario, methods, params: dict | N
                 highs.append(hi)
                 row["ptadp_gains_at_T_c"] = adaptive_gains_at(result, T_c)
     if "ptadp" in methods:
-        result, metrics, status, _ = _run(_frozen_sweep(sc), "ptadp", params.get("ptadp"), log_every=5)
+        result, metrics, status, _ = _run(
+            _frozen_sweep(sc), "ptadp", params.get("ptadp"), log_every=5
+        )
         row["ptadp_frozen_t_s_0.1_s"] = _worst_settling(metrics)
         row["ptadp_frozen_status"] = status
         if result is not None:
@@ -232,17 +257,22 @@ def _initial_offset_point(offset_deg: float, scenario, methods, params: dict | N
             lows.append(lo)
             highs.append(hi)
             row["ptadp_frozen_gains_at_T_c"] = adaptive_gains_at(result, T_c)
-        _, metrics, status, _ = _run(_theorem_setting(sc), "ptadp", params.get("ptadp"), log_every=5)
+        _, metrics, status, _ = _run(
+            _theorem_setting(sc), "ptadp", params.get("ptadp"), log_every=5
+        )
         row["ptadp_theorem_t_s_0.1_s"] = _worst_settling(metrics)
         row["ptadp_theorem_status"] = status
     row["alpha_min_deg"] = min(lows) if lows else None
     row["alpha_max_deg"] = max(highs) if highs else None
-    row["extrapolated"] = bool(lows) and (min(lows) < ALPHA_VALID_DEG[0] or max(highs) > ALPHA_VALID_DEG[1])
+    row["extrapolated"] = bool(lows) and (
+        min(lows) < ALPHA_VALID_DEG[0] or max(highs) > ALPHA_VALID_DEG[1]
+    )
     return row
 
 
-def initial_offset_study(scenario, offsets_deg, methods, params: dict | None = None,
-                         workers: int | None = None) -> dict:
+def initial_offset_study(
+    scenario, offsets_deg, methods, params: dict | None = None, workers: int | None = None
+) -> dict:
     """Claim C4: settling time against the initial attitude offset, the command kept.
 
     Parameters
@@ -263,8 +293,11 @@ def initial_offset_study(scenario, offsets_deg, methods, params: dict | None = N
     from analysis.trim import require_trimmable
 
     trim = require_trimmable(scenario)
-    rows = parallel_map(partial(_initial_offset_point, scenario=scenario, methods=list(methods), params=params),
-                        offsets_deg, workers)
+    rows = parallel_map(
+        partial(_initial_offset_point, scenario=scenario, methods=list(methods), params=params),
+        offsets_deg,
+        workers,
+    )
     return {"trim": trim.as_dict(), "rows": rows}
 
 
@@ -272,12 +305,15 @@ def _summary(metrics: dict | None, status: str, message: str) -> dict:
     if metrics is None:
         return {"status": status, "message": message}
     ch = metrics["channels"]
-    out = {"status": status,
-           "t_s_0.1_s": _worst_settling(metrics), "t_s_0.01_s": _worst_settling(metrics, "0.01"),
-           "steady_accuracy_deg": max(ch[c]["steady_accuracy_deg"] for c in CHANNELS),
-           "peak_moment_Nm": max(ch[c]["peak_moment_Nm"] for c in CHANNELS),
-           "energy_N2m2s": sum(ch[c]["energy_N2m2s"] for c in CHANNELS),
-           "saturation_fraction": metrics["saturation_fraction"]}
+    out = {
+        "status": status,
+        "t_s_0.1_s": _worst_settling(metrics),
+        "t_s_0.01_s": _worst_settling(metrics, "0.01"),
+        "steady_accuracy_deg": max(ch[c]["steady_accuracy_deg"] for c in CHANNELS),
+        "peak_moment_Nm": max(ch[c]["peak_moment_Nm"] for c in CHANNELS),
+        "energy_N2m2s": sum(ch[c]["energy_N2m2s"] for c in CHANNELS),
+        "saturation_fraction": metrics["saturation_fraction"],
+    }
     out.update(metrics.get("ptadp", {}))
     return out
 
@@ -290,8 +326,9 @@ def _variant_run(variant, scenario, params: dict | None):
 
 def _variants(scenario, params: dict | None, variants: dict, workers: int | None) -> dict:
     """Each labelled PT-ADP variant flown (in parallel), summarised; ``results`` the completed."""
-    found = parallel_map(partial(_variant_run, scenario=scenario, params=params), list(variants.values()),
-                         workers)
+    found = parallel_map(
+        partial(_variant_run, scenario=scenario, params=params), list(variants.values()), workers
+    )
     out, results = {}, {}
     for label, (result, metrics, status, message) in zip(variants, found):
         out[label] = _summary(metrics, status, message)
@@ -317,11 +354,17 @@ def exponent_study(scenario, params: dict | None = None, workers: int | None = N
         ``steady_accuracy_deg``, ``peak_moment_Nm``, summed ``energy_N2m2s``, ``saturation_fraction`` and PT-ADP's
         peaks and norms (a diverged run: ``message``); ``results``: the SimResults that completed.
     """
-    return _variants(scenario, params, {e: {"exponent": e} for e in ("printed", "corrected")}, workers)
+    return _variants(
+        scenario, params, {e: {"exponent": e} for e in ("printed", "corrected")}, workers
+    )
 
 
-def adp_study(scenario, params: dict | None = None, scalings=("none", "degrees", "normalized"),
-              workers: int | None = None) -> dict:
+def adp_study(
+    scenario,
+    params: dict | None = None,
+    scalings=("none", "degrees", "normalized"),
+    workers: int | None = None,
+) -> dict:
     """The ADP contribution: PT-ADP without the ADP term, and with it under each scaling.
 
     Parameters
@@ -342,8 +385,15 @@ def adp_study(scenario, params: dict | None = None, scalings=("none", "degrees",
     return _variants(scenario, params, variants, workers)
 
 
-def bandwidth_study(nominal, sweeps_deg, methods, params: dict | None = None, workers: int | None = None,
-                    spec=None, judged=("ptadp",)) -> dict:
+def bandwidth_study(
+    nominal,
+    sweeps_deg,
+    methods,
+    params: dict | None = None,
+    workers: int | None = None,
+    spec=None,
+    judged=("ptadp",),
+) -> dict:
     """omega_B and omega_BT across the sweep per method, and the margins of the linear ones.
 
     Every method is measured on the nonlinear model (:func:`analysis.bandwidth.measure_bandwidth` with ``spec``):
@@ -386,13 +436,21 @@ def bandwidth_study(nominal, sweeps_deg, methods, params: dict | None = None, wo
     out = {}
     for method in methods:
         c = controller(method, nominal, params.get(method))
-        sweeps = list(sweeps_deg) if method in judged else [sorted(sweeps_deg)[len(sweeps_deg) // 2]]
+        sweeps = (
+            list(sweeps_deg) if method in judged else [sorted(sweeps_deg)[len(sweeps_deg) // 2]]
+        )
         amplitudes = spec.amplitudes_Nm if method in judged else spec.amplitudes_Nm[:1]
         specs = [spec.replace(sweep_deg=float(s), amplitudes_Nm=amplitudes) for s in sweeps]
-        if type(c).linear:   # each grid started from the controller's linear omega_B
+        if type(c).linear:  # each grid started from the controller's linear omega_B
             specs = [grid_from_linear(sp, linear_reference(nominal, c, sp)) for sp in specs]
-        entry = {"sweeps_deg": [float(s) for s in sweeps], "linear": None, "margins": None,
-                 "points": [measure_bandwidth(method, nominal, sp, params.get(method), workers) for sp in specs]}
+        entry = {
+            "sweeps_deg": [float(s) for s in sweeps],
+            "linear": None,
+            "margins": None,
+            "points": [
+                measure_bandwidth(method, nominal, sp, params.get(method), workers) for sp in specs
+            ],
+        }
         if type(c).linear:
             entry["linear"] = [linear_reference(nominal, c, sp) for sp in specs]
             entry["margins"] = frozen_margins(c, list(sweeps_deg)).as_dict()
@@ -415,16 +473,23 @@ def matched_params(matched: dict) -> dict:
     """
     from analysis.tuning import family
 
-    return {m: family(m).params(row["value"]) for m, row in matched.items() if row["status"] == "ok"}
+    return {
+        m: family(m).params(row["value"]) for m, row in matched.items() if row["status"] == "ok"
+    }
 
 
 def _metrics_point(job, scenario):
     from analysis.metrics import stream_metrics
 
     method, params = job
-    outcome = simulate_quietly(scenario, controller(method, scenario.vehicle, params), log_every=None)
-    return {"status": outcome.status, "message": outcome.message,
-            "metrics": stream_metrics(outcome.result) if outcome.ok else None}
+    outcome = simulate_quietly(
+        scenario, controller(method, scenario.vehicle, params), log_every=None
+    )
+    return {
+        "status": outcome.status,
+        "message": outcome.message,
+        "metrics": stream_metrics(outcome.result) if outcome.ok else None,
+    }
 
 
 def metrics_runs(scenario, jobs: dict, workers: int | None = None) -> dict:
@@ -454,9 +519,15 @@ SWEEP_RATE_TAIL_S = 5.0
 
 def _sweep_rate_scenario(scenario, duration_s: float):
     """The 10 -> 20 deg sweep commanded over ``duration_s`` from :data:`SWEEP_RATE_T0_S`."""
-    return scenario.replace(duration_s=max(scenario.duration_s, SWEEP_RATE_T0_S + duration_s + SWEEP_RATE_TAIL_S),
-                            reference={"sweep_start_deg": 10.0, "sweep_end_deg": 20.0, "sweep_t0_s": SWEEP_RATE_T0_S,
-                                       "sweep_duration_s": float(duration_s)})
+    return scenario.replace(
+        duration_s=max(scenario.duration_s, SWEEP_RATE_T0_S + duration_s + SWEEP_RATE_TAIL_S),
+        reference={
+            "sweep_start_deg": 10.0,
+            "sweep_end_deg": 20.0,
+            "sweep_t0_s": SWEEP_RATE_T0_S,
+            "sweep_duration_s": float(duration_s),
+        },
+    )
 
 
 def _sweep_rate_point(job, scenario):
@@ -465,17 +536,28 @@ def _sweep_rate_point(job, scenario):
     label, method, params, duration = job
     case = _sweep_rate_scenario(scenario, duration)
     result, _, status, message = _run(case, method, params)
-    row = {"label": label, "controller": method, "duration_s": float(duration), "status": status, "message": message}
+    row = {
+        "label": label,
+        "controller": method,
+        "duration_s": float(duration),
+        "status": status,
+        "message": message,
+    }
     if result is None:
         return row
     t = np.asarray(result.t)
     after = t >= SWEEP_RATE_T0_S
-    errors = [float(np.degrees(np.max(np.abs(result[e][after])))) for e, _, _, _ in SIGNALS.values()]
+    errors = [
+        float(np.degrees(np.max(np.abs(result[e][after])))) for e, _, _, _ in SIGNALS.values()
+    ]
     moments = [np.asarray(result[m])[after] for _, _, m, _ in SIGNALS.values()]
     rate = np.degrees(np.max(np.abs(np.asarray(result["delta1_dot"]))))
-    row.update(peak_error_deg=max(errors), peak_moment_Nm=float(max(np.max(np.abs(m)) for m in moments)),
-               energy_N2m2s=float(sum(np.trapezoid(m * m, t[after]) for m in moments)),
-               measured_peak_rate_deg_s=float(rate))
+    row.update(
+        peak_error_deg=max(errors),
+        peak_moment_Nm=float(max(np.max(np.abs(m)) for m in moments)),
+        energy_N2m2s=float(sum(np.trapezoid(m * m, t[after]) for m in moments)),
+        measured_peak_rate_deg_s=float(rate),
+    )
     return row
 
 
@@ -499,5 +581,9 @@ def sweep_rate_runs(scenario, members: dict, durations, workers: int | None = No
         run), ``peak_moment_Nm`` and ``energy_N2m2s`` (summed) over the same window, the measured peak sweep rate,
         or a diverged row.
     """
-    jobs = [(label, method, params, float(d)) for label, (method, params) in members.items() for d in durations]
+    jobs = [
+        (label, method, params, float(d))
+        for label, (method, params) in members.items()
+        for d in durations
+    ]
     return parallel_map(partial(_sweep_rate_point, scenario=scenario), jobs, workers)

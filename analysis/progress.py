@@ -24,8 +24,10 @@ def terminal() -> bool:
     bool
         False as soon as either stream is redirected to a file or a pipe, or is missing.
     """
-    return all(callable(getattr(stream, "isatty", None)) and stream.isatty()
-               for stream in (sys.stdout, sys.stderr))
+    return all(
+        callable(getattr(stream, "isatty", None)) and stream.isatty()
+        for stream in (sys.stdout, sys.stderr)
+    )
 
 
 def progress_mode(progress: bool | None) -> str:
@@ -60,7 +62,9 @@ def stage_line(name: str, stage: str, stage_s: float, elapsed_s: float) -> None:
     elapsed_s : float
         Wall time since the computation started [s].
     """
-    print(f"{name}: {stage} ({stage_s:.1f} s; {elapsed_s:.1f} s in all)", file=sys.stderr, flush=True)
+    print(
+        f"{name}: {stage} ({stage_s:.1f} s; {elapsed_s:.1f} s in all)", file=sys.stderr, flush=True
+    )
 
 
 class StageLines:
@@ -88,4 +92,3 @@ class StageLines:
         if self.lines:
             stage_line(self.name, label, now - self._last, now - self.start)
         self._last = now
-

@@ -111,8 +111,10 @@ def simulate_quietly(scenario, controller, *, log_every: int | None = 1, stream=
             return kept[1]
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", GuardWarning)   # recorded in the result
-            result = simulate(scenario, controller, log_every=log_every, stream=stream or stream_spec())
+            warnings.simplefilter("ignore", GuardWarning)  # recorded in the result
+            result = simulate(
+                scenario, controller, log_every=log_every, stream=stream or stream_spec()
+            )
     except DivergenceError as exc:
         return RunOutcome(None, "diverged", str(exc), float(exc.time_s))
     return RunOutcome(result, "ok")
@@ -181,8 +183,9 @@ def compile_loops(scenario, jobs: list, workers: int | None = None) -> None:
     parallel_map(partial(_compile_loop, scenario=scenario), list(jobs), workers)
 
 
-def method_runs(scenario, methods, params: dict, progress=None, *,
-                keep: bool = False) -> tuple[dict, dict]:
+def method_runs(
+    scenario, methods, params: dict, progress=None, *, keep: bool = False
+) -> tuple[dict, dict]:
     """``scenario`` flown by each method in turn (the report's paper runs): results and failures.
 
     Parameters

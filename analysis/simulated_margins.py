@@ -60,34 +60,61 @@ class MarginSpec(Spec):
 
     prefix: ClassVar[str] = "margins"
 
-    sweep_deg: float = Field(15.0, ge=SWEEP_LIMITS_DEG[0], le=SWEEP_LIMITS_DEG[1],
-                             description="frozen sweep of the operating point [deg]")
+    sweep_deg: float = Field(
+        15.0,
+        ge=SWEEP_LIMITS_DEG[0],
+        le=SWEEP_LIMITS_DEG[1],
+        description="frozen sweep of the operating point [deg]",
+    )
     attitude_deg: entries(3, ge=-180.0, le=180.0) = Field(
-        (0.0, 10.15, 0.0), description="attitude command (roll, pitch, yaw) of the operating point [deg]")
-    excitation_deg: float = Field(0.1, gt=0.0, le=10.0,
-                                  description="initial attitude error of the perturbed channel [deg]")
+        (0.0, 10.15, 0.0),
+        description="attitude command (roll, pitch, yaw) of the operating point [deg]",
+    )
+    excitation_deg: float = Field(
+        0.1, gt=0.0, le=10.0, description="initial attitude error of the perturbed channel [deg]"
+    )
     dt_s: float = Field(1e-3, gt=0.0, le=0.1, description="integration step [s]")
-    duration_s: float = Field(8.0, gt=0.0, le=3600.0,
-                              description="runs of the delay and upward gain margins [s]")
-    slow_duration_s: float = Field(40.0, gt=0.0, le=3600.0,
-                                   description="runs of the downward gain margin (slow loops) [s]")
-    settle_s: float = Field(5.0, gt=0.0, le=3600.0,
-                            description="run that finds the operating-point command u* [s]")
-    delay_max_s: float = Field(0.5, gt=0.0, le=10.0, description="delay search range [0, delay_max_s] [s]")
-    delay_tolerance_s: float = Field(5e-4, gt=0.0, description="bisection tolerance of the delay [s]")
-    gain_max_db: float = Field(40.0, gt=0.0, le=200.0, description="gain search range +-gain_max_db [dB]")
-    gain_tolerance_db: float = Field(0.1, gt=0.0, description="bisection tolerance of the gain [dB]")
-    floor: float = Field(0.01, gt=0.0, lt=1.0, description="a residual below floor times the run's peak "
-                                                          "body rate counts as converged [-]")
-    rate_stop_deg_s: float = Field(200.0, gt=0.0, le=1e4,
-                                   description="body rate at which the rate guard stops a run [deg/s]")
+    duration_s: float = Field(
+        8.0, gt=0.0, le=3600.0, description="runs of the delay and upward gain margins [s]"
+    )
+    slow_duration_s: float = Field(
+        40.0, gt=0.0, le=3600.0, description="runs of the downward gain margin (slow loops) [s]"
+    )
+    settle_s: float = Field(
+        5.0, gt=0.0, le=3600.0, description="run that finds the operating-point command u* [s]"
+    )
+    delay_max_s: float = Field(
+        0.5, gt=0.0, le=10.0, description="delay search range [0, delay_max_s] [s]"
+    )
+    delay_tolerance_s: float = Field(
+        5e-4, gt=0.0, description="bisection tolerance of the delay [s]"
+    )
+    gain_max_db: float = Field(
+        40.0, gt=0.0, le=200.0, description="gain search range +-gain_max_db [dB]"
+    )
+    gain_tolerance_db: float = Field(
+        0.1, gt=0.0, description="bisection tolerance of the gain [dB]"
+    )
+    floor: float = Field(
+        0.01,
+        gt=0.0,
+        lt=1.0,
+        description="a residual below floor times the run's peak body rate counts as converged [-]",
+    )
+    rate_stop_deg_s: float = Field(
+        200.0, gt=0.0, le=1e4, description="body rate at which the rate guard stops a run [deg/s]"
+    )
 
     @model_validator(mode="after")
     def _tolerances_below_their_ranges(self):
         if self.delay_tolerance_s >= self.delay_max_s:
-            raise ValueError(f"delay_tolerance_s: must be below delay_max_s = {self.delay_max_s:g} s")
+            raise ValueError(
+                f"delay_tolerance_s: must be below delay_max_s = {self.delay_max_s:g} s"
+            )
         if self.gain_tolerance_db >= self.gain_max_db:
-            raise ValueError(f"gain_tolerance_db: must be below gain_max_db = {self.gain_max_db:g} dB")
+            raise ValueError(
+                f"gain_tolerance_db: must be below gain_max_db = {self.gain_max_db:g} dB"
+            )
         try:
             bisection_steps("delay_tolerance_s", 0.0, self.delay_max_s, self.delay_tolerance_s)
             bisection_steps("gain_tolerance_db", 0.0, self.gain_max_db, self.gain_tolerance_db)
@@ -96,8 +123,14 @@ class MarginSpec(Spec):
         return self
 
 
-def operating_scenario(nominal, spec: MarginSpec, *, channel: int | None = None, duration_s: float | None = None,
-                       flight_computer: dict | None = None):
+def operating_scenario(
+    nominal,
+    spec: MarginSpec,
+    *,
+    channel: int | None = None,
+    duration_s: float | None = None,
+    flight_computer: dict | None = None,
+):
     """The margin runs' scenario: frozen sweep, nominal plant, no disturbance, rate guard "stop".
 
     Parameters
@@ -127,14 +160,25 @@ def operating_scenario(nominal, spec: MarginSpec, *, channel: int | None = None,
     attitude = list(spec.attitude_deg)
     if channel is not None:
         attitude[channel] += spec.excitation_deg
-    data = {"name": "margins", "duration_s": duration_s or spec.duration_s, "dt_s": spec.dt_s,
-            "vehicle": nominal.replace(disturbance=False).model_dump(), "mismatch": Mismatch().model_dump(),
-            "reference": {"attitude_deg": spec.attitude_deg, "sweep_start_deg": spec.sweep_deg,
-                          "sweep_end_deg": spec.sweep_deg},
-            "initial_attitude_deg": tuple(attitude), "initial_sweep_deg": spec.sweep_deg,
-            "guards": {"alpha": "off", "rates": "stop", "rates_limit_deg_s": spec.rate_stop_deg_s},
-            "flight_computer": flight_computer or {}}
-    return Scenario.validate_under("margins.scenario", data)   # a bad sweep or attitude is a ConfigError
+    data = {
+        "name": "margins",
+        "duration_s": duration_s or spec.duration_s,
+        "dt_s": spec.dt_s,
+        "vehicle": nominal.replace(disturbance=False).model_dump(),
+        "mismatch": Mismatch().model_dump(),
+        "reference": {
+            "attitude_deg": spec.attitude_deg,
+            "sweep_start_deg": spec.sweep_deg,
+            "sweep_end_deg": spec.sweep_deg,
+        },
+        "initial_attitude_deg": tuple(attitude),
+        "initial_sweep_deg": spec.sweep_deg,
+        "guards": {"alpha": "off", "rates": "stop", "rates_limit_deg_s": spec.rate_stop_deg_s},
+        "flight_computer": flight_computer or {},
+    }
+    return Scenario.validate_under(
+        "margins.scenario", data
+    )  # a bad sweep or attitude is a ConfigError
 
 
 def residual_rate(result, channel: int) -> float:
@@ -152,7 +196,7 @@ def residual_rate(result, channel: int) -> float:
     float
     """
     rate = np.abs(result[_RATES[channel]])
-    return float(rate[rate.size - rate.size // 4:].max())
+    return float(rate[rate.size - rate.size // 4 :].max())
 
 
 def converges(result, channel: int, floor: float, residual: float = 0.0) -> bool:
@@ -173,15 +217,19 @@ def converges(result, channel: int, floor: float, residual: float = 0.0) -> bool
     """
     rate = np.abs(result[_RATES[channel]])
     n = rate.size
-    if any(np.any(result[flag][n // 2:] != 0.0) for flag in ("sat_a", "sat_e", "sat_r")):
-        return False   # a saturated limit cycle, not a converging loop
+    if any(np.any(result[flag][n // 2 :] != 0.0) for flag in ("sat_a", "sat_e", "sat_r")):
+        return False  # a saturated limit cycle, not a converging loop
     peak_last = residual_rate(result, channel)
-    return (peak_last <= float(rate[n - n // 2:n - n // 4].max()) or peak_last <= floor * float(rate.max())
-            or peak_last <= RESIDUAL_FACTOR * residual)
+    return (
+        peak_last <= float(rate[n - n // 2 : n - n // 4].max())
+        or peak_last <= floor * float(rate.max())
+        or peak_last <= RESIDUAL_FACTOR * residual
+    )
 
 
-def operating_command(controller, nominal, spec: MarginSpec, *,
-                      flight_computer: dict | None = None) -> tuple[float, float, float]:
+def operating_command(
+    controller, nominal, spec: MarginSpec, *, flight_computer: dict | None = None
+) -> tuple[float, float, float]:
     """u*: the mean moment command (x, y, z) [N m] over the last second of an unperturbed run at the
     operating point (zero initial error, ``spec.settle_s`` long).
 
@@ -203,18 +251,33 @@ def operating_command(controller, nominal, spec: MarginSpec, *,
     ConfigError
         When the unperturbed loop diverges at the operating point.
     """
-    outcome = simulate_quietly(operating_scenario(nominal, spec, duration_s=spec.settle_s,
-                                                  flight_computer=flight_computer), controller)
+    outcome = simulate_quietly(
+        operating_scenario(
+            nominal, spec, duration_s=spec.settle_s, flight_computer=flight_computer
+        ),
+        controller,
+    )
     if not outcome.ok:
-        raise ConfigError("margins", f"the unperturbed loop diverges at the operating point: {outcome.message}")
+        raise ConfigError(
+            "margins", f"the unperturbed loop diverges at the operating point: {outcome.message}"
+        )
     result = outcome.result
     keep = result.t >= result.t[-1] - 1.0
     return tuple(float(np.mean(result[f"u_{axis}"][keep])) for axis in "xyz")
 
 
-def perturbed_run(controller, nominal, spec: MarginSpec, channel: int, u_star, *, gain_db: float = 0.0,
-                  delay_s: float = 0.0, duration_s: float | None = None,
-                  flight_computer: dict | None = None):
+def perturbed_run(
+    controller,
+    nominal,
+    spec: MarginSpec,
+    channel: int,
+    u_star,
+    *,
+    gain_db: float = 0.0,
+    delay_s: float = 0.0,
+    duration_s: float | None = None,
+    flight_computer: dict | None = None,
+):
     """The run of the loop perturbed in ``channel`` by ``gain_db`` and ``delay_s``.
 
     Parameters
@@ -241,10 +304,18 @@ def perturbed_run(controller, nominal, spec: MarginSpec, channel: int, u_star, *
     """
     gain, delay = [1.0, 1.0, 1.0], [0.0, 0.0, 0.0]
     gain[channel], delay[channel] = 10.0 ** (gain_db / 20.0), delay_s
-    fc = {**(flight_computer or {}), "command_gain": tuple(gain), "command_delay_s": tuple(delay),
-          "command_reference_Nm": tuple(u_star)}
-    return simulate_quietly(operating_scenario(nominal, spec, channel=channel, duration_s=duration_s,
-                                               flight_computer=fc), controller)
+    fc = {
+        **(flight_computer or {}),
+        "command_gain": tuple(gain),
+        "command_delay_s": tuple(delay),
+        "command_reference_Nm": tuple(u_star),
+    }
+    return simulate_quietly(
+        operating_scenario(
+            nominal, spec, channel=channel, duration_s=duration_s, flight_computer=fc
+        ),
+        controller,
+    )
 
 
 def bisect(converged, stable: float, unstable: float, tolerance: float) -> dict:
@@ -274,10 +345,19 @@ def bisect(converged, stable: float, unstable: float, tolerance: float) -> dict:
     """
     steps = bisection_steps("tolerance", stable, unstable, tolerance)
     if not converged(stable):
-        return {"margin": None, "bracket": None, "runs": 1, "note": "the unperturbed loop does not converge"}
+        return {
+            "margin": None,
+            "bracket": None,
+            "runs": 1,
+            "note": "the unperturbed loop does not converge",
+        }
     if converged(unstable):
-        return {"margin": None, "bracket": [unstable, None], "runs": 2,
-                "note": f"converges over the whole searched range (beyond {unstable:g})"}
+        return {
+            "margin": None,
+            "bracket": [unstable, None],
+            "runs": 2,
+            "note": f"converges over the whole searched range (beyond {unstable:g})",
+        }
     runs = 2
     for _ in range(steps):
         if abs(unstable - stable) <= tolerance:
@@ -288,11 +368,25 @@ def bisect(converged, stable: float, unstable: float, tolerance: float) -> dict:
         else:
             unstable = middle
         runs += 1
-    return {"margin": 0.5 * (stable + unstable), "bracket": [stable, unstable], "runs": runs, "note": None}
+    return {
+        "margin": 0.5 * (stable + unstable),
+        "bracket": [stable, unstable],
+        "runs": runs,
+        "note": None,
+    }
 
 
-def channel_margin(job, name: str, params: dict, nominal, spec: MarginSpec, u_star, *,
-                   flight_computer: dict | None = None, unperturbed=None) -> dict:
+def channel_margin(
+    job,
+    name: str,
+    params: dict,
+    nominal,
+    spec: MarginSpec,
+    u_star,
+    *,
+    flight_computer: dict | None = None,
+    unperturbed=None,
+) -> dict:
     """One margin of controller ``name`` by bisection.
 
     Parameters
@@ -322,8 +416,16 @@ def channel_margin(job, name: str, params: dict, nominal, spec: MarginSpec, u_st
     kind, channel = job
     controller = cached_controller(name, nominal, params)
     duration = spec.slow_duration_s if kind == "gain_down" else spec.duration_s
-    run = partial(perturbed_run, controller, nominal, spec, channel, u_star, duration_s=duration,
-                  flight_computer=flight_computer)
+    run = partial(
+        perturbed_run,
+        controller,
+        nominal,
+        spec,
+        channel,
+        u_star,
+        duration_s=duration,
+        flight_computer=flight_computer,
+    )
     unperturbed = run() if unperturbed is None else unperturbed
     residual = residual_rate(unperturbed.result, channel) if unperturbed.ok else 0.0
     key = "delay_s" if kind == "delay" else "gain_db"
@@ -335,13 +437,28 @@ def channel_margin(job, name: str, params: dict, nominal, spec: MarginSpec, u_st
     if kind == "delay":
         out = bisect(test, 0.0, spec.delay_max_s, spec.delay_tolerance_s)
     else:
-        out = bisect(test, 0.0, spec.gain_max_db if kind == "gain_up" else -spec.gain_max_db, spec.gain_tolerance_db)
-    return {"kind": kind, "channel": CHANNELS[channel], "unit": "s" if kind == "delay" else "dB",
-            "residual_rate_deg_s": math.degrees(residual), **out}
+        out = bisect(
+            test,
+            0.0,
+            spec.gain_max_db if kind == "gain_up" else -spec.gain_max_db,
+            spec.gain_tolerance_db,
+        )
+    return {
+        "kind": kind,
+        "channel": CHANNELS[channel],
+        "unit": "s" if kind == "delay" else "dB",
+        "residual_rate_deg_s": math.degrees(residual),
+        **out,
+    }
 
 
-def simulated_margins(name: str, nominal, spec: MarginSpec | None = None, params: dict | None = None,
-                      workers: int | None = None) -> dict:
+def simulated_margins(
+    name: str,
+    nominal,
+    spec: MarginSpec | None = None,
+    params: dict | None = None,
+    workers: int | None = None,
+) -> dict:
     """Delay and gain margins of controller ``name`` per channel, by simulation.
 
     Parameters
@@ -396,20 +513,36 @@ def margins_of(names, nominal, spec: MarginSpec, params: dict, workers: int | No
     """
     start = time.perf_counter()
     # built (and their errors raised) before forking
-    u_stars = {n: operating_command(cached_controller(n, nominal, params.get(n, {})), nominal, spec) for n in names}
+    u_stars = {
+        n: operating_command(cached_controller(n, nominal, params.get(n, {})), nominal, spec)
+        for n in names
+    }
     jobs = [(n, kind, i) for n in names for i in range(3) for kind in KINDS]
-    details = parallel_map(partial(_margin_job, nominal=nominal, spec=spec, params=params, u_stars=u_stars), jobs,
-                           workers)
-    keys = {"delay": "delay_margin_s", "gain_up": "gain_margin_db", "gain_down": "gain_reduction_margin_db"}
+    details = parallel_map(
+        partial(_margin_job, nominal=nominal, spec=spec, params=params, u_stars=u_stars),
+        jobs,
+        workers,
+    )
+    keys = {
+        "delay": "delay_margin_s",
+        "gain_up": "gain_margin_db",
+        "gain_down": "gain_reduction_margin_db",
+    }
     out = {}
     for n in names:
         mine = [d for job, d in zip(jobs, details) if job[0] == n]
         channels = {ch: {} for ch in CHANNELS}
         for d in mine:
             channels[d["channel"]][keys[d["kind"]]] = d["margin"]
-        out[n] = {"controller": n, "spec": spec.as_dict(), "criterion": criterion(spec),
-                  "operating_command_Nm": list(u_stars[n]), "channels": channels, "details": mine,
-                  "time_s": time.perf_counter() - start}
+        out[n] = {
+            "controller": n,
+            "spec": spec.as_dict(),
+            "criterion": criterion(spec),
+            "operating_command_Nm": list(u_stars[n]),
+            "channels": channels,
+            "details": mine,
+            "time_s": time.perf_counter() - start,
+        }
     return out
 
 
@@ -430,13 +563,15 @@ def criterion(spec: MarginSpec) -> str:
     str
         One sentence, ending with a full stop.
     """
-    return ("converged: the run completes (no divergence, every body rate below the rate "
-            f"guard's {spec.rate_stop_deg_s:g} deg/s), no surface saturates in its second half, "
-            "and the peak body rate of the perturbed channel over the last quarter of the run is "
-            "at most its peak over the quarter before, or below "
-            f"{100 * spec.floor:g} % of its peak over the whole run, or at most "
-            f"{RESIDUAL_FACTOR:g} times that of the unperturbed loop (its own residual "
-            "oscillation).")
+    return (
+        "converged: the run completes (no divergence, every body rate below the rate "
+        f"guard's {spec.rate_stop_deg_s:g} deg/s), no surface saturates in its second half, "
+        "and the peak body rate of the perturbed channel over the last quarter of the run is "
+        "at most its peak over the quarter before, or below "
+        f"{100 * spec.floor:g} % of its peak over the whole run, or at most "
+        f"{RESIDUAL_FACTOR:g} times that of the unperturbed loop (its own residual "
+        "oscillation)."
+    )
 
 
 def linear_reference(controller, nominal, spec: MarginSpec) -> dict:
@@ -467,26 +602,41 @@ def linear_reference(controller, nominal, spec: MarginSpec) -> dict:
     from nonlinear.vehicle import DEG
 
     if controller.nominal != nominal:
-        raise ConfigError("nominal", "must be the controller's nominal model (its loops are "
-                                     "linearised on it)")
+        raise ConfigError(
+            "nominal", "must be the controller's nominal model (its loops are linearised on it)"
+        )
     frozen = loops(controller, spec.sweep_deg, attitude_deg=spec.attitude_deg)
     hold = control.tf(*control.pade(0.5 * spec.dt_s, 5))
     out = {}
     for i, (linear, channel_loop) in enumerate(zip(frozen.margins, frozen.channel_loops)):
         loop = channel_loop * hold
-        with warnings.catch_warnings():   # python-control's polynomial evaluation overflows far above the crossings
+        with (
+            warnings.catch_warnings()
+        ):  # python-control's polynomial evaluation overflows far above the crossings
             warnings.simplefilter("ignore")
-            gm, pm, _, _wpc, wgc, _ = (np.atleast_1d(np.asarray(v, dtype=float))
-                                      for v in control.stability_margins(loop, returnall=True))
+            gm, pm, _, _wpc, wgc, _ = (
+                np.atleast_1d(np.asarray(v, dtype=float))
+                for v in control.stability_margins(loop, returnall=True)
+            )
         up = [g for g in gm if np.isfinite(g) and g > 1.0]
         down = [g for g in gm if np.isfinite(g) and 0.0 < g < 1.0]
-        delays = [p * DEG / w for p, w in zip(pm, wgc) if np.isfinite(p) and np.isfinite(w) and w > 0 and p > 0]
+        delays = [
+            p * DEG / w
+            for p, w in zip(pm, wgc)
+            if np.isfinite(p) and np.isfinite(w) and w > 0 and p > 0
+        ]
         out[CHANNELS[i]] = {
-            "linear": {"delay_margin_s": linear.delay_margin_s, "gain_margin_db": linear.gain_margin_db,
-                       "gain_reduction_margin_db": linear.gain_reduction_margin_db},
-            "with_hold": {"delay_margin_s": min(delays) if delays else None,
-                          "gain_margin_db": 20 * math.log10(min(up)) if up else None,
-                          "gain_reduction_margin_db": 20 * math.log10(max(down)) if down else None}}
+            "linear": {
+                "delay_margin_s": linear.delay_margin_s,
+                "gain_margin_db": linear.gain_margin_db,
+                "gain_reduction_margin_db": linear.gain_reduction_margin_db,
+            },
+            "with_hold": {
+                "delay_margin_s": min(delays) if delays else None,
+                "gain_margin_db": 20 * math.log10(min(up)) if up else None,
+                "gain_reduction_margin_db": 20 * math.log10(max(down)) if down else None,
+            },
+        }
     return out
 
 
@@ -494,8 +644,11 @@ def linear_reference(controller, nominal, spec: MarginSpec) -> dict:
 #: keeps the loop within a small neighbourhood of the trim, where the nonlinear terms are second
 #: order (on LQR at 15 deg, doubling the excitation to 0.2 deg leaves all nine brackets unchanged)
 LINEARISATION_ALLOWANCE = 0.01
-_TOLERANCE_KEYS = {"delay_margin_s": "delay_tolerance_s", "gain_margin_db": "gain_tolerance_db",
-                   "gain_reduction_margin_db": "gain_tolerance_db"}
+_TOLERANCE_KEYS = {
+    "delay_margin_s": "delay_tolerance_s",
+    "gain_margin_db": "gain_tolerance_db",
+    "gain_reduction_margin_db": "gain_tolerance_db",
+}
 
 
 def compare(simulated: dict, reference: dict, spec: MarginSpec) -> dict:
@@ -524,10 +677,22 @@ def compare(simulated: dict, reference: dict, spec: MarginSpec) -> dict:
         out[channel] = {}
         for key, value in margins.items():
             ref = reference[channel]["with_hold"][key]
-            row = {"simulated": value, "linear": reference[channel]["linear"][key], "with_hold": ref,
-                   "difference": None, "tolerance": None, "within": None}
+            row = {
+                "simulated": value,
+                "linear": reference[channel]["linear"][key],
+                "with_hold": ref,
+                "difference": None,
+                "tolerance": None,
+                "within": None,
+            }
             if value is not None and ref is not None:
-                tolerance = 0.5 * getattr(spec, _TOLERANCE_KEYS[key]) + LINEARISATION_ALLOWANCE * abs(ref)
-                row.update(difference=value - ref, tolerance=tolerance, within=bool(abs(value - ref) <= tolerance))
+                tolerance = 0.5 * getattr(
+                    spec, _TOLERANCE_KEYS[key]
+                ) + LINEARISATION_ALLOWANCE * abs(ref)
+                row.update(
+                    difference=value - ref,
+                    tolerance=tolerance,
+                    within=bool(abs(value - ref) <= tolerance),
+                )
             out[channel][key] = row
     return out

@@ -75,21 +75,36 @@ class TrimCheck:
         att = ", ".join(f"{a:g}" for a in self.attitude_deg)
         if self.feasible:
             worst = int(np.argmax(np.abs(self.deflection_deg)))
-            return (f"trimmable: ({att}) deg needs at most {self.deflection_deg[worst]:.3g} deg of "
-                    f"{_SURFACES[worst]} within the +-{self.limit_deg:g} deg surface limit")
-        parts = [f"{self.deflection_deg[i]:.4g} deg of {_SURFACES[i]} (moment {self.airframe_moment_Nm[i]:.4g} N m "
-                 f"against {self.authority_Nm[i]:.4g} N m of surface authority)"
-                 for i in range(3) if abs(self.deflection_deg[i]) > self.limit_deg]
-        return (f"not trimmable: holding ({att}) deg needs " + "; ".join(parts)
-                + f", beyond the +-{self.limit_deg:g} deg surface limit")
+            return (
+                f"trimmable: ({att}) deg needs at most {self.deflection_deg[worst]:.3g} deg of "
+                f"{_SURFACES[worst]} within the +-{self.limit_deg:g} deg surface limit"
+            )
+        parts = [
+            f"{self.deflection_deg[i]:.4g} deg of {_SURFACES[i]} (moment {self.airframe_moment_Nm[i]:.4g} N m "
+            f"against {self.authority_Nm[i]:.4g} N m of surface authority)"
+            for i in range(3)
+            if abs(self.deflection_deg[i]) > self.limit_deg
+        ]
+        return (
+            f"not trimmable: holding ({att}) deg needs "
+            + "; ".join(parts)
+            + f", beyond the +-{self.limit_deg:g} deg surface limit"
+        )
 
     def as_dict(self) -> dict:
-        return {"attitude_deg": list(self.attitude_deg), "sweeps_deg": list(self.sweeps_deg),
-                "deflection_deg": list(self.deflection_deg), "limit_deg": self.limit_deg,
-                "airframe_moment_Nm": list(self.airframe_moment_Nm), "authority_Nm": list(self.authority_Nm),
-                "alpha_deg": self.alpha_deg, "alpha_in_fits": self.alpha_in_fits,
-                "shortfall_Nm": list(self.shortfall_Nm), "feasible": self.feasible,
-                "message": self.message()}
+        return {
+            "attitude_deg": list(self.attitude_deg),
+            "sweeps_deg": list(self.sweeps_deg),
+            "deflection_deg": list(self.deflection_deg),
+            "limit_deg": self.limit_deg,
+            "airframe_moment_Nm": list(self.airframe_moment_Nm),
+            "authority_Nm": list(self.authority_Nm),
+            "alpha_deg": self.alpha_deg,
+            "alpha_in_fits": self.alpha_in_fits,
+            "shortfall_Nm": list(self.shortfall_Nm),
+            "feasible": self.feasible,
+            "message": self.message(),
+        }
 
 
 def trim_check(plant, attitude_deg, sweeps_deg) -> TrimCheck:
@@ -121,7 +136,9 @@ def trim_check(plant, attitude_deg, sweeps_deg) -> TrimCheck:
     shortfall = np.zeros(3)
     limit = float(p[L.P_D2MAX])
     for sweep in sweeps * DEG:
-        to_cancel = airframe_moment(Om, np.zeros(3), sweep, p) + p[L.P_ON_GRAV] * gravity_moment(Om, sweep, p)
+        to_cancel = airframe_moment(Om, np.zeros(3), sweep, p) + p[L.P_ON_GRAV] * gravity_moment(
+            Om, sweep, p
+        )
         gain = surface_gain(sweep, p)
         needed = -to_cancel / gain
         larger = np.abs(needed) > np.abs(deflection)
@@ -129,9 +146,16 @@ def trim_check(plant, attitude_deg, sweeps_deg) -> TrimCheck:
         authority = np.minimum(authority, np.abs(gain) * limit)
         shortfall = np.maximum(shortfall, np.abs(to_cancel) - np.abs(gain) * limit)
     alpha = float(aero_angles(Om, p)[0]) / DEG
-    return TrimCheck(tuple(float(a) for a in att), tuple(float(s) for s in sweeps),
-                     tuple(float(d / DEG) for d in deflection), limit / DEG, tuple(float(m) for m in moment),
-                     tuple(float(a) for a in authority), alpha, tuple(float(m) for m in shortfall))
+    return TrimCheck(
+        tuple(float(a) for a in att),
+        tuple(float(s) for s in sweeps),
+        tuple(float(d / DEG) for d in deflection),
+        limit / DEG,
+        tuple(float(m) for m in moment),
+        tuple(float(a) for a in authority),
+        alpha,
+        tuple(float(m) for m in shortfall),
+    )
 
 
 def command_sweeps(scenario) -> tuple[float, ...]:
@@ -187,5 +211,7 @@ def require_trimmable(scenario) -> TrimCheck:
     """
     check = scenario_trim(scenario)
     if not check.feasible:
-        raise ConfigError("reference.attitude_deg", check.message(), scenario.reference.attitude_deg)
+        raise ConfigError(
+            "reference.attitude_deg", check.message(), scenario.reference.attitude_deg
+        )
     return check

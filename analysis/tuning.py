@@ -173,14 +173,22 @@ def family(method: str) -> Family:
     """
     found = families()
     if method not in found:
-        raise unknown_name("method", method, found) if method not in REGISTRY else ConfigError(
-            "method", f"has no tuning family (its class declares no tuning knob); families: "
-                      f"{', '.join(found)}", method)
+        raise (
+            unknown_name("method", method, found)
+            if method not in REGISTRY
+            else ConfigError(
+                "method",
+                f"has no tuning family (its class declares no tuning knob); families: "
+                f"{', '.join(found)}",
+                method,
+            )
+        )
     return found[method]
 
 
-def summarise(metrics: dict | None, status: str, message: str = "",
-              limit_cycles: dict | None = None) -> dict:
+def summarise(
+    metrics: dict | None, status: str, message: str = "", limit_cycles: dict | None = None
+) -> dict:
     """The worst-channel figures of one run that the comparison uses.
 
     Keys: ``status``, ``message``, ``t_s_0.1_s`` (inf: never settled; NaN: diverged),
@@ -205,21 +213,36 @@ def summarise(metrics: dict | None, status: str, message: str = "",
         The row.
     """
     if metrics is None:
-        unknown = ("t_s_0.1_s", "steady_accuracy_deg", "peak_moment_Nm", "energy_N2m2s",
-                   "saturation_fraction")
-        return {"status": status, "message": message, **{key: math.nan for key in unknown},
-                "limit_cycle": None}
+        unknown = (
+            "t_s_0.1_s",
+            "steady_accuracy_deg",
+            "peak_moment_Nm",
+            "energy_N2m2s",
+            "saturation_fraction",
+        )
+        return {
+            "status": status,
+            "message": message,
+            **{key: math.nan for key in unknown},
+            "limit_cycle": None,
+        }
     channels = metrics["channels"]
     times = [channels[c]["settling_time_s"]["0.1"] for c in CHANNELS]
-    cycles = [f"{c} {lc.frequency_hz:.3g} Hz {math.degrees(lc.amplitude):.3g} deg"
-              for c, lc in (limit_cycles or {}).items() if lc is not None]
-    return {"status": status, "message": message,
-            "t_s_0.1_s": math.inf if any(t is None for t in times) else float(max(times)),
-            "steady_accuracy_deg": max(channels[c]["steady_accuracy_deg"] for c in CHANNELS),
-            "peak_moment_Nm": max(channels[c]["peak_moment_Nm"] for c in CHANNELS),
-            "energy_N2m2s": sum(channels[c]["energy_N2m2s"] for c in CHANNELS),
-            "saturation_fraction": float(metrics["saturation_fraction"]),
-            "limit_cycle": "; ".join(cycles) if cycles else None}
+    cycles = [
+        f"{c} {lc.frequency_hz:.3g} Hz {math.degrees(lc.amplitude):.3g} deg"
+        for c, lc in (limit_cycles or {}).items()
+        if lc is not None
+    ]
+    return {
+        "status": status,
+        "message": message,
+        "t_s_0.1_s": math.inf if any(t is None for t in times) else float(max(times)),
+        "steady_accuracy_deg": max(channels[c]["steady_accuracy_deg"] for c in CHANNELS),
+        "peak_moment_Nm": max(channels[c]["peak_moment_Nm"] for c in CHANNELS),
+        "energy_N2m2s": sum(channels[c]["energy_N2m2s"] for c in CHANNELS),
+        "saturation_fraction": float(metrics["saturation_fraction"]),
+        "limit_cycle": "; ".join(cycles) if cycles else None,
+    }
 
 
 def run_row(method: str, scenario, params: dict) -> dict:
@@ -247,12 +270,17 @@ def run_row(method: str, scenario, params: dict) -> dict:
     outcome = simulate_quietly(scenario, controller)
     if not outcome.ok:
         return summarise(None, outcome.status, outcome.message)
-    return summarise(method_metrics(outcome.result), outcome.status, outcome.message,
-                     surface_limit_cycles(outcome.result))
+    return summarise(
+        method_metrics(outcome.result),
+        outcome.status,
+        outcome.message,
+        surface_limit_cycles(outcome.result),
+    )
 
 
-def evaluate_member(family: Family, value: float, scenario,
-                    base_params: dict | None = None) -> dict:
+def evaluate_member(
+    family: Family, value: float, scenario, base_params: dict | None = None
+) -> dict:
     """Simulate the member at knob ``value`` on ``scenario``: its :func:`summarise` row, with the
     knob.
 
@@ -297,8 +325,11 @@ def admissible(row: dict) -> bool:
     bool
         Whether the member is inside its family's "not too aggressive" end.
     """
-    return (row["status"] == "ok" and row["saturation_fraction"] <= SATURATION_MAX
-            and not row.get("limit_cycle"))
+    return (
+        row["status"] == "ok"
+        and row["saturation_fraction"] <= SATURATION_MAX
+        and not row.get("limit_cycle")
+    )
 
 
 def why_not_admissible(row: dict) -> str:
@@ -339,8 +370,11 @@ def qualifies(row: dict, reference: dict) -> bool:
     bool
         Whether the row qualifies.
     """
-    return (admissible(row) and row["t_s_0.1_s"] <= reference["t_s_0.1_s"]
-            and row["steady_accuracy_deg"] <= reference["steady_accuracy_deg"])
+    return (
+        admissible(row)
+        and row["t_s_0.1_s"] <= reference["t_s_0.1_s"]
+        and row["steady_accuracy_deg"] <= reference["steady_accuracy_deg"]
+    )
 
 
 def distance(row: dict, reference: dict) -> float:
@@ -395,7 +429,9 @@ def single_bar(reference: dict, bar: str) -> dict:
     return {**reference, **{key: math.inf for name, key in BARS.items() if name != bar}}
 
 
-def pareto_mask(rows: list[dict], keys=("t_s_0.1_s", "steady_accuracy_deg", "energy_N2m2s")) -> list[bool]:
+def pareto_mask(
+    rows: list[dict], keys=("t_s_0.1_s", "steady_accuracy_deg", "energy_N2m2s")
+) -> list[bool]:
     """Which rows are not dominated (no other row at least as good in every key and better in one).
 
     Parameters
@@ -414,7 +450,10 @@ def pareto_mask(rows: list[dict], keys=("t_s_0.1_s", "steady_accuracy_deg", "ene
     mask = []
     for i, vi in enumerate(values):
         ok = rows[i]["status"] == "ok" and all(math.isfinite(v) for v in vi)
-        dominated = ok and any(rows[j]["status"] == "ok" and all(a <= b for a, b in zip(vj, vi)) and vj != vi
-                               for j, vj in enumerate(values) if j != i)
+        dominated = ok and any(
+            rows[j]["status"] == "ok" and all(a <= b for a, b in zip(vj, vi)) and vj != vi
+            for j, vj in enumerate(values)
+            if j != i
+        )
         mask.append(ok and not dominated)
     return mask

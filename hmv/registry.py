@@ -39,24 +39,38 @@ def _check_capabilities(cls: type[Controller]) -> None:
     if not isinstance(cls.linear, bool):
         raise ConfigError(f"{where}.linear", "must be True or False", cls.linear)
     if cls.linear:
-        missing = [m for m in ("frozen_controller", "scheduled_range_deg", "loop_attitude_deg")
-                   if getattr(cls, m) is getattr(Controller, m)]
+        missing = [
+            m
+            for m in ("frozen_controller", "scheduled_range_deg", "loop_attitude_deg")
+            if getattr(cls, m) is getattr(Controller, m)
+        ]
         if missing:
-            raise ConfigError(f"{where}.linear", f"a linear controller must implement {', '.join(missing)}")
+            raise ConfigError(
+                f"{where}.linear", f"a linear controller must implement {', '.join(missing)}"
+            )
     if cls.tuning is not None:
         knob = cls.tuning
         if not isinstance(knob, TuningKnob):
-            raise ConfigError(f"{where}.tuning", "must be a nonlinear.controllers.base.TuningKnob or None",
-                              type(knob).__name__)
+            raise ConfigError(
+                f"{where}.tuning",
+                "must be a nonlinear.controllers.base.TuningKnob or None",
+                type(knob).__name__,
+            )
         if not 0.0 < knob.low < knob.high < float("inf"):
-            raise ConfigError(f"{where}.tuning", "needs 0 < low < high < inf", (knob.low, knob.high))
+            raise ConfigError(
+                f"{where}.tuning", "needs 0 < low < high < inf", (knob.low, knob.high)
+            )
         unknown = [t[0] for t in knob.targets if t[0] not in cls.Params.model_fields]
         if not knob.targets or unknown:
-            raise ConfigError(f"{where}.tuning.targets", f"must name parameters of {where}.Params", unknown)
+            raise ConfigError(
+                f"{where}.tuning.targets", f"must name parameters of {where}.Params", unknown
+            )
     signals = set(cls.signal_names)
     for key, names in dict(cls.peaks).items():
         if not names or not set(names) <= signals:
-            raise ConfigError(f"{where}.peaks.{key}", "must name logged signals (signal_names)", names)
+            raise ConfigError(
+                f"{where}.peaks.{key}", "must name logged signals (signal_names)", names
+            )
 
 
 def register(cls: type[Controller]) -> type[Controller]:
@@ -78,10 +92,15 @@ def register(cls: type[Controller]) -> type[Controller]:
         When ``cls`` is not a Controller subclass with a new, non-empty ``name``.
     """
     if not (isinstance(cls, type) and issubclass(cls, Controller)):
-        raise ConfigError("controller", "must be a subclass of nonlinear.controllers.base.Controller", cls)
+        raise ConfigError(
+            "controller", "must be a subclass of nonlinear.controllers.base.Controller", cls
+        )
     if not (isinstance(cls.Params, type) and issubclass(cls.Params, Parameters)):
-        raise ConfigError(f"{cls.__name__}.Params", "must be a subclass of nonlinear.controllers.base.Parameters",
-                          cls.Params)
+        raise ConfigError(
+            f"{cls.__name__}.Params",
+            "must be a subclass of nonlinear.controllers.base.Parameters",
+            cls.Params,
+        )
     if not isinstance(cls.name, str) or not cls.name.isidentifier():
         raise ConfigError(f"{cls.__name__}.name", "must be a non-empty identifier", cls.name)
     if REGISTRY.get(cls.name, cls) is not cls:
@@ -141,9 +160,13 @@ def linear_controller_class(name: str, field: str = "controller") -> type[Contro
         raise unknown_name(field, name, REGISTRY)
     cls = REGISTRY[name]
     if not cls.linear:
-        raise ConfigError(field, f"must be a controller linear at a frozen sweep, one of "
-                                 f"{', '.join(linear_controllers())}; the bandwidth and margins of any "
-                                 "controller are 'study bandwidth' and 'study margins'", name)
+        raise ConfigError(
+            field,
+            f"must be a controller linear at a frozen sweep, one of "
+            f"{', '.join(linear_controllers())}; the bandwidth and margins of any "
+            "controller are 'study bandwidth' and 'study margins'",
+            name,
+        )
     return cls
 
 

@@ -33,8 +33,10 @@ def __getattr__(name):
     """``lpv.synthesize`` and ``lpv.simulate``, imported when first used (the package stays light)."""
     if name == "synthesize":
         from lpv.synthesis.output_feedback import synthesize
+
         return synthesize
     if name == "simulate":
         from lpv.analysis.simulate import simulate
+
         return simulate
     raise AttributeError(f"module 'lpv' has no attribute {name!r}")

@@ -179,8 +179,13 @@ def _environment() -> dict:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             versions[name] = None
-    return {"python": sys.version, "machine": platform.machine(), "packages": versions,
-            "sources": design_sources_digest(), "compiled": source_digest()}
+    return {
+        "python": sys.version,
+        "machine": platform.machine(),
+        "packages": versions,
+        "sources": design_sources_digest(),
+        "compiled": source_digest(),
+    }
 
 
 def design_sources_digest() -> str:
@@ -220,8 +225,14 @@ def design_key(kind: str, nominal, spec) -> str | None:
     dump = getattr(nominal, "model_dump_json", None)
     if dump is None:
         return None
-    payload = {"format": FORMAT, "kind": kind, "nominal_type": type(nominal).__qualname__,
-               "nominal": json.loads(dump()), "spec": encode(spec, None), "environment": _environment()}
+    payload = {
+        "format": FORMAT,
+        "kind": kind,
+        "nominal_type": type(nominal).__qualname__,
+        "nominal": json.loads(dump()),
+        "spec": encode(spec, None),
+        "environment": _environment(),
+    }
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:32]
 
 
@@ -244,8 +255,9 @@ def _trusted(entry, kind: str, nominal, spec, keep):
     that would have been stored, else ``(None, why)``."""
     design, verification = entry
     if type(design.spec) is not type(spec):
-        return None, (f"entry of a {type(design.spec).__name__}, not a {type(spec).__name__}; "
-                      "ignored")
+        return None, (
+            f"entry of a {type(design.spec).__name__}, not a {type(spec).__name__}; ignored"
+        )
     differs = _spec_difference(design.spec, spec, spec.prefix)
     if differs:
         return None, f"entry of another specification ({differs}); ignored"
@@ -278,8 +290,9 @@ def _prune(directory: Path) -> None:
             if not stat.S_ISREG(st.st_mode):
                 continue
             age = now - st.st_mtime
-            if (entry.suffix in (".npz", ".lock") and age > PRUNE_AFTER_DAYS * 86_400.0) or \
-                    (entry.suffix == ".tmp" and age > 3600.0):
+            if (entry.suffix in (".npz", ".lock") and age > PRUNE_AFTER_DAYS * 86_400.0) or (
+                entry.suffix == ".tmp" and age > 3600.0
+            ):
                 entry.unlink()
             elif entry.suffix == ".npz":
                 kept.append((st.st_mtime, st.st_size, entry))
@@ -307,16 +320,24 @@ def _lock(path: Path):
     flags = os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0)
     try:
         fd = os.open(path, flags, 0o644)
-    except OSError:   # an unusable folder (the store then says why), or a pipe with no reader
+    except OSError:  # an unusable folder (the store then says why), or a pipe with no reader
         if os.path.lexists(path) and not stat.S_ISREG(os.lstat(path).st_mode):
-            warnings.warn(CacheWarning(f"design cache lock {path} is not a regular file; going on "
-                                       "without it"), stacklevel=3)
+            warnings.warn(
+                CacheWarning(
+                    f"design cache lock {path} is not a regular file; going on without it"
+                ),
+                stacklevel=3,
+            )
         yield
         return
     with os.fdopen(fd, "ab") as fh:
         if not stat.S_ISREG(os.fstat(fd).st_mode):
-            warnings.warn(CacheWarning(f"design cache lock {path} is not a regular file; going on "
-                                       "without it"), stacklevel=3)
+            warnings.warn(
+                CacheWarning(
+                    f"design cache lock {path} is not a regular file; going on without it"
+                ),
+                stacklevel=3,
+            )
             yield
             return
         fcntl.flock(fh, fcntl.LOCK_EX)
@@ -328,10 +349,12 @@ def _lock(path: Path):
 
 def _times(design, verification):
     syn = [r.synthesis for r in design.regions if hasattr(r, "synthesis")]
-    return {"design_time_s": design.design_time_s,
-            "verify_time_s": None if verification is None else verification.time_s,
-            "solve_time_s": sum(s.solve_time_s for s in syn) if syn else None,
-            "compile_time_s": sum(s.compile_time_s for s in syn) if syn else None}
+    return {
+        "design_time_s": design.design_time_s,
+        "verify_time_s": None if verification is None else verification.time_s,
+        "solve_time_s": sum(s.solve_time_s for s in syn) if syn else None,
+        "compile_time_s": sum(s.compile_time_s for s in syn) if syn else None,
+    }
 
 
 def enabled(option: bool = True) -> tuple[bool, str]:
@@ -356,8 +379,17 @@ def enabled(option: bool = True) -> tuple[bool, str]:
     return True, ""
 
 
-def cached_build(kind: str, nominal, spec, *, design, verify=None, keep=lambda d: True,
-                 cache: bool = True, recheck=None) -> Built:
+def cached_build(
+    kind: str,
+    nominal,
+    spec,
+    *,
+    design,
+    verify=None,
+    keep=lambda d: True,
+    cache: bool = True,
+    recheck=None,
+) -> Built:
     """The design of ``spec`` on ``nominal``, from the cache or built (and then stored).
 
     Parameters
@@ -396,7 +428,13 @@ def cached_build(kind: str, nominal, spec, *, design, verify=None, keep=lambda d
         d = design()
         v = verify(d) if verify is not None else None
         reason = why_off or "cache off (the nominal model has no model_dump_json)"
-        return Built(d, v, CacheInfo(False, None, None, False, reason, time.perf_counter() - start, **_times(d, v)))
+        return Built(
+            d,
+            v,
+            CacheInfo(
+                False, None, None, False, reason, time.perf_counter() - start, **_times(d, v)
+            ),
+        )
     directory = cache_dir()
     path = directory / f"{key}.npz"
     entry, why = _load(path, key, kind, nominal, spec, keep)
@@ -419,8 +457,15 @@ def cached_build(kind: str, nominal, spec, *, design, verify=None, keep=lambda d
     with contextlib.suppress(OSError):
         os.utime(path)
     checked = verify is not None or recheck is not None
-    info = CacheInfo(True, key, str(path), False, "hit (re-verified)" if checked else "hit",
-                     time.perf_counter() - start, **_times(d, v))
+    info = CacheInfo(
+        True,
+        key,
+        str(path),
+        False,
+        "hit (re-verified)" if checked else "hit",
+        time.perf_counter() - start,
+        **_times(d, v),
+    )
     return Built(d, fresh if verify is not None else None, info)
 
 
@@ -440,9 +485,11 @@ def _recheck(design, stored, recheck):
     if fresh is None:
         return stored, ""
     if not fresh.agrees:
-        return None, ("failed its re-verification: the certificate does not hold on the current "
-                      "model's plants")
-    if stored is None:   # stored without a verification: the certificate check above is the check
+        return None, (
+            "failed its re-verification: the certificate does not hold on the current "
+            "model's plants"
+        )
+    if stored is None:  # stored without a verification: the certificate check above is the check
         return fresh, ""
     for name in ("sigma_deg", "decay", "hinf", "decay_with_actuators", "covered"):
         a, b = np.asarray(getattr(fresh, name)), np.asarray(getattr(stored, name))
@@ -469,5 +516,7 @@ def _build_and_store(path, key, entry, design, verify, keep, why, start) -> Buil
             stored = True
         except (OSError, TypeError, ValueError) as err:
             reason += f"; not stored ({type(err).__name__}: {err})"
-    info = CacheInfo(False, key, str(path), stored, reason, time.perf_counter() - start, **_times(d, v))
+    info = CacheInfo(
+        False, key, str(path), stored, reason, time.perf_counter() - start, **_times(d, v)
+    )
     return Built(d, v, info)

@@ -41,9 +41,26 @@ FORMAT = 2
 MAX_ENTRY_BYTES = 16 * 2**20
 #: Largest total size the arrays of an entry may declare [bytes].
 MAX_UNPACKED_BYTES = 64 * 2**20
-_CLASSES = {cls.__name__: cls for cls in (RegionalSpec, LmiSpec, Weights, RegionalDesign, RegionDesign,
-                                          DesignPoint, Trim, Synthesis, PointResult, Attempt, Verification,
-                                          LqrSpec, LqrRegion, LqrDesign, Relaxation)}
+_CLASSES = {
+    cls.__name__: cls
+    for cls in (
+        RegionalSpec,
+        LmiSpec,
+        Weights,
+        RegionalDesign,
+        RegionDesign,
+        DesignPoint,
+        Trim,
+        Synthesis,
+        PointResult,
+        Attempt,
+        Verification,
+        LqrSpec,
+        LqrRegion,
+        LqrDesign,
+        Relaxation,
+    )
+}
 
 
 def encode(obj, arrays: list | None):
@@ -80,9 +97,15 @@ def encode(obj, arrays: list | None):
     if isinstance(obj, list):
         return [encode(v, arrays) for v in obj]
     if _CLASSES.get(type(obj).__name__) is type(obj):
-        names = type(obj).model_fields if isinstance(obj, Spec) else [f.name for f in dataclasses.fields(obj)]
-        return {"__class__": type(obj).__name__, "fields": {name: encode(getattr(obj, name), arrays)
-                                                            for name in names}}
+        names = (
+            type(obj).model_fields
+            if isinstance(obj, Spec)
+            else [f.name for f in dataclasses.fields(obj)]
+        )
+        return {
+            "__class__": type(obj).__name__,
+            "fields": {name: encode(getattr(obj, name), arrays) for name in names},
+        }
     raise TypeError(f"cannot store a {type(obj).__name__}")
 
 
@@ -115,9 +138,15 @@ def write_entry(path: Path, key: str, design, verification) -> None:
         Its default fine-grid verification.
     """
     arrays: list = []
-    meta = json.dumps({"format": FORMAT, "key": key, "design": encode(design, arrays),
-                       "verification": encode(verification, arrays),
-                       "table": encode(design.schedule_table(), arrays)})
+    meta = json.dumps(
+        {
+            "format": FORMAT,
+            "key": key,
+            "design": encode(design, arrays),
+            "verification": encode(verification, arrays),
+            "table": encode(design.schedule_table(), arrays),
+        }
+    )
     with atomic_open(path, fsync=True) as fh:
         np.savez_compressed(fh, meta=np.array(meta), **{f"a{i}": a for i, a in enumerate(arrays)})
 
@@ -141,8 +170,11 @@ def _declared_bytes(data: bytes) -> int:
         for member in archive.infolist():
             with archive.open(member) as fh:
                 version = npy_format.read_magic(fh)
-                shape, _, dtype = (npy_format.read_array_header_1_0(fh) if version == (1, 0)
-                                   else npy_format.read_array_header_2_0(fh))
+                shape, _, dtype = (
+                    npy_format.read_array_header_1_0(fh)
+                    if version == (1, 0)
+                    else npy_format.read_array_header_2_0(fh)
+                )
             if dtype.hasobject:
                 raise ValueError(f"member {member.filename} holds Python objects")
             total += int(np.prod(shape, dtype=object)) * dtype.itemsize
@@ -174,8 +206,9 @@ def read_entry(path: Path, key: str, expected: type):
     try:
         unpacked = _declared_bytes(data)
         if unpacked > MAX_UNPACKED_BYTES:
-            return None, (f"entry declares {unpacked} bytes unpacked, more than "
-                          f"{MAX_UNPACKED_BYTES}; ignored")
+            return None, (
+                f"entry declares {unpacked} bytes unpacked, more than {MAX_UNPACKED_BYTES}; ignored"
+            )
         with np.load(io.BytesIO(data), allow_pickle=False) as npz:
             arrays = {name: npz[name] for name in npz.files}
         meta = json.loads(str(arrays["meta"]))
@@ -183,8 +216,9 @@ def read_entry(path: Path, key: str, expected: type):
             return None, "entry of another key or format ignored"
         design = _decode(meta["design"], arrays)
         if type(design) is not expected:
-            return None, (f"entry holds a {type(design).__name__}, not a {expected.__name__}; "
-                          "ignored")
+            return None, (
+                f"entry holds a {type(design).__name__}, not a {expected.__name__}; ignored"
+            )
         design = dataclasses.replace(design, from_cache=True)
         verification = _decode(meta["verification"], arrays)
         if verification is not None and type(verification) is not Verification:

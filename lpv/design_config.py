@@ -59,7 +59,9 @@ def design_spec(data: dict | None = None, overrides: dict | None = None) -> Regi
     data = {} if data is None else data
     unknown = sorted(set(data) - set(TABLES))
     if unknown:
-        raise ConfigError("config", f"unknown table {unknown[0]!r}; a design file has the tables {list(TABLES)}")
+        raise ConfigError(
+            "config", f"unknown table {unknown[0]!r}; a design file has the tables {list(TABLES)}"
+        )
     tables = {}
     for name in TABLES:
         table = data.get(name, {})

@@ -46,7 +46,13 @@ __all__ = [
 NPZ_KEYS = ("grid", "A", "B", "C", "D", "basis", "basis_derivative")
 #: The largest system file read: grid points, states, inputs ``d``, outputs ``z``, basis functions
 #: (checked on the file's declared shapes before any array is unpacked)
-SYSTEM_LIMITS = {"grid points": 200, "states": 30, "inputs": 30, "outputs": 30, "basis functions": 10}
+SYSTEM_LIMITS = {
+    "grid points": 200,
+    "states": 30,
+    "inputs": 30,
+    "outputs": 30,
+    "basis functions": 10,
+}
 #: The most grid points x states^2 of a system file: the analysis's semidefinite program grows
 #: with both (with 3 basis functions, 20 points of 20 states took 61 s and 50 points 195 s on a
 #: busy 2-core machine), so 20 000 bounds it to minutes: 200 points of 10 states, 50 of 20
@@ -95,10 +101,14 @@ class Basis:
         if v.shape[1] == 0:
             raise ConfigError("basis", "needs at least one function", v.shape)
         if d.shape != v.shape:
-            raise ConfigError("basis_derivative", f"must have the shape of basis {v.shape}", d.shape)
+            raise ConfigError(
+                "basis_derivative", f"must have the shape of basis {v.shape}", d.shape
+            )
         names = tuple(self.names) if self.names else tuple(f"f{i}" for i in range(v.shape[1]))
         if len(names) != v.shape[1]:
-            raise ConfigError("basis_names", f"must name each of the {v.shape[1]} functions", len(names))
+            raise ConfigError(
+                "basis_names", f"must name each of the {v.shape[1]} functions", len(names)
+            )
         object.__setattr__(self, "values", v)
         object.__setattr__(self, "derivatives", d)
         object.__setattr__(self, "names", names)
@@ -110,7 +120,9 @@ class Basis:
     def at(self, sigma) -> Basis:
         """The same functions evaluated on another grid (needs ``functions``)."""
         if self.functions is None:
-            raise ConfigError("basis", "is known only at its grid points; give functions to evaluate it elsewhere")
+            raise ConfigError(
+                "basis", "is known only at its grid points; give functions to evaluate it elsewhere"
+            )
         v, d = self.functions(np.asarray(sigma, dtype=float))
         return Basis(v, d, self.names, self.functions)
 
@@ -126,14 +138,17 @@ class _Monomials:
 
     def __call__(self, x):
         s = (np.asarray(x, dtype=float).reshape(-1) - self.center) / self.half_width
-        values = np.stack([s ** k for k in self.powers], axis=1)
-        derivs = np.stack([k * s ** (k - 1) / self.half_width if k else np.zeros_like(s) for k in self.powers],
-                          axis=1)
+        values = np.stack([s**k for k in self.powers], axis=1)
+        derivs = np.stack(
+            [k * s ** (k - 1) / self.half_width if k else np.zeros_like(s) for k in self.powers],
+            axis=1,
+        )
         return values, derivs
 
 
-def polynomial_basis(grid, spec: str = "1,s,s2", *, center: float | None = None,
-                     half_width: float | None = None) -> Basis:
+def polynomial_basis(
+    grid, spec: str = "1,s,s2", *, center: float | None = None, half_width: float | None = None
+) -> Basis:
     """Monomials of the normalised parameter ``s = (sigma - center) / half_width``.
 
     Parameters
@@ -187,7 +202,9 @@ def constant_basis(n_points: int) -> Basis:
     Basis
         One basis function equal to 1, derivative 0.
     """
-    return Basis(np.ones((n_points, 1)), np.zeros((n_points, 1)), ("1",), _Monomials((0,), 0.0, 1.0))
+    return Basis(
+        np.ones((n_points, 1)), np.zeros((n_points, 1)), ("1",), _Monomials((0,), 0.0, 1.0)
+    )
 
 
 def pointwise_basis(n_points: int) -> Basis:
@@ -206,7 +223,9 @@ def pointwise_basis(n_points: int) -> Basis:
     Basis
         ``n_points`` indicator functions.
     """
-    return Basis(np.eye(n_points), np.zeros((n_points, n_points)), tuple(f"e{i}" for i in range(n_points)))
+    return Basis(
+        np.eye(n_points), np.zeros((n_points, n_points)), tuple(f"e{i}" for i in range(n_points))
+    )
 
 
 @dataclass(frozen=True)
@@ -255,18 +274,26 @@ class GriddedLPV:
         expected = {"A": (N, n, n), "B": (N, n, q), "C": (N, p, n), "D": (N, p, q)}
         for name, arr in zip("ABCD", (A, B, C, D)):
             if arr.shape != expected[name]:
-                raise ConfigError(name, f"must have shape {expected[name]} (grid of {N} points, {n} states, "
-                                        f"{q} inputs, {p} outputs)", arr.shape)
+                raise ConfigError(
+                    name,
+                    f"must have shape {expected[name]} (grid of {N} points, {n} states, "
+                    f"{q} inputs, {p} outputs)",
+                    arr.shape,
+                )
         if n == 0 or q == 0 or p == 0:
             raise ConfigError("A", "needs at least one state, one input and one output", (n, q, p))
         if not isinstance(self.basis, Basis):
             raise ConfigError("basis", "must be a Basis", type(self.basis).__name__)
         if self.basis.values.shape[0] != N:
-            raise ConfigError("basis", f"must have one row per grid point ({N})", self.basis.values.shape)
+            raise ConfigError(
+                "basis", f"must have one row per grid point ({N})", self.basis.values.shape
+            )
         try:
             nu = float(self.rate_bound)
         except (TypeError, ValueError):
-            raise ConfigError("rate_bound", "must be a number >= 0 [unit/s]", self.rate_bound) from None
+            raise ConfigError(
+                "rate_bound", "must be a number >= 0 [unit/s]", self.rate_bound
+            ) from None
         if not (math.isfinite(nu) and nu >= 0):
             raise ConfigError("rate_bound", "must be finite and >= 0 [unit/s]", self.rate_bound)
         A_rate = None
@@ -274,8 +301,16 @@ class GriddedLPV:
             A_rate = _array("A_rate", self.A_rate, 3)
             if A_rate.shape != A.shape:
                 raise ConfigError("A_rate", f"must have the shape of A {A.shape}", A_rate.shape)
-        for name, value in (("grid", grid), ("A", A), ("B", B), ("C", C), ("D", D), ("A_rate", A_rate),
-                            ("rate_bound", nu), ("notes", tuple(self.notes))):
+        for name, value in (
+            ("grid", grid),
+            ("A", A),
+            ("B", B),
+            ("C", C),
+            ("D", D),
+            ("A_rate", A_rate),
+            ("rate_bound", nu),
+            ("notes", tuple(self.notes)),
+        ):
             object.__setattr__(self, name, value)
 
     @property
@@ -312,7 +347,11 @@ class GriddedLPV:
         """
         fine = _array("grid", grid, 1)
         if fine.min() < self.grid[0] - 1e-12 or fine.max() > self.grid[-1] + 1e-12:
-            raise ConfigError("grid", f"must lie in [{self.grid[0]:g}, {self.grid[-1]:g}]", [fine.min(), fine.max()])
+            raise ConfigError(
+                "grid",
+                f"must lie in [{self.grid[0]:g}, {self.grid[-1]:g}]",
+                [fine.min(), fine.max()],
+            )
 
         def lin(arr):
             flat = arr.reshape(arr.shape[0], -1)
@@ -325,35 +364,57 @@ class GriddedLPV:
         else:
             basis = Basis(lin(self.basis.values), lin(self.basis.derivatives), self.basis.names)
             notes.append("basis values and derivatives between grid points interpolated linearly")
-        return replace(self, grid=fine, A=lin(self.A), B=lin(self.B), C=lin(self.C), D=lin(self.D),
-                       A_rate=None if self.A_rate is None else lin(self.A_rate), basis=basis, notes=tuple(notes))
+        return replace(
+            self,
+            grid=fine,
+            A=lin(self.A),
+            B=lin(self.B),
+            C=lin(self.C),
+            D=lin(self.D),
+            A_rate=None if self.A_rate is None else lin(self.A_rate),
+            basis=basis,
+            notes=tuple(notes),
+        )
 
     def summary(self) -> dict:
         _N, n, q, p = self.dims
-        return {"label": self.label, "grid": self.grid.tolist(), "parameter_unit": self.parameter_unit,
-                "rate_bound": self.rate_bound, "states": n, "inputs": q, "outputs": p,
-                "basis": list(self.basis.names), "rate_dependent_A": self.A_rate is not None,
-                "notes": list(self.notes)}
+        return {
+            "label": self.label,
+            "grid": self.grid.tolist(),
+            "parameter_unit": self.parameter_unit,
+            "rate_bound": self.rate_bound,
+            "states": n,
+            "inputs": q,
+            "outputs": p,
+            "basis": list(self.basis.names),
+            "rate_dependent_A": self.A_rate is not None,
+            "notes": list(self.notes),
+        }
 
     @classmethod
-    def from_statespace(cls, systems, grid, basis: Basis, *, rate_bound: float = 0.0, A_rate=None,
-                        **kwargs) -> GriddedLPV:
+    def from_statespace(
+        cls, systems, grid, basis: Basis, *, rate_bound: float = 0.0, A_rate=None, **kwargs
+    ) -> GriddedLPV:
         """From one python-control ``StateSpace`` per grid point (one realisation for all)."""
         mats = []
         for k, sys in enumerate(systems):
             try:
                 mats.append(tuple(np.asarray(getattr(sys, m), dtype=float) for m in "ABCD"))
             except AttributeError:
-                raise ConfigError(f"systems[{k}]", "must be a StateSpace (with A, B, C, D)",
-                                  type(sys).__name__) from None
+                raise ConfigError(
+                    f"systems[{k}]", "must be a StateSpace (with A, B, C, D)", type(sys).__name__
+                ) from None
             if getattr(sys, "dt", 0) not in (0, None):
                 raise ConfigError(f"systems[{k}]", "must be continuous-time (dt = 0)", sys.dt)
         if not mats:
             raise ConfigError("systems", "needs one StateSpace per grid point", 0)
         shapes = {tuple(m.shape for m in mat) for mat in mats}
         if len(shapes) != 1:
-            raise ConfigError("systems", "must all have the same numbers of states, inputs and outputs",
-                              sorted(shapes))
+            raise ConfigError(
+                "systems",
+                "must all have the same numbers of states, inputs and outputs",
+                sorted(shapes),
+            )
         A, B, C, D = (np.stack([mat[i] for mat in mats]) for i in range(4))
         return cls(grid, A, B, C, D, basis, rate_bound, A_rate, **kwargs)
 
@@ -362,8 +423,17 @@ class GriddedLPV:
         extra = {"rate_bound": self.rate_bound, "basis_names": np.array(self.basis.names)}
         if self.A_rate is not None:
             extra["A_rate"] = self.A_rate
-        np.savez(path, grid=self.grid, A=self.A, B=self.B, C=self.C, D=self.D, basis=self.basis.values,
-                 basis_derivative=self.basis.derivatives, **extra)
+        np.savez(
+            path,
+            grid=self.grid,
+            A=self.A,
+            B=self.B,
+            C=self.C,
+            D=self.D,
+            basis=self.basis.values,
+            basis_derivative=self.basis.derivatives,
+            **extra,
+        )
 
 
 def _system_sizes(headers: dict) -> None:
@@ -371,34 +441,58 @@ def _system_sizes(headers: dict) -> None:
     missing = [k for k in NPZ_KEYS if k not in headers]
     if missing:
         raise ConfigError("--system", f"needs the arrays {list(NPZ_KEYS)}; missing {missing}")
-    ndims = {"grid": (1,), "A": (3,), "B": (3,), "C": (3,), "D": (3,), "A_rate": (3,),
-             "rate_bound": (0,), "basis": (1, 2), "basis_derivative": (1, 2), "basis_names": (1,)}
+    ndims = {
+        "grid": (1,),
+        "A": (3,),
+        "B": (3,),
+        "C": (3,),
+        "D": (3,),
+        "A_rate": (3,),
+        "rate_bound": (0,),
+        "basis": (1, 2),
+        "basis_derivative": (1, 2),
+        "basis_names": (1,),
+    }
     for name, header in headers.items():
         if name in ndims and len(header.shape) not in ndims[name]:
-            raise ConfigError(f"--system array {name!r}",
-                              f"must have {' or '.join(map(str, ndims[name]))} dimensions",
-                              header.shape)
+            raise ConfigError(
+                f"--system array {name!r}",
+                f"must have {' or '.join(map(str, ndims[name]))} dimensions",
+                header.shape,
+            )
         if name != "basis_names" and header.dtype.kind not in NUMBER_KINDS:
             raise ConfigError(f"--system array {name!r}", "must hold numbers", header.dtype.str)
     shape = {name: h.shape for name, h in headers.items()}
     leading = [s[0] for n, s in shape.items() if n not in ("rate_bound", "basis_names") and s]
-    sizes = {"grid points": max(leading),
-             "states": max(shape["A"][1:] + shape["B"][1:2] + shape["C"][2:]),
-             "inputs": max(shape["B"][2], shape["D"][2]),
-             "outputs": max(shape["C"][1], shape["D"][1]),
-             "basis functions": max(shape["basis"][1:] + shape["basis_derivative"][1:] + (1,)
-                                    + shape.get("basis_names", (0,)))}
+    sizes = {
+        "grid points": max(leading),
+        "states": max(shape["A"][1:] + shape["B"][1:2] + shape["C"][2:]),
+        "inputs": max(shape["B"][2], shape["D"][2]),
+        "outputs": max(shape["C"][1], shape["D"][1]),
+        "basis functions": max(
+            shape["basis"][1:]
+            + shape["basis_derivative"][1:]
+            + (1,)
+            + shape.get("basis_names", (0,))
+        ),
+    }
     for what, size in sizes.items():
         if size > SYSTEM_LIMITS[what]:
             limits = ", ".join(f"{v} {k}" for k, v in SYSTEM_LIMITS.items())
-            raise ConfigError("--system", f"declares {size} {what}; at most {SYSTEM_LIMITS[what]} "
-                                          f"are analysed (limits: {limits})")
+            raise ConfigError(
+                "--system",
+                f"declares {size} {what}; at most {SYSTEM_LIMITS[what]} "
+                f"are analysed (limits: {limits})",
+            )
     work = sizes["grid points"] * sizes["states"] ** 2
     if work > SYSTEM_POINT_STATES_LIMIT:
-        raise ConfigError("--system", f"declares {sizes['grid points']} grid points of "
-                                      f"{sizes['states']} states: grid points x states^2 = {work}, "
-                                      f"at most {SYSTEM_POINT_STATES_LIMIT} are analysed (e.g. 200 "
-                                      "points of 10 states, 50 of 20)")
+        raise ConfigError(
+            "--system",
+            f"declares {sizes['grid points']} grid points of "
+            f"{sizes['states']} states: grid points x states^2 = {work}, "
+            f"at most {SYSTEM_POINT_STATES_LIMIT} are analysed (e.g. 200 "
+            "points of 10 states, 50 of 20)",
+        )
 
 
 def load_npz(path, *, rate_bound: float | None = None) -> GriddedLPV:
@@ -426,15 +520,29 @@ def load_npz(path, *, rate_bound: float | None = None) -> GriddedLPV:
         array, declared sizes over the limits (read from the arrays' headers before they are
         unpacked), wrong shapes, NaN or infinite values.
     """
-    arrays = read_npz(path, "--system", max_file_bytes=SYSTEM_FILE_BYTES,
-                      max_array_bytes=SYSTEM_FILE_BYTES, check=_system_sizes)
+    arrays = read_npz(
+        path,
+        "--system",
+        max_file_bytes=SYSTEM_FILE_BYTES,
+        max_array_bytes=SYSTEM_FILE_BYTES,
+        check=_system_sizes,
+    )
     names = tuple(str(s) for s in arrays.get("basis_names", ()))
     basis_values = _array("basis", arrays["basis"], arrays["basis"].ndim)
     basis_values = basis_values[:, None] if basis_values.ndim == 1 else basis_values
-    basis_derivs = _array("basis_derivative", arrays["basis_derivative"],
-                          arrays["basis_derivative"].ndim)
+    basis_derivs = _array(
+        "basis_derivative", arrays["basis_derivative"], arrays["basis_derivative"].ndim
+    )
     basis_derivs = basis_derivs[:, None] if basis_derivs.ndim == 1 else basis_derivs
     nu = rate_bound if rate_bound is not None else float(arrays.get("rate_bound", 0.0))
-    return GriddedLPV(arrays["grid"], arrays["A"], arrays["B"], arrays["C"], arrays["D"],
-                      Basis(basis_values, basis_derivs, names), nu, arrays.get("A_rate"),
-                      label=str(path))
+    return GriddedLPV(
+        arrays["grid"],
+        arrays["A"],
+        arrays["B"],
+        arrays["C"],
+        arrays["D"],
+        Basis(basis_values, basis_derivs, names),
+        nu,
+        arrays.get("A_rate"),
+        label=str(path),
+    )

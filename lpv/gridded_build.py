@@ -40,12 +40,17 @@ from safeio.errors import ConfigError
 
 __all__ = ["controller_schedule", "finer_grid", "rate_jacobian", "schedule_system"]
 
+
 def _packed(nominal, actuators: bool) -> np.ndarray:
     p = nominal.pack() if isinstance(nominal, VehicleModel) else np.array(nominal, dtype=float)
     if p.shape != (L.NP,):
-        raise ConfigError("nominal", f"must be a VehicleModel or a packed array of {L.NP} values", p.shape)
+        raise ConfigError(
+            "nominal", f"must be a VehicleModel or a packed array of {L.NP} values", p.shape
+        )
     p[L.P_ON_ACT] = 1.0 if actuators else 0.0
-    p[L.P_ON_DIST] = 0.0    # d enters through B; the unsteady morphing moment is reported, not modelled
+    p[L.P_ON_DIST] = (
+        0.0  # d enters through B; the unsteady morphing moment is reported, not modelled
+    )
     return p
 
 
@@ -54,16 +59,18 @@ def _rhs(xr, u, sigma, rate, p, actuators):
     x = np.zeros(L.NX)
     x[:6] = xr[:6]
     if actuators:
-        x[L.D2:L.D2 + 6] = xr[6:12]
+        x[L.D2 : L.D2 + 6] = xr[6:12]
     x[L.D1], x[L.D1D] = sigma, rate
     y = np.zeros(L.NY)
-    y[:L.Y_OMC] = x[:L.Y_OMC]
+    y[: L.Y_OMC] = x[: L.Y_OMC]
     y[L.Y_D1C] = sigma
     dx = plant_rhs(0.0, x, allocate(y, np.ascontiguousarray(u), p), sigma, p)
-    return dx[:6] if not actuators else np.concatenate([dx[:6], dx[L.D2:L.D2 + 6]])
+    return dx[:6] if not actuators else np.concatenate([dx[:6], dx[L.D2 : L.D2 + 6]])
 
 
-def rate_jacobian(nominal, tr, *, actuators: bool = False, rate_step: float = 1.0) -> tuple[np.ndarray, float]:
+def rate_jacobian(
+    nominal, tr, *, actuators: bool = False, rate_step: float = 1.0
+) -> tuple[np.ndarray, float]:
     """``A_rate = d^2 f / (d x d sigma_dot)`` at a trim, in the plant's reduced coordinates.
 
     Parameters
@@ -84,14 +91,19 @@ def rate_jacobian(nominal, tr, *, actuators: bool = False, rate_step: float = 1.
         is from affine in the sweep rate (rounding level for the vehicle model).
     """
     p = _packed(nominal, actuators)
-    x0 = np.concatenate([tr.attitude, np.zeros(3)] + ([tr.surfaces, np.zeros(3)] if actuators else []))
+    x0 = np.concatenate(
+        [tr.attitude, np.zeros(3)] + ([tr.surfaces, np.zeros(3)] if actuators else [])
+    )
 
     def mixed(s):
         out = np.empty((x0.size, x0.size))
         for j, h, xp, xm in central_steps(x0, 1.0):
-            out[:, j] = (_rhs(xp, tr.u, tr.sigma, s, p, actuators) - _rhs(xm, tr.u, tr.sigma, s, p, actuators)
-                         - _rhs(xp, tr.u, tr.sigma, -s, p, actuators)
-                         + _rhs(xm, tr.u, tr.sigma, -s, p, actuators)) / (4.0 * h * s)
+            out[:, j] = (
+                _rhs(xp, tr.u, tr.sigma, s, p, actuators)
+                - _rhs(xm, tr.u, tr.sigma, s, p, actuators)
+                - _rhs(xp, tr.u, tr.sigma, -s, p, actuators)
+                + _rhs(xm, tr.u, tr.sigma, -s, p, actuators)
+            ) / (4.0 * h * s)
         return out
 
     A1, A2 = mixed(rate_step), mixed(0.1 * rate_step)
@@ -120,9 +132,19 @@ def finer_grid(grid, factor: int) -> np.ndarray:
     return np.linspace(g[0], g[-1], factor * max(g.size - 1, 1) + 1)
 
 
-def schedule_system(nominal, table: np.ndarray, grid_deg, *, weights: Weights | None = None,
-                    attitude_deg=(0.0, 10.15, 0.0), rate_bound_deg_s: float = 0.0, basis: str | Basis = "1,s,s2",
-                    actuators: bool = False, rate_terms: bool = True, label: str = "") -> GriddedLPV:
+def schedule_system(
+    nominal,
+    table: np.ndarray,
+    grid_deg,
+    *,
+    weights: Weights | None = None,
+    attitude_deg=(0.0, 10.15, 0.0),
+    rate_bound_deg_s: float = 0.0,
+    basis: str | Basis = "1,s,s2",
+    actuators: bool = False,
+    rate_terms: bool = True,
+    label: str = "",
+) -> GriddedLPV:
     """The closed loop ``d -> z`` of a packed schedule on a sweep grid, as a :class:`GriddedLPV`.
 
     Parameters
@@ -156,7 +178,9 @@ def schedule_system(nominal, table: np.ndarray, grid_deg, *, weights: Weights | 
     weights = Weights() if weights is None else weights
     grid = np.asarray(grid_deg, dtype=float).ravel()
     att = np.asarray(attitude_deg, dtype=float)
-    packed = nominal.pack() if isinstance(nominal, VehicleModel) else np.asarray(nominal, dtype=float)
+    packed = (
+        nominal.pack() if isinstance(nominal, VehicleModel) else np.asarray(nominal, dtype=float)
+    )
     We, Wu = np.diag(weights.W_e), np.diag(weights.W_u)
     A, B, C, A_rate = [], [], [], []
     nonaffinity = 0.0
@@ -184,25 +208,45 @@ def schedule_system(nominal, table: np.ndarray, grid_deg, *, weights: Weights | 
             if embed is not None:
                 A1 = embed @ A1 @ np.linalg.inv(embed)
             full = np.zeros_like(A[-1])
-            full[:n_rate, :n_rate] = A1 * DEG      # per deg/s
+            full[:n_rate, :n_rate] = A1 * DEG  # per deg/s
             A_rate.append(full)
     A, B, C = np.array(A), np.array(B), np.array(C)
     D = np.zeros((grid.size, C.shape[1], B.shape[2]))
-    notes = ["the sweep is any trajectory sigma(t) with |sigma_dot| <= nu: the sweep mechanism is not modelled",
-             ("unsteady morphing moment K_us*sigma_dot left out: an additive moment like d (up to "
-              f"{float(packed[L.P_KUS]) * rate_bound_deg_s * DEG:.4g} N m at nu), outside the d -> z bound")]
+    notes = [
+        "the sweep is any trajectory sigma(t) with |sigma_dot| <= nu: the sweep mechanism is not modelled",
+        (
+            "unsteady morphing moment K_us*sigma_dot left out: an additive moment like d (up to "
+            f"{float(packed[L.P_KUS]) * rate_bound_deg_s * DEG:.4g} N m at nu), outside the d -> z bound"
+        ),
+    ]
     if rate_terms:
-        notes.insert(0, f"Jdot*omega in A(sigma, sigma_dot), affine in sigma_dot (non-affinity {nonaffinity:.1e})")
+        notes.insert(
+            0,
+            f"Jdot*omega in A(sigma, sigma_dot), affine in sigma_dot (non-affinity {nonaffinity:.1e})",
+        )
     else:
         notes.insert(0, "Jdot*omega (the plant's sweep-rate term) left out of A")
     if actuators:
-        notes.append("moving trim deflection d(delta_2*)/dsigma*sigma_dot left out: a forcing term, not in A")
+        notes.append(
+            "moving trim deflection d(delta_2*)/dsigma*sigma_dot left out: a forcing term, not in A"
+        )
     else:
         notes.append("surface actuators left out (the design model)")
     if not isinstance(basis, Basis):
         basis = polynomial_basis(grid, basis)
-    return GriddedLPV(grid, A, B, C, D, basis, rate_bound_deg_s, np.array(A_rate) if rate_terms else None,
-                      parameter_unit="deg", notes=tuple(notes), label=label)
+    return GriddedLPV(
+        grid,
+        A,
+        B,
+        C,
+        D,
+        basis,
+        rate_bound_deg_s,
+        np.array(A_rate) if rate_terms else None,
+        parameter_unit="deg",
+        notes=tuple(notes),
+        label=label,
+    )
 
 
 def controller_schedule(controller, name: str = "controller", sweep_range_deg=None):
@@ -240,23 +284,47 @@ def controller_schedule(controller, name: str = "controller", sweep_range_deg=No
     from lpv.controllers.lti_adapter import LtiGains, LtiSystems
 
     if isinstance(controller, LtiSystems):
-        raise ConfigError(name, "is dynamic (lti_systems): its live states change with the sweep, so the frozen "
-                                "loops share no state realisation; give its loops as a --system file", controller.name)
+        raise ConfigError(
+            name,
+            "is dynamic (lti_systems): its live states change with the sweep, so the frozen "
+            "loops share no state realisation; give its loops as a --system file",
+            controller.name,
+        )
     if isinstance(controller, LtiGains):
         p = controller.params
         sweeps = list(p.trim_sweep_deg) + list(p.boundaries_deg)
         lo, hi = (min(sweeps), max(sweeps)) if sweep_range_deg is None else sweep_range_deg
         if not lo < hi:
-            raise ConfigError("--sweep-range", "lti_gains: give the range to analyse (its trim table and "
-                                               "boundaries span a single sweep)", [lo, hi])
+            raise ConfigError(
+                "--sweep-range",
+                "lti_gains: give the range to analyse (its trim table and "
+                "boundaries span a single sweep)",
+                [lo, hi],
+            )
         return controller.pack(), (float(lo), float(hi)), tuple(p.attitude_deg), Weights()
     design = getattr(controller, "design", None)
-    if design is None or not hasattr(design, "schedule_table") or not hasattr(controller, "options"):
-        raise ConfigError(name, "must fly a packed gain schedule (lpv_ref9, lqr, pdlf, lti_gains)",
-                          getattr(controller, "name", type(controller).__name__))
+    if (
+        design is None
+        or not hasattr(design, "schedule_table")
+        or not hasattr(controller, "options")
+    ):
+        raise ConfigError(
+            name,
+            "must fly a packed gain schedule (lpv_ref9, lqr, pdlf, lti_gains)",
+            getattr(controller, "name", type(controller).__name__),
+        )
     options = controller.options()
     spec = getattr(controller, "spec", None)
-    weights = next((w for w in (getattr(spec, "weights", None), getattr(getattr(spec, "layout", None), "weights", None))
-                    if isinstance(w, Weights)), Weights())
+    weights = next(
+        (
+            w
+            for w in (
+                getattr(spec, "weights", None),
+                getattr(getattr(spec, "layout", None), "weights", None),
+            )
+            if isinstance(w, Weights)
+        ),
+        Weights(),
+    )
     rng = tuple(options["sweep_range_deg"]) if sweep_range_deg is None else tuple(sweep_range_deg)
     return design.schedule_table(), rng, tuple(options["attitude_deg"]), weights

@@ -79,7 +79,9 @@ RIGID_STATES = L.STATE_NAMES[:6]
 FULL_STATES = RIGID_STATES + L.STATE_NAMES[8:14]
 INPUTS = ("u_x", "u_y", "u_z", "d_x", "d_y", "d_z")
 _CH = ("gamma", "phi", "psi")
-DESIGN_STATES = tuple(f"e1_{c}" for c in _CH) + tuple(f"e2_{c}" for c in _CH) + tuple(f"xi_{c}" for c in _CH)
+DESIGN_STATES = (
+    tuple(f"e1_{c}" for c in _CH) + tuple(f"e2_{c}" for c in _CH) + tuple(f"xi_{c}" for c in _CH)
+)
 DESIGN_OUTPUTS = tuple(f"z_e_{c}" for c in _CH) + ("z_u_x", "z_u_y", "z_u_z")
 DEFAULT_ATTITUDE_DEG = (0.0, 10.15, 0.0)
 
@@ -139,11 +141,22 @@ def central_jacobian(f, x0, typical: float) -> np.ndarray:
 #: disturbance ``d_i = d_amplitude_i sin(d_freq_i t + d_phase_i) + K_us (d delta_1/dt) us_direction_i``
 #: is the constant ``d_amplitude_i``: the amplitudes are the disturbance input d [N m] of the
 #: linear model, zero at the operating point.
-CONSTANT_DISTURBANCE = {"disturbance": True, "d_amplitude": (0.0, 0.0, 0.0), "d_freq": (0.0, 0.0, 0.0),
-                        "d_phase": (0.5 * math.pi,) * 3, "K_us": 0.0}
+CONSTANT_DISTURBANCE = {
+    "disturbance": True,
+    "d_amplitude": (0.0, 0.0, 0.0),
+    "d_freq": (0.0, 0.0, 0.0),
+    "d_phase": (0.5 * math.pi,) * 3,
+    "K_us": 0.0,
+}
 #: where each of those fields (and ``actuators``) sits in the packed model
-_PACKED_AT = {"disturbance": L.P_ON_DIST, "d_amplitude": L.P_DAMP, "d_freq": L.P_DFREQ, "d_phase": L.P_DPHASE,
-              "K_us": L.P_KUS, "actuators": L.P_ON_ACT}
+_PACKED_AT = {
+    "disturbance": L.P_ON_DIST,
+    "d_amplitude": L.P_DAMP,
+    "d_freq": L.P_DFREQ,
+    "d_phase": L.P_DPHASE,
+    "K_us": L.P_KUS,
+    "actuators": L.P_ON_ACT,
+}
 
 
 def linearised_model(nominal: VehicleModel, *, actuators: bool) -> VehicleModel:
@@ -174,21 +187,27 @@ def _params(nominal, *, actuators: bool) -> np.ndarray:
         return linearised_model(nominal, actuators=actuators).pack()
     p = np.array(nominal, dtype=float)
     if p.shape != (L.NP,):
-        raise ConfigError("nominal", f"must be a VehicleModel or a packed array of {L.NP} values", p.shape)
+        raise ConfigError(
+            "nominal", f"must be a VehicleModel or a packed array of {L.NP} values", p.shape
+        )
     for field, value in {**CONSTANT_DISTURBANCE, "actuators": actuators}.items():
         start = _PACKED_AT[field]
-        p[start:start + np.size(value)] = value
+        p[start : start + np.size(value)] = value
     return p
 
 
 def _check_attitude(attitude_deg, p) -> np.ndarray:
     """The attitude [deg] (default :data:`DEFAULT_ATTITUDE_DEG`) checked, returned in rad."""
-    att = np.asarray(DEFAULT_ATTITUDE_DEG if attitude_deg is None else attitude_deg, dtype=float).reshape(-1)
+    att = np.asarray(
+        DEFAULT_ATTITUDE_DEG if attitude_deg is None else attitude_deg, dtype=float
+    ).reshape(-1)
     if att.shape != (3,) or not np.all(np.isfinite(att)):
         raise ConfigError("attitude_deg", "must be 3 finite angles [deg]", attitude_deg)
     att = att * DEG
     if abs(att[1]) >= p[L.P_PHI_MAX]:
-        raise ConfigError("attitude_deg", "|pitch| must be below the gimbal-lock guard", att[1] / DEG)
+        raise ConfigError(
+            "attitude_deg", "|pitch| must be below the gimbal-lock guard", att[1] / DEG
+        )
     return att
 
 
@@ -197,16 +216,16 @@ def _rhs(xr, v, sigma, p, actuators):
     x = np.zeros(L.NX)
     x[:6] = xr[:6]
     if actuators:
-        x[L.D2:L.D2 + 6] = xr[6:12]
+        x[L.D2 : L.D2 + 6] = xr[6:12]
     x[L.D1] = sigma
     y = np.zeros(L.NY)
-    y[:L.Y_OMC] = x[:L.Y_OMC]
+    y[: L.Y_OMC] = x[: L.Y_OMC]
     y[L.Y_D1C] = sigma
     p = p.copy()
-    p[L.P_DAMP:L.P_DAMP + 3] = v[3:6]   # the constant disturbance's amplitudes are the input d
+    p[L.P_DAMP : L.P_DAMP + 3] = v[3:6]  # the constant disturbance's amplitudes are the input d
     d2c = allocate(y, np.ascontiguousarray(v[:3]), p)
     dx = plant_rhs(0.0, x, d2c, sigma, p)
-    out = dx[:6] if not actuators else np.concatenate([dx[:6], dx[L.D2:L.D2 + 6]])
+    out = dx[:6] if not actuators else np.concatenate([dx[:6], dx[L.D2 : L.D2 + 6]])
     return out, d2c
 
 
@@ -272,7 +291,9 @@ def _frozen_trim(tr: Trim) -> Trim:
     return tr
 
 
-def trim(nominal, sweep_deg: float, attitude_deg=None, *, tol: float = 1e-12, max_iterations: int = 20) -> Trim:
+def trim(
+    nominal, sweep_deg: float, attitude_deg=None, *, tol: float = 1e-12, max_iterations: int = 20
+) -> Trim:
     """Trim moment at frozen sweep by Newton's method on ``u`` (numerical Jacobian).
 
     Parameters
@@ -311,13 +332,16 @@ def _newton_trim(p, sigma, att, tol, max_iterations) -> Trim:
         f, _ = _rhs(xr, v, sigma, p, False)
         if np.max(np.abs(f[3:])) <= tol:
             break
+
         def moment_rates(uj):
             return _rhs(xr, np.concatenate([uj, np.zeros(3)]), sigma, p, False)[0][3:]
 
         J = central_jacobian(moment_rates, u, 100.0)
         u = u - np.linalg.solve(J, f[3:])
     f, d2c = _rhs(xr, np.concatenate([u, np.zeros(3)]), sigma, p, False)
-    return Trim(sigma, att, u, d2c, float(np.max(np.abs(f[3:]))), bool(np.all(np.abs(d2c) <= p[L.P_D2MAX])))
+    return Trim(
+        sigma, att, u, d2c, float(np.max(np.abs(f[3:]))), bool(np.all(np.abs(d2c) <= p[L.P_D2MAX]))
+    )
 
 
 def jacobians(nominal, tr: Trim, *, actuators: bool = False):
@@ -340,7 +364,9 @@ def jacobians(nominal, tr: Trim, *, actuators: bool = False):
         d f / d [u; d], shape (n, 6).
     """
     p = _params(nominal, actuators=actuators)
-    x0 = np.concatenate([tr.attitude, np.zeros(3)] + ([tr.surfaces, np.zeros(3)] if actuators else []))
+    x0 = np.concatenate(
+        [tr.attitude, np.zeros(3)] + ([tr.surfaces, np.zeros(3)] if actuators else [])
+    )
     v0 = np.concatenate([tr.u, np.zeros(3)])
     key = ("jacobians", p.tobytes(), tr.sigma, x0.tobytes(), v0.tobytes(), actuators)
     if key not in _MEMO:
@@ -350,7 +376,9 @@ def jacobians(nominal, tr: Trim, *, actuators: bool = False):
     return _MEMO[key]
 
 
-def plant_ss(nominal, operating_point, *, attitude_deg=None, actuators: bool = False) -> control.StateSpace:
+def plant_ss(
+    nominal, operating_point, *, attitude_deg=None, actuators: bool = False
+) -> control.StateSpace:
     """The linearised plant as a named StateSpace: inputs ``u_*, d_*``, outputs = states.
 
     Parameters
@@ -382,12 +410,26 @@ def plant_ss(nominal, operating_point, *, attitude_deg=None, actuators: bool = F
     import control
 
     from lpv.named_systems import aliased
-    tr = operating_point if isinstance(operating_point, Trim) else trim(nominal, operating_point, attitude_deg)
+
+    tr = (
+        operating_point
+        if isinstance(operating_point, Trim)
+        else trim(nominal, operating_point, attitude_deg)
+    )
     A, Bv = jacobians(nominal, tr, actuators=actuators)
     states = list(FULL_STATES if actuators else RIGID_STATES)
-    return aliased(control.ss(A, Bv, np.eye(A.shape[0]), np.zeros((A.shape[0], 6)), states=states,
-                      inputs=list(INPUTS), outputs=states,
-                      name=f"vehicle_sigma_{tr.sigma / DEG:.4g}deg".replace(".", "p")))
+    return aliased(
+        control.ss(
+            A,
+            Bv,
+            np.eye(A.shape[0]),
+            np.zeros((A.shape[0], 6)),
+            states=states,
+            inputs=list(INPUTS),
+            outputs=states,
+            name=f"vehicle_sigma_{tr.sigma / DEG:.4g}deg".replace(".", "p"),
+        )
+    )
 
 
 def as_nlsys(nominal, sweep_deg: float, *, actuators: bool = False) -> control.NonlinearIOSystem:
@@ -408,6 +450,7 @@ def as_nlsys(nominal, sweep_deg: float, *, actuators: bool = False) -> control.N
         Inputs the moment command and disturbance, outputs the states.
     """
     import control
+
     p = _params(nominal, actuators=actuators)
     sigma = check_sweep_deg(sweep_deg) * DEG
     states = list(FULL_STATES if actuators else RIGID_STATES)
@@ -415,8 +458,14 @@ def as_nlsys(nominal, sweep_deg: float, *, actuators: bool = False) -> control.N
     def update(t, x, v, params):
         return _rhs(np.asarray(x, dtype=float), np.asarray(v, dtype=float), sigma, p, actuators)[0]
 
-    return control.nlsys(update, None, states=states, inputs=list(INPUTS), outputs=states,
-                         name=f"vehicle_nl_sigma_{sigma / DEG:.4g}deg".replace(".", "p"))
+    return control.nlsys(
+        update,
+        None,
+        states=states,
+        inputs=list(INPUTS),
+        outputs=states,
+        name=f"vehicle_nl_sigma_{sigma / DEG:.4g}deg".replace(".", "p"),
+    )
 
 
 @dataclass(frozen=True)
@@ -451,13 +500,22 @@ class DesignPoint:
     def ss(self) -> control.StateSpace:
         """Named StateSpace with inputs ``u_*`` (deviation from trim) and ``d_*``, outputs z."""
         import control
-        return control.ss(self.A, np.hstack([self.B, self.Bw]), self.C,
-                          np.hstack([self.D, np.zeros((6, 3))]), states=list(DESIGN_STATES),
-                          inputs=list(INPUTS), outputs=list(DESIGN_OUTPUTS),
-                          name=f"design_sigma_{self.sigma_deg:.4g}deg".replace(".", "p"))
+
+        return control.ss(
+            self.A,
+            np.hstack([self.B, self.Bw]),
+            self.C,
+            np.hstack([self.D, np.zeros((6, 3))]),
+            states=list(DESIGN_STATES),
+            inputs=list(INPUTS),
+            outputs=list(DESIGN_OUTPUTS),
+            name=f"design_sigma_{self.sigma_deg:.4g}deg".replace(".", "p"),
+        )
 
 
-def design_point(nominal, sweep_deg: float, *, weights: Weights | None = None, attitude_deg=None) -> DesignPoint:
+def design_point(
+    nominal, sweep_deg: float, *, weights: Weights | None = None, attitude_deg=None
+) -> DesignPoint:
     """Trim, linearise and transform to the error coordinates of the ref [9] design model.
 
     Parameters

@@ -45,9 +45,11 @@ class Weights(Spec):
     W_e: tuple[_ErrorWeight, _ErrorWeight, _ErrorWeight] = Field(
         (2000.0, 2000.0, 2000.0),
         description="attitude-error weight per axis [N m/rad], in (0, 1e7]: 1e7 N m/rad asks for 1 N m per "
-                    "0.1 micro-radian, far past what any surface gives")
+        "0.1 micro-radian, far past what any surface gives",
+    )
     W_u: tuple[_MomentWeight, _MomentWeight, _MomentWeight] = Field(
-        (1.0, 1.0, 1.0), description="moment weight per axis [-], in (0, 1e4]")
+        (1.0, 1.0, 1.0), description="moment weight per axis [-], in (0, 1e4]"
+    )
 
     @field_validator("W_e", "W_u", mode="before")
     @classmethod
@@ -68,21 +70,42 @@ class LmiSpec(Spec):
 
     prefix: ClassVar[str] = "lmi"
 
-    decay: float = Field(0.5, ge=0.0, le=1e4, description="decay rate lambda: every pole has Re s < -lambda [1/s]")
-    gamma: float | None = Field(3.5, gt=0.0, le=1e8,
-                                description="H-infinity level from d to z; None minimises it [-]")
-    epsilon: float = Field(1e-4, gt=0.0, lt=1.0,
-                           description="strictness margin: the LMIs hold with every pole shifted right by "
-                                       "epsilon/2 [1/s]")
-    pole_disk: float | None = Field(None, gt=0.0, le=1e6,
-                                    description="radius of the disk |s| < r holding every pole; None: off [rad/s]")
-    gain_bound: float | None = Field(None, gt=0.0, le=1e12,
-                                     description="bound on the scaled gain norm ||T_u^-1 K T_x||_2; None: off [-]")
+    decay: float = Field(
+        0.5, ge=0.0, le=1e4, description="decay rate lambda: every pole has Re s < -lambda [1/s]"
+    )
+    gamma: float | None = Field(
+        3.5, gt=0.0, le=1e8, description="H-infinity level from d to z; None minimises it [-]"
+    )
+    epsilon: float = Field(
+        1e-4,
+        gt=0.0,
+        lt=1.0,
+        description="strictness margin: the LMIs hold with every pole shifted right by "
+        "epsilon/2 [1/s]",
+    )
+    pole_disk: float | None = Field(
+        None,
+        gt=0.0,
+        le=1e6,
+        description="radius of the disk |s| < r holding every pole; None: off [rad/s]",
+    )
+    gain_bound: float | None = Field(
+        None,
+        gt=0.0,
+        le=1e12,
+        description="bound on the scaled gain norm ||T_u^-1 K T_x||_2; None: off [-]",
+    )
     state_scale: tuple[_Positive, ...] | None = Field(
-        None, description="diagonal of T_x, one entry per state; None: chosen from the plants [state units]")
+        None,
+        description="diagonal of T_x, one entry per state; None: chosen from the plants [state units]",
+    )
     input_scale: tuple[_Positive, ...] | None = Field(
-        None, description="diagonal of T_u, one entry per input; None: chosen from the plants [input units]")
-    solver: Literal["CLARABEL", "SCS"] = Field("CLARABEL", description="conic solver called through cvxpy")
+        None,
+        description="diagonal of T_u, one entry per input; None: chosen from the plants [input units]",
+    )
+    solver: Literal["CLARABEL", "SCS"] = Field(
+        "CLARABEL", description="conic solver called through cvxpy"
+    )
 
     @field_validator("solver", mode="before")
     @classmethod

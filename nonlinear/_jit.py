@@ -41,8 +41,17 @@ _ROOT = Path(__file__).resolve().parent.parent
 _COMPILED_PACKAGES = ("nonlinear", "lpv")
 _PRUNE_AFTER_S = 86_400.0
 #: what unpickling a damaged cache file raises
-_CORRUPT = (EOFError, pickle.UnpicklingError, ValueError, TypeError, AttributeError, IndexError, KeyError,
-            ImportError, MemoryError)
+_CORRUPT = (
+    EOFError,
+    pickle.UnpicklingError,
+    ValueError,
+    TypeError,
+    AttributeError,
+    IndexError,
+    KeyError,
+    ImportError,
+    MemoryError,
+)
 
 
 def _compiled_sources():
@@ -51,7 +60,9 @@ def _compiled_sources():
     packages that define compiled functions."""
     for package in _COMPILED_PACKAGES:
         for path in sorted((_ROOT / package).rglob("*.py")):
-            if package == "nonlinear" or "from nonlinear._jit import jit" in path.read_text(encoding="utf-8"):
+            if package == "nonlinear" or "from nonlinear._jit import jit" in path.read_text(
+                encoding="utf-8"
+            ):
                 yield path
 
 
@@ -91,16 +102,24 @@ def _cache_dir() -> Path | None:
             # other digests may belong to a process still running on other sources: prune only
             # caches unused for a day
             for old in base.joinpath("numba").iterdir():
-                if old != here and old.is_dir() and time.time() - old.stat().st_mtime > _PRUNE_AFTER_S:
+                if (
+                    old != here
+                    and old.is_dir()
+                    and time.time() - old.stat().st_mtime > _PRUNE_AFTER_S
+                ):
                     shutil.rmtree(old, ignore_errors=True)
         here.mkdir(parents=True, exist_ok=True)
         probe = here / f".probe-{os.getpid()}"
         probe.write_bytes(b"")
         probe.unlink()
     except OSError as exc:
-        warnings.warn(CacheWarning(f"the compiled-code cache {here} cannot be written "
-                                   f"({exc.strerror or exc}); running without it (each process compiles)"),
-                      stacklevel=2)
+        warnings.warn(
+            CacheWarning(
+                f"the compiled-code cache {here} cannot be written "
+                f"({exc.strerror or exc}); running without it (each process compiles)"
+            ),
+            stacklevel=2,
+        )
         return None
     return here
 
@@ -127,14 +146,22 @@ def _refuse_irregular(path) -> bool:
     """True (after one warning per process) when ``path`` is there but is not a regular file."""
     if not _not_regular(path):
         return False
-    _warn_once("irregular", f"the compiled-code cache entry {path} is not a regular file; not reading "
-                            "it: compiling without the cache")
+    _warn_once(
+        "irregular",
+        f"the compiled-code cache entry {path} is not a regular file; not reading "
+        "it: compiling without the cache",
+    )
     return True
 
 
 def _warn_corrupt(path, exc) -> None:
-    warnings.warn(CacheWarning(f"corrupt compiled-code cache entry {path} ({type(exc).__name__}); "
-                               "deleted, compiling again"), stacklevel=3)
+    warnings.warn(
+        CacheWarning(
+            f"corrupt compiled-code cache entry {path} ({type(exc).__name__}); "
+            "deleted, compiling again"
+        ),
+        stacklevel=3,
+    )
 
 
 def _guard_cache_files() -> None:
@@ -151,7 +178,7 @@ def _guard_cache_files() -> None:
 
     def guarded_load_data(self, name):
         if _refuse_irregular(self._data_path(name)):
-            raise FileNotFoundError(self._data_path(name))   # numba's load: a missing entry
+            raise FileNotFoundError(self._data_path(name))  # numba's load: a missing entry
         return load_data(self, name)
 
     def guarded_load(self, key):
@@ -175,15 +202,22 @@ def _guard_cache_files() -> None:
             return
         try:
             save(self, key, data)
-        except _CORRUPT as exc:   # the index was damaged between load and save
+        except _CORRUPT as exc:  # the index was damaged between load and save
             Path(self._index_path).unlink(missing_ok=True)
             _warn_corrupt(self._index_path, exc)
         except OSError as exc:
-            _warn_once("write", f"cannot write the compiled-code cache ({exc.strerror or exc}); the "
-                                "functions not saved will compile again next time")
+            _warn_once(
+                "write",
+                f"cannot write the compiled-code cache ({exc.strerror or exc}); the "
+                "functions not saved will compile again next time",
+            )
 
     guarded_load.guarded = True
-    cache_file.load, cache_file.save, cache_file._load_data = guarded_load, guarded_save, guarded_load_data
+    cache_file.load, cache_file.save, cache_file._load_data = (
+        guarded_load,
+        guarded_save,
+        guarded_load_data,
+    )
 
 
 _CACHE_DIR = _cache_dir()

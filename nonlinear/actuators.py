@@ -65,6 +65,8 @@ def surface_outputs(delta2, delta2c, g0, k, lim, on_act, w2, z2, rate_limit):
         the command is at or beyond the deflection limit or the rate limiter is active.
     """
     deflection = delta2c if on_act == 0.0 else min(max(delta2, -lim), lim)
-    rate_limited = on_act != 0.0 and abs(w2 * (min(max(delta2c, -lim), lim) - delta2)) > 2.0 * z2 * rate_limit
+    rate_limited = (
+        on_act != 0.0 and abs(w2 * (min(max(delta2c, -lim), lim) - delta2)) > 2.0 * z2 * rate_limit
+    )
     saturated = (on_act != 0.0 and abs(delta2c) >= lim) or rate_limited
     return g0 * k * deflection, 1.0 if rate_limited else 0.0, 1.0 if saturated else 0.0

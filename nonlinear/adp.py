@@ -39,7 +39,7 @@ def paper_basis(S):
     for i in range(3):
         s = S[i]
         t = math.tanh(s)
-        sigma[5 * i:5 * i + 5] = (s, s * s, s * s * s, t, s * t)
+        sigma[5 * i : 5 * i + 5] = (s, s * s, s * s * s, t, s * t)
     return sigma
 
 
@@ -140,8 +140,7 @@ def actor(grad_sigma, B, r, l, W_a):
 
 
 @jit
-def weight_rates(x, grad_sigma, B, drift, Q, r, l, W_a, W_c,
-                 A1, A2, p_a, p_c, tau, w_a, w_c):
+def weight_rates(x, grad_sigma, B, drift, Q, r, l, W_a, W_c, A1, A2, p_a, p_c, tau, w_a, w_c):
     """Actor output and the weight update laws (eq. 41-45).
 
     Parameters
@@ -259,8 +258,9 @@ def paper_weight_rates(x, B, drift, Q, r, l, W_a, W_c, A1, A2, p_a, p_c, tau, w_
     delta_hjb : float
         Bellman (HJB) residual delta_HJB.
     """
-    M, delta, rates_a, rates_c = paper_weight_rate_tuples(x, B, drift, Q, r, l, W_a, W_c, A1, A2,
-                                                          p_a, p_c, tau, w_a, w_c)
+    M, delta, rates_a, rates_c = paper_weight_rate_tuples(
+        x, B, drift, Q, r, l, W_a, W_c, A1, A2, p_a, p_c, tau, w_a, w_c
+    )
     for j in range(N_PAPER_BASIS):
         dW_a[j] = rates_a[j]
         dW_c[j] = rates_c[j]
@@ -268,36 +268,120 @@ def paper_weight_rates(x, B, drift, Q, r, l, W_a, W_c, A1, A2, p_a, p_c, tau, w_
 
 
 @jit
-def _rate_pair(g_j, BPsi_i, xdot_i, wa_j, wc_j, a1_j, a2_j, l, tbW, norm2, delta, p_a, p_c,
-               ratio, leak, w_c):
+def _rate_pair(
+    g_j, BPsi_i, xdot_i, wa_j, wc_j, a1_j, a2_j, l, tbW, norm2, delta, p_a, p_c, ratio, leak, w_c
+):
     """(dW_a_j, dW_c_j) of basis function j on channel i (eq. 44-45); ``ratio`` = p_a / p_c and
     ``leak`` = p_a w_a / p_c, computed once per evaluation."""
     syn = wc_j - wa_j
     H_grad = -l * (g_j * BPsi_i) * tbW  # (grad_sigma B Psi)_j = g_j (B Psi)_i
-    return (-a1_j * (ratio * H_grad - p_a * syn + leak * wa_j),
-            -a2_j * (g_j * xdot_i / norm2 * delta + p_c * syn + w_c * wc_j))
+    return (
+        -a1_j * (ratio * H_grad - p_a * syn + leak * wa_j),
+        -a2_j * (g_j * xdot_i / norm2 * delta + p_c * syn + w_c * wc_j),
+    )
 
 
 @jit
-def _block_rates(i, g_i, BPsi_i, xdot_i, W_a, W_c, A1, A2, l, tbW, norm2, delta, p_a, p_c,
-                 ratio, leak, w_c):
+def _block_rates(
+    i, g_i, BPsi_i, xdot_i, W_a, W_c, A1, A2, l, tbW, norm2, delta, p_a, p_c, ratio, leak, w_c
+):
     """The rates (dW_a, dW_c) of channel i's 5 basis functions j = 5 i + q, as two 5-tuples
     (``ratio`` and ``leak`` as for :func:`_rate_pair`)."""
     b = 5 * i
-    r0 = _rate_pair(g_i[0], BPsi_i, xdot_i, W_a[b], W_c[b], A1[b], A2[b], l, tbW, norm2, delta,
-                    p_a, p_c, ratio, leak, w_c)
-    r1 = _rate_pair(g_i[1], BPsi_i, xdot_i, W_a[b + 1], W_c[b + 1], A1[b + 1], A2[b + 1], l, tbW, norm2, delta,
-                    p_a, p_c, ratio, leak, w_c)
-    r2 = _rate_pair(g_i[2], BPsi_i, xdot_i, W_a[b + 2], W_c[b + 2], A1[b + 2], A2[b + 2], l, tbW, norm2, delta,
-                    p_a, p_c, ratio, leak, w_c)
-    r3 = _rate_pair(g_i[3], BPsi_i, xdot_i, W_a[b + 3], W_c[b + 3], A1[b + 3], A2[b + 3], l, tbW, norm2, delta,
-                    p_a, p_c, ratio, leak, w_c)
-    r4 = _rate_pair(g_i[4], BPsi_i, xdot_i, W_a[b + 4], W_c[b + 4], A1[b + 4], A2[b + 4], l, tbW, norm2, delta,
-                    p_a, p_c, ratio, leak, w_c)
+    r0 = _rate_pair(
+        g_i[0],
+        BPsi_i,
+        xdot_i,
+        W_a[b],
+        W_c[b],
+        A1[b],
+        A2[b],
+        l,
+        tbW,
+        norm2,
+        delta,
+        p_a,
+        p_c,
+        ratio,
+        leak,
+        w_c,
+    )
+    r1 = _rate_pair(
+        g_i[1],
+        BPsi_i,
+        xdot_i,
+        W_a[b + 1],
+        W_c[b + 1],
+        A1[b + 1],
+        A2[b + 1],
+        l,
+        tbW,
+        norm2,
+        delta,
+        p_a,
+        p_c,
+        ratio,
+        leak,
+        w_c,
+    )
+    r2 = _rate_pair(
+        g_i[2],
+        BPsi_i,
+        xdot_i,
+        W_a[b + 2],
+        W_c[b + 2],
+        A1[b + 2],
+        A2[b + 2],
+        l,
+        tbW,
+        norm2,
+        delta,
+        p_a,
+        p_c,
+        ratio,
+        leak,
+        w_c,
+    )
+    r3 = _rate_pair(
+        g_i[3],
+        BPsi_i,
+        xdot_i,
+        W_a[b + 3],
+        W_c[b + 3],
+        A1[b + 3],
+        A2[b + 3],
+        l,
+        tbW,
+        norm2,
+        delta,
+        p_a,
+        p_c,
+        ratio,
+        leak,
+        w_c,
+    )
+    r4 = _rate_pair(
+        g_i[4],
+        BPsi_i,
+        xdot_i,
+        W_a[b + 4],
+        W_c[b + 4],
+        A1[b + 4],
+        A2[b + 4],
+        l,
+        tbW,
+        norm2,
+        delta,
+        p_a,
+        p_c,
+        ratio,
+        leak,
+        w_c,
+    )
     return (r0[0], r1[0], r2[0], r3[0], r4[0]), (r0[1], r1[1], r2[1], r3[1], r4[1])
 
 
-@jit(inline="always")   # inlined: its ~90 tuple entries are not passed through a call
+@jit(inline="always")  # inlined: its ~90 tuple entries are not passed through a call
 def paper_weight_rate_tuples(x, B, drift, Q, r, l, W_a, W_c, A1, A2, p_a, p_c, tau, w_a, w_c):
     """:func:`paper_weight_rates` with the weight rates returned as tuples: no array is written.
 
@@ -327,9 +411,11 @@ def paper_weight_rate_tuples(x, B, drift, Q, r, l, W_a, W_c, A1, A2, p_a, p_c, t
     y2 = (B[2] * gW[0] + B[5] * gW[1] + B[8] * gW[2]) / (2.0 * l * r[2])
     M = (-l * math.tanh(y0), -l * math.tanh(y1), -l * math.tanh(y2))
     # theta = grad_sigma (B M + f): theta_j = g_j (B M + f)_i
-    xdot = (drift[0] + B[0] * M[0] + B[1] * M[1] + B[2] * M[2],
-            drift[1] + B[3] * M[0] + B[4] * M[1] + B[5] * M[2],
-            drift[2] + B[6] * M[0] + B[7] * M[1] + B[8] * M[2])
+    xdot = (
+        drift[0] + B[0] * M[0] + B[1] * M[1] + B[2] * M[2],
+        drift[1] + B[3] * M[0] + B[4] * M[1] + B[5] * M[2],
+        drift[2] + B[6] * M[0] + B[7] * M[1] + B[8] * M[2],
+    )
     tt = 0.0
     tW = 0.0
     for i in range(3):  # channel i, its block of rows j = 5 i + q
@@ -342,21 +428,81 @@ def paper_weight_rate_tuples(x, B, drift, Q, r, l, W_a, W_c, A1, A2, p_a, p_c, t
     for i in range(3):
         for k in range(3):
             xQx += x[i] * Q[3 * i + k] * x[k]
-    cost = (_input_cost_term(M[0], l, r[0]) + _input_cost_term(M[1], l, r[1])
-            + _input_cost_term(M[2], l, r[2]))
+    cost = (
+        _input_cost_term(M[0], l, r[0])
+        + _input_cost_term(M[1], l, r[1])
+        + _input_cost_term(M[2], l, r[2])
+    )
     delta = xQx + cost + tW
     norm2 = (tt + 1.0) * (tt + 1.0)
     tbW = tW / norm2  # theta_bar^T W_c
     # B Psi, Psi = tanh(y) - tanh(y / tau)
-    psi = (-M[0] / l - math.tanh(y0 / tau), -M[1] / l - math.tanh(y1 / tau), -M[2] / l - math.tanh(y2 / tau))
-    BPsi = (B[0] * psi[0] + B[1] * psi[1] + B[2] * psi[2],
-            B[3] * psi[0] + B[4] * psi[1] + B[5] * psi[2],
-            B[6] * psi[0] + B[7] * psi[1] + B[8] * psi[2])
-    ratio, leak = p_a / p_c, p_a * w_a / p_c   # the same quotients for every basis function
-    a0, c0 = _block_rates(0, g[0], BPsi[0], xdot[0], W_a, W_c, A1, A2, l, tbW, norm2, delta,
-                          p_a, p_c, ratio, leak, w_c)
-    a1, c1 = _block_rates(1, g[1], BPsi[1], xdot[1], W_a, W_c, A1, A2, l, tbW, norm2, delta,
-                          p_a, p_c, ratio, leak, w_c)
-    a2, c2 = _block_rates(2, g[2], BPsi[2], xdot[2], W_a, W_c, A1, A2, l, tbW, norm2, delta,
-                          p_a, p_c, ratio, leak, w_c)
+    psi = (
+        -M[0] / l - math.tanh(y0 / tau),
+        -M[1] / l - math.tanh(y1 / tau),
+        -M[2] / l - math.tanh(y2 / tau),
+    )
+    BPsi = (
+        B[0] * psi[0] + B[1] * psi[1] + B[2] * psi[2],
+        B[3] * psi[0] + B[4] * psi[1] + B[5] * psi[2],
+        B[6] * psi[0] + B[7] * psi[1] + B[8] * psi[2],
+    )
+    ratio, leak = p_a / p_c, p_a * w_a / p_c  # the same quotients for every basis function
+    a0, c0 = _block_rates(
+        0,
+        g[0],
+        BPsi[0],
+        xdot[0],
+        W_a,
+        W_c,
+        A1,
+        A2,
+        l,
+        tbW,
+        norm2,
+        delta,
+        p_a,
+        p_c,
+        ratio,
+        leak,
+        w_c,
+    )
+    a1, c1 = _block_rates(
+        1,
+        g[1],
+        BPsi[1],
+        xdot[1],
+        W_a,
+        W_c,
+        A1,
+        A2,
+        l,
+        tbW,
+        norm2,
+        delta,
+        p_a,
+        p_c,
+        ratio,
+        leak,
+        w_c,
+    )
+    a2, c2 = _block_rates(
+        2,
+        g[2],
+        BPsi[2],
+        xdot[2],
+        W_a,
+        W_c,
+        A1,
+        A2,
+        l,
+        tbW,
+        norm2,
+        delta,
+        p_a,
+        p_c,
+        ratio,
+        leak,
+        w_c,
+    )
     return M, delta, a0 + a1 + a2, c0 + c1 + c2

@@ -11,10 +11,10 @@ from dataclasses import dataclass
 
 from safeio.errors import ConfigError
 
-R_EARTH_M = 6_356_766.0          # effective Earth radius for geopotential altitude [m]
-G0 = 9.80665                     # standard gravity [m/s^2]
-R_AIR = 287.052_87               # specific gas constant of air [J/(kg K)]
-GAMMA_AIR = 1.4                  # ratio of specific heats [-]
+R_EARTH_M = 6_356_766.0  # effective Earth radius for geopotential altitude [m]
+G0 = 9.80665  # standard gravity [m/s^2]
+R_AIR = 287.052_87  # specific gas constant of air [J/(kg K)]
+GAMMA_AIR = 1.4  # ratio of specific heats [-]
 # layer base: geopotential altitude [m], temperature [K], pressure [Pa], lapse rate [K/m]
 _LAYERS = (
     (0.0, 288.15, 101_325.0, -0.0065),
@@ -62,7 +62,7 @@ def standard_atmosphere(altitude_m: float) -> Atmosphere:
     0.0084634
     """
     z = float(altitude_m)
-    if not (0.0 <= z <= TOP_GEOMETRIC_M):   # the range VehicleModel.altitude_m declares
+    if not (0.0 <= z <= TOP_GEOMETRIC_M):  # the range VehicleModel.altitude_m declares
         raise ConfigError("altitude_m", "must lie in [0, 86000] m (US 1976 range)", altitude_m)
     h = R_EARTH_M * z / (R_EARTH_M + z)
     base = max(layer for layer in _LAYERS if layer[0] <= h)

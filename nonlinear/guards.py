@@ -44,18 +44,30 @@ class Guards(Description):
     and always on.
     """
 
-    alpha: GuardAction = Field("warn", description="angle of attack outside the validity range of the "
-                               f"aerodynamic fits, {aero.ALPHA_VALID_DEG} deg")
-    rates: GuardAction = Field("off", description="a body rate |p|, |q| or |r| above rates_limit_deg_s")
+    alpha: GuardAction = Field(
+        "warn",
+        description="angle of attack outside the validity range of the "
+        f"aerodynamic fits, {aero.ALPHA_VALID_DEG} deg",
+    )
+    rates: GuardAction = Field(
+        "off", description="a body rate |p|, |q| or |r| above rates_limit_deg_s"
+    )
     rates_limit_deg_s: float = Field(200.0, gt=0.0, le=1e4, description="body-rate limit [deg/s]")
-    attitude: GuardAction = Field("off", description="an attitude angle |gamma|, |phi| or |psi| above attitude_limit_deg")
+    attitude: GuardAction = Field(
+        "off", description="an attitude angle |gamma|, |phi| or |psi| above attitude_limit_deg"
+    )
     attitude_limit_deg: float = Field(90.0, gt=0.0, le=180.0, description="attitude limit [deg]")
 
     def pack(self) -> np.ndarray:
         """Flat guard parameters (``G_*``): action codes 0 off, 1 warn, 2 stop; limits in rad, rad/s."""
         g = np.zeros(NG)
-        g[G_ALPHA], g[G_RATES], g[G_ATTITUDE] = (GUARD_ACTIONS[a] for a in (self.alpha, self.rates, self.attitude))
-        g[G_RATES_MAX], g[G_ATTITUDE_MAX] = self.rates_limit_deg_s * DEG, self.attitude_limit_deg * DEG
+        g[G_ALPHA], g[G_RATES], g[G_ATTITUDE] = (
+            GUARD_ACTIONS[a] for a in (self.alpha, self.rates, self.attitude)
+        )
+        g[G_RATES_MAX], g[G_ATTITUDE_MAX] = (
+            self.rates_limit_deg_s * DEG,
+            self.attitude_limit_deg * DEG,
+        )
         return g
 
 
@@ -64,7 +76,11 @@ GUARD_NAMES = ("alpha", "rates", "attitude")
 
 
 #: unit and scale (from the compiled log's rad or rad/s) of each guard's values
-GUARD_UNITS = {"alpha": ("deg", 1.0 / DEG), "rates": ("deg/s", 1.0 / DEG), "attitude": ("deg", 1.0 / DEG)}
+GUARD_UNITS = {
+    "alpha": ("deg", 1.0 / DEG),
+    "rates": ("deg/s", 1.0 / DEG),
+    "attitude": ("deg", 1.0 / DEG),
+}
 
 
 def guard_report(scenario, guard_log) -> dict:
@@ -88,10 +104,14 @@ def guard_report(scenario, guard_log) -> dict:
         if steps == 0.0:
             continue
         unit, scale = GUARD_UNITS[name]
-        out[name] = {"first_time_s": float(guard_log[row, GL_FIRST_STEP] * scenario.dt_s),
-                     "first_value": float(guard_log[row, GL_FIRST_VALUE] * scale),
-                     "worst_value": float(guard_log[row, GL_WORST_VALUE] * scale), "unit": unit,
-                     "duration_s": float(steps * scenario.dt_s), "limit": guard_limit(scenario, name)}
+        out[name] = {
+            "first_time_s": float(guard_log[row, GL_FIRST_STEP] * scenario.dt_s),
+            "first_value": float(guard_log[row, GL_FIRST_VALUE] * scale),
+            "worst_value": float(guard_log[row, GL_WORST_VALUE] * scale),
+            "unit": unit,
+            "duration_s": float(steps * scenario.dt_s),
+            "limit": guard_limit(scenario, name),
+        }
     return out
 
 
@@ -138,7 +158,9 @@ def guard_message(scenario, name: str, info: dict) -> str:
         When, by how much and for how long the limit was crossed, and how to silence or stop it.
     """
     u = info["unit"]
-    return (f"{_GUARD_SUBJECTS[name]} {guard_limit(scenario, name)} at t = {info['first_time_s']:.4f} s "
-            f"({info['first_value']:.6g} {u}; worst {info['worst_value']:.6g} {u}; outside for "
-            f"{info['duration_s']:.4g} s in all); scenario.guards.{name} = 'warn' ('off' silences it, "
-            f"'stop' stops the run)")
+    return (
+        f"{_GUARD_SUBJECTS[name]} {guard_limit(scenario, name)} at t = {info['first_time_s']:.4f} s "
+        f"({info['first_value']:.6g} {u}; worst {info['worst_value']:.6g} {u}; outside for "
+        f"{info['duration_s']:.4g} s in all); scenario.guards.{name} = 'warn' ('off' silences it, "
+        f"'stop' stops the run)"
+    )

@@ -157,11 +157,13 @@ class Packing:
         missing = [key for key in self.offsets if key not in values]
         unknown = [key for key in values if key not in self.offsets]
         if missing or unknown:
-            raise ValueError(f"{self.size_name}: pack needs every block once: missing {missing}, unknown {unknown}")
+            raise ValueError(
+                f"{self.size_name}: pack needs every block once: missing {missing}, unknown {unknown}"
+            )
         out = np.zeros(self.size)
         for key, value in values.items():
             start = self.offsets[key]
-            out[start:start + self.sizes[key]] = value
+            out[start : start + self.sizes[key]] = value
         return out
 
     def __repr__(self) -> str:

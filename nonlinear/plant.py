@@ -54,9 +54,17 @@ def euler_rate_dot_terms(roll, pitch, droll, dpitch):
     sg, cg = math.sin(roll), math.cos(roll)
     sp, cp = math.sin(pitch), math.cos(pitch)
     tp, sec2 = sp / cp, 1.0 / (cp * cp)
-    return (0.0, cg * droll * tp + sg * sec2 * dpitch, -sg * droll * tp + cg * sec2 * dpitch,
-            0.0, -sg * droll, -cg * droll,
-            0.0, (cg * droll * cp + sg * sp * dpitch) * sec2, (-sg * droll * cp + cg * sp * dpitch) * sec2)
+    return (
+        0.0,
+        cg * droll * tp + sg * sec2 * dpitch,
+        -sg * droll * tp + cg * sec2 * dpitch,
+        0.0,
+        -sg * droll,
+        -cg * droll,
+        0.0,
+        (cg * droll * cp + sg * sp * dpitch) * sec2,
+        (-sg * droll * cp + cg * sp * dpitch) * sec2,
+    )
 
 
 @jit
@@ -65,9 +73,17 @@ def dcm_terms(roll, pitch, yaw):
     sg, cg = math.sin(roll), math.cos(roll)
     sp, cp = math.sin(pitch), math.cos(pitch)
     ss, cs = math.sin(yaw), math.cos(yaw)
-    return (cp * cs, cp * ss, -sp,
-            sg * sp * cs - cg * ss, sg * sp * ss + cg * cs, sg * cp,
-            cg * sp * cs + sg * ss, cg * sp * ss - sg * cs, cg * cp)
+    return (
+        cp * cs,
+        cp * ss,
+        -sp,
+        sg * sp * cs - cg * ss,
+        sg * sp * ss + cg * cs,
+        sg * cp,
+        cg * sp * cs + sg * ss,
+        cg * sp * ss - sg * cs,
+        cg * cp,
+    )
 
 
 @jit
@@ -101,16 +117,31 @@ def cramer3(a00, a01, a02, a10, a11, a12, a20, a21, a22, b0, b1, b2):
     c20 = a01 * a12 - a02 * a11
     c21 = a02 * a10 - a00 * a12
     c22 = a00 * a11 - a01 * a10
-    return ((c00 * b0 + c10 * b1 + c20 * b2) / det, (c01 * b0 + c11 * b1 + c21 * b2) / det,
-            (c02 * b0 + c12 * b1 + c22 * b2) / det)
+    return (
+        (c00 * b0 + c10 * b1 + c20 * b2) / det,
+        (c01 * b0 + c11 * b1 + c21 * b2) / det,
+        (c02 * b0 + c12 * b1 + c22 * b2) / det,
+    )
 
 
 @jit
 def solve3(A, b):
     """Solve the 3x3 system A x = b (Cramer's rule; A symmetric positive definite here)."""
     x = np.empty(3)
-    x[0], x[1], x[2] = cramer3(A[0, 0], A[0, 1], A[0, 2], A[1, 0], A[1, 1], A[1, 2], A[2, 0], A[2, 1], A[2, 2],
-                               b[0], b[1], b[2])
+    x[0], x[1], x[2] = cramer3(
+        A[0, 0],
+        A[0, 1],
+        A[0, 2],
+        A[1, 0],
+        A[1, 1],
+        A[1, 2],
+        A[2, 0],
+        A[2, 1],
+        A[2, 2],
+        b[0],
+        b[1],
+        b[2],
+    )
     return x
 
 
@@ -163,7 +194,17 @@ def inertia_terms(delta1, p):
     dJ/d delta_1 as a 3-tuple [kg m^2, kg m^2/rad]."""
     jx, jy, jz, djx, djy, djz = wing_inertia_terms(delta1, p)
     f = L.P_JF
-    J = (p[f] + jx, p[f + 1], p[f + 2], p[f + 3], p[f + 4] + jy, p[f + 5], p[f + 6], p[f + 7], p[f + 8] + jz)
+    J = (
+        p[f] + jx,
+        p[f + 1],
+        p[f + 2],
+        p[f + 3],
+        p[f + 4] + jy,
+        p[f + 5],
+        p[f + 6],
+        p[f + 7],
+        p[f + 8] + jz,
+    )
     return J, (djx, djy, djz)
 
 
@@ -218,7 +259,9 @@ def aero_angles(Om, p):
 
 @jit
 def _poly5(p, off, x):
-    return p[off] + x * (p[off + 1] + x * (p[off + 2] + x * (p[off + 3] + x * (p[off + 4] + x * p[off + 5]))))
+    return p[off] + x * (
+        p[off + 1] + x * (p[off + 2] + x * (p[off + 3] + x * (p[off + 4] + x * p[off + 5])))
+    )
 
 
 @jit
@@ -236,10 +279,16 @@ def _airframe_moment(roll, pitch, yaw, wp, wq, wr, delta1, p):
     cl_b, cl_p, cl_r = _poly5(p, L.P_CLB, a), _poly5(p, L.P_CLP, a), _poly5(p, L.P_CLR, a)
     cm_0, cm_q = _poly5(p, L.P_CM0, a), _poly5(p, L.P_CMQ, a)
     cn_b, cn_p, cn_r = _poly5(p, L.P_CNB, a), _poly5(p, L.P_CNP, a), _poly5(p, L.P_CNR, a)
-    sweep_ref, sweep_unit, vel, b, c = p[L.P_SWEEP_REF], p[L.P_SWEEP_UNIT], p[L.P_VEL], p[L.P_BREF], p[L.P_CREF]
+    sweep_ref, sweep_unit, vel, b, c = (
+        p[L.P_SWEEP_REF],
+        p[L.P_SWEEP_UNIT],
+        p[L.P_VEL],
+        p[L.P_BREF],
+        p[L.P_CREF],
+    )
     km_slope, dcm0_slope = p[L.P_KM_SLOPE], p[L.P_DCM0_SLOPE]
     qs = p[L.P_QBAR] * p[L.P_SREF] * p[L.P_ON_AERO]
-    s = (delta1 - sweep_ref) / sweep_unit       # sweep_variable
+    s = (delta1 - sweep_ref) / sweep_unit  # sweep_variable
     v2 = 2.0 * vel
     ph, qh, rh = wp * b / v2, wq * c / v2, wr * b / v2
     cl = cl_b * beta + cl_p * ph + cl_r * rh
@@ -263,7 +312,7 @@ def _gain_factor(delta1, p):
 @jit
 def surface_gain(delta1, p):
     """Diagonal of g: surface moment per deflection [N m/rad] at sweep ``delta1``."""
-    return p[L.P_G0:L.P_G0 + 3] * _gain_factor(delta1, p)
+    return p[L.P_G0 : L.P_G0 + 3] * _gain_factor(delta1, p)
 
 
 @jit
@@ -277,7 +326,14 @@ def allocate(y, u, p):
     # is allocated after the last read of p: numba then prunes the reference-count pairs of y and
     # u (p's remains: _airframe_moment reads it and can raise). This runs once per step.
     u0, u1, u2 = u[0], u[1], u[2]
-    roll, pitch, yaw, wp, wq, wr = y[L.Y_OM], y[L.Y_OM + 1], y[L.Y_OM + 2], y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2]
+    roll, pitch, yaw, wp, wq, wr = (
+        y[L.Y_OM],
+        y[L.Y_OM + 1],
+        y[L.Y_OM + 2],
+        y[L.Y_W],
+        y[L.Y_W + 1],
+        y[L.Y_W + 2],
+    )
     delta1, delta1c = y[L.Y_D1], y[L.Y_D1C]
     g0, g1, g2 = p[L.P_G0], p[L.P_G0 + 1], p[L.P_G0 + 2]
     mb = _airframe_moment(roll, pitch, yaw, wp, wq, wr, delta1, p)
@@ -291,8 +347,10 @@ def allocate(y, u, p):
 
 @jit
 def _disturbance(t, delta1d, p, i):
-    return p[L.P_ON_DIST] * (p[L.P_DAMP + i] * math.sin(p[L.P_DFREQ + i] * t + p[L.P_DPHASE + i])
-                             + p[L.P_KUS] * delta1d * p[L.P_DUS + i])
+    return p[L.P_ON_DIST] * (
+        p[L.P_DAMP + i] * math.sin(p[L.P_DFREQ + i] * t + p[L.P_DPHASE + i])
+        + p[L.P_KUS] * delta1d * p[L.P_DUS + i]
+    )
 
 
 @jit
@@ -325,7 +383,7 @@ def surface_deflection(x, delta2c, p):
 @jit
 def moments(t, x, delta2c, p):
     """The moments on the body [N m]: airframe M_b, surfaces g, M_SG, disturbance d."""
-    Om, omega, delta1 = x[L.OM:L.OM + 3], x[L.W:L.W + 3], x[L.D1]
+    Om, omega, delta1 = x[L.OM : L.OM + 3], x[L.W : L.W + 3], x[L.D1]
     Mb = airframe_moment(Om, omega, delta1, p)
     Mg = surface_gain(delta1, p) * surface_deflection(x, delta2c, p)
     Msg = gravity_moment(Om, delta1, p) * p[L.P_ON_GRAV]
@@ -344,7 +402,7 @@ def _rhs_axis(t, delta1d, delta2, delta2c, p, i, k, head, msg_i):
     return head + p[L.P_G0 + i] * k * deflection + msg_i + _disturbance(t, delta1d, p, i)
 
 
-@jit(inline="always")   # inlined into the simulator's loop, which holds p anyway
+@jit(inline="always")  # inlined into the simulator's loop, which holds p anyway
 def plant_rhs_terms(t, x, delta2c, delta1c, p):
     """Right-hand side dx/dt of the whole plant as a tuple of ``NX`` floats (:func:`plant_rhs`
     without its array: the simulator writes it into its own buffer).
@@ -393,12 +451,22 @@ def plant_rhs_terms(t, x, delta2c, delta1c, p):
     wdot = cramer3(J[0], J[1], J[2], J[3], J[4], J[5], J[6], J[7], J[8], r0, r1, r2)
     R = euler_rate_terms(roll, pitch)
     w1, z1 = p[L.P_W1], p[L.P_Z1]
-    return (row_dot(R, 0, wp, wq, wr), row_dot(R, 1, wp, wq, wr), row_dot(R, 2, wp, wq, wr),
-            wdot[0], wdot[1], wdot[2],
-            delta1d, w1 * w1 * (delta1c - delta1) - 2.0 * z1 * w1 * delta1d,
-            d2d[0], d2d[1], d2d[2],
-            surface_acceleration(d2[0], d2d[0], c[0], p), surface_acceleration(d2[1], d2d[1], c[1], p),
-            surface_acceleration(d2[2], d2d[2], c[2], p))
+    return (
+        row_dot(R, 0, wp, wq, wr),
+        row_dot(R, 1, wp, wq, wr),
+        row_dot(R, 2, wp, wq, wr),
+        wdot[0],
+        wdot[1],
+        wdot[2],
+        delta1d,
+        w1 * w1 * (delta1c - delta1) - 2.0 * z1 * w1 * delta1d,
+        d2d[0],
+        d2d[1],
+        d2d[2],
+        surface_acceleration(d2[0], d2d[0], c[0], p),
+        surface_acceleration(d2[1], d2d[1], c[1], p),
+        surface_acceleration(d2[2], d2d[2], c[2], p),
+    )
 
 
 @jit
@@ -432,8 +500,22 @@ def plant_rhs(t, x, delta2c, delta1c, p):
 def store_state(out, values):
     """Write a state-layout tuple of ``NX`` floats into ``out`` (float64[NX]) (unrolled: a tuple
     indexed in a loop is copied to the stack first)."""
-    (out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7], out[8], out[9], out[10], out[11], out[12],
-     out[13]) = values
+    (
+        out[0],
+        out[1],
+        out[2],
+        out[3],
+        out[4],
+        out[5],
+        out[6],
+        out[7],
+        out[8],
+        out[9],
+        out[10],
+        out[11],
+        out[12],
+        out[13],
+    ) = values
 
 
 @jit
@@ -450,8 +532,17 @@ def plant_aux(t, x, delta2c, p, aux):
     lim, on_act, on_grav = p[L.P_D2MAX], p[L.P_ON_ACT], p[L.P_ON_GRAV]
     aux[L.A_ALPHA], aux[L.A_BETA] = alpha, beta
     for i in range(3):
-        mg, rate_limited, saturated = surface_outputs(x[L.D2 + i], delta2c[i], p[L.P_G0 + i], k, lim, on_act,
-                                                      p[L.P_W2], p[L.P_Z2], p[L.P_D2RATE])
+        mg, rate_limited, saturated = surface_outputs(
+            x[L.D2 + i],
+            delta2c[i],
+            p[L.P_G0 + i],
+            k,
+            lim,
+            on_act,
+            p[L.P_W2],
+            p[L.P_Z2],
+            p[L.P_D2RATE],
+        )
         d = _disturbance(t, x[L.D1D], p, i)
         aux[L.A_MB + i] = mb[i]
         aux[L.A_MG + i] = mg

@@ -54,9 +54,11 @@ def check_sweep_deg(sweep_deg, field: str = "sweep_deg") -> float:
     """
     real = isinstance(sweep_deg, (int, float, np.integer, np.floating))
     if isinstance(sweep_deg, (bool, np.bool_)) or not real:
-        raise ConfigError(field, "must be a sweep angle in degrees (a number)", type(sweep_deg).__name__)
+        raise ConfigError(
+            field, "must be a sweep angle in degrees (a number)", type(sweep_deg).__name__
+        )
     lo, hi = SWEEP_LIMITS_DEG
-    if not lo - 1e-9 <= float(sweep_deg) <= hi + 1e-9:   # NaN fails too
+    if not lo - 1e-9 <= float(sweep_deg) <= hi + 1e-9:  # NaN fails too
         raise ConfigError(field, f"must be in [{lo:g}, {hi:g}] deg (the model's range)", sweep_deg)
     return float(sweep_deg)
 
@@ -64,26 +66,51 @@ def check_sweep_deg(sweep_deg, field: str = "sweep_deg") -> float:
 class Reference(Description):
     """Attitude and sweep commands (angles in deg, times in s, frequencies in rad/s)."""
 
-    attitude_deg: entries(3, ge=-180.0, le=180.0) = Field((5.0, 8.15, -4.0), description="constant part of Omega_c [deg]")
-    amplitude_deg: entries(3, ge=0.0, le=90.0) = Field((0.0, 0.0, 0.0), description="sinusoid amplitudes [deg]")
-    frequency_rad_s: entries(3, ge=0.0, le=1000.0) = Field((0.0, 0.0, 0.0), description="sinusoid frequencies [rad/s]")
-    phase_rad: entries(3, ge=-TWO_PI, le=TWO_PI) = Field((0.0, 0.0, 0.0), description="sinusoid phases [rad]")
-    sweep_start_deg: float = Field(10.0, ge=SWEEP_LIMITS_DEG[0], le=SWEEP_LIMITS_DEG[1],
-                                   description="sweep command before the manoeuvre [deg]")
-    sweep_end_deg: float = Field(20.0, ge=SWEEP_LIMITS_DEG[0], le=SWEEP_LIMITS_DEG[1],
-                                 description="sweep command after the manoeuvre [deg]")
-    sweep_t0_s: float = Field(0.0, ge=0.0, le=3600.0, description="start of the sweep manoeuvre (at most the "
-                              "longest run, scenario.duration_s <= 3600 s) [s]")
-    sweep_duration_s: float = Field(10.0, ge=1e-3, le=3600.0, description="duration of the sweep manoeuvre (from "
-                                    "1 ms, a step, to the longest run) [s]")
+    attitude_deg: entries(3, ge=-180.0, le=180.0) = Field(
+        (5.0, 8.15, -4.0), description="constant part of Omega_c [deg]"
+    )
+    amplitude_deg: entries(3, ge=0.0, le=90.0) = Field(
+        (0.0, 0.0, 0.0), description="sinusoid amplitudes [deg]"
+    )
+    frequency_rad_s: entries(3, ge=0.0, le=1000.0) = Field(
+        (0.0, 0.0, 0.0), description="sinusoid frequencies [rad/s]"
+    )
+    phase_rad: entries(3, ge=-TWO_PI, le=TWO_PI) = Field(
+        (0.0, 0.0, 0.0), description="sinusoid phases [rad]"
+    )
+    sweep_start_deg: float = Field(
+        10.0,
+        ge=SWEEP_LIMITS_DEG[0],
+        le=SWEEP_LIMITS_DEG[1],
+        description="sweep command before the manoeuvre [deg]",
+    )
+    sweep_end_deg: float = Field(
+        20.0,
+        ge=SWEEP_LIMITS_DEG[0],
+        le=SWEEP_LIMITS_DEG[1],
+        description="sweep command after the manoeuvre [deg]",
+    )
+    sweep_t0_s: float = Field(
+        0.0,
+        ge=0.0,
+        le=3600.0,
+        description="start of the sweep manoeuvre (at most the "
+        "longest run, scenario.duration_s <= 3600 s) [s]",
+    )
+    sweep_duration_s: float = Field(
+        10.0,
+        ge=1e-3,
+        le=3600.0,
+        description="duration of the sweep manoeuvre (from 1 ms, a step, to the longest run) [s]",
+    )
 
     def pack(self) -> np.ndarray:
         """Flat reference parameters (layout.R_*)."""
         r = np.zeros(L.NR)
-        r[L.R_C0:L.R_C0 + 3] = np.asarray(self.attitude_deg) * DEG
-        r[L.R_AMP:L.R_AMP + 3] = np.asarray(self.amplitude_deg) * DEG
-        r[L.R_FREQ:L.R_FREQ + 3] = self.frequency_rad_s
-        r[L.R_PHASE:L.R_PHASE + 3] = self.phase_rad
+        r[L.R_C0 : L.R_C0 + 3] = np.asarray(self.attitude_deg) * DEG
+        r[L.R_AMP : L.R_AMP + 3] = np.asarray(self.amplitude_deg) * DEG
+        r[L.R_FREQ : L.R_FREQ + 3] = self.frequency_rad_s
+        r[L.R_PHASE : L.R_PHASE + 3] = self.phase_rad
         r[L.R_SW_START], r[L.R_SW_END] = self.sweep_start_deg * DEG, self.sweep_end_deg * DEG
         r[L.R_SW_T0], r[L.R_SW_DUR] = self.sweep_t0_s, self.sweep_duration_s
         return r
@@ -100,7 +127,9 @@ def _sweep(t, d0, d1, t0, dur):
     if s >= 1.0:
         return d1, 0.0
     two_pi = 2.0 * math.pi
-    return d0 + (d1 - d0) * (s - math.sin(two_pi * s) / two_pi), (d1 - d0) * (1.0 - math.cos(two_pi * s)) / dur
+    return d0 + (d1 - d0) * (s - math.sin(two_pi * s) / two_pi), (d1 - d0) * (
+        1.0 - math.cos(two_pi * s)
+    ) / dur
 
 
 @jit
@@ -125,8 +154,19 @@ def measure(t, x, r, y):
     k0, k1, k2 = math.cos(w[0] * t + ph[0]), math.cos(w[1] * t + ph[1]), math.cos(w[2] * t + ph[2])
     for i in range(L.Y_OMC):
         y[i] = measured[i]
-    y[L.Y_OMC], y[L.Y_OMC + 1], y[L.Y_OMC + 2] = c0[0] + a[0] * s0, c0[1] + a[1] * s1, c0[2] + a[2] * s2
-    y[L.Y_DOMC], y[L.Y_DOMC + 1], y[L.Y_DOMC + 2] = a[0] * w[0] * k0, a[1] * w[1] * k1, a[2] * w[2] * k2
-    y[L.Y_DDOMC], y[L.Y_DDOMC + 1], y[L.Y_DDOMC + 2] = -a[0] * w[0] * w[0] * s0, -a[1] * w[1] * w[1] * s1, \
-        -a[2] * w[2] * w[2] * s2
+    y[L.Y_OMC], y[L.Y_OMC + 1], y[L.Y_OMC + 2] = (
+        c0[0] + a[0] * s0,
+        c0[1] + a[1] * s1,
+        c0[2] + a[2] * s2,
+    )
+    y[L.Y_DOMC], y[L.Y_DOMC + 1], y[L.Y_DOMC + 2] = (
+        a[0] * w[0] * k0,
+        a[1] * w[1] * k1,
+        a[2] * w[2] * k2,
+    )
+    y[L.Y_DDOMC], y[L.Y_DDOMC + 1], y[L.Y_DDOMC + 2] = (
+        -a[0] * w[0] * w[0] * s0,
+        -a[1] * w[1] * w[1] * s1,
+        -a[2] * w[2] * w[2] * s2,
+    )
     y[L.Y_D1C], y[L.Y_D1CD] = d1c, d1c_dot

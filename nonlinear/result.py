@@ -35,9 +35,11 @@ _AXIS = {"x": "roll", "y": "pitch", "z": "yaw"}
 #: not, since the paper's phi is pitch.
 _AEROSPACE = {"phi": "theta"}
 #: the alias rule, as the unknown-name errors state it
-ALIAS_RULE = ("aliases: roll/pitch/yaw for the paper's letters gamma/phi/psi anywhere in a name "
-              "and for a last part x/y/z (e_pitch is e_phi, u_roll is u_x), theta for pitch "
-              "(e_theta is e_phi); phi is the paper's pitch, never roll")
+ALIAS_RULE = (
+    "aliases: roll/pitch/yaw for the paper's letters gamma/phi/psi anywhere in a name "
+    "and for a last part x/y/z (e_pitch is e_phi, u_roll is u_x), theta for pitch "
+    "(e_theta is e_phi); phi is the paper's pitch, never roll"
+)
 
 
 def channel_alias(name: str) -> str:
@@ -124,8 +126,10 @@ def unknown_signal(name, names, aliases) -> ConfigError:
     names = list(names)
     close = difflib.get_close_matches(str(name), names + list(aliases), n=1)
     hint = f"; did you mean {close[0]!r}?" if close else ""
-    return ConfigError("signal", f"unknown signal name {name!r}, expected one of {sorted(names)} "
-                                 f"({ALIAS_RULE}){hint}")
+    return ConfigError(
+        "signal",
+        f"unknown signal name {name!r}, expected one of {sorted(names)} ({ALIAS_RULE}){hint}",
+    )
 
 
 class SimResult:
@@ -196,6 +200,7 @@ class SimResult:
     def to_pandas(self):
         """A DataFrame indexed by time [s], one column per signal."""
         import pandas as pd
+
         frame = pd.DataFrame(self.signals, index=pd.Index(self.t, name="t"))
         frame.attrs["units"] = self.units
         frame.attrs["meta"] = self.meta
@@ -207,8 +212,12 @@ class SimResult:
         header = json.dumps({"units": self.units, "meta": self.meta, "names": self.names})
         try:
             with atomic_open(path) as fh:
-                np.savez_compressed(fh, __t__=self.t, __header__=np.array(header),
-                                    **{f"s_{i}": self.signals[n] for i, n in enumerate(self.names)})
+                np.savez_compressed(
+                    fh,
+                    __t__=self.t,
+                    __header__=np.array(header),
+                    **{f"s_{i}": self.signals[n] for i, n in enumerate(self.names)},
+                )
         except OSError as exc:
             raise OSError(exc.errno, f"cannot write {path}: {exc.strerror}") from None
         return path
@@ -233,18 +242,28 @@ class SimResult:
         ConfigError
             On ``path``: not a regular file, not a saved run, too large, truncated or damaged.
         """
-        data = read_npz(path, "path", max_file_bytes=MAX_RESULT_BYTES,
-                        max_array_bytes=MAX_RESULT_BYTES, max_members=MAX_SAVED_ARRAYS)
+        data = read_npz(
+            path,
+            "path",
+            max_file_bytes=MAX_RESULT_BYTES,
+            max_array_bytes=MAX_RESULT_BYTES,
+            max_members=MAX_SAVED_ARRAYS,
+        )
         try:
             header = json.loads(str(data["__header__"]))
             signals = {n: data[f"s_{i}"] for i, n in enumerate(header["names"])}
             return cls(data["__t__"], signals, header["units"], header["meta"])
         except (KeyError, TypeError, ValueError, AttributeError):
-            raise ConfigError("path", "is not a run saved by the workbench (its header or arrays "
-                                      "are missing or damaged)", str(path)) from None
+            raise ConfigError(
+                "path",
+                "is not a run saved by the workbench (its header or arrays are missing or damaged)",
+                str(path),
+            ) from None
 
     def __repr__(self) -> str:
         if self.t.size == 0:
             return "SimResult(no log)"
-        return (f"SimResult({len(self.t)} samples, t = {self.t[0]:.3g}..{self.t[-1]:.3g} s, "
-                f"{len(self.signals)} signals)")
+        return (
+            f"SimResult({len(self.t)} samples, t = {self.t[0]:.3g}..{self.t[-1]:.3g} s, "
+            f"{len(self.signals)} signals)"
+        )

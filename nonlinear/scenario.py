@@ -59,25 +59,55 @@ class SensorNoise(Description):
     """
 
     seed: int = Field(0, ge=0, le=10**18, description="seed of the noise streams [-]")
-    attitude_std_deg: float = Field(0.0, ge=0.0, le=10.0, description="noise standard deviation of each attitude angle per sample [deg]")
-    rate_std_deg_s: float = Field(0.0, ge=0.0, le=100.0, description="noise standard deviation of each body rate per sample [deg/s]")
-    bandwidth_hz: float = Field(math.inf, ge=1e-3, allow_inf_nan=True, description="noise bandwidth f_c (inf: white; "
-                                "below 1 mHz the noise is a drifting bias, give it as one) [Hz]")
-    attitude_bias_deg: entries(3, ge=-10.0, le=10.0) = Field((0.0, 0.0, 0.0), description="attitude measurement bias "
-                                                            "(an aligned inertial unit's is below 0.1 deg; 10 deg is a "
-                                                            "gross misalignment) [deg]")
-    rate_bias_deg_s: entries(3, ge=-10.0, le=10.0) = Field((0.0, 0.0, 0.0), description="body-rate measurement bias "
-                                                          "(a tactical gyro's is about 0.003 deg/s, a consumer MEMS "
-                                                          "gyro's below 1 deg/s) [deg/s]")
-    attitude_quantum_deg: float = Field(0.0, ge=0.0, le=1.0, description="attitude quantisation step (0: none) [deg]")
-    rate_quantum_deg_s: float = Field(0.0, ge=0.0, le=10.0, description="body-rate quantisation step (0: none) [deg/s]")
+    attitude_std_deg: float = Field(
+        0.0,
+        ge=0.0,
+        le=10.0,
+        description="noise standard deviation of each attitude angle per sample [deg]",
+    )
+    rate_std_deg_s: float = Field(
+        0.0,
+        ge=0.0,
+        le=100.0,
+        description="noise standard deviation of each body rate per sample [deg/s]",
+    )
+    bandwidth_hz: float = Field(
+        math.inf,
+        ge=1e-3,
+        allow_inf_nan=True,
+        description="noise bandwidth f_c (inf: white; "
+        "below 1 mHz the noise is a drifting bias, give it as one) [Hz]",
+    )
+    attitude_bias_deg: entries(3, ge=-10.0, le=10.0) = Field(
+        (0.0, 0.0, 0.0),
+        description="attitude measurement bias "
+        "(an aligned inertial unit's is below 0.1 deg; 10 deg is a "
+        "gross misalignment) [deg]",
+    )
+    rate_bias_deg_s: entries(3, ge=-10.0, le=10.0) = Field(
+        (0.0, 0.0, 0.0),
+        description="body-rate measurement bias "
+        "(a tactical gyro's is about 0.003 deg/s, a consumer MEMS "
+        "gyro's below 1 deg/s) [deg/s]",
+    )
+    attitude_quantum_deg: float = Field(
+        0.0, ge=0.0, le=1.0, description="attitude quantisation step (0: none) [deg]"
+    )
+    rate_quantum_deg_s: float = Field(
+        0.0, ge=0.0, le=10.0, description="body-rate quantisation step (0: none) [deg/s]"
+    )
 
     @property
     def ideal(self) -> bool:
         """No noise, no bias, no quantisation."""
-        return (self.attitude_std_deg == 0.0 and self.rate_std_deg_s == 0.0 and not any(self.attitude_bias_deg)
-                and not any(self.rate_bias_deg_s) and self.attitude_quantum_deg == 0.0
-                and self.rate_quantum_deg_s == 0.0)
+        return (
+            self.attitude_std_deg == 0.0
+            and self.rate_std_deg_s == 0.0
+            and not any(self.attitude_bias_deg)
+            and not any(self.rate_bias_deg_s)
+            and self.attitude_quantum_deg == 0.0
+            and self.rate_quantum_deg_s == 0.0
+        )
 
     def samples(self, n_samples: int, sample_time_s: float) -> np.ndarray:
         """Noise plus bias of ``n_samples`` samples, shape (n_samples, 6): columns the three
@@ -86,14 +116,19 @@ class SensorNoise(Description):
 
         streams = np.random.SeedSequence(self.seed).spawn(6)
         sigmas = (self.attitude_std_deg * DEG,) * 3 + (self.rate_std_deg_s * DEG,) * 3
-        biases = np.concatenate([np.asarray(self.attitude_bias_deg), np.asarray(self.rate_bias_deg_s)]) * DEG
+        biases = (
+            np.concatenate([np.asarray(self.attitude_bias_deg), np.asarray(self.rate_bias_deg_s)])
+            * DEG
+        )
         out = np.empty((n_samples, 6))
-        a = math.exp(-2.0 * math.pi * self.bandwidth_hz * sample_time_s)   # 0 for white noise
+        a = math.exp(-2.0 * math.pi * self.bandwidth_hz * sample_time_s)  # 0 for white noise
         for i, (stream, sigma) in enumerate(zip(streams, sigmas)):
             w = np.random.default_rng(stream).standard_normal(n_samples)
             if a > 0.0 and n_samples > 1:
                 w[1:] *= math.sqrt(1.0 - a * a)
-                w = lfilter([1.0], [1.0, -a], w)   # n_0 = w_0 (stationary), n_j = a n_(j-1) + sqrt(1 - a^2) w_j
+                w = lfilter(
+                    [1.0], [1.0, -a], w
+                )  # n_0 = w_0 (stationary), n_j = a n_(j-1) + sqrt(1 - a^2) w_j
             out[:, i] = sigma * w + biases[i]
         return out
 
@@ -130,19 +165,42 @@ class FlightComputer(Description):
     0.0014 LQR, 0 for the stateless PD), and the difference halves with the step.
     """
 
-    sample_time_s: float = Field(0.0, ge=0.0, le=0.1, description="controller sample time T_s (0: every simulation step; "
-                                 "10 Hz is the slowest attitude loop of this vehicle class; at most the run's duration) [s]")
-    update: Literal["continuous", "discrete"] = Field("continuous", description="controller-state update")
-    delay_s: float = Field(0.0, ge=0.0, le=1.0, description="sensor-to-command delay (1 s is 40 periods of the actuator "
-                           "bandwidth; shorter than the run) [s]")
-    noise: SensorNoise = Field(default_factory=SensorNoise, description="sensor noise, bias and quantisation")
-    command_gain: entries(3, gt=0.0, le=100.0) = Field((1.0, 1.0, 1.0), description="factor k_i on each axis's moment "
-                                                      "command (100: +40 dB, past any gain margin searched) [-]")
-    command_delay_s: entries(3, ge=0.0, le=1.0) = Field((0.0, 0.0, 0.0), description="added delay tau_i of each axis's "
-                                                       "moment command (as delay_s; shorter than the run) [s]")
-    command_reference_Nm: entries(3, ge=-1e5, le=1e5) = Field((0.0, 0.0, 0.0), description="moment command u*_i about "
-                                                             "which command_gain scales (within the largest surface "
-                                                             "capability, vehicle.surface_moment_max <= 1e5) [N m]")
+    sample_time_s: float = Field(
+        0.0,
+        ge=0.0,
+        le=0.1,
+        description="controller sample time T_s (0: every simulation step; "
+        "10 Hz is the slowest attitude loop of this vehicle class; at most the run's duration) [s]",
+    )
+    update: Literal["continuous", "discrete"] = Field(
+        "continuous", description="controller-state update"
+    )
+    delay_s: float = Field(
+        0.0,
+        ge=0.0,
+        le=1.0,
+        description="sensor-to-command delay (1 s is 40 periods of the actuator "
+        "bandwidth; shorter than the run) [s]",
+    )
+    noise: SensorNoise = Field(
+        default_factory=SensorNoise, description="sensor noise, bias and quantisation"
+    )
+    command_gain: entries(3, gt=0.0, le=100.0) = Field(
+        (1.0, 1.0, 1.0),
+        description="factor k_i on each axis's moment "
+        "command (100: +40 dB, past any gain margin searched) [-]",
+    )
+    command_delay_s: entries(3, ge=0.0, le=1.0) = Field(
+        (0.0, 0.0, 0.0),
+        description="added delay tau_i of each axis's "
+        "moment command (as delay_s; shorter than the run) [s]",
+    )
+    command_reference_Nm: entries(3, ge=-1e5, le=1e5) = Field(
+        (0.0, 0.0, 0.0),
+        description="moment command u*_i about "
+        "which command_gain scales (within the largest surface "
+        "capability, vehicle.surface_moment_max <= 1e5) [N m]",
+    )
 
     @property
     def perturbed(self) -> bool:
@@ -154,9 +212,14 @@ class FlightComputer(Description):
         if self.sample_time_s == 0.0:
             return 1
         steps = round(self.sample_time_s / dt_s)
-        if steps < 1 or abs(self.sample_time_s / dt_s - steps) > WHOLE_STEP_TOLERANCE * max(steps, 1):
-            raise ConfigError("scenario.flight_computer.sample_time_s", f"must be a whole multiple of "
-                              f"dt_s = {dt_s:g} s (or 0: every step)", self.sample_time_s)
+        if steps < 1 or abs(self.sample_time_s / dt_s - steps) > WHOLE_STEP_TOLERANCE * max(
+            steps, 1
+        ):
+            raise ConfigError(
+                "scenario.flight_computer.sample_time_s",
+                f"must be a whole multiple of dt_s = {dt_s:g} s (or 0: every step)",
+                self.sample_time_s,
+            )
         return steps
 
     def pack(self, dt_s: float) -> np.ndarray:
@@ -169,9 +232,11 @@ class FlightComputer(Description):
         fc[FC_ATT_QUANTUM] = self.noise.attitude_quantum_deg * DEG
         fc[FC_RATE_QUANTUM] = self.noise.rate_quantum_deg_s * DEG
         fc[FC_PERTURBED] = 1.0 if self.perturbed else 0.0
-        fc[FC_GAIN:FC_GAIN + 3] = self.command_gain
-        fc[FC_CMD_DELAY_STEPS:FC_CMD_DELAY_STEPS + 3] = [_steps(d, dt_s) for d in self.command_delay_s]
-        fc[FC_CMD_REFERENCE:FC_CMD_REFERENCE + 3] = self.command_reference_Nm
+        fc[FC_GAIN : FC_GAIN + 3] = self.command_gain
+        fc[FC_CMD_DELAY_STEPS : FC_CMD_DELAY_STEPS + 3] = [
+            _steps(d, dt_s) for d in self.command_delay_s
+        ]
+        fc[FC_CMD_REFERENCE : FC_CMD_REFERENCE + 3] = self.command_reference_Nm
         return fc
 
 
@@ -196,56 +261,88 @@ class Scenario(Description):
 
     name: str = Field("custom", description="label used in results and reports")
     duration_s: float = Field(20.0, gt=0.0, le=3600.0, description="simulated time [s]")
-    dt_s: float = Field(1e-3, gt=0.0, le=0.01, description="RK4 step (actuator pole 157 rad/s needs dt << 10 ms) [s]")
+    dt_s: float = Field(
+        1e-3,
+        gt=0.0,
+        le=0.01,
+        description="RK4 step (actuator pole 157 rad/s needs dt << 10 ms) [s]",
+    )
     vehicle: VehicleModel = Field(default_factory=VehicleModel, description="nominal vehicle model")
-    mismatch: Mismatch = Field(default_factory=Mismatch.paper, description="plant-versus-nominal factors")
-    reference: Reference = Field(default_factory=Reference, description="commanded attitude and sweep")
-    initial_attitude_deg: entries(3, ge=-180.0, le=180.0) = Field((0.0, 10.15, 0.0), description="Omega(0) [deg]")
-    initial_rates_deg_s: entries(3, ge=-1e4, le=1e4) = Field((0.0, 0.0, 0.0), description="omega(0) [deg/s]")
+    mismatch: Mismatch = Field(
+        default_factory=Mismatch.paper, description="plant-versus-nominal factors"
+    )
+    reference: Reference = Field(
+        default_factory=Reference, description="commanded attitude and sweep"
+    )
+    initial_attitude_deg: entries(3, ge=-180.0, le=180.0) = Field(
+        (0.0, 10.15, 0.0), description="Omega(0) [deg]"
+    )
+    initial_rates_deg_s: entries(3, ge=-1e4, le=1e4) = Field(
+        (0.0, 0.0, 0.0), description="omega(0) [deg/s]"
+    )
     initial_sweep_deg: float = Field(10.0, ge=0.0, le=60.0, description="delta_1(0) [deg]")
-    guards: Guards = Field(default_factory=Guards, description="physical-limit guards (warn or stop)")
-    flight_computer: FlightComputer = Field(default_factory=FlightComputer, description="sampling, state update, "
-                                            "delay and sensors of the computer that runs the controller")
+    guards: Guards = Field(
+        default_factory=Guards, description="physical-limit guards (warn or stop)"
+    )
+    flight_computer: FlightComputer = Field(
+        default_factory=FlightComputer,
+        description="sampling, state update, "
+        "delay and sensors of the computer that runs the controller",
+    )
 
     @model_validator(mode="after")
     def _check(self):
         limit = self.vehicle.pitch_limit_deg
         if abs(self.initial_attitude_deg[1]) >= limit:
-            raise ValueError(f"initial_attitude_deg: |pitch| must be < vehicle.pitch_limit_deg = {limit} deg "
-                             f"(got {self.initial_attitude_deg[1]})")
+            raise ValueError(
+                f"initial_attitude_deg: |pitch| must be < vehicle.pitch_limit_deg = {limit} deg "
+                f"(got {self.initial_attitude_deg[1]})"
+            )
         if abs(self.reference.attitude_deg[1]) + abs(self.reference.amplitude_deg[1]) >= limit:
-            raise ValueError(f"reference: commanded |pitch| must stay < vehicle.pitch_limit_deg = {limit} deg")
+            raise ValueError(
+                f"reference: commanded |pitch| must stay < vehicle.pitch_limit_deg = {limit} deg"
+            )
         if self.dt_s > self.duration_s:
             raise ValueError(f"dt_s: must be <= duration_s = {self.duration_s} s (got {self.dt_s})")
         fc = self.flight_computer
         if fc.sample_time_s > self.duration_s:
-            raise ValueError(f"flight_computer.sample_time_s: must be <= scenario.duration_s = {self.duration_s:g} s "
-                             f"(got {fc.sample_time_s:g})")
+            raise ValueError(
+                f"flight_computer.sample_time_s: must be <= scenario.duration_s = {self.duration_s:g} s "
+                f"(got {fc.sample_time_s:g})"
+            )
         for name, delay in (("delay_s", fc.delay_s), ("command_delay_s", max(fc.command_delay_s))):
             if delay >= self.duration_s:
-                raise ValueError(f"flight_computer.{name}: must be < scenario.duration_s = {self.duration_s:g} s "
-                                 f"(got {delay:g})")
+                raise ValueError(
+                    f"flight_computer.{name}: must be < scenario.duration_s = {self.duration_s:g} s "
+                    f"(got {delay:g})"
+                )
         self._check_effectiveness()
         try:
             self.flight_computer.sample_steps(self.dt_s)
         except ConfigError as exc:
-            raise ValueError(f"flight_computer: sample_time_s {exc.message} (got {exc.value!r})") from None
+            raise ValueError(
+                f"flight_computer: sample_time_s {exc.message} (got {exc.value!r})"
+            ) from None
         try:
-            _ = self.plant   # building the plant validates the mismatch
+            _ = self.plant  # building the plant validates the mismatch
         except ConfigError as exc:
-            raise ValueError(f"mismatch: gives an invalid plant (the vehicle with this mismatch): {exc}") from None
+            raise ValueError(
+                f"mismatch: gives an invalid plant (the vehicle with this mismatch): {exc}"
+            ) from None
         return self
 
     def _check_effectiveness(self) -> None:
         """The nominal surface effectiveness ``1 + effectiveness_slope s`` must stay at least
         :data:`MIN_EFFECTIVENESS_FACTOR` at every commanded sweep: the allocation divides by it."""
         v, ref = self.vehicle, self.reference
-        for sweep in (ref.sweep_start_deg, ref.sweep_end_deg):   # linear in the sweep: its ends
+        for sweep in (ref.sweep_start_deg, ref.sweep_end_deg):  # linear in the sweep: its ends
             factor = 1.0 + v.effectiveness_slope * (sweep - v.sweep0_deg) / v.sweep_unit_deg
             if factor < MIN_EFFECTIVENESS_FACTOR:
-                raise ValueError(f"vehicle.effectiveness_slope: the effectiveness factor 1 + slope s must be >= "
-                                 f"{MIN_EFFECTIVENESS_FACTOR:g} at every commanded sweep (reference.sweep_start_deg "
-                                 f"to sweep_end_deg; {factor:.4g} at {sweep:g} deg; got {v.effectiveness_slope:g})")
+                raise ValueError(
+                    f"vehicle.effectiveness_slope: the effectiveness factor 1 + slope s must be >= "
+                    f"{MIN_EFFECTIVENESS_FACTOR:g} at every commanded sweep (reference.sweep_start_deg "
+                    f"to sweep_end_deg; {factor:.4g} at {sweep:g} deg; got {v.effectiveness_slope:g})"
+                )
 
     @property
     def plant(self) -> VehicleModel:
@@ -259,8 +356,8 @@ class Scenario(Description):
     def initial_state(self) -> np.ndarray:
         """Plant state x(0): attitude, rates, sweep at rest, surfaces at rest."""
         x = np.zeros(L.NX)
-        x[L.OM:L.OM + 3] = np.asarray(self.initial_attitude_deg) * DEG
-        x[L.W:L.W + 3] = np.asarray(self.initial_rates_deg_s) * DEG
+        x[L.OM : L.OM + 3] = np.asarray(self.initial_attitude_deg) * DEG
+        x[L.W : L.W + 3] = np.asarray(self.initial_rates_deg_s) * DEG
         x[L.D1] = self.initial_sweep_deg * DEG
         return x
 
@@ -303,10 +400,21 @@ def realistic_flight_computer() -> FlightComputer:
     FlightComputer
         The flight computer, validated.
     """
-    return FlightComputer(sample_time_s=2e-3, update="discrete", delay_s=4e-3, noise=SensorNoise(
-        seed=0, attitude_std_deg=0.01, rate_std_deg_s=0.05, bandwidth_hz=100.0,
-        attitude_bias_deg=(0.02, -0.02, 0.03), rate_bias_deg_s=(0.003, -0.002, 0.002),
-        attitude_quantum_deg=0.001, rate_quantum_deg_s=0.005))
+    return FlightComputer(
+        sample_time_s=2e-3,
+        update="discrete",
+        delay_s=4e-3,
+        noise=SensorNoise(
+            seed=0,
+            attitude_std_deg=0.01,
+            rate_std_deg_s=0.05,
+            bandwidth_hz=100.0,
+            attitude_bias_deg=(0.02, -0.02, 0.03),
+            rate_bias_deg_s=(0.003, -0.002, 0.002),
+            attitude_quantum_deg=0.001,
+            rate_quantum_deg_s=0.005,
+        ),
+    )
 
 
 def with_realistic_flight_computer(scenario: Scenario) -> Scenario:
@@ -323,8 +431,11 @@ def with_realistic_flight_computer(scenario: Scenario) -> Scenario:
     Scenario
         A copy named ``<name>_realistic``.
     """
-    return scenario.replace(name=f"{scenario.name}_realistic", flight_computer=realistic_flight_computer(),
-                            vehicle={"surface_rate_limit_deg_s": REALISTIC_SURFACE_RATE_LIMIT_DEG_S})
+    return scenario.replace(
+        name=f"{scenario.name}_realistic",
+        flight_computer=realistic_flight_computer(),
+        vehicle={"surface_rate_limit_deg_s": REALISTIC_SURFACE_RATE_LIMIT_DEG_S},
+    )
 
 
 def paper() -> Scenario:
@@ -359,9 +470,14 @@ def sinusoid() -> Scenario:
     Scenario
         The scenario, validated.
     """
-    return Scenario(name="sinusoid", reference=Reference(
-        attitude_deg=(0.0, 10.15, 0.0), amplitude_deg=(3.0, 1.5, 3.0),
-        frequency_rad_s=(0.8, 1.0, 0.6)))
+    return Scenario(
+        name="sinusoid",
+        reference=Reference(
+            attitude_deg=(0.0, 10.15, 0.0),
+            amplitude_deg=(3.0, 1.5, 3.0),
+            frequency_rad_s=(0.8, 1.0, 0.6),
+        ),
+    )
 
 
 def reverse_sweep() -> Scenario:
@@ -372,8 +488,11 @@ def reverse_sweep() -> Scenario:
     Scenario
         The scenario, validated.
     """
-    return Scenario(name="reverse_sweep", initial_sweep_deg=20.0,
-                    reference=Reference(sweep_start_deg=20.0, sweep_end_deg=10.0))
+    return Scenario(
+        name="reverse_sweep",
+        initial_sweep_deg=20.0,
+        reference=Reference(sweep_start_deg=20.0, sweep_end_deg=10.0),
+    )
 
 
 def paper_realistic() -> Scenario:
@@ -388,8 +507,13 @@ def paper_realistic() -> Scenario:
     return with_realistic_flight_computer(paper())
 
 
-SCENARIOS = {"paper": paper, "large_error": large_error, "sinusoid": sinusoid,
-             "reverse_sweep": reverse_sweep, "paper_realistic": paper_realistic}
+SCENARIOS = {
+    "paper": paper,
+    "large_error": large_error,
+    "sinusoid": sinusoid,
+    "reverse_sweep": reverse_sweep,
+    "paper_realistic": paper_realistic,
+}
 
 
 def build_scenario(base: str | Scenario = "paper", **fields) -> Scenario:
@@ -412,5 +536,7 @@ def build_scenario(base: str | Scenario = "paper", **fields) -> Scenario:
             raise unknown_name("scenario", base, SCENARIOS)
         base = SCENARIOS[base]()
     elif not isinstance(base, Scenario):
-        raise ConfigError("scenario", f"must be a scenario name ({', '.join(SCENARIOS)}) or a Scenario", base)
+        raise ConfigError(
+            "scenario", f"must be a scenario name ({', '.join(SCENARIOS)}) or a Scenario", base
+        )
     return base.replace(**fields)

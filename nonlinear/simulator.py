@@ -147,25 +147,55 @@ def perturbed_command(k, u, history, fc, out):
         delay = fc[FC_CMD_DELAY_STEPS + i]
         whole = int(delay)
         reference = fc[FC_CMD_REFERENCE + i]
-        out[i] = reference + fc[FC_GAIN + i] * (_delayed(history, k, whole, delay - whole, i) - reference)
+        out[i] = reference + fc[FC_GAIN + i] * (
+            _delayed(history, k, whole, delay - whole, i) - reference
+        )
 
 
-def _loop(x0, xc0, p, pn, pc, r, g, fc, noise, dt, n_steps, log_every, hold, n_sig,
-          log_x, log_xc, log_u, log_sig, log_aux, log_y, guard_log,
-          thresholds, acc, total, ring, sig_peak, norm_group, norm_max, norm_final):
+def _loop(
+    x0,
+    xc0,
+    p,
+    pn,
+    pc,
+    r,
+    g,
+    fc,
+    noise,
+    dt,
+    n_steps,
+    log_every,
+    hold,
+    n_sig,
+    log_x,
+    log_xc,
+    log_u,
+    log_sig,
+    log_aux,
+    log_y,
+    guard_log,
+    thresholds,
+    acc,
+    total,
+    ring,
+    sig_peak,
+    norm_group,
+    norm_max,
+    norm_final,
+):
     x = x0.copy()
     xc = xc0.copy()
     nx, nxc = x.size, xc.size
     y = np.empty(L.NY)
     ys = np.empty(L.NY)
-    y_read = np.empty(L.NY)     # the sample's measurement, as the flight computer read it
-    y_stage = np.empty(L.NY)    # a stage's measurement plus the held sensor error
-    error = np.zeros(L.Y_OMC)   # the sample's sensor error, held over the sample
+    y_read = np.empty(L.NY)  # the sample's measurement, as the flight computer read it
+    y_stage = np.empty(L.NY)  # a stage's measurement plus the held sensor error
+    error = np.zeros(L.Y_OMC)  # the sample's sensor error, held over the sample
     sig = np.zeros(n_sig)
     scratch = np.zeros(n_sig)
     xs, x_new = np.empty(nx), np.empty(nx)
     xcs, xc_new = np.empty(nxc), np.empty(nxc)
-    acc_x, acc_c, kx = np.empty(nx), np.empty(nxc), np.empty(nx)   # kx: a stage's plant derivative
+    acc_x, acc_c, kx = np.empty(nx), np.empty(nxc), np.empty(nx)  # kx: a stage's plant derivative
     h2 = 0.5 * dt
     n_log = 0
     guarded = g[G_ALPHA] != 0.0 or g[G_RATES] != 0.0 or g[G_ATTITUDE] != 0.0
@@ -174,28 +204,28 @@ def _loop(x0, xc0, p, pn, pc, r, g, fc, noise, dt, n_steps, log_every, hold, n_s
     sensed = fc[FC_SENSED] != 0.0
     perturbed = fc[FC_PERTURBED] != 0.0
     state_history = np.empty((int(fc[FC_DELAY_STEPS]) + 2, L.Y_OMC))
-    command_history = np.empty((int(fc[FC_CMD_DELAY_STEPS:FC_CMD_DELAY_STEPS + 3].max()) + 2, 3))
+    command_history = np.empty((int(fc[FC_CMD_DELAY_STEPS : FC_CMD_DELAY_STEPS + 3].max()) + 2, 3))
     u_applied = np.empty(3)
-    outputs = np.empty(6)       # the step's produced moments and saturation flags, for the stream
+    outputs = np.empty(6)  # the step's produced moments and saturation flags, for the stream
     for k in range(n_steps + 1):
         t = k * dt
         measure(t, x, r, y)
         sample = k % per_sample == 0
         if sensed:
-            state_history[k % state_history.shape[0]] = y[:L.Y_OMC]
-        if sample:   # the flight computer reads its sensors and computes the command (held to the next sample)
+            state_history[k % state_history.shape[0]] = y[: L.Y_OMC]
+        if sample:  # the flight computer reads its sensors and computes the command (held to the next sample)
             if sensed:
                 read_sensors(k, y, state_history, fc, noise[k // per_sample], y_read, error)
             else:
                 y_read[:] = y
-            if discrete or not sensed:   # the derivative at this measurement is needed too
+            if discrete or not sensed:  # the derivative at this measurement is needed too
                 u, kc_sample = ctrl_output_and_derivative(t, y_read, xc, pc, pn, sig)
             else:
                 u = ctrl_output(t, y_read, xc, pc, pn, sig)
             for i in range(3):
                 if not math.isfinite(u[i]):
                     return NONFINITE_COMMAND, k, i, n_log, x, xc
-            for i in range(sig.shape[0]):   # a logged signal is never silently inf or NaN
+            for i in range(sig.shape[0]):  # a logged signal is never silently inf or NaN
                 if not math.isfinite(sig[i]):
                     return NONFINITE_SIGNAL, k, i, n_log, x, xc
             if not perturbed:
@@ -212,12 +242,30 @@ def _loop(x0, xc0, p, pn, pc, r, g, fc, noise, dt, n_steps, log_every, hold, n_s
             plant_aux(t, x, d2c, p, log_aux[n_log])
             log_y[n_log] = y
             n_log += 1
-            outputs[:3] = log_aux[n_log - 1, L.A_MG:L.A_MG + 3]
-            outputs[3:] = log_aux[n_log - 1, L.A_SAT:L.A_SAT + 3]
+            outputs[:3] = log_aux[n_log - 1, L.A_MG : L.A_MG + 3]
+            outputs[3:] = log_aux[n_log - 1, L.A_SAT : L.A_SAT + 3]
         else:
-            outputs[0], outputs[1], outputs[2], outputs[3], outputs[4], outputs[5] = metric_output_terms(x, d2c, p)
-        stream_sample(k, t, x, y, u, outputs, sig, xc, thresholds, acc, total, ring, sig_peak, norm_group,
-                      norm_max, norm_final)
+            outputs[0], outputs[1], outputs[2], outputs[3], outputs[4], outputs[5] = (
+                metric_output_terms(x, d2c, p)
+            )
+        stream_sample(
+            k,
+            t,
+            x,
+            y,
+            u,
+            outputs,
+            sig,
+            xc,
+            thresholds,
+            acc,
+            total,
+            ring,
+            sig_peak,
+            norm_group,
+            norm_max,
+            norm_final,
+        )
         if guarded:
             if logged:
                 alpha = log_aux[n_log - 1, L.A_ALPHA]
@@ -239,7 +287,7 @@ def _loop(x0, xc0, p, pn, pc, r, g, fc, noise, dt, n_steps, log_every, hold, n_s
             if sensed:
                 _with_error(y, error, y_stage)
                 kc = ctrl_derivative(t, y_stage, xc, u, pc, pn)
-            elif sample:   # y_read is y: the sample's derivative
+            elif sample:  # y_read is y: the sample's derivative
                 kc = kc_sample
             else:
                 kc = ctrl_derivative(t, y, xc, u, pc, pn)
@@ -266,7 +314,7 @@ def _loop(x0, xc0, p, pn, pc, r, g, fc, noise, dt, n_steps, log_every, hold, n_s
                 _accumulate(acc_c, weight, kc)
         _axpy(x, dt / 6.0, acc_x, x_new)
         if discrete:
-            if (k + 1) % per_sample == 0:   # the sample ends: xc_(j+1) = xc_j + T_s f_j
+            if (k + 1) % per_sample == 0:  # the sample ends: xc_(j+1) = xc_j + T_s f_j
                 _axpy(xc, per_sample * dt, kc_sample, xc_new)
             else:
                 xc_new[:] = xc
@@ -305,7 +353,9 @@ def compiled_loop(controller_class):
     if loop is None:
         # the cache entry is stamped with this file only: name it after the controller's source
         # too, so that an edited controller outside nonlinear/ and lpv/ is never served stale
-        digest = hashlib.sha256(inspect.getsource(inspect.getmodule(controller_class)).encode()).hexdigest()[:12]
+        digest = hashlib.sha256(
+            inspect.getsource(inspect.getmodule(controller_class)).encode()
+        ).hexdigest()[:12]
         name = f"_loop_{controller_class.__module__.replace('.', '_')}_{controller_class.__name__}_{digest}"
         env = dict(_loop.__globals__)
         env["ctrl_output"] = controller_class.output
@@ -323,8 +373,14 @@ def compiled_loop(controller_class):
     return loop
 
 
-def simulate(scenario, controller, *, log_every: int | None = 1, hold: bool = True,
-             stream: StreamSpec | None = None) -> SimResult:
+def simulate(
+    scenario,
+    controller,
+    *,
+    log_every: int | None = 1,
+    hold: bool = True,
+    stream: StreamSpec | None = None,
+) -> SimResult:
     """Simulate one scenario with one controller.
 
     Parameters
@@ -381,7 +437,9 @@ def simulate(scenario, controller, *, log_every: int | None = 1, hold: bool = Tr
     computer = scenario.flight_computer
     fc = computer.pack(scenario.dt_s)
     if fc[FC_SENSED] != 0.0:
-        noise = computer.noise.samples(n_steps // int(fc[FC_SAMPLE_STEPS]) + 1, scenario.dt_s * fc[FC_SAMPLE_STEPS])
+        noise = computer.noise.samples(
+            n_steps // int(fc[FC_SAMPLE_STEPS]) + 1, scenario.dt_s * fc[FC_SAMPLE_STEPS]
+        )
     else:
         noise = np.zeros((1, 6))
     y0 = np.empty(L.NY)
@@ -389,29 +447,65 @@ def simulate(scenario, controller, *, log_every: int | None = 1, hold: bool = Tr
     xc0 = np.asarray(controller.initial_state_at(y0), dtype=float)
     nxc, nsig = xc0.size, controller.n_signals
     _check_log_size(n_log, L.NX + nxc + 3 + nsig + L.NAUX + L.NY, log_every)
-    logs = (np.empty((n_log, L.NX)), np.empty((n_log, nxc)), np.empty((n_log, 3)),
-            np.empty((n_log, nsig)), np.empty((n_log, L.NAUX)), np.empty((n_log, L.NY)))
+    logs = (
+        np.empty((n_log, L.NX)),
+        np.empty((n_log, nxc)),
+        np.empty((n_log, 3)),
+        np.empty((n_log, nsig)),
+        np.empty((n_log, L.NAUX)),
+        np.empty((n_log, L.NY)),
+    )
     guard_log = np.zeros((len(GUARD_NAMES), NGL))
     streamed = Stream(stream or StreamSpec(), scenario.dt_s, n_steps, controller.state_names, nsig)
     loop = compiled_loop(type(controller))
-    args = (x0, xc0, p, pn, pc, r, g, fc, noise, float(scenario.dt_s), n_steps, int(log_every or 0), bool(hold),
-            nsig, *logs, guard_log, streamed.thresholds, *streamed.arrays)
+    args = (
+        x0,
+        xc0,
+        p,
+        pn,
+        pc,
+        r,
+        g,
+        fc,
+        noise,
+        float(scenario.dt_s),
+        n_steps,
+        int(log_every or 0),
+        bool(hold),
+        nsig,
+        *logs,
+        guard_log,
+        streamed.thresholds,
+        *streamed.arrays,
+    )
     if not loop.signatures:  # compile (or load from the cache) outside the timed run
         loop.compile(tuple(numba.typeof(a) for a in args))
     start = time.perf_counter()
     status, k, index, count, x_last, xc_last = loop(*args)
     wall = time.perf_counter() - start
     crossed = guard_report(scenario, guard_log)
-    meta = {"scenario": scenario.model_dump(mode="json"), "controller": controller.name,
-            "controller_options": controller.options(), "dt_s": scenario.dt_s,
-            "hold": bool(hold), "log_every": log_every and int(log_every), "wall_time_s": wall, "guards": crossed,
-            "steps_per_sample": int(fc[FC_SAMPLE_STEPS])}
+    meta = {
+        "scenario": scenario.model_dump(mode="json"),
+        "controller": controller.name,
+        "controller_options": controller.options(),
+        "dt_s": scenario.dt_s,
+        "hold": bool(hold),
+        "log_every": log_every and int(log_every),
+        "wall_time_s": wall,
+        "guards": crossed,
+        "steps_per_sample": int(fc[FC_SAMPLE_STEPS]),
+    }
     summary = streamed.summary(controller.signal_names)
-    result = (SimResult(np.empty(0), {}, {}, meta, stream=summary) if log_every is None
-              else _build_result(scenario, controller, logs, count, log_every, meta, summary))
+    result = (
+        SimResult(np.empty(0), {}, {}, meta, stream=summary)
+        if log_every is None
+        else _build_result(scenario, controller, logs, count, log_every, meta, summary)
+    )
     try:
         if status == GUARD_STOP:
-            _raise_guard_stop(scenario, GUARD_NAMES[index], guard_log[index], k * scenario.dt_s, x_last)
+            _raise_guard_stop(
+                scenario, GUARD_NAMES[index], guard_log[index], k * scenario.dt_s, x_last
+            )
         if status != OK:
             _raise_divergence(status, k * scenario.dt_s, index, x_last, xc_last, controller)
     except DivergenceError as exc:
@@ -425,26 +519,42 @@ def simulate(scenario, controller, *, log_every: int | None = 1, hold: bool = Tr
 def _check_arguments(scenario, controller, log_every, hold, stream) -> None:
     """ConfigErrors for arguments of the wrong kind (before anything is compiled or run)."""
     if not isinstance(scenario, Scenario):
-        raise ConfigError("scenario", "must be a nonlinear.scenario.Scenario (see workbench.config.build_scenario)",
-                          type(scenario).__name__)
+        raise ConfigError(
+            "scenario",
+            "must be a nonlinear.scenario.Scenario (see workbench.config.build_scenario)",
+            type(scenario).__name__,
+        )
     if not isinstance(controller, Controller):
-        raise ConfigError("controller", "must be a Controller (see hmv.make_controller)",
-                          type(controller).__name__)
+        raise ConfigError(
+            "controller",
+            "must be a Controller (see hmv.make_controller)",
+            type(controller).__name__,
+        )
     if not isinstance(controller.nominal, VehicleModel):
-        raise ConfigError(f"{controller.name}.nominal", "must be a nonlinear.vehicle.VehicleModel",
-                          type(controller.nominal).__name__)
-    if log_every is not None and (isinstance(log_every, bool) or not isinstance(log_every, (int, np.integer))
-                                  or log_every < 1):
+        raise ConfigError(
+            f"{controller.name}.nominal",
+            "must be a nonlinear.vehicle.VehicleModel",
+            type(controller.nominal).__name__,
+        )
+    if log_every is not None and (
+        isinstance(log_every, bool) or not isinstance(log_every, (int, np.integer)) or log_every < 1
+    ):
         raise ConfigError("log_every", "must be an integer >= 1, or None (no log)", log_every)
     if stream is not None and not isinstance(stream, StreamSpec):
         raise ConfigError("stream", "must be a nonlinear.stream.StreamSpec", type(stream).__name__)
     if not isinstance(hold, (bool, np.bool_)):
         raise ConfigError("hold", "must be True (zero-order hold) or False", hold)
     if not hold and scenario.flight_computer != FlightComputer():
-        raise ConfigError("hold", "False (the controller at every RK stage) needs the default, idealised "
-                          "scenario.flight_computer", hold)
+        raise ConfigError(
+            "hold",
+            "False (the controller at every RK stage) needs the default, idealised "
+            "scenario.flight_computer",
+            hold,
+        )
     check = getattr(controller, "check_scenario", None)
-    if check is not None:  # a controller designed for a range (sweep, attitude) rejects what lies outside
+    if (
+        check is not None
+    ):  # a controller designed for a range (sweep, attitude) rejects what lies outside
         check(scenario)
 
 
@@ -456,9 +566,13 @@ def _check_log_size(n_log: int, row: int, log_every: int) -> None:
     """A ConfigError, before allocating, for a log that would not fit (a tiny dt_s, a long run)."""
     size = 8.0 * n_log * row
     if size > MAX_LOG_BYTES:
-        raise ConfigError("log_every", f"the log of {n_log:.4g} samples would take {size / 2**30:.4g} GiB "
-                          f"(limit {MAX_LOG_BYTES / 2**30:g} GiB): log every n-th step, a larger dt_s or a "
-                          "shorter duration_s", log_every)
+        raise ConfigError(
+            "log_every",
+            f"the log of {n_log:.4g} samples would take {size / 2**30:.4g} GiB "
+            f"(limit {MAX_LOG_BYTES / 2**30:g} GiB): log every n-th step, a larger dt_s or a "
+            "shorter duration_s",
+            log_every,
+        )
 
 
 def _raise_guard_stop(scenario, name, row, t, x):
@@ -466,9 +580,11 @@ def _raise_guard_stop(scenario, name, row, t, x):
     signal = name
     if name != "alpha":  # name the state component that crossed the limit
         first = L.W if name == "rates" else L.OM
-        signal = L.STATE_NAMES[first + int(np.argmax(np.abs(x[first:first + 3])))]
-    reason = (f"= {row[GL_FIRST_VALUE] * scale:.6g} {unit} {guard_limit(scenario, name)} "
-              f"(scenario.guards.{name} = 'stop')")
+        signal = L.STATE_NAMES[first + int(np.argmax(np.abs(x[first : first + 3])))]
+    reason = (
+        f"= {row[GL_FIRST_VALUE] * scale:.6g} {unit} {guard_limit(scenario, name)} "
+        f"(scenario.guards.{name} = 'stop')"
+    )
     raise DivergenceError(t, signal, reason, {n: float(v) for n, v in zip(L.STATE_NAMES, x)})
 
 
@@ -477,7 +593,10 @@ def _raise_divergence(status, t, index, x, xc, controller):
     if status == NONFINITE_COMMAND:
         signal, reason = ("u_x", "u_y", "u_z")[index], "is not finite (controller output)"
     elif status == NONFINITE_SIGNAL:
-        signal, reason = f"sig.{controller.signal_names[index]}", "is not finite (a logged signal of the controller)"
+        signal, reason = (
+            f"sig.{controller.signal_names[index]}",
+            "is not finite (a logged signal of the controller)",
+        )
     elif status == GIMBAL_LOCK:
         signal, reason = "phi", "exceeds the gimbal-lock guard (vehicle.pitch_limit_deg)"
     else:

@@ -91,6 +91,7 @@ def reaching_time(V0, k: float, T_c: float):
 
 # --- scalar helpers ------------------------------------------------------------------------
 
+
 @jit
 def _arctan_ratio(z):
     """g(z) = arctan(z) / z for z >= 0, with g(0) = 1."""
@@ -126,6 +127,7 @@ def _alpha_parts(e, k, q):
 
 # --- the surface -----------------------------------------------------------------------------
 
+
 @jit
 def alpha(e, k, q):
     """alpha(e) = [(2/pi) arctan(k e^2 / 2)]^q [1]."""
@@ -157,11 +159,11 @@ def h_and_prime(e, k, q, eps):
     z = 0.5 * k * e * e
     g = _arctan_ratio(z)
     r = abs(e)
-    if r > 1e-100:     # e^2 and every power below are normal numbers
-        a = (k / math.pi * g * r * r) ** q                  # alpha
-        a2 = (a / r) ** 2                                   # (alpha / e)^2
-        a2e = a2 * r                                        # (alpha / e)^2 |e|
-    else:              # the same through logarithms (no underflow of e^2)
+    if r > 1e-100:  # e^2 and every power below are normal numbers
+        a = (k / math.pi * g * r * r) ** q  # alpha
+        a2 = (a / r) ** 2  # (alpha / e)^2
+        a2e = a2 * r  # (alpha / e)^2 |e|
+    else:  # the same through logarithms (no underflow of e^2)
         lcg = math.log(k / math.pi * g)
         lr = math.log(r)
         a = math.exp(q * (lcg + 2.0 * lr))
@@ -172,8 +174,9 @@ def h_and_prime(e, k, q, eps):
     den = g * (1.0 + z * z)
     k2e2 = k * k * e * e
     hv = T * math.copysign(a2e, e) / eps + a * e * (0.5 + 0.25 * k2e2)
-    hp = (a2 / eps * (2.0 * q * (T + sech2) / den - T)
-          + a * (2.0 * q * (0.5 + 0.25 * k2e2) / den + 0.5 + 0.75 * k2e2))
+    hp = a2 / eps * (2.0 * q * (T + sech2) / den - T) + a * (
+        2.0 * q * (0.5 + 0.25 * k2e2) / den + 0.5 + 0.75 * k2e2
+    )
     return hv, hp
 
 
@@ -220,6 +223,7 @@ def surface(e1, e2, k, q, eps):
 
 
 # --- the reaching law --------------------------------------------------------------------------
+
 
 @jit
 def norm(S):

@@ -149,7 +149,7 @@ def metric_output_terms(x, delta2c, p):
     lim, on_act, slope = p[L.P_D2MAX], p[L.P_ON_ACT], p[L.P_GEFF_SLOPE]
     sweep_ref, sweep_unit = p[L.P_SWEEP_REF], p[L.P_SWEEP_UNIT]
     w2, z2, rate_limit = p[L.P_W2], p[L.P_Z2], p[L.P_D2RATE]
-    k = 1.0 + slope * ((delta1 - sweep_ref) / sweep_unit)      # _gain_factor, on the scalars read
+    k = 1.0 + slope * ((delta1 - sweep_ref) / sweep_unit)  # _gain_factor, on the scalars read
     m0, _r0, s0 = surface_outputs(d2[0], c[0], g0[0], k, lim, on_act, w2, z2, rate_limit)
     m1, _r1, s1 = surface_outputs(d2[1], c[1], g0[1], k, lim, on_act, w2, z2, rate_limit)
     m2, _r2, s2 = surface_outputs(d2[2], c[2], g0[2], k, lim, on_act, w2, z2, rate_limit)
@@ -163,9 +163,27 @@ def metric_outputs(x, delta2c, p, out):
     out[0], out[1], out[2], out[3], out[4], out[5] = metric_output_terms(x, delta2c, p)
 
 
-@jit(inline="always")   # inlined into the simulator's loop: its 14 arrays are the loop's, held anyway
-def stream_sample(k, t, x, y, u, outputs, sig, xc, thresholds, acc, total, ring, sig_peak, norm_group,
-                  norm_max, norm_final):
+@jit(
+    inline="always"
+)  # inlined into the simulator's loop: its 14 arrays are the loop's, held anyway
+def stream_sample(
+    k,
+    t,
+    x,
+    y,
+    u,
+    outputs,
+    sig,
+    xc,
+    thresholds,
+    acc,
+    total,
+    ring,
+    sig_peak,
+    norm_group,
+    norm_max,
+    norm_final,
+):
     """Fold step k (time t [s]) into the accumulators.
 
     ``outputs`` holds the produced moments and saturation flags (:func:`metric_outputs`);
@@ -196,16 +214,22 @@ def stream_sample(k, t, x, y, u, outputs, sig, xc, thresholds, acc, total, ring,
             _compensated_add(acc, i, C_ENERGY, d * (m_sq + acc[i, C_PREV_SQ]) / 2.0)
             _compensated_add(acc, i, C_CHATTER, abs(u[i] - acc[i, C_PREV_U]))
             _compensated_add(acc, i, C_SAT, d * (on + acc[i, C_PREV_ON]) / 2.0)
-        acc[i, C_PREV_ABS], acc[i, C_PREV_SQ], acc[i, C_PREV_U], acc[i, C_PREV_ON] = m_abs, m_sq, u[i], on
+        acc[i, C_PREV_ABS], acc[i, C_PREV_SQ], acc[i, C_PREV_U], acc[i, C_PREV_ON] = (
+            m_abs,
+            m_sq,
+            u[i],
+            on,
+        )
     if not first:
-        total[T_SAT], total[T_SAT + 1] = _neumaier(total[T_SAT], total[T_SAT + 1],
-                                                   d * (any_on + total[T_PREV_ON]) / 2.0)
+        total[T_SAT], total[T_SAT + 1] = _neumaier(
+            total[T_SAT], total[T_SAT + 1], d * (any_on + total[T_PREV_ON]) / 2.0
+        )
     total[T_PREV_ON], total[T_PREV_T] = any_on, t
     total[T_COUNT] += 1.0
     for j in range(sig.size):
         sig_peak[j] = max(sig_peak[j], abs(sig[j]))
     if norm_max.size:
-        norm_final[:] = 0.0          # the sums of squares, then the norms
+        norm_final[:] = 0.0  # the sums of squares, then the norms
         for j in range(xc.size):
             if norm_group[j] >= 0:
                 norm_final[norm_group[j]] += xc[j] * xc[j]
@@ -228,13 +252,17 @@ class StreamSpec(Spec):
 
     prefix: ClassVar[str] = "stream"
 
-    thresholds_deg: tuple[_Threshold, ...] = Field(SETTLING_THRESHOLDS_DEG,
-                                                   description="settling thresholds [deg]")
-    window_s: float = Field(STEADY_WINDOW_S, gt=0.0, le=86400.0,
-                            description="final window of the steady accuracy [s]")
+    thresholds_deg: tuple[_Threshold, ...] = Field(
+        SETTLING_THRESHOLDS_DEG, description="settling thresholds [deg]"
+    )
+    window_s: float = Field(
+        STEADY_WINDOW_S, gt=0.0, le=86400.0, description="final window of the steady accuracy [s]"
+    )
     norm_groups: tuple[tuple[str, str], ...] = Field(
-        (), description="(key, prefix): the largest and final Euclidean norm of the controller "
-                        "states whose names start with prefix, reported under key [-]")
+        (),
+        description="(key, prefix): the largest and final Euclidean norm of the controller "
+        "states whose names start with prefix, reported under key [-]",
+    )
 
 
 class Stream:
@@ -260,21 +288,37 @@ class Stream:
         self.thresholds = np.array([float(th) for th in spec.thresholds_deg])
         self.acc = np.zeros((3, C_SETTLE + 3 * self.thresholds.size))
         for j in range(self.thresholds.size):
-            self.acc[:, C_SETTLE + 3 * j] = -1.0          # never above
+            self.acc[:, C_SETTLE + 3 * j] = -1.0  # never above
         self.total = np.zeros(N_TOTAL)
         self.ring = np.zeros((min(int(spec.window_s / self.dt) + 2, n_steps + 1), 3))
         self.sig_peak = np.zeros(n_signals)
-        groups = [(key, prefix) for key, prefix in spec.norm_groups
-                  if any(n.startswith(prefix) for n in state_names)]
+        groups = [
+            (key, prefix)
+            for key, prefix in spec.norm_groups
+            if any(n.startswith(prefix) for n in state_names)
+        ]
         self.norm_keys = tuple(key for key, _ in groups)
-        self.norm_group = np.array([next((g for g, (_, prefix) in enumerate(groups) if n.startswith(prefix)), -1)
-                                    for n in state_names], dtype=np.int64).reshape(len(state_names))
+        self.norm_group = np.array(
+            [
+                next((g for g, (_, prefix) in enumerate(groups) if n.startswith(prefix)), -1)
+                for n in state_names
+            ],
+            dtype=np.int64,
+        ).reshape(len(state_names))
         self.norm_max, self.norm_final = np.zeros(len(groups)), np.zeros(len(groups))
 
     @property
     def arrays(self) -> tuple:
         """The arguments of :func:`stream_sample` after ``thresholds``."""
-        return (self.acc, self.total, self.ring, self.sig_peak, self.norm_group, self.norm_max, self.norm_final)
+        return (
+            self.acc,
+            self.total,
+            self.ring,
+            self.sig_peak,
+            self.norm_group,
+            self.norm_max,
+            self.norm_final,
+        )
 
     def summary(self, signal_names) -> StreamSummary:
         """The run's figures (raw: unit conversions and names are the analysis layer's)."""
@@ -283,7 +327,7 @@ class Stream:
         for i in range(3):
             per = []
             for j, th in enumerate(self.thresholds):
-                k, a_k, a_next = self.acc[i, C_SETTLE + 3 * j:C_SETTLE + 3 * j + 3]
+                k, a_k, a_next = self.acc[i, C_SETTLE + 3 * j : C_SETTLE + 3 * j + 3]
                 if k < 0:
                     per.append(0.0)
                 elif int(k) == count - 1:
@@ -295,13 +339,18 @@ class Stream:
         t_last = (count - 1) * self.dt
         steps = np.arange(max(count - self.ring.shape[0], 0), count)
         window = steps[steps * self.dt >= t_last - self.spec.window_s]
-        steady = tuple(float(self.ring[window % self.ring.shape[0], i].max()) if count else math.nan
-                       for i in range(3))
+        steady = tuple(
+            float(self.ring[window % self.ring.shape[0], i].max()) if count else math.nan
+            for i in range(3)
+        )
         window_fits = count >= 2 and self.spec.window_s <= t_last
         a = self.acc
         return StreamSummary(
-            samples=count, duration_s=t_last, thresholds_deg=tuple(float(th) for th in self.thresholds),
-            window_s=float(self.spec.window_s), settling_time_s=tuple(settling),
+            samples=count,
+            duration_s=t_last,
+            thresholds_deg=tuple(float(th) for th in self.thresholds),
+            window_s=float(self.spec.window_s),
+            settling_time_s=tuple(settling),
             steady_accuracy_deg=steady if window_fits else None,
             peak_moment_Nm=tuple(float(v) for v in a[:, C_PEAK]),
             effort_Nms=tuple(float(v) for v in a[:, C_EFFORT] + a[:, C_EFFORT + 1]),
@@ -311,7 +360,8 @@ class Stream:
             any_saturated_time_s=float(self.total[T_SAT] + self.total[T_SAT + 1]),
             signal_peaks=dict(zip(signal_names, (float(v) for v in self.sig_peak))),
             norm_max=dict(zip(self.norm_keys, (float(v) for v in self.norm_max))),
-            norm_final=dict(zip(self.norm_keys, (float(v) for v in self.norm_final))))
+            norm_final=dict(zip(self.norm_keys, (float(v) for v in self.norm_final))),
+        )
 
 
 @dataclass(frozen=True)

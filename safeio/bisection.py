@@ -60,9 +60,13 @@ def bisection_steps(field: str, lo: float, hi: float, tolerance: float) -> int:
     """
     least = least_tolerance(lo, hi)
     if not (math.isfinite(tolerance) and tolerance >= least):
-        raise ConfigError(field, f"must be >= {least:.3g}, {MIN_SPACINGS} float spacings of the searched "
-                                 f"range [{min(lo, hi):g}, {max(lo, hi):g}] (a bisection cannot narrow "
-                                 "its bracket below them)", tolerance)
+        raise ConfigError(
+            field,
+            f"must be >= {least:.3g}, {MIN_SPACINGS} float spacings of the searched "
+            f"range [{min(lo, hi):g}, {max(lo, hi):g}] (a bisection cannot narrow "
+            "its bracket below them)",
+            tolerance,
+        )
     width = abs(hi - lo)
     return 0 if width <= tolerance else math.ceil(math.log2(width / tolerance)) + 1
 
@@ -90,8 +94,12 @@ def geometric_bisection_steps(field: str, lo: float, hi: float, rtol: float) -> 
         On ``field`` when ``rtol`` is not finite or below :data:`MIN_RELATIVE_TOLERANCE`.
     """
     if not (math.isfinite(rtol) and rtol >= MIN_RELATIVE_TOLERANCE):
-        raise ConfigError(field, f"must be >= {MIN_RELATIVE_TOLERANCE:.3g}, {MIN_SPACINGS} float spacings "
-                                 "of 1 (a bisection cannot narrow its bracket below them)", rtol)
+        raise ConfigError(
+            field,
+            f"must be >= {MIN_RELATIVE_TOLERANCE:.3g}, {MIN_SPACINGS} float spacings "
+            "of 1 (a bisection cannot narrow its bracket below them)",
+            rtol,
+        )
     ratio = math.log(hi / lo)
     step = math.log1p(rtol)
     return 0 if ratio <= step else math.ceil(math.log2(ratio / step)) + 1

@@ -28,8 +28,10 @@ def _numeric_shape(annotation) -> str | None:
     """``"scalar"`` for int/float fields (optionally None), ``"vector"`` for tuples of numbers,
     ``"switch"`` for bool fields."""
     origin, args = typing.get_origin(annotation), typing.get_args(annotation)
-    if origin is tuple:   # entries declared with bounds (entries()) are numbers too
-        args = tuple(typing.get_args(a)[0] if typing.get_origin(a) is Annotated else a for a in args)
+    if origin is tuple:  # entries declared with bounds (entries()) are numbers too
+        args = tuple(
+            typing.get_args(a)[0] if typing.get_origin(a) is Annotated else a for a in args
+        )
     if annotation is bool:
         return "switch"
     if annotation in _NUMBERS:
@@ -63,7 +65,11 @@ class Description(BaseModel):
         shape = _numeric_shape(cls.model_fields[info.field_name].annotation)
         if shape == "scalar" and _not_a_number(value):
             raise ValueError(f"must be a number, not a {type(value).__name__}")
-        if shape == "vector" and isinstance(value, (list, tuple)) and any(map(_not_a_number, value)):
+        if (
+            shape == "vector"
+            and isinstance(value, (list, tuple))
+            and any(map(_not_a_number, value))
+        ):
             raise ValueError("every entry must be a number")
         if shape == "switch" and not isinstance(value, bool):
             raise ValueError("must be a boolean: True or False in Python, true or false in TOML")
@@ -200,31 +206,58 @@ def validation_error(exc: ValidationError, prefix: str, model: type[BaseModel]) 
         holder = _model_at(model, loc)
         known = list(holder.model_fields) if holder is not None else []
         close = difflib.get_close_matches(str(loc[-1]), known, n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else f"; expected one of {sorted(known)}" if known else ""
+        hint = (
+            f"; did you mean {close[0]!r}?"
+            if close
+            else f"; expected one of {sorted(known)}"
+            if known
+            else ""
+        )
         return ConfigError(".".join([prefix, *map(str, loc)]), f"unknown key{hint}")
-    tuple_loc = loc[:-1] if kind == "missing" and loc and isinstance(loc[-1], int) else \
-        loc if kind in ("too_long", "tuple_type") else ()
+    tuple_loc = (
+        loc[:-1]
+        if kind == "missing" and loc and isinstance(loc[-1], int)
+        else loc
+        if kind in ("too_long", "tuple_type")
+        else ()
+    )
     size = _tuple_size(model, tuple_loc) if tuple_loc else None
     if size and kind == "missing":
-        return ConfigError(".".join([prefix, *map(str, loc)]), f"entry required: must be a list of {size} numbers", value)
+        return ConfigError(
+            ".".join([prefix, *map(str, loc)]),
+            f"entry required: must be a list of {size} numbers",
+            value,
+        )
     if size:
-        return ConfigError(".".join([prefix, *map(str, tuple_loc)]), f"must be a list of {size} numbers", value)
+        return ConfigError(
+            ".".join([prefix, *map(str, tuple_loc)]), f"must be a list of {size} numbers", value
+        )
     if message.startswith("Value error, "):
-        message = message[len("Value error, "):]
+        message = message[len("Value error, ") :]
         holder = _model_at(model, (*loc, "")) if loc else model
-        name, sep, rest = message.partition(": ")   # a dotted name: a field of a nested model
+        name, sep, rest = message.partition(": ")  # a dotted name: a field of a nested model
         if sep and holder is not None and name.split(".")[0] in holder.model_fields:
             loc, message, value = (*loc, *name.split(".")), rest, ...
-    if kind in _BOUND_ERRORS and len(loc) >= 2 and isinstance(loc[-1], int):   # an entry of a tuple field
+    if (
+        kind in _BOUND_ERRORS and len(loc) >= 2 and isinstance(loc[-1], int)
+    ):  # an entry of a tuple field
         holder = _model_at(model, loc[:-1])
         row = _entry_row(holder, str(loc[-2])) if holder is not None else None
         if row is not None:
-            return ConfigError(".".join([prefix, *map(str, loc[:-1])]), f"every entry must be {range_text(row)}", value)
+            return ConfigError(
+                ".".join([prefix, *map(str, loc[:-1])]),
+                f"every entry must be {range_text(row)}",
+                value,
+            )
     if kind in _BOUND_ERRORS and loc:
         holder = _model_at(model, loc)
         rows = {r.name: r for r in field_table(holder)} if holder is not None else {}
-        if str(loc[-1]) in rows:   # the declared range, stated as every other message states it
-            return ConfigError(".".join([prefix, *map(str, loc)]), f"must be {range_text(rows[str(loc[-1])])}", value)
+        if str(loc[-1]) in rows:  # the declared range, stated as every other message states it
+            return ConfigError(
+                ".".join([prefix, *map(str, loc)]),
+                f"must be {range_text(rows[str(loc[-1])])}",
+                value,
+            )
     if kind == "missing" or isinstance(value, dict):
         value = ...
     field = ".".join([prefix, *map(str, loc)]) if loc else prefix
@@ -234,8 +267,14 @@ def validation_error(exc: ValidationError, prefix: str, model: type[BaseModel]) 
 _BOUND_ERRORS = ("greater_than", "greater_than_equal", "less_than", "less_than_equal")
 
 
-def entries(size: int, *, ge: float | None = None, le: float | None = None, gt: float | None = None,
-            lt: float | None = None):
+def entries(
+    size: int,
+    *,
+    ge: float | None = None,
+    le: float | None = None,
+    gt: float | None = None,
+    lt: float | None = None,
+):
     """Annotation of a fixed-length tuple of ``size`` numbers, each within the bounds.
 
     Use as ``initial_rates_deg_s: entries(3, ge=-1000.0, le=1000.0) = Field(...)``; a value
@@ -318,8 +357,10 @@ class FieldRow:
             return f"{'>=' if self.lower_inclusive else '>'} {self.lower:g}"
         if self.lower is None:
             return f"{'<=' if self.upper_inclusive else '<'} {self.upper:g}"
-        return (f"{'[' if self.lower_inclusive else '('}{self.lower:g}, {self.upper:g}"
-                f"{']' if self.upper_inclusive else ')'}")
+        return (
+            f"{'[' if self.lower_inclusive else '('}{self.lower:g}, {self.upper:g}"
+            f"{']' if self.upper_inclusive else ')'}"
+        )
 
 
 def field_table(model: type[BaseModel]) -> list[FieldRow]:
@@ -343,8 +384,12 @@ def field_table(model: type[BaseModel]) -> list[FieldRow]:
         lower = upper = None
         lower_inclusive = upper_inclusive = True
         for item in info.metadata:
-            for attr, is_lower, inclusive in (("ge", True, True), ("gt", True, False),
-                                              ("le", False, True), ("lt", False, False)):
+            for attr, is_lower, inclusive in (
+                ("ge", True, True),
+                ("gt", True, False),
+                ("le", False, True),
+                ("lt", False, False),
+            ):
                 value = getattr(item, attr, None)
                 if value is None:
                     continue
@@ -354,7 +399,7 @@ def field_table(model: type[BaseModel]) -> list[FieldRow]:
                     upper, upper_inclusive = float(value), inclusive
         if lower is None and upper is None:
             entry = _entry_row(model, name)
-            if entry is not None:   # the bounds of every entry of a tuple
+            if entry is not None:  # the bounds of every entry of a tuple
                 lower, upper = entry.lower, entry.upper
                 lower_inclusive, upper_inclusive = entry.lower_inclusive, entry.upper_inclusive
         text = info.description or ""
@@ -362,5 +407,7 @@ def field_table(model: type[BaseModel]) -> list[FieldRow]:
         if text.endswith("]") and "[" in text:
             text, _, unit = text[:-1].rpartition("[")
             text = text.rstrip()
-        rows.append(FieldRow(name, info.default, lower, upper, lower_inclusive, upper_inclusive, unit, text))
+        rows.append(
+            FieldRow(name, info.default, lower, upper, lower_inclusive, upper_inclusive, unit, text)
+        )
     return rows

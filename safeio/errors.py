@@ -78,7 +78,9 @@ class DivergenceError(WorkbenchError, RuntimeError):
         self.reason = reason
         self.last_state = last_state
         shown = ", ".join(f"{k}={v:.6g}" for k, v in last_state.items())
-        super().__init__(f"simulation stopped at t = {time_s:.4f} s: {signal} {reason}; last finite state: {shown}")
+        super().__init__(
+            f"simulation stopped at t = {time_s:.4f} s: {signal} {reason}; last finite state: {shown}"
+        )
 
     def __reduce__(self):
         return type(self), (self.time_s, self.signal, self.reason, dict(self.last_state))

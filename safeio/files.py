@@ -49,8 +49,9 @@ def _kind_of(mode: int) -> str:
 
 
 def _not_regular(what: str, mode: int, path) -> ConfigError:
-    return ConfigError(what, f"is {_kind_of(mode)}; the workbench reads only regular files",
-                       str(path))
+    return ConfigError(
+        what, f"is {_kind_of(mode)}; the workbench reads only regular files", str(path)
+    )
 
 
 def _os_error(what: str, error: OSError, path) -> ConfigError:
@@ -93,8 +94,11 @@ def require_regular_file(path, what: str) -> Path:
 
 
 def _too_large(what: str, size: int, max_bytes: int, path) -> ConfigError:
-    return ConfigError(what, f"is {size} bytes, more than the {max_bytes} bytes (at most) this "
-                             "file may hold", str(path))
+    return ConfigError(
+        what,
+        f"is {size} bytes, more than the {max_bytes} bytes (at most) this file may hold",
+        str(path),
+    )
 
 
 def open_regular_file(path, what: str, *, max_bytes: int | None = None):
@@ -204,8 +208,9 @@ def read_regular_text(path, max_bytes: int, what: str, encoding: str = "utf-8") 
     try:
         return data.decode(encoding)
     except UnicodeDecodeError as error:
-        raise ConfigError(what, f"is not {encoding} text (byte {error.start} cannot be decoded)",
-                          str(path)) from None
+        raise ConfigError(
+            what, f"is not {encoding} text (byte {error.start} cannot be decoded)", str(path)
+        ) from None
 
 
 def temporary_name(name: str) -> str:
@@ -229,7 +234,7 @@ def _alive(pid: int) -> bool:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    except PermissionError:   # another user's process
+    except PermissionError:  # another user's process
         return True
     return True
 
@@ -303,7 +308,9 @@ def writable_target(path, field: str = "out") -> Path:
     if path.is_symlink():
         resolved = Path(os.path.realpath(path))
         if not resolved.exists() and not resolved.parent.is_dir():
-            raise ConfigError(field, "is a symbolic link to a folder that does not exist", str(path))
+            raise ConfigError(
+                field, "is a symbolic link to a folder that does not exist", str(path)
+            )
         path = resolved
     if path.exists() and not stat.S_ISREG(path.stat().st_mode):
         kind = "a folder" if path.is_dir() else "not a regular file (a device, a socket or a pipe)"
@@ -312,8 +319,15 @@ def writable_target(path, field: str = "out") -> Path:
 
 
 @contextmanager
-def atomic_open(path, mode: str = "wb", *, encoding: str | None = None, newline: str | None = None,
-                fsync: bool = False, field: str = "out"):
+def atomic_open(
+    path,
+    mode: str = "wb",
+    *,
+    encoding: str | None = None,
+    newline: str | None = None,
+    fsync: bool = False,
+    field: str = "out",
+):
     """Open a temporary file beside ``path``; on a clean exit rename it to ``path``.
 
     Parameters

@@ -105,8 +105,13 @@ def _parse_manifest(text: str) -> tuple[dict[str, list[Entry]], set[str]] | None
         if not isinstance(item, dict):
             return None
         path, size, digest = _relative(item.get("path")), item.get("size"), item.get("sha256")
-        if path is None or type(size) is not int or size < 0 or not isinstance(digest, str) \
-                or not re.fullmatch(r"[0-9a-f]{64}", digest):
+        if (
+            path is None
+            or type(size) is not int
+            or size < 0
+            or not isinstance(digest, str)
+            or not re.fullmatch(r"[0-9a-f]{64}", digest)
+        ):
             return None
         listed.setdefault(path, []).append(Entry(path, size, digest))
     made = {_relative(f) for f in folders}
@@ -244,10 +249,15 @@ def write_manifest(folder: Path, files: list[Entry], folders: set[str]) -> None:
     folders : set of str
         Relative paths of the workbench's folders.
     """
-    data = {"format": _FORMAT, "workbench_version": _version(),
-            "folders": sorted(folders),
-            "files": [{"path": e.path, "size": e.size, "sha256": e.sha256}
-                      for e in sorted(files, key=lambda e: (e.path, e.sha256))]}
+    data = {
+        "format": _FORMAT,
+        "workbench_version": _version(),
+        "folders": sorted(folders),
+        "files": [
+            {"path": e.path, "size": e.size, "sha256": e.sha256}
+            for e in sorted(files, key=lambda e: (e.path, e.sha256))
+        ],
+    }
     with atomic_open(folder / MANIFEST, "w", encoding="utf-8") as handle:
         handle.write(json.dumps(data, indent=1) + "\n")
 

@@ -55,20 +55,36 @@ class ArrayHeader:
 def _header_of(member, name: str, what: str) -> tuple[tuple, np.dtype]:
     try:
         version = npy_format.read_magic(member)
-        readers = {(1, 0): npy_format.read_array_header_1_0,
-                   (2, 0): npy_format.read_array_header_2_0}
+        readers = {
+            (1, 0): npy_format.read_array_header_1_0,
+            (2, 0): npy_format.read_array_header_2_0,
+        }
         if version not in readers:
             raise ValueError(f"format version {version}")
         shape, _, dtype = readers[version](member, max_header_size=MAX_HEADER_BYTES)
-    except (ValueError, EOFError, OSError, SyntaxError, TypeError, zipfile.BadZipFile,
-            zlib.error) as error:
+    except (
+        ValueError,
+        EOFError,
+        OSError,
+        SyntaxError,
+        TypeError,
+        zipfile.BadZipFile,
+        zlib.error,
+    ) as error:
         detail = str(error).splitlines()[0][:80] if str(error) else type(error).__name__
         raise ConfigError(what, f"array {name!r} has a damaged .npy header ({detail})") from None
     return shape, dtype
 
 
-def read_npz_headers(path, what: str, *, max_file_bytes: int, max_array_bytes: int,
-                     kinds: str = NUMBER_KINDS + "U", max_members: int = MAX_MEMBERS) -> dict[str, ArrayHeader]:
+def read_npz_headers(
+    path,
+    what: str,
+    *,
+    max_file_bytes: int,
+    max_array_bytes: int,
+    kinds: str = NUMBER_KINDS + "U",
+    max_members: int = MAX_MEMBERS,
+) -> dict[str, ArrayHeader]:
     """The declared shape and dtype of every array of an ``.npz`` file, without unpacking them.
 
     Parameters
@@ -107,12 +123,14 @@ def _archive(handle, what: str) -> zipfile.ZipFile:
     try:
         return zipfile.ZipFile(handle)
     except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError):
-        raise ConfigError(what, "is not an .npz file (a zip archive of .npy arrays), or it is "
-                                "truncated") from None
+        raise ConfigError(
+            what, "is not an .npz file (a zip archive of .npy arrays), or it is truncated"
+        ) from None
 
 
-def _headers(handle, what: str, max_array_bytes: int, kinds: str,
-             max_members: int = MAX_MEMBERS) -> dict[str, ArrayHeader]:
+def _headers(
+    handle, what: str, max_array_bytes: int, kinds: str, max_members: int = MAX_MEMBERS
+) -> dict[str, ArrayHeader]:
     with _archive(handle, what) as archive:
         infos = archive.infolist()
         if len(infos) > max_members:
@@ -120,8 +138,11 @@ def _headers(handle, what: str, max_array_bytes: int, kinds: str,
         declared = sum(info.file_size for info in infos)
         slack = len(infos) * (MAX_HEADER_BYTES + 16)
         if declared > max_array_bytes + slack:
-            raise ConfigError(what, f"declares {declared} bytes once unpacked, more than the "
-                                    f"{max_array_bytes} bytes (at most) read")
+            raise ConfigError(
+                what,
+                f"declares {declared} bytes once unpacked, more than the "
+                f"{max_array_bytes} bytes (at most) read",
+            )
         headers: dict[str, ArrayHeader] = {}
         for info in infos:
             if not info.filename.endswith(".npy") or info.is_dir():
@@ -130,30 +151,46 @@ def _headers(handle, what: str, max_array_bytes: int, kinds: str,
             try:
                 member = archive.open(info)
             except (zipfile.BadZipFile, NotImplementedError, RuntimeError, OSError) as error:
-                raise ConfigError(what, f"array {name!r} cannot be unpacked "
-                                        f"({type(error).__name__})") from None
+                raise ConfigError(
+                    what, f"array {name!r} cannot be unpacked ({type(error).__name__})"
+                ) from None
             with member:
                 shape, dtype = _header_of(member, name, what)
             if dtype.hasobject or dtype.kind not in kinds or dtype.fields is not None:
-                raise ConfigError(what, f"array {name!r} has dtype {dtype.str}; only numbers "
-                                        "(and text) are read")
+                raise ConfigError(
+                    what, f"array {name!r} has dtype {dtype.str}; only numbers (and text) are read"
+                )
             nbytes = math.prod(shape) * dtype.itemsize
             if nbytes > max_array_bytes or nbytes > info.file_size:
-                rule = (f"more than the {max_array_bytes} bytes (at most) read"
-                        if nbytes > max_array_bytes else
-                        f"more than the {info.file_size} bytes its file holds (a forged header)")
-                raise ConfigError(what, f"array {name!r} declares shape {tuple(shape)} "
-                                        f"({nbytes} bytes), {rule}")
+                rule = (
+                    f"more than the {max_array_bytes} bytes (at most) read"
+                    if nbytes > max_array_bytes
+                    else f"more than the {info.file_size} bytes its file holds (a forged header)"
+                )
+                raise ConfigError(
+                    what, f"array {name!r} declares shape {tuple(shape)} ({nbytes} bytes), {rule}"
+                )
             headers[name] = ArrayHeader(name, tuple(shape), dtype, nbytes)
         total = sum(h.nbytes for h in headers.values())
         if total > max_array_bytes:
-            raise ConfigError(what, f"declares {total} bytes of arrays, more than the "
-                                    f"{max_array_bytes} bytes (at most) read")
+            raise ConfigError(
+                what,
+                f"declares {total} bytes of arrays, more than the "
+                f"{max_array_bytes} bytes (at most) read",
+            )
         return headers
 
 
-def read_npz(path, what: str, *, max_file_bytes: int, max_array_bytes: int, check=None,
-             kinds: str = NUMBER_KINDS + "U", max_members: int = MAX_MEMBERS) -> dict[str, np.ndarray]:
+def read_npz(
+    path,
+    what: str,
+    *,
+    max_file_bytes: int,
+    max_array_bytes: int,
+    check=None,
+    kinds: str = NUMBER_KINDS + "U",
+    max_members: int = MAX_MEMBERS,
+) -> dict[str, np.ndarray]:
     """Every array of an ``.npz`` file, after its declared shapes passed the checks.
 
     Parameters
@@ -194,8 +231,10 @@ def read_npz(path, what: str, *, max_file_bytes: int, max_array_bytes: int, chec
                 try:
                     with archive.open(name + ".npy") as member:
                         arrays[name] = npy_format.read_array(
-                            member, allow_pickle=False, max_header_size=MAX_HEADER_BYTES)
+                            member, allow_pickle=False, max_header_size=MAX_HEADER_BYTES
+                        )
                 except (ValueError, EOFError, OSError, zipfile.BadZipFile, zlib.error) as error:
-                    raise ConfigError(what, f"array {name!r} is truncated or damaged "
-                                            f"({type(error).__name__})") from None
+                    raise ConfigError(
+                        what, f"array {name!r} is truncated or damaged ({type(error).__name__})"
+                    ) from None
         return arrays

@@ -66,21 +66,27 @@ class OutputFolder:
         found = survey(self.root, self.field)
         if found.foreign and not self.force:
             count = len(found.foreign)
-            raise ConfigError(self.field, f"{self.root} holds {count} "
-                                          f"{'entry' if count == 1 else 'entries'} the "
-                                          f"workbench did not write ({_shown(found.foreign)}); "
-                                          "use --force to write beside them (they are kept) or "
-                                          "choose another folder")
+            raise ConfigError(
+                self.field,
+                f"{self.root} holds {count} "
+                f"{'entry' if count == 1 else 'entries'} the "
+                f"workbench did not write ({_shown(found.foreign)}); "
+                "use --force to write beside them (they are kept) or "
+                "choose another folder",
+            )
         return found
 
     def _refuse_blocked(self, paths) -> None:
         blocked = sorted(p for p in paths if self.survey.blocks(p))
         if blocked or MANIFEST in self.survey.foreign:
             names = blocked or [MANIFEST]
-            raise ConfigError(self.field, f"{self.root} holds {_shown(names)}, not written by the "
-                                          "workbench, where it would write its own; it is never "
-                                          "replaced, even with --force: move it or choose "
-                                          "another folder")
+            raise ConfigError(
+                self.field,
+                f"{self.root} holds {_shown(names)}, not written by the "
+                "workbench, where it would write its own; it is never "
+                "replaced, even with --force: move it or choose "
+                "another folder",
+            )
 
     def _save(self, extra: list[Entry] = ()) -> None:
         files = list(self.survey.files.values()) + list(extra)
@@ -144,7 +150,7 @@ class OutputFolder:
         for rel in sorted(self.survey.folders - folders, reverse=True):
             try:
                 (self.root / rel).rmdir()
-            except OSError:   # holds entries that are not the workbench's
+            except OSError:  # holds entries that are not the workbench's
                 folders.add(rel)
         self.survey.files = {e.path: e for e in files}
         self.survey.folders = folders
@@ -259,15 +265,18 @@ class OutputFolder:
         if self.owns(target):
             self.remove(target)
         if (self.root / target).exists() or (self.root / target).is_symlink():
-            raise ConfigError(self.field, f"{target} in {self.root} holds entries the workbench "
-                                          "did not write; move them or choose another folder")
-        below = {p: e for p, e in self.survey.files.items()
-                 if p == source or p.startswith(source + "/")}
-        renamed = [Entry(target + p[len(source):], e.size, e.sha256) for p, e in below.items()]
-        moved = {f for f in self.survey.folders
-                 if f == source or f.startswith(source + "/")}
+            raise ConfigError(
+                self.field,
+                f"{target} in {self.root} holds entries the workbench "
+                "did not write; move them or choose another folder",
+            )
+        below = {
+            p: e for p, e in self.survey.files.items() if p == source or p.startswith(source + "/")
+        }
+        renamed = [Entry(target + p[len(source) :], e.size, e.sha256) for p, e in below.items()]
+        moved = {f for f in self.survey.folders if f == source or f.startswith(source + "/")}
         self._make_folders(target.rsplit("/", 1)[0] if "/" in target else "")
-        self.survey.folders |= {target + f[len(source):] for f in moved}
+        self.survey.folders |= {target + f[len(source) :] for f in moved}
         self._save(extra=renamed)
         os.replace(self.root / source, self.root / target)
         for p in below:
@@ -288,14 +297,15 @@ class OutputFolder:
         for p in files:
             (self.root / p).unlink(missing_ok=True)
             del self.survey.files[p]
-        folders = sorted((f for f in self.survey.folders if f == path or f.startswith(path + "/")),
-                         reverse=True)
+        folders = sorted(
+            (f for f in self.survey.folders if f == path or f.startswith(path + "/")), reverse=True
+        )
         for f in folders:
             try:
                 (self.root / f).rmdir()
                 self.survey.folders.discard(f)
             except FileNotFoundError:
                 self.survey.folders.discard(f)
-            except OSError:   # holds entries that are not the workbench's
+            except OSError:  # holds entries that are not the workbench's
                 pass
         self._save()

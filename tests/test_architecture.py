@@ -25,6 +25,15 @@ ROOT = Path(__file__).resolve().parents[1]
 LAYERS = ("safeio", "nonlinear", "lpv", "hmv", "analysis", "workbench")
 #: Modules longer than this are listed for review (the size report).
 REVIEW_LINES = 800
+#: modules a reviewer has read and kept over the review size: the lines they were reviewed at (a
+#: module that grows past them is listed again) and the reason
+KEPT_ON_REVIEW = {
+    "nonlinear.controllers.ptadp": (
+        1120,
+        "one job, the compiled PT-ADP step (the printed law and its variants, on shared scalar "
+        "helpers); ruff's format writes its arithmetic on 3-tuples one term a line",
+    ),
+}
 
 
 def module_name(root: Path, path: Path) -> str:
@@ -81,8 +90,12 @@ def string_imports(path: Path, packages=LAYERS) -> list[str]:
 
 def upward_imports(graph: dict[str, set[str]], layers=LAYERS) -> list[str]:
     rank = {pkg: i for i, pkg in enumerate(layers)}
-    return sorted(f"{m} -> {t}" for m, targets in graph.items() for t in targets
-                  if rank[t.split(".")[0]] > rank[m.split(".")[0]])
+    return sorted(
+        f"{m} -> {t}"
+        for m, targets in graph.items()
+        for t in targets
+        if rank[t.split(".")[0]] > rank[m.split(".")[0]]
+    )
 
 
 def circles(graph: dict[str, set[str]]) -> list[list[str]]:
@@ -123,6 +136,7 @@ def import_graph(root: Path, packages=LAYERS) -> dict[str, set[str]]:
 
 # --- the checks shown to fail on synthetic trees ---------------------------------------------
 
+
 def _tree(tmp_path: Path, files: dict[str, str]) -> Path:
     for rel, text in files.items():
         path = tmp_path / rel
@@ -132,25 +146,46 @@ def _tree(tmp_path: Path, files: dict[str, str]) -> Path:
 
 
 def test_an_upward_import_is_found(tmp_path):
-    root = _tree(tmp_path, {"low/__init__.py": "", "low/a.py": "def f():\n    from high.b import g\n",
-                            "high/__init__.py": "", "high/b.py": "from low.a import f\n"})
+    root = _tree(
+        tmp_path,
+        {
+            "low/__init__.py": "",
+            "low/a.py": "def f():\n    from high.b import g\n",
+            "high/__init__.py": "",
+            "high/b.py": "from low.a import f\n",
+        },
+    )
     graph = import_graph(root, ("low", "high"))
     assert upward_imports(graph, ("low", "high")) == ["low.a -> high.b"]
 
 
 def test_a_circle_is_found(tmp_path):
-    root = _tree(tmp_path, {"p/__init__.py": "", "p/a.py": "from p import b\n", "p/b.py": "from .c import x\n",
-                            "p/c.py": "def x():\n    import p.a\n"})
+    root = _tree(
+        tmp_path,
+        {
+            "p/__init__.py": "",
+            "p/a.py": "from p import b\n",
+            "p/b.py": "from .c import x\n",
+            "p/c.py": "def x():\n    import p.a\n",
+        },
+    )
     assert circles(import_graph(root, ("p",))) == [["p.a", "p.b", "p.c"]]
 
 
 def test_an_import_by_string_is_found(tmp_path):
-    root = _tree(tmp_path, {"p/__init__.py": "", "p/a.py": "from importlib import import_module\n"
-                            "m = import_module('p.b')\nn = import_module('json')\n"})
+    root = _tree(
+        tmp_path,
+        {
+            "p/__init__.py": "",
+            "p/a.py": "from importlib import import_module\n"
+            "m = import_module('p.b')\nn = import_module('json')\n",
+        },
+    )
     assert string_imports(root / "p" / "a.py", ("p",)) == ["a.py:2"]
 
 
 # --- the project --------------------------------------------------------------------------------
+
 
 @pytest.fixture(scope="module")
 def graph():
@@ -175,7 +210,9 @@ def test_no_import_by_string():
 
 
 def test_the_ground_imports_nothing_of_the_project(graph):
-    assert all(t.startswith("safeio") for m, ts in graph.items() if m.startswith("safeio") for t in ts)
+    assert all(
+        t.startswith("safeio") for m, ts in graph.items() if m.startswith("safeio") for t in ts
+    )
 
 
 def oversized_modules(root: Path, limit: int = REVIEW_LINES, packages=LAYERS) -> dict[str, int]:
@@ -185,10 +222,18 @@ def oversized_modules(root: Path, limit: int = REVIEW_LINES, packages=LAYERS) ->
 
 
 def test_the_size_report_lists_exactly_the_long_modules(tmp_path):
-    root = _tree(tmp_path, {"safeio/short.py": "x = 1\n" * 10, "safeio/long.py": "x = 1\n" * 12,
-                            "safeio/longer.py": "x = 1\n" * 20})
+    root = _tree(
+        tmp_path,
+        {
+            "safeio/short.py": "x = 1\n" * 10,
+            "safeio/long.py": "x = 1\n" * 12,
+            "safeio/longer.py": "x = 1\n" * 20,
+        },
+    )
     assert list(oversized_modules(root, limit=10, packages=("safeio",)).items()) == [
-        ("safeio.longer", 20), ("safeio.long", 12)]
+        ("safeio.longer", 20),
+        ("safeio.long", 12),
+    ]
 
 
 def test_no_module_is_over_the_review_size():
@@ -197,5 +242,9 @@ def test_no_module_is_over_the_review_size():
     Length is not the measure of a module's job; this lists the outliers for a reviewer.
     """
     report = oversized_modules(ROOT)
-    assert report == {}, "modules over 800 lines, for review: " + ", ".join(
-        f"{m} ({n} lines)" for m, n in report.items())
+    unreviewed = {
+        m: n for m, n in report.items() if m not in KEPT_ON_REVIEW or n > KEPT_ON_REVIEW[m][0]
+    }
+    assert unreviewed == {}, "modules over 800 lines, for review: " + ", ".join(
+        f"{m} ({n} lines)" for m, n in unreviewed.items()
+    )

@@ -1,4 +1,4 @@
-"""pyflakes and ruff (its default rule set, pyproject.toml) find nothing in the packages.
+"""pyflakes and ruff (its default rules, its format) find nothing in the packages.
 
 Each checker is first shown to report an undefined name and an unused import in a small file,
 so that an empty report means a clean package and not a checker that did not run.
@@ -16,8 +16,13 @@ FLAWED = "import os\n\n\ndef f():\n    return undefined_name\n"
 
 
 def pyflakes(*paths) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "pyflakes", *map(str, paths)], cwd=ROOT,
-                          capture_output=True, text=True, check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "pyflakes", *map(str, paths)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
 
 
 def test_pyflakes_reports_a_flawed_file(tmp_path):
@@ -25,7 +30,9 @@ def test_pyflakes_reports_a_flawed_file(tmp_path):
     flawed.write_text(FLAWED)
     out = pyflakes(flawed)
     assert out.returncode == 1
-    assert "'os' imported but unused" in out.stdout and "undefined name 'undefined_name'" in out.stdout
+    assert (
+        "'os' imported but unused" in out.stdout and "undefined name 'undefined_name'" in out.stdout
+    )
 
 
 def test_pyflakes_finds_nothing_in_the_packages():
@@ -34,9 +41,23 @@ def test_pyflakes_finds_nothing_in_the_packages():
 
 
 def ruff(*paths) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "ruff", "check", "--no-cache", "--quiet",
-                           "--config", str(ROOT / "pyproject.toml"), *map(str, paths)],
-                          cwd=ROOT, capture_output=True, text=True, check=False)
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "ruff",
+            "check",
+            "--no-cache",
+            "--quiet",
+            "--config",
+            str(ROOT / "pyproject.toml"),
+            *map(str, paths),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
 
 
 def test_ruff_reports_a_flawed_file(tmp_path):
@@ -50,3 +71,35 @@ def test_ruff_reports_a_flawed_file(tmp_path):
 def test_ruff_finds_nothing_in_the_packages():
     out = ruff(*PACKAGES)
     assert (out.returncode, out.stdout + out.stderr) == (0, "")
+
+
+def ruff_format_check(*paths) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "ruff",
+            "format",
+            "--check",
+            "--no-cache",
+            "--config",
+            str(ROOT / "pyproject.toml"),
+            *map(str, paths),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+
+
+def test_ruff_format_reports_a_misformatted_file(tmp_path):
+    misformatted = tmp_path / "misformatted.py"
+    misformatted.write_text("x = [1,2,\n  3]\n")
+    out = ruff_format_check(misformatted)
+    assert out.returncode == 1 and "misformatted.py" in out.stdout
+
+
+def test_the_packages_are_as_ruff_formats_them():
+    out = ruff_format_check(*PACKAGES)
+    assert out.returncode == 0, out.stdout + out.stderr

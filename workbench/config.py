@@ -78,13 +78,18 @@ def read_toml(path, tables=TOP_LEVEL_TABLES, field: str = "config") -> dict:
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(field, f"file {path} is not valid TOML: {exc}") from None
     except RecursionError:
-        raise ConfigError(field, f"file {path} nests its values too deeply for a configuration") from None
-    except ValueError as exc:   # an integer longer than Python converts (sys.get_int_max_str_digits)
+        raise ConfigError(
+            field, f"file {path} nests its values too deeply for a configuration"
+        ) from None
+    except ValueError as exc:  # an integer longer than Python converts (sys.get_int_max_str_digits)
         raise ConfigError(field, f"file {path} holds a value that cannot be read: {exc}") from None
     depth = _depth(data)
     if depth > MAX_CONFIG_DEPTH:
-        raise ConfigError(field, f"file {path} nests tables or lists {depth} deep; at most "
-                                    f"{MAX_CONFIG_DEPTH} are meaningful")
+        raise ConfigError(
+            field,
+            f"file {path} nests tables or lists {depth} deep; at most "
+            f"{MAX_CONFIG_DEPTH} are meaningful",
+        )
     for key in data:
         if key not in tables:
             raise unknown_name(f"{field} table", key, tables)
@@ -93,7 +98,9 @@ def read_toml(path, tables=TOP_LEVEL_TABLES, field: str = "config") -> dict:
     return data
 
 
-def scenario_from_config(data: dict, default: str = "paper", *, base: str | None = None) -> Scenario:
+def scenario_from_config(
+    data: dict, default: str = "paper", *, base: str | None = None
+) -> Scenario:
     """The scenario of a configuration dict (``[scenario]`` table, ``base`` key).
 
     Parameters
@@ -141,6 +148,7 @@ def controller_params(data: dict, name: str) -> dict:
         Its keyword parameters (empty when the file has no table for it).
     """
     from hmv.registry import REGISTRY, controller_class, controller_parameters
+
     tables = data.get("controllers", {})
     for key, table in tables.items():
         if key not in REGISTRY:

@@ -50,8 +50,12 @@ def fmt(value, digits: int = 4, absent: str = "-") -> str:
             return f"{value:.{digits - 1}e}"
         return f"{value:.{digits}g}"
     if isinstance(value, dict):
-        return ", ".join(f"{k} ({fmt(v, digits, absent)})" if isinstance(v, (list, tuple)) else
-                         f"{k} {fmt(v, digits, absent)}" for k, v in value.items())
+        return ", ".join(
+            f"{k} ({fmt(v, digits, absent)})"
+            if isinstance(v, (list, tuple))
+            else f"{k} {fmt(v, digits, absent)}"
+            for k, v in value.items()
+        )
     if isinstance(value, (list, tuple)):
         return ", ".join(fmt(v, digits, absent) for v in value)
     return str(value)

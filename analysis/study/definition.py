@@ -90,12 +90,19 @@ class Study:
 
     def to_dict(self) -> dict:
         """JSON-ready description (``study.json`` of an output folder)."""
-        return {"name": self.name, "base": self.base.model_dump(mode="json"),
-                "controllers": list(self.controllers),
-                "distributions": {k: str(v) for k, v in self.distributions.items()},
-                "grid": {k: list(v) for k, v in self.grid.items()}, "runs": self.runs, "seed": self.seed,
-                "controller_params": self.controller_params, "metrics": list(self.metrics),
-                "log_every": self.log_every, "steady_window_s": self.steady_window_s}
+        return {
+            "name": self.name,
+            "base": self.base.model_dump(mode="json"),
+            "controllers": list(self.controllers),
+            "distributions": {k: str(v) for k, v in self.distributions.items()},
+            "grid": {k: list(v) for k, v in self.grid.items()},
+            "runs": self.runs,
+            "seed": self.seed,
+            "controller_params": self.controller_params,
+            "metrics": list(self.metrics),
+            "log_every": self.log_every,
+            "steady_window_s": self.steady_window_s,
+        }
 
     @classmethod
     def from_dict(cls, data: dict) -> Study:
@@ -146,14 +153,25 @@ def code_identity() -> dict:
             digest.update(path.read_bytes())
     try:
         version = importlib.metadata.version("hmv-workbench")
-    except importlib.metadata.PackageNotFoundError:   # run from a source tree that is not installed
+    except importlib.metadata.PackageNotFoundError:  # run from a source tree that is not installed
         version = "not installed"
     return {"version": version, "sources": digest.hexdigest()[:16]}
 
 
-def make_study(base="paper", controllers=("pd",), *, distributions=None, grid=None, runs: int = 1,
-               seed: int | None = None, controller_params=None, metrics=("*",), log_every: int = 1,
-               steady_window_s: float | None = None, name: str | None = None) -> Study:
+def make_study(
+    base="paper",
+    controllers=("pd",),
+    *,
+    distributions=None,
+    grid=None,
+    runs: int = 1,
+    seed: int | None = None,
+    controller_params=None,
+    metrics=("*",),
+    log_every: int = 1,
+    steady_window_s: float | None = None,
+    name: str | None = None,
+) -> Study:
     """Build and validate a study; every check that needs no run happens here.
 
     Parameters
@@ -200,9 +218,14 @@ def make_study(base="paper", controllers=("pd",), *, distributions=None, grid=No
         raise ConfigError("base", "must be a scenario name or a Scenario", type(base).__name__)
     if isinstance(controllers, str):
         controllers = tuple(c.strip() for c in controllers.split(",") if c.strip())
-    if not isinstance(controllers, (list, tuple)) or not all(isinstance(c, str) for c in controllers):
-        raise ConfigError("controllers", "must be a list of controller names (or one comma-separated string)",
-                          controllers)
+    if not isinstance(controllers, (list, tuple)) or not all(
+        isinstance(c, str) for c in controllers
+    ):
+        raise ConfigError(
+            "controllers",
+            "must be a list of controller names (or one comma-separated string)",
+            controllers,
+        )
     controllers = tuple(controllers)
     if not controllers:
         raise ConfigError("controllers", "must name at least one controller")
@@ -211,26 +234,44 @@ def make_study(base="paper", controllers=("pd",), *, distributions=None, grid=No
             raise unknown_name("controllers", c, REGISTRY)
     if len(set(controllers)) != len(controllers):
         raise ConfigError("controllers", "must not repeat a controller", list(controllers))
-    if not isinstance(runs, (int, np.integer)) or isinstance(runs, bool) or not 1 <= runs <= MAX_RUNS:
+    if (
+        not isinstance(runs, (int, np.integer))
+        or isinstance(runs, bool)
+        or not 1 <= runs <= MAX_RUNS
+    ):
         raise ConfigError("runs", f"must be an integer in [1, {MAX_RUNS}]", runs)
     if seed is None:
         seed = int(np.random.SeedSequence().entropy)
     if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
         raise ConfigError("seed", "must be an integer >= 0", seed)
     steps = round(base.duration_s / base.dt_s)
-    if not isinstance(log_every, (int, np.integer)) or isinstance(log_every, bool) or not 1 <= log_every <= steps:
-        raise ConfigError("log_every", f"must be an integer in [1, {steps}] (the run's steps)", log_every)
+    if (
+        not isinstance(log_every, (int, np.integer))
+        or isinstance(log_every, bool)
+        or not 1 <= log_every <= steps
+    ):
+        raise ConfigError(
+            "log_every", f"must be an integer in [1, {steps}] (the run's steps)", log_every
+        )
     window = min(5.0, base.duration_s) if steady_window_s is None else float(steady_window_s)
     if not (0.0 < window <= base.duration_s):
-        raise ConfigError("steady_window_s", f"must be in (0, duration_s = {base.duration_s:g} s]", window)
+        raise ConfigError(
+            "steady_window_s", f"must be in (0, duration_s = {base.duration_s:g} s]", window
+        )
     if isinstance(metrics, str):
         metrics = (metrics,)
     if not isinstance(metrics, (list, tuple)):
         raise ConfigError("metrics", "must be a list of metric name patterns", metrics)
     metrics = tuple(metrics)
     if not metrics or not all(isinstance(m, str) and m for m in metrics):
-        raise ConfigError("metrics", "must be a non-empty list of metric name patterns", list(metrics))
-    for option, value in (("distributions", distributions), ("grid", grid), ("controller_params", controller_params)):
+        raise ConfigError(
+            "metrics", "must be a non-empty list of metric name patterns", list(metrics)
+        )
+    for option, value in (
+        ("distributions", distributions),
+        ("grid", grid),
+        ("controller_params", controller_params),
+    ):
         if value is not None and not isinstance(value, dict):
             raise ConfigError(option, "must be a table (dict) keyed by parameter name", value)
     params = {}
@@ -240,20 +281,34 @@ def make_study(base="paper", controllers=("pd",), *, distributions=None, grid=No
         if not isinstance(value, dict):
             raise ConfigError(f"controller_params.{key}", "must be a dict of parameters", value)
         params[key] = dict(value)
-    laws = {k: v if isinstance(v, Distribution) else parse_distribution(k, v)
-            for k, v in (distributions or {}).items()}
+    laws = {
+        k: v if isinstance(v, Distribution) else parse_distribution(k, v)
+        for k, v in (distributions or {}).items()
+    }
     values = {k: parse_grid(k, v) for k, v in (grid or {}).items()}
     total = math.prod(len(v) for v in values.values()) * int(runs)
     if total > MAX_RUNS:
         sizes = " x ".join([*(str(len(v)) for v in values.values()), str(runs)])
-        raise ConfigError("runs", f"the study would have {sizes} = {total} runs; at most {MAX_RUNS}")
+        raise ConfigError(
+            "runs", f"the study would have {sizes} = {total} runs; at most {MAX_RUNS}"
+        )
     both = set(laws) & set(values)
     if both:
         name0 = min(both)
         raise ConfigError(name0, "is both swept (grid) and drawn (distribution); choose one")
-    study = Study(base=base, controllers=controllers, distributions=laws, grid=values, runs=int(runs),
-                  seed=int(seed), controller_params=params, metrics=metrics, log_every=int(log_every),
-                  steady_window_s=window, name=name or base.name)
+    study = Study(
+        base=base,
+        controllers=controllers,
+        distributions=laws,
+        grid=values,
+        runs=int(runs),
+        seed=int(seed),
+        controller_params=params,
+        metrics=metrics,
+        log_every=int(log_every),
+        steady_window_s=window,
+        name=name or base.name,
+    )
     _check_parameters(study)
     return study
 
@@ -264,8 +319,11 @@ def _check_parameters(study: Study) -> None:
     for name in study.parameters:
         target = parse_target(name)
         if target.section == "controller" and target.controller not in study.controllers:
-            raise ConfigError(name, f"controller {target.controller!r} is not in the study's controllers "
-                                    f"{list(study.controllers)}")
+            raise ConfigError(
+                name,
+                f"controller {target.controller!r} is not in the study's controllers "
+                f"{list(study.controllers)}",
+            )
         if name in study.grid:
             values = study.grid[name]
         else:
@@ -274,21 +332,31 @@ def _check_parameters(study: Study) -> None:
             if not (math.isfinite(lo) and math.isfinite(hi)):
                 bounds = declared_bounds(target)
                 if bounds:
-                    raise ConfigError(name, f"{law} is unbounded but the parameter must be {bounds}: "
-                                            f"truncate it (normal:MEAN:STD:LO:HI)")
+                    raise ConfigError(
+                        name,
+                        f"{law} is unbounded but the parameter must be {bounds}: "
+                        f"truncate it (normal:MEAN:STD:LO:HI)",
+                    )
                 values = [v for v in (lo, hi) if math.isfinite(v)]
             else:
                 values = [lo, hi]
         for value in values:
             try:
                 if target.section == "controller":
-                    kwargs = {**study.controller_params.get(target.controller, {}), target.field: value}
+                    kwargs = {
+                        **study.controller_params.get(target.controller, {}),
+                        target.field: value,
+                    }
                     make_controller(target.controller, study.base.vehicle, **kwargs)
                 else:
                     scenario_for(study.base, {name: value})
             except ConfigError as exc:
-                what = "grid value" if name in study.grid else f"{study.distributions[name]} reaches"
-                raise ConfigError(name, f"{what} {value!r} is outside the valid range: {exc}") from None
+                what = (
+                    "grid value" if name in study.grid else f"{study.distributions[name]} reaches"
+                )
+                raise ConfigError(
+                    name, f"{what} {value!r} is outside the valid range: {exc}"
+                ) from None
 
 
 def run_values(study: Study, run: int) -> dict:
@@ -311,7 +379,9 @@ def run_values(study: Study, run: int) -> dict:
     values = dict(study.grid_points[run // study.runs])
     replicate = run % study.runs
     for name, law in study.distributions.items():
-        stream = np.random.SeedSequence(study.seed, spawn_key=(replicate, zlib.crc32(name.encode())))
+        stream = np.random.SeedSequence(
+            study.seed, spawn_key=(replicate, zlib.crc32(name.encode()))
+        )
         values[name] = law.sample(np.random.default_rng(stream))
     return values
 
@@ -330,7 +400,9 @@ def check_runs(study: Study) -> None:
             scenario_for(study.base, values)
         except ConfigError as exc:
             shown = ", ".join(f"{k} = {v:.6g}" for k, v in values.items())
-            raise ConfigError(f"run {run}", f"its parameters ({shown}) give an invalid scenario: {exc}") from None
+            raise ConfigError(
+                f"run {run}", f"its parameters ({shown}) give an invalid scenario: {exc}"
+            ) from None
 
 
 #: the largest study.json read [bytes]
@@ -357,4 +429,6 @@ def load_study(out) -> Study:
     try:
         return Study.from_dict(json.loads(text)["study"])
     except (json.JSONDecodeError, KeyError, TypeError, RecursionError):
-        raise ConfigError("out", "study.json is not a study written by run_study", str(path)) from None
+        raise ConfigError(
+            "out", "study.json is not a study written by run_study", str(path)
+        ) from None

@@ -24,8 +24,11 @@ from analysis.study.summaries import SUMMARY_METRICS, worst_channel
 from safeio.errors import ConfigError
 
 #: File name of each Monte Carlo figure, by worst-channel metric.
-DISTRIBUTION_FILES = {"settling_time_s.0.1": "mc_settling_time.png", "steady_accuracy_deg": "mc_accuracy.png",
-                      "peak_moment_Nm": "mc_peak_moment.png"}
+DISTRIBUTION_FILES = {
+    "settling_time_s.0.1": "mc_settling_time.png",
+    "steady_accuracy_deg": "mc_accuracy.png",
+    "peak_moment_Nm": "mc_peak_moment.png",
+}
 
 
 def _controllers(table) -> list[str]:
@@ -65,9 +68,12 @@ def distribution_figure(table, metric: str, *, kind: str = "box"):
         samples[name] = worst_channel(rows, metric).to_numpy()
     label = SUMMARY_METRICS.get(metric, metric)
     n = max(len(v) for v in samples.values())
-    return figures.distribution_figure(samples, ylabel=f"worst channel {label}",
-                                       title=f"Monte Carlo, {n} runs: worst channel {label.split(' [')[0]}",
-                                       kind=kind)
+    return figures.distribution_figure(
+        samples,
+        ylabel=f"worst channel {label}",
+        title=f"Monte Carlo, {n} runs: worst channel {label.split(' [')[0]}",
+        kind=kind,
+    )
 
 
 def distribution_figures(table, out_dir) -> list[Path]:
@@ -95,7 +101,9 @@ def distribution_figures(table, out_dir) -> list[Path]:
     paths = []
     for metric, file_name in DISTRIBUTION_FILES.items():
         if f"roll.{metric}" in table.columns:
-            paths.append(figures.save_figure(distribution_figure(table, metric), out_dir / file_name))
+            paths.append(
+                figures.save_figure(distribution_figure(table, metric), out_dir / file_name)
+            )
     return paths
 
 
@@ -127,8 +135,10 @@ def sweep_figure(table, param: str, metric: str = "settling_time_s.0.1"):
     """
     column = f"param.{param}"
     if column not in table.columns:
-        swept = [c[len("param."):] for c in table.columns if c.startswith("param.")]
-        raise ConfigError("param", f"is not a parameter of this table; parameters are {swept}", param)
+        swept = [c[len("param.") :] for c in table.columns if c.startswith("param.")]
+        raise ConfigError(
+            "param", f"is not a parameter of this table; parameters are {swept}", param
+        )
     curves = []
     unsettled = 0
     for name in _controllers(table):
@@ -147,17 +157,25 @@ def sweep_figure(table, param: str, metric: str = "settling_time_s.0.1"):
             label, colour = figures.METHOD_STYLE.get(name, (name, None))
             curves.append(figures.Curve(xs, med, f"{label} (median)", "line+marker", colour))
             if np.any(np.asarray(hi) > np.asarray(lo)):
-                curves.append(figures.Curve(xs, lo, f"{label} (min, max over its runs)", "scatter", colour))
+                curves.append(
+                    figures.Curve(xs, lo, f"{label} (min, max over its runs)", "scatter", colour)
+                )
                 curves.append(figures.Curve(xs, hi, "_nolegend_", "scatter", colour))
     if param.endswith(".T_c") and metric.startswith("settling_time_s"):
         grid = np.unique(table[column].to_numpy(dtype=float))
         curves.append(figures.Curve(grid, grid, "prescribed: t_s = T_c", "line", "0.3"))
     if not curves:
-        raise ConfigError("table", f"has no finite {metric} to draw (every run diverged or never settled)")
+        raise ConfigError(
+            "table", f"has no finite {metric} to draw (every run diverged or never settled)"
+        )
     label = SUMMARY_METRICS.get(metric, metric)
     note = f" ({unsettled} runs never settled/not drawn)" if unsettled else ""
-    return figures.line_figure(curves, xlabel=_axis_label(param), ylabel=f"worst channel {label}",
-                               title=f"{label.split(' [')[0]} against {param}{note}")
+    return figures.line_figure(
+        curves,
+        xlabel=_axis_label(param),
+        ylabel=f"worst channel {label}",
+        title=f"{label.split(' [')[0]} against {param}{note}",
+    )
 
 
 def _axis_label(param: str) -> str:
@@ -198,11 +216,15 @@ def sweep_figures(table, params, out_dir, metric: str = "settling_time_s.0.1") -
     paths = []
     for param in params:
         safe = "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in param)
-        paths.append(figures.save_figure(sweep_figure(table, param, metric), out_dir / f"sweep_{safe}.png"))
+        paths.append(
+            figures.save_figure(sweep_figure(table, param, metric), out_dir / f"sweep_{safe}.png")
+        )
     return paths
 
 
-def sensitivity_figure(measurement: dict, channel: str, *, reference: dict | None = None, title: str = ""):
+def sensitivity_figure(
+    measurement: dict, channel: str, *, reference: dict | None = None, title: str = ""
+):
     """|S_i| and |T_i| of one channel against frequency, per amplitude (a Figure).
 
     Measured points are drawn with their 95 % intervals; points that are not measurable are left
@@ -231,7 +253,10 @@ def sensitivity_figure(measurement: dict, channel: str, *, reference: dict | Non
     """
     curves = []
     # one colour per (S or T, amplitude): blues for |S|, reds for |T|, never the same twice
-    palette = {"S": ("tab:blue", "tab:cyan", "navy", "tab:purple"), "T": ("tab:red", "tab:orange", "darkred", "tab:brown")}
+    palette = {
+        "S": ("tab:blue", "tab:cyan", "navy", "tab:purple"),
+        "T": ("tab:red", "tab:orange", "darkred", "tab:brown"),
+    }
     for index, block in enumerate(measurement.get("amplitudes", [])):
         c = block["channels"][channel]
         for key in ("S", "T"):
@@ -241,21 +266,36 @@ def sensitivity_figure(measurement: dict, channel: str, *, reference: dict | Non
                 continue
             x = [c["frequencies_rad_s"][k] for k in ok]
             y = [c[key]["gain"][k] for k in ok]
-            err = [[y[j] - c[key]["interval"][k][0] for j, k in enumerate(ok)],
-                   [c[key]["interval"][k][1] - y[j] for j, k in enumerate(ok)]]
+            err = [
+                [y[j] - c[key]["interval"][k][0] for j, k in enumerate(ok)],
+                [c[key]["interval"][k][1] - y[j] for j, k in enumerate(ok)],
+            ]
             lost = len(c[key]["gain"]) - len(ok)
-            label = f"|{key}| measured, {block['amplitude_Nm']:g} N m" + (f" ({lost} not measurable)" if lost else "")
-            kind = "line+marker" if reference is None else "scatter"   # a reference is drawn as the lines
+            label = f"|{key}| measured, {block['amplitude_Nm']:g} N m" + (
+                f" ({lost} not measurable)" if lost else ""
+            )
+            kind = (
+                "line+marker" if reference is None else "scatter"
+            )  # a reference is drawn as the lines
             curves.append(figures.Curve(x, y, label, kind, colour, err))
     if reference is not None:
         x = measurement["amplitudes"][0]["channels"][channel]["frequencies_rad_s"]
         curves.append(figures.Curve(x, reference[channel]["S_gain"], "|S| linear", "line", "0.2"))
         curves.append(figures.Curve(x, reference[channel]["T_gain"], "|T| linear", "line", "0.5"))
     if not curves:
-        raise ConfigError("measurement", "has no measurable point to draw", measurement.get("controller"))
+        raise ConfigError(
+            "measurement", "has no measurable point to draw", measurement.get("controller")
+        )
     spec = measurement["spec"]
-    return figures.line_figure(curves, xlabel="frequency [rad/s]", ylabel="gain [-]", logx=True, logy=True,
-                               title=title or f"{measurement['controller']} {channel}: input sensitivity at "
-                                              f"{spec['sweep_deg']:g} deg sweep",
-                               hlines=[(10 ** (-3 / 20), "-3 dB")],
-                               vlines=[(measurement["actuator_bandwidth_rad_s"], "actuator bandwidth")])
+    return figures.line_figure(
+        curves,
+        xlabel="frequency [rad/s]",
+        ylabel="gain [-]",
+        logx=True,
+        logy=True,
+        title=title
+        or f"{measurement['controller']} {channel}: input sensitivity at "
+        f"{spec['sweep_deg']:g} deg sweep",
+        hlines=[(10 ** (-3 / 20), "-3 dB")],
+        vlines=[(measurement["actuator_bandwidth_rad_s"], "actuator bandwidth")],
+    )

@@ -29,7 +29,10 @@ DEFAULT_UNCERTAINTY = {
     "mismatch.inertia": "uniform:0.9:1.2",
     "mismatch.Cm_alpha": "uniform:0.8:1.4",
     "mismatch.effectiveness": "uniform:0.8:1.0",
-    **{f"mismatch.{c}": "uniform:0.8:1.2" for c in ("Cl_beta", "Cl_p", "Cl_r", "Cm_q", "Cn_beta", "Cn_p", "Cn_r")},
+    **{
+        f"mismatch.{c}": "uniform:0.8:1.2"
+        for c in ("Cl_beta", "Cl_p", "Cl_r", "Cm_q", "Cn_beta", "Cn_p", "Cn_r")
+    },
     **{f"plant.d_amplitude[{i}]": f"uniform:0:{2 * a:g}" for i, a in enumerate((10.0, 20.0, 15.0))},
     **{f"plant.d_phase[{i}]": f"uniform:0:{2 * math.pi!r}" for i in range(3)},
     **{f"initial_error_deg[{i}]": "uniform:-5:5" for i in range(3)},
@@ -38,8 +41,13 @@ DEFAULT_UNCERTAINTY = {
 }
 _PATH = re.compile(r"^(?P<path>[A-Za-z_][A-Za-z0-9_.]*?)(?:\[(?P<index>\d+)\])?$")
 #: Nested models of a scenario a parameter can address (``plant`` and ``vehicle``: module docstring).
-_SCENARIO_SECTIONS = {"mismatch": Mismatch, "reference": Reference, "guards": Guards, "plant": VehicleModel,
-                      "vehicle": VehicleModel}
+_SCENARIO_SECTIONS = {
+    "mismatch": Mismatch,
+    "reference": Reference,
+    "guards": Guards,
+    "plant": VehicleModel,
+    "vehicle": VehicleModel,
+}
 
 
 # --- parameters ------------------------------------------------------------------------
@@ -81,7 +89,9 @@ def parse_target(name: str) -> Target:
     """
     match = _PATH.match(name) if isinstance(name, str) else None
     if match is None:
-        raise ConfigError(name, "is not a parameter name such as 'mismatch.inertia' or 'plant.d_amplitude[1]'")
+        raise ConfigError(
+            name, "is not a parameter name such as 'mismatch.inertia' or 'plant.d_amplitude[1]'"
+        )
     path, index = match["path"], match["index"]
     index = None if index is None else int(index)
     head, _, rest = path.partition(".")
@@ -99,8 +109,12 @@ def parse_target(name: str) -> Target:
             raise unknown_name(f"{head} field", rest, set(model.model_fields) - {"mismatch"})
         return _checked_index(name, Target(head, rest, index), _length(model, rest))
     if rest or head not in Scenario.model_fields or head in ("name", *_SCENARIO_SECTIONS):
-        known = [*(f"{s}.<field>" for s in _SCENARIO_SECTIONS), "initial_error_deg[i]", "<controller>.<param>",
-                 *(f for f in Scenario.model_fields if f not in ("name", *_SCENARIO_SECTIONS))]
+        known = [
+            *(f"{s}.<field>" for s in _SCENARIO_SECTIONS),
+            "initial_error_deg[i]",
+            "<controller>.<param>",
+            *(f for f in Scenario.model_fields if f not in ("name", *_SCENARIO_SECTIONS)),
+        ]
         raise unknown_name("study parameter", name, known)
     return _checked_index(name, Target("scenario", head, index), _length(Scenario, head))
 
@@ -115,12 +129,14 @@ def _checked_index(name: str, target: Target, length: int | None) -> Target:
     if length is None and target.index is not None:
         raise ConfigError(name, f"{target.field} is a scalar: no [index]")
     if length is not None and (target.index is None or target.index >= length):
-        raise ConfigError(name, f"{target.field} has {length} components: give one as [0]..[{length - 1}]")
+        raise ConfigError(
+            name, f"{target.field} has {length} components: give one as [0]..[{length - 1}]"
+        )
     return target
 
 
 def _assign(data: dict, key: str, index: int | None, value: float) -> None:
-    if isinstance(data.get(key), bool):   # a switch drawn as 0/1 (bernoulli)
+    if isinstance(data.get(key), bool):  # a switch drawn as 0/1 (bernoulli)
         value = bool(value != 0.0)
     if index is None:
         data[key] = value
@@ -205,7 +221,9 @@ def scenario_for(base: Scenario, values: dict) -> tuple[Scenario, VehicleModel]:
             reference = Reference.model_validate(data["reference"])
             for t, error in by_section["initial_error"]:
                 i = t.index
-                command0 = reference.attitude_deg[i] + reference.amplitude_deg[i] * math.sin(reference.phase_rad[i])
+                command0 = reference.attitude_deg[i] + reference.amplitude_deg[i] * math.sin(
+                    reference.phase_rad[i]
+                )
                 _assign(data, "initial_attitude_deg", i, command0 + error)
         return Scenario.model_validate(data), nominal_model
     except ValidationError as exc:

@@ -25,9 +25,17 @@ from nonlinear.simulator import GUARD_NAMES
 from safeio.errors import ConfigError, unknown_name
 
 #: Columns every table starts with, and their dtypes.
-FIXED_COLUMNS = {"run": "int64", "grid_point": "int64", "replicate": "int64", "controller": "str",
-                 "status": "str", "message": "str", "diverged_at_s": "float64", "seed": "str",
-                 "spawn_key": "str"}
+FIXED_COLUMNS = {
+    "run": "int64",
+    "grid_point": "int64",
+    "replicate": "int64",
+    "controller": "str",
+    "status": "str",
+    "message": "str",
+    "diverged_at_s": "float64",
+    "seed": "str",
+    "spawn_key": "str",
+}
 #: Time outside each guard's limit [s], by guard name.
 GUARD_COLUMNS = {name: f"guard.{name}_s" for name in GUARD_NAMES}
 #: How far metrics with ``log_every = 10`` may be from ``log_every = 1`` (dt = 1 ms), by
@@ -37,9 +45,15 @@ GUARD_COLUMNS = {name: f"guard.{name}_s" for name in GUARD_NAMES}
 #: Measured on 12 paper-scenario Monte Carlo runs of pd, esoft, ptadp, lpv_ref9 and lqr:
 #: at most 0.042 s (ptadp's t_s(0.01 deg), its error hovering at the band; t_s(0.1 deg)
 #: 3e-4 s), 0.006, 0.005, 0.031, 0.16 (ptadp's chattering) and 2e-4.
-SPARSE_LOGGING_TOLERANCE = {"settling_time_s": 0.05, "steady_accuracy_deg": 0.01, "integrals": 0.01,
-                            "ptadp": 0.05, "peak_moment_Nm": 0.05, "chattering_Nm_per_s": 0.2,
-                            "saturation_fraction": 0.005}
+SPARSE_LOGGING_TOLERANCE = {
+    "settling_time_s": 0.05,
+    "steady_accuracy_deg": 0.01,
+    "integrals": 0.01,
+    "ptadp": 0.05,
+    "peak_moment_Nm": 0.05,
+    "chattering_Nm_per_s": 0.2,
+    "saturation_fraction": 0.005,
+}
 
 
 def run_setup(study: Study, run: int):
@@ -65,7 +79,12 @@ def run_setup(study: Study, run: int):
     """
     values = run_values(study, run)
     scenario, nominal = scenario_for(study.base, values)
-    return scenario, nominal, controller_kwargs(study.controllers, study.controller_params, values), values
+    return (
+        scenario,
+        nominal,
+        controller_kwargs(study.controllers, study.controller_params, values),
+        values,
+    )
 
 
 def flatten_metrics(metrics: dict) -> dict:
@@ -93,6 +112,7 @@ def flatten_metrics(metrics: dict) -> dict:
                 walk(f"{name}." if name else "", value)
             else:
                 flat[name] = math.inf if value is None else float(value)
+
     walk("", metrics)
     return flat
 
@@ -128,10 +148,15 @@ def simulate_run(study: Study, run: int, controller: str, *, log_every: int | No
         The logged run.
     """
     from nonlinear.simulator import simulate
+
     if controller not in study.controllers:
         raise unknown_name("controller", controller, study.controllers)
     setup = run_setup(study, run)
-    return simulate(setup[0], _controller(setup, controller), log_every=study.log_every if log_every is None else log_every)
+    return simulate(
+        setup[0],
+        _controller(setup, controller),
+        log_every=study.log_every if log_every is None else log_every,
+    )
 
 
 def run_rows(study: Study, runs) -> list[dict]:
@@ -155,27 +180,49 @@ def run_rows(study: Study, runs) -> list[dict]:
         One row per run and controller.
     """
     from analysis.metrics import stream_metrics, stream_spec
+
     spec = stream_spec(steady_window_s=study.steady_window_s)
     rows = []
     for run in runs:
         setup = run_setup(study, run)
         replicate = run % study.runs
-        head = {"run": int(run), "grid_point": int(run // study.runs), "replicate": int(replicate),
-                "seed": str(study.seed), "spawn_key": str(replicate),
-                **{f"param.{k}": float(v) for k, v in setup[3].items()}}
+        head = {
+            "run": int(run),
+            "grid_point": int(run // study.runs),
+            "replicate": int(replicate),
+            "seed": str(study.seed),
+            "spawn_key": str(replicate),
+            **{f"param.{k}": float(v) for k, v in setup[3].items()},
+        }
         for name in study.controllers:
-            row = {**head, "controller": name, "status": "ok", "message": "", "diverged_at_s": math.nan}
+            row = {
+                **head,
+                "controller": name,
+                "status": "ok",
+                "message": "",
+                "diverged_at_s": math.nan,
+            }
             # a parameter of another controller does not apply to this row
             row.update({f"param.{k}": math.nan for k in setup[3] if _owner(k) not in (None, name)})
             # no log: the metrics are streamed at every step (study.log_every is for simulate_run)
-            outcome = simulate_quietly(setup[0], _controller(setup, name), log_every=None, stream=spec)
+            outcome = simulate_quietly(
+                setup[0], _controller(setup, name), log_every=None, stream=spec
+            )
             if not outcome.ok:
-                row.update(status=outcome.status, message=outcome.message, diverged_at_s=outcome.diverged_at_s)
+                row.update(
+                    status=outcome.status,
+                    message=outcome.message,
+                    diverged_at_s=outcome.diverged_at_s,
+                )
             else:
                 result = outcome.result
                 crossed = result.meta.get("guards", {})
-                row.update({column: float(crossed[guard]["duration_s"]) if guard in crossed else 0.0
-                            for guard, column in GUARD_COLUMNS.items()})
+                row.update(
+                    {
+                        column: float(crossed[guard]["duration_s"]) if guard in crossed else 0.0
+                        for guard, column in GUARD_COLUMNS.items()
+                    }
+                )
                 flat = flatten_metrics(stream_metrics(result))
                 row.update({k: v for k, v in flat.items() if _keep(study, k)})
             rows.append(row)
@@ -210,8 +257,12 @@ def assemble(study: Study, rows, metric_names=()) -> pd.DataFrame:
     """
     frames = [r if isinstance(r, pd.DataFrame) else pd.DataFrame(r) for r in rows]
     frames = [f for f in frames if len(f)]
-    columns = [*FIXED_COLUMNS, *(f"param.{p}" for p in study.parameters), *GUARD_COLUMNS.values(),
-               *metric_names]
+    columns = [
+        *FIXED_COLUMNS,
+        *(f"param.{p}" for p in study.parameters),
+        *GUARD_COLUMNS.values(),
+        *metric_names,
+    ]
     if not frames:
         return pd.DataFrame({c: pd.Series(dtype=FIXED_COLUMNS.get(c, "float64")) for c in columns})
     table = pd.concat(frames, ignore_index=True)
@@ -265,12 +316,15 @@ def warm_up(study: Study) -> list[str]:
         The kept flattened metric names.
     """
     from analysis.metrics import stream_metrics, stream_spec
+
     short = study.base.replace(duration_s=20 * study.base.dt_s)
     kwargs = controller_kwargs(study.controllers, study.controller_params, run_values(study, 0))
     names = []
     for name in study.controllers:
         ctrl = cached_controller(name, study.base.vehicle, kwargs[name])
-        outcome = simulate_quietly(short, ctrl, log_every=None, stream=stream_spec(steady_window_s=short.duration_s))
+        outcome = simulate_quietly(
+            short, ctrl, log_every=None, stream=stream_spec(steady_window_s=short.duration_s)
+        )
         if not outcome.ok:
             continue
         for key in flatten_metrics(stream_metrics(outcome.result)):
@@ -278,17 +332,28 @@ def warm_up(study: Study) -> list[str]:
                 names.append(key)
     for pattern in study.metrics:
         if names and not any(fnmatch.fnmatchcase(n, pattern) for n in names):
-            raise ConfigError("metrics", f"pattern {pattern!r} matches no metric; metrics are {names}")
+            raise ConfigError(
+                "metrics", f"pattern {pattern!r} matches no metric; metrics are {names}"
+            )
     return [n for n in names if _keep(study, n)]
 
 
 def _chunks(runs: list[int], size: int) -> list[list[int]]:
-    return [runs[k:k + size] for k in range(0, len(runs), size)]
+    return [runs[k : k + size] for k in range(0, len(runs), size)]
 
 
-def run_study(study: Study, backend="processes", workers: int | None = None, out=None, progress=None, *,
-              scheduler: str | None = None, chunk_size: int | None = None, force: bool = False,
-              on_chunk=None) -> pd.DataFrame:
+def run_study(
+    study: Study,
+    backend="processes",
+    workers: int | None = None,
+    out=None,
+    progress=None,
+    *,
+    scheduler: str | None = None,
+    chunk_size: int | None = None,
+    force: bool = False,
+    on_chunk=None,
+) -> pd.DataFrame:
     """Run a study and return its table (module docstring).
 
     Parameters
@@ -335,22 +400,40 @@ def run_study(study: Study, backend="processes", workers: int | None = None, out
     """
     from analysis import backends
     from analysis.study.store import StudyStore
+
     # the cheap checks first, so that a bad argument is rejected before the warm-up compiles
-    engine = backends.make_backend(backend, workers=workers, scheduler=scheduler)   # starts nothing yet
-    if chunk_size is not None and (not isinstance(chunk_size, (int, np.integer)) or isinstance(chunk_size, bool)
-                                   or chunk_size < 1):
+    engine = backends.make_backend(
+        backend, workers=workers, scheduler=scheduler
+    )  # starts nothing yet
+    if chunk_size is not None and (
+        not isinstance(chunk_size, (int, np.integer))
+        or isinstance(chunk_size, bool)
+        or chunk_size < 1
+    ):
         raise ConfigError("chunk_size", "must be an integer >= 1", chunk_size)
     if out is not None:
         StudyStore.check(out, study, force=force)
     check_runs(study)
     metric_names = warm_up(study)
     if out is None:
-        return assemble(study, _execute(study, engine, [], chunk_size, progress, on_chunk), metric_names)
+        return assemble(
+            study, _execute(study, engine, [], chunk_size, progress, on_chunk), metric_names
+        )
     store = StudyStore(out, study, force=force)
     try:
         saved = store.read()
-        parts = [saved, *_execute(study, engine, set(saved["run"].tolist()), chunk_size, progress, on_chunk,
-                                  store.write_part)]
+        parts = [
+            saved,
+            *_execute(
+                study,
+                engine,
+                set(saved["run"].tolist()),
+                chunk_size,
+                progress,
+                on_chunk,
+                store.write_part,
+            ),
+        ]
         table = assemble(study, parts, metric_names)
         store.finish(table)
     except BaseException:
@@ -361,7 +444,9 @@ def run_study(study: Study, backend="processes", workers: int | None = None, out
     return table
 
 
-def _execute(study: Study, engine, done, chunk_size, progress, on_chunk, save=None) -> list[pd.DataFrame]:
+def _execute(
+    study: Study, engine, done, chunk_size, progress, on_chunk, save=None
+) -> list[pd.DataFrame]:
     """Run the runs not in ``done`` on ``engine``; each finished chunk's rows as a frame,
     passed to ``save`` as it arrives (and, after an interruption, those that finished
     meanwhile)."""
@@ -408,4 +493,3 @@ def _execute(study: Study, engine, done, chunk_size, progress, on_chunk, save=No
     finally:
         bar.close()
     return frames
-

@@ -44,9 +44,12 @@ class StageTiming:
         -------
         dict
         """
-        return {"start_s": round(self.start_s, 3), "end_s": round(self.end_s, 3),
-                "wall_s": round(self.end_s - self.start_s, 3),
-                "cpu_s": round(self.thread_cpu_s + self.pool_cpu_s, 3)}
+        return {
+            "start_s": round(self.start_s, 3),
+            "end_s": round(self.end_s, 3),
+            "wall_s": round(self.end_s - self.start_s, 3),
+            "cpu_s": round(self.thread_cpu_s + self.pool_cpu_s, 3),
+        }
 
 
 @dataclass
@@ -129,12 +132,15 @@ class Schedule:
         pending = dict(self._stages)
         running = {}
         error = None
-        with ThreadPoolExecutor(max_workers=max(1, len(pending)),
-                                thread_name_prefix="stage") as threads:
+        with ThreadPoolExecutor(
+            max_workers=max(1, len(pending)), thread_name_prefix="stage"
+        ) as threads:
             try:
                 while pending or running:
                     if error is None:
-                        for s in [s for s in pending.values() if all(a in results for a in s.after)]:
+                        for s in [
+                            s for s in pending.values() if all(a in results for a in s.after)
+                        ]:
                             del pending[s.name]
                             running[threads.submit(self._call, s, results)] = s.name
                     if not running:

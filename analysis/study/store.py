@@ -47,8 +47,11 @@ _ROW_KEYS = ("run", "controller")
 
 def _damaged(path: Path, what: str) -> ConfigError:
     """The one-line refusal of a damaged file of the folder: which file, and how to start again."""
-    return ConfigError("out", f"{path} {what}; use --force to start the study again (it replaces the study's "
-                              "files in the folder) or choose another folder")
+    return ConfigError(
+        "out",
+        f"{path} {what}; use --force to start the study again (it replaces the study's "
+        "files in the folder) or choose another folder",
+    )
 
 
 def _atomic(path: Path, write) -> None:
@@ -85,13 +88,17 @@ class StudyStore:
         self._swapping = False
         self.folder = self.root / self.STAGE if self._staged else self.root
         if self._staged:
-            shutil.rmtree(self.folder, ignore_errors=True)   # left by a killed forced run
+            shutil.rmtree(self.folder, ignore_errors=True)  # left by a killed forced run
         self.parts = self.folder / "parts"
         self.parts.mkdir(parents=True, exist_ok=True)
         for folder in (self.root, self.folder, self.parts):
-            remove_stale_temporaries(folder)   # left by a writer that was killed
-        text = json.dumps({"digest": study.digest, "code": code_identity(), "study": study.to_dict()},
-                          indent=2, sort_keys=True, default=repr)
+            remove_stale_temporaries(folder)  # left by a writer that was killed
+        text = json.dumps(
+            {"digest": study.digest, "code": code_identity(), "study": study.to_dict()},
+            indent=2,
+            sort_keys=True,
+            default=repr,
+        )
         _atomic(self.folder / "study.json", lambda fh: fh.write((text + "\n").encode()))
         numbers = [int(_PART.match(p.name)[1]) for p in self._part_files()]
         self._next = max(numbers, default=0) + 1
@@ -106,8 +113,11 @@ class StudyStore:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             handle.close()
-            raise ConfigError("out", f"another study is writing into {self.root} now; wait for it to finish "
-                                     "or choose another folder") from None
+            raise ConfigError(
+                "out",
+                f"another study is writing into {self.root} now; wait for it to finish "
+                "or choose another folder",
+            ) from None
         return handle
 
     def close(self) -> None:
@@ -130,25 +140,45 @@ class StudyStore:
             raise _damaged(meta, "is not a regular file")
         if not (meta.is_file() or damaged_meta):
             # without study.json, files of the study's names are the user's: never replaced
-            theirs = [name for name in StudyStore.FILES if (root / name).exists() or (root / name).is_symlink()]
+            theirs = [
+                name
+                for name in StudyStore.FILES
+                if (root / name).exists() or (root / name).is_symlink()
+            ]
             if theirs:
-                raise ConfigError("out", f"{root} holds {', '.join(theirs)} but no study.json: no study of "
-                                         "the workbench wrote them, and it never replaces them (not even with "
-                                         "--force); move them or choose another folder")
+                raise ConfigError(
+                    "out",
+                    f"{root} holds {', '.join(theirs)} but no study.json: no study of "
+                    "the workbench wrote them, and it never replaces them (not even with "
+                    "--force); move them or choose another folder",
+                )
             others = StudyStore._foreign_entries(root)
             if others and not force:
-                raise ConfigError("out", f"{root} holds files the workbench did not write "
-                                         f"({', '.join(others[:5])}{' ...' if len(others) > 5 else ''}); use "
-                                         "--force to write the study beside them (they are left as they are) "
-                                         "or choose another folder")
+                raise ConfigError(
+                    "out",
+                    f"{root} holds files the workbench did not write "
+                    f"({', '.join(others[:5])}{' ...' if len(others) > 5 else ''}); use "
+                    "--force to write the study beside them (they are left as they are) "
+                    "or choose another folder",
+                )
             return
         parts = root / "parts"
-        strays = sorted(p.name for p in parts.iterdir() if not _PART.match(p.name)
-                        and not is_temporary_name(p.name)) if parts.is_dir() else []
+        strays = (
+            sorted(
+                p.name
+                for p in parts.iterdir()
+                if not _PART.match(p.name) and not is_temporary_name(p.name)
+            )
+            if parts.is_dir()
+            else []
+        )
         if strays:
             # a forced run replaces parts/ whole: a file of the user's in it would go with it
-            raise ConfigError("out", f"{parts} holds files the workbench did not write ({', '.join(strays[:5])}); "
-                                     "move them out of it or choose another folder")
+            raise ConfigError(
+                "out",
+                f"{parts} holds files the workbench did not write ({', '.join(strays[:5])}); "
+                "move them out of it or choose another folder",
+            )
         if force:
             return
         try:
@@ -156,18 +186,29 @@ class StudyStore:
         except (UnicodeDecodeError, json.JSONDecodeError):
             saved = None
         if not isinstance(saved, dict) or not isinstance(saved.get("digest"), str):
-            raise _damaged(meta, "is damaged (not the JSON table of a study that the workbench writes)")
+            raise _damaged(
+                meta, "is damaged (not the JSON table of a study that the workbench writes)"
+            )
         if saved.get("digest") != study.digest:
-            raise ConfigError("out", f"{root} holds results of a different study (digest {saved.get('digest')}, "
-                                     f"this one {study.digest}); use --force to replace them or "
-                                     f"choose another folder")
+            raise ConfigError(
+                "out",
+                f"{root} holds results of a different study (digest {saved.get('digest')}, "
+                f"this one {study.digest}); use --force to replace them or "
+                f"choose another folder",
+            )
         code, now = saved.get("code"), code_identity()
         if code != now:
-            made = "unrecorded code" if not isinstance(code, dict) else \
-                f"hmv-workbench {code.get('version')} with sources {code.get('sources')}"
-            raise ConfigError("out", f"{root} holds runs made by {made}, this is hmv-workbench {now['version']} "
-                                     f"with sources {now['sources']}: resuming would mix their rows; use "
-                                     "--force to replace them or choose another folder")
+            made = (
+                "unrecorded code"
+                if not isinstance(code, dict)
+                else f"hmv-workbench {code.get('version')} with sources {code.get('sources')}"
+            )
+            raise ConfigError(
+                "out",
+                f"{root} holds runs made by {made}, this is hmv-workbench {now['version']} "
+                f"with sources {now['sources']}: resuming would mix their rows; use "
+                "--force to replace them or choose another folder",
+            )
 
     @staticmethod
     def _foreign_entries(root: Path) -> list[str]:
@@ -175,7 +216,9 @@ class StudyStore:
         if not root.is_dir():
             return []
         own = set(StudyStore.FILES) | {".lock", StudyStore.STAGE}
-        return sorted(p.name for p in root.iterdir() if p.name not in own and not is_temporary_name(p.name))
+        return sorted(
+            p.name for p in root.iterdir() if p.name not in own and not is_temporary_name(p.name)
+        )
 
     def read(self) -> pd.DataFrame:
         """Every row saved so far (merged table and parts; duplicates possible).
@@ -202,13 +245,17 @@ class StudyStore:
             raise _damaged(path, "is not a regular file")
         try:
             frame = pd.read_parquet(path)
-        except (OSError, ValueError):   # pyarrow's ArrowInvalid is a ValueError
+        except (OSError, ValueError):  # pyarrow's ArrowInvalid is a ValueError
             raise _damaged(path, "is damaged (not a readable Parquet table)") from None
         missing = [key for key in _ROW_KEYS if key not in frame.columns]
         if missing:
-            raise _damaged(path, f"is not a table of a study's rows (no column {', '.join(missing)})")
+            raise _damaged(
+                path, f"is not a table of a study's rows (no column {', '.join(missing)})"
+            )
         if not pd.api.types.is_integer_dtype(frame["run"]):
-            raise _damaged(path, "is not a table of a study's rows (its run numbers are not integers)")
+            raise _damaged(
+                path, "is not a table of a study's rows (its run numbers are not integers)"
+            )
         return frame
 
     def write_part(self, frame: pd.DataFrame) -> Path:

@@ -33,14 +33,19 @@ def worst_channel(table: pd.DataFrame, metric: str) -> pd.Series:
     columns = [f"{c}.{metric}" for c in CHANNELS]
     missing = [c for c in columns if c not in table.columns]
     if missing:
-        raise ConfigError("metric", f"the table has no columns {missing} (kept metrics: study.metrics)", metric)
-    out = np.max(table[columns].to_numpy(dtype=float), axis=1)   # NaN in any channel propagates
+        raise ConfigError(
+            "metric", f"the table has no columns {missing} (kept metrics: study.metrics)", metric
+        )
+    out = np.max(table[columns].to_numpy(dtype=float), axis=1)  # NaN in any channel propagates
     return pd.Series(out, index=table.index, name=f"worst.{metric}")
 
 
 #: Worst-channel metrics of :func:`summary` (name without channel, label).
-SUMMARY_METRICS = {"settling_time_s.0.1": "t_s(0.1 deg) [s]", "steady_accuracy_deg": "steady accuracy [deg]",
-                   "peak_moment_Nm": "peak moment [N m]"}
+SUMMARY_METRICS = {
+    "settling_time_s.0.1": "t_s(0.1 deg) [s]",
+    "steady_accuracy_deg": "steady accuracy [deg]",
+    "peak_moment_Nm": "peak moment [N m]",
+}
 
 
 def summary(table: pd.DataFrame, controllers=None) -> pd.DataFrame:
@@ -60,12 +65,18 @@ def summary(table: pd.DataFrame, controllers=None) -> pd.DataFrame:
     pandas.DataFrame
         One row per controller.
     """
-    controllers = list(dict.fromkeys(table["controller"])) if controllers is None else list(controllers)
+    controllers = (
+        list(dict.fromkeys(table["controller"])) if controllers is None else list(controllers)
+    )
     rows = []
     for name in controllers:
         part = table[table["controller"] == name]
         ok = part[part["status"] == "ok"]
-        row = {"controller": name, "runs": len(part), "diverged": int((part["status"] == "diverged").sum())}
+        row = {
+            "controller": name,
+            "runs": len(part),
+            "diverged": int((part["status"] == "diverged").sum()),
+        }
         for metric in SUMMARY_METRICS:
             if f"roll.{metric}" not in table.columns:
                 continue
@@ -73,6 +84,10 @@ def summary(table: pd.DataFrame, controllers=None) -> pd.DataFrame:
             if metric.startswith("settling_time_s"):
                 row["never_settled"] = int(np.sum(np.isinf(values)))
             for label, q in (("median", 0.5), ("p95", 0.95)):
-                row[f"{label}.{metric}"] = float(np.quantile(values, q, method="inverted_cdf")) if values.size else math.nan
+                row[f"{label}.{metric}"] = (
+                    float(np.quantile(values, q, method="inverted_cdf"))
+                    if values.size
+                    else math.nan
+                )
         rows.append(row)
     return pd.DataFrame(rows)

@@ -23,8 +23,13 @@ import numpy as np
 
 from safeio.errors import WorkbenchWarning
 
-__all__ = ["UnstableLoopWarning", "closed_loop_matrix", "grid_sweeps_deg", "unstable_sweeps",
-           "warn_if_unstable"]
+__all__ = [
+    "UnstableLoopWarning",
+    "closed_loop_matrix",
+    "grid_sweeps_deg",
+    "unstable_sweeps",
+    "warn_if_unstable",
+]
 
 
 class UnstableLoopWarning(WorkbenchWarning):
@@ -102,8 +107,9 @@ def unstable_sweeps(controller, sweeps_deg, attitude_deg) -> list[tuple[float, f
     return found
 
 
-def warn_if_unstable(controller, sweeps_deg, attitude_deg,
-                     convention: str) -> list[tuple[float, float]]:
+def warn_if_unstable(
+    controller, sweeps_deg, attitude_deg, convention: str
+) -> list[tuple[float, float]]:
     """Warn (:class:`UnstableLoopWarning`, one line) if the frozen loop is unstable at a grid sweep.
 
     Parameters
@@ -127,8 +133,11 @@ def warn_if_unstable(controller, sweeps_deg, attitude_deg,
         shown = [f"{s:g}" for s, _ in found]
         at = ", ".join(shown) if len(shown) <= 5 else f"{shown[0]}, {shown[1]}, ..., {shown[-1]}"
         worst = max(re for _, re in found)
-        warnings.warn(f"{controller.name}: the frozen closed loop (25 Hz actuators in) is unstable "
-                      f"at {len(found)} of {len(sweeps_deg)} grid sweeps ({at} deg; largest pole "
-                      f"real part {worst:+.4g} 1/s); {convention}", UnstableLoopWarning,
-                      stacklevel=3)
+        warnings.warn(
+            f"{controller.name}: the frozen closed loop (25 Hz actuators in) is unstable "
+            f"at {len(found)} of {len(sweeps_deg)} grid sweeps ({at} deg; largest pole "
+            f"real part {worst:+.4g} 1/s); {convention}",
+            UnstableLoopWarning,
+            stacklevel=3,
+        )
     return found

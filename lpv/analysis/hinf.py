@@ -64,7 +64,11 @@ def _as_system(A, B, C, D):
     A = np.atleast_2d(np.asarray(A, dtype=float))
     B = np.asarray(B, dtype=float).reshape(A.shape[0], -1)
     C = np.asarray(C, dtype=float).reshape(-1, A.shape[0])
-    D = np.zeros((C.shape[0], B.shape[1])) if D is None else np.asarray(D, dtype=float).reshape(C.shape[0], B.shape[1])
+    D = (
+        np.zeros((C.shape[0], B.shape[1]))
+        if D is None
+        else np.asarray(D, dtype=float).reshape(C.shape[0], B.shape[1])
+    )
     if A.shape[0] != A.shape[1]:
         raise ConfigError("A", "must be square", A.shape)
     for name, m in (("A", A), ("B", B), ("C", C), ("D", D)):
@@ -107,8 +111,12 @@ def _imaginary_eigenvalues(A, B, C, D, gamma, tol):
     S = D @ D.T - gamma**2 * np.eye(p)
     Ri = np.linalg.inv(R)
     Si = np.linalg.inv(S)
-    H = np.block([[A - B @ Ri @ D.T @ C, -gamma * B @ Ri @ B.T],
-                  [gamma * C.T @ Si @ C, -A.T + C.T @ D @ Ri @ B.T]])
+    H = np.block(
+        [
+            [A - B @ Ri @ D.T @ C, -gamma * B @ Ri @ B.T],
+            [gamma * C.T @ Si @ C, -A.T + C.T @ D @ Ri @ B.T],
+        ]
+    )
     ev = np.linalg.eigvals(H)
     scale = max(1.0, np.max(np.abs(ev)))
     w = np.abs(ev[np.abs(ev.real) <= tol * scale].imag)

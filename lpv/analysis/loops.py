@@ -129,19 +129,33 @@ class Loops:
     def as_dict(self) -> dict:
         """JSON-ready: A, B, C, D and signal names of ``L``, ``S_command`` and ``T_command``, the
         margins and the crossovers."""
-        def system(sys):
-            return {"A": sys.A.tolist(), "B": sys.B.tolist(), "C": sys.C.tolist(), "D": sys.D.tolist(),
-                    "states": list(sys.state_labels), "inputs": list(sys.input_labels),
-                    "outputs": list(sys.output_labels)}
 
-        return {"controller": self.controller, "sweep_deg": self.sweep_deg, "stable": self.stable,
-                "L": system(self.L), "S_command": system(self.S_command),
-                "T_command": system(self.T_command),
-                "margins": [m.__dict__ for m in self.margins],
-                "crossover_rad_s": dict(zip(CHANNELS, self.crossover_rad_s)),
-                "disk_margin": self.disk_margin, "disk_gain_margin_db": self.disk_gain_margin_db,
-                "disk_phase_margin_deg": self.disk_phase_margin_deg, "disk_margin_note": self.disk_margin_note,
-                "actuator_bandwidth_rad_s": self.actuator_bandwidth_rad_s}
+        def system(sys):
+            return {
+                "A": sys.A.tolist(),
+                "B": sys.B.tolist(),
+                "C": sys.C.tolist(),
+                "D": sys.D.tolist(),
+                "states": list(sys.state_labels),
+                "inputs": list(sys.input_labels),
+                "outputs": list(sys.output_labels),
+            }
+
+        return {
+            "controller": self.controller,
+            "sweep_deg": self.sweep_deg,
+            "stable": self.stable,
+            "L": system(self.L),
+            "S_command": system(self.S_command),
+            "T_command": system(self.T_command),
+            "margins": [m.__dict__ for m in self.margins],
+            "crossover_rad_s": dict(zip(CHANNELS, self.crossover_rad_s)),
+            "disk_margin": self.disk_margin,
+            "disk_gain_margin_db": self.disk_gain_margin_db,
+            "disk_phase_margin_deg": self.disk_phase_margin_deg,
+            "disk_margin_note": self.disk_margin_note,
+            "actuator_bandwidth_rad_s": self.actuator_bandwidth_rad_s,
+        }
 
 
 def frozen_controller(controller, sweep_deg: float):
@@ -168,14 +182,19 @@ def frozen_controller(controller, sweep_deg: float):
     """
     if isinstance(controller, Controller) and type(controller).linear:
         return controller.frozen_controller(sweep_deg)
-    raise ConfigError("controller", "must be linear at a frozen sweep (a Controller whose class "
-                                    "declares linear = True)",
-                      getattr(controller, "name", type(controller).__name__))
+    raise ConfigError(
+        "controller",
+        "must be linear at a frozen sweep (a Controller whose class declares linear = True)",
+        getattr(controller, "name", type(controller).__name__),
+    )
 
 
 def _named(A, B, C, D, states, inputs, outputs, name):
-    return aliased(control.ss(A, B, C, D, states=list(states), inputs=list(inputs),
-                              outputs=list(outputs), name=name))
+    return aliased(
+        control.ss(
+            A, B, C, D, states=list(states), inputs=list(inputs), outputs=list(outputs), name=name
+        )
+    )
 
 
 def loops(controller, sweep_deg: float, *, attitude_deg=None, omega=None) -> Loops:
@@ -202,7 +221,9 @@ def loops(controller, sweep_deg: float, *, attitude_deg=None, omega=None) -> Loo
     """
     sweep = check_sweep_deg(sweep_deg)
     Ak, Bk, Ck, Dk = frozen_controller(controller, sweep)
-    att = np.asarray(controller.loop_attitude_deg() if attitude_deg is None else attitude_deg, dtype=float)
+    att = np.asarray(
+        controller.loop_attitude_deg() if attitude_deg is None else attitude_deg, dtype=float
+    )
     packed = controller.nominal.pack()
     A, B, C, Bd = loop_matrices(packed, sweep, att)
     n, nk = A.shape[0], Ak.shape[0]
@@ -220,23 +241,53 @@ def loops(controller, sweep_deg: float, *, attitude_deg=None, omega=None) -> Loo
     S = _named(A_cl, B_L, -C_L, np.eye(3), states, u_in, [f"u_{a}" for a in _AXES], f"S_{tag}")
     T = _named(A_cl, B_L, C_L, np.zeros((3, 3)), states, u_in, ret, f"T_{tag}")
     C_e = np.hstack([C[:6], np.zeros((6, nk))])
-    to_error = _named(A_cl, Bd_L, C_e, np.zeros((6, 3)), states, d_in, INPUT_NAMES[:6], f"d_to_e_{tag}")
-    to_command = _named(A_cl, Bd_L, C_L, np.zeros((3, 3)), states, d_in, ret, f"d_to_minus_du_{tag}")
+    to_error = _named(
+        A_cl, Bd_L, C_e, np.zeros((6, 3)), states, d_in, INPUT_NAMES[:6], f"d_to_e_{tag}"
+    )
+    to_command = _named(
+        A_cl, Bd_L, C_L, np.zeros((3, 3)), states, d_in, ret, f"d_to_minus_du_{tag}"
+    )
     command = _command_response(A_cl, B, Bk, Dk, tag)
     actuator_bw = float(packed[L.P_W2])
     channel_loops, margins = [], []
     for i in range(3):
         others = [j for j in range(3) if j != i]
         A_i = A_L - B_L[:, others] @ C_L[others, :]
-        li = _named(A_i, B_L[:, [i]], C_L[[i], :], np.zeros((1, 1)), states, u_in[i:i + 1], ret[i:i + 1],
-                    f"L_{CHANNELS[i]}_{tag}")
+        li = _named(
+            A_i,
+            B_L[:, [i]],
+            C_L[[i], :],
+            np.zeros((1, 1)),
+            states,
+            u_in[i : i + 1],
+            ret[i : i + 1],
+            f"L_{CHANNELS[i]}_{tag}",
+        )
         channel_loops.append(li)
-        margins.append(channel_margins(CHANNELS[i], li, command[i, i], to_command[i, i], actuator_bw))
+        margins.append(
+            channel_margins(CHANNELS[i], li, command[i, i], to_command[i, i], actuator_bw)
+        )
     omega = np.logspace(-2, 3, 600) if omega is None else np.asarray(omega, dtype=float)
     dm, dgm, dpm, note = disk_margins(A_L, B_L, np.eye(A_L.shape[0]), -C_L, omega)
     stable = bool(np.max(np.linalg.eigvals(A_cl).real) < 0)
-    return Loops(controller.name, sweep, loop, S, T, to_error, to_command, command, tuple(channel_loops),
-                 tuple(margins), dm, dgm, dpm, note, stable, actuator_bw)
+    return Loops(
+        controller.name,
+        sweep,
+        loop,
+        S,
+        T,
+        to_error,
+        to_command,
+        command,
+        tuple(channel_loops),
+        tuple(margins),
+        dm,
+        dgm,
+        dpm,
+        note,
+        stable,
+        actuator_bw,
+    )
 
 
 def _command_response(A_cl, B, Bk, Dk, tag) -> control.StateSpace:
@@ -245,16 +296,26 @@ def _command_response(A_cl, B, Bk, Dk, tag) -> control.StateSpace:
     ``s Cq (sI - A)^-1 B1 = Cq A (sI - A)^-1 B1 + Cq B1`` realises the derivative part.
     """
     nt = A_cl.shape[0]
-    entry = np.vstack([B @ Dk, Bk])        # how v reaches [x; x_k]
+    entry = np.vstack([B @ Dk, Bk])  # how v reaches [x; x_k]
     B0 = -entry[:, :3]
-    B0[12:15] -= np.eye(3)                 # xi' = e1
+    B0[12:15] -= np.eye(3)  # xi' = e1
     B1 = -entry[:, 3:6]
     Cq = np.zeros((3, nt))
     Cq[:, :3] = np.eye(3)
-    command = control.parallel(control.ss(A_cl, B0, Cq, 0), control.ss(A_cl, B1, Cq @ A_cl, Cq @ B1))
-    return aliased(control.ss(command.A, command.B, command.C, command.D,
-                              inputs=[f"{c}_c" for c in ("gamma", "phi", "psi")],
-                              outputs=["gamma", "phi", "psi"], name=f"command_{tag}"))
+    command = control.parallel(
+        control.ss(A_cl, B0, Cq, 0), control.ss(A_cl, B1, Cq @ A_cl, Cq @ B1)
+    )
+    return aliased(
+        control.ss(
+            command.A,
+            command.B,
+            command.C,
+            command.D,
+            inputs=[f"{c}_c" for c in ("gamma", "phi", "psi")],
+            outputs=["gamma", "phi", "psi"],
+            name=f"command_{tag}",
+        )
+    )
 
 
 def frozen_margins(controller, sweeps_deg, *, attitude_deg=None, omega=None) -> MarginStudy:
@@ -290,7 +351,17 @@ def frozen_margins(controller, sweeps_deg, *, attitude_deg=None, omega=None) -> 
         actuator_bw = lp.actuator_bandwidth_rad_s
         if lp.disk_margin_note is not None:
             notes.append(f"disk margin at {s:g} deg {lp.disk_margin_note}")
-        points.append(PointMargins(s, lp.stable, lp.margins, lp.disk_margin, lp.disk_gain_margin_db,
-                                   lp.disk_phase_margin_deg, lp.disk_margin_note))
-    return MarginStudy(controller.name, tuple(points), actuator_bw, tuple(notes),
-                       time.perf_counter() - start)
+        points.append(
+            PointMargins(
+                s,
+                lp.stable,
+                lp.margins,
+                lp.disk_margin,
+                lp.disk_gain_margin_db,
+                lp.disk_phase_margin_deg,
+                lp.disk_margin_note,
+            )
+        )
+    return MarginStudy(
+        controller.name, tuple(points), actuator_bw, tuple(notes), time.perf_counter() - start
+    )

@@ -214,14 +214,17 @@ class MarginStudy:
                 vals = [getattr(r, attr) for r in rows if getattr(r, attr) is not None]
                 return max(vals) if vals else None
 
-            out[ch] = {"gain_margin_db": lo("gain_margin_db"),
-                       "gain_reduction_margin_db": hi("gain_reduction_margin_db"),
-                       "phase_margin_deg": lo("phase_margin_deg"),
-                       "delay_margin_s": lo("delay_margin_s"), "crossover_rad_s": hi("crossover_rad_s"),
-                       "loop_bandwidth_rad_s": hi("loop_bandwidth_rad_s"),
-                       "loop_bandwidth_ratio": hi("loop_bandwidth_ratio"),
-                       "command_bandwidth_rad_s": hi("command_bandwidth_rad_s"),
-                       "command_bandwidth_ratio": hi("command_bandwidth_ratio")}
+            out[ch] = {
+                "gain_margin_db": lo("gain_margin_db"),
+                "gain_reduction_margin_db": hi("gain_reduction_margin_db"),
+                "phase_margin_deg": lo("phase_margin_deg"),
+                "delay_margin_s": lo("delay_margin_s"),
+                "crossover_rad_s": hi("crossover_rad_s"),
+                "loop_bandwidth_rad_s": hi("loop_bandwidth_rad_s"),
+                "loop_bandwidth_ratio": hi("loop_bandwidth_ratio"),
+                "command_bandwidth_rad_s": hi("command_bandwidth_rad_s"),
+                "command_bandwidth_ratio": hi("command_bandwidth_ratio"),
+            }
         dms = [p.disk_margin for p in self.points if p.disk_margin is not None]
         out["disk_margin"] = min(dms) if dms else None
         return out
@@ -238,18 +241,41 @@ class MarginStudy:
         """
         import pandas as pd
 
-        rows = [{"sigma_deg": p.sigma_deg, "stable": p.stable, **c.__dict__, "disk_margin": p.disk_margin,
-                 "disk_margin_note": p.disk_margin_note} for p in self.points for c in p.channels]
-        return pd.DataFrame(rows).astype({k: float for k in ChannelMargins.__dataclass_fields__ if k != "channel"})
+        rows = [
+            {
+                "sigma_deg": p.sigma_deg,
+                "stable": p.stable,
+                **c.__dict__,
+                "disk_margin": p.disk_margin,
+                "disk_margin_note": p.disk_margin_note,
+            }
+            for p in self.points
+            for c in p.channels
+        ]
+        return pd.DataFrame(rows).astype(
+            {k: float for k in ChannelMargins.__dataclass_fields__ if k != "channel"}
+        )
 
     def as_dict(self) -> dict:
-        return {"controller": self.controller, "actuator_bandwidth_rad_s": self.actuator_bandwidth_rad_s,
-                "notes": list(self.notes), "time_s": self.time_s, "worst": self.worst(),
-                "points": [{"sigma_deg": p.sigma_deg, "stable": p.stable, "disk_margin": p.disk_margin,
-                            "disk_gain_margin_db": p.disk_gain_margin_db,
-                            "disk_phase_margin_deg": p.disk_phase_margin_deg,
-                            "disk_margin_note": p.disk_margin_note,
-                            "channels": [c.__dict__ for c in p.channels]} for p in self.points]}
+        return {
+            "controller": self.controller,
+            "actuator_bandwidth_rad_s": self.actuator_bandwidth_rad_s,
+            "notes": list(self.notes),
+            "time_s": self.time_s,
+            "worst": self.worst(),
+            "points": [
+                {
+                    "sigma_deg": p.sigma_deg,
+                    "stable": p.stable,
+                    "disk_margin": p.disk_margin,
+                    "disk_gain_margin_db": p.disk_gain_margin_db,
+                    "disk_phase_margin_deg": p.disk_phase_margin_deg,
+                    "disk_margin_note": p.disk_margin_note,
+                    "channels": [c.__dict__ for c in p.channels],
+                }
+                for p in self.points
+            ],
+        }
 
 
 def loop_matrices(nominal, sweep_deg: float, attitude_deg=None):
@@ -308,8 +334,9 @@ def _command_response(A, B, C, K) -> control.StateSpace:
 def _channel(A, B, C, K, i, T, Tu, actuator_bw) -> ChannelMargins:
     others = [j for j in range(3) if j != i]
     Ai = A + B[:, others] @ K[others, :] @ C
-    return channel_margins(CHANNELS[i], control.ss(Ai, B[:, [i]], -K[[i], :] @ C, 0), T[i, i], Tu[i, i],
-                           actuator_bw)
+    return channel_margins(
+        CHANNELS[i], control.ss(Ai, B[:, [i]], -K[[i], :] @ C, 0), T[i, i], Tu[i, i], actuator_bw
+    )
 
 
 def _bandwidth(system) -> float | None:
@@ -345,8 +372,10 @@ def channel_margins(channel: str, loop, command, to_command, actuator_bw: float)
     """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        gm, pm, _, wpc, wgc, _ = (np.atleast_1d(np.asarray(v, dtype=float))
-                                  for v in control.stability_margins(loop, returnall=True))
+        gm, pm, _, wpc, wgc, _ = (
+            np.atleast_1d(np.asarray(v, dtype=float))
+            for v in control.stability_margins(loop, returnall=True)
+        )
         bw, bw_loop = _bandwidth(command), _bandwidth(to_command)
     up = [(g, w) for g, w in zip(gm, wpc) if np.isfinite(g) and g > 1.0]
     down = [(g, w) for g, w in zip(gm, wpc) if np.isfinite(g) and 0.0 < g < 1.0]
@@ -365,7 +394,9 @@ def channel_margins(channel: str, loop, command, to_command, actuator_bw: float)
         phase_crossover_rad_s=float(g_up[1]) if g_up else None,
         loop_bandwidth_rad_s=bw_loop,
         loop_bandwidth_ratio=bw_loop / actuator_bw if bw_loop is not None else None,
-        command_bandwidth_rad_s=bw, command_bandwidth_ratio=bw / actuator_bw if bw is not None else None)
+        command_bandwidth_rad_s=bw,
+        command_bandwidth_ratio=bw / actuator_bw if bw is not None else None,
+    )
 
 
 def disk_margins(A, B, C, K, omega) -> tuple[float | None, float | None, float | None, str | None]:
@@ -387,14 +418,25 @@ def disk_margins(A, B, C, K, omega) -> tuple[float | None, float | None, float |
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             dm, dgm, dpm = control.disk_margins(control.ss(A, B, -K @ C, 0), omega, skew=0.0)
-    except (ImportError, ValueError, np.linalg.LinAlgError) as exc:   # ControlSlycot is an ImportError
+    except (
+        ImportError,
+        ValueError,
+        np.linalg.LinAlgError,
+    ) as exc:  # ControlSlycot is an ImportError
         return None, None, None, f"not computed: {type(exc).__name__}: {exc}"
     alpha, gain_db, phase_deg = (_finite(np.squeeze(v)) for v in (dm, dgm, dpm))
     return alpha, gain_db, phase_deg, None
 
 
-def linear_margins(nominal, table: np.ndarray, sweeps_deg, *, attitude_deg=(0.0, 10.15, 0.0),
-                   controller: str = "", omega=None) -> MarginStudy:
+def linear_margins(
+    nominal,
+    table: np.ndarray,
+    sweeps_deg,
+    *,
+    attitude_deg=(0.0, 10.15, 0.0),
+    controller: str = "",
+    omega=None,
+) -> MarginStudy:
     """Margins and bandwidth of a scheduled gain table on a sweep grid (actuators in the loop).
 
     Parameters
@@ -429,7 +471,7 @@ def linear_margins(nominal, table: np.ndarray, sweeps_deg, *, attitude_deg=(0.0,
     att = np.asarray(attitude_deg, dtype=float)
     points = []
     for s in sig:
-        A, B, C, Bd = loop_matrices(p, s, att)   # the packed model: packed once, not per sweep
+        A, B, C, Bd = loop_matrices(p, s, att)  # the packed model: packed once, not per sweep
         K = scheduled_gain(s * DEG, table)
         stable = bool(np.max(np.linalg.eigvals(A + B @ K @ C).real) < 0)
         T, Tu = _command_response(A, B, C, K), _loop_response(A, B, C, Bd, K)
@@ -438,7 +480,9 @@ def linear_margins(nominal, table: np.ndarray, sweeps_deg, *, attitude_deg=(0.0,
         if disk_note is not None:
             notes.append(f"disk margin at {s:g} deg {disk_note}")
         points.append(PointMargins(float(s), stable, chans, dm, dgm, dpm, disk_note))
-    return MarginStudy(controller, tuple(points), actuator_bw, tuple(notes), time.perf_counter() - start)
+    return MarginStudy(
+        controller, tuple(points), actuator_bw, tuple(notes), time.perf_counter() - start
+    )
 
 
 def surface_moment_output(A, Bd) -> np.ndarray:
@@ -464,9 +508,15 @@ def surface_moment_output(A, Bd) -> np.ndarray:
     return C_M
 
 
-def moment_input_sensitivities(nominal, controller, sweep_deg: float, omega, *,
-                               attitude_deg=(0.0, 10.15, 0.0),
-                               delay_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def moment_input_sensitivities(
+    nominal,
+    controller,
+    sweep_deg: float,
+    omega,
+    *,
+    attitude_deg=(0.0, 10.15, 0.0),
+    delay_s: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
     """Linear moment-input sensitivity ``S_i`` and complementary sensitivity ``T_i`` per channel:
     the loop broken at the rigid body's moment input, after the actuators.
 
@@ -519,18 +569,25 @@ def moment_input_sensitivities(nominal, controller, sweep_deg: float, omega, *,
     if delay_s == 0.0:
         if nk == 0:
             closed = control.ss(A + B @ K @ C, Bd, Cm, 0)
-        else:   # states [x; x_k]: u = C_k x_k + D_k C x, x_k' = A_k x_k + B_k C x
-            closed = control.ss(np.block([[A + B @ K @ C, B @ Ck], [Bk @ C, Ak]]),
-                                np.vstack([Bd, np.zeros((nk, 3))]),
-                                np.hstack([Cm, np.zeros((3, nk))]), 0)
+        else:  # states [x; x_k]: u = C_k x_k + D_k C x, x_k' = A_k x_k + B_k C x
+            closed = control.ss(
+                np.block([[A + B @ K @ C, B @ Ck], [Bk @ C, Ak]]),
+                np.vstack([Bd, np.zeros((nk, 3))]),
+                np.hstack([Cm, np.zeros((3, nk))]),
+                0,
+            )
         for i in range(3):
-            G[i] = np.reshape(closed[i, i](1j * rows[i]), -1)   # evaluated at exactly these frequencies
+            G[i] = np.reshape(
+                closed[i, i](1j * rows[i]), -1
+            )  # evaluated at exactly these frequencies
         return 1.0 + G, -G
     eye, eye_k = np.eye(A.shape[0]), np.eye(nk)
     for i in range(3):
         for k, w in enumerate(rows[i]):
             Kw = K if nk == 0 else K + Ck @ np.linalg.solve(1j * w * eye_k - Ak, Bk)
-            x = np.linalg.solve(1j * w * eye - A - np.exp(-1j * w * delay_s) * (B @ Kw @ C), Bd[:, i])
+            x = np.linalg.solve(
+                1j * w * eye - A - np.exp(-1j * w * delay_s) * (B @ Kw @ C), Bd[:, i]
+            )
             G[i, k] = Cm[i] @ x
     return 1.0 + G, -G
 

@@ -112,11 +112,21 @@ class RateBoundedResult:
 
     def as_dict(self, *, include_X: bool = True) -> dict:
         finite = self.gamma_certified is not None and np.isfinite(self.gamma_certified)
-        out = {"status": self.status, "certified": self.certified, "gamma": self.gamma,
-               "gamma_certified": self.gamma_certified if finite else None, "min_eig_X_scaled": self.min_eig_X,
-               "residual": self.residual, "rate_bound": self.rate_bound, "basis": list(self.basis),
-               "solver": self.solver, "compile_time_s": self.compile_time_s, "solve_time_s": self.solve_time_s,
-               "build_time_s": self.build_time_s, "message": self.message}
+        out = {
+            "status": self.status,
+            "certified": self.certified,
+            "gamma": self.gamma,
+            "gamma_certified": self.gamma_certified if finite else None,
+            "min_eig_X_scaled": self.min_eig_X,
+            "residual": self.residual,
+            "rate_bound": self.rate_bound,
+            "basis": list(self.basis),
+            "solver": self.solver,
+            "compile_time_s": self.compile_time_s,
+            "solve_time_s": self.solve_time_s,
+            "build_time_s": self.build_time_s,
+            "message": self.message,
+        }
         if include_X:
             out["X"] = [Xi.tolist() for Xi in self.X]
         return out
@@ -161,10 +171,14 @@ def _scaled(system: GriddedLPV, T: np.ndarray) -> GriddedLPV:
     Ti = 1.0 / T
     A = system.A * Ti[None, :, None] * T[None, None, :]
     A_rate = None if system.A_rate is None else system.A_rate * Ti[None, :, None] * T[None, None, :]
-    return system.replace(A=A, B=system.B * Ti[None, :, None], C=system.C * T[None, None, :], A_rate=A_rate)
+    return system.replace(
+        A=A, B=system.B * Ti[None, :, None], C=system.C * T[None, None, :], A_rate=A_rate
+    )
 
 
-def lmi_matrix(system: GriddedLPV, k: int, sign: float, Xk: np.ndarray, dXk: np.ndarray, gamma: float) -> np.ndarray:
+def lmi_matrix(
+    system: GriddedLPV, k: int, sign: float, Xk: np.ndarray, dXk: np.ndarray, gamma: float
+) -> np.ndarray:
     """The bounded-real matrix at grid point ``k`` and rate vertex ``sign`` (NumPy).
 
     Parameters
@@ -191,7 +205,9 @@ def lmi_matrix(system: GriddedLPV, k: int, sign: float, Xk: np.ndarray, dXk: np.
     B, C, D = system.B[k], system.C[k], system.D[k]
     q, p = B.shape[1], C.shape[0]
     top = A.T @ Xk + Xk @ A + sign * system.rate_bound * dXk
-    M = np.block([[top, Xk @ B, C.T], [B.T @ Xk, -gamma * np.eye(q), D.T], [C, D, -gamma * np.eye(p)]])
+    M = np.block(
+        [[top, Xk @ B, C.T], [B.T @ Xk, -gamma * np.eye(q), D.T], [C, D, -gamma * np.eye(p)]]
+    )
     return 0.5 * (M + M.T)
 
 
@@ -202,8 +218,9 @@ def _point_certificates(system, X_list, k):
     return 0.5 * (Xk + Xk.T), 0.5 * (dXk + dXk.T)
 
 
-def required_gamma(system: GriddedLPV, X_list, *, start: float | None = None,
-                   rtol: float = 1e-9) -> tuple[float, np.ndarray]:
+def required_gamma(
+    system: GriddedLPV, X_list, *, start: float | None = None, rtol: float = 1e-9
+) -> tuple[float, np.ndarray]:
     """Least ``gamma`` with every LMI matrix negative definite for the given ``X_i`` (NumPy bisection).
 
     Parameters
@@ -234,8 +251,10 @@ def required_gamma(system: GriddedLPV, X_list, *, start: float | None = None,
             continue
         worst = 0.0
         for sign in system.rate_signs:
+
             def feasible(g, k=k, sign=sign, Xk=Xk, dXk=dXk):
                 return np.linalg.eigvalsh(lmi_matrix(system, k, sign, Xk, dXk, g))[-1] < 0.0
+
             A = system.vertex_A(k, sign)
             top = A.T @ Xk + Xk @ A + sign * system.rate_bound * dXk
             if np.linalg.eigvalsh(0.5 * (top + top.T))[-1] >= 0.0:
@@ -253,7 +272,7 @@ def required_gamma(system: GriddedLPV, X_list, *, start: float | None = None,
             lo = hi / 2.0
             while lo > 1e-15 and feasible(lo):
                 hi, lo = lo, lo / 2.0
-            for _ in range(bisection_steps("rtol", lo, hi, rtol * lo)):   # rtol hi >= rtol lo
+            for _ in range(bisection_steps("rtol", lo, hi, rtol * lo)):  # rtol hi >= rtol lo
                 if hi - lo <= rtol * hi:
                     break
                 mid = 0.5 * (lo + hi)
@@ -266,8 +285,9 @@ def required_gamma(system: GriddedLPV, X_list, *, start: float | None = None,
     return float(np.max(per_point)), per_point
 
 
-def analyze_rate_bounded(system: GriddedLPV, *, solver: str = "CLARABEL", epsilon: float = 1e-8,
-                         state_scale=None) -> RateBoundedResult:
+def analyze_rate_bounded(
+    system: GriddedLPV, *, solver: str = "CLARABEL", epsilon: float = 1e-8, state_scale=None
+) -> RateBoundedResult:
     """Least induced-L2 bound ``gamma`` from d to z provable with the system's basis and rate bound.
 
     Parameters
@@ -295,9 +315,16 @@ def analyze_rate_bounded(system: GriddedLPV, *, solver: str = "CLARABEL", epsilo
     N, n, q, p = system.dims
     zero_rows = np.flatnonzero(~np.any(system.basis.values, axis=1))
     if zero_rows.size:
-        raise ConfigError("basis", "every function vanishes at some grid point, so X there is 0, never > 0",
-                          system.grid[zero_rows].tolist())
-    T = state_scaling(system) if state_scale is None else np.asarray(state_scale, dtype=float).ravel()
+        raise ConfigError(
+            "basis",
+            "every function vanishes at some grid point, so X there is 0, never > 0",
+            system.grid[zero_rows].tolist(),
+        )
+    T = (
+        state_scaling(system)
+        if state_scale is None
+        else np.asarray(state_scale, dtype=float).ravel()
+    )
     if T.shape != (n,) or np.any(~np.isfinite(T)) or np.any(T <= 0):
         raise ConfigError("state_scale", f"must be {n} finite values > 0", state_scale)
     scaled = _scaled(system, T)
@@ -318,7 +345,13 @@ def analyze_rate_bounded(system: GriddedLPV, *, solver: str = "CLARABEL", epsilo
             top = A.T @ Xk + Xk @ A
             if sign != 0.0 and not isinstance(dXk, int):
                 top = top + sign * system.rate_bound * dXk
-            M = cp.bmat([[top, Xk @ B, C.T], [B.T @ Xk, -gamma * np.eye(q), D.T], [C, D, -gamma * np.eye(p)]])
+            M = cp.bmat(
+                [
+                    [top, Xk @ B, C.T],
+                    [B.T @ Xk, -gamma * np.eye(q), D.T],
+                    [C, D, -gamma * np.eye(p)],
+                ]
+            )
             cons.append(0.5 * (M + M.T) << -eps * np.eye(n + q + p))
     problem = cp.Problem(cp.Minimize(gamma), cons)
     build = time.perf_counter() - start
@@ -329,20 +362,56 @@ def analyze_rate_bounded(system: GriddedLPV, *, solver: str = "CLARABEL", epsilo
             problem.solve(solver=solver, **solver_options(solver))
         status = str(problem.status)
     except cp.error.SolverError as exc:
-        return RateBoundedResult("solver_error", False, None, None, (), None, None, system.rate_bound, names,
-                                 solver, 0.0, 0.0, build, f"{solver} failed: {exc}", T)
+        return RateBoundedResult(
+            "solver_error",
+            False,
+            None,
+            None,
+            (),
+            None,
+            None,
+            system.rate_bound,
+            names,
+            solver,
+            0.0,
+            0.0,
+            build,
+            f"{solver} failed: {exc}",
+            T,
+        )
     compile_time = float(problem.compilation_time or 0.0)
     solve_time = float(problem.solver_stats.solve_time or 0.0) if problem.solver_stats else 0.0
     if status not in ("optimal", "optimal_inaccurate") or gamma.value is None:
-        return RateBoundedResult(status, False, None, None, (), None, None, system.rate_bound, names, solver,
-                                 compile_time, solve_time, build,
-                                 f"no certificate: {solver} status {status} (basis {','.join(names)}, "
-                                 f"rate bound {system.rate_bound:g})", T)
+        return RateBoundedResult(
+            status,
+            False,
+            None,
+            None,
+            (),
+            None,
+            None,
+            system.rate_bound,
+            names,
+            solver,
+            compile_time,
+            solve_time,
+            build,
+            f"no certificate: {solver} status {status} (basis {','.join(names)}, "
+            f"rate bound {system.rate_bound:g})",
+            T,
+        )
     X_scaled = [0.5 * (Xi.value + Xi.value.T) for Xi in X]
     g = float(gamma.value)
-    min_eig = min(np.linalg.eigvalsh(_point_certificates(scaled, X_scaled, k)[0])[0] for k in range(N))
-    residual = max(np.linalg.eigvalsh(lmi_matrix(scaled, k, s, *_point_certificates(scaled, X_scaled, k), g))[-1]
-                   for k in range(N) for s in system.rate_signs)
+    min_eig = min(
+        np.linalg.eigvalsh(_point_certificates(scaled, X_scaled, k)[0])[0] for k in range(N)
+    )
+    residual = max(
+        np.linalg.eigvalsh(lmi_matrix(scaled, k, s, *_point_certificates(scaled, X_scaled, k), g))[
+            -1
+        ]
+        for k in range(N)
+        for s in system.rate_signs
+    )
     g_cert, _ = required_gamma(scaled, X_scaled, start=g)
     certified = status == "optimal" and np.isfinite(g_cert) and g_cert <= g * (1.0 + CERTIFY_RTOL)
     Ti = 1.0 / T
@@ -352,10 +421,27 @@ def analyze_rate_bounded(system: GriddedLPV, *, solver: str = "CLARABEL", epsilo
     elif not np.isfinite(g_cert):
         message = f"not certified: the returned X proves no gamma (status {status})"
     else:
-        message = (f"not certified: the returned X proves gamma {g_cert:.6g}, the solver claims {g:.6g} "
-                   f"(status {status})")
-    return RateBoundedResult(status, bool(certified), g, float(g_cert), X_phys, float(min_eig), float(residual),
-                             system.rate_bound, names, solver, compile_time, solve_time, build, message, T)
+        message = (
+            f"not certified: the returned X proves gamma {g_cert:.6g}, the solver claims {g:.6g} "
+            f"(status {status})"
+        )
+    return RateBoundedResult(
+        status,
+        bool(certified),
+        g,
+        float(g_cert),
+        X_phys,
+        float(min_eig),
+        float(residual),
+        system.rate_bound,
+        names,
+        solver,
+        compile_time,
+        solve_time,
+        build,
+        message,
+        T,
+    )
 
 
 @dataclass(frozen=True)
@@ -386,11 +472,22 @@ class FineGridCheck:
     def as_dict(self) -> dict:
         def finite(v):
             return [float(x) if np.isfinite(x) else None for x in v]
-        return {"points": int(self.grid.size), "grid": self.grid.tolist(),
-                "gamma_required": finite(self.gamma_required), "max_gamma_required":
-                (float(np.max(self.gamma_required)) if np.all(np.isfinite(self.gamma_required)) else None),
-                "frozen_hinf": finite(self.frozen_hinf), "max_frozen_hinf": float(np.max(self.frozen_hinf)),
-                "gamma": self.gamma, "holds": self.holds, "notes": list(self.notes)}
+
+        return {
+            "points": int(self.grid.size),
+            "grid": self.grid.tolist(),
+            "gamma_required": finite(self.gamma_required),
+            "max_gamma_required": (
+                float(np.max(self.gamma_required))
+                if np.all(np.isfinite(self.gamma_required))
+                else None
+            ),
+            "frozen_hinf": finite(self.frozen_hinf),
+            "max_frozen_hinf": float(np.max(self.frozen_hinf)),
+            "gamma": self.gamma,
+            "holds": self.holds,
+            "notes": list(self.notes),
+        }
 
 
 def check_on_grid(result: RateBoundedResult, fine: GriddedLPV) -> FineGridCheck:
@@ -413,12 +510,16 @@ def check_on_grid(result: RateBoundedResult, fine: GriddedLPV) -> FineGridCheck:
     if not result.X:
         raise ConfigError("analysis", "has no certificate to check", result.status)
     if fine.basis.size != len(result.X):
-        raise ConfigError("fine.basis", f"must have the analysis' {len(result.X)} functions", fine.basis.size)
+        raise ConfigError(
+            "fine.basis", f"must have the analysis' {len(result.X)} functions", fine.basis.size
+        )
     T = result.state_scale if result.state_scale is not None else np.ones(fine.dims[1])
     scaled = _scaled(fine, T)
     X_scaled = [Xi * T[:, None] * T[None, :] for Xi in result.X]
     _, per_point = required_gamma(scaled, X_scaled, start=result.gamma_certified)
-    frozen = np.array([hinf_norm(fine.A[k], fine.B[k], fine.C[k], fine.D[k]).value for k in range(fine.grid.size)])
+    frozen = np.array(
+        [hinf_norm(fine.A[k], fine.B[k], fine.C[k], fine.D[k]).value for k in range(fine.grid.size)]
+    )
     gamma = float(result.gamma_certified)
     holds = bool(np.all(per_point <= gamma * (1.0 + 1e-6)))
     return FineGridCheck(fine.grid, per_point, frozen, gamma, holds, fine.notes)

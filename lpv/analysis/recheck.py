@@ -67,12 +67,14 @@ MAX_FILE_BYTES = 64 * 2**20
 #: Largest number of states, inputs, disturbances or performance outputs accepted.
 MAX_DIMENSION = 64
 
-TRUSTS = ("trusts the file's design plants A, B, Bw, C, D, its LMI scaling and its spec.lmi; "
-          "re-checks per region with NumPy/SciPy: the gain K (synthesis.K, the same at every "
-          f"grid point), the certificate X with Y = K X (LMI residual <= {RESIDUAL_TOL:g}), and "
-          "at every grid point A + B K: decay >= lambda, H-inf(d -> z) <= gamma, the pole disk "
-          f"and the gain bound if asked (relative {FIGURE_RTOL:g}), and the file's figures "
-          f"(relative {MATCH_RTOL:g})")
+TRUSTS = (
+    "trusts the file's design plants A, B, Bw, C, D, its LMI scaling and its spec.lmi; "
+    "re-checks per region with NumPy/SciPy: the gain K (synthesis.K, the same at every "
+    f"grid point), the certificate X with Y = K X (LMI residual <= {RESIDUAL_TOL:g}), and "
+    "at every grid point A + B K: decay >= lambda, H-inf(d -> z) <= gamma, the pole disk "
+    f"and the gain bound if asked (relative {FIGURE_RTOL:g}), and the file's figures "
+    f"(relative {MATCH_RTOL:g})"
+)
 
 
 class InvalidDesignFile(ValueError):
@@ -168,8 +170,10 @@ def read_design_file(path) -> dict:
     if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_FILE_BYTES:
         os.close(fd)
         if not stat.S_ISREG(info.st_mode):
-            raise InvalidDesignFile(f"{path}: is {_kind_of(info.st_mode)}; give a design file "
-                                    "(lpv design --json --out FILE)")
+            raise InvalidDesignFile(
+                f"{path}: is {_kind_of(info.st_mode)}; give a design file "
+                "(lpv design --json --out FILE)"
+            )
         raise InvalidDesignFile(f"{path}: is {info.st_size} bytes, more than {MAX_FILE_BYTES}")
     with os.fdopen(fd, "rb") as handle:
         try:
@@ -183,18 +187,21 @@ def read_design_file(path) -> dict:
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as err:
-        raise InvalidDesignFile(f"{path}: is not UTF-8 text (byte {err.start}); a binary "
-                                "file?") from None
+        raise InvalidDesignFile(
+            f"{path}: is not UTF-8 text (byte {err.start}); a binary file?"
+        ) from None
     try:
         report = json.loads(text)
     except json.JSONDecodeError as err:
-        raise InvalidDesignFile(f"{path}: is not JSON (line {err.lineno}, column {err.colno}: "
-                                f"{err.msg})") from None
+        raise InvalidDesignFile(
+            f"{path}: is not JSON (line {err.lineno}, column {err.colno}: {err.msg})"
+        ) from None
     except RecursionError:
         raise InvalidDesignFile(f"{path}: is JSON nested too deeply to be a design file") from None
     if not isinstance(report, dict):
-        raise InvalidDesignFile(f"{path}: holds a JSON {type(report).__name__}, not a design "
-                                "object")
+        raise InvalidDesignFile(
+            f"{path}: holds a JSON {type(report).__name__}, not a design object"
+        )
     return report
 
 
@@ -218,16 +225,18 @@ def _get(obj, key, where: str, kind=None):
     return value
 
 
-def _number(obj, key, where: str, *, optional: bool = False,
-            positive: bool = False) -> float | None:
+def _number(
+    obj, key, where: str, *, optional: bool = False, positive: bool = False
+) -> float | None:
     value = _get(obj, key, where)
     if value is None and optional:
         return None
     number = isinstance(value, (int, float)) and not isinstance(value, bool)
     if not number or not np.isfinite(_float(value)):
         alternative = " or null" if optional else ""
-        raise InvalidDesignFile(f"{where}.{key}: must be a finite number{alternative}, "
-                                f"not {value!r}")
+        raise InvalidDesignFile(
+            f"{where}.{key}: must be a finite number{alternative}, not {value!r}"
+        )
     if positive and not value > 0:
         raise InvalidDesignFile(f"{where}.{key}: must be > 0, not {value!r}")
     return _float(value)
@@ -250,8 +259,10 @@ def _matrix(obj, key, where: str, shape=None, *, ndim: int = 2) -> np.ndarray:
     except (TypeError, ValueError, OverflowError):
         raise InvalidDesignFile(f"{where}.{key}: must be a {ndim}-D array of numbers") from None
     if a.ndim != ndim or a.size == 0 or any(d > MAX_DIMENSION for d in a.shape):
-        raise InvalidDesignFile(f"{where}.{key}: must be a non-empty {ndim}-D array of numbers, "
-                                f"at most {MAX_DIMENSION} per side")
+        raise InvalidDesignFile(
+            f"{where}.{key}: must be a non-empty {ndim}-D array of numbers, "
+            f"at most {MAX_DIMENSION} per side"
+        )
     if not np.all(np.isfinite(a)):
         raise InvalidDesignFile(f"{where}.{key}: holds a value that is not a finite number")
     if shape is not None and a.shape != tuple(shape):
@@ -272,7 +283,7 @@ def _residual(points, lmi, X, Y, gamma) -> float:
     eps, decay, disk, kappa = lmi["epsilon"], lmi["decay"], lmi["pole_disk"], lmi["gain_bound"]
     worst = [_rel(-X)]
     if kappa is not None:
-        floor = kappa ** 2 * np.min(np.linalg.eigvalsh(X)) * np.eye(Y.shape[0])
+        floor = kappa**2 * np.min(np.linalg.eigvalsh(X)) * np.eye(Y.shape[0])
         worst.append(_rel(-np.block([[floor, Y], [Y.T, X]]), floor, Y, X))
     for A, B, Bw, C, D in points:
         M = A @ X + B @ Y
@@ -283,9 +294,13 @@ def _residual(points, lmi, X, Y, gamma) -> float:
             worst.append(_rel(np.block([[-r * X, M], [M.T, -r * X]]), r * X, M))
         q, p = Bw.shape[1], C.shape[0]
         N = C @ X + D @ Y
-        bounded_real = np.block([[M + M.T + eps * X, Bw, N.T],
-                                 [Bw.T, -gamma * np.eye(q), np.zeros((q, p))],
-                                 [N, np.zeros((p, q)), -gamma * np.eye(p)]])
+        bounded_real = np.block(
+            [
+                [M + M.T + eps * X, Bw, N.T],
+                [Bw.T, -gamma * np.eye(q), np.zeros((q, p))],
+                [N, np.zeros((p, q)), -gamma * np.eye(p)],
+            ]
+        )
         worst.append(_rel(bounded_real, M, Bw, N, np.array(gamma)))
     return max(worst)
 
@@ -301,14 +316,18 @@ def _relative(a, b) -> float:
 def _spec_lmi(report) -> dict:
     spec = _get(report, "spec", "file", dict)
     if spec.get("method") == "pdlf" or "rate_bound_deg_s" in spec:
-        raise InvalidDesignFile("file: a rate-bounded design (lpv design --method pdlf); this "
-                                "tool re-checks the regional designs of lpv design only")
+        raise InvalidDesignFile(
+            "file: a rate-bounded design (lpv design --method pdlf); this "
+            "tool re-checks the regional designs of lpv design only"
+        )
     lmi = _get(spec, "lmi", "spec", dict)
-    return {"decay": _number(lmi, "decay", "spec.lmi"),
-            "epsilon": _number(lmi, "epsilon", "spec.lmi", positive=True),
-            "gamma": _number(lmi, "gamma", "spec.lmi", optional=True, positive=True),
-            "pole_disk": _number(lmi, "pole_disk", "spec.lmi", optional=True, positive=True),
-            "gain_bound": _number(lmi, "gain_bound", "spec.lmi", optional=True, positive=True)}
+    return {
+        "decay": _number(lmi, "decay", "spec.lmi"),
+        "epsilon": _number(lmi, "epsilon", "spec.lmi", positive=True),
+        "gamma": _number(lmi, "gamma", "spec.lmi", optional=True, positive=True),
+        "pole_disk": _number(lmi, "pole_disk", "spec.lmi", optional=True, positive=True),
+        "gain_bound": _number(lmi, "gain_bound", "spec.lmi", optional=True, positive=True),
+    }
 
 
 def _region_input(region, where: str):
@@ -316,8 +335,9 @@ def _region_input(region, where: str):
     syn = _get(region, "synthesis", where, dict)
     grid = _get(region, "grid_points", where, list)
     if not grid:
-        raise InvalidDesignFile(f"{where}.grid_points: a certified region needs at least one "
-                                "grid point")
+        raise InvalidDesignFile(
+            f"{where}.grid_points: a certified region needs at least one grid point"
+        )
     name = _get(syn, "name", f"{where}.synthesis", str)
     first = f"{where}.grid_points[0]"
     A0 = _matrix(grid[0], "A", first)
@@ -358,8 +378,16 @@ def _check_region(region, where: str, lmi: dict) -> dict:
         problems.append("its certificate X is not symmetric")
     if lmi["gamma"] is not None and gamma != lmi["gamma"]:
         problems.append(f"its level {gamma:g} is not the spec's {lmi['gamma']:g}")
-    scaled = [(A * tx[None, :] / tx[:, None], B * tu[None, :] / tx[:, None], Bw / tx[:, None],
-               C * tx[None, :], D * tu[None, :]) for A, B, Bw, C, D in plants]
+    scaled = [
+        (
+            A * tx[None, :] / tx[:, None],
+            B * tu[None, :] / tx[:, None],
+            Bw / tx[:, None],
+            C * tx[None, :],
+            D * tu[None, :],
+        )
+        for A, B, Bw, C, D in plants
+    ]
     residual = _residual(scaled, lmi, X / np.outer(tx, tx), (K @ X) / np.outer(tu, tx), gamma)
     if not residual <= RESIDUAL_TOL:
         problems.append(f"LMI residual {residual:.3g} > {RESIDUAL_TOL:g} (X does not certify K)")
@@ -382,14 +410,27 @@ def _check_region(region, where: str, lmi: dict) -> dict:
         problems.append(f"scaled gain norm {gain_norm:.6g} > the bound {lmi['gain_bound']:g}")
     file_effort = _figure(syn, "effort", f"{where}.synthesis")
     effort = float(np.sqrt(gamma * np.trace(K @ X @ K.T))) if file_effort is not None else None
-    diff += [_relative(effort, file_effort), _relative(gain_norm, _figure(syn, "gain_norm_scaled",
-                                                                           f"{where}.synthesis"))]
+    diff += [
+        _relative(effort, file_effort),
+        _relative(gain_norm, _figure(syn, "gain_norm_scaled", f"{where}.synthesis")),
+    ]
     if max(diff) > MATCH_RTOL:
-        problems.append(f"the file's figures differ from the recomputed ones by {max(diff):.2g} "
-                        "relative")
-    return {"name": name, "checked": True, "residual": residual, "decay": decay, "hinf": hinf,
-            "pole_radius": radius, "effort": effort, "gain_norm_scaled": gain_norm,
-            "max_relative_difference": max(diff), "problems": problems, "certified": not problems}
+        problems.append(
+            f"the file's figures differ from the recomputed ones by {max(diff):.2g} relative"
+        )
+    return {
+        "name": name,
+        "checked": True,
+        "residual": residual,
+        "decay": decay,
+        "hinf": hinf,
+        "pole_radius": radius,
+        "effort": effort,
+        "gain_norm_scaled": gain_norm,
+        "max_relative_difference": max(diff),
+        "problems": problems,
+        "certified": not problems,
+    }
 
 
 def recheck(report) -> list[dict]:
@@ -427,22 +468,38 @@ def recheck(report) -> list[dict]:
         certified = _get(syn, "certified", f"{where}.synthesis", bool)
         if not certified:
             status = _get(syn, "status", f"{where}.synthesis", str)
-            out.append({"name": _get(syn, "name", f"{where}.synthesis", str), "checked": False,
-                        "certified": False,
-                        "problems": [f"not certified in the file (status {status}); nothing to re-check"]})
+            out.append(
+                {
+                    "name": _get(syn, "name", f"{where}.synthesis", str),
+                    "checked": False,
+                    "certified": False,
+                    "problems": [
+                        f"not certified in the file (status {status}); nothing to re-check"
+                    ],
+                }
+            )
             continue
         try:
             out.append(_check_region(region, where, lmi))
-        except np.linalg.LinAlgError as err:   # a non-finite closed loop, say from a huge gain
+        except np.linalg.LinAlgError as err:  # a non-finite closed loop, say from a huge gain
             name = _get(syn, "name", f"{where}.synthesis", str)
-            out.append({"name": name, "checked": True, "certified": False,
-                        "problems": [f"its closed loop cannot be computed ({err})"]})
+            out.append(
+                {
+                    "name": name,
+                    "checked": True,
+                    "certified": False,
+                    "problems": [f"its closed loop cannot be computed ({err})"],
+                }
+            )
         shared = _get(syn, "shared_with", f"{where}.synthesis", list)
         certificates[out[-1]["name"]] = (_matrix(syn, "X", f"{where}.synthesis"), shared)
-    for r in out:   # strict mode: one certificate X for every region solved jointly
+    for r in out:  # strict mode: one certificate X for every region solved jointly
         X, shared = certificates.get(r["name"], (None, []))
-        if any(other in certificates and not np.array_equal(certificates[other][0], X)
-               for other in shared if other != r["name"]):
+        if any(
+            other in certificates and not np.array_equal(certificates[other][0], X)
+            for other in shared
+            if other != r["name"]
+        ):
             r["problems"].append("its certificate X is not the one it is said to share")
             r["certified"] = False
     return out
@@ -451,9 +508,11 @@ def recheck(report) -> list[dict]:
 def _line(r: dict) -> str:
     if "residual" not in r:
         return f"{r['name']}: FAILS: {'; '.join(r['problems'])}"
-    figures = (f"residual {r['residual']:.3g}, decay >= {min(r['decay']):.6g} 1/s, H-inf <= "
-               f"{max(r['hinf']):.6g}, poles |s| <= {r['pole_radius']:.4g} rad/s, largest relative "
-               f"difference from the file {r['max_relative_difference']:.2g}")
+    figures = (
+        f"residual {r['residual']:.3g}, decay >= {min(r['decay']):.6g} 1/s, H-inf <= "
+        f"{max(r['hinf']):.6g}, poles |s| <= {r['pole_radius']:.4g} rad/s, largest relative "
+        f"difference from the file {r['max_relative_difference']:.2g}"
+    )
     if r["certified"]:
         return f"{r['name']}: re-checked: {figures}"
     return f"{r['name']}: FAILS: {'; '.join(r['problems'])} ({figures})"
@@ -484,13 +543,14 @@ def main(argv=None) -> int:
     parser = _Parser(
         prog="python -m lpv.analysis.recheck",
         description="Re-check every certificate and gain of an lpv design --json file with NumPy "
-                    "and SciPy alone. Exit 0: every region certified and re-checked; 1: a check "
-                    "failed or nothing is certified; 2: the file cannot be read as a regional "
-                    "design.")
+        "and SciPy alone. Exit 0: every region certified and re-checked; 1: a check "
+        "failed or nothing is certified; 2: the file cannot be read as a regional "
+        "design.",
+    )
     parser.add_argument("file", metavar="DESIGN.json", help="the file of lpv design --json --out")
     try:
         args = parser.parse_args(sys.argv[1:] if argv is None else argv)
-    except SystemExit as stop:   # --help (0), or the one line of _Parser.error (2)
+    except SystemExit as stop:  # --help (0), or the one line of _Parser.error (2)
         return int(stop.code or 0)
     try:
         with np.errstate(all="ignore"):
@@ -504,8 +564,9 @@ def main(argv=None) -> int:
     checked = sum(r["checked"] for r in results)
     good = sum(r["certified"] for r in results)
     if checked == 0:
-        print(f"FAILS: nothing certified: none of the {len(results)} regions is certified in the "
-              "file")
+        print(
+            f"FAILS: nothing certified: none of the {len(results)} regions is certified in the file"
+        )
         return 1
     if good < len(results):
         print(f"FAILS: {good} of {len(results)} regions certified and re-checked")

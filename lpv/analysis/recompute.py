@@ -89,8 +89,9 @@ def _close(a, b, rtol: float) -> bool:
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if a.shape != b.shape or not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
         return False
-    scale = max(float(np.max(np.abs(a), initial=0.0)), float(np.max(np.abs(b), initial=0.0)),
-                1e-300)
+    scale = max(
+        float(np.max(np.abs(a), initial=0.0)), float(np.max(np.abs(b), initial=0.0)), 1e-300
+    )
     return bool(np.max(np.abs(a - b), initial=0.0) <= rtol * scale)
 
 
@@ -118,8 +119,9 @@ def _fresh_points(nominal, sigmas, weights, attitude_deg, stored) -> tuple[dict,
     for s, dp in zip(sigmas, stored):
         if not np.isfinite(dp.sigma_deg) or round(float(dp.sigma_deg), 9) != round(float(s), 9):
             return {}, f"its design point {dp.sigma_deg!r} deg is not on its grid"
-        new = design_point(nominal, float(s), weights=weights,
-                           attitude_deg=np.asarray(attitude_deg))
+        new = design_point(
+            nominal, float(s), weights=weights, attitude_deg=np.asarray(attitude_deg)
+        )
         why = _point_difference(new, dp)
         if why:
             return {}, why
@@ -149,8 +151,13 @@ def _closed_loop(points, K, pole_disk):
         Acl = dp.A + dp.B @ K
         poles = np.linalg.eigvals(Acl)
         radius = max(radius, float(np.max(np.abs(poles))))
-        results.append(PointResult(f"sigma={dp.sigma_deg:.6g}deg", float(-np.max(poles.real)),
-                                   hinf_norm(Acl, dp.Bw, dp.C + dp.D @ K).value))
+        results.append(
+            PointResult(
+                f"sigma={dp.sigma_deg:.6g}deg",
+                float(-np.max(poles.real)),
+                hinf_norm(Acl, dp.Bw, dp.C + dp.D @ K).value,
+            )
+        )
     return tuple(results), radius
 
 
@@ -166,8 +173,15 @@ def _recompute_synthesis(syn, points, lmi):
     last = syn.last_attempt
     X = None if syn.X is None else np.asarray(syn.X, dtype=float)
     gamma = syn.gamma
-    if (last is None or X is None or X.shape != (K.shape[1],) * 2 or not np.all(np.isfinite(X))
-            or gamma is None or not np.isfinite(gamma) or gamma <= 0):
+    if (
+        last is None
+        or X is None
+        or X.shape != (K.shape[1],) * 2
+        or not np.all(np.isfinite(X))
+        or gamma is None
+        or not np.isfinite(gamma)
+        or gamma <= 0
+    ):
         return None, "it is stored as certified without a finite certificate X and level"
     if lmi.gamma is not None and gamma != lmi.gamma:
         return None, f"its level {gamma!r} is not the spec's {lmi.gamma!r}"
@@ -182,24 +196,36 @@ def _recompute_synthesis(syn, points, lmi):
     rho = float(np.trace(K @ X @ K.T)) if lmi.gamma is not None else None
     changes.update(rho=rho, effort=None if rho is None else float(np.sqrt(gamma * rho)))
     if not fresh_residual <= RESIDUAL_TOL:
-        return None, (f"its certificate X does not hold for its gain (relative LMI residual "
-                      f"{fresh_residual:.3g} > {RESIDUAL_TOL:g})")
+        return None, (
+            f"its certificate X does not hold for its gain (relative LMI residual "
+            f"{fresh_residual:.3g} > {RESIDUAL_TOL:g})"
+        )
     for pr in results:
-        meets = (pr.decay >= lmi.decay * (1 - VERIFY_RTOL) - 1e-9
-                 and pr.hinf <= gamma * (1 + VERIFY_RTOL))
+        meets = pr.decay >= lmi.decay * (1 - VERIFY_RTOL) - 1e-9 and pr.hinf <= gamma * (
+            1 + VERIFY_RTOL
+        )
         if not meets:
-            return None, (f"its gain misses the certified decay {lmi.decay:g} or level {gamma:.6g} "
-                          f"at {pr.label} (decay {pr.decay:.6g}, H-inf {pr.hinf:.6g})")
+            return None, (
+                f"its gain misses the certified decay {lmi.decay:g} or level {gamma:.6g} "
+                f"at {pr.label} (decay {pr.decay:.6g}, H-inf {pr.hinf:.6g})"
+            )
     if lmi.pole_disk is not None and not radius <= lmi.pole_disk * (1 + VERIFY_RTOL):
-        return None, (f"its closed-loop poles leave the disk |s| < {lmi.pole_disk:g} "
-                      f"(|s| = {radius:.6g})")
+        return None, (
+            f"its closed-loop poles leave the disk |s| < {lmi.pole_disk:g} (|s| = {radius:.6g})"
+        )
     pairs = [(p.decay, q.decay) for p, q in zip(syn.points, results)]
     pairs += [(p.hinf, q.hinf) for p, q in zip(syn.points, results)]
-    pairs += [(syn.rho, changes["rho"]), (syn.effort, changes["effort"]),
-              (syn.gain_norm_scaled, gain_norm)]
-    consistent = (len(syn.points) == len(results) and all(_same_figure(a, b) for a, b in pairs)
-                  and syn.residual is not None
-                  and abs(syn.residual - fresh_residual) <= RESIDUAL_ATOL)
+    pairs += [
+        (syn.rho, changes["rho"]),
+        (syn.effort, changes["effort"]),
+        (syn.gain_norm_scaled, gain_norm),
+    ]
+    consistent = (
+        len(syn.points) == len(results)
+        and all(_same_figure(a, b) for a, b in pairs)
+        and syn.residual is not None
+        and abs(syn.residual - fresh_residual) <= RESIDUAL_ATOL
+    )
     if not consistent:
         return None, "its stored figures are not those of its stored gain"
     return dataclasses.replace(syn, **changes), ""
@@ -231,9 +257,12 @@ def recompute_regional(nominal, design):
     for j, r in enumerate(design.regions):
         name = f"region {j + 1}"
         grid = region_grid(spec, j)
-        layout_ok = (r.index == j and r.synthesis.name == name
-                     and tuple(r.limits_deg) == spec.region_limits_deg(j)
-                     and np.array_equal(np.asarray(r.grid_deg, dtype=float), grid))
+        layout_ok = (
+            r.index == j
+            and r.synthesis.name == name
+            and tuple(r.limits_deg) == spec.region_limits_deg(j)
+            and np.array_equal(np.asarray(r.grid_deg, dtype=float), grid)
+        )
         if not layout_ok:
             return None, f"{name}: its limits, grid or name are not those of its spec"
         if not r.points:
@@ -291,23 +320,26 @@ def recompute_lqr(nominal, design):
         a, b = lay.region_limits_deg(j)
         if r.index != j or tuple(r.limits_deg) != (a, b):
             return None, f"{name}: its limits are not those of its spec"
-        fresh, why = _fresh_points(nominal, [0.5 * (a + b)], lay.weights, lay.attitude_deg,
-                                   [r.point])
+        fresh, why = _fresh_points(
+            nominal, [0.5 * (a + b)], lay.weights, lay.attitude_deg, [r.point]
+        )
         if why:
             return None, f"{name}: {why}"
         fresh_all.update(fresh)
         for s in (a, b):
             if round(s, 9) not in fresh_all:
-                fresh_all[round(s, 9)] = design_point(nominal, s, weights=lay.weights,
-                                                      attitude_deg=np.asarray(lay.attitude_deg))
+                fresh_all[round(s, 9)] = design_point(
+                    nominal, s, weights=lay.weights, attitude_deg=np.asarray(lay.attitude_deg)
+                )
         K = np.asarray(r.K, dtype=float)
         dp = r.point
         if not _is_lqr_optimal(dp.A, dp.B, Q, R, K):
             return None, f"{name}: its gain does not solve the Riccati equation of its plant"
         poles = np.sort_complex(np.linalg.eigvals(dp.A + dp.B @ K))
         stored = np.sort_complex(np.asarray(r.poles).astype(complex).ravel())
-        same = (stored.shape == poles.shape
-                and _close(stored.view(float), poles.view(float), LQR_POLE_RTOL))
+        same = stored.shape == poles.shape and _close(
+            stored.view(float), poles.view(float), LQR_POLE_RTOL
+        )
         if not same:
             return None, f"{name}: its stored poles are not those of its gain"
         regions.append(r)

@@ -30,36 +30,71 @@ __all__ = ["SWEEP_DURATIONS_S", "certified_sweep_study"]
 SWEEP_DURATIONS_S = (10.0, 2.0, 1.0, 1e-3)
 
 
-def _rate_bounded_row(job, nominal, start_deg: float, end_deg: float, grid_points: int, basis: str) -> dict:
+def _rate_bounded_row(
+    job, nominal, start_deg: float, end_deg: float, grid_points: int, basis: str
+) -> dict:
     """One (manoeuvre, controller) row of :func:`certified_sweep_study`."""
     name, controller, duration, nu = job
     table, sweep_range, attitude, weights = controller_schedule(controller, f"controllers.{name}")
     design = controller.design
     grid = np.linspace(*sweep_range, grid_points)
-    system = schedule_system(nominal, table, grid, weights=weights, attitude_deg=attitude,
-                             rate_bound_deg_s=nu, basis=basis, label=name)
+    system = schedule_system(
+        nominal,
+        table,
+        grid,
+        weights=weights,
+        attitude_deg=attitude,
+        rate_bound_deg_s=nu,
+        basis=basis,
+        label=name,
+    )
     bound = analyze_rate_bounded(system)
     # constant X: no dX/dsigma term, but the plant's own rate term A_rate at +-nu stays in
     constant = analyze_rate_bounded(system.with_basis(constant_basis(grid.size)))
-    frozen = max(hinf_norm(system.A[k], system.B[k], system.C[k], system.D[k]).value for k in range(grid.size))
-    row = {"controller": name, "duration_s": duration, "peak_rate_deg_s": nu,
-           "gamma": bound.gamma_certified if bound.certified else None, "status": bound.status,
-           "gamma_constant_X": constant.gamma_certified if constant.certified else None,
-           "frozen_lower_bound": frozen}
+    frozen = max(
+        hinf_norm(system.A[k], system.B[k], system.C[k], system.D[k]).value
+        for k in range(grid.size)
+    )
+    row = {
+        "controller": name,
+        "duration_s": duration,
+        "peak_rate_deg_s": nu,
+        "gamma": bound.gamma_certified if bound.certified else None,
+        "status": bound.status,
+        "gamma_constant_X": constant.gamma_certified if constant.certified else None,
+        "frozen_lower_bound": frozen,
+    }
     if isinstance(design, RegionalDesign) and design.certified:
-        switches = sweep_switches(design.spec.boundaries_deg, nominal=nominal, start_deg=start_deg,
-                                  end_deg=end_deg, duration_s=duration)
+        switches = sweep_switches(
+            design.spec.boundaries_deg,
+            nominal=nominal,
+            start_deg=start_deg,
+            end_deg=end_deg,
+            duration_s=duration,
+        )
         cert = regional_certificate(design, nominal=nominal, rate_bound_deg_s=nu)
         dwell = cert.get("with_rate_terms", cert["with_frozen_decay"])["dwell_time_s"]
-        row.update(dwell_time_s=dwell, min_switch_interval_s=switches.min_interval_s,
-                   dwell_met=None if switches.min_interval_s is None or dwell is None
-                   else bool(switches.min_interval_s >= dwell))
+        row.update(
+            dwell_time_s=dwell,
+            min_switch_interval_s=switches.min_interval_s,
+            dwell_met=None
+            if switches.min_interval_s is None or dwell is None
+            else bool(switches.min_interval_s >= dwell),
+        )
     return row
 
 
-def certified_sweep_study(nominal, controllers: dict, *, durations=SWEEP_DURATIONS_S, start_deg: float = 10.0,
-                          end_deg: float = 20.0, grid_points: int = 9, basis: str = "1,s,s2",
-                          mapper=None) -> list[dict]:
+def certified_sweep_study(
+    nominal,
+    controllers: dict,
+    *,
+    durations=SWEEP_DURATIONS_S,
+    start_deg: float = 10.0,
+    end_deg: float = 20.0,
+    grid_points: int = 9,
+    basis: str = "1,s,s2",
+    mapper=None,
+) -> list[dict]:
     """One row per (manoeuvre, controller): peak sweep rate, certified gamma, bounds, dwell check.
 
     Parameters
@@ -99,10 +134,30 @@ def certified_sweep_study(nominal, controllers: dict, *, durations=SWEEP_DURATIO
         For a controller without a packed gain schedule.
     """
     mapper = mapper or (lambda function, items: [function(item) for item in items])
-    for name, controller in controllers.items():   # a controller that is not scheduled is refused here
+    for (
+        name,
+        controller,
+    ) in controllers.items():  # a controller that is not scheduled is refused here
         controller_schedule(controller, f"controllers.{name}")
-    rates = {d: sweep_switches((), nominal=nominal, start_deg=start_deg, end_deg=end_deg,
-                               duration_s=d).peak_rate_deg_s for d in dict.fromkeys(durations)}
-    jobs = [(name, controller, d, rates[d]) for name, controller in controllers.items() for d in durations]
-    return mapper(partial(_rate_bounded_row, nominal=nominal, start_deg=start_deg, end_deg=end_deg,
-                          grid_points=grid_points, basis=basis), jobs)
+    rates = {
+        d: sweep_switches(
+            (), nominal=nominal, start_deg=start_deg, end_deg=end_deg, duration_s=d
+        ).peak_rate_deg_s
+        for d in dict.fromkeys(durations)
+    }
+    jobs = [
+        (name, controller, d, rates[d])
+        for name, controller in controllers.items()
+        for d in durations
+    ]
+    return mapper(
+        partial(
+            _rate_bounded_row,
+            nominal=nominal,
+            start_deg=start_deg,
+            end_deg=end_deg,
+            grid_points=grid_points,
+            basis=basis,
+        ),
+        jobs,
+    )

@@ -67,9 +67,14 @@ class DwellCertificate:
     dwell_time_s: float
 
     def as_dict(self) -> dict:
-        return {"mu": self.mu, "worst_switch": list(self.worst_switch), "decay": self.decay,
-                "decays": list(self.decays), "dwell_time_s": self.dwell_time_s if math.isfinite(self.dwell_time_s)
-                else None, "mu_by_switch": [{"from": i, "to": j, "mu": m} for (i, j), m in self.mu_by_switch]}
+        return {
+            "mu": self.mu,
+            "worst_switch": list(self.worst_switch),
+            "decay": self.decay,
+            "decays": list(self.decays),
+            "dwell_time_s": self.dwell_time_s if math.isfinite(self.dwell_time_s) else None,
+            "mu_by_switch": [{"from": i, "to": j, "mu": m} for (i, j), m in self.mu_by_switch],
+        }
 
 
 def adjacent_switches(n_modes: int) -> tuple[tuple[int, int], ...]:
@@ -121,13 +126,21 @@ def dwell_time(P, decays, switches=None) -> DwellCertificate:
     lam = np.asarray(decays, dtype=float).ravel()
     if lam.size != len(Ps) or not np.all(np.isfinite(lam)):
         raise ConfigError("decays", f"must be {len(Ps)} finite decay rates [1/s]", decays)
-    switches = adjacent_switches(len(Ps)) if switches is None else tuple((int(i), int(j)) for i, j in switches)
-    if not switches or any(not (0 <= i < len(Ps) and 0 <= j < len(Ps)) or i == j for i, j in switches):
-        raise ConfigError("switches", f"must be pairs of distinct modes in 0..{len(Ps) - 1}", switches)
+    switches = (
+        adjacent_switches(len(Ps))
+        if switches is None
+        else tuple((int(i), int(j)) for i, j in switches)
+    )
+    if not switches or any(
+        not (0 <= i < len(Ps) and 0 <= j < len(Ps)) or i == j for i, j in switches
+    ):
+        raise ConfigError(
+            "switches", f"must be pairs of distinct modes in 0..{len(Ps) - 1}", switches
+        )
     mus = []
     for i, j in switches:
         Li = np.linalg.cholesky(Ps[i])
-        M = np.linalg.solve(Li, np.linalg.solve(Li, Ps[j]).T)      # L_i^-1 P_j L_i^-T
+        M = np.linalg.solve(Li, np.linalg.solve(Li, Ps[j]).T)  # L_i^-1 P_j L_i^-T
         mus.append(((i, j), float(np.linalg.eigvalsh(0.5 * (M + M.T))[-1])))
     worst = max(mus, key=lambda m: m[1])
     decay = float(np.min(lam))
@@ -187,13 +200,20 @@ def regional_certificate(design, *, nominal=None, rate_bound_deg_s: float = 0.0)
         The certificates (dwell time, mu, decays), each as a dict.
     """
     if not design.certified:
-        raise ConfigError("design", "every region must be certified (each needs its X_i)", design.certified)
+        raise ConfigError(
+            "design", "every region must be certified (each needs its X_i)", design.certified
+        )
     P = [np.linalg.inv(0.5 * (r.synthesis.X + r.synthesis.X.T)) for r in design.regions]
     loops = [[dp.A + dp.B @ r.synthesis.K for dp in r.points] for r in design.regions]
     certified = dwell_time(P, [design.spec.lmi.decay] * len(P))
     frozen = dwell_time(P, [lyapunov_decay(Pi, A) for Pi, A in zip(P, loops)])
-    out = {"regions": len(P), "certified_decay": design.spec.lmi.decay, "with_certified_decay": certified.as_dict(),
-           "with_frozen_decay": frozen.as_dict(), "rate_bound_deg_s": rate_bound_deg_s}
+    out = {
+        "regions": len(P),
+        "certified_decay": design.spec.lmi.decay,
+        "with_certified_decay": certified.as_dict(),
+        "with_frozen_decay": frozen.as_dict(),
+        "rate_bound_deg_s": rate_bound_deg_s,
+    }
     if nominal is not None and rate_bound_deg_s > 0:
         from lpv.gridded_build import rate_jacobian
         from nonlinear.plant import R_matrix
@@ -241,14 +261,27 @@ class SweepSwitches:
     peak_rate_deg_s: float
 
     def as_dict(self) -> dict:
-        return {"duration_s": self.duration_s, "switch_times_s": list(self.switch_times_s),
-                "crossed_deg": list(self.crossed_deg), "intervals_s": list(self.intervals_s),
-                "min_interval_s": self.min_interval_s, "peak_rate_deg_s": self.peak_rate_deg_s}
+        return {
+            "duration_s": self.duration_s,
+            "switch_times_s": list(self.switch_times_s),
+            "crossed_deg": list(self.crossed_deg),
+            "intervals_s": list(self.intervals_s),
+            "min_interval_s": self.min_interval_s,
+            "peak_rate_deg_s": self.peak_rate_deg_s,
+        }
 
 
-def sweep_switches(boundaries_deg, *, nominal: VehicleModel | None = None, start_deg: float = 10.0,
-                   end_deg: float = 20.0, duration_s: float = 10.0, settle_s: float = 10.0,
-                   step_s: float = 1e-3, hysteresis_deg: float = 1e-3) -> SweepSwitches:
+def sweep_switches(
+    boundaries_deg,
+    *,
+    nominal: VehicleModel | None = None,
+    start_deg: float = 10.0,
+    end_deg: float = 20.0,
+    duration_s: float = 10.0,
+    settle_s: float = 10.0,
+    step_s: float = 1e-3,
+    hysteresis_deg: float = 1e-3,
+) -> SweepSwitches:
     """Boundary crossings of the sweep mechanism following a sweep command (from rest at ``start_deg``).
 
     Parameters
@@ -276,8 +309,12 @@ def sweep_switches(boundaries_deg, *, nominal: VehicleModel | None = None, start
     model = VehicleModel() if nominal is None else nominal
     p = model.pack()
     w1, z1 = float(p[L.P_W1]), float(p[L.P_Z1])
-    r = Reference(sweep_start_deg=start_deg, sweep_end_deg=end_deg, sweep_t0_s=0.0,
-                  sweep_duration_s=duration_s).pack()
+    r = Reference(
+        sweep_start_deg=start_deg,
+        sweep_end_deg=end_deg,
+        sweep_t0_s=0.0,
+        sweep_duration_s=duration_s,
+    ).pack()
     n = math.ceil((duration_s + settle_s) / step_s)
     t = np.arange(n + 1) * step_s
     x = np.array([start_deg * DEG, 0.0])
@@ -303,17 +340,25 @@ def sweep_switches(boundaries_deg, *, nominal: VehicleModel | None = None, start
     if not (math.isfinite(hyst) and hyst >= 0):
         raise ConfigError("hysteresis_deg", "must be finite and >= 0 [deg]", hysteresis_deg)
     for b in np.asarray(boundaries_deg, dtype=float).ravel():
-        upper = bool(sig_deg[0] >= b)       # the schedule's rule: sigma >= b is the upper region
-        last = 0                            # the latest step across b itself
+        upper = bool(sig_deg[0] >= b)  # the schedule's rule: sigma >= b is the upper region
+        last = 0  # the latest step across b itself
         for k in range(1, sig_deg.size):
             if (sig_deg[k] >= b) != (sig_deg[k - 1] >= b):
                 last = k
             if (upper and sig_deg[k] < b - hyst) or (not upper and sig_deg[k] >= b + hyst):
                 upper = not upper
-                frac = (b - sig_deg[last - 1]) / (sig_deg[last] - sig_deg[last - 1]) if last else 0.0
+                frac = (
+                    (b - sig_deg[last - 1]) / (sig_deg[last] - sig_deg[last - 1]) if last else 0.0
+                )
                 events.append((float(t[max(last - 1, 0)] + frac * step_s), float(b)))
     events.sort()
     times = tuple(e[0] for e in events)
     intervals = tuple(float(v) for v in np.diff(times))
-    return SweepSwitches(float(duration_s), times, tuple(e[1] for e in events), intervals,
-                         min(intervals) if intervals else None, float(np.max(np.abs(rate)) / DEG))
+    return SweepSwitches(
+        float(duration_s),
+        times,
+        tuple(e[1] for e in events),
+        intervals,
+        min(intervals) if intervals else None,
+        float(np.max(np.abs(rate)) / DEG),
+    )

@@ -35,7 +35,14 @@ from nonlinear.plant import R_matrix
 from nonlinear.vehicle import DEG, VehicleModel
 from safeio.errors import ConfigError
 
-__all__ = ["MAX_VERIFY_POINTS", "Verification", "closed_loop_with_actuators", "verify_design", "verify_points", "verify_schedule"]
+__all__ = [
+    "MAX_VERIFY_POINTS",
+    "Verification",
+    "closed_loop_with_actuators",
+    "verify_design",
+    "verify_points",
+    "verify_schedule",
+]
 
 
 @dataclass(frozen=True)
@@ -94,14 +101,23 @@ class Verification:
         return float(np.max(self.hinf))
 
     def as_dict(self) -> dict:
-        return {"sigma_deg": self.sigma_deg.tolist(), "decay": self.decay.tolist(), "hinf": self.hinf.tolist(),
-                "decay_with_actuators": self.decay_with_actuators.tolist(), "covered": self.covered.tolist(),
-                "decay_required": self.decay_required, "gamma_required": self.gamma_required,
-                "min_decay": self.min_decay, "max_hinf": self.max_hinf,
-                "min_decay_with_actuators": float(np.min(self.decay_with_actuators)),
-                "stable_with_actuators": self.stable_with_actuators,
-                "certificate_mismatch": list(self.certificate_mismatch), "violations": list(self.violations),
-                "agrees": self.agrees, "time_s": self.time_s}
+        return {
+            "sigma_deg": self.sigma_deg.tolist(),
+            "decay": self.decay.tolist(),
+            "hinf": self.hinf.tolist(),
+            "decay_with_actuators": self.decay_with_actuators.tolist(),
+            "covered": self.covered.tolist(),
+            "decay_required": self.decay_required,
+            "gamma_required": self.gamma_required,
+            "min_decay": self.min_decay,
+            "max_hinf": self.max_hinf,
+            "min_decay_with_actuators": float(np.min(self.decay_with_actuators)),
+            "stable_with_actuators": self.stable_with_actuators,
+            "certificate_mismatch": list(self.certificate_mismatch),
+            "violations": list(self.violations),
+            "agrees": self.agrees,
+            "time_s": self.time_s,
+        }
 
 
 def closed_loop_with_actuators(nominal, dp, K) -> np.ndarray:
@@ -167,8 +183,10 @@ def verify_points(step_deg: float, sweep_range_deg, *, field: str = "verify.step
     """
     lo, hi = (float(v) for v in sweep_range_deg)
     least = (hi - lo) / (MAX_VERIFY_POINTS - 1)
-    rule = (f"must be a finite spacing >= {least:.4g} deg (at most {MAX_VERIFY_POINTS} verification points "
-            f"over the sweep range [{lo:g}, {hi:g}] deg)")
+    rule = (
+        f"must be a finite spacing >= {least:.4g} deg (at most {MAX_VERIFY_POINTS} verification points "
+        f"over the sweep range [{lo:g}, {hi:g}] deg)"
+    )
     if not (isinstance(step_deg, (int, float)) and np.isfinite(step_deg) and step_deg > 0):
         raise ConfigError(field, rule, step_deg)
     n = (hi - lo) / step_deg
@@ -177,9 +195,19 @@ def verify_points(step_deg: float, sweep_range_deg, *, field: str = "verify.step
     return max(2, round(n) + 1)
 
 
-def verify_schedule(nominal, table: np.ndarray, sweep_range_deg, *, weights: Weights | None = None,
-                    attitude_deg=(0.0, 10.15, 0.0), step_deg: float = 0.25, decay: float | None = None,
-                    gamma: float | None = None, covered_deg=(), rtol: float = 1e-3) -> Verification:
+def verify_schedule(
+    nominal,
+    table: np.ndarray,
+    sweep_range_deg,
+    *,
+    weights: Weights | None = None,
+    attitude_deg=(0.0, 10.15, 0.0),
+    step_deg: float = 0.25,
+    decay: float | None = None,
+    gamma: float | None = None,
+    covered_deg=(),
+    rtol: float = 1e-3,
+) -> Verification:
     """Verify a packed schedule (:func:`lpv.controllers.schedule.pack_schedule`) on a fine sweep grid.
 
     Parameters
@@ -214,7 +242,9 @@ def verify_schedule(nominal, table: np.ndarray, sweep_range_deg, *, weights: Wei
     att = np.asarray(attitude_deg, dtype=float)
     dec, hin, dact = (np.empty(sig.size) for _ in range(3))
     cov = np.isin(sig, np.round(covered_deg, 9))
-    packed = nominal.pack() if isinstance(nominal, VehicleModel) else nominal   # pack once, not per sweep
+    packed = (
+        nominal.pack() if isinstance(nominal, VehicleModel) else nominal
+    )  # pack once, not per sweep
     for k, s in enumerate(sig):
         dp = design_point(packed, s, weights=weights, attitude_deg=att)
         K = scheduled_gain(s * DEG, table)
@@ -227,8 +257,18 @@ def verify_schedule(nominal, table: np.ndarray, sweep_range_deg, *, weights: Wei
         bad |= dec < decay * (1.0 - rtol) - 1e-9
     if gamma is not None:
         bad |= hin > gamma * (1.0 + rtol)
-    return Verification(sig, dec, hin, dact, cov, decay, gamma, tuple(sig[bad & cov].tolist()),
-                        tuple(sig[bad].tolist()), time.perf_counter() - start)
+    return Verification(
+        sig,
+        dec,
+        hin,
+        dact,
+        cov,
+        decay,
+        gamma,
+        tuple(sig[bad & cov].tolist()),
+        tuple(sig[bad].tolist()),
+        time.perf_counter() - start,
+    )
 
 
 def verify_design(nominal, design, *, step_deg: float = 0.25, rtol: float = 1e-3) -> Verification:
@@ -268,9 +308,18 @@ def verify_design(nominal, design, *, step_deg: float = 0.25, rtol: float = 1e-3
                 covered.append(s)
     gammas = [r.synthesis.gamma for r in design.regions if r.certified]
     gamma = spec.lmi.gamma if spec.lmi.gamma is not None else (max(gammas) if gammas else None)
-    return verify_schedule(nominal, table, spec.sweep_range_deg, weights=spec.weights,
-                           attitude_deg=spec.attitude_deg, step_deg=step_deg, decay=spec.lmi.decay,
-                           gamma=gamma, covered_deg=covered, rtol=rtol)
+    return verify_schedule(
+        nominal,
+        table,
+        spec.sweep_range_deg,
+        weights=spec.weights,
+        attitude_deg=spec.attitude_deg,
+        step_deg=step_deg,
+        decay=spec.lmi.decay,
+        gamma=gamma,
+        covered_deg=covered,
+        rtol=rtol,
+    )
 
 
 def agreement_summary(design, verification: Verification) -> str:
@@ -294,18 +343,27 @@ def agreement_summary(design, verification: Verification) -> str:
     certified = [r for r in design.regions if r.certified]
     if not certified or verification.compared == 0:
         text = "no region is certified, so there is no certificate to agree with"
-        residuals = [(r.synthesis.last_attempt.solver, r.synthesis.residual) for r in design.regions
-                     if r.synthesis.residual is not None and r.synthesis.residual > RESIDUAL_TOL
-                     and r.synthesis.last_attempt is not None]
+        residuals = [
+            (r.synthesis.last_attempt.solver, r.synthesis.residual)
+            for r in design.regions
+            if r.synthesis.residual is not None
+            and r.synthesis.residual > RESIDUAL_TOL
+            and r.synthesis.last_attempt is not None
+        ]
         if residuals:
             solvers = sorted({solver for solver, _ in residuals})
             worst = max(res for _, res in residuals)
-            text += (f"; {', '.join(solvers)} stopped at relative LMI residuals up to {worst:.3g}, "
-                     f"above the {RESIDUAL_TOL:g} a certificate needs: it cannot certify at this "
-                     "accuracy (the figures above are of uncertified gains)")
+            text += (
+                f"; {', '.join(solvers)} stopped at relative LMI residuals up to {worst:.3g}, "
+                f"above the {RESIDUAL_TOL:g} a certificate needs: it cannot certify at this "
+                "accuracy (the figures above are of uncertified gains)"
+            )
         return text
     if not verification.agrees:
         return f"DISAGREES with the certificates at {list(verification.certificate_mismatch)} deg"
-    which = "every region" if len(certified) == len(design.regions) else \
-        f"{len(certified)} of {len(design.regions)} regions"
+    which = (
+        "every region"
+        if len(certified) == len(design.regions)
+        else f"{len(certified)} of {len(design.regions)} regions"
+    )
     return f"agrees with the certificates of {which} ({verification.compared} sweeps compared)"

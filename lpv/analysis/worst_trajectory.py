@@ -55,9 +55,15 @@ class TrajectoryBound:
     notes: tuple[str, ...]
 
     def as_dict(self) -> dict:
-        return {"gamma_lower": self.gamma_lower, "trajectory": self.trajectory,
-                "candidates": [{"trajectory": c, "ratio": r} for c, r in self.candidates],
-                "horizon_s": self.horizon_s, "step_s": self.step_s, "time_s": self.time_s, "notes": list(self.notes)}
+        return {
+            "gamma_lower": self.gamma_lower,
+            "trajectory": self.trajectory,
+            "candidates": [{"trajectory": c, "ratio": r} for c, r in self.candidates],
+            "horizon_s": self.horizon_s,
+            "step_s": self.step_s,
+            "time_s": self.time_s,
+            "notes": list(self.notes),
+        }
 
 
 def triangle_wave(t, lo: float, hi: float, rate: float, start: float):
@@ -118,10 +124,10 @@ def _expm(M):
     """``exp(M)`` of a stack of matrices: scaling and squaring with a degree-12 Taylor polynomial."""
     norm = float(np.max(np.sum(np.abs(M), axis=-2))) if M.size else 0.0
     r = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
-    X = M / 2.0 ** r
+    X = M / 2.0**r
     E = np.broadcast_to(np.eye(M.shape[-1]), M.shape).copy()
     term = E.copy()
-    for j in range(1, 13):          # remainder below 0.5^13 / 13! ~ 2e-14
+    for j in range(1, 13):  # remainder below 0.5^13 / 13! ~ 2e-14
         term = term @ X / j
         E += term
     for _ in range(r):
@@ -166,7 +172,7 @@ def _continuous_ratio(interp, path, d, h, substeps):
     """``||z|| / ||d||`` of the held input ``d`` by RK4 with ``substeps`` per hold step (Simpson for ``z``)."""
     K, _q = d.shape
     dt = h / substeps
-    t = np.arange(2 * K * substeps + 1) * (dt / 2.0)       # every RK4 stage time
+    t = np.arange(2 * K * substeps + 1) * (dt / 2.0)  # every RK4 stage time
     sig, sig_dot = path(t)
     A, B, C, D = interp(sig, sig_dot)
     n = A.shape[1]
@@ -187,11 +193,18 @@ def _continuous_ratio(interp, path, d, h, substeps):
     if not np.all(np.isfinite(z2)):
         return np.nan
     z_energy = dt / 6.0 * np.sum(z2[0:-1:2] + 4.0 * z2[1::2] + z2[2::2])
-    return math.sqrt(z_energy / (np.sum(d ** 2) * h))
+    return math.sqrt(z_energy / (np.sum(d**2) * h))
 
 
-def trajectory_lower_bound(system: GriddedLPV, *, horizon_s: float | None = None, steps: int = 1200,
-                           iterations: int = 25, amplitudes=(1.0, 0.5, 0.25, 0.125), seed: int = 0) -> TrajectoryBound:
+def trajectory_lower_bound(
+    system: GriddedLPV,
+    *,
+    horizon_s: float | None = None,
+    steps: int = 1200,
+    iterations: int = 25,
+    amplitudes=(1.0, 0.5, 0.25, 0.125),
+    seed: int = 0,
+) -> TrajectoryBound:
     """Largest ``||z|| / ||d||`` found over candidate trajectories with ``|sigma_dot| <= nu``.
 
     Parameters
@@ -223,28 +236,48 @@ def trajectory_lower_bound(system: GriddedLPV, *, horizon_s: float | None = None
     frozen = [hinf_norm(system.A[k], system.B[k], system.C[k], system.D[k]) for k in range(N)]
     if not all(np.isfinite(f.value) for f in frozen):
         bad = [float(system.grid[k]) for k in range(N) if not np.isfinite(frozen[k].value)]
-        return TrajectoryBound(np.inf, f"frozen at {bad[0]:g} (unstable)", (), 0.0, 0.0,
-                               time.perf_counter() - start, ("a frozen point is unstable: no finite gain",))
+        return TrajectoryBound(
+            np.inf,
+            f"frozen at {bad[0]:g} (unstable)",
+            (),
+            0.0,
+            0.0,
+            time.perf_counter() - start,
+            ("a frozen point is unstable: no finite gain",),
+        )
     k_worst = int(np.argmax([f.value for f in frozen]))
     decay = min(-np.max(np.linalg.eigvals(system.A[k]).real) for k in range(N))
     T = float(np.clip(10.0 / decay, 5.0, 120.0)) if horizon_s is None else float(horizon_s)
     if not (math.isfinite(T) and T > 0):
         raise ConfigError("horizon_s", "must be finite and > 0 [s]", horizon_s)
     h = T / steps
-    radius = max(np.max(np.abs(np.linalg.eigvals(system.vertex_A(k, s)))) for k in range(N) for s in system.rate_signs)
+    radius = max(
+        np.max(np.abs(np.linalg.eigvals(system.vertex_A(k, s))))
+        for k in range(N)
+        for s in system.rate_signs
+    )
     substeps = int(min(max(4, math.ceil(h * radius)), 64))
     interp = _Interpolant(system)
     lo, hi, nu = float(system.grid[0]), float(system.grid[-1]), system.rate_bound
     centre = float(system.grid[k_worst])
-    paths = [(f"frozen at {centre:g}", lambda t: (np.full(np.shape(t), centre), np.zeros(np.shape(t))))]
+    paths = [
+        (f"frozen at {centre:g}", lambda t: (np.full(np.shape(t), centre), np.zeros(np.shape(t))))
+    ]
     if nu > 0 and N > 1:
         half = 0.5 * (hi - lo)
         for a in amplitudes:
-            a_lo = min(max(centre - a * half, lo), hi - 2 * a * half) if 2 * a * half < hi - lo else lo
+            a_lo = (
+                min(max(centre - a * half, lo), hi - 2 * a * half) if 2 * a * half < hi - lo else lo
+            )
             a_hi = min(a_lo + 2 * a * half, hi)
-            paths.append((f"triangle {a_lo:g}..{a_hi:g} at {nu:g}/s",
-                          lambda t, a_lo=a_lo, a_hi=a_hi: triangle_wave(t, a_lo, a_hi, nu, centre if
-                                                                          a_lo <= centre <= a_hi else a_lo)))
+            paths.append(
+                (
+                    f"triangle {a_lo:g}..{a_hi:g} at {nu:g}/s",
+                    lambda t, a_lo=a_lo, a_hi=a_hi: triangle_wave(
+                        t, a_lo, a_hi, nu, centre if a_lo <= centre <= a_hi else a_lo
+                    ),
+                )
+            )
     rng = np.random.default_rng(seed)
     q = system.dims[2]
     candidates = []
@@ -265,6 +298,10 @@ def trajectory_lower_bound(system: GriddedLPV, *, horizon_s: float | None = None
         candidates.append((name, float(ratio)))
     finite = [c for c in candidates if np.isfinite(c[1])]
     best = max(finite, key=lambda c: c[1]) if finite else ("none", np.nan)
-    notes = ["matrices between grid points interpolated linearly",
-             f"input held over {h:.4g} s steps on a {T:g} s window from rest; RK4 with {substeps} substeps"]
-    return TrajectoryBound(best[1], best[0], tuple(candidates), T, h, time.perf_counter() - start, tuple(notes))
+    notes = [
+        "matrices between grid points interpolated linearly",
+        f"input held over {h:.4g} s steps on a {T:g} s window from rest; RK4 with {substeps} substeps",
+    ]
+    return TrajectoryBound(
+        best[1], best[0], tuple(candidates), T, h, time.perf_counter() - start, tuple(notes)
+    )

@@ -63,20 +63,29 @@ class LpvOf(Controller):
         self.design = design_lpv_of(nominal, self.params)
         result = self.design.result
         if not result.certified:
-            raise ConfigError("lpv_of", f"the output-feedback design is not certified: "
-                                        f"{result.message}")
+            raise ConfigError(
+                "lpv_of", f"the output-feedback design is not certified: {result.message}"
+            )
         grid = [float(g) for g in self.design.grid_deg]
         spacing = (grid[-1] - grid[0]) / (len(grid) - 1)
-        self.flown = LtiSystems(nominal, systems=list(self.design.systems), sign=1,
-                                boundaries_deg=midpoints(grid),
-                                overlap_deg=BLEND_FRACTION * spacing, trim_sweep_deg=grid,
-                                trim_u_Nm=[tuple(u) for u in self.design.trim_u_Nm],
-                                attitude_deg=self.params.attitude_deg)
+        self.flown = LtiSystems(
+            nominal,
+            systems=list(self.design.systems),
+            sign=1,
+            boundaries_deg=midpoints(grid),
+            overlap_deg=BLEND_FRACTION * spacing,
+            trim_sweep_deg=grid,
+            trim_u_Nm=[tuple(u) for u in self.design.trim_u_Nm],
+            attitude_deg=self.params.attitude_deg,
+        )
         self.check = verify_flown(nominal, self.design, self.flown.frozen_controller)
         if not self.check.stable:
             bad = self.check.sweeps_deg[self.check.max_real_pole >= 0]
-            raise ConfigError("lpv_of", f"the flown (reduced) controller's frozen loop is unstable "
-                              f"at {bad.size} sweeps from {bad[0]:g} deg; raise max_pole_rad_s")
+            raise ConfigError(
+                "lpv_of",
+                f"the flown (reduced) controller's frozen loop is unstable "
+                f"at {bad.size} sweeps from {bad[0]:g} deg; raise max_pole_rad_s",
+            )
         self.state_names, self.state_units = self.flown.state_names, self.flown.state_units
 
     def pack(self) -> np.ndarray:
@@ -119,9 +128,12 @@ class LpvOf(Controller):
             The scenario about to be flown.
         """
         lo, hi = self.params.sweep_range_deg
-        for field, value in (("scenario.initial_sweep_deg", scenario.initial_sweep_deg),
-                             ("scenario.reference.sweep_start_deg", scenario.reference.sweep_start_deg),
-                             ("scenario.reference.sweep_end_deg", scenario.reference.sweep_end_deg)):
+        for field, value in (
+            ("scenario.initial_sweep_deg", scenario.initial_sweep_deg),
+            ("scenario.reference.sweep_start_deg", scenario.reference.sweep_start_deg),
+            ("scenario.reference.sweep_end_deg", scenario.reference.sweep_end_deg),
+        ):
             if not lo <= value <= hi:
-                raise ConfigError(field, f"must lie in the lpv_of design range [{lo:g}, {hi:g}] deg",
-                                  value)
+                raise ConfigError(
+                    field, f"must lie in the lpv_of design range [{lo:g}, {hi:g}] deg", value
+                )

@@ -105,8 +105,12 @@ def _as_matrix(value, rows: int | None, cols: int | None, bound: float) -> tuple
         a = a.astype(float)
     except (TypeError, ValueError):
         raise ValueError(f"must be a {shape} matrix of numbers") from None
-    if a.ndim != 2 or 0 in a.shape or (rows is not None and a.shape[0] != rows) or (
-            cols is not None and a.shape[1] != cols):
+    if (
+        a.ndim != 2
+        or 0 in a.shape
+        or (rows is not None and a.shape[0] != rows)
+        or (cols is not None and a.shape[1] != cols)
+    ):
         raise ValueError(f"must be a {shape} matrix (got shape {a.shape})")
     if not np.all(np.isfinite(a)):
         raise ValueError("every entry must be finite")
@@ -118,8 +122,11 @@ def _as_matrix(value, rows: int | None, cols: int | None, bound: float) -> tuple
 def matrix(rows: int | None = None, cols: int | None = None, *, bound: float = MAX_SYSTEM_ENTRY):
     """Annotation of a finite matrix parameter given as nested lists or an array (stored as rows),
     every entry in ``[-bound, bound]``."""
-    return Annotated[tuple[tuple[float, ...], ...], BeforeValidator(lambda v: _as_matrix(v, rows, cols, bound)),
-                     EntryBounds(ge=-bound, le=bound)]
+    return Annotated[
+        tuple[tuple[float, ...], ...],
+        BeforeValidator(lambda v: _as_matrix(v, rows, cols, bound)),
+        EntryBounds(ge=-bound, le=bound),
+    ]
 
 
 #: a sweep of the schedule's tables: the vehicle's sweep range [deg]
@@ -141,7 +148,9 @@ def midpoints(points_deg) -> tuple[float, ...]:
     """
     p = np.asarray(points_deg, dtype=float).ravel()
     if p.size < 1 or not np.all(np.isfinite(p)) or np.any(np.diff(p) <= 0):
-        raise ConfigError("points_deg", "must be one or more increasing finite sweeps [deg]", points_deg)
+        raise ConfigError(
+            "points_deg", "must be one or more increasing finite sweeps [deg]", points_deg
+        )
     return tuple((0.5 * (p[1:] + p[:-1])).tolist())
 
 
@@ -149,7 +158,9 @@ def _statespace_table(value):
     """A python-control ``StateSpace`` as the table ``{A, B, C, D}``; anything else unchanged."""
     if isinstance(value, dict) or not all(hasattr(value, k) for k in ("A", "B", "C", "D", "dt")):
         return value
-    if value.dt != 0:   # None (unspecified) and True (unspecified discrete) are not continuous either
+    if (
+        value.dt != 0
+    ):  # None (unspecified) and True (unspecified discrete) are not continuous either
         raise ValueError(f"A: must be a continuous-time system (dt = 0); got dt = {value.dt!r}")
     return {k: np.asarray(getattr(value, k)) for k in ("A", "B", "C", "D")}
 
@@ -164,7 +175,9 @@ class PointSystem(Description):
     """
 
     A: matrix() = Field(description="state matrix, n x n, stable [1/s]")
-    B: matrix(None, NXD) = Field(description="input matrix, n x 9 [state unit per input unit and s]")
+    B: matrix(None, NXD) = Field(
+        description="input matrix, n x 9 [state unit per input unit and s]"
+    )
     C: matrix(NU, None) = Field(description="output matrix, 3 x n [N m per state unit]")
     D: matrix(NU, NXD) = Field(description="feedthrough, 3 x 9 [N m per input unit]")
 
@@ -182,8 +195,10 @@ class PointSystem(Description):
             raise ValueError(f"B: B must have {n} rows and C {n} columns, the order of A")
         worst = float(np.max(np.linalg.eigvals(np.asarray(self.A)).real))
         if not worst < 0.0:
-            raise ValueError(f"A: must be stable (max Re eig = {worst:.6g} 1/s): every point's system runs "
-                             "at every sweep, also where its weight is zero")
+            raise ValueError(
+                f"A: must be stable (max Re eig = {worst:.6g} 1/s): every point's system runs "
+                "at every sweep, also where its weight is zero"
+            )
         return self
 
     @property
@@ -209,37 +224,61 @@ def _point_system(field: str, value) -> PointSystem:
 class _ScheduleParams(Parameters):
     """Regions, blending bands, trim table and linearisation attitude, shared by both adapters."""
 
-    boundaries_deg: tuple[SweepDeg, ...] = Field((), description="interior region boundaries, increasing, "
-                                                 "one fewer than the gains or systems (the vehicle's sweeps) [deg]")
-    overlap_deg: float = Field(0.0, ge=0.0, le=30.0, description="half-width of the blending band at each "
-                               "boundary, less than half a region (of the 60 deg sweep range) [deg]")
-    trim_sweep_deg: tuple[SweepDeg, ...] = Field((15.0,), description="sweeps of the trim table, increasing "
-                                                 "(the vehicle's sweeps) [deg]")
-    trim_u_Nm: matrix(None, NU, bound=MAX_TRIM_NM) = Field(((0.0, 0.0, 0.0),), validate_default=True,
-                                                           description="trim moment u_trim per trim-table sweep, "
-                                                           "n_t x 3, within the largest surface capability [N m]")
-    attitude_deg: vector(3, ge=-180.0, le=180.0) = Field((0.0, 10.15, 0.0), description="operating attitude of "
-                                                         "the loops (lpv.analysis.loops), |pitch| < 85, the gimbal-lock "
-                                                         "guard [deg]")
-    sign: int = Field(-1, ge=-1, le=1, description="feedback sign, -1 or +1: -1 flies du = -K v "
-                      "(the output negated), python-control's u = -K x (control.lqr's K, "
-                      "control.feedback's sign = -1); +1 flies du = +K v, the workbench's own "
-                      "schedules (lqr.design.gains) [-]")
+    boundaries_deg: tuple[SweepDeg, ...] = Field(
+        (),
+        description="interior region boundaries, increasing, "
+        "one fewer than the gains or systems (the vehicle's sweeps) [deg]",
+    )
+    overlap_deg: float = Field(
+        0.0,
+        ge=0.0,
+        le=30.0,
+        description="half-width of the blending band at each "
+        "boundary, less than half a region (of the 60 deg sweep range) [deg]",
+    )
+    trim_sweep_deg: tuple[SweepDeg, ...] = Field(
+        (15.0,), description="sweeps of the trim table, increasing (the vehicle's sweeps) [deg]"
+    )
+    trim_u_Nm: matrix(None, NU, bound=MAX_TRIM_NM) = Field(
+        ((0.0, 0.0, 0.0),),
+        validate_default=True,
+        description="trim moment u_trim per trim-table sweep, "
+        "n_t x 3, within the largest surface capability [N m]",
+    )
+    attitude_deg: vector(3, ge=-180.0, le=180.0) = Field(
+        (0.0, 10.15, 0.0),
+        description="operating attitude of "
+        "the loops (lpv.analysis.loops), |pitch| < 85, the gimbal-lock "
+        "guard [deg]",
+    )
+    sign: int = Field(
+        -1,
+        ge=-1,
+        le=1,
+        description="feedback sign, -1 or +1: -1 flies du = -K v "
+        "(the output negated), python-control's u = -K x (control.lqr's K, "
+        "control.feedback's sign = -1); +1 flies du = +K v, the workbench's own "
+        "schedules (lqr.design.gains) [-]",
+    )
     #: the field without a default, and what it holds (named by the error when it is missing)
     required: ClassVar[tuple[str, str]] = ("", "")
 
     @model_validator(mode="after")
     def _sign_is_plus_or_minus_one(self):
         if self.sign not in (-1, 1):
-            raise ValueError("sign: must be -1 (du = -K v, python-control's u = -K x) or +1 "
-                             f"(du = +K v); got {self.sign}")
+            raise ValueError(
+                "sign: must be -1 (du = -K v, python-control's u = -K x) or +1 "
+                f"(du = +K v); got {self.sign}"
+            )
         return self
 
     @model_validator(mode="after")
     def _pitch_below_the_guard(self):
         if not abs(self.attitude_deg[1]) < MAX_PITCH_DEG:
-            raise ValueError(f"attitude_deg: the pitch must satisfy |pitch| < {MAX_PITCH_DEG:g} deg, the gimbal-lock "
-                             f"guard (got {self.attitude_deg[1]:g})")
+            raise ValueError(
+                f"attitude_deg: the pitch must satisfy |pitch| < {MAX_PITCH_DEG:g} deg, the gimbal-lock "
+                f"guard (got {self.attitude_deg[1]:g})"
+            )
         return self
 
     @model_validator(mode="before")
@@ -247,8 +286,10 @@ class _ScheduleParams(Parameters):
     def _require(cls, data):
         field, what = cls.required
         if isinstance(data, dict) and field and field not in data:
-            raise ValueError(f"{field}: required: {what} (the keyword {field}=, or {field} in the "
-                             "[controllers.<name>] table of a configuration file)")
+            raise ValueError(
+                f"{field}: required: {what} (the keyword {field}=, or {field} in the "
+                "[controllers.<name>] table of a configuration file)"
+            )
         return data
 
 
@@ -258,21 +299,38 @@ def _table(name: str, p: _ScheduleParams, feedthrough, systems) -> np.ndarray:
     if len(feedthrough) > MAX_POINTS:
         raise ConfigError(f"{name}.{what}", f"at most {MAX_POINTS} points", len(feedthrough))
     if len(p.boundaries_deg) != len(feedthrough) - 1:
-        raise ConfigError(f"{name}.boundaries_deg", f"needs {len(feedthrough) - 1} boundaries, one fewer than "
-                                                    f"the {len(feedthrough)} {what}", p.boundaries_deg)
+        raise ConfigError(
+            f"{name}.boundaries_deg",
+            f"needs {len(feedthrough) - 1} boundaries, one fewer than "
+            f"the {len(feedthrough)} {what}",
+            p.boundaries_deg,
+        )
     if len(p.trim_u_Nm) != len(p.trim_sweep_deg):
-        raise ConfigError(f"{name}.trim_u_Nm", f"must have one row per trim sweep ({len(p.trim_sweep_deg)})",
-                          len(p.trim_u_Nm))
+        raise ConfigError(
+            f"{name}.trim_u_Nm",
+            f"must have one row per trim sweep ({len(p.trim_sweep_deg)})",
+            len(p.trim_u_Nm),
+        )
     try:
-        table = pack_schedule(np.asarray(p.boundaries_deg) * DEG, p.overlap_deg * DEG, feedthrough,
-                              np.asarray(p.trim_sweep_deg) * DEG, p.trim_u_Nm)
-    except ConfigError as err:   # named and shown as given, in degrees
-        field = {"boundaries": "boundaries_deg", "overlap": "overlap_deg"}.get(err.field, "trim_sweep_deg")
-        raise ConfigError(f"{name}.{field}", err.message.replace("values", "values [deg]"),
-                          getattr(p, field)) from None
+        table = pack_schedule(
+            np.asarray(p.boundaries_deg) * DEG,
+            p.overlap_deg * DEG,
+            feedthrough,
+            np.asarray(p.trim_sweep_deg) * DEG,
+            p.trim_u_Nm,
+        )
+    except ConfigError as err:  # named and shown as given, in degrees
+        field = {"boundaries": "boundaries_deg", "overlap": "overlap_deg"}.get(
+            err.field, "trim_sweep_deg"
+        )
+        raise ConfigError(
+            f"{name}.{field}", err.message.replace("values", "values [deg]"), getattr(p, field)
+        ) from None
     orders = [s.order for s in systems] if systems else [0] * len(feedthrough)
     if sum(orders) > MAX_TOTAL_ORDER:
-        raise ConfigError(f"{name}.systems", f"at most {MAX_TOTAL_ORDER} states in all", sum(orders))
+        raise ConfigError(
+            f"{name}.systems", f"at most {MAX_TOTAL_ORDER} states in all", sum(orders)
+        )
     blocks = [np.asarray(m, dtype=float).ravel() for s in systems for m in (s.A, s.B, s.C)]
     return np.concatenate([table, [float(len(orders))], np.asarray(orders, dtype=float), *blocks])
 
@@ -311,10 +369,10 @@ def point_weights(sigma, pc):
 @jit
 def _inputs(y, xi):
     """v = [e1; e2; xi] from the measurement and the integral state."""
-    Om = y[L.Y_OM:L.Y_OM + 3]
+    Om = y[L.Y_OM : L.Y_OM + 3]
     v = np.empty(NXD)
-    v[0:3] = Om - y[L.Y_OMC:L.Y_OMC + 3]
-    v[3:6] = R_matrix(Om) @ y[L.Y_W:L.Y_W + 3] - y[L.Y_DOMC:L.Y_DOMC + 3]
+    v[0:3] = Om - y[L.Y_OMC : L.Y_OMC + 3]
+    v[3:6] = R_matrix(Om) @ y[L.Y_W : L.Y_W + 3] - y[L.Y_DOMC : L.Y_DOMC + 3]
     v[6:9] = xi
     return v
 
@@ -329,13 +387,13 @@ def _output(t, y, xc, pc, pn, sig):
         w = point_weights(sigma, pc)
         at = _systems_start(pc)
         m = int(pc[at])
-        k = at + 1 + m     # start of the first system's matrices
-        s = 3              # start of its states in xc
+        k = at + 1 + m  # start of the first system's matrices
+        s = 3  # start of its states in xc
         for j in range(m):
             n = int(pc[at + 1 + j])
-            C = pc[k + n * n + n * NXD:k + n * n + n * NXD + NU * n].reshape((NU, n))
+            C = pc[k + n * n + n * NXD : k + n * n + n * NXD + NU * n].reshape((NU, n))
             if w[j] != 0.0:
-                u_fb = u_fb + w[j] * (C @ xc[s:s + n])
+                u_fb = u_fb + w[j] * (C @ xc[s : s + n])
             k += n * n + n * NXD + NU * n
             s += n
     sig[0] = sigma
@@ -347,7 +405,7 @@ def _output(t, y, xc, pc, pn, sig):
 @jit
 def _derivative(t, y, xc, u, pc, pn):
     dx = np.empty(xc.size)
-    dx[0:3] = y[L.Y_OM:L.Y_OM + 3] - y[L.Y_OMC:L.Y_OMC + 3]
+    dx[0:3] = y[L.Y_OM : L.Y_OM + 3] - y[L.Y_OMC : L.Y_OMC + 3]
     if xc.size > 3:
         v = _inputs(y, xc[0:3])
         at = _systems_start(pc)
@@ -356,9 +414,9 @@ def _derivative(t, y, xc, u, pc, pn):
         s = 3
         for j in range(m):
             n = int(pc[at + 1 + j])
-            A = pc[k:k + n * n].reshape((n, n))
-            B = pc[k + n * n:k + n * n + n * NXD].reshape((n, NXD))
-            dx[s:s + n] = A @ xc[s:s + n] + B @ v
+            A = pc[k : k + n * n].reshape((n, n))
+            B = pc[k + n * n : k + n * n + n * NXD].reshape((n, NXD))
+            dx[s : s + n] = A @ xc[s : s + n] + B @ v
             k += n * n + n * NXD + NU * n
             s += n
     return dx
@@ -383,11 +441,17 @@ class _Adapter(Controller):
         given = "-1, python-control's du = -K v" if p.sign == -1 else "+1, du = +K v"
         other = "+1" if p.sign == -1 else "-1"
         sweeps = grid_sweeps_deg(p.trim_sweep_deg, p.boundaries_deg)
-        return warn_if_unstable(self, sweeps, p.attitude_deg,
-                                f"read with sign = {given}: check the sign of the {p.required[0]} "
-                                f"(sign = {other} reads them the other way)")
+        return warn_if_unstable(
+            self,
+            sweeps,
+            p.attitude_deg,
+            f"read with sign = {given}: check the sign of the {p.required[0]} "
+            f"(sign = {other} reads them the other way)",
+        )
 
-    def frozen_controller(self, sweep_deg: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def frozen_controller(
+        self, sweep_deg: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The linear controller that flies at a frozen sweep: ``(A_k, B_k, C_k, D_k)``.
 
         Input ``v = [e1; e2; xi]``, output ``du = C_k x_k + D_k v`` [N m], the flown signs (the
@@ -405,9 +469,9 @@ class _Adapter(Controller):
         at = 0
         for wj, s in live:
             k = s.order
-            A[at:at + k, at:at + k] = s.A
-            B[at:at + k] = s.B
-            C[:, at:at + k] = wj * np.asarray(s.C)
+            A[at : at + k, at : at + k] = s.A
+            B[at : at + k] = s.B
+            C[:, at : at + k] = wj * np.asarray(s.C)
             at += k
         return A, B, C, D
 
@@ -445,8 +509,9 @@ class LtiGains(_Adapter):
     class Params(_ScheduleParams):
         gains: tuple[matrix(NU, NXD, bound=MAX_GAIN), ...] = Field(
             description="one 3 x 9 gain K per region or grid point, on [e1; e2; xi], flown as "
-                        "du = sign K v (sign -1: python-control's u = -K x), entries within 1e7 "
-                        "[N m per rad, rad/s, rad s]")
+            "du = sign K v (sign -1: python-control's u = -K x), entries within 1e7 "
+            "[N m per rad, rad/s, rad s]"
+        )
         required = ("gains", "one 3 x 9 gain per region")
 
     def __init__(self, nominal, **params):
@@ -477,23 +542,31 @@ class LtiSystems(_Adapter):
     sample_time_s = SAMPLE_TIME_S
 
     class Params(_ScheduleParams):
-        systems: tuple[PointSystem, ...] = Field(description="one controller per region or grid point "
-                                                 "(StateSpace, dt = 0, or A, B, C, D), its output "
-                                                 "y flown as du = sign y [-]")
+        systems: tuple[PointSystem, ...] = Field(
+            description="one controller per region or grid point "
+            "(StateSpace, dt = 0, or A, B, C, D), its output "
+            "y flown as du = sign y [-]"
+        )
         required = ("systems", "one system per region")
 
     def __init__(self, nominal, **params):
         systems = params.get("systems")
-        if isinstance(systems, (list, tuple)):   # each checked on its own, errors on systems.<j>.<matrix>
-            params["systems"] = tuple(_point_system(f"{self.name}.systems.{j}", s) for j, s in enumerate(systems))
+        if isinstance(
+            systems, (list, tuple)
+        ):  # each checked on its own, errors on systems.<j>.<matrix>
+            params["systems"] = tuple(
+                _point_system(f"{self.name}.systems.{j}", s) for j, s in enumerate(systems)
+            )
         super().__init__(nominal, **params)
         sign = self.params.sign
         self._systems = tuple(
             s if sign == 1 else s.model_copy(update={"C": _negated(s.C), "D": _negated(s.D)})
-            for s in self.params.systems)
+            for s in self.params.systems
+        )
         self._table = _table(self.name, self.params, [s.D for s in self._systems], self._systems)
         self.state_names = ("xi_gamma", "xi_phi", "xi_psi") + tuple(
-            f"p{j}_x{i}" for j, s in enumerate(self._systems) for i in range(s.order))
+            f"p{j}_x{i}" for j, s in enumerate(self._systems) for i in range(s.order)
+        )
         self.state_units = ("rad s",) * 3 + ("-",) * (len(self.state_names) - 3)
         self._check_frozen_loops()
 
@@ -505,5 +578,7 @@ class LtiSystems(_Adapter):
         start from a zero estimate against a large initial error).
         """
         v0 = _inputs(np.asarray(y0, dtype=float), np.zeros(3))
-        return np.concatenate([np.zeros(3)] + [-np.linalg.solve(np.asarray(s.A), np.asarray(s.B) @ v0)
-                                              for s in self._systems])
+        return np.concatenate(
+            [np.zeros(3)]
+            + [-np.linalg.solve(np.asarray(s.A), np.asarray(s.B) @ v0) for s in self._systems]
+        )

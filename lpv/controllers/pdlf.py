@@ -44,24 +44,43 @@ class Pdlf(ScheduledGainLaw):
     """
 
     name = "pdlf"
-    tuning = TuningKnob("W_e", "N m/rad", 1.0e3, 1.0e5, True, (("W_e", 1.0, 1.0),),
-                        "each member solves its rate-bounded LMI design (seconds each, not cached): "
-                        "at most 4 grid points and 2 searched members, each designed on "
-                        f"{FAMILY_DESIGN_POINTS} sweeps", points=4, max_evaluations=2)
+    tuning = TuningKnob(
+        "W_e",
+        "N m/rad",
+        1.0e3,
+        1.0e5,
+        True,
+        (("W_e", 1.0, 1.0),),
+        "each member solves its rate-bounded LMI design (seconds each, not cached): "
+        "at most 4 grid points and 2 searched members, each designed on "
+        f"{FAMILY_DESIGN_POINTS} sweeps",
+        points=4,
+        max_evaluations=2,
+    )
 
     class Params(Parameters):
-        rate_bound_deg_s: float = Field(10.0, ge=0.0, description="bound nu on |sigma_dot| the design covers [deg/s]")
-        basis: str = Field("1,s,s2", description="basis of X(sigma) and Y(sigma): monomials of the normalised sweep")
+        rate_bound_deg_s: float = Field(
+            10.0, ge=0.0, description="bound nu on |sigma_dot| the design covers [deg/s]"
+        )
+        basis: str = Field(
+            "1,s,s2",
+            description="basis of X(sigma) and Y(sigma): monomials of the normalised sweep",
+        )
         n_points: int = Field(9, ge=2, le=60, description="equally spaced design sweeps")
-        sweep_range_deg: tuple[float, float] = Field((5.0, 25.0), description="designed sweep range [deg]")
+        sweep_range_deg: tuple[float, float] = Field(
+            (5.0, 25.0), description="designed sweep range [deg]"
+        )
         gamma: float | None = Field(3.5, gt=0.0, description="H-infinity level (None: minimised)")
         decay: float = Field(0.5, ge=0.0, description="decay rate lambda [1/s]")
-        pole_disk: float | None = Field(None, gt=0.0, description="frozen closed-loop poles in |s| < r [rad/s]")
+        pole_disk: float | None = Field(
+            None, gt=0.0, description="frozen closed-loop poles in |s| < r [rad/s]"
+        )
         gain_bound: float | None = Field(None, gt=0.0, description="bound on the scaled gain norm")
         samples: int = Field(41, ge=2, le=400, description="gains sampled for the flown schedule")
         W_e: tuple[_WeightEntry, _WeightEntry, _WeightEntry] = Field(
             (2000.0,) * 3,
-            description="attitude-error weight per axis (one number: all three) [N m/rad]")
+            description="attitude-error weight per axis (one number: all three) [N m/rad]",
+        )
 
         @field_validator("W_e", mode="before")
         @classmethod
@@ -77,30 +96,55 @@ class Pdlf(ScheduledGainLaw):
     def __init__(self, nominal, **params):
         super().__init__(nominal, **params)
         p = self.params
-        options = PdlfOptions(decay=p.decay, gamma=p.gamma, epsilon=1e-4, pole_disk=p.pole_disk,
-                              gain_bound=p.gain_bound, state_scale=STATE_SCALE, input_scale=INPUT_SCALE)
-        weights = Weights(W_e=p.W_e)   # the entries are checked by Params
-        self.spec = PdlfSpec(sweep_range_deg=tuple(p.sweep_range_deg), n_points=p.n_points,
-                             rate_bound_deg_s=p.rate_bound_deg_s, basis=p.basis, options=options, weights=weights)
+        options = PdlfOptions(
+            decay=p.decay,
+            gamma=p.gamma,
+            epsilon=1e-4,
+            pole_disk=p.pole_disk,
+            gain_bound=p.gain_bound,
+            state_scale=STATE_SCALE,
+            input_scale=INPUT_SCALE,
+        )
+        weights = Weights(W_e=p.W_e)  # the entries are checked by Params
+        self.spec = PdlfSpec(
+            sweep_range_deg=tuple(p.sweep_range_deg),
+            n_points=p.n_points,
+            rate_bound_deg_s=p.rate_bound_deg_s,
+            basis=p.basis,
+            options=options,
+            weights=weights,
+        )
         self.design = design_pdlf(nominal, self.spec)
         if not self.design.certified:
-            raise ConfigError("pdlf", f"the rate-bounded design is not certified: {self.design.result.message}")
+            raise ConfigError(
+                "pdlf", f"the rate-bounded design is not certified: {self.design.result.message}"
+            )
         self._table = self.design.schedule_table(p.samples)
-        self._sweep_range_deg, self._attitude_deg = self.spec.sweep_range_deg, self.spec.attitude_deg
+        self._sweep_range_deg, self._attitude_deg = (
+            self.spec.sweep_range_deg,
+            self.spec.attitude_deg,
+        )
 
     def pack(self):
         return self._table
 
     def options(self) -> dict:
         """The layout the analysis tools read (sweep range, attitude)."""
-        return {"sweep_range_deg": list(self.spec.sweep_range_deg), "attitude_deg": list(self.spec.attitude_deg),
-                **self.spec.as_dict()}
+        return {
+            "sweep_range_deg": list(self.spec.sweep_range_deg),
+            "attitude_deg": list(self.spec.attitude_deg),
+            **self.spec.as_dict(),
+        }
 
     def check_scenario(self, scenario) -> None:
         """Reject a scenario whose sweep leaves the design range (the gain would be extrapolated)."""
         lo, hi = self.spec.sweep_range_deg
-        for field, value in (("scenario.initial_sweep_deg", scenario.initial_sweep_deg),
-                             ("scenario.reference.sweep_start_deg", scenario.reference.sweep_start_deg),
-                             ("scenario.reference.sweep_end_deg", scenario.reference.sweep_end_deg)):
+        for field, value in (
+            ("scenario.initial_sweep_deg", scenario.initial_sweep_deg),
+            ("scenario.reference.sweep_start_deg", scenario.reference.sweep_start_deg),
+            ("scenario.reference.sweep_end_deg", scenario.reference.sweep_end_deg),
+        ):
             if not lo <= value <= hi:
-                raise ConfigError(field, f"must lie in the pdlf design range [{lo:g}, {hi:g}] deg", value)
+                raise ConfigError(
+                    field, f"must lie in the pdlf design range [{lo:g}, {hi:g}] deg", value
+                )

@@ -65,8 +65,15 @@ def pack_schedule(boundaries, overlap, gains, trim_sigma, trim_u) -> np.ndarray:
     tu = np.asarray(trim_u, dtype=float).reshape(-1, NU)
     if ts.size < 1 or tu.shape[0] != ts.size or np.any(np.diff(ts) <= 0):
         raise ConfigError("trim table", "needs increasing sweeps and one u_trim row each")
-    return np.concatenate([[float(n), float(overlap), float(ts.size)], b,
-                           np.concatenate([k.ravel() for k in gains]), ts, tu.ravel()])
+    return np.concatenate(
+        [
+            [float(n), float(overlap), float(ts.size)],
+            b,
+            np.concatenate([k.ravel() for k in gains]),
+            ts,
+            tu.ravel(),
+        ]
+    )
 
 
 @jit
@@ -93,12 +100,12 @@ def scheduled_gain(sigma, pc):
         b = pc[3 + k]
         if abs(sigma - b) < dov:
             w = blend_weight(sigma, b, dov)
-            lower = pc[g0 + 27 * k:g0 + 27 * (k + 1)].reshape((NU, NXD))
-            upper = pc[g0 + 27 * (k + 1):g0 + 27 * (k + 2)].reshape((NU, NXD))
+            lower = pc[g0 + 27 * k : g0 + 27 * (k + 1)].reshape((NU, NXD))
+            upper = pc[g0 + 27 * (k + 1) : g0 + 27 * (k + 2)].reshape((NU, NXD))
             return w * lower + (1.0 - w) * upper
         if sigma >= b:
             j = k + 1
-    return pc[g0 + 27 * j:g0 + 27 * (j + 1)].copy().reshape((NU, NXD))
+    return pc[g0 + 27 * j : g0 + 27 * (j + 1)].copy().reshape((NU, NXD))
 
 
 @jit
@@ -107,8 +114,8 @@ def scheduled_trim(sigma, pc):
     n = int(pc[0])
     nt = int(pc[2])
     t0 = 3 + n - 1 + 27 * n
-    ts = pc[t0:t0 + nt]
-    tu = pc[t0 + nt:t0 + nt + 3 * nt].reshape((nt, NU))
+    ts = pc[t0 : t0 + nt]
+    tu = pc[t0 + nt : t0 + nt + 3 * nt].reshape((nt, NU))
     u = np.empty(NU)
     for i in range(NU):
         u[i] = np.interp(sigma, ts, tu[:, i])

@@ -47,23 +47,23 @@ __all__ = ["LayoutParams", "LpvRef9", "Lqr", "ScheduledGainLaw"]
 
 @jit
 def _output(t, y, xc, pc, pn, sig):
-    Om = y[L.Y_OM:L.Y_OM + 3]
+    Om = y[L.Y_OM : L.Y_OM + 3]
     sigma = y[L.Y_D1]
     x = np.empty(9)
-    x[0:3] = Om - y[L.Y_OMC:L.Y_OMC + 3]
-    x[3:6] = R_matrix(Om) @ y[L.Y_W:L.Y_W + 3] - y[L.Y_DOMC:L.Y_DOMC + 3]
+    x[0:3] = Om - y[L.Y_OMC : L.Y_OMC + 3]
+    x[3:6] = R_matrix(Om) @ y[L.Y_W : L.Y_W + 3] - y[L.Y_DOMC : L.Y_DOMC + 3]
     x[6:9] = xc
     u_ff = scheduled_trim(sigma, pc)
     u_fb = scheduled_gain(sigma, pc) @ x
     sig[S_SIGMA] = sigma
-    sig[S_UFF:S_UFF + 3] = u_ff
-    sig[S_UFB:S_UFB + 3] = u_fb
+    sig[S_UFF : S_UFF + 3] = u_ff
+    sig[S_UFB : S_UFB + 3] = u_fb
     return u_ff + u_fb
 
 
 @jit
 def _derivative(t, y, xc, u, pc, pn):
-    return y[L.Y_OM:L.Y_OM + 3] - y[L.Y_OMC:L.Y_OMC + 3]
+    return y[L.Y_OM : L.Y_OM + 3] - y[L.Y_OMC : L.Y_OMC + 3]
 
 
 class LayoutParams(Parameters):
@@ -74,8 +74,16 @@ class LayoutParams(Parameters):
     overlap_deg: float = same_as(RegionalSpec, "overlap_deg")
     attitude_deg: AttitudeDeg = same_as(RegionalSpec, "attitude_deg")
     points_per_region: int = same_as(RegionalSpec, "points_per_region")
-    verify: bool = Field(True, exclude=True, description="verify the design on a fine grid at construction (self.verification)")
-    cache: bool = Field(True, exclude=True, description="read and write the persistent design cache; False designs afresh")
+    verify: bool = Field(
+        True,
+        exclude=True,
+        description="verify the design on a fine grid at construction (self.verification)",
+    )
+    cache: bool = Field(
+        True,
+        exclude=True,
+        description="read and write the persistent design cache; False designs afresh",
+    )
 
 
 class ScheduledGainLaw(Controller):
@@ -98,7 +106,9 @@ class ScheduledGainLaw(Controller):
     _sweep_range_deg: tuple[float, float] = (0.0, 0.0)
     _attitude_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
-    def frozen_controller(self, sweep_deg: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def frozen_controller(
+        self, sweep_deg: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(A_k, B_k, C_k, D_k)`` at a frozen sweep: no states, ``D_k = K(sigma)`` (3 x 9).
 
         Parameters
@@ -140,22 +150,36 @@ class _Scheduled(ScheduledGainLaw):
         Called by :func:`nonlinear.simulator.simulate` before the run.
         """
         lo, hi = self._sweep_range_deg
-        checks = (("scenario.initial_sweep_deg", scenario.initial_sweep_deg),
-                  ("scenario.reference.sweep_start_deg", scenario.reference.sweep_start_deg),
-                  ("scenario.reference.sweep_end_deg", scenario.reference.sweep_end_deg))
+        checks = (
+            ("scenario.initial_sweep_deg", scenario.initial_sweep_deg),
+            ("scenario.reference.sweep_start_deg", scenario.reference.sweep_start_deg),
+            ("scenario.reference.sweep_end_deg", scenario.reference.sweep_end_deg),
+        )
         for field, value in checks:
             if not lo <= value <= hi:
-                raise ConfigError(field, f"must lie in the {self.name} design range [{lo:g}, {hi:g}] deg "
-                                         f"(set {self.name}.sweep_range_deg to fly beyond it)", value)
+                raise ConfigError(
+                    field,
+                    f"must lie in the {self.name} design range [{lo:g}, {hi:g}] deg "
+                    f"(set {self.name}.sweep_range_deg to fly beyond it)",
+                    value,
+                )
 
 
 def _layout(name: str, p: LayoutParams, **extra) -> RegionalSpec:
     """The regional specification of parameters ``p``; its errors named ``<name>.<field>``."""
     try:
-        return RegionalSpec(sweep_range_deg=p.sweep_range_deg, n_regions=p.n_regions, overlap_deg=p.overlap_deg,
-                            points_per_region=p.points_per_region, attitude_deg=p.attitude_deg, **extra)
+        return RegionalSpec(
+            sweep_range_deg=p.sweep_range_deg,
+            n_regions=p.n_regions,
+            overlap_deg=p.overlap_deg,
+            points_per_region=p.points_per_region,
+            attitude_deg=p.attitude_deg,
+            **extra,
+        )
     except ConfigError as err:
-        raise ConfigError(err.field.replace("lpv.", f"{name}."), str(err).split(": ", 1)[1]) from None
+        raise ConfigError(
+            err.field.replace("lpv.", f"{name}."), str(err).split(": ", 1)[1]
+        ) from None
 
 
 class LpvRef9(_Scheduled):
@@ -173,9 +197,16 @@ class LpvRef9(_Scheduled):
     """
 
     name = "lpv_ref9"
-    tuning = TuningKnob("W_e", "N m/rad", 1.0e3, 1.0e5, True, (("W_e", 1.0, 1.0),),
-                        "W_e below 1e3 is a limit: at 500 the printed gamma, lambda and regions give "
-                        "no certified design (Clarabel optimal_inaccurate in region 1, twice)")
+    tuning = TuningKnob(
+        "W_e",
+        "N m/rad",
+        1.0e3,
+        1.0e5,
+        True,
+        (("W_e", 1.0, 1.0),),
+        "W_e below 1e3 is a limit: at 500 the printed gamma, lambda and regions give "
+        "no certified design (Clarabel optimal_inaccurate in region 1, twice)",
+    )
 
     class Params(LayoutParams):
         gamma: float | None = same_as(LmiSpec, "gamma")
@@ -184,34 +215,57 @@ class LpvRef9(_Scheduled):
         pole_disk: float | None = same_as(LmiSpec, "pole_disk")
         strict: bool = same_as(RegionalSpec, "strict")
         gain_bound: float | None = same_as(LmiSpec, "gain_bound")
-        W_e: tuple[float, float, float] = same_as(Weights, "W_e")   # entries > 0: checked by Weights
+        W_e: tuple[float, float, float] = same_as(Weights, "W_e")  # entries > 0: checked by Weights
         W_u: tuple[float, float, float] = same_as(Weights, "W_u")
 
         @field_validator("W_e", "W_u", mode="before")
         @classmethod
         def _one_number_for_all_axes(cls, value):
-            return (value,) * 3 if isinstance(value, (int, float)) and not isinstance(value, bool) else value
+            return (
+                (value,) * 3
+                if isinstance(value, (int, float)) and not isinstance(value, bool)
+                else value
+            )
 
     def __init__(self, nominal, **params):
         super().__init__(nominal, **params)
         p = self.params
         try:
-            lmi = LmiSpec(decay=p.decay, gamma=p.gamma, epsilon=p.epsilon, pole_disk=p.pole_disk,
-                          gain_bound=p.gain_bound)
+            lmi = LmiSpec(
+                decay=p.decay,
+                gamma=p.gamma,
+                epsilon=p.epsilon,
+                pole_disk=p.pole_disk,
+                gain_bound=p.gain_bound,
+            )
             weights = Weights(W_e=p.W_e, W_u=p.W_u)
         except ConfigError as err:
-            raise ConfigError(err.field.replace("lmi.", "lpv_ref9.").replace("weights.", "lpv_ref9."),
-                              str(err).split(": ", 1)[1]) from None
+            raise ConfigError(
+                err.field.replace("lmi.", "lpv_ref9.").replace("weights.", "lpv_ref9."),
+                str(err).split(": ", 1)[1],
+            ) from None
         spec = _layout("lpv_ref9", p, lmi=lmi, weights=weights, strict=p.strict)
         self.spec = spec
         self._sweep_range_deg, self._attitude_deg = spec.sweep_range_deg, spec.attitude_deg
+
         def check(design):
             return verify_design(nominal, design) if design.certified else None
 
-        built = cached_build("regional", nominal, spec, design=lambda: design_regional(nominal, spec),
-                             verify=check if p.verify else None, recheck=check, keep=lambda d: d.certified,
-                             cache=p.cache)
-        self.design, self.verification, self.cache_info = built.design, built.verification, built.info
+        built = cached_build(
+            "regional",
+            nominal,
+            spec,
+            design=lambda: design_regional(nominal, spec),
+            verify=check if p.verify else None,
+            recheck=check,
+            keep=lambda d: d.certified,
+            cache=p.cache,
+        )
+        self.design, self.verification, self.cache_info = (
+            built.design,
+            built.verification,
+            built.info,
+        )
         if not self.design.certified:
             reasons = "; ".join(r.synthesis.message for r in self.design.regions if not r.certified)
             raise ConfigError("lpv_ref9", f"the LMI design is not certified: {reasons}")
@@ -232,9 +286,14 @@ class Lqr(_Scheduled):
     """
 
     name = "lqr"
-    tuning = TuningKnob("Q scale", "-", 0.01, 1.0e4, True,
-                        (("e1_max_deg", 5.0, -0.5), ("e2_max_deg_s", 10.0, -0.5),
-                         ("xi_max_deg_s", 5.0, -0.5)))
+    tuning = TuningKnob(
+        "Q scale",
+        "-",
+        0.01,
+        1.0e4,
+        True,
+        (("e1_max_deg", 5.0, -0.5), ("e2_max_deg_s", 10.0, -0.5), ("xi_max_deg_s", 5.0, -0.5)),
+    )
 
     class Params(LayoutParams):
         e1_max_deg: float = same_as(LqrSpec, "e1_max_deg")
@@ -246,15 +305,36 @@ class Lqr(_Scheduled):
         super().__init__(nominal, **params)
         p = self.params
         layout = _layout("lqr", p)
-        spec = self.spec = LqrSpec(e1_max_deg=p.e1_max_deg, e2_max_deg_s=p.e2_max_deg_s, xi_max_deg_s=p.xi_max_deg_s,
-                                   u_max=p.u_max, layout=layout)
+        spec = self.spec = LqrSpec(
+            e1_max_deg=p.e1_max_deg,
+            e2_max_deg_s=p.e2_max_deg_s,
+            xi_max_deg_s=p.xi_max_deg_s,
+            u_max=p.u_max,
+            layout=layout,
+        )
         self._sweep_range_deg, self._attitude_deg = layout.sweep_range_deg, layout.attitude_deg
 
         def check(design):
-            return verify_schedule(nominal, design.schedule_table(), layout.sweep_range_deg,
-                                   weights=layout.weights, attitude_deg=layout.attitude_deg)
+            return verify_schedule(
+                nominal,
+                design.schedule_table(),
+                layout.sweep_range_deg,
+                weights=layout.weights,
+                attitude_deg=layout.attitude_deg,
+            )
 
-        built = cached_build("lqr", nominal, spec, design=lambda: design_lqr(nominal, spec),
-                             verify=check if p.verify else None, recheck=check, cache=p.cache)
-        self.design, self.verification, self.cache_info = built.design, built.verification, built.info
+        built = cached_build(
+            "lqr",
+            nominal,
+            spec,
+            design=lambda: design_lqr(nominal, spec),
+            verify=check if p.verify else None,
+            recheck=check,
+            cache=p.cache,
+        )
+        self.design, self.verification, self.cache_info = (
+            built.design,
+            built.verification,
+            built.info,
+        )
         self._table = self.design.schedule_table()

@@ -203,19 +203,43 @@ class Synthesis:
 
     def as_dict(self) -> dict:
         """Plain values (lists for arrays) for JSON reports."""
+
         def arr(a):
             return None if a is None else np.asarray(a).tolist()
-        return {"name": self.name, "status": self.status, "certified": self.certified,
-                "family": self.family, "message": self.message, "K": arr(self.K), "X": arr(self.X),
-                "gamma": self.gamma, "decay": self.decay, "rho": self.rho, "effort": self.effort,
-                "kappa": self.kappa, "gain_norm_scaled": self.gain_norm_scaled, "residual": self.residual,
-                "solve_time_s": self.solve_time_s, "compile_time_s": self.compile_time_s,
-                "n_solves": self.n_solves, "shared_with": list(self.shared_with),
-                "attempts": [{"state_scale": list(a.state_scale), "input_scale": list(a.input_scale),
-                              "scaling": a.scaling, "solver": a.solver, "status": a.status,
-                              "solve_time_s": a.solve_time_s, "compile_time_s": a.compile_time_s}
-                             for a in self.attempts],
-                "points": [{"label": p.label, "decay": p.decay, "hinf": p.hinf} for p in self.points]}
+
+        return {
+            "name": self.name,
+            "status": self.status,
+            "certified": self.certified,
+            "family": self.family,
+            "message": self.message,
+            "K": arr(self.K),
+            "X": arr(self.X),
+            "gamma": self.gamma,
+            "decay": self.decay,
+            "rho": self.rho,
+            "effort": self.effort,
+            "kappa": self.kappa,
+            "gain_norm_scaled": self.gain_norm_scaled,
+            "residual": self.residual,
+            "solve_time_s": self.solve_time_s,
+            "compile_time_s": self.compile_time_s,
+            "n_solves": self.n_solves,
+            "shared_with": list(self.shared_with),
+            "attempts": [
+                {
+                    "state_scale": list(a.state_scale),
+                    "input_scale": list(a.input_scale),
+                    "scaling": a.scaling,
+                    "solver": a.solver,
+                    "status": a.status,
+                    "solve_time_s": a.solve_time_s,
+                    "compile_time_s": a.compile_time_s,
+                }
+                for a in self.attempts
+            ],
+            "points": [{"label": p.label, "decay": p.decay, "hinf": p.hinf} for p in self.points],
+        }
 
 
 def _point_results(group, K) -> tuple[PointResult, ...]:
@@ -228,8 +252,11 @@ def _point_results(group, K) -> tuple[PointResult, ...]:
 
 
 def _families(spec) -> list[str]:
-    return (["decay", "bounded_real"] + (["pole_disk"] if spec.pole_disk is not None else [])
-            + (["gain_bound"] if spec.gain_bound is not None else []))
+    return (
+        ["decay", "bounded_real"]
+        + (["pole_disk"] if spec.pole_disk is not None else [])
+        + (["gain_bound"] if spec.gain_bound is not None else [])
+    )
 
 
 # --- diagnosis of an infeasible problem ---------------------------------------------
@@ -245,8 +272,10 @@ def _diagnose(scaled, spec, shared, names, tu, runner) -> tuple[str | None, str]
             continue
         before = " + ".join(["certificate"] + active[:-1])
         if status not in _INFEASIBLE:
-            return None, (f"adding {fam} to {before} gives status {status!r} ({_meaning(status)}); "
-                          "the diagnosis stops there")
+            return None, (
+                f"adding {fam} to {before} gives status {status!r} ({_meaning(status)}); "
+                "the diagnosis stops there"
+            )
         alone, undecided = [], []
         for gi, group in enumerate(scaled):
             for pl in group:
@@ -256,9 +285,13 @@ def _diagnose(scaled, spec, shared, names, tu, runner) -> tuple[str | None, str]
                     alone.append(where)
                 elif own != "optimal":
                     undecided.append(f"{where} ({own})")
-        where = (f"infeasible on their own: {', '.join(alone)}" if alone
-                 else "each plant is feasible on its own, the common certificate is not" if not undecided
-                 else "no plant is proved infeasible on its own")
+        where = (
+            f"infeasible on their own: {', '.join(alone)}"
+            if alone
+            else "each plant is feasible on its own, the common certificate is not"
+            if not undecided
+            else "no plant is proved infeasible on its own"
+        )
         if undecided:
             where += f"; undecided: {', '.join(undecided)}"
         return fam, f"adding {fam} to {before} gives status {status!r}; {where}"
@@ -283,8 +316,9 @@ def _check_groups(groups, names):
                 raise ConfigError("groups", f"every plant must have the dimensions {dims}", pl.dims)
 
 
-def synthesize(groups, spec: LmiSpec, *, names=None, shared_certificate: bool = False,
-               runner=None) -> list[Synthesis]:
+def synthesize(
+    groups, spec: LmiSpec, *, names=None, shared_certificate: bool = False, runner=None
+) -> list[Synthesis]:
     """Synthesise one state-feedback gain per group of plants.
 
     Parameters
@@ -328,13 +362,24 @@ def synthesize(groups, spec: LmiSpec, *, names=None, shared_certificate: bool = 
     names = list(names) if names is not None else [f"group {j + 1}" for j in range(len(groups))]
     plants = [pl for group in groups for pl in group]
     first = given_scaling(plants, spec)
-    scalings = (first, automatic_scaling(plants, spec)) if first is not None else \
-        (automatic_scaling(plants, spec), retry_scaling(plants, spec))
-    batches = [list(range(len(groups)))] if shared_certificate else [[j] for j in range(len(groups))]
+    scalings = (
+        (first, automatic_scaling(plants, spec))
+        if first is not None
+        else (automatic_scaling(plants, spec), retry_scaling(plants, spec))
+    )
+    batches = (
+        [list(range(len(groups)))] if shared_certificate else [[j] for j in range(len(groups))]
+    )
     out: list[Synthesis] = []
     for batch in batches:
-        out += _solve_batch([groups[j] for j in batch], [names[j] for j in batch], spec, shared_certificate,
-                            scalings, runner)
+        out += _solve_batch(
+            [groups[j] for j in batch],
+            [names[j] for j in batch],
+            spec,
+            shared_certificate,
+            scalings,
+            runner,
+        )
     return out
 
 
@@ -343,7 +388,9 @@ def _attempt(groups, spec, shared, scaling: Scaling, runner):
     scaled = [[scale_plant(pl, tx, tu) for pl in group] for group in groups]
     prob = LmiProblem(scaled, spec, _families(spec), shared, tu, runner)
     status, solve_time, compile_time = prob.solve()
-    record = Attempt(scaling.state, scaling.input, scaling.method, spec.solver, status, solve_time, compile_time)
+    record = Attempt(
+        scaling.state, scaling.input, scaling.method, spec.solver, status, solve_time, compile_time
+    )
     return prob, scaled, record
 
 
@@ -353,7 +400,7 @@ def _refined(prob, scaling: Scaling, n_groups: int) -> Scaling | None:
     try:
         solutions = [prob.solution(j) for j in range(n_groups)]
         gains = [tu[:, None] * (Ys @ np.linalg.inv(Xs)) / tx[None, :] for Xs, Ys, _ in solutions]
-    except (TypeError, AttributeError, np.linalg.LinAlgError):   # no values, or a singular X~
+    except (TypeError, AttributeError, np.linalg.LinAlgError):  # no values, or a singular X~
         return None
     Xs = solutions[0][0]
     if not (np.all(np.isfinite(Xs)) and all(np.all(np.isfinite(K)) for K in gains)):
@@ -364,25 +411,39 @@ def _refined(prob, scaling: Scaling, n_groups: int) -> Scaling | None:
 def _solve_batch(groups, names, spec, shared, scalings, runner) -> list[Synthesis]:
     prob, scaled, record = _attempt(groups, spec, shared, scalings[0], runner)
     attempts, used = [record], scalings[0]
-    retry = scalings[1] if record.status == "solver_error" else \
-        _refined(prob, scalings[0], len(groups)) if record.status == "optimal_inaccurate" else None
+    retry = (
+        scalings[1]
+        if record.status == "solver_error"
+        else _refined(prob, scalings[0], len(groups))
+        if record.status == "optimal_inaccurate"
+        else None
+    )
     if retry is not None:
         prob, scaled, record = _attempt(groups, spec, shared, retry, runner)
         attempts.append(record)
         used = retry
     status = record.status
     shared_with = tuple(names) if shared and len(names) > 1 else ()
-    common = {"solve_time_s": sum(a.solve_time_s for a in attempts),
-              "compile_time_s": sum(a.compile_time_s for a in attempts),
-              "n_solves": len(attempts), "attempts": tuple(attempts), "shared_with": shared_with}
-    history = "; ".join(f"attempt {k + 1} ({a.scaling} scaling): {a.status}" for k, a in enumerate(attempts))
+    common = {
+        "solve_time_s": sum(a.solve_time_s for a in attempts),
+        "compile_time_s": sum(a.compile_time_s for a in attempts),
+        "n_solves": len(attempts),
+        "attempts": tuple(attempts),
+        "shared_with": shared_with,
+    }
+    history = "; ".join(
+        f"attempt {k + 1} ({a.scaling} scaling): {a.status}" for k, a in enumerate(attempts)
+    )
     tx, tu = used.arrays()
     if status != "optimal":
         family, why = None, _meaning(status)
         if status in _INFEASIBLE:
             family, diagnosis = _diagnose(scaled, spec, shared, names, tu, runner)
             why += f"; {diagnosis}"
-        return [Synthesis(nm, status, False, family, f"{nm}: {history}: {why}", **common) for nm in names]
+        return [
+            Synthesis(nm, status, False, family, f"{nm}: {history}: {why}", **common)
+            for nm in names
+        ]
     out = []
     for j, nm in enumerate(names):
         Xs, Ys, gamma = prob.solution(j)
@@ -394,20 +455,54 @@ def _solve_batch(groups, names, spec, shared, scalings, runner) -> list[Synthesi
         points = _point_results(groups[j], K)
         res = residual(scaled[j], spec, Xs, Ys, gamma)
         # the certificate promises these figures for K = Y X^-1: recompute them without LMIs
-        broken = [pr.label or "plant" for pr in points
-                  if pr.decay < spec.decay * (1 - VERIFY_RTOL) - 1e-9 or pr.hinf > gamma * (1 + VERIFY_RTOL)]
+        broken = [
+            pr.label or "plant"
+            for pr in points
+            if pr.decay < spec.decay * (1 - VERIFY_RTOL) - 1e-9
+            or pr.hinf > gamma * (1 + VERIFY_RTOL)
+        ]
         if res > RESIDUAL_TOL:
-            ok, msg = False, (f"{nm}: solver status optimal but the re-checked relative LMI residual {res:.3g} > "
-                              f"{RESIDUAL_TOL:g}")
+            ok, msg = (
+                False,
+                (
+                    f"{nm}: solver status optimal but the re-checked relative LMI residual {res:.3g} > "
+                    f"{RESIDUAL_TOL:g}"
+                ),
+            )
         elif broken:
-            ok, msg = False, (f"{nm}: the LMIs hold but K = Y X^-1 (||K~|| = {gnorm:.3g}, cond X~ = "
-                              f"{np.linalg.cond(Xs):.3g}) misses the certified decay or level at "
-                              f"{', '.join(broken)}: an ill-conditioned certificate; bound the gain")
+            ok, msg = (
+                False,
+                (
+                    f"{nm}: the LMIs hold but K = Y X^-1 (||K~|| = {gnorm:.3g}, cond X~ = "
+                    f"{np.linalg.cond(Xs):.3g}) misses the certified decay or level at "
+                    f"{', '.join(broken)}: an ill-conditioned certificate; bound the gain"
+                ),
+            )
         else:
-            ok, msg = True, f"{nm}: certified: gamma = {gamma:.6g}, decay = {spec.decay:g}, ||K~|| = {gnorm:.4g}"
+            ok, msg = (
+                True,
+                f"{nm}: certified: gamma = {gamma:.6g}, decay = {spec.decay:g}, ||K~|| = {gnorm:.4g}",
+            )
         if len(attempts) > 1:
             msg += f" ({history})"
-        out.append(Synthesis(nm, status, ok, None if ok else "certificate", msg, K=K, X=X, gamma=gamma,
-                             decay=spec.decay, rho=rho, effort=None if rho is None else float(np.sqrt(gamma * rho)),
-                             kappa=spec.gain_bound, gain_norm_scaled=gnorm, residual=res, points=points, **common))
+        out.append(
+            Synthesis(
+                nm,
+                status,
+                ok,
+                None if ok else "certificate",
+                msg,
+                K=K,
+                X=X,
+                gamma=gamma,
+                decay=spec.decay,
+                rho=rho,
+                effort=None if rho is None else float(np.sqrt(gamma * rho)),
+                kappa=spec.gain_bound,
+                gain_norm_scaled=gnorm,
+                residual=res,
+                points=points,
+                **common,
+            )
+        )
     return out

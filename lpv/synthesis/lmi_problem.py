@@ -82,12 +82,20 @@ class LinearPlant:
                 raise ConfigError(f"plant {self.label}.{name}", "must be finite")
             object.__setattr__(self, name, value)
         n = self.A.shape[0]
-        expected = {"A": (n, n), "B": (n, self.B.shape[1]), "Bw": (n, self.Bw.shape[1]),
-                    "C": (self.C.shape[0], n), "D": (self.C.shape[0], self.B.shape[1])}
+        expected = {
+            "A": (n, n),
+            "B": (n, self.B.shape[1]),
+            "Bw": (n, self.Bw.shape[1]),
+            "C": (self.C.shape[0], n),
+            "D": (self.C.shape[0], self.B.shape[1]),
+        }
         for name, shape in expected.items():
             if getattr(self, name).shape != shape:
-                raise ConfigError(f"plant {self.label}.{name}", f"must have shape {shape}",
-                                  getattr(self, name).shape)
+                raise ConfigError(
+                    f"plant {self.label}.{name}",
+                    f"must have shape {shape}",
+                    getattr(self, name).shape,
+                )
 
     @property
     def dims(self) -> tuple[int, int, int, int]:
@@ -112,8 +120,14 @@ def scale_plant(plant: LinearPlant, tx: np.ndarray, tu: np.ndarray) -> LinearPla
     LinearPlant
         The scaled plant.
     """
-    return LinearPlant(plant.A * (1.0 / tx)[:, None] * tx[None, :], plant.B * (1.0 / tx)[:, None] * tu[None, :],
-                       plant.Bw / tx[:, None], plant.C * tx[None, :], plant.D * tu[None, :], plant.label)
+    return LinearPlant(
+        plant.A * (1.0 / tx)[:, None] * tx[None, :],
+        plant.B * (1.0 / tx)[:, None] * tu[None, :],
+        plant.Bw / tx[:, None],
+        plant.C * tx[None, :],
+        plant.D * tu[None, :],
+        plant.label,
+    )
 
 
 def _sym(M):
@@ -210,7 +224,7 @@ class LmiProblem:
         cert = (lambda j: self.X[0]) if shared else (lambda j: self.X[j])
         cons = [X >> (In if homogeneous else FLOOR * In) for X in self.X]
         if "gain_bound" in families:
-            kappa2 = spec.gain_bound ** 2
+            kappa2 = spec.gain_bound**2
             mus = [cp.Variable(nonneg=True, name=f"mu{j}") for j in range(n_cert)]
             for j, Y in enumerate(self.Y):
                 X, mu = cert(j), mus[0 if shared else j]
@@ -228,15 +242,21 @@ class LmiProblem:
                     cons.append(_sym(cp.bmat([[-r * X, AXBY], [AXBY.T, -r * X]])) << 0)
                 if "bounded_real" in families:
                     CXDY = pl.C @ X + pl.D @ Y
-                    M = cp.bmat([[AXBY + AXBY.T + eps * X, pl.Bw, CXDY.T],
-                                 [pl.Bw.T, -gamma * np.eye(q), np.zeros((q, p))],
-                                 [CXDY, np.zeros((p, q)), -gamma * np.eye(p)]])
+                    M = cp.bmat(
+                        [
+                            [AXBY + AXBY.T + eps * X, pl.Bw, CXDY.T],
+                            [pl.Bw.T, -gamma * np.eye(q), np.zeros((q, p))],
+                            [CXDY, np.zeros((p, q)), -gamma * np.eye(p)],
+                        ]
+                    )
                     cons.append(_sym(M) << 0)
         if homogeneous:
             objective = 0
         else:
             weight = (tu / effort_unit) ** 2
-            objective = self.gamma if spec.gamma is None else sum(weight @ cp.diag(P) for P in self.P)
+            objective = (
+                self.gamma if spec.gamma is None else sum(weight @ cp.diag(P) for P in self.P)
+            )
         self.problem = cp.Problem(cp.Minimize(objective), cons)
 
     def solve(self) -> tuple[str, float, float]:
@@ -284,6 +304,7 @@ def residual(group, spec, X, Y, gamma) -> float:
     float
         The largest relative eigenvalue [-]; <= 0 means every LMI holds.
     """
+
     def rel(M, *terms):
         size = max(float(np.abs(t).max()) for t in (M, *terms))
         return float(np.max(np.linalg.eigvalsh(_sym(M))) / max(size, 1e-300))
@@ -292,7 +313,7 @@ def residual(group, spec, X, Y, gamma) -> float:
     worst = [rel(-X)]
     if spec.gain_bound is not None:
         m = Y.shape[0]
-        floor = spec.gain_bound ** 2 * np.min(np.linalg.eigvalsh(X)) * np.eye(m)
+        floor = spec.gain_bound**2 * np.min(np.linalg.eigvalsh(X)) * np.eye(m)
         worst.append(rel(-np.block([[floor, Y], [Y.T, X]]), floor, Y, X))
     for pl in group:
         M = pl.A @ X + pl.B @ Y
@@ -303,6 +324,19 @@ def residual(group, spec, X, Y, gamma) -> float:
             worst.append(rel(np.block([[-r * X, M], [M.T, -r * X]]), r * X, M))
         q, p = pl.Bw.shape[1], pl.C.shape[0]
         N = pl.C @ X + pl.D @ Y
-        worst.append(rel(np.block([[M + M.T + eps * X, pl.Bw, N.T], [pl.Bw.T, -gamma * np.eye(q), np.zeros((q, p))],
-                                   [N, np.zeros((p, q)), -gamma * np.eye(p)]]), M, pl.Bw, N, np.array(gamma)))
+        worst.append(
+            rel(
+                np.block(
+                    [
+                        [M + M.T + eps * X, pl.Bw, N.T],
+                        [pl.Bw.T, -gamma * np.eye(q), np.zeros((q, p))],
+                        [N, np.zeros((p, q)), -gamma * np.eye(p)],
+                    ]
+                ),
+                M,
+                pl.Bw,
+                N,
+                np.array(gamma),
+            )
+        )
     return float(max(worst))

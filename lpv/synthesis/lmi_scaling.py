@@ -68,7 +68,11 @@ class Scaling:
         return np.asarray(self.state, dtype=float), np.asarray(self.input, dtype=float)
 
     def as_dict(self) -> dict:
-        return {"state_scale": list(self.state), "input_scale": list(self.input), "method": self.method}
+        return {
+            "state_scale": list(self.state),
+            "input_scale": list(self.input),
+            "method": self.method,
+        }
 
 
 def _gramian(A, B):
@@ -176,9 +180,13 @@ def given_scaling(plants, spec) -> Scaling | None:
     tx = auto.state if spec.state_scale is None else spec.state_scale
     tu = auto.input if spec.input_scale is None else spec.input_scale
     if len(tx) != n:
-        raise ConfigError("lmi.state_scale", f"must have {n} entries (one per state)", spec.state_scale)
+        raise ConfigError(
+            "lmi.state_scale", f"must have {n} entries (one per state)", spec.state_scale
+        )
     if len(tu) != m:
-        raise ConfigError("lmi.input_scale", f"must have {m} entries (one per input)", spec.input_scale)
+        raise ConfigError(
+            "lmi.input_scale", f"must have {m} entries (one per input)", spec.input_scale
+        )
     return Scaling(tuple(float(v) for v in tx), tuple(float(v) for v in tu), "given")
 
 

@@ -34,11 +34,19 @@ class LqrSpec(Spec):
 
     prefix: ClassVar[str] = "lqr"
 
-    e1_max_deg: float = Field(5.0, gt=0.0, le=180.0, description="Bryson maximum of the attitude error e1 [deg]")
-    e2_max_deg_s: float = Field(10.0, gt=0.0, le=1e4, description="Bryson maximum of the rate error e2 [deg/s]")
-    xi_max_deg_s: float = Field(5.0, gt=0.0, le=1e4, description="Bryson maximum of the integral state xi [deg s]")
+    e1_max_deg: float = Field(
+        5.0, gt=0.0, le=180.0, description="Bryson maximum of the attitude error e1 [deg]"
+    )
+    e2_max_deg_s: float = Field(
+        10.0, gt=0.0, le=1e4, description="Bryson maximum of the rate error e2 [deg/s]"
+    )
+    xi_max_deg_s: float = Field(
+        5.0, gt=0.0, le=1e4, description="Bryson maximum of the integral state xi [deg s]"
+    )
     u_max: float = Field(250.0, gt=0.0, le=1e6, description="Bryson maximum of each moment [N m]")
-    layout: RegionalSpec = Field(default_factory=RegionalSpec, description="regions, overlap and attitude")
+    layout: RegionalSpec = Field(
+        default_factory=RegionalSpec, description="regions, overlap and attitude"
+    )
 
     def weights(self) -> tuple[np.ndarray, np.ndarray]:
         """(Q, R) of Bryson's rule (design state in rad, rad/s, rad s; moment in N m)."""
@@ -75,9 +83,15 @@ class LqrRegion:
 
     def as_dict(self) -> dict:
         dp = self.point
-        return {"index": self.index, "limits_deg": list(self.limits_deg), "sigma_deg": dp.sigma_deg,
-                "A": dp.A.tolist(), "B": dp.B.tolist(), "K": self.K.tolist(),
-                "poles": [[float(p.real), float(p.imag)] for p in self.poles]}
+        return {
+            "index": self.index,
+            "limits_deg": list(self.limits_deg),
+            "sigma_deg": dp.sigma_deg,
+            "A": dp.A.tolist(),
+            "B": dp.B.tolist(),
+            "K": self.K.tolist(),
+            "poles": [[float(p.real), float(p.imag)] for p in self.poles],
+        }
 
 
 @dataclass(frozen=True)
@@ -119,14 +133,28 @@ class LqrDesign(ScheduledDesign):
         """
         import pandas as pd
 
-        return pd.DataFrame([{"region": r.index + 1, "lo_deg": r.limits_deg[0],
-                              "hi_deg": r.limits_deg[1],
-                              "sigma_deg": r.point.sigma_deg, "gain_norm": float(np.linalg.norm(r.K, 2)),
-                              "decay": float(-np.max(np.real(r.poles)))} for r in self.regions])
+        return pd.DataFrame(
+            [
+                {
+                    "region": r.index + 1,
+                    "lo_deg": r.limits_deg[0],
+                    "hi_deg": r.limits_deg[1],
+                    "sigma_deg": r.point.sigma_deg,
+                    "gain_norm": float(np.linalg.norm(r.K, 2)),
+                    "decay": float(-np.max(np.real(r.poles))),
+                }
+                for r in self.regions
+            ]
+        )
 
     def as_dict(self) -> dict:
-        return {"spec": self.spec.as_dict(), "design_time_s": self.design_time_s, "from_cache": self.from_cache,
-                "regions": [r.as_dict() for r in self.regions], "trim_table": self.trim_table_dict()}
+        return {
+            "spec": self.spec.as_dict(),
+            "design_time_s": self.design_time_s,
+            "from_cache": self.from_cache,
+            "regions": [r.as_dict() for r in self.regions],
+            "trim_table": self.trim_table_dict(),
+        }
 
 
 def design_lqr(nominal, spec: LqrSpec | None = None) -> LqrDesign:
@@ -150,8 +178,11 @@ def design_lqr(nominal, spec: LqrSpec | None = None) -> LqrDesign:
     lay = spec.layout
     lo, hi = lay.sweep_range_deg
     if lo < SWEEP_LIMITS_DEG[0] or hi > SWEEP_LIMITS_DEG[1]:
-        raise ConfigError("lqr.sweep_range_deg", f"must lie in the model's range {list(SWEEP_LIMITS_DEG)} deg",
-                          lay.sweep_range_deg)
+        raise ConfigError(
+            "lqr.sweep_range_deg",
+            f"must lie in the model's range {list(SWEEP_LIMITS_DEG)} deg",
+            lay.sweep_range_deg,
+        )
     start = time.perf_counter()
     att = np.asarray(lay.attitude_deg)
     Q, R = spec.weights()
@@ -159,10 +190,14 @@ def design_lqr(nominal, spec: LqrSpec | None = None) -> LqrDesign:
     for j in range(lay.n_regions):
         a, b = lay.region_limits_deg(j)
         for s in (a, b):
-            table[round(s, 9)] = design_point(nominal, s, weights=lay.weights, attitude_deg=att).trim.u
+            table[round(s, 9)] = design_point(
+                nominal, s, weights=lay.weights, attitude_deg=att
+            ).trim.u
         dp = design_point(nominal, 0.5 * (a + b), weights=lay.weights, attitude_deg=att)
         table[round(dp.sigma_deg, 9)] = dp.trim.u
         K_lqr, _, poles = control.lqr(dp.A, dp.B, Q, R)
         regions.append(LqrRegion(j, (a, b), dp, -np.asarray(K_lqr), np.asarray(poles)))
     sig = np.array(sorted(table))
-    return LqrDesign(spec, tuple(regions), sig, np.array([table[s] for s in sig]), time.perf_counter() - start)
+    return LqrDesign(
+        spec, tuple(regions), sig, np.array([table[s] for s in sig]), time.perf_counter() - start
+    )

@@ -38,7 +38,9 @@ INPUT_SCALE = (250.0,) * 3
 
 def _default_options() -> PdlfOptions:
     """ref [9]'s decay 0.5 and gamma 3.5, strictness 1e-4, the physical scaling of the LMIs."""
-    return PdlfOptions(decay=0.5, gamma=3.5, epsilon=1e-4, state_scale=STATE_SCALE, input_scale=INPUT_SCALE)
+    return PdlfOptions(
+        decay=0.5, gamma=3.5, epsilon=1e-4, state_scale=STATE_SCALE, input_scale=INPUT_SCALE
+    )
 
 
 #: a sweep of the design range: the model's range [deg]
@@ -54,25 +56,39 @@ class PdlfSpec(Spec):
 
     prefix: ClassVar[str] = "pdlf"
 
-    sweep_range_deg: tuple[SweepDeg, SweepDeg] = Field((5.0, 25.0), description="designed sweep range, "
-                                                       "start < end, within the model's range [deg]")
-    n_points: int = Field(9, ge=2, le=60, description="equally spaced design sweeps, ends included [-]")
-    rate_bound_deg_s: float = Field(10.0, ge=0.0, le=1e4, description="bound nu on |sigma_dot| [deg/s]")
-    basis: str = Field("1,s,s2", description="monomials of the normalised sweep, e.g. 1,s,s2 "
-                                             "(lpv.gridded.polynomial_basis) [-]")
-    options: PdlfOptions = Field(default_factory=_default_options, description="decay, level, pole "
-                                 "disk, gain bound, strictness, solver (default ref [9]'s decay 0.5 "
-                                 "and gamma 3.5) [-]")
+    sweep_range_deg: tuple[SweepDeg, SweepDeg] = Field(
+        (5.0, 25.0), description="designed sweep range, start < end, within the model's range [deg]"
+    )
+    n_points: int = Field(
+        9, ge=2, le=60, description="equally spaced design sweeps, ends included [-]"
+    )
+    rate_bound_deg_s: float = Field(
+        10.0, ge=0.0, le=1e4, description="bound nu on |sigma_dot| [deg/s]"
+    )
+    basis: str = Field(
+        "1,s,s2",
+        description="monomials of the normalised sweep, e.g. 1,s,s2 "
+        "(lpv.gridded.polynomial_basis) [-]",
+    )
+    options: PdlfOptions = Field(
+        default_factory=_default_options,
+        description="decay, level, pole "
+        "disk, gain bound, strictness, solver (default ref [9]'s decay 0.5 "
+        "and gamma 3.5) [-]",
+    )
     weights: Weights = Field(default_factory=Weights, description="performance weights of z [-]")
-    attitude_deg: tuple[float, float, float] = Field((0.0, 10.15, 0.0),
-                                                     description="operating attitude [deg]")
+    attitude_deg: tuple[float, float, float] = Field(
+        (0.0, 10.15, 0.0), description="operating attitude [deg]"
+    )
     rate_terms: bool = Field(True, description="carry the plant's sweep-rate term [-]")
 
     @model_validator(mode="after")
     def _range_and_basis(self):
         lo, hi = self.sweep_range_deg
         if not lo < hi:
-            raise ValueError(f"sweep_range_deg: must satisfy start < end [deg] (got {lo:g}, {hi:g})")
+            raise ValueError(
+                f"sweep_range_deg: must satisfy start < end [deg] (got {lo:g}, {hi:g})"
+            )
         try:
             polynomial_basis(np.array([lo, hi]), self.basis)
         except ConfigError as err:
@@ -84,14 +100,29 @@ class PdlfSpec(Spec):
         return np.linspace(*self.sweep_range_deg, self.n_points)
 
     def as_dict(self) -> dict:
-        return {"method": "pdlf", "sweep_range_deg": list(self.sweep_range_deg), "n_points": self.n_points,
-                "rate_bound_deg_s": self.rate_bound_deg_s, "basis": self.basis, "options": self.options.as_dict(),
-                "weights": {"W_e": list(self.weights.W_e), "W_u": list(self.weights.W_u)},
-                "attitude_deg": list(self.attitude_deg), "rate_terms": self.rate_terms}
+        return {
+            "method": "pdlf",
+            "sweep_range_deg": list(self.sweep_range_deg),
+            "n_points": self.n_points,
+            "rate_bound_deg_s": self.rate_bound_deg_s,
+            "basis": self.basis,
+            "options": self.options.as_dict(),
+            "weights": {"W_e": list(self.weights.W_e), "W_u": list(self.weights.W_u)},
+            "attitude_deg": list(self.attitude_deg),
+            "rate_terms": self.rate_terms,
+        }
 
 
-def design_plants(nominal, grid_deg, *, weights: Weights | None = None, attitude_deg=(0.0, 10.15, 0.0),
-                  rate_bound_deg_s: float = 0.0, basis: str | Basis = "1,s,s2", rate_terms: bool = True):
+def design_plants(
+    nominal,
+    grid_deg,
+    *,
+    weights: Weights | None = None,
+    attitude_deg=(0.0, 10.15, 0.0),
+    rate_bound_deg_s: float = 0.0,
+    basis: str | Basis = "1,s,s2",
+    rate_terms: bool = True,
+):
     """The design models on a grid as a :class:`GriddedPlant`, and their design points (trims).
 
     Parameters
@@ -120,7 +151,9 @@ def design_plants(nominal, grid_deg, *, weights: Weights | None = None, attitude
     """
     grid = np.asarray(grid_deg, dtype=float).ravel()
     att = np.asarray(attitude_deg, dtype=float)
-    packed = nominal.pack() if isinstance(nominal, VehicleModel) else np.asarray(nominal, dtype=float)
+    packed = (
+        nominal.pack() if isinstance(nominal, VehicleModel) else np.asarray(nominal, dtype=float)
+    )
     points = [design_point(packed, s, weights=weights, attitude_deg=att) for s in grid]
     A_rate = None
     if rate_terms:
@@ -129,15 +162,26 @@ def design_plants(nominal, grid_deg, *, weights: Weights | None = None, attitude
             A1, _ = rate_jacobian(packed, dp.trim)
             T = np.eye(6)
             T[3:, 3:] = R_matrix(dp.trim.attitude)
-            A_rate[k, :6, :6] = T @ A1 @ np.linalg.inv(T) * DEG      # per deg/s
+            A_rate[k, :6, :6] = T @ A1 @ np.linalg.inv(T) * DEG  # per deg/s
     if not isinstance(basis, Basis):
         basis = polynomial_basis(grid, basis)
-    notes = ("Jdot*omega in A(sigma, sigma_dot)" if rate_terms else "Jdot*omega left out of A",
-             "unsteady morphing moment K_us*sigma_dot and the sweep mechanism left out (as in the analysis)",
-             "surface actuators left out (the design model)")
-    plant = GriddedPlant(grid, np.array([dp.A for dp in points]), np.array([dp.B for dp in points]),
-                         np.array([dp.Bw for dp in points]), np.array([dp.C for dp in points]),
-                         np.array([dp.D for dp in points]), basis, rate_bound_deg_s, A_rate, notes)
+    notes = (
+        "Jdot*omega in A(sigma, sigma_dot)" if rate_terms else "Jdot*omega left out of A",
+        "unsteady morphing moment K_us*sigma_dot and the sweep mechanism left out (as in the analysis)",
+        "surface actuators left out (the design model)",
+    )
+    plant = GriddedPlant(
+        grid,
+        np.array([dp.A for dp in points]),
+        np.array([dp.B for dp in points]),
+        np.array([dp.Bw for dp in points]),
+        np.array([dp.C for dp in points]),
+        np.array([dp.D for dp in points]),
+        basis,
+        rate_bound_deg_s,
+        A_rate,
+        notes,
+    )
     return plant, points
 
 
@@ -173,8 +217,10 @@ class PdlfDesign:
             raise ConfigError("pdlf design", f"has no gain: {self.result.message}")
         sig = np.atleast_1d(np.asarray(sweep_deg, dtype=float))
         lo, hi = self.spec.sweep_range_deg
-        if not np.all((sig >= lo - 1e-9) & (sig <= hi + 1e-9)):   # NaN fails too
-            raise ConfigError("sweep_deg", f"must lie in the design range [{lo:g}, {hi:g}] deg", sig.tolist())
+        if not np.all((sig >= lo - 1e-9) & (sig <= hi + 1e-9)):  # NaN fails too
+            raise ConfigError(
+                "sweep_deg", f"must lie in the design range [{lo:g}, {hi:g}] deg", sig.tolist()
+            )
         values = self.plant.basis.at(sig).values
         return np.array([self.result.gain(v) for v in values])
 
@@ -191,20 +237,41 @@ class PdlfDesign:
         centres = np.linspace(lo, hi, samples)
         boundaries = 0.5 * (centres[1:] + centres[:-1])
         overlap = 0.4995 * (centres[1] - centres[0])
-        return pack_schedule(boundaries * DEG, overlap * DEG, list(self.gain_at(centres)), self.trim_sigma_deg * DEG,
-                             self.trim_u)
+        return pack_schedule(
+            boundaries * DEG,
+            overlap * DEG,
+            list(self.gain_at(centres)),
+            self.trim_sigma_deg * DEG,
+            self.trim_u,
+        )
 
     def closed_loop(self, grid_deg, nominal, *, basis: str | Basis | None = None) -> GriddedLPV:
         """The closed loop ``d -> z`` with ``K(sigma)`` on another grid, re-linearised (for the analysis)."""
-        plant, _ = design_plants(nominal, grid_deg, weights=self.spec.weights, attitude_deg=self.spec.attitude_deg,
-                                 rate_bound_deg_s=self.spec.rate_bound_deg_s, rate_terms=self.spec.rate_terms,
-                                 basis=self.spec.basis if basis is None else basis)
+        plant, _ = design_plants(
+            nominal,
+            grid_deg,
+            weights=self.spec.weights,
+            attitude_deg=self.spec.attitude_deg,
+            rate_bound_deg_s=self.spec.rate_bound_deg_s,
+            rate_terms=self.spec.rate_terms,
+            basis=self.spec.basis if basis is None else basis,
+        )
         K = self.gain_at(plant.grid)
         A = plant.A + plant.B @ K
         C = plant.C + plant.D @ K
-        return GriddedLPV(plant.grid, A, plant.Bw, C, np.zeros((plant.grid.size, C.shape[1], plant.Bw.shape[2])),
-                          plant.basis, plant.rate_bound, plant.A_rate, parameter_unit="deg", notes=plant.notes,
-                          label="pdlf")
+        return GriddedLPV(
+            plant.grid,
+            A,
+            plant.Bw,
+            C,
+            np.zeros((plant.grid.size, C.shape[1], plant.Bw.shape[2])),
+            plant.basis,
+            plant.rate_bound,
+            plant.A_rate,
+            parameter_unit="deg",
+            notes=plant.notes,
+            label="pdlf",
+        )
 
     def as_dict(self) -> dict:
         """Self-contained JSON: per grid point A, B, Bw, C, D and K, the X_i and Y_i."""
@@ -212,14 +279,29 @@ class PdlfDesign:
         K = res.pop("K")
         pts = []
         for k, s in enumerate(self.plant.grid):
-            pts.append({"sigma_deg": float(s), "A": self.plant.A[k].tolist(), "B": self.plant.B[k].tolist(),
-                        "Bw": self.plant.Bw[k].tolist(), "C": self.plant.C[k].tolist(), "D": self.plant.D[k].tolist(),
-                        "A_rate": None if self.plant.A_rate is None else self.plant.A_rate[k].tolist(),
-                        "basis": self.plant.basis.values[k].tolist(),
-                        "basis_derivative": self.plant.basis.derivatives[k].tolist(),
-                        "u_trim": self.trim_u[k].tolist(), "K": None if K is None else K[k]})
-        return {"spec": self.spec.as_dict(), "certified": self.certified, "design_time_s": self.design_time_s,
-                "synthesis": res, "grid_points": pts, "notes": list(self.plant.notes)}
+            pts.append(
+                {
+                    "sigma_deg": float(s),
+                    "A": self.plant.A[k].tolist(),
+                    "B": self.plant.B[k].tolist(),
+                    "Bw": self.plant.Bw[k].tolist(),
+                    "C": self.plant.C[k].tolist(),
+                    "D": self.plant.D[k].tolist(),
+                    "A_rate": None if self.plant.A_rate is None else self.plant.A_rate[k].tolist(),
+                    "basis": self.plant.basis.values[k].tolist(),
+                    "basis_derivative": self.plant.basis.derivatives[k].tolist(),
+                    "u_trim": self.trim_u[k].tolist(),
+                    "K": None if K is None else K[k],
+                }
+            )
+        return {
+            "spec": self.spec.as_dict(),
+            "certified": self.certified,
+            "design_time_s": self.design_time_s,
+            "synthesis": res,
+            "grid_points": pts,
+            "notes": list(self.plant.notes),
+        }
 
 
 def design_pdlf(nominal, spec: PdlfSpec | None = None) -> PdlfDesign:
@@ -239,14 +321,30 @@ def design_pdlf(nominal, spec: PdlfSpec | None = None) -> PdlfDesign:
     """
     spec = PdlfSpec() if spec is None else spec
     start = time.perf_counter()
-    plant, points = design_plants(nominal, spec.grid_deg, weights=spec.weights, attitude_deg=spec.attitude_deg,
-                                  rate_bound_deg_s=spec.rate_bound_deg_s, basis=spec.basis,
-                                  rate_terms=spec.rate_terms)
+    plant, points = design_plants(
+        nominal,
+        spec.grid_deg,
+        weights=spec.weights,
+        attitude_deg=spec.attitude_deg,
+        rate_bound_deg_s=spec.rate_bound_deg_s,
+        basis=spec.basis,
+        rate_terms=spec.rate_terms,
+    )
     bad = [f"{dp.sigma_deg:g} deg" for dp in points if not dp.trim.within_limits]
     if bad:
-        result = PdlfResult("trim_infeasible", False, f"trim needs more than the surface deflection limit at "
-                                                      f"{', '.join(bad)}; not solved", options=spec.options)
+        result = PdlfResult(
+            "trim_infeasible",
+            False,
+            f"trim needs more than the surface deflection limit at {', '.join(bad)}; not solved",
+            options=spec.options,
+        )
     else:
         result = synthesize_pdlf(plant, spec.options)
-    return PdlfDesign(spec, plant, result, plant.grid.copy(), np.array([dp.trim.u for dp in points]),
-                      time.perf_counter() - start)
+    return PdlfDesign(
+        spec,
+        plant,
+        result,
+        plant.grid.copy(),
+        np.array([dp.trim.u for dp in points]),
+        time.perf_counter() - start,
+    )

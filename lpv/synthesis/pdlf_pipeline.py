@@ -20,7 +20,13 @@ from lpv.specs import Weights
 from lpv.synthesis.pdlf_design import INPUT_SCALE, STATE_SCALE, PdlfDesign, PdlfSpec, design_pdlf
 from lpv.synthesis.pdlf_synthesis import PdlfOptions
 
-__all__ = ["ANALYSIS_FACTOR", "VERIFY_STEP_DEG", "VerifiedPdlf", "design_verified_pdlf", "pdlf_spec"]
+__all__ = [
+    "ANALYSIS_FACTOR",
+    "VERIFY_STEP_DEG",
+    "VerifiedPdlf",
+    "design_verified_pdlf",
+    "pdlf_spec",
+]
 
 #: Spacing of the verification grid of the flown schedule [deg].
 VERIFY_STEP_DEG = 0.25
@@ -28,10 +34,21 @@ VERIFY_STEP_DEG = 0.25
 ANALYSIS_FACTOR = 4
 
 
-def pdlf_spec(*, sweep_range_deg=(5.0, 25.0), n_points: int = 9, rate_bound_deg_s: float = 10.0,
-              basis: str = "1,s,s2", gamma: float | None = 3.5, decay: float = 0.5,
-              epsilon: float = 1e-4, pole_disk: float | None = None, gain_bound: float | None = None,
-              W_e=2000.0, W_u=1.0, solver: str = "CLARABEL") -> PdlfSpec:
+def pdlf_spec(
+    *,
+    sweep_range_deg=(5.0, 25.0),
+    n_points: int = 9,
+    rate_bound_deg_s: float = 10.0,
+    basis: str = "1,s,s2",
+    gamma: float | None = 3.5,
+    decay: float = 0.5,
+    epsilon: float = 1e-4,
+    pole_disk: float | None = None,
+    gain_bound: float | None = None,
+    W_e=2000.0,
+    W_u=1.0,
+    solver: str = "CLARABEL",
+) -> PdlfSpec:
     """The specification of a pdlf design from its values (defaults: ``lpv design --method pdlf``).
 
     Parameters
@@ -66,12 +83,24 @@ def pdlf_spec(*, sweep_range_deg=(5.0, 25.0), n_points: int = 9, rate_bound_deg_
     PdlfSpec
         The specification; a ConfigError names the first field out of its range.
     """
-    options = PdlfOptions(decay=decay, gamma=gamma, epsilon=epsilon, pole_disk=pole_disk,
-                          gain_bound=gain_bound, state_scale=STATE_SCALE, input_scale=INPUT_SCALE,
-                          solver=solver)
-    return PdlfSpec(sweep_range_deg=tuple(sweep_range_deg), n_points=n_points,
-                    rate_bound_deg_s=rate_bound_deg_s, basis=basis, options=options,
-                    weights=Weights(W_e=W_e, W_u=W_u))
+    options = PdlfOptions(
+        decay=decay,
+        gamma=gamma,
+        epsilon=epsilon,
+        pole_disk=pole_disk,
+        gain_bound=gain_bound,
+        state_scale=STATE_SCALE,
+        input_scale=INPUT_SCALE,
+        solver=solver,
+    )
+    return PdlfSpec(
+        sweep_range_deg=tuple(sweep_range_deg),
+        n_points=n_points,
+        rate_bound_deg_s=rate_bound_deg_s,
+        basis=basis,
+        options=options,
+        weights=Weights(W_e=W_e, W_u=W_u),
+    )
 
 
 @dataclass(frozen=True)
@@ -105,8 +134,11 @@ class VerifiedPdlf:
         """Certified, agreeing with the verification, stable with the actuators, analysed."""
         if not self.certified or self.verification is None or self.analysis is None:
             return False
-        return bool(self.verification.agrees and self.verification.stable_with_actuators
-                    and self.analysis.certified)
+        return bool(
+            self.verification.agrees
+            and self.verification.stable_with_actuators
+            and self.analysis.certified
+        )
 
     def as_dict(self) -> dict:
         """The design, the verification and the analysis, JSON-ready (non-finite floats kept).
@@ -121,14 +153,20 @@ class VerifiedPdlf:
         report["verification"] = None if self.verification is None else self.verification.as_dict()
         report["analysis"] = None
         if self.analysis is not None:
-            report["analysis"] = {"grid_points": self.analysis_points,
-                                  **self.analysis.as_dict(include_X=False)}
+            report["analysis"] = {
+                "grid_points": self.analysis_points,
+                **self.analysis.as_dict(include_X=False),
+            }
         return report
 
 
-def design_verified_pdlf(nominal, spec: PdlfSpec | None = None, *,
-                         verify_step_deg: float = VERIFY_STEP_DEG,
-                         verify_field: str = "verify_step_deg") -> VerifiedPdlf:
+def design_verified_pdlf(
+    nominal,
+    spec: PdlfSpec | None = None,
+    *,
+    verify_step_deg: float = VERIFY_STEP_DEG,
+    verify_field: str = "verify_step_deg",
+) -> VerifiedPdlf:
     """Design, verify and analyse a pdlf design; never raises on an infeasible design.
 
     Parameters
@@ -154,10 +192,17 @@ def design_verified_pdlf(nominal, spec: PdlfSpec | None = None, *,
     design = design_pdlf(nominal, spec)
     if not design.certified:
         return VerifiedPdlf(design)
-    verification = verify_schedule(nominal, design.schedule_table(), spec.sweep_range_deg,
-                                   weights=spec.weights, attitude_deg=spec.attitude_deg,
-                                   step_deg=verify_step_deg, decay=spec.options.decay,
-                                   gamma=design.result.gamma, covered_deg=spec.grid_deg)
+    verification = verify_schedule(
+        nominal,
+        design.schedule_table(),
+        spec.sweep_range_deg,
+        weights=spec.weights,
+        attitude_deg=spec.attitude_deg,
+        step_deg=verify_step_deg,
+        decay=spec.options.decay,
+        gamma=design.result.gamma,
+        covered_deg=spec.grid_deg,
+    )
     fine = design.closed_loop(finer_grid(spec.grid_deg, ANALYSIS_FACTOR), nominal)
     analysis = analyze_rate_bounded(fine, solver=spec.options.solver)
     return VerifiedPdlf(design, verification, analysis, int(fine.grid.size))

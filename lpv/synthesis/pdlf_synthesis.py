@@ -83,15 +83,26 @@ class GriddedPlant:
         from lpv.gridded import GriddedLPV
 
         # the shared checks (grid, A, Bw, C, basis, rate bound, A_rate) of the d -> z system
-        GriddedLPV(self.grid, self.A, self.Bw, self.C, np.zeros((np.shape(self.C)[0], np.shape(self.C)[1],
-                                                                  np.shape(self.Bw)[2])),
-                   self.basis, self.rate_bound, self.A_rate)
+        GriddedLPV(
+            self.grid,
+            self.A,
+            self.Bw,
+            self.C,
+            np.zeros((np.shape(self.C)[0], np.shape(self.C)[1], np.shape(self.Bw)[2])),
+            self.basis,
+            self.rate_bound,
+            self.A_rate,
+        )
         N, n, m = np.shape(self.B)[0], np.shape(self.A)[1], np.shape(self.B)[-1]
         B, D = np.asarray(self.B, dtype=float), np.asarray(self.D, dtype=float)
         if B.shape != (N, n, m) or B.shape[0] != np.size(self.grid) or not np.all(np.isfinite(B)):
-            raise ConfigError("B", f"must be finite with shape ({np.size(self.grid)}, {n}, m)", B.shape)
+            raise ConfigError(
+                "B", f"must be finite with shape ({np.size(self.grid)}, {n}, m)", B.shape
+            )
         if D.shape != (N, np.shape(self.C)[1], m) or not np.all(np.isfinite(D)):
-            raise ConfigError("D", f"must be finite with shape {(N, np.shape(self.C)[1], m)}", D.shape)
+            raise ConfigError(
+                "D", f"must be finite with shape {(N, np.shape(self.C)[1], m)}", D.shape
+            )
         for name in ("grid", "A", "Bw", "C"):
             object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float))
         object.__setattr__(self, "B", B)
@@ -141,16 +152,21 @@ class PdlfOptions(Spec):
     decay: float = _lmi_field("decay", 0.0)
     gamma: float | None = _lmi_field("gamma", None)
     epsilon: float = _lmi_field("epsilon", 1e-6)
-    pole_disk: float | None = _lmi_field("pole_disk", None, "radius of the disk |s| < r holding "
-                                         "every frozen pole; None: off [rad/s]")
-    gain_bound: float | None = _lmi_field("gain_bound", None, "bound kappa on the scaled gain norm "
-                                          "||K~(sigma_k)||; None: off [-]")
+    pole_disk: float | None = _lmi_field(
+        "pole_disk", None, "radius of the disk |s| < r holding every frozen pole; None: off [rad/s]"
+    )
+    gain_bound: float | None = _lmi_field(
+        "gain_bound", None, "bound kappa on the scaled gain norm ||K~(sigma_k)||; None: off [-]"
+    )
     state_scale: tuple[_Positive, ...] | None = _lmi_field(
-        "state_scale", None, "diagonal of T_x, one entry per state; None: ones [state units]")
+        "state_scale", None, "diagonal of T_x, one entry per state; None: ones [state units]"
+    )
     input_scale: tuple[_Positive, ...] | None = _lmi_field(
-        "input_scale", None, "diagonal of T_u, one entry per input; None: ones [input units]")
-    solver: Literal["CLARABEL", "SCS"] = _lmi_field("solver", "CLARABEL",
-                                                    "conic solver called through cvxpy [-]")
+        "input_scale", None, "diagonal of T_u, one entry per input; None: ones [input units]"
+    )
+    solver: Literal["CLARABEL", "SCS"] = _lmi_field(
+        "solver", "CLARABEL", "conic solver called through cvxpy [-]"
+    )
 
     @field_validator("solver", mode="before")
     @classmethod
@@ -167,8 +183,19 @@ class PdlfOptions(Spec):
         return value
 
     def as_dict(self) -> dict:
-        return {k: getattr(self, k) for k in ("decay", "gamma", "epsilon", "pole_disk", "gain_bound",
-                                              "state_scale", "input_scale", "solver")}
+        return {
+            k: getattr(self, k)
+            for k in (
+                "decay",
+                "gamma",
+                "epsilon",
+                "pole_disk",
+                "gain_bound",
+                "state_scale",
+                "input_scale",
+                "solver",
+            )
+        }
 
 
 @dataclass(frozen=True)
@@ -231,12 +258,24 @@ class PdlfResult:
             out = a.astype(object)
             out[~np.isfinite(a)] = None
             return out.tolist()
-        return {"status": self.status, "certified": self.certified, "family": self.family,
-                "message": self.message, "gamma": self.gamma,
-                "rho": self.rho, "X": [Xi.tolist() for Xi in self.X], "Y": [Yi.tolist() for Yi in self.Y],
-                "K": arr(self.K), "decay": arr(self.decay), "hinf": arr(self.hinf), "residual": self.residual,
-                "compile_time_s": self.compile_time_s, "solve_time_s": self.solve_time_s,
-                "options": self.options.as_dict()}
+
+        return {
+            "status": self.status,
+            "certified": self.certified,
+            "family": self.family,
+            "message": self.message,
+            "gamma": self.gamma,
+            "rho": self.rho,
+            "X": [Xi.tolist() for Xi in self.X],
+            "Y": [Yi.tolist() for Yi in self.Y],
+            "K": arr(self.K),
+            "decay": arr(self.decay),
+            "hinf": arr(self.hinf),
+            "residual": self.residual,
+            "compile_time_s": self.compile_time_s,
+            "solve_time_s": self.solve_time_s,
+            "options": self.options.as_dict(),
+        }
 
 
 def _sym(M):
@@ -268,8 +307,13 @@ def _lmis(plant, Xs, Ys, gamma, rho, opts, families, cp=None):
                 out.append(("decay", He + 2.0 * opts.decay * X, -1))
             if "bounded_real" in families:
                 CXDY = C @ X + D @ Y
-                M = bmat([[He, Bw, CXDY.T], [Bw.T, -gamma * np.eye(q), np.zeros((q, p))],
-                          [CXDY, np.zeros((p, q)), -gamma * np.eye(p)]])
+                M = bmat(
+                    [
+                        [He, Bw, CXDY.T],
+                        [Bw.T, -gamma * np.eye(q), np.zeros((q, p))],
+                        [CXDY, np.zeros((p, q)), -gamma * np.eye(p)],
+                    ]
+                )
                 out.append(("bounded_real", M, -1))
         if "pole_disk" in families:
             AXBY = plant.A[k] @ X + B @ Y
@@ -293,13 +337,17 @@ def _problem(scaled, opts, families, cp, *, objective: bool):
         margin = 0.0 if family == "effort" else opts.epsilon * np.eye(M.shape[0])
         cons.append(_sym(M) >> margin if sense > 0 else _sym(M) << -margin)
     if "gain_bound" in families:
-        mu = cp.Variable(N, nonneg=True, name="mu")      # one per point: X_k >= mu_k I is exact for any mu_k > 0
+        mu = cp.Variable(
+            N, nonneg=True, name="mu"
+        )  # one per point: X_k >= mu_k I is exact for any mu_k > 0
         for k in range(N):
             f = scaled.basis.values[k]
             X = sum(float(fi) * Xi for fi, Xi in zip(f, Xv) if fi != 0.0)
             Y = sum(float(fi) * Yi for fi, Yi in zip(f, Yv) if fi != 0.0)
-            cons += [X >> mu[k] * np.eye(n),
-                     _sym(cp.bmat([[opts.gain_bound ** 2 * mu[k] * np.eye(m), Y], [Y.T, X]])) >> 0]
+            cons += [
+                X >> mu[k] * np.eye(n),
+                _sym(cp.bmat([[opts.gain_bound**2 * mu[k] * np.eye(m), Y], [Y.T, X]])) >> 0,
+            ]
         cons.append(mu >= opts.epsilon)
     if not objective:
         goal = 0
@@ -347,30 +395,59 @@ def synthesize_pdlf(plant: GriddedPlant, options: PdlfOptions | None = None) -> 
     opts = PdlfOptions() if options is None else options
     N, n, m, _q, _p = plant.dims
     if np.any(~np.any(plant.basis.values, axis=1)):
-        raise ConfigError("basis", "every function vanishes at some grid point, so X there is 0, never > 0")
+        raise ConfigError(
+            "basis", "every function vanishes at some grid point, so X there is 0, never > 0"
+        )
     tx = np.ones(n) if opts.state_scale is None else np.asarray(opts.state_scale, dtype=float)
     tu = np.ones(m) if opts.input_scale is None else np.asarray(opts.input_scale, dtype=float)
     if tx.size != n or tu.size != m:
-        raise ConfigError("pdlf.state_scale", f"needs {n} state and {m} input scales", (tx.size, tu.size))
-    scaled = GriddedPlant(plant.grid, plant.A / tx[None, :, None] * tx[None, None, :],
-                          plant.B / tx[None, :, None] * tu[None, None, :], plant.Bw / tx[None, :, None],
-                          plant.C * tx[None, None, :], plant.D * tu[None, None, :], plant.basis, plant.rate_bound,
-                          None if plant.A_rate is None else plant.A_rate / tx[None, :, None] * tx[None, None, :])
-    families = [f for f in FAMILIES if f in ("certificate", "bounded_real")
-                or (f == "decay" and opts.decay > 0) or (f == "pole_disk" and opts.pole_disk is not None)
-                or (f == "gain_bound" and opts.gain_bound is not None)]
+        raise ConfigError(
+            "pdlf.state_scale", f"needs {n} state and {m} input scales", (tx.size, tu.size)
+        )
+    scaled = GriddedPlant(
+        plant.grid,
+        plant.A / tx[None, :, None] * tx[None, None, :],
+        plant.B / tx[None, :, None] * tu[None, None, :],
+        plant.Bw / tx[None, :, None],
+        plant.C * tx[None, None, :],
+        plant.D * tu[None, None, :],
+        plant.basis,
+        plant.rate_bound,
+        None if plant.A_rate is None else plant.A_rate / tx[None, :, None] * tx[None, None, :],
+    )
+    families = [
+        f
+        for f in FAMILIES
+        if f in ("certificate", "bounded_real")
+        or (f == "decay" and opts.decay > 0)
+        or (f == "pole_disk" and opts.pole_disk is not None)
+        or (f == "gain_bound" and opts.gain_bound is not None)
+    ]
     problem, Xv, Yv, gamma, rho = _problem(scaled, opts, families, cp, objective=True)
     status = _solve(problem, opts.solver, cp)
     compile_time = float(problem.compilation_time or 0.0)
     solve_time = float(problem.solver_stats.solve_time or 0.0) if problem.solver_stats else 0.0
     if status == "solver_error":
-        return PdlfResult("solver_error", False, f"{opts.solver} failed on the pdlf LMIs", options=opts,
-                          compile_time_s=compile_time, solve_time_s=solve_time)
+        return PdlfResult(
+            "solver_error",
+            False,
+            f"{opts.solver} failed on the pdlf LMIs",
+            options=opts,
+            compile_time_s=compile_time,
+            solve_time_s=solve_time,
+        )
     if status not in ("optimal", "optimal_inaccurate") or Xv[0].value is None:
         family = _diagnose(scaled, opts, families, cp) if status.startswith("infeasible") else None
         where = f"; infeasible once the {family} constraints are added" if family else ""
-        return PdlfResult(status, False, f"no design: {opts.solver} status {status}{where}", family=family,
-                          compile_time_s=compile_time, solve_time_s=solve_time, options=opts)
+        return PdlfResult(
+            status,
+            False,
+            f"no design: {opts.solver} status {status}{where}",
+            family=family,
+            compile_time_s=compile_time,
+            solve_time_s=solve_time,
+            options=opts,
+        )
     Xs = [_sym(Xi.value) for Xi in Xv]
     Ys = [Yi.value for Yi in Yv]
     g = float(gamma.value) if opts.gamma is None else opts.gamma
@@ -382,14 +459,36 @@ def synthesize_pdlf(plant: GriddedPlant, options: PdlfOptions | None = None) -> 
             residual = max(residual, float(-eig[0] if sense > 0 else eig[-1]))
     X_phys = tuple(Xi * tx[:, None] * tx[None, :] for Xi in Xs)
     Y_phys = tuple(Yi * tu[:, None] * tx[None, :] for Yi in Ys)
-    result = PdlfResult(status, False, "", g, X=X_phys, Y=Y_phys, residual=residual, rho=r_val,
-                        compile_time_s=compile_time, solve_time_s=solve_time, options=opts)
+    result = PdlfResult(
+        status,
+        False,
+        "",
+        g,
+        X=X_phys,
+        Y=Y_phys,
+        residual=residual,
+        rho=r_val,
+        compile_time_s=compile_time,
+        solve_time_s=solve_time,
+        options=opts,
+    )
     K = np.array([result.gain(plant.basis.values[k]) for k in range(N)])
-    decay = np.array([-np.max(np.linalg.eigvals(plant.A[k] + plant.B[k] @ K[k]).real) for k in range(N)])
-    hinf = np.array([hinf_norm(plant.A[k] + plant.B[k] @ K[k], plant.Bw[k], plant.C[k] + plant.D[k] @ K[k]).value
-                     for k in range(N)])
-    bad = [f"{plant.grid[k]:g}" for k in range(N)
-           if decay[k] < opts.decay * (1 - VERIFY_RTOL) - 1e-9 or hinf[k] > g * (1 + VERIFY_RTOL)]
+    decay = np.array(
+        [-np.max(np.linalg.eigvals(plant.A[k] + plant.B[k] @ K[k]).real) for k in range(N)]
+    )
+    hinf = np.array(
+        [
+            hinf_norm(
+                plant.A[k] + plant.B[k] @ K[k], plant.Bw[k], plant.C[k] + plant.D[k] @ K[k]
+            ).value
+            for k in range(N)
+        ]
+    )
+    bad = [
+        f"{plant.grid[k]:g}"
+        for k in range(N)
+        if decay[k] < opts.decay * (1 - VERIFY_RTOL) - 1e-9 or hinf[k] > g * (1 + VERIFY_RTOL)
+    ]
     certified = status == "optimal" and residual < 0 and not bad
     if certified:
         message = f"certified: gamma {g:.6g}, decay {opts.decay:g} for |sigma_dot| <= {plant.rate_bound:g}"
@@ -397,5 +496,19 @@ def synthesize_pdlf(plant: GriddedPlant, options: PdlfOptions | None = None) -> 
         message = f"not certified: K = Y X^-1 misses the spec at the frozen points {', '.join(bad)}"
     else:
         message = f"not certified: status {status}, largest LMI eigenvalue {residual:.3g} (NumPy)"
-    return PdlfResult(status, certified, message, g, X=X_phys, Y=Y_phys, K=K, decay=decay, hinf=hinf,
-                      residual=residual, rho=r_val, compile_time_s=compile_time, solve_time_s=solve_time, options=opts)
+    return PdlfResult(
+        status,
+        certified,
+        message,
+        g,
+        X=X_phys,
+        Y=Y_phys,
+        K=K,
+        decay=decay,
+        hinf=hinf,
+        residual=residual,
+        rho=r_val,
+        compile_time_s=compile_time,
+        solve_time_s=solve_time,
+        options=opts,
+    )

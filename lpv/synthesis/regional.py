@@ -40,8 +40,14 @@ from nonlinear.vehicle import DEG
 from safeio.description import entries
 from safeio.errors import ConfigError
 
-__all__ = ["RegionDesign", "RegionalDesign", "RegionalSpec", "ScheduledDesign", "design_regional",
-           "region_grid"]
+__all__ = [
+    "RegionDesign",
+    "RegionalDesign",
+    "RegionalSpec",
+    "ScheduledDesign",
+    "design_regional",
+    "region_grid",
+]
 
 #: an operating attitude (roll, pitch, yaw) [deg]
 AttitudeDeg = entries(3, ge=-180.0, le=180.0)
@@ -56,17 +62,30 @@ class RegionalSpec(Spec):
 
     prefix: ClassVar[str] = "lpv"
 
-    sweep_range_deg: tuple[float, float] = Field((5.0, 25.0), description="designed sweep range, start < end [deg]")
+    sweep_range_deg: tuple[float, float] = Field(
+        (5.0, 25.0), description="designed sweep range, start < end [deg]"
+    )
     n_regions: int = Field(4, ge=1, le=50, description="number of regions n_c [-]")
-    overlap_deg: float = Field(1.0, ge=0.0, le=90.0,
-                               description="half-width delta_o of each overlap band, < half a region [deg]")
-    points_per_region: int = Field(3, ge=2, le=50, description="equally spaced grid points per region, ends "
-                                                               "included [-]")
-    lmi: LmiSpec = Field(default_factory=LmiSpec, description="decay, level, strictness, disk, gain bound, scaling")
+    overlap_deg: float = Field(
+        1.0,
+        ge=0.0,
+        le=90.0,
+        description="half-width delta_o of each overlap band, < half a region [deg]",
+    )
+    points_per_region: int = Field(
+        3, ge=2, le=50, description="equally spaced grid points per region, ends included [-]"
+    )
+    lmi: LmiSpec = Field(
+        default_factory=LmiSpec, description="decay, level, strictness, disk, gain bound, scaling"
+    )
     weights: Weights = Field(default_factory=Weights, description="performance weights of z")
-    attitude_deg: AttitudeDeg = Field((0.0, 10.15, 0.0), description="operating attitude Omega* of the "
-                                      "linearisations, |pitch| < 85 [deg]")
-    strict: bool = Field(False, description="one certificate X shared by all regions (provably stable blends)")
+    attitude_deg: AttitudeDeg = Field(
+        (0.0, 10.15, 0.0),
+        description="operating attitude Omega* of the linearisations, |pitch| < 85 [deg]",
+    )
+    strict: bool = Field(
+        False, description="one certificate X shared by all regions (provably stable blends)"
+    )
 
     @model_validator(mode="after")
     def _consistent(self):
@@ -75,7 +94,9 @@ class RegionalSpec(Spec):
             raise ValueError("sweep_range_deg: must have start < end [deg]")
         width = (hi - lo) / self.n_regions
         if self.n_regions > 1 and self.overlap_deg >= width / 2:
-            raise ValueError(f"overlap_deg: must be >= 0 and < half the region width ({width / 2:g} deg)")
+            raise ValueError(
+                f"overlap_deg: must be >= 0 and < half the region width ({width / 2:g} deg)"
+            )
         if abs(self.attitude_deg[1]) >= 85.0:
             raise ValueError("attitude_deg: the pitch must satisfy |pitch| < 85 deg")
         return self
@@ -179,23 +200,41 @@ class RegionDesign:
         """
         syn = self.synthesis.as_dict()
         last = self.synthesis.last_attempt
-        solve = {"state_scale": None if last is None else list(last.state_scale),
-                 "input_scale": None if last is None else list(last.input_scale),
-                 "scaling": None if last is None else last.scaling,
-                 "solver": None if last is None else last.solver, "status": self.synthesis.status,
-                 "solve_time_s": self.synthesis.solve_time_s, "compile_time_s": self.synthesis.compile_time_s}
+        solve = {
+            "state_scale": None if last is None else list(last.state_scale),
+            "input_scale": None if last is None else list(last.input_scale),
+            "scaling": None if last is None else last.scaling,
+            "solver": None if last is None else last.solver,
+            "status": self.synthesis.status,
+            "solve_time_s": self.synthesis.solve_time_s,
+            "compile_time_s": self.synthesis.compile_time_s,
+        }
         pts = []
         for k, dp in enumerate(self.points):
-            entry = {"sigma_deg": dp.sigma_deg, "A": dp.A.tolist(), "B": dp.B.tolist(), "Bw": dp.Bw.tolist(),
-                     "C": dp.C.tolist(), "D": dp.D.tolist(), "u_trim": dp.trim.u.tolist(),
-                     "trim_surfaces_deg": (dp.trim.surfaces / DEG).tolist(), "K": syn["K"], **solve}
+            entry = {
+                "sigma_deg": dp.sigma_deg,
+                "A": dp.A.tolist(),
+                "B": dp.B.tolist(),
+                "Bw": dp.Bw.tolist(),
+                "C": dp.C.tolist(),
+                "D": dp.D.tolist(),
+                "u_trim": dp.trim.u.tolist(),
+                "trim_surfaces_deg": (dp.trim.surfaces / DEG).tolist(),
+                "K": syn["K"],
+                **solve,
+            }
             if k < len(self.synthesis.points):
                 pr = self.synthesis.points[k]
                 entry.update(decay=pr.decay, hinf=pr.hinf)
             pts.append(entry)
         syn.pop("points")
-        out = {"index": self.index, "limits_deg": list(self.limits_deg),
-               "grid_deg": list(self.grid_deg), "synthesis": syn, "grid_points": pts}
+        out = {
+            "index": self.index,
+            "limits_deg": list(self.limits_deg),
+            "grid_deg": list(self.grid_deg),
+            "synthesis": syn,
+            "grid_points": pts,
+        }
         if self.relaxation is not None:
             out["relaxation"] = dataclasses.asdict(self.relaxation)
         return out
@@ -250,8 +289,13 @@ class ScheduledDesign:
             controllers' compiled schedule reads them.
         """
         lay = self.layout
-        return pack_schedule(lay.boundaries_deg * DEG, lay.overlap_deg * DEG, self.gains,
-                             self.trim_sigma_deg * DEG, self.trim_u)
+        return pack_schedule(
+            lay.boundaries_deg * DEG,
+            lay.overlap_deg * DEG,
+            self.gains,
+            self.trim_sigma_deg * DEG,
+            self.trim_u,
+        )
 
     def trim_table_dict(self) -> dict:
         """The trim table, JSON-ready: ``sigma_deg`` [deg] and ``u_trim`` [N m]."""
@@ -300,28 +344,46 @@ class RegionalDesign(ScheduledDesign):
         """
         import pandas as pd
 
-        return pd.DataFrame([{"region": r.number, "lo_deg": r.limits_deg[0],
-                              "hi_deg": r.limits_deg[1],
-                              "status": r.synthesis.status, "certified": r.certified,
-                              "gamma": r.synthesis.gamma, "decay": r.synthesis.decay,
-                              "gain_norm": float(np.linalg.norm(r.synthesis.K, 2)) if r.synthesis.K is not None
-                              else float("nan"),
-                              "solve_time_s": r.synthesis.solve_time_s, "compile_time_s": r.synthesis.compile_time_s}
-                             for r in self.regions])
+        return pd.DataFrame(
+            [
+                {
+                    "region": r.number,
+                    "lo_deg": r.limits_deg[0],
+                    "hi_deg": r.limits_deg[1],
+                    "status": r.synthesis.status,
+                    "certified": r.certified,
+                    "gamma": r.synthesis.gamma,
+                    "decay": r.synthesis.decay,
+                    "gain_norm": float(np.linalg.norm(r.synthesis.K, 2))
+                    if r.synthesis.K is not None
+                    else float("nan"),
+                    "solve_time_s": r.synthesis.solve_time_s,
+                    "compile_time_s": r.synthesis.compile_time_s,
+                }
+                for r in self.regions
+            ]
+        )
 
     def as_dict(self) -> dict:
-        return {"spec": self.spec.as_dict(), "certified": self.certified, "design_time_s": self.design_time_s,
-                "from_cache": self.from_cache, "width_deg": self.spec.width_deg,
-                "boundaries_deg": self.spec.boundaries_deg.tolist(),
-                "regions": [r.as_dict() for r in self.regions], "trim_table": self.trim_table_dict()}
+        return {
+            "spec": self.spec.as_dict(),
+            "certified": self.certified,
+            "design_time_s": self.design_time_s,
+            "from_cache": self.from_cache,
+            "width_deg": self.spec.width_deg,
+            "boundaries_deg": self.spec.boundaries_deg.tolist(),
+            "regions": [r.as_dict() for r in self.regions],
+            "trim_table": self.trim_table_dict(),
+        }
 
 
 def _plant(dp: DesignPoint) -> LinearPlant:
     return LinearPlant(dp.A, dp.B, dp.Bw, dp.C, dp.D, label=f"sigma={dp.sigma_deg:.6g}deg")
 
 
-def design_regional(nominal, spec: RegionalSpec | None = None, *,
-                    advise: bool = True) -> RegionalDesign:
+def design_regional(
+    nominal, spec: RegionalSpec | None = None, *, advise: bool = True
+) -> RegionalDesign:
     """Linearise on every region's grid and synthesise one gain per region.
 
     Parameters
@@ -352,37 +414,62 @@ def design_regional(nominal, spec: RegionalSpec | None = None, *,
         grid = region_grid(spec, j)
         grids.append(grid)
         if grid[0] < lim_lo or grid[-1] > lim_hi:
-            pre[j] = Synthesis(names[j], "outside_model_range", False, "model_range",
-                               f"{names[j]}: grid {grid[0]:g}..{grid[-1]:g} deg leaves the model's sweep range "
-                               f"[{lim_lo:g}, {lim_hi:g}] deg; not solved")
+            pre[j] = Synthesis(
+                names[j],
+                "outside_model_range",
+                False,
+                "model_range",
+                f"{names[j]}: grid {grid[0]:g}..{grid[-1]:g} deg leaves the model's sweep range "
+                f"[{lim_lo:g}, {lim_hi:g}] deg; not solved",
+            )
             points.append(())
             continue
         pts = tuple(design_point(nominal, s, weights=spec.weights, attitude_deg=att) for s in grid)
         points.append(pts)
         bad = [f"{dp.sigma_deg:g} deg" for dp in pts if not dp.trim.within_limits]
         if bad:
-            pre[j] = Synthesis(names[j], "trim_infeasible", False, "trim",
-                               f"{names[j]}: trim needs more than the surface deflection limit at {', '.join(bad)}; "
-                               "not solved")
+            pre[j] = Synthesis(
+                names[j],
+                "trim_infeasible",
+                False,
+                "trim",
+                f"{names[j]}: trim needs more than the surface deflection limit at {', '.join(bad)}; "
+                "not solved",
+            )
     todo = [j for j in range(spec.n_regions) if j not in pre]
     results, relaxations = dict(pre), {}
     if todo:
         if spec.strict and len(todo) < spec.n_regions:
             for j in todo:
-                results[j] = Synthesis(names[j], "not_solved", False, "model_range",
-                                       f"{names[j]}: strict mode needs every region; another region is invalid")
+                results[j] = Synthesis(
+                    names[j],
+                    "not_solved",
+                    False,
+                    "model_range",
+                    f"{names[j]}: strict mode needs every region; another region is invalid",
+                )
         else:
             groups = [[_plant(dp) for dp in points[j]] for j in todo]
-            solved = synthesize(groups, spec.lmi, names=[names[j] for j in todo],
-                                shared_certificate=spec.strict)
+            solved = synthesize(
+                groups, spec.lmi, names=[names[j] for j in todo], shared_certificate=spec.strict
+            )
             for j, group, syn in zip(todo, groups, solved):
                 if advise and not spec.strict and syn.status in ADVISED_STATUSES:
                     relaxations[j] = relax(group, spec.lmi, names[j])
                     advice = relaxations[j].advice
                     syn = dataclasses.replace(syn, message=f"{syn.message}; {advice}")
                 results[j] = syn
-    regions = tuple(RegionDesign(j, spec.region_limits_deg(j), tuple(grids[j].tolist()), points[j],
-                                 results[j], relaxations.get(j)) for j in range(spec.n_regions))
+    regions = tuple(
+        RegionDesign(
+            j,
+            spec.region_limits_deg(j),
+            tuple(grids[j].tolist()),
+            points[j],
+            results[j],
+            relaxations.get(j),
+        )
+        for j in range(spec.n_regions)
+    )
     table = {}
     for pts in points:
         for dp in pts:
@@ -391,4 +478,6 @@ def design_regional(nominal, spec: RegionalSpec | None = None, *,
         s = float(np.clip(np.mean(spec.sweep_range_deg), lim_lo, lim_hi))
         table[s] = trim(nominal, s, att).u
     sig = np.array(sorted(table))
-    return RegionalDesign(spec, regions, sig, np.array([table[s] for s in sig]), time.perf_counter() - start)
+    return RegionalDesign(
+        spec, regions, sig, np.array([table[s] for s in sig]), time.perf_counter() - start
+    )

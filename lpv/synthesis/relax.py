@@ -111,10 +111,12 @@ def relax(plants, spec: LmiSpec, name: str, *, probes: int = 4, runner=None) -> 
     feasible = level is not None and level <= spec.gamma * (1 + 1e-4)
     if feasible:
         family = None
-        advice = (f"no constraint family binds: the LMIs are feasible at this spec (gamma "
-                  f"minimised certifies {level:.4g} <= {spec.gamma:g} at decay {spec.decay:g}, "
-                  f"the least level rather than the least effort); the effort objective at fixed "
-                  f"gamma missed the solver's accuracy; {decay_text}, or use gamma 'min'")
+        advice = (
+            f"no constraint family binds: the LMIs are feasible at this spec (gamma "
+            f"minimised certifies {level:.4g} <= {spec.gamma:g} at decay {spec.decay:g}, "
+            f"the least level rather than the least effort); the effort objective at fixed "
+            f"gamma missed the solver's accuracy; {decay_text}, or use gamma 'min'"
+        )
     else:
         family = "bounded_real" if level is not None else "decay" if best is not None else None
         if spec.gamma is None:
@@ -123,12 +125,16 @@ def relax(plants, spec: LmiSpec, name: str, *, probes: int = 4, runner=None) -> 
             level_text = f"gamma {level:.4g} certifies at decay {spec.decay:g}"
         else:
             level_text = f"no level certifies at decay {spec.decay:g}"
-        binds = {"bounded_real": "the level binds (bounded_real)",
-                 "decay": "the decay binds (decay)",
-                 None: "neither relaxation certifies"}[family]
+        binds = {
+            "bounded_real": "the level binds (bounded_real)",
+            "decay": "the decay binds (decay)",
+            None: "neither relaxation certifies",
+        }[family]
         found = "; ".join(p for p in (level_text, decay_text) if p)
-        advice = (f"{binds}: {found}; relax the decay or gamma that far, or narrow the region "
-                  "(more regions)")
+        advice = (
+            f"{binds}: {found}; relax the decay or gamma that far, or narrow the region "
+            "(more regions)"
+        )
     resolution = hi - lo if best is not None else spec.decay
     return Relaxation(family, level, best, resolution, solves, advice)
 

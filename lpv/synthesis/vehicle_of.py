@@ -83,48 +83,77 @@ class LpvOfParams(Parameters):
     """The design knobs of ``lpv_of`` (weights of the generalised plant, grid, numerics)."""
 
     sweep_range_deg: entries(2, ge=SWEEP_LIMITS_DEG[0], le=SWEEP_LIMITS_DEG[1]) = Field(
-        (10.0, 20.0), description="designed sweep range, increasing within the vehicle's [deg]")
+        (10.0, 20.0), description="designed sweep range, increasing within the vehicle's [deg]"
+    )
     n_points: int = Field(3, ge=2, le=9, description="equally spaced design sweeps")
     rate_bound_deg_s: float = Field(
-        5.0, ge=0.0, le=100.0, description="bound nu on |sigma_dot| the design covers [deg/s]")
-    basis: str = Field("1", description="basis of X(sigma), Y(sigma): 1 (constant, every rate) "
-                       "or monomials such as 1,s of the normalised sweep")
-    e1_max_deg: float = Field(5.0, gt=0.0, le=180.0, description="scale of the attitude error [deg]")
+        5.0, ge=0.0, le=100.0, description="bound nu on |sigma_dot| the design covers [deg/s]"
+    )
+    basis: str = Field(
+        "1",
+        description="basis of X(sigma), Y(sigma): 1 (constant, every rate) "
+        "or monomials such as 1,s of the normalised sweep",
+    )
+    e1_max_deg: float = Field(
+        5.0, gt=0.0, le=180.0, description="scale of the attitude error [deg]"
+    )
     e2_max_deg_s: float = Field(5.0, gt=0.0, le=1e4, description="scale of the rate error [deg/s]")
     xi_max_deg_s: float = Field(0.5, gt=0.0, le=1e4, description="scale of the integral [deg s]")
     u_max_Nm: float = Field(250.0, gt=0.0, le=1e6, description="scale of each moment [N m]")
-    d_scale_Nm: float = Field(100.0, gt=0.0, le=1e5, description="moment disturbance per unit "
-                              "w [N m]")
-    noise_attitude_deg: float = Field(0.05, gt=0.0, le=10.0, description="attitude noise weight "
-                                      "a [deg]")
-    noise_rate_deg_s: float = Field(0.5, gt=0.0, le=100.0, description="rate noise weight r "
-                                    "[deg/s]")
-    noise_integral_deg_s: float = Field(0.01, gt=0.0, le=100.0, description="integral noise "
-                                        "weight q [deg s]")
-    back_off: float = Field(0.2, ge=0.0, le=1.0, description="back-off b of the synthesis: "
-                            "controller built at (1 + b) gamma_min [-]")
-    max_pole_rad_s: float = Field(400.0, gt=0.0, le=1e5, description="controller modes faster "
-                                  "than this are residualised (a 500 Hz forward-Euler update "
-                                  "needs |lambda| < 1000) [rad/s]")
+    d_scale_Nm: float = Field(
+        100.0, gt=0.0, le=1e5, description="moment disturbance per unit w [N m]"
+    )
+    noise_attitude_deg: float = Field(
+        0.05, gt=0.0, le=10.0, description="attitude noise weight a [deg]"
+    )
+    noise_rate_deg_s: float = Field(
+        0.5, gt=0.0, le=100.0, description="rate noise weight r [deg/s]"
+    )
+    noise_integral_deg_s: float = Field(
+        0.01, gt=0.0, le=100.0, description="integral noise weight q [deg s]"
+    )
+    back_off: float = Field(
+        0.2,
+        ge=0.0,
+        le=1.0,
+        description="back-off b of the synthesis: controller built at (1 + b) gamma_min [-]",
+    )
+    max_pole_rad_s: float = Field(
+        400.0,
+        gt=0.0,
+        le=1e5,
+        description="controller modes faster "
+        "than this are residualised (a 500 Hz forward-Euler update "
+        "needs |lambda| < 1000) [rad/s]",
+    )
     attitude_deg: entries(3, ge=-180.0, le=180.0) = Field(
-        (0.0, 10.15, 0.0), description="operating attitude of the linearisations [deg]")
+        (0.0, 10.15, 0.0), description="operating attitude of the linearisations [deg]"
+    )
 
     @field_validator("basis")
     @classmethod
     def _monomials(cls, value: str) -> str:
         terms = [t.strip() for t in value.split(",") if t.strip()]
         allowed = {"1", "s"} | {f"s{k}" for k in range(2, MAX_BASIS_POWER + 1)}
-        if not terms or "1" not in terms or not set(terms) <= allowed or len(set(terms)) < len(terms):
-            raise ValueError(f"must be distinct monomials 1, s, s2, ... up to "
-                             f"s{MAX_BASIS_POWER}, with 1")
+        if (
+            not terms
+            or "1" not in terms
+            or not set(terms) <= allowed
+            or len(set(terms)) < len(terms)
+        ):
+            raise ValueError(
+                f"must be distinct monomials 1, s, s2, ... up to s{MAX_BASIS_POWER}, with 1"
+            )
         return ",".join(terms)
 
     @model_validator(mode="after")
     def _range_inside_the_vehicle(self):
         lo, hi = self.sweep_range_deg
         if not SWEEP_LIMITS_DEG[0] <= lo < hi <= SWEEP_LIMITS_DEG[1]:
-            raise ValueError(f"sweep_range_deg: must be increasing within [{SWEEP_LIMITS_DEG[0]:g}, "
-                             f"{SWEEP_LIMITS_DEG[1]:g}] deg (got {lo:g}, {hi:g})")
+            raise ValueError(
+                f"sweep_range_deg: must be increasing within [{SWEEP_LIMITS_DEG[0]:g}, "
+                f"{SWEEP_LIMITS_DEG[1]:g}] deg (got {lo:g}, {hi:g})"
+            )
         if not abs(self.attitude_deg[1]) < 85.0:
             raise ValueError("attitude_deg: the pitch must satisfy |pitch| < 85 deg")
         return self
@@ -204,15 +233,17 @@ def residualise(A, B, C, D, max_pole: float) -> tuple[tuple, int]:
         Number of states residualised.
     """
     A, B, C, D = (np.asarray(M, dtype=float) for M in (A, B, C, D))
-    T, Z, n_slow = scipy.linalg.schur(A, output="real", sort=lambda re, im: abs(complex(re, im))
-                                      <= max_pole)
+    T, Z, n_slow = scipy.linalg.schur(
+        A, output="real", sort=lambda re, im: abs(complex(re, im)) <= max_pole
+    )
     n = A.shape[0]
     if n_slow == n:
         return (A, B, C, D), 0
     A11, A12, A22 = T[:n_slow, :n_slow], T[:n_slow, n_slow:], T[n_slow:, n_slow:]
     if np.max(np.linalg.eigvals(A22).real) >= 0:
-        raise ConfigError("lpv_of.max_pole_rad_s", "residualises an unstable mode; raise it",
-                          max_pole)
+        raise ConfigError(
+            "lpv_of.max_pole_rad_s", "residualises an unstable mode; raise it", max_pole
+        )
     # x = Z [[I, S], [0, I]] x~ decouples the blocks when A11 S - S A22 = -A12
     S = scipy.linalg.solve_sylvester(A11, -A22, -A12)
     W = np.eye(n)
@@ -289,12 +320,24 @@ def design_lpv_of(nominal, p: LpvOfParams) -> VehicleOfDesign:
     grid = np.linspace(*p.sweep_range_deg, p.n_points)
     systems = [generalized_plant_at(nominal, s, p) for s in grid]
     nu = p.rate_bound_deg_s
-    plant = GriddedPlant.from_statespace(systems, grid, N_MEAS, N_CTRL, rate_bound=nu,
-                                         parameter_unit="deg", label="vehicle attitude loop")
+    plant = GriddedPlant.from_statespace(
+        systems,
+        grid,
+        N_MEAS,
+        N_CTRL,
+        rate_bound=nu,
+        parameter_unit="deg",
+        label="vehicle attitude loop",
+    )
     basis = _basis(p.basis, grid)
     constant = basis.values.shape[1] == 1
-    result = synthesize(plant, basis_X=basis, basis_Y=basis,
-                        rate_bound=math.inf if constant else nu, back_off=p.back_off)
+    result = synthesize(
+        plant,
+        basis_X=basis,
+        basis_Y=basis,
+        rate_bound=math.inf if constant else nu,
+        back_off=p.back_off,
+    )
     flown, removed = [], []
     if result.controller is not None:
         K = result.controller
@@ -303,8 +346,9 @@ def design_lpv_of(nominal, p: LpvOfParams) -> VehicleOfDesign:
             flown.append({"A": A, "B": B, "C": C, "D": D})
             removed.append(r)
     trims = tuple(trim(nominal, s, p.attitude_deg).u for s in grid)
-    return VehicleOfDesign(p, result, plant, trims, tuple(flown), tuple(removed),
-                           time.process_time() - start)
+    return VehicleOfDesign(
+        p, result, plant, trims, tuple(flown), tuple(removed), time.process_time() - start
+    )
 
 
 @dataclass(frozen=True)
@@ -332,13 +376,17 @@ class FlownCheck:
 
     def as_dict(self) -> dict:
         """A JSON-ready summary (an unstable point's norm as None)."""
-        return {"sweeps_deg": self.sweeps_deg.tolist(), "stable": self.stable,
-                "max_real_pole": self.max_real_pole.tolist(),
-                "hinf": [float(h) if np.isfinite(h) else None for h in self.hinf]}
+        return {
+            "sweeps_deg": self.sweeps_deg.tolist(),
+            "stable": self.stable,
+            "max_real_pole": self.max_real_pole.tolist(),
+            "hinf": [float(h) if np.isfinite(h) else None for h in self.hinf],
+        }
 
 
-def verify_flown(nominal, design: VehicleOfDesign, frozen_controller, *, points: int = 21
-                 ) -> FlownCheck:
+def verify_flown(
+    nominal, design: VehicleOfDesign, frozen_controller, *, points: int = 21
+) -> FlownCheck:
     """The frozen loops of the flown (reduced, blended) controller on the generalised plant.
 
     Parameters

@@ -85,18 +85,25 @@ class EntryBounds:
     lt: float | None = None
 
     def row(self) -> FieldRow:
-        lower, upper = (self.ge if self.gt is None else self.gt), (self.le if self.lt is None else self.lt)
+        lower, upper = (
+            (self.ge if self.gt is None else self.gt),
+            (self.le if self.lt is None else self.lt),
+        )
         return FieldRow("", None, lower, upper, self.gt is None, self.lt is None, "", "")
 
     def violated(self, entries: np.ndarray) -> bool:
-        return bool((self.ge is not None and np.any(entries < self.ge))
-                    or (self.gt is not None and np.any(entries <= self.gt))
-                    or (self.le is not None and np.any(entries > self.le))
-                    or (self.lt is not None and np.any(entries >= self.lt)))
+        return bool(
+            (self.ge is not None and np.any(entries < self.ge))
+            or (self.gt is not None and np.any(entries <= self.gt))
+            or (self.le is not None and np.any(entries > self.le))
+            or (self.lt is not None and np.any(entries >= self.lt))
+        )
 
 
 def _is_real(value) -> bool:
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_)
+    )
 
 
 def _floats(value, what: str) -> np.ndarray:
@@ -119,8 +126,14 @@ def _floats(value, what: str) -> np.ndarray:
         raise ValueError(f"must be {what}") from None
 
 
-def vector(size: int, *, ge: float | None = None, gt: float | None = None, le: float | None = None,
-           lt: float | None = None):
+def vector(
+    size: int,
+    *,
+    ge: float | None = None,
+    gt: float | None = None,
+    le: float | None = None,
+    lt: float | None = None,
+):
     """Annotation of a parameter of ``size`` numbers; one number given sets every entry.
 
     The bounds apply to every entry. Use as ``c: vector(3, ge=0.0) = Field(...)``.
@@ -194,8 +207,11 @@ def matrix3(*, diagonal_only: bool = False, reason: str = "", bound: float = 1e6
             raise ValueError("must be positive definite (every eigenvalue > 0)")
         return tuple(tuple(row) for row in a.tolist())
 
-    return Annotated[tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]],
-                     BeforeValidator(square), EntryBounds(ge=-bound, le=bound)]
+    return Annotated[
+        tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]],
+        BeforeValidator(square),
+        EntryBounds(ge=-bound, le=bound),
+    ]
 
 
 def same_as(model: type[Description], name: str):
@@ -320,9 +336,11 @@ class Controller:
         from nonlinear.vehicle import VehicleModel
 
         if not isinstance(nominal, VehicleModel):
-            raise ConfigError(f"{self.name or type(self).__name__}.nominal",
-                              "must be a nonlinear.vehicle.VehicleModel (the controller's nominal model)",
-                              type(nominal).__name__)
+            raise ConfigError(
+                f"{self.name or type(self).__name__}.nominal",
+                "must be a nonlinear.vehicle.VehicleModel (the controller's nominal model)",
+                type(nominal).__name__,
+            )
         self.nominal = nominal
         self.params = self.Params.validate_under(self.name or type(self).__name__, params)
 
@@ -354,7 +372,9 @@ class Controller:
         return _plain(self.params.model_dump())
 
     # --- the linear capability (``linear = True``) ----------------------------
-    def frozen_controller(self, sweep_deg: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def frozen_controller(
+        self, sweep_deg: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The linear controller that flies at a frozen sweep: ``(A_k, B_k, C_k, D_k)``.
 
         Input ``v = [e1; e2; xi]`` (9: [rad, rad/s, rad s]), output ``du`` [N m], the moment

@@ -111,8 +111,8 @@ def _rate_command(y, xc, pc, R):
 
 @jit
 def _output(t, y, xc, pc, pn, sg):
-    omega = y[L.Y_W:L.Y_W + 3]
-    omega_c = _rate_command(y, xc, pc, R_matrix(y[L.Y_OM:L.Y_OM + 3]))
+    omega = y[L.Y_W : L.Y_W + 3]
+    omega_c = _rate_command(y, xc, pc, R_matrix(y[L.Y_OM : L.Y_OM + 3]))
     J = inertia(y[L.Y_D1], pn)
     eta = pc[C_ETA]
     a = np.empty(3)
@@ -121,29 +121,47 @@ def _output(t, y, xc, pc, pn, sg):
         a[i] = xc[X_B2 + i] - pc[C_K3] * sig(e, eta) - pc[C_K4] * e - xc[X_ZW2 + i]
         sg[S_OMC + i] = omega_c[i]
         sg[S_EW + i] = e
-    sg[S_DHAT:S_DHAT + 3] = J @ xc[X_ZW2:X_ZW2 + 3]
+    sg[S_DHAT : S_DHAT + 3] = J @ xc[X_ZW2 : X_ZW2 + 3]
     return J @ a + cross(omega, J @ omega)
 
 
 @jit
 def _derivative(t, y, xc, u, pc, pn):
-    omega = y[L.Y_W:L.Y_W + 3]
-    R = R_matrix(y[L.Y_OM:L.Y_OM + 3])
+    omega = y[L.Y_W : L.Y_W + 3]
+    R = R_matrix(y[L.Y_OM : L.Y_OM + 3])
     omega_c = _rate_command(y, xc, pc, R)
     J = inertia(y[L.Y_D1], pn)
     b = solve3(J, u - cross(omega, J @ omega))  # rate-ESO input J^-1 (u - omega x J omega)
     r_z, kz1, kz2, tau = pc[C_RZ], pc[C_KZ1], pc[C_KZ2], pc[C_TAU]
     dxc = np.empty(NXC)
     for i in range(3):
-        dxc[X_A1 + i], dxc[X_A2 + i] = td_rhs(xc[X_A1 + i], xc[X_A2 + i], y[L.Y_OMC + i],
-                                              pc[C_ROM], kz1, kz2, tau)
+        dxc[X_A1 + i], dxc[X_A2 + i] = td_rhs(
+            xc[X_A1 + i], xc[X_A2 + i], y[L.Y_OMC + i], pc[C_ROM], kz1, kz2, tau
+        )
         Rw = R[i, 0] * omega[0] + R[i, 1] * omega[1] + R[i, 2] * omega[2]
-        dxc[X_ZO1 + i], dxc[X_ZO2 + i] = eso_rhs(xc[X_ZO1 + i], xc[X_ZO2 + i], y[L.Y_OM + i], Rw,
-                                                 pc[C_BA1 + i], pc[C_BA2 + i], pc[C_TA], pc[C_DA])
-        dxc[X_B1 + i], dxc[X_B2 + i] = td_rhs(xc[X_B1 + i], xc[X_B2 + i], omega_c[i],
-                                              r_z, kz1, kz2, tau)
-        dxc[X_ZW1 + i], dxc[X_ZW2 + i] = eso_rhs(xc[X_ZW1 + i], xc[X_ZW2 + i], omega[i], b[i],
-                                                 pc[C_BR1 + i], pc[C_BR2 + i], pc[C_TR], pc[C_DR])
+        dxc[X_ZO1 + i], dxc[X_ZO2 + i] = eso_rhs(
+            xc[X_ZO1 + i],
+            xc[X_ZO2 + i],
+            y[L.Y_OM + i],
+            Rw,
+            pc[C_BA1 + i],
+            pc[C_BA2 + i],
+            pc[C_TA],
+            pc[C_DA],
+        )
+        dxc[X_B1 + i], dxc[X_B2 + i] = td_rhs(
+            xc[X_B1 + i], xc[X_B2 + i], omega_c[i], r_z, kz1, kz2, tau
+        )
+        dxc[X_ZW1 + i], dxc[X_ZW2 + i] = eso_rhs(
+            xc[X_ZW1 + i],
+            xc[X_ZW2 + i],
+            omega[i],
+            b[i],
+            pc[C_BR1 + i],
+            pc[C_BR2 + i],
+            pc[C_TR],
+            pc[C_DR],
+        )
     return dxc
 
 
@@ -164,29 +182,82 @@ class ESOFT(Controller):
 
     name = "esoft"
     #: the gain scale multiplies kappa_1 .. kappa_4 (from their defaults); the observers are kept
-    tuning = TuningKnob("gain scale", "-", 0.1, 4.0, True,
-                        (("kappa_1", 0.6, 1.0), ("kappa_2", 0.5, 1.0), ("kappa_3", 2.0, 1.0),
-                         ("kappa_4", 1.0, 1.0)))
+    tuning = TuningKnob(
+        "gain scale",
+        "-",
+        0.1,
+        4.0,
+        True,
+        (
+            ("kappa_1", 0.6, 1.0),
+            ("kappa_2", 0.5, 1.0),
+            ("kappa_3", 2.0, 1.0),
+            ("kappa_4", 1.0, 1.0),
+        ),
+    )
 
     class Params(Parameters):
-        r_z: float = Field(2.0, gt=0.0, le=1e4, description="rate-command TD gain r_z (1e4: beyond the RK4 step's reach) [1/s]")
+        r_z: float = Field(
+            2.0,
+            gt=0.0,
+            le=1e4,
+            description="rate-command TD gain r_z (1e4: beyond the RK4 step's reach) [1/s]",
+        )
         kappa_z1: float = Field(10.0, gt=0.0, le=1e4, description="TD coefficient kappa_z1 [-]")
         kappa_z2: float = Field(10.0, gt=0.0, le=1e4, description="TD coefficient kappa_z2 [-]")
         tau: float = Field(0.5, gt=0.0, le=1.0, description="TD exponent tau [-]")
-        kappa_1: float = Field(0.6, ge=0.0, le=1e4, description="attitude-loop finite-time gain kappa_1Omega [rad^(1-eta)/s]")
-        kappa_2: float = Field(0.5, ge=0.0, le=1e4, description="attitude-loop linear gain kappa_2Omega [1/s]")
-        kappa_3: float = Field(2.0, ge=0.0, le=1e4, description="rate-loop finite-time gain kappa_3Omega [(rad/s)^(1-eta)/s]")
-        kappa_4: float = Field(1.0, ge=0.0, le=1e4, description="rate-loop linear gain kappa_4Omega [1/s]")
+        kappa_1: float = Field(
+            0.6,
+            ge=0.0,
+            le=1e4,
+            description="attitude-loop finite-time gain kappa_1Omega [rad^(1-eta)/s]",
+        )
+        kappa_2: float = Field(
+            0.5, ge=0.0, le=1e4, description="attitude-loop linear gain kappa_2Omega [1/s]"
+        )
+        kappa_3: float = Field(
+            2.0,
+            ge=0.0,
+            le=1e4,
+            description="rate-loop finite-time gain kappa_3Omega [(rad/s)^(1-eta)/s]",
+        )
+        kappa_4: float = Field(
+            1.0, ge=0.0, le=1e4, description="rate-loop linear gain kappa_4Omega [1/s]"
+        )
         eta: float = Field(0.7, gt=0.0, le=1.0, description="finite-time exponent eta [-]")
-        r_Omega: float = Field(2.0, gt=0.0, le=1e4, description="attitude-command TD gain r_Omega [1/s]")
-        beta_att1: vector(3, ge=0.0, le=1e6) = Field((100.0, 150.0, 150.0), description="attitude ESO gains beta_Omega1 [rad^(1-theta)/s]")
-        beta_att2: vector(3, ge=0.0, le=1e6) = Field((300.0, 450.0, 350.0), description="attitude ESO gains beta_Omega2 [rad^(1-theta)/s^2]")
-        delta_att: float = Field(0.001, gt=0.0, le=1.0, description="attitude ESO fal core half-width delta_Omega (1 rad: 57 deg, wider than any attitude error) [rad]")
-        theta_att: float = Field(0.8, gt=0.0, le=1.0, description="attitude ESO fal exponent theta_Omega [-]")
-        beta_rate1: vector(3, ge=0.0, le=1e6) = Field((120.0, 100.0, 90.0), description="rate ESO gains beta_omega1 [(rad/s)^(1-theta)/s]")
-        beta_rate2: vector(3, ge=0.0, le=1e6) = Field((450.0, 350.0, 350.0), description="rate ESO gains beta_omega2 [(rad/s)^(1-theta)/s^2]")
-        delta_rate: float = Field(0.001, gt=0.0, le=10.0, description="rate ESO fal core half-width delta_omega (10 rad/s: beyond the rate guard) [rad/s]")
-        theta_rate: float = Field(0.8, gt=0.0, le=1.0, description="rate ESO fal exponent theta_omega [-]")
+        r_Omega: float = Field(
+            2.0, gt=0.0, le=1e4, description="attitude-command TD gain r_Omega [1/s]"
+        )
+        beta_att1: vector(3, ge=0.0, le=1e6) = Field(
+            (100.0, 150.0, 150.0), description="attitude ESO gains beta_Omega1 [rad^(1-theta)/s]"
+        )
+        beta_att2: vector(3, ge=0.0, le=1e6) = Field(
+            (300.0, 450.0, 350.0), description="attitude ESO gains beta_Omega2 [rad^(1-theta)/s^2]"
+        )
+        delta_att: float = Field(
+            0.001,
+            gt=0.0,
+            le=1.0,
+            description="attitude ESO fal core half-width delta_Omega (1 rad: 57 deg, wider than any attitude error) [rad]",
+        )
+        theta_att: float = Field(
+            0.8, gt=0.0, le=1.0, description="attitude ESO fal exponent theta_Omega [-]"
+        )
+        beta_rate1: vector(3, ge=0.0, le=1e6) = Field(
+            (120.0, 100.0, 90.0), description="rate ESO gains beta_omega1 [(rad/s)^(1-theta)/s]"
+        )
+        beta_rate2: vector(3, ge=0.0, le=1e6) = Field(
+            (450.0, 350.0, 350.0), description="rate ESO gains beta_omega2 [(rad/s)^(1-theta)/s^2]"
+        )
+        delta_rate: float = Field(
+            0.001,
+            gt=0.0,
+            le=10.0,
+            description="rate ESO fal core half-width delta_omega (10 rad/s: beyond the rate guard) [rad/s]",
+        )
+        theta_rate: float = Field(
+            0.8, gt=0.0, le=1.0, description="rate ESO fal exponent theta_omega [-]"
+        )
 
     state_names, state_units = STATES.names, STATES.units
     signal_names, signal_units = SIGNALS.names, SIGNALS.units
@@ -195,10 +266,26 @@ class ESOFT(Controller):
 
     def pack(self) -> np.ndarray:
         p = self.params
-        return PARAMS.pack(RZ=p.r_z, KZ1=p.kappa_z1, KZ2=p.kappa_z2, TAU=p.tau, K1=p.kappa_1, K2=p.kappa_2,
-                           K3=p.kappa_3, K4=p.kappa_4, ETA=p.eta, ROM=p.r_Omega, BA1=p.beta_att1, BA2=p.beta_att2,
-                           DA=p.delta_att, TA=p.theta_att, BR1=p.beta_rate1, BR2=p.beta_rate2, DR=p.delta_rate,
-                           TR=p.theta_rate)
+        return PARAMS.pack(
+            RZ=p.r_z,
+            KZ1=p.kappa_z1,
+            KZ2=p.kappa_z2,
+            TAU=p.tau,
+            K1=p.kappa_1,
+            K2=p.kappa_2,
+            K3=p.kappa_3,
+            K4=p.kappa_4,
+            ETA=p.eta,
+            ROM=p.r_Omega,
+            BA1=p.beta_att1,
+            BA2=p.beta_att2,
+            DA=p.delta_att,
+            TA=p.theta_att,
+            BR1=p.beta_rate1,
+            BR2=p.beta_rate2,
+            DR=p.delta_rate,
+            TR=p.theta_rate,
+        )
 
     def initial_state_at(self, y0) -> np.ndarray:
         """Observers at the first measurement, TDs at the first command (module docstring).
@@ -210,9 +297,9 @@ class ESOFT(Controller):
         """
         y0 = np.asarray(y0, dtype=float)
         xc = np.zeros(NXC)
-        xc[X_A1:X_A1 + 3] = y0[L.Y_OMC:L.Y_OMC + 3]
-        xc[X_A2:X_A2 + 3] = y0[L.Y_DOMC:L.Y_DOMC + 3]
-        xc[X_ZO1:X_ZO1 + 3] = y0[L.Y_OM:L.Y_OM + 3]
-        xc[X_ZW1:X_ZW1 + 3] = y0[L.Y_W:L.Y_W + 3]
-        xc[X_B1:X_B1 + 3] = _rate_command(y0, xc, self.pack(), R_matrix(y0[L.Y_OM:L.Y_OM + 3]))
+        xc[X_A1 : X_A1 + 3] = y0[L.Y_OMC : L.Y_OMC + 3]
+        xc[X_A2 : X_A2 + 3] = y0[L.Y_DOMC : L.Y_DOMC + 3]
+        xc[X_ZO1 : X_ZO1 + 3] = y0[L.Y_OM : L.Y_OM + 3]
+        xc[X_ZW1 : X_ZW1 + 3] = y0[L.Y_W : L.Y_W + 3]
+        xc[X_B1 : X_B1 + 3] = _rate_command(y0, xc, self.pack(), R_matrix(y0[L.Y_OM : L.Y_OM + 3]))
         return xc

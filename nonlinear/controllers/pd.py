@@ -34,13 +34,17 @@ from nonlinear.plant import (
 )
 
 
-@jit(inline="always")   # inlined: its sines and cosines are shared with M_SG's of the same angles
+@jit(inline="always")  # inlined: its sines and cosines are shared with M_SG's of the same angles
 def _moment(roll, pitch, w0, w1, w2, d1d, e1, dOm_c, ddOm_c, kp, kd, fl, J, dJ, msg, on_grav):
     """The computed-torque moment (3 floats) [N m] from scalars and tuples: the same products and
     sums, in the same order, as the law written with the array helpers of nonlinear.plant
     (``R_matrix``, ``matvec``, ``solve3``, ``cross``, ``gravity_moment``; tested bit for bit)."""
     R = euler_rate_terms(roll, pitch)
-    dOm0, dOm1, dOm2 = row_dot(R, 0, w0, w1, w2), row_dot(R, 1, w0, w1, w2), row_dot(R, 2, w0, w1, w2)
+    dOm0, dOm1, dOm2 = (
+        row_dot(R, 0, w0, w1, w2),
+        row_dot(R, 1, w0, w1, w2),
+        row_dot(R, 2, w0, w1, w2),
+    )
     a0 = -kp * e1[0] - kd * (dOm0 - dOm_c[0])
     a1 = -kp * e1[1] - kd * (dOm1 - dOm_c[1])
     a2 = -kp * e1[2] - kd * (dOm2 - dOm_c[2])
@@ -52,7 +56,11 @@ def _moment(roll, pitch, w0, w1, w2, d1d, e1, dOm_c, ddOm_c, kp, kd, fl, J, dJ, 
     v0, v1, v2 = cramer3(R[0], R[1], R[2], R[3], R[4], R[5], R[6], R[7], R[8], a0, a1, a2)
     u0, u1, u2 = row_dot(J, 0, v0, v1, v2), row_dot(J, 1, v0, v1, v2), row_dot(J, 2, v0, v1, v2)
     if fl:
-        Jw0, Jw1, Jw2 = row_dot(J, 0, w0, w1, w2), row_dot(J, 1, w0, w1, w2), row_dot(J, 2, w0, w1, w2)
+        Jw0, Jw1, Jw2 = (
+            row_dot(J, 0, w0, w1, w2),
+            row_dot(J, 1, w0, w1, w2),
+            row_dot(J, 2, w0, w1, w2),
+        )
         # Jdot omega with Jdot = diag(dJ) d1d: its zero entries times omega are kept (0 * d1d * w is
         # a signed zero; the sums then match the matrix product's to the sign of a zero)
         z = 0.0 * d1d
@@ -75,10 +83,24 @@ def _command(y, pc, pn, sig):
     J, dJ = inertia_terms(d1, pn)
     msg = gravity_moment_terms(roll, pitch, d1, pn)
     sig[S_E1], sig[S_E1 + 1], sig[S_E1 + 2] = e1
-    u0, u1, u2 = _moment(roll, pitch, y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2], y[L.Y_D1D], e1,
-                         (y[L.Y_DOMC], y[L.Y_DOMC + 1], y[L.Y_DOMC + 2]),
-                         (y[L.Y_DDOMC], y[L.Y_DDOMC + 1], y[L.Y_DDOMC + 2]),
-                         pc[C_KP], pc[C_KD], pc[C_FL] != 0.0, J, dJ, msg, pn[L.P_ON_GRAV])
+    u0, u1, u2 = _moment(
+        roll,
+        pitch,
+        y[L.Y_W],
+        y[L.Y_W + 1],
+        y[L.Y_W + 2],
+        y[L.Y_D1D],
+        e1,
+        (y[L.Y_DOMC], y[L.Y_DOMC + 1], y[L.Y_DOMC + 2]),
+        (y[L.Y_DDOMC], y[L.Y_DDOMC + 1], y[L.Y_DDOMC + 2]),
+        pc[C_KP],
+        pc[C_KD],
+        pc[C_FL] != 0.0,
+        J,
+        dJ,
+        msg,
+        pn[L.P_ON_GRAV],
+    )
     u = np.empty(3)
     u[0], u[1], u[2] = u0, u1, u2
     return u
@@ -95,7 +117,7 @@ _NO_STATES = np.zeros(0)
 
 @jit
 def _derivative(t, y, xc, u, pc, pn):
-    return _NO_STATES   # this runs four times per step
+    return _NO_STATES  # this runs four times per step
 
 
 @jit
@@ -117,9 +139,21 @@ class PD(Controller):
     name = "pd"
 
     class Params(Parameters):
-        k_p: float = Field(4.0, ge=0.0, le=1e4, description="proportional gain on e1 (1e4: a 100 rad/s loop, near the 157 rad/s actuator) [1/s^2]")
-        k_d: float = Field(4.0, ge=0.0, le=1e3, description="derivative gain on e2 (1e3: a pole beyond the actuator's 157 rad/s) [1/s]")
-        feedback_linearisation: bool = Field(True, description="cancel the nominal dynamics; False leaves the PD part alone")
+        k_p: float = Field(
+            4.0,
+            ge=0.0,
+            le=1e4,
+            description="proportional gain on e1 (1e4: a 100 rad/s loop, near the 157 rad/s actuator) [1/s^2]",
+        )
+        k_d: float = Field(
+            4.0,
+            ge=0.0,
+            le=1e3,
+            description="derivative gain on e2 (1e3: a pole beyond the actuator's 157 rad/s) [1/s]",
+        )
+        feedback_linearisation: bool = Field(
+            True, description="cancel the nominal dynamics; False leaves the PD part alone"
+        )
 
     signal_names, signal_units = SIGNALS.names, SIGNALS.units
     output = staticmethod(_output)

@@ -147,8 +147,9 @@ from nonlinear.sliding import (
 
 NB = N_PAPER_BASIS
 #: the type of ``PTADP.Params.R``
-_DIAGONAL_R = matrix3(diagonal_only=True,
-                      reason="the input cost L(M) of eq. 35 is defined for diagonal R")
+_DIAGONAL_R = matrix3(
+    diagonal_only=True, reason="the input cost L(M) of eq. 35 is defined for diagonal R"
+)
 
 
 # --- one evaluation, held in scalars and tuples ---------------------------------------------------
@@ -160,18 +161,62 @@ _DIAGONAL_R = matrix3(diagonal_only=True,
 #: One measurement with the nominal model's mass properties at it: attitude, body rates, sweep
 #: and its rate, the commands (3-tuples), J(delta_1) (row-major 9-tuple), the diagonal of
 #: dJ/d delta_1, M_SG and its switch.
-Measurement = namedtuple("Measurement", ("roll", "pitch", "yaw", "w0", "w1", "w2", "d1d", "Om_c", "dOm_c",
-                                         "ddOm_c", "J", "dJ", "Msg", "on_grav"))
+Measurement = namedtuple(
+    "Measurement",
+    (
+        "roll",
+        "pitch",
+        "yaw",
+        "w0",
+        "w1",
+        "w2",
+        "d1d",
+        "Om_c",
+        "dOm_c",
+        "ddOm_c",
+        "J",
+        "dJ",
+        "Msg",
+        "on_grav",
+    ),
+)
 #: The controller's states and parameters: lambda (3), W_a, W_c (15 each), then the entries of pc
 #: that the printed law reads.
-Gains = namedtuple("Gains", ("lam", "W_a", "W_c", "k", "q", "eps", "m", "width", "xi", "c", "adp", "sS", "sM",
-                             "Q", "R", "l", "p_a", "p_c", "tau", "w_a", "w_c", "A1", "A2"))
+Gains = namedtuple(
+    "Gains",
+    (
+        "lam",
+        "W_a",
+        "W_c",
+        "k",
+        "q",
+        "eps",
+        "m",
+        "width",
+        "xi",
+        "c",
+        "adp",
+        "sS",
+        "sM",
+        "Q",
+        "R",
+        "l",
+        "p_a",
+        "p_c",
+        "tau",
+        "w_a",
+        "w_c",
+        "A1",
+        "A2",
+    ),
+)
 #: A variant's gains: those of :data:`Gains`, then its settings (:ref:`implementation`): the
 #: switching law's code, the boundary layer's time, the implicit step, the super-twisting gains,
 #: the prediction horizon, the low-pass rate coefficient, and the states z and M_f (zeros when
 #: the instance does not carry them).
-VariantGains = namedtuple("VariantGains", Gains._fields + ("law", "layer", "h", "st_a", "st_b",
-                                                           "pred", "lp", "z", "M_f"))
+VariantGains = namedtuple(
+    "VariantGains", Gains._fields + ("law", "layer", "h", "st_a", "st_b", "pred", "lp", "z", "M_f")
+)
 #: The sliding-mode part at one measurement (:func:`_sliding_mode`): S, chi, Lambda = chi + F and
 #: U_s per channel (3-tuples), B = R J^-1 and B^-1 = J R^-1 (row-major 9-tuples), Upsilon(S).
 SlidingMode = namedtuple("SlidingMode", ("S", "chi", "Lam", "U_s", "B", "B_inv", "ups"))
@@ -189,8 +234,23 @@ def _take9(a, o):
 
 @jit
 def _take15(a, o):
-    return (a[o], a[o + 1], a[o + 2], a[o + 3], a[o + 4], a[o + 5], a[o + 6], a[o + 7], a[o + 8], a[o + 9],
-            a[o + 10], a[o + 11], a[o + 12], a[o + 13], a[o + 14])
+    return (
+        a[o],
+        a[o + 1],
+        a[o + 2],
+        a[o + 3],
+        a[o + 4],
+        a[o + 5],
+        a[o + 6],
+        a[o + 7],
+        a[o + 8],
+        a[o + 9],
+        a[o + 10],
+        a[o + 11],
+        a[o + 12],
+        a[o + 13],
+        a[o + 14],
+    )
 
 
 @jit(inline="always")
@@ -198,18 +258,52 @@ def _read_measurement(y, pn):
     """The :data:`Measurement` of ``y`` with the nominal model ``pn``."""
     roll, pitch, d1 = y[L.Y_OM], y[L.Y_OM + 1], y[L.Y_D1]
     J, dJ = inertia_terms(d1, pn)
-    return Measurement(roll, pitch, y[L.Y_OM + 2], y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2], y[L.Y_D1D],
-                       _take3(y, L.Y_OMC), _take3(y, L.Y_DOMC), _take3(y, L.Y_DDOMC), J, dJ,
-                       gravity_moment_terms(roll, pitch, d1, pn), pn[L.P_ON_GRAV])
+    return Measurement(
+        roll,
+        pitch,
+        y[L.Y_OM + 2],
+        y[L.Y_W],
+        y[L.Y_W + 1],
+        y[L.Y_W + 2],
+        y[L.Y_D1D],
+        _take3(y, L.Y_OMC),
+        _take3(y, L.Y_DOMC),
+        _take3(y, L.Y_DDOMC),
+        J,
+        dJ,
+        gravity_moment_terms(roll, pitch, d1, pn),
+        pn[L.P_ON_GRAV],
+    )
 
 
 @jit(inline="always")
 def _read(y, xc, pc, pn):
     """(:data:`Measurement`, :data:`Gains`) of the printed law from the arrays, with no branch."""
-    gains = Gains(_take3(xc, X_LAM), _take15(xc, X_WA), _take15(xc, X_WC), pc[C_K], pc[C_Q_ALPHA], pc[C_EPS],
-                  pc[C_M], pc[C_WIDTH], pc[C_XI], _take3(pc, C_C), pc[C_ADP] != 0.0, pc[C_SS], pc[C_SM],
-                  _take9(pc, C_QW), _take3(pc, C_R), pc[C_L], pc[C_PA], pc[C_PC], pc[C_TAU], pc[C_WA], pc[C_WC],
-                  _take15(pc, C_A1), _take15(pc, C_A2))
+    gains = Gains(
+        _take3(xc, X_LAM),
+        _take15(xc, X_WA),
+        _take15(xc, X_WC),
+        pc[C_K],
+        pc[C_Q_ALPHA],
+        pc[C_EPS],
+        pc[C_M],
+        pc[C_WIDTH],
+        pc[C_XI],
+        _take3(pc, C_C),
+        pc[C_ADP] != 0.0,
+        pc[C_SS],
+        pc[C_SM],
+        _take9(pc, C_QW),
+        _take3(pc, C_R),
+        pc[C_L],
+        pc[C_PA],
+        pc[C_PC],
+        pc[C_TAU],
+        pc[C_WA],
+        pc[C_WC],
+        _take15(pc, C_A1),
+        _take15(pc, C_A2),
+    )
     return _read_measurement(y, pn), gains
 
 
@@ -223,22 +317,53 @@ def _read_all(y, xc, pc, pn):
     and zeroed in an instance of 33 states, which never uses them.
     """
     n = xc.shape[0]
-    extended = min(1.0, float(n - X_Z))   # 0.0 or 1.0: n is 33 or 39
+    extended = min(1.0, float(n - X_Z))  # 0.0 or 1.0: n is 33 or 39
     first = min(X_Z, n - 6)
     z0, z1, z2 = _take3(xc, first)
     f0, f1, f2 = _take3(xc, first + 3)
     z = (extended * z0, extended * z1, extended * z2)
     M_f = (extended * f0, extended * f1, extended * f2)
     d1 = y[L.Y_D1]
-    s1x = pn[L.P_XP] - pn[L.P_LW] * math.sin(d1)   # as nonlinear.plant.gravity_moment_terms
-    mass = (pn[L.P_S0X] * pn[L.P_M0] + 2.0 * s1x * pn[L.P_M1], pn[L.P_S0Z] * pn[L.P_M0],
-            pn[L.P_GRAV])
-    gains = VariantGains(_take3(xc, X_LAM), _take15(xc, X_WA), _take15(xc, X_WC), pc[C_K],
-                         pc[C_Q_ALPHA], pc[C_EPS], pc[C_M], pc[C_WIDTH], pc[C_XI], _take3(pc, C_C),
-                         pc[C_ADP] != 0.0, pc[C_SS], pc[C_SM], _take9(pc, C_QW), _take3(pc, C_R),
-                         pc[C_L], pc[C_PA], pc[C_PC], pc[C_TAU], pc[C_WA], pc[C_WC],
-                         _take15(pc, C_A1), _take15(pc, C_A2), pc[C_LAW], pc[C_LAYER], pc[C_H],
-                         pc[C_STA], pc[C_STB], pc[C_PRED], pc[C_LP], z, M_f)
+    s1x = pn[L.P_XP] - pn[L.P_LW] * math.sin(d1)  # as nonlinear.plant.gravity_moment_terms
+    mass = (
+        pn[L.P_S0X] * pn[L.P_M0] + 2.0 * s1x * pn[L.P_M1],
+        pn[L.P_S0Z] * pn[L.P_M0],
+        pn[L.P_GRAV],
+    )
+    gains = VariantGains(
+        _take3(xc, X_LAM),
+        _take15(xc, X_WA),
+        _take15(xc, X_WC),
+        pc[C_K],
+        pc[C_Q_ALPHA],
+        pc[C_EPS],
+        pc[C_M],
+        pc[C_WIDTH],
+        pc[C_XI],
+        _take3(pc, C_C),
+        pc[C_ADP] != 0.0,
+        pc[C_SS],
+        pc[C_SM],
+        _take9(pc, C_QW),
+        _take3(pc, C_R),
+        pc[C_L],
+        pc[C_PA],
+        pc[C_PC],
+        pc[C_TAU],
+        pc[C_WA],
+        pc[C_WC],
+        _take15(pc, C_A1),
+        _take15(pc, C_A2),
+        pc[C_LAW],
+        pc[C_LAYER],
+        pc[C_H],
+        pc[C_STA],
+        pc[C_STB],
+        pc[C_PRED],
+        pc[C_LP],
+        z,
+        M_f,
+    )
     return _read_measurement(y, pn), gains, mass, extended
 
 
@@ -259,20 +384,36 @@ def _inverse3(A):
     c01 = A[5] * A[6] - A[3] * A[8]
     c02 = A[3] * A[7] - A[4] * A[6]
     inv_det = 1.0 / (A[0] * c00 + A[1] * c01 + A[2] * c02)
-    return (c00 * inv_det, (A[2] * A[7] - A[1] * A[8]) * inv_det, (A[1] * A[5] - A[2] * A[4]) * inv_det,
-            c01 * inv_det, (A[0] * A[8] - A[2] * A[6]) * inv_det, (A[2] * A[3] - A[0] * A[5]) * inv_det,
-            c02 * inv_det, (A[1] * A[6] - A[0] * A[7]) * inv_det, (A[0] * A[4] - A[1] * A[3]) * inv_det)
+    return (
+        c00 * inv_det,
+        (A[2] * A[7] - A[1] * A[8]) * inv_det,
+        (A[1] * A[5] - A[2] * A[4]) * inv_det,
+        c01 * inv_det,
+        (A[0] * A[8] - A[2] * A[6]) * inv_det,
+        (A[2] * A[3] - A[0] * A[5]) * inv_det,
+        c02 * inv_det,
+        (A[1] * A[6] - A[0] * A[7]) * inv_det,
+        (A[0] * A[4] - A[1] * A[3]) * inv_det,
+    )
 
 
 @jit
 def _product(A, B):
     """A B for 3x3 matrices (row-major 9-tuples)."""
-    return (row_dot(A, 0, B[0], B[3], B[6]), row_dot(A, 0, B[1], B[4], B[7]), row_dot(A, 0, B[2], B[5], B[8]),
-            row_dot(A, 1, B[0], B[3], B[6]), row_dot(A, 1, B[1], B[4], B[7]), row_dot(A, 1, B[2], B[5], B[8]),
-            row_dot(A, 2, B[0], B[3], B[6]), row_dot(A, 2, B[1], B[4], B[7]), row_dot(A, 2, B[2], B[5], B[8]))
+    return (
+        row_dot(A, 0, B[0], B[3], B[6]),
+        row_dot(A, 0, B[1], B[4], B[7]),
+        row_dot(A, 0, B[2], B[5], B[8]),
+        row_dot(A, 1, B[0], B[3], B[6]),
+        row_dot(A, 1, B[1], B[4], B[7]),
+        row_dot(A, 1, B[2], B[5], B[8]),
+        row_dot(A, 2, B[0], B[3], B[6]),
+        row_dot(A, 2, B[1], B[4], B[7]),
+        row_dot(A, 2, B[2], B[5], B[8]),
+    )
 
 
-@jit(inline="always")   # inlined: its sines and cosines are shared with M_SG's of the same angles
+@jit(inline="always")  # inlined: its sines and cosines are shared with M_SG's of the same angles
 def _euler_kinematics(roll, pitch, w0, w1, w2):
     """R(Omega) of eq. 4 (a row-major 9-tuple), dOmega/dt = R omega and Rdot omega (3-tuples)."""
     R = euler_rate_terms(roll, pitch)
@@ -326,15 +467,33 @@ def _surface(ms, gs):
     rhs2 = -(w0 * Jw1 - w1 * Jw0) + on_grav * Msg[2] - d1d * (djz * w2)
     k, q, eps = gs.k, gs.q, gs.eps
     c, dc, ddc = ms.Om_c, ms.dOm_c, ms.ddOm_c
-    ch0 = _surface_channel(roll - c[0], dOm[0] - dc[0],
-                           Rdw[0] + B[0] * rhs0 + B[1] * rhs1 + B[2] * rhs2 - ddc[0], k, q, eps)
-    ch1 = _surface_channel(pitch - c[1], dOm[1] - dc[1],
-                           Rdw[1] + B[3] * rhs0 + B[4] * rhs1 + B[5] * rhs2 - ddc[1], k, q, eps)
-    ch2 = _surface_channel(ms.yaw - c[2], dOm[2] - dc[2],
-                           Rdw[2] + B[6] * rhs0 + B[7] * rhs1 + B[8] * rhs2 - ddc[2], k, q, eps)
+    ch0 = _surface_channel(
+        roll - c[0],
+        dOm[0] - dc[0],
+        Rdw[0] + B[0] * rhs0 + B[1] * rhs1 + B[2] * rhs2 - ddc[0],
+        k,
+        q,
+        eps,
+    )
+    ch1 = _surface_channel(
+        pitch - c[1],
+        dOm[1] - dc[1],
+        Rdw[1] + B[3] * rhs0 + B[4] * rhs1 + B[5] * rhs2 - ddc[1],
+        k,
+        q,
+        eps,
+    )
+    ch2 = _surface_channel(
+        ms.yaw - c[2],
+        dOm[2] - dc[2],
+        Rdw[2] + B[6] * rhs0 + B[7] * rhs1 + B[8] * rhs2 - ddc[2],
+        k,
+        q,
+        eps,
+    )
     S = (ch0[0], ch1[0], ch2[0])
     Lam = (ch0[2], ch1[2], ch2[2])
-    G, ups = reaching_gain(norm(S), k, gs.m)   # G S: the prescribed-time reaching term
+    G, ups = reaching_gain(norm(S), k, gs.m)  # G S: the prescribed-time reaching term
     return S, (ch0[1], ch1[1], ch2[1]), Lam, B, R, G, ups
 
 
@@ -342,9 +501,11 @@ def _surface(ms, gs):
 def _printed_U_s(S, Lam, G, gs):
     """U_s = -G S - Lambda - diag(lambda) sign(S) (sat(S / width) with the fixed boundary layer)."""
     width, lam = gs.width, gs.lam
-    return (-G * S[0] - Lam[0] - lam[0] * switch(S[0], width),
-            -G * S[1] - Lam[1] - lam[1] * switch(S[1], width),
-            -G * S[2] - Lam[2] - lam[2] * switch(S[2], width))
+    return (
+        -G * S[0] - Lam[0] - lam[0] * switch(S[0], width),
+        -G * S[1] - Lam[1] - lam[1] * switch(S[1], width),
+        -G * S[2] - Lam[2] - lam[2] * switch(S[2], width),
+    )
 
 
 @jit(inline="always")
@@ -363,9 +524,11 @@ def _sliding_mode_variant(ms, gs):
     (``gs`` from :func:`_read_all`)."""
     S, chi, Lam, B, R, G, ups = _surface(ms, gs)
     lam, z = gs.lam, gs.z
-    U_s = (-G * S[0] - Lam[0] - _switching_term(S[0], lam[0], z[0], gs),
-           -G * S[1] - Lam[1] - _switching_term(S[1], lam[1], z[1], gs),
-           -G * S[2] - Lam[2] - _switching_term(S[2], lam[2], z[2], gs))
+    U_s = (
+        -G * S[0] - Lam[0] - _switching_term(S[0], lam[0], z[0], gs),
+        -G * S[1] - Lam[1] - _switching_term(S[1], lam[1], z[1], gs),
+        -G * S[2] - Lam[2] - _switching_term(S[2], lam[2], z[2], gs),
+    )
     return SlidingMode(S, chi, Lam, U_s, B, _product(ms.J, _inverse3(R)), ups)
 
 
@@ -379,11 +542,34 @@ def _adp(sm, gs):
     sS, sM = gs.sS, gs.sM
     S, U_s, Lam, B = sm.S, sm.U_s, sm.Lam, sm.B
     sSM = sS * sM
-    Bt = (sSM * B[0], sSM * B[1], sSM * B[2], sSM * B[3], sSM * B[4], sSM * B[5], sSM * B[6], sSM * B[7], sSM * B[8])
+    Bt = (
+        sSM * B[0],
+        sSM * B[1],
+        sSM * B[2],
+        sSM * B[3],
+        sSM * B[4],
+        sSM * B[5],
+        sSM * B[6],
+        sSM * B[7],
+        sSM * B[8],
+    )
     Mt, delta, dW_a, dW_c = paper_weight_rate_tuples(
-        (sS * S[0], sS * S[1], sS * S[2]), Bt,
+        (sS * S[0], sS * S[1], sS * S[2]),
+        Bt,
         (sS * (U_s[0] + Lam[0]), sS * (U_s[1] + Lam[1]), sS * (U_s[2] + Lam[2])),
-        gs.Q, gs.R, gs.l / sM, gs.W_a, gs.W_c, gs.A1, gs.A2, gs.p_a, gs.p_c, gs.tau, gs.w_a, gs.w_c)
+        gs.Q,
+        gs.R,
+        gs.l / sM,
+        gs.W_a,
+        gs.W_c,
+        gs.A1,
+        gs.A2,
+        gs.p_a,
+        gs.p_c,
+        gs.tau,
+        gs.w_a,
+        gs.w_c,
+    )
     return (sM * Mt[0], sM * Mt[1], sM * Mt[2]), delta, dW_a, dW_c
 
 
@@ -405,19 +591,40 @@ def _command(sm, gs, M_rl, delta):
     v1, U_rl1 = _gain_projection(ups, S[1], row_dot(B, 1, M_rl[0], M_rl[1], M_rl[2]), xi)
     v2, U_rl2 = _gain_projection(ups, S[2], row_dot(B, 2, M_rl[0], M_rl[1], M_rl[2]), xi)
     U_s0, U_s1, U_s2 = sm.U_s
-    u = (row_dot(Binv, 0, U_s0 + U_rl0, U_s1 + U_rl1, U_s2 + U_rl2),   # u = B^-1 (U_s + U_RL)
-         row_dot(Binv, 1, U_s0 + U_rl0, U_s1 + U_rl1, U_s2 + U_rl2),
-         row_dot(Binv, 2, U_s0 + U_rl0, U_s1 + U_rl1, U_s2 + U_rl2))
+    u = (
+        row_dot(Binv, 0, U_s0 + U_rl0, U_s1 + U_rl1, U_s2 + U_rl2),  # u = B^-1 (U_s + U_RL)
+        row_dot(Binv, 1, U_s0 + U_rl0, U_s1 + U_rl1, U_s2 + U_rl2),
+        row_dot(Binv, 2, U_s0 + U_rl0, U_s1 + U_rl1, U_s2 + U_rl2),
+    )
     na = 0.0
     nc = 0.0
     for j in range(NB):
         na += gs.W_a[j] ** 2
         nc += gs.W_c[j] ** 2
-    sig = (S[0], S[1], S[2], sm.chi[0], sm.chi[1], sm.chi[2], v0, v1, v2, M_rl[0], M_rl[1], M_rl[2],
-           row_dot(Binv, 0, U_rl0, U_rl1, U_rl2), row_dot(Binv, 1, U_rl0, U_rl1, U_rl2),
-           row_dot(Binv, 2, U_rl0, U_rl1, U_rl2),
-           row_dot(Binv, 0, U_s0, U_s1, U_s2), row_dot(Binv, 1, U_s0, U_s1, U_s2), row_dot(Binv, 2, U_s0, U_s1, U_s2),
-           ups, delta, math.sqrt(na), math.sqrt(nc))
+    sig = (
+        S[0],
+        S[1],
+        S[2],
+        sm.chi[0],
+        sm.chi[1],
+        sm.chi[2],
+        v0,
+        v1,
+        v2,
+        M_rl[0],
+        M_rl[1],
+        M_rl[2],
+        row_dot(Binv, 0, U_rl0, U_rl1, U_rl2),
+        row_dot(Binv, 1, U_rl0, U_rl1, U_rl2),
+        row_dot(Binv, 2, U_rl0, U_rl1, U_rl2),
+        row_dot(Binv, 0, U_s0, U_s1, U_s2),
+        row_dot(Binv, 1, U_s0, U_s1, U_s2),
+        row_dot(Binv, 2, U_s0, U_s1, U_s2),
+        ups,
+        delta,
+        math.sqrt(na),
+        math.sqrt(nc),
+    )
     return u, sig
 
 
@@ -449,8 +656,22 @@ def _predicted(ms, u, horizon, mass):
     roll = ms.roll + horizon * row_dot(R, 0, a0, a1, a2)
     pitch = ms.pitch + horizon * row_dot(R, 1, a0, a1, a2)
     yaw = ms.yaw + horizon * row_dot(R, 2, a0, a1, a2)
-    return Measurement(roll, pitch, yaw, p0, p1, p2, d1d, ms.Om_c, ms.dOm_c, ms.ddOm_c, J, ms.dJ,
-                       _gravity(roll, pitch, mass), on_grav)
+    return Measurement(
+        roll,
+        pitch,
+        yaw,
+        p0,
+        p1,
+        p2,
+        d1d,
+        ms.Om_c,
+        ms.dOm_c,
+        ms.ddOm_c,
+        J,
+        ms.dJ,
+        _gravity(roll, pitch, mass),
+        on_grav,
+    )
 
 
 @jit(inline="always")
@@ -480,7 +701,7 @@ def _printed_terms(ms, gs):
     if gs.adp:
         M_rl, delta, dW_a, dW_c = _adp(sm, gs)
     u, sig = _command(sm, gs, M_rl, delta)
-    c = gs.c   # d lambda_i / dt = c_i |S_i|
+    c = gs.c  # d lambda_i / dt = c_i |S_i|
     lam_rates = (c[0] * abs(sm.S[0]), c[1] * abs(sm.S[1]), c[2] * abs(sm.S[2]))
     return u, sig, (lam_rates, dW_a, dW_c)
 
@@ -491,7 +712,7 @@ def _printed_rates(ms, gs):
     command and the logged signals need (B^-1, the gain projection, u, the weight norms)."""
     S, chi, Lam, B, _R, G, ups = _surface(ms, gs)
     dW_a, dW_c = _FROZEN, _FROZEN
-    if gs.adp:   # _adp reads S, U_s, Lambda and B of the sliding-mode part only
+    if gs.adp:  # _adp reads S, U_s, Lambda and B of the sliding-mode part only
         sm = SlidingMode(S, chi, Lam, _printed_U_s(S, Lam, G, gs), B, None, ups)
         dW_a, dW_c = _adp(sm, gs)[2:]
     c = gs.c
@@ -510,13 +731,15 @@ def _variant_terms(ms, gs, mass):
     """:func:`_printed_terms` of a variant (:ref:`implementation`), from :func:`_read_all`:
     (u, the logged signals, dxc's entries as (lambda rates, dW_a, dW_c, dz, dM_f) tuples; dz and
     dM_f zeros in a variant without those states)."""
-    if gs.pred > 0.0:   # delay compensation: the law is evaluated at the predicted measurement
+    if gs.pred > 0.0:  # delay compensation: the law is evaluated at the predicted measurement
         applied = gs.M_f
-        if gs.lp == 0.0:   # the command of the sliding-mode part at the measurement as read
+        if gs.lp == 0.0:  # the command of the sliding-mode part at the measurement as read
             first = _sliding_mode_variant(ms, gs)
-            applied = (row_dot(first.B_inv, 0, first.U_s[0], first.U_s[1], first.U_s[2]),
-                       row_dot(first.B_inv, 1, first.U_s[0], first.U_s[1], first.U_s[2]),
-                       row_dot(first.B_inv, 2, first.U_s[0], first.U_s[1], first.U_s[2]))
+            applied = (
+                row_dot(first.B_inv, 0, first.U_s[0], first.U_s[1], first.U_s[2]),
+                row_dot(first.B_inv, 1, first.U_s[0], first.U_s[1], first.U_s[2]),
+                row_dot(first.B_inv, 2, first.U_s[0], first.U_s[1], first.U_s[2]),
+            )
         ms = _predicted(ms, applied, gs.pred, mass)
     sm = _sliding_mode_variant(ms, gs)
     M_rl, delta, dW_a, dW_c = (0.0, 0.0, 0.0), 0.0, _FROZEN, _FROZEN
@@ -524,11 +747,15 @@ def _variant_terms(ms, gs, mass):
         M_rl, delta, dW_a, dW_c = _adp(sm, gs)
     u, sig = _command(sm, gs, M_rl, delta)
     c = gs.c
-    lam_rates = (c[0] * abs(sm.S[0]), c[1] * abs(sm.S[1]), c[2] * abs(sm.S[2]))   # d lambda_i / dt = c_i |S_i|
-    b = gs.st_b   # d z_i / dt = beta sign(S_i) (super-twisting; 0 otherwise)
+    lam_rates = (
+        c[0] * abs(sm.S[0]),
+        c[1] * abs(sm.S[1]),
+        c[2] * abs(sm.S[2]),
+    )  # d lambda_i / dt = c_i |S_i|
+    b = gs.st_b  # d z_i / dt = beta sign(S_i) (super-twisting; 0 otherwise)
     z_rates = (b * switch(sm.S[0], 0.0), b * switch(sm.S[1], 0.0), b * switch(sm.S[2], 0.0))
     mf_rates = (0.0, 0.0, 0.0)
-    if gs.lp > 0.0:   # the low-passed moment is the command; d M_f / dt = a (u - M_f)
+    if gs.lp > 0.0:  # the low-passed moment is the command; d M_f / dt = a (u - M_f)
         M_f, a = gs.M_f, gs.lp
         mf_rates = (a * (u[0] - M_f[0]), a * (u[1] - M_f[1]), a * (u[2] - M_f[2]))
         u = M_f
@@ -571,8 +798,19 @@ def _state_rates(rates, n):
 
 
 # the tuple of logged signals that _command returns is in this order
-assert (S_S, S_CHI, S_V, S_MRL, S_URL, S_US, S_UPS, S_HJB, S_NWA, S_NWC, NSIG) == (0, 3, 6, 9, 12, 15, 18, 19, 20,
-                                                                                 21, 22)
+assert (S_S, S_CHI, S_V, S_MRL, S_URL, S_US, S_UPS, S_HJB, S_NWA, S_NWC, NSIG) == (
+    0,
+    3,
+    6,
+    9,
+    12,
+    15,
+    18,
+    19,
+    20,
+    21,
+    22,
+)
 
 
 @jit(inline="always")
@@ -642,49 +880,125 @@ class PTADP(Controller):
     state_norms = (("W_a_norm", "W_a"), ("W_c_norm", "W_c"))
 
     class Params(Parameters):
-        T_c: float = Field(1.5, ge=0.01, le=1000.0, description="prescribed time T_c (from 10 simulation steps of 1 ms to 1000 s) [s]")
-        k: float | None = Field(None, gt=0.0, le=1e4, description="sliding gain, > pi / T_c; None: 1.4 pi / T_c (1.4 pi / 0.01 s = 440 at the least T_c) [1/s]")
-        eps: float = Field(0.005, gt=0.0, le=1.0, description="tanh width of the surface term h (1 rad: 57 deg) [rad]")
-        xi: float = Field(1e-4, gt=0.0, le=1.0, description="gain-projection regulariser xi [rad^2/s^2]")
-        Q: matrix3() = Field(2.0, validate_default=True, description="ADP state weight, symmetric positive definite")
+        T_c: float = Field(
+            1.5,
+            ge=0.01,
+            le=1000.0,
+            description="prescribed time T_c (from 10 simulation steps of 1 ms to 1000 s) [s]",
+        )
+        k: float | None = Field(
+            None,
+            gt=0.0,
+            le=1e4,
+            description="sliding gain, > pi / T_c; None: 1.4 pi / T_c (1.4 pi / 0.01 s = 440 at the least T_c) [1/s]",
+        )
+        eps: float = Field(
+            0.005,
+            gt=0.0,
+            le=1.0,
+            description="tanh width of the surface term h (1 rad: 57 deg) [rad]",
+        )
+        xi: float = Field(
+            1e-4, gt=0.0, le=1.0, description="gain-projection regulariser xi [rad^2/s^2]"
+        )
+        Q: matrix3() = Field(
+            2.0, validate_default=True, description="ADP state weight, symmetric positive definite"
+        )
         R: _DIAGONAL_R = Field(
-            1.0, validate_default=True, description="ADP input weight, diagonal positive definite")
-        l: float = Field(250.0, ge=1.0, le=1e5, description="actuator capability bounding M_RL (the range of vehicle.surface_moment_max) [N m]")
-        lambda0: vector(3, ge=0.0, le=1e3) = Field(0.05, validate_default=True, description="initial switching gains [rad/s^2]")
-        c: vector(3, ge=0.0, le=1e3) = Field((0.05, 0.1, 0.1), description="switching-gain adaptation rates [1/s]")
-        A1: vector(NB, ge=0.0, le=1e4) = Field(5.0, validate_default=True, description="actor learning rates [-]")
-        A2: vector(NB, ge=0.0, le=1e4) = Field(10.0, validate_default=True, description="critic learning rates [-]")
+            1.0, validate_default=True, description="ADP input weight, diagonal positive definite"
+        )
+        l: float = Field(
+            250.0,
+            ge=1.0,
+            le=1e5,
+            description="actuator capability bounding M_RL (the range of vehicle.surface_moment_max) [N m]",
+        )
+        lambda0: vector(3, ge=0.0, le=1e3) = Field(
+            0.05, validate_default=True, description="initial switching gains [rad/s^2]"
+        )
+        c: vector(3, ge=0.0, le=1e3) = Field(
+            (0.05, 0.1, 0.1), description="switching-gain adaptation rates [1/s]"
+        )
+        A1: vector(NB, ge=0.0, le=1e4) = Field(
+            5.0, validate_default=True, description="actor learning rates [-]"
+        )
+        A2: vector(NB, ge=0.0, le=1e4) = Field(
+            10.0, validate_default=True, description="critic learning rates [-]"
+        )
         p_c: float = Field(0.05, gt=0.0, le=1e3, description="critic synchronisation gain [-]")
         p_a: float = Field(0.15, ge=0.0, le=1e3, description="actor synchronisation gain [-]")
         tau: float = Field(0.005, gt=0.0, le=1.0, description="sign-approximation width in Psi [-]")
         w_a: float = Field(0.01, ge=0.0, le=1e3, description="actor weight leakage [-]")
         w_c: float = Field(0.01, ge=0.0, le=1e3, description="critic weight leakage [-]")
-        W_a0: vector(NB, ge=-1e3, le=1e3) = Field(0.0, validate_default=True, description="initial actor weights [-]")
-        W_c0: vector(NB, ge=-1e3, le=1e3) = Field(0.5, validate_default=True, description="initial critic weights [-]")
-        exponent: Literal["corrected", "printed"] = Field("corrected", description="exponent of the surface term (module docstring)")
+        W_a0: vector(NB, ge=-1e3, le=1e3) = Field(
+            0.0, validate_default=True, description="initial actor weights [-]"
+        )
+        W_c0: vector(NB, ge=-1e3, le=1e3) = Field(
+            0.5, validate_default=True, description="initial critic weights [-]"
+        )
+        exponent: Literal["corrected", "printed"] = Field(
+            "corrected", description="exponent of the surface term (module docstring)"
+        )
         adp: bool = Field(True, description="run the actor-critic; False: M_RL = 0, weights frozen")
-        adp_scaling: Literal["none", "degrees", "normalized"] = Field("none", description="frame the actor-critic works in (module docstring)")
-        switching: Literal["sign", "boundary_layer", "boundary_layer_sampled", "implicit", "super_twisting"] = Field(
-            "sign", description="switching term: the printed sign(S) or a variant (module docstring)")
-        boundary_width: float = Field(0.005, gt=0.0, le=10.0, description="boundary-layer width, with switching = boundary_layer [rad/s]")
+        adp_scaling: Literal["none", "degrees", "normalized"] = Field(
+            "none", description="frame the actor-critic works in (module docstring)"
+        )
+        switching: Literal[
+            "sign", "boundary_layer", "boundary_layer_sampled", "implicit", "super_twisting"
+        ] = Field(
+            "sign",
+            description="switching term: the printed sign(S) or a variant (module docstring)",
+        )
+        boundary_width: float = Field(
+            0.005,
+            gt=0.0,
+            le=10.0,
+            description="boundary-layer width, with switching = boundary_layer [rad/s]",
+        )
         computer_sample_time_s: float = Field(
-            0.002, gt=0.0, le=0.1, description="sample time T_s of the computer the variants are designed for [s]")
+            0.002,
+            gt=0.0,
+            le=0.1,
+            description="sample time T_s of the computer the variants are designed for [s]",
+        )
         computer_delay_s: float = Field(
-            0.004, ge=0.0, le=0.1, description="delay tau of that computer (boundary_layer_sampled) [s]")
+            0.004,
+            ge=0.0,
+            le=0.1,
+            description="delay tau of that computer (boundary_layer_sampled) [s]",
+        )
         layer_factor: float = Field(
-            1.0, gt=0.0, le=100.0, description="kappa of the sampled boundary layer phi = kappa lambda (T_s/2 + tau) [-]")
+            1.0,
+            gt=0.0,
+            le=100.0,
+            description="kappa of the sampled boundary layer phi = kappa lambda (T_s/2 + tau) [-]",
+        )
         st_gain: float = Field(
-            1.0, gt=0.0, le=1e6, description="super-twisting L: alpha = 1.5 L^(1/2), beta = 1.1 L [rad/s^3]")
+            1.0,
+            gt=0.0,
+            le=1e6,
+            description="super-twisting L: alpha = 1.5 L^(1/2), beta = 1.1 L [rad/s^3]",
+        )
         delay_compensation_s: float = Field(
-            0.0, ge=0.0, le=0.1, description="horizon the measurement is predicted across (0: none) [s]")
+            0.0,
+            ge=0.0,
+            le=0.1,
+            description="horizon the measurement is predicted across (0: none) [s]",
+        )
         moment_lowpass_hz: float | None = Field(
-            None, gt=0.0, le=1000.0, description="corner of the moment command's first-order low-pass (None: none) [Hz]")
+            None,
+            gt=0.0,
+            le=1000.0,
+            description="corner of the moment command's first-order low-pass (None: none) [Hz]",
+        )
 
         @model_validator(mode="after")
         def _gain_above_pi_over_T_c(self):
             if self.k is not None and self.k <= math.pi / self.T_c:
-                raise ValueError(f"k: must be > pi / T_c = {math.pi / self.T_c:.6g} "
-                                 f"(so that m = 1 - pi / (2 k T_c) > 1/2) (got {self.k!r})")
+                raise ValueError(
+                    f"k: must be > pi / T_c = {math.pi / self.T_c:.6g} "
+                    f"(so that m = 1 - pi / (2 k T_c) > 1/2) (got {self.k!r})"
+                )
             return self
 
     state_names, state_units = STATES.names[:BASE_STATES], STATES.units[:BASE_STATES]
@@ -696,7 +1010,7 @@ class PTADP(Controller):
     def __init__(self, nominal, **params):
         super().__init__(nominal, **params)
         if self.switching == "super_twisting" or self.moment_lowpass_hz is not None:
-            self.state_names, self.state_units = STATES.names, STATES.units   # with z and M_f
+            self.state_names, self.state_units = STATES.names, STATES.units  # with z and M_f
 
     @property
     def k(self) -> float:
@@ -710,8 +1024,9 @@ class PTADP(Controller):
 
     def scale_factors(self) -> tuple[float, float]:
         """(s_S, s_M) of the ``adp_scaling`` option (module docstring)."""
-        return {"none": (1.0, 1.0), "degrees": (180.0 / math.pi, 1.0),
-                "normalized": (1.0, self.l)}[self.adp_scaling]
+        return {"none": (1.0, 1.0), "degrees": (180.0 / math.pi, 1.0), "normalized": (1.0, self.l)}[
+            self.adp_scaling
+        ]
 
     def lowpass_rate(self) -> float:
         """The moment low-pass's rate coefficient a = (1 - exp(-2 pi f_c T_s)) / T_s [1/s] (0: none).
@@ -728,17 +1043,43 @@ class PTADP(Controller):
         p = self.params
         m = self.m
         s_S, s_M = self.scale_factors()
-        law = {"sign": 0.0, "boundary_layer": 0.0, "boundary_layer_sampled": 1.0, "implicit": 2.0,
-               "super_twisting": 3.0}[p.switching]
+        law = {
+            "sign": 0.0,
+            "boundary_layer": 0.0,
+            "boundary_layer_sampled": 1.0,
+            "implicit": 2.0,
+            "super_twisting": 3.0,
+        }[p.switching]
         twisting = p.switching == "super_twisting"
-        return PARAMS.pack(K=self.k, Q_ALPHA=m if p.exponent == "corrected" else 1.0 - m, M=m, EPS=p.eps,
-                           XI=p.xi, L=p.l, PA=p.p_a, PC=p.p_c, TAU=p.tau, WA=p.w_a, WC=p.w_c, ADP=float(p.adp),
-                           WIDTH=p.boundary_width if p.switching == "boundary_layer" else 0.0, SS=s_S, SM=s_M,
-                           C=p.c, QW=np.ravel(p.Q), R=np.diag(p.R), A1=p.A1, A2=p.A2, LAW=law,
-                           LAYER=p.layer_factor * (0.5 * p.computer_sample_time_s + p.computer_delay_s),
-                           H=p.computer_sample_time_s, STA=1.5 * math.sqrt(p.st_gain) if twisting else 0.0,
-                           STB=1.1 * p.st_gain if twisting else 0.0, PRED=p.delay_compensation_s,
-                           LP=self.lowpass_rate())
+        return PARAMS.pack(
+            K=self.k,
+            Q_ALPHA=m if p.exponent == "corrected" else 1.0 - m,
+            M=m,
+            EPS=p.eps,
+            XI=p.xi,
+            L=p.l,
+            PA=p.p_a,
+            PC=p.p_c,
+            TAU=p.tau,
+            WA=p.w_a,
+            WC=p.w_c,
+            ADP=float(p.adp),
+            WIDTH=p.boundary_width if p.switching == "boundary_layer" else 0.0,
+            SS=s_S,
+            SM=s_M,
+            C=p.c,
+            QW=np.ravel(p.Q),
+            R=np.diag(p.R),
+            A1=p.A1,
+            A2=p.A2,
+            LAW=law,
+            LAYER=p.layer_factor * (0.5 * p.computer_sample_time_s + p.computer_delay_s),
+            H=p.computer_sample_time_s,
+            STA=1.5 * math.sqrt(p.st_gain) if twisting else 0.0,
+            STB=1.1 * p.st_gain if twisting else 0.0,
+            PRED=p.delay_compensation_s,
+            LP=self.lowpass_rate(),
+        )
 
     def initial_state(self) -> np.ndarray:
         """lambda(0), W_a(0), W_c(0), then z(0) = 0 and M_f(0) = 0 in a variant that has them."""
@@ -766,6 +1107,9 @@ class PTADP(Controller):
     def variant_settings_used(self) -> dict:
         """Whether each implementation-variant setting acts in this instance (``{name: bool}``)."""
         sw, lowpass = self.switching, self.moment_lowpass_hz is not None
-        return {"computer_sample_time_s": sw in ("boundary_layer_sampled", "implicit") or lowpass,
-                "computer_delay_s": sw == "boundary_layer_sampled",
-                "layer_factor": sw == "boundary_layer_sampled", "st_gain": sw == "super_twisting"}
+        return {
+            "computer_sample_time_s": sw in ("boundary_layer_sampled", "implicit") or lowpass,
+            "computer_delay_s": sw == "boundary_layer_sampled",
+            "layer_factor": sw == "boundary_layer_sampled",
+            "st_gain": sw == "super_twisting",
+        }

@@ -43,13 +43,23 @@ _SUBCOMMANDS = {"lpv": cli_lpv, "study": cli_study, "designer": designer, "expor
 #: registry, the scenarios, the studies' specifications); a command that does not run is listed
 #: with its summary only, so that ``--help`` and ``--version`` import none of it
 _SIMULATE_SUMMARY = "simulate one scenario with one controller"
-_HEAVY_SUMMARIES = {"simulate": _SIMULATE_SUMMARY, "lpv": cli_lpv.SUMMARY, "study": cli_study.SUMMARY,
-                    "export": cli_export.SUMMARY}
+_HEAVY_SUMMARIES = {
+    "simulate": _SIMULATE_SUMMARY,
+    "lpv": cli_lpv.SUMMARY,
+    "study": cli_study.SUMMARY,
+    "export": cli_export.SUMMARY,
+}
 
 
 #: epilogs of the sub-commands whose module gives none
-_EPILOGS = {"designer": examples(("python -m workbench designer --port 5007",
-                                  "serve the page on http://127.0.0.1:5007/ until Ctrl-C"))}
+_EPILOGS = {
+    "designer": examples(
+        (
+            "python -m workbench designer --port 5007",
+            "serve the page on http://127.0.0.1:5007/ until Ctrl-C",
+        )
+    )
+}
 
 
 def package_version() -> str:
@@ -139,30 +149,62 @@ def run_command(command, argv, debug: bool) -> int:
 def _add_simulate(sub) -> None:
     from hmv.registry import REGISTRY
     from nonlinear.scenario import SCENARIOS
-    text = ("simulate one scenario with one controller: settling times, steady accuracy and moments\n"
-            "of every channel, or the whole set of metrics as JSON")
-    p = sub.add_parser("simulate", help=_SIMULATE_SUMMARY, description=text,
-                       epilog=examples(
-                           ("python -m workbench simulate --scenario paper --controller ptadp",
-                            "the paper's controller on the paper scenario: a summary per channel"),
-                           ("python -m workbench simulate --scenario sinusoid --controller esoft --out run.npz",
-                            "ref [13]'s controller tracking sines, the run saved for plotting"),
-                           ("python -m workbench simulate --config my.toml --controller pd --json",
-                            "a scenario and gains from a TOML file, every metric as JSON")))
-    p.add_argument("--scenario", metavar="NAME",
-                   help=f"named scenario, one of {names(SCENARIOS)} (default: the --config file's "
-                   "[scenario] base, else paper; given here, it wins over the file's base)")
-    p.add_argument("--controller", default="pd", metavar="NAME",
-                   help=f"registered controller, one of {names(REGISTRY)} (parameters: [controllers.<name>] "
-                        "of --config)")
-    p.add_argument("--config", type=Path, metavar="FILE", help="TOML file: [scenario] and [controllers.<name>] tables")
+
+    text = (
+        "simulate one scenario with one controller: settling times, steady accuracy and moments\n"
+        "of every channel, or the whole set of metrics as JSON"
+    )
+    p = sub.add_parser(
+        "simulate",
+        help=_SIMULATE_SUMMARY,
+        description=text,
+        epilog=examples(
+            (
+                "python -m workbench simulate --scenario paper --controller ptadp",
+                "the paper's controller on the paper scenario: a summary per channel",
+            ),
+            (
+                "python -m workbench simulate --scenario sinusoid --controller esoft --out run.npz",
+                "ref [13]'s controller tracking sines, the run saved for plotting",
+            ),
+            (
+                "python -m workbench simulate --config my.toml --controller pd --json",
+                "a scenario and gains from a TOML file, every metric as JSON",
+            ),
+        ),
+    )
+    p.add_argument(
+        "--scenario",
+        metavar="NAME",
+        help=f"named scenario, one of {names(SCENARIOS)} (default: the --config file's "
+        "[scenario] base, else paper; given here, it wins over the file's base)",
+    )
+    p.add_argument(
+        "--controller",
+        default="pd",
+        metavar="NAME",
+        help=f"registered controller, one of {names(REGISTRY)} (parameters: [controllers.<name>] "
+        "of --config)",
+    )
+    p.add_argument(
+        "--config",
+        type=Path,
+        metavar="FILE",
+        help="TOML file: [scenario] and [controllers.<name>] tables",
+    )
     p.add_argument("--out", type=Path, metavar="FILE", help="save the run (.npz)")
     p.add_argument("--force", action="store_true", help="overwrite an existing --out file")
     p.add_argument("--json", action="store_true", help="print the run's metrics as JSON on stdout")
-    p.add_argument("--sil", action="store_true",
-                   help="fly the controller's exported C (software in the loop; needs a C compiler)")
-    p.add_argument("--float32", action="store_true",
-                   help="with --sil: fly the single-precision build of the exported C")
+    p.add_argument(
+        "--sil",
+        action="store_true",
+        help="fly the controller's exported C (software in the loop; needs a C compiler)",
+    )
+    p.add_argument(
+        "--float32",
+        action="store_true",
+        help="with --sil: fly the single-precision build of the exported C",
+    )
     p.set_defaults(run=_run_simulate)
 
 
@@ -180,7 +222,9 @@ def _check_folder_writable(path: Path, field: str) -> None:
     try:
         handle, probe = tempfile.mkstemp(dir=folder, prefix=".hmv-probe-")
     except OSError as exc:
-        raise ConfigError(field, f"cannot be written: {exc.strerror or exc} in {folder}", str(path)) from None
+        raise ConfigError(
+            field, f"cannot be written: {exc.strerror or exc} in {folder}", str(path)
+        ) from None
     os.close(handle)
     os.unlink(probe)
 
@@ -200,19 +244,25 @@ def _run_simulate(args) -> int:
     scenario = scenario_from_config(data, base=args.scenario)
     if args.out is not None:
         if args.out.is_dir():
-            raise ConfigError("--out", "is a directory; give a file name such as run.npz", str(args.out))
-        writable_target(args.out, "--out")   # a device or a socket is refused even with --force
+            raise ConfigError(
+                "--out", "is a directory; give a file name such as run.npz", str(args.out)
+            )
+        writable_target(args.out, "--out")  # a device or a socket is refused even with --force
         if args.out.exists() and not args.force:
             raise ConfigError("--out", "file exists; use --force to overwrite", str(args.out))
-        _check_folder_writable(args.out, "--out")   # before the run, not after it
+        _check_folder_writable(args.out, "--out")  # before the run, not after it
     if args.float32 and not args.sil:
         raise ConfigError("--float32", "needs --sil (the single-precision build of the exported C)")
     if args.sil:
         from workbench.export_c.export import export_spec
-        export_spec(args.controller)   # a controller without a C export is refused before its design
-    controller = make_controller(args.controller, scenario.vehicle, **controller_params(data, args.controller))
+
+        export_spec(args.controller)  # a controller without a C export is refused before its design
+    controller = make_controller(
+        args.controller, scenario.vehicle, **controller_params(data, args.controller)
+    )
     if args.sil:
         from workbench.export_c.sil import simulate_sil
+
         result = simulate_sil(scenario, controller, single=args.float32)
     else:
         result = simulate(scenario, controller)
@@ -220,20 +270,28 @@ def _run_simulate(args) -> int:
         result.save(args.out)
     # a run shorter than the steady-state window is judged over its whole length
     window = min(STEADY_WINDOW_S, float(result.t[-1] - result.t[0]))
-    summary = {"scenario": scenario.name, "controller": controller.name,
-               "options": controller.options(), "wall_time_s": result.meta["wall_time_s"],
-               "metrics": method_metrics(result, steady_window_s=window)}
+    summary = {
+        "scenario": scenario.name,
+        "controller": controller.name,
+        "options": controller.options(),
+        "wall_time_s": result.meta["wall_time_s"],
+        "metrics": method_metrics(result, steady_window_s=window),
+    }
     if args.json:
         json.dump(summary, sys.stdout, indent=2, default=float)
         sys.stdout.write("\n")
     else:
         m = summary["metrics"]["channels"]
-        print(f"{scenario.name} / {controller.name}: {float(result.t[-1]):.3g} s simulated in "
-              f"{result.meta['wall_time_s']:.2f} s; steady accuracy over the last {window:.3g} s")
+        print(
+            f"{scenario.name} / {controller.name}: {float(result.t[-1]):.3g} s simulated in "
+            f"{result.meta['wall_time_s']:.2f} s; steady accuracy over the last {window:.3g} s"
+        )
         for ch, v in m.items():
             ts = v["settling_time_s"]
-            print(f"  {ch:5s}  t_s(0.1 deg) = {_seconds(ts['0.1']):11s}  t_s(0.01 deg) = {_seconds(ts['0.01']):11s}  "
-                  f"steady = {v['steady_accuracy_deg']:.3g} deg  peak = {v['peak_moment_Nm']:.4g} N m")
+            print(
+                f"  {ch:5s}  t_s(0.1 deg) = {_seconds(ts['0.1']):11s}  t_s(0.01 deg) = {_seconds(ts['0.01']):11s}  "
+                f"steady = {v['steady_accuracy_deg']:.3g} deg  peak = {v['peak_moment_Nm']:.4g} N m"
+            )
         if args.out is not None:
             print(f"  saved {args.out}")
     return 0
@@ -256,15 +314,23 @@ def build_parser(prog: str = "python -m workbench", commands=None) -> argparse.A
     argparse.ArgumentParser
         The parser; ``parse_args`` gives a namespace whose ``run(args)`` runs the chosen command.
     """
-    parser = _Parser(prog=prog, description="control design for hypersonic morphing vehicles: simulate a "
-                                            "controller, design and\nanalyse the linear ones, run studies "
-                                            "(the report is python -m workbench.report)",
-                     epilog=examples((f"{prog} simulate --scenario paper --controller ptadp", "one run, summarised"),
-                                     (f"{prog} simulate --help", "the options of one command")))
+    parser = _Parser(
+        prog=prog,
+        description="control design for hypersonic morphing vehicles: simulate a "
+        "controller, design and\nanalyse the linear ones, run studies "
+        "(the report is python -m workbench.report)",
+        epilog=examples(
+            (f"{prog} simulate --scenario paper --controller ptadp", "one run, summarised"),
+            (f"{prog} simulate --help", "the options of one command"),
+        ),
+    )
     parser.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    adders = {"simulate": _add_simulate, **{name: module.add_parser for name, module in _SUBCOMMANDS.items()}}
+    adders = {
+        "simulate": _add_simulate,
+        **{name: module.add_parser for name, module in _SUBCOMMANDS.items()},
+    }
     for command, add in adders.items():
         if commands is None or command in commands or command not in _HEAVY_SUMMARIES:
             add(sub)

@@ -22,8 +22,13 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefau
 
     def _get_help_string(self, action):
         text = action.help or ""
-        if ("default" in text or not action.option_strings or action.default is argparse.SUPPRESS
-                or action.default is None or action.default is False):
+        if (
+            "default" in text
+            or not action.option_strings
+            or action.default is argparse.SUPPRESS
+            or action.default is None
+            or action.default is False
+        ):
             return text
         return f"{text} (default: %(default)s)"
 

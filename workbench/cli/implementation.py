@@ -118,8 +118,13 @@ def _per_channel_ms(entry: dict) -> str:
     cells = []
     for c in entry["channels"].values():
         value, note = c["delay_margin_s"], c["notes"]["delay"] or ""
-        cells.append(f"{1e3 * value:.2f}" if value is not None
-                     else "beyond" if note.startswith("converges") else "none")
+        cells.append(
+            f"{1e3 * value:.2f}"
+            if value is not None
+            else "beyond"
+            if note.startswith("converges")
+            else "none"
+        )
     return " / ".join(cells) + " ms"
 
 

@@ -53,34 +53,86 @@ def add_analyze_parser(kinds) -> None:
         The sub-commands of ``lpv``; its ``design`` parser, when present, gets the pdlf options.
     """
     a = kinds.add_parser(
-        "analyze", help="rate-bounded induced-L2 analysis of a schedule or a gridded LPV file",
+        "analyze",
+        help="rate-bounded induced-L2 analysis of a schedule or a gridded LPV file",
         description="rate-bounded induced-L2 analysis (parameter-dependent Lyapunov LMIs) of the closed\n"
-                    "loop of a scheduled linear controller, or of a gridded LPV system from a file: the\n"
-                    "certified gamma for |sigma_dot| <= nu, the constant-X and frozen-point bounds, a\n"
-                    "simulated lower bound, and the certificate checked on a finer grid. Exit status 1\n"
-                    "without a certified bound.",
-        epilog=examples(("python -m workbench lpv analyze --controller lpv_ref9 --rate-bound 10 --basis 1,s,s2",
-                         "ref [9]'s schedule for sweep rates up to 10 deg/s"),
-                        ("python -m workbench lpv analyze --system plant.npz --rate-bound 0.5 --json",
-                         "your own gridded system (grid, A, B, C, D, basis, basis_derivative), as JSON")))
+        "loop of a scheduled linear controller, or of a gridded LPV system from a file: the\n"
+        "certified gamma for |sigma_dot| <= nu, the constant-X and frozen-point bounds, a\n"
+        "simulated lower bound, and the certificate checked on a finer grid. Exit status 1\n"
+        "without a certified bound.",
+        epilog=examples(
+            (
+                "python -m workbench lpv analyze --controller lpv_ref9 --rate-bound 10 --basis 1,s,s2",
+                "ref [9]'s schedule for sweep rates up to 10 deg/s",
+            ),
+            (
+                "python -m workbench lpv analyze --system plant.npz --rate-bound 0.5 --json",
+                "your own gridded system (grid, A, B, C, D, basis, basis_derivative), as JSON",
+            ),
+        ),
+    )
     src = a.add_mutually_exclusive_group(required=True)
-    src.add_argument("--controller", metavar="NAME",
-                     help="a controller flying a packed gain schedule: lpv_ref9, lqr or lti_gains")
-    src.add_argument("--system", type=Path, metavar="FILE", help="gridded LPV system (.npz: grid, A, B, C, D, basis, basis_derivative)")
-    a.add_argument("--rate-bound", type=float, required=True, dest="rate_bound",
-                   help="bound nu on |sigma_dot| (> 0) [deg/s for --controller; grid unit/s for --system]")
-    a.add_argument("--basis", help="basis of X(sigma), monomials of the normalised sweep (default 1,s,s2; "
-                                   "--controller only)")
-    a.add_argument("--sweep-grid", type=int, default=9, dest="grid", metavar="N",
-                   help="analysis sweeps, equally spaced over the controller's range, 2..60")
-    a.add_argument("--sweep-range", type=float, nargs=2, metavar=("LO", "HI"), dest="sweep_range",
-                   help="sweeps to analyse [deg] (default the controller's range)")
-    a.add_argument("--fine-factor", type=int, default=4, help="the check grid is this many times finer, 4..20")
-    a.add_argument("--actuators", action="store_true", help="the loop with the 25 Hz surface actuators (15 states)")
-    a.add_argument("--no-rate-terms", action="store_true", help="leave the plant's sweep-rate term out of A")
-    a.add_argument("--no-trajectory", action="store_true", help="skip the simulated worst-trajectory lower bound")
-    a.add_argument("--solver", default="CLARABEL", metavar="NAME", help="conic solver, CLARABEL or SCS")
-    a.add_argument("--config", type=Path, metavar="FILE", help="TOML file with [controllers.<name>] parameters")
+    src.add_argument(
+        "--controller",
+        metavar="NAME",
+        help="a controller flying a packed gain schedule: lpv_ref9, lqr or lti_gains",
+    )
+    src.add_argument(
+        "--system",
+        type=Path,
+        metavar="FILE",
+        help="gridded LPV system (.npz: grid, A, B, C, D, basis, basis_derivative)",
+    )
+    a.add_argument(
+        "--rate-bound",
+        type=float,
+        required=True,
+        dest="rate_bound",
+        help="bound nu on |sigma_dot| (> 0) [deg/s for --controller; grid unit/s for --system]",
+    )
+    a.add_argument(
+        "--basis",
+        help="basis of X(sigma), monomials of the normalised sweep (default 1,s,s2; "
+        "--controller only)",
+    )
+    a.add_argument(
+        "--sweep-grid",
+        type=int,
+        default=9,
+        dest="grid",
+        metavar="N",
+        help="analysis sweeps, equally spaced over the controller's range, 2..60",
+    )
+    a.add_argument(
+        "--sweep-range",
+        type=float,
+        nargs=2,
+        metavar=("LO", "HI"),
+        dest="sweep_range",
+        help="sweeps to analyse [deg] (default the controller's range)",
+    )
+    a.add_argument(
+        "--fine-factor", type=int, default=4, help="the check grid is this many times finer, 4..20"
+    )
+    a.add_argument(
+        "--actuators",
+        action="store_true",
+        help="the loop with the 25 Hz surface actuators (15 states)",
+    )
+    a.add_argument(
+        "--no-rate-terms", action="store_true", help="leave the plant's sweep-rate term out of A"
+    )
+    a.add_argument(
+        "--no-trajectory",
+        action="store_true",
+        help="skip the simulated worst-trajectory lower bound",
+    )
+    a.add_argument(
+        "--solver", default="CLARABEL", metavar="NAME", help="conic solver, CLARABEL or SCS"
+    )
+    a.add_argument(
+        "--config", type=Path, metavar="FILE", help="TOML file with [controllers.<name>] parameters"
+    )
     a.add_argument("--json", action="store_true", help="print the analysis as JSON on stdout")
     a.set_defaults(run=run)
     design = kinds.choices.get("design")
@@ -105,18 +157,39 @@ def _add_pdlf_method(design) -> None:
     ``--solver``, ``--json``, ``--out``, ``--force``); the regional layout options are refused with it.
     """
     regional_run = design.get_default("run")
-    design.add_argument("--method", choices=("regional", "pdlf"), default="regional",
-                        help="regional (ref [9], switched) or pdlf (one rate-bounded smooth gain); default regional")
-    design.add_argument("--rate-bound", type=float, dest="rate_bound", default=None,
-                        help="pdlf: bound on |sigma_dot| [deg/s] (>= 0, default 10)")
-    design.add_argument("--basis", default=None, help="pdlf: basis of X(sigma) and Y(sigma) (default 1,s,s2)")
-    design.add_argument("--sweep-grid", type=int, default=None, dest="grid", metavar="N",
-                        help="pdlf: equally spaced design sweeps over --sweep-range (default 9)")
+    design.add_argument(
+        "--method",
+        choices=("regional", "pdlf"),
+        default="regional",
+        help="regional (ref [9], switched) or pdlf (one rate-bounded smooth gain); default regional",
+    )
+    design.add_argument(
+        "--rate-bound",
+        type=float,
+        dest="rate_bound",
+        default=None,
+        help="pdlf: bound on |sigma_dot| [deg/s] (>= 0, default 10)",
+    )
+    design.add_argument(
+        "--basis", default=None, help="pdlf: basis of X(sigma) and Y(sigma) (default 1,s,s2)"
+    )
+    design.add_argument(
+        "--sweep-grid",
+        type=int,
+        default=None,
+        dest="grid",
+        metavar="N",
+        help="pdlf: equally spaced design sweeps over --sweep-range (default 9)",
+    )
 
     def dispatch(args) -> int:
         if args.method == "pdlf":
             return run_pdlf(args)
-        for name, option in (("rate_bound", "--rate-bound"), ("basis", "--basis"), ("grid", "--sweep-grid")):
+        for name, option in (
+            ("rate_bound", "--rate-bound"),
+            ("basis", "--basis"),
+            ("grid", "--sweep-grid"),
+        ):
             if getattr(args, name) is not None:
                 raise ConfigError(option, "applies to --method pdlf only", getattr(args, name))
         return regional_run(args)
@@ -132,9 +205,15 @@ def _check_args(args) -> None:
     if not 4 <= args.fine_factor <= 20:
         raise ConfigError("--fine-factor", "must be an integer in [4, 20]", args.fine_factor)
     if args.system is not None and args.sweep_range is not None:
-        raise ConfigError("--sweep-range", "comes from the file's grid with --system", args.sweep_range)
+        raise ConfigError(
+            "--sweep-range", "comes from the file's grid with --system", args.sweep_range
+        )
     if args.system is not None and args.basis is not None:
-        raise ConfigError("--basis", "comes from the file with --system (its basis and basis_derivative)", args.basis)
+        raise ConfigError(
+            "--basis",
+            "comes from the file with --system (its basis and basis_derivative)",
+            args.basis,
+        )
     if str(args.solver).upper() not in ("CLARABEL", "SCS"):
         raise ConfigError("--solver", "must be CLARABEL or SCS", args.solver)
 
@@ -150,26 +229,46 @@ def _controller_systems(args):
         raise unknown_name("--controller", args.controller, REGISTRY)
     data = read_toml(args.config) if args.config else {}
     nominal = VehicleModel()
-    controller = make_controller(args.controller, nominal, **controller_params(data, args.controller))
+    controller = make_controller(
+        args.controller, nominal, **controller_params(data, args.controller)
+    )
     if args.sweep_range is not None:
         from lpv.linearize import SWEEP_LIMITS_DEG
+
         lo, hi = args.sweep_range
         if not (SWEEP_LIMITS_DEG[0] <= lo < hi <= SWEEP_LIMITS_DEG[1]):
-            raise ConfigError("--sweep-range", f"must satisfy {SWEEP_LIMITS_DEG[0]:g} <= LO < HI <= "
-                                               f"{SWEEP_LIMITS_DEG[1]:g} [deg]", args.sweep_range)
-    table, (lo, hi), attitude, weights = controller_schedule(controller, "--controller", args.sweep_range)
+            raise ConfigError(
+                "--sweep-range",
+                f"must satisfy {SWEEP_LIMITS_DEG[0]:g} <= LO < HI <= {SWEEP_LIMITS_DEG[1]:g} [deg]",
+                args.sweep_range,
+            )
+    table, (lo, hi), attitude, weights = controller_schedule(
+        controller, "--controller", args.sweep_range
+    )
     grid = np.linspace(lo, hi, args.grid)
-    build = {"weights": weights, "attitude_deg": attitude, "rate_bound_deg_s": args.rate_bound,
-             "basis": args.basis or "1,s,s2", "actuators": args.actuators,
-             "rate_terms": not args.no_rate_terms}
+    build = {
+        "weights": weights,
+        "attitude_deg": attitude,
+        "rate_bound_deg_s": args.rate_bound,
+        "basis": args.basis or "1,s,s2",
+        "actuators": args.actuators,
+        "rate_terms": not args.no_rate_terms,
+    }
     start = time.perf_counter()
     system = schedule_system(nominal, table, grid, label=args.controller, **build)
     linearise = time.perf_counter() - start
     start = time.perf_counter()
-    fine = schedule_system(nominal, table, finer_grid(grid, args.fine_factor), label=args.controller, **build)
+    fine = schedule_system(
+        nominal, table, finer_grid(grid, args.fine_factor), label=args.controller, **build
+    )
     fine = fine.replace(notes=fine.notes + ("re-linearised at every point of the finer grid",))
-    return system, fine, controller, nominal, {"linearisation_s": linearise,
-                                               "fine_linearisation_s": time.perf_counter() - start}
+    return (
+        system,
+        fine,
+        controller,
+        nominal,
+        {"linearisation_s": linearise, "fine_linearisation_s": time.perf_counter() - start},
+    )
 
 
 def _file_systems(args):
@@ -206,24 +305,47 @@ def analyze(args) -> dict:
 
     _check_args(args)
     begin = time.perf_counter()
-    system, fine, controller, nominal, times = (_controller_systems if args.controller else _file_systems)(args)
+    system, fine, controller, nominal, times = (
+        _controller_systems if args.controller else _file_systems
+    )(args)
     result = analyze_rate_bounded(system, solver=args.solver)
-    constant = analyze_rate_bounded(system.with_basis(constant_basis(system.grid.size)), solver=args.solver)
-    frozen = np.array([hinf_norm(system.A[k], system.B[k], system.C[k], system.D[k]).value
-                       for k in range(system.grid.size)])
+    constant = analyze_rate_bounded(
+        system.with_basis(constant_basis(system.grid.size)), solver=args.solver
+    )
+    frozen = np.array(
+        [
+            hinf_norm(system.A[k], system.B[k], system.C[k], system.D[k]).value
+            for k in range(system.grid.size)
+        ]
+    )
     k_worst = int(np.argmax(frozen))
-    report = {"system": system.summary(), "rate_bounded": result.as_dict(),
-              "constant_X": constant.as_dict(include_X=False),
-              "frozen_lower_bound": {"gamma": float(frozen[k_worst]), "at": float(system.grid[k_worst]),
-                                     "per_point": frozen.tolist(),
-                                     "unstable_at": system.grid[~np.isfinite(frozen)].tolist()}}
-    report["fine_grid"] = check_on_grid(result, fine).as_dict() if result.X and np.isfinite(
-        result.gamma_certified or np.inf) else None
-    report["trajectory_lower_bound"] = None if args.no_trajectory else trajectory_lower_bound(system).as_dict()
-    if isinstance(getattr(controller, "design", None), RegionalDesign):   # it switches by region
+    report = {
+        "system": system.summary(),
+        "rate_bounded": result.as_dict(),
+        "constant_X": constant.as_dict(include_X=False),
+        "frozen_lower_bound": {
+            "gamma": float(frozen[k_worst]),
+            "at": float(system.grid[k_worst]),
+            "per_point": frozen.tolist(),
+            "unstable_at": system.grid[~np.isfinite(frozen)].tolist(),
+        },
+    }
+    report["fine_grid"] = (
+        check_on_grid(result, fine).as_dict()
+        if result.X and np.isfinite(result.gamma_certified or np.inf)
+        else None
+    )
+    report["trajectory_lower_bound"] = (
+        None if args.no_trajectory else trajectory_lower_bound(system).as_dict()
+    )
+    if isinstance(getattr(controller, "design", None), RegionalDesign):  # it switches by region
         report["switching"] = _switching(controller, nominal, args.rate_bound)
-    times.update(compile_s=result.compile_time_s, solve_s=result.solve_time_s, build_s=result.build_time_s,
-                 total_s=time.perf_counter() - begin)
+    times.update(
+        compile_s=result.compile_time_s,
+        solve_s=result.solve_time_s,
+        build_s=result.build_time_s,
+        total_s=time.perf_counter() - begin,
+    )
     report["times"] = times
     report["notes"] = list(system.notes)
     return report
@@ -239,13 +361,21 @@ def _switching(controller, nominal, rate_bound) -> dict:
     dwell = cert.get("with_rate_terms", cert["with_frozen_decay"])["dwell_time_s"]
     sweeps = []
     for duration in SWEEP_DURATIONS_S:
-        s = sweep_switches(design.spec.boundaries_deg, nominal=nominal, duration_s=duration).as_dict()
+        s = sweep_switches(
+            design.spec.boundaries_deg, nominal=nominal, duration_s=duration
+        ).as_dict()
         s["dwell_time_s"] = dwell
-        s["dwell_met"] = None if s["min_interval_s"] is None or dwell is None else bool(s["min_interval_s"] >= dwell)
+        s["dwell_met"] = (
+            None
+            if s["min_interval_s"] is None or dwell is None
+            else bool(s["min_interval_s"] >= dwell)
+        )
         sweeps.append(s)
     cert["sweeps"] = sweeps
-    cert["note"] = ("hard switching at the region boundaries (overlap bands ignored); the blended schedule "
-                    "is what the rate-bounded analysis above covers")
+    cert["note"] = (
+        "hard switching at the region boundaries (overlap bands ignored); the blended schedule "
+        "is what the rate-bounded analysis above covers"
+    )
     return cert
 
 
@@ -279,31 +409,45 @@ def _fmt(value, digits: int = 5) -> str:
 def _print(report) -> None:
     s, r = report["system"], report["rate_bounded"]
     unit = s["parameter_unit"] or "unit"
-    print(f"lpv analyze: {s['label']}, {len(s['grid'])} grid points {s['grid'][0]:g}..{s['grid'][-1]:g} {unit}, "
-          f"|sigma_dot| <= {s['rate_bound']:g} {unit}/s, basis {','.join(s['basis'])}, {s['states']} states")
-    print(f"  rate-bounded gamma {_fmt(r['gamma_certified'])} ({r['status']}; {r['message']}); "
-          f"compile {r['compile_time_s']:.3f} s, solve {r['solve_time_s']:.3f} s")
+    print(
+        f"lpv analyze: {s['label']}, {len(s['grid'])} grid points {s['grid'][0]:g}..{s['grid'][-1]:g} {unit}, "
+        f"|sigma_dot| <= {s['rate_bound']:g} {unit}/s, basis {','.join(s['basis'])}, {s['states']} states"
+    )
+    print(
+        f"  rate-bounded gamma {_fmt(r['gamma_certified'])} ({r['status']}; {r['message']}); "
+        f"compile {r['compile_time_s']:.3f} s, solve {r['solve_time_s']:.3f} s"
+    )
     c = report["constant_X"]
     kind = "with A(sigma, +-nu)" if s["rate_dependent_A"] else "rate-unbounded"
-    print(f"  constant-X ({kind}) gamma {_fmt(c['gamma_certified'])}; frozen-point lower bound "
-          f"{report['frozen_lower_bound']['gamma']:.5g} at {report['frozen_lower_bound']['at']:g} {unit}")
+    print(
+        f"  constant-X ({kind}) gamma {_fmt(c['gamma_certified'])}; frozen-point lower bound "
+        f"{report['frozen_lower_bound']['gamma']:.5g} at {report['frozen_lower_bound']['at']:g} {unit}"
+    )
     t = report["trajectory_lower_bound"]
     if t is not None:
-        print(f"  simulated lower bound {_fmt(t['gamma_lower'])} ({t['trajectory']}, {t['horizon_s']:.3g} s window)")
+        print(
+            f"  simulated lower bound {_fmt(t['gamma_lower'])} ({t['trajectory']}, {t['horizon_s']:.3g} s window)"
+        )
     f = report["fine_grid"]
     if f is not None:
-        print(f"  on a {f['points']}-point grid the certificate needs gamma {_fmt(f['max_gamma_required'])} "
-              f"({'holds' if f['holds'] else 'does NOT hold between the grid points'}); frozen max "
-              f"{f['max_frozen_hinf']:.5g}")
+        print(
+            f"  on a {f['points']}-point grid the certificate needs gamma {_fmt(f['max_gamma_required'])} "
+            f"({'holds' if f['holds'] else 'does NOT hold between the grid points'}); frozen max "
+            f"{f['max_frozen_hinf']:.5g}"
+        )
     sw = report.get("switching")
     if sw is not None:
         dwell = sw.get("with_rate_terms", sw["with_frozen_decay"])
-        print(f"  switching: mu {dwell['mu']:.5g}, decay {dwell['decay']:.4g} 1/s, dwell time "
-              f"{_fmt(dwell['dwell_time_s'], 4)} s")
+        print(
+            f"  switching: mu {dwell['mu']:.5g}, decay {dwell['decay']:.4g} 1/s, dwell time "
+            f"{_fmt(dwell['dwell_time_s'], 4)} s"
+        )
         for sweep in sw["sweeps"]:
-            print(f"    sweep over {sweep['duration_s']:g} s (peak {sweep['peak_rate_deg_s']:.3g} deg/s): "
-                  f"{len(sweep['switch_times_s'])} switches, shortest interval {_fmt(sweep['min_interval_s'], 3)} s"
-                  f"{'' if sweep['dwell_met'] is None else ', dwell met' if sweep['dwell_met'] else ', DWELL MISSED'}")
+            print(
+                f"    sweep over {sweep['duration_s']:g} s (peak {sweep['peak_rate_deg_s']:.3g} deg/s): "
+                f"{len(sweep['switch_times_s'])} switches, shortest interval {_fmt(sweep['min_interval_s'], 3)} s"
+                f"{'' if sweep['dwell_met'] is None else ', dwell met' if sweep['dwell_met'] else ', DWELL MISSED'}"
+            )
     for note in report["notes"]:
         print(f"  note: {note}")
 
@@ -327,16 +471,24 @@ def _pdlf_spec(args):
                 raise ConfigError("--gamma", "must be a number > 0 or 'min'", args.gamma) from None
     if args.rate_bound is not None and not (np.isfinite(args.rate_bound) and args.rate_bound >= 0):
         raise ConfigError("--rate-bound", "must be finite and >= 0 [deg/s]", args.rate_bound)
-    for key, value in (("decay", args.decay), ("epsilon", args.eps), ("pole_disk", args.pole_disk),
-                       ("gain_bound", args.gain_bound), ("solver", args.solver or None),
-                       ("W_e", args.W_e), ("W_u", args.W_u), ("sweep_range_deg", args.sweep_range),
-                       ("n_points", args.grid), ("rate_bound_deg_s", args.rate_bound),
-                       ("basis", args.basis)):
+    for key, value in (
+        ("decay", args.decay),
+        ("epsilon", args.eps),
+        ("pole_disk", args.pole_disk),
+        ("gain_bound", args.gain_bound),
+        ("solver", args.solver or None),
+        ("W_e", args.W_e),
+        ("W_u", args.W_u),
+        ("sweep_range_deg", args.sweep_range),
+        ("n_points", args.grid),
+        ("rate_bound_deg_s", args.rate_bound),
+        ("basis", args.basis),
+    ):
         if value is not None:
             values[key] = value
     try:
         return pdlf_spec(**values)
-    except ConfigError as err:   # named by the option that set the field
+    except ConfigError as err:  # named by the option that set the field
         option = _PDLF_OPTIONS.get(err.field.split(".", 1)[-1].split(".")[0])
         if option is None:
             raise
@@ -344,10 +496,20 @@ def _pdlf_spec(args):
 
 
 #: the field of the pdlf specification each ``lpv design --method pdlf`` option sets
-_PDLF_OPTIONS = {"decay": "--decay", "epsilon": "--eps", "pole_disk": "--pole-disk",
-                 "gain_bound": "--gain-bound", "gamma": "--gamma", "solver": "--solver",
-                 "W_e": "--W-e", "W_u": "--W-u", "sweep_range_deg": "--sweep-range",
-                 "n_points": "--sweep-grid", "rate_bound_deg_s": "--rate-bound", "basis": "--basis"}
+_PDLF_OPTIONS = {
+    "decay": "--decay",
+    "epsilon": "--eps",
+    "pole_disk": "--pole-disk",
+    "gain_bound": "--gain-bound",
+    "gamma": "--gamma",
+    "solver": "--solver",
+    "W_e": "--W-e",
+    "W_u": "--W-u",
+    "sweep_range_deg": "--sweep-range",
+    "n_points": "--sweep-grid",
+    "rate_bound_deg_s": "--rate-bound",
+    "basis": "--basis",
+}
 
 
 def pdlf_report(args) -> tuple[dict, bool]:
@@ -371,13 +533,18 @@ def pdlf_report(args) -> tuple[dict, bool]:
     from nonlinear.vehicle import VehicleModel
 
     spec = _pdlf_spec(args)
-    verify_points(args.verify_step, spec.sweep_range_deg, field="--verify-step")   # before the design
+    verify_points(
+        args.verify_step, spec.sweep_range_deg, field="--verify-step"
+    )  # before the design
     if args.out is not None and args.out.is_dir():
-        raise ConfigError("--out", "is a directory; give a file name such as design.json", str(args.out))
+        raise ConfigError(
+            "--out", "is a directory; give a file name such as design.json", str(args.out)
+        )
     if args.out is not None and args.out.exists() and not args.force:
         raise ConfigError("--out", "file exists; use --force to overwrite", str(args.out))
-    verified = design_verified_pdlf(VehicleModel(), spec, verify_step_deg=args.verify_step,
-                                    verify_field="--verify-step")
+    verified = design_verified_pdlf(
+        VehicleModel(), spec, verify_step_deg=args.verify_step, verify_field="--verify-step"
+    )
     return verified.as_dict(), verified.usable
 
 
@@ -406,16 +573,22 @@ def run_pdlf(args) -> int:
         sys.stdout.write(text + "\n")
     else:
         spec, syn = report["spec"], report["synthesis"]
-        print(f"lpv design --method pdlf: {spec['n_points']} sweeps over {spec['sweep_range_deg'][0]:g}.."
-              f"{spec['sweep_range_deg'][1]:g} deg, |sigma_dot| <= {spec['rate_bound_deg_s']:g} deg/s, basis "
-              f"{spec['basis']}: {syn['status']}, {syn['message']} (compile {syn['compile_time_s']:.3f} s, "
-              f"solve {syn['solve_time_s']:.3f} s)")
+        print(
+            f"lpv design --method pdlf: {spec['n_points']} sweeps over {spec['sweep_range_deg'][0]:g}.."
+            f"{spec['sweep_range_deg'][1]:g} deg, |sigma_dot| <= {spec['rate_bound_deg_s']:g} deg/s, basis "
+            f"{spec['basis']}: {syn['status']}, {syn['message']} (compile {syn['compile_time_s']:.3f} s, "
+            f"solve {syn['solve_time_s']:.3f} s)"
+        )
         v, a = report["verification"], report["analysis"]
         if v is not None:
-            print(f"  verification on {len(v['sigma_deg'])} sweeps: min decay {v['min_decay']:.3f} 1/s (with "
-                  f"actuators {v['min_decay_with_actuators']:.3f}), max H-inf {v['max_hinf']:.3f}; "
-                  f"{_agreement(v, report['certified'])}")
+            print(
+                f"  verification on {len(v['sigma_deg'])} sweeps: min decay {v['min_decay']:.3f} 1/s (with "
+                f"actuators {v['min_decay_with_actuators']:.3f}), max H-inf {v['max_hinf']:.3f}; "
+                f"{_agreement(v, report['certified'])}"
+            )
         if a is not None:
-            print(f"  rate-bounded analysis on {a['grid_points']} sweeps (re-linearised): gamma "
-                  f"{_fmt(a['gamma_certified'])} ({a['status']})")
+            print(
+                f"  rate-bounded analysis on {a['grid_points']} sweeps (re-linearised): gamma "
+                f"{_fmt(a['gamma_certified'])} ({a['status']})"
+            )
     return 0 if usable else 1

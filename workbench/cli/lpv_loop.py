@@ -66,9 +66,12 @@ def linearised_vehicle(data: dict, command: str):
     scenario = scenario_from_config(data)
     unusable = [key for key in table if key not in LINEAR_SCENARIO_KEYS]
     if unusable:
-        raise ConfigError(f"scenario.{unusable[0]}", f"{command} cannot use it: it linearises the vehicle model "
-                          f"at a frozen sweep, so only {', '.join(LINEAR_SCENARIO_KEYS)} apply (runs of the "
-                          "scenario: simulate, study)")
+        raise ConfigError(
+            f"scenario.{unusable[0]}",
+            f"{command} cannot use it: it linearises the vehicle model "
+            f"at a frozen sweep, so only {', '.join(LINEAR_SCENARIO_KEYS)} apply (runs of the "
+            "scenario: simulate, study)",
+        )
     return scenario.vehicle
 
 
@@ -81,24 +84,44 @@ def add_loop_parser(kinds) -> None:
         The sub-commands of ``lpv``.
     """
     p = kinds.add_parser(
-        "loop", help="L, S_command and T_command of a scheduled linear controller at a frozen sweep",
+        "loop",
+        help="L, S_command and T_command of a scheduled linear controller at a frozen sweep",
         description="the loop broken at the moment command (before the actuators), the command-input\n"
-                    "sensitivity S_command and T_command, margins and crossover of a scheduled linear\n"
-                    "controller at a frozen sweep (actuators in the loop). Not the moment-input S of\n"
-                    "'study bandwidth'. Exit status 1 when the closed loop is unstable at that sweep.",
-        epilog=examples(("python -m workbench lpv loop --controller lqr --sweep-deg 15 --json",
-                         "the matrices of L, S_command and T_command and the margins at 15 deg, as JSON"),
-                        ("python -m workbench lpv loop --controller lti_systems --config my.toml --sweep-deg 12.5",
-                         "your own systems from [[controllers.lti_systems.systems]] tables")))
+        "sensitivity S_command and T_command, margins and crossover of a scheduled linear\n"
+        "controller at a frozen sweep (actuators in the loop). Not the moment-input S of\n"
+        "'study bandwidth'. Exit status 1 when the closed loop is unstable at that sweep.",
+        epilog=examples(
+            (
+                "python -m workbench lpv loop --controller lqr --sweep-deg 15 --json",
+                "the matrices of L, S_command and T_command and the margins at 15 deg, as JSON",
+            ),
+            (
+                "python -m workbench lpv loop --controller lti_systems --config my.toml --sweep-deg 12.5",
+                "your own systems from [[controllers.lti_systems.systems]] tables",
+            ),
+        ),
+    )
     from hmv.registry import linear_controllers
     from workbench.cli.help_format import names
 
-    p.add_argument("--controller", default="lpv_ref9", metavar="NAME",
-                   help=f"controller linear at a frozen sweep, one of {names(linear_controllers())}")
-    p.add_argument("--sweep-deg", type=float, required=True, dest="sweep_deg", help="frozen sweep [deg]")
-    p.add_argument("--config", type=Path, metavar="FILE",
-                   help="TOML file with [controllers.<name>] parameters and a [scenario] vehicle table")
-    p.add_argument("--json", action="store_true", help="print the matrices and margins as JSON on stdout")
+    p.add_argument(
+        "--controller",
+        default="lpv_ref9",
+        metavar="NAME",
+        help=f"controller linear at a frozen sweep, one of {names(linear_controllers())}",
+    )
+    p.add_argument(
+        "--sweep-deg", type=float, required=True, dest="sweep_deg", help="frozen sweep [deg]"
+    )
+    p.add_argument(
+        "--config",
+        type=Path,
+        metavar="FILE",
+        help="TOML file with [controllers.<name>] parameters and a [scenario] vehicle table",
+    )
+    p.add_argument(
+        "--json", action="store_true", help="print the matrices and margins as JSON on stdout"
+    )
     p.set_defaults(run=run)
 
 
@@ -124,7 +147,9 @@ def run(args) -> int:
     sweep_deg = check_sweep_deg(args.sweep_deg, "--sweep-deg")
     data = read_toml(args.config) if args.config else {}
     vehicle = linearised_vehicle(data, "lpv loop")
-    controller = make_controller(args.controller, vehicle, **controller_params(data, args.controller))
+    controller = make_controller(
+        args.controller, vehicle, **controller_params(data, args.controller)
+    )
     result = loops(controller, sweep_deg)
     if args.json:
         json.dump(result.as_dict(), sys.stdout)
@@ -140,14 +165,20 @@ def _fmt(value, digits: int = 4) -> str:
 
 
 def _print(result) -> None:
-    print(f"lpv loop: {result.controller} at {result.sweep_deg:g} deg, loop broken at the plant input "
-          f"({result.L.nstates} states, actuators in the loop): {'stable' if result.stable else 'UNSTABLE'}")
+    print(
+        f"lpv loop: {result.controller} at {result.sweep_deg:g} deg, loop broken at the plant input "
+        f"({result.L.nstates} states, actuators in the loop): {'stable' if result.stable else 'UNSTABLE'}"
+    )
     for m in result.margins:
-        print(f"  {m.channel:5s} w_c {_fmt(m.crossover_rad_s)} rad/s, GM up "
-              f"{_fmt(m.gain_margin_db)} dB, down {_fmt(m.gain_reduction_margin_db)} dB "
-              "(python-control's stability_margins: "
-              f"{_fmt(m.python_control_gain_margin_db)} dB), PM {_fmt(m.phase_margin_deg)} deg, "
-              f"delay margin {_fmt(m.delay_margin_s)} s")
-    disk = result.disk_margin_note or (f"{_fmt(result.disk_margin)} (gain +-{_fmt(result.disk_gain_margin_db)} dB, "
-                                       f"phase {_fmt(result.disk_phase_margin_deg)} deg)")
+        print(
+            f"  {m.channel:5s} w_c {_fmt(m.crossover_rad_s)} rad/s, GM up "
+            f"{_fmt(m.gain_margin_db)} dB, down {_fmt(m.gain_reduction_margin_db)} dB "
+            "(python-control's stability_margins: "
+            f"{_fmt(m.python_control_gain_margin_db)} dB), PM {_fmt(m.phase_margin_deg)} deg, "
+            f"delay margin {_fmt(m.delay_margin_s)} s"
+        )
+    disk = result.disk_margin_note or (
+        f"{_fmt(result.disk_margin)} (gain +-{_fmt(result.disk_gain_margin_db)} dB, "
+        f"phase {_fmt(result.disk_phase_margin_deg)} deg)"
+    )
     print(f"  disk margin {disk}; --json prints the A, B, C, D of L, S_command and T_command")

@@ -59,46 +59,101 @@ def add_simulate_parser(kinds) -> None:
         "ramp or sweep parameter trajectory with its rate",
         epilog=examples(
             (
-                ("python -m workbench lpv simulate --system loop.npz --trajectory sweep "
-                 "--from 10 --to 20 --ramp-time 10 --duration 20 --json"),
+                (
+                    "python -m workbench lpv simulate --system loop.npz --trajectory sweep "
+                    "--from 10 --to 20 --ramp-time 10 --duration 20 --json"
+                ),
                 "the closed loop along the paper's sweep, as JSON",
             ),
             (
-                ("python -m workbench lpv simulate --system plant.npz --controller synthesis.json "
-                 "--plot response.png"),
+                (
+                    "python -m workbench lpv simulate --system plant.npz --controller synthesis.json "
+                    "--plot response.png"
+                ),
                 "a synthesised controller's closed loop, drawn",
             ),
         ),
     )
-    p.add_argument("--system", type=Path, required=True, metavar="FILE",
-                   help="gridded closed loop (.npz of 'lpv analyze'), or with --controller the "
-                   "generalised plant of 'lpv synthesize'")
-    p.add_argument("--controller", type=Path, metavar="FILE",
-                   help="the JSON 'lpv synthesize --json' printed; closes the plant of --system")
-    p.add_argument("--meas", type=int, metavar="N", help="measurements of the plant file "
-                   "(default the file's n_meas; with --controller)")
-    p.add_argument("--ctrl", type=int, metavar="N", help="controls of the plant file "
-                   "(default the file's n_ctrl; with --controller)")
-    p.add_argument("--trajectory", default="sweep", choices=TRAJECTORIES,
-                   help="parameter trajectory (default sweep)")
-    p.add_argument("--at", dest="sigma", type=float,
-                   help="frozen parameter [grid unit] (default the middle)")
-    p.add_argument("--rate", dest="sigma_dot", type=float, default=0.0,
-                   help="rate the frozen system is told [grid unit/s] (default 0)")
-    p.add_argument("--from", dest="sigma_from", type=float,
-                   help="start of a ramp or sweep [grid unit] (default the grid's first point)")
-    p.add_argument("--to", dest="sigma_to", type=float,
-                   help="end of a ramp or sweep [grid unit] (default the grid's last point)")
-    p.add_argument("--start", type=float, default=0.0, help="start time of the move [s] (default 0)")
-    p.add_argument("--ramp-time", dest="ramp_time", type=float,
-                   help="duration of the move [s] (default half the duration)")
-    p.add_argument("--input", dest="input_channel", type=int, default=1, metavar="K",
-                   help="input w_K that gets the step, 1..inputs (default 1)")
+    p.add_argument(
+        "--system",
+        type=Path,
+        required=True,
+        metavar="FILE",
+        help="gridded closed loop (.npz of 'lpv analyze'), or with --controller the "
+        "generalised plant of 'lpv synthesize'",
+    )
+    p.add_argument(
+        "--controller",
+        type=Path,
+        metavar="FILE",
+        help="the JSON 'lpv synthesize --json' printed; closes the plant of --system",
+    )
+    p.add_argument(
+        "--meas",
+        type=int,
+        metavar="N",
+        help="measurements of the plant file (default the file's n_meas; with --controller)",
+    )
+    p.add_argument(
+        "--ctrl",
+        type=int,
+        metavar="N",
+        help="controls of the plant file (default the file's n_ctrl; with --controller)",
+    )
+    p.add_argument(
+        "--trajectory",
+        default="sweep",
+        choices=TRAJECTORIES,
+        help="parameter trajectory (default sweep)",
+    )
+    p.add_argument(
+        "--at", dest="sigma", type=float, help="frozen parameter [grid unit] (default the middle)"
+    )
+    p.add_argument(
+        "--rate",
+        dest="sigma_dot",
+        type=float,
+        default=0.0,
+        help="rate the frozen system is told [grid unit/s] (default 0)",
+    )
+    p.add_argument(
+        "--from",
+        dest="sigma_from",
+        type=float,
+        help="start of a ramp or sweep [grid unit] (default the grid's first point)",
+    )
+    p.add_argument(
+        "--to",
+        dest="sigma_to",
+        type=float,
+        help="end of a ramp or sweep [grid unit] (default the grid's last point)",
+    )
+    p.add_argument(
+        "--start", type=float, default=0.0, help="start time of the move [s] (default 0)"
+    )
+    p.add_argument(
+        "--ramp-time",
+        dest="ramp_time",
+        type=float,
+        help="duration of the move [s] (default half the duration)",
+    )
+    p.add_argument(
+        "--input",
+        dest="input_channel",
+        type=int,
+        default=1,
+        metavar="K",
+        help="input w_K that gets the step, 1..inputs (default 1)",
+    )
     p.add_argument("--amplitude", type=float, default=1.0, help="step amplitude (default 1)")
     p.add_argument("--duration", type=float, default=20.0, help="simulated time [s] (default 20)")
     p.add_argument("--dt", type=float, default=0.01, help="sample time [s] (default 0.01)")
-    p.add_argument("--plot", type=Path, metavar="FILE", help="draw the response to this new PNG "
-                   "file (an existing file is refused)")
+    p.add_argument(
+        "--plot",
+        type=Path,
+        metavar="FILE",
+        help="draw the response to this new PNG file (an existing file is refused)",
+    )
     p.add_argument("--json", action="store_true", help="print the response as JSON on stdout")
     p.set_defaults(run=run)
 
@@ -132,13 +187,27 @@ def time_grid(duration: float, dt: float) -> np.ndarray:
         raise ConfigError("--dt", f"must be in (0, {duration:g}] [s] (the duration)", dt)
     steps = round(duration / dt)
     if steps + 1 > MAX_SAMPLES:
-        raise ConfigError("--dt", f"gives {steps + 1} samples; at most {MAX_SAMPLES} "
-                          f"(dt >= {duration / (MAX_SAMPLES - 1):.3g} s)", dt)
+        raise ConfigError(
+            "--dt",
+            f"gives {steps + 1} samples; at most {MAX_SAMPLES} "
+            f"(dt >= {duration / (MAX_SAMPLES - 1):.3g} s)",
+            dt,
+        )
     return np.linspace(0.0, steps * dt, steps + 1)
 
 
-def trajectory(kind: str, t, grid, *, sigma=None, sigma_dot=0.0, sigma_from=None, sigma_to=None,
-               start=0.0, ramp_time=None) -> tuple[np.ndarray, np.ndarray]:
+def trajectory(
+    kind: str,
+    t,
+    grid,
+    *,
+    sigma=None,
+    sigma_dot=0.0,
+    sigma_from=None,
+    sigma_to=None,
+    start=0.0,
+    ramp_time=None,
+) -> tuple[np.ndarray, np.ndarray]:
     """``sigma(t)`` and ``sigma_dot(t)`` of a frozen, ramp or sweep trajectory (module docstring).
 
     Parameters
@@ -189,8 +258,10 @@ def trajectory(kind: str, t, grid, *, sigma=None, sigma_dot=0.0, sigma_from=None
     if kind == "ramp":
         return a + (b - a) * s, np.where(moving, (b - a) / span, 0.0)
     two_pi = 2.0 * math.pi
-    return (a + (b - a) * (s - np.sin(two_pi * s) / two_pi),
-            np.where(moving, (b - a) * (1.0 - np.cos(two_pi * s)) / span, 0.0))
+    return (
+        a + (b - a) * (s - np.sin(two_pi * s) / two_pi),
+        np.where(moving, (b - a) * (1.0 - np.cos(two_pi * s)) / span, 0.0),
+    )
 
 
 def _controller(path: Path, plant):
@@ -202,12 +273,17 @@ def _controller(path: Path, plant):
     try:
         data = json.loads(text)
     except ValueError as exc:
-        raise ConfigError("--controller", f"is not JSON ({exc.msg}, line {exc.lineno})",
-                          str(path)) from None
+        raise ConfigError(
+            "--controller", f"is not JSON ({exc.msg}, line {exc.lineno})", str(path)
+        ) from None
     K = data.get("synthesis", {}).get("controller") if isinstance(data, dict) else None
     if not isinstance(K, dict):
-        raise ConfigError("--controller", "holds no synthesis.controller (the JSON of "
-                          "'lpv synthesize --json' with a certified controller)", str(path))
+        raise ConfigError(
+            "--controller",
+            "holds no synthesis.controller (the JSON of "
+            "'lpv synthesize --json' with a certified controller)",
+            str(path),
+        )
     arrays = {}
     for key in ("grid", "A", "B", "C", "D", "A_rate"):
         value = K.get(key)
@@ -217,19 +293,33 @@ def _controller(path: Path, plant):
         try:
             arrays[key] = np.asarray(value, dtype=float)
         except (TypeError, ValueError):
-            raise ConfigError(f"--controller synthesis.controller.{key}",
-                              "must be a numeric array", type(value).__name__) from None
+            raise ConfigError(
+                f"--controller synthesis.controller.{key}",
+                "must be a numeric array",
+                type(value).__name__,
+            ) from None
     if not np.array_equal(arrays["grid"], plant.system.grid):
-        raise ConfigError("--controller synthesis.controller.grid",
-                          f"must be the plant's grid ({plant.system.grid.size} points)",
-                          arrays["grid"].shape)
+        raise ConfigError(
+            "--controller synthesis.controller.grid",
+            f"must be the plant's grid ({plant.system.grid.size} points)",
+            arrays["grid"].shape,
+        )
     try:
-        return GriddedLPV(arrays["grid"], arrays["A"], arrays["B"], arrays["C"], arrays["D"],
-                          constant_basis(arrays["grid"].size), 0.0, arrays["A_rate"],
-                          label=f"controller of {path}")
+        return GriddedLPV(
+            arrays["grid"],
+            arrays["A"],
+            arrays["B"],
+            arrays["C"],
+            arrays["D"],
+            constant_basis(arrays["grid"].size),
+            0.0,
+            arrays["A_rate"],
+            label=f"controller of {path}",
+        )
     except ConfigError as exc:
-        raise ConfigError(f"--controller synthesis.controller ({exc.field})", exc.message,
-                          exc.value) from None
+        raise ConfigError(
+            f"--controller synthesis.controller ({exc.field})", exc.message, exc.value
+        ) from None
 
 
 def load_system(args):
@@ -252,8 +342,9 @@ def load_system(args):
     if args.controller is None:
         for option, value in (("--meas", args.meas), ("--ctrl", args.ctrl)):
             if value is not None:
-                raise ConfigError(option, "applies only with --controller (a generalised plant)",
-                                  value)
+                raise ConfigError(
+                    option, "applies only with --controller (a generalised plant)", value
+                )
         return load_npz(args.system)
     for option, value in (("--meas", args.meas), ("--ctrl", args.ctrl)):
         if value is not None and value < 1:
@@ -267,8 +358,14 @@ def _summary(response) -> list[dict]:
     rows = []
     for k, z in enumerate(response.outputs):
         i = int(np.argmax(np.abs(z)))
-        rows.append({"output": k + 1, "peak": float(z[i]), "peak_time_s": float(response.t[i]),
-                     "final": float(z[-1])})
+        rows.append(
+            {
+                "output": k + 1,
+                "peak": float(z[i]),
+                "peak_time_s": float(response.t[i]),
+                "final": float(z[-1]),
+            }
+        )
     return rows
 
 
@@ -318,37 +415,59 @@ def run(args) -> int:
     system = load_system(args)
     q = system.dims[2]
     if not 1 <= args.input_channel <= q:
-        raise ConfigError("--input", f"must be an integer in [1, {q}] (the system's inputs)",
-                          args.input_channel)
+        raise ConfigError(
+            "--input", f"must be an integer in [1, {q}] (the system's inputs)", args.input_channel
+        )
     amplitude = _finite("--amplitude", args.amplitude, "the step's size")
-    sigma, sigma_dot = trajectory(args.trajectory, t, system.grid, sigma=args.sigma,
-                                  sigma_dot=args.sigma_dot, sigma_from=args.sigma_from,
-                                  sigma_to=args.sigma_to, start=args.start,
-                                  ramp_time=args.ramp_time)
+    sigma, sigma_dot = trajectory(
+        args.trajectory,
+        t,
+        system.grid,
+        sigma=args.sigma,
+        sigma_dot=args.sigma_dot,
+        sigma_from=args.sigma_from,
+        sigma_to=args.sigma_to,
+        start=args.start,
+        ramp_time=args.ramp_time,
+    )
     inputs = np.zeros((q, t.size))
     inputs[args.input_channel - 1] = amplitude
     response = simulate(system, (sigma, sigma_dot), inputs, t)
     if not np.all(np.isfinite(response.outputs)):
-        raise ConfigError("--system", "the response overflowed (the loop is unstable along this "
-                          "trajectory)", str(args.system))
+        raise ConfigError(
+            "--system",
+            "the response overflowed (the loop is unstable along this trajectory)",
+            str(args.system),
+        )
     summary = _summary(response)
     if args.plot is not None:
         _plot(args.plot, response, args.input_channel)
     if args.json:
-        report = {"system": system.summary(), "trajectory": args.trajectory,
-                  "input": args.input_channel, "amplitude": amplitude, "summary": summary,
-                  "notes": list(response.notes), "t": response.t.tolist(),
-                  "sigma": response.sigma.tolist(), "sigma_dot": response.sigma_dot.tolist(),
-                  "outputs": response.outputs.tolist()}
+        report = {
+            "system": system.summary(),
+            "trajectory": args.trajectory,
+            "input": args.input_channel,
+            "amplitude": amplitude,
+            "summary": summary,
+            "notes": list(response.notes),
+            "t": response.t.tolist(),
+            "sigma": response.sigma.tolist(),
+            "sigma_dot": response.sigma_dot.tolist(),
+            "outputs": response.outputs.tolist(),
+        }
         json.dump(strict_json(report), sys.stdout, allow_nan=False)
         sys.stdout.write("\n")
     else:
-        print(f"lpv simulate: {system.label}, {args.trajectory} trajectory, sigma "
-              f"{sigma[0]:g} -> {sigma[-1]:g} (|sigma_dot| <= {np.max(np.abs(sigma_dot)):.4g}/s), "
-              f"step {amplitude:g} on w{args.input_channel}, {t.size} samples to {t[-1]:g} s")
+        print(
+            f"lpv simulate: {system.label}, {args.trajectory} trajectory, sigma "
+            f"{sigma[0]:g} -> {sigma[-1]:g} (|sigma_dot| <= {np.max(np.abs(sigma_dot)):.4g}/s), "
+            f"step {amplitude:g} on w{args.input_channel}, {t.size} samples to {t[-1]:g} s"
+        )
         for row in summary:
-            print(f"  z{row['output']}: peak {row['peak']:.4g} at {row['peak_time_s']:.3g} s, "
-                  f"final {row['final']:.4g}")
+            print(
+                f"  z{row['output']}: peak {row['peak']:.4g} at {row['peak_time_s']:.3g} s, "
+                f"final {row['final']:.4g}"
+            )
         for note in response.notes:
             print(f"  note: {note}")
         if args.plot is not None:

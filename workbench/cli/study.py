@@ -45,7 +45,16 @@ from workbench.cli.implementation import add_parser as add_implementation_parser
 SUMMARY = "Monte Carlo, parameter sweeps, measured bandwidth and margins"
 #: The paper's three methods: the default controllers (those registered).
 PAPER_METHODS = ("ptadp", "esoft", "lpv_ref9")
-_STUDY_KEYS = ("runs", "seed", "controllers", "metrics", "log_every", "steady_window_s", "distributions", "grid")
+_STUDY_KEYS = (
+    "runs",
+    "seed",
+    "controllers",
+    "metrics",
+    "log_every",
+    "steady_window_s",
+    "distributions",
+    "grid",
+)
 
 
 def add_parser(subparsers) -> None:
@@ -59,15 +68,24 @@ def add_parser(subparsers) -> None:
     from analysis.backends import BACKENDS
     from hmv.registry import REGISTRY
     from nonlinear.scenario import SCENARIOS
+
     study = subparsers.add_parser(
-        "study", help=SUMMARY,
+        "study",
+        help=SUMMARY,
         description="robustness studies on the nonlinear model: seeded Monte Carlo runs, parameter sweeps,\n"
-                    "the moment-input sensitivity and bandwidth measured by stepped sines, and delay and gain\n"
-                    "margins by bisection on the closed loop",
-        epilog=examples(("python -m workbench study montecarlo --runs 1000 --seed 1 --out mc/",
-                         "1000 seeded runs of the paper's three methods"),
-                        ("python -m workbench study sweep --param ptadp.T_c=0.5:3:11 --out sweep/",
-                         "convergence time against the prescribed time T_c")))
+        "the moment-input sensitivity and bandwidth measured by stepped sines, and delay and gain\n"
+        "margins by bisection on the closed loop",
+        epilog=examples(
+            (
+                "python -m workbench study montecarlo --runs 1000 --seed 1 --out mc/",
+                "1000 seeded runs of the paper's three methods",
+            ),
+            (
+                "python -m workbench study sweep --param ptadp.T_c=0.5:3:11 --out sweep/",
+                "convergence time against the prescribed time T_c",
+            ),
+        ),
+    )
     kinds = study.add_subparsers(dest="study_kind", required=True)
     _add_margins_parser(kinds)
     _add_bandwidth_parser(kinds)
@@ -75,62 +93,128 @@ def add_parser(subparsers) -> None:
     texts = {
         "montecarlo": (
             "seeded Monte Carlo over uncertain parameters",
-            ("seeded Monte Carlo runs of each controller: every run draws the uncertain parameters\n"
-             "(--dist, default analysis.study.DEFAULT_UNCERTAINTY) and records the metrics; the table,\n"
-             "a summary per controller and the distribution figures go to --out. Running the same\n"
-             "command again resumes an interrupted study."),
-            examples((("python -m workbench study montecarlo --runs 1000 "
-                       "--controllers ptadp,esoft,lpv_ref9 --seed 1 --out mc/"),
-                      "1000 runs of each of the paper's methods on all cores"),
-                     ("python -m workbench study montecarlo --runs 200 --dist mismatch.inertia=uniform:0.9:1.2",
-                      "only the inertia uncertain, drawn uniformly in [0.9, 1.2]"),
-                     ("python -m workbench study montecarlo --backend dask --scheduler tcp://HOST:8786",
-                      "the same study on a Dask cluster you trust"))),
+            (
+                "seeded Monte Carlo runs of each controller: every run draws the uncertain parameters\n"
+                "(--dist, default analysis.study.DEFAULT_UNCERTAINTY) and records the metrics; the table,\n"
+                "a summary per controller and the distribution figures go to --out. Running the same\n"
+                "command again resumes an interrupted study."
+            ),
+            examples(
+                (
+                    (
+                        "python -m workbench study montecarlo --runs 1000 "
+                        "--controllers ptadp,esoft,lpv_ref9 --seed 1 --out mc/"
+                    ),
+                    "1000 runs of each of the paper's methods on all cores",
+                ),
+                (
+                    "python -m workbench study montecarlo --runs 200 --dist mismatch.inertia=uniform:0.9:1.2",
+                    "only the inertia uncertain, drawn uniformly in [0.9, 1.2]",
+                ),
+                (
+                    "python -m workbench study montecarlo --backend dask --scheduler tcp://HOST:8786",
+                    "the same study on a Dask cluster you trust",
+                ),
+            ),
+        ),
         "sweep": (
             "parameter sweep over a grid",
-            ("runs of each controller at every point of a grid of parameters (--param, repeatable: the\n"
-             "Cartesian product), a metric drawn against each swept parameter; the table, a summary\n"
-             "and the figures go to --out. Running the same command again resumes an interrupted study."),
-            examples(("python -m workbench study sweep --param ptadp.T_c=0.5:3:11 --out sweep/",
-                      "PT-ADP's convergence time against its prescribed time T_c, 11 values"),
-                     ("python -m workbench study sweep --param mismatch.inertia=0.8,1.0,1.2 --controllers lqr,esoft",
-                      "two controllers at three inertia mismatches"))),
+            (
+                "runs of each controller at every point of a grid of parameters (--param, repeatable: the\n"
+                "Cartesian product), a metric drawn against each swept parameter; the table, a summary\n"
+                "and the figures go to --out. Running the same command again resumes an interrupted study."
+            ),
+            examples(
+                (
+                    "python -m workbench study sweep --param ptadp.T_c=0.5:3:11 --out sweep/",
+                    "PT-ADP's convergence time against its prescribed time T_c, 11 values",
+                ),
+                (
+                    "python -m workbench study sweep --param mismatch.inertia=0.8,1.0,1.2 --controllers lqr,esoft",
+                    "two controllers at three inertia mismatches",
+                ),
+            ),
+        ),
     }
     for kind, (text, description, epilog) in texts.items():
         p = kinds.add_parser(kind, help=text, description=description, epilog=epilog)
         if kind == "sweep":
-            p.add_argument("--param", action="append", default=[], metavar="NAME=GRID",
-                           help="swept parameter and grid LO:HI:N or V1,V2,... (e.g. ptadp.T_c=0.5:3:11); "
-                                "repeat for a Cartesian product")
-        p.add_argument("--runs", type=int, help="runs (Monte Carlo; default 100) or replicates per grid "
-                                                "point (sweep; default 1)")
-        p.add_argument("--controllers", metavar="A,B",
-                       help=f"comma-separated controllers among {names(REGISTRY)} (default: the paper's "
-                            "methods that are registered; sweep: those swept)")
-        p.add_argument("--dist", action="append", default=[], metavar="NAME=SPEC",
-                       help="uncertain parameter and law, e.g. mismatch.inertia=uniform:0.9:1.2 (repeatable; "
-                            "Monte Carlo default: analysis.study.DEFAULT_UNCERTAINTY)")
+            p.add_argument(
+                "--param",
+                action="append",
+                default=[],
+                metavar="NAME=GRID",
+                help="swept parameter and grid LO:HI:N or V1,V2,... (e.g. ptadp.T_c=0.5:3:11); "
+                "repeat for a Cartesian product",
+            )
+        p.add_argument(
+            "--runs",
+            type=int,
+            help="runs (Monte Carlo; default 100) or replicates per grid point (sweep; default 1)",
+        )
+        p.add_argument(
+            "--controllers",
+            metavar="A,B",
+            help=f"comma-separated controllers among {names(REGISTRY)} (default: the paper's "
+            "methods that are registered; sweep: those swept)",
+        )
+        p.add_argument(
+            "--dist",
+            action="append",
+            default=[],
+            metavar="NAME=SPEC",
+            help="uncertain parameter and law, e.g. mismatch.inertia=uniform:0.9:1.2 (repeatable; "
+            "Monte Carlo default: analysis.study.DEFAULT_UNCERTAINTY)",
+        )
         p.add_argument("--seed", type=int, help="root seed (default 0)")
-        p.add_argument("--scenario", metavar="NAME",
-                       help=f"base scenario, one of {names(SCENARIOS)} (default: the --config base, else paper)")
-        p.add_argument("--config", type=Path, metavar="FILE", help="TOML file: [scenario], [controllers.<name>], [study]")
+        p.add_argument(
+            "--scenario",
+            metavar="NAME",
+            help=f"base scenario, one of {names(SCENARIOS)} (default: the --config base, else paper)",
+        )
+        p.add_argument(
+            "--config",
+            type=Path,
+            metavar="FILE",
+            help="TOML file: [scenario], [controllers.<name>], [study]",
+        )
         p.add_argument("--duration", type=float, help="override the scenario duration [s]")
-        p.add_argument("--metrics", help="comma-separated metric name patterns to keep (default: all)")
-        p.add_argument("--log-every", type=int, help="log every n-th step (default 1: exact metrics)")
-        p.add_argument("--backend", choices=BACKENDS, default="processes",
-                       help="serial, local processes (default) or dask")
+        p.add_argument(
+            "--metrics", help="comma-separated metric name patterns to keep (default: all)"
+        )
+        p.add_argument(
+            "--log-every", type=int, help="log every n-th step (default 1: exact metrics)"
+        )
+        p.add_argument(
+            "--backend",
+            choices=BACKENDS,
+            default="processes",
+            help="serial, local processes (default) or dask",
+        )
         p.add_argument("--workers", type=int, help="worker processes (default: all cores)")
         p.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address tcp://HOST:PORT")
         p.add_argument("--chunk-size", type=int, help="runs per task and per part file")
-        p.add_argument("--out", type=Path, default=Path("studies") / kind, metavar="DIR",
-                       help=f"output folder (default studies/{kind})")
-        p.add_argument("--force", action="store_true", help="replace results of another study in --out")
+        p.add_argument(
+            "--out",
+            type=Path,
+            default=Path("studies") / kind,
+            metavar="DIR",
+            help=f"output folder (default studies/{kind})",
+        )
+        p.add_argument(
+            "--force", action="store_true", help="replace results of another study in --out"
+        )
         p.add_argument("--no-figures", action="store_true", help="skip the summary figures")
         if kind == "sweep":
-            p.add_argument("--figure-metric", default="settling_time_s.0.1",
-                           help="per-channel metric drawn against the swept parameter (worst channel; "
-                                "default settling_time_s.0.1)")
-        p.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
+            p.add_argument(
+                "--figure-metric",
+                default="settling_time_s.0.1",
+                help="per-channel metric drawn against the swept parameter (worst channel; "
+                "default settling_time_s.0.1)",
+            )
+        p.add_argument(
+            "--no-progress", action="store_true", help="no progress bar even on a terminal"
+        )
         p.set_defaults(run=run)
 
 
@@ -141,37 +225,91 @@ def _add_bandwidth_parser(kinds) -> None:
     text = "moment-input sensitivity and bandwidth measured on the nonlinear model (stepped sines)"
     d = BandwidthSpec()
     b = kinds.add_parser(
-        "bandwidth", help=text,
+        "bandwidth",
+        help=text,
         description="moment-input sensitivity S_i (loop broken after the actuators) and complementary\n"
-                    "sensitivity T_i of any controller, measured on\n"
-                    "the nonlinear model at a frozen sweep by stepped sines: per frequency and amplitude the\n"
-                    "gain, phase, signal-to-noise ratio and 95 % interval, and omega_B, omega_BT; for a\n"
-                    "controller linear at a frozen sweep also the linear S_i, T_i and the errors against them.\n"
-                    "Exit status 1 when a run diverges.",
-        epilog=examples(("python -m workbench study bandwidth --controller ptadp --sweep-deg 15 --amplitude-nm 5 20",
-                         "PT-ADP's bandwidth at 15 deg for injected moments of 5 and 20 N m"),
-                        ("python -m workbench study bandwidth --controller lqr --json",
-                         "LQR measured and compared with its linear S_i and T_i, as JSON"),
-                        ("python -m workbench study bandwidth --controller ptadp --flight-computer realistic",
-                         "PT-ADP with the realistic flight computer and rate-limited surfaces")))
-    b.add_argument("--controller", required=True, metavar="NAME", help=f"registered controller, one of {names(REGISTRY)}")
-    b.add_argument("--sweep-deg", type=float, default=d.sweep_deg, help=f"frozen sweep [deg] (default {d.sweep_deg:g})")
-    b.add_argument("--amplitude-nm", type=float, nargs="+", default=list(d.amplitudes_Nm), metavar="A",
-                   help="amplitudes of the injected moment [N m] (default "
-                        f"{' '.join(f'{a:g}' for a in d.amplitudes_Nm)})")
-    b.add_argument("--settle-s", type=float, default=d.settle_s, help=f"transient discarded per run [s] (default {d.settle_s:g})")
-    b.add_argument("--periods", type=int, default=d.periods, help=f"fewest whole periods fitted, >= 10 (default {d.periods})")
-    b.add_argument("--min-window-s", type=float, default=d.min_window_s,
-                   help=f"shortest fitted window [s] (default {d.min_window_s:g})")
-    b.add_argument("--points", type=int, default=d.points, help=f"frequencies per channel (default {d.points})")
-    b.add_argument("--frequency-range", type=float, nargs=2, default=(d.frequency_min_rad_s, d.frequency_max_rad_s),
-                   metavar=("LO", "HI"), help="lowest and highest roll line [rad/s] "
-                                              f"(default {d.frequency_min_rad_s:g} {d.frequency_max_rad_s:g})")
-    b.add_argument("--flight-computer", choices=("ideal", "realistic"), default="ideal",
-                   help="ideal: the controller at every step with exact sensors; realistic: 500 Hz, 4 ms delay, "
-                        "inertial-unit noise and rate-limited surfaces, the report's realistic setting; the linear "
-                        "reference is exact only for the ideal one (default ideal)")
-    b.add_argument("--config", type=Path, metavar="FILE", help="TOML file: [controllers.<name>] parameters")
+        "sensitivity T_i of any controller, measured on\n"
+        "the nonlinear model at a frozen sweep by stepped sines: per frequency and amplitude the\n"
+        "gain, phase, signal-to-noise ratio and 95 % interval, and omega_B, omega_BT; for a\n"
+        "controller linear at a frozen sweep also the linear S_i, T_i and the errors against them.\n"
+        "Exit status 1 when a run diverges.",
+        epilog=examples(
+            (
+                "python -m workbench study bandwidth --controller ptadp --sweep-deg 15 --amplitude-nm 5 20",
+                "PT-ADP's bandwidth at 15 deg for injected moments of 5 and 20 N m",
+            ),
+            (
+                "python -m workbench study bandwidth --controller lqr --json",
+                "LQR measured and compared with its linear S_i and T_i, as JSON",
+            ),
+            (
+                "python -m workbench study bandwidth --controller ptadp --flight-computer realistic",
+                "PT-ADP with the realistic flight computer and rate-limited surfaces",
+            ),
+        ),
+    )
+    b.add_argument(
+        "--controller",
+        required=True,
+        metavar="NAME",
+        help=f"registered controller, one of {names(REGISTRY)}",
+    )
+    b.add_argument(
+        "--sweep-deg",
+        type=float,
+        default=d.sweep_deg,
+        help=f"frozen sweep [deg] (default {d.sweep_deg:g})",
+    )
+    b.add_argument(
+        "--amplitude-nm",
+        type=float,
+        nargs="+",
+        default=list(d.amplitudes_Nm),
+        metavar="A",
+        help="amplitudes of the injected moment [N m] (default "
+        f"{' '.join(f'{a:g}' for a in d.amplitudes_Nm)})",
+    )
+    b.add_argument(
+        "--settle-s",
+        type=float,
+        default=d.settle_s,
+        help=f"transient discarded per run [s] (default {d.settle_s:g})",
+    )
+    b.add_argument(
+        "--periods",
+        type=int,
+        default=d.periods,
+        help=f"fewest whole periods fitted, >= 10 (default {d.periods})",
+    )
+    b.add_argument(
+        "--min-window-s",
+        type=float,
+        default=d.min_window_s,
+        help=f"shortest fitted window [s] (default {d.min_window_s:g})",
+    )
+    b.add_argument(
+        "--points", type=int, default=d.points, help=f"frequencies per channel (default {d.points})"
+    )
+    b.add_argument(
+        "--frequency-range",
+        type=float,
+        nargs=2,
+        default=(d.frequency_min_rad_s, d.frequency_max_rad_s),
+        metavar=("LO", "HI"),
+        help="lowest and highest roll line [rad/s] "
+        f"(default {d.frequency_min_rad_s:g} {d.frequency_max_rad_s:g})",
+    )
+    b.add_argument(
+        "--flight-computer",
+        choices=("ideal", "realistic"),
+        default="ideal",
+        help="ideal: the controller at every step with exact sensors; realistic: 500 Hz, 4 ms delay, "
+        "inertial-unit noise and rate-limited surfaces, the report's realistic setting; the linear "
+        "reference is exact only for the ideal one (default ideal)",
+    )
+    b.add_argument(
+        "--config", type=Path, metavar="FILE", help="TOML file: [controllers.<name>] parameters"
+    )
     b.add_argument("--workers", type=int, help="worker processes (default: all cores)")
     b.add_argument("--json", action="store_true", help="print the measurement as JSON on stdout")
     b.set_defaults(run=run_bandwidth)
@@ -198,12 +336,16 @@ def run_bandwidth(args) -> int:
     )
 
     def spec_of():
-        spec = BandwidthSpec(sweep_deg=_sweep_deg(args.sweep_deg),
-                             amplitudes_Nm=tuple(args.amplitude_nm),
-                             frequency_min_rad_s=args.frequency_range[0],
-                             frequency_max_rad_s=args.frequency_range[1], points=args.points,
-                             settle_s=args.settle_s, periods=args.periods,
-                             min_window_s=args.min_window_s)
+        spec = BandwidthSpec(
+            sweep_deg=_sweep_deg(args.sweep_deg),
+            amplitudes_Nm=tuple(args.amplitude_nm),
+            frequency_min_rad_s=args.frequency_range[0],
+            frequency_max_rad_s=args.frequency_range[1],
+            points=args.points,
+            settle_s=args.settle_s,
+            periods=args.periods,
+            min_window_s=args.min_window_s,
+        )
         return spec.realistic() if args.flight_computer == "realistic" else spec
 
     def linear(report, controller, nominal, spec):
@@ -211,8 +353,9 @@ def run_bandwidth(args) -> int:
             return None
         return validation(report, linear_reference(nominal, controller(), spec))
 
-    report, stage = _measured_study(args, "study bandwidth", spec_of, measure_bandwidth, "measured",
-                                    linear)
+    report, stage = _measured_study(
+        args, "study bandwidth", spec_of, measure_bandwidth, "measured", linear
+    )
     report["time_s"] = time.perf_counter() - stage.start
     _emit(args, report, _print_bandwidth)
     return 0 if report["status"] == "ok" else 1
@@ -262,6 +405,7 @@ def _measured_study(args, title: str, spec_of, measure, verb: str, linear):
     report = measure(args.controller, nominal, spec, params, workers)
     stage(f"{args.controller} {verb}")
     if controller_class(args.controller).linear:
+
         def controller():
             return cached_controller(args.controller, nominal, params)
 
@@ -290,26 +434,32 @@ def _rad_s(value, note) -> str:
 
 def _print_bandwidth(report) -> None:
     spec = report["spec"]
-    print(f"study bandwidth: {report['controller']} at sweep {spec['sweep_deg']:g} deg, {spec['points']} frequencies "
-          f"per channel, settle {spec['settle_s']:g} s, >= {spec['periods']} periods and >= {spec['min_window_s']:g} s "
-          f"fitted, points below SNR {spec['snr_min']:g} not measurable ({report['time_s']:.1f} s)")
+    print(
+        f"study bandwidth: {report['controller']} at sweep {spec['sweep_deg']:g} deg, {spec['points']} frequencies "
+        f"per channel, settle {spec['settle_s']:g} s, >= {spec['periods']} periods and >= {spec['min_window_s']:g} s "
+        f"fitted, points below SNR {spec['snr_min']:g} not measurable ({report['time_s']:.1f} s)"
+    )
     if report["status"] != "ok":
         print(f"  diverged: {report['message']}")
         return
     for block in report["amplitudes"]:
         for ch, c in block["channels"].items():
             lost = sum(not m for m in c["S"]["measurable"])
-            print(f"  {block['amplitude_Nm']:g} N m {ch:5s} omega_B {_rad_s(c['omega_B_rad_s'], c['omega_B_note'])}, "
-                  f"omega_BT {_rad_s(c['omega_BT_rad_s'], c['omega_BT_note'])}; {lost} of {len(c['S']['measurable'])} "
-                  "S points not measurable")
+            print(
+                f"  {block['amplitude_Nm']:g} N m {ch:5s} omega_B {_rad_s(c['omega_B_rad_s'], c['omega_B_note'])}, "
+                f"omega_BT {_rad_s(c['omega_BT_rad_s'], c['omega_BT_note'])}; {lost} of {len(c['S']['measurable'])} "
+                "S points not measurable"
+            )
     if "linear" in report:
         for block in report["linear"]["errors"]:
             for ch, e in block["channels"].items():
                 ref = report["linear"]["reference"][ch]
-                print(f"  linear {ch:5s} omega_B {ref['omega_B_rad_s']:.4g} rad/s, omega_BT {ref['omega_BT_rad_s']:.4g} "
-                      f"rad/s; measured at {block['amplitude_Nm']:g} N m: largest gain error "
-                      f"{100 * e['max_gain_error']:.2f} % over {e['points']} points, omega_B error "
-                      f"{'n/a' if e['omega_B_error'] is None else format(100 * e['omega_B_error'], '.2f') + ' %'}")
+                print(
+                    f"  linear {ch:5s} omega_B {ref['omega_B_rad_s']:.4g} rad/s, omega_BT {ref['omega_BT_rad_s']:.4g} "
+                    f"rad/s; measured at {block['amplitude_Nm']:g} N m: largest gain error "
+                    f"{100 * e['max_gain_error']:.2f} % over {e['points']} points, omega_B error "
+                    f"{'n/a' if e['omega_B_error'] is None else format(100 * e['omega_B_error'], '.2f') + ' %'}"
+                )
 
 
 def _pairs(option: str, items) -> dict:
@@ -381,10 +531,13 @@ def build_study(args):
     base = scenario_from_config(data, base=args.scenario)
     if args.duration is not None:
         from nonlinear.scenario import build_scenario
+
         base = build_scenario(base, duration_s=args.duration)
     grid = {**table.get("grid", {}), **_pairs("--param", getattr(args, "param", []))}
     if args.study_kind == "sweep" and not grid:
-        raise ConfigError("--param", "a sweep needs at least one --param NAME=GRID (or [study.grid])")
+        raise ConfigError(
+            "--param", "a sweep needs at least one --param NAME=GRID (or [study.grid])"
+        )
     distributions = {**table.get("distributions", {}), **_pairs("--dist", args.dist)}
     if args.study_kind == "montecarlo" and not distributions:
         distributions = dict(DEFAULT_UNCERTAINTY)
@@ -395,15 +548,28 @@ def build_study(args):
     if isinstance(controllers, str):
         controllers = [c.strip() for c in controllers.split(",") if c.strip()]
     metrics = args.metrics.split(",") if args.metrics else table.get("metrics", ("*",))
-    runs = args.runs if args.runs is not None else table.get("runs", 100 if args.study_kind == "montecarlo" else 1)
-    listed = controllers if isinstance(controllers, (list, tuple)) else ()   # make_study names a bad type
+    runs = (
+        args.runs
+        if args.runs is not None
+        else table.get("runs", 100 if args.study_kind == "montecarlo" else 1)
+    )
+    listed = (
+        controllers if isinstance(controllers, (list, tuple)) else ()
+    )  # make_study names a bad type
     params = {c: controller_params(data, c) for c in listed if isinstance(c, str) and c in REGISTRY}
-    return make_study(base, controllers, distributions=distributions, grid=grid, runs=runs,
-                      seed=args.seed if args.seed is not None else table.get("seed", 0),
-                      controller_params={c: p for c, p in params.items() if p}, metrics=metrics,
-                      log_every=args.log_every if args.log_every is not None else table.get("log_every", 1),
-                      steady_window_s=table.get("steady_window_s"),
-                      name=f"{args.study_kind}-{base.name}")
+    return make_study(
+        base,
+        controllers,
+        distributions=distributions,
+        grid=grid,
+        runs=runs,
+        seed=args.seed if args.seed is not None else table.get("seed", 0),
+        controller_params={c: p for c, p in params.items() if p},
+        metrics=metrics,
+        log_every=args.log_every if args.log_every is not None else table.get("log_every", 1),
+        steady_window_s=table.get("steady_window_s"),
+        name=f"{args.study_kind}-{base.name}",
+    )
 
 
 def run(args) -> int:
@@ -424,27 +590,45 @@ def run(args) -> int:
 
     study = build_study(args)
     if args.workers is not None:
-        _workers(args)   # refused even where the backend would ignore it (serial)
-    backends.make_backend(args.backend, workers=args.workers, scheduler=args.scheduler)  # rejects bad ones now
-    print(f"{study.name}: {study.n_runs} runs x {len(study.controllers)} controllers "
-          f"({', '.join(study.controllers)}), seed {study.seed}, digest {study.digest}, out {args.out}")
+        _workers(args)  # refused even where the backend would ignore it (serial)
+    backends.make_backend(
+        args.backend, workers=args.workers, scheduler=args.scheduler
+    )  # rejects bad ones now
+    print(
+        f"{study.name}: {study.n_runs} runs x {len(study.controllers)} controllers "
+        f"({', '.join(study.controllers)}), seed {study.seed}, digest {study.digest}, out {args.out}"
+    )
     executed = []
     start = time.perf_counter()
-    table = run_study(study, backend=args.backend, workers=args.workers, out=args.out,
-                      progress=False if args.no_progress else None, scheduler=args.scheduler,
-                      chunk_size=args.chunk_size, force=args.force,
-                      on_chunk=lambda done, total, new: executed.append(new))
+    table = run_study(
+        study,
+        backend=args.backend,
+        workers=args.workers,
+        out=args.out,
+        progress=False if args.no_progress else None,
+        scheduler=args.scheduler,
+        chunk_size=args.chunk_size,
+        force=args.force,
+        on_chunk=lambda done, total, new: executed.append(new),
+    )
     wall = time.perf_counter() - start
     resumed = study.n_runs - sum(executed)
-    print(f"{sum(executed)} runs in {wall:.1f} s ({sum(executed) / wall:.2f} runs/s)"
-          + (f"; {resumed} runs read back from {args.out}" if resumed else ""))
-    print(summary(table, study.controllers).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    print(
+        f"{sum(executed)} runs in {wall:.1f} s ({sum(executed) / wall:.2f} runs/s)"
+        + (f"; {resumed} runs read back from {args.out}" if resumed else "")
+    )
+    print(
+        summary(table, study.controllers).to_string(index=False, float_format=lambda v: f"{v:.4g}")
+    )
     print(f"  table: {args.out / 'results.parquet'}, {args.out / 'results.csv'}")
     if not args.no_figures:
         from analysis.study import figures as study_figures
+
         try:
             if study.grid:
-                paths = study_figures.sweep_figures(table, list(study.grid), args.out, args.figure_metric)
+                paths = study_figures.sweep_figures(
+                    table, list(study.grid), args.out, args.figure_metric
+                )
             else:
                 paths = study_figures.distribution_figures(table, args.out)
         except ConfigError as exc:
@@ -462,23 +646,55 @@ def _add_margins_parser(kinds) -> None:
     text = "delay and gain margins of a controller by simulation of the nonlinear closed loop"
     d = MarginSpec()
     m = kinds.add_parser(
-        "margins", help=text,
+        "margins",
+        help=text,
         description="delay and gain margins of any controller, found by bisection on the nonlinear closed\n"
-                    "loop at a frozen sweep (one channel perturbed at a time); for lqr and lpv_ref9 also the\n"
-                    "linear margins and whether the simulated ones agree with them",
-        epilog=examples(("python -m workbench study margins --controller lqr --sweep-deg 15 --json",
-                         "LQR's simulated and linear margins at 15 deg, as JSON"),
-                        ("python -m workbench study margins --controller ptadp --excitation-deg 2",
-                         "PT-ADP's margins from a 2 deg initial error")))
-    m.add_argument("--controller", required=True, metavar="NAME", help=f"registered controller, one of {names(REGISTRY)}")
-    m.add_argument("--sweep-deg", type=float, default=d.sweep_deg, help=f"frozen sweep [deg] (default {d.sweep_deg:g})")
-    m.add_argument("--excitation-deg", type=float, default=d.excitation_deg,
-                   help=f"initial attitude error of the perturbed channel [deg] (default {d.excitation_deg:g})")
-    m.add_argument("--delay-tolerance-s", type=float, default=d.delay_tolerance_s,
-                   help=f"bisection tolerance of the delay margin [s] (default {d.delay_tolerance_s:g})")
-    m.add_argument("--gain-tolerance-db", type=float, default=d.gain_tolerance_db,
-                   help=f"bisection tolerance of the gain margins [dB] (default {d.gain_tolerance_db:g})")
-    m.add_argument("--config", type=Path, metavar="FILE", help="TOML file: [controllers.<name>] parameters")
+        "loop at a frozen sweep (one channel perturbed at a time); for lqr and lpv_ref9 also the\n"
+        "linear margins and whether the simulated ones agree with them",
+        epilog=examples(
+            (
+                "python -m workbench study margins --controller lqr --sweep-deg 15 --json",
+                "LQR's simulated and linear margins at 15 deg, as JSON",
+            ),
+            (
+                "python -m workbench study margins --controller ptadp --excitation-deg 2",
+                "PT-ADP's margins from a 2 deg initial error",
+            ),
+        ),
+    )
+    m.add_argument(
+        "--controller",
+        required=True,
+        metavar="NAME",
+        help=f"registered controller, one of {names(REGISTRY)}",
+    )
+    m.add_argument(
+        "--sweep-deg",
+        type=float,
+        default=d.sweep_deg,
+        help=f"frozen sweep [deg] (default {d.sweep_deg:g})",
+    )
+    m.add_argument(
+        "--excitation-deg",
+        type=float,
+        default=d.excitation_deg,
+        help=f"initial attitude error of the perturbed channel [deg] (default {d.excitation_deg:g})",
+    )
+    m.add_argument(
+        "--delay-tolerance-s",
+        type=float,
+        default=d.delay_tolerance_s,
+        help=f"bisection tolerance of the delay margin [s] (default {d.delay_tolerance_s:g})",
+    )
+    m.add_argument(
+        "--gain-tolerance-db",
+        type=float,
+        default=d.gain_tolerance_db,
+        help=f"bisection tolerance of the gain margins [dB] (default {d.gain_tolerance_db:g})",
+    )
+    m.add_argument(
+        "--config", type=Path, metavar="FILE", help="TOML file: [controllers.<name>] parameters"
+    )
     m.add_argument("--workers", type=int, help="worker processes (default: all cores)")
     m.add_argument("--json", action="store_true", help="print the margins as JSON on stdout")
     m.set_defaults(run=run_margins)
@@ -505,23 +721,29 @@ def run_margins(args) -> int:
     )
 
     def spec_of():
-        return MarginSpec(sweep_deg=_sweep_deg(args.sweep_deg), excitation_deg=args.excitation_deg,
-                          delay_tolerance_s=args.delay_tolerance_s,
-                          gain_tolerance_db=args.gain_tolerance_db)
+        return MarginSpec(
+            sweep_deg=_sweep_deg(args.sweep_deg),
+            excitation_deg=args.excitation_deg,
+            delay_tolerance_s=args.delay_tolerance_s,
+            gain_tolerance_db=args.gain_tolerance_db,
+        )
 
     def linear(report, controller, nominal, spec):
         return compare(report, linear_reference(controller(), nominal, spec), spec)
 
-    report, _ = _measured_study(args, "study margins", spec_of, simulated_margins, "bisected",
-                                linear)
+    report, _ = _measured_study(
+        args, "study margins", spec_of, simulated_margins, "bisected", linear
+    )
     _emit(args, report, _print_margins)
     return 0
 
 
 def _print_margins(report: dict) -> None:
     spec = report["spec"]
-    print(f"study margins: {report['controller']} at sweep {spec['sweep_deg']:g} deg, excitation "
-          f"{spec['excitation_deg']:g} deg ({report['time_s']:.1f} s); {report['criterion']}")
+    print(
+        f"study margins: {report['controller']} at sweep {spec['sweep_deg']:g} deg, excitation "
+        f"{spec['excitation_deg']:g} deg ({report['time_s']:.1f} s); {report['criterion']}"
+    )
     units = {"delay_margin_s": "s", "gain_margin_db": "dB", "gain_reduction_margin_db": "dB"}
     for ch, margins in report["channels"].items():
         cells = []
@@ -529,6 +751,8 @@ def _print_margins(report: dict) -> None:
             cell = f"{key} {'not found' if value is None else format(value, '.4g')} {units[key]}"
             if "linear" in report and report["linear"][ch][key]["with_hold"] is not None:
                 row = report["linear"][ch][key]
-                cell += f" (linear {row['with_hold']:.4g} with the hold, {row['linear']:.4g} without)"
+                cell += (
+                    f" (linear {row['with_hold']:.4g} with the hold, {row['linear']:.4g} without)"
+                )
             cells.append(cell)
         print(f"  {ch:5s} " + "; ".join(cells))

@@ -77,9 +77,7 @@ def _output(t, y, xc, pc, pn, sig):
 def _derivative(t, y, xc, u, pc, pn):
     """The C ``derivative`` at the address ``pc[PC_DERIVATIVE]``: dxc."""
     dxc = np.empty(xc.size)
-    call_c(
-        int(pc[PC_DERIVATIVE]), t, y.ctypes.data, xc.ctypes.data, u.ctypes.data, dxc.ctypes.data
-    )
+    call_c(int(pc[PC_DERIVATIVE]), t, y.ctypes.data, xc.ctypes.data, u.ctypes.data, dxc.ctypes.data)
     return dxc
 
 

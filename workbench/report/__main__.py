@@ -49,22 +49,45 @@ def build_parser() -> _Parser:
     workbench.cli._Parser
         The parser: its help says what the report contains and what ``--quick`` changes.
     """
-    parser = _Parser(prog="python -m workbench.report", description=_DESCRIPTION,
-                     epilog=examples(("python -m workbench.report paper", "the full report in reports/paper"),
-                                     ("python -m workbench.report paper --quick --out /tmp/quick",
-                                      "a short report with coarse study grids, for a check"),
-                                     ("python -m workbench.report paper --config my.toml --out my_report",
-                                      "the report of your own [scenario], [controllers.*] and [report] tables")))
+    parser = _Parser(
+        prog="python -m workbench.report",
+        description=_DESCRIPTION,
+        epilog=examples(
+            ("python -m workbench.report paper", "the full report in reports/paper"),
+            (
+                "python -m workbench.report paper --quick --out /tmp/quick",
+                "a short report with coarse study grids, for a check",
+            ),
+            (
+                "python -m workbench.report paper --config my.toml --out my_report",
+                "the report of your own [scenario], [controllers.*] and [report] tables",
+            ),
+        ),
+    )
     parser.add_argument("report", choices=["paper"], help="which report")
-    parser.add_argument("--out", type=Path, default=Path("reports/paper"), metavar="DIR",
-                        help="report folder; written only if missing, empty or the workbench's own "
-                             "(its .hmv-manifest.json lists every file, unchanged); a failed build "
-                             "leaves it as it was")
-    parser.add_argument("--config", type=Path, metavar="FILE",
-                        help="TOML configuration ([scenario], [controllers.*], [report])")
-    parser.add_argument("--quick", action="store_true", help="coarse study grids, the same code paths (tests)")
-    parser.add_argument("--force", action="store_true",
-                        help="write into a --out holding other files: they are kept, never replaced")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=Path("reports/paper"),
+        metavar="DIR",
+        help="report folder; written only if missing, empty or the workbench's own "
+        "(its .hmv-manifest.json lists every file, unchanged); a failed build "
+        "leaves it as it was",
+    )
+    parser.add_argument(
+        "--config",
+        type=Path,
+        metavar="FILE",
+        help="TOML configuration ([scenario], [controllers.*], [report])",
+    )
+    parser.add_argument(
+        "--quick", action="store_true", help="coarse study grids, the same code paths (tests)"
+    )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="write into a --out holding other files: they are kept, never replaced",
+    )
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     return parser
 
@@ -73,13 +96,16 @@ def _build(argv) -> int:
     args = build_parser().parse_args(argv)
     from workbench.config import read_toml
     from workbench.report.build import build_paper_report
+
     data = read_toml(args.config) if args.config else {}
     result = build_paper_report(args.out, data, quick=args.quick, force=args.force)
     failing = [c["id"] for c in result["claims"] if c["holds"] is False]
     withheld = [c["id"] for c in result["claims"] if c["holds"] is None]
-    print(f"report written to {args.out} in {result['wall_time_s']:.1f} s; "
-          f"claims failing: {', '.join(failing) or 'none'}"
-          + (f"; not judged: {', '.join(withheld)}" if withheld else ""))
+    print(
+        f"report written to {args.out} in {result['wall_time_s']:.1f} s; "
+        f"claims failing: {', '.join(failing) or 'none'}"
+        + (f"; not judged: {', '.join(withheld)}" if withheld else "")
+    )
     return 0
 
 

@@ -41,15 +41,31 @@ from workbench.report.document import Section, to_html, to_markdown
 from workbench.report.output import atomic_folder, check_target, write_csv, write_json, write_toml
 from workbench.report.settings import ReportSettings
 
-TITLE = "Adaptive prescribed-time agile control for hypersonic morphing vehicles: reproduction report"
+TITLE = (
+    "Adaptive prescribed-time agile control for hypersonic morphing vehicles: reproduction report"
+)
 PAPER = "Adaptive Prescribed-Time Agile Control for Hypersonic Morphing Vehicles"
 REFERENCES = [
-    ("[9] Wang et al.: regional LPV state-feedback controllers designed by LMIs, switched with overlap "
-     "on the sweep angle (here `lpv_ref9`)."),
-    ("[13] Zhang et al.: extended state observers with finite-time control, for a variable-sweep "
-     "vehicle (here `esoft`)."),
+    (
+        "[9] Wang et al.: regional LPV state-feedback controllers designed by LMIs, switched with overlap "
+        "on the sweep angle (here `lpv_ref9`)."
+    ),
+    (
+        "[13] Zhang et al.: extended state observers with finite-time control, for a variable-sweep "
+        "vehicle (here `esoft`)."
+    ),
 ]
-_PACKAGES = ("hmv-workbench", "numpy", "scipy", "control", "cvxpy", "clarabel", "numba", "matplotlib", "jinja2")
+_PACKAGES = (
+    "hmv-workbench",
+    "numpy",
+    "scipy",
+    "control",
+    "cvxpy",
+    "clarabel",
+    "numba",
+    "matplotlib",
+    "jinja2",
+)
 #: the baselines matched against PT-ADP (each has a tuning family, analysis.tuning)
 MATCHED = ("esoft", "lpv_ref9", "lqr")
 #: the scheduled linear controllers, whose sweep-rate runs also get a certificate
@@ -64,8 +80,14 @@ def _versions() -> dict:
         except metadata.PackageNotFoundError:
             out[name] = None
     try:
-        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                             cwd=Path(__file__).resolve().parent, timeout=5, check=False)
+        rev = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            cwd=Path(__file__).resolve().parent,
+            timeout=5,
+            check=False,
+        )
         out["git_revision"] = rev.stdout.strip() or None
     except (OSError, subprocess.SubprocessError):
         out["git_revision"] = None
@@ -104,7 +126,9 @@ class _Progress:
     """The stages' timings; shown as tqdm ("bar"), one line per stage ("lines") or not ("off")."""
 
     def __init__(self, total: int, mode: str):
-        self.bar = tqdm(total=total, disable=mode != "bar", unit="step", leave=False, file=sys.stderr)
+        self.bar = tqdm(
+            total=total, disable=mode != "bar", unit="step", leave=False, file=sys.stderr
+        )
         self.total, self.done, self.lines = total, 0, mode == "lines"
         self.timings: dict[str, float] = {}
         self._start = self._last = time.perf_counter()
@@ -120,7 +144,7 @@ class _Progress:
         self._last = now
         self.bar.set_description_str(label[:40])
         self.done += 1
-        if self.done > self.total:   # a stage more than counted: grow, never show "13 of 12"
+        if self.done > self.total:  # a stage more than counted: grow, never show "13 of 12"
             self.total = self.bar.total = self.done
         self.bar.update(1)
 
@@ -131,8 +155,9 @@ class _Progress:
         self.bar.close()
 
 
-def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: bool = False,
-                       progress: bool | None = None) -> dict:
+def build_paper_report(
+    out: Path, data: dict, *, quick: bool = False, force: bool = False, progress: bool | None = None
+) -> dict:
     """Regenerate the paper report into ``out``; returns the ``metrics.json`` content.
 
     Parameters
@@ -176,7 +201,9 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
     scenario = scenario_from_config(data, default="paper")
     methods = list(dict.fromkeys(settings.methods + settings.study_methods))
     params = {m: controller_params(data, m) for m in methods}
-    built = {m: studies.controller(m, scenario.vehicle, params[m]) for m in methods}  # validates all first
+    built = {
+        m: studies.controller(m, scenario.vehicle, params[m]) for m in methods
+    }  # validates all first
     T_c = float(studies.controller("ptadp", scenario.vehicle, params.get("ptadp")).T_c)
     workers = settings.workers or os.cpu_count() or 1
     bar = _Progress(total=len(methods) + 18, mode=progress_mode(progress))
@@ -184,8 +211,11 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
         with atomic_folder(Path(out), force=force) as tmp:
             clock = _StageClock()
             # pdlf first: its design (needed by the sweep-rate study) runs beside the other loads
-            compile_loops(scenario, [("pdlf", _pdlf_params(settings, params))] + [(m, params[m]) for m in methods],
-                          workers)
+            compile_loops(
+                scenario,
+                [("pdlf", _pdlf_params(settings, params))] + [(m, params[m]) for m in methods],
+                workers,
+            )
             clock.done("compiling")
             # in this process, before the pool forks its workers: they inherit the compiled loops
             # and these runs (kept: an identical run later returns them, analysis.runs.keep_runs)
@@ -195,9 +225,19 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
             shown = {m: results[m] for m in settings.methods if m in results}
             try:
                 with _pool(workers) as pool:
-                    plan = _study_schedule(pool, bar, tmp=tmp, scenario=scenario, settings=settings,
-                                           params=params, built=built, results=results, shown=shown,
-                                           T_c=T_c, workers=workers)
+                    plan = _study_schedule(
+                        pool,
+                        bar,
+                        tmp=tmp,
+                        scenario=scenario,
+                        settings=settings,
+                        params=params,
+                        built=built,
+                        results=results,
+                        shown=shown,
+                        T_c=T_c,
+                        workers=workers,
+                    )
                     done = plan.run()
             finally:
                 forget_runs()
@@ -212,71 +252,126 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
             fair_studies = _fair_studies(done, metrics)
             c4_methods = [m for m in settings.methods if m in results]
             realistic = fair_studies["realistic"]["methods"].get("ptadp", {}).get("realistic", {})
-            mc_claims = None if mc is None else montecarlo_claim_fractions(
-                mc["table"], T_c, resamples=settings.bootstrap_resamples, seed=settings.seed)
-            claim_rows = claims(metrics, T_c, c4=c4, bandwidth=bw_study.get("ptadp"), c2_ablation=ablation,
-                                sweeps_deg=settings.bandwidth_sweeps_deg, ratio_max=settings.bandwidth_ratio_max,
-                                variation_max=settings.bandwidth_variation_max,
-                                realistic={"metrics": realistic.get("metrics"), "bandwidth": bw_realistic["ptadp"]},
-                                montecarlo=mc_claims,
-                                montecarlo_setting=MONTECARLO_SETTING.format(runs=settings.montecarlo_runs),
-                                energy_located=fair_studies["energy_located"])
+            mc_claims = (
+                None
+                if mc is None
+                else montecarlo_claim_fractions(
+                    mc["table"], T_c, resamples=settings.bootstrap_resamples, seed=settings.seed
+                )
+            )
+            claim_rows = claims(
+                metrics,
+                T_c,
+                c4=c4,
+                bandwidth=bw_study.get("ptadp"),
+                c2_ablation=ablation,
+                sweeps_deg=settings.bandwidth_sweeps_deg,
+                ratio_max=settings.bandwidth_ratio_max,
+                variation_max=settings.bandwidth_variation_max,
+                realistic={"metrics": realistic.get("metrics"), "bandwidth": bw_realistic["ptadp"]},
+                montecarlo=mc_claims,
+                montecarlo_setting=MONTECARLO_SETTING.format(runs=settings.montecarlo_runs),
+                energy_located=fair_studies["energy_located"],
+            )
             shortened = paper.shortened_studies(settings, load_settings(data, False))
             withhold(claim_rows, shortened, "quick")
-            ref9_note = fair.printed_baseline_note(metrics, fair_studies["comparison"],
-                                                   None if mc is None else mc["percentiles"])
+            ref9_note = fair.printed_baseline_note(
+                metrics, fair_studies["comparison"], None if mc is None else mc["percentiles"]
+            )
             sections = [
                 paper.claims_section(claim_rows),
-                paper.comparison_section(results, failures, metrics, T_c, fig_files,
-                                         notes=[ref9_note] if ref9_note else []),
+                paper.comparison_section(
+                    results,
+                    failures,
+                    metrics,
+                    T_c,
+                    fig_files,
+                    notes=[ref9_note] if ref9_note else [],
+                ),
                 study_sections.lemma1_section(lemma_rows, settings.lemma1_T_c_s, tmp),
                 study_sections.prescribed_time_section(tc_rows, tmp),
                 study_sections.initial_offset_section(c4, trims, c4_methods, T_c, tmp),
                 study_sections.exponent_section(exp_study, T_c, tmp),
                 study_sections.ablation_section(ablation),
                 study_sections.adp_section(adp_study, T_c, tmp),
-                robustness_sections.bandwidth_section(bw_study, settings.bandwidth_sweeps_deg, tmp,
-                                                      realistic=bw_realistic),
+                robustness_sections.bandwidth_section(
+                    bw_study, settings.bandwidth_sweeps_deg, tmp, realistic=bw_realistic
+                ),
             ]
             if fair_studies["comparison"] is not None:
                 sections.insert(2, fair.pareto_section(fair_studies["comparison"], tmp))
             implementation = done["implementation study"]
-            robustness = _robustness(methods, results, scenario, settings, bw_study, bw_realistic, fair_studies,
-                                     implementation)
-            sections += [fair.realistic_section(fair_studies["realistic"]), fair.margins_section(fair_studies["margins"]),
-                         robustness_sections.robustness_section(robustness),
-                         fair.sweep_rate_section(fair_studies["sweep_rate"], fair_studies["sweep_rate_certified"], tmp)]
+            robustness = _robustness(
+                methods,
+                results,
+                scenario,
+                settings,
+                bw_study,
+                bw_realistic,
+                fair_studies,
+                implementation,
+            )
+            sections += [
+                fair.realistic_section(fair_studies["realistic"]),
+                fair.margins_section(fair_studies["margins"]),
+                robustness_sections.robustness_section(robustness),
+                fair.sweep_rate_section(
+                    fair_studies["sweep_rate"], fair_studies["sweep_rate_certified"], tmp
+                ),
+            ]
             if mc is not None:
                 sections.append(robustness_sections.montecarlo_section(mc, settings, tmp))
             sections.append(implementation_sections.implementation_section(implementation, tmp))
             options = {m: c.options() for m, c in built.items()}
             sections.append(paper.options_section(options, scenario))
             versions = _versions()
-            config = {"scenario": {"base": scenario.name, **scenario.model_dump(mode="json")},
-                      "controllers": {m: p for m, p in params.items() if p},
-                      "report": settings.model_dump(mode="json")}
+            config = {
+                "scenario": {"base": scenario.name, **scenario.model_dump(mode="json")},
+                "controllers": {m: p for m, p in params.items() if p},
+                "report": settings.model_dump(mode="json"),
+            }
             wall = time.perf_counter() - started
             sections.insert(0, _header(scenario, settings, versions, quick, wall))
             result = {
-                "workbench_version": versions["hmv-workbench"], "versions": versions, "config": config,
-                "methods": metrics, "failures": failures, "options": options, "claims": claim_rows,
+                "workbench_version": versions["hmv-workbench"],
+                "versions": versions,
+                "config": config,
+                "methods": metrics,
+                "failures": failures,
+                "options": options,
+                "claims": claim_rows,
                 "studies": {
-                    "lemma1": lemma_rows, "prescribed_time": tc_rows, "initial_error": c4, "trim": trims,
+                    "lemma1": lemma_rows,
+                    "prescribed_time": tc_rows,
+                    "initial_error": c4,
+                    "trim": trims,
                     "ablation_c2": ablation,
                     "exponent": {k: v for k, v in exp_study.items() if k != "results"},
                     "adp": {k: v for k, v in adp_study.items() if k != "results"},
-                    "bandwidth": bw_study, "bandwidth_realistic": bw_realistic,
-                    "montecarlo": None if mc is None else {
-                        "distributions": mc["distributions"], "runs": settings.montecarlo_runs,
-                        "seed": settings.seed, "summary": mc["summary"].to_dict(orient="records"),
-                        "percentiles": mc["percentiles"]},
-                    "comparison": fair_studies["comparison"], "energy_located": fair_studies["energy_located"],
+                    "bandwidth": bw_study,
+                    "bandwidth_realistic": bw_realistic,
+                    "montecarlo": None
+                    if mc is None
+                    else {
+                        "distributions": mc["distributions"],
+                        "runs": settings.montecarlo_runs,
+                        "seed": settings.seed,
+                        "summary": mc["summary"].to_dict(orient="records"),
+                        "percentiles": mc["percentiles"],
+                    },
+                    "comparison": fair_studies["comparison"],
+                    "energy_located": fair_studies["energy_located"],
                     "flight_computer": fair_studies["realistic"],
                     "implementation": implementation,
-                    "margins": fair_studies["margins"], "robustness": robustness, "sweep_rate": {
-                        "runs": fair_studies["sweep_rate"], "certified": fair_studies["sweep_rate_certified"]},
+                    "margins": fair_studies["margins"],
+                    "robustness": robustness,
+                    "sweep_rate": {
+                        "runs": fair_studies["sweep_rate"],
+                        "certified": fair_studies["sweep_rate_certified"],
+                    },
                 },
-                "wall_time_s": wall, "timings_s": timings,
+                "wall_time_s": wall,
+                "timings_s": timings,
             }
             bar("writing")
             (tmp / "report.md").write_text(to_markdown(TITLE, sections), encoding="utf-8")
@@ -289,8 +384,9 @@ def build_paper_report(out: Path, data: dict, *, quick: bool = False, force: boo
     return result
 
 
-def _robustness(methods, results, scenario, settings, bw_study, bw_realistic, fair_studies,
-                implementation) -> dict:
+def _robustness(
+    methods, results, scenario, settings, bw_study, bw_realistic, fair_studies, implementation
+) -> dict:
     """Every method's robustness beside its nominal run (:func:`analysis.margins_table.robustness_summary`),
     from the runs already made: the paper runs' limit cycles are read from ``results``."""
     from analysis.flight_computer_runs import run_limit_cycles
@@ -299,10 +395,16 @@ def _robustness(methods, results, scenario, settings, bw_study, bw_realistic, fa
     realistic = fair_studies["realistic"]
     sweeps = sorted(settings.bandwidth_sweeps_deg)
     return robustness_summary(
-        methods, bandwidth=bw_study, bandwidth_realistic=bw_realistic, margins=fair_studies["margins"],
-        flight=realistic, ideal_limit_cycles={m: run_limit_cycles(r, scenario.plant) for m, r in results.items()},
+        methods,
+        bandwidth=bw_study,
+        bandwidth_realistic=bw_realistic,
+        margins=fair_studies["margins"],
+        flight=realistic,
+        ideal_limit_cycles={m: run_limit_cycles(r, scenario.plant) for m, r in results.items()},
         computer_delay_s=realistic["settings"]["realistic"]["flight_computer"]["delay_s"],
-        sweep_deg=sweeps[len(sweeps) // 2], implementation=implementation)
+        sweep_deg=sweeps[len(sweeps) // 2],
+        implementation=implementation,
+    )
 
 
 def _trims(scenario, settings, command_trim: dict) -> list[dict]:
@@ -310,8 +412,12 @@ def _trims(scenario, settings, command_trim: dict) -> list[dict]:
     operating attitude through its sweeps, then the former C4 commands (moved, not trimmable)."""
     from analysis.bandwidth import BandwidthSpec
 
-    operating = trim_check(scenario.vehicle, BandwidthSpec().attitude_deg, settings.bandwidth_sweeps_deg)
-    former = [scenario_trim(studies.moved_command(scenario, e)) for e in settings.initial_offsets_deg]
+    operating = trim_check(
+        scenario.vehicle, BandwidthSpec().attitude_deg, settings.bandwidth_sweeps_deg
+    )
+    former = [
+        scenario_trim(studies.moved_command(scenario, e)) for e in settings.initial_offsets_deg
+    ]
     return [command_trim, operating.as_dict()] + [t.as_dict() for t in former]
 
 
@@ -322,15 +428,28 @@ def _montecarlo(scenario, settings, params):
         return None
     from analysis.study import DEFAULT_UNCERTAINTY, make_study, run_study, summary
 
-    study = make_study(scenario, methods, distributions=DEFAULT_UNCERTAINTY, runs=settings.montecarlo_runs,
-                       seed=settings.seed, controller_params={m: params[m] for m in methods if params.get(m)},
-                       name="report-montecarlo")
+    study = make_study(
+        scenario,
+        methods,
+        distributions=DEFAULT_UNCERTAINTY,
+        runs=settings.montecarlo_runs,
+        seed=settings.seed,
+        controller_params={m: params[m] for m in methods if params.get(m)},
+        name="report-montecarlo",
+    )
     backend = "serial" if settings.workers == 1 else "processes"
     # chunks of two runs: the shared pool dispatches the other studies' runs between them
-    table = run_study(study, backend=backend, workers=settings.workers, progress=False, chunk_size=2)
-    return {"table": table, "summary": summary(table, methods), "distributions": DEFAULT_UNCERTAINTY,
-            "percentiles": montecarlo_percentiles(table, methods, resamples=settings.bootstrap_resamples,
-                                                  seed=settings.seed)}
+    table = run_study(
+        study, backend=backend, workers=settings.workers, progress=False, chunk_size=2
+    )
+    return {
+        "table": table,
+        "summary": summary(table, methods),
+        "distributions": DEFAULT_UNCERTAINTY,
+        "percentiles": montecarlo_percentiles(
+            table, methods, resamples=settings.bootstrap_resamples, seed=settings.seed
+        ),
+    }
 
 
 def _pool(workers: int):
@@ -355,21 +474,27 @@ class _StageClock:
 
     def done(self, label: str) -> None:
         now, cpu = time.perf_counter(), _thread_and_children_cpu()
-        self.timings[label] = {"start_s": round(self._last - self._start, 3),
-                               "end_s": round(now - self._start, 3),
-                               "wall_s": round(now - self._last, 3), "cpu_s": round(cpu - self._cpu, 3)}
+        self.timings[label] = {
+            "start_s": round(self._last - self._start, 3),
+            "end_s": round(now - self._start, 3),
+            "wall_s": round(now - self._last, 3),
+            "cpu_s": round(cpu - self._cpu, 3),
+        }
         self._last, self._cpu = now, cpu
 
     def since_start(self) -> dict:
         """Wall [s] since the clock started and the CPU [s] of this process and its finished
         children (the shared pool's workers, once it is closed)."""
         t = os.times()
-        return {"wall_s": round(time.perf_counter() - self._start, 3),
-                "cpu_s": round(t.user + t.system + t.children_user + t.children_system, 3)}
+        return {
+            "wall_s": round(time.perf_counter() - self._start, 3),
+            "cpu_s": round(t.user + t.system + t.children_user + t.children_system, 3),
+        }
 
 
-def _study_schedule(pool, bar, *, tmp, scenario, settings, params, built, results, shown, T_c,
-                    workers) -> Schedule:
+def _study_schedule(
+    pool, bar, *, tmp, scenario, settings, params, built, results, shown, T_c, workers
+) -> Schedule:
     """Every study of the report, as a stage of one schedule (:class:`analysis.study.schedule.Schedule`).
 
     This is the one place a study is added: a stage is a function of the results of the stages
@@ -385,41 +510,112 @@ def _study_schedule(pool, bar, *, tmp, scenario, settings, params, built, result
     ptadp = params.get("ptadp")
     plan = Schedule(pool, on_done=lambda name, timing: bar(name, timing["wall_s"]))
     plan.add("Pareto study", lambda _: _pareto(scenario, settings, params, workers), priority=0)
-    plan.add("matched runs", lambda d: _matched_runs(d["Pareto study"], scenario, params, workers, T_c),
-             after=("Pareto study",), priority=0)
-    plan.add("sweep-rate (matched)", lambda d: _sweep_rate(
-        {f"{m} (matched)": (m, p) for m, p in _matched(d["Pareto study"]).items()}, scenario, settings, workers),
-        after=("Pareto study",), priority=0)
-    plan.add("sweep-rate study", lambda _: _sweep_rate(_sweep_rate_printed(settings, params), scenario,
-                                                       settings, workers), priority=1)
+    plan.add(
+        "matched runs",
+        lambda d: _matched_runs(d["Pareto study"], scenario, params, workers, T_c),
+        after=("Pareto study",),
+        priority=0,
+    )
+    plan.add(
+        "sweep-rate (matched)",
+        lambda d: _sweep_rate(
+            {f"{m} (matched)": (m, p) for m, p in _matched(d["Pareto study"]).items()},
+            scenario,
+            settings,
+            workers,
+        ),
+        after=("Pareto study",),
+        priority=0,
+    )
+    plan.add(
+        "sweep-rate study",
+        lambda _: _sweep_rate(_sweep_rate_printed(settings, params), scenario, settings, workers),
+        priority=1,
+    )
     plan.add("figures 3-14", lambda _: _figures(shown, tmp, T_c, scenario), priority=1)
-    plan.add("Lemma 1", lambda _: lemma1_study(settings.lemma1_T_c_s, np.logspace(
-        settings.lemma1_V0_min_exp, settings.lemma1_V0_max_exp, settings.lemma1_points)), priority=1)
-    plan.add("T_c study", lambda _: studies.prescribed_time_study(scenario, settings.T_c_grid_s, ptadp,
-                                                                   workers), priority=2)
+    plan.add(
+        "Lemma 1",
+        lambda _: lemma1_study(
+            settings.lemma1_T_c_s,
+            np.logspace(
+                settings.lemma1_V0_min_exp, settings.lemma1_V0_max_exp, settings.lemma1_points
+            ),
+        ),
+        priority=1,
+    )
+    plan.add(
+        "T_c study",
+        lambda _: studies.prescribed_time_study(scenario, settings.T_c_grid_s, ptadp, workers),
+        priority=2,
+    )
     c4_methods = [m for m in settings.methods if m in results]
-    plan.add("initial-error study", lambda _: _initial_error(scenario, settings, c4_methods, params,
-                                                             workers), priority=1)
-    plan.add("exponent study", lambda _: studies.exponent_study(scenario, ptadp, workers), priority=1)
+    plan.add(
+        "initial-error study",
+        lambda _: _initial_error(scenario, settings, c4_methods, params, workers),
+        priority=1,
+    )
+    plan.add(
+        "exponent study", lambda _: studies.exponent_study(scenario, ptadp, workers), priority=1
+    )
     plan.add("ADP study", lambda _: studies.adp_study(scenario, ptadp, workers=workers), priority=1)
     ablated = {**params.get("ptadp", {}), "c": tuple(built["ptadp"].options()["c"])}
     plan.add("C2 ablation", lambda _: c2_ablation(scenario, ablated, workers=workers), priority=1)
     bw_methods = [m for m in settings.study_methods if m != "pd"]
     bw_spec = settings.bandwidth_spec()
-    plan.add("bandwidth study", lambda _: studies.bandwidth_study(
-        scenario.vehicle, settings.bandwidth_sweeps_deg, bw_methods, params, workers, spec=bw_spec), priority=1)
-    plan.add("bandwidth (realistic)", lambda _: studies.bandwidth_study(
-        scenario.vehicle, settings.bandwidth_sweeps_deg, ["ptadp"], params, workers, spec=bw_spec.realistic()),
-        priority=1)
+    plan.add(
+        "bandwidth study",
+        lambda _: studies.bandwidth_study(
+            scenario.vehicle,
+            settings.bandwidth_sweeps_deg,
+            bw_methods,
+            params,
+            workers,
+            spec=bw_spec,
+        ),
+        priority=1,
+    )
+    plan.add(
+        "bandwidth (realistic)",
+        lambda _: studies.bandwidth_study(
+            scenario.vehicle,
+            settings.bandwidth_sweeps_deg,
+            ["ptadp"],
+            params,
+            workers,
+            spec=bw_spec.realistic(),
+        ),
+        priority=1,
+    )
     measured = [m for m in settings.study_methods if m != "pd"]
-    plan.add("flight computer", lambda _: realistic_comparison(measured, base=scenario, params=params,
-                                                               workers=workers), priority=1)
-    plan.add("margins", lambda _: margins_table(measured, nominal=scenario.vehicle, spec=settings.margin_spec(),
-                                                params=params, workers=workers), priority=1)
+    plan.add(
+        "flight computer",
+        lambda _: realistic_comparison(measured, base=scenario, params=params, workers=workers),
+        priority=1,
+    )
+    plan.add(
+        "margins",
+        lambda _: margins_table(
+            measured,
+            nominal=scenario.vehicle,
+            spec=settings.margin_spec(),
+            params=params,
+            workers=workers,
+        ),
+        priority=1,
+    )
     # after the flight computer: the realistic runs it flew are read, not flown again
-    plan.add("implementation study", lambda d: implementation_study(
-        reduced=True, workers=workers, base=scenario, params={**params, "pdlf": _pdlf_params(settings, params)},
-        flown=d["flight computer"]), after=("flight computer",), priority=1)
+    plan.add(
+        "implementation study",
+        lambda d: implementation_study(
+            reduced=True,
+            workers=workers,
+            base=scenario,
+            params={**params, "pdlf": _pdlf_params(settings, params)},
+            flown=d["flight computer"],
+        ),
+        after=("flight computer",),
+        priority=1,
+    )
     plan.add("Monte Carlo", lambda _: _montecarlo(scenario, settings, params), priority=3)
     return plan
 
@@ -432,14 +628,16 @@ def _figures(shown, tmp, T_c, scenario) -> list:
 
 def _initial_error(scenario, settings, c4_methods, params, workers):
     """Claim C4's study and the trims of every command the report uses."""
-    c4 = studies.initial_offset_study(scenario, settings.initial_offsets_deg, c4_methods, params, workers)
+    c4 = studies.initial_offset_study(
+        scenario, settings.initial_offsets_deg, c4_methods, params, workers
+    )
     return c4, _trims(scenario, settings, c4["trim"])
 
 
 def _baselines(settings) -> list:
     """The families the Pareto study matches: the studied baselines and ``pdlf`` (none: no study)."""
     baselines = [m for m in MATCHED if m in settings.study_methods]
-    return baselines + ["pdlf"] if baselines else []   # pdlf: flown in the sweep-rate study
+    return baselines + ["pdlf"] if baselines else []  # pdlf: flown in the sweep-rate study
 
 
 def _pdlf_params(settings, params) -> dict:
@@ -455,12 +653,21 @@ def _pareto(scenario, settings, params, workers):
     baselines = _baselines(settings)
     if not baselines:
         return None
-    pdlf_family = {**_pdlf_params(settings, params), "n_points": min(settings.pdlf_points, PDLF_DESIGN_POINTS)}
+    pdlf_family = {
+        **_pdlf_params(settings, params),
+        "n_points": min(settings.pdlf_points, PDLF_DESIGN_POINTS),
+    }
     # its lpv_ref9 and pdlf members solve LMIs in forked workers: safe, every solve runs on one
     # thread (lpv.synthesis.lmi_problem.solver_options)
-    return comparison_study(scenario, baselines, points=settings.comparison_points, workers=workers,
-                            rtol=settings.comparison_rtol, base_params={"pdlf": pdlf_family},
-                            bar_methods=[m for m in BASELINES if m in baselines])
+    return comparison_study(
+        scenario,
+        baselines,
+        points=settings.comparison_points,
+        workers=workers,
+        rtol=settings.comparison_rtol,
+        base_params={"pdlf": pdlf_family},
+        bar_methods=[m for m in BASELINES if m in baselines],
+    )
 
 
 def _matched(comparison) -> dict:
@@ -479,20 +686,31 @@ def _matched_runs(comparison, scenario, params, workers, T_c):
     if comparison is None:
         return None
     matched = _matched(comparison)
-    at_bars = {f"{m}_bar_{bar}": (m, row["params"]) for m, rows in comparison["bars"].items()
-               for bar, row in rows.items() if row["status"] == "ok"}
-    runs = studies.metrics_runs(scenario, {**{f"{m}_matched": (m, p) for m, p in matched.items()}, **at_bars},
-                                workers)
+    at_bars = {
+        f"{m}_bar_{bar}": (m, row["params"])
+        for m, rows in comparison["bars"].items()
+        for bar, row in rows.items()
+        if row["status"] == "ok"
+    }
+    runs = studies.metrics_runs(
+        scenario, {**{f"{m}_matched": (m, p) for m, p in matched.items()}, **at_bars}, workers
+    )
     located = {"ptadp": ("ptadp", params.get("ptadp", {}))}
     located.update({f"{m}_matched": (m, p) for m, p in matched.items() if m in BASELINES})
-    return {"runs": runs, "energy_located": located_runs(scenario, located, 2.0 * T_c, workers=workers)}
+    return {
+        "runs": runs,
+        "energy_located": located_runs(scenario, located, 2.0 * T_c, workers=workers),
+    }
 
 
 def _sweep_rate_printed(settings, params) -> dict:
     """The sweep-rate study's members at their printed (or configured) parameters."""
-    return {"ptadp": ("ptadp", params.get("ptadp", {})), "lqr": ("lqr", params.get("lqr", {})),
-            "lpv_ref9 (printed)": ("lpv_ref9", params.get("lpv_ref9", {})),
-            "pdlf": ("pdlf", _pdlf_params(settings, params))}
+    return {
+        "ptadp": ("ptadp", params.get("ptadp", {})),
+        "lqr": ("lqr", params.get("lqr", {})),
+        "lpv_ref9 (printed)": ("lpv_ref9", params.get("lpv_ref9", {})),
+        "pdlf": ("pdlf", _pdlf_params(settings, params)),
+    }
 
 
 def _sweep_rate(members: dict, scenario, settings, workers) -> dict:
@@ -501,13 +719,23 @@ def _sweep_rate(members: dict, scenario, settings, workers) -> dict:
     from analysis.runs import cached_controller
     from lpv.analysis.sweep_rate_study import certified_sweep_study
 
-    linear = {label: cached_controller(method, scenario.vehicle, p) for label, (method, p) in members.items()
-              if method in LINEAR}   # built here (pdlf solves its LMIs); their certificates' jobs carry them
-    return {"runs": studies.sweep_rate_runs(scenario, members, settings.sweep_rate_durations_s, workers),
-            "certified": certified_sweep_study(scenario.vehicle, linear,
-                                               durations=settings.sweep_rate_durations_s,
-                                               grid_points=settings.sweep_rate_grid_points,
-                                               mapper=partial(parallel_map, workers=workers))}
+    linear = {
+        label: cached_controller(method, scenario.vehicle, p)
+        for label, (method, p) in members.items()
+        if method in LINEAR
+    }  # built here (pdlf solves its LMIs); their certificates' jobs carry them
+    return {
+        "runs": studies.sweep_rate_runs(
+            scenario, members, settings.sweep_rate_durations_s, workers
+        ),
+        "certified": certified_sweep_study(
+            scenario.vehicle,
+            linear,
+            durations=settings.sweep_rate_durations_s,
+            grid_points=settings.sweep_rate_grid_points,
+            mapper=partial(parallel_map, workers=workers),
+        ),
+    }
 
 
 def _fair_studies(done: dict, metrics: dict) -> dict:
@@ -519,10 +747,12 @@ def _fair_studies(done: dict, metrics: dict) -> dict:
     out = {"comparison": comparison, "energy_located": None}
     if matched_runs is not None:
         runs = matched_runs["runs"]
-        metrics.update({label: run["metrics"] for label, run in runs.items() if run["status"] == "ok"})
+        metrics.update(
+            {label: run["metrics"] for label, run in runs.items() if run["status"] == "ok"}
+        )
         for label, run in runs.items():
             if label.endswith("_matched"):
-                comparison["matched"][label[:-len("_matched")]]["full_run_status"] = run["status"]
+                comparison["matched"][label[: -len("_matched")]]["full_run_status"] = run["status"]
         out["energy_located"] = matched_runs["energy_located"]
     out["realistic"], out["margins"] = done["flight computer"], done["margins"]
     printed, matched = done["sweep-rate study"], done["sweep-rate (matched)"]
@@ -533,18 +763,24 @@ def _fair_studies(done: dict, metrics: dict) -> dict:
 
 def _header(scenario, settings, versions, quick, wall) -> Section:
     s = Section("About this report")
-    s.text(f"A reproduction of *{PAPER}*: its prescribed-time sliding-mode controller with actor-critic ADP "
-           "(`ptadp`) against the paper's two comparison controllers and a scheduled LQR (`lqr`). The paper's "
-           "references, as it describes them:")
+    s.text(
+        f"A reproduction of *{PAPER}*: its prescribed-time sliding-mode controller with actor-critic ADP "
+        "(`ptadp`) against the paper's two comparison controllers and a scheduled LQR (`lqr`). The paper's "
+        "references, as it describes them:"
+    )
     s.text("\n".join(f"- {r}" for r in REFERENCES))
-    s.text("Generated by `python -m workbench.report paper`"
-           + (" with `--quick` (coarse study grids)" if quick else "")
-           + f" in {wall:.1f} s. [config.toml](config.toml) beside this page reproduces it; "
-           "[metrics.json](metrics.json) and [metrics.csv](metrics.csv) hold every number shown.")
-    s.text(f"Scenario `{scenario.name}`: {scenario.duration_s:g} s at dt = {scenario.dt_s * 1e3:g} ms (RK4), "
-           f"initial attitude {scenario.initial_attitude_deg} deg, command {scenario.reference.attitude_deg} deg, "
-           f"sweep {scenario.reference.sweep_start_deg:g} -> {scenario.reference.sweep_end_deg:g} deg over "
-           f"{scenario.reference.sweep_t0_s:g}-{scenario.reference.sweep_t0_s + scenario.reference.sweep_duration_s:g} s; "
-           f"plant mismatch {scenario.mismatch.model_dump()}.")
+    s.text(
+        "Generated by `python -m workbench.report paper`"
+        + (" with `--quick` (coarse study grids)" if quick else "")
+        + f" in {wall:.1f} s. [config.toml](config.toml) beside this page reproduces it; "
+        "[metrics.json](metrics.json) and [metrics.csv](metrics.csv) hold every number shown."
+    )
+    s.text(
+        f"Scenario `{scenario.name}`: {scenario.duration_s:g} s at dt = {scenario.dt_s * 1e3:g} ms (RK4), "
+        f"initial attitude {scenario.initial_attitude_deg} deg, command {scenario.reference.attitude_deg} deg, "
+        f"sweep {scenario.reference.sweep_start_deg:g} -> {scenario.reference.sweep_end_deg:g} deg over "
+        f"{scenario.reference.sweep_t0_s:g}-{scenario.reference.sweep_t0_s + scenario.reference.sweep_duration_s:g} s; "
+        f"plant mismatch {scenario.mismatch.model_dump()}."
+    )
     s.table(["package", "version"], [[k, v] for k, v in versions.items()])
     return s

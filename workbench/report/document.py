@@ -187,17 +187,25 @@ def to_markdown(title: str, sections: list[Section]) -> str:
                     out += [f"*{caption}*", ""]
                 out.append("| " + " | ".join(str(h).replace("|", "\\|") for h in b.headers) + " |")
                 out.append("|" + "---|" * len(b.headers))
-                out += ["| " + " | ".join(fmt(c).replace("|", "\\|") for c in r) + " |" for r in b.rows]
+                out += [
+                    "| " + " | ".join(fmt(c).replace("|", "\\|") for c in r) + " |" for r in b.rows
+                ]
                 out.append("")
             elif isinstance(b, Figure):
                 out += [f"![{b.caption}]({b.file})", "", f"*{b.caption}*", ""]
     return "\n".join(out).rstrip() + "\n"
 
 
-_MARKDOWN = MarkdownIt("commonmark", {"html": False})   # raw HTML in a paragraph is escaped, not passed
-_TEMPLATES = jinja2.Environment(loader=jinja2.PackageLoader("workbench.report", "templates"),
-                                autoescape=jinja2.select_autoescape(["html", "j2"]), trim_blocks=True,
-                                lstrip_blocks=True, undefined=jinja2.StrictUndefined)
+_MARKDOWN = MarkdownIt(
+    "commonmark", {"html": False}
+)  # raw HTML in a paragraph is escaped, not passed
+_TEMPLATES = jinja2.Environment(
+    loader=jinja2.PackageLoader("workbench.report", "templates"),
+    autoescape=jinja2.select_autoescape(["html", "j2"]),
+    trim_blocks=True,
+    lstrip_blocks=True,
+    undefined=jinja2.StrictUndefined,
+)
 
 
 def _inline(text: str) -> str:
@@ -217,12 +225,20 @@ def _block(block, folder: Path) -> dict:
         return {"kind": "text", "html": _MARKDOWN.render(block)}
     if isinstance(block, Table):
         caption = table_caption(block)
-        return {"kind": "table", "caption": _inline(caption) if caption else "",
-                "headers": [_inline(str(h)) for h in block.headers],
-                "rows": [[_cell(c) for c in row] for row in block.rows]}
+        return {
+            "kind": "table",
+            "caption": _inline(caption) if caption else "",
+            "headers": [_inline(str(h)) for h in block.headers],
+            "rows": [[_cell(c) for c in row] for row in block.rows],
+        }
     data = base64.b64encode((folder / block.file).read_bytes()).decode("ascii")
-    return {"kind": "figure", "file": block.file, "alt": block.caption, "caption": _inline(block.caption),
-            "data": data}
+    return {
+        "kind": "figure",
+        "file": block.file,
+        "alt": block.caption,
+        "caption": _inline(block.caption),
+        "data": data,
+    }
 
 
 def to_html(title: str, sections: list[Section], folder: Path) -> str:
@@ -281,9 +297,19 @@ def flatten(data, prefix: str = "") -> list[tuple[str, object]]:
     return [(prefix, data)]
 
 
-_UNITS = (("_Nm_per_s", "N m/s"), ("_N2m2s", "N^2 m^2 s"), ("_Nms", "N m s"), ("_Nm", "N m"),
-          ("_rad_s", "rad/s"), ("_deg_s", "deg/s"), ("_deg", "deg"), ("_s", "s"), ("_Hz", "Hz"),
-          ("fraction", "1"), ("ratio", "1"))
+_UNITS = (
+    ("_Nm_per_s", "N m/s"),
+    ("_N2m2s", "N^2 m^2 s"),
+    ("_Nms", "N m s"),
+    ("_Nm", "N m"),
+    ("_rad_s", "rad/s"),
+    ("_deg_s", "deg/s"),
+    ("_deg", "deg"),
+    ("_s", "s"),
+    ("_Hz", "Hz"),
+    ("fraction", "1"),
+    ("ratio", "1"),
+)
 
 
 def unit_of(key: str) -> str:

@@ -30,8 +30,9 @@ def _margin(value, note, scale: float = 1.0) -> str:
 
 def _per_channel(entry: dict, key: str, kind: str, scale: float = 1.0) -> str:
     """One margin of the three channels, roll / pitch / yaw."""
-    return " / ".join(_margin(c.get(key), c["notes"].get(kind), scale)
-                      for c in entry["channels"].values())
+    return " / ".join(
+        _margin(c.get(key), c["notes"].get(kind), scale) for c in entry["channels"].values()
+    )
 
 
 def _all_channel_ms(entry: dict) -> str:
@@ -212,16 +213,21 @@ def _margins_table(s: Section, study: dict) -> None:
     rows = []
     for entry in study["members"] + study.get("baselines", []):
         disk = entry.get("disk_margin")
-        rows.append([
-            member_label(entry),
-            _modulus_cells(entry),
-            "-" if not disk else ("not computed" if disk["disk_margin"] is None
-                                  else fmt(disk["disk_margin"], 3)),
-            _all_channel_ms(entry),
-            _per_channel(entry, "delay_margin_s", "delay", 1e3),
-            _per_channel(entry, "gain_margin_db", "gain_up"),
-            _per_channel(entry, "gain_reduction_margin_db", "gain_down"),
-        ])
+        rows.append(
+            [
+                member_label(entry),
+                _modulus_cells(entry),
+                "-"
+                if not disk
+                else (
+                    "not computed" if disk["disk_margin"] is None else fmt(disk["disk_margin"], 3)
+                ),
+                _all_channel_ms(entry),
+                _per_channel(entry, "delay_margin_s", "delay", 1e3),
+                _per_channel(entry, "gain_margin_db", "gain_up"),
+                _per_channel(entry, "gain_reduction_margin_db", "gain_down"),
+            ]
+        )
     s.text(
         "Margins with the realistic flight computer in the loop (sampling, rate limit, no noise), "
         f"at the margins' operating point (sweep {spec['sweep_deg']:g} deg), for every member "
@@ -238,9 +244,15 @@ def _margins_table(s: Section, study: dict) -> None:
         f"within +-{spec['gain_max_db']:g} dB."
     )
     s.table(
-        ["controller", "modulus margin, roll / pitch / yaw", "disk margin",
-         "delay margin, all channels [ms]", "delay margin per channel [ms]",
-         "GM up per channel [dB]", "GM down per channel [dB]"],
+        [
+            "controller",
+            "modulus margin, roll / pitch / yaw",
+            "disk margin",
+            "delay margin, all channels [ms]",
+            "delay margin per channel [ms]",
+            "GM up per channel [dB]",
+            "GM down per channel [dB]",
+        ],
         rows,
         "'k lc': k of the bandwidth windows in a limit cycle (the loop is not small-signal there); "
         "disk margin: the balanced disk margin alpha of the continuous linear loop broken at the "

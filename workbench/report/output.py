@@ -149,7 +149,9 @@ def check_target(target, *, force: bool = False) -> Path:
     if target.is_symlink():
         resolved = Path(os.path.realpath(target))
         if not resolved.parent.is_dir():
-            raise ConfigError("--out", "is a symbolic link into a folder that does not exist", str(target))
+            raise ConfigError(
+                "--out", "is a symbolic link into a folder that does not exist", str(target)
+            )
         target = resolved
     if target.is_file() or (target.exists() and not target.is_dir()):
         raise ConfigError("--out", "is a file; a report is a folder", str(target))
