@@ -16,11 +16,10 @@ update is the Design button's work, :meth:`DesignerPage._design_now`, with the d
 * ``full update``: all of it, from the button's callback to the last pane set, in wall time and
   in the process's CPU time (on a shared machine the CPU time follows the load less).
 
-With ``--browser`` the same is timed in headless Chromium against a served page, from the click
-on *Design* to the status line that the page sets once every view is redrawn (this includes the
-websocket and the browser's own drawing).
+What a user waits for in the browser, from the click to each updated view, is timed by
+``bench_designer_browser.py`` (headless Chromium against a served page).
 
-Run ``python benchmarks/bench_designer.py [--repeats 7] [--regions 4] [--cache] [--browser]``.
+Run ``python benchmarks/bench_designer.py [--repeats 7] [--regions 4] [--cache]``.
 It prints the median and the range of each part and the load average before and after.
 """
 
@@ -29,13 +28,9 @@ from __future__ import annotations
 import argparse
 import functools
 import os
-import re
-import socket
 import statistics
-import subprocess
 import sys
 import time
-import urllib.request
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -98,71 +93,6 @@ def page_updates(repeats: int, regions: int, cache: bool) -> list[dict]:
     return rows
 
 
-def browser_updates(repeats: int, regions: int, cache: bool) -> list[dict]:
-    """Time ``repeats`` clicks on *Design* in headless Chromium, to the status line of the redrawn page.
-
-    Parameters
-    ----------
-    repeats, regions, cache
-        As :func:`page_updates`.
-
-    Returns
-    -------
-    list of dict
-        Per click: ``click to every view`` [s]; the server's own time of the update, from the
-        page's status line; the rest (the websocket, the page's Bokeh updates, the browser) [s].
-    """
-    from playwright.sync_api import sync_playwright
-
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
-    server = subprocess.Popen([sys.executable, "-m", "workbench", "designer", "--port", str(port)], cwd=ROOT,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                              env={**os.environ, "MPLBACKEND": "Agg"})
-    url = f"http://127.0.0.1:{port}/"
-    rows = []
-    try:
-        for _ in range(150):
-            try:
-                # one request builds a page, which takes seconds under load: it may take long
-                urllib.request.urlopen(url, timeout=120).close()
-                break
-            except OSError:
-                time.sleep(0.2)
-        with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path="/usr/bin/chromium", headless=True,
-                                         args=["--headless", "--no-sandbox", "--disable-gpu"])
-            page = browser.new_page(viewport={"width": 1400, "height": 1000})
-            page.goto(url)
-            page.locator(".hmv-status p").get_by_text(re.compile("Design 1: .*answered")).wait_for(timeout=120_000)
-            boxes = {"hmv-regions": str(regions)}
-            for css, text in boxes.items():
-                page.locator(f".{css} input").fill(text)
-                page.locator(f".{css} input").press("Tab")
-            if not cache:
-                page.locator(".hmv-cache input").uncheck()
-            for k in range(2, repeats + 3):
-                page.locator(".hmv-gamma input").fill("3.5" if k % 2 else "3.6")
-                page.locator(".hmv-gamma input").press("Tab")
-                start = time.perf_counter()
-                page.locator(".hmv-design button").click()
-                status = page.locator(".hmv-status p").get_by_text(re.compile(rf"Design {k}: .*answered"))
-                status.wait_for(timeout=120_000)
-                seen = time.perf_counter() - start
-                served = re.search(r"every view drawn ([0-9.]+) s", status.inner_text())
-                if k > 2:                                 # the first click warms the server's figures up
-                    rows.append({"click to every view": seen})
-                    if served is not None:                # a page whose status line says so
-                        rows[-1].update({"of which the server's update": float(served.group(1)),
-                                         "the rest (page, browser)": seen - float(served.group(1))})
-            browser.close()
-    finally:
-        server.terminate()
-        server.wait(timeout=15)
-    return rows
-
-
 def _summary(rows: list[dict]) -> None:
     for name in rows[0]:
         values = [r[name] for r in rows]
@@ -186,17 +116,12 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=7, help="timed updates (default 7)")
     parser.add_argument("--regions", type=int, default=4, help="regions of the design (default 4)")
     parser.add_argument("--cache", action="store_true", help="design cache on (hits) instead of fresh designs")
-    parser.add_argument("--browser", action="store_true", help="also time clicks in headless Chromium")
     args = parser.parse_args(argv)
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} ({os.cpu_count()} cores)")
     rows = page_updates(args.repeats, args.regions, args.cache)
     print(f"page updates, {args.regions} regions, {'cache on' if args.cache else 'fresh designs'}, "
           f"{args.repeats} timed:")
     _summary(rows)
-    if args.browser:
-        rows = browser_updates(args.repeats, args.regions, args.cache)
-        print(f"headless Chromium, {args.repeats} clicks:")
-        _summary(rows)
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     return 0
 
