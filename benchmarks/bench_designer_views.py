@@ -9,7 +9,7 @@ serialised as the server serialises them for the websocket. The data are timed a
 
 CPU time (``time.process_time``) follows the machine's load much less than wall time; both are
 printed, with the load average before and after. The browser's own drawing is not in these
-figures (``benchmarks/bench_designer.py --browser`` times a click to the drawn page).
+figures (``benchmarks/bench_designer_browser.py`` times a click to the drawn page).
 
 Run ``python benchmarks/bench_designer_views.py [--repeats 7]``.
 """
