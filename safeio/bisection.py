@@ -1,4 +1,4 @@
-"""Bounds of bisection loops: the most halvings a bracket needs, and the least tolerance it can reach.
+"""Bounds of bisection loops: the most halvings a bracket needs, the least tolerance it can reach.
 
 A bisection halves its bracket until the bracket is no wider than the tolerance. In floating point
 a bracket cannot be narrower than the spacing of the floats at its ends, so a tolerance below a few
@@ -21,7 +21,7 @@ MIN_RELATIVE_TOLERANCE = MIN_SPACINGS * 2.0**-52
 
 
 def least_tolerance(lo: float, hi: float) -> float:
-    """The least tolerance a bisection of ``[lo, hi]`` can meet: :data:`MIN_SPACINGS` float spacings.
+    """The least tolerance bisecting ``[lo, hi]`` can meet: :data:`MIN_SPACINGS` float spacings.
 
     Parameters
     ----------
@@ -86,7 +86,8 @@ def geometric_bisection_steps(field: str, lo: float, hi: float, rtol: float) -> 
     Returns
     -------
     int
-        ``ceil(log2(log(hi / lo) / log1p(rtol))) + 1`` (0 when the bracket is already narrow enough).
+        ``ceil(log2(log(hi / lo) / log1p(rtol))) + 1`` (0 when the bracket is already narrow
+        enough).
 
     Raises
     ------

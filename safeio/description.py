@@ -49,7 +49,10 @@ def _not_a_number(value) -> bool:
 
 
 def _prefix_of(model: type) -> str:
-    """The field prefix of a description class: ``VehicleModel`` -> ``vehicle``, ``LmiSpec`` -> ``lmi_spec``."""
+    """The field prefix of a description class: ``VehicleModel`` -> ``vehicle``.
+
+    ``LmiSpec`` -> ``lmi_spec``: the suffix ``Model`` is dropped, the words joined by ``_``.
+    """
     name = model.__name__.removesuffix("Model") or model.__name__
     return re.sub(r"(?<!^)(?=[A-Z][a-z])", "_", name).lower()
 

@@ -79,7 +79,8 @@ class DivergenceError(WorkbenchError, RuntimeError):
         self.last_state = last_state
         shown = ", ".join(f"{k}={v:.6g}" for k, v in last_state.items())
         super().__init__(
-            f"simulation stopped at t = {time_s:.4f} s: {signal} {reason}; last finite state: {shown}"
+            f"simulation stopped at t = {time_s:.4f} s: {signal} {reason}; last finite state: "
+            f"{shown}"
         )
 
     def __reduce__(self):
