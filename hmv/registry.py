@@ -1,7 +1,7 @@
 """The controller registry: every method of the workbench, nonlinear and linear, by name.
 
-It sits above both :mod:`nonlinear.controllers` and :mod:`lpv.controllers.scheduled`, so neither knows of
-the other. A new method is one file with a :class:`~nonlinear.controllers.base.Controller`
+It sits above both :mod:`nonlinear.controllers` and :mod:`lpv.controllers.scheduled`, so neither
+knows of the other. A new method is one file with a :class:`~nonlinear.controllers.base.Controller`
 subclass and one line in :data:`BUILT_IN` (or, from outside the package, one call of
 :func:`register`). A controller's keyword parameters are its ``Params`` declaration
 (:class:`~nonlinear.controllers.base.Parameters`): :func:`controller_parameters` lists them and
