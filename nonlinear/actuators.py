@@ -14,7 +14,10 @@ from nonlinear._jit import jit
 
 @jit
 def _position_error(delta2, delta2c, p):
-    """clip(delta_2c) - delta_2 [rad]: the command clipped at the deflection limit, minus the deflection."""
+    """clip(delta_2c) - delta_2 [rad].
+
+    The command clipped at the deflection limit, minus the deflection.
+    """
     lim = p[L.P_D2MAX]
     return min(max(delta2c, -lim), lim) - delta2
 
@@ -25,7 +28,8 @@ def surface_acceleration(delta2, rate, delta2c, p):
 
     The 25 Hz second-order actuator written as a position loop around a rate loop::
 
-        v_c = w2 (clip(delta_2c) - delta_2) / (2 z2),   d^2 delta_2/dt^2 = 2 z2 w2 (sat_R(v_c) - d delta_2/dt)
+        v_c = w2 (clip(delta_2c) - delta_2) / (2 z2),
+        d^2 delta_2/dt^2 = 2 z2 w2 (sat_R(v_c) - d delta_2/dt)
 
     with ``sat_R`` the clip at the rate limit ``R`` (``D2RATE``). While ``|v_c| <= R`` this is
     exactly ``w2^2 (clip(delta_2c) - delta_2) - 2 z2 w2 d delta_2/dt`` (evaluated in that form);
@@ -43,8 +47,9 @@ def surface_acceleration(delta2, rate, delta2c, p):
 
 @jit(inline="always")
 def surface_outputs(delta2, delta2c, g0, k, lim, on_act, w2, z2, rate_limit):
-    """One surface's produced moment and limit flags, from scalars (:func:`nonlinear.plant.plant_aux` and
-    the streamed metrics both use it).
+    """One surface's produced moment and limit flags, from scalars.
+
+    :func:`nonlinear.plant.plant_aux` and the streamed metrics both use it.
 
     Parameters
     ----------

@@ -1,4 +1,6 @@
-"""Actor-critic adaptive dynamic programming for a control-affine system (paper eq. 34-45: :ref:`controller-adp`).
+"""Actor-critic adaptive dynamic programming for a control-affine system (paper eq. 34-45).
+
+The paper's equations and their corrections: :ref:`controller-adp`.
 
 The component serves any system dx/dt = f(x) + B M with an input bounded by |M_i| < l and the
 cost integral of x^T Q x + L(M), with any basis: the caller evaluates the basis sigma(x) [N]
@@ -34,7 +36,10 @@ N_PAPER_BASIS = 15
 
 @jit
 def paper_basis(S):
-    """The paper's basis sigma(S) (eq. 47) [15]: [S_i, S_i^2, S_i^3, tanh S_i, S_i tanh S_i], i = 1..3."""
+    """The paper's basis sigma(S) (eq. 47) [15].
+
+    [S_i, S_i^2, S_i^3, tanh S_i, S_i tanh S_i], i = 1..3.
+    """
     sigma = np.empty(15)
     for i in range(3):
         s = S[i]

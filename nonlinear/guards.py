@@ -59,7 +59,10 @@ class Guards(Description):
     attitude_limit_deg: float = Field(90.0, gt=0.0, le=180.0, description="attitude limit [deg]")
 
     def pack(self) -> np.ndarray:
-        """Flat guard parameters (``G_*``): action codes 0 off, 1 warn, 2 stop; limits in rad, rad/s."""
+        """Flat guard parameters (``G_*``).
+
+        Action codes 0 off, 1 warn, 2 stop; limits in rad, rad/s.
+        """
         g = np.zeros(NG)
         g[G_ALPHA], g[G_RATES], g[G_ATTITUDE] = (
             GUARD_ACTIONS[a] for a in (self.alpha, self.rates, self.attitude)
@@ -96,7 +99,8 @@ def guard_report(scenario, guard_log) -> dict:
     Returns
     -------
     dict
-        ``{guard: {first_time_s, first_value, worst_value, unit, duration_s, limit}}`` [s, deg, deg/s].
+        ``{guard: {first_time_s, first_value, worst_value, unit, duration_s, limit}}`` [s, deg,
+        deg/s].
     """
     out = {}
     for row, name in enumerate(GUARD_NAMES):
@@ -159,8 +163,8 @@ def guard_message(scenario, name: str, info: dict) -> str:
     """
     u = info["unit"]
     return (
-        f"{_GUARD_SUBJECTS[name]} {guard_limit(scenario, name)} at t = {info['first_time_s']:.4f} s "
-        f"({info['first_value']:.6g} {u}; worst {info['worst_value']:.6g} {u}; outside for "
-        f"{info['duration_s']:.4g} s in all); scenario.guards.{name} = 'warn' ('off' silences it, "
-        f"'stop' stops the run)"
+        f"{_GUARD_SUBJECTS[name]} {guard_limit(scenario, name)} at t = "
+        f"{info['first_time_s']:.4f} s ({info['first_value']:.6g} {u}; worst "
+        f"{info['worst_value']:.6g} {u}; outside for {info['duration_s']:.4g} s in all); "
+        f"scenario.guards.{name} = 'warn' ('off' silences it, 'stop' stops the run)"
     )

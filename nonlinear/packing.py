@@ -150,15 +150,16 @@ class Packing:
         namespace.update(self.constants())
 
     def pack(self, **values) -> np.ndarray:
-        """The float64 array with each block set from ``values[key]`` (a number or ``size`` numbers).
+        """The float64 array with each block set from ``values[key]``.
 
-        Every block must be given exactly once.
+        A block's value is a number or ``size`` numbers. Every block must be given exactly once.
         """
         missing = [key for key in self.offsets if key not in values]
         unknown = [key for key in values if key not in self.offsets]
         if missing or unknown:
             raise ValueError(
-                f"{self.size_name}: pack needs every block once: missing {missing}, unknown {unknown}"
+                f"{self.size_name}: pack needs every block once: missing {missing}, unknown "
+                f"{unknown}"
             )
         out = np.zeros(self.size)
         for key, value in values.items():

@@ -30,7 +30,9 @@ SWEEP_LIMITS_DEG = (0.0, 60.0)
 
 
 def check_sweep_deg(sweep_deg, field: str = "sweep_deg") -> float:
-    """A sweep angle [deg], checked: a real number inside the model's range :data:`SWEEP_LIMITS_DEG`.
+    """A sweep angle [deg], checked: a real number inside :data:`SWEEP_LIMITS_DEG`.
+
+    The range is the model's.
 
     The one check of a sweep given to a public function (a frozen sweep of the linear tools, the
     operating sweep of a study).

@@ -185,7 +185,10 @@ class SimResult:
 
     @property
     def aliases(self) -> dict[str, str]:
-        """Alias -> signal name: the roll/pitch/yaw and ``theta`` aliases (:func:`signal_aliases`)."""
+        """Alias -> signal name: the roll/pitch/yaw and ``theta`` aliases.
+
+        As given by :func:`signal_aliases`.
+        """
         return alias_table(self.signals)
 
     @property

@@ -223,7 +223,10 @@ class FlightComputer(Description):
         return steps
 
     def pack(self, dt_s: float) -> np.ndarray:
-        """Flat flight-computer parameters (``FC_*``) for simulation step ``dt_s``; delays in steps."""
+        """Flat flight-computer parameters (``FC_*``) for simulation step ``dt_s``.
+
+        Delays are in steps.
+        """
         fc = np.zeros(NFC)
         fc[FC_SAMPLE_STEPS] = self.sample_steps(dt_s)
         fc[FC_DISCRETE] = 1.0 if self.update == "discrete" else 0.0
@@ -241,7 +244,10 @@ class FlightComputer(Description):
 
 
 def _steps(delay_s: float, dt_s: float) -> float:
-    """A delay in simulation steps, snapped to a whole number within :data:`WHOLE_STEP_TOLERANCE`."""
+    """A delay in simulation steps.
+
+    Snapped to a whole number within :data:`WHOLE_STEP_TOLERANCE`.
+    """
     steps = delay_s / dt_s
     whole = round(steps)
     return float(whole) if abs(steps - whole) <= WHOLE_STEP_TOLERANCE * max(whole, 1) else steps
@@ -307,14 +313,14 @@ class Scenario(Description):
         fc = self.flight_computer
         if fc.sample_time_s > self.duration_s:
             raise ValueError(
-                f"flight_computer.sample_time_s: must be <= scenario.duration_s = {self.duration_s:g} s "
-                f"(got {fc.sample_time_s:g})"
+                "flight_computer.sample_time_s: must be <= scenario.duration_s = "
+                f"{self.duration_s:g} s (got {fc.sample_time_s:g})"
             )
         for name, delay in (("delay_s", fc.delay_s), ("command_delay_s", max(fc.command_delay_s))):
             if delay >= self.duration_s:
                 raise ValueError(
-                    f"flight_computer.{name}: must be < scenario.duration_s = {self.duration_s:g} s "
-                    f"(got {delay:g})"
+                    f"flight_computer.{name}: must be < scenario.duration_s = "
+                    f"{self.duration_s:g} s (got {delay:g})"
                 )
         self._check_effectiveness()
         try:
@@ -339,9 +345,10 @@ class Scenario(Description):
             factor = 1.0 + v.effectiveness_slope * (sweep - v.sweep0_deg) / v.sweep_unit_deg
             if factor < MIN_EFFECTIVENESS_FACTOR:
                 raise ValueError(
-                    f"vehicle.effectiveness_slope: the effectiveness factor 1 + slope s must be >= "
-                    f"{MIN_EFFECTIVENESS_FACTOR:g} at every commanded sweep (reference.sweep_start_deg "
-                    f"to sweep_end_deg; {factor:.4g} at {sweep:g} deg; got {v.effectiveness_slope:g})"
+                    "vehicle.effectiveness_slope: the effectiveness factor 1 + slope s must be >= "
+                    f"{MIN_EFFECTIVENESS_FACTOR:g} at every commanded sweep "
+                    f"(reference.sweep_start_deg to sweep_end_deg; {factor:.4g} at {sweep:g} deg; "
+                    f"got {v.effectiveness_slope:g})"
                 )
 
     @property
@@ -439,7 +446,9 @@ def with_realistic_flight_computer(scenario: Scenario) -> Scenario:
 
 
 def paper() -> Scenario:
-    """The paper scenario (:ref:`model-scenario`): 20 s, command (5, 8.15, -4) deg, sweep 10 -> 20 deg over 0-10 s.
+    """The paper scenario (:ref:`model-scenario`).
+
+    20 s, command (5, 8.15, -4) deg, sweep 10 -> 20 deg over 0-10 s.
 
     Returns
     -------

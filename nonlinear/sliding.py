@@ -1,4 +1,6 @@
-"""Non-singular prescribed-time sliding surface and reaching law (paper eq. 26-32, corrected: :ref:`controller-surface`).
+"""Non-singular prescribed-time sliding surface and reaching law (paper eq. 26-32, corrected).
+
+The corrections: :ref:`controller-surface`.
 
 Notation, per attitude channel (the paper's, defined once here):
 
@@ -182,7 +184,10 @@ def h_and_prime(e, k, q, eps):
 
 @jit
 def h(e, k, q, eps):
-    """h(e) = alpha(e) (tanh(alpha/eps)/e + e/2 + k^2 e^3/4) [rad/s]; h(0) = 0 (see :func:`h_and_prime`)."""
+    """h(e) = alpha(e) (tanh(alpha/eps)/e + e/2 + k^2 e^3/4) [rad/s]; h(0) = 0.
+
+    See :func:`h_and_prime`.
+    """
     return h_and_prime(e, k, q, eps)[0]
 
 

@@ -275,7 +275,8 @@ class Stream:
     dt : float
         Integration step [s]; sample ``k`` is at ``k * dt``.
     n_steps : int
-        Steps of the run (it has ``n_steps + 1`` samples); caps the ring buffer of the steady window.
+        Steps of the run (it has ``n_steps + 1`` samples); caps the ring buffer of the steady
+        window.
     state_names : sequence of str
         Names of the controller states, in the order of the state vector ``xc``; matched against the
         prefixes of ``spec.norm_groups`` (a group no state matches is dropped).

@@ -60,7 +60,10 @@ class Mismatch(Description):
 
     @classmethod
     def paper(cls) -> Mismatch:
-        """The paper scenario's mismatch (:ref:`model-mismatch`): plant C_m_alpha +20 %, effectiveness -10 %, J +5 %."""
+        """The paper scenario's mismatch (:ref:`model-mismatch`).
+
+        Plant C_m_alpha +20 %, effectiveness -10 %, J +5 %.
+        """
         return cls(inertia=1.05, Cm_alpha=1.2, effectiveness=0.9)
 
 
@@ -192,7 +195,8 @@ class VehicleModel(Description):
         jf = self.fuselage_inertia()
         if np.any(np.linalg.eigvalsh(jf) <= 0.0):
             raise ValueError(
-                "J0: the wings alone exceed this total inertia; the fuselage inertia would not be positive definite"
+                "J0: the wings alone exceed this total inertia; the fuselage inertia would not be "
+                "positive definite"
             )
         return self
 
@@ -226,7 +230,10 @@ class VehicleModel(Description):
         return factor * total - self.wing_inertia(self.sweep0_deg * DEG)
 
     def replace(self, **fields) -> VehicleModel:
-        """A validated copy with some fields changed (a bad value is a ConfigError on ``vehicle.<field>``)."""
+        """A validated copy with some fields changed.
+
+        A bad value is a ConfigError on ``vehicle.<field>``.
+        """
         return self._validated({**self.model_dump(), **fields}, "vehicle")
 
     def with_mismatch(self, mismatch: Mismatch) -> VehicleModel:

@@ -71,7 +71,9 @@ from safeio.errors import ConfigError
 
 @dataclass(frozen=True)
 class EntryBounds:
-    """Bounds on every entry of a vector parameter (read by :func:`~safeio.description.field_table`).
+    """Bounds on every entry of a vector parameter.
+
+    Read by :func:`~safeio.description.field_table`.
 
     Attributes
     ----------
@@ -107,7 +109,10 @@ def _is_real(value) -> bool:
 
 
 def _floats(value, what: str) -> np.ndarray:
-    """``value`` (a number, or nested lists of numbers) as a float64 array; anything else is an error."""
+    """``value`` (a number, or nested lists of numbers) as a float64 array.
+
+    Anything else is an error.
+    """
     if isinstance(value, np.ndarray):
         if value.dtype.kind not in "fiu":
             raise ValueError(f"must be {what}")

@@ -238,7 +238,10 @@ class ESOFT(Controller):
             0.001,
             gt=0.0,
             le=1.0,
-            description="attitude ESO fal core half-width delta_Omega (1 rad: 57 deg, wider than any attitude error) [rad]",
+            description=(
+                "attitude ESO fal core half-width delta_Omega (1 rad: 57 deg, wider than any "
+                "attitude error) [rad]"
+            ),
         )
         theta_att: float = Field(
             0.8, gt=0.0, le=1.0, description="attitude ESO fal exponent theta_Omega [-]"
@@ -253,7 +256,9 @@ class ESOFT(Controller):
             0.001,
             gt=0.0,
             le=10.0,
-            description="rate ESO fal core half-width delta_omega (10 rad/s: beyond the rate guard) [rad/s]",
+            description=(
+                "rate ESO fal core half-width delta_omega (10 rad/s: beyond the rate guard) [rad/s]"
+            ),
         )
         theta_rate: float = Field(
             0.8, gt=0.0, le=1.0, description="rate ESO fal exponent theta_omega [-]"

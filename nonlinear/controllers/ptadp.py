@@ -1,9 +1,9 @@
 """The paper's controller: non-singular prescribed-time sliding mode with actor-critic ADP (PT-ADP).
 
-Implements the paper's sections 3-5, its typesetting errors fixed (:ref:`controller-corrections`), on the
-controller interface of :mod:`nonlinear.controllers.base`, with the controller's *nominal* model
-only (``pn``: J(delta_1), dJ/d delta_1, M_SG, and the kinematics R, Rdot). Per channel
-i = roll gamma, pitch phi, yaw psi:
+Implements the paper's sections 3-5, its typesetting errors fixed (:ref:`controller-corrections`),
+on the controller interface of :mod:`nonlinear.controllers.base`, with the controller's *nominal*
+model only (``pn``: J(delta_1), dJ/d delta_1, M_SG, and the kinematics R, Rdot). Per channel i =
+roll gamma, pitch phi, yaw psi:
 
 Error system (eq. 16, [fix] Rdot omega and ddOmega_c kept, R J^-1 d)::
 
@@ -24,8 +24,8 @@ with g^-1, eq. 14). The errors are not wrapped (the commands of the scenarios ar
 Controller states ``xc``: lambda (3), W_a (15), W_c (15), integrated with the plant (and, in two
 variants, z (3) and M_f (3): ``switching`` below).
 
-Parameters: :class:`PTADP.Params` (defaults: the paper's Table 1 as resolved in :ref:`controller-parameters`).
-Its options, in more words than one line each:
+Parameters: :class:`PTADP.Params` (defaults: the paper's Table 1 as resolved in
+:ref:`controller-parameters`). Its options, in more words than one line each:
 
 ``exponent``
     ``"corrected"`` (default): alpha's exponent is m = 1 - pi/(2 k T_c), the only one for which
@@ -51,8 +51,9 @@ Its options, in more words than one line each:
     * ``"boundary_layer_sampled"``: lambda_i sat(S_i / phi_i), phi_i = kappa lambda_i (T_s/2 + tau),
       the change of S_i that the switching term makes over the loop's delay (``layer_factor``
       kappa, ``computer_sample_time_s`` T_s, ``computer_delay_s`` tau);
-    * ``"implicit"``: backward Euler on the sample time h = T_s, lambda_i proj_[-1,1](S_i / (lambda_i
-      h)) = clip(S_i / h, -lambda_i, lambda_i) (:func:`nonlinear.sliding.implicit_switch`);
+    * ``"implicit"``: backward Euler on the sample time h = T_s, lambda_i proj_[-1,1](S_i /
+      (lambda_i h)) = clip(S_i / h, -lambda_i, lambda_i)
+      (:func:`nonlinear.sliding.implicit_switch`);
     * ``"super_twisting"``: alpha |S_i|^(1/2) sign(S_i) + z_i, dz_i/dt = beta sign(S_i), with
       alpha = 1.5 L^(1/2) and beta = 1.1 L (``st_gain`` L); lambda still adapts but is not used.
 ``delay_compensation_s``
@@ -434,9 +435,12 @@ def _surface_channel(e1, e2, F_i, k, q, eps):
 
 @jit
 def _switching_term(S_i, lam_i, z_i, gs):
-    """The switching term of channel i [rad/s^2] of the ``switching`` option (:ref:`implementation`):
-    lambda_i sign(S_i) or sat(S_i / width) (law 0), lambda_i sat(S_i / phi_i) with phi_i =
-    layer lambda_i (1), lambda_i proj(S_i / (lambda_i h)) (2), super-twisting (3)."""
+    """The switching term of channel i [rad/s^2] of the ``switching`` option.
+
+    The laws (:ref:`implementation`): lambda_i sign(S_i) or sat(S_i / width) (law 0), lambda_i
+    sat(S_i / phi_i) with phi_i = layer lambda_i (1), lambda_i proj(S_i / (lambda_i h)) (2),
+    super-twisting (3).
+    """
     law = gs.law
     if law == 0.0:
         return lam_i * switch(S_i, gs.width)
@@ -890,7 +894,10 @@ class PTADP(Controller):
             None,
             gt=0.0,
             le=1e4,
-            description="sliding gain, > pi / T_c; None: 1.4 pi / T_c (1.4 pi / 0.01 s = 440 at the least T_c) [1/s]",
+            description=(
+                "sliding gain, > pi / T_c; None: 1.4 pi / T_c (1.4 pi / 0.01 s = 440 at the least "
+                "T_c) [1/s]"
+            ),
         )
         eps: float = Field(
             0.005,
@@ -911,7 +918,9 @@ class PTADP(Controller):
             250.0,
             ge=1.0,
             le=1e5,
-            description="actuator capability bounding M_RL (the range of vehicle.surface_moment_max) [N m]",
+            description=(
+                "actuator capability bounding M_RL (the range of vehicle.surface_moment_max) [N m]"
+            ),
         )
         lambda0: vector(3, ge=0.0, le=1e3) = Field(
             0.05, validate_default=True, description="initial switching gains [rad/s^2]"
@@ -1029,7 +1038,9 @@ class PTADP(Controller):
         ]
 
     def lowpass_rate(self) -> float:
-        """The moment low-pass's rate coefficient a = (1 - exp(-2 pi f_c T_s)) / T_s [1/s] (0: none).
+        """The moment low-pass's rate coefficient [1/s], 0 when there is none.
+
+        a = (1 - exp(-2 pi f_c T_s)) / T_s.
 
         Advanced by forward Euler once per sample of T_s (the discrete update), M_f then follows
         the exact zero-order-hold discretisation of the filter 1 / (1 + s / (2 pi f_c)).
