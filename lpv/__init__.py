@@ -16,7 +16,8 @@ Three subpackages and the models they share:
   (:mod:`~lpv.analysis.rate_bounded`, :mod:`~lpv.analysis.worst_trajectory`,
   :mod:`~lpv.analysis.sweep_rate_study`), ref [9]'s dwell-time certificates
   (:mod:`~lpv.analysis.switching`), LPV simulation (:mod:`~lpv.analysis.simulate`, ``lpv.simulate``)
-  and the re-checks of stored designs (:mod:`~lpv.analysis.recheck`, :mod:`~lpv.analysis.recompute`);
+  and the re-checks of stored designs (:mod:`~lpv.analysis.recheck`,
+  :mod:`~lpv.analysis.recompute`);
 * :mod:`lpv.controllers` - the controllers the simulator flies: ``lpv_ref9`` and ``lqr``
   (:mod:`~lpv.controllers.scheduled`), ``pdlf`` (:mod:`~lpv.controllers.pdlf`), a user's own gains
   and systems (:mod:`~lpv.controllers.lti_adapter`) and the compiled schedule on the sweep
@@ -30,7 +31,10 @@ Three subpackages and the models they share:
 
 
 def __getattr__(name):
-    """``lpv.synthesize`` and ``lpv.simulate``, imported when first used (the package stays light)."""
+    """``lpv.synthesize`` and ``lpv.simulate``, imported when first used.
+
+    The package stays light.
+    """
     if name == "synthesize":
         from lpv.synthesis.output_feedback import synthesize
 

@@ -1,4 +1,6 @@
-"""Persistent cache of certified designs, so a controller is designed once per machine, not per process.
+"""Persistent cache of certified designs.
+
+A controller is designed once per machine, not once per process.
 
 A design (:func:`lpv.synthesis.regional.design_regional` or :func:`lpv.synthesis.lqr.design_lqr`)
 and its default fine-grid verification are stored in
@@ -27,11 +29,11 @@ hold, and is otherwise a miss (designed again and stored anew) with one
   ``"regional"``, ``LqrDesign`` for ``"lqr"``) and rebuilds its own schedule table;
 * its own specification equals the requested one field by field (the key alone is a file name);
 * it is a design the caller would have stored (``keep``: certified);
-* every figure recomputed from its stored gains on plants linearised afresh from the current
-  model (:mod:`lpv.analysis.recompute`: the stored plants and trims must be those, each certified region's
-  certificate must hold for its gain, its decay, H-infinity level and pole disk must be met, and
-  the stored figures must be those of the gain); the design served carries the recomputed
-  figures, so what is printed of it is true of the gain it flies;
+* every figure recomputed from its stored gains on plants linearised afresh from the current model
+  (:mod:`lpv.analysis.recompute`: the stored plants and trims must be those, each certified region's
+  certificate must hold for its gain, its decay, H-infinity level and pole disk must be met, and the
+  stored figures must be those of the gain); the design served carries the recomputed figures, so
+  what is printed of it is true of the gain it flies;
 * its fine-grid verification, computed afresh on the current model (about 0.1 s; no LMI solve),
   agrees with the certificate and equals the stored one; the fresh one is served.
 
@@ -99,7 +101,8 @@ MAX_BYTES = 100 * 2**20
 _SOURCE_PACKAGES = ("safeio", "nonlinear", "lpv")
 _PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "scs", "control", "numba")
 _OFF = ("0", "off", "false", "no")
-#: The design type of each kind, and the check that recomputes its figures (:mod:`lpv.analysis.recompute`).
+#: The design type of each kind, and the check that recomputes its figures
+#: (:mod:`lpv.analysis.recompute`).
 _KINDS = {"regional": (RegionalDesign, recompute_regional), "lqr": (LqrDesign, recompute_lqr)}
 
 
@@ -251,8 +254,11 @@ def _spec_difference(stored, requested, prefix: str) -> str:
 
 
 def _trusted(entry, kind: str, nominal, spec, keep):
-    """The entry with every figure recomputed (:mod:`lpv.analysis.recompute`) if it is a design of ``spec``
-    that would have been stored, else ``(None, why)``."""
+    """The entry with every figure recomputed, else ``(None, why)``.
+
+    Recomputed by :mod:`lpv.analysis.recompute` if it is a design of ``spec`` that would have been
+    stored.
+    """
     design, verification = entry
     if type(design.spec) is not type(spec):
         return None, (
@@ -280,8 +286,11 @@ def _load(path: Path, key: str, kind: str, nominal, spec, keep):
 
 
 def _prune(directory: Path) -> None:
-    """Remove entries unused for PRUNE_AFTER_DAYS, stale temporary files, and the least recently used
-    entries beyond MAX_BYTES (down to 80 % of it)."""
+    """Remove old entries, stale temporary files, and the least recently used beyond MAX_BYTES.
+
+    Old entries: unused for PRUNE_AFTER_DAYS. Beyond MAX_BYTES the least recently used go, down to
+    80 % of it.
+    """
     now = time.time()
     kept = []
     for entry in directory.iterdir():

@@ -1,4 +1,6 @@
-"""A regional design specification from a configuration table and command-line options, validated once.
+"""A regional design specification from a configuration table and command-line options.
+
+It is validated once.
 
 A design file (TOML) has up to three tables, each the fields of one
 description model, so the error of a bad value names its key::

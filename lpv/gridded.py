@@ -1,4 +1,4 @@
-"""Gridded linear parameter-varying systems, and the basis functions of a parameter-dependent matrix.
+"""Gridded linear parameter-varying systems, and basis functions of parameter-dependent matrices.
 
 A :class:`GriddedLPV` is the system::
 
@@ -42,7 +42,8 @@ __all__ = [
     "polynomial_basis",
 ]
 
-#: Arrays of a system file (``--system FILE.npz``); ``rate_bound``, ``A_rate`` and ``basis_names`` are optional.
+#: Arrays of a system file (``--system FILE.npz``); ``rate_bound``, ``A_rate`` and ``basis_names``
+#: are optional.
 NPZ_KEYS = ("grid", "A", "B", "C", "D", "basis", "basis_derivative")
 #: The largest system file read: grid points, states, inputs ``d``, outputs ``z``, basis functions
 #: (checked on the file's declared shapes before any array is unpacked)
@@ -419,7 +420,10 @@ class GriddedLPV:
         return cls(grid, A, B, C, D, basis, rate_bound, A_rate, **kwargs)
 
     def save_npz(self, path) -> None:
-        """Write the system in the ``--system`` file layout (:data:`NPZ_KEYS`, plus the optional keys)."""
+        """Write the system in the ``--system`` file layout.
+
+        The keys are :data:`NPZ_KEYS`, plus the optional keys.
+        """
         extra = {"rate_bound": self.rate_bound, "basis_names": np.array(self.basis.names)}
         if self.A_rate is not None:
             extra["A_rate"] = self.A_rate

@@ -1,7 +1,7 @@
 """Gridded LPV systems of the workbench's scheduled closed loops, from its own linearisations.
 
-:func:`schedule_system` linearises the vehicle at every sweep of a grid and closes the loop with
-the gain the controller flies there (:func:`lpv.controllers.schedule.scheduled_gain`, blends included):
+:func:`schedule_system` linearises the vehicle at every sweep of a grid and closes the loop with the
+gain the controller flies there (:func:`lpv.controllers.schedule.scheduled_gain`, blends included):
 
 * the design model (``actuators=False``): states ``[e1, e2, xi]`` (9), as in
   :func:`lpv.linearize.design_point`;
@@ -12,15 +12,15 @@ Disturbance ``d`` [N m] (the model's moment disturbance), output
 ``z = [W_e e1; W_u (u - u_trim)]``, the same weights as the design.
 
 The sweep rate. The frozen linearisations hold the sweep still. With the wings moving, the
-rotational equation gains ``-Jdot omega = -(dJ/d sigma) sigma_dot omega``: about ``omega* = 0``
-it leaves the trim unchanged and adds ``sigma_dot A_rate(sigma)`` to ``A``, with
-``A_rate = d^2 f / (d x d sigma_dot)`` computed here from the compiled plant equations by a
-mixed central difference on the steps of :func:`lpv.linearize.central_steps` (exact for this
-bilinear term; the affinity in ``sigma_dot`` is checked by a second rate step and reported). Terms that the gridded system does not carry are
-listed in its notes: the unsteady morphing moment ``K_us sigma_dot`` (an additive moment, like
-``d``, outside the ``d -> z`` bound); with actuators, the moving trim deflection
-(``d delta_2*/d sigma * sigma_dot``, a forcing term); and the sweep mechanism itself
-(``sigma(t)`` is any trajectory with ``|sigma_dot| <= nu``).
+rotational equation gains ``-Jdot omega = -(dJ/d sigma) sigma_dot omega``: about ``omega* = 0`` it
+leaves the trim unchanged and adds ``sigma_dot A_rate(sigma)`` to ``A``, with
+``A_rate = d^2 f / (d x d sigma_dot)`` computed here from the compiled plant equations by a mixed
+central difference on the steps of :func:`lpv.linearize.central_steps` (exact for this bilinear
+term; the affinity in ``sigma_dot`` is checked by a second rate step and reported). Terms that the
+gridded system does not carry are listed in its notes: the unsteady morphing moment
+``K_us sigma_dot`` (an additive moment, like ``d``, outside the ``d -> z`` bound); with actuators,
+the moving trim deflection (``d delta_2*/d sigma * sigma_dot``, a forcing term); and the sweep
+mechanism itself (``sigma(t)`` is any trajectory with ``|sigma_dot| <= nu``).
 
 Units: sweep grid [deg], rate bound [deg/s], ``A_rate`` per deg/s.
 """
@@ -162,7 +162,8 @@ def schedule_system(
     rate_bound_deg_s : float
         nu [deg/s].
     basis : str or Basis
-        Monomials of the normalised sweep (:func:`lpv.gridded.polynomial_basis`), or a Basis on the grid.
+        Monomials of the normalised sweep (:func:`lpv.gridded.polynomial_basis`), or a Basis on the
+        grid.
     actuators : bool
         The full loop (15 states) instead of the design model (9).
     rate_terms : bool
@@ -213,16 +214,21 @@ def schedule_system(
     A, B, C = np.array(A), np.array(B), np.array(C)
     D = np.zeros((grid.size, C.shape[1], B.shape[2]))
     notes = [
-        "the sweep is any trajectory sigma(t) with |sigma_dot| <= nu: the sweep mechanism is not modelled",
+        (
+            "the sweep is any trajectory sigma(t) with |sigma_dot| <= nu: the sweep mechanism is "
+            "not modelled"
+        ),
         (
             "unsteady morphing moment K_us*sigma_dot left out: an additive moment like d (up to "
-            f"{float(packed[L.P_KUS]) * rate_bound_deg_s * DEG:.4g} N m at nu), outside the d -> z bound"
+            f"{float(packed[L.P_KUS]) * rate_bound_deg_s * DEG:.4g} N m at nu), outside the d -> z "
+            "bound"
         ),
     ]
     if rate_terms:
         notes.insert(
             0,
-            f"Jdot*omega in A(sigma, sigma_dot), affine in sigma_dot (non-affinity {nonaffinity:.1e})",
+            "Jdot*omega in A(sigma, sigma_dot), affine in sigma_dot (non-affinity "
+            f"{nonaffinity:.1e})",
         )
     else:
         notes.insert(0, "Jdot*omega (the plant's sweep-rate term) left out of A")
@@ -250,14 +256,15 @@ def schedule_system(
 
 
 def controller_schedule(controller, name: str = "controller", sweep_range_deg=None):
-    """(packed gain table, sweep range [deg], attitude [deg], weights) of a scheduled linear controller.
+    """(packed gain table, sweep range, attitude, weights) of a scheduled linear controller.
 
-    A controller qualifies when it flies a packed schedule: ``controller.design.schedule_table()``
-    (``lpv_ref9``, ``lqr``, :class:`lpv.controllers.pdlf.Pdlf`), with ``options()`` giving
-    ``sweep_range_deg`` and ``attitude_deg``, or the static adapter ``lti_gains``
-    (:class:`lpv.controllers.lti_adapter.LtiGains`, whose packed table starts with the schedule; its range is that
-    of its trim table and boundaries unless ``sweep_range_deg`` is given). The weights are the
-    design's (``spec.weights`` or ``spec.layout.weights``), else the default ones. A dynamic
+    The sweep range and the attitude are in deg. A controller qualifies when it flies a packed
+    schedule: ``controller.design.schedule_table()`` (``lpv_ref9``, ``lqr``,
+    :class:`lpv.controllers.pdlf.Pdlf`), with ``options()`` giving ``sweep_range_deg`` and
+    ``attitude_deg``, or the static adapter ``lti_gains``
+    (:class:`lpv.controllers.lti_adapter.LtiGains`, whose packed table starts with the schedule; its
+    range is that of its trim table and boundaries unless ``sweep_range_deg`` is given). The weights
+    are the design's (``spec.weights`` or ``spec.layout.weights``), else the default ones. A dynamic
     controller (``lti_systems``) is refused: the states that reach its output change with the sweep,
     so its frozen loops share no state realisation.
 

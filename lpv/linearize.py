@@ -1,4 +1,6 @@
-"""Trim and linearisation of the nonlinear vehicle at frozen sweep (ref [9], step 1: :ref:`baselines-ref9-linearisation`).
+"""Trim and linearisation of the nonlinear vehicle at frozen sweep (ref [9], step 1).
+
+The method: :ref:`baselines-ref9-linearisation`.
 
 Everything here evaluates :func:`nonlinear.plant.plant_rhs` and
 :func:`nonlinear.plant.allocate` - the compiled functions the simulator
@@ -136,11 +138,11 @@ def central_jacobian(f, x0, typical: float) -> np.ndarray:
     return np.stack(columns, axis=1)
 
 
-#: What the linearisation changes in the vehicle model, as VehicleModel field values. With
-#: frequency 0, phase pi/2 (sin(pi/2) is exactly 1) and no unsteady morphing term, the vehicle's
-#: disturbance ``d_i = d_amplitude_i sin(d_freq_i t + d_phase_i) + K_us (d delta_1/dt) us_direction_i``
-#: is the constant ``d_amplitude_i``: the amplitudes are the disturbance input d [N m] of the
-#: linear model, zero at the operating point.
+#: What the linearisation changes in the vehicle model, as VehicleModel field values. With frequency
+#: 0, phase pi/2 (sin(pi/2) is exactly 1) and no unsteady morphing term, the vehicle's disturbance
+#: ``d_i = d_amplitude_i sin(d_freq_i t + d_phase_i) + K_us (d delta_1/dt) us_direction_i`` is the
+#: constant ``d_amplitude_i``: the amplitudes are the disturbance input d [N m] of the linear model,
+#: zero at the operating point.
 CONSTANT_DISTURBANCE = {
     "disturbance": True,
     "d_amplitude": (0.0, 0.0, 0.0),

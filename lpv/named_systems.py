@@ -1,12 +1,12 @@
 """python-control systems whose signals answer to their aliases as well as to the paper's letters.
 
-The workbench names signals in the paper's letters (gamma roll, phi pitch, psi yaw; body axes
-``x``, ``y``, ``z``). A system returned by :func:`lpv.linearize.plant_ss` or :func:`lpv.analysis.loops.loops`
-is an :class:`AliasedStateSpace`: indexed by signal names, it also takes the aliases of
-:func:`nonlinear.result.signal_aliases`, so ``P["theta", "u_y"]`` and ``P["pitch", "u_pitch"]``
-are ``P["phi", "u_y"]``. ``phi`` is never roll. An unknown name raises a ConfigError that lists
-the signals and the alias rule. Arithmetic and interconnections return plain python-control
-systems.
+The workbench names signals in the paper's letters (gamma roll, phi pitch, psi yaw; body axes ``x``,
+``y``, ``z``). A system returned by :func:`lpv.linearize.plant_ss` or
+:func:`lpv.analysis.loops.loops` is an :class:`AliasedStateSpace`: indexed by signal names, it also
+takes the aliases of :func:`nonlinear.result.signal_aliases`, so ``P["theta", "u_y"]`` and
+``P["pitch", "u_pitch"]`` are ``P["phi", "u_y"]``. ``phi`` is never roll. An unknown name raises a
+ConfigError that lists the signals and the alias rule. Arithmetic and interconnections return plain
+python-control systems.
 """
 
 from __future__ import annotations

@@ -1,4 +1,6 @@
-"""Validated descriptions of the linear designs: the base :class:`Spec`, :class:`Weights`, :class:`LmiSpec`.
+"""Validated descriptions of the linear designs.
+
+The base :class:`Spec`, :class:`Weights` and :class:`LmiSpec`.
 
 Each field's default, bounds, unit and description are written once, in its
 ``Field(...)`` declaration (:func:`safeio.description.field_table` reads them
@@ -20,7 +22,8 @@ __all__ = ["SOLVERS", "LmiSpec", "Spec", "Weights"]
 SOLVERS = ("CLARABEL", "SCS")
 
 _Positive = Annotated[float, Field(gt=0.0)]
-#: the attitude-error weight [N m/rad]: the tuning families span 1e3-1e5; a larger one only overflows
+#: the attitude-error weight [N m/rad]: the tuning families span 1e3-1e5; a larger one only
+#: overflows
 _ErrorWeight = Annotated[float, Field(gt=0.0, le=1.0e7)]
 #: the moment weight [-]
 _MomentWeight = Annotated[float, Field(gt=0.0, le=1.0e4)]
@@ -44,8 +47,10 @@ class Weights(Spec):
 
     W_e: tuple[_ErrorWeight, _ErrorWeight, _ErrorWeight] = Field(
         (2000.0, 2000.0, 2000.0),
-        description="attitude-error weight per axis [N m/rad], in (0, 1e7]: 1e7 N m/rad asks for 1 N m per "
-        "0.1 micro-radian, far past what any surface gives",
+        description=(
+            "attitude-error weight per axis [N m/rad], in (0, 1e7]: 1e7 N m/rad asks for 1 N m per "
+            "0.1 micro-radian, far past what any surface gives"
+        ),
     )
     W_u: tuple[_MomentWeight, _MomentWeight, _MomentWeight] = Field(
         (1.0, 1.0, 1.0), description="moment weight per axis [-], in (0, 1e4]"
@@ -97,11 +102,15 @@ class LmiSpec(Spec):
     )
     state_scale: tuple[_Positive, ...] | None = Field(
         None,
-        description="diagonal of T_x, one entry per state; None: chosen from the plants [state units]",
+        description=(
+            "diagonal of T_x, one entry per state; None: chosen from the plants [state units]"
+        ),
     )
     input_scale: tuple[_Positive, ...] | None = Field(
         None,
-        description="diagonal of T_u, one entry per input; None: chosen from the plants [input units]",
+        description=(
+            "diagonal of T_u, one entry per input; None: chosen from the plants [input units]"
+        ),
     )
     solver: Literal["CLARABEL", "SCS"] = Field(
         "CLARABEL", description="conic solver called through cvxpy"

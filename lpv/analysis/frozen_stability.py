@@ -2,15 +2,15 @@
 :mod:`lpv.controllers.lti_adapter` make when they are built, before they are flown.
 
 At each sweep of the controller's grid (:func:`grid_sweeps_deg`) the loop is closed on the full
-linearisation of :func:`lpv.analysis.margins.loop_matrices` (25 Hz surface actuators in, the integral
-``xi`` appended), ``x' = A x + B du``, ``v = C x``, with the controller as it flies there,
+linearisation of :func:`lpv.analysis.margins.loop_matrices` (25 Hz surface actuators in, the
+integral ``xi`` appended), ``x' = A x + B du``, ``v = C x``, with the controller as it flies there,
 ``x_k' = A_k x_k + B_k v``, ``du = C_k x_k + D_k v``::
 
     A_cl = [[A + B D_k C, B C_k],
             [B_k C,       A_k  ]]
 
-the matrix :func:`lpv.analysis.loops.loops` closes. A pole with a real part >= 0 at any grid sweep gives
-an :class:`UnstableLoopWarning`: most often a gain given in the other sign convention
+the matrix :func:`lpv.analysis.loops.loops` closes. A pole with a real part >= 0 at any grid sweep
+gives an :class:`UnstableLoopWarning`: most often a gain given in the other sign convention
 (python-control's ``control.lqr`` returns ``K`` for ``u = -K x``).
 """
 

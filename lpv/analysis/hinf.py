@@ -238,7 +238,8 @@ def riccati_gain(A, B, Bw, C, D, gamma: float):
     ev = np.linalg.eigvals(H)
     if np.min(np.abs(ev.real)) <= 1e-9 * max(1.0, np.max(np.abs(ev))):
         return None
-    import scipy.linalg  # here: the other functions need only NumPy (0.3 s of import saved per process)
+    # imported here: the other functions need only NumPy (0.3 s of import saved per process)
+    import scipy.linalg
 
     _T, Z, sdim = scipy.linalg.schur(H, output="real", sort="lhp")
     if sdim != n:

@@ -1,14 +1,14 @@
 """The loops of a scheduled linear controller at a frozen sweep, as named python-control systems.
 
-At a frozen sweep the plant is the full linearisation of :func:`lpv.analysis.margins.loop_matrices` (25 Hz
-surface actuators in, the integral ``xi`` of ``e1`` appended): ``x' = A x + B u + B_d d``,
+At a frozen sweep the plant is the full linearisation of :func:`lpv.analysis.margins.loop_matrices`
+(25 Hz surface actuators in, the integral ``xi`` of ``e1`` appended): ``x' = A x + B u + B_d d``,
 ``v = [e1; e2; xi] = C x``, with ``u`` the moment command [N m] and ``d`` a moment disturbance at
 the rigid body [N m] (it bypasses the actuators). The controller is linear at that sweep,
 ``x_k' = A_k x_k + B_k v``, ``du = C_k x_k + D_k v`` (for ``lqr``, ``lpv_ref9`` and
-:class:`lpv.controllers.lti_adapter.LtiGains` the scheduled, possibly blended gain ``D_k = K(sigma)`` with no
-states; for :class:`lpv.controllers.lti_adapter.LtiSystems` the blend of the points' systems that flies).
-These are the flown signs, ``du = +K v``: an adapter given python-control's gain ``K`` for
-``u = -K x`` (its default ``sign = -1``) flies ``D_k = -K``.
+:class:`lpv.controllers.lti_adapter.LtiGains` the scheduled, possibly blended gain
+``D_k = K(sigma)`` with no states; for :class:`lpv.controllers.lti_adapter.LtiSystems` the blend of
+the points' systems that flies). These are the flown signs, ``du = +K v``: an adapter given
+python-control's gain ``K`` for ``u = -K x`` (its default ``sign = -1``) flies ``D_k = -K``.
 
 With the loop broken at the plant input's *command side* (the moment command, between the
 controller and the actuators), in python-control's negative-feedback convention:
@@ -22,15 +22,16 @@ controller and the actuators), in python-control's negative-feedback convention:
 * the disturbance-to-error map ``d -> [e1; e2]`` and ``d -> -du``, all loops closed;
 * the command response ``Omega_c -> Omega`` (the command enters e1, e2 as ``s Omega_c``, and xi).
 
-The margins (:class:`lpv.analysis.margins.ChannelMargins`) are those of :func:`lpv.analysis.margins.linear_margins`:
-per channel, the loop broken at that channel's command with the other two closed.
+The margins (:class:`lpv.analysis.margins.ChannelMargins`) are those of
+:func:`lpv.analysis.margins.linear_margins`: per channel, the loop broken at that channel's command
+with the other two closed.
 
 The command-input sensitivity is not the *moment-input sensitivity* of
-:func:`lpv.analysis.margins.moment_input_sensitivities` and :mod:`analysis.bandwidth`, whose loop is broken
-after the actuators, at the rigid body's moment input (a moment injected there bypasses the
-actuators). The 25 Hz actuators sit between the two breaking points, and the loop is
-multivariable, so the two differ (tests/lpv/test_loops.py measures by how much). ``S`` and ``T``
-remain as other names of ``S_command`` and ``T_command`` (attributes of :class:`Loops`).
+:func:`lpv.analysis.margins.moment_input_sensitivities` and :mod:`analysis.bandwidth`, whose loop is
+broken after the actuators, at the rigid body's moment input (a moment injected there bypasses the
+actuators). The 25 Hz actuators sit between the two breaking points, and the loop is multivariable,
+so the two differ (tests/lpv/test_loops.py measures by how much). ``S`` and ``T`` remain as other
+names of ``S_command`` and ``T_command`` (attributes of :class:`Loops`).
 """
 
 from __future__ import annotations
@@ -87,7 +88,8 @@ class Loops:
     margins : tuple of lpv.analysis.margins.ChannelMargins
         Per channel, as :func:`lpv.analysis.margins.linear_margins` computes them.
     disk_margin, disk_gain_margin_db, disk_phase_margin_deg : float or None
-        Balanced MIMO disk margin of ``L`` (None: infinite, or not computed, then ``disk_margin_note``).
+        Balanced MIMO disk margin of ``L`` (None: infinite, or not computed, then
+        ``disk_margin_note``).
     disk_margin_note : str or None
     stable : bool
         Every closed-loop pole in the open left half-plane.
@@ -205,14 +207,16 @@ def loops(controller, sweep_deg: float, *, attitude_deg=None, omega=None) -> Loo
     ----------
     controller : Controller
         Linear at a frozen sweep (``lqr``, ``lpv_ref9``, ``pdlf``, an adapter of
-        :mod:`lpv.controllers.lti_adapter`, any class declaring ``linear``); linearised on its nominal model.
+        :mod:`lpv.controllers.lti_adapter`, any class declaring ``linear``); linearised on its
+        nominal model.
     sweep_deg : float
         Frozen sweep [deg], inside the model's range.
     attitude_deg : sequence of 3, optional
         Operating attitude [deg]; default the controller's
         :meth:`~nonlinear.controllers.base.Controller.loop_attitude_deg`.
     omega : array_like, optional
-        Frequency grid of the disk margin [rad/s] (default that of :func:`lpv.analysis.margins.linear_margins`).
+        Frequency grid of the disk margin [rad/s] (default that of
+        :func:`lpv.analysis.margins.linear_margins`).
 
     Returns
     -------
@@ -291,7 +295,9 @@ def loops(controller, sweep_deg: float, *, attitude_deg=None, omega=None) -> Loo
 
 
 def _command_response(A_cl, B, Bk, Dk, tag) -> control.StateSpace:
-    """Closed loop Omega_c -> Omega: the command enters v as ``-[Omega_c; s Omega_c]`` and xi' as ``-Omega_c``.
+    """Closed loop Omega_c -> Omega.
+
+    The command enters v as ``-[Omega_c; s Omega_c]`` and xi' as ``-Omega_c``.
 
     ``s Cq (sI - A)^-1 B1 = Cq A (sI - A)^-1 B1 + Cq B1`` realises the derivative part.
     """
@@ -321,9 +327,9 @@ def _command_response(A_cl, B, Bk, Dk, tag) -> control.StateSpace:
 def frozen_margins(controller, sweeps_deg, *, attitude_deg=None, omega=None) -> MarginStudy:
     """The margins of a linear controller on a sweep grid: :func:`loops` at each frozen sweep.
 
-    For a static gain these are the margins of :func:`lpv.analysis.margins.linear_margins` on the table
-    the controller packs; a controller with states (:class:`lpv.controllers.lti_adapter.LtiSystems`) is in
-    the loop with its dynamics.
+    For a static gain these are the margins of :func:`lpv.analysis.margins.linear_margins` on the
+    table the controller packs; a controller with states
+    (:class:`lpv.controllers.lti_adapter.LtiSystems`) is in the loop with its dynamics.
 
     Parameters
     ----------

@@ -74,7 +74,9 @@ def _finite(v) -> float | None:
 
 @dataclass(frozen=True)
 class ChannelMargins:
-    """Margins of one loop broken at the plant input (None: no such crossover, the margin is infinite).
+    """Margins of one loop broken at the plant input.
+
+    None: no such crossover, the margin is infinite.
 
     Attributes
     ----------
@@ -444,8 +446,8 @@ def linear_margins(
     nominal : VehicleModel
         The model linearised (the controller's nominal one).
     table : ndarray
-        Packed schedule (:func:`lpv.controllers.schedule.pack_schedule`), its gains flown as ``du = +K v``
-        (python-control's gain is ``-K``).
+        Packed schedule (:func:`lpv.controllers.schedule.pack_schedule`), its gains flown as
+        ``du = +K v`` (python-control's gain is ``-K``).
     sweeps_deg : sequence of float
         Frozen sweeps [deg].
     attitude_deg : sequence of 3
@@ -486,7 +488,9 @@ def linear_margins(
 
 
 def surface_moment_output(A, Bd) -> np.ndarray:
-    """Output matrix of the surface moment ``M = g delta_2`` [N m] on the states of :func:`loop_matrices`.
+    """Output matrix of the surface moment ``M = g delta_2`` [N m].
+
+    On the states of :func:`loop_matrices`.
 
     In the body-rate rows the surfaces enter as ``J^-1 g delta_2`` and a plant-input moment as
     ``J^-1 d``; so ``M = (J^-1)^-1 (J^-1 g) delta_2``, both factors read from the linearisation.

@@ -3,7 +3,8 @@
 For :class:`lpv.gridded.GriddedLPV` find ``X_i = X_i^T`` and the least ``gamma`` with, at every
 grid point ``sigma_k`` and both rate vertices ``s = +-1``::
 
-    X_k = sum_i f_i(sigma_k) X_i >= eps I,     dX_k = sum_i f_i'(sigma_k) X_i,    A_ks = A(sigma_k, s nu)
+    X_k = sum_i f_i(sigma_k) X_i >= eps I,     dX_k = sum_i f_i'(sigma_k) X_i,
+    A_ks = A(sigma_k, s nu)
 
     [[A_ks^T X_k + X_k A_ks + s nu dX_k,  X_k B_k,   C_k^T ],
      [B_k^T X_k,                        -gamma I,   D_k^T ],      <= -eps I.
@@ -27,8 +28,8 @@ relative accuracy 1e-9) for which every recomputed LMI matrix is negative defini
 solver's ``gamma`` certifies.
 
 Scaling. The LMIs are solved for the state ``x = T x~`` (``T`` diagonal, the diagonal Gramian
-balancing of :func:`state_scaling`, or given); ``d``, ``z`` and so ``gamma`` are not scaled; ``X_i`` are returned in
-the original coordinates (``X = T^-T X~ T^-1``).
+balancing of :func:`state_scaling`, or given); ``d``, ``z`` and so ``gamma`` are not scaled; ``X_i``
+are returned in the original coordinates (``X = T^-T X~ T^-1``).
 """
 
 from __future__ import annotations
@@ -133,7 +134,9 @@ class RateBoundedResult:
 
 
 def state_scaling(system: GriddedLPV) -> np.ndarray:
-    """Diagonal state scaling ``T``: the diagonal balancing ``T_i = (W_c,ii / W_o,ii)^(1/4)`` of a frozen point.
+    """Diagonal state scaling ``T``: the diagonal balancing of a frozen point.
+
+    ``T_i = (W_c,ii / W_o,ii)^(1/4)``.
 
     ``W_c`` and ``W_o`` are the controllability and observability Gramians of ``(A, B, C)`` at the
     middle grid point (or the nearest stable one), so every scaled state is about as reachable from
@@ -221,7 +224,9 @@ def _point_certificates(system, X_list, k):
 def required_gamma(
     system: GriddedLPV, X_list, *, start: float | None = None, rtol: float = 1e-9
 ) -> tuple[float, np.ndarray]:
-    """Least ``gamma`` with every LMI matrix negative definite for the given ``X_i`` (NumPy bisection).
+    """Least ``gamma`` with every LMI matrix negative definite for the given ``X_i``.
+
+    Found by bisection in NumPy.
 
     Parameters
     ----------
@@ -454,11 +459,13 @@ class FineGridCheck:
     gamma_required : ndarray
         Per point, the least gamma the analysis' ``X_i`` prove there (``inf``: none).
     frozen_hinf : ndarray
-        Per point, the H-infinity norm of the frozen system (a lower bound of any rate-bounded gamma).
+        Per point, the H-infinity norm of the frozen system (a lower bound of any rate-bounded
+        gamma).
     gamma : float
         The gamma checked (the analysis' certified one).
     holds : bool
-        ``max(gamma_required) <= gamma`` (relative 1e-6): the certificate holds between the grid points.
+        ``max(gamma_required) <= gamma`` (relative 1e-6): the certificate holds between the grid
+        points.
     notes : tuple of str
     """
 
@@ -491,7 +498,9 @@ class FineGridCheck:
 
 
 def check_on_grid(result: RateBoundedResult, fine: GriddedLPV) -> FineGridCheck:
-    """Test an analysis' ``X_i`` on the system ``fine`` (same states, same basis functions, another grid).
+    """Test an analysis' ``X_i`` on the system ``fine``.
+
+    ``fine`` has the same states and basis functions, on another grid.
 
     Parameters
     ----------

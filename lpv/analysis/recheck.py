@@ -9,10 +9,10 @@ bound). What it checks, for every region, from these alone:
 * the gain: ``synthesis.K`` is a finite matrix, and the same gain is the ``K`` of every grid
   point of the region (the one the schedule flies);
 * the certificate: ``X`` is finite and symmetric, and with ``Y = K X`` every LMI of the design
-  (``X > 0``, decay, pole disk, bounded real, gain bound; the forms of :mod:`lpv.synthesis.lmi_problem`,
-  in the scaled coordinates ``X~ = T_x^-1 X T_x^-1``, ``Y~ = T_u^-1 Y T_x^-1``) has a relative
-  residual of at most :data:`RESIDUAL_TOL`; in strict mode, the regions named in
-  ``shared_with`` hold the same ``X``;
+  (``X > 0``, decay, pole disk, bounded real, gain bound; the forms of
+  :mod:`lpv.synthesis.lmi_problem`, in the scaled coordinates ``X~ = T_x^-1 X T_x^-1``,
+  ``Y~ = T_u^-1 Y T_x^-1``) has a relative residual of at most :data:`RESIDUAL_TOL`; in strict mode,
+  the regions named in ``shared_with`` hold the same ``X``;
 * the closed loop ``A_cl = A + B K`` at every grid point: its decay rate
   ``-max Re eig(A_cl) >= lambda``, the H-infinity norm of ``d -> z``,
   ``(C + D K)(sI - A_cl)^-1 Bw``, by the Hamiltonian level-set method, ``<= gamma``, every pole

@@ -8,11 +8,12 @@ may have edited together with the gain. The functions here trust none of them:
   them (:data:`PLANT_RTOL`); so must the trim table the schedule flies;
 * the region layout (limits, grid, names) must be the one the design's own spec gives;
 * per region, the closed-loop figures of the stored gain ``K`` on those plants are recomputed
-  (``-max Re eig(A + B K)``, the H-infinity norm of ``d -> z``, the largest pole modulus), and
-  so are the LMI residual of the stored certificate ``X`` with ``Y = K X``, ``rho``, the effort
-  and the scaled gain norm; a region stored as certified must still be certified by them
-  (:data:`lpv.synthesis.lmi.RESIDUAL_TOL`, :data:`lpv.synthesis.lmi.VERIFY_RTOL`, the spec's pole disk), and the
-  stored figures must equal the recomputed ones (:data:`FIGURE_RTOL`), else the file was edited;
+  (``-max Re eig(A + B K)``, the H-infinity norm of ``d -> z``, the largest pole modulus), and so
+  are the LMI residual of the stored certificate ``X`` with ``Y = K X``, ``rho``, the effort and the
+  scaled gain norm; a region stored as certified must still be certified by them
+  (:data:`lpv.synthesis.lmi.RESIDUAL_TOL`, :data:`lpv.synthesis.lmi.VERIFY_RTOL`, the spec's pole
+  disk), and the stored figures must equal the recomputed ones (:data:`FIGURE_RTOL`), else the file
+  was edited;
 * an LQR gain must solve the Riccati equation of its region's plant (:data:`LQR_RTOL`), checked
   by its optimality condition on the closed loop's Lyapunov solution, which needs no Riccati
   solver (SciPy's and python-control's part by more than that tolerance where Q is large); its

@@ -2,11 +2,11 @@
 
 The system is :class:`~lpv.gridded.GriddedLPV`'s ``x' = A(sigma, sigma_dot) x + B(sigma) d``,
 ``z = C(sigma) x + D(sigma) d``, with ``A(sigma, sigma_dot) = A(sigma) + sigma_dot A_rate(sigma)``
-(the closed loop of :func:`lpv.synthesis.output_feedback.closed_loop` carries the controller's rate term
-there). Between grid points every matrix is interpolated linearly, the interpolation
+(the closed loop of :func:`lpv.synthesis.output_feedback.closed_loop` carries the controller's rate
+term there). Between grid points every matrix is interpolated linearly, the interpolation
 :meth:`GriddedLPV.interpolated` states. A controller of :func:`lpv.synthesize` is rebuilt between
-its grid points by :meth:`~lpv.synthesis.output_feedback.OutputFeedbackResult.controller_on`; simulate its
-closed loop on such a finer grid, where the linear interpolation is then close.
+its grid points by :meth:`~lpv.synthesis.output_feedback.OutputFeedbackResult.controller_on`;
+simulate its closed loop on such a finer grid, where the linear interpolation is then close.
 
 The scheme: over each step ``[t_i, t_i+1]`` the input is linear (first-order hold) and the
 matrices are frozen at the step's midpoint ``sigma((t_i + t_i+1) / 2)``, ``sigma_dot`` likewise

@@ -1,12 +1,15 @@
-"""The sweep-rate study's certified side: for each sweep manoeuvre, its peak rate and every schedule's bound.
+"""The sweep-rate study's certified side.
+
+For each sweep manoeuvre, its peak rate and every schedule's bound.
 
 For the paper's 10 -> 20 deg sweep over 10 s and faster ones (2 s, 1 s, and a step command: the
 fastest the sweep mechanism itself moves the wings), the sweep mechanism is integrated
-(:func:`lpv.analysis.switching.sweep_switches`) for its peak rate ``nu`` and its switching times; then, for
-each scheduled linear controller, the rate-bounded induced-L2 bound at that ``nu``
-(:func:`lpv.analysis.rate_bounded.analyze_rate_bounded` on :func:`lpv.gridded_build.schedule_system`), with
-the constant-X bound and the frozen-point lower bound beside it, and for a regional design the
-dwell time (:func:`lpv.analysis.switching.regional_certificate`) against the shortest time between switches.
+(:func:`lpv.analysis.switching.sweep_switches`) for its peak rate ``nu`` and its switching times;
+then, for each scheduled linear controller, the rate-bounded induced-L2 bound at that ``nu``
+(:func:`lpv.analysis.rate_bounded.analyze_rate_bounded` on
+:func:`lpv.gridded_build.schedule_system`), with the constant-X bound and the frozen-point lower
+bound beside it, and for a regional design the dwell time
+(:func:`lpv.analysis.switching.regional_certificate`) against the shortest time between switches.
 The measured responses (tracking error, moments) of the same manoeuvres come from the simulator;
 nonlinear controllers (PT-ADP) have no certificate here and are only simulated.
 """
@@ -26,7 +29,8 @@ from lpv.synthesis.regional import RegionalDesign
 
 __all__ = ["SWEEP_DURATIONS_S", "certified_sweep_study"]
 
-#: The printed manoeuvre and faster ones [s]; 1e-3 s is a step command (the mechanism's own response).
+#: The printed manoeuvre and faster ones [s]; 1e-3 s is a step command (the mechanism's own
+#: response).
 SWEEP_DURATIONS_S = (10.0, 2.0, 1.0, 1e-3)
 
 
@@ -125,8 +129,8 @@ def certified_sweep_study(
         One row per manoeuvre and controller (controllers in the outer loop): ``controller``,
         ``duration_s``, ``peak_rate_deg_s`` [deg/s], ``gamma`` (rate-bounded, None when not
         certified), ``status``, ``gamma_constant_X`` (X constant, the plant's rate term in),
-        ``frozen_lower_bound`` (the worst frozen-point H-infinity norm), and for a certified regional design
-        ``dwell_time_s``, ``min_switch_interval_s`` [s] and ``dwell_met``.
+        ``frozen_lower_bound`` (the worst frozen-point H-infinity norm), and for a certified
+        regional design ``dwell_time_s``, ``min_switch_interval_s`` [s] and ``dwell_met``.
 
     Raises
     ------

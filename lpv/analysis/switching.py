@@ -1,4 +1,4 @@
-"""Switching certificates of the regional design (ref [9]): dwell time against the sweep's switching.
+"""Switching certificates of the regional design (ref [9]): dwell time against the sweep's switches.
 
 Hard switching between regions ``i -> j`` with Lyapunov functions ``V_i = x^T P_i x`` that decay
 as ``dV_i/dt <= -2 lambda_i V_i`` inside their regions: at a switch ``V_j <= mu V_i`` with
@@ -104,7 +104,9 @@ def _check_spd(name, P):
 
 
 def dwell_time(P, decays, switches=None) -> DwellCertificate:
-    """Dwell time ``ln(mu) / (2 lambda)`` of modes with ``V_i = x^T P_i x``, ``dV_i/dt <= -2 lambda_i V_i``.
+    """Dwell time ``ln(mu) / (2 lambda)`` of modes with Lyapunov functions ``V_i = x^T P_i x``.
+
+    Each decays as ``dV_i/dt <= -2 lambda_i V_i``.
 
     Parameters
     ----------
@@ -179,7 +181,9 @@ def lyapunov_decay(P, A_list) -> float:
 
 
 def regional_certificate(design, *, nominal=None, rate_bound_deg_s: float = 0.0) -> dict:
-    """Dwell-time certificates of a :class:`lpv.synthesis.regional.RegionalDesign` (every region certified).
+    """Dwell-time certificates of a :class:`lpv.synthesis.regional.RegionalDesign`.
+
+    Every region of the design must be certified.
 
     Returns the design's ``P_i``-based certificate three ways: with the certified decay of the
     design, with ``lambda_i`` recomputed at the region's frozen grid points, and (given
@@ -282,7 +286,9 @@ def sweep_switches(
     step_s: float = 1e-3,
     hysteresis_deg: float = 1e-3,
 ) -> SweepSwitches:
-    """Boundary crossings of the sweep mechanism following a sweep command (from rest at ``start_deg``).
+    """Boundary crossings of the sweep mechanism following a sweep command.
+
+    The mechanism starts from rest at ``start_deg``.
 
     Parameters
     ----------

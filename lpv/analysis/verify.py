@@ -89,7 +89,10 @@ class Verification:
 
     @property
     def stable_with_actuators(self) -> bool:
-        """Every frozen closed loop stable with the 25 Hz actuators in it (not certified by the LMIs)."""
+        """Every frozen closed loop stable with the 25 Hz actuators in it.
+
+        The LMIs do not certify this.
+        """
         return bool(np.min(self.decay_with_actuators) > 0.0)
 
     @property
@@ -121,7 +124,9 @@ class Verification:
 
 
 def closed_loop_with_actuators(nominal, dp, K) -> np.ndarray:
-    """Closed-loop matrix of the full linearisation (actuators in) with ``u = u_trim + K [e1; e2; xi]``.
+    """Closed-loop matrix of the full linearisation (actuators in).
+
+    With ``u = u_trim + K [e1; e2; xi]``.
 
     States ``[Omega, omega, delta_2, d delta_2/dt, xi]`` (15); ``e1 = dOmega``,
     ``e2 = R(Omega*) domega`` about the trim.
@@ -184,8 +189,8 @@ def verify_points(step_deg: float, sweep_range_deg, *, field: str = "verify.step
     lo, hi = (float(v) for v in sweep_range_deg)
     least = (hi - lo) / (MAX_VERIFY_POINTS - 1)
     rule = (
-        f"must be a finite spacing >= {least:.4g} deg (at most {MAX_VERIFY_POINTS} verification points "
-        f"over the sweep range [{lo:g}, {hi:g}] deg)"
+        f"must be a finite spacing >= {least:.4g} deg (at most {MAX_VERIFY_POINTS} verification "
+        f"points over the sweep range [{lo:g}, {hi:g}] deg)"
     )
     if not (isinstance(step_deg, (int, float)) and np.isfinite(step_deg) and step_deg > 0):
         raise ConfigError(field, rule, step_deg)
@@ -208,7 +213,9 @@ def verify_schedule(
     covered_deg=(),
     rtol: float = 1e-3,
 ) -> Verification:
-    """Verify a packed schedule (:func:`lpv.controllers.schedule.pack_schedule`) on a fine sweep grid.
+    """Verify a packed schedule on a fine sweep grid.
+
+    The schedule is that of :func:`lpv.controllers.schedule.pack_schedule`.
 
     Parameters
     ----------
@@ -221,7 +228,8 @@ def verify_schedule(
     weights, attitude_deg
         As in the design (the performance output and the operating attitude).
     step_deg : float
-        Fine-grid spacing [deg] (> 0, at most :data:`MAX_VERIFY_POINTS` sweeps: :func:`verify_points`).
+        Fine-grid spacing [deg] (> 0, at most :data:`MAX_VERIFY_POINTS` sweeps:
+        :func:`verify_points`).
     decay, gamma : float, optional
         Certified figures to check against.
     covered_deg : sequence of float

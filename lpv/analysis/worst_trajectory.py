@@ -1,4 +1,4 @@
-"""A lower bound of the rate-bounded induced-L2 gain from simulated worst-case parameter trajectories.
+"""A lower bound of the rate-bounded induced-L2 gain from simulated worst-case sweep trajectories.
 
 Any admissible trajectory ``sigma(t)`` (inside the grid, ``|sigma_dot| <= nu``) and any input
 ``d`` on ``[0, T]`` from rest give ``||z||_2 / ||d||_2 <= gamma_LPV``, so the largest ratio found
@@ -67,7 +67,9 @@ class TrajectoryBound:
 
 
 def triangle_wave(t, lo: float, hi: float, rate: float, start: float):
-    """``sigma(t)`` bouncing between ``lo`` and ``hi`` at ``|sigma_dot| = rate``, from ``start`` upwards.
+    """``sigma(t)`` bouncing between ``lo`` and ``hi`` at ``|sigma_dot| = rate``.
+
+    It starts at ``start``, upwards.
 
     Parameters
     ----------
@@ -121,7 +123,10 @@ class _Interpolant:
 
 
 def _expm(M):
-    """``exp(M)`` of a stack of matrices: scaling and squaring with a degree-12 Taylor polynomial."""
+    """``exp(M)`` of a stack of matrices.
+
+    Scaling and squaring with a degree-12 Taylor polynomial.
+    """
     norm = float(np.max(np.sum(np.abs(M), axis=-2))) if M.size else 0.0
     r = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
     X = M / 2.0**r
@@ -169,7 +174,10 @@ def _adjoint(S, n, w):
 
 
 def _continuous_ratio(interp, path, d, h, substeps):
-    """``||z|| / ||d||`` of the held input ``d`` by RK4 with ``substeps`` per hold step (Simpson for ``z``)."""
+    """``||z|| / ||d||`` of the held input ``d``.
+
+    By RK4 with ``substeps`` per hold step (Simpson for ``z``).
+    """
     K, _q = d.shape
     dt = h / substeps
     t = np.arange(2 * K * substeps + 1) * (dt / 2.0)  # every RK4 stage time
@@ -300,7 +308,10 @@ def trajectory_lower_bound(
     best = max(finite, key=lambda c: c[1]) if finite else ("none", np.nan)
     notes = [
         "matrices between grid points interpolated linearly",
-        f"input held over {h:.4g} s steps on a {T:g} s window from rest; RK4 with {substeps} substeps",
+        (
+            f"input held over {h:.4g} s steps on a {T:g} s window from rest; RK4 with "
+            f"{substeps} substeps"
+        ),
     ]
     return TrajectoryBound(
         best[1], best[0], tuple(candidates), T, h, time.perf_counter() - start, tuple(notes)

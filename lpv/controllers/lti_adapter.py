@@ -1,33 +1,36 @@
 """Fly your own linear controllers: static gains and python-control state-space systems, scheduled
 on the measured sweep, run compiled by the simulator with no compiled code of your own.
 
-Both adapters see what the scheduled controllers of :mod:`lpv.controllers.scheduled` see, the input vector
-``v = [e1; e2; xi]`` (9 entries: ``e1 = Omega - Omega_c`` [rad], ``e2 = R(Omega) omega - dOmega_c``
-[rad/s], ``xi`` the integral of ``e1`` [rad s], a state the adapter keeps), and command the moment
-``u = u_trim(sigma) + du`` [N m], ``u_trim`` linear in a trim table, ``sigma`` the measured sweep.
+Both adapters see what the scheduled controllers of :mod:`lpv.controllers.scheduled` see, the input
+vector ``v = [e1; e2; xi]`` (9 entries: ``e1 = Omega - Omega_c`` [rad],
+``e2 = R(Omega) omega - dOmega_c`` [rad/s], ``xi`` the integral of ``e1`` [rad s], a state the
+adapter keeps), and command the moment ``u = u_trim(sigma) + du`` [N m], ``u_trim`` linear in a trim
+table, ``sigma`` the measured sweep.
 
 * :class:`LtiGains` (``lti_gains``): ``du = sign K(sigma) v`` with one 3 x 9 gain per region (or per
-  grid point), blended in the overlap bands exactly as :mod:`lpv.controllers.schedule` does (it packs the same
-  table with the signed gains, so :func:`lpv.controllers.schedule.scheduled_gain` on ``controller.pack()`` is
-  the gain ``sign K`` that flies).
+  grid point), blended in the overlap bands exactly as :mod:`lpv.controllers.schedule` does (it
+  packs the same table with the signed gains, so :func:`lpv.controllers.schedule.scheduled_gain` on
+  ``controller.pack()`` is the gain ``sign K`` that flies).
 * :class:`LtiSystems` (``lti_systems``): one continuous-time system per region or grid point,
-  ``x_j' = A_j x_j + B_j v``, ``y_j = C_j x_j + D_j v``. Every point's system runs at every sweep, in
-  parallel, and the schedule blends their *outputs*, ``du = sign sum_j w_j(sigma) y_j`` (the weights
-  of :mod:`lpv.controllers.schedule`: 1 inside a region, linear across an overlap band, summing to 1). Blending
-  outputs, not matrix entries, makes the result independent of each system's realisation; it also
-  means that a system whose weight is zero still runs, so every ``A_j`` must be stable.
+  ``x_j' = A_j x_j + B_j v``, ``y_j = C_j x_j + D_j v``. Every point's system runs at every sweep,
+  in parallel, and the schedule blends their *outputs*, ``du = sign sum_j w_j(sigma) y_j`` (the
+  weights of :mod:`lpv.controllers.schedule`: 1 inside a region, linear across an overlap band,
+  summing to 1). Blending outputs, not matrix entries, makes the result independent of each system's
+  realisation; it also means that a system whose weight is zero still runs, so every ``A_j`` must be
+  stable.
 
 Sign convention. ``sign = -1`` (the default) is python-control's: ``u = -K x``, the ``K`` that
 ``control.lqr`` returns, and a controller ``C`` closed by ``control.feedback(P, C)`` (its default
 ``sign=-1``) flies as it is given. ``sign = +1`` is ``du = +K v``, the convention of the workbench's
 own schedules (``lqr`` and ``lpv_ref9``: ``controller.design.gains``, ``A + B K`` stable).
 
-Frozen-loop check. When an adapter is built, its loop is closed at each sweep of its grid (the
-trim table's sweeps, the boundaries and the middles between them,
-:func:`lpv.analysis.frozen_stability.grid_sweeps_deg`) on the linearisation with the 25 Hz actuators; a
-pole with a real part >= 0 gives one :class:`lpv.analysis.frozen_stability.UnstableLoopWarning` line
-before anything flies (a gain in the other sign convention is the usual cause). The controller is
-still built: the warning does not refuse it.
+Frozen-loop check. When an adapter is built, its loop is closed at each sweep of its grid (the trim
+table's sweeps, the boundaries and the middles between them,
+:func:`lpv.analysis.frozen_stability.grid_sweeps_deg`) on the linearisation with the 25 Hz
+actuators; a pole with a real part >= 0 gives one
+:class:`lpv.analysis.frozen_stability.UnstableLoopWarning` line before anything flies (a gain in the
+other sign convention is the usual cause). The controller is still built: the warning does not
+refuse it.
 
 Regions. ``boundaries_deg`` are the interior boundaries (one fewer than the gains or systems),
 ``overlap_deg`` the half-width of each blending band; for one gain per grid point, put the
@@ -42,9 +45,9 @@ refused). The simulator integrates their states with the plant; a sampled flight
 (``scenario.flight_computer``) holds the command over each sample and, with
 ``update = "discrete"``, advances the states by forward Euler over the sample.
 
-Packed parameters ``pc``: the :func:`lpv.controllers.schedule.pack_schedule` table (with ``D_j`` as the region
-gains), then ``m`` (the number of systems), their orders ``n_j``, and per system ``A_j, B_j, C_j``
-row-major. The static adapter packs ``m`` systems of order 0.
+Packed parameters ``pc``: the :func:`lpv.controllers.schedule.pack_schedule` table (with ``D_j`` as
+the region gains), then ``m`` (the number of systems), their orders ``n_j``, and per system
+``A_j, B_j, C_j`` row-major. The static adapter packs ``m`` systems of order 0.
 """
 
 from __future__ import annotations
@@ -276,8 +279,8 @@ class _ScheduleParams(Parameters):
     def _pitch_below_the_guard(self):
         if not abs(self.attitude_deg[1]) < MAX_PITCH_DEG:
             raise ValueError(
-                f"attitude_deg: the pitch must satisfy |pitch| < {MAX_PITCH_DEG:g} deg, the gimbal-lock "
-                f"guard (got {self.attitude_deg[1]:g})"
+                f"attitude_deg: the pitch must satisfy |pitch| < {MAX_PITCH_DEG:g} deg, the "
+                f"gimbal-lock guard (got {self.attitude_deg[1]:g})"
             )
         return self
 
@@ -346,8 +349,8 @@ def _systems_start(pc):
 def point_weights(sigma, pc):
     """The weight of each region's gain or system at the sweep ``sigma`` [rad] (they sum to 1).
 
-    The same pass as :func:`lpv.controllers.schedule.scheduled_gain`: inside a band the blend of its two
-    regions, else 1 for the region ``sigma`` lies in.
+    The same pass as :func:`lpv.controllers.schedule.scheduled_gain`: inside a band the blend of its
+    two regions, else 1 for the region ``sigma`` lies in.
     """
     n = int(pc[0])
     dov = pc[1]
@@ -456,9 +459,9 @@ class _Adapter(Controller):
 
         Input ``v = [e1; e2; xi]``, output ``du = C_k x_k + D_k v`` [N m], the flown signs (the
         parameter ``sign`` applied: python-control's controller is ``-D_k`` for the default
-        ``sign = -1``); the states are those of the systems whose
-        weight is not zero (the others run too, but do not reach the output), read from the packed
-        table the simulator flies (:func:`point_weights`, :func:`lpv.controllers.schedule.scheduled_gain`).
+        ``sign = -1``); the states are those of the systems whose weight is not zero (the others run
+        too, but do not reach the output), read from the packed table the simulator flies
+        (:func:`point_weights`, :func:`lpv.controllers.schedule.scheduled_gain`).
         """
         sigma = check_sweep_deg(sweep_deg) * DEG
         D = scheduled_gain(sigma, self._table)
@@ -486,8 +489,10 @@ class _Adapter(Controller):
 
 
 class LtiGains(_Adapter):
-    """Static gains ``du = sign K(sigma) [e1; e2; xi]`` in the :mod:`lpv.controllers.schedule` layout, blended
-    in the overlap bands, with trim feed-forward (the law of ``lqr`` and ``lpv_ref9``, any gains).
+    """Static gains ``du = sign K(sigma) [e1; e2; xi]``.
+
+    In the :mod:`lpv.controllers.schedule` layout, blended in the overlap bands, with trim
+    feed-forward (the law of ``lqr`` and ``lpv_ref9``, any gains).
 
     ``sign = -1`` by default: python-control's ``u = -K x``, so a gain from ``control.lqr`` is
     given as it is returned; ``sign = +1`` takes the workbench's ``du = +K v``
@@ -522,7 +527,9 @@ class LtiGains(_Adapter):
 
 
 class LtiSystems(_Adapter):
-    """One continuous-time system per region or grid point, run in parallel, outputs blended by sweep.
+    """One continuous-time system per region or grid point, run in parallel.
+
+    Their outputs are blended by sweep.
 
     ``systems`` takes python-control ``StateSpace`` objects (9 inputs ``[e1; e2; xi]``, 3 outputs,
     ``dt = 0``) or :class:`PointSystem` tables (``A``, ``B``, ``C``, ``D``, as in a TOML file).

@@ -1,10 +1,14 @@
-"""The rate-bounded design as a controller (``pdlf``): ``u = u_trim(sigma) + K(sigma) [e1; e2; xi]``.
+"""The rate-bounded design as a controller (``pdlf``).
 
-The law and its compiled code are those of the scheduled controllers (:class:`lpv.controllers.scheduled.LpvRef9`:
-the same states, signals and ``output``/``derivative``); only the packed schedule differs, the smooth
-``K(sigma) = Y(sigma) X(sigma)^-1`` of :func:`lpv.synthesis.pdlf_design.design_pdlf` sampled on a fine table
-(:meth:`lpv.synthesis.pdlf_design.PdlfDesign.schedule_table`). The design is solved at construction (about
-5-10 s; it is not kept in the design cache). It is registered as ``pdlf`` (:mod:`hmv.registry`).
+Its law is ``u = u_trim(sigma) + K(sigma) [e1; e2; xi]``.
+
+The law and its compiled code are those of the scheduled controllers
+(:class:`lpv.controllers.scheduled.LpvRef9`: the same states, signals and
+``output``/``derivative``); only the packed schedule differs, the smooth
+``K(sigma) = Y(sigma) X(sigma)^-1`` of :func:`lpv.synthesis.pdlf_design.design_pdlf` sampled on a
+fine table (:meth:`lpv.synthesis.pdlf_design.PdlfDesign.schedule_table`). The design is solved at
+construction (about 5-10 s; it is not kept in the design cache). It is registered as ``pdlf``
+(:mod:`hmv.registry`).
 """
 
 from __future__ import annotations
@@ -137,7 +141,10 @@ class Pdlf(ScheduledGainLaw):
         }
 
     def check_scenario(self, scenario) -> None:
-        """Reject a scenario whose sweep leaves the design range (the gain would be extrapolated)."""
+        """Reject a scenario whose sweep leaves the design range.
+
+        There the gain would be extrapolated.
+        """
         lo, hi = self.spec.sweep_range_deg
         for field, value in (
             ("scenario.initial_sweep_deg", scenario.initial_sweep_deg),

@@ -34,7 +34,9 @@ NU, NXD = 3, 9
 
 
 def pack_schedule(boundaries, overlap, gains, trim_sigma, trim_u) -> np.ndarray:
-    """Pack a schedule into the flat table read by :func:`scheduled_gain` and :func:`scheduled_trim`.
+    """Pack a schedule into a flat table.
+
+    The table :func:`scheduled_gain` and :func:`scheduled_trim` read.
 
     Parameters
     ----------

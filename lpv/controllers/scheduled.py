@@ -88,8 +88,8 @@ class LayoutParams(Parameters):
 
 class ScheduledGainLaw(Controller):
     """The linear capability of a controller that flies ``u = u_trim(sigma) + K(sigma) v`` from a
-    :mod:`lpv.controllers.schedule` table: at a frozen sweep it is the static gain ``K(sigma)`` of the table
-    it packs.
+    :mod:`lpv.controllers.schedule` table: at a frozen sweep it is the static gain ``K(sigma)`` of
+    the table it packs.
 
     A subclass sets ``self._sweep_range_deg`` (its design range [deg]) and
     ``self._attitude_deg`` (the operating attitude of its design [deg]) at construction.
@@ -275,7 +275,8 @@ class LpvRef9(_Scheduled):
 class Lqr(_Scheduled):
     """Gain-scheduled LQR (python-control ``lqr``) on the ref [9] linearisations and switching.
 
-    The weights follow Bryson's rule from the maxima below; the region layout is that of ``lpv_ref9``.
+    The weights follow Bryson's rule from the maxima below; the region layout is that of
+    ``lpv_ref9``.
 
     Parameters
     ----------

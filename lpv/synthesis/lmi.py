@@ -56,7 +56,8 @@ __all__ = [
 
 #: Relative tolerance of the recomputed decay rate and H-infinity norm against the certificate.
 VERIFY_RTOL = 1e-4
-#: Largest relative LMI residual (:func:`lpv.synthesis.lmi_problem.residual`) a certified solution may have.
+#: Largest relative LMI residual (:func:`lpv.synthesis.lmi_problem.residual`) a certified solution
+#: may have.
 RESIDUAL_TOL = 1e-6
 
 #: What each solver status means, as the messages say it.
@@ -105,8 +106,8 @@ class Attempt:
     state_scale, input_scale : tuple of float
         Diagonals of ``T_x``, ``T_u`` (units of the states and inputs).
     scaling : str
-        How they were chosen (:mod:`lpv.synthesis.lmi_scaling`): ``balanced`` (the default), ``given`` (the
-        spec's), ``gramian`` (retry after a solver error), ``refined`` (retry after
+        How they were chosen (:mod:`lpv.synthesis.lmi_scaling`): ``balanced`` (the default),
+        ``given`` (the spec's), ``gramian`` (retry after a solver error), ``refined`` (retry after
         ``optimal_inaccurate``).
     solver : str
     status : str
@@ -261,7 +262,10 @@ def _families(spec) -> list[str]:
 
 # --- diagnosis of an infeasible problem ---------------------------------------------
 def _diagnose(scaled, spec, shared, names, tu, runner) -> tuple[str | None, str]:
-    """The family whose addition first makes the problem infeasible, and the plants infeasible alone with it."""
+    """The family whose addition first makes the problem infeasible.
+
+    And the plants infeasible alone with it.
+    """
     order = ["decay"] + (["pole_disk"] if spec.pole_disk is not None else [])
     order += (["gain_bound"] if spec.gain_bound is not None else []) + ["bounded_real"]
     active: list[str] = []
@@ -340,9 +344,10 @@ def synthesize(
     Returns
     -------
     list of Synthesis
-        One per group, in order. Infeasibility and solver errors are results, not exceptions.
-        One scaling serves every group (the spec's, else :func:`lpv.synthesis.lmi_scaling.automatic_scaling`
-        of all the plants); each result records it in its attempts.
+        One per group, in order. Infeasibility and solver errors are results, not exceptions. One
+        scaling serves every group (the spec's, else
+        :func:`lpv.synthesis.lmi_scaling.automatic_scaling` of all the plants); each result records
+        it in its attempts.
 
     Raises
     ------
@@ -465,8 +470,8 @@ def _solve_batch(groups, names, spec, shared, scalings, runner) -> list[Synthesi
             ok, msg = (
                 False,
                 (
-                    f"{nm}: solver status optimal but the re-checked relative LMI residual {res:.3g} > "
-                    f"{RESIDUAL_TOL:g}"
+                    f"{nm}: solver status optimal but the re-checked relative LMI residual "
+                    f"{res:.3g} > {RESIDUAL_TOL:g}"
                 ),
             )
         elif broken:
@@ -481,7 +486,10 @@ def _solve_batch(groups, names, spec, shared, scalings, runner) -> list[Synthesi
         else:
             ok, msg = (
                 True,
-                f"{nm}: certified: gamma = {gamma:.6g}, decay = {spec.decay:g}, ||K~|| = {gnorm:.4g}",
+                (
+                    f"{nm}: certified: gamma = {gamma:.6g}, decay = {spec.decay:g}, ||K~|| = "
+                    f"{gnorm:.4g}"
+                ),
             )
         if len(attempts) > 1:
             msg += f" ({history})"

@@ -8,7 +8,8 @@ strictness margin [1/s])::
     decay          He(A X + B Y) + (2 lambda + eps) X <= 0                        (Re s < -lambda)
     pole_disk      [[-(r - eps) X, A X + B Y], [(.)^T, -(r - eps) X]] <= 0        (|s| < r)
     bounded_real   [[He(A X + B Y) + eps X, Bw, (C X + D Y)^T],
-                    [Bw^T, -gamma I, 0], [C X + D Y, 0, -gamma I]] <= 0            (||T_zd|| < gamma)
+                    [Bw^T, -gamma I, 0], [C X + D Y, 0, -gamma I]] <= 0            (||T_zd|| <
+                    gamma)
     gain_bound     X~ >= mu I,  [[kappa^2 mu I, Y~], [Y~^T, X~]] >= 0              (||K~|| <= kappa)
 
 The margins are proportional to ``X``: each LMI holds for the closed loop
@@ -135,7 +136,7 @@ def _sym(M):
 
 
 def run_solver(problem, solver: str) -> str:
-    """Solve a cvxpy problem with ``solver``; its status, or ``"solver_error"`` when the solver fails.
+    """Solve a cvxpy problem with ``solver``; its status (``"solver_error"``: the solver failed).
 
     The default of :class:`LmiProblem`'s ``runner``; a test may pass another with
     the same signature (one that returns a chosen status).
@@ -204,7 +205,8 @@ class LmiProblem:
     """
 
     def __init__(self, groups, spec, families, shared: bool, input_scale, runner=None):
-        import cvxpy as cp  # here, not at module level: a cached design (lpv.cache) need not import it
+        # imported here, not at module level: a cached design (lpv.cache) need not import it
+        import cvxpy as cp
 
         self.spec = spec
         self.runner = run_solver if runner is None else runner
@@ -260,7 +262,10 @@ class LmiProblem:
         self.problem = cp.Problem(cp.Minimize(objective), cons)
 
     def solve(self) -> tuple[str, float, float]:
-        """Solve; ``(status, solve time [s], compile time [s])``, status ``solver_error`` on a failure."""
+        """Solve; ``(status, solve time [s], compile time [s])``.
+
+        The status is ``solver_error`` on a failure.
+        """
         start = time.perf_counter()
         status = self.runner(self.problem, self.spec.solver)
         wall = time.perf_counter() - start

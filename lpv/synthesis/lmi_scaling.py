@@ -48,7 +48,9 @@ __all__ = ["Scaling", "automatic_scaling", "given_scaling", "retry_scaling", "so
 
 @dataclass(frozen=True)
 class Scaling:
-    """Diagonals of ``T_x`` and ``T_u`` and how they were chosen (``gramian``, ``balanced``, ``given``).
+    """Diagonals of ``T_x`` and ``T_u``, and how they were chosen.
+
+    The choice is ``gramian``, ``balanced`` or ``given``.
 
     Attributes
     ----------
@@ -83,7 +85,10 @@ def _gramian(A, B):
 
 
 def _fill(values: np.ndarray) -> np.ndarray:
-    """Entries that are not finite and positive become the geometric mean of those that are (or 1)."""
+    """Entries that are not finite and positive become the geometric mean of those that are.
+
+    The mean is 1 when none is.
+    """
     ok = np.isfinite(values) & (values > 0)
     fill = float(np.exp(np.mean(np.log(values[ok])))) if np.any(ok) else 1.0
     return np.where(ok, values, fill)

@@ -30,7 +30,10 @@ __all__ = ["LqrDesign", "LqrRegion", "LqrSpec", "design_lqr"]
 
 
 class LqrSpec(Spec):
-    """Bryson maxima and the region layout (only its regions, overlap, weights and attitude are used)."""
+    """Bryson maxima and the region layout.
+
+    Only the layout's regions, overlap, weights and attitude are used.
+    """
 
     prefix: ClassVar[str] = "lqr"
 
@@ -96,9 +99,12 @@ class LqrRegion:
 
 @dataclass(frozen=True)
 class LqrDesign(ScheduledDesign):
-    """A scheduled LQR design: the fields and schedule of :class:`lpv.synthesis.regional.ScheduledDesign`.
+    """A scheduled LQR design.
 
-    ``from_cache``: read from the design cache (:mod:`lpv.cache`); ``design_time_s`` is then the original.
+    The fields and schedule of :class:`lpv.synthesis.regional.ScheduledDesign`.
+
+    ``from_cache``: read from the design cache (:mod:`lpv.cache`); ``design_time_s`` is then the
+    original.
 
     Attributes
     ----------
@@ -158,7 +164,9 @@ class LqrDesign(ScheduledDesign):
 
 
 def design_lqr(nominal, spec: LqrSpec | None = None) -> LqrDesign:
-    """One LQR gain per region at the region's middle sweep; trim table on the region ends and middles.
+    """One LQR gain per region at the region's middle sweep.
+
+    The trim table is on the region ends and middles.
 
     Parameters
     ----------

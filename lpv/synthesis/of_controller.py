@@ -1,10 +1,10 @@
 """The controller of an output-feedback synthesis: scalings, reconstruction, loop, certificate.
 
-The formulas are those stated in :mod:`lpv.synthesis.output_feedback`: the balancing of the plant (states by
-:func:`plant_state_scaling`, controls and measurements by :func:`io_scaling`), the synthesis LMI's
-matrix (:func:`_synthesis_matrix`, cvxpy or NumPy), the controller rebuilt from ``X, Y`` and the
-free matrices (``N = I - X Y``), the closed loop ``w -> z`` (:func:`closed_loop`) and its Lyapunov
-matrix ``P = [[X, N], [N^T, Y X Y - Y]]`` (:func:`closed_loop_certificate`).
+The formulas are those stated in :mod:`lpv.synthesis.output_feedback`: the balancing of the plant
+(states by :func:`plant_state_scaling`, controls and measurements by :func:`io_scaling`), the
+synthesis LMI's matrix (:func:`_synthesis_matrix`, cvxpy or NumPy), the controller rebuilt from
+``X, Y`` and the free matrices (``N = I - X Y``), the closed loop ``w -> z`` (:func:`closed_loop`)
+and its Lyapunov matrix ``P = [[X, N], [N^T, Y X Y - Y]]`` (:func:`closed_loop_certificate`).
 
 Units: those of the plant (``sigma`` in its parameter unit, rates per second).
 """
@@ -124,9 +124,9 @@ def _synthesis_matrix(blocks, k, sign, nu, X, dX, Y, dY, Ah, Bh, Ch, Dh, gamma, 
 def plant_state_scaling(plant: GriddedPlant) -> np.ndarray:
     """Diagonal Gramian balancing of the plant, shifted to be stable where it is not.
 
-    :func:`lpv.analysis.rate_bounded.state_scaling` of the system with ``A - a I``, ``a`` one more than the
-    largest real part of any frozen eigenvalue (0 for a stable plant): the Gramians then exist,
-    and the scaling evens out how much each state is driven and seen.
+    :func:`lpv.analysis.rate_bounded.state_scaling` of the system with ``A - a I``, ``a`` one more
+    than the largest real part of any frozen eigenvalue (0 for a stable plant): the Gramians then
+    exist, and the scaling evens out how much each state is driven and seen.
 
     Parameters
     ----------

@@ -46,17 +46,17 @@ Lyapunov matrix is ``P = [[X, N], [N^T, Y X Y - Y]]``. The controller is a
 points its matrices are interpolated linearly, as :meth:`GriddedLPV.interpolated` states.
 
 Re-check (NumPy, independent of cvxpy): the largest eigenvalue of every synthesis LMI at the
-returned matrices, and ``gamma_certified``, the least level the closed loop proves with ``P``
-(its bounded-real LMI, :func:`lpv.analysis.rate_bounded.lmi_matrix`, at every grid point and vertex, by
+returned matrices, and ``gamma_certified``, the least level the closed loop proves with ``P`` (its
+bounded-real LMI, :func:`lpv.analysis.rate_bounded.lmi_matrix`, at every grid point and vertex, by
 :func:`lpv.analysis.rate_bounded.required_gamma`). Only a solver status ``optimal``, a finite
-``gamma_certified`` within 1e-3 of the level solved for, and a stable frozen closed loop at
-every grid point certify.
+``gamma_certified`` within 1e-3 of the level solved for, and a stable frozen closed loop at every
+grid point certify.
 
 Numerical care: the LMIs are solved for the balanced state ``x = T x~`` (diagonal ``T``,
-:func:`lpv.analysis.rate_bounded.state_scaling`); ``w``, ``u``, ``z``, ``y`` and so ``gamma`` and the
-controller are not scaled. ``X`` and ``Y`` are bounded by ``x_bound`` (scaled coordinates), so
-directions in which they could grow without bound (weight states the controls do not reach) do
-not break the solver; the result says whether the bound is active.
+:func:`lpv.analysis.rate_bounded.state_scaling`); ``w``, ``u``, ``z``, ``y`` and so ``gamma`` and
+the controller are not scaled. ``X`` and ``Y`` are bounded by ``x_bound`` (scaled coordinates), so
+directions in which they could grow without bound (weight states the controls do not reach) do not
+break the solver; the result says whether the bound is active.
 
 Units: ``sigma`` in the plant's parameter unit, ``nu`` in that unit per second.
 """

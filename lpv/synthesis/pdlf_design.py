@@ -1,12 +1,14 @@
-"""The rate-bounded (``pdlf``) design of the vehicle: one smooth gain ``K(sigma)`` for the whole sweep range.
+"""The rate-bounded (``pdlf``) design of the vehicle.
+
+One smooth gain ``K(sigma)`` for the whole sweep range.
 
 The design plants are the ref [9] design models (:func:`lpv.linearize.design_point`) on a sweep
-grid, with the plant's own sweep-rate term ``sigma_dot A_rate`` (:func:`lpv.gridded_build.rate_jacobian`;
-the unsteady morphing moment and the sweep mechanism are outside, as in the analysis). The
-synthesis is :func:`lpv.synthesis.pdlf_synthesis.synthesize_pdlf`; the gain flown is
-``K(sigma) = Y(sigma) X(sigma)^-1`` sampled on a fine table and blended linearly between
-neighbouring samples by :mod:`lpv.controllers.schedule` (:meth:`PdlfDesign.schedule_table`), so the
-controllers' compiled schedule flies it. Units: sweep [deg], rate bound [deg/s].
+grid, with the plant's own sweep-rate term ``sigma_dot A_rate``
+(:func:`lpv.gridded_build.rate_jacobian`; the unsteady morphing moment and the sweep mechanism are
+outside, as in the analysis). The synthesis is :func:`lpv.synthesis.pdlf_synthesis.synthesize_pdlf`;
+the gain flown is ``K(sigma) = Y(sigma) X(sigma)^-1`` sampled on a fine table and blended linearly
+between neighbouring samples by :mod:`lpv.controllers.schedule` (:meth:`PdlfDesign.schedule_table`),
+so the controllers' compiled schedule flies it. Units: sweep [deg], rate bound [deg/s].
 """
 
 from __future__ import annotations
@@ -30,7 +32,8 @@ from safeio.errors import ConfigError
 
 __all__ = ["INPUT_SCALE", "STATE_SCALE", "PdlfDesign", "PdlfSpec", "design_pdlf", "design_plants"]
 
-#: Scaling of the design state [e1 (rad), e2 (rad/s), xi (rad s)] of the LMIs: 0.1 deg, 0.1 deg/s, 0.1 deg s.
+#: Scaling of the design state [e1 (rad), e2 (rad/s), xi (rad s)] of the LMIs: 0.1 deg, 0.1 deg/s,
+#: 0.1 deg s.
 STATE_SCALE = (0.1 * DEG,) * 9
 #: Scaling of the moment input [N m]: the 250 N m actuator capability.
 INPUT_SCALE = (250.0,) * 3
@@ -167,7 +170,10 @@ def design_plants(
         basis = polynomial_basis(grid, basis)
     notes = (
         "Jdot*omega in A(sigma, sigma_dot)" if rate_terms else "Jdot*omega left out of A",
-        "unsteady morphing moment K_us*sigma_dot and the sweep mechanism left out (as in the analysis)",
+        (
+            "unsteady morphing moment K_us*sigma_dot and the sweep mechanism left out (as in the "
+            "analysis)"
+        ),
         "surface actuators left out (the design model)",
     )
     plant = GriddedPlant(
@@ -246,7 +252,10 @@ class PdlfDesign:
         )
 
     def closed_loop(self, grid_deg, nominal, *, basis: str | Basis | None = None) -> GriddedLPV:
-        """The closed loop ``d -> z`` with ``K(sigma)`` on another grid, re-linearised (for the analysis)."""
+        """The closed loop ``d -> z`` with ``K(sigma)`` on another grid, re-linearised.
+
+        For the analysis.
+        """
         plant, _ = design_plants(
             nominal,
             grid_deg,
@@ -305,7 +314,9 @@ class PdlfDesign:
 
 
 def design_pdlf(nominal, spec: PdlfSpec | None = None) -> PdlfDesign:
-    """Linearise on the grid and synthesise ``X(sigma)``, ``Y(sigma)``; never raises on infeasibility.
+    """Linearise on the grid and synthesise ``X(sigma)``, ``Y(sigma)``.
+
+    It never raises on infeasibility.
 
     Parameters
     ----------

@@ -1,12 +1,13 @@
 """The rate-bounded (``pdlf``) design from its description to a verified, analysed result.
 
-:func:`pdlf_spec` builds the :class:`lpv.synthesis.pdlf_design.PdlfSpec` of a set of design values (each
-left out takes the ``lpv design --method pdlf`` default). :func:`design_verified_pdlf` designs
+:func:`pdlf_spec` builds the :class:`lpv.synthesis.pdlf_design.PdlfSpec` of a set of design values
+(each left out takes the ``lpv design --method pdlf`` default). :func:`design_verified_pdlf` designs
 it (:func:`lpv.synthesis.pdlf_design.design_pdlf`), verifies the flown schedule on a fine sweep grid
-(:func:`lpv.analysis.verify.verify_schedule`) and analyses the closed loop for the rate bound on a finer,
-re-linearised grid (:func:`lpv.analysis.rate_bounded.analyze_rate_bounded`); :class:`VerifiedPdlf` keeps
-the three result objects and gives the JSON document of ``lpv design --method pdlf --json``.
-Units: sweep [deg], rate bound [deg/s], decay and epsilon [1/s], W_e [N m/rad].
+(:func:`lpv.analysis.verify.verify_schedule`) and analyses the closed loop for the rate bound on a
+finer, re-linearised grid (:func:`lpv.analysis.rate_bounded.analyze_rate_bounded`);
+:class:`VerifiedPdlf` keeps the three result objects and gives the JSON document of
+``lpv design --method pdlf --json``. Units: sweep [deg], rate bound [deg/s], decay and epsilon
+[1/s], W_e [N m/rad].
 """
 
 from __future__ import annotations
@@ -146,8 +147,9 @@ class VerifiedPdlf:
         Returns
         -------
         dict
-            :meth:`lpv.synthesis.pdlf_design.PdlfDesign.as_dict` with ``verification`` and ``analysis``
-            (``grid_points`` and the analysis without its X_i), each None when not made.
+            :meth:`lpv.synthesis.pdlf_design.PdlfDesign.as_dict` with ``verification`` and
+            ``analysis`` (``grid_points`` and the analysis without its X_i), each None when not
+            made.
         """
         report = self.design.as_dict()
         report["verification"] = None if self.verification is None else self.verification.as_dict()

@@ -14,8 +14,9 @@ point and both rate vertices ``s = +-1`` (``A_s = A + s nu A_rate``, ``dX = sum_
 and fly ``K(sigma) = Y(sigma) X(sigma)^-1``. With ``V = x^T X(sigma)^-1 x``,
 ``dV/dt = -x^T X^-1 (..) X^-1 x`` and ``d(X^-1)/dt = -X^-1 sigma_dot dX X^-1``: the inequalities
 give ``||z||_2 <= gamma ||d||_2`` and decay ``lambda`` for every sweep through the grid points with
-``|sigma_dot| <= nu``. Objectives as in :mod:`lpv.synthesis.lmi`: ``gamma=None`` minimises gamma; a fixed
-gamma minimises ``rho`` with ``[[rho I, Y], [Y^T, X]] >= 0`` at every point (the least effort).
+``|sigma_dot| <= nu``. Objectives as in :mod:`lpv.synthesis.lmi`: ``gamma=None`` minimises gamma; a
+fixed gamma minimises ``rho`` with ``[[rho I, Y], [Y^T, X]] >= 0`` at every point (the least
+effort).
 
 Limits: ``nu = 0`` with one free matrix per point (:func:`lpv.gridded.pointwise_basis`) decouples
 into the frozen-point syntheses (the worst frozen optimal gamma); a constant basis is the common-X
@@ -141,7 +142,9 @@ _Positive = Annotated[float, Field(gt=0.0)]
 
 
 class PdlfOptions(Spec):
-    """What the synthesis must certify (as :class:`lpv.synthesis.lmi.LmiSpec`, on the scaled problem).
+    """What the synthesis must certify.
+
+    As :class:`lpv.synthesis.lmi.LmiSpec`, on the scaled problem.
 
     The bounds are :class:`~lpv.specs.LmiSpec`'s; a bad value raises
     :class:`~safeio.errors.ConfigError` on ``pdlf.<field>`` stating its range.
@@ -207,7 +210,8 @@ class PdlfResult:
     status, certified, message
         cvxpy status; certified as described in the module; one sentence.
     family : str or None
-        For an infeasible problem, the constraint family (:data:`FAMILIES`) whose addition made it so.
+        For an infeasible problem, the constraint family (:data:`FAMILIES`) whose addition made it
+        so.
     gamma : float or None
         The certified level (the spec's when fixed).
     X, Y : tuple of ndarray
@@ -251,7 +255,10 @@ class PdlfResult:
 
     def as_dict(self) -> dict:
         def arr(a):
-            """Nested lists with None where a value is not finite (an unstable point's H-inf norm)."""
+            """Nested lists with None where a value is not finite.
+
+            As an unstable point's H-inf norm.
+            """
             if a is None:
                 return None
             a = np.asarray(a, dtype=float)
@@ -285,8 +292,8 @@ def _sym(M):
 def _lmis(plant, Xs, Ys, gamma, rho, opts, families, cp=None):
     """Every LMI matrix (cvxpy expressions, or NumPy arrays when ``cp`` is None) with its sign.
 
-    ``(family, M, +1)`` asks ``M > 0``, ``(family, M, -1)`` asks ``M < 0`` (strict: the solve adds the
-    margin eps); the ``effort`` bound ``[[rho I, Y], [Y^T, X]] >= 0`` is not strict.
+    ``(family, M, +1)`` asks ``M > 0``, ``(family, M, -1)`` asks ``M < 0`` (strict: the solve adds
+    the margin eps); the ``effort`` bound ``[[rho I, Y], [Y^T, X]] >= 0`` is not strict.
     """
     bmat = np.block if cp is None else cp.bmat
     N, _n, m, q, p = plant.dims
@@ -325,7 +332,10 @@ def _lmis(plant, Xs, Ys, gamma, rho, opts, families, cp=None):
 
 
 def _problem(scaled, opts, families, cp, *, objective: bool):
-    """The cvxpy problem of the given constraint families (a feasibility problem without the objective)."""
+    """The cvxpy problem of the given constraint families.
+
+    A feasibility problem without the objective.
+    """
     N, n, m, _q, _p = scaled.dims
     k_basis = scaled.basis.size
     Xv = [cp.Variable((n, n), symmetric=True, name=f"X{i}") for i in range(k_basis)]
@@ -491,7 +501,10 @@ def synthesize_pdlf(plant: GriddedPlant, options: PdlfOptions | None = None) -> 
     ]
     certified = status == "optimal" and residual < 0 and not bad
     if certified:
-        message = f"certified: gamma {g:.6g}, decay {opts.decay:g} for |sigma_dot| <= {plant.rate_bound:g}"
+        message = (
+            f"certified: gamma {g:.6g}, decay {opts.decay:g} for |sigma_dot| <= "
+            f"{plant.rate_bound:g}"
+        )
     elif bad:
         message = f"not certified: K = Y X^-1 misses the spec at the frozen points {', '.join(bad)}"
     else:

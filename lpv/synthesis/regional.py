@@ -165,7 +165,8 @@ class RegionDesign:
         The LMI synthesis outcome: gain, certificate, status, times.
     relaxation : Relaxation or None
         For a region whose status says nothing about what binds: which family binds and the
-        least-relaxed alternatives found (:func:`lpv.synthesis.relax.relax`; also in the message); else None.
+        least-relaxed alternatives found (:func:`lpv.synthesis.relax.relax`; also in the message);
+        else None.
     """
 
     index: int
@@ -280,7 +281,9 @@ class ScheduledDesign:
         return [r.K for r in self.regions]
 
     def schedule_table(self) -> np.ndarray:
-        """Packed schedule (:func:`lpv.controllers.schedule.pack_schedule`) of the gains and the trim table.
+        """Packed schedule of the gains and the trim table.
+
+        As :func:`lpv.controllers.schedule.pack_schedule` packs it.
 
         Returns
         -------
@@ -324,7 +327,10 @@ class RegionalDesign(ScheduledDesign):
         return all(r.certified for r in self.regions)
 
     def schedule_table(self) -> np.ndarray:
-        """Packed schedule (:func:`lpv.controllers.schedule.pack_schedule`); needs every region's gain."""
+        """Packed schedule (:func:`lpv.controllers.schedule.pack_schedule`).
+
+        It needs every region's gain.
+        """
         missing = [r.synthesis.name for r in self.regions if r.synthesis.K is None]
         if missing:
             reasons = "; ".join(r.synthesis.message for r in self.regions if r.synthesis.K is None)
@@ -394,10 +400,10 @@ def design_regional(
         Defaults to the ref [9] reading with the printed parameters.
     advise : bool, optional
         For a region whose status says nothing about what binds (``optimal_inaccurate``, an
-        iteration limit, a solver error; :data:`lpv.synthesis.relax.ADVISED_STATUSES`), outside strict
-        mode: find what to relax (:func:`lpv.synthesis.relax.relax`, a few more solves of that region) and
-        append it to the region's message (and keep it as ``region.relaxation``; the synthesis's
-        own ``family`` stays what the solver proved).
+        iteration limit, a solver error; :data:`lpv.synthesis.relax.ADVISED_STATUSES`), outside
+        strict mode: find what to relax (:func:`lpv.synthesis.relax.relax`, a few more solves of
+        that region) and append it to the region's message (and keep it as ``region.relaxation``;
+        the synthesis's own ``family`` stays what the solver proved).
 
     Returns
     -------
@@ -433,8 +439,8 @@ def design_regional(
                 "trim_infeasible",
                 False,
                 "trim",
-                f"{names[j]}: trim needs more than the surface deflection limit at {', '.join(bad)}; "
-                "not solved",
+                f"{names[j]}: trim needs more than the surface deflection limit at "
+                f"{', '.join(bad)}; not solved",
             )
     todo = [j for j in range(spec.n_regions) if j not in pre]
     results, relaxations = dict(pre), {}

@@ -26,13 +26,13 @@ included, and the controller does not depend on ``sigma_dot``. With a parameter-
 carries a rate term the flown schedule does not (its rate is not measured): the flown controller is
 the frozen one, and the fine-grid check below is what it is verified by.
 
-Fast controller modes. An H-infinity controller can have modes far faster than the loop (near
-1300 rad/s with noise weights five and ten times below the defaults), which a 500 Hz flight
-computer's forward-Euler update cannot integrate (``|1 + lambda T_s| > 1`` beyond 1000 rad/s). The modes of each grid point's controller faster than
-``max_pole_rad_s`` are residualised (their states set to their quasi-static values; the DC gain
-is kept): :func:`residualise`. The certificate belongs to the full controller; the flown,
-reduced one is checked on its own by :func:`verify_flown` on a fine sweep grid (frozen loop
-stable, its H-infinity norm against the certified level).
+Fast controller modes. An H-infinity controller can have modes far faster than the loop (near 1300
+rad/s with noise weights five and ten times below the defaults), which a 500 Hz flight computer's
+forward-Euler update cannot integrate (``|1 + lambda T_s| > 1`` beyond 1000 rad/s). The modes of
+each grid point's controller faster than ``max_pole_rad_s`` are residualised (their states set to
+their quasi-static values; the DC gain is kept): :func:`residualise`. The certificate belongs to the
+full controller; the flown, reduced one is checked on its own by :func:`verify_flown` on a fine
+sweep grid (frozen loop stable, its H-infinity norm against the certified level).
 
 Units: sweeps in deg, rates in deg/s, moments in N m, angles in rad inside the matrices.
 """
