@@ -7,15 +7,15 @@ signal), all loops closed:
 
 * moment-input sensitivity ``S_i = (d_i + M_i) / d_i``; its first upward crossing of -3 dB
   (``|S_i| = 10^(-3/20)``) is the bandwidth ``omega_B``;
-* moment-input complementary sensitivity ``T_i = -M_i / d_i``; its last downward crossing of -3 dB is
-  ``omega_BT``.
+* moment-input complementary sensitivity ``T_i = -M_i / d_i``; its last downward crossing of -3 dB
+  is ``omega_BT``.
 
 Excitation: stepped sines. The plant's disturbance term carries one sinusoid per axis, so each run
 excites the three axes at once, at interleaved frequencies (channel i at ``w_k q^(i/3)``, ``q`` the
-ratio of the log-spaced grid), and every output is fitted on all three lines together: for a
-linear loop the response of channel i at its own frequency is then exactly its diagonal element.
-A run lasts the settling time ``settle_s`` plus a window of whole periods of its lowest line, at
-least ``periods`` of them and at least ``min_window_s`` long (the noise at a line falls as the window
+ratio of the log-spaced grid), and every output is fitted on all three lines together: for a linear
+loop the response of channel i at its own frequency is then exactly its diagonal element. A run
+lasts the settling time ``settle_s`` plus a window of whole periods of its lowest line, at least
+``periods`` of them and at least ``min_window_s`` long (the noise at a line falls as the window
 grows); only that window is fitted (sine, cosine of each line, and a constant, by least squares).
 
 Quality per point: the residual of the fit is projected on the neighbouring frequency bins of the
@@ -405,10 +405,10 @@ def linear_reference(nominal, controller, spec: BandwidthSpec) -> dict:
     -------
     dict
         Per channel ``{"S_gain", "T_gain", "omega_B_rad_s", "omega_BT_rad_s"}`` from
-        :func:`lpv.analysis.margins.moment_input_sensitivities` (python-control), the crossings on a fine grid.
-        The flight computer's delay is in the linear loop exactly; its sampling and its sensor
-        errors are not, so the reference is exact only for a computer that runs every step with
-        exact sensors.
+        :func:`lpv.analysis.margins.moment_input_sensitivities` (python-control), the crossings on a
+        fine grid. The flight computer's delay is in the linear loop exactly; its sampling and its
+        sensor errors are not, so the reference is exact only for a computer that runs every step
+        with exact sensors.
     """
     from lpv.analysis.margins import moment_input_sensitivities
 

@@ -55,7 +55,8 @@ def convergence_claim(metrics: dict, T_c: float) -> dict:
     worst = math.inf if None in ts else max(ts)
     return _claim(
         "C1",
-        f"The proposed method's error converges within T_c = {T_c:g} s (t_s at 0.1 deg, all channels).",
+        f"The proposed method's error converges within T_c = {T_c:g} s (t_s at 0.1 deg, all "
+        "channels).",
         f"worst t_s(0.1 deg) = {_seconds(worst)} (roll {_seconds(ts[0])}, pitch {_seconds(ts[1])}, "
         f"yaw {_seconds(ts[2])})",
         worst <= T_c,
@@ -157,7 +158,10 @@ BASELINES = ("lpv_ref9", "esoft")
 
 
 def _moment_ratios(metrics: dict, baselines) -> tuple[list[str], bool]:
-    """PT-ADP's peak and energy over the smaller of ``baselines``', per channel, and whether all are < 1."""
+    """PT-ADP's peak and energy over the smaller of ``baselines``', per channel.
+
+    And whether all the ratios are < 1.
+    """
     m = metrics["ptadp"]
     parts, holds = [], True
     for ch in CHANNELS:
@@ -446,7 +450,9 @@ def initial_error_claim(study: dict, T_c: float) -> dict:
 
 
 def realistic_accuracy(realistic_metrics: dict | None, bound_deg: float = 0.01) -> dict:
-    """C2 in the realistic flight-computer setting: ``{"measured", "holds"}`` (PT-ADP's metrics there).
+    """C2 in the realistic flight-computer setting: ``{"measured", "holds"}``.
+
+    From PT-ADP's metrics in that setting.
 
     Parameters
     ----------

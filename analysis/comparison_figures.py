@@ -1,8 +1,9 @@
 """Figures of the fair comparison, the bandwidth summary and the sweep-rate study.
 
-* :func:`pareto_figure` - every tuning family's sweep (:func:`analysis.comparison.comparison_study`):
-  worst t_s(0.1 deg) and steady accuracy against the summed moment energy and the peak moment,
-  Pareto members filled, each baseline's matched member and printed parameters marked.
+* :func:`pareto_figure` - every tuning family's sweep
+  (:func:`analysis.comparison.comparison_study`): worst t_s(0.1 deg) and steady accuracy against the
+  summed moment energy and the peak moment, Pareto members filled, each baseline's matched member
+  and printed parameters marked.
 * :func:`distance_figure` - each baseline family's normalised distance D to the reference against
   its knob, every member simulated (grid and search), admissible ones filled, the matched member
   marked.
@@ -49,8 +50,9 @@ def pareto_figure(study: dict):
     Returns
     -------
     matplotlib.figure.Figure
-        Each family's sweep as a line (Pareto members filled, unsettled runs as open triangles at the
-        top edge), matched members as stars, printed members as crosses, the reference as a diamond.
+        Each family's sweep as a line (Pareto members filled, unsettled runs as open triangles at
+        the top edge), matched members as stars, printed members as crosses, the reference as a
+        diamond.
 
     Raises
     ------
@@ -256,7 +258,9 @@ def _distance_panel(ax, method: str, study: dict, colour):
 
 
 def bandwidth_summary_figure(study: dict, channel: str = "pitch", amplitude_index: int = 0):
-    """omega_B of ``channel`` against the sweep for every method of a bandwidth study (one colour each).
+    """omega_B of ``channel`` against the sweep for every method of a bandwidth study.
+
+    One colour per method.
 
     A sweep whose crossing was not measured (or whose measurement failed) is left out and counted in
     the method's label.
@@ -269,13 +273,14 @@ def bandwidth_summary_figure(study: dict, channel: str = "pitch", amplitude_inde
     channel : {"roll", "pitch", "yaw"}
         Channel whose omega_B is drawn.
     amplitude_index : int
-        Which excitation amplitude of each measurement to draw (0: the first, the one every method has).
+        Which excitation amplitude of each measurement to draw (0: the first, the one every method
+        has).
 
     Returns
     -------
     matplotlib.figure.Figure
-        omega_B [rad/s] (log axis) against the sweep [deg], one line per method with a measured point,
-        and the actuator bandwidth [rad/s] as a horizontal line.
+        omega_B [rad/s] (log axis) against the sweep [deg], one line per method with a measured
+        point, and the actuator bandwidth [rad/s] as a horizontal line.
 
     Raises
     ------

@@ -1,11 +1,13 @@
 """The workbench's figures: method styles, reproducible PNG files, line and distribution figures.
 
-Figures are drawn on plain :class:`~matplotlib.figure.Figure` objects (never pyplot, never ``show()``), under
-matplotlib's default style whatever the user's ``matplotlibrc``, and saved by :func:`save_figure` as PNG without
-the ``Software`` metadata: the same input gives the same bytes. Every method has one label and one colour in every
-figure (:data:`METHOD_STYLE`). :func:`line_figure` draws study curves (``Curve``: lines, points, bars or bands)
-and :func:`distribution_figure` per-method distributions; the paper's figures 3-14 are in
-:mod:`analysis.paper_figures`. Bad input is a :class:`~safeio.errors.ConfigError` naming the argument.
+Figures are drawn on plain :class:`~matplotlib.figure.Figure` objects (never pyplot, never
+``show()``), under matplotlib's default style whatever the user's ``matplotlibrc``, and saved by
+:func:`save_figure` as PNG without the ``Software`` metadata: the same input gives the same bytes.
+Every method has one label and one colour in every figure (:data:`METHOD_STYLE`).
+:func:`line_figure` draws study curves (``Curve``: lines, points, bars or bands) and
+:func:`distribution_figure` per-method distributions; the paper's figures 3-14 are in
+:mod:`analysis.paper_figures`. Bad input is a :class:`~safeio.errors.ConfigError` naming the
+argument.
 """
 
 from __future__ import annotations
@@ -83,7 +85,10 @@ def _positive(value, name: str) -> float:
 
 
 def _new_figure(rows: int = 1) -> tuple[Figure, list]:
-    """``rows`` stacked axes sharing time, fixed margins (a layout engine costs more than the drawing)."""
+    """``rows`` stacked axes sharing time, with fixed margins.
+
+    A layout engine would cost more than the drawing.
+    """
     height = 4.0 if rows == 1 else 5.6
     fig = Figure(figsize=(6.4, height))
     fig.subplots_adjust(
@@ -94,7 +99,9 @@ def _new_figure(rows: int = 1) -> tuple[Figure, list]:
 
 
 def envelope(t, y, bins: int = DISPLAY_BINS) -> tuple[np.ndarray, np.ndarray]:
-    """Samples kept for drawing a long signal: per bin of samples, its first, last, smallest and largest one.
+    """Samples kept for drawing a long signal.
+
+    Per bin of samples, its first, last, smallest and largest one.
 
     With more bins than the axes have pixels the drawn line is the same as the full signal's
     (every extreme survives), at a fraction of the drawing cost.
@@ -144,8 +151,8 @@ def _draw(build):
 def save_figure(fig: Figure, path) -> Path:
     """Save a figure as PNG with reproducible bytes (no ``Software`` metadata).
 
-    The PNG is written to a temporary file in the target's folder and renamed to ``path``: an interruption
-    leaves the previous file (or none), never a partial one.
+    The PNG is written to a temporary file in the target's folder and renamed to ``path``: an
+    interruption leaves the previous file (or none), never a partial one.
 
     Parameters
     ----------
@@ -306,8 +313,8 @@ def distribution_figure(samples: dict, *, ylabel: str, title: str, kind: str = "
     Parameters
     ----------
     samples : dict of str to array_like
-        Values by method name; ``None``, NaN and infinite entries (a run that never settled) are left out of the
-        plot and counted in the method's label (``"3 of 50 not finite"``).
+        Values by method name; ``None``, NaN and infinite entries (a run that never settled) are
+        left out of the plot and counted in the method's label (``"3 of 50 not finite"``).
     ylabel : str
         Quantity with unit (``"settling time t_s(0.1 deg) [s]"``); the value axis.
     title : str

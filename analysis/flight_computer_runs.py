@@ -33,7 +33,9 @@ SETTINGS = ("ideal", "realistic")
 
 
 def setting_scenarios(base="paper") -> dict:
-    """The scenario of each setting: ``{"ideal": base, "realistic": base with the realistic computer}``.
+    """The scenario of each setting.
+
+    ``{"ideal": base, "realistic": base with the realistic computer}``.
 
     Parameters
     ----------

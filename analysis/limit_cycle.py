@@ -425,7 +425,10 @@ def describe(
     """
     if cycle is None:
         return "none"
-    text = f"limit cycle at {cycle.frequency_hz:.1f} Hz, amplitude {cycle.amplitude * amplitude_scale:.3g}"
+    text = (
+        f"limit cycle at {cycle.frequency_hz:.1f} Hz, amplitude "
+        f"{cycle.amplitude * amplitude_scale:.3g}"
+    )
     text += f" {amplitude_unit}" if amplitude_unit else ""
     if cycle.rate_peak is not None:
         text += f", peak rate {cycle.rate_peak * amplitude_scale:.3g} {amplitude_unit}/s".replace(

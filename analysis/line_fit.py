@@ -73,7 +73,9 @@ def least_squares(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
 
 
 def complex_amplitudes(coef: np.ndarray, n_lines: int) -> np.ndarray:
-    """The complex amplitude of each line, from ``a sin(w t) + b cos(w t) = Re{(b - j a) e^(j w t)}``.
+    """The complex amplitude of each line.
+
+    From ``a sin(w t) + b cos(w t) = Re{(b - j a) e^(j w t)}``.
 
     Parameters
     ----------
@@ -238,7 +240,8 @@ def gain_points(G: np.ndarray, noise_rel: np.ndarray, which: str, snr_min: float
     Returns
     -------
     dict
-        Lists ``gain``, ``phase_deg``, ``snr``, ``interval`` and ``measurable``, one entry per point.
+        Lists ``gain``, ``phase_deg``, ``snr``, ``interval`` and ``measurable``, one entry per
+        point.
     """
     X = 1.0 + G if which == "S" else -G
     gain = np.abs(X)
@@ -276,7 +279,8 @@ def channel_summary(freqs, G, noise_rel, saturated, snr_min: float) -> dict:
     Returns
     -------
     dict
-        ``S`` and ``T`` (:func:`gain_points`), ``omega_B_rad_s``, ``omega_BT_rad_s`` and their notes.
+        ``S`` and ``T`` (:func:`gain_points`), ``omega_B_rad_s``, ``omega_BT_rad_s`` and their
+        notes.
     """
     S, T = gain_points(G, noise_rel, "S", snr_min), gain_points(G, noise_rel, "T", snr_min)
     w_B, note_B = first_upward_crossing(freqs, S.pop("_gain"), S["measurable"])

@@ -1,13 +1,13 @@
 """The report's margins table: the simulated margins of several methods, with the linear check.
 
-The bisections of every method run in one pool (:func:`analysis.simulated_margins.margins_of`);
-the controllers linear at a frozen sweep also get their simulated margins compared with the linear ones
+The bisections of every method run in one pool (:func:`analysis.simulated_margins.margins_of`); the
+controllers linear at a frozen sweep also get their simulated margins compared with the linear ones
 (:func:`analysis.simulated_margins.compare`). :func:`robustness_summary` sets every method's
 robustness beside its nominal run from runs the report already made: the peak measured input
 sensitivity (modulus margin), the disk margin where the loop is linear, the simulated margins
 against the flight computer's delay (per channel on the ideal computer, and with the realistic
-computer in the loop both per channel and all channels at once, from the implementation study),
-and the limit cycles of its runs.
+computer in the loop both per channel and all channels at once, from the implementation study), and
+the limit cycles of its runs.
 """
 
 from __future__ import annotations

@@ -327,7 +327,9 @@ def _state_norms(result, t, groups) -> dict:
 def method_metrics(
     result, thresholds_deg=SETTLING_THRESHOLDS_DEG, steady_window_s: float = STEADY_WINDOW_S
 ) -> dict:
-    """Every metric of :ref:`report-metrics` for one run: the ``methods.<name>`` entry of ``metrics.json``.
+    """Every metric of :ref:`report-metrics` for one run.
+
+    The ``methods.<name>`` entry of ``metrics.json``.
 
     Parameters
     ----------

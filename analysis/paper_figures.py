@@ -1,17 +1,19 @@
 """The paper's figures 3-14: attitude, body rate, attitude error and moment of each channel.
 
-Each figure family is one function taking ``{method_name: SimResult}`` (methods overlaid, in the dict's order)
-and a channel, and returning a :class:`matplotlib.figure.Figure`; :func:`paper_figures` builds and saves all twelve
-under the paper's numbering (:data:`PAPER_FIGURES`). They are drawn and saved as every figure of
-:mod:`analysis.figures` is (plain Figure objects, matplotlib's default style, reproducible PNG bytes). Bad input
-is a :class:`~safeio.errors.ConfigError` naming the argument.
+Each figure family is one function taking ``{method_name: SimResult}`` (methods overlaid, in the
+dict's order) and a channel, and returning a :class:`matplotlib.figure.Figure`;
+:func:`paper_figures` builds and saves all twelve under the paper's numbering
+(:data:`PAPER_FIGURES`). They are drawn and saved as every figure of :mod:`analysis.figures` is
+(plain Figure objects, matplotlib's default style, reproducible PNG bytes). Bad input is a
+:class:`~safeio.errors.ConfigError` naming the argument.
 
-Every figure marks the prescribed time ``T_c`` (vertical dotted line) and, when the sweep command changes during
-the run, the morphing interval (grey band); angle, rate and error figures mark the command (dashed black; for
-body rates the commanded Euler-angle rate, labelled as such); moment figures show the surface moment actually
-produced, with the actuator limit and, optionally, the moment command (see :func:`moment_figure`). Angles are
-shown in deg, rates in deg/s, moments in N m. Long signals are drawn through :func:`analysis.figures.envelope`
-(per-pixel extremes kept), which keeps a report's twelve figures at a few seconds.
+Every figure marks the prescribed time ``T_c`` (vertical dotted line) and, when the sweep command
+changes during the run, the morphing interval (grey band); angle, rate and error figures mark the
+command (dashed black; for body rates the commanded Euler-angle rate, labelled as such); moment
+figures show the surface moment actually produced, with the actuator limit and, optionally, the
+moment command (see :func:`moment_figure`). Angles are shown in deg, rates in deg/s, moments in N m.
+Long signals are drawn through :func:`analysis.figures.envelope` (per-pixel extremes kept), which
+keeps a report's twelve figures at a few seconds.
 
 The moment figures' limit is the capability of the plant flown (:func:`moment_capability`: its
 surface gain, with the plant's effectiveness and its sweep dependence, at the deflection limit,
@@ -144,7 +146,8 @@ def angle_figure(
     Parameters
     ----------
     results : dict of str to nonlinear.result.SimResult
-        Runs by method name; each holds the angle (``gamma``/``phi``/``psi`` [rad]), the first its command (``*_c``).
+        Runs by method name; each holds the angle (``gamma``/``phi``/``psi`` [rad]), the first its
+        command (``*_c``).
     channel : {"roll", "pitch", "yaw"}
     prescribed_time_s : float
         T_c [s], marked by a vertical line.
@@ -180,7 +183,8 @@ def rate_figure(
     Parameters
     ----------
     results, channel, prescribed_time_s, number
-        As :func:`angle_figure`; each run holds the body rate (``p``/``q``/``r`` [rad/s], drawn in deg/s).
+        As :func:`angle_figure`; each run holds the body rate (``p``/``q``/``r`` [rad/s], drawn in
+        deg/s).
 
     Returns
     -------
@@ -211,7 +215,10 @@ def _tracking_figure(
     title: str,
     ylabel: str,
 ) -> Figure:
-    """The body of :func:`angle_figure` and :func:`rate_figure`: one signal per method, the command dashed."""
+    """The body of :func:`angle_figure` and :func:`rate_figure`.
+
+    One signal per method, the command dashed.
+    """
     tc = _positive(prescribed_time_s, "prescribed_time_s")
 
     def build():

@@ -1,11 +1,12 @@
 """Studies of the paper's claims that need closed-loop runs.
 
-Each study is a function of a base scenario (:class:`nonlinear.scenario.Scenario`) and its grid; it runs the
-simulator and returns plain rows (JSON-ready dicts) plus, where a figure needs them, the results. A run that
-diverges is a row with ``status = "diverged"`` and the simulator's message, never an exception: a failing
-configuration is a finding. Arguments: ``method``/``methods``: registry names of controllers; ``params``: a
-controller's keyword parameters (PT-ADP's in its studies) or ``{method: parameters}`` where a study runs several
-(None: the printed ones); ``workers``: processes of :func:`analysis.backends.parallel_map` (None: all cores).
+Each study is a function of a base scenario (:class:`nonlinear.scenario.Scenario`) and its grid; it
+runs the simulator and returns plain rows (JSON-ready dicts) plus, where a figure needs them, the
+results. A run that diverges is a row with ``status = "diverged"`` and the simulator's message,
+never an exception: a failing configuration is a finding. Arguments: ``method``/``methods``:
+registry names of controllers; ``params``: a controller's keyword parameters (PT-ADP's in its
+studies) or ``{method: parameters}`` where a study runs several (None: the printed ones);
+``workers``: processes of :func:`analysis.backends.parallel_map` (None: all cores).
 """
 
 from __future__ import annotations
@@ -22,8 +23,10 @@ from nonlinear.layout import CHANNELS
 
 
 def controller(method: str, nominal, params: dict | None = None):
-    """The controller ``method`` designed on ``nominal`` with ``params``, built once per process (a run does not
-    change a controller, and ``lpv_ref9`` solves its LMIs at construction): :func:`analysis.runs.cached_controller`.
+    """The controller ``method`` designed on ``nominal`` with ``params``, built once per process.
+
+    A run does not change a controller, and ``lpv_ref9`` solves its LMIs at construction:
+    :func:`analysis.runs.cached_controller`.
 
     Parameters
     ----------
@@ -60,10 +63,10 @@ def _worst_settling(metrics: dict | None, threshold: str = "0.1") -> float:
 def _theorem_setting(scenario):
     """Theorem 3's setting: exact model (no mismatch), no disturbance, ideal actuators.
 
-    The airframe moment is switched off too: with an exact model the controller cancels it exactly, and off it
-    cannot be extrapolated far outside the fits' 0-12 deg of alpha, where large initial errors take the vehicle (the
-    extrapolated fits reach 1e4 N m there, and a 1 % allocation lag during the sweep - g^-1 is taken at the
-    commanded sweep - then dominates the run).
+    The airframe moment is switched off too: with an exact model the controller cancels it exactly,
+    and off it cannot be extrapolated far outside the fits' 0-12 deg of alpha, where large initial
+    errors take the vehicle (the extrapolated fits reach 1e4 N m there, and a 1 % allocation lag
+    during the sweep - g^-1 is taken at the commanded sweep - then dominates the run).
     """
     return scenario.replace(
         mismatch={"inertia": 1.0, "Cm_alpha": 1.0, "effectiveness": 1.0},
@@ -72,7 +75,10 @@ def _theorem_setting(scenario):
 
 
 def _prescribed_time_point(T_c: float, scenario, params: dict | None = None) -> dict:
-    """PT-ADP at one prescribed time (k = 1.4 pi / T_c), on the scenario and in the theorem's setting."""
+    """PT-ADP at one prescribed time, on the scenario and in the theorem's setting.
+
+    The sliding gain is k = 1.4 pi / T_c.
+    """
     p = {**(params or {}), "T_c": float(T_c)}
     p.pop("k", None)
     row = {"T_c_s": float(T_c)}
@@ -101,7 +107,8 @@ def prescribed_time_study(
     -------
     list of dict
         Per T_c, in order: ``T_c_s`` and, on the scenario and in ``_theorem_setting``,
-        ``t_s_0.1_<case>_s``, ``t_s_0.01_<case>_s`` (worst channel [s], inf: not settled), ``status_<case>``.
+        ``t_s_0.1_<case>_s``, ``t_s_0.01_<case>_s`` (worst channel [s], inf: not settled),
+        ``status_<case>``.
     """
     return parallel_map(
         partial(_prescribed_time_point, scenario=scenario, params=params), T_c_values, workers
@@ -137,8 +144,8 @@ ALPHA_MARGIN_DEG = 1.0
 
 def _pitch_offset_cap(scenario, roll_yaw_deg: float, limit_deg: float) -> float:
     """Largest downward pitch offset [deg] (0.25 deg steps, at most ``limit_deg``) that puts the
-    initial angle of attack inside the aerodynamic fits with :data:`ALPHA_MARGIN_DEG` to spare,
-    with roll and yaw offset by ``roll_yaw_deg`` (0 when none does: the row is then extrapolated)."""
+    initial angle of attack inside the aerodynamic fits with :data:`ALPHA_MARGIN_DEG` to spare, with
+    roll and yaw offset by ``roll_yaw_deg`` (0 when none does: the row is then extrapolated)."""
     from nonlinear.aero import ALPHA_VALID_DEG
     from nonlinear.plant import aero_angles
     from nonlinear.vehicle import DEG
@@ -218,11 +225,12 @@ def _alpha_range(result) -> tuple[float, float]:
 def _initial_offset_point(offset_deg: float, scenario, methods, params: dict | None = None) -> dict:
     """One row of the C4 study at one initial attitude offset [deg].
 
-    Columns: the offset applied and the initial error; per method t_s(0.1 deg) with the sweep; PT-ADP also without
-    the sweep (``ptadp_frozen_*``) and in the theorem's setting (``ptadp_theorem_*``); PT-ADP's
-    adaptive gains at T_c with and without the sweep (``ptadp_gains_at_T_c``,
-    ``ptadp_frozen_gains_at_T_c``: :func:`adaptive_gains_at`); the angle of attack range PT-ADP
-    visited (both runs on the plant) and ``extrapolated`` when it left the aerodynamic fits.
+    Columns: the offset applied and the initial error; per method t_s(0.1 deg) with the sweep;
+    PT-ADP also without the sweep (``ptadp_frozen_*``) and in the theorem's setting
+    (``ptadp_theorem_*``); PT-ADP's adaptive gains at T_c with and without the sweep
+    (``ptadp_gains_at_T_c``, ``ptadp_frozen_gains_at_T_c``: :func:`adaptive_gains_at`); the angle of
+    attack range PT-ADP visited (both runs on the plant) and ``extrapolated`` when it left the
+    aerodynamic fits.
     """
     from nonlinear.aero import ALPHA_VALID_DEG
 
@@ -287,8 +295,9 @@ def initial_offset_study(
     Returns
     -------
     dict
-        ``trim``: the trim of the command (:func:`analysis.trim.require_trimmable`; an untrimmable command is a
-        ConfigError before any run), ``rows``: one per offset (``_initial_offset_point``).
+        ``trim``: the trim of the command (:func:`analysis.trim.require_trimmable`; an untrimmable
+        command is a ConfigError before any run), ``rows``: one per offset
+        (``_initial_offset_point``).
     """
     from analysis.trim import require_trimmable
 
@@ -350,9 +359,10 @@ def exponent_study(scenario, params: dict | None = None, workers: int | None = N
     Returns
     -------
     dict
-        ``printed``, ``corrected``: ``status`` and the worst channel's ``t_s_0.1_s``, ``t_s_0.01_s``,
-        ``steady_accuracy_deg``, ``peak_moment_Nm``, summed ``energy_N2m2s``, ``saturation_fraction`` and PT-ADP's
-        peaks and norms (a diverged run: ``message``); ``results``: the SimResults that completed.
+        ``printed``, ``corrected``: ``status`` and the worst channel's ``t_s_0.1_s``,
+        ``t_s_0.01_s``, ``steady_accuracy_deg``, ``peak_moment_Nm``, summed ``energy_N2m2s``,
+        ``saturation_fraction`` and PT-ADP's peaks and norms (a diverged run: ``message``);
+        ``results``: the SimResults that completed.
     """
     return _variants(
         scenario, params, {e: {"exponent": e} for e in ("printed", "corrected")}, workers
@@ -378,7 +388,8 @@ def adp_study(
     Returns
     -------
     dict
-        ``adp_off`` and ``adp_<scaling>``, each summarised as in :func:`exponent_study`; ``results``.
+        ``adp_off`` and ``adp_<scaling>``, each summarised as in :func:`exponent_study`;
+        ``results``.
     """
     variants = {"adp_off": {"adp": False}}
     variants.update({f"adp_{s}": {"adp": True, "adp_scaling": s} for s in scalings})
@@ -396,12 +407,12 @@ def bandwidth_study(
 ) -> dict:
     """omega_B and omega_BT across the sweep per method, and the margins of the linear ones.
 
-    Every method is measured on the nonlinear model (:func:`analysis.bandwidth.measure_bandwidth` with ``spec``):
-    the methods of ``judged`` (those whose claim rests on it) at every sweep and amplitude, the others at the middle
-    sweep and the first amplitude, which keeps the report's cost down. The linear controllers (``lpv_ref9``,
-    ``lqr``) are measured on a grid started from their linear omega_B
-    (:func:`analysis.bandwidth.grid_from_linear`) and also get their linear S_i, T_i at the sweeps
-    measured (the measurement's reference) and their margins at every sweep
+    Every method is measured on the nonlinear model (:func:`analysis.bandwidth.measure_bandwidth`
+    with ``spec``): the methods of ``judged`` (those whose claim rests on it) at every sweep and
+    amplitude, the others at the middle sweep and the first amplitude, which keeps the report's cost
+    down. The linear controllers (``lpv_ref9``, ``lqr``) are measured on a grid started from their
+    linear omega_B (:func:`analysis.bandwidth.grid_from_linear`) and also get their linear S_i, T_i
+    at the sweeps measured (the measurement's reference) and their margins at every sweep
     (:func:`lpv.analysis.margins.linear_margins`, actuators in the loop).
 
     Parameters
@@ -415,13 +426,14 @@ def bandwidth_study(
     workers : int, optional
         Processes of each measurement.
     spec : analysis.bandwidth.BandwidthSpec, optional
-        Excitation and grid (default ``BandwidthSpec()``); its ``sweep_deg`` is replaced by each sweep.
+        Excitation and grid (default ``BandwidthSpec()``); its ``sweep_deg`` is replaced by each
+        sweep.
 
     Returns
     -------
     dict
-        Per method ``{"sweeps_deg": [...], "points": [measurement per sweep], "linear": [reference per
-        sweep] or None, "margins": MarginStudy dict or None}``.
+        Per method ``{"sweeps_deg": [...], "points": [measurement per sweep],
+        "linear": [reference per sweep] or None, "margins": MarginStudy dict or None}``.
     """
     from analysis.bandwidth import (
         BandwidthSpec,
@@ -459,7 +471,9 @@ def bandwidth_study(
 
 
 def matched_params(matched: dict) -> dict:
-    """``{method: parameters}`` of each matched member of :func:`analysis.comparison.comparison_study`.
+    """``{method: parameters}`` of each matched member.
+
+    The members of :func:`analysis.comparison.comparison_study`.
 
     Parameters
     ----------
@@ -505,7 +519,8 @@ def metrics_runs(scenario, jobs: dict, workers: int | None = None) -> dict:
     Returns
     -------
     dict
-        ``{label: {"status", "message", "metrics"}}``, metrics :func:`analysis.metrics.stream_metrics` or None.
+        ``{label: {"status", "message", "metrics"}}``, metrics
+        :func:`analysis.metrics.stream_metrics` or None.
     """
     rows = parallel_map(partial(_metrics_point, scenario=scenario), list(jobs.values()), workers)
     return dict(zip(jobs, rows))
@@ -577,9 +592,9 @@ def sweep_rate_runs(scenario, members: dict, durations, workers: int | None = No
     Returns
     -------
     list of dict
-        Per (member, duration): ``peak_error_deg`` (worst channel max |e1| from the sweep's start to the end of the
-        run), ``peak_moment_Nm`` and ``energy_N2m2s`` (summed) over the same window, the measured peak sweep rate,
-        or a diverged row.
+        Per (member, duration): ``peak_error_deg`` (worst channel max |e1| from the sweep's start to
+        the end of the run), ``peak_moment_Nm`` and ``energy_N2m2s`` (summed) over the same window,
+        the measured peak sweep rate, or a diverged row.
     """
     jobs = [
         (label, method, params, float(d))

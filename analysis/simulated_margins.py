@@ -1,28 +1,32 @@
 """Stability margins of any controller, found by simulation of the nonlinear closed loop.
 
-Per channel i, the loop is perturbed at the plant input (where :mod:`lpv.analysis.margins` breaks it), the other two channels
-unperturbed: the vehicle receives ``u*_i + k_i (u_i(t - tau_i) - u*_i)`` instead of the moment command ``u_i(t)``
-(:class:`nonlinear.scenario.FlightComputer` ``command_*`` fields); ``k_i`` scales the moment effectiveness of the
-command path about ``u*``, the command the unperturbed loop holds at the operating point (the trim is not scaled).
-The delay margin is the largest added delay ``tau_i``, the upward / downward gain margin the largest / smallest
-``k_i`` (in dB), at which the loop still converges. Each is found by bisection to the tolerance of
-:class:`MarginSpec`: the middle of the final bracket (its error at most half the tolerance); a margin beyond the
-searched range is ``None`` with a note. Operating point: frozen sweep ``sweep_deg`` (sweep state and command),
-attitude command ``attitude_deg``, the nominal model as the plant (no mismatch, no disturbance), ideal flight
-computer; excitation: an initial attitude error of ``excitation_deg`` in channel i.
+Per channel i, the loop is perturbed at the plant input (where :mod:`lpv.analysis.margins` breaks
+it), the other two channels unperturbed: the vehicle receives ``u*_i + k_i (u_i(t - tau_i) - u*_i)``
+instead of the moment command ``u_i(t)`` (:class:`nonlinear.scenario.FlightComputer` ``command_*``
+fields); ``k_i`` scales the moment effectiveness of the command path about ``u*``, the command the
+unperturbed loop holds at the operating point (the trim is not scaled). The delay margin is the
+largest added delay ``tau_i``, the upward / downward gain margin the largest / smallest ``k_i`` (in
+dB), at which the loop still converges. Each is found by bisection to the tolerance of
+:class:`MarginSpec`: the middle of the final bracket (its error at most half the tolerance); a
+margin beyond the searched range is ``None`` with a note. Operating point: frozen sweep
+``sweep_deg`` (sweep state and command), attitude command ``attitude_deg``, the nominal model as the
+plant (no mismatch, no disturbance), ideal flight computer; excitation: an initial attitude error of
+``excitation_deg`` in channel i.
 
-Convergence criterion (:func:`converges`): the run completes (no divergence; the guards stop a body rate above
-``rate_stop_deg_s``), no surface is saturated (deflection or rate) in its second half, and the peak body rate of
-channel i over the last quarter of the run (its residual) is at most its peak over the quarter before, or below
-``floor`` times its peak over the whole run, or at most :data:`RESIDUAL_FACTOR` times the unperturbed loop's
-residual (same run length). For a linear loop the comparison of the quarters is the sign of the growth rate of the
-least damped mode once the others have decayed (near a margin that mode dominates). An unstable loop grows into
-saturation and a limit cycle, which the saturation test rejects. A switching controller never comes to rest: its
-rates keep a small limit cycle that grows with an added delay; its margin is where that residual oscillation passes
-twice its unperturbed size, grows, or saturates a surface.
+Convergence criterion (:func:`converges`): the run completes (no divergence; the guards stop a body
+rate above ``rate_stop_deg_s``), no surface is saturated (deflection or rate) in its second half,
+and the peak body rate of channel i over the last quarter of the run (its residual) is at most its
+peak over the quarter before, or below ``floor`` times its peak over the whole run, or at most
+:data:`RESIDUAL_FACTOR` times the unperturbed loop's residual (same run length). For a linear loop
+the comparison of the quarters is the sign of the growth rate of the least damped mode once the
+others have decayed (near a margin that mode dominates). An unstable loop grows into saturation and
+a limit cycle, which the saturation test rejects. A switching controller never comes to rest: its
+rates keep a small limit cycle that grows with an added delay; its margin is where that residual
+oscillation passes twice its unperturbed size, grows, or saturates a surface.
 
-Linear reference of the controllers linear at a frozen sweep: :func:`linear_reference` (the simulator's hold of the command
-adds the delay ``dt/2``), compared by :func:`compare`; :func:`margins_table` runs every bisection of several methods.
+Linear reference of the controllers linear at a frozen sweep: :func:`linear_reference` (the
+simulator's hold of the command adds the delay ``dt/2``), compared by :func:`compare`;
+:func:`margins_table` runs every bisection of several methods.
 """
 
 from __future__ import annotations
@@ -139,7 +143,8 @@ def operating_scenario(
         The plant of the runs (its disturbance switched off; no mismatch).
     spec : MarginSpec
     channel : int, optional
-        Channel (0 roll, 1 pitch, 2 yaw) given the initial error ``spec.excitation_deg``; None: none.
+        Channel (0 roll, 1 pitch, 2 yaw) given the initial error ``spec.excitation_deg``; None:
+        none.
     duration_s : float, optional
         Run length [s] (default ``spec.duration_s``).
     flight_computer : dict, optional
@@ -209,7 +214,8 @@ def converges(result, channel: int, floor: float, residual: float = 0.0) -> bool
     channel : int
         Index of the perturbed channel (0 roll, 1 pitch, 2 yaw).
     floor, residual : float
-        :attr:`MarginSpec.floor`; the unperturbed loop's :func:`residual_rate` [rad/s] (0: not compared).
+        :attr:`MarginSpec.floor`; the unperturbed loop's :func:`residual_rate` [rad/s] (0: not
+        compared).
 
     Returns
     -------
@@ -326,7 +332,8 @@ def bisect(converged, stable: float, unstable: float, tolerance: float) -> dict:
     converged : callable
         ``converged(value) -> bool``: whether the loop perturbed by ``value`` converges.
     stable, unstable : float
-        Ends of the searched range: the unperturbed value and the far end (unit of the perturbation, s or dB).
+        Ends of the searched range: the unperturbed value and the far end (unit of the perturbation,
+        s or dB).
     tolerance : float
         Largest width of the final bracket, same unit; at least
         :func:`safeio.bisection.least_tolerance` of the range, so that at most
@@ -341,7 +348,8 @@ def bisect(converged, stable: float, unstable: float, tolerance: float) -> dict:
     Raises
     ------
     ConfigError
-        On ``tolerance`` when it is below a few float spacings of the range (checked before any run).
+        On ``tolerance`` when it is below a few float spacings of the range (checked before any
+        run).
     """
     steps = bisection_steps("tolerance", stable, unstable, tolerance)
     if not converged(stable):
@@ -410,8 +418,9 @@ def channel_margin(
     Returns
     -------
     dict
-        ``kind``, ``channel`` (name), ``unit`` (``"s"`` or ``"dB"``), ``residual_rate_deg_s`` (of the
-        unperturbed run [deg/s]) and :func:`bisect`'s ``margin``, ``bracket``, ``runs``, ``note``.
+        ``kind``, ``channel`` (name), ``unit`` (``"s"`` or ``"dB"``), ``residual_rate_deg_s`` (of
+        the unperturbed run [deg/s]) and :func:`bisect`'s ``margin``, ``bracket``, ``runs``,
+        ``note``.
     """
     kind, channel = job
     controller = cached_controller(name, nominal, params)
@@ -475,8 +484,9 @@ def simulated_margins(
     -------
     dict
         JSON-ready: ``controller``, ``spec``, ``criterion`` (text), ``operating_command_Nm`` (u*),
-        ``channels``: ``{channel: {"delay_margin_s", "gain_margin_db", "gain_reduction_margin_db"}}``
-        (each a number or None), ``details`` (bracket, runs and note of every bisection), ``time_s``.
+        ``channels``:
+        ``{channel: {"delay_margin_s", "gain_margin_db", "gain_reduction_margin_db"}}`` (each a
+        number or None), ``details`` (bracket, runs and note of every bisection), ``time_s``.
     """
     return margins_of([name], nominal, spec or MarginSpec(), {name: params or {}}, workers)[name]
 
@@ -546,7 +556,8 @@ def margins_of(names, nominal, spec: MarginSpec, params: dict, workers: int | No
     return out
 
 
-#: a perturbed loop whose residual oscillation stays within this factor of the unperturbed one's converges
+#: a perturbed loop whose residual oscillation stays within this factor of the unperturbed one's
+#: converges
 RESIDUAL_FACTOR = 2.0
 
 
@@ -591,10 +602,11 @@ def linear_reference(controller, nominal, spec: MarginSpec) -> dict:
     dict
         ``{channel: {"linear": {...}, "with_hold": {...}}}``, each with ``delay_margin_s``,
         ``gain_margin_db``, ``gain_reduction_margin_db``: ``linear`` from
-        :func:`lpv.analysis.loops.loops` (the margins of :func:`lpv.analysis.margins.linear_margins`); ``with_hold``
-        the same loops with the zero-order hold's delay ``dt/2`` (Pade, order 5; the hold's gain
-        ``sinc(w dt/2)``, within 0.1 % of 1 below the 157 rad/s actuator bandwidth at dt = 1 ms,
-        is left out), the reference of the simulated margins.
+        :func:`lpv.analysis.loops.loops` (the margins of
+        :func:`lpv.analysis.margins.linear_margins`); ``with_hold`` the same loops with the
+        zero-order hold's delay ``dt/2`` (Pade, order 5; the hold's gain ``sinc(w dt/2)``, within
+        0.1 % of 1 below the 157 rad/s actuator bandwidth at dt = 1 ms, is left out), the reference
+        of the simulated margins.
     """
     import control
 

@@ -37,7 +37,8 @@ class TrimCheck:
     sweeps_deg : tuple of float
         Sweeps checked [deg].
     deflection_deg : tuple of 3 float
-        Trim deflection per surface (aileron, elevator, rudder) at the sweep where it is largest [deg].
+        Trim deflection per surface (aileron, elevator, rudder) at the sweep where it is largest
+        [deg].
     limit_deg : float
         Deflection limit [deg].
     airframe_moment_Nm : tuple of 3 float
@@ -80,8 +81,9 @@ class TrimCheck:
                 f"{_SURFACES[worst]} within the +-{self.limit_deg:g} deg surface limit"
             )
         parts = [
-            f"{self.deflection_deg[i]:.4g} deg of {_SURFACES[i]} (moment {self.airframe_moment_Nm[i]:.4g} N m "
-            f"against {self.authority_Nm[i]:.4g} N m of surface authority)"
+            f"{self.deflection_deg[i]:.4g} deg of {_SURFACES[i]} (moment "
+            f"{self.airframe_moment_Nm[i]:.4g} N m against {self.authority_Nm[i]:.4g} N m of "
+            "surface authority)"
             for i in range(3)
             if abs(self.deflection_deg[i]) > self.limit_deg
         ]
@@ -159,7 +161,9 @@ def trim_check(plant, attitude_deg, sweeps_deg) -> TrimCheck:
 
 
 def command_sweeps(scenario) -> tuple[float, ...]:
-    """The sweeps a scenario holds its command through [deg]: start, middle and end of the manoeuvre.
+    """The sweeps a scenario holds its command through [deg].
+
+    The start, middle and end of the manoeuvre.
 
     Parameters
     ----------

@@ -138,7 +138,8 @@ class Family:
         return a < b if self.aggressive_high else a > b
 
 
-#: the design sweeps of the pdlf family's members (:data:`lpv.controllers.pdlf.FAMILY_DESIGN_POINTS`)
+#: the design sweeps of the pdlf family's members
+#: (:data:`lpv.controllers.pdlf.FAMILY_DESIGN_POINTS`)
 PDLF_DESIGN_POINTS = FAMILY_DESIGN_POINTS
 
 

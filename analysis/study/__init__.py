@@ -51,18 +51,16 @@ parameter leaves the others' draws unchanged.
 
 Table
 -----
-Columns: ``run``, ``grid_point``, ``replicate``, ``controller``, ``status``
-(``"ok"`` or ``"diverged"``), ``message`` (the divergence, else empty),
-``diverged_at_s`` (NaN when ok), ``seed``, ``spawn_key``, one ``param.<name>``
-column per study parameter (a controller parameter is NaN on the other controllers' rows), the time each physical-limit guard of the
-scenario (:class:`nonlinear.scenario.Guards`) was crossed, ``guard.alpha_s``,
-``guard.rates_s``, ``guard.attitude_s`` [s] (0 when never; the runs' guard
-warnings are recorded there instead of being printed), then the kept metrics of
-:func:`analysis.metrics.method_metrics` flattened with dots
-(``roll.settling_time_s.0.1``, ``pitch.peak_moment_Nm``,
-``saturation_fraction``, ``ptadp.peak_M_RL_Nm``): a settling time never
-reached is ``inf``, a metric a row does not have (diverged run, or a metric
-of another controller) is NaN.
+Columns: ``run``, ``grid_point``, ``replicate``, ``controller``, ``status`` (``"ok"`` or
+``"diverged"``), ``message`` (the divergence, else empty), ``diverged_at_s`` (NaN when ok),
+``seed``, ``spawn_key``, one ``param.<name>`` column per study parameter (a controller parameter is
+NaN on the other controllers' rows), the time each physical-limit guard of the scenario
+(:class:`nonlinear.scenario.Guards`) was crossed, ``guard.alpha_s``, ``guard.rates_s``,
+``guard.attitude_s`` [s] (0 when never; the runs' guard warnings are recorded there instead of being
+printed), then the kept metrics of :func:`analysis.metrics.method_metrics` flattened with dots
+(``roll.settling_time_s.0.1``, ``pitch.peak_moment_Nm``, ``saturation_fraction``,
+``ptadp.peak_M_RL_Nm``): a settling time never reached is ``inf``, a metric a row does not have
+(diverged run, or a metric of another controller) is NaN.
 
 Metrics and logging
 -------------------

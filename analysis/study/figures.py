@@ -49,13 +49,14 @@ def distribution_figure(table, metric: str, *, kind: str = "box"):
         Per-channel metric name without the channel, e.g. ``"peak_moment_Nm"``; its axis label (with
         unit) comes from :data:`analysis.study.SUMMARY_METRICS` when listed there.
     kind : {"box", "hist"}
-        Box plot per controller, or overlaid histograms (:func:`analysis.figures.distribution_figure`).
+        Box plot per controller, or overlaid histograms
+        (:func:`analysis.figures.distribution_figure`).
 
     Returns
     -------
     matplotlib.figure.Figure
-        The worst channel's value of every run, per controller in the table's order; diverged (NaN) and
-        never settled (inf) runs are not drawn but counted in the controller's label.
+        The worst channel's value of every run, per controller in the table's order; diverged (NaN)
+        and never settled (inf) runs are not drawn but counted in the controller's label.
 
     Raises
     ------
@@ -82,8 +83,8 @@ def distribution_figures(table, out_dir) -> list[Path]:
     Parameters
     ----------
     table : pandas.DataFrame
-        A study table (:func:`distribution_figure`); a metric without its ``roll.<metric>`` column is
-        skipped.
+        A study table (:func:`distribution_figure`); a metric without its ``roll.<metric>`` column
+        is skipped.
     out_dir : path-like
         Folder of the PNG files, created if missing.
 
@@ -115,8 +116,8 @@ def sweep_figure(table, param: str, metric: str = "settling_time_s.0.1"):
     table : pandas.DataFrame
         A study table with the column ``param.<param>``.
     param : str
-        The swept study parameter (``"ptadp.T_c"``); the x axis, its unit read from the name (``T_c`` and
-        ``*_s`` [s], ``*_deg`` [deg], ``*_Nm`` [N m], ``*_rad`` [rad], else [-]).
+        The swept study parameter (``"ptadp.T_c"``); the x axis, its unit read from the name
+        (``T_c`` and ``*_s`` [s], ``*_deg`` [deg], ``*_Nm`` [N m], ``*_rad`` [rad], else [-]).
     metric : str
         Per-channel metric name without the channel (default: settling time t_s(0.1 deg) [s]).
 
@@ -125,13 +126,14 @@ def sweep_figure(table, param: str, metric: str = "settling_time_s.0.1"):
     matplotlib.figure.Figure
         Per controller the median over the completed runs at each value of ``param`` (replicates and
         other grid parameters), with their minimum and maximum as points when they differ; for
-        ``<controller>.T_c`` against a settling time, the line ``t_s = T_c``. Runs that never settled
-        are left out and counted in the title.
+        ``<controller>.T_c`` against a settling time, the line ``t_s = T_c``. Runs that never
+        settled are left out and counted in the title.
 
     Raises
     ------
     ConfigError
-        When ``param`` is not a parameter of the table, the table is empty, or no run has a finite value.
+        When ``param`` is not a parameter of the table, the table is empty, or no run has a finite
+        value.
     """
     column = f"param.{param}"
     if column not in table.columns:
@@ -195,8 +197,8 @@ def sweep_figures(table, params, out_dir, metric: str = "settling_time_s.0.1") -
     table : pandas.DataFrame
         A study table with a ``param.<param>`` column for each of ``params``.
     params : iterable of str
-        Swept study parameters (``"ptadp.T_c"``); characters other than letters, digits and ``._-`` are
-        replaced by ``_`` in the file name.
+        Swept study parameters (``"ptadp.T_c"``); characters other than letters, digits and ``._-``
+        are replaced by ``_`` in the file name.
     out_dir : path-like
         Folder of the PNG files, created if missing.
     metric : str
@@ -244,7 +246,8 @@ def sensitivity_figure(
     Returns
     -------
     matplotlib.figure.Figure
-        Gains [-] against frequency [rad/s], log-log, with the -3 dB line and the actuator bandwidth.
+        Gains [-] against frequency [rad/s], log-log, with the -3 dB line and the actuator
+        bandwidth.
 
     Raises
     ------

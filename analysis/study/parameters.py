@@ -21,10 +21,10 @@ from nonlinear.vehicle import Mismatch, VehicleModel
 from safeio.description import field_table, range_text, validation_error
 from safeio.errors import ConfigError, unknown_name
 
-#: The default uncertainty of ``study montecarlo`` (no ``--dist``): the plant spread
-#: around the nominal model (mismatch factors), disturbances from zero to twice
-#: the paper scenario's amplitudes (:ref:`model-disturbance`) with random phases, initial errors up to 5 deg, and the
-#: sweep manoeuvre's end and duration around the paper's 20 deg over 10 s.
+#: The default uncertainty of ``study montecarlo`` (no ``--dist``): the plant spread around the
+#: nominal model (mismatch factors), disturbances from zero to twice the paper scenario's amplitudes
+#: (:ref:`model-disturbance`) with random phases, initial errors up to 5 deg, and the sweep
+#: manoeuvre's end and duration around the paper's 20 deg over 10 s.
 DEFAULT_UNCERTAINTY = {
     "mismatch.inertia": "uniform:0.9:1.2",
     "mismatch.Cm_alpha": "uniform:0.8:1.4",
@@ -40,7 +40,8 @@ DEFAULT_UNCERTAINTY = {
     "reference.sweep_duration_s": "uniform:5:15",
 }
 _PATH = re.compile(r"^(?P<path>[A-Za-z_][A-Za-z0-9_.]*?)(?:\[(?P<index>\d+)\])?$")
-#: Nested models of a scenario a parameter can address (``plant`` and ``vehicle``: module docstring).
+#: Nested models of a scenario a parameter can address (``plant`` and ``vehicle``: module
+#: docstring).
 _SCENARIO_SECTIONS = {
     "mismatch": Mismatch,
     "reference": Reference,
