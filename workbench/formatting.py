@@ -1,4 +1,7 @@
-"""How a value is written for a reader: the one formatter of the report's page and the command line."""
+"""How a value is written for a reader.
+
+The one formatter of the report's page and of the command line.
+"""
 
 from __future__ import annotations
 
@@ -30,7 +33,8 @@ def fmt(value, digits: int = 4, absent: str = "-") -> str:
         below 1e-3 or at least 1e5 in magnitude), a dict as "key value, ..." (a sequence value
         in brackets) and a list or tuple as its items joined by ", ".
     """
-    # imported here: the command line's help, which imports this module, stays free of NumPy and numba
+    # imported here: the command line's help, which imports this module, stays free of NumPy and
+    # numba
     from analysis.metrics import NOT_SETTLED
 
     if value is NOT_SETTLED:

@@ -78,7 +78,9 @@ def package_version() -> str:
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse whose bad arguments are a ConfigError (one line, status 2, from :func:`run_command`).
+    """argparse whose bad arguments are a ConfigError.
+
+    One line, status 2, from :func:`run_command`.
 
     Its help shows the defaults and keeps descriptions and epilogs as written
     (:class:`workbench.cli.help_format.HelpFormatter`); sub-parsers inherit both.
@@ -289,8 +291,9 @@ def _run_simulate(args) -> int:
         for ch, v in m.items():
             ts = v["settling_time_s"]
             print(
-                f"  {ch:5s}  t_s(0.1 deg) = {_seconds(ts['0.1']):11s}  t_s(0.01 deg) = {_seconds(ts['0.01']):11s}  "
-                f"steady = {v['steady_accuracy_deg']:.3g} deg  peak = {v['peak_moment_Nm']:.4g} N m"
+                f"  {ch:5s}  t_s(0.1 deg) = {_seconds(ts['0.1']):11s}  t_s(0.01 deg) = "
+                f"{_seconds(ts['0.01']):11s}  steady = {v['steady_accuracy_deg']:.3g} deg  peak = "
+                f"{v['peak_moment_Nm']:.4g} N m"
             )
         if args.out is not None:
             print(f"  saved {args.out}")

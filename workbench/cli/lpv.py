@@ -2,8 +2,9 @@
 
 Examples
 --------
-``python -m workbench lpv design --regions 4 --sweep-range 5 25 --gamma 3.5 --decay 0.5 --eps 1e-4 --overlap 1``
-    The ref [9] design with the printed parameters, verified on a fine grid;
+``python -m workbench lpv design --regions 4 --sweep-range 5 25 --gamma 3.5 --decay 0.5``
+    With ``--eps 1e-4 --overlap 1``: the ref [9] design with the printed parameters, verified on a
+    fine grid;
     ``--gamma min`` minimises the level per region (give ``--gain-bound``),
     ``--pole-disk R`` adds the closed-loop pole disk |s| < R [rad/s],
     ``--strict`` shares one certificate over all regions. ``--json`` prints the
@@ -19,12 +20,11 @@ Examples
     reads the design from TOML (tables ``[lpv]``, ``[lmi]``, ``[weights]``;
     :mod:`lpv.design_config`), and the options override its keys.
 ``python -m workbench lpv margins --controller lpv_ref9 --sweep-grid 9``
-    Per-channel gain, phase and delay margins, crossover, closed-loop
-    bandwidth and its ratio to the 25 Hz actuator bandwidth, MIMO disk margins,
-    for any controller linear at a frozen sweep (:func:`hmv.registry.linear_controllers`:
-    ``lpv_ref9``, ``lqr``, ``pdlf``, ``lpv_of``, ``lti_gains``, ``lti_systems``, and any registered class
-    that declares it). The bandwidth of any controller measured on the nonlinear model is
-    ``python -m workbench study bandwidth``.
+    Per-channel gain, phase and delay margins, crossover, closed-loop bandwidth and its ratio to the
+    25 Hz actuator bandwidth, MIMO disk margins, for any controller linear at a frozen sweep
+    (:func:`hmv.registry.linear_controllers`: ``lpv_ref9``, ``lqr``, ``pdlf``, ``lpv_of``,
+    ``lti_gains``, ``lti_systems``, and any registered class that declares it). The bandwidth of any
+    controller measured on the nonlinear model is ``python -m workbench study bandwidth``.
 
 A design that is not certified, or whose closed loop is unstable once the 25 Hz
 actuators are in it, exits with status 1 (the report says which region failed,
@@ -44,12 +44,15 @@ from workbench.formatting import fmt
 
 #: the one-line summary of ``lpv`` in the list of commands
 SUMMARY = "LMI design, margins, loops and rate-bounded analysis"
-#: Default fine-grid step of ``lpv design`` [deg] (that of :func:`lpv.analysis.verify.verify_design`).
+#: Default fine-grid step of ``lpv design`` [deg] (that of
+#: :func:`lpv.analysis.verify.verify_design`).
 VERIFY_STEP_DEG = 0.25
 
 
 def add_parser(subparsers) -> None:
-    """Add the ``lpv`` command with its sub-commands (``design``, ``margins``, ``analyze``, ``loop``).
+    """Add the ``lpv`` command with its sub-commands.
+
+    They are ``design``, ``margins``, ``analyze`` and ``loop``.
 
     Parameters
     ----------
@@ -59,9 +62,11 @@ def add_parser(subparsers) -> None:
     lpv = subparsers.add_parser(
         "lpv",
         help=SUMMARY,
-        description="linear design and analysis of the scheduled controllers: the LMI design (regional,\n"
-        "ref [9], or one rate-bounded gain), linear margins on a sweep grid, the loops at one\n"
-        "sweep, and the rate-bounded induced-L2 analysis",
+        description=(
+            "linear design and analysis of the scheduled controllers: the LMI design (regional,\n"
+            "ref [9], or one rate-bounded gain), linear margins on a sweep grid, the loops at one\n"
+            "sweep, and the rate-bounded induced-L2 analysis"
+        ),
         epilog=examples(
             (
                 "python -m workbench lpv design --regions 4 --sweep-range 5 25 --json",
@@ -79,22 +84,29 @@ def add_parser(subparsers) -> None:
     d = kinds.add_parser(
         "design",
         help="LPV state-feedback design by LMIs (regional, ref [9]; or --method pdlf)",
-        description="LPV state-feedback design by LMIs: ref [9]'s regional design (one gain per region,\n"
-        "switched by sweep) or, with --method pdlf, one gain smooth in the sweep for a bounded\n"
-        "sweep rate. The design is verified on a fine grid; every option overrides the same key\n"
-        "of --config. Exit status 1 when a region is not certified or the loop with the\n"
-        "actuators is unstable.",
+        description=(
+            "LPV state-feedback design by LMIs: ref [9]'s regional design (one gain per region,\n"
+            "switched by sweep) or, with --method pdlf, "
+            "one gain smooth in the sweep for a bounded\n"
+            "sweep rate. The design is verified on a fine "
+            "grid; every option overrides the same key\n"
+            "of --config. Exit status 1 when a region is not certified or the loop with the\n"
+            "actuators is unstable."
+        ),
         epilog=examples(
             (
                 (
-                    "python -m workbench lpv design --regions 4 --sweep-range 5 25 --gamma 3.5 --decay 0.5 "
-                    "--eps 1e-4 --overlap 1"
+                    "python -m workbench lpv design --regions 4 --sweep-range 5 25 --gamma 3.5 "
+                    "--decay 0.5 --eps 1e-4 --overlap 1"
                 ),
                 "the ref [9] design with the printed parameters",
             ),
             (
                 "python -m workbench lpv design --gamma min --gain-bound 10 --out design.json",
-                "the least level per region, written with every matrix for python -m lpv.analysis.recheck design.json",
+                (
+                    "the least level per region, written with every matrix for python -m "
+                    "lpv.analysis.recheck design.json"
+                ),
             ),
             (
                 "python -m workbench lpv design --method pdlf --rate-bound 10 --json",
@@ -153,11 +165,13 @@ def add_parser(subparsers) -> None:
     m = kinds.add_parser(
         "margins",
         help="linear margins and bandwidth of a scheduled controller on a sweep grid",
-        description="per-channel gain, phase and delay margins, crossover, closed-loop bandwidth and its\n"
-        "ratio to the actuator bandwidth, and the MIMO disk margin, of a scheduled linear\n"
-        "controller on equally spaced sweeps of its range (loop broken at the plant input,\n"
-        "actuators in the loop); the bandwidth of any controller measured on the nonlinear\n"
-        "model is 'study bandwidth'",
+        description=(
+            "per-channel gain, phase and delay margins, crossover, closed-loop bandwidth and its\n"
+            "ratio to the actuator bandwidth, and the MIMO disk margin, of a scheduled linear\n"
+            "controller on equally spaced sweeps of its range (loop broken at the plant input,\n"
+            "actuators in the loop); the bandwidth of any controller measured on the nonlinear\n"
+            "model is 'study bandwidth'"
+        ),
         epilog=examples(
             (
                 "python -m workbench lpv margins --controller lpv_ref9 --sweep-grid 9",
@@ -257,7 +271,10 @@ _DESIGN_OPTIONS = {
 
 
 def _design_spec(args):
-    """The design of ``--config`` (if any) with every given option applied, validated by the spec models."""
+    """The design of ``--config`` (if any) with every given option applied.
+
+    Validated by the spec models.
+    """
     from lpv.design_config import design_spec
 
     overrides: dict = {"lpv": {}, "lmi": {}, "weights": {}}
@@ -341,17 +358,18 @@ def _print_design(design, verification) -> None:
     spec = design.spec
     g = spec.lmi.gamma
     print(
-        f"lpv design: {spec.n_regions} regions of {spec.width_deg:g} deg over {spec.sweep_range_deg[0]:g}.."
-        f"{spec.sweep_range_deg[1]:g} deg, overlap +-{spec.overlap_deg:g} deg, gamma "
-        f"{'min' if g is None else f'{g:g}'}, decay {spec.lmi.decay:g}, eps {spec.lmi.epsilon:g}"
-        f"{', strict' if spec.strict else ''} "
-        f"({'from the design cache; solved in ' if design.from_cache else ''}{design.design_time_s:.2f} s)"
+        f"lpv design: {spec.n_regions} regions of {spec.width_deg:g} deg over "
+        f"{spec.sweep_range_deg[0]:g}..{spec.sweep_range_deg[1]:g} deg, overlap "
+        f"+-{spec.overlap_deg:g} deg, gamma {'min' if g is None else f'{g:g}'}, decay "
+        f"{spec.lmi.decay:g}, eps {spec.lmi.epsilon:g}{', strict' if spec.strict else ''} "
+        f"({'from the design cache; solved in ' if design.from_cache else ''}"
+        f"{design.design_time_s:.2f} s)"
     )
     for r in design.regions:
         s = r.synthesis
         line = (
-            f"  region {r.index + 1} [{r.limits_deg[0]:g}, {r.limits_deg[1]:g}] deg, {len(r.grid_deg)} points: "
-            f"{s.status}"
+            f"  region {r.index + 1} [{r.limits_deg[0]:g}, {r.limits_deg[1]:g}] deg, "
+            f"{len(r.grid_deg)} points: {s.status}"
         )
         if len(s.attempts) > 1:
             line += " after " + ", ".join(
@@ -361,8 +379,9 @@ def _print_design(design, verification) -> None:
             dec = min(p.decay for p in s.points)
             hin = max(p.hinf for p in s.points)
             line += (
-                f", gamma {s.gamma:.4g}, |K| {np.linalg.norm(s.K, 2):.4g} N m/rad, decay {dec:.3f}, "
-                f"H-inf {hin:.3f}; compile {s.compile_time_s:.3f} s, solve {s.solve_time_s:.3f} s"
+                f", gamma {s.gamma:.4g}, |K| {np.linalg.norm(s.K, 2):.4g} N m/rad, decay "
+                f"{dec:.3f}, H-inf {hin:.3f}; compile {s.compile_time_s:.3f} s, solve "
+                f"{s.solve_time_s:.3f} s"
             )
         else:
             line += (f" ({s.family})" if s.family else "") + f": {s.message}"
@@ -370,22 +389,25 @@ def _print_design(design, verification) -> None:
     scaled = next((r.synthesis.attempts[0] for r in design.regions if r.synthesis.attempts), None)
     if scaled is not None:
         print(
-            f"  LMI scaling ({scaled.scaling}): states {', '.join(f'{t:.3g}' for t in scaled.state_scale)}; "
-            f"inputs {', '.join(f'{t:.3g}' for t in scaled.input_scale)}"
+            f"  LMI scaling ({scaled.scaling}): states "
+            f"{', '.join(f'{t:.3g}' for t in scaled.state_scale)}; inputs "
+            f"{', '.join(f'{t:.3g}' for t in scaled.input_scale)}"
         )
     if verification is not None:
         v = verification
+        missed = "; spec missed between grid points at " + str(list(v.violations))
+        missed = missed if v.violations else ""
         print(
             f"  verification on {v.sigma_deg.size} sweeps: min decay {v.min_decay:.3f} 1/s "
             f"(with actuators {np.min(v.decay_with_actuators):.3f}), max H-inf {v.max_hinf:.3f}; "
-            f"{agreement_summary(design, v)}"
-            f"{'' if not v.violations else '; spec missed between grid points at ' + str(list(v.violations))}"
+            f"{agreement_summary(design, v)}{missed}"
         )
         if not v.stable_with_actuators:
             bad = v.sigma_deg[v.decay_with_actuators <= 0]
             print(
-                f"  UNSTABLE with the 25 Hz actuators in the loop at {bad.size} sweeps ({bad[0]:g}..{bad[-1]:g} deg): "
-                "the design model neglects them; bound the gain harder or add --pole-disk"
+                f"  UNSTABLE with the 25 Hz actuators in the loop at {bad.size} sweeps "
+                f"({bad[0]:g}..{bad[-1]:g} deg): the design model neglects them; bound the gain "
+                "harder or add --pole-disk"
             )
 
 
@@ -449,18 +471,19 @@ def _print_margins(report) -> None:
                     f"phase {_fmt(p['disk_phase_margin_deg'])} deg)"
                 )
             print(
-                f"  sigma {p['sigma_deg']:g} deg: {'stable' if p['stable'] else 'UNSTABLE'}, disk margin {disk}"
+                f"  sigma {p['sigma_deg']:g} deg: {'stable' if p['stable'] else 'UNSTABLE'}, disk "
+                f"margin {disk}"
             )
             for c in p["channels"]:
                 up, down = c["gain_margin_db"], c["gain_reduction_margin_db"]
                 print(
                     f"    {c['channel']:5s} GM up {_fmt(up)} dB, down {_fmt(down)} dB "
-                    f"(python-control's stability_margins: "
+                    "(python-control's stability_margins: "
                     f"{_fmt(python_control_gain_margin_db(up, down))} dB), PM "
                     f"{_fmt(c['phase_margin_deg'])} deg, delay margin "
-                    f"{_fmt(c['delay_margin_s'])} s, "
-                    f"w_c {_fmt(c['crossover_rad_s'])} rad/s, bandwidth loop {_fmt(c['loop_bandwidth_rad_s'])} "
-                    f"rad/s ({_fmt(c['loop_bandwidth_ratio'])} of the actuator's), command "
+                    f"{_fmt(c['delay_margin_s'])} s, w_c {_fmt(c['crossover_rad_s'])} rad/s, "
+                    f"bandwidth loop {_fmt(c['loop_bandwidth_rad_s'])} rad/s "
+                    f"({_fmt(c['loop_bandwidth_ratio'])} of the actuator's), command "
                     f"{_fmt(c['command_bandwidth_rad_s'])} rad/s"
                 )
         for note in lin["notes"]:

@@ -1,28 +1,29 @@
-"""``python -m workbench lpv analyze``: rate-bounded induced-L2 analysis of a schedule or of user data.
+"""``python -m workbench lpv analyze``: rate-bounded induced-L2 analysis of a schedule or user data.
 
 Examples
 --------
 ``python -m workbench lpv analyze --controller lpv_ref9 --rate-bound 10 --basis 1,s,s2 --json``
-    The closed loop of a workbench schedule (``lpv_ref9``, ``lqr``, the static adapter ``lti_gains``:
-    any controller flying a packed gain schedule) linearised on ``--sweep-grid`` sweeps over its range, analysed for
-    ``|sigma_dot| <= nu`` [deg/s] with ``X(sigma) = sum f_i(sigma) X_i``. The JSON gives gamma
-    (the solver's and the NumPy-certified one), the ``X_i``, the status, the cvxpy compile and
-    solver times, the constant-X bound (rate-unbounded when ``A`` does not depend on the rate; with
-    the plant's rate term it still sees ``A(sigma, +-nu)``), the frozen-point lower bound, a lower
-    bound from simulated worst-case sweep trajectories, the certificate checked on a grid
-    ``--fine-factor`` times finer (re-linearised), and what the model leaves out; for
-    ``lpv_ref9`` also the switching certificate (dwell time) against the paper's sweep and faster ones.
+    The closed loop of a workbench schedule (``lpv_ref9``, ``lqr``, the static adapter
+    ``lti_gains``: any controller flying a packed gain schedule) linearised on ``--sweep-grid``
+    sweeps over its range, analysed for ``|sigma_dot| <= nu`` [deg/s] with
+    ``X(sigma) = sum f_i(sigma) X_i``. The JSON gives gamma (the solver's and the NumPy-certified
+    one), the ``X_i``, the status, the cvxpy compile and solver times, the constant-X bound
+    (rate-unbounded when ``A`` does not depend on the rate; with the plant's rate term it still sees
+    ``A(sigma, +-nu)``), the frozen-point lower bound, a lower bound from simulated worst-case sweep
+    trajectories, the certificate checked on a grid ``--fine-factor`` times finer (re-linearised),
+    and what the model leaves out; for ``lpv_ref9`` also the switching certificate (dwell time)
+    against the paper's sweep and faster ones.
 ``python -m workbench lpv analyze --system FILE.npz --rate-bound NU --json``
     User data: ``grid`` (N), ``A`` (N, n, n), ``B`` (N, n, m), ``C`` (N, p, n), ``D`` (N, p, m),
-    ``basis`` (N, k), ``basis_derivative`` (N, k) (optional ``A_rate``); ``NU`` in the grid's unit per
-    second. The finer-grid check interpolates the matrices and the basis linearly and says so.
+    ``basis`` (N, k), ``basis_derivative`` (N, k) (optional ``A_rate``); ``NU`` in the grid's unit
+    per second. The finer-grid check interpolates the matrices and the basis linearly and says so.
 
 ``python -m workbench lpv design --method pdlf --rate-bound 10 --basis 1,s,s2 --json``
     The rate-bounded design: one smooth gain ``K(sigma) = Y(sigma) X(sigma)^-1`` for the whole range
-    (:mod:`lpv.synthesis.pdlf_design`), with the design options of ``lpv design`` (``--gamma``, ``--decay``,
-    ``--eps``, ``--pole-disk``, ``--gain-bound``, weights, ``--solver``, ``--out``); the JSON holds per
-    grid point A, B, Bw, C, D and K, the X_i and Y_i, the fine-grid verification of the flown
-    schedule and the rate-bounded analysis of the closed loop on a 4x finer grid.
+    (:mod:`lpv.synthesis.pdlf_design`), with the design options of ``lpv design`` (``--gamma``,
+    ``--decay``, ``--eps``, ``--pole-disk``, ``--gain-bound``, weights, ``--solver``, ``--out``);
+    the JSON holds per grid point A, B, Bw, C, D and K, the X_i and Y_i, the fine-grid verification
+    of the flown schedule and the rate-bounded analysis of the closed loop on a 4x finer grid.
 
 Exit status: 0 with a certified bound (design), 1 without one, 2 for bad input (one line). The JSON
 is strict: an infinite figure (the norm of an unstable frozen point) is ``null``, and
@@ -55,14 +56,19 @@ def add_analyze_parser(kinds) -> None:
     a = kinds.add_parser(
         "analyze",
         help="rate-bounded induced-L2 analysis of a schedule or a gridded LPV file",
-        description="rate-bounded induced-L2 analysis (parameter-dependent Lyapunov LMIs) of the closed\n"
-        "loop of a scheduled linear controller, or of a gridded LPV system from a file: the\n"
-        "certified gamma for |sigma_dot| <= nu, the constant-X and frozen-point bounds, a\n"
-        "simulated lower bound, and the certificate checked on a finer grid. Exit status 1\n"
-        "without a certified bound.",
+        description=(
+            "rate-bounded induced-L2 analysis (parameter-dependent Lyapunov LMIs) of the closed\n"
+            "loop of a scheduled linear controller, or of a gridded LPV system from a file: the\n"
+            "certified gamma for |sigma_dot| <= nu, the constant-X and frozen-point bounds, a\n"
+            "simulated lower bound, and the certificate checked on a finer grid. Exit status 1\n"
+            "without a certified bound."
+        ),
         epilog=examples(
             (
-                "python -m workbench lpv analyze --controller lpv_ref9 --rate-bound 10 --basis 1,s,s2",
+                (
+                    "python -m workbench lpv analyze --controller lpv_ref9 --rate-bound 10 --basis "
+                    "1,s,s2"
+                ),
                 "ref [9]'s schedule for sweep rates up to 10 deg/s",
             ),
             (
@@ -154,14 +160,17 @@ def _add_pdlf_method(design) -> None:
 
     The regional design's own options that also make sense here are shared (``--sweep-range``,
     ``--gamma``, ``--decay``, ``--eps``, ``--pole-disk``, ``--gain-bound``, ``--W-e``, ``--W-u``,
-    ``--solver``, ``--json``, ``--out``, ``--force``); the regional layout options are refused with it.
+    ``--solver``, ``--json``, ``--out``, ``--force``); the regional layout options are refused with
+    it.
     """
     regional_run = design.get_default("run")
     design.add_argument(
         "--method",
         choices=("regional", "pdlf"),
         default="regional",
-        help="regional (ref [9], switched) or pdlf (one rate-bounded smooth gain); default regional",
+        help=(
+            "regional (ref [9], switched) or pdlf (one rate-bounded smooth gain); default regional"
+        ),
     )
     design.add_argument(
         "--rate-bound",
@@ -410,8 +419,9 @@ def _print(report) -> None:
     s, r = report["system"], report["rate_bounded"]
     unit = s["parameter_unit"] or "unit"
     print(
-        f"lpv analyze: {s['label']}, {len(s['grid'])} grid points {s['grid'][0]:g}..{s['grid'][-1]:g} {unit}, "
-        f"|sigma_dot| <= {s['rate_bound']:g} {unit}/s, basis {','.join(s['basis'])}, {s['states']} states"
+        f"lpv analyze: {s['label']}, {len(s['grid'])} grid points "
+        f"{s['grid'][0]:g}..{s['grid'][-1]:g} {unit}, |sigma_dot| <= {s['rate_bound']:g} {unit}/s, "
+        f"basis {','.join(s['basis'])}, {s['states']} states"
     )
     print(
         f"  rate-bounded gamma {_fmt(r['gamma_certified'])} ({r['status']}; {r['message']}); "
@@ -421,17 +431,20 @@ def _print(report) -> None:
     kind = "with A(sigma, +-nu)" if s["rate_dependent_A"] else "rate-unbounded"
     print(
         f"  constant-X ({kind}) gamma {_fmt(c['gamma_certified'])}; frozen-point lower bound "
-        f"{report['frozen_lower_bound']['gamma']:.5g} at {report['frozen_lower_bound']['at']:g} {unit}"
+        f"{report['frozen_lower_bound']['gamma']:.5g} at {report['frozen_lower_bound']['at']:g} "
+        f"{unit}"
     )
     t = report["trajectory_lower_bound"]
     if t is not None:
         print(
-            f"  simulated lower bound {_fmt(t['gamma_lower'])} ({t['trajectory']}, {t['horizon_s']:.3g} s window)"
+            f"  simulated lower bound {_fmt(t['gamma_lower'])} ({t['trajectory']}, "
+            f"{t['horizon_s']:.3g} s window)"
         )
     f = report["fine_grid"]
     if f is not None:
         print(
-            f"  on a {f['points']}-point grid the certificate needs gamma {_fmt(f['max_gamma_required'])} "
+            f"  on a {f['points']}-point grid the certificate needs gamma "
+            f"{_fmt(f['max_gamma_required'])} "
             f"({'holds' if f['holds'] else 'does NOT hold between the grid points'}); frozen max "
             f"{f['max_frozen_hinf']:.5g}"
         )
@@ -443,17 +456,22 @@ def _print(report) -> None:
             f"{_fmt(dwell['dwell_time_s'], 4)} s"
         )
         for sweep in sw["sweeps"]:
+            met = sweep["dwell_met"]
+            dwell_note = "" if met is None else ", dwell met" if met else ", DWELL MISSED"
             print(
-                f"    sweep over {sweep['duration_s']:g} s (peak {sweep['peak_rate_deg_s']:.3g} deg/s): "
-                f"{len(sweep['switch_times_s'])} switches, shortest interval {_fmt(sweep['min_interval_s'], 3)} s"
-                f"{'' if sweep['dwell_met'] is None else ', dwell met' if sweep['dwell_met'] else ', DWELL MISSED'}"
+                f"    sweep over {sweep['duration_s']:g} s (peak {sweep['peak_rate_deg_s']:.3g} "
+                f"deg/s): {len(sweep['switch_times_s'])} switches, shortest interval "
+                f"{_fmt(sweep['min_interval_s'], 3)} s{dwell_note}"
             )
     for note in report["notes"]:
         print(f"  note: {note}")
 
 
 def _pdlf_spec(args):
-    """The :class:`lpv.synthesis.pdlf_design.PdlfSpec` of the command line (each option left out: its default)."""
+    """The :class:`lpv.synthesis.pdlf_design.PdlfSpec` of the command line.
+
+    Each option left out takes its default.
+    """
     from lpv.synthesis.pdlf_pipeline import pdlf_spec
 
     for name in ("config", "regions", "overlap", "strict", "points"):
@@ -513,7 +531,9 @@ _PDLF_OPTIONS = {
 
 
 def pdlf_report(args) -> tuple[dict, bool]:
-    """The pdlf design, its verification and its analysis on a 4x finer grid; and whether it is usable.
+    """The pdlf design, its verification and its analysis on a 4x finer grid.
+
+    And whether the design is usable.
 
     Parameters
     ----------
@@ -549,7 +569,9 @@ def pdlf_report(args) -> tuple[dict, bool]:
 
 
 def run_pdlf(args) -> int:
-    """Run ``lpv design --method pdlf``: the design as JSON or as a summary, optionally to ``--out``.
+    """Run ``lpv design --method pdlf``.
+
+    The design is printed as JSON or as a summary, and optionally written to ``--out``.
 
     Parameters
     ----------
@@ -574,17 +596,18 @@ def run_pdlf(args) -> int:
     else:
         spec, syn = report["spec"], report["synthesis"]
         print(
-            f"lpv design --method pdlf: {spec['n_points']} sweeps over {spec['sweep_range_deg'][0]:g}.."
-            f"{spec['sweep_range_deg'][1]:g} deg, |sigma_dot| <= {spec['rate_bound_deg_s']:g} deg/s, basis "
-            f"{spec['basis']}: {syn['status']}, {syn['message']} (compile {syn['compile_time_s']:.3f} s, "
-            f"solve {syn['solve_time_s']:.3f} s)"
+            f"lpv design --method pdlf: {spec['n_points']} sweeps over "
+            f"{spec['sweep_range_deg'][0]:g}..{spec['sweep_range_deg'][1]:g} deg, |sigma_dot| <= "
+            f"{spec['rate_bound_deg_s']:g} deg/s, basis {spec['basis']}: {syn['status']}, "
+            f"{syn['message']} (compile {syn['compile_time_s']:.3f} s, solve "
+            f"{syn['solve_time_s']:.3f} s)"
         )
         v, a = report["verification"], report["analysis"]
         if v is not None:
             print(
-                f"  verification on {len(v['sigma_deg'])} sweeps: min decay {v['min_decay']:.3f} 1/s (with "
-                f"actuators {v['min_decay_with_actuators']:.3f}), max H-inf {v['max_hinf']:.3f}; "
-                f"{_agreement(v, report['certified'])}"
+                f"  verification on {len(v['sigma_deg'])} sweeps: min decay "
+                f"{v['min_decay']:.3f} 1/s (with actuators {v['min_decay_with_actuators']:.3f}), "
+                f"max H-inf {v['max_hinf']:.3f}; {_agreement(v, report['certified'])}"
             )
         if a is not None:
             print(

@@ -5,17 +5,19 @@ Examples
 ``python -m workbench lpv loop --controller lqr --sweep-deg 15 --json``
     The loop ``L`` broken at the plant input's command side (the moment command, before the
     actuators), the command-input sensitivity ``S_command`` and its complementary ``T_command``
-    (JSON keys) at 15 deg, with the 25 Hz actuators in the loop
-    (:func:`lpv.analysis.loops.loops`): their A, B, C, D and signal names, the per-channel gain, phase and
-    delay margins with the crossover frequency (those of ``lpv margins``), and the disk margin.
+    (JSON keys) at 15 deg, with the 25 Hz actuators in the loop (:func:`lpv.analysis.loops.loops`):
+    their A, B, C, D and signal names, the per-channel gain, phase and delay margins with the
+    crossover frequency (those of ``lpv margins``), and the disk margin.
 ``python -m workbench lpv loop --controller pdlf --sweep-deg 15``
     Any controller linear at a frozen sweep (:func:`hmv.registry.linear_controllers`).
 ``python -m workbench lpv loop --controller lti_systems --config my.toml --sweep-deg 12.5``
-    Your own gains or systems (``[controllers.lti_gains]`` or ``[[controllers.lti_systems.systems]]``
-    tables, :mod:`lpv.controllers.lti_adapter`), read from the configuration file.
+    Your own gains or systems (``[controllers.lti_gains]`` or
+    ``[[controllers.lti_systems.systems]]`` tables, :mod:`lpv.controllers.lti_adapter`), read from
+    the configuration file.
 
 Exit status: 0, or 1 when the closed loop is unstable at that sweep; bad arguments (a controller
-that is not linear at a frozen sweep, a sweep outside the model's range) exit with status 2 and one line.
+that is not linear at a frozen sweep, a sweep outside the model's range) exit with status 2 and one
+line.
 """
 
 from __future__ import annotations
@@ -86,17 +88,22 @@ def add_loop_parser(kinds) -> None:
     p = kinds.add_parser(
         "loop",
         help="L, S_command and T_command of a scheduled linear controller at a frozen sweep",
-        description="the loop broken at the moment command (before the actuators), the command-input\n"
-        "sensitivity S_command and T_command, margins and crossover of a scheduled linear\n"
-        "controller at a frozen sweep (actuators in the loop). Not the moment-input S of\n"
-        "'study bandwidth'. Exit status 1 when the closed loop is unstable at that sweep.",
+        description=(
+            "the loop broken at the moment command (before the actuators), the command-input\n"
+            "sensitivity S_command and T_command, margins and crossover of a scheduled linear\n"
+            "controller at a frozen sweep (actuators in the loop). Not the moment-input S of\n"
+            "'study bandwidth'. Exit status 1 when the closed loop is unstable at that sweep."
+        ),
         epilog=examples(
             (
                 "python -m workbench lpv loop --controller lqr --sweep-deg 15 --json",
                 "the matrices of L, S_command and T_command and the margins at 15 deg, as JSON",
             ),
             (
-                "python -m workbench lpv loop --controller lti_systems --config my.toml --sweep-deg 12.5",
+                (
+                    "python -m workbench lpv loop --controller lti_systems --config my.toml "
+                    "--sweep-deg 12.5"
+                ),
                 "your own systems from [[controllers.lti_systems.systems]] tables",
             ),
         ),
@@ -166,8 +173,9 @@ def _fmt(value, digits: int = 4) -> str:
 
 def _print(result) -> None:
     print(
-        f"lpv loop: {result.controller} at {result.sweep_deg:g} deg, loop broken at the plant input "
-        f"({result.L.nstates} states, actuators in the loop): {'stable' if result.stable else 'UNSTABLE'}"
+        f"lpv loop: {result.controller} at {result.sweep_deg:g} deg, loop broken at the plant "
+        f"input ({result.L.nstates} states, actuators in the loop): "
+        f"{'stable' if result.stable else 'UNSTABLE'}"
     )
     for m in result.margins:
         print(

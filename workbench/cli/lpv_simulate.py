@@ -67,8 +67,8 @@ def add_simulate_parser(kinds) -> None:
             ),
             (
                 (
-                    "python -m workbench lpv simulate --system plant.npz --controller synthesis.json "
-                    "--plot response.png"
+                    "python -m workbench lpv simulate --system plant.npz --controller "
+                    "synthesis.json --plot response.png"
                 ),
                 "a synthesised controller's closed loop, drawn",
             ),

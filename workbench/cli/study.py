@@ -58,7 +58,9 @@ _STUDY_KEYS = (
 
 
 def add_parser(subparsers) -> None:
-    """Add the ``study`` command and its sub-commands (``montecarlo``, ``sweep``, ``bandwidth``, ``margins``).
+    """Add the ``study`` command and its sub-commands.
+
+    They are ``montecarlo``, ``sweep``, ``bandwidth`` and ``margins``.
 
     Parameters
     ----------
@@ -72,9 +74,13 @@ def add_parser(subparsers) -> None:
     study = subparsers.add_parser(
         "study",
         help=SUMMARY,
-        description="robustness studies on the nonlinear model: seeded Monte Carlo runs, parameter sweeps,\n"
-        "the moment-input sensitivity and bandwidth measured by stepped sines, and delay and gain\n"
-        "margins by bisection on the closed loop",
+        description=(
+            "robustness studies on the nonlinear model: "
+            "seeded Monte Carlo runs, parameter sweeps,\n"
+            "the moment-input sensitivity and bandwidth "
+            "measured by stepped sines, and delay and gain\n"
+            "margins by bisection on the closed loop"
+        ),
         epilog=examples(
             (
                 "python -m workbench study montecarlo --runs 1000 --seed 1 --out mc/",
@@ -94,9 +100,12 @@ def add_parser(subparsers) -> None:
         "montecarlo": (
             "seeded Monte Carlo over uncertain parameters",
             (
-                "seeded Monte Carlo runs of each controller: every run draws the uncertain parameters\n"
-                "(--dist, default analysis.study.DEFAULT_UNCERTAINTY) and records the metrics; the table,\n"
-                "a summary per controller and the distribution figures go to --out. Running the same\n"
+                "seeded Monte Carlo runs of each controller: "
+                "every run draws the uncertain parameters\n"
+                "(--dist, default analysis.study.DEFAULT_UNCERTAINTY) "
+                "and records the metrics; the table,\n"
+                "a summary per controller and the distribution "
+                "figures go to --out. Running the same\n"
                 "command again resumes an interrupted study."
             ),
             examples(
@@ -108,7 +117,10 @@ def add_parser(subparsers) -> None:
                     "1000 runs of each of the paper's methods on all cores",
                 ),
                 (
-                    "python -m workbench study montecarlo --runs 200 --dist mismatch.inertia=uniform:0.9:1.2",
+                    (
+                        "python -m workbench study montecarlo --runs 200 --dist "
+                        "mismatch.inertia=uniform:0.9:1.2"
+                    ),
                     "only the inertia uncertain, drawn uniformly in [0.9, 1.2]",
                 ),
                 (
@@ -120,9 +132,12 @@ def add_parser(subparsers) -> None:
         "sweep": (
             "parameter sweep over a grid",
             (
-                "runs of each controller at every point of a grid of parameters (--param, repeatable: the\n"
-                "Cartesian product), a metric drawn against each swept parameter; the table, a summary\n"
-                "and the figures go to --out. Running the same command again resumes an interrupted study."
+                "runs of each controller at every point of a "
+                "grid of parameters (--param, repeatable: the\n"
+                "Cartesian product), a metric drawn against "
+                "each swept parameter; the table, a summary\n"
+                "and the figures go to --out. Running the same "
+                "command again resumes an interrupted study."
             ),
             examples(
                 (
@@ -130,7 +145,10 @@ def add_parser(subparsers) -> None:
                     "PT-ADP's convergence time against its prescribed time T_c, 11 values",
                 ),
                 (
-                    "python -m workbench study sweep --param mismatch.inertia=0.8,1.0,1.2 --controllers lqr,esoft",
+                    (
+                        "python -m workbench study sweep --param mismatch.inertia=0.8,1.0,1.2 "
+                        "--controllers lqr,esoft"
+                    ),
                     "two controllers at three inertia mismatches",
                 ),
             ),
@@ -170,7 +188,9 @@ def add_parser(subparsers) -> None:
         p.add_argument(
             "--scenario",
             metavar="NAME",
-            help=f"base scenario, one of {names(SCENARIOS)} (default: the --config base, else paper)",
+            help=(
+                f"base scenario, one of {names(SCENARIOS)} (default: the --config base, else paper)"
+            ),
         )
         p.add_argument(
             "--config",
@@ -227,15 +247,22 @@ def _add_bandwidth_parser(kinds) -> None:
     b = kinds.add_parser(
         "bandwidth",
         help=text,
-        description="moment-input sensitivity S_i (loop broken after the actuators) and complementary\n"
-        "sensitivity T_i of any controller, measured on\n"
-        "the nonlinear model at a frozen sweep by stepped sines: per frequency and amplitude the\n"
-        "gain, phase, signal-to-noise ratio and 95 % interval, and omega_B, omega_BT; for a\n"
-        "controller linear at a frozen sweep also the linear S_i, T_i and the errors against them.\n"
-        "Exit status 1 when a run diverges.",
+        description=(
+            "moment-input sensitivity S_i (loop broken after the actuators) and complementary\n"
+            "sensitivity T_i of any controller, measured on\n"
+            "the nonlinear model at a frozen sweep by "
+            "stepped sines: per frequency and amplitude the\n"
+            "gain, phase, signal-to-noise ratio and 95 % interval, and omega_B, omega_BT; for a\n"
+            "controller linear at a frozen sweep also the "
+            "linear S_i, T_i and the errors against them.\n"
+            "Exit status 1 when a run diverges."
+        ),
         epilog=examples(
             (
-                "python -m workbench study bandwidth --controller ptadp --sweep-deg 15 --amplitude-nm 5 20",
+                (
+                    "python -m workbench study bandwidth --controller ptadp --sweep-deg 15 "
+                    "--amplitude-nm 5 20"
+                ),
                 "PT-ADP's bandwidth at 15 deg for injected moments of 5 and 20 N m",
             ),
             (
@@ -243,7 +270,10 @@ def _add_bandwidth_parser(kinds) -> None:
                 "LQR measured and compared with its linear S_i and T_i, as JSON",
             ),
             (
-                "python -m workbench study bandwidth --controller ptadp --flight-computer realistic",
+                (
+                    "python -m workbench study bandwidth --controller ptadp --flight-computer "
+                    "realistic"
+                ),
                 "PT-ADP with the realistic flight computer and rate-limited surfaces",
             ),
         ),
@@ -303,9 +333,11 @@ def _add_bandwidth_parser(kinds) -> None:
         "--flight-computer",
         choices=("ideal", "realistic"),
         default="ideal",
-        help="ideal: the controller at every step with exact sensors; realistic: 500 Hz, 4 ms delay, "
-        "inertial-unit noise and rate-limited surfaces, the report's realistic setting; the linear "
-        "reference is exact only for the ideal one (default ideal)",
+        help=(
+            "ideal: the controller at every step with exact sensors; realistic: 500 Hz, 4 ms "
+            "delay, inertial-unit noise and rate-limited surfaces, the report's realistic setting; "
+            "the linear reference is exact only for the ideal one (default ideal)"
+        ),
     )
     b.add_argument(
         "--config", type=Path, metavar="FILE", help="TOML file: [controllers.<name>] parameters"
@@ -435,9 +467,10 @@ def _rad_s(value, note) -> str:
 def _print_bandwidth(report) -> None:
     spec = report["spec"]
     print(
-        f"study bandwidth: {report['controller']} at sweep {spec['sweep_deg']:g} deg, {spec['points']} frequencies "
-        f"per channel, settle {spec['settle_s']:g} s, >= {spec['periods']} periods and >= {spec['min_window_s']:g} s "
-        f"fitted, points below SNR {spec['snr_min']:g} not measurable ({report['time_s']:.1f} s)"
+        f"study bandwidth: {report['controller']} at sweep {spec['sweep_deg']:g} deg, "
+        f"{spec['points']} frequencies per channel, settle {spec['settle_s']:g} s, >= "
+        f"{spec['periods']} periods and >= {spec['min_window_s']:g} s fitted, points below SNR "
+        f"{spec['snr_min']:g} not measurable ({report['time_s']:.1f} s)"
     )
     if report["status"] != "ok":
         print(f"  diverged: {report['message']}")
@@ -446,19 +479,22 @@ def _print_bandwidth(report) -> None:
         for ch, c in block["channels"].items():
             lost = sum(not m for m in c["S"]["measurable"])
             print(
-                f"  {block['amplitude_Nm']:g} N m {ch:5s} omega_B {_rad_s(c['omega_B_rad_s'], c['omega_B_note'])}, "
-                f"omega_BT {_rad_s(c['omega_BT_rad_s'], c['omega_BT_note'])}; {lost} of {len(c['S']['measurable'])} "
-                "S points not measurable"
+                f"  {block['amplitude_Nm']:g} N m {ch:5s} omega_B "
+                f"{_rad_s(c['omega_B_rad_s'], c['omega_B_note'])}, omega_BT "
+                f"{_rad_s(c['omega_BT_rad_s'], c['omega_BT_note'])}; {lost} of "
+                f"{len(c['S']['measurable'])} S points not measurable"
             )
     if "linear" in report:
         for block in report["linear"]["errors"]:
             for ch, e in block["channels"].items():
                 ref = report["linear"]["reference"][ch]
+                b_error = e["omega_B_error"]
+                b_error = "n/a" if b_error is None else format(100 * b_error, ".2f") + " %"
                 print(
-                    f"  linear {ch:5s} omega_B {ref['omega_B_rad_s']:.4g} rad/s, omega_BT {ref['omega_BT_rad_s']:.4g} "
-                    f"rad/s; measured at {block['amplitude_Nm']:g} N m: largest gain error "
-                    f"{100 * e['max_gain_error']:.2f} % over {e['points']} points, omega_B error "
-                    f"{'n/a' if e['omega_B_error'] is None else format(100 * e['omega_B_error'], '.2f') + ' %'}"
+                    f"  linear {ch:5s} omega_B {ref['omega_B_rad_s']:.4g} rad/s, omega_BT "
+                    f"{ref['omega_BT_rad_s']:.4g} rad/s; measured at {block['amplitude_Nm']:g} "
+                    f"N m: largest gain error {100 * e['max_gain_error']:.2f} % over "
+                    f"{e['points']} points, omega_B error {b_error}"
                 )
 
 
@@ -573,7 +609,9 @@ def build_study(args):
 
 
 def run(args) -> int:
-    """Run a ``study montecarlo`` or ``study sweep`` command: the table, figures and a summary on stdout.
+    """Run a ``study montecarlo`` or ``study sweep`` command.
+
+    It writes the table and figures, and a summary on stdout.
 
     Parameters
     ----------
@@ -596,7 +634,8 @@ def run(args) -> int:
     )  # rejects bad ones now
     print(
         f"{study.name}: {study.n_runs} runs x {len(study.controllers)} controllers "
-        f"({', '.join(study.controllers)}), seed {study.seed}, digest {study.digest}, out {args.out}"
+        f"({', '.join(study.controllers)}), seed {study.seed}, digest {study.digest}, out "
+        f"{args.out}"
     )
     executed = []
     start = time.perf_counter()
@@ -648,9 +687,12 @@ def _add_margins_parser(kinds) -> None:
     m = kinds.add_parser(
         "margins",
         help=text,
-        description="delay and gain margins of any controller, found by bisection on the nonlinear closed\n"
-        "loop at a frozen sweep (one channel perturbed at a time); for lqr and lpv_ref9 also the\n"
-        "linear margins and whether the simulated ones agree with them",
+        description=(
+            "delay and gain margins of any controller, found by bisection on the nonlinear closed\n"
+            "loop at a frozen sweep (one channel perturbed "
+            "at a time); for lqr and lpv_ref9 also the\n"
+            "linear margins and whether the simulated ones agree with them"
+        ),
         epilog=examples(
             (
                 "python -m workbench study margins --controller lqr --sweep-deg 15 --json",
@@ -678,7 +720,9 @@ def _add_margins_parser(kinds) -> None:
         "--excitation-deg",
         type=float,
         default=d.excitation_deg,
-        help=f"initial attitude error of the perturbed channel [deg] (default {d.excitation_deg:g})",
+        help=(
+            f"initial attitude error of the perturbed channel [deg] (default {d.excitation_deg:g})"
+        ),
     )
     m.add_argument(
         "--delay-tolerance-s",

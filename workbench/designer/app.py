@@ -310,7 +310,10 @@ class DesignerPage:
         self.outcome = outcome
         verdict = "certified and verified" if outcome.usable else "NOT usable (see the diagnosis)"
         cached = outcome.report is not None and outcome.report.get("cache", {}).get("hit")
-        timing = f"design and verification {outcome.time_s:.2f} s{' (from the design cache)' if cached else ''}"
+        timing = (
+            f"design and verification {outcome.time_s:.2f} "
+            f"s{' (from the design cache)' if cached else ''}"
+        )
         if outcome.controller is None:
             self._show_certificates(outcome.rows, outcome.diagnosis, command, count, None, begun)
             self._publish(self._clear_views)

@@ -1,17 +1,17 @@
 """What the browser designer computes, with no page in it: settings -> design -> views' data.
 
-One :class:`Settings` holds the page's controls. :func:`run_design` turns it into the design
-that ``python -m workbench lpv design`` makes from the same values (the same specification
-models, the same design cache, the same JSON), and :class:`Outcome` holds what the views
-show: the per-region certificate table, the structured diagnosis of a failed design, and the
-schedule as a flyable controller (:class:`lpv.controllers.lti_adapter.LtiGains`, which packs the same
-gains, bands and trim table as the design). The views' data come from :func:`pole_map`,
-:func:`loop_views` (python-control loops of :func:`lpv.analysis.loops.loops`) and
-:func:`nonlinear_run` (the paper scenario, its metrics). :func:`config_toml` writes the
-design file that ``lpv design --config FILE`` reads back to the same design;
-:func:`command_line` is the equivalent command. The designs are the library's own
-(:func:`lpv.synthesis.regional.design_regional`, :func:`lpv.synthesis.pdlf_pipeline.design_verified_pdlf`), and
-:attr:`Outcome.design` keeps their result objects.
+One :class:`Settings` holds the page's controls. :func:`run_design` turns it into the design that
+``python -m workbench lpv design`` makes from the same values (the same specification models, the
+same design cache, the same JSON), and :class:`Outcome` holds what the views show: the per-region
+certificate table, the structured diagnosis of a failed design, and the schedule as a flyable
+controller (:class:`lpv.controllers.lti_adapter.LtiGains`, which packs the same gains, bands and
+trim table as the design). The views' data come from :func:`pole_map`, :func:`loop_views`
+(python-control loops of :func:`lpv.analysis.loops.loops`) and :func:`nonlinear_run` (the paper
+scenario, its metrics). :func:`config_toml` writes the design file that ``lpv design --config FILE``
+reads back to the same design; :func:`command_line` is the equivalent command. The designs are the
+library's own (:func:`lpv.synthesis.regional.design_regional`,
+:func:`lpv.synthesis.pdlf_pipeline.design_verified_pdlf`), and :attr:`Outcome.design` keeps their
+result objects.
 
 Units: sweep [deg], decay and eps [1/s], W_e [N m/rad], pole disk [rad/s], time [s].
 """
@@ -47,10 +47,11 @@ __all__ = [
 METHODS = ("regional", "pdlf")
 #: Sweeps of the pole map [-].
 POLE_SWEEPS = 21
-#: Frequencies of the disk margin that :func:`lpv.analysis.loops.loops` computes (the page does not show
-#: it) [-].
+#: Frequencies of the disk margin that :func:`lpv.analysis.loops.loops` computes (the page does not
+#: show it) [-].
 DISK_MARGIN_FREQUENCIES = 20
-#: Samples of K(sigma) flown for a pdlf design (those of :meth:`lpv.synthesis.pdlf_design.PdlfDesign.schedule_table`).
+#: Samples of K(sigma) flown for a pdlf design (those of
+#: :meth:`lpv.synthesis.pdlf_design.PdlfDesign.schedule_table`).
 PDLF_SAMPLES = 41
 
 
@@ -137,9 +138,10 @@ class Outcome:
         The schedule as a flyable controller (None without a gain for every region).
     time_s : float
         Wall time of the design and its verification, as served [s].
-    design : lpv.synthesis.regional.RegionalDesign or lpv.synthesis.pdlf_pipeline.VerifiedPdlf or None
-        The library's design result, as the design functions returned it (None when the
-        settings were refused).
+    design : RegionalDesign or VerifiedPdlf or None
+        The library's design result (:class:`lpv.synthesis.regional.RegionalDesign` or
+        :class:`lpv.synthesis.pdlf_pipeline.VerifiedPdlf`), as the design functions returned it
+        (None when the settings were refused).
     """
 
     settings: Settings
@@ -190,7 +192,8 @@ def config_toml(s: Settings) -> str:
     Raises
     ------
     ConfigError
-        For ``pdlf``: ``lpv design --config`` reads regional designs only (see :func:`command_line`).
+        For ``pdlf``: ``lpv design --config`` reads regional designs only (see
+        :func:`command_line`).
     """
     if s.method != "regional":
         raise ConfigError(
@@ -437,8 +440,8 @@ def _judge(out: Outcome, certified: bool, verification) -> None:
         return
     if not verification.agrees:
         out.diagnosis.append(
-            f"verification disagrees with the certificates at {list(verification.certificate_mismatch)}"
-            " deg"
+            "verification disagrees with the certificates at "
+            f"{list(verification.certificate_mismatch)} deg"
         )
     if not verification.stable_with_actuators:
         bad = verification.sigma_deg[verification.decay_with_actuators <= 0]
@@ -453,8 +456,10 @@ def _judge(out: Outcome, certified: bool, verification) -> None:
 def _gains_controller(
     nominal, gains, boundaries_deg, overlap_deg, trim_sigma_deg, trim_u, attitude_deg
 ):
-    """The schedule as :class:`lpv.controllers.lti_adapter.LtiGains` on the nominal model (the static adapter;
-    the design's gains fly ``du = +K v``, ``sign = +1``)."""
+    """The schedule as :class:`lpv.controllers.lti_adapter.LtiGains` on the nominal model.
+
+    The static adapter; the design's gains fly ``du = +K v``, ``sign = +1``.
+    """
     from lpv.controllers.lti_adapter import LtiGains
     from nonlinear.vehicle import VehicleModel
 

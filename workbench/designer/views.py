@@ -53,7 +53,9 @@ def _num(value, spec: str = ".4g") -> str:
 
 
 def certificate_table(rows: list[dict], design: int | None = None) -> str:
-    """Per region: status, achieved gamma (6 significant digits), decay [1/s], |K| [N m/rad], solve time [s].
+    """Per region: status, achieved gamma, decay [1/s], |K| [N m/rad], solve time [s].
+
+    gamma is shown to 6 significant digits.
 
     Parameters
     ----------
@@ -99,7 +101,10 @@ def diagnosis_html(lines: list[str]) -> str:
     if not lines:
         return ""
     items = "".join(f"<li>{html.escape(line)}</li>" for line in lines)
-    return f"<div class='diagnosis' style='color:#a00;font:13px sans-serif'><b>Diagnosis</b><ul>{items}</ul></div>"
+    return (
+        "<div class='diagnosis' style='color:#a00;font:13px "
+        f"sans-serif'><b>Diagnosis</b><ul>{items}</ul></div>"
+    )
 
 
 class FigureView:
@@ -187,7 +192,10 @@ class FigureView:
 
 
 class PoleView(FigureView):
-    """Closed-loop poles (actuators in) against sweep: decay rates, and the complex plane coloured by sweep."""
+    """Closed-loop poles (actuators in) against sweep.
+
+    The decay rates, and the complex plane coloured by sweep.
+    """
 
     def __init__(self):
         super().__init__("poles")
@@ -263,7 +271,10 @@ class PoleView(FigureView):
 
 
 class LoopView(FigureView):
-    """|S| and |T| of each channel (loop broken at the plant input) with the actuator bandwidth marked."""
+    """|S| and |T| of each channel with the actuator bandwidth marked.
+
+    The loop is broken at the plant input.
+    """
 
     def __init__(self):
         super().__init__("loops")
@@ -319,7 +330,10 @@ class LoopView(FigureView):
 
 
 class ResponseView(FigureView):
-    """Linear responses at the frozen sweep: a 100 N m disturbance step and a unit command step per axis."""
+    """Linear responses at the frozen sweep.
+
+    A 100 N m disturbance step and a unit command step per axis.
+    """
 
     def __init__(self):
         super().__init__("responses")
@@ -408,7 +422,9 @@ def _design(number: int | None) -> str:
 
 
 def metrics_table(metrics: dict, wall_time_s: float) -> str:
-    """Per channel: settling times to 0.1 and 0.01 deg [s], steady accuracy [deg], peak moment [N m], energy.
+    """Per channel: settling times [s], steady accuracy [deg], peak moment [N m], energy.
+
+    The settling times are to 0.1 and 0.01 deg.
 
     Parameters
     ----------
@@ -429,18 +445,24 @@ def metrics_table(metrics: dict, wall_time_s: float) -> str:
     body = []
     for name, m in metrics["channels"].items():
         ts = m["settling_time_s"]
+        t01, t001 = (
+            _num(ts.get(key), ".3f") if ts.get(key) is not None else "never"
+            for key in ("0.1", "0.01")
+        )
         body.append(
-            f"<tr><td>{name}</td><td>{_num(ts.get('0.1'), '.3f') if ts.get('0.1') is not None else 'never'}"
-            f"</td><td>{_num(ts.get('0.01'), '.3f') if ts.get('0.01') is not None else 'never'}</td>"
+            f"<tr><td>{name}</td><td>{t01}</td><td>{t001}</td>"
             f"<td>{_num(m['steady_accuracy_deg'])}</td><td>{_num(m['peak_moment_Nm'])}</td>"
-            f"<td>{_num(m['energy_N2m2s'])}</td><td>{100 * m['saturation_fraction']:.1f} %</td></tr>"
+            f"<td>{_num(m['energy_N2m2s'])}</td>"
+            f"<td>{100 * m['saturation_fraction']:.1f} %</td></tr>"
         )
     note = f"<p style='font:12px sans-serif'>simulated in {wall_time_s:.2f} s</p>"
     return f"{_STYLE}<table class='hmv metrics'>{head}{''.join(body)}</table>{note}"
 
 
 def margins_table(margins) -> str:
-    """Per channel (loop broken at that channel's command): gain, phase and delay margins, crossover.
+    """Per channel: gain, phase and delay margins, crossover.
+
+    Each with the loop broken at that channel's command.
 
     Parameters
     ----------

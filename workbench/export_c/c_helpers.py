@@ -1,11 +1,11 @@
 """C transcriptions of the compiled helpers of the plant and of the schedules.
 
 The plant's are those of :mod:`nonlinear.plant`, the schedules' those of
-:mod:`lpv.controllers.schedule`. Each is the same products and sums, in the same order, as its Python original (C and Python
-share the precedence and left-to-right grouping of ``+ - * /`` and unary minus), so that with
-the floating-point contraction off (``-ffp-contract=off``, the default of ``-std=c99``) they give
-the same bits. A law names the helpers it calls; only those are written (an unused ``static``
-function would be a warning).
+:mod:`lpv.controllers.schedule`. Each is the same products and sums, in the same order, as its
+Python original (C and Python share the precedence and left-to-right grouping of ``+ - * /`` and
+unary minus), so that with the floating-point contraction off (``-ffp-contract=off``, the default of
+``-std=c99``) they give the same bits. A law names the helpers it calls; only those are written (an
+unused ``static`` function would be a warning).
 """
 
 from __future__ import annotations

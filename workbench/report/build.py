@@ -47,12 +47,12 @@ TITLE = (
 PAPER = "Adaptive Prescribed-Time Agile Control for Hypersonic Morphing Vehicles"
 REFERENCES = [
     (
-        "[9] Wang et al.: regional LPV state-feedback controllers designed by LMIs, switched with overlap "
-        "on the sweep angle (here `lpv_ref9`)."
+        "[9] Wang et al.: regional LPV state-feedback controllers designed by LMIs, switched with "
+        "overlap on the sweep angle (here `lpv_ref9`)."
     ),
     (
-        "[13] Zhang et al.: extended state observers with finite-time control, for a variable-sweep "
-        "vehicle (here `esoft`)."
+        "[13] Zhang et al.: extended state observers with finite-time control, for a "
+        "variable-sweep vehicle (here `esoft`)."
     ),
 ]
 _PACKAGES = (
@@ -102,8 +102,8 @@ def load_settings(data: dict, quick: bool) -> ReportSettings:
     data : dict
         The configuration; a missing ``report`` table gives the defaults.
     quick : bool
-        Return the coarse settings of :meth:`~workbench.report.settings.ReportSettings.quick` instead
-        (for tests).
+        Return the coarse settings of :meth:`~workbench.report.settings.ReportSettings.quick`
+        instead (for tests).
 
     Returns
     -------
@@ -180,12 +180,12 @@ def build_paper_report(
         The ``metrics.json`` content: ``workbench_version``, ``versions`` (Python, packages, git
         revision), ``config`` (the ``config.toml`` tables), ``methods`` (method_metrics of each
         paper run and, when the Pareto study ran, of each matched member ``<baseline>_matched``),
-        ``failures`` ({method: divergence message}), ``options`` (every controller's option
-        values), ``claims`` (:func:`analysis.claims.claims`), ``studies`` (``lemma1``,
-        ``prescribed_time``, ``initial_error``, ``trim``, ``ablation_c2``, ``exponent``, ``adp``,
-        ``bandwidth``, ``bandwidth_realistic``, ``montecarlo``, ``comparison``, ``energy_located``,
-        ``flight_computer``, ``margins``, ``robustness``, ``sweep_rate``), ``wall_time_s`` [s] and ``timings_s``
-        (per stage [s]).
+        ``failures`` ({method: divergence message}), ``options`` (every controller's option values),
+        ``claims`` (:func:`analysis.claims.claims`), ``studies`` (``lemma1``, ``prescribed_time``,
+        ``initial_error``, ``trim``, ``ablation_c2``, ``exponent``, ``adp``, ``bandwidth``,
+        ``bandwidth_realistic``, ``montecarlo``, ``comparison``, ``energy_located``,
+        ``flight_computer``, ``margins``, ``robustness``, ``sweep_rate``), ``wall_time_s`` [s] and
+        ``timings_s`` (per stage [s]).
 
     Raises
     ------
@@ -387,8 +387,11 @@ def build_paper_report(
 def _robustness(
     methods, results, scenario, settings, bw_study, bw_realistic, fair_studies, implementation
 ) -> dict:
-    """Every method's robustness beside its nominal run (:func:`analysis.margins_table.robustness_summary`),
-    from the runs already made: the paper runs' limit cycles are read from ``results``."""
+    """Every method's robustness beside its nominal run.
+
+    By :func:`analysis.margins_table.robustness_summary`, from the runs already made: the paper
+    runs' limit cycles are read from ``results``.
+    """
     from analysis.flight_computer_runs import run_limit_cycles
     from analysis.margins_table import robustness_summary
 
@@ -422,7 +425,10 @@ def _trims(scenario, settings, command_trim: dict) -> list[dict]:
 
 
 def _montecarlo(scenario, settings, params):
-    """The seeded Monte Carlo study (``None`` when ``montecarlo_runs`` is 0 or only ``pd`` is studied)."""
+    """The seeded Monte Carlo study.
+
+    ``None`` when ``montecarlo_runs`` is 0 or only ``pd`` is studied.
+    """
     methods = [m for m in settings.study_methods if m != "pd"]
     if settings.montecarlo_runs == 0 or not methods:
         return None
@@ -495,7 +501,9 @@ class _StageClock:
 def _study_schedule(
     pool, bar, *, tmp, scenario, settings, params, built, results, shown, T_c, workers
 ) -> Schedule:
-    """Every study of the report, as a stage of one schedule (:class:`analysis.study.schedule.Schedule`).
+    """Every study of the report, as a stage of one schedule.
+
+    The schedule is an :class:`analysis.study.schedule.Schedule`.
 
     This is the one place a study is added: a stage is a function of the results of the stages
     it comes ``after``; the independent ones run together on the shared ``pool``. ``priority``
@@ -635,7 +643,10 @@ def _initial_error(scenario, settings, c4_methods, params, workers):
 
 
 def _baselines(settings) -> list:
-    """The families the Pareto study matches: the studied baselines and ``pdlf`` (none: no study)."""
+    """The families the Pareto study matches: the studied baselines and ``pdlf``.
+
+    None when no baseline is studied: no study.
+    """
     baselines = [m for m in MATCHED if m in settings.study_methods]
     return baselines + ["pdlf"] if baselines else []  # pdlf: flown in the sweep-rate study
 
@@ -764,9 +775,9 @@ def _fair_studies(done: dict, metrics: dict) -> dict:
 def _header(scenario, settings, versions, quick, wall) -> Section:
     s = Section("About this report")
     s.text(
-        f"A reproduction of *{PAPER}*: its prescribed-time sliding-mode controller with actor-critic ADP "
-        "(`ptadp`) against the paper's two comparison controllers and a scheduled LQR (`lqr`). The paper's "
-        "references, as it describes them:"
+        f"A reproduction of *{PAPER}*: its prescribed-time sliding-mode controller with "
+        "actor-critic ADP (`ptadp`) against the paper's two comparison controllers and a "
+        "scheduled LQR (`lqr`). The paper's references, as it describes them:"
     )
     s.text("\n".join(f"- {r}" for r in REFERENCES))
     s.text(
@@ -775,11 +786,12 @@ def _header(scenario, settings, versions, quick, wall) -> Section:
         + f" in {wall:.1f} s. [config.toml](config.toml) beside this page reproduces it; "
         "[metrics.json](metrics.json) and [metrics.csv](metrics.csv) hold every number shown."
     )
+    ref = scenario.reference
     s.text(
-        f"Scenario `{scenario.name}`: {scenario.duration_s:g} s at dt = {scenario.dt_s * 1e3:g} ms (RK4), "
-        f"initial attitude {scenario.initial_attitude_deg} deg, command {scenario.reference.attitude_deg} deg, "
-        f"sweep {scenario.reference.sweep_start_deg:g} -> {scenario.reference.sweep_end_deg:g} deg over "
-        f"{scenario.reference.sweep_t0_s:g}-{scenario.reference.sweep_t0_s + scenario.reference.sweep_duration_s:g} s; "
+        f"Scenario `{scenario.name}`: {scenario.duration_s:g} s at dt = {scenario.dt_s * 1e3:g} ms "
+        f"(RK4), initial attitude {scenario.initial_attitude_deg} deg, command "
+        f"{ref.attitude_deg} deg, sweep {ref.sweep_start_deg:g} -> {ref.sweep_end_deg:g} deg over "
+        f"{ref.sweep_t0_s:g}-{ref.sweep_t0_s + ref.sweep_duration_s:g} s; "
         f"plant mismatch {scenario.mismatch.model_dump()}."
     )
     s.table(["package", "version"], [[k, v] for k, v in versions.items()])

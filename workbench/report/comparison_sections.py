@@ -150,11 +150,11 @@ def pareto_section(study: dict, out_dir) -> Section:
     Section
         "Fair comparison: ...": the matching rule with its admissibility guard and search, a table
         of each family's knob, unit, range, grid points, search budget and stated limit, the Pareto
-        figure, the figure of the distance D against each baseline's knob, a table of the reference and of each baseline at its
-        printed parameters and at its matched member (worst t_s(0.1 deg) [s], steady accuracy
-        [deg], peak moment [N m], summed energy [N^2 m^2 s], saturated fraction), PT-ADP's peak and
-        energy over each baseline's [-], and every grid member (Pareto or dominated), each member
-        with whether it is admissible and why not.
+        figure, the figure of the distance D against each baseline's knob, a table of the reference
+        and of each baseline at its printed parameters and at its matched member (worst t_s(0.1 deg)
+        [s], steady accuracy [deg], peak moment [N m], summed energy [N^2 m^2 s], saturated
+        fraction), PT-ADP's peak and energy over each baseline's [-], and every grid member (Pareto
+        or dominated), each member with whether it is admissible and why not.
 
     Raises
     ------
@@ -306,9 +306,9 @@ def realistic_section(study: dict) -> Section:
     ideal, real = study["settings"]["ideal"], study["settings"]["realistic"]
     fc = real["flight_computer"]
     s.text(
-        "The paper scenario flown twice by every method: with the paper's idealised computer (the controller "
-        "at every 1 ms step, continuous state integration, exact measurements, surfaces without a rate limit) "
-        "and with a realistic one. **Why these values:** "
+        "The paper scenario flown twice by every method: with the paper's idealised computer (the "
+        "controller at every 1 ms step, continuous state integration, exact measurements, surfaces "
+        "without a rate limit) and with a realistic one. **Why these values:** "
         + study["realistic_reasons"]["flight_computer"]
         + " **Surface rate limit:** "
         + study["realistic_reasons"]["surface_rate_limit"]
@@ -356,8 +356,9 @@ def realistic_section(study: dict) -> Section:
             "rate-limited fraction",
         ],
         rows,
-        "Worst channel; energy summed; fractions of the run's time with a surface at a limit, any surface. "
-        "Claim C5 in this setting is measured in section *Bandwidth across the sweep (claim C5)*.",
+        "Worst channel; energy summed; fractions of the run's time with a surface at a limit, any "
+        "surface. Claim C5 in this setting is measured in section *Bandwidth across the sweep "
+        "(claim C5)*.",
     )
     return s
 
@@ -382,12 +383,13 @@ def margins_section(table: dict) -> Section:
     s = Section("Stability margins by simulation")
     first = next(iter(table.values()))
     s.text(
-        "Delay and gain margins of every method found by bisection on the nonlinear closed loop, one channel "
-        "perturbed at the plant input at a time (analysis.simulated_margins). Convergence criterion: "
+        "Delay and gain margins of every method found by bisection on the nonlinear closed loop, "
+        "one channel perturbed at the plant input at a time (analysis.simulated_margins). "
+        "Convergence criterion: "
         + first["criterion"]
         + " For LQR and lpv_ref9 the linear margins of the same loop with the "
-        "simulator's one-step hold are beside them, with the allowed difference (half the bisection tolerance "
-        "plus 1 % of the linear margin)."
+        "simulator's one-step hold are beside them, with the allowed difference (half the "
+        "bisection tolerance plus 1 % of the linear margin)."
     )
     rows = []
     for name, report in table.items():
@@ -425,8 +427,8 @@ def margins_section(table: dict) -> Section:
             "within tolerance",
         ],
         rows,
-        f"At {first['spec']['sweep_deg']:g} deg sweep; 'beyond range': the loop still converges at the end of "
-        "the searched range.",
+        f"At {first['spec']['sweep_deg']:g} deg sweep; 'beyond range': the loop still converges at "
+        "the end of the searched range.",
     )
     return s
 
@@ -453,9 +455,9 @@ def sweep_rate_section(rows: list[dict], certified: list[dict], out_dir) -> Sect
     Section
         "Sweep rate: ...": the manoeuvres, a summary of every member's peak |e1| [deg] per sweep
         command (every matched member included), the figures of peak error and peak moment against
-        the sweep rate, and a table per member and sweep command of peak |e1| [deg], peak moment [N m],
-        energy [N^2 m^2 s], peak sweep rate [deg/s], the certified and constant-X gamma, the frozen
-        lower bound and the dwell time against the shortest switch interval [s].
+        the sweep rate, and a table per member and sweep command of peak |e1| [deg], peak moment
+        [N m], energy [N^2 m^2 s], peak sweep rate [deg/s], the certified and constant-X gamma, the
+        frozen lower bound and the dwell time against the shortest switch interval [s].
 
     Raises
     ------
@@ -464,14 +466,15 @@ def sweep_rate_section(rows: list[dict], certified: list[dict], out_dir) -> Sect
     """
     s = Section("Sweep rate: switching, smooth LPV, LQR and PT-ADP")
     s.text(
-        "The 10 -> 20 deg sweep commanded over 10 s (the paper's), 2 s, 1 s and 1 ms (a step: the fastest the "
-        "sweep mechanism itself follows), from t = 2 s, after every method's initial transient, on the paper "
-        "scenario otherwise. Measured: worst-channel max |e1|, peak moment and summed moment energy from the "
-        "sweep's start to the end of the run. Certified (lpv.analysis.sweep_rate_study): the mechanism's peak sweep rate "
-        "nu, the rate-bounded induced-L2 bound gamma of each scheduled linear controller at that nu (with the "
-        "constant-X bound and the frozen-point lower bound), and for the switched design the dwell time against "
-        "the shortest time between switches. PT-ADP is nonlinear: no certificate, only simulated. pdlf is the "
-        "rate-bounded smooth design (registry name)."
+        "The 10 -> 20 deg sweep commanded over 10 s (the paper's), 2 s, 1 s and 1 ms (a step: the "
+        "fastest the sweep mechanism itself follows), from t = 2 s, after every method's initial "
+        "transient, on the paper scenario otherwise. Measured: worst-channel max |e1|, peak moment "
+        "and summed moment energy from the sweep's start to the end of the run. Certified "
+        "(lpv.analysis.sweep_rate_study): the mechanism's peak sweep rate nu, the rate-bounded "
+        "induced-L2 bound gamma of each scheduled linear controller at that nu (with the "
+        "constant-X bound and the frozen-point lower bound), and for the switched design the dwell "
+        "time against the shortest time between switches. PT-ADP is nonlinear: no certificate, "
+        "only simulated. pdlf is the rate-bounded smooth design (registry name)."
     )
     durations = list(dict.fromkeys(r["duration_s"] for r in rows))
     by_member = {}
@@ -490,7 +493,8 @@ def sweep_rate_section(rows: list[dict], certified: list[dict], out_dir) -> Sect
     s.table(
         ["member"] + [f"peak |e1| [deg], {fmt(d)} s sweep" for d in durations],
         summary,
-        "Summary: every member flown, the printed ones and every baseline's matched member (analysis.tuning).",
+        "Summary: every member flown, the printed ones and every baseline's matched member "
+        "(analysis.tuning).",
     )
     for key, name, caption in (
         ("peak_error_deg", "sweep_rate_error.png", "Peak tracking error against sweep rate"),
@@ -549,6 +553,7 @@ def sweep_rate_section(rows: list[dict], certified: list[dict], out_dir) -> Sect
             "dwell time vs shortest switch interval",
         ],
         table,
-        "'-': no certificate for this controller (nonlinear); 'none': no certificate found at that rate.",
+        "'-': no certificate for this controller (nonlinear); 'none': no certificate found at that "
+        "rate.",
     )
     return s

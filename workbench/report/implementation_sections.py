@@ -230,18 +230,19 @@ def _margins_table(s: Section, study: dict) -> None:
         )
     s.text(
         "Margins with the realistic flight computer in the loop (sampling, rate limit, no noise), "
-        f"at the margins' operating point (sweep {spec['sweep_deg']:g} deg), for every member "
-        "and the baselines. The all-channel delay margin is the largest delay of the computer "
-        "itself (every channel; the run excited in pitch, converged in every channel). The "
-        "per-channel delay margin is the largest delay of that channel's moment command alone, "
-        "the computer's own delay taken out so that the other channels are undelayed (the loop "
-        "broken at that channel's plant input; excited and judged in that channel). For a "
-        "linear loop the all-channel margin is about the least per-channel one; for the "
-        "nonlinear controllers the two need not be ordered, the computer's delay acting on the "
-        "measurement of every channel and the per-channel one on one command path. The gain margins scale that channel's command path about its operating command with "
-        f"the computer's {1e3 * study['computer']['delay_s']:g} ms delay in. Delays bisected to "
-        f"{1e3 * spec['delay_tolerance_s']:g} ms, gains to {spec['gain_tolerance_db']:g} dB "
-        f"within +-{spec['gain_max_db']:g} dB."
+        f"at the margins' operating point (sweep {spec['sweep_deg']:g} deg), for every member and "
+        "the baselines. The all-channel delay margin is the largest delay of the computer itself "
+        "(every channel; the run excited in pitch, converged in every channel). The per-channel "
+        "delay margin is the largest delay of that channel's moment command alone, the computer's "
+        "own delay taken out so that the other channels are undelayed (the loop broken at that "
+        "channel's plant input; excited and judged in that channel). For a linear loop the "
+        "all-channel margin is about the least per-channel one; for the nonlinear controllers the "
+        "two need not be ordered, the computer's delay acting on the measurement of every channel "
+        "and the per-channel one on one command path. The gain margins scale that channel's "
+        "command path about its operating command with the computer's "
+        f"{1e3 * study['computer']['delay_s']:g} ms delay in. Delays bisected to "
+        f"{1e3 * spec['delay_tolerance_s']:g} ms, gains to {spec['gain_tolerance_db']:g} dB within "
+        f"+-{spec['gain_max_db']:g} dB."
     )
     s.table(
         [

@@ -19,32 +19,44 @@ from workbench.report.document import Section, fmt
 
 DEVIATIONS = [
     (
-        "Sliding-surface exponent: alpha(e) = [(2/pi) arctan(k e^2/2)]^m with m = 1 - pi/(2 k T_c); the paper "
-        "prints pi/(2 k T_c) = 1 - m, which makes chi singular at e1 = 0 (section *Printed versus corrected exponent*)."
+        "Sliding-surface exponent: alpha(e) = [(2/pi) arctan(k e^2/2)]^m with m = 1 - pi/(2 k "
+        "T_c); the paper prints pi/(2 k T_c) = 1 - m, which makes chi singular at e1 = 0 (section "
+        "*Printed versus corrected exponent*)."
     ),
-    "Lemma 1's reaching time is T_c s0^(1-m); the statement prints the exponent 1 - m, its proof uses m.",
-    "The error dynamics' F includes Rdot omega and ddOmega_c, and R J^-1 d where the paper writes R d.",
     (
-        "The switching gains adapt as d lambda_i/dt = c_i |S_i| from lambda_i(0) = 0.05 (the paper prints "
-        "lambda_i(t) = c_i |S_i| beside an initial value)."
+        "Lemma 1's reaching time is T_c s0^(1-m); the statement prints the exponent 1 - m, its "
+        "proof uses m."
+    ),
+    (
+        "The error dynamics' F includes Rdot omega and ddOmega_c, and R J^-1 d where the paper "
+        "writes R d."
+    ),
+    (
+        "The switching gains adapt as d lambda_i/dt = c_i |S_i| from lambda_i(0) = 0.05 (the paper "
+        "prints lambda_i(t) = c_i |S_i| beside an initial value)."
     ),
     "A1 = 5 I and A2 = 10 I (the paper prints A_1 twice).",
     (
-        "Eq. 5's garbled M_SD is read as the wing terms of the total inertia J(delta_1) = J_f + J_w(delta_1), "
-        "moved to the left-hand side (Jdot omega term)."
+        "Eq. 5's garbled M_SD is read as the wing terms of the total inertia J(delta_1) = J_f + "
+        "J_w(delta_1), moved to the left-hand side (Jdot omega term)."
     ),
 ]
 RECONSTRUCTIONS = [
     (
-        "Vehicle: wing geometry and masses, fuselage mass, reference dimensions (S = 0.17 m^2, c = 1 m, b = 0.75 m), "
-        "sweep dependence of C_m and of control effectiveness, sweep-mechanism dynamics (0.5 Hz, 0.7), "
-        "disturbances and model mismatch (plant C_m_alpha +20 %, effectiveness -10 %, J +5 %) are ours; "
-        "the aerodynamic moment fits are the NASA winged-cone's (published)."
+        "Vehicle: wing geometry and masses, fuselage mass, reference dimensions (S = 0.17 m^2, c = "
+        "1 m, b = 0.75 m), sweep dependence of C_m and of control effectiveness, sweep-mechanism "
+        "dynamics (0.5 Hz, 0.7), disturbances and model mismatch (plant C_m_alpha +20 %, "
+        "effectiveness -10 %, J +5 %) are ours; the aerodynamic moment fits are the NASA "
+        "winged-cone's (published)."
     ),
-    "Commands: the paper gives none; ours are (5, 8.15, -4) deg with the sweep 10 -> 20 deg over 0-10 s.",
     (
-        "Ref. [9] and ref. [13] are reconstructions from the printed parameter lists only (their papers are not "
-        "available here); where a printed value could not stabilise the scenario, the value used is stated with it."
+        "Commands: the paper gives none; ours are (5, 8.15, -4) deg with the sweep 10 -> 20 deg "
+        "over 0-10 s."
+    ),
+    (
+        "Ref. [9] and ref. [13] are reconstructions from the printed parameter lists only (their "
+        "papers are not available here); where a printed value could not stabilise the scenario, "
+        "the value used is stated with it."
     ),
 ]
 
@@ -120,9 +132,10 @@ def comparison_section(results, failures, metrics, T_c, fig_files, notes=()) -> 
     """
     s = Section("Paper comparison: figures 3-14")
     s.text(
-        "The paper scenario (docs/model.rst, the paper scenario) with the three methods overlaid: attitude angles "
-        "(figures 3-5), body rates (6-8), attitude errors (9-11) and the surface moments actually produced "
-        f"(12-14). The dotted line marks T_c = {T_c:g} s, the grey band the sweep manoeuvre."
+        "The paper scenario (docs/model.rst, the paper scenario) with the three methods overlaid: "
+        "attitude angles (figures 3-5), body rates (6-8), attitude errors (9-11) and the surface "
+        f"moments actually produced (12-14). The dotted line marks T_c = {T_c:g} s, the grey band "
+        "the sweep manoeuvre."
     )
     for method, message in failures.items():
         s.text(f"**{method} diverged:** {message}")

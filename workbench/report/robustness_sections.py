@@ -49,8 +49,8 @@ def bandwidth_section(study: dict, sweeps, out_dir, realistic: dict | None = Non
     Section
         "Bandwidth across the sweep (claim C5)": the measurement, the figures, a table per method,
         sweep [deg], amplitude [N m] and channel of omega_B and omega_BT [rad/s] measured and linear
-        with the windows in which a limit was active, and a table of the linear controllers'
-        margins (gain [dB], phase [deg], delay [s], crossover [rad/s], disk margin) with their notes.
+        with the windows in which a limit was active, and a table of the linear controllers' margins
+        (gain [dB], phase [deg], delay [s], crossover [rad/s], disk margin) with their notes.
 
     Raises
     ------
@@ -64,29 +64,31 @@ def bandwidth_section(study: dict, sweeps, out_dir, realistic: dict | None = Non
     first = next(iter(study.values()))["points"][0]
     spec = first["spec"]
     s.text(
-        "Measured on the nonlinear model (nominal plant, frozen sweep) for every method: a moment d injected at "
-        "the plant input, M the moment the surfaces produce; the moment-input sensitivity S = (d + M)/d (loop "
-        "broken at the rigid body's moment input, after the actuators; not the command-input S_command of "
-        "`lpv loop`), whose first upward crossing of -3 dB is omega_B, and complementary sensitivity T = -M/d, whose last downward crossing of "
-        f"-3 dB is omega_BT. Stepped sines, the three axes at once on interleaved frequencies, {spec['points']} "
-        f"per channel from {spec['frequency_min_rad_s']:g} rad/s (the scheduled linear "
-        "controllers' grids reach down, by steps of the same spacing, to "
-        f"{LINEAR_START_FACTOR:g} of their linear omega_B where that is lower, so their "
-        "crossing is bracketed: analysis.bandwidth.grid_from_linear); "
-        f"{spec['settle_s']:g} s discarded, then at least "
-        f"{spec['periods']} whole periods and {spec['min_window_s']:g} s fitted. A point whose signal-to-noise "
-        f"ratio (against the residual in the neighbouring frequency bins) is below {spec['snr_min']:g} is not "
-        "measurable: it is not drawn and a crossing is not interpolated across it. The actuator bandwidth is "
-        f"{first['actuator_bandwidth_rad_s']:.4g} rad/s. For the scheduled linear controllers the linear S and T "
-        "of the same linearised loop (python-control) are the reference. PT-ADP, whose claim C5 rests on it, is "
-        "measured at every sweep and amplitude; the other methods at the middle sweep and the first amplitude."
+        "Measured on the nonlinear model (nominal plant, frozen sweep) for every method: a moment "
+        "d injected at the plant input, M the moment the surfaces produce; the moment-input "
+        "sensitivity S = (d + M)/d (loop broken at the rigid body's moment input, after the "
+        "actuators; not the command-input S_command of `lpv loop`), whose first upward crossing "
+        "of -3 dB is omega_B, and complementary sensitivity T = -M/d, whose last downward "
+        "crossing of -3 dB is omega_BT. Stepped sines, the three axes at once on interleaved "
+        f"frequencies, {spec['points']} per channel from {spec['frequency_min_rad_s']:g} rad/s "
+        "(the scheduled linear controllers' grids reach down, by steps of the same spacing, to "
+        f"{LINEAR_START_FACTOR:g} of their linear omega_B where that is lower, so their crossing "
+        f"is bracketed: analysis.bandwidth.grid_from_linear); {spec['settle_s']:g} s discarded, "
+        f"then at least {spec['periods']} whole periods and {spec['min_window_s']:g} s fitted. A "
+        "point whose signal-to-noise ratio (against the residual in the neighbouring frequency "
+        f"bins) is below {spec['snr_min']:g} is not measurable: it is not drawn and a crossing is "
+        "not interpolated across it. The actuator bandwidth is "
+        f"{first['actuator_bandwidth_rad_s']:.4g} rad/s. For the scheduled linear controllers the "
+        "linear S and T of the same linearised loop (python-control) are the reference. PT-ADP, "
+        "whose claim C5 rests on it, is measured at every sweep and amplitude; the other methods "
+        "at the middle sweep and the first amplitude."
         + (
             ""
             if not realistic
             else " PT-ADP is measured a second time with the realistic flight computer and "
-            "rate-limited surfaces of section *Ideal and realistic flight computer* (rows 'realistic computer'); "
-            "the last column counts the fitted windows in which a surface hit its position or rate limit, where "
-            "the loop is not small-signal."
+            "rate-limited surfaces of section *Ideal and realistic flight computer* (rows "
+            "'realistic computer'); the last column counts the fitted windows in which a surface "
+            "hit its position or rate limit, where the loop is not small-signal."
         )
     )
     from analysis.comparison_figures import bandwidth_summary_figure
@@ -163,11 +165,12 @@ def bandwidth_section(study: dict, sweeps, out_dir, realistic: dict | None = Non
             "limit active [windows]",
         ],
         rows,
-        "'limit cycle at F Hz': not measurable, and the fits' residuals hold a sustained oscillation at F "
-        "(the median over the windows in which one was detected, analysis.limit_cycle); "
-        "'> x': still above -3 dB at the highest measurable frequency x; '< x': already above at the lowest; "
-        "'not measurable': the crossing lies across points below the signal-to-noise threshold; linear: "
-        "python-control on the linearised loop (scheduled linear controllers only, '-' for the others).",
+        "'limit cycle at F Hz': not measurable, and the fits' residuals hold a sustained "
+        "oscillation at F (the median over the windows in which one was detected, "
+        "analysis.limit_cycle); '> x': still above -3 dB at the highest measurable frequency x; '< "
+        "x': already above at the lowest; 'not measurable': the crossing lies across points below "
+        "the signal-to-noise threshold; linear: python-control on the linearised loop (scheduled "
+        "linear controllers only, '-' for the others).",
     )
     margin_rows = []
     for method, entry in study.items():
@@ -292,18 +295,20 @@ def robustness_section(summary: dict) -> Section:
     s = Section("Robustness beside the nominal run")
     delay_ms = 1e3 * summary["computer_delay_s"]
     s.text(
-        "The nominal run says how a method performs; these say how far it is from losing that. From runs the "
-        "report already made: the peak of the measured moment-input sensitivity |S_i| of section *Bandwidth "
-        "across the sweep* (the largest measurable point of the grid, a lower bound of the true peak; its "
-        "inverse is the modulus margin, the distance of the loop to -1), the disk margin of the loop broken at "
-        "all three plant inputs where the loop is linear (lpv.analysis.margins), and the simulated delay and gain margins "
-        f"of section *Stability margins by simulation*, the delay margin beside the realistic flight computer's "
-        f"own {delay_ms:g} ms sensor-to-command delay (a ratio below 1: that computer alone is past the margin). "
-        "Those delay margins are per channel on the ideal computer: one channel's moment command delayed, the "
-        "others not. Beside them, from section *Making PT-ADP flyable*, the delay margins with the realistic "
-        "computer in the loop (sampling, rate limit, no noise): per channel, that channel's command alone "
-        "delayed with the computer's own delay taken out, and all channels at once, the computer's own "
-        "delay, one value per method."
+        "The nominal run says how a method performs; these say how far it is from losing that. "
+        "From runs the report already made: the peak of the measured moment-input sensitivity "
+        "|S_i| of section *Bandwidth across the sweep* (the largest measurable point of the grid, "
+        "a lower bound of the true peak; its inverse is the modulus margin, the distance of the "
+        "loop to -1), the disk margin of the loop broken at all three plant inputs where the loop "
+        "is linear (lpv.analysis.margins), and the simulated delay and gain margins of section "
+        "*Stability margins by simulation*, the delay margin beside the realistic flight "
+        f"computer's own {delay_ms:g} ms sensor-to-command delay (a ratio below 1: that computer "
+        "alone is past the margin). Those delay margins are per channel on the ideal computer: "
+        "one channel's moment command delayed, the others not. Beside them, from section *Making "
+        "PT-ADP flyable*, the delay margins with the realistic computer in the loop (sampling, "
+        "rate limit, no noise): per channel, that channel's command alone delayed with the "
+        "computer's own delay taken out, and all channels at once, the computer's own delay, one "
+        "value per method."
     )
     rows = []
     for method, entry in summary["methods"].items():
@@ -362,25 +367,29 @@ def robustness_section(summary: dict) -> Section:
             "GM down [dB]",
         ],
         rows,
-        "peak |S_i|: at the sweep of the bandwidth measurement, smallest injected amplitude; 'limit "
-        "cycle at F Hz in k of n windows': the fits' residuals of k of its n windows hold a sustained "
-        "oscillation (median frequency F), so the loop is not small-signal there; disk margin: the balanced "
-        "disk margin alpha of the linear loop (all channels at once, '-': no linear loop); 'not simulated': "
-        "the method is not in the margins study (realistic columns: not in the implementation study); realistic "
-        "columns: 'none', the loop does not converge on that computer even without added delay; 'beyond range': "
-        "it converges over the whole searched range.",
+        "peak |S_i|: at the sweep of the bandwidth measurement, smallest injected amplitude; "
+        "'limit cycle at F Hz in k of n windows': the fits' residuals of k of its n windows hold a "
+        "sustained oscillation (median frequency F), so the loop is not small-signal there; disk "
+        "margin: the balanced disk margin alpha of the linear loop (all channels at once, '-': no "
+        "linear loop); 'not simulated': the method is not in the margins study (realistic columns: "
+        "not in the implementation study); realistic columns: 'none', the loop does not converge "
+        "on that computer even without added delay; 'beyond range': it converges over the whole "
+        "searched range.",
     )
     s.text(
-        "Limit cycles of the report's runs: the paper scenario as flown by each method (ideal computer) and with "
-        "the realistic flight computer of section *Ideal and realistic flight computer*. Each surface's "
-        f"deflection over the last half of the run (10-20 s of the paper's 20 s) is examined "
-        f"(analysis.limit_cycle): a linear trend and everything below {lc.FORCED_BAND_HZ:g} Hz (the forced "
-        f"response to the command and the disturbance) removed, a limit cycle is a band of +-{100 * lc.BAND:g} % "
-        f"around the spectral peak holding at least {100 * lc.CONCENTRATION_MIN:g} % of the power and "
-        f"{lc.EXCESS_MIN:g} times what white noise would put there, at least {lc.MIN_CYCLES} cycles, not "
-        f"decaying (last third's rms at least {lc.DECAY_RATIO_MIN:g} of the first third's) and of at least "
-        f"{math.degrees(lc.AMPLITUDE_FLOOR_RAD):g} deg amplitude. The detector gives the describing function's "
-        "frequency on a relay loop and nothing on a settled run (tests/analysis/test_limit_cycle.py)."
+        "Limit cycles of the report's runs: the paper scenario as flown by each method (ideal "
+        "computer) and with the realistic flight computer of section *Ideal and realistic flight "
+        "computer*. Each surface's deflection over the last half of the run (10-20 s of the "
+        "paper's 20 s) is examined (analysis.limit_cycle): a linear trend and everything below "
+        f"{lc.FORCED_BAND_HZ:g} Hz (the forced response to the command and the disturbance) "
+        f"removed, a limit cycle is a band of +-{100 * lc.BAND:g} % around the spectral peak "
+        f"holding at least {100 * lc.CONCENTRATION_MIN:g} % of the power and "
+        f"{lc.EXCESS_MIN:g} times what white noise would put there, at least "
+        f"{lc.MIN_CYCLES} cycles, not decaying (last third's rms at least "
+        f"{lc.DECAY_RATIO_MIN:g} of the first third's) and of at least "
+        f"{math.degrees(lc.AMPLITUDE_FLOOR_RAD):g} deg amplitude. The detector gives the "
+        "describing function's frequency on a relay loop and nothing on a settled run "
+        "(tests/analysis/test_limit_cycle.py)."
     )
     cycle_rows = []
     for method, entry in summary["methods"].items():
@@ -398,8 +407,9 @@ def robustness_section(summary: dict) -> Section:
             "time at the rate limit [%]",
         ],
         cycle_rows,
-        "Surfaces: roll (aileron), pitch (elevator), yaw (rudder). Time at the rate limit: the simulator's "
-        "rate-limiter flag over the same window (the ideal computer's surfaces have no rate limit).",
+        "Surfaces: roll (aileron), pitch (elevator), yaw (rudder). Time at the rate limit: the "
+        "simulator's rate-limiter flag over the same window (the ideal computer's surfaces have no "
+        "rate limit).",
     )
     return s
 
@@ -502,10 +512,11 @@ def montecarlo_section(mc: dict, settings, out_dir) -> Section:
 
     s = Section("Robustness: Monte Carlo")
     s.text(
-        f"{settings.montecarlo_runs} seeded runs (seed {settings.seed}) per method of the paper scenario with the "
-        "uncertain parameters below (analysis.study.DEFAULT_UNCERTAINTY). Every method sees the same plants "
-        "(common random numbers); each row of the study table can be replayed alone. Each percentile carries its "
-        f"95 % percentile-bootstrap interval ({settings.bootstrap_resamples} resamples, analysis.bootstrap)."
+        f"{settings.montecarlo_runs} seeded runs (seed {settings.seed}) per method of the paper "
+        "scenario with the uncertain parameters below (analysis.study.DEFAULT_UNCERTAINTY). Every "
+        "method sees the same plants (common random numbers); each row of the study table can be "
+        "replayed alone. Each percentile carries its 95 % percentile-bootstrap interval "
+        f"({settings.bootstrap_resamples} resamples, analysis.bootstrap)."
     )
     s.table(["parameter", "law"], [[k, law_text(v)] for k, v in mc["distributions"].items()])
     metric_of = {name: metric for metric, name in DISTRIBUTION_FILES.items()}

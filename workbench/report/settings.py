@@ -9,7 +9,10 @@ from safeio.description import Description
 
 
 class ReportSettings(Description):
-    """What the paper report runs. Defaults: the full report; :meth:`quick` a short one for tests."""
+    """What the paper report runs.
+
+    Defaults: the full report; :meth:`quick` a short one for tests.
+    """
 
     methods: tuple[str, ...] = Field(
         ("ptadp", "lpv_ref9", "esoft"), description="methods overlaid in figures 3-14"
@@ -22,7 +25,10 @@ class ReportSettings(Description):
     )
     initial_offsets_deg: tuple[float, ...] = Field(
         (0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 30.0),
-        description="initial attitude offsets of claim C4 (roll and yaw; pitch as far as alpha stays in the fits) [deg]",
+        description=(
+            "initial attitude offsets of claim C4 (roll and yaw; pitch as far as alpha stays in "
+            "the fits) [deg]"
+        ),
     )
     lemma1_T_c_s: tuple[float, ...] = Field(
         (0.5, 1.5, 3.0), description="prescribed times of the Lemma 1 check [s]"
@@ -36,7 +42,10 @@ class ReportSettings(Description):
     lemma1_points: int = Field(21, ge=2, le=500, description="V0 values per T_c")
     bandwidth_sweeps_deg: tuple[float, ...] = Field(
         (5.0, 15.0, 25.0),
-        description="frozen sweeps of the bandwidth study: both ends and the middle of the designed range [deg]",
+        description=(
+            "frozen sweeps of the bandwidth study: both ends and the middle of the designed range "
+            "[deg]"
+        ),
     )
     bandwidth_amplitudes_Nm: tuple[float, ...] = Field(
         (5.0, 20.0),
@@ -62,7 +71,10 @@ class ReportSettings(Description):
         0.2,
         gt=0.0,
         le=1.0,
-        description="engineering row E1, a design guideline beside claim C5: maximum closed-loop / actuator bandwidth ratio",
+        description=(
+            "engineering row E1, a design guideline beside claim C5: maximum closed-loop / "
+            "actuator bandwidth ratio"
+        ),
     )
     bandwidth_variation_max: float = Field(
         0.1, gt=0.0, le=1.0, description="claim C5: maximum relative variation over the sweep grid"
@@ -84,7 +96,9 @@ class ReportSettings(Description):
     )
     sweep_rate_durations_s: tuple[float, ...] = Field(
         (10.0, 2.0, 1.0, 1e-3),
-        description="sweep-command durations of the sweep-rate study: the paper's, faster, and a step [s]",
+        description=(
+            "sweep-command durations of the sweep-rate study: the paper's, faster, and a step [s]"
+        ),
     )
     sweep_rate_grid_points: int = Field(
         9, ge=2, le=60, description="analysis sweeps of each schedule's sweep-rate certificate"
@@ -183,7 +197,10 @@ class ReportSettings(Description):
         )
 
     def bandwidth_spec(self):
-        """The :class:`analysis.bandwidth.BandwidthSpec` of these settings (its sweep set per point)."""
+        """The :class:`analysis.bandwidth.BandwidthSpec` of these settings.
+
+        Its sweep is set per point.
+        """
         from analysis.bandwidth import BandwidthSpec
 
         lo, hi = self.bandwidth_frequency_range

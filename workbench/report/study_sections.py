@@ -109,7 +109,8 @@ def lemma1_section(rows, T_c_values, out_dir) -> Section:
     worst = max(r["rel_error"] for r in rows)
     below = all(r["simulated_s"] < r["T_c_s"] for r in rows)
     s.text(
-        f"Largest relative difference {fmt(worst)}; every simulated time below its T_c: {fmt(below)}."
+        f"Largest relative difference {fmt(worst)}; every simulated time below its T_c: "
+        f"{fmt(below)}."
     )
     return s
 
@@ -136,10 +137,10 @@ def prescribed_time_section(rows, out_dir) -> Section:
     """
     s = Section("Prescribed versus actual convergence time")
     s.text(
-        "PT-ADP with k = 1.4 pi / T_c on the paper scenario (mismatch, disturbances, real actuators) "
-        "and in Theorem 3's setting (exact model, no disturbance, ideal actuators, airframe moment off): worst-channel "
-        "settling time at 0.1 deg. The paper names the gap between prescribed and actual time as its "
-        "limitation."
+        "PT-ADP with k = 1.4 pi / T_c on the paper scenario (mismatch, disturbances, real "
+        "actuators) and in Theorem 3's setting (exact model, no disturbance, ideal actuators, "
+        "airframe moment off): worst-channel settling time at 0.1 deg. The paper names the gap "
+        "between prescribed and actual time as its limitation."
     )
     tc = [r["T_c_s"] for r in rows]
     curves = [
@@ -557,8 +558,8 @@ def exponent_section(study, T_c, out_dir) -> Section:
     """
     s = Section("Printed versus corrected exponent")
     s.text(
-        "The same PT-ADP run with the sliding-surface exponent as printed, pi/(2 k T_c), and as corrected, "
-        "m = 1 - pi/(2 k T_c) (docs/controller.rst)."
+        "The same PT-ADP run with the sliding-surface exponent as printed, pi/(2 k T_c), and as "
+        "corrected, m = 1 - pi/(2 k T_c) (docs/controller.rst)."
     )
     for label in ("printed", "corrected"):
         if study[label]["status"] != "ok":
@@ -595,8 +596,9 @@ def adp_section(study, T_c, out_dir) -> Section:
     """
     s = Section("ADP contribution and scaling")
     s.text(
-        "PT-ADP without the ADP term and with it, in SI units as the paper (scaling 'none') and with the "
-        "documented scalings of the ADP's inputs/outputs (docs/controller.rst, *Units matter*)."
+        "PT-ADP without the ADP term and with it, in SI units as the paper (scaling 'none') and "
+        "with the documented scalings of the ADP's inputs/outputs (docs/controller.rst, *Units "
+        "matter*)."
     )
     labels = [k for k in study if k != "results"]
     s.table(SUMMARY_HEADERS, _summary_rows({k: study[k] for k in labels}))
