@@ -64,7 +64,8 @@ def _worker() -> int:
         xcs = (np.ascontiguousarray(run.vector(*(f"xc.{s}" for s in controller.state_names))[::10])
                if controller.state_names else np.zeros((xs.shape[0], 0)))
         us = np.ascontiguousarray(run.vector("u_x", "u_y", "u_z")[::10])
-        pc = np.asarray(controller.pack(), dtype=float)
+        pc = controller.pack()  # a record, or a flat array
+        pc = pc if hasattr(pc, "_fields") else np.asarray(pc, dtype=float)
         output_calls, derivative_calls = _controller_calls(controller)
         calls = 100_000
         sig = np.zeros(controller.n_signals)

@@ -144,7 +144,8 @@ def main(argv=None) -> int:
         us = np.ascontiguousarray(run.vector("u_x", "u_y", "u_z")[::10])
         d2cs = np.ascontiguousarray(run.vector("delta2c_a", "delta2c_e", "delta2c_r")[::10]) \
             if "delta2c_a" in run else np.zeros_like(us)
-        pc = np.asarray(controller.pack(), dtype=float)
+        pc = controller.pack()  # a record, or a flat array
+        pc = pc if hasattr(pc, "_fields") else np.asarray(pc, dtype=float)
         output_calls, derivative_calls = _controller_calls(controller)
         parts[name, "output"] = cpu_per_call(output_calls, (ys, xcs, pc, pn, np.zeros(controller.n_signals)), c, n)
         parts[name, "derivative"] = cpu_per_call(derivative_calls, (ys, xcs, us, pc, pn), c, n)

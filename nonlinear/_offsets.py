@@ -150,12 +150,6 @@ T_PREV_T = 3
 T_COUNT = 4
 N_TOTAL = 5
 
-# pd: parameters pc
-PD_C_KP = 0
-PD_C_KD = 1
-PD_C_FL = 2
-PD_NC = 3
-
 # pd: signals sig
 PD_S_E1 = 0
 PD_NSIG = 3

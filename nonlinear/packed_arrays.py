@@ -239,10 +239,6 @@ STREAM_TOTAL = Packing(
 )
 
 # --- pd: computed-torque PD (nonlinear.controllers.pd) -------------------------------------------
-#: PD's packed parameters pc
-PD_PARAMS = Packing(
-    "C_", "NC", (entry("KP", "k_p"), entry("KD", "k_d"), entry("FL", "feedback_linearisation"))
-)
 #: PD's logged signals sig
 PD_SIGNALS = Packing("S_", "NSIG", (entries("E1", "e1", STATE.names[:3], "rad"),))
 
@@ -402,7 +398,6 @@ DECLARED = (
     ("", "guard-log columns", GUARD_LOG),
     ("", "streamed metrics: per-channel accumulator columns", STREAM_CHANNEL),
     ("", "streamed metrics: whole-run accumulator entries", STREAM_TOTAL),
-    ("PD", "pd: parameters pc", PD_PARAMS),
     ("PD", "pd: signals sig", PD_SIGNALS),
     ("ESOFT", "esoft: parameters pc", ESOFT_PARAMS),
     ("ESOFT", "esoft: controller states xc", ESOFT_STATES),

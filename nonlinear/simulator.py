@@ -54,6 +54,7 @@ from nonlinear._offsets import (
     GL_FIRST_VALUE,
     NGL,
 )
+from nonlinear.compiled_params import compiled_form
 from nonlinear.controllers.base import Controller
 from nonlinear.guards import (
     GUARD_NAMES,
@@ -431,7 +432,7 @@ def simulate(
     x0 = scenario.initial_state()
     p = scenario.plant.pack()
     pn = controller.nominal.pack()
-    pc = np.asarray(controller.pack(), dtype=float)
+    pc = compiled_form(controller.pack())
     r = scenario.reference.pack()
     g = scenario.guards.pack()
     computer = scenario.flight_computer

@@ -11,7 +11,8 @@ compiled functions (compute layer)::
   states and the guidance commands, nothing else of the plant);
 * ``xc``  the controller's own continuous states (integrated with the plant by
   the same RK4 step); a stateless controller has ``n_states = 0``;
-* ``pc``  the controller's packed parameters (``float64[:]``, from :meth:`pack`);
+* ``pc``  the controller's parameters (from :meth:`pack`): a named tuple with the fields of
+  ``Params`` (:mod:`nonlinear.compiled_params`), or ``float64[:]`` for a table;
 * ``pn``  the controller's *nominal* vehicle model, packed like the plant's
   (:meth:`nonlinear.vehicle.VehicleModel.pack`), never the plant's true one;
 * ``sig`` ``float64[n_signals]`` to fill with internal signals (logged);
@@ -39,8 +40,10 @@ The parameters are declared once, as a :class:`Parameters` model in the class at
 ``Params``: one ``Field(default, bounds, description="one line [unit]")`` per keyword
 parameter. Validation (a :class:`~safeio.errors.ConfigError` on ``<name>.<param>`` stating
 the allowed range), :meth:`Controller.options`, the configuration schema and the study's
-parameter bounds all read it (:func:`safeio.description.field_table`). The packed arrays
-``pc``, ``xc`` and ``sig`` are declared once with :class:`nonlinear.packing.Packing`.
+parameter bounds all read it (:func:`safeio.description.field_table`). They cross into
+compiled code under the same names, as a record made from ``Params``
+(:func:`nonlinear.compiled_params.params_record`); the arrays ``xc`` and ``sig`` are declared
+once with :class:`nonlinear.packing.Packing`.
 A new method is one file with one such class and one line in :mod:`hmv.registry`.
 
 Capabilities. A class also says what it is, and every tool asks the class
@@ -356,8 +359,9 @@ class Controller:
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     # --- to implement -----------------------------------------------------
-    def pack(self) -> np.ndarray:
-        """Flat float64 parameter array ``pc`` read by the compiled functions."""
+    def pack(self):
+        """The parameters ``pc`` the compiled functions read: a record of ``Params`` and the
+        values derived from them (:mod:`nonlinear.compiled_params`), or a float64 table."""
         raise NotImplementedError
 
     def initial_state(self) -> np.ndarray:

@@ -17,12 +17,9 @@ from pydantic import Field
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear._offsets import PD_C_FL as C_FL
-from nonlinear._offsets import PD_C_KD as C_KD
-from nonlinear._offsets import PD_C_KP as C_KP
 from nonlinear._offsets import PD_S_E1 as S_E1
+from nonlinear.compiled_params import params_record, record_from
 from nonlinear.controllers.base import Controller, Parameters
-from nonlinear.packed_arrays import PD_PARAMS as PARAMS
 from nonlinear.packed_arrays import PD_SIGNALS as SIGNALS
 from nonlinear.plant import (
     cramer3,
@@ -74,7 +71,7 @@ def _moment(roll, pitch, w0, w1, w2, d1d, e1, dOm_c, ddOm_c, kp, kd, fl, J, dJ, 
 
 
 @jit(inline="always")
-def _command(y, pc, pn, sig):
+def _command(y, params, pn, sig):
     # Every array is read, and sig written, before the first branch and the first call that can
     # raise (the law is in _moment, on scalars): numba then prunes the reference-count pair of
     # each array argument.
@@ -93,9 +90,9 @@ def _command(y, pc, pn, sig):
         e1,
         (y[L.Y_DOMC], y[L.Y_DOMC + 1], y[L.Y_DOMC + 2]),
         (y[L.Y_DDOMC], y[L.Y_DDOMC + 1], y[L.Y_DDOMC + 2]),
-        pc[C_KP],
-        pc[C_KD],
-        pc[C_FL] != 0.0,
+        params.k_p,
+        params.k_d,
+        params.feedback_linearisation,
         J,
         dJ,
         msg,
@@ -107,8 +104,8 @@ def _command(y, pc, pn, sig):
 
 
 @jit
-def _output(t, y, xc, pc, pn, sig):
-    return _command(y, pc, pn, sig)
+def _output(t, y, xc, params, pn, sig):
+    return _command(y, params, pn, sig)
 
 
 #: the derivative of a controller without states (a constant: no allocation, no reference count)
@@ -116,13 +113,13 @@ _NO_STATES = np.zeros(0)
 
 
 @jit
-def _derivative(t, y, xc, u, pc, pn):
+def _derivative(t, y, xc, u, params, pn):
     return _NO_STATES  # this runs four times per step
 
 
 @jit
-def _output_and_derivative(t, y, xc, pc, pn, sig):
-    return _command(y, pc, pn, sig), _NO_STATES
+def _output_and_derivative(t, y, xc, params, pn, sig):
+    return _command(y, params, pn, sig), _NO_STATES
 
 
 class PD(Controller):
@@ -160,5 +157,9 @@ class PD(Controller):
     derivative = staticmethod(_derivative)
     output_and_derivative = staticmethod(_output_and_derivative)
 
-    def pack(self) -> np.ndarray:
-        return PARAMS.pack(KP=self.k_p, KD=self.k_d, FL=float(self.feedback_linearisation))
+    def pack(self) -> PdParams:
+        return record_from(PdParams, self.params)
+
+
+#: PD's parameters in compiled code: the fields of ``PD.Params`` (``params.k_p``)
+PdParams = params_record("PdParams", PD.Params, __name__, title="PD's parameters in compiled code.")

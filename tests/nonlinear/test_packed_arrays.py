@@ -70,7 +70,7 @@ def test_known_flight_computer_guard_and_stream_offsets():
     assert scenario.NFC == 16 and guards.NG == 5 and guards.GL_STEPS == 4
     assert (stream.C_EFFORT, stream.C_ENERGY, stream.C_CHATTER, stream.C_SAT) == (1, 3, 5, 7)
     assert (stream.C_PREV_ON, stream.C_SETTLE, stream.T_PREV_ON, stream.N_TOTAL) == (12, 13, 2, 5)
-    assert declared.PD_PARAMS.constants() == {"C_KP": 0, "C_KD": 1, "C_FL": 2, "NC": 3}
+    assert declared.PD_SIGNALS.constants() == {"S_E1": 0, "NSIG": 3}
     assert declared.PTADP_PARAMS.offsets["A1"] == 15 + 3 + 9 + 3
     assert declared.PTADP_PARAMS.size == 30 + 2 * 15 + 7   # the variants' 7 settings after A2
     assert declared.PTADP_STATES.offsets["Z"] == declared.PTADP_BASE_STATES == 3 + 2 * 15
@@ -78,7 +78,7 @@ def test_known_flight_computer_guard_and_stream_offsets():
 
 def test_a_stale_module_is_found_and_rewritten(tmp_path, monkeypatch):
     target = tmp_path / "_offsets.py"
-    stale = declared.offsets_source().replace("PD_C_KD = 1", "PD_C_KD = 2")
+    stale = declared.offsets_source().replace("PD_NSIG = 3", "PD_NSIG = 4")
     target.write_text(stale)
     monkeypatch.setattr(declared, "OFFSETS_PATH", target)
     assert declared.main(["--check"]) == 1
@@ -104,7 +104,7 @@ def test_a_constant_declared_twice_is_refused():
 
 @pytest.mark.parametrize("path, owner", CONTROLLER_MODULES.items())
 def test_every_controller_imports_its_own_offsets(path, owner):
-    """Each ``from nonlinear._offsets import X as Y`` binds Y to the owner's X (``PD_C_KP as C_KP``)."""
+    """Each ``from nonlinear._offsets import X as Y`` binds Y to the owner's X (``PD_S_E1 as S_E1``)."""
     imported = [(a.name, a.asname) for node in ast.walk(ast.parse((ROOT / path).read_text()))
                 if isinstance(node, ast.ImportFrom) and node.module == "nonlinear._offsets"
                 for a in node.names]

@@ -26,6 +26,7 @@ from hypothesis import strategies as st
 import nonlinear._offsets as offsets
 from hmv.registry import make_controller
 from lpv.controllers import lti_adapter as lti_module
+from nonlinear.compiled_params import flat_values, is_record
 from nonlinear.controllers import pd as pd_module
 from nonlinear.scenario import SCENARIOS
 from safeio.errors import ConfigError
@@ -131,10 +132,13 @@ def test_the_parameter_header_holds_the_compiled_codes_offsets_and_values(contro
         "NP",
     ):
         assert int(defines[f"HMV_{key}"]) == getattr(offsets, key)
-    assert np.array_equal(_table(header, f"hmv_{name}_pc"), controller.pack())
+    packed = controller.pack()
+    flat = flat_values(packed) if is_record(packed) else packed
+    assert np.array_equal(_table(header, f"hmv_{name}_pc"), flat)
     assert np.array_equal(_table(header, f"hmv_{name}_pn"), controller.nominal.pack())
     if name == "pd":
-        assert int(defines["HMV_PD_C_KD"]) == offsets.PD_C_KD
+        assert int(defines["HMV_PD_C_K_D"]) == 1  # k_d, the second field of PD.Params
+        assert int(defines["HMV_PD_C_FEEDBACK_LINEARISATION"]) == 2
         assert "k_p [1/s^2]" in header  # the unit from the parameter's declaration
 
 

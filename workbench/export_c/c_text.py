@@ -1,8 +1,9 @@
 """C text generated from the packed-array declarations: offsets, value tables, literals.
 
 Every offset a C law reads is written from the same :class:`~nonlinear.packing.Packing` that the
-compiled Python code's offsets (:mod:`nonlinear._offsets`) are generated from, and every value
-from the array the simulator passes to the compiled code (``controller.pack()``,
+compiled Python code's offsets (:mod:`nonlinear._offsets`) are generated from, or from the flat
+layout of the parameter record the compiled code reads (:mod:`nonlinear.compiled_params`), and
+every value from what the simulator passes to the compiled code (``controller.pack()``,
 ``controller.nominal.pack()``), so the exported code cannot index or read anything else.
 """
 

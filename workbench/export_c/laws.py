@@ -45,8 +45,8 @@ _PD_OUTPUT = """\
     const double roll = y[HMV_Y_OM], pitch = y[HMV_Y_OM + 1], d1 = y[HMV_Y_D1];
     const double w0 = y[HMV_Y_W], w1 = y[HMV_Y_W + 1], w2 = y[HMV_Y_W + 2];
     const double d1d = y[HMV_Y_D1D];
-    const double kp = pc[@_C_KP], kd = pc[@_C_KD];
-    const int fl = pc[@_C_FL] != 0.0;
+    const double kp = pc[@_C_K_P], kd = pc[@_C_K_D];
+    const int fl = pc[@_C_FEEDBACK_LINEARISATION] != 0.0;
     const double on_grav = pn[HMV_P_ON_GRAV];
     double e1[3], J[9], dJ[3], msg[3], R[9], Rd[9], v[3];
     double dOm0, dOm1, dOm2, a0, a1, a2, u0, u1, u2;

@@ -22,6 +22,7 @@ from lpv.controllers.lti_adapter import point_weights
 from lpv.controllers.schedule import scheduled_gain, scheduled_trim
 from nonlinear import layout as L
 from nonlinear._offsets import FC_DELAY_STEPS, FC_DISCRETE, FC_SAMPLE_STEPS, FC_SENSED
+from nonlinear.compiled_params import compiled_form
 from nonlinear.plant import euler_rate_terms
 from nonlinear.reference import measure
 from nonlinear.simulator import read_sensors, simulate
@@ -330,7 +331,7 @@ def replay(inputs: ReplayInputs, controller, compiled) -> ReplayReport:
     -------
     ReplayReport
     """
-    pc = np.asarray(controller.pack(), dtype=float)
+    pc = compiled_form(controller.pack())
     pn = controller.nominal.pack()
     n, n_next = inputs.t.size, 0 if inputs.next_xc is None else inputs.next_xc.shape[0]
     python = {
