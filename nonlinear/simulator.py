@@ -214,7 +214,9 @@ def _loop(
         sample = k % per_sample == 0
         if sensed:
             state_history[k % state_history.shape[0]] = y[: L.Y_OMC]
-        if sample:  # the flight computer reads its sensors and computes the command (held to the next sample)
+        # at a sample the flight computer reads its sensors and computes the command (held to the
+        # next sample)
+        if sample:
             if sensed:
                 read_sensors(k, y, state_history, fc, noise[k // per_sample], y_read, error)
             else:
@@ -343,7 +345,8 @@ def compiled_loop(controller_class):
     Parameters
     ----------
     controller_class : type
-        A :class:`~nonlinear.controllers.base.Controller` subclass (its compiled ``output`` and ``derivative``).
+        A :class:`~nonlinear.controllers.base.Controller` subclass (its compiled ``output`` and
+        ``derivative``).
 
     Returns
     -------
@@ -357,7 +360,8 @@ def compiled_loop(controller_class):
         digest = hashlib.sha256(
             inspect.getsource(inspect.getmodule(controller_class)).encode()
         ).hexdigest()[:12]
-        name = f"_loop_{controller_class.__module__.replace('.', '_')}_{controller_class.__name__}_{digest}"
+        module = controller_class.__module__.replace(".", "_")
+        name = f"_loop_{module}_{controller_class.__name__}_{digest}"
         env = dict(_loop.__globals__)
         env["ctrl_output"] = controller_class.output
         env["ctrl_derivative"] = controller_class.derivative

@@ -140,7 +140,10 @@ class PD(Controller):
             4.0,
             ge=0.0,
             le=1e4,
-            description="proportional gain on e1 (1e4: a 100 rad/s loop, near the 157 rad/s actuator) [1/s^2]",
+            description=(
+                "proportional gain on e1 (1e4: a 100 rad/s loop, near the 157 rad/s actuator) "
+                "[1/s^2]"
+            ),
         )
         k_d: float = Field(
             4.0,
