@@ -154,27 +154,6 @@ N_TOTAL = 5
 PD_S_E1 = 0
 PD_NSIG = 3
 
-# esoft: parameters pc
-ESOFT_C_RZ = 0
-ESOFT_C_KZ1 = 1
-ESOFT_C_KZ2 = 2
-ESOFT_C_TAU = 3
-ESOFT_C_K1 = 4
-ESOFT_C_K2 = 5
-ESOFT_C_K3 = 6
-ESOFT_C_K4 = 7
-ESOFT_C_ETA = 8
-ESOFT_C_ROM = 9
-ESOFT_C_BA1 = 10
-ESOFT_C_BA2 = 13
-ESOFT_C_DA = 16
-ESOFT_C_TA = 17
-ESOFT_C_BR1 = 18
-ESOFT_C_BR2 = 21
-ESOFT_C_DR = 24
-ESOFT_C_TR = 25
-ESOFT_NC = 26
-
 # esoft: controller states xc
 ESOFT_X_A1 = 0
 ESOFT_X_A2 = 3

@@ -246,31 +246,6 @@ PD_SIGNALS = Packing("S_", "NSIG", (entries("E1", "e1", STATE.names[:3], "rad"),
 _AXES = STATE.names[0:3]  # gamma, phi, psi
 _RATES = STATE.names[3:6]  # p, q, r
 
-#: ESOFT's packed parameters pc
-ESOFT_PARAMS = Packing(
-    "C_",
-    "NC",
-    (
-        entry("RZ"),
-        entry("KZ1"),
-        entry("KZ2"),
-        entry("TAU"),
-        entry("K1"),
-        entry("K2"),
-        entry("K3"),
-        entry("K4"),
-        entry("ETA"),
-        entry("ROM"),
-        entries("BA1", "beta_att1", _AXES),
-        entries("BA2", "beta_att2", _AXES),
-        entry("DA"),
-        entry("TA"),
-        entries("BR1", "beta_rate1", _RATES),
-        entries("BR2", "beta_rate2", _RATES),
-        entry("DR"),
-        entry("TR"),
-    ),
-)
 #: ESOFT's controller states xc
 ESOFT_STATES = Packing(
     "X_",
@@ -399,7 +374,6 @@ DECLARED = (
     ("", "streamed metrics: per-channel accumulator columns", STREAM_CHANNEL),
     ("", "streamed metrics: whole-run accumulator entries", STREAM_TOTAL),
     ("PD", "pd: signals sig", PD_SIGNALS),
-    ("ESOFT", "esoft: parameters pc", ESOFT_PARAMS),
     ("ESOFT", "esoft: controller states xc", ESOFT_STATES),
     ("ESOFT", "esoft: signals sig", ESOFT_SIGNALS),
     ("PTADP", "ptadp: parameters pc", PTADP_PARAMS),

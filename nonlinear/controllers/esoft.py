@@ -60,24 +60,6 @@ from pydantic import Field
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear._offsets import ESOFT_C_BA1 as C_BA1
-from nonlinear._offsets import ESOFT_C_BA2 as C_BA2
-from nonlinear._offsets import ESOFT_C_BR1 as C_BR1
-from nonlinear._offsets import ESOFT_C_BR2 as C_BR2
-from nonlinear._offsets import ESOFT_C_DA as C_DA
-from nonlinear._offsets import ESOFT_C_DR as C_DR
-from nonlinear._offsets import ESOFT_C_ETA as C_ETA
-from nonlinear._offsets import ESOFT_C_K1 as C_K1
-from nonlinear._offsets import ESOFT_C_K2 as C_K2
-from nonlinear._offsets import ESOFT_C_K3 as C_K3
-from nonlinear._offsets import ESOFT_C_K4 as C_K4
-from nonlinear._offsets import ESOFT_C_KZ1 as C_KZ1
-from nonlinear._offsets import ESOFT_C_KZ2 as C_KZ2
-from nonlinear._offsets import ESOFT_C_ROM as C_ROM
-from nonlinear._offsets import ESOFT_C_RZ as C_RZ
-from nonlinear._offsets import ESOFT_C_TA as C_TA
-from nonlinear._offsets import ESOFT_C_TAU as C_TAU
-from nonlinear._offsets import ESOFT_C_TR as C_TR
 from nonlinear._offsets import ESOFT_NXC as NXC
 from nonlinear._offsets import ESOFT_S_DHAT as S_DHAT
 from nonlinear._offsets import ESOFT_S_EW as S_EW
@@ -90,35 +72,35 @@ from nonlinear._offsets import ESOFT_X_ZO1 as X_ZO1
 from nonlinear._offsets import ESOFT_X_ZO2 as X_ZO2
 from nonlinear._offsets import ESOFT_X_ZW1 as X_ZW1
 from nonlinear._offsets import ESOFT_X_ZW2 as X_ZW2
+from nonlinear.compiled_params import params_record, record_from
 from nonlinear.controllers.base import Controller, Parameters, TuningKnob, vector
 from nonlinear.eso import eso_rhs, sig, td_rhs
-from nonlinear.packed_arrays import ESOFT_PARAMS as PARAMS
 from nonlinear.packed_arrays import ESOFT_SIGNALS as SIGNALS
 from nonlinear.packed_arrays import ESOFT_STATES as STATES
 from nonlinear.plant import R_matrix, cross, inertia, solve3
 
 
 @jit
-def _rate_command(y, xc, pc, R):
+def _rate_command(y, xc, params, R):
     """Virtual rate command omega_c of the attitude loop [rad/s], given R(Omega)."""
     a = np.empty(3)
-    eta = pc[C_ETA]
+    eta = params.eta
     for i in range(3):
         e = y[L.Y_OM + i] - y[L.Y_OMC + i]
-        a[i] = xc[X_A2 + i] - pc[C_K1] * sig(e, eta) - pc[C_K2] * e - xc[X_ZO2 + i]
+        a[i] = xc[X_A2 + i] - params.kappa_1 * sig(e, eta) - params.kappa_2 * e - xc[X_ZO2 + i]
     return solve3(R, a)
 
 
 @jit
-def _output(t, y, xc, pc, pn, sg):
+def _output(t, y, xc, params, pn, sg):
     omega = y[L.Y_W : L.Y_W + 3]
-    omega_c = _rate_command(y, xc, pc, R_matrix(y[L.Y_OM : L.Y_OM + 3]))
+    omega_c = _rate_command(y, xc, params, R_matrix(y[L.Y_OM : L.Y_OM + 3]))
     J = inertia(y[L.Y_D1], pn)
-    eta = pc[C_ETA]
+    eta = params.eta
     a = np.empty(3)
     for i in range(3):
         e = omega[i] - omega_c[i]
-        a[i] = xc[X_B2 + i] - pc[C_K3] * sig(e, eta) - pc[C_K4] * e - xc[X_ZW2 + i]
+        a[i] = xc[X_B2 + i] - params.kappa_3 * sig(e, eta) - params.kappa_4 * e - xc[X_ZW2 + i]
         sg[S_OMC + i] = omega_c[i]
         sg[S_EW + i] = e
     sg[S_DHAT : S_DHAT + 3] = J @ xc[X_ZW2 : X_ZW2 + 3]
@@ -126,17 +108,17 @@ def _output(t, y, xc, pc, pn, sg):
 
 
 @jit
-def _derivative(t, y, xc, u, pc, pn):
+def _derivative(t, y, xc, u, params, pn):
     omega = y[L.Y_W : L.Y_W + 3]
     R = R_matrix(y[L.Y_OM : L.Y_OM + 3])
-    omega_c = _rate_command(y, xc, pc, R)
+    omega_c = _rate_command(y, xc, params, R)
     J = inertia(y[L.Y_D1], pn)
     b = solve3(J, u - cross(omega, J @ omega))  # rate-ESO input J^-1 (u - omega x J omega)
-    r_z, kz1, kz2, tau = pc[C_RZ], pc[C_KZ1], pc[C_KZ2], pc[C_TAU]
+    r_z, kz1, kz2, tau = params.r_z, params.kappa_z1, params.kappa_z2, params.tau
     dxc = np.empty(NXC)
     for i in range(3):
         dxc[X_A1 + i], dxc[X_A2 + i] = td_rhs(
-            xc[X_A1 + i], xc[X_A2 + i], y[L.Y_OMC + i], pc[C_ROM], kz1, kz2, tau
+            xc[X_A1 + i], xc[X_A2 + i], y[L.Y_OMC + i], params.r_Omega, kz1, kz2, tau
         )
         Rw = R[i, 0] * omega[0] + R[i, 1] * omega[1] + R[i, 2] * omega[2]
         dxc[X_ZO1 + i], dxc[X_ZO2 + i] = eso_rhs(
@@ -144,10 +126,10 @@ def _derivative(t, y, xc, u, pc, pn):
             xc[X_ZO2 + i],
             y[L.Y_OM + i],
             Rw,
-            pc[C_BA1 + i],
-            pc[C_BA2 + i],
-            pc[C_TA],
-            pc[C_DA],
+            params.beta_att1[i],
+            params.beta_att2[i],
+            params.theta_att,
+            params.delta_att,
         )
         dxc[X_B1 + i], dxc[X_B2 + i] = td_rhs(
             xc[X_B1 + i], xc[X_B2 + i], omega_c[i], r_z, kz1, kz2, tau
@@ -157,10 +139,10 @@ def _derivative(t, y, xc, u, pc, pn):
             xc[X_ZW2 + i],
             omega[i],
             b[i],
-            pc[C_BR1 + i],
-            pc[C_BR2 + i],
-            pc[C_TR],
-            pc[C_DR],
+            params.beta_rate1[i],
+            params.beta_rate2[i],
+            params.theta_rate,
+            params.delta_rate,
         )
     return dxc
 
@@ -269,28 +251,8 @@ class ESOFT(Controller):
     output = staticmethod(_output)
     derivative = staticmethod(_derivative)
 
-    def pack(self) -> np.ndarray:
-        p = self.params
-        return PARAMS.pack(
-            RZ=p.r_z,
-            KZ1=p.kappa_z1,
-            KZ2=p.kappa_z2,
-            TAU=p.tau,
-            K1=p.kappa_1,
-            K2=p.kappa_2,
-            K3=p.kappa_3,
-            K4=p.kappa_4,
-            ETA=p.eta,
-            ROM=p.r_Omega,
-            BA1=p.beta_att1,
-            BA2=p.beta_att2,
-            DA=p.delta_att,
-            TA=p.theta_att,
-            BR1=p.beta_rate1,
-            BR2=p.beta_rate2,
-            DR=p.delta_rate,
-            TR=p.theta_rate,
-        )
+    def pack(self) -> EsoftParams:
+        return record_from(EsoftParams, self.params)
 
     def initial_state_at(self, y0) -> np.ndarray:
         """Observers at the first measurement, TDs at the first command (module docstring).
@@ -308,3 +270,9 @@ class ESOFT(Controller):
         xc[X_ZW1 : X_ZW1 + 3] = y0[L.Y_W : L.Y_W + 3]
         xc[X_B1 : X_B1 + 3] = _rate_command(y0, xc, self.pack(), R_matrix(y0[L.Y_OM : L.Y_OM + 3]))
         return xc
+
+
+#: ESO-FT's parameters in compiled code: the fields of ``ESOFT.Params`` (``params.kappa_1``)
+EsoftParams = params_record(
+    "EsoftParams", ESOFT.Params, __name__, title="ESO-FT's parameters in compiled code."
+)

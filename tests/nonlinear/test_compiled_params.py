@@ -21,6 +21,7 @@ from nonlinear.compiled_params import (
     record_from,
     record_packing,
 )
+from nonlinear.controllers.esoft import ESOFT, EsoftParams
 from nonlinear.controllers.pd import PD, PdParams
 from nonlinear.vehicle import VehicleModel
 
@@ -50,6 +51,12 @@ def test_pd_crosses_with_the_names_of_its_params():
     assert type(packed.k_d) is float and type(packed.feedback_linearisation) is bool
     for name in PdParams._fields:
         assert getattr(packed, name) == getattr(controller, name)
+
+
+def test_esoft_crosses_with_the_names_of_its_params():
+    assert EsoftParams._fields == tuple(ESOFT.Params.model_fields)
+    packed = ESOFT(NOMINAL, beta_att1=(1.0, 2.0, 3.0), kappa_3=7.0).pack()
+    assert packed.beta_att1 == (1.0, 2.0, 3.0) and packed.kappa_3 == 7.0
 
 
 def test_the_compiled_pd_reads_its_gains_by_name():
@@ -101,7 +108,7 @@ def test_a_record_that_cannot_cross_is_refused(build, error):
         build()
 
 
-@pytest.mark.parametrize("name", ["pd"])
+@pytest.mark.parametrize("name", ["pd", "esoft"])
 def test_every_params_field_that_crosses_carries_its_value(name):
     controller = make_controller(name, NOMINAL)
     packed = controller.pack()

@@ -21,6 +21,7 @@ import pytest
 
 from analysis.metrics import method_metrics
 from hmv.registry import make_controller
+from nonlinear.compiled_params import flat_values, is_record
 from nonlinear.result import SimResult
 from nonlinear.simulator import simulate
 from nonlinear.scenario import build_scenario
@@ -41,14 +42,19 @@ def assert_identical(a: SimResult, b: SimResult) -> None:
     assert json.dumps(strip(a.meta), sort_keys=True) == json.dumps(strip(b.meta), sort_keys=True)
 
 
+def _flat(packed):
+    """A copy of a controller's parameters as one flat array (a record laid out flat)."""
+    return flat_values(packed) if is_record(packed) else np.array(packed, copy=True)
+
+
 @pytest.mark.parametrize("name", ["pd", "esoft", "ptadp", "lqr"])
 def test_repeated_runs_are_bitwise_identical(name):
     controller = make_controller(name, SCENARIO.vehicle)
-    packed = np.array(controller.pack(), copy=True)
+    packed = _flat(controller.pack())
     first = simulate(SCENARIO, controller)
     again = simulate(SCENARIO, controller)        # the same instance: nothing left behind
     fresh = simulate(SCENARIO, make_controller(name, SCENARIO.vehicle))
-    assert np.array_equal(controller.pack(), packed)  # the compiled code did not write into pc
+    assert np.array_equal(_flat(controller.pack()), packed)  # the compiled code left pc alone
     assert_identical(first, again)
     assert_identical(first, fresh)
     metrics = [json.dumps(method_metrics(r, steady_window_s=1.0), default=float) for r in (first, fresh)]

@@ -33,7 +33,6 @@ import numpy as np
 from hmv.registry import parameter_table
 from nonlinear.compiled_params import flat_values, is_record, record_packing
 from nonlinear.packed_arrays import (
-    ESOFT_PARAMS,
     ESOFT_SIGNALS,
     ESOFT_STATES,
     LPV_SIGNALS,
@@ -114,7 +113,7 @@ def _flown_dc_table(controller) -> list[tuple]:
 #: registry name -> its export, in the order of the registry
 EXPORTS = {
     "pd": ExportSpec(laws.PD, None, None, PD_SIGNALS),
-    "esoft": ExportSpec(laws.ESOFT, ESOFT_PARAMS, ESOFT_STATES, ESOFT_SIGNALS),
+    "esoft": ExportSpec(laws.ESOFT, None, ESOFT_STATES, ESOFT_SIGNALS),
     "ptadp": ExportSpec(laws.PTADP, PTADP_PARAMS, PTADP_STATES, PTADP_SIGNALS),
     "lpv_ref9": ExportSpec(laws.SCHEDULED, None, LPV_STATES, LPV_SIGNALS),
     "lqr": ExportSpec(laws.SCHEDULED, None, LPV_STATES, LPV_SIGNALS),

@@ -602,12 +602,12 @@ static void eso_rhs(double z1, double z2, double x, double b, double beta1, doub
 static void rate_command(const double *y, const double *xc, const double *pc, const double R[9],
                          double omega_c[3])
 {
-    const double eta = pc[@_C_ETA];
+    const double eta = pc[@_C_ETA], k1 = pc[@_C_KAPPA_1], k2 = pc[@_C_KAPPA_2];
     double a[3];
     int i;
     for (i = 0; i < 3; i++) {
         const double e = y[HMV_Y_OM + i] - y[HMV_Y_OMC + i];
-        a[i] = xc[@_X_A2 + i] - pc[@_C_K1] * sig_power(e, eta) - pc[@_C_K2] * e - xc[@_X_ZO2 + i];
+        a[i] = xc[@_X_A2 + i] - k1 * sig_power(e, eta) - k2 * e - xc[@_X_ZO2 + i];
     }
     cramer3(R, a[0], a[1], a[2], omega_c);
 }
@@ -626,7 +626,7 @@ static void gyroscopic(const double J[9], const double w[3], double out[3])
 
 _ESOFT_OUTPUT = """\
     const double *omega = y + HMV_Y_W;
-    const double eta = pc[@_C_ETA];
+    const double eta = pc[@_C_ETA], k3 = pc[@_C_KAPPA_3], k4 = pc[@_C_KAPPA_4];
     double R[9], J[9], dJ[3], omega_c[3], a[3], gyro[3];
     int i;
     (void)t;
@@ -635,7 +635,7 @@ _ESOFT_OUTPUT = """\
     inertia_terms(y[HMV_Y_D1], pn, J, dJ);
     for (i = 0; i < 3; i++) {
         const double e = omega[i] - omega_c[i];
-        a[i] = xc[@_X_B2 + i] - pc[@_C_K3] * sig_power(e, eta) - pc[@_C_K4] * e - xc[@_X_ZW2 + i];
+        a[i] = xc[@_X_B2 + i] - k3 * sig_power(e, eta) - k4 * e - xc[@_X_ZW2 + i];
         sig[@_S_OMC + i] = omega_c[i];
         sig[@_S_EW + i] = e;
     }
@@ -648,7 +648,10 @@ _ESOFT_OUTPUT = """\
 
 _ESOFT_DERIVATIVE = """\
     const double *omega = y + HMV_Y_W;
-    const double r_z = pc[@_C_RZ], kz1 = pc[@_C_KZ1], kz2 = pc[@_C_KZ2], tau = pc[@_C_TAU];
+    const double r_z = pc[@_C_R_Z], kz1 = pc[@_C_KAPPA_Z1], kz2 = pc[@_C_KAPPA_Z2];
+    const double tau = pc[@_C_TAU], r_om = pc[@_C_R_OMEGA];
+    const double th_att = pc[@_C_THETA_ATT], de_att = pc[@_C_DELTA_ATT];
+    const double th_rate = pc[@_C_THETA_RATE], de_rate = pc[@_C_DELTA_RATE];
     double R[9], J[9], dJ[3], omega_c[3], gyro[3], b[3];
     int i;
     (void)t;
@@ -659,14 +662,14 @@ _ESOFT_DERIVATIVE = """\
     cramer3(J, u[0] - gyro[0], u[1] - gyro[1], u[2] - gyro[2], b);
     for (i = 0; i < 3; i++) {
         const double Rw = R[3 * i] * omega[0] + R[3 * i + 1] * omega[1] + R[3 * i + 2] * omega[2];
-        td_rhs(xc[@_X_A1 + i], xc[@_X_A2 + i], y[HMV_Y_OMC + i], pc[@_C_ROM], kz1, kz2, tau,
+        td_rhs(xc[@_X_A1 + i], xc[@_X_A2 + i], y[HMV_Y_OMC + i], r_om, kz1, kz2, tau,
                &dxc[@_X_A1 + i], &dxc[@_X_A2 + i]);
-        eso_rhs(xc[@_X_ZO1 + i], xc[@_X_ZO2 + i], y[HMV_Y_OM + i], Rw, pc[@_C_BA1 + i],
-                pc[@_C_BA2 + i], pc[@_C_TA], pc[@_C_DA], &dxc[@_X_ZO1 + i], &dxc[@_X_ZO2 + i]);
+        eso_rhs(xc[@_X_ZO1 + i], xc[@_X_ZO2 + i], y[HMV_Y_OM + i], Rw, pc[@_C_BETA_ATT1 + i],
+                pc[@_C_BETA_ATT2 + i], th_att, de_att, &dxc[@_X_ZO1 + i], &dxc[@_X_ZO2 + i]);
         td_rhs(xc[@_X_B1 + i], xc[@_X_B2 + i], omega_c[i], r_z, kz1, kz2, tau,
                &dxc[@_X_B1 + i], &dxc[@_X_B2 + i]);
-        eso_rhs(xc[@_X_ZW1 + i], xc[@_X_ZW2 + i], omega[i], b[i], pc[@_C_BR1 + i],
-                pc[@_C_BR2 + i], pc[@_C_TR], pc[@_C_DR], &dxc[@_X_ZW1 + i], &dxc[@_X_ZW2 + i]);
+        eso_rhs(xc[@_X_ZW1 + i], xc[@_X_ZW2 + i], omega[i], b[i], pc[@_C_BETA_RATE1 + i],
+                pc[@_C_BETA_RATE2 + i], th_rate, de_rate, &dxc[@_X_ZW1 + i], &dxc[@_X_ZW2 + i]);
     }
 """
 
