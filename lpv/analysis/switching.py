@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -275,6 +276,53 @@ class SweepSwitches:
         }
 
 
+#: sweep trajectories kept by :func:`_sweep_trajectory` in one process (every schedule of a
+#: sweep-rate study flies the same few manoeuvres)
+_TRAJECTORIES_KEPT = 64
+
+
+@lru_cache(maxsize=_TRAJECTORIES_KEPT)
+def _sweep_trajectory(w1, z1, start_deg, end_deg, duration_s, settle_s, step_s):
+    """Times [s], sweep [rad] and sweep rate [rad/s] of the mechanism (natural frequency ``w1``
+    [rad/s], damping ``z1``) from rest at ``start_deg``, following the sweep command, by RK4 of
+    step ``step_s`` [s] over ``duration_s + settle_s``; read-only arrays, kept per process.
+
+    The two states are integrated as Python floats, operation for operation the arithmetic of
+    RK4 on the state as a two-entry array (each entry's products and sums in the same order).
+    """
+    r = Reference(
+        sweep_start_deg=start_deg,
+        sweep_end_deg=end_deg,
+        sweep_t0_s=0.0,
+        sweep_duration_s=duration_s,
+    ).pack()
+    n = math.ceil((duration_s + settle_s) / step_s)
+    t = np.arange(n + 1) * step_s
+    sig, rate = np.empty(n + 1), np.empty(n + 1)
+    stiffness, damping = w1 * w1, 2.0 * z1 * w1
+    half, sixth = step_s / 2, step_s / 6
+    x0, x1 = start_deg * DEG, 0.0
+    for k in range(n):
+        sig[k], rate[k] = x0, x1
+        tk = float(t[k])
+        command = sweep_command(tk, r)[0]
+        a0, a1 = x1, stiffness * (command - x0) - damping * x1
+        y0, y1 = x0 + half * a0, x1 + half * a1
+        command = sweep_command(tk + half, r)[0]
+        b0, b1 = y1, stiffness * (command - y0) - damping * y1
+        y0, y1 = x0 + half * b0, x1 + half * b1
+        c0, c1 = y1, stiffness * (command - y0) - damping * y1
+        y0, y1 = x0 + step_s * c0, x1 + step_s * c1
+        command = sweep_command(tk + step_s, r)[0]
+        d0, d1 = y1, stiffness * (command - y0) - damping * y1
+        x0 = x0 + sixth * (a0 + 2 * b0 + 2 * c0 + d0)
+        x1 = x1 + sixth * (a1 + 2 * b1 + 2 * c1 + d1)
+    sig[n], rate[n] = x0, x1
+    for a in (t, sig, rate):
+        a.setflags(write=False)
+    return t, sig, rate
+
+
 def sweep_switches(
     boundaries_deg,
     *,
@@ -314,32 +362,21 @@ def sweep_switches(
     """
     model = VehicleModel() if nominal is None else nominal
     p = model.pack()
-    w1, z1 = float(p[L.P_W1]), float(p[L.P_Z1])
-    r = Reference(
+    command = Reference(
         sweep_start_deg=start_deg,
         sweep_end_deg=end_deg,
         sweep_t0_s=0.0,
         sweep_duration_s=duration_s,
-    ).pack()
-    n = math.ceil((duration_s + settle_s) / step_s)
-    t = np.arange(n + 1) * step_s
-    x = np.array([start_deg * DEG, 0.0])
-    sig, rate = np.empty(n + 1), np.empty(n + 1)
-
-    def f(tk, xk):
-        cmd = sweep_command(tk, r)[0]
-        return np.array([xk[1], w1 * w1 * (cmd - xk[0]) - 2.0 * z1 * w1 * xk[1]])
-
-    for k in range(n + 1):
-        sig[k], rate[k] = x
-        if k == n:
-            break
-        tk = t[k]
-        k1 = f(tk, x)
-        k2 = f(tk + step_s / 2, x + step_s / 2 * k1)
-        k3 = f(tk + step_s / 2, x + step_s / 2 * k2)
-        k4 = f(tk + step_s, x + step_s * k3)
-        x = x + step_s / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    )  # checked here: the kept trajectories are keyed on valid numbers
+    t, sig, rate = _sweep_trajectory(
+        float(p[L.P_W1]),
+        float(p[L.P_Z1]),
+        command.sweep_start_deg,
+        command.sweep_end_deg,
+        command.sweep_duration_s,
+        float(settle_s),
+        float(step_s),
+    )
     sig_deg = sig / DEG
     events = []
     hyst = float(hysteresis_deg)
