@@ -98,7 +98,7 @@ def test_frozen_closed_loop_below_gamma_at_and_between_grid_points(rotation):
 
 def test_closed_loop_lyapunov_matrix_rechecked_at_both_rate_vertices(rotation):
     plant, result = rotation
-    from lpv.synthesis.output_feedback import _certificate_system, closed_loop_certificate
+    from lpv.synthesis.of_controller import _certificate_system, closed_loop_certificate
 
     cl = closed_loop(plant, result.controller)
     P = closed_loop_certificate(*result.bases, result.X, result.Y, result.state_scale)
