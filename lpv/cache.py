@@ -2,8 +2,10 @@
 
 A controller is designed once per machine, not once per process.
 
-A design (:func:`lpv.synthesis.regional.design_regional` or :func:`lpv.synthesis.lqr.design_lqr`)
-and its default fine-grid verification are stored in
+A design (:func:`lpv.synthesis.regional.design_regional`, :func:`lpv.synthesis.lqr.design_lqr` or
+the output-feedback :func:`lpv.synthesis.vehicle_of.design_lpv_of`, stored as its solution and
+re-checked by :func:`lpv.synthesis.vehicle_of_entry.recompute_lpv_of`) and its default fine-grid
+verification are stored in
 ``$HMV_CACHE_DIR/lpv/<key>.npz`` (default ``~/.cache/hmv-workbench``, the
 base directory of :mod:`nonlinear._jit`). The key is a SHA-256 of everything
 the result depends on: the design kind, the nominal model
@@ -26,7 +28,8 @@ hold, and is otherwise a miss (designed again and stored anew) with one
 * it is a regular file (a named pipe, device or folder is never opened for a blocking read) of
   at most :data:`MAX_ENTRY_BYTES`, whose members declare at most :data:`MAX_UNPACKED_BYTES`, that
   reads as an entry of the key holding a design of the requested kind (``RegionalDesign`` for
-  ``"regional"``, ``LqrDesign`` for ``"lqr"``) and rebuilds its own schedule table;
+  ``"regional"``, ``LqrDesign`` for ``"lqr"``, ``StoredOfDesign`` for ``"lpv_of"``) and rebuilds
+  its own schedule table;
 * its own specification equals the requested one field by field (the key alone is a file name);
 * it is a design the caller would have stored (``keep``: certified);
 * every figure recomputed from its stored gains on plants linearised afresh from the current model
@@ -74,6 +77,8 @@ from lpv.cache_entry import FORMAT, encode, read_entry, write_entry
 from lpv.specs import Spec
 from lpv.synthesis.lqr import LqrDesign
 from lpv.synthesis.regional import RegionalDesign
+from lpv.synthesis.vehicle_of import FlownCheck
+from lpv.synthesis.vehicle_of_entry import StoredOfDesign, recompute_lpv_of
 from nonlinear._jit import cache_base, source_digest
 from safeio.errors import CacheWarning, ConfigError
 
@@ -101,9 +106,14 @@ MAX_BYTES = 100 * 2**20
 _SOURCE_PACKAGES = ("safeio", "nonlinear", "lpv")
 _PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "scs", "control", "numba")
 _OFF = ("0", "off", "false", "no")
-#: The design type of each kind, and the check that recomputes its figures
-#: (:mod:`lpv.analysis.recompute`).
-_KINDS = {"regional": (RegionalDesign, recompute_regional), "lqr": (LqrDesign, recompute_lqr)}
+#: The stored design type of each kind, the check that recomputes its figures
+#: (:mod:`lpv.analysis.recompute`, :mod:`lpv.synthesis.vehicle_of_entry`) and the type of its
+#: verification.
+_KINDS = {
+    "regional": (RegionalDesign, recompute_regional, Verification),
+    "lqr": (LqrDesign, recompute_lqr, Verification),
+    "lpv_of": (StoredOfDesign, recompute_lpv_of, FlownCheck),
+}
 
 
 @dataclass(frozen=True)
@@ -279,7 +289,7 @@ def _trusted(entry, kind: str, nominal, spec, keep):
 
 
 def _load(path: Path, key: str, kind: str, nominal, spec, keep):
-    entry, why = read_entry(path, key, _KINDS[kind][0])
+    entry, why = read_entry(path, key, _KINDS[kind][0], _KINDS[kind][2])
     if entry is None:
         return None, why
     return _trusted(entry, kind, nominal, spec, keep)
@@ -357,7 +367,7 @@ def _lock(path: Path):
 
 
 def _times(design, verification):
-    syn = [r.synthesis for r in design.regions if hasattr(r, "synthesis")]
+    syn = [r.synthesis for r in getattr(design, "regions", ()) if hasattr(r, "synthesis")]
     return {
         "design_time_s": design.design_time_s,
         "verify_time_s": None if verification is None else verification.time_s,
@@ -500,7 +510,8 @@ def _recheck(design, stored, recheck):
         )
     if stored is None:  # stored without a verification: the certificate check above is the check
         return fresh, ""
-    for name in ("sigma_deg", "decay", "hinf", "decay_with_actuators", "covered"):
+    names = ("sigma_deg", "decay", "hinf", "decay_with_actuators", "covered")
+    for name in getattr(fresh, "compared_fields", names):
         a, b = np.asarray(getattr(fresh, name)), np.asarray(getattr(stored, name))
         if a.shape != b.shape or not np.allclose(a, b, rtol=1e-9, atol=1e-12, equal_nan=True):
             return None, f"failed its re-verification: the stored {name} differs from the fresh one"

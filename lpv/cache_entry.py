@@ -25,11 +25,14 @@ from numpy.lib import format as npy_format
 
 from lpv.analysis.verify import Verification
 from lpv.linearize import DesignPoint, Trim
-from lpv.specs import LmiSpec, Spec, Weights
+from lpv.specs import LmiSpec, Weights
 from lpv.synthesis.lmi import Attempt, PointResult, Synthesis
 from lpv.synthesis.lqr import LqrDesign, LqrRegion, LqrSpec
 from lpv.synthesis.regional import RegionalDesign, RegionalSpec, RegionDesign
 from lpv.synthesis.relax import Relaxation
+from lpv.synthesis.vehicle_of import FlownCheck, LpvOfParams, VehicleOfDesign
+from lpv.synthesis.vehicle_of_entry import StoredOfDesign
+from safeio.description import Description
 from safeio.errors import ConfigError
 from safeio.files import atomic_open, read_regular_bytes
 
@@ -59,6 +62,9 @@ _CLASSES = {
         LqrRegion,
         LqrDesign,
         Relaxation,
+        LpvOfParams,
+        StoredOfDesign,
+        FlownCheck,
     )
 }
 
@@ -99,7 +105,7 @@ def encode(obj, arrays: list | None):
     if _CLASSES.get(type(obj).__name__) is type(obj):
         names = (
             type(obj).model_fields
-            if isinstance(obj, Spec)
+            if isinstance(obj, Description)
             else [f.name for f in dataclasses.fields(obj)]
         )
         return {
@@ -132,11 +138,13 @@ def write_entry(path: Path, key: str, design, verification) -> None:
         The entry's file.
     key : str
         Its cache key.
-    design : RegionalDesign or LqrDesign
-        The design.
-    verification : Verification or None
+    design : RegionalDesign, LqrDesign or VehicleOfDesign
+        The design (an ``lpv_of`` design is stored as its :class:`StoredOfDesign`).
+    verification : Verification, FlownCheck or None
         Its default fine-grid verification.
     """
+    if isinstance(design, VehicleOfDesign):
+        design = StoredOfDesign.of(design)
     arrays: list = []
     meta = json.dumps(
         {
@@ -181,7 +189,7 @@ def _declared_bytes(data: bytes) -> int:
     return total
 
 
-def read_entry(path: Path, key: str, expected: type):
+def read_entry(path: Path, key: str, expected: type, verification_type: type = Verification):
     """The design and verification of a readable entry of ``key`` holding an ``expected`` design.
 
     Parameters
@@ -191,7 +199,9 @@ def read_entry(path: Path, key: str, expected: type):
     key : str
         The cache key it must be stored under.
     expected : type
-        The design class it must hold (``RegionalDesign``, ``LqrDesign``).
+        The design class it must hold (``RegionalDesign``, ``LqrDesign``, ``StoredOfDesign``).
+    verification_type : type, optional
+        The class its verification must be, when it holds one.
 
     Returns
     -------
@@ -221,7 +231,7 @@ def read_entry(path: Path, key: str, expected: type):
             )
         design = dataclasses.replace(design, from_cache=True)
         verification = _decode(meta["verification"], arrays)
-        if verification is not None and type(verification) is not Verification:
+        if verification is not None and type(verification) is not verification_type:
             return None, f"entry holds a {type(verification).__name__} as its verification; ignored"
         if not np.array_equal(design.schedule_table(), _decode(meta["table"], arrays)):
             return None, "entry rebuilds a different schedule table; ignored"

@@ -8,10 +8,13 @@ sensor-noise weights, and the integral of the attitude error. Each grid point's 
 by the measured sweep across ``overlap_deg`` bands at the midpoints between the grid sweeps, with
 the trim feed-forward of the grid's trim table; ``xi`` is the adapter's integral of ``e1``.
 
-Building it solves the design (about 20-30 s of processor time for three sweeps) and keeps it in
-the design cache (:mod:`lpv.cache`) when it is certified, the flown loops stable on the fine
-check of :func:`lpv.synthesis.vehicle_of.verify_flown`; a design that is not certified, or whose
-flown loop is unstable at a checked sweep, is refused with one line. It is linear at a frozen
+Building it solves the design (about 15 s of processor time for three sweeps) and keeps it in
+the design cache (:mod:`lpv.cache`, kind ``"lpv_of"``) when it is certified, with the fine check
+of its flown loops (:func:`lpv.synthesis.vehicle_of.verify_flown`); an entry read back is
+re-checked on the current model (:mod:`lpv.synthesis.vehicle_of_entry`) and its flown check
+recomputed. A design that is not certified, or whose flown loop is unstable at a checked sweep,
+is refused with one line. Its tuning knob (``tuning``) scales the moment scale ``u_max_Nm`` of the
+performance output: a larger one makes the moment cheaper and the loop faster. It is linear at a frozen
 sweep (``linear = True``: ``lpv margins``, ``lpv loop``).
 
 Units: sweeps in deg, moments in N m.
@@ -21,15 +24,28 @@ from __future__ import annotations
 
 import numpy as np
 
+from lpv.cache import cached_build
 from lpv.controllers.lti_adapter import LtiSystems, midpoints
 from lpv.synthesis.vehicle_of import LpvOfParams, design_lpv_of, verify_flown
-from nonlinear.controllers.base import Controller
+from nonlinear.controllers.base import Controller, TuningKnob
 from safeio.errors import ConfigError
 
 __all__ = ["LpvOf"]
 
 #: half-width of the blending band at each midpoint, as a fraction of the grid spacing
 BLEND_FRACTION = 0.4
+#: range of the tuning knob, the moment scale u_max relative to the printed 250 N m: at 0.25 the
+#: paper run never settles to 0.1 deg, at 1.6 a surface is saturated 1.2 % of the time
+KNOB_RANGE = (0.25, 1.6)
+#: most grid points and searched members of its tuning family: each member solves its design
+#: (about 15 s of processor time, then kept in the design cache), and a full search (two more
+#: members) would cost about 75 s; the grid alone, 0.25, 0.63 and 1.6, about 45 s
+KNOB_POINTS, KNOB_EVALUATIONS = 3, 0
+KNOB_LIMITS = (
+    "each member solves its output-feedback design (about 15 s each, then cached): at most "
+    f"{KNOB_POINTS} grid points and no searched member; beyond 1.6 (at 4) the design is not "
+    "certified (the closed loop proves 0.27549 against its level 0.275025)"
+)
 
 
 class LpvOf(Controller):
@@ -48,9 +64,22 @@ class LpvOf(Controller):
         The synthesis and the flown controllers.
     check : lpv.synthesis.vehicle_of.FlownCheck
         The flown loops on the fine sweep grid.
+    cache_info : lpv.cache.CacheInfo
+        Whether the design was read from the design cache (re-checked), and its key.
     """
 
     name = "lpv_of"
+    tuning = TuningKnob(
+        "u_max scale",
+        "-",
+        KNOB_RANGE[0],
+        KNOB_RANGE[1],
+        True,
+        (("u_max_Nm", 250.0, 1.0),),
+        KNOB_LIMITS,
+        points=KNOB_POINTS,
+        max_evaluations=KNOB_EVALUATIONS,
+    )
     Params = LpvOfParams
     linear = True
     signal_names, signal_units = LtiSystems.signal_names, LtiSystems.signal_units
@@ -60,25 +89,36 @@ class LpvOf(Controller):
 
     def __init__(self, nominal, **params):
         super().__init__(nominal, **params)
-        self.design = design_lpv_of(nominal, self.params)
+        p = self.params
+        flown = {}
+
+        def flown_of(design):
+            if id(design) not in flown:
+                flown[id(design)] = (design, _flown(nominal, design, p))
+            return flown[id(design)][1]
+
+        def check(design):
+            if not design.certified:
+                return None
+            return verify_flown(nominal, design, flown_of(design).frozen_controller)
+
+        built = cached_build(
+            "lpv_of",
+            nominal,
+            p,
+            design=lambda: design_lpv_of(nominal, p),
+            verify=check,
+            recheck=check,
+            keep=lambda d: d.certified,
+            cache=p.cache,
+        )
+        self.design, self.check, self.cache_info = built.design, built.verification, built.info
         result = self.design.result
         if not result.certified:
             raise ConfigError(
                 "lpv_of", f"the output-feedback design is not certified: {result.message}"
             )
-        grid = [float(g) for g in self.design.grid_deg]
-        spacing = (grid[-1] - grid[0]) / (len(grid) - 1)
-        self.flown = LtiSystems(
-            nominal,
-            systems=list(self.design.systems),
-            sign=1,
-            boundaries_deg=midpoints(grid),
-            overlap_deg=BLEND_FRACTION * spacing,
-            trim_sweep_deg=grid,
-            trim_u_Nm=[tuple(u) for u in self.design.trim_u_Nm],
-            attitude_deg=self.params.attitude_deg,
-        )
-        self.check = verify_flown(nominal, self.design, self.flown.frozen_controller)
+        self.flown = flown_of(self.design)
         if not self.check.stable:
             bad = self.check.sweeps_deg[self.check.max_real_pole >= 0]
             raise ConfigError(
@@ -137,3 +177,19 @@ class LpvOf(Controller):
                 raise ConfigError(
                     field, f"must lie in the lpv_of design range [{lo:g}, {hi:g}] deg", value
                 )
+
+
+def _flown(nominal, design, p) -> LtiSystems:
+    """The grid points' flown systems in parallel, blended across the midpoints (module docstring)."""
+    grid = [float(g) for g in design.grid_deg]
+    spacing = (grid[-1] - grid[0]) / (len(grid) - 1)
+    return LtiSystems(
+        nominal,
+        systems=list(design.systems),
+        sign=1,
+        boundaries_deg=midpoints(grid),
+        overlap_deg=BLEND_FRACTION * spacing,
+        trim_sweep_deg=grid,
+        trim_u_Nm=[tuple(u) for u in design.trim_u_Nm],
+        attitude_deg=p.attitude_deg,
+    )

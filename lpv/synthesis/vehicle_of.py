@@ -42,6 +42,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import scipy.linalg
@@ -65,8 +66,14 @@ __all__ = [
     "FlownCheck",
     "LpvOfParams",
     "VehicleOfDesign",
+    "design_basis",
+    "design_grid",
     "design_lpv_of",
+    "design_rate_bound",
+    "flown_systems",
+    "flown_table",
     "generalized_plant_at",
+    "gridded_plant",
     "residualise",
     "verify_flown",
 ]
@@ -81,6 +88,8 @@ MAX_BASIS_POWER = 3
 
 class LpvOfParams(Parameters):
     """The design knobs of ``lpv_of`` (weights of the generalised plant, grid, numerics)."""
+
+    prefix: ClassVar[str] = "lpv_of"
 
     sweep_range_deg: entries(2, ge=SWEEP_LIMITS_DEG[0], le=SWEEP_LIMITS_DEG[1]) = Field(
         (10.0, 20.0), description="designed sweep range, increasing within the vehicle's [deg]"
@@ -128,6 +137,9 @@ class LpvOfParams(Parameters):
     )
     attitude_deg: entries(3, ge=-180.0, le=180.0) = Field(
         (0.0, 10.15, 0.0), description="operating attitude of the linearisations [deg]"
+    )
+    cache: bool = Field(
+        True, description="read and keep the certified design in the design cache (lpv.cache)"
     )
 
     @field_validator("basis")
@@ -276,7 +288,10 @@ class VehicleOfDesign:
     removed_states : tuple of int
         States residualised per grid point.
     design_time_s : float
-        Processor time of the linearisations and the synthesis [s].
+        Processor time of the linearisations and the synthesis [s] (the original one when read
+        from the design cache).
+    from_cache : bool
+        Read from the design cache (:mod:`lpv.cache`), every figure recomputed.
     """
 
     params: LpvOfParams
@@ -286,11 +301,53 @@ class VehicleOfDesign:
     systems: tuple
     removed_states: tuple
     design_time_s: float
+    from_cache: bool = False
 
     @property
     def grid_deg(self) -> np.ndarray:
         """The design sweeps [deg]."""
         return self.plant.system.grid
+
+    @property
+    def spec(self) -> LpvOfParams:
+        """The specification the design cache keys it by (its ``params``)."""
+        return self.params
+
+    @property
+    def certified(self) -> bool:
+        """The synthesis is certified (``result.certified``)."""
+        return bool(self.result.certified)
+
+    def schedule_table(self) -> np.ndarray:
+        """The flown controllers as one array: the grid, then each system's ``A, B, C, D``.
+
+        Returns
+        -------
+        ndarray
+            1-D, in the design's units (deg, N m per unit of ``v``).
+        """
+        return flown_table(self.grid_deg, self.systems)
+
+
+def flown_table(grid_deg, systems) -> np.ndarray:
+    """The grid [deg] and every system's ``A, B, C, D`` flattened, as one 1-D array.
+
+    Parameters
+    ----------
+    grid_deg : array_like
+        The design sweeps [deg].
+    systems : sequence of dict
+        Per grid point ``A``, ``B``, ``C``, ``D``.
+
+    Returns
+    -------
+    ndarray
+        The table (what a cache entry's schedule table is checked against).
+    """
+    parts = [np.asarray(grid_deg, dtype=float).ravel()]
+    for system in systems:
+        parts += [np.asarray(system[m], dtype=float).ravel() for m in "ABCD"]
+    return np.concatenate(parts)
 
 
 def _basis(spec: str, grid):
@@ -317,38 +374,126 @@ def design_lpv_of(nominal, p: LpvOfParams) -> VehicleOfDesign:
         controller, the reduced controllers per grid point.
     """
     start = time.process_time()
-    grid = np.linspace(*p.sweep_range_deg, p.n_points)
-    systems = [generalized_plant_at(nominal, s, p) for s in grid]
-    nu = p.rate_bound_deg_s
-    plant = GriddedPlant.from_statespace(
-        systems,
-        grid,
-        N_MEAS,
-        N_CTRL,
-        rate_bound=nu,
-        parameter_unit="deg",
-        label="vehicle attitude loop",
-    )
-    basis = _basis(p.basis, grid)
-    constant = basis.values.shape[1] == 1
+    grid = design_grid(p)
+    plant = gridded_plant(nominal, p, grid)
+    basis = design_basis(p, grid)
     result = synthesize(
         plant,
         basis_X=basis,
         basis_Y=basis,
-        rate_bound=math.inf if constant else nu,
+        rate_bound=design_rate_bound(p, basis),
         back_off=p.back_off,
     )
+    flown, removed = flown_systems(result, p)
+    trims = tuple(trim(nominal, s, p.attitude_deg).u for s in grid)
+    return VehicleOfDesign(p, result, plant, trims, flown, removed, time.process_time() - start)
+
+
+def design_grid(p: LpvOfParams) -> np.ndarray:
+    """The equally spaced design sweeps of ``p``.
+
+    Parameters
+    ----------
+    p : LpvOfParams
+        The knobs (``sweep_range_deg``, ``n_points``).
+
+    Returns
+    -------
+    ndarray
+        The sweeps [deg].
+    """
+    return np.linspace(*p.sweep_range_deg, p.n_points)
+
+
+def design_basis(p: LpvOfParams, grid):
+    """The basis of ``X(sigma)`` and ``Y(sigma)`` on ``grid``.
+
+    Parameters
+    ----------
+    p : LpvOfParams
+        The knobs (``basis``).
+    grid : ndarray
+        The design sweeps [deg].
+
+    Returns
+    -------
+    lpv.gridded.Basis
+        Its values and derivatives on the grid.
+    """
+    return _basis(p.basis, grid)
+
+
+def design_rate_bound(p: LpvOfParams, basis) -> float:
+    """The synthesis' rate bound: ``inf`` with a constant basis (rate-unbounded).
+
+    Parameters
+    ----------
+    p : LpvOfParams
+        The knobs (``rate_bound_deg_s``).
+    basis : lpv.gridded.Basis
+        The basis of ``X`` and ``Y``.
+
+    Returns
+    -------
+    float
+        The rate bound [deg/s].
+    """
+    return math.inf if basis.values.shape[1] == 1 else p.rate_bound_deg_s
+
+
+def gridded_plant(nominal, p: LpvOfParams, grid) -> GriddedPlant:
+    """The generalised plant of :func:`generalized_plant_at` on ``grid`` [deg].
+
+    Parameters
+    ----------
+    nominal : nonlinear.vehicle.VehicleModel
+        The controller's model of the vehicle.
+    p : LpvOfParams
+        The weights.
+    grid : array_like
+        The design sweeps [deg].
+
+    Returns
+    -------
+    GriddedPlant
+        The partitioned plant, rate bound ``p.rate_bound_deg_s``.
+    """
+    return GriddedPlant.from_statespace(
+        [generalized_plant_at(nominal, float(s), p) for s in grid],
+        np.asarray(grid, dtype=float),
+        N_MEAS,
+        N_CTRL,
+        rate_bound=p.rate_bound_deg_s,
+        parameter_unit="deg",
+        label="vehicle attitude loop",
+    )
+
+
+def flown_systems(result: OutputFeedbackResult, p: LpvOfParams) -> tuple[tuple, tuple]:
+    """Each grid point's synthesised controller with its fast modes residualised.
+
+    Parameters
+    ----------
+    result : OutputFeedbackResult
+        The synthesis (no controller: none flown).
+    p : LpvOfParams
+        Its knobs (``max_pole_rad_s``).
+
+    Returns
+    -------
+    systems : tuple of dict
+        ``A``, ``B``, ``C``, ``D`` per grid point, ``v -> du`` [N m].
+    removed : tuple of int
+        States residualised per grid point.
+    """
     flown, removed = [], []
     if result.controller is not None:
         K = result.controller
-        for k in range(grid.size):
+        for k in range(K.grid.size):
             (A, B, C, D), r = residualise(K.A[k], K.B[k], K.C[k], K.D[k], p.max_pole_rad_s)
             flown.append({"A": A, "B": B, "C": C, "D": D})
-            removed.append(r)
-    trims = tuple(trim(nominal, s, p.attitude_deg).u for s in grid)
-    return VehicleOfDesign(
-        p, result, plant, trims, tuple(flown), tuple(removed), time.process_time() - start
-    )
+            removed.append(int(r))
+    return tuple(flown), tuple(removed)
 
 
 @dataclass(frozen=True)
@@ -363,16 +508,27 @@ class FlownCheck:
         Largest real part of the closed-loop poles per sweep [1/s].
     hinf : ndarray
         H-infinity norm of the frozen closed loop ``w -> z`` per sweep (``inf``: unstable).
+    time_s : float
+        Processor time of the check [s] (the original one when read from the design cache).
     """
+
+    #: the figures a design cache entry's stored check must share with the fresh one
+    compared_fields: ClassVar[tuple] = ("sweeps_deg", "max_real_pole", "hinf")
 
     sweeps_deg: np.ndarray
     max_real_pole: np.ndarray
     hinf: np.ndarray
+    time_s: float = 0.0
 
     @property
     def stable(self) -> bool:
         """Every frozen loop stable."""
         return bool(np.all(self.max_real_pole < 0))
+
+    @property
+    def agrees(self) -> bool:
+        """The check agrees with the certificate: every flown frozen loop is stable."""
+        return self.stable
 
     def as_dict(self) -> dict:
         """A JSON-ready summary (an unstable point's norm as None)."""
@@ -408,6 +564,7 @@ def verify_flown(
     """
     from lpv.analysis.hinf import hinf_norm
 
+    start = time.process_time()
     sweeps = np.linspace(*design.params.sweep_range_deg, points)
     worst, norms = [], []
     for s in sweeps:
@@ -423,4 +580,4 @@ def verify_flown(
         re = float(np.max(np.linalg.eigvals(Acl).real))
         worst.append(re)
         norms.append(hinf_norm(Acl, Bcl, Ccl, Dcl).value if re < 0 else math.inf)
-    return FlownCheck(sweeps, np.array(worst), np.array(norms))
+    return FlownCheck(sweeps, np.array(worst), np.array(norms), time.process_time() - start)

@@ -132,7 +132,7 @@ def test_members_set_their_parameters():
     assert tuning_family("ptadp").params(1.5) == {"T_c": 1.5}
 
 
-@pytest.mark.parametrize("method", ["ptadp", "esoft", "lqr", "lpv_ref9", "pdlf"])
+@pytest.mark.parametrize("method", ["ptadp", "esoft", "lqr", "lpv_ref9", "pdlf", "lpv_of"])
 def test_each_knob_range_spans_too_gentle_to_too_aggressive(method):
     family = tuning_family(method)
     gentle_value, aggressive_value = family.sweep_values(2)

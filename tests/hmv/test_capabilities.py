@@ -40,7 +40,7 @@ def _run(capsys, *argv):
 def test_the_built_in_classes_declare_their_capabilities():
     assert linear_controllers() == ("lpv_ref9", "lqr", "pdlf", "lpv_of", "lti_gains",
                                     "lti_systems")
-    assert tunable_controllers() == ("esoft", "ptadp", "lpv_ref9", "lqr", "pdlf")
+    assert tunable_controllers() == ("esoft", "ptadp", "lpv_ref9", "lqr", "pdlf", "lpv_of")
     assert set(families()) == set(tunable_controllers())
     assert family("lqr").params(4.0) == {"e1_max_deg": 2.5, "e2_max_deg_s": 5.0, "xi_max_deg_s": 2.5}
     assert REGISTRY["ptadp"].peaks["peak_M_RL_Nm"] == ("M_RL_x", "M_RL_y", "M_RL_z")
