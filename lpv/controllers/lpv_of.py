@@ -8,14 +8,14 @@ sensor-noise weights, and the integral of the attitude error. Each grid point's 
 by the measured sweep across ``overlap_deg`` bands at the midpoints between the grid sweeps, with
 the trim feed-forward of the grid's trim table; ``xi`` is the adapter's integral of ``e1``.
 
-Building it solves the design (about 15 s of processor time for three sweeps) and keeps it in
-the design cache (:mod:`lpv.cache`, kind ``"lpv_of"``) when it is certified, with the fine check
-of its flown loops (:func:`lpv.synthesis.vehicle_of.verify_flown`); an entry read back is
-re-checked on the current model (:mod:`lpv.synthesis.vehicle_of_entry`) and its flown check
-recomputed. A design that is not certified, or whose flown loop is unstable at a checked sweep,
-is refused with one line. Its tuning knob (``tuning``) scales the moment scale ``u_max_Nm`` of the
-performance output: a larger one makes the moment cheaper and the loop faster. It is linear at a frozen
-sweep (``linear = True``: ``lpv margins``, ``lpv loop``).
+Building it solves the design (about 15 s of processor time for three sweeps) and keeps it in the
+design cache (:mod:`lpv.cache`, kind ``"lpv_of"``) when it is certified, with the fine check of its
+flown loops (:func:`lpv.synthesis.vehicle_of.verify_flown`); an entry read back is re-checked on the
+current model (:mod:`lpv.synthesis.vehicle_of_entry`) and its flown check recomputed. A design that
+is not certified, or whose flown loop is unstable at a checked sweep, is refused with one line. Its
+tuning knob (``tuning``) scales the moment scale ``u_max_Nm`` of the performance output: a larger
+one makes the moment cheaper and the loop faster. It is linear at a frozen sweep (``linear = True``:
+``lpv margins``, ``lpv loop``).
 
 Units: sweeps in deg, moments in N m.
 """
@@ -180,7 +180,10 @@ class LpvOf(Controller):
 
 
 def _flown(nominal, design, p) -> LtiSystems:
-    """The grid points' flown systems in parallel, blended across the midpoints (module docstring)."""
+    """The grid points' flown systems in parallel, blended across the midpoints.
+
+    As the module docstring describes.
+    """
     grid = [float(g) for g in design.grid_deg]
     spacing = (grid[-1] - grid[0]) / (len(grid) - 1)
     return LtiSystems(
