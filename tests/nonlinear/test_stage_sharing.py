@@ -6,6 +6,7 @@ import pytest
 
 from hmv.registry import make_controller
 from nonlinear import layout as L
+from nonlinear.compiled_params import compiled_form
 from nonlinear.reference import measure
 from nonlinear.scenario import build_scenario
 from nonlinear.simulator import compiled_loop, simulate
@@ -18,7 +19,7 @@ def test_ptadp_shared_evaluation_is_bit_identical_to_output_then_derivative(opti
     controller = make_controller("ptadp", SCENARIO.vehicle, **options)
     run = simulate(SCENARIO, controller)
     cls = type(controller)
-    pc, pn, r = np.asarray(controller.pack(), dtype=float), SCENARIO.vehicle.pack(), SCENARIO.reference.pack()
+    pc, pn, r = compiled_form(controller.pack()), SCENARIO.vehicle.pack(), SCENARIO.reference.pack()
     states = run.vector(*L.STATE_NAMES)
     weights = run.vector(*(f"xc.{n}" for n in controller.state_names))
     y = np.empty(L.NY)
@@ -41,7 +42,7 @@ def test_a_controller_without_its_own_shared_evaluation_gets_the_default():
     assert not hasattr(cls, "output_and_derivative")
     both = compiled_loop(cls).py_func.__globals__["ctrl_output_and_derivative"]
     run = simulate(SCENARIO, controller)
-    pc, pn, r = np.asarray(controller.pack(), dtype=float), SCENARIO.vehicle.pack(), SCENARIO.reference.pack()
+    pc, pn, r = compiled_form(controller.pack()), SCENARIO.vehicle.pack(), SCENARIO.reference.pack()
     states, y = run.vector(*L.STATE_NAMES), np.empty(L.NY)
     weights = run.vector(*(f"xc.{n}" for n in controller.state_names))
     for k in range(0, len(run.t), 97):
