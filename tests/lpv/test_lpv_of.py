@@ -57,7 +57,9 @@ def test_residualise_keeps_the_dc_gain_and_the_slow_poles(seed):
     B, C, D = rng.normal(size=(5, 2)), rng.normal(size=(3, 5)), rng.normal(size=(3, 2))
     (Ar, Br, Cr, Dr), removed = residualise(A, B, C, D, 500.0)
     assert removed == 2
-    np.testing.assert_allclose(np.sort(np.linalg.eigvals(Ar).real), np.sort(slow), rtol=1e-8)
+    # the eigenvalues of a non-normal A (V well but not perfectly conditioned) are computed to
+    # about 1e-8 relative: seed 2223 gives 1.08e-8 on a pole at -17.7
+    np.testing.assert_allclose(np.sort(np.linalg.eigvals(Ar).real), np.sort(slow), rtol=1e-7)
     dc = D - C @ np.linalg.solve(A, B)
     dc_r = Dr - Cr @ np.linalg.solve(Ar, Br)
     np.testing.assert_allclose(dc_r, dc, rtol=1e-8, atol=1e-10)
@@ -149,6 +151,6 @@ def test_every_numeric_parameter_has_a_range():
     from safeio.description import field_table
 
     for row in field_table(LpvOfParams):
-        if isinstance(row.default, str):
+        if isinstance(row.default, (str, bool)):   # a text or a switch has no range
             continue
         assert row.lower is not None and row.upper is not None, row.name
