@@ -67,8 +67,8 @@ def _sliding_calls(ys, xcs, pc, pn, n):
     total = 0.0
     for j in range(n):
         i = j % ys.shape[0]
-        measurement, gains = _read(ys[i], xcs[i], pc, pn)
-        total += _sliding_mode(measurement, gains).U_s[0]
+        measurement, states = _read(ys[i], xcs[i], pn)
+        total += _sliding_mode(measurement, states, pc).U_s[0]
     return total
 
 
@@ -77,8 +77,8 @@ def _sliding_adp_calls(ys, xcs, pc, pn, n):
     total = 0.0
     for j in range(n):
         i = j % ys.shape[0]
-        measurement, gains = _read(ys[i], xcs[i], pc, pn)
-        evaluation = _adp(_sliding_mode(measurement, gains), gains)
+        measurement, states = _read(ys[i], xcs[i], pn)
+        evaluation = _adp(_sliding_mode(measurement, states, pc), states, pc)
         total += evaluation[1] + evaluation[2][3]
     return total
 

@@ -24,12 +24,21 @@ import math
 import numpy as np
 
 from benchmarks.bench_simulator import _aero, _rhs, _sweep_cmd, _wings
-from nonlinear import _offsets as O
 from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.adp import paper_weight_rate_tuples
+from nonlinear.compiled_params import flat_values, record_packing
+from nonlinear.controllers.ptadp import PTADP
 from nonlinear.reference import measure
 from nonlinear.sliding import h_and_prime, norm, reaching_gain
+from nonlinear.vehicle import VehicleModel
+
+#: offsets into PT-ADP's parameters laid out flat (nonlinear.compiled_params.record_packing)
+_AT = record_packing(PTADP(VehicleModel()).pack()).offsets
+C_K, C_Q_ALPHA, C_EPS, C_M, C_C, C_SS, C_SM, C_Q, C_R = (
+    _AT[k] for k in ("K", "Q_ALPHA", "EPS", "M", "C", "S_S", "S_M", "Q", "R"))
+C_L, C_A1, C_A2, C_PA, C_PC, C_TAU, C_WA, C_WC, C_XI = (
+    _AT[k] for k in ("L", "A1", "A2", "P_A", "P_C", "TAU", "W_A", "W_C", "XI"))
 
 #: the controller's states: lambda (3), W_a (15), W_c (15)
 N_STATES = 33
@@ -124,34 +133,34 @@ def _law(t, x, xc, r, pn, pc, with_command, u, dxc):
     q0 = -(wq * hz - wr * hy) + msx - d1d * djx * wp
     q1 = -(wr * hx - wp * hz) + msy - d1d * djy * wq
     q2 = -(wp * hy - wq * hx) + msz - d1d * djz * wr
-    k, q, eps = pc[O.PTADP_C_K], pc[O.PTADP_C_Q_ALPHA], pc[O.PTADP_C_EPS]
+    k, q, eps = pc[C_K], pc[C_Q_ALPHA], pc[C_EPS]
     S0, L0 = _channel(0, t, x[0], dom[0], rdw[0] + b[0] * q0 + b[1] * q1 + b[2] * q2, r, k, q, eps)
     S1, L1 = _channel(1, t, x[1], dom[1], rdw[1] + b[3] * q0 + b[4] * q1 + b[5] * q2, r, k, q, eps)
     S2, L2 = _channel(2, t, x[2], dom[2], rdw[2] + b[6] * q0 + b[7] * q1 + b[8] * q2, r, k, q, eps)
-    G, ups = reaching_gain(norm((S0, S1, S2)), k, pc[O.PTADP_C_M])
+    G, ups = reaching_gain(norm((S0, S1, S2)), k, pc[C_M])
     # U_s = -G S - Lambda - diag(lambda) sign(S) (eq. 31), d lambda_i / dt = c_i |S_i|
     U0 = -G * S0 - L0 - xc[0] * _sign(S0)
     U1 = -G * S1 - L1 - xc[1] * _sign(S1)
     U2 = -G * S2 - L2 - xc[2] * _sign(S2)
-    dxc[0] = pc[O.PTADP_C_C] * abs(S0)
-    dxc[1] = pc[O.PTADP_C_C + 1] * abs(S1)
-    dxc[2] = pc[O.PTADP_C_C + 2] * abs(S2)
-    sS, sM = pc[O.PTADP_C_SS], pc[O.PTADP_C_SM]
+    dxc[0] = pc[C_C] * abs(S0)
+    dxc[1] = pc[C_C + 1] * abs(S1)
+    dxc[2] = pc[C_C + 2] * abs(S2)
+    sS, sM = pc[C_SS], pc[C_SM]
     sSM = sS * sM
     M, _, dW_a, dW_c = paper_weight_rate_tuples(
         (sS * S0, sS * S1, sS * S2),
         (sSM * b[0], sSM * b[1], sSM * b[2], sSM * b[3], sSM * b[4], sSM * b[5], sSM * b[6],
          sSM * b[7], sSM * b[8]),
         (sS * (U0 + L0), sS * (U1 + L1), sS * (U2 + L2)),
-        _t9(pc, O.PTADP_C_QW), _t3(pc, O.PTADP_C_R), pc[O.PTADP_C_L] / sM,
-        _t15(xc, 3), _t15(xc, 18), _t15(pc, O.PTADP_C_A1), _t15(pc, O.PTADP_C_A2),
-        pc[O.PTADP_C_PA], pc[O.PTADP_C_PC], pc[O.PTADP_C_TAU], pc[O.PTADP_C_WA], pc[O.PTADP_C_WC])
+        _t9(pc, C_Q), (pc[C_R], pc[C_R + 4], pc[C_R + 8]), pc[C_L] / sM,
+        _t15(xc, 3), _t15(xc, 18), _t15(pc, C_A1), _t15(pc, C_A2),
+        pc[C_PA], pc[C_PC], pc[C_TAU], pc[C_WA], pc[C_WC])
     for j in range(15):
         dxc[3 + j] = dW_a[j]
         dxc[18 + j] = dW_c[j]
     if not with_command:
         return
-    xi, M0, M1, M2 = pc[O.PTADP_C_XI], sM * M[0], sM * M[1], sM * M[2]
+    xi, M0, M1, M2 = pc[C_XI], sM * M[0], sM * M[1], sM * M[2]
     # U_s + U_RL, U_RL = -Upsilon diag(v) S / 2 with rho = B M_RL (eq. 46)
     U0 += _projected(ups, S0, b[0] * M0 + b[1] * M1 + b[2] * M2, xi)
     U1 += _projected(ups, S1, b[3] * M0 + b[4] * M1 + b[5] * M2, xi)
@@ -239,7 +248,7 @@ def loop_arguments(scenario, controller):
     y0 = np.empty(L.NY)
     measure(0.0, x0, r, y0)
     xc0 = np.asarray(controller.initial_state_at(y0), dtype=float)
-    pc = np.asarray(controller.pack(), dtype=float)
+    pc = flat_values(controller.pack())
     return (x0, xc0, scenario.plant.pack(), controller.nominal.pack(), pc, r, float(scenario.dt_s),
             n, np.empty((n + 1, L.NX)), np.empty((n + 1, 3)))
 

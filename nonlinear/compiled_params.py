@@ -52,7 +52,7 @@ def params_record(
     -------
     type
         A :func:`collections.namedtuple` type; its docstring lists every field with the
-        description of its declaration.
+        description of its declaration, and its attribute ``derived`` names the derived ones.
     """
     derived = dict(derived or {})
     unknown = [name for name in exclude if name not in params.model_fields]
@@ -69,6 +69,7 @@ def params_record(
     for name, description in fields.items():
         lines += [f"{name} : float, bool or tuple of float", f"    {description}"]
     record.__doc__ = "\n".join(lines) + "\n"
+    record.derived = tuple(derived)
     return record
 
 

@@ -7,7 +7,7 @@ and the guards' settings, the guard log and the streamed metrics' accumulators, 
 controller's parameters ``pc``, states ``xc`` and logged signals ``sig``. Each array is declared
 here as a :class:`~nonlinear.packing.Packing`, and this declaration is the source of truth:
 ``python -m nonlinear.packed_arrays --write`` emits every offset as an explicit ``int`` constant
-into :mod:`nonlinear._offsets` (``<OWNER>_<prefix><key>``, for example ``PTADP_C_PA``; the
+into :mod:`nonlinear._offsets` (``<OWNER>_<prefix><key>``, for example ``PTADP_S_UPS``; the
 layout's without an owner, ``Y_OMC``), which :mod:`nonlinear.layout` and the controllers import
 by name. ``--check`` exits 1 when that module is stale, and the test
 suite checks the same.
@@ -275,45 +275,6 @@ ESOFT_SIGNALS = Packing(
 # --- ptadp: prescribed-time ADP (nonlinear.controllers.ptadp) -------------------------------------
 _CHANNELS = STATE.names[:3]  # gamma, phi, psi
 
-#: PT-ADP's packed parameters pc: the gains, then c, Q (row-major), the diagonals of R, A1 and A2,
-#: then the implementation variant's settings (:ref:`implementation`): the switching law's code
-#: (0 sign or fixed boundary layer, 1 sampled boundary layer, 2 implicit, 3 super-twisting), the
-#: boundary layer's time (T_s/2 + tau) kappa [s], the implicit law's step h [s], the
-#: super-twisting gains alpha [rad^(1/2)/s^(3/2)] and beta [rad/s^3], the prediction horizon [s]
-#: (0: off) and the moment low-pass's rate coefficient [1/s] (0: off)
-PTADP_PARAMS = Packing(
-    "C_",
-    "NC",
-    (
-        entry("K"),
-        entry("Q_ALPHA"),
-        entry("M"),
-        entry("EPS"),
-        entry("XI"),
-        entry("L"),
-        entry("PA"),
-        entry("PC"),
-        entry("TAU"),
-        entry("WA"),
-        entry("WC"),
-        entry("ADP"),
-        entry("WIDTH"),
-        entry("SS"),
-        entry("SM"),
-        entries("C", "c", _CHANNELS),
-        numbered("QW", "Q", 9),
-        numbered("R", "R", 3),
-        numbered("A1", "A1_", N_PAPER_BASIS),
-        numbered("A2", "A2_", N_PAPER_BASIS),
-        entry("LAW"),
-        entry("LAYER"),
-        entry("H"),
-        entry("STA"),
-        entry("STB"),
-        entry("PRED"),
-        entry("LP"),
-    ),
-)
 #: PT-ADP's controller states xc: lambda and the weights; the super-twisting integrals z and the
 #: low-passed moment M_f only in a variant that uses them (:data:`PTADP_BASE_STATES` otherwise)
 PTADP_STATES = Packing(
@@ -376,7 +337,6 @@ DECLARED = (
     ("PD", "pd: signals sig", PD_SIGNALS),
     ("ESOFT", "esoft: controller states xc", ESOFT_STATES),
     ("ESOFT", "esoft: signals sig", ESOFT_SIGNALS),
-    ("PTADP", "ptadp: parameters pc", PTADP_PARAMS),
     ("PTADP", "ptadp: controller states xc", PTADP_STATES),
     ("PTADP", "ptadp: signals sig", PTADP_SIGNALS),
     ("LPV", "lpv_ref9, lqr: controller states xc", LPV_STATES),

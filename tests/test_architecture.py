@@ -29,9 +29,10 @@ REVIEW_LINES = 800
 #: module that grows past them is listed again) and the reason
 KEPT_ON_REVIEW = {
     "nonlinear.controllers.ptadp": (
-        1120,
+        1060,
         "one job, the compiled PT-ADP step (the printed law and its variants, on shared scalar "
-        "helpers); ruff's format writes its arithmetic on 3-tuples one term a line",
+        "helpers, its parameters read by name from PtadpParams); ruff's format writes its "
+        "arithmetic on 3-tuples one term a line",
     ),
 }
 

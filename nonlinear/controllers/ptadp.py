@@ -80,33 +80,6 @@ from pydantic import Field, model_validator
 
 from nonlinear import layout as L
 from nonlinear._jit import jit
-from nonlinear._offsets import PTADP_C_A1 as C_A1
-from nonlinear._offsets import PTADP_C_A2 as C_A2
-from nonlinear._offsets import PTADP_C_ADP as C_ADP
-from nonlinear._offsets import PTADP_C_C as C_C
-from nonlinear._offsets import PTADP_C_EPS as C_EPS
-from nonlinear._offsets import PTADP_C_H as C_H
-from nonlinear._offsets import PTADP_C_K as C_K
-from nonlinear._offsets import PTADP_C_L as C_L
-from nonlinear._offsets import PTADP_C_LAW as C_LAW
-from nonlinear._offsets import PTADP_C_LAYER as C_LAYER
-from nonlinear._offsets import PTADP_C_LP as C_LP
-from nonlinear._offsets import PTADP_C_M as C_M
-from nonlinear._offsets import PTADP_C_PA as C_PA
-from nonlinear._offsets import PTADP_C_PC as C_PC
-from nonlinear._offsets import PTADP_C_PRED as C_PRED
-from nonlinear._offsets import PTADP_C_Q_ALPHA as C_Q_ALPHA
-from nonlinear._offsets import PTADP_C_QW as C_QW
-from nonlinear._offsets import PTADP_C_R as C_R
-from nonlinear._offsets import PTADP_C_SM as C_SM
-from nonlinear._offsets import PTADP_C_SS as C_SS
-from nonlinear._offsets import PTADP_C_STA as C_STA
-from nonlinear._offsets import PTADP_C_STB as C_STB
-from nonlinear._offsets import PTADP_C_TAU as C_TAU
-from nonlinear._offsets import PTADP_C_WA as C_WA
-from nonlinear._offsets import PTADP_C_WC as C_WC
-from nonlinear._offsets import PTADP_C_WIDTH as C_WIDTH
-from nonlinear._offsets import PTADP_C_XI as C_XI
 from nonlinear._offsets import PTADP_NSIG as NSIG
 from nonlinear._offsets import PTADP_S_CHI as S_CHI
 from nonlinear._offsets import PTADP_S_HJB as S_HJB
@@ -124,9 +97,9 @@ from nonlinear._offsets import PTADP_X_WA as X_WA
 from nonlinear._offsets import PTADP_X_WC as X_WC
 from nonlinear._offsets import PTADP_X_Z as X_Z
 from nonlinear.adp import N_PAPER_BASIS, paper_weight_rate_tuples
+from nonlinear.compiled_params import params_record, record_from
 from nonlinear.controllers.base import Controller, Parameters, TuningKnob, matrix3, vector
 from nonlinear.packed_arrays import PTADP_BASE_STATES as BASE_STATES
-from nonlinear.packed_arrays import PTADP_PARAMS as PARAMS
 from nonlinear.packed_arrays import PTADP_SIGNALS as SIGNALS
 from nonlinear.packed_arrays import PTADP_STATES as STATES
 from nonlinear.plant import (
@@ -181,43 +154,10 @@ Measurement = namedtuple(
         "on_grav",
     ),
 )
-#: The controller's states and parameters: lambda (3), W_a, W_c (15 each), then the entries of pc
-#: that the printed law reads.
-Gains = namedtuple(
-    "Gains",
-    (
-        "lam",
-        "W_a",
-        "W_c",
-        "k",
-        "q",
-        "eps",
-        "m",
-        "width",
-        "xi",
-        "c",
-        "adp",
-        "sS",
-        "sM",
-        "Q",
-        "R",
-        "l",
-        "p_a",
-        "p_c",
-        "tau",
-        "w_a",
-        "w_c",
-        "A1",
-        "A2",
-    ),
-)
-#: A variant's gains: those of :data:`Gains`, then its settings (:ref:`implementation`): the
-#: switching law's code, the boundary layer's time, the implicit step, the super-twisting gains,
-#: the prediction horizon, the low-pass rate coefficient, and the states z and M_f (zeros when
-#: the instance does not carry them).
-VariantGains = namedtuple(
-    "VariantGains", Gains._fields + ("law", "layer", "h", "st_a", "st_b", "pred", "lp", "z", "M_f")
-)
+#: The controller's states: lambda (3), W_a, W_c (15 each), and the super-twisting integrals z
+#: and the low-passed moment M_f (3 each; zeros in an instance that does not carry them). The
+#: parameters cross as the record :data:`PtadpParams`, read by name (``params.p_a``).
+States = namedtuple("States", ("lam", "W_a", "W_c", "z", "M_f"))
 #: The sliding-mode part at one measurement (:func:`_sliding_mode`): S, chi, Lambda = chi + F and
 #: U_s per channel (3-tuples), B = R J^-1 and B^-1 = J R^-1 (row-major 9-tuples), Upsilon(S).
 SlidingMode = namedtuple("SlidingMode", ("S", "chi", "Lam", "U_s", "B", "B_inv", "ups"))
@@ -226,11 +166,6 @@ SlidingMode = namedtuple("SlidingMode", ("S", "chi", "Lam", "U_s", "B", "B_inv",
 @jit
 def _take3(a, o):
     return a[o], a[o + 1], a[o + 2]
-
-
-@jit
-def _take9(a, o):
-    return a[o], a[o + 1], a[o + 2], a[o + 3], a[o + 4], a[o + 5], a[o + 6], a[o + 7], a[o + 8]
 
 
 @jit
@@ -252,6 +187,19 @@ def _take15(a, o):
         a[o + 13],
         a[o + 14],
     )
+
+
+@jit(inline="always")
+def _row_major(A):
+    """A 3x3 matrix given as 3 rows, as a row-major 9-tuple."""
+    r0, r1, r2 = A
+    return r0[0], r0[1], r0[2], r1[0], r1[1], r1[2], r2[0], r2[1], r2[2]
+
+
+@jit(inline="always")
+def _diagonal(A):
+    """The diagonal of a 3x3 matrix given as 3 rows (3-tuple)."""
+    return A[0][0], A[1][1], A[2][2]
 
 
 @jit(inline="always")
@@ -278,39 +226,17 @@ def _read_measurement(y, pn):
 
 
 @jit(inline="always")
-def _read(y, xc, pc, pn):
-    """(:data:`Measurement`, :data:`Gains`) of the printed law from the arrays, with no branch."""
-    gains = Gains(
-        _take3(xc, X_LAM),
-        _take15(xc, X_WA),
-        _take15(xc, X_WC),
-        pc[C_K],
-        pc[C_Q_ALPHA],
-        pc[C_EPS],
-        pc[C_M],
-        pc[C_WIDTH],
-        pc[C_XI],
-        _take3(pc, C_C),
-        pc[C_ADP] != 0.0,
-        pc[C_SS],
-        pc[C_SM],
-        _take9(pc, C_QW),
-        _take3(pc, C_R),
-        pc[C_L],
-        pc[C_PA],
-        pc[C_PC],
-        pc[C_TAU],
-        pc[C_WA],
-        pc[C_WC],
-        _take15(pc, C_A1),
-        _take15(pc, C_A2),
-    )
-    return _read_measurement(y, pn), gains
+def _read(y, xc, pn):
+    """(:data:`Measurement`, :data:`States`) of the printed law from the arrays, with no branch
+    (z and M_f zeros)."""
+    zeros = (0.0, 0.0, 0.0)
+    states = States(_take3(xc, X_LAM), _take15(xc, X_WA), _take15(xc, X_WC), zeros, zeros)
+    return _read_measurement(y, pn), states
 
 
 @jit(inline="always")
-def _read_all(y, xc, pc, pn):
-    """(:data:`Measurement`, :data:`VariantGains`, the mass moments of M_SG (:func:`_gravity`),
+def _read_all(y, xc, pn):
+    """(:data:`Measurement`, :data:`States`, the mass moments of M_SG (:func:`_gravity`),
     1.0 with the states z and M_f or 0.0 without) from the arrays, with no branch.
 
     Every array is read here, before the choice of path (:func:`_on_printed_path`): numba then
@@ -331,41 +257,8 @@ def _read_all(y, xc, pc, pn):
         pn[L.P_S0Z] * pn[L.P_M0],
         pn[L.P_GRAV],
     )
-    gains = VariantGains(
-        _take3(xc, X_LAM),
-        _take15(xc, X_WA),
-        _take15(xc, X_WC),
-        pc[C_K],
-        pc[C_Q_ALPHA],
-        pc[C_EPS],
-        pc[C_M],
-        pc[C_WIDTH],
-        pc[C_XI],
-        _take3(pc, C_C),
-        pc[C_ADP] != 0.0,
-        pc[C_SS],
-        pc[C_SM],
-        _take9(pc, C_QW),
-        _take3(pc, C_R),
-        pc[C_L],
-        pc[C_PA],
-        pc[C_PC],
-        pc[C_TAU],
-        pc[C_WA],
-        pc[C_WC],
-        _take15(pc, C_A1),
-        _take15(pc, C_A2),
-        pc[C_LAW],
-        pc[C_LAYER],
-        pc[C_H],
-        pc[C_STA],
-        pc[C_STB],
-        pc[C_PRED],
-        pc[C_LP],
-        z,
-        M_f,
-    )
-    return _read_measurement(y, pn), gains, mass, extended
+    states = States(_take3(xc, X_LAM), _take15(xc, X_WA), _take15(xc, X_WC), z, M_f)
+    return _read_measurement(y, pn), states, mass, extended
 
 
 @jit(inline="always")
@@ -434,26 +327,26 @@ def _surface_channel(e1, e2, F_i, k, q, eps):
 
 
 @jit
-def _switching_term(S_i, lam_i, z_i, gs):
+def _switching_term(S_i, lam_i, z_i, params):
     """The switching term of channel i [rad/s^2] of the ``switching`` option.
 
     The laws (:ref:`implementation`): lambda_i sign(S_i) or sat(S_i / width) (law 0), lambda_i
     sat(S_i / phi_i) with phi_i = layer lambda_i (1), lambda_i proj(S_i / (lambda_i h)) (2),
     super-twisting (3).
     """
-    law = gs.law
+    law = params.switching_law
     if law == 0.0:
-        return lam_i * switch(S_i, gs.width)
+        return lam_i * switch(S_i, params.width)
     if law == 1.0:
-        return lam_i * switch(S_i, gs.layer * lam_i)
+        return lam_i * switch(S_i, params.layer * lam_i)
     if law == 2.0:
-        return implicit_switch(S_i, lam_i, gs.h)
-    return super_twisting_term(S_i, z_i, gs.st_a)
+        return implicit_switch(S_i, lam_i, params.computer_sample_time_s)
+    return super_twisting_term(S_i, z_i, params.st_alpha)
 
 
 @jit(inline="always")
-def _surface(ms, gs):
-    """The sliding-mode part at measurement ``ms`` with gains ``gs`` but its switching term:
+def _surface(ms, params):
+    """The sliding-mode part at measurement ``ms`` with ``params`` but its switching term:
     (S, chi, Lambda, B, R, G, Upsilon), G the reaching gain of -G S, R = R(Omega) of eq. 4.
 
     Error system (eq. 16): B = R J^-1, F = Rdot omega + B (-omega x J omega - Jdot omega + M_SG)
@@ -469,7 +362,7 @@ def _surface(ms, gs):
     rhs0 = -(w1 * Jw2 - w2 * Jw1) + on_grav * Msg[0] - d1d * (djx * w0)
     rhs1 = -(w2 * Jw0 - w0 * Jw2) + on_grav * Msg[1] - d1d * (djy * w1)
     rhs2 = -(w0 * Jw1 - w1 * Jw0) + on_grav * Msg[2] - d1d * (djz * w2)
-    k, q, eps = gs.k, gs.q, gs.eps
+    k, q, eps = params.k, params.q_alpha, params.eps
     c, dc, ddc = ms.Om_c, ms.dOm_c, ms.ddOm_c
     ch0 = _surface_channel(
         roll - c[0],
@@ -497,14 +390,14 @@ def _surface(ms, gs):
     )
     S = (ch0[0], ch1[0], ch2[0])
     Lam = (ch0[2], ch1[2], ch2[2])
-    G, ups = reaching_gain(norm(S), k, gs.m)  # G S: the prescribed-time reaching term
+    G, ups = reaching_gain(norm(S), k, params.m)  # G S: the prescribed-time reaching term
     return S, (ch0[1], ch1[1], ch2[1]), Lam, B, R, G, ups
 
 
 @jit(inline="always")
-def _printed_U_s(S, Lam, G, gs):
+def _printed_U_s(S, Lam, G, st, params):
     """U_s = -G S - Lambda - diag(lambda) sign(S) (sat(S / width) with the fixed boundary layer)."""
-    width, lam = gs.width, gs.lam
+    width, lam = params.width, st.lam
     return (
         -G * S[0] - Lam[0] - lam[0] * switch(S[0], width),
         -G * S[1] - Lam[1] - lam[1] * switch(S[1], width),
@@ -513,37 +406,37 @@ def _printed_U_s(S, Lam, G, gs):
 
 
 @jit(inline="always")
-def _sliding_mode(ms, gs):
-    """The printed law's sliding-mode part at measurement ``ms`` with gains ``gs`` (:func:`_read`),
+def _sliding_mode(ms, st, params):
+    """The printed law's sliding-mode part at measurement ``ms``, states ``st`` (:func:`_read`),
     as a :data:`SlidingMode`: U_s = -G S - Lambda - diag(lambda) sign(S) (sat(S / width) with the
     fixed boundary layer)."""
-    S, chi, Lam, B, R, G, ups = _surface(ms, gs)
-    U_s = _printed_U_s(S, Lam, G, gs)
+    S, chi, Lam, B, R, G, ups = _surface(ms, params)
+    U_s = _printed_U_s(S, Lam, G, st, params)
     return SlidingMode(S, chi, Lam, U_s, B, _product(ms.J, _inverse3(R)), ups)
 
 
 @jit(inline="always")
-def _sliding_mode_variant(ms, gs):
+def _sliding_mode_variant(ms, st, params):
     """:func:`_sliding_mode` with the switching term of the variant's ``switching`` option
-    (``gs`` from :func:`_read_all`)."""
-    S, chi, Lam, B, R, G, ups = _surface(ms, gs)
-    lam, z = gs.lam, gs.z
+    (``st`` from :func:`_read_all`)."""
+    S, chi, Lam, B, R, G, ups = _surface(ms, params)
+    lam, z = st.lam, st.z
     U_s = (
-        -G * S[0] - Lam[0] - _switching_term(S[0], lam[0], z[0], gs),
-        -G * S[1] - Lam[1] - _switching_term(S[1], lam[1], z[1], gs),
-        -G * S[2] - Lam[2] - _switching_term(S[2], lam[2], z[2], gs),
+        -G * S[0] - Lam[0] - _switching_term(S[0], lam[0], z[0], params),
+        -G * S[1] - Lam[1] - _switching_term(S[1], lam[1], z[1], params),
+        -G * S[2] - Lam[2] - _switching_term(S[2], lam[2], z[2], params),
     )
     return SlidingMode(S, chi, Lam, U_s, B, _product(ms.J, _inverse3(R)), ups)
 
 
 @jit(inline="always")
-def _adp(sm, gs):
+def _adp(sm, st, params):
     """The actor-critic on the loop (eq. 41-45), in the frame of the ``adp_scaling`` option.
 
     The ADP sees x~ = s_S S, B~ = s_S B s_M, drift~ = s_S (U_s + Lambda), bound l~ = l / s_M;
     returns (M_RL = s_M M~ [N m] as 3 floats, delta_HJB, dW_a, dW_c), the rates as 15-tuples.
     """
-    sS, sM = gs.sS, gs.sM
+    sS, sM = params.s_S, params.s_M
     S, U_s, Lam, B = sm.S, sm.U_s, sm.Lam, sm.B
     sSM = sS * sM
     Bt = (
@@ -561,18 +454,18 @@ def _adp(sm, gs):
         (sS * S[0], sS * S[1], sS * S[2]),
         Bt,
         (sS * (U_s[0] + Lam[0]), sS * (U_s[1] + Lam[1]), sS * (U_s[2] + Lam[2])),
-        gs.Q,
-        gs.R,
-        gs.l / sM,
-        gs.W_a,
-        gs.W_c,
-        gs.A1,
-        gs.A2,
-        gs.p_a,
-        gs.p_c,
-        gs.tau,
-        gs.w_a,
-        gs.w_c,
+        _row_major(params.Q),
+        _diagonal(params.R),
+        params.l / sM,
+        st.W_a,
+        st.W_c,
+        params.A1,
+        params.A2,
+        params.p_a,
+        params.p_c,
+        params.tau,
+        params.w_a,
+        params.w_c,
     )
     return (sM * Mt[0], sM * Mt[1], sM * Mt[2]), delta, dW_a, dW_c
 
@@ -586,10 +479,10 @@ def _gain_projection(ups, S_i, rho_i, xi):
 
 
 @jit(inline="always")
-def _command(sm, gs, M_rl, delta):
+def _command(sm, st, params, M_rl, delta):
     """The moment command u [N m] (3 floats) and the logged signals (a tuple in the order of
     :data:`SIGNALS`) from the sliding-mode part and the actor's M_RL and delta_HJB."""
-    ups, xi, S, B, Binv = sm.ups, gs.xi, sm.S, sm.B, sm.B_inv
+    ups, xi, S, B, Binv = sm.ups, params.xi, sm.S, sm.B, sm.B_inv
     # U_RL = -Upsilon diag(v) S / 2 with rho = B M_RL (eq. 46)
     v0, U_rl0 = _gain_projection(ups, S[0], row_dot(B, 0, M_rl[0], M_rl[1], M_rl[2]), xi)
     v1, U_rl1 = _gain_projection(ups, S[1], row_dot(B, 1, M_rl[0], M_rl[1], M_rl[2]), xi)
@@ -603,8 +496,8 @@ def _command(sm, gs, M_rl, delta):
     na = 0.0
     nc = 0.0
     for j in range(NB):
-        na += gs.W_a[j] ** 2
-        nc += gs.W_c[j] ** 2
+        na += st.W_a[j] ** 2
+        nc += st.W_c[j] ** 2
     sig = (
         S[0],
         S[1],
@@ -679,88 +572,97 @@ def _predicted(ms, u, horizon, mass):
 
 
 @jit(inline="always")
-def _on_printed_path(gs, extended):
+def _on_printed_path(params, extended):
     """Whether the instance runs the printed law (sign(S) or the fixed boundary layer, no
     prediction, no low-pass, the 33 states): :func:`_printed_terms`, else :func:`_variant_terms`
-    (``gs`` and ``extended`` of :func:`_read_all`).
+    (``extended`` of :func:`_read_all`).
 
     The two give the same at such an instance; the printed law's compiled path carries none of
     the variants' branches and settings."""
-    return gs.law == 0.0 and gs.pred == 0.0 and gs.lp == 0.0 and extended == 0.0
+    return (
+        params.switching_law == 0.0
+        and params.delay_compensation_s == 0.0
+        and params.lowpass_rate == 0.0
+        and extended == 0.0
+    )
 
 
 @jit
-def _evaluate(y, xc, pc, pn):
+def _evaluate(y, xc, params, pn):
     """:func:`_printed_terms` at the arrays."""
-    ms, gs = _read(y, xc, pc, pn)
-    return _printed_terms(ms, gs)
+    ms, st = _read(y, xc, pn)
+    return _printed_terms(ms, st, params)
 
 
 @jit(inline="always")
-def _printed_terms(ms, gs):
+def _printed_terms(ms, st, params):
     """The printed law's whole evaluation at one measurement: (u, the logged signals, dxc's
     entries as (lambda rates, dW_a, dW_c) tuples; the weight rates are zeros with the ADP off)."""
-    sm = _sliding_mode(ms, gs)
+    sm = _sliding_mode(ms, st, params)
     M_rl, delta, dW_a, dW_c = (0.0, 0.0, 0.0), 0.0, _FROZEN, _FROZEN
-    if gs.adp:
-        M_rl, delta, dW_a, dW_c = _adp(sm, gs)
-    u, sig = _command(sm, gs, M_rl, delta)
-    c = gs.c  # d lambda_i / dt = c_i |S_i|
+    if params.adp:
+        M_rl, delta, dW_a, dW_c = _adp(sm, st, params)
+    u, sig = _command(sm, st, params, M_rl, delta)
+    c = params.c  # d lambda_i / dt = c_i |S_i|
     lam_rates = (c[0] * abs(sm.S[0]), c[1] * abs(sm.S[1]), c[2] * abs(sm.S[2]))
     return u, sig, (lam_rates, dW_a, dW_c)
 
 
 @jit(inline="always")
-def _printed_rates(ms, gs):
+def _printed_rates(ms, st, params):
     """dxc's entries of :func:`_printed_terms` (the same operations), without what only the
     command and the logged signals need (B^-1, the gain projection, u, the weight norms)."""
-    S, chi, Lam, B, _R, G, ups = _surface(ms, gs)
+    S, chi, Lam, B, _R, G, ups = _surface(ms, params)
     dW_a, dW_c = _FROZEN, _FROZEN
-    if gs.adp:  # _adp reads S, U_s, Lambda and B of the sliding-mode part only
-        sm = SlidingMode(S, chi, Lam, _printed_U_s(S, Lam, G, gs), B, None, ups)
-        dW_a, dW_c = _adp(sm, gs)[2:]
-    c = gs.c
+    if params.adp:  # _adp reads S, U_s, Lambda and B of the sliding-mode part only
+        sm = SlidingMode(S, chi, Lam, _printed_U_s(S, Lam, G, st, params), B, None, ups)
+        dW_a, dW_c = _adp(sm, st, params)[2:]
+    c = params.c
     return (c[0] * abs(S[0]), c[1] * abs(S[1]), c[2] * abs(S[2])), dW_a, dW_c
 
 
 @jit
-def _evaluate_variant(y, xc, pc, pn):
+def _evaluate_variant(y, xc, params, pn):
     """:func:`_variant_terms` at the arrays."""
-    ms, gs, mass, _ = _read_all(y, xc, pc, pn)
-    return _variant_terms(ms, gs, mass)
+    ms, st, mass, _ = _read_all(y, xc, pn)
+    return _variant_terms(ms, st, params, mass)
 
 
 @jit
-def _variant_terms(ms, gs, mass):
+def _variant_terms(ms, st, params, mass):
     """:func:`_printed_terms` of a variant (:ref:`implementation`), from :func:`_read_all`:
     (u, the logged signals, dxc's entries as (lambda rates, dW_a, dW_c, dz, dM_f) tuples; dz and
     dM_f zeros in a variant without those states)."""
-    if gs.pred > 0.0:  # delay compensation: the law is evaluated at the predicted measurement
-        applied = gs.M_f
-        if gs.lp == 0.0:  # the command of the sliding-mode part at the measurement as read
-            first = _sliding_mode_variant(ms, gs)
+    if (
+        params.delay_compensation_s > 0.0
+    ):  # delay compensation: the law is evaluated at the predicted measurement
+        applied = st.M_f
+        if (
+            params.lowpass_rate == 0.0
+        ):  # the command of the sliding-mode part at the measurement as read
+            first = _sliding_mode_variant(ms, st, params)
             applied = (
                 row_dot(first.B_inv, 0, first.U_s[0], first.U_s[1], first.U_s[2]),
                 row_dot(first.B_inv, 1, first.U_s[0], first.U_s[1], first.U_s[2]),
                 row_dot(first.B_inv, 2, first.U_s[0], first.U_s[1], first.U_s[2]),
             )
-        ms = _predicted(ms, applied, gs.pred, mass)
-    sm = _sliding_mode_variant(ms, gs)
+        ms = _predicted(ms, applied, params.delay_compensation_s, mass)
+    sm = _sliding_mode_variant(ms, st, params)
     M_rl, delta, dW_a, dW_c = (0.0, 0.0, 0.0), 0.0, _FROZEN, _FROZEN
-    if gs.adp:
-        M_rl, delta, dW_a, dW_c = _adp(sm, gs)
-    u, sig = _command(sm, gs, M_rl, delta)
-    c = gs.c
+    if params.adp:
+        M_rl, delta, dW_a, dW_c = _adp(sm, st, params)
+    u, sig = _command(sm, st, params, M_rl, delta)
+    c = params.c
     lam_rates = (
         c[0] * abs(sm.S[0]),
         c[1] * abs(sm.S[1]),
         c[2] * abs(sm.S[2]),
     )  # d lambda_i / dt = c_i |S_i|
-    b = gs.st_b  # d z_i / dt = beta sign(S_i) (super-twisting; 0 otherwise)
+    b = params.st_beta  # d z_i / dt = beta sign(S_i) (super-twisting; 0 otherwise)
     z_rates = (b * switch(sm.S[0], 0.0), b * switch(sm.S[1], 0.0), b * switch(sm.S[2], 0.0))
     mf_rates = (0.0, 0.0, 0.0)
-    if gs.lp > 0.0:  # the low-passed moment is the command; d M_f / dt = a (u - M_f)
-        M_f, a = gs.M_f, gs.lp
+    if params.lowpass_rate > 0.0:  # the low-passed moment is the command; d M_f / dt = a (u - M_f)
+        M_f, a = st.M_f, params.lowpass_rate
         mf_rates = (a * (u[0] - M_f[0]), a * (u[1] - M_f[1]), a * (u[2] - M_f[2]))
         u = M_f
     return u, sig, (lam_rates, dW_a, dW_c, z_rates, mf_rates)
@@ -824,36 +726,36 @@ def _write_signals(sig, values):
 
 
 @jit
-def _output(t, y, xc, pc, pn, sig):
-    ms, gs, mass, extended = _read_all(y, xc, pc, pn)
-    if _on_printed_path(gs, extended):
-        u, values, _ = _printed_terms(ms, gs)
+def _output(t, y, xc, params, pn, sig):
+    ms, st, mass, extended = _read_all(y, xc, pn)
+    if _on_printed_path(params, extended):
+        u, values, _ = _printed_terms(ms, st, params)
     else:
-        u, values, _ = _variant_terms(ms, gs, mass)
+        u, values, _ = _variant_terms(ms, st, params, mass)
     _write_signals(sig, values)
     return _vector3(u)
 
 
 @jit
-def _derivative(t, y, xc, u, pc, pn):
+def _derivative(t, y, xc, u, params, pn):
     n = xc.shape[0]
-    ms, gs, mass, extended = _read_all(y, xc, pc, pn)
-    if _on_printed_path(gs, extended):
-        return _printed_state_rates(_printed_rates(ms, gs))
-    return _state_rates(_variant_terms(ms, gs, mass)[2], n)
+    ms, st, mass, extended = _read_all(y, xc, pn)
+    if _on_printed_path(params, extended):
+        return _printed_state_rates(_printed_rates(ms, st, params))
+    return _state_rates(_variant_terms(ms, st, params, mass)[2], n)
 
 
 @jit
-def _output_and_derivative(t, y, xc, pc, pn, sig):
+def _output_and_derivative(t, y, xc, params, pn, sig):
     """(:func:`_output`, :func:`_derivative`) at one measurement from one evaluation of the
     surface and the actor-critic (PT-ADP's derivative does not depend on u)."""
     n = xc.shape[0]
-    ms, gs, mass, extended = _read_all(y, xc, pc, pn)
-    if _on_printed_path(gs, extended):
-        u, values, rates = _printed_terms(ms, gs)
+    ms, st, mass, extended = _read_all(y, xc, pn)
+    if _on_printed_path(params, extended):
+        u, values, rates = _printed_terms(ms, st, params)
         dxc = _printed_state_rates(rates)
     else:
-        u, values, rates = _variant_terms(ms, gs, mass)
+        u, values, rates = _variant_terms(ms, st, params, mass)
         dxc = _state_rates(rates, n)
     _write_signals(sig, values)
     return _vector3(u), dxc
@@ -1050,7 +952,7 @@ class PTADP(Controller):
         T_s = self.computer_sample_time_s
         return -math.expm1(-2.0 * math.pi * self.moment_lowpass_hz * T_s) / T_s
 
-    def pack(self) -> np.ndarray:
+    def pack(self) -> PtadpParams:
         p = self.params
         m = self.m
         s_S, s_M = self.scale_factors()
@@ -1062,34 +964,20 @@ class PTADP(Controller):
             "super_twisting": 3.0,
         }[p.switching]
         twisting = p.switching == "super_twisting"
-        return PARAMS.pack(
-            K=self.k,
-            Q_ALPHA=m if p.exponent == "corrected" else 1.0 - m,
-            M=m,
-            EPS=p.eps,
-            XI=p.xi,
-            L=p.l,
-            PA=p.p_a,
-            PC=p.p_c,
-            TAU=p.tau,
-            WA=p.w_a,
-            WC=p.w_c,
-            ADP=float(p.adp),
-            WIDTH=p.boundary_width if p.switching == "boundary_layer" else 0.0,
-            SS=s_S,
-            SM=s_M,
-            C=p.c,
-            QW=np.ravel(p.Q),
-            R=np.diag(p.R),
-            A1=p.A1,
-            A2=p.A2,
-            LAW=law,
-            LAYER=p.layer_factor * (0.5 * p.computer_sample_time_s + p.computer_delay_s),
-            H=p.computer_sample_time_s,
-            STA=1.5 * math.sqrt(p.st_gain) if twisting else 0.0,
-            STB=1.1 * p.st_gain if twisting else 0.0,
-            PRED=p.delay_compensation_s,
-            LP=self.lowpass_rate(),
+        return record_from(
+            PtadpParams,
+            p,
+            k=self.k,
+            q_alpha=m if p.exponent == "corrected" else 1.0 - m,
+            m=m,
+            width=p.boundary_width if p.switching == "boundary_layer" else 0.0,
+            s_S=s_S,
+            s_M=s_M,
+            switching_law=law,
+            layer=p.layer_factor * (0.5 * p.computer_sample_time_s + p.computer_delay_s),
+            st_alpha=1.5 * math.sqrt(p.st_gain) if twisting else 0.0,
+            st_beta=1.1 * p.st_gain if twisting else 0.0,
+            lowpass_rate=self.lowpass_rate(),
         )
 
     def initial_state(self) -> np.ndarray:
@@ -1124,3 +1012,42 @@ class PTADP(Controller):
             "layer_factor": sw == "boundary_layer_sampled",
             "st_gain": sw == "super_twisting",
         }
+
+
+#: PT-ADP's parameters in compiled code: the fields of ``PTADP.Params`` that the law reads
+#: (``params.p_a``), then the values ``pack`` derives from them (:ref:`implementation`)
+PtadpParams = params_record(
+    "PtadpParams",
+    PTADP.Params,
+    __name__,
+    derived={
+        "k": "the sliding gain, resolved (1.4 pi / T_c unless given) [1/s]",
+        "q_alpha": "the exponent of the surface term: m, or 1 - m with the printed exponent [-]",
+        "m": "the corrected exponent m = 1 - pi / (2 k T_c) [-]",
+        "width": "the fixed boundary layer's width (0: sign(S)) [rad/s]",
+        "s_S": "the actor-critic's scale of S (adp_scaling) [-]",
+        "s_M": "the actor-critic's scale of the moment (adp_scaling) [N m]",
+        "switching_law": "0 sign or fixed boundary layer, 1 sampled layer, 2 implicit, "
+        "3 super-twisting [-]",
+        "layer": "the sampled boundary layer's time kappa (T_s/2 + tau) [s]",
+        "st_alpha": "the super-twisting gain alpha = 1.5 L^(1/2) (0: off) [rad^(1/2)/s^(3/2)]",
+        "st_beta": "the super-twisting gain beta = 1.1 L (0: off) [rad/s^3]",
+        "lowpass_rate": "the moment low-pass's rate coefficient a (0: off) [1/s]",
+    },
+    exclude=(
+        "T_c",
+        "k",
+        "lambda0",
+        "W_a0",
+        "W_c0",
+        "exponent",
+        "adp_scaling",
+        "switching",
+        "boundary_width",
+        "computer_delay_s",
+        "layer_factor",
+        "st_gain",
+        "moment_lowpass_hz",
+    ),
+    title="PT-ADP's parameters in compiled code.",
+)

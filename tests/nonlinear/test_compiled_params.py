@@ -23,6 +23,7 @@ from nonlinear.compiled_params import (
 )
 from nonlinear.controllers.esoft import ESOFT, EsoftParams
 from nonlinear.controllers.pd import PD, PdParams
+from nonlinear.controllers.ptadp import PTADP, PtadpParams
 from nonlinear.vehicle import VehicleModel
 
 NOMINAL = VehicleModel()
@@ -57,6 +58,28 @@ def test_esoft_crosses_with_the_names_of_its_params():
     assert EsoftParams._fields == tuple(ESOFT.Params.model_fields)
     packed = ESOFT(NOMINAL, beta_att1=(1.0, 2.0, 3.0), kappa_3=7.0).pack()
     assert packed.beta_att1 == (1.0, 2.0, 3.0) and packed.kappa_3 == 7.0
+
+
+def test_ptadp_crosses_what_its_law_reads_by_the_names_of_its_params():
+    """Every field is a Params field or a declared derived value; the choices given by name and
+    the initial states stay behind. Hand-counted flat layout: A1 after eps, xi, Q (9), R (9),
+    l and c (3); the 11 derived values after the 62 entries of the 16 parameters."""
+    derived = set(PtadpParams._fields) - set(PTADP.Params.model_fields)
+    assert {"k", "m", "switching_law", "lowpass_rate"} <= set(PtadpParams._fields)
+    assert derived == {"q_alpha", "m", "width", "s_S", "s_M", "switching_law", "layer"} | {
+        "st_alpha",
+        "st_beta",
+        "lowpass_rate",
+    }
+    assert not {"switching", "exponent", "W_a0", "lambda0"} & set(PtadpParams._fields)
+    controller = PTADP(NOMINAL, T_c=2.0, p_a=0.3, switching="super_twisting", st_gain=4.0)
+    packed = controller.pack()
+    assert packed.p_a == 0.3 and packed.k == controller.k and packed.switching_law == 3.0
+    assert packed.st_alpha == 1.5 * 2.0 and packed.st_beta == 1.1 * 4.0
+    layout = record_packing(packed)
+    assert layout.offsets["A1"] == 2 + 9 + 9 + 1 + 3
+    assert layout.offsets["K"] == 62 and layout.size == 62 + 11
+    assert np.array_equal(flat_values(packed)[layout.offsets["R"] :][:9], np.eye(3).ravel())
 
 
 def test_the_compiled_pd_reads_its_gains_by_name():
@@ -108,11 +131,12 @@ def test_a_record_that_cannot_cross_is_refused(build, error):
         build()
 
 
-@pytest.mark.parametrize("name", ["pd", "esoft"])
+@pytest.mark.parametrize("name", ["pd", "esoft", "ptadp"])
 def test_every_params_field_that_crosses_carries_its_value(name):
     controller = make_controller(name, NOMINAL)
     packed = controller.pack()
-    crossing = [f for f in packed._fields if f in type(controller.params).model_fields]
+    fields = type(controller.params).model_fields
+    crossing = [f for f in packed._fields if f in fields and f not in type(packed).derived]
     assert crossing
     for field in crossing:
         value = getattr(controller.params, field)

@@ -71,8 +71,6 @@ def test_known_flight_computer_guard_and_stream_offsets():
     assert (stream.C_EFFORT, stream.C_ENERGY, stream.C_CHATTER, stream.C_SAT) == (1, 3, 5, 7)
     assert (stream.C_PREV_ON, stream.C_SETTLE, stream.T_PREV_ON, stream.N_TOTAL) == (12, 13, 2, 5)
     assert declared.PD_SIGNALS.constants() == {"S_E1": 0, "NSIG": 3}
-    assert declared.PTADP_PARAMS.offsets["A1"] == 15 + 3 + 9 + 3
-    assert declared.PTADP_PARAMS.size == 30 + 2 * 15 + 7   # the variants' 7 settings after A2
     assert declared.PTADP_STATES.offsets["Z"] == declared.PTADP_BASE_STATES == 3 + 2 * 15
 
 

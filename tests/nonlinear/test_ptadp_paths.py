@@ -64,8 +64,8 @@ def test_the_printed_law_is_the_variant_path_with_every_setting_off_to_the_last_
                        boundary_width=0.02)
     pc, xc = controller.pack(), _states(rng, controller)
     y = _measurement(rng, rng.uniform(0.0, 20.0))
-    _, gains, _, extended = ptadp._read_all(y, xc, pc, PN)
-    assert ptadp._on_printed_path(gains, extended)
+    _, _, _, extended = ptadp._read_all(y, xc, PN)
+    assert ptadp._on_printed_path(pc, extended)
     u, sig, rates = ptadp._evaluate(y, xc, pc, PN)
     u_v, sig_v, rates_v = ptadp._evaluate_variant(y, xc, pc, PN)
     assert u == u_v and sig == sig_v
@@ -87,8 +87,8 @@ def test_every_variant_runs_the_variant_path():
         controller = PTADP(VEHICLE, **params)
         pc, xc = controller.pack(), _states(rng, controller)
         xc[33:] = rng.normal(0.0, 1.0, xc.size - 33)   # z and M_f, where the variant has them
-        _, gains, _, extended = ptadp._read_all(y, xc, pc, PN)
-        assert not ptadp._on_printed_path(gains, extended), params
+        _, _, _, extended = ptadp._read_all(y, xc, PN)
+        assert not ptadp._on_printed_path(pc, extended), params
         u, sig, rates = ptadp._evaluate_variant(y, xc, pc, PN)
         out = np.zeros(controller.n_signals)
         np.testing.assert_array_equal(controller.output(0.0, y, xc, pc, PN, out), u)
@@ -107,5 +107,5 @@ def test_the_predicted_attitudes_gravity_moment_is_the_plants_to_the_last_bit(ro
     y = np.zeros(L.NY)
     y[L.Y_D1] = sweep
     controller = PTADP(VEHICLE)
-    mass = ptadp._read_all(y, controller.initial_state(), controller.pack(), PN)[2]
+    mass = ptadp._read_all(y, controller.initial_state(), PN)[2]
     assert ptadp._gravity(roll, pitch, mass) == gravity_moment_terms(roll, pitch, sweep, PN)

@@ -39,7 +39,6 @@ from nonlinear.packed_arrays import (
     LPV_STATES,
     MODEL,
     PD_SIGNALS,
-    PTADP_PARAMS,
     PTADP_SIGNALS,
     PTADP_STATES,
 )
@@ -114,7 +113,7 @@ def _flown_dc_table(controller) -> list[tuple]:
 EXPORTS = {
     "pd": ExportSpec(laws.PD, None, None, PD_SIGNALS),
     "esoft": ExportSpec(laws.ESOFT, None, ESOFT_STATES, ESOFT_SIGNALS),
-    "ptadp": ExportSpec(laws.PTADP, PTADP_PARAMS, PTADP_STATES, PTADP_SIGNALS),
+    "ptadp": ExportSpec(laws.PTADP, None, PTADP_STATES, PTADP_SIGNALS),
     "lpv_ref9": ExportSpec(laws.SCHEDULED, None, LPV_STATES, LPV_SIGNALS),
     "lqr": ExportSpec(laws.SCHEDULED, None, LPV_STATES, LPV_SIGNALS),
     "pdlf": ExportSpec(laws.SCHEDULED, None, LPV_STATES, LPV_SIGNALS),

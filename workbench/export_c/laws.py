@@ -331,7 +331,7 @@ _PTADP_EVALUATE = """\
    clip(S / h, -lambda, lambda) (2), super-twisting alpha |S|^(1/2) sign(S) + z (3) */
 static double switching_term(double S_i, double lam_i, double z_i, const double *pc)
 {
-    const double law = pc[@_C_LAW];
+    const double law = pc[@_C_SWITCHING_LAW];
     if (law == 0.0) {
         return lam_i * switch_term(S_i, pc[@_C_WIDTH]);
     }
@@ -339,9 +339,9 @@ static double switching_term(double S_i, double lam_i, double z_i, const double 
         return lam_i * switch_term(S_i, pc[@_C_LAYER] * lam_i);
     }
     if (law == 2.0) {
-        return py_min(lam_i, py_max(-lam_i, S_i / pc[@_C_H]));
+        return py_min(lam_i, py_max(-lam_i, S_i / pc[@_C_COMPUTER_SAMPLE_TIME_S]));
     }
-    return pc[@_C_STA] * copysign(sqrt(fabs(S_i)), S_i) + z_i;
+    return pc[@_C_ST_ALPHA] * copysign(sqrt(fabs(S_i)), S_i) + z_i;
 }
 
 /* the sliding-mode part at one measurement (ptadp._surface with its switching term): S, chi,
@@ -437,8 +437,8 @@ static void predicted(const double *y, const double u[3], double horizon, const 
 static void ptadp_evaluate(const double *y, const double *xc, const double *pc, const double *pn,
                            double u[3], double sig[@_NSIG], double dxc[@_NXC])
 {
-    const double xi = pc[@_C_XI], sS = pc[@_C_SS], sM = pc[@_C_SM];
-    const double pred = pc[@_C_PRED], lp = pc[@_C_LP];
+    const double xi = pc[@_C_XI], sS = pc[@_C_S_S], sM = pc[@_C_S_M];
+    const double pred = pc[@_C_DELAY_COMPENSATION_S], lp = pc[@_C_LOWPASS_RATE];
     const double *lam = xc + @_X_LAM, *W_a = xc + @_X_WA, *W_c = xc + @_X_WC;
     const double zero[3] = {0.0, 0.0, 0.0};
     const double *z = zero, *M_f = zero;
@@ -471,6 +471,7 @@ static void ptadp_evaluate(const double *y, const double *xc, const double *pc, 
     }
     if (pc[@_C_ADP] != 0.0) {
         const double sSM = sS * sM;
+        const double r[3] = {pc[@_C_R], pc[@_C_R + 4], pc[@_C_R + 8]}; /* the diagonal of R */
         double x[3], Bt[9], drift[3], Mt[3];
         for (j = 0; j < 9; j++) {
             Bt[j] = sSM * B[j];
@@ -479,9 +480,9 @@ static void ptadp_evaluate(const double *y, const double *xc, const double *pc, 
             x[i] = sS * S[i];
             drift[i] = sS * (U_s[i] + Lam[i]);
         }
-        paper_weight_rates(x, Bt, drift, pc + @_C_QW, pc + @_C_R, pc[@_C_L] / sM, W_a, W_c,
-                           pc + @_C_A1, pc + @_C_A2, pc[@_C_PA], pc[@_C_PC], pc[@_C_TAU],
-                           pc[@_C_WA], pc[@_C_WC], Mt, &delta, dW_a, dW_c);
+        paper_weight_rates(x, Bt, drift, pc + @_C_Q, r, pc[@_C_L] / sM, W_a, W_c, pc + @_C_A1,
+                           pc + @_C_A2, pc[@_C_P_A], pc[@_C_P_C], pc[@_C_TAU], pc[@_C_W_A],
+                           pc[@_C_W_C], Mt, &delta, dW_a, dW_c);
         for (i = 0; i < 3; i++) {
             M_rl[i] = sM * Mt[i];
         }
@@ -518,7 +519,7 @@ static void ptadp_evaluate(const double *y, const double *xc, const double *pc, 
     }
 #if @_NXC > 33
     for (i = 0; i < 3; i++) {   /* dz/dt = beta sign(S) (super-twisting; beta = 0 otherwise) */
-        dxc[@_X_Z + i] = pc[@_C_STB] * switch_term(S[i], 0.0);
+        dxc[@_X_Z + i] = pc[@_C_ST_BETA] * switch_term(S[i], 0.0);
         dxc[@_X_MF + i] = 0.0;
     }
 #endif
