@@ -12,8 +12,8 @@ layout's without an owner, ``Y_OMC``), which :mod:`nonlinear.layout` and the con
 by name. ``--check`` exits 1 when that module is stale, and the test
 suite checks the same.
 
-The scheduled linear controllers of :mod:`lpv.controllers.scheduled` declare their arrays here too, beside
-the others, so that a single generated module holds every offset; a declaration is names and
+The scheduled linear controllers of :mod:`lpv.controllers.scheduled` declare their arrays here too,
+beside the others, so that a single generated module holds every offset; a declaration is names and
 units only.
 """
 
@@ -242,7 +242,7 @@ STREAM_TOTAL = Packing(
 #: PD's logged signals sig
 PD_SIGNALS = Packing("S_", "NSIG", (entries("E1", "e1", STATE.names[:3], "rad"),))
 
-# --- esoft: ESO-based fault-tolerant controller (nonlinear.controllers.esoft) ----------------------
+# --- esoft: ESO-based fault-tolerant controller (nonlinear.controllers.esoft) ---------------------
 _AXES = STATE.names[0:3]  # gamma, phi, psi
 _RATES = STATE.names[3:6]  # p, q, r
 
@@ -308,7 +308,7 @@ PTADP_SIGNALS = Packing(
     ),
 )
 
-# --- lpv: lpv_ref9 and lqr, the scheduled linear controllers (lpv.controllers.scheduled) -------------------
+# --- lpv: lpv_ref9 and lqr, the scheduled linear controllers (lpv.controllers.scheduled) ----------
 #: the scheduled linear controllers' states xc: the integrals of e1
 LPV_STATES = Packing("X_", "NXC", (entries("XI", "xi", STATE.names[:3], "rad s"),))
 #: the scheduled linear controllers' logged signals sig
