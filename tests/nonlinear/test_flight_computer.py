@@ -7,9 +7,6 @@ model on known inputs, the noise's statistics and seeding, and bad values on the
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,8 +18,8 @@ from nonlinear.scenario import (FC_DELAY_STEPS, FlightComputer, SensorNoise, bui
 from nonlinear.simulator import read_sensors, simulate
 from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
+from workbench.cli import main
 
-ROOT = Path(__file__).resolve().parents[2]
 METHODS = ("pd", "ptadp", "esoft", "lpv_ref9", "lqr")
 #: stated bound of the discrete (forward-Euler) update against the continuous one at T_s = dt on
 #: the paper runs: largest attitude-error difference [deg]
@@ -183,15 +180,18 @@ def test_continuous_closed_loop_needs_the_ideal_flight_computer():
     ("noise = { rate_std_deg_s = -0.1 }", "scenario.flight_computer.noise.rate_std_deg_s"),
     ("noise = { attitude_quantum_deg = -1.0 }", "scenario.flight_computer.noise.attitude_quantum_deg"),
 ])
-def test_bad_flight_computer_values_exit_2_with_one_line(tmp_path, table, field):
+def test_bad_flight_computer_values_exit_2_with_one_line(tmp_path, capsys, table, field):
+    """``simulate --config`` by :func:`workbench.cli.main` in this process: ``python -m workbench``
+    is ``sys.exit(main())``, and tests/workbench/test_cli_simulate.py runs a bad file as a
+    subprocess."""
     config = tmp_path / "bad.toml"
     config.write_text(f"[scenario]\nduration_s = 0.05\n[scenario.flight_computer]\n{table}\n")
-    proc = subprocess.run([sys.executable, "-m", "workbench", "simulate", "--config", str(config),
-                           "--controller", "pd"], cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
+    status = main(["simulate", "--config", str(config), "--controller", "pd"])
+    out, err = capsys.readouterr()
+    assert status == 2 and out == ""
+    lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"error: {field}")
-    assert "Traceback" not in proc.stderr
+    assert "Traceback" not in err
 
 
 @pytest.mark.parametrize("update", ["continuous", "discrete"])

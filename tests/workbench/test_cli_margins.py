@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from workbench.cli import main
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -28,12 +30,15 @@ def test_margins_of_a_nonlinear_controller_as_json():
     assert "linear" not in out   # no linear reference for a nonlinear controller
 
 
-def test_bad_margin_options_exit_2_with_one_line():
+def test_bad_margin_options_exit_2_with_one_line(capsys):
+    """Run by :func:`workbench.cli.main` in this process, which ``python -m workbench`` runs as
+    ``sys.exit(main())`` (the subprocess above shows that path for this command)."""
     for args in (("--controller", "pd", "--delay-tolerance-s", -0.001),
                  ("--controller", "nosuch"),
                  ("--controller", "lqr", "--sweep-deg", 55.0),        # outside the LQR design's range
                  ("--controller", "pd", "--sweep-deg", 75.0)):        # outside the model's range
-        proc = cli(*args)
-        assert proc.returncode == 2, args
-        lines = proc.stderr.strip().splitlines()
-        assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in proc.stderr
+        status = main(["study", "margins", *map(str, args)])
+        out, err = capsys.readouterr()
+        assert status == 2 and out == "", args
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in err

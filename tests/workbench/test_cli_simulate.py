@@ -1,5 +1,11 @@
 """``python -m workbench simulate`` as a user runs it (subprocess): JSON metrics, saved runs,
-and one-line errors with exit status 2 for bad input."""
+and one-line errors with exit status 2 for bad input.
+
+Each test's first command runs as a subprocess; the commands after it, and the rows of the
+bad-input table but one, call :func:`workbench.cli.main` in this process (what the subprocess
+runs: ``python -m workbench`` is ``sys.exit(main())``) and spare a new interpreter's 3-4 s of CPU
+spent importing NumPy and loading the compiled code.
+"""
 
 import json
 import re
@@ -15,6 +21,7 @@ from hmv.registry import make_controller
 from nonlinear.result import SimResult
 from nonlinear.simulator import simulate
 from nonlinear.scenario import build_scenario
+from workbench.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -22,6 +29,21 @@ ROOT = Path(__file__).resolve().parents[2]
 def cli(*args, cwd=ROOT):
     return subprocess.run([sys.executable, "-m", "workbench", *map(str, args)], cwd=cwd,
                           capture_output=True, text=True, timeout=300)
+
+
+@pytest.fixture
+def in_process(capsys, monkeypatch):
+    """``cli`` run by :func:`workbench.cli.main` in this process: the same completed-process
+    fields (returncode, stdout, stderr), the working folder ``cwd`` during the call."""
+
+    def run(*args, cwd=ROOT):
+        monkeypatch.chdir(cwd)
+        capsys.readouterr()
+        status = main([str(a) for a in args])
+        out, err = capsys.readouterr()
+        return subprocess.CompletedProcess(["workbench", *map(str, args)], status, out, err)
+
+    return run
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +71,7 @@ def test_json_metrics_equal_the_library_run(paper_json):
     assert paper_json["metrics"] == json.loads(json.dumps(expected, default=float))
 
 
-def test_config_file_and_out_file(tmp_path):
+def test_config_file_and_out_file(tmp_path, in_process):
     config = tmp_path / "short.toml"
     config.write_text('[scenario]\nbase = "sinusoid"\nduration_s = 6.0\n[scenario.guards]\nalpha = "off"\n'
                       '[controllers.pd]\nk_p = 9.0\nk_d = 6.0\n')
@@ -65,22 +87,23 @@ def test_config_file_and_out_file(tmp_path):
     again = simulate(scenario, make_controller("pd", scenario.vehicle, k_p=9.0, k_d=6.0))
     np.testing.assert_array_equal(res["phi"], again["phi"])
     # an existing --out is not overwritten without --force
-    refused = cli("simulate", "--config", config, "--out", out)
+    refused = in_process("simulate", "--config", config, "--out", out)
     assert refused.returncode == 2 and "--force" in refused.stderr
-    assert cli("simulate", "--config", config, "--out", out, "--force").returncode == 0
+    assert in_process("simulate", "--config", config, "--out", out, "--force").returncode == 0
 
 
-def test_run_shorter_than_the_steady_accuracy_window_still_reports_metrics(tmp_path):
+def test_run_shorter_than_the_steady_accuracy_window_still_reports_metrics(tmp_path, in_process):
     # the report's steady accuracy (docs/report.rst) is over the last 5 s; a valid 2 s scenario must not make
     # the command fail on a metric option ("window") the user never set
     config = tmp_path / "short.toml"
     config.write_text("[scenario]\nduration_s = 2.0\n")
-    proc = cli("simulate", "--config", config, "--json")
+    proc = in_process("simulate", "--config", config, "--json")
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["metrics"]["channels"]["pitch"]["steady_accuracy_deg"] >= 0.0
 
 
-@pytest.mark.parametrize("args, config, expected", [
+#: bad input: the arguments after ``simulate``, the TOML file {cfg} (if any), the error's text
+BAD_INPUT = [
     (["--scenario", "papr"], None, "did you mean 'paper'"),
     (["--controller", "pdd"], None, "did you mean 'pd'"),
     (["--config", "missing.toml"], None, "file not found"),
@@ -90,12 +113,26 @@ def test_run_shorter_than_the_steady_accuracy_window_still_reports_metrics(tmp_p
     (["--config", "{cfg}"], "[controllers.pd]\nk_p = -4.0\n", "pd.k_p: must be in [0, 10000]"),
     (["--config", "{cfg}"], "[scenario\n", "not valid TOML"),
     (["--bogus"], None, "unrecognized arguments: --bogus"),
-])
-def test_bad_input_exits_2_with_one_line_and_no_traceback(tmp_path, args, config, expected):
+]
+
+
+@pytest.mark.parametrize("args, config, expected", BAD_INPUT)
+def test_bad_input_exits_2_with_one_line_and_no_traceback(
+    tmp_path, in_process, args, config, expected
+):
+    _assert_one_error_line(in_process, tmp_path, args, config, expected)
+
+
+def test_bad_input_exits_the_process_with_2_and_one_line(tmp_path):
+    """The table's range error as a user meets it: the process's status and stderr."""
+    _assert_one_error_line(cli, tmp_path, *BAD_INPUT[3])
+
+
+def _assert_one_error_line(run, tmp_path, args, config, expected):
     if config is not None:
         (tmp_path / "bad.toml").write_text(config)
     args = [a.replace("{cfg}", str(tmp_path / "bad.toml")) for a in args]
-    proc = cli("simulate", *args, cwd=tmp_path)
+    proc = run("simulate", *args, cwd=tmp_path)
     assert proc.returncode == 2
     assert proc.stdout == ""
     lines = proc.stderr.splitlines()
@@ -104,28 +141,28 @@ def test_bad_input_exits_2_with_one_line_and_no_traceback(tmp_path, args, config
     assert "Traceback" not in proc.stderr
 
 
-def test_the_command_line_scenario_wins_over_the_config_base(tmp_path):
+def test_the_command_line_scenario_wins_over_the_config_base(tmp_path, in_process):
     config = tmp_path / "base_paper.toml"
     config.write_text('[scenario]\nbase = "paper"\nduration_s = 0.2\n')
     proc = cli("simulate", "--scenario", "sinusoid", "--config", config, "--json")
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["scenario"] == "sinusoid"
-    proc = cli("simulate", "--config", config, "--json")   # no --scenario: the file's base
+    proc = in_process("simulate", "--config", config, "--json")   # no --scenario: the file's base
     assert json.loads(proc.stdout)["scenario"] == "paper"
 
 
 @pytest.mark.parametrize("device", ["/dev/null", "/dev/full"])
-def test_a_device_is_never_an_output_even_with_force(device, tmp_path):
+def test_a_device_is_never_an_output_even_with_force(device, tmp_path, in_process):
     config = tmp_path / "short.toml"
     config.write_text("[scenario]\nduration_s = 0.05\n")
-    proc = cli("simulate", "--config", config, "--out", device, "--force")
+    proc = in_process("simulate", "--config", config, "--out", device, "--force")
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr == f"error: --out: is not a regular file (a device, a socket or a pipe); the workbench " \
                           f"writes only regular files (got '{device}')\n"
     assert Path(device).is_char_device()
 
 
-def test_summary_is_readable(tmp_path):
+def test_summary_is_readable(tmp_path, in_process):
     """The text summary: settling times in seconds or 'not settled', never None nor a 15-digit float."""
     config = tmp_path / "short.toml"
     config.write_text("[scenario]\nduration_s = 2.0\n")   # too short for 0.01 deg: some channel never settles
@@ -140,7 +177,7 @@ def test_summary_is_readable(tmp_path):
     assert "not settled" in proc.stdout
     # the printed figures are the JSON's, rounded to 3 significant digits
     # a failed run prints nothing on stdout: its status and error line, not a JSONDecodeError
-    as_json = cli("simulate", "--config", config, "--controller", "pd", "--json")
+    as_json = in_process("simulate", "--config", config, "--controller", "pd", "--json")
     assert as_json.returncode == 0, as_json.stderr
     data = json.loads(as_json.stdout)
     for line, (channel, values) in zip(lines[1:], data["metrics"]["channels"].items()):
