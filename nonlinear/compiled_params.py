@@ -52,7 +52,8 @@ def params_record(
     -------
     type
         A :func:`collections.namedtuple` type; its docstring lists every field with the
-        description of its declaration, and its attribute ``derived`` names the derived ones.
+        description of its declaration; its attributes ``derived`` (the derived names) and
+        ``descriptions`` (name -> description) say the same to code.
     """
     derived = dict(derived or {})
     unknown = [name for name in exclude if name not in params.model_fields]
@@ -70,6 +71,7 @@ def params_record(
         lines += [f"{name} : float, bool or tuple of float", f"    {description}"]
     record.__doc__ = "\n".join(lines) + "\n"
     record.derived = tuple(derived)
+    record.descriptions = fields
     return record
 
 

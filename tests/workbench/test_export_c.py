@@ -140,6 +140,8 @@ def test_the_parameter_header_holds_the_compiled_codes_offsets_and_values(contro
         assert int(defines["HMV_PD_C_K_D"]) == 1  # k_d, the second field of PD.Params
         assert int(defines["HMV_PD_C_FEEDBACK_LINEARISATION"]) == 2
         assert "k_p [1/s^2]" in header  # the unit from the parameter's declaration
+    if name == "ptadp":  # a derived value's unit, from its description in the record
+        assert "lowpass_rate [1/s]" in header and "p_a [-]" in header
 
 
 @pytest.mark.parametrize("name", list(EXPORTS))

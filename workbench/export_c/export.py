@@ -193,14 +193,20 @@ def _schedule_layout(pc: np.ndarray) -> tuple[dict[str, int], list[str]]:
     return offsets, labels
 
 
-def _param_labels(name: str, packing: Packing) -> list[str]:
-    """``<entry> [unit]``, the unit read from the controller's parameter declaration (an entry
-    ``c[1]`` of a vector has the unit of ``c``)."""
-    table = parameter_table(name)
+def _param_labels(name: str, packing: Packing, descriptions: dict | None = None) -> list[str]:
+    """``<entry> [unit]``, the unit read from the controller's parameter declaration, or for a
+    value derived from the parameters from its description in the record (an entry ``c[1]`` of
+    a vector has the unit of ``c``)."""
+    table, descriptions = parameter_table(name), descriptions or {}
     labels = []
     for entry in packing.names:
-        row = table.get(entry.split("[")[0])
-        labels.append(f"{entry} [{row.unit}]" if row is not None and row.unit else entry)
+        field = entry.split("[")[0]
+        row = table.get(field)
+        unit = row.unit if row is not None else ""
+        text = descriptions.get(field, "").rstrip()
+        if row is None and text.endswith("]"):
+            unit = text[:-1].rpartition("[")[2]
+        labels.append(f"{entry} [{unit}]" if unit else entry)
     return labels
 
 
@@ -235,7 +241,7 @@ def params_header(controller, prefix: str) -> str:
     if is_record(packed):
         layout = record_packing(packed)
         lines += offset_defines(layout, f"{macro}_")
-        labels = _param_labels(controller.name, layout)
+        labels = _param_labels(controller.name, layout, type(packed).descriptions)
     elif spec.params is None:
         offsets, labels = _schedule_layout(pc)
         lines += [f"#define {macro}_{key} {value}" for key, value in offsets.items()]
