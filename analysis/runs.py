@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import warnings
+from collections import OrderedDict
 from dataclasses import dataclass
 from functools import partial
 
@@ -21,8 +22,11 @@ from nonlinear.simulator import simulate
 from nonlinear.vehicle import VehicleModel
 from safeio.errors import DivergenceError, GuardWarning
 
-_CONTROLLER_CACHE: dict = {}
-_CACHE_SIZE = 64
+#: the controllers built in this process, least recently used first (:func:`cached_controller`)
+_CONTROLLER_CACHE: OrderedDict = OrderedDict()
+#: most controllers kept: a report builds about 200 (a tuning family's members, the studies'
+#: variants), each up to a few hundred kB with its design
+_CACHE_SIZE = 256
 #: the methods the report's margin and flight-computer tables compare (those registered run by
 #: default)
 REPORT_METHODS = ("ptadp", "esoft", "lpv_ref9", "lqr", "pd")
@@ -140,15 +144,19 @@ def cached_controller(name: str, nominal: VehicleModel, params: dict):
     Returns
     -------
     Controller
-        The shared instance (do not mutate it). The cache holds at most 64 entries and
-        is emptied when full.
+        The shared instance (do not mutate it). The cache holds at most
+        :data:`_CACHE_SIZE` entries; when it is full, the least recently used one is dropped
+        (the instances every stage flies, whose runs :func:`keep_runs` keeps by identity,
+        stay).
     """
     key = (name, nominal.model_dump_json(), json.dumps(params, sort_keys=True, default=repr))
     ctrl = _CONTROLLER_CACHE.get(key)
     if ctrl is None:
-        if len(_CONTROLLER_CACHE) >= _CACHE_SIZE:
-            _CONTROLLER_CACHE.clear()
+        while len(_CONTROLLER_CACHE) >= _CACHE_SIZE:
+            _CONTROLLER_CACHE.popitem(last=False)
         ctrl = _CONTROLLER_CACHE[key] = make_controller(name, nominal, **params)
+    else:
+        _CONTROLLER_CACHE.move_to_end(key)
     return ctrl
 
 
@@ -168,8 +176,10 @@ def compile_loops(scenario, jobs: list, workers: int | None = None) -> None:
 
     Each job runs a :data:`_COMPILE_STEPS`-step run of its controller in a worker process, which
     compiles its loop (or loads it, when it is cached already) and saves it; this process then
-    loads the loops from the cache instead of compiling them one after the other. A controller
-    built here already is inherited by the workers, not built again.
+    loads the loops from the cache instead of compiling them one after the other. Every
+    controller is built here first (:func:`cached_controller`), so that the workers, and any
+    process forked from this one later (the report's shared pool), inherit it instead of
+    designing it again (a ``pdlf`` design takes seconds and is kept by no design cache).
 
     Parameters
     ----------
@@ -180,7 +190,10 @@ def compile_loops(scenario, jobs: list, workers: int | None = None) -> None:
     workers : int, optional
         Processes (:func:`analysis.backends.parallel_map`; default 1: here, one after the other).
     """
-    parallel_map(partial(_compile_loop, scenario=scenario), list(jobs), workers)
+    jobs = list(jobs)
+    for method, params in jobs:
+        cached_controller(method, scenario.vehicle, params)
+    parallel_map(partial(_compile_loop, scenario=scenario), jobs, workers)
 
 
 def method_runs(

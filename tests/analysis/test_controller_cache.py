@@ -1,0 +1,76 @@
+"""analysis.runs.cached_controller: one instance per (name, nominal, parameters), least recently
+used dropped first, so the instances every stage flies keep their identity (their kept runs)."""
+
+from __future__ import annotations
+
+import pytest
+
+from analysis import runs
+
+
+@pytest.fixture
+def counted_builds(monkeypatch):
+    """cached_controller over a stand-in builder that counts its calls, with room for 3."""
+    built = []
+
+    def make(name, nominal, **params):
+        built.append((name, dict(params)))
+        return object()
+
+    monkeypatch.setattr(runs, "make_controller", make)
+    monkeypatch.setattr(runs, "_CONTROLLER_CACHE", runs.OrderedDict())
+    monkeypatch.setattr(runs, "_CACHE_SIZE", 3)
+    return built
+
+
+def test_the_same_controller_is_built_once(counted_builds):
+    from nonlinear.vehicle import VehicleModel
+
+    nominal = VehicleModel()
+    first = runs.cached_controller("pd", nominal, {"k": 1.0})
+    assert runs.cached_controller("pd", VehicleModel(), {"k": 1.0}) is first
+    assert runs.cached_controller("pd", nominal, {"k": 2.0}) is not first
+    assert (
+        runs.cached_controller("pd", nominal.replace(m1=1.5 * nominal.m1), {"k": 1.0}) is not first
+    )
+    assert len(counted_builds) == 3
+
+
+def test_a_full_cache_drops_the_least_recently_used_only(counted_builds):
+    from nonlinear.vehicle import VehicleModel
+
+    nominal = VehicleModel()
+    flown = runs.cached_controller("pd", nominal, {"k": 0.0})  # used by every stage
+    for k in range(1, 10):  # a family's members, each used once
+        runs.cached_controller("pd", nominal, {"k": float(k)})
+        assert runs.cached_controller("pd", nominal, {"k": 0.0}) is flown
+    assert len(runs._CONTROLLER_CACHE) == 3
+    assert len(counted_builds) == 10  # the flown one built once
+    # the oldest member was dropped and is built again; the two latest are still there
+    runs.cached_controller("pd", nominal, {"k": 9.0})
+    runs.cached_controller("pd", nominal, {"k": 1.0})
+    assert counted_builds[-1] == ("pd", {"k": 1.0})
+    assert len(counted_builds) == 11
+
+
+def test_compile_loops_builds_each_controller_here_and_the_workers_inherit_it(
+    monkeypatch, tmp_path
+):
+    import os
+
+    from nonlinear.scenario import build_scenario
+
+    log = tmp_path / "builds.txt"
+    real = runs.make_controller
+
+    def make(name, nominal, **params):
+        with log.open("a") as out:  # a forked worker writes here too
+            out.write(f"{os.getpid()} {name}\n")
+        return real(name, nominal, **params)
+
+    monkeypatch.setattr(runs, "make_controller", make)
+    monkeypatch.setattr(runs, "_CONTROLLER_CACHE", runs.OrderedDict())
+    scenario = build_scenario("paper")
+    runs.compile_loops(scenario, [("pd", {}), ("esoft", {})], workers=2)
+    built = log.read_text().split("\n")[:-1]
+    assert sorted(built) == sorted([f"{os.getpid()} pd", f"{os.getpid()} esoft"])
