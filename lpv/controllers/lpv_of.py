@@ -38,8 +38,9 @@ BLEND_FRACTION = 0.4
 #: paper run never settles to 0.1 deg, at 1.6 a surface is saturated 1.2 % of the time
 KNOB_RANGE = (0.25, 1.6)
 #: most grid points and searched members of its tuning family: each member solves its design
-#: (about 15 s of processor time, then kept in the design cache), and a full search (two more
-#: members) would cost about 75 s; the grid alone, 0.25, 0.63 and 1.6, about 45 s
+#: (about 15 s of processor time, then kept in the design cache); the grid alone, 0.25, 0.63 and
+#: 1.6, with the printed member cost the Pareto study 58 s of processor time (measured at load 9),
+#: and a full search would add two more designs
 KNOB_POINTS, KNOB_EVALUATIONS = 3, 0
 KNOB_LIMITS = (
     "each member solves its output-feedback design (about 15 s each, then cached): at most "

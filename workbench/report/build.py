@@ -66,8 +66,6 @@ _PACKAGES = (
     "matplotlib",
     "jinja2",
 )
-#: the baselines matched against PT-ADP (each has a tuning family, analysis.tuning)
-MATCHED = ("esoft", "lpv_ref9", "lqr")
 #: the scheduled linear controllers, whose sweep-rate runs also get a certificate
 LINEAR = ("lqr", "lpv_ref9", "pdlf")
 
@@ -603,10 +601,10 @@ def _study_schedule(
     plan.add(
         "margins",
         lambda _: margins_table(
-            measured,
+            settings.margin_methods(),
             nominal=scenario.vehicle,
             spec=settings.margin_spec(),
-            params=params,
+            params={**params, "pdlf": _pdlf_params(settings, params)},
             workers=workers,
         ),
         priority=1,
@@ -642,15 +640,6 @@ def _initial_error(scenario, settings, c4_methods, params, workers):
     return c4, _trims(scenario, settings, c4["trim"])
 
 
-def _baselines(settings) -> list:
-    """The families the Pareto study matches: the studied baselines and ``pdlf``.
-
-    None when no baseline is studied: no study.
-    """
-    baselines = [m for m in MATCHED if m in settings.study_methods]
-    return baselines + ["pdlf"] if baselines else []  # pdlf: flown in the sweep-rate study
-
-
 def _pdlf_params(settings, params) -> dict:
     return {"n_points": settings.pdlf_points, **params.get("pdlf", {})}
 
@@ -661,7 +650,7 @@ def _pareto(scenario, settings, params, workers):
     from analysis.comparison import comparison_study
     from analysis.tuning import PDLF_DESIGN_POINTS
 
-    baselines = _baselines(settings)
+    baselines = settings.matched_methods()
     if not baselines:
         return None
     pdlf_family = {

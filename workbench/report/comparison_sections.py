@@ -382,14 +382,20 @@ def margins_section(table: dict) -> Section:
     """
     s = Section("Stability margins by simulation")
     first = next(iter(table.values()))
+    linear_methods = [name for name, report in table.items() if report.get("linear")]
     s.text(
         "Delay and gain margins of every method found by bisection on the nonlinear closed loop, "
         "one channel perturbed at the plant input at a time (analysis.simulated_margins). "
         "Convergence criterion: "
         + first["criterion"]
-        + " For LQR and lpv_ref9 the linear margins of the same loop with the "
-        "simulator's one-step hold are beside them, with the allowed difference (half the "
-        "bisection tolerance plus 1 % of the linear margin)."
+        + (
+            f" For the controllers linear at a frozen sweep ({', '.join(linear_methods)}) the "
+            "linear margins of the same loop with the simulator's one-step hold are beside them, "
+            "with the allowed difference (half the bisection tolerance plus 1 % of the linear "
+            "margin)."
+            if linear_methods
+            else ""
+        )
     )
     rows = []
     for name, report in table.items():

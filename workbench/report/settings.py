@@ -185,6 +185,39 @@ class ReportSettings(Description):
             }
         )
 
+    def matched_methods(self) -> list[str]:
+        """The families the Pareto study matches, in registry order (none: no baseline studied).
+
+        Every registered controller with a tuning family (its class declares a ``tuning`` knob,
+        :func:`hmv.registry.tunable_controllers`) but the reference, except a default study
+        method these settings leave out: the studied baselines, and those the fair comparison
+        alone flies (``pdlf``, ``lpv_of``).
+
+        Returns
+        -------
+        list of str
+            Registry names.
+        """
+        from analysis.comparison import REFERENCE
+        from hmv.registry import tunable_controllers
+
+        default = type(self).model_fields["study_methods"].default
+        tunable = [m for m in tunable_controllers() if m != REFERENCE]
+        if not any(m in self.study_methods for m in tunable):
+            return []
+        return [m for m in tunable if m in self.study_methods or m not in default]
+
+    def margin_methods(self) -> list[str]:
+        """The methods of the margins table: the study methods but ``pd``, then the matched ones.
+
+        Returns
+        -------
+        list of str
+            Registry names (:meth:`matched_methods` after the study methods).
+        """
+        measured = [m for m in self.study_methods if m != "pd"]
+        return list(dict.fromkeys(measured + self.matched_methods()))
+
     def margin_spec(self):
         """The :class:`analysis.simulated_margins.MarginSpec` of these settings."""
         from analysis.simulated_margins import MarginSpec
