@@ -11,7 +11,10 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = """
@@ -42,14 +45,24 @@ def run(options: str, timeout_s: float) -> subprocess.CompletedProcess | None:
         return None
 
 
-def test_an_lmi_solve_in_a_forked_worker_returns():
+@pytest.fixture(scope="module")
+def fixed_run():
+    """The run with the workbench's solver options, and its wall time [s] on this machine now."""
+    start = time.perf_counter()
     result = run("workbench", 60.0)
+    return result, time.perf_counter() - start
+
+
+def test_an_lmi_solve_in_a_forked_worker_returns(fixed_run):
+    result, _ = fixed_run
     assert result is not None, "a forked worker's LMI solve hung"
     assert result.returncode == 0, result.stderr
     assert len(result.stdout.split()) == 3   # the parent's status and both workers' statuses
 
 
-def test_with_clarabels_default_threads_the_forked_solve_hangs():
+def test_with_clarabels_default_threads_the_forked_solve_hangs(fixed_run):
     # the known failure this guards against; it must still be reproducible on this stack, or the
-    # first test would prove nothing
-    assert run("default", 15.0) is None   # the fixed run takes about 2 s
+    # first test would prove nothing. The same script with the default threads is still running
+    # at 3 times the time the fixed run took just now (about 2 s idle), at least 5 s: it hangs
+    _, fixed_s = fixed_run
+    assert run("default", max(5.0, 3.0 * fixed_s)) is None
