@@ -47,7 +47,7 @@ from analysis.flight_computer_runs import run_chatter_energy, run_limit_cycles
 from analysis.margins_table import _peak_sensitivity
 from analysis.metrics import method_metrics
 from analysis.pareto import pareto_front
-from analysis.runs import cached_controller, simulate_quietly
+from analysis.runs import adopt_controller, cached_controller, simulate_quietly
 from analysis.simulated_margins import (
     KINDS,
     MarginSpec,
@@ -422,7 +422,8 @@ def disk_margin(controller: str, params: dict, spec: MarginSpec = MARGINS) -> di
 
 
 def _job(job):
-    kind, controller, params, extra = job
+    kind, controller, params, extra, built = job
+    adopt_controller(controller, _plant(), params, built)  # designed once, where it was built
     if kind == "run":
         return paper_run_measures(params, controller, extra)
     if kind == "bandwidth":
@@ -581,9 +582,15 @@ CHANNEL_KEYS = {
 
 
 def _measure(entries: list[dict], flown: dict, workers) -> None:
-    """Every measure of every entry (in place): two maps, u* first (the gain margins need it)."""
+    """Every measure of every entry (in place): two maps, u* first (the gain margins need it).
+
+    Each job carries its controller as built here on the study's plant, so that a worker forked
+    before it was built flies that one instead of designing it again."""
+    built = [cached_controller(e["controller"], _plant(), e["params"]) for e in entries]
     u_stars = parallel_map(
-        _job, [("u_star", e["controller"], e["params"], None) for e in entries], workers
+        _job,
+        [("u_star", e["controller"], e["params"], None, c) for e, c in zip(entries, built)],
+        workers,
     )
     jobs, where = [], []
     for k, e in enumerate(entries):
@@ -597,7 +604,7 @@ def _measure(entries: list[dict], flown: dict, workers) -> None:
             if (kind, i) != ("delay", 1)
         ]  # pitch's delay margin: with the all-channel one
         for kind, extra in own:
-            jobs.append((kind, e["controller"], e["params"], extra))
+            jobs.append((kind, e["controller"], e["params"], extra, built[k]))
             where.append((k, kind, extra))
     found = parallel_map(_job, jobs, workers)
     for e in entries:

@@ -149,14 +149,55 @@ def cached_controller(name: str, nominal: VehicleModel, params: dict):
         (the instances every stage flies, whose runs :func:`keep_runs` keeps by identity,
         stay).
     """
-    key = (name, nominal.model_dump_json(), json.dumps(params, sort_keys=True, default=repr))
+    key = _controller_key(name, nominal, params)
     ctrl = _CONTROLLER_CACHE.get(key)
     if ctrl is None:
-        while len(_CONTROLLER_CACHE) >= _CACHE_SIZE:
-            _CONTROLLER_CACHE.popitem(last=False)
-        ctrl = _CONTROLLER_CACHE[key] = make_controller(name, nominal, **params)
-    else:
-        _CONTROLLER_CACHE.move_to_end(key)
+        return _keep_controller(key, make_controller(name, nominal, **params))
+    _CONTROLLER_CACHE.move_to_end(key)
+    return ctrl
+
+
+def adopt_controller(name: str, nominal: VehicleModel, params: dict, instance):
+    """This process's :func:`cached_controller` for (name, nominal, parameters): the one it keeps
+    already, else ``instance``, kept from now on.
+
+    A study that builds its controllers before its jobs go to workers forked earlier (the
+    report's shared pool) sends each job its instance, so that no worker designs it again.
+
+    Parameters
+    ----------
+    name : str
+        Registry name of the controller.
+    nominal : VehicleModel
+        The nominal model it was designed on.
+    params : dict
+        Its keyword parameters.
+    instance : Controller
+        ``cached_controller(name, nominal, params)`` of the process that sent it (a copy, after
+        pickling).
+
+    Returns
+    -------
+    Controller
+        The instance this process flies for that key from now on.
+    """
+    key = _controller_key(name, nominal, params)
+    kept = _CONTROLLER_CACHE.get(key)
+    if kept is None:
+        return _keep_controller(key, instance)
+    _CONTROLLER_CACHE.move_to_end(key)
+    return kept
+
+
+def _controller_key(name: str, nominal: VehicleModel, params: dict) -> tuple:
+    return (name, nominal.model_dump_json(), json.dumps(params, sort_keys=True, default=repr))
+
+
+def _keep_controller(key: tuple, ctrl):
+    """Keep ``ctrl`` under ``key``, the least recently used entries dropped to make room."""
+    while len(_CONTROLLER_CACHE) >= _CACHE_SIZE:
+        _CONTROLLER_CACHE.popitem(last=False)
+    _CONTROLLER_CACHE[key] = ctrl
     return ctrl
 
 

@@ -74,3 +74,34 @@ def test_compile_loops_builds_each_controller_here_and_the_workers_inherit_it(
     runs.compile_loops(scenario, [("pd", {}), ("esoft", {})], workers=2)
     built = log.read_text().split("\n")[:-1]
     assert sorted(built) == sorted([f"{os.getpid()} pd", f"{os.getpid()} esoft"])
+
+
+def test_an_adopted_controller_is_kept_unless_one_is_kept_already(counted_builds):
+    from nonlinear.vehicle import VehicleModel
+
+    nominal = VehicleModel()
+    sent = object()
+    assert runs.adopt_controller("pd", nominal, {"k": 1.0}, sent) is sent
+    assert runs.cached_controller("pd", nominal, {"k": 1.0}) is sent
+    assert counted_builds == []  # adopted, not built
+    other = object()
+    assert runs.adopt_controller("pd", nominal, {"k": 1.0}, other) is sent  # the kept one wins
+
+
+def test_an_implementation_job_flies_the_copy_it_carries_with_the_same_result(monkeypatch):
+    import pickle
+
+    from analysis import implementation_study as study
+
+    built = runs.cached_controller("lqr", study._plant(), {})
+    expected = study.gain_operating_command("lqr", {})
+    monkeypatch.setattr(runs, "_CONTROLLER_CACHE", runs.OrderedDict())  # a worker's own cache
+    sent = pickle.loads(pickle.dumps(built))  # what a worker receives
+
+    def no_design(name, nominal, **params):
+        raise AssertionError(f"{name} designed again in the worker")
+
+    monkeypatch.setattr(runs, "make_controller", no_design)
+    got = study._job(("u_star", "lqr", {}, None, sent))
+    assert got == expected  # every component bit for bit
+    assert runs.cached_controller("lqr", study._plant(), {}) is sent
