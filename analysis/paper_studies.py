@@ -18,7 +18,7 @@ import numpy as np
 
 from analysis.backends import parallel_map
 from analysis.metrics import method_metrics
-from analysis.runs import cached_controller, simulate_quietly
+from analysis.runs import adopt_controller, cached_controller, simulate_quietly
 from nonlinear.layout import CHANNELS
 
 
@@ -548,7 +548,8 @@ def _sweep_rate_scenario(scenario, duration_s: float):
 def _sweep_rate_point(job, scenario):
     from analysis.metrics import CHANNELS as SIGNALS
 
-    label, method, params, duration = job
+    label, method, params, duration, built = job
+    adopt_controller(method, scenario.vehicle, params or {}, built)  # designed where it was built
     case = _sweep_rate_scenario(scenario, duration)
     result, _, status, message = _run(case, method, params)
     row = {
@@ -597,8 +598,8 @@ def sweep_rate_runs(scenario, members: dict, durations, workers: int | None = No
         the measured peak sweep rate, or a diverged row.
     """
     jobs = [
-        (label, method, params, float(d))
+        (label, method, params, float(d), controller(method, scenario.vehicle, params))
         for label, (method, params) in members.items()
         for d in durations
-    ]
+    ]  # each job carries its controller, so that no worker forked before designs it again
     return parallel_map(partial(_sweep_rate_point, scenario=scenario), jobs, workers)

@@ -105,3 +105,26 @@ def test_an_implementation_job_flies_the_copy_it_carries_with_the_same_result(mo
     got = study._job(("u_star", "lqr", {}, None, sent))
     assert got == expected  # every component bit for bit
     assert runs.cached_controller("lqr", study._plant(), {}) is sent
+
+
+def test_a_sweep_rate_job_flies_the_copy_it_carries_with_the_same_row(monkeypatch):
+    import math
+    import pickle
+
+    from analysis import paper_studies
+    from nonlinear.scenario import build_scenario
+
+    scenario = build_scenario("paper")
+    built = runs.cached_controller("lqr", scenario.vehicle, {})
+    job = ("lqr", "lqr", {}, 1.0, built)
+    expected = paper_studies._sweep_rate_point(job, scenario)
+    monkeypatch.setattr(runs, "_CONTROLLER_CACHE", runs.OrderedDict())  # a worker's own cache
+    sent = pickle.loads(pickle.dumps(built))
+
+    def no_design(name, nominal, **params):
+        raise AssertionError(f"{name} designed again in the worker")
+
+    monkeypatch.setattr(runs, "make_controller", no_design)
+    got = paper_studies._sweep_rate_point(job[:4] + (sent,), scenario)
+    assert got["status"] == "ok" and math.isfinite(got["peak_error_deg"])
+    assert got == expected  # every figure bit for bit
