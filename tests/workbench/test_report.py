@@ -297,7 +297,8 @@ def test_the_new_sections_are_rendered(report):
     assert {"ptadp", "lqr", "lpv_ref9 (printed)", "pdlf"} <= labels
     matched = {f"{m} (matched)" for m, row in data["studies"]["comparison"]["matched"].items()
                if row["status"] == "ok"}
-    assert matched == {"esoft (matched)", "lpv_ref9 (matched)", "lqr (matched)", "pdlf (matched)"}
+    assert matched == {"esoft (matched)", "lpv_ref9 (matched)", "lqr (matched)", "pdlf (matched)",
+                       "lpv_of (matched)"}
     assert matched <= labels                     # every matched member is flown
     summary = md.split("*Summary: every member flown", 1)[1].split("\n\n", 2)[1]   # the table
     assert all(f"| {label} |" in summary for label in matched)      # and summarised
@@ -307,7 +308,8 @@ def test_the_new_sections_are_rendered(report):
     realistic = data["studies"]["flight_computer"]["methods"]
     assert set(realistic) == {"ptadp", "lpv_ref9", "esoft", "lqr"}
     assert all(set(v) == {"ideal", "realistic"} for v in realistic.values())
-    assert set(data["studies"]["margins"]) == {"ptadp", "lpv_ref9", "esoft", "lqr"}
+    # the study methods and every family the fair comparison matches (by its tuning knob)
+    assert set(data["studies"]["margins"]) == {"ptadp", "lpv_ref9", "esoft", "lqr", "pdlf", "lpv_of"}
     implementation = data["studies"]["implementation"]   # the reduced study: 3 knob values
     assert len(implementation["members"]) == 1 + 5 * 3 and implementation["front"]
     assert [b["controller"] for b in implementation["baselines"]] == ["esoft", "lqr", "lpv_ref9", "pdlf"]
