@@ -208,7 +208,8 @@ def build_paper_report(
     try:
         with atomic_folder(Path(out), force=force) as tmp:
             clock = _StageClock()
-            # pdlf first: its design (needed by the sweep-rate study) runs beside the other loads
+            # pdlf too (the sweep-rate study, the margins and the implementation study fly it):
+            # designed here once, inherited by the compiling workers and the shared pool's
             compile_loops(
                 scenario,
                 [("pdlf", _pdlf_params(settings, params))] + [(m, params[m]) for m in methods],
