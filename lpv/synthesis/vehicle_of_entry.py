@@ -10,6 +10,10 @@ matrices with the synthesis' own NumPy code
 (:func:`lpv.synthesis.output_feedback.result_from_solution`: the LMIs' largest eigenvalue, the
 level the closed loop's Lyapunov matrix proves, the frozen loops), and requires
 
+* the stored design level ``gamma_design`` to be one the synthesis builds at from the stored
+  minimum ``gamma``, ``(1 + back_off) gamma`` or ``gamma``, with the specification's back-off
+  (:data:`FIGURE_RTOL`); with the verdict below, the level the certificate proves is then not
+  above the design level, so an edit of either level alone is refused,
 * the stored trims to be the current model's (:data:`PLANT_RTOL`),
 * the stored verdict, certified, to be the recomputed one, and the stored ``gamma_certified``
   and frozen norms to be the recomputed ones (:data:`FIGURE_RTOL`; they are the same NumPy
@@ -165,6 +169,19 @@ def _close(a, b, rtol: float) -> bool:
     return bool(np.max(np.abs(a - b), initial=0.0) <= rtol * max(scale, 1e-300))
 
 
+def _levels_consistent(gamma: float, gamma_design: float, back_off: float) -> bool:
+    """Whether ``gamma_design`` is a level the synthesis builds at from the minimum ``gamma``.
+
+    It is ``(1 + back_off) gamma`` after the back-off re-solve, or ``gamma`` when there was none
+    or it failed (:func:`lpv.synthesis.output_feedback.synthesize`); both are dimensionless.
+    """
+    if not (np.isfinite(gamma) and gamma > 0):
+        return False
+    return _close(gamma_design, gamma * (1.0 + back_off), FIGURE_RTOL) or _close(
+        gamma_design, gamma, FIGURE_RTOL
+    )
+
+
 def recompute_lpv_of(nominal, stored: StoredOfDesign):
     """The design of a stored entry rebuilt on the current model, every figure recomputed.
 
@@ -187,6 +204,11 @@ def recompute_lpv_of(nominal, stored: StoredOfDesign):
     grid = design_grid(p)
     if not np.array_equal(np.asarray(stored.grid_deg, dtype=float), grid):
         return None, "its grid is not its specification's"
+    if not _levels_consistent(float(stored.gamma), float(stored.gamma_design), p.back_off):
+        return None, (
+            "its levels are not those of its synthesis (the design level must be gamma or "
+            f"(1 + back_off) gamma, back_off {p.back_off:g})"
+        )
     trims = tuple(trim(nominal, float(s), p.attitude_deg).u for s in grid)
     if len(stored.trim_u_Nm) != grid.size or not all(
         _close(a, b, PLANT_RTOL) for a, b in zip(stored.trim_u_Nm, trims)

@@ -5,8 +5,8 @@
   re-check (:func:`lpv.synthesis.vehicle_of_entry.recompute_lpv_of`) recomputes them with the
   synthesis' own NumPy code, and on a genuine entry it gives the fresh design's figures exactly
   (the known answer of the re-check).
-* An entry edited in any part it is checked by is refused with the reason, and through the
-  cache it is a miss designed again.
+* An entry edited in any part it is checked by (its levels among them) is refused with the
+  reason, and through the cache it is a miss designed again.
 * The knob, the moment scale u_max (a cheaper moment), makes the loop faster: every channel's
   crossover rises with it at a frozen sweep.
 
@@ -71,9 +71,7 @@ def test_a_second_construction_is_a_re_verified_hit_that_solves_nothing(store, u
     use(folder)
     import cvxpy
 
-    monkeypatch.setattr(
-        cvxpy.Problem, "solve", lambda *a, **k: pytest.fail("cvxpy solve on a hit")
-    )
+    monkeypatch.setattr(cvxpy.Problem, "solve", lambda *a, **k: pytest.fail("cvxpy solve on a hit"))
     second = make_controller("lpv_of", VehicleModel(), **SMALL)
     info = second.cache_info
     assert info.hit and info.reason == "hit (re-verified)" and second.design.from_cache
@@ -87,7 +85,7 @@ def test_a_second_construction_is_a_re_verified_hit_that_solves_nothing(store, u
     assert b.frozen_hinf.tobytes() == a.frozen_hinf.tobytes()
     for name in ("sweeps_deg", "max_real_pole", "hinf"):
         assert getattr(second.check, name).tobytes() == getattr(first.check, name).tobytes()
-    assert second.check.time_s == first.check.time_s      # the original check's time
+    assert second.check.time_s == first.check.time_s  # the original check's time
 
 
 def test_a_genuine_entry_recomputes_to_the_fresh_figures(store, vehicle):
@@ -111,6 +109,11 @@ EDITS = {
         lambda s: dataclasses.replace(s, gamma_certified=0.99 * s.gamma_certified),
         "stored figures",
     ),
+    "gamma_design x 1.1 (raised)": (
+        lambda s: dataclasses.replace(s, gamma_design=1.1 * s.gamma_design),
+        "levels",
+    ),
+    "gamma x 0.9": (lambda s: dataclasses.replace(s, gamma=0.9 * s.gamma), "levels"),
     "flown D x 1.1": (
         lambda s: dataclasses.replace(
             s, systems=((*s.systems[0][:3], 1.1 * s.systems[0][3]), *s.systems[1:])
@@ -132,16 +135,23 @@ def test_an_edited_entry_is_refused_with_the_reason(store, vehicle, edit):
     assert design is None and found_by in why
 
 
-def test_an_edited_entry_file_is_a_miss_designed_again(store, use, tmp_path):
+FILE_EDITS = {
+    "X x 2": lambda s: dataclasses.replace(s, X=_scaled(s.X, 0, 2)),
+    "gamma x 0.9": EDITS["gamma x 0.9"][0],
+}
+
+
+@pytest.mark.parametrize("edit", list(FILE_EDITS))
+def test_an_edited_entry_file_is_a_miss_designed_again(store, use, tmp_path, edit):
     folder, first = store
     copy = tmp_path / "cache"
     shutil.copytree(folder, copy, symlinks=True)
     path = copy / "lpv" / Path(first.cache_info.path).name
     key = first.cache_info.key
-    tampered = dataclasses.replace(StoredOfDesign.of(first.design), X=_scaled(first.design.result.X, 0, 2))
+    tampered = FILE_EDITS[edit](StoredOfDesign.of(first.design))
     write_entry(path, key, tampered, first.check)
     loaded, why = read_entry(path, key, StoredOfDesign, type(first.check))
-    assert why == "" and loaded is not None            # it reads as a valid entry of the key
+    assert why == "" and loaded is not None  # it reads as a valid entry of the key
     use(copy)
     with pytest.warns(Warning, match="does not hold up"):
         again = make_controller("lpv_of", VehicleModel(), **SMALL)
