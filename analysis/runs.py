@@ -24,8 +24,8 @@ from safeio.errors import DivergenceError, GuardWarning
 
 #: the controllers built in this process, least recently used first (:func:`cached_controller`)
 _CONTROLLER_CACHE: OrderedDict = OrderedDict()
-#: most controllers kept: a report builds about 200 (a tuning family's members, the studies'
-#: variants), each up to a few hundred kB with its design
+#: most controllers kept: a report's worker builds about 100 (a tuning family's members, the
+#: studies' variants), each up to a few hundred kB with its design
 _CACHE_SIZE = 256
 #: the methods the report's margin and flight-computer tables compare (those registered run by
 #: default)

@@ -51,17 +51,20 @@ def test_a_study_redirected_prints_one_line_per_chunk_on_stderr(tmp_path):
     assert "4/4 runs" not in proc.stdout
 
 
-def test_the_same_study_with_no_progress_prints_no_line(tmp_path, capsys):
+@pytest.mark.parametrize("no_progress", [True, False])
+def test_the_same_study_with_no_progress_prints_no_line(tmp_path, capsys, no_progress):
     """In this process (workbench.cli.main, which ``python -m workbench`` runs): its stderr is no
-    terminal either, so without ``--no-progress`` the lines of the test above would be printed."""
+    terminal either, so without ``--no-progress`` the lines are printed (the control case) and
+    with it none."""
     from workbench.cli import main
 
     status = main(["study", "montecarlo", "--runs", "2", "--controllers", "pd", "--duration", "0.2",
-                   "--backend", "serial", "--no-progress", "--no-figures", "--out",
-                   str(tmp_path / "mc")])
+                   "--backend", "serial", "--no-figures", "--out", str(tmp_path / "mc")]
+                  + ["--no-progress"] * no_progress)
     err = capsys.readouterr().err
     assert status == 0, err
-    assert not [line for line in err.splitlines() if LINE.match(line)]
+    printed = [line for line in err.splitlines() if LINE.match(line)]
+    assert (printed == []) if no_progress else printed, err
 
 
 def test_the_report_prints_each_stage_with_its_time(capsys):

@@ -17,9 +17,11 @@ from workbench.report.settings import ReportSettings
 
 def test_every_tunable_controller_but_the_reference_is_matched():
     matched = ReportSettings().matched_methods()
-    assert matched == [m for m in tunable_controllers() if m != "ptadp"]
-    assert "lpv_of" in matched and "pdlf" in matched
+    # the registered controllers whose class declares a knob, in registry order, less PT-ADP
+    assert matched == ["esoft", "lpv_ref9", "lqr", "pdlf", "lpv_of"]
+    assert set(tunable_controllers()) == {"ptadp", *matched}
     assert all(REGISTRY[m].tuning is not None for m in matched)
+    assert all(REGISTRY[m].tuning is None for m in REGISTRY if m not in tunable_controllers())
 
 
 def test_lpv_of_has_a_family_with_its_knob_on_its_parameters():

@@ -65,10 +65,6 @@ class ExportSpec:
     ----------
     law : workbench.export_c.laws.Law
         Its C law.
-    params : Packing or None
-        The declaration of ``pc`` (None: the layout of the controller's parameter record,
-        :func:`nonlinear.compiled_params.record_packing`, or a schedule table of
-        :mod:`lpv.controllers.schedule`).
     states, signals : Packing or None
         The declarations of ``xc`` and ``sig`` (None: no states).
     tables : callable, optional
@@ -78,7 +74,6 @@ class ExportSpec:
     """
 
     law: laws.Law
-    params: Packing | None
     states: Packing | None
     signals: Packing
     tables: Callable | None = None
@@ -111,15 +106,15 @@ def _flown_dc_table(controller) -> list[tuple]:
 
 #: registry name -> its export, in the order of the registry
 EXPORTS = {
-    "pd": ExportSpec(laws.PD, None, None, PD_SIGNALS),
-    "esoft": ExportSpec(laws.ESOFT, None, ESOFT_STATES, ESOFT_SIGNALS),
-    "ptadp": ExportSpec(laws.PTADP, None, PTADP_STATES, PTADP_SIGNALS),
-    "lpv_ref9": ExportSpec(laws.SCHEDULED, None, LPV_STATES, LPV_SIGNALS),
-    "lqr": ExportSpec(laws.SCHEDULED, None, LPV_STATES, LPV_SIGNALS),
-    "pdlf": ExportSpec(laws.SCHEDULED, None, LPV_STATES, LPV_SIGNALS),
-    "lti_gains": ExportSpec(laws.SCHEDULED, None, LPV_STATES, LPV_SIGNALS),
-    "lti_systems": ExportSpec(laws.SYSTEMS, None, LPV_STATES, LPV_SIGNALS, tables=_dc_table),
-    "lpv_of": ExportSpec(laws.SYSTEMS, None, LPV_STATES, LPV_SIGNALS, tables=_flown_dc_table),
+    "pd": ExportSpec(laws.PD, None, PD_SIGNALS),
+    "esoft": ExportSpec(laws.ESOFT, ESOFT_STATES, ESOFT_SIGNALS),
+    "ptadp": ExportSpec(laws.PTADP, PTADP_STATES, PTADP_SIGNALS),
+    "lpv_ref9": ExportSpec(laws.SCHEDULED, LPV_STATES, LPV_SIGNALS),
+    "lqr": ExportSpec(laws.SCHEDULED, LPV_STATES, LPV_SIGNALS),
+    "pdlf": ExportSpec(laws.SCHEDULED, LPV_STATES, LPV_SIGNALS),
+    "lti_gains": ExportSpec(laws.SCHEDULED, LPV_STATES, LPV_SIGNALS),
+    "lti_systems": ExportSpec(laws.SYSTEMS, LPV_STATES, LPV_SIGNALS, tables=_dc_table),
+    "lpv_of": ExportSpec(laws.SYSTEMS, LPV_STATES, LPV_SIGNALS, tables=_flown_dc_table),
 }
 
 
@@ -242,12 +237,9 @@ def params_header(controller, prefix: str) -> str:
         layout = record_packing(packed)
         lines += offset_defines(layout, f"{macro}_")
         labels = _param_labels(controller.name, layout, type(packed).descriptions)
-    elif spec.params is None:
+    else:  # a schedule table of lpv.controllers.schedule
         offsets, labels = _schedule_layout(pc)
         lines += [f"#define {macro}_{key} {value}" for key, value in offsets.items()]
-    else:
-        lines += offset_defines(spec.params, f"{macro}_")
-        labels = _param_labels(controller.name, spec.params)
     lines += ["/* the controller states xc */"]
     if spec.states is None:
         lines += [f"#define {macro}_NXC 0"]
