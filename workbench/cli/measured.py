@@ -16,6 +16,16 @@ from safeio.errors import ConfigError, unknown_name
 from workbench.cli.help_format import examples, names
 
 
+def _add_run_options(parser, what: str, run) -> None:
+    """The options both measurements share (``--config``, ``--workers``, ``--json``) and the run."""
+    parser.add_argument(
+        "--config", type=Path, metavar="FILE", help="TOML file: [controllers.<name>] parameters"
+    )
+    parser.add_argument("--workers", type=int, help="worker processes (default: all cores)")
+    parser.add_argument("--json", action="store_true", help=f"print {what} as JSON on stdout")
+    parser.set_defaults(run=run)
+
+
 def add_bandwidth_parser(kinds) -> None:
     """Add ``study bandwidth`` to the ``study`` sub-commands.
 
@@ -124,12 +134,7 @@ def add_bandwidth_parser(kinds) -> None:
             "the linear reference is exact only for the ideal one (default ideal)"
         ),
     )
-    b.add_argument(
-        "--config", type=Path, metavar="FILE", help="TOML file: [controllers.<name>] parameters"
-    )
-    b.add_argument("--workers", type=int, help="worker processes (default: all cores)")
-    b.add_argument("--json", action="store_true", help="print the measurement as JSON on stdout")
-    b.set_defaults(run=run_bandwidth)
+    _add_run_options(b, "the measurement", run_bandwidth)
 
 
 def run_bandwidth(args) -> int:
@@ -381,12 +386,7 @@ def add_margins_parser(kinds) -> None:
         default=d.gain_tolerance_db,
         help=f"bisection tolerance of the gain margins [dB] (default {d.gain_tolerance_db:g})",
     )
-    m.add_argument(
-        "--config", type=Path, metavar="FILE", help="TOML file: [controllers.<name>] parameters"
-    )
-    m.add_argument("--workers", type=int, help="worker processes (default: all cores)")
-    m.add_argument("--json", action="store_true", help="print the margins as JSON on stdout")
-    m.set_defaults(run=run_margins)
+    _add_run_options(m, "the margins", run_margins)
 
 
 def run_margins(args) -> int:
