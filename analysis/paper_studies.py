@@ -603,3 +603,23 @@ def sweep_rate_runs(scenario, members: dict, durations, workers: int | None = No
         for d in durations
     ]  # each job carries its controller, so that no worker forked before designs it again
     return parallel_map(partial(_sweep_rate_point, scenario=scenario), jobs, workers)
+
+
+def certified_members(members: dict) -> dict:
+    """The members of a sweep-rate study that also get a certificate: those whose controller flies
+    a static gain schedule (:func:`hmv.registry.scheduled_gain_controllers`).
+
+    Parameters
+    ----------
+    members : dict
+        ``{label: (method, params)}``, ``method`` a registry name.
+
+    Returns
+    -------
+    dict
+        The same entries, for those controllers only, in the same order.
+    """
+    from hmv.registry import scheduled_gain_controllers
+
+    scheduled = scheduled_gain_controllers()
+    return {label: member for label, member in members.items() if member[0] in scheduled}

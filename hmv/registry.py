@@ -9,8 +9,10 @@ subclass and one line in :data:`BUILT_IN` (or, from outside the package, one cal
 
 What a controller is, its capabilities, is declared on its class and read here by every tool:
 :func:`linear_controllers` (linear at a frozen sweep: ``lpv margins``, ``lpv loop``, the linear
-references of ``study bandwidth`` and ``study margins``) and :func:`tunable_controllers` (a
-tuning family for the fair comparison). :func:`register` checks the declarations.
+references of ``study bandwidth`` and ``study margins``), :func:`scheduled_gain_controllers`
+(a static gain ``K(sigma)`` from a packed schedule: the sweep-rate certificate) and
+:func:`tunable_controllers` (a tuning family for the fair comparison). :func:`register` checks the
+declarations.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from __future__ import annotations
 from lpv.controllers.lpv_of import LpvOf
 from lpv.controllers.lti_adapter import LtiGains, LtiSystems
 from lpv.controllers.pdlf import Pdlf
-from lpv.controllers.scheduled import LpvRef9, Lqr
+from lpv.controllers.scheduled import LpvRef9, Lqr, ScheduledGainLaw
 from nonlinear.controllers.base import Controller, Parameters, TuningKnob
 from nonlinear.controllers.esoft import ESOFT
 from nonlinear.controllers.pd import PD
@@ -123,6 +125,23 @@ def linear_controllers() -> tuple[str, ...]:
         Their registry names, in registry order.
     """
     return tuple(name for name, cls in REGISTRY.items() if cls.linear)
+
+
+def scheduled_gain_controllers() -> tuple[str, ...]:
+    """The registered controllers that fly a static gain schedule (``ScheduledGainLaw``).
+
+    They fly ``u = u_trim(sigma) + K(sigma) v`` from the table they pack (subclasses of
+    :class:`lpv.controllers.scheduled.ScheduledGainLaw`).
+
+    Their frozen controller is the gain ``K(sigma)``, so the rate-bounded certificate of the
+    sweep-rate study (:func:`lpv.analysis.sweep_rate_study.certified_sweep_study`) covers them.
+
+    Returns
+    -------
+    tuple of str
+        Their registry names, in registry order.
+    """
+    return tuple(name for name, cls in REGISTRY.items() if issubclass(cls, ScheduledGainLaw))
 
 
 def tunable_controllers() -> tuple[str, ...]:

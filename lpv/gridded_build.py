@@ -261,7 +261,9 @@ def controller_schedule(controller, name: str = "controller", sweep_range_deg=No
     The sweep range and the attitude are in deg. A controller qualifies when it flies a packed
     schedule: ``controller.design.schedule_table()`` (``lpv_ref9``, ``lqr``,
     :class:`lpv.controllers.pdlf.Pdlf`), with ``options()`` giving ``sweep_range_deg`` and
-    ``attitude_deg``, or the static adapter ``lti_gains``
+    ``attitude_deg``; else any :class:`lpv.controllers.scheduled.ScheduledGainLaw`, by the table
+    it packs, its ``scheduled_range_deg()`` and its ``loop_attitude_deg()``; or the static adapter
+    ``lti_gains``
     (:class:`lpv.controllers.lti_adapter.LtiGains`, whose packed table starts with the schedule; its
     range is that of its trim table and boundaries unless ``sweep_range_deg`` is given). The weights
     are the design's (``spec.weights`` or ``spec.layout.weights``), else the default ones. A dynamic
@@ -289,6 +291,7 @@ def controller_schedule(controller, name: str = "controller", sweep_range_deg=No
         The performance weights of z.
     """
     from lpv.controllers.lti_adapter import LtiGains, LtiSystems
+    from lpv.controllers.scheduled import ScheduledGainLaw
 
     if isinstance(controller, LtiSystems):
         raise ConfigError(
@@ -310,17 +313,13 @@ def controller_schedule(controller, name: str = "controller", sweep_range_deg=No
             )
         return controller.pack(), (float(lo), float(hi)), tuple(p.attitude_deg), Weights()
     design = getattr(controller, "design", None)
-    if (
-        design is None
-        or not hasattr(design, "schedule_table")
-        or not hasattr(controller, "options")
-    ):
+    by_design = hasattr(design, "schedule_table") and hasattr(controller, "options")
+    if not (by_design or isinstance(controller, ScheduledGainLaw)):
         raise ConfigError(
             name,
             "must fly a packed gain schedule (lpv_ref9, lqr, pdlf, lti_gains)",
             getattr(controller, "name", type(controller).__name__),
         )
-    options = controller.options()
     spec = getattr(controller, "spec", None)
     weights = next(
         (
@@ -333,5 +332,18 @@ def controller_schedule(controller, name: str = "controller", sweep_range_deg=No
         ),
         Weights(),
     )
-    rng = tuple(options["sweep_range_deg"]) if sweep_range_deg is None else tuple(sweep_range_deg)
-    return design.schedule_table(), rng, tuple(options["attitude_deg"]), weights
+    if by_design:
+        options = controller.options()
+        table, rng, attitude = (
+            design.schedule_table(),
+            options["sweep_range_deg"],
+            options["attitude_deg"],
+        )
+    else:
+        table, rng, attitude = (
+            controller.pack(),
+            controller.scheduled_range_deg(),
+            controller.loop_attitude_deg(),
+        )
+    rng = tuple(rng) if sweep_range_deg is None else tuple(sweep_range_deg)
+    return table, rng, tuple(attitude), weights

@@ -40,7 +40,7 @@ def _rate_bounded_row(
     """One (manoeuvre, controller) row of :func:`certified_sweep_study`."""
     name, controller, duration, nu = job
     table, sweep_range, attitude, weights = controller_schedule(controller, f"controllers.{name}")
-    design = controller.design
+    design = getattr(controller, "design", None)
     grid = np.linspace(*sweep_range, grid_points)
     system = schedule_system(
         nominal,
@@ -108,7 +108,9 @@ def certified_sweep_study(
     controllers : dict
         Name -> a scheduled linear controller (its ``design.schedule_table()``, ``options()`` with
         ``sweep_range_deg`` and ``attitude_deg``, and ``spec.weights``), for example ``lpv_ref9``,
-        ``lqr`` or :class:`lpv.controllers.pdlf.Pdlf`.
+        ``lqr`` or :class:`lpv.controllers.pdlf.Pdlf`, or any other
+        :class:`lpv.controllers.scheduled.ScheduledGainLaw`
+        (:func:`lpv.gridded_build.controller_schedule`).
     durations : sequence of float
         Sweep-command durations [s].
     start_deg, end_deg : float

@@ -16,7 +16,8 @@ from pydantic import Field
 
 from analysis.tuning import families, family
 from hmv import REGISTRY, register
-from hmv.registry import linear_controller_class, linear_controllers, tunable_controllers
+from hmv.registry import (linear_controller_class, linear_controllers, scheduled_gain_controllers,
+                          tunable_controllers)
 from lpv.controllers.scheduled import Lqr, ScheduledGainLaw
 from nonlinear.controllers.base import Controller, Parameters, TuningKnob
 from safeio.errors import ConfigError
@@ -41,6 +42,7 @@ def test_the_built_in_classes_declare_their_capabilities():
     assert linear_controllers() == ("lpv_ref9", "lqr", "pdlf", "lpv_of", "lti_gains",
                                     "lti_systems")
     assert tunable_controllers() == ("esoft", "ptadp", "lpv_ref9", "lqr", "pdlf", "lpv_of")
+    assert scheduled_gain_controllers() == ("lpv_ref9", "lqr", "pdlf")
     assert set(families()) == set(tunable_controllers())
     assert family("lqr").params(4.0) == {"e1_max_deg": 2.5, "e2_max_deg_s": 5.0, "xi_max_deg_s": 2.5}
     assert REGISTRY["ptadp"].peaks["peak_M_RL_Nm"] == ("M_RL_x", "M_RL_y", "M_RL_z")
@@ -126,6 +128,31 @@ def test_a_registered_tunable_controller_is_a_tuning_family(frozen_lqr):
     assert (found.method, found.knob, found.low, found.high) == (frozen_lqr, "gain scale", 0.5, 2.0)
     assert family(frozen_lqr).params(2.0) == {"gain_scale": 2.0}
     assert np.all(found.sweep_values(3) == np.geomspace(0.5, 2.0, 3))
+
+
+def test_a_registered_scheduled_gain_controller_gets_the_sweep_rate_certificate(frozen_lqr):
+    """The report certifies the members that fly a static gain schedule, asked of their classes;
+    the certificate analyses the table the controller flies and bounds its frozen loops."""
+    from lpv.analysis.sweep_rate_study import certified_sweep_study
+    from lpv.gridded_build import controller_schedule
+    from nonlinear.vehicle import VehicleModel
+    from analysis.paper_studies import certified_members
+
+    assert scheduled_gain_controllers() == ("lpv_ref9", "lqr", "pdlf", frozen_lqr)
+    members = {m: (m, {}) for m in ("ptadp", "lqr", "lpv_of", "esoft", frozen_lqr, "lti_systems")}
+    members["pdlf (matched)"] = ("pdlf", {"W_e": 3000.0})
+    assert list(certified_members(members)) == ["lqr", frozen_lqr, "pdlf (matched)"]
+    assert certified_members(members)["pdlf (matched)"] == ("pdlf", {"W_e": 3000.0})
+
+    nominal = VehicleModel()
+    ours, lqr = FrozenLqr(nominal), Lqr(nominal)
+    table, sweep_range, attitude, _ = controller_schedule(ours)
+    assert table is ours.pack()   # it has no design: the table it packs is the one analysed
+    assert sweep_range == lqr.scheduled_range_deg() and attitude == lqr.loop_attitude_deg()
+    (row,) = certified_sweep_study(nominal, {frozen_lqr: ours}, durations=(10.0,), grid_points=3)
+    assert row["controller"] == frozen_lqr and row["gamma"] is not None, row   # certified
+    # an induced-L2 bound over the sweep bounds every frozen loop, and a constant X is no better
+    assert row["frozen_lower_bound"] <= row["gamma"] <= row["gamma_constant_X"] * (1 + 1e-6)
 
 
 def test_pdlf_and_the_static_adapter_have_linear_margins(capsys, tmp_path):

@@ -66,8 +66,6 @@ _PACKAGES = (
     "matplotlib",
     "jinja2",
 )
-#: the scheduled linear controllers, whose sweep-rate runs also get a certificate
-LINEAR = ("lqr", "lpv_ref9", "pdlf")
 
 
 def _versions() -> dict:
@@ -716,14 +714,14 @@ def _sweep_rate_printed(settings, params) -> dict:
 
 def _sweep_rate(members: dict, scenario, settings, workers) -> dict:
     """The sweep-rate study of ``members`` (``{label: (method, params)}``): their runs and the
-    scheduled linear ones' certificates."""
+    certificates of those with a static gain schedule
+    (:func:`analysis.paper_studies.certified_members`)."""
     from analysis.runs import cached_controller
     from lpv.analysis.sweep_rate_study import certified_sweep_study
 
     linear = {
         label: cached_controller(method, scenario.vehicle, p)
-        for label, (method, p) in members.items()
-        if method in LINEAR
+        for label, (method, p) in studies.certified_members(members).items()
     }  # built here (pdlf solves its LMIs); their certificates' jobs carry them
     return {
         "runs": studies.sweep_rate_runs(
