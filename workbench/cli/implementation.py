@@ -16,6 +16,7 @@ from pathlib import Path
 
 from safeio.errors import ConfigError
 from workbench.cli.help_format import examples
+from workbench.cli.run_options import add_workers_option
 
 #: the files ``--out`` receives
 FILES = ("implementation.json", "implementation.png")
@@ -53,7 +54,7 @@ def add_parser(kinds) -> None:
         ),
     )
     p.add_argument("--reduced", action="store_true", help="3 knob values per variant instead of 5")
-    p.add_argument("--workers", type=int, help="worker processes (default: all cores)")
+    add_workers_option(p)
     p.add_argument("--out", type=Path, metavar="DIR", help=f"folder for {' and '.join(FILES)}")
     p.add_argument(
         "--force", action="store_true", help="write beside foreign files in --out (kept)"

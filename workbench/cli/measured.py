@@ -9,21 +9,11 @@ the linear reference and the measurement's errors against it.
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 from analysis.progress import StageLines
-from safeio.errors import ConfigError, unknown_name
+from safeio.errors import unknown_name
 from workbench.cli.help_format import examples, names
-
-
-def _add_run_options(parser, what: str, run) -> None:
-    """The options both measurements share (``--config``, ``--workers``, ``--json``) and the run."""
-    parser.add_argument(
-        "--config", type=Path, metavar="FILE", help="TOML file: [controllers.<name>] parameters"
-    )
-    parser.add_argument("--workers", type=int, help="worker processes (default: all cores)")
-    parser.add_argument("--json", action="store_true", help=f"print {what} as JSON on stdout")
-    parser.set_defaults(run=run)
+from workbench.cli.run_options import add_run_options, workers_of
 
 
 def add_bandwidth_parser(kinds) -> None:
@@ -134,7 +124,7 @@ def add_bandwidth_parser(kinds) -> None:
             "the linear reference is exact only for the ideal one (default ideal)"
         ),
     )
-    _add_run_options(b, "the measurement", run_bandwidth)
+    add_run_options(b, "the measurement", run_bandwidth)
 
 
 def run_bandwidth(args) -> int:
@@ -288,32 +278,6 @@ def _print_bandwidth(report) -> None:
                 )
 
 
-def workers_of(args) -> int:
-    """``--workers``, checked as a local pool's size (1 to 4 per core); default all cores.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The parsed command line (its ``workers``, None for every core).
-
-    Returns
-    -------
-    int
-        The number of worker processes.
-
-    Raises
-    ------
-    safeio.errors.ConfigError
-        ``--workers`` out of its range.
-    """
-    from analysis.backends import make_backend
-
-    try:
-        return make_backend("processes", workers=args.workers).workers
-    except ConfigError as err:
-        raise ConfigError("--workers", err.message, err.value) from None
-
-
 def _sweep_deg(value: float) -> float:
     """``--sweep-deg`` in the model's range (:func:`nonlinear.reference.check_sweep_deg`)."""
     from nonlinear.reference import check_sweep_deg
@@ -386,7 +350,7 @@ def add_margins_parser(kinds) -> None:
         default=d.gain_tolerance_db,
         help=f"bisection tolerance of the gain margins [dB] (default {d.gain_tolerance_db:g})",
     )
-    _add_run_options(m, "the margins", run_margins)
+    add_run_options(m, "the margins", run_margins)
 
 
 def run_margins(args) -> int:

@@ -39,7 +39,8 @@ from pathlib import Path
 from safeio.errors import ConfigError, unknown_name
 from workbench.cli.help_format import examples, names
 from workbench.cli.implementation import add_parser as add_implementation_parser
-from workbench.cli.measured import add_bandwidth_parser, add_margins_parser, workers_of
+from workbench.cli.measured import add_bandwidth_parser, add_margins_parser
+from workbench.cli.run_options import add_workers_option, workers_of
 
 #: the one-line summary of ``study`` in the list of commands
 SUMMARY = "Monte Carlo, parameter sweeps, measured bandwidth and margins"
@@ -211,7 +212,7 @@ def add_parser(subparsers) -> None:
             default="processes",
             help="serial, local processes (default) or dask",
         )
-        p.add_argument("--workers", type=int, help="worker processes (default: all cores)")
+        add_workers_option(p)
         p.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address tcp://HOST:PORT")
         p.add_argument("--chunk-size", type=int, help="runs per task and per part file")
         p.add_argument(
