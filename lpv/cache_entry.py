@@ -3,7 +3,8 @@
 One compressed ``.npz`` (loaded with ``allow_pickle=False``) holding a JSON description
 ``meta`` of the object tree - whitelisted dataclasses and specs (:class:`lpv.specs.Spec`) by
 name, tuples, scalars - whose arrays and NumPy scalars are the members ``a0, a1, ...``, with the
-entry's key, the format number and the schedule table the design rebuilds.
+entry's key, the format number and the schedule table the design rebuilds (laid out flat,
+``numpy.asarray`` of it).
 
 An entry is read only if it is a regular file (:func:`safeio.files.read_regular_bytes`: a named
 pipe or device is refused without blocking) of at most
@@ -152,7 +153,7 @@ def write_entry(path: Path, key: str, design, verification) -> None:
             "key": key,
             "design": encode(design, arrays),
             "verification": encode(verification, arrays),
-            "table": encode(design.schedule_table(), arrays),
+            "table": encode(np.asarray(design.schedule_table(), dtype=float), arrays),
         }
     )
     with atomic_open(path, fsync=True) as fh:

@@ -151,8 +151,8 @@ def schedule_system(
     ----------
     nominal : VehicleModel
         The model linearised (the controller's nominal one).
-    table : ndarray
-        Packed schedule (:func:`lpv.controllers.schedule.pack_schedule`) with the gains flown.
+    table : lpv.controllers.schedule.ScheduleTable
+        The schedule (a design's ``schedule_table()``) with the gains flown.
     grid_deg : array_like
         Increasing sweeps [deg] inside the model's range.
     weights : Weights, optional

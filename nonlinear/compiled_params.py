@@ -14,7 +14,8 @@ numba passes a named tuple of floats, bools and tuples of floats by value: readi
 member known at compile time, without an array index or a reference count.
 
 For the C export a record is laid out flat (:func:`record_packing`, :func:`flat_values`): one
-block per field in field order, a scalar one entry, a tuple its entries row by row.
+block per field in field order, a scalar one entry, a tuple or an array its entries row by row
+(a named tuple of arrays, a gain schedule, is laid out the same way).
 """
 
 from __future__ import annotations
@@ -132,13 +133,13 @@ def is_record(packed) -> bool:
 
 
 def _entries(value) -> list[float]:
-    if isinstance(value, tuple):
+    if isinstance(value, (tuple, np.ndarray)):
         return [entry for v in value for entry in _entries(v)]
     return [float(value)]
 
 
 def _entry_names(name: str, value) -> tuple[str, ...]:
-    if not isinstance(value, tuple):
+    if not isinstance(value, (tuple, np.ndarray)):
         return (name,)
     return tuple(n for i, v in enumerate(value) for n in _entry_names(f"{name}[{i}]", v))
 
@@ -149,7 +150,8 @@ def record_packing(record) -> Packing:
     Parameters
     ----------
     record : tuple
-        A record from :func:`record_from` (its tuples give the blocks' sizes).
+        A record from :func:`record_from`, or a named tuple of floats and arrays (its tuples and
+        arrays give the blocks' sizes).
 
     Returns
     -------
@@ -170,7 +172,7 @@ def flat_values(record) -> np.ndarray:
     Parameters
     ----------
     record : tuple
-        A record from :func:`record_from`.
+        A record from :func:`record_from`, or a named tuple of floats and arrays.
 
     Returns
     -------

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from lpv.controllers.schedule import scheduled_gain
+from lpv.controllers.schedule import ScheduleTable, scheduled_gain
 from lpv.linearize import jacobians, trim
 from nonlinear import layout as L
 from nonlinear.controllers.base import Controller
@@ -432,7 +432,7 @@ def disk_margins(A, B, C, K, omega) -> tuple[float | None, float | None, float |
 
 def linear_margins(
     nominal,
-    table: np.ndarray,
+    table: ScheduleTable,
     sweeps_deg,
     *,
     attitude_deg=(0.0, 10.15, 0.0),
@@ -445,9 +445,9 @@ def linear_margins(
     ----------
     nominal : VehicleModel
         The model linearised (the controller's nominal one).
-    table : ndarray
-        Packed schedule (:func:`lpv.controllers.schedule.pack_schedule`), its gains flown as
-        ``du = +K v`` (python-control's gain is ``-K``).
+    table : lpv.controllers.schedule.ScheduleTable
+        The schedule (a scheduled controller's ``pack()``), its gains flown as ``du = +K v``
+        (python-control's gain is ``-K``).
     sweeps_deg : sequence of float
         Frozen sweeps [deg].
     attitude_deg : sequence of 3
@@ -528,10 +528,10 @@ def moment_input_sensitivities(
     ----------
     nominal : VehicleModel
         The model linearised (actuators included).
-    controller : Controller or ndarray
+    controller : Controller or lpv.controllers.schedule.ScheduleTable
         A controller linear at a frozen sweep (its
         :meth:`~nonlinear.controllers.base.Controller.frozen_controller`, states included), or a
-        packed schedule (:func:`lpv.controllers.schedule.pack_schedule`: its static gain).
+        schedule (its static gain).
     sweep_deg : float
         Frozen sweep [deg].
     omega : array_like

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lpv.analysis.hinf import hinf_norm
-from lpv.controllers.schedule import scheduled_gain
+from lpv.controllers.schedule import ScheduleTable, scheduled_gain
 from lpv.linearize import Weights, design_point, jacobians
 from lpv.synthesis.lmi import RESIDUAL_TOL
 from nonlinear.plant import R_matrix
@@ -202,7 +202,7 @@ def verify_points(step_deg: float, sweep_range_deg, *, field: str = "verify.step
 
 def verify_schedule(
     nominal,
-    table: np.ndarray,
+    table: ScheduleTable,
     sweep_range_deg,
     *,
     weights: Weights | None = None,
@@ -213,16 +213,15 @@ def verify_schedule(
     covered_deg=(),
     rtol: float = 1e-3,
 ) -> Verification:
-    """Verify a packed schedule on a fine sweep grid.
-
-    The schedule is that of :func:`lpv.controllers.schedule.pack_schedule`.
+    """Verify a gain schedule on a fine sweep grid.
 
     Parameters
     ----------
     nominal : VehicleModel
         The model the design was made for.
-    table : ndarray
-        Packed schedule (gains, bands, trim table).
+    table : lpv.controllers.schedule.ScheduleTable
+        The schedule (gains, bands, trim table): a design's ``schedule_table()`` or a scheduled
+        controller's ``pack()``.
     sweep_range_deg : (float, float)
         Range to check [deg]; the grid includes both ends and every ``covered_deg``.
     weights, attitude_deg

@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from lpv.cache import cached_build
-from lpv.controllers.lti_adapter import LtiSystems, midpoints
+from lpv.controllers.lti_adapter import LtiSystems, SystemsTable, midpoints
 from lpv.synthesis.vehicle_of import LpvOfParams, design_lpv_of, verify_flown
 from nonlinear.controllers.base import Controller, TuningKnob
 from safeio.errors import ConfigError
@@ -129,8 +129,8 @@ class LpvOf(Controller):
             )
         self.state_names, self.state_units = self.flown.state_names, self.flown.state_units
 
-    def pack(self) -> np.ndarray:
-        """The packed table of :class:`LtiSystems` (schedule, then the systems)."""
+    def pack(self) -> SystemsTable:
+        """The parameters of the flown :class:`LtiSystems` (schedule, then the systems)."""
         return self.flown.pack()
 
     def initial_state_at(self, y0: np.ndarray) -> np.ndarray:

@@ -9,8 +9,9 @@ table, ``sigma`` the measured sweep.
 
 * :class:`LtiGains` (``lti_gains``): ``du = sign K(sigma) v`` with one 3 x 9 gain per region (or per
   grid point), blended in the overlap bands exactly as :mod:`lpv.controllers.schedule` does (it
-  packs the same table with the signed gains, so :func:`lpv.controllers.schedule.scheduled_gain` on
-  ``controller.pack()`` is the gain ``sign K`` that flies).
+  packs the same schedule fields with the signed gains, so
+  :func:`lpv.controllers.schedule.scheduled_gain` on ``controller.pack()`` is the gain ``sign K``
+  that flies).
 * :class:`LtiSystems` (``lti_systems``): one continuous-time system per region or grid point,
   ``x_j' = A_j x_j + B_j v``, ``y_j = C_j x_j + D_j v``. Every point's system runs at every sweep,
   in parallel, and the schedule blends their *outputs*, ``du = sign sum_j w_j(sigma) y_j`` (the
@@ -45,13 +46,16 @@ refused). The simulator integrates their states with the plant; a sampled flight
 (``scenario.flight_computer``) holds the command over each sample and, with
 ``update = "discrete"``, advances the states by forward Euler over the sample.
 
-Packed parameters ``pc``: the :func:`lpv.controllers.schedule.pack_schedule` table (with ``D_j`` as
-the region gains), then ``m`` (the number of systems), their orders ``n_j``, and per system
-``A_j, B_j, C_j`` row-major. The static adapter packs ``m`` systems of order 0.
+Parameters in compiled code: one :class:`SystemsTable`, the fields of
+:class:`lpv.controllers.schedule.ScheduleTable` (with ``D_j`` as the region gains), then
+``orders`` (the order ``n_j`` of each of the ``m`` systems) and ``matrices`` (per system
+``A_j, B_j, C_j`` row-major, one after the other). The static adapter packs ``m`` systems of
+order 0.
 """
 
 from __future__ import annotations
 
+from collections import namedtuple
 from typing import Annotated, ClassVar
 
 import numpy as np
@@ -61,8 +65,10 @@ from lpv.analysis.frozen_stability import grid_sweeps_deg, warn_if_unstable
 from lpv.controllers.schedule import (
     NU,
     NXD,
+    SCHEDULE_FIELDS,
+    FlatLayout,
     blend_weight,
-    pack_schedule,
+    checked_schedule,
     scheduled_gain,
     scheduled_trim,
 )
@@ -76,7 +82,15 @@ from nonlinear.vehicle import DEG
 from safeio.description import Description
 from safeio.errors import ConfigError
 
-__all__ = ["SAMPLE_TIME_S", "LtiGains", "LtiSystems", "PointSystem", "midpoints", "point_weights"]
+__all__ = [
+    "SAMPLE_TIME_S",
+    "LtiGains",
+    "LtiSystems",
+    "PointSystem",
+    "SystemsTable",
+    "midpoints",
+    "point_weights",
+]
 
 #: sample time of the adapted systems [s]: continuous time (python-control ``dt = 0``)
 SAMPLE_TIME_S = 0.0
@@ -296,8 +310,39 @@ class _ScheduleParams(Parameters):
         return data
 
 
-def _table(name: str, p: _ScheduleParams, feedthrough, systems) -> np.ndarray:
-    """The packed parameters (schedule table, then the systems); errors named ``<name>.<field>``."""
+#: the fields of the adapters' parameters in compiled code: name -> "what [unit]"
+SYSTEMS_FIELDS = {
+    **SCHEDULE_FIELDS,
+    "orders": "order n_j of each point system [1]",
+    "matrices": "A_j, B_j, C_j of each point system, row-major, one system after the other "
+    "[1/s; state unit per input unit and s; N m per state unit]",
+}
+
+
+class SystemsTable(FlatLayout, namedtuple("SystemsTable", list(SYSTEMS_FIELDS))):
+    """The adapters' parameters as the compiled law reads them (module docstring).
+
+    Attributes
+    ----------
+    overlap_rad, boundaries_rad, gains, trim_sweep_rad, trim_u_Nm
+        The schedule, as in :class:`lpv.controllers.schedule.ScheduleTable` (``gains`` the
+        flown ``D_j``, n x 3 x 9 [N m per input unit]).
+    orders : numpy.ndarray
+        int64, the order ``n_j`` of each of the ``m`` point systems [1].
+    matrices : numpy.ndarray
+        Per system ``A_j`` (n_j x n_j) [1/s], ``B_j`` (n_j x 9)
+        [state unit per input unit and s] and ``C_j`` (3 x n_j) [N m per state unit],
+        row-major, one system after the other.
+    """
+
+    __slots__ = ()
+    #: field name -> "what [unit]" (the C export's labels)
+    descriptions = SYSTEMS_FIELDS
+
+
+def _table(name: str, p: _ScheduleParams, feedthrough, systems) -> SystemsTable:
+    """The parameters in compiled code (schedule, then the systems); errors named
+    ``<name>.<field>``."""
     what = "systems" if systems else "gains"
     if len(feedthrough) > MAX_POINTS:
         raise ConfigError(f"{name}.{what}", f"at most {MAX_POINTS} points", len(feedthrough))
@@ -315,7 +360,7 @@ def _table(name: str, p: _ScheduleParams, feedthrough, systems) -> np.ndarray:
             len(p.trim_u_Nm),
         )
     try:
-        table = pack_schedule(
+        schedule = checked_schedule(
             np.asarray(p.boundaries_deg) * DEG,
             p.overlap_deg * DEG,
             feedthrough,
@@ -335,29 +380,27 @@ def _table(name: str, p: _ScheduleParams, feedthrough, systems) -> np.ndarray:
             f"{name}.systems", f"at most {MAX_TOTAL_ORDER} states in all", sum(orders)
         )
     blocks = [np.asarray(m, dtype=float).ravel() for s in systems for m in (s.A, s.B, s.C)]
-    return np.concatenate([table, [float(len(orders))], np.asarray(orders, dtype=float), *blocks])
+    return SystemsTable(
+        **schedule,
+        orders=np.asarray(orders, dtype=np.int64),
+        matrices=np.ascontiguousarray(np.concatenate([np.zeros(0), *blocks])),
+    )
 
 
 @jit
-def _systems_start(pc):
-    """Index of ``m`` (the number of systems) in ``pc``: the end of the schedule table."""
-    n, nt = int(pc[0]), int(pc[2])
-    return 3 + n - 1 + 27 * n + 4 * nt
-
-
-@jit
-def point_weights(sigma, pc):
+def point_weights(sigma, table):
     """The weight of each region's gain or system at the sweep ``sigma`` [rad] (they sum to 1).
 
     The same pass as :func:`lpv.controllers.schedule.scheduled_gain`: inside a band the blend of its
-    two regions, else 1 for the region ``sigma`` lies in.
+    two regions, else 1 for the region ``sigma`` lies in. ``table`` is a :class:`SystemsTable` or
+    a :class:`lpv.controllers.schedule.ScheduleTable`.
     """
-    n = int(pc[0])
-    dov = pc[1]
-    w = np.zeros(n)
+    dov = table.overlap_rad
+    boundaries = table.boundaries_rad
+    w = np.zeros(table.gains.shape[0])
     j = 0
-    for k in range(n - 1):
-        b = pc[3 + k]
+    for k in range(boundaries.size):
+        b = boundaries[k]
         if abs(sigma - b) < dov:
             lower = blend_weight(sigma, b, dov)
             w[k] = lower
@@ -388,13 +431,12 @@ def _output(t, y, xc, pc, pn, sig):
     u_fb = scheduled_gain(sigma, pc) @ v
     if xc.size > 3:
         w = point_weights(sigma, pc)
-        at = _systems_start(pc)
-        m = int(pc[at])
-        k = at + 1 + m  # start of the first system's matrices
+        matrices = pc.matrices
+        k = 0  # start of the first system's matrices
         s = 3  # start of its states in xc
-        for j in range(m):
-            n = int(pc[at + 1 + j])
-            C = pc[k + n * n + n * NXD : k + n * n + n * NXD + NU * n].reshape((NU, n))
+        for j in range(pc.orders.size):
+            n = pc.orders[j]
+            C = matrices[k + n * n + n * NXD : k + n * n + n * NXD + NU * n].reshape((NU, n))
             if w[j] != 0.0:
                 u_fb = u_fb + w[j] * (C @ xc[s : s + n])
             k += n * n + n * NXD + NU * n
@@ -411,14 +453,13 @@ def _derivative(t, y, xc, u, pc, pn):
     dx[0:3] = y[L.Y_OM : L.Y_OM + 3] - y[L.Y_OMC : L.Y_OMC + 3]
     if xc.size > 3:
         v = _inputs(y, xc[0:3])
-        at = _systems_start(pc)
-        m = int(pc[at])
-        k = at + 1 + m
+        matrices = pc.matrices
+        k = 0
         s = 3
-        for j in range(m):
-            n = int(pc[at + 1 + j])
-            A = pc[k : k + n * n].reshape((n, n))
-            B = pc[k + n * n : k + n * n + n * NXD].reshape((n, NXD))
+        for j in range(pc.orders.size):
+            n = pc.orders[j]
+            A = matrices[k : k + n * n].reshape((n, n))
+            B = matrices[k + n * n : k + n * n + n * NXD].reshape((n, NXD))
             dx[s : s + n] = A @ xc[s : s + n] + B @ v
             k += n * n + n * NXD + NU * n
             s += n
@@ -435,7 +476,8 @@ class _Adapter(Controller):
     linear = True
     _systems: tuple[PointSystem, ...] = ()
 
-    def pack(self) -> np.ndarray:
+    def pack(self) -> SystemsTable:
+        """The schedule and the point systems, as the compiled law reads them."""
         return self._table
 
     def _check_frozen_loops(self) -> list[tuple[float, float]]:
@@ -460,7 +502,7 @@ class _Adapter(Controller):
         Input ``v = [e1; e2; xi]``, output ``du = C_k x_k + D_k v`` [N m], the flown signs (the
         parameter ``sign`` applied: python-control's controller is ``-D_k`` for the default
         ``sign = -1``); the states are those of the systems whose weight is not zero (the others run
-        too, but do not reach the output), read from the packed table the simulator flies
+        too, but do not reach the output), read from the parameters the simulator flies
         (:func:`point_weights`, :func:`lpv.controllers.schedule.scheduled_gain`).
         """
         sigma = check_sweep_deg(sweep_deg) * DEG

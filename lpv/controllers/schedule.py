@@ -10,33 +10,131 @@ moment ``u_trim(sigma)`` is interpolated linearly in a table.
 The same compiled functions serve the controllers and the Python-side
 verification, so what is verified is what flies.
 
-Packed table ``pc`` (float64)::
+A schedule crosses into compiled code as one :class:`ScheduleTable`, a named tuple of arrays
+built (and checked) by :func:`schedule_table`; the compiled functions read it by field name::
 
-    pc[0]                         n, number of regions
-    pc[1]                         delta_o [rad]
-    pc[2]                         n_t, trim-table size
-    pc[3 : 2+n]                   boundaries [rad] (n - 1)
-    next 27 n                     gains K_j, row-major 3 x 9 [N m per design-state unit]
-    next n_t                      trim-table sweeps [rad], increasing
-    next 3 n_t                    u_trim, row-major n_t x 3 [N m]
+    table.overlap_rad         delta_o [rad]
+    table.boundaries_rad      the n - 1 interior boundaries [rad], increasing
+    table.gains               K_j, shape (n, 3, 9) [N m per design-state unit]
+    table.trim_sweep_rad      the n_t trim-table sweeps [rad], increasing
+    table.trim_u_Nm           u_trim, shape (n_t, 3) [N m]
+
+The number of regions is ``gains.shape[0]``, the trim-table size ``trim_sweep_rad.size``.
+``numpy.asarray(table)`` lays it out flat, field by field
+(:func:`nonlinear.compiled_params.flat_values`), as the C export writes it.
 """
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 
 from nonlinear._jit import jit
+from nonlinear.compiled_params import flat_values
 from safeio.errors import ConfigError
 
-__all__ = ["blend_weight", "pack_schedule", "scheduled_gain", "scheduled_trim"]
+__all__ = [
+    "SCHEDULE_FIELDS",
+    "FlatLayout",
+    "ScheduleTable",
+    "blend_weight",
+    "checked_schedule",
+    "schedule_table",
+    "scheduled_gain",
+    "scheduled_trim",
+]
 
 NU, NXD = 3, 9
 
+#: the fields of a schedule, in order: name -> "what [unit]"
+SCHEDULE_FIELDS = {
+    "overlap_rad": "half-width delta_o of each blending band [rad]",
+    "boundaries_rad": "interior region boundaries, increasing [rad]",
+    "gains": "region gains K_j, n x 3 x 9, flown as du = +K v [N m per design-state unit]",
+    "trim_sweep_rad": "trim-table sweeps, increasing [rad]",
+    "trim_u_Nm": "trim moments u_trim, n_t x 3 [N m]",
+}
 
-def pack_schedule(boundaries, overlap, gains, trim_sigma, trim_u) -> np.ndarray:
-    """Pack a schedule into a flat table.
 
-    The table :func:`scheduled_gain` and :func:`scheduled_trim` read.
+class FlatLayout:
+    """A named tuple that ``numpy.asarray`` lays out flat, field by field, in the order of the
+    C export (:func:`nonlinear.compiled_params.flat_values`)."""
+
+    __slots__ = ()
+
+    def __array__(self, dtype=None, copy=None):
+        """The record's values, one float64 entry each (cast to ``dtype`` when given)."""
+        flat = flat_values(self)
+        return flat if dtype is None else flat.astype(dtype)
+
+
+class ScheduleTable(FlatLayout, namedtuple("ScheduleTable", list(SCHEDULE_FIELDS))):
+    """A gain schedule as the compiled code reads it (module docstring).
+
+    Built by :func:`schedule_table`.
+
+    Attributes
+    ----------
+    overlap_rad : float
+        Half-width delta_o of each blending band [rad].
+    boundaries_rad : numpy.ndarray
+        The ``n - 1`` interior region boundaries, increasing [rad].
+    gains : numpy.ndarray
+        The region gains, shape ``(n, 3, 9)``, flown as ``du = +K v``
+        [N m per design-state unit].
+    trim_sweep_rad : numpy.ndarray
+        The ``n_t`` trim-table sweeps, increasing [rad].
+    trim_u_Nm : numpy.ndarray
+        The trim moments, shape ``(n_t, 3)`` [N m].
+    """
+
+    __slots__ = ()
+    #: field name -> "what [unit]" (the C export's labels)
+    descriptions = SCHEDULE_FIELDS
+
+
+def _column(values) -> np.ndarray:
+    return np.ascontiguousarray(np.asarray(values, dtype=float).ravel())
+
+
+def checked_schedule(boundaries, overlap, gains, trim_sigma, trim_u) -> dict:
+    """The fields of a :class:`ScheduleTable` from its parts, checked; see :func:`schedule_table`.
+
+    Parameters
+    ----------
+    boundaries, overlap, gains, trim_sigma, trim_u
+        As :func:`schedule_table` takes them.
+
+    Returns
+    -------
+    dict
+        Field name -> value: contiguous float64 arrays and the float overlap.
+    """
+    gains = [np.asarray(k, dtype=float) for k in gains]
+    b = _column(boundaries)
+    n = len(gains)
+    if n < 1 or any(k.shape != (NU, NXD) for k in gains):
+        raise ConfigError("gains", f"must be one or more {NU} x {NXD} matrices")
+    if b.size != n - 1 or np.any(np.diff(b) <= 0):
+        raise ConfigError("boundaries", f"must be {n - 1} increasing values", boundaries)
+    if not (overlap >= 0.0) or (b.size > 1 and 2.0 * overlap >= np.min(np.diff(b))):
+        raise ConfigError("overlap", "must be >= 0 and less than half the region width", overlap)
+    ts = _column(trim_sigma)
+    tu = np.ascontiguousarray(np.asarray(trim_u, dtype=float).reshape(-1, NU))
+    if ts.size < 1 or tu.shape[0] != ts.size or np.any(np.diff(ts) <= 0):
+        raise ConfigError("trim table", "needs increasing sweeps and one u_trim row each")
+    return {
+        "overlap_rad": float(overlap),
+        "boundaries_rad": b,
+        "gains": np.ascontiguousarray(np.stack(gains)),
+        "trim_sweep_rad": ts,
+        "trim_u_Nm": tu,
+    }
+
+
+def schedule_table(boundaries, overlap, gains, trim_sigma, trim_u) -> ScheduleTable:
+    """The schedule :func:`scheduled_gain` and :func:`scheduled_trim` read, checked.
 
     Parameters
     ----------
@@ -45,37 +143,17 @@ def pack_schedule(boundaries, overlap, gains, trim_sigma, trim_u) -> np.ndarray:
     overlap : float
         Half-width delta_o of each overlap band [rad]; bands must not meet.
     gains : sequence of ndarray
-        One 3 x 9 gain per region, flown as ``du = +K v`` (python-control's gain is ``-K``).
+        One 3 x 9 gain per region, flown as ``du = +K v`` (python-control's gain is ``-K``)
+        [N m per design-state unit].
     trim_sigma, trim_u : array_like
         Trim table: sweeps [rad] (increasing) and u_trim [N m], shape (n_t, 3).
 
     Returns
     -------
-    numpy.ndarray
-        The flat table.
+    ScheduleTable
+        The schedule.
     """
-    gains = [np.asarray(k, dtype=float) for k in gains]
-    b = np.asarray(boundaries, dtype=float).ravel()
-    n = len(gains)
-    if n < 1 or any(k.shape != (NU, NXD) for k in gains):
-        raise ConfigError("gains", f"must be one or more {NU} x {NXD} matrices")
-    if b.size != n - 1 or np.any(np.diff(b) <= 0):
-        raise ConfigError("boundaries", f"must be {n - 1} increasing values", boundaries)
-    if not (overlap >= 0.0) or (b.size > 1 and 2.0 * overlap >= np.min(np.diff(b))):
-        raise ConfigError("overlap", "must be >= 0 and less than half the region width", overlap)
-    ts = np.asarray(trim_sigma, dtype=float).ravel()
-    tu = np.asarray(trim_u, dtype=float).reshape(-1, NU)
-    if ts.size < 1 or tu.shape[0] != ts.size or np.any(np.diff(ts) <= 0):
-        raise ConfigError("trim table", "needs increasing sweeps and one u_trim row each")
-    return np.concatenate(
-        [
-            [float(n), float(overlap), float(ts.size)],
-            b,
-            np.concatenate([k.ravel() for k in gains]),
-            ts,
-            tu.ravel(),
-        ]
-    )
+    return ScheduleTable(**checked_schedule(boundaries, overlap, gains, trim_sigma, trim_u))
 
 
 @jit
@@ -88,36 +166,30 @@ def blend_weight(sigma, boundary, overlap):
 
 
 @jit
-def scheduled_gain(sigma, pc):
-    """The 3 x 9 gain K(sigma) at the measured sweep ``sigma`` [rad].
+def scheduled_gain(sigma, table):
+    """The 3 x 9 gain K(sigma) at the measured sweep ``sigma`` [rad] of a schedule ``table``.
 
     One pass over the boundaries: inside a band (bands do not meet) the blend
-    of its two regions, else the gain of the region ``sigma`` lies in.
+    of its two regions, else the gain of the region ``sigma`` lies in. ``table`` is a
+    :class:`ScheduleTable`, or a record with its fields.
     """
-    n = int(pc[0])
-    dov = pc[1]
-    g0 = 3 + n - 1
+    dov = table.overlap_rad
+    boundaries, gains = table.boundaries_rad, table.gains
     j = 0
-    for k in range(n - 1):
-        b = pc[3 + k]
+    for k in range(boundaries.size):
+        b = boundaries[k]
         if abs(sigma - b) < dov:
             w = blend_weight(sigma, b, dov)
-            lower = pc[g0 + 27 * k : g0 + 27 * (k + 1)].reshape((NU, NXD))
-            upper = pc[g0 + 27 * (k + 1) : g0 + 27 * (k + 2)].reshape((NU, NXD))
-            return w * lower + (1.0 - w) * upper
+            return w * gains[k] + (1.0 - w) * gains[k + 1]
         if sigma >= b:
             j = k + 1
-    return pc[g0 + 27 * j : g0 + 27 * (j + 1)].copy().reshape((NU, NXD))
+    return gains[j].copy()
 
 
 @jit
-def scheduled_trim(sigma, pc):
-    """u_trim(sigma) [N m], linear in the trim table (held beyond its ends)."""
-    n = int(pc[0])
-    nt = int(pc[2])
-    t0 = 3 + n - 1 + 27 * n
-    ts = pc[t0 : t0 + nt]
-    tu = pc[t0 + nt : t0 + nt + 3 * nt].reshape((nt, NU))
+def scheduled_trim(sigma, table):
+    """u_trim(sigma) [N m], linear in the trim table of ``table`` (held beyond its ends)."""
+    ts, tu = table.trim_sweep_rad, table.trim_u_Nm
     u = np.empty(NU)
     for i in range(NU):
         u[i] = np.interp(sigma, ts, tu[:, i])

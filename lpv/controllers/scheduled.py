@@ -7,8 +7,9 @@ Both fly the same law, scheduled on the *measured* sweep ``sigma = y[Y_D1]``::
 
 with ``K(sigma)`` the regional gains blended in the overlap bands and
 ``u_trim`` the trim moment table (:mod:`lpv.controllers.schedule`, compiled, read inside
-the compiled output). The surface command follows from ``u`` by the nominal
-``g^-1`` in the simulator, as for every controller. The gains are designed
+the compiled output). The parameters cross into compiled code as the design's
+:class:`~lpv.controllers.schedule.ScheduleTable` (``pack()``). The surface command follows
+from ``u`` by the nominal ``g^-1`` in the simulator, as for every controller. The gains are designed
 once, at construction, on the controller's nominal model, and kept in the
 persistent design cache (:mod:`lpv.cache`; ``cache=False`` for a fresh solve):
 ``self.cache_info`` says whether this construction was served from it.
@@ -24,7 +25,7 @@ from pydantic import Field, field_validator
 
 from lpv.analysis.verify import verify_design, verify_schedule
 from lpv.cache import cached_build
-from lpv.controllers.schedule import scheduled_gain, scheduled_trim
+from lpv.controllers.schedule import ScheduleTable, scheduled_gain, scheduled_trim
 from lpv.linearize import Weights
 from lpv.synthesis.lmi import LmiSpec
 from lpv.synthesis.lqr import LqrSpec, design_lqr
@@ -88,8 +89,8 @@ class LayoutParams(Parameters):
 
 class ScheduledGainLaw(Controller):
     """The linear capability of a controller that flies ``u = u_trim(sigma) + K(sigma) v`` from a
-    :mod:`lpv.controllers.schedule` table: at a frozen sweep it is the static gain ``K(sigma)`` of
-    the table it packs.
+    :class:`lpv.controllers.schedule.ScheduleTable`: at a frozen sweep it is the static gain
+    ``K(sigma)`` of the table it packs.
 
     A subclass sets ``self._sweep_range_deg`` (its design range [deg]) and
     ``self._attitude_deg`` (the operating attitude of its design [deg]) at construction.
@@ -141,7 +142,8 @@ class _Scheduled(ScheduledGainLaw):
     output = staticmethod(_output)
     derivative = staticmethod(_derivative)
 
-    def pack(self) -> np.ndarray:
+    def pack(self) -> ScheduleTable:
+        """The design's schedule, as the compiled law reads it."""
         return self._table
 
     def check_scenario(self, scenario) -> None:

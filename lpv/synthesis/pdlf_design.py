@@ -20,7 +20,7 @@ from typing import Annotated, ClassVar
 import numpy as np
 from pydantic import Field, model_validator
 
-from lpv.controllers.schedule import pack_schedule
+from lpv.controllers.schedule import ScheduleTable, schedule_table
 from lpv.gridded import Basis, GriddedLPV, polynomial_basis
 from lpv.gridded_build import rate_jacobian
 from lpv.linearize import SWEEP_LIMITS_DEG, Weights, design_point
@@ -230,8 +230,8 @@ class PdlfDesign:
         values = self.plant.basis.at(sig).values
         return np.array([self.result.gain(v) for v in values])
 
-    def schedule_table(self, samples: int = 41) -> np.ndarray:
-        """Packed schedule (:func:`lpv.controllers.schedule.pack_schedule`) flying ``K(sigma)``.
+    def schedule_table(self, samples: int = 41) -> ScheduleTable:
+        """The schedule (:func:`lpv.controllers.schedule.schedule_table`) flying ``K(sigma)``.
 
         ``samples`` equally spaced gains over the range, each a region centred on its sample, and
         blending bands of 0.999 of the half-width between them: linear interpolation of the gain
@@ -243,7 +243,7 @@ class PdlfDesign:
         centres = np.linspace(lo, hi, samples)
         boundaries = 0.5 * (centres[1:] + centres[:-1])
         overlap = 0.4995 * (centres[1] - centres[0])
-        return pack_schedule(
+        return schedule_table(
             boundaries * DEG,
             overlap * DEG,
             list(self.gain_at(centres)),

@@ -31,7 +31,7 @@ from typing import ClassVar
 import numpy as np
 from pydantic import Field, model_validator
 
-from lpv.controllers.schedule import pack_schedule
+from lpv.controllers.schedule import ScheduleTable, schedule_table
 from lpv.linearize import SWEEP_LIMITS_DEG, DesignPoint, design_point, trim
 from lpv.specs import LmiSpec, Spec, Weights
 from lpv.synthesis.lmi import LinearPlant, Synthesis, synthesize
@@ -280,19 +280,17 @@ class ScheduledDesign:
         """The regions' gains ``K`` in order [N m per design-state unit]."""
         return [r.K for r in self.regions]
 
-    def schedule_table(self) -> np.ndarray:
-        """Packed schedule of the gains and the trim table.
-
-        As :func:`lpv.controllers.schedule.pack_schedule` packs it.
+    def schedule_table(self) -> ScheduleTable:
+        """The schedule of the gains and the trim table, as the compiled law reads it.
 
         Returns
         -------
-        ndarray
-            Boundaries and overlap of the layout, the gains and the trim table, as the
-            controllers' compiled schedule reads them.
+        lpv.controllers.schedule.ScheduleTable
+            Boundaries and overlap of the layout, the gains and the trim table
+            (:func:`lpv.controllers.schedule.schedule_table`).
         """
         lay = self.layout
-        return pack_schedule(
+        return schedule_table(
             lay.boundaries_deg * DEG,
             lay.overlap_deg * DEG,
             self.gains,
@@ -326,8 +324,8 @@ class RegionalDesign(ScheduledDesign):
         """Every region certified."""
         return all(r.certified for r in self.regions)
 
-    def schedule_table(self) -> np.ndarray:
-        """Packed schedule (:func:`lpv.controllers.schedule.pack_schedule`).
+    def schedule_table(self) -> ScheduleTable:
+        """The schedule (:func:`lpv.controllers.schedule.schedule_table`).
 
         It needs every region's gain.
         """

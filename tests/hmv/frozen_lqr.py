@@ -9,11 +9,10 @@ Registering it is one line, ``hmv.register(FrozenLqr)``.
 
 from __future__ import annotations
 
-import numpy as np
 from pydantic import Field
 
+from lpv.controllers.schedule import ScheduleTable, schedule_table, scheduled_gain
 from lpv.controllers.scheduled import LpvRef9, Lqr, ScheduledGainLaw
-from lpv.controllers.schedule import pack_schedule, scheduled_gain
 from nonlinear.controllers.base import Parameters, TuningKnob
 from nonlinear.vehicle import DEG
 
@@ -46,10 +45,10 @@ class FrozenLqr(ScheduledGainLaw):
         super().__init__(nominal, **params)
         lqr = Lqr(nominal)
         gain = scheduled_gain(self.params.design_sweep_deg * DEG, lqr.pack()) * self.params.gain_scale
-        self._table = pack_schedule([], 0.0, [gain], lqr.design.trim_sigma_deg * DEG,
-                                    lqr.design.trim_u)
+        self._table = schedule_table([], 0.0, [gain], lqr.design.trim_sigma_deg * DEG,
+                                     lqr.design.trim_u)
         self._sweep_range_deg = lqr.scheduled_range_deg()
         self._attitude_deg = lqr.loop_attitude_deg()
 
-    def pack(self) -> np.ndarray:
+    def pack(self) -> ScheduleTable:
         return self._table

@@ -89,7 +89,7 @@ def test_second_construction_is_an_identical_hit_without_lmis(vehicle, cache_dir
     info = second.cache_info
     assert info.hit and second.design.from_cache and info.key == first.cache_info.key
     assert lmi_count[0] == solves   # no LMI built on a hit
-    assert second.pack().tobytes() == first.pack().tobytes()
+    assert np.asarray(second.pack()).tobytes() == np.asarray(first.pack()).tobytes()
     same(first.design, second.design)
     same(first.verification, second.verification, "verification")
     syn = [r.synthesis for r in first.design.regions]
@@ -196,7 +196,7 @@ def test_corrupt_or_foreign_entries_are_rebuilt(vehicle, cache_dir):
         c = make_controller("lpv_ref9", vehicle, verify=False, **SMALL)
         assert not c.cache_info.hit and c.cache_info.stored, label
         assert why in c.cache_info.reason, (label, c.cache_info.reason)
-        assert c.pack().tobytes() == first.pack().tobytes(), label
+        assert np.asarray(c.pack()).tobytes() == np.asarray(first.pack()).tobytes(), label
         assert make_controller("lpv_ref9", vehicle, verify=False, **SMALL).cache_info.hit, label
 
 
@@ -273,10 +273,11 @@ def test_concurrent_builds_of_one_key_design_once(vehicle, cache_dir):
 
 _CHILD = """
 import sys
+import numpy as np
 from hmv.registry import make_controller
 from nonlinear.vehicle import VehicleModel
 c = make_controller("lpv_ref9", VehicleModel(), n_regions=1, sweep_range_deg=(10.0, 15.0), points_per_region=2)
-sys.stdout.write(f"{int(c.cache_info.hit)} {c.pack().tobytes().hex()}")
+sys.stdout.write(f"{int(c.cache_info.hit)} {np.asarray(c.pack()).tobytes().hex()}")
 """
 
 
@@ -340,7 +341,7 @@ def test_an_edited_entry_is_found_by_its_re_verification_and_designed_again(vehi
     info = again.cache_info   # re-checked even when no verification is asked for
     assert not info.hit and found_by in info.reason and info.stored
     assert lmi_count[0] > solves                                  # designed again
-    assert again.pack().tobytes() == first.pack().tobytes()      # the genuine gains fly
+    assert np.asarray(again.pack()).tobytes() == np.asarray(first.pack()).tobytes()      # the genuine gains fly
     assert make_controller("lpv_ref9", vehicle, verify=verify, **SMALL).cache_info.hit   # the entry is sound again
 
 

@@ -136,7 +136,7 @@ def test_a_tampered_entry_is_a_miss_with_one_warning(designs, cache_dir, no_hang
     else:
         message = str(cache_warnings[0].message)
         assert "lock" in message and "not a regular file" in message
-    assert again.pack().tobytes() == genuine.pack().tobytes(), case     # the genuine gains fly
+    assert np.asarray(again.pack()).tobytes() == np.asarray(genuine.pack()).tobytes(), case     # the genuine gains fly
     assert again.design.spec == genuine.design.spec
     if how == "fifo entry":   # never replaced: a path the cache did not write
         assert path.is_fifo() and not info.stored and "not a regular file" in info.reason
@@ -194,7 +194,7 @@ def test_an_entry_whose_arrays_declare_gigabytes_is_a_miss_before_any_is_read(de
     Path(stored.path).write_bytes(data.getvalue())
     with pytest.warns(CacheWarning, match=r"declares 1717\d{7} bytes"):
         again = make_controller("lpv_ref9", NOMINAL, **SMALL)
-    assert not again.cache_info.hit and again.pack().tobytes() == designs["genuine"].pack().tobytes()
+    assert not again.cache_info.hit and np.asarray(again.pack()).tobytes() == np.asarray(designs["genuine"].pack()).tobytes()
 
 
 def test_an_lqr_entry_whose_gain_is_not_the_riccati_solution_is_a_miss(designs, cache_dir):
@@ -205,5 +205,5 @@ def test_an_lqr_entry_whose_gain_is_not_the_riccati_solution_is_a_miss(designs, 
                 lqr.verification)
     with pytest.warns(CacheWarning, match="does not solve the Riccati equation"):
         again = make_controller("lqr", NOMINAL, **SMALL)
-    assert not again.cache_info.hit and again.pack().tobytes() == lqr.pack().tobytes()
+    assert not again.cache_info.hit and np.asarray(again.pack()).tobytes() == np.asarray(lqr.pack()).tobytes()
     assert make_controller("lqr", NOMINAL, **SMALL).cache_info.hit

@@ -76,7 +76,7 @@ def test_a_second_construction_is_a_re_verified_hit_that_solves_nothing(store, u
     info = second.cache_info
     assert info.hit and info.reason == "hit (re-verified)" and second.design.from_cache
     assert info.key == first.cache_info.key
-    assert second.pack().tobytes() == first.pack().tobytes()
+    assert np.asarray(second.pack()).tobytes() == np.asarray(first.pack()).tobytes()
     a, b = first.design.result, second.design.result
     assert b.certified and b.gamma_certified == a.gamma_certified
     assert b.message == a.message and b.numerics == a.numerics
@@ -157,7 +157,7 @@ def test_an_edited_entry_file_is_a_miss_designed_again(store, use, tmp_path, edi
         again = make_controller("lpv_of", VehicleModel(), **SMALL)
     info = again.cache_info
     assert not info.hit and "does not hold up" in info.reason and info.stored
-    assert again.pack().tobytes() == first.pack().tobytes()  # the genuine design flies
+    assert np.asarray(again.pack()).tobytes() == np.asarray(first.pack()).tobytes()  # the genuine design flies
     assert make_controller("lpv_of", VehicleModel(), **SMALL).cache_info.hit
 
 

@@ -14,7 +14,7 @@ from hmv import Mismatch, make_controller, paper, simulate
 from lpv.analysis.frozen_stability import UnstableLoopWarning
 from lpv.analysis.loops import loops
 from lpv.controllers.lti_adapter import LtiGains, LtiSystems, midpoints, point_weights
-from lpv.controllers.schedule import scheduled_gain
+from lpv.controllers.schedule import ScheduleTable, scheduled_gain
 from nonlinear.scenario import paper_realistic
 from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
@@ -42,8 +42,9 @@ def _numbers(tree, path=""):
 
 def test_the_static_adapter_fed_the_lqr_schedule_reproduces_the_lqr_paper_run(controllers, paper_runs):
     lqr, adapter = paper_runs["lqr"], paper_runs["lti_gains"]
-    assert np.array_equal(lqr_gains(controllers["lqr"]).pack()[:controllers["lqr"].pack().size],
-                          controllers["lqr"].pack())
+    flown, schedule = lqr_gains(controllers["lqr"]).pack(), controllers["lqr"].pack()
+    for field in ScheduleTable._fields:     # the adapter flies the lqr schedule, field by field
+        assert np.array_equal(getattr(flown, field), getattr(schedule, field)), field
     for name in ("gamma", "phi", "psi", "e_gamma", "e_phi", "e_psi", "p", "q", "r"):
         assert np.max(np.abs(adapter[name] - lqr[name])) <= 1e-9, name
     for axis in "xyz":

@@ -123,7 +123,13 @@ def offset_defines(packing: Packing, prefix: str, size: int | None = None) -> li
     lines = []
     for block in (b for b in packing.blocks if packing.offsets[b.key] < size):
         unit = f" [{block.unit}]" if block.unit else ""
-        what = block.names[0] if block.size == 1 else f"{block.names[0]} .. {block.names[-1]}"
+        what = (
+            "no entries"
+            if block.size == 0
+            else block.names[0]
+            if block.size == 1
+            else f"{block.names[0]} .. {block.names[-1]}"
+        )
         lines.append(
             f"#define {prefix}{packing.prefix}{block.key} {packing.offsets[block.key]}"
             f"  /* {what}{unit} */"

@@ -138,16 +138,16 @@ static void design_state(const double *y, const double *xi, double x[9])
 static void scheduled_terms(double sigma, const double x[9], const double *pc, double u_ff[3],
                             double u_fb[3])
 {
-    const double *gains = pc + @_T_GAINS;
-    const double *trim_sigma = pc + @_T_TRIM_SIGMA;
-    const double *trim_u = pc + @_T_TRIM_U;
+    const double *gains = pc + @_C_GAINS;
+    const double *trim_sigma = pc + @_C_TRIM_SWEEP_RAD;
+    const double *trim_u = pc + @_C_TRIM_U_NM;
     double K[27];
     int i, j, k, region = 0, blended = 0;
     /* K(sigma): inside an overlap band the blend of its two regions, else the region's gain */
     for (k = 0; k < @_N_REGIONS - 1 && !blended; k++) {
-        const double b = pc[@_T_BOUNDARIES + k];
-        if (fabs(sigma - b) < pc[@_T_OVERLAP]) {
-            const double w = blend_weight(sigma, b, pc[@_T_OVERLAP]);
+        const double b = pc[@_C_BOUNDARIES_RAD + k];
+        if (fabs(sigma - b) < pc[@_C_OVERLAP_RAD]) {
+            const double w = blend_weight(sigma, b, pc[@_C_OVERLAP_RAD]);
             for (j = 0; j < 27; j++) {
                 K[j] = w * gains[27 * k + j] + (1.0 - w) * gains[27 * (k + 1) + j];
             }
@@ -221,9 +221,9 @@ static void point_weights(double sigma, const double *pc, double w[@_N_REGIONS])
         w[k] = 0.0;
     }
     for (k = 0; k < @_N_REGIONS - 1; k++) {
-        const double b = pc[@_T_BOUNDARIES + k];
-        if (fabs(sigma - b) < pc[@_T_OVERLAP]) {
-            const double lower = blend_weight(sigma, b, pc[@_T_OVERLAP]);
+        const double b = pc[@_C_BOUNDARIES_RAD + k];
+        if (fabs(sigma - b) < pc[@_C_OVERLAP_RAD]) {
+            const double lower = blend_weight(sigma, b, pc[@_C_OVERLAP_RAD]);
             w[k] = lower;
             w[k + 1] = 1.0 - lower;
             return;
@@ -250,16 +250,16 @@ static double row_times(const double *M, int i, int n, const double *x)
 _SYSTEMS_OUTPUT = (
     """\
     const double sigma = y[HMV_Y_D1];
-    const int m = (int)pc[@_S_START];
+    const int m = @_N_SYSTEMS;
     double x[9], u_ff[3], u_fb[3], w[@_N_REGIONS];
-    int i, j, k = @_S_START + 1 + m, s = 3;
+    int i, j, k = @_C_MATRICES, s = 3;
     (void)t;
     (void)pn;
     design_state(y, xc, x);
     scheduled_terms(sigma, x, pc, u_ff, u_fb);
     point_weights(sigma, pc, w);
     for (j = 0; j < m; j++) {   /* du += w_j C_j x_j for the systems whose weight is not zero */
-        const int n = (int)pc[@_S_START + 1 + j];
+        const int n = (int)pc[@_C_ORDERS + j];
         const double *C = pc + k + n * n + 9 * n;
         if (w[j] != 0.0) {
             for (i = 0; i < 3; i++) {
@@ -274,9 +274,9 @@ _SYSTEMS_OUTPUT = (
 )
 
 _SYSTEMS_DERIVATIVE = """\
-    const int m = (int)pc[@_S_START];
+    const int m = @_N_SYSTEMS;
     double x[9];
-    int i, j, k = @_S_START + 1 + m, s = 3;
+    int i, j, k = @_C_MATRICES, s = 3;
     (void)t;
     (void)u;
     (void)pn;
@@ -285,7 +285,7 @@ _SYSTEMS_DERIVATIVE = """\
     }
     design_state(y, xc, x);
     for (j = 0; j < m; j++) {   /* x_j' = A_j x_j + B_j v */
-        const int n = (int)pc[@_S_START + 1 + j];
+        const int n = (int)pc[@_C_ORDERS + j];
         const double *A = pc + k, *B = pc + k + n * n;
         for (i = 0; i < n; i++) {
             dxc[s + i] = row_times(A, i, n, xc + s) + row_times(B, i, 9, x);
@@ -297,7 +297,7 @@ _SYSTEMS_DERIVATIVE = """\
 
 _SYSTEMS_INIT = """\
     const double zero[3] = {0.0, 0.0, 0.0};
-    const int m = (int)pc[@_S_START];
+    const int m = @_N_SYSTEMS;
     double v0[9];
     int i, j, k = 0, s = 3;
     (void)pn;
@@ -306,7 +306,7 @@ _SYSTEMS_INIT = """\
     }
     design_state(y0, zero, v0);
     for (j = 0; j < m; j++) {   /* x_j(0) = -(A_j^-1 B_j) v(0), the table dc */
-        const int n = (int)pc[@_S_START + 1 + j];
+        const int n = (int)pc[@_C_ORDERS + j];
         for (i = 0; i < n; i++) {
             state->xc[s + i] = -row_times(dc + k, i, 9, v0);
         }

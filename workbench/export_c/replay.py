@@ -202,8 +202,8 @@ def scheduled_magnitudes(y, xc, pc) -> dict[str, np.ndarray]:
         The measurement.
     xc : numpy.ndarray
         The states (xi first).
-    pc : numpy.ndarray
-        The schedule table.
+    pc : lpv.controllers.schedule.ScheduleTable
+        The schedule (a controller's ``pack()``).
 
     Returns
     -------
@@ -218,16 +218,14 @@ def scheduled_magnitudes(y, xc, pc) -> dict[str, np.ndarray]:
 
 
 def _point_systems(pc):
-    """``(A_j, B_j, C_j, start of x_j in xc)`` of the systems of an LTI adapter's table."""
-    n, n_t = int(pc[0]), int(pc[2])
-    at = 3 + n - 1 + 27 * n + 4 * n_t
-    m = int(pc[at])
-    k, s = at + 1 + m, 3
-    for order in pc[at + 1 : at + 1 + m].astype(int):
+    """``(A_j, B_j, C_j, start of x_j in xc)`` of the point systems of an LTI adapter's
+    :class:`~lpv.controllers.lti_adapter.SystemsTable`."""
+    matrices, k, s = pc.matrices, 0, 3
+    for order in (int(n) for n in pc.orders):
         sizes = (order * order, order * 9, 3 * order)
-        A = pc[k : k + sizes[0]].reshape(order, order)
-        B = pc[k + sizes[0] : k + sizes[0] + sizes[1]].reshape(order, 9)
-        C = pc[k + sizes[0] + sizes[1] : k + sum(sizes)].reshape(3, order)
+        A = matrices[k : k + sizes[0]].reshape(order, order)
+        B = matrices[k + sizes[0] : k + sizes[0] + sizes[1]].reshape(order, 9)
+        C = matrices[k + sizes[0] + sizes[1] : k + sum(sizes)].reshape(3, order)
         yield A, B, C, s
         k, s = k + sum(sizes), s + order
 
@@ -244,8 +242,8 @@ def systems_magnitudes(y, xc, pc) -> dict[str, np.ndarray]:
         The measurement.
     xc : numpy.ndarray
         The states: xi, then every system's.
-    pc : numpy.ndarray
-        The adapter's table.
+    pc : lpv.controllers.lti_adapter.SystemsTable
+        The adapter's parameters (its ``pack()``).
 
     Returns
     -------
@@ -274,8 +272,8 @@ def systems_init_magnitude(pc, y0) -> np.ndarray:
 
     Parameters
     ----------
-    pc : numpy.ndarray
-        The adapter's table.
+    pc : lpv.controllers.lti_adapter.SystemsTable
+        The adapter's parameters (its ``pack()``).
     y0 : numpy.ndarray
         The first measurement.
 
