@@ -23,11 +23,12 @@ A *member* is PT-ADP with one variant's settings and one value of its knob (:dat
   The sensor noise is left out of these runs, so that convergence is judged on the loop's own
   oscillation; the sampling and the rate limit are in.
 
-The baselines (:data:`BASELINES`) get the same measures, and the disk margin of their linear loop
-at the margins' operating point (:func:`disk_margin`), so that the comparison of section *Fair
-comparison* can be read with robustness beside it. A baseline's paper run that the caller has
-already flown on the realistic computer (:func:`analysis.flight_computer_runs.realistic_comparison`)
-is read from it (:func:`flown_measures`), not flown again.
+The baselines (:func:`baseline_methods`, the fair comparison's families) get the same measures,
+and the disk margin of their linear loop at the margins' operating point (:func:`disk_margin`), so
+that the comparison of section *Fair comparison* can be read with robustness beside it. A
+baseline's paper run that the caller has already flown on the realistic computer
+(:func:`analysis.flight_computer_runs.realistic_comparison`) is read from it
+(:func:`flown_measures`), not flown again.
 
 The goals (:data:`GOALS`) are the issue's five; :func:`judge` applies them, :func:`best_member`
 picks the member by the rule it states, and :func:`binding_goals` says which goal binds when no
@@ -43,6 +44,7 @@ import time
 from analysis.backends import parallel_map
 from analysis.band_energy import CUT_RAD_S
 from analysis.bandwidth import BandwidthSpec, measure_bandwidth
+from analysis.comparison import REFERENCE
 from analysis.flight_computer_runs import run_chatter_energy, run_limit_cycles
 from analysis.margins_table import _peak_sensitivity
 from analysis.metrics import method_metrics
@@ -58,6 +60,7 @@ from analysis.simulated_margins import (
     operating_scenario,
     residual_rate,
 )
+from hmv.registry import tunable_controllers
 from nonlinear.layout import CHANNELS as CHANNEL_NAMES
 from nonlinear.scenario import (
     REALISTIC_SURFACE_RATE_LIMIT_DEG_S,
@@ -95,8 +98,6 @@ BANDWIDTH = BandwidthSpec(
 MARGINS = MarginSpec(
     delay_max_s=16 * 0.03, delay_tolerance_s=5e-4, gain_tolerance_db=0.5, slow_duration_s=20.0
 )
-#: the baselines measured beside the variants: the methods of section *Fair comparison*
-BASELINES = ("esoft", "lqr", "lpv_ref9", "pdlf")
 #: the goals: (key, text); the thresholds are in :func:`judge`
 GOALS = (
     ("no_limit_cycle", "no limit cycle"),
@@ -554,8 +555,20 @@ def binding_goals(study_members: list[dict]) -> list[str]:
     return [k for k in keys if not best["goals"][k]]
 
 
+def baseline_methods() -> tuple[str, ...]:
+    """The baselines: every family of section *Fair comparison* (a registered class with a tuning
+    knob, :func:`hmv.registry.tunable_controllers`) but PT-ADP, whose variants are the members.
+
+    Returns
+    -------
+    tuple of str
+        Registry names, in registry order.
+    """
+    return tuple(m for m in tunable_controllers() if m != REFERENCE)
+
+
 def baselines(params: dict | None = None) -> list[dict]:
-    """The baselines' entries: ``{"controller", "params", "baseline": True}`` of :data:`BASELINES`.
+    """One entry ``{"controller", "params", "baseline": True}`` per :func:`baseline_methods`.
 
     Parameters
     ----------
@@ -569,7 +582,7 @@ def baselines(params: dict | None = None) -> list[dict]:
     params = params or {}
     return [
         {"controller": name, "params": dict(params.get(name, {})), "baseline": True}
-        for name in BASELINES
+        for name in baseline_methods()
     ]
 
 

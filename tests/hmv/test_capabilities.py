@@ -155,6 +155,16 @@ def test_a_registered_scheduled_gain_controller_gets_the_sweep_rate_certificate(
     assert row["frozen_lower_bound"] <= row["gamma"] <= row["gamma_constant_X"] * (1 + 1e-6)
 
 
+def test_a_registered_tunable_controller_is_a_baseline_of_the_implementation_study(frozen_lqr):
+    """The implementation study's baselines are the fair comparison's families, asked of the
+    classes: every tunable controller but the reference, whose variants are the members."""
+    from analysis.implementation_study import baseline_methods, baselines
+
+    assert baseline_methods() == ("esoft", "lpv_ref9", "lqr", "pdlf", "lpv_of", frozen_lqr)
+    entry = baselines({frozen_lqr: {"gain_scale": 2.0}})[-1]
+    assert entry == {"controller": frozen_lqr, "params": {"gain_scale": 2.0}, "baseline": True}
+
+
 def test_pdlf_and_the_static_adapter_have_linear_margins(capsys, tmp_path):
     pdlf = _margins(capsys, "pdlf", "--sweep-grid", 3)
     assert [p["sigma_deg"] for p in pdlf["points"]] == [5.0, 15.0, 25.0]

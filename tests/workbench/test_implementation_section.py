@@ -3,10 +3,10 @@
 import pytest
 
 from analysis.implementation_study import (
-    BASELINES,
     FRONT_OBJECTIVES,
     GOALS,
     MARGINS,
+    baseline_methods,
     best_member,
     binding_goals,
     judge,
@@ -18,6 +18,8 @@ from workbench.report.document import Table, to_markdown
 from workbench.report.implementation_sections import FIGURE, implementation_section
 
 CHANNELS = ("roll", "pitch", "yaw")
+#: the baselines: every family of the fair comparison (PT-ADP's variants are the members)
+BASELINES = baseline_methods()
 
 
 def _channels(delays, gain_up=6.0, gain_down=None):
@@ -91,7 +93,8 @@ def test_the_section_names_the_best_member_and_the_binding_goal(tmp_path, settle
     assert f"**Best: {member_label(study['members'][settled_index])}**" in text
     assert "Binding (a member would meet the other four without it): steady error" in text
     table, margins = [b for b in section.blocks if isinstance(b, Table)]
-    assert len(table.rows) == len(study["members"]) + len(BASELINES) == 16 + 4
+    assert len(table.rows) == len(study["members"]) + len(BASELINES) == 16 + 5
+    assert "every family of section *Fair comparison* (esoft, lpv_ref9, lqr, pdlf, lpv_of)" in text
     assert table.rows[settled_index][-1] == "4/5 front"
     assert (tmp_path / FIGURE).stat().st_size > 0
     # the all-channel delay margin beside the per-channel ones, roll / pitch / yaw [ms]

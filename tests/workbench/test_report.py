@@ -312,7 +312,9 @@ def test_the_new_sections_are_rendered(report):
     assert set(data["studies"]["margins"]) == {"ptadp", "lpv_ref9", "esoft", "lqr", "pdlf", "lpv_of"}
     implementation = data["studies"]["implementation"]   # the reduced study: 3 knob values
     assert len(implementation["members"]) == 1 + 5 * 3 and implementation["front"]
-    assert [b["controller"] for b in implementation["baselines"]] == ["esoft", "lqr", "lpv_ref9", "pdlf"]
+    # the baselines: every family of the fair comparison
+    assert [b["controller"] for b in implementation["baselines"]] == ["esoft", "lpv_ref9", "lqr", "pdlf",
+                                                                      "lpv_of"]
     # the realistic runs the flight-computer section flew are read, not flown again
     assert sorted(implementation["reused_runs"]) == sorted(realistic)
     assert all(m["channels"]["roll"].keys() >= {"delay_margin_s", "gain_margin_db", "gain_reduction_margin_db"}

@@ -2,7 +2,7 @@
 
 Each variant of :data:`analysis.implementation_study.VARIANTS` over its knob (five values, three
 with ``--reduced``), every member measured and judged against the five goals, the baselines
-(:data:`analysis.implementation_study.BASELINES`) measured the same way
+(:func:`analysis.implementation_study.baseline_methods`) measured the same way
 (:func:`analysis.implementation_study.implementation_study`); the summary, or the JSON with
 ``--json``, goes to stdout, and ``--out DIR`` receives ``implementation.json`` and the figure
 ``implementation.png`` (a folder of the workbench's own, :mod:`safeio.output_folder`).
@@ -39,7 +39,8 @@ def add_parser(kinds) -> None:
             "switching, super-twisting, delay compensation, moment low-pass) over its knob on\n"
             "the realistic flight computer: t_s, steady accuracy, limit cycles, chatter-band\n"
             "energy, moment peak and energy, peak |S_i|, the all-channel and per-channel delay\n"
-            "margins and the gain margins, beside the baselines ESO-FT, LQR, ref [9], PD-LF;\n"
+            "margins and the gain margins, beside the baselines (every family of the fair\n"
+            "comparison: ESO-FT, ref [9], LQR, PD-LF, lpv_of and any registered one);\n"
             "the Pareto front, the best member and the goal that binds"
         ),
         epilog=examples(
