@@ -154,6 +154,9 @@ def accuracy_claim(metrics: dict, bound_deg: float = 0.01, ablation: dict | None
     )
 
 
+#: the paper's two baselines, ref [9] and ESO-FT, that claim C3 ("smaller than both baselines'")
+#: names: the paper's choice, not a capability (every tuning family is compared in the fair
+#: comparison, :func:`analysis.comparison.comparison_study`)
 BASELINES = ("lpv_ref9", "esoft")
 
 
