@@ -7,6 +7,12 @@ plant equations. The cache therefore lives in a directory keyed by a digest of
 compiled sources (:func:`_compiled_sources`): any edit to them gives a
 fresh cache, and caches unused for a day are pruned.
 
+Inside that folder an entry of one of those sources is found by the file's path within the
+source tree, and it is fresh when the digest is the same (:class:`_SourceTreeLocator`). numba's
+own locator keys an entry by the file's absolute path and modification time, so a second clone,
+a copy or a fresh checkout of the same code would compile everything again. Compiled functions
+in other files (tests, scripts) keep numba's own rule.
+
 The cache is code: numba loads it with pickle. Never restore it from a source you do not
 trust. Two failures are handled rather than shown as tracebacks, each with one
 :class:`~safeio.errors.CacheWarning`:
@@ -220,10 +226,66 @@ def _guard_cache_files() -> None:
     )
 
 
+class _SourceTreeLocator(caching._CacheLocator):
+    """numba's cache locator for the compiled sources (:func:`_compiled_sources`).
+
+    An entry's folder is the source file's folder relative to the source tree, inside this
+    digest's cache folder, and its freshness stamp is the digest itself: the digest changes with
+    any edit to any compiled source, so a stamp from the file's modification time (numba's) adds
+    nothing but a miss in every new checkout.
+    """
+
+    def __init__(self, py_func, py_file):
+        self._lineno = py_func.__code__.co_firstlineno
+        relative = Path(py_file).resolve().parent.relative_to(_ROOT)
+        self._cache_path = str(_CACHE_DIR.joinpath("tree", *relative.parts))
+
+    def get_cache_path(self):
+        return self._cache_path
+
+    def get_source_stamp(self):
+        return _DIGEST
+
+    def get_disambiguator(self):
+        return str(self._lineno)
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        """This locator for a function of a compiled source, else None (numba's next one).
+
+        Parameters
+        ----------
+        py_func : function
+            The Python function compiled.
+        py_file : str
+            Its source file.
+
+        Returns
+        -------
+        _SourceTreeLocator or None
+            None for another file, or when the folder cannot be written.
+        """
+        try:
+            if Path(py_file).resolve() not in _COMPILED_FILES:
+                return None
+        except OSError:
+            return None
+        locator = cls(py_func, py_file)
+        try:
+            locator.ensure_cache_path()
+        except OSError:
+            return None
+        return locator
+
+
 _CACHE_DIR = _cache_dir()
 if _CACHE_DIR is not None:
     numba.config.CACHE_DIR = str(_CACHE_DIR)
     _guard_cache_files()
+    _COMPILED_FILES = frozenset(path.resolve() for path in _compiled_sources())
+    _DIGEST = _CACHE_DIR.name
+    if _SourceTreeLocator not in caching.CacheImpl._locator_classes:
+        caching.CacheImpl._locator_classes.insert(0, _SourceTreeLocator)
 
 
 def jit(function=None, **options):

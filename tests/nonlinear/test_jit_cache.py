@@ -7,6 +7,7 @@ HMV_CACHE_DIR, as a user's command would: first to fill the cache, then after da
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -136,3 +137,41 @@ def test_a_cache_entry_that_is_a_pipe_is_a_miss_and_never_blocks(probe, tmp_path
         assert entry.is_fifo()
     else:
         assert entry.is_file()
+
+
+PROBE_SOURCE = """
+from nonlinear.sliding import alpha
+alpha(0.1, 2.0, 0.6)
+print(sum(alpha.stats.cache_hits.values()), sum(alpha.stats.cache_misses.values()))
+"""
+
+
+def _copy_of_the_sources(folder: Path) -> Path:
+    for package in ("nonlinear", "safeio"):
+        shutil.copytree(ROOT / package, folder / package,
+                        ignore=shutil.ignore_patterns("__pycache__"))
+    return folder
+
+
+def _hits_and_misses(folder: Path, cache: Path) -> tuple[int, int]:
+    env = {**os.environ, "HMV_CACHE_DIR": str(cache), "PYTHONPATH": str(folder)}
+    proc = subprocess.run([sys.executable, "-c", PROBE_SOURCE], cwd=folder, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    hits, misses = proc.stdout.split()
+    return int(hits), int(misses)
+
+
+def test_a_copy_of_the_same_sources_elsewhere_reuses_the_compiled_code(tmp_path):
+    """The cache is keyed on the sources' content, not their place or modification time: a
+    second copy of the package in another folder, its files newer, loads what the first one
+    compiled. The control: an edit to a compiled source in the copy compiles again."""
+    cache = tmp_path / "cache"
+    first = _copy_of_the_sources(tmp_path / "first")
+    assert _hits_and_misses(first, cache) == (0, 1)  # an empty cache: compiled
+    second = _copy_of_the_sources(tmp_path / "second")
+    os.utime(second / "nonlinear" / "sliding.py")  # newer than the file compiled
+    assert _hits_and_misses(second, cache) == (1, 0)
+    with open(second / "nonlinear" / "sliding.py", "a", encoding="utf-8") as edited:
+        edited.write("\n# an edit\n")
+    assert _hits_and_misses(second, cache) == (0, 1)
