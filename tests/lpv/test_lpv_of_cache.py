@@ -135,9 +135,10 @@ def test_an_edited_entry_is_refused_with_the_reason(store, vehicle, edit):
     assert design is None and found_by in why
 
 
+#: through the cache file, one edit: the path from the file to a miss designed again is the same
+#: for every edit, and each edit's refusal, the levels' among them, is the table above
 FILE_EDITS = {
     "X x 2": lambda s: dataclasses.replace(s, X=_scaled(s.X, 0, 2)),
-    "gamma x 0.9": EDITS["gamma x 0.9"][0],
 }
 
 
