@@ -467,7 +467,7 @@ def _derivative(t, y, xc, u, pc, pn):
 
 
 class _Adapter(Controller):
-    """Shared behaviour: the compiled law, the packed table and the frozen linear controller."""
+    """Shared behaviour: the compiled law, its parameters and the frozen linear controller."""
 
     signal_names = ("sigma_meas", "u_trim_x", "u_trim_y", "u_trim_z", "u_fb_x", "u_fb_y", "u_fb_z")
     signal_units = ("rad",) + ("N m",) * 6

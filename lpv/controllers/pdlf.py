@@ -4,7 +4,8 @@ Its law is ``u = u_trim(sigma) + K(sigma) [e1; e2; xi]``.
 
 The law and its compiled code are those of the scheduled controllers
 (:class:`lpv.controllers.scheduled.LpvRef9`: the same states, signals and
-``output``/``derivative``); only the packed schedule differs, the smooth
+``output``/``derivative``); only the schedule differs (its
+:class:`~lpv.controllers.schedule.ScheduleTable`), the smooth
 ``K(sigma) = Y(sigma) X(sigma)^-1`` of :func:`lpv.synthesis.pdlf_design.design_pdlf` sampled on a
 fine table (:meth:`lpv.synthesis.pdlf_design.PdlfDesign.schedule_table`). The design is solved at
 construction (about 5-10 s; it is not kept in the design cache). It is registered as ``pdlf``
@@ -17,6 +18,7 @@ from typing import Annotated
 
 from pydantic import Field, field_validator
 
+from lpv.controllers.schedule import ScheduleTable
 from lpv.controllers.scheduled import LpvRef9, ScheduledGainLaw
 from lpv.linearize import Weights
 from lpv.synthesis.pdlf_design import INPUT_SCALE, STATE_SCALE, PdlfSpec, design_pdlf
@@ -129,7 +131,8 @@ class Pdlf(ScheduledGainLaw):
             self.spec.attitude_deg,
         )
 
-    def pack(self):
+    def pack(self) -> ScheduleTable:
+        """The sampled schedule, as the compiled law reads it."""
         return self._table
 
     def options(self) -> dict:
