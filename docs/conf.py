@@ -45,6 +45,7 @@ extensions = [
     "sphinx_gallery.gen_gallery",
     "plain_docstrings",  # docs/_ext: plain-text formulas in docstrings read as reST
     "field_tables",  # docs/_ext: the field-table directive (a model's fields, defaults and ranges)
+    "titles_toctree",  # docs/_ext: the sidebar resolved from the pages' titles (the same tree)
 ]
 
 templates_path = ["_templates"]
