@@ -435,6 +435,9 @@ def test_a_changed_coefficient_of_a_python_lti_system_law_fails_the_replay(
     lti_changed = importlib.util.module_from_spec(spec)
     monkeypatch.setitem(sys.modules, "lti_changed", lti_changed)  # pydantic resolves names there
     spec.loader.exec_module(lti_changed)
+    # the drifted law packs the original module's record type: a type of this temporary module
+    # in a shared compiled function's cache index would be unreadable by every later process
+    monkeypatch.setattr(lti_changed, "SystemsTable", lti_module.SystemsTable)
     original = controllers["lti_systems"]
     drifted = lti_changed.LtiSystems(original.nominal, **original.params.model_dump())
     assert np.array_equal(drifted.pack(), original.pack())
