@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 import time
+from functools import partial
 
 from analysis.backends import parallel_map
 from analysis.band_energy import CUT_RAD_S
@@ -422,7 +423,7 @@ def disk_margin(controller: str, params: dict, spec: MarginSpec = MARGINS) -> di
     return {"disk_margin": frozen.disk_margin, "note": frozen.disk_margin_note}
 
 
-def _job(job):
+def _job(job, spec: MarginSpec = MARGINS):
     kind, controller, params, extra, built = job
     adopt_controller(controller, _plant(), params, built)  # designed once, where it was built
     if kind == "run":
@@ -431,9 +432,9 @@ def _job(job):
         measured = measure_bandwidth(controller, _plant(), BANDWIDTH, params, workers=1)
         return _peak_sensitivity(measured)
     if kind == "delay":
-        return delay_margins(params, controller=controller)
+        return delay_margins(params, spec, controller=controller)
     if kind == "u_star":
-        return gain_operating_command(controller, params)
+        return gain_operating_command(controller, params, spec)
     margin, channel, u_star = extra
     if margin != "delay" and u_star is None:
         return {
@@ -444,9 +445,9 @@ def _job(job):
             "runs": 0,
             "note": "the unperturbed loop diverges at the operating point",
         }
-    return channel_margins(controller, params, u_star=u_star, kinds=(margin,), channels=(channel,))[
-        CHANNEL_NAMES[channel]
-    ][margin]
+    return channel_margins(
+        controller, params, spec, u_star=u_star, kinds=(margin,), channels=(channel,)
+    )[CHANNEL_NAMES[channel]][margin]
 
 
 def ideal_accuracy_deg(base="paper") -> float:
@@ -594,14 +595,16 @@ CHANNEL_KEYS = {
 }
 
 
-def _measure(entries: list[dict], flown: dict, workers) -> None:
-    """Every measure of every entry (in place): two maps, u* first (the gain margins need it).
+def _measure(entries: list[dict], flown: dict, workers, spec: MarginSpec = MARGINS) -> None:
+    """Every measure of every entry (in place): two maps, u* first (the gain margins need it),
+    the margins bisected by ``spec``.
 
     Each job carries its controller as built here on the study's plant, so that a worker forked
     before it was built flies that one instead of designing it again."""
     built = [cached_controller(e["controller"], _plant(), e["params"]) for e in entries]
+    job = partial(_job, spec=spec)
     u_stars = parallel_map(
-        _job,
+        job,
         [("u_star", e["controller"], e["params"], None, c) for e, c in zip(entries, built)],
         workers,
     )
@@ -619,7 +622,7 @@ def _measure(entries: list[dict], flown: dict, workers) -> None:
         for kind, extra in own:
             jobs.append((kind, e["controller"], e["params"], extra, built[k]))
             where.append((k, kind, extra))
-    found = parallel_map(_job, jobs, workers)
+    found = parallel_map(job, jobs, workers)
     for e in entries:
         e["channels"] = {ch: {"notes": {}} for ch in CHANNEL_NAMES}
     for (k, kind, extra), value in zip(where, found):
@@ -651,6 +654,7 @@ def implementation_study(
     base="paper",
     params: dict | None = None,
     flown: dict | None = None,
+    spec: MarginSpec = MARGINS,
 ) -> dict:
     """Every member and baseline measured, judged against the goals, with the front and the best
     member.
@@ -670,6 +674,9 @@ def implementation_study(
         :func:`analysis.flight_computer_runs.realistic_comparison` of the same ``base`` and
         ``params``: the realistic runs of the baselines (and of the printed law, when ``params``
         gives PT-ADP none) it holds are read from it (:func:`flown_measures`), not flown again.
+    spec : MarginSpec
+        Operating point, run lengths, ranges and tolerances of the margins (default
+        :data:`MARGINS`, the study's).
 
     Returns
     -------
@@ -702,12 +709,12 @@ def implementation_study(
         run = ((flown or {}).get("methods", {}).get(e["controller"]) or {}).get("realistic")
         if run is not None and e["params"] == params.get(e["controller"], {}):
             reused[k] = flown_measures(run)
-    _measure(entries, reused, workers)
+    _measure(entries, reused, workers, spec)
     for e in entries:
         del e["base"]
         e["goals"] = judge(e, computer_delay_s=computer.delay_s, T_c=T_c, accuracy_bound_deg=bound)
     for row in rows:
-        row["disk_margin"] = disk_margin(row["controller"], row["params"])
+        row["disk_margin"] = disk_margin(row["controller"], row["params"], spec)
     points = [
         tuple(m["run"].get(k) if k != "delay_margin_total_s" else m[k] for k, _ in FRONT_OBJECTIVES)
         for m in found
@@ -720,7 +727,7 @@ def implementation_study(
         "accuracy_bound_deg": bound,
         "cut_rad_s": CUT_RAD_S,
         "bandwidth": BANDWIDTH.as_dict(),
-        "margins": MARGINS.as_dict(),
+        "margins": spec.as_dict(),
         "members": found,
         "baselines": rows,
         "reused_runs": [entries[k].get("controller") for k in sorted(reused)],
@@ -751,50 +758,3 @@ def member_label(member: dict) -> str:
     if member["knob"] is None:
         return member["variant"]
     return f"{member['variant']} {member['knob']}={member['value']:g}"
-
-
-def front_figure(study: dict):
-    """The figure of the study: steady accuracy and t_s against the total delay margin, every
-    member drawn, the front ringed, the goals' thresholds dashed.
-
-    Parameters
-    ----------
-    study : dict
-        :func:`implementation_study`'s result.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
-    variants = list(VARIANTS)
-    colours = plt.get_cmap("tab10")
-    for i, m in enumerate(study["members"]):
-        x = m["delay_margin_total_s"]
-        x = 0.0 if x is None else 1e3 * x
-        colour = colours(variants.index(m["variant"]))
-        for ax, key in zip(axes, ("steady_accuracy_deg", "settling_time_s")):
-            y = m["run"].get(key)
-            if y is None:
-                continue
-            ax.scatter(x, y, color=colour, s=28, label=m["variant"])
-            if i in study["front"]:
-                ax.scatter(x, y, facecolors="none", edgecolors="k", s=90)
-    delay = 2e3 * study["computer"]["delay_s"]
-    for ax, key, level, unit in (
-        (axes[0], "steady accuracy", study["accuracy_bound_deg"], "deg"),
-        (axes[1], "t_s(0.1 deg)", study["T_c_s"], "s"),
-    ):
-        ax.axvline(delay, ls="--", color="grey")
-        ax.axhline(level, ls="--", color="grey")
-        ax.set_xlabel("delay margin: largest computer delay that converges [ms] (0: none)")
-        ax.set_ylabel(f"{key} [{unit}]")
-        ax.set_yscale("log")
-    handles, labels = axes[0].get_legend_handles_labels()
-    unique = dict(zip(labels, handles))
-    axes[1].legend(unique.values(), unique.keys(), fontsize=8, loc="best")
-    axes[0].set_title("accuracy (goal: below, right of the dashes)")
-    axes[1].set_title("convergence time (ringed: the Pareto front)")
-    return fig

@@ -14,6 +14,7 @@ from html.parser import HTMLParser
 import pytest
 
 from analysis.comparison import ratios
+from analysis.implementation_study import MARGINS
 from analysis.metrics import method_metrics
 from analysis.tuning import family as tuning_family
 from hmv.registry import make_controller
@@ -22,6 +23,7 @@ from workbench.config import controller_params, scenario_from_config
 from workbench.report.build import build_paper_report
 from workbench.report.document import fmt
 from workbench.report.output import _clean
+from workbench.report.settings import ReportSettings
 
 PNG = b"\x89PNG\r\n\x1a\n"
 PAPER_FIGURES = [f"fig{n:02d}_{ch}_{what}.png" for n, (ch, what) in enumerate(
@@ -312,6 +314,9 @@ def test_the_new_sections_are_rendered(report):
     assert set(data["studies"]["margins"]) == {"ptadp", "lpv_ref9", "esoft", "lqr", "pdlf", "lpv_of"}
     implementation = data["studies"]["implementation"]   # the reduced study: 3 knob values
     assert len(implementation["members"]) == 1 + 5 * 3 and implementation["front"]
+    # its margins bisected as the quick settings ask (coarse), not at the study's own tolerances
+    quick = ReportSettings().quick().implementation_margin_spec()
+    assert implementation["margins"] == quick.as_dict() != MARGINS.as_dict()
     # the baselines: every family of the fair comparison
     assert [b["controller"] for b in implementation["baselines"]] == ["esoft", "lpv_ref9", "lqr", "pdlf",
                                                                       "lpv_of"]
@@ -361,11 +366,12 @@ def test_robustness_is_reported_beside_the_nominal_run(report):
     for method in ("lpv_ref9", "esoft", "lqr"):
         assert all(c["limit_cycle_realistic"] is None for c in robustness["methods"][method]["channels"].values())
     # with the realistic computer: per channel and all channels at once; LQR is linear, so its
-    # all-channel margin is about its least per-channel one (the bisection's 0.5 ms, 2 % more)
+    # all-channel margin is about its least per-channel one (the bisection's tolerance, 2 % more)
     lqr = robustness["methods"]["lqr"]
     per_channel = [c["delay_margin_realistic_s"] for c in lqr["channels"].values()]
     assert all(robustness["methods"][m]["realistic_simulated"] for m in ("ptadp", "lpv_ref9", "esoft", "lqr"))
-    assert abs(lqr["delay_margin_realistic_all_s"] - min(per_channel)) <= 5e-4 + 0.02 * min(per_channel)
+    tolerance = data["studies"]["implementation"]["margins"]["delay_tolerance_s"]
+    assert abs(lqr["delay_margin_realistic_all_s"] - min(per_channel)) <= tolerance + 0.02 * min(per_channel)
     md = (out / "report.md").read_text()
     assert "## Robustness beside the nominal run" in md
     rows = [line for line in md.splitlines() if line.startswith("| ptadp (realistic computer)")]

@@ -83,7 +83,8 @@ def run(args) -> int:
         On ``--workers`` below 1, or on ``--out`` when the folder holds files the workbench did
         not write (checked before any run).
     """
-    from analysis.implementation_study import front_figure, implementation_study
+    from analysis.implementation_figure import front_figure
+    from analysis.implementation_study import implementation_study
     from safeio.output_folder import OutputFolder
 
     if args.workers is not None and args.workers < 1:

@@ -617,6 +617,7 @@ def _study_schedule(
             base=scenario,
             params={**params, "pdlf": _pdlf_params(settings, params)},
             flown=d["flight computer"],
+            spec=settings.implementation_margin_spec(),
         ),
         after=("flight computer",),
         priority=1,

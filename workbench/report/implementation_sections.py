@@ -7,7 +7,8 @@ per variant); this module only renders them.
 
 from __future__ import annotations
 
-from analysis.implementation_study import GOALS, front_figure, member_label
+from analysis.implementation_figure import front_figure
+from analysis.implementation_study import GOALS, member_label
 from workbench.report.document import Section, fmt
 
 #: the figure's file in the report folder

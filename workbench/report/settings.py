@@ -178,8 +178,8 @@ class ReportSettings(Description):
                 "sweep_rate_durations_s": (10.0, 1.0),
                 "margin_delay_tolerance_s": 0.05,
                 "margin_gain_tolerance_db": 6.0,
-                "sweep_rate_grid_points": 3,
-                "pdlf_points": 3,
+                "sweep_rate_grid_points": 2,
+                "pdlf_points": 2,
                 "margin_run_s": 4.0,
                 "margin_slow_run_s": 10.0,
             }
@@ -227,6 +227,25 @@ class ReportSettings(Description):
             gain_tolerance_db=self.margin_gain_tolerance_db,
             duration_s=self.margin_run_s,
             slow_duration_s=self.margin_slow_run_s,
+        )
+
+    def implementation_margin_spec(self):
+        """The :class:`analysis.simulated_margins.MarginSpec` of the implementation study.
+
+        The study's own :data:`analysis.implementation_study.MARGINS`, bisected no finer and run
+        no longer than these settings' simulated margins ask (``margin_delay_tolerance_s``,
+        ``margin_gain_tolerance_db``, ``margin_run_s``, ``margin_slow_run_s``): the study's
+        spec itself with the default settings, coarse grids and short runs with :meth:`quick`.
+        """
+        from analysis.implementation_study import MARGINS
+
+        return MARGINS.model_copy(
+            update={
+                "delay_tolerance_s": max(MARGINS.delay_tolerance_s, self.margin_delay_tolerance_s),
+                "gain_tolerance_db": max(MARGINS.gain_tolerance_db, self.margin_gain_tolerance_db),
+                "duration_s": min(MARGINS.duration_s, self.margin_run_s),
+                "slow_duration_s": min(MARGINS.slow_duration_s, self.margin_slow_run_s),
+            }
         )
 
     def bandwidth_spec(self):
