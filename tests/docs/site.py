@@ -8,6 +8,7 @@ session by the ``docs_html`` fixture of ``tests/docs/conftest.py`` and read by e
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 import shutil
@@ -18,6 +19,15 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
+
+
+def extension(name: str):
+    """The module of the docs' own Sphinx extension ``docs/_ext/<name>.py`` (not a package)."""
+    spec = importlib.util.spec_from_file_location(f"docs_ext_{name}", DOCS / "_ext" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
 
 
 def build(tmp: Path, *, quick: bool) -> tuple[Path, float]:

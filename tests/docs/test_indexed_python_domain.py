@@ -10,14 +10,13 @@ comparison is first shown to tell a search that misses a candidate.
 from __future__ import annotations
 
 import pickle
-import sys
 
 from sphinx.domains.python import PythonDomain
 
-from tests.docs.site import DOCS
+from tests.docs.site import extension
 
-sys.path.insert(0, str(DOCS / "_ext"))
-from indexed_python_domain import IndexedPythonDomain  # docs/_ext is not a package
+_EXTENSION = extension("indexed_python_domain")
+IndexedPythonDomain = _EXTENSION.IndexedPythonDomain
 
 ROLES = ("class", "meth", None)
 

@@ -11,7 +11,6 @@ right cut.
 from __future__ import annotations
 
 import pickle
-import sys
 from types import SimpleNamespace
 
 from docutils import nodes
@@ -20,10 +19,11 @@ from sphinx.environment.adapters.toctree import _entries_from_toctree
 from sphinx.util.matching import Matcher
 from sphinx.util.tags import Tags
 
-from tests.docs.site import DOCS
+from tests.docs.site import extension
 
-sys.path.insert(0, str(DOCS / "_ext"))
-from titles_toctree import cuttable, titles_only_toc  # docs/_ext is not a package
+_EXTENSION = extension("titles_toctree")
+cuttable = _EXTENSION.cuttable
+titles_only_toc = _EXTENSION.titles_only_toc
 
 
 def resolved(env, tocs: dict, docname: str, ancestors: frozenset = frozenset()) -> str:
