@@ -42,11 +42,11 @@ __all__ = ["controller_schedule", "finer_grid", "rate_jacobian", "schedule_syste
 
 
 def _packed(nominal, actuators: bool) -> np.ndarray:
-    p = nominal.pack() if isinstance(nominal, VehicleModel) else np.array(nominal, dtype=float)
-    if p.shape != (L.NP,):
+    if not isinstance(nominal, VehicleModel):
         raise ConfigError(
-            "nominal", f"must be a VehicleModel or a packed array of {L.NP} values", p.shape
+            "nominal", "must be a VehicleModel (nonlinear.vehicle)", type(nominal).__name__
         )
+    p = nominal.pack()
     p[L.P_ON_ACT] = 1.0 if actuators else 0.0
     p[L.P_ON_DIST] = (
         0.0  # d enters through B; the unsteady morphing moment is reported, not modelled
@@ -179,23 +179,20 @@ def schedule_system(
     weights = Weights() if weights is None else weights
     grid = np.asarray(grid_deg, dtype=float).ravel()
     att = np.asarray(attitude_deg, dtype=float)
-    packed = (
-        nominal.pack() if isinstance(nominal, VehicleModel) else np.asarray(nominal, dtype=float)
-    )
     We, Wu = np.diag(weights.W_e), np.diag(weights.W_u)
     A, B, C, A_rate = [], [], [], []
     nonaffinity = 0.0
     for s in grid:
         K = scheduled_gain(s * DEG, table)
         if actuators:
-            A15, B15, Cm, Bd = loop_matrices(packed, s, att)
+            A15, B15, Cm, Bd = loop_matrices(nominal, s, att)
             A.append(A15 + B15 @ K @ Cm)
             B.append(Bd)
             C.append(np.vstack([We @ Cm[:3], Wu @ K @ Cm]))
-            tr = trim(packed, s, att)
+            tr = trim(nominal, s, att)
             n_rate, embed = 12, None
         else:
-            dp = design_point(packed, s, weights=weights, attitude_deg=att)
+            dp = design_point(nominal, s, weights=weights, attitude_deg=att)
             A.append(dp.A + dp.B @ K)
             B.append(dp.Bw)
             C.append(dp.C + dp.D @ K)
@@ -204,7 +201,7 @@ def schedule_system(
             embed = np.eye(6)
             embed[3:, 3:] = R_matrix(tr.attitude)
         if rate_terms:
-            A1, gap = rate_jacobian(packed, tr, actuators=actuators)
+            A1, gap = rate_jacobian(nominal, tr, actuators=actuators)
             nonaffinity = max(nonaffinity, gap)
             if embed is not None:
                 A1 = embed @ A1 @ np.linalg.inv(embed)
@@ -220,7 +217,7 @@ def schedule_system(
         ),
         (
             "unsteady morphing moment K_us*sigma_dot left out: an additive moment like d (up to "
-            f"{float(packed[L.P_KUS]) * rate_bound_deg_s * DEG:.4g} N m at nu), outside the d -> z "
+            f"{float(nominal.K_us) * rate_bound_deg_s * DEG:.4g} N m at nu), outside the d -> z "
             "bound"
         ),
     ]

@@ -43,6 +43,7 @@ moments), input ``u - u_trim``, disturbance ``d``, performance output
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -150,15 +151,6 @@ CONSTANT_DISTURBANCE = {
     "d_phase": (0.5 * math.pi,) * 3,
     "K_us": 0.0,
 }
-#: where each of those fields (and ``actuators``) sits in the packed model
-_PACKED_AT = {
-    "disturbance": L.P_ON_DIST,
-    "d_amplitude": L.P_DAMP,
-    "d_freq": L.P_DFREQ,
-    "d_phase": L.P_DPHASE,
-    "K_us": L.P_KUS,
-    "actuators": L.P_ON_ACT,
-}
 
 
 def linearised_model(nominal: VehicleModel, *, actuators: bool) -> VehicleModel:
@@ -182,20 +174,20 @@ def linearised_model(nominal: VehicleModel, *, actuators: bool) -> VehicleModel:
     return nominal.replace(**CONSTANT_DISTURBANCE, actuators=actuators)
 
 
+@functools.lru_cache(maxsize=64)
+def _linearised_values(nominal: VehicleModel, actuators: bool) -> np.ndarray:
+    """The packed :func:`linearised_model`, kept per (frozen, hashable) model: a loop over sweeps
+    then packs its model once."""
+    return linearised_model(nominal, actuators=actuators).pack()
+
+
 def _params(nominal, *, actuators: bool) -> np.ndarray:
-    """The packed :func:`linearised_model` of ``nominal``, a VehicleModel or a model already packed
-    (the same field values then set at their packed offsets)."""
-    if isinstance(nominal, VehicleModel):
-        return linearised_model(nominal, actuators=actuators).pack()
-    p = np.array(nominal, dtype=float)
-    if p.shape != (L.NP,):
+    """The packed :func:`linearised_model` of ``nominal`` (a fresh copy the caller may change)."""
+    if not isinstance(nominal, VehicleModel):
         raise ConfigError(
-            "nominal", f"must be a VehicleModel or a packed array of {L.NP} values", p.shape
+            "nominal", "must be a VehicleModel (nonlinear.vehicle)", type(nominal).__name__
         )
-    for field, value in {**CONSTANT_DISTURBANCE, "actuators": actuators}.items():
-        start = _PACKED_AT[field]
-        p[start : start + np.size(value)] = value
-    return p
+    return _linearised_values(nominal, actuators).copy()
 
 
 def _check_attitude(attitude_deg, p) -> np.ndarray:
@@ -300,8 +292,8 @@ def trim(
 
     Parameters
     ----------
-    nominal : VehicleModel or ndarray
-        The model (a controller's nominal one), or its packed parameters.
+    nominal : VehicleModel
+        The model (a controller's nominal one).
     sweep_deg : float
         Frozen sweep angle [deg], inside :data:`SWEEP_LIMITS_DEG`.
     attitude_deg : array_like, optional

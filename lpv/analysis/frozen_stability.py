@@ -95,11 +95,10 @@ def unstable_sweeps(controller, sweeps_deg, attitude_deg) -> list[tuple[float, f
     """
     from lpv.analysis.margins import loop_matrices
 
-    packed = controller.nominal.pack()
     att = np.asarray(attitude_deg, dtype=float)
     found = []
     for sweep in sweeps_deg:
-        A, B, C, _ = loop_matrices(packed, sweep, att)
+        A, B, C, _ = loop_matrices(controller.nominal, sweep, att)
         A_cl = closed_loop_matrix(A, B, C, *controller.frozen_controller(sweep))
         worst = float(np.max(np.linalg.eigvals(A_cl).real))
         if not worst < 0.0:

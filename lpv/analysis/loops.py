@@ -228,8 +228,7 @@ def loops(controller, sweep_deg: float, *, attitude_deg=None, omega=None) -> Loo
     att = np.asarray(
         controller.loop_attitude_deg() if attitude_deg is None else attitude_deg, dtype=float
     )
-    packed = controller.nominal.pack()
-    A, B, C, Bd = loop_matrices(packed, sweep, att)
+    A, B, C, Bd = loop_matrices(controller.nominal, sweep, att)
     n, nk = A.shape[0], Ak.shape[0]
     # the open loop broken at all three commands: states [x; x_k], output -du
     A_L = np.block([[A, np.zeros((n, nk))], [Bk @ C, Ak]])
@@ -252,7 +251,7 @@ def loops(controller, sweep_deg: float, *, attitude_deg=None, omega=None) -> Loo
         A_cl, Bd_L, C_L, np.zeros((3, 3)), states, d_in, ret, f"d_to_minus_du_{tag}"
     )
     command = _command_response(A_cl, B, Bk, Dk, tag)
-    actuator_bw = float(packed[L.P_W2])
+    actuator_bw = 2.0 * np.pi * float(controller.nominal.actuator_freq_hz)  # [rad/s]
     channel_loops, margins = [], []
     for i in range(3):
         others = [j for j in range(3) if j != i]

@@ -466,14 +466,13 @@ def linear_margins(
     sig = np.atleast_1d(np.asarray(sweeps_deg, dtype=float))
     if sig.size == 0 or not np.all(np.isfinite(sig)):
         raise ConfigError("sweeps_deg", "needs at least one finite sweep [deg]", sweeps_deg)
-    p = nominal.pack()
-    actuator_bw = float(p[L.P_W2])
+    actuator_bw = 2.0 * np.pi * float(nominal.actuator_freq_hz)  # [rad/s]
     omega = np.logspace(-2, 3, 600) if omega is None else np.asarray(omega, dtype=float)
     notes = []
     att = np.asarray(attitude_deg, dtype=float)
     points = []
     for s in sig:
-        A, B, C, Bd = loop_matrices(p, s, att)  # the packed model: packed once, not per sweep
+        A, B, C, Bd = loop_matrices(nominal, s, att)
         K = scheduled_gain(s * DEG, table)
         stable = bool(np.max(np.linalg.eigvals(A + B @ K @ C).real) < 0)
         T, Tu = _command_response(A, B, C, K), _loop_response(A, B, C, Bd, K)

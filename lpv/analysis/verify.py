@@ -32,7 +32,7 @@ from lpv.controllers.schedule import ScheduleTable, scheduled_gain
 from lpv.linearize import Weights, design_point, jacobians
 from lpv.synthesis.lmi import RESIDUAL_TOL
 from nonlinear.plant import R_matrix
-from nonlinear.vehicle import DEG, VehicleModel
+from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
 
 __all__ = [
@@ -249,16 +249,13 @@ def verify_schedule(
     att = np.asarray(attitude_deg, dtype=float)
     dec, hin, dact = (np.empty(sig.size) for _ in range(3))
     cov = np.isin(sig, np.round(covered_deg, 9))
-    packed = (
-        nominal.pack() if isinstance(nominal, VehicleModel) else nominal
-    )  # pack once, not per sweep
     for k, s in enumerate(sig):
-        dp = design_point(packed, s, weights=weights, attitude_deg=att)
+        dp = design_point(nominal, s, weights=weights, attitude_deg=att)
         K = scheduled_gain(s * DEG, table)
         Acl = dp.A + dp.B @ K
         dec[k] = -np.max(np.linalg.eigvals(Acl).real)
         hin[k] = hinf_norm(Acl, dp.Bw, dp.C + dp.D @ K).value
-        dact[k] = -np.max(np.linalg.eigvals(closed_loop_with_actuators(packed, dp, K)).real)
+        dact[k] = -np.max(np.linalg.eigvals(closed_loop_with_actuators(nominal, dp, K)).real)
     bad = np.zeros(sig.size, dtype=bool)
     if decay is not None:
         bad |= dec < decay * (1.0 - rtol) - 1e-9

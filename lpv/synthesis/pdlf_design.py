@@ -26,7 +26,7 @@ from lpv.gridded_build import rate_jacobian
 from lpv.linearize import SWEEP_LIMITS_DEG, Weights, design_point
 from lpv.synthesis.pdlf_synthesis import GriddedPlant, PdlfOptions, PdlfResult, synthesize_pdlf
 from nonlinear.plant import R_matrix
-from nonlinear.vehicle import DEG, VehicleModel
+from nonlinear.vehicle import DEG
 from safeio.description import Spec
 from safeio.errors import ConfigError
 
@@ -154,15 +154,12 @@ def design_plants(
     """
     grid = np.asarray(grid_deg, dtype=float).ravel()
     att = np.asarray(attitude_deg, dtype=float)
-    packed = (
-        nominal.pack() if isinstance(nominal, VehicleModel) else np.asarray(nominal, dtype=float)
-    )
-    points = [design_point(packed, s, weights=weights, attitude_deg=att) for s in grid]
+    points = [design_point(nominal, s, weights=weights, attitude_deg=att) for s in grid]
     A_rate = None
     if rate_terms:
         A_rate = np.zeros((grid.size, 9, 9))
         for k, dp in enumerate(points):
-            A1, _ = rate_jacobian(packed, dp.trim)
+            A1, _ = rate_jacobian(nominal, dp.trim)
             T = np.eye(6)
             T[3:, 3:] = R_matrix(dp.trim.attitude)
             A_rate[k, :6, :6] = T @ A1 @ np.linalg.inv(T) * DEG  # per deg/s

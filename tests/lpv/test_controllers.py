@@ -96,11 +96,12 @@ def test_the_design_models_disturbance_is_a_constant_moment_input(vehicle):
     assert model.d_freq == (0.0, 0.0, 0.0) and model.K_us == 0.0 and model.disturbance and not model.actuators
     assert {k: getattr(model, k) for k in CONSTANT_DISTURBANCE} == CONSTANT_DISTURBANCE
     tr = trim(vehicle, 15.0)
-    for nominal in (vehicle, vehicle.pack()):
-        A, Bv = jacobians(nominal, tr)
-        np.testing.assert_allclose(Bv[:, 3:], Bv[:, :3], rtol=1e-7, atol=1e-9 * np.abs(Bv).max())
-        assert np.abs(Bv[3:, :3]).min() < np.abs(Bv[3:, :3]).max()  # a real matrix, not 0 == 0
-    np.testing.assert_array_equal(jacobians(vehicle, tr)[1], jacobians(vehicle.pack(), tr)[1])
+    A, Bv = jacobians(vehicle, tr)
+    np.testing.assert_allclose(Bv[:, 3:], Bv[:, :3], rtol=1e-7, atol=1e-9 * np.abs(Bv).max())
+    assert np.abs(Bv[3:, :3]).min() < np.abs(Bv[3:, :3]).max()  # a real matrix, not 0 == 0
+    # the model is the description: its packed array is refused, naming the argument
+    with pytest.raises(ConfigError, match="nominal.*VehicleModel"):
+        jacobians(vehicle.pack(), tr)
 
 
 def test_parameters_are_declared_by_the_specs_they_build(vehicle):

@@ -65,7 +65,7 @@ def test_a_control_lqr_gain_passed_as_returned_gives_python_controls_closed_loop
     assert _matched_gap(np.linalg.eigvals(dp.A + dp.B @ flown), lqr_poles) < 1e-6
     lp = loops(adapter, SWEEP_DEG)
     assert lp.stable
-    A, B, C, _ = loop_matrices(vehicle.pack(), SWEEP_DEG, np.asarray(ATTITUDE_DEG))
+    A, B, C, _ = loop_matrices(vehicle, SWEEP_DEG, np.asarray(ATTITUDE_DEG))
     theirs = control.feedback(control.ss(A, B, C, 0), K).poles()    # u = r - K v
     assert np.max(theirs.real) < 0.0
     assert _matched_gap(lp.S_command.poles(), theirs) < 1e-9

@@ -499,16 +499,15 @@ def pole_map(controller, sweep_range_deg, n: int = POLE_SWEEPS) -> tuple[np.ndar
     from lpv.linearize import design_point
     from nonlinear.vehicle import DEG
 
-    packed = controller.nominal.pack()
     att = np.asarray(controller.params.attitude_deg, dtype=float)
     table = controller.pack()
     sweeps = np.linspace(*sweep_range_deg, n)
     poles = []
     for s in sweeps:
-        dp = design_point(packed, s, attitude_deg=att)
+        dp = design_point(controller.nominal, s, attitude_deg=att)
         poles.append(
             np.linalg.eigvals(
-                closed_loop_with_actuators(packed, dp, scheduled_gain(s * DEG, table))
+                closed_loop_with_actuators(controller.nominal, dp, scheduled_gain(s * DEG, table))
             )
         )
     return sweeps, np.array(poles)
