@@ -9,7 +9,8 @@ verification are stored in
 ``$HMV_CACHE_DIR/lpv/<key>.npz`` (default ``~/.cache/hmv-workbench``, the
 base directory of :mod:`nonlinear._jit`). The key is a SHA-256 of everything
 the result depends on: the design kind, the nominal model
-(``model_dump_json()``), every field of the design specification, the
+(``model_dump_json()``, less the fields no design sees: :data:`DESIGN_BLIND_FIELDS`), every
+field of the design specification, the
 versions of Python and of the numerical packages (numpy, scipy, cvxpy,
 clarabel, scs, control, numba), the machine type, and the digest of every
 source file of ``safeio/``, ``nonlinear/`` and ``lpv/``
@@ -218,6 +219,24 @@ def design_sources_digest() -> str:
     return digest.hexdigest()[:16]
 
 
+#: Fields of the nominal model that no design sees, with the value its key records for each (the
+#: JSON dump of the default: ``null`` for an infinite limit, none).
+#: The surfaces' rate limit: every design is computed from the model linearised about a trim
+#: (:mod:`lpv.linearize`, :mod:`lpv.gridded_build`), where a surface is at its command. The
+#: linearisation's largest step of a surface's error, ``eps^(1/3)`` rad, asks for a rate of
+#: ``w2 e / (2 z2)``, about 0.04 deg/s for the 25 Hz actuator, and the model admits no limit
+#: below 1 deg/s, so the limit's clip is never reached: the linear data, hence the design, are
+#: the same bits for every limit (tested), and a model flown with the realistic flight computer's
+#: limit finds the design of the ideal one. The entry served is still re-checked on the model
+#: asked for (module notes).
+DESIGN_BLIND_FIELDS = {"surface_rate_limit_deg_s": None}
+
+
+def _design_view(dumped: dict) -> dict:
+    """The nominal model's JSON dump as the key records it (:data:`DESIGN_BLIND_FIELDS`)."""
+    return {**dumped, **{k: v for k, v in DESIGN_BLIND_FIELDS.items() if k in dumped}}
+
+
 def design_key(kind: str, nominal, spec) -> str | None:
     """Cache key of a design, or None when the nominal model cannot be described (no caching).
 
@@ -233,7 +252,8 @@ def design_key(kind: str, nominal, spec) -> str | None:
     Returns
     -------
     str or None
-        32 hex digits of SHA-256 over the model, the spec and the environment.
+        32 hex digits of SHA-256 over the model (without :data:`DESIGN_BLIND_FIELDS`), the spec
+        and the environment.
     """
     dump = getattr(nominal, "model_dump_json", None)
     if dump is None:
@@ -242,7 +262,7 @@ def design_key(kind: str, nominal, spec) -> str | None:
         "format": FORMAT,
         "kind": kind,
         "nominal_type": type(nominal).__qualname__,
-        "nominal": json.loads(dump()),
+        "nominal": _design_view(json.loads(dump())),
         "spec": encode(spec, None),
         "environment": _environment(),
     }

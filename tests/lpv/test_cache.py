@@ -152,6 +152,28 @@ def test_changed_parameter_or_nominal_model_is_a_miss(vehicle, cache_dir):
     assert len(keys) == 4 and len(list(cache_dir.glob("*.npz"))) == 4
 
 
+@pytest.mark.parametrize("limit_deg_s", [400.0, 1.0])
+@pytest.mark.parametrize("name, params", [("lpv_ref9", SMALL), ("lqr", {})])
+def test_a_surface_rate_limit_is_not_seen_by_a_design_and_finds_its_entry(vehicle, cache_dir, name, params,
+                                                                         limit_deg_s):
+    # the known answer first: designed afresh (cache off) on the model with the realistic rate
+    # limit, and with the least one the model admits, the gains, certificates and linearised plants
+    # are the ideal model's to the bit; so the key leaves the limit out, and the entry served to the
+    # limited model (re-checked on it) is that same design
+    limited = vehicle.replace(surface_rate_limit_deg_s=limit_deg_s)
+    ideal = make_controller(name, vehicle, **params)
+    fresh = make_controller(name, limited, cache=False, **params)
+    assert np.asarray(fresh.pack()).tobytes() == np.asarray(ideal.pack()).tobytes()
+    if name == "lpv_ref9":
+        for a, b in zip(ideal.design.regions, fresh.design.regions):
+            same(a.synthesis.K, b.synthesis.K), same(a.synthesis.X, b.synthesis.X)
+            same([dp.A for dp in a.points], [dp.A for dp in b.points], "plants")
+    served = make_controller(name, limited, **params)
+    assert served.cache_info.hit and served.cache_info.key == ideal.cache_info.key
+    assert np.asarray(served.pack()).tobytes() == np.asarray(ideal.pack()).tobytes()
+    assert design_key("regional", limited, RegionalSpec()) == design_key("regional", vehicle, RegionalSpec())
+
+
 def test_key_covers_specification_sources_and_versions(vehicle, monkeypatch):
     spec = RegionalSpec(**SMALL)
     key = design_key("regional", vehicle, spec)
