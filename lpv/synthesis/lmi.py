@@ -26,6 +26,7 @@ every plant without LMIs (an ill-conditioned X can satisfy the LMIs while
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -321,7 +322,13 @@ def _check_groups(groups, names):
 
 
 def synthesize(
-    groups, spec: LmiSpec, *, names=None, shared_certificate: bool = False, runner=None
+    groups,
+    spec: LmiSpec,
+    *,
+    names=None,
+    shared_certificate: bool = False,
+    runner=None,
+    mapper=None,
 ) -> list[Synthesis]:
     """Synthesise one state-feedback gain per group of plants.
 
@@ -340,6 +347,16 @@ def synthesize(
     runner : callable, optional
         ``runner(problem, solver) -> status`` that solves a cvxpy problem
         (default :func:`lpv.synthesis.lmi_problem.run_solver`; tests inject statuses with it).
+        A given runner solves every group in this process, one after the other (``mapper`` is
+        then not used).
+    mapper : callable, optional
+        ``mapper(function, items) -> list``, like :func:`map` (for example a process pool's
+        ``map`` made into a list): solves the independent problems, one per group (without
+        ``shared_certificate``), with a picklable ``function`` of one item (that group's
+        plants and name). The results are the same bits as without it, since every solve runs
+        Clarabel on one thread (:func:`lpv.synthesis.lmi_problem.solver_options`); only the
+        reported times [s] differ. Default None: the groups are solved in this process, one
+        after the other. A shared certificate is one problem, always solved in this process.
 
     Returns
     -------
@@ -375,17 +392,24 @@ def synthesize(
     batches = (
         [list(range(len(groups)))] if shared_certificate else [[j] for j in range(len(groups))]
     )
-    out: list[Synthesis] = []
-    for batch in batches:
-        out += _solve_batch(
-            [groups[j] for j in batch],
-            [names[j] for j in batch],
-            spec,
-            shared_certificate,
-            scalings,
-            runner,
+    items = [([groups[j] for j in batch], [names[j] for j in batch]) for batch in batches]
+    if mapper is not None and runner is None and len(items) > 1:
+        solve = functools.partial(
+            _solve_item, spec=spec, shared=shared_certificate, scalings=scalings
         )
-    return out
+        solved = list(mapper(solve, items))
+    else:
+        solved = [
+            _solve_batch(batch_groups, batch_names, spec, shared_certificate, scalings, runner)
+            for batch_groups, batch_names in items
+        ]
+    return [syn for batch in solved for syn in batch]
+
+
+def _solve_item(item, *, spec, shared, scalings) -> list[Synthesis]:
+    """One batch ``(groups, names)`` solved with the default runner (picklable for a mapper)."""
+    batch_groups, batch_names = item
+    return _solve_batch(batch_groups, batch_names, spec, shared, scalings, None)
 
 
 def _attempt(groups, spec, shared, scaling: Scaling, runner):

@@ -386,7 +386,7 @@ def _plant(dp: DesignPoint) -> LinearPlant:
 
 
 def design_regional(
-    nominal, spec: RegionalSpec | None = None, *, advise: bool = True
+    nominal, spec: RegionalSpec | None = None, *, advise: bool = True, mapper=None
 ) -> RegionalDesign:
     """Linearise on every region's grid and synthesise one gain per region.
 
@@ -402,6 +402,13 @@ def design_regional(
         strict mode: find what to relax (:func:`lpv.synthesis.relax.relax`, a few more solves of
         that region) and append it to the region's message (and keep it as ``region.relaxation``;
         the synthesis's own ``family`` stays what the solver proved).
+    mapper : callable, optional
+        ``mapper(function, items) -> list``, like :func:`map`: solves the regions' LMI
+        problems, which are independent outside strict mode, for example on a process pool
+        (:func:`lpv.synthesis.lmi.synthesize`). The design is the same bits with or without
+        it (only the solve times it reports differ). Default None: the regions are solved in
+        this process, one after the other; a strict design (one shared certificate) is one
+        problem and always is.
 
     Returns
     -------
@@ -455,7 +462,11 @@ def design_regional(
         else:
             groups = [[_plant(dp) for dp in points[j]] for j in todo]
             solved = synthesize(
-                groups, spec.lmi, names=[names[j] for j in todo], shared_certificate=spec.strict
+                groups,
+                spec.lmi,
+                names=[names[j] for j in todo],
+                shared_certificate=spec.strict,
+                mapper=mapper,
             )
             for j, group, syn in zip(todo, groups, solved):
                 if advise and not spec.strict and syn.status in ADVISED_STATUSES:
