@@ -11,7 +11,8 @@ scenario, its metrics). :func:`config_toml` writes the design file that ``lpv de
 reads back to the same design; :func:`command_line` is the equivalent command. The designs are the
 library's own (:func:`lpv.synthesis.regional.design_regional`,
 :func:`lpv.synthesis.pdlf_pipeline.design_verified_pdlf`), and :attr:`Outcome.design` keeps their
-result objects.
+result objects. A fresh regional design solves its regions on the server's worker processes
+(:mod:`workbench.designer.pool`) while they run, else in this process; the design is the same.
 
 Units: sweep [deg], decay and eps [1/s], W_e [N m/rad], pole disk [rad/s], time [s].
 """
@@ -29,6 +30,7 @@ import tomli_w
 from lpv.design_config import MINIMISE
 from safeio.errors import ConfigError, WorkbenchError
 from safeio.json_values import strict_json
+from workbench.designer import pool
 
 __all__ = [
     "METHODS",
@@ -302,7 +304,8 @@ def _regional(s: Settings, out: Outcome, on_designed=None) -> None:
         )
 
     def designed():
-        design = design_regional(nominal, spec)
+        # the regions are solved on the server's worker processes when it has them
+        design = design_regional(nominal, spec, mapper=pool.mapper())
         if on_designed is not None:
             on_designed(_regional_rows(design), _regional_controller(nominal, spec, design))
         return design

@@ -6,9 +6,10 @@ bound, strict mode, the method: ``regional`` or ``pdlf``), the per-region certif
 closed-loop poles against sweep, |S| and |T| and the linear responses at a chosen sweep, the
 nonlinear paper-scenario run of the designed schedule, and the exports: the design JSON (what
 ``lpv design --json`` prints) and a TOML design file that ``lpv design --config FILE``
-reproduces. Before it serves, it designs the default settings once (from the design cache when
-it can), so that a page's first design answers at once. Open the address it prints; Ctrl-C
-stops it.
+reproduces. Before it serves, it starts its worker processes, which solve a fresh regional
+design's regions side by side (:mod:`workbench.designer.pool`), and designs the default settings
+once (from the design cache when it can), so that a page's first design answers at once. Open the
+address it prints; Ctrl-C stops it (and the workers).
 
 A port outside 1..65535, or one already in use, is refused with one line and status 2.
 """
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import socket
 import sys
+import time
 
 from safeio.errors import ConfigError
 
@@ -98,11 +100,29 @@ def run(args) -> int:
     port = check_port(args.port)
     import panel as pn
 
+    from workbench.designer import pool
     from workbench.designer.app import page
     from workbench.designer.model import warm_up
 
-    print("designer: warming up (the default design and its views) ...", flush=True)
-    print(f"designer: warm in {warm_up():.1f} s", flush=True)
+    print("designer: warming up (workers, the default design and its views) ...", flush=True)
+    started = time.perf_counter()
+    workers = pool.start()
+    try:
+        warm = warm_up()
+        solved = f"{workers} worker processes" if workers else "this process (no workers)"
+        print(
+            f"designer: warm in {time.perf_counter() - started:.1f} s (the default design "
+            f"{warm:.1f} s); the regions are solved in {solved}",
+            flush=True,
+        )
+        _serve(pn, page, port)
+    finally:
+        pool.stop()
+    return 0
+
+
+def _serve(pn, page, port: int) -> None:
+    """Serve ``page`` on :data:`ADDRESS`:``port`` until the server's loop stops."""
     pn.extension()
     server = pn.serve(
         {"/": page},
@@ -118,4 +138,3 @@ def run(args) -> int:
     sys.stdout.flush()
     server.start()
     server.io_loop.start()
-    return 0
