@@ -46,6 +46,7 @@ extensions = [
     "plain_docstrings",  # docs/_ext: plain-text formulas in docstrings read as reST
     "field_tables",  # docs/_ext: the field-table directive (a model's fields, defaults and ranges)
     "titles_toctree",  # docs/_ext: the sidebar resolved from the pages' titles (the same tree)
+    "sidebar_navigation",  # docs/_ext: the theme's sidebar drawn once per folder (the same HTML)
     "indexed_python_domain",  # docs/_ext: the fuzzy cross-reference search, indexed (same matches)
 ]
 
