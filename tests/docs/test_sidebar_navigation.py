@@ -108,18 +108,22 @@ def test_every_page_gets_the_sidebar_the_theme_draws(site):
     assert len(site.pages) > 150 and {"index", "genindex", "search"} <= set(site.pages)
     assert len({folder_of(p) for p in site.pages}) >= 3
     tocs, folders = _TITLES.TitlesOnlyTocs(), {}
-    differ, missing, marked = [], [], 0
+    differ, missing, marked = [], [], set()
     for page in site.pages:
         theirs = theme_sidebar(site.builder, page, tocs)
-        marked += "current-page" in theirs
+        if "current-page" in theirs:
+            marked.add(page)
         if fast_sidebar(site.builder, page, folders) != theirs:
             differ.append(page)
         if theirs not in (site.html / f"{page}.html").read_text(encoding="utf-8"):
             missing.append(page)
     assert None not in folders.values()  # every folder was served by its tree
     assert differ == [] and missing == []
-    # every page of the tables of contents is marked (genindex, search and their like are not)
-    assert marked >= len(site.app.env.toctree_includes) and marked > 150
+    # every page a table of contents lists is marked on its own sidebar; the root page, the
+    # index and the search page, which none lists, are not
+    listed = {page for pages in site.app.env.toctree_includes.values() for page in pages}
+    assert len(listed) > 150 and marked == listed
+    assert {"index", "genindex", "search"} <= set(site.pages) - marked
 
 
 def test_the_folders_first_page_decides_and_the_rest_follow(site):
@@ -134,12 +138,17 @@ def test_the_folders_first_page_decides_and_the_rest_follow(site):
 
 def test_an_only_node_in_a_table_of_contents_leaves_the_sidebar_to_the_theme(site):
     env, sidebars = site.app.env, _NAVIGATION.SidebarNavigation()
-    context = {"toctree": page_toctree(site.builder, "index", _TITLES.TitlesOnlyTocs())}
+    context = {"toctree": page_toctree(site.builder, "model", _TITLES.TitlesOnlyTocs())}
     whole = context["toctree"]
-    sidebars.before_theme(site.app, "index", "page.html", context, None)
-    assert context["toctree"] is not whole  # served: the theme's call is answered here
-    sidebars.after_theme(site.app, "index", "page.html", context, None)
+    sidebars.before_theme(site.app, "model", "page.html", context, None)
+    # served: the theme's call is answered with an empty tree, and the page's put in its place
+    context["furo_navigation_tree"] = furo._compute_navigation_tree(context)
+    assert context["furo_navigation_tree"] == ""
+    sidebars.after_theme(site.app, "model", "page.html", context, None)
     assert context["toctree"] is whole and "_sidebar_navigation" not in context
+    assert context["furo_navigation_tree"] == theme_sidebar(
+        site.builder, "model", _TITLES.TitlesOnlyTocs()
+    )
 
     own = env.tocs["model"]
     env.tocs["model"] = own.deepcopy()
@@ -147,7 +156,7 @@ def test_an_only_node_in_a_table_of_contents_leaves_the_sidebar_to_the_theme(sit
     try:
         assert _NAVIGATION.folder_tree(site.builder, "") is None
         sidebars.reset()
-        sidebars.before_theme(site.app, "index", "page.html", context, None)
+        sidebars.before_theme(site.app, "model", "page.html", context, None)
         assert context["toctree"] is whole and "_sidebar_navigation" not in context
     finally:
         env.tocs["model"] = own
