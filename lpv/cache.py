@@ -2,10 +2,12 @@
 
 A controller is designed once per machine, not once per process.
 
-A design (:func:`lpv.synthesis.regional.design_regional`, :func:`lpv.synthesis.lqr.design_lqr` or
+A design (:func:`lpv.synthesis.regional.design_regional`, :func:`lpv.synthesis.lqr.design_lqr`,
 the output-feedback :func:`lpv.synthesis.vehicle_of.design_lpv_of`, stored as its solution and
-re-checked by :func:`lpv.synthesis.vehicle_of_entry.recompute_lpv_of`) and its default fine-grid
-verification are stored in
+re-checked by :func:`lpv.synthesis.vehicle_of_entry.recompute_lpv_of`, or the rate-bounded
+:func:`lpv.synthesis.pdlf_design.design_pdlf`, stored as its solution and re-checked by
+:func:`lpv.synthesis.pdlf_entry.recompute_pdlf`) and its default fine-grid verification are
+stored in
 ``$HMV_CACHE_DIR/lpv/<key>.npz`` (default ``~/.cache/hmv-workbench``, the
 base directory of :mod:`nonlinear._jit`). The key is a SHA-256 of everything
 the result depends on: the design kind, the nominal model
@@ -29,14 +31,16 @@ hold, and is otherwise a miss (designed again and stored anew) with one
 * it is a regular file (a named pipe, device or folder is never opened for a blocking read) of
   at most :data:`MAX_ENTRY_BYTES`, whose members declare at most :data:`MAX_UNPACKED_BYTES`, that
   reads as an entry of the key holding a design of the requested kind (``RegionalDesign`` for
-  ``"regional"``, ``LqrDesign`` for ``"lqr"``, ``StoredOfDesign`` for ``"lpv_of"``) and rebuilds
-  its own schedule table;
+  ``"regional"``, ``LqrDesign`` for ``"lqr"``, ``StoredOfDesign`` for ``"lpv_of"``,
+  ``StoredPdlfDesign`` for ``"pdlf"``) and rebuilds its own schedule table;
 * its own specification equals the requested one field by field (the key alone is a file name);
 * it is a design the caller would have stored (``keep``: certified);
 * every figure recomputed from its stored gains on plants linearised afresh from the current model
   (:mod:`lpv.analysis.recompute`: the stored plants and trims must be those, each certified region's
   certificate must hold for its gain, its decay, H-infinity level and pole disk must be met, and the
-  stored figures must be those of the gain); the design served carries the recomputed figures, so
+  stored figures must be those of the gain; for ``"lpv_of"`` and ``"pdlf"``, the stored solution
+  judged on them by the synthesis' own NumPy code, :mod:`lpv.synthesis.vehicle_of_entry` and
+  :mod:`lpv.synthesis.pdlf_entry`); the design served carries the recomputed figures, so
   what is printed of it is true of the gain it flies;
 * its fine-grid verification, computed afresh on the current model (about 0.1 s; no LMI solve),
   agrees with the certificate and equals the stored one; the fresh one is served.
@@ -77,6 +81,7 @@ from lpv.analysis.verify import Verification
 from lpv.cache_entry import FORMAT, encode, read_entry, write_entry
 from lpv.specs import Spec
 from lpv.synthesis.lqr import LqrDesign
+from lpv.synthesis.pdlf_entry import StoredPdlfDesign, recompute_pdlf
 from lpv.synthesis.regional import RegionalDesign
 from lpv.synthesis.vehicle_of import FlownCheck
 from lpv.synthesis.vehicle_of_entry import StoredOfDesign, recompute_lpv_of
@@ -108,12 +113,13 @@ _SOURCE_PACKAGES = ("safeio", "nonlinear", "lpv")
 _PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "scs", "control", "numba")
 _OFF = ("0", "off", "false", "no")
 #: The stored design type of each kind, the check that recomputes its figures
-#: (:mod:`lpv.analysis.recompute`, :mod:`lpv.synthesis.vehicle_of_entry`) and the type of its
-#: verification.
+#: (:mod:`lpv.analysis.recompute`, :mod:`lpv.synthesis.vehicle_of_entry`,
+#: :mod:`lpv.synthesis.pdlf_entry`) and the type of its verification.
 _KINDS = {
     "regional": (RegionalDesign, recompute_regional, Verification),
     "lqr": (LqrDesign, recompute_lqr, Verification),
     "lpv_of": (StoredOfDesign, recompute_lpv_of, FlownCheck),
+    "pdlf": (StoredPdlfDesign, recompute_pdlf, Verification),
 }
 
 
@@ -243,7 +249,7 @@ def design_key(kind: str, nominal, spec) -> str | None:
     Parameters
     ----------
     kind : str
-        Name of the design function, ``"regional"`` or ``"lqr"``.
+        Name of the design function: ``"regional"``, ``"lqr"``, ``"lpv_of"`` or ``"pdlf"``.
     nominal : VehicleModel
         The nominal model the design is made for.
     spec : RegionalSpec or LqrSpec
@@ -434,7 +440,8 @@ def cached_build(
     Parameters
     ----------
     kind : str
-        Name of the design function (part of the key), ``"regional"`` or ``"lqr"``.
+        Name of the design function (part of the key): ``"regional"``, ``"lqr"``, ``"lpv_of"``
+        or ``"pdlf"``.
     nominal : VehicleModel
         The nominal model the design is made for.
     spec : RegionalSpec or LqrSpec

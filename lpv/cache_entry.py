@@ -29,6 +29,9 @@ from lpv.linearize import DesignPoint, Trim
 from lpv.specs import LmiSpec, Weights
 from lpv.synthesis.lmi import Attempt, PointResult, Synthesis
 from lpv.synthesis.lqr import LqrDesign, LqrRegion, LqrSpec
+from lpv.synthesis.pdlf_design import PdlfDesign, PdlfSpec
+from lpv.synthesis.pdlf_entry import StoredPdlfDesign
+from lpv.synthesis.pdlf_synthesis import PdlfOptions
 from lpv.synthesis.regional import RegionalDesign, RegionalSpec, RegionDesign
 from lpv.synthesis.relax import Relaxation
 from lpv.synthesis.vehicle_of import FlownCheck, LpvOfParams, VehicleOfDesign
@@ -66,6 +69,9 @@ _CLASSES = {
         LpvOfParams,
         StoredOfDesign,
         FlownCheck,
+        PdlfSpec,
+        PdlfOptions,
+        StoredPdlfDesign,
     )
 }
 
@@ -139,13 +145,16 @@ def write_entry(path: Path, key: str, design, verification) -> None:
         The entry's file.
     key : str
         Its cache key.
-    design : RegionalDesign, LqrDesign or VehicleOfDesign
-        The design (an ``lpv_of`` design is stored as its :class:`StoredOfDesign`).
+    design : RegionalDesign, LqrDesign, VehicleOfDesign or PdlfDesign
+        The design (an ``lpv_of`` design is stored as its :class:`StoredOfDesign`, a ``pdlf``
+        one as its :class:`~lpv.synthesis.pdlf_entry.StoredPdlfDesign`).
     verification : Verification, FlownCheck or None
         Its default fine-grid verification.
     """
     if isinstance(design, VehicleOfDesign):
         design = StoredOfDesign.of(design)
+    elif isinstance(design, PdlfDesign):
+        design = StoredPdlfDesign.of(design)
     arrays: list = []
     meta = json.dumps(
         {
@@ -200,7 +209,8 @@ def read_entry(path: Path, key: str, expected: type, verification_type: type = V
     key : str
         The cache key it must be stored under.
     expected : type
-        The design class it must hold (``RegionalDesign``, ``LqrDesign``, ``StoredOfDesign``).
+        The design class it must hold (``RegionalDesign``, ``LqrDesign``, ``StoredOfDesign``,
+        ``StoredPdlfDesign``).
     verification_type : type, optional
         The class its verification must be, when it holds one.
 

@@ -14,13 +14,14 @@ Disturbance ``d`` [N m] (the model's moment disturbance), output
 The sweep rate. The frozen linearisations hold the sweep still. With the wings moving, the
 rotational equation gains ``-Jdot omega = -(dJ/d sigma) sigma_dot omega``: about ``omega* = 0`` it
 leaves the trim unchanged and adds ``sigma_dot A_rate(sigma)`` to ``A``, with
-``A_rate = d^2 f / (d x d sigma_dot)`` computed here from the compiled plant equations by a mixed
-central difference on the steps of :func:`lpv.linearize.central_steps` (exact for this bilinear
-term; the affinity in ``sigma_dot`` is checked by a second rate step and reported). Terms that the
-gridded system does not carry are listed in its notes: the unsteady morphing moment
-``K_us sigma_dot`` (an additive moment, like ``d``, outside the ``d -> z`` bound); with actuators,
-the moving trim deflection (``d delta_2*/d sigma * sigma_dot``, a forcing term); and the sweep
-mechanism itself (``sigma(t)`` is any trajectory with ``|sigma_dot| <= nu``).
+``A_rate = d^2 f / (d x d sigma_dot)`` computed (:func:`lpv.rate_jacobian.rate_jacobian`)
+from the compiled plant equations by a mixed central difference on the steps of
+:func:`lpv.linearize.central_steps` (exact for this bilinear term; the affinity in ``sigma_dot``
+is checked by a second rate step and reported). Terms that the gridded system does not carry are
+listed in its notes: the unsteady morphing moment ``K_us sigma_dot`` (an additive moment, like
+``d``, outside the ``d -> z`` bound); with actuators, the moving trim deflection
+(``d delta_2*/d sigma * sigma_dot``, a forcing term); and the sweep mechanism itself
+(``sigma(t)`` is any trajectory with ``|sigma_dot| <= nu``).
 
 Units: sweep grid [deg], rate bound [deg/s], ``A_rate`` per deg/s.
 """
@@ -32,83 +33,13 @@ import numpy as np
 from lpv.analysis.margins import loop_matrices
 from lpv.controllers.schedule import scheduled_gain
 from lpv.gridded import Basis, GriddedLPV, polynomial_basis
-from lpv.linearize import Weights, central_steps, design_point, trim
-from nonlinear import layout as L
-from nonlinear.plant import R_matrix, allocate, plant_rhs
-from nonlinear.vehicle import DEG, VehicleModel
+from lpv.linearize import Weights, design_point, trim
+from lpv.rate_jacobian import rate_jacobian
+from nonlinear.plant import R_matrix
+from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
 
 __all__ = ["controller_schedule", "finer_grid", "rate_jacobian", "schedule_system"]
-
-
-def _packed(nominal, actuators: bool) -> np.ndarray:
-    if not isinstance(nominal, VehicleModel):
-        raise ConfigError(
-            "nominal", "must be a VehicleModel (nonlinear.vehicle)", type(nominal).__name__
-        )
-    p = nominal.pack()
-    p[L.P_ON_ACT] = 1.0 if actuators else 0.0
-    p[L.P_ON_DIST] = (
-        0.0  # d enters through B; the unsteady morphing moment is reported, not modelled
-    )
-    return p
-
-
-def _rhs(xr, u, sigma, rate, p, actuators):
-    """Reduced right-hand side at sweep ``sigma`` moving at ``rate`` [rad, rad/s]."""
-    x = np.zeros(L.NX)
-    x[:6] = xr[:6]
-    if actuators:
-        x[L.D2 : L.D2 + 6] = xr[6:12]
-    x[L.D1], x[L.D1D] = sigma, rate
-    y = np.zeros(L.NY)
-    y[: L.Y_OMC] = x[: L.Y_OMC]
-    y[L.Y_D1C] = sigma
-    dx = plant_rhs(0.0, x, allocate(y, np.ascontiguousarray(u), p), sigma, p)
-    return dx[:6] if not actuators else np.concatenate([dx[:6], dx[L.D2 : L.D2 + 6]])
-
-
-def rate_jacobian(
-    nominal, tr, *, actuators: bool = False, rate_step: float = 1.0
-) -> tuple[np.ndarray, float]:
-    """``A_rate = d^2 f / (d x d sigma_dot)`` at a trim, in the plant's reduced coordinates.
-
-    Parameters
-    ----------
-    nominal : VehicleModel or ndarray
-    tr : lpv.linearize.Trim
-    actuators : bool
-        States ``[Omega, omega]`` (6) or with the actuators ``[..., delta_2, d delta_2/dt]`` (12).
-    rate_step : float
-        Sweep-rate step of the mixed difference [rad/s].
-
-    Returns
-    -------
-    A_rate : ndarray
-        [1/s per rad/s].
-    nonaffinity : float
-        ``max |A_rate(rate_step) - A_rate(rate_step / 10)| / max(|A_rate|, tiny)``: how far ``A``
-        is from affine in the sweep rate (rounding level for the vehicle model).
-    """
-    p = _packed(nominal, actuators)
-    x0 = np.concatenate(
-        [tr.attitude, np.zeros(3)] + ([tr.surfaces, np.zeros(3)] if actuators else [])
-    )
-
-    def mixed(s):
-        out = np.empty((x0.size, x0.size))
-        for j, h, xp, xm in central_steps(x0, 1.0):
-            out[:, j] = (
-                _rhs(xp, tr.u, tr.sigma, s, p, actuators)
-                - _rhs(xm, tr.u, tr.sigma, s, p, actuators)
-                - _rhs(xp, tr.u, tr.sigma, -s, p, actuators)
-                + _rhs(xm, tr.u, tr.sigma, -s, p, actuators)
-            ) / (4.0 * h * s)
-        return out
-
-    A1, A2 = mixed(rate_step), mixed(0.1 * rate_step)
-    scale = max(float(np.max(np.abs(A1))), 1e-300)
-    return A1, float(np.max(np.abs(A1 - A2)) / scale)
 
 
 def finer_grid(grid, factor: int) -> np.ndarray:

@@ -8,8 +8,12 @@ The law and its compiled code are those of the scheduled controllers
 :class:`~lpv.controllers.schedule.ScheduleTable`), the smooth
 ``K(sigma) = Y(sigma) X(sigma)^-1`` of :func:`lpv.synthesis.pdlf_design.design_pdlf` sampled on a
 fine table (:meth:`lpv.synthesis.pdlf_design.PdlfDesign.schedule_table`). The design is solved at
-construction (about 5-10 s; it is not kept in the design cache). It is registered as ``pdlf``
-(:mod:`hmv.registry`).
+the first construction (2-5 s of processor time on the default 9 sweeps) and kept, when certified,
+in the persistent design cache (:mod:`lpv.cache`, kind ``"pdlf"``; ``cache=False`` for a fresh
+solve): a later construction, in any process, reads it back and re-checks its certificate on
+design plants linearised afresh from its nominal model (:mod:`lpv.synthesis.pdlf_entry`), solving
+no LMI (about 0.05 s of processor time); ``self.cache_info`` says which it was. It is registered
+as ``pdlf`` (:mod:`hmv.registry`).
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from typing import Annotated
 
 from pydantic import Field, field_validator
 
+from lpv.cache import cached_build
 from lpv.controllers.schedule import ScheduleTable
 from lpv.controllers.scheduled import LpvRef9, ScheduledGainLaw
 from lpv.linearize import Weights
@@ -47,6 +52,15 @@ class Pdlf(ScheduledGainLaw):
         The controller's own model of the vehicle (the design is made on it).
     **params
         Keyword parameters declared by ``Params`` (:func:`hmv.registry.parameter_table`).
+
+    Attributes
+    ----------
+    spec : lpv.synthesis.pdlf_design.PdlfSpec
+        The design specification built from the parameters.
+    design : lpv.synthesis.pdlf_design.PdlfDesign
+        The certified design (fresh, or read back from the design cache and re-checked).
+    cache_info : lpv.cache.CacheInfo
+        Whether the design was read from the design cache, and its key.
     """
 
     name = "pdlf"
@@ -57,7 +71,7 @@ class Pdlf(ScheduledGainLaw):
         1.0e5,
         True,
         (("W_e", 1.0, 1.0),),
-        "each member solves its rate-bounded LMI design (seconds each, not cached): "
+        "each member solves its rate-bounded LMI design (seconds each, then cached): "
         "at most 4 grid points and 2 searched members, each designed on "
         f"{FAMILY_DESIGN_POINTS} sweeps",
         points=4,
@@ -86,6 +100,11 @@ class Pdlf(ScheduledGainLaw):
         W_e: tuple[_WeightEntry, _WeightEntry, _WeightEntry] = Field(
             (2000.0,) * 3,
             description="attitude-error weight per axis (one number: all three) [N m/rad]",
+        )
+        cache: bool = Field(
+            True,
+            exclude=True,
+            description="read and write the persistent design cache; False designs afresh",
         )
 
         @field_validator("W_e", mode="before")
@@ -120,7 +139,15 @@ class Pdlf(ScheduledGainLaw):
             options=options,
             weights=weights,
         )
-        self.design = design_pdlf(nominal, self.spec)
+        built = cached_build(
+            "pdlf",
+            nominal,
+            self.spec,
+            design=lambda: design_pdlf(nominal, self.spec),
+            keep=lambda d: d.certified,
+            cache=p.cache,
+        )
+        self.design, self.cache_info = built.design, built.info
         if not self.design.certified:
             raise ConfigError(
                 "pdlf", f"the rate-bounded design is not certified: {self.design.result.message}"

@@ -4,7 +4,7 @@ One smooth gain ``K(sigma)`` for the whole sweep range.
 
 The design plants are the ref [9] design models (:func:`lpv.linearize.design_point`) on a sweep
 grid, with the plant's own sweep-rate term ``sigma_dot A_rate``
-(:func:`lpv.gridded_build.rate_jacobian`; the unsteady morphing moment and the sweep mechanism are
+(:func:`lpv.rate_jacobian.rate_jacobian`; the unsteady morphing moment and the sweep mechanism are
 outside, as in the analysis). The synthesis is :func:`lpv.synthesis.pdlf_synthesis.synthesize_pdlf`;
 the gain flown is ``K(sigma) = Y(sigma) X(sigma)^-1`` sampled on a fine table and blended linearly
 between neighbouring samples by :mod:`lpv.controllers.schedule` (:meth:`PdlfDesign.schedule_table`),
@@ -22,15 +22,24 @@ from pydantic import Field, model_validator
 
 from lpv.controllers.schedule import ScheduleTable, schedule_table
 from lpv.gridded import Basis, GriddedLPV, polynomial_basis
-from lpv.gridded_build import rate_jacobian
 from lpv.linearize import SWEEP_LIMITS_DEG, Weights, design_point
+from lpv.rate_jacobian import rate_jacobian
 from lpv.synthesis.pdlf_synthesis import GriddedPlant, PdlfOptions, PdlfResult, synthesize_pdlf
 from nonlinear.plant import R_matrix
 from nonlinear.vehicle import DEG
 from safeio.description import Spec
 from safeio.errors import ConfigError
 
-__all__ = ["INPUT_SCALE", "STATE_SCALE", "PdlfDesign", "PdlfSpec", "design_pdlf", "design_plants"]
+__all__ = [
+    "INPUT_SCALE",
+    "STATE_SCALE",
+    "PdlfDesign",
+    "PdlfSpec",
+    "design_pdlf",
+    "design_plants",
+    "flown_schedule",
+    "gains_at",
+]
 
 #: Scaling of the design state [e1 (rad), e2 (rad/s), xi (rad s)] of the LMIs: 0.1 deg, 0.1 deg/s,
 #: 0.1 deg s.
@@ -188,6 +197,79 @@ def design_plants(
     return plant, points
 
 
+def gains_at(spec: PdlfSpec, basis: Basis, result: PdlfResult, sweep_deg) -> np.ndarray:
+    """``K(sigma) = Y(sigma) X(sigma)^-1`` at sweeps inside the design range.
+
+    Parameters
+    ----------
+    spec : PdlfSpec
+        The design specification (its sweep range).
+    basis : Basis
+        The basis of ``X(sigma)`` and ``Y(sigma)`` on the design grid.
+    result : PdlfResult
+        The synthesis (its ``X_i``, ``Y_i``).
+    sweep_deg : float or array_like
+        Sweeps [deg] within the design range.
+
+    Returns
+    -------
+    ndarray
+        Shape (M, 3, 9) [N m per design-state unit].
+    """
+    if not result.X:
+        raise ConfigError("pdlf design", f"has no gain: {result.message}")
+    sig = np.atleast_1d(np.asarray(sweep_deg, dtype=float))
+    lo, hi = spec.sweep_range_deg
+    if not np.all((sig >= lo - 1e-9) & (sig <= hi + 1e-9)):  # NaN fails too
+        raise ConfigError(
+            "sweep_deg", f"must lie in the design range [{lo:g}, {hi:g}] deg", sig.tolist()
+        )
+    values = basis.at(sig).values
+    return np.array([result.gain(v) for v in values])
+
+
+def flown_schedule(
+    spec: PdlfSpec, basis: Basis, result: PdlfResult, trim_sigma_deg, trim_u, samples: int = 41
+) -> ScheduleTable:
+    """The schedule (:func:`lpv.controllers.schedule.schedule_table`) flying ``K(sigma)``.
+
+    ``samples`` equally spaced gains over the range, each a region centred on its sample, and
+    blending bands of 0.999 of the half-width between them: linear interpolation of the gain
+    between neighbouring samples, up to 0.1 % of the spacing held flat.
+
+    Parameters
+    ----------
+    spec : PdlfSpec
+        The design specification (its sweep range).
+    basis : Basis
+        The basis of ``X(sigma)`` and ``Y(sigma)`` on the design grid.
+    result : PdlfResult
+        The synthesis.
+    trim_sigma_deg, trim_u : ndarray
+        The trim table: design sweeps [deg] and trim moments (N, 3) [N m].
+    samples : int, optional
+        Gains sampled over the range, 2..400.
+
+    Returns
+    -------
+    ScheduleTable
+        What the compiled law reads.
+    """
+    if not isinstance(samples, (int, np.integer)) or not 2 <= samples <= 400:
+        raise ConfigError("samples", "must be an integer in [2, 400]", samples)
+    lo, hi = spec.sweep_range_deg
+    centres = np.linspace(lo, hi, samples)
+    boundaries = 0.5 * (centres[1:] + centres[:-1])
+    overlap = 0.4995 * (centres[1] - centres[0])
+    return schedule_table(
+        boundaries * DEG,
+        overlap * DEG,
+        list(gains_at(spec, basis, result, centres)),
+        np.asarray(trim_sigma_deg) * DEG,
+        trim_u,
+    )
+
+
 @dataclass(frozen=True)
 class PdlfDesign:
     """A pdlf design of the vehicle: spec, plants, synthesis, trim table.
@@ -200,6 +282,9 @@ class PdlfDesign:
     trim_sigma_deg, trim_u : ndarray
         u_trim at the design sweeps [deg], [N m].
     design_time_s : float
+        Processor time of the linearisation and synthesis [s] (the original one on a cache hit).
+    from_cache : bool
+        Read back from the design cache (:mod:`lpv.synthesis.pdlf_entry`) and re-checked.
     """
 
     spec: PdlfSpec
@@ -208,6 +293,7 @@ class PdlfDesign:
     trim_sigma_deg: np.ndarray
     trim_u: np.ndarray
     design_time_s: float
+    from_cache: bool = False
 
     @property
     def certified(self) -> bool:
@@ -216,36 +302,12 @@ class PdlfDesign:
     def gain_at(self, sweep_deg) -> np.ndarray:
         """``K(sigma)`` [N m per design-state unit] at sweeps ``sweep_deg`` [deg] inside the design
         range, shape (M, 3, 9)."""
-        if not self.result.X:
-            raise ConfigError("pdlf design", f"has no gain: {self.result.message}")
-        sig = np.atleast_1d(np.asarray(sweep_deg, dtype=float))
-        lo, hi = self.spec.sweep_range_deg
-        if not np.all((sig >= lo - 1e-9) & (sig <= hi + 1e-9)):  # NaN fails too
-            raise ConfigError(
-                "sweep_deg", f"must lie in the design range [{lo:g}, {hi:g}] deg", sig.tolist()
-            )
-        values = self.plant.basis.at(sig).values
-        return np.array([self.result.gain(v) for v in values])
+        return gains_at(self.spec, self.plant.basis, self.result, sweep_deg)
 
     def schedule_table(self, samples: int = 41) -> ScheduleTable:
-        """The schedule (:func:`lpv.controllers.schedule.schedule_table`) flying ``K(sigma)``.
-
-        ``samples`` equally spaced gains over the range, each a region centred on its sample, and
-        blending bands of 0.999 of the half-width between them: linear interpolation of the gain
-        between neighbouring samples, up to 0.1 % of the spacing held flat.
-        """
-        if not isinstance(samples, (int, np.integer)) or not 2 <= samples <= 400:
-            raise ConfigError("samples", "must be an integer in [2, 400]", samples)
-        lo, hi = self.spec.sweep_range_deg
-        centres = np.linspace(lo, hi, samples)
-        boundaries = 0.5 * (centres[1:] + centres[:-1])
-        overlap = 0.4995 * (centres[1] - centres[0])
-        return schedule_table(
-            boundaries * DEG,
-            overlap * DEG,
-            list(self.gain_at(centres)),
-            self.trim_sigma_deg * DEG,
-            self.trim_u,
+        """The schedule (:func:`flown_schedule`) flying ``K(sigma)`` with ``samples`` gains."""
+        return flown_schedule(
+            self.spec, self.plant.basis, self.result, self.trim_sigma_deg, self.trim_u, samples
         )
 
     def closed_loop(self, grid_deg, nominal, *, basis: str | Basis | None = None) -> GriddedLPV:

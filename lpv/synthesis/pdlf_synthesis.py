@@ -46,7 +46,15 @@ from lpv.synthesis.lmi_problem import FAMILIES, solver_options
 from safeio.description import Spec
 from safeio.errors import ConfigError
 
-__all__ = ["FAMILIES", "GriddedPlant", "PdlfOptions", "PdlfResult", "synthesize_pdlf"]
+__all__ = [
+    "FAMILIES",
+    "GriddedPlant",
+    "PdlfOptions",
+    "PdlfResult",
+    "active_families",
+    "certify_pdlf",
+    "synthesize_pdlf",
+]
 
 #: Relative tolerance of the recomputed decay and H-infinity norm against the certificate.
 VERIFY_RTOL = 1e-4
@@ -228,6 +236,9 @@ class PdlfResult:
         The least effort bound: ``[[rho I, Y], [Y^T, X]] >= 0`` at every point.
     options : PdlfOptions
         The options the synthesis ran with.
+    X_lmi, Y_lmi : tuple of ndarray
+        The solver's ``X~_i``, ``Y~_i`` of the scaled LMIs (what :func:`certify_pdlf` judges and
+        the design cache stores).
     """
 
     status: str
@@ -245,6 +256,8 @@ class PdlfResult:
     compile_time_s: float = 0.0
     solve_time_s: float = 0.0
     options: PdlfOptions = field(default_factory=PdlfOptions)
+    X_lmi: tuple = ()
+    Y_lmi: tuple = ()
 
     def gain(self, basis_values) -> np.ndarray:
         """``K = Y(sigma) X(sigma)^-1`` for one row of basis values (``f_i(sigma)``)."""
@@ -403,36 +416,8 @@ def synthesize_pdlf(plant: GriddedPlant, options: PdlfOptions | None = None) -> 
     import cvxpy as cp
 
     opts = PdlfOptions() if options is None else options
-    N, n, m, _q, _p = plant.dims
-    if np.any(~np.any(plant.basis.values, axis=1)):
-        raise ConfigError(
-            "basis", "every function vanishes at some grid point, so X there is 0, never > 0"
-        )
-    tx = np.ones(n) if opts.state_scale is None else np.asarray(opts.state_scale, dtype=float)
-    tu = np.ones(m) if opts.input_scale is None else np.asarray(opts.input_scale, dtype=float)
-    if tx.size != n or tu.size != m:
-        raise ConfigError(
-            "pdlf.state_scale", f"needs {n} state and {m} input scales", (tx.size, tu.size)
-        )
-    scaled = GriddedPlant(
-        plant.grid,
-        plant.A / tx[None, :, None] * tx[None, None, :],
-        plant.B / tx[None, :, None] * tu[None, None, :],
-        plant.Bw / tx[None, :, None],
-        plant.C * tx[None, None, :],
-        plant.D * tu[None, None, :],
-        plant.basis,
-        plant.rate_bound,
-        None if plant.A_rate is None else plant.A_rate / tx[None, :, None] * tx[None, None, :],
-    )
-    families = [
-        f
-        for f in FAMILIES
-        if f in ("certificate", "bounded_real")
-        or (f == "decay" and opts.decay > 0)
-        or (f == "pole_disk" and opts.pole_disk is not None)
-        or (f == "gain_bound" and opts.gain_bound is not None)
-    ]
+    scaled, _tx, _tu = _scaled_plant(plant, opts)
+    families = active_families(opts)
     problem, Xv, Yv, gamma, rho = _problem(scaled, opts, families, cp, objective=True)
     status = _solve(problem, opts.solver, cp)
     compile_time = float(problem.compilation_time or 0.0)
@@ -458,12 +443,121 @@ def synthesize_pdlf(plant: GriddedPlant, options: PdlfOptions | None = None) -> 
             solve_time_s=solve_time,
             options=opts,
         )
-    Xs = [_sym(Xi.value) for Xi in Xv]
-    Ys = [Yi.value for Yi in Yv]
-    g = float(gamma.value) if opts.gamma is None else opts.gamma
-    r_val = None if rho is None else float(rho.value)
+    return certify_pdlf(
+        plant,
+        opts,
+        status,
+        [_sym(Xi.value) for Xi in Xv],
+        [Yi.value for Yi in Yv],
+        float(gamma.value) if opts.gamma is None else opts.gamma,
+        None if rho is None else float(rho.value),
+        compile_time_s=compile_time,
+        solve_time_s=solve_time,
+    )
+
+
+def _scaled_plant(plant: GriddedPlant, opts: PdlfOptions):
+    """The plant in the LMIs' coordinates ``x = T_x x~``, ``u = T_u u~``, and ``T_x``, ``T_u``."""
+    _N, n, m, _q, _p = plant.dims
+    if np.any(~np.any(plant.basis.values, axis=1)):
+        raise ConfigError(
+            "basis", "every function vanishes at some grid point, so X there is 0, never > 0"
+        )
+    tx = np.ones(n) if opts.state_scale is None else np.asarray(opts.state_scale, dtype=float)
+    tu = np.ones(m) if opts.input_scale is None else np.asarray(opts.input_scale, dtype=float)
+    if tx.size != n or tu.size != m:
+        raise ConfigError(
+            "pdlf.state_scale", f"needs {n} state and {m} input scales", (tx.size, tu.size)
+        )
+    scaled = GriddedPlant(
+        plant.grid,
+        plant.A / tx[None, :, None] * tx[None, None, :],
+        plant.B / tx[None, :, None] * tu[None, None, :],
+        plant.Bw / tx[None, :, None],
+        plant.C * tx[None, None, :],
+        plant.D * tu[None, None, :],
+        plant.basis,
+        plant.rate_bound,
+        None if plant.A_rate is None else plant.A_rate / tx[None, :, None] * tx[None, None, :],
+    )
+    return scaled, tx, tu
+
+
+def active_families(opts: PdlfOptions) -> list[str]:
+    """The constraint families (:data:`FAMILIES` order) the options ask for.
+
+    Parameters
+    ----------
+    opts : PdlfOptions
+        The synthesis options.
+
+    Returns
+    -------
+    list of str
+        ``certificate`` and ``bounded_real`` always; ``decay`` for a positive decay rate,
+        ``pole_disk`` and ``gain_bound`` when given.
+    """
+    return [
+        f
+        for f in FAMILIES
+        if f in ("certificate", "bounded_real")
+        or (f == "decay" and opts.decay > 0)
+        or (f == "pole_disk" and opts.pole_disk is not None)
+        or (f == "gain_bound" and opts.gain_bound is not None)
+    ]
+
+
+def certify_pdlf(
+    plant: GriddedPlant,
+    options: PdlfOptions,
+    status: str,
+    X_lmi,
+    Y_lmi,
+    gamma: float,
+    rho: float | None,
+    *,
+    compile_time_s: float = 0.0,
+    solve_time_s: float = 0.0,
+) -> PdlfResult:
+    """The verdict on a solution of the pdlf LMIs, recomputed with NumPy (module docstring).
+
+    A fresh synthesis (:func:`synthesize_pdlf`) and a design read back from the design cache
+    (:mod:`lpv.synthesis.pdlf_entry`) are judged by this one function: every LMI of the active
+    families at the solution (largest eigenvalue < 0, scaled problem), then at every grid point
+    the frozen closed loop of ``K = Y X^-1`` (decay rate and H-infinity norm against the options,
+    :data:`VERIFY_RTOL`).
+
+    Parameters
+    ----------
+    plant : GriddedPlant
+        The design models on the grid (physical units).
+    options : PdlfOptions
+        The options the solution was solved for.
+    status : str
+        The solver's status; only ``optimal`` certifies.
+    X_lmi, Y_lmi : sequence of ndarray
+        The solver's ``X~_i`` (n, n) and ``Y~_i`` (m, n), in the LMIs' scaled coordinates.
+    gamma : float
+        The level solved for [-].
+    rho : float or None
+        The effort bound of a fixed-level solve [-] (not part of the certificate).
+    compile_time_s, solve_time_s : float, optional
+        cvxpy's compilation and the solver's wall times of the solve [s].
+
+    Returns
+    -------
+    PdlfResult
+        ``X_i``, ``Y_i`` in physical units, ``K`` and the frozen figures at the grid points, the
+        largest LMI eigenvalue and the verdict.
+    """
+    opts = options
+    N = plant.grid.size
+    scaled, tx, tu = _scaled_plant(plant, opts)
+    Xs = [np.asarray(Xi, dtype=float) for Xi in X_lmi]
+    Ys = [np.asarray(Yi, dtype=float) for Yi in Y_lmi]
+    g, r_val = float(gamma), rho
     residual = -np.inf
-    for family, M, sense in _lmis(scaled, Xs, Ys, g, r_val, opts, families):
+    for family, M, sense in _lmis(scaled, Xs, Ys, g, r_val, opts, active_families(opts)):
         if family != "effort":
             eig = np.linalg.eigvalsh(_sym(M))
             residual = max(residual, float(-eig[0] if sense > 0 else eig[-1]))
@@ -478,8 +572,8 @@ def synthesize_pdlf(plant: GriddedPlant, options: PdlfOptions | None = None) -> 
         Y=Y_phys,
         residual=residual,
         rho=r_val,
-        compile_time_s=compile_time,
-        solve_time_s=solve_time,
+        compile_time_s=compile_time_s,
+        solve_time_s=solve_time_s,
         options=opts,
     )
     K = np.array([result.gain(plant.basis.values[k]) for k in range(N)])
@@ -521,7 +615,9 @@ def synthesize_pdlf(plant: GriddedPlant, options: PdlfOptions | None = None) -> 
         hinf=hinf,
         residual=residual,
         rho=r_val,
-        compile_time_s=compile_time,
-        solve_time_s=solve_time,
+        compile_time_s=compile_time_s,
+        solve_time_s=solve_time_s,
         options=opts,
+        X_lmi=tuple(Xs),
+        Y_lmi=tuple(Ys),
     )
