@@ -10,6 +10,7 @@
 * An entry edited in any part it is checked by (its certificate X or Y, its level, its figures, its
   trims) is refused with the reason, and through the cache file it is a miss designed again.
 * A corrupt entry file is a miss, rebuilt.
+* A minimised level (``gamma=None``) is held to its certificate: raised, it is refused.
 
 The designs are on two design sweeps (5 and 25 deg), the cheapest grid.
 """
@@ -241,3 +242,17 @@ def test_a_corrupt_entry_file_is_rebuilt(store, use, tmp_path, content):
     assert _pack_bytes(again) == _pack_bytes(first)
     assert path.read_bytes() != good[: len(good) // 2]
     assert make_controller("pdlf", VehicleModel(), **SMALL).cache_info.hit
+
+
+def test_a_minimised_level_is_held_to_its_certificate(vehicle):
+    """With ``gamma=None`` the level is the solver's: a genuine entry recomputes to the fresh
+    design, and a raised level (a certificate still, of a weaker claim) is refused because the
+    stored largest eigenvalue is no longer the recomputed one."""
+    design = make_controller("pdlf", vehicle, gamma=None, cache=False, **SMALL).design
+    assert design.certified and design.spec.options.gamma is None
+    stored = StoredPdlfDesign.of(design)
+    again, why = recompute_pdlf(vehicle, stored)
+    assert why == "" and again.result.gamma == design.result.gamma
+    assert again.result.residual == design.result.residual
+    raised, why = recompute_pdlf(vehicle, dataclasses.replace(stored, gamma=1.1 * stored.gamma))
+    assert raised is None and "stored figures" in why
