@@ -137,12 +137,15 @@ def test_readme_command_lines_parse():
 
 #: runs the command line's main() on the given words, then prints which heavy packages were imported
 _IMPORTS_PROBE = """
+import importlib
 import sys
 from workbench.cli import build_parser, main
 words = sys.argv[1:]
 try:
     if words == ["build-every-parser"]:
         build_parser()
+    elif words[:1] == ["import"]:
+        importlib.import_module(words[1])
     else:
         main(words)
 except SystemExit:
@@ -160,8 +163,10 @@ def heavy_imports(*words: str) -> tuple[str, set[str]]:
 
 def test_the_import_probe_sees_the_heavy_stack():
     """The probe is trusted because it reports numba and control where they are imported:
-    building every command's options needs the controller registry and the studies' specs."""
-    assert {"numba", "control"} <= heavy_imports("build-every-parser")[1]
+    building every command's options needs the controller registry (compiled laws: numba), and
+    the margins module imports python-control; the registry itself no longer needs control."""
+    assert "numba" in heavy_imports("build-every-parser")[1]
+    assert {"numba", "control"} <= heavy_imports("import", "lpv.analysis.margins")[1]
 
 
 @pytest.mark.parametrize("option", ["--help", "--version"])
