@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lpv.analysis.agreement import agrees
 from lpv.controllers.schedule import ScheduleTable
 from lpv.gridded import polynomial_basis
 from lpv.synthesis.pdlf_design import PdlfDesign, PdlfSpec, design_plants, flown_schedule
@@ -153,16 +154,6 @@ class StoredPdlfDesign:
         )
 
 
-def _close(a, b, rtol: float) -> bool:
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    if a.shape != b.shape:
-        return False
-    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
-        return bool(np.array_equal(a, b))
-    scale = max(float(np.max(np.abs(a), initial=0.0)), float(np.max(np.abs(b), initial=0.0)))
-    return bool(np.max(np.abs(a - b), initial=0.0) <= rtol * max(scale, 1e-300))
-
-
 def recompute_pdlf(nominal, stored: StoredPdlfDesign):
     """The design of a stored entry rebuilt on the current model, its certificate re-checked.
 
@@ -205,7 +196,7 @@ def recompute_pdlf(nominal, stored: StoredPdlfDesign):
         rate_terms=spec.rate_terms,
     )
     trims = np.array([dp.trim.u for dp in points])
-    if not all(dp.trim.within_limits for dp in points) or not _close(
+    if not all(dp.trim.within_limits for dp in points) or not agrees(
         stored.trim_u, trims, PLANT_RTOL
     ):
         return None, "its trims are not the current model's"
@@ -226,7 +217,7 @@ def recompute_pdlf(nominal, stored: StoredPdlfDesign):
         return None, (
             f"its certificate does not hold on the current model's plants ({result.message})"
         )
-    if not _close(result.residual, stored.residual, FIGURE_RTOL) or result.message != str(
+    if not agrees(result.residual, stored.residual, FIGURE_RTOL) or result.message != str(
         stored.message
     ):
         return None, "its stored figures are not those of its certificate"

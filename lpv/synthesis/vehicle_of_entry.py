@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lpv.analysis.agreement import agrees
 from lpv.linearize import trim
 from lpv.synthesis.output_feedback import X_BOUND, result_from_solution
 from lpv.synthesis.vehicle_of import (
@@ -159,16 +160,6 @@ class StoredOfDesign:
         return flown_table(self.grid_deg, [dict(zip("ABCD", s)) for s in self.systems])
 
 
-def _close(a, b, rtol: float) -> bool:
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    if a.shape != b.shape:
-        return False
-    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
-        return bool(np.array_equal(a, b))
-    scale = max(float(np.max(np.abs(a), initial=0.0)), float(np.max(np.abs(b), initial=0.0)))
-    return bool(np.max(np.abs(a - b), initial=0.0) <= rtol * max(scale, 1e-300))
-
-
 def _levels_consistent(gamma: float, gamma_design: float, back_off: float) -> bool:
     """Whether ``gamma_design`` is a level the synthesis builds at from the minimum ``gamma``.
 
@@ -177,7 +168,7 @@ def _levels_consistent(gamma: float, gamma_design: float, back_off: float) -> bo
     """
     if not (np.isfinite(gamma) and gamma > 0):
         return False
-    return _close(gamma_design, gamma * (1.0 + back_off), FIGURE_RTOL) or _close(
+    return agrees(gamma_design, gamma * (1.0 + back_off), FIGURE_RTOL) or agrees(
         gamma_design, gamma, FIGURE_RTOL
     )
 
@@ -211,7 +202,7 @@ def recompute_lpv_of(nominal, stored: StoredOfDesign):
         )
     trims = tuple(trim(nominal, float(s), p.attitude_deg).u for s in grid)
     if len(stored.trim_u_Nm) != grid.size or not all(
-        _close(a, b, PLANT_RTOL) for a, b in zip(stored.trim_u_Nm, trims)
+        agrees(a, b, PLANT_RTOL) for a, b in zip(stored.trim_u_Nm, trims)
     ):
         return None, "its trims are not the current model's"
     plant = gridded_plant(nominal, p, grid)
@@ -238,13 +229,13 @@ def recompute_lpv_of(nominal, stored: StoredOfDesign):
             f"its certificate does not give its verdict on the current model's plants "
             f"({result.message})"
         )
-    if not _close(result.gamma_certified, stored.gamma_certified, FIGURE_RTOL) or not _close(
+    if not agrees(result.gamma_certified, stored.gamma_certified, FIGURE_RTOL) or not agrees(
         result.frozen_hinf, stored.frozen_hinf, FIGURE_RTOL
     ):
         return None, "its stored figures are not those of its certificate"
     systems, removed = flown_systems(result, p)
     same_flown = tuple(removed) == tuple(stored.removed_states) and all(
-        len(s) == 4 and all(_close(s[i], f[m], FIGURE_RTOL) for i, m in enumerate("ABCD"))
+        len(s) == 4 and all(agrees(s[i], f[m], FIGURE_RTOL) for i, m in enumerate("ABCD"))
         for s, f in zip(stored.systems, systems)
     )
     if len(stored.systems) != len(systems) or not same_flown:

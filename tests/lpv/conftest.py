@@ -22,6 +22,33 @@ def cache_dir(tmp_path, monkeypatch):
     return tmp_path / "lpv"
 
 
+@pytest.fixture
+def use_cache_at(monkeypatch):
+    """``use_cache_at(folder)``: the design cache of this test is ``folder`` (on)."""
+    def point_at(folder):
+        monkeypatch.setenv("HMV_CACHE_DIR", str(folder))
+        monkeypatch.delenv(lpv.cache.ENV_SWITCH, raising=False)
+
+    return point_at
+
+
+@pytest.fixture(scope="session")
+def design_into_own_cache(tmp_path_factory):
+    """``design_into_own_cache(name, **params)``: a new cache folder of its own, and the
+    controller ``name`` first designed into it, as ``(folder, controller)``."""
+    from hmv.registry import make_controller
+
+    def designed(name: str, **params):
+        folder = tmp_path_factory.mktemp(f"{name}_cache")
+        with pytest.MonkeyPatch.context() as patch:
+            patch.setenv("HMV_CACHE_DIR", str(folder))
+            patch.delenv(lpv.cache.ENV_SWITCH, raising=False)
+            first = make_controller(name, VehicleModel(), **params)
+        return folder, first
+
+    return designed
+
+
 @pytest.fixture(scope="session")
 def vehicle():
     return VehicleModel()

@@ -22,7 +22,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import lpv.cache
 from analysis.tuning import family
 from hmv.registry import make_controller
 from lpv.analysis.loops import loops
@@ -34,28 +33,9 @@ SMALL = {"n_points": 2}
 
 
 @pytest.fixture(scope="module")
-def vehicle():
-    return VehicleModel()
-
-
-@pytest.fixture(scope="module")
-def store(tmp_path_factory):
+def store(design_into_own_cache):
     """A cache folder of this module's own, and the design made into it."""
-    folder = tmp_path_factory.mktemp("lpv_of_cache")
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv("HMV_CACHE_DIR", str(folder))
-        patch.delenv(lpv.cache.ENV_SWITCH, raising=False)
-        first = make_controller("lpv_of", VehicleModel(), **SMALL)
-    return folder, first
-
-
-@pytest.fixture
-def use(monkeypatch):
-    def point_at(folder):
-        monkeypatch.setenv("HMV_CACHE_DIR", str(folder))
-        monkeypatch.delenv(lpv.cache.ENV_SWITCH, raising=False)
-
-    return point_at
+    return design_into_own_cache("lpv_of", **SMALL)
 
 
 def test_the_first_construction_stores_a_certified_design(store):
@@ -66,9 +46,9 @@ def test_the_first_construction_stores_a_certified_design(store):
     assert info.design_time_s == first.design.design_time_s > 0
 
 
-def test_a_second_construction_is_a_re_verified_hit_that_solves_nothing(store, use, monkeypatch):
+def test_a_second_construction_is_a_re_verified_hit_that_solves_nothing(store, use_cache_at, monkeypatch):
     folder, first = store
-    use(folder)
+    use_cache_at(folder)
     import cvxpy
 
     monkeypatch.setattr(cvxpy.Problem, "solve", lambda *a, **k: pytest.fail("cvxpy solve on a hit"))
@@ -143,7 +123,7 @@ FILE_EDITS = {
 
 
 @pytest.mark.parametrize("edit", list(FILE_EDITS))
-def test_an_edited_entry_file_is_a_miss_designed_again(store, use, tmp_path, edit):
+def test_an_edited_entry_file_is_a_miss_designed_again(store, use_cache_at, tmp_path, edit):
     folder, first = store
     copy = tmp_path / "cache"
     shutil.copytree(folder, copy, symlinks=True)
@@ -153,7 +133,7 @@ def test_an_edited_entry_file_is_a_miss_designed_again(store, use, tmp_path, edi
     write_entry(path, key, tampered, first.check)
     loaded, why = read_entry(path, key, StoredOfDesign, type(first.check))
     assert why == "" and loaded is not None  # it reads as a valid entry of the key
-    use(copy)
+    use_cache_at(copy)
     with pytest.warns(Warning, match="does not hold up"):
         again = make_controller("lpv_of", VehicleModel(), **SMALL)
     info = again.cache_info
@@ -162,11 +142,11 @@ def test_an_edited_entry_file_is_a_miss_designed_again(store, use, tmp_path, edi
     assert make_controller("lpv_of", VehicleModel(), **SMALL).cache_info.hit
 
 
-def test_the_knob_makes_every_channel_faster(store, use):
+def test_the_knob_makes_every_channel_faster(store, use_cache_at):
     """The tuning family's members (its knob scales the moment scale u_max of the performance
     output): each channel's gain crossover at 15 deg rises with the knob, member after member."""
     folder, _ = store
-    use(folder)
+    use_cache_at(folder)
     members = family("lpv_of")
     crossovers = []
     for value in (0.5, 1.0, 1.6):

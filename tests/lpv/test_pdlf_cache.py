@@ -36,34 +36,15 @@ SMALL = {"n_points": 2}
 
 
 @pytest.fixture(scope="module")
-def vehicle():
-    return VehicleModel()
-
-
-@pytest.fixture(scope="module")
-def store(tmp_path_factory):
+def store(design_into_own_cache):
     """A cache folder of this module's own, and the design made into it."""
-    folder = tmp_path_factory.mktemp("pdlf_cache")
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv("HMV_CACHE_DIR", str(folder))
-        patch.delenv(lpv.cache.ENV_SWITCH, raising=False)
-        first = make_controller("pdlf", VehicleModel(), **SMALL)
-    return folder, first
+    return design_into_own_cache("pdlf", **SMALL)
 
 
 @pytest.fixture(scope="module")
 def fresh():
     """The same design solved without the cache."""
     return make_controller("pdlf", VehicleModel(), cache=False, **SMALL)
-
-
-@pytest.fixture
-def use(monkeypatch):
-    def point_at(folder):
-        monkeypatch.setenv("HMV_CACHE_DIR", str(folder))
-        monkeypatch.delenv(lpv.cache.ENV_SWITCH, raising=False)
-
-    return point_at
 
 
 @pytest.fixture
@@ -88,9 +69,9 @@ def test_the_first_construction_stores_a_certified_design(store, fresh):
     assert not off.hit and off.key is None and off.reason == "cache off (cache=False)"
 
 
-def test_a_second_construction_is_a_hit_that_solves_nothing(store, fresh, use, no_solve):
+def test_a_second_construction_is_a_hit_that_solves_nothing(store, fresh, use_cache_at, no_solve):
     folder, first = store
-    use(folder)
+    use_cache_at(folder)
     second = make_controller("pdlf", VehicleModel(), **SMALL)
     info = second.cache_info
     assert info.hit and info.key == first.cache_info.key and not info.stored
@@ -110,9 +91,9 @@ def test_a_second_construction_is_a_hit_that_solves_nothing(store, fresh, use, n
     assert second.design.design_time_s == first.design.design_time_s  # the original time
 
 
-def test_the_environment_switch_designs_afresh(store, use, monkeypatch):
+def test_the_environment_switch_designs_afresh(store, use_cache_at, monkeypatch):
     folder, first = store
-    use(folder)
+    use_cache_at(folder)
     monkeypatch.setenv(lpv.cache.ENV_SWITCH, "0")
     again = make_controller("pdlf", VehicleModel(), **SMALL)
     assert not again.cache_info.hit and not again.design.from_cache
@@ -121,11 +102,11 @@ def test_the_environment_switch_designs_afresh(store, use, monkeypatch):
 
 
 @pytest.mark.parametrize("change", [{"W_e": 3000.0}, {"rate_bound_deg_s": 5.0}])
-def test_a_changed_parameter_is_a_miss_designed_and_stored(store, use, tmp_path, change):
+def test_a_changed_parameter_is_a_miss_designed_and_stored(store, use_cache_at, tmp_path, change):
     folder, first = store
     copy = tmp_path / "cache"
     shutil.copytree(folder, copy, symlinks=True)
-    use(copy)
+    use_cache_at(copy)
     other = make_controller("pdlf", VehicleModel(), **SMALL, **change)
     info = other.cache_info
     assert not info.hit and info.stored and info.reason == "miss: no entry"
@@ -214,10 +195,10 @@ def _tampered_copy(folder, first, tmp_path, change):
     return copy, path
 
 
-def test_an_entry_whose_certificate_no_longer_holds_is_designed_again(store, use, tmp_path):
+def test_an_entry_whose_certificate_no_longer_holds_is_designed_again(store, use_cache_at, tmp_path):
     folder, first = store
     copy, _ = _tampered_copy(folder, first, tmp_path, EDITS["X x 2"][0])
-    use(copy)
+    use_cache_at(copy)
     with pytest.warns(CacheWarning, match="certificate does not hold") as caught:
         again = make_controller("pdlf", VehicleModel(), **SMALL)
     assert len([w for w in caught if issubclass(w.category, CacheWarning)]) == 1
@@ -228,14 +209,14 @@ def test_an_entry_whose_certificate_no_longer_holds_is_designed_again(store, use
 
 
 @pytest.mark.parametrize("content", [b"not an npz file", "truncated"], ids=["garbage", "truncated"])
-def test_a_corrupt_entry_file_is_rebuilt(store, use, tmp_path, content):
+def test_a_corrupt_entry_file_is_rebuilt(store, use_cache_at, tmp_path, content):
     folder, first = store
     copy = tmp_path / "cache"
     shutil.copytree(folder, copy, symlinks=True)
     path = copy / "lpv" / Path(first.cache_info.path).name
     good = path.read_bytes()
     path.write_bytes(good[: len(good) // 2] if content == "truncated" else content)
-    use(copy)
+    use_cache_at(copy)
     with pytest.warns(CacheWarning, match="unreadable entry"):
         again = make_controller("pdlf", VehicleModel(), **SMALL)
     assert not again.cache_info.hit and again.cache_info.stored
