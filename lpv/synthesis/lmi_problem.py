@@ -46,9 +46,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lpv.synthesis.problem_store import ProblemStore
 from safeio.errors import ConfigError
 
-__all__ = ["FAMILIES", "LinearPlant", "LmiProblem", "residual", "run_solver", "scale_plant"]
+__all__ = [
+    "COMPILED",
+    "FAMILIES",
+    "LinearPlant",
+    "LmiProblem",
+    "LmiStructure",
+    "residual",
+    "run_solver",
+    "scale_plant",
+]
 
 #: The constraint families of the LMI designs (regional and pdlf), in the order a diagnosis adds
 #: them.
@@ -141,6 +151,14 @@ def run_solver(problem, solver: str) -> str:
     The default of :class:`LmiProblem`'s ``runner``; a test may pass another with
     the same signature (one that returns a chosen status).
 
+    The steps of ``problem.solve`` (cvxpy's problem data, the solver, the solution unpacked), with
+    two differences that make the solver see the same problem however cvxpy built the data:
+    entries of the constraint matrix that are zero are dropped (a parametrised problem stores every
+    entry a parameter can reach, even where the parameter's value is zero, and the solver's
+    factorisation and decomposition depend on the stored pattern); and a solve never starts
+    from the solver of an earlier solve (no warm start), so it does not depend on what was solved
+    before.
+
     Parameters
     ----------
     problem : cvxpy.Problem
@@ -155,11 +173,19 @@ def run_solver(problem, solver: str) -> str:
     """
     import cvxpy as cp
 
+    options = solver_options(solver)
     try:
         with warnings.catch_warnings():
             # cvxpy warns on inaccurate solutions; the status is reported instead
             warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=solver, **solver_options(solver))
+            data, chain, inverse_data = problem.get_problem_data(solver, solver_opts=options)
+            matrix = data["A"].copy()
+            matrix.eliminate_zeros()
+            data["A"] = matrix
+            solution = chain.solve_via_data(
+                problem, data, warm_start=False, verbose=False, solver_opts=options
+            )
+            problem.unpack_results(solution, chain, inverse_data)
     except cp.error.SolverError:
         return "solver_error"
     return str(problem.status)
@@ -186,8 +212,204 @@ def solver_options(solver: str) -> dict:
     return {"max_threads": 1} if str(solver).upper() == "CLARABEL" else {}
 
 
+@dataclass(frozen=True)
+class LmiStructure:
+    """What fixes a compiled :class:`LmiProblem`: everything but the plants' numbers.
+
+    Attributes
+    ----------
+    dims : tuple of int
+        (n states, m inputs, q disturbances, p performance outputs) of every plant.
+    group_sizes : tuple of int
+        Plants per group.
+    families : tuple of str
+        The families imposed (beyond the certificate), in the order of :data:`FAMILIES`.
+    shared : bool
+        One X for every group.
+    decay, epsilon : float
+        The spec's decay rate [1/s] and strictness margin [1/s].
+    pole_disk, gain_bound, gamma : float or None
+        The spec's disk radius [rad/s], scaled gain bound [-] and fixed level [-] (None: off,
+        off, minimised).
+    solver : str
+        The cvxpy solver the problem is compiled for.
+
+    The spec's values enter the compiled problem as constants, as they would in a problem
+    built for one solve, so that its data are those of such a problem to the last bit.
+    """
+
+    dims: tuple[int, int, int, int]
+    group_sizes: tuple[int, ...]
+    families: tuple[str, ...]
+    shared: bool
+    decay: float
+    epsilon: float
+    pole_disk: float | None
+    gain_bound: float | None
+    gamma: float | None
+    solver: str
+
+    @property
+    def minimise_level(self) -> bool:
+        """``gamma`` is a variable (the spec's ``gamma`` is None)."""
+        return self.gamma is None
+
+    @classmethod
+    def of(cls, groups, spec, families, shared: bool) -> LmiStructure:
+        """The structure of the problem of ``groups`` with ``families`` under ``spec``.
+
+        Parameters
+        ----------
+        groups : list of list of LinearPlant
+            The plants, one list per group.
+        spec : lpv.specs.LmiSpec
+            The specification (its level and solver enter the structure).
+        families : sequence of str
+            The families to impose.
+        shared : bool
+            One X for every group.
+
+        Returns
+        -------
+        LmiStructure
+            The structure.
+        """
+        chosen = set(families)
+        return cls(
+            tuple(groups[0][0].dims),
+            tuple(len(group) for group in groups),
+            tuple(f for f in FAMILIES if f in chosen and f != "certificate"),
+            bool(shared),
+            float(spec.decay),
+            float(spec.epsilon),
+            None if spec.pole_disk is None else float(spec.pole_disk),
+            None if spec.gain_bound is None else float(spec.gain_bound),
+            None if spec.gamma is None else float(spec.gamma),
+            str(spec.solver),
+        )
+
+
+class _ParametrisedLmis:
+    """The cvxpy problem of one :class:`LmiStructure`, its plants' matrices as parameters.
+
+    Compiled by cvxpy at its first solve (disciplined parametrised programming); every later solve
+    sets the parameters (:meth:`load`) and re-uses the compiled map from the parameters to the
+    solver's data.
+    """
+
+    def __init__(self, structure: LmiStructure):
+        # imported here, not at module level: a cached design (lpv.cache) need not import it
+        import cvxpy as cp
+
+        n, m, q, p = structure.dims
+        families = structure.families
+        n_groups = len(structure.group_sizes)
+        In, Im = np.eye(n), np.eye(m)
+        n_cert = 1 if structure.shared else n_groups
+        self.X = [cp.Variable((n, n), symmetric=True, name=f"X{j}") for j in range(n_cert)]
+        self.Y = [cp.Variable((m, n), name=f"Y{j}") for j in range(n_groups)]
+        self.gamma = cp.Variable(nonneg=True, name="gamma") if structure.minimise_level else None
+        self.P = [cp.Variable((m, m), symmetric=True, name=f"P{j}") for j in range(n_groups)]
+        eps = structure.epsilon
+        fixed_level = "bounded_real" in families and not structure.minimise_level
+        self.weight = cp.Parameter(m, name="effort_weight") if fixed_level else None
+        self.plants = [
+            [
+                tuple(
+                    cp.Parameter(shape, name=f"{name}{j}_{k}")
+                    for name, shape in (
+                        ("A", (n, n)),
+                        ("B", (n, m)),
+                        ("Bw", (n, q)),
+                        ("C", (p, n)),
+                        ("D", (p, m)),
+                    )
+                )
+                for k in range(size)
+            ]
+            for j, size in enumerate(structure.group_sizes)
+        ]
+        gamma = self.gamma if structure.minimise_level else structure.gamma
+        homogeneous = "bounded_real" not in families
+        cert = (lambda j: self.X[0]) if structure.shared else (lambda j: self.X[j])
+        cons = [X >> (In if homogeneous else FLOOR * In) for X in self.X]
+        if "gain_bound" in families:
+            kappa2 = structure.gain_bound**2
+            mus = [cp.Variable(nonneg=True, name=f"mu{j}") for j in range(n_cert)]
+            for j, Y in enumerate(self.Y):
+                X, mu = cert(j), mus[0 if structure.shared else j]
+                cons += [X >> mu * In, _sym(cp.bmat([[kappa2 * mu * Im, Y], [Y.T, X]])) >> 0]
+        for j, group in enumerate(self.plants):
+            X, Y = cert(j), self.Y[j]
+            if fixed_level:
+                cons.append(_sym(cp.bmat([[self.P[j], Y], [Y.T, X]])) >> 0)
+            for A, B, Bw, C, D in group:
+                AXBY = A @ X + B @ Y
+                if "decay" in families:
+                    cons.append(_sym(AXBY + AXBY.T + (2.0 * structure.decay + eps) * X) << 0)
+                if "pole_disk" in families:
+                    r = structure.pole_disk - eps
+                    cons.append(_sym(cp.bmat([[-r * X, AXBY], [AXBY.T, -r * X]])) << 0)
+                if "bounded_real" in families:
+                    CXDY = C @ X + D @ Y
+                    M = cp.bmat(
+                        [
+                            [AXBY + AXBY.T + eps * X, Bw, CXDY.T],
+                            [Bw.T, -gamma * np.eye(q), np.zeros((q, p))],
+                            [CXDY, np.zeros((p, q)), -gamma * np.eye(p)],
+                        ]
+                    )
+                    cons.append(_sym(M) << 0)
+        if homogeneous:
+            objective = 0
+        elif structure.minimise_level:
+            objective = self.gamma
+        else:
+            objective = sum(self.weight @ cp.diag(P) for P in self.P)
+        self.problem = cp.Problem(cp.Minimize(objective), cons)
+
+    def load(self, groups, input_scale) -> None:
+        """Set the parameters to ``groups``' plants and the input scale; forget the last solution.
+
+        Parameters
+        ----------
+        groups : list of list of LinearPlant
+            The scaled plants, of this structure's sizes.
+        input_scale : ndarray
+            ``T_u`` diagonal.
+        """
+        if self.weight is not None:
+            tu = np.asarray(input_scale, dtype=float)
+            effort_unit = float(np.exp(np.mean(np.log(tu))))  # c
+            self.weight.value = (tu / effort_unit) ** 2
+        for group, parameters in zip(groups, self.plants):
+            for pl, (A, B, Bw, C, D) in zip(group, parameters):
+                A.value, B.value, Bw.value, C.value, D.value = pl.A, pl.B, pl.Bw, pl.C, pl.D
+        for variable in self.problem.variables():
+            variable.value = None
+
+    def values(self):
+        """Copies of the solved ``(X list, Y list, gamma)`` (None where there is no value)."""
+
+        def copy(variable):
+            return None if variable.value is None else np.array(variable.value, dtype=float)
+
+        gamma = None if self.gamma is None else self.gamma.value
+        return [copy(X) for X in self.X], [copy(Y) for Y in self.Y], gamma
+
+
+#: The compiled problems of this process, one per :class:`LmiStructure` (the Pareto search of a
+#: report designs many members of one structure).
+COMPILED = ProblemStore(capacity=16)
+
+
 class LmiProblem:
     """The cvxpy problem of some groups of *scaled* plants with some constraint families.
+
+    The problem is compiled once per structure (:class:`LmiStructure`) in a process, with the
+    plants and the spec's values as cvxpy parameters, and kept in :data:`COMPILED`; each
+    :meth:`solve` sets them and solves. The cvxpy objects (``problem``) are shared by the problems
+    of one structure: :meth:`solution` returns this problem's own solution.
 
     Parameters
     ----------
@@ -202,85 +424,57 @@ class LmiProblem:
         ``T_u`` diagonal (for the physical effort objective).
     runner : callable, optional
         ``runner(problem, solver) -> status`` (default :func:`run_solver`).
+
+    Attributes
+    ----------
+    structure : LmiStructure
+        What the compiled problem depends on.
+    problem : cvxpy.Problem or None
+        The problem of the last :meth:`solve` (None before it); a later solve of the same
+        structure may overwrite its values.
     """
 
     def __init__(self, groups, spec, families, shared: bool, input_scale, runner=None):
-        # imported here, not at module level: a cached design (lpv.cache) need not import it
-        import cvxpy as cp
-
         self.spec = spec
         self.runner = run_solver if runner is None else runner
-        n, m, q, p = groups[0][0].dims
-        eps = spec.epsilon
-        In, Im = np.eye(n), np.eye(m)
-        n_cert = 1 if shared else len(groups)
-        self.X = [cp.Variable((n, n), symmetric=True, name=f"X{j}") for j in range(n_cert)]
-        self.Y = [cp.Variable((m, n), name=f"Y{j}") for j in range(len(groups))]
-        self.gamma = cp.Variable(nonneg=True, name="gamma") if spec.gamma is None else None
-        self.P = [cp.Variable((m, m), symmetric=True, name=f"P{j}") for j in range(len(groups))]
-        tu = np.asarray(input_scale, dtype=float)
-        effort_unit = float(np.exp(np.mean(np.log(tu))))  # c
-        gamma = self.gamma if spec.gamma is None else spec.gamma
         self.families = tuple(families)
-        homogeneous = "bounded_real" not in families
-        cert = (lambda j: self.X[0]) if shared else (lambda j: self.X[j])
-        cons = [X >> (In if homogeneous else FLOOR * In) for X in self.X]
-        if "gain_bound" in families:
-            kappa2 = spec.gain_bound**2
-            mus = [cp.Variable(nonneg=True, name=f"mu{j}") for j in range(n_cert)]
-            for j, Y in enumerate(self.Y):
-                X, mu = cert(j), mus[0 if shared else j]
-                cons += [X >> mu * In, _sym(cp.bmat([[kappa2 * mu * Im, Y], [Y.T, X]])) >> 0]
-        for j, group in enumerate(groups):
-            X, Y = cert(j), self.Y[j]
-            if "bounded_real" in families and spec.gamma is not None:
-                cons.append(_sym(cp.bmat([[self.P[j], Y], [Y.T, X]])) >> 0)
-            for pl in group:
-                AXBY = pl.A @ X + pl.B @ Y
-                if "decay" in families:
-                    cons.append(_sym(AXBY + AXBY.T + (2.0 * spec.decay + eps) * X) << 0)
-                if "pole_disk" in families:
-                    r = spec.pole_disk - eps
-                    cons.append(_sym(cp.bmat([[-r * X, AXBY], [AXBY.T, -r * X]])) << 0)
-                if "bounded_real" in families:
-                    CXDY = pl.C @ X + pl.D @ Y
-                    M = cp.bmat(
-                        [
-                            [AXBY + AXBY.T + eps * X, pl.Bw, CXDY.T],
-                            [pl.Bw.T, -gamma * np.eye(q), np.zeros((q, p))],
-                            [CXDY, np.zeros((p, q)), -gamma * np.eye(p)],
-                        ]
-                    )
-                    cons.append(_sym(M) << 0)
-        if homogeneous:
-            objective = 0
-        else:
-            weight = (tu / effort_unit) ** 2
-            objective = (
-                self.gamma if spec.gamma is None else sum(weight @ cp.diag(P) for P in self.P)
-            )
-        self.problem = cp.Problem(cp.Minimize(objective), cons)
+        self.structure = LmiStructure.of(groups, spec, families, shared)
+        self._groups = groups
+        self._input_scale = np.asarray(input_scale, dtype=float)
+        self.problem = None
+        n_cert = 1 if shared else len(groups)
+        self._values = ([None] * n_cert, [None] * len(groups), None)
 
     def solve(self) -> tuple[str, float, float]:
         """Solve; ``(status, solve time [s], compile time [s])``.
 
         The status is ``solver_error`` on a failure.
         """
-        start = time.perf_counter()
-        status = self.runner(self.problem, self.spec.solver)
-        wall = time.perf_counter() - start
-        stats = self.problem.solver_stats if status != "solver_error" else None
+        structure = self.structure
+        with COMPILED.borrowed(structure, lambda: _ParametrisedLmis(structure)) as lmis:
+            lmis.load(self._groups, self._input_scale)
+            problem = self.problem = lmis.problem
+            before = problem.solver_stats
+            start = time.perf_counter()
+            status = self.runner(problem, self.spec.solver)
+            wall = time.perf_counter() - start
+            solved = status != "solver_error" and problem.solver_stats is not before
+            stats = problem.solver_stats if solved else None
+            compile_time = (
+                float(getattr(problem, "compilation_time", None) or 0.0) if solved else 0.0
+            )
+            self._values = lmis.values()
         solve_time = getattr(stats, "solve_time", None)
-        compile_time = float(getattr(self.problem, "compilation_time", None) or 0.0)
         if solve_time is None:
             solve_time = max(0.0, wall - compile_time)
         return status, float(solve_time), compile_time
 
     def solution(self, j: int):
         """``(X~, Y~, gamma)`` of group ``j``."""
-        X = self.X[0 if len(self.X) == 1 else j].value
-        gamma = self.spec.gamma if self.gamma is None else float(self.gamma.value)
-        return 0.5 * (X + X.T), self.Y[j].value, gamma
+        Xs, Ys, level = self._values
+        X = Xs[0 if len(Xs) == 1 else j]
+        gamma = float(level) if self.structure.minimise_level else self.spec.gamma
+        return 0.5 * (X + X.T), Ys[j], gamma
 
 
 def residual(group, spec, X, Y, gamma) -> float:
