@@ -58,6 +58,11 @@ class ProblemStore:
         """Number of entries kept [-]."""
         return len(self._entries)
 
+    def __contains__(self, key) -> bool:
+        """Is an entry of ``key`` kept?"""
+        with self._guard:
+            return key in self._entries
+
     def keys(self) -> list:
         """The keys of the kept entries, least recently used first."""
         with self._guard:
