@@ -36,6 +36,15 @@ geometric mean of ``T_u``, for conditioning). Both objectives are physical,
 so the minimiser is the same for every scaling, up to the solver's
 tolerance; the trace, unlike the largest eigenvalue, involves every input,
 which leaves no flat direction in the gain to be settled by the solver's path.
+
+Compiled once. A problem is compiled once per structure in a process
+(:class:`LmiStructure`: dimensions, plants per group, families, shared certificate,
+the spec's values, solver), with the scaled plants' matrices and the effort weights
+as cvxpy parameters, and kept in :data:`COMPILED`; each solve sets the parameters
+and re-uses cvxpy's map from them to the solver's data. :func:`run_solver` gives
+the solver the matrix a problem built from the numbers would give it (stored zeros
+dropped), so a solve is the same bits whatever was solved before it, and agrees
+with a problem built afresh to the problem's rounding sensitivity.
 """
 
 from __future__ import annotations
