@@ -350,14 +350,17 @@ def analyze_rate_bounded(
             top = A.T @ Xk + Xk @ A
             if sign != 0.0 and not isinstance(dXk, int):
                 top = top + sign * system.rate_bound * dXk
+            XB = Xk @ B
+            # M is symmetric term by term (the X_i are symmetric variables) and cvxpy reads its
+            # upper triangle, so no 0.5 (M + M^T) is formed: fewer expression nodes to compile
             M = cp.bmat(
                 [
-                    [top, Xk @ B, C.T],
-                    [B.T @ Xk, -gamma * np.eye(q), D.T],
+                    [top, XB, C.T],
+                    [XB.T, -gamma * np.eye(q), D.T],
                     [C, D, -gamma * np.eye(p)],
                 ]
             )
-            cons.append(0.5 * (M + M.T) << -eps * np.eye(n + q + p))
+            cons.append(M << -eps * np.eye(n + q + p))
     problem = cp.Problem(cp.Minimize(gamma), cons)
     build = time.perf_counter() - start
     names = system.basis.names
