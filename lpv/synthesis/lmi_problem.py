@@ -39,12 +39,13 @@ which leaves no flat direction in the gain to be settled by the solver's path.
 
 Compiled once. A problem is compiled once per structure in a process
 (:class:`LmiStructure`: dimensions, plants per group, families, shared certificate,
-the spec's values, solver), with the scaled plants' matrices and the effort weights
-as cvxpy parameters, and kept in :data:`COMPILED`; each solve sets the parameters
-and re-uses cvxpy's map from them to the solver's data. :func:`run_solver` gives
-the solver the matrix a problem built from the numbers would give it (stored zeros
-dropped), so a solve is the same bits whatever was solved before it, and agrees
-with a problem built afresh to the problem's rounding sensitivity.
+fixed or minimised level, solver), with the scaled plants' matrices, the spec's
+values and the effort weights as cvxpy parameters, and kept in :data:`COMPILED`;
+each solve sets the parameters and re-uses cvxpy's map from them to the solver's
+data. :func:`run_solver` gives the solver the matrix a problem built from the
+numbers would give it (stored zeros dropped), so a solve is the same bits whatever
+was solved before it, and agrees with a problem built afresh to the problem's
+rounding sensitivity.
 """
 
 from __future__ import annotations
@@ -235,33 +236,21 @@ class LmiStructure:
         The families imposed (beyond the certificate), in the order of :data:`FAMILIES`.
     shared : bool
         One X for every group.
-    decay, epsilon : float
-        The spec's decay rate [1/s] and strictness margin [1/s].
-    pole_disk, gain_bound, gamma : float or None
-        The spec's disk radius [rad/s], scaled gain bound [-] and fixed level [-] (None: off,
-        off, minimised).
+    minimise_level : bool
+        ``gamma`` is a variable (the spec's ``gamma`` is None).
     solver : str
         The cvxpy solver the problem is compiled for.
 
-    The spec's values enter the compiled problem as constants, as they would in a problem
-    built for one solve, so that its data are those of such a problem to the last bit.
+    The spec's values (decay rate, margin, disk radius, gain bound, fixed level) are parameters
+    of the compiled problem, as the plants are: a change of them is solved by the same one.
     """
 
     dims: tuple[int, int, int, int]
     group_sizes: tuple[int, ...]
     families: tuple[str, ...]
     shared: bool
-    decay: float
-    epsilon: float
-    pole_disk: float | None
-    gain_bound: float | None
-    gamma: float | None
+    minimise_level: bool
     solver: str
-
-    @property
-    def minimise_level(self) -> bool:
-        """``gamma`` is a variable (the spec's ``gamma`` is None)."""
-        return self.gamma is None
 
     @classmethod
     def of(cls, groups, spec, families, shared: bool) -> LmiStructure:
@@ -289,17 +278,13 @@ class LmiStructure:
             tuple(len(group) for group in groups),
             tuple(f for f in FAMILIES if f in chosen and f != "certificate"),
             bool(shared),
-            float(spec.decay),
-            float(spec.epsilon),
-            None if spec.pole_disk is None else float(spec.pole_disk),
-            None if spec.gain_bound is None else float(spec.gain_bound),
-            None if spec.gamma is None else float(spec.gamma),
+            spec.gamma is None,
             str(spec.solver),
         )
 
 
 class _ParametrisedLmis:
-    """The cvxpy problem of one :class:`LmiStructure`, its plants' matrices as parameters.
+    """The cvxpy problem of one :class:`LmiStructure`, its plants and spec values as parameters.
 
     Compiled by cvxpy at its first solve (disciplined parametrised programming); every later solve
     sets the parameters (:meth:`load`) and re-uses the compiled map from the parameters to the
@@ -319,7 +304,11 @@ class _ParametrisedLmis:
         self.Y = [cp.Variable((m, n), name=f"Y{j}") for j in range(n_groups)]
         self.gamma = cp.Variable(nonneg=True, name="gamma") if structure.minimise_level else None
         self.P = [cp.Variable((m, m), symmetric=True, name=f"P{j}") for j in range(n_groups)]
-        eps = structure.epsilon
+        eps = self.margin = cp.Parameter(name="epsilon")
+        self.shift = cp.Parameter(name="two_lambda_plus_epsilon")
+        self.disk = cp.Parameter(name="r_minus_epsilon") if "pole_disk" in families else None
+        self.kappa2 = cp.Parameter(name="kappa_squared") if "gain_bound" in families else None
+        self.level = None if structure.minimise_level else cp.Parameter(name="gamma")
         fixed_level = "bounded_real" in families and not structure.minimise_level
         self.weight = cp.Parameter(m, name="effort_weight") if fixed_level else None
         self.plants = [
@@ -338,12 +327,12 @@ class _ParametrisedLmis:
             ]
             for j, size in enumerate(structure.group_sizes)
         ]
-        gamma = self.gamma if structure.minimise_level else structure.gamma
+        gamma = self.gamma if structure.minimise_level else self.level
         homogeneous = "bounded_real" not in families
         cert = (lambda j: self.X[0]) if structure.shared else (lambda j: self.X[j])
         cons = [X >> (In if homogeneous else FLOOR * In) for X in self.X]
         if "gain_bound" in families:
-            kappa2 = structure.gain_bound**2
+            kappa2 = self.kappa2
             mus = [cp.Variable(nonneg=True, name=f"mu{j}") for j in range(n_cert)]
             for j, Y in enumerate(self.Y):
                 X, mu = cert(j), mus[0 if structure.shared else j]
@@ -355,9 +344,9 @@ class _ParametrisedLmis:
             for A, B, Bw, C, D in group:
                 AXBY = A @ X + B @ Y
                 if "decay" in families:
-                    cons.append(_sym(AXBY + AXBY.T + (2.0 * structure.decay + eps) * X) << 0)
+                    cons.append(_sym(AXBY + AXBY.T + self.shift * X) << 0)
                 if "pole_disk" in families:
-                    r = structure.pole_disk - eps
+                    r = self.disk
                     cons.append(_sym(cp.bmat([[-r * X, AXBY], [AXBY.T, -r * X]])) << 0)
                 if "bounded_real" in families:
                     CXDY = C @ X + D @ Y
@@ -377,16 +366,27 @@ class _ParametrisedLmis:
             objective = sum(self.weight @ cp.diag(P) for P in self.P)
         self.problem = cp.Problem(cp.Minimize(objective), cons)
 
-    def load(self, groups, input_scale) -> None:
-        """Set the parameters to ``groups``' plants and the input scale; forget the last solution.
+    def load(self, groups, spec, input_scale) -> None:
+        """Set the parameters to ``groups``' plants and ``spec``'s values; forget the last solution.
 
         Parameters
         ----------
         groups : list of list of LinearPlant
             The scaled plants, of this structure's sizes.
+        spec : lpv.specs.LmiSpec
+            The specification.
         input_scale : ndarray
             ``T_u`` diagonal.
         """
+        eps = spec.epsilon
+        self.margin.value = eps
+        self.shift.value = 2.0 * spec.decay + eps
+        if self.disk is not None:
+            self.disk.value = spec.pole_disk - eps
+        if self.kappa2 is not None:
+            self.kappa2.value = spec.gain_bound**2
+        if self.level is not None:
+            self.level.value = spec.gamma
         if self.weight is not None:
             tu = np.asarray(input_scale, dtype=float)
             effort_unit = float(np.exp(np.mean(np.log(tu))))  # c
@@ -461,7 +461,7 @@ class LmiProblem:
         """
         structure = self.structure
         with COMPILED.borrowed(structure, lambda: _ParametrisedLmis(structure)) as lmis:
-            lmis.load(self._groups, self._input_scale)
+            lmis.load(self._groups, self.spec, self._input_scale)
             problem = self.problem = lmis.problem
             before = problem.solver_stats
             start = time.perf_counter()

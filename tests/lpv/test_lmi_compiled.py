@@ -8,8 +8,9 @@ cvxpy parameters, and solved again with new data. What is checked:
 * the answer is the known one (gamma = 1 / sqrt(a^2 + b^2) of x' = -a x + b u + d) on a first
   solve and on a re-solve after other data of the same structure;
 * a design is the same bits whatever was solved before it in the process: solved first, after
-  another design of the same structure, on a private entry while the kept one is lent out, and
-  after the store was emptied;
+  another design of the same structure (other plants, or other spec values), on a private entry
+  while the kept one is lent out, and after the store was emptied (the comparison of bits is
+  shown to tell one ulp apart in test_regional_parallel.py);
 * a runner that returns a status without solving does not see an earlier solve's values;
 * the store: least recently used evicted, one user at a time, bad capacities refused, entries
   lent out at a fork dropped in the child (and a forked and a forkserver worker designing the
@@ -99,6 +100,24 @@ def test_a_design_is_the_same_bits_whatever_was_solved_before():
     assert fingerprint(private) == fingerprint(first)
     COMPILED.clear()
     assert fingerprint(synthesize(GROUPS_A, SPEC)) == fingerprint(first)
+
+
+@pytest.mark.parametrize(
+    "change",
+    [{"decay": 0.1}, {"gamma": 3.0}, {"epsilon": 1e-4}, {"pole_disk": 20.0}, {"gain_bound": 50.0}],
+)
+def test_new_spec_values_are_solved_by_the_compiled_problem_to_a_fresh_ones_bits(change):
+    base = SPEC.replace(pole_disk=30.0, gain_bound=100.0)
+    spec = base.replace(**change)
+    COMPILED.clear()
+    fresh = synthesize(GROUPS_A, spec)
+    COMPILED.clear()
+    synthesize(GROUPS_A, base)
+    hits = COMPILED.hits
+    after = synthesize(GROUPS_A, spec)
+    assert COMPILED.hits == hits + 2 and len(COMPILED) == 1  # no new compilation
+    assert fingerprint(after) == fingerprint(fresh) and all(s.certified for s in fresh)
+    assert fingerprint(after) != fingerprint(synthesize(GROUPS_A, base))  # the change mattered
 
 
 def test_the_solver_sees_the_matrix_of_the_same_lmis_written_with_constants(monkeypatch):
