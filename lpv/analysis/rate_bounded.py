@@ -27,6 +27,14 @@ relative accuracy 1e-9) for which every recomputed LMI matrix is negative defini
 ``X_i``. Only a cvxpy status ``optimal`` with a finite ``gamma_certified`` within 1e-3 of the
 solver's ``gamma`` certifies.
 
+Compiled once. The LMIs are a cvxpy problem with the scaled system's numbers as parameters, one
+per structure (grid points, states, inputs, outputs, basis functions, rate vertices, epsilon,
+solver), compiled at its first analysis in a process and kept (``COMPILED``, at most 6); every
+later analysis of that structure only maps its numbers to the solver's data. The solver gets the
+constraint matrix of the same LMIs written with numbers (its stored zeros dropped), so an analysis
+gives the same bits whether it is a process's first, follows another of its structure, or runs on a
+private copy while the kept one is in use.
+
 Scaling. The LMIs are solved for the state ``x = T x~`` (``T`` diagonal, the diagonal Gramian
 balancing of :func:`state_scaling`, or given); ``d``, ``z`` and so ``gamma`` are not scaled; ``X_i``
 are returned in the original coordinates (``X = T^-T X~ T^-1``).
@@ -42,6 +50,7 @@ import numpy as np
 
 from lpv.gridded import GriddedLPV
 from lpv.synthesis.lmi_problem import solver_options
+from lpv.synthesis.problem_store import ProblemStore
 from safeio.bisection import bisection_steps
 from safeio.errors import ConfigError
 
@@ -85,7 +94,9 @@ class RateBoundedResult:
     basis : tuple of str
     solver : str
     compile_time_s, solve_time_s, build_time_s : float
-        cvxpy compilation, the solver's own time, and building the cvxpy expressions [s].
+        cvxpy compilation (a structure's first analysis in the process compiles, later ones map
+        the new numbers), the solver's own time, and building the cvxpy expressions (at a
+        structure's first analysis) and setting the parameters [s].
     message : str
     state_scale : ndarray or None
         The diagonal state scaling the LMIs were solved in.
@@ -290,6 +301,119 @@ def required_gamma(
     return float(np.max(per_point)), per_point
 
 
+#: The analysis problems compiled in this process, one per structure (grid points, states,
+#: inputs, outputs, basis functions, rate vertices, epsilon, solver)
+COMPILED = ProblemStore(capacity=6)
+
+
+class _AnalysisLmis:
+    """The analysis LMIs of one structure, the scaled system's numbers as cvxpy parameters.
+
+    ``structure`` is ``(N, n, q, p, basis functions, rate signs, epsilon, solver)``. The problem
+    is DPP: cvxpy compiles it at its first solve and maps new parameter values straight to the
+    solver's data at every later one. At point ``k`` and vertex ``s`` the parameters are
+    ``f_i(sigma_k) A_ks``, ``f_i(sigma_k) B_k``, ``s nu f_i'(sigma_k)``, ``C_k`` and ``D_k``, so
+    every product in the LMIs is that of one parameter with one variable, as in the same LMIs
+    written with numbers (:func:`analyze_rate_bounded`'s module notes).
+    """
+
+    def __init__(self, structure):
+        import cvxpy as cp  # here: building systems and reading results need no cvxpy
+
+        N, n, q, p, n_basis, signs, eps, solver = structure
+        self.signs, self.solver = signs, solver
+        self.X = [cp.Variable((n, n), symmetric=True, name=f"X{i}") for i in range(n_basis)]
+        self.gamma = cp.Variable(nonneg=True, name="gamma")
+        self.f = cp.Parameter((N, n_basis), name="f")
+        self.fA = [[[cp.Parameter((n, n)) for _ in self.X] for _ in signs] for _ in range(N)]
+        self.fB = [[cp.Parameter((n, q)) for _ in self.X] for _ in range(N)]
+        self.rate = cp.Parameter((N * len(signs), n_basis), name="rate")
+        self.C = [cp.Parameter((p, n)) for _ in range(N)]
+        self.D = [cp.Parameter((p, q)) for _ in range(N)]
+        cons = []
+        for k in range(N):
+            Xk = sum(self.f[k, i] * Xi for i, Xi in enumerate(self.X))
+            cons.append(Xk >> eps * np.eye(n))
+            XB = sum(Xi @ self.fB[k][i] for i, Xi in enumerate(self.X))
+            C, D = self.C[k], self.D[k]
+            for j in range(len(signs)):
+                row = k * len(signs) + j
+                top = sum(
+                    self.fA[k][j][i].T @ Xi + Xi @ self.fA[k][j][i] + self.rate[row, i] * Xi
+                    for i, Xi in enumerate(self.X)
+                )
+                # M is symmetric term by term (the X_i are symmetric variables) and cvxpy reads
+                # its upper triangle, so no 0.5 (M + M^T) is formed: fewer nodes to compile
+                M = cp.bmat(
+                    [
+                        [top, XB, C.T],
+                        [XB.T, -self.gamma * np.eye(q), D.T],
+                        [C, D, -self.gamma * np.eye(p)],
+                    ]
+                )
+                cons.append(M << -eps * np.eye(n + q + p))
+        self.problem = cp.Problem(cp.Minimize(self.gamma), cons)
+
+    def set_data(self, scaled: GriddedLPV, rate_bound: float) -> None:
+        """The parameters of the scaled system ``scaled`` with rate bound ``rate_bound``."""
+        values, slopes = scaled.basis.values, scaled.basis.derivatives
+        self.f.value = np.asarray(values, dtype=float)
+        rate = np.zeros(self.rate.shape)
+        for k in range(values.shape[0]):
+            for i, fi in enumerate(values[k]):
+                self.fB[k][i].value = float(fi) * scaled.B[k]
+            for j, sign in enumerate(self.signs):
+                A = scaled.vertex_A(k, sign)
+                for i, fi in enumerate(values[k]):
+                    self.fA[k][j][i].value = float(fi) * A
+                if sign != 0.0:
+                    rate[k * len(self.signs) + j] = [
+                        sign * rate_bound * float(d) for d in slopes[k]
+                    ]
+            self.C[k].value, self.D[k].value = scaled.C[k], scaled.D[k]
+        self.rate.value = rate
+
+    def solve(self) -> tuple[str, float, float, str | None]:
+        """Solve with the parameters set: status, compilation and solver time [s], failure.
+
+        The constraint matrix's stored zeros are dropped (a parametrised problem stores every
+        entry a parameter can reach, and the solver's factorisation and chordal decomposition
+        follow the stored pattern), so the solver sees the pattern of the numbers themselves; no
+        solve starts from an earlier one (no warm start), and the variables hold no earlier values.
+        """
+        import cvxpy as cp
+
+        for variable in (*self.X, self.gamma):
+            variable.value = None
+        options = solver_options(self.solver)
+        start = time.perf_counter()
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                data, chain, inverse = self.problem.get_problem_data(
+                    self.solver, solver_opts=options
+                )
+                matrix = data["A"].copy()
+                matrix.eliminate_zeros()
+                data["A"] = matrix
+                compile_time = time.perf_counter() - start
+                solution = chain.solve_via_data(
+                    self.problem, data, warm_start=False, verbose=False, solver_opts=options
+                )
+                self.problem.unpack_results(solution, chain, inverse)
+        except cp.error.SolverError as exc:
+            return "solver_error", 0.0, 0.0, str(exc)
+        stats = self.problem.solver_stats
+        solve_time = float(stats.solve_time or 0.0) if stats is not None else 0.0
+        return str(self.problem.status), compile_time, solve_time, None
+
+
+def _structure(system: GriddedLPV, epsilon: float, solver: str) -> tuple:
+    """What fixes the compiled problem of ``system``'s analysis (its key in ``COMPILED``)."""
+    N, n, q, p = system.dims
+    return (N, n, q, p, system.basis.size, tuple(system.rate_signs), epsilon, solver)
+
+
 def analyze_rate_bounded(
     system: GriddedLPV, *, solver: str = "CLARABEL", epsilon: float = 1e-8, state_scale=None
 ) -> RateBoundedResult:
@@ -310,14 +434,12 @@ def analyze_rate_bounded(
     RateBoundedResult
         Never raises on infeasibility: the status says what happened.
     """
-    import cvxpy as cp  # here: building systems and reading results need no cvxpy
-
     solver = str(solver).upper()
     if solver not in SOLVERS:
         raise ConfigError("solver", f"must be one of {list(SOLVERS)}", solver)
     if not (0 < float(epsilon) <= 1e-2):
         raise ConfigError("epsilon", "must be in (0, 1e-2]", epsilon)
-    N, n, q, p = system.dims
+    N, n = system.dims[:2]
     zero_rows = np.flatnonzero(~np.any(system.basis.values, axis=1))
     if zero_rows.size:
         raise ConfigError(
@@ -333,43 +455,18 @@ def analyze_rate_bounded(
     if T.shape != (n,) or np.any(~np.isfinite(T)) or np.any(T <= 0):
         raise ConfigError("state_scale", f"must be {n} finite values > 0", state_scale)
     scaled = _scaled(system, T)
-    start = time.perf_counter()
-    k_basis = system.basis.size
-    X = [cp.Variable((n, n), symmetric=True, name=f"X{i}") for i in range(k_basis)]
-    gamma = cp.Variable(nonneg=True, name="gamma")
-    eps = float(epsilon)
-    cons = []
-    for k in range(N):
-        f, df = system.basis.values[k], system.basis.derivatives[k]
-        Xk = sum(float(fi) * Xi for fi, Xi in zip(f, X) if fi != 0.0)
-        dXk = sum(float(fi) * Xi for fi, Xi in zip(df, X) if fi != 0.0)
-        cons.append(Xk >> eps * np.eye(n))
-        B, C, D = scaled.B[k], scaled.C[k], scaled.D[k]
-        for sign in system.rate_signs:
-            A = scaled.vertex_A(k, sign)
-            top = A.T @ Xk + Xk @ A
-            if sign != 0.0 and not isinstance(dXk, int):
-                top = top + sign * system.rate_bound * dXk
-            XB = Xk @ B
-            # M is symmetric term by term (the X_i are symmetric variables) and cvxpy reads its
-            # upper triangle, so no 0.5 (M + M^T) is formed: fewer expression nodes to compile
-            M = cp.bmat(
-                [
-                    [top, XB, C.T],
-                    [XB.T, -gamma * np.eye(q), D.T],
-                    [C, D, -gamma * np.eye(p)],
-                ]
-            )
-            cons.append(M << -eps * np.eye(n + q + p))
-    problem = cp.Problem(cp.Minimize(gamma), cons)
-    build = time.perf_counter() - start
     names = system.basis.names
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=solver, **solver_options(solver))
-        status = str(problem.status)
-    except cp.error.SolverError as exc:
+    structure = _structure(system, float(epsilon), solver)
+    start = time.perf_counter()
+    with COMPILED.borrowed(structure, lambda: _AnalysisLmis(structure)) as lmis:
+        lmis.set_data(scaled, system.rate_bound)
+        build = time.perf_counter() - start
+        status, compile_time, solve_time, failure = lmis.solve()
+        solved = status in ("optimal", "optimal_inaccurate") and lmis.gamma.value is not None
+        if solved:
+            X_scaled = [0.5 * (Xi.value + Xi.value.T) for Xi in lmis.X]
+            g = float(lmis.gamma.value)
+    if failure is not None:
         return RateBoundedResult(
             "solver_error",
             False,
@@ -384,12 +481,10 @@ def analyze_rate_bounded(
             0.0,
             0.0,
             build,
-            f"{solver} failed: {exc}",
+            f"{solver} failed: {failure}",
             T,
         )
-    compile_time = float(problem.compilation_time or 0.0)
-    solve_time = float(problem.solver_stats.solve_time or 0.0) if problem.solver_stats else 0.0
-    if status not in ("optimal", "optimal_inaccurate") or gamma.value is None:
+    if not solved:
         return RateBoundedResult(
             status,
             False,
@@ -408,8 +503,6 @@ def analyze_rate_bounded(
             f"rate bound {system.rate_bound:g})",
             T,
         )
-    X_scaled = [0.5 * (Xi.value + Xi.value.T) for Xi in X]
-    g = float(gamma.value)
     min_eig = min(
         np.linalg.eigvalsh(_point_certificates(scaled, X_scaled, k)[0])[0] for k in range(N)
     )
