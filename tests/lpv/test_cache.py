@@ -125,11 +125,13 @@ def test_a_genuine_lqr_entry_is_a_hit_at_the_end_of_its_family(cache_dir, q_scal
     # Q x 1e4 (the tuning family's end), each construction in its own process as in the report,
     # where a genuine entry at large Q was refused as "does not solve the Riccati equation" (SciPy's
     # solver against python-control's); the optimality check must accept it (this case alone did
-    # not reproduce that refusal, which came from the report's own sequence of designs)
-    import os
-    import subprocess
-    import sys
+    # not reproduce that refusal, which came from the report's own sequence of designs).
+    # The processes read this one's compiled code (the same sources): compiling it afresh in the
+    # test's own cache folder was most of the test's time, and no design depends on where the
+    # compiled code is kept.
+    import numba
 
+    (cache_dir.parent / "numba").symlink_to(Path(numba.config.CACHE_DIR).parent)
     run = [sys.executable, "-W", "error::UserWarning", "-c", _LQR_ENTRY.format(q_scale=q_scale)]
     env = {**os.environ, "HMV_CACHE_DIR": str(cache_dir.parent)}
     reasons = [subprocess.run(run, check=False, capture_output=True, text=True, env=env, timeout=600)
