@@ -142,11 +142,13 @@ def test_an_edited_entry_file_is_a_miss_designed_again(store, use_cache_at, tmp_
     assert make_controller("lpv_of", VehicleModel(), **SMALL).cache_info.hit
 
 
-def test_the_knob_makes_every_channel_faster(store, use_cache_at):
+def test_the_knob_makes_every_channel_faster():
     """The tuning family's members (its knob scales the moment scale u_max of the performance
-    output): each channel's gain crossover at 15 deg rises with the knob, member after member."""
-    folder, _ = store
-    use_cache_at(folder)
+    output): each channel's gain crossover at 15 deg rises with the knob, member after member.
+
+    The members come from the user's design cache, not this module's own folder: a hit flies the
+    fresh design bit for bit (the tests above), so the property is the same, and a second run of
+    the suite re-checks the three members instead of designing them again."""
     members = family("lpv_of")
     crossovers = []
     for value in (0.5, 1.0, 1.6):
