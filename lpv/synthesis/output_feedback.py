@@ -414,6 +414,8 @@ def synthesize(
             **common,
         )
     gamma_design = gamma_min
+    # the minimum-gamma X_i, Y_j, kept for when the back-off re-solve fails
+    solution = [np.array(v.value, dtype=float) for v in (*Xv, *Yv)]
     if back_off > 0:
         level = gamma_min * (1.0 + back_off)
         stage2 = cp.Problem(
@@ -426,6 +428,7 @@ def synthesize(
         status2 = _solve(stage2, solver)
         if status2 in ("optimal", "optimal_inaccurate") and gamma.value is not None:
             status, gamma_design = status2, level
+            solution = [np.array(v.value, dtype=float) for v in (*Xv, *Yv)]
             numerics.append(
                 f"back-off: re-solved at gamma <= {level:.6g} = (1 + {back_off:g}) gamma_min, "
                 "maximising the smallest eigenvalue t <= 1 of [[Y, I], [I, X]]"
@@ -434,9 +437,8 @@ def synthesize(
             numerics.append(
                 f"back-off re-solve failed ({status2}); the controller is the minimum-gamma one"
             )
-            _solve(problem, solver)
-    X_list = [0.5 * (v.value + v.value.T) for v in Xv]
-    Y_list = [0.5 * (v.value + v.value.T) for v in Yv]
+    X_list = [0.5 * (v + v.T) for v in solution[: len(Xv)]]
+    Y_list = [0.5 * (v + v.T) for v in solution[len(Xv) :]]
     free, free_status, free_margin = _free_matrices(
         blocks, bX, bY, X_list, Y_list, signs, nu_eff, gamma_design, solver
     )

@@ -161,3 +161,29 @@ def test_nonzero_D22_is_refused():
     with pytest.raises(ConfigError) as info:
         synthesize(GriddedPlant(plant.system.replace(D=D), 1, 1), rate_bound=0.0)
     assert info.value.field == "D22"
+
+
+def test_a_failed_back_off_gives_the_minimum_gamma_design(monkeypatch):
+    # known answer: the design without back-off. The back-off stage is solved (its X, Y left in
+    # the variables) and then reported failed; the controller is built from the first stage's
+    # X, Y, kept, with no second solve of the first stage
+    import lpv.synthesis.output_feedback as of
+
+    plant, _ = lti_plant()
+    reference = synthesize(plant, rate_bound=0.0)
+    real, calls = of._solve, []
+
+    def back_off_fails(problem, solver):
+        calls.append(real(problem, solver))
+        return "infeasible" if len(calls) == 2 else calls[-1]
+
+    monkeypatch.setattr(of, "_solve", back_off_fails)
+    failed = synthesize(plant, rate_bound=0.0, back_off=0.5)
+    assert len(calls) == 3 and calls[1] == "optimal"  # first stage, back-off, controller matrices
+    assert any("back-off re-solve failed" in note for note in failed.numerics)
+    assert failed.gamma_design == reference.gamma_design == reference.gamma
+    for a, b in zip((*failed.X, *failed.Y), (*reference.X, *reference.Y)):
+        assert np.array_equal(a, b)
+    for name in ("Ah", "Bh", "Ch", "Dh"):
+        assert np.array_equal(failed.free[name], reference.free[name])
+    assert failed.certified == reference.certified
