@@ -8,8 +8,8 @@ process, best and median of ``--repeats``:
 1. linearisation of the 9 closed loops with their rate terms (:func:`lpv.gridded_build.schedule_system`);
 2. the analysis itself (:func:`lpv.analysis.rate_bounded.analyze_rate_bounded`), end to end, split into
    building the cvxpy expressions, cvxpy's compilation (``compile_time_s``; the first repeat
-   compiles the problem, later ones re-use it), Clarabel's own time (``solver_stats.solve_time``), and the rest (cvxpy's solution unpacking and the NumPy
-   re-check of the certificate);
+   compiles the problem, later ones re-use it), Clarabel's own time (``solver_stats.solve_time``),
+   and the rest (cvxpy's solution unpacking and the NumPy re-check of the certificate);
 3. the constant-X bound, the check on the 4x finer grid (33 sweeps, re-linearised) and the
    simulated worst-trajectory lower bound, once each;
 4. with ``--scs``, the same analysis with SCS (tens of seconds);
