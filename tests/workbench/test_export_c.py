@@ -13,6 +13,7 @@ from __future__ import annotations
 import ctypes
 import importlib.util
 import math
+import os
 import re
 import subprocess
 import sys
@@ -404,15 +405,39 @@ def test_the_exported_step_replays_the_python_controller(controllers, logged, na
             assert report.worst["dxc"] == 0.0 and report.worst.get("next_xc", 0.0) == 0.0, report
 
 
+def _drifted_file(request, tmp_path, name: str, source: str) -> Path:
+    """``source`` as the file ``name``.py, for a drifted copy of a law to be imported from.
+
+    The file is kept between runs in pytest's cache folder (its bytes and modification time
+    unchanged while the source is), so that numba finds the copy's compiled code there instead
+    of compiling it again on every run (most of a drift test's time); the test's own folder when
+    pytest's cache is off. The drifted law is the same either way.
+    """
+    cache = getattr(request.config, "cache", None)
+    folder = tmp_path if cache is None else cache.mkdir("export_c_drifted_laws")
+    path = folder / f"{name}.py"
+    if not path.is_file() or path.read_text() != source:  # replaced whole: another run may read it
+        partial = folder / f"{name}.py.{os.getpid()}.tmp"
+        partial.write_text(source)
+        os.replace(partial, path)
+    return path
+
+
 @needs_compiler
-def test_a_changed_coefficient_of_the_python_law_fails_the_replay(controllers, logged, tmp_path):
+def test_a_changed_coefficient_of_the_python_law_fails_the_replay(
+    controllers, logged, tmp_path, monkeypatch, request
+):
     source = Path(pd_module.__file__).read_text()
     changed = source.replace("a0 = -kp * e1[0]", "a0 = -1.000001 * kp * e1[0]")
     assert changed != source
-    (tmp_path / "pd_changed.py").write_text(changed)
-    spec = importlib.util.spec_from_file_location("pd_changed", tmp_path / "pd_changed.py")
+    path = _drifted_file(request, tmp_path, "pd_changed", changed)
+    spec = importlib.util.spec_from_file_location("pd_changed", path)
     pd_changed = importlib.util.module_from_spec(spec)
+    # importable by name while the test runs, and the drifted law packs the original module's
+    # record type (the same fields): the next run reads this one's compiled code of the copy
+    monkeypatch.setitem(sys.modules, "pd_changed", pd_changed)
     spec.loader.exec_module(pd_changed)
+    monkeypatch.setattr(pd_changed, "PdParams", pd_module.PdParams)
     drifted = pd_changed.PD(controllers["pd"].nominal)
     exported = CompiledController(controllers["pd"])
     for scenario in PAPER:
@@ -423,15 +448,15 @@ def test_a_changed_coefficient_of_the_python_law_fails_the_replay(controllers, l
 
 @needs_compiler
 def test_a_changed_coefficient_of_a_python_lti_system_law_fails_the_replay(
-    controllers, logged, tmp_path, monkeypatch
+    controllers, logged, tmp_path, monkeypatch, request
 ):
     # the systems' blended output of lti_systems, 1e-6 larger in Python: the replay, whose
     # tolerance is 1e-12 of the terms' scale, must see it
     source = Path(lti_module.__file__).read_text()
     changed = source.replace("u_fb = u_fb + w[j] * (C @", "u_fb = u_fb + 1.000001 * w[j] * (C @")
     assert changed != source
-    (tmp_path / "lti_changed.py").write_text(changed)
-    spec = importlib.util.spec_from_file_location("lti_changed", tmp_path / "lti_changed.py")
+    path = _drifted_file(request, tmp_path, "lti_changed", changed)
+    spec = importlib.util.spec_from_file_location("lti_changed", path)
     lti_changed = importlib.util.module_from_spec(spec)
     monkeypatch.setitem(sys.modules, "lti_changed", lti_changed)  # pydantic resolves names there
     spec.loader.exec_module(lti_changed)
