@@ -160,7 +160,12 @@ class ReportSettings(Description):
         return values
 
     def quick(self) -> ReportSettings:
-        """A short configuration for tests (same code paths, coarse grids)."""
+        """A short configuration for tests (same code paths, coarse grids).
+
+        Each study runs its own code on fewer or shorter cases: each tuning family at its knob's
+        two ends with a matching search to a knob tolerance of 100 %, one sweep rate (1 s), the
+        simulated margins bisected to 50 ms and 10 dB on 2 s runs (5 s for the downward gain).
+        """
         return self.model_copy(
             update={
                 "T_c_grid_s": (1.0, 2.0),
@@ -173,15 +178,15 @@ class ReportSettings(Description):
                 "bandwidth_min_window_s": 1.0,
                 "montecarlo_runs": min(self.montecarlo_runs, 4),
                 "bootstrap_resamples": 200,
-                "comparison_points": 3,
-                "comparison_rtol": 0.5,
-                "sweep_rate_durations_s": (10.0, 1.0),
+                "comparison_points": 2,
+                "comparison_rtol": 1.0,
+                "sweep_rate_durations_s": (1.0,),
                 "margin_delay_tolerance_s": 0.05,
-                "margin_gain_tolerance_db": 6.0,
+                "margin_gain_tolerance_db": 10.0,
                 "sweep_rate_grid_points": 2,
                 "pdlf_points": 2,
-                "margin_run_s": 4.0,
-                "margin_slow_run_s": 10.0,
+                "margin_run_s": 2.0,
+                "margin_slow_run_s": 5.0,
             }
         )
 
