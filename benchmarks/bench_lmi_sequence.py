@@ -27,14 +27,20 @@ before and after.
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import statistics
-import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+if not __package__:  # run as a script: the repository root on the path, for benchmarks.*
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from benchmarks.paired_trees import (
+    base_tree_problem,
+    load_average,
+    paired_rounds,
+    run_in_tree,
+    trees_of,
+)
 
 _CHILD = """
 import json, sys, time
@@ -78,22 +84,7 @@ print(json.dumps(out))
 
 def measure(tree: Path, task: str, designs: int) -> dict:
     """The CPU figures [s] of ``task`` in a new process on ``tree``."""
-    env = dict(os.environ, PYTHONPATH=str(tree), HMV_LPV_CACHE="0", MPLBACKEND="Agg")
-    done = subprocess.run(
-        [sys.executable, "-c", _CHILD, task, str(designs)],
-        cwd=tree,
-        check=False,
-        env=env,
-        capture_output=True,
-        text=True,
-    )
-    if done.returncode != 0:
-        raise SystemExit(f"{task} on {tree} failed:\n{done.stderr}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
-
-
-def load_average() -> str:
-    return " ".join(f"{v:.2f}" for v in os.getloadavg())
+    return run_in_tree(tree, _CHILD, task, str(designs))
 
 
 def main(argv=None) -> int:
@@ -103,22 +94,19 @@ def main(argv=None) -> int:
     parser.add_argument("--rounds", type=int, default=3, help="measurements of each task")
     parser.add_argument("--tasks", default="first,sequence,small")
     args = parser.parse_args(argv)
-    if args.base is not None and not (args.base / "lpv").is_dir():
-        print(
-            f"--base: must be a source tree of the workbench (no lpv/ in {args.base})",
-            file=sys.stderr,
-        )
+    problem = base_tree_problem(args.base)
+    if problem is not None:
+        print(problem, file=sys.stderr)
         return 2
     if not 1 <= args.designs <= 100 or not 1 <= args.rounds <= 50:
         print("--designs: must be in [1, 100]; --rounds: must be in [1, 50]", file=sys.stderr)
         return 2
-    trees = {"new": ROOT} if args.base is None else {"base": args.base.resolve(), "new": ROOT}
+    trees = trees_of(args.base)
     print(f"load average before: {load_average()}", flush=True)
     for task in args.tasks.split(","):
-        rows = []
-        for round_ in range(args.rounds):
-            order = list(trees) if round_ % 2 == 0 else list(trees)[::-1]
-            rows.append({side: measure(trees[side], task, args.designs) for side in order})
+        rows = paired_rounds(
+            trees, args.rounds, lambda tree, task=task: measure(tree, task, args.designs)
+        )
         for figure in rows[0]["new"]:
             for side in trees:
                 values = [row[side][figure] for row in rows]

@@ -29,14 +29,20 @@ average is printed before and after.
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import statistics
-import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+if not __package__:  # run as a script: the repository root on the path, for benchmarks.*
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from benchmarks.paired_trees import (
+    base_tree_problem,
+    load_average,
+    paired_rounds,
+    run_in_tree,
+    trees_of,
+)
 
 _CHILD = """
 import json, sys, time
@@ -90,22 +96,7 @@ print(json.dumps(out))
 
 def measure(tree: Path, task: str) -> dict:
     """The CPU [s] and the figures of ``task`` in a new process on ``tree``."""
-    env = dict(os.environ, PYTHONPATH=str(tree), HMV_LPV_CACHE="0", MPLBACKEND="Agg")
-    done = subprocess.run(
-        [sys.executable, "-c", _CHILD, task],
-        cwd=tree,
-        check=False,
-        env=env,
-        capture_output=True,
-        text=True,
-    )
-    if done.returncode != 0:
-        raise SystemExit(f"{task} on {tree} failed:\n{done.stderr}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
-
-
-def load_average() -> str:
-    return " ".join(f"{v:.2f}" for v in os.getloadavg())
+    return run_in_tree(tree, _CHILD, task)
 
 
 def _largest_difference(a: list, b: list) -> float:
@@ -122,11 +113,9 @@ def main(argv=None) -> int:
     parser.add_argument("--rounds", type=int, default=3, help="measurements of each task")
     parser.add_argument("--tasks", default="lpv_of,one,rows")
     args = parser.parse_args(argv)
-    if args.base is not None and not (args.base / "lpv").is_dir():
-        print(
-            f"--base: must be a source tree of the workbench (no lpv/ in {args.base})",
-            file=sys.stderr,
-        )
+    problem = base_tree_problem(args.base)
+    if problem is not None:
+        print(problem, file=sys.stderr)
         return 2
     if not 1 <= args.rounds <= 50:
         print("--rounds: must be in [1, 50]", file=sys.stderr)
@@ -135,13 +124,10 @@ def main(argv=None) -> int:
     if not tasks or not set(tasks) <= {"lpv_of", "one", "rows"}:
         print("--tasks: must be a comma-separated subset of lpv_of, one, rows", file=sys.stderr)
         return 2
-    trees = {"new": ROOT} if args.base is None else {"base": args.base.resolve(), "new": ROOT}
+    trees = trees_of(args.base)
     print(f"load average before: {load_average()}", flush=True)
     for task in tasks:
-        rows = []
-        for round_ in range(args.rounds):
-            order = list(trees) if round_ % 2 == 0 else list(trees)[::-1]
-            rows.append({side: measure(trees[side], task) for side in order})
+        rows = paired_rounds(trees, args.rounds, lambda tree, task=task: measure(tree, task))
         for side in trees:
             values = [row[side]["cpu"] for row in rows]
             print(
