@@ -23,6 +23,7 @@ the adaptation gain c of the switching gains and the ADP term.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 from functools import partial
@@ -85,11 +86,15 @@ class Factor:
         return "reduced" if level in self.reduced else "other"
 
 
-def _evaluate(setting, response):
-    value = response(setting)
+def _finite(value) -> float:
+    """A response as the ablation counts it: infinite for a diverged run (None or not finite)."""
     if value is None or not math.isfinite(value):
         return math.inf
     return float(value)
+
+
+def _evaluate(setting, response):
+    return _finite(response(setting))
 
 
 def _change(value: float, base: float) -> float:
@@ -155,8 +160,37 @@ def _cause(rows: list, interactions: list, bound) -> tuple[str, list | None]:
     return NO_SINGLE_FACTOR, None
 
 
+def setting_key(setting: dict) -> str:
+    """The key of a setting in :func:`ablation`'s ``known`` (its sorted JSON).
+
+    Parameters
+    ----------
+    setting : dict
+        ``{factor name: level}``.
+
+    Returns
+    -------
+    str
+    """
+    return json.dumps(setting, sort_keys=True, default=repr)
+
+
+def _responses(jobs: list, response, known: dict, workers) -> list:
+    """:func:`_evaluate` of each setting: those in ``known`` from it, the others in parallel."""
+    todo = [j for j in jobs if setting_key(j) not in known]
+    found = iter(parallel_map(partial(_evaluate, response=response), todo, workers))
+    return [
+        _finite(known[setting_key(j)]) if setting_key(j) in known else next(found) for j in jobs
+    ]
+
+
 def ablation(
-    response, factors, bound: float | None = None, workers: int | None = None, top: int = 3
+    response,
+    factors,
+    bound: float | None = None,
+    workers: int | None = None,
+    top: int = 3,
+    known: dict | None = None,
 ) -> dict:
     """Ablation by removal of ``response`` over ``factors``, with 2x2 interactions of the top ones.
 
@@ -176,6 +210,9 @@ def ablation(
         Factors of the 2x2 designs: every pair of the ``top`` factors whose removal improves the
         response most, among those whose removal does not worsen it (two factors that mask each
         other each change nothing alone).
+    known : dict, optional
+        ``{setting_key(setting): response}`` of settings already measured elsewhere (the same
+        run), taken instead of evaluating ``response`` again.
 
     Returns
     -------
@@ -199,7 +236,8 @@ def ablation(
         raise ConfigError("ablation.top", "must be an integer >= 2", top)
     base = {f.name: f.baseline for f in factors}
     jobs = [base] + [{**base, f.name: level} for f in factors for level in f.levels[1:]]
-    values = parallel_map(partial(_evaluate, response=response), jobs, workers)
+    known = known or {}
+    values = _responses(jobs, response, known, workers)
     base_value, rest = values[0], iter(values[1:])
     rows = []
     for f in factors:
@@ -212,7 +250,7 @@ def ablation(
     joint = [
         {**base, a: by_name[a]["removal_level"], b: by_name[b]["removal_level"]} for a, b in pairs
     ]
-    both = parallel_map(partial(_evaluate, response=response), joint, workers) if pairs else []
+    both = _responses(joint, response, known, workers) if pairs else []
     interactions = _interaction_rows(pairs, both, by_name, base_value, bound)
     cause, joint = _cause(rows, interactions, bound)
     return {
@@ -311,20 +349,49 @@ def c2_response(setting: dict, scenario, params: dict) -> float | None:
     float or None
         The largest steady |e1| over the channels [deg]; None when the run diverged.
     """
-    from analysis.metrics import method_metrics
     from analysis.runs import cached_controller, simulate_quietly
-    from nonlinear.layout import CHANNELS
 
     sc, p = c2_setting(setting, scenario, params)
     outcome = simulate_quietly(sc, cached_controller("ptadp", sc.vehicle, p))
-    if not outcome.ok:
+    return _c2_measure(outcome.result if outcome.ok else None)
+
+
+def _c2_measure(result) -> float | None:
+    """Claim C2's measure of a completed run (None: the run diverged)."""
+    from analysis.metrics import method_metrics
+    from nonlinear.layout import CHANNELS
+
+    if result is None:
         return None
-    channels = method_metrics(outcome.result)["channels"]
+    channels = method_metrics(result)["channels"]
     return max(channels[c]["steady_accuracy_deg"] for c in CHANNELS)
 
 
+def _c2_known(scenario, params: dict, flown) -> dict:
+    """:func:`ablation`'s ``known`` of the C2 settings that are one of the ``flown`` runs: the
+    baseline and each level of one factor, where its scenario is ``scenario`` itself and its
+    PT-ADP the controller of a flown run (the same parameters as the controller holds them)."""
+    from analysis.runs import controller_key
+
+    text = scenario.model_dump_json()
+    runs = {controller_key("ptadp", scenario.vehicle, p): result for p, result in flown}
+    base = {f.name: f.baseline for f in c2_factors()}
+    settings = [base] + [{**base, f.name: v} for f in c2_factors() for v in f.levels[1:]]
+    known = {}
+    for setting in settings:
+        sc, p = c2_setting(setting, scenario, params)
+        key = controller_key("ptadp", sc.vehicle, p)
+        if sc.model_dump_json() == text and key in runs:
+            known[setting_key(setting)] = _c2_measure(runs[key])
+    return known
+
+
 def c2_ablation(
-    scenario, params: dict, bound_deg: float = 0.01, workers: int | None = None
+    scenario,
+    params: dict,
+    bound_deg: float = 0.01,
+    workers: int | None = None,
+    flown=(),
 ) -> dict:
     """The C2 ablation on ``scenario`` with PT-ADP ``params`` (which must hold its ``c``).
 
@@ -338,6 +405,10 @@ def c2_ablation(
         Claim C2's bound on the max steady |e1| [deg].
     workers : int, optional
         Worker processes (default: all cores).
+    flown : sequence of (dict, SimResult or None)
+        PT-ADP runs already made on ``scenario`` with a log at every step (the report's ADP
+        study): ``(parameters, result)``, None for a run that diverged. A setting that is one of
+        them is measured on it instead of being flown again.
 
     Returns
     -------
@@ -350,4 +421,5 @@ def c2_ablation(
             "params.c", "the C2 ablation scales PT-ADP's adaptation gains c: give them", params
         )
     response = partial(c2_response, scenario=scenario, params=params)
-    return ablation(response, c2_factors(), bound_deg, workers)
+    known = _c2_known(scenario, params, flown)
+    return ablation(response, c2_factors(), bound_deg, workers, known=known)

@@ -41,6 +41,7 @@ import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from functools import partial
 
+from safeio import audit
 from safeio.errors import ConfigError, WorkbenchError, unknown_name
 
 BACKENDS = ("serial", "processes", "dask")
@@ -509,7 +510,7 @@ class SharedPool:
         # handed out without the lock: a task that has already finished runs its callback
         # (_finished, which takes the lock) at once, in this thread
         for _, _, label, fn, args, future in ready:
-            task = self._pool.submit(_timed, fn, *args)
+            task = self._pool.submit(_timed, label, fn, *args)
             task.add_done_callback(partial(self._finished, label=label, future=future))
 
     def _finished(self, task, *, label: str, future) -> None:
@@ -541,10 +542,12 @@ class SharedPool:
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _timed(fn, *args):
-    """``fn(*args)`` and the CPU time it took in this process [s] (user + system)."""
+def _timed(label: str, fn, *args):
+    """``fn(*args)`` and the CPU time it took in this process [s] (user + system); what it
+    does is recorded under its stage's ``label`` (:mod:`safeio.audit`)."""
     start = time.process_time()
-    value = fn(*args)
+    with audit.label(label):
+        value = fn(*args)
     return value, time.process_time() - start
 
 
@@ -591,7 +594,8 @@ class shared_pool:
 
 class stage:
     """Context manager: the calling thread's tasks on the shared pool belong to stage ``label``
-    and go out at ``priority`` (lower first).
+    and go out at ``priority`` (lower first); the work they record, here and in the worker that
+    runs each, is recorded under ``label`` (:mod:`safeio.audit`).
 
     Parameters
     ----------
@@ -604,14 +608,17 @@ class stage:
     def __init__(self, label: str, priority: int = 0):
         self._stage = (int(priority), str(label))
         self._saved = None
+        self._label = None
 
     def __enter__(self):
         self._saved = getattr(_THREAD, "stage", None)
         _THREAD.stage = self._stage
+        self._label = audit.label(self._stage[1]).__enter__()
         return self
 
     def __exit__(self, *exc):
         _THREAD.stage = self._saved
+        self._label.__exit__(*exc)
         return False
 
 

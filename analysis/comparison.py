@@ -17,20 +17,21 @@ Every number comes from a simulation of that member. The grid points run in para
 map simulates the next members of every family's search together. Runs: the reference, each
 family's grid, each baseline's printed member and each search's members (bounded by its budget:
 :data:`analysis.member_search.MAX_EVALUATIONS` for a match, :data:`BAR_EVALUATIONS` for a single
-bar); the study returns the count as ``runs``. For the report (8-point grids, three baselines,
-pdlf at 4 points, two single-bar searches for each of C3's two baselines) that is at most
-1 + 36 + 4 + 3 x 14 + 2 + 4 x 6 = 109 runs.
+bar); the study returns the count as ``runs``, in which a member that two searches ask for
+counts twice, though it is flown once (:class:`_Members`). For the report (8-point grids, three
+baselines, pdlf at 4 points, two single-bar searches for each of C3's two baselines) that is at
+most 1 + 36 + 4 + 3 x 14 + 2 + 4 x 6 = 109 runs.
 """
 
 from __future__ import annotations
 
+import copy
 from functools import partial
 
 from analysis.backends import parallel_map
 from analysis.member_search import MAX_EVALUATIONS, MemberSearch
 from analysis.tuning import (
     BARS,
-    evaluate_member,
     families,
     family,
     pareto_mask,
@@ -68,9 +69,42 @@ def printed_member(method: str, scenario, params: dict | None = None) -> dict:
     return {**row, **run_row(method, scenario, params or {})}
 
 
-def _member(job, scenario):
-    method, value, base = job
-    return evaluate_member(family(method), value, scenario, base)
+def _flown(job, scenario):
+    method, params = job
+    return run_row(method, scenario, params)
+
+
+class _Members:
+    """The members one study simulates: each controller flown once, however often asked.
+
+    Two searches of a family (the single-bar searches of one baseline) may ask for the same
+    member, in one level or in two; a member is the controller its parameters make
+    (:func:`analysis.runs.controller_key`), and its row is :func:`evaluate_member`'s, the run
+    made for the first that asked.
+    """
+
+    def __init__(self, scenario, workers):
+        self._scenario, self._workers = scenario, workers
+        self._rows: dict = {}
+
+    def rows(self, jobs: list) -> list[dict]:
+        """:func:`evaluate_member`'s row of each ``(method, value, base)``, in order; the members
+        not flown yet flown in one parallel map."""
+        from analysis.runs import controller_key
+
+        keyed, todo = [], {}
+        for method, value, base in jobs:
+            params = {**base, **family(method).params(value)}
+            key = controller_key(method, self._scenario.vehicle, params)
+            keyed.append((method, value, key))
+            if key not in self._rows:
+                todo.setdefault(key, (method, params))
+        flown = partial(_flown, scenario=self._scenario)
+        self._rows.update(zip(todo, parallel_map(flown, list(todo.values()), self._workers)))
+        return [
+            {"method": m, "knob": family(m).knob, "value": float(v), **copy.deepcopy(self._rows[k])}
+            for m, v, k in keyed
+        ]
 
 
 def _printed(job, scenario):
@@ -144,7 +178,8 @@ def comparison_study(
     budget = {m: known[m].budget(max_evaluations) for m in methods}
     jobs = [(m, float(v), base[m]) for m in everyone for v in known[m].sweep_values(grid[m])]
     jobs_printed = [(m, base[m]) for m in methods]
-    rows = parallel_map(partial(_member, scenario=scenario), jobs, workers)
+    members = _Members(scenario, workers)
+    rows = members.rows(jobs)
     printed = dict(
         zip(methods, parallel_map(partial(_printed, scenario=scenario), jobs_printed, workers))
     )
@@ -156,7 +191,7 @@ def comparison_study(
         m: MemberSearch(known[m], sweeps[m], reference, rtol=rtol, max_evaluations=budget[m])
         for m in methods
     }
-    _run_levels(searches, base, scenario, workers)
+    _run_levels(searches, base, members)
     matched, searched = {}, {}
     for m, search in searches.items():
         match = search.result()
@@ -173,7 +208,7 @@ def comparison_study(
         for m in bar_methods
         for bar in BARS
     }
-    _run_levels(bar_searches, {key: base[key[0]] for key in bar_searches}, scenario, workers)
+    _run_levels(bar_searches, {key: base[key[0]] for key in bar_searches}, members)
     bars = {
         m: {bar: _chosen(bar_searches[m, bar].result(), m, base[m]) for bar in BARS}
         for m in bar_methods
@@ -209,7 +244,7 @@ def _chosen(match, method: str, base: dict) -> dict:
     return {**match.row, "rule": match.rule, "evaluations": match.evaluations, "params": params}
 
 
-def _run_levels(searches: dict, base: dict, scenario, workers) -> None:
+def _run_levels(searches: dict, base: dict, members: _Members) -> None:
     """Run the searches to their end, one level of every search per parallel map."""
     while True:
         asked = {key: search.next_values() for key, search in searches.items()}
@@ -217,7 +252,7 @@ def _run_levels(searches: dict, base: dict, scenario, workers) -> None:
         if not level:
             return
         jobs = [(searches[key].family.method, v, base[key]) for key, v in level]
-        found = parallel_map(partial(_member, scenario=scenario), jobs, workers)
+        found = members.rows(jobs)
         for key, values in asked.items():
             if values:
                 searches[key].add([row for row, (k, _) in zip(found, level) if k == key])

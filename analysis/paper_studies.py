@@ -11,6 +11,7 @@ studies) or ``{method: parameters}`` where a study runs several (None: the print
 
 from __future__ import annotations
 
+import copy
 import math
 from functools import partial
 
@@ -18,7 +19,7 @@ import numpy as np
 
 from analysis.backends import parallel_map
 from analysis.metrics import method_metrics
-from analysis.runs import adopt_controller, cached_controller, simulate_quietly
+from analysis.runs import adopt_controller, cached_controller, controller_key, simulate_quietly
 from nonlinear.layout import CHANNELS
 
 
@@ -391,9 +392,49 @@ def adp_study(
         ``adp_off`` and ``adp_<scaling>``, each summarised as in :func:`exponent_study`;
         ``results``.
     """
+    return _variants(scenario, params, adp_variants(scalings), workers)
+
+
+def adp_variants(scalings=("none", "degrees", "normalized")) -> dict:
+    """The PT-ADP variants of :func:`adp_study`: ``{label: parameters that change}``.
+
+    Parameters
+    ----------
+    scalings : sequence of str
+        Values of PT-ADP's ``adp_scaling``.
+
+    Returns
+    -------
+    dict
+        ``adp_off`` (no ADP term) and ``adp_<scaling>`` (the term under that scaling).
+    """
     variants = {"adp_off": {"adp": False}}
     variants.update({f"adp_{s}": {"adp": True, "adp_scaling": s} for s in scalings})
-    return _variants(scenario, params, variants, workers)
+    return variants
+
+
+def adp_runs(study: dict, params: dict | None = None) -> list:
+    """The completed runs of an :func:`adp_study` with its default scalings, as
+    ``(PT-ADP parameters, result)``.
+
+    Parameters
+    ----------
+    study : dict
+        :func:`adp_study`'s result.
+    params : dict, optional
+        The PT-ADP parameters it was given.
+
+    Returns
+    -------
+    list of tuple
+        ``(parameters, SimResult)`` of each variant that completed.
+    """
+    variants = adp_variants()
+    return [
+        ({**(params or {}), **variants[label]}, result)
+        for label, result in study["results"].items()
+        if label in variants
+    ]
 
 
 def bandwidth_study(
@@ -522,8 +563,15 @@ def metrics_runs(scenario, jobs: dict, workers: int | None = None) -> dict:
         ``{label: {"status", "message", "metrics"}}``, metrics
         :func:`analysis.metrics.stream_metrics` or None.
     """
-    rows = parallel_map(partial(_metrics_point, scenario=scenario), list(jobs.values()), workers)
-    return dict(zip(jobs, rows))
+    # labels of the same controller (a matched member that is also a single-bar member) share
+    # one run
+    keys = {label: controller_key(m, scenario.vehicle, p or {}) for label, (m, p) in jobs.items()}
+    distinct = {}
+    for label, key in keys.items():
+        distinct.setdefault(key, jobs[label])
+    point = partial(_metrics_point, scenario=scenario)
+    by_key = dict(zip(distinct, parallel_map(point, list(distinct.values()), workers)))
+    return {label: copy.deepcopy(by_key[key]) for label, key in keys.items()}
 
 
 #: the sweep-rate study's manoeuvres start here, after every method's initial transient [s]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 import warnings
 from collections import OrderedDict
 from dataclasses import dataclass
@@ -16,10 +17,11 @@ from functools import partial
 
 from analysis.backends import parallel_map
 from analysis.metrics import stream_spec
-from hmv.registry import make_controller
+from hmv.registry import controller_class, make_controller
 from nonlinear.result import SimResult
 from nonlinear.simulator import simulate
 from nonlinear.vehicle import VehicleModel
+from safeio import audit
 from safeio.errors import DivergenceError, GuardWarning
 
 #: the controllers built in this process, least recently used first (:func:`cached_controller`)
@@ -113,6 +115,25 @@ def simulate_quietly(scenario, controller, *, log_every: int | None = 1, stream=
         kept = _KEPT_RUNS.get((id(controller), scenario.model_dump_json()))
         if kept is not None and kept[0] is controller:
             return kept[1]
+    if not audit.active():
+        return _simulate(scenario, controller, log_every, stream)
+    start = time.process_time()
+    outcome = _simulate(scenario, controller, log_every, stream)
+    audit.record(
+        "run",
+        controller=getattr(controller, "name", type(controller).__name__),
+        params=audit.digest(controller.options()),
+        nominal=audit.digest(controller.nominal.model_dump_json()),
+        scenario=audit.digest(scenario.model_dump_json()),
+        log_every=log_every,
+        stream=None if stream is None else audit.digest(stream.model_dump_json()),
+        status=outcome.status,
+        cpu_s=round(time.process_time() - start, 4),
+    )
+    return outcome
+
+
+def _simulate(scenario, controller, log_every, stream) -> RunOutcome:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", GuardWarning)  # recorded in the result
@@ -138,8 +159,10 @@ def cached_controller(name: str, nominal: VehicleModel, params: dict):
         The nominal model the controller is designed on; compared by its JSON dump.
     params : dict
         Keyword parameters of the controller (as for
-        :func:`~hmv.registry.make_controller`); compared by their sorted JSON
-        dump (non-JSON values by ``repr``).
+        :func:`~hmv.registry.make_controller`); compared as the controller's ``Params`` holds
+        them, defaults filled in (``{}`` and the defaults written out are the same controller),
+        or, when they do not validate on their own, by their sorted JSON dump (non-JSON values
+        by ``repr``).
 
     Returns
     -------
@@ -189,8 +212,54 @@ def adopt_controller(name: str, nominal: VehicleModel, params: dict, instance):
     return kept
 
 
+def controller_key(name: str, nominal: VehicleModel, params: dict) -> tuple:
+    """What :func:`cached_controller` tells controllers by: two calls with equal keys get one
+    instance (the same design and law).
+
+    Parameters
+    ----------
+    name : str
+        Registry name of the controller.
+    nominal : VehicleModel
+        The nominal model it is designed on.
+    params : dict
+        Its keyword parameters.
+
+    Returns
+    -------
+    tuple
+        Hashable.
+    """
+    return _controller_key(name, nominal, params)
+
+
 def _controller_key(name: str, nominal: VehicleModel, params: dict) -> tuple:
-    return (name, nominal.model_dump_json(), json.dumps(params, sort_keys=True, default=repr))
+    given = json.dumps(params, sort_keys=True, default=repr)
+    return (name, nominal.model_dump_json(), _params_key(name, given, params))
+
+
+#: the parameters' key of each (name, parameters as given) seen in this process
+#: (:func:`_params_key`; validating them takes milliseconds, a study asks thousands of times)
+_PARAMS_KEYS: dict = {}
+
+
+def _params_key(name: str, given: str, params: dict) -> tuple:
+    """The parameters as the controller holds them: validated by its ``Params``, defaults filled
+    in, so that ``{}`` and the defaults written out are one key (one instance, whose kept runs
+    :func:`keep_runs` then serves to both); the given values (``given``, their JSON) when they
+    do not validate on their own (the construction raises its own error, or prepares them
+    first)."""
+    key = _PARAMS_KEYS.get((name, given))
+    if key is None:
+        try:
+            held = controller_class(name).Params.model_validate(params)
+            key = ("validated", json.dumps(held.model_dump(mode="json"), sort_keys=True))
+        except Exception:  # noqa: BLE001  (any value the plain model refuses: keyed as given)
+            key = ("given", given)
+        if len(_PARAMS_KEYS) >= 4 * _CACHE_SIZE:
+            _PARAMS_KEYS.clear()
+        _PARAMS_KEYS[name, given] = key
+    return key
 
 
 def _keep_controller(key: tuple, ctrl):

@@ -424,7 +424,7 @@ def channel_margin(
     """
     kind, channel = job
     controller = cached_controller(name, nominal, params)
-    duration = spec.slow_duration_s if kind == "gain_down" else spec.duration_s
+    duration = run_length(kind, spec)
     run = partial(
         perturbed_run,
         controller,
@@ -461,6 +461,23 @@ def channel_margin(
     }
 
 
+def run_length(kind: str, spec: MarginSpec) -> float:
+    """The length of the runs of a bisection of ``kind`` [s]: ``spec.slow_duration_s`` for the
+    downward gain, else ``spec.duration_s``.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`KINDS`.
+    spec : MarginSpec
+
+    Returns
+    -------
+    float
+    """
+    return spec.slow_duration_s if kind == "gain_down" else spec.duration_s
+
+
 def simulated_margins(
     name: str,
     nominal,
@@ -491,17 +508,44 @@ def simulated_margins(
     return margins_of([name], nominal, spec or MarginSpec(), {name: params or {}}, workers)[name]
 
 
-def _margin_job(job, nominal, spec: MarginSpec, params: dict, u_stars: dict) -> dict:
-    name, kind, channel = job
-    return channel_margin((kind, channel), name, params.get(name, {}), nominal, spec, u_stars[name])
+def _margin_job(job, nominal, spec: MarginSpec, params: dict, u_stars: dict) -> list:
+    """The bisections of ``kinds`` (of one run length) of one controller in one channel, which
+    share their unperturbed run (the same scenario): one run, flown once."""
+    name, kinds, channel = job
+    own = params.get(name, {})
+    unperturbed = perturbed_run(
+        cached_controller(name, nominal, own),
+        nominal,
+        spec,
+        channel,
+        u_stars[name],
+        duration_s=run_length(kinds[0], spec),
+    )
+    return [
+        channel_margin(
+            (kind, channel), name, own, nominal, spec, u_stars[name], unperturbed=unperturbed
+        )
+        for kind in kinds
+    ]
+
+
+def _same_runs(spec: MarginSpec) -> list:
+    """:data:`KINDS` grouped by :func:`run_length`, in their order (each group's bisections
+    share their unperturbed run)."""
+    groups: dict = {}
+    for kind in KINDS:
+        groups.setdefault(run_length(kind, spec), []).append(kind)
+    return [tuple(kinds) for kinds in groups.values()]
 
 
 def margins_of(names, nominal, spec: MarginSpec, params: dict, workers: int | None = None) -> dict:
     """:func:`simulated_margins` of several controllers, their bisections in one pool of workers.
 
-    Every bisection of every controller is one job of :func:`analysis.backends.parallel_map`, so
-    the workers stay busy to the end (one controller's slow downward-gain runs overlap the next
-    one's); each job is the same deterministic computation whatever the pool.
+    The bisections of every controller in every channel are jobs of
+    :func:`analysis.backends.parallel_map`, so the workers stay busy to the end (one controller's
+    slow downward-gain runs overlap the next one's): one job for those whose runs have the same
+    length (:func:`run_length`), which share their unperturbed run. Each job is the same
+    deterministic computation whatever the pool.
 
     Parameters
     ----------
@@ -528,11 +572,16 @@ def margins_of(names, nominal, spec: MarginSpec, params: dict, workers: int | No
         for n in names
     }
     jobs = [(n, kind, i) for n in names for i in range(3) for kind in KINDS]
-    details = parallel_map(
+    grouped = [(n, kinds, i) for n in names for i in range(3) for kinds in _same_runs(spec)]
+    found = parallel_map(
         partial(_margin_job, nominal=nominal, spec=spec, params=params, u_stars=u_stars),
-        jobs,
+        grouped,
         workers,
     )
+    by_job = {
+        (n, kind, i): d for (n, kinds, i), ds in zip(grouped, found) for kind, d in zip(kinds, ds)
+    }
+    details = [by_job[job] for job in jobs]
     keys = {
         "delay": "delay_margin_s",
         "gain_up": "gain_margin_db",

@@ -17,6 +17,8 @@ declarations.
 
 from __future__ import annotations
 
+import time
+
 from lpv.controllers.lpv_of import LpvOf
 from lpv.controllers.lti_adapter import LtiGains, LtiSystems
 from lpv.controllers.pdlf import Pdlf
@@ -25,6 +27,7 @@ from nonlinear.controllers.base import Controller, Parameters, TuningKnob
 from nonlinear.controllers.esoft import ESOFT
 from nonlinear.controllers.pd import PD
 from nonlinear.controllers.ptadp import PTADP
+from safeio import audit
 from safeio.description import FieldRow, field_table
 from safeio.errors import ConfigError, unknown_name
 
@@ -272,4 +275,15 @@ def make_controller(name: str, nominal, **params) -> Controller:
         For an unknown name or parameter (naming it, with a close-match suggestion) or a rejected
         value (naming ``<name>.<param>`` and the allowed range).
     """
-    return controller_class(name)(nominal, **params)
+    if not audit.active():
+        return controller_class(name)(nominal, **params)
+    start = time.process_time()
+    controller = controller_class(name)(nominal, **params)
+    audit.record(
+        "build",
+        controller=name,
+        params=audit.digest(controller.options()),
+        nominal=audit.digest(nominal.model_dump_json()),
+        cpu_s=round(time.process_time() - start, 4),
+    )
+    return controller

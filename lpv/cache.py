@@ -86,6 +86,7 @@ from lpv.synthesis.regional import RegionalDesign
 from lpv.synthesis.vehicle_of import FlownCheck
 from lpv.synthesis.vehicle_of_entry import StoredOfDesign, recompute_lpv_of
 from nonlinear._jit import cache_base, source_digest
+from safeio import audit
 from safeio.errors import CacheWarning, ConfigError
 
 __all__ = [
@@ -371,7 +372,7 @@ def _lock(path: Path):
                 CacheWarning(
                     f"design cache lock {path} is not a regular file; going on without it"
                 ),
-                stacklevel=3,
+                stacklevel=4,
             )
         yield
         return
@@ -381,7 +382,7 @@ def _lock(path: Path):
                 CacheWarning(
                     f"design cache lock {path} is not a regular file; going on without it"
                 ),
-                stacklevel=3,
+                stacklevel=4,
             )
             yield
             return
@@ -465,9 +466,26 @@ def cached_build(
     Built
         The design, its verification and where they came from.
     """
-    start = time.perf_counter()
     if kind not in _KINDS:
         raise ConfigError("kind", f"must be one of {sorted(_KINDS)}", kind)
+    if not audit.active():
+        return _cached_build(kind, nominal, spec, design, verify, keep, cache, recheck)
+    cpu = time.process_time()
+    built = _cached_build(kind, nominal, spec, design, verify, keep, cache, recheck)
+    audit.record(
+        "design",
+        kind=kind,
+        key=built.info.key or design_key(kind, nominal, spec),
+        hit=built.info.hit,
+        solved=not built.info.hit and not built.info.reason.startswith("stored design"),
+        stored=built.info.stored,
+        cpu_s=round(time.process_time() - cpu, 4),
+    )
+    return built
+
+
+def _cached_build(kind, nominal, spec, design, verify, keep, cache, recheck) -> Built:
+    start = time.perf_counter()
     on, why_off = enabled(cache)
     key = design_key(kind, nominal, spec) if on else None
     if key is None:
@@ -518,7 +536,7 @@ def cached_build(
 def _warn_ignored(path: Path, why: str) -> None:
     """One CacheWarning for an entry that exists and is not used (none for a plain miss)."""
     if why and why != "no entry":
-        warnings.warn(CacheWarning(f"design cache entry {path.name}: {why}"), stacklevel=3)
+        warnings.warn(CacheWarning(f"design cache entry {path.name}: {why}"), stacklevel=4)
 
 
 def _recheck(design, stored, recheck):

@@ -18,7 +18,9 @@ from analysis.implementation_study import MARGINS
 from analysis.metrics import method_metrics
 from analysis.tuning import family as tuning_family
 from hmv.registry import make_controller
+from lpv import cache as lpv_cache
 from nonlinear.simulator import simulate
+from safeio import audit
 from workbench.config import controller_params, scenario_from_config
 from workbench.report.build import build_paper_report
 from workbench.report.document import fmt
@@ -35,10 +37,54 @@ STUDY_FIGURES = ["comparison_pareto.png", "study_bandwidth.png", "study_sensitiv
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory):
+def work(tmp_path_factory):
+    """The folder where the quick report records its runs and designs (safeio.audit)."""
+    return tmp_path_factory.mktemp("work")
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory, work):
     out = tmp_path_factory.mktemp("report") / "paper"
-    result = build_paper_report(out, {}, quick=True, progress=False)
+    with audit.recording(work):
+        result = build_paper_report(out, {}, quick=True, progress=False)
     return out, result
+
+
+#: runs a quick report flies twice on purpose: {(controller, stages of its flights): reason}
+FLOWN_TWICE = {
+    **{
+        (baseline, ("Pareto study", "matched runs")): (
+            "the located energy of C3 needs the matched member's logged run; the Pareto study "
+            "flew it in a worker among every member of its search and kept only its summary row "
+            "(which member is matched is known only when the search ends)"
+        )
+        for baseline in ("esoft", "lpv_ref9")
+    },
+}
+
+
+def test_no_run_is_flown_twice_and_no_design_is_solved_twice(report, work):
+    """Every simulation and design of the report, in this process and in the pool's workers, is
+    recorded; a run (controller, its parameters and model, scenario, log and stream) is flown once
+    (the exceptions listed with their reason), a design is solved once."""
+    lines = audit.read(work)
+    runs = [line for line in lines if line["event"] == "run"]
+    stages = {line["stage"] for line in runs}
+    # the record covers this process and the workers, and every stage that flies
+    assert len({line["pid"] for line in runs}) >= 2
+    assert {"paper runs", "Pareto study", "matched runs", "margins", "Monte Carlo", "ADP study",
+            "C2 ablation", "flight computer", "implementation study"} <= stages
+    assert len(runs) > 200
+    twice = {
+        (group[0]["controller"], tuple(sorted(line["stage"] for line in group))): len(group)
+        for group in audit.duplicates(lines, "run").values()
+    }
+    assert {k: n for k, n in twice.items() if k not in FLOWN_TWICE or n != 2} == {}
+    designs = [line for line in lines if line["event"] == "design"]
+    assert {line["kind"] for line in designs} >= {"regional", "lqr", "lpv_of", "pdlf"}
+    if lpv_cache.enabled()[0]:  # without the design cache each process designs its own
+        solved = audit.duplicates(lines, "design", where=lambda line: line["solved"])
+        assert solved == {}
 
 
 def test_every_file_is_written(report):

@@ -33,6 +33,7 @@ from analysis.progress import progress_mode, stage_line
 from analysis.runs import compile_loops, forget_runs
 from analysis.study.schedule import Schedule
 from analysis.trim import scenario_trim, trim_check
+from safeio import audit
 from safeio.description import validation_error
 from workbench.config import controller_params, scenario_from_config
 from workbench.report import comparison_sections as fair
@@ -197,10 +198,9 @@ def build_paper_report(
     scenario = scenario_from_config(data, default="paper")
     methods = list(dict.fromkeys(settings.methods + settings.study_methods))
     params = {m: controller_params(data, m) for m in methods}
-    built = {
-        m: studies.controller(m, scenario.vehicle, params[m]) for m in methods
-    }  # validates all first
-    T_c = float(studies.controller("ptadp", scenario.vehicle, params.get("ptadp")).T_c)
+    with audit.label("controllers"):  # validates all first
+        built = {m: studies.controller(m, scenario.vehicle, params[m]) for m in methods}
+        T_c = float(studies.controller("ptadp", scenario.vehicle, params.get("ptadp")).T_c)
     workers = settings.workers or os.cpu_count() or 1
     bar = _Progress(total=len(methods) + 18, mode=progress_mode(progress))
     try:
@@ -208,15 +208,17 @@ def build_paper_report(
             clock = _StageClock()
             # pdlf too (the sweep-rate study, the margins and the implementation study fly it):
             # designed here once, inherited by the compiling workers and the shared pool's
-            compile_loops(
-                scenario,
-                [("pdlf", _pdlf_params(settings, params))] + [(m, params[m]) for m in methods],
-                workers,
-            )
+            with audit.label("compiling"):
+                compile_loops(
+                    scenario,
+                    [("pdlf", _pdlf_params(settings, params))] + [(m, params[m]) for m in methods],
+                    workers,
+                )
             clock.done("compiling")
             # in this process, before the pool forks its workers: they inherit the compiled loops
             # and these runs (kept: an identical run later returns them, analysis.runs.keep_runs)
-            results, failures = paper.paper_runs(scenario, methods, params, bar, keep=True)
+            with audit.label("paper runs"):
+                results, failures = paper.paper_runs(scenario, methods, params, bar, keep=True)
             clock.done("paper runs")
             metrics = paper.metrics_of(results)
             shown = {m: results[m] for m in settings.methods if m in results}
@@ -564,7 +566,15 @@ def _study_schedule(
     )
     plan.add("ADP study", lambda _: studies.adp_study(scenario, ptadp, workers=workers), priority=1)
     ablated = {**params.get("ptadp", {}), "c": tuple(built["ptadp"].options()["c"])}
-    plan.add("C2 ablation", lambda _: c2_ablation(scenario, ablated, workers=workers), priority=1)
+    # after the ADP study: the runs it flew that are settings of the ablation are read, not flown
+    plan.add(
+        "C2 ablation",
+        lambda d: c2_ablation(
+            scenario, ablated, workers=workers, flown=studies.adp_runs(d["ADP study"], ptadp)
+        ),
+        after=("ADP study",),
+        priority=1,
+    )
     bw_methods = [m for m in settings.study_methods if m != "pd"]
     bw_spec = settings.bandwidth_spec()
     plan.add(
