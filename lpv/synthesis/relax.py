@@ -12,7 +12,10 @@ a few more syntheses of the region's own plants (:func:`lpv.synthesis.lmi.synthe
    them) and only the effort objective at fixed ``gamma`` missed the solver's accuracy;
 2. the decay: with the spec's ``gamma``, the largest decay rate in ``[0, lambda]`` that certifies,
    by bisection (``probes`` halvings, so within ``lambda / 2^probes``): the least-relaxed
-   alternative of the same objective.
+   alternative of the same objective. The bisection is skipped only when the decay 0 is proved
+   infeasible; a solve at the decay 0 that ends without a verdict (a solver error, an inaccurate
+   optimum) says nothing about the larger decays, so they are probed (a decay is offered only
+   when its own synthesis certifies).
 
 A narrower region (more regions over the range) is always the third way out; it is named, not
 solved for.
@@ -23,7 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from lpv.specs import LmiSpec
-from lpv.synthesis.lmi import synthesize
+from lpv.synthesis.lmi import _INFEASIBLE, synthesize
 
 __all__ = ["ADVISED_STATUSES", "Relaxation", "relax"]
 
@@ -60,8 +63,12 @@ class Relaxation:
     advice: str
 
 
+def _synthesis(plants, spec: LmiSpec, name: str, runner):
+    return synthesize([plants], spec, names=[name], runner=runner)[0]
+
+
 def _certified(plants, spec: LmiSpec, name: str, runner):
-    syn = synthesize([plants], spec, names=[name], runner=runner)[0]
+    syn = _synthesis(plants, spec, name, runner)
     return syn if syn.certified else None
 
 
@@ -94,8 +101,10 @@ def relax(plants, spec: LmiSpec, name: str, *, probes: int = 4, runner=None) -> 
     lo, hi, best = 0.0, spec.decay, None
     if spec.decay > 0.0:
         solves += 1
-        if _certified(plants, spec.replace(decay=0.0), name, runner) is not None:
+        zero = _synthesis(plants, spec.replace(decay=0.0), name, runner)
+        if zero.certified:
             best = 0.0
+        if zero.certified or zero.status not in _INFEASIBLE:
             for _ in range(max(1, probes)):
                 mid = 0.5 * (lo + hi)
                 solves += 1

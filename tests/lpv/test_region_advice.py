@@ -43,6 +43,41 @@ def test_the_largest_certified_decay_is_bracketed_around_the_known_one():
     assert "decay 2.75 1/s certifies" in found.advice and "the decay binds" in found.advice
 
 
+def _decay_zero_ends(status, monkeypatch):
+    """Make every synthesis at the decay 0 end with ``status`` (not certified); the others real."""
+    import lpv.synthesis.relax as relax_module
+
+    real = relax_module.synthesize
+
+    def synthesize(groups, spec, **kwargs):
+        found = real(groups, spec, **kwargs)
+        if spec.decay != 0.0:
+            return found
+        return [dataclasses.replace(s, status=status, certified=False, family=None, K=None,
+                                    X=None, message=f"{s.name}: attempt 1: {status}")
+                for s in found]
+
+    monkeypatch.setattr(relax_module, "synthesize", synthesize)
+
+
+def test_a_decay_zero_without_a_verdict_still_bisects_to_the_known_decay(monkeypatch):
+    # a solver error at the decay 0 says nothing about the larger decays: the bisection runs and
+    # brackets the known largest decay 3 - epsilon/2, as when the decay 0 certifies
+    _decay_zero_ends("solver_error", monkeypatch)
+    found = relax([SCALAR], _scalar_spec(), "region 1", probes=4)
+    true_decay = 3.0 - 0.5e-4
+    assert found.family == "decay" and found.solves == 2 + 4
+    assert found.decay <= true_decay <= found.decay + found.decay_resolution
+    assert "decay 2.75 1/s certifies" in found.advice
+
+
+def test_a_decay_zero_proved_infeasible_stops_the_decay_search(monkeypatch):
+    _decay_zero_ends("infeasible", monkeypatch)
+    found = relax([SCALAR], _scalar_spec(), "region 1", probes=4)
+    assert found.decay is None and found.solves == 2
+    assert "no decay in [0, 4] certifies" in found.advice
+
+
 def test_the_least_level_is_the_known_one_and_the_level_is_said_to_bind():
     found = relax([SCALAR], _scalar_spec(decay=0.5, gamma=0.5), "region 1", probes=3)
     assert found.family == "bounded_real" and "the level binds" in found.advice
