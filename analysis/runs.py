@@ -284,26 +284,31 @@ def _compile_loop(job, scenario) -> str:
 def compile_loops(scenario, jobs: list, workers: int | None = None) -> None:
     """Compile each controller's simulation loop into the disk cache, the loops in parallel.
 
-    Each job runs a :data:`_COMPILE_STEPS`-step run of its controller in a worker process, which
-    compiles its loop (or loads it, when it is cached already) and saves it; this process then
-    loads the loops from the cache instead of compiling them one after the other. Every
-    controller is built here first (:func:`cached_controller`), so that the workers, and any
-    process forked from this one later (the report's shared pool), inherit it instead of
-    designing it again (a ``pdlf`` design takes seconds and is kept by no design cache).
+    Each distinct loop (:func:`nonlinear.simulator.loop_key`: controllers that fly the same
+    compiled law share one) is compiled by one job, a :data:`_COMPILE_STEPS`-step run of the
+    first controller that flies it, in a worker process, which compiles the loop (or loads it,
+    when it is cached already) and saves it; this process then loads the loops from the cache
+    instead of compiling them one after the other. Every controller is built here first
+    (:func:`cached_controller`), so that the workers, and any process forked from this one later
+    (the report's shared pool), inherit it instead of designing it again (a ``pdlf`` design
+    takes seconds).
 
     Parameters
     ----------
     scenario : Scenario
         The scenario whose vehicle the controllers are designed on.
     jobs : list of tuple of (str, dict)
-        ``(method, params)`` of each controller (one per controller class suffices).
+        ``(method, params)`` of each controller.
     workers : int, optional
         Processes (:func:`analysis.backends.parallel_map`; default 1: here, one after the other).
     """
-    jobs = list(jobs)
+    from nonlinear.simulator import loop_key
+
+    distinct: dict = {}
     for method, params in jobs:
-        cached_controller(method, scenario.vehicle, params)
-    parallel_map(partial(_compile_loop, scenario=scenario), jobs, workers)
+        controller = cached_controller(method, scenario.vehicle, params)
+        distinct.setdefault(loop_key(type(controller)), (method, params))
+    parallel_map(partial(_compile_loop, scenario=scenario), list(distinct.values()), workers)
 
 
 def method_runs(

@@ -4,7 +4,9 @@ One loop is written once (:func:`_loop`); :func:`compiled_loop` instantiates it
 for a controller class with that class's compiled ``output`` and
 ``derivative`` bound as globals, so numba inlines them and caches each
 instance on disk (a loop that takes the functions as arguments cannot be
-cached).
+cached). Classes that fly the same compiled law (:func:`loop_key`: ``lpv_ref9``,
+``lqr`` and ``pdlf``; ``lpv_of`` and the LTI adapters) share one instance, so it is
+compiled once for all of them.
 
 Each step: measure ``y(t_k)``. At a sample of the flight computer
 (:class:`~nonlinear.scenario.FlightComputer`: every step by default, else every
@@ -28,6 +30,7 @@ from __future__ import annotations
 import hashlib
 import inspect
 import math
+import sys
 import time
 import types
 import warnings
@@ -336,11 +339,50 @@ def _loop(
     return OK, n_steps, -1, n_log, x, xc
 
 
-_LOOPS: dict[type, object] = {}
+_LOOPS: dict[tuple, object] = {}
+
+
+def loop_key(controller_class) -> tuple:
+    """What the compiled loop of ``controller_class`` is made of: its compiled ``output``,
+    ``derivative`` and ``output_and_derivative`` (None when it has none).
+
+    Classes with the same key fly the same compiled code and share one loop (:func:`compiled_loop`).
+
+    Parameters
+    ----------
+    controller_class : type
+        A :class:`~nonlinear.controllers.base.Controller` subclass.
+
+    Returns
+    -------
+    tuple of 3
+        The three compiled functions (the third may be None).
+    """
+    return (
+        controller_class.output,
+        controller_class.derivative,
+        getattr(controller_class, "output_and_derivative", None),
+    )
+
+
+def _loop_name(key: tuple) -> str:
+    """The loop's name, from its law's module and function and a digest of the sources of the
+    modules that define the three functions (so that an edited law outside nonlinear/ and lpv/ is
+    never served stale from the disk cache, whose entries are stamped with this file only)."""
+    functions = [getattr(f, "py_func", f) for f in key if f is not None]
+    digest = hashlib.sha256()
+    for module in sorted({f.__module__ for f in functions}):
+        digest.update(inspect.getsource(sys.modules[module]).encode())
+    for f in functions:
+        digest.update(f"{f.__module__}.{f.__qualname__}".encode())
+    output = functions[0]
+    module = output.__module__.replace(".", "_")
+    return f"_loop_{module}_{output.__name__}_{digest.hexdigest()[:12]}"
 
 
 def compiled_loop(controller_class):
-    """The compiled simulation loop specialised for ``controller_class`` (cached).
+    """The compiled simulation loop of ``controller_class``'s law (cached, shared by the classes
+    with the same :func:`loop_key`).
 
     Parameters
     ----------
@@ -353,19 +395,14 @@ def compiled_loop(controller_class):
     callable
         The compiled fixed-step loop of that controller.
     """
-    loop = _LOOPS.get(controller_class)
+    key = loop_key(controller_class)
+    loop = _LOOPS.get(key)
     if loop is None:
-        # the cache entry is stamped with this file only: name it after the controller's source
-        # too, so that an edited controller outside nonlinear/ and lpv/ is never served stale
-        digest = hashlib.sha256(
-            inspect.getsource(inspect.getmodule(controller_class)).encode()
-        ).hexdigest()[:12]
-        module = controller_class.__module__.replace(".", "_")
-        name = f"_loop_{module}_{controller_class.__name__}_{digest}"
+        name = _loop_name(key)
+        output, derivative, both = key
         env = dict(_loop.__globals__)
-        env["ctrl_output"] = controller_class.output
-        env["ctrl_derivative"] = controller_class.derivative
-        both = getattr(controller_class, "output_and_derivative", None)
+        env["ctrl_output"] = output
+        env["ctrl_derivative"] = derivative
         if both is None:
             both = types.FunctionType(_output_and_derivative.__code__, env, f"{name}_both")
             both.__qualname__, both.__module__ = both.__name__, __name__
@@ -374,7 +411,7 @@ def compiled_loop(controller_class):
         fn = types.FunctionType(_loop.__code__, env, name)
         fn.__qualname__ = name
         fn.__module__ = __name__
-        loop = _LOOPS[controller_class] = jit(fn)
+        loop = _LOOPS[key] = jit(fn)
     return loop
 
 

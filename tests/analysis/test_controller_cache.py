@@ -76,6 +76,43 @@ def test_compile_loops_builds_each_controller_here_and_the_workers_inherit_it(
     assert sorted(built) == sorted([f"{os.getpid()} pd", f"{os.getpid()} esoft"])
 
 
+def test_controllers_that_fly_the_same_law_share_one_compiled_loop():
+    # the loop is made of the class's compiled output and derivative only, so classes that share
+    # them fly the same code (asking for a loop compiles nothing: numba compiles at the first call)
+    from hmv.registry import controller_class
+    from lpv.controllers.lti_adapter import LtiGains, LtiSystems
+    from nonlinear.simulator import compiled_loop, loop_key
+
+    def loop(name):
+        return compiled_loop(controller_class(name))
+
+    assert loop("lpv_ref9") is loop("lqr") is loop("pdlf")
+    assert loop("lpv_of") is compiled_loop(LtiSystems) is compiled_loop(LtiGains)
+    distinct = {id(loop(name)) for name in ("pd", "ptadp", "esoft", "lpv_ref9", "lpv_of")}
+    assert len(distinct) == 5
+    assert loop_key(controller_class("lqr")) == loop_key(controller_class("lpv_ref9"))
+
+
+def test_compile_loops_compiles_each_distinct_loop_once(monkeypatch):
+    from hmv.registry import controller_class
+    from nonlinear.scenario import build_scenario
+
+    sent = []
+
+    def record(function, jobs, workers=None):
+        sent.extend(jobs)
+        return []
+
+    def undesigned(name, nominal, params):  # an instance of the class, nothing designed
+        cls = controller_class(name)
+        return cls.__new__(cls)
+
+    monkeypatch.setattr(runs, "parallel_map", record)
+    monkeypatch.setattr(runs, "cached_controller", undesigned)
+    runs.compile_loops(build_scenario("paper"), [("lqr", {}), ("pd", {}), ("lpv_ref9", {})])
+    assert sent == [("lqr", {}), ("pd", {})]
+
+
 def test_an_adopted_controller_is_kept_unless_one_is_kept_already(counted_builds):
     from nonlinear.vehicle import VehicleModel
 

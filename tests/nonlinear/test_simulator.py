@@ -2,7 +2,7 @@
 error dynamics, logging, and the errors that stop a run.
 
 Every run uses the PD controller, whose compiled loop is built once per session
-(``compiled_loop`` caches it per class); one extra loop is compiled for the
+(``compiled_loop`` caches it per compiled law); one extra loop is compiled for the
 NaN-producing test controller below.
 """
 
