@@ -46,7 +46,9 @@ def test_the_first_construction_stores_a_certified_design(store):
     assert info.design_time_s == first.design.design_time_s > 0
 
 
-def test_a_second_construction_is_a_re_verified_hit_that_solves_nothing(store, use_cache_at, monkeypatch):
+def test_a_second_construction_is_a_re_verified_hit_that_solves_nothing(
+    store, use_cache_at, monkeypatch
+):
     folder, first = store
     use_cache_at(folder)
     import cvxpy
@@ -138,21 +140,28 @@ def test_an_edited_entry_file_is_a_miss_designed_again(store, use_cache_at, tmp_
         again = make_controller("lpv_of", VehicleModel(), **SMALL)
     info = again.cache_info
     assert not info.hit and "does not hold up" in info.reason and info.stored
-    assert np.asarray(again.pack()).tobytes() == np.asarray(first.pack()).tobytes()  # the genuine design flies
+    # the genuine design flies
+    assert np.asarray(again.pack()).tobytes() == np.asarray(first.pack()).tobytes()
     assert make_controller("lpv_of", VehicleModel(), **SMALL).cache_info.hit
 
 
-def test_the_knob_makes_every_channel_faster():
+def test_the_knob_makes_every_channel_faster(store):
     """The tuning family's members (its knob scales the moment scale u_max of the performance
     output): each channel's gain crossover at 15 deg rises with the knob, member after member.
 
     The members come from the user's design cache, not this module's own folder: a hit flies the
     fresh design bit for bit (the tests above), so the property is the same, and a second run of
-    the suite re-checks the three members instead of designing them again."""
+    the suite re-checks the members instead of designing them again. The member whose parameters
+    are the module's design (the knob at 1, the default moment scale) is that design itself."""
+    _, first = store
     members = family("lpv_of")
     crossovers = []
     for value in (0.5, 1.0, 1.6):
-        controller = make_controller("lpv_of", VehicleModel(), **SMALL, **members.params(value))
+        params = members.params(value)
+        if first.params.model_dump() == {**first.params.model_dump(), **params}:
+            controller = first
+        else:
+            controller = make_controller("lpv_of", VehicleModel(), **SMALL, **params)
         crossovers.append(loops(controller, 15.0).crossover_rad_s)
     crossovers = np.array(crossovers, dtype=float)
     assert np.all(np.isfinite(crossovers))
