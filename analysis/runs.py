@@ -281,7 +281,9 @@ def _compile_loop(job, scenario) -> str:
     return method
 
 
-def compile_loops(scenario, jobs: list, workers: int | None = None) -> None:
+def compile_loops(
+    scenario, jobs: list, workers: int | None = None, *, built_by_workers: list = ()
+) -> None:
     """Compile each controller's simulation loop into the disk cache, the loops in parallel.
 
     Each distinct loop (:func:`nonlinear.simulator.loop_key`: controllers that fly the same
@@ -301,13 +303,21 @@ def compile_loops(scenario, jobs: list, workers: int | None = None) -> None:
         ``(method, params)`` of each controller.
     workers : int, optional
         Processes (:func:`analysis.backends.parallel_map`; default 1: here, one after the other).
+    built_by_workers : list of tuple of (str, dict), optional
+        More ``(method, params)`` whose loops are compiled, each controller built in the worker
+        that compiles its loop instead of here: a long design that this process need not wait
+        for, which the design cache stores for the processes that fly it later. A loop that one
+        of ``jobs`` flies is not compiled again for them.
     """
+    from hmv.registry import controller_class
     from nonlinear.simulator import loop_key
 
     distinct: dict = {}
     for method, params in jobs:
         controller = cached_controller(method, scenario.vehicle, params)
         distinct.setdefault(loop_key(type(controller)), (method, params))
+    for method, params in built_by_workers:
+        distinct.setdefault(loop_key(controller_class(method)), (method, params))
     parallel_map(partial(_compile_loop, scenario=scenario), list(distinct.values()), workers)
 
 

@@ -103,14 +103,23 @@ def test_compile_loops_compiles_each_distinct_loop_once(monkeypatch):
         sent.extend(jobs)
         return []
 
+    built_here = []
+
     def undesigned(name, nominal, params):  # an instance of the class, nothing designed
+        built_here.append(name)
         cls = controller_class(name)
         return cls.__new__(cls)
 
     monkeypatch.setattr(runs, "parallel_map", record)
     monkeypatch.setattr(runs, "cached_controller", undesigned)
-    runs.compile_loops(build_scenario("paper"), [("lqr", {}), ("pd", {}), ("lpv_ref9", {})])
-    assert sent == [("lqr", {}), ("pd", {})]
+    runs.compile_loops(
+        build_scenario("paper"),
+        [("lqr", {}), ("pd", {}), ("lpv_ref9", {})],
+        built_by_workers=[("pdlf", {}), ("lpv_of", {"u_max_Nm": 100.0}), ("lti_systems", {})],
+    )
+    # pdlf flies lqr's loop and lti_systems lpv_of's: one job each distinct loop
+    assert sent == [("lqr", {}), ("pd", {}), ("lpv_of", {"u_max_Nm": 100.0})]
+    assert built_here == ["lqr", "pd", "lpv_ref9"]  # the workers build the others
 
 
 def test_an_adopted_controller_is_kept_unless_one_is_kept_already(counted_builds):

@@ -207,12 +207,19 @@ def build_paper_report(
         with atomic_folder(Path(out), force=force) as tmp:
             clock = _StageClock()
             # pdlf too (the sweep-rate study, the margins and the implementation study fly it):
-            # designed here once, inherited by the compiling workers and the shared pool's
+            # designed here once, inherited by the compiling workers and the shared pool's. The
+            # loops of the other methods the studies fly (lpv_of) are compiled here too, their
+            # controllers designed in the compiling worker, so that no later process compiles them
             with audit.label("compiling"):
                 compile_loops(
                     scenario,
                     [("pdlf", _pdlf_params(settings, params))] + [(m, params[m]) for m in methods],
                     workers,
+                    built_by_workers=[
+                        (m, params.get(m) or {})
+                        for m in settings.margin_methods()
+                        if m not in methods and m != "pdlf"
+                    ],
                 )
             clock.done("compiling")
             # in this process, before the pool forks its workers: they inherit the compiled loops
