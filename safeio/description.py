@@ -44,6 +44,12 @@ def _numeric_shape(annotation) -> str | None:
     return None
 
 
+#: the :func:`_numeric_shape` of each (description class, field name): a class's fields are fixed
+#: once it validates, and the validator below runs for every field of every validation
+_SHAPES: dict = {}
+_UNSEEN = object()
+
+
 def _not_a_number(value) -> bool:
     return isinstance(value, (bool, str, bytes))
 
@@ -65,7 +71,10 @@ class Description(BaseModel):
     @field_validator("*", mode="before")
     @classmethod
     def _numbers_are_numbers(cls, value, info):
-        shape = _numeric_shape(cls.model_fields[info.field_name].annotation)
+        key = (cls, info.field_name)
+        shape = _SHAPES.get(key, _UNSEEN)
+        if shape is _UNSEEN:
+            shape = _SHAPES[key] = _numeric_shape(cls.model_fields[info.field_name].annotation)
         if shape == "scalar" and _not_a_number(value):
             raise ValueError(f"must be a number, not a {type(value).__name__}")
         if (

@@ -386,23 +386,85 @@ def run_values(study: Study, run: int) -> dict:
     return values
 
 
-def check_runs(study: Study) -> None:
+#: the runs :func:`check_runs` built and kept in this process: (study digest, run) ->
+#: (scenario, nominal model, values) (:func:`built_run`)
+_BUILT: dict = {}
+#: most runs kept, about 13 kB each (every run of a 1000-run study)
+MAX_BUILT_RUNS = 2048
+
+
+def check_runs(study: Study, *, keep: bool = False) -> None:
     """Build every run's scenario (jointly drawn parameters included) before any run starts.
 
     Parameters
     ----------
     study : Study
         The study.
+    keep : bool
+        Keep the first :data:`MAX_BUILT_RUNS` runs' scenarios, nominal models and values in this
+        process (:func:`built_run`), in place of those kept before, so that the rows computed
+        here, or in processes forked from here afterwards, take them instead of drawing,
+        building and validating them again.
     """
+    forget_built_runs()
+    token = study.digest if keep else None
     for run in range(study.n_runs):
         values = run_values(study, run)
         try:
-            scenario_for(study.base, values)
+            scenario, nominal = scenario_for(study.base, values)
         except ConfigError as exc:
+            forget_built_runs()
             shown = ", ".join(f"{k} = {v:.6g}" for k, v in values.items())
             raise ConfigError(
                 f"run {run}", f"its parameters ({shown}) give an invalid scenario: {exc}"
             ) from None
+        if token is not None and run < MAX_BUILT_RUNS:
+            _BUILT[token, run] = (scenario, nominal, values)
+
+
+def built_runs_token(study: Study) -> str | None:
+    """The key of ``study``'s runs kept by ``check_runs(study, keep=True)``; None when this
+    process keeps none (then :func:`built_run` finds nothing).
+
+    Parameters
+    ----------
+    study : Study
+        The study (its :attr:`Study.digest`: a copy sent to a worker finds the same runs).
+
+    Returns
+    -------
+    str or None
+        The key for :func:`built_run`.
+    """
+    return study.digest if _BUILT else None
+
+
+def built_run(token: str | None, run: int):
+    """Run ``run``'s scenario, nominal model and values (a copy of the dict) as
+    :func:`check_runs` built them, or None when they are not kept.
+
+    Parameters
+    ----------
+    token : str or None
+        :func:`built_runs_token` of the study.
+    run : int
+        Run index, from 0.
+
+    Returns
+    -------
+    tuple of (Scenario, VehicleModel, dict) or None
+        What ``scenario_for(study.base, run_values(study, run))`` gives, and the values.
+    """
+    built = _BUILT.get((token, run)) if token is not None else None
+    if built is None:
+        return None
+    scenario, nominal, values = built
+    return scenario, nominal, dict(values)
+
+
+def forget_built_runs() -> None:
+    """Drop the runs kept by :func:`check_runs`."""
+    _BUILT.clear()
 
 
 #: the largest study.json read [bytes]

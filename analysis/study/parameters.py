@@ -75,8 +75,18 @@ class Target:
     controller: str | None = None
 
 
+#: the targets resolved in this process: name -> (target, whether its head named a controller)
+_TARGETS: dict[str, tuple[Target, bool]] = {}
+#: most names kept (a study has a few dozen parameters)
+_TARGETS_SIZE = 4096
+
+
 def parse_target(name: str) -> Target:
     """Resolve a study parameter name (module docstring) to its :class:`Target`.
+
+    A name resolved before is served from this process's cache while its head still is (or
+    still is not) a registered controller, the one thing besides the name that the resolution
+    reads that can change; a name that does not resolve raises every time.
 
     Parameters
     ----------
@@ -88,6 +98,21 @@ def parse_target(name: str) -> Target:
     Target
         What the name sets and how.
     """
+    if not isinstance(name, str):
+        return _resolve(name)
+    kept = _TARGETS.get(name)
+    head = name.partition(".")[0].partition("[")[0]
+    if kept is not None and kept[1] == (head in REGISTRY):
+        return kept[0]
+    target = _resolve(name)
+    if len(_TARGETS) >= _TARGETS_SIZE:
+        _TARGETS.clear()
+    _TARGETS[name] = (target, head in REGISTRY)
+    return target
+
+
+def _resolve(name) -> Target:
+    """:func:`parse_target` without the cache."""
     match = _PATH.match(name) if isinstance(name, str) else None
     if match is None:
         raise ConfigError(

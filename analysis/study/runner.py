@@ -19,7 +19,14 @@ from tqdm import tqdm
 
 from analysis.progress import progress_mode, stage_line
 from analysis.runs import cached_controller, simulate_quietly
-from analysis.study.definition import Study, check_runs, run_values
+from analysis.study.definition import (
+    Study,
+    built_run,
+    built_runs_token,
+    check_runs,
+    forget_built_runs,
+    run_values,
+)
 from analysis.study.parameters import controller_kwargs, parse_target, scenario_for
 from nonlinear.simulator import GUARD_NAMES
 from safeio.errors import ConfigError, unknown_name
@@ -56,7 +63,7 @@ SPARSE_LOGGING_TOLERANCE = {
 }
 
 
-def run_setup(study: Study, run: int):
+def run_setup(study: Study, run: int, token: str | None = None):
     """Everything run ``run`` simulates.
 
     Parameters
@@ -65,6 +72,9 @@ def run_setup(study: Study, run: int):
         The study.
     run : int
         Run index, from 0.
+    token : str, optional
+        :func:`~analysis.study.definition.built_runs_token` of the study: the run's scenario is
+        taken as :func:`~analysis.study.definition.check_runs` built it, when it is kept.
 
     Returns
     -------
@@ -77,8 +87,12 @@ def run_setup(study: Study, run: int):
     values : dict of str to float
         The run's parameter values.
     """
-    values = run_values(study, run)
-    scenario, nominal = scenario_for(study.base, values)
+    built = built_run(token, run)
+    if built is None:
+        values = run_values(study, run)
+        scenario, nominal = scenario_for(study.base, values)
+    else:
+        scenario, nominal, values = built
     return (
         scenario,
         nominal,
@@ -182,9 +196,11 @@ def run_rows(study: Study, runs) -> list[dict]:
     from analysis.metrics import stream_metrics, stream_spec
 
     spec = stream_spec(steady_window_s=study.steady_window_s)
+    kept = {}  # metric name -> whether the study keeps it (the same names every run)
+    token = built_runs_token(study)
     rows = []
     for run in runs:
-        setup = run_setup(study, run)
+        setup = run_setup(study, run, token)
         replicate = run % study.runs
         head = {
             "run": int(run),
@@ -224,7 +240,9 @@ def run_rows(study: Study, runs) -> list[dict]:
                     }
                 )
                 flat = flatten_metrics(stream_metrics(result))
-                row.update({k: v for k, v in flat.items() if _keep(study, k)})
+                for k in flat.keys() - kept.keys():
+                    kept[k] = _keep(study, k)
+                row.update({k: v for k, v in flat.items() if kept[k]})
             rows.append(row)
     return rows
 
@@ -413,35 +431,40 @@ def run_study(
         raise ConfigError("chunk_size", "must be an integer >= 1", chunk_size)
     if out is not None:
         StudyStore.check(out, study, force=force)
-    check_runs(study)
-    metric_names = warm_up(study)
-    if out is None:
-        return assemble(
-            study, _execute(study, engine, [], chunk_size, progress, on_chunk), metric_names
-        )
-    store = StudyStore(out, study, force=force)
+    # every run built once, here: the rows computed here or in workers forked from here take
+    # the kept scenarios instead of building and validating them again
+    check_runs(study, keep=True)
     try:
-        saved = store.read()
-        parts = [
-            saved,
-            *_execute(
-                study,
-                engine,
-                set(saved["run"].tolist()),
-                chunk_size,
-                progress,
-                on_chunk,
-                store.write_part,
-            ),
-        ]
-        table = assemble(study, parts, metric_names)
-        store.finish(table)
-    except BaseException:
-        store.abandon()
-        raise
+        metric_names = warm_up(study)
+        if out is None:
+            return assemble(
+                study, _execute(study, engine, [], chunk_size, progress, on_chunk), metric_names
+            )
+        store = StudyStore(out, study, force=force)
+        try:
+            saved = store.read()
+            parts = [
+                saved,
+                *_execute(
+                    study,
+                    engine,
+                    set(saved["run"].tolist()),
+                    chunk_size,
+                    progress,
+                    on_chunk,
+                    store.write_part,
+                ),
+            ]
+            table = assemble(study, parts, metric_names)
+            store.finish(table)
+        except BaseException:
+            store.abandon()
+            raise
+        finally:
+            store.close()
+        return table
     finally:
-        store.close()
-    return table
+        forget_built_runs()
 
 
 def _execute(
