@@ -206,19 +206,15 @@ def build_paper_report(
     try:
         with atomic_folder(Path(out), force=force) as tmp:
             clock = _StageClock()
-            # pdlf too (the sweep-rate study, the margins and the implementation study fly it):
-            # designed here once, inherited by the compiling workers and the shared pool's. The
-            # loops of the other methods the studies fly (lpv_of) are compiled here too, their
-            # controllers designed in the compiling worker, so that no later process compiles them
+            # pdlf (flown by the studies) designed here, inherited by every worker; the studies'
+            # other methods (lpv_of) are designed by the worker that compiles their loop
             with audit.label("compiling"):
                 compile_loops(
                     scenario,
                     [("pdlf", _pdlf_params(settings, params))] + [(m, params[m]) for m in methods],
                     workers,
                     built_by_workers=[
-                        (m, params.get(m) or {})
-                        for m in settings.margin_methods()
-                        if m not in methods and m != "pdlf"
+                        (m, params.get(m) or {}) for m in settings.studied_only(methods)
                     ],
                 )
             clock.done("compiling")

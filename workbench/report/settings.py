@@ -223,6 +223,22 @@ class ReportSettings(Description):
         measured = [m for m in self.study_methods if m != "pd"]
         return list(dict.fromkeys(measured + self.matched_methods()))
 
+    def studied_only(self, methods) -> list[str]:
+        """The methods that the studies fly and the paper runs ``methods`` do not, but ``pdlf``
+        (which the report designs with the paper runs' controllers).
+
+        Parameters
+        ----------
+        methods : sequence of str
+            The paper runs' methods.
+
+        Returns
+        -------
+        list of str
+            Registry names (of :meth:`margin_methods`, which every studied family is in).
+        """
+        return [m for m in self.margin_methods() if m not in methods and m != "pdlf"]
+
     def margin_spec(self):
         """The :class:`analysis.simulated_margins.MarginSpec` of these settings."""
         from analysis.simulated_margins import MarginSpec
