@@ -1,7 +1,7 @@
 """Software in the loop: the exported C flown in the simulator gives the Python run's results.
 
 One compiled loop serves every export (it calls the C at addresses it reads from its arguments),
-compiled once and then loaded from the compiled-code cache.
+compiled once, kept in the compiled-code cache and shared in memory by every export's class.
 """
 
 from __future__ import annotations
@@ -118,15 +118,21 @@ def test_float32_without_sil_is_one_line(capsys):
 
 
 def test_one_cached_loop_flies_every_export():
-    # the loop of a second controller's export is the first one's, loaded from the cache: no C
-    # address is a compile-time constant (a loop holding one cannot be cached at all)
+    # every SIL class flies the same compiled functions, so a second controller's export flies
+    # the first one's loop, with no new specialisation; no C address is a compile-time constant:
+    # the loop is in the compiled-code cache (a loop holding one cannot be cached at all), and
+    # the second export's run is its own C's, its Python controller's run
     sc = SCENARIOS["paper"]()
-    simulate_sil(sc, make_controller("pd", sc.vehicle))
-    sil = sil_controller(make_controller("esoft", sc.vehicle))
+    pd_sil = sil_controller(make_controller("pd", sc.vehicle))
+    simulate(sc, pd_sil, log_every=None)
+    python = make_controller("esoft", sc.vehicle)
+    sil = sil_controller(python)
     loop = compiled_loop(type(sil))
-    assert not loop.signatures
-    simulate(sc, sil, log_every=None)
-    assert sum(loop.stats.cache_hits.values()) == 1 and not loop.stats.cache_misses
+    assert loop is compiled_loop(type(pd_sil)) and len(loop.signatures) == 1
+    assert loop._cache.load_overload(loop.signatures[0], loop.targetctx) is not None
+    flown = simulate(sc, sil)
+    assert len(loop.signatures) == 1
+    _assert_same_run(simulate(sc, python), flown, sc.dt_s)
 
 
 def test_a_ptadp_variant_flies_its_python_run_bit_for_bit():
