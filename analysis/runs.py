@@ -19,7 +19,7 @@ from analysis.backends import parallel_map
 from analysis.metrics import stream_spec
 from hmv.registry import controller_class, make_controller
 from nonlinear.result import SimResult
-from nonlinear.simulator import simulate
+from nonlinear.simulator import loop_key, simulate
 from nonlinear.vehicle import VehicleModel
 from safeio import audit
 from safeio.errors import DivergenceError, GuardWarning
@@ -172,7 +172,7 @@ def cached_controller(name: str, nominal: VehicleModel, params: dict):
         (the instances every stage flies, whose runs :func:`keep_runs` keeps by identity,
         stay).
     """
-    key = _controller_key(name, nominal, params)
+    key = controller_key(name, nominal, params)
     ctrl = _CONTROLLER_CACHE.get(key)
     if ctrl is None:
         return _keep_controller(key, make_controller(name, nominal, **params))
@@ -204,7 +204,7 @@ def adopt_controller(name: str, nominal: VehicleModel, params: dict, instance):
     Controller
         The instance this process flies for that key from now on.
     """
-    key = _controller_key(name, nominal, params)
+    key = controller_key(name, nominal, params)
     kept = _CONTROLLER_CACHE.get(key)
     if kept is None:
         return _keep_controller(key, instance)
@@ -230,10 +230,6 @@ def controller_key(name: str, nominal: VehicleModel, params: dict) -> tuple:
     tuple
         Hashable.
     """
-    return _controller_key(name, nominal, params)
-
-
-def _controller_key(name: str, nominal: VehicleModel, params: dict) -> tuple:
     given = json.dumps(params, sort_keys=True, default=repr)
     return (name, nominal.model_dump_json(), _params_key(name, given, params))
 
@@ -290,10 +286,10 @@ def compile_loops(
     compiled law share one) is compiled by one job, a :data:`_COMPILE_STEPS`-step run of the
     first controller that flies it, in a worker process, which compiles the loop (or loads it,
     when it is cached already) and saves it; this process then loads the loops from the cache
-    instead of compiling them one after the other. Every controller is built here first
-    (:func:`cached_controller`), so that the workers, and any process forked from this one later
-    (the report's shared pool), inherit it instead of designing it again (a ``pdlf`` design
-    takes seconds).
+    instead of compiling them one after the other. Every controller of ``jobs`` is built here
+    first (:func:`cached_controller`), so that the workers, and any process forked from this one
+    later (the report's shared pool), inherit it instead of designing it again (a ``pdlf``
+    design takes seconds).
 
     Parameters
     ----------
@@ -309,9 +305,6 @@ def compile_loops(
         for, which the design cache stores for the processes that fly it later. A loop that one
         of ``jobs`` flies is not compiled again for them.
     """
-    from hmv.registry import controller_class
-    from nonlinear.simulator import loop_key
-
     distinct: dict = {}
     for method, params in jobs:
         controller = cached_controller(method, scenario.vehicle, params)
