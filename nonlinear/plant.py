@@ -155,6 +155,33 @@ def matvec(A, x):
 
 
 @jit
+def small_matvec(A, x):
+    """The product ``A x`` of a small dense matrix and a vector, summed in index order.
+
+    For the controllers' products of up to a few dozen rows and columns, where a BLAS call
+    costs more than its arithmetic (:func:`matvec` is the 3 x 3 case, the same sums); the fixed
+    order also gives the same bits on every processor.
+
+    Parameters
+    ----------
+    A : ndarray, shape (m, n)
+    x : ndarray, shape (n,)
+
+    Returns
+    -------
+    ndarray, shape (m,)
+    """
+    m, n = A.shape
+    y = np.empty(m)
+    for i in range(m):
+        s = 0.0
+        for j in range(n):
+            s += A[i, j] * x[j]
+        y[i] = s
+    return y
+
+
+@jit
 def cross(a, b):
     """Vector product a x b."""
     c = np.empty(3)

@@ -76,7 +76,7 @@ from lpv.linearize import DESIGN_STATES
 from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.controllers.base import Controller, EntryBounds, Parameters, vector
-from nonlinear.plant import R_matrix
+from nonlinear.plant import R_matrix, matvec, small_matvec
 from nonlinear.reference import SWEEP_LIMITS_DEG, check_sweep_deg
 from nonlinear.vehicle import DEG
 from safeio.description import Description
@@ -418,7 +418,7 @@ def _inputs(y, xi):
     Om = y[L.Y_OM : L.Y_OM + 3]
     v = np.empty(NXD)
     v[0:3] = Om - y[L.Y_OMC : L.Y_OMC + 3]
-    v[3:6] = R_matrix(Om) @ y[L.Y_W : L.Y_W + 3] - y[L.Y_DOMC : L.Y_DOMC + 3]
+    v[3:6] = matvec(R_matrix(Om), y[L.Y_W : L.Y_W + 3]) - y[L.Y_DOMC : L.Y_DOMC + 3]
     v[6:9] = xi
     return v
 
@@ -428,7 +428,7 @@ def _output(t, y, xc, pc, pn, sig):
     sigma = y[L.Y_D1]
     v = _inputs(y, xc[0:3])
     u_ff = scheduled_trim(sigma, pc)
-    u_fb = scheduled_gain(sigma, pc) @ v
+    u_fb = small_matvec(scheduled_gain(sigma, pc), v)
     if xc.size > 3:
         w = point_weights(sigma, pc)
         matrices = pc.matrices
@@ -436,9 +436,13 @@ def _output(t, y, xc, pc, pn, sig):
         s = 3  # start of its states in xc
         for j in range(pc.orders.size):
             n = pc.orders[j]
-            C = matrices[k + n * n + n * NXD : k + n * n + n * NXD + NU * n].reshape((NU, n))
             if w[j] != 0.0:
-                u_fb = u_fb + w[j] * (C @ xc[s : s + n])
+                c = k + n * n + n * NXD  # C_j, NU x n, row by row
+                for i in range(NU):
+                    y_i = 0.0
+                    for m in range(n):
+                        y_i += matrices[c + i * n + m] * xc[s + m]
+                    u_fb[i] = u_fb[i] + w[j] * y_i
             k += n * n + n * NXD + NU * n
             s += n
     sig[0] = sigma
@@ -458,9 +462,15 @@ def _derivative(t, y, xc, u, pc, pn):
         s = 3
         for j in range(pc.orders.size):
             n = pc.orders[j]
-            A = matrices[k : k + n * n].reshape((n, n))
-            B = matrices[k + n * n : k + n * n + n * NXD].reshape((n, NXD))
-            dx[s : s + n] = A @ xc[s : s + n] + B @ v
+            b = k + n * n  # A_j (n x n) at k, then B_j (n x NXD), row by row
+            for i in range(n):
+                ax = 0.0
+                for m in range(n):
+                    ax += matrices[k + i * n + m] * xc[s + m]
+                bv = 0.0
+                for m in range(NXD):
+                    bv += matrices[b + i * NXD + m] * v[m]
+                dx[s + i] = ax + bv
             k += n * n + n * NXD + NU * n
             s += n
     return dx

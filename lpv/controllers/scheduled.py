@@ -38,7 +38,7 @@ from nonlinear._offsets import LPV_S_UFF as S_UFF
 from nonlinear.controllers.base import Controller, Parameters, TuningKnob, same_as
 from nonlinear.packed_arrays import LPV_SIGNALS as SIGNALS
 from nonlinear.packed_arrays import LPV_STATES as STATES
-from nonlinear.plant import R_matrix
+from nonlinear.plant import R_matrix, matvec, small_matvec
 from nonlinear.reference import check_sweep_deg
 from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
@@ -52,10 +52,10 @@ def _output(t, y, xc, pc, pn, sig):
     sigma = y[L.Y_D1]
     x = np.empty(9)
     x[0:3] = Om - y[L.Y_OMC : L.Y_OMC + 3]
-    x[3:6] = R_matrix(Om) @ y[L.Y_W : L.Y_W + 3] - y[L.Y_DOMC : L.Y_DOMC + 3]
+    x[3:6] = matvec(R_matrix(Om), y[L.Y_W : L.Y_W + 3]) - y[L.Y_DOMC : L.Y_DOMC + 3]
     x[6:9] = xc
     u_ff = scheduled_trim(sigma, pc)
-    u_fb = scheduled_gain(sigma, pc) @ x
+    u_fb = small_matvec(scheduled_gain(sigma, pc), x)
     sig[S_SIGMA] = sigma
     sig[S_UFF : S_UFF + 3] = u_ff
     sig[S_UFB : S_UFB + 3] = u_fb

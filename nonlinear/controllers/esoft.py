@@ -77,7 +77,7 @@ from nonlinear.controllers.base import Controller, Parameters, TuningKnob, vecto
 from nonlinear.eso import eso_rhs, sig, td_rhs
 from nonlinear.packed_arrays import ESOFT_SIGNALS as SIGNALS
 from nonlinear.packed_arrays import ESOFT_STATES as STATES
-from nonlinear.plant import R_matrix, cross, inertia, solve3
+from nonlinear.plant import R_matrix, cross, inertia, matvec, solve3
 
 
 @jit
@@ -103,8 +103,8 @@ def _output(t, y, xc, params, pn, sg):
         a[i] = xc[X_B2 + i] - params.kappa_3 * sig(e, eta) - params.kappa_4 * e - xc[X_ZW2 + i]
         sg[S_OMC + i] = omega_c[i]
         sg[S_EW + i] = e
-    sg[S_DHAT : S_DHAT + 3] = J @ xc[X_ZW2 : X_ZW2 + 3]
-    return J @ a + cross(omega, J @ omega)
+    sg[S_DHAT : S_DHAT + 3] = matvec(J, xc[X_ZW2 : X_ZW2 + 3])
+    return matvec(J, a) + cross(omega, matvec(J, omega))
 
 
 @jit
@@ -113,7 +113,7 @@ def _derivative(t, y, xc, u, params, pn):
     R = R_matrix(y[L.Y_OM : L.Y_OM + 3])
     omega_c = _rate_command(y, xc, params, R)
     J = inertia(y[L.Y_D1], pn)
-    b = solve3(J, u - cross(omega, J @ omega))  # rate-ESO input J^-1 (u - omega x J omega)
+    b = solve3(J, u - cross(omega, matvec(J, omega)))  # rate-ESO input J^-1 (u - omega x J omega)
     r_z, kz1, kz2, tau = params.r_z, params.kappa_z1, params.kappa_z2, params.tau
     dxc = np.empty(NXC)
     for i in range(3):

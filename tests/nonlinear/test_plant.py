@@ -63,6 +63,26 @@ def test_solve3_solves_the_inertia_system(b, sweep_deg):
     np.testing.assert_allclose(J @ plant.solve3(J, np.array(b)), b, atol=1e-9)
 
 
+@settings(deadline=None)  # first calls load compiled code
+@given(st.integers(1, 18), st.integers(1, 18), st.integers(0, 2**32 - 1))
+def test_small_matvec_is_the_matrix_vector_product_summed_in_index_order(m, n, seed):
+    # known answer: the sum over j of A[i, j] x[j], accumulated left to right in floats
+    rng = np.random.default_rng(seed)
+    A, x = rng.normal(size=(m, n)) * 10.0 ** rng.integers(-3, 4), rng.normal(size=n)
+    y = plant.small_matvec(A, x)
+    np.testing.assert_allclose(y, A @ x, rtol=1e-12, atol=1e-12 * np.abs(A).sum())
+    assert y.tolist() == [sum(float(a) * float(b) for a, b in zip(A[i], x)) for i in range(m)]
+    if m == n == 3:  # the 3 x 3 product of the plant, the same sums
+        assert y.tolist() == plant.matvec(A, x).tolist()
+
+
+def test_small_matvec_reads_a_strided_block_as_its_values():
+    # the controllers pass slices of larger arrays (rows of a gain table, parts of a state)
+    big = np.arange(40.0).reshape(5, 8)
+    x = np.arange(-6.0, 6.0)[::3]  # integers: every sum is exact, in any order
+    assert plant.small_matvec(big[1:4, 2:6], x).tolist() == (big[1:4, 2:6] @ x).tolist()
+
+
 # --- second-order actuators and sweep mechanism (eq. 8-11) --------------------------------
 def rk4(f, x, dt, n):
     """Integrate dx/dt = f(t, x) with RK4; returns all states (n + 1 rows)."""

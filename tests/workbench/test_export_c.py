@@ -453,7 +453,9 @@ def test_a_changed_coefficient_of_a_python_lti_system_law_fails_the_replay(
     # the systems' blended output of lti_systems, 1e-6 larger in Python: the replay, whose
     # tolerance is 1e-12 of the terms' scale, must see it
     source = Path(lti_module.__file__).read_text()
-    changed = source.replace("u_fb = u_fb + w[j] * (C @", "u_fb = u_fb + 1.000001 * w[j] * (C @")
+    changed = source.replace(
+        "u_fb[i] = u_fb[i] + w[j] * y_i", "u_fb[i] = u_fb[i] + 1.000001 * w[j] * y_i"
+    )
     assert changed != source
     path = _drifted_file(request, tmp_path, "lti_changed", changed)
     spec = importlib.util.spec_from_file_location("lti_changed", path)
