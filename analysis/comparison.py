@@ -155,8 +155,9 @@ def comparison_study(
     dict
         ``reference`` (row), ``printed`` ({method: row}), ``sweeps`` ({method: grid rows, each
         with ``pareto``: undominated within its family}), ``matched`` ({method: row with
-        ``rule``, ``evaluations`` and ``params``}), ``searched`` ({method: every member
-        simulated, gentle to aggressive, with ``distance``, ``admissible`` and ``searched``}),
+        ``rule``, ``evaluations``, ``resolution`` (log knob) and ``params``}), ``searched``
+        ({method: every member simulated, gentle to aggressive, with ``distance``,
+        ``admissible`` and ``searched``}),
         ``bars`` ({method: {"t_s": row, "accuracy": row}} for ``bar_methods``, rows as
         ``matched``'s), ``families`` ({method: knob, unit, range, limits, grid points, budget})
         and ``runs`` (members simulated in all).
@@ -239,9 +240,16 @@ def comparison_study(
 
 
 def _chosen(match, method: str, base: dict) -> dict:
-    """A search's chosen row with its rule, its search's evaluations and its full parameters."""
+    """A search's chosen row with its rule, its search's evaluations, the knob resolution it
+    reached (log knob) and its full parameters."""
     params = {**base, **family(method).params(match.row["value"])}
-    return {**match.row, "rule": match.rule, "evaluations": match.evaluations, "params": params}
+    return {
+        **match.row,
+        "rule": match.rule,
+        "evaluations": match.evaluations,
+        "resolution": match.resolution,
+        "params": params,
+    }
 
 
 def _run_levels(searches: dict, base: dict, members: _Members) -> None:

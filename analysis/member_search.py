@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -53,12 +54,17 @@ class Match:
     rows : list of dict
         Every member simulated (grid and search), gentle to aggressive, each with ``distance``
         (D [-]), ``admissible`` (bool) and ``searched`` (False: a grid point).
+    resolution : float
+        The knob's relative resolution where the search ended: the spacing (in log knob) of
+        the level it would have run next. Below ``rtol`` when it refined to its tolerance;
+        above it when the budget ran out first.
     """
 
     row: dict
     rule: str
     evaluations: int
     rows: list
+    resolution: float = math.nan
 
 
 class MemberSearch:
@@ -123,18 +129,28 @@ class MemberSearch:
         self._pending: list[float] = []
 
     def next_values(self) -> list[float]:
-        """The knob values of the next level to simulate (empty: the search is over)."""
-        if self.levels >= SHARED_LEVELS:
-            self.centres = self.centres[:1]
-        if not self.centres or self.spacing < self.rtol:
-            return []
-        values = []
-        for c in self.centres:
-            for step in (-self.spacing, self.spacing):
-                v = float(math.exp(math.log(c) + step))
-                if self.low <= v <= self.high and v not in self.seen and v not in values:
-                    values.append(v)
-        if not values or self.evaluations + len(values) > self.budget:
+        """The knob values of the next level to simulate (empty: the search is over).
+
+        A level whose every new value is outside the range or already simulated (a search that
+        starts from another search's members) costs nothing: the centres move among the members
+        seen and the spacing halves, until a level asks for a new member or the spacing is below
+        the tolerance.
+        """
+        while True:
+            if self.levels >= SHARED_LEVELS:
+                self.centres = self.centres[:1]
+            if not self.centres or self.spacing < self.rtol:
+                return []
+            values = []
+            for c in self.centres:
+                for step in (-self.spacing, self.spacing):
+                    v = float(math.exp(math.log(c) + step))
+                    if self.low <= v <= self.high and v not in self.seen and v not in values:
+                        values.append(v)
+            if values:
+                break
+            self._next_level()
+        if self.evaluations + len(values) > self.budget:
             return []
         self._pending = values
         return list(values)
@@ -150,6 +166,10 @@ class MemberSearch:
             self.seen[v] = {**row, "searched": True}
         self.evaluations += len(rows)
         self._pending = []
+        self._next_level()
+
+    def _next_level(self) -> None:
+        """Move each centre to the best member seen within the spacing, then halve it."""
         moved = []
         for c in self.centres:
             near = [v for v in self.seen if abs(math.log(v / c)) <= self.spacing * (1 + 1e-9)]
@@ -172,30 +192,24 @@ class MemberSearch:
             for v in order
         ]
         good = [r for r in rows if qualifies(r, self.reference)]
+        found = partial(Match, evaluations=self.evaluations, rows=rows, resolution=self.spacing)
         if good:
-            return Match(
-                min(good, key=lambda r: r["energy_N2m2s"]),
-                "least-energy qualifying",
-                self.evaluations,
-                rows,
-            )
+            return found(min(good, key=lambda r: r["energy_N2m2s"]), "least-energy qualifying")
         near = [r for r in rows if r["admissible"] and math.isfinite(r["distance"])]
         if near:
             closest = min(r["distance"] for r in near)
             ties = [r for r in near if r["distance"] <= (1.0 + DISTANCE_TIE) * closest]
             chosen = min(ties, key=lambda r: r["energy_N2m2s"])
-            return Match(chosen, "closest (no member qualifies)", self.evaluations, rows)
+            return found(chosen, "closest (no member qualifies)")
         unsettled = [r for r in rows if r["admissible"]]
         if unsettled:
             chosen = min(unsettled, key=lambda r: (r["steady_accuracy_deg"], r["energy_N2m2s"]))
-            return Match(
-                chosen, "most accurate (no admissible member settles)", self.evaluations, rows
-            )
+            return found(chosen, "most accurate (no admissible member settles)")
         ran = [r for r in rows if math.isfinite(r["distance"])]
         if ran:
             chosen = min(ran, key=lambda r: r["distance"])
-            return Match(chosen, "no admissible member (closest shown)", self.evaluations, rows)
-        return Match(rows[0], "no member ran", self.evaluations, rows)
+            return found(chosen, "no admissible member (closest shown)")
+        return found(rows[0], "no member ran")
 
 
 def match_member(

@@ -10,7 +10,7 @@ import math
 
 import pytest
 
-from analysis.member_search import MAX_EVALUATIONS, match_member
+from analysis.member_search import MAX_EVALUATIONS, MemberSearch, match_member
 from analysis.tuning import (DISTANCE_TIE, PDLF_DESIGN_POINTS, SATURATION_MAX, Family,
                              admissible, distance, evaluate_member, pareto_mask, qualifies,
                              why_not_admissible)
@@ -88,6 +88,38 @@ def test_a_second_minimum_past_a_flat_stretch_is_found():
     assert math.log10(match.row["value"]) == pytest.approx(1.35, abs=0.02)
     assert distance(match.row, reference) < 1.35                      # the global minimum, D = 1.2
     assert match.evaluations <= MAX_EVALUATIONS
+
+
+def test_a_search_started_from_another_searchs_members_refines_to_its_tolerance():
+    # the single-bar searches start from every member the matched search simulated, so a level may
+    # find all its values simulated already. Here the least-energy qualifying member seen is
+    # c = 2.5 e^0.2 and both neighbours of the first two levels (c e^(+-h), c e^(+-h/2), h the
+    # grid's half-step, 0.49) are among the members given. The answer is k = 2.5 (accuracy
+    # 0.04 deg): the search must go on past those free levels to it, not stop at c. Three levels
+    # of two members each reach a spacing of h/16 = 0.031, the last one above the tolerance.
+    reference = {"t_s_0.1_s": math.inf, "steady_accuracy_deg": 0.04}
+    c = 2.5 * math.exp(0.2)
+    start = [*TOY.sweep_values(8), c]
+    h = MemberSearch(TOY, [toy_row(k) for k in start], reference).spacing
+    seen = [*start, *(math.exp(math.log(c) + s * f * h) for s in (-1, 1) for f in (1.0, 0.5))]
+    assert MemberSearch(TOY, [toy_row(k) for k in seen], reference).spacing == h  # the trap is set
+    asked = []
+
+    def evaluate(values):
+        asked.extend(values)
+        return [toy_row(v) for v in values]
+
+    match = match_member(TOY, [toy_row(k) for k in seen], reference, evaluate, rtol=0.02,
+                         max_evaluations=6)
+    assert asked, "the search ended without refining"
+    assert not set(asked) & set(seen)  # no member simulated twice
+    assert match.rule == "least-energy qualifying" and qualifies(match.row, reference)
+    assert len(asked) == 6 and match.resolution == pytest.approx(h / 32.0)
+    # within the last spacing of the bar's crossing, on its qualifying side
+    assert 2.5 <= match.row["value"] <= 2.5 * math.exp(h / 16.0)
+    unlimited = match_member(TOY, [toy_row(k) for k in seen], reference, many(toy_row),
+                             rtol=0.02, max_evaluations=40)
+    assert unlimited.resolution < 0.02 and 2.5 <= unlimited.row["value"] <= 2.5 * math.exp(0.02)
 
 
 @pytest.mark.parametrize("flaw, field, value", [("saturated", "saturation_fraction", SATURATION_MAX * 2.0),

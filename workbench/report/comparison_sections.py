@@ -16,6 +16,7 @@ from analysis.metrics import NOT_SETTLED, settled_or_not
 from analysis.tuning import DISTANCE_TIE, SATURATION_MAX, why_not_admissible
 from nonlinear.layout import CHANNELS
 from workbench.report.document import Section, fmt
+from workbench.report.threshold_marks import footnote, marked
 
 _ROW_HEADERS = [
     "method",
@@ -199,14 +200,19 @@ def pareto_section(study: dict, out_dir) -> Section:
     for method in study["matched"]:
         rows.append(_row(method, "printed", study["printed"][method]))
         m = study["matched"][method]
-        rows.append(_row(method, f"matched: {m['rule']} ({m['evaluations']} searched)", m))
+        rows.append(_row(method, f"matched: {m['rule']} ({_searched(m)})", m))
     s.table(
         headers,
         [r + [_admissible(row)] for r, row in zip(rows, _members(study))],
         "Each baseline twice: at its printed parameters and at its matched member.",
     )
     bar_rows = [
-        _row(method, f"at equal {'t_s' if bar == 't_s' else 'accuracy'} alone: {row['rule']}", row)
+        _row(
+            method,
+            f"at equal {'t_s' if bar == 't_s' else 'accuracy'} alone: {row['rule']} "
+            f"({_searched(row)})",
+            row,
+        )
         + [_admissible(row)]
         for method, bars in study.get("bars", {}).items()
         for bar, row in bars.items()
@@ -264,9 +270,20 @@ def _rule_text(study: dict) -> str:
         f"one within {100 * DISTANCE_TIE:g} % of the smallest D (when no admissible member "
         "settles, the most accurate admissible one). **Search:** the coarse grid, then a "
         f"pattern search in log knob around the grid's {REFINED_CENTRES} best local minima "
-        "(no unimodal D assumed), every member simulated, never interpolated; "
+        "(no unimodal D assumed), every member simulated, never interpolated; a search ends "
+        "when its step is below the knob tolerance or its budget is spent, and each chosen "
+        "member states the knob's resolution there (its step, as a relative change); "
         f"{study['runs']} runs in all."
     )
+
+
+def _searched(member: dict) -> str:
+    """How many members a search simulated, and the knob resolution where it ended."""
+    text = f"{member['evaluations']} searched"
+    resolution = member.get("resolution")
+    if resolution is not None and math.isfinite(resolution):
+        text += f", knob to {100.0 * math.expm1(resolution):.2g} %"
+    return text
 
 
 def _members(study: dict) -> list[dict]:
@@ -378,7 +395,8 @@ def margins_section(table: dict) -> Section:
     Section
         "Stability margins by simulation": the convergence criterion, and per method and channel
         the delay margin [ms], upward and downward gain margins [dB], each beside the linear margin
-        with the one-step hold, and whether all of them agree within tolerance.
+        with the one-step hold (a margin decided near the criterion's threshold marked,
+        :mod:`workbench.report.threshold_marks`), and whether all of them agree within tolerance.
     """
     s = Section("Stability margins by simulation")
     first = next(iter(table.values()))
@@ -401,6 +419,7 @@ def margins_section(table: dict) -> Section:
     for name, report in table.items():
         for channel, margins in report["channels"].items():
             linear = (report.get("linear") or {}).get(channel, {})
+            near = (report.get("near_threshold") or {}).get(channel, {})
             row = [name, channel]
             for key, scale in (
                 ("delay_margin_s", 1e3),
@@ -408,7 +427,9 @@ def margins_section(table: dict) -> Section:
                 ("gain_reduction_margin_db", 1.0),
             ):
                 value = margins.get(key)
-                row.append("beyond range" if value is None else value * scale)
+                row.append(
+                    marked("beyond range" if value is None else value * scale, near.get(key))
+                )
                 lin = linear.get(key)
                 row.append(
                     "-"
@@ -434,7 +455,7 @@ def margins_section(table: dict) -> Section:
         ],
         rows,
         f"At {first['spec']['sweep_deg']:g} deg sweep; 'beyond range': the loop still converges at "
-        "the end of the searched range.",
+        "the end of the searched range." + footnote(rows),
     )
     return s
 
