@@ -395,14 +395,12 @@ def test_the_exported_step_replays_the_python_controller(controllers, logged, na
     assert report.samples == inputs.t.size > 5000
     if scenario == "paper_realistic":
         assert "next_xc" in report.worst and inputs.next_xc.shape[0] == report.samples - 1
-    if name in ("pd", "ptadp", "esoft"):
-        assert all(v == 0.0 for v in report.worst.values()), report  # bit for bit
-    else:
-        # the Python sums of the scheduled law go through BLAS: a last-bit difference of the
-        # sums, on the scale of their terms (workbench.export_c.replay.scheduled_magnitudes)
-        assert max(report.worst.values()) <= 1e-12, report
-        if name not in ("lti_systems", "lpv_of"):  # their systems' A x + B v go through BLAS too
-            assert report.worst["dxc"] == 0.0 and report.worst.get("next_xc", 0.0) == 0.0, report
+    # the Python and the C sum every product in index order, without fused multiply-adds: bit
+    # for bit, but the point systems' initial states (the Python solves A_j x = B_j v(0), the C
+    # multiplies by A_j^-1 B_j solved at export: a last-bit difference on the terms' scale)
+    steps = {k: v for k, v in report.worst.items() if k != "init"}
+    assert all(v == 0.0 for v in steps.values()), report
+    assert report.worst.get("init", 0.0) <= (1e-12 if name in ("lti_systems", "lpv_of") else 0.0)
 
 
 def _drifted_file(request, tmp_path, name: str, source: str) -> Path:

@@ -70,15 +70,12 @@ def test_the_sil_run_gives_the_python_runs_metrics(name, scenario):
         for judge in (lambda m: convergence_claim(m, T_c), accuracy_claim):
             verdicts = [judge({"ptadp": method_metrics(run)})["holds"] for run in (python, sil)]
             assert verdicts[0] == verdicts[1]
-    # the runs themselves: PD's and PT-ADP's C are bit-identical, the scheduled law's sums part
-    # in the last bit (docs/export_c.rst)
+    # the runs themselves are bit-identical: the Python and the C sum every product in index
+    # order, without fused multiply-adds (docs/export_c.rst)
     worst = max(
         float(np.max(np.abs(python.signals[k] - sil.signals[k]))) for k in ("gamma", "phi", "psi")
     )
-    if name in ("pd", "ptadp"):
-        assert worst == 0.0
-    else:
-        assert worst < 1e-9
+    assert worst == 0.0
 
 
 def test_simulate_sil_prints_the_python_runs_json(capsys):
