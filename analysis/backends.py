@@ -41,6 +41,8 @@ import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from functools import partial
 
+from threadpoolctl import threadpool_limits
+
 from safeio import audit
 from safeio.errors import ConfigError, WorkbenchError, unknown_name
 
@@ -158,8 +160,15 @@ _PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h)
 
 
 def _worker_start(parent_pid: int) -> None:
-    """Workers leave Ctrl-C to the parent, which saves the finished chunks and stops them; and
-    they end when the parent dies (Linux: the kernel sends SIGTERM), instead of living on."""
+    """Workers leave Ctrl-C to the parent, which saves the finished chunks and stops them; they
+    end when the parent dies (Linux: the kernel sends SIGTERM), instead of living on; and their
+    BLAS libraries (numpy's and scipy's OpenBLAS) run on one thread.
+
+    A pool has one worker per core it is given, so a BLAS call that spreads over several threads
+    only takes cores from the other workers, and its threads' spinning while they wait costs CPU:
+    an ``lpv_of`` design used 1.19x the CPU with two threads as with one, for the same wall time.
+    """
+    threadpool_limits(limits=1, user_api="blas")
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if sys.platform.startswith("linux"):
         libc = ctypes.CDLL(None, use_errno=True)

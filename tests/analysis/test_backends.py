@@ -130,6 +130,30 @@ with ProcessBackend(1) as engine:
 """
 
 
+def _blas_threads(_item):
+    from threadpoolctl import threadpool_info
+
+    return sorted({pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"})
+
+
+def test_pool_workers_run_blas_on_one_thread_and_leave_the_parents_alone():
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    import numpy  # noqa: F401  (its OpenBLAS is loaded, so there is a BLAS library to limit)
+
+    assert any(pool["user_api"] == "blas" for pool in threadpool_info())
+    with threadpool_limits(limits=2, user_api="blas"):  # two threads here, whatever the machine
+        parent = _blas_threads(None)
+        with make_backend("processes", workers=2) as backend:
+            seen = [threads for _, threads in backend.map_unordered(_blas_chunk, None, [[0], [1]])]
+        assert seen == [[1], [1]]
+        assert _blas_threads(None) == parent == [2]
+
+
+def _blas_chunk(study, chunk):
+    return chunk, _blas_threads(None)
+
+
 def test_pool_workers_end_when_their_parent_is_killed():
     parent = subprocess.Popen([sys.executable, "-c", _ORPHAN], stdout=subprocess.PIPE, text=True)
     worker = int(parent.stdout.readline())
