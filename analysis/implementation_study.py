@@ -13,7 +13,7 @@ A *member* is PT-ADP with one variant's settings and one value of its knob (:dat
 * the all-channel delay margin with the computer in the loop: the largest delay of the computer
   (every channel's) at which the loop still converges, bisected by
   :func:`analysis.simulated_margins.bisect` with the criterion
-  :func:`analysis.simulated_margins.converges` in every channel (:func:`delay_margin`), to be
+  :func:`analysis.convergence_criterion.converges` in every channel (:func:`delay_margin`), to be
   set against the computer's own 4 ms;
 * per channel, with the same computer: the delay margin of that channel alone, the delay put in
   its moment command only, the computer's own delay taken out and the other channels undelayed
@@ -46,6 +46,7 @@ from analysis.backends import parallel_map
 from analysis.band_energy import CUT_RAD_S
 from analysis.bandwidth import BandwidthSpec, measure_bandwidth
 from analysis.comparison import REFERENCE
+from analysis.convergence_criterion import least_slack
 from analysis.flight_computer_runs import run_chatter_energy, run_limit_cycles
 from analysis.margins_table import _peak_sensitivity
 from analysis.metrics import method_metrics
@@ -157,7 +158,7 @@ def delay_margin(params: dict, spec: MarginSpec = MARGINS, controller: str = "pt
 
     The delay acts on every channel, as the computer's own does; the run starts from an error of
     ``spec.excitation_deg`` in pitch at the operating point of :mod:`analysis.simulated_margins`,
-    and converges when :func:`analysis.simulated_margins.converges` holds in every channel, each
+    and converges when :func:`analysis.convergence_criterion.converges` holds in every channel, each
     compared with its residual at zero delay. Bisected between 0 and ``spec.delay_max_s``.
 
     Parameters
@@ -174,7 +175,10 @@ def delay_margin(params: dict, spec: MarginSpec = MARGINS, controller: str = "pt
     dict
         :func:`analysis.simulated_margins.bisect`'s ``margin`` (the computer's delay at the
         boundary [s], None with a ``note`` when the loop fails even without delay or converges
-        over the whole range), ``bracket``, ``runs``.
+        over the whole range), ``bracket``, ``runs``, ``slack`` (of each bracket end, the least
+        of its three channels', :func:`analysis.convergence_criterion.least_slack`),
+        ``rounding_level`` (per end: whether that channel moves at rounding level only) and
+        ``near_threshold`` (an end's slack within the fraction, or decided at rounding level).
     """
     return _all_channel_delay(params, spec, controller)[0]
 
@@ -194,13 +198,20 @@ def _all_channel_delay(params: dict, spec: MarginSpec, controller: str):
     undelayed = run(0.0)
     residuals = [residual_rate(undelayed.result, i) if undelayed.ok else 0.0 for i in range(3)]
 
+    ends = {}  # delay [s] -> (least slack, decided at rounding level)
+
     def test(delay_s):
         outcome = undelayed if delay_s == 0.0 else run(delay_s)
+        ends[delay_s] = least_slack(outcome.result if outcome.ok else None, spec.floor, residuals)
         return outcome.ok and all(
             converges(outcome.result, i, spec.floor, residuals[i]) for i in range(3)
         )
 
-    return bisect(test, 0.0, spec.delay_max_s, spec.delay_tolerance_s), undelayed
+    found = bisect(test, 0.0, spec.delay_max_s, spec.delay_tolerance_s, slack=lambda d: ends[d][0])
+    bracket = found["bracket"] or []
+    found["rounding_level"] = [None if d is None else ends[d][1] for d in bracket] or None
+    found["near_threshold"] = found["near_threshold"] or any(found["rounding_level"] or [])
+    return found, undelayed
 
 
 def delay_margins(params: dict, spec: MarginSpec = MARGINS, controller: str = "ptadp") -> dict:
@@ -444,6 +455,8 @@ def _job(job, spec: MarginSpec = MARGINS):
             "bracket": None,
             "runs": 0,
             "note": "the unperturbed loop diverges at the operating point",
+            "slack": None,
+            "near_threshold": None,
         }
     return channel_margins(
         controller, params, spec, u_star=u_star, kinds=(margin,), channels=(channel,)
@@ -624,7 +637,9 @@ def _measure(entries: list[dict], flown: dict, workers, spec: MarginSpec = MARGI
             where.append((k, kind, extra))
     found = parallel_map(job, jobs, workers)
     for e in entries:
-        e["channels"] = {ch: {"notes": {}} for ch in CHANNEL_NAMES}
+        e["channels"] = {
+            ch: {"notes": {}, "near_threshold": {}, "slack": {}} for ch in CHANNEL_NAMES
+        }
     for (k, kind, extra), value in zip(where, found):
         e = entries[k]
         if kind == "run":
@@ -634,6 +649,9 @@ def _measure(entries: list[dict], flown: dict, workers, spec: MarginSpec = MARGI
         elif kind == "delay":
             e["delay_margin_total_s"] = value["all"]["margin"]
             e["delay_note"] = value["all"]["note"]
+            e["delay_near_threshold"] = value["all"]["near_threshold"]
+            e["delay_slack"] = value["all"]["slack"]
+            e["delay_rounding_level"] = value["all"]["rounding_level"]
             _put(e, value["pitch"])
         else:
             _put(e, value)
@@ -645,6 +663,8 @@ def _put(entry: dict, margin: dict) -> None:
     channel = entry["channels"][margin["channel"]]
     channel[CHANNEL_KEYS[margin["kind"]]] = margin["margin"]
     channel["notes"][margin["kind"]] = margin["note"]
+    channel["near_threshold"][margin["kind"]] = margin["near_threshold"]
+    channel["slack"][margin["kind"]] = margin["slack"]
 
 
 def implementation_study(
@@ -684,10 +704,13 @@ def implementation_study(
         JSON-ready: ``goals`` (key, text), ``computer`` (the realistic computer's delay and sample
         time), ``T_c_s``, ``accuracy_bound_deg``, ``members`` (each with ``run``, ``sensitivity``
         per channel, ``delay_margin_total_s`` (:func:`delay_margin`, None: not found) with its
-        ``delay_note``, ``channels`` (per channel ``delay_margin_s`` [s], ``gain_margin_db`` and
+        ``delay_note``, ``delay_near_threshold``, ``delay_slack`` and ``delay_rounding_level``
+        (:func:`delay_margin`'s ``near_threshold``, ``slack`` and ``rounding_level``),
+        ``channels`` (per channel ``delay_margin_s`` [s], ``gain_margin_db`` and
         ``gain_reduction_margin_db`` [dB], each None where not found, with the bisections'
-        ``notes``; :func:`channel_margins`), ``goals``), ``baselines`` (the same, with
-        ``controller`` and ``disk_margin``, :func:`disk_margin`), ``reused_runs`` (the
+        ``notes``, ``near_threshold`` and ``slack`` by kind; :func:`channel_margins`),
+        ``goals``), ``baselines`` (the same, with ``controller`` and ``disk_margin``,
+        :func:`disk_margin`), ``reused_runs`` (the
         controllers whose run was read from ``flown``), ``front`` (member indices),
         ``best`` (index), ``binding`` (goal keys) and ``time_s``.
     """

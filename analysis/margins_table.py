@@ -168,12 +168,17 @@ def robustness_summary(
     dict
         JSON-ready ``{"computer_delay_s", "methods": {method: {"sweep_deg", "disk_margin",
         "disk_margin_note", "delay_margin_realistic_all_s", "delay_margin_realistic_all_note",
-        "realistic_simulated", "channels": {channel: {"peak_S", "peak_S_realistic",
-        "delay_margin_s", "delay_margin_over_computer_delay", "delay_margin_realistic_s",
-        "delay_margin_realistic_note", "gain_margin_db",
-        "gain_reduction_margin_db", "simulated", "limit_cycle_ideal",
-        "limit_cycle_realistic"}}}}}`` (``simulated``: whether the simulated margins were
-        computed; ``delay_margin_realistic_s`` [s]: the channel's own command delayed, the others
+        "delay_margin_realistic_all_near_threshold", "realistic_simulated", "channels":
+        {channel: {"peak_S", "peak_S_realistic", "delay_margin_s",
+        "delay_margin_over_computer_delay", "delay_margin_realistic_s",
+        "delay_margin_realistic_note", "gain_margin_db", "gain_reduction_margin_db",
+        "simulated", "near_threshold", "limit_cycle_ideal", "limit_cycle_realistic"}}}}}``
+        (``simulated``: whether the simulated margins were computed; ``near_threshold``:
+        ``{key: bool}`` for ``delay_margin_s``, ``gain_margin_db``, ``gain_reduction_margin_db``
+        and ``delay_margin_realistic_s``, and ``delay_margin_realistic_all_near_threshold``:
+        whether that margin was decided near the criterion's threshold
+        (:func:`analysis.convergence_criterion.near_threshold`, False where not measured);
+        ``delay_margin_realistic_s`` [s]: the channel's own command delayed, the others
         not, and ``delay_margin_realistic_all_s`` [s]: the computer's delay in every channel, both
         with the realistic computer, None where not found (the bisection's note says why) or,
         with ``realistic_simulated`` False, not measured); ``peak_S`` entries are
@@ -192,6 +197,7 @@ def robustness_summary(
         real_point, _, _ = _at_sweep((bandwidth_realistic or {}).get(m), sweep_deg)
         peaks, peaks_real = _peak_sensitivity(point), _peak_sensitivity(real_point)
         sim = (margins.get(m) or {}).get("channels", {})
+        sim_near = (margins.get(m) or {}).get("near_threshold", {})
         flown = flight.get("methods", {}).get(m, {})
         real = flown.get("realistic")
         ideal = ideal_limit_cycles.get(m)
@@ -214,6 +220,14 @@ def robustness_summary(
                 "gain_margin_db": (sim.get(ch) or {}).get("gain_margin_db"),
                 "gain_reduction_margin_db": (sim.get(ch) or {}).get("gain_reduction_margin_db"),
                 "simulated": ch in sim,
+                "near_threshold": {
+                    **{
+                        key: bool((sim_near.get(ch) or {}).get(key))
+                        for key in ("delay_margin_s", "gain_margin_db", "gain_reduction_margin_db")
+                    },
+                    "delay_margin_realistic_s": studied is not None
+                    and bool(studied["channels"][ch].get("near_threshold", {}).get("delay")),
+                },
                 "limit_cycle_ideal": ideal[ch] if ideal is not None else "not flown",
                 "limit_cycle_realistic": real["limit_cycles"][ch]
                 if real and real.get("status") == "ok"
@@ -227,6 +241,8 @@ def robustness_summary(
             if studied is None
             else studied["delay_margin_total_s"],
             "delay_margin_realistic_all_note": None if studied is None else studied["delay_note"],
+            "delay_margin_realistic_all_near_threshold": studied is not None
+            and bool(studied.get("delay_near_threshold")),
             "disk_margin": None if disk is None else disk["disk_margin"],
             "disk_margin_note": None if disk is None else disk["disk_margin_note"],
         }

@@ -13,16 +13,20 @@ margin beyond the searched range is ``None`` with a note. Operating point: froze
 plant (no mismatch, no disturbance), ideal flight computer; excitation: an initial attitude error of
 ``excitation_deg`` in channel i.
 
-Convergence criterion (:func:`converges`): the run completes (no divergence; the guards stop a body
-rate above ``rate_stop_deg_s``), no surface is saturated (deflection or rate) in its second half,
-and the peak body rate of channel i over the last quarter of the run (its residual) is at most its
-peak over the quarter before, or below ``floor`` times its peak over the whole run, or at most
-:data:`RESIDUAL_FACTOR` times the unperturbed loop's residual (same run length). For a linear loop
-the comparison of the quarters is the sign of the growth rate of the least damped mode once the
-others have decayed (near a margin that mode dominates). An unstable loop grows into saturation and
-a limit cycle, which the saturation test rejects. A switching controller never comes to rest: its
-rates keep a small limit cycle that grows with an added delay; its margin is where that residual
-oscillation passes twice its unperturbed size, grows, or saturates a surface.
+Convergence criterion (:func:`analysis.convergence_criterion.converges`): the run completes (no
+divergence; the guards stop a body rate above ``rate_stop_deg_s``), no surface is saturated
+(deflection or rate) in its second half, and the peak body rate of channel i over the last quarter
+of the run (its residual) is at most its peak over the quarter before, or below ``floor`` times its
+peak over the whole run, or at most :data:`~analysis.convergence_criterion.RESIDUAL_FACTOR` times
+the unperturbed loop's residual (same run length). For a linear loop the comparison of the quarters
+is the sign of the growth rate of the least damped mode once the others have decayed (near a margin
+that mode dominates). An unstable loop grows into saturation and a limit cycle, which the saturation
+test rejects. A switching controller never comes to rest: its rates keep a small limit cycle that
+grows with an added delay; its margin is where that residual oscillation passes twice its
+unperturbed size, grows, or saturates a surface. Each bisection also records the criterion's slack
+of the runs at the ends of its final bracket, and flags a margin decided near the threshold
+(:func:`analysis.convergence_criterion.near_threshold`): such a margin is resolved only to the
+criterion's run-to-run sensitivity, not to the tolerance.
 
 Linear reference of the controllers linear at a frozen sweep: :func:`linear_reference` (the
 simulator's hold of the command adds the delay ``dt/2``), compared by :func:`compare`;
@@ -41,6 +45,13 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from analysis.backends import parallel_map
+from analysis.convergence_criterion import (
+    RESIDUAL_FACTOR,
+    converges,
+    criterion_slack,
+    near_threshold,
+    residual_rate,
+)
 from analysis.runs import cached_controller, simulate_quietly
 from nonlinear.layout import CHANNELS
 from nonlinear.reference import SWEEP_LIMITS_DEG
@@ -50,7 +61,6 @@ from safeio.errors import ConfigError
 
 #: margin kinds, in the order of the output
 KINDS = ("delay", "gain_up", "gain_down")
-_RATES = ("p", "q", "r")
 
 
 class MarginSpec(Spec):
@@ -186,53 +196,6 @@ def operating_scenario(
     )  # a bad sweep or attitude is a ConfigError
 
 
-def residual_rate(result, channel: int) -> float:
-    """Peak body rate of ``channel`` over the last quarter of a run [rad/s].
-
-    Parameters
-    ----------
-    result : nonlinear.result.SimResult
-        A completed run (body rates ``p``, ``q``, ``r`` [rad/s]).
-    channel : int
-        Channel index (0 roll, 1 pitch, 2 yaw).
-
-    Returns
-    -------
-    float
-    """
-    rate = np.abs(result[_RATES[channel]])
-    return float(rate[rate.size - rate.size // 4 :].max())
-
-
-def converges(result, channel: int, floor: float, residual: float = 0.0) -> bool:
-    """The convergence criterion of the module docstring on one completed run.
-
-    Parameters
-    ----------
-    result : nonlinear.result.SimResult
-        A completed run (body rates and saturation flags ``sat_a``, ``sat_e``, ``sat_r``).
-    channel : int
-        Index of the perturbed channel (0 roll, 1 pitch, 2 yaw).
-    floor, residual : float
-        :attr:`MarginSpec.floor`; the unperturbed loop's :func:`residual_rate` [rad/s] (0: not
-        compared).
-
-    Returns
-    -------
-    bool
-    """
-    rate = np.abs(result[_RATES[channel]])
-    n = rate.size
-    if any(np.any(result[flag][n // 2 :] != 0.0) for flag in ("sat_a", "sat_e", "sat_r")):
-        return False  # a saturated limit cycle, not a converging loop
-    peak_last = residual_rate(result, channel)
-    return (
-        peak_last <= float(rate[n - n // 2 : n - n // 4].max())
-        or peak_last <= floor * float(rate.max())
-        or peak_last <= RESIDUAL_FACTOR * residual
-    )
-
-
 def operating_command(
     controller, nominal, spec: MarginSpec, *, flight_computer: dict | None = None
 ) -> tuple[float, float, float]:
@@ -324,7 +287,7 @@ def perturbed_run(
     )
 
 
-def bisect(converged, stable: float, unstable: float, tolerance: float) -> dict:
+def bisect(converged, stable: float, unstable: float, tolerance: float, *, slack=None) -> dict:
     """Bisection of the boundary between ``stable`` (converges) and ``unstable``.
 
     Parameters
@@ -338,12 +301,20 @@ def bisect(converged, stable: float, unstable: float, tolerance: float) -> dict:
         Largest width of the final bracket, same unit; at least
         :func:`safeio.bisection.least_tolerance` of the range, so that at most
         :func:`safeio.bisection.bisection_steps` halvings reach it.
+    slack : callable, optional
+        ``slack(value) -> float or None``: the criterion's slack of the run at ``value``
+        (:func:`analysis.convergence_criterion.criterion_slack`). Called after the search, on
+        the ends of the final bracket only (values ``converged`` was called with, so a caller
+        may look up the slacks of its runs); it takes no part in the decisions.
 
     Returns
     -------
     dict
         ``margin`` (middle of the final bracket, or None), ``bracket`` [stable side, unstable side],
-        ``runs`` and ``note`` (why there is no margin, else None).
+        ``runs`` and ``note`` (why there is no margin, else None); ``slack``, the slacks of the
+        bracket's ends (None where the bracket has no end, or without ``slack``), and
+        ``near_threshold`` (:func:`analysis.convergence_criterion.near_threshold` of them; None
+        without ``slack``).
 
     Raises
     ------
@@ -352,20 +323,31 @@ def bisect(converged, stable: float, unstable: float, tolerance: float) -> dict:
         run).
     """
     steps = bisection_steps("tolerance", stable, unstable, tolerance)
+
+    def found(margin, bracket, runs, note):
+        ends = (
+            None
+            if slack is None or bracket is None
+            else [None if end is None else slack(end) for end in bracket]
+        )
+        return {
+            "margin": margin,
+            "bracket": bracket,
+            "runs": runs,
+            "note": note,
+            "slack": ends,
+            "near_threshold": None if slack is None else near_threshold(ends or []),
+        }
+
     if not converged(stable):
-        return {
-            "margin": None,
-            "bracket": None,
-            "runs": 1,
-            "note": "the unperturbed loop does not converge",
-        }
+        return found(None, None, 1, "the unperturbed loop does not converge")
     if converged(unstable):
-        return {
-            "margin": None,
-            "bracket": [unstable, None],
-            "runs": 2,
-            "note": f"converges over the whole searched range (beyond {unstable:g})",
-        }
+        return found(
+            None,
+            [unstable, None],
+            2,
+            f"converges over the whole searched range (beyond {unstable:g})",
+        )
     runs = 2
     for _ in range(steps):
         if abs(unstable - stable) <= tolerance:
@@ -376,12 +358,7 @@ def bisect(converged, stable: float, unstable: float, tolerance: float) -> dict:
         else:
             unstable = middle
         runs += 1
-    return {
-        "margin": 0.5 * (stable + unstable),
-        "bracket": [stable, unstable],
-        "runs": runs,
-        "note": None,
-    }
+    return found(0.5 * (stable + unstable), [stable, unstable], runs, None)
 
 
 def channel_margin(
@@ -420,7 +397,8 @@ def channel_margin(
     dict
         ``kind``, ``channel`` (name), ``unit`` (``"s"`` or ``"dB"``), ``residual_rate_deg_s`` (of
         the unperturbed run [deg/s]) and :func:`bisect`'s ``margin``, ``bracket``, ``runs``,
-        ``note``.
+        ``note``, ``slack`` and ``near_threshold`` (the slacks of
+        :func:`analysis.convergence_criterion.criterion_slack` on channel ``channel``).
     """
     kind, channel = job
     controller = cached_controller(name, nominal, params)
@@ -439,18 +417,24 @@ def channel_margin(
     residual = residual_rate(unperturbed.result, channel) if unperturbed.ok else 0.0
     key = "delay_s" if kind == "delay" else "gain_db"
 
+    slacks = {}
+
     def test(value):
         outcome = unperturbed if value == 0.0 else run(**{key: value})
+        slacks[value] = criterion_slack(
+            outcome.result if outcome.ok else None, channel, spec.floor, residual
+        )
         return outcome.ok and converges(outcome.result, channel, spec.floor, residual)
 
     if kind == "delay":
-        out = bisect(test, 0.0, spec.delay_max_s, spec.delay_tolerance_s)
+        out = bisect(test, 0.0, spec.delay_max_s, spec.delay_tolerance_s, slack=slacks.get)
     else:
         out = bisect(
             test,
             0.0,
             spec.gain_max_db if kind == "gain_up" else -spec.gain_max_db,
             spec.gain_tolerance_db,
+            slack=slacks.get,
         )
     return {
         "kind": kind,
@@ -503,7 +487,9 @@ def simulated_margins(
         JSON-ready: ``controller``, ``spec``, ``criterion`` (text), ``operating_command_Nm`` (u*),
         ``channels``:
         ``{channel: {"delay_margin_s", "gain_margin_db", "gain_reduction_margin_db"}}`` (each a
-        number or None), ``details`` (bracket, runs and note of every bisection), ``time_s``.
+        number or None), ``near_threshold`` (the same keys, each margin's bisection's
+        ``near_threshold``), ``details`` (bracket, runs, note, slack and near_threshold of every
+        bisection), ``time_s``.
     """
     return margins_of([name], nominal, spec or MarginSpec(), {name: params or {}}, workers)[name]
 
@@ -591,23 +577,21 @@ def margins_of(names, nominal, spec: MarginSpec, params: dict, workers: int | No
     for n in names:
         mine = [d for job, d in zip(jobs, details) if job[0] == n]
         channels = {ch: {} for ch in CHANNELS}
+        near = {ch: {} for ch in CHANNELS}
         for d in mine:
             channels[d["channel"]][keys[d["kind"]]] = d["margin"]
+            near[d["channel"]][keys[d["kind"]]] = d["near_threshold"]
         out[n] = {
             "controller": n,
             "spec": spec.as_dict(),
             "criterion": criterion(spec),
             "operating_command_Nm": list(u_stars[n]),
             "channels": channels,
+            "near_threshold": near,
             "details": mine,
             "time_s": time.perf_counter() - start,
         }
     return out
-
-
-#: a perturbed loop whose residual oscillation stays within this factor of the unperturbed one's
-#: converges
-RESIDUAL_FACTOR = 2.0
 
 
 def criterion(spec: MarginSpec) -> str:

@@ -126,6 +126,21 @@ def test_the_shared_undelayed_run_gives_pitchs_own_margin():
     assert shared == alone
 
 
+def test_the_all_channel_margin_says_when_a_channel_at_rounding_level_decides_it():
+    """Pitch excited, LQR's roll and yaw move at rounding level (below 1e-13 of pitch's peak rate)
+    and roll's loop decides the all-channel margin: both bracket ends are decided at rounding level,
+    so the margin is flagged near the threshold; the slack of each end is the least channel's, of
+    the sign of its decision. Pitch's own margin, judged in the excited channel, is not."""
+    from analysis.implementation_study import MARGINS, delay_margins
+
+    found = delay_margins({}, MARGINS, "lqr")
+    every = found["all"]
+    assert every["rounding_level"] == [True, True] and every["near_threshold"] is True
+    stable, unstable = every["slack"]
+    assert stable >= 0.0 > unstable
+    assert "rounding_level" not in found["pitch"] and found["pitch"]["near_threshold"] is False
+
+
 def test_a_run_flown_by_the_realistic_comparison_gives_the_studys_measures():
     """A baseline's run read from the realistic comparison (not flown again) has exactly the
     measures the study's own run gives."""

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from analysis.convergence_criterion import NEAR_THRESHOLD, criterion_slack, near_threshold
 from analysis.simulated_margins import (MarginSpec, bisect, channel_margin, compare, converges, linear_reference,
                                         operating_command)
 from hmv.registry import make_controller
@@ -24,6 +25,79 @@ def test_bisection_finds_a_known_boundary_within_half_its_tolerance():
     assert abs(down["margin"] + 17.3) <= 0.05
     assert bisect(lambda x: True, 0.0, 1.0, 1e-3)["margin"] is None      # beyond the range: no number
     assert bisect(lambda x: False, 0.0, 1.0, 1e-3)["note"] == "the unperturbed loop does not converge"
+
+
+def _toy(boundary, slack_of):
+    """A bisection of the toy loop converging below ``boundary`` on [0, 1] to 1e-3, with its
+    slack ``slack_of(x)`` and the values the slack was asked for."""
+    asked = []
+
+    def slack(x):
+        asked.append(x)
+        return slack_of(x)
+
+    return bisect(lambda x: x < boundary, 0.0, 1.0, 1e-3, slack=slack), asked
+
+
+def test_a_bisection_flags_a_margin_whose_bracket_end_sits_within_the_fraction():
+    """The slack of the toy criterion is 0.5 or 2 NEAR_THRESHOLD in magnitude on either side of
+    the boundary: within the fraction the margin is flagged, beyond it not; the slacks are those
+    of the final bracket's ends, asked for those two values only, and the margin, bracket and
+    number of runs are those of the bisection without a slack."""
+    plain = bisect(lambda x: x < 0.3, 0.0, 1.0, 1e-3)
+    assert plain["slack"] is None and plain["near_threshold"] is None
+    for size, near in ((0.5 * NEAR_THRESHOLD, True), (2.0 * NEAR_THRESHOLD, False)):
+        out, asked = _toy(0.3, lambda x, size=size: size if x < 0.3 else -size)
+        assert out["near_threshold"] is near
+        assert out["slack"] == [size, -size] and asked == out["bracket"]
+        assert {k: out[k] for k in plain} == {**plain, "slack": out["slack"], "near_threshold": near}
+    # one end only within the fraction (a criterion sharp on the stable side): flagged
+    out, _ = _toy(0.3, lambda x: 1.0 if x < 0.3 else -0.1 * NEAR_THRESHOLD)
+    assert out["near_threshold"] is True
+    # a slack linear in the distance to the boundary: flagged exactly when an end is within
+    for slope in (1.0, 10.0, 1e3):
+        out, _ = _toy(0.3, lambda x, slope=slope: slope * (0.3 - x))
+        ends = [slope * (0.3 - e) for e in out["bracket"]]
+        assert out["slack"] == ends and out["near_threshold"] == any(abs(e) < NEAR_THRESHOLD for e in ends)
+    # no margin: the slack of the end there is (beyond the range: the far end's)
+    beyond, asked = _toy(2.0, lambda x: 0.5 * NEAR_THRESHOLD)
+    assert beyond["margin"] is None and beyond["slack"] == [0.5 * NEAR_THRESHOLD, None] and asked == [1.0]
+    assert beyond["near_threshold"] is True
+    unconverged, asked = _toy(-1.0, lambda x: -1.0)
+    assert unconverged["slack"] is None and unconverged["near_threshold"] is False and asked == []
+
+
+def test_a_margin_and_its_bracket_are_those_of_the_criterion_without_the_slack():
+    """channel_margin's bisection on real runs: the same margin, bracket and runs as a bisection of
+    the criterion alone (converges on the same perturbed runs), and its slacks those of the
+    bracket ends' runs, the stable one converged (>= 0) and the unstable one not."""
+    from analysis.convergence_criterion import residual_rate
+    from analysis.simulated_margins import perturbed_run
+
+    nominal = VehicleModel()
+    spec = MarginSpec(delay_tolerance_s=0.02, duration_s=3.0)
+    controller = make_controller("pd", nominal)
+    u_star = operating_command(controller, nominal, spec)
+    found = channel_margin(("delay", 1), "pd", {}, nominal, spec, u_star)
+
+    def run(delay_s):
+        return perturbed_run(controller, nominal, spec, 1, u_star, delay_s=delay_s, duration_s=3.0)
+
+    residual = residual_rate(run(0.0).result, 1)
+
+    def plain(delay_s):
+        outcome = run(delay_s)
+        return outcome.ok and converges(outcome.result, 1, spec.floor, residual)
+
+    alone = bisect(plain, 0.0, spec.delay_max_s, spec.delay_tolerance_s)
+    assert found["margin"] is not None
+    assert [found[k] for k in ("margin", "bracket", "runs", "note")] == \
+        [alone[k] for k in ("margin", "bracket", "runs", "note")]
+    stable, unstable = found["slack"]
+    assert stable >= 0.0 and (unstable is None or unstable < 0.0)
+    outcome = run(found["bracket"][0])
+    assert stable == criterion_slack(outcome.result, 1, spec.floor, residual)
+    assert found["near_threshold"] == near_threshold(found["slack"])
 
 
 def _run(rate, saturated=None):

@@ -121,3 +121,25 @@ def test_the_command_lines_summary_has_a_line_per_baseline_with_both_delay_margi
     lqr = next(line for line in lines if line.startswith("  lqr (baseline):"))
     assert "delay margin 65.90 ms; per channel 66.30 / 126.30 / 124.50 ms" in lqr
     assert "per channel none / none / 2.00 ms" in lines[1]
+
+
+def test_margins_decided_near_the_threshold_are_marked_in_both_tables(tmp_path):
+    """lqr's all-channel delay margin and its pitch gain-up margin flagged near the criterion's
+    threshold: marked where they are printed, the footnote in those tables' captions; the
+    unflagged study has neither."""
+    from workbench.report.threshold_marks import MARK
+
+    study = _study(3)
+    plain_tables = [b for b in implementation_section(study, tmp_path).blocks if isinstance(b, Table)]
+    assert not any(MARK in str(c) for t in plain_tables for row in t.rows for c in row)
+    assert not any("run-to-run" in t.caption for t in plain_tables)
+    lqr = study["baselines"][BASELINES.index("lqr")]
+    lqr["delay_near_threshold"] = True
+    for ch in CHANNELS:
+        lqr["channels"][ch]["near_threshold"] = {"delay": False, "gain_up": ch == "pitch", "gain_down": False}
+    table, margins = [b for b in implementation_section(study, tmp_path).blocks if isinstance(b, Table)]
+    row = margins.rows[16 + BASELINES.index("lqr")]
+    assert row[3:6] == ["65.9" + MARK, "66.3 / 126 / 124", f"15.5 / 15.5{MARK} / 15.5"]
+    assert table.rows[16 + BASELINES.index("lqr")][4] == "65.9" + MARK
+    assert "run-to-run sensitivity of the criterion" in table.caption
+    assert "run-to-run sensitivity of the criterion" in margins.caption

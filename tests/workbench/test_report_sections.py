@@ -144,3 +144,59 @@ def test_no_note_where_the_baseline_settles_or_was_not_flown(metrics):
 def test_without_the_comparison_the_note_says_the_matched_member_is_missing():
     note = printed_baseline_note({"lpv_ref9": _metrics([None, None, None], [1.0, 1.0, 1.0])}, None)
     assert "roll and pitch and yaw never settle" in note and "did not run" in note
+
+
+def _margins_report(near):
+    """One method's simulated margins as analysis.margins_table gives them, with pitch's delay
+    margin marked ``near`` the criterion's threshold."""
+    channels = {ch: {"delay_margin_s": 0.2055, "gain_margin_db": 12.5, "gain_reduction_margin_db": None}
+                for ch in CHANNELS}
+    flags = {ch: {"delay_margin_s": ch == "pitch" and near, "gain_margin_db": False,
+                  "gain_reduction_margin_db": False} for ch in CHANNELS}
+    return {"lqr": {"criterion": criterion(MarginSpec()), "spec": MarginSpec().as_dict(),
+                    "channels": channels, "near_threshold": flags}}
+
+
+def test_a_margin_decided_near_the_threshold_is_marked_with_its_footnote():
+    """The margins table marks the one margin flagged near the threshold, and its caption states
+    the fraction and what the mark means; with no margin flagged, no mark and no footnote."""
+    from analysis.convergence_criterion import NEAR_THRESHOLD
+    from workbench.report.comparison_sections import margins_section
+    from workbench.report.document import Table
+    from workbench.report.threshold_marks import MARK
+
+    section = margins_section(_margins_report(True))
+    table = next(b for b in section.blocks if isinstance(b, Table))
+    rows = {row[1]: row for row in table.rows}
+    assert rows["pitch"][2] == "205.5" + MARK and rows["roll"][2] == pytest.approx(205.5)
+    assert rows["pitch"][4] == 12.5 and rows["pitch"][6] == "beyond range"
+    assert f"within {100 * NEAR_THRESHOLD:g} % of it" in table.caption
+    assert "resolved only to the run-to-run sensitivity of the criterion, not to the bisection tolerance" \
+        in table.caption
+    assert f"| lqr | pitch | 205.5{MARK} |" in _markdown(section)
+    plain = next(b for b in margins_section(_margins_report(False)).blocks if isinstance(b, Table))
+    assert MARK not in _markdown(margins_section(_margins_report(False)))
+    assert "run-to-run" not in plain.caption
+
+
+def test_the_robustness_table_marks_the_realistic_all_channel_delay_near_the_threshold():
+    """A hand-made summary: the all-channel delay margin with the realistic computer flagged, the
+    per-channel ones not: its three rows carry the mark in that column only, and the footnote."""
+    from workbench.report.document import Table
+    from workbench.report.robustness_sections import robustness_section
+    from workbench.report.threshold_marks import MARK
+
+    channel = {"peak_S": None, "peak_S_realistic": None, "delay_margin_s": 0.127,
+               "delay_margin_over_computer_delay": 31.75, "delay_margin_realistic_s": 0.126,
+               "delay_margin_realistic_note": None, "gain_margin_db": 26.1, "gain_reduction_margin_db": -23.5,
+               "simulated": True, "limit_cycle_ideal": None, "limit_cycle_realistic": None,
+               "near_threshold": {"delay_margin_s": False, "gain_margin_db": False,
+                                  "gain_reduction_margin_db": False, "delay_margin_realistic_s": False}}
+    summary = {"computer_delay_s": 0.004, "methods": {"lqr": {
+        "sweep_deg": 15.0, "channels": {ch: dict(channel) for ch in CHANNELS}, "realistic_simulated": True,
+        "delay_margin_realistic_all_s": 0.2055, "delay_margin_realistic_all_note": None,
+        "delay_margin_realistic_all_near_threshold": True, "disk_margin": None, "disk_margin_note": None}}}
+    table = next(b for b in robustness_section(summary).blocks if isinstance(b, Table))
+    assert [row[9] for row in table.rows] == ["206" + MARK] * 3
+    assert [row[8] for row in table.rows] == ["126"] * 3 and table.rows[0][6] == pytest.approx(127.0)
+    assert "decided near the convergence criterion's threshold" in table.caption

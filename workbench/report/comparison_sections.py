@@ -16,6 +16,7 @@ from analysis.metrics import NOT_SETTLED, settled_or_not
 from analysis.tuning import DISTANCE_TIE, SATURATION_MAX, why_not_admissible
 from nonlinear.layout import CHANNELS
 from workbench.report.document import Section, fmt
+from workbench.report.threshold_marks import footnote, marked
 
 _ROW_HEADERS = [
     "method",
@@ -394,7 +395,8 @@ def margins_section(table: dict) -> Section:
     Section
         "Stability margins by simulation": the convergence criterion, and per method and channel
         the delay margin [ms], upward and downward gain margins [dB], each beside the linear margin
-        with the one-step hold, and whether all of them agree within tolerance.
+        with the one-step hold (a margin decided near the criterion's threshold marked,
+        :mod:`workbench.report.threshold_marks`), and whether all of them agree within tolerance.
     """
     s = Section("Stability margins by simulation")
     first = next(iter(table.values()))
@@ -417,6 +419,7 @@ def margins_section(table: dict) -> Section:
     for name, report in table.items():
         for channel, margins in report["channels"].items():
             linear = (report.get("linear") or {}).get(channel, {})
+            near = (report.get("near_threshold") or {}).get(channel, {})
             row = [name, channel]
             for key, scale in (
                 ("delay_margin_s", 1e3),
@@ -424,7 +427,9 @@ def margins_section(table: dict) -> Section:
                 ("gain_reduction_margin_db", 1.0),
             ):
                 value = margins.get(key)
-                row.append("beyond range" if value is None else value * scale)
+                row.append(
+                    marked("beyond range" if value is None else value * scale, near.get(key))
+                )
                 lin = linear.get(key)
                 row.append(
                     "-"
@@ -450,7 +455,7 @@ def margins_section(table: dict) -> Section:
         ],
         rows,
         f"At {first['spec']['sweep_deg']:g} deg sweep; 'beyond range': the loop still converges at "
-        "the end of the searched range.",
+        "the end of the searched range." + footnote(rows),
     )
     return s
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 from analysis.implementation_figure import front_figure
 from analysis.implementation_study import GOALS, member_label
 from workbench.report.document import Section, fmt
+from workbench.report.threshold_marks import footnote, marked
 
 #: the figure's file in the report folder
 FIGURE = "implementation_front.png"
@@ -19,25 +20,30 @@ def _ms(value) -> str:
     return "none" if value is None else fmt(1e3 * value)
 
 
-def _margin(value, note, scale: float = 1.0) -> str:
-    """A bisected margin: its value, "> range" beyond the searched range, "none" when the
-    unperturbed loop does not converge."""
+def _margin(value, note, scale: float = 1.0, near=None) -> str:
+    """A bisected margin: its value, "beyond range" beyond the searched range, "none" when the
+    unperturbed loop does not converge; marked when decided near the criterion's threshold."""
     if value is not None:
-        return fmt(scale * value, 3)
-    if note and note.startswith("converges over the whole searched range"):
-        return "beyond range"
-    return "none"
+        cell = fmt(scale * value, 3)
+    elif note and note.startswith("converges over the whole searched range"):
+        cell = "beyond range"
+    else:
+        cell = "none"
+    return marked(cell, near)
 
 
 def _per_channel(entry: dict, key: str, kind: str, scale: float = 1.0) -> str:
     """One margin of the three channels, roll / pitch / yaw."""
     return " / ".join(
-        _margin(c.get(key), c["notes"].get(kind), scale) for c in entry["channels"].values()
+        _margin(c.get(key), c["notes"].get(kind), scale, c.get("near_threshold", {}).get(kind))
+        for c in entry["channels"].values()
     )
 
 
 def _all_channel_ms(entry: dict) -> str:
-    return _margin(entry["delay_margin_total_s"], entry["delay_note"], 1e3)
+    return _margin(
+        entry["delay_margin_total_s"], entry["delay_note"], 1e3, entry.get("delay_near_threshold")
+    )
 
 
 def _single(members: list, goal: str) -> bool:
@@ -173,6 +179,9 @@ def implementation_section(study: dict, out_dir) -> Section:
         "Steady error and t_s against the delay margin; every member simulated, the Pareto front "
         "(steady error, t_s, delay margin) ringed, the goals dashed.",
     )
+    rows = [_row(i, m, study["front"]) for i, m in enumerate(members)] + [
+        _row(-1, b, []) for b in study.get("baselines", [])
+    ]
     s.table(
         [
             "member",
@@ -187,13 +196,12 @@ def implementation_section(study: dict, out_dir) -> Section:
             "moment energy [N^2 m^2 s]",
             "goals",
         ],
-        [_row(i, m, study["front"]) for i, m in enumerate(members)]
-        + [_row(-1, b, []) for b in study.get("baselines", [])],
+        rows,
         "Realistic flight computer, paper scenario; the baselines (last rows) are judged against "
         "the same goals; chatter band: the produced moment's energy "
         f"above {study['cut_rad_s']:g} rad/s over the last 5 s, summed over the channels; 'none' "
         "delay margin: the loop does not converge even without delay; 'beyond range': it "
-        f"converges up to the searched {_ms(study['margins']['delay_max_s'])} ms.",
+        f"converges up to the searched {_ms(study['margins']['delay_max_s'])} ms." + footnote(rows),
     )
     _margins_table(s, study)
     return s
@@ -261,5 +269,5 @@ def _margins_table(s: Section, study: dict) -> None:
         "'k lc': k of the bandwidth windows in a limit cycle (the loop is not small-signal there); "
         "disk margin: the balanced disk margin alpha of the continuous linear loop broken at the "
         "three plant inputs ('-': no linear loop); 'none': the unperturbed loop does not "
-        "converge; 'beyond range': converges over the whole searched range.",
+        "converge; 'beyond range': converges over the whole searched range." + footnote(rows),
     )

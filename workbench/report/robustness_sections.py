@@ -12,6 +12,7 @@ from analysis.bandwidth import LINEAR_START_FACTOR
 from analysis.metrics import settled_or_not
 from nonlinear.layout import CHANNELS
 from workbench.report.document import Section, fmt
+from workbench.report.threshold_marks import footnote, marked
 
 
 def _bandwidth_cell(value, note, limit_cycles=None) -> str:
@@ -259,15 +260,28 @@ def _cycle_cells(cycle) -> list:
     ]
 
 
-def _realistic_delay_cell(simulated: bool, margin, note) -> str:
-    """A delay margin with the realistic computer [ms], or why there is none."""
+def _realistic_delay_cell(simulated: bool, margin, note, near=None) -> str:
+    """A delay margin with the realistic computer [ms], or why there is none; marked when
+    decided near the criterion's threshold."""
     if not simulated:
         return "not simulated"
     if margin is not None:
-        return fmt(1e3 * margin, 3)
+        return marked(fmt(1e3 * margin, 3), near)
     if note and note.startswith("converges over the whole searched range"):
-        return "beyond range"
+        return marked("beyond range", near)
     return "none"
+
+
+def _simulated_cell(channel: dict, key: str, scale: float = 1.0, absent: str = "-"):
+    """A simulated margin of the ideal computer (``key`` of a summary channel, times ``scale``),
+    ``absent`` when not simulated; marked when decided near the criterion's threshold."""
+    if not channel["simulated"]:
+        return absent
+    value = channel[key]
+    return marked(
+        "beyond range" if value is None else scale * value,
+        channel.get("near_threshold", {}).get(key),
+    )
 
 
 def robustness_section(summary: dict) -> Section:
@@ -315,6 +329,7 @@ def robustness_section(summary: dict) -> Section:
         for ch, c in entry["channels"].items():
             peak = c["peak_S"]
             ratio = c["delay_margin_over_computer_delay"]
+            near = c.get("near_threshold", {})
             rows.append(
                 [
                     method,
@@ -323,32 +338,22 @@ def robustness_section(summary: dict) -> Section:
                     "-" if not peak or peak["modulus_margin"] is None else peak["modulus_margin"],
                     "-" if c["peak_S_realistic"] is None else _peak_cell(c["peak_S_realistic"]),
                     "-" if entry["disk_margin"] is None else entry["disk_margin"],
-                    "not simulated"
-                    if not c["simulated"]
-                    else (
-                        "beyond range" if c["delay_margin_s"] is None else 1e3 * c["delay_margin_s"]
-                    ),
+                    _simulated_cell(c, "delay_margin_s", 1e3, "not simulated"),
                     "-" if ratio is None else ratio,
                     _realistic_delay_cell(
                         entry["realistic_simulated"],
                         c["delay_margin_realistic_s"],
                         c["delay_margin_realistic_note"],
+                        near.get("delay_margin_realistic_s"),
                     ),
                     _realistic_delay_cell(
                         entry["realistic_simulated"],
                         entry["delay_margin_realistic_all_s"],
                         entry["delay_margin_realistic_all_note"],
+                        entry.get("delay_margin_realistic_all_near_threshold"),
                     ),
-                    "-"
-                    if not c["simulated"]
-                    else ("beyond range" if c["gain_margin_db"] is None else c["gain_margin_db"]),
-                    "-"
-                    if not c["simulated"]
-                    else (
-                        "beyond range"
-                        if c["gain_reduction_margin_db"] is None
-                        else c["gain_reduction_margin_db"]
-                    ),
+                    _simulated_cell(c, "gain_margin_db"),
+                    _simulated_cell(c, "gain_reduction_margin_db"),
                 ]
             )
     s.table(
@@ -374,7 +379,7 @@ def robustness_section(summary: dict) -> Section:
         "linear loop); 'not simulated': the method is not in the margins study (realistic columns: "
         "not in the implementation study); realistic columns: 'none', the loop does not converge "
         "on that computer even without added delay; 'beyond range': it converges over the whole "
-        "searched range.",
+        "searched range." + footnote(rows),
     )
     s.text(
         "Limit cycles of the report's runs: the paper scenario as flown by each method (ideal "
