@@ -123,6 +123,24 @@ def test_the_command_lines_summary_has_a_line_per_baseline_with_both_delay_margi
     assert "per channel none / none / 2.00 ms" in lines[1]
 
 
+def test_the_command_lines_summary_marks_a_margin_decided_near_the_threshold(capsys):
+    from workbench.cli.implementation import print_summary
+    from workbench.report.threshold_marks import MARK
+
+    study = _study(3)
+    study["time_s"] = 1.0
+    lqr = study["baselines"][BASELINES.index("lqr")]
+    lqr["delay_near_threshold"] = True
+    lqr["channels"]["yaw"]["near_threshold"] = {"delay": True}
+    print_summary(study)
+    lines = capsys.readouterr().out.splitlines()
+    line = next(line for line in lines if line.startswith("  lqr (baseline):"))
+    assert f"delay margin 65.90 ms{MARK}; per channel 66.30 / 126.30 / 124.50{MARK} ms" in line
+    assert sum(MARK in line for line in lines) == 1  # no other member is marked
+    assert len(lines) == 1 + 16 + len(BASELINES) + 2
+    assert "run-to-run sensitivity of the criterion" in lines[-2]
+
+
 def test_margins_decided_near_the_threshold_are_marked_in_both_tables(tmp_path):
     """lqr's all-channel delay margin and its pitch gain-up margin flagged near the criterion's
     threshold: marked where they are printed, the footnote in those tables' captions; the

@@ -17,6 +17,7 @@ from pathlib import Path
 from safeio.errors import ConfigError
 from workbench.cli.help_format import examples
 from workbench.cli.run_options import add_workers_option
+from workbench.report.threshold_marks import MARK, footnote
 
 #: the files ``--out`` receives
 FILES = ("implementation.json", "implementation.png")
@@ -111,8 +112,9 @@ def run(args) -> int:
     return 0
 
 
-def _ms(value) -> str:
-    return "none" if value is None else f"{1e3 * value:.2f} ms"
+def _ms(value, near=None) -> str:
+    """A margin [s] in ms, marked when it was decided near the criterion's threshold."""
+    return "none" if value is None else f"{1e3 * value:.2f} ms" + (MARK if near else "")
 
 
 def _per_channel_ms(entry: dict) -> str:
@@ -121,8 +123,9 @@ def _per_channel_ms(entry: dict) -> str:
     cells = []
     for c in entry["channels"].values():
         value, note = c["delay_margin_s"], c["notes"]["delay"] or ""
+        near = MARK if value is not None and c.get("near_threshold", {}).get("delay") else ""
         cells.append(
-            f"{1e3 * value:.2f}"
+            f"{1e3 * value:.2f}{near}"
             if value is not None
             else "beyond"
             if note.startswith("converges")
@@ -146,6 +149,7 @@ def print_summary(study: dict) -> None:
         + "; ".join(g["text"] for g in study["goals"])
     )
     baselines = study.get("baselines", [])
+    lines = []
     for i, m in enumerate(study["members"] + baselines):
         run = m["run"]
         met = sum(m["goals"].values())
@@ -160,7 +164,7 @@ def print_summary(study: dict) -> None:
         parts = [
             f"t_s {'not settled' if t_s is None else f'{t_s:.2f} s'}",
             f"steady {run['steady_accuracy_deg']:.4f} deg",
-            f"delay margin {_ms(m['delay_margin_total_s'])}"
+            f"delay margin {_ms(m['delay_margin_total_s'], m.get('delay_near_threshold'))}"
             + (f" ({m['delay_note']})" if m["delay_note"] else ""),
             f"per channel {_per_channel_ms(m)}",
             f"modulus margin {min(moduli):.2f}{cycling}"
@@ -170,7 +174,11 @@ def print_summary(study: dict) -> None:
             f"{met}/5 goals{' (front)' if i in study['front'] else ''}",
         ]
         label = member_label(m) + (" (baseline)" if m.get("baseline") else "")
-        print(f"  {label}: " + "; ".join(parts))
+        lines.append(f"  {label}: " + "; ".join(parts))
+        print(lines[-1])
+    note = footnote([lines])
+    if note:
+        print(" " + note)
     best = study["members"][study["best"]]
     print(
         f"best: {member_label(best)}; "
