@@ -55,9 +55,11 @@ class Match:
         Every member simulated (grid and search), gentle to aggressive, each with ``distance``
         (D [-]), ``admissible`` (bool) and ``searched`` (False: a grid point).
     resolution : float
-        The knob's relative resolution where the search ended: the spacing (in log knob) of
-        the level it would have run next. Below ``rtol`` when it refined to its tolerance;
-        above it when the budget ran out first.
+        The knob's resolution where the search ended (log knob): the step between the chosen
+        member and the members simulated on either side of it, twice the spacing of the level
+        the search would have run next (the grid's step when nothing was searched). Below
+        ``2 rtol`` when the search refined to its tolerance; above it when the budget ran out
+        first.
     """
 
     row: dict
@@ -192,7 +194,8 @@ class MemberSearch:
             for v in order
         ]
         good = [r for r in rows if qualifies(r, self.reference)]
-        found = partial(Match, evaluations=self.evaluations, rows=rows, resolution=self.spacing)
+        step = 2.0 * self.spacing  # the last level's step
+        found = partial(Match, evaluations=self.evaluations, rows=rows, resolution=step)
         if good:
             return found(min(good, key=lambda r: r["energy_N2m2s"]), "least-energy qualifying")
         near = [r for r in rows if r["admissible"] and math.isfinite(r["distance"])]

@@ -114,12 +114,14 @@ def test_a_search_started_from_another_searchs_members_refines_to_its_tolerance(
     assert asked, "the search ended without refining"
     assert not set(asked) & set(seen)  # no member simulated twice
     assert match.rule == "least-energy qualifying" and qualifies(match.row, reference)
-    assert len(asked) == 6 and match.resolution == pytest.approx(h / 32.0)
-    # within the last spacing of the bar's crossing, on its qualifying side
-    assert 2.5 <= match.row["value"] <= 2.5 * math.exp(h / 16.0)
+    # the last level's step is h/16: the chosen member is within it of the bar's crossing, on its
+    # qualifying side, and that step is the resolution it states
+    assert len(asked) == 6 and match.resolution == pytest.approx(h / 16.0)
+    assert 2.5 <= match.row["value"] <= 2.5 * math.exp(match.resolution)
     unlimited = match_member(TOY, [toy_row(k) for k in seen], reference, many(toy_row),
                              rtol=0.02, max_evaluations=40)
-    assert unlimited.resolution < 0.02 and 2.5 <= unlimited.row["value"] <= 2.5 * math.exp(0.02)
+    assert unlimited.resolution < 2 * 0.02
+    assert 2.5 <= unlimited.row["value"] <= 2.5 * math.exp(unlimited.resolution)
 
 
 @pytest.mark.parametrize("flaw, field, value", [("saturated", "saturation_fraction", SATURATION_MAX * 2.0),

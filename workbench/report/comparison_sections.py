@@ -271,18 +271,19 @@ def _rule_text(study: dict) -> str:
         "settles, the most accurate admissible one). **Search:** the coarse grid, then a "
         f"pattern search in log knob around the grid's {REFINED_CENTRES} best local minima "
         "(no unimodal D assumed), every member simulated, never interpolated; a search ends "
-        "when its step is below the knob tolerance or its budget is spent, and each chosen "
-        "member states the knob's resolution there (its step, as a relative change); "
+        "when its next step would be below the knob tolerance or its budget is spent, and each "
+        "chosen member states its search's last knob step (between it and the members simulated "
+        "on either side, as a relative change); "
         f"{study['runs']} runs in all."
     )
 
 
 def _searched(member: dict) -> str:
-    """How many members a search simulated, and the knob resolution where it ended."""
+    """How many members a search simulated, and its last knob step (relative)."""
     text = f"{member['evaluations']} searched"
     resolution = member.get("resolution")
     if resolution is not None and math.isfinite(resolution):
-        text += f", knob to {100.0 * math.expm1(resolution):.2g} %"
+        text += f", last knob step {100.0 * math.expm1(resolution):.2g} %"
     return text
 
 
