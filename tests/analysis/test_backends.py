@@ -143,11 +143,13 @@ def test_pool_workers_run_blas_on_one_thread_and_leave_the_parents_alone():
 
     assert any(pool["user_api"] == "blas" for pool in threadpool_info())
     with threadpool_limits(limits=2, user_api="blas"):  # two threads here, whatever the machine
+        # (a single-threaded build, such as the one scs ships, stays at one)
         parent = _blas_threads(None)
+        assert 2 in parent
         with make_backend("processes", workers=2) as backend:
             seen = [threads for _, threads in backend.map_unordered(_blas_chunk, None, [[0], [1]])]
         assert seen == [[1], [1]]
-        assert _blas_threads(None) == parent == [2]
+        assert _blas_threads(None) == parent
 
 
 def _blas_chunk(study, chunk):
