@@ -130,7 +130,7 @@ with ProcessBackend(1) as engine:
 """
 
 
-def _blas_threads(_item):
+def _blas_threads():
     from threadpoolctl import threadpool_info
 
     return sorted({pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"})
@@ -144,16 +144,16 @@ def test_pool_workers_run_blas_on_one_thread_and_leave_the_parents_alone():
     assert any(pool["user_api"] == "blas" for pool in threadpool_info())
     with threadpool_limits(limits=2, user_api="blas"):  # two threads here, whatever the machine
         # (a single-threaded build, such as the one scs ships, stays at one)
-        parent = _blas_threads(None)
+        parent = _blas_threads()
         assert 2 in parent
         with make_backend("processes", workers=2) as backend:
             seen = [threads for _, threads in backend.map_unordered(_blas_chunk, None, [[0], [1]])]
         assert seen == [[1], [1]]
-        assert _blas_threads(None) == parent
+        assert _blas_threads() == parent
 
 
 def _blas_chunk(study, chunk):
-    return chunk, _blas_threads(None)
+    return chunk, _blas_threads()
 
 
 def test_pool_workers_end_when_their_parent_is_killed():
