@@ -72,7 +72,22 @@ _ADDRESS = re.compile(
 )
 
 
-def _workers(workers) -> int:
+def worker_count(workers: int | None) -> int:
+    """``workers`` checked: an integer in [1, WORKERS_PER_CORE x cores]; None is every core.
+
+    Parameters
+    ----------
+    workers : int or None
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    ConfigError
+        Naming ``workers`` and the allowed range.
+    """
     if workers is None:
         return default_workers()
     cores = default_workers()
@@ -177,6 +192,29 @@ def _worker_start(parent_pid: int) -> None:
         os._exit(1)
 
 
+def forked_workers(processes: int):
+    """A :class:`multiprocessing.pool.Pool` of ``processes`` workers started as every backend's.
+
+    Forked on Linux (spawned elsewhere), so that they inherit what this process holds; each
+    started by :func:`_worker_start`. Unlike a :class:`~concurrent.futures.ProcessPoolExecutor`,
+    the pool's :meth:`~multiprocessing.pool.Pool.terminate` stops a task that is still running.
+
+    Parameters
+    ----------
+    processes : int
+        Worker processes, at least 1.
+
+    Returns
+    -------
+    multiprocessing.pool.Pool
+        Started; the caller terminates it.
+    """
+    context = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+    return context.Pool(
+        processes=max(1, int(processes)), initializer=_worker_start, initargs=(os.getpid(),)
+    )
+
+
 class ProcessBackend(_FutureBackend):
     """A local process pool of ``workers`` processes (default: all cores).
 
@@ -188,7 +226,7 @@ class ProcessBackend(_FutureBackend):
 
     def __init__(self, workers: int | None = None):
         super().__init__()
-        self.workers = _workers(workers)
+        self.workers = worker_count(workers)
         self._pool = None
 
     def __enter__(self):
@@ -246,7 +284,7 @@ class DaskBackend(_FutureBackend):
     def __init__(self, scheduler=None, workers: int | None = None):
         super().__init__()
         self._scheduler = scheduler
-        self._local_workers = _workers(workers)
+        self._local_workers = worker_count(workers)
         self._client = None
         self._own_client = False
         self.workers = self._local_workers
@@ -461,7 +499,7 @@ class SharedPool:
     """
 
     def __init__(self, workers: int | None = None):
-        self.workers = _workers(workers)
+        self.workers = worker_count(workers)
         self.owner = os.getpid()
         self.cpu_s: dict[str, float] = {}
         self._lock = threading.Lock()
@@ -693,7 +731,7 @@ def parallel_map(function, items, workers: int | None = None) -> list:
         The results, in the order of ``items``.
     """
     items = list(items)
-    asked = _workers(workers or 1)
+    asked = worker_count(workers or 1)
     pool = active_pool()
     if pool is not None and asked > 1:
         futures = [pool.submit(function, item) for item in items]

@@ -15,7 +15,7 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from functools import partial
 
-from analysis.backends import parallel_map
+from analysis.backends import forked_workers, parallel_map, worker_count
 from analysis.metrics import stream_spec
 from hmv.registry import controller_class, make_controller
 from nonlinear.result import SimResult
@@ -277,26 +277,97 @@ def _compile_loop(job, scenario) -> str:
     return method
 
 
-def compile_loops(
-    scenario, jobs: list, workers: int | None = None, *, built_by_workers: list = ()
-) -> None:
-    """Compile each controller's simulation loop into the disk cache, the loops in parallel.
+class LoopCompilation:
+    """Each controller's simulation loop compiled into the disk cache, in worker processes, while
+    this process goes on.
 
     Each distinct loop (:func:`nonlinear.simulator.loop_key`: controllers that fly the same
     compiled law share one) is compiled by one job, a :data:`_COMPILE_STEPS`-step run of the
     first controller that flies it, in a worker process, which compiles the loop (or loads it,
     when it is cached already) and saves it; this process then loads the loops from the cache
-    instead of compiling them one after the other. Every controller of ``jobs`` is built here
-    first (:func:`cached_controller`), so that the workers, and any process forked from this one
-    later (the report's shared pool), inherit it instead of designing it again (a ``pdlf``
-    design takes seconds).
+    instead of compiling them one after the other.
+
+    The loops flown only by ``built_by_workers`` (long designs, such as ``lpv_of``'s) start at
+    once, each in a worker forked now that builds its controller (the design cache stores it for
+    the processes that fly it later), so that the design runs while this process builds its own
+    controllers. :meth:`finish` then builds every controller of ``jobs`` here
+    (:func:`cached_controller`), so that any process forked from this one later (the report's
+    shared pool) inherits it instead of designing it again, compiles their loops in parallel and
+    waits for every job. Leaving the block without :meth:`finish` (an error here) stops the
+    workers at once.
 
     Parameters
     ----------
     scenario : Scenario
         The scenario whose vehicle the controllers are designed on.
     jobs : list of tuple of (str, dict)
-        ``(method, params)`` of each controller.
+        ``(method, params)`` of each controller built here.
+    workers : int, optional
+        Processes (default 1: every job here, one after the other, in :meth:`finish`).
+    built_by_workers : list of tuple of (str, dict), optional
+        More ``(method, params)`` whose loops are compiled, each controller built in the worker
+        that compiles its loop. A loop that one of ``jobs`` flies is not compiled again for them.
+    """
+
+    def __init__(self, scenario, jobs: list, workers: int | None = None, *, built_by_workers=()):
+        self._scenario = scenario
+        self._jobs = list(jobs)
+        self._workers = 1 if workers is None else worker_count(workers)
+        flown_here = {loop_key(controller_class(method)) for method, _ in self._jobs}
+        early: dict = {}
+        for method, params in built_by_workers:
+            key = loop_key(controller_class(method))
+            if key not in flown_here:
+                early.setdefault(key, (method, params))
+        self._early = list(early.values())
+        self._pool = None
+        self._started = []
+        if self._early and self._workers > 1:
+            self._pool = forked_workers(len(self._early))
+            compile_one = partial(_compile_loop, scenario=scenario)
+            self._started = [self._pool.apply_async(compile_one, (job,)) for job in self._early]
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._stop()
+        return False
+
+    def _stop(self) -> None:
+        """End the workers (a running job with them) and reap them, so that their CPU time is
+        this process's children's."""
+        if self._pool is not None:
+            self._pool.terminate()
+            self._pool.join()
+            self._pool = None
+
+    def finish(self) -> None:
+        """Build the controllers of ``jobs`` here, compile their loops, and wait for every job."""
+        distinct: dict = {}
+        for method, params in self._jobs:
+            controller = cached_controller(method, self._scenario.vehicle, params)
+            distinct.setdefault(loop_key(type(controller)), (method, params))
+        rest = list(distinct.values()) + ([] if self._started else self._early)
+        parallel_map(partial(_compile_loop, scenario=self._scenario), rest, self._workers)
+        for started in self._started:
+            started.get()
+        self._stop()
+
+
+def compile_loops(
+    scenario, jobs: list, workers: int | None = None, *, built_by_workers: list = ()
+) -> None:
+    """Compile each controller's simulation loop into the disk cache, the loops in parallel.
+
+    :class:`LoopCompilation` started and finished at once.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario whose vehicle the controllers are designed on.
+    jobs : list of tuple of (str, dict)
+        ``(method, params)`` of each controller, built here.
     workers : int, optional
         Processes (:func:`analysis.backends.parallel_map`; default 1: here, one after the other).
     built_by_workers : list of tuple of (str, dict), optional
@@ -305,13 +376,8 @@ def compile_loops(
         for, which the design cache stores for the processes that fly it later. A loop that one
         of ``jobs`` flies is not compiled again for them.
     """
-    distinct: dict = {}
-    for method, params in jobs:
-        controller = cached_controller(method, scenario.vehicle, params)
-        distinct.setdefault(loop_key(type(controller)), (method, params))
-    for method, params in built_by_workers:
-        distinct.setdefault(loop_key(controller_class(method)), (method, params))
-    parallel_map(partial(_compile_loop, scenario=scenario), list(distinct.values()), workers)
+    with LoopCompilation(scenario, jobs, workers, built_by_workers=built_by_workers) as compiling:
+        compiling.finish()
 
 
 def method_runs(

@@ -76,6 +76,79 @@ def test_compile_loops_builds_each_controller_here_and_the_workers_inherit_it(
     assert sorted(built) == sorted([f"{os.getpid()} pd", f"{os.getpid()} esoft"])
 
 
+def _builds_logged(monkeypatch, log, stand_in, *, hold_s: float = 0.0):
+    """make_controller logging ``pid name`` to ``log`` (forked workers too); ``lpv_of`` is built
+    as ``stand_in`` (a quick design flying another loop), after ``hold_s`` seconds."""
+    import os
+    import time
+
+    real = runs.make_controller
+
+    def make(name, nominal, **params):
+        with log.open("a") as out:
+            out.write(f"{os.getpid()} {name}\n")
+        if name == "lpv_of":
+            time.sleep(hold_s)
+            return real(stand_in, nominal)
+        return real(name, nominal, **params)
+
+    monkeypatch.setattr(runs, "make_controller", make)
+    monkeypatch.setattr(runs, "_CONTROLLER_CACHE", runs.OrderedDict())
+
+
+def _first_build_of(log, name: str, timeout_s: float = 120.0) -> int:
+    """The pid that logged building ``name``, waited for (the test fails after ``timeout_s``)."""
+    import time
+
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if log.is_file():
+            for line in log.read_text().splitlines():
+                pid, built = line.split()
+                if built == name:
+                    return int(pid)
+        time.sleep(0.05)
+    pytest.fail(f"{name} was not built within {timeout_s} s")
+
+
+def test_a_long_design_starts_in_a_worker_before_this_process_builds_its_own(monkeypatch, tmp_path):
+    import os
+
+    from nonlinear.scenario import build_scenario
+
+    log = tmp_path / "builds.txt"
+    _builds_logged(monkeypatch, log, "pd")
+    scenario = build_scenario("paper")
+    with runs.LoopCompilation(
+        scenario, [("esoft", {})], workers=2, built_by_workers=[("lpv_of", {})]
+    ) as compiling:
+        # before finish(): only a worker started at construction can have built it
+        worker = _first_build_of(log, "lpv_of")
+        assert worker != os.getpid()
+        compiling.finish()
+    built = log.read_text().splitlines()
+    assert sorted(built) == sorted([f"{worker} lpv_of", f"{os.getpid()} esoft"])
+
+
+def test_leaving_the_block_on_an_error_stops_the_worker_of_a_running_design(monkeypatch, tmp_path):
+    import os
+
+    from nonlinear.scenario import build_scenario
+
+    log = tmp_path / "builds.txt"
+    _builds_logged(monkeypatch, log, "pd", hold_s=600.0)
+    with (
+        pytest.raises(RuntimeError, match="a parameter error here"),
+        runs.LoopCompilation(
+            build_scenario("paper"), [("esoft", {})], workers=2, built_by_workers=[("lpv_of", {})]
+        ),
+    ):
+        worker = _first_build_of(log, "lpv_of")
+        raise RuntimeError("a parameter error here")
+    with pytest.raises(ProcessLookupError):  # ended and reaped, not left designing
+        os.kill(worker, 0)
+
+
 def test_controllers_that_fly_the_same_law_share_one_compiled_loop():
     # the loop is made of the class's compiled output and derivative only, so classes that share
     # them fly the same code (asking for a loop compiles nothing: numba compiles at the first call)

@@ -30,7 +30,7 @@ from analysis.montecarlo_tables import (
     montecarlo_percentiles,
 )
 from analysis.progress import progress_mode, stage_line
-from analysis.runs import compile_loops, forget_runs
+from analysis.runs import LoopCompilation, forget_runs
 from analysis.study.schedule import Schedule
 from analysis.trim import scenario_trim, trim_check
 from safeio import audit
@@ -198,191 +198,200 @@ def build_paper_report(
     scenario = scenario_from_config(data, default="paper")
     methods = list(dict.fromkeys(settings.methods + settings.study_methods))
     params = {m: controller_params(data, m) for m in methods}
-    with audit.label("controllers"):  # validates all first
-        built = {m: studies.controller(m, scenario.vehicle, params[m]) for m in methods}
-        T_c = float(studies.controller("ptadp", scenario.vehicle, params.get("ptadp")).T_c)
     workers = settings.workers or os.cpu_count() or 1
-    bar = _Progress(total=len(methods) + 18, mode=progress_mode(progress))
-    try:
-        with atomic_folder(Path(out), force=force) as tmp:
-            clock = _StageClock()
-            # pdlf (flown by the studies) designed here, inherited by every worker; the studies'
-            # other methods (lpv_of) are designed by the worker that compiles their loop
-            with audit.label("compiling"):
-                compile_loops(
-                    scenario,
-                    [("pdlf", _pdlf_params(settings, params))] + [(m, params[m]) for m in methods],
-                    workers,
-                    built_by_workers=[
-                        (m, params.get(m) or {}) for m in settings.studied_only(methods)
-                    ],
+    clock = _StageClock()
+    # the studies' other methods (lpv_of, a long design) are designed now, each by the worker that
+    # compiles its loop, while this process designs the rest: pdlf (flown by the studies) and the
+    # paper runs' controllers, built here so that every worker forked later inherits them
+    with audit.label("compiling"):
+        compilation = LoopCompilation(
+            scenario,
+            [("pdlf", _pdlf_params(settings, params))] + [(m, params[m]) for m in methods],
+            workers,
+            built_by_workers=[(m, params.get(m) or {}) for m in settings.studied_only(methods)],
+        )
+    with compilation:
+        with audit.label("controllers"):  # validates all first
+            built = {m: studies.controller(m, scenario.vehicle, params[m]) for m in methods}
+            T_c = float(studies.controller("ptadp", scenario.vehicle, params.get("ptadp")).T_c)
+        clock.done("controllers")
+        bar = _Progress(total=len(methods) + 18, mode=progress_mode(progress))
+        try:
+            with atomic_folder(Path(out), force=force) as tmp:
+                with audit.label("compiling"):
+                    compilation.finish()
+                clock.done("compiling")
+                # in this process, before the pool forks its workers: they inherit the compiled
+                # loops and these runs (kept: an identical run later returns them,
+                # analysis.runs.keep_runs)
+                with audit.label("paper runs"):
+                    results, failures = paper.paper_runs(scenario, methods, params, bar, keep=True)
+                clock.done("paper runs")
+                metrics = paper.metrics_of(results)
+                shown = {m: results[m] for m in settings.methods if m in results}
+                try:
+                    with _pool(workers) as pool:
+                        plan = _study_schedule(
+                            pool,
+                            bar,
+                            tmp=tmp,
+                            scenario=scenario,
+                            settings=settings,
+                            params=params,
+                            built=built,
+                            results=results,
+                            shown=shown,
+                            T_c=T_c,
+                            workers=workers,
+                        )
+                        done = plan.run()
+                finally:
+                    forget_runs()
+                timings = {**clock.timings, **plan.timings(), "all": clock.since_start()}
+                fig_files = done["figures 3-14"]
+                lemma_rows, tc_rows = done["Lemma 1"], done["T_c study"]
+                c4, trims = done["initial-error study"]
+                exp_study, adp_study = done["exponent study"], done["ADP study"]
+                ablation = done["C2 ablation"]
+                bw_study, bw_realistic = done["bandwidth study"], done["bandwidth (realistic)"]
+                mc = done["Monte Carlo"]
+                fair_studies = _fair_studies(done, metrics)
+                c4_methods = [m for m in settings.methods if m in results]
+                realistic = (
+                    fair_studies["realistic"]["methods"].get("ptadp", {}).get("realistic", {})
                 )
-            clock.done("compiling")
-            # in this process, before the pool forks its workers: they inherit the compiled loops
-            # and these runs (kept: an identical run later returns them, analysis.runs.keep_runs)
-            with audit.label("paper runs"):
-                results, failures = paper.paper_runs(scenario, methods, params, bar, keep=True)
-            clock.done("paper runs")
-            metrics = paper.metrics_of(results)
-            shown = {m: results[m] for m in settings.methods if m in results}
-            try:
-                with _pool(workers) as pool:
-                    plan = _study_schedule(
-                        pool,
-                        bar,
-                        tmp=tmp,
-                        scenario=scenario,
-                        settings=settings,
-                        params=params,
-                        built=built,
-                        results=results,
-                        shown=shown,
-                        T_c=T_c,
-                        workers=workers,
+                mc_claims = (
+                    None
+                    if mc is None
+                    else montecarlo_claim_fractions(
+                        mc["table"], T_c, resamples=settings.bootstrap_resamples, seed=settings.seed
                     )
-                    done = plan.run()
-            finally:
-                forget_runs()
-            timings = {**clock.timings, **plan.timings(), "all": clock.since_start()}
-            fig_files = done["figures 3-14"]
-            lemma_rows, tc_rows = done["Lemma 1"], done["T_c study"]
-            c4, trims = done["initial-error study"]
-            exp_study, adp_study = done["exponent study"], done["ADP study"]
-            ablation = done["C2 ablation"]
-            bw_study, bw_realistic = done["bandwidth study"], done["bandwidth (realistic)"]
-            mc = done["Monte Carlo"]
-            fair_studies = _fair_studies(done, metrics)
-            c4_methods = [m for m in settings.methods if m in results]
-            realistic = fair_studies["realistic"]["methods"].get("ptadp", {}).get("realistic", {})
-            mc_claims = (
-                None
-                if mc is None
-                else montecarlo_claim_fractions(
-                    mc["table"], T_c, resamples=settings.bootstrap_resamples, seed=settings.seed
                 )
-            )
-            claim_rows = claims(
-                metrics,
-                T_c,
-                c4=c4,
-                bandwidth=bw_study.get("ptadp"),
-                c2_ablation=ablation,
-                sweeps_deg=settings.bandwidth_sweeps_deg,
-                ratio_max=settings.bandwidth_ratio_max,
-                variation_max=settings.bandwidth_variation_max,
-                realistic={"metrics": realistic.get("metrics"), "bandwidth": bw_realistic["ptadp"]},
-                montecarlo=mc_claims,
-                montecarlo_setting=MONTECARLO_SETTING.format(runs=settings.montecarlo_runs),
-                energy_located=fair_studies["energy_located"],
-            )
-            shortened = paper.shortened_studies(settings, load_settings(data, False))
-            withhold(claim_rows, shortened, "quick")
-            ref9_note = fair.printed_baseline_note(
-                metrics, fair_studies["comparison"], None if mc is None else mc["percentiles"]
-            )
-            sections = [
-                paper.claims_section(claim_rows),
-                paper.comparison_section(
-                    results,
-                    failures,
+                claim_rows = claims(
                     metrics,
                     T_c,
-                    fig_files,
-                    notes=[ref9_note] if ref9_note else [],
-                ),
-                study_sections.lemma1_section(lemma_rows, settings.lemma1_T_c_s, tmp),
-                study_sections.prescribed_time_section(tc_rows, tmp),
-                study_sections.initial_offset_section(c4, trims, c4_methods, T_c, tmp),
-                study_sections.exponent_section(exp_study, T_c, tmp),
-                study_sections.ablation_section(ablation),
-                study_sections.adp_section(adp_study, T_c, tmp),
-                robustness_sections.bandwidth_section(
-                    bw_study, settings.bandwidth_sweeps_deg, tmp, realistic=bw_realistic
-                ),
-            ]
-            if fair_studies["comparison"] is not None:
-                sections.insert(2, fair.pareto_section(fair_studies["comparison"], tmp))
-            implementation = done["implementation study"]
-            robustness = _robustness(
-                methods,
-                results,
-                scenario,
-                settings,
-                bw_study,
-                bw_realistic,
-                fair_studies,
-                implementation,
-            )
-            sections += [
-                fair.realistic_section(fair_studies["realistic"]),
-                fair.margins_section(fair_studies["margins"]),
-                robustness_sections.robustness_section(robustness),
-                fair.sweep_rate_section(
-                    fair_studies["sweep_rate"], fair_studies["sweep_rate_certified"], tmp
-                ),
-            ]
-            if mc is not None:
-                sections.append(robustness_sections.montecarlo_section(mc, settings, tmp))
-            sections.append(implementation_sections.implementation_section(implementation, tmp))
-            options = {m: c.options() for m, c in built.items()}
-            sections.append(paper.options_section(options, scenario))
-            versions = _versions()
-            config = {
-                "scenario": {"base": scenario.name, **scenario.model_dump(mode="json")},
-                "controllers": {m: p for m, p in params.items() if p},
-                "report": settings.model_dump(mode="json"),
-            }
-            wall = time.perf_counter() - started
-            sections.insert(0, _header(scenario, settings, versions, quick, wall))
-            result = {
-                "workbench_version": versions["hmv-workbench"],
-                "versions": versions,
-                "config": config,
-                "methods": metrics,
-                "failures": failures,
-                "options": options,
-                "claims": claim_rows,
-                "studies": {
-                    "lemma1": lemma_rows,
-                    "prescribed_time": tc_rows,
-                    "initial_error": c4,
-                    "trim": trims,
-                    "ablation_c2": ablation,
-                    "exponent": {k: v for k, v in exp_study.items() if k != "results"},
-                    "adp": {k: v for k, v in adp_study.items() if k != "results"},
-                    "bandwidth": bw_study,
-                    "bandwidth_realistic": bw_realistic,
-                    "montecarlo": None
-                    if mc is None
-                    else {
-                        "distributions": mc["distributions"],
-                        "runs": settings.montecarlo_runs,
-                        "seed": settings.seed,
-                        "summary": mc["summary"].to_dict(orient="records"),
-                        "percentiles": mc["percentiles"],
+                    c4=c4,
+                    bandwidth=bw_study.get("ptadp"),
+                    c2_ablation=ablation,
+                    sweeps_deg=settings.bandwidth_sweeps_deg,
+                    ratio_max=settings.bandwidth_ratio_max,
+                    variation_max=settings.bandwidth_variation_max,
+                    realistic={
+                        "metrics": realistic.get("metrics"),
+                        "bandwidth": bw_realistic["ptadp"],
                     },
-                    "comparison": fair_studies["comparison"],
-                    "energy_located": fair_studies["energy_located"],
-                    "flight_computer": fair_studies["realistic"],
-                    "implementation": implementation,
-                    "margins": fair_studies["margins"],
-                    "robustness": robustness,
-                    "sweep_rate": {
-                        "runs": fair_studies["sweep_rate"],
-                        "certified": fair_studies["sweep_rate_certified"],
+                    montecarlo=mc_claims,
+                    montecarlo_setting=MONTECARLO_SETTING.format(runs=settings.montecarlo_runs),
+                    energy_located=fair_studies["energy_located"],
+                )
+                shortened = paper.shortened_studies(settings, load_settings(data, False))
+                withhold(claim_rows, shortened, "quick")
+                ref9_note = fair.printed_baseline_note(
+                    metrics, fair_studies["comparison"], None if mc is None else mc["percentiles"]
+                )
+                sections = [
+                    paper.claims_section(claim_rows),
+                    paper.comparison_section(
+                        results,
+                        failures,
+                        metrics,
+                        T_c,
+                        fig_files,
+                        notes=[ref9_note] if ref9_note else [],
+                    ),
+                    study_sections.lemma1_section(lemma_rows, settings.lemma1_T_c_s, tmp),
+                    study_sections.prescribed_time_section(tc_rows, tmp),
+                    study_sections.initial_offset_section(c4, trims, c4_methods, T_c, tmp),
+                    study_sections.exponent_section(exp_study, T_c, tmp),
+                    study_sections.ablation_section(ablation),
+                    study_sections.adp_section(adp_study, T_c, tmp),
+                    robustness_sections.bandwidth_section(
+                        bw_study, settings.bandwidth_sweeps_deg, tmp, realistic=bw_realistic
+                    ),
+                ]
+                if fair_studies["comparison"] is not None:
+                    sections.insert(2, fair.pareto_section(fair_studies["comparison"], tmp))
+                implementation = done["implementation study"]
+                robustness = _robustness(
+                    methods,
+                    results,
+                    scenario,
+                    settings,
+                    bw_study,
+                    bw_realistic,
+                    fair_studies,
+                    implementation,
+                )
+                sections += [
+                    fair.realistic_section(fair_studies["realistic"]),
+                    fair.margins_section(fair_studies["margins"]),
+                    robustness_sections.robustness_section(robustness),
+                    fair.sweep_rate_section(
+                        fair_studies["sweep_rate"], fair_studies["sweep_rate_certified"], tmp
+                    ),
+                ]
+                if mc is not None:
+                    sections.append(robustness_sections.montecarlo_section(mc, settings, tmp))
+                sections.append(implementation_sections.implementation_section(implementation, tmp))
+                options = {m: c.options() for m, c in built.items()}
+                sections.append(paper.options_section(options, scenario))
+                versions = _versions()
+                config = {
+                    "scenario": {"base": scenario.name, **scenario.model_dump(mode="json")},
+                    "controllers": {m: p for m, p in params.items() if p},
+                    "report": settings.model_dump(mode="json"),
+                }
+                wall = time.perf_counter() - started
+                sections.insert(0, _header(scenario, settings, versions, quick, wall))
+                result = {
+                    "workbench_version": versions["hmv-workbench"],
+                    "versions": versions,
+                    "config": config,
+                    "methods": metrics,
+                    "failures": failures,
+                    "options": options,
+                    "claims": claim_rows,
+                    "studies": {
+                        "lemma1": lemma_rows,
+                        "prescribed_time": tc_rows,
+                        "initial_error": c4,
+                        "trim": trims,
+                        "ablation_c2": ablation,
+                        "exponent": {k: v for k, v in exp_study.items() if k != "results"},
+                        "adp": {k: v for k, v in adp_study.items() if k != "results"},
+                        "bandwidth": bw_study,
+                        "bandwidth_realistic": bw_realistic,
+                        "montecarlo": None
+                        if mc is None
+                        else {
+                            "distributions": mc["distributions"],
+                            "runs": settings.montecarlo_runs,
+                            "seed": settings.seed,
+                            "summary": mc["summary"].to_dict(orient="records"),
+                            "percentiles": mc["percentiles"],
+                        },
+                        "comparison": fair_studies["comparison"],
+                        "energy_located": fair_studies["energy_located"],
+                        "flight_computer": fair_studies["realistic"],
+                        "implementation": implementation,
+                        "margins": fair_studies["margins"],
+                        "robustness": robustness,
+                        "sweep_rate": {
+                            "runs": fair_studies["sweep_rate"],
+                            "certified": fair_studies["sweep_rate_certified"],
+                        },
                     },
-                },
-                "wall_time_s": wall,
-                "timings_s": timings,
-            }
-            bar("writing")
-            (tmp / "report.md").write_text(to_markdown(TITLE, sections), encoding="utf-8")
-            (tmp / "report.html").write_text(to_html(TITLE, sections, tmp), encoding="utf-8")
-            write_json(tmp / "metrics.json", result)
-            write_csv(tmp / "metrics.csv", result)
-            write_toml(tmp / "config.toml", config)
-    finally:
-        bar.close()
+                    "wall_time_s": wall,
+                    "timings_s": timings,
+                }
+                bar("writing")
+                (tmp / "report.md").write_text(to_markdown(TITLE, sections), encoding="utf-8")
+                (tmp / "report.html").write_text(to_html(TITLE, sections, tmp), encoding="utf-8")
+                write_json(tmp / "metrics.json", result)
+                write_csv(tmp / "metrics.csv", result)
+                write_toml(tmp / "config.toml", config)
+        finally:
+            bar.close()
     return result
 
 
