@@ -29,7 +29,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from paired_trees import base_tree_problem, load_average, paired_rounds, trees_of
+if not __package__:  # run as a script: the repository root on the path, for benchmarks.*
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from benchmarks.paired_trees import base_tree_problem, load_average, paired_rounds, trees_of
 
 #: the progress line of the last paper run (the report's progress goes to stderr, one line each)
 LAST_PAPER_RUN = "paper run lqr"
