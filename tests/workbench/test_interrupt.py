@@ -21,7 +21,7 @@ import pytest
 from workbench import cli
 from safeio.errors import ConfigError
 from workbench.report import __main__ as report_cli
-from workbench.report import build
+from workbench.report import build, stages
 from safeio.output_folder import MANIFEST
 from workbench.report.output import MARKER, atomic_folder
 
@@ -66,14 +66,14 @@ def assert_untouched(out: Path, before: dict) -> None:
 def test_interrupted_report_leaves_the_previous_folder_intact(previous_report, monkeypatch):
     """Interrupted after the runs, with the figures already written into the temporary folder."""
     before = snapshot(previous_report)
-    real = build.paper_figures.paper_figures
+    real = stages.paper_figures.paper_figures
     written = []
 
     def figures_then_interrupt(results, folder, **kwargs):
         written.extend(real(results, folder, **kwargs))
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(build.paper_figures, "paper_figures", figures_then_interrupt)
+    monkeypatch.setattr(stages.paper_figures, "paper_figures", figures_then_interrupt)
     with pytest.raises(KeyboardInterrupt):
         build.build_paper_report(previous_report, CHEAP, quick=True, progress=False)
     assert len(written) >= 12 and all(not Path(f).exists() for f in written)  # built, then discarded
