@@ -313,11 +313,14 @@ class LoopCompilation:
         self._scenario = scenario
         self._jobs = list(jobs)
         self._workers = 1 if workers is None else worker_count(workers)
-        flown_here = {loop_key(controller_class(method)) for method, _ in self._jobs}
-        early: dict = {}
+        loops: dict = {}  # loop key -> the first (method, params) that flies it
+        for method, params in self._jobs:
+            loops.setdefault(loop_key(controller_class(method)), (method, params))
+        self._here = list(loops.values())
+        early = {}
         for method, params in built_by_workers:
             key = loop_key(controller_class(method))
-            if key not in flown_here:
+            if key not in loops:
                 early.setdefault(key, (method, params))
         self._early = list(early.values())
         self._pool = None
@@ -344,11 +347,9 @@ class LoopCompilation:
 
     def finish(self) -> None:
         """Build the controllers of ``jobs`` here, compile their loops, and wait for every job."""
-        distinct: dict = {}
         for method, params in self._jobs:
-            controller = cached_controller(method, self._scenario.vehicle, params)
-            distinct.setdefault(loop_key(type(controller)), (method, params))
-        rest = list(distinct.values()) + ([] if self._started else self._early)
+            cached_controller(method, self._scenario.vehicle, params)
+        rest = self._here + ([] if self._started else self._early)
         parallel_map(partial(_compile_loop, scenario=self._scenario), rest, self._workers)
         for started in self._started:
             started.get()

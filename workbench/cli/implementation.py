@@ -17,7 +17,7 @@ from pathlib import Path
 from safeio.errors import ConfigError
 from workbench.cli.help_format import examples
 from workbench.cli.run_options import add_workers_option
-from workbench.report.threshold_marks import MARK, footnote
+from workbench.report.threshold_marks import footnote, marked
 
 #: the files ``--out`` receives
 FILES = ("implementation.json", "implementation.png")
@@ -114,7 +114,7 @@ def run(args) -> int:
 
 def _ms(value, near=None) -> str:
     """A margin [s] in ms, marked when it was decided near the criterion's threshold."""
-    return "none" if value is None else f"{1e3 * value:.2f} ms" + (MARK if near else "")
+    return "none" if value is None else marked(f"{1e3 * value:.2f} ms", near)
 
 
 def _per_channel_ms(entry: dict) -> str:
@@ -123,9 +123,8 @@ def _per_channel_ms(entry: dict) -> str:
     cells = []
     for c in entry["channels"].values():
         value, note = c["delay_margin_s"], c["notes"]["delay"] or ""
-        near = MARK if value is not None and c.get("near_threshold", {}).get("delay") else ""
         cells.append(
-            f"{1e3 * value:.2f}{near}"
+            marked(f"{1e3 * value:.2f}", c.get("near_threshold", {}).get("delay"))
             if value is not None
             else "beyond"
             if note.startswith("converges")

@@ -10,7 +10,7 @@ from __future__ import annotations
 from analysis.implementation_figure import front_figure
 from analysis.implementation_study import GOALS, member_label
 from workbench.report.document import Section, fmt
-from workbench.report.threshold_marks import footnote, marked
+from workbench.report.threshold_marks import footnote, margin_cell
 
 #: the figure's file in the report folder
 FIGURE = "implementation_front.png"
@@ -20,28 +20,16 @@ def _ms(value) -> str:
     return "none" if value is None else fmt(1e3 * value)
 
 
-def _margin(value, note, scale: float = 1.0, near=None) -> str:
-    """A bisected margin: its value, "beyond range" beyond the searched range, "none" when the
-    unperturbed loop does not converge; marked when decided near the criterion's threshold."""
-    if value is not None:
-        cell = fmt(scale * value, 3)
-    elif note and note.startswith("converges over the whole searched range"):
-        cell = "beyond range"
-    else:
-        cell = "none"
-    return marked(cell, near)
-
-
 def _per_channel(entry: dict, key: str, kind: str, scale: float = 1.0) -> str:
     """One margin of the three channels, roll / pitch / yaw."""
     return " / ".join(
-        _margin(c.get(key), c["notes"].get(kind), scale, c.get("near_threshold", {}).get(kind))
+        margin_cell(c.get(key), c["notes"].get(kind), scale, c.get("near_threshold", {}).get(kind))
         for c in entry["channels"].values()
     )
 
 
 def _all_channel_ms(entry: dict) -> str:
-    return _margin(
+    return margin_cell(
         entry["delay_margin_total_s"], entry["delay_note"], 1e3, entry.get("delay_near_threshold")
     )
 

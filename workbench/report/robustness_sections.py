@@ -12,7 +12,7 @@ from analysis.bandwidth import LINEAR_START_FACTOR
 from analysis.metrics import settled_or_not
 from nonlinear.layout import CHANNELS
 from workbench.report.document import Section, fmt
-from workbench.report.threshold_marks import footnote, marked
+from workbench.report.threshold_marks import footnote, margin_cell, marked
 
 
 def _bandwidth_cell(value, note, limit_cycles=None) -> str:
@@ -263,13 +263,7 @@ def _cycle_cells(cycle) -> list:
 def _realistic_delay_cell(simulated: bool, margin, note, near=None) -> str:
     """A delay margin with the realistic computer [ms], or why there is none; marked when
     decided near the criterion's threshold."""
-    if not simulated:
-        return "not simulated"
-    if margin is not None:
-        return marked(fmt(1e3 * margin, 3), near)
-    if note and note.startswith("converges over the whole searched range"):
-        return marked("beyond range", near)
-    return "none"
+    return "not simulated" if not simulated else margin_cell(margin, note, 1e3, near)
 
 
 def _simulated_cell(channel: dict, key: str, scale: float = 1.0, absent: str = "-"):

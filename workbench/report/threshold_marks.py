@@ -37,6 +37,35 @@ def marked(cell, near) -> str | float:
     return (cell if isinstance(cell, str) else fmt(cell)) + MARK
 
 
+def margin_cell(value, note, scale: float = 1.0, near=None) -> str:
+    """A bisected margin's cell: its value times ``scale`` (3 significant digits), "beyond range"
+    when the loop converges over the whole searched range, "none" when the unperturbed loop does
+    not converge; marked (:func:`marked`) when decided near the criterion's threshold.
+
+    Parameters
+    ----------
+    value : float or None
+        The margin (None: no margin, ``note`` says why).
+    note : str or None
+        The bisection's note.
+    scale : float
+        Unit factor of the cell (1e3: seconds printed in ms).
+    near : bool or None
+        The bisection's ``near_threshold``.
+
+    Returns
+    -------
+    str
+    """
+    if value is not None:
+        cell = fmt(scale * value, 3)
+    elif note and note.startswith("converges over the whole searched range"):
+        cell = "beyond range"
+    else:
+        cell = "none"
+    return marked(cell, near)
+
+
 def footnote(rows) -> str:
     """The caption's footnote of the mark, when a cell of ``rows`` holds it.
 
