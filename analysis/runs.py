@@ -287,14 +287,16 @@ class LoopCompilation:
     when it is cached already) and saves it; this process then loads the loops from the cache
     instead of compiling them one after the other.
 
-    The loops flown only by ``built_by_workers`` (long designs, such as ``lpv_of``'s) start at
-    once, each in a worker forked now that builds its controller (the design cache stores it for
-    the processes that fly it later), so that the design runs while this process builds its own
-    controllers. :meth:`finish` then builds every controller of ``jobs`` here
+    With more than one worker, every job starts at once, on a pool of at most ``workers``
+    processes forked now: the loops of ``built_by_workers`` (long designs, such as ``lpv_of``'s)
+    first, then those of ``jobs`` in their order. Each worker builds the controller it flies; a
+    design that this process makes too is made once, the other process reading it from the design
+    cache (:mod:`lpv.cache`, which lets one process design a key while the others wait). So the
+    compiling runs while this process builds its own controllers, and no more processes compile
+    than there are workers. :meth:`finish` then builds every controller of ``jobs`` here
     (:func:`cached_controller`), so that any process forked from this one later (the report's
-    shared pool) inherits it instead of designing it again, compiles their loops in parallel and
-    waits for every job. Leaving the block without :meth:`finish` (an error here) stops the
-    workers at once.
+    shared pool) inherits it instead of building it again, and waits for every job. Leaving the
+    block without :meth:`finish` (an error here) stops the workers at once.
 
     Parameters
     ----------
@@ -305,8 +307,9 @@ class LoopCompilation:
     workers : int, optional
         Processes (default 1: every job here, one after the other, in :meth:`finish`).
     built_by_workers : list of tuple of (str, dict), optional
-        More ``(method, params)`` whose loops are compiled, each controller built in the worker
-        that compiles its loop. A loop that one of ``jobs`` flies is not compiled again for them.
+        More ``(method, params)`` whose loops are compiled, each controller built only in the
+        worker that compiles its loop. A loop that one of ``jobs`` flies is not compiled again for
+        them.
     """
 
     def __init__(self, scenario, jobs: list, workers: int | None = None, *, built_by_workers=()):
@@ -325,10 +328,11 @@ class LoopCompilation:
         self._early = list(early.values())
         self._pool = None
         self._started = []
-        if self._early and self._workers > 1:
-            self._pool = forked_workers(len(self._early))
+        every_loop = self._early + self._here
+        if self._workers > 1 and every_loop:
+            self._pool = forked_workers(min(self._workers, len(every_loop)))
             compile_one = partial(_compile_loop, scenario=scenario)
-            self._started = [self._pool.apply_async(compile_one, (job,)) for job in self._early]
+            self._started = [self._pool.apply_async(compile_one, (job,)) for job in every_loop]
 
     def __enter__(self):
         return self
@@ -346,11 +350,13 @@ class LoopCompilation:
             self._pool = None
 
     def finish(self) -> None:
-        """Build the controllers of ``jobs`` here, compile their loops, and wait for every job."""
+        """Build the controllers of ``jobs`` here, and wait for every loop to be compiled (with
+        one worker: compile them here, one after the other)."""
         for method, params in self._jobs:
             cached_controller(method, self._scenario.vehicle, params)
-        rest = self._here + ([] if self._started else self._early)
-        parallel_map(partial(_compile_loop, scenario=self._scenario), rest, self._workers)
+        if not self._started:
+            compile_one = partial(_compile_loop, scenario=self._scenario)
+            parallel_map(compile_one, self._here + self._early, self._workers)
         for started in self._started:
             started.get()
         self._stop()
@@ -370,12 +376,12 @@ def compile_loops(
     jobs : list of tuple of (str, dict)
         ``(method, params)`` of each controller, built here.
     workers : int, optional
-        Processes (:func:`analysis.backends.parallel_map`; default 1: here, one after the other).
+        Processes (default 1: here, one after the other).
     built_by_workers : list of tuple of (str, dict), optional
-        More ``(method, params)`` whose loops are compiled, each controller built in the worker
-        that compiles its loop instead of here: a long design that this process need not wait
-        for, which the design cache stores for the processes that fly it later. A loop that one
-        of ``jobs`` flies is not compiled again for them.
+        More ``(method, params)`` whose loops are compiled, each controller built only in the
+        worker that compiles its loop: a long design that this process need not wait for, which
+        the design cache stores for the processes that fly it later. A loop that one of ``jobs``
+        flies is not compiled again for them.
     """
     with LoopCompilation(scenario, jobs, workers, built_by_workers=built_by_workers) as compiling:
         compiling.finish()

@@ -53,9 +53,11 @@ def test_a_full_cache_drops_the_least_recently_used_only(counted_builds):
     assert len(counted_builds) == 11
 
 
-def test_compile_loops_builds_each_controller_here_and_the_workers_inherit_it(
+def test_compile_loops_compiles_in_workers_and_builds_each_controller_here_too(
     monkeypatch, tmp_path
 ):
+    # the workers start compiling at once, each flying a controller it builds itself; this
+    # process builds every job's controller too (the processes it forks later inherit those)
     import os
 
     from nonlinear.scenario import build_scenario
@@ -72,8 +74,34 @@ def test_compile_loops_builds_each_controller_here_and_the_workers_inherit_it(
     monkeypatch.setattr(runs, "_CONTROLLER_CACHE", runs.OrderedDict())
     scenario = build_scenario("paper")
     runs.compile_loops(scenario, [("pd", {}), ("esoft", {})], workers=2)
-    built = log.read_text().split("\n")[:-1]
-    assert sorted(built) == sorted([f"{os.getpid()} pd", f"{os.getpid()} esoft"])
+    built = [line.split() for line in log.read_text().splitlines()]
+    here = sorted(name for pid, name in built if int(pid) == os.getpid())
+    elsewhere = sorted(name for pid, name in built if int(pid) != os.getpid())
+    assert here == ["esoft", "pd"]
+    assert elsewhere == ["esoft", "pd"]
+
+
+def test_a_design_made_by_a_compiling_worker_and_here_is_made_once(monkeypatch, tmp_path):
+    # the worker compiling lqr's loop and this process both build lqr: the design cache lets
+    # one of them design it and the other read it
+    from lpv import cache as lpv_cache
+    from nonlinear._jit import cache_base
+    from nonlinear.scenario import build_scenario
+    from safeio import audit
+
+    monkeypatch.delenv(lpv_cache.ENV_SWITCH, raising=False)  # the design cache on
+    # an empty design cache beside the compiled code already cached
+    scratch = tmp_path / "cache"
+    scratch.mkdir()
+    (scratch / "numba").symlink_to(cache_base() / "numba", target_is_directory=True)
+    monkeypatch.setenv("HMV_CACHE_DIR", str(scratch))
+    monkeypatch.setattr(runs, "_CONTROLLER_CACHE", runs.OrderedDict())
+    work = tmp_path / "audit"
+    with audit.recording(work):
+        runs.compile_loops(build_scenario("paper"), [("lqr", {})], workers=2)
+    designs = [line for line in audit.read(work) if line["event"] == "design"]
+    assert len({line["pid"] for line in designs}) == 2  # the worker's and this process's
+    assert sum(line["solved"] for line in designs) == 1
 
 
 def _builds_logged(monkeypatch, log, stand_in, *, hold_s: float = 0.0):
@@ -127,7 +155,8 @@ def test_a_long_design_starts_in_a_worker_before_this_process_builds_its_own(mon
         assert worker != os.getpid()
         compiling.finish()
     built = log.read_text().splitlines()
-    assert sorted(built) == sorted([f"{worker} lpv_of", f"{os.getpid()} esoft"])
+    assert f"{worker} lpv_of" in built and f"{os.getpid()} esoft" in built
+    assert [line for line in built if line.endswith("lpv_of")] == [f"{worker} lpv_of"]
 
 
 def test_leaving_the_block_on_an_error_stops_the_worker_of_a_running_design(monkeypatch, tmp_path):

@@ -192,13 +192,14 @@ def build_paper_report(
     params = {m: controller_params(data, m) for m in methods}
     workers = settings.workers or os.cpu_count() or 1
     clock = _StageClock()
-    # the studies' other methods (lpv_of, a long design) are designed now, each by the worker that
-    # compiles its loop, while this process designs the rest: pdlf (flown by the studies) and the
-    # paper runs' controllers, built here so that every worker forked later inherits them
+    # every loop starts compiling now, on the workers: lpv_of's first (a long design, made by the
+    # worker that compiles its loop), then the paper methods' in their order (ptadp's, the longest
+    # to compile, first), pdlf's last. Meanwhile this process builds the paper runs' controllers
+    # and pdlf (flown by the studies), so that every worker forked later inherits them
     with audit.label("compiling"):
         compilation = LoopCompilation(
             scenario,
-            [("pdlf", pdlf_params(settings, params))] + [(m, params[m]) for m in methods],
+            [(m, params[m]) for m in methods] + [("pdlf", pdlf_params(settings, params))],
             workers,
             built_by_workers=[(m, params.get(m) or {}) for m in settings.studied_only(methods)],
         )
