@@ -193,13 +193,16 @@ def build_paper_report(
     workers = settings.workers or os.cpu_count() or 1
     clock = _StageClock()
     # every loop starts compiling now, on the workers: lpv_of's first (a long design, made by the
-    # worker that compiles its loop), then the paper methods' in their order (ptadp's, the longest
-    # to compile, first), pdlf's last. Meanwhile this process builds the paper runs' controllers
-    # and pdlf (flown by the studies), so that every worker forked later inherits them
+    # worker that compiles its loop), then the paper methods' loops, ptadp's (the longest to
+    # compile) first and the scheduled-gain law's flown by lqr (its quickest design), pdlf last.
+    # Meanwhile this process builds the paper runs' controllers and pdlf (flown by the studies),
+    # so that every worker forked later inherits them
+    first = [m for m in ("ptadp", "esoft", "lqr") if m in methods]
+    compile_order = first + [m for m in methods if m not in first]
     with audit.label("compiling"):
         compilation = LoopCompilation(
             scenario,
-            [(m, params[m]) for m in methods] + [("pdlf", pdlf_params(settings, params))],
+            [(m, params[m]) for m in compile_order] + [("pdlf", pdlf_params(settings, params))],
             workers,
             built_by_workers=[(m, params.get(m) or {}) for m in settings.studied_only(methods)],
         )
