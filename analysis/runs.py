@@ -291,12 +291,13 @@ class LoopCompilation:
     processes forked now: the loops of ``built_by_workers`` (long designs, such as ``lpv_of``'s)
     first, then those of ``jobs`` in their order. Each worker builds the controller it flies; a
     design that this process makes too is made once, the other process reading it from the design
-    cache (:mod:`lpv.cache`, which lets one process design a key while the others wait). So the
-    compiling runs while this process builds its own controllers, and no more processes compile
-    than there are workers. :meth:`finish` then builds every controller of ``jobs`` here
-    (:func:`cached_controller`), so that any process forked from this one later (the report's
-    shared pool) inherits it instead of building it again, and waits for every job. Leaving the
-    block without :meth:`finish` (an error here) stops the workers at once.
+    cache (:mod:`lpv.cache` lets one process design a key while the others wait; with the cache
+    off, each process designs its own). So the compiling runs while this process builds its own
+    controllers, and no more processes compile than there are workers. :meth:`finish` then
+    builds every controller of ``jobs`` here (:func:`cached_controller`), so that any process
+    forked from this one later (the report's shared pool) inherits it instead of building it
+    again, and waits for every job. Leaving the block without :meth:`finish` (an error here) stops
+    the workers at once.
 
     Parameters
     ----------
