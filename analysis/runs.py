@@ -15,7 +15,7 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from functools import partial
 
-from analysis.backends import forked_workers, parallel_map, worker_count
+from analysis.backends import forked_workers, worker_count
 from analysis.metrics import stream_spec
 from hmv.registry import controller_class, make_controller
 from nonlinear.result import SimResult
@@ -355,9 +355,9 @@ class LoopCompilation:
         one worker: compile them here, one after the other)."""
         for method, params in self._jobs:
             cached_controller(method, self._scenario.vehicle, params)
-        if not self._started:
-            compile_one = partial(_compile_loop, scenario=self._scenario)
-            parallel_map(compile_one, self._here + self._early, self._workers)
+        if not self._started:  # one worker: nothing was started
+            for job in self._here + self._early:
+                _compile_loop(job, self._scenario)
         for started in self._started:
             started.get()
         self._stop()

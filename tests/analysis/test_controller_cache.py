@@ -201,9 +201,9 @@ def test_compile_loops_compiles_each_distinct_loop_once(monkeypatch):
 
     sent = []
 
-    def record(function, jobs, workers=None):
-        sent.extend(jobs)
-        return []
+    def record(job, scenario):  # one worker: each loop's job is run here, in turn
+        sent.append(job)
+        return job[0]
 
     built_here = []
 
@@ -212,7 +212,7 @@ def test_compile_loops_compiles_each_distinct_loop_once(monkeypatch):
         cls = controller_class(name)
         return cls.__new__(cls)
 
-    monkeypatch.setattr(runs, "parallel_map", record)
+    monkeypatch.setattr(runs, "_compile_loop", record)
     monkeypatch.setattr(runs, "cached_controller", undesigned)
     runs.compile_loops(
         build_scenario("paper"),
