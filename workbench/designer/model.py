@@ -612,7 +612,9 @@ def warm_up(sweep_deg: float = 15.0) -> float:
     The first design of a process imports the solvers and loads the compiled plant functions
     (tens of seconds under load); done at start, a page's first design is an answer from the
     design cache in a warm process. A usable default design is kept with its views' data
-    (:func:`warm`), so that a new page can show it as it opens.
+    (:func:`warm`), so that a new page can show it as it opens. With the server's worker
+    processes running, each of them also solves every region of the default design
+    (:func:`_warm_workers`).
 
     Parameters
     ----------
@@ -627,6 +629,7 @@ def warm_up(sweep_deg: float = 15.0) -> float:
     start = time.perf_counter()
     settings = Settings()
     outcome = run_design(settings)
+    _warm_workers(settings)
     if outcome.controller is not None:
         poles = pole_map(outcome.controller, outcome.settings.sweep_range_deg)
         loops = loop_views(outcome.controller, sweep_deg)
@@ -641,6 +644,28 @@ def warm_up(sweep_deg: float = 15.0) -> float:
                 run=run,
             )
     return time.perf_counter() - start
+
+
+def _warm_workers(settings: Settings) -> None:
+    """Have every worker process solve every region of the design of ``settings``.
+
+    A worker builds the LMI problem of each size it solves once and keeps it
+    (:data:`lpv.synthesis.lmi_problem.COMPILED`). Without this, the first fresh design after
+    the server starts waits for its workers to build those of the default sizes (about 0.4 s a
+    region); a change of gamma, the decay rate or another value keeps the sizes. The design
+    itself is the default one again, and is not kept.
+    """
+    if not pool.workers():
+        return
+    from lpv.design_config import design_spec
+    from lpv.synthesis.regional import design_regional
+    from nonlinear.vehicle import VehicleModel
+
+    design_regional(
+        VehicleModel(),
+        design_spec({}, _overrides(settings)),
+        mapper=lambda function, items: pool.on_every_worker(function, items)[0],
+    )
 
 
 def warm(settings: Settings) -> dict | None:

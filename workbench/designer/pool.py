@@ -9,8 +9,11 @@ The server is multi-threaded (the Panel/tornado loop, a design thread per page),
 forked from it could inherit a lock held by another thread: the workers are started by a fork
 server (a clean single-threaded process that has imported the solvers), or spawned where there is
 none. Each worker makes one tiny LMI design as it starts, so that the first change of a setting
-does not pay the imports and the solver's first call. If the pool cannot start, or breaks, the
-designs are solved in the server's process, one region after the other, as without it.
+does not pay the imports and the solver's first call; the server's warm-up then has every worker
+solve the default design's regions (:func:`on_every_worker`), so that a worker's first region
+does not build the LMI problems of the vehicle's sizes either. If the pool cannot start, or
+breaks, the designs are solved in the server's process, one region after the other, as without
+it.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import threading
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
-__all__ = ["MAX_WORKERS", "WARM_TIMEOUT_S", "mapper", "start", "stop", "workers"]
+__all__ = ["MAX_WORKERS", "WARM_TIMEOUT_S", "mapper", "on_every_worker", "start", "stop", "workers"]
 
 #: Largest number of worker processes (no more than the machine's cores) [-].
 MAX_WORKERS = 2
@@ -34,6 +37,8 @@ PRELOAD = ("numpy", "cvxpy", "clarabel", "lpv.synthesis.lmi")
 _lock = threading.Lock()
 _pool: ProcessPoolExecutor | None = None
 _size = 0
+#: in a worker: the barrier every worker passes, at its start and in :func:`on_every_worker`
+_barrier = None
 
 
 def _context():
@@ -53,6 +58,8 @@ def _warm_worker(barrier) -> None:
     stops its workers itself (:func:`stop`), and a worker whose server has ended without
     stopping it (killed) ends too.
     """
+    global _barrier
+    _barrier = barrier
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     server = multiprocessing.parent_process()
     if server is not None:
@@ -142,6 +149,48 @@ def _map_on_pool(function, items) -> list:
             if pool is _pool:
                 stop()
     return [function(item) for item in items]
+
+
+def _all_then_wait(function, items) -> list:
+    """In a worker: ``[function(item) for item in items]``, then wait for every other worker.
+
+    A worker waiting at the barrier takes no other task, so the tasks of
+    :func:`on_every_worker`, one per worker, run on every worker once.
+    """
+    results = [function(item) for item in items]
+    _barrier.wait(WARM_TIMEOUT_S)
+    return results
+
+
+def on_every_worker(function, items) -> list[list]:
+    """Run ``[function(item) for item in items]`` on every worker, each the whole list once.
+
+    What a worker keeps from such a run (the LMI problems it built for the items' sizes) is then
+    kept by all of them. Without workers, or if the pool breaks (it is then stopped), the items
+    are run once, in this process.
+
+    Parameters
+    ----------
+    function : callable
+        Picklable, ``function(item) -> result``.
+    items : iterable
+
+    Returns
+    -------
+    list of list
+        Each run's results in the order of ``items``: one list per worker (one list when run
+        in this process).
+    """
+    items = list(items)
+    pool, size = _pool, _size
+    if pool is not None:
+        try:
+            runs = [pool.submit(_all_then_wait, function, items) for _ in range(size)]
+            return [future.result(timeout=WARM_TIMEOUT_S) for future in runs]
+        except (BrokenProcessPool, RuntimeError, TimeoutError, threading.BrokenBarrierError):
+            if pool is _pool:
+                stop()
+    return [[function(item) for item in items]]
 
 
 def mapper():
