@@ -123,6 +123,13 @@ def server():
             proc.kill()
 
 
+#: counts the changes of any model's stylesheets that reach the page's Bokeh documents
+_COUNT_STYLESHEET_CHANGES = (
+    "() => { window.hmvStylesheetChanges = 0; for (const doc of Bokeh.documents) "
+    "doc.on_change(ev => { if (ev.attr === 'stylesheets') window.hmvStylesheetChanges += 1; }); }"
+)
+
+
 def _status(page, n: int, timeout_ms: int = 90_000) -> str:
     """The status line once design ``n`` has answered with every view drawn."""
     line = page.locator(".hmv-status p").get_by_text(re.compile(rf"Design {n}: .*answered"))
@@ -282,6 +289,7 @@ def test_designer_page_matches_the_command_line(chromium, server, tmp_path, requ
                 ".hmv-cache input"
             ).uncheck()  # solve afresh, as the command line below does
             page.evaluate(_WATCH, 2)
+            page.evaluate(_COUNT_STYLESHEET_CHANGES)
             clicked = time.perf_counter()
             page.locator(".hmv-design button").click()
             page.locator("table.certificates[data-design='2']").wait_for(timeout=90_000)
@@ -294,6 +302,9 @@ def test_designer_page_matches_the_command_line(chromium, server, tmp_path, requ
             assert set(seen) == set(order), seen
             assert [seen[k] for k in order] == sorted(seen.values()), seen
             times.update({f"change: {k}": v for k, v in seen.items()})
+            # the page was settled as it loaded: the first design sends no pane new stylesheets
+            # (which the browser would restyle before showing it)
+            assert page.evaluate("window.hmvStylesheetChanges") == 0
             shown = page.locator("table.certificates td.gamma").all_inner_texts()
             assert shown_early == shown  # the certificates shown first are the design's
             statuses = page.locator("table.certificates td.status").all_inner_texts()

@@ -468,15 +468,29 @@ class DesignerPage:
         return doc.models.freeze()
 
     def settle(self) -> None:
-        """Walk the session's document once, after it is sent, so that no update waits on it.
+        """Prepare the page, once it is sent, so that no update waits on it.
 
-        Bokeh walks a document's models whenever an HTML pane changes, and the first walk fills
-        every model's default values (about 0.3-0.6 s of CPU for this page); done when the page
-        has loaded, the first design's certificates do not wait for it.
+        - Bokeh walks a document's models whenever an HTML pane changes, and the first walk
+          fills every model's default values (about 0.3-0.6 s of CPU for this page).
+        - Panel sends an HTML pane the template's full stylesheets only at the pane's first
+          update; the page is drawn with fewer. The browser then restyles the pane, and at the
+          first design after the page opened that took 0.4-0.8 s before its certificates
+          showed. Each pane is sent again here, as it is, so that its stylesheets arrive now.
+
+        Done when the page has loaded, the first design's views do not wait for either.
         """
         doc = self.document
         if doc is not None and doc.session_context is not None:
             doc.models.recompute()
+        for pane in (
+            self.status,
+            self.diagnosis,
+            self.table,
+            self.margins,
+            self.metrics,
+            self.command,
+        ):
+            pane.param.trigger("object")
 
     def _clear_views(self) -> None:
         for view in (self.pole_view, self.loop_view, self.response_view, self.flight_view):
@@ -602,12 +616,15 @@ def page():
 
     Returns
     -------
-    panel.template.BootstrapTemplate
+    panel.template.VanillaTemplate
         The page, served by :func:`workbench.designer.run`.
     """
     designer = DesignerPage()
     designer.document = pn.state.curdoc
-    template = pn.template.BootstrapTemplate(
+    # the Vanilla template, not Bootstrap's: Bootstrap gives every pane that changes its whole
+    # stylesheet (bootstrap.min.css) to restyle. A change's certificates then showed in 0.56-0.89 s,
+    # against 0.52-0.79 s (Chromium, 6 changes each)
+    template = pn.template.VanillaTemplate(
         title="hmv-workbench: LPV/LMI designer", main=[designer.layout()]
     )
     pn.state.onload(designer.settle if designer.show_kept() else designer._on_design)
