@@ -18,7 +18,6 @@ change at the same time.
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import io
 import json
 import math
@@ -370,18 +369,17 @@ class DesignerPage:
 
         def show():
             after = f"{time.perf_counter() - begun:.2f} s after the button"
-            with self._frozen():
-                self.table.object, self.diagnosis.object = table, lines
-                self.command.object = command
-                if state is not None and verified:
-                    self.status.object = (
-                        f"<p>Design {count}: {state} {after}; drawing the nonlinear run...</p>"
-                    )
-                elif state is not None:
-                    self.status.object = (
-                        f"<p>Design {count}: {state}; certificates shown {after}; "
-                        "drawing the views...</p>"
-                    )
+            self.table.object, self.diagnosis.object = table, lines
+            self.command.object = command
+            if state is not None and verified:
+                self.status.object = (
+                    f"<p>Design {count}: {state} {after}; drawing the nonlinear run...</p>"
+                )
+            elif state is not None:
+                self.status.object = (
+                    f"<p>Design {count}: {state}; certificates shown {after}; "
+                    "drawing the views...</p>"
+                )
 
         self._publish(show)
 
@@ -456,32 +454,16 @@ class DesignerPage:
         else:
             doc.add_next_tick_callback(show)
 
-    def _frozen(self):
-        """A context in which the panes set make one walk of the document's models, not one each.
-
-        Bokeh walks a document's models whenever an HTML pane changes, and again when the
-        context ends (whatever changed); without a browser, a context that does nothing.
-        """
-        doc = self.document
-        if doc is None or doc.session_context is None:
-            return contextlib.nullcontext()
-        return doc.models.freeze()
-
     def settle(self) -> None:
-        """Prepare the page, once it is sent, so that no update waits on it.
+        """Send each HTML pane again, unchanged, once the page is sent.
 
-        - Bokeh walks a document's models whenever an HTML pane changes, and the first walk
-          fills every model's default values (about 0.3-0.6 s of CPU for this page).
-        - Panel sends an HTML pane the template's full stylesheets only at the pane's first
-          update; the page is drawn with fewer. The browser then restyles the pane, and at the
-          first design after the page opened that took 0.4-0.8 s before its certificates
-          showed. Each pane is sent again here, as it is, so that its stylesheets arrive now.
-
-        Done when the page has loaded, the first design's views do not wait for either.
+        Panel sends an HTML pane the template's full stylesheets only at the pane's first
+        update; the page is drawn with fewer. The browser then restyles the pane, and at the
+        first design after the page opened that took 0.4-0.8 s before its certificates showed.
+        New stylesheets also make Bokeh walk the document's models (0.25 s of CPU for this page)
+        once per pane. Done here, when the page has loaded, a design's updates change only the
+        panes' text, which needs no walk.
         """
-        doc = self.document
-        if doc is not None and doc.session_context is not None:
-            doc.models.recompute()
         for pane in (
             self.status,
             self.diagnosis,
