@@ -455,14 +455,15 @@ class DesignerPage:
             doc.add_next_tick_callback(show)
 
     def settle(self) -> None:
-        """Send each HTML pane again, unchanged, once the page is sent.
+        """Send each HTML pane again, unchanged, before the browser has the page's document.
 
         Panel sends an HTML pane the template's full stylesheets only at the pane's first
-        update; the page is drawn with fewer. The browser then restyles the pane, and at the
-        first design after the page opened that took 0.4-0.8 s before its certificates showed.
-        New stylesheets also make Bokeh walk the document's models (0.25 s of CPU for this page)
-        once per pane. Done here, when the page has loaded, a design's updates change only the
-        panes' text, which needs no walk.
+        update; the page is built with fewer. The browser then restyles the pane and lays the
+        page out again: done at the first design after the page opened, its certificates came
+        1.3-2 s later than the next designs'; done once the page had loaded, the browser was busy
+        for 2-3 s after some openings. Done here, on the server's next tick after the page is
+        built, the document the browser fetches already holds them, and a design's updates
+        change only the panes' text.
         """
         for pane in (
             self.status,
@@ -594,7 +595,8 @@ def page():
     """A new page for one browser session, showing the default design.
 
     The server's warm-up design (:func:`workbench.designer.model.warm`) is drawn with the page;
-    without it the page designs the default settings once loaded.
+    without it the page designs the default settings once loaded. Its HTML panes are settled
+    (:meth:`DesignerPage.settle`) before the browser fetches the document.
 
     Returns
     -------
@@ -609,5 +611,8 @@ def page():
     template = pn.template.VanillaTemplate(
         title="hmv-workbench: LPV/LMI designer", main=[designer.layout()]
     )
-    pn.state.onload(designer.settle if designer.show_kept() else designer._on_design)
+    if not designer.show_kept():
+        pn.state.onload(designer._on_design)
+    # before the browser fetches the document (it does once it has loaded the page's scripts)
+    pn.state.curdoc.add_next_tick_callback(designer.settle)
     return template
