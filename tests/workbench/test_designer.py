@@ -302,8 +302,8 @@ def test_designer_page_matches_the_command_line(chromium, server, tmp_path, requ
             assert set(seen) == set(order), seen
             assert [seen[k] for k in order] == sorted(seen.values()), seen
             times.update({f"change: {k}": v for k, v in seen.items()})
-            # the page was settled as it loaded: the first design sends no pane new stylesheets
-            # (which the browser would restyle before showing it)
+            # the panes were settled before the browser fetched the page: the first design sends
+            # no pane new stylesheets (which the browser would restyle before showing it)
             assert page.evaluate("window.hmvStylesheetChanges") == 0
             shown = page.locator("table.certificates td.gamma").all_inner_texts()
             assert shown_early == shown  # the certificates shown first are the design's
