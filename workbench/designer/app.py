@@ -459,11 +459,12 @@ class DesignerPage:
 
         Panel sends an HTML pane the template's full stylesheets only at the pane's first
         update; the page is built with fewer. The browser then restyles the pane and lays the
-        page out again: done at the first design after the page opened, its certificates came
-        1.3-2 s later than the next designs'; done once the page had loaded, the browser was busy
-        for 2-3 s after some openings. Done here, on the server's next tick after the page is
-        built, the document the browser fetches already holds them, and a design's updates
-        change only the panes' text.
+        page out again. Done at the first design after the page opened, that design's
+        certificates came 2.18 s after the button against 0.89-0.97 s with the panes settled
+        (medians of 5 openings, twice); done once the page had loaded, the second tab's time
+        responses came 2.3-3.7 s after the certificates in 6 of 8 openings. Done here, on the
+        server's next tick after the page is built, the document the browser fetches already
+        holds them, and a design's updates change only the panes' text.
         """
         for pane in (
             self.status,
@@ -607,7 +608,7 @@ def page():
     designer.document = pn.state.curdoc
     # the Vanilla template, not Bootstrap's: Bootstrap gives every pane that changes its whole
     # stylesheet (bootstrap.min.css) to restyle. A change's certificates then showed in 0.56-0.89 s,
-    # against 0.52-0.79 s (Chromium, 6 changes each)
+    # against 0.52-0.79 s (Chromium, 12 changes each)
     template = pn.template.VanillaTemplate(
         title="hmv-workbench: LPV/LMI designer", main=[designer.layout()]
     )
