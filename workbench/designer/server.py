@@ -27,6 +27,8 @@ __all__ = ["ADDRESS", "DEFAULT_PORT", "add_parser", "check_port", "run"]
 DEFAULT_PORT = 5006
 #: The page is served on the loopback interface only.
 ADDRESS = "127.0.0.1"
+#: The interpreter's thread switch interval in the server [s] (Python's default: 0.005).
+SWITCH_INTERVAL_S = 0.0005
 
 
 def add_parser(subparsers) -> None:
@@ -123,6 +125,10 @@ def run(args) -> int:
 
 def _serve(pn, page, port: int) -> None:
     """Serve ``page`` on :data:`ADDRESS`:``port`` until the server's loop stops."""
+    # The loop thread sends each view's messages while a page's design thread computes the next
+    # view, and each frame it writes needs the interpreter lock: at Python's default 5 ms
+    # switch interval that thread waits up to 5 ms per handover.
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
     pn.extension()
     server = pn.serve(
         {"/": page},
