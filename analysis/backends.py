@@ -39,6 +39,7 @@ import sys
 import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from contextlib import contextmanager
 from functools import partial
 
 from threadpoolctl import threadpool_limits
@@ -172,18 +173,52 @@ class _FutureBackend:
 
 
 _PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h)
+#: the variable OpenBLAS reads for its number of threads as it loads
+_BLAS_THREADS = "OPENBLAS_NUM_THREADS"
+
+
+def one_blas_thread() -> None:
+    """Run every BLAS library of this process on one thread, those loaded later included.
+
+    threadpoolctl limits the libraries loaded so far; OpenBLAS reads ``OPENBLAS_NUM_THREADS``
+    as it loads, which covers the copies that other packages bring and load on first use
+    (slycot's, for python-control, and scs's).
+    """
+    os.environ[_BLAS_THREADS] = "1"
+    threadpool_limits(limits=1, user_api="blas")
+
+
+@contextmanager
+def blas_on_one_thread():
+    """:func:`one_blas_thread` for the duration of a ``with`` block (or of a function it
+    decorates): the limits and the environment are as before afterwards, but a library first
+    loaded inside the block keeps one thread.
+
+    For a process that runs beside its own pool's workers, one per core: its BLAS threads would
+    take the workers' cores.
+    """
+    before = os.environ.get(_BLAS_THREADS)
+    os.environ[_BLAS_THREADS] = "1"
+    try:
+        with threadpool_limits(limits=1, user_api="blas"):
+            yield
+    finally:
+        if before is None:
+            os.environ.pop(_BLAS_THREADS, None)
+        else:
+            os.environ[_BLAS_THREADS] = before
 
 
 def _worker_start(parent_pid: int) -> None:
     """Workers leave Ctrl-C to the parent, which saves the finished chunks and stops them; they
     end when the parent dies (Linux: the kernel sends SIGTERM), instead of living on; and their
-    BLAS libraries (numpy's and scipy's OpenBLAS) run on one thread.
+    BLAS libraries run on one thread (:func:`one_blas_thread`).
 
     A pool has one worker per core it is given, so a BLAS call that spreads over several threads
     only takes cores from the other workers, and its threads' spinning while they wait costs CPU:
     an ``lpv_of`` design used 1.19x the CPU with two threads as with one, for the same wall time.
     """
-    threadpool_limits(limits=1, user_api="blas")
+    one_blas_thread()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if sys.platform.startswith("linux"):
         libc = ctypes.CDLL(None, use_errno=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import os
 import signal
 import socket
@@ -154,6 +155,54 @@ def test_pool_workers_run_blas_on_one_thread_and_leave_the_parents_alone():
 
 def _blas_chunk(study, chunk):
     return chunk, _blas_threads()
+
+
+_LATE_BLAS = """
+import sys
+from analysis.backends import ProcessBackend
+def task(study, chunk):
+    assert "slycot" not in sys.modules
+    import slycot  # noqa: F401  (it brings its own OpenBLAS, loaded only now)
+    from threadpoolctl import threadpool_info
+    return sorted({(p["filepath"], p["num_threads"]) for p in threadpool_info() if p["user_api"] == "blas"})
+with ProcessBackend(1) as engine:
+    print(list(engine.map_unordered(task, None, [[0]]))[0])
+"""
+
+
+def test_blas_on_one_thread_limits_for_its_block_and_restores_after(monkeypatch):
+    from threadpoolctl import threadpool_limits
+
+    from analysis.backends import blas_on_one_thread
+
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
+    with threadpool_limits(limits=2, user_api="blas"):
+        assert 2 in _blas_threads()
+        with blas_on_one_thread():
+            assert _blas_threads() == [1]
+            assert os.environ["OPENBLAS_NUM_THREADS"] == "1"
+        assert 2 in _blas_threads()
+        assert os.environ["OPENBLAS_NUM_THREADS"] == "2"
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS")
+
+    @blas_on_one_thread()
+    def decorated():
+        return _blas_threads(), os.environ.get("OPENBLAS_NUM_THREADS")
+
+    assert decorated() == ([1], "1")
+    assert "OPENBLAS_NUM_THREADS" not in os.environ
+
+
+def test_a_blas_library_a_worker_loads_late_runs_on_one_thread_too():
+    # the environment asks for two threads, so that a library loaded without the limit shows 2
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "2"}
+    done = subprocess.run(
+        [sys.executable, "-c", _LATE_BLAS], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    libraries = ast.literal_eval(done.stdout)
+    assert any("slycot" in path for path, _ in libraries)
+    assert {threads for _, threads in libraries} == {1}
 
 
 def test_pool_workers_end_when_their_parent_is_killed():
