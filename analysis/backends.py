@@ -39,7 +39,6 @@ import sys
 import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from contextlib import contextmanager
 from functools import partial
 
 from threadpoolctl import threadpool_limits
@@ -186,27 +185,6 @@ def one_blas_thread() -> None:
     """
     os.environ[_BLAS_THREADS] = "1"
     threadpool_limits(limits=1, user_api="blas")
-
-
-@contextmanager
-def blas_on_one_thread():
-    """:func:`one_blas_thread` for the duration of a ``with`` block (or of a function it
-    decorates): the limits and the environment are as before afterwards, but a library first
-    loaded inside the block keeps one thread.
-
-    For a process that runs beside its own pool's workers, one per core: its BLAS threads would
-    take the workers' cores.
-    """
-    before = os.environ.get(_BLAS_THREADS)
-    os.environ[_BLAS_THREADS] = "1"
-    try:
-        with threadpool_limits(limits=1, user_api="blas"):
-            yield
-    finally:
-        if before is None:
-            os.environ.pop(_BLAS_THREADS, None)
-        else:
-            os.environ[_BLAS_THREADS] = before
 
 
 def _worker_start(parent_pid: int) -> None:

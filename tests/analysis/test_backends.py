@@ -170,29 +170,6 @@ with ProcessBackend(1) as engine:
 """
 
 
-def test_blas_on_one_thread_limits_for_its_block_and_restores_after(monkeypatch):
-    from threadpoolctl import threadpool_limits
-
-    from analysis.backends import blas_on_one_thread
-
-    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
-    with threadpool_limits(limits=2, user_api="blas"):
-        assert 2 in _blas_threads()
-        with blas_on_one_thread():
-            assert _blas_threads() == [1]
-            assert os.environ["OPENBLAS_NUM_THREADS"] == "1"
-        assert 2 in _blas_threads()
-        assert os.environ["OPENBLAS_NUM_THREADS"] == "2"
-    monkeypatch.delenv("OPENBLAS_NUM_THREADS")
-
-    @blas_on_one_thread()
-    def decorated():
-        return _blas_threads(), os.environ.get("OPENBLAS_NUM_THREADS")
-
-    assert decorated() == ([1], "1")
-    assert "OPENBLAS_NUM_THREADS" not in os.environ
-
-
 def test_a_blas_library_a_worker_loads_late_runs_on_one_thread_too():
     # the environment asks for two threads, so that a library loaded without the limit shows 2
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "2"}

@@ -15,7 +15,7 @@ from pydantic import ValidationError
 from tqdm import tqdm
 
 from analysis import paper_studies as studies
-from analysis.backends import blas_on_one_thread, shared_pool
+from analysis.backends import shared_pool
 from analysis.claim_settings import withhold
 from analysis.claims import claims
 from analysis.montecarlo_tables import (
@@ -144,7 +144,6 @@ class _Progress:
         self.bar.close()
 
 
-@blas_on_one_thread()  # beside its workers, one per core (numbers unchanged, less CPU)
 def build_paper_report(
     out: Path, data: dict, *, quick: bool = False, force: bool = False, progress: bool | None = None
 ) -> dict:
