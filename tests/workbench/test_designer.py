@@ -16,6 +16,7 @@ import socket
 import subprocess
 import sys
 import time
+import urllib.parse
 import urllib.request
 from pathlib import Path
 
@@ -128,6 +129,13 @@ _COUNT_STYLESHEET_CHANGES = (
     "() => { window.hmvStylesheetChanges = 0; for (const doc of Bokeh.documents) "
     "doc.on_change(ev => { if (ev.attr === 'stylesheets') window.hmvStylesheetChanges += 1; }); }"
 )
+
+
+def _host(url: str) -> str | None:
+    """The host (and port) a request of the page goes to; None for one that goes to none (a data:
+    or blob: URL)."""
+    parts = urllib.parse.urlsplit(url)
+    return parts.netloc if parts.scheme in ("http", "https", "ws", "wss") else None
 
 
 def _status(page, n: int, timeout_ms: int = 90_000) -> str:
@@ -268,6 +276,8 @@ def test_designer_page_matches_the_command_line(chromium, server, tmp_path, requ
         browser = pw.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS, headless=True)
         try:
             page = browser.new_page(viewport={"width": 1400, "height": 1000}, accept_downloads=True)
+            hosts = set()  # every host the page asks for something (a stylesheet, a font, ...)
+            page.on("request", lambda req: hosts.add(_host(req.url)))
             opened = time.perf_counter()
             page.goto(server)
             times["open: page loaded"] = time.perf_counter() - opened
@@ -277,6 +287,8 @@ def test_designer_page_matches_the_command_line(chromium, server, tmp_path, requ
             first = _status(page, 1)
             times["open: every view"] = time.perf_counter() - opened
             assert "certified and verified" in first
+            # nothing from another host: the page must open the same without a network
+            assert hosts - {None} == {_host(server)}
             # the default settings fix gamma = 3.5: every region's achieved level is the spec's
             assert page.locator("table.certificates td.gamma").all_inner_texts() == ["3.5"] * 4
             _check_views_in_the_browser(page, 4)

@@ -23,6 +23,7 @@ import json
 import math
 import threading
 import time
+from typing import ClassVar
 
 import panel as pn
 
@@ -592,6 +593,20 @@ class DesignerPage:
         return pn.Row(controls, results, sizing_mode="stretch_width")
 
 
+class _Template(pn.template.VanillaTemplate):
+    """Panel's Vanilla template without its web font, so that the page loads nothing from
+    another host.
+
+    The template links the Lato font's stylesheet on fonts.googleapis.com in the page's head, and
+    a browser draws nothing until that request has ended: with the font's host answering after
+    3 s (Chromium, the request held by the test harness), the first design's certificates showed
+    5.1-5.3 s after the page was opened, against 2.1-2.4 s. The text is drawn in the browser's
+    sans-serif font instead.
+    """
+
+    _resources: ClassVar[dict] = {"css": {}}
+
+
 def page():
     """A new page for one browser session, showing the default design.
 
@@ -602,16 +617,14 @@ def page():
     Returns
     -------
     panel.template.VanillaTemplate
-        The page, served by :func:`workbench.designer.run`.
+        The page (without the template's web font), served by :func:`workbench.designer.run`.
     """
     designer = DesignerPage()
     designer.document = pn.state.curdoc
     # the Vanilla template, not Bootstrap's: Bootstrap gives every pane that changes its whole
     # stylesheet (bootstrap.min.css) to restyle. A change's certificates then showed in 0.56-0.89 s,
     # against 0.52-0.79 s (Chromium, 12 changes each)
-    template = pn.template.VanillaTemplate(
-        title="hmv-workbench: LPV/LMI designer", main=[designer.layout()]
-    )
+    template = _Template(title="hmv-workbench: LPV/LMI designer", main=[designer.layout()])
     if not designer.show_kept():
         pn.state.onload(designer._on_design)
     # before the browser fetches the document (it does once it has loaded the page's scripts)
