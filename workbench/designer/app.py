@@ -409,7 +409,9 @@ class DesignerPage:
     def show_kept(self) -> bool:
         """Show the default design that the server made as it warmed up, as design 1.
 
-        A new page then opens with its views drawn, without designing (:func:`model.warm`).
+        A new page then opens with its views drawn, without designing (:func:`model.warm`). The
+        nonlinear run's view, two thirds of the page's data (18 577 of 25 759 values), is sent once
+        the browser has loaded the page, so that the others show first.
 
         Returns
         -------
@@ -427,13 +429,22 @@ class DesignerPage:
         self.command.object = _command_html(outcome.settings)
         self.pole_view.update(*kept["poles"], (lo, hi), self.count)
         self._show_loops(kept["loops"], kept["sweep_deg"], self.count)
-        self.flight_view.update(kept["run"]["result"], self.count)
-        self.metrics.object = views.metrics_table(
-            kept["run"]["metrics"], kept["run"]["wall_time_s"]
-        )
+
+        def flight():
+            self.flight_view.update(kept["run"]["result"], self.count)
+            self.metrics.object = views.metrics_table(
+                kept["run"]["metrics"], kept["run"]["wall_time_s"]
+            )
+
+        doc = self.document
+        if doc is None or doc.session_context is None:
+            flight()
+        else:
+            pn.state.onload(flight)
         self.status.object = (
             f"<p>Design 1: certified and verified; answered: design and verification "
-            f"{outcome.time_s:.2f} s as the server started; every view drawn with the page.</p>"
+            f"{outcome.time_s:.2f} s as the server started; drawn with the page, the nonlinear "
+            "run once the page has loaded.</p>"
         )
         return True
 
