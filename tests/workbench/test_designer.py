@@ -285,8 +285,12 @@ def test_designer_page_matches_the_command_line(chromium, server, tmp_path, requ
             times["open: certificates"] = time.perf_counter() - opened
             times["open: poles"] = _title_of(page, "poles-decay", 1) + times["open: certificates"]
             first = _status(page, 1)
-            _title_of(page, "flight-attitude", 1)  # the nonlinear run, sent once the page loaded
             times["open: every view"] = time.perf_counter() - opened
+            # the nonlinear run's view joins the page when its tab is first opened
+            assert page.evaluate(f"() => ({_FIND})('hmv-flight-attitude-title') === undefined")
+            page.locator(".bk-tab", has_text="Nonlinear paper scenario").first.click()
+            _title_of(page, "flight-attitude", 1)
+            page.locator(".bk-tab", has_text="Poles against sweep").first.click()
             assert "certified and verified" in first
             # nothing from another host: the page must open the same without a network
             assert hosts - {None} == {_host(server)}
