@@ -52,14 +52,17 @@ def test_residualise_keeps_the_dc_gain_and_the_slow_poles(seed):
     rng = np.random.default_rng(seed)
     slow = -rng.uniform(0.5, 20.0, 3)
     fast = -rng.uniform(2e3, 1e4, 2)
-    V = rng.normal(size=(5, 5)) + 3 * np.eye(5)
+    # a non-normal A whose eigenvectors V are conditioned at most 3 (an orthogonal matrix times a
+    # diagonal in [1, 3]): its eigenvalues are then fixed by A to about 1e-12 relative. With V a
+    # random matrix plus 3 I, cond(V) reached 1.6e4 (seed 5390), and even np.linalg.eigvals(A)
+    # was 2.5e-6 off the pole at -1.29 that A was built with
+    Q = np.linalg.qr(rng.normal(size=(5, 5)))[0]
+    V = Q @ np.diag(rng.uniform(1.0, 3.0, 5))
     A = V @ np.diag(np.r_[slow, fast]) @ np.linalg.inv(V)
     B, C, D = rng.normal(size=(5, 2)), rng.normal(size=(3, 5)), rng.normal(size=(3, 2))
     (Ar, Br, Cr, Dr), removed = residualise(A, B, C, D, 500.0)
     assert removed == 2
-    # the eigenvalues of a non-normal A (V well but not perfectly conditioned) are computed to
-    # about 1e-8 relative: seed 2223 gives 1.08e-8 on a pole at -17.7
-    np.testing.assert_allclose(np.sort(np.linalg.eigvals(Ar).real), np.sort(slow), rtol=1e-7)
+    np.testing.assert_allclose(np.sort(np.linalg.eigvals(Ar).real), np.sort(slow), rtol=1e-9)
     dc = D - C @ np.linalg.solve(A, B)
     dc_r = Dr - Cr @ np.linalg.solve(Ar, Br)
     np.testing.assert_allclose(dc_r, dc, rtol=1e-8, atol=1e-10)
