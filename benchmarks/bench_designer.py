@@ -108,6 +108,7 @@ def page_updates(repeats: int, regions: int, cache: bool) -> list[dict]:
         setattr(designer_app, name, _timed(totals, name, getattr(designer_app, name)))
     page = designer_app.DesignerPage()
     page.layout().get_root()             # the Bokeh models: every pane set now renders as for a browser
+    page.tabs.active = designer_app.NONLINEAR_TAB   # and the nonlinear run's, as once its tab is open
     page.regions.value = regions
     page.cache.value = cache
     rows = []

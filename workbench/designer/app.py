@@ -197,6 +197,20 @@ class DesignerPage:
         self.margins = pn.pane.HTML("", css_classes=["hmv-margins"])
         self.flight = pn.pane.Bokeh(self.flight_view.layout, css_classes=["hmv-flight"])
         self.metrics = pn.pane.HTML("", css_classes=["hmv-metrics"])
+        # the nonlinear run's figures join the page's document when their tab is first opened
+        # (_attach_nonlinear_run): drawn with the page, they delayed the first view's
+        # certificates by 0.35-0.54 s and its time responses by 0.66-0.86 s (Chromium, medians
+        # of 4 rounds of 4 openings)
+        self.tabs = pn.Tabs(
+            ("Poles against sweep", self.poles),
+            (
+                "Loops and responses",
+                pn.Column(self.sweep, pn.Row(self.loops, self.responses), self.margins),
+            ),
+            ("Nonlinear paper scenario", pn.Column()),
+            dynamic=False,
+        )
+        self.tabs.param.watch(self._attach_nonlinear_run, "active")
         self.command = pn.pane.HTML("", css_classes=["hmv-command"], sizing_mode="stretch_width")
         self.json_download = w.FileDownload(
             callback=self._json_file,
@@ -573,19 +587,6 @@ class DesignerPage:
 
     # ------------------------------------------------------------------ layout
     def layout(self):
-        # the nonlinear run's figures join the page's document when their tab is first opened
-        # (_attach_nonlinear_run): drawn with the page, they took 0.4 s of the first view's time
-        # and 0.7 s of the time responses' (Chromium, 4 rounds of 4 openings)
-        self.tabs = pn.Tabs(
-            ("Poles against sweep", self.poles),
-            (
-                "Loops and responses",
-                pn.Column(self.sweep, pn.Row(self.loops, self.responses), self.margins),
-            ),
-            ("Nonlinear paper scenario", pn.Column()),
-            dynamic=False,
-        )
-        self.tabs.param.watch(self._attach_nonlinear_run, "active")
         controls = pn.Column(
             "### Design",
             self.method,
@@ -619,10 +620,9 @@ class _Template(pn.template.VanillaTemplate):
     another host.
 
     The template links the Lato font's stylesheet on fonts.googleapis.com in the page's head, and
-    a browser draws nothing until that request has ended: with the font's host answering after
-    3 s (Chromium, the request held by the test harness), the first design's certificates showed
-    5.1-5.3 s after the page was opened, against 2.1-2.4 s. The text is drawn in the browser's
-    sans-serif font instead.
+    a browser draws nothing until that request has ended: with the request held 3 s (Chromium,
+    a Playwright route), the first design's certificates showed 5.1-5.3 s after the page was
+    opened, against 2.1-2.4 s. The text is drawn in the browser's sans-serif font instead.
     """
 
     _resources: ClassVar[dict] = {"css": {}}
