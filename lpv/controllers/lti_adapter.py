@@ -67,16 +67,17 @@ from lpv.controllers.schedule import (
     NXD,
     SCHEDULE_FIELDS,
     FlatLayout,
-    blend_weight,
     checked_schedule,
+    design_state_terms,
+    gain_position,
+    scheduled_feedback_terms,
     scheduled_gain,
-    scheduled_trim,
+    scheduled_trim_terms,
 )
 from lpv.linearize import DESIGN_STATES
 from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.controllers.base import Controller, EntryBounds, Parameters, vector
-from nonlinear.plant import R_matrix, matvec, small_matvec
 from nonlinear.reference import SWEEP_LIMITS_DEG, check_sweep_deg
 from nonlinear.vehicle import DEG
 from safeio.description import Description
@@ -388,6 +389,17 @@ def _table(name: str, p: _ScheduleParams, feedthrough, systems) -> SystemsTable:
 
 
 @jit
+def _weight(j, k, w, blended):
+    """The weight of region ``j`` at a position ``(k, w, blended)`` of
+    :func:`lpv.controllers.schedule.scheduled_gain`'s pass."""
+    if blended:
+        if j == k:
+            return w
+        return 1.0 - w if j == k + 1 else 0.0
+    return 1.0 if j == k else 0.0
+
+
+@jit
 def point_weights(sigma, table):
     """The weight of each region's gain or system at the sweep ``sigma`` [rad] (they sum to 1).
 
@@ -395,68 +407,69 @@ def point_weights(sigma, table):
     two regions, else 1 for the region ``sigma`` lies in. ``table`` is a :class:`SystemsTable` or
     a :class:`lpv.controllers.schedule.ScheduleTable`.
     """
-    dov = table.overlap_rad
-    boundaries = table.boundaries_rad
-    w = np.zeros(table.gains.shape[0])
-    j = 0
-    for k in range(boundaries.size):
-        b = boundaries[k]
-        if abs(sigma - b) < dov:
-            lower = blend_weight(sigma, b, dov)
-            w[k] = lower
-            w[k + 1] = 1.0 - lower
-            return w
-        if sigma >= b:
-            j = k + 1
-    w[j] = 1.0
+    k, lower, blended = gain_position(sigma, table)
+    w = np.empty(table.gains.shape[0])
+    for j in range(w.size):
+        w[j] = _weight(j, k, lower, blended)
     return w
 
 
 @jit
 def _inputs(y, xi):
-    """v = [e1; e2; xi] from the measurement and the integral state."""
-    Om = y[L.Y_OM : L.Y_OM + 3]
+    """v = [e1; e2; xi] from the measurement and the integral state, as an array."""
     v = np.empty(NXD)
-    v[0:3] = Om - y[L.Y_OMC : L.Y_OMC + 3]
-    v[3:6] = matvec(R_matrix(Om), y[L.Y_W : L.Y_W + 3]) - y[L.Y_DOMC : L.Y_DOMC + 3]
-    v[6:9] = xi
+    v[:] = design_state_terms(y, xi)
     return v
 
 
 @jit
+def _system_output(matrices, c, n, xc, s, i):
+    """Output ``i`` of a point system, ``C_j[i] x_j`` (``C_j`` at ``matrices[c:]``, row by row;
+    ``x_j`` at ``xc[s:]``), summed in index order from 0."""
+    y_i = 0.0
+    for m in range(n):
+        y_i += matrices[c + i * n + m] * xc[s + m]
+    return y_i
+
+
+# The laws read the design state as a tuple and keep the command in scalars (one array, built at
+# the end): ``nonlinear.controllers.base`` on the cost of small arrays per RK4 stage.
+@jit
 def _output(t, y, xc, pc, pn, sig):
     sigma = y[L.Y_D1]
-    v = _inputs(y, xc[0:3])
-    u_ff = scheduled_trim(sigma, pc)
-    u_fb = small_matvec(scheduled_gain(sigma, pc), v)
+    v = design_state_terms(y, xc)
+    ff0, ff1, ff2 = scheduled_trim_terms(sigma, pc)
+    fb0, fb1, fb2 = scheduled_feedback_terms(sigma, pc, v)
     if xc.size > 3:
-        w = point_weights(sigma, pc)
+        k, lower, blended = gain_position(sigma, pc)
         matrices = pc.matrices
-        k = 0  # start of the first system's matrices
+        start = 0  # start of the first system's matrices
         s = 3  # start of its states in xc
         for j in range(pc.orders.size):
             n = pc.orders[j]
-            if w[j] != 0.0:
-                c = k + n * n + n * NXD  # C_j, NU x n, row by row
-                for i in range(NU):
-                    y_i = 0.0
-                    for m in range(n):
-                        y_i += matrices[c + i * n + m] * xc[s + m]
-                    u_fb[i] = u_fb[i] + w[j] * y_i
-            k += n * n + n * NXD + NU * n
+            w = _weight(j, k, lower, blended)
+            if w != 0.0:
+                c = start + n * n + n * NXD  # C_j, NU x n, row by row
+                fb0 = fb0 + w * _system_output(matrices, c, n, xc, s, 0)
+                fb1 = fb1 + w * _system_output(matrices, c, n, xc, s, 1)
+                fb2 = fb2 + w * _system_output(matrices, c, n, xc, s, 2)
+            start += n * n + n * NXD + NU * n
             s += n
     sig[0] = sigma
-    sig[1:4] = u_ff
-    sig[4:7] = u_fb
-    return u_ff + u_fb
+    sig[1], sig[2], sig[3] = ff0, ff1, ff2
+    sig[4], sig[5], sig[6] = fb0, fb1, fb2
+    u = np.empty(NU)
+    u[0], u[1], u[2] = ff0 + fb0, ff1 + fb1, ff2 + fb2
+    return u
 
 
 @jit
 def _derivative(t, y, xc, u, pc, pn):
     dx = np.empty(xc.size)
-    dx[0:3] = y[L.Y_OM : L.Y_OM + 3] - y[L.Y_OMC : L.Y_OMC + 3]
+    for i in range(3):
+        dx[i] = y[L.Y_OM + i] - y[L.Y_OMC + i]
     if xc.size > 3:
-        v = _inputs(y, xc[0:3])
+        v = design_state_terms(y, xc)
         matrices = pc.matrices
         k = 0
         s = 3

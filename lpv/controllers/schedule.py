@@ -8,7 +8,9 @@ region's own ``K_j`` (the end regions' gains hold beyond the range). The trim
 moment ``u_trim(sigma)`` is interpolated linearly in a table.
 
 The same compiled functions serve the controllers and the Python-side
-verification, so what is verified is what flies.
+verification, so what is verified is what flies. The laws, evaluated several times per RK4
+step, call the tuple forms (:func:`design_state_terms`, :func:`scheduled_trim_terms`,
+:func:`scheduled_feedback_terms`): the same arithmetic as the array forms, with no array built.
 
 A schedule crosses into compiled code as one :class:`ScheduleTable`, a named tuple of arrays
 built (and checked) by :func:`schedule_table`; the compiled functions read it by field name::
@@ -30,8 +32,10 @@ from collections import namedtuple
 
 import numpy as np
 
+from nonlinear import layout as L
 from nonlinear._jit import jit
 from nonlinear.compiled_params import flat_values
+from nonlinear.plant import euler_rate_terms, row_dot
 from safeio.errors import ConfigError
 
 __all__ = [
@@ -40,9 +44,13 @@ __all__ = [
     "ScheduleTable",
     "blend_weight",
     "checked_schedule",
+    "design_state_terms",
+    "gain_position",
     "schedule_table",
+    "scheduled_feedback_terms",
     "scheduled_gain",
     "scheduled_trim",
+    "scheduled_trim_terms",
 ]
 
 NU, NXD = 3, 9
@@ -166,6 +174,46 @@ def blend_weight(sigma, boundary, overlap):
 
 
 @jit
+def design_state_terms(y, xi):
+    """The design state ``v = [e1; e2; xi]`` of the measurement ``y`` as a 9-tuple.
+
+    ``e1 = Omega - Omega_c`` [rad], ``e2 = R(Omega) omega - dOmega_c`` [rad/s] (the products of
+    ``matvec(R_matrix(Omega), omega)``, in its order), ``xi`` the first three entries of the
+    controller state ``xi`` (the integral of ``e1``) [rad s].
+    """
+    R = euler_rate_terms(y[L.Y_OM], y[L.Y_OM + 1])
+    w0, w1, w2 = y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2]
+    return (
+        y[L.Y_OM] - y[L.Y_OMC],
+        y[L.Y_OM + 1] - y[L.Y_OMC + 1],
+        y[L.Y_OM + 2] - y[L.Y_OMC + 2],
+        row_dot(R, 0, w0, w1, w2) - y[L.Y_DOMC],
+        row_dot(R, 1, w0, w1, w2) - y[L.Y_DOMC + 1],
+        row_dot(R, 2, w0, w1, w2) - y[L.Y_DOMC + 2],
+        xi[0],
+        xi[1],
+        xi[2],
+    )
+
+
+@jit
+def gain_position(sigma, table):
+    """Where ``sigma`` [rad] lies in the schedule: ``(k, w, blended)``, inside the band around
+    boundary ``k`` (``blended``) the weight ``w`` of region ``k``'s gain (``1 - w`` goes to region
+    ``k + 1``), else region ``k`` alone (``w`` unused)."""
+    dov = table.overlap_rad
+    boundaries = table.boundaries_rad
+    j = 0
+    for k in range(boundaries.size):
+        b = boundaries[k]
+        if abs(sigma - b) < dov:
+            return k, blend_weight(sigma, b, dov), True
+        if sigma >= b:
+            j = k + 1
+    return j, 1.0, False
+
+
+@jit
 def scheduled_gain(sigma, table):
     """The 3 x 9 gain K(sigma) at the measured sweep ``sigma`` [rad] of a schedule ``table``.
 
@@ -173,24 +221,90 @@ def scheduled_gain(sigma, table):
     of its two regions, else the gain of the region ``sigma`` lies in. ``table`` is a
     :class:`ScheduleTable`, or a record with its fields.
     """
-    dov = table.overlap_rad
-    boundaries, gains = table.boundaries_rad, table.gains
+    gains = table.gains
+    k, w, blended = gain_position(sigma, table)
+    if blended:
+        return w * gains[k] + (1.0 - w) * gains[k + 1]
+    return gains[k].copy()
+
+
+@jit
+def _feedback_row(gains, k, w, blended, i, v):
+    """Row ``i`` of ``K(sigma) v``, summed in index order from 0 (``small_matvec``'s sums)."""
+    s = 0.0
+    if blended:
+        rest = 1.0 - w
+        for j in range(NXD):
+            s += (w * gains[k, i, j] + rest * gains[k + 1, i, j]) * v[j]
+    else:
+        for j in range(NXD):
+            s += gains[k, i, j] * v[j]
+    return s
+
+
+@jit
+def scheduled_feedback_terms(sigma, table, v):
+    """``K(sigma) v`` as a 3-tuple [N m], for the design state ``v`` (a 9-tuple or array).
+
+    The products and sums of ``small_matvec(scheduled_gain(sigma, table), v)``, in the same
+    order (tested bit for bit), without building the gain.
+    """
+    gains = table.gains
+    k, w, blended = gain_position(sigma, table)
+    return (
+        _feedback_row(gains, k, w, blended, 0, v),
+        _feedback_row(gains, k, w, blended, 1, v),
+        _feedback_row(gains, k, w, blended, 2, v),
+    )
+
+
+@jit
+def _trim_column(sigma, ts, tu, j, i):
+    """Column ``i`` of the trim table at ``sigma``, with ``ts[j] <= sigma < ts[j + 1]``: the
+    arithmetic of ``numpy.interp`` (numba's), NaN fallbacks included."""
+    if ts[j] == sigma:
+        return tu[j, i]
+    slope = (tu[j + 1, i] - tu[j, i]) / (ts[j + 1] - ts[j])
+    value = slope * (sigma - ts[j]) + tu[j, i]
+    if np.isnan(value):
+        value = slope * (sigma - ts[j + 1]) + tu[j + 1, i]
+        if np.isnan(value) and tu[j, i] == tu[j + 1, i]:
+            value = tu[j, i]
+    return value
+
+
+@jit
+def scheduled_trim_terms(sigma, table):
+    """u_trim(sigma) as a 3-tuple [N m], linear in the trim table of ``table`` (held beyond its
+    ends).
+
+    Each entry is ``numpy.interp(sigma, trim_sweep_rad, trim_u_Nm[:, i])`` to the bit (tested),
+    with the interval found once for the three columns: numba's ``interp`` of a scalar builds
+    arrays on every call (0.45 us for the three against 0.15 us here).
+    """
+    ts, tu = table.trim_sweep_rad, table.trim_u_Nm
+    n = ts.size
+    if n == 1:
+        return tu[0, 0], tu[0, 1], tu[0, 2]
+    if np.isnan(sigma):
+        return sigma, sigma, sigma
+    if sigma < ts[0]:
+        return tu[0, 0], tu[0, 1], tu[0, 2]
+    if sigma >= ts[n - 1]:
+        return tu[n - 1, 0], tu[n - 1, 1], tu[n - 1, 2]
     j = 0
-    for k in range(boundaries.size):
-        b = boundaries[k]
-        if abs(sigma - b) < dov:
-            w = blend_weight(sigma, b, dov)
-            return w * gains[k] + (1.0 - w) * gains[k + 1]
-        if sigma >= b:
-            j = k + 1
-    return gains[j].copy()
+    while sigma >= ts[j + 1]:
+        j += 1
+    return (
+        _trim_column(sigma, ts, tu, j, 0),
+        _trim_column(sigma, ts, tu, j, 1),
+        _trim_column(sigma, ts, tu, j, 2),
+    )
 
 
 @jit
 def scheduled_trim(sigma, table):
-    """u_trim(sigma) [N m], linear in the trim table of ``table`` (held beyond its ends)."""
-    ts, tu = table.trim_sweep_rad, table.trim_u_Nm
+    """u_trim(sigma) [N m] as an array (:func:`scheduled_trim_terms`)."""
     u = np.empty(NU)
-    for i in range(NU):
-        u[i] = np.interp(sigma, ts, tu[:, i])
+    u[0], u[1], u[2] = scheduled_trim_terms(sigma, table)
     return u

@@ -25,7 +25,13 @@ from pydantic import Field, field_validator
 
 from lpv.analysis.verify import verify_design, verify_schedule
 from lpv.cache import cached_build
-from lpv.controllers.schedule import ScheduleTable, scheduled_gain, scheduled_trim
+from lpv.controllers.schedule import (
+    ScheduleTable,
+    design_state_terms,
+    scheduled_feedback_terms,
+    scheduled_gain,
+    scheduled_trim_terms,
+)
 from lpv.linearize import Weights
 from lpv.synthesis.lmi import LmiSpec
 from lpv.synthesis.lqr import LqrSpec, design_lqr
@@ -38,7 +44,6 @@ from nonlinear._offsets import LPV_S_UFF as S_UFF
 from nonlinear.controllers.base import Controller, Parameters, TuningKnob, same_as
 from nonlinear.packed_arrays import LPV_SIGNALS as SIGNALS
 from nonlinear.packed_arrays import LPV_STATES as STATES
-from nonlinear.plant import R_matrix, matvec, small_matvec
 from nonlinear.reference import check_sweep_deg
 from nonlinear.vehicle import DEG
 from safeio.errors import ConfigError
@@ -47,24 +52,41 @@ __all__ = ["LayoutParams", "LpvRef9", "Lqr", "ScheduledGainLaw"]
 
 
 @jit
-def _output(t, y, xc, pc, pn, sig):
-    Om = y[L.Y_OM : L.Y_OM + 3]
+def _command(y, xc, pc, sig):
     sigma = y[L.Y_D1]
-    x = np.empty(9)
-    x[0:3] = Om - y[L.Y_OMC : L.Y_OMC + 3]
-    x[3:6] = matvec(R_matrix(Om), y[L.Y_W : L.Y_W + 3]) - y[L.Y_DOMC : L.Y_DOMC + 3]
-    x[6:9] = xc
-    u_ff = scheduled_trim(sigma, pc)
-    u_fb = small_matvec(scheduled_gain(sigma, pc), x)
+    v = design_state_terms(y, xc)
+    ff0, ff1, ff2 = scheduled_trim_terms(sigma, pc)
+    fb0, fb1, fb2 = scheduled_feedback_terms(sigma, pc, v)
     sig[S_SIGMA] = sigma
-    sig[S_UFF : S_UFF + 3] = u_ff
-    sig[S_UFB : S_UFB + 3] = u_fb
-    return u_ff + u_fb
+    sig[S_UFF], sig[S_UFF + 1], sig[S_UFF + 2] = ff0, ff1, ff2
+    sig[S_UFB], sig[S_UFB + 1], sig[S_UFB + 2] = fb0, fb1, fb2
+    u = np.empty(3)
+    u[0], u[1], u[2] = ff0 + fb0, ff1 + fb1, ff2 + fb2
+    return u
+
+
+@jit
+def _output(t, y, xc, pc, pn, sig):
+    return _command(y, xc, pc, sig)
+
+
+@jit
+def _integrand(y):
+    """xi' = e1 = Omega - Omega_c [rad]."""
+    dxi = np.empty(3)
+    for i in range(3):
+        dxi[i] = y[L.Y_OM + i] - y[L.Y_OMC + i]
+    return dxi
 
 
 @jit
 def _derivative(t, y, xc, u, pc, pn):
-    return y[L.Y_OM : L.Y_OM + 3] - y[L.Y_OMC : L.Y_OMC + 3]
+    return _integrand(y)
+
+
+@jit
+def _output_and_derivative(t, y, xc, pc, pn, sig):
+    return _command(y, xc, pc, sig), _integrand(y)
 
 
 class LayoutParams(Parameters):
@@ -141,6 +163,7 @@ class _Scheduled(ScheduledGainLaw):
     signal_names, signal_units = SIGNALS.names, SIGNALS.units
     output = staticmethod(_output)
     derivative = staticmethod(_derivative)
+    output_and_derivative = staticmethod(_output_and_derivative)
 
     def pack(self) -> ScheduleTable:
         """The design's schedule, as the compiled law reads it."""

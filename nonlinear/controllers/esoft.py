@@ -77,50 +77,76 @@ from nonlinear.controllers.base import Controller, Parameters, TuningKnob, vecto
 from nonlinear.eso import eso_rhs, sig, td_rhs
 from nonlinear.packed_arrays import ESOFT_SIGNALS as SIGNALS
 from nonlinear.packed_arrays import ESOFT_STATES as STATES
-from nonlinear.plant import R_matrix, cross, inertia, matvec, solve3
+from nonlinear.plant import cramer3, euler_rate_terms, inertia_terms, row_dot
 
 
 @jit
 def _rate_command(y, xc, params, R):
-    """Virtual rate command omega_c of the attitude loop [rad/s], given R(Omega)."""
-    a = np.empty(3)
-    eta = params.eta
-    for i in range(3):
-        e = y[L.Y_OM + i] - y[L.Y_OMC + i]
-        a[i] = xc[X_A2 + i] - params.kappa_1 * sig(e, eta) - params.kappa_2 * e - xc[X_ZO2 + i]
-    return solve3(R, a)
+    """Virtual rate command omega_c of the attitude loop [rad/s] as a 3-tuple, given R(Omega) as a
+    row-major 9-tuple (:func:`nonlinear.plant.euler_rate_terms`)."""
+    eta, k1, k2 = params.eta, params.kappa_1, params.kappa_2
+    e0 = y[L.Y_OM] - y[L.Y_OMC]
+    e1 = y[L.Y_OM + 1] - y[L.Y_OMC + 1]
+    e2 = y[L.Y_OM + 2] - y[L.Y_OMC + 2]
+    a0 = xc[X_A2] - k1 * sig(e0, eta) - k2 * e0 - xc[X_ZO2]
+    a1 = xc[X_A2 + 1] - k1 * sig(e1, eta) - k2 * e1 - xc[X_ZO2 + 1]
+    a2 = xc[X_A2 + 2] - k1 * sig(e2, eta) - k2 * e2 - xc[X_ZO2 + 2]
+    return cramer3(R[0], R[1], R[2], R[3], R[4], R[5], R[6], R[7], R[8], a0, a1, a2)
 
 
 @jit
+def _gyroscopic(J, w0, w1, w2):
+    """omega x J omega [N m] as a 3-tuple, J a row-major 9-tuple (``cross(omega, matvec(J,
+    omega))``'s products, in its order)."""
+    Jw0, Jw1, Jw2 = row_dot(J, 0, w0, w1, w2), row_dot(J, 1, w0, w1, w2), row_dot(J, 2, w0, w1, w2)
+    return w1 * Jw2 - w2 * Jw1, w2 * Jw0 - w0 * Jw2, w0 * Jw1 - w1 * Jw0
+
+
+# The law reads its arrays into scalars and tuples and builds one array at the end (the command,
+# the state rates): ``nonlinear.controllers.base`` on the cost of small arrays per RK4 stage.
+@jit
 def _output(t, y, xc, params, pn, sg):
-    omega = y[L.Y_W : L.Y_W + 3]
-    omega_c = _rate_command(y, xc, params, R_matrix(y[L.Y_OM : L.Y_OM + 3]))
-    J = inertia(y[L.Y_D1], pn)
-    eta = params.eta
-    a = np.empty(3)
-    for i in range(3):
-        e = omega[i] - omega_c[i]
-        a[i] = xc[X_B2 + i] - params.kappa_3 * sig(e, eta) - params.kappa_4 * e - xc[X_ZW2 + i]
-        sg[S_OMC + i] = omega_c[i]
-        sg[S_EW + i] = e
-    sg[S_DHAT : S_DHAT + 3] = matvec(J, xc[X_ZW2 : X_ZW2 + 3])
-    return matvec(J, a) + cross(omega, matvec(J, omega))
+    R = euler_rate_terms(y[L.Y_OM], y[L.Y_OM + 1])
+    omega_c = _rate_command(y, xc, params, R)
+    J = inertia_terms(y[L.Y_D1], pn)[0]
+    w0, w1, w2 = y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2]
+    eta, k3, k4 = params.eta, params.kappa_3, params.kappa_4
+    e0, e1, e2 = w0 - omega_c[0], w1 - omega_c[1], w2 - omega_c[2]
+    a0 = xc[X_B2] - k3 * sig(e0, eta) - k4 * e0 - xc[X_ZW2]
+    a1 = xc[X_B2 + 1] - k3 * sig(e1, eta) - k4 * e1 - xc[X_ZW2 + 1]
+    a2 = xc[X_B2 + 2] - k3 * sig(e2, eta) - k4 * e2 - xc[X_ZW2 + 2]
+    z0, z1, z2 = xc[X_ZW2], xc[X_ZW2 + 1], xc[X_ZW2 + 2]
+    g0, g1, g2 = _gyroscopic(J, w0, w1, w2)
+    sg[S_OMC], sg[S_OMC + 1], sg[S_OMC + 2] = omega_c
+    sg[S_EW], sg[S_EW + 1], sg[S_EW + 2] = e0, e1, e2
+    sg[S_DHAT] = row_dot(J, 0, z0, z1, z2)
+    sg[S_DHAT + 1] = row_dot(J, 1, z0, z1, z2)
+    sg[S_DHAT + 2] = row_dot(J, 2, z0, z1, z2)
+    u = np.empty(3)
+    u[0] = row_dot(J, 0, a0, a1, a2) + g0
+    u[1] = row_dot(J, 1, a0, a1, a2) + g1
+    u[2] = row_dot(J, 2, a0, a1, a2) + g2
+    return u
 
 
 @jit
 def _derivative(t, y, xc, u, params, pn):
-    omega = y[L.Y_W : L.Y_W + 3]
-    R = R_matrix(y[L.Y_OM : L.Y_OM + 3])
+    R = euler_rate_terms(y[L.Y_OM], y[L.Y_OM + 1])
     omega_c = _rate_command(y, xc, params, R)
-    J = inertia(y[L.Y_D1], pn)
-    b = solve3(J, u - cross(omega, matvec(J, omega)))  # rate-ESO input J^-1 (u - omega x J omega)
+    J = inertia_terms(y[L.Y_D1], pn)[0]
+    w0, w1, w2 = y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2]
+    g0, g1, g2 = _gyroscopic(J, w0, w1, w2)
+    # rate-ESO input J^-1 (u - omega x J omega)
+    b = cramer3(
+        J[0], J[1], J[2], J[3], J[4], J[5], J[6], J[7], J[8], u[0] - g0, u[1] - g1, u[2] - g2
+    )
     r_z, kz1, kz2, tau = params.r_z, params.kappa_z1, params.kappa_z2, params.tau
     dxc = np.empty(NXC)
     for i in range(3):
         dxc[X_A1 + i], dxc[X_A2 + i] = td_rhs(
             xc[X_A1 + i], xc[X_A2 + i], y[L.Y_OMC + i], params.r_Omega, kz1, kz2, tau
         )
-        Rw = R[i, 0] * omega[0] + R[i, 1] * omega[1] + R[i, 2] * omega[2]
+        Rw = row_dot(R, i, w0, w1, w2)
         dxc[X_ZO1 + i], dxc[X_ZO2 + i] = eso_rhs(
             xc[X_ZO1 + i],
             xc[X_ZO2 + i],
@@ -137,7 +163,7 @@ def _derivative(t, y, xc, u, params, pn):
         dxc[X_ZW1 + i], dxc[X_ZW2 + i] = eso_rhs(
             xc[X_ZW1 + i],
             xc[X_ZW2 + i],
-            omega[i],
+            y[L.Y_W + i],
             b[i],
             params.beta_rate1[i],
             params.beta_rate2[i],
@@ -268,7 +294,8 @@ class ESOFT(Controller):
         xc[X_A2 : X_A2 + 3] = y0[L.Y_DOMC : L.Y_DOMC + 3]
         xc[X_ZO1 : X_ZO1 + 3] = y0[L.Y_OM : L.Y_OM + 3]
         xc[X_ZW1 : X_ZW1 + 3] = y0[L.Y_W : L.Y_W + 3]
-        xc[X_B1 : X_B1 + 3] = _rate_command(y0, xc, self.pack(), R_matrix(y0[L.Y_OM : L.Y_OM + 3]))
+        R = euler_rate_terms(y0[L.Y_OM], y0[L.Y_OM + 1])
+        xc[X_B1 : X_B1 + 3] = _rate_command(y0, xc, self.pack(), R)
         return xc
 
 

@@ -14,9 +14,18 @@ from nonlinear.simulator import compiled_loop, simulate
 SCENARIO = build_scenario("paper", duration_s=1.0)
 
 
-@pytest.mark.parametrize("options", [{}, {"adp": False}, {"adp_scaling": "normalized", "switching": "boundary_layer"}])
-def test_ptadp_shared_evaluation_is_bit_identical_to_output_then_derivative(options):
-    controller = make_controller("ptadp", SCENARIO.vehicle, **options)
+@pytest.mark.parametrize(
+    "name, options",
+    [
+        ("ptadp", {}),
+        ("ptadp", {"adp": False}),
+        ("ptadp", {"adp_scaling": "normalized", "switching": "boundary_layer"}),
+        ("lqr", {}),
+        ("lpv_ref9", {}),
+    ],
+)
+def test_a_shared_evaluation_is_bit_identical_to_output_then_derivative(name, options):
+    controller = make_controller(name, SCENARIO.vehicle, **options)
     run = simulate(SCENARIO, controller)
     cls = type(controller)
     pc, pn, r = compiled_form(controller.pack()), SCENARIO.vehicle.pack(), SCENARIO.reference.pack()

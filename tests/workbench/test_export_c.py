@@ -452,7 +452,7 @@ def test_a_changed_coefficient_of_a_python_lti_system_law_fails_the_replay(
     # tolerance is 1e-12 of the terms' scale, must see it
     source = Path(lti_module.__file__).read_text()
     changed = source.replace(
-        "u_fb[i] = u_fb[i] + w[j] * y_i", "u_fb[i] = u_fb[i] + 1.000001 * w[j] * y_i"
+        "fb0 = fb0 + w * _system_output(", "fb0 = fb0 + 1.000001 * w * _system_output("
     )
     assert changed != source
     path = _drifted_file(request, tmp_path, "lti_changed", changed)
