@@ -117,6 +117,7 @@ class Pdlf(ScheduledGainLaw):
     signal_names, signal_units = LpvRef9.signal_names, LpvRef9.signal_units
     output = staticmethod(LpvRef9.output)
     derivative = staticmethod(LpvRef9.derivative)
+    output_and_derivative = staticmethod(LpvRef9.output_and_derivative)
 
     def __init__(self, nominal, **params):
         super().__init__(nominal, **params)

@@ -210,6 +210,8 @@ def gain_position(sigma, table):
             return k, blend_weight(sigma, b, dov), True
         if sigma >= b:
             j = k + 1
+        else:  # below b and outside its band: the later boundaries and bands lie further above
+            break
     return j, 1.0, False
 
 

@@ -4,7 +4,8 @@
 replace in the RK4 stages: ``numpy.interp`` per trim column (NumPy's and numba's), the product of
 the blended gain with the design state, and ``R(Omega) omega`` by ``matvec``.
 
-The known answers are the array forms themselves, compiled as the laws used them; the schedules are
+The known answers are the array forms themselves, compiled as the laws used them, and for the
+schedule's pass over its boundaries the full pass written here in Python; the schedules are
 drawn by hypothesis, with sweeps on the table's points, the band edges, beyond the ends and NaN.
 """
 
@@ -87,6 +88,27 @@ def test_the_trim_terms_are_numpy_interp_to_the_bit(drawn):
         np.testing.assert_array_equal(got, _interp_columns(sigma, ts, tu))
         np.testing.assert_array_equal(got, [np.interp(sigma, ts, tu[:, i]) for i in range(3)])
         np.testing.assert_array_equal(scheduled_trim(sigma, table), got)
+
+
+def _full_pass_gain(sigma, table):
+    """K(sigma) by a pass over every boundary (no early exit), in Python."""
+    dov, gains = table.overlap_rad, table.gains
+    j = 0
+    for k, b in enumerate(table.boundaries_rad):
+        if abs(sigma - b) < dov:
+            w = min(1.0, max(0.0, (b + dov - sigma) / (2.0 * dov)))
+            return w * gains[k] + (1.0 - w) * gains[k + 1]
+        if sigma >= b:
+            j = k + 1
+    return gains[j].copy()
+
+
+@settings(max_examples=200, deadline=None)
+@given(schedules())
+def test_the_scheduled_gain_is_the_full_pass_over_the_boundaries(drawn):
+    table, sweeps, _ = drawn
+    for sigma in sweeps:
+        np.testing.assert_array_equal(scheduled_gain(sigma, table), _full_pass_gain(sigma, table))
 
 
 @settings(max_examples=200, deadline=None)

@@ -22,6 +22,7 @@ SCENARIO = build_scenario("paper", duration_s=1.0)
         ("ptadp", {"adp_scaling": "normalized", "switching": "boundary_layer"}),
         ("lqr", {}),
         ("lpv_ref9", {}),
+        ("pdlf", {}),
     ],
 )
 def test_a_shared_evaluation_is_bit_identical_to_output_then_derivative(name, options):
