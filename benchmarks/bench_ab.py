@@ -14,9 +14,9 @@ machine's load between rounds moves both; the median and the range of the ratios
 with the load average before and after.
 
 Tasks: ``pd`` and ``ptadp`` (the paper run with streamed metrics, no log), ``lpv_ref9``, ``lqr``,
-``lpv_of`` and ``esoft`` (the same run of the scheduled linear controllers and of ref [13]'s, and
-their ``<name>_output`` and ``<name>_derivative`` per call; built only when asked for, the linear
-designs read from the design cache or solved at start-up), ``scalar`` (the fully
+``lpv_of``, ``pdlf`` and ``esoft`` (the same run of the scheduled linear controllers and of
+ref [13]'s, and their ``<name>_output`` and ``<name>_derivative`` per call; built only when asked
+for, the linear designs read from the design cache or solved at start-up), ``scalar`` (the fully
 compiled scalar loop of ``bench_simulator.py``, the same code in both trees: its ratio shows
 the noise of the pairing), ``ptadp_scalar`` (the scalar PT-ADP loop of ``scalar_ptadp.py``, in
 a tree that has it), and per call, in ns: ``pd_output``, ``allocate``, ``ptadp_output``,
@@ -57,7 +57,7 @@ def _worker() -> int:
     pn, r = scenario.vehicle.pack(), scenario.reference.pack()
     tasks = {}
     asked = os.environ.get("HMV_AB_TASKS", "").split(",")
-    extra = [c for c in ("lpv_ref9", "lqr", "lpv_of", "esoft")
+    extra = [c for c in ("lpv_ref9", "lqr", "lpv_of", "esoft", "pdlf")
              if any(t == c or t.startswith(c + "_") for t in asked)]
     for name in ("pd", "ptadp", *extra):
         controller = make_controller(name, scenario.vehicle)
@@ -159,7 +159,8 @@ def main(argv=None) -> int:
                 pairs.append((times[id(base)], times[id(new)]))
             ratios = [n / b for b, n in pairs]
             results[task] = pairs
-            per_run = task in ("pd", "ptadp", "lpv_ref9", "lqr", "lpv_of", "esoft", "scalar", "ptadp_scalar")
+            per_run = task in ("pd", "ptadp", "lpv_ref9", "lqr", "lpv_of", "esoft", "pdlf", "scalar",
+                               "ptadp_scalar")
             unit, scale = ("ms", 1e3) if per_run else ("ns", 1e9)
             print(f"{task:18s} base {min(b for b, _ in pairs) * scale:8.1f} {unit}, new "
                   f"{min(n for _, n in pairs) * scale:8.1f} {unit} (best); new / base median "

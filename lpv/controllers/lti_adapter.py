@@ -388,7 +388,7 @@ def _table(name: str, p: _ScheduleParams, feedthrough, systems) -> SystemsTable:
     )
 
 
-@jit
+@jit(inline="always")  # inlined into the laws, as the schedule's tuple forms are
 def _weight(j, k, w, blended):
     """The weight of region ``j`` at a position ``(k, w, blended)`` of
     :func:`lpv.controllers.schedule.scheduled_gain`'s pass."""
@@ -422,7 +422,7 @@ def _inputs(y, xi):
     return v
 
 
-@jit
+@jit(inline="always")
 def _system_output(matrices, c, n, xc, s, i):
     """Output ``i`` of a point system, ``C_j[i] x_j`` (``C_j`` at ``matrices[c:]``, row by row;
     ``x_j`` at ``xc[s:]``), summed in index order from 0."""

@@ -11,6 +11,9 @@ The same compiled functions serve the controllers and the Python-side
 verification, so what is verified is what flies. The laws, evaluated several times per RK4
 step, call the tuple forms (:func:`design_state_terms`, :func:`scheduled_trim_terms`,
 :func:`scheduled_feedback_terms`): the same arithmetic as the array forms, with no array built.
+They and their helpers are inlined into the laws (``inline="always"``): compiled as functions of
+their own, each call kept reference-count pairs for the table's arrays, and the laws' outputs
+took 1.5 times as long (``benchmarks/README.md``).
 
 A schedule crosses into compiled code as one :class:`ScheduleTable`, a named tuple of arrays
 built (and checked) by :func:`schedule_table`; the compiled functions read it by field name::
@@ -173,7 +176,7 @@ def blend_weight(sigma, boundary, overlap):
     return min(1.0, max(0.0, w))
 
 
-@jit
+@jit(inline="always")
 def design_state_terms(y, xi):
     """The design state ``v = [e1; e2; xi]`` of the measurement ``y`` as a 9-tuple.
 
@@ -196,7 +199,7 @@ def design_state_terms(y, xi):
     )
 
 
-@jit
+@jit(inline="always")
 def gain_position(sigma, table):
     """Where ``sigma`` [rad] lies in the schedule: ``(k, w, blended)``, inside the band around
     boundary ``k`` (``blended``) the weight ``w`` of region ``k``'s gain (``1 - w`` goes to region
@@ -230,7 +233,7 @@ def scheduled_gain(sigma, table):
     return gains[k].copy()
 
 
-@jit
+@jit(inline="always")
 def _feedback_row(gains, k, w, blended, i, v):
     """Row ``i`` of ``K(sigma) v``, summed in index order from 0 (``small_matvec``'s sums)."""
     s = 0.0
@@ -244,7 +247,7 @@ def _feedback_row(gains, k, w, blended, i, v):
     return s
 
 
-@jit
+@jit(inline="always")
 def scheduled_feedback_terms(sigma, table, v):
     """``K(sigma) v`` as a 3-tuple [N m], for the design state ``v`` (a 9-tuple or array).
 
@@ -260,7 +263,7 @@ def scheduled_feedback_terms(sigma, table, v):
     )
 
 
-@jit
+@jit(inline="always")
 def _trim_column(sigma, ts, tu, j, i):
     """Column ``i`` of the trim table at ``sigma``, with ``ts[j] <= sigma < ts[j + 1]``: the
     arithmetic of ``numpy.interp`` (numba's), NaN fallbacks included."""
@@ -275,7 +278,7 @@ def _trim_column(sigma, ts, tu, j, i):
     return value
 
 
-@jit
+@jit(inline="always")
 def scheduled_trim_terms(sigma, table):
     """u_trim(sigma) as a 3-tuple [N m], linear in the trim table of ``table`` (held beyond its
     ends).
