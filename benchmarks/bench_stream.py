@@ -10,7 +10,8 @@ loaded machine disturbs far less than wall time; the study, spread over worker p
 timed in wall time (``uptime`` is printed before and after). Printed ratios:
 
 1. PD, streamed metrics only (``log_every=None``) against the fully compiled scalar loop of
-   ``bench_simulator.py`` (the same closed loop, logging x and u) - goal <= 1.5x;
+   ``bench_simulator.py`` (the same closed loop, logging x and u) - goal <= 1.3x (issue 35;
+   1.5x before it);
 2. PD logged every step against PD streamed;
 3. the PT-ADP step against the PD step, both streamed - goal <= 1.6x;
 4. PT-ADP streamed against its fully compiled scalar analogue (``scalar_ptadp.py``: the same
@@ -108,7 +109,7 @@ def main(argv=None) -> int:
     for (name, log_every), seconds in runs.items():
         print(f"  {name:5s} {'streamed, no log' if log_every is None else 'logged every step':18s}: {per_step(seconds)}")
     pd_stream, ptadp_stream = runs["pd", None], runs["ptadp", None]
-    print(f"ratio PD streamed / scalar loop:    {pd_stream / scalar:5.2f}x  (goal <= 1.5x)")
+    print(f"ratio PD streamed / scalar loop:    {pd_stream / scalar:5.2f}x  (goal <= 1.3x)")
     print(f"ratio PD logged / PD streamed:      {runs['pd', 1] / pd_stream:5.2f}x")
     print(f"ratio PT-ADP logged / streamed:     {runs['ptadp', 1] / ptadp_stream:5.2f}x")
     print(f"ratio PT-ADP step / PD step:        {ptadp_stream / pd_stream:5.2f}x  (goal <= 1.6x)")
