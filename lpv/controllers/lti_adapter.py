@@ -69,8 +69,8 @@ from lpv.controllers.schedule import (
     FlatLayout,
     checked_schedule,
     design_state_terms,
+    feedback_at,
     gain_position,
-    scheduled_feedback_terms,
     scheduled_gain,
     scheduled_trim_terms,
 )
@@ -439,9 +439,9 @@ def _output(t, y, xc, pc, pn, sig):
     sigma = y[L.Y_D1]
     v = design_state_terms(y, xc)
     ff0, ff1, ff2 = scheduled_trim_terms(sigma, pc)
-    fb0, fb1, fb2 = scheduled_feedback_terms(sigma, pc, v)
+    k, lower, blended = gain_position(sigma, pc)  # for the gain and the systems' weights
+    fb0, fb1, fb2 = feedback_at(pc.gains, k, lower, blended, v)
     if xc.size > 3:
-        k, lower, blended = gain_position(sigma, pc)
         matrices = pc.matrices
         start = 0  # start of the first system's matrices
         s = 3  # start of its states in xc

@@ -48,6 +48,7 @@ __all__ = [
     "blend_weight",
     "checked_schedule",
     "design_state_terms",
+    "feedback_at",
     "gain_position",
     "schedule_table",
     "scheduled_feedback_terms",
@@ -248,19 +249,25 @@ def _feedback_row(gains, k, w, blended, i, v):
 
 
 @jit(inline="always")
+def feedback_at(gains, k, w, blended, v):
+    """``K v`` as a 3-tuple [N m] at a position ``(k, w, blended)`` of :func:`gain_position`,
+    for a law that needs the position for more than the gain (the adapters' point systems)."""
+    return (
+        _feedback_row(gains, k, w, blended, 0, v),
+        _feedback_row(gains, k, w, blended, 1, v),
+        _feedback_row(gains, k, w, blended, 2, v),
+    )
+
+
+@jit(inline="always")
 def scheduled_feedback_terms(sigma, table, v):
     """``K(sigma) v`` as a 3-tuple [N m], for the design state ``v`` (a 9-tuple or array).
 
     The products and sums of ``small_matvec(scheduled_gain(sigma, table), v)``, in the same
     order (tested bit for bit), without building the gain.
     """
-    gains = table.gains
     k, w, blended = gain_position(sigma, table)
-    return (
-        _feedback_row(gains, k, w, blended, 0, v),
-        _feedback_row(gains, k, w, blended, 1, v),
-        _feedback_row(gains, k, w, blended, 2, v),
-    )
+    return feedback_at(table.gains, k, w, blended, v)
 
 
 @jit(inline="always")
@@ -285,7 +292,8 @@ def scheduled_trim_terms(sigma, table):
 
     Each entry is ``numpy.interp(sigma, trim_sweep_rad, trim_u_Nm[:, i])`` to the bit (tested),
     with the interval found once for the three columns: numba's ``interp`` of a scalar builds
-    arrays on every call (0.45 us for the three against 0.15 us here).
+    arrays on every call (0.45 us for the three columns in a micro-loop, against 0.15 us for this
+    function compiled on its own and 0.08 us inlined).
     """
     ts, tu = table.trim_sweep_rad, table.trim_u_Nm
     n = ts.size

@@ -105,10 +105,18 @@ def _gyroscopic(J, w0, w1, w2):
 # The law reads its arrays into scalars and tuples and builds one array at the end (the command,
 # the state rates): ``nonlinear.controllers.base`` on the cost of small arrays per RK4 stage.
 @jit
-def _output(t, y, xc, params, pn, sg):
+def _shared_terms(y, xc, params, pn):
+    """What the command and the state rates both need: R(Omega) and J as row-major 9-tuples, the
+    rate command omega_c and the gyroscopic term omega x J omega (3-tuples)."""
     R = euler_rate_terms(y[L.Y_OM], y[L.Y_OM + 1])
     omega_c = _rate_command(y, xc, params, R)
     J = inertia_terms(y[L.Y_D1], pn)[0]
+    return R, omega_c, J, _gyroscopic(J, y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2])
+
+
+@jit
+def _command(y, xc, params, sg, omega_c, J, g):
+    """The commanded moment u [N m] (the signals written into ``sg``)."""
     w0, w1, w2 = y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2]
     eta, k3, k4 = params.eta, params.kappa_3, params.kappa_4
     e0, e1, e2 = w0 - omega_c[0], w1 - omega_c[1], w2 - omega_c[2]
@@ -116,29 +124,25 @@ def _output(t, y, xc, params, pn, sg):
     a1 = xc[X_B2 + 1] - k3 * sig(e1, eta) - k4 * e1 - xc[X_ZW2 + 1]
     a2 = xc[X_B2 + 2] - k3 * sig(e2, eta) - k4 * e2 - xc[X_ZW2 + 2]
     z0, z1, z2 = xc[X_ZW2], xc[X_ZW2 + 1], xc[X_ZW2 + 2]
-    g0, g1, g2 = _gyroscopic(J, w0, w1, w2)
     sg[S_OMC], sg[S_OMC + 1], sg[S_OMC + 2] = omega_c
     sg[S_EW], sg[S_EW + 1], sg[S_EW + 2] = e0, e1, e2
     sg[S_DHAT] = row_dot(J, 0, z0, z1, z2)
     sg[S_DHAT + 1] = row_dot(J, 1, z0, z1, z2)
     sg[S_DHAT + 2] = row_dot(J, 2, z0, z1, z2)
     u = np.empty(3)
-    u[0] = row_dot(J, 0, a0, a1, a2) + g0
-    u[1] = row_dot(J, 1, a0, a1, a2) + g1
-    u[2] = row_dot(J, 2, a0, a1, a2) + g2
+    u[0] = row_dot(J, 0, a0, a1, a2) + g[0]
+    u[1] = row_dot(J, 1, a0, a1, a2) + g[1]
+    u[2] = row_dot(J, 2, a0, a1, a2) + g[2]
     return u
 
 
 @jit
-def _derivative(t, y, xc, u, params, pn):
-    R = euler_rate_terms(y[L.Y_OM], y[L.Y_OM + 1])
-    omega_c = _rate_command(y, xc, params, R)
-    J = inertia_terms(y[L.Y_D1], pn)[0]
+def _rates(y, xc, u, params, R, omega_c, J, g):
+    """The controller states' rates for the command ``u`` [N m]."""
     w0, w1, w2 = y[L.Y_W], y[L.Y_W + 1], y[L.Y_W + 2]
-    g0, g1, g2 = _gyroscopic(J, w0, w1, w2)
     # rate-ESO input J^-1 (u - omega x J omega)
     b = cramer3(
-        J[0], J[1], J[2], J[3], J[4], J[5], J[6], J[7], J[8], u[0] - g0, u[1] - g1, u[2] - g2
+        J[0], J[1], J[2], J[3], J[4], J[5], J[6], J[7], J[8], u[0] - g[0], u[1] - g[1], u[2] - g[2]
     )
     r_z, kz1, kz2, tau = params.r_z, params.kappa_z1, params.kappa_z2, params.tau
     dxc = np.empty(NXC)
@@ -171,6 +175,25 @@ def _derivative(t, y, xc, u, params, pn):
             params.delta_rate,
         )
     return dxc
+
+
+@jit
+def _output(t, y, xc, params, pn, sg):
+    _, omega_c, J, g = _shared_terms(y, xc, params, pn)
+    return _command(y, xc, params, sg, omega_c, J, g)
+
+
+@jit
+def _derivative(t, y, xc, u, params, pn):
+    R, omega_c, J, g = _shared_terms(y, xc, params, pn)
+    return _rates(y, xc, u, params, R, omega_c, J, g)
+
+
+@jit
+def _output_and_derivative(t, y, xc, params, pn, sg):
+    R, omega_c, J, g = _shared_terms(y, xc, params, pn)
+    u = _command(y, xc, params, sg, omega_c, J, g)
+    return u, _rates(y, xc, u, params, R, omega_c, J, g)
 
 
 class ESOFT(Controller):
@@ -276,6 +299,7 @@ class ESOFT(Controller):
     signal_names, signal_units = SIGNALS.names, SIGNALS.units
     output = staticmethod(_output)
     derivative = staticmethod(_derivative)
+    output_and_derivative = staticmethod(_output_and_derivative)
 
     def pack(self) -> EsoftParams:
         return record_from(EsoftParams, self.params)

@@ -23,6 +23,7 @@ SCENARIO = build_scenario("paper", duration_s=1.0)
         ("lqr", {}),
         ("lpv_ref9", {}),
         ("pdlf", {}),
+        ("esoft", {}),
     ],
 )
 def test_a_shared_evaluation_is_bit_identical_to_output_then_derivative(name, options):
@@ -47,7 +48,7 @@ def test_a_shared_evaluation_is_bit_identical_to_output_then_derivative(name, op
 
 
 def test_a_controller_without_its_own_shared_evaluation_gets_the_default():
-    controller = make_controller("esoft", SCENARIO.vehicle)
+    controller = make_controller("lpv_of", SCENARIO.vehicle)  # the adapters have none
     cls = type(controller)
     assert not hasattr(cls, "output_and_derivative")
     both = compiled_loop(cls).py_func.__globals__["ctrl_output_and_derivative"]
