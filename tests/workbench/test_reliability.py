@@ -53,9 +53,10 @@ def load_edited_study(**base_changes):
     study = make_study(SHORT, ["pd"], runs=1, seed=1)
     data = {"digest": study.digest, "study": study.to_dict()}
     data["study"]["base"].update(base_changes)
-    folder = Path(tempfile.mkdtemp())
-    (folder / "study.json").write_text(json.dumps(data))
-    return load_study(folder)
+    with tempfile.TemporaryDirectory() as name:
+        folder = Path(name)
+        (folder / "study.json").write_text(json.dumps(data))
+        return load_study(folder)
 
 
 @dataclass(frozen=True)
