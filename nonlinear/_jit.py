@@ -17,8 +17,9 @@ The cache is code: numba loads it with pickle. Never restore it from a source yo
 trust. Two failures are handled rather than shown as tracebacks, each with one
 :class:`~safeio.errors.CacheWarning`:
 
-* a corrupt entry (a truncated or garbage ``.nbi``/``.nbc`` file) is deleted and the function
-  compiled again;
+* an entry that cannot be loaded (a truncated or garbage ``.nbi``/``.nbc`` file, or one saved by a
+  process that imported the function's module under another name, as a script run directly
+  does) is deleted and the function compiled again;
 * a cache folder that cannot be written (read-only, full, or not a folder) means running
   without the cache: every process compiles, and nothing is written anywhere else (numba's own
   fallback would write into the source tree). A save that fails (a disk that fills up during
@@ -163,8 +164,9 @@ def _refuse_irregular(path) -> bool:
 def _warn_corrupt(path, exc) -> None:
     warnings.warn(
         CacheWarning(
-            f"corrupt compiled-code cache entry {path} ({type(exc).__name__}); "
-            "deleted, compiling again"
+            f"unloadable compiled-code cache entry {path} ({type(exc).__name__}: damaged, or "
+            "saved by a process that imported its module under another name); deleted, "
+            "compiling again"
         ),
         stacklevel=3,
     )

@@ -60,7 +60,7 @@ def test_a_corrupt_entry_is_deleted_and_compiled_again(probe, tmp_path, damage, 
     damaged = run(probe, cache)
     assert damaged.returncode == 0 and damaged.stdout == "3.0\n", damaged.stderr
     warnings_shown = [line for line in damaged.stderr.splitlines() if "CacheWarning" in line]
-    assert len(warnings_shown) == 1 and "corrupt compiled-code cache entry" in warnings_shown[0]
+    assert len(warnings_shown) == 1 and "unloadable compiled-code cache entry" in warnings_shown[0]
     assert "Traceback" not in damaged.stderr
     again = run(probe, cache)   # rebuilt: loads cleanly
     assert again.returncode == 0 and "CacheWarning" not in again.stderr
