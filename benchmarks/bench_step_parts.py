@@ -31,6 +31,7 @@ from nonlinear.plant import allocate, plant_rhs
 from nonlinear.reference import measure
 from nonlinear.scenario import build_scenario
 from nonlinear.simulator import simulate
+from nonlinear.stream import Stream, StreamSpec, stream_sample
 
 
 @jit
@@ -81,6 +82,16 @@ def _sliding_adp_calls(ys, xcs, pc, pn, n):
         evaluation = _adp(_sliding_mode(measurement, states, pc), states, pc)
         total += evaluation[1] + evaluation[2][3]
     return total
+
+
+@jit
+def _stream_calls(xs, ys, us, outputs, sig, xcs, thresholds, acc, total, ring, sig_peak,
+                  norm_group, norm_max, norm_final, n):
+    for j in range(n):
+        i = j % xs.shape[0]
+        stream_sample(j, 0.001 * j, xs[i], ys[i], us[i], outputs[i], sig, xcs[i], thresholds,
+                      acc, total, ring, sig_peak, norm_group, norm_max, norm_final)
+    return acc[0, 0] + total[0]
 
 
 def _controller_calls(controller):
@@ -146,6 +157,13 @@ def main(argv=None) -> int:
             if "delta2c_a" in run else np.zeros_like(us)
         pc = controller.pack()  # a record, or a flat array
         pc = pc if hasattr(pc, "_fields") else np.asarray(pc, dtype=float)
+        # the streamed metrics of one step, on the run's states, commands as produced moments
+        stream = Stream(StreamSpec(), scenario.dt_s, scenario.n_steps, controller.state_names,
+                        controller.n_signals)
+        outputs = np.hstack([us, np.zeros_like(us)])
+        parts[name, "stream"] = cpu_per_call(
+            _stream_calls, (xs, ys, us, outputs, np.zeros(controller.n_signals), xcs,
+                            stream.thresholds, *stream.arrays), c, n)
         output_calls, derivative_calls = _controller_calls(controller)
         parts[name, "output"] = cpu_per_call(output_calls, (ys, xcs, pc, pn, np.zeros(controller.n_signals)), c, n)
         parts[name, "derivative"] = cpu_per_call(derivative_calls, (ys, xcs, us, pc, pn), c, n)
@@ -163,8 +181,10 @@ def main(argv=None) -> int:
         # per step: the sample's output (with the stage-1 derivative for ptadp), three more stages' derivatives
         outputs, derivatives = evaluations
         ctrl = outputs * parts[name, "output"] + derivatives * parts[name, "derivative"]
+        streamed = parts[name, "stream"]
         print(f"{name:5s} step {steps[name]:7.1f} ns: plant + measure + allocate {common:6.1f}, controller "
-              f"{ctrl:6.1f}, rest (loop, checks, stream) {steps[name] - common - ctrl:6.1f}")
+              f"{ctrl:6.1f}, stream {streamed:6.1f}, rest (loop, checks) "
+              f"{steps[name] - common - ctrl - streamed:6.1f}")
     adp = parts["surface + actor-critic"] - parts["sliding surface"]
     print(f"ptadp evaluation: surface {parts['sliding surface']:.1f} ns + actor-critic {adp:.1f} ns; "
           f"PT-ADP step / PD step {steps['ptadp'] / steps['pd']:.2f}x")

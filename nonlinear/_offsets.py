@@ -148,7 +148,8 @@ T_SAT = 0
 T_PREV_ON = 2
 T_PREV_T = 3
 T_COUNT = 4
-N_TOTAL = 5
+T_SLOT = 5
+N_TOTAL = 6
 
 # pd: signals sig
 PD_S_E1 = 0

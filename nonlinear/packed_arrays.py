@@ -235,6 +235,7 @@ STREAM_TOTAL = Packing(
         entry("PREV_ON", "previous_on"),
         entry("PREV_T", "previous_t"),
         entry("COUNT", "count"),
+        entry("SLOT", "ring_slot"),
     ),
 )
 

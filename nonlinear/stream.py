@@ -64,6 +64,7 @@ from nonlinear._offsets import (
     T_PREV_ON,
     T_PREV_T,
     T_SAT,
+    T_SLOT,
 )
 from nonlinear.actuators import surface_outputs
 from safeio.description import Spec
@@ -187,14 +188,17 @@ def stream_sample(
     """Fold step k (time t [s]) into the accumulators.
 
     ``outputs`` holds the produced moments and saturation flags (:func:`metric_outputs`);
-    ``norm_group[j]`` is the group of controller state j (-1: none).
+    ``norm_group[j]`` is the group of controller state j (-1: none). The steps come in order from
+    0, one call each: step k's errors go to row ``k % ring.shape[0]`` of ``ring``, which
+    ``total[T_SLOT]`` holds (advanced by one a call instead of an integer division per step).
     """
     first = total[T_COUNT] == 0.0
     d = t - total[T_PREV_T]
+    slot = int(total[T_SLOT])
     any_on = 0.0
     for i in range(3):
         a = abs((x[L.OM + i] - y[L.Y_OMC + i]) * RAD_TO_DEG)
-        ring[k % ring.shape[0], i] = a
+        ring[slot, i] = a
         for j in range(thresholds.size):
             col = C_SETTLE + 3 * j
             if a > thresholds[j]:
@@ -226,6 +230,7 @@ def stream_sample(
         )
     total[T_PREV_ON], total[T_PREV_T] = any_on, t
     total[T_COUNT] += 1.0
+    total[T_SLOT] = slot + 1.0 if slot + 1 < ring.shape[0] else 0.0
     for j in range(sig.size):
         sig_peak[j] = max(sig_peak[j], abs(sig[j]))
     if norm_max.size:

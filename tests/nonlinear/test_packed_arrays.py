@@ -69,7 +69,7 @@ def test_known_flight_computer_guard_and_stream_offsets():
     assert (scenario.FC_GAIN, scenario.FC_CMD_DELAY_STEPS, scenario.FC_CMD_REFERENCE) == (7, 10, 13)
     assert scenario.NFC == 16 and guards.NG == 5 and guards.GL_STEPS == 4
     assert (stream.C_EFFORT, stream.C_ENERGY, stream.C_CHATTER, stream.C_SAT) == (1, 3, 5, 7)
-    assert (stream.C_PREV_ON, stream.C_SETTLE, stream.T_PREV_ON, stream.N_TOTAL) == (12, 13, 2, 5)
+    assert (stream.C_PREV_ON, stream.C_SETTLE, stream.T_PREV_ON, stream.N_TOTAL) == (12, 13, 2, 6)
     assert declared.PD_SIGNALS.constants() == {"S_E1": 0, "NSIG": 3}
     assert declared.PTADP_STATES.offsets["Z"] == declared.PTADP_BASE_STATES == 3 + 2 * 15
 
