@@ -20,7 +20,10 @@ for, the linear designs read from the design cache or solved at start-up), ``sca
 compiled scalar loop of ``bench_simulator.py``, the same code in both trees: its ratio shows
 the noise of the pairing), ``ptadp_scalar`` (the scalar PT-ADP loop of ``scalar_ptadp.py``, in
 a tree that has it), and per call, in ns: ``pd_output``, ``allocate``, ``ptadp_output``,
-``ptadp_derivative``, ``measure``, ``plant_rhs`` (the parts of ``bench_step_parts.py``).
+``ptadp_derivative``, ``measure``, ``plant_rhs`` (the parts of ``bench_step_parts.py``);
+``lqr_sensed`` and ``lqr_perturbed``: ``lqr``'s run on the realistic flight computer (delayed,
+sampled, noisy sensors) and with a fractional command delay and a gain in its command path, as
+the margin studies perturb it.
 """
 
 from __future__ import annotations
@@ -94,6 +97,18 @@ def _worker() -> int:
     else:
         args = loop_arguments(scenario, make_controller("ptadp", scenario.vehicle))
         tasks["ptadp_scalar"] = (lambda: ptadp_scalar_loop(*args), 1)
+    if any(t in ("lqr_sensed", "lqr_perturbed") for t in asked):
+        # the flight computer's ring buffers: the realistic computer's delayed, sampled sensors,
+        # and a command path with a fractional delay and a gain (the runs of the margin studies)
+        lqr = make_controller("lqr", scenario.vehicle)
+        sensed = build_scenario("paper_realistic")
+        perturbed = scenario.replace(
+            flight_computer=scenario.flight_computer.model_copy(
+                update={"command_delay_s": (0.0013, 0.0013, 0.0013), "command_gain": (1.2, 1.0, 1.0)}
+            )
+        )
+        tasks["lqr_sensed"] = (lambda: simulate(sensed, lqr, log_every=None, stream=spec), 1)
+        tasks["lqr_perturbed"] = (lambda: simulate(perturbed, lqr, log_every=None, stream=spec), 1)
     for fn, _ in tasks.values():   # load or compile everything before the first timing
         fn()
     print(json.dumps({"ready": sorted(tasks)}), flush=True)
