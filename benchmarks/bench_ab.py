@@ -111,7 +111,9 @@ def _worker() -> int:
         tasks["lqr_perturbed"] = (lambda: simulate(perturbed, lqr, log_every=None, stream=spec), 1)
     for fn, _ in tasks.values():   # load or compile everything before the first timing
         fn()
-    print(json.dumps({"ready": sorted(tasks)}), flush=True)
+    # a task timed once per call is a whole run (printed in ms), else a kernel per call (ns)
+    runs = sorted(name for name, (_, per) in tasks.items() if per == 1)
+    print(json.dumps({"ready": sorted(tasks), "runs": runs}), flush=True)
     for line in sys.stdin:
         request = json.loads(line)
         fn, per = tasks[request["task"]]
@@ -132,7 +134,8 @@ class Worker:
         env = dict(os.environ, PYTHONPATH=str(tree), MPLBACKEND="Agg", HMV_AB_TASKS=tasks)
         self.proc = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--worker"],
                                      cwd=tree, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-        self.tasks = json.loads(self.proc.stdout.readline())["ready"]
+        ready = json.loads(self.proc.stdout.readline())
+        self.tasks, self.runs = ready["ready"], set(ready["runs"])
 
     def time(self, task: str, repeats: int) -> float:
         self.proc.stdin.write(json.dumps({"task": task, "repeats": repeats}) + "\n")
@@ -174,9 +177,7 @@ def main(argv=None) -> int:
                 pairs.append((times[id(base)], times[id(new)]))
             ratios = [n / b for b, n in pairs]
             results[task] = pairs
-            per_run = task in ("pd", "ptadp", "lpv_ref9", "lqr", "lpv_of", "esoft", "pdlf", "scalar",
-                               "ptadp_scalar")
-            unit, scale = ("ms", 1e3) if per_run else ("ns", 1e9)
+            unit, scale = ("ms", 1e3) if task in new.runs else ("ns", 1e9)
             print(f"{task:18s} base {min(b for b, _ in pairs) * scale:8.1f} {unit}, new "
                   f"{min(n for _, n in pairs) * scale:8.1f} {unit} (best); new / base median "
                   f"{statistics.median(ratios):.3f} (range {min(ratios):.3f}-{max(ratios):.3f}, {len(ratios)} pairs)",

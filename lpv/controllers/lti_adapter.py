@@ -391,7 +391,7 @@ def _table(name: str, p: _ScheduleParams, feedthrough, systems) -> SystemsTable:
 @jit(inline="always")  # inlined into the laws, as the schedule's tuple forms are
 def _weight(j, k, w, blended):
     """The weight of region ``j`` at a position ``(k, w, blended)`` of
-    :func:`lpv.controllers.schedule.scheduled_gain`'s pass."""
+    :func:`lpv.controllers.schedule.gain_position`."""
     if blended:
         if j == k:
             return w

@@ -47,7 +47,8 @@ def test_each_step_lands_in_the_row_the_modulo_gives(steps, window_steps, seed):
 
 
 def test_a_ring_of_one_row_keeps_the_last_step():
-    """The shortest ring (a one-step run caps it at two rows; one row only by construction)."""
+    """A ring of one row, which no run builds (a run of one step already has two samples): the
+    row wraps at every step, so it holds the last step's errors."""
     stream = _stream(1, 1)
     stream.ring = np.zeros((1, 3))
     outputs, sig, xc = np.zeros(6), np.zeros(2), np.zeros(3)
